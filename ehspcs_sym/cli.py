@@ -51,7 +51,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         return 0
     system = compile_model(args.model, _assignments(args.set, "--set"))
     if args.energy:
-        from ehspcs_sym.energy import identity_text
+        from ehspcs_sym.analysis.energy import identity_text
 
         sys.stdout.write(identity_text(system))
         return 0
@@ -138,7 +138,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.plot:
         from pathlib import Path
 
-        from ehspcs_sym.plots import plot_fig8
+        from ehspcs_sym.report.plots import plot_fig8
 
         plot_fig8(system, trajectory, Path(args.plot))
     error = trajectory.x_ref[-1] - trajectory.output("x")[-1]
@@ -155,7 +155,7 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    from ehspcs_sym.energy import analyse, markdown, power_samples, samples_csv
+    from ehspcs_sym.analysis.energy import analyse, markdown, power_samples, samples_csv
     from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
@@ -171,7 +171,7 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     if args.csv:
         _write_atomic(args.csv, samples_csv(trajectory, samples))
     if args.plot:
-        from ehspcs_sym.plots import plot_energy
+        from ehspcs_sym.report.plots import plot_energy
 
         paper = [FIG10_RATIOS_PERCENT[s.name] for s in report.stages] if chosen.name == "step" and all(
             s.name in FIG10_RATIOS_PERCENT for s in report.stages) else None
@@ -190,7 +190,7 @@ def _cmd_energy(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ehspcs_sym.report import write_report
+    from ehspcs_sym.report.report import write_report
 
     target = write_report(Path(args.out))
     sys.stdout.write(f"{target}: the step and holding scenarios next to the paper's Fig. 10 and Table 2\n")

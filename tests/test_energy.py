@@ -8,7 +8,7 @@ import sympy
 from scipy.integrate import simpson
 from scipy.linalg import expm
 
-from ehspcs_sym.energy import analyse, energy_identity, interval_weights
+from ehspcs_sym.analysis.energy import analyse, energy_identity, interval_weights
 from ehspcs_sym.model.format import parse_model
 from ehspcs_sym.pipeline import compile_graph, compile_model
 from ehspcs_sym.simulate.run import simulate

@@ -13,11 +13,11 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ehspcs_sym.energy import EnergyReport, analyse, markdown, power_samples
-from ehspcs_sym.fit import FitResult, fit_table2
+from ehspcs_sym.analysis.energy import EnergyReport, analyse, markdown, power_samples
+from ehspcs_sym.analysis.fit import FitResult, fit_table2
 from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT, TABLE2
 from ehspcs_sym.pipeline import compile_model
-from ehspcs_sym.plots import plot_energy, plot_fig8
+from ehspcs_sym.report.plots import plot_energy, plot_fig8
 from ehspcs_sym.simulate.run import SimulateOptions, Trajectory, simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
 from ehspcs_sym.statespace import linearise

@@ -1,0 +1,1 @@
+"""Analyses of a derived model: energy, fit (and, as they come, linear, sensitivity, capability)."""
