@@ -93,7 +93,11 @@ def _cmd_fmu(args: argparse.Namespace) -> int:
     from ehspcs_sym.pipeline import compile_model
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
-    target = build_fmu(system, Path(args.out), FmuOptions(args.prefix or system.graph.name))
+    prefix = args.prefix or system.graph.name
+    target = Path(args.out)
+    if args.out.endswith("/") or (target.is_dir() and not target.is_symlink()):
+        target = target / f"{prefix}.fmu"  # a folder: the FMU goes inside, named after its model identifier
+    target = build_fmu(system, target, FmuOptions(prefix))
     sys.stdout.write(f"{target}: FMI 2.0 FMU (Model Exchange and Co-Simulation)\n")
     return 0
 
@@ -110,21 +114,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return min(len(problems), 125)
 
 
-def _write_atomic(path: str, text: str) -> None:
-    import os
-    from pathlib import Path
-
-    target = Path(path)
-    staged = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-    try:
-        staged.write_text(text)
-        os.replace(staged, target)
-    except OSError as exc:
-        staged.unlink(missing_ok=True)
-        raise EhspcsError(f"{path}: cannot write: {exc.strerror or exc}") from None
-
-
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from ehspcs_sym.files import write_file
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
     from ehspcs_sym.simulate.scenarios import scenario
@@ -134,7 +125,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     options = SimulateOptions(args.controller, args.u_max, args.integrator, progress=sys.stderr.isatty() and chosen.samples > 20000)
     trajectory = simulate(system, chosen, options)
     if args.csv:
-        _write_atomic(args.csv, trajectory.csv())
+        write_file(args.csv, trajectory.csv())
     if args.plot:
         from pathlib import Path
 
@@ -156,6 +147,7 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ehspcs_sym.analysis.energy import analyse, markdown, power_samples, samples_csv
+    from ehspcs_sym.files import write_file
     from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
@@ -169,7 +161,7 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     if args.csv or args.plot:
         samples = power_samples(system, trajectory)
     if args.csv:
-        _write_atomic(args.csv, samples_csv(trajectory, samples))
+        write_file(args.csv, samples_csv(trajectory, samples))
     if args.plot:
         from ehspcs_sym.report.plots import plot_energy
 
@@ -177,7 +169,7 @@ def _cmd_energy(args: argparse.Namespace) -> int:
             s.name in FIG10_RATIOS_PERCENT for s in report.stages) else None
         plot_energy(trajectory, report, samples, Path(args.plot), paper)
     if args.markdown:
-        _write_atomic(args.markdown, markdown(report, trajectory))
+        write_file(args.markdown, markdown(report, trajectory))
     if args.json:
         sys.stdout.write(json.dumps(report.as_json(), indent=1) + "\n")
     else:

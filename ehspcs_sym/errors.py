@@ -46,6 +46,10 @@ class CodegenError(EhspcsError):
     """An expression or model cannot be turned into code."""
 
 
+class OutputError(EhspcsError):
+    """An output cannot be written where it was asked for (see ``ehspcs_sym.files``)."""
+
+
 class Problems:
     """Collects validation problems, all prefixed with the model's source.
 

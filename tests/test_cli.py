@@ -98,7 +98,7 @@ def test_bad_flags_exit_2_with_one_line(capsys, argv, fragment):
 def test_console_script_reports_errors_without_traceback(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('format = "ehspcs-bondgraph/1"\nname = "x"\nbonds = [')
-    result = subprocess.run(["ehspcs-gen", "inspect", str(bad)], capture_output=True, text=True)
+    result = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(bad)], capture_output=True, text=True)
     assert result.returncode == 2
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
     result = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", "--json"], capture_output=True, text=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +50,8 @@ def test_fmu_passes_fmpy_validation_with_the_model_states(ehspcs_fmu):
 
 
 def test_fmu_passes_fmutool_check(ehspcs_fmu):
-    result = subprocess.run(["fmutool", "-input", str(ehspcs_fmu), "-check"], capture_output=True, text=True)
+    fmutool = Path(sys.executable).with_name("fmutool")  # beside the interpreter: the venv need not be on PATH
+    result = subprocess.run([str(fmutool), "-input", str(ehspcs_fmu), "-check"], capture_output=True, text=True)
     report = result.stdout + result.stderr
     assert result.returncode == 0, report
     assert "compliant with FMI-2.0" in report and "No semantic error" in report

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from ehspcs_sym.cli import main
+from ehspcs_sym import files
 from ehspcs_sym.codegen import output
 from tests.test_textbook import RLC
 
@@ -58,12 +59,14 @@ def test_a_failure_mid_write_leaves_the_previous_output(tmp_path, monkeypatch, c
     main(["generate", "--out", str(out)])
     before = snapshot(out)
 
-    def failing_swap(staging, outdir):
-        raise OSError("disk full")
+    def failing_exchange(stage, outdir):
+        raise OSError(28, "No space left on device", str(outdir))
 
-    monkeypatch.setattr(output, "_swap", failing_swap)
-    with pytest.raises(OSError):
-        main(["generate", "--out", str(out), "--set", "R_w=2.5"])
+    monkeypatch.setattr(files, "_exchange", failing_exchange)
+    capsys.readouterr()
+    assert main(["generate", "--out", str(out), "--set", "R_w=2.5"]) == 2
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and len(err.strip().splitlines()) == 1
     assert snapshot(out) == before
     assert [p.name for p in tmp_path.iterdir()] == ["ehspcs"]  # no staging directory left behind
 
@@ -99,7 +102,7 @@ def test_textbook_model_generates_into_its_own_folder(tmp_path, capsys, monkeypa
 def test_a_foreign_directory_is_never_replaced(tmp_path, capsys):
     (tmp_path / "notes.txt").write_text("mine")
     assert main(["generate", "--out", str(tmp_path)]) == 2
-    assert "refusing to replace" in capsys.readouterr().err
+    assert "does not own" in capsys.readouterr().err
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
 
 

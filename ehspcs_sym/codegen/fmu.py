@@ -10,7 +10,7 @@ headers of the standard are taken at build time from FMPy's installed copy.
 
 from __future__ import annotations
 
-import os
+import io
 import tempfile
 import uuid
 import zipfile
@@ -24,7 +24,8 @@ from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
 from ehspcs_sym.codegen.output import GenerateOptions, banner, content_hash
 from ehspcs_sym.codegen.templates import render
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.errors import CodegenError
+from ehspcs_sym.errors import CodegenError, OutputError
+from ehspcs_sym.files import write_file
 
 MAX_STEP = 1e-4
 """Largest internal step of Co-Simulation (the paper's controller sample time)."""
@@ -118,21 +119,39 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
 
 
 def build_fmu(system: SymbolicSystem, target: Path, options: FmuOptions) -> Path:
-    """Compile and zip the FMU into ``target`` (written atomically)."""
+    """Compile and zip the FMU into ``target`` (through :func:`ehspcs_sym.files.write_file`).
+
+    An existing ``target`` is replaced only if it is an FMU this tool made
+    (its ``modelDescription.xml`` names ehspcs_sym as the generation tool);
+    a device or FIFO is written through.
+    """
     files = render_fmu_sources(system, options)
     sources = {name: text for name, text in files.items() if name != "modelDescription.xml"}
     target = Path(target)
+    _refuse_foreign(target)
     with tempfile.TemporaryDirectory() as scratch:
         binary = compile_shared(sources, Path(scratch) / f"{options.prefix}.so", ("-I", str(fmi_headers())))
-        staged = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        with zipfile.ZipFile(staged, "w", zipfile.ZIP_DEFLATED) as archive:
+        buffer = io.BytesIO()
+        with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
             _add(archive, "modelDescription.xml", files["modelDescription.xml"].encode())
             _add(archive, f"binaries/linux64/{options.prefix}.so", binary.read_bytes(), executable=True)
             for name, text in sorted(sources.items()):
                 _add(archive, f"sources/{name}", text.encode())
-        os.replace(staged, target)
-    return target
+    return write_file(target, buffer.getvalue())
+
+
+def _refuse_foreign(target: Path) -> None:
+    """Refuse to replace a regular file that is not an FMU made by ehspcs_sym (the FMU's ownership mark)."""
+    if target.is_symlink() or not target.is_file():
+        return
+    try:
+        with zipfile.ZipFile(target) as archive:
+            head = archive.read("modelDescription.xml")[:4000]
+        ours = b'generationTool="ehspcs_sym ' in head
+    except (OSError, zipfile.BadZipFile, KeyError, ValueError):
+        ours = False
+    if not ours:
+        raise OutputError(f"{target}: exists and is not an FMU made by ehspcs-gen; refusing to replace it")
 
 
 def _add(archive: zipfile.ZipFile, name: str, data: bytes, executable: bool = False) -> None:

@@ -1,8 +1,9 @@
-"""Rendering everything ``generate`` writes, and writing it safely.
+"""Rendering everything ``generate`` writes, and handing it to the one writer.
 
-``render_all`` returns ``{relative path: content}``; ``write_tree`` replaces
-an output directory by a fully written staging copy (two renames), so a run
-that fails at any point leaves the previous output as it was.  The content
+``render_all`` returns ``{relative path: content}``;
+:func:`ehspcs_sym.files.write_tree` writes it with a manifest of the files
+the generator owns, crash-safely (a run that fails or is killed at any point
+leaves the previous or the new output, complete).  The content
 hash covers the model text, the parameter overrides, the prefix, the
 generator's sources and templates, and the versions of the libraries whose
 printers shape the output.
@@ -11,10 +12,7 @@ printers shape the output.
 from __future__ import annotations
 
 import hashlib
-import os
 import re
-import shutil
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,9 +25,10 @@ from ehspcs_sym.codegen.c_library import CLibraryOptions, check_identifiers, ren
 from ehspcs_sym.codegen.casadi_functions import render_casadi
 from ehspcs_sym.codegen.templates import templates_digest
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.errors import CodegenError
+from ehspcs_sym.files import manifest_matches, tree_differences, write_tree
 
 Content = str | bytes
+OWNER = "ehspcs-gen generate"
 _HASH = re.compile(r"content hash ([0-9a-f]{64})")
 
 
@@ -89,49 +88,6 @@ def hash_on_disk(outdir: Path, prefix: str) -> str | None:
     return match.group(1) if match else None
 
 
-def differences(files: Mapping[str, Content], outdir: Path) -> list[str]:
-    """Relative paths whose content on disk differs from ``files`` (or is missing)."""
-    changed = []
-    for relative, content in sorted(files.items()):
-        path = outdir / relative
-        data = content.encode() if isinstance(content, str) else content
-        if not path.is_file() or path.read_bytes() != data:
-            changed.append(relative)
-    return changed
-
-
-def write_tree(files: Mapping[str, Content], outdir: Path) -> None:
-    """Replace ``outdir`` by exactly ``files``, atomically as seen by a reader of the directory."""
-    outdir = outdir.resolve()
-    outdir.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.new-", dir=outdir.parent))
-    os.chmod(staging, 0o755)
-    try:
-        for relative, content in files.items():
-            path = staging / relative
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_bytes(content.encode() if isinstance(content, str) else content)
-        _swap(staging, outdir)
-    finally:
-        if staging.exists():
-            shutil.rmtree(staging, ignore_errors=True)
-
-
-def _swap(staging: Path, outdir: Path) -> None:
-    if not outdir.exists():
-        os.rename(staging, outdir)
-        return
-    backup = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.old-", dir=outdir.parent))
-    os.rmdir(backup)
-    os.rename(outdir, backup)
-    try:
-        os.rename(staging, outdir)
-    except OSError:
-        os.rename(backup, outdir)
-        raise
-    shutil.rmtree(backup, ignore_errors=True)
-
-
 @dataclass(frozen=True)
 class GenerateResult:
     """What ``generate`` did: ``"up to date"``, ``"written"``, ``"differs"`` or ``"matches"``."""
@@ -144,51 +100,26 @@ class GenerateResult:
 def generate(system: SymbolicSystem, outdir: Path, options: GenerateOptions, check: bool = False, force: bool = False) -> GenerateResult:
     """Render the generated output and write it, or compare it (``check``).
 
-    Skips everything when the content hash on disk is current (unless
-    ``force`` or ``check``); writes only after every file rendered.  Files in
-    the output directory that the generator does not make are kept.
+    Skips everything when the content hash on disk is current and every
+    file the folder's manifest lists is intact (unless ``force`` or
+    ``check``); writes only after every file rendered, through
+    :func:`ehspcs_sym.files.write_tree`: only the files of the manifest are
+    replaced or removed, everything else in the folder is kept as it is.
 
     Raises
     ------
-    CodegenError
-        If ``outdir`` is a non-empty directory that ehspcs-gen did not write.
+    OutputError
+        For a non-empty folder without a manifest, an entry in the way, or
+        any failure to write (the previous output is then intact).
     """
     outdir = Path(outdir)
     check_identifiers(system, options.prefix)
-    recorded = hash_on_disk(outdir, options.prefix)
-    if outdir.exists() and (not outdir.is_dir() or not (_is_ours(outdir) or not any(outdir.iterdir()))):
-        raise CodegenError(f"{outdir}: refusing to replace a directory that ehspcs-gen did not write")
-    if not (check or force) and recorded == content_hash(system, options):
+    if not (check or force) and manifest_matches(outdir) and hash_on_disk(outdir, options.prefix) == content_hash(system, options):
         return GenerateResult("up to date", outdir)
     files = render_all(system, options)
-    changed = differences(files, outdir)
     if check:
+        changed = tree_differences(files, outdir, OWNER)
         return GenerateResult("differs" if changed else "matches", outdir, tuple(changed))
-    if changed or force:
-        write_tree({**_kept_files(outdir, files), **files}, outdir)
-        return GenerateResult("written", outdir, tuple(changed))
-    return GenerateResult("up to date", outdir)
-
-
-def _generated(path: Path) -> bool:
-    """Whether a file is generator output (its first line carries the banner, or a saved CasADi function)."""
-    if path.suffix == ".casadi":
-        return True
-    with path.open("rb") as handle:
-        return b"Generated by ehspcs_sym" in handle.read(300)
-
-
-def _is_ours(outdir: Path) -> bool:
-    return any(_generated(path) for path in outdir.glob("*.h"))
-
-
-def _kept_files(outdir: Path, files: Mapping[str, Content]) -> dict[str, bytes]:
-    """Files already in ``outdir`` that are not generator output (carried over)."""
-    if not outdir.is_dir():
-        return {}
-    kept = {}
-    for path in outdir.rglob("*"):
-        relative = str(path.relative_to(outdir))
-        if path.is_file() and relative not in files and not _generated(path):
-            kept[relative] = path.read_bytes()
-    return kept
+    result = write_tree(files, outdir, OWNER)
+    changed = result.changed + result.removed
+    return GenerateResult("written" if changed else "up to date", outdir, changed)

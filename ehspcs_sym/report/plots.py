@@ -7,13 +7,13 @@ model the figure shows its inputs and outputs.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ehspcs_sym.codegen.build import build_library
 from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.files import figure_png, write_file
 from ehspcs_sym.simulate.run import Trajectory
 
 # (title, unit, tail, head, "effort"|"flow") of bonds of the built-in model's components
@@ -45,7 +45,17 @@ def fig8_signals(system: SymbolicSystem, trajectory: Trajectory) -> list[tuple[s
 
 
 def plot_fig8(system: SymbolicSystem, trajectory: Trajectory, path: Path) -> None:
-    """Write the Fig. 8 analogue as a PNG (atomically)."""
+    """Write the Fig. 8 analogue as a PNG (through the one writer)."""
+    write_file(path, fig8_png(system, trajectory))
+
+
+def plot_energy(trajectory: Trajectory, report, samples: dict, path: Path, paper_ratios=None) -> None:
+    """Write the Fig. 9 and Fig. 10 analogues as a PNG (through the one writer)."""
+    write_file(path, energy_png(trajectory, report, samples, paper_ratios))
+
+
+def fig8_png(system: SymbolicSystem, trajectory: Trajectory) -> bytes:
+    """The Fig. 8 analogue as PNG bytes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -64,14 +74,13 @@ def plot_fig8(system: SymbolicSystem, trajectory: Trajectory, path: Path) -> Non
     s = trajectory.scenario
     figure.suptitle(f"{system.graph.name}: {s.name} scenario, {trajectory.design.kind} control, load {s.load:g} N", fontsize=10)
     figure.tight_layout()
-    staged = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    figure.savefig(staged, dpi=110)
+    png = figure_png(figure, dpi=110)
     plt.close(figure)
-    os.replace(staged, path)
+    return png
 
 
-def plot_energy(trajectory: Trajectory, report, samples: dict, path: Path, paper_ratios=None) -> None:
-    """The analogues of the paper's Fig. 9 (stage powers over time) and Fig. 10 (energy output ratios)."""
+def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None) -> bytes:
+    """The analogues of the paper's Fig. 9 (stage powers over time) and Fig. 10 (energy output ratios), as PNG bytes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -95,7 +104,6 @@ def plot_energy(trajectory: Trajectory, report, samples: dict, path: Path, paper
     ratios.set_title("energy output ratios (cf. Fig. 10)", fontsize=10)
     ratios.legend(fontsize=8)
     figure.tight_layout()
-    staged = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    figure.savefig(staged, dpi=110)
+    png = figure_png(figure, dpi=110)
     plt.close(figure)
-    os.replace(staged, path)
+    return png

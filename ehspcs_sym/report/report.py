@@ -9,7 +9,6 @@ and friction parameters to Table 2 as a separate, labelled parameter set.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +16,8 @@ from ehspcs_sym.analysis.energy import EnergyReport, analyse, markdown, power_sa
 from ehspcs_sym.analysis.fit import FitResult, fit_table2
 from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT, TABLE2
 from ehspcs_sym.pipeline import compile_model
-from ehspcs_sym.report.plots import plot_energy, plot_fig8
+from ehspcs_sym.files import write_tree
+from ehspcs_sym.report.plots import energy_png, fig8_png
 from ehspcs_sym.simulate.run import SimulateOptions, Trajectory, simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
 from ehspcs_sym.statespace import linearise
@@ -32,13 +32,13 @@ class Run:
     energy: EnergyReport
 
 
-def _run(system, scenario, label: str, plots: Path) -> Run:
+def _run(system, scenario, label: str, plots: dict[str, bytes]) -> Run:
     trajectory = simulate(system, scenario, SimulateOptions())
     energy = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
     paper = [FIG10_RATIOS_PERCENT[s.name] for s in energy.stages] if scenario.name == "step" else None
-    plot_energy(trajectory, energy, power_samples(system, trajectory), plots / f"{label}_energy.png", paper)
+    plots[f"{label}_energy.png"] = energy_png(trajectory, energy, power_samples(system, trajectory), paper)
     if scenario.name == "step":
-        plot_fig8(system, trajectory, plots / f"{label}_fig8.png")
+        plots[f"{label}_fig8.png"] = fig8_png(system, trajectory)
     return Run(label, trajectory, energy)
 
 
@@ -61,20 +61,23 @@ def _holding_arithmetic(system) -> list[str]:
 
 
 def write_report(out: Path) -> Path:
-    """Run everything and write ``out/report.md`` with its figures; returns the report's path."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Run everything and write ``out/report.md`` with its figures; returns the report's path.
+
+    The folder is written by :func:`ehspcs_sym.files.write_tree` with a
+    manifest: only the report's own files are replaced, and a folder the
+    report does not own is refused.
+    """
+    files: dict[str, bytes | str] = {}
     system = compile_model()
-    step = _run(system, SCENARIOS["step"], "step", out)
-    holds = [_run(system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", out) for load in HOLD_LOADS]
+    step = _run(system, SCENARIOS["step"], "step", files)
+    holds = [_run(system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
     fit = fit_table2(system, TABLE2)
     fitted = compile_model(parameters=fit.values)
-    refit = [_run(fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", out) for load in HOLD_LOADS]
+    refit = [_run(fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
     text = _compose(system, step, holds, fit, refit)
-    target = out / "report.md"
-    staged = out / f".report.md.{os.getpid()}.tmp"
-    staged.write_text(text)
-    os.replace(staged, target)
-    return target
+    files["report.md"] = text
+    write_tree(files, out, "ehspcs-gen report")
+    return out / "report.md"
 
 
 def _stage_row(label: str, energy: EnergyReport) -> str:
