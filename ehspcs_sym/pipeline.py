@@ -6,6 +6,7 @@ Each stage is its own module; this one only chains them, in a fixed order.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 
 from ehspcs_sym.causality import assign_causality
@@ -34,3 +35,19 @@ def compile_model(model: str | Path | None = None, parameters: Mapping[str, floa
     if parameters:
         graph = override_parameters(graph, parameters)
     return compile_graph(graph)
+
+
+def with_parameter_values(system: SymbolicSystem, values: Mapping[str, float]) -> SymbolicSystem:
+    """The same derived system with other parameter values, checked as ``--set`` is; nothing is re-derived.
+
+    The equations are symbolic in the parameters, so only the graph's values
+    change; the compiled library (keyed by structure) is shared, and
+    :func:`~ehspcs_sym.codegen.build.build_library` pushes the new values.
+
+    Raises
+    ------
+    ModelError
+        For an unknown name or a value the model does not allow.
+    """
+    graph = override_parameters(system.graph, values)
+    return replace(system, graph=graph, causal=replace(system.causal, graph=graph))

@@ -1,14 +1,27 @@
 """Compile the generated C library and call it from Python (ctypes).
 
 The shared library is built with the system C compiler (``$CC``, else
-``cc``) into a cache directory keyed by the content hash (``$EHSPCS_CACHE``,
-else ``~/.cache/ehspcs_sym``), so an unchanged model is compiled once.
+``cc``; ``CC`` may carry arguments, split as a shell would) into a cache
+directory (``$EHSPCS_CACHE``, else ``~/.cache/ehspcs_sym``).
+
+Parameter values are run-time data: the cache key (:func:`library_key`)
+covers the model's structure (the bond graph with symbolic parameters, its
+values left out), the generator's sources, the compiler and its flags, and
+never a value.  The cached library is rendered with every default set to
+zero, and :class:`CompiledModel` pushes the values of the system it is
+given into its parameter struct before any call, so a run gives the same
+numbers whichever run filled the cache.
 """
 
 from __future__ import annotations
 
 import ctypes
+import dataclasses
+import enum
+import hashlib
+import math
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -16,11 +29,14 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+import sympy
 
+import ehspcs_sym
 from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
-from ehspcs_sym.codegen.output import GenerateOptions, banner, content_hash
+from ehspcs_sym.codegen.output import generator_digest
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
+from ehspcs_sym.graph import BondGraph, Parameter
 
 CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared")
 _DOUBLES = ctypes.c_void_p  # addresses of contiguous float64 numpy arrays
@@ -30,8 +46,86 @@ def cache_dir() -> Path:
     return Path(os.environ.get("EHSPCS_CACHE", Path.home() / ".cache" / "ehspcs_sym"))
 
 
-def compiler() -> str:
-    return os.environ.get("CC", "cc")
+class CompilerNotFound(CodegenError):
+    """No usable C compiler (``$CC`` or ``cc``)."""
+
+
+def compiler() -> list[str]:
+    """The C compiler command: ``$CC`` split as a shell would (empty or unset: ``cc``).
+
+    Raises
+    ------
+    CompilerNotFound
+        When the command is not an executable on PATH.
+    """
+    text = os.environ.get("CC", "").strip() or "cc"
+    try:
+        command = shlex.split(text)
+    except ValueError as exc:
+        raise CompilerNotFound(f"CC={text!r} cannot be split as a shell would: {exc}") from None
+    if not command or shutil.which(command[0]) is None:
+        raise CompilerNotFound("needs a C compiler: install gcc or set CC")
+    return command
+
+
+def compiler_identity(command: list[str]) -> str:
+    """The compiler as it enters the cache key: its resolved executable (path, size, mtime) and arguments."""
+    executable = os.path.realpath(shutil.which(command[0]) or command[0])
+    try:
+        status = os.stat(executable)
+        stamp = f"{status.st_size}:{status.st_mtime_ns}"
+    except OSError:
+        stamp = "?"
+    return "\0".join([executable, stamp, *command[1:]])
+
+
+_VALUE_FIELDS = {(BondGraph, "source"), (BondGraph, "content_hash"), (Parameter, "value")}
+
+
+def _canonical(value: object, out: list[str]) -> None:
+    """Append an exact, value-free text form of ``value`` (a graph and what it holds) to ``out``."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        out.append(type(value).__name__ + "(")
+        for item in dataclasses.fields(value):
+            if (type(value), item.name) not in _VALUE_FIELDS:
+                out.append(item.name + "=")
+                _canonical(getattr(value, item.name), out)
+        out.append(")")
+    elif isinstance(value, sympy.Basic):
+        out.append(sympy.srepr(value))
+    elif isinstance(value, enum.Enum):
+        out.append(f"{type(value).__name__}.{value.name}")
+    elif isinstance(value, (tuple, list)):
+        out.append("[")
+        for item in value:
+            _canonical(item, out)
+            out.append(",")
+        out.append("]")
+    elif isinstance(value, dict):
+        out.append("{")
+        for key in sorted(value, key=repr):
+            out.append(repr(key) + ":")
+            _canonical(value[key], out)
+        out.append("}")
+    elif value is None or isinstance(value, (str, int, float, bool)):
+        out.append(repr(value))
+    else:
+        raise CodegenError(f"cannot key the library cache by a {type(value).__name__}")
+
+
+def structure_digest(graph: BondGraph) -> str:
+    """sha256 of the bond graph with symbolic parameters: everything but the values (and the file name)."""
+    parts: list[str] = []
+    _canonical(graph, parts)
+    return hashlib.sha256("".join(parts).encode()).hexdigest()
+
+
+def library_key(system: SymbolicSystem, prefix: str) -> str:
+    """The cache key of a compiled library: structure, prefix, generator, compiler and flags; never a value."""
+    digest = hashlib.sha256(b"ehspcs-library-cache/1\0")
+    for part in (structure_digest(system.graph), prefix, generator_digest(), compiler_identity(compiler()), " ".join(CFLAGS)):
+        digest.update(part.encode() + b"\0")
+    return digest.hexdigest()
 
 
 def compile_shared(sources: Mapping[str, str], target: Path, extra_flags: tuple[str, ...] = ()) -> Path:
@@ -48,8 +142,11 @@ def compile_shared(sources: Mapping[str, str], target: Path, extra_flags: tuple[
             (Path(scratch) / name).write_text(text)
         c_files = [str(Path(scratch) / n) for n in sources if n.endswith(".c")]
         built = Path(scratch) / target.name
-        command = [compiler(), *CFLAGS, *extra_flags, "-I", scratch, *c_files, "-o", str(built), "-lm"]
-        result = subprocess.run(command, capture_output=True, text=True)
+        command = [*compiler(), *CFLAGS, *extra_flags, "-I", scratch, *c_files, "-o", str(built), "-lm"]
+        try:
+            result = subprocess.run(command, capture_output=True, text=True)
+        except OSError as exc:
+            raise CompilerNotFound(f"needs a C compiler: install gcc or set CC ({command[0]}: {exc.strerror or exc})") from None
         if result.returncode != 0:
             first = next((line for line in result.stderr.splitlines() if "error" in line), result.stderr.strip())
             raise CodegenError(f"C compiler failed: {first[:300]}")
@@ -62,8 +159,11 @@ def compile_shared(sources: Mapping[str, str], target: Path, extra_flags: tuple[
 class CompiledModel:
     """The generated C library of one model, loaded with ctypes.
 
-    Vectors are numpy arrays in the order of ``inspect --json``; parameters
-    start at the model's values and can be changed with :meth:`set_parameters`.
+    Vectors are numpy arrays in the order of ``inspect --json``.  The
+    parameter struct holds the values of ``system`` (its file defaults with
+    any ``--set`` or fitted values), pushed in when the library is loaded;
+    :meth:`set_parameters` changes them.  The library's own defaults are never
+    used.
     """
 
     def __init__(self, system: SymbolicSystem, library: Path, prefix: str):
@@ -75,6 +175,8 @@ class CompiledModel:
         self._Params = type(f"{prefix}_params", (ctypes.Structure,), {"_fields_": [(n, ctypes.c_double) for n in names]})
         self.params = self._Params()
         self._call("params_default", [ctypes.POINTER(self._Params)], None)(ctypes.byref(self.params))
+        values = system.graph.parameter_values
+        self.set_parameters(**{name: values[name] for name in system.parameters})
         self.nx, self.nu = len(system.states), len(system.inputs)
         self.ny, self.nbonds = len(system.outputs), len(system.graph.bonds)
         self._workspace = None
@@ -93,11 +195,25 @@ class CompiledModel:
         return function
 
     def set_parameters(self, **values: float) -> None:
+        """Write parameter values into the struct (the next call uses them).
+
+        Raises
+        ------
+        CodegenError
+            For an unknown name or a non-finite value.
+        """
         for name, value in values.items():
             if name not in self.system.parameters:
                 raise CodegenError(f"{name!r} is not a parameter of {self.system.graph.name}")
+            if not math.isfinite(float(value)):
+                raise CodegenError(f"parameter {name!r}: value {value!r} is not finite")
             setattr(self.params, name, float(value))
         self._workspace = None
+
+    @property
+    def parameter_values(self) -> dict[str, float]:
+        """The values in the parameter struct now."""
+        return {name: getattr(self.params, name) for name in self.system.parameters}
 
     def _vector(self, name: str, size: int, x, u=None) -> np.ndarray:
         out = np.zeros(max(size, 1))
@@ -222,13 +338,19 @@ def _array(values, size: int) -> np.ndarray:
     return array if size else np.zeros(1)
 
 
+def library_sources(system: SymbolicSystem, prefix: str, key: str) -> dict[str, str]:
+    """The C of the cached library: every parameter default zero, so no value is ever baked in."""
+    zeros = {name: 0.0 for name in system.parameters}
+    line = f"Compiled-library cache of ehspcs_sym {ehspcs_sym.__version__}; structure key {key}; parameter values are pushed at run time."
+    return render_library(system, CLibraryOptions(prefix, line, zeros))
+
+
 def build_library(system: SymbolicSystem, prefix: str | None = None) -> CompiledModel:
-    """Generate, compile (once per content hash) and load a model's C library."""
+    """Generate, compile (once per structure, see :func:`library_key`) and load a model's C library,
+    with the parameter values of ``system`` pushed into its struct."""
     prefix = prefix or system.graph.name
-    options = GenerateOptions(prefix, {})
-    digest = content_hash(system, options)
-    target = cache_dir() / digest[:24] / f"lib{prefix}.so"
+    key = library_key(system, prefix)
+    target = cache_dir() / key[:32] / f"lib{prefix}.so"
     if not target.is_file():
-        sources = render_library(system, CLibraryOptions(prefix, banner(system, digest)))
-        compile_shared(sources, target)
+        compile_shared(library_sources(system, prefix, key), target)
     return CompiledModel(system, target, prefix)
