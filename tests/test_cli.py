@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.metadata
 import json
 import subprocess
 import sys
@@ -11,6 +10,7 @@ import numpy as np
 import pytest
 
 from ehspcs_sym.cli import main
+from tests.entry_points import console_command
 
 
 def run(capsys, *argv):
@@ -99,11 +99,7 @@ def test_bad_flags_exit_2_with_one_line(capsys, argv, fragment):
 def test_console_script_reports_errors_without_traceback(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('format = "ehspcs-bondgraph/1"\nname = "x"\nbonds = [')
-    # the installed console entry point, run by this interpreter (the venv need not be on PATH)
-    (entry,) = importlib.metadata.entry_points(group="console_scripts", name="ehspcs-gen")
-    module, function = entry.value.split(":")
-    launcher = f"import sys; from {module} import {function}; sys.exit({function}())"
-    result = subprocess.run([sys.executable, "-c", launcher, "inspect", str(bad)], capture_output=True, text=True)
+    result = subprocess.run([*console_command("ehspcs-gen"), "inspect", str(bad)], capture_output=True, text=True)
     assert result.returncode == 2
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
     result = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", "--json"], capture_output=True, text=True)
