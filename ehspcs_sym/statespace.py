@@ -97,6 +97,9 @@ class StateSpace:
         ModelError
             If an entry does not evaluate to a finite real number.
         """
+        arrays = self._evaluate_fast(parameters)
+        if arrays is not None:
+            return NumericStateSpace(**arrays, states=self.states, inputs=self.inputs, outputs=self.outputs)
         values = {make_symbol(n): sympy.Float(v) for n, v in parameters.items()}
         arrays = {}
         for name in MATRIX_NAMES:
@@ -105,6 +108,35 @@ class StateSpace:
                 array[row, col] = _to_float(entry.xreplace(values), f"{name}[{row}, {col}]")
             arrays[name] = array
         return NumericStateSpace(**arrays, states=self.states, inputs=self.inputs, outputs=self.outputs)
+
+
+    @cached_property
+    def _evaluator(self):
+        """``(parameter names, f)``: every non-zero entry as one lambdified function of the parameters, built once."""
+        entries = [entry for name in MATRIX_NAMES for entry in self.entries[name].values()]
+        symbols = sorted(set().union(*(e.free_symbols for e in entries)), key=lambda s: s.name)
+        return tuple(s.name for s in symbols), sympy.lambdify(symbols, entries, "math")
+
+    def _evaluate_fast(self, parameters: Mapping[str, float]) -> dict[str, np.ndarray] | None:
+        """The matrices by the lambdified entries, or None when some entry is not a finite real number
+        (then :meth:`numeric` takes the symbolic path, which names the entry)."""
+        names, function = self._evaluator
+        if any(n not in parameters for n in names):
+            return None
+        try:
+            flat = function(*(float(parameters[n]) for n in names))
+        except (ArithmeticError, ValueError, TypeError):
+            return None
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in flat):
+            return None
+        arrays, position = {}, 0
+        for name in MATRIX_NAMES:
+            array = np.zeros(self.shape(name))
+            for (row, col) in self.entries[name]:
+                array[row, col] = flat[position]
+                position += 1
+            arrays[name] = array
+        return arrays
 
 
 def _to_float(value: sympy.Expr, where: str) -> float:

@@ -21,7 +21,7 @@ trapezoidal rule on the samples.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +67,40 @@ class EnergyReport:
             "losses": dict(self.losses),
             "integration": self.integration,
         }
+
+
+@dataclass(frozen=True)
+class EnergyTerms:
+    """The value-free side of the energy analysis of one model structure, prepared once.
+
+    Attributes
+    ----------
+    powers
+        Supplied, absorbed, every resistor's dissipation, every stage: the powers integrated.
+    forms
+        Each power as a :class:`QuadraticForm` of ``z = [x; u]``.
+    hamiltonian
+        ``H`` at rows of states for a vector of parameter values (``system.parameters`` order).
+    """
+
+    powers: tuple[sympy.Expr, ...]
+    forms: tuple["QuadraticForm", ...]
+    hamiltonian: Callable[[np.ndarray, Sequence[float]], np.ndarray]
+
+
+def energy_terms(system: SymbolicSystem) -> EnergyTerms:
+    """The powers of :func:`analyse` and ``H`` as a numpy function of states and parameters."""
+    supplied, absorbed = source_powers(system)
+    powers = (sympy.Add(*supplied), sympy.Add(*absorbed), *system.dissipation, *system.stage_powers)
+    function = sympy.lambdify([system.state_symbols, system.parameter_symbols], system.hamiltonian, "numpy")
+
+    def hamiltonian(states: np.ndarray, parameters: Sequence[float]) -> np.ndarray:
+        values = np.asarray(function(states.T, list(parameters)), dtype=float)
+        return np.broadcast_to(values, (states.shape[0],)).copy()
+
+    variables = [*system.state_symbols, *system.input_symbols]
+    forms = tuple(quadratic_form(p, variables, system.parameter_symbols) for p in powers)
+    return EnergyTerms(powers, forms, hamiltonian)
 
 
 def source_powers(system: SymbolicSystem) -> tuple[list[sympy.Expr], list[sympy.Expr]]:
@@ -126,28 +160,48 @@ def power_samples(system: SymbolicSystem, trajectory: Trajectory) -> dict[str, n
     return samples
 
 
-def _quadratic_form(expression: sympy.Expr, variables: Sequence[sympy.Symbol], values: dict) -> np.ndarray | None:
-    """``Q`` with ``expression = z^T Q z`` (numeric), or None if the expression is not a quadratic form."""
-    n = len(variables)
-    q = np.zeros((n, n))
+@dataclass(frozen=True)
+class QuadraticForm:
+    """A power split as ``P = z^T Q z + rest`` with ``Q``'s entries functions of the parameters.
+
+    ``rest`` holds the terms that are not quadratic in ``z = [x; u]`` (zero for a
+    linear model's powers); ``P`` is a quadratic form for given values when
+    ``rest`` vanishes at them.
+    """
+
+    size: int
+    cells: tuple[tuple[int, int], ...]
+    coefficients: Callable[..., list]
+    rest: sympy.Expr
+
+    def at(self, parameters: Sequence[float], values: dict) -> np.ndarray | None:
+        """``Q`` (symmetric) for the parameter vector, or None if ``rest`` does not vanish there."""
+        if self.rest != 0 and self.rest.xreplace(values) != 0:
+            return None
+        q = np.zeros((self.size, self.size))
+        for (a, b), c in zip(self.cells, self.coefficients(*parameters)):
+            q[a, b] += float(c) / 2
+            q[b, a] += float(c) / 2
+        return q
+
+
+def quadratic_form(expression: sympy.Expr, variables: Sequence[sympy.Symbol], parameters: Sequence[sympy.Symbol]) -> QuadraticForm:
+    """Split ``expression`` into its part quadratic in ``variables`` (coefficients in ``parameters``) and the rest."""
     index = {v: i for i, v in enumerate(variables)}
-    expanded = sympy.expand(expression.xreplace(values))
-    for term in sympy.Add.make_args(expanded):
+    cells: dict[tuple[int, int], sympy.Expr] = {}
+    rest = []
+    for term in sympy.Add.make_args(sympy.expand(expression)):
         powers = term.as_powers_dict()
-        factors = [(v, int(powers[v])) for v in index if v in powers]
-        coefficient = term.xreplace({v: 1 for v, _ in factors})
-        if sum(p for _, p in factors) != 2 or coefficient.free_symbols:
-            if term != 0:
-                return None
+        factors = [(v, powers[v]) for v in index if v in powers]
+        degree = sum(p for _, p in factors) if all(p.is_Integer and p > 0 for _, p in factors) else 0
+        coefficient = term / sympy.Mul(*(v**p for v, p in factors)) if factors else term
+        if degree != 2 or coefficient.has(*variables):
+            rest.append(term)
             continue
-        if len(factors) == 1:
-            (v, _), = factors
-            q[index[v], index[v]] += float(coefficient)
-        else:
-            (a, _), (b, _) = factors
-            q[index[a], index[b]] += float(coefficient) / 2
-            q[index[b], index[a]] += float(coefficient) / 2
-    return q
+        cell = tuple(sorted(index[v] for v, p in factors for _ in range(int(p))))
+        cells[cell] = cells.get(cell, sympy.Integer(0)) + coefficient
+    function = sympy.lambdify(list(parameters), list(cells.values()), "math")
+    return QuadraticForm(len(variables), tuple(cells), function, sympy.Add(*rest))
 
 
 def interval_weights(generator: np.ndarray, forms: Sequence[np.ndarray], h: float) -> list[np.ndarray]:
@@ -175,8 +229,11 @@ def interval_weights(generator: np.ndarray, forms: Sequence[np.ndarray], h: floa
     return weights
 
 
-def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric) -> EnergyReport:
+def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: EnergyTerms | None = None) -> EnergyReport:
     """Stage energies, losses and the energy balance of a simulated run.
+
+    ``terms`` (from :func:`energy_terms` on a system of the same structure)
+    saves the symbolic work; the values are always ``system``'s.
 
     Raises
     ------
@@ -186,13 +243,14 @@ def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric) -> EnergyRe
     supplied, absorbed = source_powers(system)
     if not supplied and not absorbed:
         raise EhspcsError(f"{system.graph.source}: the model has no source, so no energy enters or leaves it")
+    terms = terms or energy_terms(system)
     resistors = system.resistors
     components = {e.name: e.component or "other" for e in system.graph.elements}
-    powers = [sympy.Add(*supplied), sympy.Add(*absorbed), *system.dissipation, *system.stage_powers]
-    energies, integration = _integrate(system, trajectory, numeric, powers)
+    energies, integration = _integrate(system, trajectory, numeric, terms)
     e_in, e_out, dissipated = energies[0], energies[1], energies[2 : 2 + len(resistors)]
     stage_energies = energies[2 + len(resistors) :]
-    h_values = _hamiltonian(system, trajectory.states[[0, -1]])
+    parameters = [system.graph.parameter_values[n] for n in system.parameters]
+    h_values = terms.hamiltonian(trajectory.states[[0, -1]], parameters)
     stored_change = float(h_values[1] - h_values[0])
     e_diss = float(np.sum(dissipated))
     scale = abs(e_in) if e_in else 1.0
@@ -248,19 +306,17 @@ def _evaluate(expression: sympy.Expr, variables, system: SymbolicSystem, rows: n
     return np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],)).copy()
 
 
-def _hamiltonian(system: SymbolicSystem, states: np.ndarray) -> np.ndarray:
-    return _evaluate(system.hamiltonian, system.state_symbols, system, states)
-
-
-def _integrate(system, trajectory: Trajectory, numeric, powers) -> tuple[np.ndarray, str]:
+def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms) -> tuple[np.ndarray, str]:
     """The integral of each power over the run: exact per interval when possible, else trapezoidal."""
     variables = [*system.state_symbols, *system.input_symbols]
     values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()}
+    parameters = [system.graph.parameter_values[n] for n in system.parameters]
     z = np.hstack([trajectory.states, trajectory.inputs])[:-1]  # interval k starts at row k
-    forms = [_quadratic_form(p, variables, values) for p in powers]
     h = trajectory.scenario.h
-    if trajectory.integrator == "zoh" and all(f is not None for f in forms):
+    forms = [form.at(parameters, values) for form in terms.forms] if trajectory.integrator == "zoh" else [None]
+    if all(f is not None for f in forms):
         weights = interval_weights(augmented_generator(numeric), forms, h)
-        return np.array([np.einsum("ki,ij,kj->", z, w, z) for w in weights]), "exact"
+        gram = z.T @ z  # sum_k z_k^T W z_k = sum_ij W_ij (Z^T Z)_ij: one pass over the samples for every power
+        return np.array([float(np.sum(w * gram)) for w in weights]), "exact"
     rows = np.hstack([trajectory.states, trajectory.inputs])
-    return np.array([np.trapezoid(_evaluate(p, variables, system, rows), dx=h) for p in powers]), "trapezoid"
+    return np.array([np.trapezoid(_evaluate(p, variables, system, rows), dx=h) for p in terms.powers]), "trapezoid"

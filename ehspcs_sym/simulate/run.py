@@ -17,13 +17,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ehspcs_sym.codegen.build import build_library
+from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, reduced_model
 from ehspcs_sym.simulate.integrators import zero_order_hold
 from ehspcs_sym.simulate.scenarios import Scenario
-from ehspcs_sym.statespace import linearise
+from ehspcs_sym.statespace import StateSpace, linearise
 
 INTEGRATORS = ("auto", "zoh", "radau")
 
@@ -87,8 +87,31 @@ def _progress(done: int, total: int) -> None:
     sys.stderr.flush()
 
 
-def simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptions = SimulateOptions()) -> Trajectory:
+@dataclass(frozen=True)
+class Plant:
+    """What every run of one model structure shares, whatever its parameter values.
+
+    The symbolic state space and the compiled C library, whose parameter
+    struct each run fills with its own values (a sweep prepares this once
+    per worker and runs many points on it).
+    """
+
+    space: StateSpace
+    library: CompiledModel
+
+
+def prepare_plant(system: SymbolicSystem) -> Plant:
+    """Linearise ``system`` and load its compiled library (built once per content hash)."""
+    return Plant(linearise(system), build_library(system))
+
+
+def simulate(
+    system: SymbolicSystem, scenario: Scenario, options: SimulateOptions = SimulateOptions(), plant: Plant | None = None
+) -> Trajectory:
     """Run ``scenario`` on ``system`` under closed-loop position control, in the generated C.
+
+    ``plant`` (from :func:`prepare_plant` on a system of the same structure)
+    saves the per-structure work; the values are always ``system``'s.
 
     Raises
     ------
@@ -97,14 +120,17 @@ def simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOption
     """
     if options.integrator not in INTEGRATORS:
         raise EhspcsError(f"unknown integrator {options.integrator!r} (valid: {', '.join(INTEGRATORS)})")
-    space = linearise(system)
+    plant = plant or prepare_plant(system)
+    space = plant.space
     numeric = space.numeric(system.graph.parameter_values)
     integrator = options.integrator if options.integrator != "auto" else ("zoh" if space.linear else "radau")
     design = design_controller(system, numeric, options.controller, scenario.h, options.u_max, linear=space.linear)
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
     transition = zero_order_hold(numeric, scenario.h) if integrator == "zoh" else None
-    loop = build_library(system).closed_loop(design, transition)
+    library = plant.library
+    library.set_parameters(**system.graph.parameter_values)
+    loop = library.closed_loop(design, transition)
     x = np.zeros(len(system.states))
     x_ref, load = scenario.command(), scenario.loads()
     chunks, total = [], scenario.samples
