@@ -9,3 +9,12 @@ The pipeline, one stage per module::
 """
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    """``ehspcs_sym.sweep(model, scenario, grid=..., ...)``: the sweep package, imported on first use, is callable."""
+    if name == "sweep":
+        import importlib
+
+        return importlib.import_module("ehspcs_sym.sweep")
+    raise AttributeError(f"module 'ehspcs_sym' has no attribute {name!r}")

@@ -179,6 +179,12 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from ehspcs_sym.sweep.command import run_command
+
+    return run_command(args, _assignments)
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -247,6 +253,14 @@ def build_parser() -> argparse.ArgumentParser:
     energy.add_argument("--plot", metavar="FILE.png", help="the analogues of the paper's Fig. 9 and Fig. 10")
     energy.add_argument("--markdown", metavar="FILE", help="a Markdown summary")
     energy.set_defaults(run=_cmd_energy)
+
+    from ehspcs_sym.sweep.command import add_arguments as sweep_arguments
+
+    sweep = commands.add_parser("sweep", help="a scenario over a parameter grid or Monte Carlo sample, on Dask")
+    _model_arguments(sweep)
+    _scenario_arguments(sweep)
+    sweep_arguments(sweep)
+    sweep.set_defaults(run=_cmd_sweep)
 
     report = commands.add_parser("report", help="the paper's working conditions, side by side with its figures")
     report.add_argument("--out", default="report", metavar="DIR", help="output directory (default: report)")

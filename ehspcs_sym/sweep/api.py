@@ -1,0 +1,269 @@
+"""``sweep()``: points -> batches on Dask -> one table, one row per point.
+
+The stages, in order: choose the points (:mod:`~ehspcs_sym.sweep.points`);
+derive the model and compile its library once on the client; run the
+batches not yet finished on the workers (:mod:`~ehspcs_sym.sweep.engine`),
+recording each in the manifest when there is an output file
+(:mod:`~ehspcs_sym.sweep.store`); assemble the rows in point order.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from collections.abc import Mapping, Sequence
+from contextlib import nullcontext
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ehspcs_sym.simulate.run import SimulateOptions
+from ehspcs_sym.simulate.scenarios import Scenario, scenario as named_scenario
+from ehspcs_sym.sweep.evaluate import STATUSES, ModelSpec, RunSettings, metric_columns
+from ehspcs_sym.sweep.points import MonteCarlo, SweepError, SweepPoints, grid_points, sample_points
+
+logger = logging.getLogger(__name__)
+
+FAILED = ("error", "unstable")
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """How the points run and where the rows go.
+
+    Attributes
+    ----------
+    set
+        Fixed parameter values for every point (``--set``), before the swept ones.
+    load, t_end
+        Scenario overrides (``--load``, ``--t-end``).
+    controller, u_max
+        As for ``simulate``.
+    workers, scheduler
+        A new LocalCluster of ``workers`` processes (default: the number of
+        cores), or the address of an existing scheduler.  Ignored when a
+        client is passed.
+    batch
+        Points per task (default: about four tasks per worker, at most 200 points).
+    out, resume
+        The ``.parquet`` or ``.csv`` file to write; with ``resume``, skip the
+        batches its manifest marks as done.
+    progress
+        A progress bar on stderr.
+    """
+
+    set: Mapping[str, float] = field(default_factory=dict)
+    load: float | None = None
+    t_end: float | None = None
+    controller: str = "smc"
+    u_max: float = 380.0
+    workers: int | None = None
+    scheduler: str | None = None
+    batch: int | None = None
+    out: str | Path | None = None
+    resume: bool = False
+    progress: bool = False
+
+
+def _points(grid, samples) -> SweepPoints:
+    if (grid is None) == (samples is None):
+        raise SweepError("give either a grid or samples (Monte Carlo), not both or neither")
+    if isinstance(grid, SweepPoints):
+        return grid
+    if grid is not None:
+        return grid_points(grid)
+    if isinstance(samples, SweepPoints):
+        return samples
+    if not isinstance(samples, MonteCarlo):
+        raise SweepError("samples must be a MonteCarlo(count, distributions, seed, method)")
+    return sample_points(samples)
+
+
+def _settings(chosen: Scenario | str, options: SweepOptions) -> RunSettings:
+    base = named_scenario(chosen) if isinstance(chosen, str) else chosen
+    return RunSettings(
+        base.with_options(load=options.load, t_end=options.t_end),
+        SimulateOptions(controller=options.controller, u_max=options.u_max),
+    )
+
+
+def _check_names(points: SweepPoints, system) -> None:
+    unknown = [n for n in points.names if n not in system.parameters]
+    if unknown:
+        raise SweepError(f"{unknown[0]!r} is not a parameter of {system.graph.name} (valid: {', '.join(system.parameters)})")
+    if len(set(points.names)) != len(points.names):
+        raise SweepError("a parameter is swept twice")
+
+
+def _library(system):
+    from ehspcs_sym.codegen.build import build_library
+    from ehspcs_sym.sweep.engine import CompiledLibrary, platform_tag
+
+    compiled = build_library(system)
+    data = compiled.path.read_bytes()
+    return CompiledLibrary(hashlib.sha256(data).hexdigest(), compiled.prefix, platform_tag(), data)
+
+
+def _frame(tables: Sequence[dict], columns: Sequence[str], names: Sequence[str]):
+    import pandas
+
+    merged = {c: [v for t in tables for v in t[c]] for c in columns}
+    frame = pandas.DataFrame(merged, columns=list(columns))
+    frame = frame.astype({n: float for n in names} | {"sample": "int64", "status": str, "message": str})
+    return frame.sort_values("sample", kind="stable").reset_index(drop=True)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """Everything decided before any worker runs: the points, the model, the settings, the library."""
+
+    points: SweepPoints
+    spec: ModelSpec
+    settings: RunSettings
+    stage_names: tuple[str, ...]
+    library: object
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return (*self.points.names, "sample", "status", "message", *metric_columns(self.stage_names))
+
+    def sweep_id(self, batch: int) -> str:
+        """The fingerprint a manifest must carry to be resumed by this sweep."""
+        from ehspcs_sym.sweep.store import fingerprint
+
+        description = {
+            "model": self.spec.text, "set": dict(self.spec.overrides), "scenario": asdict(self.settings.scenario),
+            "options": asdict(self.settings.options), "names": self.points.names, "batch": batch,
+            "library": self.library.digest,
+        }
+        return fingerprint(description, np.ascontiguousarray(self.points.values).tobytes())
+
+
+def _plan(model, scenario, grid, samples, options: SweepOptions) -> _Plan:
+    points = _points(grid, samples)
+    settings = _settings(scenario, options)
+    spec = ModelSpec.from_file(model, options.set)
+    system = spec.system()
+    _check_names(points, system)
+    return _Plan(points, spec, settings, system.stage_names, _library(system))
+
+
+def sweep_id_of(model, scenario, grid, samples, options: SweepOptions, batch: int) -> str:
+    """The fingerprint of a sweep (what ``--resume`` checks the manifest against)."""
+    return _plan(model, scenario, grid, samples, options).sweep_id(batch)
+
+
+def sweep(
+    model: str | Path | None = None,
+    scenario: Scenario | str = "step",
+    grid: Mapping[str, Sequence[float]] | SweepPoints | None = None,
+    samples: MonteCarlo | SweepPoints | None = None,
+    client=None,
+    options: SweepOptions = SweepOptions(),
+):
+    """Run ``scenario`` at every point of a grid or Monte Carlo sample, in parallel on Dask.
+
+    Parameters
+    ----------
+    model
+        A model file (default: the built-in paper model).
+    scenario
+        ``"step"``, ``"hold"`` or a :class:`~ehspcs_sym.simulate.scenarios.Scenario`.
+    grid
+        ``{name: values}``: the Cartesian product of the axes.
+    samples
+        A :class:`~ehspcs_sym.sweep.points.MonteCarlo` plan.
+    client
+        A ``distributed.Client``; default a LocalCluster (or ``options.scheduler``).
+    options
+        See :class:`SweepOptions`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per point, in point order: the swept parameters, ``sample``,
+        ``status``, ``message``, then the metrics (NaN where the point failed).
+
+    Raises
+    ------
+    SweepError
+        When the sweep cannot start, or when every point failed (the table is
+        written first).
+    """
+    from ehspcs_sym.sweep.engine import dask_client
+    from ehspcs_sym.sweep.store import output_target, write_table
+
+    target = output_target(options.out) if options.out is not None else None
+    plan = _plan(model, scenario, grid, samples, options)
+    context = nullcontext(client) if client is not None else dask_client(options.workers, options.scheduler)
+    with context as active:
+        tables = _run(active, plan, target, options)
+    frame = _frame([tables[k] for k in sorted(tables)], plan.columns, plan.points.names)
+    if target is not None:
+        write_table(frame, target)
+        _remove_manifest(target)
+    _refuse_all_failed(frame)
+    return frame
+
+
+def _remove_manifest(target) -> None:
+    from ehspcs_sym.sweep.store import Manifest
+
+    Manifest(target, "", 0).remove()
+
+
+def _run(client, plan: _Plan, target, options: SweepOptions) -> dict[int, dict]:
+    """The tables of every batch: those the manifest has, and those the workers compute now."""
+    from ehspcs_sym.sweep.engine import batches, default_batch_size, run_batches, worker_count
+    from ehspcs_sym.sweep.store import Manifest
+
+    size = options.batch or default_batch_size(len(plan.points), worker_count(client))
+    if size < 1:
+        raise SweepError(f"--batch {size}: needs at least one point per task")
+    schedule = batches(len(plan.points), size)
+    manifest = Manifest.start(target, plan.sweep_id(size), len(schedule), options.resume) if target is not None else None
+    frames = manifest.finished_frames() if manifest is not None else {}
+    tables = {k: {c: frame[c].tolist() for c in plan.columns} for k, frame in frames.items()}
+    todo = [b for b in schedule if b.index not in tables]
+    progress = _progress(len(plan.points), sum(len(t["sample"]) for t in tables.values()), options.progress)
+
+    def record(batch, table) -> None:
+        tables[batch.index] = table
+        if manifest is not None:
+            manifest.record(batch.index, _frame([table], plan.columns, plan.points.names))
+        progress.advance(batch.stop - batch.start, sum(s in FAILED for s in table["status"]))
+
+    if todo:
+        run_batches(client, plan.spec, plan.library, plan.points, todo, plan.settings, plan.stage_names, record)
+    return tables
+
+
+def _progress(total: int, done: int, enabled: bool):
+    from ehspcs_sym.sweep.engine import Progress
+
+    progress = Progress(total, enabled)
+    progress.done = done
+    return progress
+
+
+def _refuse_all_failed(frame) -> None:
+    failed = frame["status"].isin(FAILED)
+    if len(frame) and failed.all():
+        first = frame["message"].iloc[0]
+        raise SweepError(f"all {len(frame)} points failed; the first: {first}")
+
+
+def grid_dataset(frame, points: SweepPoints):
+    """A grid sweep's table as an xarray Dataset with one dimension per swept parameter (needs xarray)."""
+    if points.kind != "grid":
+        raise SweepError("only a grid sweep has dimensions; a Monte Carlo sweep stays a table")
+    try:
+        import xarray
+    except ImportError:
+        raise SweepError("grid_dataset needs xarray: python -m pip install xarray") from None
+    indexed = frame.set_index(list(points.names))
+    return xarray.Dataset.from_dataframe(indexed.drop(columns=["message"]))
+
+
+__all__ = ["STATUSES", "SweepOptions", "MonteCarlo", "sweep", "grid_dataset"]

@@ -1,0 +1,77 @@
+"""``ehspcs-gen sweep``: its flags and the wrapper over :func:`ehspcs_sym.sweep.api.sweep`.
+
+Kept apart from ``cli.py`` so that the subcommand there is a few lines;
+this module imports only argparse at parser-building time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+DEFAULT_METRICS = ("energy_in_J", "final_error_m", "settle_time_s", "max_abs_U_V", "max_abs_i_A", "max_p_Pa")
+
+
+def add_arguments(command: argparse.ArgumentParser) -> None:
+    """The sweep's own flags (the model, ``--set`` and the scenario flags come from cli.py)."""
+    command.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=start:stop:num[:log]",
+                         help="a grid axis (repeatable; the points are the Cartesian product)")
+    command.add_argument("--sample", type=int, metavar="N", help="Monte Carlo: N points drawn from the --dist distributions")
+    command.add_argument("--dist", action="append", metavar="NAME=uniform(a,b)|normal(mu,sigma)|lognormal(mu,sigma)",
+                         help="a sampled parameter's distribution (repeatable; lognormal: mu, sigma of the log)")
+    command.add_argument("--seed", type=int, default=0, metavar="K", help="random seed (default 0)")
+    command.add_argument("--lhs", action="store_true", help="Latin hypercube instead of plain random sampling")
+    engine = command.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the number of cores)")
+    engine.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    command.add_argument("--batch", type=int, metavar="B", help="points per task (default: about 4 tasks per worker, at most 200)")
+    command.add_argument("--out", required=True, metavar="FILE.parquet|FILE.csv", help="the table, one row per point")
+    command.add_argument("--resume", action="store_true", help="skip the batches the manifest beside --out marks as done")
+    command.add_argument("--plot", metavar="FILE.png", help="heat maps (2-D grid), curves (1-D grid) or histograms and a scatter matrix")
+    command.add_argument("--metric", action="append", metavar="NAME", help="a column to plot (repeatable)")
+
+
+def _points(args: argparse.Namespace):
+    from ehspcs_sym.sweep.points import MonteCarlo, SweepError, parse_axis, parse_distribution
+
+    if bool(args.grid) == (args.sample is not None):
+        raise SweepError("give either --grid NAME=... (repeatable) or --sample N with --dist NAME=...")
+    if args.grid:
+        if args.dist or args.lhs:
+            raise SweepError("--dist and --lhs go with --sample, not --grid")
+        axes = dict(parse_axis(text) for text in args.grid)
+        if len(axes) != len(args.grid):
+            raise SweepError("--grid: a parameter is given twice")
+        return axes, None
+    distributions = dict(parse_distribution(text) for text in args.dist or [])
+    if len(distributions) != len(args.dist or []):
+        raise SweepError("--dist: a parameter is given twice")
+    return None, MonteCarlo(args.sample, distributions, args.seed, "lhs" if args.lhs else "random")
+
+
+def run_command(args: argparse.Namespace, assignments) -> int:
+    """Run the sweep, write the table (and the plot), print one summary line."""
+    from pathlib import Path
+
+    from ehspcs_sym.sweep.api import SweepOptions, sweep
+    from ehspcs_sym.sweep.points import SweepError
+
+    grid, samples = _points(args)
+    if args.workers is not None and args.workers < 1:
+        raise SweepError(f"--workers {args.workers}: needs at least one worker")
+    options = SweepOptions(
+        set=assignments(args.set, "--set"), load=args.load, t_end=args.t_end, controller=args.controller,
+        workers=args.workers, scheduler=args.scheduler, batch=args.batch, out=args.out, resume=args.resume,
+        progress=True,
+    )
+    frame = sweep(args.model, args.scenario, grid, samples, options=options)
+    if args.plot:
+        from ehspcs_sym.report.sweep_plots import plot_sweep
+
+        names = [c for c in (grid or samples.distributions)]
+        written = plot_sweep(frame, names, "grid" if grid else "samples", tuple(args.metric or DEFAULT_METRICS), Path(args.plot))
+        sys.stderr.write("".join(f"ehspcs-gen: wrote {p}\n" for p in written))
+    counts = frame["status"].value_counts()
+    summary = ", ".join(f"{int(counts.get(s, 0))} {s}" for s in ("ok", "infeasible", "unstable", "error"))
+    sys.stdout.write(f"{args.out}: {len(frame)} points ({summary})\n")
+    return 0

@@ -1,0 +1,233 @@
+"""The sweep engine: batches of points as dask.distributed tasks.
+
+The model's C library is compiled once, on the client, for the structure
+(its content hash does not depend on the parameter values), and reaches each
+worker as bytes inside a :class:`ModelPlugin` (``Client.upload_file`` ships
+only Python files).  A worker whose platform differs from the client's
+compiles the library itself.  Each worker prepares the per-structure work
+once (:func:`~ehspcs_sym.sweep.evaluate.prepare`), on its first batch, and
+keeps it in the plugin; a task then evaluates a batch of points, many per
+task, because a task costs the scheduler 0.2-1 ms.  A point's failure is a
+row, never an exception; a task that still fails after its retries (or
+whose workers keep dying: dask re-runs the tasks of a lost worker elsewhere)
+becomes ``error`` rows for its points.  Progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import platform
+import sys
+import sysconfig
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from ehspcs_sym.sweep.evaluate import ModelSpec, PreparedModel, RunSettings, evaluate_batch, metric_columns, prepare
+from ehspcs_sym.sweep.points import SweepError, SweepPoints
+
+logger = logging.getLogger(__name__)
+
+MAX_BATCH = 200
+TASKS_PER_WORKER = 4
+
+
+def platform_tag() -> str:
+    """What a compiled library needs to load: OS, architecture, C library."""
+    libc = "-".join(platform.libc_ver()) or "unknown-libc"
+    return f"{sysconfig.get_platform()}-{platform.machine()}-{libc}"
+
+
+@dataclass(frozen=True)
+class CompiledLibrary:
+    """The shared library of one structure, as bytes, with what is needed to load it."""
+
+    digest: str
+    prefix: str
+    platform: str
+    data: bytes
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Points ``start`` to ``stop - 1`` of the sweep, run as one task."""
+
+    index: int
+    start: int
+    stop: int
+
+
+def batches(count: int, size: int) -> list[Batch]:
+    """Consecutive batches of ``size`` points covering ``count`` points."""
+    return [Batch(k, start, min(start + size, count)) for k, start in enumerate(range(0, count, size))]
+
+
+def default_batch_size(points: int, workers: int) -> int:
+    """About :data:`TASKS_PER_WORKER` tasks per worker, at most :data:`MAX_BATCH` points each."""
+    return max(1, min(MAX_BATCH, math.ceil(points / (TASKS_PER_WORKER * max(workers, 1)))))
+
+
+class ModelPlugin(WorkerPlugin):
+    """Carries the model and its compiled library to every worker, and keeps the worker's prepared model.
+
+    Parameters
+    ----------
+    spec
+        The model file's text and fixed values, from which the worker derives the system.
+    library
+        The compiled library; loaded from these bytes when the worker's
+        platform is the client's, else compiled on the worker.
+    """
+
+    idempotent = True
+
+    def __init__(self, spec: ModelSpec, library: CompiledLibrary):
+        self.spec, self.library = spec, library
+
+    def setup(self, worker) -> None:
+        self.directory = Path(worker.local_directory) / "ehspcs" / self.library.digest[:24]
+        self._lock = threading.Lock()
+        self._prepared: PreparedModel | None = None
+
+    def prepared(self) -> PreparedModel:
+        """The per-structure work, done on this worker's first batch."""
+        with self._lock:
+            if self._prepared is None:
+                self._prepared = self._prepare()
+            return self._prepared
+
+    def _prepare(self) -> PreparedModel:
+        from ehspcs_sym.codegen.build import CompiledModel
+        from ehspcs_sym.simulate.run import Plant
+        from ehspcs_sym.statespace import linearise
+
+        system = self.spec.system()
+        if self.library.platform != platform_tag():
+            logger.info("worker platform %s differs from %s: compiling here", platform_tag(), self.library.platform)
+            return prepare(system)
+        target = self.directory / f"lib{self.library.prefix}.so"
+        if not target.is_file():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            staged = target.with_name(f".{target.name}.{os.getpid()}")
+            staged.write_bytes(self.library.data)
+            os.replace(staged, target)
+        return prepare(system, Plant(linearise(system), CompiledModel(system, target, self.library.prefix)))
+
+
+def run_batch(plugin_name: str, names: tuple[str, ...], values: np.ndarray, first: int, settings: RunSettings) -> dict:
+    """The task: evaluate one batch of points on this worker's prepared model."""
+    from distributed import get_worker
+
+    plugin = get_worker().plugins[plugin_name]
+    return evaluate_batch(plugin.prepared(), names, values, first, settings)
+
+
+def failed_batch(points: SweepPoints, batch: Batch, stage_names, message: str) -> dict[str, list]:
+    """``error`` rows for every point of a batch whose task failed for good."""
+    count = batch.stop - batch.start
+    table: dict[str, list] = {n: list(points.values[batch.start : batch.stop, j]) for j, n in enumerate(points.names)}
+    table["sample"] = list(range(batch.start, batch.stop))
+    table["status"], table["message"] = ["error"] * count, [message[:500]] * count
+    table.update({c: [float("nan")] * count for c in metric_columns(stage_names)})
+    return table
+
+
+class Progress:
+    """A progress bar on stderr: a redrawn line on a terminal, a line per tenth otherwise."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled, self.done, self.failed = total, enabled, 0, 0
+        self._tty = sys.stderr.isatty()
+        self._last_tenth = -1
+
+    def advance(self, points: int, failed: int) -> None:
+        self.done += points
+        self.failed += failed
+        if not self.enabled:
+            return
+        fraction = self.done / self.total if self.total else 1.0
+        width = 30
+        bar = "#" * int(width * fraction) + "." * (width - int(width * fraction))
+        text = f"sweep [{bar}] {100 * fraction:3.0f}% {self.done}/{self.total} points, {self.failed} failed"
+        if self._tty:
+            sys.stderr.write("\r" + text + ("\n" if self.done >= self.total else ""))
+        elif int(10 * fraction) > self._last_tenth:
+            self._last_tenth = int(10 * fraction)
+            sys.stderr.write(text + "\n")
+        sys.stderr.flush()
+
+
+@contextmanager
+def dask_client(workers: int | None, scheduler: str | None, timeout: float = 60.0) -> Iterator[object]:
+    """A client of the scheduler at ``scheduler``, else of a new LocalCluster of ``workers`` processes (one thread each)."""
+    from distributed import Client, LocalCluster
+
+    if not logger.isEnabledFor(logging.INFO):  # dask logs its start and stop at INFO; -v shows them
+        logging.getLogger("distributed").setLevel(logging.ERROR)
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout=timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    count = workers or os.cpu_count() or 1
+    if count < 1:
+        raise SweepError(f"--workers {count}: needs at least one worker")
+    cluster = LocalCluster(
+        n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
+    try:
+        client = Client(cluster, timeout=timeout)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+def worker_count(client) -> int:
+    """The number of workers (threads) the client's scheduler has now."""
+    return max(1, sum(client.nthreads().values()))
+
+
+def run_batches(
+    client, spec: ModelSpec, library: CompiledLibrary, points: SweepPoints, todo: list[Batch], settings: RunSettings,
+    stage_names, on_result: Callable[[Batch, dict], None], retries: int = 2,
+) -> None:
+    """Run the batches ``todo`` on ``client``'s workers; ``on_result(batch, table)`` as each finishes."""
+    from distributed import as_completed
+
+    plugin_name = f"ehspcs-sweep-{library.digest[:16]}"
+    client.register_plugin(ModelPlugin(spec, library), name=plugin_name)
+    token = os.urandom(6).hex()
+    futures = {}
+    for batch in todo:
+        future = client.submit(
+            run_batch, plugin_name, points.names, points.values[batch.start : batch.stop], batch.start, settings,
+            key=f"ehspcs-sweep-{token}-{batch.index}", retries=retries, pure=False,
+        )
+        futures[future] = batch
+    for future in as_completed(list(futures)):
+        batch = futures.pop(future)
+        if future.status == "finished":
+            table = future.result()
+        else:
+            error = future.exception()
+            message = f"the task of points {batch.start}-{batch.stop - 1} failed: {type(error).__name__}: {error}"
+            logger.warning(message)
+            table = failed_batch(points, batch, stage_names, " ".join(message.split()))
+        future.release()
+        on_result(batch, table)

@@ -1,0 +1,255 @@
+"""One sweep point, end to end: check the values, run the scenario, analyse its energy, measure the run.
+
+Everything that depends only on the model's structure is prepared once per
+worker (:func:`prepare`): the derived system, its symbolic state space and
+compiled library (:class:`~ehspcs_sym.simulate.run.Plant`), the symbolic side
+of the energy analysis, and the probes of the motor current and the
+hydraulic pressures.  Each point then only does what depends on its values,
+on the very code path of ``ehspcs-gen energy --set``: the value checks of
+``--set``, :func:`~ehspcs_sym.simulate.run.simulate` (the exact ZOH transition
+``expm`` of the balanced generator, the controller design, the closed loop in
+the generated C) and :func:`~ehspcs_sym.analysis.energy.analyse` (Van Loan's
+interval integrals of every power).
+
+A point's ``status``: ``ok``; ``infeasible`` (it ran, but the drive cannot do
+what the scenario asks, e.g. hold the load: the metrics are those of the
+run); ``unstable`` (the run diverged); ``error`` (invalid values, or the
+controller cannot be designed).  The last two have NaN metrics and a message.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import sympy
+
+from ehspcs_sym.analysis.energy import EnergyTerms, analyse, energy_terms
+from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.graph import ElementKind
+from ehspcs_sym.model.checks import override_parameters
+from ehspcs_sym.model.format import default_model_path, parse_model
+from ehspcs_sym.pipeline import compile_graph
+from ehspcs_sym.simulate.run import Plant, SimulateOptions, SimulationError, Trajectory, prepare_plant, simulate
+from ehspcs_sym.simulate.scenarios import Scenario
+
+logger = logging.getLogger(__name__)
+
+STATUSES = ("ok", "error", "unstable", "infeasible")
+SETTLE_FRACTION = 0.02  # settled: within 2 % of the commanded step
+SETTLE_BAND_NO_STEP_M = 1e-5  # ... or within 10 um of the command when it has no step
+_VOLUME_PER_PRESSURE = "m^3/Pa"
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """How any process rebuilds the model: the file's text, its name in messages, the fixed ``--set`` values."""
+
+    text: str
+    source: str
+    overrides: Mapping[str, float] = field(default_factory=dict)
+
+    @staticmethod
+    def from_file(path=None, overrides: Mapping[str, float] | None = None) -> "ModelSpec":
+        from pathlib import Path
+
+        from ehspcs_sym.errors import ModelError
+        from ehspcs_sym.model.format import DEFAULT_MODEL
+
+        target = Path(path) if path is not None else default_model_path()
+        try:
+            text = target.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ModelError(f"{target}: cannot read model file: {exc.strerror or exc}") from None
+        return ModelSpec(text, str(target) if path is not None else DEFAULT_MODEL, dict(overrides or {}))
+
+    def system(self) -> SymbolicSystem:
+        """Parse, apply the fixed values (checked as ``--set``) and derive."""
+        graph = parse_model(self.text, self.source)
+        if self.overrides:
+            graph = override_parameters(graph, self.overrides)
+        return compile_graph(graph)
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """What every point runs: the scenario (with ``--load``, ``--t-end``) and the simulation options."""
+
+    scenario: Scenario
+    options: SimulateOptions = SimulateOptions()
+
+
+@dataclass(frozen=True)
+class Probes:
+    """Per-sample measurements beyond the energy: the motor current and the hydraulic pressures.
+
+    ``function(states, inputs, parameters)`` returns a ``(k, samples)`` array:
+    row 0 the flow of the voltage source (the current, if the model has a source
+    driven by ``U``, else absent), then the effort of every C whose capacitance
+    is a volume per pressure.
+    """
+
+    has_current: bool
+    pressures: tuple[str, ...]
+    function: object
+
+
+@dataclass(frozen=True)
+class PreparedModel:
+    """Everything per structure that a worker keeps between points."""
+
+    system: SymbolicSystem
+    plant: Plant
+    terms: EnergyTerms
+    probes: Probes
+
+    @property
+    def stage_names(self) -> tuple[str, ...]:
+        return self.system.stage_names
+
+
+def metric_columns(stage_names: Sequence[str]) -> tuple[str, ...]:
+    """The metric columns of a sweep's table, in order."""
+    return (
+        "energy_in_J", "energy_out_J", "energy_dissipated_J", "balance_residual",
+        *(f"efficiency_{name}" for name in stage_names),
+        "final_error_m", "settle_time_s", "max_abs_U_V", "max_abs_i_A", "max_p_Pa",
+    )
+
+
+def _pressure_capacitors(system: SymbolicSystem) -> list:
+    """The C elements whose capacitance has the unit of volume per pressure (their effort is a pressure)."""
+    from ehspcs_sym.check import symbol_dimensions
+    from ehspcs_sym.units import dimension_of, parse_unit
+
+    try:
+        dims = symbol_dimensions(system.graph, [])
+        wanted = parse_unit(_VOLUME_PER_PRESSURE)
+    except (EhspcsError, ValueError):
+        return []
+    found = []
+    for element in system.graph.elements:
+        if element.kind is not ElementKind.C:
+            continue
+        value = element.law.linear_value if element.law is not None else element.value
+        try:
+            if value is not None and dimension_of(value, dims) == wanted:
+                found.append(element)
+        except (EhspcsError, ValueError, TypeError):
+            continue
+    return found
+
+
+def make_probes(system: SymbolicSystem) -> Probes:
+    """Lambdify, once, the current of the source driven by ``U`` and the pressures of the hydraulic capacitors."""
+    bonds = system.graph.bonds_of
+    expressions, has_current = [], False
+    source = next((e for e in system.graph.elements if e.kind.is_source and e.input == "U"), None)
+    if source is not None:
+        expressions.append(system.flows[bonds[source.name][0].index])
+        has_current = True
+    capacitors = _pressure_capacitors(system)
+    expressions += [system.efforts[bonds[c.name][0].index] for c in capacitors]
+    variables = [system.state_symbols, system.input_symbols, system.parameter_symbols]
+    function = sympy.lambdify(variables, expressions, "numpy") if expressions else None
+    return Probes(has_current, tuple(c.name for c in capacitors), function)
+
+
+def prepare(system: SymbolicSystem, plant: Plant | None = None) -> PreparedModel:
+    """The per-structure work, done once per worker (``plant`` when the library was shipped in)."""
+    plant = plant or prepare_plant(system)
+    return PreparedModel(system, plant, energy_terms(system), make_probes(system))
+
+
+def settle_time(trajectory: Trajectory) -> float:
+    """Time from the command's step until ``|x_ref - x|`` stays within the band for good, NaN if it never does.
+
+    The band is :data:`SETTLE_FRACTION` of the step, or
+    :data:`SETTLE_BAND_NO_STEP_M` for a command without a step (measured from 0).
+    """
+    s = trajectory.scenario
+    step = abs(s.x_step - s.x_start)
+    band = SETTLE_FRACTION * step if step > 0 and s.t_step > 0 else SETTLE_BAND_NO_STEP_M
+    start = s.t_step if step > 0 and s.t_step > 0 else 0.0
+    error = np.abs(trajectory.x_ref - trajectory.output("x"))
+    after = trajectory.t >= start - 1e-12
+    outside = np.flatnonzero(after & (error > band))
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    if last == len(trajectory.t) - 1:
+        return float("nan")
+    return float(trajectory.t[last + 1] - start)
+
+
+def _probe_maxima(prepared: PreparedModel, trajectory: Trajectory, parameters: list[float]) -> tuple[float, float]:
+    probes = prepared.probes
+    if probes.function is None:
+        return float("nan"), float("nan")
+    rows = np.asarray(probes.function(trajectory.states.T, trajectory.inputs.T, parameters), dtype=float)
+    rows = np.broadcast_to(rows.reshape(len(rows), -1), (len(rows), len(trajectory.t)))
+    current = float(np.max(np.abs(rows[0]))) if probes.has_current else float("nan")
+    pressures = rows[1:] if probes.has_current else rows
+    return current, float(np.max(pressures)) if pressures.size else float("nan")
+
+
+def measure(prepared: PreparedModel, system: SymbolicSystem, trajectory: Trajectory) -> dict[str, float]:
+    """The metric columns of one run (energy from :func:`~ehspcs_sym.analysis.energy.analyse`)."""
+    numeric = prepared.plant.space.numeric(system.graph.parameter_values)
+    report = analyse(system, trajectory, numeric, prepared.terms)
+    parameters = [system.graph.parameter_values[n] for n in system.parameters]
+    current, pressure = _probe_maxima(prepared, trajectory, parameters)
+    row = {
+        "energy_in_J": report.energy_in_J,
+        "energy_out_J": report.energy_out_J,
+        "energy_dissipated_J": report.energy_dissipated_J,
+        "balance_residual": report.balance_residual,
+    }
+    row.update({f"efficiency_{stage.name}": float(stage.efficiency) for stage in report.stages})
+    row.update({
+        "final_error_m": float(trajectory.x_ref[-1] - trajectory.output("x")[-1]),
+        "settle_time_s": settle_time(trajectory),
+        "max_abs_U_V": float(np.max(np.abs(trajectory.input("U")))),
+        "max_abs_i_A": current,
+        "max_p_Pa": pressure,
+    })
+    return row
+
+
+def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], settings: RunSettings) -> dict:
+    """``status``, ``message`` and the metrics of one point; never raises for a bad point."""
+    nan_row = dict.fromkeys(metric_columns(prepared.stage_names), float("nan"))
+    try:
+        graph = override_parameters(prepared.system.graph, dict(values))
+        system = replace(prepared.system, graph=graph)
+        trajectory = simulate(system, settings.scenario, settings.options, prepared.plant)
+        metrics = measure(prepared, system, trajectory)
+    except SimulationError as exc:
+        return {"status": "unstable", "message": exc.summary(), **nan_row}
+    except EhspcsError as exc:
+        return {"status": "error", "message": exc.summary(), **nan_row}
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:  # numerical breakdown at extreme values
+        logger.info("point %s failed: %s", dict(values), exc)
+        return {"status": "error", "message": f"{type(exc).__name__}: {exc}"[:500], **nan_row}
+    # physics_warnings says "cannot hold" when the load pushes the piston back even at the voltage limit
+    infeasible = any("cannot hold" in w for w in trajectory.warnings)
+    return {"status": "infeasible" if infeasible else "ok", "message": "; ".join(trajectory.warnings), **metrics}
+
+
+def evaluate_batch(
+    prepared: PreparedModel, names: Sequence[str], values: np.ndarray, first: int, settings: RunSettings
+) -> dict[str, list]:
+    """The rows of points ``first ... first + len(values) - 1``, column by column (``sample`` numbers them)."""
+    columns = (*names, "sample", "status", "message", *metric_columns(prepared.stage_names))
+    table: dict[str, list] = {c: [] for c in columns}
+    for offset, point in enumerate(np.asarray(values, dtype=float)):
+        row = evaluate_point(prepared, dict(zip(names, (float(v) for v in point))), settings)
+        for name, value in zip(names, point):
+            table[name].append(float(value))
+        table["sample"].append(first + offset)
+        for column in columns[len(names) + 1 :]:
+            table[column].append(row[column])
+    return table

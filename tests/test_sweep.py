@@ -1,0 +1,190 @@
+"""Sweeps without a cluster: the points, one point's evaluation against the physics, the store, the plots, the CLI's refusals."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from ehspcs_sym.cli import main
+from ehspcs_sym.pipeline import compile_model
+from ehspcs_sym.simulate.run import SimulateOptions, prepare_plant, simulate
+from ehspcs_sym.simulate.scenarios import scenario
+from ehspcs_sym.sweep.evaluate import ModelSpec, RunSettings, evaluate_point, metric_columns, prepare, settle_time
+from ehspcs_sym.sweep.points import (
+    Distribution, MonteCarlo, SweepError, grid_points, parse_axis, parse_distribution, sample_points,
+)
+from ehspcs_sym.sweep.store import Manifest, output_target, write_table
+
+HOLD = scenario("hold").with_options(load=1000.0, t_end=0.05)
+
+
+@pytest.fixture(scope="module")
+def prepared():
+    return prepare(ModelSpec.from_file().system())
+
+
+# --- points ---------------------------------------------------------------------------------------
+
+def test_axis_lists_ranges_and_log_ranges():
+    assert parse_axis("R_w=1,2.5,4") == ("R_w", (1.0, 2.5, 4.0))
+    assert parse_axis("R_w=0:1:5") == ("R_w", (0.0, 0.25, 0.5, 0.75, 1.0))
+    name, values = parse_axis("R_p=1e8:1e11:4:log")
+    assert name == "R_p" and np.allclose(values, [1e8, 1e9, 1e10, 1e11], rtol=1e-14)
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("R_w", "expected NAME="), ("R_w=1,x", "not a number"), ("R_w=1:2", "start:stop:num"),
+    ("R_w=-1:2:3:log", "positive"), ("R_w=1:2:0", "at least 1"), ("status=1,2", "column of the result"),
+    ("R_w=1,inf", "not finite"),
+])
+def test_bad_axes_are_refused_naming_the_flag(text, fragment):
+    with pytest.raises(SweepError, match=fragment) as error:
+        parse_axis(text)
+    assert "--grid" in str(error.value)
+
+
+def test_grid_is_the_cartesian_product_first_axis_slowest():
+    points = grid_points({"a": [1, 2], "b": [10, 20, 30]})
+    assert points.values.tolist() == [[1, 10], [1, 20], [1, 30], [2, 10], [2, 20], [2, 30]]
+    assert points.axes == ((1.0, 2.0), (10.0, 20.0, 30.0)) and len(points) == 6
+
+
+def test_distributions_parse_and_refuse():
+    assert parse_distribution("R_w=uniform(1, 2)") == ("R_w", Distribution("uniform", 1.0, 2.0))
+    assert parse_distribution("I_c=lognormal(5,0.1)")[1].kind == "lognormal"
+    for text in ("R_w=uniform(2,1)", "R_w=normal(0,0)", "R_w=beta(1,2)", "R_w=uniform(1)"):
+        with pytest.raises(SweepError):
+            parse_distribution(text)
+
+
+def test_latin_hypercube_puts_one_point_in_every_stratum_of_every_parameter():
+    """Stratification, checked with scipy.stats' own distribution functions (an oracle independent of ndtri)."""
+    plan = {"a": Distribution("uniform", 2.0, 5.0), "b": Distribution("normal", 1.0, 0.5),
+            "c": Distribution("lognormal", 0.3, 0.2)}
+    n = 64
+    points = sample_points(MonteCarlo(n, plan, seed=7, method="lhs"))
+    cdfs = [stats.uniform(2.0, 3.0).cdf, stats.norm(1.0, 0.5).cdf, stats.lognorm(0.2, scale=math.exp(0.3)).cdf]
+    for j, cdf in enumerate(cdfs):
+        strata = np.floor(cdf(points.values[:, j]) * n).astype(int)
+        assert sorted(strata) == list(range(n))
+    again = sample_points(MonteCarlo(n, plan, seed=7, method="lhs"))
+    assert np.array_equal(points.values, again.values)
+
+
+def test_random_sampling_follows_the_distribution_and_the_seed():
+    plan = {"a": Distribution("normal", 3.0, 2.0)}
+    points = sample_points(MonteCarlo(4000, plan, seed=1))
+    assert stats.kstest(points.values[:, 0], stats.norm(3.0, 2.0).cdf).pvalue > 1e-3
+    assert not np.array_equal(points.values, sample_points(MonteCarlo(4000, plan, seed=2)).values)
+
+
+# --- one point ------------------------------------------------------------------------------------
+
+def test_a_plant_prepared_at_other_values_gives_the_same_run():
+    """The compiled library and state space are per structure: a run takes its values from its own system."""
+    base = compile_model()
+    changed = compile_model(None, {"R_w": 2.5, "I_c": 300.0})
+    shared = simulate(changed, HOLD, SimulateOptions(), prepare_plant(base))
+    alone = simulate(changed, HOLD)
+    assert np.array_equal(shared.states, alone.states) and np.array_equal(shared.inputs, alone.inputs)
+    default = simulate(base, HOLD)
+    assert not np.allclose(default.states, alone.states)
+
+
+def test_an_invalid_point_is_an_error_row_with_nan_metrics(prepared):
+    row = evaluate_point(prepared, {"R_g1": -1.0}, RunSettings(HOLD))
+    assert row["status"] == "error" and "resistance must be positive" in row["message"]
+    assert all(math.isnan(row[c]) for c in metric_columns(prepared.stage_names))
+
+
+def test_current_and_pressure_maxima_are_those_of_the_states(prepared):
+    """Motor current = flux linkage / inductance (P1/I_w); chamber pressures = volume / capacitance."""
+    values = {"R_w": 2.0, "C_c1": 1.2e-13}
+    row = evaluate_point(prepared, values, RunSettings(HOLD))
+    system = compile_model(None, values)
+    trajectory = simulate(system, HOLD)
+    p = system.graph.parameter_values
+    names = [s.name for s in system.states]
+    state = {n: trajectory.states[:, names.index(n)] for n in names}
+    assert row["status"] == "ok"
+    assert row["max_abs_i_A"] == pytest.approx(np.abs(state["P1"] / p["I_w"]).max(), rel=1e-12)
+    pressures = [state["V2"] / p["C_a"], state["V3"] / p["C_c1"], state["V4"] / p["C_b"], state["V5"] / p["C_c2"]]
+    assert row["max_p_Pa"] == pytest.approx(np.max(pressures), rel=1e-12)
+    assert row["max_abs_U_V"] == pytest.approx(np.abs(trajectory.input("U")).max(), rel=1e-15)
+    assert row["final_error_m"] == pytest.approx(trajectory.x_ref[-1] - trajectory.output("x")[-1], rel=1e-12)
+
+
+def test_settle_time_is_when_the_error_enters_the_band_for_good(prepared):
+    step = scenario("step").with_options(t_end=1.5)
+    trajectory = simulate(compile_model(), step)
+    settled = settle_time(trajectory)
+    band = 0.02 * step.x_step
+    error = np.abs(trajectory.x_ref - trajectory.output("x"))
+    after = trajectory.t >= step.t_step + settled - 1e-12
+    assert 0 < settled < 0.75 and np.all(error[after] <= band)
+    assert error[np.flatnonzero(after)[0] - 1] > band
+
+
+# --- store, plots, CLI ----------------------------------------------------------------------------
+
+def test_output_target_and_a_csv_round_trip(tmp_path):
+    import pandas
+
+    with pytest.raises(SweepError, match="parquet or .csv"):
+        output_target(tmp_path / "rows.txt")
+    with pytest.raises(SweepError, match="does not exist"):
+        output_target(tmp_path / "missing" / "rows.csv")
+    frame = pandas.DataFrame({"R_w": [0.1, 1 / 3], "status": ["ok", "error"], "energy_in_J": [math.pi, math.nan]})
+    for suffix in (".csv", ".parquet"):
+        target = output_target(tmp_path / f"rows{suffix}")
+        write_table(frame, target)
+        back = pandas.read_csv(target.path) if suffix == ".csv" else pandas.read_parquet(target.path)
+        assert back["R_w"].tolist() == [0.1, 1 / 3] and back["energy_in_J"][0] == math.pi
+        assert math.isnan(back["energy_in_J"][1])
+
+
+def test_a_manifest_of_another_sweep_is_refused(tmp_path):
+    import pandas
+
+    target = output_target(tmp_path / "rows.parquet")
+    manifest = Manifest.start(target, "sweep-a", 3, resume=False)
+    manifest.record(0, pandas.DataFrame({"sample": [0]}))
+    assert Manifest.start(target, "sweep-a", 3, resume=True).done == {0: "batch-000000.parquet"}
+    with pytest.raises(SweepError, match="different sweep"):
+        Manifest.start(target, "sweep-b", 3, resume=True)
+    assert Manifest.start(target, "sweep-a", 3, resume=False).done == {}
+
+
+def test_plots_for_grids_and_samples(tmp_path):
+    import pandas
+
+    from ehspcs_sym.report.sweep_plots import plot_sweep
+
+    points = grid_points({"R_w": [1, 2, 3], "I_c": [100, 200]})
+    frame = pandas.DataFrame({"R_w": points.values[:, 0], "I_c": points.values[:, 1],
+                              "status": ["ok"] * 5 + ["error"], "energy_in_J": np.arange(6.0)})
+    written = plot_sweep(frame, ["R_w", "I_c"], "grid", ["energy_in_J"], tmp_path / "grid.png")
+    written += plot_sweep(frame[frame.I_c == 100], ["R_w"], "grid", ["energy_in_J"], tmp_path / "line.png")
+    written += plot_sweep(frame, ["R_w", "I_c"], "samples", ["energy_in_J"], tmp_path / "mc.png")
+    assert [p.name for p in written] == ["grid.png", "line.png", "mc.png", "mc_scatter.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)
+    with pytest.raises(SweepError, match="not a column"):
+        plot_sweep(frame, ["R_w", "I_c"], "grid", ["nope"], tmp_path / "x.png")
+
+
+@pytest.mark.parametrize("flags, fragment", [
+    (["--grid", "R_w=1,2", "--sample", "3", "--dist", "R_w=uniform(1,2)"], "either --grid"),
+    (["--sample", "3"], "at least one --dist"),
+    (["--grid", "nope=1,2"], "not a parameter"),
+    (["--grid", "R_w=1,2", "--lhs"], "go with --sample"),
+    (["--grid", "R_w=1", "--grid", "R_w=2"], "given twice"),
+])
+def test_cli_refuses_bad_sweeps_in_one_line_before_starting_workers(flags, fragment, tmp_path, capsys):
+    assert main(["sweep", *flags, "--out", str(tmp_path / "rows.csv")]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "rows.csv").exists()

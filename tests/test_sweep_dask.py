@@ -1,0 +1,146 @@
+"""Sweeps on real Dask clusters: a LocalCluster of 2 worker processes, and a scheduler and worker reached by address.
+
+Every ``ok`` row must equal the serial ``ehspcs-gen energy --set ...`` run of
+the same point (the CLI, in this process, on a freshly derived model) to
+1e-9; an invalid point must be one ``error`` row among ``ok`` ones.  Every
+cluster is bounded in time and stopped by the test.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import distributed
+import pandas
+import pytest
+
+from ehspcs_sym.cli import main
+from ehspcs_sym.sweep.api import SweepOptions, sweep
+from ehspcs_sym.sweep.points import SweepError
+from ehspcs_sym.sweep.store import Manifest, output_target
+
+
+HOLD = ["--scenario", "hold", "--load", "1000", "--t-end", "0.05"]
+OPTIONS = SweepOptions(load=1000.0, t_end=0.05, batch=1)
+ENERGY = ("energy_in_J", "energy_out_J", "energy_dissipated_J", "balance_residual")
+
+
+def serial_energy(point: dict, capsys) -> dict:
+    """The serial run: ``ehspcs-gen energy --json --set NAME=VALUE ...``."""
+    capsys.readouterr()
+    sets = [flag for name, value in point.items() for flag in ("--set", f"{name}={value!r}")]
+    assert main(["energy", "--json", *HOLD, *sets]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def assert_rows_equal_serial(frame: pandas.DataFrame, names, capsys) -> None:
+    for _, row in frame[frame.status == "ok"].iterrows():
+        serial = serial_energy({n: row[n] for n in names}, capsys)
+        for column in ENERGY:
+            assert row[column] == pytest.approx(serial[column], rel=1e-9, abs=1e-9 * abs(serial["energy_in_J"])), column
+        for stage in serial["stages"]:
+            assert row[f"efficiency_{stage['name']}"] == pytest.approx(stage["efficiency"], rel=1e-9, abs=1e-15)
+
+
+@pytest.fixture(scope="module")
+def local_client():
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    client = distributed.Client(cluster, timeout=60)
+    try:
+        client.wait_for_workers(2, timeout=60)
+        yield client
+    finally:
+        client.close()
+        cluster.close(timeout=30)
+
+
+def test_grid_on_two_local_workers_equals_the_serial_runs(local_client, capsys):
+    frame = sweep(None, "hold", grid={"R_w": [1.5, 3.0], "I_c": [150.0, 300.0]}, client=local_client, options=OPTIONS)
+    assert len(local_client.nthreads()) == 2
+    assert frame.columns[:4].tolist() == ["R_w", "I_c", "sample", "status"]
+    assert frame[["R_w", "I_c"]].values.tolist() == [[1.5, 150], [1.5, 300], [3.0, 150], [3.0, 300]]
+    assert frame.status.tolist() == ["ok"] * 4 and frame["sample"].tolist() == [0, 1, 2, 3]
+    assert frame.energy_in_J.nunique() == 4  # the values reached the runs
+    assert_rows_equal_serial(frame, ["R_w", "I_c"], capsys)
+
+
+def test_an_invalid_point_is_one_error_row_and_the_rest_succeed(local_client, capsys):
+    frame = sweep(None, "hold", grid={"R_g1": [9.17e6, -1.0e6, 4.0e6]}, client=local_client, options=OPTIONS)
+    assert frame.status.tolist() == ["ok", "error", "ok"]
+    bad = frame.iloc[1]
+    assert "resistance must be positive" in bad.message and math.isnan(bad.energy_in_J) and math.isnan(bad.max_p_Pa)
+    assert_rows_equal_serial(frame, ["R_g1"], capsys)
+
+
+def test_every_point_failing_is_one_error(local_client):
+    with pytest.raises(SweepError, match="all 2 points failed"):
+        sweep(None, "hold", grid={"R_w": [-1.0, -2.0]}, client=local_client, options=OPTIONS)
+
+
+def test_resume_skips_the_batches_the_manifest_marks_done(local_client, tmp_path):
+    from ehspcs_sym.sweep import api
+
+    out = tmp_path / "rows.parquet"
+    options = SweepOptions(load=1000.0, t_end=0.05, batch=1, out=out)
+    first = sweep(None, "hold", grid={"R_w": [1.5, 2.0, 2.5]}, client=local_client, options=options)
+    assert pandas.read_parquet(out).equals(first)
+    target = output_target(out)
+    assert not target.manifest.exists() and not target.parts.exists()
+    # an interrupted sweep: batch 1 finished (marked by a message no run writes), the others not
+    sweep_id = api.sweep_id_of(None, "hold", {"R_w": [1.5, 2.0, 2.5]}, None, options, batch=1)
+    manifest = Manifest.start(target, sweep_id, 3, resume=False)
+    done = first.iloc[[1]].copy()
+    done["message"] = "from the manifest"
+    manifest.record(1, done)
+    resumed = sweep(None, "hold", grid={"R_w": [1.5, 2.0, 2.5]}, client=local_client,
+                    options=SweepOptions(load=1000.0, t_end=0.05, batch=1, out=out, resume=True))
+    assert resumed.message.tolist() == [first.message[0], "from the manifest", first.message[2]]
+    assert resumed.drop(columns="message").equals(first.drop(columns="message"))
+
+
+def _start(module: str, *args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", module, *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _stop(process: subprocess.Popen) -> None:
+    process.terminate()
+    try:
+        process.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait(timeout=15)
+
+
+def test_cli_sweep_on_a_scheduler_reached_by_address(tmp_path, capsys):
+    scheduler_file = tmp_path / "scheduler.json"
+    scheduler = _start("distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                       "--scheduler-file", str(scheduler_file))
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists():
+            assert time.monotonic() < deadline and scheduler.poll() is None, "the scheduler did not start"
+            time.sleep(0.1)
+        time.sleep(0.2)
+        address = json.loads(scheduler_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        worker = _start("distributed.cli.dask_worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                        "--local-directory", str(tmp_path / "worker"))
+        with distributed.Client(address, timeout=30) as client:
+            client.wait_for_workers(1, timeout=60)
+        out = tmp_path / "rows.csv"
+        code = main(["sweep", *HOLD, "--grid", "R_w=1.5,2.5", "--grid", "R_p=1.98e8,1e9", "--scheduler", address,
+                     "--batch", "2", "--out", str(out)])
+        assert code == 0, capsys.readouterr().err
+        assert f"{out}: 4 points (4 ok" in capsys.readouterr().out
+        frame = pandas.read_csv(out, keep_default_na=False, na_values=["NaN", "nan", ""])
+        assert frame.status.tolist() == ["ok"] * 4
+        assert_rows_equal_serial(frame, ["R_w", "R_p"], capsys)
+    finally:
+        if worker is not None:
+            _stop(worker)
+        _stop(scheduler)
