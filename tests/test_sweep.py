@@ -136,8 +136,6 @@ def test_output_target_and_a_csv_round_trip(tmp_path):
 
     with pytest.raises(SweepError, match="parquet or .csv"):
         output_target(tmp_path / "rows.txt")
-    with pytest.raises(SweepError, match="does not exist"):
-        output_target(tmp_path / "missing" / "rows.csv")
     frame = pandas.DataFrame({"R_w": [0.1, 1 / 3], "status": ["ok", "error"], "energy_in_J": [math.pi, math.nan]})
     for suffix in (".csv", ".parquet"):
         target = output_target(tmp_path / f"rows{suffix}")

@@ -8,12 +8,12 @@ nothing else.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from ehspcs_sym.files import figure_png, write_file
 from ehspcs_sym.sweep.points import SweepError
 
 DRAWN = ("ok", "infeasible")
@@ -22,16 +22,11 @@ DRAWN = ("ok", "infeasible")
 def _save(figure, path: Path) -> Path:
     from matplotlib import pyplot as plt
 
-    staged = path.with_name(f".{path.stem}.{os.getpid()}{path.suffix}")
     try:
-        figure.savefig(staged, dpi=110)
-        os.replace(staged, path)
-    except OSError as exc:
-        staged.unlink(missing_ok=True)
-        raise SweepError(f"{path}: cannot write: {exc.strerror or exc}") from None
+        data = figure_png(figure)
     finally:
         plt.close(figure)
-    return path
+    return write_file(path, data)
 
 
 def _panels(count: int):

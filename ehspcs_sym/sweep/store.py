@@ -5,7 +5,7 @@ Beside ``FILE.parquet`` (or ``FILE.csv``) a running sweep keeps
 model text, the fixed values, the scenario, the options, the points and the
 batch size) and lists the finished batches, and ``FILE.parquet.parts/``, one
 Parquet file per finished batch.  Each part is written before the manifest
-names it, both by rename, so an interrupted sweep leaves a consistent pair.
+names it, both by rename (:func:`ehspcs_sym.files.write_file`), so an interrupted sweep leaves a consistent pair.
 The output itself is written once, complete, by rename; the manifest and
 the parts are then removed.
 """
@@ -13,12 +13,13 @@ the parts are then removed.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
-import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+from ehspcs_sym.files import write_file
 from ehspcs_sym.sweep.points import SweepError
 
 FORMATS = {".parquet": "parquet", ".csv": "csv"}
@@ -42,13 +43,11 @@ class OutputTarget:
 
 
 def output_target(path: str | Path) -> OutputTarget:
-    """Validate the output path: a ``.parquet`` or ``.csv`` file in an existing directory."""
+    """Validate the output path: a ``.parquet`` or ``.csv`` file (missing folders are created)."""
     target = Path(path)
     kind = FORMATS.get(target.suffix.lower())
     if kind is None:
         raise SweepError(f"--out {path}: must end in .parquet or .csv")
-    if not target.parent.is_dir():
-        raise SweepError(f"--out {path}: directory {target.parent} does not exist")
     return OutputTarget(target, kind)
 
 
@@ -59,14 +58,10 @@ def fingerprint(description: dict, values_bytes: bytes) -> str:
     return digest.hexdigest()
 
 
-def _write_atomic(path: Path, write) -> None:
-    staged = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        write(staged)
-        os.replace(staged, path)
-    except OSError as exc:
-        staged.unlink(missing_ok=True)
-        raise SweepError(f"{path}: cannot write: {exc.strerror or exc}") from None
+def _parquet_bytes(frame) -> bytes:
+    buffer = io.BytesIO()
+    frame.to_parquet(buffer, index=False)
+    return buffer.getvalue()
 
 
 class Manifest:
@@ -100,11 +95,11 @@ class Manifest:
     def record(self, batch_index: int, frame) -> None:
         """Write a finished batch's rows as a part, then name it in the manifest."""
         name = f"batch-{batch_index:06d}.parquet"
-        _write_atomic(self.target.parts / name, lambda p: frame.to_parquet(p, index=False))
+        write_file(self.target.parts / name, _parquet_bytes(frame))
         self.done[batch_index] = name
         text = json.dumps({"format": MANIFEST_FORMAT, "sweep": self.sweep_id, "batches": self.batch_count,
                            "done": {str(k): v for k, v in sorted(self.done.items())}}, indent=1)
-        _write_atomic(self.target.manifest, lambda p: p.write_text(text))
+        write_file(self.target.manifest, text)
 
     def finished_frames(self) -> dict[int, object]:
         """The rows of the batches already finished, by batch index."""
@@ -120,6 +115,6 @@ class Manifest:
 def write_table(frame, target: OutputTarget) -> None:
     """Write the whole table at once (Parquet or CSV with round-trip floats), by rename."""
     if target.format == "parquet":
-        _write_atomic(target.path, lambda p: frame.to_parquet(p, index=False))
+        write_file(target.path, _parquet_bytes(frame))
     else:
-        _write_atomic(target.path, lambda p: frame.to_csv(p, index=False, float_format="%.17g"))
+        write_file(target.path, frame.to_csv(index=False, float_format="%.17g"))
