@@ -254,16 +254,20 @@ def _refuse_all_failed(frame) -> None:
         raise SweepError(f"all {len(frame)} points failed; the first: {first}")
 
 
-def grid_dataset(frame, points: SweepPoints):
-    """A grid sweep's table as an xarray Dataset with one dimension per swept parameter (needs xarray)."""
-    if points.kind != "grid":
-        raise SweepError("only a grid sweep has dimensions; a Monte Carlo sweep stays a table")
+def grid_dataset(frame, names: Sequence[str]):
+    """A grid sweep's table as an xarray Dataset, one dimension per swept parameter (needs xarray).
+
+    ``names`` are the swept parameters (the grid's axes); every other column
+    but ``message`` becomes a data variable, NaN where a combination is missing.
+    """
     try:
-        import xarray
+        import xarray  # noqa: F401  (pandas' to_xarray needs it)
     except ImportError:
         raise SweepError("grid_dataset needs xarray: python -m pip install xarray") from None
-    indexed = frame.set_index(list(points.names))
-    return xarray.Dataset.from_dataframe(indexed.drop(columns=["message"]))
+    indexed = frame.drop(columns=["message"]).set_index(list(names))
+    if not indexed.index.is_unique:
+        raise SweepError("grid_dataset: the swept parameters do not identify the rows (not a grid)")
+    return indexed.to_xarray()
 
 
 __all__ = ["STATUSES", "SweepOptions", "MonteCarlo", "sweep", "grid_dataset"]
