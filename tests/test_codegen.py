@@ -27,6 +27,14 @@ MODELS = {
     "orifice": textbook.ORIFICE,
 }
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+CASADI_FLAGS = [*STRICT, "-Wno-unused-parameter"]  # CasADi's own C, as the README states
+
+
+def write_sources(files, directory):
+    """Write generated ``{name: text}`` into ``directory``; the names of the C files."""
+    for file, text in files.items():
+        (directory / file).write_text(text)
+    return sorted(name for name in files if name.endswith(".c"))
 
 
 def system_of(name):
@@ -71,7 +79,7 @@ def test_c_casadi_and_lambdify_agree(name):
     system = system_of(name)
     compiled = build_library(system)
     prefix = system.graph.name
-    functions = {f.name()[len(prefix) + 1 :]: f for f in casadi_functions(system, prefix)}
+    functions = {f.name()[len(prefix) + len("_casadi_") :]: f for f in casadi_functions(system, prefix)}
     reference = reference_functions(system)
     p = np.array([system.graph.parameter_values[n] for n in system.parameters])
     rng = np.random.default_rng(11)
@@ -97,11 +105,10 @@ def test_generated_c_compiles_with_strict_warnings(name, tmp_path):
     prefix = system.graph.name
     files = render_library(system, CLibraryOptions(prefix, "test"))
     files.update({k: v for k, v in render_casadi(system, prefix, "test").items() if k.endswith((".c", ".h"))})
-    for file, text in files.items():
-        (tmp_path / file).write_text(text)
-    for source in (f"{prefix}.c", f"{prefix}_loop.c"):
-        subprocess.run(["cc", *STRICT, "-c", source], cwd=tmp_path, check=True, capture_output=True)
-    subprocess.run(["cc", *STRICT, "-Wno-unused-parameter", "-c", f"{prefix}_casadi.c"], cwd=tmp_path, check=True, capture_output=True)
+    for source in write_sources(files, tmp_path):
+        flags = CASADI_FLAGS if source == f"{prefix}_casadi.c" else STRICT
+        result = subprocess.run(["cc", *flags, "-c", source], cwd=tmp_path, capture_output=True, text=True)
+        assert result.returncode == 0, result.stderr
 
 
 DRIVER = r"""
@@ -141,11 +148,10 @@ int main(void)
 def test_driver_runs_clean_under_sanitizers(name, tmp_path):
     system = system_of(name)
     prefix = system.graph.name
-    for file, text in render_library(system, CLibraryOptions(prefix, "test")).items():
-        (tmp_path / file).write_text(text)
+    sources = write_sources(render_library(system, CLibraryOptions(prefix, "test")), tmp_path)
     (tmp_path / "main.c").write_text(DRIVER.replace("PREFIX", prefix))
     flags = [*STRICT, "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
-    subprocess.run(["cc", *flags, "main.c", f"{prefix}.c", "-o", "driver", "-lm"], cwd=tmp_path, check=True, capture_output=True)
+    subprocess.run(["cc", *flags, "main.c", *sources, "-o", "driver", "-lm"], cwd=tmp_path, check=True, capture_output=True)
     result = subprocess.run(["./driver"], cwd=tmp_path, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert "runtime error" not in result.stderr and "AddressSanitizer" not in result.stderr
@@ -168,7 +174,7 @@ int main(void)
     long k, done;
     ehspcs_params_default(&p);
     for (k = 0; k < N; ++k) refs[k] = k > 10 ? 3e-3 : 0.0;
-    c.kind = ehspcs_SMC; c.h = 1e-4; c.u_max = 380.0; c.input_u = 0; c.input_load = 1; c.output_x = 1; c.output_v = 0;
+    c.kind = ehspcs_CONTROL_SMC; c.h = 1e-4; c.u_max = 380.0; c.input_u = 0; c.input_load = 1; c.output_x = 1; c.output_v = 0;
     c.accel_row[6] = 1.0 / 150.0; c.lambda = 20.0; c.a1 = 7.388; c.a2 = 5.720; c.b = 0.0803; c.b_load = -0.023;
     c.phi = 0.3; c.k0 = 18.0; c.gain_small = 0.6; c.gain_medium = 1.0; c.gain_big = 1.6; c.rate_scale = 60.0;
     ehspcs_step_init(w, c.h);
@@ -182,11 +188,10 @@ int main(void)
 
 def test_closed_loop_runs_clean_under_sanitizers(tmp_path):
     """The generated closed loop (Radau plant, SMC) in C alone, with ASan and UBSan watching."""
-    for file, text in render_library(compile_model(), CLibraryOptions("ehspcs", "test")).items():
-        (tmp_path / file).write_text(text)
+    sources = write_sources(render_library(compile_model(), CLibraryOptions("ehspcs", "test")), tmp_path)
     (tmp_path / "main.c").write_text(LOOP_DRIVER)
     flags = [*STRICT, "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
-    subprocess.run(["cc", *flags, "main.c", "ehspcs.c", "ehspcs_loop.c", "-o", "loop", "-lm"], cwd=tmp_path, check=True, capture_output=True)
+    subprocess.run(["cc", *flags, "main.c", *sources, "-o", "loop", "-lm"], cwd=tmp_path, check=True, capture_output=True)
     result = subprocess.run(["./loop"], cwd=tmp_path, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     done, position = result.stdout.split()
@@ -215,9 +220,8 @@ def test_two_models_with_different_prefixes_link_into_one_program(tmp_path):
         }
         """
     )
-    for file, text in sources.items():
-        (tmp_path / file).write_text(text)
-    subprocess.run(["cc", *STRICT, "main.c", "plant_a.c", "plant_b.c", "-o", "both", "-lm"], cwd=tmp_path, check=True, capture_output=True)
+    c_files = write_sources(sources, tmp_path)
+    subprocess.run(["cc", *STRICT, *c_files, "-o", "both", "-lm"], cwd=tmp_path, check=True, capture_output=True)
     out = subprocess.run(["./both"], cwd=tmp_path, capture_output=True, text=True, check=True).stdout.split()
     assert [float(v) for v in out] == [1.0, 1.0]  # dP1/dt = U and dp_L/dt = E at rest
 

@@ -1,8 +1,10 @@
-"""SymbolicSystem -> the C99 library ``<prefix>.h`` / ``<prefix>.c``.
+"""SymbolicSystem -> the C99 library ``<prefix>.h`` / ``<prefix>.c`` (and ``<prefix>_loop``).
 
 Everything the templates need is computed here: each C function arrives as
 its signature and its statements (printed by the one :class:`CPrinter`), so
-``templates/model.{h,c}.j2`` only loop and substitute.
+``templates/model.{h,c}.j2`` only loop and substitute.  The model-independent
+C (LU, Radau IIA step, zero-order hold, controllers) is the runtime of
+``ehspcs_sym/runtime/``, copied beside the library for the prefix.
 """
 
 from __future__ import annotations
@@ -12,24 +14,15 @@ from dataclasses import dataclass, field
 
 import sympy
 
+from ehspcs_sym.codegen.parameter_rules import Relation, parameter_rules
 from ehspcs_sym.codegen.printer import CPrinter
+from ehspcs_sym.codegen.runtime import LIBRARY_MODULES, render_runtime
 from ehspcs_sym.codegen.templates import render
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.model.checks import check_name
 from ehspcs_sym.statespace import sparse_jacobian
-
-NEWTON_TOLERANCE = 1e-10
-MAX_NEWTON_ITERATIONS = 10
-
-# 3-stage Radau IIA coefficients (Hairer & Wanner, Solving ODEs II, Table IV.5.6)
-_S6 = sympy.sqrt(6)
-RADAU_A = (
-    ((88 - 7 * _S6) / 360, (296 - 169 * _S6) / 1800, (-2 + 3 * _S6) / 225),
-    ((296 + 169 * _S6) / 1800, (88 + 7 * _S6) / 360, (-2 - 3 * _S6) / 225),
-    ((16 - _S6) / 36, (16 + _S6) / 36, sympy.Rational(1, 9)),
-)
 
 # identifiers that <math.h>, <stddef.h> or the C standard reserve, beyond the keywords
 _C_RESERVED = frozenset(
@@ -156,11 +149,16 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         }
         for name in system.parameters
     ]
+    checks = parameter_checks(system, names, prefix)
     fields = params or [{"name": "unused_", "value": "0.0", "comment": "the model has no parameters"}]
     return {
         "banner": _comment(options.banner),
         "prefix": prefix,
-        "guard": f"{prefix.upper()}_H_",
+        "guard": f"{prefix}_h_",
+        "loop_guard": f"{prefix}_loop_h_",
+        "parameter_checks": checks,
+        "parameter_rules": [_comment(rule.describe(system.parameters)) for rule in parameter_rules(system)
+                            if rule.relation is not Relation.FINITE] or ["every parameter finite, no other rule"],
         "nx": nx, "nu": nu, "ny": len(system.outputs), "nbonds": len(bonds), "np": len(params),
         "nstorages": len(system.storages), "nresistors": len(system.resistors),
         "nu_alloc": max(nu, 1), "ny_alloc": max(len(system.outputs), 1),
@@ -179,10 +177,28 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
                 ("output", list(system.output_names)), ("parameter", list(system.parameters)),
             )
         ],
-        "radau_a": [", ".join(repr(float(a)) for a in row) for row in RADAU_A],
-        "newton_tolerance": repr(NEWTON_TOLERANCE),
-        "max_newton_iterations": MAX_NEWTON_ITERATIONS,
     }
+
+
+_CONDITIONS = {
+    Relation.FINITE: "{prefix}_rt_is_finite({c})",
+    Relation.POSITIVE: "{c} > 0.0",
+    Relation.NONZERO: "{c} != 0.0",
+    Relation.NONNEGATIVE: "{c} >= 0.0",
+}
+
+
+def parameter_checks(system: SymbolicSystem, names: dict[sympy.Symbol, str], prefix: str) -> list[dict]:
+    """The conditions of ``<prefix>_params_check`` as C, in order: ``{"condition", "index"}``.
+
+    Each condition is true for a usable value (false for NaN, as every
+    comparison with NaN is), so the C returns ``index`` when it fails.
+    """
+    printer = CPrinter(names)
+    return [
+        {"condition": _CONDITIONS[rule.relation].format(prefix=prefix, c=printer.expression(rule.expression)), "index": rule.index}
+        for rule in parameter_rules(system)
+    ]
 
 
 def render_library(system: SymbolicSystem, options: CLibraryOptions) -> dict[str, str]:
@@ -193,4 +209,5 @@ def render_library(system: SymbolicSystem, options: CLibraryOptions) -> dict[str
         f"{options.prefix}.c": render("model.c.j2", context),
         f"{options.prefix}_loop.h": render("closed_loop.h.j2", context),
         f"{options.prefix}_loop.c": render("closed_loop.c.j2", context),
+        **render_runtime(options.prefix, LIBRARY_MODULES, context["banner"]),
     }

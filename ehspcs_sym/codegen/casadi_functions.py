@@ -84,7 +84,11 @@ def _vector(expressions: Sequence[sympy.Expr], table) -> casadi.SX:
 
 
 def casadi_functions(system: SymbolicSystem, prefix: str) -> list[casadi.Function]:
-    """The model's CasADi functions, named ``<prefix>_<quantity>``."""
+    """The model's CasADi functions, named ``<prefix>_casadi_<quantity>``.
+
+    The namespace ``<prefix>_casadi_`` keeps CasADi's C apart from the C
+    library's ``<prefix>_<quantity>``, so both link into one program.
+    """
     x = casadi.SX.sym("x", len(system.states))
     u = casadi.SX.sym("u", len(system.inputs))
     p = casadi.SX.sym("p", len(system.parameters))
@@ -110,22 +114,23 @@ def casadi_functions(system: SymbolicSystem, prefix: str) -> list[casadi.Functio
     functions = []
     for name, (arguments, output, output_name) in quantities.items():
         input_names = ["x", "u", "p"] if len(arguments) == 3 else ["x", "p"]
-        functions.append(casadi.Function(f"{prefix}_{name}", arguments, [output], input_names, [output_name]))
+        functions.append(casadi.Function(f"{prefix}_casadi_{name}", arguments, [output], input_names, [output_name]))
     return functions
 
 
 def render_casadi(system: SymbolicSystem, prefix: str, banner: str) -> dict[str, str | bytes]:
-    """``{file name: content}``: each function saved as ``casadi/<name>.casadi``
-    (load with ``casadi.Function.load``), and all of them as C."""
+    """``{file name: content}``: each function saved as ``casadi/<prefix>_<quantity>.casadi``
+    (load with ``casadi.Function.load``), and all of them as C in ``<prefix>_casadi.{c,h}``."""
     functions = casadi_functions(system, prefix)
     files: dict[str, str | bytes] = {}
     generator = casadi.CodeGenerator(f"{prefix}_casadi.c", {"with_header": True})
     with tempfile.TemporaryDirectory() as scratch:
         for function in functions:
             generator.add(function)
-            saved = Path(scratch) / f"{function.name()}.casadi"
+            quantity = function.name()[len(f"{prefix}_casadi_") :]
+            saved = Path(scratch) / f"{quantity}.casadi"
             function.save(str(saved))
-            files[f"casadi/{function.name()}.casadi"] = saved.read_bytes()
+            files[f"casadi/{prefix}_{quantity}.casadi"] = saved.read_bytes()
         generator.generate(scratch + "/")
         for suffix in ("c", "h"):
             text = (Path(scratch) / f"{prefix}_casadi.{suffix}").read_text()

@@ -100,7 +100,7 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     guid = "{" + str(uuid.UUID(digest[:32])) + "}"
     library = render_library(system, CLibraryOptions(prefix, line))
     variables, structure, free_outputs = model_variables(system)
-    sources = [f"{prefix}.c", "fmu.c"]
+    sources = sorted(name for name in library if name.endswith(".c")) + ["fmu.c"]
     context = {
         "banner": line, "prefix": prefix, "guid": guid, "max_step": repr(MAX_STEP),
         "n_fmu_outputs": len(free_outputs), "fmu_output_indices": free_outputs,

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import jinja2
 
+from ehspcs_sym.codegen.runtime import runtime_digest
+
 
 def templates_dir() -> Path:
     """The templates: installed beside the package (``ehspcs_sym/templates``), or the repository's ``templates/``."""
@@ -38,8 +40,9 @@ def render(name: str, context: dict) -> str:
 
 
 def templates_digest() -> str:
-    """sha256 over every template's name and content, for the generator hash."""
+    """sha256 over every template's name and content and the C runtime's, for the generator hash."""
     digest = hashlib.sha256()
     for path in sorted(templates_dir().glob("*.j2")):
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    digest.update(runtime_digest().encode())
     return digest.hexdigest()

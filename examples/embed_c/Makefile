@@ -4,10 +4,13 @@
 GENERATED ?= ../../generated/ehspcs
 BUILD ?= .
 CC ?= cc
-CFLAGS ?= -std=c99 -O2 -Wall -Wextra -pedantic
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic
 
-$(BUILD)/embed: main.c $(GENERATED)/ehspcs.c $(GENERATED)/ehspcs.h
-	$(CC) $(CFLAGS) -I$(GENERATED) main.c $(GENERATED)/ehspcs.c -o $@ -lm
+# the library and the runtime it calls (ehspcs_rt*.c), all copied into the generated folder
+SOURCES = $(GENERATED)/ehspcs.c $(GENERATED)/ehspcs_rt.c $(GENERATED)/ehspcs_rt_lu.c $(GENERATED)/ehspcs_rt_radau.c
+
+$(BUILD)/embed: main.c $(SOURCES) $(GENERATED)/ehspcs.h
+	$(CC) $(CFLAGS) -I$(GENERATED) main.c $(SOURCES) -o $@ -lm
 
 run: $(BUILD)/embed
 	$(BUILD)/embed

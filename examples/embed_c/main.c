@@ -1,5 +1,6 @@
 /* Embedding the generated EHSPCS library: a position loop around the
- * generated plant, using only generated/ehspcs/ehspcs.{h,c}.
+ * generated plant, using only the files of generated/ehspcs/ (the library
+ * ehspcs.{h,c} and the runtime it calls, ehspcs_rt*.{h,c}).
  *
  * The plant is advanced with the library's own stiff step (Radau IIA) at the
  * controller's sample time; the controller is a saturated PD law on the

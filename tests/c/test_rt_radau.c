@@ -1,0 +1,179 @@
+/* The Radau IIA step against the exponential of a damped rotation, and its failures. */
+#include <math.h>
+
+#include "check.h"
+#include "ehspcs_rt.h"
+#include "ehspcs_rt_radau.h"
+
+/* dx/dt = A x + B u with A = [[-sigma, omega], [-omega, -sigma]], B = (0, 1);
+ * from x0 = (1, 0) with u = 0: x(t) = exp(-sigma t) (cos omega t, -sin omega t). */
+typedef struct {
+    double sigma, omega;
+    int poison_jacobian; /* 1: the Jacobian is NaN */
+    int wrong_jacobian;  /* 1: the Jacobian is reported as zero */
+} rotation;
+
+static void rotation_rhs(const double *x, const double *u, const void *params, double *dxdt)
+{
+    const rotation *r = (const rotation *)params;
+    dxdt[0] = -r->sigma * x[0] + r->omega * x[1];
+    dxdt[1] = -r->omega * x[0] - r->sigma * x[1] + u[0];
+}
+
+static void rotation_jacobian(const double *x, const double *u, const void *params, double *J)
+{
+    const rotation *r = (const rotation *)params;
+    (void)x;
+    (void)u;
+    J[0] = -r->sigma;
+    J[1] = r->omega;
+    J[2] = -r->omega;
+    J[3] = -r->sigma;
+    if (r->poison_jacobian) {
+        J[1] = nan("");
+    }
+    if (r->wrong_jacobian) {
+        J[0] = J[1] = J[2] = J[3] = 0.0;
+    }
+}
+
+/* dx/dt = -x^3 (nonlinear): x(t) = x0 / sqrt(1 + 2 x0^2 t). */
+static void cubic_rhs(const double *x, const double *u, const void *params, double *dxdt)
+{
+    (void)u;
+    (void)params;
+    dxdt[0] = -x[0] * x[0] * x[0];
+}
+
+static void cubic_jacobian(const double *x, const double *u, const void *params, double *J)
+{
+    (void)u;
+    (void)params;
+    J[0] = -3.0 * x[0] * x[0];
+}
+
+typedef struct {
+    double J[4], M[36], Z[6], F[6], R[6], xs[2];
+    int pivot[6];
+} storage;
+
+static ehspcs_rt_radau_arrays arrays_of(storage *s)
+{
+    ehspcs_rt_radau_arrays a;
+    a.J = s->J;
+    a.M = s->M;
+    a.pivot = s->pivot;
+    a.Z = s->Z;
+    a.F = s->F;
+    a.R = s->R;
+    a.xs = s->xs;
+    return a;
+}
+
+/* Error at t = 1 of the rotation stepped with h. */
+static double rotation_error(int linear, double h, int *iterations)
+{
+    static storage s;
+    rotation r = { 2.0, 30.0, 0, 0 };
+    ehspcs_rt_radau_system system = { 2, 0, rotation_rhs, rotation_jacobian, 0 };
+    ehspcs_rt_radau_state state;
+    ehspcs_rt_radau_arrays a = arrays_of(&s);
+    double x[2] = { 1.0, 0.0 }, u[1] = { 0.0 };
+    const int steps = (int)(1.0 / h + 0.5);
+    int k, ok = 1;
+    system.linear = linear;
+    system.params = &r;
+    CHECK(ehspcs_rt_radau_init(&state, h) == ehspcs_rt_OK);
+    for (k = 0; k < steps; ++k) {
+        ok = ok && ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_OK;
+    }
+    CHECK(ok);
+    *iterations = state.iterations;
+    return hypot(x[0] - exp(-2.0) * cos(30.0), x[1] + exp(-2.0) * sin(30.0));
+}
+
+static void exponential(int linear)
+{
+    int iterations;
+    const double coarse = rotation_error(linear, 4e-3, &iterations), fine = rotation_error(linear, 2e-3, &iterations);
+    /* order 5: halving h divides the global error by about 2^5 = 32 */
+    CHECK(fine < 1e-9);
+    CHECK(coarse / fine > 25.0 && coarse / fine < 40.0);
+    CHECK(linear ? iterations == 1 : iterations >= 2);
+}
+
+static void nonlinear(void)
+{
+    static storage s;
+    ehspcs_rt_radau_system system = { 1, 0, cubic_rhs, cubic_jacobian, 0 };
+    ehspcs_rt_radau_state state;
+    ehspcs_rt_radau_arrays a = arrays_of(&s);
+    double x[1] = { 2.0 }, u[1] = { 0.0 };
+    int k;
+    CHECK(ehspcs_rt_radau_init(&state, 0.01) == ehspcs_rt_OK);
+    for (k = 0; k < 100; ++k) {
+        CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 0) == ehspcs_rt_OK);
+    }
+    CHECK_CLOSE(x[0], 2.0 / sqrt(1.0 + 8.0), 1e-9);
+}
+
+static void failures(void)
+{
+    static storage s;
+    rotation r = { 2.0, 30.0, 0, 0 };
+    ehspcs_rt_radau_system system = { 2, 1, rotation_rhs, rotation_jacobian, 0 };
+    ehspcs_rt_radau_state state;
+    ehspcs_rt_radau_arrays a = arrays_of(&s);
+    double x[2] = { 1.0, 0.0 }, u[1] = { 0.0 };
+    system.params = &r;
+
+    /* step sizes that are not positive finite numbers */
+    CHECK(ehspcs_rt_radau_init(&state, 0.0) == ehspcs_rt_BAD_STEP);
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_BAD_STEP);
+    CHECK(ehspcs_rt_radau_init(&state, -1e-3) == ehspcs_rt_BAD_STEP);
+    CHECK(ehspcs_rt_radau_init(&state, nan("")) == ehspcs_rt_BAD_STEP);
+    CHECK(ehspcs_rt_radau_init(&state, HUGE_VAL) == ehspcs_rt_BAD_STEP);
+
+    /* a NaN or infinite state or input: refused, x untouched */
+    CHECK(ehspcs_rt_radau_init(&state, 1e-3) == ehspcs_rt_OK);
+    x[1] = nan("");
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_NOT_FINITE);
+    CHECK(x[0] == 1.0 && x[1] != x[1]);
+    x[1] = 0.0;
+    u[0] = -HUGE_VAL;
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_NOT_FINITE);
+    CHECK(x[0] == 1.0 && x[1] == 0.0);
+    u[0] = 0.0;
+
+    /* a Jacobian that cannot be factored: an error, and the factors are never marked usable */
+    r.poison_jacobian = 1;
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_SINGULAR);
+    CHECK(state.factored == 0);
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_SINGULAR); /* tries again, fails again */
+    CHECK(x[0] == 1.0 && x[1] == 0.0);
+    r.poison_jacobian = 0;
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_OK);
+    CHECK(state.factored == 1);
+
+    /* a wrong (zero) Jacobian on a stiff system: simplified Newton diverges and says so */
+    r.sigma = 1e4;
+    r.wrong_jacobian = 1;
+    system.linear = 0;
+    x[0] = 1.0;
+    x[1] = 0.0;
+    CHECK(ehspcs_rt_radau_init(&state, 1.0) == ehspcs_rt_OK);
+    {
+        const int status = ehspcs_rt_radau_step(&system, &state, &a, x, u, 1);
+        CHECK(status == ehspcs_rt_NEWTON_FAILED || status == ehspcs_rt_NOT_FINITE);
+        CHECK(x[0] == 1.0 && x[1] == 0.0);
+    }
+}
+
+int main(void)
+{
+    exponential(1);
+    exponential(0);
+    nonlinear();
+    failures();
+    return check_report("radau");
+}
