@@ -1,27 +1,76 @@
 """``ehspcs-gen``: the command line, one thin subcommand per pipeline job.
 
 Every subcommand parses its flags, calls one public function and prints.
-Bad input of any kind ends in one line on stderr and exit code 2.
+Exit codes: 0 success; 1 ``generate --check`` found differences; 2 bad
+input or a file that cannot be written (one line per problem on stderr,
+never a traceback); 3 ``check`` found dimensional problems; 141 standard
+output was a closed pipe (ended quietly, as a ``SIGPIPE`` would).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import errno
 import logging
 import math
+import os
+import re
 import sys
 from collections.abc import Sequence
 
-from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.errors import EhspcsError, did_you_mean
+
+EXIT_PROBLEMS = 3
+"""``check``: the model has dimensional problems."""
+EXIT_BROKEN_PIPE = 141
+"""Standard output was closed by its reader (128 + SIGPIPE)."""
+
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error as one line, exit code 2."""
+    """argparse that reports a usage error as one line, exit code 2, with a "did you mean" for a bad choice."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
+        bad = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if bad:
+            message += did_you_mean(bad.group(1), re.findall(r"'([^']*)'", bad.group(2)))
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(2)
+
+
+class _Help(argparse.HelpFormatter):
+    """Help that states every default (options without one, or whose help already gives it, are left alone)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if action.default not in (None, False, argparse.SUPPRESS) and "default" not in text and action.option_strings:
+            text += f" (default: {action.default})"
+        return text
+
+
+def strict_number(text: str, what: str = "value") -> float:
+    """A finite decimal number, refusing what ``float`` accepts too readily (``1_5``, `` 1``, ``inf``, ``nan``).
+
+    Raises
+    ------
+    EhspcsError
+        One line naming ``what`` and the text.
+    """
+    if not _NUMBER.fullmatch(text):
+        raise EhspcsError(f"{what} {text!r}: expected a decimal number such as 1.5 or 2e-3")
+    value = float(text)
+    if not math.isfinite(value):
+        raise EhspcsError(f"{what} {text!r}: does not fit in a double")
+    return value
+
+
+def _number_option(text: str) -> float:
+    """argparse ``type=`` for a strict, finite number."""
+    try:
+        return strict_number(text)
+    except EhspcsError as exc:
+        raise argparse.ArgumentTypeError(exc.problems[0]) from None
 
 
 def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
@@ -29,14 +78,23 @@ def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
     values: dict[str, float] = {}
     for item in items or []:
         name, sep, text = item.partition("=")
-        try:
-            value = float(text)
-        except ValueError:
-            value = math.nan
-        if not sep or not name.strip() or not math.isfinite(value):
+        if not sep or not name.strip():
             raise EhspcsError(f"{flag} {item!r}: expected NAME=VALUE with a finite number")
-        values[name.strip()] = value
+        try:
+            values[name.strip()] = strict_number(text.strip(), f"{flag} {name.strip()}:")
+        except EhspcsError:
+            raise EhspcsError(f"{flag} {item!r}: expected NAME=VALUE with a finite number (such as R_w=1.5)") from None
     return values
+
+
+def _json(data) -> None:
+    """Print JSON with non-finite numbers as null, warning about each."""
+    from ehspcs_sym.files import json_text
+
+    text, replaced = json_text(data)
+    sys.stdout.write(text)
+    for warning in replaced:
+        sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
@@ -58,8 +116,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     space = linearise(system, _assignments(args.at, "--at"))
     numeric = space.numeric(system.graph.parameter_values)
     if args.json:
-        text = json.dumps(inspect_json(system, space, numeric, sparse=args.sparse), indent=1)
-        sys.stdout.write(text + "\n")
+        _json(inspect_json(system, space, numeric, sparse=args.sparse))
     elif args.latex:
         sys.stdout.write(inspect_latex(space))
     else:
@@ -111,17 +168,30 @@ def _cmd_check(args: argparse.Namespace) -> int:
         sys.stdout.write(problem + "\n")
     if not problems:
         sys.stdout.write("no dimensional problems\n")
-    return min(len(problems), 125)
+    return EXIT_PROBLEMS if problems else 0
+
+
+def _scenario(args: argparse.Namespace, system, energy: bool):
+    """The scenario the flags ask for, refusing flags that do not apply and runs over the memory budget."""
+    from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
+    from ehspcs_sym.simulate.scenarios import scenario
+
+    chosen = scenario(args.scenario).with_options(load=args.load, t_end=args.t_end, h=getattr(args, "h", None))
+    if "F" not in system.inputs and (args.load is not None or chosen.name == "hold"):
+        what = "--load" if args.load is not None else "--scenario hold"
+        raise EhspcsError(f"{system.graph.source}: {what} does not apply: the model has no load input F "
+                          f"(inputs: {', '.join(system.inputs) or 'none'})")
+    check_run_memory(chosen.t_end, chosen.h, logged_columns(system, energy), args.command)
+    return chosen
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from ehspcs_sym.files import write_file
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
-    from ehspcs_sym.simulate.scenarios import scenario
 
-    chosen = scenario(args.scenario).with_options(load=args.load, t_end=args.t_end, h=args.h)
     system = compile_model(args.model, _assignments(args.set, "--set"))
+    chosen = _scenario(args, system, energy=False)
     options = SimulateOptions(args.controller, args.u_max, args.integrator, progress=sys.stderr.isatty() and chosen.samples > 20000)
     trajectory = simulate(system, chosen, options)
     if args.csv:
@@ -143,7 +213,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_energy(args: argparse.Namespace) -> int:
-    import json
     from pathlib import Path
 
     from ehspcs_sym.analysis.energy import analyse, markdown, power_samples, samples_csv
@@ -151,11 +220,10 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
-    from ehspcs_sym.simulate.scenarios import scenario
     from ehspcs_sym.statespace import linearise
 
-    chosen = scenario(args.scenario).with_options(load=args.load, t_end=args.t_end)
     system = compile_model(args.model, _assignments(args.set, "--set"))
+    chosen = _scenario(args, system, energy=True)
     trajectory = simulate(system, chosen, SimulateOptions(controller=args.controller))
     report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
     if args.csv or args.plot:
@@ -171,7 +239,7 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     if args.markdown:
         write_file(args.markdown, markdown(report, trajectory))
     if args.json:
-        sys.stdout.write(json.dumps(report.as_json(), indent=1) + "\n")
+        _json(report.as_json())
     else:
         sys.stdout.write(markdown(report, trajectory))
     for warning in trajectory.warnings:
@@ -201,16 +269,33 @@ def _model_arguments(command: argparse.ArgumentParser) -> None:
 
 
 def _scenario_arguments(command: argparse.ArgumentParser) -> None:
-    command.add_argument("--scenario", default="step", help="step (3 mm at 0.75 s) or hold (a constant load)")
-    command.add_argument("--load", type=float, metavar="NEWTONS", help="load force on the piston")
-    command.add_argument("--controller", default="smc", help="smc (fuzzy equivalent sliding mode) or pi")
-    command.add_argument("--t-end", type=float, metavar="S", help="duration [s]")
+    command.add_argument("--scenario", default="step", choices=("step", "hold"),
+                         help="step (3 mm at 0.75 s) or hold (a constant load)")
+    command.add_argument("--load", type=_number_option, metavar="NEWTONS",
+                         help="load force on the piston (default: 0 for step, 70e3 for hold; needs a load input F)")
+    command.add_argument("--controller", default="smc", choices=("smc", "pi"), help="smc (fuzzy equivalent sliding mode) or pi")
+    command.add_argument("--t-end", type=_number_option, metavar="S", help="duration [s] (default: 2)")
+
+
+def _with_formatter(add_parser):
+    """Every subcommand's help states its defaults."""
+
+    def add(name: str, **kwargs) -> argparse.ArgumentParser:
+        return add_parser(name, formatter_class=_Help, **kwargs)
+
+    return add
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="ehspcs-gen", description="Symbolic bond-graph compiler for EHSPCS models.")
+    import ehspcs_sym
+
+    parser = _Parser(prog="ehspcs-gen", description="Symbolic bond-graph compiler for EHSPCS models.",
+                     epilog="exit codes: 0 done, 1 generate --check differs, 2 bad input or unwritable output, "
+                     "3 check found problems, 141 closed pipe", formatter_class=_Help)
+    parser.add_argument("--version", action="version", version=f"ehspcs-gen {ehspcs_sym.__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log what each stage does")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    commands.add_parser = _with_formatter(commands.add_parser)
 
     inspect = commands.add_parser("inspect", help="derive and print the state equations and A, B, C, D")
     _model_arguments(inspect)
@@ -231,16 +316,17 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--force", action="store_true", help="regenerate even when the content hash is unchanged")
     generate.set_defaults(run=_cmd_generate)
 
-    check = commands.add_parser("check", help="dimensional analysis; exits with the number of problems")
+    check = commands.add_parser("check", help="dimensional analysis; exit 0 clean, 3 problems found, 2 bad input")
     _model_arguments(check)
     check.set_defaults(run=_cmd_check)
 
     simulate = commands.add_parser("simulate", help="closed-loop position control driven by the generated C")
     _model_arguments(simulate)
     _scenario_arguments(simulate)
-    simulate.add_argument("--h", type=float, metavar="S", help="controller sample time [s] (default 1e-4)")
-    simulate.add_argument("--u-max", type=float, default=380.0, metavar="V", help="voltage limit (default 380 V)")
-    simulate.add_argument("--integrator", default="auto", help="auto, zoh (exact, linear plants) or radau (generated step)")
+    simulate.add_argument("--h", type=_number_option, metavar="S", help="controller sample time [s] (default: 1e-4)")
+    simulate.add_argument("--u-max", type=_number_option, default=380.0, metavar="V", help="voltage limit [V]")
+    simulate.add_argument("--integrator", default="auto", choices=("auto", "zoh", "radau"),
+                          help="auto, zoh (exact, linear plants) or radau (generated step)")
     simulate.add_argument("--csv", metavar="FILE", help="write the trajectory, one row per sample")
     simulate.add_argument("--plot", metavar="FILE.png", help="write the analogue of the paper's Fig. 8")
     simulate.set_defaults(run=_cmd_simulate)
@@ -274,17 +360,83 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Stdout:
+    """Standard output whose write errors are :class:`_StdoutFailed` (a closed pipe, a full disk, a closed descriptor)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        if self._stream is None:
+            raise _StdoutFailed(OSError(errno.EBADF, "the descriptor is closed"))
+        try:
+            return self._stream.write(text)
+        except OSError as exc:
+            raise _StdoutFailed(exc) from None
+
+    def flush(self) -> None:
+        if self._stream is not None:
+            try:
+                self._stream.flush()
+            except OSError as exc:
+                raise _StdoutFailed(exc) from None
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+class _StdoutFailed(Exception):
+    def __init__(self, cause: OSError):
+        super().__init__(cause)
+        self.cause = cause
+
+
+def _silence_stdout() -> None:
+    """Point descriptor 1 at /dev/null, so that the interpreter's final flush cannot fail again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.close(devnull)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``ehspcs-gen``; returns the exit code."""
+    """Entry point of ``ehspcs-gen``; returns the exit code (see the module docstring)."""
+    original = sys.stdout
+    if original is None:  # descriptor 1 closed at start: hold it with /dev/null so no file reuses it
+        _silence_stdout()
+    sys.stdout = _Stdout(original)
+    try:
+        code = _run(argv)
+        sys.stdout.flush()
+        return code
+    except _StdoutFailed as failed:
+        sys.stdout = original
+        _silence_stdout()
+        if failed.cause.errno == errno.EPIPE:
+            return EXIT_BROKEN_PIPE
+        sys.stderr.write(f"ehspcs-gen: error: cannot write to standard output: {failed.cause.strerror or failed.cause}\n")
+        return 2
+    finally:
+        if isinstance(sys.stdout, _Stdout):
+            sys.stdout = original
+
+
+def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "sparse", False) and not args.json:
         parser.error("--sparse needs --json")
+    if getattr(args, "force", False) and args.check:
+        parser.error("--force does not apply with --check (which writes nothing)")
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(name)s: %(message)s")
     try:
         return args.run(args)
     except EhspcsError as exc:
-        sys.stderr.write(f"ehspcs-gen: error: {exc.summary()}\n")
+        for problem in exc.problems or ("unknown error",):
+            sys.stderr.write(f"ehspcs-gen: error: {' '.join(problem.split())}\n")
+        return 2
+    except OSError as exc:  # a file the one writer did not see (a model, a cache): one line, never a traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        sys.stderr.write(f"ehspcs-gen: error: {where}{exc.strerror or exc}\n")
         return 2
 
 

@@ -34,6 +34,14 @@ class EhspcsError(Exception):
         return first if rest <= 0 else f"{first} (and {rest} more problem{'s' * (rest > 1)})"
 
 
+def did_you_mean(name: str, known) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``known`` names, or ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
 class ModelError(EhspcsError):
     """The model file is malformed or inconsistent."""
 

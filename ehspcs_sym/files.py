@@ -88,13 +88,22 @@ _STD_STREAMS = {"-": 1, "/dev/stdout": 1, "/dev/stderr": 2}
 
 # ---------------------------------------------------------------- test hooks
 
-def _pause_point(point: str) -> None:
-    """Test hook: with ``EHSPCS_TEST_PAUSE=point:SIGNAL_FILE`` create SIGNAL_FILE and sleep here (for kill tests)."""
-    wanted = os.environ.get("EHSPCS_TEST_PAUSE", "")
-    name, _, signal_file = wanted.partition(":")
-    if name == point:
+def _pause_point(point: str, index: int = 0) -> None:
+    """Test hook: ``EHSPCS_TEST_PAUSE=POINT[#INDEX]:SIGNAL_FILE`` creates SIGNAL_FILE and sleeps at that point.
+
+    ``INDEX`` picks one hit of a point met once per file (``stage-file``,
+    ``between-renames``); the kill tests ``kill -9`` the paused process.
+    """
+    wanted, _, signal_file = os.environ.get("EHSPCS_TEST_PAUSE", "").partition(":")
+    name, _, number = wanted.partition("#")
+    if name == point and int(number or 0) == index:
         Path(signal_file).write_text(str(os.getpid()))
         time.sleep(60)
+
+
+def _durable() -> bool:
+    """Test hook: ``EHSPCS_TEST_NO_FSYNC=1`` skips fsync (a kill -9 test does not need it; a power cut would)."""
+    return os.environ.get("EHSPCS_TEST_NO_FSYNC", "") != "1"
 
 
 def _exchange_allowed() -> bool:
@@ -124,6 +133,8 @@ def _umask() -> int:
 
 
 def _fsync_dir(directory: Path) -> None:
+    if not _durable():
+        return
     with contextlib.suppress(OSError):
         fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY)
         try:
@@ -169,7 +180,8 @@ def _write_new(path: Path, data: bytes, mode: int) -> None:
         while view:
             view = view[os.write(fd, view):]
         os.fchmod(fd, mode)
-        os.fsync(fd)
+        if _durable():
+            os.fsync(fd)
     finally:
         os.close(fd)
 
@@ -452,7 +464,7 @@ def write_tree(files: Mapping[str, Content], outdir: str | os.PathLike, owner: s
         try:
             return _write_tree_locked(files, outdir, manifest)
         except OSError as exc:
-            raise _error(getattr(exc, "filename", None) or outdir, exc) from None
+            raise _error(outdir, exc) from None
 
 
 def _write_tree_locked(files: Mapping[str, Content], outdir: Path, manifest: Manifest) -> TreeResult:
@@ -502,7 +514,7 @@ def _build_stage(files, manifest: Manifest, outdir: Path, old_dir: Path | None, 
         os.chmod(stage, stat.S_IMODE(outdir.stat().st_mode) if old_dir is not None else 0o777 & ~mask)
         if old_dir is not None:
             _carry(old_dir, stage, Path(), set(files) | set(old.files) | {MANIFEST_NAME, _JOURNAL})
-        for name, content in sorted({**files, MANIFEST_NAME: manifest.text()}.items()):
+        for index, (name, content) in enumerate(sorted({**files, MANIFEST_NAME: manifest.text()}.items())):
             target = stage / name
             for folder in reversed(target.relative_to(stage).parents[:-1]):
                 if not (stage / folder).is_dir():
@@ -510,7 +522,7 @@ def _build_stage(files, manifest: Manifest, outdir: Path, old_dir: Path | None, 
             previous = (old_dir / name) if old_dir is not None else None
             mode = stat.S_IMODE(previous.stat().st_mode) if previous is not None and previous.is_file() else 0o666 & ~mask
             _write_new(target, _bytes(content), mode)
-            _pause_point("stage-file")
+            _pause_point("stage-file", index)
         _fsync_dir(stage)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
@@ -591,10 +603,10 @@ def _replace_in_place(files, manifest: Manifest, outdir: Path, old: Manifest) ->
 
 
 def _apply_journal(outdir: Path, journal: dict) -> None:
-    for temporary, name in journal["renames"]:
+    for index, (temporary, name) in enumerate(journal["renames"]):
         if os.path.lexists(outdir / temporary):
             os.replace(outdir / temporary, outdir / name)
-            _pause_point("between-renames")
+            _pause_point("between-renames", index)
     for name in journal["remove"]:
         path = outdir / name
         if os.path.lexists(path) and not path.is_symlink() and path.is_file():
@@ -639,7 +651,7 @@ def json_text(data, indent: int | None = 1) -> tuple[str, list[str]]:
 
     def clean(value, where: str):
         if isinstance(value, float) and not math.isfinite(value):
-            replaced.append(f"{where or 'value'} is {value!r}; written as null")
+            replaced.append(f"{where or 'value'} is {float(value)!r}; written as null")
             return None
         if isinstance(value, dict):
             return {k: clean(v, f"{where}.{k}" if where else str(k)) for k, v in value.items()}

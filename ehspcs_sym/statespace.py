@@ -19,7 +19,7 @@ import numpy as np
 import sympy
 
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.errors import ModelError
+from ehspcs_sym.errors import ModelError, did_you_mean
 from ehspcs_sym.graph import make_symbol
 
 MATRIX_NAMES = ("A", "B", "C", "D")
@@ -214,7 +214,7 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None) -> 
     names = [s.name for s in system.states] + list(system.inputs)
     unknown = sorted(set(at) - set(names))
     if unknown:
-        raise ModelError(f"--at {unknown[0]}: not a state or input (valid: {', '.join(names)})")
+        raise ModelError(f"--at {unknown[0]}: not a state or input{did_you_mean(unknown[0], names)} (valid: {', '.join(names)})")
     point = {make_symbol(n): _exact(at.get(n, 0.0)) for n in names}
     x, u = system.state_symbols, system.input_symbols
     blocks = {"A": (system.rhs, x), "B": (system.rhs, u), "C": (system.outputs, x), "D": (system.outputs, u)}

@@ -25,7 +25,7 @@ def test_capacitance_in_henries_is_flagged_at_that_element(tmp_path, capsys):
     path.write_text(UNITS.replace('unit = "F"', 'unit = "H"'))
     code = main(["check", str(path)])
     lines = capsys.readouterr().out.strip().splitlines()
-    assert code == len(lines) >= 1
+    assert code == 3 and len(lines) >= 1  # 3: problems found (0: clean, 2: bad input)
     assert "element 'C1': capacitance is" in lines[0]
     assert all("element 'R1'" not in line and "element 'L1'" not in line for line in lines)
 

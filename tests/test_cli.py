@@ -104,3 +104,115 @@ def test_console_script_reports_errors_without_traceback(tmp_path):
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
     result = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", "--json"], capture_output=True, text=True)
     assert result.returncode == 0 and json.loads(result.stdout)["model"] == "ehspcs"
+
+
+# ---------------------------------------------------------------- exit codes, strict numbers, options that do not apply
+
+
+def usage(capsys, *argv):
+    """Exit code, stdout and stderr of a run that may end in argparse's own SystemExit."""
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["inspect", "--set", "R_w=1_5"], "expected NAME=VALUE"),  # float() would read 15
+        (["inspect", "--set", "R_w= 1.5e400"], "expected NAME=VALUE"),
+        (["inspect", "--set", "R_w=0x10"], "expected NAME=VALUE"),
+        (["inspect", "--at", "U=infinity"], "expected NAME=VALUE"),
+        (["simulate", "--load", "1_000"], "expected a decimal number"),
+        (["simulate", "--t-end", "nan"], "expected a decimal number"),
+        (["simulate", "--h", "1e-300"], "over the limit of 2 GiB"),
+        (["simulate", "--h", "1e-9"], "over the limit of 2 GiB"),
+        (["simulate", "--t-end", "1e9"], "over the limit of 2 GiB"),
+        (["energy", "--t-end", "1e9"], "over the limit of 2 GiB"),
+        (["simulate", "--scenario", "stpe"], "did you mean 'step'?"),
+        (["inspect", "--set", "R_ww=1"], "did you mean 'R_w'?"),
+        (["inspect", "--at", "P11=1"], "did you mean 'P1'?"),
+        (["generate", "--check", "--force"], "--force does not apply with --check"),
+        (["simulate", "--set", "C_c1=1e-300"], "at t = 0 s"),
+    ],
+)
+def test_bad_numbers_and_inapplicable_options_exit_2_with_one_line(capsys, argv, fragment):
+    code, out, err = usage(capsys, *argv)
+    assert code == 2 and out == "", err
+    assert len(err.strip().splitlines()) == 1 and fragment in err, err
+
+
+NO_LOAD = """
+format = "ehspcs-bondgraph/1"
+name = "no_load"
+bonds = ["E -> j", "j -> R", "j -> M"]
+[parameters]
+R = 2.0
+m = 1.0
+[inputs]
+U = { unit = "N" }
+[elements]
+E = { kind = "Se", input = "U" }
+j = { kind = "1" }
+R = { kind = "R", value = "R" }
+M = { kind = "I", value = "m", state = "p" }
+[integrators]
+x = "f(M)"
+[outputs]
+v = "f(M)"
+x = "x"
+"""
+
+
+def test_load_is_refused_on_a_model_without_a_load_input(tmp_path, capsys):
+    """A force-driven mass: input U, outputs x and v, but no load input F that --load could drive."""
+    model = tmp_path / "noload.toml"
+    model.write_text(NO_LOAD)
+    for extra in (["--load", "100"], ["--scenario", "hold"]):
+        code, out, err = usage(capsys, "simulate", str(model), "--t-end", "0.01", *extra)
+        assert code == 2 and "does not apply: the model has no load input F" in err, err
+
+
+def test_check_exit_codes_and_every_problem_on_its_own_line(tmp_path, capsys):
+    from tests.test_check import UNITS
+
+    assert usage(capsys, "check")[0] == 0
+    bad = tmp_path / "bad_unit.toml"
+    bad.write_text(UNITS.replace('unit = "F"', 'unit = "H"'))
+    code, out, _ = usage(capsys, "check", str(bad))
+    assert code == 3 and len(out.strip().splitlines()) >= 2
+    broken = tmp_path / "broken.toml"
+    broken.write_text('format = "ehspcs-bondgraph/1"\nname = "x"\nbonds = [')
+    assert usage(capsys, "check", str(broken))[0] == 2
+
+
+def test_several_problems_are_each_printed(capsys):
+    code, _, err = usage(capsys, "inspect", "--set", "nope=1", "--set", "alsonot=2")
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 2 and "and 1 more" not in err
+    assert "--set nope" in lines[0] and "--set alsonot" in lines[1]
+
+
+def test_version_and_help_give_every_default(capsys):
+    import ehspcs_sym
+
+    code, out, _ = usage(capsys, "--version")
+    assert code == 0 and out.strip() == f"ehspcs-gen {ehspcs_sym.__version__}"
+    code, out, _ = usage(capsys, "simulate", "--help")
+    text = " ".join(out.split())
+    for default in ("(default: step)", "(default: smc)", "(default: 380.0)", "(default: auto)", "(default: 1e-4)", "(default: 2)"):
+        assert default in text, default
+    code, out, _ = usage(capsys, "report", "--help")
+    assert "(default: report)" in " ".join(out.split())
+
+
+def test_json_never_holds_nan_or_infinity():
+    from ehspcs_sym.files import json_text
+
+    text, warnings = json_text({"ok": 1.5, "bad": [float("nan"), 2.0, float("-inf")], "deep": {"x": np.float64("inf")}})
+    assert json.loads(text) == {"ok": 1.5, "bad": [None, 2.0, None], "deep": {"x": None}}
+    assert "NaN" not in text and "Infinity" not in text
+    assert warnings == ["bad[0] is nan; written as null", "bad[2] is -inf; written as null", "deep.x is inf; written as null"]

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 
 import sympy
 
-from ehspcs_sym.errors import Problems
+from ehspcs_sym.errors import Problems, did_you_mean
 from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
 from ehspcs_sym.model.expressions import FUNCTIONS
 
@@ -97,7 +97,7 @@ def override_parameters(graph: BondGraph, values: Mapping[str, float]) -> BondGr
     known = {p.name for p in graph.parameters}
     for name, value in values.items():
         if name not in known:
-            problems.add(f"--set {name}", f"not a parameter (valid: {', '.join(sorted(known))})")
+            problems.add(f"--set {name}", f"not a parameter{did_you_mean(name, known)} (valid: {', '.join(sorted(known))})")
         elif not math.isfinite(value):
             problems.add(f"--set {name}", f"value {value!r} is not finite")
     problems.raise_if_any()

@@ -20,6 +20,7 @@ import numpy as np
 from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, reduced_model
 from ehspcs_sym.simulate.integrators import zero_order_hold
 from ehspcs_sym.simulate.scenarios import Scenario
@@ -120,6 +121,19 @@ def simulate(
     """
     if options.integrator not in INTEGRATORS:
         raise EhspcsError(f"unknown integrator {options.integrator!r} (valid: {', '.join(INTEGRATORS)})")
+    check_run_memory(scenario.t_end, scenario.h, logged_columns(system), "simulate")
+    with np.errstate(over="raise", invalid="raise", divide="raise"):
+        try:
+            return _simulate(system, scenario, options, plant)
+        except FloatingPointError as exc:
+            raise SimulationError(
+                f"simulation failed at t = 0 s from the zero state: numbers overflow or go non-finite ({exc}) while "
+                f"preparing the run; check the parameter values (the largest |A| entry is "
+                f"{np.abs(linearise(system).numeric(system.graph.parameter_values).A).max():.3g})"
+            ) from None
+
+
+def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptions, plant: Plant | None) -> Trajectory:
     plant = plant or prepare_plant(system)
     space = plant.space
     numeric = space.numeric(system.graph.parameter_values)

@@ -1,0 +1,60 @@
+"""Memory budget of a run, checked before anything is allocated (issue 11.8).
+
+A run keeps one row per controller sample of every logged column (time,
+states, inputs, outputs, the position command, the load), and the energy
+analysis adds the bond efforts, flows and powers of every sample.  The
+estimate is ``samples x columns x 8 bytes x 2`` (the chunks of the C loop are
+stacked into one array at the end, so two copies exist for a moment).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ehspcs_sym.errors import EhspcsError
+
+MEMORY_LIMIT_BYTES = 2 * 1024**3
+"""The largest estimated memory a simulate, energy or sweep run may take: 2 GiB."""
+
+
+class BudgetError(EhspcsError):
+    """A run would need more memory than the documented limit."""
+
+
+def run_samples(t_end: float, h: float) -> float:
+    """The number of samples of a run of ``t_end`` seconds at step ``h``, as a float (never overflows)."""
+    return t_end / h + 1.0
+
+
+def check_run_memory(t_end: float, h: float, columns: int, what: str = "the run") -> int:
+    """Refuse a run whose logged samples would exceed :data:`MEMORY_LIMIT_BYTES`; return the sample count.
+
+    Parameters
+    ----------
+    t_end, h
+        Duration and sample time [s] (positive, finite).
+    columns
+        Logged values per sample.
+    what
+        Named in the refusal (e.g. ``"simulate"``).
+
+    Raises
+    ------
+    BudgetError
+        One line with the estimate, the limit, and what to change.
+    """
+    samples = run_samples(t_end, h)
+    estimate = samples * max(columns, 1) * 8.0 * 2.0
+    if not math.isfinite(estimate) or estimate > MEMORY_LIMIT_BYTES:
+        raise BudgetError(
+            f"{what}: {samples:.3g} samples of {columns} columns (t_end {t_end:g} s / h {h:g} s) need about "
+            f"{estimate / 1024**3:.3g} GiB, over the limit of {MEMORY_LIMIT_BYTES / 1024**3:g} GiB; "
+            f"shorten --t-end or lengthen --h"
+        )
+    return int(round(t_end / h)) + 1
+
+
+def logged_columns(system, energy: bool = False) -> int:
+    """Columns a run of ``system`` logs per sample (with the energy analysis' bond quantities if ``energy``)."""
+    base = 3 + len(system.states) + len(system.inputs) + len(system.outputs)
+    return base + (3 * len(system.graph.bonds) + len(system.graph.elements) if energy else 0)
