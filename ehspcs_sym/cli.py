@@ -269,11 +269,10 @@ def _model_arguments(command: argparse.ArgumentParser) -> None:
 
 
 def _scenario_arguments(command: argparse.ArgumentParser) -> None:
-    command.add_argument("--scenario", default="step", choices=("step", "hold"),
-                         help="step (3 mm at 0.75 s) or hold (a constant load)")
+    command.add_argument("--scenario", default="step", help="step (3 mm at 0.75 s) or hold (a constant load)")
     command.add_argument("--load", type=_number_option, metavar="NEWTONS",
                          help="load force on the piston (default: 0 for step, 70e3 for hold; needs a load input F)")
-    command.add_argument("--controller", default="smc", choices=("smc", "pi"), help="smc (fuzzy equivalent sliding mode) or pi")
+    command.add_argument("--controller", default="smc", help="smc (fuzzy equivalent sliding mode) or pi")
     command.add_argument("--t-end", type=_number_option, metavar="S", help="duration [s] (default: 2)")
 
 
@@ -325,8 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_arguments(simulate)
     simulate.add_argument("--h", type=_number_option, metavar="S", help="controller sample time [s] (default: 1e-4)")
     simulate.add_argument("--u-max", type=_number_option, default=380.0, metavar="V", help="voltage limit [V]")
-    simulate.add_argument("--integrator", default="auto", choices=("auto", "zoh", "radau"),
-                          help="auto, zoh (exact, linear plants) or radau (generated step)")
+    simulate.add_argument("--integrator", default="auto", help="auto, zoh (exact, linear plants) or radau (generated step)")
     simulate.add_argument("--csv", metavar="FILE", help="write the trajectory, one row per sample")
     simulate.add_argument("--plot", metavar="FILE.png", help="write the analogue of the paper's Fig. 8")
     simulate.set_defaults(run=_cmd_simulate)

@@ -45,9 +45,9 @@ def test_bad_model_exits_2_with_one_line_and_generates_nothing(path, capsys, mon
         code = main(command)
         out, err = capsys.readouterr()
         assert code == 2 and out == ""
-        lines = err.strip().splitlines()
-        assert len(lines) == 1, err
-        assert str(path) in lines[0] and expected in lines[0], lines[0]
+        lines = err.strip().splitlines()  # one line per problem (the mistake may have consequences)
+        assert all(line.startswith("ehspcs-gen: error: ") and str(path) in line for line in lines), err
+        assert expected in lines[0], lines[0]
         assert "Traceback" not in err
     assert snapshot(REPO / "generated") == before
 
@@ -63,8 +63,10 @@ def test_the_good_base_model_is_good(tmp_path, capsys):
     assert main(["inspect", str(path)]) == 0
 
 
-def test_several_problems_are_counted(tmp_path, capsys):
+def test_several_problems_are_each_printed(tmp_path, capsys):
     path = tmp_path / "many.toml"
     path.write_text(GOOD.replace("R = 10.0", "R = -1.0").replace("C = 1e-3", "C = 0.0"))
     assert main(["inspect", str(path)]) == 2
-    assert "(and 1 more problem)" in capsys.readouterr().err
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 2 and "more problem" not in lines[0]
+    assert "element 'R1'" in lines[0] and "element 'C1'" in lines[1]

@@ -37,8 +37,8 @@ def test_hostile_file_is_refused_with_one_line(path, command, tmp_path, monkeypa
     extra = {"generate": ["--out", "out"], "fmu": ["--out", "out.fmu"]}.get(command, [])
     assert main([command, str(path), *extra]) == 2
     captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in captured.err
+    lines = captured.err.strip().splitlines()  # one line per problem
+    assert all(line.startswith("ehspcs-gen: error: ") for line in lines) and "Traceback" not in captured.err
     assert str(path) in lines[0] and expected(path) in lines[0], lines[0]
     assert captured.out == ""
     assert list(tmp_path.iterdir()) == []  # no output, no marker

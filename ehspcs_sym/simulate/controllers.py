@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.errors import EhspcsError, did_you_mean
 from ehspcs_sym.statespace import NumericStateSpace
 
 KINDS = ("smc", "pi")
@@ -104,7 +104,7 @@ def design_controller(
     fixed coefficients, so the C loop need not evaluate the right-hand side.
     """
     if kind not in KINDS:
-        raise EhspcsError(f"unknown controller {kind!r} (valid: {', '.join(KINDS)})")
+        raise EhspcsError(f"unknown controller {kind!r}{did_you_mean(kind, KINDS)} (valid: {', '.join(KINDS)})")
     if not (np.isfinite(u_max) and u_max > 0):
         raise EhspcsError(f"voltage limit {u_max}: must be positive")
     input_u, input_load, output_x, output_v = plant_indices(system)

@@ -19,7 +19,7 @@ import numpy as np
 
 from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.errors import EhspcsError, did_you_mean
 from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, reduced_model
 from ehspcs_sym.simulate.integrators import zero_order_hold
@@ -120,7 +120,7 @@ def simulate(
         Naming the time and the state when the run diverges.
     """
     if options.integrator not in INTEGRATORS:
-        raise EhspcsError(f"unknown integrator {options.integrator!r} (valid: {', '.join(INTEGRATORS)})")
+        raise EhspcsError(f"unknown integrator {options.integrator!r}{did_you_mean(options.integrator, INTEGRATORS)} (valid: {', '.join(INTEGRATORS)})")
     check_run_memory(scenario.t_end, scenario.h, logged_columns(system), "simulate")
     with np.errstate(over="raise", invalid="raise", divide="raise"):
         try:

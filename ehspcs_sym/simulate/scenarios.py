@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.errors import EhspcsError, did_you_mean
 
 
 @dataclass(frozen=True)
@@ -74,4 +74,4 @@ def scenario(name: str) -> Scenario:
     try:
         return SCENARIOS[name]
     except KeyError:
-        raise EhspcsError(f"unknown scenario {name!r} (valid: {', '.join(SCENARIOS)})") from None
+        raise EhspcsError(f"unknown scenario {name!r}{did_you_mean(name, SCENARIOS)} (valid: {', '.join(SCENARIOS)})") from None
