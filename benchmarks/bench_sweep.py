@@ -17,24 +17,29 @@ Run: ``python -m benchmarks.bench_sweep [--samples 2000] [--t-end 1.0]``.
 
 from __future__ import annotations
 
-import argparse
-import logging
-import math
-import statistics
-import time
-from dataclasses import replace
+import os
 
-import numpy as np
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")  # as in the dask workers; a BLAS pool on a busy machine is 100x slower
 
-from ehspcs_sym.analysis.energy import analyse
-from ehspcs_sym.model.checks import override_parameters
-from ehspcs_sym.simulate.controllers import design_controller
-from ehspcs_sym.simulate.integrators import zero_order_hold
-from ehspcs_sym.simulate.run import SimulateOptions, simulate
-from ehspcs_sym.simulate.scenarios import scenario
-from ehspcs_sym.sweep.api import SweepOptions, sweep
-from ehspcs_sym.sweep.evaluate import ModelSpec, RunSettings, evaluate_point, prepare, settle_time, _probe_maxima
-from ehspcs_sym.sweep.points import Distribution, MonteCarlo
+import argparse  # noqa: E402
+import logging  # noqa: E402
+import math  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from dataclasses import replace  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from ehspcs_sym.analysis.energy import analyse  # noqa: E402
+from ehspcs_sym.model.checks import override_parameters  # noqa: E402
+from ehspcs_sym.simulate.controllers import design_controller  # noqa: E402
+from ehspcs_sym.simulate.integrators import zero_order_hold  # noqa: E402
+from ehspcs_sym.simulate.run import SimulateOptions, simulate  # noqa: E402
+from ehspcs_sym.simulate.scenarios import scenario  # noqa: E402
+from ehspcs_sym.sweep.api import SweepOptions, sweep  # noqa: E402
+from ehspcs_sym.sweep.evaluate import ModelSpec, RunSettings, evaluate_point, prepare, settle_time, _probe_maxima  # noqa: E402
+from ehspcs_sym.sweep.points import Distribution, MonteCarlo  # noqa: E402
 
 DISTRIBUTIONS = {
     "R_w": Distribution("uniform", 1.0, 2.0),
@@ -43,14 +48,16 @@ DISTRIBUTIONS = {
 }
 
 
-def _median_ms(function, repeats: int) -> float:
+def _median_ms(function, repeats: int) -> tuple[float, float]:
+    """Median wall and CPU milliseconds of ``function`` (CPU time is what a loaded machine does not inflate)."""
     function()
-    times = []
+    walls, cpus = [], []
     for _ in range(repeats):
-        start = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.process_time()
         function()
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
+        walls.append(time.perf_counter() - wall)
+        cpus.append(time.process_time() - cpu)
+    return 1e3 * statistics.median(walls), 1e3 * statistics.median(cpus)
 
 
 def point_breakdown(t_end: float, repeats: int) -> None:
@@ -82,17 +89,19 @@ def point_breakdown(t_end: float, repeats: int) -> None:
         "energy integration (analyse)": lambda: analyse(system, trajectory, space.numeric(graph.parameter_values), prepared.terms),
         "other metrics (current, pressure, settling)": lambda: (_probe_maxima(prepared, trajectory, parameters), settle_time(trajectory)),
     }
-    print(f"one point of the {t_end:g} s step scenario, median of {repeats} (ms):")
-    total = 0.0
+    print(f"one point of the {t_end:g} s step scenario, median of {repeats} (ms), "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores:")
+    print(f"  {'':48s} {'wall':>8s} {'CPU':>8s}")
+    total = np.zeros(2)
     for name, function in stages.items():
-        ms = _median_ms(function, repeats)
+        ms = np.array(_median_ms(function, repeats))
         total += ms
-        print(f"  {name:48s} {ms:8.3f}")
-    print(f"  {'sum of the stages':48s} {total:8.3f}")
+        print(f"  {name:48s} {ms[0]:8.3f} {ms[1]:8.3f}")
+    print(f"  {'sum of the stages':48s} {total[0]:8.3f} {total[1]:8.3f}")
     whole = _median_ms(lambda: evaluate_point(prepared, values, RunSettings(chosen)), repeats)
-    print(f"  {'evaluate_point (the sweep, per point)':48s} {whole:8.3f}")
+    print(f"  {'evaluate_point (the sweep, per point)':48s} {whole[0]:8.3f} {whole[1]:8.3f}")
     plain = _median_ms(lambda: simulate(system, chosen), max(3, repeats // 4))
-    print(f"  {'one plain simulate() (prepares the structure)':48s} {plain:8.3f}")
+    print(f"  {'one plain simulate() (prepares the structure)':48s} {plain[0]:8.3f} {plain[1]:8.3f}")
 
 
 def _cluster(workers: int):
@@ -123,7 +132,7 @@ def throughput(client, samples: int, t_end: float, batch: int | None = None) -> 
     frame = sweep(None, "step", samples=plan, client=client, options=options)
     seconds = time.perf_counter() - start
     ok = int((frame.status == "ok").sum())
-    print(f"    {samples} points ({ok} ok) in {seconds:.2f} s")
+    print(f"    {samples} points ({ok} ok) in {seconds:.2f} s (load average {os.getloadavg()[0]:.1f})")
     return seconds, 60.0 * samples / seconds
 
 

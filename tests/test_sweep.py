@@ -129,6 +129,25 @@ def test_settle_time_is_when_the_error_enters_the_band_for_good(prepared):
     assert error[np.flatnonzero(after)[0] - 1] > band
 
 
+def test_the_interval_gramian_gives_every_power_of_a_run_at_once():
+    """sum_k z_k^T W_Q z_k = sum(Q * X): against the per-form weights and a fine quadrature of X itself."""
+    from scipy.integrate import simpson
+    from scipy.linalg import expm
+
+    from ehspcs_sym.analysis.energy import interval_gramian, interval_weights
+
+    generator = np.array([[-2.0e4, 3.0e3, 1.0], [-3.0e3, -1.0, 0.5], [0.0, 0.0, 0.0]])
+    z = np.random.default_rng(3).normal(size=(50, 3))
+    gram, h = z.T @ z, 1e-3
+    x = interval_gramian(generator, gram, h)
+    grid = np.linspace(0.0, h, 20001)
+    reference = simpson(np.array([expm(generator * t) @ gram @ expm(generator.T * t) for t in grid]), x=grid, axis=0)
+    np.testing.assert_allclose(x, reference, rtol=1e-7, atol=1e-12 * np.abs(reference).max())
+    forms = [np.array([[1.0, 0.2, 0.0], [0.2, 3.0, 0.1], [0.0, 0.1, 0.5]]), np.diag([0.0, 0.0, 1.0])]
+    for q, w in zip(forms, interval_weights(generator, forms, h)):
+        assert np.sum(q * x) == pytest.approx(np.einsum("ki,ij,kj->", z, w, z), rel=1e-12)
+
+
 # --- store, plots, CLI ----------------------------------------------------------------------------
 
 def test_output_target_and_a_csv_round_trip(tmp_path):

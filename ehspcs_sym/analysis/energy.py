@@ -15,8 +15,11 @@ quadratic form ``z^T Q z`` of ``z = [x; u]`` with ``dz/dt = M z`` on each
 interval, so its integral over an interval is ``z_k^T W z_k`` with ``W =
 integral of exp(M^T t) Q exp(M t)`` (Van Loan's block exponential, over a
 step small enough to be well conditioned, then doubled up to the sample
-time): the balance closes to rounding.  Other plants fall back to the
-trapezoidal rule on the samples.
+time): the balance closes to rounding.  Summed over the run this is
+``sum(Q * X)`` with ``X`` the integral of ``exp(M t) G exp(M^T t)`` and ``G``
+the Gram matrix of the samples (:func:`interval_gramian`), one block
+exponential for every power.  Other plants fall back to the trapezoidal
+rule on the samples.
 """
 
 from __future__ import annotations
@@ -229,6 +232,30 @@ def interval_weights(generator: np.ndarray, forms: Sequence[np.ndarray], h: floa
     return weights
 
 
+def interval_gramian(generator: np.ndarray, gram: np.ndarray, h: float) -> np.ndarray:
+    """``X = integral_0^h exp(M t) G exp(M^T t) dt``, the dual of :func:`interval_weights`.
+
+    With ``G = sum_k z_k z_k^T`` over the intervals' starting points,
+    ``sum_k z_k^T W_Q z_k = sum(Q * X)`` for every quadratic form ``Q``: one
+    block exponential serves all the powers.  Van Loan on the balanced
+    generator, ``exp([[-M, G], [0, M^T]] tau)``, then ``X(2 tau) = X(tau) +
+    Phi X(tau) Phi^T`` up to ``h``, as :func:`interval_weights`.
+    """
+    balanced, scaling = balance(generator)
+    n = generator.shape[0]
+    tau, doublings = squaring_plan(balanced, h)
+    base = expm(balanced * tau)
+    outer = np.outer(scaling, scaling)
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n], block[:n, n:], block[n:, n:] = -balanced, gram / outer, balanced.T
+    x = base @ expm(block * tau)[:n, n:]
+    phi = base
+    for _ in range(doublings):
+        x = x + phi @ x @ phi.T
+        phi = phi @ phi
+    return (x + x.T) / 2 * outer  # back to z, exactly (powers of two)
+
+
 def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: EnergyTerms | None = None) -> EnergyReport:
     """Stage energies, losses and the energy balance of a simulated run.
 
@@ -249,7 +276,7 @@ def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: Ener
     energies, integration = _integrate(system, trajectory, numeric, terms)
     e_in, e_out, dissipated = energies[0], energies[1], energies[2 : 2 + len(resistors)]
     stage_energies = energies[2 + len(resistors) :]
-    parameters = [system.graph.parameter_values[n] for n in system.parameters]
+    parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     h_values = terms.hamiltonian(trajectory.states[[0, -1]], parameters)
     stored_change = float(h_values[1] - h_values[0])
     e_diss = float(np.sum(dissipated))
@@ -302,21 +329,21 @@ def samples_csv(trajectory: Trajectory, samples: dict) -> str:
 def _evaluate(expression: sympy.Expr, variables, system: SymbolicSystem, rows: np.ndarray) -> np.ndarray:
     """``expression`` at every row of ``rows`` (columns in the order of ``variables``), vectorised."""
     function = sympy.lambdify([variables, system.parameter_symbols], expression, "numpy")
-    parameters = [system.graph.parameter_values[n] for n in system.parameters]
+    parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     return np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],)).copy()
 
 
 def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms) -> tuple[np.ndarray, str]:
     """The integral of each power over the run: exact per interval when possible, else trapezoidal."""
     variables = [*system.state_symbols, *system.input_symbols]
-    values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()}
-    parameters = [system.graph.parameter_values[n] for n in system.parameters]
+    nonlinear = any(form.rest != 0 for form in terms.forms)  # only then are the values needed as sympy numbers
+    values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()} if nonlinear else {}
+    parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     z = np.hstack([trajectory.states, trajectory.inputs])[:-1]  # interval k starts at row k
     h = trajectory.scenario.h
     forms = [form.at(parameters, values) for form in terms.forms] if trajectory.integrator == "zoh" else [None]
     if all(f is not None for f in forms):
-        weights = interval_weights(augmented_generator(numeric), forms, h)
-        gram = z.T @ z  # sum_k z_k^T W z_k = sum_ij W_ij (Z^T Z)_ij: one pass over the samples for every power
-        return np.array([float(np.sum(w * gram)) for w in weights]), "exact"
+        gramian = interval_gramian(augmented_generator(numeric), z.T @ z, h)  # one block exponential for every power
+        return np.array([float(np.sum(q * gramian)) for q in forms]), "exact"
     rows = np.hstack([trajectory.states, trajectory.inputs])
     return np.array([np.trapezoid(_evaluate(p, variables, system, rows), dx=h) for p in terms.powers]), "trapezoid"

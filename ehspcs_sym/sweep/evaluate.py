@@ -200,7 +200,7 @@ def measure(prepared: PreparedModel, system: SymbolicSystem, trajectory: Traject
     """The metric columns of one run (energy from :func:`~ehspcs_sym.analysis.energy.analyse`)."""
     numeric = prepared.plant.space.numeric(system.graph.parameter_values)
     report = analyse(system, trajectory, numeric, prepared.terms)
-    parameters = [system.graph.parameter_values[n] for n in system.parameters]
+    parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     current, pressure = _probe_maxima(prepared, trajectory, parameters)
     row = {
         "energy_in_J": report.energy_in_J,
