@@ -205,3 +205,72 @@ def test_cli_refuses_bad_sweeps_in_one_line_before_starting_workers(flags, fragm
     err = capsys.readouterr().err
     assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
     assert not (tmp_path / "rows.csv").exists()
+
+
+# --- the worker plugin, without a cluster ---------------------------------------------------------
+
+class _Worker:
+    def __init__(self, directory):
+        self.local_directory = str(directory)
+
+
+def _library_of(system, platform=None):
+    import hashlib
+
+    from ehspcs_sym.codegen.build import build_library
+    from ehspcs_sym.sweep.engine import CompiledLibrary, platform_tag
+
+    compiled = build_library(system)
+    data = compiled.path.read_bytes()
+    return CompiledLibrary(hashlib.sha256(data).hexdigest(), compiled.prefix, platform or platform_tag(), data)
+
+
+def test_the_plugin_loads_the_shipped_library_bytes(tmp_path):
+    from ehspcs_sym.sweep.engine import ModelPlugin
+
+    spec = ModelSpec.from_file()
+    plugin = ModelPlugin(spec, _library_of(spec.system()))
+    plugin.setup(_Worker(tmp_path))
+    prepared = plugin.prepared()
+    assert prepared.plant.library.path.parent.parent == tmp_path / "ehspcs"
+    assert prepared.plant.library.path.read_bytes() == plugin.library.data
+    assert plugin.prepared() is prepared  # once per worker
+    assert evaluate_point(prepared, {"R_w": 2.0}, RunSettings(HOLD))["status"] == "ok"
+
+
+def test_a_worker_of_another_platform_compiles_the_library_itself(tmp_path):
+    from ehspcs_sym.sweep.engine import ModelPlugin
+
+    spec = ModelSpec.from_file()
+    library = replace(_library_of(spec.system(), platform="other-os-arch-libc"), data=b"not a library")
+    plugin = ModelPlugin(spec, library)
+    plugin.setup(_Worker(tmp_path))
+    prepared = plugin.prepared()
+    assert not (tmp_path / "ehspcs").exists()  # the shipped bytes were not used
+    assert evaluate_point(prepared, {"R_w": 2.0}, RunSettings(HOLD))["status"] == "ok"
+
+
+def test_progress_goes_to_stderr(capsys):
+    from ehspcs_sym.sweep.engine import Progress
+
+    progress = Progress(20, enabled=True)
+    for _ in range(4):
+        progress.advance(5, 1)
+    err = capsys.readouterr().err
+    assert err.splitlines()[-1].endswith("100% 20/20 points, 4 failed") and capsys.readouterr().out == ""
+
+
+def test_a_grid_table_as_an_xarray_dataset():
+    import pandas
+
+    from ehspcs_sym.sweep.api import grid_dataset
+
+    points = grid_points({"R_w": [1.0, 2.0], "I_c": [100.0, 200.0, 300.0]})
+    frame = pandas.DataFrame({"R_w": points.values[:, 0], "I_c": points.values[:, 1], "sample": range(6),
+                              "status": ["ok"] * 6, "message": [""] * 6, "energy_in_J": np.arange(6.0)})
+    dataset = grid_dataset(frame, ["R_w", "I_c"])
+    assert dict(dataset.sizes) == {"R_w": 2, "I_c": 3}
+    assert dataset["energy_in_J"].sel(R_w=2.0, I_c=100.0).item() == 3.0
+    assert "message" not in dataset
+    with pytest.raises(SweepError, match="not a grid"):
+        grid_dataset(pandas.concat([frame, frame]), ["R_w", "I_c"])
