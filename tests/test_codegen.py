@@ -267,3 +267,154 @@ def test_casadi_functions_load_from_their_saved_files(tmp_path):
     loaded = casadi.Function.load(str(path))
     p = [system.graph.parameter_values[n] for n in system.parameters]
     assert float(loaded(np.zeros(10), [5.0, 0.0], p)[0]) == 5.0
+
+
+LINK_RUN = r"""
+static int run_PREFIX(void)
+{
+    PREFIX_params p;
+    const double x[] = XV, u[] = UV, pv[] = PV;
+    double from_library[PREFIX_NX], from_casadi[PREFIX_NX];
+    const casadi_real *arg[3];
+    casadi_real *res[1];
+    casadi_int iw[PREFIX_casadi_rhs_SZ_IW + 1];
+    casadi_real w[PREFIX_casadi_rhs_SZ_W + 1];
+    int i;
+    PREFIX_params_default(&p);
+    if (PREFIX_params_check(&p) != -1) return 2;
+    PREFIX_rhs(x, u, &p, from_library);
+    arg[0] = x; arg[1] = u; arg[2] = pv; res[0] = from_casadi;
+    if (PREFIX_casadi_rhs(arg, res, iw, w, 0) != 0) return 3;
+    for (i = 0; i < PREFIX_NX; ++i) printf("PREFIX %.17g %.17g\n", from_library[i], from_casadi[i]);
+    return 0;
+}
+"""
+
+
+def _c_array(values):
+    return "{" + ", ".join(repr(float(v)) for v in values) + "}"
+
+
+def test_library_and_casadi_c_of_two_prefixes_link_into_one_program(tmp_path):
+    """Every generated header of two models (the paper's and an RLC circuit, prefixes plant_a and
+    plant_b) in one translation unit; the library and CasADi's C of both in one program, whose
+    right-hand sides agree with sympy.lambdify at a random point."""
+    rng = np.random.default_rng(5)
+    cases = []
+    sources = {}
+    for prefix, system in (("plant_a", compile_model()), ("plant_b", system_of("rlc"))):
+        sources.update(render_library(system, CLibraryOptions(prefix, prefix)))
+        sources.update({k: v for k, v in render_casadi(system, prefix, prefix).items() if k.endswith((".c", ".h"))})
+        x, u = random_point(system, rng)
+        p = [system.graph.parameter_values[n] for n in system.parameters]
+        expected = reference_functions(system)["rhs"](x, u, p)
+        cases.append((prefix, x, u, p, np.array(expected, dtype=float)))
+    headers = sorted(name for name in sources if name.endswith(".h"))
+    runs = [
+        LINK_RUN.replace("PREFIX", prefix).replace("PV", _c_array(p)).replace("XV", _c_array(x)).replace("UV", _c_array(u))
+        for prefix, x, u, p, _ in cases
+    ]
+    calls = " || ".join(f"run_{prefix}()" for prefix, *_ in cases)
+    sources["main.c"] = "#include <stdio.h>\n" + "".join(f'#include "{h}"\n' for h in headers) + "".join(runs) + (
+        f"int main(void)\n{{\n    return ({calls}) ? 1 : 0;\n}}\n"
+    )
+    c_files = write_sources(sources, tmp_path)
+    for source in c_files:
+        flags = CASADI_FLAGS if source.endswith("_casadi.c") else STRICT
+        result = subprocess.run(["cc", *flags, "-c", source], cwd=tmp_path, capture_output=True, text=True)
+        assert result.returncode == 0, (source, result.stderr)
+    objects = [name[:-2] + ".o" for name in c_files]
+    subprocess.run(["cc", *objects, "-o", "both", "-lm"], cwd=tmp_path, check=True, capture_output=True)
+    lines = subprocess.run(["./both"], cwd=tmp_path, capture_output=True, text=True, check=True).stdout.splitlines()
+    for prefix, _, _, _, expected in cases:
+        rows = np.array([[float(v) for v in line.split()[1:]] for line in lines if line.split()[0] == prefix])
+        np.testing.assert_allclose(rows[:, 0], expected, rtol=1e-12, atol=1e-300, err_msg=f"{prefix} library")
+        np.testing.assert_allclose(rows[:, 1], expected, rtol=1e-12, atol=1e-300, err_msg=f"{prefix} CasADi")
+
+
+NO_STATES = """
+format = "ehspcs-bondgraph/1"
+name = "divider"
+bonds = ["E -> j", "j -> R1", "j -> R2"]
+[parameters]
+R1 = 10.0
+R2 = 5.0
+[inputs]
+E = { unit = "V" }
+[elements]
+E  = { kind = "Se", input = "E" }
+j  = { kind = "1" }
+R1 = { kind = "R", value = "R1" }
+R2 = { kind = "R", value = "R2" }
+[outputs]
+i = "f(R1)"
+"""
+
+
+def _corpus():
+    from pathlib import Path
+
+    data = Path(__file__).parent / "data"
+    yield "no_states", parse_model(NO_STATES, "divider.toml")
+    from benchmarks.lumped_line import lumped_line_model
+
+    yield "line_1000", parse_model(lumped_line_model(250), "line.toml")  # 250 lumps of 4 elements: 1000+ elements
+    for path in sorted((data / "models").glob("*.toml")):
+        yield path.stem, parse_model(path.read_text(), path.name)
+
+
+@pytest.mark.parametrize("name, graph", list(_corpus()), ids=lambda v: v if isinstance(v, str) else "")
+def test_odd_models_compile_strictly(name, graph, tmp_path):
+    """No states, 1000 elements and the models of tests/data: every generated file, strict C99."""
+    system = compile_graph(graph)
+    if name == "line_1000":
+        assert len(graph.elements) >= 1000 and len(system.states) == 500
+    prefix = graph.name
+    files = render_library(system, CLibraryOptions(prefix, "test"))
+    for source in write_sources(files, tmp_path):
+        result = subprocess.run(["cc", *STRICT, "-c", source], cwd=tmp_path, capture_output=True, text=True)
+        assert result.returncode == 0, (source, result.stderr[:2000])
+
+
+def test_binding_refuses_parameters_the_c_cannot_use_and_keeps_the_old_values():
+    """RLC: L and C divide (di/dt = (E - R i - q/C)/L...), so they must be positive; R multiplies, so any finite R runs."""
+    from ehspcs_sym.errors import CodegenError
+
+    compiled = build_library(system_of("rlc"))
+    before = compiled.parameter_values
+    for name, value, fragment in (("C", 0.0, "capacitance of C1"), ("L", -0.5, "inertance of L1"), ("C", float("nan"), "not finite")):
+        with pytest.raises(CodegenError, match=fragment) as refused:
+            compiled.set_parameters(**{name: value})
+        assert name in str(refused.value)
+        assert compiled.parameter_values == before
+    compiled.set_parameters(R=-1.0)  # not the runtime's business: passivity is a model check
+    assert compiled.parameter_values["R"] == -1.0
+
+
+def test_params_check_returns_the_first_unusable_parameter_in_struct_order():
+    """The paper's model: I_w comes before C_b in the struct, R_p divides (leakage flow P/R_p)."""
+    from ehspcs_sym.errors import CodegenError
+
+    system = compile_model()
+    compiled = build_library(system)
+    with pytest.raises(CodegenError, match="'I_w'"):
+        compiled.set_parameters(C_b=0.0, I_w=0.0)
+    with pytest.raises(CodegenError, match="'R_p' = 0.0 .*non-zero"):
+        compiled.set_parameters(R_p=0.0)
+    compiled.set_parameters(R_p=-1e9)  # non-zero: usable by the C (a model check may still refuse it)
+
+
+@pytest.mark.parametrize("state, h, fragment", [
+    ([float("nan"), 0.0, 0.0], 1e-3, "not finite"),
+    ([0.0, float("inf"), 0.0], 1e-3, "not finite"),
+    ([0.0, 0.0, 0.0], float("nan"), "step size"),
+    ([0.0, 0.0, 0.0], -1e-3, "step size"),
+])
+def test_generated_step_fails_loudly(state, h, fragment):
+    from ehspcs_sym.errors import CodegenError
+
+    compiled = build_library(system_of("rlc"))
+    with pytest.raises(CodegenError, match=fragment):
+        compiled.step(state, [1.0], h)
+    with pytest.raises(CodegenError, match="not finite"):
+        compiled.step([0.0, 0.0, 0.0], [float("nan")], 1e-3)

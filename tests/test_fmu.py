@@ -115,3 +115,85 @@ def test_embedding_example_builds_and_runs_from_generated_files(tmp_path):
     assert rows[0, 1] == 0.0 and rows[-1, 0] == pytest.approx(2.0)
     assert 1e-3 < rows[-1, 1] < 4e-3  # moving to the 3 mm command
     assert np.abs(rows[:, 3]).max() <= 380.0
+
+
+def _slave(fmu, directory):
+    """The FMU's Co-Simulation instance, initialised, and its value references by name."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    description = read_model_description(str(fmu))
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu), str(directory)),
+                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName="test")
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return slave, {v.name: v.valueReference for v in description.modelVariables}
+
+
+@pytest.mark.parametrize("size", [float("nan"), float("inf"), -float("inf"), -1e-3, 0.0, 1e300, 1e5])
+def test_do_step_refuses_unusable_communication_steps(ehspcs_fmu, tmp_path, capsys, size):
+    """NaN, infinite, negative, zero and oversized steps (1e5 s would be 1e9 sub-steps): fmi2Error, state untouched."""
+    from fmpy.fmi1 import FMICallException
+
+    slave, vr = _slave(ehspcs_fmu, tmp_path)
+    slave.setReal([vr["U"]], [380.0])
+    with pytest.raises(FMICallException):
+        slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=size)
+    assert "fmi2DoStep: communication step" in capsys.readouterr().out
+    assert slave.getReal([vr["P1"], vr["x"]]) == [0.0, 0.0]
+    slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=2.5e-4)  # a usable step still works
+    assert slave.getReal([vr["P1"]])[0] > 0.0
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_set_real_refuses_unusable_parameters_and_keeps_the_old_value(ehspcs_fmu, tmp_path, capsys):
+    from fmpy.fmi1 import FMICallException
+
+    slave, vr = _slave(ehspcs_fmu, tmp_path)
+    before = slave.getReal([vr["C_c1"], vr["R_p"]])
+    for name, value in (("C_c1", 0.0), ("C_c1", -1e-12), ("R_p", 0.0), ("C_c1", float("nan")), ("R_w", float("inf"))):
+        with pytest.raises(FMICallException):
+            slave.setReal([vr[name]], [value])
+        message = capsys.readouterr().out
+        assert ("parameter " + name in message) or "not finite" in message, message
+    assert slave.getReal([vr["C_c1"], vr["R_p"]]) == before
+    slave.setReal([vr["R_w"]], [3.0])  # a usable value is taken
+    assert slave.getReal([vr["R_w"]]) == [3.0]
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_do_step_reports_a_step_whose_result_is_not_finite(ehspcs_fmu, tmp_path, capsys):
+    from fmpy.fmi1 import FMICallException
+
+    slave, vr = _slave(ehspcs_fmu, tmp_path)
+    slave.setReal([vr["U"]], [1e308])  # finite, but the flux it drives overflows in one step
+    with pytest.raises(FMICallException):
+        slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=1.0)
+    assert "not finite" in capsys.readouterr().out
+    slave.freeInstance()
+
+
+def test_co_simulation_matches_the_exact_linear_solution(ehspcs_fmu):
+    """An independent integrator: the exact zero-order-hold solution of the linear model (scipy's expm)."""
+    from scipy.linalg import expm
+
+    from ehspcs_sym.statespace import linearise
+
+    system = compile_model()
+    numeric = linearise(system).numeric(system.graph.parameter_values)
+    n, h, steps = len(system.states), 1e-4, 1000
+    augmented = np.zeros((n + 1, n + 1))
+    augmented[:n, :n], augmented[:n, n] = numeric.A, numeric.B @ np.array([380.0, 0.0])
+    transition = expm(augmented * h)
+    reference = [np.zeros(n)]
+    for _ in range(steps):
+        reference.append(transition[:n, :n] @ reference[-1] + transition[:n, n])
+    reference = np.array(reference)
+    result = simulate_fmu(str(ehspcs_fmu), fmi_type="CoSimulation", stop_time=steps * h, output_interval=h,
+                          input=_inputs(U=380.0, F=0.0), output=["P1", "x"])
+    np.testing.assert_allclose(result["P1"], reference[: len(result), 0], rtol=1e-7, atol=1e-9 * np.abs(reference[:, 0]).max())
+    np.testing.assert_allclose(result["x"], reference[: len(result), 9], rtol=1e-6, atol=1e-9 * np.abs(reference[:, 9]).max())

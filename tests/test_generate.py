@@ -80,8 +80,10 @@ def test_a_failure_mid_write_leaves_the_previous_output(tmp_path, monkeypatch, c
     [
         (["--prefix", "int"], "prefix 'int' is a C or Python keyword"),
         (["--prefix", "2fast"], "prefix '2fast' is not an identifier"),
-        (["--prefix", "NAN"], "prefix 'NAN' is reserved in C"),
-        (["--prefix", "_Bad"], "reserved in C"),
+        (["--prefix", "math"], "prefix 'math' would write math.h, which shadows a system or FMI header"),
+        (["--prefix", "fmi2Functions"], "shadows a system or FMI header"),
+        (["--prefix", "plant_rt"], "prefix 'plant_rt' contains '_rt'"),
+        (["--prefix", "_Bad"], "begins with an underscore"),
     ],
 )
 def test_bad_prefix_exits_2_and_changes_nothing(tmp_path, capsys, argv, fragment):

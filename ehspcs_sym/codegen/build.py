@@ -34,6 +34,8 @@ import sympy
 import ehspcs_sym
 from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
 from ehspcs_sym.codegen.output import generator_digest
+from ehspcs_sym.codegen.parameter_rules import invalid_parameter_message
+from ehspcs_sym.codegen.runtime import STEP_STATUS
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.graph import BondGraph, Parameter
@@ -202,12 +204,17 @@ class CompiledModel:
         CodegenError
             For an unknown name or a non-finite value.
         """
+        candidate = self._Params.from_buffer_copy(self.params)
         for name, value in values.items():
             if name not in self.system.parameters:
                 raise CodegenError(f"{name!r} is not a parameter of {self.system.graph.name}")
             if not math.isfinite(float(value)):
                 raise CodegenError(f"parameter {name!r}: value {value!r} is not finite")
-            setattr(self.params, name, float(value))
+            setattr(candidate, name, float(value))
+        bad = self._call("params_check", [ctypes.POINTER(self._Params)], ctypes.c_int)(ctypes.byref(candidate))
+        if bad >= 0:  # the generated rules (see <prefix>.h); the struct keeps its previous values
+            raise CodegenError(invalid_parameter_message(self.system, bad, getattr(candidate, self.system.parameters[bad])))
+        ctypes.memmove(ctypes.byref(self.params), ctypes.byref(candidate), ctypes.sizeof(candidate))
         self._workspace = None
 
     @property
@@ -268,7 +275,7 @@ class CompiledModel:
         held = _array(u, self.nu)
         status = self._step(self._workspace[0], ctypes.byref(self.params), state.ctypes.data, held.ctypes.data)
         if status != 0:
-            raise CodegenError(f"step failed with status {status} ({'Newton did not converge' if status == -1 else 'singular Newton matrix'})")
+            raise CodegenError(f"step failed with status {status} ({STEP_STATUS.get(status, 'unknown status')})")
         return state
 
 

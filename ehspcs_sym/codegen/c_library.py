@@ -9,29 +9,20 @@ C (LU, Radau IIA step, zero-order hold, controllers) is the runtime of
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 
 import sympy
 
 from ehspcs_sym.codegen.parameter_rules import Relation, parameter_rules
 from ehspcs_sym.codegen.printer import CPrinter
-from ehspcs_sym.codegen.runtime import LIBRARY_MODULES, render_runtime
+from ehspcs_sym.codegen.names import parameter_name_problem, prefix_problem, reserved_identifiers
+from ehspcs_sym.codegen.runtime import LIBRARY_MODULES, render_runtime, spell
 from ehspcs_sym.codegen.templates import render
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.model.checks import check_name
 from ehspcs_sym.statespace import sparse_jacobian
-
-# identifiers that <math.h>, <stddef.h> or the C standard reserve, beyond the keywords
-_C_RESERVED = frozenset(
-    """NULL NAN INFINITY HUGE_VAL HUGE_VALF HUGE_VALL FP_NAN FP_INFINITE FP_ZERO FP_SUBNORMAL FP_NORMAL
-    FP_FAST_FMA MATH_ERRNO MATH_ERREXCEPT math_errhandling isnan isinf isfinite isnormal signbit
-    fpclassify isgreater isless isunordered offsetof size_t ptrdiff_t wchar_t errno assert""".split()
-)
-_RESERVED_PATTERN = re.compile(r"_[A-Z_]")
-
 
 @dataclass(frozen=True)
 class CFunction:
@@ -54,22 +45,27 @@ class CLibraryOptions:
 
 
 def check_identifiers(system: SymbolicSystem, prefix: str) -> None:
-    """Refuse a prefix or model name that would not be a safe C identifier.
+    """Refuse a prefix or parameter name that is unsafe in generated C (the policy of :mod:`.names`).
 
     Raises
     ------
     CodegenError
-        Naming the first offending name.
+        Naming every offending name, one line each.
     """
     problems = []
     if (why := check_name(prefix, "prefix")) is not None:
         problems.append(why)
-    names = [("prefix", prefix)] + [("parameter", n) for n in system.parameters]
-    for what, name in names:
-        if name in _C_RESERVED or _RESERVED_PATTERN.match(name):
-            problems.append(f"{what} {name!r} is reserved in C (a standard macro or reserved identifier)")
+    elif (why := prefix_problem(prefix, header_stems(prefix))) is not None:
+        problems.append(why)
+    problems += [why for name in system.parameters if (why := parameter_name_problem(name)) is not None]
     if problems:
         raise CodegenError([f"{system.graph.source}: {p}" for p in problems])
+
+
+def header_stems(prefix: str) -> tuple[str, ...]:
+    """The stems of every header the C library of ``prefix`` writes."""
+    runtime = tuple(spell(module.stem, prefix) for module in LIBRARY_MODULES)
+    return (prefix, f"{prefix}_loop", f"{prefix}_casadi", f"{prefix}_fmu", *runtime)
 
 
 def c_names(system: SymbolicSystem) -> dict[sympy.Symbol, str]:
@@ -80,7 +76,7 @@ def c_names(system: SymbolicSystem) -> dict[sympy.Symbol, str]:
     return names
 
 
-def _comment(text: str) -> str:
+def comment_text(text: str) -> str:
     """Text safe inside a C block comment: printable ASCII, no comment delimiters."""
     cleaned = "".join(ch if " " <= ch <= "~" else " " for ch in text)
     return " ".join(cleaned.replace("*/", "* /").replace("/*", "/ *").split())[:200]
@@ -94,7 +90,7 @@ def _pattern(entries: dict[tuple[int, int], sympy.Expr]) -> str:
 
 def _function(names, prefix, name, signature_args, assignments, prologue=(), epilogue=()) -> CFunction:
     printer = CPrinter(names)
-    arguments = tuple(arg.split()[-1].lstrip("*") for arg in signature_args if arg.startswith("const"))
+    arguments = tuple(arg.split()[-1].lstrip("*") for arg in signature_args)  # (void) each: some bodies are empty
     return_type = "double" if epilogue else "void"
     signature = f"{return_type} {prefix}_{name}({', '.join(signature_args)})"
     return CFunction(signature, arguments, tuple(printer.block(assignments)), tuple(prologue), tuple(epilogue))
@@ -145,19 +141,19 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         {
             "name": name,
             "value": repr(float(values[name])),
-            "comment": _comment(f"{docs[name].doc or name}" + (f" [{docs[name].unit}]" if docs[name].unit else "")),
+            "comment": comment_text(f"{docs[name].doc or name}" + (f" [{docs[name].unit}]" if docs[name].unit else "")),
         }
         for name in system.parameters
     ]
     checks = parameter_checks(system, names, prefix)
     fields = params or [{"name": "unused_", "value": "0.0", "comment": "the model has no parameters"}]
     return {
-        "banner": _comment(options.banner),
+        "banner": comment_text(options.banner),
         "prefix": prefix,
         "guard": f"{prefix}_h_",
         "loop_guard": f"{prefix}_loop_h_",
         "parameter_checks": checks,
-        "parameter_rules": [_comment(rule.describe(system.parameters)) for rule in parameter_rules(system)
+        "parameter_rules": [comment_text(rule.describe(system.parameters)) for rule in parameter_rules(system)
                             if rule.relation is not Relation.FINITE] or ["every parameter finite, no other rule"],
         "nx": nx, "nu": nu, "ny": len(system.outputs), "nbonds": len(bonds), "np": len(params),
         "nstorages": len(system.storages), "nresistors": len(system.resistors),
@@ -204,10 +200,13 @@ def parameter_checks(system: SymbolicSystem, names: dict[sympy.Symbol, str], pre
 def render_library(system: SymbolicSystem, options: CLibraryOptions) -> dict[str, str]:
     """``{file name: content}`` of the C library."""
     context = library_context(system, options)
-    return {
+    files = {
         f"{options.prefix}.h": render("model.h.j2", context),
         f"{options.prefix}.c": render("model.c.j2", context),
         f"{options.prefix}_loop.h": render("closed_loop.h.j2", context),
         f"{options.prefix}_loop.c": render("closed_loop.c.j2", context),
         **render_runtime(options.prefix, LIBRARY_MODULES, context["banner"]),
     }
+    if clashes := reserved_identifiers(options.prefix, files):
+        raise CodegenError(f"{system.graph.source}: prefix {options.prefix!r} makes {', '.join(clashes)}, reserved by the C headers or gcc; choose another prefix")
+    return files

@@ -20,8 +20,9 @@ from xml.sax.saxutils import escape
 
 import ehspcs_sym
 from ehspcs_sym.codegen.build import compile_shared
-from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
+from ehspcs_sym.codegen.c_library import CLibraryOptions, comment_text, render_library
 from ehspcs_sym.codegen.output import GenerateOptions, banner, content_hash
+from ehspcs_sym.codegen.runtime import RuntimeModule, render_runtime
 from ehspcs_sym.codegen.templates import render
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError, OutputError
@@ -29,6 +30,10 @@ from ehspcs_sym.files import write_file
 
 MAX_STEP = 1e-4
 """Largest internal step of Co-Simulation (the paper's controller sample time)."""
+
+MAX_SUBSTEPS = 100_000_000
+"""Most sub-steps one ``fmi2DoStep`` may take (10^4 s of model time at MAX_STEP); a longer
+communication step is refused with fmi2Error instead of running for hours."""
 
 
 @dataclass(frozen=True)
@@ -99,10 +104,12 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     line = banner(system, digest)
     guid = "{" + str(uuid.UUID(digest[:32])) + "}"
     library = render_library(system, CLibraryOptions(prefix, line))
+    library.update(render_runtime(prefix, (RuntimeModule.FMI,), comment_text(line)))
+    glue = f"{prefix}_fmu.c"
     variables, structure, free_outputs = model_variables(system)
-    sources = sorted(name for name in library if name.endswith(".c")) + ["fmu.c"]
+    sources = sorted([glue, *(name for name in library if name.endswith(".c"))])
     context = {
-        "banner": line, "prefix": prefix, "guid": guid, "max_step": repr(MAX_STEP),
+        "banner": comment_text(line), "prefix": prefix, "guid": guid, "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,
         "n_fmu_outputs": len(free_outputs), "fmu_output_indices": free_outputs,
         "params": list(system.parameters), "nx_alloc": max(len(system.states), 1),
         "nu_alloc": max(len(system.inputs), 1), "ny_alloc": max(len(system.outputs), 1),
@@ -113,7 +120,7 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     }
     return {
         "modelDescription.xml": render("modelDescription.xml.j2", context),
-        "fmu.c": render("fmu.c.j2", context),
+        glue: render("fmu.c.j2", context),
         **library,
     }
 

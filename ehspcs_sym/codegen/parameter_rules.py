@@ -111,3 +111,11 @@ def parameter_rules(system: SymbolicSystem) -> tuple[ParameterRule, ...]:
         rules.append(ParameterRule(first, expression, relation, reason))
     rank = {Relation.FINITE: 0, Relation.POSITIVE: 1, Relation.NONZERO: 2, Relation.NONNEGATIVE: 3}
     return tuple(sorted(rules, key=lambda r: (r.index, rank[r.relation], sympy.default_sort_key(r.expression))))
+
+
+def invalid_parameter_message(system: SymbolicSystem, index: int, value: float) -> str:
+    """One line for a value that ``params_check`` refused: the parameter, its value and its rules."""
+    name = system.parameters[index]
+    rules = [r for r in parameter_rules(system) if r.index == index and r.relation is not Relation.FINITE]
+    what = "; ".join(f"{r.expression} must be {r.relation.value} ({r.reason})" for r in rules)
+    return f"parameter {name!r} = {value!r} is not usable: {what or 'it must be finite'}"

@@ -36,6 +36,14 @@ class RuntimeModule(str, enum.Enum):
         return NAMESPACE + (f"_{self.value}" if self.value else "")
 
 
+STEP_STATUS = {
+    -1: "the Newton iteration did not converge",
+    -2: "the Newton matrix is singular",
+    -3: "a state, input or result is not finite",
+    -4: "the step size is not a positive finite number",
+}
+"""The failures of ``<prefix>_step`` (``ehspcs_rt.h``), by status code."""
+
 LIBRARY_MODULES = (RuntimeModule.CORE, RuntimeModule.LU, RuntimeModule.RADAU, RuntimeModule.ZOH, RuntimeModule.CONTROL)
 """What ``<prefix>.c`` and ``<prefix>_loop.c`` call."""
 

@@ -1,0 +1,517 @@
+/* Every fmi2 function of Model Exchange and Co-Simulation, for the model of
+ * ehspcs_rt_fmi_the_model (see ehspcs_rt_fmi.h).  Compiled against the FMI 2.0
+ * headers of the standard (fmi2Functions.h), taken from an installed copy.
+ * Co-Simulation advances by the library's stiff step, sub-stepped to at most
+ * max_step.  Values that are not finite are refused where they enter
+ * (fmi2SetReal, fmi2SetContinuousStates) and steps that fail say why. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "ehspcs_rt.h"
+#include "ehspcs_rt_fmi.h"
+
+typedef struct {
+    const ehspcs_rt_fmi_model *model;
+    fmi2CallbackFunctions functions;
+    int logging;
+    double time;
+    double workspace_h;   /* step size the workspace is prepared for, or -1 */
+    void *params;
+    double *x, *u, *dxdt, *y;
+    void *workspace;
+} ehspcs_rt_fmi_instance;
+
+typedef struct {
+    void *params;
+    double *x, *u;
+    double time;
+} ehspcs_rt_fmi_snapshot;
+
+#define ehspcs_rt_MODEL (&ehspcs_rt_fmi_the_model)
+
+long ehspcs_rt_fmi_substeps(double step, double max_step, long max_substeps)
+{
+    double count;
+    if (!ehspcs_rt_is_finite(step) || !(step > 0.0) || !ehspcs_rt_is_finite(max_step) || !(max_step > 0.0)) {
+        return -1;
+    }
+    count = ceil(step / max_step - 1e-9);
+    if (count < 1.0) {
+        count = 1.0;
+    }
+    if (!(count <= (double)max_substeps)) {
+        return -1; /* compared as doubles, before any conversion, so nothing overflows */
+    }
+    return (long)count;
+}
+
+static void ehspcs_rt_fmi_log(ehspcs_rt_fmi_instance *m, fmi2Status status, const char *message)
+{
+    if (m->functions.logger && (m->logging || status != fmi2OK)) {
+        m->functions.logger(m->functions.componentEnvironment, m->model->identifier, status,
+                            status == fmi2OK ? "logAll" : "logStatusError", "%s", message);
+    }
+}
+
+static size_t ehspcs_rt_fmi_count(int n)
+{
+    return n > 0 ? (size_t)n : 1;
+}
+
+static void ehspcs_rt_fmi_free(const fmi2CallbackFunctions *f, void *block)
+{
+    if (block) {
+        f->freeMemory(block);
+    }
+}
+
+static double *ehspcs_rt_fmi_parameter(void *params, size_t offset)
+{
+    return (double *)((char *)params + offset);
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
+{
+    (void)nCategories;
+    (void)categories;
+    ((ehspcs_rt_fmi_instance *)c)->logging = loggingOn;
+    return fmi2OK;
+}
+
+static void ehspcs_rt_fmi_start(ehspcs_rt_fmi_instance *m)
+{
+    const ehspcs_rt_fmi_model *model = m->model;
+    model->params_default(m->params);
+    memset(m->x, 0, ehspcs_rt_fmi_count(model->nx) * sizeof(double));
+    memset(m->u, 0, ehspcs_rt_fmi_count(model->nu) * sizeof(double));
+    m->time = 0.0;
+    m->workspace_h = -1.0;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    const ehspcs_rt_fmi_model *model = ehspcs_rt_MODEL;
+    ehspcs_rt_fmi_instance *m;
+    (void)fmuType;
+    (void)fmuResourceLocation;
+    (void)visible;
+    if (!functions || !functions->allocateMemory || !functions->freeMemory) {
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, model->guid) != 0) {
+        if (functions->logger) {
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError", "GUID mismatch");
+        }
+        return NULL;
+    }
+    m = (ehspcs_rt_fmi_instance *)functions->allocateMemory(1, sizeof(ehspcs_rt_fmi_instance));
+    if (!m) {
+        return NULL;
+    }
+    m->model = model;
+    m->functions = *functions;
+    m->logging = loggingOn;
+    m->params = functions->allocateMemory(1, model->params_size);
+    m->x = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nx), sizeof(double));
+    m->u = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nu), sizeof(double));
+    m->dxdt = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nx), sizeof(double));
+    m->y = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->ny), sizeof(double));
+    m->workspace = functions->allocateMemory(1, model->workspace_size);
+    if (!m->params || !m->x || !m->u || !m->dxdt || !m->y || !m->workspace) {
+        fmi2FreeInstance(m);
+        return NULL;
+    }
+    ehspcs_rt_fmi_start(m);
+    return m;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    if (m) {
+        const fmi2CallbackFunctions f = m->functions;
+        ehspcs_rt_fmi_free(&f, m->params);
+        ehspcs_rt_fmi_free(&f, m->x);
+        ehspcs_rt_fmi_free(&f, m->u);
+        ehspcs_rt_fmi_free(&f, m->dxdt);
+        ehspcs_rt_fmi_free(&f, m->y);
+        ehspcs_rt_fmi_free(&f, m->workspace);
+        f.freeMemory(m);
+    }
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    (void)toleranceDefined;
+    (void)tolerance;
+    (void)stopTimeDefined;
+    (void)stopTime;
+    if (!ehspcs_rt_is_finite(startTime)) {
+        ehspcs_rt_fmi_log(m, fmi2Error, "fmi2SetupExperiment: the start time is not finite");
+        return fmi2Error;
+    }
+    m->time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    ehspcs_rt_fmi_start((ehspcs_rt_fmi_instance *)c);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    const ehspcs_rt_fmi_model *model = m->model;
+    const size_t nx = (size_t)model->nx, nu = (size_t)model->nu, no = (size_t)model->n_outputs;
+    size_t i;
+    model->rhs(m->x, m->u, m->params, m->dxdt);
+    model->outputs(m->x, m->u, m->params, m->y);
+    for (i = 0; i < nvr; ++i) {
+        const size_t r = vr[i];
+        if (r < nx) {
+            value[i] = m->x[r];
+        } else if (r < 2 * nx) {
+            value[i] = m->dxdt[r - nx];
+        } else if (r < 2 * nx + nu) {
+            value[i] = m->u[r - 2 * nx];
+        } else if (r < 2 * nx + nu + no) {
+            value[i] = m->y[model->output_index[r - 2 * nx - nu]];
+        } else if (r < 2 * nx + nu + no + (size_t)model->np) {
+            value[i] = *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[r - 2 * nx - nu - no]);
+        } else {
+            ehspcs_rt_fmi_log(m, fmi2Error, "fmi2GetReal: unknown value reference");
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+/* A parameter value, kept only when params_check accepts the struct with it. */
+static fmi2Status ehspcs_rt_fmi_set_parameter(ehspcs_rt_fmi_instance *m, size_t index, double value)
+{
+    const ehspcs_rt_fmi_model *model = m->model;
+    double *field = ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[index]);
+    const double previous = *field;
+    int bad;
+    *field = value;
+    bad = model->params_check(m->params);
+    if (bad >= 0) {
+        char message[320];
+        *field = previous;
+        snprintf(message, sizeof message, "fmi2SetReal: parameter %.64s = %.17g is not usable (the rules are in the model's header)",
+                model->parameter_name(bad) ? model->parameter_name(bad) : "?", value);
+        ehspcs_rt_fmi_log(m, fmi2Error, message);
+        return fmi2Error;
+    }
+    m->workspace_h = -1.0; /* the Newton matrix depends on the parameters */
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    const ehspcs_rt_fmi_model *model = m->model;
+    const size_t nx = (size_t)model->nx, nu = (size_t)model->nu, no = (size_t)model->n_outputs;
+    const size_t first_parameter = 2 * nx + nu + no;
+    size_t i;
+    for (i = 0; i < nvr; ++i) {
+        const size_t r = vr[i];
+        if (!ehspcs_rt_is_finite(value[i])) {
+            ehspcs_rt_fmi_log(m, fmi2Error, "fmi2SetReal: the value is not finite");
+            return fmi2Error;
+        }
+        if (r < nx) {
+            m->x[r] = value[i];
+        } else if (r >= 2 * nx && r < 2 * nx + nu) {
+            m->u[r - 2 * nx] = value[i];
+        } else if (r >= first_parameter && r < first_parameter + (size_t)model->np) {
+            if (ehspcs_rt_fmi_set_parameter(m, r - first_parameter, value[i]) != fmi2OK) {
+                return fmi2Error;
+            }
+        } else {
+            ehspcs_rt_fmi_log(m, fmi2Error, "fmi2SetReal: value reference is not settable");
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+static fmi2Status ehspcs_rt_fmi_none(fmi2Component c, size_t nvr, const char *message)
+{
+    if (nvr == 0) {
+        return fmi2OK;
+    }
+    ehspcs_rt_fmi_log((ehspcs_rt_fmi_instance *)c, fmi2Error, message);
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+{ (void)vr; (void)value; return ehspcs_rt_fmi_none(c, nvr, "no Integer variables"); }
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{ (void)vr; (void)value; return ehspcs_rt_fmi_none(c, nvr, "no Boolean variables"); }
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{ (void)vr; (void)value; return ehspcs_rt_fmi_none(c, nvr, "no String variables"); }
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{ (void)vr; (void)value; return ehspcs_rt_fmi_none(c, nvr, "no Integer variables"); }
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{ (void)vr; (void)value; return ehspcs_rt_fmi_none(c, nvr, "no Boolean variables"); }
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{ (void)vr; (void)value; return ehspcs_rt_fmi_none(c, nvr, "no String variables"); }
+
+static void ehspcs_rt_fmi_free_snapshot(const fmi2CallbackFunctions *f, ehspcs_rt_fmi_snapshot *s)
+{
+    ehspcs_rt_fmi_free(f, s->params);
+    ehspcs_rt_fmi_free(f, s->x);
+    ehspcs_rt_fmi_free(f, s->u);
+    f->freeMemory(s);
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    const ehspcs_rt_fmi_model *model = m->model;
+    const size_t nx = ehspcs_rt_fmi_count(model->nx), nu = ehspcs_rt_fmi_count(model->nu);
+    ehspcs_rt_fmi_snapshot *s = (ehspcs_rt_fmi_snapshot *)*state;
+    if (!s) {
+        s = (ehspcs_rt_fmi_snapshot *)m->functions.allocateMemory(1, sizeof(ehspcs_rt_fmi_snapshot));
+        if (!s) {
+            return fmi2Error;
+        }
+        s->params = m->functions.allocateMemory(1, model->params_size);
+        s->x = (double *)m->functions.allocateMemory(nx, sizeof(double));
+        s->u = (double *)m->functions.allocateMemory(nu, sizeof(double));
+        if (!s->params || !s->x || !s->u) {
+            ehspcs_rt_fmi_free_snapshot(&m->functions, s);
+            return fmi2Error;
+        }
+    }
+    memcpy(s->params, m->params, model->params_size);
+    memcpy(s->x, m->x, nx * sizeof(double));
+    memcpy(s->u, m->u, nu * sizeof(double));
+    s->time = m->time;
+    *state = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    const ehspcs_rt_fmi_model *model = m->model;
+    const ehspcs_rt_fmi_snapshot *s = (const ehspcs_rt_fmi_snapshot *)state;
+    if (!s) {
+        return fmi2Error;
+    }
+    memcpy(m->params, s->params, model->params_size);
+    memcpy(m->x, s->x, ehspcs_rt_fmi_count(model->nx) * sizeof(double));
+    memcpy(m->u, s->u, ehspcs_rt_fmi_count(model->nu) * sizeof(double));
+    m->time = s->time;
+    m->workspace_h = -1.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    if (state && *state) {
+        ehspcs_rt_fmi_free_snapshot(&m->functions, (ehspcs_rt_fmi_snapshot *)*state);
+        *state = NULL;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+{ (void)state; (void)size; return ehspcs_rt_fmi_none(c, 1, "state serialization is not supported"); }
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
+{ (void)state; (void)bytes; (void)size; return ehspcs_rt_fmi_none(c, 1, "state serialization is not supported"); }
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
+{ (void)bytes; (void)size; (void)state; return ehspcs_rt_fmi_none(c, 1, "state serialization is not supported"); }
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    return ehspcs_rt_fmi_none(c, 1, "directional derivatives are not provided");
+}
+
+/* ---- Model Exchange ---- */
+fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
+{
+    (void)c;
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    (void)c;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    ((ehspcs_rt_fmi_instance *)c)->time = time;
+    return fmi2OK;
+}
+
+static int ehspcs_rt_fmi_states_match(ehspcs_rt_fmi_instance *m, size_t nx, const char *function)
+{
+    if (nx != (size_t)m->model->nx) {
+        char message[120];
+        snprintf(message, sizeof message, "%.40s: wrong number of states", function);
+        ehspcs_rt_fmi_log(m, fmi2Error, message);
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    if (!ehspcs_rt_fmi_states_match(m, nx, "fmi2SetContinuousStates")) {
+        return fmi2Error;
+    }
+    if (ehspcs_rt_first_non_finite(x, m->model->nx) >= 0) {
+        ehspcs_rt_fmi_log(m, fmi2Error, "fmi2SetContinuousStates: a state is not finite");
+        return fmi2Error;
+    }
+    memcpy(m->x, x, nx * sizeof(double));
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    if (!ehspcs_rt_fmi_states_match(m, nx, "fmi2GetContinuousStates")) {
+        return fmi2Error;
+    }
+    memcpy(x, m->x, nx * sizeof(double));
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    if (!ehspcs_rt_fmi_states_match(m, nx, "fmi2GetDerivatives")) {
+        return fmi2Error;
+    }
+    m->model->rhs(m->x, m->u, m->params, m->dxdt);
+    memcpy(derivatives, m->dxdt, nx * sizeof(double));
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+{ (void)eventIndicators; return ehspcs_rt_fmi_none(c, ni, "no event indicators"); }
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+{
+    size_t i;
+    (void)c;
+    for (i = 0; i < nx; ++i) {
+        x_nominal[i] = 1.0;
+    }
+    return fmi2OK;
+}
+
+/* ---- Co-Simulation ---- */
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{ (void)vr; (void)nvr; (void)order; (void)value; return ehspcs_rt_fmi_none(c, 1, "input derivatives are not supported"); }
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
+{ (void)vr; (void)nvr; (void)order; (void)value; return ehspcs_rt_fmi_none(c, 1, "output derivatives are not supported"); }
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentCommunicationPoint)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    const ehspcs_rt_fmi_model *model = m->model;
+    const long steps = ehspcs_rt_fmi_substeps(communicationStepSize, model->max_step, model->max_substeps);
+    char message[320];
+    double h;
+    long k;
+    (void)noSetFMUStatePriorToCurrentCommunicationPoint;
+    if (steps < 0 || !ehspcs_rt_is_finite(currentCommunicationPoint)) {
+        snprintf(message, sizeof message, "fmi2DoStep: communication step %.17g at %.17g refused: it must be positive, finite and "
+                "at most %ld sub-steps of %.17g s", communicationStepSize, currentCommunicationPoint,
+                model->max_substeps, model->max_step);
+        ehspcs_rt_fmi_log(m, fmi2Error, message);
+        return fmi2Error;
+    }
+    h = communicationStepSize / (double)steps;
+    if (h != m->workspace_h) {
+        const int status = model->step_init(m->workspace, h);
+        if (status != ehspcs_rt_OK) {
+            ehspcs_rt_fmi_log(m, fmi2Error, "fmi2DoStep: the sub-step size is not usable");
+            m->workspace_h = -1.0;
+            return fmi2Error;
+        }
+        m->workspace_h = h;
+    }
+    for (k = 0; k < steps; ++k) {
+        const int status = model->step(m->workspace, m->params, m->x, m->u);
+        if (status != ehspcs_rt_OK) {
+            snprintf(message, sizeof message, "fmi2DoStep: the step failed at t = %.17g: %s", currentCommunicationPoint + (double)k * h,
+                    ehspcs_rt_status_text(status));
+            ehspcs_rt_fmi_log(m, fmi2Error, message);
+            m->workspace_h = -1.0;
+            return fmi2Error;
+        }
+    }
+    m->time = currentCommunicationPoint + communicationStepSize;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{ (void)c; (void)s; (void)value; return fmi2Discard; }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    if (s == fmi2LastSuccessfulTime) {
+        *value = ((ehspcs_rt_fmi_instance *)c)->time;
+        return fmi2OK;
+    }
+    return fmi2Discard;
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{ (void)c; (void)s; (void)value; return fmi2Discard; }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    (void)c;
+    if (s == fmi2Terminated) {
+        *value = fmi2False;
+        return fmi2OK;
+    }
+    return fmi2Discard;
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{ (void)c; (void)s; (void)value; return fmi2Discard; }

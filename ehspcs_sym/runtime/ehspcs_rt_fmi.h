@@ -1,0 +1,50 @@
+/* FMI 2.0 Model Exchange and Co-Simulation for one generated model.
+ *
+ * ehspcs_rt_fmi.c defines every fmi2 function of both interfaces against the
+ * model description below; the generated <prefix>_fmu.c defines that
+ * description (ehspcs_rt_fmi_the_model) from the library's functions.
+ * Variables, by value reference: the states, their derivatives, the inputs,
+ * the outputs that are not states, the parameters. */
+#ifndef ehspcs_rt_fmi_h_
+#define ehspcs_rt_fmi_h_
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct {
+    const char *guid;                 /* must match modelDescription.xml */
+    const char *identifier;           /* the model identifier, for log messages */
+    int nx, nu, ny, np;               /* states, inputs, outputs of the library, parameters */
+    int n_outputs;                    /* output variables of the FMU that are not states */
+    const int *output_index;          /* [n_outputs]: the entry of y each of them is */
+    const size_t *parameter_offset;   /* [np]: offsetof each parameter in the parameter struct */
+    size_t params_size;               /* sizeof the parameter struct */
+    size_t workspace_size;            /* sizeof the step's workspace */
+    double max_step;                  /* largest sub-step of fmi2DoStep */
+    long max_substeps;                /* most sub-steps one fmi2DoStep may take */
+    void (*params_default)(void *params);
+    int (*params_check)(const void *params);          /* index of the first unusable parameter, or -1 */
+    const char *(*parameter_name)(int i);
+    void (*rhs)(const double *x, const double *u, const void *params, double *dxdt);
+    void (*outputs)(const double *x, const double *u, const void *params, double *y);
+    int (*step_init)(void *workspace, double h);      /* 0 or a negative ehspcs_rt status */
+    int (*step)(void *workspace, const void *params, double *x, const double *u);
+} ehspcs_rt_fmi_model;
+
+/* The model of this FMU: defined once, by the generated <prefix>_fmu.c. */
+extern const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model;
+
+/* Sub-steps of at most max_step that make up a communication step of size step:
+ * ceil(step / max_step) (a relative 1e-9 short of a whole number rounds down), at
+ * least 1.  Returns -1 when step is not a positive finite number or needs more than
+ * max_substeps sub-steps; never overflows. */
+long ehspcs_rt_fmi_substeps(double step, double max_step, long max_substeps);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* ehspcs_rt_fmi_h_ */

@@ -1,0 +1,104 @@
+"""The reserved-name policy of generated C (ehspcs_sym/codegen/names.py), against the compiler itself."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import textwrap
+
+import pytest
+
+from ehspcs_sym.cli import main
+from ehspcs_sym.codegen.c_library import CLibraryOptions, check_identifiers, render_library
+from ehspcs_sym.codegen.fmu import fmi_headers
+from ehspcs_sym.codegen.names import parameter_name_problem
+from ehspcs_sym.errors import CodegenError
+from tests.conftest import compile_text
+
+HEADERS = ["math.h", "stddef.h", "float.h", "string.h", "stdio.h", "errno.h", "fmi2Functions.h"]
+
+RLC_WITH = """
+format = "ehspcs-bondgraph/1"
+name = "named"
+bonds = ["E -> j", "j -> R1", "j -> L1", "j -> C1"]
+[parameters]
+{name} = 10.0
+L = 0.5
+C = 1e-3
+[inputs]
+E = {{ unit = "V" }}
+[elements]
+E  = {{ kind = "Se", input = "E" }}
+j  = {{ kind = "1" }}
+R1 = {{ kind = "R", value = "{name}" }}
+L1 = {{ kind = "I", value = "L", state = "p_L" }}
+C1 = {{ kind = "C", value = "C", state = "q_C" }}
+"""
+
+
+def compiler_macros(tmp_path) -> set[str]:
+    """Every macro gcc defines in GNU mode with the headers generated C (and errno) include."""
+    source = tmp_path / "headers.c"
+    source.write_text("".join(f"#include <{h}>\n" for h in HEADERS))
+    command = ["cc", "-std=gnu99", "-D_GNU_SOURCE", "-I", str(fmi_headers()), "-dM", "-E", str(source)]
+    output = subprocess.run(command, check=True, capture_output=True, text=True).stdout
+    return {m.group(1) for m in re.finditer(r"^#define (\w+)", output, re.M)}
+
+
+def test_every_macro_the_compiler_defines_is_refused_as_a_parameter(tmp_path):
+    """The oracle is this machine's compiler, not the list in names.py."""
+    macros = compiler_macros(tmp_path)
+    assert {"FP_ILOGB0", "M_PI", "HUGE_VAL", "INFINITY", "EDOM", "ERANGE", "unix", "linux"} <= macros
+    accepted = sorted(m for m in macros if parameter_name_problem(m) is None)
+    assert accepted == []
+
+
+@pytest.mark.parametrize("name", ["FP_ILOGB0", "M_PI", "HUGE_VAL", "INFINITY", "EDOM", "unix", "linux", "errno", "_R", "fmi2True"])
+def test_reserved_parameter_names_are_refused_in_one_line(name, tmp_path, capsys):
+    model = tmp_path / "named.toml"
+    model.write_text(RLC_WITH.format(name=name))
+    assert main(["generate", str(model), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"parameter {name!r}" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_ordinary_names_near_reserved_ones_compile(tmp_path):
+    """M_P, EI, FP, Unix: not macros, so accepted, and the library compiles strictly with them."""
+    for name in ("M_P", "EI", "FP", "Unix", "linux_R"):
+        system = compile_text(RLC_WITH.format(name=name))
+        files = render_library(system, CLibraryOptions("named", "test"))
+        for file, text in files.items():
+            (tmp_path / file).write_text(text)
+        c_files = sorted(f for f in files if f.endswith(".c"))
+        result = subprocess.run(["cc", "-std=gnu99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c", *c_files], cwd=tmp_path, capture_output=True, text=True)
+        assert result.returncode == 0, (name, result.stderr)
+
+
+@pytest.mark.parametrize("prefix", ["M", "FP", "E", "unix", "linux", "NAN", "INT"])
+def test_prefixes_that_look_like_macros_still_compile_in_gnu_mode(prefix, tmp_path):
+    """Every generated identifier is <prefix>_<fixed name>, so even these prefixes are safe."""
+    system = compile_text(RLC_WITH.format(name="R"))
+    check_identifiers(system, prefix)
+    files = render_library(system, CLibraryOptions(prefix, "test"))
+    for file, text in files.items():
+        (tmp_path / file).write_text(text)
+    c_files = sorted(f for f in files if f.endswith(".c"))
+    result = subprocess.run(["cc", "-std=gnu99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I.", "-c", *c_files], cwd=tmp_path, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+
+
+@pytest.mark.parametrize("prefix", ["math", "stddef", "fmi2Functions", "FMI2FUNCTIONTYPES", "Math", "features", "plant_rt", "a_casadi", "_p"])
+def test_prefixes_that_would_shadow_or_collide_are_refused(prefix):
+    system = compile_text(RLC_WITH.format(name="R"))
+    with pytest.raises(CodegenError) as refused:
+        check_identifiers(system, prefix)
+    assert len(str(refused.value).splitlines()) == 1
+
+
+def test_header_guards_spell_the_prefix_exactly():
+    system = compile_text(RLC_WITH.format(name="R"))
+    lower, upper = (render_library(system, CLibraryOptions(p, "test")) for p in ("rlc", "RLC"))
+    guards = lambda files: {m for text in files.values() for m in re.findall(r"#ifndef (\w+_h_)", text)}
+    assert "rlc_h_" in guards(lower) and "RLC_h_" in guards(upper)
+    assert not guards(lower) & guards(upper)
