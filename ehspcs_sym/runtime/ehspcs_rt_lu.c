@@ -46,22 +46,27 @@ void ehspcs_rt_lu_solve(const double *lu, int n, const int *pivot, double *v)
 {
     int i, j;
     for (i = 0; i < n; ++i) {
-        int swap = pivot[i];
+        const int swap = pivot[i];
         if (swap != i) {
-            double value = v[i];
+            const double value = v[i];
             v[i] = v[swap];
             v[swap] = value;
         }
     }
-    for (i = 0; i < n; ++i) {
+    for (i = 0; i < n; ++i) { /* L y = P b, L unit lower triangular */
+        const double *row = &lu[i * n];
+        double sum = v[i];
         for (j = 0; j < i; ++j) {
-            v[i] -= lu[i * n + j] * v[j];
+            sum -= row[j] * v[j];
         }
+        v[i] = sum;
     }
-    for (i = n - 1; i >= 0; --i) {
+    for (i = n - 1; i >= 0; --i) { /* U x = y */
+        const double *row = &lu[i * n];
+        double sum = v[i];
         for (j = i + 1; j < n; ++j) {
-            v[i] -= lu[i * n + j] * v[j];
+            sum -= row[j] * v[j];
         }
-        v[i] /= lu[i * n + i];
+        v[i] = sum / row[i];
     }
 }

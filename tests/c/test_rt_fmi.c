@@ -1,0 +1,134 @@
+/* The FMI glue on a model written here: dx/dt = -a x + u, stepped by explicit Euler
+ * (the glue is under test, not the integrator). */
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "fmi2Functions.h"
+#include "ehspcs_rt.h"
+#include "ehspcs_rt_fmi.h"
+
+typedef struct { double a; } lag_params;
+typedef struct { double h; } lag_workspace;
+
+static void lag_default(void *p) { ((lag_params *)p)->a = 2.0; }
+static int lag_check(const void *p) { return ((const lag_params *)p)->a > 0.0 ? -1 : 0; }
+static const char *lag_name(int i) { return i == 0 ? "a" : NULL; }
+
+static void lag_rhs(const double *x, const double *u, const void *p, double *dxdt)
+{
+    dxdt[0] = -((const lag_params *)p)->a * x[0] + u[0];
+}
+
+static void lag_outputs(const double *x, const double *u, const void *p, double *y)
+{
+    (void)u;
+    (void)p;
+    y[0] = x[0];
+}
+
+static int lag_init(void *w, double h)
+{
+    ((lag_workspace *)w)->h = h;
+    return ehspcs_rt_OK;
+}
+
+static int lag_step(void *w, const void *p, double *x, const double *u)
+{
+    double dxdt;
+    lag_rhs(x, u, p, &dxdt);
+    x[0] += ((lag_workspace *)w)->h * dxdt;
+    return ehspcs_rt_is_finite(x[0]) ? ehspcs_rt_OK : ehspcs_rt_NOT_FINITE;
+}
+
+static const int no_outputs[] = { -1 };
+static const size_t offsets[] = { offsetof(lag_params, a) };
+
+const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model = {
+    "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, offsets, sizeof(lag_params), sizeof(lag_workspace),
+    1e-4, 1000L, lag_default, lag_check, lag_name, lag_rhs, lag_outputs, lag_init, lag_step,
+};
+
+static char last_message[400];
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category, fmi2String message, ...)
+{
+    va_list args;
+    (void)env;
+    (void)name;
+    (void)status;
+    (void)category;
+    va_start(args, message);
+    vsnprintf(last_message, sizeof last_message, message, args);
+    va_end(args);
+}
+
+int main(void)
+{
+    const fmi2CallbackFunctions callbacks = { logger, calloc, free, NULL, NULL };
+    const fmi2ValueReference vr_x = 0, vr_u = 2, vr_a = 3;
+    fmi2Component c;
+    double value, x;
+    int k;
+
+    /* sub-step counts: whole multiples stay whole, nothing overflows, the limit holds */
+    CHECK(ehspcs_rt_fmi_substeps(3e-4, 1e-4, 1000) == 3); /* 3e-4 / 1e-4 = 2.9999999999999996 */
+    CHECK(ehspcs_rt_fmi_substeps(2.5e-4, 1e-4, 1000) == 3);
+    CHECK(ehspcs_rt_fmi_substeps(1e-9, 1e-4, 1000) == 1);
+    CHECK(ehspcs_rt_fmi_substeps(0.1, 1e-4, 1000) == 1000);
+    CHECK(ehspcs_rt_fmi_substeps(0.1 + 1e-4, 1e-4, 1000) == -1);
+    CHECK(ehspcs_rt_fmi_substeps(1e300, 1e-4, 2147483647L) == -1);
+    CHECK(ehspcs_rt_fmi_substeps(nan(""), 1e-4, 1000) == -1);
+    CHECK(ehspcs_rt_fmi_substeps(HUGE_VAL, 1e-4, 1000) == -1);
+    CHECK(ehspcs_rt_fmi_substeps(-1e-3, 1e-4, 1000) == -1);
+    CHECK(ehspcs_rt_fmi_substeps(0.0, 1e-4, 1000) == -1);
+
+    CHECK(fmi2Instantiate("t", fmi2CoSimulation, "{wrong}", "", &callbacks, fmi2False, fmi2False) == NULL);
+    c = fmi2Instantiate("t", fmi2CoSimulation, "{lag}", "", &callbacks, fmi2False, fmi2False);
+    CHECK(c != NULL);
+    if (!c) {
+        return check_report("fmi");
+    }
+    CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 1.0) == fmi2OK);
+
+    /* an unusable parameter is refused, logged by name, and the old value kept */
+    value = 0.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2Error);
+    CHECK(strstr(last_message, "parameter a = 0") != NULL);
+    CHECK(fmi2GetReal(c, &vr_a, 1, &value) == fmi2OK && value == 2.0);
+    value = nan("");
+    CHECK(fmi2SetReal(c, &vr_u, 1, &value) == fmi2Error);
+
+    /* a communication step of 2.5e-4 is three Euler sub-steps of 2.5e-4/3 */
+    value = 1.0;
+    CHECK(fmi2SetReal(c, &vr_u, 1, &value) == fmi2OK);
+    CHECK(fmi2DoStep(c, 0.0, 2.5e-4, fmi2True) == fmi2OK);
+    x = 0.0;
+    for (k = 0; k < 3; ++k) {
+        x += 2.5e-4 / 3.0 * (-2.0 * x + 1.0);
+    }
+    CHECK(fmi2GetReal(c, &vr_x, 1, &value) == fmi2OK);
+    CHECK_CLOSE(value, x, 1e-15);
+
+    /* unusable communication steps: refused, logged, the state untouched */
+    CHECK(fmi2DoStep(c, 2.5e-4, nan(""), fmi2True) == fmi2Error);
+    CHECK(strstr(last_message, "refused") != NULL);
+    CHECK(fmi2DoStep(c, 2.5e-4, -1e-4, fmi2True) == fmi2Error);
+    CHECK(fmi2DoStep(c, 2.5e-4, HUGE_VAL, fmi2True) == fmi2Error);
+    CHECK(fmi2DoStep(c, 2.5e-4, 1.0, fmi2True) == fmi2Error); /* 10^4 sub-steps, more than the 1000 allowed */
+    CHECK(fmi2DoStep(c, nan(""), 1e-4, fmi2True) == fmi2Error);
+    CHECK(fmi2GetReal(c, &vr_x, 1, &value) == fmi2OK);
+    CHECK_CLOSE(value, x, 1e-15);
+
+    /* a step whose result is not finite says so: -a x with a = 1e300, x = 1e300 overflows */
+    value = 1e300;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
+    CHECK(fmi2SetReal(c, &vr_x, 1, &value) == fmi2OK);
+    CHECK(fmi2DoStep(c, 0.0, 1e-4, fmi2True) == fmi2Error);
+    CHECK(strstr(last_message, "not finite") != NULL);
+    fmi2FreeInstance(c);
+    return check_report("fmi");
+}
