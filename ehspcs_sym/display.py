@@ -12,6 +12,7 @@ import sympy
 
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.statespace import MATRIX_NAMES, NumericStateSpace, StateSpace
+from ehspcs_sym.units import parse_unit_text
 
 
 def _sparse(shape: tuple[int, int], entries: list[tuple[int, int, Any]]) -> dict[str, Any]:
@@ -41,6 +42,24 @@ def _numeric_matrix(space: StateSpace, numeric: NumericStateSpace, name: str, sp
     return array.tolist()
 
 
+def parameter_units(system: SymbolicSystem) -> dict[str, dict[str, Any]]:
+    """Per parameter: its value in SI, the unit as written, the SI unit and the factor between them.
+
+    ``value = factor * (the value in the unit as written)``; ``unit``,
+    ``si_unit`` and ``factor`` are null for a parameter without a unit.
+    """
+    result = {}
+    for parameter in system.graph.parameters:
+        unit = parse_unit_text(parameter.unit) if parameter.unit is not None else None
+        result[parameter.name] = {
+            "value": parameter.value,
+            "unit": parameter.unit,
+            "si_unit": unit.si if unit else None,
+            "factor": unit.scale if unit else None,
+        }
+    return result
+
+
 def inspect_json(system: SymbolicSystem, space: StateSpace, numeric: NumericStateSpace, sparse: bool = False) -> dict[str, Any]:
     """The ``inspect --json`` object (see the README's contract)."""
     result: dict[str, Any] = {
@@ -49,6 +68,7 @@ def inspect_json(system: SymbolicSystem, space: StateSpace, numeric: NumericStat
         "inputs": list(system.inputs),
         "outputs": list(system.output_names),
         "parameters": system.graph.parameter_values,
+        "parameter_units": parameter_units(system),
         "operating_point": dict(space.operating_point),
         "linear": space.linear,
     }

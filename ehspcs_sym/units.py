@@ -1,38 +1,54 @@
 """Units and dimensions, with sympy.physics.units as the units system.
 
-A unit string of a model file (``"Pa*s/m^3"``, ``"N*m/A"``, ``"kg*m^2"``) is
-parsed by the same whitelist expression parser as every other expression,
-its names looked up among sympy's SI units, and reduced to a
-:class:`Dimension`: exponents of the SI base dimensions.  The radian is
-dimensionless.
+A unit string of a model file (``"Pa*s/m^3"``, ``"bar*s/L"``, ``"mm^2"``,
+``"cm^3/rev"``) is read by a small grammar of its own -- a product of powers
+of known units, nothing else -- and gives a :class:`Unit`: its exact scale
+factor to SI (``1256 mm^2`` is ``1256 * 10**-6 m^2``), its :class:`Dimension`
+(exponents of the SI base dimensions) and the coherent SI unit with the same
+structure (``"mm^3/kPa"`` -> ``"m^3/Pa"``).  The factors come from
+sympy.physics.units (its quantities and its SI prefixes).
+
+Grammar (whitespace is free between tokens)::
+
+    unit     := power (("*" | "/" | "·") power)*      left to right: a/b*c = (a/b)*c
+    power    := atom (("^" | "**") exponent)?
+    atom     := NAME | "1" | "(" unit ")"
+    exponent := ["-" | "+"] INTEGER | "(" ["-"] INTEGER ["/" INTEGER] ")"
+    NAME     := a unit of UNITS, or an SI prefix followed by a unit that takes one
+
+Names are case-sensitive.  The SI prefixes are Y Z E P T G M k h da d c m
+u/µ/μ n p f a z y; a whole name that is a unit wins over a prefix split
+(``min`` is the minute, ``cd`` the candela, ``Pa`` the pascal).  Inside a
+unit string there are no model symbols and no functions: ``t`` is the tonne
+(prefixes k, M, G only, so ``ft`` is not a femtotonne), ``min`` the minute
+(``min(m, s)`` is refused), ``h`` the hour.  Angles are dimensionless: ``rad``
+is 1, ``rev`` 2*pi, ``deg`` pi/180, ``rpm`` 2*pi/60 per second, while ``Hz``
+is 1/s (a speed in revolutions per second is ``rev/s``).  ``mohm`` is the
+milliohm and ``Mohm`` the megaohm.
 """
 
 from __future__ import annotations
 
+import difflib
+import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
 import sympy
 from sympy.physics import units as u
+from sympy.physics.units.prefixes import PREFIXES
 from sympy.physics.units.systems.si import SI, dimsys_SI
 
 from ehspcs_sym.errors import ModelError
-from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
 
-UNIT_NAMES: Mapping[str, sympy.Expr] = {
-    "1": sympy.Integer(1), "m": u.meter, "mm": u.millimeter, "cm": u.centimeter, "km": u.kilometer,
-    "kg": u.kilogram, "g": u.gram, "s": u.second, "ms": u.millisecond, "min": u.minute, "h": u.hour,
-    "A": u.ampere, "K": u.kelvin, "mol": u.mole, "cd": u.candela,
-    "N": u.newton, "kN": 1000 * u.newton, "Pa": u.pascal, "kPa": 1000 * u.pascal, "MPa": 10**6 * u.pascal,
-    "bar": u.bar, "J": u.joule, "W": u.watt, "kW": 1000 * u.watt, "V": u.volt, "ohm": u.ohm, "Ohm": u.ohm,
-    "H": u.henry, "F": u.farad, "C": u.coulomb, "Wb": u.weber, "T": u.tesla, "Hz": u.hertz,
-    "rad": sympy.Integer(1), "L": u.liter, "rpm": 2 * sympy.pi / u.minute,
-}
-"""Unit names a model file may use (SI, from sympy.physics.units)."""
-
-_UNIT_SYMBOLS = {name: sympy.Symbol(name) for name in UNIT_NAMES if name != "1"}
 _BASE_ORDER = ("mass", "length", "time", "current", "temperature", "amount_of_substance", "luminous_intensity")
+_ONE = sympy.Integer(1)
+_BASE_SYMBOLS = {
+    "mass": "kg", "length": "m", "time": "s", "current": "A", "temperature": "K",
+    "amount_of_substance": "mol", "luminous_intensity": "cd",
+}
 
 
 @dataclass(frozen=True)
@@ -49,7 +65,7 @@ class Dimension:
         for base, exponent in dependencies.items():
             name = str(base.args[0]) if base.args else str(base)
             exponents[name] = exponents.get(name, 0) + sympy.nsimplify(exponent)
-        return Dimension(tuple(sorted((k, v) for k, v in exponents.items() if v != 0)))
+        return Dimension(tuple(sorted((k, v) for k, v in exponents.items() if v != 0 and k != "angle")))
 
     def __mul__(self, other: "Dimension") -> "Dimension":
         combined = dict(self.exponents)
@@ -62,21 +78,23 @@ class Dimension:
 
     def __pow__(self, power) -> "Dimension":
         power = sympy.nsimplify(power)
-        return Dimension(tuple((k, v * power) for k, v in self.exponents))
+        return Dimension(tuple((k, v * power) for k, v in self.exponents if v * power != 0))
 
     @property
     def dimensionless(self) -> bool:
         return not self.exponents
 
+    def base_exponents(self) -> dict[str, sympy.Rational]:
+        """``{"kg": 1, "m": -1, "s": -2}``: exponents by SI base unit symbol."""
+        return {_BASE_SYMBOLS.get(name, name): exponent for name, exponent in self.exponents}
+
     def __str__(self) -> str:
         if not self.exponents:
             return "1"
         order = {name: i for i, name in enumerate(_BASE_ORDER)}
-        symbols = {"mass": "kg", "length": "m", "time": "s", "current": "A", "temperature": "K",
-                   "amount_of_substance": "mol", "luminous_intensity": "cd"}
         parts = []
         for name, exponent in sorted(self.exponents, key=lambda item: order.get(item[0], 99)):
-            symbol = symbols.get(name, name)
+            symbol = _BASE_SYMBOLS.get(name, name)
             parts.append(symbol if exponent == 1 else f"{symbol}^{exponent}")
         return "*".join(parts)
 
@@ -84,6 +102,333 @@ class Dimension:
 DIMENSIONLESS = Dimension()
 POWER = Dimension.of(u.watt)
 TIME = Dimension.of(u.second)
+
+MAX_UNIT_LENGTH = 200
+MAX_UNIT_EXPONENT = 12
+MAX_UNIT_NESTING = 8
+
+_ALL = "all"
+_MULTIPLES = frozenset({"k", "M", "G"})
+
+UNITS: Mapping[str, tuple[sympy.Expr, str, object]] = {
+    # name: (sympy.physics.units quantity, coherent SI unit, prefixes it takes)
+    "m": (u.meter, "m", _ALL), "g": (u.gram, "kg", _ALL), "s": (u.second, "s", _ALL),
+    "A": (u.ampere, "A", _ALL), "K": (u.kelvin, "K", _ALL), "mol": (u.mole, "mol", _ALL), "cd": (u.candela, "cd", _ALL),
+    "N": (u.newton, "N", _ALL), "Pa": (u.pascal, "Pa", _ALL), "J": (u.joule, "J", _ALL), "W": (u.watt, "W", _ALL),
+    "V": (u.volt, "V", _ALL), "ohm": (u.ohm, "ohm", _ALL), "Ohm": (u.ohm, "ohm", _ALL), "\u03a9": (u.ohm, "ohm", _ALL),
+    "H": (u.henry, "H", _ALL), "F": (u.farad, "F", _ALL), "C": (u.coulomb, "C", _ALL), "S": (u.siemens, "S", _ALL),
+    "Wb": (u.weber, "Wb", _ALL), "T": (u.tesla, "T", _ALL), "Hz": (u.hertz, "Hz", _ALL),
+    "L": (u.liter, "m^3", _ALL), "l": (u.liter, "m^3", _ALL), "bar": (u.bar, "Pa", _ALL),
+    "t": (u.tonne, "kg", _MULTIPLES),
+    "rad": (u.radian, "rad", _ALL), "deg": (u.degree, "rad", frozenset()), "rev": (2 * sympy.pi * u.radian, "rad", frozenset()),
+    "min": (u.minute, "s", frozenset()), "h": (u.hour, "s", frozenset()),
+    "rpm": (2 * sympy.pi * u.radian / u.minute, "rad/s", _ALL),
+}
+"""The units a model file may name, with sympy's quantity, the coherent SI unit and the prefixes allowed."""
+
+SI_PREFIXES: Mapping[str, sympy.Rational] = {
+    **{name: sympy.nsimplify(prefix.scale_factor) for name, prefix in PREFIXES.items() if name != "mu"},
+    "u": sympy.nsimplify(PREFIXES["mu"].scale_factor),
+    "\u00b5": sympy.nsimplify(PREFIXES["mu"].scale_factor),
+    "\u03bc": sympy.nsimplify(PREFIXES["mu"].scale_factor),
+}
+"""SI prefixes (sympy's), with ``u``, ``µ`` (micro sign) and ``μ`` (Greek mu) for micro."""
+
+_SI_BASE = (u.kilogram, u.meter, u.second, u.ampere, u.kelvin, u.mole, u.candela, u.radian)
+_HINTS = {
+    "sec": "s", "secs": "s", "hr": "h", "hrs": "h", "hour": "h", "mins": "min", "minute": "min", "liter": "L",
+    "litre": "L", "ltr": "L", "ohms": "ohm", "Ohms": "Ohm", "degree": "deg", "degrees": "deg", "radian": "rad", "rads": "rad",
+    "tonne": "t", "ton": "t", "gram": "g", "meter": "m", "metre": "m", "newton": "N", "pascal": "Pa", "volt": "V",
+    "amp": "A", "amps": "A", "watt": "W", "joule": "J", "henry": "H", "farad": "F", "kelvin": "K", "cc": "cm^3",
+    "rps": "rev/s", "RPM": "rpm", "Nm": "N*m",
+}
+_NOT_SI = {
+    "psi": "bar or kPa", "ft": "m", "in": "mm", "inch": "mm", "lb": "kg", "lbf": "N", "lbs": "kg", "gal": "L",
+    "gpm": "L/min", "hp": "kW", "atm": "bar", "Torr": "Pa", "mmHg": "Pa", "degC": "K", "degF": "K", "kWh": "J",
+    "Wh": "J", "oz": "g", "mph": "m/s", "kph": "m/s",
+}
+
+
+@dataclass(frozen=True)
+class BaseUnit:
+    """One named unit: its exact factor to SI, its dimension and its coherent SI unit."""
+
+    factor: sympy.Expr
+    dimension: Dimension
+    si: str
+
+
+@lru_cache(maxsize=1)
+def _base_units() -> dict[str, BaseUnit]:
+    """UNITS reduced to factors and dimensions (computed once, on first use)."""
+    ones = {quantity: _ONE for quantity in _SI_BASE}
+    result = {}
+    for name, (quantity, si, _) in UNITS.items():
+        factor = u.convert_to(quantity, list(_SI_BASE)).xreplace(ones)
+        result[name] = BaseUnit(sympy.sympify(factor), Dimension.of(quantity), si)
+    return result
+
+
+def _prefixed(name: str) -> list[tuple[str, str]]:
+    """Every (prefix, unit) split of ``name`` into an SI prefix and a unit that takes it."""
+    splits = []
+    for prefix in SI_PREFIXES:
+        rest = name[len(prefix):]
+        if name.startswith(prefix) and rest in UNITS:
+            allowed = UNITS[rest][2]
+            if allowed == _ALL or prefix in allowed:  # type: ignore[operator]
+                splits.append((prefix, rest))
+    return splits
+
+
+def resolve_name(name: str) -> BaseUnit | None:
+    """The unit a name denotes (a unit, or a prefix and a unit), or None."""
+    bases = _base_units()
+    if name in bases:
+        return bases[name]
+    splits = _prefixed(name)
+    if not splits:
+        return None
+    prefix, rest = splits[0]
+    base = bases[rest]
+    return BaseUnit(SI_PREFIXES[prefix] * base.factor, base.dimension, base.si)
+
+
+def _suggestion(name: str) -> str:
+    """A 'did you mean' for an unknown unit name, or the list of known units."""
+    if name in _HINTS:
+        return f"did you mean {_HINTS[name]!r}?"
+    if name in _NOT_SI:
+        return f"not supported: give the value in {_NOT_SI[name]}"
+    for k in range(1, len(name)):
+        if resolve_name(name[:k]) is not None and resolve_name(name[k:]) is not None:
+            return f"did you mean {name[:k] + '*' + name[k:]!r}?"
+    candidates = list(UNITS) + [p + n for n, (_, _, allowed) in UNITS.items() for p in SI_PREFIXES
+                                if allowed == _ALL or p in allowed]  # type: ignore[operator]
+    close = difflib.get_close_matches(name, candidates, n=3, cutoff=0.6)
+    if close:
+        return "did you mean " + " or ".join(repr(c) for c in close) + "?"
+    return f"known units: {', '.join(UNITS)}, with SI prefixes"
+
+
+@dataclass(frozen=True)
+class Unit:
+    """A parsed unit string.
+
+    Attributes
+    ----------
+    text
+        The unit as written.
+    factor
+        Exact scale to SI: a value ``v`` in this unit is ``factor * v`` in ``si``.
+    dimension
+        Its SI base dimension.
+    si
+        The coherent SI unit of the same structure (``"bar*s/L"`` -> ``"Pa*s/m^3"``).
+    """
+
+    text: str
+    factor: sympy.Expr
+    dimension: Dimension
+    si: str
+
+    @property
+    def scale(self) -> float:
+        """``factor`` as a double."""
+        return float(self.factor)
+
+    def to_si(self, value: float) -> float:
+        """``value`` (in this unit) in SI.
+
+        Raises
+        ------
+        ModelError
+            When the SI value is not a finite, normal double.
+        """
+        if self.factor == 1 or value == 0:
+            return float(value)
+        si_value = float(value) * self.scale
+        if not math.isfinite(si_value) or abs(si_value) < 2.2250738585072014e-308:
+            raise ModelError(f"{value!r} {self.text} is {si_value!r} in SI, outside the range of a double")
+        return si_value
+
+
+class UnitSyntaxError(ValueError):
+    """A unit string outside the grammar; the message says why."""
+
+
+_TOKEN = re.compile(
+    r"\s*(?:(?P<pow>\*\*|\^)|(?P<mul>[*\u00b7\u22c5])|(?P<div>/)|(?P<open>\()|(?P<close>\))|"
+    r"(?P<number>\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)|(?P<name>[^\W\d]\w*)|(?P<sign>[-+])|(?P<other>\S))"
+)
+_ATOM, _POWER, _PRODUCT = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class _Value:
+    """A parsed piece: factor, dimension, SI text, its precedence, and whether the SI text differs."""
+
+    factor: sympy.Expr
+    dimension: Dimension
+    si: str
+    precedence: int
+    changed: bool
+    magnitude: sympy.Rational = _ONE
+
+
+class _UnitParser:
+    """Recursive descent over the tokens of one unit string."""
+
+    def __init__(self, text: str):
+        self.text = text
+        self.tokens = []
+        for match in _TOKEN.finditer(text):
+            kind = match.lastgroup
+            self.tokens.append((kind, match.group(kind)))
+        self.position = 0
+
+    def peek(self) -> tuple[str | None, str]:
+        return self.tokens[self.position] if self.position < len(self.tokens) else (None, "")
+
+    def take(self) -> tuple[str | None, str]:
+        token = self.peek()
+        self.position += 1
+        return token
+
+    def parse(self) -> _Value:
+        if not self.tokens:
+            raise UnitSyntaxError("empty unit")
+        value = self.product(0)
+        kind, token = self.peek()
+        if kind is not None:
+            raise self.unexpected(kind, token)
+        return value
+
+    def unexpected(self, kind: str | None, token: str) -> UnitSyntaxError:
+        if kind is None:
+            return UnitSyntaxError("cannot parse: it ends too early")
+        if kind == "sign":
+            return UnitSyntaxError(f"{token!r} is not allowed: a unit is a product of powers of units, e.g. 'N*m/s^2'")
+        if kind == "name":
+            return UnitSyntaxError(f"cannot parse: {token!r} follows without an operator (write '*' between units)")
+        return UnitSyntaxError(f"cannot parse: unexpected {token!r}")
+
+    def product(self, depth: int) -> _Value:
+        value = self.power(depth)
+        terms = [value]
+        while self.peek()[0] in ("mul", "div"):
+            kind, token = self.take()
+            term = self.power(depth)
+            if kind == "div":
+                wrapped = f"({term.si})" if term.precedence == _PRODUCT else term.si
+                value = _Value(value.factor / term.factor, value.dimension / term.dimension, f"{value.si}/{wrapped}",
+                               _PRODUCT, value.changed or term.changed, max(value.magnitude, term.magnitude))
+            else:
+                value = _Value(value.factor * term.factor, value.dimension * term.dimension, f"{value.si}*{term.si}",
+                               _PRODUCT, value.changed or term.changed, max(value.magnitude, term.magnitude))
+            terms.append(term)
+        return value
+
+    def power(self, depth: int) -> _Value:
+        base = self.atom(depth)
+        if self.peek()[0] != "pow":
+            return base
+        self.take()
+        exponent = self.exponent()
+        if base.dimension.dimensionless and base.factor == 1 and base.si == "1":
+            raise UnitSyntaxError("cannot raise the number 1 to a power")
+        text = base.si if base.precedence == _ATOM else f"({base.si})"
+        shown = str(exponent) if exponent.is_Integer and exponent > 0 else f"({exponent})"
+        magnitude = base.magnitude * abs(exponent)
+        if magnitude > MAX_UNIT_EXPONENT:
+            raise UnitSyntaxError(f"nested exponents multiply to {magnitude}, more than {MAX_UNIT_EXPONENT}")
+        return _Value(base.factor**exponent, base.dimension**exponent, f"{text}^{shown}", _POWER, base.changed, magnitude)
+
+    def exponent(self) -> sympy.Rational:
+        parenthesised = self.peek()[0] == "open"
+        if parenthesised:
+            self.take()
+        sign = 1
+        if self.peek()[0] == "sign":
+            sign = -1 if self.take()[1] == "-" else 1
+        numerator, denominator = self.integer(), 1
+        if parenthesised:
+            if self.peek()[0] == "div":
+                self.take()
+                denominator = self.integer()
+            if self.take()[0] != "close":
+                raise UnitSyntaxError("an exponent in parentheses is an integer or a fraction, e.g. m^(1/2)")
+        if denominator == 0:
+            raise UnitSyntaxError("an exponent divides by zero")
+        value = sympy.Rational(sign * numerator, denominator)
+        if abs(value) > MAX_UNIT_EXPONENT or denominator > MAX_UNIT_EXPONENT:
+            raise UnitSyntaxError(f"exponent {value} is larger than {MAX_UNIT_EXPONENT}")
+        return value
+
+    def integer(self) -> int:
+        kind, token = self.take()
+        if kind is None:
+            raise UnitSyntaxError("cannot parse: the exponent is missing")
+        if kind != "number" or not token.isdigit():
+            shown = token or "nothing"
+            raise UnitSyntaxError(f"an exponent must be an integer or a fraction like (1/2), got {shown!r}")
+        if len(token) > 3:
+            raise UnitSyntaxError(f"exponent {token} is larger than {MAX_UNIT_EXPONENT}")
+        return int(token)
+
+    def atom(self, depth: int) -> _Value:
+        if depth > MAX_UNIT_NESTING:
+            raise UnitSyntaxError(f"parentheses nested deeper than {MAX_UNIT_NESTING} levels")
+        kind, token = self.take()
+        if kind == "open":
+            inner = self.product(depth + 1)
+            if self.take()[0] != "close":
+                raise UnitSyntaxError("cannot parse: a '(' is not closed")
+            return _Value(inner.factor, inner.dimension, f"({inner.si})", _ATOM, inner.changed, inner.magnitude)
+        if kind == "number":
+            if token != "1":
+                raise UnitSyntaxError(
+                    f"the number {token} is not a unit (give the scale in the value; only 1 stands alone, as in '1/s')"
+                )
+            return _Value(_ONE, DIMENSIONLESS, "1", _ATOM, False)
+        if kind == "name":
+            if self.peek()[0] == "open":
+                raise UnitSyntaxError(f"{token}(...) is a function call, and a unit has no functions")
+            base = resolve_name(token)
+            if base is None:
+                raise UnitSyntaxError(f"unknown name {token!r} ({_suggestion(token)})")
+            precedence = _PRODUCT if ("*" in base.si or "/" in base.si) else (_POWER if "^" in base.si else _ATOM)
+            return _Value(base.factor, base.dimension, base.si, precedence, base.si != token)
+        raise self.unexpected(kind, token)
+
+
+def parse_unit_text(text: object) -> Unit:
+    """Parse a unit string into a :class:`Unit` (factor, dimension, SI unit).
+
+    Raises
+    ------
+    ModelError
+        With a one-line reason naming the unit: not a string, outside the
+        grammar, an unknown name (with a suggestion), or an out-of-range factor.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise ModelError(f"unit {str(text)[:40]!r} is not a unit string")
+    if len(text) > MAX_UNIT_LENGTH:
+        raise ModelError(f"unit {text[:20]!r}... is longer than {MAX_UNIT_LENGTH} characters")
+    return _parse_cached(text)
+
+
+@lru_cache(maxsize=1024)
+def _parse_cached(text: str) -> Unit:
+    try:
+        value = _UnitParser(text).parse()
+    except UnitSyntaxError as exc:
+        raise ModelError(f"unit {text!r}: {exc}") from None
+    scale = float(value.factor)
+    if not (1e-300 < scale < 1e300):
+        raise ModelError(f"unit {text!r}: its scale factor to SI, {scale:g}, is out of range")
+    as_written = text.strip()
+    return Unit(text, value.factor, value.dimension, value.si if value.changed or not as_written.isascii() else as_written)
 
 
 def parse_unit(text: str | None) -> Dimension | None:
@@ -96,20 +441,12 @@ def parse_unit(text: str | None) -> Dimension | None:
     """
     if text is None:
         return None
-    if not isinstance(text, str) or not text.strip():
-        raise ModelError(f"unit {str(text)[:40]!r} is not a unit string")
-    return _parse_unit_text(text)
+    return parse_unit_text(text).dimension
 
 
-@lru_cache(maxsize=512)
-def _parse_unit_text(text: str) -> Dimension:
-    """parse_unit for a string (pure, memoised)."""
-    try:
-        expression = parse_expression(text.replace("^", "**"), Scope(_UNIT_SYMBOLS))
-    except ExpressionError as exc:
-        raise ModelError(f"unit {text!r}: {exc}") from None
-    quantity = expression.xreplace({symbol: UNIT_NAMES[name] for name, symbol in _UNIT_SYMBOLS.items()})
-    return Dimension.of(quantity)
+def si_unit(text: str | None) -> str | None:
+    """The coherent SI unit of a unit string (``"mm^2"`` -> ``"m^2"``), None for no unit."""
+    return None if text is None else parse_unit_text(text).si
 
 
 class UnknownUnit(ValueError):

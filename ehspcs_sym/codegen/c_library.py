@@ -23,6 +23,7 @@ from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.model.checks import check_name
 from ehspcs_sym.statespace import sparse_jacobian
+from ehspcs_sym.units import si_unit
 
 @dataclass(frozen=True)
 class CFunction:
@@ -141,7 +142,7 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         {
             "name": name,
             "value": repr(float(values[name])),
-            "comment": comment_text(f"{docs[name].doc or name}" + (f" [{docs[name].unit}]" if docs[name].unit else "")),
+            "comment": comment_text(f"{docs[name].doc or name}" + (f" [{si_unit(docs[name].unit)}]" if docs[name].unit else "")),
         }
         for name in system.parameters
     ]

@@ -38,7 +38,7 @@ from ehspcs_sym.graph import (
 from ehspcs_sym.model.components import expand_components
 from ehspcs_sym.model.checks import RESERVED, check_name, text_problem, value_problems
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
-from ehspcs_sym.units import parse_unit
+from ehspcs_sym.units import parse_unit, parse_unit_text
 
 FORMAT = "ehspcs-bondgraph/1"
 DEFAULT_MODEL = "ehspcs.toml"
@@ -199,7 +199,12 @@ class _Reader:
                 self.problems.add(where, f"value {value!r} is not finite")
                 continue
             unit, doc = self._text(where, fields, "unit"), self._text(where, fields, "doc")
-            result.append(Parameter(name, float(value), unit, doc))
+            try:
+                si_value = parse_unit_text(unit).to_si(value) if unit is not None else float(value)
+            except ModelError as exc:
+                self.problems.add(where, str(exc))
+                continue
+            result.append(Parameter(name, si_value, unit, doc))
         return tuple(result)
 
     def _inputs(self) -> tuple[Input, ...]:
@@ -214,7 +219,11 @@ class _Reader:
                 self.problems.add(where, "must be a table { unit, doc }")
                 continue
             if self._known_keys(where, fields, {"unit", "doc"}):
-                result.append(Input(name, self._text(where, fields, "unit"), self._text(where, fields, "doc")))
+                unit = self._text(where, fields, "unit")
+                if unit is not None and parse_unit_text(unit).factor != 1:
+                    self.problems.add(where, f"unit {unit!r} is scaled: inputs are in SI units, write {parse_unit_text(unit).si!r}")
+                    continue
+                result.append(Input(name, unit, self._text(where, fields, "doc")))
         return tuple(result)
 
     def _known_keys(self, where: str, fields: Mapping[str, Any], allowed: set[str]) -> bool:
