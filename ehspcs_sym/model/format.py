@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import re
+import stat
 import tomllib
+import unicodedata
 from collections.abc import Mapping
 from dataclasses import replace
 from importlib import resources
@@ -38,6 +41,7 @@ from ehspcs_sym.graph import (
 from ehspcs_sym.model.components import expand_components
 from ehspcs_sym.model.checks import RESERVED, check_name, text_problem, value_problems
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
+from ehspcs_sym.model.schema import schema_problems
 from ehspcs_sym.units import parse_unit, parse_unit_text
 
 FORMAT = "ehspcs-bondgraph/1"
@@ -45,31 +49,22 @@ DEFAULT_MODEL = "ehspcs.toml"
 
 _BOND = re.compile(r"\s*([^\s\-<>]+)\s*->\s*([^\s\-<>]+)\s*\Z")
 
-_TOP_KEYS = {
-    "format", "name", "doc", "bonds", "state_order", "parameters", "inputs", "elements", "outputs", "integrators", "stages",
-}
-_ELEMENT_KEYS = {
-    ElementKind.SE: {"kind", "input", "value", "doc", "component"},
-    ElementKind.SF: {"kind", "input", "value", "doc", "component"},
-    ElementKind.C: {"kind", "value", "effort", "state", "doc", "component"},
-    ElementKind.I: {"kind", "value", "flow", "state", "doc", "component"},
-    ElementKind.R: {"kind", "value", "effort", "flow", "doc", "component"},
-    ElementKind.TF: {"kind", "value", "doc", "component"},
-    ElementKind.GY: {"kind", "value", "doc", "component"},
-    ElementKind.MTF: {"kind", "value", "doc", "component"},
-    ElementKind.MGY: {"kind", "value", "doc", "component"},
-    ElementKind.ZERO: {"kind", "doc", "component"},
-    ElementKind.ONE: {"kind", "doc", "component"},
-}
-
 
 def default_model_path() -> Path:
     """The built-in paper model (eq. (15) with Table 1's values)."""
     return Path(str(resources.files("ehspcs_sym") / "data" / DEFAULT_MODEL))
 
 
+MAX_MODEL_BYTES = 64 * 2**20
+"""Largest model file read (64 MiB); larger files are refused before reading."""
+
+
 def load_model(path: str | Path | None = None) -> BondGraph:
     """Read and validate a model file; the built-in model when ``path`` is None.
+
+    The path must name a regular file of at most :data:`MAX_MODEL_BYTES`:
+    a directory, FIFO, device or larger file is refused at once, without
+    reading (a FIFO or ``/dev/zero`` never blocks it).
 
     Raises
     ------
@@ -77,11 +72,68 @@ def load_model(path: str | Path | None = None) -> BondGraph:
         When the file cannot be read or is not a valid model.
     """
     path = Path(path) if path is not None else default_model_path()
+    source = display_path(path) if path != default_model_path() else DEFAULT_MODEL
+    text = read_model_text(path, source)
+    return parse_model(text, source=source)
+
+
+def display_path(path: str | Path) -> str:
+    """``path`` as it may appear in messages and generated files.
+
+    Bytes that are not UTF-8 become ``\\xNN``, and control, format and
+    other invisible characters ``\\xNN`` / ``\\uNNNN``, so a file name never
+    carries them raw into a terminal, a C comment or XML.
+    """
+    raw = os.fsencode(path).decode("utf-8", errors="backslashreplace")
+    return "".join(_escape_character(ch) for ch in raw)
+
+
+def _escape_character(ch: str) -> str:
+    if unicodedata.category(ch) in ("Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"):
+        return f"\\x{ord(ch):02x}" if ord(ch) < 256 else f"\\u{ord(ch):04x}"
+    return ch
+
+
+def read_model_text(path: Path, source: str) -> str:
+    """The UTF-8 text of a regular model file, read with a bound (see :func:`load_model`)."""
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{path}: cannot read model file: {exc.strerror or exc}") from None
-    return parse_model(text, source=str(path) if path != default_model_path() else DEFAULT_MODEL)
+        info = os.stat(path)
+        _check_regular(info, source)
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+    except OSError as exc:
+        raise ModelError(f"{source}: cannot read model file: {exc.strerror or exc}") from None
+    try:
+        _check_regular(os.fstat(descriptor), source)  # the file opened is the one checked
+        chunks, size = [], 0
+        while size <= MAX_MODEL_BYTES:
+            chunk = os.read(descriptor, min(1 << 20, MAX_MODEL_BYTES + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise ModelError(f"{source}: cannot read model file: {exc.strerror or exc}") from None
+    finally:
+        os.close(descriptor)
+    if size > MAX_MODEL_BYTES:
+        raise ModelError(f"{source}: model file is larger than {MAX_MODEL_BYTES // 2**20} MiB")
+    data = b"".join(chunks)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{source}: model file is not UTF-8 text (byte {data[exc.start]:#04x} at offset {exc.start})") from None
+
+
+def _check_regular(info: os.stat_result, source: str) -> None:
+    """Refuse anything but a regular file of bounded size, before reading it."""
+    mode = info.st_mode
+    if not stat.S_ISREG(mode):
+        what = ("a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
+                else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode)
+                else "not a regular file")
+        raise ModelError(f"{source}: the model path is {what}, not a regular file")
+    if info.st_size > MAX_MODEL_BYTES:
+        raise ModelError(f"{source}: model file is larger than {MAX_MODEL_BYTES // 2**20} MiB ({info.st_size} bytes)")
 
 
 def parse_model(text: str, source: str = "<string>", library: ComponentLibrary | None = None) -> BondGraph:
@@ -99,6 +151,9 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"{source}: TOML syntax: {exc}") from None
     problems = Problems(source)
+    for line in schema_problems(document):
+        problems.add("", line)
+    problems.raise_if_any()
     document = expand_components(document, library or default_library(), problems)
     problems.raise_if_any()
     graph = _Reader(document, source).read()
@@ -158,28 +213,14 @@ class _Reader:
 
     # -- top level -----------------------------------------------------
     def _header(self) -> None:
-        for key in self.doc:
-            if key not in _TOP_KEYS:
-                self.problems.add(f"key {key!r}", f"unknown top-level key (valid: {', '.join(sorted(_TOP_KEYS))})")
-        fmt = self.doc.get("format")
-        if fmt != FORMAT:
-            what = "missing 'format'" if fmt is None else f"format {fmt!r} is not supported"
-            self.problems.add("", f"{what}; expected format = {FORMAT!r}")
-        if "name" not in self.doc:
-            self.problems.add("", "missing model 'name'")
-        elif (why := check_name(self.doc["name"], "model name")) is not None:
+        """What the schema (model/schema.py) cannot say about the top level."""
+        if (why := check_name(self.doc["name"], "model name")) is not None:
             self.problems.add("", why)
-        if not isinstance(self.doc.get("bonds"), list):
-            self.problems.add("", "missing 'bonds' (a list of \"A -> B\" strings, before the tables)")
-        for table in ("parameters", "inputs", "elements", "outputs", "integrators", "stages"):
-            if table in self.doc and not isinstance(self.doc[table], dict):
-                self.problems.add(f"[{table}]", "must be a table")
         if not self.doc.get("elements"):
             self.problems.add("", "missing or empty [elements] table")
 
     def _table(self, name: str) -> dict[str, Any]:
-        value = self.doc.get(name, {})
-        return value if isinstance(value, dict) else {}
+        return self.doc.get(name, {})
 
     def _parameters(self) -> tuple[Parameter, ...]:
         result = []
@@ -189,12 +230,7 @@ class _Reader:
                 self.problems.add(where, why)
                 continue
             fields = spec if isinstance(spec, dict) else {"value": spec}
-            if not self._known_keys(where, fields, {"value", "unit", "doc"}):
-                continue
-            value = fields.get("value")
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                self.problems.add(where, f"value must be a number, got {value!r}"[:120])
-                continue
+            value = fields["value"]
             if not math.isfinite(value):
                 self.problems.add(where, f"value {value!r} is not finite")
                 continue
@@ -214,31 +250,17 @@ class _Reader:
             if (why := check_name(name, "input name")) is not None:
                 self.problems.add(where, why)
                 continue
-            fields = spec if isinstance(spec, dict) else None
-            if fields is None:
-                self.problems.add(where, "must be a table { unit, doc }")
+            unit = self._text(where, spec, "unit")
+            if unit is not None and parse_unit_text(unit).factor != 1:
+                self.problems.add(where, f"unit {unit!r} is scaled: inputs are in SI units, write {parse_unit_text(unit).si!r}")
                 continue
-            if self._known_keys(where, fields, {"unit", "doc"}):
-                unit = self._text(where, fields, "unit")
-                if unit is not None and parse_unit_text(unit).factor != 1:
-                    self.problems.add(where, f"unit {unit!r} is scaled: inputs are in SI units, write {parse_unit_text(unit).si!r}")
-                    continue
-                result.append(Input(name, unit, self._text(where, fields, "doc")))
+            result.append(Input(name, unit, self._text(where, spec, "doc")))
         return tuple(result)
-
-    def _known_keys(self, where: str, fields: Mapping[str, Any], allowed: set[str]) -> bool:
-        unknown = sorted(set(fields) - allowed)
-        if unknown:
-            self.problems.add(where, f"unknown key {unknown[0]!r} (valid: {', '.join(sorted(allowed))})")
-        return not unknown
 
     def _text(self, where: str, fields: Mapping[str, Any], key: str) -> str | None:
         """A doc or unit string: free text, but it reaches C comments, C strings and XML."""
         value = fields.get(key)
         if value is None:
-            return None
-        if not isinstance(value, str):
-            self.problems.add(where, f"{key} must be a string")
             return None
         if (why := text_problem(value)) is not None:
             self.problems.add(where, f"{key}: {why}")
@@ -259,21 +281,13 @@ class _Reader:
             if (why := check_name(name, "element name")) is not None:
                 self.problems.add(where, why)
                 continue
-            if not isinstance(spec, dict):
-                self.problems.add(where, "must be a table { kind, ... }")
-                continue
-            try:
-                kinds[name] = ElementKind.parse(spec.get("kind"))
-            except ValueError as exc:
-                self.problems.add(where, str(exc))
-                continue
-            self._known_keys(where, spec, _ELEMENT_KEYS[kinds[name]])
+            kinds[name] = ElementKind.parse(spec["kind"])  # its keys and their types: the schema
         return kinds
 
     def _bonds(self, kinds: Mapping[str, ElementKind]) -> tuple[Bond, ...]:
         bonds = []
-        for index, text in enumerate(self.doc.get("bonds") or []):
-            match = _BOND.match(text) if isinstance(text, str) else None
+        for index, text in enumerate(self.doc["bonds"]):
+            match = _BOND.match(text)
             where = f"bond {index} ({str(text)[:40]!r})"
             if match is None:
                 self.problems.add(where, 'expected "A -> B"')
@@ -422,9 +436,6 @@ class _Reader:
     def _state_order(self, names: list[str]) -> tuple[str, ...]:
         order = self.doc.get("state_order")
         if order is None:
-            return ()
-        if not isinstance(order, list) or not all(isinstance(n, str) for n in order):
-            self.problems.add("state_order", "must be a list of state names")
             return ()
         unknown = [n for n in order if n not in names]
         missing = [n for n in names if n not in order]
