@@ -185,6 +185,13 @@ def _scenario(args: argparse.Namespace, system, energy: bool):
     return chosen
 
 
+def _cmd_schema(args: argparse.Namespace) -> int:
+    from ehspcs_sym.model.schema import schema_text
+
+    sys.stdout.write(schema_text())
+    return 0
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from ehspcs_sym.files import write_file
     from ehspcs_sym.pipeline import compile_model
@@ -318,6 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     check = commands.add_parser("check", help="dimensional analysis; exit 0 clean, 3 problems found, 2 bad input")
     _model_arguments(check)
     check.set_defaults(run=_cmd_check)
+
+    schema = commands.add_parser("schema", help="print the JSON Schema of the model format (for TOML editors)")
+    schema.set_defaults(run=_cmd_schema)
 
     simulate = commands.add_parser("simulate", help="closed-loop position control driven by the generated C")
     _model_arguments(simulate)

@@ -196,3 +196,9 @@ def test_a_hostile_file_name_never_reaches_generated_files_raw(tmp_path):
         assert b"\xff" not in data and b"\x1b" not in data and b"\n#include <stdio.h>" not in data, path
     banner = (out / "rlc_casadi.h").read_text(encoding="utf-8").splitlines()[0]
     assert "m\\xff\\x0a#include <stdio.h>\\x1b.toml" in banner
+
+
+def test_ehspcs_gen_schema_prints_the_shipped_schema(capsys):
+    assert main(["schema"]) == 0
+    printed = capsys.readouterr().out
+    assert printed == schema_text() and json.loads(printed)["properties"]["format"]["const"] == FORMAT
