@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from xml.sax.saxutils import escape
 
 import sympy
 
@@ -23,7 +24,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import BondGraph, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.statespace import sparse_jacobian
-from ehspcs_sym.units import POWER, TIME, Dimension, UnknownUnit, dimension_of, parse_unit
+from ehspcs_sym.units import POWER, TIME, Dimension, UnknownUnit, dimension_of, parse_unit, parse_unit_text
 
 
 @dataclass
@@ -244,3 +245,107 @@ def check_units(system: SymbolicSystem) -> list[str]:
     problems += check_matrix("C", sparse_jacobian(system.outputs, xs), y, x, everything, False)
     problems += check_matrix("D", sparse_jacobian(system.outputs, us), y, u, everything, False)
     return [f"{graph.source}: {p}" for p in problems]
+
+
+@dataclass(frozen=True)
+class UnitDefinition:
+    """One ``<Unit>`` of an FMU's UnitDefinitions: an SI unit, its base-unit exponents, its display units."""
+
+    name: str
+    base: tuple[tuple[str, int], ...] | None
+    displays: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class VariableUnits:
+    """Units of a model's variables, for an FMU.
+
+    Attributes
+    ----------
+    definitions
+        The ``<Unit>`` entries, sorted by name.
+    units
+        Variable name (``"P1"``, ``"der(P1)"``, ``"A"``, ...) -> (SI unit,
+        display unit as written or None).
+    """
+
+    definitions: tuple[UnitDefinition, ...]
+    units: Mapping[str, tuple[str, str | None]]
+
+    def xml_definitions(self) -> list[dict]:
+        """The definitions as ``{"name", "lines"}`` for modelDescription.xml (escaped, with BaseUnit and DisplayUnits)."""
+        result = []
+        for unit in self.definitions:
+            lines = []
+            if unit.base is not None:
+                lines.append("<BaseUnit" + "".join(f' {symbol}="{exponent}"' for symbol, exponent in unit.base) + "/>")
+            lines += [f'<DisplayUnit name="{_xml(name)}" factor="{factor!r}"/>' for name, factor in unit.displays]
+            result.append({"name": _xml(unit.name), "lines": lines})
+        return result
+
+    def attributes(self, name: str) -> str:
+        """`` unit="..." displayUnit="..."`` for a ``<Real>`` element (empty when unknown)."""
+        if name not in self.units:
+            return ""
+        unit, display = self.units[name]
+        return f' unit="{_xml(unit)}"' + (f' displayUnit="{_xml(display)}"' if display else "")
+
+
+def _xml(text: str) -> str:
+    return escape(text, {'"': "&quot;"})
+
+
+def _base(dimension: Dimension) -> tuple[tuple[str, int], ...] | None:
+    exponents = dimension.base_exponents()
+    if any(not exponent.is_Integer for exponent in exponents.values()):
+        return None  # FMI base-unit exponents are integers
+    return tuple((symbol, int(exponents[symbol])) for symbol in ("kg", "m", "s", "A", "K", "mol", "cd") if symbol in exponents)
+
+
+def variable_units(system: SymbolicSystem) -> VariableUnits:
+    """SI units of the parameters, inputs, states, derivatives and outputs that the model's units determine.
+
+    Parameters keep the unit they were written in as a display unit
+    (``mm^2``, shown with factor 1e6 from ``m^2``).  States, derivatives
+    and outputs get the units of :func:`check_units`' propagation, and none
+    when the model's units are incomplete or inconsistent: an FMU is never
+    labelled with a unit the check would not confirm.
+    """
+    graph = system.graph
+    problems: list[str] = []
+    dims = symbol_dimensions(graph, problems)
+    definitions: dict[str, tuple[Dimension, dict[str, float]]] = {}
+    units: dict[str, tuple[str, str | None]] = {}
+
+    def record(variable: str, si: str, dimension: Dimension, written: str | None = None, scale: float = 1.0) -> None:
+        _, displays = definitions.setdefault(si, (dimension, {}))
+        display = written if written is not None and written.strip() != si else None
+        if display is not None:
+            displays[display] = 1.0 / scale
+        units[variable] = (si, display)
+
+    for item in (*graph.parameters, *graph.inputs):
+        if item.unit is not None and make_symbol(item.name) in dims:
+            unit = parse_unit_text(item.unit)
+            record(item.name, unit.si, unit.dimension, item.unit, unit.scale)
+    if not problems:
+        bond_units = _Propagation(graph, dims, problems).run()
+        states = state_dimensions(system, bond_units, dims)
+        if not problems:
+            for state in system.states:
+                if state.symbol in states:
+                    record(state.name, str(states[state.symbol]), states[state.symbol])
+                    rate = states[state.symbol] / TIME
+                    record(f"der({state.name})", str(rate), rate)
+            for name, expression in zip(system.output_names, system.outputs):
+                try:
+                    dimension = dimension_of(expression, {**dims, **states})
+                except ValueError:
+                    continue
+                if name not in units:
+                    record(name, str(dimension), dimension)
+    result = tuple(
+        UnitDefinition(name, _base(dimension), tuple(sorted(displays.items())))
+        for name, (dimension, displays) in sorted(definitions.items())
+    )
+    return VariableUnits(result, units)

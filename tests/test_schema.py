@@ -12,6 +12,7 @@ import datetime
 import json
 import os
 import signal
+import time
 import tomllib
 from pathlib import Path
 
@@ -202,3 +203,35 @@ def test_ehspcs_gen_schema_prints_the_shipped_schema(capsys):
     assert main(["schema"]) == 0
     printed = capsys.readouterr().out
     assert printed == schema_text() and json.loads(printed)["properties"]["format"]["const"] == FORMAT
+
+
+def test_validating_by_shapes_finds_exactly_what_full_validation_finds():
+    """The shape-reduced validation of large models against jsonschema's own, on every mutation of a model."""
+    from ehspcs_sym.model.schema import _errors, _validator
+
+    base = tomllib.loads(GOOD.replace("R = 10.0", 'R = { value = 10.0, unit = "ohm", doc = "r" }'))
+    for path in _leaves(base):
+        for wrong in WRONG:
+            document = json.loads(json.dumps(base))
+            target = document
+            for part in path[:-1]:
+                target = target[part]
+            target[path[-1]] = wrong
+            if isinstance(document.get("elements"), dict):  # entries of one shape, reduced to one
+                document["elements"].update({f"extra{k}": {"kind": "R", "value": "R"} for k in range(3)})
+            full = {(tuple(e.absolute_path), e.validator) for e in _validator().iter_errors(document)}
+            assert {(tuple(e.absolute_path), e.validator) for e in _errors(document)} == full
+
+
+def test_a_large_model_is_validated_in_linear_time():
+    n = 20000
+    document = {
+        "format": FORMAT, "name": "big", "bonds": [f"j -> R{i}" for i in range(n)],
+        "parameters": {f"p{i}": {"value": 1.0, "unit": "ohm"} for i in range(n)},
+        "elements": {f"R{i}": {"kind": "R", "value": f"p{i}"} for i in range(n)},
+    }
+    started = time.perf_counter()
+    assert schema_problems(document) == []
+    assert time.perf_counter() - started < 10.0  # about 0.2 s; whole-document jsonschema took about 40 s
+    document["elements"]["R7"]["colour"] = "red"
+    assert schema_problems(document) == ["elements.R7: unknown key 'colour' for kind 'R' (valid: kind, value, effort, flow, doc, component)"]

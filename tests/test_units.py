@@ -209,3 +209,51 @@ def test_the_generated_c_comments_give_the_si_unit_of_the_si_default():
 def test_dimension_of_a_fractional_power_prints():
     assert str(parse_unit_text("m^(1/2)").dimension) == "m^1/2"
     assert isinstance(parse_unit_text("kg").dimension, Dimension)
+
+
+def test_the_fmu_declares_si_units_and_the_written_ones_as_display_units(tmp_path):
+    """UnitDefinitions: one Unit per SI unit with its base exponents; parameters show the unit they were written in."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    from fmpy.validation import validate_fmu
+
+    target = tmp_path / "eng.fmu"
+    assert main(["fmu", str(ENGINEERING), "--out", str(target)]) == 0
+    assert validate_fmu(str(target)) == []
+    root = ET.fromstring(zipfile.ZipFile(target).read("modelDescription.xml"))
+    units = {u.get("name"): u for u in root.iter("Unit")}
+    real = {v.get("name"): v.find("Real") for v in root.iter("ScalarVariable")}
+    area = real["A"]
+    assert area.get("unit") == "m^2" and area.get("displayUnit") == "mm^2"
+    assert float(area.get("start")) == pytest.approx(1.256e-3, rel=1e-15)
+    display = {d.get("name"): float(d.get("factor")) for d in units["m^2"].iter("DisplayUnit")}
+    assert display["mm^2"] == pytest.approx(1e6, rel=1e-15)
+    assert units["m^2"].find("BaseUnit").attrib == {"m": "2"}
+    assert units["Pa*s/m^3"].find("BaseUnit").attrib == {"kg": "1", "m": "-4", "s": "-1"}
+    assert real["U"].get("unit") == "V" and real["U"].get("displayUnit") is None
+    # states from the bond units: P2 is an angular momentum (N*m*s), V3 a volume, x a length
+    assert dict(units[real["P2"].get("unit")].find("BaseUnit").attrib) == {"kg": "1", "m": "2", "s": "-1"}
+    assert dict(units[real["V3"].get("unit")].find("BaseUnit").attrib) == {"m": "3"}
+    assert dict(units[real["der(V3)"].get("unit")].find("BaseUnit").attrib) == {"m": "3", "s": "-1"}
+    assert dict(units[real["x"].get("unit")].find("BaseUnit").attrib) == {"m": "1"}
+    assert dict(units[real["v"].get("unit")].find("BaseUnit").attrib) == {"m": "1", "s": "-1"}
+    for variable in real.values():
+        assert variable.get("unit") is None or variable.get("unit") in units
+
+
+def test_an_fmu_of_a_model_without_units_has_none(tmp_path):
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    from fmpy.validation import validate_fmu
+
+    path = tmp_path / "rlc.toml"
+    path.write_text(GOOD)
+    target = tmp_path / "rlc.fmu"
+    assert main(["fmu", str(path), "--out", str(target)]) == 0
+    assert validate_fmu(str(target)) == []
+    root = ET.fromstring(zipfile.ZipFile(target).read("modelDescription.xml"))
+    assert [u.get("name") for u in root.iter("Unit")] == ["V"]  # only the input E has a unit
+    with_units = {v.get("name") for v in root.iter("ScalarVariable") if v.find("Real").get("unit") is not None}
+    assert with_units == {"E"}  # no state or output unit is guessed from an incomplete model

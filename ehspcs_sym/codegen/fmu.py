@@ -19,6 +19,7 @@ from pathlib import Path
 from xml.sax.saxutils import escape
 
 import ehspcs_sym
+from ehspcs_sym.check import VariableUnits, variable_units
 from ehspcs_sym.codegen.build import compile_shared
 from ehspcs_sym.codegen.c_library import CLibraryOptions, comment_text, render_library
 from ehspcs_sym.codegen.output import GenerateOptions, banner, content_hash
@@ -59,8 +60,9 @@ def _attribute(text: str) -> str:
     return escape(" ".join(text.split()), {'"': "&quot;"})[:200]
 
 
-def model_variables(system: SymbolicSystem) -> tuple[list[dict], list[dict], list[int]]:
-    """The ModelVariables (with value references and 1-based indices) and ModelStructure sections."""
+def model_variables(system: SymbolicSystem, units: VariableUnits | None = None) -> tuple[list[dict], list[dict], list[int]]:
+    """The ModelVariables (with value references, 1-based indices and units) and ModelStructure sections."""
+    units = units or variable_units(system)
     nx, nu = len(system.states), len(system.inputs)
     state_names = [s.name for s in system.states]
     aliased = {name for name, expr in zip(system.output_names, system.outputs) if name in state_names}
@@ -69,7 +71,7 @@ def model_variables(system: SymbolicSystem) -> tuple[list[dict], list[dict], lis
     def add(name, vr, causality, variability, initial, description, attributes):
         variables.append({
             "index": len(variables) + 1, "name": name, "vr": vr, "causality": causality, "variability": variability,
-            "initial": f' initial="{initial}"' if initial else "", "description": _attribute(description), "attributes": attributes,
+            "initial": f' initial="{initial}"' if initial else "", "description": _attribute(description), "attributes": attributes + units.attributes(name),
         })
 
     for i, state in enumerate(system.states):
@@ -106,7 +108,8 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     library = render_library(system, CLibraryOptions(prefix, line))
     library.update(render_runtime(prefix, (RuntimeModule.FMI,), comment_text(line)))
     glue = f"{prefix}_fmu.c"
-    variables, structure, free_outputs = model_variables(system)
+    units = variable_units(system)
+    variables, structure, free_outputs = model_variables(system, units)
     sources = sorted([glue, *(name for name in library if name.endswith(".c"))])
     context = {
         "banner": comment_text(line), "prefix": prefix, "guid": guid, "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,
@@ -116,7 +119,7 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
         "model_name": system.graph.name, "identifier": prefix, "version": ehspcs_sym.__version__,
         "description": _attribute(system.graph.doc or system.graph.name), "source_files": sources,
         "stop_time": repr(options.stop_time), "step_size": repr(options.step_size),
-        "variables": variables, "structure": structure,
+        "variables": variables, "structure": structure, "unit_definitions": units.xml_definitions(),
     }
     return {
         "modelDescription.xml": render("modelDescription.xml.j2", context),

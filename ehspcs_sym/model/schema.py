@@ -15,7 +15,7 @@ from __future__ import annotations
 import datetime
 import json
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Hashable, Iterable, Mapping, Sequence
 from functools import lru_cache
 from importlib import resources
 from typing import Any
@@ -43,10 +43,71 @@ def _validator() -> jsonschema.Draft7Validator:
     return jsonschema.Draft7Validator(schema)
 
 
+_DOUBLE_MAX = 1.7976931348623157e308
+_NAMED_TABLES = ("parameters", "inputs", "elements", "components", "outputs", "integrators", "stages")
+
+
+def _shape(value: Any, key: str | None = None) -> Hashable:
+    """Everything about a value that the schema looks at: types, key sets, kinds, number ranges.
+
+    Two entries of one shape are valid or invalid together, so a large model
+    is validated with one representative per shape (the schema has no
+    constraint across entries: no counts, no uniqueness).
+    """
+    if isinstance(value, dict):
+        return ("table", tuple(sorted((k, _shape(v, k)) for k, v in value.items())))
+    if isinstance(value, list):
+        return ("list", tuple(sorted(set(map(_shape, value)), key=repr)))
+    if isinstance(value, str):
+        return ("kind", value) if key == "kind" else "str"
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return (type(value).__name__, not (value < -_DOUBLE_MAX or value > _DOUBLE_MAX))
+    return type(value).__name__
+
+
+def _reduced(document: Mapping[str, Any]) -> tuple[dict[str, Any], dict[tuple[str, str], Hashable]]:
+    """``document`` with one entry per shape in each name-keyed table, and the shape of each kept entry."""
+    reduced, kept = dict(document), {}
+    for table in _NAMED_TABLES:
+        entries = document.get(table)
+        if not isinstance(entries, dict):
+            continue
+        seen: dict[Hashable, str] = {}
+        for name, entry in entries.items():
+            seen.setdefault(_shape(entry), name)
+        reduced[table] = {name: entries[name] for name in seen.values()}
+        kept.update({(table, name): shape for shape, name in seen.items()})
+    for key in ("bonds", "state_order"):
+        items = document.get(key)
+        if isinstance(items, list):
+            seen_items: dict[Hashable, Any] = {}
+            for item in items:
+                seen_items.setdefault(_shape(item), item)
+            reduced[key] = list(seen_items.values())
+    return reduced, kept
+
+
+def _errors(document: Mapping[str, Any]) -> list[jsonschema.ValidationError]:
+    """The schema's errors for ``document``, validating a large one by shapes (see :func:`_shape`)."""
+    validator = _validator()
+    reduced, kept = _reduced(document)
+    errors = list(validator.iter_errors(reduced))
+    if not errors:
+        return []
+    failing = {kept[(path[0], path[1])] for error in errors if len(path := tuple(error.absolute_path)) >= 2
+               and (path[0], path[1]) in kept}
+    focused = dict(document)  # the top level, the lists, and every entry of a failing shape
+    for table in _NAMED_TABLES:
+        entries = document.get(table)
+        if isinstance(entries, dict):
+            focused[table] = {name: entry for name, entry in entries.items() if _shape(entry) in failing}
+    return list(validator.iter_errors(focused))
+
+
 def schema_problems(document: Mapping[str, Any]) -> list[str]:
     """Every schema violation of a parsed model document, one line each, sorted by key path."""
     found: dict[tuple, dict[str, set[str]]] = {}
-    for error in _validator().iter_errors(document):
+    for error in _errors(document):
         by_kind = found.setdefault(tuple(error.absolute_path), {})
         by_kind.setdefault("type" if error.validator == "type" else "other", set()).update(_messages(error, document))
     lines = []
