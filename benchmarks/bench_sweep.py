@@ -105,11 +105,15 @@ def point_breakdown(t_end: float, repeats: int) -> None:
 
 
 def _cluster(workers: int):
+    import dask
     from distributed import Client, LocalCluster
 
+    from ehspcs_sym.sweep.engine import worker_environment
+
     start = time.perf_counter()
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environment()}):  # as the sweep's own cluster
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
     client = Client(cluster)
     client.wait_for_workers(workers)
     return cluster, client, time.perf_counter() - start

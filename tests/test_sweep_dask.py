@@ -48,7 +48,7 @@ def assert_rows_equal_serial(frame: pandas.DataFrame, names, capsys) -> None:
 
 @pytest.fixture(scope="module")
 def local_client():
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
     client = distributed.Client(cluster, timeout=60)
     try:
         client.wait_for_workers(2, timeout=60)

@@ -27,6 +27,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import dask
 import numpy as np
 from distributed.diagnostics.plugin import WorkerPlugin
 
@@ -164,6 +165,20 @@ class Progress:
         sys.stderr.flush()
 
 
+def worker_environment() -> dict:
+    """Dask's environment for new worker processes, without ``MALLOC_TRIM_THRESHOLD_``.
+
+    Dask sets it to hand memory back to the system; setting it at all turns
+    off glibc's adaptive mmap threshold, so every array of a run (a few
+    hundred kB each) is mapped and unmapped afresh: about 60 % more CPU per
+    point, measured.  A sweep holds little memory, so the default serves.
+    One BLAS thread per worker stays.
+    """
+    environment = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    environment.pop("MALLOC_TRIM_THRESHOLD_", None)
+    return environment
+
+
 @contextmanager
 def dask_client(workers: int | None, scheduler: str | None, timeout: float = 60.0) -> Iterator[object]:
     """A client of the scheduler at ``scheduler``, else of a new LocalCluster of ``workers`` processes (one thread each)."""
@@ -184,10 +199,11 @@ def dask_client(workers: int | None, scheduler: str | None, timeout: float = 60.
     count = workers or os.cpu_count() or 1
     if count < 1:
         raise SweepError(f"--workers {count}: needs at least one worker")
-    cluster = LocalCluster(
-        n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environment()}):
+        cluster = LocalCluster(
+            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0",
+            silence_logs=logging.ERROR,
+        )
     try:
         client = Client(cluster, timeout=timeout)
         try:
