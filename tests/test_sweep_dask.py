@@ -78,6 +78,18 @@ def test_an_invalid_point_is_one_error_row_and_the_rest_succeed(local_client):
     assert frame.energy_in_J[[0, 2]].notna().all() and frame.energy_in_J[0] != frame.energy_in_J[2]
 
 
+def test_fixed_values_of_one_sweep_do_not_leak_into_the_next_on_the_same_workers(local_client, capsys):
+    """Same structure, same library, other --set values: each sweep's rows are its own serial runs."""
+    plain = sweep(None, "hold", grid={"R_w": [2.0]}, client=local_client, options=OPTIONS)
+    heavy = sweep(None, "hold", grid={"R_w": [2.0]}, client=local_client,
+                  options=SweepOptions(set={"I_c": 600.0}, load=1000.0, t_end=0.05, batch=1))
+    assert plain.energy_in_J[0] != heavy.energy_in_J[0]
+    capsys.readouterr()
+    assert main(["energy", "--json", *HOLD, "--set", "I_c=600", "--set", "R_w=2.0"]) == 0
+    serial = json.loads(capsys.readouterr().out)
+    assert heavy.energy_in_J[0] == pytest.approx(serial["energy_in_J"], rel=1e-9)
+
+
 def test_every_point_failing_is_one_error(local_client):
     with pytest.raises(SweepError, match="all 2 points failed"):
         sweep(None, "hold", grid={"R_w": [-1.0, -2.0]}, client=local_client, options=OPTIONS)

@@ -15,6 +15,7 @@ becomes ``error`` rows for its points.  Progress goes to stderr.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 import os
@@ -122,6 +123,14 @@ class ModelPlugin(WorkerPlugin):
         return prepare(system, Plant(linearise(system), CompiledModel(system, target, self.library.prefix)))
 
 
+def plugin_key(spec: ModelSpec, library: CompiledLibrary) -> str:
+    """Names the plugin by everything it carries: a worker keeps the first plugin of a name
+    (``idempotent``), so a sweep of the same structure with other fixed values needs its own."""
+    digest = hashlib.sha256(spec.text.encode())
+    digest.update(repr((sorted(spec.overrides.items()), spec.source, library.digest, library.platform)).encode())
+    return digest.hexdigest()
+
+
 def run_batch(plugin_name: str, names: tuple[str, ...], values: np.ndarray, first: int, settings: RunSettings) -> dict:
     """The task: evaluate one batch of points on this worker's prepared model."""
     from distributed import get_worker
@@ -226,7 +235,7 @@ def run_batches(
     """Run the batches ``todo`` on ``client``'s workers; ``on_result(batch, table)`` as each finishes."""
     from distributed import as_completed
 
-    plugin_name = f"ehspcs-sweep-{library.digest[:16]}"
+    plugin_name = f"ehspcs-sweep-{plugin_key(spec, library)[:16]}"
     client.register_plugin(ModelPlugin(spec, library), name=plugin_name)
     token = os.urandom(6).hex()
     futures = {}
