@@ -54,17 +54,14 @@ class ModelSpec:
 
     @staticmethod
     def from_file(path=None, overrides: Mapping[str, float] | None = None) -> "ModelSpec":
+        """The text of a model file (the built-in model if None), read as ``load_model`` reads it."""
         from pathlib import Path
 
-        from ehspcs_sym.errors import ModelError
-        from ehspcs_sym.model.format import DEFAULT_MODEL
+        from ehspcs_sym.model.format import DEFAULT_MODEL, display_path, read_model_text
 
         target = Path(path) if path is not None else default_model_path()
-        try:
-            text = target.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ModelError(f"{target}: cannot read model file: {exc.strerror or exc}") from None
-        return ModelSpec(text, str(target) if path is not None else DEFAULT_MODEL, dict(overrides or {}))
+        source = display_path(target) if path is not None else DEFAULT_MODEL
+        return ModelSpec(read_model_text(target, source), source, dict(overrides or {}))
 
     def system(self) -> SymbolicSystem:
         """Parse, apply the fixed values (checked as ``--set``) and derive."""
