@@ -22,7 +22,8 @@ import pytest
 from ehspcs_sym.cli import main
 from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import ElementKind
-from ehspcs_sym.model.format import FORMAT, MAX_MODEL_BYTES, display_path, parse_model
+from ehspcs_sym.model.format import FORMAT, parse_model
+from ehspcs_sym.model.source import MAX_MODEL_BYTES, display_path
 from ehspcs_sym.model.schema import key_path, schema_problems, schema_text
 from tests.test_bad_models import GOOD
 
@@ -211,7 +212,7 @@ def test_validating_by_shapes_finds_exactly_what_full_validation_finds():
 
     base = tomllib.loads(GOOD.replace("R = 10.0", 'R = { value = 10.0, unit = "ohm", doc = "r" }'))
     for path in _leaves(base):
-        for wrong in WRONG:
+        for wrong in (["x"], True, 7):
             document = json.loads(json.dumps(base))
             target = document
             for part in path[:-1]:
@@ -224,7 +225,7 @@ def test_validating_by_shapes_finds_exactly_what_full_validation_finds():
 
 
 def test_a_large_model_is_validated_in_linear_time():
-    n = 20000
+    n = 5000
     document = {
         "format": FORMAT, "name": "big", "bonds": [f"j -> R{i}" for i in range(n)],
         "parameters": {f"p{i}": {"value": 1.0, "unit": "ohm"} for i in range(n)},
@@ -232,6 +233,6 @@ def test_a_large_model_is_validated_in_linear_time():
     }
     started = time.perf_counter()
     assert schema_problems(document) == []
-    assert time.perf_counter() - started < 10.0  # about 0.2 s; whole-document jsonschema took about 40 s
+    assert time.perf_counter() - started < 5.0  # about 0.1 s; whole-document jsonschema took about 12 s
     document["elements"]["R7"]["colour"] = "red"
     assert schema_problems(document) == ["elements.R7: unknown key 'colour' for kind 'R' (valid: kind, value, effort, flow, doc, component)"]

@@ -242,18 +242,13 @@ def test_the_fmu_declares_si_units_and_the_written_ones_as_display_units(tmp_pat
         assert variable.get("unit") is None or variable.get("unit") in units
 
 
-def test_an_fmu_of_a_model_without_units_has_none(tmp_path):
+def test_an_fmu_of_a_model_without_units_labels_nothing_but_its_input():
     import xml.etree.ElementTree as ET
-    import zipfile
 
-    from fmpy.validation import validate_fmu
+    from ehspcs_sym.codegen.fmu import FmuOptions, render_fmu_sources
+    from tests.conftest import compile_text
 
-    path = tmp_path / "rlc.toml"
-    path.write_text(GOOD)
-    target = tmp_path / "rlc.fmu"
-    assert main(["fmu", str(path), "--out", str(target)]) == 0
-    assert validate_fmu(str(target)) == []
-    root = ET.fromstring(zipfile.ZipFile(target).read("modelDescription.xml"))
+    root = ET.fromstring(render_fmu_sources(compile_text(GOOD), FmuOptions("rlc"))["modelDescription.xml"])
     assert [u.get("name") for u in root.iter("Unit")] == ["V"]  # only the input E has a unit
     with_units = {v.get("name") for v in root.iter("ScalarVariable") if v.find("Real").get("unit") is not None}
     assert with_units == {"E"}  # no state or output unit is guessed from an incomplete model

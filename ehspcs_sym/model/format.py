@@ -9,11 +9,8 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 import re
-import stat
 import tomllib
-import unicodedata
 from collections.abc import Mapping
 from dataclasses import replace
 from importlib import resources
@@ -42,6 +39,7 @@ from ehspcs_sym.model.components import expand_components
 from ehspcs_sym.model.checks import RESERVED, check_name, text_problem, value_problems
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
 from ehspcs_sym.model.schema import schema_problems
+from ehspcs_sym.model.source import display_path, read_model_text
 from ehspcs_sym.units import parse_unit, parse_unit_text
 
 FORMAT = "ehspcs-bondgraph/1"
@@ -55,14 +53,10 @@ def default_model_path() -> Path:
     return Path(str(resources.files("ehspcs_sym") / "data" / DEFAULT_MODEL))
 
 
-MAX_MODEL_BYTES = 64 * 2**20
-"""Largest model file read (64 MiB); larger files are refused before reading."""
-
-
 def load_model(path: str | Path | None = None) -> BondGraph:
     """Read and validate a model file; the built-in model when ``path`` is None.
 
-    The path must name a regular file of at most :data:`MAX_MODEL_BYTES`:
+    The path must name a regular file of at most 64 MiB (see :mod:`ehspcs_sym.model.source`):
     a directory, FIFO, device or larger file is refused at once, without
     reading (a FIFO or ``/dev/zero`` never blocks it).
 
@@ -75,65 +69,6 @@ def load_model(path: str | Path | None = None) -> BondGraph:
     source = display_path(path) if path != default_model_path() else DEFAULT_MODEL
     text = read_model_text(path, source)
     return parse_model(text, source=source)
-
-
-def display_path(path: str | Path) -> str:
-    """``path`` as it may appear in messages and generated files.
-
-    Bytes that are not UTF-8 become ``\\xNN``, and control, format and
-    other invisible characters ``\\xNN`` / ``\\uNNNN``, so a file name never
-    carries them raw into a terminal, a C comment or XML.
-    """
-    raw = os.fsencode(path).decode("utf-8", errors="backslashreplace")
-    return "".join(_escape_character(ch) for ch in raw)
-
-
-def _escape_character(ch: str) -> str:
-    if unicodedata.category(ch) in ("Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"):
-        return f"\\x{ord(ch):02x}" if ord(ch) < 256 else f"\\u{ord(ch):04x}"
-    return ch
-
-
-def read_model_text(path: Path, source: str) -> str:
-    """The UTF-8 text of a regular model file, read with a bound (see :func:`load_model`)."""
-    try:
-        info = os.stat(path)
-        _check_regular(info, source)
-        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
-    except OSError as exc:
-        raise ModelError(f"{source}: cannot read model file: {exc.strerror or exc}") from None
-    try:
-        _check_regular(os.fstat(descriptor), source)  # the file opened is the one checked
-        chunks, size = [], 0
-        while size <= MAX_MODEL_BYTES:
-            chunk = os.read(descriptor, min(1 << 20, MAX_MODEL_BYTES + 1 - size))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-    except OSError as exc:
-        raise ModelError(f"{source}: cannot read model file: {exc.strerror or exc}") from None
-    finally:
-        os.close(descriptor)
-    if size > MAX_MODEL_BYTES:
-        raise ModelError(f"{source}: model file is larger than {MAX_MODEL_BYTES // 2**20} MiB")
-    data = b"".join(chunks)
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ModelError(f"{source}: model file is not UTF-8 text (byte {data[exc.start]:#04x} at offset {exc.start})") from None
-
-
-def _check_regular(info: os.stat_result, source: str) -> None:
-    """Refuse anything but a regular file of bounded size, before reading it."""
-    mode = info.st_mode
-    if not stat.S_ISREG(mode):
-        what = ("a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
-                else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode)
-                else "not a regular file")
-        raise ModelError(f"{source}: the model path is {what}, not a regular file")
-    if info.st_size > MAX_MODEL_BYTES:
-        raise ModelError(f"{source}: model file is larger than {MAX_MODEL_BYTES // 2**20} MiB ({info.st_size} bytes)")
 
 
 def parse_model(text: str, source: str = "<string>", library: ComponentLibrary | None = None) -> BondGraph:
