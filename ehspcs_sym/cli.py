@@ -222,6 +222,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_energy(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    import numpy as np
+
     from ehspcs_sym.analysis.energy import analyse, markdown, power_samples, samples_csv
     from ehspcs_sym.files import write_file
     from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT
@@ -232,9 +234,9 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     system = compile_model(args.model, _assignments(args.set, "--set"))
     chosen = _scenario(args, system, energy=True)
     trajectory = simulate(system, chosen, SimulateOptions(controller=args.controller))
-    report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
-    if args.csv or args.plot:
-        samples = power_samples(system, trajectory)
+    with np.errstate(over="raise", invalid="raise", divide="raise"):  # a non-finite power fails loudly
+        report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
+        samples = power_samples(system, trajectory) if args.csv or args.plot else None
     if args.csv:
         write_file(args.csv, samples_csv(trajectory, samples))
     if args.plot:
@@ -428,19 +430,38 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stdout = original
 
 
+_DOES_NOT_APPLY = (
+    ("two_ports", ("json", "latex", "sparse", "at", "energy"), "prints the symbolic transfer matrices only"),
+    ("energy", ("json", "latex", "sparse", "at"), "prints the symbolic power identity only"),
+    ("check", ("force",), "writes nothing"),
+)
+
+
+def _refuse_inapplicable(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Options that would be ignored are usage errors (issue 11.9)."""
+    if getattr(args, "sparse", False) and not args.json:
+        parser.error("--sparse needs --json")
+    for mode, others, why in _DOES_NOT_APPLY:
+        if getattr(args, mode, False):
+            given = [name for name in others if getattr(args, name, None) not in (None, False, [])]
+            if given:
+                flag = lambda name: "--" + name.replace("_", "-")  # noqa: E731
+                parser.error(f"{flag(given[0])} does not apply with {flag(mode)} (which {why})")
+
+
 def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "sparse", False) and not args.json:
-        parser.error("--sparse needs --json")
-    if getattr(args, "force", False) and args.check:
-        parser.error("--force does not apply with --check (which writes nothing)")
+    _refuse_inapplicable(parser, args)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(name)s: %(message)s")
     try:
         return args.run(args)
     except EhspcsError as exc:
         for problem in exc.problems or ("unknown error",):
             sys.stderr.write(f"ehspcs-gen: error: {' '.join(problem.split())}\n")
+        return 2
+    except FloatingPointError as exc:  # numpy under errstate("raise"): a value overflowed or went non-finite
+        sys.stderr.write(f"ehspcs-gen: error: numbers overflow or go non-finite ({exc}); check the parameter values\n")
         return 2
     except OSError as exc:  # a file the one writer did not see (a model, a cache): one line, never a traceback
         where = f"{exc.filename}: " if exc.filename else ""

@@ -163,8 +163,9 @@ def _locked(directory: Path) -> Iterator[None]:
     """An exclusive ``flock`` on ``directory`` (serialises writers of outputs in it)."""
     try:
         fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY)
-    except OSError as exc:
-        raise _error(directory, exc, "cannot lock") from None
+    except OSError:  # a folder we may write but not read: no lock, and the write itself reports what fails
+        yield
+        return
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
         yield
@@ -400,7 +401,8 @@ def _owned(outdir: Path, owner: str) -> Manifest:
     if entries:
         raise OutputError(
             f"{outdir}: refusing to write into a folder that ehspcs-gen does not own (no {MANIFEST_NAME}; "
-            f"it holds {', '.join(sorted(entries)[:3])}{', ...' if len(entries) > 3 else ''})"
+            f"it holds {', '.join(sorted(entries)[:3])}{', ...' if len(entries) > 3 else ''}); "
+            f"choose another folder, or move it away if it is an old output"
         )
     return Manifest("", {})
 

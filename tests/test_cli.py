@@ -136,6 +136,8 @@ def usage(capsys, *argv):
         (["inspect", "--set", "R_ww=1"], "did you mean 'R_w'?"),
         (["inspect", "--at", "P11=1"], "did you mean 'P1'?"),
         (["generate", "--check", "--force"], "--force does not apply with --check"),
+        (["inspect", "--two-ports", "--json"], "--json does not apply with --two-ports"),
+        (["inspect", "--energy", "--at", "U=1"], "--at does not apply with --energy"),
         (["simulate", "--set", "C_c1=1e-300"], "at t = 0 s"),
     ],
 )

@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 
 from ehspcs_sym import files
+from ehspcs_sym.cli import main
 from ehspcs_sym.errors import OutputError
 from tests.test_textbook import RLC
 
@@ -41,9 +42,15 @@ write_tree({f"sub/f{i:03d}.txt" if i % 3 else f"f{i:03d}.txt": f"{version} {i}\\
 """
 
 
-def write_version(out: Path, version: str, count: int = COUNT) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", WRITER, str(out), version, str(count)], env=FAST,
-                          capture_output=True, text=True, timeout=60)
+def write_version(out: Path, version: str, count: int = COUNT) -> files.TreeResult:
+    """What WRITER does, in this process (only the runs to be killed need processes of their own)."""
+    content = {f"sub/f{i:03d}.txt" if i % 3 else f"f{i:03d}.txt": f"{version} {i}\n" * 50 for i in range(count)}
+    return files.write_tree(content, out, "test")
+
+
+@pytest.fixture(autouse=True)
+def _no_fsync(monkeypatch):
+    monkeypatch.setenv("EHSPCS_TEST_NO_FSYNC", "1")
 
 
 def version_on_disk(out: Path, count: int = COUNT) -> str:
@@ -258,20 +265,20 @@ POINTS = [("stage-file#0", ""), ("stage-file#6", ""), ("stage-file#12", ""), ("b
 @pytest.mark.parametrize("point, swap", POINTS)
 def test_kill_at_a_point_of_the_swap_leaves_one_complete_version(tmp_path, point, swap):
     out = tmp_path / "out"
-    assert write_version(out, "A").returncode == 0
+    write_version(out, "A")
     before = user_files(out)
     kill_at(out, point, tmp_path, swap)
     after_kill = version_on_disk(out) if swap != "inplace" or not (out / ".ehspcs-journal.json").exists() else None
     if swap != "inplace":  # the exchange: the previous version until the exchange, the new one after it
         assert after_kill == ("B" if point == "after-exchange" else "A")
     assert snapshot_user(out) == before
-    assert write_version(out, "B").returncode == 0  # the next run recovers and cleans up
+    write_version(out, "B")  # the next run recovers and cleans up
     assert version_on_disk(out) == "B" and snapshot_user(out) == before and leftovers(out) == []
 
 
 def test_kill_at_random_instants_never_leaves_none_or_a_mix(tmp_path):
     out = tmp_path / "out"
-    assert write_version(out, "A", 60).returncode == 0
+    write_version(out, "A", 60)
     before = user_files(out)
     rng = random.Random(11)
     for attempt in range(6):
@@ -282,7 +289,7 @@ def test_kill_at_random_instants_never_leaves_none_or_a_mix(tmp_path):
         process.wait()
         version_on_disk(out, 60)  # asserts one complete version
         assert snapshot_user(out) == before
-    assert write_version(out, "C", 60).returncode == 0
+    write_version(out, "C", 60)
     assert version_on_disk(out, 60) == "C" and leftovers(out) == [] and snapshot_user(out) == before
 
 
@@ -306,3 +313,24 @@ def test_two_concurrent_generate_runs_both_succeed(tmp_path):
     assert [code for code, _, _ in results] == [0, 0], results
     assert sorted(out.split(": ")[1].split(" (")[0].strip() for _, out, _ in results) == ["up to date", "written"]
     assert files.manifest_matches(out) and leftovers(out) == []
+
+
+def test_kill_a_real_generate_between_build_and_exchange(tmp_path):
+    """``ehspcs-gen generate`` itself, killed with its new tree complete but not yet swapped in."""
+    model, out, signal_file = tmp_path / "rlc.toml", tmp_path / "gen", tmp_path / "paused"
+    model.write_text(RLC)
+    argv = [sys.executable, "-m", "ehspcs_sym.cli", "generate", str(model), "--out", str(out)]
+    assert main(argv[3:]) == 0  # in this process: only the killed run needs a process of its own
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    env = {**FAST, "EHSPCS_TEST_PAUSE": f"before-exchange:{signal_file}"}
+    process = subprocess.Popen([*argv, "--set", "R=7.5"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not signal_file.exists():
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before and files.manifest_matches(out)
+    assert len(leftovers(out)) == 1  # the staging folder, removed by the next run
+    assert main([*argv[3:], "--set", "R=7.5"]) == 0
+    assert "p->R = 7.5;" in (out / "rlc_series.c").read_text() and leftovers(out) == [] and files.manifest_matches(out)
