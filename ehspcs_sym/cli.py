@@ -272,8 +272,31 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_capability(args: argparse.Namespace) -> int:
+    from ehspcs_sym.analysis.capability import capability, capability_text
+    from ehspcs_sym.pipeline import compile_model
+
+    result = capability(compile_model(args.model, _assignments(args.set, "--set")), args.u_max)
+    if args.plot:
+        from pathlib import Path
+
+        from ehspcs_sym.report.capability_plot import plot_capability
+
+        plot_capability(result, Path(args.plot), paper_points=result.model.startswith("ehspcs"))
+    sys.stdout.write(json.dumps(result.as_json(), indent=1) + "\n" if args.json else capability_text(result))
+    return 0
+
+
+def _cmd_models(args: argparse.Namespace) -> int:
+    from ehspcs_sym.model.format import builtin_models, load_model
+
+    for name in builtin_models():
+        sys.stdout.write(f"{name}: {load_model(name).doc}\n")
+    return 0
+
+
 def _model_arguments(command: argparse.ArgumentParser) -> None:
-    command.add_argument("model", nargs="?", help="model file (default: the built-in paper model)")
+    command.add_argument("model", nargs="?", help="model file or built-in model name (ehspcs-gen models; default: ehspcs)")
     command.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter value")
 
 
@@ -361,6 +384,16 @@ def build_parser() -> argparse.ArgumentParser:
     report = commands.add_parser("report", help="the paper's working conditions, side by side with its figures")
     report.add_argument("--out", default="report", metavar="DIR", help="output directory (default: report)")
     report.set_defaults(run=_cmd_report)
+
+    capability = commands.add_parser("capability", help="steady envelope: max load held still, force-speed curve, binding limit")
+    _model_arguments(capability)
+    capability.add_argument("--u-max", type=float, default=380.0, metavar="V", help="voltage limit (default 380 V)")
+    capability.add_argument("--json", action="store_true", help="machine-readable output")
+    capability.add_argument("--plot", metavar="FILE.png", help="the envelope with the paper's working points")
+    capability.set_defaults(run=_cmd_capability)
+
+    models = commands.add_parser("models", help="list the built-in models (usable by name wherever a model is taken)")
+    models.set_defaults(run=_cmd_models)
 
     fmu = commands.add_parser("fmu", help="build an FMI 2.0 FMU (Model Exchange and Co-Simulation)")
     _model_arguments(fmu)

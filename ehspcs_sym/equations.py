@@ -217,6 +217,8 @@ def _stored_energy(causal: CausalGraph, element: Element, efforts, flows) -> sym
     state = make_symbol(element.state)
     if constant is not None:
         return state**2 / (2 * constant)
+    if element.law.energy is not None:  # stated in the model file, checked against the law by the reader
+        return element.law.energy - element.law.energy.xreplace({state: 0})
     dummy = sympy.Dummy("s", real=True)
     energy = sympy.integrate(element.law.expression.xreplace({state: dummy}), (dummy, 0, state))
     if energy.has(sympy.Integral):

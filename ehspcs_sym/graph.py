@@ -138,6 +138,7 @@ class Law:
     expression: sympy.Expr
     linear_value: sympy.Expr | None = None  # C, I or R constant when the law is the linear one
     inverse: sympy.Expr | None = None  # an R's law solved for the other variable, when it is linear
+    energy: sympy.Expr | None = None  # a C's or I's stored energy stated with its law (d energy/d state = law)
 
 
 @dataclass(frozen=True)

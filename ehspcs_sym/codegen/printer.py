@@ -28,7 +28,7 @@ class CPrinter(C99CodePrinter):
     """
 
     def __init__(self, names: Mapping[sympy.Symbol, str]):
-        super().__init__({"strict": True, "contract": False})
+        super().__init__({"strict": True, "contract": False, "math_macros": {}})  # M_SQRT2 etc. are not C99
         self.names = dict(names)
 
     def _print_Symbol(self, symbol: sympy.Symbol) -> str:

@@ -1,4 +1,5 @@
-"""The paper's components, eqs. (1)-(14): each states its equations and contributes a bond-graph fragment.
+"""The paper's components, eqs. (1)-(14), and the real machine's nonlinear ones (valves, stops, friction,
+accumulator, loads): each states its equations and contributes a bond-graph fragment.
 
 :func:`default_library` returns the library the model format uses; a
 library is an ordinary object, passed to the parser, never a global.

@@ -99,9 +99,15 @@ class ComponentLibrary:
 
 def default_library() -> ComponentLibrary:
     """The components of the seed paper: PMSM, pump, cylinder, lines and shaft."""
-    from ehspcs_sym.components import cylinder, lines, pmsm, pump
+    from ehspcs_sym.components import (
+        accumulator, check_valve, cylinder, end_stop, lines, loads, orifice, pmsm, pump, relief_valve, seal_friction,
+    )
 
-    return ComponentLibrary([pmsm.PMSM, pump.PUMP, cylinder.CYLINDER, lines.LINE, lines.SHAFT])
+    return ComponentLibrary([
+        pmsm.PMSM, pump.PUMP, cylinder.CYLINDER, lines.LINE, lines.SHAFT,
+        relief_valve.RELIEF_VALVE, check_valve.CHECK_VALVE, orifice.ORIFICE, end_stop.END_STOP,
+        seal_friction.SEAL_FRICTION, accumulator.ACCUMULATOR, loads.POLE_PIECE, loads.CONSTANT_FORCE, loads.GRAVITY,
+    ])
 
 
 def laplace_symbols(names: str) -> tuple[sympy.Symbol, ...]:

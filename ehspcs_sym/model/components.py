@@ -25,6 +25,7 @@ from ehspcs_sym.units import UnknownUnit, dimension_of, parse_unit
 
 _TOKEN = re.compile(r"([ef]\(\s*)?\b([A-Za-z_][A-Za-z0-9_]*)\b")
 _INSTANCE_KEYS = {"type", "states", "doc"}
+_LAW_KEYS = ("value", "effort", "flow", "energy")
 
 
 def expand_components(document: Mapping[str, Any], library: ComponentLibrary, problems: Problems) -> dict[str, Any]:
@@ -52,6 +53,7 @@ def expand_components(document: Mapping[str, Any], library: ComponentLibrary, pr
         if not isinstance(renames, dict) or any(k not in ctype.states for k in renames):
             problems.add(where, f"states must map some of {', '.join(ctype.states) or 'no states'} to names")
             renames = {}
+        state_names = {local: renames.get(local, f"{instance}_{local}") for local in ctype.states}
         for local, element in ctype.elements.items():
             if local in omitted:
                 continue
@@ -59,7 +61,7 @@ def expand_components(document: Mapping[str, Any], library: ComponentLibrary, pr
             if name in elements:
                 problems.add(where, f"its element {name!r} clashes with an element of the model")
                 continue
-            expanded = {key: _substitute(value, instance, mapping) if key in ("value", "effort", "flow") else value
+            expanded = {key: _substitute(value, instance, {**state_names, **mapping}) if key in _LAW_KEYS else value
                         for key, value in element.items()}
             if "state" in expanded:
                 expanded["state"] = renames.get(expanded["state"], f"{instance}_{expanded['state']}")

@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import mpmath
 import sympy
 
 from ehspcs_sym.components import ComponentLibrary, default_library
@@ -53,8 +54,27 @@ def default_model_path() -> Path:
     return Path(str(resources.files("ehspcs_sym") / "data" / DEFAULT_MODEL))
 
 
+def builtin_models() -> dict[str, Path]:
+    """The built-in models by name (``ehspcs``: the paper's; ``ehspcs_rig``: the real machine)."""
+    folder = resources.files("ehspcs_sym") / "data"
+    return {Path(str(entry)).stem: Path(str(entry)) for entry in sorted(folder.iterdir(), key=str) if str(entry).endswith(".toml")}
+
+
+def resolve_model(model: str | Path | None) -> Path:
+    """The file of a model given by path or by built-in name (a path that exists wins)."""
+    if model is None:
+        return default_model_path()
+    path = Path(model)
+    if path.exists() or path.suffix:
+        return path
+    builtin = builtin_models()
+    if str(model) in builtin:
+        return builtin[str(model)]
+    raise ModelError(f"{model}: no such model file and no built-in model of that name (built-in: {', '.join(builtin)})")
+
+
 def load_model(path: str | Path | None = None) -> BondGraph:
-    """Read and validate a model file; the built-in model when ``path`` is None.
+    """Read and validate a model file, or a built-in model by name; the paper's model when ``path`` is None.
 
     The path must name a regular file of at most 64 MiB (see :mod:`ehspcs_sym.model.source`):
     a directory, FIFO, device or larger file is refused at once, without
@@ -65,8 +85,9 @@ def load_model(path: str | Path | None = None) -> BondGraph:
     ModelError
         When the file cannot be read or is not a valid model.
     """
-    path = Path(path) if path is not None else default_model_path()
-    source = display_path(path) if path != default_model_path() else DEFAULT_MODEL
+    path = resolve_model(path)
+    builtin = {file: f"{name}.toml" for name, file in builtin_models().items()}
+    source = builtin.get(path) or display_path(path)
     text = read_model_text(path, source)
     return parse_model(text, source=source)
 
@@ -116,6 +137,7 @@ class _Reader:
         self.problems.raise_if_any()
         symbols = {n: make_symbol(n) for n in [*(p.name for p in parameters), *(i.name for i in inputs)]}
         symbols.update({n: make_symbol(n) for n in [*states.values(), *integrator_names]})
+        self._values = {make_symbol(p.name): p.value for p in parameters}
         elements = self._elements(raw_elements, kinds, states, symbols, {p.name for p in parameters})
         self._check_structure(kinds, bonds)
         integrators = self._expressions("integrators", symbols, kinds)
@@ -269,6 +291,7 @@ class _Reader:
         elements = []
         parameter_scope = Scope({n: s for n, s in symbols.items() if n in parameter_names})
         modulus_scope = Scope(symbols)
+        self._state_symbols = {n: make_symbol(n) for n in states.values()}
         for name, kind in kinds.items():
             spec = raw[name]
             where = f"element {name!r}"
@@ -285,7 +308,7 @@ class _Reader:
         if kind.is_junction:
             return Element(name, kind, doc=doc)
         if kind.is_source:
-            return self._source(name, kind, spec, where, doc)
+            return self._source(name, kind, spec, where, doc, parameter_scope)
         scope = modulus_scope if kind in (ElementKind.MTF, ElementKind.MGY) else parameter_scope
         value = self._expression(where, "value", spec.get("value"), scope) if "value" in spec else None
         if kind.is_two_port:
@@ -298,7 +321,7 @@ class _Reader:
             return None
         return Element(name, kind, value=value, law=law, state=state, doc=doc)
 
-    def _source(self, name, kind, spec, where, doc) -> Element | None:
+    def _source(self, name, kind, spec, where, doc, parameter_scope) -> Element | None:
         has_input, has_value = "input" in spec, "value" in spec
         if has_input == has_value:
             self.problems.add(where, "a source takes exactly one of 'input' or 'value'")
@@ -309,7 +332,7 @@ class _Reader:
                 self.problems.add(where, f"input {str(spec['input'])[:40]!r} is not declared in [inputs]")
                 return None
             return Element(name, kind, input=spec["input"], doc=doc)
-        value = self._expression(where, "value", spec["value"], Scope({}))
+        value = self._expression(where, "value", spec["value"], Scope(parameter_scope.symbols))  # a constant of parameters
         return None if value is None else Element(name, kind, value=value, doc=doc)
 
     def _law(self, name, kind, spec, where, state, value, parameter_scope) -> Law | None:
@@ -319,6 +342,9 @@ class _Reader:
             self.problems.add(where, "give at most one of 'effort' or 'flow'")
             return None
         if not keys:
+            if "energy" in spec:
+                self.problems.add(where, "'energy' goes with an explicit 'effort' (C) or 'flow' (I) law")
+                return None
             if value is None:
                 self.problems.add(where, f"a {kind.value} needs a 'value' or a constitutive law")
                 return None
@@ -330,8 +356,8 @@ class _Reader:
         output = LawOutput(keys[0])
         if kind.is_storage:
             scope = Scope({**parameter_scope.symbols, state: make_symbol(state)})
-        else:
-            scope = Scope(parameter_scope.symbols, {name})
+        else:  # a resistor may be modulated by states (an end stop's damping acts only in contact)
+            scope = Scope({**parameter_scope.symbols, **self._state_symbols}, {name})
         expression = self._expression(where, output.value, spec[output.value], scope)
         if expression is None:
             return None
@@ -339,7 +365,15 @@ class _Reader:
         if expression.has(wrong_port):
             self.problems.add(where, f"the {output.value} law may not refer to its own {output.value}")
             return None
-        return Law(output, expression, inverse=_linear_inverse(kind, name, output, expression))
+        energy = None
+        if "energy" in spec:
+            energy = self._expression(where, "energy", spec["energy"], scope)
+            if energy is None:
+                return None
+            if (why := energy_problem(energy, expression, make_symbol(state), self._values)) is not None:
+                self.problems.add(where, why)
+                return None
+        return Law(output, expression, inverse=_linear_inverse(kind, name, output, expression), energy=energy)
 
     def _expression(self, where: str, key: str, text: object, scope: Scope) -> sympy.Expr | None:
         try:
@@ -445,3 +479,37 @@ def _linear_inverse(kind: ElementKind, name: str, output: LawOutput, expression:
     return other / coefficient
 
 
+
+
+def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, values: Mapping) -> str | None:
+    """Why a stated stored energy is not the integral of the storage's law, or None.
+
+    ``d energy / d state`` must equal the law.  Checked numerically (30 digits)
+    at the file's parameter values and at a perturbed set, for states from
+    1e-9 to 1e3 of both signs; points where either side is not real are skipped.
+    """
+    if energy.free_symbols - set(values) - {state}:
+        return "energy: may use only parameters and the element's own state"
+    derivative = sympy.diff(energy, state)
+    used = sorted((derivative.free_symbols | law.free_symbols) - {state}, key=str)
+    functions = [sympy.lambdify([state, *used], side, "mpmath") for side in (derivative, law)]
+    checked = 0
+    with mpmath.workdps(30):
+        for scale in (1.0, 1.37):
+            at = [mpmath.mpf(values[symbol]) * mpmath.mpf(scale) for symbol in used]
+            for magnitude in (1e-9, 1e-6, 1e-4, 1e-3, 3e-2, 0.1, 1.0, 1e3):
+                for point in (magnitude, -magnitude):
+                    try:
+                        left, right = (function(mpmath.mpf(point), *at) for function in functions)
+                    except (ZeroDivisionError, ValueError, OverflowError):
+                        continue
+                    if not all(isinstance(side, mpmath.mpf) and mpmath.isfinite(side) and abs(side) < 1e100
+                               for side in (left, right)):
+                        continue  # outside the law's domain (an accumulator beyond its gas volume)
+                    checked += 1
+                    if abs(left - right) > 1e-9 * (abs(left) + abs(right)) + mpmath.mpf(1e-200):
+                        return (f"energy: its derivative {float(left):.6g} differs from the law {float(right):.6g} "
+                                f"at {state} = {point:g}")
+    if checked < 4:
+        return "energy: could not be checked against the law (not real at the test points)"
+    return None

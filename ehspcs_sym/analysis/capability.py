@@ -1,0 +1,206 @@
+"""The steady envelope of a drive from its derived model: the largest load held still and the force-speed curve.
+
+A steady state of the model with the piston moving at a constant speed
+``v`` (or held, ``v = 0``) solves ``f(x, u) = 0`` for every state except the
+positions (the states whose derivative is the piston velocity itself), with
+the positions held where they are.  One drive limit closes the system:
+
+* the voltage limit, ``U = u_max``;
+* the current limit, ``i = i_max`` (the model parameter ``i_max``, if it has one);
+* the speed limit, ``omega = omega_max`` (the parameter ``omega_max`` and an output ``omega``).
+
+For a hold the load is the unknown (``max_hold_force_N``); along the
+envelope the load is given and the speed is the unknown.  At each point the
+limit that binds is the one whose solution respects all the others.  The
+equations are solved by Newton's method on the exact Jacobian with
+least-squares steps (the paper's model conserves its oil volume, so its
+steady states form a line: the minimum-norm one is taken), and refused when
+the residual does not vanish.  For the paper's model the hold is the
+balance of FACTS' hand computation: pressure ``F/A``, leakage through
+``R_p`` and ``R_c``, torque ``D_p dp``, current ``torque/K_t``, voltage
+``R_w i + K_t omega``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import sympy
+
+from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.graph import make_symbol
+
+
+class CapabilityError(EhspcsError):
+    """The model has no steady state at a drive limit (or lacks what the analysis needs)."""
+
+
+@dataclass(frozen=True)
+class SteadyPoint:
+    """One steady state at a drive limit."""
+
+    load_N: float
+    rod_force_N: float
+    speed_m_s: float
+    voltage_V: float
+    current_A: float
+    omega_rad_s: float | None
+    binding: str
+
+
+@dataclass(frozen=True)
+class Capability:
+    """``capability --json``: the limits, the largest loads held still, the force-speed envelope."""
+
+    model: str
+    u_max: float
+    i_max: float | None
+    omega_max: float | None
+    max_hold_force_N: float
+    max_hold_force_at_voltage_limit_N: float
+    max_hold_force_at_current_limit_N: float | None
+    hold: SteadyPoint
+    envelope: tuple[SteadyPoint, ...]
+
+    def as_json(self) -> dict:
+        data = asdict(self)
+        data["binding"] = self.hold.binding
+        return data
+
+
+class _Steady:
+    """``f(x, u) = 0`` with the positions fixed, and the measured quantities, as numeric functions."""
+
+    def __init__(self, system: SymbolicSystem):
+        if "U" not in system.inputs or "F" not in system.inputs or "v" not in system.output_names:
+            raise CapabilityError(f"{system.graph.source}: capability needs inputs U and F and an output v")
+        self.system = system
+        outputs = dict(zip(system.output_names, system.outputs))
+        speed = outputs["v"]
+        self.positions = [k for k, f in enumerate(system.rhs)
+                          if f.free_symbols <= speed.free_symbols and sympy.expand(f - speed) == 0]
+        self.free = [k for k in range(len(system.states)) if k not in self.positions]
+        current = outputs.get("i", _source_flow(system, "U"))
+        values = {make_symbol(k): v for k, v in system.graph.parameter_values.items()}
+        variables = [*system.state_symbols, *system.input_symbols]
+        quantities = [*(system.rhs[k] for k in self.free), speed, current, outputs.get("omega", sympy.Integer(0)),
+                      outputs.get("F_rod", make_symbol("F"))]
+        matrix = sympy.Matrix(quantities).xreplace(values)
+        self.value = sympy.lambdify([variables], list(matrix), "numpy")
+        self.jacobian = sympy.lambdify([variables], matrix.jacobian(variables).tolist(), "numpy")
+        self.has_omega = "omega" in outputs
+        self.n, self.m = len(system.states), len(system.inputs)
+
+    def solve(self, fixed: dict[int, float], targets: dict[int, float], start: np.ndarray) -> np.ndarray:
+        """Variables ``z = [x; u]`` with ``z[k] = fixed[k]``, the state equations and ``quantity[j] = targets[j]``."""
+        rows = list(range(len(self.free))) + list(targets)
+        goal = np.array([0.0] * len(self.free) + list(targets.values()))
+        unknown = [k for k in range(self.n + self.m) if k not in fixed and k not in self.positions]
+        z = start.copy()
+        for k, value in fixed.items():
+            z[k] = value
+        for _ in range(100):
+            residual = np.asarray(self.value(z), dtype=float)[rows] - goal
+            jac = np.asarray(self.jacobian(z), dtype=float)[np.ix_(rows, unknown)]
+            row_scale = 1.0 / np.maximum(np.abs(jac).max(axis=1), 1e-300)
+            col_scale = 1.0 / np.maximum(np.abs(jac * row_scale[:, None]).max(axis=0), 1e-300)
+            step = np.linalg.lstsq(jac * row_scale[:, None] * col_scale[None, :], -residual * row_scale, rcond=1e-13)[0]
+            size, norm = 1.0, np.linalg.norm(residual * row_scale)
+            for _ in range(30):  # damped: halve the step until the scaled residual falls
+                trial = z.copy()
+                trial[unknown] += size * step * col_scale
+                if np.linalg.norm((np.asarray(self.value(trial), dtype=float)[rows] - goal) * row_scale) < norm or size < 1e-6:
+                    break
+                size /= 2
+            z = trial
+            if np.all(np.abs(step) < 1e-12):
+                break
+        residual = np.asarray(self.value(z), dtype=float)[rows] - goal
+        scale = np.abs(np.asarray(self.jacobian(z), dtype=float)[rows]) @ np.abs(z) + np.abs(goal)  # the size of the terms
+        if not np.all(np.abs(residual) <= 1e-8 * scale + 1e-25):  # 1e-25: a zero target met to rounding
+            raise CapabilityError(f"{self.system.graph.source}: no steady state found at this drive limit (residual {np.abs(residual).max():.3g})")
+        return z
+
+    def point(self, z: np.ndarray, binding: str) -> SteadyPoint:
+        q = np.asarray(self.value(z), dtype=float)
+        k = len(self.free)
+        return SteadyPoint(
+            load_N=float(z[self.n + self.system.inputs.index("F")]), rod_force_N=float(q[k + 3]), speed_m_s=float(q[k]),
+            voltage_V=float(z[self.n + self.system.inputs.index("U")]), current_A=float(q[k + 1]),
+            omega_rad_s=float(q[k + 2]) if self.has_omega else None, binding=binding,
+        )
+
+
+def _source_flow(system: SymbolicSystem, name: str) -> sympy.Expr:
+    """The flow of the source driven by input ``name`` (the current drawn from the supply)."""
+    for element in system.graph.elements:
+        if element.input == name:
+            (bond,) = system.graph.bonds_of[element.name]
+            return system.flows[bond.index]
+    raise CapabilityError(f"{system.graph.source}: no source is driven by input {name}")
+
+
+def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11) -> Capability:
+    """The steady envelope at the voltage limit ``u_max`` and the model's ``i_max`` and ``omega_max``.
+
+    Raises
+    ------
+    CapabilityError
+        When the model lacks U, F or v, or has no steady state at a limit.
+    """
+    if not (np.isfinite(u_max) and u_max > 0):
+        raise EhspcsError(f"--u-max {u_max}: must be a positive voltage")
+    steady = _Steady(system)
+    values = system.graph.parameter_values
+    i_max, omega_max = values.get("i_max"), values.get("omega_max") if steady.has_omega else None
+    n = steady.n
+    iu, ifo = n + system.inputs.index("U"), n + system.inputs.index("F")
+    k = len(steady.free)
+    speed, current, omega = k, k + 1, k + 2
+    start = np.zeros(n + steady.m)
+    at_voltage = steady.solve({iu: u_max}, {speed: 0.0}, start)
+    hold_voltage = steady.point(at_voltage, "voltage")
+    hold, hold_current = hold_voltage, None
+    if i_max is not None:
+        at_current = steady.solve({}, {speed: 0.0, current: i_max}, at_voltage)
+        hold_current = steady.point(at_current, "current")
+        if abs(hold_voltage.current_A) > i_max:
+            hold = hold_current
+    envelope = []
+    guess = at_voltage if hold is hold_voltage else at_current
+    for load in np.linspace(hold.load_N, 0.0, points)[1:]:  # from the hold down: each point starts the next
+        z = steady.solve({iu: u_max, ifo: load}, {}, guess)
+        point = steady.point(z, "voltage")
+        if i_max is not None and abs(point.current_A) > i_max:
+            z = steady.solve({ifo: load}, {current: i_max}, z)
+            point = steady.point(z, "current")
+        if omega_max is not None and abs(point.omega_rad_s) > omega_max:
+            z = steady.solve({ifo: load}, {omega: omega_max}, z)
+            point = steady.point(z, "speed")
+        envelope.append(point)
+        guess = z
+    envelope = [*reversed(envelope), hold]
+    return Capability(
+        model=system.graph.name, u_max=u_max, i_max=i_max, omega_max=omega_max,
+        max_hold_force_N=hold.rod_force_N, max_hold_force_at_voltage_limit_N=hold_voltage.rod_force_N,
+        max_hold_force_at_current_limit_N=hold_current.rod_force_N if hold_current else None,
+        hold=hold, envelope=tuple(envelope),
+    )
+
+
+def capability_text(result: Capability) -> str:
+    """A short table of the envelope, for the terminal."""
+    limits = f"U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else "") + (
+        f", omega <= {result.omega_max:g} rad/s" if result.omega_max else "")
+    h = result.hold
+    lines = [
+        f"{result.model}: {limits}",
+        f"max_hold_force_N {result.max_hold_force_N:.6g} ({h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
+        + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + ")",
+        "| load [N] | speed [m/s] | voltage [V] | current [A] | binding |",
+        "| --- | --- | --- | --- | --- |",
+        *(f"| {p.load_N:.6g} | {p.speed_m_s:.6g} | {p.voltage_V:.4g} | {p.current_A:.4g} | {p.binding} |" for p in result.envelope),
+    ]
+    return "\n".join(lines) + "\n"

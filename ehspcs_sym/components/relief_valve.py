@@ -1,0 +1,54 @@
+"""Pressure relief valve: a static opening law with a smooth transition and a leakage floor.
+
+    Q = G_leak dp + K_open (ramp(dp - p_set) - ramp(-p_set)),
+    ramp(z) = (z + sqrt(z^2 + w^2)) / 2   (w: the transition band)
+
+``dp`` is the pressure from port ``a`` to port ``b`` [Pa], ``Q`` the flow from
+``a`` to ``b`` [m^3/s].  Below the setting only the leakage ``G_leak dp`` passes;
+above it the flow rises with the override gradient ``K_open`` (the valve's
+pressure-flow characteristic); over ``|dp - p_set| ~ w`` the two join
+smoothly.  ``Q`` is increasing with ``Q(0) = 0``, so ``Q dp >= 0``: the valve only
+dissipates.  A cross-port pair is two instances with their ports swapped.
+
+Causality: conductance only (pressure in, flow out); the law has no closed-form
+inverse, so the valve sits between two pressure nodes (0-junctions with
+capacitances or sources), as in a hydraulic circuit.  Linearised at ``dp``,
+its conductance ``dQ/ddp`` with a chamber's capacitance ``C`` adds the
+eigenvalue ``-(dQ/ddp)/C``.
+"""
+
+from __future__ import annotations
+
+import sympy
+
+from ehspcs_sym.components import smooth
+from ehspcs_sym.components.base import ComponentParameter, ComponentType, Port, laplace_symbols
+
+
+def equations() -> dict[str, sympy.Eq]:
+    """The opening law in the port variables."""
+    Q, dp, p_set, band, K, G = laplace_symbols("Q dp p_set band K_open G_leak")
+    return {"opening": sympy.Eq(Q, smooth.opening_flow(dp, p_set, band, K, G))}
+
+
+RELIEF_VALVE = ComponentType(
+    name="relief_valve",
+    doc="pressure relief valve a -> b: leakage floor G_leak, opening above p_set with gradient K_open over a band",
+    parameters=(
+        ComponentParameter("p_set", "Pa", "cracking (setting) pressure"),
+        ComponentParameter("K_open", "m^3/(s*Pa)", "flow gain above the setting (pressure override gradient)"),
+        ComponentParameter("band", "Pa", "width of the smooth transition at the setting"),
+        ComponentParameter("G_leak", "m^3/(s*Pa)", "leakage conductance of the closed valve", default=1e-14),
+    ),
+    ports=(Port("a", "flow", "inlet (the protected side)"), Port("b", "flow", "outlet (the side relieved into)")),
+    elements={
+        "flow": {"kind": "1", "doc": "flow through the valve"},
+        "valve": {
+            "kind": "R",
+            "flow": smooth.opening_flow_text("e(valve)", "p_set", "band", "K_open", "G_leak"),
+            "doc": "opening law Q(dp)",
+        },
+    },
+    bonds=("flow -> valve",),
+    equations=equations,
+)

@@ -1,0 +1,46 @@
+"""The force-speed envelope of ``capability --plot``, with the paper's working points marked.
+
+It draws what it is handed (a :class:`~ehspcs_sym.analysis.capability.Capability`)
+and computes nothing.  The paper's points -- the three holds of Table 2 at the
+speed its cylinder column implies (F x 7.0e-5 m/s, FACTS) -- are marked only
+when the model is the paper's or built on it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ehspcs_sym.analysis.capability import Capability
+from ehspcs_sym.paper_data import TABLE2
+
+
+def plot_capability(result: Capability, target: Path, paper_points: bool = True) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(7, 4.5))
+    forces = [abs(p.rod_force_N) for p in result.envelope]
+    speeds = [p.speed_m_s for p in result.envelope]
+    axis.plot(forces, speeds, "o-", label=f"steady envelope at {result.u_max:g} V")
+    for binding, marker in (("current", "s"), ("speed", "^")):
+        chosen = [(f, v) for f, v, p in zip(forces, speeds, result.envelope) if p.binding == binding]
+        if chosen:
+            axis.plot(*zip(*chosen), marker, color="C3", label=f"{binding} limit binds")
+    axis.axvline(result.max_hold_force_N, color="C1", ls="--", label=f"max hold {result.max_hold_force_N:.4g} N ({result.hold.binding} limit)")
+    if paper_points:
+        loads = sorted(TABLE2)
+        axis.plot(loads, [7.0e-5] * len(loads), "kx", ms=9,
+                  label="paper's holds (Table 2: 70/140/210 kN, 7e-5 m/s)")
+        axis.set_xscale("log")
+    axis.set_xlabel("rod force [N]")
+    axis.set_ylabel("steady piston speed [m/s]")
+    axis.set_title(f"capability: {result.model}, U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else ""))
+    axis.grid(True, which="both", alpha=0.3)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    target.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(target, dpi=110)
+    plt.close(figure)
+    return target
