@@ -75,7 +75,10 @@ def test_inspect_two_ports_prints_eqs_12_to_14(capsys):
 
 
 def test_library_lists_the_paper_components():
-    assert set(default_library().names) == {"pmsm", "fixed_displacement_pump", "hydraulic_cylinder", "hydraulic_line", "compliant_shaft"}
+    paper = {"pmsm", "fixed_displacement_pump", "hydraulic_cylinder", "hydraulic_line", "compliant_shaft"}
+    machine = {"relief_valve", "check_valve", "orifice", "end_stop", "seal_friction", "accumulator", "pole_piece",
+               "constant_force", "gravity"}
+    assert set(default_library().names) == paper | machine
 
 
 BASE = """\

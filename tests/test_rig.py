@@ -79,3 +79,7 @@ def test_rig_hold_of_210_kN_is_bounded_by_the_stop_and_the_checks():
         p = trajectory.output(chamber)
         assert p.min() >= -0.1e6 and p.max() <= 1.2 * values["p_relief"]
     assert np.isfinite(trajectory.states).all()
+    said = " | ".join(trajectory.warnings)  # what happened, physically
+    assert "piston at the retracted stop after" in said and "relief valve never opened" in said
+    assert "the drive cannot hold 210 kN; at 380 V it holds at most 1.33 kN" in said
+    assert "pushes the piston back" not in said  # the linear creep estimate ignores the stop

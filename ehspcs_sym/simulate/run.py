@@ -22,6 +22,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
 from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, reduced_model
+from ehspcs_sym.simulate.events import machine_events
 from ehspcs_sym.simulate.integrators import zero_order_hold
 from ehspcs_sym.simulate.scenarios import Scenario
 from ehspcs_sym.statespace import StateSpace, linearise
@@ -165,7 +166,10 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         scenario, design, integrator, scenario.times(), states, inputs, outputs, x_ref,
         tuple(s.name for s in system.states), system.inputs, system.output_names,
     )
-    return replace(trajectory, warnings=tuple(physics_warnings(trajectory, numeric)))
+    notes = physics_warnings(trajectory, numeric)
+    if "stroke" in system.graph.parameter_values:  # the linear creep estimate ignores the stops: say what happened instead
+        notes = [note for note in notes if not note.startswith("the drive cannot hold")]
+    return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max)))
 
 
 def physics_warnings(trajectory: Trajectory, numeric) -> list[str]:

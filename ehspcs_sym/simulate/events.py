@@ -1,0 +1,53 @@
+"""What happened physically in a run of a model with limits: relief, stops, cavitation, the drive's capability.
+
+Read from the trajectory's outputs and the model's parameters by name: the
+relief valves (``p_relief``, outputs ``p1`` and ``p2``), the end stops
+(``stroke``, output ``x``), the charge pressure (``p_charge``), and, for a
+constant load, the largest load the drive holds still
+(:func:`~ehspcs_sym.analysis.capability.capability`).  Each statement is one
+plain sentence; a model without these parts gets none.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ehspcs_sym.equations import SymbolicSystem
+
+
+def machine_events(system: SymbolicSystem, trajectory, u_max: float) -> list[str]:
+    """Plain statements of what the machine did: valves, stops, and whether the drive can hold the load."""
+    values = system.graph.parameter_values
+    names = trajectory.output_names
+    t, duration = trajectory.t, trajectory.t[-1] - trajectory.t[0]
+    notes = []
+    if {"p1", "p2"} <= set(names) and "p_relief" in values:
+        difference = np.abs(trajectory.output("p1") - trajectory.output("p2"))
+        open_time = float(np.count_nonzero(difference > values["p_relief"]) * trajectory.scenario.h)
+        if open_time > 0:
+            notes.append(f"relief valve open {open_time:.3g} s of {duration:.3g} s")
+        else:
+            notes.append(f"relief valve never opened (largest chamber pressure difference {difference.max() / 1e6:.3g} MPa, "
+                         f"setting {values['p_relief'] / 1e6:.3g} MPa)")
+    if "x" in names and "stroke" in values:
+        x, half = trajectory.output("x"), values["stroke"] / 2
+        for side, touching in (("retracted", x <= -half), ("extended", x >= half)):
+            if touching.any():
+                first = int(np.argmax(touching))
+                notes.append(f"piston at the {side} stop after {1e3 * (t[first] - t[0]):.3g} ms "
+                             f"(on it {100 * touching.mean():.0f}% of the run, deepest {1e3 * (np.abs(x).max() - half):.3g} mm in)")
+    if {"p1", "p2"} <= set(names) and "p_charge" in values:
+        lowest = min(trajectory.output("p1").min(), trajectory.output("p2").min())
+        if lowest < 0:
+            notes.append(f"a chamber fell to {lowest / 1e6:.3g} MPa (gauge) despite the check valves")
+    load = trajectory.scenario.load
+    if load and "F" in system.inputs:
+        from ehspcs_sym.analysis.capability import CapabilityError, capability
+
+        try:
+            hold = capability(system, u_max, points=2).max_hold_force_N
+        except CapabilityError:
+            hold = None
+        if hold is not None and abs(load) > hold:
+            notes.append(f"the drive cannot hold {abs(load) / 1e3:.4g} kN; at {u_max:g} V it holds at most {hold / 1e3:.3g} kN")
+    return notes
