@@ -283,7 +283,10 @@ def _cmd_capability(args: argparse.Namespace) -> int:
         from ehspcs_sym.report.capability_plot import plot_capability
 
         plot_capability(result, Path(args.plot), paper_points=result.model.startswith("ehspcs"))
-    sys.stdout.write(json.dumps(result.as_json(), indent=1) + "\n" if args.json else capability_text(result))
+    if args.json:
+        _json(result.as_json())
+    else:
+        sys.stdout.write(capability_text(result))
     return 0
 
 

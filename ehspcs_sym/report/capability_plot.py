@@ -11,10 +11,18 @@ from __future__ import annotations
 from pathlib import Path
 
 from ehspcs_sym.analysis.capability import Capability
+from ehspcs_sym.files import figure_png, write_file
 from ehspcs_sym.paper_data import TABLE2
 
 
 def plot_capability(result: Capability, target: Path, paper_points: bool = True) -> Path:
+    """Write the envelope plot to ``target`` (through the one writer)."""
+    write_file(target, capability_png(result, paper_points))
+    return target
+
+
+def capability_png(result: Capability, paper_points: bool = True) -> bytes:
+    """The envelope as PNG bytes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -40,7 +48,6 @@ def plot_capability(result: Capability, target: Path, paper_points: bool = True)
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=8)
     figure.tight_layout()
-    target.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(target, dpi=110)
+    png = figure_png(figure)
     plt.close(figure)
-    return target
+    return png
