@@ -18,8 +18,10 @@ step small enough to be well conditioned, then doubled up to the sample
 time): the balance closes to rounding.  Summed over the run this is
 ``sum(Q * X)`` with ``X`` the integral of ``exp(M t) G exp(M^T t)`` and ``G``
 the Gram matrix of the samples (:func:`interval_gramian`), one block
-exponential for every power.  Other plants fall back to the trapezoidal
-rule on the samples.
+exponential for every power.  Plants advanced by the Radau IIA step have
+every power integrated by that step's own quadrature on its stage values
+(:mod:`ehspcs_sym.analysis.energy_states`); anything else falls back to the
+trapezoidal rule on the samples.
 """
 
 from __future__ import annotations
@@ -345,5 +347,9 @@ def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms) -> t
     if all(f is not None for f in forms):
         gramian = interval_gramian(augmented_generator(numeric), z.T @ z, h)  # one block exponential for every power
         return np.array([float(np.sum(q * gramian)) for q in forms]), "exact"
+    if trajectory.integrator == "radau":  # every power by the Radau step's own quadrature (energy_states.py)
+        from ehspcs_sym.analysis.energy_states import radau_energies
+
+        return radau_energies(system, trajectory, terms.powers), "radau"
     rows = np.hstack([trajectory.states, trajectory.inputs])
     return np.array([np.trapezoid(_evaluate(p, variables, system, rows), dx=h) for p in terms.powers]), "trapezoid"
