@@ -18,6 +18,7 @@ from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT, TABLE2
 from ehspcs_sym.pipeline import compile_model
 from ehspcs_sym.files import write_tree
 from ehspcs_sym.report.plots import energy_png, fig8_png
+from ehspcs_sym.report.readings import Reading, readings
 from ehspcs_sym.simulate.run import SimulateOptions, Trajectory, simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
 from ehspcs_sym.statespace import linearise
@@ -60,6 +61,127 @@ def _holding_arithmetic(system) -> list[str]:
     return lines
 
 
+@dataclass(frozen=True)
+class ReadingRuns:
+    """One reading of the paper's tables run through both working conditions."""
+
+    reading: Reading
+    step: EnergyReport
+    holds: tuple[tuple[float, EnergyReport], ...]
+
+
+def _energy(system, scenario) -> EnergyReport:
+    trajectory = simulate(system, scenario, SimulateOptions())
+    return analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
+
+
+def _reading_runs(reading: Reading) -> ReadingRuns:
+    system = compile_model(None, reading.parameters)
+    step = _energy(system, SCENARIOS["step"])
+    holds = tuple((load, _energy(system, SCENARIOS["hold"].with_options(load=load * reading.load_scale))) for load in HOLD_LOADS)
+    return ReadingRuns(reading, step, holds)
+
+
+def _powers(energy: EnergyReport) -> dict[str, float]:
+    return {s.name: s.mean_power_W for s in energy.stages}
+
+
+def _trends(runs: ReadingRuns) -> tuple[bool, bool, bool]:
+    """(Fig. 10 shares fall along the chain; PMSM loss > pump loss > cylinder loss at every load; efficiency falls with load)."""
+    shares = [s.efficiency for s in runs.step.stages]
+    falling = all(a > b for a, b in zip(shares, shares[1:])) and shares[-1] > 0
+    ordered, efficiency = True, []
+    for _, energy in runs.holds:
+        p = _powers(energy)
+        delivering = all(p[n] > 0 for n in p)  # a trend of losses means nothing while the load drives the machine
+        losses = (p["electric_input"] - p["pmsm_output"], p["pmsm_output"] - p["pump_output"], p["pump_output"] - p["cylinder_output"])
+        ordered &= delivering and losses[0] > losses[1] > losses[2] > 0
+        efficiency.append(p["cylinder_output"] / p["electric_input"] if delivering else float("nan"))
+    return falling, ordered, all(a > b for a, b in zip(efficiency, efficiency[1:]))  # NaN compares False
+
+
+def _study(all_runs: list[ReadingRuns]) -> list[str]:
+    """The reproduction study: every reading next to the paper, Fig. 10 and Table 2 with its efficiency column."""
+    names = ["electric_input", "pmsm_output", "pump_output", "cylinder_output"]
+    yes = {True: "yes", False: "no"}
+    lines = [
+        "## Reproduction study: the paper against each reading of its tables",
+        "",
+        "Each reading is a parameter-set file in `ehspcs_sym/data/readings/` with its rationale, applied to the",
+        "built-in paper model; none is a default. Fig. 10 (step, shares of the electric input):",
+        "",
+        "| reading | " + " | ".join(names) + " |",
+        "| --- " * (len(names) + 1) + "|",
+        "| paper, Fig. 10 | " + " | ".join(f"{FIG10_RATIOS_PERCENT[n]:.3g} %" for n in names) + " |",
+        *(f"| {r.reading.label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in r.step.stages) + " |" for r in all_runs),
+        "",
+        "Table 2 (steady holding, mean stage powers and the efficiency cylinder/electric):",
+        "",
+        "| reading | load | " + " | ".join(names) + " | efficiency |",
+        "| --- " * (len(names) + 3) + "|",
+    ]
+    for load in HOLD_LOADS:
+        paper = TABLE2[load]
+        lines.append(f"| paper, Table 2 | {load / 1e3:.0f} kN | " + " | ".join(f"{paper[n]} W" for n in names) + f" | {paper['efficiency']} % |")
+    for runs in all_runs:
+        for load, energy in runs.holds:
+            p = _powers(energy)
+            efficiency = 100 * p["cylinder_output"] / p["electric_input"] if p["electric_input"] else float("nan")
+            lines.append(f"| {runs.reading.label} | {load * runs.reading.load_scale:.6g} N | "
+                         + " | ".join(f"{p[n]:.4g} W" for n in names) + f" | {efficiency:.4g} % |")
+    lines += [
+        "",
+        "Which of the paper's trends each reading reproduces:",
+        "",
+        "| reading | Fig. 10 shares fall along the chain | PMSM loss > pump loss > cylinder loss (Table 2) | efficiency falls with load |",
+        "| --- | --- | --- | --- |",
+        "| paper | yes | yes | yes |",
+        *(f"| {r.reading.label} | " + " | ".join(yes[t] for t in _trends(r)) + " |" for r in all_runs),
+        "",
+        "A trend counts only where every stage delivers power (positive powers, cylinder stage included): where the",
+        "drive cannot hold the load, the load pushes the piston back and drives the machine (negative powers and",
+        "'efficiencies'), and where it holds, the piston is still and does no work (a cylinder column near 0).",
+        "Table 2's cylinder column is exactly F x 7.0e-5 m/s: a slowly moving piston, which no still hold gives.",
+        "",
+        *(f"- **{r.reading.label}**: {r.reading.rationale}" for r in all_runs),
+        "",
+    ]
+    return lines
+
+
+def _paper_needs(system) -> list[str]:
+    """What Table 2's watts would need of the machine, computed from Table 2 and Table 1's drive constants."""
+    p = system.graph.parameter_values
+    lines = [
+        "## What the paper's numbers would need",
+        "",
+        "Reading Table 2's stage losses as the model's own losses: the PMSM loss as copper loss R_w i^2 gives the",
+        "current, hence the torque K_t i and the pump pressure K_t i / D_p; the load over that pressure is the",
+        "piston area it needs; the pump loss as leakage dp^2/R_p gives the leakage resistance; the cylinder column",
+        "over the load is the piston speed:",
+        "",
+        "| load | current | pump pressure | piston area needed (Table 1: "
+        f"{p['A']:.4g} m^2) | R_p needed (Table 1: {p['R_p']:.3g}) | piston speed |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for load in HOLD_LOADS:
+        row = TABLE2[load]
+        current = ((row["electric_input"] - row["pmsm_output"]) / p["R_w"]) ** 0.5
+        pressure = p["m"] * current / p["D_p"]
+        leakage_resistance = pressure**2 / (row["pmsm_output"] - row["pump_output"])
+        lines.append(
+            f"| {load / 1e3:.0f} kN | {current:.3g} A | {pressure / 1e3:.4g} kPa | {load / pressure:.4g} m^2 | "
+            f"{leakage_resistance:.3g} Pa s/m^3 | {row['cylinder_output'] / load:.3g} m/s |"
+        )
+    lines += [
+        "",
+        "A 70 kN load at the pressure these watts allow needs a piston of square metres; the same pressure on",
+        "Table 1's piston holds tens of newtons, which is the 'loads in N' reading above.",
+        "",
+    ]
+    return lines
+
+
 def write_report(out: Path) -> Path:
     """Run everything and write ``out/report.md`` with its figures; returns the report's path.
 
@@ -74,7 +196,8 @@ def write_report(out: Path) -> Path:
     fit = fit_table2(system, TABLE2)
     fitted = compile_model(parameters=fit.values)
     refit = [_run(fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
-    text = _compose(system, step, holds, fit, refit)
+    study = [_reading_runs(reading) for reading in readings()]
+    text = _compose(system, step, holds, fit, refit, study)
     files["report.md"] = text
     write_tree(files, out, "ehspcs-gen report")
     return out / "report.md"
@@ -84,7 +207,7 @@ def _stage_row(label: str, energy: EnergyReport) -> str:
     return f"| {label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in energy.stages) + " |"
 
 
-def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Run]) -> str:
+def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Run], study: list[ReadingRuns]) -> str:
     stage_names = [s.name for s in step.energy.stages]
     header = "| | " + " | ".join(stage_names) + " |"
     rule = "| --- " * (len(stage_names) + 1) + "|"
@@ -96,6 +219,8 @@ def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Ru
         "integrated exactly over every sample. Paper figures: Sec. 5.2 (Fig. 10) and Sec. 5.3 (Table 2) of",
         '"Research on Energy Transmission Mechanism of the Electro-Hydraulic Servo Pump Control System".',
         "",
+        *_study(study),
+        *_paper_needs(system),
         "## Dynamic position following (+3 mm at 0.75 s, no load)",
         "",
         "![Fig. 8 analogue](step_fig8.png)",
