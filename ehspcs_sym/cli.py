@@ -121,6 +121,12 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         sys.stdout.write(inspect_latex(space))
     else:
         sys.stdout.write(inspect_text(system, space, numeric))
+        from ehspcs_sym.analysis.stiffness import regularisation_notes
+
+        notes, warnings = regularisation_notes(system, space, numeric)
+        sys.stdout.write("".join(f"{line}\n" for line in notes))
+        for warning in warnings:
+            sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
 
 

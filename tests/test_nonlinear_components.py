@@ -186,3 +186,18 @@ C1 = { kind = "C", state = "q", effort = "k*q**3", energy = "k*q**4/2" }
     with pytest.raises(ModelError, match="C1.*energy: its derivative"):
         derive(text)
     assert derive(text.replace("k*q**4/2", "k*q**4/4")).hamiltonian.has(sympy.Symbol("q", real=True))
+
+
+def test_inspect_reports_the_regularisations_and_warns_when_one_is_too_fast(capsys):
+    """At rest the checks are open (chambers below the charge pressure): K_check is their slope; a K_check of
+    1e-2 on C_c1 = 8.97e-14 puts an eigenvalue near -1.1e11 1/s, beyond 1e7, which inspect warns about."""
+    from ehspcs_sym.cli import main
+
+    assert main(["inspect", "ehspcs_rig"]) == 0
+    out, err = capsys.readouterr()
+    assert "nonlinear check_1_valve: conductance d flow/d effort = 9.996e-10" in out and "warning" not in err
+    assert "nonlinear seal_friction" in out and "nonlinear pump_internal_leakage" not in out
+    assert main(["inspect", "ehspcs_rig", "--set", "K_check=1e-2"]) == 0
+    assert "an eigenvalue of 1.11e+11 1/s" in capsys.readouterr().err
+    assert main(["inspect"]) == 0
+    assert "nonlinear" not in capsys.readouterr().out  # the paper's model has no regularised law
