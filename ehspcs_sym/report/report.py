@@ -170,7 +170,7 @@ def _paper_needs(system) -> list[str]:
         pressure = p["m"] * current / p["D_p"]
         leakage_resistance = pressure**2 / (row["pmsm_output"] - row["pump_output"])
         lines.append(
-            f"| {load / 1e3:.0f} kN | {current:.3g} A | {pressure / 1e3:.4g} kPa | {load / pressure:.4g} m^2 | "
+            f"| {load / 1e3:.0f} kN (Table 2) | {current:.3g} A | {pressure / 1e3:.4g} kPa | {load / pressure:.4g} m^2 | "
             f"{leakage_resistance:.3g} Pa s/m^3 | {row['cylinder_output'] / load:.3g} m/s |"
         )
     lines += [
