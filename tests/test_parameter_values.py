@@ -136,3 +136,14 @@ def test_with_parameter_values_matches_a_fresh_derivation_and_checks_values():
     assert system.graph.parameter_values["R_w"] == 1.5  # the original is untouched
     with pytest.raises(ModelError, match="capacitance must be positive"):
         with_parameter_values(system, {"C_k": 0.0})
+
+
+def test_the_binding_vets_values_with_params_check():
+    """set_parameters bypasses the reader's checks; the library's own <prefix>_params_check refuses C_k <= 0."""
+    compiled = build_library(compile_model())
+    before = compiled.parameter_values
+    with pytest.raises(CodegenError, match=r"parameter .C_k. = -1.0 is not usable"):
+        compiled.set_parameters(R_w=2.0, C_k=-1.0)
+    assert compiled.parameter_values == before  # nothing half-applied
+    compiled.set_parameters(R_w=2.0)
+    assert compiled.parameter_values["R_w"] == 2.0

@@ -1,8 +1,11 @@
 """Compile the generated C library and call it from Python (ctypes).
 
 The shared library is built with the system C compiler (``$CC``, else
-``cc``; ``CC`` may carry arguments, split as a shell would) into a cache
-directory (``$EHSPCS_CACHE``, else ``~/.cache/ehspcs_sym``).
+``cc``; ``CC`` may carry arguments, split as a shell would) into the
+compiled-library cache (``$EHSPCS_CACHE``, else ``~/.cache/ehspcs_sym``),
+whose trust rules are in :mod:`ehspcs_sym.codegen.cache`: a private folder,
+no links followed, every library checked against its SHA-256 before it is
+loaded.
 
 Parameter values are run-time data: the cache key (:func:`library_key`)
 covers the model's structure (the bond graph with symbolic parameters, its
@@ -32,8 +35,9 @@ import numpy as np
 import sympy
 
 import ehspcs_sym
+from ehspcs_sym.codegen.cache import cached_library, cache_folder
 from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
-from ehspcs_sym.codegen.output import generator_digest
+from ehspcs_sym.codegen.digest import generator_digest
 from ehspcs_sym.codegen.parameter_rules import invalid_parameter_message
 from ehspcs_sym.codegen.runtime import STEP_STATUS
 from ehspcs_sym.equations import SymbolicSystem
@@ -45,7 +49,8 @@ _DOUBLES = ctypes.c_void_p  # addresses of contiguous float64 numpy arrays
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("EHSPCS_CACHE", Path.home() / ".cache" / "ehspcs_sym"))
+    """The trusted cache folder (see :mod:`ehspcs_sym.codegen.cache`)."""
+    return cache_folder()
 
 
 class CompilerNotFound(CodegenError):
@@ -152,6 +157,8 @@ def compile_shared(sources: Mapping[str, str], target: Path, extra_flags: tuple[
         if result.returncode != 0:
             first = next((line for line in result.stderr.splitlines() if "error" in line), result.stderr.strip())
             raise CodegenError(f"C compiler failed: {first[:300]}")
+        if built.is_symlink() or not built.is_file() or built.stat().st_size == 0:
+            raise CodegenError(f"the C compiler ({command[0]}) exited 0 but wrote no library")
         staged = target.with_name(f".{target.name}.{os.getpid()}")
         shutil.copyfile(built, staged)
         os.replace(staged, target)
@@ -172,11 +179,15 @@ class CompiledModel:
         self.system = system
         self.prefix = prefix
         self.path = library
-        self._lib = ctypes.CDLL(str(library))
+        try:
+            self._lib = ctypes.CDLL(str(library))
+        except OSError as exc:
+            raise CodegenError(f"{library}: cannot load the compiled library: {exc}") from None
         names = list(system.parameters) or ["unused_"]
         self._Params = type(f"{prefix}_params", (ctypes.Structure,), {"_fields_": [(n, ctypes.c_double) for n in names]})
         self.params = self._Params()
         self._call("params_default", [ctypes.POINTER(self._Params)], None)(ctypes.byref(self.params))
+        self._params_check = self._call("params_check", [ctypes.POINTER(self._Params)], ctypes.c_int)
         values = system.graph.parameter_values
         self.set_parameters(**{name: values[name] for name in system.parameters})
         self.nx, self.nu = len(system.states), len(system.inputs)
@@ -199,19 +210,25 @@ class CompiledModel:
     def set_parameters(self, **values: float) -> None:
         """Write parameter values into the struct (the next call uses them).
 
+        The library's ``<prefix>_params_check`` vets the new struct first; on
+        a value it refuses, the struct keeps its previous values.
+
         Raises
         ------
         CodegenError
-            For an unknown name or a non-finite value.
+            For a name that is not a parameter of the model, a non-finite
+            value, or a value ``<prefix>_params_check`` refuses.
         """
+        known = {p.name for p in self.system.graph.parameters}
         candidate = self._Params.from_buffer_copy(self.params)
         for name, value in values.items():
-            if name not in self.system.parameters:
+            if name not in known:
                 raise CodegenError(f"{name!r} is not a parameter of {self.system.graph.name}")
             if not math.isfinite(float(value)):
                 raise CodegenError(f"parameter {name!r}: value {value!r} is not finite")
-            setattr(candidate, name, float(value))
-        bad = self._call("params_check", [ctypes.POINTER(self._Params)], ctypes.c_int)(ctypes.byref(candidate))
+            if name in self.system.parameters:  # a parameter the equations do not use has no field
+                setattr(candidate, name, float(value))
+        bad = self._params_check(ctypes.byref(candidate))
         if bad >= 0:  # the generated rules (see <prefix>.h); the struct keeps its previous values
             raise CodegenError(invalid_parameter_message(self.system, bad, getattr(candidate, self.system.parameters[bad])))
         ctypes.memmove(ctypes.byref(self.params), ctypes.byref(candidate), ctypes.sizeof(candidate))
@@ -352,12 +369,19 @@ def library_sources(system: SymbolicSystem, prefix: str, key: str) -> dict[str, 
     return render_library(system, CLibraryOptions(prefix, line, zeros))
 
 
+def library_stem(prefix: str, key: str) -> str:
+    """The cache entry's name: ``lib<prefix>-<key>`` (``.so`` and ``.sha256``)."""
+    return f"lib{prefix}-{key[:32]}"
+
+
 def build_library(system: SymbolicSystem, prefix: str | None = None) -> CompiledModel:
     """Generate, compile (once per structure, see :func:`library_key`) and load a model's C library,
     with the parameter values of ``system`` pushed into its struct."""
     prefix = prefix or system.graph.name
     key = library_key(system, prefix)
-    target = cache_dir() / key[:32] / f"lib{prefix}.so"
-    if not target.is_file():
-        compile_shared(library_sources(system, prefix, key), target)
+
+    def build(scratch: Path) -> Path:
+        return compile_shared(library_sources(system, prefix, key), scratch / f"lib{prefix}.so")
+
+    target = cached_library(library_stem(prefix, key), build)
     return CompiledModel(system, target, prefix)

@@ -1,0 +1,175 @@
+"""The compiled-library cache: code we load, so it is treated as such.
+
+The cache folder is ``$EHSPCS_CACHE`` (empty or unset: ``~/.cache/ehspcs_sym``;
+``~`` expanded; a relative path refused).  Like ssh with its keys, the
+folder must belong to the user and be writable by nobody else; it is created
+with mode 0700.  Each entry is a library ``<stem>.so`` and its record
+``<stem>.sha256``, the SHA-256 of the bytes this tool compiled:
+
+- nothing in the folder is followed through a symbolic link (every open is
+  ``O_NOFOLLOW``, relative to the opened folder);
+- a library is built in a private scratch folder, copied into a file created
+  exclusively in the cache (``mkstemp``) and renamed into place, under a lock;
+- before every load the entry must be a regular file of the user, writable by
+  nobody else, non-empty, and hash to its record; anything else (no record,
+  a mismatch, a truncated or empty file, a link) is rebuilt, never loaded.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import os
+import stat
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+from ehspcs_sym.errors import EhspcsError
+
+VARIABLE = "EHSPCS_CACHE"
+_OPEN_FILE = os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC
+_LOCK_NAME = ".lock"
+
+
+class CacheError(EhspcsError):
+    """The cache folder cannot be trusted or used."""
+
+
+def _where(path: Path, from_variable: bool) -> str:
+    return f"{VARIABLE}={str(path)!r}" if from_variable else f"cache folder {str(path)!r} (set {VARIABLE} to use another)"
+
+
+def cache_folder() -> Path:
+    """The cache folder, created (mode 0700) if missing, after the ssh-like checks.
+
+    Raises
+    ------
+    CacheError
+        One line naming the variable: a relative path, a file, a dangling link,
+        a folder of another user, writable by group or others, or read-only.
+    """
+    text = os.environ.get(VARIABLE, "")
+    from_variable = bool(text.strip())
+    path = Path(os.path.expanduser(text)) if from_variable else Path.home() / ".cache" / "ehspcs_sym"
+    where = _where(path, from_variable)
+    if not path.is_absolute():
+        raise CacheError(f"{where}: a relative path is refused; give an absolute folder")
+    if path.is_symlink() and not path.exists():
+        raise CacheError(f"{where}: a dangling symbolic link")
+    if not path.exists():
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            os.mkdir(path, 0o700)
+        except FileExistsError:
+            pass
+        except OSError as exc:
+            raise CacheError(f"{where}: cannot create the folder: {exc.strerror or exc}") from None
+    check_folder(path, where)
+    return path
+
+
+def check_folder(path: Path, where: str) -> None:
+    """Refuse a cache folder that is not a folder of the user, private to the user and writable."""
+    try:
+        status = os.stat(path)
+    except OSError as exc:
+        raise CacheError(f"{where}: {exc.strerror or exc}") from None
+    if not stat.S_ISDIR(status.st_mode):
+        raise CacheError(f"{where}: not a folder")
+    mode = stat.S_IMODE(status.st_mode)
+    if status.st_uid != os.getuid():
+        raise CacheError(f"{where}: bad owner: the folder belongs to uid {status.st_uid}, not to you (uid {os.getuid()})")
+    if mode & 0o022:
+        raise CacheError(f"{where}: bad permissions {mode:04o}: writable by group or others; run chmod 700 on it")
+    if not mode & 0o200 or not os.access(path, os.W_OK | os.X_OK):
+        raise CacheError(f"{where}: the folder is read-only")
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _read_private(folder_fd: int, name: str) -> bytes | None:
+    """The bytes of ``name`` if it is a non-empty regular file of the user that nobody else can write; else None."""
+    try:
+        fd = os.open(name, _OPEN_FILE, dir_fd=folder_fd)
+    except OSError:  # missing, or a symbolic link (ELOOP)
+        return None
+    try:
+        status = os.fstat(fd)
+        if not stat.S_ISREG(status.st_mode) or status.st_uid != os.getuid() or status.st_mode & 0o022 or status.st_size == 0:
+            return None
+        chunks = []
+        while chunk := os.read(fd, 1 << 20):
+            chunks.append(chunk)
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
+
+
+def verified(folder: Path, stem: str) -> Path | None:
+    """The path of ``<stem>.so`` if it hashes to its record ``<stem>.sha256``; None otherwise (rebuild it)."""
+    folder_fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    try:
+        record = _read_private(folder_fd, f"{stem}.sha256")
+        library = _read_private(folder_fd, f"{stem}.so")
+    finally:
+        os.close(folder_fd)
+    if record is None or library is None or record.strip().decode("ascii", "replace") != _sha256(library):
+        return None
+    return folder / f"{stem}.so"
+
+
+def _install(folder: Path, name: str, data: bytes) -> None:
+    """Write ``data`` to a file created exclusively in ``folder`` and rename it over ``name`` (never through a link)."""
+    fd, temporary = tempfile.mkstemp(prefix=".tmp-", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.rename(temporary, folder / name)  # replaces a link itself, never its target
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def cached_library(stem: str, build: Callable[[Path], Path]) -> Path:
+    """The verified library ``<stem>.so`` of the cache, built with ``build(scratch_folder) -> library`` if needed.
+
+    Raises
+    ------
+    CacheError
+        If the folder cannot be trusted, or the build gives no library.
+    """
+    folder = cache_folder()
+    found = verified(folder, stem)
+    if found is not None:
+        return found
+    where = _where(folder, bool(os.environ.get(VARIABLE, "").strip()))
+    try:
+        lock_fd = os.open(folder / _LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
+    except OSError as exc:
+        raise CacheError(f"{where}: cannot open its lock file {_LOCK_NAME}: {exc.strerror or exc}") from None
+    try:
+        fcntl.flock(lock_fd, fcntl.LOCK_EX)
+        found = verified(folder, stem)  # another process may have built it meanwhile
+        if found is not None:
+            return found
+        with tempfile.TemporaryDirectory(prefix="ehspcs-build-") as scratch:
+            built = build(Path(scratch))
+            data = built.read_bytes() if built.is_file() and not built.is_symlink() else b""
+        if not data:
+            raise CacheError(f"the C compiler exited 0 but wrote no library for {stem}; nothing was cached")
+        try:
+            _install(folder, f"{stem}.so", data)
+            _install(folder, f"{stem}.sha256", (_sha256(data) + "\n").encode())
+        except OSError as exc:
+            raise CacheError(f"{where}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        os.close(lock_fd)
+    found = verified(folder, stem)
+    if found is None:
+        raise CacheError(f"{folder}: the library {stem}.so changed while it was installed; run again")
+    return found
