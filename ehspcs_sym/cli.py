@@ -133,10 +133,15 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 def _cmd_generate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from ehspcs_sym.codegen.digest import unchanged_output
+
+    overrides = _assignments(args.set, "--set")
+    if not (args.check or args.force) and (current := unchanged_output(args.model, overrides, args.prefix, args.out)):
+        sys.stdout.write(f"{current}: up to date\n")  # the input hash matched: nothing parsed or derived
+        return 0
     from ehspcs_sym.codegen.output import GenerateOptions, generate
     from ehspcs_sym.pipeline import compile_model
 
-    overrides = _assignments(args.set, "--set")
     system = compile_model(args.model, overrides)
     options = GenerateOptions(args.prefix or system.graph.name, overrides)
     outdir = Path(args.out) if args.out else Path("generated") / system.graph.name
@@ -144,6 +149,9 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     if result.status == "differs":
         sys.stderr.write(f"ehspcs-gen: {outdir} is out of date: {', '.join(result.changed)}\n")
         return 1
+    if result.status == "other versions":
+        sys.stderr.write(f"ehspcs-gen: {outdir} cannot be compared byte for byte: {result.note} (install with -c constraints.txt)\n")
+        return 3
     detail = f" ({len(result.changed)} files changed)" if result.status == "written" else ""
     sys.stdout.write(f"{outdir}: {result.status}{detail}\n")
     return 0
@@ -352,7 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     _model_arguments(generate)
     generate.add_argument("--out", metavar="DIR", help="output directory (default: generated/<model name>)")
     generate.add_argument("--prefix", metavar="NAME", help="C symbol prefix (default: the model name)")
-    generate.add_argument("--check", action="store_true", help="exit 1 if the files on disk differ; write nothing")
+    generate.add_argument("--check", action="store_true", help="exit 1 if the files on disk differ, 3 if they were printed by other sympy/casadi/jinja2 versions; write nothing")
     generate.add_argument("--force", action="store_true", help="regenerate even when the content hash is unchanged")
     generate.set_defaults(run=_cmd_generate)
 

@@ -8,13 +8,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import sympy
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
+from scipy.integrate import solve_ivp
 
 from ehspcs_sym.cli import main
 from ehspcs_sym.codegen.build import build_library
+from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.pipeline import compile_graph, compile_model
 from ehspcs_sym.model.format import parse_model
+from ehspcs_sym.statespace import linearise
 from tests.test_textbook import QUARTER_CAR
 
 REPO = Path(__file__).resolve().parents[1]
@@ -197,3 +201,38 @@ def test_co_simulation_matches_the_exact_linear_solution(ehspcs_fmu):
                           input=_inputs(U=380.0, F=0.0), output=["P1", "x"])
     np.testing.assert_allclose(result["P1"], reference[: len(result), 0], rtol=1e-7, atol=1e-9 * np.abs(reference[:, 0]).max())
     np.testing.assert_allclose(result["x"], reference[: len(result), 9], rtol=1e-6, atol=1e-9 * np.abs(reference[:, 9]).max())
+
+
+def _lambdified_rhs(system):
+    values = {make_symbol(k): v for k, v in system.graph.parameter_values.items()}
+    function = sympy.lambdify([system.state_symbols, system.input_symbols], [r.xreplace(values) for r in system.rhs], "numpy")
+    return lambda x, u: np.asarray(function(x, u), dtype=float)
+
+
+def test_fmu_co_simulation_matches_an_independent_radau_with_start_values(ehspcs_fmu):
+    """The FMU with R_w and I_c set as start values, against scipy's solve_ivp Radau (adaptive, its own
+    Newton and error control) on the sympy-lambdified f(x, u): not the generated C step."""
+    fmu = ehspcs_fmu
+    starts = {"R_w": 3.0, "I_c": 40.0}
+    system = compile_model(parameters=starts)
+    rhs, u = _lambdified_rhs(system), np.array([100.0, 2e3])
+    numeric = linearise(system).numeric(system.graph.parameter_values)
+    t_end, interval = 3e-3, 5e-4
+    times = np.linspace(0.0, t_end, round(t_end / interval) + 1)
+    reference = solve_ivp(lambda t, x: rhs(x, u), (0.0, t_end), np.zeros(len(system.states)), method="Radau",
+                          t_eval=times, rtol=1e-7, atol=1e-12, jac=numeric.A)
+    assert reference.status == 0
+    signals = dict(zip((s.name for s in system.states), reference.y))
+    rows = np.array([(0.0, *u), (1.0, *u)], dtype=[("time", float), ("U", float), ("F", float)])
+    outputs = ["P1", "P2", "P4", "V5", "x"]
+    result = simulate_fmu(str(fmu), fmi_type="CoSimulation", stop_time=t_end, output_interval=interval,
+                          input=rows, output=outputs, start_values=starts)
+    default = simulate_fmu(str(fmu), fmi_type="CoSimulation", stop_time=t_end, output_interval=interval,
+                           input=rows, output=outputs)
+    assert np.allclose(result["time"][: len(times)], times, rtol=0, atol=1e-12)
+    for name in outputs:
+        expected, size = signals[name], np.abs(signals[name]).max()
+        assert size > 0, name
+        np.testing.assert_allclose(result[name][: len(times)], expected, rtol=0, atol=1e-5 * size, err_msg=name)
+    moved = max(np.abs(default[n][: len(times)] - signals[n]).max() / np.abs(signals[n]).max() for n in outputs)
+    assert moved > 1e-2  # the start values matter: the default FMU is far from the reference

@@ -25,8 +25,8 @@ def _value(expression, parameters):
     return float(expression.xreplace({make_symbol(k): v for k, v in parameters.items()}))
 
 
-def assemble_rates(graph: BondGraph, state: dict[str, float], inputs: dict[str, float]) -> dict[str, float]:
-    """Solve all 2*nbonds bond variables from junction and element equations; return dq/dt, dp/dt."""
+def assemble_bonds(graph: BondGraph, state: dict[str, float], inputs: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Solve all 2*nbonds bond variables from junction and element equations; return (efforts, flows)."""
     nb = len(graph.bonds)
     rows, rhs = [], []
 
@@ -75,10 +75,16 @@ def assemble_rates(graph: BondGraph, state: dict[str, float], inputs: dict[str, 
             out, other = ("e", "f") if law.output.value == "effort" else ("f", "e")
             row({(out, i): 1.0, (other, i): -coefficient})
     solution = np.linalg.solve(np.array(rows), np.array(rhs))
+    return solution[:nb], solution[nb:]
+
+
+def assemble_rates(graph: BondGraph, state: dict[str, float], inputs: dict[str, float]) -> dict[str, float]:
+    """dq/dt (a C's flow) and dp/dt (an I's effort) from :func:`assemble_bonds`."""
+    efforts, flows = assemble_bonds(graph, state, inputs)
     rates = {}
     for element in graph.storages:
         (bond,) = graph.bonds_of[element.name]
-        rates[element.state] = solution[nb + bond.index] if element.kind is ElementKind.C else solution[bond.index]
+        rates[element.state] = flows[bond.index] if element.kind is ElementKind.C else efforts[bond.index]
     return rates
 
 
