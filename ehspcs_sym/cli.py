@@ -3,7 +3,8 @@
 Every subcommand parses its flags, calls one public function and prints.
 Exit codes: 0 success; 1 ``generate --check`` found differences; 2 bad
 input or a file that cannot be written (one line per problem on stderr,
-never a traceback); 3 ``check`` found dimensional problems; 141 standard
+never a traceback); 3 ``check`` found dimensional problems, or ``generate
+--check`` met output printed by other sympy/casadi/jinja2 versions; 141 standard
 output was a closed pipe (ended quietly, as a ``SIGPIPE`` would).
 """
 
@@ -151,7 +152,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         return 1
     if result.status == "other versions":
         sys.stderr.write(f"ehspcs-gen: {outdir} cannot be compared byte for byte: {result.note} (install with -c constraints.txt)\n")
-        return 3
+        return EXIT_PROBLEMS
     detail = f" ({len(result.changed)} files changed)" if result.status == "written" else ""
     sys.stdout.write(f"{outdir}: {result.status}{detail}\n")
     return 0
@@ -339,7 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = _Parser(prog="ehspcs-gen", description="Symbolic bond-graph compiler for EHSPCS models.",
                      epilog="exit codes: 0 done, 1 generate --check differs, 2 bad input or unwritable output, "
-                     "3 check found problems, 141 closed pipe", formatter_class=_Help)
+                     "3 check found problems or generate --check met other library versions, 141 closed pipe", formatter_class=_Help)
     parser.add_argument("--version", action="version", version=f"ehspcs-gen {ehspcs_sym.__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log what each stage does")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
