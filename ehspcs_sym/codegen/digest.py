@@ -145,9 +145,8 @@ def input_hash(model_digest: str, overrides: Mapping[str, float], prefix: str, g
 
 
 def model_text_digest(text: bytes) -> str:
-    """sha256 of a model file as the reader hashes it (UTF-8, universal newlines)."""
-    decoded = text.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
-    return hashlib.sha256(decoded.encode("utf-8")).hexdigest()
+    """sha256 of a model file as the reader hashes it (its UTF-8 text, newlines as they are)."""
+    return hashlib.sha256(text.decode("utf-8").encode("utf-8")).hexdigest()
 
 
 def recorded_banner(outdir: Path, prefix: str) -> str | None:
