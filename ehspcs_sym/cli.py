@@ -207,7 +207,29 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
+    from ehspcs_sym.files import write_file
+    from ehspcs_sym.simulate.open_loop import OpenLoopOptions, run_open_loop
+
+    if args.load is not None:
+        raise EhspcsError("--load does not apply to an open-loop run: drive the load input with --input F=SIGNAL")
+    options = OpenLoopOptions(args.t_end or 2.0, args.h or 1e-4, args.integrator)
+    outputs = [name.strip() for name in args.outputs.split(",")] if args.outputs else None
+    summary, trajectory, png = run_open_loop(args.model, args.input, _assignments(args.set, "--set"), options,
+                                             bool(args.plot), outputs)
+    if args.csv:
+        write_file(args.csv, trajectory.csv())
+    if png is not None:
+        write_file(args.plot, png)
+    sys.stdout.write(summary + "\n")
+    return 0
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    if args.input:
+        return _cmd_simulate_open_loop(args)
+    if args.outputs:
+        raise EhspcsError("--outputs does not apply to the closed loop: it chooses the plotted outputs of an --input run")
     from ehspcs_sym.files import write_file
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
@@ -277,7 +299,96 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return run_command(args, _assignments)
 
 
+def _frequencies(text: str | None) -> tuple[float, ...] | None:
+    """``F1,F2,...`` -> frequencies in Hz (finite and > 0)."""
+    if text is None:
+        return None
+    try:
+        values = tuple(strict_number(item.strip(), "--freq") for item in text.split(","))
+    except EhspcsError:
+        raise EhspcsError(f"--freq {text!r}: expected comma-separated frequencies in Hz") from None
+    if not all(math.isfinite(f) and f > 0 for f in values):
+        raise EhspcsError(f"--freq {text!r}: every frequency must be finite and > 0 Hz")
+    return values
+
+
+def _cmd_analyse(args: argparse.Namespace) -> int:
+    from ehspcs_sym.analysis.analyse import analyse
+    from ehspcs_sym.analysis.linear import AnalysisOptions
+    from ehspcs_sym.files import write_file
+    from ehspcs_sym.report.tables import analysis_text
+
+    options = AnalysisOptions(args.input, args.output, _frequencies(args.freq), args.fmin, args.fmax, args.points, args.reduce)
+    name, result, png = analyse(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at"), options,
+                                plot=bool(args.plot))
+    if png is not None:
+        write_file(args.plot, png)
+    _json(result.as_json()) if args.json else sys.stdout.write(analysis_text(name, result))
+    return 0
+
+
+def _cmd_draw(args: argparse.Namespace) -> int:
+    from ehspcs_sym.files import write_file
+    from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.report.draw import drawing, render_svg
+
+    system = compile_model(args.model, _assignments(args.set, "--set"))
+    powers = None
+    if args.scenario:
+        from ehspcs_sym.analysis.bond_power import scenario_bond_powers
+
+        powers = scenario_bond_powers(system, args.scenario)
+    picture = drawing(system, powers)
+    if args.out:
+        write_file(args.out, render_svg(picture))
+    if args.json:
+        _json(picture.as_json())
+    elif not args.out:
+        sys.stdout.write(render_svg(picture))
+    return 0
+
+
+def _cmd_components(args: argparse.Namespace) -> int:
+    from ehspcs_sym.components import default_library
+    from ehspcs_sym.report.components_doc import component_reference, reference_markdown
+
+    reference = component_reference(default_library(), args.type)
+    _json(reference) if args.json else sys.stdout.write(reference_markdown(reference))
+    return 0
+
+
+def _cmd_sensitivity(args: argparse.Namespace) -> int:
+    from ehspcs_sym.analysis.sensitivity import sensitivities, sensitivity_text
+    from ehspcs_sym.files import write_file
+
+    wrt = [name.strip() for name in args.wrt.split(",") if name.strip()]
+    default = "modes,dc_gain" + (",energy" if args.scenario else "")
+    of = [name.strip() for name in (args.of or default).split(",") if name.strip()]
+    result = sensitivities(args.model, wrt, of, _assignments(args.set, "--set"), _assignments(args.at, "--at"), args.scenario)
+    if args.plot:
+        from ehspcs_sym.report.plots import tornado_png
+
+        write_file(args.plot, tornado_png(result))
+    _json(result.as_json()) if args.json else sys.stdout.write(sensitivity_text(result))
+    return 0
+
+
+def _cmd_model_report(args: argparse.Namespace) -> int:
+    from ehspcs_sym.analysis.operating_point import linearise_at
+    from ehspcs_sym.files import write_tree
+    from ehspcs_sym.report.model_report import model_report_files
+
+    point = linearise_at(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at"))
+    write_tree(model_report_files(point), args.out, "ehspcs-gen report")
+    sys.stdout.write(f"{args.out}: bond graph, matrices, modes, Bode and step plots of {point.system.graph.name}\n")
+    return 0
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
+    if args.model:
+        return _cmd_model_report(args)
+    if args.set or args.at:
+        raise EhspcsError("--set and --at apply to the report of a MODEL file; the paper's study uses its own values")
     from pathlib import Path
 
     from ehspcs_sym.report.report import write_report
@@ -380,6 +491,9 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--integrator", default="auto", help="auto, zoh (exact, linear plants) or radau (generated step)")
     simulate.add_argument("--csv", metavar="FILE", help="write the trajectory, one row per sample")
     simulate.add_argument("--plot", metavar="FILE.png", help="write the analogue of the paper's Fig. 8")
+    simulate.add_argument("--input", action="append", metavar="NAME=SIGNAL",
+                          help="open loop: drive an input (step(t0,a), ramp(t0,k), sine(a,f[,deg]), chirp(a,f0,f1), table(FILE.csv))")
+    simulate.add_argument("--outputs", metavar="A,B", help="open loop: the outputs to plot (default: all)")
     simulate.set_defaults(run=_cmd_simulate)
 
     energy = commands.add_parser("energy", help="stage energies, losses and the energy balance of a scenario")
@@ -401,6 +515,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     report = commands.add_parser("report", help="the paper's working conditions, side by side with its figures")
     report.add_argument("--out", default="report", metavar="DIR", help="output directory (default: report)")
+    _model_arguments(report)  # a MODEL gives the generic report of that model
+    report.add_argument("--at", action="append", metavar="NAME=VALUE", help="with MODEL: operating point of a state or input")
     report.set_defaults(run=_cmd_report)
 
     capability = commands.add_parser("capability", help="steady envelope: max load held still, force-speed curve, binding limit")
@@ -412,6 +528,44 @@ def build_parser() -> argparse.ArgumentParser:
 
     models = commands.add_parser("models", help="list the built-in models (usable by name wherever a model is taken)")
     models.set_defaults(run=_cmd_models)
+
+    analyse = commands.add_parser("analyse", help="modes, frequency response, poles, zeros and DC gain at an operating point")
+    _model_arguments(analyse)
+    analyse.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input")
+    analyse.add_argument("--input", metavar="NAME", help="input of the frequency response (default: the first)")
+    analyse.add_argument("--output", metavar="NAME", help="output of the frequency response (default: the first)")
+    analyse.add_argument("--freq", metavar="F1,F2,...", help="explicit frequencies [Hz]")
+    analyse.add_argument("--fmin", type=_number_option, metavar="HZ", help="lowest frequency of the log grid")
+    analyse.add_argument("--fmax", type=_number_option, metavar="HZ", help="highest frequency of the log grid")
+    analyse.add_argument("--points", type=int, default=400, help="points of the log grid (default 400)")
+    analyse.add_argument("--reduce", type=int, metavar="N", help="keep the N slowest modes, residualise the rest")
+    analyse.add_argument("--json", action="store_true", help="machine-readable output")
+    analyse.add_argument("--plot", metavar="FILE.png", help="Bode, pole-zero and step-response plots")
+    analyse.set_defaults(run=_cmd_analyse)
+
+    draw = commands.add_parser("draw", help="the causal bond graph as SVG (layered along the power flow)")
+    _model_arguments(draw)
+    draw.add_argument("--out", metavar="FILE.svg", help="write the SVG here (default: print it)")
+    draw.add_argument("--json", action="store_true", help="bonds (with the causal stroke end) and element positions")
+    draw.add_argument("--scenario", help="bond widths follow the mean |power| of this closed-loop scenario (step, hold)")
+    draw.set_defaults(run=_cmd_draw)
+
+    components = commands.add_parser("components", help="the component types: ports, parameters, states, equations")
+    components.add_argument("type", nargs="?", help="one component type (default: all)")
+    form = components.add_mutually_exclusive_group()
+    form.add_argument("--json", action="store_true", help="machine-readable output")
+    form.add_argument("--markdown", action="store_true", help="the README's reference (the default output)")
+    components.set_defaults(run=_cmd_components)
+
+    sensitivity = commands.add_parser("sensitivity", help="derivatives of eigenvalues and DC gains w.r.t. parameters")
+    _model_arguments(sensitivity)
+    sensitivity.add_argument("--wrt", required=True, metavar="P1,P2", help="the parameters")
+    sensitivity.add_argument("--of", metavar="Q1,Q2", help="modes, dc_gain, energy (default: modes,dc_gain, and energy with --scenario)")
+    sensitivity.add_argument("--scenario", help="the closed-loop scenario whose stage energies (inputs frozen) are differentiated")
+    sensitivity.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input")
+    sensitivity.add_argument("--json", action="store_true", help="machine-readable output")
+    sensitivity.add_argument("--plot", metavar="FILE.png", help="a tornado chart of the normalised sensitivities")
+    sensitivity.set_defaults(run=_cmd_sensitivity)
 
     fmu = commands.add_parser("fmu", help="build an FMI 2.0 FMU (Model Exchange and Co-Simulation)")
     _model_arguments(fmu)

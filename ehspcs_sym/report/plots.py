@@ -107,3 +107,103 @@ def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None)
     png = figure_png(figure, dpi=110)
     plt.close(figure)
     return png
+
+
+def step_times(analysis) -> np.ndarray:
+    """An explicit time grid for a step response: five times the slowest non-zero time constant."""
+    constants = [m.time_constant_s for m in analysis.modes if m.time_constant_s is not None and m.eigenvalue != 0]
+    t_end = 5 * max(constants) if constants else 1.0
+    return np.linspace(0.0, min(t_end, 1e6), 2001)
+
+
+def linear_png(plant, analysis) -> bytes:
+    """Bode, pole-zero and step-response plots of one input-output pair, drawn with python-control.
+
+    ``plant`` is a ``control.StateSpace`` (the balanced realisation: same
+    response, better conditioned); the frequency and time grids are explicit.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import control
+    from matplotlib import pyplot as plt
+
+    response = analysis.frequency_response
+    pair = plant[plant.output_labels.index(response.output), plant.input_labels.index(response.input)]
+    figure = plt.figure(figsize=(12, 7))
+    grid = figure.add_gridspec(2, 2)
+    magnitude, phase = figure.add_subplot(grid[0, 0]), figure.add_subplot(grid[1, 0])
+    control.bode_plot(pair, omega=2 * np.pi * response.frequency_Hz, Hz=True, ax=np.array([[magnitude], [phase]]),
+                      title=f"Bode: {response.input} -> {response.output}")
+    poles_zeros = figure.add_subplot(grid[0, 1])
+    control.pole_zero_plot(pair, ax=poles_zeros, title="poles (x) and zeros (o)")
+    poles_zeros.set_xscale("symlog", linthresh=1.0)
+    poles_zeros.set_yscale("symlog", linthresh=1.0)
+    step = figure.add_subplot(grid[1, 1])
+    times = step_times(analysis)
+    result = control.step_response(pair, T=times)
+    step.plot(result.time, np.squeeze(result.outputs), linewidth=1.0)
+    step.set_title(f"unit step of {response.input}: {response.output}", fontsize=10)
+    step.set_xlabel("t [s]")
+    step.grid(True, linewidth=0.3)
+    figure.tight_layout()
+    png = figure_png(figure, dpi=110)
+    plt.close(figure)
+    return png
+
+
+def open_loop_png(name: str, trajectory, outputs: list[str]) -> bytes:
+    """The chosen outputs of an open-loop run over time, one panel each, with the inputs on top."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    panels = len(outputs) + 1
+    figure, axes = plt.subplots(panels, 1, figsize=(9, 1.9 * panels + 0.6), sharex=True, squeeze=False)
+    for j, input_name in enumerate(trajectory.input_names):
+        axes[0, 0].step(trajectory.t, trajectory.inputs[:, j], where="post", linewidth=1.0, label=input_name)
+    axes[0, 0].set_title("inputs (held over each sample)", fontsize=9)
+    axes[0, 0].legend(fontsize=8)
+    for axis, output in zip(axes[1:, 0], outputs):
+        axis.plot(trajectory.t, trajectory.output(output), linewidth=1.0)
+        axis.set_title(output, fontsize=9)
+    for axis in axes[:, 0]:
+        axis.grid(True, linewidth=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    figure.suptitle(f"{name}: open loop, {trajectory.integrator} plant", fontsize=10)
+    figure.tight_layout()
+    png = figure_png(figure, dpi=110)
+    plt.close(figure)
+    return png
+
+
+def tornado_png(result, top: int = 20) -> bytes:
+    """A tornado chart of normalised sensitivities (eigenvalue moduli, DC gains, stage energies), largest first."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    bars = []
+    for k, mode in enumerate(result.modes or ()):
+        z = mode.eigenvalue
+        label = f"|lambda_{k + 1}| ({abs(z):.3g} 1/s)"
+        bars += [(f"{label} / {p}", v) for p, v in mode.normalised.items() if v is not None]
+    for gain in result.dc_gain or ():
+        bars += [(f"DC {gain.input}->{gain.output} / {p}", v) for p, v in gain.normalised.items() if v is not None]
+    for stage in result.energy or ():
+        bars += [(f"E {stage.name} / {p}", v) for p, v in stage.normalised.items() if v is not None]
+    bars = sorted(bars, key=lambda item: -abs(item[1]))[:top][::-1]
+    figure, axis = plt.subplots(figsize=(9, 0.32 * max(len(bars), 3) + 1.2))
+    positions = np.arange(len(bars))
+    axis.barh(positions, [v for _, v in bars], color=["#d62728" if v < 0 else "#1f77b4" for _, v in bars])
+    axis.set_yticks(positions, [name for name, _ in bars], fontsize=7)
+    axis.axvline(0.0, color="black", linewidth=0.8)
+    axis.set_xlabel("normalised sensitivity (theta / q) dq / d theta")
+    axis.set_title("sensitivities, largest first", fontsize=10)
+    axis.grid(True, axis="x", linewidth=0.3)
+    figure.tight_layout()
+    png = figure_png(figure, dpi=110)
+    plt.close(figure)
+    return png

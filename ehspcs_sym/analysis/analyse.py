@@ -1,0 +1,41 @@
+"""``ehspcs-gen analyse``: linearise, analyse, and optionally plot (one orchestrating function)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from ehspcs_sym.analysis.linear import AnalysisOptions, BalancedSystem, LinearAnalysis, analyse_linear
+from ehspcs_sym.analysis.operating_point import linearise_at
+from ehspcs_sym.analysis.pycontrol import numeric_to_control
+from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.statespace import NumericStateSpace
+
+
+def balanced_plant(numeric: NumericStateSpace):
+    """The balanced realisation as a ``control.StateSpace`` (scaled states, the model's input and output names)."""
+    balanced = BalancedSystem.of(numeric)
+    scaled = NumericStateSpace(balanced.A, balanced.B, balanced.C, balanced.D,
+                               tuple(f"{s}_scaled" for s in numeric.states), numeric.inputs, numeric.outputs)
+    return numeric_to_control(scaled)
+
+
+def analyse(
+    model: SymbolicSystem | str | Path | None,
+    parameters: Mapping[str, float] | None = None,
+    at: Mapping[str, float] | None = None,
+    options: AnalysisOptions = AnalysisOptions(),
+    plot: bool = False,
+) -> tuple[str, LinearAnalysis, bytes | None]:
+    """The model's name, its linear analysis and (with ``plot``) the Bode, pole-zero and step plots as PNG."""
+    point = linearise_at(model, parameters, at)
+    result = analyse_linear(point.numeric, options)
+    png = None
+    if plot:
+        from ehspcs_sym.analysis.linear import AnalysisError
+        from ehspcs_sym.report.plots import linear_png
+
+        if result.frequency_response is None:
+            raise AnalysisError("--plot needs an input and an output")
+        png = linear_png(balanced_plant(point.numeric), result)
+    return point.system.graph.name, result, png

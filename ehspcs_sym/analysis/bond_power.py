@@ -1,0 +1,28 @@
+"""Mean |power| on every bond over a run (for the drawing's bond widths)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ehspcs_sym.equations import SymbolicSystem
+
+
+def mean_bond_powers(system: SymbolicSystem, states: np.ndarray, inputs: np.ndarray, samples: int = 2000) -> dict[int, float]:
+    """The mean of ``|e f|`` of each bond over (at most ``samples`` evenly spaced) samples of a run,
+    from the generated C library."""
+    from ehspcs_sym.codegen.build import build_library
+
+    library = build_library(system)
+    step = max(1, len(states) // samples)
+    powers = np.array([library.bond_power(x, u) for x, u in zip(states[::step], inputs[::step])])
+    means = np.abs(powers).mean(axis=0)
+    return {b.index: float(means[b.index]) for b in system.graph.bonds}
+
+
+def scenario_bond_powers(system: SymbolicSystem, scenario_name: str) -> dict[int, float]:
+    """Run the closed-loop scenario ``scenario_name`` and average each bond's ``|e f|``."""
+    from ehspcs_sym.simulate.run import simulate
+    from ehspcs_sym.simulate.scenarios import scenario
+
+    trajectory = simulate(system, scenario(scenario_name))
+    return mean_bond_powers(system, trajectory.states, trajectory.inputs)

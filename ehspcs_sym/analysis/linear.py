@@ -1,0 +1,394 @@
+"""Linear analysis at an operating point: modes, frequency response, poles, zeros, DC gain.
+
+Everything starts from the exact symbolic Jacobian of
+:func:`ehspcs_sym.statespace.linearise` (eq. (16) of the paper for its model),
+evaluated at the parameter values.  The EHSPCS is stiff (eigenvalues from
+1e-2 to 3e6 and a lightly damped 131 kHz shaft mode; unscaled ``cond(A)``
+about 6e20), so every computation here works in *balanced* state
+coordinates ``x = T x_b`` with ``T = diag(t)`` the powers of two of LAPACK's
+``gebal`` (exact, so the scaling adds no rounding), and on explicit
+frequency grids:
+
+* modes: eigenvalues and right/left eigenvectors of ``A_b = T^-1 A T``;
+  participation factors ``p_ki = |v_ki w_ik| / sum_k |v_ki w_ik|`` do not
+  depend on the diagonal scaling;
+* frequency response: ``G(jw) = C (jwI - A)^-1 B + D`` with one linear solve
+  per frequency in the balanced coordinates (never an inverse);
+* zeros: the finite generalised eigenvalues of the Rosenbrock pencil;
+* DC gain: ``D - C A^D B`` (``A^D`` the inverse, or for a singular ``A`` with a
+  semisimple zero eigenvalue the Drazin inverse ``(A + P)^-1 - P``, ``P`` the
+  spectral projector on the null space); infinite when a pole at 0 is both
+  controllable and observable from the pair;
+* reduction (``--reduce N``): the ordered real Schur form of ``A_b``, block
+  diagonalised by a Sylvester equation, then singular perturbation of the
+  fast block (``dz_fast/dt = 0``), which keeps the DC gain exactly; the
+  frequency-response error of the reduced model is reported.
+
+Eigenvalues inside the numerical null space of ``A_b`` (singular values
+below ``1e3 n eps |A_b|``) are reported as exactly 0.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.statespace import NumericStateSpace
+
+_RANK_FACTOR = 1e3
+
+
+class AnalysisError(EhspcsError):
+    """The requested analysis does not apply to this model or these options."""
+
+
+def did_you_mean(name: str, valid: Sequence[str], what: str) -> AnalysisError:
+    """An error for an unknown ``what`` called ``name``, suggesting the closest valid ones."""
+    same_case = [v for v in valid if v.lower() == name.lower()]
+    close = same_case or difflib.get_close_matches(name, list(valid), n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    return AnalysisError(f"unknown {what} {name!r}{hint} (valid: {', '.join(valid) or 'none'})")
+
+
+@dataclass(frozen=True)
+class BalancedSystem:
+    """``A_b = T^-1 A T``, ``B_b = T^-1 B``, ``C_b = C T`` with ``T = diag(scaling)``."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    scaling: np.ndarray
+
+    @classmethod
+    def of(cls, numeric: NumericStateSpace) -> "BalancedSystem":
+        if numeric.A.shape[0] == 0:
+            raise AnalysisError("the model has no states: there are no modes or dynamics to analyse")
+        _, (scaling, _) = scipy.linalg.matrix_balance(numeric.A, permute=False, separate=True)
+        return cls(
+            numeric.A * scaling[None, :] / scaling[:, None],
+            numeric.B / scaling[:, None],
+            numeric.C * scaling[None, :],
+            numeric.D,
+            scaling,
+        )
+
+    @property
+    def rank_tolerance(self) -> float:
+        n = self.A.shape[0]
+        return _RANK_FACTOR * n * np.finfo(float).eps * max(np.linalg.norm(self.A, 2), 1e-300)
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue ``lambda`` of ``A`` and what it means.
+
+    ``natural_frequency_Hz = |lambda| / 2 pi``; ``damping_ratio = -Re(lambda) / |lambda|``
+    (None for lambda = 0); ``time_constant_s = 1 / |Re(lambda)|`` (None when the
+    real part is 0); ``participation``: state name -> factor (sums to 1).
+    """
+
+    eigenvalue: complex
+    natural_frequency_Hz: float
+    damping_ratio: float | None
+    time_constant_s: float | None
+    participation: dict[str, float]
+
+    def as_json(self) -> dict:
+        return {
+            "eigenvalue_re": float(self.eigenvalue.real),
+            "eigenvalue_im": float(self.eigenvalue.imag),
+            "natural_frequency_Hz": self.natural_frequency_Hz,
+            "damping_ratio": self.damping_ratio,
+            "time_constant_s": self.time_constant_s,
+            "participation": self.participation,
+        }
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """``G(j 2 pi f)`` of one input-output pair on an explicit grid."""
+
+    input: str
+    output: str
+    frequency_Hz: np.ndarray
+    response: np.ndarray  # complex
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        return np.abs(self.response)
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        return np.degrees(np.unwrap(np.angle(self.response)))
+
+    def as_json(self) -> dict:
+        return {
+            "input": self.input,
+            "output": self.output,
+            "frequency_Hz": self.frequency_Hz.tolist(),
+            "magnitude": self.magnitude.tolist(),
+            "phase_deg": self.phase_deg.tolist(),
+        }
+
+
+@dataclass(frozen=True)
+class Reduction:
+    """A reduced model kept to the ``order`` slowest modes, and its frequency-response error."""
+
+    order: int
+    numeric: NumericStateSpace
+    max_abs_error: float
+    max_rel_error: float
+
+    def as_json(self) -> dict:
+        return {"order": self.order, "max_abs_error": self.max_abs_error, "max_rel_error": self.max_rel_error,
+                "kept_eigenvalues": [[float(z.real), float(z.imag)] for z in np.linalg.eigvals(self.numeric.A)]}
+
+
+@dataclass(frozen=True)
+class LinearAnalysis:
+    """The ``analyse --json`` object: modes, a frequency response, poles, zeros and DC gain."""
+
+    modes: tuple[Mode, ...]
+    frequency_response: FrequencyResponse | None
+    poles: np.ndarray
+    zeros: np.ndarray
+    dc_gain: float | None
+    reduction: Reduction | None = None
+
+    def as_json(self) -> dict:
+        result = {
+            "modes": [m.as_json() for m in self.modes],
+            "frequency_response": self.frequency_response.as_json() if self.frequency_response else None,
+            "poles": [[float(p.real), float(p.imag)] for p in self.poles],
+            "zeros": [[float(z.real), float(z.imag)] for z in self.zeros],
+            "dc_gain": self.dc_gain,
+        }
+        if self.reduction is not None:
+            result["reduction"] = self.reduction.as_json()
+        return result
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    """What :func:`analyse_linear` computes.
+
+    ``input``/``output`` default to the model's first; ``frequencies_Hz``
+    (explicit) wins over the log grid ``fmin``..``fmax`` with ``points``
+    points (defaults: a decade beyond the slowest and fastest non-zero modes).
+    """
+
+    input: str | None = None
+    output: str | None = None
+    frequencies_Hz: tuple[float, ...] | None = None
+    fmin: float | None = None
+    fmax: float | None = None
+    points: int = 400
+    reduce: int | None = None
+
+
+# -- modes ---------------------------------------------------------------------------
+def eigen(balanced: BalancedSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(lambda, V, W)`` of ``A_b`` with ``W = V^-1``; null-space eigenvalues set to 0."""
+    values, vectors = np.linalg.eig(balanced.A)
+    nullity = int(np.sum(np.linalg.svd(balanced.A, compute_uv=False) <= balanced.rank_tolerance))
+    if nullity:
+        smallest = np.argsort(np.abs(values))[:nullity]
+        values = values.copy()
+        values[smallest[np.abs(values[smallest]) <= balanced.rank_tolerance]] = 0.0
+    order = np.lexsort((values.imag, np.abs(values)))
+    values, vectors = values[order], vectors[:, order]
+    return values, vectors, np.linalg.inv(vectors)
+
+
+def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None) -> tuple[Mode, ...]:
+    """The modes of ``A``, slowest first (by ``|lambda|``)."""
+    balanced = balanced or BalancedSystem.of(numeric)
+    values, right, left = eigen(balanced)
+    weights = np.abs(right * left.T)  # |v_ki w_ik|, column i per mode
+    result = []
+    for i, value in enumerate(values):
+        modulus = abs(value)
+        total = weights[:, i].sum()
+        factors = weights[:, i] / total if total > 0 else weights[:, i]
+        result.append(Mode(
+            eigenvalue=complex(value),
+            natural_frequency_Hz=modulus / (2 * math.pi),
+            damping_ratio=float(-value.real / modulus) if modulus > 0 else None,
+            time_constant_s=float(1.0 / abs(value.real)) if value.real != 0 else None,
+            participation={name: float(f) for name, f in zip(numeric.states, factors)},
+        ))
+    return tuple(result)
+
+
+# -- frequency response, zeros, DC gain ---------------------------------------------
+def pair_index(numeric: NumericStateSpace, input: str | None, output: str | None) -> tuple[int, int]:
+    """Indices of the chosen input and output (the first by default)."""
+    if not numeric.inputs or not numeric.outputs:
+        raise AnalysisError("the model needs an input and an output for a frequency response")
+    input = numeric.inputs[0] if input is None else input
+    output = numeric.outputs[0] if output is None else output
+    if input not in numeric.inputs:
+        raise did_you_mean(input, numeric.inputs, "input")
+    if output not in numeric.outputs:
+        raise did_you_mean(output, numeric.outputs, "output")
+    return numeric.inputs.index(input), numeric.outputs.index(output)
+
+
+def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz: np.ndarray) -> np.ndarray:
+    """``G_kj(j 2 pi f) = C_k (j w I - A)^-1 B_j + D_kj``, one solve per frequency."""
+    n = balanced.A.shape[0]
+    identity = np.eye(n)
+    b, c = balanced.B[:, j], balanced.C[k, :]
+    response = np.empty(len(frequencies_Hz), dtype=complex)
+    for i, f in enumerate(frequencies_Hz):
+        response[i] = c @ np.linalg.solve(2j * math.pi * f * identity - balanced.A, b) + balanced.D[k, j]
+    return response
+
+
+def frequency_grid(values: np.ndarray, options: AnalysisOptions) -> np.ndarray:
+    """The explicit grid of ``options``, or a log grid a decade beyond the non-zero modes."""
+    if options.frequencies_Hz is not None:
+        grid = np.asarray(options.frequencies_Hz, dtype=float)
+    else:
+        moduli = np.abs(values[values != 0]) / (2 * math.pi)
+        fmin = options.fmin if options.fmin is not None else (moduli.min() / 10 if len(moduli) else 1e-2)
+        fmax = options.fmax if options.fmax is not None else (moduli.max() * 10 if len(moduli) else 1e2)
+        if options.points < 2:
+            raise AnalysisError(f"--points {options.points}: need at least 2")
+        if not (fmin > 0 and fmax > fmin and math.isfinite(fmax)):
+            raise AnalysisError(f"frequency range {fmin:g}..{fmax:g} Hz: need 0 < fmin < fmax")
+        grid = np.geomspace(fmin, fmax, options.points)
+    if len(grid) == 0 or not np.all(np.isfinite(grid)) or np.any(grid <= 0):
+        bad = next((f for f in grid if not (f > 0 and math.isfinite(f))), None)
+        raise AnalysisError(f"frequency {bad!r} Hz: frequencies must be finite and > 0")
+    return grid
+
+
+def zeros(balanced: BalancedSystem, j: int, k: int) -> np.ndarray:
+    """Invariant zeros of the pair ``(j, k)``: finite eigenvalues of ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``.
+
+    A mode the pair does not see appears here and among the poles (nothing is cancelled).
+    """
+    n = balanced.A.shape[0]
+    scale = max(np.linalg.norm(balanced.A, 2), 1.0)
+    b, c = balanced.B[:, [j]], balanced.C[[k], :]
+    b = b / (np.linalg.norm(b) or 1.0) * scale
+    gain = np.linalg.norm(c) or 1.0
+    c = c / gain * scale
+    d = balanced.D[k, j] / gain * scale / (np.linalg.norm(balanced.B[:, j]) or 1.0) * scale
+    pencil = np.block([[balanced.A, b], [c, np.array([[d]])]])
+    mass = np.zeros((n + 1, n + 1))
+    mass[:n, :n] = np.eye(n)
+    (alpha, beta), _ = scipy.linalg.eig(pencil, mass, homogeneous_eigvals=True)
+    finite = np.abs(beta) > 1e-9 * np.maximum(np.abs(alpha), np.abs(beta))
+    result = alpha[finite] / beta[finite]
+    result[np.abs(result) <= balanced.rank_tolerance] = 0.0
+    return result[np.lexsort((result.imag, np.abs(result)))]
+
+
+def drazin(balanced: BalancedSystem) -> tuple[np.ndarray, np.ndarray]:
+    """``(A^D, P)`` of ``A_b``: its inverse and 0, or for a semisimple zero eigenvalue
+    the Drazin inverse ``(A + P)^-1 - P`` and the spectral projector ``P`` on its null space."""
+    A = balanced.A
+    u, sigma, vt = np.linalg.svd(A)
+    null = sigma <= balanced.rank_tolerance
+    if not null.any():
+        return np.linalg.inv(A), np.zeros_like(A)
+    right, left = vt[null].T, u[:, null].T
+    coupling = left @ right
+    if np.linalg.cond(coupling) > 1e8:
+        raise AnalysisError("the zero eigenvalue of A is defective (a chain of integrators): no DC gain")
+    projector = right @ np.linalg.solve(coupling, left)
+    return np.linalg.inv(A + projector) - projector, projector
+
+
+def dc_gain(balanced: BalancedSystem, j: int, k: int) -> float | None:
+    """``G_kj(0)``; None (infinite) when a pole at 0 is controllable and observable from the pair."""
+    inverse, projector = drazin(balanced)
+    b, c = balanced.B[:, j], balanced.C[k, :]
+    residue = c @ projector @ b
+    if abs(residue) > 1e-9 * np.linalg.norm(c) * np.linalg.norm(b):
+        return None
+    return float(balanced.D[k, j] - c @ inverse @ b)
+
+
+# -- model reduction -------------------------------------------------------------------
+def reduce_model(numeric: NumericStateSpace, order: int, balanced: BalancedSystem | None = None) -> NumericStateSpace:
+    """Keep the ``order`` slowest modes; residualise the others (``dz_fast/dt = 0``).
+
+    Raises
+    ------
+    AnalysisError
+        If ``order`` is out of range or would split a complex pair.
+    """
+    balanced = balanced or BalancedSystem.of(numeric)
+    n = balanced.A.shape[0]
+    if not 1 <= order < n:
+        raise AnalysisError(f"--reduce {order}: the order must be between 1 and {n - 1} (the model has {n} states)")
+    values = eigen(balanced)[0]
+    moduli = np.sort(np.abs(values))
+    if moduli[order - 1] == moduli[order] or moduli[order] <= moduli[order - 1] * (1 + 1e-9):
+        raise AnalysisError(f"--reduce {order}: it would split modes of equal |lambda| (a complex pair); try {order - 1} or {order + 1}")
+    threshold = math.sqrt(moduli[order - 1] * moduli[order])
+    schur, basis, kept = scipy.linalg.schur(balanced.A, output="real", sort=lambda re, im: abs(complex(re, im)) < threshold)
+    if kept != order:
+        raise AnalysisError(f"--reduce {order}: the Schur reordering kept {kept} modes (ill-conditioned separation)")
+    slow, coupling, fast = schur[:order, :order], schur[:order, order:], schur[order:, order:]
+    # z = [I X; 0 I] w block-diagonalises when slow X - X fast = -coupling
+    shift = scipy.linalg.solve_sylvester(slow, -fast, -coupling)
+    b = basis.T @ balanced.B
+    c = balanced.C @ basis
+    b_slow = b[:order] - shift @ b[order:]
+    b_fast = b[order:]
+    c_slow, c_fast = c[:, :order], c[:, order:] + c[:, :order] @ shift
+    residual = np.linalg.solve(fast, b_fast)
+    return NumericStateSpace(
+        A=slow, B=b_slow, C=c_slow, D=balanced.D - c_fast @ residual,
+        states=tuple(f"z{i + 1}" for i in range(order)), inputs=numeric.inputs, outputs=numeric.outputs,
+    )
+
+
+def _reduction(numeric, balanced, order, j, k, grid, full) -> Reduction:
+    reduced = reduce_model(numeric, order, balanced)
+    plain = BalancedSystem(reduced.A, reduced.B, reduced.C, reduced.D, np.ones(order))
+    error = np.abs(frequency_response(plain, j, k, grid) - full)
+    peak = np.abs(full).max()
+    return Reduction(order, reduced, float(error.max()), float(error.max() / peak) if peak > 0 else math.inf)
+
+
+def analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions = AnalysisOptions()) -> LinearAnalysis:
+    """Modes, the frequency response of one pair, poles, zeros, DC gain (and a reduction).
+
+    Raises
+    ------
+    AnalysisError
+        For a model without states, an unknown input or output (with a
+        suggestion), a non-positive frequency or a bad reduction order.
+    """
+    balanced = BalancedSystem.of(numeric)
+    found = modes(numeric, balanced)
+    poles = np.array([m.eigenvalue for m in found])
+    grid = frequency_grid(poles, options)
+    if not numeric.inputs or not numeric.outputs:
+        if options.input or options.output:
+            pair_index(numeric, options.input, options.output)
+        return LinearAnalysis(found, None, poles, np.array([]), None)
+    j, k = pair_index(numeric, options.input, options.output)
+    response = frequency_response(balanced, j, k, grid)
+    reduction = None if options.reduce is None else _reduction(numeric, balanced, options.reduce, j, k, grid, response)
+    return LinearAnalysis(
+        modes=found,
+        frequency_response=FrequencyResponse(numeric.inputs[j], numeric.outputs[k], grid, response),
+        poles=poles,
+        zeros=zeros(balanced, j, k),
+        dc_gain=dc_gain(balanced, j, k),
+        reduction=reduction,
+    )

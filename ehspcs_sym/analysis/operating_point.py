@@ -1,0 +1,66 @@
+"""A model, parameter values and an operating point -> the numeric A, B, C, D there.
+
+The one place the analyses turn their ``model``/``parameters``/``at``
+arguments into numbers: the matrices are the exact symbolic Jacobians of
+:func:`ehspcs_sym.statespace.linearise`, evaluated at run time with the
+model's parameter values updated by ``parameters`` (nothing is baked in).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.errors import ModelError
+from ehspcs_sym.statespace import NumericStateSpace, StateSpace, linearise
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """The derived system, its symbolic matrices, and their values at the parameter values."""
+
+    system: SymbolicSystem
+    space: StateSpace
+    numeric: NumericStateSpace
+    parameters: Mapping[str, float]
+
+
+def as_system(model: SymbolicSystem | str | Path | None) -> SymbolicSystem:
+    """A derived system: ``model`` itself, or the model file it names (None: the built-in model)."""
+    if isinstance(model, SymbolicSystem):
+        return model
+    from ehspcs_sym.pipeline import compile_model
+
+    return compile_model(model)
+
+
+def parameter_values(system: SymbolicSystem, parameters: Mapping[str, float] | None) -> dict[str, float]:
+    """The model's values with ``parameters`` replacing some; refuses unknown or non-finite ones."""
+    from ehspcs_sym.model.checks import override_parameters
+
+    if not parameters:
+        return dict(system.graph.parameter_values)
+    return override_parameters(system.graph, dict(parameters)).parameter_values
+
+
+def linearise_at(
+    model: SymbolicSystem | str | Path | None,
+    parameters: Mapping[str, float] | None = None,
+    at: Mapping[str, float] | None = None,
+) -> Linearisation:
+    """Derive (if needed), linearise at ``at`` and evaluate at the parameter values.
+
+    Raises
+    ------
+    ModelError
+        For an unknown parameter, state or input name, or values that do not
+        give finite matrices.
+    """
+    system = as_system(model)
+    values = parameter_values(system, parameters)
+    space = linearise(system, at)
+    if not isinstance(values, dict):
+        raise ModelError("parameter values must be a mapping of names to numbers")
+    return Linearisation(system, space, space.numeric(values), values)

@@ -1,0 +1,248 @@
+"""Sensitivities to parameters: linear quantities from the symbolic Jacobian, scenario energies by CasADi AD.
+
+For a parameter ``theta`` the symbolic entries of ``A, B, C, D`` are
+differentiated exactly (sympy) and evaluated at the parameter values, then
+
+* eigenvalues (simple): ``d lambda_i / d theta = w_i^T (dA/d theta) v_i`` with ``W = V^-1``
+  the left eigenvectors (balanced coordinates, so ``dA`` is scaled the same
+  way); for a repeated, semisimple eigenvalue the derivatives of the group are
+  the eigenvalues of ``W_g (dA/d theta) V_g`` (sorted like the group);
+* DC gains: ``dG(0) = dD - dC A^D B - C A^D dB + C A^D dA A^D B``, with
+  ``A^D`` the inverse (or the Drazin inverse when ``A`` has a semisimple zero
+  eigenvalue whose null spaces do not depend on ``theta``; checked, refused
+  otherwise).
+
+Scenario stage energies (``energy``) are differentiated by CasADi AD in
+:mod:`ehspcs_sym.analysis.scenario_sensitivity` (inputs of the run frozen).
+
+Normalised sensitivities ``(theta / q) dq/d theta`` use ``|lambda|`` for an
+eigenvalue (``d|lambda|/d theta``) and are None when ``q`` is 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ehspcs_sym.analysis.linear import AnalysisError, BalancedSystem, did_you_mean, drazin, eigen
+from ehspcs_sym.analysis.operating_point import Linearisation, linearise_at
+from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.statespace import MATRIX_NAMES, NumericStateSpace, StateSpace
+
+QUANTITIES = ("modes", "dc_gain", "energy")
+
+
+@dataclass(frozen=True)
+class EigenvalueSensitivity:
+    eigenvalue: complex
+    derivatives: dict[str, complex]  # parameter -> d lambda / d theta
+    normalised: dict[str, float | None]  # parameter -> (theta/|lambda|) d|lambda|/d theta
+
+    def as_json(self) -> dict:
+        return {
+            "eigenvalue_re": self.eigenvalue.real, "eigenvalue_im": self.eigenvalue.imag,
+            "d_re": {p: d.real for p, d in self.derivatives.items()},
+            "d_im": {p: d.imag for p, d in self.derivatives.items()},
+            "normalised": self.normalised,
+        }
+
+
+@dataclass(frozen=True)
+class GainSensitivity:
+    input: str
+    output: str
+    dc_gain: float | None
+    derivatives: dict[str, float | None]
+    normalised: dict[str, float | None]
+
+    def as_json(self) -> dict:
+        return {"input": self.input, "output": self.output, "dc_gain": self.dc_gain,
+                "derivatives": self.derivatives, "normalised": self.normalised}
+
+
+@dataclass(frozen=True)
+class Sensitivities:
+    """The ``sensitivity --json`` object."""
+
+    parameters: tuple[str, ...]
+    values: dict[str, float]
+    modes: tuple[EigenvalueSensitivity, ...] | None
+    dc_gain: tuple[GainSensitivity, ...] | None
+    energy: tuple | None = None  # StageSensitivity per stage (analysis.scenario_sensitivity)
+    scenario: str | None = None
+
+    def as_json(self) -> dict:
+        result: dict = {"parameters": {p: self.values[p] for p in self.parameters}}
+        if self.modes is not None:
+            result["modes"] = [m.as_json() for m in self.modes]
+        if self.dc_gain is not None:
+            result["dc_gain"] = [g.as_json() for g in self.dc_gain]
+        if self.energy is not None:
+            result["energy"] = {"scenario": self.scenario, "inputs": "frozen", "stages": [e.as_json() for e in self.energy]}
+        return result
+
+
+def matrix_derivative(space: StateSpace, parameter: str, values: Mapping[str, float]) -> NumericStateSpace:
+    """``d(A, B, C, D)/d parameter``: the symbolic entries differentiated exactly, then evaluated."""
+    symbol = make_symbol(parameter)
+    entries = {name: {k: v.diff(symbol) for k, v in space.entries[name].items() if v.has(symbol)} for name in MATRIX_NAMES}
+    derived = StateSpace({n: {k: v for k, v in e.items() if v != 0} for n, e in entries.items()},
+                         space.states, space.inputs, space.outputs, space.operating_point, space.linear)
+    return derived.numeric(values)
+
+
+def _balanced_derivative(balanced: BalancedSystem, derivative: NumericStateSpace) -> BalancedSystem:
+    t = balanced.scaling
+    return BalancedSystem(derivative.A * t[None, :] / t[:, None], derivative.B / t[:, None], derivative.C * t[None, :],
+                          derivative.D, t)
+
+
+def _groups(values: np.ndarray, tolerance: float) -> list[list[int]]:
+    groups: list[list[int]] = []
+    for i, value in enumerate(values):
+        for group in groups:
+            if abs(values[group[0]] - value) <= tolerance:
+                group.append(i)
+                break
+        else:
+            groups.append([i])
+    return groups
+
+
+def eigenvalue_derivatives(balanced: BalancedSystem, derivative: BalancedSystem) -> tuple[np.ndarray, np.ndarray]:
+    """``(lambda, d lambda)`` in the order of :func:`ehspcs_sym.analysis.linear.eigen`."""
+    values, right, left = eigen(balanced)
+    change = np.empty(len(values), dtype=complex)
+    tolerance = 1e-8 * max(np.abs(values).max(), 1.0)
+    for group in _groups(values, tolerance):
+        block = left[group] @ derivative.A @ right[:, group]
+        if len(group) == 1:
+            change[group[0]] = block[0, 0]
+        else:
+            inner = np.linalg.eigvals(block)
+            change[group] = inner[np.lexsort((inner.imag, inner.real))]
+    return values, change
+
+
+def gain_derivative(balanced: BalancedSystem, derivative: BalancedSystem, j: int, k: int) -> float:
+    """``d G_kj(0) / d theta`` (see the module docstring)."""
+    inverse, projector = drazin(balanced)
+    b, c = balanced.B[:, j], balanced.C[k, :]
+    db, dc, dA = derivative.B[:, j], derivative.C[k, :], derivative.A
+    if projector.any():
+        scale = np.linalg.norm(dA) + np.linalg.norm(db) + np.linalg.norm(dc) + 1e-300
+        leaks = [projector @ dA @ inverse @ b, c @ inverse @ dA @ projector, projector @ db, dc @ projector]
+        if max(np.linalg.norm(v) for v in leaks) > 1e-9 * scale * (np.linalg.norm(b) + np.linalg.norm(c) + 1.0) * (np.linalg.norm(inverse) + 1.0):
+            raise AnalysisError("the DC gain's derivative is undefined here: the parameter moves the null space of A")
+    return float(derivative.D[k, j] - dc @ inverse @ b - c @ inverse @ db + c @ inverse @ dA @ inverse @ b)
+
+
+def _normalised(value: float, derivative: float, theta: float) -> float | None:
+    return None if value == 0 else float(theta * derivative / value)
+
+
+def sensitivities(
+    model: SymbolicSystem | str | Path | None,
+    wrt: Sequence[str],
+    of: Sequence[str] = ("modes", "dc_gain"),
+    parameters: Mapping[str, float] | None = None,
+    at: Mapping[str, float] | None = None,
+    scenario: str | None = None,
+) -> Sensitivities:
+    """Derivatives of the eigenvalues, of every finite DC gain and (``energy`` with a ``scenario``)
+    of the scenario's stage energies and efficiencies w.r.t. the parameters ``wrt``.
+
+    Raises
+    ------
+    AnalysisError
+        For an unknown parameter or quantity (with a suggestion) or a model
+        without states.
+    """
+    point: Linearisation = linearise_at(model, parameters, at)
+    for name in of:
+        if name not in QUANTITIES:
+            raise did_you_mean(name, QUANTITIES, "quantity")
+    if "energy" in of and scenario is None:
+        raise AnalysisError("--of energy needs --scenario (step or hold)")
+    for name in wrt:
+        if name not in point.system.parameters:
+            raise did_you_mean(name, point.system.parameters, "parameter")
+    if not wrt:
+        raise AnalysisError("--wrt: name at least one parameter")
+    balanced = BalancedSystem.of(point.numeric)
+    derivatives = {p: _balanced_derivative(balanced, matrix_derivative(point.space, p, point.parameters)) for p in wrt}
+    modes = _mode_sensitivities(balanced, derivatives, point.parameters) if "modes" in of else None
+    gains = _gain_sensitivities(point, balanced, derivatives) if "dc_gain" in of else None
+    energy = None
+    if "energy" in of:
+        from ehspcs_sym.analysis.scenario_sensitivity import run_scenario_sensitivities
+
+        energy = run_scenario_sensitivities(point.system, point.space, dict(point.parameters), list(wrt), scenario)
+    return Sensitivities(tuple(wrt), dict(point.parameters), modes, gains, energy, scenario)
+
+
+def _mode_sensitivities(balanced, derivatives, values) -> tuple[EigenvalueSensitivity, ...]:
+    changes = {}
+    eigenvalues = None
+    for name, derivative in derivatives.items():
+        eigenvalues, changes[name] = eigenvalue_derivatives(balanced, derivative)
+    result = []
+    for i, value in enumerate(eigenvalues):
+        d = {name: complex(changes[name][i]) for name in derivatives}
+        modulus = abs(value)
+        normalised = {name: None if modulus == 0 else float(values[name] * (value.conjugate() * d[name]).real / modulus**2)
+                      for name in derivatives}
+        result.append(EigenvalueSensitivity(complex(value), d, normalised))
+    return tuple(result)
+
+
+def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, ...]:
+    from ehspcs_sym.analysis.linear import dc_gain
+
+    result = []
+    numeric = point.numeric
+    for j, input_name in enumerate(numeric.inputs):
+        for k, output_name in enumerate(numeric.outputs):
+            gain = dc_gain(balanced, j, k)
+            if gain is None:
+                result.append(GainSensitivity(input_name, output_name, None, {p: None for p in derivatives},
+                                              {p: None for p in derivatives}))
+                continue
+            d = {p: gain_derivative(balanced, derivative, j, k) for p, derivative in derivatives.items()}
+            result.append(GainSensitivity(input_name, output_name, gain, d,
+                                          {p: _normalised(gain, d[p], point.parameters[p]) for p in d}))
+    return tuple(result)
+
+
+def sensitivity_text(result: Sensitivities) -> str:
+    """The human-readable ``sensitivity`` output: normalised sensitivities as Markdown tables."""
+    names = result.parameters
+    lines = []
+    if result.modes is not None:
+        lines += ["normalised eigenvalue sensitivities (theta/|lambda|) d|lambda|/d theta:", "",
+                  "| eigenvalue [1/s] | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for mode in result.modes:
+            z = mode.eigenvalue
+            cells = ["-" if mode.normalised[p] is None else f"{mode.normalised[p]:.4g}" for p in names]
+            lines.append(f"| {z.real:.6g}{f' {z.imag:+.6g}j' if z.imag else ''} | " + " | ".join(cells) + " |")
+        lines.append("")
+    if result.dc_gain is not None:
+        lines += ["normalised DC-gain sensitivities (theta/G) dG/d theta:", "",
+                  "| input -> output | DC gain | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
+        for gain in result.dc_gain:
+            value = "infinite" if gain.dc_gain is None else f"{gain.dc_gain:.6g}"
+            cells = ["-" if gain.normalised[p] is None else f"{gain.normalised[p]:.4g}" for p in names]
+            lines.append(f"| {gain.input} -> {gain.output} | {value} | " + " | ".join(cells) + " |")
+        lines.append("")
+    if result.energy is not None:
+        lines += [f"stage energies of the {result.scenario} scenario (inputs frozen) and (theta/E) dE/d theta:", "",
+                  "| stage | energy [J] | efficiency | " + " | ".join(names) + " |", "|---|---|---|" + "---|" * len(names)]
+        for stage in result.energy:
+            cells = ["-" if stage.normalised[p] is None else f"{stage.normalised[p]:.4g}" for p in names]
+            lines.append(f"| {stage.name} | {stage.energy_J:.6g} | {stage.efficiency:.4g} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,101 @@
+"""The generic report of any model: drawing, matrices, modes, Bode and step plots, energy stages.
+
+:func:`model_report_sections` returns the Markdown sections and the files
+they refer to (``bond_graph.svg``, ``linear.png``, ``step_response.csv``);
+:func:`model_report_files` adds a title and ``report.md``.  The paper
+model's reproduction study (``report/report.py``) can append these
+sections to its own.  Energy stages (a model's ``[stages]``) are integrated
+over the open-loop unit step of the analysed input (the same run as the step
+plot, exact zero-order hold for a linear model), by the trapezoidal rule on
+the samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy
+
+from ehspcs_sym.analysis.analyse import balanced_plant
+from ehspcs_sym.analysis.linear import AnalysisOptions, LinearAnalysis, analyse_linear
+from ehspcs_sym.analysis.operating_point import Linearisation
+from ehspcs_sym.display import inspect_latex
+from ehspcs_sym.report.draw import drawing, render_svg
+from ehspcs_sym.report.tables import modes_table
+
+
+@dataclass(frozen=True)
+class ReportSections:
+    """Markdown text of the sections and the files it links to (name -> content)."""
+
+    markdown: str
+    files: dict[str, str | bytes]
+
+
+def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float) -> tuple[str, dict[str, str]]:
+    from ehspcs_sym.graph import make_symbol
+    from ehspcs_sym.simulate.open_loop import OpenLoopOptions, simulate_open_loop
+    from ehspcs_sym.simulate.signals import parse_signal
+
+    system = point.system
+    response = analysis.frequency_response
+    samples = 4000
+    run = simulate_open_loop(system, {response.input: parse_signal("step(0, 1)")}, point.parameters,
+                             OpenLoopOptions(t_end, t_end / samples))
+    values = {make_symbol(n): v for n, v in point.parameters.items()}
+    arguments = [*system.state_symbols, *system.input_symbols]
+    lines = [f"Stage powers over the open-loop unit step of `{response.input}` ({t_end:.4g} s, "
+             f"{run.integrator} plant; trapezoidal rule on {samples} samples):", "",
+             "| stage | power | energy [J] | share of the first |", "|---|---|---|---|"]
+    energies = []
+    for name, power in zip(system.stage_names, system.stage_powers):
+        evaluate = sympy.lambdify(arguments, power.xreplace(values), "numpy")
+        series = np.broadcast_to(evaluate(*run.states.T, *run.inputs.T), run.t.shape)
+        energies.append((name, power, float(np.trapezoid(series, run.t))))
+    first = energies[0][2] if energies else 0.0
+    for name, power, energy in energies:
+        share = f"{100 * energy / first:.3g} %" if first else "-"
+        lines.append(f"| {name} | ${sympy.latex(power)}$ | {energy:.6g} | {share} |")
+    return "\n".join(lines) + "\n", {"step_response.csv": run.csv()}
+
+
+def model_report_sections(point: Linearisation, options: AnalysisOptions = AnalysisOptions(), level: int = 2) -> ReportSections:
+    """The generic sections for the linearised model ``point``."""
+    from ehspcs_sym.report.plots import linear_png, step_times
+
+    system = point.system
+    heading = "#" * level
+    files: dict[str, str | bytes] = {"bond_graph.svg": render_svg(drawing(system))}
+    parts = [f"{heading} Bond graph\n\n![bond graph](bond_graph.svg)\n\n"
+             f"{len(system.graph.elements)} elements, {len(system.graph.bonds)} bonds, {len(system.states)} states"
+             + (f"; derivative causality: {', '.join(system.causal.derivative_storages)}" if system.causal.derivative_storages else "")
+             + (f"; {len(system.algebraic_loops)} algebraic loops solved" if system.algebraic_loops else "") + ".\n",
+             f"{heading} Matrices\n\n" + ("At the operating point " + ", ".join(f"{k} = {v:g}" for k, v in point.space.operating_point.items())
+                                          + ".\n\n" if point.space.operating_point else "")
+             + "$$\n" + inspect_latex(point.space).replace("\n\n", "\n$$\n\n$$\n") + "$$\n"]
+    if not system.states:
+        parts.append(f"{heading} Modes\n\nThe model has no states.\n")
+        return ReportSections("\n".join(parts), files)
+    analysis = analyse_linear(point.numeric, options)
+    parts.append(f"{heading} Modes\n\n" + modes_table(analysis))
+    if analysis.frequency_response is not None:
+        response = analysis.frequency_response
+        files["linear.png"] = linear_png(balanced_plant(point.numeric), analysis)
+        gain = "infinite" if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
+        parts.append(f"{heading} Bode and step response\n\n![Bode, poles and zeros, step](linear.png)\n\n"
+                     f"`{response.input}` -> `{response.output}`: DC gain {gain}, "
+                     f"{len(analysis.zeros)} finite zeros, {len(analysis.poles)} poles.\n")
+        if system.stage_names:
+            text, extra = _stage_section(point, analysis, float(step_times(analysis)[-1]))
+            parts.append(f"{heading} Energy stages\n\n" + text)
+            files.update(extra)
+    return ReportSections("\n".join(parts), files)
+
+
+def model_report_files(point: Linearisation, options: AnalysisOptions = AnalysisOptions()) -> dict[str, str | bytes]:
+    """``report.md`` and its figures for any model."""
+    sections = model_report_sections(point, options)
+    graph = point.system.graph
+    title = f"# {graph.name}: model report\n\n" + (f"{graph.doc}\n\n" if graph.doc else "")
+    return {"report.md": title + sections.markdown, **sections.files}

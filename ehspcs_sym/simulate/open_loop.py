@@ -1,0 +1,189 @@
+"""Open-loop simulation of any model: inputs given as signals, no controller.
+
+Each input is sampled at ``t_k = k h`` and held over ``[t_k, t_k+1)``
+(inputs not given are zero).  A linear model advances by its exact
+zero-order-hold transition ``x+ = Phi x + Gamma u``
+(:func:`ehspcs_sym.simulate.integrators.zero_order_hold`, on the balanced
+generator), so for inputs that are constant between samples (a step on the
+sample grid) the states at the samples are exact; a nonlinear one by the
+generated Radau IIA step of its C library.  Parameter values are run-time
+data: the matrices are evaluated, and the library's parameters set, at the
+values given.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.simulate.signals import Signal
+from ehspcs_sym.statespace import linearise
+
+INTEGRATORS = ("auto", "zoh", "radau")
+
+
+@dataclass(frozen=True)
+class OpenLoopOptions:
+    """Duration and sample time [s] and the integrator (``auto``: zoh if linear, else radau)."""
+
+    t_end: float = 2.0
+    h: float = 1e-4
+    integrator: str = "auto"
+
+    @property
+    def samples(self) -> int:
+        return int(round(self.t_end / self.h)) + 1
+
+
+@dataclass(frozen=True)
+class OpenLoopTrajectory:
+    """One row per sample: states at ``t_k``, inputs held over ``[t_k, t_k+1)``, outputs at ``t_k``."""
+
+    integrator: str
+    t: np.ndarray
+    states: np.ndarray
+    inputs: np.ndarray
+    outputs: np.ndarray
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+
+    def output(self, name: str) -> np.ndarray:
+        return self.outputs[:, self.output_names.index(name)]
+
+    def csv(self) -> str:
+        """Header ``t, states..., inputs..., outputs...`` (an output named like a state appears once)."""
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        kept = [k for k, name in enumerate(self.output_names) if name not in self.state_names]
+        writer.writerow(["t", *self.state_names, *self.input_names, *(self.output_names[k] for k in kept)])
+        table = np.column_stack([self.t, self.states, self.inputs, self.outputs[:, kept]])
+        writer.writerows([[repr(float(v)) for v in row] for row in table])
+        return buffer.getvalue()
+
+
+def _check(options: OpenLoopOptions) -> None:
+    for name in ("t_end", "h"):
+        value = getattr(options, name)
+        if not (math.isfinite(value) and value > 0):
+            raise EhspcsError(f"--{name.replace('_', '-')} {value}: must be a positive number of seconds")
+    if options.integrator not in INTEGRATORS:
+        raise EhspcsError(f"unknown integrator {options.integrator!r} (valid: {', '.join(INTEGRATORS)})")
+
+
+def input_samples(system: SymbolicSystem, signals: Mapping[str, Signal], t: np.ndarray) -> np.ndarray:
+    """The inputs at the sample times, one column per model input (zero when not given)."""
+    samples = np.zeros((len(t), len(system.inputs)))
+    for j, name in enumerate(system.inputs):
+        if name in signals:
+            samples[:, j] = signals[name].at(t, float(t[-1]) if len(t) > 1 else 1.0)
+    return samples
+
+
+def simulate_open_loop(
+    system: SymbolicSystem,
+    signals: Mapping[str, Signal],
+    parameters: Mapping[str, float],
+    options: OpenLoopOptions = OpenLoopOptions(),
+) -> OpenLoopTrajectory:
+    """Run ``system`` from rest (x = 0) under the input ``signals``.
+
+    Raises
+    ------
+    EhspcsError
+        For bad times, an unknown integrator, zoh on a nonlinear model, or a
+        run that diverges (naming the time).
+    """
+    _check(options)
+    unknown = sorted(set(signals) - set(system.inputs))
+    if unknown:
+        raise EhspcsError(f"--input {unknown[0]}: not an input (valid: {', '.join(system.inputs)})")
+    space = linearise(system)
+    integrator = options.integrator if options.integrator != "auto" else ("zoh" if space.linear else "radau")
+    if integrator == "zoh" and not space.linear:
+        raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
+    t = np.arange(options.samples) * options.h
+    u = input_samples(system, signals, t)
+    if integrator == "zoh":
+        states, outputs = _run_zoh(space.numeric(dict(parameters)), u, options.h)
+    else:
+        states, outputs = _run_radau(system, parameters, u, t, options.h)
+    return OpenLoopTrajectory(integrator, t, states, u, outputs, tuple(s.name for s in system.states),
+                              system.inputs, system.output_names)
+
+
+def _run_zoh(numeric, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    from ehspcs_sym.simulate.integrators import zero_order_hold
+
+    n = numeric.A.shape[0]
+    states = np.zeros((len(u), n))
+    if n:
+        phi, gamma = zero_order_hold(numeric, h)
+        for k in range(1, len(u)):
+            states[k] = phi @ states[k - 1] + gamma @ u[k - 1]
+    _finite(states, h)
+    return states, states @ numeric.C.T + u @ numeric.D.T
+
+
+def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray, h: float):
+    from ehspcs_sym.codegen.build import build_library
+    from ehspcs_sym.errors import CodegenError
+
+    library = build_library(system)
+    library.set_parameters(**dict(parameters))
+    states = np.zeros((len(u), len(system.states)))
+    for k in range(1, len(u)):
+        try:
+            states[k] = library.step(states[k - 1], u[k - 1], h)
+        except CodegenError:
+            raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge; try a smaller --h)") from None
+        if not np.all(np.isfinite(states[k])):
+            _finite(states[: k + 1], h)
+    outputs = np.array([library.outputs(x, v) for x, v in zip(states, u)]).reshape(len(u), len(system.outputs))
+    return states, outputs
+
+
+def _finite(states: np.ndarray, h: float) -> None:
+    bad = np.argwhere(~np.isfinite(states))
+    if len(bad):
+        raise EhspcsError(f"simulation diverged at t = {bad[0][0] * h:.6g} s (state {bad[0][1]} is no longer finite)")
+
+
+def run_open_loop(model, inputs: list[str], parameters: Mapping[str, float], options: OpenLoopOptions,
+                  plot: bool = False, plotted: list[str] | None = None) -> tuple[str, OpenLoopTrajectory, bytes | None]:
+    """``simulate MODEL --input NAME=SIGNAL...``: derive, run, plot; returns a one-line summary, the run
+    and (with ``plot``) the PNG of the chosen outputs.
+
+    Parameter overrides are validated and applied at run time (the matrices
+    and the library's parameters), not compiled in.
+    """
+    from ehspcs_sym.analysis.linear import did_you_mean
+    from ehspcs_sym.analysis.operating_point import as_system, parameter_values
+    from ehspcs_sym.simulate.signals import parse_inputs
+
+    system = as_system(model)
+    signals = parse_inputs(inputs, system.inputs)
+    if "U" in system.inputs and {"x", "v"} <= set(system.output_names) and "U" not in signals:
+        raise EhspcsError("this model runs in closed loop on U (load: --load); give --input U=SIGNAL for an open-loop run")
+    values = parameter_values(system, parameters)
+    chosen = list(system.output_names) if plotted is None else plotted
+    for name in chosen:
+        if name not in system.output_names:
+            raise did_you_mean(name, system.output_names, "output")
+    trajectory = simulate_open_loop(system, signals, values, options)
+    png = None
+    if plot:
+        from ehspcs_sym.report.plots import open_loop_png
+
+        png = open_loop_png(system.graph.name, trajectory, chosen)
+    finals = ", ".join(f"{n} = {v:.6g}" for n, v in zip(trajectory.output_names, trajectory.outputs[-1]))
+    driven = ", ".join(f"{n} = {s.text}" for n, s in signals.items())
+    return (f"{system.graph.name}: open loop, {driven}; {options.samples} samples of {options.h:g} s, "
+            f"{trajectory.integrator} plant; at t = {trajectory.t[-1]:g} s: {finals or 'no outputs'}"), trajectory, png

@@ -1,0 +1,157 @@
+"""Input signals of an open-loop run: ``--input NAME=SIGNAL``.
+
+=========  ==========================================  ===========================================
+signal     form                                        value at time t
+=========  ==========================================  ===========================================
+constant   ``VALUE``                                   ``VALUE``
+step       ``step(t0, amplitude)``                     ``amplitude`` for ``t >= t0``, else 0
+ramp       ``ramp(t0, slope)``                         ``slope * (t - t0)`` for ``t >= t0``, else 0
+sine       ``sine(amplitude, frequency_Hz[, phase])``  ``amplitude * sin(2 pi f t + phase_deg)``
+chirp      ``chirp(amplitude, f0_Hz, f1_Hz)``          ``amplitude * sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T)))``,
+                                                       a linear sweep over the run's duration ``T``
+table      ``table(FILE.csv[, linear|held])``          columns ``t`` and ``value``: linear
+                                                       interpolation (default) or the last value
+                                                       held; constant beyond the ends
+=========  ==========================================  ===========================================
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ehspcs_sym.errors import EhspcsError
+
+_CALL = re.compile(r"^\s*([a-z]+)\s*\((.*)\)\s*$", re.S)
+_ARITY = {"step": (2, 2), "ramp": (2, 2), "sine": (2, 3), "chirp": (3, 3), "table": (1, 2)}
+
+
+class SignalError(EhspcsError):
+    """A signal string that does not parse, or a table file that cannot be read."""
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One parsed input signal (see the module docstring for the forms)."""
+
+    kind: str
+    arguments: tuple[float, ...] = ()
+    times: tuple[float, ...] = ()  # a table's t column
+    values: tuple[float, ...] = ()  # a table's value column
+    held: bool = False
+    text: str = ""
+
+    def at(self, t: np.ndarray, duration: float) -> np.ndarray:
+        """The signal sampled at the times ``t`` of a run lasting ``duration`` seconds."""
+        t = np.asarray(t, dtype=float)
+        a = self.arguments
+        if self.kind == "constant":
+            return np.full(t.shape, a[0])
+        if self.kind in ("step", "ramp"):  # a sample time k*h equal to t0 up to rounding counts as after it
+            on = t >= a[0] - 1e-12 * max(1.0, abs(a[0]))
+        if self.kind == "step":
+            return np.where(on, a[1], 0.0)
+        if self.kind == "ramp":
+            return np.where(on, a[1] * (t - a[0]), 0.0)
+        if self.kind == "sine":
+            phase = math.radians(a[2]) if len(a) > 2 else 0.0
+            return a[0] * np.sin(2 * math.pi * a[1] * t + phase)
+        if self.kind == "chirp":
+            return a[0] * np.sin(2 * math.pi * (a[1] * t + (a[2] - a[1]) * t * t / (2 * duration)))
+        times, values = np.array(self.times), np.array(self.values)
+        if self.held:
+            index = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1)
+            return values[index]
+        return np.interp(t, times, values)
+
+
+def _number(text: str, where: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise SignalError(f"{where}: {text.strip()!r} is not a number") from None
+    if not math.isfinite(value):
+        raise SignalError(f"{where}: {text.strip()!r} is not finite")
+    return value
+
+
+def parse_signal(text: str, base: Path | None = None) -> Signal:
+    """Parse one signal string; a table's file is read now, relative to ``base`` (default: cwd).
+
+    Raises
+    ------
+    SignalError
+        Naming the form expected.
+    """
+    where = f"signal {text!r}"
+    match = _CALL.match(text)
+    if match is None:
+        try:
+            return Signal("constant", (_number(text, where),), text=text)
+        except SignalError:
+            raise SignalError(f"{where}: expected a number or one of {', '.join(f'{k}(...)' for k in _ARITY)}") from None
+    kind, inner = match.groups()
+    if kind not in _ARITY:
+        import difflib
+
+        close = difflib.get_close_matches(kind, list(_ARITY), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise SignalError(f"{where}: unknown signal {kind!r}{hint} (valid: {', '.join(_ARITY)})")
+    parts = [p.strip() for p in inner.split(",")] if inner.strip() else []
+    low, high = _ARITY[kind]
+    if not low <= len(parts) <= high:
+        forms = {"step": "step(t0, amplitude)", "ramp": "ramp(t0, slope)", "sine": "sine(amplitude, frequency_Hz[, phase_deg])",
+                 "chirp": "chirp(amplitude, f0_Hz, f1_Hz)", "table": "table(FILE.csv[, linear|held])"}
+        raise SignalError(f"{where}: expected {forms[kind]}")
+    if kind == "table":
+        return _table(parts, base, where, text)
+    arguments = tuple(_number(p, where) for p in parts)
+    if kind == "sine" and arguments[1] <= 0 or kind == "chirp" and min(arguments[1:]) <= 0:
+        raise SignalError(f"{where}: frequencies must be > 0 Hz")
+    return Signal(kind, arguments, text=text)
+
+
+def _table(parts: list[str], base: Path | None, where: str, text: str) -> Signal:
+    mode = parts[1] if len(parts) > 1 else "linear"
+    if mode not in ("linear", "held"):
+        raise SignalError(f"{where}: the interpolation must be 'linear' or 'held', not {mode!r}")
+    path = Path(parts[0])
+    if base is not None and not path.is_absolute():
+        path = base / path
+    try:
+        with open(path, newline="") as handle:
+            rows = list(csv.DictReader(handle))
+    except OSError as exc:
+        raise SignalError(f"{where}: cannot read {path}: {exc.strerror or exc}") from None
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise SignalError(f"{where}: {path} is not a CSV file ({exc})") from None
+    if not rows or not {"t", "value"} <= set(rows[0]):
+        raise SignalError(f"{where}: {path} needs a header with columns t and value, and at least one row")
+    times = [_number(r["t"] or "", f"{where}: {path} line {k + 2}") for k, r in enumerate(rows)]
+    values = [_number(r["value"] or "", f"{where}: {path} line {k + 2}") for k, r in enumerate(rows)]
+    if any(b <= a for a, b in zip(times, times[1:])):
+        raise SignalError(f"{where}: {path}: the t column must be strictly increasing")
+    return Signal("table", (), tuple(times), tuple(values), held=mode == "held", text=text)
+
+
+def parse_inputs(items: list[str] | None, valid: tuple[str, ...]) -> dict[str, Signal]:
+    """``NAME=SIGNAL`` items -> signals by input name (names checked, with a suggestion)."""
+    from ehspcs_sym.analysis.linear import did_you_mean
+
+    signals: dict[str, Signal] = {}
+    for item in items or []:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name or not text.strip():
+            raise SignalError(f"--input {item!r}: expected NAME=SIGNAL")
+        if name not in valid:
+            raise SignalError(did_you_mean(name, valid, "input").summary())
+        if name in signals:
+            raise SignalError(f"--input {name}: given twice")
+        signals[name] = parse_signal(text)
+    return signals

@@ -1,0 +1,163 @@
+"""Open-loop simulation: signals, the exact ZOH path against analytic responses, Radau against scipy."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.pipeline import compile_model
+from ehspcs_sym.simulate.open_loop import OpenLoopOptions, run_open_loop, simulate_open_loop
+from ehspcs_sym.simulate.signals import SignalError, parse_signal
+from tests.conftest import compile_text
+
+TEXTBOOK = Path(__file__).parent / "data" / "textbook"
+
+
+def _rlc_step(t, E0, R, L, C):
+    """Underdamped series RLC from rest, E = E0 from t = 0:
+    u_C = E0 (1 - exp(-a t) (cos(w t) + a/w sin(w t))), i = C du_C/dt = E0/(w L) exp(-a t) sin(w t)."""
+    a = R / (2 * L)
+    w = math.sqrt(1 / (L * C) - a * a)
+    decay = np.exp(-a * t)
+    return E0 * (1 - decay * (np.cos(w * t) + a / w * np.sin(w * t))), E0 / (w * L) * decay * np.sin(w * t)
+
+
+@pytest.mark.parametrize("values", [{}, {"R": 3.0, "L": 0.1, "C": 2e-4}])
+def test_series_rlc_step_is_the_exact_response(values):
+    """The exact ZOH transition gives the analytic step response at every sample (1e-6 of E0)."""
+    system = compile_model(TEXTBOOK / "rlc.toml")
+    parameters = {**system.graph.parameter_values, **values}
+    run = simulate_open_loop(system, {"E": parse_signal("step(0, 5)")}, parameters, OpenLoopOptions(0.4, 1e-3))
+    assert run.integrator == "zoh"
+    u_c, current = _rlc_step(run.t, 5.0, parameters["R"], parameters["L"], parameters["C"])
+    assert np.abs(run.output("u_C") - u_c).max() < 1e-6 * 5
+    assert np.abs(run.output("i") - current).max() < 1e-6 * 5
+
+
+def test_delayed_step_and_radau_agree_with_the_exact_response():
+    """A step at t0 = 0.05 s on the sample grid: the response is the t - t0 shifted one; the
+    generated Radau IIA step (order 5) agrees at h = 1e-4 s."""
+    system = compile_model(TEXTBOOK / "rlc.toml")
+    parameters = system.graph.parameter_values
+    signal = {"E": parse_signal("step(0.05, 2)")}
+    exact = simulate_open_loop(system, signal, parameters, OpenLoopOptions(0.3, 1e-4))
+    expected, _ = _rlc_step(np.clip(exact.t - 0.05, 0, None), 2.0, 10.0, 0.5, 1e-3)
+    assert np.abs(exact.output("u_C") - expected).max() < 1e-6 * 2
+    radau = simulate_open_loop(system, signal, parameters, OpenLoopOptions(0.3, 1e-4, "radau"))
+    assert radau.integrator == "radau"
+    assert np.abs(radau.output("u_C") - expected).max() < 1e-6 * 2
+
+
+NONLINEAR = """
+format = "ehspcs-bondgraph/1"
+name = "tank_orifice"
+bonds = ["Q -> tank", "tank -> C1", "tank -> orifice"]
+[parameters]
+C = 2e-3
+k = 40.0
+[inputs]
+Q_in = {}
+[elements]
+Q = { kind = "Sf", input = "Q_in" }
+tank = { kind = "0" }
+C1 = { kind = "C", value = "C", state = "V" }
+orifice = { kind = "R", flow = "k*e(orifice)/sqrt(1 + e(orifice)**2)" }
+[outputs]
+p = "e(C1)"
+"""
+
+
+def test_nonlinear_model_uses_radau_and_matches_a_fine_reference():
+    """dV/dt = Q_in - k p / sqrt(1 + p^2), p = V/C, under a sine inflow held over each sample:
+    the generated Radau IIA step (one per sample, h |lambda| = 0.4) against classical RK4 with
+    40 substeps per sample (an independent integrator)."""
+    system = compile_text(NONLINEAR)
+    h, t_end, C, k = 2e-5, 0.01, 2e-3, 40.0
+    run = simulate_open_loop(system, {"Q_in": parse_signal("sine(0.2, 100)")}, system.graph.parameter_values,
+                             OpenLoopOptions(t_end, h))
+    assert run.integrator == "radau"
+
+    def rate(V, Q):
+        return Q - k * (V / C) / math.sqrt(1 + (V / C) ** 2)
+
+    V, dt, reference = 0.0, h / 40, [0.0]
+    for Q in run.inputs[:-1, 0]:
+        for _ in range(40):
+            k1 = rate(V, Q)
+            k2 = rate(V + dt / 2 * k1, Q)
+            k3 = rate(V + dt / 2 * k2, Q)
+            k4 = rate(V + dt * k3, Q)
+            V += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        reference.append(V)
+    reference = np.array(reference)
+    assert np.abs(run.states[:, 0] - reference).max() <= 1e-6 * np.abs(reference).max()
+    assert np.allclose(run.output("p"), run.states[:, 0] / C, rtol=1e-14)
+
+
+def test_signal_forms():
+    t = np.array([0.0, 0.5, 1.0, 2.0])
+    assert parse_signal("step(1, 3)").at(t, 2.0).tolist() == [0, 0, 3, 3]
+    assert parse_signal("ramp(0.5, 2)").at(t, 2.0).tolist() == [0, 0, 1, 3]
+    assert np.allclose(parse_signal("sine(2, 0.25, 90)").at(t, 2.0), 2 * np.cos(2 * np.pi * 0.25 * t))
+    chirp = parse_signal("chirp(1, 1, 3)").at(t, 2.0)  # phase 2 pi (t + t^2/2)
+    assert np.allclose(chirp, np.sin(2 * np.pi * (t + t * t / 2)))
+    assert parse_signal("-4.5").at(t, 2.0).tolist() == [-4.5] * 4
+
+
+def test_table_signal_linear_and_held(tmp_path):
+    table = tmp_path / "u.csv"
+    table.write_text("t,value\n0,0\n1,10\n3,-2\n")
+    t = np.array([-1.0, 0.5, 1.0, 2.0, 5.0])
+    assert parse_signal(f"table({table})").at(t, 5).tolist() == [0, 5, 10, 4, -2]
+    assert parse_signal(f"table({table}, held)").at(t, 5).tolist() == [0, 0, 10, 10, -2]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("sin(1, 2)", "did you mean 'sine'"),
+    ("step(1)", "expected step(t0, amplitude)"),
+    ("sine(1, 0)", "> 0 Hz"),
+    ("ramp(0, x)", "'x' is not a number"),
+    ("step(0, inf)", "not finite"),
+    ("table(/nonexistent.csv)", "cannot read"),
+    ("table(a.csv, cubic)", "'linear' or 'held'"),
+    ("banana", "expected a number or one of"),
+])
+def test_bad_signals_are_refused(text, message):
+    with pytest.raises(SignalError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        parse_signal(text)
+
+
+def test_cli_open_loop_csv_columns_and_bad_names(tmp_path, capsys):
+    from ehspcs_sym.cli import main
+
+    target = tmp_path / "run.csv"
+    model = str(TEXTBOOK / "rlc.toml")
+    assert main(["simulate", model, "--input", "E=step(0, 1)", "--t-end", "0.01", "--h", "1e-3", "--csv", str(target)]) == 0
+    lines = target.read_text().splitlines()
+    assert lines[0] == "t,flux,charge,E,u_C,i" and len(lines) == 12
+    assert main(["simulate", model, "--input", "e=step(0, 1)"]) == 2
+    assert "did you mean 'E'" in capsys.readouterr().err
+    assert main(["simulate", model, "--input", "E=step(0, 1)", "--outputs", "u_c"]) == 2
+    assert "did you mean 'u_C'" in capsys.readouterr().err
+    assert main(["simulate", model, "--input", "E=1", "--load", "5"]) == 2
+    assert "--load does not apply" in capsys.readouterr().err
+    assert main(["simulate", "--outputs", "v"]) == 2
+    assert "--outputs does not apply" in capsys.readouterr().err
+    with pytest.raises(EhspcsError, match="positive number of seconds"):
+        run_open_loop(model, ["E=1"], {}, OpenLoopOptions(t_end=-1.0))
+
+
+def test_paper_model_open_loop_needs_an_input_u(capsys):
+    """The built-in model keeps its closed loop unless U is driven: --input F alone is refused;
+    with U driven the run is open loop, the other inputs zero."""
+    from ehspcs_sym.cli import main
+
+    assert main(["simulate", "--input", "F=step(0, 100)"]) == 2
+    assert "--input U=SIGNAL" in capsys.readouterr().err
+    summary, run, _ = run_open_loop(None, ["U=10"], {}, OpenLoopOptions(t_end=0.05, h=1e-4))
+    assert run.integrator == "zoh" and "open loop" in summary
+    assert np.all(run.inputs[:, 0] == 10.0) and np.all(run.inputs[:, 1] == 0.0)
