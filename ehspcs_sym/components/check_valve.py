@@ -35,7 +35,7 @@ CHECK_VALVE = ComponentType(
         ComponentParameter("band", "Pa", "width of the smooth transition at the cracking pressure"),
         ComponentParameter("G_leak", "m^3/(s*Pa)", "leakage conductance of the closed valve", default=1e-14),
     ),
-    ports=(Port("a", "flow", "charge side"), Port("b", "flow", "protected node")),
+    ports=(Port("a", "flow", "charge side (pressure p_a)"), Port("b", "flow", "protected node (pressure p_b)")),
     elements={
         "flow": {"kind": "1", "doc": "make-up flow"},
         "valve": {

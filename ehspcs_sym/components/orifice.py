@@ -32,7 +32,7 @@ ORIFICE = ComponentType(
         ComponentParameter("rho", "kg/m^3", "oil density", default=870.0),
         ComponentParameter("p_cr", "Pa", "regularisation pressure (laminar below it)"),
     ),
-    ports=(Port("a", "flow", "upstream"), Port("b", "flow", "downstream")),
+    ports=(Port("a", "flow", "upstream (pressure p_a)"), Port("b", "flow", "downstream (pressure p_b)")),
     elements={
         "flow": {"kind": "1", "doc": "flow through the orifice"},
         "restriction": {

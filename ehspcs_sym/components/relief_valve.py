@@ -40,7 +40,7 @@ RELIEF_VALVE = ComponentType(
         ComponentParameter("band", "Pa", "width of the smooth transition at the setting"),
         ComponentParameter("G_leak", "m^3/(s*Pa)", "leakage conductance of the closed valve", default=1e-14),
     ),
-    ports=(Port("a", "flow", "inlet (the protected side)"), Port("b", "flow", "outlet (the side relieved into)")),
+    ports=(Port("a", "flow", "inlet, the protected side (pressure p_a)"), Port("b", "flow", "outlet, the side relieved into (pressure p_b)")),
     elements={
         "flow": {"kind": "1", "doc": "flow through the valve"},
         "valve": {
