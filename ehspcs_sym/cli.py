@@ -106,7 +106,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     if args.two_ports:
         from ehspcs_sym.two_ports import two_ports_text
 
-        sys.stdout.write(two_ports_text())
+        sys.stdout.write(two_ports_text(args.model, _assignments(args.set, "--set")))
         return 0
     system = compile_model(args.model, _assignments(args.set, "--set"))
     if args.energy:

@@ -28,7 +28,9 @@ from dataclasses import dataclass
 import sympy
 from sympy.solvers.solveset import NonlinearError
 
+from ehspcs_sym.budget import MAX_TORN_VARIABLES, BudgetError, bounded_cancel, require_size
 from ehspcs_sym.causality import CausalGraph, StorageCausality
+from ehspcs_sym.energy_law import integrate_law
 from ehspcs_sym.errors import CausalityError
 from ehspcs_sym.graph import Bond, BondGraph, Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 
@@ -187,6 +189,7 @@ def derive_equations(causal: CausalGraph) -> SymbolicSystem:
     outputs = [o.expression.xreplace(ports) for o in graph.outputs]
     stages = [stage.expression.xreplace(ports) for stage in graph.stages]
     energies = [_stored_energy(causal, s, efforts, flows) for s in graph.storages]
+    _check_sizes(graph, states, rhs, outputs)
     return SymbolicSystem(
         graph=graph,
         causal=causal,
@@ -208,8 +211,15 @@ def derive_equations(causal: CausalGraph) -> SymbolicSystem:
 
 
 def _stored_energy(causal: CausalGraph, element: Element, efforts, flows) -> sympy.Expr:
-    """Energy in a C or I: the integral of its law over its state (``z**2*S/2`` if merged)."""
-    (bond,) = causal.graph.bonds_of[element.name]
+    """Energy in a C or I: the integral of its law over its state (``z**2*S/2`` if merged).
+
+    A law given with ``energy = "..."`` uses that energy, once it is checked
+    to be the law's integral from zero; otherwise the law is integrated
+    within the budgets of :mod:`ehspcs_sym.budget`.
+    """
+    graph = causal.graph
+    where = f"{graph.source}: element {element.name!r}"
+    (bond,) = graph.bonds_of[element.name]
     constant = element.law.linear_value
     if causal.storage_causality(element.name) is StorageCausality.DERIVATIVE:
         coupling = flows[bond.index] if element.kind is ElementKind.I else efforts[bond.index]
@@ -219,11 +229,21 @@ def _stored_energy(causal: CausalGraph, element: Element, efforts, flows) -> sym
         return state**2 / (2 * constant)
     if element.law.energy is not None:  # stated in the model file, checked against the law by the reader
         return element.law.energy - element.law.energy.xreplace({state: 0})
-    dummy = sympy.Dummy("s", real=True)
-    energy = sympy.integrate(element.law.expression.xreplace({state: dummy}), (dummy, 0, state))
-    if energy.has(sympy.Integral):
-        raise CausalityError(f"{causal.graph.source}: element {element.name!r}: cannot integrate its law for the stored energy")
+    energy = integrate_law(element.law.expression, state)
+    if energy is None:
+        raise BudgetError(
+            f"{where}: cannot integrate its law for the stored energy within the budget; "
+            f'give energy = "..." explicitly (a function of {element.state} whose derivative is the law)'
+        )
     return energy
+
+
+def _check_sizes(graph: BondGraph, states, rhs, outputs) -> None:
+    """Every derived state equation and output within :data:`~ehspcs_sym.budget.MAX_DERIVED_NODES`."""
+    for state, expression in zip(states, rhs):
+        require_size(expression, f"{graph.source}: element {state.element or state.name!r} (equation of d{state.name}/dt)")
+    for output, expression in zip(graph.outputs, outputs):
+        require_size(expression, f"{graph.source}: output {output.name!r}")
 
 
 # -- one defining equation per bond variable -----------------------------------
@@ -383,9 +403,16 @@ def _solve_loop(component, definitions, values, tear_candidates, graph) -> Algeb
             f"{graph.source}: nonlinear algebraic loop among {', '.join(elements)}: "
             "give one of its resistors the other causality or add a storage"
         ) from None
+    if len(torn) > MAX_TORN_VARIABLES:
+        raise BudgetError(
+            f"{graph.source}: algebraic loop among {', '.join(elements)}: {len(torn)} unknowns, more than the "
+            f"budget of {MAX_TORN_VARIABLES}; add a storage to break it"
+        )
     if matrix.det() == 0:
         raise CausalityError(f"{graph.source}: singular algebraic loop among {', '.join(elements)}")
-    solution = {t: sympy.cancel(s) for t, s in zip(torn, matrix.LUsolve(rhs))}
+    solution = {t: bounded_cancel(s) for t, s in zip(torn, matrix.LUsolve(rhs))}
+    for expression in solution.values():
+        require_size(expression, f"{graph.source}: algebraic loop among {', '.join(elements)}")
     values.update(solution)
     for v in inner:
         values[v] = values[v].xreplace(solution)
@@ -412,7 +439,7 @@ def _port_values(graph: BondGraph, efforts, flows) -> dict[sympy.Symbol, sympy.E
 def _substitute(expressions, solution):
     """Apply a merge's solution; the rows it touches are put over a common denominator."""
     unknowns = set(solution)
-    return [sympy.factor_terms(sympy.cancel(e.xreplace(solution))) if e.free_symbols & unknowns else e for e in expressions]
+    return [sympy.factor_terms(bounded_cancel(e.xreplace(solution))) if e.free_symbols & unknowns else e for e in expressions]
 
 
 # -- derivative causality -----------------------------------------------------------
@@ -445,7 +472,7 @@ def _merge_derivative_storages(causal: CausalGraph, states, rhs, efforts, flows)
         matrix, vector = sympy.linear_eq_to_matrix(equations, unknowns)
     except NonlinearError:
         raise CausalityError(f"{graph.source}: derivative-causality storages enter nonlinearly") from None
-    solution = {u: sympy.cancel(s) for u, s in zip(unknowns, matrix.LUsolve(vector))}
+    solution = {u: bounded_cancel(s) for u, s in zip(unknowns, matrix.LUsolve(vector))}
     solution.update({k: v.xreplace(solution) for k, v in eliminated.items()})
     for merge in merges:
         log.info("merged %s into %s", merge.element, ", ".join(merge.into))
@@ -460,7 +487,7 @@ def _describe_merge(graph: BondGraph, element: Element, coupling: sympy.Expr, st
         independent = graph.element[used[0].element]
         constant = independent.law.linear_value
         if constant is not None:
-            ratio = sympy.cancel(coupling * constant / used[0].symbol)
+            ratio = bounded_cancel(coupling * constant / used[0].symbol)
             if not ratio.free_symbols & {s.symbol for s in states}:
                 effective = sympy.factor_terms(constant + ratio**2 * element.law.linear_value)
     return Merge(element.name, into, coupling, effective)

@@ -12,13 +12,16 @@ from pathlib import Path
 from ehspcs_sym.causality import assign_causality
 from ehspcs_sym.equations import SymbolicSystem, derive_equations
 from ehspcs_sym.graph import BondGraph
+from ehspcs_sym.laws import check_laws
 from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import load_model
 
 
 def compile_graph(graph: BondGraph) -> SymbolicSystem:
-    """Assign causality to a validated bond graph and derive its equations."""
-    return derive_equations(assign_causality(graph))
+    """Assign causality to a validated bond graph, derive its equations, check its laws for its values."""
+    system = derive_equations(assign_causality(graph))
+    check_laws(system)
+    return system
 
 
 def compile_model(model: str | Path | None = None, parameters: Mapping[str, float] | None = None) -> SymbolicSystem:

@@ -18,11 +18,18 @@ from functools import cached_property
 import numpy as np
 import sympy
 
+from ehspcs_sym.derivatives import NON_SMOOTH, partial_derivative
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError, did_you_mean
 from ehspcs_sym.graph import make_symbol
 
 MATRIX_NAMES = ("A", "B", "C", "D")
+MAX_DENSE_STATES = 5000
+"""Largest dimension of the dense numeric matrices (A alone: 200 MB at 5000 states)."""
+
+
+class NonSmoothError(ModelError):
+    """A law has no derivative at the operating point asked for."""
 
 
 @dataclass(frozen=True)
@@ -95,8 +102,17 @@ class StateSpace:
         Raises
         ------
         ModelError
-            If an entry does not evaluate to a finite real number.
+            If an entry does not evaluate to a finite real number, or the
+            model has more than :data:`MAX_DENSE_STATES` states (the dense
+            arrays would not fit in memory).
         """
+        largest = max(len(self.states), len(self.inputs), len(self.outputs))
+        if largest > MAX_DENSE_STATES:
+            gigabytes = 8 * largest**2 / 2**30
+            raise ModelError(
+                f"{largest} states, inputs or outputs: the dense numeric A, B, C, D would take about {gigabytes:.1f} GB "
+                f"(the limit is {MAX_DENSE_STATES}); the symbolic matrices and generate have no such limit"
+            )
         arrays = self._evaluate_fast(parameters)
         if arrays is not None:
             return NumericStateSpace(**arrays, states=self.states, inputs=self.inputs, outputs=self.outputs)
@@ -153,29 +169,6 @@ def _exact(value: float) -> sympy.Expr:
     return sympy.Integer(int(value)) if float(value).is_integer() else sympy.Float(value)
 
 
-def partial_derivative(expression: sympy.Expr, symbol: sympy.Symbol) -> sympy.Expr:
-    """``d expression / d symbol``, with the sum and product rules taken directly.
-
-    Derived equations are sums of products in which a state appears in one
-    factor; for those the sum rule and the product rule with one dependent
-    factor give the derivative without sympy's ``Derivative`` machinery,
-    which costs about a hundred times more per call.  Anything else (powers,
-    functions, a symbol in several factors) goes to ``sympy.diff``.
-    """
-    if expression == symbol:
-        return sympy.Integer(1)
-    if not expression.has_free(symbol):
-        return sympy.Integer(0)
-    if expression.is_Add:
-        return sympy.Add(*(partial_derivative(term, symbol) for term in expression.args))
-    if expression.is_Mul:
-        dependent = [factor for factor in expression.args if factor.has_free(symbol)]
-        if len(dependent) == 1:
-            others = [factor for factor in expression.args if factor is not dependent[0]]
-            return sympy.Mul(*others) * partial_derivative(dependent[0], symbol)
-    return expression.diff(symbol)
-
-
 def sparse_jacobian(
     expressions: Sequence[sympy.Expr], variables: Sequence[sympy.Symbol]
 ) -> dict[tuple[int, int], sympy.Expr]:
@@ -208,20 +201,33 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None) -> 
     Raises
     ------
     ModelError
-        If ``at`` names something that is neither a state nor an input.
+        If ``at`` names something that is neither a state nor an input, or
+        a law fails :func:`ehspcs_sym.laws.check_laws` there.
+    NonSmoothError
+        If a law is at a kink there (``abs``, ``sign``, ``min``, ``max``,
+        piecewise) and the Jacobian has no value: the one-sided derivatives
+        differ or are not finite (the turbulent orifice ``sign(dp)*sqrt(|dp|)``
+        at ``dp = 0``).
     """
     at = dict(at or {})
     names = [s.name for s in system.states] + list(system.inputs)
     unknown = sorted(set(at) - set(names))
     if unknown:
         raise ModelError(f"--at {unknown[0]}: not a state or input{did_you_mean(unknown[0], names)} (valid: {', '.join(names)})")
+    if any(at.values()):
+        from ehspcs_sym.laws import check_laws  # the zero point was checked when the system was compiled
+
+        check_laws(system, at=at)
     point = {make_symbol(n): _exact(at.get(n, 0.0)) for n in names}
     x, u = system.state_symbols, system.input_symbols
     blocks = {"A": (system.rhs, x), "B": (system.rhs, u), "C": (system.outputs, x), "D": (system.outputs, u)}
     linear = True
     matrices = {}
+    kinked = _non_smooth_elements(system)
     for name, (expressions, variables) in blocks.items():
         entries = sparse_jacobian(expressions, variables)
+        if kinked:
+            _check_derivatives_exist(system, name, expressions, variables, entries, point, kinked)
         for key, entry in entries.items():
             if entry.free_symbols & point.keys():
                 linear = False
@@ -235,3 +241,80 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None) -> 
         operating_point={k: float(v) for k, v in at.items()},
         linear=linear,
     )
+
+
+# -- kinks at the operating point ---------------------------------------------------
+ONE_SIDED_STEP = sympy.Rational(1, 10**40)
+"""The offset at which one-sided derivatives are compared (exact, evaluated to 60 digits)."""
+
+
+def _non_smooth_elements(system: SymbolicSystem) -> tuple[str, ...]:
+    """Elements whose law or value uses a non-smooth function."""
+    names = []
+    for element in system.graph.elements:
+        expressions = [element.value, element.law.expression if element.law else None]
+        if any(e is not None and e.has(*NON_SMOOTH) for e in expressions):
+            names.append(element.name)
+    return tuple(names)
+
+
+def _kink_arguments(expression: sympy.Expr) -> list[sympy.Expr]:
+    """The quantities whose sign switches a non-smooth function in ``expression``."""
+    arguments = []
+    for node in sympy.preorder_traversal(expression):
+        if isinstance(node, (sympy.sign, sympy.Abs, sympy.Heaviside)):
+            arguments.append(node.args[0])
+        elif isinstance(node, (sympy.Min, sympy.Max)):
+            arguments += [a - b for k, a in enumerate(node.args) for b in node.args[k + 1:]]
+        elif isinstance(node, sympy.Piecewise):
+            for _, condition in node.args:
+                arguments += [r.lhs - r.rhs for r in sympy.preorder_traversal(condition) if isinstance(r, sympy.core.relational.Relational)]
+    return arguments
+
+
+def _check_derivatives_exist(system, matrix, expressions, variables, entries, point, kinked) -> None:
+    """Refuse a Jacobian entry taken at a kink whose one-sided derivatives differ or are infinite."""
+    values = {make_symbol(n): sympy.Float(v, 30) for n, v in system.graph.parameter_values.items()}
+    at_point = {**values, **point}
+    names = system.states if matrix in ("A", "C") else system.inputs
+    rows = [s.name for s in system.states] if matrix in ("A", "B") else list(system.output_names)
+    for row, expression in enumerate(expressions):
+        if not expression.has(*NON_SMOOTH):
+            continue
+        for argument in _kink_arguments(expression):
+            if _evaluate(argument, at_point) != 0:
+                continue
+            for col, variable in enumerate(variables):
+                if not argument.has_free(variable):
+                    continue
+                entry = entries.get((row, col), sympy.Integer(0))
+                sides = [_evaluate(entry, {**at_point, variable: point[variable] + side * ONE_SIDED_STEP}) for side in (1, -1)]
+                exact = _evaluate(entry, at_point)
+                if _agree(*sides) and _finite(exact):
+                    continue
+                column = names[col] if isinstance(names[col], str) else names[col].name
+                if all(map(_finite, sides)) and _finite(exact):
+                    detail = f"is {sides[1].real:.6g} on one side and {sides[0].real:.6g} on the other"
+                else:
+                    detail = "is not finite"
+                raise NonSmoothError(
+                    f"{system.graph.source}: {matrix}[{rows[row]}, {column}] at the operating point: the law of "
+                    f"{', '.join(map(repr, kinked))} has no derivative there (the derivative {detail}); linearise elsewhere (--at)"
+                )
+
+
+def _evaluate(expression: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]):
+    try:
+        return complex(expression.xreplace(values).evalf(60))
+    except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+        return complex(math.nan, 0.0)
+
+
+def _finite(number: complex) -> bool:
+    return number.imag == 0 and math.isfinite(number.real)
+
+
+def _agree(right: complex, left: complex) -> bool:
+    if not (_finite(right) and _finite(left)):
+        return False
+    return abs(right - left) <= 1e-9 * max(abs(right), abs(left)) or abs(right - left) < 1e-300

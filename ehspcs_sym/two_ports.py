@@ -10,17 +10,26 @@ the offset), pump ``[T_L omega_p] -> [p_a Q_a]`` (eq. (13)), cylinder
 ``[p_1 Q_1] -> [F v]`` (eq. (14)).  For chaining, :func:`shaft_two_ports`
 writes the same components between the quantities that actually pass from
 one to the next: the shaft torque, the pressure difference and the flow.
+
+:func:`model_two_ports` gives the same forms for the components of a given
+model file (its ``[components]`` of the types above), in the model's own
+parameters and with its values: what ``inspect --two-ports MODEL`` prints.
+A model with no such component has no two-ports, and says so.
 """
 
 from __future__ import annotations
 
+import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import sympy
 
-from ehspcs_sym.components import cylinder, pmsm, pump
+from ehspcs_sym.components import cylinder, default_library, pmsm, pump
 from ehspcs_sym.components.base import laplace_symbols
+from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.model.expressions import Scope, parse_expression
 
 
 @dataclass(frozen=True)
@@ -99,12 +108,103 @@ def chain(ports: Sequence[TwoPort]) -> sympy.Matrix:
     return total.applyfunc(sympy.cancel)
 
 
-def two_ports_text() -> str:
-    """The three matrices of eqs. (12)-(14), for ``inspect --two-ports``."""
+TWO_PORT_FORMS = {"pmsm": "pmsm", "fixed_displacement_pump": "pump", "hydraulic_cylinder": "cylinder"}
+"""Component types with a two-port form, and the key of that form in :func:`paper_two_ports`."""
+
+
+@dataclass(frozen=True)
+class ComponentTwoPort:
+    """The two-port of one component instance of a model, in the model's parameters.
+
+    Attributes
+    ----------
+    instance, component_type
+        The instance's name in ``[components]`` and its type.
+    port
+        The form of eqs. (12)-(14) with the instance's parameter bindings.
+    numeric
+        ``port.matrix`` with the model's parameter values (a polynomial in ``s``).
+    """
+
+    instance: str
+    component_type: str
+    port: TwoPort
+    numeric: sympy.Matrix
+
+
+def model_two_ports(path: str | Path | None, values: Mapping[str, float] | None = None) -> tuple[ComponentTwoPort, ...]:
+    """The two-ports of the components of a model file (the built-in model if None).
+
+    Parameters
+    ----------
+    path
+        The model file; it is read and validated as for every command.
+    values
+        Parameter overrides (``--set``).
+
+    Returns
+    -------
+    tuple of ComponentTwoPort
+        One per ``[components]`` instance of a type in :data:`TWO_PORT_FORMS`,
+        in file order; empty when the model has none.
+    """
+    from ehspcs_sym.model.checks import override_parameters
+    from ehspcs_sym.model.format import default_model_path, load_model
+
+    graph = load_model(path)
+    if values:
+        graph = override_parameters(graph, values)
+    text = Path(path if path is not None else default_model_path()).read_text(encoding="utf-8")
+    components = tomllib.loads(text).get("components") or {}
+    parameters = {p.name: make_symbol(p.name) for p in graph.parameters}
+    numbers = {make_symbol(n): sympy.Float(v) for n, v in graph.parameter_values.items()}
+    forms = paper_two_ports()
+    library = default_library()
+    result = []
+    for instance, spec in components.items():
+        if spec.get("type") not in TWO_PORT_FORMS:
+            continue
+        ctype = library[spec["type"]]
+        bindings = {}
+        for parameter in ctype.parameters:
+            given = spec.get(parameter.name)
+            local = make_symbol(parameter.name)
+            if isinstance(given, str):
+                bindings[local] = parse_expression(given, Scope(parameters))
+            elif f"{instance}_{parameter.name}" in parameters:
+                bindings[local] = parameters[f"{instance}_{parameter.name}"]
+            else:  # an omitted optional element (a chamber capacitance): not in the two-port form
+                continue
+        form = forms[TWO_PORT_FORMS[spec["type"]]]
+        port = TwoPort(
+            instance, form.equation, form.inputs, form.outputs,
+            form.matrix.xreplace(bindings).applyfunc(sympy.factor), form.offset.xreplace(bindings).applyfunc(sympy.factor),
+        )
+        numeric = port.matrix.xreplace(numbers).applyfunc(lambda e: sympy.expand(e).evalf(6))
+        result.append(ComponentTwoPort(instance, spec["type"], port, numeric))
+    return tuple(result)
+
+
+def two_ports_text(path: str | Path | None = None, values: Mapping[str, float] | None = None) -> str:
+    """The two-ports of a model's components, for ``inspect --two-ports [MODEL]``."""
+    from ehspcs_sym.model.format import DEFAULT_MODEL
+
+    ports = model_two_ports(path, values)
+    shown = path if path is not None else DEFAULT_MODEL
+    if not ports:
+        kinds = ", ".join(TWO_PORT_FORMS)
+        return f"{shown}: no component has a two-port form (component types that have one: {kinds})\n"
     lines = []
-    for port in paper_two_ports().values():
-        lines.append(f"{port.name}, eq. {port.equation}: {list(port.outputs)} = M(s) {list(port.inputs)} + offset")
+    for item in ports:
+        port = item.port
+        lines.append(
+            f"{item.instance} ({item.component_type}), the form of eq. {port.equation}: "
+            f"{list(port.outputs)} = M(s) {list(port.inputs)} + offset"
+        )
         for r in range(2):
             row = ", ".join(str(port.matrix[r, c]) for c in range(2))
             lines.append(f"  [{row}]   + {port.offset[r]}")
+        lines.append("  with the model's values:")
+        for r in range(2):
+            lines.append("  [" + ", ".join(str(item.numeric[r, c]) for c in range(2)) + "]")
     return "\n".join(lines) + "\n"

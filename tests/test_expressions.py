@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 import sympy
 
@@ -62,11 +64,24 @@ def test_port_references_become_placeholders():
         ("-(" * 100 + "a" + ")" * 100, "nested"),
         ("+".join(["a"] * 3000), "longer than"),
         ("a\x00", "control characters"),
+        ("(" * 40 + "2" + "**2)" * 40, "does not fit a double"),  # left-nested tower: refused at 2**1024
+        ("((9**9)**9)**9", "does not fit a double"),
+        ("a**b**a", "symbolic power towers"),
+        ("((a+1)**64)**64", "exponent 4096 is larger than 64"),
+        ("+".join(f"{k + 2}**a" for k in range(9)), "symbolic exponent"),
+        ("1e300*1e300*a", "does not fit a double"),
+        ("a*1e-320", "does not fit a double"),
+        ("a*exp(1000)", "exp(1000) does not fit a double"),
+        ("a*10**-400", "exponent -400"),
+        ("max(a, sqrt(-1))", "sqrt(-1) is not a real number"),
+        ("min(a, log(-1))", "log(-1) is not a real number"),
+        ("a*(-8)**(1/3)", "is not a real number"),
+        ("+".join(["a*(1+b)"] * 150), "syntax nodes"),
         ("a + \u00e9", "non-ASCII"),
     ],
 )
 def test_refused_expressions(text, reason):
-    with pytest.raises(ExpressionError, match=reason.replace("(", r"\(").replace("[", r"\[")):
+    with pytest.raises(ExpressionError, match=re.escape(reason)):
         parse_expression(text, SCOPE)
 
 
@@ -75,3 +90,18 @@ def test_non_string_values_are_refused():
         parse_expression({"value": 1}, SCOPE)
     with pytest.raises(ExpressionError):
         parse_expression(float("nan"), SCOPE)
+
+
+def test_a_left_nested_tower_is_refused_without_computing_it():
+    """60 levels would be a number of 2**60 bits; the refusal comes at the step leaving the double range."""
+    import time
+
+    start = time.perf_counter()
+    with pytest.raises(ExpressionError, match="does not fit a double"):
+        parse_expression("(" * 59 + "2" + "**2)" * 59, SCOPE)
+    assert time.perf_counter() - start < 2.0
+
+
+@pytest.mark.parametrize("text", ["sign(a)*sqrt(abs(a))", "a/(a**2 + b**2)**(1/4)", "min(a, 2) + max(b, 0)", "a**b", "1e300*a", "exp(-1000)*a"])
+def test_non_smooth_and_large_but_representable_expressions_are_accepted(text):
+    assert parse_expression(text, SCOPE).free_symbols

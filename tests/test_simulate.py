@@ -113,9 +113,12 @@ def test_bad_simulate_input_exits_2(tmp_path, capsys, argv, fragment):
 
 
 def test_a_diverging_run_stops_naming_time_and_state(tmp_path, capsys):
-    """Negative rotor damping makes the plant unstable: the run stops at the first non-finite state."""
+    """A load beyond the double range: the run stops at the first non-finite state.
+
+    (Negative damping, which made the plant unstable, is now refused before the run: see test_laws.)
+    """
     table = tmp_path / "out.csv"
-    assert main(["simulate", "--set", "B_m=-50", "--t-end", "2", "--csv", str(table)]) == 2
+    assert main(["simulate", "--load", "1e308", "--integrator", "radau", "--t-end", "2", "--csv", str(table)]) == 2
     err = capsys.readouterr().err
     assert "simulation diverged at t =" in err and "in state" in err
     assert not table.exists()

@@ -33,6 +33,7 @@ import numpy as np
 import sympy
 from scipy.linalg import expm
 
+from ehspcs_sym.budget import bounded_simplify
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
@@ -135,7 +136,7 @@ def identity_text(system: SymbolicSystem) -> str:
         f"P_absorbed = {sympy.Add(*absorbed)}",
         f"P_dissipated = {sympy.Add(*system.dissipation)}",
         "dH/dt - (P_supplied - P_absorbed - P_dissipated) simplifies to "
-        f"{sympy.simplify(energy_identity(system))}",
+        f"{bounded_simplify(energy_identity(system))}",
     ]
     lines += [f"stage {name} = {power}" for name, power in zip(system.stage_names, system.stage_powers)]
     return "\n".join(lines) + "\n"

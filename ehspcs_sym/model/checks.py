@@ -15,7 +15,7 @@ from collections.abc import Mapping
 
 import sympy
 
-from ehspcs_sym.errors import Problems, did_you_mean
+from ehspcs_sym.errors import ModelError, Problems, did_you_mean
 from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
 from ehspcs_sym.model.expressions import FUNCTIONS
 
@@ -31,6 +31,22 @@ RESERVED = frozenset(FUNCTIONS) | {"e", "f"}
 
 
 MAX_TEXT_LENGTH = 500
+MAX_ELEMENTS = 100_000
+"""Elements of one model (after its components are expanded).
+
+The pipeline is linear in the model size up to here (README, "Model size":
+the N-lump line takes about 14 s from text to A, B, C, D at 10^4 elements
+and 140 s at 10^5 on the reference machine); larger models are refused.
+"""
+
+
+def refuse_oversized(elements: object, source: str) -> None:
+    """Raise ModelError for a model with more than :data:`MAX_ELEMENTS` elements."""
+    if isinstance(elements, Mapping) and len(elements) > MAX_ELEMENTS:
+        raise ModelError(
+            f"{source}: {len(elements)} elements, more than the limit of {MAX_ELEMENTS} "
+            "(the pipeline is linear up to it: see the README, model size)"
+        )
 
 
 def text_problem(text: str) -> str | None:
@@ -58,13 +74,22 @@ def check_name(name: object, what: str) -> str | None:
 
 
 def value_problems(graph: BondGraph) -> list[str]:
-    """Problems with the numbers of C/I/R constants and TF/GY moduli.
+    """:func:`parameter_problems` for the parameter values in ``graph``."""
+    return parameter_problems(graph, graph.parameter_values)
+
+
+def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float]) -> list[str]:
+    """Problems with the numbers of C/I/R constants and TF/GY moduli for one parameter set.
 
     A capacitance, inertance or resistance must be positive and finite, a
-    fixed modulus non-zero and finite, for the parameter values in ``graph``.
+    fixed modulus non-zero and finite, every value a finite double.  The
+    laws given as ``effort =`` / ``flow =`` are checked at an operating point
+    by :func:`ehspcs_sym.laws.law_problems`.
     """
-    values = {make_symbol(p.name): sympy.Float(p.value) for p in graph.parameters}
-    problems = []
+    problems = [f"parameter {n!r}: value {v!r} is not finite" for n, v in parameter_values.items() if not math.isfinite(v)]
+    if problems:
+        return problems
+    values = {make_symbol(name): sympy.Float(value) for name, value in parameter_values.items()}
     for element in graph.elements:
         expression = element.law.linear_value if element.law is not None else element.value
         if expression is None or (element.kind in (ElementKind.MTF, ElementKind.MGY)):

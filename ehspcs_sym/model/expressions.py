@@ -7,12 +7,25 @@ it.  Allowed: numbers, names of the model, ``+ - * / **``, parentheses, the
 functions in :data:`FUNCTIONS`, and ``e(X)`` / ``f(X)`` for the effort / flow
 of element ``X`` where the context permits.  Nothing is passed to ``eval`` or
 ``sympify``.
+
+Every expression has a budget, checked while it is built so that nothing
+large is ever computed: at most :data:`MAX_LENGTH` characters and
+:data:`MAX_NODES` syntax nodes nested at most :data:`MAX_DEPTH` deep; a
+numeric exponent at most :data:`MAX_EXPONENT` in size, also after sympy has
+combined nested powers (``(a**64)**64`` is ``a**4096``); a power of two
+numbers must fit a double (so the left-nested tower ``((2**2)**2)**...``
+stops at the step that would leave the double range instead of computing a
+number of millions of digits); at most :data:`MAX_SYMBOLIC_POWERS` powers
+with a non-numeric exponent, stacked at most two high (``a**b`` but not
+``a**b**c``).  Every constant must be a finite, real double: ``1e300*1e300``,
+``sqrt(-1)``, ``log(-1)`` or ``min(a, sqrt(-1))`` are refused.
 """
 
 from __future__ import annotations
 
 import ast
 import math
+import sys
 from collections.abc import Callable, Container, Mapping
 from dataclasses import dataclass, field
 
@@ -23,6 +36,9 @@ from ehspcs_sym.graph import effort_symbol, flow_symbol
 MAX_LENGTH = 4000
 MAX_DEPTH = 60
 MAX_EXPONENT = 64
+MAX_NODES = 1000
+MAX_SYMBOLIC_POWERS = 8
+DOUBLE_MAX_LOG10 = math.log10(sys.float_info.max)
 
 FUNCTIONS: Mapping[str, tuple[Callable[..., sympy.Expr], int]] = {
     "sqrt": (sympy.sqrt, 1),
@@ -108,12 +124,77 @@ def parse_expression(text: object, scope: Scope) -> sympy.Expr:
     except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
         reason = getattr(exc, "msg", None) or type(exc).__name__
         raise ExpressionError(f"cannot parse {text.strip()!r}: {reason}") from None
+    nodes = sum(1 for _ in ast.walk(tree))
+    if nodes > MAX_NODES:
+        raise ExpressionError(f"expression has {nodes} syntax nodes, more than the budget of {MAX_NODES}")
     try:
         result = _Builder(scope).build(tree.body, 0)
     except RecursionError:
         raise ExpressionError("expression nested too deeply") from None
     if result.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
         raise ExpressionError(f"{text.strip()!r} divides by zero or is not finite")
+    _check_budget(result, text.strip())
+    return result
+
+
+def _check_budget(result: sympy.Expr, text: str) -> None:
+    """Refuse what the node-by-node checks cannot see: combined exponents, symbolic towers, constants."""
+    symbolic_powers = 0
+    for node in sympy.preorder_traversal(result):
+        if node.is_Number and not _fits_double(node):
+            raise ExpressionError(f"{text[:60]!r}: the constant {_short(node)} does not fit a double")
+        if not node.is_Pow:
+            continue
+        exponent = node.exp
+        if exponent.is_Number and abs(exponent) > MAX_EXPONENT:
+            raise ExpressionError(f"{text[:60]!r}: exponent {_short(exponent)} is larger than {MAX_EXPONENT}")
+        if not exponent.is_Number:
+            symbolic_powers += 1
+            if any(p.is_Pow and not p.exp.is_Number for p in sympy.preorder_traversal(exponent)):
+                raise ExpressionError(f"{text[:60]!r}: symbolic power towers (a**b**c) are not allowed")
+    if symbolic_powers > MAX_SYMBOLIC_POWERS:
+        raise ExpressionError(f"{text[:60]!r}: more than {MAX_SYMBOLIC_POWERS} powers with a symbolic exponent")
+
+
+def _fits_double(number: sympy.Number) -> bool:
+    """Whether a sympy number is a finite double, and non-zero if it is non-zero."""
+    if number.is_zero:
+        return True
+    magnitude = abs(number)
+    if magnitude.is_Rational:
+        digits = math.log10(magnitude.p) - math.log10(magnitude.q) if magnitude.q != 1 else math.log10(magnitude.p)
+    else:
+        digits = float(sympy.log(magnitude, 10))
+    return -307.0 < digits < DOUBLE_MAX_LOG10
+
+
+def _short(number: sympy.Expr) -> str:
+    text = str(number)
+    return text if len(text) <= 30 else f"{text[:12]}...({len(text)} characters)"
+
+
+def _check_numeric_power(base: sympy.Expr, exponent: sympy.Expr) -> None:
+    """A power of two numbers must stay within the double range (checked before computing it)."""
+    if not (base.is_Number and exponent.is_Number) or base.is_zero or abs(base) == 1:
+        return
+    digits = float(exponent) * float(sympy.log(abs(base), 10))
+    if abs(digits) >= DOUBLE_MAX_LOG10:
+        raise ExpressionError(f"{_short(base)}**{_short(exponent)} does not fit a double")
+
+
+def _refuse_complex(result: sympy.Expr, what: str) -> sympy.Expr:
+    """``result`` if it is real (and, when it is a number, a finite double); refused otherwise."""
+    if result.has(sympy.I):
+        raise ExpressionError(f"{what} is not a real number")
+    if result.is_number and not result.is_Number:
+        try:
+            value = complex(result.evalf(20))
+        except (TypeError, ValueError, OverflowError):
+            raise ExpressionError(f"{what} does not evaluate to a number") from None
+        if value.imag != 0:
+            raise ExpressionError(f"{what} is not a real number")
+        if not math.isfinite(value.real) or (value.real != 0 and abs(value.real) < sys.float_info.min):
+            raise ExpressionError(f"{what} does not fit a double")
     return result
 
 
@@ -148,9 +229,12 @@ class _Builder:
         if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
             left = self.build(node.left, depth + 1)
             right = self.build(node.right, depth + 1)
-            if isinstance(node.op, ast.Pow) and right.is_Number and abs(right) > MAX_EXPONENT:
-                raise ExpressionError(f"exponent {right} is larger than {MAX_EXPONENT}")
-            return _BINARY[type(node.op)](left, right)
+            if not isinstance(node.op, ast.Pow):
+                return _refuse_complex(_BINARY[type(node.op)](left, right), "a constant")
+            if right.is_Number and abs(right) > MAX_EXPONENT:
+                raise ExpressionError(f"exponent {_short(right)} is larger than {MAX_EXPONENT} in size")
+            _check_numeric_power(left, right)
+            return _refuse_complex(left**right, f"({_short(left)})**({_short(right)})")
         if isinstance(node, ast.Call):
             return self._call(node, depth)
         raise ExpressionError(f"{type(node).__name__} is not allowed in an expression")
@@ -176,7 +260,14 @@ class _Builder:
         function, arity = FUNCTIONS[name]
         if len(node.args) != arity:
             raise ExpressionError(f"{name}() takes {arity} argument{'s' * (arity > 1)}")
-        return function(*(self.build(arg, depth + 1) for arg in node.args))
+        arguments = [self.build(arg, depth + 1) for arg in node.args]
+        for argument in arguments:
+            _refuse_complex(argument, f"the argument {_short(argument)} of {name}()")
+        try:
+            result = function(*arguments)
+        except (TypeError, ValueError) as exc:
+            raise ExpressionError(f"{name}() of {', '.join(map(_short, arguments))}: {exc}") from None
+        return _refuse_complex(result, f"{name}({', '.join(map(_short, arguments))})")
 
     def _port(self, name: str, args: list[ast.expr]) -> sympy.Expr:
         if len(args) != 1 or not isinstance(args[0], ast.Name):

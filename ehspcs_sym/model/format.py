@@ -20,6 +20,7 @@ from typing import Any
 import mpmath
 import sympy
 
+from ehspcs_sym.budget import bounded_cancel
 from ehspcs_sym.components import ComponentLibrary, default_library
 from ehspcs_sym.errors import ModelError, Problems
 from ehspcs_sym.graph import (
@@ -37,7 +38,7 @@ from ehspcs_sym.graph import (
     make_symbol,
 )
 from ehspcs_sym.model.components import expand_components
-from ehspcs_sym.model.checks import RESERVED, check_name, text_problem, value_problems
+from ehspcs_sym.model.checks import RESERVED, refuse_oversized, check_name, text_problem, value_problems
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
 from ehspcs_sym.model.schema import schema_problems
 from ehspcs_sym.model.source import display_path, read_model_text
@@ -112,6 +113,7 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
     problems.raise_if_any()
     document = expand_components(document, library or default_library(), problems)
     problems.raise_if_any()
+    refuse_oversized(document.get("elements"), source)
     graph = _Reader(document, source).read()
     return replace(graph, content_hash=hashlib.sha256(text.encode("utf-8")).hexdigest())
 
@@ -473,7 +475,7 @@ def _linear_inverse(kind: ElementKind, name: str, output: LawOutput, expression:
         return None
     own = flow_symbol(name) if output is LawOutput.EFFORT else effort_symbol(name)
     other = effort_symbol(name) if output is LawOutput.EFFORT else flow_symbol(name)
-    coefficient = sympy.cancel(expression / own)
+    coefficient = bounded_cancel(expression / own)
     if coefficient.has(own) or coefficient == 0:
         return None
     return other / coefficient

@@ -1,0 +1,109 @@
+"""Stored energy of a nonlinear C or I law: integrated within budget, or given and checked.
+
+The energy of a storage with law ``z = phi(x)`` (effort of a C in its
+charge, flow of an I in its momentum) is ``H(x) = integral_0^x phi(s) ds``
+(the stored energies the paper's power analysis sums).  It is found by
+sympy's rule-based ``manualintegrate``, or, for a rational law, by its
+rational-function algorithm; the integrand's size is bounded and the
+result must use only functions the C printer knows.  A law outside that
+reach takes ``energy = "..."`` in the model file, which is checked against
+the law: ``dH/dx = phi(x)`` (exactly, or at sample states for the model's
+parameter values) and ``H(0) = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import sympy
+from sympy.integrals.manualintegrate import manualintegrate
+from sympy.integrals.rationaltools import ratint
+
+from ehspcs_sym.budget import MAX_INTEGRAND_NODES, BudgetError, bounded_cancel, node_count
+from ehspcs_sym.errors import ModelError
+from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.derivatives import partial_derivative
+
+PRINTABLE = (
+    sympy.exp, sympy.log, sympy.sin, sympy.cos, sympy.tan, sympy.sinh, sympy.cosh, sympy.tanh, sympy.asin,
+    sympy.acos, sympy.atan, sympy.asinh, sympy.acosh, sympy.atanh, sympy.Abs, sympy.sign, sympy.Min, sympy.Max,
+    sympy.Piecewise, sympy.erf,
+)
+"""Functions an integrated energy may contain (the C printer has them all)."""
+
+SAMPLE_STATES = (-2.3, -0.71, -0.013, 0.0097, 0.43, 1.9)
+"""States at which a given energy's derivative is compared with the law, when sympy cannot decide."""
+
+
+def integrate_law(law: sympy.Expr, state: sympy.Symbol) -> sympy.Expr | None:
+    """``integral_0^state law ds`` within budget, or None when it is out of reach."""
+    if node_count(law, MAX_INTEGRAND_NODES) > MAX_INTEGRAND_NODES:
+        return None
+    dummy = sympy.Dummy("s", real=True)
+    integrand = law.xreplace({state: dummy})
+    try:
+        if integrand.is_rational_function(dummy):
+            antiderivative = ratint(integrand, dummy)
+        else:
+            antiderivative = manualintegrate(integrand, dummy)
+    except (ValueError, TypeError, NotImplementedError, ZeroDivisionError, RecursionError):
+        return None
+    if antiderivative.has(sympy.Integral) or not _printable(antiderivative):
+        return None
+    energy = antiderivative.xreplace({dummy: state}) - antiderivative.xreplace({dummy: 0})
+    return bounded_cancel(energy) if energy.is_rational_function(state) else energy
+
+
+def _printable(expression: sympy.Expr) -> bool:
+    return all(isinstance(f, PRINTABLE) for f in expression.atoms(sympy.Function))
+
+
+def check_given_energy(
+    energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, parameters: Mapping[str, float], where: str
+) -> None:
+    """Refuse an ``energy`` that is not the integral from zero of ``law``.
+
+    Raises
+    ------
+    ModelError
+        If ``d energy/d state`` differs from the law, ``energy`` is not zero at
+        a zero state, or neither can be decided.
+    """
+    if node_count(energy, MAX_INTEGRAND_NODES) > MAX_INTEGRAND_NODES:
+        raise BudgetError(f"{where}: energy has more than {MAX_INTEGRAND_NODES} nodes (the budget)")
+    values = {make_symbol(n): sympy.Float(v, 30) for n, v in parameters.items()}
+    difference = bounded_cancel(partial_derivative(energy, state) - law)
+    if difference != 0:
+        checked = 0
+        for sample in SAMPLE_STATES:
+            at = {**values, state: sympy.Float(sample, 30)}
+            slope, target = _number(partial_derivative(energy, state), at), _number(law, at)
+            if slope is None or target is None:
+                continue
+            if abs(slope - target) > 1e-9 * max(abs(slope), abs(target), 1e-300):
+                raise ModelError(
+                    f"{where}: energy is not the integral of its law: d/d{state} of it is {slope:.6g} "
+                    f"but the law is {target:.6g} at {state} = {sample}"
+                )
+            checked += 1
+        if checked < 2:
+            raise ModelError(f"{where}: cannot check energy against its law (not finite at the sample states)")
+    at_zero = _number(energy, {**values, state: sympy.Integer(0)})
+    if at_zero is None or at_zero != 0 and abs(at_zero) > 1e-12 * _scale(energy, state, values):
+        raise ModelError(f"{where}: energy must be 0 at {state} = 0 (it is {at_zero})")
+
+
+def _number(expression: sympy.Expr, values) -> float | None:
+    try:
+        number = complex(expression.xreplace(values).evalf(30))
+    except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+        return None
+    if number.imag != 0 or not math.isfinite(number.real):
+        return None
+    return number.real
+
+
+def _scale(energy: sympy.Expr, state: sympy.Symbol, values) -> float:
+    samples = [_number(energy, {**values, state: sympy.Float(s, 30)}) for s in SAMPLE_STATES]
+    return max([abs(s) for s in samples if s is not None] or [1.0])

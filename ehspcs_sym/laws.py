@@ -1,0 +1,250 @@
+"""Constitutive-law checks for one set of parameter values and one operating point.
+
+Values are run-time data: the same derived system is used with the file's
+values, with ``--set`` overrides or with a fitted set, so these checks take
+the values as an argument and are run by the pipeline for the values it
+compiles with (:func:`ehspcs_sym.pipeline.compile_graph`), by
+:func:`ehspcs_sym.statespace.linearise` at an operating point other than
+zero, and by anyone holding a new parameter set (:func:`law_problems`).
+
+Every C, I and R law is checked, a linear one (``value = "R"``) and one given
+as ``effort =`` / ``flow =`` alike:
+
+- the slope of the law at the operating point, from both sides, is not
+  negative: for an R ``de/df >= 0`` (or ``df/de``), the local form of
+  passivity ``e*f >= 0`` of the paper's resistive elements; for a C or I
+  ``de/dq >= 0`` / ``df/dp >= 0`` (a positive stiffness, so that the stored
+  energy is locally convex);
+- the law, its slope and its stored energy are finite real doubles there;
+- no law divides by a quantity that is zero for these values, e.g.
+  ``flow = "e(R1)/R"`` with ``R = 0``;
+- where the derivation solved an R law for its other variable (``f = e/R``
+  from ``effort = "R*f(R1)"``), solved an algebraic loop, merged storages or
+  used a modulated two-port, no bond variable, state equation or output
+  divides by a parameter expression that is zero for these values.  (A
+  solved law whose division cancels in the result, such as the outlet of an
+  incompressible closed circuit, is not a division by zero.)
+
+Element constants (a ``value``, a modulus) are checked by
+:func:`ehspcs_sym.model.checks.parameter_problems`, which runs first.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Iterable, Mapping
+
+import sympy
+
+from ehspcs_sym.causality import StorageCausality
+from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.errors import ModelError
+from ehspcs_sym.graph import Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
+from ehspcs_sym.model.checks import parameter_problems
+from ehspcs_sym.derivatives import partial_derivative
+
+ONE_SIDED_STEP = sympy.Rational(1, 10**40)
+"""Offset of the one-sided slopes (exact; evaluated with 60 significant digits)."""
+
+_WHAT = {
+    ElementKind.R: ("resistor", "a resistor must not generate power (passivity)"),
+    ElementKind.C: ("capacitance", "a negative stiffness stores negative energy"),
+    ElementKind.I: ("inertance", "a negative stiffness stores negative energy"),
+}
+
+
+def law_problems(
+    system: SymbolicSystem, values: Mapping[str, float] | None = None, at: Mapping[str, float] | None = None
+) -> list[str]:
+    """Problems of the system's laws for one parameter set at one operating point.
+
+    Parameters
+    ----------
+    system
+        The derived system.
+    values
+        Parameter values by name; missing ones take the model's values.
+    at
+        State and input values of the operating point; missing ones are zero.
+
+    Returns
+    -------
+    list of str
+        One line per problem, naming the file and the element.
+    """
+    graph = system.graph
+    merged = {**graph.parameter_values, **dict(values or {})}
+    unknown = sorted(set(merged) - set(graph.parameter_values))
+    if unknown:
+        return [f"{graph.source}: {unknown[0]!r} is not a parameter"]
+    problems = [f"{graph.source}: {p}" for p in parameter_problems(graph, merged)]
+    if problems:
+        return problems
+    numbers = {make_symbol(n): sympy.Float(v, 30) for n, v in merged.items()}
+    point = {make_symbol(n): sympy.Float(v, 30) for n, v in (at or {}).items()}
+    point.update({s: sympy.Integer(0) for s in (*system.state_symbols, *system.input_symbols) if s not in point})
+    context = _Context(system, {**numbers, **point})
+    for element in graph.elements:
+        if element.law is not None:
+            problems += context.law(element)
+    for name, energy in zip(system.storages, system.stored_energy):
+        problems += context.energy(name, energy)
+    modulated = any(e.kind in (ElementKind.MTF, ElementKind.MGY) for e in graph.elements)
+    if system.algebraic_loops or system.merged or modulated or context.solved_laws():
+        problems += context.derived_denominators()
+    return problems
+
+
+def check_laws(system: SymbolicSystem, values: Mapping[str, float] | None = None, at: Mapping[str, float] | None = None) -> None:
+    """Raise :class:`~ehspcs_sym.errors.ModelError` with every :func:`law_problems` found."""
+    problems = law_problems(system, values, at)
+    if problems:
+        raise ModelError(problems)
+
+
+class _Context:
+    """The numbers of one check: parameter values and the operating point, by symbol."""
+
+    def __init__(self, system: SymbolicSystem, numbers: Mapping[sympy.Symbol, sympy.Expr]):
+        self.system = system
+        self.numbers = dict(numbers)
+        self.where = system.graph.source
+
+    def law(self, element: Element) -> list[str]:
+        own, law_expression = self._own_variable(element)
+        where = f"{self.where}: element {element.name!r}"
+        own_value = self._own_value(element, own)
+        at = {**self.numbers, own: own_value}
+        problems = [f"{where}: its law {why}" for why in self._denominators(law_expression, at)]
+        if problems:
+            return problems
+        value = _evaluate(law_expression, at)
+        if not _finite(value):
+            return [f"{where}: its law is {_describe(value)} at the operating point ({own} = {_show(own_value)})"]
+        if element.law.linear_value is not None:
+            return []  # a positive constant (checked with the values); the slope is that constant
+        slope = partial_derivative(law_expression, own)
+        sides = [_evaluate(slope, {**at, own: own_value + side * ONE_SIDED_STEP}) for side in (1, -1)]
+        for side in sides:
+            if not _finite(side):
+                what = "does not fit a double" if side.imag == 0 and math.isinf(side.real) else f"is {_describe(side)}"
+                return [f"{where}: the slope of its law {what} at the operating point ({own} = {_show(own_value)})"]
+        lowest = min(side.real for side in sides)
+        if lowest < 0:
+            kind, reason = _WHAT[element.kind]
+            output = "e" if element.law.output is LawOutput.EFFORT else "f"
+            return [
+                f"{where}: the slope d{output}/d{own} of its law is {lowest:.6g} at the operating point "
+                f"({own} = {_show(own_value)}): {reason}"
+            ]
+        return []
+
+    def energy(self, name: str, energy: sympy.Expr) -> list[str]:
+        where = f"{self.where}: element {name!r}"
+        if energy.has(sympy.oo, -sympy.oo, sympy.zoo, sympy.nan):
+            return [f"{where}: its stored energy {_short(energy)} is not finite; give energy = \"...\" explicitly"]
+        value = _evaluate(energy, self.numbers)
+        if not _finite(value):
+            return [f"{where}: its stored energy is {_describe(value)} at the operating point"]
+        return []
+
+    def derived_denominators(self) -> list[str]:
+        """Divisions by zero in what reaches the generated code: bond variables, equations, outputs."""
+        problems = []
+        system = self.system
+        solved = {system.graph.bonds_of[name][0].index for name in self.solved_laws()}
+        bonds = sorted(system.graph.bonds, key=lambda b: b.index not in solved)  # solved R laws first
+        rows = [(f"the effort of {b.label()}", system.efforts[b.index]) for b in bonds]
+        rows += [(f"the flow of {b.label()}", system.flows[b.index]) for b in bonds]
+        rows += [(f"the equation of d{s.name}/dt", e) for s, e in zip(system.states, system.rhs)]
+        rows += [(f"output {n!r}", e) for n, e in zip(system.output_names, system.outputs)]
+        for name, expression in rows:
+            for why in self._denominators(expression, self.numbers, parameters_only=True):
+                problems.append(f"{self.where}: {name} {why}")
+                break
+        return problems
+
+    def _own_variable(self, element: Element) -> tuple[sympy.Symbol, sympy.Expr]:
+        """The law's own variable (a state, or the port variable it is a function of) and its expression."""
+        law = element.law
+        if element.kind.is_storage:
+            return make_symbol(element.state), law.expression
+        own = flow_symbol(element.name) if law.output is LawOutput.EFFORT else effort_symbol(element.name)
+        return own, law.expression
+
+    def solved_laws(self) -> list[str]:
+        """The R laws (given as ``effort =``/``flow =``) that causality solved for their other variable."""
+        causal, names = self.system.causal, []
+        for element in self.system.graph.elements:
+            if element.kind is not ElementKind.R or element.law.linear_value is not None:
+                continue
+            (bond,) = causal.graph.bonds_of[element.name]
+            if (causal.effort_setter(bond) == element.name) != (element.law.output is LawOutput.EFFORT):
+                names.append(element.name)
+        return names
+
+    def _own_value(self, element: Element, own: sympy.Symbol) -> sympy.Expr:
+        """The own variable at the operating point (a state, or the resistor's bond variable)."""
+        if element.kind.is_storage:
+            if self.system.causal.storage_causality(element.name) is StorageCausality.DERIVATIVE:
+                return sympy.Integer(0)
+            return self.numbers.get(own, sympy.Integer(0))
+        (bond,) = self.system.graph.bonds_of[element.name]
+        variables = self.system.flows if own == flow_symbol(element.name) else self.system.efforts
+        return self._evaluate_expr(variables[bond.index], self.numbers)
+
+    def _evaluate_expr(self, expression: sympy.Expr, values) -> sympy.Expr:
+        number = _evaluate(expression, values)
+        return sympy.Float(number.real, 30) if _finite(number) else sympy.Integer(0)
+
+    def _denominators(self, expression: sympy.Expr, values, parameters_only: bool = False) -> Iterable[str]:
+        """``divides by zero`` lines for every denominator of ``expression`` that vanishes at ``values``."""
+        parameters = set(self.system.parameter_symbols)
+        seen = set()
+        for node in sympy.preorder_traversal(expression):
+            if not (node.is_Pow and node.exp.is_negative) or node.base in seen:
+                continue
+            seen.add(node.base)
+            if parameters_only and not node.base.free_symbols <= parameters:
+                continue
+            if _evaluate(node.base, values) == 0:
+                zero = sorted(s.name for s in node.base.free_symbols & parameters if self.numbers.get(s) == 0)
+                because = f" (with {', '.join(f'{n} = 0' for n in zero)})" if zero else ""
+                yield f"divides by zero: {_short(node.base)} is 0{because}"
+
+
+def _evaluate(expression: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]) -> complex:
+    """``expression`` at ``values`` as a complex double (NaN if it is not a number, inf if it overflows)."""
+    try:
+        number = expression.xreplace(values).evalf(60)
+    except (TypeError, ValueError, ZeroDivisionError):
+        return complex(math.nan, 0.0)
+    if number.has(sympy.zoo, sympy.oo, -sympy.oo):
+        return complex(math.inf, 0.0)
+    if number.has(sympy.nan) or not number.is_number:
+        return complex(math.nan, 0.0)
+    try:
+        real, imag = (float(part) for part in number.as_real_imag())
+    except (TypeError, ValueError, OverflowError):
+        return complex(math.nan, 0.0)
+    return complex(real, imag if abs(imag) > 1e-40 * max(abs(real), sys.float_info.min) else 0.0)
+
+
+def _finite(number: complex) -> bool:
+    return number.imag == 0 and math.isfinite(number.real)
+
+
+def _describe(number: complex) -> str:
+    if number.imag != 0:
+        return "not real"
+    return "not finite" if math.isinf(number.real) else "not a number"
+
+
+def _show(value: sympy.Expr) -> str:
+    return f"{float(value):g}"
+
+
+def _short(expression: sympy.Expr) -> str:
+    text = str(expression)
+    return text if len(text) <= 60 else text[:57] + "..."
