@@ -106,7 +106,12 @@ def test_report_compares_with_the_paper(tmp_path, capsys):
     for needed in ("paper, Fig. 10", "87.4 %", "(paper 6.51 W)", "Why Table 1 and Table 2 do not fit together",
                    "1.05 MW", "A fitted parameter set (not the default model)", "fitted set"):
         assert needed in text, needed
-    for image in ("step_fig8.png", "step_energy.png", "hold_70kN_energy.png", "fitted_hold_210kN_energy.png"):
+    for section in ("### Bond graph", "### Matrices", "### Modes", "### Bode and step response", "### Energy stages"):
+        assert section in text, section  # the generic sections of every model's report follow the study
+    from ehspcs_sym.pipeline import compile_model
+
+    assert (tmp_path / "bond_graph.svg").read_text().count('<g id="bond-') == len(compile_model().graph.bonds)
+    for image in ("step_fig8.png", "step_energy.png", "hold_70kN_energy.png", "fitted_hold_210kN_energy.png", "linear.png"):
         assert (tmp_path / image).read_bytes()[:4] == b"\x89PNG"
     residuals = [float(line.rsplit("|", 2)[-2]) for line in text.splitlines() if line.startswith("| ") and "kN |" in line and line.count("|") == 7]
     assert residuals and max(abs(r) for r in residuals) <= 1e-6

@@ -17,6 +17,8 @@ from ehspcs_sym.analysis.fit import FitResult, fit_table2
 from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT, TABLE2
 from ehspcs_sym.pipeline import compile_model
 from ehspcs_sym.files import write_tree
+from ehspcs_sym.analysis.operating_point import linearise_at
+from ehspcs_sym.report.model_report import model_report_sections
 from ehspcs_sym.report.plots import energy_png, fig8_png
 from ehspcs_sym.report.readings import Reading, readings
 from ehspcs_sym.simulate.run import SimulateOptions, Trajectory, simulate
@@ -198,7 +200,9 @@ def write_report(out: Path) -> Path:
     refit = [_run(fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
     study = [_reading_runs(reading) for reading in readings()]
     text = _compose(system, step, holds, fit, refit, study)
-    files["report.md"] = text
+    sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
+    files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
+    files.update(sections.files)
     write_tree(files, out, "ehspcs-gen report")
     return out / "report.md"
 
