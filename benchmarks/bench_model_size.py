@@ -28,8 +28,8 @@ t = time.perf_counter(); graph = parse_model(text); times["parse"] = time.perf_c
 t = time.perf_counter(); system = compile_graph(graph); times["equations"] = time.perf_counter() - t
 t = time.perf_counter(); linearise(system); times["jacobians"] = time.perf_counter() - t
 if render:
-    from ehspcs_sym.codegen.c_library import render_library
-    t = time.perf_counter(); render_library(system, "line"); times["render C"] = time.perf_counter() - t
+    from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
+    t = time.perf_counter(); render_library(system, CLibraryOptions(prefix="line", banner="benchmark")); times["render C"] = time.perf_counter() - t
 times["elements"] = len(graph.elements)
 times["peak MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps(times))
