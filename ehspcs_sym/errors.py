@@ -38,7 +38,9 @@ def did_you_mean(name: str, known) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``known`` names, or ``""``."""
     import difflib
 
-    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    known = list(known)
+    same_case = [k for k in known if k.lower() == name.lower()]
+    close = same_case or difflib.get_close_matches(name, known, n=1, cutoff=0.6)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 

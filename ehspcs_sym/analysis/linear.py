@@ -30,7 +30,6 @@ below ``1e3 n eps |A_b|``) are reported as exactly 0.
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from ehspcs_sym import errors
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.statespace import NumericStateSpace
 
@@ -50,10 +50,7 @@ class AnalysisError(EhspcsError):
 
 def did_you_mean(name: str, valid: Sequence[str], what: str) -> AnalysisError:
     """An error for an unknown ``what`` called ``name``, suggesting the closest valid ones."""
-    same_case = [v for v in valid if v.lower() == name.lower()]
-    close = same_case or difflib.get_close_matches(name, list(valid), n=1)
-    hint = f"; did you mean {close[0]!r}?" if close else ""
-    return AnalysisError(f"unknown {what} {name!r}{hint} (valid: {', '.join(valid) or 'none'})")
+    return AnalysisError(f"unknown {what} {name!r}{errors.did_you_mean(name, valid)} (valid: {', '.join(valid) or 'none'})")
 
 
 @dataclass(frozen=True)
