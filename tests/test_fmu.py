@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from xml.etree import ElementTree
 from pathlib import Path
 
 import numpy as np
@@ -236,3 +237,20 @@ def test_fmu_co_simulation_matches_an_independent_radau_with_start_values(ehspcs
         np.testing.assert_allclose(result[name][: len(times)], expected, rtol=0, atol=1e-5 * size, err_msg=name)
     moved = max(np.abs(default[n][: len(times)] - signals[n]).max() / np.abs(signals[n]).max() for n in outputs)
     assert moved > 1e-2  # the start values matter: the default FMU is far from the reference
+
+
+def test_guid_changes_with_start_values_and_default_experiment():
+    """FMI 2.0: the GUID fingerprints modelDescription.xml, so ``--set`` and the experiment change it."""
+    from ehspcs_sym.codegen.fmu import FmuOptions, render_fmu_sources
+
+    def guid(parameters=None, **options):
+        files = render_fmu_sources(compile_model(None, parameters), FmuOptions("ehspcs", **options))
+        root = ElementTree.fromstring(files["modelDescription.xml"])
+        assert files[f"ehspcs_fmu.c"].count(root.get("guid")) == 1  # the binary checks the same GUID
+        return root.get("guid")
+
+    base = guid()
+    assert guid() == base
+    assert guid({"m": 2000.0}) != base
+    assert guid(stop_time=3.0) != base
+    assert len({base, guid({"m": 2000.0}), guid({"m": 3000.0})}) == 3

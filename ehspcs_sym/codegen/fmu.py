@@ -10,6 +10,7 @@ headers of the standard are taken at build time from FMPy's installed copy.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import tempfile
 import uuid
@@ -99,12 +100,22 @@ def model_variables(system: SymbolicSystem, units: VariableUnits | None = None) 
     return variables, structure, free_outputs
 
 
+def _guid(digest: str, description: str) -> str:
+    """The FMU's GUID: a fingerprint of the generated code's hash and of ``modelDescription.xml``.
+
+    The description carries the start values (``--set``) and the default
+    experiment, so two FMUs that differ in either never share a GUID (FMI 2.0,
+    section 2.2.1: the GUID changes whenever the description changes).
+    """
+    fingerprint = hashlib.sha256((digest + "\n" + description).encode()).hexdigest()
+    return "{" + str(uuid.UUID(fingerprint[:32])) + "}"
+
+
 def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str, str]:
     """``{file name: content}``: modelDescription.xml and the C sources of the FMU."""
     prefix = options.prefix
     digest = content_hash(system, GenerateOptions(prefix))
     line = banner(system, digest)
-    guid = "{" + str(uuid.UUID(digest[:32])) + "}"
     library = render_library(system, CLibraryOptions(prefix, line))
     library.update(render_runtime(prefix, (RuntimeModule.FMI,), comment_text(line)))
     glue = f"{prefix}_fmu.c"
@@ -112,7 +123,7 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     variables, structure, free_outputs = model_variables(system, units)
     sources = sorted([glue, *(name for name in library if name.endswith(".c"))])
     context = {
-        "banner": comment_text(line), "prefix": prefix, "guid": guid, "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,
+        "banner": comment_text(line), "prefix": prefix, "guid": "", "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,
         "n_fmu_outputs": len(free_outputs), "fmu_output_indices": free_outputs,
         "params": list(system.parameters), "nx_alloc": max(len(system.states), 1),
         "nu_alloc": max(len(system.inputs), 1), "ny_alloc": max(len(system.outputs), 1),
@@ -121,6 +132,7 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
         "stop_time": repr(options.stop_time), "step_size": repr(options.step_size),
         "variables": variables, "structure": structure, "unit_definitions": units.xml_definitions(),
     }
+    context["guid"] = _guid(digest, render("modelDescription.xml.j2", context))
     return {
         "modelDescription.xml": render("modelDescription.xml.j2", context),
         glue: render("fmu.c.j2", context),
