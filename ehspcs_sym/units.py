@@ -5,8 +5,10 @@ A unit string of a model file (``"Pa*s/m^3"``, ``"bar*s/L"``, ``"mm^2"``,
 of known units, nothing else -- and gives a :class:`Unit`: its exact scale
 factor to SI (``1256 mm^2`` is ``1256 * 10**-6 m^2``), its :class:`Dimension`
 (exponents of the SI base dimensions) and the coherent SI unit with the same
-structure (``"mm^3/kPa"`` -> ``"m^3/Pa"``).  The factors come from
-sympy.physics.units (its quantities and its SI prefixes).
+structure (``"mm^3/kPa"`` -> ``"m^3/Pa"``).  The factors are those of
+sympy.physics.units (its quantities and its SI prefixes), written out as a
+table so that reading a model does not import it; :func:`units_from_sympy`
+derives the table from sympy.physics.units and a test keeps the two equal.
 
 Grammar (whitespace is free between tokens)::
 
@@ -37,9 +39,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import sympy
-from sympy.physics import units as u
-from sympy.physics.units.prefixes import PREFIXES
-from sympy.physics.units.systems.si import SI, dimsys_SI
 
 from ehspcs_sym.errors import ModelError
 
@@ -60,6 +59,8 @@ class Dimension:
     @staticmethod
     def of(quantity: sympy.Expr) -> "Dimension":
         """The dimension of a product of sympy units (numbers are dimensionless)."""
+        from sympy.physics.units.systems.si import SI, dimsys_SI
+
         dependencies = dimsys_SI.get_dimensional_dependencies(SI.get_dimensional_expr(quantity))
         exponents = {}
         for base, exponent in dependencies.items():
@@ -100,8 +101,17 @@ class Dimension:
 
 
 DIMENSIONLESS = Dimension()
-POWER = Dimension.of(u.watt)
-TIME = Dimension.of(u.second)
+
+
+def _dimension(**exponents: int) -> Dimension:
+    return Dimension(tuple(sorted((name, sympy.Integer(e)) for name, e in exponents.items())))
+
+
+LENGTH, MASS, TIME, CURRENT = _dimension(length=1), _dimension(mass=1), _dimension(time=1), _dimension(current=1)
+PRESSURE = _dimension(mass=1, length=-1, time=-2)
+ENERGY = _dimension(mass=1, length=2, time=-2)
+POWER = _dimension(mass=1, length=2, time=-3)
+RESISTANCE = _dimension(mass=1, length=2, time=-3, current=-2)
 
 MAX_UNIT_LENGTH = 200
 MAX_UNIT_EXPONENT = 12
@@ -110,31 +120,68 @@ MAX_UNIT_NESTING = 8
 _ALL = "all"
 _MULTIPLES = frozenset({"k", "M", "G"})
 
-UNITS: Mapping[str, tuple[sympy.Expr, str, object]] = {
-    # name: (sympy.physics.units quantity, coherent SI unit, prefixes it takes)
-    "m": (u.meter, "m", _ALL), "g": (u.gram, "kg", _ALL), "s": (u.second, "s", _ALL),
-    "A": (u.ampere, "A", _ALL), "K": (u.kelvin, "K", _ALL), "mol": (u.mole, "mol", _ALL), "cd": (u.candela, "cd", _ALL),
-    "N": (u.newton, "N", _ALL), "Pa": (u.pascal, "Pa", _ALL), "J": (u.joule, "J", _ALL), "W": (u.watt, "W", _ALL),
-    "V": (u.volt, "V", _ALL), "ohm": (u.ohm, "ohm", _ALL), "Ohm": (u.ohm, "ohm", _ALL), "\u03a9": (u.ohm, "ohm", _ALL),
-    "H": (u.henry, "H", _ALL), "F": (u.farad, "F", _ALL), "C": (u.coulomb, "C", _ALL), "S": (u.siemens, "S", _ALL),
-    "Wb": (u.weber, "Wb", _ALL), "T": (u.tesla, "T", _ALL), "Hz": (u.hertz, "Hz", _ALL),
-    "L": (u.liter, "m^3", _ALL), "l": (u.liter, "m^3", _ALL), "bar": (u.bar, "Pa", _ALL),
-    "t": (u.tonne, "kg", _MULTIPLES),
-    "rad": (u.radian, "rad", _ALL), "deg": (u.degree, "rad", frozenset()), "rev": (2 * sympy.pi * u.radian, "rad", frozenset()),
-    "min": (u.minute, "s", frozenset()), "h": (u.hour, "s", frozenset()),
-    "rpm": (2 * sympy.pi * u.radian / u.minute, "rad/s", _ALL),
+UNITS: Mapping[str, tuple[str, str, object]] = {
+    # name: (its sympy.physics.units quantity, coherent SI unit, prefixes it takes)
+    "m": ("meter", "m", _ALL), "g": ("gram", "kg", _ALL), "s": ("second", "s", _ALL),
+    "A": ("ampere", "A", _ALL), "K": ("kelvin", "K", _ALL), "mol": ("mole", "mol", _ALL), "cd": ("candela", "cd", _ALL),
+    "N": ("newton", "N", _ALL), "Pa": ("pascal", "Pa", _ALL), "J": ("joule", "J", _ALL), "W": ("watt", "W", _ALL),
+    "V": ("volt", "V", _ALL), "ohm": ("ohm", "ohm", _ALL), "Ohm": ("ohm", "ohm", _ALL), "\u03a9": ("ohm", "ohm", _ALL),
+    "H": ("henry", "H", _ALL), "F": ("farad", "F", _ALL), "C": ("coulomb", "C", _ALL), "S": ("siemens", "S", _ALL),
+    "Wb": ("weber", "Wb", _ALL), "T": ("tesla", "T", _ALL), "Hz": ("hertz", "Hz", _ALL),
+    "L": ("liter", "m^3", _ALL), "l": ("liter", "m^3", _ALL), "bar": ("bar", "Pa", _ALL),
+    "t": ("tonne", "kg", _MULTIPLES),
+    "rad": ("radian", "rad", _ALL), "deg": ("degree", "rad", frozenset()), "rev": ("2*pi*radian", "rad", frozenset()),
+    "min": ("minute", "s", frozenset()), "h": ("hour", "s", frozenset()),
+    "rpm": ("2*pi*radian/minute", "rad/s", _ALL),
 }
 """The units a model file may name, with sympy's quantity, the coherent SI unit and the prefixes allowed."""
 
-SI_PREFIXES: Mapping[str, sympy.Rational] = {
-    **{name: sympy.nsimplify(prefix.scale_factor) for name, prefix in PREFIXES.items() if name != "mu"},
-    "u": sympy.nsimplify(PREFIXES["mu"].scale_factor),
-    "\u00b5": sympy.nsimplify(PREFIXES["mu"].scale_factor),
-    "\u03bc": sympy.nsimplify(PREFIXES["mu"].scale_factor),
+_FACTORS_AND_DIMENSIONS: Mapping[str, tuple[sympy.Expr, Dimension]] = {
+    "m": (sympy.Integer(1), LENGTH), "g": (sympy.Rational(1, 1000), MASS), "s": (sympy.Integer(1), TIME),
+    "A": (sympy.Integer(1), CURRENT), "K": (sympy.Integer(1), _dimension(temperature=1)),
+    "mol": (sympy.Integer(1), _dimension(amount_of_substance=1)), "cd": (sympy.Integer(1), _dimension(luminous_intensity=1)),
+    "N": (sympy.Integer(1), _dimension(mass=1, length=1, time=-2)), "Pa": (sympy.Integer(1), PRESSURE),
+    "J": (sympy.Integer(1), ENERGY), "W": (sympy.Integer(1), POWER),
+    "V": (sympy.Integer(1), _dimension(mass=1, length=2, time=-3, current=-1)),
+    "ohm": (sympy.Integer(1), RESISTANCE), "Ohm": (sympy.Integer(1), RESISTANCE), "\u03a9": (sympy.Integer(1), RESISTANCE),
+    "H": (sympy.Integer(1), _dimension(mass=1, length=2, time=-2, current=-2)),
+    "F": (sympy.Integer(1), _dimension(mass=-1, length=-2, time=4, current=2)),
+    "C": (sympy.Integer(1), _dimension(current=1, time=1)),
+    "S": (sympy.Integer(1), _dimension(mass=-1, length=-2, time=3, current=2)),
+    "Wb": (sympy.Integer(1), _dimension(mass=1, length=2, time=-2, current=-1)),
+    "T": (sympy.Integer(1), _dimension(mass=1, time=-2, current=-1)), "Hz": (sympy.Integer(1), _dimension(time=-1)),
+    "L": (sympy.Rational(1, 1000), _dimension(length=3)), "l": (sympy.Rational(1, 1000), _dimension(length=3)),
+    "bar": (sympy.Integer(100000), PRESSURE), "t": (sympy.Integer(1000), MASS),
+    "rad": (sympy.Integer(1), DIMENSIONLESS), "deg": (sympy.pi / 180, DIMENSIONLESS), "rev": (2 * sympy.pi, DIMENSIONLESS),
+    "min": (sympy.Integer(60), TIME), "h": (sympy.Integer(3600), TIME), "rpm": (sympy.pi / 30, _dimension(time=-1)),
 }
+"""Each unit's exact factor to SI and its dimension, written out so that loading a model does not import
+sympy.physics.units (0.2 s); :func:`units_from_sympy` derives the same table from it, and a test keeps them equal."""
+
+_PREFIX_EXPONENTS = {"Y": 24, "Z": 21, "E": 18, "P": 15, "T": 12, "G": 9, "M": 6, "k": 3, "h": 2, "da": 1,
+                     "d": -1, "c": -2, "m": -3, "n": -9, "p": -12, "f": -15, "a": -18, "z": -21, "y": -24,
+                     "u": -6, "\u00b5": -6, "\u03bc": -6}
+SI_PREFIXES: Mapping[str, sympy.Rational] = {name: sympy.Rational(10) ** e for name, e in _PREFIX_EXPONENTS.items()}
 """SI prefixes (sympy's), with ``u``, ``µ`` (micro sign) and ``μ`` (Greek mu) for micro."""
 
-_SI_BASE = (u.kilogram, u.meter, u.second, u.ampere, u.kelvin, u.mole, u.candela, u.radian)
+
+def units_from_sympy() -> tuple[dict[str, tuple[sympy.Expr, Dimension]], dict[str, sympy.Rational]]:
+    """The unit factors, dimensions and SI prefixes as sympy.physics.units gives them (the oracle of the written table)."""
+    from sympy.physics import units as u
+    from sympy.physics.units.prefixes import PREFIXES
+
+    si_base = (u.kilogram, u.meter, u.second, u.ampere, u.kelvin, u.mole, u.candela, u.radian)
+    ones = {quantity: _ONE for quantity in si_base}
+    table = {}
+    for name, (quantity_text, _, _) in UNITS.items():
+        quantity = sympy.sympify(quantity_text, locals={"pi": sympy.pi, **{k: v for k, v in vars(u).items() if isinstance(v, sympy.Basic)}})
+        factor = u.convert_to(quantity, list(si_base)).xreplace(ones)
+        table[name] = (sympy.sympify(factor), Dimension.of(quantity))
+    micro = sympy.nsimplify(PREFIXES["mu"].scale_factor)
+    prefixes = {**{name: sympy.nsimplify(p.scale_factor) for name, p in PREFIXES.items() if name != "mu"},
+                "u": micro, "\u00b5": micro, "\u03bc": micro}
+    return table, prefixes
+
 _HINTS = {
     "sec": "s", "secs": "s", "hr": "h", "hrs": "h", "hour": "h", "mins": "min", "minute": "min", "liter": "L",
     "litre": "L", "ltr": "L", "ohms": "ohm", "Ohms": "Ohm", "degree": "deg", "degrees": "deg", "radian": "rad", "rads": "rad",
@@ -160,13 +207,8 @@ class BaseUnit:
 
 @lru_cache(maxsize=1)
 def _base_units() -> dict[str, BaseUnit]:
-    """UNITS reduced to factors and dimensions (computed once, on first use)."""
-    ones = {quantity: _ONE for quantity in _SI_BASE}
-    result = {}
-    for name, (quantity, si, _) in UNITS.items():
-        factor = u.convert_to(quantity, list(_SI_BASE)).xreplace(ones)
-        result[name] = BaseUnit(sympy.sympify(factor), Dimension.of(quantity), si)
-    return result
+    """UNITS with their factors and dimensions (built once, on first use)."""
+    return {name: BaseUnit(*_FACTORS_AND_DIMENSIONS[name], si) for name, (_, si, _) in UNITS.items()}
 
 
 def _prefixed(name: str) -> list[tuple[str, str]]:

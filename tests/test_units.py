@@ -252,3 +252,15 @@ def test_an_fmu_of_a_model_without_units_labels_nothing_but_its_input():
     assert [u.get("name") for u in root.iter("Unit")] == ["V"]  # only the input E has a unit
     with_units = {v.get("name") for v in root.iter("ScalarVariable") if v.find("Real").get("unit") is not None}
     assert with_units == {"E"}  # no state or output unit is guessed from an incomplete model
+
+
+def test_the_written_unit_table_is_sympy_physics_units():
+    """The factors, dimensions and prefixes written out in units.py (so loading a model skips
+    sympy.physics.units) are exactly what sympy.physics.units derives, prefixes in the same order."""
+    from ehspcs_sym.units import _FACTORS_AND_DIMENSIONS, units_from_sympy
+
+    table, prefixes = units_from_sympy()
+    assert set(table) == set(UNITS) == set(_FACTORS_AND_DIMENSIONS)
+    for name, (factor, dimension) in table.items():
+        assert _FACTORS_AND_DIMENSIONS[name] == (factor, dimension), name
+    assert list(prefixes.items()) == list(SI_PREFIXES.items())
