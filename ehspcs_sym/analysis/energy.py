@@ -142,28 +142,45 @@ def identity_text(system: SymbolicSystem) -> str:
     return "\n".join(lines) + "\n"
 
 
-def power_samples(system: SymbolicSystem, trajectory: Trajectory) -> dict[str, np.ndarray]:
+def power_samples(system: SymbolicSystem, trajectory: Trajectory, compiled=None, terms: EnergyTerms | None = None) -> dict[str, np.ndarray]:
     """Per-sample powers for tables and plots: stages, supplied, absorbed, dissipation by component, stored energy.
 
-    Bond powers and dissipation come from the generated C library; the stage
-    powers from the model's ``[stages]`` expressions.
+    Dissipation and stored energy come from the generated C library, over all
+    samples in one call each (``compiled``: a library of this structure, whose
+    parameter struct is set to ``system``'s values here; built if not given).
+    The stage powers are the model's ``[stages]`` expressions: ``z^T Q z`` of
+    their quadratic forms (``terms``, from :func:`energy_terms` on a system of
+    this structure) where the values make them one, else evaluated directly.
     """
-    from ehspcs_sym.codegen.build import build_library
+    if compiled is None:
+        from ehspcs_sym.codegen.build import build_library
 
-    compiled = build_library(system)
-    rows = list(zip(trajectory.states, trajectory.inputs))
-    dissipation = np.array([compiled.dissipation(x, u) for x, u in rows]).reshape(len(rows), -1)
+        compiled = build_library(system)
+    else:
+        compiled.set_parameters(**system.graph.parameter_values)
+    dissipation = compiled.dissipation_rows(trajectory.states, trajectory.inputs)
     variables = [*system.state_symbols, *system.input_symbols]
     table = np.hstack([trajectory.states, trajectory.inputs])
+    stage_forms = _stage_forms(system, terms)
     samples: dict[str, np.ndarray] = {}
-    for name, power in zip(system.stage_names, system.stage_powers):
-        samples[f"P_{name}"] = _evaluate(power, variables, system, table)
+    for name, power, q in zip(system.stage_names, system.stage_powers, stage_forms):
+        samples[f"P_{name}"] = np.einsum("ki,ij,kj->k", table, q, table) if q is not None else _evaluate(power, variables, system, table)
     components = {e.name: e.component or "other" for e in system.graph.elements}
     for component in dict.fromkeys(components[r] for r in system.resistors):
         columns = [k for k, r in enumerate(system.resistors) if components[r] == component]
         samples[f"P_loss_{component}"] = dissipation[:, columns].sum(axis=1)
-    samples["H"] = np.array([compiled.stored_energy(x) for x in trajectory.states])
+    samples["H"] = compiled.stored_energy_rows(trajectory.states)
     return samples
+
+
+def _stage_forms(system: SymbolicSystem, terms: EnergyTerms | None) -> list[np.ndarray | None]:
+    """``Q`` of each stage power at ``system``'s values (None where it is not a quadratic form there, or no terms)."""
+    if terms is None:
+        return [None] * len(system.stage_powers)
+    forms = terms.forms[len(terms.forms) - len(system.stage_powers):]
+    parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
+    values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()}
+    return [form.at(parameters, values) for form in forms]
 
 
 @dataclass(frozen=True)

@@ -201,6 +201,9 @@ class CompiledModel:
         self._functions["storage_energy"] = self._call("storage_energy", [_DOUBLES, params, _DOUBLES], None)
         self._stored_energy = self._call("stored_energy", [_DOUBLES, params], ctypes.c_double)
         self._step = self._call("step", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_int)
+        self._rows = {name: self._call(f"{name}_rows", [ctypes.c_long, _DOUBLES, _DOUBLES, params, _DOUBLES], None)
+                      for name in ("bond_effort", "bond_flow", "dissipation")}
+        self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
 
     def _call(self, name: str, argtypes, restype):
         function = getattr(self._lib, f"{self.prefix}_{name}")
@@ -271,6 +274,30 @@ class CompiledModel:
 
     def dissipation(self, x, u) -> np.ndarray:
         return self._vector("dissipation", len(self.system.resistors), x, u)
+
+    def _over_rows(self, name: str, size: int, states, inputs=None) -> np.ndarray:
+        """``name`` at every row of ``states`` (and ``inputs``), in one C call: an ``(n, size)`` array."""
+        x = _matrix(states, self.nx)
+        args = [x] + ([] if inputs is None else [_matrix(inputs, self.nu, len(x))])
+        out = np.zeros((len(x), max(size, 1)))
+        self._rows[name](len(x), *(a.ctypes.data for a in args), ctypes.byref(self.params), out.ctypes.data)
+        return out[:, :size]
+
+    def bond_effort_rows(self, states, inputs) -> np.ndarray:
+        """:meth:`bond_effort` at every sample (rows of states and inputs), in one call."""
+        return self._over_rows("bond_effort", self.nbonds, states, inputs)
+
+    def bond_flow_rows(self, states, inputs) -> np.ndarray:
+        """:meth:`bond_flow` at every sample, in one call."""
+        return self._over_rows("bond_flow", self.nbonds, states, inputs)
+
+    def dissipation_rows(self, states, inputs) -> np.ndarray:
+        """:meth:`dissipation` at every sample, in one call."""
+        return self._over_rows("dissipation", len(self.system.resistors), states, inputs)
+
+    def stored_energy_rows(self, states) -> np.ndarray:
+        """:meth:`stored_energy` at every row of states, in one call."""
+        return self._over_rows("stored_energy", 1, states)[:, 0]
 
     def stored_energy(self, x) -> float:
         state = _array(x, self.nx)  # kept alive across the call
@@ -360,6 +387,14 @@ def _array(values, size: int) -> np.ndarray:
     if array.shape != (size,):
         raise CodegenError(f"expected a vector of length {size}, got shape {array.shape}")
     return array if size else np.zeros(1)
+
+
+def _matrix(values, width: int, rows: int | None = None) -> np.ndarray:
+    """``values`` as a C-contiguous float64 ``(rows, width)`` array (one spare column if ``width`` is 0)."""
+    array = np.ascontiguousarray(values, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != width or (rows is not None and array.shape[0] != rows):
+        raise CodegenError(f"expected rows of length {width}{'' if rows is None else f' ({rows} of them)'}, got shape {array.shape}")
+    return array if width else np.zeros((array.shape[0], 1))
 
 
 def library_sources(system: SymbolicSystem, prefix: str, key: str) -> dict[str, str]:

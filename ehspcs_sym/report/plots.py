@@ -29,15 +29,19 @@ FIG8 = (
 )
 
 
-def fig8_signals(system: SymbolicSystem, trajectory: Trajectory) -> list[tuple[str, str, np.ndarray]]:
-    """``(title, unit, values)`` per panel, from the generated bond efforts and flows."""
+def fig8_signals(system: SymbolicSystem, trajectory: Trajectory, compiled=None) -> list[tuple[str, str, np.ndarray]]:
+    """``(title, unit, values)`` per panel, from the generated bond efforts and flows (all samples in one call;
+    ``compiled``: a library of this structure, set to ``system``'s values here, built if not given)."""
     bonds = {(b.tail, b.head): b.index for b in system.graph.bonds}
     if not all((tail, head) in bonds for _, _, tail, head, _ in FIG8):
         panels = [(f"input {n}", "", trajectory.inputs[:, i]) for i, n in enumerate(trajectory.input_names)]
         return panels + [(f"output {n}", "", trajectory.outputs[:, i]) for i, n in enumerate(trajectory.output_names)]
-    compiled = build_library(system)
-    efforts = np.array([compiled.bond_effort(x, u) for x, u in zip(trajectory.states, trajectory.inputs)])
-    flows = np.array([compiled.bond_flow(x, u) for x, u in zip(trajectory.states, trajectory.inputs)])
+    if compiled is None:
+        compiled = build_library(system)
+    else:
+        compiled.set_parameters(**system.graph.parameter_values)
+    efforts = compiled.bond_effort_rows(trajectory.states, trajectory.inputs)
+    flows = compiled.bond_flow_rows(trajectory.states, trajectory.inputs)
     return [
         (title, unit, (efforts if kind == "effort" else flows)[:, bonds[(tail, head)]])
         for title, unit, tail, head, kind in FIG8
@@ -54,14 +58,14 @@ def plot_energy(trajectory: Trajectory, report, samples: dict, path: Path, paper
     write_file(path, energy_png(trajectory, report, samples, paper_ratios))
 
 
-def fig8_png(system: SymbolicSystem, trajectory: Trajectory) -> bytes:
-    """The Fig. 8 analogue as PNG bytes."""
+def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None) -> bytes:
+    """The Fig. 8 analogue as PNG bytes (``compiled`` as :func:`fig8_signals`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    panels = fig8_signals(system, trajectory)
+    panels = fig8_signals(system, trajectory, compiled)
     rows = (len(panels) + 1) // 2
     figure, axes = plt.subplots(rows, 2, figsize=(11, 2.2 * rows), sharex=True, squeeze=False)
     for axis, (title, unit, values) in zip(axes.flat, panels):
