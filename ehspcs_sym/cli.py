@@ -115,7 +115,8 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         sys.stdout.write(identity_text(system))
         return 0
     space = linearise(system, _assignments(args.at, "--at"))
-    numeric = space.numeric(system.graph.parameter_values)
+    values = system.graph.parameter_values
+    numeric = space.numeric_sparse(values) if args.json and args.sparse else space.numeric(values)
     if args.json:
         _json(inspect_json(system, space, numeric, sparse=args.sparse))
     elif args.latex:

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import sympy
 
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.statespace import MATRIX_NAMES, NumericStateSpace, StateSpace
+from ehspcs_sym.statespace import MATRIX_NAMES, NumericStateSpace, SparseNumericStateSpace, StateSpace
 from ehspcs_sym.units import parse_unit_text
 
 
@@ -35,10 +36,13 @@ def _symbolic_matrix(space: StateSpace, name: str, sparse: bool) -> Any:
     return dense
 
 
-def _numeric_matrix(space: StateSpace, numeric: NumericStateSpace, name: str, sparse: bool) -> Any:
+def _numeric_matrix(space: StateSpace, numeric: NumericStateSpace | SparseNumericStateSpace, name: str, sparse: bool) -> Any:
     array = getattr(numeric, name)
     if sparse:
-        return _sparse(array.shape, [(r, c, float(array[r, c])) for (r, c) in space.entries[name]])
+        if isinstance(array, np.ndarray):
+            return _sparse(array.shape, [(r, c, float(array[r, c])) for (r, c) in space.entries[name]])
+        coordinates = array.tocoo()  # a SparseNumericStateSpace: every structural non-zero is stored
+        return _sparse(array.shape, list(zip(coordinates.row.tolist(), coordinates.col.tolist(), coordinates.data.tolist())))
     return array.tolist()
 
 
@@ -60,7 +64,7 @@ def parameter_units(system: SymbolicSystem) -> dict[str, dict[str, Any]]:
     return result
 
 
-def inspect_json(system: SymbolicSystem, space: StateSpace, numeric: NumericStateSpace, sparse: bool = False) -> dict[str, Any]:
+def inspect_json(system: SymbolicSystem, space: StateSpace, numeric: NumericStateSpace | SparseNumericStateSpace, sparse: bool = False) -> dict[str, Any]:
     """The ``inspect --json`` object (see the README's contract)."""
     result: dict[str, Any] = {
         "model": system.graph.name,

@@ -46,6 +46,23 @@ class NumericStateSpace:
 
 
 @dataclass(frozen=True)
+class SparseNumericStateSpace:
+    """A, B, C, D as ``scipy.sparse`` CSR arrays for one set of parameter values.
+
+    The structural non-zeros of :attr:`StateSpace.entries` are all stored
+    (an entry whose value is 0 at these parameters stays explicit).
+    """
+
+    A: "scipy.sparse.csr_array"
+    B: "scipy.sparse.csr_array"
+    C: "scipy.sparse.csr_array"
+    D: "scipy.sparse.csr_array"
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class StateSpace:
     """The linear (or linearised) state-space form ``dx = A x + B u``, ``y = C x + D u``.
 
@@ -97,45 +114,91 @@ class StateSpace:
         return self._matrix("D")
 
     def numeric(self, parameters: Mapping[str, float]) -> NumericStateSpace:
-        """Evaluate the matrices for the given parameter values.
+        """Evaluate the matrices for the given parameter values, as dense arrays.
 
         Raises
         ------
         ModelError
             If an entry does not evaluate to a finite real number, or the
             model has more than :data:`MAX_DENSE_STATES` states (the dense
-            arrays would not fit in memory).
+            arrays would not fit in memory; :meth:`numeric_sparse` has no
+            such limit).
         """
         largest = max(len(self.states), len(self.inputs), len(self.outputs))
         if largest > MAX_DENSE_STATES:
             gigabytes = 8 * largest**2 / 2**30
             raise ModelError(
                 f"{largest} states, inputs or outputs: the dense numeric A, B, C, D would take about {gigabytes:.1f} GB "
-                f"(the limit is {MAX_DENSE_STATES}); the symbolic matrices and generate have no such limit"
+                f"(the limit is {MAX_DENSE_STATES}); the symbolic matrices, inspect --json --sparse and generate have no such limit"
             )
-        arrays = self._evaluate_fast(parameters)
-        if arrays is not None:
-            return NumericStateSpace(**arrays, states=self.states, inputs=self.inputs, outputs=self.outputs)
-        values = {make_symbol(n): sympy.Float(v) for n, v in parameters.items()}
         arrays = {}
-        for name in MATRIX_NAMES:
+        for name, (rows, cols, values) in self._entry_values(parameters).items():
             array = np.zeros(self.shape(name))
-            for (row, col), entry in self.entries[name].items():
-                array[row, col] = _to_float(entry.xreplace(values), f"{name}[{row}, {col}]")
+            array[rows, cols] = values
             arrays[name] = array
         return NumericStateSpace(**arrays, states=self.states, inputs=self.inputs, outputs=self.outputs)
 
+    def numeric_sparse(self, parameters: Mapping[str, float]) -> SparseNumericStateSpace:
+        """Evaluate the matrices for the given parameter values, as ``scipy.sparse`` CSR arrays.
+
+        Memory and time are proportional to the number of non-zero entries;
+        nothing of size states x states is allocated.  Every structural
+        non-zero of :attr:`entries` is stored, even one whose value is 0.
+
+        Raises
+        ------
+        ModelError
+            If an entry does not evaluate to a finite real number.
+        """
+        from scipy import sparse
+
+        arrays = {
+            name: sparse.csr_array((values, (rows, cols)), shape=self.shape(name))
+            for name, (rows, cols, values) in self._entry_values(parameters).items()
+        }
+        return SparseNumericStateSpace(**arrays, states=self.states, inputs=self.inputs, outputs=self.outputs)
+
+    @cached_property
+    def _distinct_entries(self) -> tuple[tuple[sympy.Expr, ...], dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+        """``(distinct expressions, {matrix: (rows, cols, index of each entry's expression)})``.
+
+        A model built of repeated parts (the N-lump line) has few distinct
+        entries among many non-zeros: each is evaluated once.
+        """
+        distinct: dict[sympy.Expr, int] = {}
+        positions = {}
+        for name in MATRIX_NAMES:
+            entries = self.entries[name]
+            rows = np.fromiter((r for r, _ in entries), dtype=np.int64, count=len(entries))
+            cols = np.fromiter((c for _, c in entries), dtype=np.int64, count=len(entries))
+            index = np.fromiter((distinct.setdefault(e, len(distinct)) for e in entries.values()), dtype=np.int64, count=len(entries))
+            positions[name] = (rows, cols, index)
+        return tuple(distinct), positions
 
     @cached_property
     def _evaluator(self):
-        """``(parameter names, f)``: every non-zero entry as one lambdified function of the parameters, built once."""
-        entries = [entry for name in MATRIX_NAMES for entry in self.entries[name].values()]
-        symbols = sorted(set().union(*(e.free_symbols for e in entries)), key=lambda s: s.name)
-        return tuple(s.name for s in symbols), sympy.lambdify(symbols, entries, "math")
+        """``(parameter names, f)``: every distinct entry as one lambdified function of the parameters, built once."""
+        expressions, _ = self._distinct_entries
+        symbols = sorted(set().union(*(e.free_symbols for e in expressions)), key=lambda s: s.name)
+        return tuple(s.name for s in symbols), sympy.lambdify(symbols, list(expressions), "math")
 
-    def _evaluate_fast(self, parameters: Mapping[str, float]) -> dict[str, np.ndarray] | None:
-        """The matrices by the lambdified entries, or None when some entry is not a finite real number
-        (then :meth:`numeric` takes the symbolic path, which names the entry)."""
+    def _entry_values(self, parameters: Mapping[str, float]) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """``{matrix: (rows, cols, values)}`` of the non-zero entries at the parameter values."""
+        expressions, positions = self._distinct_entries
+        values = self._evaluate_fast(parameters)
+        if values is None:  # the symbolic path names the entry that is not a finite real number
+            symbols = {make_symbol(n): sympy.Float(v) for n, v in parameters.items()}
+            found: dict[int, float] = {}
+            for name in MATRIX_NAMES:
+                for ((row, col), entry), k in zip(self.entries[name].items(), positions[name][2].tolist()):
+                    if k not in found:
+                        found[k] = _to_float(entry.xreplace(symbols), f"{name}[{row}, {col}]")
+            values = np.array([found[k] for k in range(len(expressions))], dtype=float)
+        return {name: (rows, cols, values[index]) for name, (rows, cols, index) in positions.items()}
+
+    def _evaluate_fast(self, parameters: Mapping[str, float]) -> np.ndarray | None:
+        """The distinct entries by the lambdified function, or None when some entry is not a finite real number
+        (then :meth:`_entry_values` takes the symbolic path, which names the entry)."""
         names, function = self._evaluator
         if any(n not in parameters for n in names):
             return None
@@ -145,14 +208,7 @@ class StateSpace:
             return None
         if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in flat):
             return None
-        arrays, position = {}, 0
-        for name in MATRIX_NAMES:
-            array = np.zeros(self.shape(name))
-            for (row, col) in self.entries[name]:
-                array[row, col] = flat[position]
-                position += 1
-            arrays[name] = array
-        return arrays
+        return np.array(flat, dtype=float)
 
 
 def _to_float(value: sympy.Expr, where: str) -> float:

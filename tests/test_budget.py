@@ -95,7 +95,7 @@ def test_models_above_the_size_limit_are_refused_before_any_work():
     from ehspcs_sym.model.checks import MAX_ELEMENTS, refuse_oversized
 
     refuse_oversized({f"e{k}": {} for k in range(MAX_ELEMENTS)}, "big.toml")  # at the limit: accepted
-    with pytest.raises(ModelError, match=r"big.toml: 100001 elements, more than the limit of 100000"):
+    with pytest.raises(ModelError, match=rf"big.toml: {MAX_ELEMENTS + 1} elements, more than the limit of {MAX_ELEMENTS}"):
         refuse_oversized({f"e{k}": {} for k in range(MAX_ELEMENTS + 1)}, "big.toml")
 
 

@@ -31,12 +31,12 @@ RESERVED = frozenset(FUNCTIONS) | {"e", "f"}
 
 
 MAX_TEXT_LENGTH = 500
-MAX_ELEMENTS = 100_000
+MAX_ELEMENTS = 300_000
 """Elements of one model (after its components are expanded).
 
-The pipeline is linear in the model size up to here (README, "Model size":
-the N-lump line takes about 14 s from text to A, B, C, D at 10^4 elements
-and 140 s at 10^5 on the reference machine); larger models are refused.
+The pipeline's time and memory grow about linearly in the model size up to
+here (README, "Model size": on the N-lump line, 40 000 states through
+``inspect --json --sparse`` in well under 1 GiB); larger models are refused.
 """
 
 

@@ -1,0 +1,123 @@
+"""Time and peak memory of every pipeline stage on the N-lump hydraulic line, N = 10 to 10^5.
+
+``python -m benchmarks.bench_scaling [--max-n 1000] [--compile-max-n 2000] [--lumps N ...]``
+
+Each N runs in a fresh process (cold sympy cache, nothing shared between
+sizes), from the model text (:func:`benchmarks.lumped_line.lumped_line_model`,
+2N states, 5N + 2 elements) through the stages:
+
+- parse: TOML text -> validated BondGraph;
+- causality: sequential causality assignment;
+- equations: explicit state and output equations, with the law checks the
+  pipeline runs for the model's values;
+- matrices: sparse symbolic A, B, C, D (:func:`~ehspcs_sym.statespace.linearise`);
+- numeric: the same as ``scipy.sparse`` arrays at the model's values;
+- codegen: the C library rendered to strings (nothing written);
+- compile: ``cc -O2`` of the rendered library into a shared object (only up
+  to ``--compile-max-n``: the single translation unit grows with N).
+
+Peak memory is the process's maximum resident set (``ru_maxrss``, imports
+included; the imports alone are printed as the baseline).  Times are wall
+clock on a shared machine: compare the ratios of one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+
+SIZES = (10, 100, 1_000, 2_000, 10_000, 20_000, 50_000, 100_000)
+STAGES = ("parse", "causality", "equations", "matrices", "numeric", "codegen", "compile")
+
+ONE_SIZE = r"""
+import json, resource, sys, tempfile, time
+from pathlib import Path
+from benchmarks.lumped_line import lumped_line_model
+from ehspcs_sym.causality import assign_causality
+from ehspcs_sym.codegen.build import compile_shared
+from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
+from ehspcs_sym.equations import derive_equations
+from ehspcs_sym.laws import check_laws
+from ehspcs_sym.model.format import parse_model
+from ehspcs_sym.statespace import linearise
+import scipy.sparse  # imported before the clock starts, like the rest
+
+def peak_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+lumps, compile_c = int(sys.argv[1]), sys.argv[2] == "1"
+result = {"lumps": lumps, "imports_mb": peak_mb()}
+text = lumped_line_model(lumps)
+clock = time.perf_counter
+def stage(name, function, *args):
+    start = clock(); value = function(*args); result[name] = clock() - start
+    return value
+graph = stage("parse", parse_model, text, f"line_{lumps}.toml")
+causal = stage("causality", assign_causality, graph)
+def equations(causal):
+    system = derive_equations(causal)
+    check_laws(system)
+    return system
+system = stage("equations", equations, causal)
+space = stage("matrices", linearise, system)
+numeric = stage("numeric", space.numeric_sparse, graph.parameter_values)
+sources = stage("codegen", render_library, system, CLibraryOptions(prefix="line", banner="benchmark"))
+if compile_c:
+    with tempfile.TemporaryDirectory() as scratch:
+        stage("compile", compile_shared, sources, Path(scratch) / "libline.so")
+result["states"] = len(system.states)
+result["nonzeros"] = sum(m.nnz for m in (numeric.A, numeric.B, numeric.C, numeric.D))
+result["peak_mb"] = peak_mb()
+print(json.dumps(result))
+"""
+
+
+def measure(lumps: int, compile_c: bool) -> dict:
+    """One size in a fresh process."""
+    command = [sys.executable, "-c", ONE_SIZE, str(lumps), "1" if compile_c else "0"]
+    completed = subprocess.run(command, capture_output=True, text=True)
+    if completed.returncode != 0:
+        tail = (completed.stderr.strip().splitlines() or ["(no output)"])[-1]
+        return {"lumps": lumps, "error": tail}
+    return json.loads(completed.stdout.strip().splitlines()[-1])
+
+
+def _row(result: dict) -> str:
+    if "error" in result:
+        return f"| {result['lumps']} | failed: {result['error']} |"
+    cells = [f"{result[s]:.3f}" if s in result else "-" for s in STAGES]
+    total = sum(result.get(s, 0.0) for s in STAGES)
+    return (
+        f"| {result['lumps']} | {result['states']} | {result['nonzeros']} | " + " | ".join(cells)
+        + f" | {total:.3f} | {result['peak_mb']:.0f} |"
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--lumps", type=int, nargs="+", help="the sizes N to run (default: 10 to 10^5)")
+    parser.add_argument("--max-n", type=int, default=None, help="leave out sizes above this N")
+    parser.add_argument("--compile-max-n", type=int, default=2_000, help="compile the C library only up to this N")
+    args = parser.parse_args(argv)
+    sizes = [n for n in (args.lumps or SIZES) if args.max_n is None or n <= args.max_n]
+    print("| N | states | non-zeros | " + " | ".join(f"{s} (s)" for s in STAGES) + " | total (s) | peak MB |")
+    print("| " + " | ".join(["---"] * (len(STAGES) + 5)) + " |")
+    results = []
+    for lumps in sizes:
+        result = measure(lumps, lumps <= args.compile_max_n)
+        results.append(result)
+        print(_row(result), flush=True)
+    done = {r["lumps"]: r for r in results if "error" not in r}
+    if done:
+        print(f"imports alone: {min(r['imports_mb'] for r in done.values()):.0f} MB resident")
+    derive = ("parse", "causality", "equations", "matrices", "numeric")
+    for small, large in ((100, 1_000), (2_000, 20_000), (1_000, 10_000), (10_000, 100_000)):
+        if small in done and large in done:
+            ratio = sum(done[large][s] for s in derive) / sum(done[small][s] for s in derive)
+            print(f"text -> numeric sparse A, B, C, D: t(N={large}) / t(N={small}) = {ratio:.1f} (linear: 10)")
+
+
+if __name__ == "__main__":
+    main()
