@@ -616,6 +616,8 @@ def _silence_stdout() -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``ehspcs-gen``; returns the exit code (see the module docstring)."""
+    for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # before numpy loads: the
+        os.environ.setdefault(variable, "1")  # matrices are small, a BLAS thread pool only spins on a busy machine
     original = sys.stdout
     if original is None:  # descriptor 1 closed at start: hold it with /dev/null so no file reuses it
         _silence_stdout()

@@ -204,6 +204,7 @@ class CompiledModel:
         self._rows = {name: self._call(f"{name}_rows", [ctypes.c_long, _DOUBLES, _DOUBLES, params, _DOUBLES], None)
                       for name in ("bond_effort", "bond_flow", "dissipation")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
+        self._loop_binding = None  # ctypes types and entry points of the closed loop, built on first use
 
     def _call(self, name: str, argtypes, restype):
         function = getattr(self._lib, f"{self.prefix}_{name}")
@@ -306,6 +307,12 @@ class CompiledModel:
     def closed_loop(self, design, transition=None) -> ClosedLoop:
         """A closed loop with ``design`` (see ehspcs_sym.simulate.controllers), on the exact
         transition ``(Phi, Gamma)`` if given, else on the generated Radau IIA step."""
+        if self._loop_binding is None:  # once per library: a sweep makes one loop per point
+            self._loop_binding = (
+                *_loop_types(self.nx, self.nu), self._call("workspace_size", [], ctypes.c_size_t)(),
+                self._call("step_init", [ctypes.c_void_p, ctypes.c_double], None),
+                self._call("closed_loop", [ctypes.c_void_p] * 5 + [ctypes.c_long] + [ctypes.c_void_p] * 5, ctypes.c_long),
+            )
         return ClosedLoop(self, design, transition)
 
     def step(self, x, u, h: float) -> np.ndarray:
@@ -348,7 +355,7 @@ class ClosedLoop:
 
     def __init__(self, model: "CompiledModel", design, transition: tuple[np.ndarray, np.ndarray] | None):
         self.model = model
-        Loop, State = _loop_types(model.nx, model.nu)
+        Loop, State, size, step_init, self._run = model._loop_binding
         self.config, self.state = Loop(), State()
         self.config.kind = 0 if design.kind == "smc" else 1
         for name in ("h", "u_max", "input_u", "input_load", "output_x", "output_v", *_LOOP_DOUBLES):
@@ -362,10 +369,8 @@ class ClosedLoop:
         if transition is not None:
             self._transition = tuple(np.ascontiguousarray(m, dtype=np.float64) for m in transition)  # kept alive
             self.config.phi_matrix, self.config.gamma_matrix = (m.ctypes.data for m in self._transition)
-        size = model._call("workspace_size", [], ctypes.c_size_t)()
         self.workspace = (ctypes.c_char * size)()
-        model._call("step_init", [ctypes.c_void_p, ctypes.c_double], None)(self.workspace, design.h)
-        self._run = model._call("closed_loop", [ctypes.c_void_p] * 5 + [ctypes.c_long] + [ctypes.c_void_p] * 5, ctypes.c_long)
+        step_init(self.workspace, design.h)
 
     def run(self, x: np.ndarray, x_ref: np.ndarray, load: np.ndarray):
         """Advance ``len(x_ref)`` samples from ``x`` (in place); returns (states, inputs, outputs, failed sample or None)."""

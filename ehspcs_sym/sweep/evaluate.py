@@ -6,7 +6,7 @@ compiled library (:class:`~ehspcs_sym.simulate.run.Plant`), the symbolic side
 of the energy analysis, and the probes of the motor current and the
 hydraulic pressures.  Each point then only does what depends on its values,
 on the very code path of ``ehspcs-gen energy --set``: the value checks of
-``--set``, :func:`~ehspcs_sym.simulate.run.simulate` (the exact ZOH transition
+``--set`` (compiled once per structure, :mod:`ehspcs_sym.sweep.values`), :func:`~ehspcs_sym.simulate.run.simulate` (the exact ZOH transition
 ``expm`` of the balanced generator, the controller design, the closed loop in
 the generated C) and :func:`~ehspcs_sym.analysis.energy.analyse` (Van Loan's
 interval integrals of every power).
@@ -35,6 +35,7 @@ from ehspcs_sym.model.format import default_model_path, parse_model
 from ehspcs_sym.pipeline import compile_graph
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, SimulationError, Trajectory, prepare_plant, simulate
 from ehspcs_sym.simulate.scenarios import Scenario
+from ehspcs_sym.sweep.values import ValueCheck, compile_value_check
 
 logger = logging.getLogger(__name__)
 
@@ -102,6 +103,7 @@ class PreparedModel:
     plant: Plant
     terms: EnergyTerms
     probes: Probes
+    value_check: ValueCheck
 
     @property
     def stage_names(self) -> tuple[str, ...]:
@@ -158,7 +160,7 @@ def make_probes(system: SymbolicSystem) -> Probes:
 def prepare(system: SymbolicSystem, plant: Plant | None = None) -> PreparedModel:
     """The per-structure work, done once per worker (``plant`` when the library was shipped in)."""
     plant = plant or prepare_plant(system)
-    return PreparedModel(system, plant, energy_terms(system), make_probes(system))
+    return PreparedModel(system, plant, energy_terms(system), make_probes(system), compile_value_check(system.graph))
 
 
 def settle_time(trajectory: Trajectory) -> float:
@@ -220,7 +222,7 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
     """``status``, ``message`` and the metrics of one point; never raises for a bad point."""
     nan_row = dict.fromkeys(metric_columns(prepared.stage_names), float("nan"))
     try:
-        graph = override_parameters(prepared.system.graph, dict(values))
+        graph = prepared.value_check.apply(values)  # override_parameters, compiled
         system = replace(prepared.system, graph=graph)
         trajectory = simulate(system, settings.scenario, settings.options, prepared.plant)
         metrics = measure(prepared, system, trajectory)

@@ -1,0 +1,89 @@
+"""The sweep's compiled value checks decide every point exactly as ``--set`` (``override_parameters``) does.
+
+The oracle is ``override_parameters`` itself, the sympy substitution the CLI
+runs: at random points with signs, zeros, non-finite values and values at
+the ends of the double range, the compiled check must give the same graph
+or the same refusal, word for word.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ehspcs_sym.errors import ModelError
+from ehspcs_sym.model.checks import override_parameters
+from ehspcs_sym.model.format import parse_model
+from ehspcs_sym.pipeline import compile_model
+from ehspcs_sym.sweep.values import compile_value_check
+
+RLC = (Path(__file__).parent / "data" / "textbook" / "rlc.toml").read_text()
+STRANGE = [0.0, -0.0, -1.0, 1e-310, -1e-310, 1e305, 1e-305, float("inf"), float("nan"), 3.0, 2.5e8, -7e-3]
+
+
+def _outcome(function, graph, values):
+    try:
+        return "ok", function(values).parameter_values
+    except ModelError as exc:
+        return "refused", str(exc)
+
+
+def _agree(check, graph, points) -> int:
+    accepted = 0
+    for values in points:
+        exact = _outcome(lambda v: override_parameters(graph, v), graph, values)
+        assert _outcome(check.apply, graph, values) == exact, values
+        accepted += check.accepts(values)
+    return accepted
+
+
+def _random_points(names, count, seed):
+    rng = np.random.default_rng(seed)
+    points = []
+    for _ in range(count):
+        chosen = rng.choice(names, size=rng.integers(1, 4), replace=False)
+        points.append({str(n): float(rng.choice(STRANGE)) if rng.random() < 0.5 else float(rng.lognormal(0, 3))
+                       for n in chosen})
+    return points
+
+
+def test_the_paper_model_compiles_to_the_fast_path_and_agrees_with_set_everywhere():
+    graph = compile_model().graph
+    check = compile_value_check(graph)
+    assert check.function is not None  # every constant of the paper model is a monomial (1/A included)
+    names = [p.name for p in graph.parameters]
+    points = _random_points(names, 300, seed=3) + [{"A": 0.0}, {"R_w": -1.0}, {"R_w": 1.7, "I_c": 160.0}, {"nope": 1.0}]
+    accepted = _agree(check, graph, points)
+    assert 20 < accepted < len(points)  # both paths were exercised
+
+
+def test_a_constant_that_is_not_a_monomial_takes_the_exact_check():
+    """R1 = R_a - R_b can cancel: its sign is not safe in floating point, so sympy decides every point."""
+    text = RLC.replace('R = { value = 10.0, unit = "ohm" }',
+                       'R = { value = 10.0, unit = "ohm" }\nR_b = { value = 4.0, unit = "ohm" }')
+    text = text.replace('R1 = { kind = "R", value = "R" }', 'R1 = { kind = "R", value = "R - R_b" }')
+    graph = parse_model(text, "difference.toml")
+    check = compile_value_check(graph)
+    assert check.function is None
+    points = [{"R": 4.0}, {"R": 4.0 + 1e-15}, {"R_b": 11.0}, {"L": 2.0}]
+    assert _agree(check, graph, points) == 0
+    assert _outcome(check.apply, graph, {"R": 4.0})[0] == "refused"
+
+
+def test_a_root_of_a_negative_value_is_refused_as_set_refuses_it():
+    text = RLC.replace('value = "C",', 'value = "sqrt(C)*L",')
+    graph = parse_model(text, "root.toml")
+    check = compile_value_check(graph)
+    assert check.function is not None
+    assert _agree(check, graph, [{"C": -1e-3}, {"C": 4e-3}, {"L": -0.5}, {"C": 0.0}]) == 1
+
+
+@pytest.mark.parametrize("values", [{"R": 1e-301}, {"R": 1e301}, {"L": 1e-200, "C": 1e-200}, {"L": 1e200, "C": 1e200}])
+def test_values_at_the_ends_of_the_double_range_are_left_to_the_exact_check(values):
+    """A product that under- or overflows in floating point (C1 = L*C here) is decided by sympy."""
+    graph = parse_model(RLC.replace('value = "C",', 'value = "L*C",'), "product.toml")
+    check = compile_value_check(graph)
+    assert not check.accepts(values)
+    _agree(check, graph, [values])
