@@ -10,13 +10,18 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
 import subprocess
 import sys
+import threading
 import time
+from pathlib import Path
 
 import distributed
 import pandas
 import pytest
+from distributed.diagnostics.plugin import WorkerPlugin
 
 from ehspcs_sym.cli import main
 from ehspcs_sym.sweep.api import SweepOptions, sweep
@@ -114,6 +119,72 @@ def test_resume_skips_the_batches_the_manifest_marks_done(local_client, tmp_path
                     options=SweepOptions(load=1000.0, t_end=0.05, batch=1, out=out, resume=True))
     assert resumed.message.tolist() == [first.message[0], "from the manifest", first.message[2]]
     assert resumed.drop(columns="message").equals(first.drop(columns="message"))
+
+
+def test_a_diverging_point_is_one_unstable_row_with_the_serial_message(local_client, capsys):
+    """A chamber compliance of 1e-40 m^3/Pa (a stiffness no double can step at 1e-4 s) makes the run diverge."""
+    frame = sweep(None, "hold", grid={"C_c1": [8.97e-14, 1e-40, 1.2e-13]}, client=local_client, options=OPTIONS)
+    assert frame.status.tolist() == ["ok", "unstable", "ok"]
+    bad = frame.iloc[1]
+    assert math.isnan(bad.energy_in_J) and math.isnan(bad.max_abs_i_A) and math.isnan(bad.settle_time_s)
+    capsys.readouterr()
+    assert main(["energy", "--json", *HOLD, "--set", "C_c1=1e-40"]) == 2
+    serial = capsys.readouterr().err.strip()
+    assert serial == f"ehspcs-gen: error: {bad.message}" and "diverged" in bad.message
+    assert frame.energy_in_J[[0, 2]].notna().all() and frame.energy_in_J[0] != frame.energy_in_J[2]
+
+
+def test_values_the_laws_refuse_are_error_rows_with_the_message_of_set(local_client, capsys):
+    """B_m < 0 passes the element checks but its law generates power: --set refuses it, so must the sweep."""
+    frame = sweep(None, "hold", grid={"B_m": [0.0, -1e3]}, client=local_client, options=OPTIONS)
+    assert frame.status.tolist() == ["ok", "error"]
+    capsys.readouterr()
+    assert main(["energy", "--json", *HOLD, "--set", "B_m=-1000.0"]) == 2
+    assert capsys.readouterr().err.strip() == f"ehspcs-gen: error: {frame.message[1]}"
+    assert "passivity" in frame.message[1]
+
+
+class KillOnce(WorkerPlugin):
+    """SIGKILLs its worker when the sweep task of batch ``batch`` starts executing, once (a marker file)."""
+
+    def __init__(self, marker: Path, batch: int):
+        self.marker, self.batch = marker, batch
+
+    def transition(self, key, start, finish, **kwargs):
+        if finish == "executing" and str(key).startswith("ehspcs-sweep-") and str(key).endswith(f"-{self.batch}"):
+            try:
+                descriptor = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                return
+            os.write(descriptor, str(os.getpid()).encode())
+            os.close(descriptor)
+            os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_a_worker_killed_mid_batch_is_replaced_and_its_batch_rerun(local_client, tmp_path):
+    grid = {"R_w": [1.2, 1.5, 1.8, 2.1, 2.4, 2.7, 3.0, 3.3]}
+    reference = sweep(None, "hold", grid=grid, client=local_client, options=OPTIONS)
+    pids = set(local_client.run(os.getpid).values())
+    marker = tmp_path / "killed"
+    local_client.register_plugin(KillOnce(marker, batch=3), name="kill-once")
+    result: dict = {}
+
+    def run() -> None:
+        result["frame"] = sweep(None, "hold", grid=grid, client=local_client, options=OPTIONS)
+
+    try:
+        runner = threading.Thread(target=run, daemon=True)
+        runner.start()
+        runner.join(timeout=120)
+        assert not runner.is_alive(), "the sweep did not finish within 120 s of a worker's death"
+    finally:
+        local_client.unregister_worker_plugin("kill-once")
+    killed = int(marker.read_text())
+    assert killed in pids  # a worker of this cluster died while running batch 3
+    frame = result["frame"]
+    assert frame.status.tolist() == ["ok"] * len(grid["R_w"])
+    assert frame.drop(columns="message").equals(reference.drop(columns="message"))  # batch 3 was run again, elsewhere
+    assert killed not in set(local_client.run(os.getpid).values())  # it is gone (its nanny starts a new one)
 
 
 def _start(module: str, *args: str) -> subprocess.Popen:

@@ -87,3 +87,84 @@ def test_values_at_the_ends_of_the_double_range_are_left_to_the_exact_check(valu
     check = compile_value_check(graph)
     assert not check.accepts(values)
     _agree(check, graph, [values])
+
+
+# --- the law checks (check_laws, as compile_graph runs it for --set) -------------------------------
+
+PARALLEL_RC = """
+format = "ehspcs-bondgraph/1"
+name = "parallel_rc"
+bonds = ["J -> node", "node -> R1", "node -> C1"]
+[parameters]
+R = { value = 10.0, unit = "ohm" }
+C = { value = 1e-3, unit = "F" }
+[inputs]
+J = { unit = "A" }
+[elements]
+J = { kind = "Sf", input = "J" }
+node = { kind = "0" }
+R1 = { kind = "R", effort = "R*f(R1)" }
+C1 = { kind = "C", value = "C", state = "charge" }
+[outputs]
+u = "e(C1)"
+"""
+
+
+def _law_outcome(function):
+    try:
+        function()
+        return "ok"
+    except ModelError as exc:
+        return str(exc)
+
+
+def _laws_agree(system, points) -> int:
+    """Each point through the compiled check and through check_laws: the same outcome, word for word."""
+    from ehspcs_sym.laws import check_laws
+    from ehspcs_sym.sweep.values import compile_law_check
+
+    check = compile_law_check(system)
+    accepted = 0
+    for values in points:
+        try:
+            override_parameters(system.graph, values)
+        except ModelError:
+            continue  # refused before the laws are looked at, by both
+        exact = _law_outcome(lambda: check_laws(system, values))
+        assert _law_outcome(lambda: check.check(values)) == exact, values
+        if check.accepts(values):
+            assert exact == "ok", values
+            accepted += 1
+    return accepted
+
+
+def test_the_paper_models_laws_are_decided_as_check_laws_decides_them():
+    """B_m, B_p, B, k_ep < 0 generate power (refused); R_p = 0 divides by zero; B_m = 0 is allowed."""
+    system = compile_model()
+    from ehspcs_sym.sweep.values import compile_law_check
+
+    assert compile_law_check(system).nonzero is not None
+    names = ["B_m", "B_p", "B", "k_ep", "R_p", "R_c", "R_w", "C_k"]
+    points = _random_points(names, 120, seed=5) + [{"B_m": -1e3}, {"B_m": 0.0}, {"k_ep": -1e-12}, {"B_p": -0.0}]
+    accepted = _laws_agree(system, points)
+    assert accepted > 10
+
+
+def test_a_solved_law_that_would_divide_by_zero_is_refused_as_check_laws_refuses_it():
+    """R1's law effort = R*f is solved for f = e/R by causality: R = 0 divides by zero in the derived equations."""
+    from ehspcs_sym.pipeline import compile_graph
+    from ehspcs_sym.sweep.values import compile_law_check
+
+    system = compile_graph(parse_model(PARALLEL_RC, "parallel_rc.toml"))
+    assert compile_law_check(system).nonzero is not None
+    assert _laws_agree(system, [{"R": 0.0}, {"R": 5.0}, {"R": -1.0}, {"R": 1e-320}, {"C": 2e-3}]) == 2
+    assert "divides by zero" in _law_outcome(lambda: compile_law_check(system).check({"R": 0.0}))
+
+
+def test_a_model_the_fast_law_path_cannot_decide_runs_check_laws_itself():
+    """Two inertias on a rigid shaft merge: their sum divides, which no sign pattern decides."""
+    from ehspcs_sym.sweep.values import compile_law_check
+
+    system = compile_model(Path(__file__).parent / "data" / "models" / "rigid_ehspcs.toml")
+    assert compile_law_check(system).nonzero is None
+    assert _laws_agree(system, [{"B_m": -1.0}, {"B_m": 2.0}]) == 0

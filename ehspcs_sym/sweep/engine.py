@@ -247,10 +247,10 @@ def run_batches(
         futures[future] = batch
     for future in as_completed(list(futures)):
         batch = futures.pop(future)
-        if future.status == "finished":
+        error = None if future.status == "finished" else future.exception()  # waits if a lost result is recomputed
+        if error is None:
             table = future.result()
         else:
-            error = future.exception()
             message = f"the task of points {batch.start}-{batch.stop - 1} failed: {type(error).__name__}: {error}"
             logger.warning(message)
             table = failed_batch(points, batch, stage_names, " ".join(message.split()))

@@ -35,7 +35,7 @@ from ehspcs_sym.model.format import default_model_path, parse_model
 from ehspcs_sym.pipeline import compile_graph
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, SimulationError, Trajectory, prepare_plant, simulate
 from ehspcs_sym.simulate.scenarios import Scenario
-from ehspcs_sym.sweep.values import ValueCheck, compile_value_check
+from ehspcs_sym.sweep.values import LawCheck, ValueCheck, compile_law_check, compile_value_check
 
 logger = logging.getLogger(__name__)
 
@@ -104,6 +104,7 @@ class PreparedModel:
     terms: EnergyTerms
     probes: Probes
     value_check: ValueCheck
+    law_check: LawCheck
 
     @property
     def stage_names(self) -> tuple[str, ...]:
@@ -160,7 +161,10 @@ def make_probes(system: SymbolicSystem) -> Probes:
 def prepare(system: SymbolicSystem, plant: Plant | None = None) -> PreparedModel:
     """The per-structure work, done once per worker (``plant`` when the library was shipped in)."""
     plant = plant or prepare_plant(system)
-    return PreparedModel(system, plant, energy_terms(system), make_probes(system), compile_value_check(system.graph))
+    return PreparedModel(
+        system, plant, energy_terms(system), make_probes(system),
+        compile_value_check(system.graph), compile_law_check(system),
+    )
 
 
 def settle_time(trajectory: Trajectory) -> float:
@@ -223,6 +227,7 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
     nan_row = dict.fromkeys(metric_columns(prepared.stage_names), float("nan"))
     try:
         graph = prepared.value_check.apply(values)  # override_parameters, compiled
+        prepared.law_check.check(values)  # check_laws, as compile_graph runs it for --set, compiled
         system = replace(prepared.system, graph=graph)
         trajectory = simulate(system, settings.scenario, settings.options, prepared.plant)
         metrics = measure(prepared, system, trajectory)

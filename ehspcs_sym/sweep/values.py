@@ -136,3 +136,204 @@ def compile_value_check(graph: BondGraph) -> ValueCheck:
         return tuple(float(v) for v in body(*values))  # a complex root of a negative value: TypeError
 
     return ValueCheck(graph, names, tuple(rules), function)
+
+
+@dataclass(frozen=True)
+class Monomial:
+    """``coefficient * prod(values[k] ** power)`` over ``factors = ((k, power), ...)``, integer powers."""
+
+    coefficient: float
+    factors: tuple[tuple[int, int], ...]
+
+    def sign_and_size(self, values: list[float]) -> tuple[int, float] | None:
+        """``(sign, |value|)`` when floating point decides them exactly, else None.
+
+        Exactly zero when a factor with a positive power is exactly zero (a
+        zero in a denominator is a division by zero: None); otherwise the
+        magnitude must lie in :data:`SAFE_RANGE`, where the rounding of a
+        product cannot change the sign or the finiteness.
+        """
+        if self.coefficient == 0:
+            return 0, 0.0
+        if any(values[k] == 0 and power < 0 for k, power in self.factors):
+            return None
+        if any(values[k] == 0 for k, power in self.factors):
+            return 0, 0.0
+        try:
+            value = self.coefficient * math.prod(values[k] ** power for k, power in self.factors)
+        except (ArithmeticError, ValueError):
+            return None
+        low, high = SAFE_RANGE
+        if not low < abs(value) < high:
+            return None
+        return (1 if value > 0 else -1), abs(value)
+
+
+def _monomial(expression: sympy.Expr, index: Mapping[sympy.Symbol, int]) -> Monomial | None:
+    """``expression`` as a :class:`Monomial` of the parameters, or None if it is not one."""
+    coefficient, factors = sympy.Integer(1), []
+    for factor in sympy.Mul.make_args(expression):
+        if factor.is_Number:
+            coefficient *= factor
+        elif factor.is_Symbol and factor in index:
+            factors.append((index[factor], 1))
+        elif factor.is_Pow and factor.base in index and factor.exp.is_Integer:
+            factors.append((index[factor.base], int(factor.exp)))
+        else:
+            return None
+    if not (coefficient.is_real and coefficient.is_finite):
+        return None
+    return Monomial(float(coefficient), tuple(factors))
+
+
+def _is_rational(expression: sympy.Expr) -> bool:
+    """Only sums, products, integer powers, symbols and finite numbers: the only singularities are denominators."""
+    for node in sympy.preorder_traversal(expression):
+        if node.is_Symbol or node.is_Add or node.is_Mul:
+            continue
+        if node.is_Number:
+            if not (node.is_real and node.is_finite):
+                return False
+        elif not (node.is_Pow and node.exp.is_Integer):
+            return False
+    return True
+
+
+def _denominator_bases(expression: sympy.Expr) -> set:
+    return {node.base for node in sympy.preorder_traversal(expression) if node.is_Pow and node.exp.is_negative}
+
+
+class _Unsupported(Exception):
+    """A law check that only the exact sympy evaluation can decide."""
+
+
+@dataclass(frozen=True)
+class LawCheck:
+    """:func:`~ehspcs_sym.laws.check_laws` at the zero operating point, compiled once per structure.
+
+    Where every expression that ``law_problems`` evaluates (each law, its
+    slope, each stored energy, each parameter denominator of the derived
+    equations) is a rational function whose value at the zero point is a
+    monomial of the parameters, the check reduces to signs: every
+    denominator non-zero, every slope of a law given as ``effort =`` /
+    ``flow =`` at least zero, every value finite.  :meth:`accepts` decides
+    these in floating point when it can do so exactly; :meth:`check` runs
+    ``check_laws`` itself otherwise, so a refusal is word for word the CLI's.
+
+    Attributes
+    ----------
+    system
+        The derived system (its values are the sweep's fixed ones).
+    names
+        The parameters, in the order of the monomials' factor indices.
+    nonzero, nonnegative, finite
+        Monomials that must be non-zero (denominators), at least zero
+        (slopes) and finite (values); None when the fast path does not apply.
+    """
+
+    system: object
+    names: tuple[str, ...]
+    nonzero: tuple[Monomial, ...] | None
+    nonnegative: tuple[Monomial, ...] = ()
+    finite: tuple[Monomial, ...] = ()
+
+    def accepts(self, values: Mapping[str, float]) -> bool:
+        """True when the fast path proves that ``check_laws`` passes with ``values`` (already ``--set``-checked)."""
+        if self.nonzero is None:
+            return False
+        merged = {**self.system.graph.parameter_values, **values}
+        numbers = [float(merged[name]) for name in self.names]
+        for monomial in self.nonzero:
+            decided = monomial.sign_and_size(numbers)
+            if decided is None or decided[0] == 0:
+                return False
+        for group, lowest in ((self.nonnegative, 0), (self.finite, -1)):
+            for monomial in group:
+                decided = monomial.sign_and_size(numbers)
+                if decided is None or decided[0] < lowest:
+                    return False
+        return True
+
+    def check(self, values: Mapping[str, float]) -> None:
+        """Raise ModelError exactly as ``check_laws`` on the system with ``values``."""
+        if not self.accepts(values):
+            from ehspcs_sym.laws import check_laws
+
+            check_laws(self.system, dict(values))
+
+
+def compile_law_check(system) -> LawCheck:
+    """Analyse the laws of ``system`` once; see :class:`LawCheck`."""
+    from ehspcs_sym.graph import LawOutput, effort_symbol, flow_symbol
+
+    names = tuple(system.parameters)
+    index = {make_symbol(n): k for k, n in enumerate(names)}
+    zero = {s: sympy.Integer(0) for s in (*system.state_symbols, *system.input_symbols)}
+    nonzero, nonnegative, finite = set(), set(), set()
+
+    def monomial(expression) -> Monomial:
+        found = _monomial(sympy.sympify(expression), index)
+        if found is None:
+            raise _Unsupported(expression)
+        return found
+
+    def values_at_zero(expression, own=None) -> None:
+        """``expression`` rational, its denominators monomials; its value at the zero point a monomial."""
+        if not _is_rational(expression):
+            raise _Unsupported(expression)
+        nonzero.update(monomial(base) for base in _denominator_bases(expression) if not base.is_Number)
+        at = dict(zero) if own is None else {**zero, own: sympy.Integer(0)}
+        finite.add(monomial(expression.xreplace(at)))
+
+    try:
+        for element in system.graph.elements:
+            if element.law is None:
+                continue
+            law = element.law
+            if element.kind.is_storage:
+                if not element.state:
+                    raise _Unsupported(element.name)
+                own = make_symbol(element.state)
+            else:
+                own = flow_symbol(element.name) if law.output is LawOutput.EFFORT else effort_symbol(element.name)
+                (bond,) = system.graph.bonds_of[element.name]
+                variable = (system.flows if own == flow_symbol(element.name) else system.efforts)[bond.index]
+                if sympy.sympify(variable).xreplace(zero) != 0:  # the law's own variable is not zero at the zero point
+                    raise _Unsupported(variable)
+            if law.expression.free_symbols - set(index) - set(zero) - {own}:
+                raise _Unsupported(law.expression)
+            values_at_zero(law.expression, own)
+            if law.linear_value is None:
+                slope = sympy.diff(law.expression, own)
+                if own in slope.free_symbols:  # not linear in its own variable: the slope depends on where
+                    raise _Unsupported(slope)
+                values_at_zero(slope, own)
+                nonnegative.add(monomial(slope.xreplace(zero)))
+        for energy in system.stored_energy:
+            if energy.has(sympy.oo, -sympy.oo, sympy.zoo, sympy.nan):
+                raise _Unsupported(energy)
+            values_at_zero(energy)
+        modulated = any(e.kind in (ElementKind.MTF, ElementKind.MGY) for e in system.graph.elements)
+        if system.algebraic_loops or system.merged or modulated or _solves_a_law(system):
+            rows = (*system.efforts, *system.flows, *system.rhs, *system.outputs)
+            for row in rows:
+                for base in _denominator_bases(sympy.sympify(row)):
+                    if base.free_symbols <= set(index) and not base.is_Number:
+                        nonzero.add(monomial(base))
+    except _Unsupported:
+        return LawCheck(system, names, None)
+    return LawCheck(system, names, tuple(nonzero), tuple(nonnegative), tuple(finite))
+
+
+def _solves_a_law(system) -> bool:
+    """Whether causality solved an R law given as ``effort =``/``flow =`` for its other variable."""
+    from ehspcs_sym.graph import LawOutput
+
+    causal = system.causal
+    for element in system.graph.elements:
+        if element.kind is not ElementKind.R or element.law is None or element.law.linear_value is not None:
+            continue
+        (bond,) = causal.graph.bonds_of[element.name]
+        if (causal.effort_setter(bond) == element.name) != (element.law.output is LawOutput.EFFORT):
+            return True
+    return False
