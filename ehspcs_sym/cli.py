@@ -214,6 +214,8 @@ def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
 
     if args.load is not None:
         raise EhspcsError("--load does not apply to an open-loop run: drive the load input with --input F=SIGNAL")
+    if args.json:
+        raise EhspcsError("--json applies to the closed loop; an --input run writes its summary as text")
     options = OpenLoopOptions(args.t_end or 2.0, args.h or 1e-4, args.integrator)
     outputs = [name.strip() for name in args.outputs.split(",")] if args.outputs else None
     summary, trajectory, png = run_open_loop(args.model, args.input, _assignments(args.set, "--set"), options,
@@ -248,10 +250,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
         plot_fig8(system, trajectory, Path(args.plot))
     error = trajectory.x_ref[-1] - trajectory.output("x")[-1]
-    sys.stdout.write(
-        f"{chosen.name}: {chosen.samples} samples of {chosen.h:g} s, {args.controller} control, {trajectory.integrator} plant; "
-        f"final position error {error:.3g} m, max |U| {abs(trajectory.input('U')).max():.4g} V\n"
-    )
+    if args.json:
+        import json
+
+        sys.stdout.write(json.dumps(trajectory.summary(), indent=2) + "\n")
+    else:
+        sys.stdout.write(
+            f"{chosen.name}: {chosen.samples} samples of {chosen.h:g} s, {args.controller} control, {trajectory.integrator} plant; "
+            f"final position error {error:.3g} m, max |U| {abs(trajectory.input('U')).max():.4g} V\n"
+        )
     for warning in trajectory.warnings:
         sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
@@ -491,6 +498,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--u-max", type=_number_option, default=380.0, metavar="V", help="voltage limit [V]")
     simulate.add_argument("--integrator", default="auto", help="auto, zoh (exact, linear plants) or radau (generated step)")
     simulate.add_argument("--csv", metavar="FILE", help="write the trajectory, one row per sample")
+    simulate.add_argument("--json", action="store_true", help="closed loop: the run's summary and loop health as JSON")
     simulate.add_argument("--plot", metavar="FILE.png", help="write the analogue of the paper's Fig. 8")
     simulate.add_argument("--input", action="append", metavar="NAME=SIGNAL",
                           help="open loop: drive an input (step(t0,a), ramp(t0,k), sine(a,f[,deg]), chirp(a,f0,f1), table(FILE.csv))")

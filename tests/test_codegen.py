@@ -175,7 +175,9 @@ int main(void)
     ehspcs_params_default(&p);
     for (k = 0; k < N; ++k) refs[k] = k > 10 ? 3e-3 : 0.0;
     c.kind = ehspcs_CONTROL_SMC; c.h = 1e-4; c.u_max = 380.0; c.input_u = 0; c.input_load = 1; c.output_x = 1; c.output_v = 0;
-    c.accel_row[6] = 1.0 / 150.0; c.lambda = 20.0; c.a1 = 7.388; c.a2 = 5.720; c.b = 0.0803; c.b_load = -0.023;
+    c.output_i = -1; c.output_omega = -1;
+    for (k = 0; k < 9; k += 4) c.observer_phi[k] = 1.0; /* an observer that holds its estimate: a = 0 */
+    c.lambda = 20.0; c.a1 = 7.388; c.a2 = 5.720; c.b = 0.0803; c.b_load = -0.023;
     c.phi = 0.3; c.k0 = 18.0; c.gain_small = 0.6; c.gain_medium = 1.0; c.gain_big = 1.6; c.rate_scale = 60.0;
     ehspcs_step_init(w, c.h);
     done = ehspcs_closed_loop(&c, &st, &p, w, x, N, refs, loads, xs, us, ys);

@@ -204,3 +204,24 @@ def capability_text(result: Capability) -> str:
         *(f"| {p.load_N:.6g} | {p.speed_m_s:.6g} | {p.voltage_V:.4g} | {p.current_A:.4g} | {p.binding} |" for p in result.envelope),
     ]
     return "\n".join(lines) + "\n"
+
+
+def rest_state(system: SymbolicSystem, position: float = 0.0) -> dict[str, float]:
+    """The steady state holding the piston still at ``position`` with no external load (``v = 0``, ``F = 0``).
+
+    The positions (every state whose derivative is the piston velocity, e.g.
+    ``x`` and the pole piece's ``x_pole``) are put at ``position``; the other
+    states and the voltage ``U`` solve ``f(x, u) = 0`` with ``v = 0`` (the
+    charged chambers and the spinning pump that hold a preloaded rod against
+    the pump's leakage).  Returns every state and input by name.
+
+    Raises
+    ------
+    CapabilityError
+        When the model lacks U, F or v or has no such steady state.
+    """
+    steady = _Steady(system)
+    start = np.zeros(steady.n + steady.m)
+    start[steady.positions] = position
+    z = steady.solve({steady.n + system.inputs.index("F"): 0.0}, {len(steady.free): 0.0}, start)
+    return dict(zip([*(s.name for s in system.states), *system.inputs], map(float, z)))

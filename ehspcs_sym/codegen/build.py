@@ -330,7 +330,8 @@ class CompiledModel:
         return state
 
 
-_LOOP_DOUBLES = ("lam", "a1", "a2", "b", "b_load", "phi", "k0", "gain_small", "gain_medium", "gain_big", "rate_scale", "kp", "ki")
+_LOOP_DOUBLES = ("lam", "a0", "a1", "a2", "b", "b_load", "phi", "k0", "gain_small", "gain_medium", "gain_big", "rate_scale", "kp", "ki")
+_LOOP_LIMITS = ("i_max", "current_alpha", "current_gain", "current_emf", "omega_max", "speed_band")
 
 
 def _loop_types(nx: int, nu: int):
@@ -338,14 +339,17 @@ def _loop_types(nx: int, nu: int):
     loop = type("Loop", (ctypes.Structure,), {"_fields_": [
         ("kind", ctypes.c_int), ("h", ctypes.c_double), ("u_max", ctypes.c_double),
         ("input_u", ctypes.c_int), ("input_load", ctypes.c_int), ("output_x", ctypes.c_int), ("output_v", ctypes.c_int),
-        ("accel_row", ctypes.c_double * max(nx, 1)),
-        ("linear_accel", ctypes.c_int), ("accel_x", ctypes.c_double * max(nx, 1)), ("accel_u", ctypes.c_double * max(nu, 1)),
+        ("output_i", ctypes.c_int), ("output_omega", ctypes.c_int),
         *[(name, ctypes.c_double) for name in _LOOP_DOUBLES],
+        ("u_rest", ctypes.c_double), ("x_rest", ctypes.c_double),
+        ("observer_phi", ctypes.c_double * 9), ("observer_gamma", ctypes.c_double * 12),
+        *[(name, ctypes.c_double) for name in _LOOP_LIMITS],
         ("phi_matrix", ctypes.c_void_p), ("gamma_matrix", ctypes.c_void_p),
     ]})
     state = type("LoopState", (ctypes.Structure,), {"_fields_": [
         ("u", ctypes.c_double * max(nu, 1)), ("integral", ctypes.c_double), ("s", ctypes.c_double),
         ("s_prev", ctypes.c_double), ("started", ctypes.c_int),
+        ("z", ctypes.c_double * 3), ("u_prev", ctypes.c_double), ("load_prev", ctypes.c_double),
     ]})
     return loop, state
 
@@ -358,13 +362,10 @@ class ClosedLoop:
         Loop, State, size, step_init, self._run = model._loop_binding
         self.config, self.state = Loop(), State()
         self.config.kind = 0 if design.kind == "smc" else 1
-        for name in ("h", "u_max", "input_u", "input_load", "output_x", "output_v", *_LOOP_DOUBLES):
+        for name in ("h", "u_max", "input_u", "input_load", "output_x", "output_v", "output_i", "output_omega",
+                     *_LOOP_DOUBLES, "u_rest", "x_rest", *_LOOP_LIMITS):
             setattr(self.config, name, getattr(design, name))
-        self.config.accel_row[: model.nx] = design.accel_row
-        if design.accel_x is not None:  # a linear plant: the acceleration is a fixed row of (x, u)
-            self.config.linear_accel = 1
-            self.config.accel_x[: model.nx] = design.accel_x
-            self.config.accel_u[: model.nu] = design.accel_u
+        self.config.observer_phi[:], self.config.observer_gamma[:] = design.observer_phi, design.observer_gamma
         self._transition = None
         if transition is not None:
             self._transition = tuple(np.ascontiguousarray(m, dtype=np.float64) for m in transition)  # kept alive

@@ -81,13 +81,38 @@ static int ehspcs_rt_radau_newton(const ehspcs_rt_radau_system *system, const eh
     }
     ehspcs_rt_lu_solve(arrays->M, size, arrays->pivot, arrays->R);
     for (i = 0; i < size; ++i) {
-        const double bound = ehspcs_rt_RADAU_TOLERANCE * (fabs(arrays->Z[i]) + fabs(x[i % n])) + 1e-300;
+        const double bound = ehspcs_rt_RADAU_TOLERANCE * (fabs(arrays->Z[i]) + fabs(x[i % n])) + arrays->floor[i % n];
         arrays->Z[i] += arrays->R[i];
         if (!(fabs(arrays->R[i]) <= bound)) {
             converged = 0;
         }
     }
     return converged;
+}
+
+/* The rounding level of a correction: f_i is a sum of terms of about sum_j |J_ij x_j|, so
+ * it is computed to r_i = 16 eps h sum_j |J_ij x_j| (the stage increment's share), and
+ * the coupling passes r on once more, h sum_j |J_ij| r_j.  A state at rest at 0 (a
+ * momentum, a position) cannot be corrected below this, however long Newton runs. */
+static void ehspcs_rt_radau_floor(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_state *state,
+                                  const ehspcs_rt_radau_arrays *arrays, const double *x)
+{
+    const int n = system->n;
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        double terms = 0.0;
+        for (j = 0; j < n; ++j) {
+            terms += fabs(arrays->J[i * n + j] * x[j]);
+        }
+        arrays->xs[i] = 16.0 * 2.220446049250313e-16 * state->h * terms;
+    }
+    for (i = 0; i < n; ++i) {
+        double passed = 0.0;
+        for (j = 0; j < n; ++j) {
+            passed += fabs(arrays->J[i * n + j]) * arrays->xs[j];
+        }
+        arrays->floor[i] = arrays->xs[i] + state->h * passed + 1e-300;
+    }
 }
 
 int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
@@ -110,6 +135,13 @@ int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_s
     }
     for (i = 0; i < 3 * n; ++i) {
         arrays->Z[i] = 0.0;
+    }
+    if (!system->linear) {
+        ehspcs_rt_radau_floor(system, state, arrays, x);
+    } else {
+        for (i = 0; i < n; ++i) {
+            arrays->floor[i] = 1e-300; /* a linear step takes one Newton iteration: the test is not used */
+        }
     }
     for (iteration = 1; iteration <= max_iterations; ++iteration) {
         const int converged = ehspcs_rt_radau_newton(system, state, arrays, x, u);

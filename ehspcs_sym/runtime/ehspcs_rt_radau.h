@@ -35,9 +35,11 @@ typedef struct {
     double *F;       /* [3*n] stage derivatives */
     double *R;       /* [3*n] Newton residual and correction */
     double *xs;      /* [n] a stage state */
+    double *floor;   /* [n] the rounding level of a correction at the step's start (see ehspcs_rt_radau.c) */
 } ehspcs_rt_radau_arrays;
 
-/* Newton stops when every correction is below tolerance * (|Z| + |x|). */
+/* Newton stops when every correction is below tolerance * (|Z| + |x|), or below the
+ * rounding level of its own computation (a state at rest at 0). */
 #define ehspcs_rt_RADAU_TOLERANCE 1e-10
 #define ehspcs_rt_RADAU_MAX_ITERATIONS 10
 

@@ -1,39 +1,58 @@
 """Position controllers: fuzzy equivalent sliding-mode control (the paper's, ref. [8]) and a PI baseline.
 
-The design (docs/controller.md) uses a reduced model taken from the derived
-linear model: the two slowest modes of the velocity response to the voltage
-and to the load, ``x''' = -a2 x'' - a1 x' + b U + b_load F``.  With the
-position error ``e = x_ref - x``, the sliding variable is
-``s = e'' + 2 lambda e' + lambda^2 e`` (on ``s = 0`` the error decays with a
-double pole at ``-lambda``); for a piecewise-constant command
-``e' = -v`` and ``e'' = -a``, with the acceleration ``a = dv/dt`` evaluated
-from the plant's own right-hand side.  The equivalent control makes
-``ds/dt = 0`` on the reduced model; the switching term
-``K(s, ds/dt) sat(s/phi) / b`` drives ``s`` to the boundary layer ``|s| <=
-phi``, its gain ``K`` adapted by four fuzzy rules.  The voltage saturates at
-``u_max``.
+The design (docs/controller.md) uses only what a drive measures: the piston
+position ``x`` and velocity ``v``, the motor current ``i`` and speed
+``omega`` (for the current limit), the load force, and the voltage it
+applied.  From the derived linear model, for the parameter values it runs
+with, it takes a reduced model ``x''' = -a2 x'' - a1 x' - a0 x + b U + b_load F``
+(:func:`~ehspcs_sym.simulate.reduced.reduced_model`) and an observer of the
+acceleration ``a`` and of the reduced model's error ``d``
+(:func:`~ehspcs_sym.simulate.reduced.acceleration_observer`).  With the
+position error ``e = x_ref - x`` the sliding variable is
+``s = e'' + 2 lambda e' + lambda^2 e = -a - 2 lambda v + lambda^2 e`` (on
+``s = 0`` the error decays with a double pole at ``-lambda``).  The equivalent
+control makes ``ds/dt = 0`` on the reduced model; the switching term
+``K(s, ds/dt) sat(s/phi) / b`` drives ``s`` to the boundary layer, its gain
+adapted by four fuzzy rules.  The voltage is then limited to the window that
+keeps the current at the next sample within ``+-i_max`` (tapered to 0 over the
+last 5 % below the speed limit ``omega_max``, so the drive gives no torque
+that would speed the motor past it), and to ``+-u_max``.
 
 :class:`PythonController` is the same law in plain Python, and
-:func:`python_closed_loop` runs it: the oracle the generated C is tested
-against, and the Python-driven baseline of the benchmarks.
+:func:`python_closed_loop` runs it: the oracle the generated C
+(``runtime/ehspcs_rt_control.c``) is tested against.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
+from ehspcs_sym.simulate.reduced import acceleration_observer, motor_current_model, reduced_model
 from ehspcs_sym.statespace import NumericStateSpace
 
 KINDS = ("smc", "pi")
+SURFACE_BANDWIDTH = 20.0
+"""lambda [1/s]: the double pole of the error on the sliding surface."""
+SPEED_TAPER = 0.05
+"""The current window closes linearly over the last 5 % of the speed below ``omega_max``."""
+OBSERVER_RATIO = 10.0
+"""The observer's poles at ``-OBSERVER_RATIO * lambda`` (capped below the sample rate, see :func:`design_controller`)."""
 
 
 @dataclass(frozen=True)
 class ControllerDesign:
-    """Every number the controllers use (the C ``_loop`` struct, field for field)."""
+    """Every number the controllers use (the C ``_loop`` struct, field for field).
+
+    ``observer_phi`` (3x3) and ``observer_gamma`` (3x4, columns U, F, x, v) are
+    row-major; the reduced model and the observer work in deviations from the
+    operating point ``(x_rest, u_rest)`` the design linearised at; ``output_i = -1`` means no current limit, ``omega_max = inf`` no
+    speed limit.
+    """
 
     kind: str
     h: float
@@ -42,22 +61,33 @@ class ControllerDesign:
     input_load: int
     output_x: int
     output_v: int
-    accel_row: tuple[float, ...]
     lam: float
+    a0: float
     a1: float
     a2: float
     b: float
     b_load: float
     phi: float
     k0: float
+    observer_bandwidth: float
+    observer_phi: tuple[float, ...]
+    observer_gamma: tuple[float, ...]
+    u_rest: float = 0.0
+    x_rest: float = 0.0
+    output_i: int = -1
+    output_omega: int = -1
+    i_max: float = math.inf
+    current_alpha: float = 0.0
+    current_gain: float = 1.0
+    current_emf: float = 0.0
+    omega_max: float = math.inf
+    speed_band: float = math.inf
     gain_small: float = 0.6
     gain_medium: float = 1.0
     gain_big: float = 1.6
     rate_scale: float = 60.0
     kp: float = 200.0  # V/m, and ki V/(m s): the smallest final error of a scan (docs/controller.md)
     ki: float = 2.0
-    accel_x: tuple[float, ...] | None = None  # for a linear plant: dv/dt = accel_x . x + accel_u . u
-    accel_u: tuple[float, ...] | None = None
 
 
 def plant_indices(system: SymbolicSystem) -> tuple[int, int, int, int]:
@@ -72,22 +102,28 @@ def plant_indices(system: SymbolicSystem) -> tuple[int, int, int, int]:
     return system.inputs.index("U"), load, system.output_names.index("x"), system.output_names.index("v")
 
 
-def reduced_model(numeric: NumericStateSpace, column: int, output: int) -> tuple[float, float, float]:
-    """Poles and gain of the two slowest modes of one input-to-output response.
-
-    Returns ``(a1, a2, b)`` of ``b / (s^2 + a2 s + a1)``: modal residues of the
-    two slowest modes that the output sees, combined into one second-order
-    response (its DC gain matches the modes' share of the full model's).
-    """
-    eigenvalues, vectors = np.linalg.eig(numeric.A)
-    left = np.linalg.inv(vectors)
-    residues = (numeric.C[output] @ vectors) * (left @ numeric.B[:, column])
-    significant = np.abs(residues) > 1e-9 * np.abs(residues).max()
-    slow = [i for i in np.argsort(np.abs(eigenvalues)) if significant[i] and abs(eigenvalues[i]) > 1e-6][:2]
-    if len(slow) < 2:
-        raise EhspcsError("the velocity response has fewer than two modes: cannot design the sliding-mode controller")
-    (l1, l2), (r1, r2) = eigenvalues[slow], residues[slow]
-    return float((l1 * l2).real), float(-(l1 + l2).real), float(-(r1 * l2 + r2 * l1).real)
+def _drive_limits(system: SymbolicSystem, numeric: NumericStateSpace, input_u: int, output_v: int, h: float) -> dict:
+    """The current limit (parameter ``i_max``) and speed limit (``omega_max``), with the outputs ``i`` and ``omega``."""
+    values, names = system.graph.parameter_values, system.output_names
+    wanted = [name for name in ("i_max", "omega_max") if name in values]
+    if not wanted:
+        return {}
+    if "i_max" not in values:
+        raise EhspcsError(f"{system.graph.source}: the speed limit omega_max acts through the current limit: give i_max too")
+    missing = [name for name in ("i", "omega") if name not in names]
+    if missing:
+        raise EhspcsError(f"{system.graph.source}: the drive limits {', '.join(wanted)} need the measured outputs i "
+                          f"(motor current) and omega (motor speed); missing: {', '.join(missing)}")
+    limits = {"output_i": names.index("i"), "output_omega": names.index("omega")}
+    for name in wanted:
+        if not (values[name] > 0 and math.isfinite(values[name])):
+            raise EhspcsError(f"{system.graph.source}: {name} = {values[name]}: a drive limit must be positive and finite")
+    current = motor_current_model(numeric, input_u, limits["output_i"], limits["output_omega"], h)
+    limits.update(i_max=float(values["i_max"]), current_alpha=current.alpha, current_gain=current.gain,
+                  current_emf=current.emf)
+    if "omega_max" in values:
+        limits.update(omega_max=float(values["omega_max"]), speed_band=SPEED_TAPER * float(values["omega_max"]))
+    return limits
 
 
 def design_controller(
@@ -97,36 +133,57 @@ def design_controller(
     h: float = 1e-4,
     u_max: float = 380.0,
     linear: bool = False,
+    rest: tuple[float, float] = (0.0, 0.0),
 ) -> ControllerDesign:
-    """The controller for a model with input ``U`` (and ``F``) and outputs ``x``, ``v``.
+    """The controller for a model with input ``U`` (and ``F``) and outputs ``x``, ``v`` (and ``i``, ``omega``).
 
-    For a ``linear`` plant the acceleration row ``C_v (A x + B u)`` is folded into
-    fixed coefficients, so the C loop need not evaluate the right-hand side.
+    Designed from ``numeric``, the derived model at the values it runs with:
+    the reduced model's ``a0, a1, a2, b, b_load``, the observer's poles at
+    ``-min(10 lambda, 0.1 / h)``, and the drive limits of the model's
+    parameters ``i_max`` [A] and ``omega_max`` [rad/s].  ``rest = (x, U)`` is
+    the operating point ``numeric`` was linearised at (the position held and
+    the voltage that holds it).  ``linear`` is accepted for
+    callers of the old signature and changes nothing: the law never reads
+    the plant's state.
     """
+    del linear
     if kind not in KINDS:
         raise EhspcsError(f"unknown controller {kind!r}{did_you_mean(kind, KINDS)} (valid: {', '.join(KINDS)})")
     if not (np.isfinite(u_max) and u_max > 0):
         raise EhspcsError(f"voltage limit {u_max}: must be positive")
     input_u, input_load, output_x, output_v = plant_indices(system)
-    a1, a2, b = reduced_model(numeric, input_u, output_v)
-    b_load = reduced_model(numeric, input_load, output_v)[2] if input_load >= 0 else 0.0
-    lam, phi = 20.0, 0.3
-    row = numeric.C[output_v]
+    model = reduced_model(numeric, input_u, input_load, output_v)
+    lam, phi = SURFACE_BANDWIDTH, 0.3
+    bandwidth = min(OBSERVER_RATIO * lam, 0.1 / h)
+    observer_phi, observer_gamma = acceleration_observer(model, bandwidth, h)
     return ControllerDesign(
         kind=kind, h=h, u_max=u_max, input_u=input_u, input_load=input_load, output_x=output_x, output_v=output_v,
-        accel_row=tuple(float(c) for c in row), lam=lam, a1=a1, a2=a2, b=b, b_load=b_load,
-        phi=phi, k0=60.0 * phi,
-        accel_x=tuple(float(c) for c in row @ numeric.A) if linear else None,
-        accel_u=tuple(float(c) for c in row @ numeric.B) if linear else None,
+        lam=lam, a0=model.a0, a1=model.a1, a2=model.a2, b=model.b, b_load=model.b_load, phi=phi, k0=60.0 * phi,
+        observer_bandwidth=bandwidth, observer_phi=tuple(map(float, observer_phi.ravel())),
+        observer_gamma=tuple(map(float, observer_gamma.ravel())), x_rest=float(rest[0]), u_rest=float(rest[1]),
+        **_drive_limits(system, numeric, input_u, output_v, h),
     )
 
 
-class PythonController:
-    """The controller of the generated ``_control``, in plain Python (the test oracle)."""
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller reads at one sample."""
 
-    def __init__(self, design: ControllerDesign, outputs, rhs):
-        self.d, self.outputs, self.rhs = design, outputs, rhs
-        self.integral = self.s_prev = 0.0
+    error: float
+    position: float
+    velocity: float
+    current: float
+    speed: float
+    load: float
+
+
+class PythonController:
+    """The law of ``runtime/ehspcs_rt_control.c`` in plain Python (the test oracle), one sample per call."""
+
+    def __init__(self, design: ControllerDesign):
+        self.d = design
+        self.integral = self.s_prev = self.u_prev = self.load_prev = 0.0
+        self.z = np.zeros(3)
         self.started = False
 
     def fuzzy_gain(self, s: float, s_rate: float) -> float:
@@ -138,34 +195,74 @@ class PythonController:
         total = sum(weights)
         return d.k0 * (sum(w * g for w, g in zip(weights, gains)) / total if total > 0 else d.gain_medium)
 
-    def control(self, x: np.ndarray, u_held: np.ndarray, x_ref: float, load: float) -> float:
+    def observe(self, x: float, v: float) -> None:
+        """``z_k = Phi z_(k-1) + Gamma (U_(k-1), F_(k-1), x_k, v_k)``; ``z = (v, 0, 0)`` at the first sample."""
         d = self.d
-        y = self.outputs(x, u_held)
-        e, v = x_ref - y[d.output_x], y[d.output_v]
-        if d.kind == "pi":
-            u = d.kp * e + d.ki * self.integral
-            if abs(u) < d.u_max or u * e < 0:
-                self.integral += e * d.h
-        else:
-            a = float(np.dot(d.accel_row, self.rhs(x, u_held)))
-            s = -a - 2 * d.lam * v + d.lam**2 * e
-            s_rate = (s - self.s_prev) / d.h if self.started else 0.0
-            u_eq = ((d.a2 - 2 * d.lam) * a + (d.a1 - d.lam**2) * v - d.b_load * load) / d.b
-            u = u_eq + self.fuzzy_gain(s, s_rate) * min(max(s / d.phi, -1.0), 1.0) / d.b
-            self.s_prev = s
-        self.started = True
+        if not self.started:
+            self.z = np.array([v, 0.0, 0.0])
+            return
+        phi, gamma = np.reshape(d.observer_phi, (3, 3)), np.reshape(d.observer_gamma, (3, 4))
+        self.z = phi @ self.z + gamma @ np.array([self.u_prev - d.u_rest, self.load_prev, x - d.x_rest, v])
+
+    def limit(self, u: float, m: Measurement) -> float:
+        """The voltage window: the current at the next sample within +-i_max (tapered near +-omega_max), then +-u_max."""
+        d = self.d
+        if d.output_i >= 0:
+            emf, i_high, i_low = d.current_emf * m.speed, d.i_max, -d.i_max
+            if math.isfinite(d.omega_max):
+                i_high *= min(max((d.omega_max - m.speed) / d.speed_band, 0.0), 1.0)
+                i_low *= min(max((d.omega_max + m.speed) / d.speed_band, 0.0), 1.0)
+            high = (i_high - d.current_alpha * m.current) / d.current_gain + emf
+            low = (i_low - d.current_alpha * m.current) / d.current_gain + emf
+            u = min(max(u, low), high)
         return min(max(u, -d.u_max), d.u_max)
 
+    def control(self, m: Measurement) -> float:
+        d = self.d
+        e, v = m.error, m.velocity
+        if d.kind == "pi":
+            raw = d.u_rest + d.kp * e + d.ki * self.integral
+            u = self.limit(raw, m)
+            if raw == u or (raw - u) * e < 0:  # no integration while a limit holds the output back (anti-windup)
+                self.integral += e * d.h
+        else:
+            self.observe(m.position, v)
+            a, model_error = float(self.z[1]), float(self.z[2])
+            s = -a - 2 * d.lam * v + d.lam**2 * e
+            s_rate = (s - self.s_prev) / d.h if self.started else 0.0
+            u_eq = d.u_rest + ((d.a2 - 2 * d.lam) * a + (d.a1 - d.lam**2) * v + d.a0 * (m.position - d.x_rest)
+                               - d.b_load * m.load - model_error) / d.b
+            u = self.limit(u_eq + self.fuzzy_gain(s, s_rate) * min(max(s / d.phi, -1.0), 1.0) / d.b, m)
+            self.s_prev = s
+        self.started = True
+        self.u_prev, self.load_prev = u, m.load
+        return u
 
-def python_closed_loop(system: SymbolicSystem, numeric: NumericStateSpace, design: ControllerDesign, scenario, step, samples=None) -> np.ndarray:
-    """The closed loop in plain Python: :class:`PythonController` on the linear model, the plant advanced by
-    ``step(x, u)``.  Returns the state at every sample of ``samples`` (default: the whole scenario)."""
-    controller = PythonController(design, lambda x, u: numeric.C @ x + numeric.D @ u, lambda x, u: numeric.A @ x + numeric.B @ u)
+
+def measure(design: ControllerDesign, y: np.ndarray, x_ref: float, load: float) -> Measurement:
+    """The measurement of one sample from the outputs ``y``."""
+    d = design
+    return Measurement(
+        error=x_ref - y[d.output_x], position=y[d.output_x], velocity=y[d.output_v], load=load,
+        current=y[d.output_i] if d.output_i >= 0 else 0.0, speed=y[d.output_omega] if d.output_omega >= 0 else 0.0,
+    )
+
+
+def python_closed_loop(system: SymbolicSystem, numeric: NumericStateSpace, design: ControllerDesign, scenario, step,
+                       samples=None, outputs=None) -> np.ndarray:
+    """The closed loop in plain Python: :class:`PythonController`, the plant advanced by ``step(x, u)``.
+
+    ``outputs(x, u)`` gives the measured outputs (default ``C x + D u`` of the
+    linear model).  Returns the state at every sample of ``samples`` (default:
+    the whole scenario).
+    """
+    outputs = outputs or (lambda x, u: numeric.C @ x + numeric.D @ u)
+    controller = PythonController(design)
     x, held, states = np.zeros(len(system.states)), np.zeros(len(system.inputs)), []
     command, loads = scenario.command(), scenario.loads()
     for k in range(scenario.samples) if samples is None else samples:
         states.append(x.copy())
-        voltage = controller.control(x, held, command[k], loads[k])
+        voltage = controller.control(measure(design, outputs(x, held), command[k], loads[k]))
         held = np.zeros(len(system.inputs))
         held[design.input_u] = voltage
         if design.input_load >= 0:

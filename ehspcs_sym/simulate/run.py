@@ -17,13 +17,16 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ehspcs_sym.analysis.capability import rest_state
 from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
 from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
-from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, reduced_model
+from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller
+from ehspcs_sym.simulate.health import LoopHealth, health_warnings, loop_health
 from ehspcs_sym.simulate.events import machine_events
 from ehspcs_sym.simulate.integrators import zero_order_hold
+from ehspcs_sym.simulate.reduced import modal_moments
 from ehspcs_sym.simulate.scenarios import Scenario
 from ehspcs_sym.statespace import StateSpace, linearise
 
@@ -58,12 +61,22 @@ class Trajectory:
     input_names: tuple[str, ...]
     output_names: tuple[str, ...]
     warnings: tuple[str, ...] = field(default=())
+    health: LoopHealth | None = None
 
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
 
     def input(self, name: str) -> np.ndarray:
         return self.inputs[:, self.input_names.index(name)]
+
+    def summary(self) -> dict:
+        """``simulate --json``: the final error, the largest voltage, the loop's health and the warnings."""
+        return {
+            "scenario": self.scenario.name, "controller": self.design.kind, "integrator": self.integrator,
+            "samples": len(self.t), "final_position_error_m": float(self.x_ref[-1] - self.output("x")[-1]),
+            "max_abs_voltage_V": float(np.abs(self.inputs[:, self.design.input_u]).max()),
+            "health": self.health.as_json() if self.health else None, "warnings": list(self.warnings),
+        }
 
     def csv(self) -> str:
         """Header ``t, states..., inputs..., outputs..., x_ref``; one row per sample.
@@ -137,16 +150,22 @@ def simulate(
 def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptions, plant: Plant | None) -> Trajectory:
     plant = plant or prepare_plant(system)
     space = plant.space
-    numeric = space.numeric(system.graph.parameter_values)
+    numeric, start = space.numeric(system.graph.parameter_values), np.zeros(len(system.states))
+    rest = (scenario.x_start, 0.0)
+    if not space.linear:  # start held still at the command, and design the controller there
+        point = rest_state(system, scenario.x_start)
+        start = np.array([point[s.name] for s in system.states])
+        numeric = linearise(system, at=point).numeric(system.graph.parameter_values)
+        rest = (scenario.x_start, point["U"])
     integrator = options.integrator if options.integrator != "auto" else ("zoh" if space.linear else "radau")
-    design = design_controller(system, numeric, options.controller, scenario.h, options.u_max, linear=space.linear)
+    design = design_controller(system, numeric, options.controller, scenario.h, options.u_max, rest=rest)
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
     transition = zero_order_hold(numeric, scenario.h) if integrator == "zoh" else None
     library = plant.library
     library.set_parameters(**system.graph.parameter_values)
     loop = library.closed_loop(design, transition)
-    x = np.zeros(len(system.states))
+    x = start.copy()
     x_ref, load = scenario.command(), scenario.loads()
     chunks, total = [], scenario.samples
     chunk = max(total // 50, 1000) if options.progress else total
@@ -166,28 +185,24 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         scenario, design, integrator, scenario.times(), states, inputs, outputs, x_ref,
         tuple(s.name for s in system.states), system.inputs, system.output_names,
     )
-    notes = physics_warnings(trajectory, numeric)
+    health = loop_health(trajectory)
+    trajectory = replace(trajectory, health=health)
+    notes = health_warnings(health, options.u_max, design.i_max) + physics_warnings(trajectory, numeric)
     if "stroke" in system.graph.parameter_values:  # the linear creep estimate ignores the stops: say what happened instead
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
     return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max)))
 
 
 def physics_warnings(trajectory: Trajectory, numeric) -> list[str]:
-    """Plain statements when the drive saturates or cannot hold the load."""
+    """A plain statement when the drive cannot hold the load (the saturation is :mod:`~ehspcs_sym.simulate.health`'s)."""
     d = trajectory.design
-    voltage = trajectory.inputs[:, d.input_u]
-    saturated = np.abs(voltage) >= d.u_max * (1 - 1e-12)
     notes = []
-    if saturated.mean() > 0.05:
-        notes.append(
-            f"the voltage is at its +/-{d.u_max:g} V limit in {100 * saturated.mean():.0f}% of the samples"
-        )
     load = trajectory.scenario.load
     if load and d.input_load >= 0:
-        # steady piston velocity with the voltage at its limit, from the model's DC gains of its slow modes
-        a1_u, _, b_u = reduced_model(numeric, d.input_u, d.output_v)
-        a1_f, _, b_f = reduced_model(numeric, d.input_load, d.output_v)
-        creep = b_u / a1_u * d.u_max * np.sign(load) + b_f / a1_f * load
+        # steady piston velocity with the voltage at its limit, from the model's steady gains
+        gain_u = modal_moments(numeric, d.input_u, d.output_v, 1)[0]
+        gain_f = modal_moments(numeric, d.input_load, d.output_v, 1)[0]
+        creep = gain_u * d.u_max * np.sign(load) + gain_f * load
         if creep * np.sign(load) < 0:
             notes.append(
                 f"the drive cannot hold {load:g} N: even at {d.u_max:g} V the load pushes the piston back at "

@@ -53,7 +53,7 @@ static void cubic_jacobian(const double *x, const double *u, const void *params,
 }
 
 typedef struct {
-    double J[4], M[36], Z[6], F[6], R[6], xs[2];
+    double J[4], M[36], Z[6], F[6], R[6], xs[2], floor[2];
     int pivot[6];
 } storage;
 
@@ -67,6 +67,7 @@ static ehspcs_rt_radau_arrays arrays_of(storage *s)
     a.F = s->F;
     a.R = s->R;
     a.xs = s->xs;
+    a.floor = s->floor;
     return a;
 }
 
