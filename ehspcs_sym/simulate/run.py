@@ -26,7 +26,7 @@ from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller
 from ehspcs_sym.simulate.health import LoopHealth, health_warnings, loop_health
 from ehspcs_sym.simulate.events import machine_events
 from ehspcs_sym.simulate.integrators import zero_order_hold
-from ehspcs_sym.simulate.reduced import modal_moments
+from ehspcs_sym.simulate.reduced import DesignError, modal_moments
 from ehspcs_sym.simulate.scenarios import Scenario
 from ehspcs_sym.statespace import StateSpace, linearise
 
@@ -139,6 +139,8 @@ def simulate(
     with np.errstate(over="raise", invalid="raise", divide="raise"):
         try:
             return _simulate(system, scenario, options, plant)
+        except DesignError as exc:
+            raise SimulationError(f"simulation failed at t = 0 s: the controller cannot be designed for these values: {exc}") from None
         except FloatingPointError as exc:
             raise SimulationError(
                 f"simulation failed at t = 0 s from the zero state: numbers overflow or go non-finite ({exc}) while "
