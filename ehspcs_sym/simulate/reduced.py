@@ -84,7 +84,9 @@ def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, out
     error of ``G``) over 60 frequencies spaced logarithmically across ``band``
     [rad/s] (one decade either side of the sliding surface's 20 s^-1).  ``a0``
     is the stiffness a spring on the rod adds, fitted only when the derived model's
-    steady velocity under a constant voltage is 0 (else ``a0 = 0``: the paper's
+    velocity response falls with the frequency below the band (``|G(j w/100)| <
+    0.3 |G(j w/10)|`` at its lower edge: the steady velocity under a constant
+    voltage is 0; else ``a0 = 0``: the paper's
     leakage lets a constant voltage move the piston for ever); ``b_load`` gives the
     load path the same poles and its response at the band's geometric centre.
 
@@ -99,8 +101,8 @@ def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, out
     if not np.all(np.isfinite(response)) or np.abs(response).max() == 0:
         raise DesignError("the voltage does not move the piston in the controller's band: cannot design the controller")
     s = 1j * omegas
-    steady = modal_moments(numeric, input_u, output_v, 1)[0]
-    spring = abs(steady) <= 1e-6 * np.abs(response).max()  # v settles to 0 under a constant voltage: a0 > 0
+    low = np.abs(frequency_response(numeric, input_u, output_v, np.array([band[0] / 100, band[0] / 10])))
+    spring = bool(low[0] < 0.3 * low[1])  # |G| falls with the frequency below the band: v settles to 0, a0 > 0
     terms = [1 / s] if spring else []
     basis = response[:, None] * np.column_stack([*terms, np.ones_like(s), s, s * s])
     rows = np.vstack([basis.real, basis.imag])

@@ -202,8 +202,11 @@ def physics_warnings(trajectory: Trajectory, numeric) -> list[str]:
     load = trajectory.scenario.load
     if load and d.input_load >= 0:
         # steady piston velocity with the voltage at its limit, from the model's steady gains
-        gain_u = modal_moments(numeric, d.input_u, d.output_v, 1)[0]
-        gain_f = modal_moments(numeric, d.input_load, d.output_v, 1)[0]
+        try:
+            gain_u = modal_moments(numeric, d.input_u, d.output_v, 1)[0]
+            gain_f = modal_moments(numeric, d.input_load, d.output_v, 1)[0]
+        except DesignError:  # no finite steady gain: no creep speed to state
+            return notes
         creep = gain_u * d.u_max * np.sign(load) + gain_f * load
         if creep * np.sign(load) < 0:
             notes.append(
