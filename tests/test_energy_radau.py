@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from ehspcs_sym.analysis.energy import analyse
@@ -23,3 +24,28 @@ def test_rig_step_balance_closes_on_the_radau_path():
     assert all(loss >= -1e-9 * report.energy_in_J for loss in report.losses.values())  # every part only dissipates
     shares = [s.efficiency for s in report.stages]
     assert shares[0] == pytest.approx(1.0) and all(a > b for a, b in zip(shares, shares[1:]))
+
+
+def test_rig_hold_impact_is_resolved_and_the_balance_closes():
+    """70 kN drives the piston onto its stop within 15 ms: the loop's error-controlled steps (step doubling)
+    agree with cvodes at rtol 1e-12 over every sample of the impact, and the balance closes to 1e-6 of the input
+    (a fixed 1e-4 s step left 8e-5 to 4e-4)."""
+    from ehspcs_sym.simulate.integrators import cvodes_stepper
+
+    system = compile_model("ehspcs_rig")
+    trajectory = simulate(system, scenario("hold").with_options(load=70e3, t_end=0.03), SimulateOptions())
+    half = system.graph.parameter_values["stroke"] / 2
+    x = trajectory.output("x")
+    hit = int(np.argmax(x <= -half))
+    assert 0 < hit < len(x) - 20  # the impact is inside the run
+    reference = cvodes_stepper(system, trajectory.scenario.h)
+    states = trajectory.states
+    # every state but the shaft's twist V1, whose 131 kHz mode an L-stable step of 1e-4 s damps (h w = 82)
+    kept = [i for i, s in enumerate(system.states) if s.name != "V1"]
+    scale = np.abs(states[hit - 5 : hit + 15]).max(axis=0)[kept] + 1e-300
+    for k in range(hit - 5, hit + 15):
+        expected = reference(states[k], trajectory.inputs[k])
+        assert np.all(np.abs(states[k + 1] - expected)[kept] <= 1e-6 * scale), k
+    report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
+    assert abs(report.balance_residual) < 1e-6
+    assert report.losses["stops"] > 100.0

@@ -5,8 +5,8 @@ generated Radau IIA step (3 stages, order 5).  Sampled powers integrated by
 the trapezoidal rule miss what happens inside a sample (an impact on an end
 stop lasts microseconds), so the balance would not close.  Instead each
 sample interval is advanced again from the recorded state ``x_k`` under the
-recorded input ``u_k`` by the same step (and the same 2, 4, ... 4096
-sub-steps where its Newton iteration fails), and every power is integrated
+recorded input ``u_k`` by the same steps (the ``m`` equal sub-steps the
+loop's error-controlled ``<prefix>_advance`` chose), and every power is integrated
 with the step's own quadrature on its own stage values:
 
     E_j += h_s sum_i b_i P_j(x + Z_i),    b = (16 - sqrt 6, 16 + sqrt 6, 2)/36,
@@ -83,6 +83,7 @@ class _Stepper:
             raise EhspcsError("the generated step's workspace is smaller than expected: cannot read its stages")
         self.init = compiled._call("step_init", [ctypes.c_void_p, ctypes.c_double], ctypes.c_int)
         self.step = compiled._step
+        self.advance = compiled._call("advance", [ctypes.c_void_p] * 4, ctypes.c_long)
         self.workspaces: dict[float, ctypes.Array] = {}
 
     def _workspace(self, h: float):
@@ -101,18 +102,19 @@ class _Stepper:
         return stages
 
     def interval(self, z: np.ndarray, u: np.ndarray, h: float) -> list[tuple[np.ndarray, float]]:
-        """Stage values and step sizes over ``h`` from ``z``: one step, else 2, 4, ... 4096 sub-steps."""
+        """Stage values and step sizes over ``h`` from ``z``: the ``m`` equal steps the loop's error-controlled
+        ``<prefix>_advance`` takes (asked of it on a copy), replayed one by one."""
         params = ctypes.byref(self.compiled.params)
-        start = z.copy()
-        m = 1
-        while m <= 4096:
-            workspace, z[:], taken = self._workspace(h / m), start, []
-            for _ in range(m):
-                before = z.copy()
-                if self.step(workspace, params, z.ctypes.data, u.ctypes.data) != 0:
-                    break
-                taken.append((self._stages(workspace, before, z), h / m))
-            else:
-                return taken
-            m *= 2
-        raise EhspcsError(f"the Radau step fails on an interval of {h:g} s even in 4096 sub-steps")
+        start, probe = z.copy(), z.copy()
+        m = self.advance(self._workspace(h), params, probe.ctypes.data, u.ctypes.data)
+        if m <= 0:
+            raise EhspcsError(f"the Radau step fails on an interval of {h:g} s even in 4096 sub-steps")
+        workspace, z[:], taken = self._workspace(h / m), start, []
+        for _ in range(m):
+            before = z.copy()
+            if self.step(workspace, params, z.ctypes.data, u.ctypes.data) != 0:
+                raise EhspcsError(f"the Radau step replayed on an interval of {h:g} s fails where the loop's did not")
+            taken.append((self._stages(workspace, before, z), h / m))
+        if not np.array_equal(z, probe):
+            raise EhspcsError("the replayed Radau steps do not end where the loop's did")
+        return taken

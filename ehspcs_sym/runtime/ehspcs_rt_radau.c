@@ -136,13 +136,7 @@ int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_s
     for (i = 0; i < 3 * n; ++i) {
         arrays->Z[i] = 0.0;
     }
-    if (!system->linear) {
-        ehspcs_rt_radau_floor(system, state, arrays, x);
-    } else {
-        for (i = 0; i < n; ++i) {
-            arrays->floor[i] = 1e-300; /* a linear step takes one Newton iteration: the test is not used */
-        }
-    }
+    ehspcs_rt_radau_floor(system, state, arrays, x); /* also for a linear step: callers compare results with it */
     for (iteration = 1; iteration <= max_iterations; ++iteration) {
         const int converged = ehspcs_rt_radau_newton(system, state, arrays, x, u);
         state->iterations = iteration;
