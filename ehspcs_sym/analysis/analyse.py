@@ -37,5 +37,5 @@ def analyse(
 
         if result.frequency_response is None:
             raise AnalysisError("--plot needs an input and an output")
-        png = linear_png(balanced_plant(point.numeric), result)
+        png = linear_png(point.numeric, result)
     return point.system.graph.name, result, png

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import numpy as np
 import sympy
 
-from ehspcs_sym.analysis.analyse import balanced_plant
 from ehspcs_sym.analysis.linear import AnalysisOptions, LinearAnalysis, analyse_linear
 from ehspcs_sym.analysis.operating_point import Linearisation
 from ehspcs_sym.display import inspect_latex
@@ -81,7 +80,7 @@ def model_report_sections(point: Linearisation, options: AnalysisOptions = Analy
     parts.append(f"{heading} Modes\n\n" + modes_table(analysis))
     if analysis.frequency_response is not None:
         response = analysis.frequency_response
-        files["linear.png"] = linear_png(balanced_plant(point.numeric), analysis)
+        files["linear.png"] = linear_png(point.numeric, analysis)
         gain = "infinite" if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
         parts.append(f"{heading} Bode and step response\n\n![Bode, poles and zeros, step](linear.png)\n\n"
                      f"`{response.input}` -> `{response.output}`: DC gain {gain}, "

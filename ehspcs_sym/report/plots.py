@@ -3,6 +3,12 @@
 The eight signals of Fig. 8 come from the generated bond efforts and flows
 of the built-in model's components (found by element name); for any other
 model the figure shows its inputs and outputs.
+
+Drawing is kept cheap: figures are ``matplotlib.figure.Figure`` objects on the
+Agg canvas (no pyplot, matplotlib imported only when a figure is drawn), laid
+out with fixed margins in inches (no ``tight_layout``), and a time series of
+more points than the figure has pixels is drawn through :func:`envelope`,
+which keeps every bucket's minimum and maximum.
 """
 
 from __future__ import annotations
@@ -48,6 +54,45 @@ def fig8_signals(system: SymbolicSystem, trajectory: Trajectory, compiled=None) 
     ]
 
 
+ENVELOPE_BUCKETS = 1000
+"""Buckets of a decimated time series: more than the ~1000 pixels of the widest axes drawn here."""
+
+
+def envelope(t: np.ndarray, values: np.ndarray, buckets: int = ENVELOPE_BUCKETS) -> tuple[np.ndarray, np.ndarray]:
+    """The samples a line plot needs: the first, the last, and each bucket's minimum and maximum, in time order.
+
+    A series of at most ``4 * buckets`` samples is returned as it is.  Every
+    extremum of the series (global, and per bucket of ``ceil(n / buckets)``
+    samples) is kept exactly, so no peak is clipped or shifted.
+    """
+    values = np.asarray(values)
+    n = len(values)
+    if n <= 4 * buckets:
+        return t, values
+    size = -(-n // buckets)
+    starts = np.arange(0, n, size)
+    padded = np.concatenate([values, np.full(len(starts) * size - n, values[-1])]).reshape(len(starts), size)
+    low = np.minimum(starts + np.argmin(padded, axis=1), n - 1)
+    high = np.minimum(starts + np.argmax(padded, axis=1), n - 1)
+    keep = np.unique(np.concatenate([[0, n - 1], low, high]))
+    return t[keep], values[keep]
+
+
+def new_figure(width: float, height: float, margins: tuple[float, float, float, float] = (0.8, 0.2, 0.55, 0.45),
+               space: tuple[float, float] = (0.3, 0.35)):
+    """An Agg figure of ``width`` x ``height`` inches with fixed margins (left, right, bottom, top, in inches)
+    and spacing between panels (``wspace``, ``hspace``, as fractions of a panel), without pyplot."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(width, height))
+    FigureCanvasAgg(figure)
+    left, right, bottom, top = margins
+    figure.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height,
+                           wspace=space[0], hspace=space[1])
+    return figure
+
+
 def plot_fig8(system: SymbolicSystem, trajectory: Trajectory, path: Path) -> None:
     """Write the Fig. 8 analogue as a PNG (through the one writer)."""
     write_file(path, fig8_png(system, trajectory))
@@ -60,16 +105,12 @@ def plot_energy(trajectory: Trajectory, report, samples: dict, path: Path, paper
 
 def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None) -> bytes:
     """The Fig. 8 analogue as PNG bytes (``compiled`` as :func:`fig8_signals`)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
     panels = fig8_signals(system, trajectory, compiled)
     rows = (len(panels) + 1) // 2
-    figure, axes = plt.subplots(rows, 2, figsize=(11, 2.2 * rows), sharex=True, squeeze=False)
+    figure = new_figure(11, 2.2 * rows, margins=(0.8, 0.2, 0.5, 0.55), space=(0.22, 0.55))
+    axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
     for axis, (title, unit, values) in zip(axes.flat, panels):
-        axis.plot(trajectory.t, values, linewidth=1.0)
+        axis.plot(*envelope(trajectory.t, values), linewidth=1.0)
         axis.set_title(title, fontsize=9)
         axis.set_ylabel(unit, fontsize=8)
         axis.grid(True, linewidth=0.3)
@@ -77,22 +118,15 @@ def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None) -> b
         axis.set_xlabel("t [s]")
     s = trajectory.scenario
     figure.suptitle(f"{system.graph.name}: {s.name} scenario, {trajectory.design.kind} control, load {s.load:g} N", fontsize=10)
-    figure.tight_layout()
-    png = figure_png(figure, dpi=110)
-    plt.close(figure)
-    return png
+    return figure_png(figure, dpi=110)
 
 
 def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None) -> bytes:
     """The analogues of the paper's Fig. 9 (stage powers over time) and Fig. 10 (energy output ratios), as PNG bytes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
-    figure, (powers, ratios) = plt.subplots(1, 2, figsize=(12, 4), gridspec_kw={"width_ratios": [2, 1]})
+    figure = new_figure(12, 4, margins=(0.85, 0.2, 0.75, 0.4), space=(0.22, 0.3))
+    powers, ratios = figure.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
     for stage in report.stages:
-        powers.plot(trajectory.t, samples[f"P_{stage.name}"], linewidth=1.0, label=stage.name.replace("_", " "))
+        powers.plot(*envelope(trajectory.t, samples[f"P_{stage.name}"]), linewidth=1.0, label=stage.name.replace("_", " "))
     powers.set_xlabel("t [s]")
     powers.set_ylabel("power [W]")
     powers.set_title("stage powers (cf. Fig. 9)", fontsize=10)
@@ -107,10 +141,7 @@ def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None)
     ratios.set_ylabel("energy / electric input [%]")
     ratios.set_title("energy output ratios (cf. Fig. 10)", fontsize=10)
     ratios.legend(fontsize=8)
-    figure.tight_layout()
-    png = figure_png(figure, dpi=110)
-    plt.close(figure)
-    return png
+    return figure_png(figure, dpi=110)
 
 
 def step_times(analysis) -> np.ndarray:
@@ -120,75 +151,85 @@ def step_times(analysis) -> np.ndarray:
     return np.linspace(0.0, min(t_end, 1e6), 2001)
 
 
-def linear_png(plant, analysis) -> bytes:
-    """Bode, pole-zero and step-response plots of one input-output pair, drawn with python-control.
+def step_response(numeric, input_name: str, output_name: str, times: np.ndarray) -> np.ndarray:
+    """``output_name`` after a unit step of ``input_name`` at t = 0 from the zero state, on the uniform grid
+    ``times``: the exact zero-order-hold transition (the input is constant, so the samples are exact)."""
+    from ehspcs_sym.simulate.integrators import zero_order_hold
 
-    ``plant`` is a ``control.StateSpace`` (the balanced realisation: same
-    response, better conditioned); the frequency and time grids are explicit.
+    j, i = numeric.inputs.index(input_name), numeric.outputs.index(output_name)
+    phi, gamma = zero_order_hold(numeric, float(times[1] - times[0]))
+    drive, row, feedthrough = gamma[:, j], numeric.C[i], float(numeric.D[i, j])
+    x = np.zeros(numeric.A.shape[0])
+    response = np.empty(len(times))
+    for k in range(len(times)):
+        response[k] = row @ x + feedthrough
+        x = phi @ x + drive
+    return response
+
+
+def linear_png(numeric, analysis) -> bytes:
+    """Bode, pole-zero and step-response plots of the analysed input-output pair of ``numeric``.
+
+    The Bode panels draw ``analysis.frequency_response`` (the grid and values the
+    analysis reports), the pole-zero panel its poles and zeros, and the step panel
+    :func:`step_response` on :func:`step_times`.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import control
-    from matplotlib import pyplot as plt
-
     response = analysis.frequency_response
-    pair = plant[plant.output_labels.index(response.output), plant.input_labels.index(response.input)]
-    figure = plt.figure(figsize=(12, 7))
+    figure = new_figure(12, 7, margins=(0.9, 0.25, 0.6, 0.45), space=(0.25, 0.35))
     grid = figure.add_gridspec(2, 2)
-    magnitude, phase = figure.add_subplot(grid[0, 0]), figure.add_subplot(grid[1, 0])
-    control.bode_plot(pair, omega=2 * np.pi * response.frequency_Hz, Hz=True, ax=np.array([[magnitude], [phase]]),
-                      title=f"Bode: {response.input} -> {response.output}")
+    magnitude, phase = figure.add_subplot(grid[0, 0]), figure.add_subplot(grid[1, 0], sharex=None)
+    magnitude.loglog(response.frequency_Hz, response.magnitude, linewidth=1.0)
+    magnitude.set_title(f"Bode: {response.input} -> {response.output}", fontsize=10)
+    magnitude.set_ylabel("magnitude")
+    phase.semilogx(response.frequency_Hz, response.phase_deg, linewidth=1.0)
+    phase.set_ylabel("phase [deg]")
+    phase.set_xlabel("frequency [Hz]")
+    for axis in (magnitude, phase):
+        axis.grid(True, which="both", linewidth=0.3)
     poles_zeros = figure.add_subplot(grid[0, 1])
-    control.pole_zero_plot(pair, ax=poles_zeros, title="poles (x) and zeros (o)")
+    poles = np.asarray(analysis.poles, dtype=complex)
+    zeros = np.asarray(analysis.zeros, dtype=complex)
+    poles_zeros.scatter(poles.real, poles.imag, marker="x", s=40, label="poles")
+    if zeros.size:
+        poles_zeros.scatter(zeros.real, zeros.imag, marker="o", s=40, facecolors="none", edgecolors="C1", label="zeros")
+    poles_zeros.axhline(0.0, color="black", linewidth=0.4)
+    poles_zeros.axvline(0.0, color="black", linewidth=0.4)
+    poles_zeros.set_title("poles (x) and zeros (o)", fontsize=10)
     poles_zeros.set_xscale("symlog", linthresh=1.0)
     poles_zeros.set_yscale("symlog", linthresh=1.0)
+    poles_zeros.set_xlabel("real [1/s]")
+    poles_zeros.set_ylabel("imaginary [1/s]")
+    poles_zeros.grid(True, linewidth=0.3)
     step = figure.add_subplot(grid[1, 1])
     times = step_times(analysis)
-    result = control.step_response(pair, T=times)
-    step.plot(result.time, np.squeeze(result.outputs), linewidth=1.0)
+    step.plot(times, step_response(numeric, response.input, response.output, times), linewidth=1.0)
     step.set_title(f"unit step of {response.input}: {response.output}", fontsize=10)
     step.set_xlabel("t [s]")
     step.grid(True, linewidth=0.3)
-    figure.tight_layout()
-    png = figure_png(figure, dpi=110)
-    plt.close(figure)
-    return png
+    return figure_png(figure, dpi=110)
 
 
 def open_loop_png(name: str, trajectory, outputs: list[str]) -> bytes:
     """The chosen outputs of an open-loop run over time, one panel each, with the inputs on top."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
     panels = len(outputs) + 1
-    figure, axes = plt.subplots(panels, 1, figsize=(9, 1.9 * panels + 0.6), sharex=True, squeeze=False)
+    figure = new_figure(9, 1.9 * panels + 0.6, margins=(0.85, 0.2, 0.5, 0.55), space=(0.2, 0.5))
+    axes = figure.subplots(panels, 1, sharex=True, squeeze=False)
     for j, input_name in enumerate(trajectory.input_names):
-        axes[0, 0].step(trajectory.t, trajectory.inputs[:, j], where="post", linewidth=1.0, label=input_name)
+        axes[0, 0].step(*envelope(trajectory.t, trajectory.inputs[:, j]), where="post", linewidth=1.0, label=input_name)
     axes[0, 0].set_title("inputs (held over each sample)", fontsize=9)
     axes[0, 0].legend(fontsize=8)
     for axis, output in zip(axes[1:, 0], outputs):
-        axis.plot(trajectory.t, trajectory.output(output), linewidth=1.0)
+        axis.plot(*envelope(trajectory.t, trajectory.output(output)), linewidth=1.0)
         axis.set_title(output, fontsize=9)
     for axis in axes[:, 0]:
         axis.grid(True, linewidth=0.3)
     axes[-1, 0].set_xlabel("t [s]")
     figure.suptitle(f"{name}: open loop, {trajectory.integrator} plant", fontsize=10)
-    figure.tight_layout()
-    png = figure_png(figure, dpi=110)
-    plt.close(figure)
-    return png
+    return figure_png(figure, dpi=110)
 
 
 def tornado_png(result, top: int = 20) -> bytes:
     """A tornado chart of normalised sensitivities (eigenvalue moduli, DC gains, stage energies), largest first."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
     bars = []
     for k, mode in enumerate(result.modes or ()):
         z = mode.eigenvalue
@@ -199,7 +240,9 @@ def tornado_png(result, top: int = 20) -> bytes:
     for stage in result.energy or ():
         bars += [(f"E {stage.name} / {p}", v) for p, v in stage.normalised.items() if v is not None]
     bars = sorted(bars, key=lambda item: -abs(item[1]))[:top][::-1]
-    figure, axis = plt.subplots(figsize=(9, 0.32 * max(len(bars), 3) + 1.2))
+    label_width = 0.3 + 0.06 * max((len(name) for name, _ in bars), default=0)  # 7 pt labels: about 0.06 in a character
+    figure = new_figure(9 + label_width, 0.32 * max(len(bars), 3) + 1.2, margins=(label_width, 0.25, 0.55, 0.35))
+    axis = figure.subplots()
     positions = np.arange(len(bars))
     axis.barh(positions, [v for _, v in bars], color=["#d62728" if v < 0 else "#1f77b4" for _, v in bars])
     axis.set_yticks(positions, [name for name, _ in bars], fontsize=7)
@@ -207,7 +250,4 @@ def tornado_png(result, top: int = 20) -> bytes:
     axis.set_xlabel("normalised sensitivity (theta / q) dq / d theta")
     axis.set_title("sensitivities, largest first", fontsize=10)
     axis.grid(True, axis="x", linewidth=0.3)
-    figure.tight_layout()
-    png = figure_png(figure, dpi=110)
-    plt.close(figure)
-    return png
+    return figure_png(figure, dpi=110)

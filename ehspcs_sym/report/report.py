@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ehspcs_sym.analysis.energy import EnergyReport, analyse, markdown, power_samples
+from ehspcs_sym.analysis.energy import EnergyReport, EnergyTerms, analyse, energy_terms, markdown, power_samples
 from ehspcs_sym.analysis.fit import FitResult, fit_table2
 from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT, TABLE2
 from ehspcs_sym.pipeline import compile_model
@@ -21,9 +21,9 @@ from ehspcs_sym.analysis.operating_point import linearise_at
 from ehspcs_sym.report.model_report import model_report_sections
 from ehspcs_sym.report.plots import energy_png, fig8_png
 from ehspcs_sym.report.readings import Reading, readings
-from ehspcs_sym.simulate.run import SimulateOptions, Trajectory, simulate
+from ehspcs_sym.codegen.build import structure_digest
+from ehspcs_sym.simulate.run import Plant, SimulateOptions, Trajectory, prepare_plant, simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
-from ehspcs_sym.statespace import linearise
 
 HOLD_LOADS = (70e3, 140e3, 210e3)
 
@@ -35,13 +35,44 @@ class Run:
     energy: EnergyReport
 
 
-def _run(system, scenario, label: str, plots: dict[str, bytes]) -> Run:
-    trajectory = simulate(system, scenario, SimulateOptions())
-    energy = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
+class _Runs:
+    """The runs of one report: each model (overrides) compiled once, each (values, scenario) simulated once,
+    and one compiled plant and one set of energy terms per model structure (parameters are run-time data)."""
+
+    def __init__(self):
+        self._systems: dict = {}
+        self._structures: dict = {}
+        self._runs: dict = {}
+
+    def system(self, overrides: dict[str, float] | None = None):
+        key = tuple(sorted((overrides or {}).items()))
+        if key not in self._systems:
+            self._systems[key] = compile_model(None, dict(key))
+        return self._systems[key]
+
+    def shared(self, system) -> tuple[Plant, EnergyTerms]:
+        structure = structure_digest(system.graph)
+        if structure not in self._structures:
+            self._structures[structure] = (prepare_plant(system), energy_terms(system))
+        return self._structures[structure]
+
+    def run(self, system, scenario) -> tuple[Trajectory, EnergyReport]:
+        key = (structure_digest(system.graph), tuple(sorted(system.graph.parameter_values.items())), scenario)
+        if key not in self._runs:
+            plant, terms = self.shared(system)
+            trajectory = simulate(system, scenario, SimulateOptions(), plant)
+            numeric = plant.space.numeric(system.graph.parameter_values)
+            self._runs[key] = (trajectory, analyse(system, trajectory, numeric, terms))
+        return self._runs[key]
+
+
+def _run(runs: _Runs, system, scenario, label: str, plots: dict[str, bytes]) -> Run:
+    trajectory, energy = runs.run(system, scenario)
+    plant, terms = runs.shared(system)
     paper = [FIG10_RATIOS_PERCENT[s.name] for s in energy.stages] if scenario.name == "step" else None
-    plots[f"{label}_energy.png"] = energy_png(trajectory, energy, power_samples(system, trajectory), paper)
+    plots[f"{label}_energy.png"] = energy_png(trajectory, energy, power_samples(system, trajectory, plant.library, terms), paper)
     if scenario.name == "step":
-        plots[f"{label}_fig8.png"] = fig8_png(system, trajectory)
+        plots[f"{label}_fig8.png"] = fig8_png(system, trajectory, plant.library)
     return Run(label, trajectory, energy)
 
 
@@ -72,15 +103,10 @@ class ReadingRuns:
     holds: tuple[tuple[float, EnergyReport], ...]
 
 
-def _energy(system, scenario) -> EnergyReport:
-    trajectory = simulate(system, scenario, SimulateOptions())
-    return analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
-
-
-def _reading_runs(reading: Reading) -> ReadingRuns:
-    system = compile_model(None, reading.parameters)
-    step = _energy(system, SCENARIOS["step"])
-    holds = tuple((load, _energy(system, SCENARIOS["hold"].with_options(load=load * reading.load_scale))) for load in HOLD_LOADS)
+def _reading_runs(runs: _Runs, reading: Reading) -> ReadingRuns:
+    system = runs.system(reading.parameters)
+    step = runs.run(system, SCENARIOS["step"])[1]
+    holds = tuple((load, runs.run(system, SCENARIOS["hold"].with_options(load=load * reading.load_scale))[1]) for load in HOLD_LOADS)
     return ReadingRuns(reading, step, holds)
 
 
@@ -192,13 +218,14 @@ def write_report(out: Path) -> Path:
     report does not own is refused.
     """
     files: dict[str, bytes | str] = {}
-    system = compile_model()
-    step = _run(system, SCENARIOS["step"], "step", files)
-    holds = [_run(system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
+    runs = _Runs()
+    system = runs.system()
+    step = _run(runs, system, SCENARIOS["step"], "step", files)
+    holds = [_run(runs, system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
     fit = fit_table2(system, TABLE2)
-    fitted = compile_model(parameters=fit.values)
-    refit = [_run(fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
-    study = [_reading_runs(reading) for reading in readings()]
+    fitted = runs.system(fit.values)
+    refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
+    study = [_reading_runs(runs, reading) for reading in readings()]
     text = _compose(system, step, holds, fit, refit, study)
     sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
