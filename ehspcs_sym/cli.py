@@ -99,37 +99,47 @@ def _json(data) -> None:
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
+    from ehspcs_sym.output_cache import cached_output
+
+    options = {"set": _assignments(args.set, "--set"), "at": _assignments(args.at, "--at"),
+               **{flag: bool(getattr(args, flag)) for flag in ("json", "latex", "sparse", "two_ports", "energy")}}
+    # the same inputs print the same text: answered from the cache (no sympy imported) when nothing changed
+    output = cached_output("inspect", args.model, options, lambda: _inspect_output(args, options), enabled=not args.verbose)
+    sys.stdout.write(output.stdout)
+    for line in output.stderr:
+        sys.stderr.write(line)
+    return 0
+
+
+def _inspect_output(args: argparse.Namespace, options: dict):
     from ehspcs_sym.display import inspect_json, inspect_latex, inspect_text
+    from ehspcs_sym.files import json_text
+    from ehspcs_sym.output_cache import CommandOutput
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.statespace import linearise
 
     if args.two_ports:
         from ehspcs_sym.two_ports import two_ports_text
 
-        sys.stdout.write(two_ports_text(args.model, _assignments(args.set, "--set")))
-        return 0
-    system = compile_model(args.model, _assignments(args.set, "--set"))
+        return CommandOutput(two_ports_text(args.model, options["set"]))
+    system = compile_model(args.model, options["set"])
     if args.energy:
         from ehspcs_sym.analysis.energy import identity_text
 
-        sys.stdout.write(identity_text(system))
-        return 0
-    space = linearise(system, _assignments(args.at, "--at"))
+        return CommandOutput(identity_text(system))
+    space = linearise(system, options["at"])
     values = system.graph.parameter_values
     numeric = space.numeric_sparse(values) if args.json and args.sparse else space.numeric(values)
     if args.json:
-        _json(inspect_json(system, space, numeric, sparse=args.sparse))
-    elif args.latex:
-        sys.stdout.write(inspect_latex(space))
-    else:
-        sys.stdout.write(inspect_text(system, space, numeric))
-        from ehspcs_sym.analysis.stiffness import regularisation_notes
+        text, replaced = json_text(inspect_json(system, space, numeric, sparse=args.sparse))
+        return CommandOutput(text, tuple(f"ehspcs-gen: warning: {warning}\n" for warning in replaced))
+    if args.latex:
+        return CommandOutput(inspect_latex(space))
+    from ehspcs_sym.analysis.stiffness import regularisation_notes
 
-        notes, warnings = regularisation_notes(system, space, numeric)
-        sys.stdout.write("".join(f"{line}\n" for line in notes))
-        for warning in warnings:
-            sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
-    return 0
+    notes, warnings = regularisation_notes(system, space, numeric)
+    text = inspect_text(system, space, numeric) + "".join(f"{line}\n" for line in notes)
+    return CommandOutput(text, tuple(f"ehspcs-gen: warning: {warning}\n" for warning in warnings))
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
