@@ -23,12 +23,10 @@ def plot_capability(result: Capability, target: Path, paper_points: bool = True)
 
 def capability_png(result: Capability, paper_points: bool = True) -> bytes:
     """The envelope as PNG bytes."""
-    import matplotlib
+    from ehspcs_sym.report.plots import new_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axis = plt.subplots(figsize=(7, 4.5))
+    figure = new_figure(7, 4.5, margins=(0.85, 0.2, 0.6, 0.4))
+    axis = figure.subplots()
     forces = [abs(p.rod_force_N) for p in result.envelope]
     speeds = [p.speed_m_s for p in result.envelope]
     axis.plot(forces, speeds, "o-", label=f"steady envelope at {result.u_max:g} V")
@@ -47,7 +45,4 @@ def capability_png(result: Capability, paper_points: bool = True) -> bytes:
     axis.set_title(f"capability: {result.model}, U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else ""))
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=8)
-    figure.tight_layout()
-    png = figure_png(figure)
-    plt.close(figure)
-    return png
+    return figure_png(figure)

@@ -20,21 +20,17 @@ DRAWN = ("ok", "infeasible")
 
 
 def _save(figure, path: Path) -> Path:
-    from matplotlib import pyplot as plt
-
-    try:
-        data = figure_png(figure)
-    finally:
-        plt.close(figure)
-    return write_file(path, data)
+    return write_file(path, figure_png(figure))
 
 
-def _panels(count: int):
-    from matplotlib import pyplot as plt
+def _panels(count: int, margins: tuple[float, float, float, float] = (0.75, 0.2, 0.6, 0.45)):
+    """Panels on an Agg figure with fixed margins in inches (no pyplot, no tight_layout)."""
+    from ehspcs_sym.report.plots import new_figure
 
     columns = min(count, 3)
     rows = math.ceil(count / columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.6 * columns, 3.6 * rows), squeeze=False)
+    figure = new_figure(4.6 * columns, 3.6 * rows, margins=margins, space=(0.4, 0.55))
+    axes = figure.subplots(rows, columns, squeeze=False)
     for extra in axes.flat[count:]:
         extra.set_visible(False)
     return figure, axes.flat
@@ -50,7 +46,7 @@ def plot_heatmaps(frame, names: Sequence[str], metrics: Sequence[str], path: Pat
     """One heat map per metric over the two swept parameters (cells by grid index, labelled with the values)."""
     first, second = names
     rows, cols = np.unique(frame[first]), np.unique(frame[second])
-    figure, axes = _panels(len(metrics))
+    figure, axes = _panels(len(metrics), margins=(0.9, 0.2, 0.9, 0.6))  # rotated value labels below, a title above
     drawn = frame["status"].isin(DRAWN)
     for axis, metric in zip(axes, metrics):
         grid = np.full((len(rows), len(cols)), np.nan)
@@ -65,7 +61,6 @@ def plot_heatmaps(frame, names: Sequence[str], metrics: Sequence[str], path: Pat
         axis.set_ylabel(first)
         axis.set_title(metric, fontsize=9)
     figure.suptitle(f"sweep over {first} x {second} (blank: failed points)")
-    figure.tight_layout()
     return _save(figure, path)
 
 
@@ -78,20 +73,18 @@ def plot_curves(frame, name: str, metrics: Sequence[str], path: Path) -> Path:
         axis.set_xlabel(name)
         axis.set_title(metric, fontsize=9)
         axis.grid(True, alpha=0.3)
-    figure.tight_layout()
     return _save(figure, path)
 
 
 def plot_histograms(frame, metrics: Sequence[str], path: Path) -> Path:
     """The distribution of each metric over the points that ran."""
-    figure, axes = _panels(len(metrics))
+    figure, axes = _panels(len(metrics), margins=(0.75, 0.2, 0.6, 0.6))
     drawn = frame[frame["status"].isin(DRAWN)]
     for axis, metric in zip(axes, metrics):
         values = drawn[metric].to_numpy(dtype=float)
         axis.hist(values[np.isfinite(values)], bins=min(50, max(5, int(np.sqrt(len(values)) + 1))))
         axis.set_title(metric, fontsize=9)
     figure.suptitle(f"{len(drawn)} of {len(frame)} points ran")
-    figure.tight_layout()
     return _save(figure, path)
 
 
@@ -102,11 +95,17 @@ def plot_scatter_matrix(frame, names: Sequence[str], metrics: Sequence[str], pat
     drawn = frame[frame["status"].isin(DRAWN)][[*names, *metrics]]
     size = 2.0 * (len(names) + len(metrics))
     axes = pandas.plotting.scatter_matrix(drawn, figsize=(size, size), s=6, alpha=0.5, diagonal="hist")
-    figure = axes.flat[0].figure
+    figure = axes.flat[0].figure  # pandas draws through pyplot: close its figure after rendering
     for axis in axes.flat:
         axis.xaxis.label.set_size(7)
         axis.yaxis.label.set_size(7)
-    return _save(figure, path)
+    from matplotlib import pyplot as plt
+
+    try:
+        data = figure_png(figure)
+    finally:
+        plt.close(figure)
+    return write_file(path, data)
 
 
 def plot_sweep(frame, names: Sequence[str], kind: str, metrics: Sequence[str], path: Path) -> list[Path]:
