@@ -9,9 +9,9 @@ compile).  ``python -c pass`` is the floor: the interpreter's own start.
 ``--before SRC`` times the same commands on another copy of the sources (the
 folder holding ``ehspcs_sym/`` and ``templates/``, e.g. from ``git archive``)
 in the same run, with the same interpreter and libraries, and prints the
-ratios.  Both sides then start through ``python -S`` with the sources and this
-environment's site-packages first on ``sys.path`` (an editable install would
-otherwise win); the ``entry point`` rows time the installed ``ehspcs-gen``.
+ratios.  Both sides then start through ``python -c`` with the sources first on
+``sys.path`` and the editable install's finder removed (it would otherwise
+win); the ``installed`` rows time the installed ``ehspcs-gen``.
 """
 
 from __future__ import annotations
@@ -22,21 +22,20 @@ import shutil
 import statistics
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-_LAUNCH = ("import sys; sys.path[:0] = sys.argv[1].split(':'); sys.argv = ['ehspcs-gen', *sys.argv[2:]]; "
+_LAUNCH = ("import sys; sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__module__.startswith('__editable__')]; "
+           "sys.path.insert(0, sys.argv[1]); sys.argv = ['ehspcs-gen', *sys.argv[2:]]; "
            "from ehspcs_sym.cli import main; raise SystemExit(main())")
 
 
 def _command(source: Path | None, args: list[str]) -> list[str]:
     if source is None:  # the installed entry point
         return [str(Path(sys.executable).with_name("ehspcs-gen")), *args]
-    path = ":".join([str(source), sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]])
-    return [sys.executable, "-S", "-c", _LAUNCH, path, *args]
+    return [sys.executable, "-c", _LAUNCH, str(source), *args]
 
 
 def _time(command: list[str], env: dict[str, str], cwd: Path) -> float:
