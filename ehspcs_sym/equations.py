@@ -167,15 +167,16 @@ def derive_equations(causal: CausalGraph) -> SymbolicSystem:
         derivative causality, or a derivative storage driven by an input.
     """
     graph = causal.graph
-    definitions = _bond_definitions(causal)
+    variables = _BondVariables.of(graph)
+    definitions = _bond_definitions(causal, variables)
     values: dict[sympy.Symbol, sympy.Expr] = {}
-    loops = _solve(definitions, values, _resistor_outputs(causal), graph)
-    efforts = [values[_effort(b)] for b in graph.bonds]
-    flows = [values[_flow(b)] for b in graph.bonds]
+    loops = _solve(definitions, values, _resistor_outputs(causal, variables), graph)
+    efforts = [values[e] for e in variables.efforts]
+    flows = [values[f] for f in variables.flows]
     storages = [s for s in graph.storages if causal.storage_causality(s.name) is StorageCausality.INTEGRAL]
     states = [State(s.state, s.name, s.kind.value) for s in storages]
     states += [State(i.name, None, "integrator") for i in graph.integrators]
-    ports = _port_values(graph, efforts, flows)
+    ports = _port_values(graph, efforts, flows, _placeholders(graph))
     rhs = [efforts[b.index] if s.kind is ElementKind.I else flows[b.index] for s in storages for b in graph.bonds_of[s.name]]
     rhs += [i.expression.xreplace(ports) for i in graph.integrators]
     if graph.state_order:
@@ -185,7 +186,7 @@ def derive_equations(causal: CausalGraph) -> SymbolicSystem:
     if causal.derivative_storages:
         merged, solution = _merge_derivative_storages(causal, states, rhs, efforts, flows)
         efforts, flows, rhs = (_substitute(exprs, solution) for exprs in (efforts, flows, rhs))
-        ports = {**_port_values(graph, efforts, flows), **solution}
+        ports = {**_port_values(graph, efforts, flows, _placeholders(graph)), **solution}
     outputs = [o.expression.xreplace(ports) for o in graph.outputs]
     stages = [stage.expression.xreplace(ports) for stage in graph.stages]
     energies = [_stored_energy(causal, s, efforts, flows) for s in graph.storages]
@@ -247,34 +248,49 @@ def _check_sizes(graph: BondGraph, states, rhs, outputs) -> None:
 
 
 # -- one defining equation per bond variable -----------------------------------
-def _effort(bond: Bond) -> sympy.Symbol:
-    return sympy.Symbol(f"e[{bond.index}]", real=True)
+@dataclass(frozen=True)
+class _BondVariables:
+    """The unknowns ``e[k]`` and ``f[k]`` of every bond, each symbol created once."""
 
+    efforts: tuple[sympy.Symbol, ...]
+    flows: tuple[sympy.Symbol, ...]
 
-def _flow(bond: Bond) -> sympy.Symbol:
-    return sympy.Symbol(f"f[{bond.index}]", real=True)
+    @classmethod
+    def of(cls, graph: BondGraph) -> "_BondVariables":
+        indices = range(len(graph.bonds))
+        return cls(
+            tuple(sympy.Symbol(f"e[{k}]", real=True) for k in indices),
+            tuple(sympy.Symbol(f"f[{k}]", real=True) for k in indices),
+        )
+
+    def effort(self, bond: Bond) -> sympy.Symbol:
+        return self.efforts[bond.index]
+
+    def flow(self, bond: Bond) -> sympy.Symbol:
+        return self.flows[bond.index]
 
 
 def _derivative_output(element: str) -> sympy.Symbol:
     return sympy.Symbol(f"d[{element}]", real=True)
 
 
-def _bond_definitions(causal: CausalGraph) -> dict[sympy.Symbol, tuple[sympy.Expr, str]]:
+def _bond_definitions(causal: CausalGraph, variables: _BondVariables) -> dict[sympy.Symbol, tuple[sympy.Expr, str]]:
     """Each bond variable's defining expression and the element that defines it."""
     definitions: dict[sympy.Symbol, tuple[sympy.Expr, str]] = {}
     for element in causal.graph.elements:
-        for variable, expression in _element_equations(causal, element):
+        for variable, expression in _element_equations(causal, element, variables):
             definitions[variable] = (expression, element.name)
     return definitions
 
 
-def _element_equations(causal: CausalGraph, element: Element) -> list[tuple[sympy.Symbol, sympy.Expr]]:
+def _element_equations(causal: CausalGraph, element: Element, variables: _BondVariables) -> list[tuple[sympy.Symbol, sympy.Expr]]:
     graph, name, kind = causal.graph, element.name, element.kind
     bonds = graph.bonds_of[name]
+    _effort, _flow = variables.effort, variables.flow
     if kind.is_junction:
-        return _junction_equations(causal, name, kind, bonds)
+        return _junction_equations(causal, name, kind, bonds, variables)
     if kind.is_two_port:
-        return _two_port_equations(causal, element)
+        return _two_port_equations(causal, element, variables)
     (bond,) = bonds
     sets_effort = causal.effort_setter(bond) == name
     if kind.is_source:
@@ -284,12 +300,13 @@ def _element_equations(causal: CausalGraph, element: Element) -> list[tuple[symp
         if causal.storage_causality(name) is StorageCausality.DERIVATIVE:
             return [(_flow(bond) if kind is ElementKind.C else _effort(bond), _derivative_output(name))]
         return [(_effort(bond) if kind is ElementKind.C else _flow(bond), element.law.expression)]
-    return [_resistor_equation(element, bond, sets_effort)]
+    return [_resistor_equation(element, bond, sets_effort, variables)]
 
 
-def _resistor_equation(element: Element, bond: Bond, sets_effort: bool) -> tuple[sympy.Symbol, sympy.Expr]:
+def _resistor_equation(element: Element, bond: Bond, sets_effort: bool, variables: _BondVariables) -> tuple[sympy.Symbol, sympy.Expr]:
     """R: ``e = law(f)`` in resistance causality, ``f = law(e)`` in conductance causality."""
     law = element.law
+    _effort, _flow = variables.effort, variables.flow
     own = {flow_symbol(element.name): _flow(bond), effort_symbol(element.name): _effort(bond)}
     natural = sets_effort == (law.output is LawOutput.EFFORT)
     # against its law only a linear one can be used (assign_causality guarantees it)
@@ -297,38 +314,46 @@ def _resistor_equation(element: Element, bond: Bond, sets_effort: bool) -> tuple
     return (_effort(bond) if sets_effort else _flow(bond)), expression.xreplace(own)
 
 
-def _junction_equations(causal, name, kind, bonds) -> list[tuple[sympy.Symbol, sympy.Expr]]:
-    """0-junction: common effort, flows sum to zero; 1-junction: the dual."""
+def _junction_equations(causal, name, kind, bonds, variables: _BondVariables) -> list[tuple[sympy.Symbol, sympy.Expr]]:
+    """0-junction: common effort, flows sum to zero; 1-junction: the dual.
+
+    The strong bond's summed variable is ``-s_strong * sum(s_b * x_b)`` over
+    the other bonds (``s = +1`` into the junction), built as one sum of
+    ``+x_b`` and ``-x_b`` terms.
+    """
     zero = kind is ElementKind.ZERO
     if zero:
         strong = next(b for b in bonds if causal.effort_setter(b) != name)
-        common, summed = _effort, _flow
+        common, summed = variables.effort, variables.flow
     else:
         strong = next(b for b in bonds if causal.effort_setter(b) == name)
-        common, summed = _flow, _effort
-    equations = [(common(b), common(strong)) for b in bonds if b is not strong]
-    others = sympy.Add(*(b.sign_at(name) * summed(b) for b in bonds if b is not strong))
-    equations.append((summed(strong), -strong.sign_at(name) * others))
+        common, summed = variables.flow, variables.effort
+    others = [b for b in bonds if b is not strong]
+    equations = [(common(b), common(strong)) for b in others]
+    sign = -strong.sign_at(name)
+    terms = [summed(b) if sign * b.sign_at(name) == 1 else -summed(b) for b in others]
+    equations.append((summed(strong), sympy.Add(*terms)))
     return equations
 
 
-def _two_port_equations(causal: CausalGraph, element: Element) -> list[tuple[sympy.Symbol, sympy.Expr]]:
+def _two_port_equations(causal: CausalGraph, element: Element, variables: _BondVariables) -> list[tuple[sympy.Symbol, sympy.Expr]]:
     """TF(r): e1 = r*e2, f2 = r*f1.  GY(r): e1 = r*f2, e2 = r*f1 (port 1 in, port 2 out)."""
     port1, port2 = causal.graph.ports(element.name)
     r = element.value
     sets_e1 = causal.effort_setter(port1) == element.name
-    e1, f1, e2, f2 = _effort(port1), _flow(port1), _effort(port2), _flow(port2)
+    e1, f1 = variables.effort(port1), variables.flow(port1)
+    e2, f2 = variables.effort(port2), variables.flow(port2)
     if element.kind.is_transformer:
         return [(e1, r * e2), (f2, r * f1)] if sets_e1 else [(e2, e1 / r), (f1, f2 / r)]
     return [(e1, r * f2), (e2, r * f1)] if sets_e1 else [(f2, e1 / r), (f1, e2 / r)]
 
 
-def _resistor_outputs(causal: CausalGraph) -> set[sympy.Symbol]:
+def _resistor_outputs(causal: CausalGraph, variables: _BondVariables) -> set[sympy.Symbol]:
     """The variables resistors compute: the tearing candidates of algebraic loops."""
     torn = set()
     for name in causal.assumed_resistors:
         (bond,) = causal.graph.bonds_of[name]
-        torn.add(_effort(bond) if causal.effort_setter(bond) == name else _flow(bond))
+        torn.add(variables.effort(bond) if causal.effort_setter(bond) == name else variables.flow(bond))
     return torn
 
 
@@ -421,18 +446,33 @@ def _solve_loop(component, definitions, values, tear_candidates, graph) -> Algeb
     return AlgebraicLoop(elements, bonds, tuple(str(t) for t in torn))
 
 
-def _port_values(graph: BondGraph, efforts, flows) -> dict[sympy.Symbol, sympy.Expr]:
-    """``e(X)``/``f(X)`` placeholders -> bond expressions."""
+def _placeholders(graph: BondGraph) -> set[sympy.Symbol]:
+    """The symbols of the outputs, stages and integrators: where ``e(X)``/``f(X)`` can appear."""
+    expressions = [o.expression for o in graph.outputs] + [s.expression for s in graph.stages]
+    expressions += [i.expression for i in graph.integrators]
+    return set().union(*(e.free_symbols for e in expressions))
+
+
+def _port_values(graph: BondGraph, efforts, flows, used: set[sympy.Symbol]) -> dict[sympy.Symbol, sympy.Expr]:
+    """``e(X)``/``f(X)`` placeholders among ``used`` -> bond expressions.
+
+    ``e(X)`` and ``f(X)`` are the port variables of a one-port ``X``, ``e(X)``
+    the common effort of a 0-junction, ``f(X)`` the common flow of a
+    1-junction.
+    """
     ports = {}
-    for element in graph.elements:
+    for symbol in used:
+        name = symbol.name
+        if len(name) < 4 or name[1] != "(" or name[-1] != ")" or name[0] not in "ef":
+            continue
+        element = graph.element.get(name[2:-1])
+        if element is None:
+            continue
         first = graph.bonds_of[element.name][0]
-        if element.kind.is_one_port:
-            ports[effort_symbol(element.name)] = efforts[first.index]
-            ports[flow_symbol(element.name)] = flows[first.index]
-        elif element.kind is ElementKind.ZERO:
-            ports[effort_symbol(element.name)] = efforts[first.index]
-        elif element.kind is ElementKind.ONE:
-            ports[flow_symbol(element.name)] = flows[first.index]
+        if name[0] == "e" and (element.kind.is_one_port or element.kind is ElementKind.ZERO):
+            ports[symbol] = efforts[first.index]
+        elif name[0] == "f" and (element.kind.is_one_port or element.kind is ElementKind.ONE):
+            ports[symbol] = flows[first.index]
     return ports
 
 

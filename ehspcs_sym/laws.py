@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections import ChainMap
 from collections.abc import Iterable, Mapping
 
 import sympy
@@ -115,7 +116,7 @@ class _Context:
         own, law_expression = self._own_variable(element)
         where = f"{self.where}: element {element.name!r}"
         own_value = self._own_value(element, own)
-        at = {**self.numbers, own: own_value}
+        at = ChainMap({own: own_value}, self.numbers)  # no copy of every value per law: linear in the model size
         problems = [f"{where}: its law {why}" for why in self._denominators(law_expression, at)]
         if problems:
             return problems
@@ -125,7 +126,7 @@ class _Context:
         if element.law.linear_value is not None:
             return []  # a positive constant (checked with the values); the slope is that constant
         slope = partial_derivative(law_expression, own)
-        sides = [_evaluate(slope, {**at, own: own_value + side * ONE_SIDED_STEP}) for side in (1, -1)]
+        sides = [_evaluate(slope, ChainMap({own: own_value + side * ONE_SIDED_STEP}, self.numbers)) for side in (1, -1)]
         for side in sides:
             if not _finite(side):
                 what = "does not fit a double" if side.imag == 0 and math.isinf(side.real) else f"is {_describe(side)}"

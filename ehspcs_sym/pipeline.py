@@ -10,6 +10,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ehspcs_sym.causality import assign_causality
+from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.equations import SymbolicSystem, derive_equations
 from ehspcs_sym.graph import BondGraph
 from ehspcs_sym.laws import check_laws
@@ -17,6 +18,7 @@ from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import load_model
 
 
+@paused_collection()
 def compile_graph(graph: BondGraph) -> SymbolicSystem:
     """Assign causality to a validated bond graph, derive its equations, check its laws for its values."""
     system = derive_equations(assign_causality(graph))

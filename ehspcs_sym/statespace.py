@@ -18,6 +18,7 @@ from functools import cached_property
 import numpy as np
 import sympy
 
+from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.derivatives import NON_SMOOTH, partial_derivative
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError, did_you_mean
@@ -236,6 +237,12 @@ def sparse_jacobian(
     column = {v: j for j, v in enumerate(variables)}
     entries = {}
     for i, expression in enumerate(expressions):
+        linear = _linear_coefficients(expression, column)
+        if linear is not None:
+            for j, coefficient in sorted(linear.items()):
+                if coefficient != 0:
+                    entries[(i, j)] = coefficient
+            continue
         for symbol in sorted(expression.free_symbols & column.keys(), key=column.__getitem__):
             derivative = partial_derivative(expression, symbol)
             if derivative != 0:
@@ -243,6 +250,38 @@ def sparse_jacobian(
     return entries
 
 
+def _linear_coefficients(expression: sympy.Expr, column: Mapping[sympy.Symbol, int]) -> dict[int, sympy.Expr] | None:
+    """``{column: coefficient}`` when every term of ``expression`` is a variable-free product times one variable.
+
+    For ``sum_k c_k * v_k + r`` (``c_k``, ``r`` free of the variables) the
+    partial derivative by ``v`` is the sum of the ``c_k`` of the terms in
+    ``v``: exactly what :func:`partial_derivative` returns (the same
+    canonical sympy sums and products), without differentiating term by
+    term.  None when some term is not of that form (then the caller
+    differentiates).
+    """
+    terms = expression.args if expression.is_Add else (expression,)
+    coefficients: dict[int, list[sympy.Expr]] = {}
+    for term in terms:
+        if term in column:
+            coefficients.setdefault(column[term], []).append(sympy.Integer(1))
+            continue
+        factors = term.args if term.is_Mul else (term,)
+        found = None
+        for k, factor in enumerate(factors):
+            if factor in column:
+                if found is not None:
+                    return None
+                found = k
+            elif factor.free_symbols & column.keys():
+                return None  # a variable inside a power, a function or a sum: differentiate
+        if found is not None:
+            rest = sympy.Mul(*factors[:found], *factors[found + 1:])
+            coefficients.setdefault(column[factors[found]], []).append(rest)
+    return {j: sympy.Add(*parts) for j, parts in coefficients.items()}
+
+
+@paused_collection()
 def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None) -> StateSpace:
     """The state-space matrices of ``system`` (Jacobians at ``at`` if nonlinear).
 

@@ -21,6 +21,7 @@ import mpmath
 import sympy
 
 from ehspcs_sym.budget import bounded_cancel
+from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.components import ComponentLibrary, default_library
 from ehspcs_sym.errors import ModelError, Problems
 from ehspcs_sym.graph import (
@@ -93,6 +94,7 @@ def load_model(path: str | Path | None = None) -> BondGraph:
     return parse_model(text, source=source)
 
 
+@paused_collection()
 def parse_model(text: str, source: str = "<string>", library: ComponentLibrary | None = None) -> BondGraph:
     """Parse and validate model text in the ``ehspcs-bondgraph/1`` format.
 
