@@ -1,6 +1,6 @@
 """Time and peak memory of every pipeline stage on the N-lump hydraulic line, N = 10 to 10^5.
 
-``python -m benchmarks.bench_scaling [--max-n 1000] [--compile-max-n 2000] [--lumps N ...]``
+``python -m benchmarks.bench_scaling [--max-n 1000] [--codegen-max-n 2000] [--compile-max-n 1000] [--lumps N ...]``
 
 Each N runs in a fresh process (cold sympy cache, nothing shared between
 sizes), from the model text (:func:`benchmarks.lumped_line.lumped_line_model`,
@@ -12,13 +12,16 @@ sizes), from the model text (:func:`benchmarks.lumped_line.lumped_line_model`,
   pipeline runs for the model's values;
 - matrices: sparse symbolic A, B, C, D (:func:`~ehspcs_sym.statespace.linearise`);
 - numeric: the same as ``scipy.sparse`` arrays at the model's values;
-- codegen: the C library rendered to strings (nothing written);
+- codegen: the C library rendered to strings (nothing written; only up to
+  ``--codegen-max-n``);
 - compile: ``cc -O2`` of the rendered library into a shared object (only up
-  to ``--compile-max-n``: the single translation unit grows with N).
+  to ``--compile-max-n``).
 
 Peak memory is the process's maximum resident set (``ru_maxrss``, imports
-included; the imports alone are printed as the baseline).  Times are wall
-clock on a shared machine: compare the ratios of one run.
+included; the imports alone are printed as the baseline).  Stage times are
+wall clock; the CPU column (``time.process_time``) is what a loaded shared
+machine inflates least (the compiler runs in a child process, whose CPU is
+not counted there).  Compare the ratios of one run.
 """
 
 from __future__ import annotations
@@ -47,12 +50,13 @@ import scipy.sparse  # imported before the clock starts, like the rest
 def peak_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-lumps, compile_c = int(sys.argv[1]), sys.argv[2] == "1"
+lumps, render_c, compile_c = int(sys.argv[1]), sys.argv[2] == "1", sys.argv[3] == "1"
 result = {"lumps": lumps, "imports_mb": peak_mb()}
 text = lumped_line_model(lumps)
-clock = time.perf_counter
 def stage(name, function, *args):
-    start = clock(); value = function(*args); result[name] = clock() - start
+    start, cpu = time.perf_counter(), time.process_time()
+    value = function(*args)
+    result[name], result[name + "_cpu"] = time.perf_counter() - start, time.process_time() - cpu
     return value
 graph = stage("parse", parse_model, text, f"line_{lumps}.toml")
 causal = stage("causality", assign_causality, graph)
@@ -63,8 +67,9 @@ def equations(causal):
 system = stage("equations", equations, causal)
 space = stage("matrices", linearise, system)
 numeric = stage("numeric", space.numeric_sparse, graph.parameter_values)
-sources = stage("codegen", render_library, system, CLibraryOptions(prefix="line", banner="benchmark"))
-if compile_c:
+if render_c:
+    sources = stage("codegen", render_library, system, CLibraryOptions(prefix="line", banner="benchmark"))
+if render_c and compile_c:
     with tempfile.TemporaryDirectory() as scratch:
         stage("compile", compile_shared, sources, Path(scratch) / "libline.so")
 result["states"] = len(system.states)
@@ -74,9 +79,9 @@ print(json.dumps(result))
 """
 
 
-def measure(lumps: int, compile_c: bool) -> dict:
+def measure(lumps: int, render_c: bool, compile_c: bool) -> dict:
     """One size in a fresh process."""
-    command = [sys.executable, "-c", ONE_SIZE, str(lumps), "1" if compile_c else "0"]
+    command = [sys.executable, "-c", ONE_SIZE, str(lumps), "1" if render_c else "0", "1" if compile_c else "0"]
     completed = subprocess.run(command, capture_output=True, text=True)
     if completed.returncode != 0:
         tail = (completed.stderr.strip().splitlines() or ["(no output)"])[-1]
@@ -89,9 +94,10 @@ def _row(result: dict) -> str:
         return f"| {result['lumps']} | failed: {result['error']} |"
     cells = [f"{result[s]:.3f}" if s in result else "-" for s in STAGES]
     total = sum(result.get(s, 0.0) for s in STAGES)
+    cpu = sum(result.get(s + "_cpu", 0.0) for s in STAGES)
     return (
         f"| {result['lumps']} | {result['states']} | {result['nonzeros']} | " + " | ".join(cells)
-        + f" | {total:.3f} | {result['peak_mb']:.0f} |"
+        + f" | {total:.3f} | {cpu:.3f} | {result['peak_mb']:.0f} |"
     )
 
 
@@ -99,14 +105,15 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--lumps", type=int, nargs="+", help="the sizes N to run (default: 10 to 10^5)")
     parser.add_argument("--max-n", type=int, default=None, help="leave out sizes above this N")
-    parser.add_argument("--compile-max-n", type=int, default=2_000, help="compile the C library only up to this N")
+    parser.add_argument("--codegen-max-n", type=int, default=2_000, help="render the C library only up to this N")
+    parser.add_argument("--compile-max-n", type=int, default=1_000, help="compile the C library only up to this N")
     args = parser.parse_args(argv)
     sizes = [n for n in (args.lumps or SIZES) if args.max_n is None or n <= args.max_n]
-    print("| N | states | non-zeros | " + " | ".join(f"{s} (s)" for s in STAGES) + " | total (s) | peak MB |")
-    print("| " + " | ".join(["---"] * (len(STAGES) + 5)) + " |")
+    print("| N | states | non-zeros | " + " | ".join(f"{s} (s)" for s in STAGES) + " | total (s) | total CPU (s) | peak MB |")
+    print("| " + " | ".join(["---"] * (len(STAGES) + 6)) + " |")
     results = []
     for lumps in sizes:
-        result = measure(lumps, lumps <= args.compile_max_n)
+        result = measure(lumps, lumps <= args.codegen_max_n, lumps <= args.compile_max_n)
         results.append(result)
         print(_row(result), flush=True)
     done = {r["lumps"]: r for r in results if "error" not in r}
@@ -115,8 +122,9 @@ def main(argv: list[str] | None = None) -> None:
     derive = ("parse", "causality", "equations", "matrices", "numeric")
     for small, large in ((100, 1_000), (2_000, 20_000), (1_000, 10_000), (10_000, 100_000)):
         if small in done and large in done:
-            ratio = sum(done[large][s] for s in derive) / sum(done[small][s] for s in derive)
-            print(f"text -> numeric sparse A, B, C, D: t(N={large}) / t(N={small}) = {ratio:.1f} (linear: 10)")
+            wall = sum(done[large][s] for s in derive) / sum(done[small][s] for s in derive)
+            cpu = sum(done[large][s + "_cpu"] for s in derive) / sum(done[small][s + "_cpu"] for s in derive)
+            print(f"text -> numeric sparse A, B, C, D: t(N={large}) / t(N={small}) = {wall:.1f} wall, {cpu:.1f} CPU (linear: 10)")
 
 
 if __name__ == "__main__":

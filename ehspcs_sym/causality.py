@@ -140,6 +140,7 @@ class _Assignment:
         self.graph = graph
         self.setter: list[str | None] = [None] * len(graph.bonds)
         self.queue: deque[str] = deque()
+        self.trail: list[int] | None = None  # bonds assigned by the current attempt of fix_either
 
     def sets_effort(self, element: str, bond: Bond) -> bool | None:
         setter = self.setter[bond.index]
@@ -151,15 +152,24 @@ class _Assignment:
         self.assign(bond, element if sets_effort else bond.other_end(element), cause=element)
 
     def fix_either(self, element: str, prefer_effort: bool) -> None:
-        """Give a free resistor its preferred causality, or the other if that one conflicts."""
-        saved = list(self.setter)
+        """Give a free resistor its preferred causality, or the other if that one conflicts.
+
+        The bonds the first attempt assigns are recorded, and freed again if it
+        conflicts (the queue is empty before each attempt), so a try costs what
+        it assigns, not a copy of every bond's stroke.
+        """
+        self.trail = []
         try:
             self.fix(element, sets_effort=prefer_effort)
             self.propagate()
         except CausalityError:
-            self.setter, self.queue = saved, deque()
+            for index in self.trail:
+                self.setter[index] = None
+            self.trail, self.queue = None, deque()
             self.fix(element, sets_effort=not prefer_effort)
             self.propagate()
+        finally:
+            self.trail = None
 
     def require(self, element: str, sets_effort: bool) -> None:
         """Like :meth:`fix`, but the bond may already be assigned, consistently."""
@@ -185,6 +195,8 @@ class _Assignment:
                 f"needs its effort set by {effort_setter!r}, but it is already set by {current!r}"
             )
         self.setter[bond.index] = effort_setter
+        if self.trail is not None:
+            self.trail.append(bond.index)
         self.queue.extend((bond.tail, bond.head))
 
     def propagate(self) -> None:
