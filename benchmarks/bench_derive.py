@@ -10,7 +10,9 @@ equations (with the law checks the pipeline runs) -> A, B, C, D; the peer's
   graph is parsed (for the peer: after ``import BondGraphTools`` and after its
   model is built from the graph, which is timed separately and reported);
   sympy's caches are cold for the derivation, as a user's first call finds
-  them;
+  them.  ``sympy.tensor.tensor``, which sympy imports on the first sum it
+  builds (about 30 ms), is imported beforehand in both processes: it is an
+  import, not derivation;
 - warm: the same derivation repeated in one process (sympy's global cache
   then holds the expressions; reported only beside the fresh figures).
 
@@ -32,6 +34,7 @@ PLAIN = Path(__file__).resolve().parents[1] / "tests" / "data" / "models" / "ehs
 OURS = r"""
 import json, sys, time
 from pathlib import Path
+import sympy.tensor.tensor  # imported lazily by sympy's first Add: an import, not derivation
 from ehspcs_sym.model.format import parse_model
 from ehspcs_sym.pipeline import compile_graph
 from ehspcs_sym.statespace import linearise
@@ -46,6 +49,7 @@ print(json.dumps({"wall": wall, "cpu": cpu, "nonzeros": sum(len(e) for e in spac
 PEER = r"""
 import json, sys, time
 from pathlib import Path
+import sympy.tensor.tensor  # as for ours
 import BondGraphTools
 from benchmarks.bgt_peer import to_bondgraphtools
 from ehspcs_sym.model.format import parse_model

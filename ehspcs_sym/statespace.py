@@ -251,34 +251,51 @@ def sparse_jacobian(
 
 
 def _linear_coefficients(expression: sympy.Expr, column: Mapping[sympy.Symbol, int]) -> dict[int, sympy.Expr] | None:
-    """``{column: coefficient}`` when every term of ``expression`` is a variable-free product times one variable.
+    """``{column: coefficient}`` of an expression linear in the variables, or None.
 
-    For ``sum_k c_k * v_k + r`` (``c_k``, ``r`` free of the variables) the
-    partial derivative by ``v`` is the sum of the ``c_k`` of the terms in
-    ``v``: exactly what :func:`partial_derivative` returns (the same
-    canonical sympy sums and products), without differentiating term by
-    term.  None when some term is not of that form (then the caller
-    differentiates).
+    Linear here means a sum of terms, each either free of the variables or a
+    product with exactly one factor that holds them, that factor being a
+    variable or (recursively) such a sum: ``-R*p/I + (V2/C_a - V3/C_c)/R_g``.
+    The partial derivative by ``v`` is then the sum over the terms of (the
+    other factors) times (the factor's coefficient of ``v``): exactly the
+    expressions :func:`partial_derivative` builds by the sum and product
+    rules (the same canonical sympy sums and products), without visiting
+    every term once per variable.  None when some term is not of that form
+    (then the caller differentiates).
     """
     terms = expression.args if expression.is_Add else (expression,)
     coefficients: dict[int, list[sympy.Expr]] = {}
     for term in terms:
-        if term in column:
-            coefficients.setdefault(column[term], []).append(sympy.Integer(1))
-            continue
-        factors = term.args if term.is_Mul else (term,)
-        found = None
-        for k, factor in enumerate(factors):
-            if factor in column:
-                if found is not None:
-                    return None
-                found = k
-            elif factor.free_symbols & column.keys():
-                return None  # a variable inside a power, a function or a sum: differentiate
-        if found is not None:
-            rest = sympy.Mul(*factors[:found], *factors[found + 1:])
-            coefficients.setdefault(column[factors[found]], []).append(rest)
+        found = _term_coefficients(term, column)
+        if found is None:
+            return None
+        for j, coefficient in found.items():
+            coefficients.setdefault(j, []).append(coefficient)
     return {j: sympy.Add(*parts) for j, parts in coefficients.items()}
+
+
+def _term_coefficients(term: sympy.Expr, column: Mapping[sympy.Symbol, int]) -> dict[int, sympy.Expr] | None:
+    """The coefficients of one term of :func:`_linear_coefficients` (``{}`` if it is free of the variables)."""
+    if term in column:
+        return {column[term]: sympy.Integer(1)}
+    factors = term.args if term.is_Mul else (term,)
+    dependent = [k for k, factor in enumerate(factors) if factor in column or factor.free_symbols & column.keys()]
+    if not dependent:
+        return {}
+    if len(dependent) > 1:
+        return None
+    (k,) = dependent
+    factor = factors[k]
+    if factor in column:
+        inner = {column[factor]: sympy.Integer(1)}
+    elif factor.is_Add:
+        inner = _linear_coefficients(factor, column)
+        if inner is None:
+            return None
+    else:
+        return None  # a variable inside a power or a function: differentiate
+    rest = sympy.Mul(*factors[:k], *factors[k + 1:])
+    return {j: rest if coefficient == 1 else rest * coefficient for j, coefficient in inner.items()}
 
 
 @paused_collection()
