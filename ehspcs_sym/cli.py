@@ -382,7 +382,8 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
     wrt = [name.strip() for name in args.wrt.split(",") if name.strip()]
     default = "modes,dc_gain" + (",energy" if args.scenario else "")
     of = [name.strip() for name in (args.of or default).split(",") if name.strip()]
-    result = sensitivities(args.model, wrt, of, _assignments(args.set, "--set"), _assignments(args.at, "--at"), args.scenario)
+    result = sensitivities(args.model, wrt, of, _assignments(args.set, "--set"), _assignments(args.at, "--at"), args.scenario,
+                           scenario_options={"t_end": args.t_end, "load": args.load})
     if args.plot:
         from ehspcs_sym.report.plots import tornado_png
 
@@ -580,7 +581,9 @@ def build_parser() -> argparse.ArgumentParser:
     _model_arguments(sensitivity)
     sensitivity.add_argument("--wrt", required=True, metavar="P1,P2", help="the parameters")
     sensitivity.add_argument("--of", metavar="Q1,Q2", help="modes, dc_gain, energy (default: modes,dc_gain, and energy with --scenario)")
-    sensitivity.add_argument("--scenario", help="the closed-loop scenario whose stage energies (inputs frozen) are differentiated")
+    sensitivity.add_argument("--scenario", help="the closed-loop scenario whose stage energies are differentiated (--wrt may name its load)")
+    sensitivity.add_argument("--t-end", type=_number_option, metavar="S", help="the scenario's duration [s] (default: 2)")
+    sensitivity.add_argument("--load", type=_number_option, metavar="NEWTONS", help="the scenario's load force (default: its own)")
     sensitivity.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input")
     sensitivity.add_argument("--json", action="store_true", help="machine-readable output")
     sensitivity.add_argument("--plot", metavar="FILE.png", help="a tornado chart of the normalised sensitivities")

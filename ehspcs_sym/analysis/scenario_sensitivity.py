@@ -1,40 +1,57 @@
-"""Sensitivities of a scenario's stage energies and efficiencies by CasADi AD.
+"""Closed-loop sensitivities of a scenario's stage energies and efficiencies: CasADi AD of what ``energy`` reports.
 
-The run is the closed-loop scenario (``simulate``); its sampled inputs are
-then held fixed, so these are the *frozen-input* sensitivities: how the
-stage energies of that same input history change with a parameter, without
-the controller's reaction.  The plant and the stage powers are the model's
-own expressions translated to CasADi (``codegen.casadi_functions.to_casadi``)
-with the chosen parameters as symbols:
+``ehspcs-gen energy --set P=theta`` runs the scenario in closed loop (the
+controller designed for ``theta``, the plant stepped by its exact
+zero-order-hold transition) and integrates every power exactly over each
+sample interval (Van Loan's interval Gramian, :func:`~ehspcs_sym.analysis.energy.interval_gramian`).
+This module differentiates that very number:
 
-* ``Phi(p), Gamma(p)``: the exact zero-order-hold transition as CasADi
-  expressions, ``expm`` of the augmented generator ``[[A, B], [0, 0]] h`` by
-  a degree-18 Taylor polynomial on the LAPACK-balanced generator scaled by
-  ``2**-k`` (``k`` and the scaling from the nominal values), then ``k``
-  squarings -- the same plan as ``simulate.integrators.zero_order_hold``;
-* ``x_{k+1} = Phi x_k + Gamma u_k`` over the samples (``mapaccum``), and
-  each stage energy by the trapezoidal rule on the samples with the input
-  held, ``E += h/2 (P(x_k, u_k) + P(x_{k+1}, u_k))``;
-* ``jacobian`` of the energies and of the efficiencies (stage energy over
-  the first stage's) with respect to the parameters: forward AD.
+* the closed loop as one CasADi expression (:mod:`ehspcs_sym.analysis.casadi_loop`,
+  the law of the generated C written in CasADi and checked against it sample by
+  sample), a function of the parameters ``theta`` and of the controller
+  design ``d``;
+* ``E_q = sum(Q_q(theta) * X)`` with ``X = integral_0^h exp(M t) G exp(M^T t) dt``,
+  ``G = sum_k z_k z_k^T`` over the intervals and ``M = [[A, B], [0, 0]]``:
+  Van Loan's block exponential of the balanced generator (Taylor, then the
+  doublings ``X(2 tau) = X(tau) + Phi X(tau) Phi^T``), ``Q_q`` half the
+  Hessian of each power (the powers of a linear model are quadratic forms);
+* the design ``d(theta)`` (the reduced model and observer from the model's
+  eigen-decomposition, which CasADi cannot express) by central differences
+  of :func:`~ehspcs_sym.simulate.controllers.design_controller` at relative
+  steps of :data:`DESIGN_STEP` and half of it, Richardson-extrapolated (a
+  smooth function: the error is about ``DESIGN_STEP**4``), then ``dE/dtheta = dE/dtheta|_d + dE/dd . dd/dtheta`` by
+  forward AD along ``(e_j, dd/dtheta_j)``.
 
-Linear models only (the transition must not depend on the state).
+The closed loop is smooth only between switches of the law (the voltage
+limit, the current and speed window, the sliding layer, the fuzzy ramps,
+the anti-windup).  The derivative is printed only when the loop takes the
+same branch at every sample at ``theta_j (1 +- CHECK_STEP)`` as at
+``theta_j`` (and when ``--set`` accepts both values); otherwise
+:class:`NoDerivative` says which switch moved, and no number is given.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 
 import casadi
 import numpy as np
 
+from ehspcs_sym.analysis.casadi_loop import BRANCHES, LOAD, STRUCTURE_FIELDS, ClosedLoopGraph, DesignVector, closed_loop_graph, taylor_expm
 from ehspcs_sym.analysis.linear import AnalysisError
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.statespace import StateSpace
 
-_TAYLOR_DEGREE = 18
+DESIGN_STEP = 1e-3
+"""Relative step of the central differences of the controller design (absolute for a parameter at 0)."""
+CHECK_STEP = 1e-4
+"""Relative step at which the loop must take the same branches for the derivative to be given."""
+
+
+class NoDerivative(AnalysisError):
+    """The closed loop is not differentiable there (a switch of the law moves within the check step)."""
 
 
 @dataclass(frozen=True)
@@ -44,7 +61,6 @@ class StageSensitivity:
     efficiency: float
     d_energy: dict[str, float]
     d_efficiency: dict[str, float]
-
     normalised: dict[str, float | None]  # (theta / E) dE/d theta
 
     def as_json(self) -> dict:
@@ -52,89 +68,182 @@ class StageSensitivity:
                 "d_energy": self.d_energy, "d_efficiency": self.d_efficiency, "normalised": self.normalised}
 
 
-def _expm(scaled: casadi.Function, size: int, doublings: int) -> casadi.Function:
-    """``theta -> expm(M(theta) 2**doublings)`` for ``M = scaled(theta)`` of norm below 1/2:
-    a Taylor polynomial, then squarings (MX, so the graph stays small)."""
-    theta = casadi.MX.sym("theta", scaled.size1_in(0))
-    matrix = scaled(theta)
-    term = casadi.MX.eye(size)
-    total = casadi.MX.eye(size)
-    for order in range(1, _TAYLOR_DEGREE + 1):
-        term = casadi.mtimes(term, matrix) / order
-        total = total + term
-    for _ in range(doublings):
-        total = casadi.mtimes(total, total)
-    return casadi.Function("transition", [theta], [total])
+@dataclass(frozen=True)
+class LoopSettings:
+    """What the ``energy`` run is: the scenario and the controller options (as ``simulate``)."""
+
+    scenario: object
+    controller: str = "smc"
+    u_max: float = 380.0
+    check_step: float = CHECK_STEP
 
 
-def energy_function(system: SymbolicSystem, space: StateSpace, values: dict[str, float], wrt: Sequence[str],
-                    inputs: np.ndarray, h: float) -> casadi.Function:
-    """``theta -> (stage energies, efficiencies)`` over the held ``inputs`` (one row per sample), from rest."""
+def design_at(system: SymbolicSystem, space: StateSpace, values: Mapping[str, float], settings: LoopSettings):
+    """The controller ``simulate`` designs for a linear model with ``values``."""
+    from ehspcs_sym.simulate.controllers import design_controller
+
+    values = {name: value for name, value in values.items() if name in system.graph.parameter_values}
+    valued = replace(system, graph=system.graph.with_parameter_values(values))
+    s = settings.scenario
+    return design_controller(valued, space.numeric(values), settings.controller, s.h, settings.u_max, rest=(s.x_start, 0.0))
+
+
+def _step(value: float, relative: float) -> float:
+    return relative * (abs(value) if value != 0 else 1.0)
+
+
+def design_derivatives(system, space, values, wrt, settings, vector: DesignVector) -> np.ndarray:
+    """``dd/dtheta`` (one column per parameter): central differences at :data:`DESIGN_STEP` and half of it,
+    Richardson-extrapolated (error about ``DESIGN_STEP**4``); the design must keep its structure and the
+    two differences agree (a smooth design), else :class:`NoDerivative`."""
+    nominal = design_at(system, space, values, settings)
+    columns = []
+    for name in wrt:
+        if name not in system.parameters:  # the load: the design does not see it
+            columns.append(np.zeros(len(vector.names)))
+            continue
+        step = _step(values[name], DESIGN_STEP)
+        differences = []
+        for size in (step, step / 2):
+            sides = []
+            for sign in (1, -1):
+                side = design_at(system, space, {**values, name: values[name] + sign * size}, settings)
+                structure = [f for f in STRUCTURE_FIELDS if getattr(side, f) != getattr(nominal, f)]
+                if DesignVector.of(side).names != vector.names or structure:
+                    raise NoDerivative(f"no derivative w.r.t. {name}: the controller design changes its structure "
+                                       f"within {DESIGN_STEP:g} of {values[name]:g} ({', '.join(structure) or 'its limits'})")
+                sides.append(DesignVector.of(side).values)
+            differences.append((sides[0] - sides[1]) / (2 * size))
+        coarse, fine = differences
+        extrapolated = (4 * fine - coarse) / 3
+        if np.any(np.abs(coarse - fine) > 1e-3 * np.abs(extrapolated) + 1e-9 * np.abs(vector.values) / step):
+            raise NoDerivative(f"no derivative w.r.t. {name}: the controller design is not smooth within "
+                               f"{DESIGN_STEP:g} of {values[name]:g}")
+        columns.append(extrapolated)
+    return np.column_stack(columns) if columns else np.zeros((len(vector.names), 0))
+
+
+def _power_forms(system: SymbolicSystem, values: Mapping[str, float], wrt: Sequence[str], theta: casadi.SX) -> casadi.Function:
+    """``theta -> [Q_1, ..., Q_k]`` (each ``(n+m)^2``, column-major): half the Hessians of the powers ``energy`` integrates."""
+    from ehspcs_sym.analysis.energy import energy_terms
     from ehspcs_sym.codegen.casadi_functions import to_casadi
-    from ehspcs_sym.simulate.integrators import augmented_generator, balance, squaring_plan
 
-    if not space.linear:
-        raise AnalysisError("scenario energy sensitivities need a linear model (the transition must not depend on the state)")
+    terms = energy_terms(system)
+    if any(form.rest != 0 for form in terms.forms):
+        raise AnalysisError("a power of this model is not a quadratic form of the states and inputs: no exact energies to differentiate")
+    variables = [*system.state_symbols, *system.input_symbols]
+    z = casadi.SX.sym("z", len(variables))
+    table = {make_symbol(p): (theta[list(wrt).index(p)] if p in wrt else casadi.SX(values[p])) for p in system.parameters}
+    table.update({v: z[k] for k, v in enumerate(variables)})
+    forms = [casadi.reshape(casadi.hessian(to_casadi(p, table), z)[0] / 2, -1, 1) for p in terms.powers]
+    return casadi.Function("power_forms", [theta], [casadi.horzcat(*forms)])
+
+
+def interval_energies(graph: ClosedLoopGraph, forms: casadi.Function, normaliser: float) -> casadi.MX:
+    """``sum(Q_q * X)`` for every power: the exact integrals over the run's intervals (the dual Gramian ``X``)."""
+    size = graph.states + graph.inputs
+    samples = graph.z[:, : graph.z.size2() - 1]  # interval k starts at sample k; the last sample starts none
+    outer = np.outer(graph.scaling, graph.scaling)
+    gram = casadi.mtimes(samples, samples.T) * casadi.DM(graph.tau / outer / normaliser)
+    block = casadi.blockcat([[-graph.balanced, gram], [casadi.MX(size, size), graph.balanced.T]])
+    base = taylor_expm(graph.balanced, size, 0)
+    x = casadi.mtimes(base, taylor_expm(block, 2 * size, 0)[:size, size:])
+    phi = base
+    for _ in range(graph.doublings):
+        x = x + casadi.mtimes(casadi.mtimes(phi, x), phi.T)
+        phi = casadi.mtimes(phi, phi)
+    gramian = (x + x.T) / 2 * casadi.DM(outer * normaliser)
+    return casadi.mtimes(forms(graph.theta).T, casadi.reshape(gramian, -1, 1))
+
+
+def _branch_change(run: casadi.Function, reference: np.ndarray, theta, design, h: float) -> str | None:
+    branches = np.array(run(theta, design)[1])
+    moved = np.argwhere(branches != reference)
+    if moved.size == 0:
+        return None
+    row, sample = moved[0]
+    return f"the {BRANCHES[row]} switches at sample {sample} (t = {sample * h:.6g} s)"
+
+
+def closed_loop_sensitivities(system: SymbolicSystem, space: StateSpace, values: dict[str, float], wrt: Sequence[str],
+                              settings: LoopSettings) -> tuple[StageSensitivity, ...]:
+    """Stage energies, efficiencies and their closed-loop derivatives w.r.t. ``wrt`` (see the module docstring).
+
+    Raises
+    ------
+    NoDerivative
+        Where a switch of the law moves within :data:`CHECK_STEP`, ``--set``
+        refuses a value within it, or the design changes its structure.
+    AnalysisError
+        For a nonlinear model or one without stages.
+    """
     if not system.stage_names:
         raise AnalysisError("the model declares no [stages]: there are no stage energies")
-    n, m = len(system.states), len(system.inputs)
-    theta = casadi.SX.sym("theta", len(wrt))
-    table = {make_symbol(p): (theta[wrt.index(p)] if p in wrt else casadi.SX(values[p])) for p in system.parameters}
-    generator = casadi.SX(n + m, n + m)
-    for name, (rows, cols) in (("A", (0, 0)), ("B", (0, n))):
-        for (i, j), entry in space.entries[name].items():
-            generator[rows + i, cols + j] = to_casadi(entry, table)
-    nominal = augmented_generator(space.numeric(values))
-    _, scaling = balance(nominal)
-    tau, doublings = squaring_plan(nominal * scaling[None, :] / scaling[:, None], h)
-    balanced = generator * casadi.DM(scaling[None, :] / scaling[:, None])
-    exponential = _expm(casadi.Function("balanced", [theta], [balanced * tau]), n + m, doublings)
-    x, u = casadi.SX.sym("x", n), casadi.SX.sym("u", m)
-    point = {**table, **{s: x[k] for k, s in enumerate(system.state_symbols)},
-             **{s: u[k] for k, s in enumerate(system.input_symbols)}}
-    power = casadi.Function("stage_power", [x, u, theta], [casadi.vertcat(*(to_casadi(q, point) for q in system.stage_powers))])
-    stages = len(system.stage_names)
-    energy = casadi.SX.sym("E", stages)
-    phi_in, gamma_in = casadi.SX.sym("Phi", n, n), casadi.SX.sym("Gamma", n, m)
-    following = casadi.mtimes(phi_in, x) + casadi.mtimes(gamma_in, u)
-    gained = energy + h / 2 * (power(x, u, theta) + power(following, u, theta))
-    step = casadi.Function("step", [casadi.vertcat(x, energy), u, phi_in, gamma_in, theta], [casadi.vertcat(following, gained)])
-    parameters = casadi.MX.sym("theta", len(wrt))
-    transition = exponential(parameters) * casadi.DM(scaling[:, None] / scaling[None, :])
-    run = step.mapaccum("run", inputs.shape[0] - 1)
-    final = run(casadi.DM.zeros(n + stages), casadi.DM(inputs[:-1].T), transition[:n, :n], transition[:n, n:], parameters)[:, -1]
-    energies = final[n:]
-    efficiencies = energies / energies[0]
-    return casadi.Function("stage_energies", [parameters], [energies, efficiencies, casadi.jacobian(energies, parameters),
-                                                              casadi.jacobian(efficiencies, parameters)])
-
-
-def scenario_sensitivities(system: SymbolicSystem, space: StateSpace, values: dict[str, float], wrt: Sequence[str],
-                           inputs: np.ndarray, h: float) -> tuple[StageSensitivity, ...]:
-    """Stage energies, efficiencies and their derivatives w.r.t. ``wrt`` over the held ``inputs``."""
-    function = energy_function(system, space, values, wrt, inputs, h)
-    energies, efficiencies, d_energies, d_efficiencies = (np.array(v) for v in function([values[p] for p in wrt]))
+    scenario = settings.scenario
+    values = {**values, LOAD: scenario.load} if LOAD in wrt and LOAD not in system.parameters else dict(values)
+    design = design_at(system, space, values, settings)
+    graph = closed_loop_graph(system, space, values, wrt, design, scenario)
+    theta0, design0 = np.array([values[p] for p in wrt], dtype=float), graph.vector.values
+    run = graph.function()
+    reference_z, reference_branches = (np.array(v) for v in run(theta0, design0))
+    _refuse_at_switches(system, space, values, wrt, settings, run, reference_branches)
+    slopes = design_derivatives(system, space, values, wrt, settings, graph.vector)
+    samples = reference_z[:, :-1]
+    outer = np.outer(graph.scaling, graph.scaling)
+    normaliser = 2 * max(float(np.abs(samples @ samples.T * graph.tau / outer).sum(axis=1).max()), 1e-300)
+    energies = interval_energies(graph, _power_forms(system, values, wrt, casadi.SX.sym("theta", len(wrt))), normaliser)
+    stages = energies[energies.size1() - len(system.stage_names) :]
+    efficiencies = stages / stages[0]
+    outputs = casadi.Function("stage_energies", [graph.theta, graph.design], [stages, efficiencies])
+    w = casadi.MX.sym("w", len(wrt))
+    along = casadi.vertcat(*outputs(casadi.DM(theta0) + w, casadi.DM(design0) + casadi.mtimes(casadi.DM(slopes), w)))
+    value, slope = (np.array(v) for v in casadi.Function("total", [w], [along, casadi.jacobian(along, w)])(np.zeros(len(wrt))))
+    count = len(system.stage_names)
+    e, eta, d_e, d_eta = value[:count], value[count:], slope[:count], slope[count:]
     result = []
     for k, name in enumerate(system.stage_names):
-        energy = float(energies[k, 0])
-        d_energy = {p: float(d_energies[k, j]) for j, p in enumerate(wrt)}
+        energy = float(e[k, 0])
+        d_energy = {p: float(d_e[k, j]) for j, p in enumerate(wrt)}
         result.append(StageSensitivity(
-            name, energy, float(efficiencies[k, 0]), d_energy,
-            {p: float(d_efficiencies[k, j]) for j, p in enumerate(wrt)},
+            name, energy, float(eta[k, 0]), d_energy, {p: float(d_eta[k, j]) for j, p in enumerate(wrt)},
             {p: None if energy == 0 else values[p] * d_energy[p] / energy for p in wrt},
         ))
     return tuple(result)
 
 
-def run_scenario_sensitivities(system: SymbolicSystem, space: StateSpace, values: dict[str, float], wrt: Sequence[str],
-                               scenario_name: str, t_end: float | None = None) -> tuple[StageSensitivity, ...]:
-    """Run the closed-loop scenario at ``values``, then the frozen-input sensitivities of its stage energies."""
-    from dataclasses import replace
+def _refuse_at_switches(system, space, values, wrt, settings, run, reference) -> None:
+    """:class:`NoDerivative` unless ``--set`` accepts ``theta_j (1 +- check_step)`` and the loop keeps its branches there."""
+    from ehspcs_sym.errors import ModelError
+    from ehspcs_sym.laws import check_laws
+    from ehspcs_sym.model.checks import override_parameters
 
-    from ehspcs_sym.simulate.run import simulate
+    reference_size = run.size1_in(1)
+    for name in wrt:
+        delta = _step(values[name], settings.check_step)
+        for sign in (1, -1):
+            moved = {**values, name: values[name] + sign * delta}
+            try:
+                if name in system.parameters:
+                    check_laws(replace(system, graph=override_parameters(system.graph, {name: moved[name]})))
+            except ModelError as exc:
+                raise NoDerivative(f"no derivative w.r.t. {name}: {name} = {moved[name]:.6g} (within {settings.check_step:g} of "
+                                   f"{values[name]:g}) is refused by --set: {exc.summary()}") from None
+            design = DesignVector.of(design_at(system, space, moved, settings))
+            if len(design.names) != reference_size:
+                raise NoDerivative(f"no derivative w.r.t. {name}: the controller design changes its structure within "
+                                   f"{settings.check_step:g} of {values[name]:g}")
+            theta = [moved[p] for p in wrt]
+            change = _branch_change(run, reference, theta, design.values, settings.scenario.h)
+            if change is not None:
+                raise NoDerivative(f"no derivative w.r.t. {name} at {values[name]:g}: the closed loop is not smooth "
+                                   f"within {settings.check_step:g} of it ({change} at {name} = {moved[name]:.9g})")
+
+
+def run_scenario_sensitivities(system: SymbolicSystem, space: StateSpace, values: dict[str, float], wrt: Sequence[str],
+                               scenario_name: str, t_end: float | None = None, load: float | None = None
+                               ) -> tuple[StageSensitivity, ...]:
+    """The closed-loop sensitivities of ``scenario_name`` (default controller and voltage limit, as ``energy``)."""
     from ehspcs_sym.simulate.scenarios import scenario
 
-    chosen = scenario(scenario_name).with_options(t_end=t_end)
-    valued = replace(system, graph=system.graph.with_parameter_values(dict(values)))
-    run = simulate(valued, chosen)
-    return scenario_sensitivities(system, space, values, wrt, run.inputs, chosen.h)
+    chosen = scenario(scenario_name).with_options(t_end=t_end, load=load)
+    return closed_loop_sensitivities(system, space, values, wrt, LoopSettings(chosen))

@@ -12,8 +12,10 @@ differentiated exactly (sympy) and evaluated at the parameter values, then
   eigenvalue whose null spaces do not depend on ``theta``; checked, refused
   otherwise).
 
-Scenario stage energies (``energy``) are differentiated by CasADi AD in
-:mod:`ehspcs_sym.analysis.scenario_sensitivity` (inputs of the run frozen).
+Scenario stage energies (``energy``) are differentiated in closed loop by
+CasADi AD in :mod:`ehspcs_sym.analysis.scenario_sensitivity`: the controller's
+reaction and redesign included, the energies those ``ehspcs-gen energy``
+reports; where the loop is not differentiable it is refused.
 
 Normalised sensitivities ``(theta / q) dq/d theta`` use ``|lambda|`` for an
 eigenvalue (``d|lambda|/d theta``) and are None when ``q`` is 0.
@@ -82,7 +84,7 @@ class Sensitivities:
         if self.dc_gain is not None:
             result["dc_gain"] = [g.as_json() for g in self.dc_gain]
         if self.energy is not None:
-            result["energy"] = {"scenario": self.scenario, "inputs": "frozen", "stages": [e.as_json() for e in self.energy]}
+            result["energy"] = {"scenario": self.scenario, "inputs": "closed loop", "stages": [e.as_json() for e in self.energy]}
         return result
 
 
@@ -152,9 +154,14 @@ def sensitivities(
     parameters: Mapping[str, float] | None = None,
     at: Mapping[str, float] | None = None,
     scenario: str | None = None,
+    scenario_options: Mapping[str, float | None] | None = None,
 ) -> Sensitivities:
     """Derivatives of the eigenvalues, of every finite DC gain and (``energy`` with a ``scenario``)
     of the scenario's stage energies and efficiencies w.r.t. the parameters ``wrt``.
+
+    ``scenario_options``: ``t_end`` and ``load`` of the scenario (``--t-end``,
+    ``--load``); with ``energy`` alone, ``wrt`` may name ``load``, the
+    scenario's load force.
 
     Raises
     ------
@@ -168,21 +175,29 @@ def sensitivities(
             raise did_you_mean(name, QUANTITIES, "quantity")
     if "energy" in of and scenario is None:
         raise AnalysisError("--of energy needs --scenario (step or hold)")
+    load_only = set(of) == {"energy"}
     for name in wrt:
-        if name not in point.system.parameters:
+        if name not in point.system.parameters and not (name == "load" and load_only):
             raise did_you_mean(name, point.system.parameters, "parameter")
     if not wrt:
         raise AnalysisError("--wrt: name at least one parameter")
     balanced = BalancedSystem.of(point.numeric)
-    derivatives = {p: _balanced_derivative(balanced, matrix_derivative(point.space, p, point.parameters)) for p in wrt}
+    derivatives = {p: _balanced_derivative(balanced, matrix_derivative(point.space, p, point.parameters))
+                   for p in wrt if p in point.system.parameters}
     modes = _mode_sensitivities(balanced, derivatives, point.parameters) if "modes" in of else None
     gains = _gain_sensitivities(point, balanced, derivatives) if "dc_gain" in of else None
     energy = None
     if "energy" in of:
         from ehspcs_sym.analysis.scenario_sensitivity import run_scenario_sensitivities
 
-        energy = run_scenario_sensitivities(point.system, point.space, dict(point.parameters), list(wrt), scenario)
-    return Sensitivities(tuple(wrt), dict(point.parameters), modes, gains, energy, scenario)
+        energy = run_scenario_sensitivities(point.system, point.space, dict(point.parameters), list(wrt), scenario,
+                                            **(scenario_options or {}))
+    values = dict(point.parameters)
+    if "load" in wrt and "load" not in values:
+        from ehspcs_sym.simulate.scenarios import scenario as named
+
+        values["load"] = named(scenario).with_options(load=(scenario_options or {}).get("load")).load
+    return Sensitivities(tuple(wrt), values, modes, gains, energy, scenario)
 
 
 def _mode_sensitivities(balanced, derivatives, values) -> tuple[EigenvalueSensitivity, ...]:
@@ -239,7 +254,7 @@ def sensitivity_text(result: Sensitivities) -> str:
             lines.append(f"| {gain.input} -> {gain.output} | {value} | " + " | ".join(cells) + " |")
         lines.append("")
     if result.energy is not None:
-        lines += [f"stage energies of the {result.scenario} scenario (inputs frozen) and (theta/E) dE/d theta:", "",
+        lines += [f"stage energies of the {result.scenario} scenario (closed loop) and (theta/E) dE/d theta:", "",
                   "| stage | energy [J] | efficiency | " + " | ".join(names) + " |", "|---|---|---|" + "---|" * len(names)]
         for stage in result.energy:
             cells = ["-" if stage.normalised[p] is None else f"{stage.normalised[p]:.4g}" for p in names]
