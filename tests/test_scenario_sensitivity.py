@@ -65,6 +65,29 @@ def test_the_casadi_closed_loop_is_the_c_closed_loop(paper, chosen, controller, 
         assert np.abs(z[n:].T - trajectory.inputs).max() <= tolerance * np.abs(trajectory.inputs).max()
 
 
+def test_the_current_window_and_speed_taper_are_the_c_loops_too():
+    """The paper model with a 2 A current limit and a 300 rad/s speed limit (outputs i and omega): the window
+    holds the current at 2 A during the step, and the CasADi loop still equals the C loop to 1e-9."""
+    from ehspcs_sym.model.format import default_model_path, parse_model
+    from ehspcs_sym.pipeline import compile_graph
+
+    text = default_model_path().read_text().replace(
+        "[parameters]\n", '[parameters]\ni_max = { value = 2.0, unit = "A" }\nomega_max = { value = 300.0, unit = "rad/s" }\n', 1)
+    text = text.replace('x = "x"', 'i = "f(motor_current)"\nomega = "f(motor_speed)"\nx = "x"', 1)
+    system = compile_graph(parse_model(text, "limited.toml"))
+    space = linearise(system)
+    trajectory = simulate(system, STEP)
+    assert np.abs(trajectory.output("i")).max() == pytest.approx(2.0, rel=1e-3)
+    values = dict(system.graph.parameter_values)
+    graph = closed_loop_graph(system, space, values, ["i_max"], trajectory.design, STEP,
+                              transition=zero_order_hold(space.numeric(values), STEP.h))
+    z, branches = (np.array(v) for v in graph.function()([2.0], DesignVector.of(trajectory.design).values))
+    n = len(system.states)
+    scale = np.abs(trajectory.states).max(axis=0) + 1e-300
+    assert np.abs(z[:n].T - trajectory.states).max(axis=0) / scale == pytest.approx(0, abs=1e-9)
+    assert set(branches[1]) == {0.0, 1.0}  # the current window switched on and off
+
+
 def _central(paper, chosen, values, name, relative=1e-3):
     step = relative * abs(values[name])
     sides = []

@@ -101,6 +101,13 @@ def test_an_invalid_point_is_an_error_row_with_nan_metrics(prepared):
     assert all(math.isnan(row[c]) for c in metric_columns(prepared.stage_names))
 
 
+def test_a_controller_that_cannot_be_designed_is_an_error_row_not_unstable(prepared):
+    """I_w = 10 H: the reduced velocity model is not damped; simulate says so at t = 0, the run never starts."""
+    row = evaluate_point(prepared, {"I_w": 10.0}, RunSettings(HOLD))
+    assert row["status"] == "error" and "cannot be designed" in row["message"]
+    assert math.isnan(row["energy_in_J"])
+
+
 def test_current_and_pressure_maxima_are_those_of_the_states(prepared):
     """Motor current = flux linkage / inductance (P1/I_w); chamber pressures = volume / capacitance."""
     values = {"R_w": 2.0, "C_c1": 1.2e-13}

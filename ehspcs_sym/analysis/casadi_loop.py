@@ -72,9 +72,9 @@ class DesignVector:
             if isinstance(value, tuple):
                 names += [f"{item.name}[{i}]" for i in range(len(value))]
                 values += [float(v) for v in value]
-            elif isinstance(value, float) and math.isfinite(value):
+            elif isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
                 names.append(item.name)
-                values.append(value)
+                values.append(float(value))
         return DesignVector(tuple(names), np.array(values))
 
 
@@ -143,7 +143,7 @@ def _law(d: _Design, carried: casadi.SX, first: casadi.SX, measured: dict):
         if d.output_i >= 0:
             emf = d.current_emf * measured["omega"]
             i_high, i_low = d.i_max, -d.i_max
-            if d.output_i >= 0 and d.omega_max < math.inf:
+            if math.isfinite(d.design.omega_max):  # structure: a speed limit is given
                 high_ramp, codes[2] = _clamp((d.omega_max - measured["omega"]) / d.speed_band, 0.0, 1.0)
                 low_ramp, codes[3] = _clamp((d.omega_max + measured["omega"]) / d.speed_band, 0.0, 1.0)
                 i_high, i_low = i_high * high_ramp, i_low * low_ramp

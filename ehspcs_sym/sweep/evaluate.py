@@ -33,6 +33,7 @@ from ehspcs_sym.graph import ElementKind
 from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import default_model_path, parse_model
 from ehspcs_sym.pipeline import compile_graph
+from ehspcs_sym.simulate.reduced import DesignError
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, SimulationError, Trajectory, prepare_plant, simulate
 from ehspcs_sym.simulate.scenarios import Scenario
 from ehspcs_sym.sweep.values import LawCheck, ValueCheck, compile_law_check, compile_value_check
@@ -232,7 +233,9 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
         trajectory = simulate(system, settings.scenario, settings.options, prepared.plant)
         metrics = measure(prepared, system, trajectory)
     except SimulationError as exc:
-        return {"status": "unstable", "message": exc.summary(), **nan_row}
+        # simulate reports a controller it cannot design as a failure at t = 0 (raised while handling the DesignError)
+        status = "error" if isinstance(exc.__context__, DesignError) else "unstable"
+        return {"status": status, "message": exc.summary(), **nan_row}
     except EhspcsError as exc:
         return {"status": "error", "message": exc.summary(), **nan_row}
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:  # numerical breakdown at extreme values
