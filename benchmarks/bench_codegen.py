@@ -1,7 +1,11 @@
 """Generated code speed: one RHS evaluation in C and through the Python binding, and build time.
 
-* C: the generated ``ehspcs_rhs`` vs a hand-written loop over the non-zeros
-  of the same numeric A and B (CSR), both called 10^7 times from a C loop.
+* C: the generated ``ehspcs_rhs`` vs a straight-line hand-written RHS with
+  precomputed coefficients (one statement per row, ``dxdt[i] = c[k] x[j] +
+  ...`` over the non-zeros of the numeric A and B, the coefficients read from
+  an array filled at run time as the generated code reads its derived
+  coefficients), and vs a loop over the same non-zeros (CSR); each called
+  10^7 times from a C loop, median of 5 runs.
 * Python: one call of the ctypes binding vs numpy ``A @ x + B @ u`` vs a
   CasADi Function call.
 * Time to render the C library and to compile it.
@@ -31,6 +35,9 @@ HARNESS = r"""
 #include <time.h>
 #include "ehspcs.h"
 
+extern double coefficient[];
+void straight_rhs(const double *x, const double *u, double *dxdt);  /* hand.c, its own translation unit like ehspcs.c */
+
 static const int row_start[] = { ROW_START };
 static const int column[] = { COLUMN };
 static const double value[] = { VALUE };   /* [A B] row by row, non-zeros only */
@@ -58,10 +65,11 @@ int main(void)
 {
     enum { N = 10000000 };
     ehspcs_params p;
-    double xu[ehspcs_NX + ehspcs_NU], dxdt[ehspcs_NX], sink = 0.0, t0, generated, sparse;
+    double xu[ehspcs_NX + ehspcs_NU], dxdt[ehspcs_NX], sink = 0.0, t0, generated, sparse, straight;
     long n;
     int i;
     ehspcs_params_default(&p);
+    for (i = 0; i < (int)(sizeof value / sizeof value[0]); ++i) coefficient[i] = value[i];
     for (i = 0; i < ehspcs_NX + ehspcs_NU; ++i) xu[i] = 1e-3 * (i + 1);
     t0 = seconds();
     for (n = 0; n < N; ++n) {
@@ -77,13 +85,43 @@ int main(void)
         sink += dxdt[n % ehspcs_NX];
     }
     sparse = (seconds() - t0) / N;
-    printf("%.3f %.3f %g\n", generated * 1e9, sparse * 1e9, sink);
+    t0 = seconds();
+    for (n = 0; n < N; ++n) {
+        xu[0] += 1e-12;
+        straight_rhs(xu, xu + ehspcs_NX, dxdt);
+        sink += dxdt[n % ehspcs_NX];
+    }
+    straight = (seconds() - t0) / N;
+    printf("%.3f %.3f %.3f %g\n", generated * 1e9, sparse * 1e9, straight * 1e9, sink);
     return 0;
 }
 """
 
 
-def c_benchmark(system, numeric) -> tuple[float, float]:
+HAND = r"""
+double coefficient[] = { VALUE };  /* set again by the harness at run time: nothing to fold */
+
+void straight_rhs(const double *x, const double *u, double *dxdt)
+{
+STRAIGHT
+}
+"""
+
+
+def straight_line(matrix: np.ndarray, nx: int) -> str:
+    """One C statement per row of [A B] over its non-zeros, coefficient k = the k-th non-zero."""
+    lines, k = [], 0
+    for i, row in enumerate(matrix):
+        terms = []
+        for j in np.flatnonzero(row):
+            terms.append(f"coefficient[{k}] * " + (f"x[{j}]" if j < nx else f"u[{j - nx}]"))
+            k += 1
+        lines.append(f"    dxdt[{i}] = {' + '.join(terms) or '0.0'};")
+    return "\n".join(lines)
+
+
+def c_benchmark(system, numeric) -> tuple[float, float, float]:
+    """(generated, CSR loop, straight line) ns per RHS call."""
     matrix = np.hstack([numeric.A, numeric.B])
     rows, cols = np.nonzero(matrix)
     row_start = np.searchsorted(rows, np.arange(matrix.shape[0] + 1))
@@ -92,15 +130,18 @@ def c_benchmark(system, numeric) -> tuple[float, float]:
         .replace("COLUMN", ", ".join(map(str, cols)))
         .replace("VALUE", ", ".join(repr(float(v)) for v in matrix[rows, cols]))
     )
+    hand = HAND.replace("VALUE", ", ".join(repr(float(v)) for v in matrix[rows, cols])).replace(
+        "STRAIGHT", straight_line(matrix, numeric.A.shape[0]))
     with tempfile.TemporaryDirectory() as scratch:
-        for name, text in render_library(system, CLibraryOptions("ehspcs", "bench")).items():
+        sources = render_library(system, CLibraryOptions("ehspcs", "bench"))
+        for name, text in sources.items():
             (Path(scratch) / name).write_text(text)
         (Path(scratch) / "bench.c").write_text(harness)
-        subprocess.run(["cc", "-O2", "-std=c99", "bench.c", "ehspcs.c", "-o", "bench", "-lm"], cwd=scratch, check=True)
+        (Path(scratch) / "hand.c").write_text(hand)
+        c_files = ["bench.c", "hand.c", *sorted(n for n in sources if n.endswith(".c"))]
+        subprocess.run(["cc", "-O2", "-std=c99", *c_files, "-o", "bench", "-lm"], cwd=scratch, check=True)
         runs = [subprocess.run(["./bench"], cwd=scratch, capture_output=True, text=True, check=True).stdout.split() for _ in range(5)]
-    generated = statistics.median(float(r[0]) for r in runs)
-    sparse = statistics.median(float(r[1]) for r in runs)
-    return generated, sparse
+    return tuple(statistics.median(float(r[k]) for r in runs) for k in range(3))
 
 
 def per_call(function, repeats: int = 20000) -> float:
@@ -114,8 +155,10 @@ def per_call(function, repeats: int = 20000) -> float:
 def main() -> None:
     system = compile_model()
     numeric = linearise(system).numeric(system.graph.parameter_values)
-    generated, sparse = c_benchmark(system, numeric)
-    print(f"C, one RHS evaluation: generated {generated:.1f} ns, hand-written CSR over A,B non-zeros {sparse:.1f} ns, ratio {generated / sparse:.2f}")
+    generated, sparse, straight = c_benchmark(system, numeric)
+    print(f"C, one RHS evaluation: generated {generated:.2f} ns, hand-written straight line with precomputed coefficients "
+          f"{straight:.2f} ns, ratio {generated / straight:.2f} (goal <= 1.1); hand-written CSR loop over the A,B non-zeros "
+          f"{sparse:.2f} ns, ratio {generated / sparse:.2f}")
 
     start = time.perf_counter()
     sources = render_library(system, CLibraryOptions("ehspcs", "bench"))

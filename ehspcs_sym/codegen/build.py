@@ -36,6 +36,7 @@ import sympy
 
 import ehspcs_sym
 from ehspcs_sym.codegen.cache import cached_library, cache_folder
+from ehspcs_sym.codegen.c_functions import DENSE_LIMIT, DERIVED_MEMBER
 from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
 from ehspcs_sym.codegen.digest import generator_digest
 from ehspcs_sym.codegen.parameter_rules import invalid_parameter_message
@@ -184,20 +185,29 @@ class CompiledModel:
         except OSError as exc:
             raise CodegenError(f"{library}: cannot load the compiled library: {exc}") from None
         names = list(system.parameters) or ["unused_"]
-        self._Params = type(f"{prefix}_params", (ctypes.Structure,), {"_fields_": [(n, ctypes.c_double) for n in names]})
+        size = self._call("params_size", [], ctypes.c_size_t)()
+        derived = size // ctypes.sizeof(ctypes.c_double) - len(names)
+        if derived < 1 or size != (len(names) + derived) * ctypes.sizeof(ctypes.c_double):
+            raise CodegenError(f"{library}: its parameter struct ({size} bytes) does not match the model's {len(names)} parameters")
+        fields = [(n, ctypes.c_double) for n in names] + [(DERIVED_MEMBER, ctypes.c_double * derived)]
+        self._Params = type(f"{prefix}_params", (ctypes.Structure,), {"_fields_": fields})
         self.params = self._Params()
         self._call("params_default", [ctypes.POINTER(self._Params)], None)(ctypes.byref(self.params))
         self._params_check = self._call("params_check", [ctypes.POINTER(self._Params)], ctypes.c_int)
+        self._params_update = self._call("params_update", [ctypes.POINTER(self._Params)], None)
         values = system.graph.parameter_values
         self.set_parameters(**{name: values[name] for name in system.parameters})
         self.nx, self.nu = len(system.states), len(system.inputs)
         self.ny, self.nbonds = len(system.outputs), len(system.graph.bonds)
         self._workspace = None
         params = ctypes.POINTER(self._Params)
+        dense = ("jacobian_x", "jacobian_u") if self.nx <= DENSE_LIMIT else ()
         self._functions = {
             name: self._call(name, [_DOUBLES, _DOUBLES, params, _DOUBLES], None)
-            for name in ("rhs", "outputs", "jacobian_x", "jacobian_u", "bond_effort", "bond_flow", "bond_power", "dissipation")
+            for name in ("rhs", "outputs", "jacobian_x_csc", "jacobian_u_csc", *dense,
+                         "bond_effort", "bond_flow", "bond_power", "dissipation")
         }
+        self._patterns = {"x": self._pattern("x", self.nx), "u": self._pattern("u", self.nu)}
         self._functions["storage_energy"] = self._call("storage_energy", [_DOUBLES, params, _DOUBLES], None)
         self._stored_energy = self._call("stored_energy", [_DOUBLES, params], ctypes.c_double)
         self._step = self._call("step", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_int)
@@ -205,6 +215,13 @@ class CompiledModel:
                       for name in ("bond_effort", "bond_flow", "dissipation")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
         self._loop_binding = None  # ctypes types and entry points of the closed loop, built on first use
+
+    def _pattern(self, name: str, columns: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(colptr, rowind)`` of the static CSC pattern of ``jacobian_<name>``, read from the library."""
+        colptr = np.array((ctypes.c_int * (columns + 1)).in_dll(self._lib, f"{self.prefix}_jacobian_{name}_colptr"))
+        nnz = int(colptr[-1])
+        rowind = np.array((ctypes.c_int * max(nnz, 1)).in_dll(self._lib, f"{self.prefix}_jacobian_{name}_rowind"))
+        return colptr, rowind[:nnz]
 
     def _call(self, name: str, argtypes, restype):
         function = getattr(self._lib, f"{self.prefix}_{name}")
@@ -235,6 +252,7 @@ class CompiledModel:
         bad = self._params_check(ctypes.byref(candidate))
         if bad >= 0:  # the generated rules (see <prefix>.h); the struct keeps its previous values
             raise CodegenError(invalid_parameter_message(self.system, bad, getattr(candidate, self.system.parameters[bad])))
+        self._params_update(ctypes.byref(candidate))  # the derived coefficients of the new values
         ctypes.memmove(ctypes.byref(self.params), ctypes.byref(candidate), ctypes.sizeof(candidate))
         self._workspace = None
 
@@ -256,10 +274,31 @@ class CompiledModel:
         return self._vector("outputs", self.ny, x, u)
 
     def jacobian_x(self, x, u) -> np.ndarray:
+        """df/dx, dense (models of at most DENSE_LIMIT states; else :meth:`jacobian_x_csc`)."""
+        if "jacobian_x" not in self._functions:
+            raise CodegenError(f"{self.system.graph.name} has {self.nx} states: no dense Jacobian above {DENSE_LIMIT}; use jacobian_x_csc")
         return self._vector("jacobian_x", self.nx * self.nx, x, u).reshape(self.nx, self.nx)
 
     def jacobian_u(self, x, u) -> np.ndarray:
+        """df/du, dense (models of at most DENSE_LIMIT states; else :meth:`jacobian_u_csc`)."""
+        if "jacobian_u" not in self._functions:
+            raise CodegenError(f"{self.system.graph.name} has {self.nx} states: no dense Jacobian above {DENSE_LIMIT}; use jacobian_u_csc")
         return self._vector("jacobian_u", self.nx * self.nu, x, u).reshape(self.nx, self.nu)
+
+    def _csc(self, name: str, x, u):
+        from scipy.sparse import csc_matrix
+
+        colptr, rowind = self._patterns[name]
+        values = self._vector(f"jacobian_{name}_csc", len(rowind), x, u)
+        return csc_matrix((values, rowind, colptr), shape=(self.nx, self.nx if name == "x" else self.nu))
+
+    def jacobian_x_csc(self, x, u):
+        """df/dx as a scipy.sparse CSC matrix on the library's static pattern."""
+        return self._csc("x", x, u)
+
+    def jacobian_u_csc(self, x, u):
+        """df/du as a scipy.sparse CSC matrix on the library's static pattern."""
+        return self._csc("u", x, u)
 
     def bond_effort(self, x, u) -> np.ndarray:
         return self._vector("bond_effort", self.nbonds, x, u)

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import sympy
 
+from ehspcs_sym.codegen.c_functions import DENSE_LIMIT, DERIVED_MEMBER, ModelFunctions, SparsePattern, c_names, model_functions
+from ehspcs_sym.codegen.ordering import band_layout
 from ehspcs_sym.codegen.parameter_rules import Relation, parameter_rules
 from ehspcs_sym.codegen.printer import CPrinter
 from ehspcs_sym.codegen.names import parameter_name_problem, prefix_problem, reserved_identifiers
@@ -24,17 +26,6 @@ from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.model.checks import check_name
 from ehspcs_sym.statespace import sparse_jacobian
 from ehspcs_sym.units import si_unit
-
-@dataclass(frozen=True)
-class CFunction:
-    """One generated function: its signature and the statements of its body."""
-
-    signature: str
-    arguments: tuple[str, ...]
-    body: tuple[str, ...]
-    prologue: tuple[str, ...] = ()
-    epilogue: tuple[str, ...] = ()
-
 
 @dataclass(frozen=True)
 class CLibraryOptions:
@@ -59,6 +50,8 @@ def check_identifiers(system: SymbolicSystem, prefix: str) -> None:
     elif (why := prefix_problem(prefix, header_stems(prefix))) is not None:
         problems.append(why)
     problems += [why for name in system.parameters if (why := parameter_name_problem(name)) is not None]
+    problems += [f"parameter {name!r} is the name of the derived-coefficient member of the generated parameter struct; rename it"
+                 for name in system.parameters if name == DERIVED_MEMBER]
     if problems:
         raise CodegenError([f"{system.graph.source}: {p}" for p in problems])
 
@@ -69,32 +62,40 @@ def header_stems(prefix: str) -> tuple[str, ...]:
     return (prefix, f"{prefix}_loop", f"{prefix}_casadi", f"{prefix}_fmu", *runtime)
 
 
-def c_names(system: SymbolicSystem) -> dict[sympy.Symbol, str]:
-    """How model symbols are spelled in the generated functions."""
-    names = {s.symbol: f"x[{i}]" for i, s in enumerate(system.states)}
-    names.update({make_symbol(u): f"u[{i}]" for i, u in enumerate(system.inputs)})
-    names.update({make_symbol(p): f"p->{p}" for p in system.parameters})
-    return names
-
-
 def comment_text(text: str) -> str:
     """Text safe inside a C block comment: printable ASCII, no comment delimiters."""
     cleaned = "".join(ch if " " <= ch <= "~" else " " for ch in text)
     return " ".join(cleaned.replace("*/", "* /").replace("/*", "/ *").split())[:200]
 
 
-def _pattern(entries: dict[tuple[int, int], sympy.Expr]) -> str:
+def _pattern(entries) -> str:
     cells = [f"({r},{c})" for r, c in sorted(entries)]
     lines = [" ".join(cells[i : i + 12]) for i in range(0, len(cells), 12)]
     return "\n *   ".join(lines) or "none"
 
 
-def _function(names, prefix, name, signature_args, assignments, prologue=(), epilogue=()) -> CFunction:
-    printer = CPrinter(names)
-    arguments = tuple(arg.split()[-1].lstrip("*") for arg in signature_args)  # (void) each: some bodies are empty
-    return_type = "double" if epilogue else "void"
-    signature = f"{return_type} {prefix}_{name}({', '.join(signature_args)})"
-    return CFunction(signature, arguments, tuple(printer.block(assignments)), tuple(prologue), tuple(epilogue))
+def _newton_context(pattern: SparsePattern) -> dict:
+    """How the step stores its Newton matrix: dense up to DENSE_LIMIT states, else banded in RCM order."""
+    n = pattern.columns
+    if n <= DENSE_LIMIT:
+        return {"newton_banded": 0, "newton_lower": 0, "newton_upper": 0, "newton_storage": 9 * max(n, 1) ** 2,
+                "newton_position": "0", "newton_note": "dense, stage-major"}
+    layout = band_layout(n, pattern.entries)
+    note = (f"banded in reverse Cuthill-McKee order of the states: {layout.lower} sub- and {layout.upper} super-diagonals, "
+            f"{layout.storage} doubles against {9 * n * n} dense")
+    return {"newton_banded": 1, "newton_lower": layout.lower, "newton_upper": layout.upper, "newton_storage": layout.storage,
+            "newton_position": ", ".join(map(str, layout.position)), "newton_note": note}
+
+
+def _sparse_context(generated: ModelFunctions) -> dict:
+    """The static CSC patterns (``colptr``, ``rowind``), whether the dense Jacobians exist, the Newton layout."""
+    context = {"dense_jacobians": int(len(generated.jacobian_x.colptr) - 1 <= DENSE_LIMIT), "dense_limit": DENSE_LIMIT,
+               **_newton_context(generated.jacobian_x)}
+    for name, pattern in (("x", generated.jacobian_x), ("u", generated.jacobian_u)):
+        context[f"colptr_{name}"] = ", ".join(map(str, pattern.colptr))
+        context[f"rowind_{name}"] = ", ".join(map(str, pattern.rowind)) or "0"
+        context[f"nnz_{name}_alloc"] = max(len(pattern.rowind), 1)
+    return context
 
 
 def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
@@ -102,40 +103,9 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
     prefix = options.prefix
     check_identifiers(system, prefix)
     names = c_names(system)
-    x, u = system.state_symbols, system.input_symbols
-    nx, nu = len(x), len(u)
-    jac_x, jac_u = sparse_jacobian(system.rhs, x), sparse_jacobian(system.rhs, u)
-    varying = set(x) | set(u)
-    linear = all(not (entry.free_symbols & varying) for entry in jac_x.values())
-    xup = ["const double *x", "const double *u", f"const {prefix}_params *p"]
-    xp = ["const double *x", f"const {prefix}_params *p"]
+    generated = model_functions(system, prefix)
+    nx, nu = len(system.states), len(system.inputs)
     bonds = system.graph.bonds
-    functions = [
-        _function(names, prefix, "rhs", xup + ["double *dxdt"], [(f"dxdt[{i}]", f) for i, f in enumerate(system.rhs)]),
-        _function(names, prefix, "outputs", xup + ["double *y"], [(f"y[{i}]", g) for i, g in enumerate(system.outputs)]),
-        _function(
-            names, prefix, "jacobian_x", xup + ["double *J"],
-            [(f"J[{r * nx + c}]", v) for (r, c), v in sorted(jac_x.items())],
-            prologue=("int k;", f"for (k = 0; k < {nx * nx}; ++k) {{", "    J[k] = 0.0;", "}"),
-        ),
-        _function(
-            names, prefix, "jacobian_u", xup + ["double *J"],
-            [(f"J[{r * nu + c}]", v) for (r, c), v in sorted(jac_u.items())],
-            prologue=("int k;", f"for (k = 0; k < {nx * nu}; ++k) {{", "    J[k] = 0.0;", "}"),
-        ),
-        _function(names, prefix, "bond_effort", xup + ["double *effort"], [(f"effort[{b.index}]", system.efforts[b.index]) for b in bonds]),
-        _function(names, prefix, "bond_flow", xup + ["double *flow"], [(f"flow[{b.index}]", system.flows[b.index]) for b in bonds]),
-        _function(
-            names, prefix, "bond_power", xup + ["double *power"],
-            [(f"power[{b.index}]", system.efforts[b.index] * system.flows[b.index]) for b in bonds],
-        ),
-        _function(names, prefix, "storage_energy", xp + ["double *energy"], [(f"energy[{k}]", h) for k, h in enumerate(system.stored_energy)]),
-        _function(
-            names, prefix, "stored_energy", xp, [("energy", system.hamiltonian)],
-            prologue=("double energy;",), epilogue=("return energy;",),
-        ),
-        _function(names, prefix, "dissipation", xup + ["double *power"], [(f"power[{k}]", d) for k, d in enumerate(system.dissipation)]),
-    ]
     values = {**{p.name: p.value for p in system.graph.parameters}, **options.parameter_values}
     docs = {p.name: p for p in system.graph.parameters}
     params = [
@@ -159,14 +129,18 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         "nx": nx, "nu": nu, "ny": len(system.outputs), "nbonds": len(bonds), "np": len(params),
         "nstorages": len(system.storages), "nresistors": len(system.resistors),
         "nu_alloc": max(nu, 1), "ny_alloc": max(len(system.outputs), 1),
-        "nnz_x": len(jac_x), "nnz_u": len(jac_u), "linear": int(linear), "nx_alloc": max(nx, 1),
-        "outputs_use_u": int(any(g.free_symbols & set(u) for g in system.outputs)),
+        "nnz_x": len(generated.jacobian_x.entries), "nnz_u": len(generated.jacobian_u.entries),
+        "linear": int(generated.linear), "nx_alloc": max(nx, 1),
+        "outputs_use_u": int(any(g.free_symbols & set(system.input_symbols) for g in system.outputs)),
         "states": [s.name for s in system.states], "inputs": list(system.inputs), "outputs": list(system.output_names),
         "bonds": [f"{b.tail} -> {b.head}" for b in bonds],
         "storages": list(system.storages), "resistors": list(system.resistors),
-        "jacobian_x_pattern": _pattern(jac_x), "jacobian_u_pattern": _pattern(jac_u),
+        "jacobian_x_pattern": _pattern(generated.jacobian_x.entries), "jacobian_u_pattern": _pattern(generated.jacobian_u.entries),
+        **_sparse_context(generated),
         "struct_fields": fields,
-        "functions": functions,
+        "derived_member": DERIVED_MEMBER, "nderived": generated.derived_count, "nderived_alloc": max(generated.derived_count, 1),
+        "params_update": generated.params_update,
+        "functions": generated.functions,
         "name_tables": [
             {"kind": kind, "names": names_, "count": len(names_)}
             for kind, names_ in (

@@ -37,6 +37,8 @@ class CPrinter(C99CodePrinter):
         except KeyError:
             raise CodegenError(f"symbol {symbol.name!r} has no C name in this function") from None
 
+    _print_Dummy = _print_Symbol  # derived coefficients (ehspcs_sym.codegen.coefficients)
+
     def expression(self, expression: sympy.Expr) -> str:
         """One expression as C source."""
         try:

@@ -218,6 +218,7 @@ static fmi2Status ehspcs_rt_fmi_set_parameter(ehspcs_rt_fmi_instance *m, size_t 
         ehspcs_rt_fmi_log(m, fmi2Error, message);
         return fmi2Error;
     }
+    model->params_update(m->params); /* no call may see the derived coefficients of the old value */
     m->workspace_h = -1.0; /* the Newton matrix depends on the parameters */
     return fmi2OK;
 }

@@ -27,6 +27,7 @@ typedef struct {
     long max_substeps;                /* most sub-steps one fmi2DoStep may take */
     void (*params_default)(void *params);
     int (*params_check)(const void *params);          /* index of the first unusable parameter, or -1 */
+    void (*params_update)(void *params);              /* the derived coefficients of the values: after every change */
     const char *(*parameter_name)(int i);
     void (*rhs)(const double *x, const double *u, const void *params, double *dxdt);
     void (*outputs)(const double *x, const double *u, const void *params, double *y);

@@ -1,5 +1,6 @@
-/* Dense LU factorisation with partial pivoting (Golub & Van Loan, Matrix
- * Computations, Algorithm 3.4.1), in place, row-major. */
+/* LU factorisation with partial pivoting (Golub & Van Loan, Matrix
+ * Computations, Algorithm 3.4.1), in place: dense row-major, and banded
+ * column by column in LAPACK's layout (ehspcs_rt_lu.h). */
 #include <math.h>
 
 #include "ehspcs_rt.h"
@@ -69,4 +70,88 @@ void ehspcs_rt_lu_solve(const double *lu, int n, const int *pivot, double *v)
         }
         v[i] = sum / row[i];
     }
+}
+
+#define ehspcs_rt_AB(i, j) ab[ehspcs_rt_BAND_INDEX(i, j, lower, upper)]
+
+int ehspcs_rt_band_factor(double *ab, int n, int lower, int upper, int *pivot)
+{
+    const int ld = 2 * lower + upper + 1, reach = lower + upper;
+    int j, last = 0; /* last: the last column the interchanges so far have touched */
+    if (ehspcs_rt_first_non_finite(ab, n * ld) >= 0) {
+        return ehspcs_rt_NOT_FINITE;
+    }
+    for (j = 0; j < n; ++j) {
+        const int below = lower < n - 1 - j ? lower : n - 1 - j;
+        int t, c, best = 0;
+        double big = fabs(ehspcs_rt_AB(j, j)), inverse;
+        for (t = 1; t <= below; ++t) {
+            if (fabs(ehspcs_rt_AB(j + t, j)) > big) {
+                big = fabs(ehspcs_rt_AB(j + t, j));
+                best = t;
+            }
+        }
+        if (!(big > 0.0) || !ehspcs_rt_is_finite(big)) {
+            return ehspcs_rt_SINGULAR;
+        }
+        pivot[j] = j + best;
+        if (j + upper + best > last) {
+            last = j + upper + best < n - 1 ? j + upper + best : n - 1;
+        }
+        if (best != 0) {
+            for (c = j; c <= last; ++c) {
+                const double swap = ehspcs_rt_AB(j, c);
+                ehspcs_rt_AB(j, c) = ehspcs_rt_AB(j + best, c);
+                ehspcs_rt_AB(j + best, c) = swap;
+            }
+        }
+        inverse = 1.0 / ehspcs_rt_AB(j, j);
+        for (t = 1; t <= below; ++t) {
+            ehspcs_rt_AB(j + t, j) *= inverse;
+        }
+        for (c = j + 1; c <= last && c <= j + reach; ++c) {
+            const double factor = ehspcs_rt_AB(j, c);
+            if (factor != 0.0) {
+                for (t = 1; t <= below; ++t) {
+                    ehspcs_rt_AB(j + t, c) -= ehspcs_rt_AB(j + t, j) * factor;
+                }
+            }
+        }
+    }
+    return ehspcs_rt_OK;
+}
+
+void ehspcs_rt_band_solve(const double *ab, int n, int lower, int upper, const int *pivot, double *v)
+{
+    const int reach = lower + upper;
+    int j, t;
+    for (j = 0; j < n; ++j) { /* L y = P b, column by column */
+        const int below = lower < n - 1 - j ? lower : n - 1 - j;
+        if (pivot[j] != j) {
+            const double swap = v[j];
+            v[j] = v[pivot[j]];
+            v[pivot[j]] = swap;
+        }
+        for (t = 1; t <= below; ++t) {
+            v[j + t] -= ehspcs_rt_AB(j + t, j) * v[j];
+        }
+    }
+    for (j = n - 1; j >= 0; --j) { /* U x = y, U with lower + upper super-diagonals */
+        const int first = j - reach > 0 ? j - reach : 0;
+        int i;
+        v[j] /= ehspcs_rt_AB(j, j);
+        for (i = first; i < j; ++i) {
+            v[i] -= ehspcs_rt_AB(i, j) * v[j];
+        }
+    }
+}
+
+long ehspcs_rt_band_nonzeros(const double *ab, int n, int lower, int upper)
+{
+    const int ld = 2 * lower + upper + 1;
+    long count = 0, k;
+    for (k = 0; k < (long)n * ld; ++k) {
+        count += ab[k] != 0.0;
+    }
+    return count;
 }

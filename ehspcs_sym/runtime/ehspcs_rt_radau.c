@@ -27,34 +27,98 @@ int ehspcs_rt_radau_init(ehspcs_rt_radau_state *state, double h)
     return ehspcs_rt_OK;
 }
 
-/* M = I - h (A kron J) with J = df/dx at (x, u), then its LU factors. */
-static int ehspcs_rt_radau_factor(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
-                                  const ehspcs_rt_radau_arrays *arrays, const double *x, const double *u)
+/* M = I - h (A kron J), dense in the stage-major order. */
+static void ehspcs_rt_radau_dense(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_arrays *arrays, double h)
 {
     const int n = system->n, size = 3 * system->n;
-    int si, sj, i, j, status;
-    state->factored = 0;
-    system->jacobian_x(x, u, system->params, arrays->J);
-    for (si = 0; si < 3; ++si) {
-        for (sj = 0; sj < 3; ++sj) {
-            const double scale = -state->h * ehspcs_rt_radau_a[si][sj];
-            for (i = 0; i < n; ++i) {
-                double *row = &arrays->M[(si * n + i) * size + sj * n];
-                for (j = 0; j < n; ++j) {
-                    row[j] = scale * arrays->J[i * n + j];
-                }
-                if (si == sj) {
-                    row[i] += 1.0;
+    int si, sj, i, j, k;
+    for (k = 0; k < size * size; ++k) {
+        arrays->M[k] = 0.0;
+    }
+    for (j = 0; j < n; ++j) {
+        for (k = system->colptr[j]; k < system->colptr[j + 1]; ++k) {
+            const int row = system->rowind[k];
+            for (si = 0; si < 3; ++si) {
+                for (sj = 0; sj < 3; ++sj) {
+                    arrays->M[(si * n + row) * size + sj * n + j] = -h * ehspcs_rt_radau_a[si][sj] * arrays->J[k];
                 }
             }
         }
     }
-    status = ehspcs_rt_lu_factor(arrays->M, size, arrays->pivot);
+    for (i = 0; i < size; ++i) {
+        arrays->M[i * size + i] += 1.0;
+    }
+}
+
+/* M = I - h (A kron J), banded: row and column 3 position[i] + s. */
+static void ehspcs_rt_radau_banded(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_arrays *arrays, double h)
+{
+    const int n = system->n, size = 3 * system->n;
+    const int lower = system->layout.lower, upper = system->layout.upper;
+    const int *position = system->layout.position;
+    int si, sj, i, j, k;
+    for (k = 0; k < size * (2 * lower + upper + 1); ++k) {
+        arrays->M[k] = 0.0;
+    }
+    for (j = 0; j < n; ++j) {
+        for (k = system->colptr[j]; k < system->colptr[j + 1]; ++k) {
+            const int row = system->rowind[k];
+            for (si = 0; si < 3; ++si) {
+                for (sj = 0; sj < 3; ++sj) {
+                    arrays->M[ehspcs_rt_BAND_INDEX(3 * position[row] + si, 3 * position[j] + sj, lower, upper)] =
+                        -h * ehspcs_rt_radau_a[si][sj] * arrays->J[k];
+                }
+            }
+        }
+    }
+    for (i = 0; i < size; ++i) {
+        arrays->M[ehspcs_rt_BAND_INDEX(i, i, lower, upper)] += 1.0;
+    }
+}
+
+/* J = df/dx at (x, u), then M and its LU factors. */
+static int ehspcs_rt_radau_factor(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
+                                  const ehspcs_rt_radau_arrays *arrays, const double *x, const double *u)
+{
+    const int size = 3 * system->n;
+    int status;
+    state->factored = 0;
+    system->jacobian_x(x, u, system->params, arrays->J);
+    if (system->layout.position) {
+        ehspcs_rt_radau_banded(system, arrays, state->h);
+        status = ehspcs_rt_band_factor(arrays->M, size, system->layout.lower, system->layout.upper, arrays->pivot);
+    } else {
+        ehspcs_rt_radau_dense(system, arrays, state->h);
+        status = ehspcs_rt_lu_factor(arrays->M, size, arrays->pivot);
+    }
     if (status == ehspcs_rt_NOT_FINITE) {
         status = ehspcs_rt_SINGULAR; /* a non-finite Jacobian cannot give a usable Newton matrix */
     }
     state->factored = status == ehspcs_rt_OK;
     return status;
+}
+
+/* R <- M^-1 R with the factors, in the stage-major order of R. */
+static void ehspcs_rt_radau_solve(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_arrays *arrays)
+{
+    const int n = system->n, size = 3 * system->n;
+    const int *position = system->layout.position;
+    int s, i;
+    if (!position) {
+        ehspcs_rt_lu_solve(arrays->M, size, arrays->pivot, arrays->R);
+        return;
+    }
+    for (s = 0; s < 3; ++s) {
+        for (i = 0; i < n; ++i) {
+            arrays->b[3 * position[i] + s] = arrays->R[s * n + i];
+        }
+    }
+    ehspcs_rt_band_solve(arrays->M, size, system->layout.lower, system->layout.upper, arrays->pivot, arrays->b);
+    for (s = 0; s < 3; ++s) {
+        for (i = 0; i < n; ++i) {
+            arrays->R[s * n + i] = arrays->b[3 * position[i] + s];
+        }
+    }
 }
 
 /* One Newton update: R = h (A kron I) F(x + Z) - Z, solved in place, Z += R.
@@ -79,7 +143,7 @@ static int ehspcs_rt_radau_newton(const ehspcs_rt_radau_system *system, const eh
             arrays->R[s * n + i] = state->h * sum - arrays->Z[s * n + i];
         }
     }
-    ehspcs_rt_lu_solve(arrays->M, size, arrays->pivot, arrays->R);
+    ehspcs_rt_radau_solve(system, arrays);
     for (i = 0; i < size; ++i) {
         const double bound = ehspcs_rt_RADAU_TOLERANCE * (fabs(arrays->Z[i]) + fabs(x[i % n])) + arrays->floor[i % n];
         arrays->Z[i] += arrays->R[i];
@@ -98,20 +162,26 @@ static void ehspcs_rt_radau_floor(const ehspcs_rt_radau_system *system, const eh
                                   const ehspcs_rt_radau_arrays *arrays, const double *x)
 {
     const int n = system->n;
-    int i, j;
+    int i, j, k;
     for (i = 0; i < n; ++i) {
-        double terms = 0.0;
-        for (j = 0; j < n; ++j) {
-            terms += fabs(arrays->J[i * n + j] * x[j]);
+        arrays->xs[i] = 0.0;
+        arrays->floor[i] = 0.0;
+    }
+    for (j = 0; j < n; ++j) { /* column by column: each row still sums its terms in the order of j */
+        for (k = system->colptr[j]; k < system->colptr[j + 1]; ++k) {
+            arrays->xs[system->rowind[k]] += fabs(arrays->J[k] * x[j]);
         }
-        arrays->xs[i] = 16.0 * 2.220446049250313e-16 * state->h * terms;
     }
     for (i = 0; i < n; ++i) {
-        double passed = 0.0;
-        for (j = 0; j < n; ++j) {
-            passed += fabs(arrays->J[i * n + j]) * arrays->xs[j];
+        arrays->xs[i] = 16.0 * 2.220446049250313e-16 * state->h * arrays->xs[i];
+    }
+    for (j = 0; j < n; ++j) {
+        for (k = system->colptr[j]; k < system->colptr[j + 1]; ++k) {
+            arrays->floor[system->rowind[k]] += fabs(arrays->J[k]) * arrays->xs[j];
         }
-        arrays->floor[i] = arrays->xs[i] + state->h * passed + 1e-300;
+    }
+    for (i = 0; i < n; ++i) {
+        arrays->floor[i] = arrays->xs[i] + state->h * arrays->floor[i] + 1e-300;
     }
 }
 

@@ -7,15 +7,28 @@
 extern "C" {
 #endif
 
-/* out = f(x, u, params): the right-hand side (n) or its Jacobian df/dx (n*n, row-major). */
+/* out = f(x, u, params): the right-hand side (n), or the values of df/dx (in the order
+ * of its compressed-sparse-column pattern). */
 typedef void (*ehspcs_rt_vector_function)(const double *x, const double *u, const void *params, double *out);
+
+/* How the Newton matrix I - h (A kron J) (3n x 3n) is stored and factored.  Dense: the
+ * stage-major order (row s*n + i for stage s, state i), 9 n^2 doubles.  Banded (position
+ * not NULL): row 3*position[i] + s, so that a fill-reducing order of the states
+ * (reverse Cuthill-McKee) keeps the matrix within `lower` sub- and `upper`
+ * super-diagonals, (2 lower + upper + 1) * 3n doubles (ehspcs_rt_lu.h). */
+typedef struct {
+    const int *position;   /* NULL: dense; else the place of each state in the band order */
+    int lower, upper;      /* bandwidths of the Newton matrix in that order */
+} ehspcs_rt_radau_newton_layout;
 
 /* The system a step advances. */
 typedef struct {
     int n;                                  /* number of states */
     int linear;                             /* 1: df/dx is constant, so the Newton matrix is factored once */
     ehspcs_rt_vector_function rhs;          /* f */
-    ehspcs_rt_vector_function jacobian_x;   /* df/dx, row-major */
+    ehspcs_rt_vector_function jacobian_x;   /* the values of df/dx on the pattern colptr/rowind */
+    const int *colptr, *rowind;             /* the compressed-sparse-column pattern of df/dx */
+    ehspcs_rt_radau_newton_layout layout;
     const void *params;                     /* handed to rhs and jacobian_x unchanged */
 } ehspcs_rt_radau_system;
 
@@ -28,14 +41,15 @@ typedef struct {
 
 /* Caller-owned arrays of a step for n states (sizes in brackets). */
 typedef struct {
-    double *J;       /* [n*n] df/dx */
-    double *M;       /* [9*n*n] LU factors of I - h (A kron J) */
-    int *pivot;      /* [3*n] */
-    double *Z;       /* [3*n] stage increments */
-    double *F;       /* [3*n] stage derivatives */
-    double *R;       /* [3*n] Newton residual and correction */
+    double *J;       /* [non-zeros of df/dx] its values */
+    double *M;       /* [9 n^2 dense, (2 lower + upper + 1) 3n banded] LU factors of I - h (A kron J) */
+    int *pivot;      /* [3n] */
+    double *Z;       /* [3n] stage increments */
+    double *F;       /* [3n] stage derivatives */
+    double *R;       /* [3n] Newton residual and correction */
     double *xs;      /* [n] a stage state */
     double *floor;   /* [n] the rounding level of a correction at the step's start (see ehspcs_rt_radau.c) */
+    double *b;       /* [3n] banded only (else unused): the correction in the band order */
 } ehspcs_rt_radau_arrays;
 
 /* Newton stops when every correction is below tolerance * (|Z| + |x|), or below the

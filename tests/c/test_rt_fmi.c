@@ -11,16 +11,17 @@
 #include "ehspcs_rt.h"
 #include "ehspcs_rt_fmi.h"
 
-typedef struct { double a; } lag_params;
+typedef struct { double a, minus_a; } lag_params; /* minus_a: derived, written by lag_update only */
 typedef struct { double h; } lag_workspace;
 
-static void lag_default(void *p) { ((lag_params *)p)->a = 2.0; }
+static void lag_update(void *p) { ((lag_params *)p)->minus_a = -((lag_params *)p)->a; }
+static void lag_default(void *p) { ((lag_params *)p)->a = 2.0; lag_update(p); }
 static int lag_check(const void *p) { return ((const lag_params *)p)->a > 0.0 ? -1 : 0; }
 static const char *lag_name(int i) { return i == 0 ? "a" : NULL; }
 
 static void lag_rhs(const double *x, const double *u, const void *p, double *dxdt)
 {
-    dxdt[0] = -((const lag_params *)p)->a * x[0] + u[0];
+    dxdt[0] = ((const lag_params *)p)->minus_a * x[0] + u[0];
 }
 
 static void lag_outputs(const double *x, const double *u, const void *p, double *y)
@@ -49,7 +50,7 @@ static const size_t offsets[] = { offsetof(lag_params, a) };
 
 const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model = {
     "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, offsets, sizeof(lag_params), sizeof(lag_workspace),
-    1e-4, 1000L, lag_default, lag_check, lag_name, lag_rhs, lag_outputs, lag_init, lag_step,
+    1e-4, 1000L, lag_default, lag_check, lag_update, lag_name, lag_rhs, lag_outputs, lag_init, lag_step,
 };
 
 static char last_message[400];

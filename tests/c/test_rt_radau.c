@@ -20,14 +20,17 @@ static void rotation_rhs(const double *x, const double *u, const void *params, d
     dxdt[1] = -r->omega * x[0] - r->sigma * x[1] + u[0];
 }
 
+/* df/dx in compressed sparse columns: column 0 holds rows 0 and 1, column 1 too. */
+static const int rotation_colptr[] = { 0, 2, 4 }, rotation_rowind[] = { 0, 1, 0, 1 };
+
 static void rotation_jacobian(const double *x, const double *u, const void *params, double *J)
 {
     const rotation *r = (const rotation *)params;
     (void)x;
     (void)u;
     J[0] = -r->sigma;
-    J[1] = r->omega;
-    J[2] = -r->omega;
+    J[1] = -r->omega;
+    J[2] = r->omega;
     J[3] = -r->sigma;
     if (r->poison_jacobian) {
         J[1] = nan("");
@@ -45,6 +48,8 @@ static void cubic_rhs(const double *x, const double *u, const void *params, doub
     dxdt[0] = -x[0] * x[0] * x[0];
 }
 
+static const int cubic_colptr[] = { 0, 1 }, cubic_rowind[] = { 0 };
+
 static void cubic_jacobian(const double *x, const double *u, const void *params, double *J)
 {
     (void)u;
@@ -52,10 +57,14 @@ static void cubic_jacobian(const double *x, const double *u, const void *params,
     J[0] = -3.0 * x[0] * x[0];
 }
 
+/* Room for the dense Newton matrix (36) or the banded one of two states in the order
+ * (0, 1): 5 sub- and 5 super-diagonals, (2*5 + 5 + 1) * 6 = 96. */
 typedef struct {
-    double J[4], M[36], Z[6], F[6], R[6], xs[2], floor[2];
+    double J[4], M[96], Z[6], F[6], R[6], xs[2], floor[2], b[6];
     int pivot[6];
 } storage;
+
+static const int identity_position[] = { 0, 1 }, swapped_position[] = { 1, 0 };
 
 static ehspcs_rt_radau_arrays arrays_of(storage *s)
 {
@@ -68,21 +77,24 @@ static ehspcs_rt_radau_arrays arrays_of(storage *s)
     a.R = s->R;
     a.xs = s->xs;
     a.floor = s->floor;
+    a.b = s->b;
     return a;
 }
 
-/* Error at t = 1 of the rotation stepped with h. */
-static double rotation_error(int linear, double h, int *iterations)
+/* Error at t = 1 of the rotation stepped with h, with the Newton matrix dense
+ * (position NULL) or banded in the order of position. */
+static double rotation_error(int linear, double h, int *iterations, const int *position)
 {
     static storage s;
     rotation r = { 2.0, 30.0, 0, 0 };
-    ehspcs_rt_radau_system system = { 2, 0, rotation_rhs, rotation_jacobian, 0 };
+    ehspcs_rt_radau_system system = { 2, 0, rotation_rhs, rotation_jacobian, rotation_colptr, rotation_rowind, { NULL, 5, 5 }, 0 };
     ehspcs_rt_radau_state state;
     ehspcs_rt_radau_arrays a = arrays_of(&s);
     double x[2] = { 1.0, 0.0 }, u[1] = { 0.0 };
     const int steps = (int)(1.0 / h + 0.5);
     int k, ok = 1;
     system.linear = linear;
+    system.layout.position = position;
     system.params = &r;
     CHECK(ehspcs_rt_radau_init(&state, h) == ehspcs_rt_OK);
     for (k = 0; k < steps; ++k) {
@@ -93,20 +105,30 @@ static double rotation_error(int linear, double h, int *iterations)
     return hypot(x[0] - exp(-2.0) * cos(30.0), x[1] + exp(-2.0) * sin(30.0));
 }
 
-static void exponential(int linear)
+static void exponential(int linear, const int *position)
 {
     int iterations;
-    const double coarse = rotation_error(linear, 4e-3, &iterations), fine = rotation_error(linear, 2e-3, &iterations);
+    const double coarse = rotation_error(linear, 4e-3, &iterations, position);
+    const double fine = rotation_error(linear, 2e-3, &iterations, position);
     /* order 5: halving h divides the global error by about 2^5 = 32 */
     CHECK(fine < 1e-9);
     CHECK(coarse / fine > 25.0 && coarse / fine < 40.0);
     CHECK(linear ? iterations == 1 : iterations >= 2);
 }
 
+/* The banded Newton matrix solves the same equations as the dense one: equal steps to rounding. */
+static void banded_equals_dense(void)
+{
+    int iterations;
+    const double dense = rotation_error(1, 4e-3, &iterations, NULL);
+    CHECK_CLOSE(rotation_error(1, 4e-3, &iterations, identity_position), dense, 1e-3 * dense);
+    CHECK_CLOSE(rotation_error(1, 4e-3, &iterations, swapped_position), dense, 1e-3 * dense);
+}
+
 static void nonlinear(void)
 {
     static storage s;
-    ehspcs_rt_radau_system system = { 1, 0, cubic_rhs, cubic_jacobian, 0 };
+    ehspcs_rt_radau_system system = { 1, 0, cubic_rhs, cubic_jacobian, cubic_colptr, cubic_rowind, { NULL, 0, 0 }, 0 };
     ehspcs_rt_radau_state state;
     ehspcs_rt_radau_arrays a = arrays_of(&s);
     double x[1] = { 2.0 }, u[1] = { 0.0 };
@@ -122,7 +144,7 @@ static void failures(void)
 {
     static storage s;
     rotation r = { 2.0, 30.0, 0, 0 };
-    ehspcs_rt_radau_system system = { 2, 1, rotation_rhs, rotation_jacobian, 0 };
+    ehspcs_rt_radau_system system = { 2, 1, rotation_rhs, rotation_jacobian, rotation_colptr, rotation_rowind, { NULL, 5, 5 }, 0 };
     ehspcs_rt_radau_state state;
     ehspcs_rt_radau_arrays a = arrays_of(&s);
     double x[2] = { 1.0, 0.0 }, u[1] = { 0.0 };
@@ -172,8 +194,11 @@ static void failures(void)
 
 int main(void)
 {
-    exponential(1);
-    exponential(0);
+    exponential(1, NULL);
+    exponential(0, NULL);
+    exponential(1, swapped_position);
+    exponential(0, identity_position);
+    banded_equals_dense();
     nonlinear();
     failures();
     return check_report("radau");

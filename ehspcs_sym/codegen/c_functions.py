@@ -1,0 +1,145 @@
+"""SymbolicSystem -> the generated C functions of ``<prefix>.c``, each as a signature and statements.
+
+Every function reads the parameter struct; the subexpressions that depend
+on parameters alone are hoisted into derived coefficients
+(:mod:`.coefficients`), computed once per parameter change by
+``<prefix>_params_update``.  The Jacobians come in compressed sparse column
+form (``<prefix>_jacobian_x_csc``: values in the order of the static
+pattern arrays ``colptr``/``rowind``), and for models of at most
+:data:`DENSE_LIMIT` states also dense, row-major, with the zeros written.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy
+
+from ehspcs_sym.codegen.coefficients import CoefficientTable, hoist_assignments
+from ehspcs_sym.codegen.printer import CPrinter
+from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.statespace import sparse_jacobian
+
+DENSE_LIMIT = 100
+"""Most states for which the dense Jacobians ``<prefix>_jacobian_x``/``_u`` (NX*NX) are generated
+and the step factorises a dense Newton matrix; above it only the CSC forms and the banded step exist."""
+
+DERIVED_MEMBER = "derived_"
+"""The member of ``<prefix>_params`` holding the derived coefficients (``<prefix>_params_update``)."""
+
+
+@dataclass(frozen=True)
+class CFunction:
+    """One generated function: its signature and the statements of its body."""
+
+    signature: str
+    arguments: tuple[str, ...]
+    body: tuple[str, ...]
+    prologue: tuple[str, ...] = ()
+    epilogue: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class SparsePattern:
+    """The structural non-zeros of a Jacobian, in compressed sparse column order."""
+
+    rows: int
+    columns: int
+    colptr: tuple[int, ...]
+    rowind: tuple[int, ...]
+    entries: tuple[tuple[int, int], ...]  # (row, column) of each stored value, in CSC order
+
+    @classmethod
+    def of(cls, entries: dict[tuple[int, int], sympy.Expr], rows: int, columns: int) -> "SparsePattern":
+        order = sorted(entries, key=lambda rc: (rc[1], rc[0]))
+        colptr = [0] * (columns + 1)
+        for _, c in order:
+            colptr[c + 1] += 1
+        for c in range(columns):
+            colptr[c + 1] += colptr[c]
+        return cls(rows, columns, tuple(colptr), tuple(r for r, _ in order), tuple(order))
+
+
+@dataclass(frozen=True)
+class ModelFunctions:
+    """The generated functions, the derived coefficients they read and the Jacobian patterns."""
+
+    functions: tuple[CFunction, ...]
+    params_update: tuple[str, ...]  # statements of <prefix>_params_update
+    derived_count: int
+    jacobian_x: SparsePattern
+    jacobian_u: SparsePattern
+    linear: bool
+
+
+def c_names(system: SymbolicSystem) -> dict[sympy.Symbol, str]:
+    """How model symbols are spelled in the generated functions."""
+    names = {s.symbol: f"x[{i}]" for i, s in enumerate(system.states)}
+    names.update({make_symbol(u): f"u[{i}]" for i, u in enumerate(system.inputs)})
+    names.update({make_symbol(p): f"p->{p}" for p in system.parameters})
+    return names
+
+
+class _Writer:
+    """Prints functions that share one table of derived coefficients."""
+
+    def __init__(self, system: SymbolicSystem, prefix: str):
+        self.prefix = prefix
+        self.names = c_names(system)
+        self.table = CoefficientTable(frozenset(make_symbol(p) for p in system.parameters))
+
+    def function(self, name, signature_args, assignments, prologue=(), epilogue=()) -> CFunction:
+        hoisted = hoist_assignments(assignments, self.table)
+        printer = CPrinter({**self.names, **self.table.c_names(DERIVED_MEMBER)})
+        arguments = tuple(arg.split()[-1].lstrip("*") for arg in signature_args)  # (void) each: some bodies are empty
+        return_type = "double" if epilogue else "void"
+        signature = f"{return_type} {self.prefix}_{name}({', '.join(signature_args)})"
+        return CFunction(signature, arguments, tuple(printer.block(hoisted)), tuple(prologue), tuple(epilogue))
+
+    def update(self) -> tuple[str, ...]:
+        """``p->derived_[k] = ...;`` for every coefficient, sharing subexpressions."""
+        printer = CPrinter(self.names)
+        if not self.table.symbols:
+            return (f"p->{DERIVED_MEMBER}[0] = 0.0; /* none: the member only keeps the struct layout uniform */",)
+        return tuple(printer.block([(f"p->{DERIVED_MEMBER}[{k}]", e) for k, e in enumerate(self.table.expressions)]))
+
+
+def _dense(name: str, entries: dict, rows: int, columns: int) -> tuple[str, list, tuple[str, ...]]:
+    prologue = ("int k;", f"for (k = 0; k < {rows * columns}; ++k) {{", "    J[k] = 0.0;", "}")
+    return name, [(f"J[{r * columns + c}]", v) for (r, c), v in sorted(entries.items())], prologue
+
+
+def model_functions(system: SymbolicSystem, prefix: str) -> ModelFunctions:
+    """Every function of ``<prefix>.c`` but the parameter defaults, checks and name tables."""
+    writer = _Writer(system, prefix)
+    x, u = system.state_symbols, system.input_symbols
+    nx, nu = len(x), len(u)
+    jac_x, jac_u = sparse_jacobian(system.rhs, x), sparse_jacobian(system.rhs, u)
+    pattern_x, pattern_u = SparsePattern.of(jac_x, nx, nx), SparsePattern.of(jac_u, nx, nu)
+    varying = set(x) | set(u)
+    xup = ["const double *x", "const double *u", f"const {prefix}_params *p"]
+    xp = ["const double *x", f"const {prefix}_params *p"]
+    bonds = system.graph.bonds
+    functions = [
+        writer.function("rhs", xup + ["double *dxdt"], [(f"dxdt[{i}]", f) for i, f in enumerate(system.rhs)]),
+        writer.function("outputs", xup + ["double *y"], [(f"y[{i}]", g) for i, g in enumerate(system.outputs)]),
+        writer.function("jacobian_x_csc", xup + ["double *values"],
+                        [(f"values[{k}]", jac_x[rc]) for k, rc in enumerate(pattern_x.entries)]),
+        writer.function("jacobian_u_csc", xup + ["double *values"],
+                        [(f"values[{k}]", jac_u[rc]) for k, rc in enumerate(pattern_u.entries)]),
+    ]
+    if nx <= DENSE_LIMIT:
+        for name, assignments, prologue in (_dense("jacobian_x", jac_x, nx, nx), _dense("jacobian_u", jac_u, nx, nu)):
+            functions.append(writer.function(name, xup + ["double *J"], assignments, prologue=prologue))
+    functions += [
+        writer.function("bond_effort", xup + ["double *effort"], [(f"effort[{b.index}]", system.efforts[b.index]) for b in bonds]),
+        writer.function("bond_flow", xup + ["double *flow"], [(f"flow[{b.index}]", system.flows[b.index]) for b in bonds]),
+        writer.function("bond_power", xup + ["double *power"],
+                        [(f"power[{b.index}]", system.efforts[b.index] * system.flows[b.index]) for b in bonds]),
+        writer.function("storage_energy", xp + ["double *energy"], [(f"energy[{k}]", h) for k, h in enumerate(system.stored_energy)]),
+        writer.function("stored_energy", xp, [("energy", system.hamiltonian)], prologue=("double energy;",), epilogue=("return energy;",)),
+        writer.function("dissipation", xup + ["double *power"], [(f"power[{k}]", d) for k, d in enumerate(system.dissipation)]),
+    ]
+    linear = all(not (entry.free_symbols & varying) for entry in jac_x.values())
+    return ModelFunctions(tuple(functions), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear)
