@@ -6,6 +6,9 @@
 * CasADi cvodes stepped from Python over every sample with the Python controller;
 * scipy ``solve_ivp`` (Radau, analytic Jacobian) over every sample, same controller.
 
+The two C loops run in interleaved rounds (``--rounds``), each a median of
+21 runs; the round with the median ratio is printed, with every round's ratio.
+
 Run: ``python -m benchmarks.bench_simulate [--python-seconds S]`` (the two
 Python-driven runs cover the first S seconds after the step unless S = 0,
 which runs all 2 s).
@@ -74,6 +77,7 @@ def timed_python_loop(system, numeric, design, scenario, step, samples) -> float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--python-seconds", type=float, default=0.25)
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds of the two C loops (default 5)")
     args = parser.parse_args()
     system = compile_model()
     numeric = linearise(system).numeric(system.graph.parameter_values)
@@ -81,27 +85,35 @@ def main() -> None:
     design = design_controller(system, numeric, "smc", scenario.h, linear=True)
     transition = zero_order_hold(numeric, scenario.h)
     compiled = build_library(system)
-    times = []
-    for _ in range(21):
-        loop = compiled.closed_loop(design, transition)
-        x = np.zeros(len(system.states))
-        start = time.perf_counter()
-        loop.run(x, scenario.command(), scenario.loads())
-        times.append(time.perf_counter() - start)
-    generated = statistics.median(times)
+
+    def generated_median() -> float:
+        times = []
+        for _ in range(21):
+            loop = compiled.closed_loop(design, transition)
+            x = np.zeros(len(system.states))
+            start = time.perf_counter()
+            loop.run(x, scenario.command(), scenario.loads())
+            times.append(time.perf_counter() - start)
+        return statistics.median(times)
 
     phi, gamma = transition
     source = BARE % {
         "nx": phi.shape[0], "nu": gamma.shape[1], "n": scenario.samples,
         "phi": ", ".join(repr(float(v)) for v in phi.ravel()), "gamma": ", ".join(repr(float(v)) for v in gamma.ravel()),
     }
+    pairs = []
     with tempfile.TemporaryDirectory() as scratch:
         (Path(scratch) / "bare.c").write_text(source)
         subprocess.run(["cc", "-O2", "-std=c99", "bare.c", "-o", "bare"], cwd=scratch, check=True)
-        bare = float(subprocess.run(["./bare"], cwd=scratch, capture_output=True, text=True, check=True).stdout.split()[0])
+        for _ in range(args.rounds):  # interleaved, so the other load of a shared machine hits both alike
+            bare = float(subprocess.run(["./bare"], cwd=scratch, capture_output=True, text=True, check=True).stdout.split()[0])
+            pairs.append((generated_median(), bare))
+    ratios = sorted(g / b for g, b in pairs)
+    generated, bare = next(pair for pair in pairs if pair[0] / pair[1] == ratios[len(ratios) // 2])
     print(f"2 s step, {scenario.samples} samples: generated closed loop in C {generated * 1e3:.2f} ms (median of 21, "
           f"one call from Python, logging every state, input and output), bare C ZOH loop {bare * 1e3:.2f} ms "
-          f"(median of 21), ratio {generated / bare:.2f}")
+          f"(median of 21), ratio {generated / bare:.2f} (goal <= 1.5); ratios of the {len(pairs)} interleaved rounds: "
+          + ", ".join(f"{r:.2f}" for r in ratios))
 
     first = int(round(scenario.t_step / scenario.h))
     span = scenario.samples - first if args.python_seconds <= 0 else int(round(args.python_seconds / scenario.h))
