@@ -60,27 +60,17 @@ def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Ex
 
 
 class _Stepper:
-    """The generated step called directly, reading its stage increments from the workspace.
+    """The generated step called directly, reading its stage increments through ``<prefix>_step_stages``.
 
-    The workspace layout (``<prefix>_workspace`` in the generated header:
-    the Radau state ``{double h; int factored; int iterations;}``, then ``J``,
-    ``M``, ``pivot``, ``Z``) is mirrored here; every step checks that its last
-    stage is the state it returned, so a changed layout is an error, not a
-    wrong number.
+    Every step checks that its last stage is the state it returned, so stages
+    that are not the step's are an error, not a wrong number.
     """
 
     def __init__(self, compiled, nx: int):
-        n = max(nx, 1)
         self.nx = nx
-        self.layout = type("Workspace", (ctypes.Structure,), {"_fields_": [
-            ("h", ctypes.c_double), ("factored", ctypes.c_int), ("iterations", ctypes.c_int),
-            ("J", ctypes.c_double * (n * n)), ("M", ctypes.c_double * (9 * n * n)), ("pivot", ctypes.c_int * (3 * n)),
-            ("Z", ctypes.c_double * (3 * n)),
-        ]})
         self.compiled = compiled
         self.size = compiled._call("workspace_size", [], ctypes.c_size_t)()
-        if self.size < ctypes.sizeof(self.layout):
-            raise EhspcsError("the generated step's workspace is smaller than expected: cannot read its stages")
+        self.stages_of = compiled._call("step_stages", [ctypes.c_void_p], ctypes.POINTER(ctypes.c_double))
         self.init = compiled._call("step_init", [ctypes.c_void_p, ctypes.c_double], ctypes.c_int)
         self.step = compiled._step
         self.advance = compiled._call("advance", [ctypes.c_void_p] * 4, ctypes.c_long)
@@ -94,8 +84,7 @@ class _Stepper:
         return self.workspaces[h]
 
     def _stages(self, workspace, x_before: np.ndarray, x_after: np.ndarray) -> np.ndarray:
-        view = self.layout.from_buffer(workspace)
-        increments = np.ctypeslib.as_array(view.Z)[: 3 * self.nx].reshape(3, self.nx)
+        increments = np.ctypeslib.as_array(self.stages_of(workspace), shape=(3 * max(self.nx, 1),))[: 3 * self.nx].reshape(3, self.nx)
         stages = x_before[None, :] + increments
         if not np.allclose(stages[2], x_after, rtol=1e-12, atol=1e-300):
             raise EhspcsError("the generated step's last stage is not its end point: the workspace layout changed")
