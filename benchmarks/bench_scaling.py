@@ -39,6 +39,7 @@ import json, resource, sys, tempfile, time
 from pathlib import Path
 from benchmarks.lumped_line import lumped_line_model
 from ehspcs_sym.causality import assign_causality
+from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.codegen.build import compile_shared
 from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
 from ehspcs_sym.equations import derive_equations
@@ -61,8 +62,9 @@ def stage(name, function, *args):
 graph = stage("parse", parse_model, text, f"line_{lumps}.toml")
 causal = stage("causality", assign_causality, graph)
 def equations(causal):
-    system = derive_equations(causal)
-    check_laws(system)
+    with paused_collection():  # as compile_graph runs them
+        system = derive_equations(causal)
+        check_laws(system)
     return system
 system = stage("equations", equations, causal)
 space = stage("matrices", linearise, system)

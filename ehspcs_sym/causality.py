@@ -29,6 +29,7 @@ import logging
 from collections import deque
 from dataclasses import dataclass
 
+from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.errors import CausalityError
 from ehspcs_sym.graph import Bond, BondGraph, ElementKind, LawOutput
 
@@ -87,6 +88,7 @@ class CausalGraph:
         return StorageCausality.INTEGRAL
 
 
+@paused_collection()
 def assign_causality(graph: BondGraph) -> CausalGraph:
     """Assign causality to every bond of ``graph`` (see the module docstring).
 

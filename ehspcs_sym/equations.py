@@ -30,6 +30,7 @@ from sympy.solvers.solveset import NonlinearError
 
 from ehspcs_sym.budget import MAX_TORN_VARIABLES, BudgetError, bounded_cancel, require_size
 from ehspcs_sym.causality import CausalGraph, StorageCausality
+from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.energy_law import integrate_law
 from ehspcs_sym.errors import CausalityError
 from ehspcs_sym.graph import Bond, BondGraph, Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
@@ -157,6 +158,7 @@ class SymbolicSystem:
         return tuple(make_symbol(n) for n in self.parameters)
 
 
+@paused_collection()
 def derive_equations(causal: CausalGraph) -> SymbolicSystem:
     """Derive the explicit state and output equations of a causal bond graph.
 
