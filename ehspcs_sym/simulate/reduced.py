@@ -68,10 +68,10 @@ def modal_moments(numeric: NumericStateSpace, column: int, output: int, count: i
 
 
 def frequency_response(numeric: NumericStateSpace, column: int, output: int, omegas: np.ndarray) -> np.ndarray:
-    """``G(j omega) = C (j omega I - A)^-1 B + D`` of one input-to-output pair, one solve per frequency."""
+    """``G(j omega) = C (j omega I - A)^-1 B + D`` of one input-to-output pair, one solve per frequency (stacked)."""
     n = numeric.A.shape[0]
-    return np.array([numeric.C[output] @ np.linalg.solve(1j * w * np.eye(n) - numeric.A, numeric.B[:, column])
-                     + numeric.D[output, column] for w in omegas])
+    pencils = 1j * np.asarray(omegas, dtype=float)[:, None, None] * np.eye(n) - numeric.A
+    return np.linalg.solve(pencils, numeric.B[:, column]) @ numeric.C[output] + numeric.D[output, column]
 
 
 def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, output_v: int,
