@@ -5,6 +5,8 @@ folder every run; warm: the output cache filled by a first run), ``generate``
 when nothing changed, and ``report`` (the main job; the compiled-library cache
 filled by a first run, so the figure is the run a user repeats, not the first
 compile).  ``python -c pass`` is the floor: the interpreter's own start.
+``PYTHONDONTWRITEBYTECODE`` is dropped, so the first run of each side writes
+its ``.pyc`` files, as an ordinary installation has them.
 
 ``--before SRC`` times the same commands on another copy of the sources (the
 folder holding ``ehspcs_sym/`` and ``templates/``, e.g. from ``git archive``)
@@ -18,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import statistics
 import subprocess
 import sys
@@ -47,34 +48,49 @@ def _time(command: list[str], env: dict[str, str], cwd: Path) -> float:
     return elapsed
 
 
-def _runs(command: list[str], runs: int, env: dict[str, str], cwd: Path, fresh_cache: bool) -> list[float]:
-    times = []
-    for _ in range(runs):
-        if fresh_cache:
-            with tempfile.TemporaryDirectory(prefix="ehspcs-bench-cache-") as cache:
-                times.append(_time(command, {**env, "EHSPCS_CACHE": cache}, cwd))
-        else:
-            times.append(_time(command, env, cwd))
+def _once(command: list[str], env: dict[str, str], fresh_cache: bool) -> float:
+    if not fresh_cache:
+        return _time(command, env, REPO)
+    with tempfile.TemporaryDirectory(prefix="ehspcs-bench-cache-") as cache:
+        return _time(command, {**env, "EHSPCS_CACHE": cache}, REPO)
+
+
+ROWS = (  # name, arguments ({generated}/{report}: the side's scratch folders), fresh cache folder per run
+    ("--help", ["--help"], False),
+    ("inspect, fresh (empty cache folder)", ["inspect"], True),
+    ("inspect, warm (same model again)", ["inspect"], False),
+    ("generate, nothing changed", ["generate", "--out", "{generated}"], False),
+    ("report (library compiled)", ["report", "--out", "{report}"], False),
+)
+
+
+def _side(source: Path | None, work: Path) -> tuple[dict[str, str], dict[str, str]]:
+    """One copy of the sources prepared: its environment and folders, after one run of every command
+    (which writes the .pyc files, fills the output cache where there is one and compiles the library)."""
+    (work / "cache").mkdir(parents=True, mode=0o700)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}  # the first run writes the .pyc files
+    env["EHSPCS_CACHE"] = str(work / "cache")
+    folders = {"generated": str(work / "generated"), "report": str(work / "report")}
+    for _, arguments, _ in ROWS:
+        if source is not None or "report" not in arguments:
+            _time(_command(source, [a.format(**folders) for a in arguments]), env, REPO)
+    return env, folders
+
+
+def _measure(sides: dict[str, Path | None], root: Path, runs: int, report_runs: int) -> dict[str, dict[str, list[float]]]:
+    """Every row for every side, the sides interleaved run by run (so a change in the machine's load hits all alike)."""
+    prepared = {name: _side(source, root / name) for name, source in sides.items()}
+    times: dict[str, dict[str, list[float]]] = {name: {} for name in sides}
+    for row, arguments, fresh in ROWS:
+        count = report_runs if row.startswith("report") else runs
+        for _ in range(count):
+            for name, source in sides.items():
+                if source is None and row.startswith("report"):
+                    continue
+                env, folders = prepared[name]
+                command = _command(source, [a.format(**folders) for a in arguments])
+                times[name].setdefault(row, []).append(_once(command, env, fresh))
     return times
-
-
-def _cases(source: Path | None, work: Path, runs: int, report_runs: int) -> dict[str, list[float]]:
-    """Every row's times for one copy of the sources (``work`` is its private scratch folder)."""
-    cache = work / "cache"
-    cache.mkdir(mode=0o700)
-    env = {**os.environ, "EHSPCS_CACHE": str(cache)}
-    generated = work / "generated"
-    report = work / "report"
-    _time(_command(source, ["inspect"]), env, REPO)  # fills the output cache (where there is one) and the .pyc files
-    _time(_command(source, ["generate", "--out", str(generated)]), env, REPO)
-    _time(_command(source, ["report", "--out", str(report)]), env, REPO)  # compiles the library once
-    return {
-        "--help": _runs(_command(source, ["--help"]), runs, env, REPO, False),
-        "inspect, fresh (empty cache folder)": _runs(_command(source, ["inspect"]), runs, env, REPO, True),
-        "inspect, warm (same model again)": _runs(_command(source, ["inspect"]), runs, env, REPO, False),
-        "generate, nothing changed": _runs(_command(source, ["generate", "--out", str(generated)]), runs, env, REPO, False),
-        "report (library compiled)": _runs(_command(source, ["report", "--out", str(report)]), report_runs, env, REPO, False),
-    }
 
 
 def _cell(times: list[float] | None) -> str:
@@ -84,29 +100,24 @@ def _cell(times: list[float] | None) -> str:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", type=Path, metavar="SRC", help="another copy of the sources, timed in the same run")
+    parser.add_argument("--after", type=Path, default=REPO, metavar="SRC", help="the sources timed as 'now' (default: this checkout)")
     parser.add_argument("--runs", type=int, default=5, help="runs of each quick command (default 5)")
     parser.add_argument("--report-runs", type=int, default=3, help="runs of report (default 3)")
     args = parser.parse_args(argv)
-    floor = _runs([sys.executable, "-c", "pass"], args.runs, dict(os.environ), REPO, False)
+    floor = [_time([sys.executable, "-c", "pass"], dict(os.environ), REPO) for _ in range(args.runs)]
+    sides = {"now": args.after.resolve(), **({"before": args.before.resolve()} if args.before else {}), "entry": None}
     with tempfile.TemporaryDirectory(prefix="ehspcs-bench-") as scratch:
-        root = Path(scratch)
-        (root / "after").mkdir()
-        after = _cases(REPO, root / "after", args.runs, args.report_runs)
-        before = None
-        if args.before is not None:
-            (root / "before").mkdir()
-            before = _cases(args.before.resolve(), root / "before", args.runs, args.report_runs)
-        (root / "entry").mkdir()
-        entry = {k: v for k, v in _cases(None, root / "entry", args.runs, 1).items() if not k.startswith("report")}
-        shutil.rmtree(root, ignore_errors=True)
-    print(f"each a fresh process; median (min) of {args.runs} runs, report {args.report_runs}; python -c pass: {_cell(floor)}\n")
+        times = _measure(sides, Path(scratch), args.runs, args.report_runs)
+    before = times.get("before")
+    print(f"each a fresh process, the sides interleaved; median (min) of {args.runs} runs, report {args.report_runs}; "
+          f"python -c pass: {_cell(floor)}\n")
     print("| command | " + ("before | " if before else "") + "now | " + ("before / now |" if before else ""))
     print("| --- | " + ("--- | " if before else "") + "--- | " + ("--- |" if before else ""))
-    for name, times in after.items():
-        ratio = f" {statistics.median(before[name]) / statistics.median(times):.1f}x |" if before else ""
-        print(f"| {name} | " + (f"{_cell(before[name])} | " if before else "") + f"{_cell(times)} |" + ratio)
-    for name, times in entry.items():
-        print(f"| {name}, installed `ehspcs-gen` | " + ("| " if before else "") + f"{_cell(times)} |" + (" |" if before else ""))
+    for name, row in times["now"].items():
+        ratio = f" {statistics.median(before[name]) / statistics.median(row):.1f}x |" if before else ""
+        print(f"| {name} | " + (f"{_cell(before[name])} | " if before else "") + f"{_cell(row)} |" + ratio)
+    for name, row in times["entry"].items():
+        print(f"| {name}, installed `ehspcs-gen` | " + ("| " if before else "") + f"{_cell(row)} |" + (" |" if before else ""))
 
 
 if __name__ == "__main__":

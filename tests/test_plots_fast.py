@@ -61,3 +61,14 @@ def test_a_figure_needs_no_pyplot():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "False"
     assert new_figure(4, 3).get_size_inches().tolist() == [4.0, 3.0]
+
+
+def test_the_envelope_of_several_lines_keeps_the_extrema_of_each():
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 1.0, 9001)
+    values = np.column_stack([np.cumsum(rng.normal(size=9001)), np.sin(40 * t)])
+    kept_t, kept = envelope(t, values, buckets=300)
+    assert kept.shape[1] == 2 and len(kept_t) == len(kept) < 9001
+    assert np.array_equal(kept.max(axis=0), values.max(axis=0)) and np.array_equal(kept.min(axis=0), values.min(axis=0))
+    rows = np.searchsorted(t, kept_t)
+    assert np.array_equal(values[rows], kept)  # the kept rows are samples, unchanged

@@ -63,7 +63,8 @@ def envelope(t: np.ndarray, values: np.ndarray, buckets: int = ENVELOPE_BUCKETS)
 
     A series of at most ``4 * buckets`` samples is returned as it is.  Every
     extremum of the series (global, and per bucket of ``ceil(n / buckets)``
-    samples) is kept exactly, so no peak is clipped or shifted.
+    samples) is kept exactly, so no peak is clipped or shifted.  For a 2-D
+    ``values`` (one column per line) the rows kept are those of every column.
     """
     values = np.asarray(values)
     n = len(values)
@@ -71,11 +72,12 @@ def envelope(t: np.ndarray, values: np.ndarray, buckets: int = ENVELOPE_BUCKETS)
         return t, values
     size = -(-n // buckets)
     starts = np.arange(0, n, size)
-    padded = np.concatenate([values, np.full(len(starts) * size - n, values[-1])]).reshape(len(starts), size)
-    low = np.minimum(starts + np.argmin(padded, axis=1), n - 1)
-    high = np.minimum(starts + np.argmax(padded, axis=1), n - 1)
-    keep = np.unique(np.concatenate([[0, n - 1], low, high]))
-    return t[keep], values[keep]
+    keep = [np.array([0, n - 1])]
+    for column in values.reshape(n, -1).T:
+        padded = np.concatenate([column, np.full(len(starts) * size - n, column[-1])]).reshape(len(starts), size)
+        keep += [np.minimum(starts + np.argmin(padded, axis=1), n - 1), np.minimum(starts + np.argmax(padded, axis=1), n - 1)]
+    rows = np.unique(np.concatenate(keep))
+    return t[rows], values[rows]
 
 
 def new_figure(width: float, height: float, margins: tuple[float, float, float, float] = (0.8, 0.2, 0.55, 0.45),
