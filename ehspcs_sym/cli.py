@@ -297,9 +297,13 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     if args.plot:
         from ehspcs_sym.report.plots import plot_energy
 
-        paper = [FIG10_RATIOS_PERCENT[s.name] for s in report.stages] if chosen.name == "step" and all(
+        from ehspcs_sym.report.report import figure_title
+
+        paper_model = system.graph.name == "ehspcs" and not args.set  # the paper's bars only beside its own model
+        paper = [FIG10_RATIOS_PERCENT[s.name] for s in report.stages] if chosen.name == "step" and paper_model and all(
             s.name in FIG10_RATIOS_PERCENT for s in report.stages) else None
-        plot_energy(trajectory, report, samples, Path(args.plot), paper)
+        label = "Table 1 (as printed)" if paper_model else (", ".join(args.set) if args.set else system.graph.source)
+        plot_energy(trajectory, report, samples, Path(args.plot), paper, figure_title(system, chosen, label))
     if args.markdown:
         write_file(args.markdown, markdown(report, trajectory))
     if args.json:

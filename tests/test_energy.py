@@ -111,7 +111,10 @@ def test_report_compares_with_the_paper(tmp_path, capsys):
     from ehspcs_sym.pipeline import compile_model
 
     assert (tmp_path / "bond_graph.svg").read_text().count('<g id="bond-') == len(compile_model().graph.bonds)
-    for image in ("step_fig8.png", "step_energy.png", "hold_70kN_energy.png", "fitted_hold_210kN_energy.png", "linear.png"):
+    for needed in ("| the rig (ehspcs_rig) |", "| moving piston, loads in N | 70 N |", "75.27 %", "## The rig: the step against the pole piece"):
+        assert needed in text, needed  # the rig and the readings beside the paper, Table 2 with its efficiency column
+    for image in ("step_fig8.png", "step_energy.png", "hold_70kN_energy.png", "fitted_hold_210kN_energy.png", "linear.png",
+                  "rig_step_fig8.png", "rig_step_energy.png"):
         assert (tmp_path / image).read_bytes()[:4] == b"\x89PNG"
     residuals = [float(line.rsplit("|", 2)[-2]) for line in text.splitlines() if line.startswith("| ") and "kN |" in line and line.count("|") == 7]
     assert residuals and max(abs(r) for r in residuals) <= 1e-6

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from ehspcs_sym.paper_data import TABLE2
@@ -29,3 +30,67 @@ def test_what_table_2_would_need_is_computed_from_its_losses():
     assert float(cells[2].split()[0]) == pytest.approx(pressure / 1e3, rel=2e-4)
     assert float(cells[3].split()[0]) == pytest.approx(70e3 / pressure, rel=2e-4)
     assert float(cells[4].split()[0]) == pytest.approx(pressure**2 / 0.53, rel=2e-3)
+
+
+def test_moving_piston_readings_ship_their_command_speed():
+    """Table 2's cylinder column, 0.0700 W per kN: 7.0e-5 m/s against kN, or 0.07 m/s against N."""
+    by_name = {r.name: r for r in readings()}
+    assert by_name["moving_piston"].command_speed == 7.0e-5 and by_name["moving_piston"].load_scale == 1.0
+    newtons = by_name["moving_piston_loads_in_newtons"]
+    assert newtons.command_speed * newtons.load_scale == pytest.approx(7.0e-5)  # the same W per kN
+    assert newtons.parameters == {"R_p": 1.98e11} and "F^2" in newtons.rationale
+
+
+def test_a_command_speed_makes_the_command_a_ramp():
+    import dataclasses
+
+    from ehspcs_sym.simulate.scenarios import SCENARIOS
+
+    hold = dataclasses.replace(SCENARIOS["hold"], x_rate=0.07)
+    np_t = hold.times()
+    assert hold.command() == pytest.approx(0.07 * np_t)
+
+
+def test_moving_piston_in_newtons_reproduces_the_efficiency_falling_with_load():
+    """Steady powers (1-2 s): the cylinder delivers F v with v about the commanded 0.07 m/s; copper grows as F^2."""
+    from ehspcs_sym.report.report import _reading_runs, _trends
+
+    reading = next(r for r in readings() if r.name == "moving_piston_loads_in_newtons")
+    runs = _reading_runs(reading)
+    efficiencies = []
+    for load, powers in runs.holds:
+        force = load * reading.load_scale
+        assert powers["cylinder_output"] == pytest.approx(force * 0.07, rel=0.1)
+        assert powers["electric_input"] > powers["pmsm_output"] > powers["pump_output"] > powers["cylinder_output"] > 0
+        efficiencies.append(powers["cylinder_output"] / powers["electric_input"])
+    assert efficiencies[0] > efficiencies[1] > efficiencies[2] > 0.5
+    assert _trends(runs)[2] is True
+
+
+def test_figures_are_titled_with_model_scenario_load_and_parameter_set():
+    from ehspcs_sym.report.report import figure_title
+    from ehspcs_sym.simulate.scenarios import SCENARIOS
+
+    title = figure_title(compile_model("ehspcs_rig"), SCENARIOS["hold"].with_options(load=140e3), "ehspcs_rig.toml")
+    assert title == "ehspcs_rig: hold scenario, load 140000 N, parameters: ehspcs_rig.toml"
+
+
+def test_fig8_shows_the_rod_force_and_the_position_with_its_command():
+    """The rod force panel is the rig's F_rod output (stops, pole piece, load), and the paper model's load F."""
+    import dataclasses
+
+    from ehspcs_sym.report.plots import fig8_signals
+    from ehspcs_sym.simulate.run import simulate
+    from ehspcs_sym.simulate.scenarios import SCENARIOS
+
+    rig = compile_model("ehspcs_rig")
+    trajectory = simulate(rig, dataclasses.replace(SCENARIOS["step"], t_step=1e-3, t_end=0.02))
+    panels = {title: values for title, _, values in fig8_signals(rig, trajectory)}
+    assert panels["(h) rod force"] == pytest.approx(trajectory.output("F_rod"))
+    assert panels["(h) rod force"][0] == pytest.approx(600.0, rel=1e-4)  # the pole piece: 500 N + 1e5 N/m x 1 mm (smooth switch)
+    command = panels["(i) piston position (line) and command (dashed)"]
+    assert command[:, 1] == pytest.approx(trajectory.x_ref) and command[:, 0] == pytest.approx(trajectory.output("x"))
+    paper = compile_model()
+    hold = simulate(paper, SCENARIOS["hold"].with_options(load=5e3, t_end=0.01))
+    rod = next(values for title, _, values in fig8_signals(paper, hold) if title == "(h) rod force")
+    assert rod == pytest.approx(np.full(len(rod), 5e3))

@@ -42,8 +42,8 @@ def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Ex
     stepper = _Stepper(compiled, len(system.states))
     h = trajectory.scenario.h
     points, inputs, weights = [], [], []
-    for x, u in zip(trajectory.states[:-1], trajectory.inputs[:-1]):
-        for stages, size in stepper.interval(np.array(x, dtype=np.float64), np.ascontiguousarray(u, dtype=np.float64), h):
+    for x, u, after in zip(trajectory.states[:-1], trajectory.inputs[:-1], trajectory.states[1:]):
+        for stages, size in stepper.interval(np.array(x, dtype=np.float64), np.ascontiguousarray(u, dtype=np.float64), h, after):
             points.append(stages)
             inputs.append(np.broadcast_to(u, (3, len(u))))
             weights.append(size * RADAU_WEIGHTS)
@@ -90,20 +90,30 @@ class _Stepper:
             raise EhspcsError("the generated step's last stage is not its end point: the workspace layout changed")
         return stages
 
-    def interval(self, z: np.ndarray, u: np.ndarray, h: float) -> list[tuple[np.ndarray, float]]:
+    def interval(self, z: np.ndarray, u: np.ndarray, h: float, expected: np.ndarray | None = None) -> list[tuple[np.ndarray, float]]:
         """Stage values and step sizes over ``h`` from ``z``: the ``m`` equal steps the loop's error-controlled
         ``<prefix>_advance`` takes (asked of it on a copy), replayed one by one."""
         params = ctypes.byref(self.compiled.params)
-        start, probe = z.copy(), z.copy()
+        start = z.copy()
+        if expected is not None:  # the loop's usual choice, two steps, when they end where the loop's state is
+            taken = self._replay(start, z, u, h, 2, params)
+            if taken is not None and np.array_equal(z, expected):
+                return taken
+        probe = start.copy()
         m = self.advance(self._workspace(h), params, probe.ctypes.data, u.ctypes.data)
         if m <= 0:
             raise EhspcsError(f"the Radau step fails on an interval of {h:g} s even in 4096 sub-steps")
+        taken = self._replay(start, z, u, h, m, params)
+        if taken is None or not np.array_equal(z, probe):
+            raise EhspcsError("the replayed Radau steps do not end where the loop's did")
+        return taken
+
+    def _replay(self, start, z, u, h: float, m: int, params) -> list[tuple[np.ndarray, float]] | None:
+        """``m`` equal steps from ``start`` (``z`` holds the result); None if one fails."""
         workspace, z[:], taken = self._workspace(h / m), start, []
         for _ in range(m):
             before = z.copy()
             if self.step(workspace, params, z.ctypes.data, u.ctypes.data) != 0:
-                raise EhspcsError(f"the Radau step replayed on an interval of {h:g} s fails where the loop's did not")
+                return None
             taken.append((self._stages(workspace, before, z), h / m))
-        if not np.array_equal(z, probe):
-            raise EhspcsError("the replayed Radau steps do not end where the loop's did")
         return taken

@@ -1,8 +1,11 @@
 """Figures: the analogue of the paper's Fig. 8 (the component quantities of a run).
 
-The eight signals of Fig. 8 come from the generated bond efforts and flows
-of the built-in model's components (found by element name); for any other
-model the figure shows its inputs and outputs.
+The signals of Fig. 8 come from the generated bond efforts and flows of the
+built-in models' components (found by element name), with the force the rod
+delivers (the output ``F_rod`` where the model has one, else the effort on
+the bond into the load source, never ``A p_1``), the piston position with its
+command and the position error; for any other model the figure shows its
+inputs and outputs.
 
 Drawing is kept cheap: figures are ``matplotlib.figure.Figure`` objects on the
 Agg canvas (no pyplot, matplotlib imported only when a figure is drawn), laid
@@ -31,7 +34,6 @@ FIG8 = (
     ("(e) pump flow", "m^3/s", "pump_TF", "pump_displacement", "flow"),
     ("(f) pump pressure rise", "Pa", "pump_TF", "pump_displacement", "effort"),
     ("(g) cylinder speed", "m/s", "cylinder_area1", "cylinder_piston", "flow"),
-    ("(h) cylinder force A p_1", "N", "cylinder_area1", "cylinder_piston", "effort"),
 )
 
 
@@ -48,10 +50,24 @@ def fig8_signals(system: SymbolicSystem, trajectory: Trajectory, compiled=None) 
         compiled.set_parameters(**system.graph.parameter_values)
     efforts = compiled.bond_effort_rows(trajectory.states, trajectory.inputs)
     flows = compiled.bond_flow_rows(trajectory.states, trajectory.inputs)
-    return [
+    panels = [
         (title, unit, (efforts if kind == "effort" else flows)[:, bonds[(tail, head)]])
         for title, unit, tail, head, kind in FIG8
     ]
+    panels.append(("(h) rod force", "N", _rod_force(system, trajectory, efforts)))
+    position = trajectory.output("x")
+    panels.append(("(i) piston position (line) and command (dashed)", "m", np.column_stack([position, trajectory.x_ref])))
+    panels.append(("(j) position error x_ref - x", "m", trajectory.x_ref - position))
+    return panels
+
+
+def _rod_force(system: SymbolicSystem, trajectory: Trajectory, efforts: np.ndarray) -> np.ndarray:
+    """The force the rod delivers: the output ``F_rod``, else the effort on the bond into the source of input ``F``."""
+    if "F_rod" in trajectory.output_names:
+        return trajectory.output("F_rod")
+    load = next(e.name for e in system.graph.elements if e.input == "F")
+    (bond,) = system.graph.bonds_of[load]
+    return efforts[:, bond.index]
 
 
 ENVELOPE_BUCKETS = 1000
@@ -100,31 +116,40 @@ def plot_fig8(system: SymbolicSystem, trajectory: Trajectory, path: Path) -> Non
     write_file(path, fig8_png(system, trajectory))
 
 
-def plot_energy(trajectory: Trajectory, report, samples: dict, path: Path, paper_ratios=None) -> None:
+def plot_energy(trajectory: Trajectory, report, samples: dict, path: Path, paper_ratios=None, title: str | None = None) -> None:
     """Write the Fig. 9 and Fig. 10 analogues as a PNG (through the one writer)."""
-    write_file(path, energy_png(trajectory, report, samples, paper_ratios))
+    write_file(path, energy_png(trajectory, report, samples, paper_ratios, title))
 
 
-def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None) -> bytes:
-    """The Fig. 8 analogue as PNG bytes (``compiled`` as :func:`fig8_signals`)."""
+def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None, title: str | None = None) -> bytes:
+    """The Fig. 8 analogue as PNG bytes (``compiled`` as :func:`fig8_signals`; ``title``: model, scenario, load and
+    parameter set, by default the model file's values)."""
     panels = fig8_signals(system, trajectory, compiled)
     rows = (len(panels) + 1) // 2
     figure = new_figure(11, 2.2 * rows, margins=(0.8, 0.2, 0.5, 0.55), space=(0.22, 0.55))
     axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
-    for axis, (title, unit, values) in zip(axes.flat, panels):
-        axis.plot(*envelope(trajectory.t, values), linewidth=1.0)
-        axis.set_title(title, fontsize=9)
+    for axis, (name, unit, values) in zip(axes.flat, panels):
+        if np.ndim(values) == 2:  # a signal and its command
+            axis.plot(*envelope(trajectory.t, values[:, 0]), linewidth=1.0)
+            axis.plot(*envelope(trajectory.t, values[:, 1]), linewidth=1.0, linestyle="--")
+        else:
+            axis.plot(*envelope(trajectory.t, values), linewidth=1.0)
+        axis.set_title(name, fontsize=9)
         axis.set_ylabel(unit, fontsize=8)
         axis.grid(True, linewidth=0.3)
     for axis in axes[-1]:
         axis.set_xlabel("t [s]")
     s = trajectory.scenario
-    figure.suptitle(f"{system.graph.name}: {s.name} scenario, {trajectory.design.kind} control, load {s.load:g} N", fontsize=10)
+    title = title or f"{system.graph.name}: {s.name} scenario, load {s.load:g} N, parameters: {system.graph.source}"
+    figure.suptitle(f"{title}, {trajectory.design.kind} control", fontsize=10)
     return figure_png(figure, dpi=110)
 
 
-def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None) -> bytes:
-    """The analogues of the paper's Fig. 9 (stage powers over time) and Fig. 10 (energy output ratios), as PNG bytes."""
+def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None, title: str | None = None) -> bytes:
+    """The analogues of the paper's Fig. 9 (stage powers over time) and Fig. 10 (energy output ratios), as PNG bytes.
+
+    ``paper_ratios`` (the paper's bars) only for the paper's own model; ``title``: model, scenario, load, parameter set.
+    """
     figure = new_figure(12, 4, margins=(0.85, 0.2, 0.75, 0.4), space=(0.22, 0.3))
     powers, ratios = figure.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
     for stage in report.stages:
@@ -143,6 +168,8 @@ def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None)
     ratios.set_ylabel("energy / electric input [%]")
     ratios.set_title("energy output ratios (cf. Fig. 10)", fontsize=10)
     ratios.legend(fontsize=8)
+    s = trajectory.scenario
+    figure.suptitle(title or f"{s.name} scenario, load {s.load:g} N", fontsize=10)
     return figure_png(figure, dpi=110)
 
 

@@ -9,7 +9,7 @@ and friction parameters to Table 2 as a separate, labelled parameter set.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ehspcs_sym.analysis.energy import EnergyReport, EnergyTerms, analyse, energy_terms, markdown, power_samples
@@ -44,10 +44,10 @@ class _Runs:
         self._structures: dict = {}
         self._runs: dict = {}
 
-    def system(self, overrides: dict[str, float] | None = None):
-        key = tuple(sorted((overrides or {}).items()))
+    def system(self, overrides: dict[str, float] | None = None, model: str | None = None):
+        key = (model, tuple(sorted((overrides or {}).items())))
         if key not in self._systems:
-            self._systems[key] = compile_model(None, dict(key))
+            self._systems[key] = compile_model(model, dict(key[1]))
         return self._systems[key]
 
     def shared(self, system) -> tuple[Plant, EnergyTerms]:
@@ -66,14 +66,21 @@ class _Runs:
         return self._runs[key]
 
 
-def _run(runs: _Runs, system, scenario, label: str, plots: dict[str, bytes]) -> Run:
+def _run(runs: _Runs, system, scenario, label: str, plots: dict[str, bytes], parameter_set: str = "Table 1 (as printed)") -> Run:
     trajectory, energy = runs.run(system, scenario)
     plant, terms = runs.shared(system)
-    paper = [FIG10_RATIOS_PERCENT[s.name] for s in energy.stages] if scenario.name == "step" else None
-    plots[f"{label}_energy.png"] = energy_png(trajectory, energy, power_samples(system, trajectory, plant.library, terms), paper)
+    paper_model = system.graph.name == "ehspcs" and parameter_set == "Table 1 (as printed)"  # compare only the paper's model
+    paper = [FIG10_RATIOS_PERCENT[s.name] for s in energy.stages] if scenario.name == "step" and paper_model else None
+    title = figure_title(system, scenario, parameter_set)
+    plots[f"{label}_energy.png"] = energy_png(trajectory, energy, power_samples(system, trajectory, plant.library, terms), paper, title)
     if scenario.name == "step":
-        plots[f"{label}_fig8.png"] = fig8_png(system, trajectory, plant.library)
+        plots[f"{label}_fig8.png"] = fig8_png(system, trajectory, plant.library, title)
     return Run(label, trajectory, energy)
+
+
+def figure_title(system, scenario, parameter_set: str) -> str:
+    """Every figure's title: model, scenario, load and parameter set."""
+    return f"{system.graph.name}: {scenario.name} scenario, load {scenario.load:g} N, parameters: {parameter_set}"
 
 
 def _holding_arithmetic(system) -> list[str]:
@@ -100,13 +107,35 @@ class ReadingRuns:
 
     reading: Reading
     step: EnergyReport
-    holds: tuple[tuple[float, EnergyReport], ...]
+    holds: tuple[tuple[float, dict[str, float]], ...]  # (load, steady mean stage powers [W])
+
+
+RIG = Reading(
+    "ehspcs_rig", "the rig (ehspcs_rig)",
+    "Table 1's machine with what a rig has: cross-port relief valves (31.5 MPa), anti-cavitation checks on a 0.5 MPa "
+    "charge, end stops at +-50 mm, seal friction, the pole piece (500 N preload, 1e5 N/m) and a drive limited to "
+    "380 V, 100 A and 1571 rad/s (every assumed value in ehspcs_rig.toml with its reason). It starts held still at "
+    "mid-stroke; its step presses the pole piece.", 1.0, {}, 0.0, "ehspcs_rig")
+"""The rig as a column of the study: the built-in ``ehspcs_rig`` with its own values."""
+
+
+def _steady_powers(runs: _Runs, system, scenario) -> dict[str, float]:
+    """Table 2's columns: the mean stage powers over the second half of the run (the steady part), from the samples."""
+    trajectory, _ = runs.run(system, scenario)
+    plant, terms = runs.shared(system)
+    samples = power_samples(system, trajectory, plant.library, terms)
+    steady = trajectory.t >= trajectory.t[-1] / 2
+    return {name: float(samples[f"P_{name}"][steady].mean()) for name in system.stage_names}
 
 
 def _reading_runs(runs: _Runs, reading: Reading) -> ReadingRuns:
-    system = runs.system(reading.parameters)
+    system = runs.system(reading.parameters, reading.model)
     step = runs.run(system, SCENARIOS["step"])[1]
-    holds = tuple((load, runs.run(system, SCENARIOS["hold"].with_options(load=load * reading.load_scale))[1]) for load in HOLD_LOADS)
+    holds = tuple(
+        (load, _steady_powers(runs, system, replace(SCENARIOS["hold"].with_options(load=load * reading.load_scale),
+                                                    x_rate=reading.command_speed)))
+        for load in HOLD_LOADS
+    )
     return ReadingRuns(reading, step, holds)
 
 
@@ -119,8 +148,7 @@ def _trends(runs: ReadingRuns) -> tuple[bool, bool, bool]:
     shares = [s.efficiency for s in runs.step.stages]
     falling = all(a > b for a, b in zip(shares, shares[1:])) and shares[-1] > 0
     ordered, efficiency = True, []
-    for _, energy in runs.holds:
-        p = _powers(energy)
+    for _, p in runs.holds:
         delivering = all(p[n] > 0 for n in p)  # a trend of losses means nothing while the load drives the machine
         losses = (p["electric_input"] - p["pmsm_output"], p["pmsm_output"] - p["pump_output"], p["pump_output"] - p["cylinder_output"])
         ordered &= delivering and losses[0] > losses[1] > losses[2] > 0
@@ -136,14 +164,17 @@ def _study(all_runs: list[ReadingRuns]) -> list[str]:
         "## Reproduction study: the paper against each reading of its tables",
         "",
         "Each reading is a parameter-set file in `ehspcs_sym/data/readings/` with its rationale, applied to the",
-        "built-in paper model; none is a default. Fig. 10 (step, shares of the electric input):",
+        "built-in paper model; none is a default. The last column is the rig (`ehspcs_rig`), the paper's machine with",
+        "relief and check valves, end stops, friction, the pole piece and drive limits. Fig. 10 (step, shares of the",
+        "electric input):",
         "",
         "| reading | " + " | ".join(names) + " |",
         "| --- " * (len(names) + 1) + "|",
         "| paper, Fig. 10 | " + " | ".join(f"{FIG10_RATIOS_PERCENT[n]:.3g} %" for n in names) + " |",
         *(f"| {r.reading.label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in r.step.stages) + " |" for r in all_runs),
         "",
-        "Table 2 (steady holding, mean stage powers and the efficiency cylinder/electric):",
+        "Table 2 (steady holding: mean stage powers over the second half of each 2 s run, 1-2 s, once the start is",
+        "over, and the efficiency cylinder/electric; a reading with a command speed moves the piston at it):",
         "",
         "| reading | load | " + " | ".join(names) + " | efficiency |",
         "| --- " * (len(names) + 3) + "|",
@@ -152,8 +183,7 @@ def _study(all_runs: list[ReadingRuns]) -> list[str]:
         paper = TABLE2[load]
         lines.append(f"| paper, Table 2 | {load / 1e3:.0f} kN | " + " | ".join(f"{paper[n]} W" for n in names) + f" | {paper['efficiency']} % |")
     for runs in all_runs:
-        for load, energy in runs.holds:
-            p = _powers(energy)
+        for load, p in runs.holds:
             efficiency = 100 * p["cylinder_output"] / p["electric_input"] if p["electric_input"] else float("nan")
             lines.append(f"| {runs.reading.label} | {load * runs.reading.load_scale:.6g} N | "
                          + " | ".join(f"{p[n]:.4g} W" for n in names) + f" | {efficiency:.4g} % |")
@@ -225,13 +255,39 @@ def write_report(out: Path) -> Path:
     fit = fit_table2(system, TABLE2)
     fitted = runs.system(fit.values)
     refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
-    study = [_reading_runs(runs, reading) for reading in readings()]
-    text = _compose(system, step, holds, fit, refit, study)
+    rig = runs.system(None, RIG.model)
+    rig_step = _run(runs, rig, SCENARIOS["step"], "rig_step", files, "ehspcs_rig.toml (Table 1 and the assumed values)")
+    study = [_reading_runs(runs, reading) for reading in (*readings(), RIG)]
+    text = _compose(system, step, holds, fit, refit, study) + _rig_section(rig_step)
     sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
     files.update(sections.files)
     write_tree(files, out, "ehspcs-gen report")
     return out / "report.md"
+
+
+def _rig_section(run: Run) -> str:
+    """The rig's step: its Fig. 8 analogue (rod force, position and command) and its energy (no paper bars: not the paper's model)."""
+    shares = " / ".join(f"{100 * s.efficiency:.4g}" for s in run.energy.stages)
+    lines = [
+        "",
+        "## The rig: the step against the pole piece",
+        "",
+        "`ehspcs_rig` starts held still at mid-stroke with the rod pressing the pole piece (600 N at x = 0) and steps",
+        f"3 mm into it. Stage shares of the electric input: {shares} % (falling along the chain, the cylinder doing",
+        f"work on the pole piece); balance residual {run.energy.balance_residual:.1e}; final position error",
+        f"{run.trajectory.x_ref[-1] - run.trajectory.output('x')[-1]:.2g} m. The figures are not set beside the paper's:",
+        "this is not the paper's model.",
+        "",
+        "![rig Fig. 8 analogue](rig_step_fig8.png)",
+        "",
+        "![rig energy](rig_step_energy.png)",
+        "",
+        *(f"- {w}" for w in run.trajectory.warnings),
+        "",
+        markdown(run.energy, run.trajectory),
+    ]
+    return "\n".join(lines)
 
 
 def _stage_row(label: str, energy: EnergyReport) -> str:

@@ -26,6 +26,9 @@ class Scenario:
         Duration and controller sample time [s].
     x_start, x_step, t_step
         The command: ``x_start`` until ``t_step``, then ``x_step`` [m].
+    x_rate
+        A constant speed added to the command [m/s] (0: none): the slowly
+        moving piston Table 2's cylinder column implies (F x 7.0e-5 m/s).
     load
         Constant load force on the piston [N] (opposing positive motion).
     """
@@ -38,6 +41,7 @@ class Scenario:
     x_step: float = 0.0
     t_step: float = 0.0
     load: float = 0.0
+    x_rate: float = 0.0
 
     @property
     def samples(self) -> int:
@@ -48,7 +52,7 @@ class Scenario:
 
     def command(self) -> np.ndarray:
         t = self.times()
-        return np.where(t >= self.t_step - 1e-12, self.x_step, self.x_start)
+        return np.where(t >= self.t_step - 1e-12, self.x_step, self.x_start) + self.x_rate * t
 
     def loads(self) -> np.ndarray:
         return np.full(self.samples, float(self.load))
