@@ -53,10 +53,10 @@ def test_a_command_speed_makes_the_command_a_ramp():
 
 def test_moving_piston_in_newtons_reproduces_the_efficiency_falling_with_load():
     """Steady powers (1-2 s): the cylinder delivers F v with v about the commanded 0.07 m/s; copper grows as F^2."""
-    from ehspcs_sym.report.report import _reading_runs, _trends
+    from ehspcs_sym.report.report import _reading_runs, _Runs, _trends
 
     reading = next(r for r in readings() if r.name == "moving_piston_loads_in_newtons")
-    runs = _reading_runs(reading)
+    runs = _reading_runs(_Runs(), reading)
     efficiencies = []
     for load, powers in runs.holds:
         force = load * reading.load_scale
