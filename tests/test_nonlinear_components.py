@@ -201,3 +201,21 @@ def test_inspect_reports_the_regularisations_and_warns_when_one_is_too_fast(caps
     assert "an eigenvalue of 1.11e+11 1/s" in capsys.readouterr().err
     assert main(["inspect"]) == 0
     assert "nonlinear" not in capsys.readouterr().out  # the paper's model has no regularised law
+
+
+def test_inspect_attributes_each_regularisation_its_eigenvalue(capsys):
+    """The seal's slope at rest by hand, F_C/v_C + sqrt(2e)(F_brk - F_C)/v_St = 2.233e5 N s/m, on the 150 kg piston:
+    -1489 1/s, next to the linearisation's -1497 1/s; a 1 nm/s Coulomb rounding makes it 1.3e9 1/s, warned by name."""
+    import re
+
+    from ehspcs_sym.cli import main
+
+    slope = 200.0 / 1e-3 + math.sqrt(2 * math.e) * 100.0 / 0.01
+    assert main(["inspect", "ehspcs_rig"]) == 0
+    line = next(l for l in capsys.readouterr().out.splitlines() if l.strip().startswith("seal_friction: its eigenvalue"))
+    nearest, local = (float(v) for v in re.findall(r"(-[\d.e+]+)(?:\+0j)? 1/s", line)[:2])
+    assert local == pytest.approx(-slope / 150.0, rel=1e-3)
+    assert nearest == pytest.approx(local, rel=0.02)
+    assert main(["inspect", "ehspcs_rig", "--set", "v_coul=1e-9"]) == 0
+    err = capsys.readouterr().err
+    assert "the regularisation of seal_friction introduces an eigenvalue of 1.33e+09 1/s" in err

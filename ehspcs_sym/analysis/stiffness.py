@@ -7,7 +7,10 @@ it, that slope becomes an eigenvalue (``-G0/C`` for a valve on a chamber,
 ``-slope/m`` for friction on a mass).  :func:`regularisation_notes` lists,
 at the operating point, the exact slope of every nonlinear resistor's law
 (its derivative with respect to its own port variable) and the eigenvalues of
-the linearisation, and warns when one is faster than ``FAST`` 1/s, which a
+the linearisation, says which eigenvalue each one introduces (the eigenvalue
+of ``A`` nearest its local estimate: minus its slope times the stiffness of
+the storages on its junction, ``1/m`` or ``1/C``, within a factor 3), and
+warns, naming the element, when one is faster than ``FAST`` 1/s, which a
 fixed-step integrator at the controller's sample time cannot follow.
 """
 
@@ -30,7 +33,7 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
     zero = sympy.Float(0)
     state_point = {s.symbol: point.get(s.symbol, zero) for s in system.states}
     state_point.update({make_symbol(n): point.get(make_symbol(n), zero) for n in system.inputs})
-    lines = []
+    lines, found = [], []
     for element in system.graph.elements:
         if element.kind is not ElementKind.R or element.law is None or element.law.linear_value is not None:
             continue
@@ -43,13 +46,79 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
         at = float(port.xreplace(values).xreplace(state_point))
         slope = float(derivative.xreplace(values).xreplace({**state_point, own: sympy.Float(at)}))
         what = "damping d effort/d flow" if element.law.output is LawOutput.EFFORT else "conductance d flow/d effort"
+        local = local_eigenvalue(system, element, slope, {**values, **state_point})
         lines.append(f"nonlinear {element.name}: {what} = {slope:.4g} at {own.name} = {at:.4g}")
+        if local is not None:
+            found.append((element.name, local))
     eigenvalues = np.linalg.eigvals(numeric.A) if numeric.A.size else np.array([])
     fastest = float(np.abs(eigenvalues).max()) if eigenvalues.size else 0.0
+    warnings = []
+    for name, local in found:
+        nearest = _nearest(eigenvalues, local)
+        lines.append(f"  {name}: its eigenvalue {complex(nearest):.4g} 1/s (the one nearest its local estimate, "
+                     f"-slope x the stiffness of the storages it acts on, {local:.4g} 1/s)" if nearest is not None else
+                     f"  {name}: local estimate {local:.4g} 1/s, no eigenvalue of A within a factor 3")
+        if nearest is not None and abs(nearest) > FAST:
+            warnings.append(f"the regularisation of {name} introduces an eigenvalue of {abs(nearest):.3g} 1/s at the operating "
+                            f"point, faster than {FAST:g} 1/s: too steep for a fixed step; widen its band or width")
     if lines:
         lines.append("eigenvalues at the operating point: " + ", ".join(f"{complex(v):.4g}" for v in sorted(eigenvalues, key=abs)))
-    warnings = []
-    if lines and fastest > FAST:
+    if lines and fastest > FAST and not warnings:
         warnings.append(f"an eigenvalue of {fastest:.3g} 1/s at the operating point is faster than {FAST:g} 1/s: a "
                         "regularisation is too steep for a fixed step; widen its band or width")
     return lines, warnings
+
+
+def _nearest(eigenvalues: np.ndarray, local: float):
+    """The eigenvalue closest to ``local`` on a logarithmic scale of the magnitude, if within a factor 3."""
+    if not eigenvalues.size or local == 0:
+        return None
+    gaps = np.abs(np.log(np.maximum(np.abs(eigenvalues), 1e-300) / abs(local)))
+    k = int(np.argmin(gaps))
+    return eigenvalues[k] if gaps[k] < np.log(3.0) else None
+
+
+def _cluster(system: SymbolicSystem, start: str, kind: ElementKind) -> set[str]:
+    """The junctions of ``kind`` joined to ``start`` by bonds between junctions of that kind (one effort or flow)."""
+    element, seen, todo = system.graph.element, {start}, [start]
+    while todo:
+        for bond in system.graph.bonds_of[todo.pop()]:
+            for name in (bond.tail, bond.head):
+                if name not in seen and element[name].kind is kind:
+                    seen.add(name)
+                    todo.append(name)
+    return seen
+
+
+def _storage_stiffness(system: SymbolicSystem, junctions: set[str], kind: ElementKind, point: dict) -> float:
+    """Sum of d(co-energy variable)/d(state) of the storages of ``kind`` on ``junctions`` (1/m of an I, 1/C of a C)."""
+    element, total = system.graph.element, 0.0
+    for state in system.states:
+        if state.element is None or element[state.element].kind is not kind:
+            continue
+        (bond,) = system.graph.bonds_of[state.element]
+        if not {bond.tail, bond.head} & junctions:
+            continue
+        variable = (system.flows if kind is ElementKind.I else system.efforts)[bond.index]
+        total += float(sympy.diff(variable, state.symbol).xreplace(point))
+    return total
+
+
+def local_eigenvalue(system: SymbolicSystem, element, slope: float, point: dict) -> float | None:
+    """The eigenvalue a resistor's slope makes with the storages next to it: ``-b/m`` for a damping ``b`` on a
+    mass, ``-g (1/C_1 + 1/C_2)`` for a conductance ``g`` between two chambers (``-g/C`` against a source)."""
+    (bond,) = system.graph.bonds_of[element.name]
+    junction = system.graph.element[bond.head if bond.tail == element.name else bond.tail]
+    if element.law.output is LawOutput.EFFORT and junction.kind is ElementKind.ONE:
+        return -slope * _storage_stiffness(system, _cluster(system, junction.name, ElementKind.ONE), ElementKind.I, point)
+    if element.law.output is LawOutput.FLOW and junction.kind is ElementKind.ZERO:
+        return -slope * _storage_stiffness(system, _cluster(system, junction.name, ElementKind.ZERO), ElementKind.C, point)
+    if element.law.output is LawOutput.FLOW and junction.kind is ElementKind.ONE:
+        ones, total = _cluster(system, junction.name, ElementKind.ONE), 0.0
+        for name in ones:
+            for side in system.graph.bonds_of[name]:
+                other = side.head if side.tail == name else side.tail
+                if system.graph.element[other].kind is ElementKind.ZERO:
+                    total += _storage_stiffness(system, _cluster(system, other, ElementKind.ZERO), ElementKind.C, point)
+        return -slope * total
+    return None
