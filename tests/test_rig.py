@@ -81,5 +81,16 @@ def test_rig_hold_of_210_kN_is_bounded_by_the_stop_and_the_checks():
     assert np.isfinite(trajectory.states).all()
     said = " | ".join(trajectory.warnings)  # what happened, physically
     assert "piston at the retracted stop after" in said and "relief valve never opened" in said
-    assert "the drive cannot hold 210 kN; at 380 V it holds at most 1.33 kN" in said
+    assert "the drive cannot hold 210 kN; at 380 V, 100 A, 1571 rad/s it holds at most 1.17 kN (speed limit binds)" in said
     assert "pushes the piston back" not in said  # the linear creep estimate ignores the stop
+
+
+def test_capability_holds_within_the_speed_limit():
+    """At the rig's 1571 rad/s the pump turns too slowly to feed the leakage of the 380 V hold (1781 rad/s): the speed
+    limit binds, and the hold is the balance at omega = omega_max, v = 0."""
+    rig = compile_model("ehspcs_rig")
+    result = capability(rig)
+    assert result.hold.binding == "speed" and result.hold.omega_rad_s == pytest.approx(1571.0, rel=1e-9)
+    assert result.max_hold_force_N < result.max_hold_force_at_voltage_limit_N
+    unlimited = capability(compile_model("ehspcs_rig", {"omega_max": 1e4}))
+    assert unlimited.hold.binding == "voltage" and unlimited.max_hold_force_N == pytest.approx(result.max_hold_force_at_voltage_limit_N)

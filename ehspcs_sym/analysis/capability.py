@@ -162,14 +162,16 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11) -
     start = np.zeros(n + steady.m)
     at_voltage = steady.solve({iu: u_max}, {speed: 0.0}, start)
     hold_voltage = steady.point(at_voltage, "voltage")
-    hold, hold_current = hold_voltage, None
+    hold, hold_current, guess = hold_voltage, None, at_voltage
     if i_max is not None:
         at_current = steady.solve({}, {speed: 0.0, current: i_max}, at_voltage)
         hold_current = steady.point(at_current, "current")
         if abs(hold_voltage.current_A) > i_max:
-            hold = hold_current
+            hold, guess = hold_current, at_current
+    if omega_max is not None and abs(hold.omega_rad_s) > omega_max:  # the motor would turn faster than the drive allows
+        at_speed = steady.solve({}, {speed: 0.0, omega: omega_max}, guess)
+        hold, guess = steady.point(at_speed, "speed"), at_speed
     envelope = []
-    guess = at_voltage if hold is hold_voltage else at_current
     for load in np.linspace(hold.load_N, 0.0, points)[1:]:  # from the hold down: each point starts the next
         z = steady.solve({iu: u_max, ifo: load}, {}, guess)
         point = steady.point(z, "voltage")

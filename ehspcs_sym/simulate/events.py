@@ -45,9 +45,13 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float) -> list[str
         from ehspcs_sym.analysis.capability import CapabilityError, capability
 
         try:
-            hold = capability(system, u_max, points=2).max_hold_force_N
+            result = capability(system, u_max, points=2)
         except CapabilityError:
-            hold = None
-        if hold is not None and abs(load) > hold:
-            notes.append(f"the drive cannot hold {abs(load) / 1e3:.4g} kN; at {u_max:g} V it holds at most {hold / 1e3:.3g} kN")
+            result = None
+        if result is not None and abs(load) > result.max_hold_force_N:
+            limits = ", ".join([f"{u_max:g} V", *([f"{result.i_max:g} A"] if result.i_max else []),
+                                *([f"{result.omega_max:g} rad/s"] if result.omega_max else [])])
+            binding = f" ({result.hold.binding} limit binds)" if result.i_max or result.omega_max else ""
+            notes.append(f"the drive cannot hold {abs(load) / 1e3:.4g} kN; at {limits} it holds at most "
+                         f"{result.max_hold_force_N / 1e3:.3g} kN{binding}")
     return notes
