@@ -74,7 +74,14 @@ def _imports(package: Path, path: Path) -> set[str]:
 
 def generator_modules(package: Path = _PACKAGE, roots: tuple[str, ...] = ROOT_MODULES) -> list[Path]:
     """The source files of the generator: the closure of ``roots`` under import, with every package ``__init__``."""
-    pending = [f for f in (_module_file(package, m) for m in roots) if f is not None]
+    located: dict[str, Path | None] = {}  # each module name looked up on disk once
+
+    def locate(module: str) -> Path | None:
+        if module not in located:
+            located[module] = _module_file(package, module)
+        return located[module]
+
+    pending = [f for f in (locate(m) for m in roots) if f is not None]
     seen: set[Path] = set()
     while pending:
         path = pending.pop()
@@ -84,7 +91,7 @@ def generator_modules(package: Path = _PACKAGE, roots: tuple[str, ...] = ROOT_MO
         for module in _imports(package, path):
             parts = module.split(".")
             for depth in range(1, len(parts) + 1):  # importing a.b.c runs a/__init__ and a/b/__init__ too
-                found = _module_file(package, ".".join(parts[:depth]))
+                found = locate(".".join(parts[:depth]))
                 if found is not None and found not in seen:
                     pending.append(found)
     return sorted(seen)
