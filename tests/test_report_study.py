@@ -94,3 +94,18 @@ def test_fig8_shows_the_rod_force_and_the_position_with_its_command():
     hold = simulate(paper, SCENARIOS["hold"].with_options(load=5e3, t_end=0.01))
     rod = next(values for title, _, values in fig8_signals(paper, hold) if title == "(h) rod force")
     assert rod == pytest.approx(np.full(len(rod), 5e3))
+
+
+def test_a_still_piston_reproduces_no_trend_of_table_2():
+    """The rig on its stop: powers positive but the cylinder's 1e-10 W is rounding, not work; no trend is claimed."""
+    from types import SimpleNamespace
+
+    from ehspcs_sym.report.report import ReadingRuns, _trends
+
+    step = SimpleNamespace(stages=[SimpleNamespace(efficiency=e) for e in (1.0, 0.3, 0.01, 0.001)])
+    still = [(load, {"electric_input": 4622.0, "pmsm_output": 4333.0, "pump_output": 4.66, "cylinder_output": c})
+             for load, c in ((70e3, 7.8e-11), (140e3, 7.2e-11), (210e3, 7.0e-11))]
+    assert _trends(ReadingRuns(readings()[0], step, tuple(still))) == (True, False, False)
+    moving = [(load, {"electric_input": e, "pmsm_output": 0.8 * e, "pump_output": 0.75 * e, "cylinder_output": c})
+              for load, e, c in ((70e3, 6.0, 4.5), (140e3, 13.6, 9.0), (210e3, 23.5, 13.6))]
+    assert _trends(ReadingRuns(readings()[0], step, tuple(moving)))[2] is True

@@ -26,6 +26,8 @@ from ehspcs_sym.simulate.run import Plant, SimulateOptions, Trajectory, prepare_
 from ehspcs_sym.simulate.scenarios import SCENARIOS
 
 HOLD_LOADS = (70e3, 140e3, 210e3)
+DELIVERING = 1e-3
+"""A hold counts for the paper's trends only if the cylinder delivers at least 0.1 % of the electric input."""
 
 
 @dataclass(frozen=True)
@@ -149,7 +151,9 @@ def _trends(runs: ReadingRuns) -> tuple[bool, bool, bool]:
     falling = all(a > b for a, b in zip(shares, shares[1:])) and shares[-1] > 0
     ordered, efficiency = True, []
     for _, p in runs.holds:
-        delivering = all(p[n] > 0 for n in p)  # a trend of losses means nothing while the load drives the machine
+        # a trend means nothing while the load drives the machine, or while the cylinder does no work (a still piston):
+        # every stage positive and the cylinder delivering at least DELIVERING of the electric input
+        delivering = all(p[n] > 0 for n in p) and p["cylinder_output"] >= DELIVERING * p["electric_input"]
         losses = (p["electric_input"] - p["pmsm_output"], p["pmsm_output"] - p["pump_output"], p["pump_output"] - p["cylinder_output"])
         ordered &= delivering and losses[0] > losses[1] > losses[2] > 0
         efficiency.append(p["cylinder_output"] / p["electric_input"] if delivering else float("nan"))
@@ -196,7 +200,7 @@ def _study(all_runs: list[ReadingRuns]) -> list[str]:
         "| paper | yes | yes | yes |",
         *(f"| {r.reading.label} | " + " | ".join(yes[t] for t in _trends(r)) + " |" for r in all_runs),
         "",
-        "A trend counts only where every stage delivers power (positive powers, cylinder stage included): where the",
+        "A trend counts only where every stage delivers power (positive powers, the cylinder at least 0.1 % of the input): where the",
         "drive cannot hold the load, the load pushes the piston back and drives the machine (negative powers and",
         "'efficiencies'), and where it holds, the piston is still and does no work (a cylinder column near 0).",
         "Table 2's cylinder column is exactly F x 7.0e-5 m/s: a slowly moving piston, which no still hold gives.",
