@@ -155,3 +155,5 @@ def test_the_cli_prints_closed_loop_sensitivities_and_refuses_in_one_line(capsys
     assert main(["sensitivity", "--wrt", "B_m", *short]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no derivative w.r.t. B_m" in err and "Traceback" not in err
+    assert main(["sensitivity", "--wrt", "R_p", "--t-end", "1"]) == 2
+    assert "--t-end applies to the scenario's energies only" in capsys.readouterr().err

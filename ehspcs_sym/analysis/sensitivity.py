@@ -175,6 +175,9 @@ def sensitivities(
             raise did_you_mean(name, QUANTITIES, "quantity")
     if "energy" in of and scenario is None:
         raise AnalysisError("--of energy needs --scenario (step or hold)")
+    given = [f"--{k.replace('_', '-')}" for k, v in (scenario_options or {}).items() if v is not None]
+    if given and "energy" not in of:
+        raise AnalysisError(f"{given[0]} applies to the scenario's energies only (--scenario with --of energy)")
     load_only = set(of) == {"energy"}
     for name in wrt:
         if name not in point.system.parameters and not (name == "load" and load_only):
