@@ -161,3 +161,39 @@ def test_paper_model_open_loop_needs_an_input_u(capsys):
     summary, run, _ = run_open_loop(None, ["U=10"], {}, OpenLoopOptions(t_end=0.05, h=1e-4))
     assert run.integrator == "zoh" and "open loop" in summary
     assert np.all(run.inputs[:, 0] == 10.0) and np.all(run.inputs[:, 1] == 0.0)
+
+
+def test_a_line_above_the_dense_size_runs_banded_radau_and_matches_the_exact_transition(tmp_path):
+    """60 lumps (120 states, above DENSE_LIMIT): auto picks the generated Radau step with its banded
+    Newton matrix; the states at every sample agree with the exact zero-order-hold transition (scipy's
+    expm of the same A, B: no C involved) to 1e-6 of their largest value; no dense Jacobian exists, and
+    the exact path, a dense 120 x 120 transition, is refused by name."""
+    from benchmarks.lumped_line import lumped_line_model
+    from ehspcs_sym.codegen.build import build_library
+    from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
+    from ehspcs_sym.errors import CodegenError
+    from ehspcs_sym.simulate.integrators import zero_order_hold
+    from ehspcs_sym.statespace import linearise
+
+    path = tmp_path / "line.toml"
+    path.write_text(lumped_line_model(60).replace("R_l = 1e8", "R_l = 3e9"))
+    system = compile_model(path)
+    assert len(system.states) > DENSE_LIMIT
+    values = system.graph.parameter_values
+    run = simulate_open_loop(system, {"Q_in": parse_signal("step(0, 1e-6)")}, values, OpenLoopOptions(0.01, 1e-4))
+    assert run.integrator == "radau"
+    numeric = linearise(system).numeric(values)
+    phi, gamma = zero_order_hold(numeric, 1e-4)
+    exact = np.zeros_like(run.states)
+    for k in range(1, len(exact)):
+        exact[k] = phi @ exact[k - 1] + gamma @ run.inputs[k - 1]
+    scale = np.abs(exact).max(axis=0)
+    assert (scale > 0).all()  # the step has reached the far end of the line
+    np.testing.assert_allclose(run.states, exact, rtol=0, atol=1e-6 * scale.max())
+    reached = scale > 1e-2 * scale.max()  # the states the step has reached: each to 1e-5 of its own amplitude
+    assert reached.sum() > 10
+    assert (np.abs(run.states - exact).max(axis=0)[reached] < 1e-5 * scale[reached]).all()
+    with pytest.raises(CodegenError, match="no dense Jacobian"):
+        build_library(system).jacobian_x(np.zeros(len(system.states)), np.zeros(1))
+    with pytest.raises(EhspcsError, match="dense 120 x 120"):
+        simulate_open_loop(system, {"Q_in": parse_signal("step(0, 1)")}, values, OpenLoopOptions(0.01, 1e-4, "zoh"))

@@ -29,6 +29,7 @@ import shutil
 import subprocess
 import tempfile
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -150,20 +151,37 @@ def compile_shared(sources: Mapping[str, str], target: Path, extra_flags: tuple[
             (Path(scratch) / name).write_text(text)
         c_files = [str(Path(scratch) / n) for n in sources if n.endswith(".c")]
         built = Path(scratch) / target.name
-        command = [*compiler(), *CFLAGS, *extra_flags, "-I", scratch, *c_files, "-o", str(built), "-lm"]
-        try:
-            result = subprocess.run(command, capture_output=True, text=True)
-        except OSError as exc:
-            raise CompilerNotFound(f"needs a C compiler: install gcc or set CC ({command[0]}: {exc.strerror or exc})") from None
-        if result.returncode != 0:
-            first = next((line for line in result.stderr.splitlines() if "error" in line), result.stderr.strip())
-            raise CodegenError(f"C compiler failed: {first[:300]}")
+        if len(c_files) > PARALLEL_UNITS:  # a large model: its units compiled in parallel, then linked
+            objects = [f"{c}.o" for c in c_files]
+            with ThreadPoolExecutor(os.cpu_count() or 1) as pool:
+                for result in pool.map(_run_compiler, ([*compiler(), *CFLAGS, *extra_flags, "-I", scratch, "-c", c, "-o", o]
+                                                       for c, o in zip(c_files, objects))):
+                    _compiler_succeeded(result)
+            c_files = objects
+        _compiler_succeeded(_run_compiler([*compiler(), *CFLAGS, *extra_flags, "-I", scratch, *c_files, "-o", str(built), "-lm"]))
         if built.is_symlink() or not built.is_file() or built.stat().st_size == 0:
             raise CodegenError(f"the C compiler ({command[0]}) exited 0 but wrote no library")
         staged = target.with_name(f".{target.name}.{os.getpid()}")
         shutil.copyfile(built, staged)
         os.replace(staged, target)
     return target
+
+
+PARALLEL_UNITS = 8
+"""Above this many translation units (a large model's ``<prefix>_part<k>.c``), each is compiled on its own, in parallel."""
+
+
+def _run_compiler(command: list[str]) -> subprocess.CompletedProcess:
+    try:
+        return subprocess.run(command, capture_output=True, text=True)
+    except OSError as exc:
+        raise CompilerNotFound(f"needs a C compiler: install gcc or set CC ({command[0]}: {exc.strerror or exc})") from None
+
+
+def _compiler_succeeded(result: subprocess.CompletedProcess) -> None:
+    if result.returncode != 0:
+        first = next((line for line in result.stderr.splitlines() if "error" in line), result.stderr.strip())
+        raise CodegenError(f"C compiler failed: {first[:300]}")
 
 
 class CompiledModel:

@@ -25,6 +25,11 @@ DENSE_LIMIT = 100
 """Most states for which the dense Jacobians ``<prefix>_jacobian_x``/``_u`` (NX*NX) are generated
 and the step factorises a dense Newton matrix; above it only the CSC forms and the banded step exist."""
 
+CHUNK = 200
+"""Most assignments one generated function body holds; a longer one (bond powers of a large
+model) calls parts ``<prefix>_<name>_part<k>``, each with its own subexpressions, which keeps
+the C compiler's work linear in the model size (it is not, in one function of 10^4 statements)."""
+
 DERIVED_MEMBER = "derived_"
 """The member of ``<prefix>_params`` holding the derived coefficients (``<prefix>_params_update``)."""
 
@@ -66,6 +71,7 @@ class ModelFunctions:
     """The generated functions, the derived coefficients they read and the Jacobian patterns."""
 
     functions: tuple[CFunction, ...]
+    parts: tuple[CFunction, ...]    # the parts of the long functions (their own translation units)
     params_update: tuple[str, ...]  # statements of <prefix>_params_update
     derived_count: int
     jacobian_x: SparsePattern
@@ -88,14 +94,25 @@ class _Writer:
         self.prefix = prefix
         self.names = c_names(system)
         self.table = CoefficientTable(frozenset(make_symbol(p) for p in system.parameters))
+        self.parts: list[CFunction] = []
 
     def function(self, name, signature_args, assignments, prologue=(), epilogue=()) -> CFunction:
         hoisted = hoist_assignments(assignments, self.table)
-        printer = CPrinter({**self.names, **self.table.c_names(DERIVED_MEMBER)})
         arguments = tuple(arg.split()[-1].lstrip("*") for arg in signature_args)  # (void) each: some bodies are empty
         return_type = "double" if epilogue else "void"
         signature = f"{return_type} {self.prefix}_{name}({', '.join(signature_args)})"
-        return CFunction(signature, arguments, tuple(printer.block(hoisted)), tuple(prologue), tuple(epilogue))
+        if len(hoisted) <= CHUNK or epilogue:
+            return CFunction(signature, arguments, tuple(self._printer().block(hoisted)), tuple(prologue), tuple(epilogue))
+        calls = []
+        for k, start in enumerate(range(0, len(hoisted), CHUNK)):
+            part = f"{self.prefix}_{name}_part{k}"
+            self.parts.append(CFunction(f"void {part}({', '.join(signature_args)})", arguments,
+                                        tuple(self._printer().block(hoisted[start : start + CHUNK]))))
+            calls.append(f"{part}({', '.join(arguments)});")
+        return CFunction(signature, arguments, tuple(calls), tuple(prologue), tuple(epilogue))
+
+    def _printer(self) -> CPrinter:
+        return CPrinter({**self.names, **self.table.c_names(DERIVED_MEMBER)})
 
     def update(self) -> tuple[str, ...]:
         """``p->derived_[k] = ...;`` for every coefficient, sharing subexpressions."""
@@ -142,4 +159,4 @@ def model_functions(system: SymbolicSystem, prefix: str) -> ModelFunctions:
         writer.function("dissipation", xup + ["double *power"], [(f"power[{k}]", d) for k, d in enumerate(system.dissipation)]),
     ]
     linear = all(not (entry.free_symbols & varying) for entry in jac_x.values())
-    return ModelFunctions(tuple(functions), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear)
+    return ModelFunctions(tuple(functions), tuple(writer.parts), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear)

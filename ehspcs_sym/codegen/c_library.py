@@ -22,9 +22,7 @@ from ehspcs_sym.codegen.runtime import LIBRARY_MODULES, render_runtime, spell
 from ehspcs_sym.codegen.templates import render
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
-from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.model.checks import check_name
-from ehspcs_sym.statespace import sparse_jacobian
 from ehspcs_sym.units import si_unit
 
 @dataclass(frozen=True)
@@ -140,7 +138,7 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         "struct_fields": fields,
         "derived_member": DERIVED_MEMBER, "nderived": generated.derived_count, "nderived_alloc": max(generated.derived_count, 1),
         "params_update": generated.params_update,
-        "functions": generated.functions,
+        "functions": generated.functions, "parts": generated.parts,
         "name_tables": [
             {"kind": kind, "names": names_, "count": len(names_)}
             for kind, names_ in (
@@ -150,6 +148,9 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         ],
     }
 
+
+PARTS_PER_UNIT = 8
+"""Function parts (of at most CHUNK assignments each) per translation unit ``<prefix>_part<k>.c``."""
 
 _CONDITIONS = {
     Relation.FINITE: "{prefix}_rt_is_finite({c})",
@@ -182,6 +183,9 @@ def render_library(system: SymbolicSystem, options: CLibraryOptions) -> dict[str
         f"{options.prefix}_loop.c": render("closed_loop.c.j2", context),
         **render_runtime(options.prefix, LIBRARY_MODULES, context["banner"]),
     }
+    parts = context["parts"]
+    for k, start in enumerate(range(0, len(parts), PARTS_PER_UNIT)):
+        files[f"{options.prefix}_part{k}.c"] = render("model_part.c.j2", {**context, "unit": parts[start : start + PARTS_PER_UNIT]})
     if clashes := reserved_identifiers(options.prefix, files):
         raise CodegenError(f"{system.graph.source}: prefix {options.prefix!r} makes {', '.join(clashes)}, reserved by the C headers or gcc; choose another prefix")
     return files

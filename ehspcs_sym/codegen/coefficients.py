@@ -35,6 +35,7 @@ class CoefficientTable:
 
     parameters: frozenset[sympy.Symbol]
     symbols: dict[sympy.Expr, sympy.Symbol] = field(default_factory=dict)
+    hoisted: dict[sympy.Basic, sympy.Basic] = field(default_factory=dict)  # subtrees already done (models share many)
 
     def coefficient(self, expression: sympy.Expr) -> sympy.Symbol:
         """The symbol standing for ``expression`` (a new one the first time)."""
@@ -59,6 +60,13 @@ def _parameter_only(expression: sympy.Basic, parameters: frozenset[sympy.Symbol]
 def _hoist(expression: sympy.Basic, table: CoefficientTable) -> sympy.Basic:
     if expression.is_Atom:
         return expression
+    done = table.hoisted.get(expression)
+    if done is None:
+        done = table.hoisted[expression] = _hoist_node(expression, table)
+    return done
+
+
+def _hoist_node(expression: sympy.Basic, table: CoefficientTable) -> sympy.Basic:
     parameters = table.parameters
     if isinstance(expression, sympy.Expr):
         free = expression.free_symbols

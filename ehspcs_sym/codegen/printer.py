@@ -28,7 +28,8 @@ class CPrinter(C99CodePrinter):
     """
 
     def __init__(self, names: Mapping[sympy.Symbol, str]):
-        super().__init__({"strict": True, "contract": False, "math_macros": {}})  # M_SQRT2 etc. are not C99
+        # M_SQRT2 etc. are not C99; terms in sympy's own argument order (sorting them costs half the printing)
+        super().__init__({"strict": True, "contract": False, "math_macros": {}, "order": "none"})
         self.names = dict(names)
 
     def _print_Symbol(self, symbol: sympy.Symbol) -> str:

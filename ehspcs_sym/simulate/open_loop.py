@@ -1,12 +1,15 @@
 """Open-loop simulation of any model: inputs given as signals, no controller.
 
 Each input is sampled at ``t_k = k h`` and held over ``[t_k, t_k+1)``
-(inputs not given are zero).  A linear model advances by its exact
+(inputs not given are zero).  A linear model of at most
+:data:`~ehspcs_sym.codegen.c_functions.DENSE_LIMIT` states advances by its exact
 zero-order-hold transition ``x+ = Phi x + Gamma u``
 (:func:`ehspcs_sym.simulate.integrators.zero_order_hold`, on the balanced
 generator), so for inputs that are constant between samples (a step on the
-sample grid) the states at the samples are exact; a nonlinear one by the
-generated Radau IIA step of its C library.  Parameter values are run-time
+sample grid) the states at the samples are exact; a nonlinear or larger one
+by the generated Radau IIA step of its C library, whose Newton matrix is
+banded (reverse Cuthill-McKee order) above that size, so no dense
+``NX x NX`` matrix is formed.  Parameter values are run-time
 data: the matrices are evaluated, and the library's parameters set, at the
 values given.
 """
@@ -21,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.simulate.signals import Signal
@@ -106,9 +110,13 @@ def simulate_open_loop(
     if unknown:
         raise EhspcsError(f"--input {unknown[0]}: not an input (valid: {', '.join(system.inputs)})")
     space = linearise(system)
-    integrator = options.integrator if options.integrator != "auto" else ("zoh" if space.linear else "radau")
+    small = len(system.states) <= DENSE_LIMIT
+    integrator = options.integrator if options.integrator != "auto" else ("zoh" if space.linear and small else "radau")
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
+    if integrator == "zoh" and not small:
+        raise EhspcsError(f"the exact zero-order-hold transition is a dense {len(system.states)} x {len(system.states)} matrix; "
+                          f"above {DENSE_LIMIT} states use --integrator radau (sparse)")
     t = np.arange(options.samples) * options.h
     u = input_samples(system, signals, t)
     if integrator == "zoh":
