@@ -9,6 +9,10 @@
 The two C loops run in interleaved rounds (``--rounds``), each a median of
 21 runs; the round with the median ratio is printed, with every round's ratio.
 
+``--line-lumps N`` instead times ``ehspcs-gen simulate`` of the N-lump line
+(2N states) under a step of its inflow, in fresh processes on an empty and
+then a warm compiled-library cache, and prints the Newton matrix's fill.
+
 Run: ``python -m benchmarks.bench_simulate [--python-seconds S]`` (the two
 Python-driven runs cover the first S seconds after the step unless S = 0,
 which runs all 2 s).
@@ -78,7 +82,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--python-seconds", type=float, default=0.25)
     parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds of the two C loops (default 5)")
+    parser.add_argument("--line-lumps", type=int, default=0, metavar="N",
+                        help="instead: a 1 s open-loop step of the N-lump line through ehspcs-gen simulate (N = 2000: 4000 states)")
+    parser.add_argument("--line-t-end", type=float, default=1.0, metavar="S")
     args = parser.parse_args()
+    if args.line_lumps:
+        large_line(args.line_lumps, args.line_t_end)
+        return
     system = compile_model()
     numeric = linearise(system).numeric(system.graph.parameter_values)
     scenario = SCENARIOS["step"]
@@ -131,6 +141,44 @@ def main() -> None:
     print(f"scipy solve_ivp Radau from Python, Python controller: {radau:.2f} s for {covered}; "
           f"x{radau * scale / generated:.0f} the generated loop")
     print("(the samples before the step, at rest, are left out of the Python-driven runs; this favours them)")
+
+
+def large_line(lumps: int, t_end: float) -> None:
+    """``ehspcs-gen simulate LINE --input Q_in=step(0,1)`` on the N-lump line in fresh processes: first on an
+    empty compiled-library cache (render and compile included), then warm; wall time and peak memory."""
+    import os
+    import resource
+    import sys
+
+    from benchmarks.lumped_line import lumped_line_model
+    from ehspcs_sym.codegen.c_functions import model_functions
+    from ehspcs_sym.codegen.ordering import band_layout
+    from ehspcs_sym.model.format import parse_model
+    from ehspcs_sym.pipeline import compile_graph
+
+    with tempfile.TemporaryDirectory() as scratch:
+        model, cache = Path(scratch) / "line.toml", Path(scratch) / "cache"
+        model.write_text(lumped_line_model(lumps))
+        cache.mkdir(mode=0o700)
+        command = [sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(model), "--input", "Q_in=step(0,1)", "--t-end", str(t_end)]
+        for label in ("empty cache", "warm cache"):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+            start = time.perf_counter()
+            result = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "EHSPCS_CACHE": str(cache)})
+            wall = time.perf_counter() - start
+            peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+            status = result.stdout.strip().splitlines()[-1] if result.returncode == 0 else result.stderr.strip()
+            print(f"line of {lumps} lumps ({2 * lumps} states), {t_end:g} s open-loop step, {label}: {wall:.1f} s wall, "
+                  f"peak {max(peak, before) / 1024:.0f} MB{' (at least; an earlier child peaked higher)' if peak == before else ''}; {status}")
+        system = compile_graph(parse_model(model.read_text(), model.name))
+    pattern = model_functions(system, "line").jacobian_x
+    layout = band_layout(pattern.columns, pattern.entries)
+    n = pattern.columns
+    structural = 9 * len(pattern.entries) + 3 * (n - sum(1 for r, c in pattern.entries if r == c))
+    print(f"Newton matrix of the step ({3 * n} x {3 * n}): {structural} structural non-zeros; banded in reverse Cuthill-McKee "
+          f"order {layout.lower} sub- and {layout.upper} super-diagonals (states: bandwidth {layout.state_bandwidth}), "
+          f"{layout.storage} doubles of factors with their fill ({layout.storage / structural:.1f}x the non-zeros), "
+          f"against {9 * n * n} dense")
 
 
 if __name__ == "__main__":

@@ -160,7 +160,7 @@ def compile_shared(sources: Mapping[str, str], target: Path, extra_flags: tuple[
             c_files = objects
         _compiler_succeeded(_run_compiler([*compiler(), *CFLAGS, *extra_flags, "-I", scratch, *c_files, "-o", str(built), "-lm"]))
         if built.is_symlink() or not built.is_file() or built.stat().st_size == 0:
-            raise CodegenError(f"the C compiler ({command[0]}) exited 0 but wrote no library")
+            raise CodegenError(f"the C compiler ({compiler()[0]}) exited 0 but wrote no library")
         staged = target.with_name(f".{target.name}.{os.getpid()}")
         shutil.copyfile(built, staged)
         os.replace(staged, target)
