@@ -126,7 +126,7 @@ def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None, titl
     parameter set, by default the model file's values)."""
     panels = fig8_signals(system, trajectory, compiled)
     rows = (len(panels) + 1) // 2
-    figure = new_figure(11, 2.2 * rows, margins=(0.8, 0.2, 0.5, 0.55), space=(0.22, 0.55))
+    figure = new_figure(11, 2.2 * rows, margins=(0.8, 0.2, 0.5, 0.7), space=(0.22, 0.55))
     axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
     for axis, (name, unit, values) in zip(axes.flat, panels):
         if np.ndim(values) == 2:  # a signal and its command
@@ -150,7 +150,7 @@ def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None,
 
     ``paper_ratios`` (the paper's bars) only for the paper's own model; ``title``: model, scenario, load, parameter set.
     """
-    figure = new_figure(12, 4, margins=(0.85, 0.2, 0.75, 0.4), space=(0.22, 0.3))
+    figure = new_figure(12, 4, margins=(0.85, 0.2, 0.75, 0.7), space=(0.22, 0.3))  # room for the suptitle
     powers, ratios = figure.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
     for stage in report.stages:
         powers.plot(*envelope(trajectory.t, samples[f"P_{stage.name}"]), linewidth=1.0, label=stage.name.replace("_", " "))
