@@ -4,8 +4,9 @@
   precomputed coefficients (one statement per row, ``dxdt[i] = c[k] x[j] +
   ...`` over the non-zeros of the numeric A and B, the coefficients read from
   an array filled at run time as the generated code reads its derived
-  coefficients), and vs a loop over the same non-zeros (CSR); each called
-  10^7 times from a C loop, median of 5 runs.
+  coefficients), and vs a loop over the same non-zeros (CSR); each the
+  fastest of 10 rounds of 10^6 calls from a C loop, the three in turn, then
+  the median of 5 such programs.
 * Python: one call of the ctypes binding vs numpy ``A @ x + B @ u`` vs a
   CasADi Function call.
 * Time to render the C library and to compile it.
@@ -63,35 +64,41 @@ static double seconds(void)
 
 int main(void)
 {
-    enum { N = 10000000 };
+    enum { N = 1000000, ROUNDS = 10 };  /* rounds of the three loops in turn: a load spike hits one round of each */
     ehspcs_params p;
-    double xu[ehspcs_NX + ehspcs_NU], dxdt[ehspcs_NX], sink = 0.0, t0, generated, sparse, straight;
+    double xu[ehspcs_NX + ehspcs_NU], dxdt[ehspcs_NX], sink = 0.0, t0;
+    double generated = 1e9, sparse = 1e9, straight = 1e9;
     long n;
-    int i;
+    int i, round;
     ehspcs_params_default(&p);
     for (i = 0; i < (int)(sizeof value / sizeof value[0]); ++i) coefficient[i] = value[i];
     for (i = 0; i < ehspcs_NX + ehspcs_NU; ++i) xu[i] = 1e-3 * (i + 1);
-    t0 = seconds();
-    for (n = 0; n < N; ++n) {
-        xu[0] += 1e-12;
-        ehspcs_rhs(xu, xu + ehspcs_NX, &p, dxdt);
-        sink += dxdt[n % ehspcs_NX];
+    for (round = 0; round < ROUNDS; ++round) {
+        t0 = seconds();
+        for (n = 0; n < N; ++n) {
+            xu[0] += 1e-12;
+            ehspcs_rhs(xu, xu + ehspcs_NX, &p, dxdt);
+            sink += dxdt[n % ehspcs_NX];
+        }
+        t0 = (seconds() - t0) / N;
+        generated = t0 < generated ? t0 : generated;
+        t0 = seconds();
+        for (n = 0; n < N; ++n) {
+            xu[0] += 1e-12;
+            sparse_rhs(xu, dxdt);
+            sink += dxdt[n % ehspcs_NX];
+        }
+        t0 = (seconds() - t0) / N;
+        sparse = t0 < sparse ? t0 : sparse;
+        t0 = seconds();
+        for (n = 0; n < N; ++n) {
+            xu[0] += 1e-12;
+            straight_rhs(xu, xu + ehspcs_NX, dxdt);
+            sink += dxdt[n % ehspcs_NX];
+        }
+        t0 = (seconds() - t0) / N;
+        straight = t0 < straight ? t0 : straight;
     }
-    generated = (seconds() - t0) / N;
-    t0 = seconds();
-    for (n = 0; n < N; ++n) {
-        xu[0] += 1e-12;
-        sparse_rhs(xu, dxdt);
-        sink += dxdt[n % ehspcs_NX];
-    }
-    sparse = (seconds() - t0) / N;
-    t0 = seconds();
-    for (n = 0; n < N; ++n) {
-        xu[0] += 1e-12;
-        straight_rhs(xu, xu + ehspcs_NX, dxdt);
-        sink += dxdt[n % ehspcs_NX];
-    }
-    straight = (seconds() - t0) / N;
     printf("%.3f %.3f %.3f %g\n", generated * 1e9, sparse * 1e9, straight * 1e9, sink);
     return 0;
 }
