@@ -49,3 +49,47 @@ def test_rig_hold_impact_is_resolved_and_the_balance_closes():
     report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
     assert abs(report.balance_residual) < 1e-6
     assert report.losses["stops"] > 100.0
+
+
+def test_the_replay_takes_the_loops_steps_and_refuses_a_log_that_is_not_the_loops():
+    """The C replay's stage states are those of the generated step called one step at a time from Python
+    (the oracle), its step sizes h/m add up to each sample, and a logged state moved by one ulp is an error."""
+    import ctypes
+    from dataclasses import replace
+
+    from ehspcs_sym.analysis.energy_states import replay_stages
+    from ehspcs_sym.codegen.build import build_library
+    from ehspcs_sym.errors import EhspcsError
+
+    system = compile_model("ehspcs_rig")
+    trajectory = simulate(system, scenario("hold").with_options(load=70e3, t_end=0.02), SimulateOptions())
+    compiled = build_library(system)
+    compiled.set_parameters(**system.graph.parameter_values)
+    nx, h = len(system.states), trajectory.scenario.h
+    stages, sizes = replay_stages(compiled, nx, trajectory)
+    assert sizes.sum() == pytest.approx(h * (len(trajectory.states) - 1), rel=1e-12)
+    assert sizes.min() < h / 2  # the impact needed more than the usual two steps somewhere
+
+    size = compiled._call("workspace_size", [], ctypes.c_size_t)()
+    init = compiled._call("step_init", [ctypes.c_void_p, ctypes.c_double], ctypes.c_int)
+    increments = compiled._call("step_stages", [ctypes.c_void_p], ctypes.POINTER(ctypes.c_double))
+    j = 0
+    for k in range(len(trajectory.states) - 1):
+        m = int(round(h / sizes[j]))
+        workspace = (ctypes.c_char * size)()
+        init(workspace, h / m)
+        x = np.array(trajectory.states[k], dtype=np.float64)
+        u = np.ascontiguousarray(trajectory.inputs[k], dtype=np.float64)
+        for _ in range(m):
+            before = x.copy()
+            assert compiled._step(workspace, ctypes.byref(compiled.params), x.ctypes.data, u.ctypes.data) == 0
+            z = np.ctypeslib.as_array(increments(workspace), shape=(3 * nx,)).reshape(3, nx)
+            np.testing.assert_array_equal(stages[j], before[None, :] + z)
+            j += 1
+        np.testing.assert_array_equal(x, trajectory.states[k + 1])
+    assert j == len(sizes)
+
+    states = np.array(trajectory.states, dtype=np.float64)
+    states[7, 0] = np.nextafter(states[7, 0], np.inf)
+    with pytest.raises(EhspcsError, match="sample 6"):
+        replay_stages(compiled, nx, replace(trajectory, states=states))

@@ -39,16 +39,12 @@ def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Ex
 
     compiled = build_library(system)
     compiled.set_parameters(**system.graph.parameter_values)
-    stepper = _Stepper(compiled, len(system.states))
-    h = trajectory.scenario.h
-    points, inputs, weights = [], [], []
-    for x, u, after in zip(trajectory.states[:-1], trajectory.inputs[:-1], trajectory.states[1:]):
-        for stages, size in stepper.interval(np.array(x, dtype=np.float64), np.ascontiguousarray(u, dtype=np.float64), h, after):
-            points.append(stages)
-            inputs.append(np.broadcast_to(u, (3, len(u))))
-            weights.append(size * RADAU_WEIGHTS)
-    rows = np.hstack([np.vstack(points), np.vstack(inputs)])
-    weight = np.concatenate(weights)
+    stages, sizes = replay_stages(compiled, len(system.states), trajectory)
+    nu = len(system.inputs)
+    inputs = np.asarray(trajectory.inputs, dtype=np.float64).reshape(-1, nu)
+    repeats = np.repeat(np.arange(len(trajectory.states) - 1), _steps_per_sample(sizes, trajectory.scenario.h))
+    rows = np.hstack([stages.reshape(-1, len(system.states)), np.repeat(inputs[repeats], 3, axis=0)])
+    weight = (sizes[:, None] * RADAU_WEIGHTS[None, :]).ravel()
     variables = [*system.state_symbols, *system.input_symbols]
     parameters = [system.graph.parameter_values[n] for n in system.parameters]
     totals = []
@@ -59,61 +55,50 @@ def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Ex
     return np.array(totals)
 
 
-class _Stepper:
-    """The generated step called directly, reading its stage increments through ``<prefix>_step_stages``.
+def _steps_per_sample(sizes: np.ndarray, h: float) -> np.ndarray:
+    """How many steps each sample took, from the step sizes in order (sample k took m equal steps of h/m)."""
+    counts, position = [], 0
+    while position < len(sizes):
+        m = int(round(h / sizes[position]))
+        counts.append(m)
+        position += m
+    return np.array(counts, dtype=np.int64)
 
-    Every step checks that its last stage is the state it returned, so stages
-    that are not the step's are an error, not a wrong number.
+
+def replay_stages(compiled, nx: int, trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """``(stages, sizes)``: every Radau step of the logged run again, by the generated ``<prefix>_replay``.
+
+    ``stages[j]`` holds the three stage states of step ``j`` (shape ``(steps, 3, nx)``),
+    ``sizes[j]`` its size; sample ``k`` took the ``m`` equal steps the loop's
+    ``<prefix>_advance`` took, and the C checks that they end exactly at the
+    logged state ``x_{k+1}``, so stages that are not the loop's are an error.
     """
-
-    def __init__(self, compiled, nx: int):
-        self.nx = nx
-        self.compiled = compiled
-        self.size = compiled._call("workspace_size", [], ctypes.c_size_t)()
-        self.stages_of = compiled._call("step_stages", [ctypes.c_void_p], ctypes.POINTER(ctypes.c_double))
-        self.init = compiled._call("step_init", [ctypes.c_void_p, ctypes.c_double], ctypes.c_int)
-        self.step = compiled._step
-        self.advance = compiled._call("advance", [ctypes.c_void_p] * 4, ctypes.c_long)
-        self.workspaces: dict[float, ctypes.Array] = {}
-
-    def _workspace(self, h: float):
-        if h not in self.workspaces:
-            buffer = (ctypes.c_char * self.size)()
-            self.init(buffer, h)
-            self.workspaces[h] = buffer
-        return self.workspaces[h]
-
-    def _stages(self, workspace, x_before: np.ndarray, x_after: np.ndarray) -> np.ndarray:
-        increments = np.ctypeslib.as_array(self.stages_of(workspace), shape=(3 * max(self.nx, 1),))[: 3 * self.nx].reshape(3, self.nx)
-        stages = x_before[None, :] + increments
-        if not np.allclose(stages[2], x_after, rtol=1e-12, atol=1e-300):
-            raise EhspcsError("the generated step's last stage is not its end point: the workspace layout changed")
-        return stages
-
-    def interval(self, z: np.ndarray, u: np.ndarray, h: float, expected: np.ndarray | None = None) -> list[tuple[np.ndarray, float]]:
-        """Stage values and step sizes over ``h`` from ``z``: the ``m`` equal steps the loop's error-controlled
-        ``<prefix>_advance`` takes (asked of it on a copy), replayed one by one."""
-        params = ctypes.byref(self.compiled.params)
-        start = z.copy()
-        if expected is not None:  # the loop's usual choice, two steps, when they end where the loop's state is
-            taken = self._replay(start, z, u, h, 2, params)
-            if taken is not None and np.array_equal(z, expected):
-                return taken
-        probe = start.copy()
-        m = self.advance(self._workspace(h), params, probe.ctypes.data, u.ctypes.data)
-        if m <= 0:
-            raise EhspcsError(f"the Radau step fails on an interval of {h:g} s even in 4096 sub-steps")
-        taken = self._replay(start, z, u, h, m, params)
-        if taken is None or not np.array_equal(z, probe):
-            raise EhspcsError("the replayed Radau steps do not end where the loop's did")
-        return taken
-
-    def _replay(self, start, z, u, h: float, m: int, params) -> list[tuple[np.ndarray, float]] | None:
-        """``m`` equal steps from ``start`` (``z`` holds the result); None if one fails."""
-        workspace, z[:], taken = self._workspace(h / m), start, []
-        for _ in range(m):
-            before = z.copy()
-            if self.step(workspace, params, z.ctypes.data, u.ctypes.data) != 0:
-                return None
-            taken.append((self._stages(workspace, before, z), h / m))
-        return taken
+    h = trajectory.scenario.h
+    x_log = np.ascontiguousarray(trajectory.states, dtype=np.float64)
+    u_log = np.ascontiguousarray(trajectory.inputs, dtype=np.float64)
+    n = len(x_log) - 1
+    size = compiled._call("workspace_size", [], ctypes.c_size_t)()
+    init = compiled._call("step_init", [ctypes.c_void_p, ctypes.c_double], ctypes.c_int)
+    pointer = ctypes.POINTER(ctypes.c_double)
+    replay = compiled._call(
+        "replay", [ctypes.c_void_p, ctypes.c_void_p, pointer, pointer, ctypes.c_long, ctypes.c_long, ctypes.c_long,
+                   pointer, pointer, ctypes.POINTER(ctypes.c_long)], ctypes.c_long)
+    workspace = (ctypes.c_char * size)()
+    if init(workspace, h) != 0:
+        raise EhspcsError(f"the generated step refuses a step of {h:g} s")
+    capacity = max(4 * n, 4096)
+    chunks, first = [], 0
+    while first < n:
+        stages = np.empty((capacity, 3, max(nx, 1)))
+        sizes = np.empty(capacity)
+        taken = ctypes.c_long(0)
+        result = replay(workspace, ctypes.byref(compiled.params), x_log.ctypes.data_as(pointer), u_log.ctypes.data_as(pointer),
+                        first, n, capacity, stages.ctypes.data_as(pointer), sizes.ctypes.data_as(pointer), ctypes.byref(taken))
+        if result < 0:
+            k = -result - 1
+            raise EhspcsError(f"the replayed Radau steps of sample {k} (t = {k * h:g} s) fail or do not end where the loop's did")
+        if result == first:
+            raise EhspcsError(f"sample {first} takes more than {capacity} Radau steps in the energy replay")
+        chunks.append((stages[: taken.value, :, :nx], sizes[: taken.value]))
+        first = result
+    return np.concatenate([c[0] for c in chunks]), np.concatenate([c[1] for c in chunks])
