@@ -25,7 +25,7 @@ int main(void)
     if (!w) {
         return 1;
     }
-    ehspcs_params_default(&p);
+    ehspcs_params_default(&p); /* to change a value: set its field, then ehspcs_params_update(&p) */
     ehspcs_step_init(w, h);
     for (k = 0; k <= steps; ++k) {
         double t = k * h, x_ref = t >= t_step ? x_target : 0.0;
