@@ -133,7 +133,17 @@ def _run_zoh(numeric, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     n = numeric.A.shape[0]
     states = np.zeros((len(u), n))
     if n:
-        phi, gamma = zero_order_hold(numeric, h)
+        with np.errstate(over="raise", invalid="raise", divide="raise"):  # never numpy's warnings on stderr
+            try:
+                phi, gamma = zero_order_hold(numeric, h)
+            except FloatingPointError as exc:
+                raise EhspcsError(
+                    f"the exact zero-order-hold transition overflows or goes non-finite ({exc}) for these values "
+                    f"(the largest |A| entry is {np.abs(numeric.A).max():.3g}); check the parameter values, or use --integrator radau"
+                ) from None
+        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(gamma))):
+            raise EhspcsError(f"the exact zero-order-hold transition is not finite for these values (the largest |A| entry is "
+                              f"{np.abs(numeric.A).max():.3g}); check the parameter values, or use --integrator radau")
         for k in range(1, len(u)):
             states[k] = phi @ states[k - 1] + gamma @ u[k - 1]
     _finite(states, h)

@@ -1,0 +1,42 @@
+"""Values at the edge of the double range: one line on stderr and exit 2, never numpy's warnings.
+
+A series RLC with C = 1e-300 has |A| = 1e300: its exact zero-order-hold
+transition cannot be formed in doubles (scipy's balancing and the squarings
+overflow). The run must say so in one line, not print numpy's RuntimeWarnings
+and then claim the state diverged; a tiny but representable C (1e-14, a
+225 kHz resonance sampled at 1e4 Hz) must still give the analytic response.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+RLC = Path(__file__).parent / "data" / "textbook" / "rlc.toml"
+
+
+def _simulate(*extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(RLC), "--input", "E=1", "--t-end", "0.01", *extra],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_a_transition_that_overflows_is_one_line_and_exit_2():
+    run = _simulate("--set", "C=1e-300")
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.splitlines()
+    assert len(lines) == 1 and "Warning" not in run.stderr, run.stderr
+    assert lines[0].startswith("ehspcs-gen: error: the exact zero-order-hold transition"), lines
+    assert run.stdout == ""
+
+
+def test_a_tiny_representable_capacitance_still_gives_the_analytic_response():
+    run = _simulate("--set", "C=1e-14")
+    assert run.returncode == 0 and run.stderr == "", run.stderr
+    R, L, C, t = 10.0, 0.5, 1e-14, 0.01
+    a = R / (2 * L)
+    w = math.sqrt(1 / (L * C) - a * a)
+    u_c = 1 - math.exp(-a * t) * (math.cos(w * t) + a / w * math.sin(w * t))
+    shown = float(run.stdout.rsplit("u_C = ", 1)[1].split()[0].rstrip(","))
+    assert abs(shown - u_c) < 1e-5, (shown, u_c)  # the summary prints 6 digits
