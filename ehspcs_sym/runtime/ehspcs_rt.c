@@ -11,8 +11,15 @@ int ehspcs_rt_is_finite(double value)
 
 int ehspcs_rt_first_non_finite(const double *v, int n)
 {
+    double total = 0.0;
     int i;
     for (i = 0; i < n; ++i) {
+        total += v[i];
+    }
+    if (total - total == 0.0) {
+        return -1; /* NaN and infinity propagate into a sum: a finite sum has finite terms */
+    }
+    for (i = 0; i < n; ++i) { /* not finite, or a sum of finite terms that overflowed: look at each */
         if (!ehspcs_rt_is_finite(v[i])) {
             return i;
         }

@@ -126,7 +126,7 @@ static void ehspcs_rt_radau_solve(const ehspcs_rt_radau_system *system, const eh
 static int ehspcs_rt_radau_newton(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_state *state,
                                   const ehspcs_rt_radau_arrays *arrays, const double *x, const double *u)
 {
-    const int n = system->n, size = 3 * system->n;
+    const int n = system->n;
     int s, j, i, converged = 1;
     for (s = 0; s < 3; ++s) {
         for (i = 0; i < n; ++i) {
@@ -144,11 +144,15 @@ static int ehspcs_rt_radau_newton(const ehspcs_rt_radau_system *system, const eh
         }
     }
     ehspcs_rt_radau_solve(system, arrays);
-    for (i = 0; i < size; ++i) {
-        const double bound = ehspcs_rt_RADAU_TOLERANCE * (fabs(arrays->Z[i]) + fabs(x[i % n])) + arrays->floor[i % n];
-        arrays->Z[i] += arrays->R[i];
-        if (!(fabs(arrays->R[i]) <= bound)) {
-            converged = 0;
+    for (s = 0; s < 3; ++s) { /* stage by stage: entry s*n + i belongs to state i */
+        double *Z = &arrays->Z[s * n];
+        const double *R = &arrays->R[s * n];
+        for (i = 0; i < n; ++i) {
+            const double bound = ehspcs_rt_RADAU_TOLERANCE * (fabs(Z[i]) + fabs(x[i])) + arrays->floor[i];
+            Z[i] += R[i];
+            if (!(fabs(R[i]) <= bound)) {
+                converged = 0;
+            }
         }
     }
     return converged;
