@@ -5,7 +5,8 @@ Exit codes: 0 success; 1 ``generate --check`` found differences; 2 bad
 input or a file that cannot be written (one line per problem on stderr,
 never a traceback); 3 ``check`` found dimensional problems, or ``generate
 --check`` met output printed by other sympy/casadi/jinja2 versions; 141 standard
-output was a closed pipe (ended quietly, as a ``SIGPIPE`` would).
+output was a closed pipe (ended quietly, as a ``SIGPIPE`` would); 130 interrupted
+(Ctrl-C: one line, no traceback).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from ehspcs_sym.errors import EhspcsError, did_you_mean
 EXIT_PROBLEMS = 3
 """``check``: the model has dimensional problems."""
 EXIT_BROKEN_PIPE = 141
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
 """Standard output was closed by its reader (128 + SIGPIPE)."""
 
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
@@ -651,6 +653,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = _run(argv)
         sys.stdout.flush()
         return code
+    except KeyboardInterrupt:  # Ctrl-C: outputs are written whole or not at all, so one line is all there is to say
+        sys.stderr.write("ehspcs-gen: interrupted (a sweep continues with --resume)\n")
+        return EXIT_INTERRUPTED
     except _StdoutFailed as failed:
         sys.stdout = original
         _silence_stdout()

@@ -10,6 +10,7 @@ and then claim the state diverged; a tiny but representable C (1e-14, a
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -40,3 +41,29 @@ def test_a_tiny_representable_capacitance_still_gives_the_analytic_response():
     u_c = 1 - math.exp(-a * t) * (math.cos(w * t) + a / w * math.sin(w * t))
     shown = float(run.stdout.rsplit("u_C = ", 1)[1].split()[0].rstrip(","))
     assert abs(shown - u_c) < 1e-5, (shown, u_c)  # the summary prints 6 digits
+
+
+def test_a_table_signal_from_a_fifo_or_device_is_refused_at_once(tmp_path):
+    """table(FILE) reads like a model file: a FIFO (no writer) or /dev/zero must not block or fill memory."""
+    fifo = tmp_path / "signal.csv"
+    os.mkfifo(fifo)
+    for path, what in ((fifo, "a FIFO"), (Path("/dev/zero"), "a device")):
+        run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(RLC), "--input", f"E=table({path})",
+                              "--t-end", "0.01"], capture_output=True, text=True, timeout=60)
+        assert run.returncode == 2, run.stderr
+        assert run.stderr.splitlines() == [f"ehspcs-gen: error: signal 'table({path})': {path}: the table path is {what}, not a regular file"]
+
+
+def test_ctrl_c_is_one_line_and_exit_130(monkeypatch, capsys):
+    from ehspcs_sym import cli
+
+    def interrupted(argv):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_run", interrupted)
+    try:
+        code = cli.main(["inspect"])
+    except KeyboardInterrupt:  # escaping would stop the whole test session, not fail this test
+        code = None
+    assert code == 130
+    assert capsys.readouterr().err == "ehspcs-gen: interrupted (a sweep continues with --resume)\n"

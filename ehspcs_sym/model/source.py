@@ -36,16 +36,19 @@ def _escape_character(ch: str) -> str:
     return ch
 
 
-def read_model_text(path: Path, source: str) -> str:
-    """The UTF-8 text of a regular model file, read with a bound (see :func:`load_model`)."""
+def read_model_text(path: Path, source: str, noun: str = "model") -> str:
+    """The UTF-8 text of a regular model file, read with a bound (see :func:`load_model`).
+
+    ``noun`` names the file in messages (``"table"`` for a signal's CSV file, read the same way).
+    """
     try:
         info = os.stat(path)
-        _check_regular(info, source)
+        _check_regular(info, source, noun)
         descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
     except OSError as exc:
-        raise ModelError(f"{source}: cannot read model file: {exc.strerror or exc}") from None
+        raise ModelError(f"{source}: cannot read {noun} file: {exc.strerror or exc}") from None
     try:
-        _check_regular(os.fstat(descriptor), source)  # the file opened is the one checked
+        _check_regular(os.fstat(descriptor), source, noun)  # the file opened is the one checked
         chunks, size = [], 0
         while size <= MAX_MODEL_BYTES:
             chunk = os.read(descriptor, min(1 << 20, MAX_MODEL_BYTES + 1 - size))
@@ -54,25 +57,25 @@ def read_model_text(path: Path, source: str) -> str:
             chunks.append(chunk)
             size += len(chunk)
     except OSError as exc:
-        raise ModelError(f"{source}: cannot read model file: {exc.strerror or exc}") from None
+        raise ModelError(f"{source}: cannot read {noun} file: {exc.strerror or exc}") from None
     finally:
         os.close(descriptor)
     if size > MAX_MODEL_BYTES:
-        raise ModelError(f"{source}: model file is larger than {MAX_MODEL_BYTES // 2**20} MiB")
+        raise ModelError(f"{source}: {noun} file is larger than {MAX_MODEL_BYTES // 2**20} MiB")
     data = b"".join(chunks)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ModelError(f"{source}: model file is not UTF-8 text (byte {data[exc.start]:#04x} at offset {exc.start})") from None
+        raise ModelError(f"{source}: {noun} file is not UTF-8 text (byte {data[exc.start]:#04x} at offset {exc.start})") from None
 
 
-def _check_regular(info: os.stat_result, source: str) -> None:
+def _check_regular(info: os.stat_result, source: str, noun: str = "model") -> None:
     """Refuse anything but a regular file of bounded size, before reading it."""
     mode = info.st_mode
     if not stat.S_ISREG(mode):
         what = ("a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
                 else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode)
                 else "not a regular file")
-        raise ModelError(f"{source}: the model path is {what}, not a regular file")
+        raise ModelError(f"{source}: the {noun} path is {what}, not a regular file")
     if info.st_size > MAX_MODEL_BYTES:
-        raise ModelError(f"{source}: model file is larger than {MAX_MODEL_BYTES // 2**20} MiB ({info.st_size} bytes)")
+        raise ModelError(f"{source}: {noun} file is larger than {MAX_MODEL_BYTES // 2**20} MiB ({info.st_size} bytes)")

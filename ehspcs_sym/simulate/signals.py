@@ -18,6 +18,7 @@ table      ``table(FILE.csv[, linear|held])``          columns ``t`` and ``value
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from dataclasses import dataclass
@@ -25,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.errors import EhspcsError, ModelError
+from ehspcs_sym.model.source import read_model_text
 
 _CALL = re.compile(r"^\s*([a-z]+)\s*\((.*)\)\s*$", re.S)
 _ARITY = {"step": (2, 2), "ramp": (2, 2), "sine": (2, 3), "chirp": (3, 3), "table": (1, 2)}
@@ -123,12 +125,12 @@ def _table(parts: list[str], base: Path | None, where: str, text: str) -> Signal
     path = Path(parts[0])
     if base is not None and not path.is_absolute():
         path = base / path
-    try:
-        with open(path, newline="") as handle:
-            rows = list(csv.DictReader(handle))
-    except OSError as exc:
-        raise SignalError(f"{where}: cannot read {path}: {exc.strerror or exc}") from None
-    except (csv.Error, UnicodeDecodeError) as exc:
+    try:  # a regular file of bounded size, read with a bound: a FIFO or /dev/zero never blocks
+        text_of_file = read_model_text(path, str(path), noun="table")
+        rows = list(csv.DictReader(io.StringIO(text_of_file, newline="")))
+    except ModelError as exc:
+        raise SignalError(f"{where}: {exc}") from None
+    except csv.Error as exc:
         raise SignalError(f"{where}: {path} is not a CSV file ({exc})") from None
     if not rows or not {"t", "value"} <= set(rows[0]):
         raise SignalError(f"{where}: {path} needs a header with columns t and value, and at least one row")
