@@ -67,3 +67,13 @@ def test_ctrl_c_is_one_line_and_exit_130(monkeypatch, capsys):
         code = None
     assert code == 130
     assert capsys.readouterr().err == "ehspcs-gen: interrupted (a sweep continues with --resume)\n"
+
+
+def test_capability_at_an_absurd_voltage_limit_is_one_line_and_exit_2():
+    """--u-max 1e308 on the rig: the steady-state Newton meets values that overflow; it must refuse in
+    one line (was LAPACK's DLASCL messages, numpy warnings and a LinAlgError traceback, exit 1)."""
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "capability", "ehspcs_rig", "--u-max", "1e308"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert run.stderr.splitlines() == ["ehspcs-gen: error: ehspcs_rig.toml: no steady state found at this drive limit (the numbers overflow)"]
+    assert run.stdout == ""

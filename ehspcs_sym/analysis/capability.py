@@ -101,9 +101,22 @@ class _Steady:
         z = start.copy()
         for k, value in fixed.items():
             z[k] = value
+        with np.errstate(all="ignore"):  # a value that overflows is refused below, never a numpy warning
+            z = self._newton(z, rows, goal, unknown)
+            residual = np.asarray(self.value(z), dtype=float)[rows] - goal
+            scale = np.abs(np.asarray(self.jacobian(z), dtype=float)[rows]) @ np.abs(z) + np.abs(goal)  # the size of the terms
+            met = bool(np.all(np.abs(residual) <= 1e-8 * scale + 1e-25))  # 1e-25: a zero target met to rounding
+        if not met:
+            raise CapabilityError(f"{self.system.graph.source}: no steady state found at this drive limit (residual {np.abs(residual).max():.3g})")
+        return z
+
+    def _newton(self, z: np.ndarray, rows: list[int], goal: np.ndarray, unknown: list[int]) -> np.ndarray:
+        """Damped Newton iterations on the scaled equations; stops early on values that are not finite."""
         for _ in range(100):
             residual = np.asarray(self.value(z), dtype=float)[rows] - goal
             jac = np.asarray(self.jacobian(z), dtype=float)[np.ix_(rows, unknown)]
+            if not (np.all(np.isfinite(residual)) and np.all(np.isfinite(jac))):  # LAPACK would fail on them
+                raise CapabilityError(f"{self.system.graph.source}: no steady state found at this drive limit (the numbers overflow)")
             row_scale = 1.0 / np.maximum(np.abs(jac).max(axis=1), 1e-300)
             col_scale = 1.0 / np.maximum(np.abs(jac * row_scale[:, None]).max(axis=0), 1e-300)
             step = np.linalg.lstsq(jac * row_scale[:, None] * col_scale[None, :], -residual * row_scale, rcond=1e-13)[0]
@@ -117,10 +130,6 @@ class _Steady:
             z = trial
             if np.all(np.abs(step) < 1e-12):
                 break
-        residual = np.asarray(self.value(z), dtype=float)[rows] - goal
-        scale = np.abs(np.asarray(self.jacobian(z), dtype=float)[rows]) @ np.abs(z) + np.abs(goal)  # the size of the terms
-        if not np.all(np.abs(residual) <= 1e-8 * scale + 1e-25):  # 1e-25: a zero target met to rounding
-            raise CapabilityError(f"{self.system.graph.source}: no steady state found at this drive limit (residual {np.abs(residual).max():.3g})")
         return z
 
     def point(self, z: np.ndarray, binding: str) -> SteadyPoint:
