@@ -77,3 +77,22 @@ def test_capability_at_an_absurd_voltage_limit_is_one_line_and_exit_2():
     assert run.returncode == 2, run.stderr[-2000:]
     assert run.stderr.splitlines() == ["ehspcs-gen: error: ehspcs_rig.toml: no steady state found at this drive limit (the numbers overflow)"]
     assert run.stdout == ""
+
+
+def test_a_sweep_of_too_many_points_is_refused_before_any_point_is_made():
+    """``R_w=1:2:100000000`` (a typo) used to build 1e8 floats and hang; now one line, before allocating."""
+    import time
+
+    import pytest
+
+    from ehspcs_sym.sweep.points import MAX_POINTS, MonteCarlo, Distribution, SweepError, grid_points, parse_axis, sample_points
+
+    start = time.process_time()
+    with pytest.raises(SweepError, match="100000000 points, more than a sweep takes"):
+        parse_axis("R_w=1:2:100000000")
+    with pytest.raises(SweepError, match=f"{4000 * 4000} points"):
+        grid_points({"R_w": range(4000), "I_c": range(4000)})  # each axis small, the product not
+    with pytest.raises(SweepError, match="points, more than a sweep takes"):
+        sample_points(MonteCarlo(MAX_POINTS + 1, {"R_w": Distribution("uniform", 1.0, 2.0)}))
+    assert time.process_time() - start < 1.0  # refused without making the points
+    assert len(parse_axis("R_w=1:2:1000")[1]) == 1000  # ordinary ranges still work

@@ -102,6 +102,16 @@ class MonteCarlo:
     method: str = "random"
 
 
+MAX_POINTS = 10_000_000
+"""Most points one sweep takes (about 6 hours at 26,000 points a minute, a table of about 2 GB): more is
+refused before any point is made, so a typo such as ``R_w=1:2:100000000`` is one line, not a hang."""
+
+
+def _check_count(count: int, where: str) -> None:
+    if count > MAX_POINTS:
+        raise SweepError(f"{where}: {count} points, more than a sweep takes (at most {MAX_POINTS})")
+
+
 def _number(text: str, where: str) -> float:
     try:
         value = float(text)
@@ -139,6 +149,7 @@ def parse_axis(text: str) -> tuple[str, tuple[float, ...]]:
             raise SweepError(f"{where}: num {parts[2]!r} is not a whole number") from None
         if count < 1:
             raise SweepError(f"{where}: num must be at least 1")
+        _check_count(count, where)
         if len(parts) == 4:
             if start <= 0 or stop <= 0:
                 raise SweepError(f"{where}: a log range needs positive start and stop")
@@ -166,6 +177,7 @@ def grid_points(axes: Mapping[str, Sequence[float]]) -> SweepPoints:
     if not axes:
         raise SweepError("a grid needs at least one axis")
     names = tuple(axes)
+    _check_count(math.prod(len(axes[n]) for n in names), "--grid")
     columns = [np.asarray(axes[n], dtype=float) for n in names]
     for name, column in zip(names, columns):
         if column.ndim != 1 or column.size == 0 or not np.all(np.isfinite(column)):
@@ -181,6 +193,7 @@ def sample_points(plan: MonteCarlo) -> SweepPoints:
         raise SweepError(f"unknown sampling method {plan.method!r} (valid: {', '.join(METHODS)})")
     if plan.count < 1:
         raise SweepError("--sample needs a positive number of points")
+    _check_count(plan.count, f"--sample {plan.count}")
     if not plan.distributions:
         raise SweepError("--sample needs at least one --dist NAME=...")
     names = tuple(plan.distributions)
