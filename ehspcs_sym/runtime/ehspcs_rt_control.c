@@ -10,14 +10,18 @@
 
 #include "ehspcs_rt_control.h"
 
-static double ehspcs_rt_clamp(double value, double limit)
+/* The saturations in two one-sided steps (each a single min or max instruction, no branch); a
+ * NaN passes through both, so a law that is not finite stays so. */
+static inline double ehspcs_rt_clamp(double value, double limit)
 {
-    return value > limit ? limit : (value < -limit ? -limit : value);
+    const double upper = value > limit ? limit : value;
+    return upper < -limit ? -limit : upper;
 }
 
-static double ehspcs_rt_ramp(double value)
+static inline double ehspcs_rt_ramp(double value)
 {
-    return value < 0.0 ? 0.0 : (value > 1.0 ? 1.0 : value);
+    const double upper = value > 1.0 ? 1.0 : value;
+    return upper < 0.0 ? 0.0 : upper;
 }
 
 void ehspcs_rt_controller_prepare(const ehspcs_rt_controller *c, ehspcs_rt_controller_inverse *inverse)
@@ -28,31 +32,37 @@ void ehspcs_rt_controller_prepare(const ehspcs_rt_controller *c, ehspcs_rt_contr
     inverse->rate = 1.0 / (c->phi * c->phi * c->rate_scale);
     inverse->current_gain = c->current_limit ? 1.0 / c->current_gain : 0.0;
     inverse->speed_band = c->speed_limit ? 1.0 / c->speed_band : 0.0;
+    inverse->two_lambda = 2.0 * c->lambda;
+    inverse->lambda_sq = c->lambda * c->lambda;
+    inverse->accel_gain = c->a2 - 2.0 * c->lambda;
+    inverse->speed_gain = c->a1 - c->lambda * c->lambda;
 }
 
 /* Rules on the size of s (zero or large against the boundary layer) and on
- * whether s moves away from the surface or towards it. */
-double ehspcs_rt_fuzzy_gain(const ehspcs_rt_controller *c, const ehspcs_rt_controller_inverse *inverse,
-                            double s, double s_rate)
+ * whether s moves away from the surface or towards it.  The four weights
+ * (large or zero) x (leaving or approaching) sum to (large + zero)
+ * (leaving + approaching) = 1, so the weighted average is the weighted sum
+ * (no division); it is summed as large (leaving big + approaching medium) +
+ * zero (leaving medium + approaching small). */
+static inline double ehspcs_rt_gain(const ehspcs_rt_controller *c, const ehspcs_rt_controller_inverse *inverse,
+                                     double s, double s_rate)
 {
     const double large = ehspcs_rt_ramp(fabs(s) * inverse->phi), zero = 1.0 - large;
     const double leaving = ehspcs_rt_ramp(0.5 + s * s_rate * inverse->rate), approaching = 1.0 - leaving;
-    double weight[4], gain[4], num = 0.0, den = 0.0;
-    int i;
-    weight[0] = large * leaving;      gain[0] = c->gain_big;
-    weight[1] = large * approaching;  gain[1] = c->gain_medium;
-    weight[2] = zero * leaving;       gain[2] = c->gain_medium;
-    weight[3] = zero * approaching;   gain[3] = c->gain_small;
-    for (i = 0; i < 4; ++i) {
-        num += weight[i] * gain[i];
-        den += weight[i];
-    }
-    return c->k0 * (den > 0.0 ? num / den : c->gain_medium);
+    const double sum = large * (leaving * c->gain_big + approaching * c->gain_medium)
+                       + zero * (leaving * c->gain_medium + approaching * c->gain_small);
+    return c->k0 * (sum == sum ? sum : c->gain_medium);
+}
+
+double ehspcs_rt_fuzzy_gain(const ehspcs_rt_controller *c, const ehspcs_rt_controller_inverse *inverse,
+                            double s, double s_rate)
+{
+    return ehspcs_rt_gain(c, inverse, s, s_rate);
 }
 
 /* The voltage window: the current at the next sample (speed frozen) within +-i_max, tapered to 0
  * over the last speed_band below +-omega_max, then +-u_max. */
-static double ehspcs_rt_limit(const ehspcs_rt_controller *c, const ehspcs_rt_controller_inverse *inverse,
+static inline double ehspcs_rt_limit(const ehspcs_rt_controller *c, const ehspcs_rt_controller_inverse *inverse,
                               const ehspcs_rt_measurement *m, double u)
 {
     if (c->current_limit) {
@@ -69,34 +79,23 @@ static double ehspcs_rt_limit(const ehspcs_rt_controller *c, const ehspcs_rt_con
     return ehspcs_rt_clamp(u, c->u_max);
 }
 
-/* z_k = Phi z_k-1 + Gamma (U_k-1, F_k-1, x_k, v_k); z = (v, 0, 0) at the first sample. */
-static void ehspcs_rt_observe(const ehspcs_rt_controller *c, ehspcs_rt_controller_state *state, double x, double v)
+/* z_k = Phi z_k-1 + Gamma (U_k-1, F_k-1, x_k, v_k); z = (v, 0, 0) at the first sample.  Each row
+ * is summed in the order z, then the inputs, written out so that the rows run side by side and
+ * the terms of the old state and input (known before the sample) go first. */
+static inline void ehspcs_rt_observe(const ehspcs_rt_controller *c, ehspcs_rt_controller_state *state, double x, double v)
 {
-    double in[4];
-    double z[3];
-    int r, k;
-    in[0] = state->u_prev - c->u_rest;
-    in[1] = state->load_prev;
-    in[2] = x - c->x_rest;
-    in[3] = v;
+    const double *phi = c->observer_phi, *gamma = c->observer_gamma;
+    const double z0 = state->z[0], z1 = state->z[1], z2 = state->z[2];
+    const double in0 = state->u_prev - c->u_rest, in1 = state->load_prev, in2 = x - c->x_rest, in3 = v;
     if (!state->started) {
         state->z[0] = v;
         state->z[1] = 0.0;
         state->z[2] = 0.0;
         return;
     }
-    for (r = 0; r < 3; ++r) {
-        z[r] = 0.0;
-        for (k = 0; k < 3; ++k) {
-            z[r] += c->observer_phi[3 * r + k] * state->z[k];
-        }
-        for (k = 0; k < 4; ++k) {
-            z[r] += c->observer_gamma[4 * r + k] * in[k];
-        }
-    }
-    for (r = 0; r < 3; ++r) {
-        state->z[r] = z[r];
-    }
+    state->z[0] = phi[0] * z0 + phi[1] * z1 + phi[2] * z2 + gamma[0] * in0 + gamma[1] * in1 + gamma[2] * in2 + gamma[3] * in3;
+    state->z[1] = phi[3] * z0 + phi[4] * z1 + phi[5] * z2 + gamma[4] * in0 + gamma[5] * in1 + gamma[6] * in2 + gamma[7] * in3;
+    state->z[2] = phi[6] * z0 + phi[7] * z1 + phi[8] * z2 + gamma[8] * in0 + gamma[9] * in1 + gamma[10] * in2 + gamma[11] * in3;
 }
 
 double ehspcs_rt_control_law(const ehspcs_rt_controller *c, const ehspcs_rt_controller_inverse *inverse,
@@ -114,11 +113,11 @@ double ehspcs_rt_control_law(const ehspcs_rt_controller *c, const ehspcs_rt_cont
         double a, s, s_rate;
         ehspcs_rt_observe(c, state, m->x, v);
         a = state->z[1];
-        s = -a - 2.0 * c->lambda * v + c->lambda * c->lambda * e;
+        s = -a - inverse->two_lambda * v + inverse->lambda_sq * e;
         s_rate = state->started ? (s - state->s_prev) * inverse->h : 0.0;
-        u = c->u_rest + ((c->a2 - 2.0 * c->lambda) * a + (c->a1 - c->lambda * c->lambda) * v + c->a0 * (m->x - c->x_rest)
+        u = c->u_rest + (inverse->accel_gain * a + inverse->speed_gain * v + c->a0 * (m->x - c->x_rest)
              - c->b_load * m->load - state->z[2]
-             + ehspcs_rt_fuzzy_gain(c, inverse, s, s_rate) * ehspcs_rt_clamp(s * inverse->phi, 1.0)) * inverse->b;
+             + ehspcs_rt_gain(c, inverse, s, s_rate) * ehspcs_rt_clamp(s * inverse->phi, 1.0)) * inverse->b;
         u = ehspcs_rt_limit(c, inverse, m, u);
         state->s_prev = s;
         state->s = s;

@@ -48,9 +48,13 @@ typedef struct {
     int started;      /* 0 before the first sample */
 } ehspcs_rt_controller_state;
 
-/* Reciprocals of the settings, computed once per run (divisions would dominate a sample). */
+/* Reciprocals and products of the settings, computed once per run (divisions would dominate a
+ * sample): 1/h, 1/phi, 1/b, 1/(phi^2 rate_scale), 1/current_gain, 1/speed_band, and the
+ * coefficients of the SMC's surface and equivalent control. */
 typedef struct {
     double h, phi, b, rate, current_gain, speed_band;
+    double two_lambda, lambda_sq;      /* 2 lambda, lambda^2 */
+    double accel_gain, speed_gain;     /* a2 - 2 lambda, a1 - lambda^2 */
 } ehspcs_rt_controller_inverse;
 
 void ehspcs_rt_controller_prepare(const ehspcs_rt_controller *c, ehspcs_rt_controller_inverse *inverse);
