@@ -11,6 +11,19 @@
   peak is at least half the first's (the oscillation does not decay), and
   **unstable** when it is more than 1.5 times it (the oscillation grows).
   The period is twice the mean spacing of the sign changes.
+* **Speed-limited fraction**: the share of samples whose motor speed is inside
+  the band below ``+-omega_max`` where the current window closes
+  (``SPEED_TAPER`` of the limit).
+* **Chattering** (a limit cycle of the drive, seen in the control signal even
+  when the position error keeps its sign): each sample is given the *side* the
+  drive is pushed to, ``+1`` or ``-1``, when its voltage is within
+  :data:`LIMIT_BAND` of ``+-u_max``, or else its current within
+  :data:`LIMIT_BAND` of ``+-i_max``; ``0`` otherwise.  A *reversal* is a sample
+  at one side whose previous limited sample was at the other.  At least
+  :data:`CHATTER_REVERSALS` reversals, each less than :data:`CHATTER_GAP_FRACTION`
+  of the run after the previous one, form an episode, reported from its first
+  to its last reversal with the limits it switched between.  A clean step
+  (full drive, full braking, release) has one or two reversals and is not one.
 """
 
 from __future__ import annotations
@@ -19,8 +32,42 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ehspcs_sym.simulate.controllers import SPEED_TAPER
+
 OSCILLATION_FLOOR_M = 1e-7
 """Peak position error [m] below which a sign-changing error is rounding and settling, not an oscillation."""
+LIMIT_BAND = 0.02
+"""A voltage or current within this fraction of its limit counts as at the limit for :func:`chattering`."""
+CHATTER_REVERSALS = 4
+"""Fewest reversals between opposite limits (two periods) that make a chattering episode."""
+CHATTER_GAP_FRACTION = 0.1
+"""Reversals further apart than this fraction of the run belong to separate episodes."""
+
+
+@dataclass(frozen=True)
+class Chattering:
+    """One episode of the drive switching between opposite limits (see the module's definitions)."""
+
+    start_s: float
+    end_s: float
+    reversals: int
+    mean_spacing_s: float
+    limits: tuple[str, ...]  # e.g. ("+380 V voltage", "-100 A current")
+    error_sign_changes: int  # of the position error within the episode (0: the error keeps its sign)
+    speed_limited_fraction: float  # share of the episode's samples in the speed limit's band
+
+    def describe(self) -> str:
+        """``"chattering between the +380 V voltage limit and the -100 A current limit from 1.33 to 1.57 s ..."``."""
+        limits = " and the ".join(f"{name} limit" for name in self.limits)
+        between = f"between the {limits}" if len(self.limits) > 1 else f"at the {limits}"
+        text = (f"chattering {between} from {self.start_s:.3f} to {self.end_s:.3f} s: the drive reverses "
+                f"{self.reversals} times, every {1e3 * self.mean_spacing_s:.3g} ms on average (a limit cycle of the control signal")
+        text += ", while the position error keeps its sign)" if self.error_sign_changes == 0 else \
+            f"; the position error changes sign {self.error_sign_changes} times)"
+        if self.speed_limited_fraction > 0:
+            text += (f"; the speed is within {100 * SPEED_TAPER:g} % of its limit in "
+                     f"{100 * self.speed_limited_fraction:.0f}% of the episode")
+        return text
 
 
 @dataclass(frozen=True)
@@ -30,6 +77,8 @@ class LoopHealth:
     voltage_limited_fraction: float
     current_limited_fraction: float
     saturation_fraction: float
+    speed_limited_fraction: float
+    chattering: tuple[Chattering, ...]
     oscillation: str  # "none", "decaying", "limit cycle", "unstable"
     oscillation_period_s: float | None
     oscillation_amplitude_m: float | None
@@ -53,6 +102,62 @@ def limited_samples(trajectory) -> tuple[np.ndarray, np.ndarray]:
         tolerance = 1e-9 * np.maximum(np.abs(voltage), 1.0)
         at_current = ((np.abs(voltage - high) <= tolerance) | (np.abs(voltage - low) <= tolerance)) & ~at_voltage
     return at_voltage, at_current
+
+
+def limit_sides(trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per sample: the side (+1, -1, 0) the drive is held to, its limit's name, and whether the speed is in its band."""
+    d = trajectory.design
+    voltage = trajectory.inputs[:, d.input_u]
+    side = np.where(np.abs(voltage) >= (1 - LIMIT_BAND) * d.u_max, np.sign(voltage), 0.0)
+    names = np.where(side > 0, f"+{d.u_max:g} V voltage", np.where(side < 0, f"-{d.u_max:g} V voltage", ""))
+    in_speed_band = np.zeros(len(voltage), dtype=bool)
+    if d.output_i >= 0 and np.isfinite(d.i_max):
+        current = trajectory.outputs[:, d.output_i]
+        by_current = (side == 0) & (np.abs(current) >= (1 - LIMIT_BAND) * d.i_max)
+        side = np.where(by_current, np.sign(current), side)
+        names = np.where(by_current & (current > 0), f"+{d.i_max:g} A current",
+                         np.where(by_current & (current < 0), f"-{d.i_max:g} A current", names))
+    if d.output_omega >= 0 and np.isfinite(d.omega_max):
+        in_speed_band = np.abs(trajectory.outputs[:, d.output_omega]) >= d.omega_max - d.speed_band
+    return side, names, in_speed_band
+
+
+def chattering(t: np.ndarray, side: np.ndarray, names: np.ndarray | None = None, error: np.ndarray | None = None,
+               in_speed_band: np.ndarray | None = None) -> tuple[Chattering, ...]:
+    """The episodes of a drive switching between opposite limits, from the per-sample ``side`` (+1, -1, 0).
+
+    ``names`` label each limited sample's limit (default ``"+"``/``"-"``); ``error`` is the position error
+    (its sign changes are counted per episode) and ``in_speed_band`` marks the samples near the speed limit.
+    """
+    t, side = np.asarray(t, dtype=float), np.asarray(side, dtype=float)
+    names = np.where(side > 0, "+", "-") if names is None else np.asarray(names)
+    limited = np.flatnonzero(side != 0)
+    if len(limited) < 2 or len(t) < 2:
+        return ()
+    reversals = limited[1:][np.diff(side[limited]) != 0]
+    if len(reversals) < CHATTER_REVERSALS:
+        return ()
+    gap = CHATTER_GAP_FRACTION * (t[-1] - t[0])
+    breaks = np.flatnonzero(np.diff(t[reversals]) > gap) + 1
+    episodes = []
+    for group in np.split(reversals, breaks):
+        if len(group) < CHATTER_REVERSALS:
+            continue
+        window = slice(int(group[0]), int(group[-1]) + 1)
+        seen = [n for n in dict.fromkeys(names[window][side[window] != 0].tolist())]
+        order = sorted(seen, key=lambda n: (not n.startswith("+"), n))
+        error_changes = 0
+        if error is not None:
+            e = np.asarray(error, dtype=float)[window]
+            signs = np.sign(e[np.abs(e) > 1e-3 * OSCILLATION_FLOOR_M])
+            error_changes = int(np.count_nonzero(np.diff(signs)))
+        speed = float(np.asarray(in_speed_band)[window].mean()) if in_speed_band is not None else 0.0
+        episodes.append(Chattering(
+            start_s=float(t[group[0]]), end_s=float(t[group[-1]]), reversals=len(group),
+            mean_spacing_s=float(np.diff(t[group]).mean()), limits=tuple(order),
+            error_sign_changes=error_changes, speed_limited_fraction=speed,
+        ))
+    return tuple(episodes)
 
 
 def oscillation(t: np.ndarray, error: np.ndarray) -> tuple[str, float | None, float | None]:
@@ -80,21 +185,28 @@ def loop_health(trajectory) -> LoopHealth:
     begin = min(begin, len(t) - 1)
     error = x_ref[begin:] - trajectory.output("x")[begin:]
     kind, period, amplitude = oscillation(t[begin:], error)
+    side, names, in_speed_band = limit_sides(trajectory)
+    episodes = chattering(t, side, names, x_ref - trajectory.output("x"), in_speed_band)
     return LoopHealth(
         voltage_limited_fraction=float(at_voltage.mean()), current_limited_fraction=float(at_current.mean()),
-        saturation_fraction=float((at_voltage | at_current).mean()),
+        saturation_fraction=float((at_voltage | at_current).mean()), speed_limited_fraction=float(in_speed_band.mean()),
+        chattering=episodes,
         oscillation=kind, oscillation_period_s=period, oscillation_amplitude_m=amplitude,
         window_s=(float(t[begin]), float(t[-1])),
     )
 
 
 def health_warnings(health: LoopHealth, u_max: float, i_max: float) -> list[str]:
-    """Plain statements of saturation above 5 % of the samples and of an error that does not settle."""
+    """Plain statements of saturation above 5 % of the samples, of chattering and of an error that does not settle."""
     notes = []
     if health.voltage_limited_fraction > 0.05:
         notes.append(f"the voltage is at its +/-{u_max:g} V limit in {100 * health.voltage_limited_fraction:.0f}% of the samples")
     if health.current_limited_fraction > 0.05:
         notes.append(f"the current is at its +/-{i_max:g} A limit in {100 * health.current_limited_fraction:.0f}% of the samples")
+    if health.speed_limited_fraction > 0.05:
+        notes.append(f"the speed is within {100 * SPEED_TAPER:g} % of its limit in "
+                     f"{100 * health.speed_limited_fraction:.0f}% of the samples")
+    notes.extend(episode.describe() for episode in health.chattering)
     if health.oscillation in ("limit cycle", "unstable"):
         what = "a limit cycle: the position error oscillates without decaying" if health.oscillation == "limit cycle" \
             else "unstable: the position error oscillates and grows"
