@@ -68,3 +68,11 @@ def test_the_warning_names_the_limits_and_the_window():
     text = episode.describe()
     assert text.startswith("chattering between the +380 V voltage limit and the -100 A current limit from 0.0")
     assert "changes sign" in text
+
+
+def test_the_warning_groups_the_limits_by_side():
+    command = 1.5 * LIMIT * np.sin(2 * np.pi * 10 * T)
+    names = np.where(command > 0, np.where(T < 0.5, "+380 V voltage", "+60 A current"), "-60 A current")
+    (episode,) = chattering(T, sides(command), names)
+    assert episode.describe().startswith(
+        "chattering between the +380 V voltage and +60 A current limits and the -60 A current limit from")

@@ -58,9 +58,11 @@ class Chattering:
 
     def describe(self) -> str:
         """``"chattering between the +380 V voltage limit and the -100 A current limit from 1.33 to 1.57 s ..."``."""
-        limits = " and the ".join(f"{name} limit" for name in self.limits)
-        between = f"between the {limits}" if len(self.limits) > 1 else f"at the {limits}"
-        text = (f"chattering {between} from {self.start_s:.3f} to {self.end_s:.3f} s: the drive reverses "
+        def side(sign: str) -> str:
+            names = [name for name in self.limits if name.startswith(sign)]
+            return f"the {names[0]} limit" if len(names) == 1 else f"the {' and '.join(names)} limits"
+
+        text = (f"chattering between {side('+')} and {side('-')} from {self.start_s:.3f} to {self.end_s:.3f} s: the drive reverses "
                 f"{self.reversals} times, every {1e3 * self.mean_spacing_s:.3g} ms on average (a limit cycle of the control signal")
         text += ", while the position error keeps its sign)" if self.error_sign_changes == 0 else \
             f"; the position error changes sign {self.error_sign_changes} times)"
