@@ -83,6 +83,8 @@ def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
         name, sep, text = item.partition("=")
         if not sep or not name.strip():
             raise EhspcsError(f"{flag} {item!r}: expected NAME=VALUE with a finite number")
+        if name.strip() in values:  # as --input: the last one silently winning hides a typo
+            raise EhspcsError(f"{flag} {name.strip()}: given twice")
         try:
             values[name.strip()] = strict_number(text.strip(), f"{flag} {name.strip()}:")
         except EhspcsError:

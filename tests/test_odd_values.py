@@ -96,3 +96,11 @@ def test_a_sweep_of_too_many_points_is_refused_before_any_point_is_made():
         sample_points(MonteCarlo(MAX_POINTS + 1, {"R_w": Distribution("uniform", 1.0, 2.0)}))
     assert time.process_time() - start < 1.0  # refused without making the points
     assert len(parse_axis("R_w=1:2:1000")[1]) == 1000  # ordinary ranges still work
+
+
+def test_a_parameter_set_twice_is_refused(capsys):
+    """``--set R_w=1.5 --set R_w=2`` used to generate with 2 silently; like ``--input``, it is refused."""
+    from ehspcs_sym import cli
+
+    assert cli.main(["inspect", "--set", "R_w=1.5", "--set", "R_w=2"]) == 2
+    assert capsys.readouterr().err == "ehspcs-gen: error: --set R_w: given twice\n"
