@@ -425,7 +425,11 @@ class ClosedLoop:
         self.config.observer_phi[:], self.config.observer_gamma[:] = design.observer_phi, design.observer_gamma
         self._transition = None
         if transition is not None:
-            self._transition = tuple(np.ascontiguousarray(m, dtype=np.float64) for m in transition)  # kept alive
+            self._transition = tuple(np.asfortranarray(m, dtype=np.float64) for m in transition)  # column-major, kept alive
+            shapes = tuple(m.shape for m in self._transition)
+            if shapes != ((model.nx, model.nx), (model.nx, model.nu)):
+                raise CodegenError(f"expected a transition (Phi, Gamma) of shapes {(model.nx, model.nx)} and "
+                                   f"{(model.nx, model.nu)}, got {shapes}")
             self.config.phi_matrix, self.config.gamma_matrix = (m.ctypes.data for m in self._transition)
         self.workspace = (ctypes.c_char * size)()
         step_init(self.workspace, design.h)

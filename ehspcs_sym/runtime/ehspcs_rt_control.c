@@ -36,6 +36,11 @@ void ehspcs_rt_controller_prepare(const ehspcs_rt_controller *c, ehspcs_rt_contr
     inverse->lambda_sq = c->lambda * c->lambda;
     inverse->accel_gain = c->a2 - 2.0 * c->lambda;
     inverse->speed_gain = c->a1 - c->lambda * c->lambda;
+    inverse->rate_step = inverse->rate * inverse->h;
+    inverse->switching[0] = c->k0 * c->gain_small * inverse->b;
+    inverse->switching[1] = c->k0 * (c->gain_medium - c->gain_small) * inverse->b;
+    inverse->switching[2] = c->k0 * (c->gain_big - 2.0 * c->gain_medium + c->gain_small) * inverse->b;
+    inverse->switching_nan = c->k0 * c->gain_medium * inverse->b;
 }
 
 /* Rules on the size of s (zero or large against the boundary layer) and on
@@ -110,14 +115,22 @@ double ehspcs_rt_control_law(const ehspcs_rt_controller *c, const ehspcs_rt_cont
             state->integral += e * c->h; /* no integration while a limit holds the output back (anti-windup) */
         }
     } else {
-        double a, s, s_rate;
+        /* The same law in a form with a shorter chain of operations from the measurement to U
+         * (equal to within rounding): the fuzzy gain of ehspcs_rt_fuzzy_gain expanded in its
+         * two rule inputs, K / k0 = small + large (medium - small) + leaving ((medium - small)
+         * + large (big - 2 medium + small)), and 1/b distributed over the equivalent control
+         * and the switching term. */
+        double a, s, equivalent, large, leaving, gain;
         ehspcs_rt_observe(c, state, m->x, v);
         a = state->z[1];
         s = -a - inverse->two_lambda * v + inverse->lambda_sq * e;
-        s_rate = state->started ? (s - state->s_prev) * inverse->h : 0.0;
-        u = c->u_rest + (inverse->accel_gain * a + inverse->speed_gain * v + c->a0 * (m->x - c->x_rest)
-             - c->b_load * m->load - state->z[2]
-             + ehspcs_rt_gain(c, inverse, s, s_rate) * ehspcs_rt_clamp(s * inverse->phi, 1.0)) * inverse->b;
+        equivalent = c->u_rest + (inverse->accel_gain * a + inverse->speed_gain * v + c->a0 * (m->x - c->x_rest)
+                                  - c->b_load * m->load - state->z[2]) * inverse->b;
+        large = ehspcs_rt_ramp(fabs(s) * inverse->phi);
+        leaving = ehspcs_rt_ramp(0.5 + (state->started ? s * (s - state->s_prev) * inverse->rate_step : 0.0));
+        gain = (inverse->switching[0] + large * inverse->switching[1])
+               + leaving * (inverse->switching[1] + large * inverse->switching[2]);
+        u = equivalent + (gain == gain ? gain : inverse->switching_nan) * ehspcs_rt_clamp(s * inverse->phi, 1.0);
         u = ehspcs_rt_limit(c, inverse, m, u);
         state->s_prev = s;
         state->s = s;

@@ -55,6 +55,9 @@ typedef struct {
     double h, phi, b, rate, current_gain, speed_band;
     double two_lambda, lambda_sq;      /* 2 lambda, lambda^2 */
     double accel_gain, speed_gain;     /* a2 - 2 lambda, a1 - lambda^2 */
+    double rate_step;                  /* rate / h: the rule input s (s - s_prev) rate_step */
+    double switching[3];               /* k0 / b (small, medium - small, big - 2 medium + small) */
+    double switching_nan;              /* k0 medium / b (the gain when the rules are not finite) */
 } ehspcs_rt_controller_inverse;
 
 void ehspcs_rt_controller_prepare(const ehspcs_rt_controller *c, ehspcs_rt_controller_inverse *inverse);
