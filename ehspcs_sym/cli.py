@@ -465,10 +465,11 @@ def _scenario_arguments(command: argparse.ArgumentParser) -> None:
 
 
 def _with_formatter(add_parser):
-    """Every subcommand's help states its defaults."""
+    """Every subcommand's help states its defaults, and takes its options spelled out
+    (``simulate --out F`` is refused, not read as ``--outputs F``)."""
 
     def add(name: str, **kwargs) -> argparse.ArgumentParser:
-        return add_parser(name, formatter_class=_Help, **kwargs)
+        return add_parser(name, formatter_class=_Help, allow_abbrev=False, **kwargs)
 
     return add
 
@@ -478,7 +479,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = _Parser(prog="ehspcs-gen", description="Symbolic bond-graph compiler for EHSPCS models.",
                      epilog="exit codes: 0 done, 1 generate --check differs, 2 bad input or unwritable output, "
-                     "3 check found problems or generate --check met other library versions, 141 closed pipe", formatter_class=_Help)
+                     "3 check found problems or generate --check met other library versions, 141 closed pipe", formatter_class=_Help,
+                     allow_abbrev=False)
     parser.add_argument("--version", action="version", version=f"ehspcs-gen {ehspcs_sym.__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log what each stage does")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)

@@ -218,3 +218,11 @@ def test_json_never_holds_nan_or_infinity():
     assert json.loads(text) == {"ok": 1.5, "bad": [None, 2.0, None], "deep": {"x": None}}
     assert "NaN" not in text and "Infinity" not in text
     assert warnings == ["bad[0] is nan; written as null", "bad[2] is -inf; written as null", "deep.x is inf; written as null"]
+
+
+def test_options_are_not_abbreviated(tmp_path):
+    """``simulate --out F`` would be read as ``--outputs F`` by argparse's prefix matching: it is refused instead."""
+    done = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", "--out", str(tmp_path / "x.csv")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "unrecognized arguments: --out" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.csv").exists()

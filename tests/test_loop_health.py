@@ -76,3 +76,19 @@ def test_the_warning_groups_the_limits_by_side():
     (episode,) = chattering(T, sides(command), names)
     assert episode.describe().startswith(
         "chattering between the +380 V voltage and +60 A current limits and the -60 A current limit from")
+
+
+def test_a_run_that_ends_away_from_its_command_says_it_has_not_settled():
+    """Holding 1 kN on the paper model: the drive saturates and the piston drifts 0.28 m while nothing oscillates;
+    the run says so, and a clean step (4.8e-12 m at the end) does not."""
+    from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.simulate.run import SimulateOptions, simulate
+    from ehspcs_sym.simulate.scenarios import scenario
+
+    system = compile_model(None)
+    hold = simulate(system, scenario("hold").with_options(load=1e3), SimulateOptions())
+    assert abs(hold.health.final_error_m) > 0.1
+    assert hold.health.final_error_m == pytest.approx(hold.x_ref[-1] - hold.output("x")[-1])
+    assert any(w.startswith("not settled: the position error at the end is") for w in hold.warnings)
+    step = simulate(system, scenario("step"), SimulateOptions())
+    assert abs(step.health.final_error_m) < 1e-9 and step.warnings == ()

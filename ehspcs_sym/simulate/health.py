@@ -11,6 +11,10 @@
   peak is at least half the first's (the oscillation does not decay), and
   **unstable** when it is more than 1.5 times it (the oscillation grows).
   The period is twice the mean spacing of the sign changes.
+* **Final error**: the position error at the end of the run; a run that ends
+  more than :data:`SETTLE_TOLERANCE_M` from its command has not settled, and
+  says so even when nothing oscillates (a drive that saturates and lets the
+  load push the piston away, a controller that stalls short of the command).
 * **Speed-limited fraction**: the share of samples whose motor speed is inside
   the band below ``+-omega_max`` where the current window closes
   (``SPEED_TAPER`` of the limit).
@@ -36,6 +40,8 @@ from ehspcs_sym.simulate.controllers import SPEED_TAPER
 
 OSCILLATION_FLOOR_M = 1e-7
 """Peak position error [m] below which a sign-changing error is rounding and settling, not an oscillation."""
+SETTLE_TOLERANCE_M = 1e-6
+"""Position error [m] at the end of a run above which the loop has not settled (issue 12: a step settles to 1 um)."""
 LIMIT_BAND = 0.02
 """A voltage or current within this fraction of its limit counts as at the limit for :func:`chattering`."""
 CHATTER_REVERSALS = 4
@@ -85,6 +91,7 @@ class LoopHealth:
     oscillation_period_s: float | None
     oscillation_amplitude_m: float | None
     window_s: tuple[float, float]
+    final_error_m: float  # x_ref - x at the end of the run
 
     def as_json(self) -> dict:
         return asdict(self)
@@ -195,6 +202,7 @@ def loop_health(trajectory) -> LoopHealth:
         chattering=episodes,
         oscillation=kind, oscillation_period_s=period, oscillation_amplitude_m=amplitude,
         window_s=(float(t[begin]), float(t[-1])),
+        final_error_m=float(x_ref[-1] - trajectory.output("x")[-1]),
     )
 
 
@@ -215,4 +223,7 @@ def health_warnings(health: LoopHealth, u_max: float, i_max: float) -> list[str]
         notes.append(f"{what} (period {health.oscillation_period_s:.3g} s, amplitude {health.oscillation_amplitude_m:.3g} m "
                      f"over {health.window_s[0]:.3g}-{health.window_s[1]:.3g} s; saturated "
                      f"{100 * health.saturation_fraction:.0f}% of the samples)")
+    elif not abs(health.final_error_m) <= SETTLE_TOLERANCE_M:
+        notes.append(f"not settled: the position error at the end is {health.final_error_m:.3g} m "
+                     f"(more than {SETTLE_TOLERANCE_M * 1e6:g} um)")
     return notes

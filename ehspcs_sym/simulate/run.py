@@ -192,6 +192,8 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     notes = health_warnings(health, options.u_max, design.i_max) + physics_warnings(trajectory, numeric)
     if "stroke" in system.graph.parameter_values:  # the linear creep estimate ignores the stops: say what happened instead
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
+    elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
+        notes = [note for note in notes if not note.startswith("not settled")]
     return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max)))
 
 
