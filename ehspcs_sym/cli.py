@@ -390,6 +390,9 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
     wrt = [name.strip() for name in args.wrt.split(",") if name.strip()]
     default = "modes,dc_gain" + (",energy" if args.scenario else "")
     of = [name.strip() for name in (args.of or default).split(",") if name.strip()]
+    for flag, names in (("--wrt", wrt), ("--of", of)):
+        if twice := sorted({name for name in names if names.count(name) > 1}):
+            raise EhspcsError(f"{flag} {twice[0]}: given twice")
     result = sensitivities(args.model, wrt, of, _assignments(args.set, "--set"), _assignments(args.at, "--at"), args.scenario,
                            scenario_options={"t_end": args.t_end, "load": args.load})
     if args.plot:

@@ -226,3 +226,16 @@ def test_options_are_not_abbreviated(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and "unrecognized arguments: --out" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.parametrize("extra", [["--t-end", "1e-5"], ["--t-end", "1.5e-4"], ["--h", "3e-4"]])
+def test_a_run_ends_at_the_time_asked_or_is_refused(extra, capsys):
+    """A run is a whole number of samples: --t-end 1.5e-4 at h = 1e-4 would end at 2e-4 s, --h 3e-4 at 2 s at 2.0001 s."""
+    assert main(["simulate", *extra]) == 2
+    err = capsys.readouterr().err
+    assert "must be a whole number (at least 1) of samples" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_sensitivity_parameter_given_twice_is_refused(capsys):
+    assert main(["sensitivity", "--wrt", "R_w,R_w"]) == 2
+    assert "--wrt R_w: given twice" in capsys.readouterr().err

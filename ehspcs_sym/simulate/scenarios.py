@@ -65,7 +65,11 @@ class Scenario:
                 raise EhspcsError(f"--{key.replace('_', '-')} {changed[key]}: must be a positive number of seconds")
         if "load" in changed and not np.isfinite(changed["load"]):
             raise EhspcsError(f"--load {changed['load']}: must be a finite force in newtons")
-        return replace(self, **changed)
+        result = replace(self, **changed)
+        steps = result.t_end / result.h
+        if steps < 1 or abs(steps - round(steps)) > 1e-6 * steps:  # the run would end at another time than asked
+            raise EhspcsError(f"--t-end {result.t_end:g}: must be a whole number (at least 1) of samples of --h {result.h:g} s")
+        return result
 
 
 SCENARIOS = {
