@@ -109,12 +109,11 @@ def test_rig_step_respects_the_current_limit_and_settles(rig):
     assert current.max() > 95.0  # and the limit is reached
     error = np.abs(trajectory.x_ref - trajectory.output("x"))
     assert error[-1] < 1e-6
-    assert trajectory.health.oscillation == "none"  # the error keeps its sign after the step ...
-    (episode,) = trajectory.health.chattering  # ... yet the drive bangs between +380 V and -100 A before it settles
-    assert 1.2 < episode.start_s < episode.end_s < 1.7 and episode.reversals >= 4 and episode.error_sign_changes == 0
-    assert set(episode.limits) == {"+380 V voltage", "-100 A current"}
-    assert any(w.startswith("chattering between the +380 V voltage limit and the -100 A current limit")
-               for w in trajectory.warnings)
+    assert trajectory.health.oscillation == "none"
+    # with the observer above the oil column's resonance the drive no longer bangs between +380 V and -100 A
+    # before it settles (the detector itself is tested on synthetic signals in test_loop_health.py)
+    assert trajectory.health.chattering == ()
+    assert not any(w.startswith("chattering") for w in trajectory.warnings)
 
 
 def test_speed_limit_holds_the_motor_below_omega_max():
@@ -132,6 +131,15 @@ def test_smc_settles_for_any_pump_leakage(r_p):
     error = np.abs(trajectory.x_ref - trajectory.output("x"))
     assert error[np.searchsorted(trajectory.t, 1.5):].max() < 1e-6
     assert np.abs(trajectory.input("U")).max() <= 380.0
+    assert trajectory.warnings == () and trajectory.health.chattering == ()
+
+
+def test_smc_settles_with_a_slower_winding_at_a_stiff_oil_column():
+    """R_w = 2 Ohm at R_p = 1e12: with the observer at 200 s^-1 the loop undamps the oil column (-4.7 mm, chattering)."""
+    system = compile_model(parameters={"R_p": 1e12, "R_w": 2.0})
+    trajectory = simulate(system, SCENARIOS["step"])
+    error = np.abs(trajectory.x_ref - trajectory.output("x"))
+    assert error[np.searchsorted(trajectory.t, 1.5):].max() < 1e-6
     assert trajectory.warnings == () and trajectory.health.chattering == ()
 
 

@@ -40,8 +40,13 @@ SURFACE_BANDWIDTH = 20.0
 """lambda [1/s]: the double pole of the error on the sliding surface."""
 SPEED_TAPER = 0.05
 """The current window closes linearly over the last 5 % of the speed below ``omega_max``."""
-OBSERVER_RATIO = 10.0
-"""The observer's poles at ``-OBSERVER_RATIO * lambda`` (capped below the sample rate, see :func:`design_controller`)."""
+OBSERVER_RATIO = 20.0
+"""The observer's poles at ``-OBSERVER_RATIO * lambda`` (capped below the sample rate, see :func:`design_controller`).
+
+400 s^-1, above the paper model's oil-column resonance (381 rad/s at R_p = 1e12), which the
+reduced model leaves out: at 200 s^-1 the acceleration estimate lags that resonance and the
+equivalent control's ``(a2 - 2 lambda) a / b`` term undamps it (the sampled loop inside the
+boundary layer is unstable for R_w >= 1.6 Ohm at R_p = 1e12; docs/controller.md)."""
 
 
 @dataclass(frozen=True)
@@ -139,7 +144,7 @@ def design_controller(
 
     Designed from ``numeric``, the derived model at the values it runs with:
     the reduced model's ``a0, a1, a2, b, b_load``, the observer's poles at
-    ``-min(10 lambda, 0.1 / h)``, and the drive limits of the model's
+    ``-min(20 lambda, 0.1 / h)``, and the drive limits of the model's
     parameters ``i_max`` [A] and ``omega_max`` [rad/s].  ``rest = (x, U)`` is
     the operating point ``numeric`` was linearised at (the position held and
     the voltage that holds it).  ``linear`` is accepted for
