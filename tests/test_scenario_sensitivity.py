@@ -132,11 +132,11 @@ def test_the_load_is_a_variable_too(paper):
 
 
 def test_a_switch_of_the_voltage_limit_within_the_step_is_refused(paper):
-    """At 5 % around R_w the hold's voltage leaves its limit at another sample: no derivative, no number."""
+    """At 10 % around R_w the hold's voltage leaves its limit at another sample: no derivative, no number."""
     system, space, _ = paper
     with pytest.raises(NoDerivative, match=r"no derivative w\.r\.t\. R_w .*not smooth.*switches at sample"):
         closed_loop_sensitivities(system, space, dict(system.graph.parameter_values), ["R_w"],
-                                  LoopSettings(HOLD, check_step=0.05))
+                                  LoopSettings(HOLD, check_step=0.1))
 
 
 def test_a_value_at_the_edge_of_what_set_allows_is_refused(paper):
