@@ -5,19 +5,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from ehspcs_sym.analysis.linear import AnalysisOptions, BalancedSystem, LinearAnalysis, analyse_linear
+from ehspcs_sym.analysis.linear import AnalysisOptions, LinearAnalysis, analyse_linear
 from ehspcs_sym.analysis.operating_point import linearise_at
-from ehspcs_sym.analysis.pycontrol import numeric_to_control
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.statespace import NumericStateSpace
-
-
-def balanced_plant(numeric: NumericStateSpace):
-    """The balanced realisation as a ``control.StateSpace`` (scaled states, the model's input and output names)."""
-    balanced = BalancedSystem.of(numeric)
-    scaled = NumericStateSpace(balanced.A, balanced.B, balanced.C, balanced.D,
-                               tuple(f"{s}_scaled" for s in numeric.states), numeric.inputs, numeric.outputs)
-    return numeric_to_control(scaled)
 
 
 def analyse(
