@@ -31,7 +31,9 @@ below ``1e3 n eps |A_b|``) are reported as exactly 0.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +55,22 @@ def did_you_mean(name: str, valid: Sequence[str], what: str) -> AnalysisError:
     return AnalysisError(f"unknown {what} {name!r}{errors.did_you_mean(name, valid)} (valid: {', '.join(valid) or 'none'})")
 
 
+@contextmanager
+def double_range(what: str):
+    """Run a numeric analysis with overflow and invalid operations raised, refused in one line.
+
+    At extreme parameter values (a compliance of 1e-300 puts 1e300 in ``A``)
+    a norm or a product can overflow to ``inf`` and quietly change a result;
+    inside this context it stops the analysis instead.
+    """
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            yield
+    except FloatingPointError as error:
+        raise AnalysisError(f"{what} leaves the double range at these values ({error}): "
+                            "look for a parameter with an extreme value") from None
+
+
 @dataclass(frozen=True)
 class BalancedSystem:
     """``A_b = T^-1 A T``, ``B_b = T^-1 B``, ``C_b = C T`` with ``T = diag(scaling)``."""
@@ -67,7 +85,11 @@ class BalancedSystem:
     def of(cls, numeric: NumericStateSpace) -> "BalancedSystem":
         if numeric.A.shape[0] == 0:
             raise AnalysisError("the model has no states: there are no modes or dynamics to analyse")
-        _, (scaling, _) = scipy.linalg.matrix_balance(numeric.A, permute=False, separate=True)
+        with warnings.catch_warnings(), np.errstate(invalid="ignore"):  # at extreme values scipy casts an unused
+            warnings.simplefilter("ignore", RuntimeWarning)                  # permutation output to int: harmless
+            _, (scaling, _) = scipy.linalg.matrix_balance(numeric.A, permute=False, separate=True)
+        if not (np.isfinite(scaling).all() and (scaling > 0).all()):
+            raise AnalysisError("A cannot be balanced at these values (its scaling overflows): look for a parameter with an extreme value")
         return cls(
             numeric.A * scaling[None, :] / scaling[:, None],
             numeric.B / scaling[:, None],
@@ -277,10 +299,10 @@ def zeros(balanced: BalancedSystem, j: int, k: int) -> np.ndarray:
     n = balanced.A.shape[0]
     scale = max(np.linalg.norm(balanced.A, 2), 1.0)
     b, c = balanced.B[:, [j]], balanced.C[[k], :]
-    b = b / (np.linalg.norm(b) or 1.0) * scale
-    gain = np.linalg.norm(c) or 1.0
+    b = b / (_norm(b) or 1.0) * scale
+    gain = _norm(c) or 1.0
     c = c / gain * scale
-    d = balanced.D[k, j] / gain * scale / (np.linalg.norm(balanced.B[:, j]) or 1.0) * scale
+    d = balanced.D[k, j] / gain * scale / (_norm(balanced.B[:, j]) or 1.0) * scale
     pencil = np.block([[balanced.A, b], [c, np.array([[d]])]])
     mass = np.zeros((n + 1, n + 1))
     mass[:n, :n] = np.eye(n)
@@ -289,6 +311,12 @@ def zeros(balanced: BalancedSystem, j: int, k: int) -> np.ndarray:
     result = alpha[finite] / beta[finite]
     result[np.abs(result) <= balanced.rank_tolerance] = 0.0
     return result[np.lexsort((result.imag, np.abs(result)))]
+
+
+def _norm(vector: np.ndarray) -> float:
+    """The 2-norm without squaring overflow (entries near 1e300 at extreme parameter values)."""
+    largest = float(np.abs(vector).max()) if vector.size else 0.0
+    return largest * float(np.linalg.norm(vector / largest)) if 0 < largest < math.inf else largest
 
 
 def drazin(balanced: BalancedSystem) -> tuple[np.ndarray, np.ndarray]:
@@ -312,7 +340,7 @@ def dc_gain(balanced: BalancedSystem, j: int, k: int) -> float | None:
     inverse, projector = drazin(balanced)
     b, c = balanced.B[:, j], balanced.C[k, :]
     residue = c @ projector @ b
-    if abs(residue) > 1e-9 * np.linalg.norm(c) * np.linalg.norm(b):
+    if abs(residue) > 1e-9 * _norm(c) * _norm(b):
         return None
     return float(balanced.D[k, j] - c @ inverse @ b)
 
@@ -368,8 +396,14 @@ def analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions = Analys
     ------
     AnalysisError
         For a model without states, an unknown input or output (with a
-        suggestion), a non-positive frequency or a bad reduction order.
+        suggestion), a non-positive frequency or a bad reduction order, or
+        values at which a step overflows the double range.
     """
+    with double_range("the linear analysis"):
+        return _analyse_linear(numeric, options)
+
+
+def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions) -> LinearAnalysis:
     balanced = BalancedSystem.of(numeric)
     found = modes(numeric, balanced)
     poles = np.array([m.eigenvalue for m in found])

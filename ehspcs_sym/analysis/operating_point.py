@@ -57,10 +57,17 @@ def linearise_at(
     ModelError
         For an unknown parameter, state or input name, or values that do not
         give finite matrices.
+    AnalysisError
+        For values at which double precision cannot tell the zero modes
+        (:func:`~ehspcs_sym.analysis.zero_modes.check_zero_modes`).
     """
+    from ehspcs_sym.analysis.zero_modes import check_zero_modes
+
     system = as_system(model)
     values = parameter_values(system, parameters)
     space = linearise(system, at)
     if not isinstance(values, dict):
         raise ModelError("parameter values must be a mapping of names to numbers")
-    return Linearisation(system, space, space.numeric(values), values)
+    numeric = space.numeric(values)
+    check_zero_modes(space, numeric, values)
+    return Linearisation(system, space, numeric, values)

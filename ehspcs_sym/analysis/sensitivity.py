@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ehspcs_sym.analysis.linear import AnalysisError, BalancedSystem, did_you_mean, drazin, eigen
+from ehspcs_sym.analysis.linear import AnalysisError, BalancedSystem, did_you_mean, double_range, drazin, eigen
 from ehspcs_sym.analysis.operating_point import Linearisation, linearise_at
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
@@ -184,11 +184,12 @@ def sensitivities(
             raise did_you_mean(name, point.system.parameters, "parameter")
     if not wrt:
         raise AnalysisError("--wrt: name at least one parameter")
-    balanced = BalancedSystem.of(point.numeric)
-    derivatives = {p: _balanced_derivative(balanced, matrix_derivative(point.space, p, point.parameters))
-                   for p in wrt if p in point.system.parameters}
-    modes = _mode_sensitivities(balanced, derivatives, point.parameters) if "modes" in of else None
-    gains = _gain_sensitivities(point, balanced, derivatives) if "dc_gain" in of else None
+    with double_range("the sensitivity analysis"):
+        balanced = BalancedSystem.of(point.numeric)
+        derivatives = {p: _balanced_derivative(balanced, matrix_derivative(point.space, p, point.parameters))
+                       for p in wrt if p in point.system.parameters}
+        modes = _mode_sensitivities(balanced, derivatives, point.parameters) if "modes" in of else None
+        gains = _gain_sensitivities(point, balanced, derivatives) if "dc_gain" in of else None
     energy = None
     if "energy" in of:
         from ehspcs_sym.analysis.scenario_sensitivity import run_scenario_sensitivities

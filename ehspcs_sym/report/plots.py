@@ -183,10 +183,12 @@ def step_times(analysis) -> np.ndarray:
 def step_response(numeric, input_name: str, output_name: str, times: np.ndarray) -> np.ndarray:
     """``output_name`` after a unit step of ``input_name`` at t = 0 from the zero state, on the uniform grid
     ``times``: the exact zero-order-hold transition (the input is constant, so the samples are exact)."""
+    from ehspcs_sym.analysis.linear import double_range
     from ehspcs_sym.simulate.integrators import zero_order_hold
 
     j, i = numeric.inputs.index(input_name), numeric.outputs.index(output_name)
-    phi, gamma = zero_order_hold(numeric, float(times[1] - times[0]))
+    with double_range("the step response's zero-order-hold transition"):
+        phi, gamma = zero_order_hold(numeric, float(times[1] - times[0]))
     drive, row, feedthrough = gamma[:, j], numeric.C[i], float(numeric.D[i, j])
     x = np.zeros(numeric.A.shape[0])
     response = np.empty(len(times))
