@@ -90,7 +90,8 @@ def test_cli_writes_the_csv_and_the_plot(tmp_path, capsys):
 def test_cli_hold_warns_on_stderr(capsys):
     assert main(["simulate", "--scenario", "hold", "--load", "70000", "--t-end", "0.05"]) == 0
     err = capsys.readouterr().err
-    assert "warning: the drive cannot hold 70000 N" in err
+    assert "warning: the drive cannot hold 70 kN: even at 380 V" in err
+    assert "warning: the drive cannot hold 70 kN; at 380 V it holds at most 1.33 kN" in err
 
 
 @pytest.mark.parametrize(

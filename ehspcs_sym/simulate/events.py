@@ -52,6 +52,11 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float) -> list[str
             limits = ", ".join([f"{u_max:g} V", *([f"{result.i_max:g} A"] if result.i_max else []),
                                 *([f"{result.omega_max:g} rad/s"] if result.omega_max else [])])
             binding = f" ({result.hold.binding} limit binds)" if result.i_max or result.omega_max else ""
-            notes.append(f"the drive cannot hold {abs(load) / 1e3:.4g} kN; at {limits} it holds at most "
-                         f"{result.max_hold_force_N / 1e3:.3g} kN{binding}")
+            notes.append(f"the drive cannot hold {force_text(load)}; at {limits} it holds at most "
+                         f"{force_text(result.max_hold_force_N, 3)}{binding}")
     return notes
+
+
+def force_text(newtons: float, digits: int = 4) -> str:
+    """A load as the warnings say it, with its sign: ``-70 kN``, ``500 N``."""
+    return f"{newtons / 1e3:.{digits}g} kN" if abs(newtons) >= 1e3 else f"{newtons:.{digits}g} N"

@@ -24,7 +24,7 @@ from ehspcs_sym.errors import EhspcsError, did_you_mean
 from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller
 from ehspcs_sym.simulate.health import LoopHealth, health_warnings, loop_health
-from ehspcs_sym.simulate.events import machine_events
+from ehspcs_sym.simulate.events import force_text, machine_events
 from ehspcs_sym.simulate.integrators import zero_order_hold
 from ehspcs_sym.simulate.reduced import DesignError, modal_moments
 from ehspcs_sym.simulate.scenarios import Scenario
@@ -212,7 +212,7 @@ def physics_warnings(trajectory: Trajectory, numeric) -> list[str]:
         creep = gain_u * d.u_max * np.sign(load) + gain_f * load
         if creep * np.sign(load) < 0:
             notes.append(
-                f"the drive cannot hold {load:g} N: even at {d.u_max:g} V the load pushes the piston back at "
+                f"the drive cannot hold {force_text(load)}: even at {d.u_max:g} V the load pushes the piston back at "
                 f"{abs(creep):.3g} m/s, because the leakage at the holding pressure exceeds what the pump delivers "
                 f"at full speed; the position error at the end is {trajectory.x_ref[-1] - trajectory.output('x')[-1]:.3g} m"
             )
