@@ -69,6 +69,8 @@ class ElementKind(str, enum.Enum):
     @classmethod
     def parse(cls, text: object) -> "ElementKind":
         """The kind named ``text``; ``ValueError`` listing the valid ones."""
+        if isinstance(text, str) and text in cls._value2member_map_:  # the enum's own table: one lookup an element
+            return cls._value2member_map_[text]
         for kind in cls:
             if kind.value == text:
                 return kind

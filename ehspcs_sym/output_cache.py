@@ -5,8 +5,12 @@ CLI can answer from a cache entry without importing sympy or deriving anything.
 The key is the sha256 of
 
 - the command and its normalised options (``--set``, ``--at``, the output form);
-- the model argument as given, the working directory and the model file's bytes
-  (a model path that is not a regular file of at most 64 MiB is never cached);
+- the model argument as given and the model file's bytes (a model path that is
+  not a regular file of at most 64 MiB is never cached); the working directory
+  only when ``sys.path`` has an entry read relative to it (``python -c``:
+  modules are then found from it).  A relative model path is otherwise covered by its text and
+  bytes (a model reads no other file, and messages name it as given), so the
+  same command in another folder answers from the same entry;
 - every file of the installed ``ehspcs_sym`` package (code, built-in models,
   schema), the interpreter's version and ``sys.path``;
 - the name and version of every distribution installed on ``sys.path`` (its
@@ -90,15 +94,34 @@ def _model_digest(model: str | None) -> str | None:
     return hashlib.sha256(b"".join(chunks)).hexdigest()
 
 
+def _imports_depend_on_folder(path: list[str] | None = None) -> bool:
+    """Whether ``sys.path`` has an entry read relative to the working directory (``''`` or ``.`` with ``python -c``).
+
+    An entry claimed by a path hook of its own (an editable install's finder) is no folder; any other relative
+    entry, or one no finder has claimed yet, counts as the working directory.
+    """
+    from importlib.machinery import FileFinder
+
+    for entry in path if path is not None else sys.path:
+        if os.path.isabs(entry):
+            continue
+        finder = sys.path_importer_cache.get(entry)
+        if finder is None or isinstance(finder, FileFinder):
+            return True
+    return False
+
+
 def output_key(command: str, model: str | None, options: Mapping[str, object]) -> str | None:
     """The cache key of one command's output, or None when it must not be cached."""
     model_digest = _model_digest(model)
     if model_digest is None:
         return None
-    try:
-        where = os.getcwd()
-    except OSError:
-        return None
+    where = ""
+    if _imports_depend_on_folder():
+        try:
+            where = os.getcwd()
+        except OSError:
+            return None
     environment = sorted((k, v) for k, v in os.environ.items() if k.startswith("EHSPCS_"))
     parts = [FORMAT, command, repr(sorted(options.items())), repr(model), where, model_digest, package_digest(),
              sys.version, repr(sys.path), repr(installed_distributions()), repr(environment)]

@@ -93,3 +93,33 @@ def test_the_key_covers_code_and_installed_libraries(tmp_path):
     assert installed_distributions([str(site)]) != listed
     assert output_key("inspect", None, {"set": {}}) != output_key("inspect", None, {"set": {"R_w": 1.0}})
     assert output_key("inspect", "/dev/zero", {}) is None  # not a regular file: never read, never cached
+
+
+def _inspect_in(folder: Path, cache: Path, *args: str, safe_path: bool = True, verbose: bool = False):
+    """inspect run from ``folder``; ``safe_path`` (``-P``) leaves the folder off ``sys.path``, as the console script does."""
+    env = {**os.environ, "EHSPCS_CACHE": str(cache), "PYTHONPATH": str(REPO)}
+    command = [sys.executable, *(["-P"] if safe_path else []), "-c", PROBE, *(["-v"] if verbose else []), "inspect", *args]
+    done = subprocess.run(command, capture_output=True, text=True, env=env, cwd=folder)
+    *stderr, probe = done.stderr.splitlines(keepends=True)
+    return done.returncode, done.stdout, "".join(stderr), probe.strip() == "SYMPY True"
+
+
+def _folders(root: Path, *names: str) -> list[Path]:
+    for name in names:
+        (root / name).mkdir()
+    return [root / name for name in names]
+
+
+def test_the_same_inspect_from_another_folder_answers_from_the_cache(tmp_path):
+    cache, first, second = _folders(tmp_path, "cache", "a", "b")
+    derived = _inspect_in(first, cache)
+    again = _inspect_in(second, cache)
+    assert derived[0] == again[0] == 0 and derived[3] and not again[3] and again[1] == derived[1]
+    # a relative model path names another file in another folder: its own bytes, its own entry
+    _model(first, "1.5"), _model(second, "2.5")
+    one, two = _inspect_in(first, cache, "model.toml"), _inspect_in(second, cache, "model.toml")
+    assert one[3] and two[3] and one[1] != two[1] and one[1] != derived[1]
+    repeated = _inspect_in(first, cache, "model.toml")
+    assert not repeated[3] and repeated[1] == one[1]
+    # a folder on sys.path (python -c puts '' there) may hold modules that shadow others: then it is part of the key
+    assert _inspect_in(second, cache, safe_path=False)[3]

@@ -90,13 +90,18 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float]) 
     if problems:
         return problems
     values = {make_symbol(name): sympy.Float(value) for name, value in parameter_values.items()}
+    numbers: dict[sympy.Expr, complex | None] = {}  # each distinct value evaluated once (a line: one C, I, R each)
     for element in graph.elements:
         expression = element.law.linear_value if element.law is not None else element.value
         if expression is None or (element.kind in (ElementKind.MTF, ElementKind.MGY)):
             continue
-        try:
-            number = complex(expression.xreplace(values))
-        except (TypeError, ValueError, OverflowError):
+        if expression not in numbers:
+            try:
+                numbers[expression] = complex(expression.xreplace(values))
+            except (TypeError, ValueError, OverflowError):
+                numbers[expression] = None
+        number = numbers[expression]
+        if number is None:
             problems.append(f"element {element.name!r}: value {expression} does not evaluate to a number")
             continue
         if number.imag != 0 or not math.isfinite(number.real):

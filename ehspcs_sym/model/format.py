@@ -41,6 +41,7 @@ from ehspcs_sym.graph import (
 from ehspcs_sym.model.components import expand_components
 from ehspcs_sym.model.checks import RESERVED, refuse_oversized, check_name, text_problem, value_problems
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
+from ehspcs_sym.model.products import symbol_product
 from ehspcs_sym.model.schema import schema_problems
 from ehspcs_sym.model.source import display_path, read_model_text
 from ehspcs_sym.units import parse_unit, parse_unit_text
@@ -95,7 +96,8 @@ def load_model(path: str | Path | None = None) -> BondGraph:
 
 
 @paused_collection()
-def parse_model(text: str, source: str = "<string>", library: ComponentLibrary | None = None) -> BondGraph:
+def parse_model(text: str, source: str = "<string>", library: ComponentLibrary | None = None, *,
+                share: bool = True) -> BondGraph:
     """Parse and validate model text in the ``ehspcs-bondgraph/1`` format.
 
     Parameters
@@ -104,6 +106,12 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
         The model text and the name used in messages.
     library
         The component types ``[components]`` may use (default: the paper's).
+    share
+        Parse each distinct value text once per scope and build the linear
+        laws directly (:mod:`ehspcs_sym.model.products`), so the cost per
+        element is a few dictionary look-ups.  ``False`` builds every element
+        on its own with sympy's arithmetic: the same graph, more slowly (the
+        reference the tests hold the shared path to).
     """
     try:
         document = tomllib.loads(text)
@@ -116,16 +124,19 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
     document = expand_components(document, library or default_library(), problems)
     problems.raise_if_any()
     refuse_oversized(document.get("elements"), source)
-    graph = _Reader(document, source).read()
+    graph = _Reader(document, source, share).read()
     return replace(graph, content_hash=hashlib.sha256(text.encode("utf-8")).hexdigest())
 
 
 class _Reader:
     """One pass over a parsed TOML document, collecting problems."""
 
-    def __init__(self, document: Mapping[str, Any], source: str):
+    def __init__(self, document: Mapping[str, Any], source: str, share: bool = True):
         self.doc = document
         self.problems = Problems(source)
+        self._share = share  # parse each distinct text once per scope (False: every element on its own, for tests)
+        self._parsed: dict[tuple, tuple[Scope, sympy.Expr | None, str | None]] = {}
+        self._reciprocals: dict[tuple, sympy.Expr] = {}
 
     def read(self) -> BondGraph:
         self._header()
@@ -295,7 +306,8 @@ class _Reader:
         elements = []
         parameter_scope = Scope({n: s for n, s in symbols.items() if n in parameter_names})
         modulus_scope = Scope(symbols)
-        self._state_symbols = {n: make_symbol(n) for n in states.values()}
+        self._constant_scope = Scope(parameter_scope.symbols)  # a source's constant: parameters, no port references
+        self._state_symbols = {n: symbols[n] for n in states.values()}  # made once, with the parameters
         for name, kind in kinds.items():
             spec = raw[name]
             where = f"element {name!r}"
@@ -304,7 +316,7 @@ class _Reader:
             if component is not None and (why := check_name(component, "component")) is not None:
                 self.problems.add(where, why)
             elif element is not None:
-                elements.append(replace(element, component=component))
+                elements.append(element if component is None else replace(element, component=component))
         return tuple(elements)
 
     def _element(self, name, kind, spec, where, state, parameter_scope, modulus_scope) -> Element | None:
@@ -314,7 +326,7 @@ class _Reader:
         if kind.is_source:
             return self._source(name, kind, spec, where, doc, parameter_scope)
         scope = modulus_scope if kind in (ElementKind.MTF, ElementKind.MGY) else parameter_scope
-        value = self._expression(where, "value", spec.get("value"), scope) if "value" in spec else None
+        value = self._expression(where, "value", spec.get("value"), scope, shared=True) if "value" in spec else None
         if kind.is_two_port:
             if value is None:
                 self.problems.add(where, f"a {kind.value} needs a 'value' (its modulus)")
@@ -336,7 +348,7 @@ class _Reader:
                 self.problems.add(where, f"input {str(spec['input'])[:40]!r} is not declared in [inputs]")
                 return None
             return Element(name, kind, input=spec["input"], doc=doc)
-        value = self._expression(where, "value", spec["value"], Scope(parameter_scope.symbols))  # a constant of parameters
+        value = self._expression(where, "value", spec["value"], self._constant_scope, shared=True)  # a constant of parameters
         return None if value is None else Element(name, kind, value=value, doc=doc)
 
     def _law(self, name, kind, spec, where, state, value, parameter_scope) -> Law | None:
@@ -352,11 +364,7 @@ class _Reader:
             if value is None:
                 self.problems.add(where, f"a {kind.value} needs a 'value' or a constitutive law")
                 return None
-            own = make_symbol(state) if kind.is_storage else flow_symbol(name)
-            law = {ElementKind.C: own / value, ElementKind.I: own / value, ElementKind.R: value * own}[kind]
-            output = LawOutput.FLOW if kind is ElementKind.I else LawOutput.EFFORT
-            inverse = effort_symbol(name) / value if kind is ElementKind.R else None
-            return Law(output, law, linear_value=value, inverse=inverse)
+            return self._linear_law(name, kind, state, value)
         output = LawOutput(keys[0])
         if kind.is_storage:
             scope = Scope({**parameter_scope.symbols, state: make_symbol(state)})
@@ -379,12 +387,39 @@ class _Reader:
                 return None
         return Law(output, expression, inverse=_linear_inverse(kind, name, output, expression), energy=energy)
 
-    def _expression(self, where: str, key: str, text: object, scope: Scope) -> sympy.Expr | None:
-        try:
-            return parse_expression(text, scope)
-        except ExpressionError as exc:
-            self.problems.add(where, f"{key}: {exc}")
-            return None
+    def _linear_law(self, name: str, kind: ElementKind, state: str | None, value: sympy.Expr) -> Law:
+        """``q/C``, ``p/I`` or ``R*f(R)`` (with its inverse ``e(R)/R``), built as sympy's ``/`` and ``*`` build them."""
+        if self._share:
+            product, key = symbol_product, (type(value), value)  # the type too: 2 and 2.0 stay apart in any sympy
+            reciprocal = self._reciprocals.get(key)
+            if reciprocal is None:
+                reciprocal = self._reciprocals[key] = 1 / value
+        else:
+            def product(symbol, factor):
+                return symbol * factor
+            reciprocal = 1 / value
+        if kind is ElementKind.R:
+            return Law(LawOutput.EFFORT, product(value, flow_symbol(name)), linear_value=value,
+                       inverse=product(effort_symbol(name), reciprocal))
+        output = LawOutput.FLOW if kind is ElementKind.I else LawOutput.EFFORT
+        return Law(output, product(self._state_symbols[state], reciprocal), linear_value=value)
+
+    def _expression(self, where: str, key: str, text: object, scope: Scope, shared: bool = False) -> sympy.Expr | None:
+        """``text`` parsed in ``scope``; with ``shared``, a text met before in the same scope object is parsed once
+        (the expression, or the reason it is refused, is the same for every element that writes it)."""
+        memo = (id(scope), type(text), text) if shared and self._share and isinstance(text, (str, int, float)) else None
+        if memo is not None and memo in self._parsed:
+            _, expression, reason = self._parsed[memo]
+        else:
+            try:
+                expression, reason = parse_expression(text, scope), None
+            except ExpressionError as exc:
+                expression, reason = None, str(exc)
+            if memo is not None:
+                self._parsed[memo] = (scope, expression, reason)  # the scope held, so its id is not reused
+        if reason is not None:
+            self.problems.add(where, f"{key}: {reason}")
+        return expression
 
     def _check_structure(self, kinds: Mapping[str, ElementKind], bonds: tuple[Bond, ...]) -> None:
         ins = {n: 0 for n in kinds}
