@@ -1,6 +1,7 @@
 """Time and peak memory of every pipeline stage on the N-lump hydraulic line, N = 10 to 10^5.
 
 ``python -m benchmarks.bench_scaling [--max-n 1000] [--codegen-max-n 2000] [--compile-max-n 1000] [--lumps N ...]``
+``python -m benchmarks.bench_scaling --inspect [--lumps 2000 20000]``
 
 Each N runs in a fresh process (cold sympy cache, nothing shared between
 sizes), from the model text (:func:`benchmarks.lumped_line.lumped_line_model`,
@@ -22,12 +23,20 @@ included; the imports alone are printed as the baseline).  Stage times are
 wall clock; the CPU column (``time.process_time``) is what a loaded shared
 machine inflates least (the compiler runs in a child process, whose CPU is
 not counted there).  Compare the ratios of one run.
+
+``--inspect`` times the command a user runs instead, ``ehspcs-gen inspect
+MODEL --json --sparse`` on the line's model file, each N in a fresh process
+with an empty cache folder (so nothing is answered from the output cache):
+wall time, CPU of the command (user + system), its peak resident memory and
+the size of its output, then t(N = 20000) / t(N = 2000) (goal: at most 11,
+with 40,000 states under 1 GiB).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 
@@ -91,6 +100,57 @@ def measure(lumps: int, render_c: bool, compile_c: bool) -> dict:
     return json.loads(completed.stdout.strip().splitlines()[-1])
 
 
+INSPECT = r"""
+import resource, subprocess, sys, time
+start = time.perf_counter()
+done = subprocess.run(sys.argv[1:], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+wall = time.perf_counter() - start
+usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(done.returncode, wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024, len(done.stdout),
+      done.stderr.decode(errors="replace").strip().splitlines()[-1:] or "")
+"""
+
+
+def measure_inspect(lumps: int) -> dict:
+    """``ehspcs-gen inspect MODEL --json --sparse`` of the N-lump line: a fresh process, an empty cache folder."""
+    import tempfile
+    from pathlib import Path
+
+    from benchmarks.lumped_line import lumped_line_model
+
+    with tempfile.TemporaryDirectory(prefix="ehspcs-bench-inspect-") as scratch:
+        model = Path(scratch) / f"line_{lumps}.toml"
+        model.write_text(lumped_line_model(lumps), encoding="utf-8")
+        cache = Path(scratch) / "cache"
+        cache.mkdir(mode=0o700)
+        command = [sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(model), "--json", "--sparse"]
+        env = {**os.environ, "EHSPCS_CACHE": str(cache)}
+        completed = subprocess.run([sys.executable, "-c", INSPECT, *command], capture_output=True, text=True, env=env)
+    code, wall, cpu, peak, size, *error = completed.stdout.split(maxsplit=5)
+    if completed.returncode != 0 or code != "0":
+        return {"lumps": lumps, "error": (error or [completed.stderr.strip()[-200:]])[0]}
+    return {"lumps": lumps, "wall": float(wall), "cpu": float(cpu), "peak_mb": float(peak), "bytes": int(size)}
+
+
+def inspect_main(sizes: list[int]) -> None:
+    print("| N | states | inspect --json --sparse wall (s) | CPU (s) | peak MB | output MB |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    done = {}
+    for lumps in sizes:
+        result = measure_inspect(lumps)
+        if "error" in result:
+            print(f"| {lumps} | {2 * lumps} | failed: {result['error']} |", flush=True)
+            continue
+        done[lumps] = result
+        print(f"| {lumps} | {2 * lumps} | {result['wall']:.2f} | {result['cpu']:.2f} | {result['peak_mb']:.0f} | "
+              f"{result['bytes'] / 1e6:.2f} |", flush=True)
+    for small, large in ((2_000, 20_000), (100, 1_000), (1_000, 10_000)):
+        if small in done and large in done:
+            wall, cpu = done[large]["wall"] / done[small]["wall"], done[large]["cpu"] / done[small]["cpu"]
+            print(f"t(N={large}) / t(N={small}) = {wall:.1f} wall, {cpu:.1f} CPU (goal <= 11); "
+                  f"peak {done[large]['peak_mb']:.0f} MB (goal < 1024)")
+
+
 def _row(result: dict) -> str:
     if "error" in result:
         return f"| {result['lumps']} | failed: {result['error']} |"
@@ -109,7 +169,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--max-n", type=int, default=None, help="leave out sizes above this N")
     parser.add_argument("--codegen-max-n", type=int, default=2_000, help="render the C library only up to this N")
     parser.add_argument("--compile-max-n", type=int, default=1_000, help="compile the C library only up to this N")
+    parser.add_argument("--inspect", action="store_true", help="time `ehspcs-gen inspect MODEL --json --sparse` instead "
+                        "(default sizes: N = 2000 and 20000)")
     args = parser.parse_args(argv)
+    if args.inspect:
+        inspect_main(args.lumps or [2_000, 20_000])
+        return
     sizes = [n for n in (args.lumps or SIZES) if args.max_n is None or n <= args.max_n]
     print("| N | states | non-zeros | " + " | ".join(f"{s} (s)" for s in STAGES) + " | total (s) | total CPU (s) | peak MB |")
     print("| " + " | ".join(["---"] * (len(STAGES) + 6)) + " |")
