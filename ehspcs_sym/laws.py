@@ -27,6 +27,17 @@ as ``effort =`` / ``flow =`` alike:
 
 Element constants (a ``value``, a modulus) are checked by
 :func:`ehspcs_sym.model.checks.parameter_problems`, which runs first.
+
+A linear model of the fast path's class (:mod:`ehspcs_sym.linear`: every
+C, I, R constant and TF, GY modulus a monomial in the parameters, sources
+that are inputs, no loop, no merge) checked at the zero operating point is
+decided without evaluating anything at 60 digits: its laws ``q/C``,
+``p/I``, ``R*f`` are 0 there with a finite slope, so the only possible
+problems are its constants', and the sign and size of a product of powers
+follow exactly from the signs and magnitudes of the values
+(:func:`ehspcs_sym.linear.monomial_is_safe`).  When that does not prove
+every constant a positive (C, I, R) or non-zero (TF, GY) finite double, the
+general checks run and word the problems.
 """
 
 from __future__ import annotations
@@ -44,6 +55,7 @@ from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.model.checks import parameter_problems
 from ehspcs_sym.derivatives import partial_derivative
+from ehspcs_sym.linear import element_constants, monomial_is_safe
 
 ONE_SIDED_STEP = sympy.Rational(1, 10**40)
 """Offset of the one-sided slopes (exact; evaluated with 60 significant digits)."""
@@ -79,6 +91,31 @@ def law_problems(
     unknown = sorted(set(merged) - set(graph.parameter_values))
     if unknown:
         return [f"{graph.source}: {unknown[0]!r} is not a parameter"]
+    if passes_exactly(system, merged, at):
+        return []
+    return _evaluated_problems(system, merged, at)
+
+
+def passes_exactly(system: SymbolicSystem, values: Mapping[str, float], at: Mapping[str, float] | None = None) -> bool:
+    """True when :func:`law_problems` is proved empty without evaluating: a linear model of the fast class at zero.
+
+    False means "not proved" (the general checks decide), never "fails".
+    ``values`` holds every parameter's value.
+    """
+    if any(at.values()) if at else False:
+        return False
+    if system.algebraic_loops or system.merged or not all(map(math.isfinite, values.values())):
+        return False
+    constants = element_constants(system.graph)
+    if constants is None:
+        return False
+    kinds = {e.name: e.kind for e in system.graph.elements}
+    return all(monomial_is_safe(c, m, values, positive=kinds[name] in _WHAT) for name, (c, m) in constants.items())
+
+
+def _evaluated_problems(system: SymbolicSystem, merged: Mapping[str, float], at: Mapping[str, float] | None) -> list[str]:
+    """:func:`law_problems` by evaluating every law, energy and denominator at 60 digits."""
+    graph = system.graph
     problems = [f"{graph.source}: {p}" for p in parameter_problems(graph, merged)]
     if problems:
         return problems
