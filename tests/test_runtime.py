@@ -35,7 +35,7 @@ def test_every_runtime_file_compiles_on_its_own(tmp_path):
         assert result.returncode == 0, (header.name, result.stderr)
 
 
-@pytest.mark.parametrize("module", ["lu", "radau", "zoh", "control", "fmi"])
+@pytest.mark.parametrize("module", ["lu", "radau", "zoh", "control", "fmi", "table"])
 def test_runtime_unit_test_passes_under_sanitizers(module, tmp_path):
     """The FMI glue's test defines a model of its own (a first-order lag) for the glue to drive."""
     c_files = [str(p) for p in runtime_sources() if p.suffix == ".c" and (module == "fmi" or "fmi" not in p.name)]

@@ -11,12 +11,13 @@ pattern arrays ``colptr``/``rowind``), and for models of at most
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import sympy
 
 from ehspcs_sym.codegen.coefficients import CoefficientTable, hoist_assignments
 from ehspcs_sym.codegen.printer import CPrinter
+from ehspcs_sym.codegen.tables import CodeForm, Decomposer, FormTable, RowTable, TableBuilder
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.statespace import sparse_jacobian
@@ -77,6 +78,9 @@ class ModelFunctions:
     jacobian_x: SparsePattern
     jacobian_u: SparsePattern
     linear: bool
+    form: CodeForm = CodeForm.STRAIGHT
+    forms: FormTable | None = None      # the table form's affine forms (None: straight-line)
+    rows: dict[str, RowTable] = field(default_factory=dict)  # the tabled rows of each function, by name
 
 
 def c_names(system: SymbolicSystem) -> dict[sympy.Symbol, str]:
@@ -88,22 +92,49 @@ def c_names(system: SymbolicSystem) -> dict[sympy.Symbol, str]:
 
 
 class _Writer:
-    """Prints functions that share one table of derived coefficients."""
+    """Prints functions that share one table of derived coefficients (and, in the table form, one table of forms)."""
 
-    def __init__(self, system: SymbolicSystem, prefix: str):
+    def __init__(self, system: SymbolicSystem, prefix: str, form: CodeForm):
         self.prefix = prefix
         self.names = c_names(system)
-        self.table = CoefficientTable(frozenset(make_symbol(p) for p in system.parameters))
+        parameters = frozenset(make_symbol(p) for p in system.parameters)
+        self.table = CoefficientTable(parameters)
         self.parts: list[CFunction] = []
+        self.rows: dict[str, RowTable] = {}
+        self.forms = TableBuilder(self.table, len(system.states)) if form is CodeForm.TABLES else None
+        self.decomposer = Decomposer((*system.state_symbols, *system.input_symbols), parameters)
 
-    def function(self, name, signature_args, assignments, prologue=(), epilogue=()) -> CFunction:
-        hoisted = hoist_assignments(assignments, self.table)
+    def function(self, name, signature_args, output: str, rows, prologue=(), epilogue=()) -> CFunction:
+        """``void <prefix>_<name>(...)`` writing ``output[index] = expression`` for each ``(index, expression)`` of ``rows``
+        (``output = expression`` for a scalar ``output``, with an ``epilogue`` that returns it).
+
+        In the table form, the rows that are affine forms (or sums of products of two) are a row table,
+        evaluated by ``<prefix>_rt_rows_evaluate``; the others stay straight-line.
+        """
+        rows = list(rows)
         arguments = tuple(arg.split()[-1].lstrip("*") for arg in signature_args)  # (void) each: some bodies are empty
+        calls = []
+        if self.forms is not None:
+            decomposed, straight = [], []
+            for index, expression in rows:
+                found = self.decomposer.row(expression)
+                if found is None:  # a product left unevaluated (a bond power) is multiplied out for printing
+                    straight.append((index, sympy.Mul(*expression.args) if expression.is_Mul else expression))
+                else:
+                    decomposed.append((index, *found))
+            if decomposed:
+                self.rows[name] = self.forms.rows(decomposed)
+                u = "u" if "u" in arguments else "NULL"
+                out = f"&{output}" if epilogue else output
+                calls.append(f"{self.prefix}_rt_rows_evaluate(&{self.prefix}_{name}_table, &{self.prefix}_forms, x, {u}, p->{DERIVED_MEMBER}, {out});")
+            rows = straight
+        assignments = [(output if epilogue else f"{output}[{index}]", expression) for index, expression in rows]
+        hoisted = hoist_assignments(assignments, self.table)
         return_type = "double" if epilogue else "void"
         signature = f"{return_type} {self.prefix}_{name}({', '.join(signature_args)})"
         if len(hoisted) <= CHUNK or epilogue:
-            return CFunction(signature, arguments, tuple(self._printer().block(hoisted)), tuple(prologue), tuple(epilogue))
-        calls = []
+            body = (*calls, *self._printer().block(hoisted))
+            return CFunction(signature, arguments, body, tuple(prologue), tuple(epilogue))
         for k, start in enumerate(range(0, len(hoisted), CHUNK)):
             part = f"{self.prefix}_{name}_part{k}"
             self.parts.append(CFunction(f"void {part}({', '.join(signature_args)})", arguments,
@@ -124,12 +155,17 @@ class _Writer:
 
 def _dense(name: str, entries: dict, rows: int, columns: int) -> tuple[str, list, tuple[str, ...]]:
     prologue = ("int k;", f"for (k = 0; k < {rows * columns}; ++k) {{", "    J[k] = 0.0;", "}")
-    return name, [(f"J[{r * columns + c}]", v) for (r, c), v in sorted(entries.items())], prologue
+    return name, [(r * columns + c, v) for (r, c), v in sorted(entries.items())], prologue
 
 
-def model_functions(system: SymbolicSystem, prefix: str) -> ModelFunctions:
-    """Every function of ``<prefix>.c`` but the parameter defaults, checks and name tables."""
-    writer = _Writer(system, prefix)
+def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None = None) -> ModelFunctions:
+    """Every function of ``<prefix>.c`` but the parameter defaults, checks and name tables.
+
+    ``form`` is by default chosen by the model's size (:meth:`CodeForm.for_states`).
+    """
+    form = CodeForm.for_states(len(system.states)) if form is None else form
+    writer = _Writer(system, prefix, form)
+    evaluate_power = form is CodeForm.STRAIGHT  # the table form takes a bond power as the product e*f itself, unevaluated
     x, u = system.state_symbols, system.input_symbols
     nx, nu = len(x), len(u)
     jac_x, jac_u = sparse_jacobian(system.rhs, x), sparse_jacobian(system.rhs, u)
@@ -139,24 +175,23 @@ def model_functions(system: SymbolicSystem, prefix: str) -> ModelFunctions:
     xp = ["const double *x", f"const {prefix}_params *p"]
     bonds = system.graph.bonds
     functions = [
-        writer.function("rhs", xup + ["double *dxdt"], [(f"dxdt[{i}]", f) for i, f in enumerate(system.rhs)]),
-        writer.function("outputs", xup + ["double *y"], [(f"y[{i}]", g) for i, g in enumerate(system.outputs)]),
-        writer.function("jacobian_x_csc", xup + ["double *values"],
-                        [(f"values[{k}]", jac_x[rc]) for k, rc in enumerate(pattern_x.entries)]),
-        writer.function("jacobian_u_csc", xup + ["double *values"],
-                        [(f"values[{k}]", jac_u[rc]) for k, rc in enumerate(pattern_u.entries)]),
+        writer.function("rhs", xup + ["double *dxdt"], "dxdt", enumerate(system.rhs)),
+        writer.function("outputs", xup + ["double *y"], "y", enumerate(system.outputs)),
+        writer.function("jacobian_x_csc", xup + ["double *values"], "values", ((k, jac_x[rc]) for k, rc in enumerate(pattern_x.entries))),
+        writer.function("jacobian_u_csc", xup + ["double *values"], "values", ((k, jac_u[rc]) for k, rc in enumerate(pattern_u.entries))),
     ]
     if nx <= DENSE_LIMIT:
         for name, assignments, prologue in (_dense("jacobian_x", jac_x, nx, nx), _dense("jacobian_u", jac_u, nx, nu)):
-            functions.append(writer.function(name, xup + ["double *J"], assignments, prologue=prologue))
+            functions.append(writer.function(name, xup + ["double *J"], "J", assignments, prologue=prologue))
     functions += [
-        writer.function("bond_effort", xup + ["double *effort"], [(f"effort[{b.index}]", system.efforts[b.index]) for b in bonds]),
-        writer.function("bond_flow", xup + ["double *flow"], [(f"flow[{b.index}]", system.flows[b.index]) for b in bonds]),
-        writer.function("bond_power", xup + ["double *power"],
-                        [(f"power[{b.index}]", system.efforts[b.index] * system.flows[b.index]) for b in bonds]),
-        writer.function("storage_energy", xp + ["double *energy"], [(f"energy[{k}]", h) for k, h in enumerate(system.stored_energy)]),
-        writer.function("stored_energy", xp, [("energy", system.hamiltonian)], prologue=("double energy;",), epilogue=("return energy;",)),
-        writer.function("dissipation", xup + ["double *power"], [(f"power[{k}]", d) for k, d in enumerate(system.dissipation)]),
+        writer.function("bond_effort", xup + ["double *effort"], "effort", ((b.index, system.efforts[b.index]) for b in bonds)),
+        writer.function("bond_flow", xup + ["double *flow"], "flow", ((b.index, system.flows[b.index]) for b in bonds)),
+        writer.function("bond_power", xup + ["double *power"], "power",
+                        ((b.index, sympy.Mul(system.efforts[b.index], system.flows[b.index], evaluate=evaluate_power)) for b in bonds)),
+        writer.function("storage_energy", xp + ["double *energy"], "energy", enumerate(system.stored_energy)),
+        writer.function("stored_energy", xp, "energy", [(0, system.hamiltonian)], prologue=("double energy;",), epilogue=("return energy;",)),
+        writer.function("dissipation", xup + ["double *power"], "power", enumerate(system.dissipation)),
     ]
     linear = all(not (entry.free_symbols & varying) for entry in jac_x.values())
-    return ModelFunctions(tuple(functions), tuple(writer.parts), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear)
+    return ModelFunctions(tuple(functions), tuple(writer.parts), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear,
+                          form, writer.forms.frozen() if writer.forms else None, dict(writer.rows))

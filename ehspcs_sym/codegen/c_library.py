@@ -15,8 +15,9 @@ import sympy
 
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT, DERIVED_MEMBER, ModelFunctions, SparsePattern, c_names, model_functions
 from ehspcs_sym.codegen.ordering import band_layout
-from ehspcs_sym.codegen.parameter_rules import Relation, parameter_rules
+from ehspcs_sym.codegen.parameter_rules import ParameterRule, Relation, parameter_rules
 from ehspcs_sym.codegen.printer import CPrinter
+from ehspcs_sym.codegen.tables import CodeForm, RowTable, c_integers
 from ehspcs_sym.codegen.names import parameter_name_problem, prefix_problem, reserved_identifiers
 from ehspcs_sym.codegen.runtime import LIBRARY_MODULES, render_runtime, spell
 from ehspcs_sym.codegen.templates import render
@@ -32,6 +33,7 @@ class CLibraryOptions:
     prefix: str
     banner: str
     parameter_values: dict[str, float] = field(default_factory=dict)
+    form: CodeForm | None = None  # straight-line or tables; None: by the model's size (CodeForm.for_states)
 
 
 def check_identifiers(system: SymbolicSystem, prefix: str) -> None:
@@ -66,7 +68,13 @@ def comment_text(text: str) -> str:
     return " ".join(cleaned.replace("*/", "* /").replace("/*", "/ *").split())[:200]
 
 
-def _pattern(entries) -> str:
+PATTERN_COMMENT_LIMIT = 200
+"""Most non-zeros listed in the header's comment; a larger pattern is only in the static arrays."""
+
+
+def _pattern(entries, name: str) -> str:
+    if len(entries) > PATTERN_COMMENT_LIMIT:
+        return f"{len(entries)} entries: see the arrays {name}_colptr and {name}_rowind"
     cells = [f"({r},{c})" for r, c in sorted(entries)]
     lines = [" ".join(cells[i : i + 12]) for i in range(0, len(cells), 12)]
     return "\n *   ".join(lines) or "none"
@@ -96,12 +104,36 @@ def _sparse_context(generated: ModelFunctions) -> dict:
     return context
 
 
+def _row_table_context(name: str, rows: RowTable) -> dict:
+    """One row table's arrays; an identity ``target`` and an empty ``product_start`` are NULL in the C."""
+    fields = {"target": rows.target, "linear": rows.linear, "product_start": rows.product_start, "products": rows.products}
+    if rows.target == tuple(range(len(rows.target))):
+        del fields["target"]
+    if not rows.products:
+        del fields["product_start"], fields["products"]
+    arrays = [{"member": member, "data": c_integers(values), "size": max(len(values), 1)} for member, values in fields.items()]
+    pointers = [f"{name}_{member}" if member in fields else "NULL" for member in ("target", "linear", "product_start", "products")]
+    return {"name": name, "count": len(rows.target), "arrays": arrays, "pointers": ", ".join(pointers)}
+
+
+def _table_context(generated: ModelFunctions, prefix: str) -> dict:
+    """The static arrays of the table form (:mod:`.tables`), printed compactly; empty in the straight-line form."""
+    forms = generated.forms
+    if forms is None or not generated.rows:
+        return {"tables": 0, "forms": {}, "row_tables": []}
+    arrays = [{"member": name, "data": c_integers(getattr(forms, name)), "size": max(len(getattr(forms, name)), 1)}
+              for name in ("start", "x_end", "u_end", "terms")]
+    tables = [_row_table_context(f"{prefix}_{name}_table", rows) for name, rows in generated.rows.items()]
+    return {"tables": 1, "forms": {"arrays": arrays, "count": len(forms.x_end), "terms_count": len(forms.terms) // 2},
+            "row_tables": tables}
+
+
 def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
     """The template context of the C library (every value precomputed)."""
     prefix = options.prefix
     check_identifiers(system, prefix)
     names = c_names(system)
-    generated = model_functions(system, prefix)
+    generated = model_functions(system, prefix, options.form)
     nx, nu = len(system.states), len(system.inputs)
     bonds = system.graph.bonds
     values = {**{p.name: p.value for p in system.graph.parameters}, **options.parameter_values}
@@ -114,7 +146,8 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         }
         for name in system.parameters
     ]
-    checks = parameter_checks(system, names, prefix)
+    rules = parameter_rules(system)
+    checks = parameter_checks(rules, names, prefix)
     fields = params or [{"name": "unused_", "value": "0.0", "comment": "the model has no parameters"}]
     return {
         "banner": comment_text(options.banner),
@@ -122,7 +155,7 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         "guard": f"{prefix}_h_",
         "loop_guard": f"{prefix}_loop_h_",
         "parameter_checks": checks,
-        "parameter_rules": [comment_text(rule.describe(system.parameters)) for rule in parameter_rules(system)
+        "parameter_rules": [comment_text(rule.describe(system.parameters)) for rule in rules
                             if rule.relation is not Relation.FINITE] or ["every parameter finite, no other rule"],
         "nx": nx, "nu": nu, "ny": len(system.outputs), "nbonds": len(bonds), "np": len(params),
         "nstorages": len(system.storages), "nresistors": len(system.resistors),
@@ -133,8 +166,10 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         "states": [s.name for s in system.states], "inputs": list(system.inputs), "outputs": list(system.output_names),
         "bonds": [f"{b.tail} -> {b.head}" for b in bonds],
         "storages": list(system.storages), "resistors": list(system.resistors),
-        "jacobian_x_pattern": _pattern(generated.jacobian_x.entries), "jacobian_u_pattern": _pattern(generated.jacobian_u.entries),
+        "jacobian_x_pattern": _pattern(generated.jacobian_x.entries, f"{prefix}_jacobian_x"),
+        "jacobian_u_pattern": _pattern(generated.jacobian_u.entries, f"{prefix}_jacobian_u"),
         **_sparse_context(generated),
+        **_table_context(generated, prefix), "code_form": generated.form.value,
         "struct_fields": fields,
         "derived_member": DERIVED_MEMBER, "nderived": generated.derived_count, "nderived_alloc": max(generated.derived_count, 1),
         "params_update": generated.params_update,
@@ -160,7 +195,7 @@ _CONDITIONS = {
 }
 
 
-def parameter_checks(system: SymbolicSystem, names: dict[sympy.Symbol, str], prefix: str) -> list[dict]:
+def parameter_checks(rules: tuple[ParameterRule, ...], names: dict[sympy.Symbol, str], prefix: str) -> list[dict]:
     """The conditions of ``<prefix>_params_check`` as C, in order: ``{"condition", "index"}``.
 
     Each condition is true for a usable value (false for NaN, as every
@@ -169,7 +204,7 @@ def parameter_checks(system: SymbolicSystem, names: dict[sympy.Symbol, str], pre
     printer = CPrinter(names)
     return [
         {"condition": _CONDITIONS[rule.relation].format(prefix=prefix, c=printer.expression(rule.expression)), "index": rule.index}
-        for rule in parameter_rules(system)
+        for rule in rules
     ]
 
 

@@ -36,12 +36,19 @@ class CoefficientTable:
     parameters: frozenset[sympy.Symbol]
     symbols: dict[sympy.Expr, sympy.Symbol] = field(default_factory=dict)
     hoisted: dict[sympy.Basic, sympy.Basic] = field(default_factory=dict)  # subtrees already done (models share many)
+    indices: dict[sympy.Expr, int] = field(default_factory=dict)
 
     def coefficient(self, expression: sympy.Expr) -> sympy.Symbol:
         """The symbol standing for ``expression`` (a new one the first time)."""
         if expression not in self.symbols:
+            self.indices[expression] = len(self.symbols)
             self.symbols[expression] = sympy.Dummy(f"derived{len(self.symbols)}", real=True)
         return self.symbols[expression]
+
+    def index(self, expression: sympy.Expr) -> int:
+        """``k`` of ``derived_[k]`` for ``expression`` (a parameter expression or a number; new the first time)."""
+        self.coefficient(expression)
+        return self.indices[expression]
 
     @property
     def expressions(self) -> tuple[sympy.Expr, ...]:

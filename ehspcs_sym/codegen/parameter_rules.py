@@ -65,9 +65,23 @@ def _expressions(system: SymbolicSystem) -> Iterable[sympy.Expr]:
     yield from system.dissipation
 
 
-def _constraints(expression: sympy.Expr, parameters: frozenset[sympy.Symbol]) -> Iterable[tuple[sympy.Expr, Relation, str]]:
+def _preorder(expressions: Iterable[sympy.Expr]) -> Iterable[sympy.Basic]:
+    """Every node of the expressions in preorder, a subtree seen before skipped (shared subtrees give nothing new)."""
+    seen: set[sympy.Basic] = set()
+    for expression in expressions:
+        stack = [sympy.sympify(expression)]
+        while stack:
+            node = stack.pop()
+            if node in seen:
+                continue
+            seen.add(node)
+            yield node
+            stack.extend(reversed(node.args))
+
+
+def _constraints(expressions: Iterable[sympy.Expr], parameters: frozenset[sympy.Symbol]) -> Iterable[tuple[sympy.Expr, Relation, str]]:
     """Parameter-only sub-expressions that divide, sit under a fractional power or a logarithm."""
-    for node in sympy.preorder_traversal(expression):
+    for node in _preorder(expressions):
         if node.is_Pow:
             base, exponent = node.args
             if not base.free_symbols or not base.free_symbols <= parameters or not exponent.is_number:
@@ -91,11 +105,10 @@ def parameter_rules(system: SymbolicSystem) -> tuple[ParameterRule, ...]:
     symbols = frozenset(order)
     found: dict[tuple[sympy.Expr, Relation], str] = {}
     divisors: set[sympy.Expr] = set()
-    for expression in _expressions(system):
-        for sub, relation, reason in _constraints(sympy.sympify(expression), symbols):
-            found.setdefault((sub, relation), reason)
-            if relation is Relation.NONZERO:
-                divisors.add(sub)
+    for sub, relation, reason in _constraints(_expressions(system), symbols):
+        found.setdefault((sub, relation), reason)
+        if relation is Relation.NONZERO:
+            divisors.add(sub)
     names = {ElementKind.C: "capacitance", ElementKind.I: "inertance", ElementKind.R: "resistance"}
     for element in system.graph.elements:
         value = element.law.linear_value if element.law is not None else element.value

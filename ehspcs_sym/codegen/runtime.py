@@ -2,7 +2,8 @@
 
 The runtime holds the parts of the generated C that do not depend on the
 model: the LU factorisation, the Radau IIA/Newton step, the zero-order-hold
-transition, the position controllers and the FMI glue.  Its files are plain
+transition, the position controllers, the evaluator of the table form of
+large models and the FMI glue.  Its files are plain
 C99 that compile and are tested on their own (``tests/test_runtime.py``).
 Every identifier, file name and header guard of the runtime starts with the
 namespace ``ehspcs_rt``; an output for the prefix ``P`` gets copies with
@@ -30,6 +31,7 @@ class RuntimeModule(str, enum.Enum):
     ZOH = "zoh"
     CONTROL = "control"
     FMI = "fmi"
+    TABLE = "table"
 
     @property
     def stem(self) -> str:
@@ -44,7 +46,8 @@ STEP_STATUS = {
 }
 """The failures of ``<prefix>_step`` (``ehspcs_rt.h``), by status code."""
 
-LIBRARY_MODULES = (RuntimeModule.CORE, RuntimeModule.LU, RuntimeModule.RADAU, RuntimeModule.ZOH, RuntimeModule.CONTROL)
+LIBRARY_MODULES = (RuntimeModule.CORE, RuntimeModule.LU, RuntimeModule.RADAU, RuntimeModule.ZOH, RuntimeModule.CONTROL,
+                   RuntimeModule.TABLE)
 """What ``<prefix>.c`` and ``<prefix>_loop.c`` call."""
 
 
