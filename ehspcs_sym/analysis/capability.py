@@ -70,28 +70,52 @@ class Capability:
         return data
 
 
-class _Steady:
-    """``f(x, u) = 0`` with the positions fixed, and the measured quantities, as numeric functions."""
+class SteadyEquations:
+    """The value-free side of :class:`_Steady`, prepared once per model structure.
 
-    def __init__(self, system: SymbolicSystem):
+    ``f(x, u)`` without the position rows, the speed ``v``, the current, ``omega``
+    and the rod force, with their Jacobian in ``z = [x; u]``, as numpy functions
+    of ``z`` and the parameter vector (``system.parameters`` order): every
+    system of one structure, whatever its values, evaluates the same
+    functions, so they are lambdified once, never per value set.  With
+    ``substituted`` the system's own values are put into the expressions
+    first (sympy folds the constants): the functions then serve only that
+    value set, and round exactly as the rest state always has.
+    """
+
+    def __init__(self, system: SymbolicSystem, substituted: bool = False):
         if "U" not in system.inputs or "F" not in system.inputs or "v" not in system.output_names:
             raise CapabilityError(f"{system.graph.source}: capability needs inputs U and F and an output v")
-        self.system = system
         outputs = dict(zip(system.output_names, system.outputs))
         speed = outputs["v"]
         self.positions = [k for k, f in enumerate(system.rhs)
                           if f.free_symbols <= speed.free_symbols and sympy.expand(f - speed) == 0]
         self.free = [k for k in range(len(system.states)) if k not in self.positions]
         current = outputs.get("i", _source_flow(system, "U"))
-        values = {make_symbol(k): v for k, v in system.graph.parameter_values.items()}
         variables = [*system.state_symbols, *system.input_symbols]
         quantities = [*(system.rhs[k] for k in self.free), speed, current, outputs.get("omega", sympy.Integer(0)),
                       outputs.get("F_rod", make_symbol("F"))]
-        matrix = sympy.Matrix(quantities).xreplace(values)
-        self.value = sympy.lambdify([variables], list(matrix), "numpy")
-        self.jacobian = sympy.lambdify([variables], matrix.jacobian(variables).tolist(), "numpy")
+        matrix = sympy.Matrix(quantities)
+        if substituted:
+            matrix = matrix.xreplace({make_symbol(k): v for k, v in system.graph.parameter_values.items()})
+        parameters = list(system.parameter_symbols)
+        self.value = sympy.lambdify([variables, parameters], list(matrix), "numpy")
+        self.jacobian = sympy.lambdify([variables, parameters], matrix.jacobian(variables).tolist(), "numpy")
         self.has_omega = "omega" in outputs
         self.n, self.m = len(system.states), len(system.inputs)
+
+
+class _Steady:
+    """``f(x, u) = 0`` with the positions fixed, and the measured quantities, at ``system``'s values."""
+
+    def __init__(self, system: SymbolicSystem, equations: SteadyEquations | None = None):
+        equations = equations or SteadyEquations(system, substituted=True)  # none shared: this value set's own
+        self.system = system
+        self.positions, self.free, self.has_omega = equations.positions, equations.free, equations.has_omega
+        self.n, self.m = equations.n, equations.m
+        parameters = [system.graph.parameter_values[name] for name in system.parameters]
+        self.value = lambda z: equations.value(z, parameters)
+        self.jacobian = lambda z: equations.jacobian(z, parameters)
 
     def solve(self, fixed: dict[int, float], targets: dict[int, float], start: np.ndarray) -> np.ndarray:
         """Variables ``z = [x; u]`` with ``z[k] = fixed[k]``, the state equations and ``quantity[j] = targets[j]``."""
@@ -151,8 +175,14 @@ def _source_flow(system: SymbolicSystem, name: str) -> sympy.Expr:
     raise CapabilityError(f"{system.graph.source}: no source is driven by input {name}")
 
 
-def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11) -> Capability:
+def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
+               equations: SteadyEquations | None = None) -> Capability:
     """The steady envelope at the voltage limit ``u_max`` and the model's ``i_max`` and ``omega_max``.
+
+    ``equations`` (:class:`SteadyEquations` of a system of this structure) saves
+    the symbolic work; the values are always ``system``'s (without it the
+    values are substituted into the expressions, which rounds differently in
+    the last bits).
 
     Raises
     ------
@@ -161,7 +191,7 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11) -
     """
     if not (np.isfinite(u_max) and u_max > 0):
         raise EhspcsError(f"--u-max {u_max}: must be a positive voltage")
-    steady = _Steady(system)
+    steady = _Steady(system, equations)
     values = system.graph.parameter_values
     i_max, omega_max = values.get("i_max"), values.get("omega_max") if steady.has_omega else None
     n = steady.n
@@ -224,7 +254,9 @@ def rest_state(system: SymbolicSystem, position: float = 0.0) -> dict[str, float
     ``x`` and the pole piece's ``x_pole``) are put at ``position``; the other
     states and the voltage ``U`` solve ``f(x, u) = 0`` with ``v = 0`` (the
     charged chambers and the spinning pump that hold a preloaded rod against
-    the pump's leakage).  Returns every state and input by name.
+    the pump's leakage).  Returns every state and input by name.  Solved on
+    the equations with the values substituted, as it always was: the start
+    of a nonlinear run, kept to the last bit.
 
     Raises
     ------

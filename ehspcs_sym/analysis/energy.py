@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import sympy
@@ -87,11 +88,21 @@ class EnergyTerms:
         Each power as a :class:`QuadraticForm` of ``z = [x; u]``.
     hamiltonian
         ``H`` at rows of states for a vector of parameter values (``system.parameters`` order).
+    variables, parameters
+        The symbols of ``z = [x; u]`` and of the parameters, in that order.
     """
 
     powers: tuple[sympy.Expr, ...]
     forms: tuple["QuadraticForm", ...]
     hamiltonian: Callable[[np.ndarray, Sequence[float]], np.ndarray]
+    variables: tuple[sympy.Symbol, ...] = ()
+    parameters: tuple[sympy.Symbol, ...] = ()
+
+    @cached_property
+    def power_functions(self) -> tuple[Callable, ...]:
+        """Each power as a numpy function of ``(z columns, parameter vector)``, lambdified on first use only
+        (the Radau and trapezoidal paths need them; the exact path never does)."""
+        return tuple(sympy.lambdify([list(self.variables), list(self.parameters)], p, "numpy") for p in self.powers)
 
 
 def energy_terms(system: SymbolicSystem) -> EnergyTerms:
@@ -106,7 +117,7 @@ def energy_terms(system: SymbolicSystem) -> EnergyTerms:
 
     variables = [*system.state_symbols, *system.input_symbols]
     forms = tuple(quadratic_form(p, variables, system.parameter_symbols) for p in powers)
-    return EnergyTerms(powers, forms, hamiltonian)
+    return EnergyTerms(powers, forms, hamiltonian, tuple(variables), system.parameter_symbols)
 
 
 def source_powers(system: SymbolicSystem) -> tuple[list[sympy.Expr], list[sympy.Expr]]:
@@ -276,11 +287,13 @@ def interval_gramian(generator: np.ndarray, gram: np.ndarray, h: float) -> np.nd
     return (x + x.T) / 2 * outer  # back to z, exactly (powers of two)
 
 
-def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: EnergyTerms | None = None) -> EnergyReport:
+def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: EnergyTerms | None = None,
+            compiled=None) -> EnergyReport:
     """Stage energies, losses and the energy balance of a simulated run.
 
     ``terms`` (from :func:`energy_terms` on a system of the same structure)
-    saves the symbolic work; the values are always ``system``'s.
+    saves the symbolic work, ``compiled`` (a library of this structure) the
+    loading of the library for the Radau replay; the values are always ``system``'s.
 
     Raises
     ------
@@ -293,7 +306,7 @@ def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: Ener
     terms = terms or energy_terms(system)
     resistors = system.resistors
     components = {e.name: e.component or "other" for e in system.graph.elements}
-    energies, integration = _integrate(system, trajectory, numeric, terms)
+    energies, integration = _integrate(system, trajectory, numeric, terms, compiled)
     e_in, e_out, dissipated = energies[0], energies[1], energies[2 : 2 + len(resistors)]
     stage_energies = energies[2 + len(resistors) :]
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
@@ -353,7 +366,7 @@ def _evaluate(expression: sympy.Expr, variables, system: SymbolicSystem, rows: n
     return np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],)).copy()
 
 
-def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms) -> tuple[np.ndarray, str]:
+def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, compiled=None) -> tuple[np.ndarray, str]:
     """The integral of each power over the run: exact per interval when possible, else trapezoidal."""
     variables = [*system.state_symbols, *system.input_symbols]
     nonlinear = any(form.rest != 0 for form in terms.forms)  # only then are the values needed as sympy numbers
@@ -368,6 +381,6 @@ def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms) -> t
     if trajectory.integrator == "radau":  # every power by the Radau step's own quadrature (energy_states.py)
         from ehspcs_sym.analysis.energy_states import radau_energies
 
-        return radau_energies(system, trajectory, terms.powers), "radau"
+        return radau_energies(system, trajectory, terms.power_functions, compiled), "radau"
     rows = np.hstack([trajectory.states, trajectory.inputs])
     return np.array([np.trapezoid(_evaluate(p, variables, system, rows), dx=h) for p in terms.powers]), "trapezoid"

@@ -22,7 +22,7 @@ quadrature of ``dH/dt``.
 from __future__ import annotations
 
 import ctypes
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import sympy
@@ -33,11 +33,18 @@ from ehspcs_sym.errors import EhspcsError
 RADAU_WEIGHTS = np.array([(16 - 6**0.5) / 36, (16 + 6**0.5) / 36, 1 / 9])
 
 
-def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Expr]) -> np.ndarray:
-    """The integral of each power over the run, by the Radau step's quadrature on every sample interval."""
-    from ehspcs_sym.codegen.build import build_library
+def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Expr | Callable], compiled=None) -> np.ndarray:
+    """The integral of each power over the run, by the Radau step's quadrature on every sample interval.
 
-    compiled = build_library(system)
+    Each power is an expression or its numpy function of ``(z columns,
+    parameter vector)`` (:attr:`~ehspcs_sym.analysis.energy.EnergyTerms.power_functions`,
+    lambdified once per structure); ``compiled`` is a library of this
+    structure (loaded here if None), set to ``system``'s values here.
+    """
+    if compiled is None:
+        from ehspcs_sym.codegen.build import build_library
+
+        compiled = build_library(system)
     compiled.set_parameters(**system.graph.parameter_values)
     stages, sizes = replay_stages(compiled, len(system.states), trajectory)
     nu = len(system.inputs)
@@ -49,7 +56,7 @@ def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Ex
     parameters = [system.graph.parameter_values[n] for n in system.parameters]
     totals = []
     for power in powers:
-        function = sympy.lambdify([variables, system.parameter_symbols], power, "numpy")
+        function = sympy.lambdify([variables, system.parameter_symbols], power, "numpy") if isinstance(power, sympy.Basic) else power
         values = np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],))
         totals.append(float(weight @ values))
     return np.array(totals)

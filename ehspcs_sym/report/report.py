@@ -12,13 +12,17 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
+
 from ehspcs_sym.analysis.energy import EnergyReport, EnergyTerms, analyse, energy_terms, markdown, power_samples
 from ehspcs_sym.analysis.fit import FitResult, fit_table2
 from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT, TABLE2
-from ehspcs_sym.pipeline import compile_model
+from ehspcs_sym.laws import check_laws
+from ehspcs_sym.pipeline import compile_model, with_parameter_values
 from ehspcs_sym.files import write_tree
 from ehspcs_sym.analysis.operating_point import linearise_at
 from ehspcs_sym.report.model_report import model_report_sections
+from ehspcs_sym.report.parallel import Beside
 from ehspcs_sym.report.plots import energy_png, fig8_png
 from ehspcs_sym.report.readings import Reading, readings
 from ehspcs_sym.codegen.build import structure_digest
@@ -38,43 +42,68 @@ class Run:
 
 
 class _Runs:
-    """The runs of one report: each model (overrides) compiled once, each (values, scenario) simulated once,
-    and one compiled plant and one set of energy terms per model structure (parameters are run-time data)."""
+    """The runs of one report: each model derived once (other values are run-time data, checked as ``--set``
+    is), each (values, scenario) simulated, analysed and sampled once, and one compiled plant and one set of
+    energy terms per model structure."""
 
     def __init__(self):
         self._systems: dict = {}
+        self._digests: dict[int, str] = {}  # id of a system held in _systems -> its structure digest
         self._structures: dict = {}
         self._runs: dict = {}
+        self._samples: dict = {}
 
     def system(self, overrides: dict[str, float] | None = None, model: str | None = None):
         key = (model, tuple(sorted((overrides or {}).items())))
         if key not in self._systems:
-            self._systems[key] = compile_model(model, dict(key[1]))
+            if key[1]:  # the model's derivation with other values: nothing is re-derived, the laws are checked
+                system = with_parameter_values(self.system(None, model), dict(key[1]))
+                check_laws(system)
+            else:
+                system = compile_model(model)
+            self._systems[key] = system
+            self._digests[id(system)] = structure_digest(system.graph)
         return self._systems[key]
 
+    def _digest(self, system) -> str:
+        known = self._digests.get(id(system))
+        return known if known is not None else structure_digest(system.graph)
+
     def shared(self, system) -> tuple[Plant, EnergyTerms]:
-        structure = structure_digest(system.graph)
+        structure = self._digest(system)
         if structure not in self._structures:
             self._structures[structure] = (prepare_plant(system), energy_terms(system))
         return self._structures[structure]
 
+    def _key(self, system, scenario) -> tuple:
+        return self._digest(system), tuple(sorted(system.graph.parameter_values.items())), scenario
+
     def run(self, system, scenario) -> tuple[Trajectory, EnergyReport]:
-        key = (structure_digest(system.graph), tuple(sorted(system.graph.parameter_values.items())), scenario)
+        key = self._key(system, scenario)
         if key not in self._runs:
             plant, terms = self.shared(system)
             trajectory = simulate(system, scenario, SimulateOptions(), plant)
             numeric = plant.space.numeric(system.graph.parameter_values)
-            self._runs[key] = (trajectory, analyse(system, trajectory, numeric, terms))
+            self._runs[key] = (trajectory, analyse(system, trajectory, numeric, terms, plant.library))
         return self._runs[key]
+
+    def samples(self, system, scenario) -> dict[str, np.ndarray]:
+        """:func:`~ehspcs_sym.analysis.energy.power_samples` of the run, computed once."""
+        key = self._key(system, scenario)
+        if key not in self._samples:
+            trajectory, _ = self.run(system, scenario)
+            plant, terms = self.shared(system)
+            self._samples[key] = power_samples(system, trajectory, plant.library, terms)
+        return self._samples[key]
 
 
 def _run(runs: _Runs, system, scenario, label: str, plots: dict[str, bytes], parameter_set: str = "Table 1 (as printed)") -> Run:
     trajectory, energy = runs.run(system, scenario)
-    plant, terms = runs.shared(system)
+    plant, _ = runs.shared(system)
     paper_model = system.graph.name == "ehspcs" and parameter_set == "Table 1 (as printed)"  # compare only the paper's model
     paper = [FIG10_RATIOS_PERCENT[s.name] for s in energy.stages] if scenario.name == "step" and paper_model else None
     title = figure_title(system, scenario, parameter_set)
-    plots[f"{label}_energy.png"] = energy_png(trajectory, energy, power_samples(system, trajectory, plant.library, terms), paper, title)
+    plots[f"{label}_energy.png"] = energy_png(trajectory, energy, runs.samples(system, scenario), paper, title)
     if scenario.name == "step":
         plots[f"{label}_fig8.png"] = fig8_png(system, trajectory, plant.library, title)
     return Run(label, trajectory, energy)
@@ -124,8 +153,7 @@ RIG = Reading(
 def _steady_powers(runs: _Runs, system, scenario) -> dict[str, float]:
     """Table 2's columns: the mean stage powers over the second half of the run (the steady part), from the samples."""
     trajectory, _ = runs.run(system, scenario)
-    plant, terms = runs.shared(system)
-    samples = power_samples(system, trajectory, plant.library, terms)
+    samples = runs.samples(system, scenario)
     steady = trajectory.t >= trajectory.t[-1] / 2
     return {name: float(samples[f"P_{name}"][steady].mean()) for name in system.stage_names}
 
@@ -252,22 +280,33 @@ def write_report(out: Path) -> Path:
     report does not own is refused.
     """
     files: dict[str, bytes | str] = {}
-    runs = _Runs()
-    system = runs.system()
-    step = _run(runs, system, SCENARIOS["step"], "step", files)
-    holds = [_run(runs, system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
-    fit = fit_table2(system, TABLE2)
-    fitted = runs.system(fit.values)
-    refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
-    rig = runs.system(None, RIG.model)
-    rig_step = _run(runs, rig, SCENARIOS["step"], "rig_step", files, "ehspcs_rig.toml (Table 1 and the assumed values)")
-    study = [_reading_runs(runs, reading) for reading in (*readings(), RIG)]
+    with Beside(_rig_column) as rig_half:  # the rig's half in a worker beside this one (ehspcs_sym/report/parallel.py)
+        runs = _Runs()
+        system = runs.system()
+        step = _run(runs, system, SCENARIOS["step"], "step", files)
+        holds = [_run(runs, system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
+        fit = fit_table2(system, TABLE2)
+        fitted = runs.system(fit.values)
+        refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
+        study = [_reading_runs(runs, reading) for reading in readings()]
+        sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
+        rig_step, rig_files, rig_study = rig_half.result()
+    files.update(rig_files)
+    study.append(rig_study)
     text = _compose(system, step, holds, fit, refit, study) + _rig_section(rig_step)
-    sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
     files.update(sections.files)
     write_tree(files, out, "ehspcs-gen report")
     return out / "report.md"
+
+
+def _rig_column() -> tuple[Run, dict[str, bytes], ReadingRuns]:
+    """The rig's half of the report, which shares no run with the paper model's: its step (with its figures)
+    and its column of the reproduction study."""
+    runs, files = _Runs(), {}
+    rig = runs.system(None, RIG.model)
+    step = _run(runs, rig, SCENARIOS["step"], "rig_step", files, "ehspcs_rig.toml (Table 1 and the assumed values)")
+    return step, files, _reading_runs(runs, RIG)
 
 
 def _rig_section(run: Run) -> str:

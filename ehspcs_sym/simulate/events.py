@@ -15,8 +15,9 @@ import numpy as np
 from ehspcs_sym.equations import SymbolicSystem
 
 
-def machine_events(system: SymbolicSystem, trajectory, u_max: float) -> list[str]:
-    """Plain statements of what the machine did: valves, stops, and whether the drive can hold the load."""
+def machine_events(system: SymbolicSystem, trajectory, u_max: float, steady=None) -> list[str]:
+    """Plain statements of what the machine did: valves, stops, and whether the drive can hold the load
+    (``steady``: the :class:`~ehspcs_sym.analysis.capability.SteadyEquations` of this structure, built here if None)."""
     values = system.graph.parameter_values
     names = trajectory.output_names
     t, duration = trajectory.t, trajectory.t[-1] - trajectory.t[0]
@@ -45,7 +46,7 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float) -> list[str
         from ehspcs_sym.analysis.capability import CapabilityError, capability
 
         try:
-            result = capability(system, u_max, points=2)
+            result = capability(system, u_max, points=2, equations=steady)
         except CapabilityError:
             result = None
         if result is not None and abs(load) > result.max_hold_force_N:

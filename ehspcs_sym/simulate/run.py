@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ehspcs_sym.analysis.capability import rest_state
+from ehspcs_sym.analysis.capability import CapabilityError, SteadyEquations, rest_state
 from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
@@ -108,16 +108,32 @@ class Plant:
 
     The symbolic state space and the compiled C library, whose parameter
     struct each run fills with its own values (a sweep prepares this once
-    per worker and runs many points on it).
+    per worker and runs many points on it), and the steady-state equations
+    of the drive's capability (None: built per run, or the model has no U,
+    F and v).  ``rest_states`` keeps each rest state found, by parameter
+    values and position: the runs of one value set start from one solve.
     """
 
     space: StateSpace
     library: CompiledModel
+    steady: SteadyEquations | None = None
+    rest_states: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def rest_state(self, system: SymbolicSystem, position: float) -> dict[str, float]:
+        """:func:`~ehspcs_sym.analysis.capability.rest_state` of ``system`` at ``position``, solved once per value set."""
+        key = (tuple(sorted(system.graph.parameter_values.items())), position)
+        if key not in self.rest_states:
+            self.rest_states[key] = rest_state(system, position)
+        return dict(self.rest_states[key])
 
 
 def prepare_plant(system: SymbolicSystem) -> Plant:
-    """Linearise ``system`` and load its compiled library (built once per content hash)."""
-    return Plant(linearise(system), build_library(system))
+    """Linearise ``system``, load its compiled library (built once per content hash), prepare its steady equations."""
+    try:
+        steady = SteadyEquations(system)
+    except CapabilityError:  # no U, F or v: no rest state, no capability to state
+        steady = None
+    return Plant(linearise(system), build_library(system), steady)
 
 
 def simulate(
@@ -155,7 +171,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     numeric, start = space.numeric(system.graph.parameter_values), np.zeros(len(system.states))
     rest = (scenario.x_start, 0.0)
     if not space.linear:  # start held still at the command, and design the controller there
-        point = rest_state(system, scenario.x_start)
+        point = plant.rest_state(system, scenario.x_start)
         start = np.array([point[s.name] for s in system.states])
         numeric = linearise(system, at=point).numeric(system.graph.parameter_values)
         rest = (scenario.x_start, point["U"])
@@ -194,7 +210,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
         notes = [note for note in notes if not note.startswith("not settled")]
-    return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max)))
+    return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.steady)))
 
 
 def physics_warnings(trajectory: Trajectory, numeric) -> list[str]:

@@ -1,0 +1,84 @@
+"""The report's shortcuts compute what the long way computes: a forked worker, shared steady equations, one rest solve."""
+
+import os
+
+import pytest
+
+from ehspcs_sym.analysis.capability import SteadyEquations, capability, rest_state
+from ehspcs_sym.errors import EhspcsError, ModelError
+from ehspcs_sym.pipeline import compile_model, with_parameter_values
+from ehspcs_sym.report import parallel
+from ehspcs_sym.report.parallel import Beside
+
+
+def _pid_and_square(x):
+    return os.getpid(), x * x
+
+
+def _refuse(name):
+    raise ModelError(f"model.toml: element {name!r}: refused in the worker")
+
+
+def _die():
+    os._exit(3)
+
+
+def test_the_worker_runs_in_another_process_and_hands_back_its_value():
+    if not parallel.parallel_pays():
+        pytest.skip("one CPU or no fork here: the worker is the caller")  # documented: a 1-CPU runner
+    with Beside(_pid_and_square, 12) as half:
+        pid, value = half.result()
+    assert value == 144 and pid != os.getpid()
+
+
+def test_without_a_second_cpu_the_function_is_called_when_asked(monkeypatch):
+    monkeypatch.setattr(parallel, "parallel_pays", lambda: False)
+    with Beside(_pid_and_square, 3) as half:
+        assert half.result() == (os.getpid(), 9)
+
+
+@pytest.mark.parametrize("forked", [True, False])
+def test_a_failure_in_the_worker_keeps_its_type_and_message(monkeypatch, forked):
+    monkeypatch.setattr(parallel, "parallel_pays", lambda: forked and parallel.multiprocessing.get_all_start_methods().count("fork") > 0)
+    with pytest.raises(ModelError, match="element 'R1': refused in the worker"):
+        with Beside(_refuse, "R1") as half:
+            half.result()
+
+
+def test_a_worker_that_dies_is_an_error_naming_its_exit_code():
+    if not parallel.parallel_pays():
+        pytest.skip("one CPU or no fork here: nothing can die beside the caller")
+    with pytest.raises(EhspcsError, match="exit code 3"):
+        with Beside(_die) as half:
+            half.result()
+
+
+def test_shared_steady_equations_give_each_value_set_its_own_capability():
+    """Equations lambdified once with the parameters as arguments agree with those of each value set's own
+    substituted expressions (the oracle: the path every capability call took before), for other values too."""
+    base = compile_model(None)
+    shared = SteadyEquations(base)
+    for values in ({}, {"R_p": 1.98e11}, {"R_w": 2.0, "D_p": 3e-6}):
+        system = with_parameter_values(base, values)
+        fast, own = capability(system, 380.0, points=3, equations=shared), capability(system, 380.0, points=3)
+        assert fast.max_hold_force_N == pytest.approx(own.max_hold_force_N, rel=1e-9)
+        assert [p.speed_m_s for p in fast.envelope] == pytest.approx([p.speed_m_s for p in own.envelope], rel=1e-9, abs=1e-15)
+    assert capability(with_parameter_values(base, {"R_p": 1.98e11}), equations=shared).max_hold_force_N > 10 * fast.max_hold_force_N
+
+
+def test_the_plant_solves_the_rest_state_once_per_value_set(monkeypatch):
+    from ehspcs_sym.simulate import run
+    from ehspcs_sym.statespace import linearise
+
+    solves = []
+    monkeypatch.setattr(run, "rest_state", lambda system, position: solves.append(position) or rest_state(system, position))
+    system = compile_model(None)
+    plant = run.Plant(linearise(system), library=None)  # the rest state needs neither the library nor the steady equations
+    first = plant.rest_state(system, 1e-3)
+    assert first == rest_state(system, 1e-3) and first["x"] == 1e-3  # the same solve, to the last bit
+    first["U"] = 1.0  # a caller's copy: the kept one is untouched
+    assert plant.rest_state(system, 1e-3)["U"] == 0.0 and len(solves) == 1
+    other = with_parameter_values(system, {"R_p": 10 * system.graph.parameter_values["R_p"]})
+    plant.rest_state(other, 1e-3)
+    plant.rest_state(system, 2e-3)
+    assert solves == [1e-3, 1e-3, 2e-3] and len(plant.rest_states) == 3  # new values, a new position: new solves
