@@ -71,14 +71,26 @@ def test_the_plant_solves_the_rest_state_once_per_value_set(monkeypatch):
     from ehspcs_sym.statespace import linearise
 
     solves = []
-    monkeypatch.setattr(run, "rest_state", lambda system, position: solves.append(position) or rest_state(system, position))
+    monkeypatch.setattr(run, "rest_state", lambda system, position, equations: solves.append(position) or rest_state(system, position, equations))
     system = compile_model(None)
     plant = run.Plant(linearise(system), library=None)  # the rest state needs neither the library nor the steady equations
     first = plant.rest_state(system, 1e-3)
-    assert first == rest_state(system, 1e-3) and first["x"] == 1e-3  # the same solve, to the last bit
+    assert first == pytest.approx(rest_state(system, 1e-3), abs=1e-12) and first["x"] == 1e-3
     first["U"] = 1.0  # a caller's copy: the kept one is untouched
     assert plant.rest_state(system, 1e-3)["U"] == 0.0 and len(solves) == 1
     other = with_parameter_values(system, {"R_p": 10 * system.graph.parameter_values["R_p"]})
     plant.rest_state(other, 1e-3)
     plant.rest_state(system, 2e-3)
-    assert solves == [1e-3, 1e-3, 2e-3] and len(plant.rest_states) == 3  # new values, a new position: new solves
+    assert solves == [1e-3, 1e-3, 2e-3]  # new values, a new position: new solves
+    assert sorted(key[0] for key in plant.memo) == ["rest"] * 3 + ["steady"]  # a linear plant: one set of equations
+
+
+def test_a_nonlinear_plant_starts_from_the_rest_state_to_the_last_bit():
+    """The rig's runs start from its rest state: solved on its own substituted equations, as without the plant."""
+    from ehspcs_sym.simulate.run import Plant
+    from ehspcs_sym.statespace import linearise
+
+    rig = compile_model("ehspcs_rig")
+    plant = Plant(linearise(rig), library=None)
+    assert plant.rest_state(rig, 0.0) == rest_state(rig, 0.0)
+    assert plant.steady_equations(rig) is plant.steady_equations(rig)  # the capability check reuses them

@@ -247,23 +247,22 @@ def capability_text(result: Capability) -> str:
     return "\n".join(lines) + "\n"
 
 
-def rest_state(system: SymbolicSystem, position: float = 0.0) -> dict[str, float]:
+def rest_state(system: SymbolicSystem, position: float = 0.0, equations: SteadyEquations | None = None) -> dict[str, float]:
     """The steady state holding the piston still at ``position`` with no external load (``v = 0``, ``F = 0``).
 
     The positions (every state whose derivative is the piston velocity, e.g.
     ``x`` and the pole piece's ``x_pole``) are put at ``position``; the other
     states and the voltage ``U`` solve ``f(x, u) = 0`` with ``v = 0`` (the
     charged chambers and the spinning pump that hold a preloaded rod against
-    the pump's leakage).  Returns every state and input by name.  Solved on
-    the equations with the values substituted, as it always was: the start
-    of a nonlinear run, kept to the last bit.
+    the pump's leakage).  Returns every state and input by name; ``equations``
+    as :func:`capability` (without them the values are substituted).
 
     Raises
     ------
     CapabilityError
         When the model lacks U, F or v or has no such steady state.
     """
-    steady = _Steady(system)
+    steady = _Steady(system, equations)
     start = np.zeros(steady.n + steady.m)
     start[steady.positions] = position
     z = steady.solve({steady.n + system.inputs.index("F"): 0.0}, {len(steady.free): 0.0}, start)

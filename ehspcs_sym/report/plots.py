@@ -124,7 +124,13 @@ def plot_energy(trajectory: Trajectory, report, samples: dict, path: Path, paper
 def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None, title: str | None = None) -> bytes:
     """The Fig. 8 analogue as PNG bytes (``compiled`` as :func:`fig8_signals`; ``title``: model, scenario, load and
     parameter set, by default the model file's values)."""
-    panels = fig8_signals(system, trajectory, compiled)
+    s = trajectory.scenario
+    title = title or f"{system.graph.name}: {s.name} scenario, load {s.load:g} N, parameters: {system.graph.source}"
+    return panels_png(fig8_signals(system, trajectory, compiled), trajectory, title)
+
+
+def panels_png(panels: list[tuple[str, str, np.ndarray]], trajectory: Trajectory, title: str) -> bytes:
+    """The panels of :func:`fig8_signals` over the run's time, two columns, as PNG bytes (``title``, then the control)."""
     rows = (len(panels) + 1) // 2
     figure = new_figure(11, 2.2 * rows, margins=(0.8, 0.2, 0.5, 0.7), space=(0.22, 0.55))
     axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
@@ -139,8 +145,6 @@ def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None, titl
         axis.grid(True, linewidth=0.3)
     for axis in axes[-1]:
         axis.set_xlabel("t [s]")
-    s = trajectory.scenario
-    title = title or f"{system.graph.name}: {s.name} scenario, load {s.load:g} N, parameters: {system.graph.source}"
     figure.suptitle(f"{title}, {trajectory.design.kind} control", fontsize=10)
     return figure_png(figure, dpi=110)
 

@@ -23,7 +23,7 @@ from ehspcs_sym.files import write_tree
 from ehspcs_sym.analysis.operating_point import linearise_at
 from ehspcs_sym.report.model_report import model_report_sections
 from ehspcs_sym.report.parallel import Beside
-from ehspcs_sym.report.plots import energy_png, fig8_png
+from ehspcs_sym.report.plots import energy_png, fig8_signals, panels_png
 from ehspcs_sym.report.readings import Reading, readings
 from ehspcs_sym.codegen.build import structure_digest
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, Trajectory, prepare_plant, simulate
@@ -97,16 +97,38 @@ class _Runs:
         return self._samples[key]
 
 
-def _run(runs: _Runs, system, scenario, label: str, plots: dict[str, bytes], parameter_set: str = "Table 1 (as printed)") -> Run:
+@dataclass(frozen=True)
+class Figures:
+    """What a run's figures need, gathered where the run was computed (they are drawn by :func:`_draw`)."""
+
+    run: Run
+    samples: dict[str, np.ndarray]
+    panels: list | None  # the Fig. 8 panels of a step, None for a hold
+    paper: list[float] | None  # the paper's Fig. 10 bars, only for the paper's model
+    title: str
+
+
+def _figures(runs: _Runs, system, scenario, label: str, parameter_set: str = "Table 1 (as printed)") -> Figures:
     trajectory, energy = runs.run(system, scenario)
     plant, _ = runs.shared(system)
     paper_model = system.graph.name == "ehspcs" and parameter_set == "Table 1 (as printed)"  # compare only the paper's model
     paper = [FIG10_RATIOS_PERCENT[s.name] for s in energy.stages] if scenario.name == "step" and paper_model else None
-    title = figure_title(system, scenario, parameter_set)
-    plots[f"{label}_energy.png"] = energy_png(trajectory, energy, runs.samples(system, scenario), paper, title)
-    if scenario.name == "step":
-        plots[f"{label}_fig8.png"] = fig8_png(system, trajectory, plant.library, title)
-    return Run(label, trajectory, energy)
+    panels = fig8_signals(system, trajectory, plant.library) if scenario.name == "step" else None
+    return Figures(Run(label, trajectory, energy), runs.samples(system, scenario), panels, paper,
+                   figure_title(system, scenario, parameter_set))
+
+
+def _draw(figures: Figures, plots: dict[str, bytes]) -> Run:
+    """The run's energy figure (and Fig. 8 analogue for a step) into ``plots``; returns the run."""
+    run = figures.run
+    plots[f"{run.label}_energy.png"] = energy_png(run.trajectory, run.energy, figures.samples, figures.paper, figures.title)
+    if figures.panels is not None:
+        plots[f"{run.label}_fig8.png"] = panels_png(figures.panels, run.trajectory, figures.title)
+    return run
+
+
+def _run(runs: _Runs, system, scenario, label: str, plots: dict[str, bytes], parameter_set: str = "Table 1 (as printed)") -> Run:
+    return _draw(_figures(runs, system, scenario, label, parameter_set), plots)
 
 
 def figure_title(system, scenario, parameter_set: str) -> str:
@@ -290,8 +312,8 @@ def write_report(out: Path) -> Path:
         refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
         study = [_reading_runs(runs, reading) for reading in readings()]
         sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
-        rig_step, rig_files, rig_study = rig_half.result()
-    files.update(rig_files)
+        rig_figures, rig_study = rig_half.result()
+        rig_step = _draw(rig_figures, files)  # drawn here: the worker's half is the longer one
     study.append(rig_study)
     text = _compose(system, step, holds, fit, refit, study) + _rig_section(rig_step)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
@@ -300,13 +322,13 @@ def write_report(out: Path) -> Path:
     return out / "report.md"
 
 
-def _rig_column() -> tuple[Run, dict[str, bytes], ReadingRuns]:
-    """The rig's half of the report, which shares no run with the paper model's: its step (with its figures)
-    and its column of the reproduction study."""
-    runs, files = _Runs(), {}
+def _rig_column() -> tuple[Figures, ReadingRuns]:
+    """The rig's half of the report, which shares no run with the paper model's: its step (what its figures
+    need) and its column of the reproduction study."""
+    runs = _Runs()
     rig = runs.system(None, RIG.model)
-    step = _run(runs, rig, SCENARIOS["step"], "rig_step", files, "ehspcs_rig.toml (Table 1 and the assumed values)")
-    return step, files, _reading_runs(runs, RIG)
+    step = _figures(runs, rig, SCENARIOS["step"], "rig_step", "ehspcs_rig.toml (Table 1 and the assumed values)")
+    return step, _reading_runs(runs, RIG)
 
 
 def _rig_section(run: Run) -> str:

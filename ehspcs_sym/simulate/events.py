@@ -17,7 +17,8 @@ from ehspcs_sym.equations import SymbolicSystem
 
 def machine_events(system: SymbolicSystem, trajectory, u_max: float, steady=None) -> list[str]:
     """Plain statements of what the machine did: valves, stops, and whether the drive can hold the load
-    (``steady``: the :class:`~ehspcs_sym.analysis.capability.SteadyEquations` of this structure, built here if None)."""
+    (``steady(system)`` gives the :class:`~ehspcs_sym.analysis.capability.SteadyEquations` to use, as
+    :meth:`~ehspcs_sym.simulate.run.Plant.steady_equations` does; None: built here)."""
     values = system.graph.parameter_values
     names = trajectory.output_names
     t, duration = trajectory.t, trajectory.t[-1] - trajectory.t[0]
@@ -46,7 +47,7 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, steady=None
         from ehspcs_sym.analysis.capability import CapabilityError, capability
 
         try:
-            result = capability(system, u_max, points=2, equations=steady)
+            result = capability(system, u_max, points=2, equations=steady(system) if steady else None)
         except CapabilityError:
             result = None
         if result is not None and abs(load) > result.max_hold_force_N:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ehspcs_sym.analysis.capability import CapabilityError, SteadyEquations, rest_state
+from ehspcs_sym.analysis.capability import SteadyEquations, rest_state
 from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
@@ -108,32 +108,48 @@ class Plant:
 
     The symbolic state space and the compiled C library, whose parameter
     struct each run fills with its own values (a sweep prepares this once
-    per worker and runs many points on it), and the steady-state equations
-    of the drive's capability (None: built per run, or the model has no U,
-    F and v).  ``rest_states`` keeps each rest state found, by parameter
-    values and position: the runs of one value set start from one solve.
+    per worker and runs many points on it).  ``memo`` keeps, by parameter
+    values, the steady-state equations and the rest states found
+    (:meth:`steady_equations`, :meth:`rest_state`).
     """
 
     space: StateSpace
     library: CompiledModel
-    steady: SteadyEquations | None = None
-    rest_states: dict = field(default_factory=dict, compare=False, repr=False)
+    memo: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def steady_equations(self, system: SymbolicSystem) -> SteadyEquations:
+        """The equations of the rest state and the capability check, lambdified once.
+
+        A linear plant's serve every value set (the parameters are
+        arguments); a nonlinear plant, whose runs start from its rest state,
+        has one per value set with the values substituted, so that the rest
+        state rounds to the last bit as it always has.
+
+        Raises
+        ------
+        CapabilityError
+            When the model lacks U, F or v.
+        """
+        key = ("steady",) if self.space.linear else ("steady", _values_key(system))
+        if key not in self.memo:
+            self.memo[key] = SteadyEquations(system, substituted=not self.space.linear)
+        return self.memo[key]
 
     def rest_state(self, system: SymbolicSystem, position: float) -> dict[str, float]:
         """:func:`~ehspcs_sym.analysis.capability.rest_state` of ``system`` at ``position``, solved once per value set."""
-        key = (tuple(sorted(system.graph.parameter_values.items())), position)
-        if key not in self.rest_states:
-            self.rest_states[key] = rest_state(system, position)
-        return dict(self.rest_states[key])
+        key = ("rest", _values_key(system), position)
+        if key not in self.memo:
+            self.memo[key] = rest_state(system, position, self.steady_equations(system))
+        return dict(self.memo[key])
+
+
+def _values_key(system: SymbolicSystem) -> tuple:
+    return tuple(sorted(system.graph.parameter_values.items()))
 
 
 def prepare_plant(system: SymbolicSystem) -> Plant:
-    """Linearise ``system``, load its compiled library (built once per content hash), prepare its steady equations."""
-    try:
-        steady = SteadyEquations(system)
-    except CapabilityError:  # no U, F or v: no rest state, no capability to state
-        steady = None
-    return Plant(linearise(system), build_library(system), steady)
+    """Linearise ``system`` and load its compiled library (built once per content hash)."""
+    return Plant(linearise(system), build_library(system))
 
 
 def simulate(
@@ -210,7 +226,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
         notes = [note for note in notes if not note.startswith("not settled")]
-    return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.steady)))
+    return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.steady_equations)))
 
 
 def physics_warnings(trajectory: Trajectory, numeric) -> list[str]:

@@ -1,0 +1,177 @@
+"""The report's time, fresh and by stage: ``python -m benchmarks.bench_report [--runs 3] [--before SRC]``.
+
+Fresh: ``ehspcs-gen report --out DIR`` in a new process, the compiled-library
+cache filled by a first run (the run a user repeats, not the first compile),
+wall time and the user + system CPU of the process and its worker; once as
+shipped (the rig's half in a forked worker on a machine of two or more CPUs)
+and once with the worker off (one process), interleaved.  ``--before SRC``
+times a copy of older sources (a folder holding ``ehspcs_sym/`` and
+``templates/``, e.g. from ``git archive``) in the same run, interleaved too.
+
+By stage: one report in this process with the worker off, the CPU time of
+each stage (process time, so the machine's load inflates it less than the
+wall), split into the rig's half and the paper model's half: which is the
+longer one sets the wall time with the worker on.  The report's numbers are
+checked to be the same with the worker on and off.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+_LAUNCH = "\n".join((
+    "import os, sys",
+    "sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__module__.startswith('__editable__')]",
+    "sys.path.insert(0, sys.argv[1]); sys.argv = ['ehspcs-gen', *sys.argv[2:]]",
+    "for variable in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'): os.environ.setdefault(variable, '1')",
+    "if os.environ.get('BENCH_REPORT_SERIAL') == '1':",
+    "    try:",
+    "        import ehspcs_sym.report.parallel as p; p.parallel_pays = lambda: False",
+    "    except ImportError:",  # older sources: one process anyway
+    "        pass",
+    "from ehspcs_sym.cli import main; raise SystemExit(main())",
+))
+
+
+def _command(source: Path, out: Path) -> list[str]:
+    return [sys.executable, "-c", _LAUNCH, str(source), "report", "--out", str(out)]
+
+
+def _fresh(source: Path, out: Path, env: dict[str, str], serial: bool) -> tuple[float, float]:
+    """(wall, CPU of the process and its children) of one report in a new process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run(_command(source, out), env={**env, "BENCH_REPORT_SERIAL": "1" if serial else "0"}, cwd=REPO,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        raise SystemExit(f"report failed: {done.stderr.strip()[:300]}")
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def fresh_figures(sides: dict[str, tuple[Path, bool]], runs: int) -> dict[str, list[tuple[float, float]]]:
+    """Every side ``runs`` times, interleaved, after one warm-up run each (``.pyc`` files, library cache)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    results: dict[str, list[tuple[float, float]]] = {name: [] for name in sides}
+    with tempfile.TemporaryDirectory(prefix="ehspcs-bench-report-") as scratch:
+        env["EHSPCS_CACHE"] = str(Path(scratch) / "cache")
+        (Path(scratch) / "cache").mkdir(mode=0o700)
+        for name, (source, serial) in sides.items():
+            _fresh(source, Path(scratch) / "warmup", env, serial)
+        for _ in range(runs):
+            for name, (source, serial) in sides.items():
+                results[name].append(_fresh(source, Path(scratch) / name.replace(" ", "_"), env, serial))
+        texts = {name: (Path(scratch) / name.replace(" ", "_") / "report.md").read_text() for name in sides}
+    reference = texts[next(iter(sides))]
+    for name, text in texts.items():
+        print(f"report.md of {name!r}: {'the same as' if text == reference else 'DIFFERENT from'} {next(iter(sides))!r}")
+    return results
+
+
+def stage_breakdown() -> None:
+    """CPU by stage of one report in this process, the worker off."""
+    for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(variable, "1")
+    start = time.process_time()
+    import ehspcs_sym.analysis.energy as energy
+    import ehspcs_sym.analysis.energy_states as energy_states
+    import ehspcs_sym.codegen.build as build
+    import ehspcs_sym.report.parallel as parallel
+    import ehspcs_sym.report.report as report
+    import ehspcs_sym.simulate.run as run
+
+    imports = time.process_time() - start
+    spent: dict[str, float] = collections.defaultdict(float)
+    calls: collections.Counter = collections.Counter()
+    half = ["paper model's half"]
+
+    def timed(owner, name: str, label: str, per_half: bool = True):
+        function = getattr(owner, name)
+
+        def wrapper(*args, **kwargs):
+            began = time.process_time()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                key = f"{half[0]}: {label}" if per_half else label
+                spent[key] += time.process_time() - began
+                calls[key] += 1
+
+        setattr(owner, name, wrapper)
+
+    rig_column = report._rig_column
+
+    def rig_half():
+        half[0] = "rig's half"
+        began = time.process_time()
+        try:
+            return rig_column()
+        finally:
+            spent["rig's half (total)"] += time.process_time() - began
+            half[0] = "paper model's half"
+
+    report._rig_column = rig_half
+    for owner, name, label in (
+        (report, "compile_model", "derive the model"), (report, "prepare_plant", "linearise, load the library"),
+        (report, "energy_terms", "energy terms"), (report, "fit_table2", "IPOPT fit"),
+        (report, "model_report_sections", "model sections (bond graph, matrices, Bode)"),
+        (report, "energy_png", "draw energy figures"), (report, "panels_png", "draw Fig. 8 figures"),
+        (report, "fig8_signals", "Fig. 8 signals (C)"), (report, "power_samples", "power samples (C)"),
+        (run, "design_controller", "controller design"), (run, "machine_events", "capability check"),
+        (run, "rest_state", "rest state"), (build.ClosedLoop, "run", "closed loop (C)"),
+        (energy_states, "replay_stages", "Radau energy replay (C)"), (energy, "interval_gramian", "exact energy (expm)"),
+        (report, "write_tree", "write the files"),
+    ):
+        timed(owner, name, label)
+    parallel.parallel_pays = lambda: False
+    with tempfile.TemporaryDirectory(prefix="ehspcs-bench-report-") as scratch:
+        began = time.process_time()
+        report.write_report(Path(scratch) / "report")
+        total = time.process_time() - began
+    rig = spent.pop("rig's half (total)")
+    print(f"\nBy stage, CPU of one report in this process, worker off (imports {imports:.3f} s before it):")
+    print(f"  total {total:.3f} s = paper model's half {total - rig:.3f} s + rig's half {rig:.3f} s "
+          f"(the worker on: wall at least max of the halves, {max(rig, total - rig):.3f} s, plus the imports)")
+    for key, value in sorted(spent.items(), key=lambda item: -item[1]):
+        print(f"  {key:62s} {value:7.3f} s  x{calls[key]}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3, help="fresh runs of each side (default 3)")
+    parser.add_argument("--before", type=Path, help="older sources to time in the same run")
+    parser.add_argument("--no-stages", action="store_true", help="skip the in-process breakdown")
+    args = parser.parse_args(argv)
+    sides = {"worker on": (REPO, False), "worker off": (REPO, True)}
+    if args.before:
+        sides["before"] = (args.before.resolve(), True)
+    load = os.getloadavg()
+    results = fresh_figures(sides, args.runs)
+    print(f"\nFresh `ehspcs-gen report` (new process, library compiled), {args.runs} runs, load {load[0]:.1f} -> "
+          f"{os.getloadavg()[0]:.1f}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}:")
+    medians = {}
+    for name, figures in results.items():
+        walls, cpus = [w for w, _ in figures], [c for _, c in figures]
+        medians[name] = statistics.median(walls)
+        print(f"  {name:10s} wall median {medians[name]:6.2f} s (min {min(walls):6.2f}), CPU median {statistics.median(cpus):6.2f} s")
+    print(f"  worker off / worker on: {medians['worker off'] / medians['worker on']:.2f}x wall")
+    if args.before:
+        print(f"  before / worker on: {medians['before'] / medians['worker on']:.2f}x wall")
+    if not args.no_stages:
+        stage_breakdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
