@@ -4,7 +4,12 @@ Commands: ``--help``, ``inspect`` of the built-in model (fresh: an empty cache
 folder every run; warm: the output cache filled by a first run), ``generate``
 when nothing changed, and ``report`` (the main job; the compiled-library cache
 filled by a first run, so the figure is the run a user repeats, not the first
-compile).  ``python -c pass`` is the floor: the interpreter's own start.
+compile), and ``inspect`` warm from another working directory.  The floors,
+timed between the rows: ``python -c pass`` (the interpreter's own start),
+``import sympy``, and ``import sympy, numpy, jsonschema`` with sympy's first
+sum (which imports ``sympy.tensor`` and ``sympy.combinatorics``): what a
+fresh ``inspect`` cannot go below while it derives with sympy.
+``--only inspect`` keeps the rows whose command starts so.
 ``PYTHONDONTWRITEBYTECODE`` is dropped, so the first run of each side writes
 its ``.pyc`` files, as an ordinary installation has them.
 
@@ -36,7 +41,7 @@ _LAUNCH = ("import sys; sys.meta_path[:] = [f for f in sys.meta_path if not type
 def _command(source: Path | None, args: list[str]) -> list[str]:
     if source is None:  # the installed entry point
         return [str(Path(sys.executable).with_name("ehspcs-gen")), *args]
-    return [sys.executable, "-c", _LAUNCH, str(source), *args]
+    return [sys.executable, "-P", "-c", _LAUNCH, str(source), *args]  # -P: no '' on sys.path, as the entry point
 
 
 def _time(command: list[str], env: dict[str, str], cwd: Path) -> float:
@@ -48,7 +53,18 @@ def _time(command: list[str], env: dict[str, str], cwd: Path) -> float:
     return elapsed
 
 
-def _once(command: list[str], env: dict[str, str], fresh_cache: bool) -> float:
+FLOORS = (
+    ("python -c pass", "pass"),
+    ("python -c 'import sympy'", "import sympy"),
+    ("python -c 'import sympy, numpy, jsonschema' and a first sum",
+     "import sympy, numpy, jsonschema; sympy.Symbol('a') + sympy.Symbol('b')"),
+)
+
+
+def _once(command: list[str], env: dict[str, str], fresh_cache: bool | str) -> float:
+    if fresh_cache == "elsewhere":
+        with tempfile.TemporaryDirectory(prefix="ehspcs-bench-cwd-") as folder:
+            return _time(command, env, Path(folder))
     if not fresh_cache:
         return _time(command, env, REPO)
     with tempfile.TemporaryDirectory(prefix="ehspcs-bench-cache-") as cache:
@@ -59,38 +75,44 @@ ROWS = (  # name, arguments ({generated}/{report}: the side's scratch folders), 
     ("--help", ["--help"], False),
     ("inspect, fresh (empty cache folder)", ["inspect"], True),
     ("inspect, warm (same model again)", ["inspect"], False),
+    ("inspect, warm, from another folder", ["inspect"], "elsewhere"),
     ("generate, nothing changed", ["generate", "--out", "{generated}"], False),
     ("report (library compiled)", ["report", "--out", "{report}"], False),
 )
 
 
-def _side(source: Path | None, work: Path) -> tuple[dict[str, str], dict[str, str]]:
+def _side(source: Path | None, work: Path, rows=ROWS) -> tuple[dict[str, str], dict[str, str]]:
     """One copy of the sources prepared: its environment and folders, after one run of every command
     (which writes the .pyc files, fills the output cache where there is one and compiles the library)."""
     (work / "cache").mkdir(parents=True, mode=0o700)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}  # the first run writes the .pyc files
     env["EHSPCS_CACHE"] = str(work / "cache")
     folders = {"generated": str(work / "generated"), "report": str(work / "report")}
-    for _, arguments, _ in ROWS:
+    for _, arguments, _ in rows:
         if source is not None or "report" not in arguments:
             _time(_command(source, [a.format(**folders) for a in arguments]), env, REPO)
     return env, folders
 
 
-def _measure(sides: dict[str, Path | None], root: Path, runs: int, report_runs: int) -> dict[str, dict[str, list[float]]]:
-    """Every row for every side, the sides interleaved run by run (so a change in the machine's load hits all alike)."""
-    prepared = {name: _side(source, root / name) for name, source in sides.items()}
+def _measure(sides: dict[str, Path | None], root: Path, runs: int, report_runs: int,
+             rows=ROWS) -> tuple[dict[str, dict[str, list[float]]], dict[str, list[float]]]:
+    """Every row for every side, the sides interleaved run by run (so a change in the machine's load hits all alike),
+    and the floors, one run of each after every round."""
+    prepared = {name: _side(source, root / name, rows) for name, source in sides.items()}
     times: dict[str, dict[str, list[float]]] = {name: {} for name in sides}
-    for row, arguments, fresh in ROWS:
+    floors: dict[str, list[float]] = {}
+    for row, arguments, fresh in rows:
         count = report_runs if row.startswith("report") else runs
         for _ in range(count):
+            for floor, code in FLOORS:
+                floors.setdefault(floor, []).append(_time([sys.executable, "-c", code], dict(os.environ), REPO))
             for name, source in sides.items():
                 if source is None and row.startswith("report"):
                     continue
                 env, folders = prepared[name]
                 command = _command(source, [a.format(**folders) for a in arguments])
                 times[name].setdefault(row, []).append(_once(command, env, fresh))
-    return times
+    return times, floors
 
 
 def _cell(times: list[float] | None) -> str:
@@ -103,14 +125,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--after", type=Path, default=REPO, metavar="SRC", help="the sources timed as 'now' (default: this checkout)")
     parser.add_argument("--runs", type=int, default=5, help="runs of each quick command (default 5)")
     parser.add_argument("--report-runs", type=int, default=3, help="runs of report (default 3)")
+    parser.add_argument("--only", metavar="COMMAND", help="only the rows of this command (e.g. inspect)")
     args = parser.parse_args(argv)
-    floor = [_time([sys.executable, "-c", "pass"], dict(os.environ), REPO) for _ in range(args.runs)]
+    rows = tuple(row for row in ROWS if args.only is None or row[1][0] == args.only)
     sides = {"now": args.after.resolve(), **({"before": args.before.resolve()} if args.before else {}), "entry": None}
     with tempfile.TemporaryDirectory(prefix="ehspcs-bench-") as scratch:
-        times = _measure(sides, Path(scratch), args.runs, args.report_runs)
+        times, floors = _measure(sides, Path(scratch), args.runs, args.report_runs, rows)
     before = times.get("before")
-    print(f"each a fresh process, the sides interleaved; median (min) of {args.runs} runs, report {args.report_runs}; "
-          f"python -c pass: {_cell(floor)}\n")
+    print(f"each a fresh process, the sides interleaved; median (min) of {args.runs} runs, report {args.report_runs}\n")
+    for floor, values in floors.items():
+        print(f"- floor, {floor}: {_cell(values)}")
+    print()
     print("| command | " + ("before | " if before else "") + "now | " + ("before / now |" if before else ""))
     print("| --- | " + ("--- | " if before else "") + "--- | " + ("--- |" if before else ""))
     for name, row in times["now"].items():

@@ -135,6 +135,11 @@ def assign_causality(graph: BondGraph) -> CausalGraph:
     return CausalGraph(graph, strokes, tuple(derivative), tuple(assumed))
 
 
+_EXACTLY_ONE = frozenset({ElementKind.ZERO, ElementKind.ONE, ElementKind.TF, ElementKind.MTF})
+"""Kinds where exactly one bond is special (junctions and transformers)."""
+_GYRATORS = frozenset({ElementKind.GY, ElementKind.MGY})
+
+
 class _Assignment:
     """The partial assignment: for each bond, which end sets its effort."""
 
@@ -143,6 +148,8 @@ class _Assignment:
         self.setter: list[str | None] = [None] * len(graph.bonds)
         self.queue: deque[str] = deque()
         self.trail: list[int] | None = None  # bonds assigned by the current attempt of fix_either
+        self.kind = {e.name: e.kind for e in graph.elements}  # looked up once per element, not per visit
+        self.bonds_of = graph.bonds_of
 
     def sets_effort(self, element: str, bond: Bond) -> bool | None:
         setter = self.setter[bond.index]
@@ -202,26 +209,28 @@ class _Assignment:
         self.queue.extend((bond.tail, bond.head))
 
     def propagate(self) -> None:
-        while self.queue:
-            name = self.queue.popleft()
-            kind = self.graph.element[name].kind
-            if kind.is_junction or kind.is_transformer:
+        queue, kinds = self.queue, self.kind
+        while queue:
+            name = queue.popleft()
+            kind = kinds[name]
+            if kind in _EXACTLY_ONE:
                 self._exactly_one(name, kind)
-            elif kind.is_gyrator:
+            elif kind in _GYRATORS:
                 self._same_on_both(name)
 
     def _exactly_one(self, name: str, kind: ElementKind) -> None:
         """0-junction: one bond imposes effort on it; 1-junction and TF: it imposes effort on one bond."""
-        bonds = self.graph.bonds_of[name]
+        bonds = self.bonds_of[name]
         # "special" bond: on a 0-junction the one whose far end sets the effort,
         # on a 1-junction or TF the one whose effort this element sets.
         special_is_setting = kind is not ElementKind.ZERO
         special, free = [], []
+        setter = self.setter
         for bond in bonds:
-            sets = self.sets_effort(name, bond)
-            if sets is None:
+            current = setter[bond.index]  # as sets_effort: None free, else whether this element sets it
+            if current is None:
                 free.append(bond)
-            elif sets == special_is_setting:
+            elif (current == name) == special_is_setting:
                 special.append(bond)
         if len(special) > 1:
             raise self._conflict(name, kind, special, too_many=True)

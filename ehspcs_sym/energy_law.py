@@ -17,8 +17,6 @@ import math
 from collections.abc import Mapping
 
 import sympy
-from sympy.integrals.manualintegrate import manualintegrate
-from sympy.integrals.rationaltools import ratint
 
 from ehspcs_sym.budget import MAX_INTEGRAND_NODES, BudgetError, bounded_cancel, node_count
 from ehspcs_sym.errors import ModelError
@@ -40,6 +38,9 @@ def integrate_law(law: sympy.Expr, state: sympy.Symbol) -> sympy.Expr | None:
     """``integral_0^state law ds`` within budget, or None when it is out of reach."""
     if node_count(law, MAX_INTEGRAND_NODES) > MAX_INTEGRAND_NODES:
         return None
+    from sympy.integrals.manualintegrate import manualintegrate  # imported here: a model of linear laws never
+    from sympy.integrals.rationaltools import ratint  # integrates one, and the module takes a tenth of sympy's start
+
     dummy = sympy.Dummy("s", real=True)
     integrand = law.xreplace({state: dummy})
     try:

@@ -40,31 +40,31 @@ class ElementKind(str, enum.Enum):
 
     @property
     def is_source(self) -> bool:
-        return self in (ElementKind.SE, ElementKind.SF)
+        return self in _SOURCES
 
     @property
     def is_storage(self) -> bool:
-        return self in (ElementKind.C, ElementKind.I)
+        return self in _STORAGES
 
     @property
     def is_junction(self) -> bool:
-        return self in (ElementKind.ZERO, ElementKind.ONE)
+        return self in _JUNCTIONS
 
     @property
     def is_transformer(self) -> bool:
-        return self in (ElementKind.TF, ElementKind.MTF)
+        return self in _TRANSFORMERS
 
     @property
     def is_gyrator(self) -> bool:
-        return self in (ElementKind.GY, ElementKind.MGY)
+        return self in _GYRATORS
 
     @property
     def is_two_port(self) -> bool:
-        return self.is_transformer or self.is_gyrator
+        return self in _TWO_PORTS
 
     @property
     def is_one_port(self) -> bool:
-        return not (self.is_two_port or self.is_junction)
+        return self not in _TWO_PORTS and self not in _JUNCTIONS
 
     @classmethod
     def parse(cls, text: object) -> "ElementKind":
@@ -76,6 +76,14 @@ class ElementKind(str, enum.Enum):
                 return kind
         valid = ", ".join(k.value for k in cls)
         raise ValueError(f"unknown kind {text!r} (valid: {valid})")
+
+
+_SOURCES = frozenset({ElementKind.SE, ElementKind.SF})
+_STORAGES = frozenset({ElementKind.C, ElementKind.I})
+_JUNCTIONS = frozenset({ElementKind.ZERO, ElementKind.ONE})
+_TRANSFORMERS = frozenset({ElementKind.TF, ElementKind.MTF})
+_GYRATORS = frozenset({ElementKind.GY, ElementKind.MGY})
+_TWO_PORTS = _TRANSFORMERS | _GYRATORS
 
 
 class LawOutput(str, enum.Enum):

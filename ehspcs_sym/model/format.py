@@ -128,6 +128,11 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
     return replace(graph, content_hash=hashlib.sha256(text.encode("utf-8")).hexdigest())
 
 
+def _bond_where(index: int, text: object) -> str:
+    """Where a problem with bond ``index`` is, in its messages."""
+    return f"bond {index} ({str(text)[:40]!r})"
+
+
 class _Reader:
     """One pass over a parsed TOML document, collecting problems."""
 
@@ -260,18 +265,18 @@ class _Reader:
         bonds = []
         for index, text in enumerate(self.doc["bonds"]):
             match = _BOND.match(text)
-            where = f"bond {index} ({str(text)[:40]!r})"
             if match is None:
-                self.problems.add(where, 'expected "A -> B"')
+                self.problems.add(_bond_where(index, text), 'expected "A -> B"')
                 continue
             tail, head = match.groups()
+            if tail in kinds and head in kinds and tail != head:
+                bonds.append(Bond(len(bonds), tail, head))
+                continue
             missing = [n for n in (tail, head) if n not in kinds]
             if missing:
-                self.problems.add(where, f"names no element {missing[0][:40]!r}")
-            elif tail == head:
-                self.problems.add(where, "connects an element to itself")
+                self.problems.add(_bond_where(index, text), f"names no element {missing[0][:40]!r}")
             else:
-                bonds.append(Bond(len(bonds), tail, head))
+                self.problems.add(_bond_where(index, text), "connects an element to itself")
         return tuple(bonds)
 
     def _state_names(self, raw: Mapping[str, Any], kinds: Mapping[str, ElementKind]) -> dict[str, str]:

@@ -33,8 +33,8 @@ def _simple_base(factor: sympy.Expr) -> sympy.Symbol | None:
 def symbol_product(left: sympy.Expr, right: sympy.Expr) -> sympy.Expr:
     """``left * right``, built directly when both are a symbol or a symbol's reciprocal, on different symbols."""
     if _mulsort is not None:
-        bases = (_simple_base(left), _simple_base(right))
-        if None not in bases and bases[0] != bases[1]:
+        first, second = _simple_base(left), _simple_base(right)
+        if first is not None and second is not None and first.name != second.name:  # a shared name: sympy's way
             factors = [left, right]
             _mulsort(factors)
             return sympy.Mul._exec_constructor_postprocessors(sympy.Mul._from_args(factors, True))

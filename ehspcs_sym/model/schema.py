@@ -38,9 +38,9 @@ def schema_text() -> str:
 
 @lru_cache(maxsize=1)
 def _validator() -> jsonschema.Draft7Validator:
-    schema = json.loads(schema_text())
-    jsonschema.Draft7Validator.check_schema(schema)
-    return jsonschema.Draft7Validator(schema)
+    """The validator of the shipped schema (which tests/test_schema.py checks against draft 7's own schema once,
+    instead of every process checking it before its first model: about a third of this module's start-up)."""
+    return jsonschema.Draft7Validator(json.loads(schema_text()))
 
 
 _DOUBLE_MAX = 1.7976931348623157e308
