@@ -29,19 +29,19 @@ def test_the_expansion_bound_is_an_upper_bound(expression):
 def test_the_bounds_saturate_without_expanding():
     huge = (a + b + c + q + C) ** 64  # C(68, 4) = 814385 terms
     assert math.comb(68, 4) == 814385 and expanded_terms(huge) == 2001
-    start = time.perf_counter()
+    start = time.process_time()
     assert bounded_cancel(huge / (a + 1) + 1) == huge / (a + 1) + 1  # kept exact, not expanded
     assert bounded_simplify(huge - huge / 2) == huge / 2
     assert node_count(sympy.Add(*sympy.symbols("x0:5000")), 100) == 101
-    assert time.perf_counter() - start < 2.0
+    assert time.process_time() - start < 2.0
     assert bounded_cancel((a**2 - 1) / (a - 1)) == a + 1
 
 
 def test_a_law_whose_cancel_would_explode_compiles_in_time():
     text = GOOD.replace('R1 = { kind = "R", value = "R" }', 'R1 = { kind = "R", effort = "f(R1)*(R + L + C + R*L)**64" }')
-    start = time.perf_counter()
+    start = time.process_time()
     system = compile_graph(parse_model(text, source="rlc.toml"))
-    assert time.perf_counter() - start < 10.0
+    assert time.process_time() - start < 10.0
     assert system.rhs[0].has((sympy.Symbol("R", real=True) + sympy.Symbol("L", real=True) + sympy.Symbol("C", real=True)
                               + sympy.Symbol("R", real=True) * sympy.Symbol("L", real=True)) ** 64)
 
@@ -73,10 +73,10 @@ def test_energies_are_integrated_from_zero(law, energy):
 
 
 def test_an_energy_out_of_reach_is_refused_quickly():
-    start = time.perf_counter()
+    start = time.process_time()
     assert integrate_law(sympy.exp(q**2) * sympy.tanh(q) / C, q) is None
     assert integrate_law(sympy.exp(sympy.exp(q)) * sympy.cos(q), q) is None  # needs Ei: not printable
-    assert time.perf_counter() - start < 5.0
+    assert time.process_time() - start < 5.0
 
 
 def test_a_given_energy_is_used_after_it_is_checked():

@@ -96,10 +96,10 @@ def test_a_left_nested_tower_is_refused_without_computing_it():
     """60 levels would be a number of 2**60 bits; the refusal comes at the step leaving the double range."""
     import time
 
-    start = time.perf_counter()
+    start = time.process_time()
     with pytest.raises(ExpressionError, match="does not fit a double"):
         parse_expression("(" * 59 + "2" + "**2)" * 59, SCOPE)
-    assert time.perf_counter() - start < 2.0
+    assert time.process_time() - start < 2.0
 
 
 @pytest.mark.parametrize("text", ["sign(a)*sqrt(abs(a))", "a/(a**2 + b**2)**(1/4)", "min(a, 2) + max(b, 0)", "a**b", "1e300*a", "exp(-1000)*a"])

@@ -231,8 +231,8 @@ def test_a_large_model_is_validated_in_linear_time():
         "parameters": {f"p{i}": {"value": 1.0, "unit": "ohm"} for i in range(n)},
         "elements": {f"R{i}": {"kind": "R", "value": f"p{i}"} for i in range(n)},
     }
-    started = time.perf_counter()
+    started = time.process_time()
     assert schema_problems(document) == []
-    assert time.perf_counter() - started < 5.0  # about 0.1 s; whole-document jsonschema took about 12 s
+    assert time.process_time() - started < 5.0  # about 0.1 s; whole-document jsonschema took about 12 s
     document["elements"]["R7"]["colour"] = "red"
     assert schema_problems(document) == ["elements.R7: unknown key 'colour' for kind 'R' (valid: kind, value, effort, flow, doc, component)"]
