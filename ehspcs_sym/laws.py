@@ -52,7 +52,7 @@ import sympy
 from ehspcs_sym.causality import StorageCausality
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError
-from ehspcs_sym.graph import Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
+from ehspcs_sym.graph import BondGraph, Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.model.checks import parameter_problems
 from ehspcs_sym.derivatives import partial_derivative
 from ehspcs_sym.linear import element_constants, monomial_is_safe
@@ -104,12 +104,21 @@ def passes_exactly(system: SymbolicSystem, values: Mapping[str, float], at: Mapp
     """
     if any(at.values()) if at else False:
         return False
-    if system.algebraic_loops or system.merged or not all(map(math.isfinite, values.values())):
+    return not (system.algebraic_loops or system.merged) and constants_proved(system.graph, values)
+
+
+def constants_proved(graph: BondGraph, values: Mapping[str, float]) -> bool:
+    """True when ``graph`` is of the fast class and every constant is proved a positive (C, I, R) or non-zero (TF, GY) finite double.
+
+    With no loop and no merge (the caller's part), that proves every law
+    check at the zero operating point passes (see the module docstring).
+    """
+    if not all(map(math.isfinite, values.values())):
         return False
-    constants = element_constants(system.graph)
+    constants = element_constants(graph)
     if constants is None:
         return False
-    kinds = {e.name: e.kind for e in system.graph.elements}
+    kinds = {e.name: e.kind for e in graph.elements}
     return all(monomial_is_safe(c, m, values, positive=kinds[name] in _WHAT) for name, (c, m) in constants.items())
 
 

@@ -34,6 +34,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import sympy
+from sympy.core.add import _addsort
+from sympy.core.mul import _mulsort
 
 from ehspcs_sym.budget import MAX_DERIVED_NODES
 from ehspcs_sym.causality import CausalGraph
@@ -150,7 +152,9 @@ class LinearForm:
         return LinearForm({column: {monomial: coefficient}}, 1)
 
     def scaled(self, coefficient: Rational, monomial: Monomial) -> "LinearForm":
-        """This form times ``coefficient * monomial``."""
+        """This form times ``coefficient * monomial`` (itself when that is 1: forms are never changed in place)."""
+        if coefficient == 1 and not monomial:
+            return self
         return LinearForm(
             {j: {_times(m, monomial): _exact(c * coefficient) for m, c in p.items()} for j, p in self.coefficients.items()},
             self.leaves,
@@ -235,19 +239,21 @@ class ExactStateSpace:
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
 
+    @paused_collection()
     def to_sympy(self) -> dict[str, dict[tuple[int, int], sympy.Expr]]:
-        """The entries as sympy expressions in the real parameter symbols."""
-        symbols: dict[str, sympy.Symbol] = {}
+        """The entries as sympy expressions in the real parameter symbols, canonical as sympy builds them.
 
-        def term(monomial: Monomial, coefficient: Rational) -> sympy.Expr:
-            factors = [symbols.setdefault(n, make_symbol(n)) ** k for n, k in monomial]
-            number = Fraction(coefficient)
-            return sympy.Mul(sympy.Rational(number.numerator, number.denominator), *factors)
-
-        return {
-            name: {key: sympy.Add(*(term(m, c) for m, c in p.items())) for key, p in entries.items()}
-            for name, entries in self.entries.items()
-        }
+        Each entry is a sum of distinct monomials, so sympy's own
+        construction (``Add(*(Mul(c, *powers)))``) has nothing to combine:
+        it only sorts the factors and the terms.  That sorting is done here
+        with sympy's own orderings and the canonical objects are made
+        directly, which is several times cheaper in a fresh process; the
+        tests check the result against sympy's construction, argument by
+        argument.
+        """
+        names = {n for entries in self.entries.values() for p in entries.values() for m in p for n, _ in m}
+        build = _SympyBuilder({n: make_symbol(n) for n in names})
+        return {name: {key: build.polynomial(p) for key, p in entries.items()} for name, entries in self.entries.items()}
 
     def to_state_space(self):
         """The same matrices as a :class:`~ehspcs_sym.statespace.StateSpace` (sympy entries)."""
@@ -255,6 +261,47 @@ class ExactStateSpace:
 
         return StateSpace(entries=self.to_sympy(), states=self.states, inputs=self.inputs, outputs=self.outputs,
                           operating_point={}, linear=True)
+
+
+@paused_collection()
+class _SympyBuilder:
+    """Canonical sympy sums of monomials, made without re-deriving what is already canonical."""
+
+    def __init__(self, symbols: Mapping[str, sympy.Symbol]):
+        self.symbols = symbols
+        self.powers: dict[tuple[str, int], sympy.Expr] = {}
+
+    def power(self, name: str, exponent: int) -> sympy.Expr:
+        key = (name, exponent)
+        found = self.powers.get(key)
+        if found is None:
+            symbol = self.symbols[name]
+            found = self.powers[key] = symbol if exponent == 1 else sympy.Pow(symbol, sympy.Integer(exponent))
+        return found
+
+    def term(self, monomial: Monomial, coefficient: Rational) -> sympy.Expr:
+        """``c * m`` as ``Mul(c, *powers)`` builds it: the number first (omitted if 1), the powers in sympy's order."""
+        number = Fraction(coefficient)
+        rational = sympy.Rational(number.numerator, number.denominator)
+        factors = [self.power(n, k) for n, k in monomial]
+        if not factors:
+            return rational
+        if len(factors) == 1 and number == 1:
+            return factors[0]
+        _mulsort(factors)
+        if number != 1:
+            factors.insert(0, rational)
+        return sympy.Mul._from_args(factors)
+
+    def polynomial(self, polynomial: Polynomial) -> sympy.Expr:
+        """``Add(*terms)`` as sympy builds it from distinct monomials: the number first, the rest in sympy's order."""
+        terms = [self.term(m, c) for m, c in polynomial.items()]
+        if len(terms) == 1:
+            return terms[0]
+        numbers = [t for t in terms if t.is_Number]
+        others = [t for t in terms if not t.is_Number]
+        _addsort(others)
+        return sympy.Add._from_args(numbers + others)
 
 
 @paused_collection()
@@ -291,8 +338,8 @@ def linear_state_space(causal: CausalGraph) -> ExactStateSpace | None:
         states, rows = [states[k] for k in order], [rows[k] for k in order]
         rows = [_renumber(f, order, len(states)) for f in rows]
         outputs = [_renumber(f, order, len(states)) for f in outputs]
-    # the general path's expressions stay within its budget: a bound on their size from the leaves
-    bound = 3 * (3 + 3 * constants.largest)
+    # the general path's expressions stay within its budget: a generous bound on their size from the leaves
+    bound = 30 * (1 + constants.largest)
     if any(f.leaves * bound > MAX_DERIVED_NODES for f in rows + outputs):
         return None
     n = len(states)

@@ -13,7 +13,8 @@ from ehspcs_sym.causality import assign_causality
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.equations import SymbolicSystem, derive_equations
 from ehspcs_sym.graph import BondGraph
-from ehspcs_sym.laws import check_laws
+from ehspcs_sym.laws import check_laws, constants_proved
+from ehspcs_sym.linear import ExactStateSpace, linear_state_space
 from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import load_model
 
@@ -24,6 +25,29 @@ def compile_graph(graph: BondGraph) -> SymbolicSystem:
     system = derive_equations(assign_causality(graph))
     check_laws(system)
     return system
+
+
+@paused_collection()
+def exact_state_space(graph: BondGraph) -> ExactStateSpace | None:
+    """Graph -> exact A, B, C, D of a linear model by the fast path, checked as :func:`compile_graph` checks; else None.
+
+    The matrices are those of ``linearise(compile_graph(graph))`` as exact
+    coefficient maps (:mod:`ehspcs_sym.linear`), derived without building
+    the sympy equations.  None for a model outside the fast path's class:
+    the caller takes the general path.
+
+    Raises
+    ------
+    CausalityError
+        As :func:`~ehspcs_sym.causality.assign_causality`.
+    ModelError
+        As :func:`compile_graph`, word for word: when the law checks are not
+        proved exactly, the general path runs and refuses.
+    """
+    exact = linear_state_space(assign_causality(graph))
+    if exact is not None and not constants_proved(graph, graph.parameter_values):
+        compile_graph(graph)  # not proved: the general checks decide, and word a refusal
+    return exact
 
 
 def compile_model(model: str | Path | None = None, parameters: Mapping[str, float] | None = None) -> SymbolicSystem:

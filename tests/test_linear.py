@@ -10,6 +10,7 @@ the same matrices, entry by entry, exactly.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from pathlib import Path
 
 import pytest
@@ -20,9 +21,11 @@ from ehspcs_sym.causality import assign_causality
 from ehspcs_sym.equations import derive_equations
 from ehspcs_sym.errors import ModelError
 from ehspcs_sym.laws import _evaluated_problems, law_problems, passes_exactly
-from ehspcs_sym.linear import linear_state_space, monomial_is_safe, monomial_of
+from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.linear import ExactStateSpace, linear_state_space, monomial_is_safe, monomial_of
 from ehspcs_sym.model.format import load_model, parse_model
-from ehspcs_sym.pipeline import compile_graph
+from ehspcs_sym.pipeline import compile_graph, exact_state_space
+from ehspcs_sym.statespace import linearise
 
 MODELS = Path(__file__).parent / "data" / "models"
 PLAIN = MODELS / "ehspcs_eq15_plain.toml"
@@ -105,3 +108,179 @@ def test_a_product_of_powers_is_safe_only_when_its_sign_and_size_are_certain():
     assert not monomial_is_safe(c, m, {"a": 1.0, "b": 1e-120}, positive=True)  # 2e360 overflows a double
     value = 2 * 1e150 / 1e-50**3
     assert math.isinf(value) or value > 1e300  # the check above is not vacuous
+
+
+# -- exact A, B, C, D ----------------------------------------------------------------------
+def _assert_same_matrices(graph):
+    """The fast path's A, B, C, D equal the general path's, entry by entry, exactly."""
+    exact = exact_state_space(graph)
+    assert exact is not None
+    general = linearise(compile_graph(graph))
+    assert (exact.states, exact.inputs, exact.outputs) == (general.states, general.inputs, general.outputs)
+    converted = exact.to_sympy()
+    for name in "ABCD":
+        assert converted[name].keys() == general.entries[name].keys(), name
+        for key, entry in converted[name].items():
+            assert sympy.expand(entry - general.entries[name][key]) == 0, (name, key, entry, general.entries[name][key])
+    return exact
+
+
+def _line(lumps: int):
+    return parse_model(lumped_line_model(lumps), f"line_{lumps}.toml")
+
+
+@pytest.mark.parametrize("lumps", [1, 2, 5, 30])
+def test_the_line_has_the_general_paths_matrices(lumps):
+    _assert_same_matrices(_line(lumps))
+
+
+def test_the_paper_model_has_the_general_paths_matrices():
+    exact = _assert_same_matrices(load_model(PLAIN))
+    assert len(exact.entries["A"]) == 28 and exact.states[:3] == ("P1", "P2", "V1")
+
+
+def test_the_line_of_100_lumps_equals_its_hand_derivation_by_the_fast_path():
+    from tests.test_lumped_line import _by_hand
+
+    exact = exact_state_space(_line(100))
+    converted = exact.to_sympy()
+    rows = {"A": exact.states, "B": exact.states, "C": exact.outputs, "D": exact.outputs}
+    cols = {"A": exact.states, "B": exact.inputs, "C": exact.states, "D": exact.inputs}
+    expected = _by_hand(100)
+    for name in "ABCD":
+        derived = {(rows[name][r], cols[name][c]): v for (r, c), v in converted[name].items()}
+        assert derived.keys() == expected[name].keys(), name
+        for key, value in derived.items():
+            assert sympy.expand(value - expected[name][key]) == 0, (name, key, value)
+
+
+def test_every_test_model_takes_the_fast_path_only_when_it_is_linear():
+    inside = {"ehspcs_eq15_plain"}
+    for path in sorted(MODELS.glob("*.toml")) + [None]:
+        graph = load_model(path)
+        exact = linear_state_space(assign_causality(graph))
+        if path is not None and path.stem in inside:
+            _assert_same_matrices(graph)
+        else:  # a merged inertia, float constants of unit conversions, nonlinear components
+            assert exact is None, path
+
+
+def test_the_sympy_entries_are_canonical_as_sympy_builds_them():
+    exact = exact_state_space(_line(3))
+    a, b = sympy.symbols("a b", real=True)
+    parameters = frozenset({"a", "b"})
+    polynomials = [{(("a", 1), ("b", -2)): Fraction(-3, 2), (): 1, (("b", 1),): -1}, {(("a", -1),): 1},
+                   {(): Fraction(5, 7)}, {(("a", 2), ("b", 1)): -1, (("a", 1),): 2}]
+    entries = {**{k: p for k, p in exact.entries["A"].items()}, **{(9, k): p for k, p in enumerate(polynomials)}}
+    space = ExactStateSpace({"A": entries, "B": {}, "C": {}, "D": {}}, exact.states, exact.inputs, exact.outputs)
+    for key, entry in space.to_sympy()["A"].items():
+        built = sympy.Add(*(sympy.Mul(sympy.Rational(c.numerator, c.denominator) if isinstance(c, Fraction) else c,
+                                      *(make_symbol(n) ** k for n, k in m)) for m, c in entries[key].items()))
+        assert entry == built and entry.args == built.args and hash(entry) == hash(built), (entry, built)
+    assert parameters and a != b
+
+
+RLC = """\
+format = "ehspcs-bondgraph/1"
+name = "rlc"
+{top}
+bonds = ["E -> j", "j -> R1", "j -> L1", "j -> C1"{bonds}]
+[parameters]
+R = 10.0
+L = 0.5
+C = 1e-3
+[inputs]
+E = {{ unit = "V" }}
+[elements]
+E  = {{ kind = "Se", {source} }}
+j  = {{ kind = "1" }}
+R1 = {{ kind = "R", {resistor} }}
+L1 = {{ kind = "I", value = "L", state = "p_L" }}
+C1 = {{ kind = "C", value = "{capacitance}", state = "q_C" }}
+{elements}
+[outputs]
+i = "{output}"
+{extra}
+"""
+
+
+def _rlc(**changes) -> str:
+    fields = {"bonds": "", "source": 'input = "E"', "resistor": 'value = "R"', "capacitance": "C",
+              "elements": "", "output": "f(L1)", "extra": "", "top": ""}
+    return RLC.format(**{**fields, **changes})
+
+
+def test_the_small_circuit_and_its_variants_in_the_class_match_the_general_path():
+    for text in (_rlc(), _rlc(capacitance="2*C/L**2"), _rlc(output="3*e(C1)/R - f(L1)"),
+                 _rlc(extra='[integrators]\ncharge = "f(L1)"', output="charge"),
+                 _rlc(top='state_order = ["q_C", "p_L"]'),
+                 _rlc(top='state_order = ["charge", "q_C", "p_L"]', extra='[integrators]\ncharge = "2*f(L1)/R"')):
+        _assert_same_matrices(parse_model(text, "rlc.toml"))
+
+
+@pytest.mark.parametrize("changes", [
+    {"bonds": ', "S2 -> j"', "elements": 'S2 = { kind = "Se", value = "1.5" }'},  # a constant source: an affine term
+    {"resistor": 'effort = "R*f(R1)"'},  # a law given as an expression
+    {"resistor": 'effort = "R*f(R1)**3"'},  # a nonlinear law
+    {"capacitance": "C + L"},  # not a monomial
+    {"capacitance": "0.5*C"},  # a float in a constant
+    {"output": "e(R1)*f(R1)"},  # a power, not linear
+    {"output": "f(L1) + 1"},  # affine
+    {"bonds": ', "j -> L2"', "elements": 'L2 = { kind = "I", value = "L", state = "p_2" }'},  # derivative causality
+])
+def test_models_outside_the_class_take_the_general_path(changes):
+    graph = parse_model(_rlc(**changes), "rlc.toml")
+    assert exact_state_space(graph) is None
+    compile_graph(graph)  # and the general path derives them
+
+
+def test_a_row_beyond_the_budget_bound_takes_the_general_path():
+    resistors = [f"R{k}" for k in range(450)]
+    text = _rlc(capacitance="C*L**2*R", bonds="".join(f', "j -> {r}x"' for r in resistors),
+                elements="\n".join(f'{r}x = {{ kind = "R", value = "R" }}' for r in resistors))
+    graph = parse_model(text, "rlc.toml")
+    assert linear_state_space(assign_causality(graph)) is None
+
+
+def test_an_algebraic_loop_takes_the_general_path():
+    text = """\
+format = "ehspcs-bondgraph/1"
+name = "loop"
+bonds = ["E -> j", "j -> R1", "j -> k", "k -> R2", "k -> R3", "j -> L1"]
+[parameters]
+R = 10.0
+L = 0.5
+[inputs]
+E = { unit = "V" }
+[elements]
+E  = { kind = "Se", input = "E" }
+j  = { kind = "1" }
+k  = { kind = "0" }
+R1 = { kind = "R", value = "R" }
+R2 = { kind = "R", value = "R" }
+R3 = { kind = "R", value = "R" }
+L1 = { kind = "I", value = "L", state = "p_L" }
+[outputs]
+i = "f(L1)"
+"""
+    graph = parse_model(text, "loop.toml")
+    system = compile_graph(graph)
+    assert exact_state_space(graph) is None or not system.algebraic_loops
+    if system.algebraic_loops:
+        assert linear_state_space(system.causal) is None
+    else:
+        _assert_same_matrices(graph)
+
+
+def test_a_refusal_of_the_fast_path_is_the_general_paths_word_for_word():
+    graph = load_model(PLAIN)
+    for name, value in (("C_a", 0.0), ("R_p", -1.0), ("A", 0.0), ("D_p", math.inf)):
+        bad = graph.with_parameter_values({name: value})
+        with pytest.raises(ModelError) as general:
+            compile_graph(bad)
+        with pytest.raises(ModelError) as fast:
+            exact_state_space(bad)
+        assert fast.value.problems == general.value.problems
+    for tiny in ({"C_a": 5e-324}, {"I_c": 1e-320}):  # not proved, but the general checks pass them
+        assert not passes_exactly(compile_graph(graph.with_parameter_values(tiny)), {**graph.parameter_values, **tiny})
+        assert _assert_same_matrices(graph.with_parameter_values(tiny)) is not None
