@@ -284,3 +284,91 @@ def test_a_refusal_of_the_fast_path_is_the_general_paths_word_for_word():
     for tiny in ({"C_a": 5e-324}, {"I_c": 1e-320}):  # not proved, but the general checks pass them
         assert not passes_exactly(compile_graph(graph.with_parameter_values(tiny)), {**graph.parameter_values, **tiny})
         assert _assert_same_matrices(graph.with_parameter_values(tiny)) is not None
+
+
+# -- random linear bond graphs ---------------------------------------------------------------
+def _random_model(rng, size: int) -> str:
+    """A random linear bond graph of the fast path's class (causality may still put it outside)."""
+    parameters = ["a", "b", "c"]
+
+    def monomial() -> str:
+        factors = [f"{rng.choice([1, 2, 3])}/{rng.choice([1, 2, 5])}"]
+        factors += [f"{p}**{k}" for p in parameters if (k := rng.choice([-2, -1, 0, 0, 1, 2]))]
+        return "*".join(factors)
+
+    bonds, elements, one_ports, used_states = ['"U1 -> j0"'], ['U1 = { kind = "Se", input = "u1" }', 'j0 = { kind = "1" }'], [], []
+    junctions = ["j0"]
+    for k in range(size):
+        at = rng.choice(junctions)
+        kind = rng.choice(["C", "I", "R", "C", "I", "R", "TF", "GY", "Sf"] if k else ["I", "C"])
+        name = f"{kind}{k}"
+        if kind in ("TF", "GY"):
+            other = f"j{len(junctions)}"
+            junctions.append(other)
+            end = rng.choice(["C", "I", "R"])
+            elements += [f'{name} = {{ kind = "{kind}", value = "{monomial()}" }}', f'{other} = {{ kind = "{rng.choice("01")}" }}',
+                         f'{end}{k}e = {{ kind = "{end}", value = "{monomial()}"' + (f', state = "x{k}e" }}' if end != "R" else " }")]
+            bonds += [f'"{at} -> {name}"', f'"{name} -> {other}"', f'"{other} -> {end}{k}e"']
+            one_ports.append(f"{end}{k}e")
+            continue
+        if kind == "Sf":
+            elements.append(f'{name} = {{ kind = "Sf", input = "u{k}" }}')
+            bonds.append(f'"{name} -> {at}"')
+            continue
+        state = f', state = "x{k}"' if kind in ("C", "I") else ""
+        elements.append(f'{name} = {{ kind = "{kind}", value = "{monomial()}"{state} }}')
+        bonds.append(f'"{at} -> {name}"')
+        one_ports.append(name)
+    if rng.random() < 0.25:  # a bond between two junctions: loops
+        first, second = rng.sample(junctions, 2) if len(junctions) > 1 else (None, None)
+        if first:
+            bonds.append(f'"{first} -> {second}"')
+    inputs = sorted({line.split('input = "')[1].split('"')[0] for line in elements if "input" in line})
+    outputs = [f'y{k} = "{monomial()}*{rng.choice("ef")}({name}) - {rng.choice("ef")}({rng.choice(one_ports)})"'
+               for k, name in enumerate(rng.sample(one_ports, min(2, len(one_ports))))]
+    return "\n".join([
+        'format = "ehspcs-bondgraph/1"', 'name = "random"', "bonds = [" + ", ".join(bonds) + "]",
+        "[parameters]", "a = 2.0", "b = 0.5", "c = 3.0", "[inputs]", *[f"{u} = {{}}" for u in inputs],
+        "[elements]", *elements, "[outputs]", *outputs]) + "\n"
+
+
+def test_random_linear_graphs_have_the_general_paths_matrices():
+    import random
+
+    from ehspcs_sym.errors import EhspcsError
+
+    rng = random.Random(2026)
+    compared = declined = refused = 0
+    for trial in range(60):
+        try:
+            graph = parse_model(_random_model(rng, rng.randrange(2, 7)), f"random{trial}.toml")
+        except EhspcsError:
+            continue  # a graph the reader refuses
+        try:
+            causal = assign_causality(graph)
+        except EhspcsError as conflict:
+            with pytest.raises(EhspcsError) as fast:
+                exact_state_space(graph)
+            assert fast.value.problems == conflict.problems
+            refused += 1
+            continue
+        if causal.derivative_storages:  # declined; the general path's merge is slow, not run here
+            assert linear_state_space(causal) is None
+            declined += 1
+            continue
+        try:
+            general = compile_graph(graph)
+        except EhspcsError as refusal:  # the fast path declines or refuses with the same words
+            refused += 1
+            try:
+                assert exact_state_space(graph) is None
+            except EhspcsError as fast:
+                assert fast.problems == refusal.problems
+            continue
+        if general.algebraic_loops:
+            assert linear_state_space(causal) is None
+            declined += 1
+            continue
+        _assert_same_matrices(graph)
+        compared += 1
+    assert compared >= 20 and refused + declined >= 20, (compared, declined, refused)
