@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import sympy
 
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT, DERIVED_MEMBER, ModelFunctions, SparsePattern, c_names, model_functions
+from ehspcs_sym.codegen.loop_context import loop_context
 from ehspcs_sym.codegen.ordering import band_layout
 from ehspcs_sym.codegen.parameter_rules import ParameterRule, Relation, parameter_rules
 from ehspcs_sym.codegen.printer import CPrinter
@@ -215,7 +216,7 @@ def render_library(system: SymbolicSystem, options: CLibraryOptions) -> dict[str
         f"{options.prefix}.h": render("model.h.j2", context),
         f"{options.prefix}.c": render("model.c.j2", context),
         f"{options.prefix}_loop.h": render("closed_loop.h.j2", context),
-        f"{options.prefix}_loop.c": render("closed_loop.c.j2", context),
+        f"{options.prefix}_loop.c": render("closed_loop.c.j2", {**context, **loop_context(context)}),
         **render_runtime(options.prefix, LIBRARY_MODULES, context["banner"]),
     }
     parts = context["parts"]
