@@ -7,7 +7,10 @@
 * scipy ``solve_ivp`` (Radau, analytic Jacobian) over every sample, same controller.
 
 The two C loops run in interleaved rounds (``--rounds``), each a median of
-21 runs; the round with the median ratio is printed, with every round's ratio.
+21 runs (warm); the round with the median ratio is printed, with every round's
+ratio.  Fresh: the first run of the generated loop in the process (the
+library just loaded, the logs not yet touched) against the first of the 21
+runs of the first bare program (a new process).
 
 ``--line-lumps N`` instead times ``ehspcs-gen simulate`` of the N-lump line
 (2N states) under a step of its inflow, in fresh processes on an empty and
@@ -46,7 +49,7 @@ static const double phi[NX * NX] = { %(phi)s };
 static const double gamma[NX * NU] = { %(gamma)s };
 int main(void)
 {
-    double x[NX] = {0}, next[NX], u[NU] = { 1.0 }, runs[21], tmp;
+    double x[NX] = {0}, next[NX], u[NU] = { 1.0 }, runs[21], tmp, first;
     int r, k, i, j;
     for (r = 0; r < 21; ++r) {
         struct timespec a, b;
@@ -63,10 +66,11 @@ int main(void)
         clock_gettime(CLOCK_MONOTONIC, &b);
         runs[r] = b.tv_sec - a.tv_sec + 1e-9 * (b.tv_nsec - a.tv_nsec);
     }
+    first = runs[0];
     for (r = 0; r < 21; ++r)  /* sort, for the median */
         for (k = r + 1; k < 21; ++k)
             if (runs[k] < runs[r]) { tmp = runs[r]; runs[r] = runs[k]; runs[k] = tmp; }
-    printf("%%.9f %%g\n", runs[10], x[0]);
+    printf("%%.9f %%g %%.9f\n", runs[10], x[0], first);
     return 0;
 }
 """
@@ -96,7 +100,7 @@ def main() -> None:
     transition = zero_order_hold(numeric, scenario.h)
     compiled = build_library(system)
 
-    def generated_median() -> float:
+    def generated_runs() -> list[float]:
         times = []
         for _ in range(21):
             loop = compiled.closed_loop(design, transition)
@@ -104,26 +108,30 @@ def main() -> None:
             start = time.perf_counter()
             loop.run(x, scenario.command(), scenario.loads())
             times.append(time.perf_counter() - start)
-        return statistics.median(times)
+        return times
 
     phi, gamma = transition
     source = BARE % {
         "nx": phi.shape[0], "nu": gamma.shape[1], "n": scenario.samples,
         "phi": ", ".join(repr(float(v)) for v in phi.ravel()), "gamma": ", ".join(repr(float(v)) for v in gamma.ravel()),
     }
-    pairs = []
+    pairs, fresh = [], None
     with tempfile.TemporaryDirectory() as scratch:
         (Path(scratch) / "bare.c").write_text(source)
         subprocess.run(["cc", "-O2", "-std=c99", "bare.c", "-o", "bare"], cwd=scratch, check=True)
         for _ in range(args.rounds):  # interleaved, so the other load of a shared machine hits both alike
-            bare = float(subprocess.run(["./bare"], cwd=scratch, capture_output=True, text=True, check=True).stdout.split()[0])
-            pairs.append((generated_median(), bare))
+            fields = subprocess.run(["./bare"], cwd=scratch, capture_output=True, text=True, check=True).stdout.split()
+            times = generated_runs()
+            fresh = fresh or (times[0], float(fields[2]))
+            pairs.append((statistics.median(times), float(fields[0])))
     ratios = sorted(g / b for g, b in pairs)
     generated, bare = next(pair for pair in pairs if pair[0] / pair[1] == ratios[len(ratios) // 2])
     print(f"2 s step, {scenario.samples} samples: generated closed loop in C {generated * 1e3:.2f} ms (median of 21, "
           f"one call from Python, logging every state, input and output), bare C ZOH loop {bare * 1e3:.2f} ms "
           f"(median of 21), ratio {generated / bare:.2f} (goal <= 1.5); ratios of the {len(pairs)} interleaved rounds: "
           + ", ".join(f"{r:.2f}" for r in ratios))
+    print(f"fresh: the first generated run in this process {fresh[0] * 1e3:.2f} ms, the first run of the first bare program "
+          f"{fresh[1] * 1e3:.2f} ms, ratio {fresh[0] / fresh[1]:.2f}")
 
     first = int(round(scenario.t_step / scenario.h))
     span = scenario.samples - first if args.python_seconds <= 0 else int(round(args.python_seconds / scenario.h))
