@@ -14,7 +14,8 @@ runs of the first bare program (a new process).
 
 ``--line-lumps N`` instead times ``ehspcs-gen simulate`` of the N-lump line
 (2N states) under a step of its inflow, in fresh processes on an empty and
-then a warm compiled-library cache, and prints the Newton matrix's fill.
+then a warm compiled-library cache, then the time to render and to compile
+its C library (in this process), and prints the Newton systems' fill.
 
 Run: ``python -m benchmarks.bench_simulate [--python-seconds S]`` (the two
 Python-driven runs cover the first S seconds after the step unless S = 0,
@@ -159,7 +160,9 @@ def large_line(lumps: int, t_end: float) -> None:
     import sys
 
     from benchmarks.lumped_line import lumped_line_model
+    from ehspcs_sym.codegen.build import compile_shared, library_sources
     from ehspcs_sym.codegen.c_functions import model_functions
+    from ehspcs_sym.codegen.tables import CodeForm
     from ehspcs_sym.codegen.ordering import band_layout
     from ehspcs_sym.model.format import parse_model
     from ehspcs_sym.pipeline import compile_graph
@@ -179,15 +182,25 @@ def large_line(lumps: int, t_end: float) -> None:
             print(f"line of {lumps} lumps ({2 * lumps} states), {t_end:g} s open-loop step, {label}: {wall:.1f} s wall, "
                   f"peak {max(peak, before) / 1024:.0f} MB{' (at least; an earlier child peaked higher)' if peak == before else ''}; {status}")
         system = compile_graph(parse_model(model.read_text(), model.name))
+        start = time.perf_counter()
+        sources = library_sources(system, "line", "benchmark")
+        rendered = time.perf_counter() - start
+        start = time.perf_counter()
+        compile_shared(sources, Path(scratch) / "libline.so")
+        compiled = time.perf_counter() - start
+    units = sum(1 for name in sources if name.endswith(".c"))
+    print(f"C library of the line ({CodeForm.for_states(2 * lumps).value} form): rendered in {rendered:.2f} s, "
+          f"{sum(len(text) for text in sources.values()) / 1e6:.2f} MB in {units} translation units, compiled (cc -O2) in {compiled:.2f} s")
     pattern = model_functions(system, "line").jacobian_x
     layout = band_layout(pattern.columns, pattern.entries)
     n = pattern.columns
     structural = 9 * len(pattern.entries) + 3 * (n - sum(1 for r, c in pattern.entries if r == c))
-    print(f"Newton matrix of the step ({3 * n} x {3 * n}): {structural} structural non-zeros; banded in reverse Cuthill-McKee "
-          f"order {layout.lower} sub- and {layout.upper} super-diagonals (states: bandwidth {layout.state_bandwidth}), "
-          f"{layout.storage} doubles of factors with their fill ({layout.storage / structural:.1f}x the non-zeros), "
+    lower2, upper2 = layout.pair_bandwidths
+    print(f"Newton matrix of the step ({3 * n} x {3 * n}): {structural} structural non-zeros; the stages transformed into "
+          f"a real {n} x {n} and a pair {2 * n} x {2 * n} system, banded in reverse Cuthill-McKee order ({layout.lower} and "
+          f"{layout.upper}, {lower2} and {upper2} sub- and super-diagonals; states: bandwidth {layout.state_bandwidth}), "
+          f"{layout.storage} doubles of factors with their fill ({layout.storage / structural:.2f}x the 3n-system's non-zeros), "
           f"against {9 * n * n} dense")
-
 
 if __name__ == "__main__":
     main()

@@ -91,30 +91,34 @@ def compiler_identity(command: list[str]) -> str:
 _VALUE_FIELDS = {(BondGraph, "source"), (BondGraph, "content_hash"), (Parameter, "value")}
 
 
-def _canonical(value: object, out: list[str]) -> None:
-    """Append an exact, value-free text form of ``value`` (a graph and what it holds) to ``out``."""
+def _canonical(value: object, out: list[str], texts: dict[sympy.Basic, str]) -> None:
+    """Append an exact, value-free text form of ``value`` (a graph and what it holds) to ``out``
+    (``texts``: the srepr of each sympy object met so far; a large model repeats a few thousand times)."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         out.append(type(value).__name__ + "(")
         for item in dataclasses.fields(value):
             if (type(value), item.name) not in _VALUE_FIELDS:
                 out.append(item.name + "=")
-                _canonical(getattr(value, item.name), out)
+                _canonical(getattr(value, item.name), out, texts)
         out.append(")")
     elif isinstance(value, sympy.Basic):
-        out.append(sympy.srepr(value))
+        text = texts.get(value)
+        if text is None:
+            text = texts[value] = sympy.srepr(value)
+        out.append(text)
     elif isinstance(value, enum.Enum):
         out.append(f"{type(value).__name__}.{value.name}")
     elif isinstance(value, (tuple, list)):
         out.append("[")
         for item in value:
-            _canonical(item, out)
+            _canonical(item, out, texts)
             out.append(",")
         out.append("]")
     elif isinstance(value, dict):
         out.append("{")
         for key in sorted(value, key=repr):
             out.append(repr(key) + ":")
-            _canonical(value[key], out)
+            _canonical(value[key], out, texts)
         out.append("}")
     elif value is None or isinstance(value, (str, int, float, bool)):
         out.append(repr(value))
@@ -125,7 +129,7 @@ def _canonical(value: object, out: list[str]) -> None:
 def structure_digest(graph: BondGraph) -> str:
     """sha256 of the bond graph with symbolic parameters: everything but the values (and the file name)."""
     parts: list[str] = []
-    _canonical(graph, parts)
+    _canonical(graph, parts, {})
     return hashlib.sha256("".join(parts).encode()).hexdigest()
 
 

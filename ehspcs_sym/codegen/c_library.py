@@ -88,8 +88,10 @@ def _newton_context(pattern: SparsePattern) -> dict:
         return {"newton_banded": 0, "newton_lower": 0, "newton_upper": 0, "newton_storage": 9 * max(n, 1) ** 2,
                 "newton_position": "0", "newton_note": "dense, stage-major"}
     layout = band_layout(n, pattern.entries)
-    note = (f"banded in reverse Cuthill-McKee order of the states: {layout.lower} sub- and {layout.upper} super-diagonals, "
-            f"{layout.storage} doubles against {9 * n * n} dense")
+    lower2, upper2 = layout.pair_bandwidths
+    note = (f"the stages transformed (real/complex), two banded systems in reverse Cuthill-McKee order of the states: "
+            f"g I - h J ({n} x {n}, {layout.lower} sub- and {layout.upper} super-diagonals) and the pair system "
+            f"({2 * n} x {2 * n}, {lower2} and {upper2}), {layout.storage} doubles against {9 * n * n} dense")
     return {"newton_banded": 1, "newton_lower": layout.lower, "newton_upper": layout.upper, "newton_storage": layout.storage,
             "newton_position": ", ".join(map(str, layout.position)), "newton_note": note}
 

@@ -1,14 +1,15 @@
-"""A fill-reducing order of the states for the banded Newton matrix of large models.
+"""A fill-reducing order of the states for the banded Newton systems of large models.
 
 The Radau IIA step solves with ``M = I - h (A kron J)`` (3n x 3n).  For a
 model of more than :data:`~ehspcs_sym.codegen.c_functions.DENSE_LIMIT`
-states the generated step stores ``M`` banded: the states are put in reverse
-Cuthill-McKee order (Cuthill & McKee 1969; George & Liu, *Computer Solution
-of Large Sparse Positive Definite Systems*, 1981, sec. 4.3), which keeps the
-non-zeros of ``J + J^T`` near the diagonal, and the three stages of each
-state are kept together, so that row and column ``3 position[i] + s`` hold
-state ``i``, stage ``s``.  Banded LU with partial pivoting fills only inside
-the band (and ``lower`` more super-diagonals), so the band is the fill.
+states the generated step transforms the stages (Hairer & Wanner, *Solving
+ODEs II*, sec. IV.8) and factors two banded systems instead: ``g I - h J``
+(n x n) and the real form of ``(a + i b) I - h J`` (2n x 2n, the two parts
+of each state together).  The states are put in reverse Cuthill-McKee order
+(Cuthill & McKee 1969; George & Liu, *Computer Solution of Large Sparse
+Positive Definite Systems*, 1981, sec. 4.3), which keeps the non-zeros of
+``J + J^T`` near the diagonal.  Banded LU with partial pivoting fills only
+inside the band (and ``lower`` more super-diagonals), so the band is the fill.
 
 The pattern is static (known when the C is generated), so the order is
 computed here once and written into the C as a static array.
@@ -26,14 +27,21 @@ class BandLayout:
     """Where each state goes and the bandwidths of the Newton matrix in that order."""
 
     position: tuple[int, ...]  # position[i]: the place of state i
-    lower: int                 # sub-diagonals of M (3n x 3n)
-    upper: int                 # super-diagonals of M
+    lower: int                 # sub-diagonals of J in that order
+    upper: int                 # super-diagonals of J in that order
     state_bandwidth: int       # max |position[r] - position[c]| over the non-zeros of J
 
     @property
+    def pair_bandwidths(self) -> tuple[int, int]:
+        """Sub- and super-diagonals of the 2n x 2n pair system: J's doubled, at least 1 (its 2 x 2 blocks)."""
+        return max(2 * self.lower, 1), max(2 * self.upper, 1)
+
+    @property
     def storage(self) -> int:
-        """Doubles of the banded factors: ``(2 lower + upper + 1) * 3n`` (LAPACK's layout)."""
-        return (2 * self.lower + self.upper + 1) * 3 * len(self.position)
+        """Doubles of the banded factors, LAPACK's layout: ``n (2 l + u + 1) + 2n (2 l2 + u2 + 1)``."""
+        n = len(self.position)
+        lower2, upper2 = self.pair_bandwidths
+        return n * (2 * self.lower + self.upper + 1) + 2 * n * (2 * lower2 + upper2 + 1)
 
 
 def _neighbours(n: int, entries: Sequence[tuple[int, int]]) -> list[list[int]]:
@@ -101,6 +109,6 @@ def band_layout(n: int, entries: Sequence[tuple[int, int]]) -> BandLayout:
     for place, state in enumerate(order):
         position[state] = place
     offsets = [position[r] - position[c] for r, c in entries]
-    lower = max([3 * d + 2 for d in offsets if d >= 0], default=0)  # a non-zero of J fills a 3 x 3 block
-    upper = max([-3 * d + 2 for d in offsets if d <= 0], default=0)
+    lower = max([d for d in offsets if d >= 0], default=0)
+    upper = max([-d for d in offsets if d <= 0], default=0)
     return BandLayout(tuple(position), lower, upper, max((abs(d) for d in offsets), default=0))

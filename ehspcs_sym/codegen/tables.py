@@ -207,9 +207,18 @@ class TableBuilder:
     u_end: list[int] = field(default_factory=list)
     terms: list[int] = field(default_factory=list)
     _forms: dict[tuple[tuple[int, int], ...], int] = field(default_factory=dict)
+    _by_identity: dict[int, tuple[Mapping[int, sympy.Expr], int]] = field(default_factory=dict)
 
     def form(self, affine: Mapping[int, sympy.Expr]) -> int:
         """The index of the form of ``affine`` (stored once however many rows use it)."""
+        seen = self._by_identity.get(id(affine))
+        if seen is not None and seen[0] is affine:  # the decomposer hands out one dict per distinct subexpression
+            return seen[1]
+        index = self._form(affine)
+        self._by_identity[id(affine)] = (affine, index)  # the dict kept alive, so its id stays its own
+        return index
+
+    def _form(self, affine: Mapping[int, sympy.Expr]) -> int:
         ordered = sorted(affine.items(), key=lambda jc: (jc[0] == CONSTANT, jc[0]))
         key = tuple((self.coefficients.index(c), j) for j, c in ordered)
         if key not in self._forms:

@@ -106,6 +106,7 @@ int ehspcs_rt_band_factor(double *ab, int n, int lower, int upper, int *pivot)
             }
         }
         inverse = 1.0 / ehspcs_rt_AB(j, j);
+        ehspcs_rt_AB(j, j) = inverse; /* the solve multiplies by it; no later step reads U's diagonal */
         for (t = 1; t <= below; ++t) {
             ehspcs_rt_AB(j + t, j) *= inverse;
         }
@@ -123,25 +124,29 @@ int ehspcs_rt_band_factor(double *ab, int n, int lower, int upper, int *pivot)
 
 void ehspcs_rt_band_solve(const double *ab, int n, int lower, int upper, const int *pivot, double *v)
 {
-    const int reach = lower + upper;
+    const int ld = 2 * lower + upper + 1, reach = lower + upper;
     int j, t;
-    for (j = 0; j < n; ++j) { /* L y = P b, column by column */
+    for (j = 0; j < n; ++j) { /* L y = P b, column by column: column j of L is col[1..below] */
         const int below = lower < n - 1 - j ? lower : n - 1 - j;
+        const double *col = ab + (long)j * ld + reach;
+        double vj;
         if (pivot[j] != j) {
             const double swap = v[j];
             v[j] = v[pivot[j]];
             v[pivot[j]] = swap;
         }
+        vj = v[j];
         for (t = 1; t <= below; ++t) {
-            v[j + t] -= ehspcs_rt_AB(j + t, j) * v[j];
+            v[j + t] -= col[t] * vj;
         }
     }
-    for (j = n - 1; j >= 0; --j) { /* U x = y, U with lower + upper super-diagonals */
-        const int first = j - reach > 0 ? j - reach : 0;
-        int i;
-        v[j] /= ehspcs_rt_AB(j, j);
-        for (i = first; i < j; ++i) {
-            v[i] -= ehspcs_rt_AB(i, j) * v[j];
+    for (j = n - 1; j >= 0; --j) { /* U x = y, U with lower + upper super-diagonals: entry (j - t, j) is col[-t] */
+        const int above = reach < j ? reach : j;
+        const double *col = ab + (long)j * ld + reach;
+        const double vj = v[j] * col[0]; /* the factor holds the reciprocal of U's diagonal */
+        v[j] = vj;
+        for (t = 1; t <= above; ++t) {
+            v[j - t] -= col[-t] * vj;
         }
     }
 }

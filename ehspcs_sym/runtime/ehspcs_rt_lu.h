@@ -24,8 +24,9 @@ void ehspcs_rt_lu_solve(const double *lu, int n, const int *pivot, double *v);
 #define ehspcs_rt_BAND_INDEX(i, j, lower, upper) ((lower) + (upper) + (i) - (j) + (j) * (2 * (lower) + (upper) + 1))
 
 /* Factor the banded matrix in place (Golub & Van Loan, Algorithm 4.3.5 with partial
- * pivoting, as LAPACK's dgbtf2): P a = L U; pivot[k] is the row swapped with row k.
- * Returns as ehspcs_rt_lu_factor.  Work n * lower * (lower + upper), storage n * ld. */
+ * pivoting, as LAPACK's dgbtf2): P a = L U; pivot[k] is the row swapped with row k; the
+ * diagonal holds the reciprocals of U's diagonal entries (the solve multiplies, it does not
+ * divide).  Returns as ehspcs_rt_lu_factor.  Work n * lower * (lower + upper), storage n * ld. */
 int ehspcs_rt_band_factor(double *ab, int n, int lower, int upper, int *pivot);
 
 /* Solve with factors from ehspcs_rt_band_factor, in place (v = b on entry). */

@@ -1,7 +1,19 @@
 /* 3-stage Radau IIA (Hairer & Wanner, Solving ODEs II, Table IV.5.6), in
  * increments Z_s = x_s - x: solve Z = h (A kron I) F(x + Z) by simplified
  * Newton iterations on I - h (A kron J), J = df/dx at the step's start; the
- * new state is x + Z_3 (the method is stiffly accurate, c_3 = 1). */
+ * new state is x + Z_3 (the method is stiffly accurate, c_3 = 1).
+ *
+ * Dense (small models): the 3n x 3n Newton matrix itself.  Banded (large
+ * models): the usual transformation (Hairer & Wanner, sec. IV.8, as in their
+ * RADAU5).  With A^-1 = T Lambda T^-1, Lambda = [[g, 0, 0], [0, a, -b], [0, b, a]],
+ * I - h (A kron J) = h (A kron I) (T kron I) (Lambda/h kron I - I kron J) (T^-1 kron I),
+ * so M dZ = R is solved as W = (Lambda T^-1 kron I) R, then
+ *   (g I - h J) w_1 = W_1                          (a real n x n system) and
+ *   [[a I - h J, -b I], [b I, a I - h J]] (w_2, w_3) = (W_2, W_3)
+ *                                                  (a real 2n x 2n one, the
+ * complex system ((a + i b) I - h J)(w_2 + i w_3) = W_2 + i W_3 written in
+ * real pairs), and dZ = (T kron I) w: two factorisations of the bandwidth of
+ * J instead of one of three times its bandwidth and size. */
 #include <math.h>
 
 #include "ehspcs_rt.h"
@@ -14,6 +26,22 @@ static const double ehspcs_rt_radau_a[3][3] = {
     { 0.3944243147390873, 0.2920734116652285, -0.04154875212599793 },
     { 0.37640306270046725, 0.5124858261884216, 0.1111111111111111 },
 };
+
+/* T (columns: a real eigenvector of A^-1 for g, and the real and imaginary parts of one for
+ * a - i b, each scaled to a last entry 1; its last two columns are RADAU5's), S = Lambda T^-1,
+ * and g, a, b: computed from the exact A at 40 digits (mpmath) and rounded to double. */
+static const double ehspcs_rt_radau_t[3][3] = {
+    { 0.09443876248897524, -0.1412552950209542, -0.030029194105147424 },
+    { 0.2502131229653333, 0.20412935229379994, 0.3829421127572619 },
+    { 1.0, 1.0, 0.0 },
+};
+static const double ehspcs_rt_radau_s[3][3] = {
+    { 15.201485624927756, 1.192055789400528, 1.9039567605175602 },
+    { -9.669512977505947, -8.724028436822335, 3.0960432394824395 },
+    { -14.095132594995745, 5.895975725255405, -0.14412361975453447 },
+};
+static const double ehspcs_rt_radau_gamma = 3.637834252744496, ehspcs_rt_radau_alpha = 2.6810828736277523,
+                    ehspcs_rt_radau_beta = 3.0504301992474105;
 
 int ehspcs_rt_radau_init(ehspcs_rt_radau_state *state, double h)
 {
@@ -50,30 +78,51 @@ static void ehspcs_rt_radau_dense(const ehspcs_rt_radau_system *system, const eh
     }
 }
 
-/* M = I - h (A kron J), banded: row and column 3 position[i] + s. */
+/* The bandwidths of the pair system: J's, doubled, and at least 1 for the 2 x 2 blocks. */
+static int ehspcs_rt_radau_pair_band(int band)
+{
+    return 2 * band > 1 ? 2 * band : 1;
+}
+
+/* The banded factors: g I - h J (n x n, row position[i]) first, then the pair system
+ * (2n x 2n, rows 2 position[i] and 2 position[i] + 1 for w_2 and w_3 of state i). */
 static void ehspcs_rt_radau_banded(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_arrays *arrays, double h)
 {
-    const int n = system->n, size = 3 * system->n;
-    const int lower = system->layout.lower, upper = system->layout.upper;
+    const int n = system->n, lower = system->layout.lower, upper = system->layout.upper;
+    const int lower2 = ehspcs_rt_radau_pair_band(lower), upper2 = ehspcs_rt_radau_pair_band(upper);
     const int *position = system->layout.position;
-    int si, sj, i, j, k;
-    for (k = 0; k < size * (2 * lower + upper + 1); ++k) {
+    double *real = arrays->M, *pair = arrays->M + n * (2 * lower + upper + 1);
+    int i, j, k;
+    for (k = 0; k < n * (2 * lower + upper + 1) + 2 * n * (2 * lower2 + upper2 + 1); ++k) {
         arrays->M[k] = 0.0;
     }
     for (j = 0; j < n; ++j) {
         for (k = system->colptr[j]; k < system->colptr[j + 1]; ++k) {
-            const int row = system->rowind[k];
-            for (si = 0; si < 3; ++si) {
-                for (sj = 0; sj < 3; ++sj) {
-                    arrays->M[ehspcs_rt_BAND_INDEX(3 * position[row] + si, 3 * position[j] + sj, lower, upper)] =
-                        -h * ehspcs_rt_radau_a[si][sj] * arrays->J[k];
-                }
-            }
+            const int r = position[system->rowind[k]], c = position[j];
+            const double entry = -h * arrays->J[k];
+            real[ehspcs_rt_BAND_INDEX(r, c, lower, upper)] = entry;
+            pair[ehspcs_rt_BAND_INDEX(2 * r, 2 * c, lower2, upper2)] = entry;
+            pair[ehspcs_rt_BAND_INDEX(2 * r + 1, 2 * c + 1, lower2, upper2)] = entry;
         }
     }
-    for (i = 0; i < size; ++i) {
-        arrays->M[ehspcs_rt_BAND_INDEX(i, i, lower, upper)] += 1.0;
+    for (i = 0; i < n; ++i) {
+        real[ehspcs_rt_BAND_INDEX(i, i, lower, upper)] += ehspcs_rt_radau_gamma;
+        pair[ehspcs_rt_BAND_INDEX(2 * i, 2 * i, lower2, upper2)] += ehspcs_rt_radau_alpha;
+        pair[ehspcs_rt_BAND_INDEX(2 * i + 1, 2 * i + 1, lower2, upper2)] += ehspcs_rt_radau_alpha;
+        pair[ehspcs_rt_BAND_INDEX(2 * i, 2 * i + 1, lower2, upper2)] = -ehspcs_rt_radau_beta;
+        pair[ehspcs_rt_BAND_INDEX(2 * i + 1, 2 * i, lower2, upper2)] = ehspcs_rt_radau_beta;
     }
+}
+
+static int ehspcs_rt_radau_banded_factor(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_arrays *arrays)
+{
+    const int n = system->n, lower = system->layout.lower, upper = system->layout.upper;
+    const int status = ehspcs_rt_band_factor(arrays->M, n, lower, upper, arrays->pivot);
+    if (status != ehspcs_rt_OK) {
+        return status;
+    }
+    return ehspcs_rt_band_factor(arrays->M + n * (2 * lower + upper + 1), 2 * n, ehspcs_rt_radau_pair_band(lower),
+                                 ehspcs_rt_radau_pair_band(upper), arrays->pivot + n);
 }
 
 /* J = df/dx at (x, u), then M and its LU factors. */
@@ -86,7 +135,7 @@ static int ehspcs_rt_radau_factor(const ehspcs_rt_radau_system *system, ehspcs_r
     system->jacobian_x(x, u, system->params, arrays->J);
     if (system->layout.position) {
         ehspcs_rt_radau_banded(system, arrays, state->h);
-        status = ehspcs_rt_band_factor(arrays->M, size, system->layout.lower, system->layout.upper, arrays->pivot);
+        status = ehspcs_rt_radau_banded_factor(system, arrays);
     } else {
         ehspcs_rt_radau_dense(system, arrays, state->h);
         status = ehspcs_rt_lu_factor(arrays->M, size, arrays->pivot);
@@ -98,26 +147,35 @@ static int ehspcs_rt_radau_factor(const ehspcs_rt_radau_system *system, ehspcs_r
     return status;
 }
 
-/* R <- M^-1 R with the factors, in the stage-major order of R. */
+/* R <- M^-1 R with the factors, in the stage-major order of R (banded: through the
+ * transformation, b holding W in the band order: w_1 at position[i], the pair at n + 2 position[i]). */
 static void ehspcs_rt_radau_solve(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_arrays *arrays)
 {
-    const int n = system->n, size = 3 * system->n;
+    const int n = system->n, lower = system->layout.lower, upper = system->layout.upper;
     const int *position = system->layout.position;
-    int s, i;
+    const double (*t)[3] = ehspcs_rt_radau_t, (*s)[3] = ehspcs_rt_radau_s;
+    double *R = arrays->R, *b = arrays->b;
+    int i;
     if (!position) {
-        ehspcs_rt_lu_solve(arrays->M, size, arrays->pivot, arrays->R);
+        ehspcs_rt_lu_solve(arrays->M, 3 * n, arrays->pivot, R);
         return;
     }
-    for (s = 0; s < 3; ++s) {
-        for (i = 0; i < n; ++i) {
-            arrays->b[3 * position[i] + s] = arrays->R[s * n + i];
-        }
+    for (i = 0; i < n; ++i) {
+        const double r0 = R[i], r1 = R[n + i], r2 = R[2 * n + i];
+        const int p = position[i];
+        b[p] = s[0][0] * r0 + s[0][1] * r1 + s[0][2] * r2;
+        b[n + 2 * p] = s[1][0] * r0 + s[1][1] * r1 + s[1][2] * r2;
+        b[n + 2 * p + 1] = s[2][0] * r0 + s[2][1] * r1 + s[2][2] * r2;
     }
-    ehspcs_rt_band_solve(arrays->M, size, system->layout.lower, system->layout.upper, arrays->pivot, arrays->b);
-    for (s = 0; s < 3; ++s) {
-        for (i = 0; i < n; ++i) {
-            arrays->R[s * n + i] = arrays->b[3 * position[i] + s];
-        }
+    ehspcs_rt_band_solve(arrays->M, n, lower, upper, arrays->pivot, b);
+    ehspcs_rt_band_solve(arrays->M + n * (2 * lower + upper + 1), 2 * n, ehspcs_rt_radau_pair_band(lower),
+                         ehspcs_rt_radau_pair_band(upper), arrays->pivot + n, b + n);
+    for (i = 0; i < n; ++i) {
+        const int p = position[i];
+        const double w0 = b[p], w1 = b[n + 2 * p], w2 = b[n + 2 * p + 1];
+        R[i] = t[0][0] * w0 + t[0][1] * w1 + t[0][2] * w2;
+        R[n + i] = t[1][0] * w0 + t[1][1] * w1 + t[1][2] * w2;
+        R[2 * n + i] = t[2][0] * w0 + t[2][1] * w1 + t[2][2] * w2;
     }
 }
 

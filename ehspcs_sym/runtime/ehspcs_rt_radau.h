@@ -13,12 +13,15 @@ typedef void (*ehspcs_rt_vector_function)(const double *x, const double *u, cons
 
 /* How the Newton matrix I - h (A kron J) (3n x 3n) is stored and factored.  Dense: the
  * stage-major order (row s*n + i for stage s, state i), 9 n^2 doubles.  Banded (position
- * not NULL): row 3*position[i] + s, so that a fill-reducing order of the states
- * (reverse Cuthill-McKee) keeps the matrix within `lower` sub- and `upper`
- * super-diagonals, (2 lower + upper + 1) * 3n doubles (ehspcs_rt_lu.h). */
+ * not NULL): through the real/complex transformation of the stages (ehspcs_rt_radau.c),
+ * two systems in the band order of the states, row position[i] for state i, which a
+ * fill-reducing order (reverse Cuthill-McKee) keeps within `lower` sub- and `upper`
+ * super-diagonals of J: g I - h J (n x n) and the pair system (2n x 2n, rows 2 position[i]
+ * and 2 position[i] + 1, bandwidths 2 lower and 2 upper, at least 1), together
+ * n (2 l + u + 1) + 2n (2 l2 + u2 + 1) doubles (ehspcs_rt_lu.h). */
 typedef struct {
     const int *position;   /* NULL: dense; else the place of each state in the band order */
-    int lower, upper;      /* bandwidths of the Newton matrix in that order */
+    int lower, upper;      /* bandwidths of J in that order (of the states) */
 } ehspcs_rt_radau_newton_layout;
 
 /* The system a step advances. */
@@ -42,14 +45,14 @@ typedef struct {
 /* Caller-owned arrays of a step for n states (sizes in brackets). */
 typedef struct {
     double *J;       /* [non-zeros of df/dx] its values */
-    double *M;       /* [9 n^2 dense, (2 lower + upper + 1) 3n banded] LU factors of I - h (A kron J) */
+    double *M;       /* [9 n^2 dense; banded: see ehspcs_rt_radau_newton_layout] LU factors */
     int *pivot;      /* [3n] */
     double *Z;       /* [3n] stage increments */
     double *F;       /* [3n] stage derivatives */
     double *R;       /* [3n] Newton residual and correction */
     double *xs;      /* [n] a stage state */
     double *floor;   /* [n] the rounding level of a correction at the step's start (see ehspcs_rt_radau.c) */
-    double *b;       /* [3n] banded only (else unused): the correction in the band order */
+    double *b;       /* [3n] banded only (else unused): the transformed correction in the band order */
 } ehspcs_rt_radau_arrays;
 
 /* Newton stops when every correction is below tolerance * (|Z| + |x|), or below the

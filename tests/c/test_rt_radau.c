@@ -57,8 +57,8 @@ static void cubic_jacobian(const double *x, const double *u, const void *params,
     J[0] = -3.0 * x[0] * x[0];
 }
 
-/* Room for the dense Newton matrix (36) or the banded one of two states in the order
- * (0, 1): 5 sub- and 5 super-diagonals, (2*5 + 5 + 1) * 6 = 96. */
+/* Room for the dense Newton matrix (36) or the banded systems of two states, J with 1 sub-
+ * and 1 super-diagonal: 2 (2 + 1 + 1) + 4 (4 + 2 + 1) = 36 (96 leaves room to spare). */
 typedef struct {
     double J[4], M[96], Z[6], F[6], R[6], xs[2], floor[2], b[6];
     int pivot[6];
@@ -87,7 +87,7 @@ static double rotation_error(int linear, double h, int *iterations, const int *p
 {
     static storage s;
     rotation r = { 2.0, 30.0, 0, 0 };
-    ehspcs_rt_radau_system system = { 2, 0, rotation_rhs, rotation_jacobian, rotation_colptr, rotation_rowind, { NULL, 5, 5 }, 0 };
+    ehspcs_rt_radau_system system = { 2, 0, rotation_rhs, rotation_jacobian, rotation_colptr, rotation_rowind, { NULL, 1, 1 }, 0 };
     ehspcs_rt_radau_state state;
     ehspcs_rt_radau_arrays a = arrays_of(&s);
     double x[2] = { 1.0, 0.0 }, u[1] = { 0.0 };
@@ -144,7 +144,7 @@ static void failures(void)
 {
     static storage s;
     rotation r = { 2.0, 30.0, 0, 0 };
-    ehspcs_rt_radau_system system = { 2, 1, rotation_rhs, rotation_jacobian, rotation_colptr, rotation_rowind, { NULL, 5, 5 }, 0 };
+    ehspcs_rt_radau_system system = { 2, 1, rotation_rhs, rotation_jacobian, rotation_colptr, rotation_rowind, { NULL, 1, 1 }, 0 };
     ehspcs_rt_radau_state state;
     ehspcs_rt_radau_arrays a = arrays_of(&s);
     double x[2] = { 1.0, 0.0 }, u[1] = { 0.0 };
