@@ -17,10 +17,11 @@ REGISTER_LIMIT = 16
 
 
 def _outputs_function(functions: tuple[CFunction, ...], prefix: str) -> CFunction | None:
-    """``<prefix>_outputs`` when its body is whole (not calls of parts in other translation units)."""
+    """``<prefix>_outputs`` when its body is whole (not calls of parts in other translation units, nor of
+    the table form, whose arrays are static in ``<prefix>.c``)."""
     for function in functions:
         if function.signature.startswith(f"void {prefix}_outputs("):
-            whole = not any(f"{prefix}_outputs_part" in line for line in function.body)
+            whole = not any(f"{prefix}_outputs_part" in line or f"{prefix}_outputs_table" in line for line in function.body)
             return function if whole else None
     return None
 
