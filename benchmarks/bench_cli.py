@@ -25,11 +25,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -44,13 +46,21 @@ def _command(source: Path | None, args: list[str]) -> list[str]:
     return [sys.executable, "-P", "-c", _LAUNCH, str(source), *args]  # -P: no '' on sys.path, as the entry point
 
 
-def _time(command: list[str], env: dict[str, str], cwd: Path) -> float:
-    start = time.perf_counter()
+@dataclass(frozen=True)
+class Run:
+    """One command's wall time and CPU time (user + system of the child: what a loaded machine inflates least)."""
+
+    wall: float
+    cpu: float
+
+
+def _time(command: list[str], env: dict[str, str], cwd: Path) -> Run:
+    before, start = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
     done = subprocess.run(command, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    elapsed = time.perf_counter() - start
+    elapsed, after = time.perf_counter() - start, resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command[-3:])} failed: {done.stderr.strip()[:300]}")
-    return elapsed
+    return Run(elapsed, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
 
 
 FLOORS = (
@@ -61,7 +71,7 @@ FLOORS = (
 )
 
 
-def _once(command: list[str], env: dict[str, str], fresh_cache: bool | str) -> float:
+def _once(command: list[str], env: dict[str, str], fresh_cache: bool | str) -> Run:
     if fresh_cache == "elsewhere":
         with tempfile.TemporaryDirectory(prefix="ehspcs-bench-cwd-") as folder:
             return _time(command, env, Path(folder))
@@ -95,12 +105,12 @@ def _side(source: Path | None, work: Path, rows=ROWS) -> tuple[dict[str, str], d
 
 
 def _measure(sides: dict[str, Path | None], root: Path, runs: int, report_runs: int,
-             rows=ROWS) -> tuple[dict[str, dict[str, list[float]]], dict[str, list[float]]]:
+             rows=ROWS) -> tuple[dict[str, dict[str, list[Run]]], dict[str, list[Run]]]:
     """Every row for every side, the sides interleaved run by run (so a change in the machine's load hits all alike),
     and the floors, one run of each after every round."""
     prepared = {name: _side(source, root / name, rows) for name, source in sides.items()}
-    times: dict[str, dict[str, list[float]]] = {name: {} for name in sides}
-    floors: dict[str, list[float]] = {}
+    times: dict[str, dict[str, list[Run]]] = {name: {} for name in sides}
+    floors: dict[str, list[Run]] = {}
     for row, arguments, fresh in rows:
         count = report_runs if row.startswith("report") else runs
         for _ in range(count):
@@ -115,8 +125,17 @@ def _measure(sides: dict[str, Path | None], root: Path, runs: int, report_runs: 
     return times, floors
 
 
-def _cell(times: list[float] | None) -> str:
-    return f"{statistics.median(times):.3f} s (min {min(times):.3f})" if times else ""
+def _cell(runs: list[Run] | None) -> str:
+    if not runs:
+        return ""
+    walls = [r.wall for r in runs]
+    return f"{statistics.median(walls):.3f} s (min {min(walls):.3f}), CPU {statistics.median(r.cpu for r in runs):.3f} s"
+
+
+def _ratio(before: list[Run], now: list[Run]) -> str:
+    wall = statistics.median(r.wall for r in before) / statistics.median(r.wall for r in now)
+    cpu = statistics.median(r.cpu for r in before) / statistics.median(r.cpu for r in now)
+    return f" {wall:.1f}x (CPU {cpu:.1f}x) |"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -139,7 +158,7 @@ def main(argv: list[str] | None = None) -> None:
     print("| command | " + ("before | " if before else "") + "now | " + ("before / now |" if before else ""))
     print("| --- | " + ("--- | " if before else "") + "--- | " + ("--- |" if before else ""))
     for name, row in times["now"].items():
-        ratio = f" {statistics.median(before[name]) / statistics.median(row):.1f}x |" if before else ""
+        ratio = _ratio(before[name], row) if before else ""
         print(f"| {name} | " + (f"{_cell(before[name])} | " if before else "") + f"{_cell(row)} |" + ratio)
     for name, row in times["entry"].items():
         print(f"| {name}, installed `ehspcs-gen` | " + ("| " if before else "") + f"{_cell(row)} |" + (" |" if before else ""))

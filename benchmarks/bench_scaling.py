@@ -39,6 +39,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 SIZES = (10, 100, 1_000, 2_000, 10_000, 20_000, 50_000, 100_000)
 STAGES = ("parse", "causality", "equations", "matrices", "numeric", "codegen", "compile")
@@ -46,7 +47,12 @@ STAGES = ("parse", "causality", "equations", "matrices", "numeric", "codegen", "
 ONE_SIZE = r"""
 import json, resource, sys, tempfile, time
 from pathlib import Path
+if sys.argv[5]:  # another copy of the sources (--before): first on sys.path, the editable install's finder removed
+    sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__module__.startswith("__editable__")]
+    sys.path.insert(0, sys.argv[5])  # before '' (this checkout), which still gives benchmarks/
 from benchmarks.lumped_line import lumped_line_model
+import ehspcs_sym
+assert not sys.argv[5] or ehspcs_sym.__file__.startswith(sys.argv[5]), ehspcs_sym.__file__
 from ehspcs_sym.causality import assign_causality
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.codegen.build import compile_shared
@@ -60,40 +66,46 @@ import scipy.sparse  # imported before the clock starts, like the rest
 def peak_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-lumps, render_c, compile_c = int(sys.argv[1]), sys.argv[2] == "1", sys.argv[3] == "1"
-result = {"lumps": lumps, "imports_mb": peak_mb()}
+lumps, render_c, compile_c, until = int(sys.argv[1]), sys.argv[2] == "1", sys.argv[3] == "1", sys.argv[4]
+result = {"lumps": lumps, "imports_mb": peak_mb(), "states": 2 * lumps}
 text = lumped_line_model(lumps)
 def stage(name, function, *args):
     start, cpu = time.perf_counter(), time.process_time()
     value = function(*args)
     result[name], result[name + "_cpu"] = time.perf_counter() - start, time.process_time() - cpu
     return value
-graph = stage("parse", parse_model, text, f"line_{lumps}.toml")
-causal = stage("causality", assign_causality, graph)
 def equations(causal):
     with paused_collection():  # as compile_graph runs them
         system = derive_equations(causal)
         check_laws(system)
     return system
-system = stage("equations", equations, causal)
-space = stage("matrices", linearise, system)
-numeric = stage("numeric", space.numeric_sparse, graph.parameter_values)
-if render_c:
-    sources = stage("codegen", render_library, system, CLibraryOptions(prefix="line", banner="benchmark"))
-if render_c and compile_c:
-    with tempfile.TemporaryDirectory() as scratch:
-        stage("compile", compile_shared, sources, Path(scratch) / "libline.so")
-result["states"] = len(system.states)
-result["nonzeros"] = sum(m.nnz for m in (numeric.A, numeric.B, numeric.C, numeric.D))
+def run():
+    graph = stage("parse", parse_model, text, f"line_{lumps}.toml")
+    if until == "parse":
+        return
+    causal = stage("causality", assign_causality, graph)
+    if until == "causality":
+        return
+    system = stage("equations", equations, causal)
+    space = stage("matrices", linearise, system)
+    numeric = stage("numeric", space.numeric_sparse, graph.parameter_values)
+    result["states"] = len(system.states)
+    result["nonzeros"] = sum(m.nnz for m in (numeric.A, numeric.B, numeric.C, numeric.D))
+    if render_c:
+        sources = stage("codegen", render_library, system, CLibraryOptions(prefix="line", banner="benchmark"))
+    if render_c and compile_c:
+        with tempfile.TemporaryDirectory() as scratch:
+            stage("compile", compile_shared, sources, Path(scratch) / "libline.so")
+run()
 result["peak_mb"] = peak_mb()
 print(json.dumps(result))
 """
 
 
-def measure(lumps: int, render_c: bool, compile_c: bool) -> dict:
-    """One size in a fresh process."""
-    command = [sys.executable, "-c", ONE_SIZE, str(lumps), "1" if render_c else "0", "1" if compile_c else "0"]
-    completed = subprocess.run(command, capture_output=True, text=True)
+def measure(lumps: int, render_c: bool, compile_c: bool, until: str = "", source: str = "") -> dict:
+    """One size in a fresh process (``source``: another copy of the sources; ``until``: the last stage run)."""
+    command = [sys.executable, "-c", ONE_SIZE, str(lumps), "1" if render_c else "0", "1" if compile_c else "0", until, source]
+    completed = subprocess.run(command, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
     if completed.returncode != 0:
         tail = (completed.stderr.strip().splitlines() or ["(no output)"])[-1]
         return {"lumps": lumps, "error": tail}
@@ -154,11 +166,11 @@ def inspect_main(sizes: list[int]) -> None:
 def _row(result: dict) -> str:
     if "error" in result:
         return f"| {result['lumps']} | failed: {result['error']} |"
-    cells = [f"{result[s]:.3f}" if s in result else "-" for s in STAGES]
+    cells = [f"{result[s]:.3f} ({result[s + '_cpu']:.3f})" if s in result else "-" for s in STAGES]
     total = sum(result.get(s, 0.0) for s in STAGES)
     cpu = sum(result.get(s + "_cpu", 0.0) for s in STAGES)
     return (
-        f"| {result['lumps']} | {result['states']} | {result['nonzeros']} | " + " | ".join(cells)
+        f"| {result['lumps']}{result.get('side', '')} | {result['states']} | {result.get('nonzeros', '-')} | " + " | ".join(cells)
         + f" | {total:.3f} | {cpu:.3f} | {result['peak_mb']:.0f} |"
     )
 
@@ -169,6 +181,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--max-n", type=int, default=None, help="leave out sizes above this N")
     parser.add_argument("--codegen-max-n", type=int, default=2_000, help="render the C library only up to this N")
     parser.add_argument("--compile-max-n", type=int, default=1_000, help="compile the C library only up to this N")
+    parser.add_argument("--until", choices=("parse", "causality"), default="",
+                        help="stop after this stage (the model reader and causality alone, at any size)")
+    parser.add_argument("--before", metavar="SRC", default="",
+                        help="another copy of the sources (the folder holding ehspcs_sym/), run before each N of this one")
     parser.add_argument("--inspect", action="store_true", help="time `ehspcs-gen inspect MODEL --json --sparse` instead "
                         "(default sizes: N = 2000 and 20000)")
     args = parser.parse_args(argv)
@@ -176,19 +192,26 @@ def main(argv: list[str] | None = None) -> None:
         inspect_main(args.lumps or [2_000, 20_000])
         return
     sizes = [n for n in (args.lumps or SIZES) if args.max_n is None or n <= args.max_n]
-    print("| N | states | non-zeros | " + " | ".join(f"{s} (s)" for s in STAGES) + " | total (s) | total CPU (s) | peak MB |")
+    print("| N | states | non-zeros | " + " | ".join(f"{s} (s, CPU)" for s in STAGES) + " | total (s) | total CPU (s) | peak MB |")
     print("| " + " | ".join(["---"] * (len(STAGES) + 6)) + " |")
     results = []
     for lumps in sizes:
-        result = measure(lumps, lumps <= args.codegen_max_n, lumps <= args.compile_max_n)
+        options = (lumps <= args.codegen_max_n, lumps <= args.compile_max_n, args.until)
+        if args.before:
+            old = {**measure(lumps, *options, source=str(Path(args.before).resolve())), "side": " (before)"}
+            print(_row(old), flush=True)
+        result = measure(lumps, *options)
         results.append(result)
         print(_row(result), flush=True)
+        if args.before and "error" not in old and "error" not in result:
+            ratios = [f"{s} {old[s + '_cpu'] / result[s + '_cpu']:.2f}x" for s in STAGES if s in old and s in result]
+            print(f"N = {lumps}, CPU before / now: " + ", ".join(ratios), flush=True)
     done = {r["lumps"]: r for r in results if "error" not in r}
     if done:
         print(f"imports alone: {min(r['imports_mb'] for r in done.values()):.0f} MB resident")
     derive = ("parse", "causality", "equations", "matrices", "numeric")
     for small, large in ((100, 1_000), (2_000, 20_000), (1_000, 10_000), (10_000, 100_000)):
-        if small in done and large in done:
+        if small in done and large in done and all(s in done[small] for s in derive):
             wall = sum(done[large][s] for s in derive) / sum(done[small][s] for s in derive)
             cpu = sum(done[large][s + "_cpu"] for s in derive) / sum(done[small][s + "_cpu"] for s in derive)
             print(f"text -> numeric sparse A, B, C, D: t(N={large}) / t(N={small}) = {wall:.1f} wall, {cpu:.1f} CPU (linear: 10)")
