@@ -10,6 +10,11 @@ timed between the rows: ``python -c pass`` (the interpreter's own start),
 sum (which imports ``sympy.tensor`` and ``sympy.combinatorics``): what a
 fresh ``inspect`` cannot go below while it derives with sympy.
 ``--only inspect`` keeps the rows whose command starts so.
+
+``--parts`` instead splits a fresh ``inspect`` of the built-in model into its
+parts, in a new process each run: the CPU time of each import (sympy, numpy,
+jsonschema, ehspcs_sym's own modules) and of each stage (parse, causality,
+equations, law checks, linearise, numeric, text), median of ``--runs``.
 ``PYTHONDONTWRITEBYTECODE`` is dropped, so the first run of each side writes
 its ``.pyc`` files, as an ordinary installation has them.
 
@@ -125,6 +130,52 @@ def _measure(sides: dict[str, Path | None], root: Path, runs: int, report_runs: 
     return times, floors
 
 
+PARTS = r"""
+import json, time
+parts, mark = {}, [time.process_time()]
+def done(name):
+    now = time.process_time()
+    parts[name], mark[0] = now - mark[0], now
+import argparse, hashlib; done("standard library")
+import sympy; done("import sympy")
+import numpy; done("import numpy")
+import jsonschema; done("import jsonschema")
+import ehspcs_sym.cli, ehspcs_sym.pipeline, ehspcs_sym.display, ehspcs_sym.statespace, ehspcs_sym.analysis.stiffness
+done("import ehspcs_sym modules")
+from ehspcs_sym.analysis.stiffness import regularisation_notes
+from ehspcs_sym.causality import assign_causality
+from ehspcs_sym.display import inspect_text
+from ehspcs_sym.equations import derive_equations
+from ehspcs_sym.laws import check_laws
+from ehspcs_sym.model.format import load_model
+from ehspcs_sym.statespace import linearise
+graph = load_model(None); done("parse (with sympy's first sum: sympy.tensor, sympy.combinatorics)")
+causal = assign_causality(graph); done("causality")
+system = derive_equations(causal); done("equations")
+check_laws(system); done("law checks")
+space = linearise(system, {}); done("linearise")
+numeric = space.numeric(graph.parameter_values); done("numeric")
+inspect_text(system, space, numeric); regularisation_notes(system, space, numeric); done("text and notes")
+print(json.dumps(parts))
+"""
+
+
+def parts_main(runs: int) -> None:
+    """The CPU of each part of a fresh ``inspect`` (a new process each run; the parts as the pipeline runs them)."""
+    import json
+
+    found: dict[str, list[float]] = {}
+    for _ in range(runs):
+        done = subprocess.run([sys.executable, "-c", PARTS], capture_output=True, text=True, check=True, cwd=REPO)
+        for name, cpu in json.loads(done.stdout).items():
+            found.setdefault(name, []).append(cpu)
+    total = sum(statistics.median(v) for v in found.values())
+    print(f"CPU of a fresh inspect by part, median of {runs} processes (total {total * 1000:.0f} ms):\n")
+    print("| part | CPU (ms) | share |\n| --- | --- | --- |")
+    for name, values in found.items():
+        print(f"| {name} | {statistics.median(values) * 1000:.1f} | {statistics.median(values) / total:.0%} |")
+
+
 def _cell(runs: list[Run] | None) -> str:
     if not runs:
         return ""
@@ -145,7 +196,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--runs", type=int, default=5, help="runs of each quick command (default 5)")
     parser.add_argument("--report-runs", type=int, default=3, help="runs of report (default 3)")
     parser.add_argument("--only", metavar="COMMAND", help="only the rows of this command (e.g. inspect)")
+    parser.add_argument("--parts", action="store_true", help="the CPU of each part of a fresh inspect instead")
     args = parser.parse_args(argv)
+    if args.parts:
+        parts_main(args.runs)
+        return
     rows = tuple(row for row in ROWS if args.only is None or row[1][0] == args.only)
     sides = {"now": args.after.resolve(), **({"before": args.before.resolve()} if args.before else {}), "entry": None}
     with tempfile.TemporaryDirectory(prefix="ehspcs-bench-") as scratch:
