@@ -24,15 +24,18 @@ from tests import test_textbook as textbook
 
 
 def both_loops(system, folder):
-    """The library as generated (register loop) and rendered with the register loop left out."""
+    """The library as generated (register loop), rendered with the register loop left out, and that
+    compiled without SSE2 (the scalar code other architectures run)."""
     sources = render_library(system, CLibraryOptions(system.graph.name, "test"))
     assert "_register_loop(" in sources[f"{system.graph.name}_loop.c"]
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(loop_context, "REGISTER_LIMIT", 0)
         general = render_library(system, CLibraryOptions(system.graph.name, "test"))
     assert "_register_loop(" not in general[f"{system.graph.name}_loop.c"]
-    return [CompiledModel(system, compile_shared(files, folder / label / f"lib{system.graph.name}.so"), system.graph.name)
-            for label, files in (("registers", sources), ("general", general))]
+    # the third: the general loop without SSE2, as a compiler for another architecture builds it
+    builds = (("registers", sources, ()), ("general", general, ()), ("portable", general, ("-U__SSE2__",)))
+    return [CompiledModel(system, compile_shared(files, folder / label / f"lib{system.graph.name}.so", flags), system.graph.name)
+            for label, files, flags in builds]
 
 
 def run_both(models, design, transition, x_ref, load):
@@ -79,7 +82,8 @@ def test_the_register_loop_gives_the_bits_of_the_general_loop(paper):
         second = loop.run(x, x_ref[9000:], load[9000:])
         runs.append([np.concatenate([a, b]) for a, b in zip(first[:3], second[:3])] + [first[3] or second[3], x, bytes(loop.state)])
     assert runs[0][3] is None and np.ptp(runs[0][1][:, design.input_u]) > 100.0  # it ran and the controller moved
-    assert_same_bits(runs[0], runs[1])
+    for other in runs[1:]:
+        assert_same_bits(runs[0], other)
 
 
 def test_a_result_that_is_not_finite_stops_both_loops_alike(paper):
@@ -89,9 +93,10 @@ def test_a_result_that_is_not_finite_stops_both_loops_alike(paper):
     x_ref = np.full(200, 1e-3)
     load = np.zeros(200)
     load[40] = np.inf
-    first, second = run_both(models, design, transition, x_ref, load)
+    first, *others = run_both(models, design, transition, x_ref, load)
     assert first[3] == 40 and not np.all(np.isfinite(first[4]))
-    assert_same_bits(first, second)
+    for other in others:
+        assert_same_bits(first, other)
 
 
 def test_an_odd_number_of_states_without_a_load_input(paper, tmp_path):
@@ -103,6 +108,7 @@ def test_an_odd_number_of_states_without_a_load_input(paper, tmp_path):
     design = dataclasses.replace(paper[1], input_u=0, input_load=-1, output_x=1, output_v=0, u_max=5.0)
     models = both_loops(system, tmp_path)
     x_ref = np.where(np.arange(3000) > 10, 0.5, 0.0)
-    first, second = run_both(models, design, zero_order_hold(numeric, 1e-4), x_ref, np.zeros(3000))
+    first, *others = run_both(models, design, zero_order_hold(numeric, 1e-4), x_ref, np.zeros(3000))
     assert first[3] is None and np.ptp(first[0][:, 2]) > 0.0
-    assert_same_bits(first, second)
+    for other in others:
+        assert_same_bits(first, other)
