@@ -37,7 +37,10 @@ problems are its constants', and the sign and size of a product of powers
 follow exactly from the signs and magnitudes of the values
 (:func:`ehspcs_sym.linear.monomial_is_safe`).  When that does not prove
 every constant a positive (C, I, R) or non-zero (TF, GY) finite double, the
-general checks run and word the problems.
+general checks run and word the problems.  In any other model, a linear C
+or I whose state is 0 at the operating point and whose constant is so
+proved needs no evaluation either (:func:`proved_storages`); the rest is
+evaluated.
 """
 
 from __future__ import annotations
@@ -55,7 +58,7 @@ from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import BondGraph, Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.model.checks import parameter_problems
 from ehspcs_sym.derivatives import partial_derivative
-from ehspcs_sym.linear import element_constants, monomial_is_safe
+from ehspcs_sym.linear import element_constants, monomial_is_safe, monomial_of
 
 ONE_SIDED_STEP = sympy.Rational(1, 10**40)
 """Offset of the one-sided slopes (exact; evaluated with 60 significant digits)."""
@@ -93,7 +96,7 @@ def law_problems(
         return [f"{graph.source}: {unknown[0]!r} is not a parameter"]
     if passes_exactly(system, merged, at):
         return []
-    return _evaluated_problems(system, merged, at)
+    return _evaluated_problems(system, merged, at, proved_storages(system, merged, at))
 
 
 def passes_exactly(system: SymbolicSystem, values: Mapping[str, float], at: Mapping[str, float] | None = None) -> bool:
@@ -122,8 +125,38 @@ def constants_proved(graph: BondGraph, values: Mapping[str, float]) -> bool:
     return all(monomial_is_safe(c, m, values, positive=kinds[name] in _WHAT) for name, (c, m) in constants.items())
 
 
-def _evaluated_problems(system: SymbolicSystem, merged: Mapping[str, float], at: Mapping[str, float] | None) -> list[str]:
-    """:func:`law_problems` by evaluating every law, energy and denominator at 60 digits."""
+def proved_storages(system: SymbolicSystem, values: Mapping[str, float], at: Mapping[str, float] | None = None) -> frozenset[str]:
+    """The linear C and I whose law and energy checks are proved to pass, in any model.
+
+    A C or I in integral causality with a constant ``value`` that is a
+    monomial proved a positive finite double (:func:`~ehspcs_sym.linear.monomial_is_safe`),
+    at an operating point where its state is 0: its law ``q/C`` is 0 there,
+    its slope the constant, its energy ``q**2/(2*C)`` 0, and no denominator
+    of its law (the constant's parameters) is zero.  The other checks
+    (parameter values, resistors, nonlinear laws, derived denominators) run
+    as always.
+    """
+    if not all(map(math.isfinite, values.values())):
+        return frozenset()
+    parameters = frozenset(values)
+    causal, point = system.causal, at or {}
+    proved = set()
+    for element in system.graph.storages:
+        law = element.law
+        if law.linear_value is None or law.energy is not None or point.get(element.state, 0) != 0:
+            continue
+        if causal.storage_causality(element.name) is not StorageCausality.INTEGRAL:
+            continue
+        constant = monomial_of(law.linear_value, parameters)
+        if constant is not None and monomial_is_safe(*constant, values, positive=True):
+            proved.add(element.name)
+    return frozenset(proved)
+
+
+def _evaluated_problems(
+    system: SymbolicSystem, merged: Mapping[str, float], at: Mapping[str, float] | None, proved: frozenset[str] = frozenset()
+) -> list[str]:
+    """:func:`law_problems` by evaluating every law, energy and denominator at 60 digits, except the ``proved`` storages'."""
     graph = system.graph
     problems = [f"{graph.source}: {p}" for p in parameter_problems(graph, merged)]
     if problems:
@@ -133,10 +166,11 @@ def _evaluated_problems(system: SymbolicSystem, merged: Mapping[str, float], at:
     point.update({s: sympy.Integer(0) for s in (*system.state_symbols, *system.input_symbols) if s not in point})
     context = _Context(system, {**numbers, **point})
     for element in graph.elements:
-        if element.law is not None:
+        if element.law is not None and element.name not in proved:
             problems += context.law(element)
     for name, energy in zip(system.storages, system.stored_energy):
-        problems += context.energy(name, energy)
+        if name not in proved:
+            problems += context.energy(name, energy)
     modulated = any(e.kind in (ElementKind.MTF, ElementKind.MGY) for e in graph.elements)
     if system.algebraic_loops or system.merged or modulated or context.solved_laws():
         problems += context.derived_denominators()

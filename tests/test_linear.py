@@ -20,7 +20,7 @@ from benchmarks.lumped_line import lumped_line_model
 from ehspcs_sym.causality import assign_causality
 from ehspcs_sym.equations import derive_equations
 from ehspcs_sym.errors import ModelError
-from ehspcs_sym.laws import _evaluated_problems, law_problems, passes_exactly
+from ehspcs_sym.laws import _evaluated_problems, law_problems, passes_exactly, proved_storages
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.linear import ExactStateSpace, linear_state_space, monomial_is_safe, monomial_of
 from ehspcs_sym.model.format import load_model, parse_model
@@ -86,6 +86,31 @@ def test_the_paper_model_is_proved_and_its_refusals_keep_their_words(plain):
 
             check_laws(plain, {name: value})
         assert caught.value.problems == tuple(problems)
+
+
+@pytest.mark.parametrize("path", [None, MODELS / "rigid_ehspcs.toml", MODELS / "ehspcs_engineering_units.toml",
+                                  Path(__file__).parents[1] / "ehspcs_sym" / "data" / "ehspcs_rig.toml"],
+                         ids=["builtin", "rigid", "engineering", "rig"])
+def test_proved_storages_in_any_model_change_no_check(path):
+    """Skipping the proved linear storages gives the same problems as evaluating every law, word for word."""
+    import random
+
+    system = compile_graph(load_model(path))
+    rng = random.Random(8)
+    names = list(system.graph.parameter_values)
+    storages = [e for e in system.graph.storages if e.state and e.state in {s.name for s in system.states}]
+    points = [None, {storages[0].state: 1e300}, {storages[-1].state: 2.0, **({system.inputs[0]: 5.0} if system.inputs else {})}]
+    skipped = refused = 0
+    for moved in (None, 0.0, -1.0, 1e-320, 1e300):  # one value moved: to zero, negative, tiny, huge
+        values = dict(system.graph.parameter_values)
+        if moved is not None:
+            values[rng.choice(names)] = moved
+        for at in points:
+            skipped += len(proved_storages(system, values, at))
+            problems = law_problems(system, values, at)
+            assert problems == _evaluated_problems(system, values, at, frozenset())
+            refused += bool(problems)
+    assert skipped > 0 and refused > 0
 
 
 def test_models_outside_the_class_take_the_general_check():
