@@ -17,6 +17,7 @@ import re
 import numpy as np
 import pytest
 import sympy
+from scipy.integrate import solve_ivp
 
 from benchmarks.lumped_line import lumped_line_model
 from ehspcs_sym.codegen.build import CompiledModel, compile_shared
@@ -153,3 +154,35 @@ def test_the_form_is_chosen_by_size_and_no_array_above_the_limit_is_nx_by_nx():
     nx = len(large.states)
     sizes = [int(n) for text in files.values() for n in re.findall(r"\[(\d+)\]", text)]
     assert max(sizes) < nx * nx
+
+
+def test_a_large_nonlinear_model_mixes_tables_and_straight_line_rows(tmp_path):
+    """The 51-lump line draining through a turbulent orifice (e = k f|f|) instead of a linear resistor:
+    by default (102 states) its affine rows are tables and the orifice's rows straight-line; the C
+    agrees with sympy.lambdify at random points, and 200 of its banded Radau steps (the transformed
+    stages, Newton iterating) under a constant inflow agree with scipy's adaptive Radau (rtol 1e-8) on
+    the same, just checked, RHS and Jacobian to 1e-5 of the largest state (they agree to 3e-7)."""
+    text = lumped_line_model(LUMPS).replace('R_tank = { kind = "R", value = "R_t" }',
+                                            'R_tank = { kind = "R", effort = "R_t*f(R_tank)*abs(f(R_tank))" }')
+    system = compile_graph(parse_model(text.replace("R_t = 1e9", "R_t = 1e17"), "orifice_line.toml"))
+    (library,) = _libraries([(system, None, "oline")], tmp_path)
+    source = render_library(system, CLibraryOptions("oline", "test"))["oline.c"]
+    assert "oline_rhs_table" in source and "fabs(" in source  # tables, and the orifice's |f| straight-line
+    reference = reference_functions(system)
+    p = np.array([system.graph.parameter_values[n] for n in system.parameters])
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        x, u = random_point(system, rng)
+        for quantity in ("rhs", "bond_effort", "bond_flow", "bond_power", "dissipation"):
+            expected = np.array(reference[quantity](x, u, p), dtype=float).ravel()
+            np.testing.assert_allclose(getattr(library, quantity)(x, u), expected, rtol=1e-12, atol=1e-300, err_msg=quantity)
+        np.testing.assert_allclose(library.jacobian_x_csc(x, u).toarray().ravel(), reference["jacobian_x"](x, u, p),
+                                   rtol=1e-12, atol=1e-300)
+    n, held = len(system.states), np.array([1e-6])
+    exact = solve_ivp(lambda t, y: library.rhs(y, held), (0.0, 0.02), np.zeros(n), method="Radau", rtol=1e-8, atol=1e-16,
+                      jac=lambda t, y: library.jacobian_x_csc(y, held)).y[:, -1]
+    x = np.zeros(n)
+    for _ in range(200):
+        x = library.step(x, held, 1e-4)
+    assert np.abs(exact).max() > 0
+    np.testing.assert_allclose(x, exact, rtol=0, atol=1e-5 * np.abs(exact).max())
