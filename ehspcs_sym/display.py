@@ -26,13 +26,22 @@ def _sparse(shape: tuple[int, int], entries: list[tuple[int, int, Any]]) -> dict
     }
 
 
-def _symbolic_matrix(space: StateSpace, name: str, sparse: bool) -> Any:
+def _printed(expression: Any, texts: dict) -> str:
+    """``str(expression)``, printed once per distinct expression (a line of N lumps has a handful of distinct
+    entries among its 5N: sympy's equality is structural, ``2`` and ``2.0`` unequal, so equal ones print alike)."""
+    text = texts.get(expression)
+    if text is None:
+        text = texts[expression] = str(expression)
+    return text
+
+
+def _symbolic_matrix(space: StateSpace, name: str, sparse: bool, texts: dict) -> Any:
     entries, (rows, cols) = space.entries[name], space.shape(name)
     if sparse:
-        return _sparse((rows, cols), [(r, c, str(v)) for (r, c), v in entries.items()])
+        return _sparse((rows, cols), [(r, c, _printed(v, texts)) for (r, c), v in entries.items()])
     dense = [["0"] * cols for _ in range(rows)]
     for (r, c), value in entries.items():
-        dense[r][c] = str(value)
+        dense[r][c] = _printed(value, texts)
     return dense
 
 
@@ -78,7 +87,8 @@ def inspect_json(system: SymbolicSystem, space: StateSpace, numeric: NumericStat
     }
     for name in MATRIX_NAMES:
         result[name] = _numeric_matrix(space, numeric, name, sparse)
-    result["symbolic"] = {name: _symbolic_matrix(space, name, sparse) for name in MATRIX_NAMES}
+    texts: dict = {}
+    result["symbolic"] = {name: _symbolic_matrix(space, name, sparse, texts) for name in MATRIX_NAMES}
     result["merged"] = [
         {
             "element": m.element,
@@ -122,10 +132,11 @@ def inspect_text(system: SymbolicSystem, space: StateSpace, numeric: NumericStat
     lines += ["", f"{title}, non-zero entries (symbolic = value):"]
     rows = {"A": space.states, "B": space.states, "C": space.outputs, "D": space.outputs}
     cols = {"A": space.states, "B": space.inputs, "C": space.states, "D": space.inputs}
+    texts: dict = {}
     for name in MATRIX_NAMES:
         array = getattr(numeric, name)
         for (r, c), entry in sorted(space.entries[name].items()):
-            lines.append(f"  {name}[{rows[name][r]}, {cols[name][c]}] = {entry} = {array[r, c]:.6g}")
+            lines.append(f"  {name}[{rows[name][r]}, {cols[name][c]}] = {_printed(entry, texts)} = {array[r, c]:.6g}")
     return "\n".join(lines) + "\n"
 
 
