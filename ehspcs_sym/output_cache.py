@@ -97,16 +97,18 @@ def _model_digest(model: str | None) -> str | None:
 def _imports_depend_on_folder(path: list[str] | None = None) -> bool:
     """Whether ``sys.path`` has an entry read relative to the working directory (``''`` or ``.`` with ``python -c``).
 
-    An entry claimed by a path hook of its own (an editable install's finder) is no folder; any other relative
-    entry, or one no finder has claimed yet, counts as the working directory.
+    A relative entry that names nothing on disk and is claimed by a path hook of its own (an editable install's
+    finder) is no folder; any other relative entry (a folder, a zip file, one no finder has claimed yet) counts as
+    the working directory.
     """
     from importlib.machinery import FileFinder
+    from zipimport import zipimporter
 
     for entry in path if path is not None else sys.path:
         if os.path.isabs(entry):
             continue
         finder = sys.path_importer_cache.get(entry)
-        if finder is None or isinstance(finder, FileFinder):
+        if finder is None or isinstance(finder, (FileFinder, zipimporter)) or os.path.lexists(entry):
             return True
     return False
 

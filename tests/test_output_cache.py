@@ -123,3 +123,15 @@ def test_the_same_inspect_from_another_folder_answers_from_the_cache(tmp_path):
     assert not repeated[3] and repeated[1] == one[1]
     # a folder on sys.path (python -c puts '' there) may hold modules that shadow others: then it is part of the key
     assert _inspect_in(second, cache, safe_path=False)[3]
+
+
+def test_a_relative_entry_of_sys_path_puts_the_folder_in_the_key(tmp_path, monkeypatch):
+    from ehspcs_sym.output_cache import _imports_depend_on_folder
+
+    monkeypatch.chdir(tmp_path)
+    assert not _imports_depend_on_folder([str(tmp_path)])
+    assert _imports_depend_on_folder([""]) and _imports_depend_on_folder(["."]) and _imports_depend_on_folder(["lib.zip"])
+    (tmp_path / "hooked").mkdir()  # a name a hook claims, but also a folder here: the folder counts
+    monkeypatch.setitem(sys.path_importer_cache, "hooked", object())
+    monkeypatch.setitem(sys.path_importer_cache, "placeholder-of-a-hook", object())
+    assert _imports_depend_on_folder(["hooked"]) and not _imports_depend_on_folder(["placeholder-of-a-hook"])
