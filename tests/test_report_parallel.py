@@ -94,3 +94,33 @@ def test_a_nonlinear_plant_starts_from_the_rest_state_to_the_last_bit():
     plant = Plant(linearise(rig), library=None)
     assert plant.rest_state(rig, 0.0) == rest_state(rig, 0.0)
     assert plant.steady_equations(rig) is plant.steady_equations(rig)  # the capability check reuses them
+    point = plant.rest_state(rig, 0.0)
+    shared = plant.linearised_at(rig, point)
+    assert plant.linearised_at(rig, dict(point)) is shared
+    values = rig.graph.parameter_values
+    assert (shared.numeric(values).A == linearise(rig, at=point).numeric(values).A).all()
+
+
+def _steps_one_by_one(sizes, h):
+    """The oracle: walk the steps sample by sample, as the replay's sizes were read before."""
+    counts, position = [], 0
+    while position < len(sizes):
+        m = int(round(h / sizes[position]))
+        counts.append(m)
+        position += m
+    return counts
+
+
+def test_the_steps_of_each_sample_are_read_off_in_one_pass():
+    import numpy as np
+
+    from ehspcs_sym.analysis.energy_states import _steps_per_sample
+
+    h = 1e-4
+    rng = np.random.default_rng(7)
+    for per_sample in ([1], [2, 2, 4, 1, 1, 2, 8, 8], list(rng.choice([1, 2, 4, 16, 4096], size=500))):
+        sizes = np.concatenate([np.full(m, h / m) for m in per_sample])
+        assert list(_steps_per_sample(sizes, h)) == _steps_one_by_one(sizes, h) == list(per_sample)
+    assert list(_steps_per_sample(np.zeros(0), h)) == []
+    with pytest.raises(EhspcsError, match="whole samples"):
+        _steps_per_sample(np.full(3, h / 2), h)  # one and a half samples of two steps

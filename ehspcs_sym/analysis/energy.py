@@ -173,9 +173,10 @@ def power_samples(system: SymbolicSystem, trajectory: Trajectory, compiled=None,
     variables = [*system.state_symbols, *system.input_symbols]
     table = np.hstack([trajectory.states, trajectory.inputs])
     stage_forms = _stage_forms(system, terms)
+    stage_functions = terms.power_functions[len(terms.powers) - len(system.stage_powers):] if terms else [None] * len(stage_forms)
     samples: dict[str, np.ndarray] = {}
-    for name, power, q in zip(system.stage_names, system.stage_powers, stage_forms):
-        samples[f"P_{name}"] = np.einsum("ki,ij,kj->k", table, q, table) if q is not None else _evaluate(power, variables, system, table)
+    for name, power, q, function in zip(system.stage_names, system.stage_powers, stage_forms, stage_functions):
+        samples[f"P_{name}"] = np.einsum("ki,ij,kj->k", table, q, table) if q is not None else _evaluate(function or power, variables, system, table)
     components = {e.name: e.component or "other" for e in system.graph.elements}
     for component in dict.fromkeys(components[r] for r in system.resistors):
         columns = [k for k, r in enumerate(system.resistors) if components[r] == component]
@@ -359,9 +360,10 @@ def samples_csv(trajectory: Trajectory, samples: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _evaluate(expression: sympy.Expr, variables, system: SymbolicSystem, rows: np.ndarray) -> np.ndarray:
-    """``expression`` at every row of ``rows`` (columns in the order of ``variables``), vectorised."""
-    function = sympy.lambdify([variables, system.parameter_symbols], expression, "numpy")
+def _evaluate(expression: sympy.Expr | Callable, variables, system: SymbolicSystem, rows: np.ndarray) -> np.ndarray:
+    """``expression`` at every row of ``rows`` (columns in the order of ``variables``), vectorised; an expression
+    already lambdified (:attr:`EnergyTerms.power_functions`) is called as it is."""
+    function = sympy.lambdify([variables, system.parameter_symbols], expression, "numpy") if isinstance(expression, sympy.Basic) else expression
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     return np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],)).copy()
 

@@ -63,13 +63,21 @@ def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Ex
 
 
 def _steps_per_sample(sizes: np.ndarray, h: float) -> np.ndarray:
-    """How many steps each sample took, from the step sizes in order (sample k took m equal steps of h/m)."""
-    counts, position = [], 0
-    while position < len(sizes):
-        m = int(round(h / sizes[position]))
-        counts.append(m)
-        position += m
-    return np.array(counts, dtype=np.int64)
+    """How many steps each sample took, from the step sizes in order (sample k took m equal steps of h/m).
+
+    Every step of a sample has the sample's ``m``, so a maximal run of ``L``
+    steps with one ``m`` is ``L / m`` whole samples of ``m`` steps each.
+    """
+    if not len(sizes):
+        return np.zeros(0, dtype=np.int64)
+    counts = np.rint(h / np.asarray(sizes, dtype=float)).astype(np.int64)
+    edges = np.flatnonzero(np.diff(counts)) + 1
+    starts = np.concatenate([[0], edges])
+    lengths = np.diff(np.concatenate([starts, [len(counts)]]))
+    per_run = counts[starts]
+    if np.any(per_run < 1) or np.any(lengths % per_run):
+        raise EhspcsError("the replayed Radau steps do not split into whole samples")
+    return np.repeat(per_run, lengths // per_run)
 
 
 def replay_stages(compiled, nx: int, trajectory) -> tuple[np.ndarray, np.ndarray]:

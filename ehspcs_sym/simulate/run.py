@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -142,6 +143,14 @@ class Plant:
             self.memo[key] = rest_state(system, position, self.steady_equations(system))
         return dict(self.memo[key])
 
+    def linearised_at(self, system: SymbolicSystem, point: Mapping[str, float]) -> StateSpace:
+        """:func:`~ehspcs_sym.statespace.linearise` of ``system`` at ``point`` (its law checks there included),
+        once per value set and point: the runs that start from one rest state share its matrices' evaluator."""
+        key = ("linearised", _values_key(system), tuple(sorted(point.items())))
+        if key not in self.memo:
+            self.memo[key] = linearise(system, at=point)
+        return self.memo[key]
+
 
 def _values_key(system: SymbolicSystem) -> tuple:
     return tuple(sorted(system.graph.parameter_values.items()))
@@ -189,7 +198,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     if not space.linear:  # start held still at the command, and design the controller there
         point = plant.rest_state(system, scenario.x_start)
         start = np.array([point[s.name] for s in system.states])
-        numeric = linearise(system, at=point).numeric(system.graph.parameter_values)
+        numeric = plant.linearised_at(system, point).numeric(system.graph.parameter_values)
         rest = (scenario.x_start, point["U"])
     integrator = options.integrator if options.integrator != "auto" else ("zoh" if space.linear else "radau")
     design = design_controller(system, numeric, options.controller, scenario.h, options.u_max, rest=rest)
