@@ -12,7 +12,9 @@ worker) the function is simply called when its result is asked for.
 
 A failure in the child is raised in the caller as it was raised (an
 :class:`~ehspcs_sym.errors.EhspcsError` keeps its type and message); a child
-that dies without answering is an ``EhspcsError`` naming its exit code.
+that dies without answering is an ``EhspcsError`` naming its exit code,
+except on Ctrl-C, which reaches both and is raised in the caller as
+``KeyboardInterrupt`` (no traceback from the worker).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import pickle
+import signal
 from collections.abc import Callable
 from typing import Any
 
@@ -39,6 +42,8 @@ def _child(connection, function: Callable[..., Any], args: tuple) -> None:
     """The worker: call ``function(*args)``, send ``("ok", result)`` or ``("error", exception)``."""
     try:
         message = ("ok", function(*args))
+    except KeyboardInterrupt:  # Ctrl-C reaches the caller too, which says so in one line: no traceback from here
+        os._exit(130)
     except Exception as exc:  # handed to the caller, which raises it
         message = ("error", exc)
     try:
@@ -75,6 +80,8 @@ class Beside:
         except EOFError:
             self._process.join()
             code, self._process = self._process.exitcode, None
+            if code in (130, -signal.SIGINT):  # Ctrl-C reached the worker: the caller was interrupted too
+                raise KeyboardInterrupt from None
             raise EhspcsError(f"a worker process of the report ended without its result (exit code {code})") from None
         finally:
             self._connection.close()
