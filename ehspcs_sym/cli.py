@@ -421,10 +421,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
         raise EhspcsError("--set and --at apply to the report of a MODEL file; the paper's study uses its own values")
     from pathlib import Path
 
-    from ehspcs_sym.report.report import write_report
+    from ehspcs_sym.report.result_cache import write_cached_report
 
-    target = write_report(Path(args.out))
-    sys.stdout.write(f"{target}: the step and holding scenarios next to the paper's Fig. 10 and Table 2\n")
+    target, cached = write_cached_report(Path(args.out), enabled=not args.no_cache)
+    sys.stdout.write(f"{target}: the step and holding scenarios next to the paper's Fig. 10 and Table 2"
+                     f"{' (from the result cache: nothing changed)' if cached else ''}\n")
     return 0
 
 
@@ -550,6 +551,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--out", default="report", metavar="DIR", help="output directory (default: report)")
     _model_arguments(report)  # a MODEL gives the generic report of that model
     report.add_argument("--at", action="append", metavar="NAME=VALUE", help="with MODEL: operating point of a state or input")
+    report.add_argument("--no-cache", action="store_true", help="compute the paper's report afresh, not from the result cache")
     report.set_defaults(run=_cmd_report)
 
     capability = commands.add_parser("capability", help="steady envelope: max load held still, force-speed curve, binding limit")

@@ -167,8 +167,9 @@ def _entry_name(key: str) -> str:
     return f"output-{key[:40]}.json"
 
 
-def load_output(key: str) -> CommandOutput | None:
-    """The cached output of ``key`` if its entry is sound and still current; None otherwise (a miss)."""
+def read_entry(name: str, key: str, format_: str = FORMAT) -> dict | None:
+    """The body of the cache entry ``name`` if it is sound (its format, key and checksum) and still current
+    (every third-party module it recorded unchanged); None otherwise (a miss)."""
     from ehspcs_sym.codegen.cache import CacheError, _read_private, cache_folder
 
     try:
@@ -177,7 +178,7 @@ def load_output(key: str) -> CommandOutput | None:
     except (CacheError, OSError):
         return None
     try:
-        data = _read_private(folder_fd, _entry_name(key))
+        data = _read_private(folder_fd, name)
     finally:
         os.close(folder_fd)
     if data is None:
@@ -185,29 +186,41 @@ def load_output(key: str) -> CommandOutput | None:
     try:
         entry = json.loads(data.decode("utf-8"))
         body, checksum = entry["body"], entry["sha256"]
-        if body["format"] != FORMAT or body["key"] != key or checksum != _checksum(body):
+        if body["format"] != format_ or body["key"] != key or checksum != _checksum(body):
             return None
-        if not _modules_unchanged(body["modules"]):
-            return None
-        stdout, stderr = body["stdout"], body["stderr"]
-        if not isinstance(stdout, str) or not (isinstance(stderr, list) and all(isinstance(s, str) for s in stderr)):
-            return None
+        return body if _modules_unchanged(body["modules"]) else None
     except (UnicodeDecodeError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def write_entry(name: str, key: str, content: Mapping[str, object], format_: str = FORMAT) -> None:
+    """Record ``content`` as the entry ``name`` with its format, key, the imported modules and a checksum
+    (exclusive temporary file, renamed into place); a cache that cannot be written is left alone."""
+    from ehspcs_sym.codegen.cache import CacheError, _install, cache_folder
+
+    body = {"format": format_, "key": key, "modules": _imported_modules(), **content}
+    data = json.dumps({"body": body, "sha256": _checksum(body)}).encode()
+    try:
+        _install(cache_folder(), name, data)
+    except (CacheError, OSError):
+        return
+
+
+def load_output(key: str) -> CommandOutput | None:
+    """The cached output of ``key`` if its entry is sound and still current; None otherwise (a miss)."""
+    body = read_entry(_entry_name(key), key)
+    if body is None:
+        return None
+    stdout, stderr = body.get("stdout"), body.get("stderr")
+    if not isinstance(stdout, str) or not (isinstance(stderr, list) and all(isinstance(s, str) for s in stderr)):
         return None
     return CommandOutput(stdout, tuple(stderr))
 
 
 def store_output(key: str, output: CommandOutput) -> None:
-    """Record ``output`` under ``key`` (exclusive temporary file, renamed into place); a cache that cannot be
-    written is left alone (the output was computed, so nothing is lost)."""
-    from ehspcs_sym.codegen.cache import CacheError, _install, cache_folder
-
-    body = {"format": FORMAT, "key": key, "modules": _imported_modules(), "stdout": output.stdout, "stderr": list(output.stderr)}
-    data = json.dumps({"body": body, "sha256": _checksum(body)}).encode()
-    try:
-        _install(cache_folder(), _entry_name(key), data)
-    except (CacheError, OSError):
-        return
+    """Record ``output`` under ``key``; a cache that cannot be written is left alone (the output was computed,
+    so nothing is lost)."""
+    write_entry(_entry_name(key), key, {"stdout": output.stdout, "stderr": list(output.stderr)})
 
 
 def cached_output(command: str, model: str | None, options: Mapping[str, object],

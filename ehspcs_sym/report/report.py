@@ -299,8 +299,15 @@ def write_report(out: Path) -> Path:
 
     The folder is written by :func:`ehspcs_sym.files.write_tree` with a
     manifest: only the report's own files are replaced, and a folder the
-    report does not own is refused.
+    report does not own is refused.  (The command line answers from
+    :mod:`ehspcs_sym.report.result_cache` when nothing changed.)
     """
+    write_tree(report_files(), out, "ehspcs-gen report")
+    return out / "report.md"
+
+
+def report_files() -> dict[str, bytes | str]:
+    """Run everything: the report's files by name, ``report.md`` and its figures."""
     files: dict[str, bytes | str] = {}
     with Beside(_rig_column) as rig_half:  # the rig's half in a worker beside this one (ehspcs_sym/report/parallel.py)
         runs = _Runs()
@@ -318,8 +325,7 @@ def write_report(out: Path) -> Path:
     text = _compose(system, step, holds, fit, refit, study) + _rig_section(rig_step)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
     files.update(sections.files)
-    write_tree(files, out, "ehspcs-gen report")
-    return out / "report.md"
+    return files
 
 
 def _rig_column() -> tuple[Figures, ReadingRuns]:
