@@ -1,10 +1,12 @@
 """The report's time, fresh and by stage: ``python -m benchmarks.bench_report [--runs 3] [--before SRC]``.
 
-Fresh: ``ehspcs-gen report --out DIR`` in a new process, the compiled-library
-cache filled by a first run (the run a user repeats, not the first compile),
-wall time and the user + system CPU of the process and its worker; once as
+Fresh: ``ehspcs-gen report --out DIR --no-cache`` in a new process, the
+compiled-library cache filled by a first run (not the first compile), wall
+time and the user + system CPU of the process and its worker; once as
 shipped (the rig's half in a forked worker on a machine of two or more CPUs)
-and once with the worker off (one process), interleaved.  ``--before SRC``
+and once with the worker off (one process), interleaved; "repeated" is the
+same command without ``--no-cache`` after a first run, answered from the
+result cache.  ``--before SRC``
 times a copy of older sources (a folder holding ``ehspcs_sym/`` and
 ``templates/``, e.g. from ``git archive``) in the same run, interleaved too.
 
@@ -43,15 +45,18 @@ _LAUNCH = "\n".join((
 ))
 
 
-def _command(source: Path, out: Path) -> list[str]:
-    return [sys.executable, "-c", _LAUNCH, str(source), "report", "--out", str(out)]
+def _command(source: Path, out: Path, cache: bool) -> list[str]:
+    """The report of ``source``; without ``cache`` computed afresh (``--no-cache``; older sources have no
+    result cache and no such option)."""
+    fresh = [] if cache or source != REPO else ["--no-cache"]
+    return [sys.executable, "-c", _LAUNCH, str(source), "report", "--out", str(out), *fresh]
 
 
-def _fresh(source: Path, out: Path, env: dict[str, str], serial: bool) -> tuple[float, float]:
+def _fresh(source: Path, out: Path, env: dict[str, str], serial: bool, cache: bool = False) -> tuple[float, float]:
     """(wall, CPU of the process and its children) of one report in a new process."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    done = subprocess.run(_command(source, out), env={**env, "BENCH_REPORT_SERIAL": "1" if serial else "0"}, cwd=REPO,
+    done = subprocess.run(_command(source, out, cache), env={**env, "BENCH_REPORT_SERIAL": "1" if serial else "0"}, cwd=REPO,
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -60,18 +65,19 @@ def _fresh(source: Path, out: Path, env: dict[str, str], serial: bool) -> tuple[
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def fresh_figures(sides: dict[str, tuple[Path, bool]], runs: int) -> dict[str, list[tuple[float, float]]]:
-    """Every side ``runs`` times, interleaved, after one warm-up run each (``.pyc`` files, library cache)."""
+def fresh_figures(sides: dict[str, tuple[Path, bool, bool]], runs: int) -> dict[str, list[tuple[float, float]]]:
+    """Every side ``(sources, worker off, result cache on)`` ``runs`` times, interleaved, after one warm-up run
+    each (``.pyc`` files, library cache, and for the cached side its result-cache entry)."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     results: dict[str, list[tuple[float, float]]] = {name: [] for name in sides}
     with tempfile.TemporaryDirectory(prefix="ehspcs-bench-report-") as scratch:
         env["EHSPCS_CACHE"] = str(Path(scratch) / "cache")
         (Path(scratch) / "cache").mkdir(mode=0o700)
-        for name, (source, serial) in sides.items():
-            _fresh(source, Path(scratch) / "warmup", env, serial)
+        for name, (source, serial, cache) in sides.items():
+            _fresh(source, Path(scratch) / "warmup", env, serial, cache)
         for _ in range(runs):
-            for name, (source, serial) in sides.items():
-                results[name].append(_fresh(source, Path(scratch) / name.replace(" ", "_"), env, serial))
+            for name, (source, serial, cache) in sides.items():
+                results[name].append(_fresh(source, Path(scratch) / name.replace(" ", "_"), env, serial, cache))
         texts = {name: (Path(scratch) / name.replace(" ", "_") / "report.md").read_text() for name in sides}
     reference = texts[next(iter(sides))]
     for name, text in texts.items():
@@ -153,9 +159,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--before", type=Path, help="older sources to time in the same run")
     parser.add_argument("--no-stages", action="store_true", help="skip the in-process breakdown")
     args = parser.parse_args(argv)
-    sides = {"worker on": (REPO, False), "worker off": (REPO, True)}
+    sides = {"worker on": (REPO, False, False), "worker off": (REPO, True, False), "repeated": (REPO, False, True)}
     if args.before:
-        sides["before"] = (args.before.resolve(), True)
+        sides["before"] = (args.before.resolve(), True, False)
     load = os.getloadavg()
     results = fresh_figures(sides, args.runs)
     print(f"\nFresh `ehspcs-gen report` (new process, library compiled), {args.runs} runs, load {load[0]:.1f} -> "
@@ -165,7 +171,8 @@ def main(argv: list[str] | None = None) -> int:
         walls, cpus = [w for w, _ in figures], [c for _, c in figures]
         medians[name] = statistics.median(walls)
         print(f"  {name:10s} wall median {medians[name]:6.2f} s (min {min(walls):6.2f}), CPU median {statistics.median(cpus):6.2f} s")
-    print(f"  worker off / worker on: {medians['worker off'] / medians['worker on']:.2f}x wall")
+    print(f"  worker off / worker on: {medians['worker off'] / medians['worker on']:.2f}x wall; "
+          f"repeated (result cache) / worker on: {medians['repeated'] / medians['worker on']:.3f}x")
     if args.before:
         print(f"  before / worker on: {medians['before'] / medians['worker on']:.2f}x wall")
     if not args.no_stages:
