@@ -105,8 +105,7 @@ def _json(data) -> None:
 def _cmd_inspect(args: argparse.Namespace) -> int:
     from ehspcs_sym.output_cache import cached_output
 
-    options = {"set": _assignments(args.set, "--set"), "at": _assignments(args.at, "--at"),
-               **{flag: bool(getattr(args, flag)) for flag in ("json", "latex", "sparse", "two_ports", "energy")}}
+    options = _inspect_options(args)
     # the same inputs print the same text: answered from the cache (no sympy imported) when nothing changed
     output = cached_output("inspect", args.model, options, lambda: _inspect_output(args, options), enabled=not args.verbose)
     sys.stdout.write(output.stdout)
@@ -115,18 +114,31 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     return 0
 
 
-def _inspect_output(args: argparse.Namespace, options: dict):
+def _inspect_options(args: argparse.Namespace) -> dict:
+    """``inspect``'s normalised options (the output cache's key, and what :func:`_inspect_output` reads)."""
+    return {"set": _assignments(args.set, "--set"), "at": _assignments(args.at, "--at"),
+            **{flag: bool(getattr(args, flag)) for flag in ("json", "latex", "sparse", "two_ports", "energy")}}
+
+
+def _inspect_output(args: argparse.Namespace, options: dict, fast: bool = True):
+    """``inspect``'s output; ``fast``: by the linear fast path where it applies (the same bytes: tests/test_linear_inspect.py)."""
     from ehspcs_sym.display import inspect_json, inspect_latex, inspect_text
     from ehspcs_sym.files import json_text
     from ehspcs_sym.output_cache import CommandOutput
-    from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.pipeline import compile_graph, load_graph
     from ehspcs_sym.statespace import linearise
 
     if args.two_ports:
         from ehspcs_sym.two_ports import two_ports_text
 
         return CommandOutput(two_ports_text(args.model, options["set"]))
-    system = compile_model(args.model, options["set"])
+    graph = load_graph(args.model, options["set"])
+    if fast:
+        from ehspcs_sym.linear_inspect import linear_inspect_output
+
+        if (output := linear_inspect_output(graph, options)) is not None:
+            return output
+    system = compile_graph(graph)
     if args.energy:
         from ehspcs_sym.analysis.energy import identity_text
 

@@ -60,10 +60,15 @@ def compile_model(model: str | Path | None = None, parameters: Mapping[str, floa
     parameters
         Parameter values overriding the file's (``--set``).
     """
+    return compile_graph(load_graph(model, parameters))
+
+
+def load_graph(model: str | Path | None = None, parameters: Mapping[str, float] | None = None) -> BondGraph:
+    """Load a model file (the built-in paper model if None) with ``parameters`` overriding its values (``--set``)."""
     graph = load_model(model)
     if parameters:
         graph = override_parameters(graph, parameters)
-    return compile_graph(graph)
+    return graph
 
 
 def with_parameter_values(system: SymbolicSystem, values: Mapping[str, float]) -> SymbolicSystem:
