@@ -1,7 +1,7 @@
 """Time and peak memory of every pipeline stage on the N-lump hydraulic line, N = 10 to 10^5.
 
 ``python -m benchmarks.bench_scaling [--max-n 1000] [--codegen-max-n 2000] [--compile-max-n 1000] [--lumps N ...]``
-``python -m benchmarks.bench_scaling --inspect [--lumps 2000 20000]``
+``python -m benchmarks.bench_scaling --inspect [--lumps 2000 20000] [--before SRC]``
 
 Each N runs in a fresh process (cold sympy cache, nothing shared between
 sizes), from the model text (:func:`benchmarks.lumped_line.lumped_line_model`,
@@ -123,8 +123,11 @@ print(done.returncode, wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 
 """
 
 
-def measure_inspect(lumps: int) -> dict:
-    """``ehspcs-gen inspect MODEL --json --sparse`` of the N-lump line: a fresh process, an empty cache folder."""
+def measure_inspect(lumps: int, source: str = "") -> dict:
+    """``ehspcs-gen inspect MODEL --json --sparse`` of the N-lump line: a fresh process, an empty cache folder.
+
+    ``source``: another copy of the sources (the folder holding ``ehspcs_sym/``), first on the command's path.
+    """
     import tempfile
     from pathlib import Path
 
@@ -137,6 +140,8 @@ def measure_inspect(lumps: int) -> dict:
         cache.mkdir(mode=0o700)
         command = [sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(model), "--json", "--sparse"]
         env = {**os.environ, "EHSPCS_CACHE": str(cache)}
+        if source:
+            env["PYTHONPATH"] = os.pathsep.join(filter(None, (source, os.environ.get("PYTHONPATH"))))
         completed = subprocess.run([sys.executable, "-c", INSPECT, *command], capture_output=True, text=True, env=env)
     code, wall, cpu, peak, size, *error = completed.stdout.split(maxsplit=5)
     if completed.returncode != 0 or code != "0":
@@ -144,23 +149,36 @@ def measure_inspect(lumps: int) -> dict:
     return {"lumps": lumps, "wall": float(wall), "cpu": float(cpu), "peak_mb": float(peak), "bytes": int(size)}
 
 
-def inspect_main(sizes: list[int]) -> None:
+def inspect_main(sizes: list[int], before: str = "") -> None:
     print("| N | states | inspect --json --sparse wall (s) | CPU (s) | peak MB | output MB |")
     print("| --- | --- | --- | --- | --- | --- |")
     done = {}
     for lumps in sizes:
+        old = measure_inspect(lumps, str(Path(before).resolve())) if before else None
+        if old is not None:
+            print(_inspect_row(lumps, old, " (before)"), flush=True)
         result = measure_inspect(lumps)
+        print(_inspect_row(lumps, result, ""), flush=True)
         if "error" in result:
-            print(f"| {lumps} | {2 * lumps} | failed: {result['error']} |", flush=True)
             continue
         done[lumps] = result
-        print(f"| {lumps} | {2 * lumps} | {result['wall']:.2f} | {result['cpu']:.2f} | {result['peak_mb']:.0f} | "
-              f"{result['bytes'] / 1e6:.2f} |", flush=True)
+        if old is not None and "error" not in old:
+            if old["bytes"] != result["bytes"]:
+                print(f"N = {lumps}: the outputs differ in size ({old['bytes']} against {result['bytes']} bytes)", flush=True)
+            print(f"N = {lumps}, before / now: {old['wall'] / result['wall']:.2f}x wall, {old['cpu'] / result['cpu']:.2f}x CPU",
+                  flush=True)
     for small, large in ((2_000, 20_000), (100, 1_000), (1_000, 10_000)):
         if small in done and large in done:
             wall, cpu = done[large]["wall"] / done[small]["wall"], done[large]["cpu"] / done[small]["cpu"]
             print(f"t(N={large}) / t(N={small}) = {wall:.1f} wall, {cpu:.1f} CPU (goal <= 11); "
                   f"peak {done[large]['peak_mb']:.0f} MB (goal < 1024)")
+
+
+def _inspect_row(lumps: int, result: dict, side: str) -> str:
+    if "error" in result:
+        return f"| {lumps}{side} | {2 * lumps} | failed: {result['error']} |"
+    return (f"| {lumps}{side} | {2 * lumps} | {result['wall']:.2f} | {result['cpu']:.2f} | {result['peak_mb']:.0f} | "
+            f"{result['bytes'] / 1e6:.2f} |")
 
 
 def _row(result: dict) -> str:
@@ -189,7 +207,7 @@ def main(argv: list[str] | None = None) -> None:
                         "(default sizes: N = 2000 and 20000)")
     args = parser.parse_args(argv)
     if args.inspect:
-        inspect_main(args.lumps or [2_000, 20_000])
+        inspect_main(args.lumps or [2_000, 20_000], args.before)
         return
     sizes = [n for n in (args.lumps or SIZES) if args.max_n is None or n <= args.max_n]
     print("| N | states | non-zeros | " + " | ".join(f"{s} (s, CPU)" for s in STAGES) + " | total (s) | total CPU (s) | peak MB |")
