@@ -708,10 +708,26 @@ def _refuse_inapplicable(parser: argparse.ArgumentParser, args: argparse.Namespa
                 parser.error(f"{flag(given[0])} does not apply with {flag(mode)} (which {why})")
 
 
+_OUTPUT_FILES = ("csv", "plot", "markdown")
+
+
+def _refuse_shared_outputs(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Two outputs of one run named as the same file would overwrite each other: a usage error."""
+    seen: dict[str, str] = {}
+    for name in _OUTPUT_FILES:
+        value = getattr(args, name, None)
+        if isinstance(value, str) and value not in ("", "-"):
+            where = os.path.realpath(value)
+            if where in seen:
+                parser.error(f"--{seen[where]} and --{name} name the same file {value!r}: give each output its own file")
+            seen[where] = name
+
+
 def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _refuse_inapplicable(parser, args)
+    _refuse_shared_outputs(parser, args)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(name)s: %(message)s")
     try:
         return args.run(args)

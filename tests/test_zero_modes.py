@@ -71,7 +71,7 @@ def test_modes_beyond_double_precision_are_refused_in_one_line(command, setting)
     assert run.returncode == 2, run.stdout[-400:]
     lines = run.stderr.splitlines()
     assert len(lines) == 1 and "Warning" not in run.stderr, run.stderr
-    assert "more than double precision resolves" in lines[0] and "A has 2 exactly" in lines[0], lines[0]
+    assert "more than double precision resolves" in lines[0] and "A has 2 zero eigenvalues exactly" in lines[0], lines[0]
     assert run.stdout == ""
 
 

@@ -19,7 +19,7 @@ def analyse(
 ) -> tuple[str, LinearAnalysis, bytes | None]:
     """The model's name, its linear analysis and (with ``plot``) the Bode, pole-zero and step plots as PNG."""
     point = linearise_at(model, parameters, at)
-    result = analyse_linear(point.numeric, options)
+    result = analyse_linear(point.numeric, options, point.exact)
     png = None
     if plot:
         from ehspcs_sym.analysis.linear import AnalysisError

@@ -35,6 +35,7 @@ import warnings
 from collections.abc import Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
@@ -42,6 +43,9 @@ import scipy.linalg
 from ehspcs_sym import errors
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.statespace import NumericStateSpace
+
+if TYPE_CHECKING:
+    from ehspcs_sym.analysis.zero_modes import ExactMatrices
 
 _RANK_FACTOR = 1e3
 
@@ -291,10 +295,13 @@ def frequency_grid(values: np.ndarray, options: AnalysisOptions) -> np.ndarray:
     return grid
 
 
-def zeros(balanced: BalancedSystem, j: int, k: int) -> np.ndarray:
+def zeros(balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | None" = None) -> np.ndarray:
     """Invariant zeros of the pair ``(j, k)``: finite eigenvalues of ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``.
 
     A mode the pair does not see appears here and among the poles (nothing is cancelled).
+    A zero within the rank tolerance of 0 is set to exactly 0 only when ``s = 0``
+    is a zero of the exact matrices (``exact``, :class:`~ehspcs_sym.analysis.zero_modes.ExactMatrices`);
+    without them no zero is rounded.
     """
     n = balanced.A.shape[0]
     scale = max(np.linalg.norm(balanced.A, 2), 1.0)
@@ -309,7 +316,8 @@ def zeros(balanced: BalancedSystem, j: int, k: int) -> np.ndarray:
     (alpha, beta), _ = scipy.linalg.eig(pencil, mass, homogeneous_eigvals=True)
     finite = np.abs(beta) > 1e-9 * np.maximum(np.abs(alpha), np.abs(beta))
     result = alpha[finite] / beta[finite]
-    result[np.abs(result) <= balanced.rank_tolerance] = 0.0
+    if exact is not None and exact.origin_is_zero(j, k):
+        result[np.abs(result) <= balanced.rank_tolerance] = 0.0
     return result[np.lexsort((result.imag, np.abs(result)))]
 
 
@@ -335,14 +343,28 @@ def drazin(balanced: BalancedSystem) -> tuple[np.ndarray, np.ndarray]:
     return np.linalg.inv(A + projector) - projector, projector
 
 
-def dc_gain(balanced: BalancedSystem, j: int, k: int) -> float | None:
-    """``G_kj(0)``; None (infinite) when a pole at 0 is controllable and observable from the pair."""
+def dc_gain(balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | None" = None) -> float | None:
+    """``G_kj(0)``; None (infinite) when a pole at 0 is controllable and observable from the pair.
+
+    Whether the pole at 0 is seen is decided on the exact matrices when there
+    are (``exact``); otherwise the residue ``c P b`` counts as 0 only within
+    the rounding of its own products, ``1e3 n eps |c| |P| |b|`` (entrywise
+    absolute values: an output row mixing 1/C = 1e9 with a gain of 0.5 keeps
+    the 0.5's residue).  A finite gain is solved on the exact matrices when
+    there are (``D - C A^-1 B`` cancels: a resistor of 1e-12 ohm puts 1e12
+    in both terms of a gain of 0.1), else in doubles.
+    """
     inverse, projector = drazin(balanced)
     b, c = balanced.B[:, j], balanced.C[k, :]
-    residue = c @ projector @ b
-    if abs(residue) > 1e-9 * _norm(c) * _norm(b):
+    seen = exact.origin_pole_seen(j, k) if exact is not None else None
+    if seen is None:
+        residue = c @ projector @ b
+        rounding = _RANK_FACTOR * len(b) * np.finfo(float).eps * float(np.abs(c) @ np.abs(projector) @ np.abs(b))
+        seen = abs(residue) > rounding
+    if seen:
         return None
-    return float(balanced.D[k, j] - c @ inverse @ b)
+    exactly = exact.dc_gain(j, k) if exact is not None else None
+    return exactly if exactly is not None else float(balanced.D[k, j] - c @ inverse @ b)
 
 
 # -- model reduction -------------------------------------------------------------------
@@ -389,8 +411,12 @@ def _reduction(numeric, balanced, order, j, k, grid, full) -> Reduction:
     return Reduction(order, reduced, float(error.max()), float(error.max() / peak) if peak > 0 else math.inf)
 
 
-def analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions = AnalysisOptions()) -> LinearAnalysis:
+def analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions = AnalysisOptions(),
+                   exact: "ExactMatrices | None" = None) -> LinearAnalysis:
     """Modes, the frequency response of one pair, poles, zeros, DC gain (and a reduction).
+
+    ``exact``: the matrices over the rationals, which decide the zero and the
+    pole at ``s = 0`` (:func:`zeros`, :func:`dc_gain`).
 
     Raises
     ------
@@ -400,10 +426,10 @@ def analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions = Analys
         values at which a step overflows the double range.
     """
     with double_range("the linear analysis"):
-        return _analyse_linear(numeric, options)
+        return _analyse_linear(numeric, options, exact)
 
 
-def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions) -> LinearAnalysis:
+def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact) -> LinearAnalysis:
     balanced = BalancedSystem.of(numeric)
     found = modes(numeric, balanced)
     poles = np.array([m.eigenvalue for m in found])
@@ -419,7 +445,7 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions) -> Lin
         modes=found,
         frequency_response=FrequencyResponse(numeric.inputs[j], numeric.outputs[k], grid, response),
         poles=poles,
-        zeros=zeros(balanced, j, k),
-        dc_gain=dc_gain(balanced, j, k),
+        zeros=zeros(balanced, j, k, exact),
+        dc_gain=dc_gain(balanced, j, k, exact),
         reduction=reduction,
     )

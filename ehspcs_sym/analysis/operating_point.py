@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 from ehspcs_sym.equations import SymbolicSystem
@@ -26,23 +27,37 @@ class Linearisation:
     numeric: NumericStateSpace
     parameters: Mapping[str, float]
 
+    @cached_property
+    def exact(self):
+        """The matrices over the rationals at these values (None if not rational or too large):
+        :class:`~ehspcs_sym.analysis.zero_modes.ExactMatrices`."""
+        from ehspcs_sym.analysis.zero_modes import ExactMatrices
 
-def as_system(model: SymbolicSystem | str | Path | None) -> SymbolicSystem:
-    """A derived system: ``model`` itself, or the model file it names (None: the built-in model)."""
+        return ExactMatrices.of(self.space, self.parameters)
+
+
+def as_system(model: SymbolicSystem | str | Path | None, parameters: Mapping[str, float] | None = None) -> SymbolicSystem:
+    """A derived system: ``model`` itself, or the model file it names (None: the built-in model),
+    compiled with ``parameters`` (``--set``) so that its checks judge the values that will run."""
     if isinstance(model, SymbolicSystem):
         return model
     from ehspcs_sym.pipeline import compile_model
 
-    return compile_model(model)
+    return compile_model(model, parameters)
 
 
 def parameter_values(system: SymbolicSystem, parameters: Mapping[str, float] | None) -> dict[str, float]:
-    """The model's values with ``parameters`` replacing some; refuses unknown or non-finite ones."""
+    """The model's values with ``parameters`` replacing some; refuses unknown or non-finite ones, and
+    values the laws do not allow (checked as ``compile_model`` checks the file's: a resistor law that
+    generates power with the new values is refused here as it is by ``inspect --set``)."""
+    from ehspcs_sym.laws import check_laws
     from ehspcs_sym.model.checks import override_parameters
 
     if not parameters:
         return dict(system.graph.parameter_values)
-    return override_parameters(system.graph, dict(parameters)).parameter_values
+    values = override_parameters(system.graph, dict(parameters)).parameter_values
+    check_laws(system, values)
+    return values
 
 
 def linearise_at(
@@ -63,9 +78,13 @@ def linearise_at(
     """
     from ehspcs_sym.analysis.zero_modes import check_zero_modes
 
-    system = as_system(model)
+    system = as_system(model, parameters)
     values = parameter_values(system, parameters)
-    space = linearise(system, at)
+    space = linearise(system, at)  # checks the laws at a non-zero ``at`` with the file's values
+    if parameters and at and any(at.values()):
+        from ehspcs_sym.laws import check_laws
+
+        check_laws(system, values, at)
     if not isinstance(values, dict):
         raise ModelError("parameter values must be a mapping of names to numbers")
     numeric = space.numeric(values)

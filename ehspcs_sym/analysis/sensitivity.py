@@ -226,7 +226,7 @@ def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, 
     numeric = point.numeric
     for j, input_name in enumerate(numeric.inputs):
         for k, output_name in enumerate(numeric.outputs):
-            gain = dc_gain(balanced, j, k)
+            gain = dc_gain(balanced, j, k, point.exact)
             if gain is None:
                 result.append(GainSensitivity(input_name, output_name, None, {p: None for p in derivatives},
                                               {p: None for p in derivatives}))

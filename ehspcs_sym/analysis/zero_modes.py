@@ -28,6 +28,7 @@ the modes cannot be told apart from 0 in double precision at these values.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 import sympy
@@ -36,6 +37,9 @@ from ehspcs_sym.statespace import NumericStateSpace, StateSpace, make_symbol
 
 EXACT_MAX_STATES = 400
 """Largest model whose nullity is found exactly when the quick structural count does not settle it."""
+
+EXACT_GAIN_STATES = 100
+"""Largest model whose DC gains are solved in exact arithmetic (above it: in doubles)."""
 
 _DIGITS = 60
 
@@ -54,24 +58,110 @@ def structural_nullity(A: np.ndarray) -> int:
     return A.shape[0] - int(structural_rank(csr_array((A != 0).astype(np.int8)))) if A.size else 0
 
 
+@dataclass(frozen=True)
+class ExactMatrices:
+    """A, B, C, D over the rationals at the parameter values, for the facts about ``s = 0`` that
+    double precision cannot settle: is it a zero of a pair, is the pole at 0 seen by a pair.
+
+    Built only when every entry is rational at the values (a linear model;
+    every double is a rational) and the model has at most
+    :data:`EXACT_MAX_STATES` states: see :meth:`of`.
+    """
+
+    A: object  # DomainMatrix over QQ
+    B: object
+    C: object
+    D: object
+
+    @classmethod
+    def of(cls, space: StateSpace, values: Mapping[str, float]) -> "ExactMatrices | None":
+        """The exact matrices, or None when an entry is not rational or the model is too large."""
+        if len(space.states) > EXACT_MAX_STATES:
+            return None
+        point = _exact_point(space, values)
+        matrices = {}
+        for name in ("A", "B", "C", "D"):
+            entries = {key: _rational(entry.xreplace(point)) for key, entry in space.entries[name].items()}
+            if any(e is None for e in entries.values()):
+                return None
+            matrices[name] = _domain_matrix(entries, space.shape(name))
+        return cls(**matrices)
+
+    def origin_is_zero(self, j: int, k: int) -> bool:
+        """True when ``s = 0`` is an invariant zero of input ``j`` -> output ``k``: the Rosenbrock matrix
+        ``[[A, b], [c, d]]`` (square, one input and one output) is singular there."""
+        rosenbrock = self.A.hstack(self.B.extract(list(range(self.B.shape[0])), [j])).vstack(
+            self.C.extract([k], list(range(self.C.shape[1]))).hstack(self.D.extract([k], [j])))
+        return rosenbrock.rank() < rosenbrock.shape[0]
+
+    def dc_gain(self, j: int, k: int) -> float | None:
+        """``G_kj(0) = d - c A^D b`` in exact arithmetic, rounded once to a double (``A^D`` the inverse or,
+        for a semisimple zero eigenvalue the pair does not see, ``(A + P)^-1 - P``); None when it is
+        infinite, the zero eigenvalue is defective, or the model is larger than :data:`EXACT_GAIN_STATES`."""
+        if self.A.shape[0] > EXACT_GAIN_STATES or self.origin_pole_seen(j, k) is not False:
+            return None
+        projector = self._projector()
+        regular = self.A if projector is None else self.A + projector
+        b = self.B.extract(list(range(self.B.shape[0])), [j])
+        c = self.C.extract([k], list(range(self.C.shape[1])))
+        solved = regular.lu_solve(b)
+        if projector is not None:
+            solved = solved - projector * b
+        gain = (self.D.extract([k], [j]) - c * solved).to_Matrix()[0, 0]
+        return float(sympy.Rational(gain))
+
+    def _projector(self):
+        """``P = R (L R)^-1 L`` on the null space of A (None when A is regular)."""
+        right = self.A.nullspace().transpose()
+        if right.shape[1] == 0:
+            return None
+        left = self.A.transpose().nullspace()
+        return right * (left * right).inv() * left
+
+    def origin_pole_seen(self, j: int, k: int) -> bool | None:
+        """True when the pole at 0 reaches output ``k`` from input ``j`` (an infinite DC gain): the
+        residue ``c R (L R)^-1 L b`` of the spectral projector on the null space is not 0; False when
+        it is or A is regular; None for a defective zero eigenvalue (a chain of integrators)."""
+        right = self.A.nullspace().transpose()  # columns: A r = 0
+        if right.shape[1] == 0:
+            return False
+        left = self.A.transpose().nullspace()  # rows: l A = 0
+        coupling = left * right
+        if coupling.rank() < coupling.shape[0]:
+            return None
+        b = self.B.extract(list(range(self.B.shape[0])), [j])
+        c = self.C.extract([k], list(range(self.C.shape[1])))
+        residue = c * right * coupling.inv() * left * b
+        return residue.to_Matrix()[0, 0] != 0
+
+
+def _exact_point(space: StateSpace, values: Mapping[str, float]) -> dict:
+    point = {make_symbol(k): sympy.Rational(float(v)) for k, v in values.items()}
+    point.update({make_symbol(k): sympy.Rational(float(v)) for k, v in space.operating_point.items()})
+    return point
+
+
+def _domain_matrix(entries: Mapping[tuple[int, int], sympy.Rational], shape: tuple[int, int]):
+    from sympy.polys.domains import QQ
+    from sympy.polys.matrices import DomainMatrix
+
+    rows: dict[int, dict[int, object]] = {}
+    for (r, c), e in entries.items():
+        if e != 0:
+            rows.setdefault(r, {})[c] = QQ(e.p, e.q)
+    return DomainMatrix(rows, shape, QQ)
+
+
 def exact_nullity(space: StateSpace, values: Mapping[str, float]) -> int | None:
     """The nullity of ``A`` at ``values`` in exact arithmetic (60 digits for irrational entries);
     None when the model is larger than :data:`EXACT_MAX_STATES`."""
     n = len(space.states)
     if n > EXACT_MAX_STATES:
         return None
-    point = {make_symbol(k): sympy.Rational(float(v)) for k, v in values.items()}
-    point.update({make_symbol(k): sympy.Rational(float(v)) for k, v in space.operating_point.items()})
+    point = _exact_point(space, values)
     entries = {key: _rational(entry.xreplace(point)) for key, entry in space.entries["A"].items()}
     if all(e is not None for e in entries.values()):
-        from sympy.polys.domains import QQ
-        from sympy.polys.matrices import DomainMatrix
-
-        rows: dict[int, dict[int, object]] = {}
-        for (r, c), e in entries.items():
-            if e != 0:
-                rows.setdefault(r, {})[c] = QQ(e.p, e.q)
-        return n - DomainMatrix(rows, (n, n), QQ).rank()
+        return n - _domain_matrix(entries, (n, n)).rank()
     import mpmath
 
     with mpmath.workdps(_DIGITS):
@@ -114,7 +204,7 @@ def check_zero_modes(space: StateSpace, numeric: NumericStateSpace, values: Mapp
     if exact is not None and found == exact:
         return
     largest = float(np.abs(numeric.A).max())
-    exactly = f"where A has {exact} exactly" if exact is not None else f"which cannot be confirmed above {EXACT_MAX_STATES} states"
+    exactly = f"where A has {exact} zero eigenvalues exactly" if exact is not None else f"which cannot be confirmed above {EXACT_MAX_STATES} states"
     raise AnalysisError(
         f"the modes span more than double precision resolves at these values: {max(found, 0)} eigenvalues fall within "
         f"{balanced.rank_tolerance:.3g} 1/s of 0 beside entries of A up to {largest:.3g}, {exactly}; "

@@ -76,7 +76,7 @@ def model_report_sections(point: Linearisation, options: AnalysisOptions = Analy
     if not system.states:
         parts.append(f"{heading} Modes\n\nThe model has no states.\n")
         return ReportSections("\n".join(parts), files)
-    analysis = analyse_linear(point.numeric, options)
+    analysis = analyse_linear(point.numeric, options, point.exact)
     parts.append(f"{heading} Modes\n\n" + modes_table(analysis))
     if analysis.frequency_response is not None:
         response = analysis.frequency_response

@@ -186,7 +186,7 @@ def run_open_loop(model, inputs: list[str], parameters: Mapping[str, float], opt
     from ehspcs_sym.analysis.operating_point import as_system, parameter_values
     from ehspcs_sym.simulate.signals import parse_inputs
 
-    system = as_system(model)
+    system = as_system(model, parameters)
     signals = parse_inputs(inputs, system.inputs)
     if "U" in system.inputs and {"x", "v"} <= set(system.output_names) and "U" not in signals:
         raise EhspcsError("this model runs in closed loop on U (load: --load); give --input U=SIGNAL for an open-loop run")
