@@ -347,10 +347,11 @@ def dc_gain(balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | No
     """``G_kj(0)``; None (infinite) when a pole at 0 is controllable and observable from the pair.
 
     Whether the pole at 0 is seen is decided on the exact matrices when there
-    are (``exact``); otherwise the residue ``c P b`` counts as 0 only within
-    the rounding of its own products, ``1e3 n eps |c| |P| |b|`` (entrywise
-    absolute values: an output row mixing 1/C = 1e9 with a gain of 0.5 keeps
-    the 0.5's residue).  A finite gain is solved on the exact matrices when
+    are (``exact``: an output row mixing 1/C = 1e9 with a gain of 0.5 sees the
+    pole through the 0.5, which a relative test on ``c P b`` misses);
+    otherwise, in doubles, the residue ``c P b`` counts as 0 below
+    ``1e-9 |c| |b|`` (``P`` of a matrix with ``cond(A)`` near 1e20 is not
+    accurate to much more).  A finite gain is solved on the exact matrices when
     there are (``D - C A^-1 B`` cancels: a resistor of 1e-12 ohm puts 1e12
     in both terms of a gain of 0.1), else in doubles.
     """
@@ -358,9 +359,7 @@ def dc_gain(balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | No
     b, c = balanced.B[:, j], balanced.C[k, :]
     seen = exact.origin_pole_seen(j, k) if exact is not None else None
     if seen is None:
-        residue = c @ projector @ b
-        rounding = _RANK_FACTOR * len(b) * np.finfo(float).eps * float(np.abs(c) @ np.abs(projector) @ np.abs(b))
-        seen = abs(residue) > rounding
+        seen = abs(c @ projector @ b) > 1e-9 * _norm(c) * _norm(b)
     if seen:
         return None
     exactly = exact.dc_gain(j, k) if exact is not None else None
