@@ -123,6 +123,17 @@ print(done.returncode, wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 
 """
 
 
+FROM_SOURCE = r"""
+import runpy, sys
+source = sys.argv.pop(1)  # the editable install's finder removed, the other sources first on sys.path
+sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__module__.startswith("__editable__")]
+sys.path.insert(0, source)
+import ehspcs_sym
+assert ehspcs_sym.__file__.startswith(source), ehspcs_sym.__file__
+runpy.run_module("ehspcs_sym.cli", run_name="__main__", alter_sys=True)
+"""
+
+
 def measure_inspect(lumps: int, source: str = "") -> dict:
     """``ehspcs-gen inspect MODEL --json --sparse`` of the N-lump line: a fresh process, an empty cache folder.
 
@@ -138,11 +149,11 @@ def measure_inspect(lumps: int, source: str = "") -> dict:
         model.write_text(lumped_line_model(lumps), encoding="utf-8")
         cache = Path(scratch) / "cache"
         cache.mkdir(mode=0o700)
-        command = [sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(model), "--json", "--sparse"]
+        start = ["-c", FROM_SOURCE, source] if source else ["-m", "ehspcs_sym.cli"]
+        command = [sys.executable, *start, "inspect", str(model), "--json", "--sparse"]
         env = {**os.environ, "EHSPCS_CACHE": str(cache)}
-        if source:
-            env["PYTHONPATH"] = os.pathsep.join(filter(None, (source, os.environ.get("PYTHONPATH"))))
-        completed = subprocess.run([sys.executable, "-c", INSPECT, *command], capture_output=True, text=True, env=env)
+        completed = subprocess.run([sys.executable, "-c", INSPECT, *command], capture_output=True, text=True, env=env,
+                                   cwd=scratch)  # not this checkout's folder, which -m would put first on sys.path
     code, wall, cpu, peak, size, *error = completed.stdout.split(maxsplit=5)
     if completed.returncode != 0 or code != "0":
         return {"lumps": lumps, "error": (error or [completed.stderr.strip()[-200:]])[0]}

@@ -122,7 +122,8 @@ def constants_proved(graph: BondGraph, values: Mapping[str, float]) -> bool:
     if constants is None:
         return False
     kinds = {e.name: e.kind for e in graph.elements}
-    return all(monomial_is_safe(c, m, values, positive=kinds[name] in _WHAT) for name, (c, m) in constants.items())
+    claims = {(c, m, kinds[name] in _WHAT) for name, (c, m) in constants.items()}  # each distinct claim decided once
+    return all(monomial_is_safe(c, m, values, positive=positive) for c, m, positive in claims)
 
 
 def proved_storages(system: SymbolicSystem, values: Mapping[str, float], at: Mapping[str, float] | None = None) -> frozenset[str]:

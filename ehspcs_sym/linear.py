@@ -188,6 +188,7 @@ class _Constants:
     def of(graph: BondGraph) -> "_Constants | None":
         parameters = frozenset(p.name for p in graph.parameters)
         values, largest = {}, 1
+        distinct: dict[sympy.Expr, tuple[Rational, Monomial]] = {}  # each distinct constant read once (a line: 4)
         for element in graph.elements:
             if element.kind.is_junction:
                 continue
@@ -203,9 +204,12 @@ class _Constants:
                 expression = element.value
             else:
                 return None  # a modulated two-port
-            found = monomial_of(expression, parameters)
+            found = distinct.get(expression)
             if found is None:
-                return None
+                found = monomial_of(expression, parameters)
+                if found is None:
+                    return None
+                distinct[expression] = found
             values[element.name] = found
             largest = max(largest, len(found[1]))
         return _Constants(values, largest)

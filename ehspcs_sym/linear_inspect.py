@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.equations import AlgebraicLoop, Merge, State
 from ehspcs_sym.graph import BondGraph
 from ehspcs_sym.linear import ExactStateSpace, element_constants
@@ -80,6 +81,7 @@ def fast_path_applies(options: Mapping) -> bool:
     return bool((options["json"] or options["latex"]) and not options["at"] and not options["energy"] and not options["two_ports"])
 
 
+@paused_collection()
 def linear_inspect_output(graph: BondGraph, options: Mapping) -> CommandOutput | None:
     """``inspect``'s output by the fast path, byte for byte the general path's; None when it does not apply.
 
