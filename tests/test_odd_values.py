@@ -15,6 +15,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 RLC = Path(__file__).parent / "data" / "textbook" / "rlc.toml"
 
 
@@ -104,3 +106,20 @@ def test_a_parameter_set_twice_is_refused(capsys):
 
     assert cli.main(["inspect", "--set", "R_w=1.5", "--set", "R_w=2"]) == 2
     assert capsys.readouterr().err == "ehspcs-gen: error: --set R_w: given twice\n"
+
+
+def test_a_tiny_a_beside_a_larger_b_is_simulated_exactly(tmp_path):
+    """An RC with C = 1e20: |A| = 1e-23 against |B| = 1e-3. The balancing of [[A, B], [0, 0]] must not
+    be taken for an overflow; the charge after 0.5 ms of 2 V is 2 t / R, so u_C = 2 t / (R C) = 1e-26."""
+    model = tmp_path / "rc.toml"
+    model.write_text('format = "ehspcs-bondgraph/1"\nname = "rc"\nbonds = ["E -> j", "j -> R1", "j -> C1"]\n'
+                     '[parameters]\nR = 1000.0\nC = 1e20\n[inputs]\nE = { unit = "V" }\n[elements]\n'
+                     'E = { kind = "Se", input = "E" }\nj = { kind = "1" }\nR1 = { kind = "R", value = "R" }\n'
+                     'C1 = { kind = "C", value = "C", state = "q" }\n[outputs]\nvc = "e(C1)"\n')
+    table = tmp_path / "run.csv"
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(model), "--input", "E=step(0,2)",
+                          "--t-end", "0.0005", "--csv", str(table)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and run.stderr == "", run.stderr
+    header, *rows = [line.split(",") for line in table.read_text().splitlines()]
+    last = dict(zip(header, map(float, rows[-1])))
+    assert last["t"] == 0.0005 and last["vc"] == pytest.approx(2 * 0.0005 / (1000.0 * 1e20), rel=1e-12)

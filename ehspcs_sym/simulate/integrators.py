@@ -16,6 +16,7 @@ from scipy.linalg import expm, matrix_balance
 
 from ehspcs_sym.codegen.casadi_functions import casadi_functions
 from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.statespace import NumericStateSpace
 
 
@@ -41,7 +42,11 @@ def balance(generator: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ``|M|`` is 1e10 against eigenvalues of 3e6, and scaling and squaring would
     need 23 squarings and lose seven digits; balanced it needs 10.
     """
-    _, (scaling, _) = matrix_balance(generator, permute=False, separate=True)
+    with np.errstate(invalid="ignore"):  # scipy casts its unused permutation output to int: harmless
+        _, (scaling, _) = matrix_balance(generator, permute=False, separate=True)
+    if not (np.isfinite(scaling).all() and (scaling > 0).all()):
+        raise EhspcsError("the balancing of the zero-order-hold generator overflows at these values: "
+                          "look for a parameter with an extreme value, or use --integrator radau")
     return generator * scaling[None, :] / scaling[:, None], scaling
 
 
