@@ -110,6 +110,11 @@ def passes_exactly(system: SymbolicSystem, values: Mapping[str, float], at: Mapp
     return not (system.algebraic_loops or system.merged) and constants_proved(system.graph, values)
 
 
+def _divides(expression: sympy.Expr) -> bool:
+    """True when ``expression`` has a division (a power with a negative exponent) anywhere."""
+    return any(node.is_Pow and node.exp.is_negative for node in sympy.preorder_traversal(expression))
+
+
 def constants_proved(graph: BondGraph, values: Mapping[str, float]) -> bool:
     """True when ``graph`` is of the fast class and every constant is proved a positive (C, I, R) or non-zero (TF, GY) finite double.
 
@@ -118,6 +123,8 @@ def constants_proved(graph: BondGraph, values: Mapping[str, float]) -> bool:
     """
     if not all(map(math.isfinite, values.values())):
         return False
+    if any(_divides(o.expression) for o in (*graph.outputs, *graph.integrators)):
+        return False  # an output or integrator of its own may divide by a parameter: the general checks see it
     constants = element_constants(graph)
     if constants is None:
         return False
@@ -173,7 +180,8 @@ def _evaluated_problems(
         if name not in proved:
             problems += context.energy(name, energy)
     modulated = any(e.kind in (ElementKind.MTF, ElementKind.MGY) for e in graph.elements)
-    if system.algebraic_loops or system.merged or modulated or context.solved_laws():
+    own_divisions = any(_divides(o.expression) for o in (*graph.outputs, *graph.integrators))  # e(C1)/K with K = 0
+    if system.algebraic_loops or system.merged or modulated or own_divisions or context.solved_laws():
         problems += context.derived_denominators()
     return problems
 

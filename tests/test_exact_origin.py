@@ -95,3 +95,15 @@ def test_two_outputs_of_one_run_may_not_share_a_file(tmp_path):
                "--plot", str(tmp_path / "." / "out.x"))
     assert run.returncode == 2 and "--csv and --plot name the same file" in run.stderr
     assert not target.exists()
+
+
+@pytest.mark.parametrize("command", [["inspect"], ["generate", "--out", "{tmp}/generated"], ["analyse"]])
+def test_an_output_that_divides_by_a_zero_parameter_is_refused(tmp_path, command):
+    """vc = e(C1)/K with K = 0: every command refuses with the output's name, none writes anything."""
+    model = _model(tmp_path, output="e(C1)/K", extra="")
+    text = (tmp_path / "rc.toml").read_text().replace("a = 0.5", "a = 0.5\nK = 0.0")
+    (tmp_path / "rc.toml").write_text(text)
+    run = _cli(command[0], model, *(c.format(tmp=tmp_path) for c in command[1:]))
+    assert run.returncode == 2 and run.stderr.endswith("output 'y' divides by zero: K is 0\n"), run.stderr
+    assert not (tmp_path / "generated").exists()
+    assert _cli("inspect", model, "--set", "K=2").returncode == 0
