@@ -2,9 +2,10 @@
 
 Fresh: ``ehspcs-gen report --out DIR --no-cache`` in a new process, the
 compiled-library cache filled by a first run (not the first compile), wall
-time and the user + system CPU of the process and its worker; once as
-shipped (the rig's half in a forked worker on a machine of two or more CPUs)
-and once with the worker off (one process), interleaved; "repeated" is the
+time and the user + system CPU of the process and its worker; once with the
+rig's half in a forked worker (forced on: as shipped it forks only when the
+load average leaves a CPU free) and once with the worker off (one process),
+interleaved; "repeated" is the
 same command without ``--no-cache`` after a first run, answered from the
 result cache.  ``--before SRC``
 times a copy of older sources (a folder holding ``ehspcs_sym/`` and
@@ -36,11 +37,10 @@ _LAUNCH = "\n".join((
     "sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__module__.startswith('__editable__')]",
     "sys.path.insert(0, sys.argv[1]); sys.argv = ['ehspcs-gen', *sys.argv[2:]]",
     "for variable in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'): os.environ.setdefault(variable, '1')",
-    "if os.environ.get('BENCH_REPORT_SERIAL') == '1':",
-    "    try:",
-    "        import ehspcs_sym.report.parallel as p; p.parallel_pays = lambda: False",
-    "    except ImportError:",  # older sources: one process anyway
-    "        pass",
+    "try:",  # the worker forced on or off, whatever the load (older sources: one process anyway)
+    "    import ehspcs_sym.report.parallel as p; p.parallel_pays = lambda: os.environ.get('BENCH_REPORT_SERIAL') != '1'",
+    "except ImportError:",
+    "    pass",
     "from ehspcs_sym.cli import main; raise SystemExit(main())",
 ))
 

@@ -24,9 +24,8 @@ def _die():
 
 
 def test_the_worker_runs_in_another_process_and_hands_back_its_value():
-    if not parallel.parallel_pays():
-        pytest.skip("one CPU or no fork here: the worker is the caller")  # documented: a 1-CPU runner
-    with Beside(_pid_and_square, 12) as half:
+    assert parallel.can_fork()  # Linux: fork exists, and the test runner is no daemon
+    with Beside(_pid_and_square, 12, fork=True) as half:
         pid, value = half.result()
     assert value == 144 and pid != os.getpid()
 
@@ -37,19 +36,23 @@ def test_without_a_second_cpu_the_function_is_called_when_asked(monkeypatch):
         assert half.result() == (os.getpid(), 9)
 
 
-@pytest.mark.parametrize("forked", [True, False])
-def test_a_failure_in_the_worker_keeps_its_type_and_message(monkeypatch, forked):
-    monkeypatch.setattr(parallel, "parallel_pays", lambda: forked and parallel.multiprocessing.get_all_start_methods().count("fork") > 0)
+@pytest.mark.parametrize("cpus, load, pays", [(2, 0.4, True), (2, 1.0, True), (2, 1.6, False), (1, 0.0, False), (4, 2.5, True)])
+def test_a_worker_is_forked_only_onto_a_free_cpu(monkeypatch, cpus, load, pays):
+    monkeypatch.setattr(parallel, "_cpus", lambda: cpus)
+    monkeypatch.setattr(parallel.os, "getloadavg", lambda: (load, load, load))
+    assert parallel.parallel_pays() is pays
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_a_failure_in_the_worker_keeps_its_type_and_message(fork):
     with pytest.raises(ModelError, match="element 'R1': refused in the worker"):
-        with Beside(_refuse, "R1") as half:
+        with Beside(_refuse, "R1", fork=fork) as half:
             half.result()
 
 
 def test_a_worker_that_dies_is_an_error_naming_its_exit_code():
-    if not parallel.parallel_pays():
-        pytest.skip("one CPU or no fork here: nothing can die beside the caller")
     with pytest.raises(EhspcsError, match="exit code 3"):
-        with Beside(_die) as half:
+        with Beside(_die, fork=True) as half:
             half.result()
 
 

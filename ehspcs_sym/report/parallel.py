@@ -3,12 +3,14 @@
 The report's runs fall into two halves that share nothing but imports: the
 rig (``ehspcs_rig``, a nonlinear plant whose Radau loop and energy replay are
 most of the report's C time) and everything on the paper's model.  On a
-machine with two or more CPUs the rig's half runs in a child process forked
+machine with two or more CPUs, one of them free (the load average), the
+rig's half runs in a child process forked
 from the caller (so it starts with every module already imported) and hands
 back its results, pickled, through a pipe; the numbers are the same as in
 one process, the child computing exactly what the caller would have.
-Where a second process cannot pay (one CPU, no ``fork``, or inside a daemon
-worker) the function is simply called when its result is asked for.
+Where a second process cannot pay (one CPU, a busy machine, no ``fork``, or
+inside a daemon worker) the function is simply called when its result is
+asked for.
 
 A failure in the child is raised in the caller as it was raised (an
 :class:`~ehspcs_sym.errors.EhspcsError` keeps its type and message); a child
@@ -29,13 +31,24 @@ from typing import Any
 from ehspcs_sym.errors import EhspcsError
 
 
-def parallel_pays() -> bool:
-    """True when a forked worker can run beside the caller: two or more usable CPUs, ``fork``, not a daemon."""
+def _cpus() -> int:
     try:
-        cpus = len(os.sched_getaffinity(0))
+        return len(os.sched_getaffinity(0))
     except AttributeError:  # no affinity call on this platform
-        cpus = os.cpu_count() or 1
-    return cpus >= 2 and "fork" in multiprocessing.get_all_start_methods() and not multiprocessing.current_process().daemon
+        return os.cpu_count() or 1
+
+
+def can_fork() -> bool:
+    """True where a forked worker can be started at all: ``fork`` exists and this is not a daemon worker."""
+    return "fork" in multiprocessing.get_all_start_methods() and not multiprocessing.current_process().daemon
+
+
+def parallel_pays() -> bool:
+    """True when a forked worker can run beside the caller on a CPU of its own: two or more usable CPUs and a
+    load average (one minute) that leaves one of them free for it; on a busy machine two processes only
+    share the same cores, and the forking costs."""
+    cpus = _cpus()
+    return cpus >= 2 and can_fork() and os.getloadavg()[0] <= cpus - 1
 
 
 def _child(connection, function: Callable[..., Any], args: tuple) -> None:
@@ -54,16 +67,17 @@ def _child(connection, function: Callable[..., Any], args: tuple) -> None:
 
 
 class Beside:
-    """``function(*args)`` started in a forked worker now, its result taken by :meth:`result`.
+    """``function(*args)`` started in a forked worker now, its result taken by :meth:`result`
+    (``fork``: True or False to decide, None to fork when :func:`parallel_pays`).
 
     Use as a context manager: leaving the block early (an error in the
     caller) ends the worker.
     """
 
-    def __init__(self, function: Callable[..., Any], *args: Any):
+    def __init__(self, function: Callable[..., Any], *args: Any, fork: bool | None = None):
         self._call = (function, args)
         self._process = None
-        if parallel_pays():
+        if (parallel_pays() if fork is None else fork and can_fork()):
             context = multiprocessing.get_context("fork")
             self._connection, child_end = context.Pipe(duplex=False)
             self._process = context.Process(target=_child, args=(child_end, function, args), daemon=True)
