@@ -20,10 +20,30 @@ from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.statespace import NumericStateSpace
 
 
+MAX_DOUBLINGS = 60
+"""Most squarings of a transition: beyond ``|M| h`` of about 1e18 (a mode of 1e22 1/s at ``h`` = 1e-4 s)
+the rounding of each squaring compounds past what a double keeps (and the cost grows with them)."""
+
+
+class TransitionPrecisionError(EhspcsError, FloatingPointError):
+    """A transition double precision cannot form: caught as an overflow where runs are prepared."""
+
+
 def squaring_plan(generator: np.ndarray, h: float) -> tuple[float, int]:
-    """``(tau, k)`` with ``h = tau * 2**k`` and ``|generator| tau <= 1/2``."""
+    """``(tau, k)`` with ``h = tau * 2**k`` and ``|generator| tau <= 1/2``.
+
+    Raises
+    ------
+    TransitionPrecisionError
+        When ``k`` would exceed :data:`MAX_DOUBLINGS` (an extreme parameter value).
+    """
     norm = float(np.abs(generator).sum(axis=1).max())
+    if not np.isfinite(norm):
+        raise TransitionPrecisionError("the transition's generator is not finite")
     doublings = max(0, int(np.ceil(np.log2(max(norm * h, 1e-300) / 0.5))))
+    if doublings > MAX_DOUBLINGS:
+        raise TransitionPrecisionError(f"the transition over {h:g} s would need {doublings} squarings (|M| h = {norm * h:.3g} "
+                                       f"after balancing; at most {MAX_DOUBLINGS})")
     return h / 2**doublings, doublings
 
 
