@@ -121,16 +121,18 @@ def test_resume_skips_the_batches_the_manifest_marks_done(local_client, tmp_path
     assert resumed.drop(columns="message").equals(first.drop(columns="message"))
 
 
-def test_a_diverging_point_is_one_unstable_row_with_the_serial_message(local_client, capsys):
-    """A chamber compliance of 1e-40 m^3/Pa (a stiffness no double can step at 1e-4 s) makes the run diverge."""
+def test_a_value_beyond_double_precision_is_one_error_row_with_the_serial_message(local_client, capsys):
+    """A chamber compliance of 1e-40 m^3/Pa (a stiffness no double can step at 1e-4 s: its exact transition
+    would need over a hundred squarings) is refused, in the sweep's row as by ``energy --set``; the
+    neighbouring points run."""
     frame = sweep(None, "hold", grid={"C_c1": [8.97e-14, 1e-40, 1.2e-13]}, client=local_client, options=OPTIONS)
-    assert frame.status.tolist() == ["ok", "unstable", "ok"]
+    assert frame.status.tolist() == ["ok", "error", "ok"]
     bad = frame.iloc[1]
     assert math.isnan(bad.energy_in_J) and math.isnan(bad.max_abs_i_A) and math.isnan(bad.settle_time_s)
     capsys.readouterr()
     assert main(["energy", "--json", *HOLD, "--set", "C_c1=1e-40"]) == 2
     serial = capsys.readouterr().err.strip()
-    assert serial == f"ehspcs-gen: error: {bad.message}" and "diverged" in bad.message
+    assert serial == f"ehspcs-gen: error: {bad.message}" and "squarings" in bad.message
     assert frame.energy_in_J[[0, 2]].notna().all() and frame.energy_in_J[0] != frame.energy_in_J[2]
 
 

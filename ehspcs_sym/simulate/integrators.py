@@ -20,9 +20,12 @@ from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.statespace import NumericStateSpace
 
 
-MAX_DOUBLINGS = 60
-"""Most squarings of a transition: beyond ``|M| h`` of about 1e18 (a mode of 1e22 1/s at ``h`` = 1e-4 s)
-the rounding of each squaring compounds past what a double keeps (and the cost grows with them)."""
+MAX_DOUBLINGS = 36
+"""Most squarings of a transition: beyond ``|M| h`` of about 7e10 after balancing the rounding of each
+squaring compounds past what a double keeps.  Measured on the paper's 1 kN hold (0.05 s) with the chamber
+compliance C_c1 lowered from 8.97e-14: the energy balance residual, 2e-12 of the input at 8 squarings,
+is 4e-10 at 19 (C_c1 = 1e-16), 3.5e-6 at 32 (1e-20), 4e-5 at 38 (1e-22), 2e-2 at 45 (1e-24) and 1.4e-2
+of the input with a third of the energy gone at 51 (1e-26)."""
 
 
 class TransitionPrecisionError(EhspcsError, FloatingPointError):

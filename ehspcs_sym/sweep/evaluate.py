@@ -33,6 +33,7 @@ from ehspcs_sym.graph import ElementKind
 from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import default_model_path, parse_model
 from ehspcs_sym.pipeline import compile_graph
+from ehspcs_sym.simulate.integrators import TransitionPrecisionError
 from ehspcs_sym.simulate.reduced import DesignError
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, SimulationError, Trajectory, prepare_plant, simulate
 from ehspcs_sym.simulate.scenarios import Scenario
@@ -234,7 +235,8 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
         metrics = measure(prepared, system, trajectory)
     except SimulationError as exc:
         # simulate reports a controller it cannot design as a failure at t = 0 (raised while handling the DesignError)
-        status = "error" if isinstance(exc.__context__, DesignError) else "unstable"
+        # and a transition beyond double precision (an extreme value) as one too: refused, not unstable
+        status = "error" if isinstance(exc.__context__, (DesignError, TransitionPrecisionError)) else "unstable"
         return {"status": status, "message": exc.summary(), **nan_row}
     except EhspcsError as exc:
         return {"status": "error", "message": exc.summary(), **nan_row}
