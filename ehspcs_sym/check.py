@@ -63,7 +63,9 @@ class _Propagation:
         current = self.units[bond.index]
         for name, old, new in (("effort", current.effort, effort), ("flow", current.flow, flow)):
             if old is not None and new is not None and old != new:
-                self.problems.append(f"{by}: {name} unit [{new}] on {bond.label()} conflicts with [{old}] from elsewhere")
+                problem = f"{by}: {name} unit [{new}] on {bond.label()} conflicts with [{old}] from elsewhere"
+                if problem not in self.problems:  # the element is reached again from its other bond
+                    self.problems.append(problem)
                 return
         if current.effort is None and effort is not None:
             current.effort, current.flow = effort, flow

@@ -71,3 +71,38 @@ def test_eq16_as_printed_is_flagged_at_exactly_its_v4_and_v5_diagonal_entries():
     flagged = check_matrix("A", entries, rows, rows, {**dims, **states}, per_time=True)
     assert problems == []
     assert [line.split(" = ")[0] for line in flagged] == ["A[V4, V4]", "A[V5, V5]"]
+
+
+SHAFT_TF = """format = "ehspcs-bondgraph/1"
+name = "shaft"
+bonds = ["T0 -> jm", "jm -> J", "jm -> T", "T -> jp", "jp -> M", "jp -> F"]
+[parameters]
+J_m = { value = 0.01, unit = "kg*m^2" }
+r = { value = 2, unit = "m" }
+m = { value = 50, unit = "kg" }
+[inputs]
+tau = { unit = "N*m" }
+F = { unit = "N" }
+[elements]
+T0 = { kind = "Se", input = "tau" }
+jm = { kind = "1" }
+J = { kind = "I", value = "J_m", state = "h" }
+T = { kind = "TF", value = "1/r" }
+jp = { kind = "1" }
+M = { kind = "I", value = "m", state = "pm" }
+F = { kind = "Se", input = "F" }
+[outputs]
+v = "f(M)"
+"""
+
+
+def test_a_unit_conflict_at_a_two_port_is_reported_once(tmp_path, capsys):
+    """A TF of modulus 1/r (r in m) turning a torque into a torque-times-metre-squared effort where the
+    piston's force is: the conflict is found from both of the TF's bonds but said once."""
+    path = tmp_path / "shaft.toml"
+    path.write_text(SHAFT_TF)
+    assert main(["check", str(path)]) == 3  # problems found
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines() + captured.out.splitlines()
+    conflicts = [line for line in lines if "conflicts with" in line]
+    assert len(conflicts) == 1 and "element 'T'" in conflicts[0], lines
