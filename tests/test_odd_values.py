@@ -123,3 +123,16 @@ def test_a_tiny_a_beside_a_larger_b_is_simulated_exactly(tmp_path):
     header, *rows = [line.split(",") for line in table.read_text().splitlines()]
     last = dict(zip(header, map(float, rows[-1])))
     assert last["t"] == 0.0005 and last["vc"] == pytest.approx(2 * 0.0005 / (1000.0 * 1e20), rel=1e-12)
+
+
+def test_a_value_that_does_not_fit_a_double_is_one_line(tmp_path):
+    """R*1e-320 underflows the double range: refused once, without a second line claiming no value was given."""
+    model = tmp_path / "rc.toml"
+    model.write_text('format = "ehspcs-bondgraph/1"\nname = "rc"\nbonds = ["E -> j", "j -> R1", "j -> C1"]\n'
+                     '[parameters]\nR = 1000.0\nC = 1e-6\n[inputs]\nE = { unit = "V" }\n[elements]\n'
+                     'E = { kind = "Se", input = "E" }\nj = { kind = "1" }\nR1 = { kind = "R", value = "R*1e-320" }\n'
+                     'C1 = { kind = "C", value = "C", state = "q" }\n[outputs]\nvc = "e(C1)"\n')
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(model)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and run.stdout == ""
+    assert run.stderr.splitlines() == [f"ehspcs-gen: error: {model}: element 'R1': value: 'R*1e-320': the constant "
+                                       "9.99988867182683e-321 does not fit a double"], run.stderr

@@ -334,7 +334,8 @@ class _Reader:
         value = self._expression(where, "value", spec.get("value"), scope, shared=True) if "value" in spec else None
         if kind.is_two_port:
             if value is None:
-                self.problems.add(where, f"a {kind.value} needs a 'value' (its modulus)")
+                if "value" not in spec:  # a value that did not parse is already reported
+                    self.problems.add(where, f"a {kind.value} needs a 'value' (its modulus)")
                 return None
             return Element(name, kind, value=value, doc=doc)
         law = self._law(name, kind, spec, where, state, value, parameter_scope)
@@ -367,7 +368,8 @@ class _Reader:
                 self.problems.add(where, "'energy' goes with an explicit 'effort' (C) or 'flow' (I) law")
                 return None
             if value is None:
-                self.problems.add(where, f"a {kind.value} needs a 'value' or a constitutive law")
+                if "value" not in spec:  # a value that did not parse is already reported
+                    self.problems.add(where, f"a {kind.value} needs a 'value' or a constitutive law")
                 return None
             return self._linear_law(name, kind, state, value)
         output = LawOutput(keys[0])
