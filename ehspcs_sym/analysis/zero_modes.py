@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import sympy
@@ -87,12 +88,41 @@ class ExactMatrices:
             matrices[name] = _domain_matrix(entries, space.shape(name))
         return cls(**matrices)
 
+    def _column(self, j: int):
+        return self.B.extract(list(range(self.B.shape[0])), [j])
+
+    def _row(self, k: int):
+        return self.C.extract([k], list(range(self.C.shape[1])))
+
     def origin_is_zero(self, j: int, k: int) -> bool:
         """True when ``s = 0`` is an invariant zero of input ``j`` -> output ``k``: the Rosenbrock matrix
         ``[[A, b], [c, d]]`` (square, one input and one output) is singular there."""
-        rosenbrock = self.A.hstack(self.B.extract(list(range(self.B.shape[0])), [j])).vstack(
-            self.C.extract([k], list(range(self.C.shape[1]))).hstack(self.D.extract([k], [j])))
+        rosenbrock = self.A.hstack(self._column(j)).vstack(self._row(k).hstack(self.D.extract([k], [j])))
         return rosenbrock.rank() < rosenbrock.shape[0]
+
+    @cached_property
+    def _projector(self):
+        """``P = R (L R)^-1 L``, the spectral projector on the null space of A (R: columns with A r = 0,
+        L: rows with l A = 0); 0 when A is regular, None for a defective zero eigenvalue (L R singular).
+        Found once for every pair asked about."""
+        right = self.A.nullspace().transpose()
+        if right.shape[1] == 0:
+            return 0
+        left = self.A.transpose().nullspace()
+        coupling = left * right
+        if coupling.rank() < coupling.shape[0]:
+            return None
+        return right * coupling.inv() * left
+
+    def origin_pole_seen(self, j: int, k: int) -> bool | None:
+        """True when the pole at 0 reaches output ``k`` from input ``j`` (an infinite DC gain): the
+        residue ``c P b`` is not 0; False when it is or A is regular; None for a defective zero
+        eigenvalue (a chain of integrators)."""
+        if self._projector is None:
+            return None
+        if isinstance(self._projector, int):
+            return False
+        return (self._row(k) * self._projector * self._column(j)).to_Matrix()[0, 0] != 0
 
     def dc_gain(self, j: int, k: int) -> float | None:
         """``G_kj(0) = d - c A^D b`` in exact arithmetic, rounded once to a double (``A^D`` the inverse or,
@@ -100,39 +130,13 @@ class ExactMatrices:
         infinite, the zero eigenvalue is defective, or the model is larger than :data:`EXACT_GAIN_STATES`."""
         if self.A.shape[0] > EXACT_GAIN_STATES or self.origin_pole_seen(j, k) is not False:
             return None
-        projector = self._projector()
-        regular = self.A if projector is None else self.A + projector
-        b = self.B.extract(list(range(self.B.shape[0])), [j])
-        c = self.C.extract([k], list(range(self.C.shape[1])))
-        solved = regular.lu_solve(b)
-        if projector is not None:
-            solved = solved - projector * b
-        gain = (self.D.extract([k], [j]) - c * solved).to_Matrix()[0, 0]
+        b, projector = self._column(j), self._projector
+        if isinstance(projector, int):  # A regular
+            solved = self.A.lu_solve(b)
+        else:
+            solved = (self.A + projector).lu_solve(b) - projector * b
+        gain = (self.D.extract([k], [j]) - self._row(k) * solved).to_Matrix()[0, 0]
         return float(sympy.Rational(gain))
-
-    def _projector(self):
-        """``P = R (L R)^-1 L`` on the null space of A (None when A is regular)."""
-        right = self.A.nullspace().transpose()
-        if right.shape[1] == 0:
-            return None
-        left = self.A.transpose().nullspace()
-        return right * (left * right).inv() * left
-
-    def origin_pole_seen(self, j: int, k: int) -> bool | None:
-        """True when the pole at 0 reaches output ``k`` from input ``j`` (an infinite DC gain): the
-        residue ``c R (L R)^-1 L b`` of the spectral projector on the null space is not 0; False when
-        it is or A is regular; None for a defective zero eigenvalue (a chain of integrators)."""
-        right = self.A.nullspace().transpose()  # columns: A r = 0
-        if right.shape[1] == 0:
-            return False
-        left = self.A.transpose().nullspace()  # rows: l A = 0
-        coupling = left * right
-        if coupling.rank() < coupling.shape[0]:
-            return None
-        b = self.B.extract(list(range(self.B.shape[0])), [j])
-        c = self.C.extract([k], list(range(self.C.shape[1])))
-        residue = c * right * coupling.inv() * left * b
-        return residue.to_Matrix()[0, 0] != 0
 
 
 def _exact_point(space: StateSpace, values: Mapping[str, float]) -> dict:
