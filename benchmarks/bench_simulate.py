@@ -6,11 +6,19 @@
 * CasADi cvodes stepped from Python over every sample with the Python controller;
 * scipy ``solve_ivp`` (Radau, analytic Jacobian) over every sample, same controller.
 
-The two C loops run in interleaved rounds (``--rounds``), each a median of
-21 runs (warm); the round with the median ratio is printed, with every round's
-ratio.  Fresh: the first run of the generated loop in the process (the
-library just loaded, the logs not yet touched) against the first of the 21
-runs of the first bare program (a new process).
+The bare loop is built twice: as the floor (no logs at all: x and u on the
+stack), and like with like (``-DLOGS``: every run allocates three zeroed logs
+of the generated loop's shapes, writes x_k, u_k and y_k = C x_k + D u_k into
+them, and frees them, all inside the timing, as ``ClosedLoop.run`` does).
+The C loops run in interleaved rounds (``--rounds``), each a median of 21
+runs (warm); the round with the median ratio is printed, with every round's
+ratio.  Fresh: the first generated run in each of ``--rounds`` new processes
+(``--first-run``: imports, derivation, design and library loading not timed;
+its logs in memory the process has not yet touched) against the first of the
+21 runs of each bare program (each round a new process); medians.  In a new
+process the first touch of each page of new memory is a page fault: the
+generated loop's 2.2 MB of logs cost about as much as its arithmetic, the
+floor has none to touch, and the bare loop with the same logs pays the same.
 
 ``--line-lumps N`` instead times ``ehspcs-gen simulate`` of the N-lump line
 (2N states) under a step of its inflow, in fresh processes on an empty and
@@ -27,6 +35,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -44,10 +53,16 @@ from ehspcs_sym.statespace import linearise
 BARE = r"""
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
+#include <stdlib.h>
 #include <time.h>
-enum { NX = %(nx)d, NU = %(nu)d, N = %(n)d };
+enum { NX = %(nx)d, NU = %(nu)d, NY = %(ny)d, N = %(n)d };
 static const double phi[NX * NX] = { %(phi)s };
 static const double gamma[NX * NU] = { %(gamma)s };
+#ifdef LOGS
+static const double c_matrix[NY * NX] = { %(c)s };
+static const double d_matrix[NY * NU] = { %(d)s };
+static double *volatile escape; /* the logs escape, so no store to them can be left out */
+#endif
 int main(void)
 {
     double x[NX] = {0}, next[NX], u[NU] = { 1.0 }, runs[21], tmp, first;
@@ -55,7 +70,23 @@ int main(void)
     for (r = 0; r < 21; ++r) {
         struct timespec a, b;
         clock_gettime(CLOCK_MONOTONIC, &a);
+#ifdef LOGS
+        /* as the generated loop's driver: three new zeroed logs a run, x_k, u_k and y_k = C x_k + D u_k written */
+        double *x_log = calloc((size_t)N * NX, sizeof(double)), *u_log = calloc((size_t)N * NU, sizeof(double));
+        double *y_log = calloc((size_t)N * NY, sizeof(double));
+        if (!x_log || !u_log || !y_log) return 1;
+#endif
         for (k = 0; k < N; ++k) {
+#ifdef LOGS
+            for (i = 0; i < NX; ++i) x_log[(size_t)k * NX + i] = x[i];
+            for (j = 0; j < NU; ++j) u_log[(size_t)k * NU + j] = u[j];
+            for (i = 0; i < NY; ++i) {
+                double y = 0.0;
+                for (j = 0; j < NX; ++j) y += c_matrix[i * NX + j] * x[j];
+                for (j = 0; j < NU; ++j) y += d_matrix[i * NU + j] * u[j];
+                y_log[(size_t)k * NY + i] = y;
+            }
+#endif
             for (i = 0; i < NX; ++i) {
                 double s = 0.0;
                 for (j = 0; j < NX; ++j) s += phi[i * NX + j] * x[j];
@@ -64,6 +95,10 @@ int main(void)
             }
             for (i = 0; i < NX; ++i) x[i] = next[i];
         }
+#ifdef LOGS
+        escape = x_log; escape = u_log; escape = y_log;
+        free(x_log); free(u_log); free(y_log);
+#endif
         clock_gettime(CLOCK_MONOTONIC, &b);
         runs[r] = b.tv_sec - a.tv_sec + 1e-9 * (b.tv_nsec - a.tv_nsec);
     }
@@ -83,56 +118,100 @@ def timed_python_loop(system, numeric, design, scenario, step, samples) -> float
     return time.perf_counter() - start
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--python-seconds", type=float, default=0.25)
-    parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds of the two C loops (default 5)")
-    parser.add_argument("--line-lumps", type=int, default=0, metavar="N",
-                        help="instead: a 1 s open-loop step of the N-lump line through ehspcs-gen simulate (N = 2000: 4000 states)")
-    parser.add_argument("--line-t-end", type=float, default=1.0, metavar="S")
-    args = parser.parse_args()
-    if args.line_lumps:
-        large_line(args.line_lumps, args.line_t_end)
-        return
+def loop_setup():
+    """The paper model, its SMC design, exact transition and compiled library, the step scenario."""
     system = compile_model()
     numeric = linearise(system).numeric(system.graph.parameter_values)
     scenario = SCENARIOS["step"]
     design = design_controller(system, numeric, "smc", scenario.h, linear=True)
-    transition = zero_order_hold(numeric, scenario.h)
-    compiled = build_library(system)
+    return system, numeric, scenario, design, zero_order_hold(numeric, scenario.h), build_library(system)
 
-    def generated_runs() -> list[float]:
-        times = []
-        for _ in range(21):
-            loop = compiled.closed_loop(design, transition)
-            x = np.zeros(len(system.states))
-            start = time.perf_counter()
-            loop.run(x, scenario.command(), scenario.loads())
-            times.append(time.perf_counter() - start)
-        return times
 
+def generated_run(compiled, design, transition, scenario) -> float:
+    """One run of the generated loop from rest, as ``simulate`` makes it: a new loop, new logs (timed), dropped (timed)."""
+    loop = compiled.closed_loop(design, transition)
+    x = np.zeros(compiled.nx)
+    command, loads = scenario.command(), scenario.loads()
+    start = time.perf_counter()
+    loop.run(x, command, loads)  # the logs are freed before the clock is read, as the bare loop's are
+    return time.perf_counter() - start
+
+
+def first_run() -> None:
+    """``--first-run``: the first generated run in this new process (library from the cache), in seconds."""
+    _, _, scenario, design, transition, compiled = loop_setup()
+    print(f"{generated_run(compiled, design, transition, scenario):.9f}")
+
+
+def bare_programs(scratch: Path, numeric, transition, samples: int) -> dict[str, Path]:
+    """The bare ZOH loop compiled twice: without logs, and with the generated loop's logs (-DLOGS)."""
     phi, gamma = transition
-    source = BARE % {
-        "nx": phi.shape[0], "nu": gamma.shape[1], "n": scenario.samples,
-        "phi": ", ".join(repr(float(v)) for v in phi.ravel()), "gamma": ", ".join(repr(float(v)) for v in gamma.ravel()),
-    }
-    pairs, fresh = [], None
-    with tempfile.TemporaryDirectory() as scratch:
-        (Path(scratch) / "bare.c").write_text(source)
-        subprocess.run(["cc", "-O2", "-std=c99", "bare.c", "-o", "bare"], cwd=scratch, check=True)
-        for _ in range(args.rounds):  # interleaved, so the other load of a shared machine hits both alike
-            fields = subprocess.run(["./bare"], cwd=scratch, capture_output=True, text=True, check=True).stdout.split()
-            times = generated_runs()
-            fresh = fresh or (times[0], float(fields[2]))
-            pairs.append((statistics.median(times), float(fields[0])))
+    values = {"phi": phi, "gamma": gamma, "c": numeric.C, "d": numeric.D}
+    source = BARE % {"nx": phi.shape[0], "nu": gamma.shape[1], "ny": numeric.C.shape[0], "n": samples,
+                     **{name: ", ".join(repr(float(v)) for v in m.ravel()) for name, m in values.items()}}
+    (scratch / "bare.c").write_text(source)
+    programs = {"bare": scratch / "bare", "logs": scratch / "bare_logs"}
+    for label, flags in (("bare", []), ("logs", ["-DLOGS"])):
+        subprocess.run(["cc", "-O2", "-std=c99", *flags, "bare.c", "-o", programs[label].name], cwd=scratch, check=True)
+    return programs
+
+
+def bare_run(program: Path) -> tuple[float, float]:
+    """(median of its 21 runs, its first run) of one new bare program, in seconds."""
+    fields = subprocess.run([str(program)], capture_output=True, text=True, check=True).stdout.split()
+    return float(fields[0]), float(fields[2])
+
+
+def median_pair(pairs: list[tuple[float, float]]) -> tuple[float, float, list[float]]:
+    """The pair with the median ratio, and every ratio sorted."""
     ratios = sorted(g / b for g, b in pairs)
-    generated, bare = next(pair for pair in pairs if pair[0] / pair[1] == ratios[len(ratios) // 2])
+    chosen = next(pair for pair in pairs if pair[0] / pair[1] == ratios[len(ratios) // 2])
+    return (*chosen, ratios)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--python-seconds", type=float, default=0.25)
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds of the C loops (default 5)")
+    parser.add_argument("--line-lumps", type=int, default=0, metavar="N",
+                        help="instead: a 1 s open-loop step of the N-lump line through ehspcs-gen simulate (N = 2000: 4000 states)")
+    parser.add_argument("--line-t-end", type=float, default=1.0, metavar="S")
+    parser.add_argument("--first-run", action="store_true", help=argparse.SUPPRESS)  # the fresh child
+    args = parser.parse_args()
+    if args.first_run:
+        first_run()
+        return
+    if args.line_lumps:
+        large_line(args.line_lumps, args.line_t_end)
+        return
+    system, numeric, scenario, design, transition, compiled = loop_setup()
+    child = [sys.executable, "-m", "benchmarks.bench_simulate", "--first-run"]
+    root = Path(__file__).resolve().parent.parent
+    warm = {"bare": [], "logs": []}
+    fresh = {"bare": [], "logs": [], "generated": []}
+    with tempfile.TemporaryDirectory() as scratch:
+        programs = bare_programs(Path(scratch), numeric, transition, scenario.samples)
+        for _ in range(args.rounds):  # interleaved, so the other load of a shared machine hits all alike
+            fresh["generated"].append(float(subprocess.run(child, cwd=root, capture_output=True, text=True, check=True).stdout))
+            runs = {label: bare_run(program) for label, program in programs.items()}
+            generated = statistics.median(generated_run(compiled, design, transition, scenario) for _ in range(21))
+            for label, (median, first) in runs.items():
+                warm[label].append((generated, median))
+                fresh[label].append(first)
+    generated, bare, ratios = median_pair(warm["bare"])
     print(f"2 s step, {scenario.samples} samples: generated closed loop in C {generated * 1e3:.2f} ms (median of 21, "
-          f"one call from Python, logging every state, input and output), bare C ZOH loop {bare * 1e3:.2f} ms "
-          f"(median of 21), ratio {generated / bare:.2f} (goal <= 1.5); ratios of the {len(pairs)} interleaved rounds: "
+          f"one call from Python, logging every state, input and output into new logs), bare C ZOH loop {bare * 1e3:.2f} ms "
+          f"(median of 21, no logs), ratio {generated / bare:.2f} (goal <= 1.5); ratios of the {len(ratios)} interleaved rounds: "
           + ", ".join(f"{r:.2f}" for r in ratios))
-    print(f"fresh: the first generated run in this process {fresh[0] * 1e3:.2f} ms, the first run of the first bare program "
-          f"{fresh[1] * 1e3:.2f} ms, ratio {fresh[0] / fresh[1]:.2f}")
+    same, logged, ratios = median_pair(warm["logs"])
+    print(f"  like with like: the bare loop writing the same logs (x, u and y = C x + D u into three new zeroed "
+          f"arrays a run, freed inside the timing as the generated loop's are) {logged * 1e3:.2f} ms, generated "
+          f"{same * 1e3:.2f} ms in that round, ratio {same / logged:.2f}; rounds: " + ", ".join(f"{r:.2f}" for r in ratios))
+    new, bare, logged = (statistics.median(fresh[label]) for label in ("generated", "bare", "logs"))
+    print(f"fresh (medians of {args.rounds} new processes each): the first generated run in a process {new * 1e3:.2f} ms "
+          f"(runs: {', '.join(f'{v * 1e3:.2f}' for v in fresh['generated'])}), the first run of a bare program "
+          f"{bare * 1e3:.2f} ms: ratio {new / bare:.2f} (goal <= 1.5); the first run of a bare program writing the same logs "
+          f"{logged * 1e3:.2f} ms: ratio {new / logged:.2f}")
 
     first = int(round(scenario.t_step / scenario.h))
     span = scenario.samples - first if args.python_seconds <= 0 else int(round(args.python_seconds / scenario.h))

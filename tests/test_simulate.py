@@ -123,3 +123,14 @@ def test_a_diverging_run_stops_naming_time_and_state(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "simulation diverged at t =" in err and "in state" in err
     assert not table.exists()
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "radau"])
+def test_a_run_in_chunks_gives_the_bits_of_one_call(system, integrator, capsys):
+    """With a progress bar the loop runs in chunks of 1000 samples into one set of logs: the same
+    trajectory, bit for bit, as the single call."""
+    one = simulate(system, SHORT, SimulateOptions(integrator=integrator))
+    chunked = simulate(system, SHORT, SimulateOptions(integrator=integrator, progress=True))
+    assert "100%" in capsys.readouterr().err and len(one.t) == SHORT.samples > 2000
+    for name in ("states", "inputs", "outputs"):
+        assert getattr(one, name).tobytes() == getattr(chunked, name).tobytes()

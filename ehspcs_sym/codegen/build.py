@@ -438,11 +438,28 @@ class ClosedLoop:
         self.workspace = (ctypes.c_char * size)()
         step_init(self.workspace, design.h)
 
-    def run(self, x: np.ndarray, x_ref: np.ndarray, load: np.ndarray):
-        """Advance ``len(x_ref)`` samples from ``x`` (in place); returns (states, inputs, outputs, failed sample or None)."""
+    def run(self, x: np.ndarray, x_ref: np.ndarray, load: np.ndarray, logs: tuple[np.ndarray, ...] | None = None):
+        """Advance ``len(x_ref)`` samples from ``x`` (in place); returns (states, inputs, outputs, failed sample or None).
+
+        ``logs``: the three arrays the C writes the samples' states, inputs and outputs into, as
+        :meth:`new_logs` makes them (rows ``k:k+n`` of logs made once for a whole run, so a run in
+        chunks is not stacked, nor its memory touched twice); default new ones.  Rows after a failed
+        sample are left as they were.
+
+        Raises
+        ------
+        CodegenError
+            For an ``x`` or logs of another shape, type or layout than the C writes (``x``: a writeable
+            contiguous float64 vector of the model's states; the logs: as :meth:`new_logs` gives).
+        """
         n = len(x_ref)
         m = self.model
-        logs = [np.zeros((n, max(size, 1))) for size in (m.nx, m.nu, m.ny)]
+        if not _writeable_doubles(x, (m.nx,)):
+            raise CodegenError(f"expected the state as a writeable contiguous float64 vector of length {m.nx}")
+        logs = self.new_logs(n) if logs is None else tuple(logs)
+        shapes = [(n, max(size, 1)) for size in (m.nx, m.nu, m.ny)]
+        if len(logs) != 3 or not all(_writeable_doubles(log, shape) for log, shape in zip(logs, shapes)):
+            raise CodegenError(f"expected three writeable C-contiguous float64 logs of shapes {shapes}")
         refs = [np.ascontiguousarray(v, dtype=np.float64) for v in (x_ref, load)]
         done = self._run(
             ctypes.byref(self.config), ctypes.byref(self.state), ctypes.byref(m.params), self.workspace,
@@ -450,6 +467,17 @@ class ClosedLoop:
         )
         failed = None if done == n else -done - 1
         return logs[0][:, : m.nx], logs[1][:, : m.nu], logs[2][:, : m.ny], failed
+
+    def new_logs(self, samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Zeroed state, input and output logs for ``samples`` samples (one spare column for a size of 0)."""
+        m = self.model
+        return tuple(np.zeros((samples, max(size, 1))) for size in (m.nx, m.nu, m.ny))
+
+
+def _writeable_doubles(array, shape: tuple[int, ...]) -> bool:
+    """Whether the C may write ``shape`` float64 values, in C order, at ``array.ctypes.data``."""
+    return (isinstance(array, np.ndarray) and array.shape == shape and array.dtype == np.float64
+            and array.flags.c_contiguous and array.flags.writeable)
 
 
 def _array(values, size: int) -> np.ndarray:

@@ -210,20 +210,20 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     loop = library.closed_loop(design, transition)
     x = start.copy()
     x_ref, load = scenario.command(), scenario.loads()
-    chunks, total = [], scenario.samples
+    total = scenario.samples
+    logs = loop.new_logs(total)  # the chunks write their rows of it: nothing is stacked at the end
     chunk = max(total // 50, 1000) if options.progress else total
     for start in range(0, total, chunk):
         stop = min(start + chunk, total)
-        states, inputs, outputs, failed = loop.run(x, x_ref[start:stop], load[start:stop])
+        *_, failed = loop.run(x, x_ref[start:stop], load[start:stop], [log[start:stop] for log in logs])
         if failed is not None:
             k = start + failed
             bad = next((system.states[i].name for i in range(len(x)) if not abs(x[i]) <= 1e300), None)
             where = f"in state {bad} (no longer finite)" if bad else "(the implicit step did not converge)"
             raise SimulationError(f"simulation diverged at t = {k * scenario.h:.6g} s {where}")
-        chunks.append((states, inputs, outputs))
         if options.progress:
             _progress(stop, total)
-    states, inputs, outputs = (np.vstack([c[i] for c in chunks]) for i in range(3))
+    states, inputs, outputs = (log[:, :size] for log, size in zip(logs, (len(system.states), len(system.inputs), len(system.outputs))))
     trajectory = Trajectory(
         scenario, design, integrator, scenario.times(), states, inputs, outputs, x_ref,
         tuple(s.name for s in system.states), system.inputs, system.output_names,
