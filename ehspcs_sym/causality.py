@@ -30,7 +30,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from ehspcs_sym.collection import paused_collection
-from ehspcs_sym.errors import CausalityError
+from ehspcs_sym.errors import CausalityError, ModelError
 from ehspcs_sym.graph import Bond, BondGraph, ElementKind, LawOutput
 
 log = logging.getLogger(__name__)
@@ -129,10 +129,22 @@ def assign_causality(graph: BondGraph) -> CausalGraph:
             state.assign(bond, bond.tail, cause=None)
             state.propagate()
     state.check_all()
+    _check_state_order(graph, derivative)
     strokes = tuple(
         CausalStroke.HEAD if state.setter[b.index] == b.tail else CausalStroke.TAIL for b in graph.bonds
     )
     return CausalGraph(graph, strokes, tuple(derivative), tuple(assumed))
+
+
+def _check_state_order(graph: BondGraph, derivative: list[str]) -> None:
+    """A ``state_order`` lists every state the system has: the storages in integral causality and the
+    integrators.  A storage merged away (derivative causality) has no state: it may be listed or not."""
+    if not graph.state_order:
+        return
+    states = [s.state for s in graph.storages if s.name not in derivative] + [i.name for i in graph.integrators]
+    missing = [name for name in states if name not in graph.state_order]
+    if missing:
+        raise ModelError(f"{graph.source}: state_order: must list every state once (missing: {', '.join(missing)})")
 
 
 _EXACTLY_ONE = frozenset({ElementKind.ZERO, ElementKind.ONE, ElementKind.TF, ElementKind.MTF})

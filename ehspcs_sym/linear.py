@@ -259,12 +259,12 @@ class ExactStateSpace:
         build = _SympyBuilder({n: make_symbol(n) for n in names})
         return {name: {key: build.polynomial(p) for key, p in entries.items()} for name, entries in self.entries.items()}
 
-    def to_state_space(self):
-        """The same matrices as a :class:`~ehspcs_sym.statespace.StateSpace` (sympy entries)."""
+    def to_state_space(self, source: str = ""):
+        """The same matrices as a :class:`~ehspcs_sym.statespace.StateSpace` (sympy entries; ``source``: the model file)."""
         from ehspcs_sym.statespace import StateSpace
 
         return StateSpace(entries=self.to_sympy(), states=self.states, inputs=self.inputs, outputs=self.outputs,
-                          operating_point={}, linear=True)
+                          operating_point={}, linear=True, source=source)
 
 
 @paused_collection()

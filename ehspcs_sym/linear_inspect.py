@@ -107,7 +107,7 @@ def linear_inspect_output(graph: BondGraph, options: Mapping) -> CommandOutput |
     exact = exact_state_space(graph)
     if exact is None:
         return None
-    space = exact.to_state_space()
+    space = exact.to_state_space(graph.source)
     values = graph.parameter_values  # evaluated for --latex too, as the general path does: it refuses what does not fit a double
     numeric = space.numeric_sparse(values) if options["json"] and options["sparse"] else space.numeric(values)
     if options["json"]:

@@ -78,6 +78,8 @@ class StateSpace:
         The state and input values the Jacobians were taken at.
     linear
         True when the matrices do not depend on the operating point.
+    source
+        The model file, named in a refusal of an entry's value.
 
     ``A``, ``B``, ``C``, ``D`` are the same as sparse sympy matrices, built on
     first use.
@@ -89,6 +91,7 @@ class StateSpace:
     outputs: tuple[str, ...]
     operating_point: Mapping[str, float] = field(default_factory=dict)
     linear: bool = True
+    source: str = field(default="", compare=False)
 
     def shape(self, name: str) -> tuple[int, int]:
         rows = self.states if name in ("A", "B") else self.outputs
@@ -184,18 +187,31 @@ class StateSpace:
         return tuple(s.name for s in symbols), sympy.lambdify(symbols, list(expressions), "math")
 
     def _entry_values(self, parameters: Mapping[str, float]) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """``{matrix: (rows, cols, values)}`` of the non-zero entries at the parameter values."""
+        """``{matrix: (rows, cols, values)}`` of the non-zero entries at the parameter values.
+
+        The lambdified doubles first; the entries they leave non-finite or at 0 are evaluated by
+        sympy (unbounded exponents), which names an entry that overflows, or underflows to a 0
+        the model does not have (``1/(R*C)`` at ``R = C = 1e200``: the doubles make it 1/inf = 0).
+        """
         expressions, positions = self._distinct_entries
         values = self._evaluate_fast(parameters)
-        if values is None:  # the symbolic path names the entry that is not a finite real number
+        suspect = None if values is None else set(np.flatnonzero(values == 0).tolist())
+        if values is None or suspect:
             symbols = {make_symbol(n): sympy.Float(v) for n, v in parameters.items()}
             found: dict[int, float] = {}
             for name in MATRIX_NAMES:
                 for ((row, col), entry), k in zip(self.entries[name].items(), positions[name][2].tolist()):
-                    if k not in found:
-                        found[k] = _to_float(entry.xreplace(symbols), f"{name}[{row}, {col}]")
-            values = np.array([found[k] for k in range(len(expressions))], dtype=float)
+                    if k not in found and (suspect is None or k in suspect):
+                        found[k] = _to_float(entry.xreplace(symbols), self._entry_name(name, row, col))
+            if values is None:
+                values = np.array([found[k] for k in range(len(expressions))], dtype=float)
         return {name: (rows, cols, values[index]) for name, (rows, cols, index) in positions.items()}
+
+    def _entry_name(self, name: str, row: int, col: int) -> str:
+        """``model.toml: matrix entry A[x, v]``: the model file (when known) and the entry by its names."""
+        rows = self.states if name in ("A", "B") else self.outputs
+        cols = self.states if name in ("A", "C") else self.inputs
+        return f"{self.source + ': ' if self.source else ''}matrix entry {name}[{rows[row]}, {cols[col]}]"
 
     def _evaluate_fast(self, parameters: Mapping[str, float]) -> np.ndarray | None:
         """The distinct entries by the lambdified function, or None when some entry is not a finite real number
@@ -213,12 +229,13 @@ class StateSpace:
 
 
 def _to_float(value: sympy.Expr, where: str) -> float:
-    try:
-        number = complex(value)
-    except (TypeError, ValueError, OverflowError):
-        raise ModelError(f"matrix entry {where} = {value} does not evaluate to a number") from None
-    if number.imag != 0 or not math.isfinite(number.real):
-        raise ModelError(f"matrix entry {where} = {value} is not a finite real number")
+    """The double of one entry, or a refusal naming it: an entry beyond the double range overflows, one
+    below it underflows to 0 (a 0 that is not the model's: ``1/(R*C)`` at ``R = C = 1e200``)."""
+    from ehspcs_sym.model.checks import double_value
+
+    number, fault = double_value(value)
+    if fault is not None:
+        raise ModelError(f"{where}{fault}")
     return number.real
 
 
@@ -352,6 +369,7 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None) -> 
         outputs=system.output_names,
         operating_point={k: float(v) for k, v in at.items()},
         linear=linear,
+        source=system.graph.source,
     )
 
 

@@ -112,7 +112,7 @@ def test_values_not_proved_exactly_go_through_the_general_checks_and_agree():
     graph = load_graph(plain, {"C_a": 5e-324})
     assert not constants_proved(graph, graph.parameter_values)
     refusal = _assert_same([str(plain), "--json", "--set", "C_a=5e-324"])
-    assert refusal[0] is not str and "is not a finite real number" in refusal[1][0]
+    assert refusal[0] is not str and "matrix entry A[P3, V2] = -6.07e+317 overflows the double range" in refusal[1][0]
 
 
 @pytest.mark.parametrize("extra", [["--at", "P1=0"], ["--at", "P1=1.5"], ["--energy"], ["--two-ports"]])

@@ -96,22 +96,52 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float]) 
         if expression is None or (element.kind in (ElementKind.MTF, ElementKind.MGY)):
             continue
         if expression not in numbers:
-            try:
-                numbers[expression] = complex(expression.xreplace(values))
-            except (TypeError, ValueError, OverflowError):
-                numbers[expression] = None
-        number = numbers[expression]
-        if number is None:
-            problems.append(f"element {element.name!r}: value {expression} does not evaluate to a number")
-            continue
-        if number.imag != 0 or not math.isfinite(number.real):
-            problems.append(f"element {element.name!r}: value {expression} = {number} is not a finite real number")
+            numbers[expression] = double_value(expression.xreplace(values))
+        number, fault = numbers[expression]
+        if fault is not None:
+            problems.append(f"element {element.name!r}: value {expression}{fault}")
         elif element.kind in (ElementKind.C, ElementKind.I, ElementKind.R) and number.real <= 0:
             what = {"C": "capacitance", "I": "inertance", "R": "resistance"}[element.kind.value]
             problems.append(f"element {element.name!r}: {what} must be positive, got {number.real:g}")
         elif element.kind.is_two_port and number.real == 0:
             problems.append(f"element {element.name!r}: modulus must be non-zero")
     return problems
+
+
+def double_value(value: sympy.Expr) -> tuple[complex | None, str | None]:
+    """``value`` (an expression of numbers) as a double, or None and why it is not one.
+
+    The expression is evaluated by sympy, whose floats have an unbounded
+    exponent, so a value beyond the double range is told from one that is
+    infinite: ``R**2`` at ``R = 1e200`` is 1e400, which *overflows*, and
+    ``C**3`` at ``C = 1e-120`` is 1e-360, which *underflows* to 0 (not a 0
+    the model wrote).  The reason starts with what follows the expression in a
+    message (" = 1e+400 overflows the double range ...").
+    """
+    try:
+        number = complex(value)
+    except (TypeError, ValueError, OverflowError):
+        return None, " does not evaluate to a number"
+    finite = bool(value.is_finite) and not value.has(sympy.nan, sympy.zoo)
+    if number.imag != 0 or value.is_real is False or not (finite or math.isfinite(number.real)):
+        return None, f" = {str(value)[:60]} is not a finite real number"
+    exact = _shown(value)
+    if not math.isfinite(number.real):
+        return None, f"{exact} overflows the double range (|value| above 1.8e308)"
+    if number.real == 0 and value.is_zero is False:
+        return None, f"{exact} underflows to 0 in double precision (|value| below 4.9e-324; it is not a 0 of the model)"
+    return number, None
+
+
+def _shown(value: sympy.Expr) -> str:
+    """`` = 1e+400`` for a value outside the double range (nothing when its exponent is absurd)."""
+    import mpmath
+
+    try:
+        text = mpmath.nstr(sympy.Float(value)._to_mpmath(53), 3)
+    except (TypeError, ValueError, AttributeError):
+        return ""
+    return f" = {text}" if len(text) < 16 else ""
 
 
 def override_parameters(graph: BondGraph, values: Mapping[str, float]) -> BondGraph:

@@ -453,12 +453,12 @@ class _Reader:
         if order is None:
             return ()
         unknown = [n for n in order if n not in names]
-        missing = [n for n in names if n not in order]
+        repeated = sorted({n for n in order if order.count(n) > 1})
         if unknown:
             self.problems.add("state_order", f"{unknown[0][:40]!r} is not a state (states: {', '.join(names)})")
-        elif missing or len(set(order)) != len(order):
-            self.problems.add("state_order", f"must list every state once (missing: {', '.join(missing) or 'none'})")
-        return tuple(order)
+        elif repeated:
+            self.problems.add("state_order", f"must list every state once (repeated: {', '.join(repeated)})")
+        return tuple(order)  # (a state left out is refused after causality: a storage merged away has none)
 
     # -- outputs ---------------------------------------------------------
     def _expressions(self, table: str, symbols, kinds) -> tuple[Output, ...]:
