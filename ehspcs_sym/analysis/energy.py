@@ -38,6 +38,7 @@ from ehspcs_sym.budget import bounded_simplify
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.power_balance import balance_powers, source_powers
 from ehspcs_sym.simulate.integrators import augmented_generator, balance, squaring_plan
 from ehspcs_sym.simulate.run import Trajectory
 
@@ -107,8 +108,7 @@ class EnergyTerms:
 
 def energy_terms(system: SymbolicSystem) -> EnergyTerms:
     """The powers of :func:`analyse` and ``H`` as a numpy function of states and parameters."""
-    supplied, absorbed = source_powers(system)
-    powers = (sympy.Add(*supplied), sympy.Add(*absorbed), *system.dissipation, *system.stage_powers)
+    powers = balance_powers(system)
     function = sympy.lambdify([system.state_symbols, system.parameter_symbols], system.hamiltonian, "numpy")
 
     def hamiltonian(states: np.ndarray, parameters: Sequence[float]) -> np.ndarray:
@@ -118,17 +118,6 @@ def energy_terms(system: SymbolicSystem) -> EnergyTerms:
     variables = [*system.state_symbols, *system.input_symbols]
     forms = tuple(quadratic_form(p, variables, system.parameter_symbols) for p in powers)
     return EnergyTerms(powers, forms, hamiltonian, tuple(variables), system.parameter_symbols)
-
-
-def source_powers(system: SymbolicSystem) -> tuple[list[sympy.Expr], list[sympy.Expr]]:
-    """Powers of the supplying sources (bond out of the source) and of the absorbing ones (bond into it)."""
-    supplied, absorbed = [], []
-    for element in system.graph.elements:
-        if element.kind.is_source:
-            (bond,) = system.graph.bonds_of[element.name]
-            power = system.efforts[bond.index] * system.flows[bond.index]
-            (supplied if bond.tail == element.name else absorbed).append(power)
-    return supplied, absorbed
 
 
 def energy_identity(system: SymbolicSystem) -> sympy.Expr:
@@ -161,7 +150,8 @@ def power_samples(system: SymbolicSystem, trajectory: Trajectory, compiled=None,
     parameter struct is set to ``system``'s values here; built if not given).
     The stage powers are the model's ``[stages]`` expressions: ``z^T Q z`` of
     their quadratic forms (``terms``, from :func:`energy_terms` on a system of
-    this structure) where the values make them one, else evaluated directly.
+    this structure) where the values make them one, else the generated
+    ``<prefix>_balance_powers`` at every sample (one call).
     """
     if compiled is None:
         from ehspcs_sym.codegen.build import build_library
@@ -169,14 +159,20 @@ def power_samples(system: SymbolicSystem, trajectory: Trajectory, compiled=None,
         compiled = build_library(system)
     else:
         compiled.set_parameters(**system.graph.parameter_values)
-    dissipation = compiled.dissipation_rows(trajectory.states, trajectory.inputs)
-    variables = [*system.state_symbols, *system.input_symbols]
     table = np.hstack([trajectory.states, trajectory.inputs])
     stage_forms = _stage_forms(system, terms)
-    stage_functions = terms.power_functions[len(terms.powers) - len(system.stage_powers):] if terms else [None] * len(stage_forms)
+    if all(q is not None for q in stage_forms):
+        dissipation = compiled.dissipation_rows(trajectory.states, trajectory.inputs)
+        stage_values = [np.einsum("ki,ij,kj->k", table, q, table) for q in stage_forms]
+    else:  # a stage that is not a quadratic form: every power of the balance from the C, in one call
+        powers = compiled.balance_powers_rows(trajectory.states, trajectory.inputs)
+        resistors = len(system.resistors)
+        dissipation = powers[:, 2 : 2 + resistors]
+        stage_values = [np.einsum("ki,ij,kj->k", table, q, table) if q is not None else powers[:, 2 + resistors + k]
+                        for k, q in enumerate(stage_forms)]
     samples: dict[str, np.ndarray] = {}
-    for name, power, q, function in zip(system.stage_names, system.stage_powers, stage_forms, stage_functions):
-        samples[f"P_{name}"] = np.einsum("ki,ij,kj->k", table, q, table) if q is not None else _evaluate(function or power, variables, system, table)
+    for name, values in zip(system.stage_names, stage_values):
+        samples[f"P_{name}"] = values
     components = {e.name: e.component or "other" for e in system.graph.elements}
     for component in dict.fromkeys(components[r] for r in system.resistors):
         columns = [k for k, r in enumerate(system.resistors) if components[r] == component]
@@ -381,8 +377,11 @@ def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, comp
         gramian = interval_gramian(augmented_generator(numeric), z.T @ z, h)  # one block exponential for every power
         return np.array([float(np.sum(q * gramian)) for q in forms]), "exact"
     if trajectory.integrator == "radau":  # every power by the Radau step's own quadrature (energy_states.py)
-        from ehspcs_sym.analysis.energy_states import radau_energies
+        from ehspcs_sym.analysis.energy_states import logged_energies, radau_energies
 
+        logged = logged_energies(system, trajectory, len(terms.powers))
+        if logged is not None:  # integrated by the loop on the stages it took: no second pass
+            return logged, "radau"
         return radau_energies(system, trajectory, terms.power_functions, compiled), "radau"
     rows = np.hstack([trajectory.states, trajectory.inputs])
     return np.array([np.trapezoid(_evaluate(p, variables, system, rows), dx=h) for p in terms.powers]), "trapezoid"

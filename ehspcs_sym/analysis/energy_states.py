@@ -3,20 +3,26 @@
 For a nonlinear plant the closed loop advances ``dx/dt = f(x, u)`` by the
 generated Radau IIA step (3 stages, order 5).  Sampled powers integrated by
 the trapezoidal rule miss what happens inside a sample (an impact on an end
-stop lasts microseconds), so the balance would not close.  Instead each
-sample interval is advanced again from the recorded state ``x_k`` under the
-recorded input ``u_k`` by the same steps (the ``m`` equal sub-steps the
-loop's error-controlled ``<prefix>_advance`` chose), and every power is integrated
-with the step's own quadrature on its own stage values:
+stop lasts microseconds), so the balance would not close.  Instead every
+power is integrated with the step's own quadrature on its own stage values,
+over the ``m`` equal sub-steps the loop's error-controlled ``<prefix>_advance``
+kept for each sample:
 
     E_j += h_s sum_i b_i P_j(x + Z_i),    b = (16 - sqrt 6, 16 + sqrt 6, 2)/36,
 
 which is exactly what the step would give a quadrature state ``dE_j/dt =
 P_j`` appended to the system (its stage increments are explicit), without
-making the Newton system larger.  The last stage is the step's end point
-(``c_3 = 1``), which is checked against the step's result.  What remains in
-the balance is the step's own error: ``H(x_k+1) - H(x_k)`` against the
-quadrature of ``dH/dt``.
+making the Newton system larger.  What remains in the balance is the step's
+own error: ``H(x_k+1) - H(x_k)`` against the quadrature of ``dH/dt``.
+
+The loop does this as it goes (``<prefix>_advance_energy``, the powers of
+:func:`~ehspcs_sym.power_balance.balance_powers` by the generated
+``<prefix>_balance_powers``), so :func:`logged_energies` only sums its log.
+:func:`radau_energies` is the independent second way, kept as its check:
+each sample interval is advanced again from the recorded state ``x_k`` under
+the recorded input ``u_k`` by the same steps (``<prefix>_replay``, which
+refuses steps that do not end exactly at the logged ``x_k+1``), and the
+powers are evaluated by ``sympy.lambdify`` on the replayed stages.
 """
 
 from __future__ import annotations
@@ -31,6 +37,26 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 
 RADAU_WEIGHTS = np.array([(16 - 6**0.5) / 36, (16 + 6**0.5) / 36, 1 / 9])
+
+
+def logged_energies(system: SymbolicSystem, trajectory, count: int) -> np.ndarray | None:
+    """The integral of each power over the run from what the loop integrated as it went, or None without it.
+
+    The generated ``<prefix>_advance_energy`` applies the quadrature above to every
+    power of :func:`~ehspcs_sym.power_balance.balance_powers` on the stages of the
+    steps it keeps, sample by sample (:class:`~ehspcs_sym.simulate.run.IntervalEnergies`);
+    the sum over the samples is what :func:`radau_energies` finds by replaying them, to
+    rounding.  None when the trajectory has no such log, or was run under other
+    parameter values than ``system``'s (then the replay decides, and refuses a log
+    that is not the loop's).
+    """
+    logged = getattr(trajectory, "interval_energies", None)
+    if logged is None or logged.parameters != tuple(sorted(system.graph.parameter_values.items())):
+        return None
+    values = np.asarray(logged.values, dtype=float)
+    if values.shape != (len(trajectory.states) - 1, count):
+        raise EhspcsError(f"the loop's energy log has shape {values.shape}, expected {(len(trajectory.states) - 1, count)}")
+    return values.sum(axis=0)
 
 
 def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Expr | Callable], compiled=None) -> np.ndarray:

@@ -221,20 +221,21 @@ class CompiledModel:
         self.set_parameters(**{name: values[name] for name in system.parameters})
         self.nx, self.nu = len(system.states), len(system.inputs)
         self.ny, self.nbonds = len(system.outputs), len(system.graph.bonds)
+        self.npowers = 2 + len(system.resistors) + len(system.stage_powers)  # balance_powers' length
         self._workspace = None
         params = ctypes.POINTER(self._Params)
         dense = ("jacobian_x", "jacobian_u") if self.nx <= DENSE_LIMIT else ()
         self._functions = {
             name: self._call(name, [_DOUBLES, _DOUBLES, params, _DOUBLES], None)
             for name in ("rhs", "outputs", "jacobian_x_csc", "jacobian_u_csc", *dense,
-                         "bond_effort", "bond_flow", "bond_power", "dissipation")
+                         "bond_effort", "bond_flow", "bond_power", "dissipation", "balance_powers")
         }
         self._patterns = {"x": self._pattern("x", self.nx), "u": self._pattern("u", self.nu)}
         self._functions["storage_energy"] = self._call("storage_energy", [_DOUBLES, params, _DOUBLES], None)
         self._stored_energy = self._call("stored_energy", [_DOUBLES, params], ctypes.c_double)
         self._step = self._call("step", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_int)
         self._rows = {name: self._call(f"{name}_rows", [ctypes.c_long, _DOUBLES, _DOUBLES, params, _DOUBLES], None)
-                      for name in ("bond_effort", "bond_flow", "dissipation")}
+                      for name in ("bond_effort", "bond_flow", "dissipation", "balance_powers")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
         self._loop_binding = None  # ctypes types and entry points of the closed loop, built on first use
 
@@ -337,6 +338,9 @@ class CompiledModel:
     def dissipation(self, x, u) -> np.ndarray:
         return self._vector("dissipation", len(self.system.resistors), x, u)
 
+    def balance_powers(self, x, u) -> np.ndarray:
+        return self._vector("balance_powers", self.npowers, x, u)
+
     def _over_rows(self, name: str, size: int, states, inputs=None) -> np.ndarray:
         """``name`` at every row of ``states`` (and ``inputs``), in one C call: an ``(n, size)`` array."""
         x = _matrix(states, self.nx)
@@ -357,6 +361,10 @@ class CompiledModel:
         """:meth:`dissipation` at every sample, in one call."""
         return self._over_rows("dissipation", len(self.system.resistors), states, inputs)
 
+    def balance_powers_rows(self, states, inputs) -> np.ndarray:
+        """The powers of the energy balance (:func:`~ehspcs_sym.power_balance.balance_powers`) at every sample, in one call."""
+        return self._over_rows("balance_powers", self.npowers, states, inputs)
+
     def stored_energy_rows(self, states) -> np.ndarray:
         """:meth:`stored_energy` at every row of states, in one call."""
         return self._over_rows("stored_energy", 1, states)[:, 0]
@@ -372,7 +380,7 @@ class CompiledModel:
             self._loop_binding = (
                 *_loop_types(self.nx, self.nu), self._call("workspace_size", [], ctypes.c_size_t)(),
                 self._call("step_init", [ctypes.c_void_p, ctypes.c_double], None),
-                self._call("closed_loop", [ctypes.c_void_p] * 5 + [ctypes.c_long] + [ctypes.c_void_p] * 5, ctypes.c_long),
+                self._call("closed_loop_energy", [ctypes.c_void_p] * 5 + [ctypes.c_long] + [ctypes.c_void_p] * 6, ctypes.c_long),
             )
         return ClosedLoop(self, design, transition)
 
@@ -438,13 +446,17 @@ class ClosedLoop:
         self.workspace = (ctypes.c_char * size)()
         step_init(self.workspace, design.h)
 
-    def run(self, x: np.ndarray, x_ref: np.ndarray, load: np.ndarray, logs: tuple[np.ndarray, ...] | None = None):
+    def run(self, x: np.ndarray, x_ref: np.ndarray, load: np.ndarray, logs: tuple[np.ndarray, ...] | None = None,
+            energies: np.ndarray | None = None):
         """Advance ``len(x_ref)`` samples from ``x`` (in place); returns (states, inputs, outputs, failed sample or None).
 
         ``logs``: the three arrays the C writes the samples' states, inputs and outputs into, as
         :meth:`new_logs` makes them (rows ``k:k+n`` of logs made once for a whole run, so a run in
         chunks is not stacked, nor its memory touched twice); default new ones.  Rows after a failed
-        sample are left as they were.
+        sample are left as they were.  ``energies`` (on the Radau step only; ``(n, NPOWERS)``, as
+        :meth:`new_energy_log` makes it): row ``k`` receives the integral over sample ``k`` of every
+        power of the energy balance (:func:`~ehspcs_sym.power_balance.balance_powers` order), by the
+        quadrature of the steps the loop kept on their own stages (``<prefix>_advance_energy``).
 
         Raises
         ------
@@ -460,10 +472,13 @@ class ClosedLoop:
         shapes = [(n, max(size, 1)) for size in (m.nx, m.nu, m.ny)]
         if len(logs) != 3 or not all(_writeable_doubles(log, shape) for log, shape in zip(logs, shapes)):
             raise CodegenError(f"expected three writeable C-contiguous float64 logs of shapes {shapes}")
+        if energies is not None and (self._transition is not None or not _writeable_doubles(energies, (n, m.npowers))):
+            raise CodegenError(f"an energy log is written on the Radau step only, as a writeable C-contiguous float64 array of shape {(n, m.npowers)}")
         refs = [np.ascontiguousarray(v, dtype=np.float64) for v in (x_ref, load)]
         done = self._run(
             ctypes.byref(self.config), ctypes.byref(self.state), ctypes.byref(m.params), self.workspace,
             x.ctypes.data, n, refs[0].ctypes.data, refs[1].ctypes.data, *(log.ctypes.data for log in logs),
+            None if energies is None else energies.ctypes.data,
         )
         failed = None if done == n else -done - 1
         return logs[0][:, : m.nx], logs[1][:, : m.nu], logs[2][:, : m.ny], failed
@@ -472,6 +487,10 @@ class ClosedLoop:
         """Zeroed state, input and output logs for ``samples`` samples (one spare column for a size of 0)."""
         m = self.model
         return tuple(np.zeros((samples, max(size, 1))) for size in (m.nx, m.nu, m.ny))
+
+    def new_energy_log(self, samples: int) -> np.ndarray:
+        """A zeroed energy log for ``samples`` samples (see :meth:`run`)."""
+        return np.zeros((samples, self.model.npowers))
 
 
 def _writeable_doubles(array, shape: tuple[int, ...]) -> bool:

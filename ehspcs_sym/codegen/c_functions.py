@@ -20,6 +20,7 @@ from ehspcs_sym.codegen.printer import CPrinter
 from ehspcs_sym.codegen.tables import CodeForm, Decomposer, FormTable, RowTable, TableBuilder
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.power_balance import balance_powers
 from ehspcs_sym.statespace import sparse_jacobian
 
 DENSE_LIMIT = 100
@@ -158,6 +159,17 @@ def _dense(name: str, entries: dict, rows: int, columns: int) -> tuple[str, list
     return name, [(r * columns + c, v) for (r, c), v in sorted(entries.items())], prologue
 
 
+def _balance_powers(writer: _Writer, system: SymbolicSystem, signature_args: list[str]) -> CFunction:
+    """``<prefix>_balance_powers``: the powers of :func:`~ehspcs_sym.power_balance.balance_powers` in its order,
+    the resistors' from ``<prefix>_dissipation`` (printed once), the sources' and the stages' here."""
+    supplied, absorbed, *rest = balance_powers(system)
+    stages = rest[len(system.dissipation):]
+    first_stage = 2 + len(system.dissipation)
+    rows = [(0, supplied), (1, absorbed), *((first_stage + k, power) for k, power in enumerate(stages))]
+    call = (f"{writer.prefix}_dissipation(x, u, p, power + 2);",)
+    return writer.function("balance_powers", signature_args + ["double *power"], "power", rows, prologue=call)
+
+
 def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None = None) -> ModelFunctions:
     """Every function of ``<prefix>.c`` but the parameter defaults, checks and name tables.
 
@@ -191,6 +203,7 @@ def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None =
         writer.function("storage_energy", xp + ["double *energy"], "energy", enumerate(system.stored_energy)),
         writer.function("stored_energy", xp, "energy", [(0, system.hamiltonian)], prologue=("double energy;",), epilogue=("return energy;",)),
         writer.function("dissipation", xup + ["double *power"], "power", enumerate(system.dissipation)),
+        _balance_powers(writer, system, xup),
     ]
     linear = all(not (entry.free_symbols & varying) for entry in jac_x.values())
     return ModelFunctions(tuple(functions), tuple(writer.parts), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear,

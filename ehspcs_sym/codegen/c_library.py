@@ -82,12 +82,16 @@ def _pattern(entries, name: str) -> str:
 
 
 def _newton_context(pattern: SparsePattern) -> dict:
-    """How the step stores its Newton matrix: dense up to DENSE_LIMIT states, else banded in RCM order."""
+    """How the step stores its Newton matrix: banded in RCM order above DENSE_LIMIT states, and below it too
+    when the banded factors are smaller than the dense 3n x 3n matrix (their LU then costs less still: about
+    ``n l (l + u)`` against ``n^3`` operations); else dense.  The two solve the same Newton systems, so the
+    steps agree to rounding (the rig's 11 states: bandwidths 2 and 2, 363 doubles against 1089, the
+    factorisation several times cheaper)."""
     n = pattern.columns
-    if n <= DENSE_LIMIT:
+    layout = band_layout(n, pattern.entries) if n else None
+    if n <= DENSE_LIMIT and (layout is None or layout.storage >= 9 * n * n):
         return {"newton_banded": 0, "newton_lower": 0, "newton_upper": 0, "newton_storage": 9 * max(n, 1) ** 2,
                 "newton_position": "0", "newton_note": "dense, stage-major"}
-    layout = band_layout(n, pattern.entries)
     lower2, upper2 = layout.pair_bandwidths
     note = (f"the stages transformed (real/complex), two banded systems in reverse Cuthill-McKee order of the states: "
             f"g I - h J ({n} x {n}, {layout.lower} sub- and {layout.upper} super-diagonals) and the pair system "
@@ -162,6 +166,9 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
                             if rule.relation is not Relation.FINITE] or ["every parameter finite, no other rule"],
         "nx": nx, "nu": nu, "ny": len(system.outputs), "nbonds": len(bonds), "np": len(params),
         "nstorages": len(system.storages), "nresistors": len(system.resistors),
+        "npowers": 2 + len(system.resistors) + len(system.stage_powers),
+        "npowers_alloc": 2 + len(system.resistors) + len(system.stage_powers),
+        "stage_list": comment_text(", ".join(system.stage_names) or "none"),
         "nu_alloc": max(nu, 1), "ny_alloc": max(len(system.outputs), 1),
         "nnz_x": len(generated.jacobian_x.entries), "nnz_u": len(generated.jacobian_u.entries),
         "linear": int(generated.linear), "nx_alloc": max(nx, 1),

@@ -47,6 +47,20 @@ class SimulateOptions:
 
 
 @dataclass(frozen=True)
+class IntervalEnergies:
+    """What the closed loop integrated on the Radau stages it took (``<prefix>_advance_energy``).
+
+    ``values[k, j]``: the integral over ``[t_k, t_k+1)`` of power ``j`` of the energy balance
+    (:func:`~ehspcs_sym.power_balance.balance_powers` order), one row per interval of the
+    trajectory; ``parameters``: the sorted parameter values of the run, which an analysis of
+    the trajectory under other values must not use them for.
+    """
+
+    values: np.ndarray
+    parameters: tuple
+
+
+@dataclass(frozen=True)
 class Trajectory:
     """One row per controller sample: the state at ``t_k``, the input held over ``[t_k, t_k+1)``."""
 
@@ -63,6 +77,7 @@ class Trajectory:
     output_names: tuple[str, ...]
     warnings: tuple[str, ...] = field(default=())
     health: LoopHealth | None = None
+    interval_energies: IntervalEnergies | None = None
 
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
@@ -212,10 +227,12 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     x_ref, load = scenario.command(), scenario.loads()
     total = scenario.samples
     logs = loop.new_logs(total)  # the chunks write their rows of it: nothing is stacked at the end
+    energies = loop.new_energy_log(total) if integrator == "radau" else None  # what the loop integrates on its stages
     chunk = max(total // 50, 1000) if options.progress else total
     for start in range(0, total, chunk):
         stop = min(start + chunk, total)
-        *_, failed = loop.run(x, x_ref[start:stop], load[start:stop], [log[start:stop] for log in logs])
+        *_, failed = loop.run(x, x_ref[start:stop], load[start:stop], [log[start:stop] for log in logs],
+                              None if energies is None else energies[start:stop])
         if failed is not None:
             k = start + failed
             bad = next((system.states[i].name for i in range(len(x)) if not abs(x[i]) <= 1e300), None)
@@ -224,9 +241,10 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         if options.progress:
             _progress(stop, total)
     states, inputs, outputs = (log[:, :size] for log, size in zip(logs, (len(system.states), len(system.inputs), len(system.outputs))))
+    logged = None if energies is None else IntervalEnergies(energies[:-1], _values_key(system))  # the last row: after the end
     trajectory = Trajectory(
         scenario, design, integrator, scenario.times(), states, inputs, outputs, x_ref,
-        tuple(s.name for s in system.states), system.inputs, system.output_names,
+        tuple(s.name for s in system.states), system.inputs, system.output_names, interval_energies=logged,
     )
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
