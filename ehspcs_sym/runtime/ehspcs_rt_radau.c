@@ -179,14 +179,22 @@ static void ehspcs_rt_radau_solve(const ehspcs_rt_radau_system *system, const eh
     }
 }
 
-/* One Newton update: R = h (A kron I) F(x + Z) - Z, solved in place, Z += R.
+/* One Newton update: R = h (A kron I) F(x + Z) - Z, solved in place, Z += R.  On the first
+ * (at_start: Z = 0) the three stage states x + 0 are the same numbers, so f is evaluated at the
+ * first and copied to the others (the very values three calls would give).
  * Returns 1 when every correction is within the tolerance (0 also for NaN). */
 static int ehspcs_rt_radau_newton(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_state *state,
-                                  const ehspcs_rt_radau_arrays *arrays, const double *x, const double *u)
+                                  const ehspcs_rt_radau_arrays *arrays, const double *x, const double *u, int at_start)
 {
     const int n = system->n;
     int s, j, i, converged = 1;
     for (s = 0; s < 3; ++s) {
+        if (at_start && s > 0) {
+            for (i = 0; i < n; ++i) {
+                arrays->F[s * n + i] = arrays->F[i];
+            }
+            continue;
+        }
         for (i = 0; i < n; ++i) {
             arrays->xs[i] = x[i] + arrays->Z[s * n + i];
         }
@@ -270,7 +278,7 @@ int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_s
     }
     ehspcs_rt_radau_floor(system, state, arrays, x); /* also for a linear step: callers compare results with it */
     for (iteration = 1; iteration <= max_iterations; ++iteration) {
-        const int converged = ehspcs_rt_radau_newton(system, state, arrays, x, u);
+        const int converged = ehspcs_rt_radau_newton(system, state, arrays, x, u, iteration == 1);
         state->iterations = iteration;
         if (ehspcs_rt_first_non_finite(arrays->Z, 3 * n) >= 0) {
             return ehspcs_rt_NOT_FINITE;
