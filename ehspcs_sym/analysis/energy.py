@@ -162,23 +162,36 @@ def power_samples(system: SymbolicSystem, trajectory: Trajectory, compiled=None,
     table = np.hstack([trajectory.states, trajectory.inputs])
     stage_forms = _stage_forms(system, terms)
     if all(q is not None for q in stage_forms):
+        powers = None
         dissipation = compiled.dissipation_rows(trajectory.states, trajectory.inputs)
-        stage_values = [np.einsum("ki,ij,kj->k", table, q, table) for q in stage_forms]
     else:  # a stage that is not a quadratic form: every power of the balance from the C, in one call
         powers = compiled.balance_powers_rows(trajectory.states, trajectory.inputs)
-        resistors = len(system.resistors)
-        dissipation = powers[:, 2 : 2 + resistors]
-        stage_values = [np.einsum("ki,ij,kj->k", table, q, table) if q is not None else powers[:, 2 + resistors + k]
-                        for k, q in enumerate(stage_forms)]
-    samples: dict[str, np.ndarray] = {}
-    for name, values in zip(system.stage_names, stage_values):
-        samples[f"P_{name}"] = values
+        dissipation = powers[:, 2 : 2 + len(system.resistors)]
+    samples = _stage_samples(system, table, stage_forms, powers)
     components = {e.name: e.component or "other" for e in system.graph.elements}
     for component in dict.fromkeys(components[r] for r in system.resistors):
         columns = [k for k, r in enumerate(system.resistors) if components[r] == component]
         samples[f"P_loss_{component}"] = dissipation[:, columns].sum(axis=1)
     samples["H"] = compiled.stored_energy_rows(trajectory.states)
     return samples
+
+
+def stage_power_rows(system: SymbolicSystem, states: np.ndarray, inputs: np.ndarray, compiled,
+                     terms: EnergyTerms | None = None) -> dict[str, np.ndarray]:
+    """``P_<stage>`` at every row of ``states`` and ``inputs``: the stage powers of :func:`power_samples` alone
+    (``compiled`` and ``terms`` as there), the same numbers at those rows, as a row's powers depend on it alone."""
+    compiled.set_parameters(**system.graph.parameter_values)
+    stage_forms = _stage_forms(system, terms)
+    powers = None if all(q is not None for q in stage_forms) else compiled.balance_powers_rows(states, inputs)
+    return _stage_samples(system, np.hstack([states, inputs]), stage_forms, powers)
+
+
+def _stage_samples(system: SymbolicSystem, table: np.ndarray, stage_forms: list, powers: np.ndarray | None) -> dict[str, np.ndarray]:
+    """``P_<stage>`` at the rows ``z = [x; u]`` of ``table``: ``z^T Q z`` where the stage is a quadratic form, else its
+    column of the generated ``<prefix>_balance_powers`` (``powers``: sources, every R, every stage, at those rows)."""
+    first = 2 + len(system.resistors)
+    return {f"P_{name}": np.sum((table @ q) * table, axis=1) if q is not None else powers[:, first + k]
+            for k, (name, q) in enumerate(zip(system.stage_names, stage_forms))}
 
 
 def _stage_forms(system: SymbolicSystem, terms: EnergyTerms | None) -> list[np.ndarray | None]:

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ehspcs_sym.analysis.energy import EnergyReport, EnergyTerms, analyse, energy_terms, markdown, power_samples
+from ehspcs_sym.analysis.energy import (EnergyReport, EnergyTerms, analyse, energy_terms, markdown, power_samples,
+                                       stage_power_rows)
 from ehspcs_sym.analysis.fit import FitResult, fit_table2
 from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT, TABLE2
 from ehspcs_sym.laws import check_laws
@@ -175,9 +176,10 @@ RIG = Reading(
 def _steady_powers(runs: _Runs, system, scenario) -> dict[str, float]:
     """Table 2's columns: the mean stage powers over the second half of the run (the steady part), from the samples."""
     trajectory, _ = runs.run(system, scenario)
-    samples = runs.samples(system, scenario)
-    steady = trajectory.t >= trajectory.t[-1] / 2
-    return {name: float(samples[f"P_{name}"][steady].mean()) for name in system.stage_names}
+    steady = trajectory.t >= trajectory.t[-1] / 2  # the stage powers at these rows only (no other sample is needed)
+    plant, terms = runs.shared(system)
+    samples = stage_power_rows(system, trajectory.states[steady], trajectory.inputs[steady], plant.library, terms)
+    return {name: float(samples[f"P_{name}"].mean()) for name in system.stage_names}
 
 
 def _reading_runs(runs: _Runs, reading: Reading) -> ReadingRuns:
