@@ -29,11 +29,26 @@ class Linearisation:
 
     @cached_property
     def exact(self):
-        """The matrices over the rationals at these values (None if not rational or too large):
-        :class:`~ehspcs_sym.analysis.zero_modes.ExactMatrices`."""
+        """What decides ``s = 0`` and the DC gains: the matrices over the rationals at these values
+        (:class:`~ehspcs_sym.analysis.zero_modes.ExactMatrices`), or for entries that are not rational
+        the matrices at two high precisions (:attr:`precise`); None for a model too large for either."""
         from ehspcs_sym.analysis.zero_modes import ExactMatrices
 
-        return ExactMatrices.of(self.space, self.parameters)
+        exact = ExactMatrices.of(self.space, self.parameters)
+        return exact if exact is not None else self.precise
+
+    @cached_property
+    def precise(self):
+        """The matrices at 60 and 90 digits (:class:`~ehspcs_sym.analysis.precise_gains.PreciseMatrices`;
+        None without states or above its size limits): the derivatives of the DC gains are decided on them."""
+        from ehspcs_sym.analysis.linear import BalancedSystem
+        from ehspcs_sym.analysis.precise_gains import precise_matrices
+        from ehspcs_sym.analysis.zero_modes import numerical_nullity
+
+        if not self.numeric.A.size:
+            return None
+        balanced = BalancedSystem.of(self.numeric)
+        return precise_matrices(self.space, self.parameters, numerical_nullity(balanced.A, balanced.rank_tolerance))
 
 
 def as_system(model: SymbolicSystem | str | Path | None, parameters: Mapping[str, float] | None = None) -> SymbolicSystem:

@@ -10,7 +10,10 @@ differentiated exactly (sympy) and evaluated at the parameter values, then
 * DC gains: ``dG(0) = dD - dC A^D B - C A^D dB + C A^D dA A^D B``, with
   ``A^D`` the inverse (or the Drazin inverse when ``A`` has a semisimple zero
   eigenvalue whose null spaces do not depend on ``theta``; checked, refused
-  otherwise).
+  otherwise).  Where the model allows, the gains and these derivatives are
+  decided exactly or at 60 and 90 digits
+  (:mod:`ehspcs_sym.analysis.precise_gains`: a gain that is exactly 0 is
+  0.0, one that cannot be decided carries a ``note`` and no number).
 
 Scenario stage energies (``energy``) are differentiated in closed loop by
 CasADi AD in :mod:`ehspcs_sym.analysis.scenario_sensitivity`: the controller's
@@ -55,15 +58,23 @@ class EigenvalueSensitivity:
 
 @dataclass(frozen=True)
 class GainSensitivity:
+    """One pair's DC gain (None: infinite or undecided), its derivatives and normalised sensitivities.
+
+    ``note`` says why a number is missing: a gain or derivative that two precisions could
+    not decide (:class:`~ehspcs_sym.analysis.precise_gains.UndecidedGain`); in the JSON only when set.
+    """
+
     input: str
     output: str
     dc_gain: float | None
     derivatives: dict[str, float | None]
     normalised: dict[str, float | None]
+    note: str | None = None
 
     def as_json(self) -> dict:
-        return {"input": self.input, "output": self.output, "dc_gain": self.dc_gain,
-                "derivatives": self.derivatives, "normalised": self.normalised}
+        result = {"input": self.input, "output": self.output, "dc_gain": self.dc_gain,
+                  "derivatives": self.derivatives, "normalised": self.normalised}
+        return result if self.note is None else {**result, "note": self.note}
 
 
 @dataclass(frozen=True)
@@ -88,13 +99,17 @@ class Sensitivities:
         return result
 
 
-def matrix_derivative(space: StateSpace, parameter: str, values: Mapping[str, float]) -> NumericStateSpace:
-    """``d(A, B, C, D)/d parameter``: the symbolic entries differentiated exactly, then evaluated."""
+def symbolic_derivative(space: StateSpace, parameter: str) -> StateSpace:
+    """``d(A, B, C, D)/d parameter``: the symbolic entries differentiated exactly."""
     symbol = make_symbol(parameter)
     entries = {name: {k: v.diff(symbol) for k, v in space.entries[name].items() if v.has(symbol)} for name in MATRIX_NAMES}
-    derived = StateSpace({n: {k: v for k, v in e.items() if v != 0} for n, e in entries.items()},
-                         space.states, space.inputs, space.outputs, space.operating_point, space.linear)
-    return derived.numeric(values)
+    return StateSpace({n: {k: v for k, v in e.items() if v != 0} for n, e in entries.items()},
+                      space.states, space.inputs, space.outputs, space.operating_point, space.linear, space.source)
+
+
+def matrix_derivative(space: StateSpace, parameter: str, values: Mapping[str, float]) -> NumericStateSpace:
+    """``d(A, B, C, D)/d parameter``: the symbolic entries differentiated exactly, then evaluated."""
+    return symbolic_derivative(space, parameter).numeric(values)
 
 
 def _balanced_derivative(balanced: BalancedSystem, derivative: NumericStateSpace) -> BalancedSystem:
@@ -144,7 +159,8 @@ def gain_derivative(balanced: BalancedSystem, derivative: BalancedSystem, j: int
 
 
 def _normalised(value: float, derivative: float, theta: float) -> float | None:
-    return None if value == 0 else float(theta * derivative / value)
+    """``theta dq/d theta / q``: None for q = 0, exactly 0.0 (never -0.0) for a derivative that is 0."""
+    return None if value == 0 else 0.0 if derivative == 0 else float(theta * derivative / value)
 
 
 def sensitivities(
@@ -220,20 +236,36 @@ def _mode_sensitivities(balanced, derivatives, values) -> tuple[EigenvalueSensit
 
 
 def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, ...]:
+    """Every pair's DC gain and its derivatives, decided exactly or at two high precisions where the model
+    allows (:attr:`~ehspcs_sym.analysis.operating_point.Linearisation.precise`), else in doubles."""
     from ehspcs_sym.analysis.linear import dc_gain
+    from ehspcs_sym.analysis.precise_gains import UndecidedGain
 
     result = []
-    numeric = point.numeric
+    numeric, precise = point.numeric, point.precise
+    symbolic = {p: symbolic_derivative(point.space, p) for p in derivatives} if precise is not None else {}
+    none = {p: None for p in derivatives}
     for j, input_name in enumerate(numeric.inputs):
         for k, output_name in enumerate(numeric.outputs):
-            gain = dc_gain(balanced, j, k, point.exact)
-            if gain is None:
-                result.append(GainSensitivity(input_name, output_name, None, {p: None for p in derivatives},
-                                              {p: None for p in derivatives}))
+            try:
+                gain = dc_gain(balanced, j, k, point.exact)
+            except UndecidedGain as undecided:
+                result.append(GainSensitivity(input_name, output_name, None, none, none, str(undecided)))
                 continue
-            d = {p: gain_derivative(balanced, derivative, j, k) for p, derivative in derivatives.items()}
+            if gain is None:
+                result.append(GainSensitivity(input_name, output_name, None, none, none))
+                continue
+            d, notes = {}, []
+            for p, derivative in derivatives.items():
+                try:
+                    d[p] = (precise.gain_derivative(symbolic[p], p, j, k) if precise is not None
+                            else gain_derivative(balanced, derivative, j, k))
+                except UndecidedGain as undecided:
+                    d[p] = None
+                    notes.append(str(undecided))
             result.append(GainSensitivity(input_name, output_name, gain, d,
-                                          {p: _normalised(gain, d[p], point.parameters[p]) for p in d}))
+                                          {p: None if d[p] is None else _normalised(gain, d[p], point.parameters[p]) for p in d},
+                                          "; ".join(notes) or None))
     return tuple(result)
 
 
@@ -253,10 +285,15 @@ def sensitivity_text(result: Sensitivities) -> str:
         lines += ["normalised DC-gain sensitivities (theta/G) dG/d theta:", "",
                   "| input -> output | DC gain | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
         for gain in result.dc_gain:
-            value = "infinite" if gain.dc_gain is None else f"{gain.dc_gain:.6g}"
+            value = "infinite" if gain.dc_gain is None else "0 (exactly)" if gain.dc_gain == 0 else f"{gain.dc_gain:.6g}"
+            value = "undecided" if gain.dc_gain is None and gain.note else value
             cells = ["-" if gain.normalised[p] is None else f"{gain.normalised[p]:.4g}" for p in names]
             lines.append(f"| {gain.input} -> {gain.output} | {value} | " + " | ".join(cells) + " |")
         lines.append("")
+        if any(gain.dc_gain == 0 for gain in result.dc_gain):
+            lines += ["-: a DC gain that is exactly 0 has no normalised sensitivity (its derivatives are in --json)", ""]
+        lines += [f"{gain.input} -> {gain.output}: {gain.note}" for gain in result.dc_gain if gain.note]
+        lines += [""] if any(gain.note for gain in result.dc_gain) else []
     if result.energy is not None:
         lines += [f"stage energies of the {result.scenario} scenario (closed loop) and (theta/E) dE/d theta:", "",
                   "| stage | energy [J] | efficiency | " + " | ".join(names) + " |", "|---|---|---|" + "---|" * len(names)]

@@ -1,0 +1,135 @@
+"""DC gains of a model whose entries are not rational (the rig's regularised laws): decided at 60 and 90 digits.
+
+Oracles, each independent of the mpmath path under test:
+
+* exact zeros: the same gains over the rationals with every irrational number of the entries (``sqrt(2213)``,
+  ``exp(1/2)``, ...) replaced by random rationals.  A gain that is 0 for random values of those numbers is 0 as
+  a rational function of them (Schwartz-Zippel), so 0 at the real ones; one that is not 0 there is no
+  identity;
+* non-zero gains: the Drazin inverse in doubles (numpy), to 1e-6;
+* derivatives: central differences of the doubles' gains over ``--set`` runs.
+"""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+import sympy
+
+from ehspcs_sym.analysis.operating_point import linearise_at
+from ehspcs_sym.analysis.precise_gains import UndecidedGain, decide
+from ehspcs_sym.analysis.sensitivity import sensitivities, sensitivity_text
+from ehspcs_sym.analysis.zero_modes import ExactMatrices, _domain_matrix, _exact_point
+from ehspcs_sym.cli import main
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return linearise_at("ehspcs_rig")
+
+
+def _structural_gains(point, values=None, seed=1) -> dict[tuple[str, str], float | None]:
+    """The DC gains over the rationals with the irrational numbers of the entries replaced by random rationals."""
+    space = point.space
+    exact_point = _exact_point(space, values or point.parameters)
+    entries = {n: {k: sympy.expand(e.xreplace(exact_point)) for k, e in space.entries[n].items()} for n in "ABCD"}
+    atoms = sorted({a for n in entries for e in entries[n].values() for a in e.atoms(sympy.Pow, sympy.exp)
+                    if not a.is_Rational}, key=str)
+    assert len(atoms) >= 4  # sqrt of the valves' and stops' regularisations, exp(1/2) of the seal friction
+    rng = random.Random(seed)
+    substitute = {a: sympy.Rational(rng.randint(1, 10**6), rng.randint(1, 10**6)) for a in atoms}
+    matrices = ExactMatrices(**{n: _domain_matrix({k: e.xreplace(substitute) for k, e in entries[n].items()},
+                                                  space.shape(n)) for n in "ABCD"})
+    return {(i, o): matrices.dc_gain(j, k) for j, i in enumerate(space.inputs) for k, o in enumerate(space.outputs)}
+
+
+def _double_gains(numeric) -> dict[tuple[str, str], float]:
+    """``D - C A^D B`` in doubles (numpy), balanced by scipy: the Drazin inverse ``(A + P)^-1 - P`` from the
+    SVD's null spaces."""
+    import scipy.linalg
+
+    _, (scaling, _) = scipy.linalg.matrix_balance(numeric.A, permute=False, separate=True)
+    A = numeric.A * scaling[None, :] / scaling[:, None]
+    B, C = numeric.B / scaling[:, None], numeric.C * scaling[None, :]
+    u, sigma, vt = np.linalg.svd(A)
+    null = sigma <= 1e-9 * sigma[0]
+    right, left = vt[null].T, u[:, null].T
+    projector = right @ np.linalg.solve(left @ right, left)
+    drazin = np.linalg.inv(A + projector) - projector
+    gains = numeric.D - C @ drazin @ B
+    return {(i, o): gains[k, j] for j, i in enumerate(numeric.inputs) for k, o in enumerate(numeric.outputs)}
+
+
+def test_the_rigs_exact_zero_gains_are_0_and_the_others_its_double_values(rig):
+    result = sensitivities(rig.system, ["R_w"], ("dc_gain",))
+    found = {(g.input, g.output): g for g in result.dc_gain}
+    oracle = [_structural_gains(rig, seed=seed) for seed in (1, 2)]
+    doubles = _double_gains(rig.numeric)
+    zeros = {pair for pair in found if oracle[0][pair] == 0 and oracle[1][pair] == 0}
+    assert {("U", "v"), ("F", "v"), ("F", "p1"), ("F", "omega")} <= zeros  # at rest nothing moves; the load is on the stops
+    for pair, gain in found.items():
+        assert gain.note is None
+        if pair in zeros:
+            assert gain.dc_gain == 0.0 and gain.normalised["R_w"] is None, pair
+            assert abs(doubles[pair]) < 1e-12 * max(abs(v) for v in doubles.values())  # the doubles' noise
+        else:
+            assert oracle[0][pair] != 0 and gain.dc_gain == pytest.approx(doubles[pair], rel=1e-6), pair
+
+
+def test_the_rigs_gain_derivatives_match_central_differences(rig):
+    R_w = rig.parameters["R_w"]
+    result = {(g.input, g.output): g for g in sensitivities(rig.system, ["R_w"], ("dc_gain",)).dc_gain}
+    step = 1e-4 * R_w
+    plus, minus = (_double_gains(linearise_at(rig.system, {"R_w": R_w + s}).numeric) for s in (step, -step))
+    for pair, gain in result.items():
+        central = (plus[pair] - minus[pair]) / (2 * step)
+        if gain.dc_gain == 0.0 or pair == ("F", "x"):
+            assert gain.derivatives["R_w"] == 0.0, pair  # the derivative of an identity (or of a gain R_w does not reach)
+        else:
+            assert gain.derivatives["R_w"] == pytest.approx(central, rel=1e-5), pair
+    same = [_structural_gains(rig, {**rig.parameters, "R_w": R_w * f}) for f in (1.0, 1.5)]
+    assert same[0][("F", "x")] == same[1][("F", "x")] != 0  # F -> x does not depend on R_w at all
+
+
+def test_the_printed_tables_show_exact_zeros_and_no_noise(capsys):
+    assert main(["sensitivity", "ehspcs_rig", "--wrt", "R_w", "--of", "dc_gain"]) == 0
+    text = capsys.readouterr().out
+    assert "| U -> v | 0 (exactly) | - |" in text and "| F -> omega | 0 (exactly) | - |" in text
+    assert "e-2" not in text  # no 1e-20 .. 1e-22 of rounding noise
+    assert "-: a DC gain that is exactly 0 has no normalised sensitivity" in text
+    assert main(["analyse", "ehspcs_rig", "--json", "--points", "3"]) == 0
+    import json
+
+    data = json.loads(capsys.readouterr().out)
+    assert set(data) == {"modes", "frequency_response", "poles", "zeros", "dc_gain"} and data["dc_gain"] == 0.0
+
+
+@pytest.mark.parametrize("low, high, scale, expected", [
+    ("1e-45", "3e-75", "1", 0),                  # noise falling with the precision: an exact 0
+    ("0.1234567890123456789012345", "0.1234567890123456789012345", "1e5", "value"),
+    ("1e-45", "1e-45", "1", "value"),            # small but the same at both: a number
+    ("1e-20", "3e-75", "1", None),               # neither
+    ("1e-45", "2e-45", "1", None),
+])
+def test_the_two_precision_rule(low, high, scale, expected):
+    import mpmath
+
+    with mpmath.workdps(90):
+        result = decide(mpmath.mpf(low), mpmath.mpf(high), mpmath.mpf(scale))
+    assert (result if expected != "value" else float(result) == float(high)) == (expected if expected != "value" else True)
+
+
+def test_an_undecided_gain_is_marked_never_printed(rig, monkeypatch):
+    """Should the two precisions disagree, the table says 'undecided' and why, and the JSON has a null and a note."""
+    import ehspcs_sym.analysis.precise_gains as precise
+
+    point = linearise_at(rig.system)
+    monkeypatch.setattr(precise, "decide", lambda low, high, scale: None)
+    result = sensitivities(point.system, ["R_w"], ("dc_gain",))
+    text = sensitivity_text(result)
+    assert all(g.dc_gain is None and g.note for g in result.dc_gain if (g.input, g.output) != ("F", "F_rod"))
+    assert "| U -> v | undecided | - |" in text and "cannot be decided: it is" in text
+    with pytest.raises(UndecidedGain, match="the DC gain U -> v cannot be decided"):
+        point.precise.dc_gain(0, 0)
