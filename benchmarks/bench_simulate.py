@@ -17,8 +17,11 @@ ratio.  Fresh: the first generated run in each of ``--rounds`` new processes
 its logs in memory the process has not yet touched) against the first of the
 21 runs of each bare program (each round a new process); medians.  In a new
 process the first touch of each page of new memory is a page fault: the
-generated loop's 2.2 MB of logs cost about as much as its arithmetic, the
-floor has none to touch, and the bare loop with the same logs pays the same.
+generated loop's 2.2 MB of logs in 4 KiB pages cost about as much as its
+arithmetic, the floor has none to touch, and the bare loop with the same logs
+pays the same.  The generated loop's logs are one block in huge pages
+(``ehspcs_sym/codegen/log_block.py``); the same runs with three numpy arrays,
+as before it, are printed too.
 
 ``--line-lumps N`` instead times ``ehspcs-gen simulate`` of the N-lump line
 (2N states) under a step of its inflow, in fresh processes on an empty and
@@ -65,10 +68,11 @@ static double *volatile escape; /* the logs escape, so no store to them can be l
 #endif
 int main(void)
 {
-    double x[NX] = {0}, next[NX], u[NU] = { 1.0 }, runs[21], tmp, first;
+    double x[NX] = {0}, next[NX], u[NU] = { 1.0 }, runs[21], tmp, first, first_cpu = 0.0;
     int r, k, i, j;
     for (r = 0; r < 21; ++r) {
-        struct timespec a, b;
+        struct timespec a, b, cpu_a, cpu_b;
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu_a);
         clock_gettime(CLOCK_MONOTONIC, &a);
 #ifdef LOGS
         /* as the generated loop's driver: three new zeroed logs a run, x_k, u_k and y_k = C x_k + D u_k written */
@@ -100,13 +104,15 @@ int main(void)
         free(x_log); free(u_log); free(y_log);
 #endif
         clock_gettime(CLOCK_MONOTONIC, &b);
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu_b);
         runs[r] = b.tv_sec - a.tv_sec + 1e-9 * (b.tv_nsec - a.tv_nsec);
+        if (r == 0) first_cpu = cpu_b.tv_sec - cpu_a.tv_sec + 1e-9 * (cpu_b.tv_nsec - cpu_a.tv_nsec);
     }
     first = runs[0];
     for (r = 0; r < 21; ++r)  /* sort, for the median */
         for (k = r + 1; k < 21; ++k)
             if (runs[k] < runs[r]) { tmp = runs[r]; runs[r] = runs[k]; runs[k] = tmp; }
-    printf("%%.9f %%g %%.9f\n", runs[10], x[0], first);
+    printf("%%.9f %%g %%.9f %%.9f\n", runs[10], x[0], first, first_cpu);
     return 0;
 }
 """
@@ -127,20 +133,38 @@ def loop_setup():
     return system, numeric, scenario, design, zero_order_hold(numeric, scenario.h), build_library(system)
 
 
-def generated_run(compiled, design, transition, scenario) -> float:
+LOGS = ("block", "numpy")
+"""How a generated run's logs are made: ``ClosedLoop.new_logs`` (one block, huge pages from 2 MiB), or three
+``np.zeros`` arrays as before ``ehspcs_sym.codegen.log_block`` (the comparison)."""
+
+
+def generated_run(compiled, design, transition, scenario, logs: str = "block", clock=time.perf_counter) -> float:
     """One run of the generated loop from rest, as ``simulate`` makes it: a new loop, new logs (timed), dropped (timed)."""
     loop = compiled.closed_loop(design, transition)
     x = np.zeros(compiled.nx)
     command, loads = scenario.command(), scenario.loads()
-    start = time.perf_counter()
-    loop.run(x, command, loads)  # the logs are freed before the clock is read, as the bare loop's are
-    return time.perf_counter() - start
+    shapes = [(len(command), max(size, 1)) for size in (compiled.nx, compiled.nu, compiled.ny)]
+    start = clock()
+    made = loop.new_logs(len(command)) if logs == "block" else [np.zeros(shape) for shape in shapes]
+    loop.run(x, command, loads, made)
+    del made  # the logs are freed before the clock is read, as the bare loop's are
+    return clock() - start
 
 
-def first_run() -> None:
-    """``--first-run``: the first generated run in this new process (library from the cache), in seconds."""
+def first_run(logs: str) -> None:
+    """``--first-run LOGS``: the first generated run in this new process (library from the cache): wall and
+    thread CPU seconds (the CPU time leaves out a shared machine's preemptions, not the page faults)."""
     _, _, scenario, design, transition, compiled = loop_setup()
-    print(f"{generated_run(compiled, design, transition, scenario):.9f}")
+    wall, cpu = [], []
+
+    def both() -> float:
+        wall.append(time.perf_counter())
+        cpu.append(time.thread_time())
+        return 0.0
+
+    generated_run(compiled, design, transition, scenario, logs, both)
+    both()
+    print(f"{wall[1] - wall[0]:.9f} {cpu[1] - cpu[0]:.9f}")
 
 
 def bare_programs(scratch: Path, numeric, transition, samples: int) -> dict[str, Path]:
@@ -156,10 +180,10 @@ def bare_programs(scratch: Path, numeric, transition, samples: int) -> dict[str,
     return programs
 
 
-def bare_run(program: Path) -> tuple[float, float]:
-    """(median of its 21 runs, its first run) of one new bare program, in seconds."""
+def bare_run(program: Path) -> tuple[float, tuple[float, float]]:
+    """(median of its 21 runs, (its first run, that run's thread CPU time)) of one new bare program, in seconds."""
     fields = subprocess.run([str(program)], capture_output=True, text=True, check=True).stdout.split()
-    return float(fields[0]), float(fields[2])
+    return float(fields[0]), (float(fields[2]), float(fields[3]))
 
 
 def median_pair(pairs: list[tuple[float, float]]) -> tuple[float, float, list[float]]:
@@ -176,10 +200,10 @@ def main() -> None:
     parser.add_argument("--line-lumps", type=int, default=0, metavar="N",
                         help="instead: a 1 s open-loop step of the N-lump line through ehspcs-gen simulate (N = 2000: 4000 states)")
     parser.add_argument("--line-t-end", type=float, default=1.0, metavar="S")
-    parser.add_argument("--first-run", action="store_true", help=argparse.SUPPRESS)  # the fresh child
+    parser.add_argument("--first-run", choices=LOGS, help=argparse.SUPPRESS)  # the fresh child
     args = parser.parse_args()
     if args.first_run:
-        first_run()
+        first_run(args.first_run)
         return
     if args.line_lumps:
         large_line(args.line_lumps, args.line_t_end)
@@ -187,17 +211,21 @@ def main() -> None:
     system, numeric, scenario, design, transition, compiled = loop_setup()
     child = [sys.executable, "-m", "benchmarks.bench_simulate", "--first-run"]
     root = Path(__file__).resolve().parent.parent
-    warm = {"bare": [], "logs": []}
-    fresh = {"bare": [], "logs": [], "generated": []}
+    warm = {"bare": [], "logs": [], "numpy": []}
+    fresh = {"bare": [], "logs": [], "block": [], "numpy": []}
     with tempfile.TemporaryDirectory() as scratch:
         programs = bare_programs(Path(scratch), numeric, transition, scenario.samples)
         for _ in range(args.rounds):  # interleaved, so the other load of a shared machine hits all alike
-            fresh["generated"].append(float(subprocess.run(child, cwd=root, capture_output=True, text=True, check=True).stdout))
+            for logs in LOGS:
+                run = subprocess.run([*child, logs], cwd=root, capture_output=True, text=True, check=True)
+                fresh[logs].append(tuple(map(float, run.stdout.split())))
             runs = {label: bare_run(program) for label, program in programs.items()}
-            generated = statistics.median(generated_run(compiled, design, transition, scenario) for _ in range(21))
+            generated, before = (statistics.median(generated_run(compiled, design, transition, scenario, logs)
+                                                   for _ in range(21)) for logs in LOGS)
             for label, (median, first) in runs.items():
                 warm[label].append((generated, median))
                 fresh[label].append(first)
+            warm["numpy"].append((before, runs["bare"][0]))
     generated, bare, ratios = median_pair(warm["bare"])
     print(f"2 s step, {scenario.samples} samples: generated closed loop in C {generated * 1e3:.2f} ms (median of 21, "
           f"one call from Python, logging every state, input and output into new logs), bare C ZOH loop {bare * 1e3:.2f} ms "
@@ -207,11 +235,17 @@ def main() -> None:
     print(f"  like with like: the bare loop writing the same logs (x, u and y = C x + D u into three new zeroed "
           f"arrays a run, freed inside the timing as the generated loop's are) {logged * 1e3:.2f} ms, generated "
           f"{same * 1e3:.2f} ms in that round, ratio {same / logged:.2f}; rounds: " + ", ".join(f"{r:.2f}" for r in ratios))
-    new, bare, logged = (statistics.median(fresh[label]) for label in ("generated", "bare", "logs"))
-    print(f"fresh (medians of {args.rounds} new processes each): the first generated run in a process {new * 1e3:.2f} ms "
-          f"(runs: {', '.join(f'{v * 1e3:.2f}' for v in fresh['generated'])}), the first run of a bare program "
-          f"{bare * 1e3:.2f} ms: ratio {new / bare:.2f} (goal <= 1.5); the first run of a bare program writing the same logs "
-          f"{logged * 1e3:.2f} ms: ratio {new / logged:.2f}")
+    for clock, which in (("wall", 0), ("thread CPU", 1)):  # CPU time: a shared machine's preemptions left out, alike
+        new, bare, logged, before = (statistics.median(v[which] for v in fresh[label]) for label in ("block", "bare", "logs", "numpy"))
+        print(f"fresh, {clock} (medians of {args.rounds} new processes each): the first generated run in a process "
+              f"{new * 1e3:.2f} ms, the first run of a bare program {bare * 1e3:.2f} ms: ratio {new / bare:.2f} (goal <= 1.5); "
+              f"the first run of a bare program writing the same logs {logged * 1e3:.2f} ms: ratio {new / logged:.2f}; "
+              f"with three np.zeros logs (before the log block) {before * 1e3:.2f} ms: ratio {before / bare:.2f}")
+    print("fresh runs (wall/CPU ms), generated: " + ", ".join(f"{w * 1e3:.2f}/{c * 1e3:.2f}" for w, c in fresh["block"])
+          + "; with np.zeros logs: " + ", ".join(f"{w * 1e3:.2f}/{c * 1e3:.2f}" for w, c in fresh["numpy"]))
+    numpy_warm, numpy_bare, ratios = median_pair(warm["numpy"])
+    print(f"warm with three np.zeros logs (before the log block): {numpy_warm * 1e3:.2f} ms, ratio "
+          f"{numpy_warm / numpy_bare:.2f} to the bare loop (rounds " + ", ".join(f"{r:.2f}" for r in ratios) + ")")
 
     first = int(round(scenario.t_step / scenario.h))
     span = scenario.samples - first if args.python_seconds <= 0 else int(round(args.python_seconds / scenario.h))

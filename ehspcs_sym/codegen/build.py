@@ -40,6 +40,7 @@ from ehspcs_sym.codegen.cache import cached_library, cache_folder
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT, DERIVED_MEMBER
 from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
 from ehspcs_sym.codegen.digest import generator_digest
+from ehspcs_sym.codegen.log_block import log_block
 from ehspcs_sym.codegen.parameter_rules import invalid_parameter_message
 from ehspcs_sym.codegen.runtime import STEP_STATUS
 from ehspcs_sym.equations import SymbolicSystem
@@ -452,8 +453,9 @@ class ClosedLoop:
 
         ``logs``: the three arrays the C writes the samples' states, inputs and outputs into, as
         :meth:`new_logs` makes them (rows ``k:k+n`` of logs made once for a whole run, so a run in
-        chunks is not stacked, nor its memory touched twice); default new ones.  Rows after a failed
-        sample are left as they were.  ``energies`` (on the Radau step only; ``(n, NPOWERS)``, as
+        chunks is not stacked, nor its memory touched twice); default new ones.  The C writes every
+        entry of the rows it runs; the rows after a failed sample, and the spare column of a size of
+        0, are set to zero here.  ``energies`` (on the Radau step only; ``(n, NPOWERS)``, as
         :meth:`new_energy_log` makes it): row ``k`` receives the integral over sample ``k`` of every
         power of the energy balance (:func:`~ehspcs_sym.power_balance.balance_powers` order), by the
         quadrature of the steps the loop kept on their own stages (``<prefix>_advance_energy``).
@@ -481,12 +483,17 @@ class ClosedLoop:
             None if energies is None else energies.ctypes.data,
         )
         failed = None if done == n else -done - 1
+        for log, size in zip(logs, (m.nx, m.nu, m.ny)):
+            log[failed + 1 if failed is not None else n:] = 0.0
+            log[:, size:] = 0.0  # the spare column of a size of 0, which the C never writes
         return logs[0][:, : m.nx], logs[1][:, : m.nu], logs[2][:, : m.ny], failed
 
     def new_logs(self, samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Zeroed state, input and output logs for ``samples`` samples (one spare column for a size of 0)."""
+        """State, input and output logs for ``samples`` samples (one spare column for a size of 0), not
+        initialised (:meth:`run` writes every entry), consecutive in one block
+        (:func:`~ehspcs_sym.codegen.log_block.log_block`: in huge pages from 2 MiB)."""
         m = self.model
-        return tuple(np.zeros((samples, max(size, 1))) for size in (m.nx, m.nu, m.ny))
+        return log_block(tuple(max(size, 1) for size in (m.nx, m.nu, m.ny)), samples)
 
     def new_energy_log(self, samples: int) -> np.ndarray:
         """A zeroed energy log for ``samples`` samples (see :meth:`run`)."""
