@@ -10,14 +10,20 @@ loop's logged energies must keep: for every rig scenario of the report (the step
 the loop integrated as it went and the replay's (:func:`radau_energies`, a second C pass
 that must end at every logged state, powers by ``sympy.lambdify``), and both balance
 residuals.  ``--before SRC``: the same timing on a copy of older sources (``git archive``),
-interleaved.
+interleaved.  ``--report N``: also ``ehspcs-gen report --no-cache --out DIR`` in a new process, N times a side,
+interleaved (the library cache filled by a warm-up run of each side; wall time and the CPU of the process and
+its children).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 _TIMING = r"""
@@ -35,6 +41,30 @@ def warm_rig_column(source: Path, runs: int) -> float:
     """The best warm ``_rig_column()`` of ``source`` in a fresh process [s]."""
     result = subprocess.run([sys.executable, "-P", "-c", _TIMING, str(source), str(runs)], capture_output=True, text=True, check=True)
     return float(result.stdout.split()[-1])
+
+
+_REPORT = ("import sys; sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__module__.startswith('__editable__')]; "
+           "sys.path.insert(0, sys.argv[1]); sys.argv = ['ehspcs-gen', *sys.argv[2:]]; "
+           "from ehspcs_sym.cli import main; raise SystemExit(main())")
+
+
+def fresh_reports(sides: list[tuple[str, Path]], runs: int) -> dict[str, list[tuple[float, float]]]:
+    """``(wall, CPU)`` of ``report --no-cache`` in new processes, every side ``runs`` times, interleaved."""
+    results = {name: [] for name, _ in sides}
+    with tempfile.TemporaryDirectory(prefix="ehspcs-bench-rig-") as scratch:
+        env = {**os.environ, "EHSPCS_CACHE": str(Path(scratch) / "cache")}
+        (Path(scratch) / "cache").mkdir(mode=0o700)
+        for k in range(runs + 1):  # the first round fills the library cache
+            for name, source in sides:
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                start = time.perf_counter()
+                subprocess.run([sys.executable, "-P", "-c", _REPORT, str(source), "report", "--no-cache", "--out",
+                                str(Path(scratch) / name.replace(" ", "_"))], env=env, check=True, capture_output=True)
+                wall = time.perf_counter() - start
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                if k:
+                    results[name].append((wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime))
+    return results
 
 
 def energy_equality() -> None:
@@ -81,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", type=Path, help="a copy of older sources to time the same way")
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--report", type=int, default=0, help="fresh report --no-cache runs of each side (default none)")
     args = parser.parse_args(argv)
     here = Path(__file__).resolve().parents[1]
     sides = [("this tree", here)] + ([("before", args.before)] if args.before else [])
@@ -92,6 +123,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"_rig_column() warm, {name}: {min(values):.3f} s (best of {len(values)} processes x {args.runs} calls)")
     if args.before:
         print(f"ratio before / this tree: {min(times['before']) / min(times['this tree']):.2f}")
+    if args.report:
+        for name, values in fresh_reports(sides, args.report).items():
+            walls, cpus = sorted(v[0] for v in values), sorted(v[1] for v in values)
+            print(f"report --no-cache, fresh process, {name}: wall median {walls[len(walls) // 2]:.2f} s (min {walls[0]:.2f}), "
+                  f"CPU median {cpus[len(cpus) // 2]:.2f} s (min {cpus[0]:.2f}), {len(values)} runs")
     energy_equality()
     return 0
 

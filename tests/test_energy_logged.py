@@ -112,3 +112,33 @@ def test_the_rigs_banded_step_solves_the_radau_stage_equations(rig):
         scale = np.abs(z) + np.abs(x) + 1e-30
         assert np.all(np.abs(residual) <= 1e-8 * scale), k
         np.testing.assert_array_equal(end, x + z[2])
+
+
+def test_the_embedded_error_estimate_is_the_formula_and_shrinks_as_h_to_the_fourth(rig):
+    """``<prefix>_step_error`` after a step of the rig solves ``(g I - h J) e = h f(x0) + d . Z`` with numpy's f and
+    df/dx from the generated ones (Hairer & Wanner IV.8 (8.20)) to a backward error of 1e-13 of the terms; on a smooth stretch it falls about 16-fold
+    per halving of h (an O(h^4) estimate), so it is far above the step's own O(h^6) error as the loop uses it."""
+    import ctypes
+
+    system, plant, _ = rig
+    compiled = plant.library
+    trajectory = simulate(system, scenario("hold").with_options(load=140e3, t_end=0.05), SimulateOptions(), plant)
+    compiled.set_parameters(**system.graph.parameter_values)
+    error_of = compiled._call("step_error", [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p], ctypes.c_int)
+    increments = compiled._call("step_stages", [ctypes.c_void_p], ctypes.POINTER(ctypes.c_double))
+    gamma = 3.637834252744496
+    d = np.array([-(13 + 7 * 6**0.5) / 3, (-13 + 7 * 6**0.5) / 3, -1 / 3])
+    nx, k = compiled.nx, 400
+    x, u = trajectory.states[k], trajectory.inputs[k]
+    sizes = []
+    for h in (1e-4, 5e-5, 2.5e-5):
+        compiled.step(x, u, h)
+        z = np.ctypeslib.as_array(increments(compiled._workspace[0]), shape=(3 * nx,)).reshape(3, nx).copy()
+        error = np.zeros(nx)
+        assert error_of(compiled._workspace[0], ctypes.byref(compiled.params), x.ctypes.data, u.ctypes.data, error.ctypes.data) == 0
+        matrix, terms = gamma * np.eye(nx) - h * compiled.jacobian_x(x, u), np.vstack([h * compiled.rhs(x, u), d[:, None] * z])
+        # a small difference of large terms (O(h^4) out of O(h)): checked as the C's backward error on them
+        backward = np.abs(matrix @ error - terms.sum(axis=0))
+        assert np.all(backward <= 1e-13 * (np.abs(terms).sum(axis=0) + np.abs(matrix) @ np.abs(error))), backward
+        sizes.append(np.abs(error).max())
+    assert 8 < sizes[0] / sizes[1] < 40 and 8 < sizes[1] / sizes[2] < 40, sizes

@@ -292,3 +292,28 @@ int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_s
     }
     return ehspcs_rt_NEWTON_FAILED;
 }
+
+/* d of the embedded estimate (Hairer & Wanner, sec. IV.8, eq. (8.20)): -(13 + 7 sqrt 6)/3, (-13 + 7 sqrt 6)/3, -1/3. */
+static const double ehspcs_rt_radau_d[3] = { -10.048809399827414, 1.382142733160748, -0.3333333333333333 };
+
+int ehspcs_rt_radau_error(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_state *state,
+                          const ehspcs_rt_radau_arrays *arrays, const double *x0, const double *u, double *error)
+{
+    const int n = system->n, *position = system->layout.position;
+    double *b = arrays->b;
+    int i;
+    if (!position || !state->factored || !(state->h > 0.0)) {
+        return ehspcs_rt_BAD_STEP;
+    }
+    system->rhs(x0, u, system->params, arrays->xs);
+    for (i = 0; i < n; ++i) {
+        const double *Z = arrays->Z;
+        b[position[i]] = state->h * arrays->xs[i] + ehspcs_rt_radau_d[0] * Z[i] + ehspcs_rt_radau_d[1] * Z[n + i]
+                         + ehspcs_rt_radau_d[2] * Z[2 * n + i];
+    }
+    ehspcs_rt_band_solve(arrays->M, n, system->layout.lower, system->layout.upper, arrays->pivot, b);
+    for (i = 0; i < n; ++i) {
+        error[i] = b[position[i]];
+    }
+    return ehspcs_rt_OK;
+}

@@ -71,6 +71,16 @@ int ehspcs_rt_radau_init(ehspcs_rt_radau_state *state, double h);
 int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
                          const ehspcs_rt_radau_arrays *arrays, double *x, const double *u, int n_inputs);
 
+/* The embedded error estimate of the step just taken from x0 under u (Hairer & Wanner, Solving
+ * ODEs II, sec. IV.8, eq. (8.20), as their RADAU5 without its second, filtered solve):
+ *     error = (g I - h J)^-1 (h f(x0, u) + d1 Z1 + d2 Z2 + d3 Z3),
+ * d = (-(13 + 7 sqrt 6)/3, (-13 + 7 sqrt 6)/3, -1/3), with the real factor g I - h J the banded
+ * layout keeps (an O(h^4) estimate of the error of an embedded solution of lower order: larger
+ * than the step's own error).  Returns ehspcs_rt_OK, or ehspcs_rt_BAD_STEP for the dense layout
+ * (no real factor) or factors that are not valid. */
+int ehspcs_rt_radau_error(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_state *state,
+                          const ehspcs_rt_radau_arrays *arrays, const double *x0, const double *u, double *error);
+
 #ifdef __cplusplus
 }
 #endif
