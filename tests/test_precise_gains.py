@@ -133,3 +133,25 @@ def test_an_undecided_gain_is_marked_never_printed(rig, monkeypatch):
     assert "| U -> v | undecided | - |" in text and "cannot be decided: it is" in text
     with pytest.raises(UndecidedGain, match="the DC gain U -> v cannot be decided"):
         point.precise.dc_gain(0, 0)
+
+
+def test_an_identically_zero_response_is_0_not_its_rounding_noise(capsys):
+    """Two equal RC branches seen through the difference of their voltages: G(s) = 0 for every s (the oracle:
+    sympy's exact transfer function of the symbolic matrices simplifies to 0), printed 2.8e-17 before."""
+    from pathlib import Path
+
+    import json
+
+    from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.statespace import linearise
+
+    path = Path(__file__).parent / "data" / "textbook" / "equal_branches.toml"
+    space = linearise(compile_model(path))
+    s = sympy.Symbol("s")
+    transfer = (space.C * (s * sympy.eye(2) - space.A).inv() * space.B + space.D)
+    assert sympy.simplify(transfer[0, 0]) == 0 and sympy.simplify(transfer[1, 0]) != 0
+    assert main(["analyse", str(path), "--json", "--points", "5"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["frequency_response"]["magnitude"] == [0.0] * 5 and data["dc_gain"] == 0.0
+    assert main(["analyse", str(path), "--json", "--points", "5", "--output", "total"]) == 0
+    assert min(json.loads(capsys.readouterr().out)["frequency_response"]["magnitude"]) > 1e-6

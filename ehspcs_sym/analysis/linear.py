@@ -439,6 +439,8 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
         return LinearAnalysis(found, None, poles, np.array([]), None)
     j, k = pair_index(numeric, options.input, options.output)
     response = frequency_response(balanced, j, k, grid)
+    if getattr(exact, "transfer_is_zero", None) is not None and exact.transfer_is_zero(j, k):
+        response = np.zeros_like(response)  # an identically 0 response, not its rounding noise (1e-17)
     reduction = None if options.reduce is None else _reduction(numeric, balanced, options.reduce, j, k, grid, response)
     return LinearAnalysis(
         modes=found,

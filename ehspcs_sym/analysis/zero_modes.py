@@ -100,6 +100,18 @@ class ExactMatrices:
         rosenbrock = self.A.hstack(self._column(j)).vstack(self._row(k).hstack(self.D.extract([k], [j])))
         return rosenbrock.rank() < rosenbrock.shape[0]
 
+    def transfer_is_zero(self, j: int, k: int) -> bool:
+        """True when ``G_kj(s) = d + c (sI - A)^-1 b`` is identically 0: ``d`` and every Markov parameter
+        ``c A^i b`` (i < n) are 0 (two equal branches seen through their difference)."""
+        if self.D.extract([k], [j]).to_Matrix()[0, 0] != 0:
+            return False
+        row, vector = self._row(k), self._column(j)
+        for _ in range(self.A.shape[0]):
+            if (row * vector).to_Matrix()[0, 0] != 0:
+                return False
+            vector = self.A * vector
+        return True
+
     @cached_property
     def _projector(self):
         """``P = R (L R)^-1 L``, the spectral projector on the null space of A (R: columns with A r = 0,
