@@ -236,7 +236,7 @@ def _rlc(**changes) -> str:
 
 
 def test_the_small_circuit_and_its_variants_in_the_class_match_the_general_path():
-    for text in (_rlc(), _rlc(capacitance="2*C/L**2"), _rlc(output="3*e(C1)/R - f(L1)"),
+    for text in (_rlc(), _rlc(capacitance="2*C/L**2"), _rlc(capacitance="0.5*C"),  # a decimal literal is exact: 1/2 _rlc(output="3*e(C1)/R - f(L1)"),
                  _rlc(extra='[integrators]\ncharge = "f(L1)"', output="charge"),
                  _rlc(top='state_order = ["q_C", "p_L"]'),
                  _rlc(top='state_order = ["charge", "q_C", "p_L"]', extra='[integrators]\ncharge = "2*f(L1)/R"')):
@@ -248,7 +248,6 @@ def test_the_small_circuit_and_its_variants_in_the_class_match_the_general_path(
     {"resistor": 'effort = "R*f(R1)"'},  # a law given as an expression
     {"resistor": 'effort = "R*f(R1)**3"'},  # a nonlinear law
     {"capacitance": "C + L"},  # not a monomial
-    {"capacitance": "0.5*C"},  # a float in a constant
     {"output": "e(R1)*f(R1)"},  # a power, not linear
     {"output": "f(L1) + 1"},  # affine
     {"bonds": ', "j -> L2"', "elements": 'L2 = { kind = "I", value = "L", state = "p_2" }'},  # derivative causality

@@ -135,4 +135,4 @@ def test_a_value_that_does_not_fit_a_double_is_one_line(tmp_path):
     run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(model)], capture_output=True, text=True, timeout=120)
     assert run.returncode == 2 and run.stdout == ""
     assert run.stderr.splitlines() == [f"ehspcs-gen: error: {model}: element 'R1': value: 'R*1e-320': the constant "
-                                       "9.99988867182683e-321 does not fit a double"], run.stderr
+                                       "1.00000e-320 does not fit a double"], run.stderr

@@ -18,7 +18,8 @@ stops at the step that would leave the double range instead of computing a
 number of millions of digits); at most :data:`MAX_SYMBOLIC_POWERS` powers
 with a non-numeric exponent, stacked at most two high (``a**b`` but not
 ``a**b**c``).  Every constant must be a finite, real double: ``1e300*1e300``,
-``sqrt(-1)``, ``log(-1)`` or ``min(a, sqrt(-1))`` are refused.
+``sqrt(-1)``, ``log(-1)`` or ``min(a, sqrt(-1))`` are refused.  Decimal literals are exact
+rationals (``0.1`` is 1/10), so derived coefficients cancel exactly.
 """
 
 from __future__ import annotations
@@ -170,6 +171,8 @@ def _fits_double(number: sympy.Number) -> bool:
 
 def _short(number: sympy.Expr) -> str:
     text = str(number)
+    if len(text) > 30 and number.is_Rational:  # an exact decimal literal such as 1e-320: said with 6 digits
+        return str(sympy.Float(number, 6))
     return text if len(text) <= 30 else f"{text[:12]}...({len(text)} characters)"
 
 
@@ -199,10 +202,20 @@ def _refuse_complex(result: sympy.Expr, what: str) -> sympy.Expr:
 
 
 def _number(value: int | float) -> sympy.Expr:
+    """An exact sympy number for a literal: a decimal literal is the rational number it writes.
+
+    ``17.0`` is 17 and ``1e-3`` is 1/1000 (read from the shortest decimal that
+    round-trips the double, which is the literal as written for any literal of at
+    most 17 significant digits), so that derived coefficients cancel exactly: a
+    floating-point literal left a remainder of about 2**-50 of a term where two
+    merged storages' terms cancel, which at magnitudes 1e14 apart flipped the sign
+    of an eigenvalue.  Its double is the literal's double (both correctly rounded
+    from the same decimal).
+    """
     if isinstance(value, float):
         if not math.isfinite(value):
             raise ExpressionError(f"number {value!r} is not finite")
-        return sympy.Float(value)
+        return sympy.Rational(repr(value))
     if abs(value) > 10**18:
         raise ExpressionError("integer literal too large")
     return sympy.Integer(value)
