@@ -6,10 +6,15 @@
 * CasADi cvodes stepped from Python over every sample with the Python controller;
 * scipy ``solve_ivp`` (Radau, analytic Jacobian) over every sample, same controller.
 
-The bare loop is built twice: as the floor (no logs at all: x and u on the
-stack), and like with like (``-DLOGS``: every run allocates three zeroed logs
+The bare loop is built three times: as the floor (no logs at all: x and u on
+the stack), like with like (``-DLOGS``: every run allocates three zeroed logs
 of the generated loop's shapes, writes x_k, u_k and y_k = C x_k + D u_k into
-them, and frees them, all inside the timing, as ``ClosedLoop.run`` does).
+them, and frees them, all inside the timing, as ``ClosedLoop.run`` does), and
+column-major (``-DCOLUMNS``: each column of Phi added to every row, which the
+compiler vectorises; the same sums in the same order).
+``--loop-lumps N`` runs the C loops on the N-lump line instead (2N states, a
+PI loop on its end pressure; above 16 states the generated loop is the
+general one, not the register loop), its values scaled to order one.
 The C loops run in interleaved rounds (``--rounds``), each a median of 21
 runs (warm); the round with the median ratio is printed, with every round's
 ratio.  Fresh: the first generated run in each of ``--rounds`` new processes
@@ -46,9 +51,11 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from benchmarks.lumped_line import lumped_line_model
 from ehspcs_sym.codegen.build import build_library
-from ehspcs_sym.pipeline import compile_model
-from ehspcs_sym.simulate.controllers import design_controller, python_closed_loop
+from ehspcs_sym.model.format import parse_model
+from ehspcs_sym.pipeline import compile_graph, compile_model
+from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, python_closed_loop
 from ehspcs_sym.simulate.integrators import cvodes_stepper, zero_order_hold
 from ehspcs_sym.simulate.scenarios import SCENARIOS
 from ehspcs_sym.statespace import linearise
@@ -59,8 +66,13 @@ BARE = r"""
 #include <stdlib.h>
 #include <time.h>
 enum { NX = %(nx)d, NU = %(nu)d, NY = %(ny)d, N = %(n)d };
+#ifndef COLUMNS
 static const double phi[NX * NX] = { %(phi)s };
 static const double gamma[NX * NU] = { %(gamma)s };
+#else /* column-major: each column added to all rows at once, which the compiler vectorises; same sums, same order */
+static const double phi[NX * NX] = { %(phi_columns)s };
+static const double gamma[NX * NU] = { %(gamma_columns)s };
+#endif
 #ifdef LOGS
 static const double c_matrix[NY * NX] = { %(c)s };
 static const double d_matrix[NY * NU] = { %(d)s };
@@ -68,7 +80,7 @@ static double *volatile escape; /* the logs escape, so no store to them can be l
 #endif
 int main(void)
 {
-    double x[NX] = {0}, next[NX], u[NU] = { 1.0 }, runs[21], tmp, first, first_cpu = 0.0;
+    double x[NX] = {0}, next[NX], u[NU] = { 1.0 }, runs[21], cpu[21], tmp, first, first_cpu;
     int r, k, i, j;
     for (r = 0; r < 21; ++r) {
         struct timespec a, b, cpu_a, cpu_b;
@@ -91,12 +103,24 @@ int main(void)
                 y_log[(size_t)k * NY + i] = y;
             }
 #endif
+#ifndef COLUMNS
             for (i = 0; i < NX; ++i) {
                 double s = 0.0;
                 for (j = 0; j < NX; ++j) s += phi[i * NX + j] * x[j];
                 for (j = 0; j < NU; ++j) s += gamma[i * NU + j] * u[j];
                 next[i] = s;
             }
+#else
+            for (i = 0; i < NX; ++i) next[i] = 0.0;
+            for (j = 0; j < NX; ++j) {
+                const double xj = x[j];
+                for (i = 0; i < NX; ++i) next[i] += phi[j * NX + i] * xj;
+            }
+            for (j = 0; j < NU; ++j) {
+                const double uj = u[j];
+                for (i = 0; i < NX; ++i) next[i] += gamma[j * NX + i] * uj;
+            }
+#endif
             for (i = 0; i < NX; ++i) x[i] = next[i];
         }
 #ifdef LOGS
@@ -106,13 +130,17 @@ int main(void)
         clock_gettime(CLOCK_MONOTONIC, &b);
         clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu_b);
         runs[r] = b.tv_sec - a.tv_sec + 1e-9 * (b.tv_nsec - a.tv_nsec);
-        if (r == 0) first_cpu = cpu_b.tv_sec - cpu_a.tv_sec + 1e-9 * (cpu_b.tv_nsec - cpu_a.tv_nsec);
+        cpu[r] = cpu_b.tv_sec - cpu_a.tv_sec + 1e-9 * (cpu_b.tv_nsec - cpu_a.tv_nsec);
     }
     first = runs[0];
+    first_cpu = cpu[0];
     for (r = 0; r < 21; ++r)  /* sort, for the median */
         for (k = r + 1; k < 21; ++k)
             if (runs[k] < runs[r]) { tmp = runs[r]; runs[r] = runs[k]; runs[k] = tmp; }
-    printf("%%.9f %%g %%.9f %%.9f\n", runs[10], x[0], first, first_cpu);
+    for (r = 0; r < 21; ++r)
+        for (k = r + 1; k < 21; ++k)
+            if (cpu[k] < cpu[r]) { tmp = cpu[r]; cpu[r] = cpu[k]; cpu[k] = tmp; }
+    printf("%%.9f %%g %%.9f %%.9f %%.9f\n", runs[10], x[0], first, first_cpu, cpu[10]);
     return 0;
 }
 """
@@ -124,13 +152,35 @@ def timed_python_loop(system, numeric, design, scenario, step, samples) -> float
     return time.perf_counter() - start
 
 
-def loop_setup():
-    """The paper model, its SMC design, exact transition and compiled library, the step scenario."""
-    system = compile_model()
+def loop_setup(lumps: int = 0):
+    """The paper model, its SMC design, exact transition and compiled library, the step scenario; or
+    (``lumps`` > 0) the same for the ``lumps``-lump line (2 x lumps states) under :func:`line_design`."""
+    system = compile_model() if not lumps else compile_graph(parse_model(scaled_line(lumps), f"line_{lumps}.toml"))
     numeric = linearise(system).numeric(system.graph.parameter_values)
     scenario = SCENARIOS["step"]
-    design = design_controller(system, numeric, "smc", scenario.h, linear=True)
+    design = design_controller(system, numeric, "smc", scenario.h, linear=True) if not lumps else line_design(scenario.h)
     return system, numeric, scenario, design, zero_order_hold(numeric, scenario.h), build_library(system)
+
+
+def scaled_line(lumps: int) -> str:
+    """The N-lump line with every value of order one (C_l = I_l = 1e-3, R_l = R_t = 1: modes about 1000 rad/s): with
+    the line's SI values the products in Phi x go subnormal after the step, and the time measures that, not the loop."""
+    text = lumped_line_model(lumps)
+    for old, new in (("C_l = 1e-13", "C_l = 1e-3"), ("I_l = 5e6", "I_l = 1e-3"), ("R_l = 1e8", "R_l = 1.0"), ("R_t = 1e9", "R_t = 1.0")):
+        if old not in text:
+            raise SystemExit(f"benchmarks/lumped_line.py no longer has {old!r}: update scaled_line")
+        text = text.replace(old, new)
+    return text
+
+
+def line_design(h: float) -> ControllerDesign:
+    """PI from the line's end pressure to its inflow (only the loop's cost is of interest: the line has no
+    piston to design the sliding-mode law from)."""
+    return ControllerDesign(
+        kind="pi", h=h, u_max=1.0, input_u=0, input_load=-1, output_x=0, output_v=0, lam=1.0, a0=0.0, a1=0.0, a2=0.0,
+        b=1.0, b_load=0.0, phi=0.3, k0=18.0, observer_bandwidth=0.0, observer_phi=(0.0,) * 9, observer_gamma=(0.0,) * 12,
+        kp=0.1, ki=10.0,
+    )
 
 
 LOGS = ("block", "numpy")
@@ -146,15 +196,17 @@ def generated_run(compiled, design, transition, scenario, logs: str = "block", c
     shapes = [(len(command), max(size, 1)) for size in (compiled.nx, compiled.nu, compiled.ny)]
     start = clock()
     made = loop.new_logs(len(command)) if logs == "block" else [np.zeros(shape) for shape in shapes]
-    loop.run(x, command, loads, made)
+    failed = loop.run(x, command, loads, made)[3]
     del made  # the logs are freed before the clock is read, as the bare loop's are
-    return clock() - start
+    elapsed = clock() - start
+    if failed is not None:
+        raise SystemExit(f"the generated loop failed at sample {failed}: no time to report")
+    return elapsed
 
 
-def first_run(logs: str) -> None:
-    """``--first-run LOGS``: the first generated run in this new process (library from the cache): wall and
-    thread CPU seconds (the CPU time leaves out a shared machine's preemptions, not the page faults)."""
-    _, _, scenario, design, transition, compiled = loop_setup()
+def timed_both(compiled, design, transition, scenario, logs: str) -> tuple[float, float]:
+    """:func:`generated_run` in wall and thread CPU seconds (the CPU time leaves out a shared machine's
+    preemptions, not the page faults)."""
     wall, cpu = [], []
 
     def both() -> float:
@@ -164,26 +216,33 @@ def first_run(logs: str) -> None:
 
     generated_run(compiled, design, transition, scenario, logs, both)
     both()
-    print(f"{wall[1] - wall[0]:.9f} {cpu[1] - cpu[0]:.9f}")
+    return wall[1] - wall[0], cpu[1] - cpu[0]
+
+
+def first_run(logs: str, lumps: int) -> None:
+    """``--first-run LOGS``: the first generated run in this new process (library from the cache), wall and CPU."""
+    _, _, scenario, design, transition, compiled = loop_setup(lumps)
+    print("%.9f %.9f" % timed_both(compiled, design, transition, scenario, logs))
 
 
 def bare_programs(scratch: Path, numeric, transition, samples: int) -> dict[str, Path]:
     """The bare ZOH loop compiled twice: without logs, and with the generated loop's logs (-DLOGS)."""
     phi, gamma = transition
-    values = {"phi": phi, "gamma": gamma, "c": numeric.C, "d": numeric.D}
+    values = {"phi": phi, "gamma": gamma, "c": numeric.C, "d": numeric.D, "phi_columns": phi.T, "gamma_columns": gamma.T}
     source = BARE % {"nx": phi.shape[0], "nu": gamma.shape[1], "ny": numeric.C.shape[0], "n": samples,
                      **{name: ", ".join(repr(float(v)) for v in m.ravel()) for name, m in values.items()}}
     (scratch / "bare.c").write_text(source)
-    programs = {"bare": scratch / "bare", "logs": scratch / "bare_logs"}
-    for label, flags in (("bare", []), ("logs", ["-DLOGS"])):
+    programs = {"bare": scratch / "bare", "logs": scratch / "bare_logs", "columns": scratch / "bare_columns"}
+    for label, flags in (("bare", []), ("logs", ["-DLOGS"]), ("columns", ["-DCOLUMNS"])):
         subprocess.run(["cc", "-O2", "-std=c99", *flags, "bare.c", "-o", programs[label].name], cwd=scratch, check=True)
     return programs
 
 
-def bare_run(program: Path) -> tuple[float, tuple[float, float]]:
-    """(median of its 21 runs, (its first run, that run's thread CPU time)) of one new bare program, in seconds."""
+def bare_run(program: Path) -> tuple[float, tuple[float, float], float]:
+    """(median of its 21 runs, (its first run, that run's thread CPU time), median thread CPU) of one new bare
+    program, in seconds."""
     fields = subprocess.run([str(program)], capture_output=True, text=True, check=True).stdout.split()
-    return float(fields[0]), (float(fields[2]), float(fields[3]))
+    return float(fields[0]), (float(fields[2]), float(fields[3])), float(fields[4])
 
 
 def median_pair(pairs: list[tuple[float, float]]) -> tuple[float, float, list[float]]:
@@ -200,19 +259,21 @@ def main() -> None:
     parser.add_argument("--line-lumps", type=int, default=0, metavar="N",
                         help="instead: a 1 s open-loop step of the N-lump line through ehspcs-gen simulate (N = 2000: 4000 states)")
     parser.add_argument("--line-t-end", type=float, default=1.0, metavar="S")
+    parser.add_argument("--loop-lumps", type=int, default=0, metavar="N",
+                        help="the C loops on the N-lump line (2N states; above 8 lumps the general loop) instead of the paper model")
     parser.add_argument("--first-run", choices=LOGS, help=argparse.SUPPRESS)  # the fresh child
     args = parser.parse_args()
     if args.first_run:
-        first_run(args.first_run)
+        first_run(args.first_run, args.loop_lumps)
         return
     if args.line_lumps:
         large_line(args.line_lumps, args.line_t_end)
         return
-    system, numeric, scenario, design, transition, compiled = loop_setup()
-    child = [sys.executable, "-m", "benchmarks.bench_simulate", "--first-run"]
+    system, numeric, scenario, design, transition, compiled = loop_setup(args.loop_lumps)
+    child = [sys.executable, "-m", "benchmarks.bench_simulate", "--loop-lumps", str(args.loop_lumps), "--first-run"]
     root = Path(__file__).resolve().parent.parent
-    warm = {"bare": [], "logs": [], "numpy": []}
-    fresh = {"bare": [], "logs": [], "block": [], "numpy": []}
+    warm = {"bare": [], "logs": [], "columns": [], "numpy": [], "bare cpu": [], "logs cpu": [], "columns cpu": []}
+    fresh = {"bare": [], "logs": [], "columns": [], "block": [], "numpy": []}
     with tempfile.TemporaryDirectory() as scratch:
         programs = bare_programs(Path(scratch), numeric, transition, scenario.samples)
         for _ in range(args.rounds):  # interleaved, so the other load of a shared machine hits all alike
@@ -220,14 +281,17 @@ def main() -> None:
                 run = subprocess.run([*child, logs], cwd=root, capture_output=True, text=True, check=True)
                 fresh[logs].append(tuple(map(float, run.stdout.split())))
             runs = {label: bare_run(program) for label, program in programs.items()}
-            generated, before = (statistics.median(generated_run(compiled, design, transition, scenario, logs)
-                                                   for _ in range(21)) for logs in LOGS)
-            for label, (median, first) in runs.items():
+            timed = {logs: [timed_both(compiled, design, transition, scenario, logs) for _ in range(21)] for logs in LOGS}
+            generated, before, generated_cpu = (statistics.median(t[which] for t in timed[logs])
+                                                for logs, which in (("block", 0), ("numpy", 0), ("block", 1)))
+            for label, (median, first, median_cpu) in runs.items():
                 warm[label].append((generated, median))
                 fresh[label].append(first)
+                warm[f"{label} cpu"].append((generated_cpu, median_cpu))
             warm["numpy"].append((before, runs["bare"][0]))
     generated, bare, ratios = median_pair(warm["bare"])
-    print(f"2 s step, {scenario.samples} samples: generated closed loop in C {generated * 1e3:.2f} ms (median of 21, "
+    model = f"the {args.loop_lumps}-lump line ({compiled.nx} states, PI)" if args.loop_lumps else "the paper model"
+    print(f"{model}, 2 s step, {scenario.samples} samples: generated closed loop in C {generated * 1e3:.2f} ms (median of 21, "
           f"one call from Python, logging every state, input and output into new logs), bare C ZOH loop {bare * 1e3:.2f} ms "
           f"(median of 21, no logs), ratio {generated / bare:.2f} (goal <= 1.5); ratios of the {len(ratios)} interleaved rounds: "
           + ", ".join(f"{r:.2f}" for r in ratios))
@@ -235,6 +299,15 @@ def main() -> None:
     print(f"  like with like: the bare loop writing the same logs (x, u and y = C x + D u into three new zeroed "
           f"arrays a run, freed inside the timing as the generated loop's are) {logged * 1e3:.2f} ms, generated "
           f"{same * 1e3:.2f} ms in that round, ratio {same / logged:.2f}; rounds: " + ", ".join(f"{r:.2f}" for r in ratios))
+    generated, bare, ratios = median_pair(warm["bare cpu"])
+    same, logged, same_ratios = median_pair(warm["logs cpu"])
+    print(f"  warm in thread CPU time: generated {generated * 1e3:.2f} ms, bare {bare * 1e3:.2f} ms: ratio {generated / bare:.2f} "
+          f"(rounds {', '.join(f'{r:.2f}' for r in ratios)}); the bare loop with the same logs {logged * 1e3:.2f} ms: ratio "
+          f"{same / logged:.2f} (rounds {', '.join(f'{r:.2f}' for r in same_ratios)})")
+    generated, columns, ratios = median_pair(warm["columns cpu"])
+    print(f"  against the bare loop column-major (vectorised by the compiler: the floor at larger sizes), thread CPU: "
+          f"{columns * 1e3:.2f} ms, ratio {generated / columns:.2f} (rounds {', '.join(f'{r:.2f}' for r in ratios)}); "
+          f"first runs {statistics.median(v[1] for v in fresh['columns']) * 1e3:.2f} ms")
     for clock, which in (("wall", 0), ("thread CPU", 1)):  # CPU time: a shared machine's preemptions left out, alike
         new, bare, logged, before = (statistics.median(v[which] for v in fresh[label]) for label in ("block", "bare", "logs", "numpy"))
         print(f"fresh, {clock} (medians of {args.rounds} new processes each): the first generated run in a process "
@@ -247,6 +320,8 @@ def main() -> None:
     print(f"warm with three np.zeros logs (before the log block): {numpy_warm * 1e3:.2f} ms, ratio "
           f"{numpy_warm / numpy_bare:.2f} to the bare loop (rounds " + ", ".join(f"{r:.2f}" for r in ratios) + ")")
 
+    if args.loop_lumps:
+        return
     first = int(round(scenario.t_step / scenario.h))
     span = scenario.samples - first if args.python_seconds <= 0 else int(round(args.python_seconds / scenario.h))
     samples = range(first, first + span)
@@ -272,13 +347,10 @@ def large_line(lumps: int, t_end: float) -> None:
     import resource
     import sys
 
-    from benchmarks.lumped_line import lumped_line_model
     from ehspcs_sym.codegen.build import compile_shared, library_sources
     from ehspcs_sym.codegen.c_functions import model_functions
     from ehspcs_sym.codegen.tables import CodeForm
     from ehspcs_sym.codegen.ordering import band_layout
-    from ehspcs_sym.model.format import parse_model
-    from ehspcs_sym.pipeline import compile_graph
 
     with tempfile.TemporaryDirectory() as scratch:
         model, cache = Path(scratch) / "line.toml", Path(scratch) / "cache"
