@@ -635,9 +635,11 @@ def _recover_journal(outdir: Path) -> None:
 # ---------------------------------------------------------------- content helpers
 
 def figure_png(figure, dpi: int = 110) -> bytes:
-    """A matplotlib figure as PNG bytes (rendered in memory, written by the caller)."""
+    """A matplotlib figure as PNG bytes (rendered in memory, written by the caller).
+
+    zlib level 1: the same pixels, a third less time compressing than the default 6 for files about 5 % larger."""
     buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=dpi)
+    figure.savefig(buffer, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
     return buffer.getvalue()
 
 

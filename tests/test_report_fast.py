@@ -10,14 +10,17 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
 import sympy
 
 from ehspcs_sym.analysis.energy import energy_terms, power_samples, stage_power_rows
+from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.pipeline import compile_model
+from ehspcs_sym.report.parallel import Beside
 from ehspcs_sym.simulate.run import prepare_plant, simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
 
@@ -67,3 +70,113 @@ def test_the_report_asks_for_one_blas_thread_unless_told(given, expected):
         env["OPENBLAS_NUM_THREADS"] = given
     done = subprocess.run([sys.executable, "-c", _THREADS], env=env, capture_output=True, text=True, check=True)
     assert done.stdout.split() == expected.split()
+
+
+# ------------------------------------------------------------------ the column decimation
+
+def _columns_brute_force(x, values):
+    """Each pixel column's (lowest, highest, first, last) value, by looping over the samples."""
+    found = {}
+    for column, value in zip(np.floor(x).astype(int), values):
+        low, high, first, _ = found.get(column, (value, value, value, value))
+        found[column] = (min(low, value), max(high, value), first, value)
+    return found
+
+
+@pytest.mark.parametrize("n, width", [(20001, 770.3), (5000, 97.0), (123, 1000.0)])
+def test_every_column_keeps_its_extremes_first_and_last(n, width):
+    """The kept samples of each column have the same lowest, highest, first and last value as all the column's
+    samples (so no peak is lost), in time order, the series' first and last sample among them."""
+    from ehspcs_sym.report.columns import column_samples
+
+    rng = np.random.default_rng(n)
+    t = np.sort(rng.uniform(0.0, 2.0, n))
+    values = np.cumsum(rng.normal(size=n)) + 80 * (np.arange(n) == n // 3)  # a one-sample spike
+    values[n // 2 : n // 2 + 40] = values[n // 2]  # a flat stretch: ties keep their first sample
+    x = 13.7 + t / 2.0 * width
+    kept = column_samples(x, values)
+    assert np.all(np.diff(kept) > 0) and kept[0] == 0 and kept[-1] == n - 1
+    assert len(kept) <= 4 * (int(x[-1]) - int(x[0]) + 1)
+    assert _columns_brute_force(x[kept], values[kept]) == _columns_brute_force(x, values)
+
+
+def test_a_series_with_gaps_is_kept_whole():
+    from ehspcs_sym.report.columns import column_samples
+
+    values = np.sin(np.arange(1000.0))
+    values[500] = np.nan
+    assert np.array_equal(column_samples(np.arange(1000.0) / 50, values), np.arange(1000))
+
+
+def _drawn(draw_line, t, values):
+    """(pixels, axis limits, samples in the line) of one line drawn by ``draw_line(axis, t, values)`` on small axes."""
+    import io
+
+    from PIL import Image
+
+    from ehspcs_sym.files import figure_png
+    from ehspcs_sym.report.plots import new_figure
+
+    figure = new_figure(4, 2, margins=(0.5, 0.1, 0.3, 0.1))
+    axis = figure.subplots()
+    line = draw_line(axis, t, values)
+    limits = axis.get_xlim(), axis.get_ylim()
+    return np.asarray(Image.open(io.BytesIO(figure_png(figure))).convert("RGB")).astype(int), limits, len(line.get_xdata())
+
+
+def test_the_decimated_line_draws_the_picture_of_every_sample():
+    """Oracle: the same axes drawn from every sample.  The limits are the same and the pixels differ only by the
+    antialiasing of strokes inside a column (measured: at most 40 of 255 here, in few pixels)."""
+    from ehspcs_sym.report.columns import plot_series
+
+    t = np.linspace(0.0, 2.0, 20001)
+    values = np.sin(40 * t) * np.exp(-t) + 0.3 * np.sin(900 * t) + 5 * (np.abs(t - 1.3) < 1e-4)  # a one-sample spike
+    every, every_limits, _ = _drawn(lambda axis, t, v: axis.plot(t, v, linewidth=1.0)[0], t, values)
+    decimated, limits, kept = _drawn(lambda axis, t, v: plot_series(axis, t, v, linewidth=1.0), t, values)
+    assert limits == every_limits and kept < len(t) / 2
+    difference = np.abs(decimated - every).max(axis=2)
+    assert difference.max() <= 64 and (difference > 32).sum() <= 0.002 * difference.size
+
+
+# ------------------------------------------------------------------ jobs shared with the worker
+
+def _square_job(job):
+    number, _ = job
+    if number < 0:
+        raise ModelError(f"job {number}: refused")
+    return os.getpid(), number * number
+
+
+def _half_with_jobs(count):
+    """A worker's half that hands out jobs of its own: its value is its pid."""
+    return os.getpid(), {f"own{k}": (100 + k, b"x" * 200_000) for k in range(count)}
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_jobs_from_both_processes_are_all_done_once_with_their_values(fork):
+    """Oracle: the squares, by key, whichever process served each job (a 200 kB payload each, more than a pipe holds)."""
+    with Beside(_half_with_jobs, 3, fork=fork, serve=_square_job) as half:
+        for k in range(6):
+            half.submit(f"mine{k}", (k, b"y" * 200_000))
+        value = half.result()
+        done = half.job_results()
+    assert (value != os.getpid()) is fork
+    assert {key: square for key, (_, square) in done.items()} == {**{f"mine{k}": k * k for k in range(6)},
+                                                                   **{f"own{k}": (100 + k) ** 2 for k in range(3)}}
+
+
+def test_a_failed_job_in_the_worker_keeps_its_type_and_message():
+    with pytest.raises(ModelError, match="job -2: refused"):
+        with Beside(_half_with_jobs, 0, fork=True, serve=_square_job) as half:
+            half.result()  # the worker's half is done: from now on it serves jobs
+            half.submit("bad", (-2, b""))
+            time.sleep(0.5)  # the caller leaves the job to the worker
+            half.job_results()
+
+
+def test_an_unpicklable_job_is_refused_where_it_is_submitted():
+    with Beside(_half_with_jobs, 0, fork=True, serve=_square_job) as half:
+        with pytest.raises(Exception, match="pickle"):
+            half.submit("lambda", (1, lambda: None))
+        half.result()
+        assert half.job_results() == {}

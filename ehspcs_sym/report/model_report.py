@@ -12,7 +12,7 @@ the samples.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import sympy
@@ -26,10 +26,12 @@ from ehspcs_sym.report.tables import modes_table
 
 @dataclass(frozen=True)
 class ReportSections:
-    """Markdown text of the sections and the files it links to (name -> content)."""
+    """Markdown text of the sections and the files it links to (name -> content), the figures among them as
+    what they draw (name -> :class:`~ehspcs_sym.report.plots.LinearPlot`, drawn by the caller)."""
 
     markdown: str
     files: dict[str, str | bytes]
+    plots: dict = field(default_factory=dict)
 
 
 def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float) -> tuple[str, dict[str, str]]:
@@ -61,7 +63,7 @@ def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float)
 
 def model_report_sections(point: Linearisation, options: AnalysisOptions = AnalysisOptions(), level: int = 2) -> ReportSections:
     """The generic sections for the linearised model ``point``."""
-    from ehspcs_sym.report.plots import linear_png, step_times
+    from ehspcs_sym.report.plots import LinearPlot, step_times
 
     system = point.system
     heading = "#" * level
@@ -76,11 +78,12 @@ def model_report_sections(point: Linearisation, options: AnalysisOptions = Analy
     if not system.states:
         parts.append(f"{heading} Modes\n\nThe model has no states.\n")
         return ReportSections("\n".join(parts), files)
+    plots = {}
     analysis = analyse_linear(point.numeric, options, point.exact)
     parts.append(f"{heading} Modes\n\n" + modes_table(analysis))
     if analysis.frequency_response is not None:
         response = analysis.frequency_response
-        files["linear.png"] = linear_png(point.numeric, analysis)
+        plots["linear.png"] = LinearPlot(point.numeric, analysis)
         gain = "infinite" if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
         parts.append(f"{heading} Bode and step response\n\n![Bode, poles and zeros, step](linear.png)\n\n"
                      f"`{response.input}` -> `{response.output}`: DC gain {gain}, "
@@ -89,7 +92,7 @@ def model_report_sections(point: Linearisation, options: AnalysisOptions = Analy
             text, extra = _stage_section(point, analysis, float(step_times(analysis)[-1]))
             parts.append(f"{heading} Energy stages\n\n" + text)
             files.update(extra)
-    return ReportSections("\n".join(parts), files)
+    return ReportSections("\n".join(parts), files, plots)
 
 
 def model_report_files(point: Linearisation, options: AnalysisOptions = AnalysisOptions()) -> dict[str, str | bytes]:
@@ -97,4 +100,4 @@ def model_report_files(point: Linearisation, options: AnalysisOptions = Analysis
     sections = model_report_sections(point, options)
     graph = point.system.graph
     title = f"# {graph.name}: model report\n\n" + (f"{graph.doc}\n\n" if graph.doc else "")
-    return {"report.md": title + sections.markdown, **sections.files}
+    return {"report.md": title + sections.markdown, **sections.files, **{name: plot.png() for name, plot in sections.plots.items()}}

@@ -8,14 +8,18 @@ command and the position error; for any other model the figure shows its
 inputs and outputs.
 
 Drawing is kept cheap: figures are ``matplotlib.figure.Figure`` objects on the
-Agg canvas (no pyplot, matplotlib imported only when a figure is drawn), laid
-out with fixed margins in inches (no ``tight_layout``), and a time series of
-more points than the figure has pixels is drawn through :func:`envelope`,
-which keeps every bucket's minimum and maximum.
+Agg canvas at the resolution they are saved at (no pyplot, matplotlib imported
+only when a figure is drawn), laid out with fixed margins in inches (no
+``tight_layout``), and a time series of more points than its axes have pixel
+columns is drawn through the first, last, lowest and highest sample of each
+column (:mod:`ehspcs_sym.report.columns`).  What a report figure shows is
+gathered first, as a small frozen object (:class:`EnergyPlot`,
+:class:`PanelsPlot`, :class:`LinearPlot`) that any process can draw.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +27,7 @@ import numpy as np
 from ehspcs_sym.codegen.build import build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.files import figure_png, write_file
+from ehspcs_sym.report.columns import plot_series
 from ehspcs_sym.simulate.run import Trajectory
 
 # (title, unit, tail, head, "effort"|"flow") of bonds of the built-in model's components
@@ -96,14 +101,18 @@ def envelope(t: np.ndarray, values: np.ndarray, buckets: int = ENVELOPE_BUCKETS)
     return t[rows], values[rows]
 
 
+DPI = 110
+"""The resolution every figure is drawn and saved at (its pixel columns are those the time series are sampled for)."""
+
+
 def new_figure(width: float, height: float, margins: tuple[float, float, float, float] = (0.8, 0.2, 0.55, 0.45),
                space: tuple[float, float] = (0.3, 0.35)):
-    """An Agg figure of ``width`` x ``height`` inches with fixed margins (left, right, bottom, top, in inches)
-    and spacing between panels (``wspace``, ``hspace``, as fractions of a panel), without pyplot."""
+    """An Agg figure of ``width`` x ``height`` inches at :data:`DPI` with fixed margins (left, right, bottom, top,
+    in inches) and spacing between panels (``wspace``, ``hspace``, as fractions of a panel), without pyplot."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(width, height))
+    figure = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(figure)
     left, right, bottom, top = margins
     figure.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height,
@@ -129,24 +138,87 @@ def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None, titl
     return panels_png(fig8_signals(system, trajectory, compiled), trajectory, title)
 
 
+@dataclass(frozen=True)
+class PanelsPlot:
+    """What the Fig. 8 analogue draws: ``(title, unit, values)`` panels over the times ``t`` (a 2-D ``values``:
+    a signal and its command, dashed), two columns, under ``title``."""
+
+    t: np.ndarray
+    panels: tuple[tuple[str, str, np.ndarray], ...]
+    title: str
+
+    def png(self) -> bytes:
+        rows = (len(self.panels) + 1) // 2
+        figure = new_figure(11, 2.2 * rows, margins=(0.8, 0.2, 0.5, 0.7), space=(0.22, 0.55))
+        axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
+        for axis, (name, unit, values) in zip(axes.flat, self.panels):
+            if np.ndim(values) == 2:  # a signal and its command
+                plot_series(axis, self.t, values[:, 0], linewidth=1.0)
+                plot_series(axis, self.t, values[:, 1], linewidth=1.0, linestyle="--")
+            else:
+                plot_series(axis, self.t, values, linewidth=1.0)
+            axis.set_title(name, fontsize=9)
+            axis.set_ylabel(unit, fontsize=8)
+            axis.grid(True, linewidth=0.3)
+        for axis in axes[-1]:
+            axis.set_xlabel("t [s]")
+        figure.suptitle(self.title, fontsize=10)
+        return figure_png(figure, dpi=DPI)
+
+
+def panels_plot(panels: list[tuple[str, str, np.ndarray]], trajectory: Trajectory, title: str) -> PanelsPlot:
+    """The panels of :func:`fig8_signals` over the run's time, titled ``title`` and the control."""
+    return PanelsPlot(trajectory.t, tuple(panels), f"{title}, {trajectory.design.kind} control")
+
+
 def panels_png(panels: list[tuple[str, str, np.ndarray]], trajectory: Trajectory, title: str) -> bytes:
     """The panels of :func:`fig8_signals` over the run's time, two columns, as PNG bytes (``title``, then the control)."""
-    rows = (len(panels) + 1) // 2
-    figure = new_figure(11, 2.2 * rows, margins=(0.8, 0.2, 0.5, 0.7), space=(0.22, 0.55))
-    axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
-    for axis, (name, unit, values) in zip(axes.flat, panels):
-        if np.ndim(values) == 2:  # a signal and its command
-            axis.plot(*envelope(trajectory.t, values[:, 0]), linewidth=1.0)
-            axis.plot(*envelope(trajectory.t, values[:, 1]), linewidth=1.0, linestyle="--")
-        else:
-            axis.plot(*envelope(trajectory.t, values), linewidth=1.0)
-        axis.set_title(name, fontsize=9)
-        axis.set_ylabel(unit, fontsize=8)
-        axis.grid(True, linewidth=0.3)
-    for axis in axes[-1]:
-        axis.set_xlabel("t [s]")
-    figure.suptitle(f"{title}, {trajectory.design.kind} control", fontsize=10)
-    return figure_png(figure, dpi=110)
+    return panels_plot(panels, trajectory, title).png()
+
+
+@dataclass(frozen=True)
+class EnergyPlot:
+    """What the analogues of the paper's Fig. 9 and Fig. 10 draw: each stage's power at the times ``t``
+    (``powers``: legend label and watts) and each stage's energy as a share of the electric input
+    (``shares``: name and percent), with the paper's bars beside them where given."""
+
+    t: np.ndarray
+    powers: tuple[tuple[str, np.ndarray], ...]
+    shares: tuple[tuple[str, float], ...]
+    paper: tuple[float, ...] | None
+    title: str
+
+    def png(self) -> bytes:
+        figure = new_figure(12, 4, margins=(0.85, 0.2, 0.75, 0.7), space=(0.22, 0.3))  # room for the suptitle
+        powers, ratios = figure.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
+        for label, values in self.powers:
+            plot_series(powers, self.t, values, linewidth=1.0, label=label)
+        powers.set_xlabel("t [s]")
+        powers.set_ylabel("power [W]")
+        powers.set_title("stage powers (cf. Fig. 9)", fontsize=10)
+        powers.legend(fontsize=8)
+        powers.grid(True, linewidth=0.3)
+        names = [name.replace("_", "\n") for name, _ in self.shares]
+        positions = np.arange(len(names))
+        ratios.bar(positions - 0.2, [share for _, share in self.shares], width=0.4, label="this model")
+        if self.paper is not None:
+            ratios.bar(positions + 0.2, self.paper, width=0.4, label="paper")
+        ratios.set_xticks(positions, names, fontsize=7)
+        ratios.set_ylabel("energy / electric input [%]")
+        ratios.set_title("energy output ratios (cf. Fig. 10)", fontsize=10)
+        ratios.legend(fontsize=8)
+        figure.suptitle(self.title, fontsize=10)
+        return figure_png(figure, dpi=DPI)
+
+
+def energy_plot(trajectory: Trajectory, report, samples: dict, paper_ratios=None, title: str | None = None) -> EnergyPlot:
+    """The Fig. 9 / Fig. 10 analogue of a run: its stage power samples and stage shares (``paper_ratios``, the
+    paper's bars, only for the paper's own model; ``title``: model, scenario, load, parameter set)."""
+    s = trajectory.scenario
+    return EnergyPlot(
+        trajectory.t, tuple((stage.name.replace("_", " "), samples[f"P_{stage.name}"]) for stage in report.stages),
+        tuple((stage.name, 100 * stage.efficiency) for stage in report.stages),
+        None if paper_ratios is None else tuple(paper_ratios), title or f"{s.name} scenario, load {s.load:g} N")
 
 
 def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None, title: str | None = None) -> bytes:
@@ -154,27 +226,13 @@ def energy_png(trajectory: Trajectory, report, samples: dict, paper_ratios=None,
 
     ``paper_ratios`` (the paper's bars) only for the paper's own model; ``title``: model, scenario, load, parameter set.
     """
-    figure = new_figure(12, 4, margins=(0.85, 0.2, 0.75, 0.7), space=(0.22, 0.3))  # room for the suptitle
-    powers, ratios = figure.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
-    for stage in report.stages:
-        powers.plot(*envelope(trajectory.t, samples[f"P_{stage.name}"]), linewidth=1.0, label=stage.name.replace("_", " "))
-    powers.set_xlabel("t [s]")
-    powers.set_ylabel("power [W]")
-    powers.set_title("stage powers (cf. Fig. 9)", fontsize=10)
-    powers.legend(fontsize=8)
-    powers.grid(True, linewidth=0.3)
-    names = [s.name.replace("_", "\n") for s in report.stages]
-    positions = np.arange(len(names))
-    ratios.bar(positions - 0.2, [100 * s.efficiency for s in report.stages], width=0.4, label="this model")
-    if paper_ratios is not None:
-        ratios.bar(positions + 0.2, paper_ratios, width=0.4, label="paper")
-    ratios.set_xticks(positions, names, fontsize=7)
-    ratios.set_ylabel("energy / electric input [%]")
-    ratios.set_title("energy output ratios (cf. Fig. 10)", fontsize=10)
-    ratios.legend(fontsize=8)
-    s = trajectory.scenario
-    figure.suptitle(title or f"{s.name} scenario, load {s.load:g} N", fontsize=10)
-    return figure_png(figure, dpi=110)
+    return energy_plot(trajectory, report, samples, paper_ratios, title).png()
+
+
+def draw(plot) -> bytes:
+    """A plot object's PNG bytes (:class:`EnergyPlot`, :class:`PanelsPlot`, :class:`LinearPlot`): the one
+    function a worker process needs to draw any of them."""
+    return plot.png()
 
 
 def step_times(analysis) -> np.ndarray:
@@ -200,6 +258,17 @@ def step_response(numeric, input_name: str, output_name: str, times: np.ndarray)
         response[k] = row @ x + feedthrough
         x = phi @ x + drive
     return response
+
+
+@dataclass(frozen=True)
+class LinearPlot:
+    """What :func:`linear_png` draws: the numeric state space and its linear analysis."""
+
+    numeric: object
+    analysis: object
+
+    def png(self) -> bytes:
+        return linear_png(self.numeric, self.analysis)
 
 
 def linear_png(numeric, analysis) -> bytes:
@@ -241,7 +310,7 @@ def linear_png(numeric, analysis) -> bytes:
     step.set_title(f"unit step of {response.input}: {response.output}", fontsize=10)
     step.set_xlabel("t [s]")
     step.grid(True, linewidth=0.3)
-    return figure_png(figure, dpi=110)
+    return figure_png(figure, dpi=DPI)
 
 
 def open_loop_png(name: str, trajectory, outputs: list[str]) -> bytes:
@@ -254,13 +323,13 @@ def open_loop_png(name: str, trajectory, outputs: list[str]) -> bytes:
     axes[0, 0].set_title("inputs (held over each sample)", fontsize=9)
     axes[0, 0].legend(fontsize=8)
     for axis, output in zip(axes[1:, 0], outputs):
-        axis.plot(*envelope(trajectory.t, trajectory.output(output)), linewidth=1.0)
+        plot_series(axis, trajectory.t, trajectory.output(output), linewidth=1.0)
         axis.set_title(output, fontsize=9)
     for axis in axes[:, 0]:
         axis.grid(True, linewidth=0.3)
     axes[-1, 0].set_xlabel("t [s]")
     figure.suptitle(f"{name}: open loop, {trajectory.integrator} plant", fontsize=10)
-    return figure_png(figure, dpi=110)
+    return figure_png(figure, dpi=DPI)
 
 
 def tornado_png(result, top: int = 20) -> bytes:
@@ -285,4 +354,4 @@ def tornado_png(result, top: int = 20) -> bytes:
     axis.set_xlabel("normalised sensitivity (theta / q) dq / d theta")
     axis.set_title("sensitivities, largest first", fontsize=10)
     axis.grid(True, axis="x", linewidth=0.3)
-    return figure_png(figure, dpi=110)
+    return figure_png(figure, dpi=DPI)

@@ -24,7 +24,7 @@ from ehspcs_sym.files import write_tree
 from ehspcs_sym.analysis.operating_point import linearise_at
 from ehspcs_sym.report.model_report import model_report_sections
 from ehspcs_sym.report.parallel import Beside
-from ehspcs_sym.report.plots import energy_png, fig8_signals, panels_png
+from ehspcs_sym.report.plots import draw, energy_plot, fig8_signals, panels_plot
 from ehspcs_sym.report.readings import Reading, readings
 from ehspcs_sym.codegen.build import structure_digest
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, Trajectory, prepare_plant, simulate
@@ -98,38 +98,27 @@ class _Runs:
         return self._samples[key]
 
 
-@dataclass(frozen=True)
-class Figures:
-    """What a run's figures need, gathered where the run was computed (they are drawn by :func:`_draw`)."""
-
-    run: Run
-    samples: dict[str, np.ndarray]
-    panels: list | None  # the Fig. 8 panels of a step, None for a hold
-    paper: list[float] | None  # the paper's Fig. 10 bars, only for the paper's model
-    title: str
-
-
-def _figures(runs: _Runs, system, scenario, label: str, parameter_set: str = "Table 1 (as printed)") -> Figures:
+def _figures(runs: _Runs, system, scenario, label: str, parameter_set: str = "Table 1 (as printed)") -> tuple[Run, dict]:
+    """The run and what its figures draw, by file name: the energy figure, and the Fig. 8 analogue of a step
+    (drawn by :func:`~ehspcs_sym.report.plots.draw` wherever a CPU is free)."""
     trajectory, energy = runs.run(system, scenario)
     plant, _ = runs.shared(system)
     paper_model = system.graph.name == "ehspcs" and parameter_set == "Table 1 (as printed)"  # compare only the paper's model
     paper = [FIG10_RATIOS_PERCENT[s.name] for s in energy.stages] if scenario.name == "step" and paper_model else None
+    title = figure_title(system, scenario, parameter_set)
     panels = fig8_signals(system, trajectory, plant.library) if scenario.name == "step" else None
-    return Figures(Run(label, trajectory, energy), runs.samples(system, scenario), panels, paper,
-                   figure_title(system, scenario, parameter_set))
+    plots = {f"{label}_energy.png": energy_plot(trajectory, energy, runs.samples(system, scenario), paper, title)}
+    if panels is not None:
+        plots[f"{label}_fig8.png"] = panels_plot(panels, trajectory, title)
+    return Run(label, trajectory, energy), plots
 
 
-def _draw(figures: Figures, plots: dict[str, bytes]) -> Run:
-    """The run's energy figure (and Fig. 8 analogue for a step) into ``plots``; returns the run."""
-    run = figures.run
-    plots[f"{run.label}_energy.png"] = energy_png(run.trajectory, run.energy, figures.samples, figures.paper, figures.title)
-    if figures.panels is not None:
-        plots[f"{run.label}_fig8.png"] = panels_png(figures.panels, run.trajectory, figures.title)
+def _run(runs: _Runs, system, scenario, label: str, drawing: Beside, parameter_set: str = "Table 1 (as printed)") -> Run:
+    """The run, its figures handed to ``drawing``."""
+    run, plots = _figures(runs, system, scenario, label, parameter_set)
+    for name, plot in plots.items():
+        drawing.submit(name, plot)
     return run
-
-
-def _run(runs: _Runs, system, scenario, label: str, plots: dict[str, bytes], parameter_set: str = "Table 1 (as printed)") -> Run:
-    return _draw(_figures(runs, system, scenario, label, parameter_set), plots)
 
 
 def figure_title(system, scenario, parameter_set: str) -> str:
@@ -309,20 +298,27 @@ def write_report(out: Path) -> Path:
 
 
 def report_files() -> dict[str, bytes | str]:
-    """Run everything: the report's files by name, ``report.md`` and its figures."""
-    files: dict[str, bytes | str] = {}
-    with Beside(_rig_column) as rig_half:  # the rig's half in a worker beside this one (ehspcs_sym/report/parallel.py)
+    """Run everything: the report's files by name, ``report.md`` and its figures.
+
+    The rig's half (which shares no run with the paper model's) is computed in
+    a worker beside this process where a CPU is free for it
+    (:mod:`ehspcs_sym.report.parallel`); the figures of both halves are drawn
+    by whichever process is free.
+    """
+    with Beside(_rig_column, serve=draw) as drawing:
         runs = _Runs()
         system = runs.system()
-        step = _run(runs, system, SCENARIOS["step"], "step", files)
-        holds = [_run(runs, system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
+        step = _run(runs, system, SCENARIOS["step"], "step", drawing)
+        holds = [_run(runs, system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", drawing) for load in HOLD_LOADS]
         fit = fit_table2(system, TABLE2)
         fitted = runs.system(fit.values)
-        refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", files) for load in HOLD_LOADS]
+        refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", drawing) for load in HOLD_LOADS]
         study = [_reading_runs(runs, reading) for reading in readings()]
         sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
-        rig_figures, rig_study = rig_half.result()
-        rig_step = _draw(rig_figures, files)  # drawn here: the worker's half is the longer one
+        for name, plot in sections.plots.items():
+            drawing.submit(name, plot)
+        rig_step, rig_study = drawing.result()
+        files: dict[str, bytes | str] = dict(sorted(drawing.job_results().items()))  # one order, whoever drew what
     study.append(rig_study)
     text = _compose(system, step, holds, fit, refit, study) + _rig_section(rig_step)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
@@ -330,13 +326,13 @@ def report_files() -> dict[str, bytes | str]:
     return files
 
 
-def _rig_column() -> tuple[Figures, ReadingRuns]:
-    """The rig's half of the report, which shares no run with the paper model's: its step (what its figures
-    need) and its column of the reproduction study."""
+def _rig_column() -> tuple[tuple[Run, ReadingRuns], dict]:
+    """The rig's half of the report, which shares no run with the paper model's: its step with what its figures
+    draw, and its column of the reproduction study."""
     runs = _Runs()
     rig = runs.system(None, RIG.model)
-    step = _figures(runs, rig, SCENARIOS["step"], "rig_step", "ehspcs_rig.toml (Table 1 and the assumed values)")
-    return step, _reading_runs(runs, RIG)
+    step, plots = _figures(runs, rig, SCENARIOS["step"], "rig_step", "ehspcs_rig.toml (Table 1 and the assumed values)")
+    return (step, _reading_runs(runs, RIG)), plots
 
 
 def _rig_section(run: Run) -> str:
