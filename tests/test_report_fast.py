@@ -180,3 +180,38 @@ def test_an_unpicklable_job_is_refused_where_it_is_submitted():
             half.submit("lambda", (1, lambda: None))
         half.result()
         assert half.job_results() == {}
+
+
+# ------------------------------------------------------------------ figures drawn on the figure of the last plot
+
+def _energy(seed, stages, paper):
+    from ehspcs_sym.report.plots import EnergyPlot
+
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 2.0, 3001)
+    powers = tuple((f"stage {k}", np.cumsum(rng.normal(size=t.size)) * 10.0 ** (seed % 3)) for k in range(stages))
+    shares = tuple((f"stage_{k}", 100.0 - 9 * k * seed) for k in range(stages))
+    return EnergyPlot(t, powers, shares, tuple(90.0 - 5 * k for k in range(stages)) if paper else None, f"run {seed}")
+
+
+def _panels(seed, count):
+    from ehspcs_sym.report.plots import PanelsPlot
+
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 1.0, 2001)
+    panels = [(f"({k}) signal", "V", np.cumsum(rng.normal(size=t.size)) * 10.0 ** k) for k in range(count - 1)]
+    panels.append(("position and command", "m", np.column_stack([np.sin(7 * t + seed), np.cos(3 * t)])))
+    return PanelsPlot(t, tuple(panels), f"panels {seed}")
+
+
+def test_a_figure_drawn_on_the_last_plots_figure_is_the_same_as_on_a_new_one():
+    """Oracle: each plot drawn on a new figure.  One painter draws them in an order that changes the number of
+    stages, the paper's bars, the scale and the panels, forwards and backwards: the same PNG bytes."""
+    from ehspcs_sym.report.plots import Painter
+
+    plots = [_energy(1, 4, True), _energy(2, 4, False), _energy(3, 3, True), _panels(4, 6), _panels(5, 6), _panels(6, 5)]
+    fresh = [plot.png() for plot in plots]
+    for order in (plots, plots[::-1]):
+        painter = Painter()
+        drawn = {id(plot): painter(plot) for plot in order}
+        assert [drawn[id(plot)] for plot in plots] == fresh

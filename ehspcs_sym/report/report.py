@@ -24,7 +24,7 @@ from ehspcs_sym.files import write_tree
 from ehspcs_sym.analysis.operating_point import linearise_at
 from ehspcs_sym.report.model_report import model_report_sections
 from ehspcs_sym.report.parallel import Beside
-from ehspcs_sym.report.plots import draw, energy_plot, fig8_signals, panels_plot
+from ehspcs_sym.report.plots import Painter, energy_plot, fig8_signals, panels_plot
 from ehspcs_sym.report.readings import Reading, readings
 from ehspcs_sym.codegen.build import structure_digest
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, Trajectory, prepare_plant, simulate
@@ -100,7 +100,7 @@ class _Runs:
 
 def _figures(runs: _Runs, system, scenario, label: str, parameter_set: str = "Table 1 (as printed)") -> tuple[Run, dict]:
     """The run and what its figures draw, by file name: the energy figure, and the Fig. 8 analogue of a step
-    (drawn by :func:`~ehspcs_sym.report.plots.draw` wherever a CPU is free)."""
+    (drawn by a :class:`~ehspcs_sym.report.plots.Painter` wherever a CPU is free)."""
     trajectory, energy = runs.run(system, scenario)
     plant, _ = runs.shared(system)
     paper_model = system.graph.name == "ehspcs" and parameter_set == "Table 1 (as printed)"  # compare only the paper's model
@@ -305,7 +305,7 @@ def report_files() -> dict[str, bytes | str]:
     (:mod:`ehspcs_sym.report.parallel`); the figures of both halves are drawn
     by whichever process is free.
     """
-    with Beside(_rig_column, serve=draw) as drawing:
+    with Beside(_rig_column, serve=Painter()) as drawing:  # each process keeps its figures to draw the next on
         runs = _Runs()
         system = runs.system()
         step = _run(runs, system, SCENARIOS["step"], "step", drawing)
