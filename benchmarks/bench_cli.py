@@ -4,7 +4,9 @@ Commands: ``--help``, ``inspect`` of the built-in model (fresh: an empty cache
 folder every run; warm: the output cache filled by a first run), ``generate``
 when nothing changed, and ``report`` (the main job; the compiled-library cache
 filled by a first run, so the figure is the run a user repeats, not the first
-compile), and ``inspect`` warm from another working directory.  The floors,
+compile: once answered from the result cache, once ``--no-cache``, computed
+afresh, with its worker forked as shipped, i.e. only when the load average
+leaves a CPU free), and ``inspect`` warm from another working directory.  The floors,
 timed between the rows: ``python -c pass`` (the interpreter's own start),
 ``import sympy``, and ``import sympy, numpy, jsonschema`` with sympy's first
 sum (which imports ``sympy.tensor`` and ``sympy.combinatorics``): what a
@@ -93,6 +95,7 @@ ROWS = (  # name, arguments ({generated}/{report}: the side's scratch folders), 
     ("inspect, warm, from another folder", ["inspect"], "elsewhere"),
     ("generate, nothing changed", ["generate", "--out", "{generated}"], False),
     ("report (library compiled)", ["report", "--out", "{report}"], False),
+    ("report --no-cache (library compiled, computed afresh)", ["report", "--out", "{report}", "--no-cache"], False),
 )
 
 
