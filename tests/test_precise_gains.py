@@ -155,3 +155,69 @@ def test_an_identically_zero_response_is_0_not_its_rounding_noise(capsys):
     assert data["frequency_response"]["magnitude"] == [0.0] * 5 and data["dc_gain"] == 0.0
     assert main(["analyse", str(path), "--json", "--points", "5", "--output", "total"]) == 0
     assert min(json.loads(capsys.readouterr().out)["frequency_response"]["magnitude"]) > 1e-6
+
+
+LC_LADDER = """\
+format = "ehspcs-bondgraph/1"
+name = "lc"
+bonds = ["E -> j", "j -> L1", "j -> n", "n -> C1", "n -> k", "k -> L2", "k -> C2"]
+[parameters]
+L = { value = 0.5, unit = "H" }
+C = { value = 1e-3, unit = "F" }
+[inputs]
+E = { unit = "V" }
+[elements]
+E = { kind = "Se", input = "E" }
+j = { kind = "1" }
+n = { kind = "0" }
+k = { kind = "1" }
+L1 = { kind = "I", value = "L", state = "p1" }
+L2 = { kind = "I", value = "L", state = "p2" }
+C1 = { kind = "C", value = "C", state = "q1" }
+C2 = { kind = "C", value = "C", state = "q2" }
+[outputs]
+u = "e(C2)"
+"""
+
+
+def _modes(capsys, args):
+    import json
+
+    assert main(["analyse", *args, "--json", "--points", "3"]) == 0
+    return json.loads(capsys.readouterr().out)["modes"]
+
+
+def test_a_damping_below_double_precision_is_decided_exactly(capsys):
+    """m s^2 + b s + k with m = 1e30, k = b = 1e-30: the roots are exactly -b/2m +- j sqrt(k/m - (b/2m)^2)
+    (sympy, exact); LAPACK gave Re = -6.2e-61 (damping 6.2e-31), a real part 1e-31 of |lambda|."""
+    from pathlib import Path
+
+    path = Path(__file__).parent / "data" / "textbook" / "msd.toml"
+    m, k, b = (sympy.Rational(float(v)) for v in (1e30, 1e-30, 1e-30))
+    s = sympy.Symbol("s")
+    roots = sorted((complex(sympy.N(r, 40)) for r in sympy.solve(m * s**2 + b * s + k, s)), key=lambda z: z.imag)
+    found = _modes(capsys, [str(path), "--set", "m=1e30", "--set", "k=1e-30", "--set", "b=1e-30"])
+    for mode, root in zip(sorted(found, key=lambda mode: mode["eigenvalue_im"]), roots):
+        assert mode["eigenvalue_re"] == pytest.approx(root.real, rel=1e-12)
+        assert mode["eigenvalue_im"] == pytest.approx(root.imag, rel=1e-12)
+        assert mode["damping_ratio"] == pytest.approx(float(b / (2 * sympy.sqrt(m * k))), rel=1e-12)
+
+
+def test_an_undamped_ladder_has_damping_0_not_rounding_noise(tmp_path, capsys):
+    """A lossless LC ladder: A is skew-symmetric in energy coordinates, its eigenvalues exactly imaginary
+    (sympy: the roots of the characteristic polynomial are on the imaginary axis); printed with Re = -8.9e-16
+    and time constants of 1e15 s before."""
+    path = tmp_path / "lc.toml"
+    path.write_text(LC_LADDER)
+    from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.statespace import linearise
+
+    space = linearise(compile_model(path))
+    from ehspcs_sym.graph import make_symbol
+
+    A = space.A.xreplace({make_symbol("L"): sympy.Rational(1, 2), make_symbol("C"): sympy.Rational(1, 1000)})
+    roots = sympy.Poly(A.charpoly(), sympy.Symbol("lambda")).nroots(n=30)
+    assert all(abs(sympy.re(r)) < 1e-25 for r in roots)
+    for mode in _modes(capsys, [str(path)]):
+        assert mode["eigenvalue_re"] == 0.0 and mode["damping_ratio"] == 0.0 and mode["time_constant_s"] is None
+        assert any(abs(mode["eigenvalue_im"] - float(sympy.im(r))) < 1e-9 * abs(mode["eigenvalue_im"]) for r in roots)

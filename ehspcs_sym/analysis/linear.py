@@ -231,10 +231,45 @@ def eigen(balanced: BalancedSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return values, vectors, np.linalg.inv(vectors)
 
 
-def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None) -> tuple[Mode, ...]:
-    """The modes of ``A``, slowest first (by ``|lambda|``)."""
+def resolved_eigenvalues(values: np.ndarray, balanced: BalancedSystem, exact: "ExactMatrices | None") -> np.ndarray:
+    """``values`` with the real part of every complex eigenvalue that double precision cannot resolve
+    (``|Re| <=`` the rank tolerance ``1e3 n eps |A_b|``: a damping ratio below about 1e-13) decided on the
+    exact matrices at 60 and 90 digits (:func:`~ehspcs_sym.analysis.precise_gains.resolve_dampings`).
+
+    Raises
+    ------
+    AnalysisError
+        When such a real part is not 0 in doubles and no exact matrices can decide it (more than 30
+        states), or the two precisions disagree: a number LAPACK cannot resolve is not printed
+        (m = 1e30, k = 1e-30, b = 1e-30 gave Re = -6.2e-61 for the exact -5e-61).
+    """
+    suspects = [i for i, v in enumerate(values) if v.imag != 0 and abs(v.real) <= balanced.rank_tolerance]
+    if not suspects:
+        return values
+    from ehspcs_sym.analysis.precise_gains import resolve_dampings
+
+    resolved = resolve_dampings(values, suspects, exact, balanced.scaling)
+    if resolved is None:
+        unresolved = [values[i] for i in suspects if values[i].real != 0]
+        if unresolved:
+            z = unresolved[0]
+            raise AnalysisError(f"the damping of the mode {z.real:.3g} {z.imag:+.6g}j is below what double precision resolves "
+                                f"(|Re| within {balanced.rank_tolerance:.3g} 1/s of 0 beside |A| entries): look for a parameter "
+                                "with an extreme value")
+        return values
+    values = values.copy()
+    for i, value in resolved.items():
+        values[i] = value
+    return values
+
+
+def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None,
+          exact: "ExactMatrices | None" = None) -> tuple[Mode, ...]:
+    """The modes of ``A``, slowest first (by ``|lambda|``); ``exact`` decides dampings below double
+    precision (:func:`resolved_eigenvalues`)."""
     balanced = balanced or BalancedSystem.of(numeric)
     values, right, left = eigen(balanced)
+    values = resolved_eigenvalues(values, balanced, exact)
     weights = np.abs(right * left.T)  # |v_ki w_ik|, column i per mode
     result = []
     for i, value in enumerate(values):
@@ -244,7 +279,7 @@ def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None) ->
         result.append(Mode(
             eigenvalue=complex(value),
             natural_frequency_Hz=modulus / (2 * math.pi),
-            damping_ratio=float(-value.real / modulus) if modulus > 0 else None,
+            damping_ratio=float(-value.real / modulus) + 0.0 if modulus > 0 else None,  # (+ 0.0: never -0)
             time_constant_s=float(1.0 / abs(value.real)) if value.real != 0 else None,
             participation={name: float(f) for name, f in zip(numeric.states, factors)},
         ))
@@ -430,7 +465,7 @@ def analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions = Analys
 
 def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact) -> LinearAnalysis:
     balanced = BalancedSystem.of(numeric)
-    found = modes(numeric, balanced)
+    found = modes(numeric, balanced, exact)
     poles = np.array([m.eigenvalue for m in found])
     grid = frequency_grid(poles, options)
     if not numeric.inputs or not numeric.outputs:

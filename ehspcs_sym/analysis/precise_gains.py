@@ -15,10 +15,10 @@ values (each double an exact rational) to ``LOW`` and to ``HIGH`` digits
 pole at 0, a derivative) is computed at both, with the scale ``S`` of the
 terms that cancel in it (``|d| + sum |c_i x_i|`` for ``d - c x``):
 
-* **0** when it is far below the scale at both and falls with the precision
+* **a number** when the two agree to 20 digits (the rounding of an exact 0
+  does not repeat at another precision): it is rounded once to a double;
+* **0** otherwise, when it is far below the scale at both
   (``|q_90| <= 1e-60 S`` and ``|q_60| <= 1e-30 S``): rounding of an exact 0;
-* **a number** when the two agree to 20 digits and it stands above that
-  floor: it is rounded once to a double;
 * **undecided** otherwise (:class:`UndecidedGain`): never printed as a number.
 
 The pole at ``s = 0`` and the Drazin inverse ``(A + P)^-1 - P`` use the null
@@ -66,11 +66,10 @@ def decide(low, high, scale):
 
     with mpmath.workdps(HIGH):
         low, high, scale = mpmath.mpf(low), mpmath.mpf(high), abs(mpmath.mpf(scale))
-        floor = scale * mpmath.mpf(10) ** -_ZERO_HIGH
-        if abs(high) <= floor and abs(low) <= scale * mpmath.mpf(10) ** -_ZERO_LOW:
+        if high != 0 and abs(low - high) <= mpmath.mpf(10) ** -_AGREE * abs(high):
+            return high  # (the rounding of an exact 0 does not repeat to 20 digits at another precision)
+        if abs(high) <= scale * mpmath.mpf(10) ** -_ZERO_HIGH and abs(low) <= scale * mpmath.mpf(10) ** -_ZERO_LOW:
             return 0
-        if abs(high) > floor and abs(low - high) <= mpmath.mpf(10) ** -_AGREE * abs(high):
-            return high
         return None
 
 
@@ -308,3 +307,59 @@ def precise_matrices(space: StateSpace, values: Mapping[str, float], nullity: in
     from ehspcs_sym.analysis.zero_modes import _exact_point
 
     return PreciseMatrices.of(space, _exact_point(space, values), nullity)
+
+
+RESOLVE_MAX_STATES = 30
+"""Largest model whose eigenvalues are found at high precision when double precision cannot resolve a damping."""
+
+
+def high_precision_eigenvalues(exact, digits: int, scaling) -> list | None:
+    """The eigenvalues of ``A`` at ``digits`` digits (mpmath), from the exact matrices
+    (:class:`~ehspcs_sym.analysis.zero_modes.ExactMatrices`) or the precise ones, balanced by the
+    powers of two ``scaling`` of the doubles (exact; mpmath's QR misses the modes of an unbalanced
+    ``[[-20, -1e300], [2, 0]]``); None above :data:`RESOLVE_MAX_STATES` states or without either."""
+    import mpmath
+
+    if isinstance(exact, PreciseMatrices):
+        matrix = next(level.matrices.A for level in exact._levels if level.matrices.digits == digits)
+    elif exact is not None and hasattr(exact, "A"):
+        n = exact.A.shape[0]
+        with mpmath.workdps(digits):
+            matrix = mpmath.zeros(n, n)
+            for (r, c), value in exact.A.to_Matrix().todok().items():
+                matrix[r, c] = mpmath.mpf(int(value.p)) / int(value.q)
+    else:
+        return None
+    if matrix.rows > RESOLVE_MAX_STATES:
+        return None
+    with mpmath.workdps(digits):
+        t = [mpmath.mpf(float(v)) for v in scaling]
+        balanced = mpmath.matrix(matrix.rows, matrix.cols)
+        for r in range(matrix.rows):
+            for c in range(matrix.cols):
+                balanced[r, c] = matrix[r, c] * t[c] / t[r]
+        return list(mpmath.eig(balanced, left=False, right=False))
+
+
+def resolve_dampings(values, suspects: list[int], exact, scaling) -> dict[int, complex] | None:
+    """Eigenvalues of complex pairs whose real part double precision cannot resolve (``suspects``), each
+    decided at 60 and 90 digits (the nearest eigenvalue at each; a real part 0 when it falls with the
+    precision); None when there are no exact matrices or the model is too large, and
+    :class:`UndecidedGain` when the two precisions disagree."""
+    import mpmath
+
+    levels = [high_precision_eigenvalues(exact, digits, scaling) for digits in (LOW, HIGH)]
+    if any(level is None for level in levels):
+        return None
+    resolved = {}
+    for i in suspects:
+        value = complex(values[i])
+        with mpmath.workdps(HIGH):
+            near = [min(level, key=lambda z: abs(z - mpmath.mpc(value))) for level in levels]
+            scale = abs(near[1])
+            real = decide(near[0].real, near[1].real, scale)
+            imag = decide(near[0].imag, near[1].imag, scale)
+        if real is None or imag is None:
+            raise UndecidedGain(f"the real part of the eigenvalue {value:.6g} cannot be decided at {LOW} and {HIGH} digits")
+        resolved[i] = complex(float(real), float(imag))
+    return resolved

@@ -204,7 +204,7 @@ def sensitivities(
         balanced = BalancedSystem.of(point.numeric)
         derivatives = {p: _balanced_derivative(balanced, matrix_derivative(point.space, p, point.parameters))
                        for p in wrt if p in point.system.parameters}
-        modes = _mode_sensitivities(balanced, derivatives, point.parameters) if "modes" in of else None
+        modes = _mode_sensitivities(balanced, derivatives, point.parameters, point.exact) if "modes" in of else None
         gains = _gain_sensitivities(point, balanced, derivatives) if "dc_gain" in of else None
     energy = None
     if "energy" in of:
@@ -220,11 +220,14 @@ def sensitivities(
     return Sensitivities(tuple(wrt), values, modes, gains, energy, scenario)
 
 
-def _mode_sensitivities(balanced, derivatives, values) -> tuple[EigenvalueSensitivity, ...]:
+def _mode_sensitivities(balanced, derivatives, values, exact=None) -> tuple[EigenvalueSensitivity, ...]:
+    from ehspcs_sym.analysis.linear import resolved_eigenvalues
+
     changes = {}
     eigenvalues = None
     for name, derivative in derivatives.items():
         eigenvalues, changes[name] = eigenvalue_derivatives(balanced, derivative)
+    eigenvalues = resolved_eigenvalues(eigenvalues, balanced, exact)  # (a damping below double precision decided)
     result = []
     for i, value in enumerate(eigenvalues):
         d = {name: complex(changes[name][i]) for name in derivatives}
