@@ -62,10 +62,11 @@ def strict_number(text: str, what: str = "value") -> float:
     """
     if not _NUMBER.fullmatch(text):
         raise EhspcsError(f"{what} {text!r}: expected a decimal number such as 1.5 or 2e-3")
-    value = float(text)
-    if not math.isfinite(value):
-        raise EhspcsError(f"{what} {text!r}: does not fit in a double")
-    return value
+    from ehspcs_sym.units import range_problem
+
+    if (why := range_problem(text)) is not None:  # 1e-400 is not the 0 float() makes of it
+        raise EhspcsError(f"{what} {text!r} {why}")
+    return float(text)
 
 
 def _number_option(text: str) -> float:
@@ -85,10 +86,9 @@ def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
             raise EhspcsError(f"{flag} {item!r}: expected NAME=VALUE with a finite number")
         if name.strip() in values:  # as --input: the last one silently winning hides a typo
             raise EhspcsError(f"{flag} {name.strip()}: given twice")
-        try:
-            values[name.strip()] = strict_number(text.strip(), f"{flag} {name.strip()}:")
-        except EhspcsError:
-            raise EhspcsError(f"{flag} {item!r}: expected NAME=VALUE with a finite number (such as R_w=1.5)") from None
+        if not _NUMBER.fullmatch(text.strip()):
+            raise EhspcsError(f"{flag} {item!r}: expected NAME=VALUE with a finite number (such as R_w=1.5)")
+        values[name.strip()] = strict_number(text.strip(), f"{flag} {name.strip()}:")
     return values
 
 

@@ -34,8 +34,10 @@ from __future__ import annotations
 import difflib
 import math
 import re
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
+from decimal import Decimal, InvalidOperation
 from functools import lru_cache
 
 import sympy
@@ -48,6 +50,32 @@ _BASE_SYMBOLS = {
     "mass": "kg", "length": "m", "time": "s", "current": "A", "temperature": "K",
     "amount_of_substance": "mol", "luminous_intensity": "cd",
 }
+
+
+OVERFLOW = "overflows the double range (|value| above 1.8e308)"
+UNDERFLOW = "underflows the double range (a non-zero |value| below 2.2e-308, the smallest normal double)"
+
+
+def range_problem(value: float | int | str | Decimal) -> str | None:
+    """Why ``value`` is not 0 or a finite, normal double (a phrase after the value), or None.
+
+    ``value`` is read exactly: the text ``"1e-400"`` (which ``float`` rounds
+    to 0) underflows, ``"1e400"`` overflows, and a subnormal such as
+    ``1e-310`` underflows too (its few bits of precision and the overflow of
+    ``1/C`` make it no usable model value).  ``inf`` and ``nan`` are not finite.
+    """
+    try:
+        exact = value if isinstance(value, Decimal) else Decimal(value)
+    except (InvalidOperation, ValueError, TypeError):
+        return "is not a number"
+    if not exact.is_finite():
+        return "is not finite"
+    rounded = float(exact)
+    if math.isinf(rounded):
+        return OVERFLOW
+    if exact != 0 and abs(rounded) < sys.float_info.min:
+        return UNDERFLOW
+    return None
 
 
 @dataclass(frozen=True)
@@ -287,11 +315,12 @@ class Unit:
         ModelError
             When the SI value is not a finite, normal double.
         """
-        if self.factor == 1 or value == 0:
-            return float(value)
+        if (why := range_problem(value)) is not None:
+            raise ModelError(f"value {value!r} {self.text} {why}")
         si_value = float(value) * self.scale
-        if not math.isfinite(si_value) or abs(si_value) < 2.2250738585072014e-308:
-            raise ModelError(f"{value!r} {self.text} is {si_value!r} in SI, outside the range of a double")
+        why = OVERFLOW if math.isinf(si_value) else range_problem(si_value)
+        if why is not None:
+            raise ModelError(f"value {value!r} {self.text} is {si_value!r} in SI, which {why}")
         return si_value
 
 

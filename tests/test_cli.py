@@ -123,7 +123,7 @@ def usage(capsys, *argv):
     "argv, fragment",
     [
         (["inspect", "--set", "R_w=1_5"], "expected NAME=VALUE"),  # float() would read 15
-        (["inspect", "--set", "R_w= 1.5e400"], "expected NAME=VALUE"),
+        (["inspect", "--set", "R_w= 1.5e400"], "--set R_w: '1.5e400' overflows the double range"),
         (["inspect", "--set", "R_w=0x10"], "expected NAME=VALUE"),
         (["inspect", "--at", "U=infinity"], "expected NAME=VALUE"),
         (["simulate", "--load", "1_000"], "expected a decimal number"),

@@ -194,7 +194,7 @@ def test_a_scaled_value_that_leaves_the_double_range_is_refused(tmp_path, capsys
     path = tmp_path / "tiny.toml"
     path.write_text(GOOD.replace("C = 1e-3", 'C = { value = 1e-300, unit = "pF" }'))
     assert main(["inspect", str(path)]) == 2
-    assert "outside the range of a double" in capsys.readouterr().err
+    assert "value 1e-300 pF is 1e-312 in SI, which underflows the double range" in capsys.readouterr().err
 
 
 def test_the_generated_c_comments_give_the_si_unit_of_the_si_default():

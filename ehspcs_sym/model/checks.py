@@ -18,6 +18,7 @@ import sympy
 from ehspcs_sym.errors import ModelError, Problems, did_you_mean
 from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
 from ehspcs_sym.model.expressions import FUNCTIONS
+from ehspcs_sym.units import range_problem
 
 MAX_NAME_LENGTH = 64
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -158,8 +159,8 @@ def override_parameters(graph: BondGraph, values: Mapping[str, float]) -> BondGr
     for name, value in values.items():
         if name not in known:
             problems.add(f"--set {name}", f"not a parameter{did_you_mean(name, known)} (valid: {', '.join(sorted(known))})")
-        elif not math.isfinite(value):
-            problems.add(f"--set {name}", f"value {value!r} is not finite")
+        elif (why := range_problem(value)) is not None:
+            problems.add(f"--set {name}", f"value {value!r} {why}")
     problems.raise_if_any()
     updated = graph.with_parameter_values(dict(values))
     for problem in value_problems(updated):

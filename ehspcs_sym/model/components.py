@@ -139,8 +139,11 @@ def _check_unit(where: str, parameter, text: str, parameters: Mapping[str, Any],
     try:
         expression = parse_expression(text, Scope({n: make_symbol(n) for n in parameters}))
         got, wanted = dimension_of(expression, dims), parse_unit(parameter.unit)
-    except (ExpressionError, ModelError, UnknownUnit):
-        return  # reported where the expression or unit is validated
+    except ExpressionError as exc:  # said here once, in the user's names, not for each element it reaches
+        problems.add(where, f"parameter {parameter.name} = {text!r}: {exc}")
+        return
+    except (ModelError, UnknownUnit):
+        return  # reported where the unit is validated
     except ValueError as exc:
         problems.add(where, f"parameter {parameter.name} = {text!r}: {exc}")
         return

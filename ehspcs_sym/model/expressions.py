@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import sympy
 
 from ehspcs_sym.graph import effort_symbol, flow_symbol
+from ehspcs_sym.units import resolve_name
 
 MAX_LENGTH = 4000
 MAX_DEPTH = 60
@@ -257,7 +258,9 @@ class _Builder:
         if symbol is None:
             known = sorted(self.scope.symbols)
             hint = ", ".join(known[:12]) + (", ..." if len(known) > 12 else "")
-            raise ExpressionError(f"unknown name {name!r} (known: {hint or 'none'})")
+            unit = "" if resolve_name(name) is None else (
+                f"; if {name!r} is meant as a unit: expressions take none, give a parameter its value and unit")
+            raise ExpressionError(f"unknown name {name!r} (known: {hint or 'none'}){unit}")
         return symbol
 
     def _call(self, node: ast.Call, depth: int) -> sympy.Expr:

@@ -8,7 +8,6 @@ file and the element, bond or table entry) and raised once as a
 from __future__ import annotations
 
 import hashlib
-import math
 import re
 import tomllib
 from collections.abc import Mapping
@@ -43,8 +42,8 @@ from ehspcs_sym.model.checks import RESERVED, refuse_oversized, check_name, text
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
 from ehspcs_sym.model.products import symbol_product
 from ehspcs_sym.model.schema import schema_problems
-from ehspcs_sym.model.source import display_path, read_model_text
-from ehspcs_sym.units import parse_unit, parse_unit_text
+from ehspcs_sym.model.source import display_path, read_model_text, toml_float
+from ehspcs_sym.units import parse_unit, parse_unit_text, range_problem
 
 FORMAT = "ehspcs-bondgraph/1"
 DEFAULT_MODEL = "ehspcs.toml"
@@ -114,7 +113,7 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
         reference the tests hold the shared path to).
     """
     try:
-        document = tomllib.loads(text)
+        document = tomllib.loads(text, parse_float=toml_float)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"{source}: TOML syntax: {exc}") from None
     problems = Problems(source)
@@ -208,8 +207,8 @@ class _Reader:
                 continue
             fields = spec if isinstance(spec, dict) else {"value": spec}
             value = fields["value"]
-            if not math.isfinite(value):
-                self.problems.add(where, f"value {value!r} is not finite")
+            if (why := range_problem(getattr(value, "text", value))) is not None:
+                self.problems.add(where, f"value {getattr(value, 'text', repr(value))} {why}")
                 continue
             unit, doc = self._text(where, fields, "unit"), self._text(where, fields, "doc")
             try:

@@ -22,6 +22,8 @@ from typing import Any
 
 import jsonschema
 
+from ehspcs_sym.units import range_problem
+
 SCHEMA_FILE = "ehspcs-bondgraph-1.schema.json"
 
 _TYPE_NAMES = {
@@ -200,6 +202,8 @@ def _messages(error: jsonschema.ValidationError, document: Mapping[str, Any]) ->
         return [f"{prefix}unknown {name} {instance!r:.40} (valid: {', '.join(value)})"]
     if validator == "const":
         return [f"{prefix}{instance!r:.60} is not supported; expected {value!r}"]
+    if validator in ("maximum", "minimum") and hasattr(instance, "text"):  # as written: 1e400, not inf
+        return [f"{prefix}value {instance.text:.40} {range_problem(instance.text)}"]
     if validator in ("maximum", "minimum"):
         return [f"{prefix}value {instance!r:.40} is not finite in double precision"]
     return [f"{prefix}{error.message[:160]}"]

@@ -14,6 +14,7 @@ import unicodedata
 from pathlib import Path
 
 from ehspcs_sym.errors import ModelError
+from ehspcs_sym.units import range_problem
 
 MAX_MODEL_BYTES = 64 * 2**20
 """Largest model file read (64 MiB); larger files are refused before reading."""
@@ -79,3 +80,24 @@ def _check_regular(info: os.stat_result, source: str, noun: str = "model") -> No
         raise ModelError(f"{source}: the {noun} path is {what}, not a regular file")
     if info.st_size > MAX_MODEL_BYTES:
         raise ModelError(f"{source}: {noun} file is larger than {MAX_MODEL_BYTES // 2**20} MiB ({info.st_size} bytes)")
+
+
+class OutOfRangeLiteral(float):
+    """A TOML float whose written value is outside the normal double range (``1e-400``, ``1e-310``, ``1e400``).
+
+    It is the double ``float`` makes of it (0, a subnormal, ``inf``) and keeps
+    the text as written, so the reader can say the value underflows or
+    overflows instead of reporting the 0 or ``inf`` it became.
+    """
+
+    text: str
+
+    def __new__(cls, text: str) -> "OutOfRangeLiteral":
+        literal = super().__new__(cls, text)
+        literal.text = str(text)
+        return literal
+
+
+def toml_float(text: str) -> float:
+    """``parse_float`` for :func:`tomllib.loads`: a plain float, or an :class:`OutOfRangeLiteral`."""
+    return OutOfRangeLiteral(text) if range_problem(text) is not None else float(text)

@@ -1,0 +1,80 @@
+"""Messages a tester found wrong or unclear: each is one line, exit 2, naming the file and the user's own name.
+
+Oracles: Python's doubles (``float("1e-400")`` is 0.0 and ``float("1e-310")`` is subnormal, below
+``sys.float_info.min``), so a value the user wrote must be refused as out of range, never as a 0 or an
+overflowing matrix entry it turns into later.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from ehspcs_sym.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+RLC = (REPO / "tests" / "data" / "textbook" / "rlc.toml").read_text()
+BUILTIN = (REPO / "ehspcs_sym" / "data" / "ehspcs.toml").read_text()
+
+
+def _refusal(capsys, args) -> str:
+    code = main(args)
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and "Traceback" not in err, (code, out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def _rlc(tmp_path, capacitance: str) -> Path:
+    path = tmp_path / "rlc.toml"
+    path.write_text(RLC.replace('C = { value = 1e-3, unit = "F" }', f"C = {capacitance}"))
+    return path
+
+
+@pytest.mark.parametrize("capacitance, words", [
+    ('{ value = 1e-400, unit = "F" }', "value 1e-400 underflows the double range"),
+    ("1e-400", "value 1e-400 underflows the double range"),
+    ('{ value = 1e-310, unit = "F" }', "value 1e-310 underflows the double range"),
+    ("1e-310", "value 1e-310 underflows the double range"),
+    ('{ value = 1e-310, unit = "pF" }', "value 1e-310 underflows the double range"),
+    ('{ value = 1e-300, unit = "pF" }', "value 1e-300 pF is 1e-312 in SI, which underflows the double range"),
+    ('{ value = 1e400, unit = "F" }', "value 1e400 overflows the double range"),  # said by the schema check
+])
+def test_a_file_value_outside_the_normal_double_range_names_the_file_and_parameter(tmp_path, capsys, capacitance, words):
+    assert float("1e-400") == 0.0 and 0 < float("1e-310") < sys.float_info.min  # what float() makes of them
+    path = _rlc(tmp_path, capacitance)
+    line = _refusal(capsys, ["inspect", str(path)])
+    named = (f"{path}: parameter 'C': {words}", f"{path}: parameters.C.value: {words}")  # the reader's, the schema's
+    assert line.startswith(tuple(f"ehspcs-gen: error: {where}" for where in named)), line
+    assert "got 0" not in line and "matrix entry" not in line
+
+
+@pytest.mark.parametrize("assignment, words", [
+    ("C=1e-400", "--set C: '1e-400' underflows the double range"),
+    ("C=1e-310", "--set C: '1e-310' underflows the double range"),
+    ("R=1e400", "--set R: '1e400' overflows the double range"),
+])
+def test_a_set_value_outside_the_normal_double_range_names_the_parameter(tmp_path, capsys, assignment, words):
+    path = _rlc(tmp_path, '{ value = 1e-3, unit = "F" }')
+    line = _refusal(capsys, ["inspect", str(path), "--set", assignment])
+    assert line.startswith(f"ehspcs-gen: error: {words}"), line
+
+
+def test_zero_and_the_smallest_normal_double_are_still_values(tmp_path, capsys):
+    """0 is a value the model may write (B_m = 0 of the built-in model); 2.3e-308 is a normal double."""
+    path = tmp_path / "m.toml"
+    path.write_text(BUILTIN.replace('B_m  = { value = 0.0,', 'B_m  = { value = 2.3e-308,'))
+    assert main(["inspect", str(path), "--json"]) == 0
+    assert main(["inspect", "ehspcs", "--json", "--set", "B_m=0"]) == 0
+    capsys.readouterr()
+
+
+def test_a_component_expression_with_a_unit_is_one_line_in_the_users_names(tmp_path, capsys):
+    path = tmp_path / "m.toml"
+    path.write_text(BUILTIN.replace('type = "hydraulic_cylinder", A = "A"', 'type = "hydraulic_cylinder", A = "1256*mm"'))
+    line = _refusal(capsys, ["inspect", str(path)])
+    assert f"{path}: component 'cylinder': parameter A = '1256*mm': unknown name 'mm'" in line
+    assert "'mm' is meant as a unit" in line and "cylinder_area" not in line
