@@ -207,7 +207,7 @@ def test_analyse_json_has_exactly_the_contract_keys():
     (("--freq", "1,-3"), "finite and > 0"),
     (("--freq", "1,abc"), "comma-separated"),
     (("--fmin", "0"), "0 < fmin < fmax"),
-    (("--reduce", "2"), "between 1 and 1"),
+    (("--reduce", "2"), "no smaller order"),  # msd: one complex pair
 ])
 def test_analyse_bad_input_is_one_line_exit_2(args, message):
     result = _cli("analyse", str(TEXTBOOK / "msd.toml"), *args)

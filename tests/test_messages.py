@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ehspcs_sym.cli import main
@@ -78,3 +79,57 @@ def test_a_component_expression_with_a_unit_is_one_line_in_the_users_names(tmp_p
     line = _refusal(capsys, ["inspect", str(path)])
     assert f"{path}: component 'cylinder': parameter A = '1256*mm': unknown name 'mm'" in line
     assert "'mm' is meant as a unit" in line and "cylinder_area" not in line
+
+
+@pytest.mark.parametrize("order", ["0", "1", "2"])
+def test_reduce_on_one_complex_pair_says_there_is_no_order_rather_than_advising_refused_ones(capsys, order):
+    """The RLC's two states are one complex pair (R = 10 < 2 sqrt(L/C) = 44.7): no order keeps whole modes."""
+    line = _refusal(capsys, ["analyse", str(REPO / "tests" / "data" / "textbook" / "rlc.toml"), "--reduce", order])
+    assert "no smaller order" in line and "try" not in line and "between 1 and 1" not in line
+
+
+def test_reduce_lists_the_orders_that_keep_whole_modes_and_keeps_two_zero_modes():
+    """The paper model's |lambda|: 0, 0, 1.97, 3.75, 597, 6.2e4, a pair at 8.2e5, 2.8e6, 2.9e6 (FACTS.md):
+    order 1 splits the zeros and 7 the pair; order 2 keeps exactly the two zero modes (it used to keep none:
+    the geometric mean of 0 and 1.97 is 0)."""
+    from ehspcs_sym.analysis.linear import AnalysisError, reduce_model
+    from ehspcs_sym.analysis.operating_point import linearise_at
+
+    numeric = linearise_at(None).numeric
+    for order in (1, 7):
+        with pytest.raises(AnalysisError, match=r"orders that keep whole modes: 2, 3, 4, 5, 6, 8, 9\Z"):
+            reduce_model(numeric, order)
+    reduced = reduce_model(numeric, 2)
+    assert reduced.A.shape == (2, 2)
+    assert np.allclose(np.linalg.eigvals(reduced.A), 0, atol=1e-9)
+
+
+def test_analyse_of_a_static_model_names_the_file_and_gives_its_gains(tmp_path, capsys):
+    """E across two resistors R = 2 in series: i = E / (2 R) = 0.25 E, u2 = E / 2 (a divider), D = the gains."""
+    path = tmp_path / "divider.toml"
+    path.write_text('format = "ehspcs-bondgraph/1"\nname = "divider"\nbonds = ["E -> j", "j -> R1", "j -> R2"]\n'
+                    '[parameters]\nR = 2.0\n[inputs]\nE = {}\n[elements]\nE = { kind = "Se", input = "E" }\n'
+                    'j = { kind = "1" }\nR1 = { kind = "R", value = "R" }\nR2 = { kind = "R", value = "R" }\n'
+                    '[outputs]\ni = "f(R1)"\nu2 = "e(R2)"\n')
+    line = _refusal(capsys, ["analyse", str(path)])
+    assert line.startswith(f"ehspcs-gen: error: {path}: the model has no states")
+    assert line.endswith("(E -> i: 0.25; E -> u2: 0.5)")
+
+
+@pytest.mark.parametrize("bond, element, article", [
+    ("L1 -> loop", "L1", "an I"), ("R1 -> loop", "R1", "an R"), ("C1 -> loop", "C1", "a C"),
+])
+def test_element_kinds_take_the_article_their_spoken_letter_takes(tmp_path, capsys, bond, element, article):
+    path = tmp_path / "rlc.toml"
+    path.write_text(RLC.replace(f'"loop -> {element}"', f'"{bond}"'))
+    line = _refusal(capsys, ["inspect", str(path)])
+    assert f"element {element!r}: the bond of {article} must point into it" in line
+
+
+def test_with_article_covers_every_kind():
+    from ehspcs_sym.graph import ElementKind
+    from ehspcs_sym.model.checks import with_article
+
+    spoken = {"Se": "an", "Sf": "an", "C": "a", "I": "an", "R": "an", "TF": "a", "GY": "a", "MTF": "an",
+              "MGY": "an", "0": "a", "1": "a"}
+    assert {kind.value: with_article(kind).split()[0] for kind in ElementKind} == spoken

@@ -19,6 +19,8 @@ def analyse(
 ) -> tuple[str, LinearAnalysis, bytes | None]:
     """The model's name, its linear analysis and (with ``plot``) the Bode, pole-zero and step plots as PNG."""
     point = linearise_at(model, parameters, at)
+    if point.numeric.A.shape[0] == 0:
+        _refuse_static(point.system.graph.source, point.numeric)
     result = analyse_linear(point.numeric, options, point.exact)
     png = None
     if plot:
@@ -29,3 +31,13 @@ def analyse(
             raise AnalysisError("--plot needs an input and an output")
         png = linear_png(point.numeric, result)
     return point.system.graph.name, result, png
+
+
+def _refuse_static(source: str, numeric) -> None:
+    """A model without states has no modes; its response is ``y = D u`` at every frequency (the DC gain is ``D``)."""
+    from ehspcs_sym.analysis.linear import AnalysisError
+
+    gains = [f"{u} -> {y}: {numeric.D[k, j]:.6g}" for k, y in enumerate(numeric.outputs) for j, u in enumerate(numeric.inputs)]
+    shown = "; ".join(gains[:6]) + ("; ..." if len(gains) > 6 else "")
+    raise AnalysisError(f"{source}: the model has no states, so no modes to analyse: it is static, y = D u at every "
+                        f"frequency ({shown or 'no input-output pair'})")

@@ -408,17 +408,25 @@ def reduce_model(numeric: NumericStateSpace, order: int, balanced: BalancedSyste
     Raises
     ------
     AnalysisError
-        If ``order`` is out of range or would split a complex pair.
+        If ``order`` is out of range or would split modes of one ``|lambda|``
+        (a complex pair, a repeated eigenvalue); the message lists the orders
+        that keep whole modes, or says there are none.
     """
     balanced = balanced or BalancedSystem.of(numeric)
     n = balanced.A.shape[0]
+    moduli = np.sort(np.abs(eigen(balanced)[0])) if n > 1 else np.zeros(n)
+    possible = _whole_mode_orders(moduli)
+    if not possible:
+        raise AnalysisError(f"--reduce {order}: {_nothing_to_reduce(n)}")
+    shown = ", ".join(map(str, possible[:8])) + (", ..." if len(possible) > 8 else "")
     if not 1 <= order < n:
-        raise AnalysisError(f"--reduce {order}: the order must be between 1 and {n - 1} (the model has {n} states)")
-    values = eigen(balanced)[0]
-    moduli = np.sort(np.abs(values))
-    if moduli[order - 1] == moduli[order] or moduli[order] <= moduli[order - 1] * (1 + 1e-9):
-        raise AnalysisError(f"--reduce {order}: it would split modes of equal |lambda| (a complex pair); try {order - 1} or {order + 1}")
-    threshold = math.sqrt(moduli[order - 1] * moduli[order])
+        raise AnalysisError(f"--reduce {order}: the order must be between 1 and {n - 1} (the model has {n} states); "
+                            f"orders that keep whole modes: {shown}")
+    if order not in possible:
+        raise AnalysisError(f"--reduce {order}: it would split modes of equal |lambda| (a complex pair or a repeated "
+                            f"eigenvalue); orders that keep whole modes: {shown}")
+    # between the kept and the cut |lambda| (halfway above a kept 0: the geometric mean would be 0 and keep nothing)
+    threshold = math.sqrt(moduli[order - 1] * moduli[order]) if moduli[order - 1] > 0 else moduli[order] / 2
     schur, basis, kept = scipy.linalg.schur(balanced.A, output="real", sort=lambda re, im: abs(complex(re, im)) < threshold)
     if kept != order:
         raise AnalysisError(f"--reduce {order}: the Schur reordering kept {kept} modes (ill-conditioned separation)")
@@ -435,6 +443,19 @@ def reduce_model(numeric: NumericStateSpace, order: int, balanced: BalancedSyste
         A=slow, B=b_slow, C=c_slow, D=balanced.D - c_fast @ residual,
         states=tuple(f"z{i + 1}" for i in range(order)), inputs=numeric.inputs, outputs=numeric.outputs,
     )
+
+
+def _whole_mode_orders(moduli: np.ndarray) -> list[int]:
+    """The orders ``1 <= k < n`` that keep whole modes: the k-th and (k+1)-th smallest ``|lambda|`` differ."""
+    return [k for k in range(1, len(moduli)) if moduli[k] > moduli[k - 1] * (1 + 1e-9)]
+
+
+def _nothing_to_reduce(n: int) -> str:
+    """Why a model has no reduced order: one state, or all its modes of one ``|lambda|``."""
+    if n <= 1:
+        return f"the model has {n} state{'s' if n != 1 else ''}: nothing to reduce"
+    return (f"the model's {n} states are modes of one |lambda| (such as one complex pair): it has one mode to keep "
+            "and none to cut, so there is no smaller order")
 
 
 def _reduction(numeric, balanced, order, j, k, grid, full) -> Reduction:

@@ -62,6 +62,12 @@ def text_problem(text: str) -> str | None:
     return None
 
 
+def with_article(kind: ElementKind | str) -> str:
+    """The kind with its article as the letters are spoken: ``an I``, ``an R``, ``an Se``, ``an MTF``, ``a C``, ``a TF``."""
+    text = kind.value if isinstance(kind, ElementKind) else str(kind)
+    return f"{'an' if text[:1] in 'AEFHILMNORSX' else 'a'} {text}"
+
+
 def check_name(name: object, what: str) -> str | None:
     """Why ``name`` is not a usable identifier, or None if it is."""
     if not isinstance(name, str) or not _IDENTIFIER.match(name):

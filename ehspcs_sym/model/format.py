@@ -38,7 +38,9 @@ from ehspcs_sym.graph import (
     make_symbol,
 )
 from ehspcs_sym.model.components import expand_components
-from ehspcs_sym.model.checks import RESERVED, refuse_oversized, check_name, text_problem, value_problems
+from ehspcs_sym.model.checks import (
+    RESERVED, check_name, refuse_oversized, text_problem, value_problems, with_article,
+)
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
 from ehspcs_sym.model.products import symbol_product
 from ehspcs_sym.model.schema import schema_problems
@@ -334,7 +336,7 @@ class _Reader:
         if kind.is_two_port:
             if value is None:
                 if "value" not in spec:  # a value that did not parse is already reported
-                    self.problems.add(where, f"a {kind.value} needs a 'value' (its modulus)")
+                    self.problems.add(where, f"{with_article(kind)} needs a 'value' (its modulus)")
                 return None
             return Element(name, kind, value=value, doc=doc)
         law = self._law(name, kind, spec, where, state, value, parameter_scope)
@@ -368,7 +370,7 @@ class _Reader:
                 return None
             if value is None:
                 if "value" not in spec:  # a value that did not parse is already reported
-                    self.problems.add(where, f"a {kind.value} needs a 'value' or a constitutive law")
+                    self.problems.add(where, f"{with_article(kind)} needs a 'value' or a constitutive law")
                 return None
             return self._linear_law(name, kind, state, value)
         output = LawOutput(keys[0])
@@ -439,13 +441,13 @@ class _Reader:
             if kind.is_one_port and total != 1:
                 self.problems.add(where, f"a one-port ({kind.value}) needs exactly one bond, has {total}")
             elif kind.is_one_port and not kind.is_source and outs[name]:
-                self.problems.add(where, f"the bond of a {kind.value} must point into it (power absorbed)")
+                self.problems.add(where, f"the bond of {with_article(kind)} must point into it (power absorbed)")
             elif kind.is_two_port and (ins[name], outs[name]) != (1, 1):
                 self.problems.add(
-                    where, f"a {kind.value} needs one bond in (port 1) and one out (port 2), has {ins[name]} in and {outs[name]} out"
+                    where, f"{with_article(kind)} needs one bond in (port 1) and one out (port 2), has {ins[name]} in and {outs[name]} out"
                 )
             elif kind.is_junction and total < 2:
-                self.problems.add(where, f"a {kind.value}-junction needs at least two bonds, has {total}")
+                self.problems.add(where, f"{with_article(kind)}-junction needs at least two bonds, has {total}")
 
     def _state_order(self, names: list[str]) -> tuple[str, ...]:
         order = self.doc.get("state_order")
