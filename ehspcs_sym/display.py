@@ -106,7 +106,7 @@ def inspect_json(system: SymbolicSystem, space: StateSpace, numeric: NumericStat
 
 
 def inspect_text(system: SymbolicSystem, space: StateSpace, numeric: NumericStateSpace) -> str:
-    """A readable summary: states, inputs, outputs, equations and non-zero matrix entries."""
+    """A readable summary: states, inputs, outputs, equations and structurally non-zero matrix entries."""
     graph = system.graph
     units = {i.name: i.unit for i in graph.inputs}
     lines = [
@@ -129,14 +129,14 @@ def inspect_text(system: SymbolicSystem, space: StateSpace, numeric: NumericStat
     lines += [f"  {name} = {expr}" for name, expr in zip(system.output_names, system.outputs)]
     point = ", ".join(f"{k}={v:g}" for k, v in space.operating_point.items()) or "all states and inputs zero"
     title = "matrices" if space.linear else f"Jacobians at the operating point ({point})"
-    lines += ["", f"{title}, non-zero entries (symbolic = value):"]
+    lines += ["", f"{title}, structurally non-zero entries (symbolic = value, which may be 0 at these values):"]
     rows = {"A": space.states, "B": space.states, "C": space.outputs, "D": space.outputs}
     cols = {"A": space.states, "B": space.inputs, "C": space.states, "D": space.inputs}
     texts: dict = {}
     for name in MATRIX_NAMES:
         array = getattr(numeric, name)
         for (r, c), entry in sorted(space.entries[name].items()):
-            lines.append(f"  {name}[{rows[name][r]}, {cols[name][c]}] = {_printed(entry, texts)} = {array[r, c]:.6g}")
+            lines.append(f"  {name}[{rows[name][r]}, {cols[name][c]}] = {_printed(entry, texts)} = {array[r, c] + 0.0:.6g}")  # + 0.0: -0.0 is printed 0
     return "\n".join(lines) + "\n"
 
 

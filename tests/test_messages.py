@@ -133,3 +133,46 @@ def test_with_article_covers_every_kind():
     spoken = {"Se": "an", "Sf": "an", "C": "a", "I": "an", "R": "an", "TF": "a", "GY": "a", "MTF": "an",
               "MGY": "an", "0": "a", "1": "a"}
     assert {kind.value: with_article(kind).split()[0] for kind in ElementKind} == spoken
+
+
+def test_inspect_prints_a_structural_entry_that_is_0_at_the_values_as_0(capsys):
+    """The built-in model's B_m = 0 (eq. (15) has no rotor damping): A[P2, P2] = -B_m/I_m is -0.0 in doubles."""
+    assert main(["inspect"]) == 0
+    out = capsys.readouterr().out
+    assert "structurally non-zero entries" in out
+    assert "  A[P2, P2] = -B_m/I_m = 0\n" in out
+    assert not [line for line in out.splitlines() if line.endswith("= -0")]
+
+
+def test_a_ramp_is_exactly_0_up_to_t0_on_a_float_grid():
+    """On the grid t_k = k h with h = 3e-4 the sample of t0 = 0.0015 (k = 5) is 5 * 3e-4, just below 0.0015
+    (k (t - t0) was a tiny negative number there).  The ramp is exactly 0 (not -0)
+    at every sample up to t0's and positive after it."""
+    from ehspcs_sym.simulate.signals import parse_signal
+
+    h, t = 3e-4, np.arange(400) * 3e-4
+    t0s = {k: float(repr(round(k * h, 12))) for k in range(1, 400)}
+    below = [k for k, t0 in t0s.items() if t[k] < t0]
+    assert 5 in below  # rounding puts t0's sample below t0
+    for k in sorted(set(below[:20]) | set(range(1, 400, 13))):
+        values = parse_signal(f"ramp({t0s[k]!r}, 3)").at(t, 1.0)
+        assert (values[: k + 1] == 0).all() and not np.signbit(values[: k + 1]).any(), k
+        assert (values[k + 1:] > 0).all() and values[-1] == pytest.approx(3 * (t[-1] - t0s[k]), rel=1e-12)
+
+
+@pytest.mark.parametrize("signal, aliased", [
+    ("sine(1, 7000)", True), ("sine(1, 5000)", True), ("sine(1, 4999)", False),
+    ("chirp(1, 10, 6000)", True), ("chirp(1, 10, 4000)", False), ("step(0, 1)", False),
+])
+def test_an_input_above_the_nyquist_frequency_of_the_step_is_warned_in_one_line(capsys, caplog, signal, aliased):
+    """h = 1e-4 s samples at 10 kHz: Nyquist is 5 kHz; a 7 kHz sine on it reads as a 3 kHz one."""
+    rlc = str(REPO / "tests" / "data" / "textbook" / "rlc.toml")
+    with caplog.at_level("WARNING"):
+        assert main(["simulate", rlc, "--input", f"E={signal}", "--h", "1e-4", "--t-end", "0.002"]) == 0
+    capsys.readouterr()
+    warned = [r.getMessage() for r in caplog.records if "Nyquist" in r.getMessage()]
+    if aliased:
+        assert warned == [f"input E = {signal}: {signal.split('(')[0]} at {warned[0].split(' at ')[1].split(' is')[0]} "
+                          "is at or above the Nyquist frequency 5000 Hz of the step 0.0001 s: it is aliased"]
+    else:
+        assert warned == []

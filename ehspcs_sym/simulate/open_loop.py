@@ -27,7 +27,7 @@ import numpy as np
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
-from ehspcs_sym.simulate.signals import Signal
+from ehspcs_sym.simulate.signals import Signal, warn_aliased
 from ehspcs_sym.statespace import linearise
 
 INTEGRATORS = ("auto", "zoh", "radau")
@@ -118,6 +118,7 @@ def simulate_open_loop(
         raise EhspcsError(f"the exact zero-order-hold transition is a dense {len(system.states)} x {len(system.states)} matrix; "
                           f"above {DENSE_LIMIT} states use --integrator radau (sparse)")
     t = np.arange(options.samples) * options.h
+    warn_aliased(signals, options.h)
     u = input_samples(system, signals, t)
     if integrator == "zoh":
         states, outputs = _run_zoh(space.numeric(dict(parameters)), u, options.h)

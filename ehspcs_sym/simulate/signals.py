@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import csv
 import io
+import logging
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +31,7 @@ import numpy as np
 from ehspcs_sym.errors import EhspcsError, ModelError
 from ehspcs_sym.model.source import read_model_text
 
+logger = logging.getLogger(__name__)
 _CALL = re.compile(r"^\s*([a-z]+)\s*\((.*)\)\s*$", re.S)
 _ARITY = {"step": (2, 2), "ramp": (2, 2), "sine": (2, 3), "chirp": (3, 3), "table": (1, 2)}
 
@@ -54,12 +57,12 @@ class Signal:
         a = self.arguments
         if self.kind == "constant":
             return np.full(t.shape, a[0])
-        if self.kind in ("step", "ramp"):  # a sample time k*h equal to t0 up to rounding counts as after it
-            on = t >= a[0] - 1e-12 * max(1.0, abs(a[0]))
-        if self.kind == "step":
-            return np.where(on, a[1], 0.0)
-        if self.kind == "ramp":
-            return np.where(on, a[1] * (t - a[0]), 0.0)
+        if self.kind in ("step", "ramp"):  # a sample time k*h equal to t0 up to rounding is t0's sample
+            tolerance = 1e-12 * max(1.0, abs(a[0]))
+        if self.kind == "step":  # on from t0's sample
+            return np.where(t >= a[0] - tolerance, a[1], 0.0)
+        if self.kind == "ramp":  # exactly 0 up to t0's sample (k (t - t0) there is a rounding residue such as -2e-19)
+            return np.where(t > a[0] + tolerance, a[1] * (t - a[0]), 0.0)
         if self.kind == "sine":
             phase = math.radians(a[2]) if len(a) > 2 else 0.0
             return a[0] * np.sin(2 * math.pi * a[1] * t + phase)
@@ -70,6 +73,23 @@ class Signal:
             index = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1)
             return values[index]
         return np.interp(t, times, values)
+
+
+    def aliasing(self, h: float) -> str | None:
+        """Why samples ``h`` apart misrepresent this signal (a frequency at or above Nyquist, ``1/(2h)``), or None."""
+        frequencies = {"sine": self.arguments[1:2], "chirp": self.arguments[1:3]}.get(self.kind, ())
+        nyquist = 0.5 / h
+        if not frequencies or max(frequencies) < nyquist:
+            return None
+        shown = " to ".join(f"{f:g} Hz" for f in frequencies)
+        return f"{self.kind} at {shown} is at or above the Nyquist frequency {nyquist:g} Hz of the step {h:g} s: it is aliased"
+
+
+def warn_aliased(signals: Mapping[str, Signal], h: float) -> None:
+    """One warning line (stderr, through logging) per input whose signal the sample step ``h`` aliases."""
+    for name, signal in signals.items():
+        if (why := signal.aliasing(h)) is not None:
+            logger.warning("input %s = %s: %s", name, signal.text, why)
 
 
 def _number(text: str, where: str) -> float:
