@@ -14,19 +14,11 @@ import numpy as np
 import pytest
 
 from ehspcs_sym.cli import main
+from tests.test_value_range import _refusal  # exit 2, nothing on stdout, one line on stderr
 
 REPO = Path(__file__).resolve().parents[1]
 RLC = (REPO / "tests" / "data" / "textbook" / "rlc.toml").read_text()
 BUILTIN = (REPO / "ehspcs_sym" / "data" / "ehspcs.toml").read_text()
-
-
-def _refusal(capsys, args) -> str:
-    code = main(args)
-    out, err = capsys.readouterr()
-    assert code == 2 and out == "" and "Traceback" not in err, (code, out, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
 
 
 def _rlc(tmp_path, capacitance: str) -> Path:
