@@ -143,8 +143,11 @@ def _check_state_order(graph: BondGraph, derivative: list[str]) -> None:
         return
     states = [s.state for s in graph.storages if s.name not in derivative] + [i.name for i in graph.integrators]
     missing = [name for name in states if name not in graph.state_order]
+    merged = [f"{s.state!r} of {s.name}" for s in graph.storages if s.name in derivative and s.state in graph.state_order]
+    verb = "is not a state" if len(merged) == 1 else "are not states"
+    hint = f"; {', '.join(merged)} {verb}: merged away (derivative causality)" if merged else ""
     if missing:
-        raise ModelError(f"{graph.source}: state_order: must list every state once (missing: {', '.join(missing)})")
+        raise ModelError(f"{graph.source}: state_order: must list every state once (missing: {', '.join(missing)}){hint}")
 
 
 _EXACTLY_ONE = frozenset({ElementKind.ZERO, ElementKind.ONE, ElementKind.TF, ElementKind.MTF})

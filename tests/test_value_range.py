@@ -119,6 +119,7 @@ def test_state_order_may_leave_out_a_storage_merged_away(tmp_path, order):
 def test_state_order_must_still_list_every_state_that_remains(tmp_path, capsys):
     path = _parallel(tmp_path, '["q2"]')
     line = _refusal(capsys, ["inspect", str(path)])
-    assert line == f"ehspcs-gen: error: {path}: state_order: must list every state once (missing: q1)"
+    assert line == (f"ehspcs-gen: error: {path}: state_order: must list every state once (missing: q1); "
+                    "'q2' of C2 is not a state: merged away (derivative causality)")
     path = _parallel(tmp_path, '["q1", "q1"]')
     assert "state_order: must list every state once (repeated: q1)" in _refusal(capsys, ["inspect", str(path)])
