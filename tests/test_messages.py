@@ -168,3 +168,11 @@ def test_an_input_above_the_nyquist_frequency_of_the_step_is_warned_in_one_line(
                           "is at or above the Nyquist frequency 5000 Hz of the step 0.0001 s: it is aliased"]
     else:
         assert warned == []
+
+
+def test_a_component_number_outside_the_double_range_is_named_by_the_component(tmp_path, capsys):
+    path = tmp_path / "m.toml"
+    path.write_text(BUILTIN.replace('type = "hydraulic_cylinder", A = "A"', 'type = "hydraulic_cylinder", A = 1e-400'))
+    line = _refusal(capsys, ["inspect", str(path)])
+    assert f"{path}: component 'cylinder': parameter A = 1e-400 underflows the double range" in line
+    assert "cylinder_A" not in line

@@ -21,7 +21,7 @@ from ehspcs_sym.components.base import ComponentLibrary, ComponentType
 from ehspcs_sym.errors import ModelError, Problems
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
-from ehspcs_sym.units import UnknownUnit, dimension_of, parse_unit
+from ehspcs_sym.units import UnknownUnit, dimension_of, parse_unit, range_problem
 
 _TOKEN = re.compile(r"([ef]\(\s*)?\b([A-Za-z_][A-Za-z0-9_]*)\b")
 _INSTANCE_KEYS = {"type", "states", "doc"}
@@ -124,6 +124,9 @@ def _parameters(instance, spec, ctype: ComponentType, parameters: dict, dims: Ma
                 problems.add(where, f"its parameter {name!r} clashes with a parameter of the model")
                 continue
             number = parameter.default if value is None else value
+            if (why := range_problem(getattr(number, "text", number))) is not None:  # in the user's names
+                problems.add(where, f"parameter {parameter.name} = {getattr(number, 'text', number)} {why}")
+                continue
             parameters[name] = {"value": number, "unit": parameter.unit, "doc": f"{parameter.doc} ({instance})"}
             mapping[parameter.name] = name
         elif isinstance(value, str):
