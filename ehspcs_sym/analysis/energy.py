@@ -27,7 +27,7 @@ trapezoidal rule on the samples.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -85,8 +85,6 @@ class EnergyTerms:
     ----------
     powers
         Supplied, absorbed, every resistor's dissipation, every stage: the powers integrated.
-    forms
-        Each power as a :class:`QuadraticForm` of ``z = [x; u]``.
     hamiltonian
         ``H`` at rows of states for a vector of parameter values (``system.parameters`` order).
     variables, parameters
@@ -94,10 +92,22 @@ class EnergyTerms:
     """
 
     powers: tuple[sympy.Expr, ...]
-    forms: tuple["QuadraticForm", ...]
     hamiltonian: Callable[[np.ndarray, Sequence[float]], np.ndarray]
     variables: tuple[sympy.Symbol, ...] = ()
     parameters: tuple[sympy.Symbol, ...] = ()
+    _forms: dict = field(default_factory=dict, compare=False, repr=False)  # power index -> its QuadraticForm, made on first use
+
+    def form(self, index: int) -> "QuadraticForm":
+        """Power ``index`` as a :class:`QuadraticForm` of ``z = [x; u]``, split on first use only (the exact path
+        needs every power's, the per-sample stage powers only the stages'; the Radau path's energies none)."""
+        if index not in self._forms:
+            self._forms[index] = quadratic_form(self.powers[index], self.variables, self.parameters)
+        return self._forms[index]
+
+    @property
+    def forms(self) -> tuple["QuadraticForm", ...]:
+        """Every power as a :class:`QuadraticForm` (see :meth:`form`)."""
+        return tuple(self.form(k) for k in range(len(self.powers)))
 
     @cached_property
     def power_functions(self) -> tuple[Callable, ...]:
@@ -116,8 +126,7 @@ def energy_terms(system: SymbolicSystem) -> EnergyTerms:
         return np.broadcast_to(values, (states.shape[0],)).copy()
 
     variables = [*system.state_symbols, *system.input_symbols]
-    forms = tuple(quadratic_form(p, variables, system.parameter_symbols) for p in powers)
-    return EnergyTerms(powers, forms, hamiltonian, tuple(variables), system.parameter_symbols)
+    return EnergyTerms(powers, hamiltonian, tuple(variables), system.parameter_symbols)
 
 
 def energy_identity(system: SymbolicSystem) -> sympy.Expr:
@@ -198,7 +207,7 @@ def _stage_forms(system: SymbolicSystem, terms: EnergyTerms | None) -> list[np.n
     """``Q`` of each stage power at ``system``'s values (None where it is not a quadratic form there, or no terms)."""
     if terms is None:
         return [None] * len(system.stage_powers)
-    forms = terms.forms[len(terms.forms) - len(system.stage_powers):]
+    forms = [terms.form(k) for k in range(len(terms.powers) - len(system.stage_powers), len(terms.powers))]
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()}
     return [form.at(parameters, values) for form in forms]
@@ -380,13 +389,15 @@ def _evaluate(expression: sympy.Expr | Callable, variables, system: SymbolicSyst
 def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, compiled=None) -> tuple[np.ndarray, str]:
     """The integral of each power over the run: exact per interval when possible, else trapezoidal."""
     variables = [*system.state_symbols, *system.input_symbols]
-    nonlinear = any(form.rest != 0 for form in terms.forms)  # only then are the values needed as sympy numbers
-    values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()} if nonlinear else {}
-    parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
-    z = np.hstack([trajectory.states, trajectory.inputs])[:-1]  # interval k starts at row k
     h = trajectory.scenario.h
-    forms = [form.at(parameters, values) for form in terms.forms] if trajectory.integrator == "zoh" else [None]
+    forms = [None]
+    if trajectory.integrator == "zoh":  # the exact path needs every power as a quadratic form at these values
+        nonlinear = any(form.rest != 0 for form in terms.forms)  # only then are the values needed as sympy numbers
+        values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()} if nonlinear else {}
+        parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
+        forms = [form.at(parameters, values) for form in terms.forms]
     if all(f is not None for f in forms):
+        z = np.hstack([trajectory.states, trajectory.inputs])[:-1]  # interval k starts at row k
         gramian = interval_gramian(augmented_generator(numeric), z.T @ z, h)  # one block exponential for every power
         return np.array([float(np.sum(q * gramian)) for q in forms]), "exact"
     if trajectory.integrator == "radau":  # every power by the Radau step's own quadrature (energy_states.py)
