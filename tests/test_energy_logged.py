@@ -142,3 +142,20 @@ def test_the_embedded_error_estimate_is_the_formula_and_shrinks_as_h_to_the_four
         assert np.all(backward <= 1e-13 * (np.abs(terms).sum(axis=0) + np.abs(matrix) @ np.abs(error))), backward
         sizes.append(np.abs(error).max())
     assert 8 < sizes[0] / sizes[1] < 40 and 8 < sizes[1] / sizes[2] < 40, sizes
+
+
+def test_the_memory_budget_counts_the_energy_log(rig):
+    """A Radau run logs every power of the balance per sample besides its states, inputs and outputs: the budget
+    refuses a run whose logs with the energy log exceed 2 GiB though the logs alone would fit (estimate: samples x
+    columns x 16 bytes), and the exact transition, which writes no energy log, is not charged for it."""
+    from ehspcs_sym.simulate.budget import MEMORY_LIMIT_BYTES, BudgetError, logged_columns
+
+    system, plant, _ = rig
+    powers = 2 + len(system.resistors) + len(system.stage_powers)
+    h = 1e-4
+    samples = MEMORY_LIMIT_BYTES / (16.0 * (logged_columns(system) + powers / 2))  # between the two estimates
+    run = scenario("hold").with_options(t_end=round(samples) * h, h=h)
+    with pytest.raises(BudgetError, match=f"of {logged_columns(system) + powers} columns"):
+        simulate(system, run, SimulateOptions(), plant)
+    with pytest.raises(EhspcsError, match="needs a linear model"):  # past the budget: zoh is refused for the rig itself
+        simulate(system, run, SimulateOptions(integrator="zoh"), plant)

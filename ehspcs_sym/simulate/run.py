@@ -191,7 +191,8 @@ def simulate(
     """
     if options.integrator not in INTEGRATORS:
         raise EhspcsError(f"unknown integrator {options.integrator!r}{did_you_mean(options.integrator, INTEGRATORS)} (valid: {', '.join(INTEGRATORS)})")
-    check_run_memory(scenario.t_end, scenario.h, logged_columns(system), "simulate")
+    energy_log = 0 if options.integrator == "zoh" else 2 + len(system.resistors) + len(system.stage_powers)  # the Radau loop's
+    check_run_memory(scenario.t_end, scenario.h, logged_columns(system) + energy_log, "simulate")  # (auto: counted always)
     with np.errstate(over="raise", invalid="raise", divide="raise"):
         try:
             return _simulate(system, scenario, options, plant)
