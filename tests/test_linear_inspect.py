@@ -107,12 +107,13 @@ def test_refusals_and_edge_values_keep_their_words(values, form):
 
 
 def test_values_not_proved_exactly_go_through_the_general_checks_and_agree():
-    """C_a = 5e-324: the exact proof declines (1/C_a is no double), the 60-digit checks pass it, the matrices refuse."""
+    """C_a = 1e-305 (a normal double, but below the proof's margin of 2**-1000; a subnormal is refused as a value),
+    D_p = 1e10: the exact proof declines, the 60-digit checks pass it, the matrices refuse -D_p/C_a = -1e315."""
     plain = ROOT / "tests" / "data" / "models" / "ehspcs_eq15_plain.toml"
-    graph = load_graph(plain, {"C_a": 5e-324})
+    graph = load_graph(plain, {"C_a": 1e-305, "D_p": 1e10})
     assert not constants_proved(graph, graph.parameter_values)
-    refusal = _assert_same([str(plain), "--json", "--set", "C_a=5e-324"])
-    assert refusal[0] is not str and "matrix entry A[P3, V2] = -6.07e+317 overflows the double range" in refusal[1][0]
+    refusal = _assert_same([str(plain), "--json", "--set", "C_a=1e-305", "--set", "D_p=1e10"])
+    assert refusal[0] is not str and "matrix entry A[P3, V2] = -1.0e+315 overflows the double range" in refusal[1][0]
 
 
 @pytest.mark.parametrize("extra", [["--at", "P1=0"], ["--at", "P1=1.5"], ["--energy"], ["--two-ports"]])
