@@ -21,6 +21,7 @@ are exactly those of ``ehspcs-gen energy --set``.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -68,8 +69,8 @@ class ValueCheck:
                 return False
             merged[name] = float(value)
         numbers = list(merged.values())
-        if not all(math.isfinite(v) for v in numbers):
-            return False
+        if not all(math.isfinite(v) and (v == 0 or abs(v) >= sys.float_info.min) for v in numbers):
+            return False  # a subnormal value is refused by override_parameters (units.range_problem)
         try:
             constants = self.function(*(merged[n] for n in self.names))
         except (ArithmeticError, ValueError, TypeError):
