@@ -94,6 +94,7 @@ def stage_breakdown() -> None:
     import ehspcs_sym.analysis.energy_states as energy_states
     import ehspcs_sym.codegen.build as build
     import ehspcs_sym.report.parallel as parallel
+    import ehspcs_sym.report.plots as plots
     import ehspcs_sym.report.report as report
     import ehspcs_sym.simulate.run as run
 
@@ -132,7 +133,8 @@ def stage_breakdown() -> None:
         (report, "compile_model", "derive the model"), (report, "prepare_plant", "linearise, load the library"),
         (report, "energy_terms", "energy terms"), (report, "fit_table2", "IPOPT fit"),
         (report, "model_report_sections", "model sections (bond graph, matrices, Bode)"),
-        (report, "energy_png", "draw energy figures"), (report, "panels_png", "draw Fig. 8 figures"),
+        (plots.EnergyPlot, "png", "draw energy figures"), (plots.PanelsPlot, "png", "draw Fig. 8 figures"),
+        (plots.LinearPlot, "png", "draw the Bode, pole-zero and step figure"),
         (report, "fig8_signals", "Fig. 8 signals (C)"), (report, "power_samples", "power samples (C)"),
         (run, "design_controller", "controller design"), (run, "machine_events", "capability check"),
         (run, "rest_state", "rest state"), (build.ClosedLoop, "run", "closed loop (C)"),

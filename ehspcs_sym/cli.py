@@ -433,9 +433,6 @@ def _cmd_report(args: argparse.Namespace) -> int:
         raise EhspcsError("--set and --at apply to the report of a MODEL file; the paper's study uses its own values")
     from pathlib import Path
 
-    from ehspcs_sym.report.parallel import one_blas_thread
-
-    one_blas_thread()  # before numpy loads: small matrices, a thread pool only contends
     from ehspcs_sym.report.result_cache import write_cached_report
 
     target, cached = write_cached_report(Path(args.out), enabled=not args.no_cache)

@@ -1,15 +1,15 @@
-"""The report's cheaper paths compute what the long way computes.
+"""The report's cheaper paths compute what the long way computes and draw what the long way draws.
 
 Oracles: the stage powers of the steady rows against the model's own stage
 expressions evaluated by sympy at those rows, and against the samples of the
-whole run; the BLAS thread request in a fresh process.
-"""
+whole run; the column decimation against a brute-force pass over every column
+and against the picture of every sample; the jobs shared with the worker
+against their values computed directly; a figure drawn on the last plot's
+figure against a new figure, byte for byte."""
 
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -57,19 +57,6 @@ def test_the_stage_powers_equal_the_models_expressions(hold_run):
         expected = sympy.lambdify(variables, power.xreplace(values), "numpy")(*table.T)
         scale = np.abs(expected).max()
         assert scale > 0 and np.allclose(rows[f"P_{name}"], expected, rtol=1e-12, atol=1e-12 * scale)
-
-
-_THREADS = ("import os; from ehspcs_sym.report.parallel import one_blas_thread; one_blas_thread(); import numpy; "
-            "print(os.environ['OPENBLAS_NUM_THREADS'], os.environ['OMP_NUM_THREADS'])")
-
-
-@pytest.mark.parametrize("given, expected", [(None, "1 1"), ("3", "3 1")])
-def test_the_report_asks_for_one_blas_thread_unless_told(given, expected):
-    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
-    if given:
-        env["OPENBLAS_NUM_THREADS"] = given
-    done = subprocess.run([sys.executable, "-c", _THREADS], env=env, capture_output=True, text=True, check=True)
-    assert done.stdout.split() == expected.split()
 
 
 # ------------------------------------------------------------------ the column decimation

@@ -26,27 +26,10 @@ import os
 import pickle
 import queue
 import signal
-import sys
 from collections.abc import Callable
 from typing import Any
 
 from ehspcs_sym.errors import EhspcsError
-
-
-BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-def one_blas_thread() -> None:
-    """Ask the BLAS libraries for one thread each (unless a variable says otherwise), before numpy loads them.
-
-    The report's matrices are 12 x 12 and its products at most 20,000 x 12: a
-    thread pool only contends with the report's own worker and the rest of the
-    machine (measured on 2 busy cores: a 12 x 12 ``expm`` took 11 ms with the
-    pool against 0.02 ms with one thread).  Without effect once numpy is imported.
-    """
-    if "numpy" not in sys.modules:
-        for variable in BLAS_THREADS:
-            os.environ.setdefault(variable, "1")
 
 
 def _cpus() -> int:

@@ -34,9 +34,9 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from ehspcs_sym.output_cache import installed_distributions, package_digest, read_entry, write_entry
-from ehspcs_sym.report.parallel import BLAS_THREADS
 
 FORMAT = "ehspcs-report-cache/1"
+_BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 Files = Mapping[str, "bytes | str"]
 
@@ -69,7 +69,7 @@ def report_key() -> str:
     (light: nothing heavier than hashing the package's files is imported or run)."""
     from ehspcs_sym.codegen.digest import generator_digest
 
-    environment = sorted((k, v) for k, v in os.environ.items() if k.startswith("EHSPCS_") or k in BLAS_THREADS)
+    environment = sorted((k, v) for k, v in os.environ.items() if k.startswith("EHSPCS_") or k in _BLAS_VARIABLES)
     parts = [FORMAT, package_digest(), generator_digest(), sys.version, repr(sys.path), repr(installed_distributions()),
              repr(environment), _compiler(), platform.machine(), _cpu()]
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()
