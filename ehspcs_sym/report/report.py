@@ -308,15 +308,15 @@ def report_files() -> dict[str, bytes | str]:
     with Beside(_rig_column, serve=Painter()) as drawing:  # each process keeps its figures to draw the next on
         runs = _Runs()
         system = runs.system()
+        sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
+        for name, plot in sections.plots.items():  # the longest figure first: queued early, it is not the last one drawn
+            drawing.submit(name, plot)
         step = _run(runs, system, SCENARIOS["step"], "step", drawing)
         holds = [_run(runs, system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", drawing) for load in HOLD_LOADS]
         fit = fit_table2(system, TABLE2)
         fitted = runs.system(fit.values)
         refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", drawing) for load in HOLD_LOADS]
         study = [_reading_runs(runs, reading) for reading in readings()]
-        sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
-        for name, plot in sections.plots.items():
-            drawing.submit(name, plot)
         rig_step, rig_study = drawing.result()
         files: dict[str, bytes | str] = dict(sorted(drawing.job_results().items()))  # one order, whoever drew what
     study.append(rig_study)
