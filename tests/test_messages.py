@@ -176,3 +176,12 @@ def test_a_component_number_outside_the_double_range_is_named_by_the_component(t
     line = _refusal(capsys, ["inspect", str(path)])
     assert f"{path}: component 'cylinder': parameter A = 1e-400 underflows the double range" in line
     assert "cylinder_A" not in line
+
+
+@pytest.mark.parametrize("value", ["1e-400", '"1e-400"', '"C*(1 - 1e-400)"'])
+def test_an_element_literal_that_underflows_to_0_is_refused_as_written(tmp_path, capsys, value):
+    """Python and TOML read 1e-400 as 0.0; the value was not a 0 the user wrote (C*(1 - 1e-400) is not C)."""
+    path = tmp_path / "rlc.toml"
+    path.write_text(RLC.replace('C1 = { kind = "C", value = "C"', f'C1 = {{ kind = "C", value = {value}'))
+    line = _refusal(capsys, ["inspect", str(path)])
+    assert f"{path}: element 'C1': value: number 1e-400 underflows the double range" in line

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import sympy
 
 from ehspcs_sym.graph import effort_symbol, flow_symbol
-from ehspcs_sym.units import resolve_name
+from ehspcs_sym.units import range_problem, resolve_name
 
 MAX_LENGTH = 4000
 MAX_DEPTH = 60
@@ -130,7 +130,7 @@ def parse_expression(text: object, scope: Scope) -> sympy.Expr:
     if nodes > MAX_NODES:
         raise ExpressionError(f"expression has {nodes} syntax nodes, more than the budget of {MAX_NODES}")
     try:
-        result = _Builder(scope).build(tree.body, 0)
+        result = _Builder(scope, text.strip()).build(tree.body, 0)
     except RecursionError:
         raise ExpressionError("expression nested too deeply") from None
     if result.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
@@ -202,7 +202,7 @@ def _refuse_complex(result: sympy.Expr, what: str) -> sympy.Expr:
     return result
 
 
-def _number(value: int | float) -> sympy.Expr:
+def _number(value: int | float, written: str | None = None) -> sympy.Expr:
     """An exact sympy number for a literal: a decimal literal is the rational number it writes.
 
     ``17.0`` is 17 and ``1e-3`` is 1/1000 (read from the shortest decimal that
@@ -216,6 +216,9 @@ def _number(value: int | float) -> sympy.Expr:
     if isinstance(value, float):
         if not math.isfinite(value):
             raise ExpressionError(f"number {value!r} is not finite")
+        written = getattr(value, "text", written)  # a TOML number keeps its text when it left the range
+        if value == 0 and written and (why := range_problem(written)) is not None:
+            raise ExpressionError(f"number {written} {why}")  # not the 0 it rounds to
         return sympy.Rational(repr(value))
     if abs(value) > 10**18:
         raise ExpressionError("integer literal too large")
@@ -225,8 +228,9 @@ def _number(value: int | float) -> sympy.Expr:
 class _Builder:
     """Walks a checked syntax tree and builds the sympy expression."""
 
-    def __init__(self, scope: Scope):
+    def __init__(self, scope: Scope, source: str = ""):
         self.scope = scope
+        self.source = source  # the text, for a literal as written (1e-400, which Python reads as 0.0)
 
     def build(self, node: ast.AST, depth: int) -> sympy.Expr:
         if depth > MAX_DEPTH:
@@ -234,7 +238,7 @@ class _Builder:
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 raise ExpressionError(f"literal {node.value!r} is not a real number")
-            return _number(node.value)
+            return _number(node.value, ast.get_source_segment(self.source, node))
         if isinstance(node, ast.Name):
             return self._name(node.id)
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
