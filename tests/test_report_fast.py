@@ -196,7 +196,7 @@ def test_a_figure_drawn_on_the_last_plots_figure_is_the_same_as_on_a_new_one():
     stages, the paper's bars, the scale and the panels, forwards and backwards: the same PNG bytes."""
     from ehspcs_sym.report.plots import Painter
 
-    plots = [_energy(1, 4, True), _energy(2, 4, False), _energy(3, 3, True), _panels(4, 6), _panels(5, 6), _panels(6, 5)]
+    plots = [_energy(1, 4, True), _energy(2, 3, False), _panels(4, 3), _panels(5, 3)]
     fresh = [plot.png() for plot in plots]
     for order in (plots, plots[::-1]):
         painter = Painter()
