@@ -30,6 +30,12 @@ def rig():
     return linearise_at("ehspcs_rig")
 
 
+@pytest.fixture(scope="module")
+def rig_sensitivities(rig):
+    """``sensitivity ehspcs_rig --wrt R_w`` (modes and DC gains), derived once for the tests below."""
+    return sensitivities(rig.system, ["R_w"], ("modes", "dc_gain"))
+
+
 def _structural_gains(point, values=None, seed=1) -> dict[tuple[str, str], float | None]:
     """The DC gains over the rationals with the irrational numbers of the entries replaced by random rationals."""
     space = point.space
@@ -62,8 +68,8 @@ def _double_gains(numeric) -> dict[tuple[str, str], float]:
     return {(i, o): gains[k, j] for j, i in enumerate(numeric.inputs) for k, o in enumerate(numeric.outputs)}
 
 
-def test_the_rigs_exact_zero_gains_are_0_and_the_others_its_double_values(rig):
-    result = sensitivities(rig.system, ["R_w"], ("dc_gain",))
+def test_the_rigs_exact_zero_gains_are_0_and_the_others_its_double_values(rig, rig_sensitivities):
+    result = rig_sensitivities
     found = {(g.input, g.output): g for g in result.dc_gain}
     oracle = [_structural_gains(rig, seed=seed) for seed in (1, 2)]
     doubles = _double_gains(rig.numeric)
@@ -78,9 +84,9 @@ def test_the_rigs_exact_zero_gains_are_0_and_the_others_its_double_values(rig):
             assert oracle[0][pair] != 0 and gain.dc_gain == pytest.approx(doubles[pair], rel=1e-6), pair
 
 
-def test_the_rigs_gain_derivatives_match_central_differences(rig):
+def test_the_rigs_gain_derivatives_match_central_differences(rig, rig_sensitivities):
     R_w = rig.parameters["R_w"]
-    result = {(g.input, g.output): g for g in sensitivities(rig.system, ["R_w"], ("dc_gain",)).dc_gain}
+    result = {(g.input, g.output): g for g in rig_sensitivities.dc_gain}
     step = 1e-4 * R_w
     plus, minus = (_double_gains(linearise_at(rig.system, {"R_w": R_w + s}).numeric) for s in (step, -step))
     for pair, gain in result.items():
@@ -93,17 +99,20 @@ def test_the_rigs_gain_derivatives_match_central_differences(rig):
     assert same[0][("F", "x")] == same[1][("F", "x")] != 0  # F -> x does not depend on R_w at all
 
 
-def test_the_printed_tables_show_exact_zeros_and_no_noise(capsys):
-    assert main(["sensitivity", "ehspcs_rig", "--wrt", "R_w", "--of", "dc_gain"]) == 0
-    text = capsys.readouterr().out
+def test_the_printed_tables_show_exact_zeros_and_no_noise(capsys, rig_sensitivities):
+    text = sensitivity_text(rig_sensitivities)
     assert "| U -> v | 0 (exactly) | - |" in text and "| F -> omega | 0 (exactly) | - |" in text
-    assert "e-2" not in text  # no 1e-20 .. 1e-22 of rounding noise
+    assert "e-2" not in text.split("normalised DC-gain")[1]  # no 1e-20 .. 1e-22 of rounding noise
+    assert "e-3" not in text  # nor the modes' 1e-31 .. 1e-36
     assert "-: a DC gain that is exactly 0 has no normalised sensitivity" in text
     assert main(["analyse", "ehspcs_rig", "--json", "--points", "3"]) == 0
     import json
 
     data = json.loads(capsys.readouterr().out)
     assert set(data) == {"modes", "frequency_response", "poles", "zeros", "dc_gain"} and data["dc_gain"] == 0.0
+    assert main(["inspect", "ehspcs_rig"]) == 0  # its integrator was listed as 6.502e-30+0j, a positive rounding
+    line = next(l for l in capsys.readouterr().out.splitlines() if l.startswith("eigenvalues at the operating point"))
+    assert line.startswith("eigenvalues at the operating point: 0, -0.4455, ") and "+0j" not in line
 
 
 @pytest.mark.parametrize("low, high, scale, expected", [
@@ -221,3 +230,44 @@ def test_an_undamped_ladder_has_damping_0_not_rounding_noise(tmp_path, capsys):
     for mode in _modes(capsys, [str(path)]):
         assert mode["eigenvalue_re"] == 0.0 and mode["damping_ratio"] == 0.0 and mode["time_constant_s"] is None
         assert any(abs(mode["eigenvalue_im"] - float(sympy.im(r))) < 1e-9 * abs(mode["eigenvalue_im"]) for r in roots)
+
+
+def test_the_rigs_eigenvalue_derivatives_match_central_differences_at_60_digits(rig, rig_sensitivities):
+    """d lambda / d R_w against central differences of the eigenvalues themselves (mpmath, 60 digits, no
+    eigenvectors): the load side's modes (-6268, -2.79e6 1/s) do not move with R_w, which the doubles printed
+    as 3e-31 and -2e-36 of noise; the others agree with the differences."""
+    import mpmath
+
+    from ehspcs_sym.analysis.linear import BalancedSystem
+
+    result = rig_sensitivities
+    R_w = rig.parameters["R_w"]
+    scaling = BalancedSystem.of(rig.numeric).scaling
+    step = R_w * 1e-12
+    spectra = []
+    from ehspcs_sym.graph import make_symbol
+
+    for sign in (1, -1):  # R_w +- step exactly (in doubles the rounding of R_w + step is 1e-5 of the step)
+        point = {**_exact_point(rig.space, rig.parameters),
+                 make_symbol("R_w"): sympy.Rational(R_w) + sign * sympy.Rational(step)}
+        with mpmath.workdps(60):
+            t = [mpmath.mpf(float(v)) for v in scaling]
+            A = mpmath.zeros(*rig.space.shape("A"))
+            for (r, c), entry in rig.space.entries["A"].items():
+                A[r, c] = mpmath.mpmathify(sympy.N(entry.xreplace(point), 70)) * t[c] / t[r]
+            spectra.append(mpmath.eig(A, left=False, right=False))
+    still = 0
+    for mode in result.modes:
+        z = mode.eigenvalue
+        if z == 0:
+            continue
+        with mpmath.workdps(60):
+            plus, minus = (min(spectrum, key=lambda e: abs(e - mpmath.mpc(z))) for spectrum in spectra)
+            central = complex((plus - minus) / (2 * mpmath.mpf(sympy.Rational(step).p) / sympy.Rational(step).q))
+        derivative = mode.derivatives["R_w"]
+        if derivative == 0:
+            still += 1
+            assert abs(central) < 1e-25 * abs(z) / R_w, (z, central)
+        else:
+            assert abs(derivative - central) <= 1e-6 * abs(central), (z, derivative, central)
+    assert still >= 2

@@ -204,7 +204,7 @@ def sensitivities(
         balanced = BalancedSystem.of(point.numeric)
         derivatives = {p: _balanced_derivative(balanced, matrix_derivative(point.space, p, point.parameters))
                        for p in wrt if p in point.system.parameters}
-        modes = _mode_sensitivities(balanced, derivatives, point.parameters, point.exact) if "modes" in of else None
+        modes = _mode_sensitivities(balanced, derivatives, point, wrt) if "modes" in of else None
         gains = _gain_sensitivities(point, balanced, derivatives) if "dc_gain" in of else None
     energy = None
     if "energy" in of:
@@ -220,19 +220,27 @@ def sensitivities(
     return Sensitivities(tuple(wrt), values, modes, gains, energy, scenario)
 
 
-def _mode_sensitivities(balanced, derivatives, values, exact=None) -> tuple[EigenvalueSensitivity, ...]:
+def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSensitivity, ...]:
+    """Eigenvalue derivatives in doubles, those of simple eigenvalues decided at 60 and 90 digits where the
+    model is small enough (:func:`~ehspcs_sym.analysis.precise_modes.precise_eigenvalue_derivatives`)."""
     from ehspcs_sym.analysis.linear import resolved_eigenvalues
+    from ehspcs_sym.analysis.precise_modes import precise_eigenvalue_derivatives
 
+    values = point.parameters
     changes = {}
     eigenvalues = None
     for name, derivative in derivatives.items():
         eigenvalues, changes[name] = eigenvalue_derivatives(balanced, derivative)
-    eigenvalues = resolved_eigenvalues(eigenvalues, balanced, exact)  # (a damping below double precision decided)
+        decided = precise_eigenvalue_derivatives(point.space, symbolic_derivative(point.space, name), values,
+                                                 eigenvalues, balanced.scaling, name)
+        for index, change in (decided or {}).items():
+            changes[name][index] = change
+    eigenvalues = resolved_eigenvalues(eigenvalues, balanced, point.exact)  # (a damping below double precision decided)
     result = []
     for i, value in enumerate(eigenvalues):
         d = {name: complex(changes[name][i]) for name in derivatives}
         modulus = abs(value)
-        normalised = {name: None if modulus == 0 else float(values[name] * (value.conjugate() * d[name]).real / modulus**2)
+        normalised = {name: None if modulus == 0 else float(values[name] * (value.conjugate() * d[name]).real / modulus**2) + 0.0
                       for name in derivatives}
         result.append(EigenvalueSensitivity(complex(value), d, normalised))
     return tuple(result)

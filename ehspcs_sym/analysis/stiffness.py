@@ -50,23 +50,48 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
         lines.append(f"nonlinear {element.name}: {what} = {slope:.4g} at {own.name} = {at:.4g}")
         if local is not None:
             found.append((element.name, local))
-    eigenvalues = np.linalg.eigvals(numeric.A) if numeric.A.size else np.array([])
+    eigenvalues, unresolved = _operating_eigenvalues(space, numeric, system.graph.parameter_values)
     fastest = float(np.abs(eigenvalues).max()) if eigenvalues.size else 0.0
     warnings = []
     for name, local in found:
         nearest = _nearest(eigenvalues, local)
-        lines.append(f"  {name}: its eigenvalue {complex(nearest):.4g} 1/s (the one nearest its local estimate, "
+        lines.append(f"  {name}: its eigenvalue {_shown(nearest)} 1/s (the one nearest its local estimate, "
                      f"-slope x the stiffness of the storages it acts on, {local:.4g} 1/s)" if nearest is not None else
                      f"  {name}: local estimate {local:.4g} 1/s, no eigenvalue of A within a factor 3")
         if nearest is not None and abs(nearest) > FAST:
             warnings.append(f"the regularisation of {name} introduces an eigenvalue of {abs(nearest):.3g} 1/s at the operating "
                             f"point, faster than {FAST:g} 1/s: too steep for a fixed step; widen its band or width")
     if lines:
-        lines.append("eigenvalues at the operating point: " + ", ".join(f"{complex(v):.4g}" for v in sorted(eigenvalues, key=abs)))
+        lines.append("eigenvalues at the operating point: " + (", ".join(_shown(v) for v in sorted(eigenvalues, key=abs))
+                                                                if unresolved is None else f"not listed: {unresolved}"))
     if lines and fastest > FAST and not warnings:
         warnings.append(f"an eigenvalue of {fastest:.3g} 1/s at the operating point is faster than {FAST:g} 1/s: a "
                         "regularisation is too steep for a fixed step; widen its band or width")
     return lines, warnings
+
+
+def _operating_eigenvalues(space, numeric, values) -> tuple[np.ndarray, str | None]:
+    """The eigenvalues of the balanced A, those in its null space exactly 0 once the count is checked
+    (:func:`~ehspcs_sym.analysis.zero_modes.check_zero_modes`): the rig's integrator was printed as
+    ``6.502e-30+0j``, a positive rounding of its exact 0.  When the check refuses (a slow mode that
+    double precision cannot tell from 0 beside a 1e9 1/s one), the plain eigenvalues still name the
+    fast modes, and the reason replaces the list."""
+    if not numeric.A.size:
+        return np.array([]), None
+    from ehspcs_sym.analysis.linear import AnalysisError, BalancedSystem, eigen
+    from ehspcs_sym.analysis.zero_modes import check_zero_modes
+
+    try:
+        check_zero_modes(space, numeric, values)
+    except AnalysisError as refused:
+        return np.linalg.eigvals(numeric.A), str(refused)
+    return eigen(BalancedSystem.of(numeric))[0], None
+
+
+def _shown(value: complex) -> str:
+    """``-3.426`` for a real eigenvalue, ``-0.01131+8.22e+05j`` for a complex one."""
+    value = complex(value)
+    return f"{value.real:.4g}" if value.imag == 0 else f"{value.real:.4g}{value.imag:+.4g}j"
 
 
 def _nearest(eigenvalues: np.ndarray, local: float):

@@ -1,0 +1,97 @@
+"""Eigenvalue derivatives decided at 60 and 90 digits, where the doubles give rounding noise of an exact 0.
+
+The rig's load side is hydraulically held at its operating point (valves
+closed, piston on its stops): its modes do not depend on the motor's winding
+resistance ``R_w`` at all, but ``w^T dA v`` in doubles gives normalised
+sensitivities of 1e-31 to 1e-36 for them, noise printed as numbers.  Here, for
+models of at most :data:`~ehspcs_sym.analysis.precise_gains.RESOLVE_MAX_STATES`
+states, ``A`` and ``dA/d theta`` are evaluated from their sympy entries at each
+precision, balanced by the doubles' powers of two, and
+
+    d lambda_i = (w_i dA v_i) / (w_i v_i)
+
+with the left and right eigenvectors of mpmath; the real and imaginary parts
+are decided by :func:`~ehspcs_sym.analysis.precise_gains.decide` against the
+scale ``|dA| |w_i| |v_i| / |w_i v_i|`` (a number when the precisions agree, 0
+when both are far below it).  Eigenvalues that are repeated (closer than
+1e-20 of their modulus at 90 digits) are left to the doubles' group rule.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import sympy
+
+from ehspcs_sym.analysis.linear import AnalysisError
+from ehspcs_sym.analysis.precise_gains import HIGH, LOW, RESOLVE_MAX_STATES, decide
+from ehspcs_sym.statespace import StateSpace
+
+
+def _balanced_matrix(entries: Mapping, n: int, point: Mapping, digits: int, scaling):
+    import mpmath
+
+    with mpmath.workdps(digits):
+        t = [mpmath.mpf(float(v)) for v in scaling]
+        matrix = mpmath.zeros(n, n)
+        for (r, c), entry in entries.items():
+            matrix[r, c] = mpmath.mpmathify(sympy.N(entry.xreplace(point), digits + 10)) * t[c] / t[r]
+        return matrix
+
+
+def precise_eigenvalue_derivatives(space: StateSpace, derivative: StateSpace, values: Mapping[str, float],
+                                   eigenvalues: np.ndarray, scaling: np.ndarray, parameter: str) -> dict[int, complex] | None:
+    """``{index: d lambda / d theta}`` for the simple eigenvalues among ``eigenvalues`` (the doubles' order),
+    decided at two precisions; None above the size limit.
+
+    Raises
+    ------
+    AnalysisError
+        When a derivative can be neither told from 0 nor agreed on at the two precisions.
+    """
+    import mpmath
+
+    from ehspcs_sym.analysis.zero_modes import _exact_point
+
+    n = len(space.states)
+    if n == 0 or n > RESOLVE_MAX_STATES:
+        return None
+    point = _exact_point(space, values)
+    levels = []
+    for digits in (LOW, HIGH):
+        A = _balanced_matrix(space.entries["A"], n, point, digits, scaling)
+        dA = _balanced_matrix(derivative.entries["A"], n, point, digits, scaling)
+        with mpmath.workdps(digits):
+            E, left, right = mpmath.eig(A, left=True, right=True)
+            found = []
+            for i in range(n):
+                w, v = left[i, :], right[:, i]
+                inner = (w * v)[0, 0]
+                change = (w * dA * v)[0, 0] / inner
+                scale = mpmath.mnorm(dA, "f") * mpmath.mnorm(w, "f") * mpmath.mnorm(v, "f") / abs(inner)
+                found.append((E[i], change, scale))
+        levels.append(found)
+    return _matched(levels, eigenvalues, parameter)
+
+
+def _matched(levels, eigenvalues: np.ndarray, parameter: str) -> dict[int, complex]:
+    import mpmath
+
+    result = {}
+    with mpmath.workdps(HIGH):
+        high_values = [value for value, _, _ in levels[1]]
+        for index, value in enumerate(eigenvalues):
+            target = mpmath.mpc(complex(value))
+            near = [min(range(len(level)), key=lambda i: abs(level[i][0] - target)) for level in levels]
+            modulus = max(abs(high_values[near[1]]), mpmath.mpf(10) ** -300)
+            if any(abs(other - high_values[near[1]]) <= mpmath.mpf(10) ** -20 * modulus
+                   for i, other in enumerate(high_values) if i != near[1]):
+                continue  # a repeated eigenvalue: the doubles' group rule
+            (_, low, _), (_, high, scale) = levels[0][near[0]], levels[1][near[1]]
+            parts = [decide(low.real, high.real, scale), decide(low.imag, high.imag, scale)]
+            if any(part is None for part in parts):
+                raise AnalysisError(f"the derivative of the eigenvalue {complex(value):.6g} by {parameter} cannot be decided at "
+                                    f"{LOW} and {HIGH} digits (it is {mpmath.nstr(high, 4)} and {mpmath.nstr(low, 4)})")
+            result[index] = complex(float(parts[0]), float(parts[1]))
+    return result
