@@ -361,7 +361,12 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
                                 plot=bool(args.plot))
     if png is not None:
         write_file(args.plot, png)
-    _json(result.as_json()) if args.json else sys.stdout.write(analysis_text(name, result))
+    if args.json:
+        _json(result.as_json())
+        for reason in result.null_reasons():
+            sys.stderr.write(f"ehspcs-gen: warning: {reason}\n")
+    else:
+        sys.stdout.write(analysis_text(name, result))
     return 0
 
 

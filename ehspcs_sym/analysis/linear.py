@@ -48,10 +48,16 @@ if TYPE_CHECKING:
     from ehspcs_sym.analysis.zero_modes import ExactMatrices
 
 _RANK_FACTOR = 1e3
+_BASIS_CONDITION = 1e10  # cond(V) above which the eigenvectors are not used as a basis (V is not inverted)
+_DEFECTIVE_OVERLAP = 1e-7  # |w_i^H v_i| of unit eigenvectors at or below which lambda_i is defective
 
 
 class AnalysisError(EhspcsError):
     """The requested analysis does not apply to this model or these options."""
+
+
+class DefectiveZeroError(AnalysisError):
+    """The zero eigenvalue of ``A`` is defective (a chain of integrators): ``A`` has no Drazin inverse of index 1."""
 
 
 def did_you_mean(name: str, valid: Sequence[str], what: str) -> AnalysisError:
@@ -114,14 +120,18 @@ class Mode:
 
     ``natural_frequency_Hz = |lambda| / 2 pi``; ``damping_ratio = -Re(lambda) / |lambda|``
     (None for lambda = 0); ``time_constant_s = 1 / |Re(lambda)|`` (None when the
-    real part is 0); ``participation``: state name -> factor (sums to 1).
+    real part is 0); ``participation``: state name -> factor (sums to 1), None
+    for a ``defective`` eigenvalue (fewer eigenvectors than its ``multiplicity``:
+    a chain of integrators), which has no eigenvector basis.
     """
 
     eigenvalue: complex
     natural_frequency_Hz: float
     damping_ratio: float | None
     time_constant_s: float | None
-    participation: dict[str, float]
+    participation: dict[str, float] | None
+    multiplicity: int = 1
+    defective: bool = False
 
     def as_json(self) -> dict:
         return {
@@ -185,6 +195,7 @@ class LinearAnalysis:
     zeros: np.ndarray
     dc_gain: float | None
     reduction: Reduction | None = None
+    dc_gain_note: str | None = None  # why dc_gain is None
 
     def as_json(self) -> dict:
         result = {
@@ -197,6 +208,23 @@ class LinearAnalysis:
         if self.reduction is not None:
             result["reduction"] = self.reduction.as_json()
         return result
+
+    def null_reasons(self) -> list[str]:
+        """Why a value of :meth:`as_json` is null where it is not obvious (the JSON keeps its keys; the CLI
+        prints these as warnings): a defective eigenvalue's participation, an infinite or undecided DC gain."""
+        reasons = []
+        defective = [i for i, m in enumerate(self.modes, 1) if m.defective]
+        if defective:
+            first = self.modes[defective[0] - 1]
+            reasons.append(f"modes {', '.join(map(str, defective))}: participation is null: the eigenvalue "
+                           f"{first.eigenvalue.real:g} of multiplicity {first.multiplicity} is defective (a chain of "
+                           "integrators): it has no eigenvector basis" if len(defective) == first.multiplicity else
+                           f"modes {', '.join(map(str, defective))}: participation is null: defective eigenvalues "
+                           "(no eigenvector basis)")
+        if self.frequency_response is not None and self.dc_gain is None and self.dc_gain_note and (
+                defective or not self.dc_gain_note.endswith("of order 1)")):  # a simple pole at 0: null says it
+            reasons.append(f"dc_gain is null: {self.dc_gain_note}")
+        return reasons
 
 
 @dataclass(frozen=True)
@@ -218,17 +246,38 @@ class AnalysisOptions:
 
 
 # -- modes ---------------------------------------------------------------------------
-def eigen(balanced: BalancedSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(lambda, V, W)`` of ``A_b`` with ``W = V^-1``; null-space eigenvalues set to 0."""
+def eigen(balanced: BalancedSystem, zero_multiplicity: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(lambda, V, W)`` of ``A_b``: ``W = V^-1`` when the eigenvectors are a basis; null-space eigenvalues set to 0.
+
+    ``zero_multiplicity``: the algebraic multiplicity of 0 when it is known exactly
+    (:func:`zero_multiplicity`), so that a chain of ``k`` integrators (a Jordan
+    block, whose computed eigenvalues scatter by ``(eps |A|)^(1/k)``) gives ``k``
+    zeros; otherwise the numerical nullity decides.  A defective eigenvalue has
+    fewer eigenvectors than its multiplicity and ``V`` is singular: ``W`` is then
+    made of the left eigenvectors scaled to ``w_i v_i = 1``, and its rows are NaN
+    for the eigenvalues whose left and right eigenvectors are orthogonal (no
+    eigenvector basis, no participation factors); ``V`` is never inverted then.
+    """
     values, vectors = np.linalg.eig(balanced.A)
     nullity = int(np.sum(np.linalg.svd(balanced.A, compute_uv=False) <= balanced.rank_tolerance))
-    if nullity:
+    values = values.copy()
+    if zero_multiplicity:
+        values[np.argsort(np.abs(values))[:zero_multiplicity]] = 0.0
+    elif nullity:
         smallest = np.argsort(np.abs(values))[:nullity]
-        values = values.copy()
         values[smallest[np.abs(values[smallest]) <= balanced.rank_tolerance]] = 0.0
     order = np.lexsort((values.imag, np.abs(values)))
     values, vectors = values[order], vectors[:, order]
-    return values, vectors, np.linalg.inv(vectors)
+    if np.linalg.cond(vectors) < _BASIS_CONDITION:
+        return values, vectors, np.linalg.inv(vectors)
+    # the left eigenvector of lambda_i: the left singular vector of A - lambda_i I of its smallest singular value
+    identity = np.eye(len(values))
+    left_vectors = np.column_stack([np.linalg.svd(balanced.A - value * identity)[0][:, -1] for value in values])
+    overlap = np.einsum("ki,ki->i", left_vectors.conj(), vectors)  # w_i^H v_i of unit vectors
+    defective = np.abs(overlap) <= _DEFECTIVE_OVERLAP
+    left = left_vectors.conj().T / np.where(defective, 1.0, overlap)[:, None]
+    left[defective] = np.nan
+    return values, vectors, left
 
 
 def resolved_eigenvalues(values: np.ndarray, balanced: BalancedSystem, exact: "ExactMatrices | None") -> np.ndarray:
@@ -263,12 +312,22 @@ def resolved_eigenvalues(values: np.ndarray, balanced: BalancedSystem, exact: "E
     return values
 
 
+def zero_multiplicity(exact: "ExactMatrices | None") -> int | None:
+    """The algebraic multiplicity of the eigenvalue 0 of the exact ``A`` (the lowest power of ``s`` in
+    its characteristic polynomial), or None without exact rational matrices."""
+    polynomial = getattr(exact, "characteristic_polynomial", None)
+    if polynomial is None:
+        return None
+    coefficients = polynomial()
+    return next(i for i, c in enumerate(reversed(coefficients)) if c != 0)
+
+
 def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None,
           exact: "ExactMatrices | None" = None) -> tuple[Mode, ...]:
-    """The modes of ``A``, slowest first (by ``|lambda|``); ``exact`` decides dampings below double
-    precision (:func:`resolved_eigenvalues`)."""
+    """The modes of ``A``, slowest first (by ``|lambda|``); ``exact`` gives the multiplicity of 0 and decides
+    dampings below double precision (:func:`resolved_eigenvalues`); a defective mode has no participation factors."""
     balanced = balanced or BalancedSystem.of(numeric)
-    values, right, left = eigen(balanced)
+    values, right, left = eigen(balanced, zero_multiplicity(exact))
     values = resolved_eigenvalues(values, balanced, exact)
     weights = np.abs(right * left.T)  # |v_ki w_ik|, column i per mode
     result = []
@@ -276,14 +335,24 @@ def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None,
         modulus = abs(value)
         total = weights[:, i].sum()
         factors = weights[:, i] / total if total > 0 else weights[:, i]
+        defective = bool(np.isnan(total))
         result.append(Mode(
             eigenvalue=complex(value),
             natural_frequency_Hz=modulus / (2 * math.pi),
             damping_ratio=float(-value.real / modulus) + 0.0 if modulus > 0 else None,  # (+ 0.0: never -0)
             time_constant_s=float(1.0 / abs(value.real)) if value.real != 0 else None,
-            participation={name: float(f) for name, f in zip(numeric.states, factors)},
+            participation=None if defective else {name: float(f) for name, f in zip(numeric.states, factors)},
+            multiplicity=_multiplicity(values, i),
+            defective=defective,
         ))
     return tuple(result)
+
+
+def _multiplicity(values: np.ndarray, i: int) -> int:
+    """How many eigenvalues equal ``values[i]`` (0 exactly; others to 1e-9 relative)."""
+    if values[i] == 0:
+        return int(np.sum(values == 0))
+    return int(np.sum(np.abs(values - values[i]) <= 1e-9 * abs(values[i])))
 
 
 # -- frequency response, zeros, DC gain ---------------------------------------------
@@ -373,7 +442,7 @@ def drazin(balanced: BalancedSystem) -> tuple[np.ndarray, np.ndarray]:
     right, left = vt[null].T, u[:, null].T
     coupling = left @ right
     if np.linalg.cond(coupling) > 1e8:
-        raise AnalysisError("the zero eigenvalue of A is defective (a chain of integrators): no DC gain")
+        raise DefectiveZeroError("the zero eigenvalue of A is defective (a chain of integrators): no DC gain")
     projector = right @ np.linalg.solve(coupling, left)
     return np.linalg.inv(A + projector) - projector, projector
 
@@ -498,11 +567,29 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
     if getattr(exact, "transfer_is_zero", None) is not None and exact.transfer_is_zero(j, k):
         response = np.zeros_like(response)  # an identically 0 response, not its rounding noise (1e-17)
     reduction = None if options.reduce is None else _reduction(numeric, balanced, options.reduce, j, k, grid, response)
+    gain, note = origin_gain(balanced, j, k, exact)
     return LinearAnalysis(
         modes=found,
         frequency_response=FrequencyResponse(numeric.inputs[j], numeric.outputs[k], grid, response),
         poles=poles,
         zeros=zeros(balanced, j, k, exact),
-        dc_gain=dc_gain(balanced, j, k, exact),
+        dc_gain=gain,
         reduction=reduction,
+        dc_gain_note=note,
     )
+
+
+def origin_gain(balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | None" = None) -> tuple[float | None, str | None]:
+    """``G_kj(0)`` (:func:`dc_gain`) and, when it is None, why: the order of the pole at 0 comes from the
+    exact transfer function where there is one (:meth:`~ehspcs_sym.analysis.zero_modes.ExactMatrices.origin_order`),
+    which also gives the finite gain of a pair that does not see a chain of integrators."""
+    origin = exact.origin_order(j, k) if hasattr(exact, "origin_order") else None
+    if origin is not None and origin[0] > 0:
+        return None, f"infinite (a pole at s = 0 of order {origin[0]})"
+    try:
+        gain = dc_gain(balanced, j, k, exact)
+    except DefectiveZeroError as error:
+        if origin is None:
+            return None, f"undecided: {error} in double precision"
+        return (float(origin[1]) if origin[0] == 0 else 0.0), None
+    return gain, None if gain is not None else "infinite (a pole at s = 0 the pair sees)"

@@ -133,6 +133,9 @@ def _groups(values: np.ndarray, tolerance: float) -> list[list[int]]:
 def eigenvalue_derivatives(balanced: BalancedSystem, derivative: BalancedSystem) -> tuple[np.ndarray, np.ndarray]:
     """``(lambda, d lambda)`` in the order of :func:`ehspcs_sym.analysis.linear.eigen`."""
     values, right, left = eigen(balanced)
+    if np.isnan(left).any():
+        raise AnalysisError("eigenvalue derivatives are undefined here: A has a defective eigenvalue (a chain of "
+                            "integrators, no eigenvector basis); --of dc_gain gives the DC gains alone")
     change = np.empty(len(values), dtype=complex)
     tolerance = 1e-8 * max(np.abs(values).max(), 1.0)
     for group in _groups(values, tolerance):
@@ -249,7 +252,7 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
 def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, ...]:
     """Every pair's DC gain and its derivatives, decided exactly or at two high precisions where the model
     allows (:attr:`~ehspcs_sym.analysis.operating_point.Linearisation.precise`), else in doubles."""
-    from ehspcs_sym.analysis.linear import dc_gain
+    from ehspcs_sym.analysis.linear import DefectiveZeroError, dc_gain, origin_gain
     from ehspcs_sym.analysis.precise_gains import UndecidedGain
 
     result = []
@@ -262,6 +265,10 @@ def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, 
                 gain = dc_gain(balanced, j, k, point.exact)
             except UndecidedGain as undecided:
                 result.append(GainSensitivity(input_name, output_name, None, none, none, str(undecided)))
+                continue
+            except DefectiveZeroError as error:
+                note = origin_gain(balanced, j, k, point.exact)[1] or f"{error}: its derivatives are undefined"
+                result.append(GainSensitivity(input_name, output_name, None, none, none, note))
                 continue
             if gain is None:
                 result.append(GainSensitivity(input_name, output_name, None, none, none))
@@ -297,7 +304,7 @@ def sensitivity_text(result: Sensitivities) -> str:
                   "| input -> output | DC gain | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
         for gain in result.dc_gain:
             value = "infinite" if gain.dc_gain is None else "0 (exactly)" if gain.dc_gain == 0 else f"{gain.dc_gain:.6g}"
-            value = "undecided" if gain.dc_gain is None and gain.note else value
+            value = "undecided" if gain.dc_gain is None and gain.note and not gain.note.startswith("infinite") else value
             cells = ["-" if gain.normalised[p] is None else f"{gain.normalised[p]:.4g}" for p in names]
             lines.append(f"| {gain.input} -> {gain.output} | {value} | " + " | ".join(cells) + " |")
         lines.append("")

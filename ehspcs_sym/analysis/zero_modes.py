@@ -126,6 +126,33 @@ class ExactMatrices:
             return None
         return right * coupling.inv() * left
 
+    @cached_property
+    def _characteristic(self) -> list:
+        return list(self.A.charpoly())
+
+    def characteristic_polynomial(self) -> list:
+        """The coefficients of ``det(s I - A)``, highest power first, over the rationals."""
+        return self._characteristic
+
+    def origin_order(self, j: int, k: int) -> tuple[int, sympy.Rational]:
+        """``(m, g)`` with ``G_kj(s) = g s^-m (1 + O(s))`` near ``s = 0``: ``m > 0`` a pole at 0 of order
+        ``m``, ``m = 0`` a finite DC gain ``g``, ``m < 0`` a DC gain of 0 (``(0, 0)`` when ``G = 0``).
+
+        ``G = N / D`` with ``D(s) = det(s I - A)`` and, since ``det(s I - A + b c) = D(s) (1 + c (s I - A)^-1 b)``,
+        ``N = d D + det(s I - (A - b c)) - D``: exact at any multiplicity of 0 (a chain of integrators too)."""
+        from sympy.polys.domains import QQ
+
+        b, c, d = self._column(j), self._row(k), self.D.extract([k], [j]).to_Matrix()[0, 0]
+        denominator = self._characteristic
+        shifted = list((self.A - b * c).charpoly())
+        numerator = [QQ.from_sympy(sympy.Rational(d)) * p + q - p for p, q in zip(denominator, shifted)]
+        low_d = _lowest_power(denominator)
+        low_n = _lowest_power(numerator)
+        if low_n is None:
+            return 0, sympy.Integer(0)
+        ratio = QQ.to_sympy(numerator[-1 - low_n]) / QQ.to_sympy(denominator[-1 - low_d])
+        return low_d - low_n, ratio
+
     def origin_pole_seen(self, j: int, k: int) -> bool | None:
         """True when the pole at 0 reaches output ``k`` from input ``j`` (an infinite DC gain): the
         residue ``c P b`` is not 0; False when it is or A is regular; None for a defective zero
@@ -149,6 +176,11 @@ class ExactMatrices:
             solved = (self.A + projector).lu_solve(b) - projector * b
         gain = (self.D.extract([k], [j]) - self._row(k) * solved).to_Matrix()[0, 0]
         return float(sympy.Rational(gain))
+
+
+def _lowest_power(coefficients: list) -> int | None:
+    """The lowest power of ``s`` with a non-zero coefficient (highest power first), None for 0."""
+    return next((i for i, c in enumerate(reversed(coefficients)) if c != 0), None)
 
 
 def _exact_point(space: StateSpace, values: Mapping[str, float]) -> dict:

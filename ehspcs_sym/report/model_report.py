@@ -84,7 +84,7 @@ def model_report_sections(point: Linearisation, options: AnalysisOptions = Analy
     if analysis.frequency_response is not None:
         response = analysis.frequency_response
         plots["linear.png"] = LinearPlot(point.numeric, analysis)
-        gain = "infinite" if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
+        gain = (analysis.dc_gain_note or "infinite") if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
         parts.append(f"{heading} Bode and step response\n\n![Bode, poles and zeros, step](linear.png)\n\n"
                      f"`{response.input}` -> `{response.output}`: DC gain {gain}, "
                      f"{len(analysis.zeros)} finite zeros, {len(analysis.poles)} poles.\n")

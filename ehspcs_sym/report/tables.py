@@ -18,8 +18,11 @@ def modes_table(analysis: LinearAnalysis, top: int = 2) -> str:
     for k, mode in enumerate(analysis.modes, 1):
         z = mode.eigenvalue
         value = f"{z.real:.6g}" + (f" {'+' if z.imag >= 0 else '-'} {abs(z.imag):.6g}j" if z.imag else "")
-        main = sorted(mode.participation.items(), key=lambda item: -item[1])[:top]
-        states = ", ".join(f"{name} ({factor:.2f})" for name, factor in main)
+        if mode.participation is None:
+            states = f"defective (multiplicity {mode.multiplicity}): no eigenvector basis"
+        else:
+            main = sorted(mode.participation.items(), key=lambda item: -item[1])[:top]
+            states = ", ".join(f"{name} ({factor:.2f})" for name, factor in main)
         lines.append(f"| {k} | {value} | {_number(mode.natural_frequency_Hz)} | {_number(mode.damping_ratio)} "
                      f"| {_number(mode.time_constant_s)} | {states} |")
     return "\n".join(lines) + "\n"
@@ -30,7 +33,7 @@ def analysis_text(name: str, analysis: LinearAnalysis) -> str:
     parts = [f"{name}: {len(analysis.modes)} modes (slowest first)\n", modes_table(analysis)]
     response = analysis.frequency_response
     if response is not None:
-        gain = "infinite (a pole at s = 0 the pair sees)" if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
+        gain = analysis.dc_gain_note or "infinite (a pole at s = 0 the pair sees)" if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
         parts.append(f"\n{response.input} -> {response.output}: DC gain {gain}; "
                      f"{len(analysis.zeros)} finite zeros; {len(analysis.poles)} poles\n")
         parts.append("\n| f [Hz] | magnitude | phase [deg] |\n|---|---|---|\n")

@@ -1,0 +1,96 @@
+"""A chain of integrators (a defective zero eigenvalue): modes without an eigenvector basis, the order of the
+pole at 0 as the DC gain's reason, and the frequency response for w > 0 against the hand transfer function."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from ehspcs_sym.analysis.analyse import analyse
+from ehspcs_sym.analysis.linear import AnalysisOptions
+
+MASS = 2.0
+
+
+def _model(tmp_path, integrators: str, output: str, damper: bool = False):
+    """A force on a mass (momentum p) on a 1-junction, with optional damper b = 3 and integrators after it."""
+    bonds = '["Fs -> j", "j -> m1"' + (', "j -> b1"' if damper else "") + "]"
+    text = f'''format = "ehspcs-bondgraph/1"
+name = "chain"
+bonds = {bonds}
+[parameters]
+m = {MASS}
+b = 3.0
+[inputs]
+F = {{ unit = "N" }}
+[elements]
+Fs = {{ kind = "Se", input = "F" }}
+j = {{ kind = "1" }}
+m1 = {{ kind = "I", value = "m", state = "p" }}
+{'b1 = { kind = "R", value = "b" }' if damper else ""}
+[integrators]
+{integrators}
+[outputs]
+out = "{output}"
+'''
+    path = tmp_path / "chain.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("integrators, output, order", [
+    ('x = "f(m1)"', "x", 2),                  # position of a pushed mass: 1/(m s^2)
+    ('x = "f(m1)"\ny = "x"', "y", 3),         # one more integrator: 1/(m s^3)
+])
+def test_chain_of_integrators_modes_gain_and_response(tmp_path, integrators, output, order):
+    frequencies = (0.05, 0.7, 11.0)
+    _, result, _ = analyse(_model(tmp_path, integrators, output), options=AnalysisOptions(frequencies_Hz=frequencies))
+    assert [m.eigenvalue for m in result.modes] == [0] * order
+    assert all(m.defective and m.participation is None and m.multiplicity == order for m in result.modes)
+    assert result.dc_gain is None and result.dc_gain_note == f"infinite (a pole at s = 0 of order {order})"
+    for f, g in zip(frequencies, result.frequency_response.response):
+        hand = 1.0 / (MASS * (2j * math.pi * f) ** order)
+        assert abs(g - hand) <= 1e-12 * abs(hand)
+
+
+def test_defective_zero_beside_a_damped_mode(tmp_path):
+    """p' = -(b/m) p + F, x' = p/m, y' = x: 0 twice with one eigenvector, and -b/m whose left eigenvector is
+    (1, 0, 0), so only p participates in it; G = 1/(s (m s + b)) has a simple pole at 0."""
+    _, result, _ = analyse(_model(tmp_path, 'x = "f(m1)"\ny = "x"', "x", damper=True),
+                           options=AnalysisOptions(frequencies_Hz=(0.3,)))
+    slow, fast = result.modes[:2], result.modes[2]
+    assert all(m.defective and m.multiplicity == 2 for m in slow)
+    assert fast.eigenvalue == pytest.approx(-3.0 / MASS, rel=1e-12) and not fast.defective
+    assert fast.participation == pytest.approx({"p": 1.0, "x": 0.0, "y": 0.0}, abs=1e-12)
+    assert result.dc_gain_note == "infinite (a pole at s = 0 of order 1)"
+    s = 2j * math.pi * 0.3
+    assert result.frequency_response.response[0] == pytest.approx(1 / (s * (MASS * s + 3.0)), rel=1e-12)
+
+
+def test_pair_that_does_not_see_the_chain_has_its_finite_gain(tmp_path):
+    """The source's own effort F as the output: G = 1 while A is a chain of integrators."""
+    _, result, _ = analyse(_model(tmp_path, 'x = "f(m1)"\ny = "x"', "e(Fs)"), options=AnalysisOptions(frequencies_Hz=(1.0,)))
+    assert result.dc_gain == 1.0 and result.dc_gain_note is None
+
+
+def test_cli_analyse_json_sensitivity_and_refusal(tmp_path):
+    path = _model(tmp_path, 'x = "f(m1)"\ny = "x"', "y")
+    run = [sys.executable, "-m", "ehspcs_sym.cli"]
+    done = subprocess.run(run + ["analyse", str(path), "--json", "--freq", "1"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["dc_gain"] is None and [m["participation"] for m in data["modes"]] == [None] * 3
+    assert done.stderr.splitlines() == [
+        "ehspcs-gen: warning: modes 1, 2, 3: participation is null: the eigenvalue 0 of multiplicity 3 is defective "
+        "(a chain of integrators): it has no eigenvector basis",
+        "ehspcs-gen: warning: dc_gain is null: infinite (a pole at s = 0 of order 3)"]
+    refused = subprocess.run(run + ["sensitivity", str(path), "--wrt", "m"], capture_output=True, text=True)
+    assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1
+    assert "defective eigenvalue" in refused.stderr
+    gains = subprocess.run(run + ["sensitivity", str(path), "--wrt", "m", "--of", "dc_gain", "--json"], capture_output=True, text=True)
+    assert gains.returncode == 0, gains.stderr
+    assert json.loads(gains.stdout)["dc_gain"][0]["note"] == "infinite (a pole at s = 0 of order 3)"
