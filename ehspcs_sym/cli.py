@@ -34,6 +34,11 @@ _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 class _Parser(argparse.ArgumentParser):
     """argparse that reports a usage error as one line, exit code 2, with a "did you mean" for a bad choice."""
 
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # "--h -1e-4" is a value the range check refuses, not an unknown option (argparse < 3.13 takes -1, -.5 only)
+        self._negative_number_matcher = re.compile(rf"^-{_NUMBER.pattern[len('[+-]?'):]}$")
+
     def error(self, message: str) -> None:  # type: ignore[override]
         bad = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
         if bad:
@@ -242,7 +247,8 @@ def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
         raise EhspcsError("--load does not apply to an open-loop run: drive the load input with --input F=SIGNAL")
     if args.json:
         raise EhspcsError("--json applies to the closed loop; an --input run writes its summary as text")
-    options = OpenLoopOptions(args.t_end or 2.0, args.h or 1e-4, args.integrator)
+    options = OpenLoopOptions(*(default if given is None else given for given, default in ((args.t_end, 2.0), (args.h, 1e-4))),
+                              args.integrator)
     outputs = [name.strip() for name in args.outputs.split(",")] if args.outputs else None
     summary, trajectory, png = run_open_loop(args.model, args.input, _assignments(args.set, "--set"), options,
                                              bool(args.plot), outputs)

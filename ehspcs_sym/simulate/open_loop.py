@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -74,10 +73,9 @@ class OpenLoopTrajectory:
 
 
 def _check(options: OpenLoopOptions) -> None:
-    for name in ("t_end", "h"):
-        value = getattr(options, name)
-        if not (math.isfinite(value) and value > 0):
-            raise EhspcsError(f"--{name.replace('_', '-')} {value}: must be a positive number of seconds")
+    from ehspcs_sym.simulate.scenarios import check_run_times
+
+    check_run_times(options.t_end, options.h)
     if options.integrator not in INTEGRATORS:
         raise EhspcsError(f"unknown integrator {options.integrator!r} (valid: {', '.join(INTEGRATORS)})")
 

@@ -60,16 +60,29 @@ class Scenario:
     def with_options(self, load: float | None = None, t_end: float | None = None, h: float | None = None) -> "Scenario":
         """A copy with the CLI's overrides; refuses non-positive or non-finite times."""
         changed = {k: v for k, v in {"load": load, "t_end": t_end, "h": h}.items() if v is not None}
-        for key in ("t_end", "h"):
-            if key in changed and not (np.isfinite(changed[key]) and changed[key] > 0):
-                raise EhspcsError(f"--{key.replace('_', '-')} {changed[key]}: must be a positive number of seconds")
+        result = replace(self, **changed)
+        check_run_times(result.t_end, result.h)
         if "load" in changed and not np.isfinite(changed["load"]):
             raise EhspcsError(f"--load {changed['load']}: must be a finite force in newtons")
-        result = replace(self, **changed)
-        steps = result.t_end / result.h
-        if steps < 1 or abs(steps - round(steps)) > 1e-6 * steps:  # the run would end at another time than asked
-            raise EhspcsError(f"--t-end {result.t_end:g}: must be a whole number (at least 1) of samples of --h {result.h:g} s")
         return result
+
+
+def check_run_times(t_end: float, h: float) -> None:
+    """Refuse a duration ``t_end`` or sample time ``h`` [s] that is not positive and finite, or a run that would end
+    at another time than asked (``t_end`` not a whole number, at least 1, of samples ``h``): the closed and the
+    open loop share it.
+
+    Raises
+    ------
+    EhspcsError
+        Naming the option (``--t-end``, ``--h``) and what it must be.
+    """
+    for flag, value in (("--t-end", t_end), ("--h", h)):
+        if not (np.isfinite(value) and value > 0):
+            raise EhspcsError(f"{flag} {value}: must be a positive number of seconds")
+    steps = t_end / h
+    if steps < 1 or abs(steps - round(steps)) > 1e-6 * steps:
+        raise EhspcsError(f"--t-end {t_end:g}: must be a whole number (at least 1) of samples of --h {h:g} s")
 
 
 SCENARIOS = {
