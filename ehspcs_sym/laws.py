@@ -123,8 +123,8 @@ def constants_proved(graph: BondGraph, values: Mapping[str, float]) -> bool:
     """
     if not all(map(math.isfinite, values.values())):
         return False
-    if any(_divides(o.expression) for o in (*graph.outputs, *graph.integrators)):
-        return False  # an output or integrator of its own may divide by a parameter: the general checks see it
+    if any(_divides(o.expression) for o in (*graph.outputs, *graph.integrators, *graph.stages)):
+        return False  # an output, integrator or stage of its own may divide by zero: the general checks see it
     constants = element_constants(graph)
     if constants is None:
         return False
@@ -180,7 +180,7 @@ def _evaluated_problems(
         if name not in proved:
             problems += context.energy(name, energy)
     modulated = any(e.kind in (ElementKind.MTF, ElementKind.MGY) for e in graph.elements)
-    own_divisions = any(_divides(o.expression) for o in (*graph.outputs, *graph.integrators))  # e(C1)/K with K = 0
+    own_divisions = any(_divides(o.expression) for o in (*graph.outputs, *graph.integrators, *graph.stages))  # e(C1)/K, K = 0
     if system.algebraic_loops or system.merged or modulated or own_divisions or context.solved_laws():
         problems += context.derived_denominators()
     return problems
@@ -247,8 +247,16 @@ class _Context:
         bonds = sorted(system.graph.bonds, key=lambda b: b.index not in solved)  # solved R laws first
         rows = [(f"the effort of {b.label()}", system.efforts[b.index]) for b in bonds]
         rows += [(f"the flow of {b.label()}", system.flows[b.index]) for b in bonds]
-        rows += [(f"the equation of d{s.name}/dt", e) for s, e in zip(system.states, system.rhs)]
+        rows += [(f"the equation of d{s.name}/dt", e) for s, e in zip(system.states, system.rhs) if s.kind != "integrator"]
         rows += [(f"output {n!r}", e) for n, e in zip(system.output_names, system.outputs)]
+        # an integrator's rate and a stage power are run from the operating point (rest): a state or input
+        # there in a denominator is a division by zero too (1/q_C: an infinite power; 1/p_L: an infinite rate)
+        at_point = [(f"integrator {s.name!r}", e) for s, e in zip(system.states, system.rhs) if s.kind == "integrator"]
+        at_point += [(f"stage {n!r}", e) for n, e in zip(system.stage_names, system.stage_powers)]
+        for name, expression in at_point:
+            for why in self._denominators(expression, self.numbers, say_point=True):
+                problems.append(f"{self.where}: {name} {why}")
+                break
         for name, expression in rows:
             for why in self._denominators(expression, self.numbers, parameters_only=True):
                 problems.append(f"{self.where}: {name} {why}")
@@ -288,8 +296,10 @@ class _Context:
         number = _evaluate(expression, values)
         return sympy.Float(number.real, 30) if _finite(number) else sympy.Integer(0)
 
-    def _denominators(self, expression: sympy.Expr, values, parameters_only: bool = False) -> Iterable[str]:
-        """``divides by zero`` lines for every denominator of ``expression`` that vanishes at ``values``."""
+    def _denominators(self, expression: sympy.Expr, values, parameters_only: bool = False,
+                      say_point: bool = False) -> Iterable[str]:
+        """``divides by zero`` lines for every denominator of ``expression`` that vanishes at ``values``
+        (``say_point``: one with a state or input in it says ``at the operating point``)."""
         parameters = set(self.system.parameter_symbols)
         seen = set()
         for node in sympy.preorder_traversal(expression):
@@ -301,6 +311,8 @@ class _Context:
             if _evaluate(node.base, values) == 0:
                 zero = sorted(s.name for s in node.base.free_symbols & parameters if self.numbers.get(s) == 0)
                 because = f" (with {', '.join(f'{n} = 0' for n in zero)})" if zero else ""
+                if say_point and not node.base.free_symbols <= parameters:
+                    because += " at the operating point"
                 yield f"divides by zero: {_short(node.base)} is 0{because}"
 
 

@@ -168,7 +168,8 @@ class _Reader:
         for stage in stages:
             if (why := check_name(stage.name, "stage name")) is not None:
                 self.problems.add(f"stage {stage.name!r}", why)
-        self._check_port_references(kinds, [*outputs, *integrators, *stages])
+        self._check_port_references(kinds, [*(("output", o) for o in outputs), *(("integrator", i) for i in integrators),
+                                            *(("stage", s) for s in stages)])
         order = self._state_order([*states.values(), *integrator_names])
         self.problems.raise_if_any()
         graph = BondGraph(
@@ -486,9 +487,10 @@ class _Reader:
                 self.problems.add(where, "duplicate name: an output may share a name only with the state it equals")
         return outputs
 
-    def _check_port_references(self, kinds: Mapping[str, ElementKind], expressions: list[Output]) -> None:
-        """``e(X)``/``f(X)`` need a one-port, ``e`` of a 0- or ``f`` of a 1-junction."""
-        for output in expressions:
+    def _check_port_references(self, kinds: Mapping[str, ElementKind], expressions: list[tuple[str, Output]]) -> None:
+        """``e(X)``/``f(X)`` need a one-port, ``e`` of a 0- or ``f`` of a 1-junction (``expressions``: (what, expression),
+        what being ``output``, ``integrator`` or ``stage``)."""
+        for what, output in expressions:
             for symbol in output.expression.free_symbols:
                 port, _, element = symbol.name.partition("(")
                 element = element.rstrip(")")
@@ -498,7 +500,7 @@ class _Reader:
                 common = {ElementKind.ZERO: "e", ElementKind.ONE: "f"}.get(kind)
                 if kind.is_two_port or (kind.is_junction and port != common):
                     self.problems.add(
-                        f"output {output.name!r}",
+                        f"{what} {output.name!r}",
                         f"{symbol.name} is ambiguous: use e()/f() of a one-port, e() of a 0- or f() of a 1-junction",
                     )
 
