@@ -365,6 +365,10 @@ class _Reader:
         if len(keys) > 1:
             self.problems.add(where, "give at most one of 'effort' or 'flow'")
             return None
+        if keys and "value" in spec:  # the law would win and the value be silently ignored
+            self.problems.add(where, f"'value' and '{keys[0]}' both give its law ('{keys[0]}' would silently win): keep "
+                                     f"'{keys[0]}' and remove 'value', or keep 'value' alone for the linear law")
+            return None
         if not keys:
             if "energy" in spec:
                 self.problems.add(where, "'energy' goes with an explicit 'effort' (C) or 'flow' (I) law")
