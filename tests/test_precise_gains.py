@@ -271,3 +271,57 @@ def test_the_rigs_eigenvalue_derivatives_match_central_differences_at_60_digits(
         else:
             assert abs(derivative - central) <= 1e-6 * abs(central), (z, derivative, central)
     assert still >= 2
+
+
+CHAIN_AND_RC = """\
+format = "ehspcs-bondgraph/1"
+name = "chain_and_rc"
+bonds = ["E -> r", "r -> R1", "r -> C1", "F -> j", "j -> M1"]
+[parameters]
+R = { value = 10.0, unit = "ohm" }
+C = { value = 1e-3, unit = "F" }
+m = { value = 2.0, unit = "kg" }
+[inputs]
+E = { unit = "V" }
+F = { unit = "N" }
+[elements]
+E = { kind = "Se", input = "E" }
+F = { kind = "Se", input = "F" }
+r = { kind = "1" }
+j = { kind = "1" }
+R1 = { kind = "R", value = "R" }
+C1 = { kind = "C", value = "C", state = "q" }
+M1 = { kind = "I", value = "m", state = "p" }
+[integrators]
+x = "f(M1)"
+[outputs]
+u = "e(C1)"
+pos = "x"
+"""
+
+
+def test_a_chain_of_integrators_gives_infinite_gains_where_seen_and_exact_ones_elsewhere(tmp_path, capsys):
+    """A free mass (position a double integrator: a defective zero eigenvalue) beside an RC: was refused as a
+    whole ('no DC gain').  Oracle: sympy's exact transfer functions, G = 1/(m s^2) for F -> pos (infinite at 0)
+    and 1/(1 + R C s) for E -> u (1 at 0), through a chain the pair does not see."""
+    import json
+
+    from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.statespace import linearise
+
+    path = tmp_path / "chain.toml"
+    path.write_text(CHAIN_AND_RC)
+    space = linearise(compile_model(path))
+    s = sympy.Symbol("s")
+    from ehspcs_sym.graph import make_symbol
+
+    values = {make_symbol("R"): 10, make_symbol("C"): sympy.Rational(1, 1000), make_symbol("m"): 2}
+    G = (space.C * (s * sympy.eye(3) - space.A).inv() * space.B + space.D).xreplace(values)
+    pairs = {("E", "u"): None, ("F", "pos"): None}
+    for (i, o) in pairs:
+        pairs[(i, o)] = sympy.limit(G[space.outputs.index(o), space.inputs.index(i)], s, 0)
+    assert pairs[("E", "u")] == 1 and pairs[("F", "pos")] == sympy.oo
+    for (i, o), want in pairs.items():
+        assert main(["analyse", str(path), "--json", "--points", "3", "--input", i, "--output", o]) == 0
+        got = json.loads(capsys.readouterr().out)["dc_gain"]
+        assert got == (None if want == sympy.oo else float(want))
