@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import sympy
 from sympy.solvers.solveset import NonlinearError
 
-from ehspcs_sym.budget import MAX_TORN_VARIABLES, BudgetError, bounded_cancel, require_size
+from ehspcs_sym.budget import MAX_TORN_VARIABLES, BudgetError, bounded_cancel, expanded_terms, node_count, require_size
 from ehspcs_sym.causality import CausalGraph, StorageCausality
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.energy_law import integrate_law
@@ -36,6 +36,11 @@ from ehspcs_sym.errors import CausalityError
 from ehspcs_sym.graph import Bond, BondGraph, Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 
 log = logging.getLogger(__name__)
+
+MAX_CANCELLED_NODES = 200
+"""Nodes of a bond variable, once a merge is substituted into it, above which it is not put over one denominator."""
+MAX_GCD_TERMS = 16
+"""Terms of a numerator or denominator above which a merge's quotient is not reduced by a polynomial gcd."""
 
 
 @dataclass(frozen=True)
@@ -65,8 +70,9 @@ class Merge:
         Its co-energy variable (flow of an I, effort of a C) in the states.
     effective
         With a single independent storage ``j``: the combined constant
-        ``S_j + k**2 * S_dep`` referred to ``j`` (``k`` the modulus between
-        them); otherwise None.
+        ``S_j + sum_k k_k**2 * S_k`` of ``j`` and every storage merged into
+        it through a constant modulus ``k_k`` (the same for each of them);
+        otherwise None.
     """
 
     element: str
@@ -186,7 +192,8 @@ def derive_equations(causal: CausalGraph) -> SymbolicSystem:
         states, rhs = map(list, zip(*sorted(zip(states, rhs), key=lambda pair: position[pair[0].name]))) if states else ([], [])
     merged: list[Merge] = []
     if causal.derivative_storages:
-        merged, solution = _merge_derivative_storages(causal, states, rhs, efforts, flows)
+        merged, solution, rates = _merge_derivative_storages(causal, states, rhs, efforts, flows)
+        rhs = [rates.get(s.symbol, f) for s, f in zip(states, rhs)]  # the tied states' rates: solved already
         efforts, flows, rhs = (_substitute(exprs, solution) for exprs in (efforts, flows, rhs))
         ports = {**_port_values(graph, efforts, flows, _placeholders(graph)), **solution}
     outputs = [o.expression.xreplace(ports) for o in graph.outputs]
@@ -479,46 +486,152 @@ def _port_values(graph: BondGraph, efforts, flows, used: set[sympy.Symbol]) -> d
 
 
 def _substitute(expressions, solution):
-    """Apply a merge's solution; the rows it touches are put over a common denominator."""
+    """Apply a merge's solution; the rows it touches are put over a common denominator.
+
+    A row larger than :data:`MAX_CANCELLED_NODES` once substituted (the
+    bond variables along a long chain of merged storages, each a sum over
+    the storages beyond it) is kept as substituted: exact, its size that of
+    the bond structure, and every ``d_k`` in it already in reduced form.
+    ``cancel`` would expand it into a polynomial with a term per path.
+    """
     unknowns = set(solution)
-    return [sympy.factor_terms(bounded_cancel(e.xreplace(solution))) if e.free_symbols & unknowns else e for e in expressions]
+    return [_reduced(e.xreplace(solution)) if e.free_symbols & unknowns else e for e in expressions]
+
+
+def _reduced(expression: sympy.Expr) -> sympy.Expr:
+    if node_count(expression, MAX_CANCELLED_NODES) > MAX_CANCELLED_NODES:
+        return expression
+    return sympy.factor_terms(bounded_cancel(expression))
 
 
 # -- derivative causality -----------------------------------------------------------
-def _merge_derivative_storages(causal: CausalGraph, states, rhs, efforts, flows):
-    """Solve ``d_k = S_k * sum_j dz_k/dx_j * f_j`` for the derivative-storage outputs ``d_k``.
+@dataclass(frozen=True)
+class _DerivativeStorage:
+    """A storage in derivative causality: ``d = S * sum_x dz/dx * dx/dt`` over the states ``x`` its ``z`` uses."""
 
-    Returns the merges and the substitution ``{d_k: expression, eliminated state: S_k*z_k}``.
+    output: sympy.Symbol
+    constant: sympy.Expr
+    gradient: tuple[tuple[sympy.Symbol, sympy.Expr], ...]
+
+
+def _merge_derivative_storages(causal: CausalGraph, states, rhs, efforts, flows):
+    """Solve ``d_k = S_k * sum_j dz_k/dx_j * f_j(d)`` for the derivative-storage outputs ``d_k``.
+
+    The unknowns taken are the rates ``r_j = dx_j/dt`` of the states the
+    couplings use, not the ``d_k``: with ``P = [S_k dz_k/dx_j]`` and
+    ``f(d) = a + B d``, ``(I - B P) r = a`` has one row per such state
+    (one for any number of capacitors on one node, or of inertias geared to
+    one shaft), and ``d = P r``.  Sylvester's identity
+    ``det(I - P B) = det(I - B P)`` makes it the same solution as
+    ``(I - P B) d = P a``; every entry is kept in reduced rational form, so
+    a group of merged storages gives ``a / (1 + sum_k k_k**2 S_k / S_j)``
+    put over one denominator, the storages' constants summed once, never a
+    nest of ``1 - x/(1 + x)`` that cancels in doubles.
+
+    Returns the merges, the substitution ``{d_k: expression, eliminated
+    state: S_k*z_k}`` and the solved rates ``{x_j: dx_j/dt}`` (the state
+    equations of the storages merged into).
     """
     graph = causal.graph
     state_symbols = [s.symbol for s in states]
-    inputs = {make_symbol(i.name) for i in graph.inputs}
-    unknowns, equations, merges, eliminated = [], [], [], {}
+    dependents, merges, eliminated = [], [], {}
     for name in causal.derivative_storages:
         element = graph.element[name]
-        (bond,) = graph.bonds_of[name]
-        coupling = flows[bond.index] if element.kind is ElementKind.I else efforts[bond.index]
-        where = f"{graph.source}: element {name!r} (derivative causality)"
-        if element.law.linear_value is None:
-            raise CausalityError(f"{where}: a nonlinear storage cannot be merged; add a compliance or resistance")
-        if coupling.free_symbols & inputs:
-            raise CausalityError(f"{where}: its {'flow' if element.kind is ElementKind.I else 'effort'} follows an input, whose derivative is unknown")
-        if any(coupling.has(_derivative_output(n)) for n in causal.derivative_storages):
-            raise CausalityError(f"{where}: it is tied only to other derivative storages")
-        rate = sympy.Add(*(coupling.diff(x) * f for x, f in zip(state_symbols, rhs) if coupling.has(x)))
-        unknowns.append(_derivative_output(name))
-        equations.append(_derivative_output(name) - element.law.linear_value * rate)
+        coupling = _checked_coupling(causal, element, efforts, flows)
+        gradient = tuple((x, coupling.diff(x)) for x in state_symbols if coupling.has(x))
+        dependents.append(_DerivativeStorage(_derivative_output(name), element.law.linear_value, gradient))
         eliminated[make_symbol(element.state)] = element.law.linear_value * coupling
         merges.append(_describe_merge(graph, element, coupling, states))
+    rates = _tied_rates(graph, dependents, dict(zip(state_symbols, rhs)))
+    solution = {d.output: _derivative_value(d, rates) for d in dependents}
+    solution.update({k: v.xreplace(solution) for k, v in eliminated.items()})
+    merges = _with_group_constants(graph, merges)
+    for merge in merges:
+        log.info("merged %s into %s", merge.element, ", ".join(merge.into))
+    return merges, solution, {x: sympy.factor_terms(r) for x, r in rates.items()}
+
+
+def _derivative_value(storage: _DerivativeStorage, rates: Mapping[sympy.Symbol, sympy.Expr]) -> sympy.Expr:
+    """``d = S * sum_x dz/dx * r_x``; tied to one state, ``(S * dz/dx) * r_x``, each factor reduced.
+
+    (Putting the product over one denominator would only multiply out the
+    rate's numerator: its gcd with the rest is 1 in the generic case.)
+    """
+    if len(storage.gradient) == 1:
+        ((x, slope),) = storage.gradient
+        return bounded_cancel(storage.constant * slope) * rates[x]
+    return bounded_cancel(storage.constant * sympy.Add(*(slope * rates[x] for x, slope in storage.gradient)))
+
+
+def _checked_coupling(causal: CausalGraph, element: Element, efforts, flows) -> sympy.Expr:
+    """The co-energy variable of a derivative storage, refused unless it can be merged."""
+    graph, name = causal.graph, element.name
+    (bond,) = graph.bonds_of[name]
+    coupling = flows[bond.index] if element.kind is ElementKind.I else efforts[bond.index]
+    where = f"{graph.source}: element {name!r} (derivative causality)"
+    if element.law.linear_value is None:
+        raise CausalityError(f"{where}: a nonlinear storage cannot be merged; add a compliance or resistance")
+    if coupling.free_symbols & {make_symbol(i.name) for i in graph.inputs}:
+        raise CausalityError(f"{where}: its {'flow' if element.kind is ElementKind.I else 'effort'} follows an input, whose derivative is unknown")
+    if any(coupling.has(_derivative_output(n)) for n in causal.derivative_storages):
+        raise CausalityError(f"{where}: it is tied only to other derivative storages")
+    return coupling
+
+
+def _tied_rates(graph: BondGraph, dependents, rhs_of) -> dict[sympy.Symbol, sympy.Expr]:
+    """``dx/dt`` of every state a coupling uses, free of the ``d_k``: ``(I - B P) r = a`` solved exactly."""
+    tied = list(dict.fromkeys(x for d in dependents for x, _ in d.gradient))
+    unknowns = [sympy.Symbol(f"r[{x}]", real=True) for x in tied]
+    rate = dict(zip(tied, unknowns))
+    in_rates = {d.output: d.constant * sympy.Add(*(g * rate[x] for x, g in d.gradient)) for d in dependents}
+    equations = [r - rhs_of[x].xreplace(in_rates) for x, r in zip(tied, unknowns)]
     try:
         matrix, vector = sympy.linear_eq_to_matrix(equations, unknowns)
     except NonlinearError:
         raise CausalityError(f"{graph.source}: derivative-causality storages enter nonlinearly") from None
-    solution = {u: bounded_cancel(s) for u, s in zip(unknowns, matrix.LUsolve(vector))}
-    solution.update({k: v.xreplace(solution) for k, v in eliminated.items()})
-    for merge in merges:
-        log.info("merged %s into %s", merge.element, ", ".join(merge.into))
-    return merges, solution
+    values = _solve_reduced(matrix, vector)
+    if values is None:
+        names = ", ".join(str(d.output)[2:-1] for d in dependents)
+        raise CausalityError(f"{graph.source}: the storages in derivative causality ({names}) leave their states' rates undetermined")
+    return dict(zip(tied, values))
+
+
+def _solve_reduced(matrix: sympy.Matrix, vector: sympy.Matrix) -> list[sympy.Expr] | None:
+    """Gauss-Jordan elimination keeping every entry a reduced rational function; None if singular.
+
+    Each pivot step cancels what it writes, so the entries stay the size of
+    the minors they are, not the nested quotients of a symbolic LU.
+    """
+    n = matrix.rows
+    rows = [[bounded_cancel(matrix[i, j]) for j in range(n)] + [bounded_cancel(vector[i])] for i in range(n)]
+    for column in range(n):
+        pivot = next((i for i in range(column, n) if rows[i][column] != 0), None)
+        if pivot is None:
+            return None
+        rows[column], rows[pivot] = rows[pivot], rows[column]
+        head = rows[column][column]
+        rows[column] = [_quotient(v, head) for v in rows[column]]
+        for i in range(n):
+            factor = rows[i][column]
+            if i != column and factor != 0:
+                rows[i] = [bounded_cancel(a - factor * b) for a, b in zip(rows[i], rows[column])]
+    return [row[n] for row in rows]
+
+
+def _quotient(numerator: sympy.Expr, denominator: sympy.Expr) -> sympy.Expr:
+    """``numerator / denominator`` of two reduced rational functions, itself reduced when it is small.
+
+    With more than :data:`MAX_GCD_TERMS` terms on a side, the polynomial gcd
+    of the two (heuristic, in as many variables as the model has parameters)
+    costs seconds where it is nearly always 1: the quotient is then kept as
+    ``(n1*d2) / (d1*n2)``, factors the same on both sides cancelled and
+    nothing multiplied out.
+    """
+    if expanded_terms(numerator) <= MAX_GCD_TERMS and expanded_terms(denominator) <= MAX_GCD_TERMS:
+        return bounded_cancel(numerator / denominator)
+    n1, d1 = sympy.fraction(numerator)
+    n2, d2 = sympy.fraction(denominator)
+    return sympy.Mul(n1, d2) / sympy.Mul(d1, n2)
 
 
 def _describe_merge(graph: BondGraph, element: Element, coupling: sympy.Expr, states) -> Merge:
@@ -531,5 +644,20 @@ def _describe_merge(graph: BondGraph, element: Element, coupling: sympy.Expr, st
         if constant is not None:
             ratio = bounded_cancel(coupling * constant / used[0].symbol)
             if not ratio.free_symbols & {s.symbol for s in states}:
-                effective = sympy.factor_terms(constant + ratio**2 * element.law.linear_value)
+                effective = ratio**2 * element.law.linear_value  # this storage's share, referred to the independent one
     return Merge(element.name, into, coupling, effective)
+
+
+def _with_group_constants(graph: BondGraph, merges: list[Merge]) -> list[Merge]:
+    """Each merge's ``effective``: the independent storage's constant plus every share referred to it.
+
+    All the storages merged into one independent storage ``j`` through
+    constant moduli store ``(S_j + sum_k k_k**2 S_k) z_j**2 / 2``: that sum,
+    built once per group, is the combined constant reported for each.
+    """
+    shares: dict[str, list[sympy.Expr]] = {}
+    for merge in merges:
+        if merge.effective is not None:
+            shares.setdefault(merge.into[0], []).append(merge.effective)
+    combined = {j: sympy.factor_terms(sympy.Add(graph.element[j].law.linear_value, *s)) for j, s in shares.items()}
+    return [merge if merge.effective is None else replace(merge, effective=combined[merge.into[0]]) for merge in merges]
