@@ -195,6 +195,7 @@ def derive_equations(causal: CausalGraph) -> SymbolicSystem:
         merged, solution, rates = _merge_derivative_storages(causal, states, rhs, efforts, flows)
         rhs = [rates.get(s.symbol, f) for s, f in zip(states, rhs)]  # the tied states' rates: solved already
         efforts, flows, rhs = (_substitute(exprs, solution) for exprs in (efforts, flows, rhs))
+        _storage_rates(graph, states, rhs, efforts, flows)
         ports = {**_port_values(graph, efforts, flows, _placeholders(graph)), **solution}
     outputs = [o.expression.xreplace(ports) for o in graph.outputs]
     stages = [stage.expression.xreplace(ports) for stage in graph.stages]
@@ -218,6 +219,20 @@ def derive_equations(causal: CausalGraph) -> SymbolicSystem:
         stage_names=tuple(stage.name for stage in graph.stages),
         stage_powers=tuple(stages),
     )
+
+
+def _storage_rates(graph: BondGraph, states, rhs, efforts, flows) -> None:
+    """The bond variable of a storage in integral causality (``f`` of a C, ``e`` of an I) is its state's rate.
+
+    Written as the reduced ``dx/dt`` rather than the junction sum it was
+    derived from: once merged storages are substituted that sum is a
+    difference of terms nearly equal where the storage is small beside the
+    ones merged into it (1e-14 against 1), which cancels in doubles.
+    """
+    for state, rate in zip(states, rhs):
+        if state.element is not None:
+            (bond,) = graph.bonds_of[state.element]
+            (flows if state.kind == ElementKind.C.value else efforts)[bond.index] = rate
 
 
 def _stored_energy(causal: CausalGraph, element: Element, efforts, flows) -> sympy.Expr:

@@ -173,3 +173,16 @@ def test_a_long_gear_train_derives_in_seconds():
     J_eq, b_eq = _reflected(n)
     values = {_symbol(k): sympy.Rational(repr(v)) for k, v in system.graph.parameter_values.items()}
     assert _relative_error(float(numeric.A[0, 0]), float((-b_eq / J_eq).xreplace(values))) <= 1e-13
+
+
+def test_the_independent_storage_flow_is_its_reduced_rate():
+    """f of C0's bond is dq_C0/dt itself, not Q - e/R0 - sum f_Ck: at C0 = 1e-14 beside 1 F that sum cancels."""
+    capacitances = [1e-14, 1.0, 1.0]
+    system = _compile(parallel_capacitors(capacitances, resistance=3.0))
+    (bond,) = [b for b in system.graph.bonds if b.head == "C0"]
+    assert system.flows[bond.index] == system.rhs[0]
+    at = {"Q": 2.0, "q_C0": 1e-14, **system.graph.parameter_values}
+    f = sympy.lambdify([_symbol(n) for n in at], system.flows[bond.index])(*at.values())
+    C0, total = Fraction("1e-14"), Fraction("1e-14") + 2
+    exact = (C0 * 3 * 2 - Fraction(1e-14)) / (3 * total)  # (C0 R0 Q - q)/(R0 sum C)
+    assert _relative_error(f, float(exact)) <= 1e-13
