@@ -60,6 +60,17 @@ class UndecidedGain(AnalysisError):
     """A DC gain (or its derivative) that two precisions cannot tell from 0 nor agree on."""
 
 
+class RankChange(UndecidedGain):
+    """A DC gain's derivative by a parameter that moves a zero eigenvalue of A off 0.
+
+    The rank of A then changes with the parameter and the group inverse is not
+    differentiable there: ``dA^#`` of the formula does not exist, and the gain's
+    one-sided limits need the regular inverse at nearby values.  (The paper
+    model at k_ep = 0: the leakage turns the oil-volume zero mode into a decay;
+    the formula gave -45351 for d(U -> v)/d k_ep, whose exact value is 0.)
+    """
+
+
 def decide(low, high, scale):
     """``0``, the value (an ``mpf`` at the high precision) or None (undecided) of one quantity; see the module."""
     import mpmath
@@ -253,6 +264,12 @@ class PreciseMatrices:
         if self.nullity and any(level.projector is DEFECTIVE for level in self._levels):
             raise AnalysisError(f"{what} is undefined: the zero eigenvalue of A is defective (a chain of integrators)")
         changes = {d: self._evaluate(derivative.entries, d) for d in (LOW, HIGH)}
+        if self.nullity:
+            moved = [self._moved_zero(level, changes[level.matrices.digits]) for level in self._levels]
+            (low, _), (high, scale) = moved
+            if decide(low, high, scale) != 0:
+                raise RankChange(f"{what} is not given: {parameter} moves a zero eigenvalue of A off 0 (the rank of A "
+                                 "changes with it, so the group inverse has no derivative there)")
         parts = [self._derivative_parts(level, changes[level.matrices.digits], j, k) for level in self._levels]
         if self.nullity:
             (_, (low, _)), (_, (high, scale)) = parts
@@ -260,6 +277,16 @@ class PreciseMatrices:
                 raise AnalysisError(f"{what} is undefined here: the pole at s = 0 is seen from the pair at nearby values")
         ((low, _), _), ((high, scale), _) = parts
         return self._decided(low, high, scale, what)
+
+    @staticmethod
+    def _moved_zero(level: _Solved, dm: _Matrices):
+        """``(|P dA P|, its scale)`` at one precision: the first-order motion of the zero eigenvalues
+        (their perturbation is the spectrum of ``P dA P`` on the null space), 0 when the rank of A stays."""
+        import mpmath
+
+        with mpmath.workdps(level.matrices.digits):
+            P = level.projector
+            return _norm(P * dm.A * P), _norm(P) ** 2 * _norm(dm.A)
 
     def _derivative_parts(self, level: _Solved, dm: _Matrices, j: int, k: int):
         """``((dG, scale), (d(c P b), scale))`` at one precision (the second 0 for a regular A)."""

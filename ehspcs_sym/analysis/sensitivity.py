@@ -149,16 +149,48 @@ def eigenvalue_derivatives(balanced: BalancedSystem, derivative: BalancedSystem)
 
 
 def gain_derivative(balanced: BalancedSystem, derivative: BalancedSystem, j: int, k: int) -> float:
-    """``d G_kj(0) / d theta`` (see the module docstring)."""
+    """``d G_kj(0) / d theta`` in doubles, for models beyond the sizes of the 60- and 90-digit path.
+
+    For a regular A: ``dd - dc x - w db + w dA x`` (``x = A^-1 b``, ``w = c A^-1``), given only where it
+    stands above the rounding of its terms (:func:`_resolved`).  For a singular A not given: a parameter
+    that moves a zero eigenvalue (``P dA P`` not 0: the rank of A changes) has no derivative by it
+    (``RankChange``), and the group inverse's derivative
+    (:meth:`~ehspcs_sym.analysis.precise_gains.PreciseMatrices.gain_derivative`) cancels in doubles far
+    below the rounding of its terms on a stiff model.
+    """
+    from ehspcs_sym.analysis.precise_gains import RankChange, UndecidedGain
+
     inverse, projector = drazin(balanced)
     b, c = balanced.B[:, j], balanced.C[k, :]
-    db, dc, dA = derivative.B[:, j], derivative.C[k, :], derivative.A
-    if projector.any():
-        scale = np.linalg.norm(dA) + np.linalg.norm(db) + np.linalg.norm(dc) + 1e-300
-        leaks = [projector @ dA @ inverse @ b, c @ inverse @ dA @ projector, projector @ db, dc @ projector]
-        if max(np.linalg.norm(v) for v in leaks) > 1e-9 * scale * (np.linalg.norm(b) + np.linalg.norm(c) + 1.0) * (np.linalg.norm(inverse) + 1.0):
-            raise AnalysisError("the DC gain's derivative is undefined here: the parameter moves the null space of A")
-    return float(derivative.D[k, j] - dc @ inverse @ b - c @ inverse @ db + c @ inverse @ dA @ inverse @ b)
+    db, dc, dA, dd = derivative.B[:, j], derivative.C[k, :], derivative.A, derivative.D[k, j]
+    norm = np.linalg.norm
+    if not projector.any():
+        x, w = inverse @ b, c @ inverse
+        scale = abs(dd) + abs(dc) @ abs(x) + abs(w) @ abs(db) + abs(w) @ abs(dA) @ abs(x)
+        return _resolved(dd - dc @ x - w @ db + w @ dA @ x, scale)
+    tolerance = 1e-9 * norm(dA) * (norm(projector) + 1.0) ** 2
+    if norm(projector @ dA @ projector) > tolerance:
+        raise RankChange("the DC gain's derivative is not given: the parameter moves a zero eigenvalue of A off 0")
+    raise UndecidedGain("the DC gain's derivative is not given in doubles for a singular A (beyond the sizes the 60- and "
+                        "90-digit path takes): the group inverse's derivative cancels below what doubles resolve "
+                        "(d(U -> v)/d C_c1 of the paper model came out -12.2 where it is exactly 0)")
+
+
+RESOLVED_DIGITS = 8
+"""Significant digits a DC-gain derivative in doubles must keep after its terms cancel (else undecided)."""
+
+
+def _resolved(value: float, scale: float) -> float:
+    """``value`` when it stands above the rounding of the terms it is a sum of (``scale``, their size, times
+    ``10**RESOLVED_DIGITS`` times the double epsilon); else ``UndecidedGain``: on a stiff model an exact 0
+    came out as -11.1 (d(U -> v)/d C_a of the paper model in doubles, its terms near 1e13)."""
+    from ehspcs_sym.analysis.precise_gains import UndecidedGain
+
+    value = float(value)
+    if not abs(value) > scale * np.finfo(float).eps * 10.0**RESOLVED_DIGITS:
+        raise UndecidedGain(f"the DC gain's derivative cancels below what doubles resolve ({value:.3g} beside terms "
+                            f"of {scale:.3g}): not given")
+    return value
 
 
 def _normalised(value: float, derivative: float, theta: float) -> float | None:
