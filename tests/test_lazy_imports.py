@@ -35,3 +35,18 @@ def test_loading_a_model_skips_sympy_physics_units():
             "print(any(m.startswith('sympy.physics.units') for m in sys.modules))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "False"
+
+
+def test_inspect_of_a_model_without_regularised_laws_runs_no_linear_analysis(tmp_path):
+    """``inspect`` of the paper model (no regularised resistor: no eigenvalues to place) does not import the linear
+    analyses (scipy.linalg, 0.12 s here; they made a fresh ``inspect`` 0.4 s slower), nor plotting or CasADi."""
+    code = ("import sys, io, contextlib, json; sys.argv = ['ehspcs-gen', 'inspect']; import ehspcs_sym.cli as cli\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    try: cli.main()\n"
+            "    except SystemExit: pass\n"
+            "print(json.dumps(sorted(sys.modules)))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                          env={**__import__("os").environ, "EHSPCS_CACHE": str(tmp_path)})
+    modules = set(json.loads(done.stdout.splitlines()[-1]))
+    assert "sympy" in modules  # the probe saw the derivation
+    assert not modules & {"scipy.linalg", "ehspcs_sym.analysis.linear", "matplotlib", "casadi"}

@@ -50,6 +50,8 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
         lines.append(f"nonlinear {element.name}: {what} = {slope:.4g} at {own.name} = {at:.4g}")
         if local is not None:
             found.append((element.name, local))
+    if not lines:  # no regularised law: nothing to place among the eigenvalues (and no linear analysis to import)
+        return [], []
     eigenvalues, unresolved = _operating_eigenvalues(space, numeric, system.graph.parameter_values)
     fastest = float(np.abs(eigenvalues).max()) if eigenvalues.size else 0.0
     warnings = []
@@ -61,10 +63,9 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
         if nearest is not None and abs(nearest) > FAST:
             warnings.append(f"the regularisation of {name} introduces an eigenvalue of {abs(nearest):.3g} 1/s at the operating "
                             f"point, faster than {FAST:g} 1/s: too steep for a fixed step; widen its band or width")
-    if lines:
-        lines.append("eigenvalues at the operating point: " + (", ".join(_shown(v) for v in sorted(eigenvalues, key=abs))
-                                                                if unresolved is None else f"not listed: {unresolved}"))
-    if lines and fastest > FAST and not warnings:
+    lines.append("eigenvalues at the operating point: " + (", ".join(_shown(v) for v in sorted(eigenvalues, key=abs))
+                                                            if unresolved is None else f"not listed: {unresolved}"))
+    if fastest > FAST and not warnings:
         warnings.append(f"an eigenvalue of {fastest:.3g} 1/s at the operating point is faster than {FAST:g} 1/s: a "
                         "regularisation is too steep for a fixed step; widen its band or width")
     return lines, warnings
