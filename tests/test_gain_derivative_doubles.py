@@ -105,3 +105,14 @@ def test_the_doubles_derivative_of_a_singular_a_is_never_given():
         with pytest.raises(UndecidedGain) as refused:
             gain_derivative(balanced, derivative, j, k)
         assert (p == "k_ep") == isinstance(refused.value, RankChange)
+
+
+def test_a_parameter_that_enters_no_term_gives_0_in_doubles():
+    """The mass enters no DC gain of the mass-spring (every term of its derivative is structurally 0): 0, given;
+    the oracle is the 60- and 90-digit derivative, exactly 0."""
+    system = compile_graph(parse_model(MASS_SPRING, "model.toml"))
+    rows = [(point, balanced, derivative, j, k) for point, balanced, derivative, p, j, k in _pairs(system, ["m"])]
+    assert rows
+    for point, balanced, derivative, j, k in rows:
+        assert point.precise.gain_derivative(symbolic_derivative(point.space, "m"), "m", j, k) == 0
+        assert gain_derivative(balanced, derivative, j, k) == 0.0

@@ -7,13 +7,15 @@ differentiated exactly (sympy) and evaluated at the parameter values, then
   the left eigenvectors (balanced coordinates, so ``dA`` is scaled the same
   way); for a repeated, semisimple eigenvalue the derivatives of the group are
   the eigenvalues of ``W_g (dA/d theta) V_g`` (sorted like the group);
-* DC gains: ``dG(0) = dD - dC A^D B - C A^D dB + C A^D dA A^D B``, with
-  ``A^D`` the inverse (or the Drazin inverse when ``A`` has a semisimple zero
-  eigenvalue whose null spaces do not depend on ``theta``; checked, refused
-  otherwise).  Where the model allows, the gains and these derivatives are
+* DC gains: where the model allows, the gains and their derivatives are
   decided exactly or at 60 and 90 digits
-  (:mod:`ehspcs_sym.analysis.precise_gains`: a gain that is exactly 0 is
-  0.0, one that cannot be decided carries a ``note`` and no number).
+  (:mod:`ehspcs_sym.analysis.precise_gains`: with a semisimple zero eigenvalue
+  through the group inverse's derivative; none where ``theta`` moves a zero
+  eigenvalue off 0; a gain that is exactly 0 is 0.0, one that cannot be
+  decided carries a ``note`` and no number).  Beyond those sizes, in doubles,
+  ``dG(0) = dD - dC A^-1 B - C A^-1 dB + C A^-1 dA A^-1 B`` for a regular ``A``
+  where it stands above the rounding of its terms, and none for a singular one
+  (:func:`gain_derivative`).
 
 Scenario stage energies (``energy``) are differentiated in closed loop by
 CasADi AD in :mod:`ehspcs_sym.analysis.scenario_sensitivity`: the controller's
@@ -167,7 +169,9 @@ def gain_derivative(balanced: BalancedSystem, derivative: BalancedSystem, j: int
     if not projector.any():
         x, w = inverse @ b, c @ inverse
         scale = abs(dd) + abs(dc) @ abs(x) + abs(w) @ abs(db) + abs(w) @ abs(dA) @ abs(x)
-        return _resolved(dd - dc @ x - w @ db + w @ dA @ x, scale)
+        on = [(v != 0).astype(float) for v in (dc, x, w, db, dA)]  # the supports: a term that no entry reaches
+        entered = dd != 0 or on[0] @ on[1] + on[2] @ on[3] + on[2] @ on[4] @ on[1] > 0
+        return _resolved(dd - dc @ x - w @ db + w @ dA @ x, scale) if entered else 0.0
     tolerance = 1e-9 * norm(dA) * (norm(projector) + 1.0) ** 2
     if norm(projector @ dA @ projector) > tolerance:
         raise RankChange("the DC gain's derivative is not given: the parameter moves a zero eigenvalue of A off 0")
@@ -182,8 +186,9 @@ RESOLVED_DIGITS = 8
 
 def _resolved(value: float, scale: float) -> float:
     """``value`` when it stands above the rounding of the terms it is a sum of (``scale``, their size, times
-    ``10**RESOLVED_DIGITS`` times the double epsilon); else ``UndecidedGain``: on a stiff model an exact 0
-    came out as -11.1 (d(U -> v)/d C_a of the paper model in doubles, its terms near 1e13)."""
+    ``10**RESOLVED_DIGITS`` times the double epsilon); else ``UndecidedGain``: an exact 0 comes out of
+    doubles as the rounding of its terms.  (A derivative none of whose terms any entry reaches is 0 without
+    this test: the caller's.)"""
     from ehspcs_sym.analysis.precise_gains import UndecidedGain
 
     value = float(value)
