@@ -734,12 +734,28 @@ def _refuse_shared_outputs(parser: argparse.ArgumentParser, args: argparse.Names
             seen[where] = name
 
 
+class _MessageFormat(logging.Formatter):
+    """The tool's own warnings read like its other warnings (``ehspcs-gen: warning: ...``); ``--verbose``
+    progress lines and other libraries' records keep their logger's name."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        if record.levelno >= logging.WARNING and record.name.split(".")[0] == "ehspcs_sym":
+            return f"ehspcs-gen: {record.levelname.lower()}: {record.getMessage()}"
+        return f"{record.name}: {record.getMessage()}"
+
+
+def _stderr_handler() -> logging.Handler:
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_MessageFormat())
+    return handler
+
+
 def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _refuse_inapplicable(parser, args)
     _refuse_shared_outputs(parser, args)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(name)s: %(message)s")
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, handlers=[_stderr_handler()])
     try:
         return args.run(args)
     except EhspcsError as exc:

@@ -644,7 +644,8 @@ def figure_png(figure, dpi: int = 110) -> bytes:
 
 
 def json_text(data, indent: int | None = 1) -> tuple[str, list[str]]:
-    """``json.dumps`` that writes ``null`` for NaN and infinities, and names each one replaced.
+    """``json.dumps`` that writes ``null`` for NaN and infinities, and names each one replaced; a zero is
+    written ``0.0`` whatever its sign.
 
     Returns
     -------
@@ -657,6 +658,8 @@ def json_text(data, indent: int | None = 1) -> tuple[str, list[str]]:
         if isinstance(value, float) and not math.isfinite(value):
             replaced.append(f"{where or 'value'} is {float(value)!r}; written as null")
             return None
+        if isinstance(value, float) and value == 0.0:  # -0.0 (e.g. -B_m/I_m at B_m = 0) is written 0.0
+            return 0.0
         if isinstance(value, dict):
             return {k: clean(v, f"{where}.{k}" if where else str(k)) for k, v in value.items()}
         if isinstance(value, (list, tuple)):

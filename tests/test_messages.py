@@ -7,6 +7,8 @@ overflowing matrix entry it turns into later.
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -185,3 +187,25 @@ def test_an_element_literal_that_underflows_to_0_is_refused_as_written(tmp_path,
     path.write_text(RLC.replace('C1 = { kind = "C", value = "C"', f'C1 = {{ kind = "C", value = {value}'))
     line = _refusal(capsys, ["inspect", str(path)])
     assert f"{path}: element 'C1': value: number 1e-400 underflows the double range" in line
+
+
+def test_the_aliasing_warning_reads_like_the_tools_other_warnings(tmp_path):
+    """In a new process the line on stderr starts ``ehspcs-gen: warning:``, not with the logger's module name."""
+    rlc = str(REPO / "tests" / "data" / "textbook" / "rlc.toml")
+    done = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", rlc, "--input", "E=sine(1, 7000)",
+                           "--h", "1e-4", "--t-end", "0.002", "--csv", str(tmp_path / "out.csv")],
+                          capture_output=True, text=True, cwd=tmp_path, env={**os.environ, "EHSPCS_CACHE": str(tmp_path / "c")})
+    assert done.returncode == 0, done.stderr
+    lines = done.stderr.splitlines()
+    assert [line for line in lines if "Nyquist" in line] == [
+        "ehspcs-gen: warning: input E = sine(1, 7000): sine at 7000 Hz is at or above the Nyquist frequency 5000 Hz "
+        "of the step 0.0001 s: it is aliased"], lines
+
+
+def test_a_zero_is_written_without_a_sign_in_json(capsys):
+    """A[P2, P2] = -B_m/I_m is -0.0 in doubles at B_m = 0; the JSON says 0.0 (the text form already says 0)."""
+    from ehspcs_sym.files import json_text
+    assert json_text({"a": [-0.0, np.float64(-0.0), 0.0, -1e-300]}, indent=None)[0] == '{"a": [0.0, 0.0, 0.0, -1e-300]}\n'
+    assert main(["inspect", "--json"]) == 0
+    text = capsys.readouterr().out
+    assert "-0.0," not in text and "-0.0\n" not in text and '"P2"' in text
