@@ -88,9 +88,28 @@ def test_cli_analyse_json_sensitivity_and_refusal(tmp_path):
         "ehspcs-gen: warning: modes 1, 2, 3: participation is null: the eigenvalue 0 of multiplicity 3 is defective "
         "(a chain of integrators): it has no eigenvector basis",
         "ehspcs-gen: warning: dc_gain is null: infinite (a pole at s = 0 of order 3)"]
-    refused = subprocess.run(run + ["sensitivity", str(path), "--wrt", "m"], capture_output=True, text=True)
-    assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1
-    assert "defective eigenvalue" in refused.stderr
+    modes = subprocess.run(run + ["sensitivity", str(path), "--wrt", "m", "--json"], capture_output=True, text=True)
+    assert modes.returncode == 0, modes.stderr
+    assert [(m["eigenvalue_re"], m["d_re"], m["normalised"], "defective" in m["note"]) for m in json.loads(modes.stdout)["modes"]] \
+        == [(0.0, {"m": None}, {"m": None}, True)] * 3
     gains = subprocess.run(run + ["sensitivity", str(path), "--wrt", "m", "--of", "dc_gain", "--json"], capture_output=True, text=True)
     assert gains.returncode == 0, gains.stderr
     assert json.loads(gains.stdout)["dc_gain"][0]["note"] == "infinite (a pole at s = 0 of order 3)"
+
+
+def test_sensitivity_of_the_simple_eigenvalue_beside_a_defective_zero(tmp_path, capsys):
+    """lambda = -b/m beside the defective 0 (twice): d lambda/d b = -1/m, d lambda/d m = b/m^2 (normalised 1 and
+    -1); the two zeros have no derivative and say so, in the JSON and under the text table."""
+    from ehspcs_sym.cli import main
+
+    path = _model(tmp_path, 'x = "f(m1)"\ny = "x"', "x", damper=True)
+    assert main(["sensitivity", str(path), "--wrt", "b,m", "--of", "modes", "--json"]) == 0
+    modes = json.loads(capsys.readouterr().out)["modes"]
+    zeros, fast = modes[:2], modes[2]
+    assert all(z["eigenvalue_re"] == 0 and z["d_re"] == {"b": None, "m": None} and "no derivative" in z["note"] for z in zeros)
+    assert fast["eigenvalue_re"] == pytest.approx(-3.0 / MASS, rel=1e-12) and "note" not in fast
+    assert fast["d_re"]["b"] == pytest.approx(-1.0 / MASS, rel=1e-12) and fast["d_re"]["m"] == pytest.approx(3.0 / MASS**2, rel=1e-12)
+    assert fast["normalised"] == pytest.approx({"b": 1.0, "m": -1.0}, rel=1e-12)
+    assert main(["sensitivity", str(path), "--wrt", "b,m", "--of", "modes"]) == 0
+    text = capsys.readouterr().out
+    assert "| -1.5 | 1 | -1 |" in text and "-: 2 eigenvalues defective" in text

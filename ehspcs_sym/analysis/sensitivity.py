@@ -45,17 +45,26 @@ QUANTITIES = ("modes", "dc_gain", "energy")
 
 @dataclass(frozen=True)
 class EigenvalueSensitivity:
+    """One eigenvalue, its derivatives and normalised sensitivities.
+
+    A defective eigenvalue (a chain of integrators: fewer eigenvectors than its multiplicity) is not
+    differentiable in the parameters (it splits like a root, ``theta**(1/k)``): its derivatives and
+    normalised sensitivities are None and ``note`` says why (in the JSON only when set).
+    """
+
     eigenvalue: complex
-    derivatives: dict[str, complex]  # parameter -> d lambda / d theta
+    derivatives: dict[str, complex | None]  # parameter -> d lambda / d theta
     normalised: dict[str, float | None]  # parameter -> (theta/|lambda|) d|lambda|/d theta
+    note: str | None = None
 
     def as_json(self) -> dict:
-        return {
+        result = {
             "eigenvalue_re": self.eigenvalue.real, "eigenvalue_im": self.eigenvalue.imag,
-            "d_re": {p: d.real for p, d in self.derivatives.items()},
-            "d_im": {p: d.imag for p, d in self.derivatives.items()},
+            "d_re": {p: None if d is None else d.real for p, d in self.derivatives.items()},
+            "d_im": {p: None if d is None else d.imag for p, d in self.derivatives.items()},
             "normalised": self.normalised,
         }
+        return result if self.note is None else {**result, "note": self.note}
 
 
 @dataclass(frozen=True)
@@ -132,15 +141,17 @@ def _groups(values: np.ndarray, tolerance: float) -> list[list[int]]:
     return groups
 
 
-def eigenvalue_derivatives(balanced: BalancedSystem, derivative: BalancedSystem) -> tuple[np.ndarray, np.ndarray]:
-    """``(lambda, d lambda)`` in the order of :func:`ehspcs_sym.analysis.linear.eigen`."""
-    values, right, left = eigen(balanced)
-    if np.isnan(left).any():
-        raise AnalysisError("eigenvalue derivatives are undefined here: A has a defective eigenvalue (a chain of "
-                            "integrators, no eigenvector basis); --of dc_gain gives the DC gains alone")
+def eigenvalue_derivatives(balanced: BalancedSystem, derivative: BalancedSystem,
+                           zero_multiplicity: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(lambda, d lambda)`` in the order of :func:`ehspcs_sym.analysis.linear.eigen` (``zero_multiplicity``
+    as there); ``d lambda`` is NaN for a defective eigenvalue, which has no derivative."""
+    values, right, left = eigen(balanced, zero_multiplicity)
     change = np.empty(len(values), dtype=complex)
     tolerance = 1e-8 * max(np.abs(values).max(), 1.0)
     for group in _groups(values, tolerance):
+        if np.isnan(left[group]).any():
+            change[group] = np.nan
+            continue
         block = left[group] @ derivative.A @ right[:, group]
         if len(group) == 1:
             change[group[0]] = block[0, 0]
@@ -263,27 +274,37 @@ def sensitivities(
 def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSensitivity, ...]:
     """Eigenvalue derivatives in doubles, those of simple eigenvalues decided at 60 and 90 digits where the
     model is small enough (:func:`~ehspcs_sym.analysis.precise_modes.precise_eigenvalue_derivatives`)."""
-    from ehspcs_sym.analysis.linear import resolved_eigenvalues
+    from ehspcs_sym.analysis.linear import resolved_eigenvalues, zero_multiplicity
     from ehspcs_sym.analysis.precise_modes import precise_eigenvalue_derivatives
 
     values = point.parameters
     changes = {}
     eigenvalues = None
+    zeros = zero_multiplicity(point.exact)
     for name, derivative in derivatives.items():
-        eigenvalues, changes[name] = eigenvalue_derivatives(balanced, derivative)
+        eigenvalues, changes[name] = eigenvalue_derivatives(balanced, derivative, zeros)
+        simple = np.flatnonzero(~np.isnan(changes[name]))  # a defective eigenvalue has no derivative to decide
         decided = precise_eigenvalue_derivatives(point.space, symbolic_derivative(point.space, name), values,
-                                                 eigenvalues, balanced.scaling, name)
+                                                 eigenvalues[simple], balanced.scaling, name)
         for index, change in (decided or {}).items():
-            changes[name][index] = change
+            changes[name][simple[index]] = change
     eigenvalues = resolved_eigenvalues(eigenvalues, balanced, point.exact)  # (a damping below double precision decided)
     result = []
     for i, value in enumerate(eigenvalues):
+        if any(np.isnan(changes[name][i]) for name in derivatives):
+            none = {name: None for name in derivatives}
+            result.append(EigenvalueSensitivity(complex(value), none, none, DEFECTIVE_NOTE))
+            continue
         d = {name: complex(changes[name][i]) for name in derivatives}
         modulus = abs(value)
         normalised = {name: None if modulus == 0 else float(values[name] * (value.conjugate() * d[name]).real / modulus**2) + 0.0
                       for name in derivatives}
         result.append(EigenvalueSensitivity(complex(value), d, normalised))
     return tuple(result)
+
+
+DEFECTIVE_NOTE = ("defective (a chain of integrators, no eigenvector basis): no derivative (such an eigenvalue splits "
+                  "like a root of the parameter's change)")
 
 
 def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, ...]:
@@ -336,6 +357,10 @@ def sensitivity_text(result: Sensitivities) -> str:
             cells = ["-" if mode.normalised[p] is None else f"{mode.normalised[p]:.4g}" for p in names]
             lines.append(f"| {z.real:.6g}{f' {z.imag:+.6g}j' if z.imag else ''} | " + " | ".join(cells) + " |")
         lines.append("")
+        notes = sorted({mode.note for mode in result.modes if mode.note})
+        counts = {note: sum(mode.note == note for mode in result.modes) for note in notes}
+        lines += [f"-: {counts[note]} eigenvalue{'s' if counts[note] > 1 else ''} {note}" for note in notes]
+        lines += [""] if notes else []
     if result.dc_gain is not None:
         lines += ["normalised DC-gain sensitivities (theta/G) dG/d theta:", "",
                   "| input -> output | DC gain | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
