@@ -484,8 +484,10 @@ class ClosedLoop:
         )
         failed = None if done == n else -done - 1
         for log, size in zip(logs, (m.nx, m.nu, m.ny)):
-            log[failed + 1 if failed is not None else n:] = 0.0
-            log[:, size:] = 0.0  # the spare column of a size of 0, which the C never writes
+            if failed is not None:
+                log[failed + 1:] = 0.0
+            if size == 0:
+                log[:, 0] = 0.0  # the spare column of a size of 0, which the C never writes
         return logs[0][:, : m.nx], logs[1][:, : m.nu], logs[2][:, : m.ny], failed
 
     def new_logs(self, samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,15 +1,22 @@
-"""Memory for the closed loop's logs: one block, in transparent huge pages where it spans one.
+"""Memory for the closed loop's logs: one block, in transparent huge pages where they pay.
 
 The C loop writes every sample's states, inputs and outputs (``<prefix>_closed_loop``).  In a
-new process each 4 KiB page of new memory costs a page fault at its first write: the 2.2 MB of
-logs of the 2 s step (20,001 samples of 14 values) are 547 faults, measured at about 1.8 us each
-on the project's machine, as long as the loop's whole arithmetic.  So the logs are one block,
-and a block that spans a huge page (:data:`HUGE_PAGE`, 2 MiB) starts on a huge-page boundary
-with its whole huge pages advised ``MADV_HUGEPAGE`` before anything touches them: each is faulted
-in once (where the kernel gives huge pages to advised memory; elsewhere the advice changes
-nothing).  The block comes from numpy's allocator uninitialised, so memory a process freed is
-handed back to it warm, without being cleared again: the loop writes every entry of every row it
-runs (rows after a failed sample are cleared by :meth:`~ehspcs_sym.codegen.build.ClosedLoop.run`).
+new process each page of new memory costs a page fault at its first write, and a fault costs
+the kernel far more than the loop's writes: measured on the project's machine (a virtual
+machine, Linux 6.18, THP ``madvise``), about 1.6 us per 4 KiB page (0.4 ms per MiB), and
+40 us to 230 us per 2 MiB huge page (0.02 to 0.12 ms per MiB: 40 us for a page the process
+just freed, the upper figure for its first).  The 2.2 MB of logs of the 2 s step (20,001
+samples of 14 values) in 4 KiB pages are 547 faults, as long as the loop's whole arithmetic.
+
+So the logs are one block, laid out as :func:`huge_part` says: its whole huge pages
+(:data:`HUGE_PAGE`) start on a huge-page boundary, advised ``MADV_HUGEPAGE`` before anything
+touches them, so each is one fault where the kernel gives huge pages to advised memory
+(elsewhere the advice changes nothing); a rest shorter than :data:`HUGE_REST` stays in 4 KiB
+pages, advised ``MADV_NOHUGEPAGE`` (numpy advises huge pages for every array from 4 MiB, and
+one more huge page, zeroed whole by the kernel, costs more than up to 128 small faults).  The
+block comes from numpy's allocator uninitialised, so memory a process freed is handed back to it
+warm, without being cleared again: the loop writes every entry of every row it runs (rows after
+a failed sample are cleared by :meth:`~ehspcs_sym.codegen.build.ClosedLoop.run`).
 """
 
 from __future__ import annotations
@@ -20,7 +27,21 @@ import mmap
 import numpy as np
 
 HUGE_PAGE = 2 * 1024 * 1024
-"""Bytes of a transparent huge page on x86-64 (the smallest block aligned and advised)."""
+"""Bytes of a transparent huge page on x86-64."""
+
+HUGE_REST = HUGE_PAGE // 4
+"""The shortest rest of a block (beyond its whole huge pages) given a huge page of its own: 512 KiB
+are 128 small faults, about the cost of one huge page's first fault measured here."""
+
+SMALL_PAGE = 4096
+"""Bytes of a base page (the granularity of ``madvise``)."""
+
+
+def huge_part(size: int) -> int:
+    """The bytes of a ``size``-byte block to put in huge pages: its whole huge pages, and one more
+    for a rest of at least :data:`HUGE_REST` (0: the block stays in small pages)."""
+    whole = size // HUGE_PAGE * HUGE_PAGE
+    return whole + (HUGE_PAGE if size - whole >= HUGE_REST else 0)
 
 
 def log_block(columns: tuple[int, ...], samples: int) -> tuple[np.ndarray, ...]:
@@ -29,11 +50,13 @@ def log_block(columns: tuple[int, ...], samples: int) -> tuple[np.ndarray, ...]:
     Each log is C-contiguous (rows of one sample); the block lives as long as any of them.
     """
     count = samples * sum(columns)
-    if count * 8 >= HUGE_PAGE and _MADVISE is not None:
-        memory = np.empty(count + HUGE_PAGE // 8)  # a huge page's slack for the alignment: untouched, never faulted
+    huge = huge_part(count * 8)
+    if huge and _MADVISE is not None:
+        # room for the whole huge part, and a huge page's slack for the alignment (untouched, never faulted)
+        memory = np.empty(max(count, huge // 8) + HUGE_PAGE // 8)
         skip = -memory.ctypes.data % HUGE_PAGE // 8
         block = memory[skip:skip + count]
-        _advise_huge_pages(block.ctypes.data, count * 8 // HUGE_PAGE * HUGE_PAGE)
+        _advise_pages(block.ctypes.data, count * 8, huge)
     else:
         block = np.empty(count)
     logs, start = [], 0
@@ -55,6 +78,11 @@ def _madvise():
 _MADVISE = _madvise()  # a constant of the process (the C library's entry point), resolved once at import
 
 
-def _advise_huge_pages(address: int, length: int) -> None:
-    """``madvise(address, length, MADV_HUGEPAGE)``; a refusal (a kernel without huge pages) is harmless."""
-    _MADVISE(address, length, mmap.MADV_HUGEPAGE)
+def _advise_pages(address: int, size: int, huge: int) -> None:
+    """Advise the ``size`` bytes at the huge-page-aligned ``address``: ``MADV_HUGEPAGE`` on the first
+    ``huge``, ``MADV_NOHUGEPAGE`` on the small pages of the rest.  A refusal (a kernel without huge
+    pages) is harmless: the advice only chooses the size of the pages."""
+    _MADVISE(address, huge, mmap.MADV_HUGEPAGE)
+    if size > huge:
+        end = -(-(address + size) // SMALL_PAGE) * SMALL_PAGE
+        _MADVISE(address + huge, end - address - huge, mmap.MADV_NOHUGEPAGE)

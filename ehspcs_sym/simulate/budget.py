@@ -3,8 +3,13 @@
 A run keeps one row per controller sample of every logged column (time,
 states, inputs, outputs, the position command, the load), and the energy
 analysis adds the bond efforts, flows and powers of every sample.  The
-estimate is ``samples x columns x 8 bytes x 2`` (the chunks of the C loop are
-stacked into one array at the end, so two copies exist for a moment).
+estimate is ``samples x columns x 8 bytes x 2``.  The logs themselves exist
+once: one block made before the run, which the C loop's chunks write in place
+(:func:`~ehspcs_sym.codegen.log_block.log_block`; its huge pages may round it
+up by less than 2 MiB).  The factor 2 is room for one table of the same size
+built from them, such as the one ``Trajectory.csv`` stacks every column into
+before writing; the CSV's text (its Python strings, several times the 8
+bytes of each value) is not counted.
 """
 
 from __future__ import annotations
