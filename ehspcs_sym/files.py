@@ -60,15 +60,16 @@ import errno
 import fcntl
 import glob
 import hashlib
-import io
 import json
 import math
 import os
 import secrets
 import shutil
 import stat
+import struct
 import sys
 import time
+import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -635,12 +636,47 @@ def _recover_journal(outdir: Path) -> None:
 # ---------------------------------------------------------------- content helpers
 
 def figure_png(figure, dpi: int = 110) -> bytes:
-    """A matplotlib figure as PNG bytes (rendered in memory, written by the caller).
+    """A matplotlib figure (on an Agg canvas) as PNG bytes, rendered in memory and written by the caller.
 
-    zlib level 1: the same pixels, a third less time compressing than the default 6 for files about 5 % larger."""
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
-    return buffer.getvalue()
+    The canvas' pixels are encoded by :func:`png_bytes`: the same pixels as
+    ``savefig(format="png")``, in about a third of the time."""
+    import numpy as np
+
+    if figure.dpi != dpi:
+        figure.set_dpi(dpi)
+    figure.canvas.draw()
+    return png_bytes(np.asarray(figure.canvas.buffer_rgba()))
+
+
+def png_bytes(pixels, software: str = "ehspcs-gen") -> bytes:
+    """An 8-bit RGBA image (height x width x 4, ``uint8``) as PNG bytes, RGB when every pixel is opaque.
+
+    Every row is encoded with the PNG 'Up' filter (each byte minus the byte
+    above it, modulo 256; PNG specification, section 9.2, filter type 2) and
+    compressed by zlib at level 1.  Pillow's encoder chooses a filter per row
+    by trying all five, which was most of its time; 'Up' alone suits figures
+    (rows of one background colour crossed by thin lines), and the files are
+    no larger than Pillow's at level 1.
+    """
+    import numpy as np
+
+    pixels = np.asarray(pixels, dtype=np.uint8)
+    opaque = bool((pixels[:, :, 3] == 255).all())
+    if opaque:
+        pixels = pixels[:, :, :3]
+    height, width, channels = pixels.shape
+    rows = pixels.reshape(height, width * channels)
+    filtered = np.empty((height, width * channels + 1), dtype=np.uint8)
+    filtered[:, 0] = 2
+    filtered[0, 1:] = rows[0]  # the row above the first is zeros
+    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2 if opaque else 6, 0, 0, 0)
+    return b"".join((b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", header), chunk(b"tEXt", b"Software\x00" + software.encode("latin-1")),
+                     chunk(b"IDAT", zlib.compress(filtered.tobytes(), 1)), chunk(b"IEND", b"")))
 
 
 def json_text(data, indent: int | None = 1) -> tuple[str, list[str]]:

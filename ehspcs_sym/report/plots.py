@@ -12,7 +12,9 @@ Agg canvas at the resolution they are saved at (no pyplot, matplotlib imported
 only when a figure is drawn), laid out with fixed margins in inches (no
 ``tight_layout``), and a time series of more points than its axes have pixel
 columns is drawn through the first, last, lowest and highest sample of each
-column (:mod:`ehspcs_sym.report.columns`).  What a report figure shows is
+column (:mod:`ehspcs_sym.report.columns`); titles are pinned, log tick labels
+are plain text and the PNG is encoded by numpy and zlib
+(:mod:`ehspcs_sym.report.rendering`).  What a report figure shows is
 gathered first, as a small frozen object (:class:`EnergyPlot`,
 :class:`PanelsPlot`, :class:`LinearPlot`) that any process can draw.
 """
@@ -27,8 +29,9 @@ import numpy as np
 
 from ehspcs_sym.codegen.build import build_library
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.files import figure_png, write_file
+from ehspcs_sym.files import write_file
 from ehspcs_sym.report.columns import plot_series
+from ehspcs_sym.report.rendering import plain_log_labels, png, set_title
 from ehspcs_sym.simulate.run import Trajectory
 
 # (title, unit, tail, head, "effort"|"flow") of bonds of the built-in model's components
@@ -163,13 +166,13 @@ class PanelsPlot:
                 plot_series(axis, self.t, values[:, 1], linewidth=1.0, linestyle="--")
             else:
                 plot_series(axis, self.t, values, linewidth=1.0)
-            axis.set_title(name, fontsize=9)
+            set_title(axis, name, fontsize=9)
             axis.set_ylabel(unit, fontsize=8)
             axis.grid(True, linewidth=0.3)
         for axis in axes[-1]:
             axis.set_xlabel("t [s]")
         figure.suptitle(self.title, fontsize=10)
-        return figure_png(figure, dpi=DPI)
+        return png(figure, DPI)
 
 
 def panels_plot(panels: list[tuple[str, str, np.ndarray]], trajectory: Trajectory, title: str) -> PanelsPlot:
@@ -206,7 +209,7 @@ class EnergyPlot:
             plot_series(powers, self.t, values, linewidth=1.0, label=label)
         powers.set_xlabel("t [s]")
         powers.set_ylabel("power [W]")
-        powers.set_title("stage powers (cf. Fig. 9)", fontsize=10)
+        set_title(powers, "stage powers (cf. Fig. 9)", fontsize=10)
         powers.legend(fontsize=8)
         powers.grid(True, linewidth=0.3)
         names = [name.replace("_", "\n") for name, _ in self.shares]
@@ -216,10 +219,10 @@ class EnergyPlot:
             ratios.bar(positions + 0.2, self.paper, width=0.4, label="paper")
         ratios.set_xticks(positions, names, fontsize=7)
         ratios.set_ylabel("energy / electric input [%]")
-        ratios.set_title("energy output ratios (cf. Fig. 10)", fontsize=10)
+        set_title(ratios, "energy output ratios (cf. Fig. 10)", fontsize=10)
         ratios.legend(fontsize=8)
         figure.suptitle(self.title, fontsize=10)
-        return figure_png(figure, dpi=DPI)
+        return png(figure, DPI)
 
 
 def energy_plot(trajectory: Trajectory, report, samples: dict, paper_ratios=None, title: str | None = None) -> EnergyPlot:
@@ -332,7 +335,7 @@ def linear_png(numeric, analysis) -> bytes:
     grid = figure.add_gridspec(2, 2)
     magnitude, phase = figure.add_subplot(grid[0, 0]), figure.add_subplot(grid[1, 0], sharex=None)
     magnitude.loglog(response.frequency_Hz, response.magnitude, linewidth=1.0)
-    magnitude.set_title(f"Bode: {response.input} -> {response.output}", fontsize=10)
+    set_title(magnitude, f"Bode: {response.input} -> {response.output}", fontsize=10)
     magnitude.set_ylabel("magnitude")
     phase.semilogx(response.frequency_Hz, response.phase_deg, linewidth=1.0)
     phase.set_ylabel("phase [deg]")
@@ -347,19 +350,21 @@ def linear_png(numeric, analysis) -> bytes:
         poles_zeros.scatter(zeros.real, zeros.imag, marker="o", s=40, facecolors="none", edgecolors="C1", label="zeros")
     poles_zeros.axhline(0.0, color="black", linewidth=0.4)
     poles_zeros.axvline(0.0, color="black", linewidth=0.4)
-    poles_zeros.set_title("poles (x) and zeros (o)", fontsize=10)
+    set_title(poles_zeros, "poles (x) and zeros (o)", fontsize=10)
     poles_zeros.set_xscale("symlog", linthresh=1.0)
     poles_zeros.set_yscale("symlog", linthresh=1.0)
+    for axis in (magnitude, phase, poles_zeros):
+        plain_log_labels(axis)
     poles_zeros.set_xlabel("real [1/s]")
     poles_zeros.set_ylabel("imaginary [1/s]")
     poles_zeros.grid(True, linewidth=0.3)
     step = figure.add_subplot(grid[1, 1])
     times = step_times(analysis)
     step.plot(times, step_response(numeric, response.input, response.output, times), linewidth=1.0)
-    step.set_title(f"unit step of {response.input}: {response.output}", fontsize=10)
+    set_title(step, f"unit step of {response.input}: {response.output}", fontsize=10)
     step.set_xlabel("t [s]")
     step.grid(True, linewidth=0.3)
-    return figure_png(figure, dpi=DPI)
+    return png(figure, DPI)
 
 
 def open_loop_png(name: str, trajectory, outputs: list[str]) -> bytes:
@@ -369,16 +374,16 @@ def open_loop_png(name: str, trajectory, outputs: list[str]) -> bytes:
     axes = figure.subplots(panels, 1, sharex=True, squeeze=False)
     for j, input_name in enumerate(trajectory.input_names):
         axes[0, 0].step(*envelope(trajectory.t, trajectory.inputs[:, j]), where="post", linewidth=1.0, label=input_name)
-    axes[0, 0].set_title("inputs (held over each sample)", fontsize=9)
+    set_title(axes[0, 0], "inputs (held over each sample)", fontsize=9)
     axes[0, 0].legend(fontsize=8)
     for axis, output in zip(axes[1:, 0], outputs):
         plot_series(axis, trajectory.t, trajectory.output(output), linewidth=1.0)
-        axis.set_title(output, fontsize=9)
+        set_title(axis, output, fontsize=9)
     for axis in axes[:, 0]:
         axis.grid(True, linewidth=0.3)
     axes[-1, 0].set_xlabel("t [s]")
     figure.suptitle(f"{name}: open loop, {trajectory.integrator} plant", fontsize=10)
-    return figure_png(figure, dpi=DPI)
+    return png(figure, DPI)
 
 
 def tornado_png(result, top: int = 20) -> bytes:
@@ -401,6 +406,6 @@ def tornado_png(result, top: int = 20) -> bytes:
     axis.set_yticks(positions, [name for name, _ in bars], fontsize=7)
     axis.axvline(0.0, color="black", linewidth=0.8)
     axis.set_xlabel("normalised sensitivity (theta / q) dq / d theta")
-    axis.set_title("sensitivities, largest first", fontsize=10)
+    set_title(axis, "sensitivities, largest first", fontsize=10)
     axis.grid(True, axis="x", linewidth=0.3)
-    return figure_png(figure, dpi=DPI)
+    return png(figure, DPI)

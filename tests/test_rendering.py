@@ -1,0 +1,131 @@
+"""The cheaper rendering of figures draws what matplotlib's own path draws.
+
+Oracles: the PNG encoder against Pillow's decoder and against ``savefig``'s
+pixels; the plain log labels against the mathtext labels matplotlib writes
+(the same numbers, read back); the pinned titles against matplotlib's own
+title placement, pixel for pixel, with and without an offset text in the way.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from ehspcs_sym.files import figure_png, png_bytes
+from ehspcs_sym.report.plots import new_figure
+from ehspcs_sym.report.rendering import plain_label, plain_log_labels, png, set_title
+
+
+def _pixels(data: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGBA"))
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (7, 13), (64, 200)])
+def test_png_bytes_decode_to_the_same_pixels(shape):
+    """Random pixels (every byte value, so every wrap of the 'Up' filter), opaque and translucent."""
+    rng = np.random.default_rng(shape[1])
+    rgba = rng.integers(0, 256, size=(*shape, 4), dtype=np.uint8)
+    translucent = png_bytes(rgba)
+    assert Image.open(io.BytesIO(translucent)).mode == "RGBA"
+    assert np.array_equal(_pixels(translucent), rgba)
+    rgba[:, :, 3] = 255
+    opaque = png_bytes(rgba)
+    assert Image.open(io.BytesIO(opaque)).mode == "RGB"  # no alpha channel when every pixel is opaque
+    assert np.array_equal(_pixels(opaque), rgba)
+
+
+def test_a_figure_is_encoded_with_the_pixels_savefig_writes():
+    figure = new_figure(4, 3)
+    axis = figure.subplots()
+    axis.plot(np.linspace(0, 1, 50), np.sin(np.linspace(0, 9, 50)), label="sine")
+    axis.legend()
+    reference = io.BytesIO()
+    figure.savefig(reference, format="png", dpi=figure.dpi)
+    assert np.array_equal(_pixels(figure_png(figure, dpi=int(figure.dpi))), _pixels(reference.getvalue()))
+
+
+@pytest.mark.parametrize("label, plain", [
+    (r"$\mathdefault{10^{-3}}$", "10⁻³"), (r"$\mathdefault{10^{12}}$", "10¹²"), (r"$\mathdefault{-10^{5}}$", "−10⁵"),
+    (r"$\mathdefault{2\times10^{-1}}$", "2×10⁻¹"), (r"$\mathdefault{0}$", "0"), (r"$\mathdefault{-0.5}$", "−0.5"),
+    ("", ""), (r"$\mathdefault{\alpha}$", r"$\mathdefault{\alpha}$"), ("1e6", "1e6"),
+])
+def test_plain_labels(label, plain):
+    assert plain_label(label) == plain
+
+
+_FROM_SUPERSCRIPT = str.maketrans("⁰¹²³⁴⁵⁶⁷⁸⁹⁻", "0123456789-")
+
+
+def _value(label: str) -> float:
+    """A plain log label read back as a number (``2×10⁻¹`` -> 0.2)."""
+    label = label.replace("\N{MINUS SIGN}", "-")
+    sign = -1.0 if label.startswith("-") else 1.0
+    label = label.lstrip("-")
+    coefficient, _, power = label.rpartition("×") if "×" in label else ("1", "", label)
+    if power[:2] == "10" and len(power) > 2:
+        return sign * float(coefficient) * 10.0 ** int(power[2:].translate(_FROM_SUPERSCRIPT))
+    return sign * float(label)
+
+
+@pytest.mark.parametrize("scale, limits", [("log", (3e-2, 5e6)), ("log", (0.2, 0.9)), ("symlog", (-2e6, 3e5))])
+def test_plain_log_labels_name_the_ticks_matplotlib_labels(scale, limits):
+    """Every label matplotlib writes in mathtext is written in plain text with the same value, at the same
+    ticks; the labels it leaves empty stay empty."""
+    figure = new_figure(6, 3)
+    ours, theirs = figure.subplots(1, 2)
+    for axis in (ours, theirs):
+        axis.set_xscale(scale, **({"linthresh": 1.0} if scale == "symlog" else {}))
+        axis.set_xlim(*limits)
+    plain_log_labels(ours)
+    figure.canvas.draw()
+    for ticks in ("get_majorticklabels", "get_minorticklabels"):
+        mine, reference = getattr(ours.xaxis, ticks)(), getattr(theirs.xaxis, ticks)()
+        assert [t.get_position() for t in mine] == [t.get_position() for t in reference]
+        for a, b in zip(mine, reference):
+            assert "$" not in a.get_text()
+            assert (a.get_text() == "") == (b.get_text() == "")
+            if b.get_text():
+                x = b.get_position()[0]
+                assert math.isclose(_value(a.get_text()), x, rel_tol=1e-9, abs_tol=0.0), (a.get_text(), x)
+    assert any(t.get_text() for t in ours.xaxis.get_majorticklabels())
+
+
+def _two_ways(title: str, scale: float, width: float):
+    """(pixels with the title pinned by set_title and png, pixels with matplotlib's own title placement)."""
+    drawn = []
+    for pinned in (True, False):
+        figure = new_figure(width, 2.5)
+        axis = figure.subplots()
+        axis.plot([0, 1, 2], np.array([0.0, 1.0, 3.0]) * scale)
+        if pinned:
+            set_title(axis, title, fontsize=10)
+            drawn.append(_pixels(png(figure, int(figure.dpi))))
+        else:
+            axis.set_title(title, fontsize=10)
+            drawn.append(_pixels(figure_png(figure, dpi=int(figure.dpi))))
+    return drawn
+
+
+@pytest.mark.parametrize("title, scale, width", [
+    ("a short title", 1e6, 6.0),  # an offset text (1e6) far from the title
+    ("a title long enough to reach the offset text at the left of the axes", 1e6, 3.0),  # overlapping: moved up
+    ("a title long enough to reach the offset text at the left of the axes", 1.0, 3.0),  # no offset text
+])
+def test_a_pinned_title_is_where_matplotlib_puts_it(title, scale, width):
+    pinned, placed = _two_ways(title, scale, width)
+    assert np.array_equal(pinned, placed)
+
+
+def test_the_overlapping_case_is_one_where_the_title_moves():
+    """The second case above does exercise the move: pinned at the top without it, the picture differs."""
+    figure = new_figure(3.0, 2.5)
+    axis = figure.subplots()
+    axis.plot([0, 1, 2], [0.0, 1e6, 3e6])
+    set_title(axis, "a title long enough to reach the offset text at the left of the axes", fontsize=10)
+    unmoved = _pixels(figure_png(figure, dpi=int(figure.dpi)))
+    moved = _pixels(png(figure, int(figure.dpi)))
+    assert not np.array_equal(unmoved, moved)
