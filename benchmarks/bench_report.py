@@ -9,7 +9,8 @@ interleaved; "repeated" is the
 same command without ``--no-cache`` after a first run, answered from the
 result cache.  ``--before SRC``
 times a copy of older sources (a folder holding ``ehspcs_sym/`` and
-``templates/``, e.g. from ``git archive``) in the same run, interleaved too.
+``templates/``, e.g. from ``git archive``) in the same run, interleaved too,
+worker off and (where the older sources have one) worker on.
 
 By stage: one report in this process with the worker off, the CPU time of
 each stage (process time, so the machine's load inflates it less than the
@@ -46,9 +47,9 @@ _LAUNCH = "\n".join((
 
 
 def _command(source: Path, out: Path, cache: bool) -> list[str]:
-    """The report of ``source``; without ``cache`` computed afresh (``--no-cache``; older sources have no
-    result cache and no such option)."""
-    fresh = [] if cache or source != REPO else ["--no-cache"]
+    """The report of ``source``; without ``cache`` computed afresh (``--no-cache``, where the sources have that
+    option: the oldest have no result cache)."""
+    fresh = [] if cache or "--no-cache" not in (source / "ehspcs_sym" / "cli.py").read_text() else ["--no-cache"]
     return [sys.executable, "-c", _LAUNCH, str(source), "report", "--out", str(out), *fresh]
 
 
@@ -164,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     sides = {"worker on": (REPO, False, False), "worker off": (REPO, True, False), "repeated": (REPO, False, True)}
     if args.before:
         sides["before"] = (args.before.resolve(), True, False)
+        sides["before, worker on"] = (args.before.resolve(), False, False)  # where the older sources have one
     load = os.getloadavg()
     results = fresh_figures(sides, args.runs)
     print(f"\nFresh `ehspcs-gen report` (new process, library compiled), {args.runs} runs, load {load[0]:.1f} -> "
@@ -172,11 +174,12 @@ def main(argv: list[str] | None = None) -> int:
     for name, figures in results.items():
         walls, cpus = [w for w, _ in figures], [c for _, c in figures]
         medians[name] = statistics.median(walls)
-        print(f"  {name:10s} wall median {medians[name]:6.2f} s (min {min(walls):6.2f}), CPU median {statistics.median(cpus):6.2f} s")
+        print(f"  {name:17s} wall median {medians[name]:6.2f} s (min {min(walls):6.2f}), CPU median {statistics.median(cpus):6.2f} s")
     print(f"  worker off / worker on: {medians['worker off'] / medians['worker on']:.2f}x wall; "
           f"repeated (result cache) / worker on: {medians['repeated'] / medians['worker on']:.3f}x")
     if args.before:
-        print(f"  before / worker on: {medians['before'] / medians['worker on']:.2f}x wall")
+        print(f"  before / worker on: {medians['before'] / medians['worker on']:.2f}x wall; "
+              f"before, worker on / worker on: {medians['before, worker on'] / medians['worker on']:.2f}x wall")
     if not args.no_stages:
         stage_breakdown()
     return 0

@@ -84,8 +84,7 @@ class _Runs:
         if key not in self._runs:
             plant, terms = self.shared(system)
             trajectory = simulate(system, scenario, SimulateOptions(), plant)
-            numeric = plant.space.numeric(system.graph.parameter_values)
-            self._runs[key] = (trajectory, analyse(system, trajectory, numeric, terms, plant.library))
+            self._runs[key] = (trajectory, analyse(system, trajectory, plant.numeric(system), terms, plant.library))
         return self._runs[key]
 
     def samples(self, system, scenario) -> dict[str, np.ndarray]:

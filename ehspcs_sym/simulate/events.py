@@ -15,10 +15,10 @@ import numpy as np
 from ehspcs_sym.equations import SymbolicSystem
 
 
-def machine_events(system: SymbolicSystem, trajectory, u_max: float, steady=None) -> list[str]:
+def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=None) -> list[str]:
     """Plain statements of what the machine did: valves, stops, and whether the drive can hold the load
-    (``steady(system)`` gives the :class:`~ehspcs_sym.analysis.capability.SteadyEquations` to use, as
-    :meth:`~ehspcs_sym.simulate.run.Plant.steady_equations` does; None: built here)."""
+    (``capable(system, u_max)`` gives the :func:`~ehspcs_sym.analysis.capability.capability` to compare the load
+    with, None where there is none, as :meth:`~ehspcs_sym.simulate.run.Plant.capability` does; None: computed here)."""
     values = system.graph.parameter_values
     names = trajectory.output_names
     t, duration = trajectory.t, trajectory.t[-1] - trajectory.t[0]
@@ -44,12 +44,7 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, steady=None
             notes.append(f"a chamber fell to {lowest / 1e6:.3g} MPa (gauge) despite the check valves")
     load = trajectory.scenario.load
     if load and "F" in system.inputs:
-        from ehspcs_sym.analysis.capability import CapabilityError, capability
-
-        try:
-            result = capability(system, u_max, points=2, equations=steady(system) if steady else None)
-        except CapabilityError:
-            result = None
+        result = capable(system, u_max) if capable else _capability(system, u_max)
         if result is not None and abs(load) > result.max_hold_force_N:
             limits = ", ".join([f"{u_max:g} V", *([f"{result.i_max:g} A"] if result.i_max else []),
                                 *([f"{result.omega_max:g} rad/s"] if result.omega_max else [])])
@@ -57,6 +52,16 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, steady=None
             notes.append(f"the drive cannot hold {force_text(load)}; at {limits} it holds at most "
                          f"{force_text(result.max_hold_force_N, 3)}{binding}")
     return notes
+
+
+def _capability(system: SymbolicSystem, u_max: float):
+    """The capability with two envelope points, or None where the model has no steady state at a drive limit."""
+    from ehspcs_sym.analysis.capability import CapabilityError, capability
+
+    try:
+        return capability(system, u_max, points=2)
+    except CapabilityError:
+        return None
 
 
 def force_text(newtons: float, digits: int = 4) -> str:

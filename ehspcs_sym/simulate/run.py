@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ehspcs_sym.analysis.capability import SteadyEquations, rest_state
+from ehspcs_sym.analysis.capability import Capability, CapabilityError, SteadyEquations, capability, rest_state
 from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
@@ -29,7 +29,7 @@ from ehspcs_sym.simulate.events import force_text, machine_events
 from ehspcs_sym.simulate.integrators import zero_order_hold
 from ehspcs_sym.simulate.reduced import DesignError, modal_moments
 from ehspcs_sym.simulate.scenarios import Scenario
-from ehspcs_sym.statespace import StateSpace, linearise
+from ehspcs_sym.statespace import NumericStateSpace, StateSpace, linearise
 
 INTEGRATORS = ("auto", "zoh", "radau")
 
@@ -125,8 +125,9 @@ class Plant:
     The symbolic state space and the compiled C library, whose parameter
     struct each run fills with its own values (a sweep prepares this once
     per worker and runs many points on it).  ``memo`` keeps, by parameter
-    values, the steady-state equations and the rest states found
-    (:meth:`steady_equations`, :meth:`rest_state`).
+    values, the steady-state equations, the rest states found, the numeric
+    matrices and the drive's capability (:meth:`steady_equations`,
+    :meth:`rest_state`, :meth:`numeric`, :meth:`capability`).
     """
 
     space: StateSpace
@@ -157,6 +158,30 @@ class Plant:
         if key not in self.memo:
             self.memo[key] = rest_state(system, position, self.steady_equations(system))
         return dict(self.memo[key])
+
+    def capability(self, system: SymbolicSystem, u_max: float) -> Capability | None:
+        """:func:`~ehspcs_sym.analysis.capability.capability` of ``system`` at ``u_max`` with two envelope points, as
+        the runs' warnings use it (None where the model has no steady state at a drive limit), once per value set
+        and ``u_max``: the holds of one value set at several loads share it (it does not depend on the load)."""
+        key = ("capability", _values_key(system), u_max)
+        if key not in self.memo:
+            try:
+                self.memo[key] = capability(system, u_max, points=2, equations=self.steady_equations(system))
+            except CapabilityError:
+                self.memo[key] = None
+        return self.memo[key]
+
+    def numeric(self, system: SymbolicSystem, point: Mapping[str, float] | None = None) -> NumericStateSpace:
+        """The matrices at ``system``'s values (at ``point`` through :meth:`linearised_at`, for a nonlinear plant),
+        evaluated once per value set and point and shared by the runs: their arrays are read-only."""
+        key = ("numeric", _values_key(system), None if point is None else tuple(sorted(point.items())))
+        if key not in self.memo:
+            space = self.space if point is None else self.linearised_at(system, point)
+            numeric = space.numeric(system.graph.parameter_values)
+            for array in (numeric.A, numeric.B, numeric.C, numeric.D):
+                array.setflags(write=False)
+            self.memo[key] = numeric
+        return self.memo[key]
 
     def linearised_at(self, system: SymbolicSystem, point: Mapping[str, float]) -> StateSpace:
         """:func:`~ehspcs_sym.statespace.linearise` of ``system`` at ``point`` (its law checks there included),
@@ -209,12 +234,12 @@ def simulate(
 def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptions, plant: Plant | None) -> Trajectory:
     plant = plant or prepare_plant(system)
     space = plant.space
-    numeric, start = space.numeric(system.graph.parameter_values), np.zeros(len(system.states))
+    numeric, start = plant.numeric(system), np.zeros(len(system.states))
     rest = (scenario.x_start, 0.0)
     if not space.linear:  # start held still at the command, and design the controller there
         point = plant.rest_state(system, scenario.x_start)
         start = np.array([point[s.name] for s in system.states])
-        numeric = plant.linearised_at(system, point).numeric(system.graph.parameter_values)
+        numeric = plant.numeric(system, point)
         rest = (scenario.x_start, point["U"])
     integrator = options.integrator if options.integrator != "auto" else ("zoh" if space.linear else "radau")
     design = design_controller(system, numeric, options.controller, scenario.h, options.u_max, rest=rest)
@@ -254,7 +279,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
         notes = [note for note in notes if not note.startswith("not settled")]
-    return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.steady_equations)))
+    return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.capability)))
 
 
 def physics_warnings(trajectory: Trajectory, numeric) -> list[str]:

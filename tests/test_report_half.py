@@ -1,0 +1,78 @@
+"""The report's shared work gives what each run computing its own gives.
+
+Oracles: the drive's capability computed afresh for each value set (by
+:func:`~ehspcs_sym.analysis.capability.capability` without any shared
+equations, which substitutes the values itself) against what the runs of a
+shared plant use; the warnings of a run on a plant that has served other
+loads and other values against those of a run on a plant of its own.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ehspcs_sym.analysis.capability import capability
+from ehspcs_sym.pipeline import compile_model, with_parameter_values
+from ehspcs_sym.simulate.run import prepare_plant, simulate
+from ehspcs_sym.simulate.scenarios import SCENARIOS
+
+SHORT = 0.02  # s: the warnings about holding do not need the whole 2 s run
+
+
+@pytest.fixture(scope="module")
+def paper():
+    system = compile_model(None)
+    return system, prepare_plant(system)
+
+
+def _hold(load: float):
+    return SCENARIOS["hold"].with_options(load=load, t_end=SHORT)
+
+
+def test_one_capability_per_value_set_and_voltage(paper):
+    """The holds of one value set share one capability whatever their load; other values or another voltage
+    limit get their own, each equal to the capability computed afresh with the values substituted."""
+    system, plant = paper
+    leaky = with_parameter_values(system, {"R_p": system.graph.parameter_values["R_p"] / 7})
+    for load in (70e3, 140e3, 210e3):
+        simulate(system, _hold(load), plant=plant)
+        simulate(leaky, _hold(load), plant=plant)
+    held = {key: value for key, value in plant.memo.items() if key[0] == "capability"}
+    assert len(held) == 2  # the paper's values and the leaky ones, at 380 V: not one per load
+    for one in (system, leaky):
+        for u_max in (380.0, 120.0):
+            shared = plant.capability(one, u_max)
+            alone = capability(one, u_max, points=2)
+            assert shared is plant.capability(one, u_max)
+            assert np.isclose(shared.max_hold_force_N, alone.max_hold_force_N, rtol=1e-9, atol=0)
+            assert shared.hold.binding == alone.hold.binding
+    assert plant.capability(leaky, 380.0).max_hold_force_N < 0.5 * plant.capability(system, 380.0).max_hold_force_N
+
+
+def test_the_warnings_of_a_shared_plant_are_those_of_a_plant_of_its_own(paper):
+    """A run after runs at other loads and values says what a run on a new plant says, word for word: that the
+    drive cannot hold 70 kN, with the largest load it holds."""
+    system, plant = paper
+    leaky = with_parameter_values(system, {"R_p": system.graph.parameter_values["R_p"] / 7})
+    simulate(leaky, _hold(140e3), plant=plant)
+    simulate(system, _hold(210e3), plant=plant)
+    shared = simulate(system, _hold(70e3), plant=plant).warnings
+    alone = simulate(system, _hold(70e3), plant=prepare_plant(system)).warnings
+    assert shared == alone
+    assert any(w.startswith("the drive cannot hold 70 kN") for w in shared)
+
+
+def test_the_shared_matrices_are_those_of_each_value_set_and_read_only(paper):
+    """One evaluation of A, B, C, D per value set, equal to the bit to a fresh evaluation of the symbolic
+    matrices at those values; an R_p seven times smaller shows in A; nobody can write into the shared arrays."""
+    system, plant = paper
+    leaky = with_parameter_values(system, {"R_p": system.graph.parameter_values["R_p"] / 7})
+    for one in (system, leaky):
+        shared, fresh = plant.numeric(one), plant.space.numeric(one.graph.parameter_values)
+        assert shared is plant.numeric(one)
+        for name in "ABCD":
+            assert np.array_equal(getattr(shared, name), getattr(fresh, name))
+            with pytest.raises(ValueError):
+                getattr(shared, name)[0, 0] = 1.0
+    assert not np.array_equal(plant.numeric(system).A, plant.numeric(leaky).A)
