@@ -42,7 +42,8 @@ _LAUNCH = "\n".join((
     "    import ehspcs_sym.report.parallel as p; p.parallel_pays = lambda: os.environ.get('BENCH_REPORT_SERIAL') != '1'",
     "except ImportError:",
     "    pass",
-    "from ehspcs_sym.cli import main; raise SystemExit(main())",
+    "import ehspcs_sym.cli as cli",  # the console script's own entry (older sources: main and the usual exit)
+    "cli.entry() if hasattr(cli, 'entry') else sys.exit(cli.main())",
 ))
 
 

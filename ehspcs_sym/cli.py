@@ -771,5 +771,14 @@ def _run(argv: Sequence[str] | None) -> int:
         return 2
 
 
+def entry() -> None:
+    """The ``ehspcs-gen`` console script: :func:`main`, then the process ends without tearing down its heap
+    (:func:`ehspcs_sym.process_end.end_process`: after a report that took 0.4 s of CPU)."""
+    code = main()
+    from ehspcs_sym.process_end import end_process
+
+    end_process(code)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    entry()
