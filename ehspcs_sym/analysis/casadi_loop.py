@@ -231,6 +231,12 @@ def closed_loop_graph(system: SymbolicSystem, space: StateSpace, values: Mapping
 
     if not space.linear:
         raise AnalysisError("closed-loop scenario sensitivities need a linear model (the exact zero-order hold)")
+    from ehspcs_sym.simulate.affine import constant_terms
+
+    terms = constant_terms(system)
+    if terms.affine:  # the loop below is the exact hold of A, B alone: it would drop them
+        raise AnalysisError(f"closed-loop scenario sensitivities use the exact zero-order hold of A, B, which would drop "
+                            f"the model's constant terms ({terms.describe()}); simulate and energy run such a model by Radau")
     n, m = len(system.states), len(system.inputs)
     vector = DesignVector.of(design)
     theta = casadi.SX.sym("theta", len(wrt))

@@ -295,7 +295,10 @@ def step_times(analysis) -> np.ndarray:
 
 def step_response(numeric, input_name: str, output_name: str, times: np.ndarray) -> np.ndarray:
     """``output_name`` after a unit step of ``input_name`` at t = 0 from the zero state, on the uniform grid
-    ``times``: the exact zero-order-hold transition (the input is constant, so the samples are exact)."""
+    ``times``: the exact zero-order-hold transition (the input is constant, so the samples are exact).
+
+    Of ``A, B, C, D`` only: the change the step causes, without a model's constant terms
+    (:mod:`~ehspcs_sym.simulate.affine`), which the plot's title says."""
     from ehspcs_sym.analysis.linear import double_range
     from ehspcs_sym.simulate.integrators import zero_order_hold
 
@@ -361,7 +364,7 @@ def linear_png(numeric, analysis) -> bytes:
     step = figure.add_subplot(grid[1, 1])
     times = step_times(analysis)
     step.plot(times, step_response(numeric, response.input, response.output, times), linewidth=1.0)
-    set_title(step, f"unit step of {response.input}: {response.output}", fontsize=10)
+    set_title(step, f"unit step of {response.input}: change of {response.output} (A, B, C, D from x = 0)", fontsize=10)
     step.set_xlabel("t [s]")
     step.grid(True, linewidth=0.3)
     return png(figure, DPI)

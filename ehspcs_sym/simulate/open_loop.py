@@ -2,11 +2,12 @@
 
 Each input is sampled at ``t_k = k h`` and held over ``[t_k, t_k+1)``
 (inputs not given are zero).  A linear model of at most
-:data:`~ehspcs_sym.codegen.c_functions.DENSE_LIMIT` states advances by its exact
+:data:`~ehspcs_sym.codegen.c_functions.DENSE_LIMIT` states and without
+constant terms (:mod:`ehspcs_sym.simulate.affine`) advances by its exact
 zero-order-hold transition ``x+ = Phi x + Gamma u``
 (:func:`ehspcs_sym.simulate.integrators.zero_order_hold`, on the balanced
 generator), so for inputs that are constant between samples (a step on the
-sample grid) the states at the samples are exact; a nonlinear or larger one
+sample grid) the states at the samples are exact; a nonlinear, affine or larger one
 by the generated Radau IIA step of its C library, whose Newton matrix is
 banded (reverse Cuthill-McKee order) above that size, so no dense
 ``NX x NX`` matrix is formed.  Parameter values are run-time
@@ -26,6 +27,7 @@ import numpy as np
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.simulate.affine import constant_terms, plant_integrator
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
 from ehspcs_sym.statespace import linearise
 
@@ -34,7 +36,7 @@ INTEGRATORS = ("auto", "zoh", "radau")
 
 @dataclass(frozen=True)
 class OpenLoopOptions:
-    """Duration and sample time [s] and the integrator (``auto``: zoh if linear, else radau)."""
+    """Duration and sample time [s] and the integrator (``auto``: zoh if linear without constant terms, else radau)."""
 
     t_end: float = 2.0
     h: float = 1e-4
@@ -100,7 +102,7 @@ def simulate_open_loop(
     Raises
     ------
     EhspcsError
-        For bad times, an unknown integrator, zoh on a nonlinear model, or a
+        For bad times, an unknown integrator, zoh on a nonlinear or affine model, or a
         run that diverges (naming the time).
     """
     _check(options)
@@ -109,7 +111,7 @@ def simulate_open_loop(
         raise EhspcsError(f"--input {unknown[0]}: not an input (valid: {', '.join(system.inputs)})")
     space = linearise(system)
     small = len(system.states) <= DENSE_LIMIT
-    integrator = options.integrator if options.integrator != "auto" else ("zoh" if space.linear and small else "radau")
+    integrator = plant_integrator(options.integrator, space.linear and small, lambda: constant_terms(system))
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
     if integrator == "zoh" and not small:

@@ -3,8 +3,8 @@
 :func:`simulate` compiles the model (once per content hash), designs the
 controller from the derived model, and runs the closed loop in C in chunks
 (a progress bar on a terminal); the plant advances by the exact
-zero-order-hold transition when it is linear, else by the generated Radau
-IIA step.  :func:`physics_warnings` says plainly when the drive cannot do
+zero-order-hold transition when it is linear without constant terms
+(:mod:`~ehspcs_sym.simulate.affine`), else by the generated Radau IIA step.  :func:`physics_warnings` says plainly when the drive cannot do
 what the scenario asks.
 """
 
@@ -22,6 +22,7 @@ from ehspcs_sym.analysis.capability import Capability, CapabilityError, SteadyEq
 from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
+from ehspcs_sym.simulate.affine import ConstantTerms, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller
 from ehspcs_sym.simulate.health import LoopHealth, health_warnings, loop_health
@@ -152,6 +153,12 @@ class Plant:
             self.memo[key] = SteadyEquations(system, substituted=not self.space.linear)
         return self.memo[key]
 
+    def constant_terms(self, system: SymbolicSystem) -> ConstantTerms:
+        """:func:`~ehspcs_sym.simulate.affine.constant_terms` of the structure, found once."""
+        if "constant_terms" not in self.memo:
+            self.memo["constant_terms"] = constant_terms(system)
+        return self.memo["constant_terms"]
+
     def rest_state(self, system: SymbolicSystem, position: float) -> dict[str, float]:
         """:func:`~ehspcs_sym.analysis.capability.rest_state` of ``system`` at ``position``, solved once per value set."""
         key = ("rest", _values_key(system), position)
@@ -241,7 +248,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         start = np.array([point[s.name] for s in system.states])
         numeric = plant.numeric(system, point)
         rest = (scenario.x_start, point["U"])
-    integrator = options.integrator if options.integrator != "auto" else ("zoh" if space.linear else "radau")
+    integrator = plant_integrator(options.integrator, space.linear, lambda: plant.constant_terms(system))
     design = design_controller(system, numeric, options.controller, scenario.h, options.u_max, rest=rest)
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")

@@ -1,0 +1,159 @@
+"""Affine models (constant sources, output offsets): never the exact hold of A, B, C, D, which drops the constants.
+
+The oracles: closed forms (a capacitor charged through a resistor by a constant
+source), scipy's Radau at rtol 1e-10 on hand-written equations, and the exact
+affine zero-order hold ``x+ = Phi x + Gamma u + c_d`` with ``c_d`` from the
+block exponential of ``[[A, B, c], [0, 0, 0]]`` (the constant held as an input
+at 1), written here in numpy.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+from ehspcs_sym.analysis.energy import analyse
+from ehspcs_sym.cli import main
+from ehspcs_sym.codegen.build import build_library
+from ehspcs_sym.pipeline import compile_model
+from ehspcs_sym.simulate.affine import AffineModelError, constant_terms, plant_integrator
+from ehspcs_sym.simulate.controllers import python_closed_loop
+from ehspcs_sym.simulate.open_loop import OpenLoopOptions, simulate_open_loop
+from ehspcs_sym.simulate.run import SimulateOptions, simulate
+from ehspcs_sym.simulate.scenarios import scenario
+from ehspcs_sym.simulate.signals import parse_signal
+from ehspcs_sym.statespace import linearise
+from tests.conftest import compile_text
+
+DATA = Path(__file__).parent / "data" / "affine"
+TEXTBOOK = Path(__file__).parent / "data" / "textbook"
+
+
+def _affine_hold(numeric, constant: np.ndarray, h: float):
+    """``(Phi, Gamma, c_d)`` of the exact hold with the constant rate ``c`` as an input held at 1."""
+    n, m = numeric.B.shape
+    block = np.zeros((n + m + 1, n + m + 1))
+    block[:n, :n], block[:n, n:n + m], block[:n, -1] = numeric.A, numeric.B, constant
+    transition = expm(block * h)
+    return transition[:n, :n], transition[:n, n:n + m], transition[:n, -1]
+
+
+def _offsets_only() -> str:
+    """The RLC of ``rlc_e0.toml`` without its constant source: only the outputs have constant terms."""
+    text = (DATA / "rlc_e0.toml").read_text()
+    return text.replace('"E0 -> j", ', "").replace('E0 = { kind = "Se", value = "V0" }\n', "").replace("V0 = 2.0\n", "")
+
+
+def test_constant_terms_name_the_sources_and_offsets():
+    """f(0, 0) and g(0, 0) symbolically: the RLC's constant source and output offsets, the gravity component on the
+    paper's model; none in the paper's model or the textbook RLC, which keep the exact hold."""
+    terms = constant_terms(compile_model(DATA / "rlc_e0.toml"))
+    assert terms.affine and [(n, str(v)) for n, v in terms.rates] == [("p_L", "V0")]
+    assert terms.describe() == "source E0 (V0), output voff (3/2), output vpar (R)"
+    offsets = constant_terms(compile_text(_offsets_only()))
+    assert not offsets.rates and offsets.describe() == "output voff (3/2), output vpar (R)"
+    vertical = compile_model(DATA / "vert.toml")
+    weight = constant_terms(vertical)
+    assert weight.describe() == "source load_weight (load_M*load_g)" and [n for n, _ in weight.rates] == ["P4"]
+    assert plant_integrator("auto", linearise(vertical).linear, lambda: weight) == "radau"
+    with pytest.raises(AffineModelError, match=r"load_weight .*use --integrator radau"):
+        plant_integrator("zoh", True, lambda: weight)
+    for plain in (compile_model(), compile_model(TEXTBOOK / "rlc.toml")):
+        assert not constant_terms(plain).affine
+        assert plant_integrator("auto", True, lambda: constant_terms(plain)) == "zoh"
+
+
+def test_constant_source_charges_the_capacitor():
+    """RLC with E = 0 and a constant 2 V source: auto takes Radau and agrees with scipy Radau (rtol 1e-10) on the
+    hand equations dp/dt = V0 - R p/L - q/C, dq/dt = p/L; the capacitor charges to 2 V (the exact hold gave 0)."""
+    system = compile_model(DATA / "rlc_e0.toml")
+    values = system.graph.parameter_values
+    run = simulate_open_loop(system, {"E": parse_signal("0")}, values, OpenLoopOptions(1.0, 1e-3))
+    assert run.integrator == "radau"
+    R, L, C, V0 = (values[k] for k in ("R", "L", "C", "V0"))
+    oracle = solve_ivp(lambda t, x: [V0 - R * x[0] / L - x[1] / C, x[0] / L], (0, 1), [0.0, 0.0], method="Radau",
+                       t_eval=run.t, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(run.output("vc"), oracle.y[1] / C, rtol=0, atol=1e-7 * V0)
+    np.testing.assert_allclose(run.output("i"), oracle.y[0] / L, rtol=0, atol=1e-7 * V0 / R)
+    assert abs(run.output("vc")[-1] - V0) < 1e-3 * V0
+    with pytest.raises(AffineModelError, match=r"source E0 \(V0\).*use --integrator radau"):
+        simulate_open_loop(system, {"E": parse_signal("0")}, values, OpenLoopOptions(1.0, 1e-3, "zoh"))
+
+
+def test_constant_flow_source_closed_form():
+    """Two capacitors on a node with a constant flow Q0 and a resistor: p = Q0 R (1 - exp(-t/(R (C0 + C1))))."""
+    system = compile_model(DATA / "twoC_q0.toml")
+    run = simulate_open_loop(system, {}, system.graph.parameter_values, OpenLoopOptions(20.0, 0.05))
+    assert run.integrator == "radau"
+    expected = 2.0 * (1 - np.exp(-run.t / 8.0))
+    np.testing.assert_allclose(run.output("p"), expected, rtol=0, atol=1e-8)
+    assert run.output("p")[-1] == pytest.approx(1.83583, abs=1e-5)
+
+
+def test_output_offsets_are_kept(capsys):
+    """voff = e(C1) + 1.5 and vpar = e(C1) + R keep their constants at every sample; zoh is refused in one line."""
+    system = compile_model(DATA / "rlc_e0.toml")
+    values = system.graph.parameter_values
+    run = simulate_open_loop(system, {"E": parse_signal("step(0, 1)")}, values, OpenLoopOptions(0.05, 1e-3))
+    assert run.integrator == "radau"
+    np.testing.assert_allclose(run.output("voff") - run.output("vc"), 1.5, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(run.output("vpar") - run.output("vc"), values["R"], rtol=0, atol=1e-12)
+    assert main(["simulate", str(DATA / "rlc_e0.toml"), "--input", "E=1", "--t-end", "0.01", "--h", "1e-3", "--integrator", "zoh"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert "(source E0 (V0), output voff (3/2), output vpar (R)); use --integrator radau" in err
+
+
+@pytest.fixture(scope="module")
+def weighted_screw():
+    return compile_model(DATA / "motor_g.toml")
+
+
+def test_closed_loop_carries_the_weight(weighted_screw):
+    """The screw drive lifting a 50 N weight in closed loop: the C loop (auto: Radau) follows the Python controller on
+    the exact affine hold to 1e-6 of the largest state; the current tends to the one whose torque holds the weight
+    through the lead (Fg lead / (2 pi K_t), lead in m/rev); an explicit zoh is refused."""
+    system = weighted_screw
+    chosen = scenario("hold").with_options(load=0.0, t_end=0.3)
+    trajectory = simulate(system, chosen, SimulateOptions())
+    assert trajectory.integrator == "radau"
+    numeric = linearise(system).numeric(system.graph.parameter_values)
+    constant = build_library(system).rhs(np.zeros(len(system.states)), np.zeros(len(system.inputs)))
+    phi, gamma, c_d = _affine_hold(numeric, constant, chosen.h)
+    oracle = python_closed_loop(system, numeric, trajectory.design, chosen, lambda x, u: phi @ x + gamma @ u + c_d)
+    scale = np.abs(oracle).max(axis=0)
+    assert np.all(np.abs(trajectory.states - oracle) <= 1e-6 * scale)
+    values = system.graph.parameter_values
+    held_current = values["Fg"] * values["lead"] / values["K_t"]  # lead is stored in m/rad
+    assert 0.5 * held_current < trajectory.output("i")[-1] < 1.5 * held_current  # settling towards it (0.3 s)
+    with pytest.raises(AffineModelError, match=r"source Wg \(Fg\)"):
+        simulate(system, chosen, SimulateOptions(integrator="zoh"))
+
+
+def test_energy_of_a_held_weight(weighted_screw):
+    """energy of the hold with load 0: the copper loss of holding the weight is there (the exact hold gave 0 J); the
+    dissipation is the integral of R_a i^2 + B_m omega^2 + c v^2 (trapezoid on the samples); the balance closes."""
+    system = weighted_screw
+    chosen = scenario("hold").with_options(load=0.0, t_end=0.3)
+    trajectory = simulate(system, chosen, SimulateOptions())
+    report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
+    assert report.integration == "radau" and abs(report.balance_residual) < 1e-9
+    values = system.graph.parameter_values
+    current, v = trajectory.output("i"), trajectory.output("v")
+    losses = values["R_a"] * current**2 + values["B_m"] * (v / values["lead"]) ** 2 + values["c"] * v**2
+    assert report.energy_dissipated_J == pytest.approx(np.trapezoid(losses, dx=chosen.h), rel=1e-4)
+    assert values["R_a"] * np.trapezoid(current**2, dx=chosen.h) > 1e-3  # the copper loss of holding the weight
+
+
+def test_scenario_sensitivity_refuses_an_affine_model(weighted_screw):
+    """The differentiated closed loop is the exact hold of A, B: refused for a model with a constant source."""
+    from ehspcs_sym.analysis.linear import AnalysisError
+    from ehspcs_sym.analysis.scenario_sensitivity import run_scenario_sensitivities
+
+    system = weighted_screw
+    with pytest.raises(AnalysisError, match=r"source Wg \(Fg\)"):
+        run_scenario_sensitivities(system, linearise(system), dict(system.graph.parameter_values), ["R_a"], "step", t_end=0.01)
