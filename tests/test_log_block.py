@@ -13,11 +13,11 @@ MIB = 1024 * 1024
 
 
 @pytest.mark.parametrize(("size", "expected"), [
-    (0, 0), (HUGE_REST - 8, 0), (HUGE_REST, 2 * MIB), (2 * MIB - 8, 2 * MIB), (2 * MIB, 2 * MIB),
+    (0, 0), (HUGE_REST, 0), (2 * MIB - 8, 0), (2 * MIB, 2 * MIB), (2 * MIB + HUGE_REST - 8, 2 * MIB),
     (20001 * 14 * 8, 2 * MIB),  # the 2 s step of the paper model: 2,240,112 bytes, a rest of 139.6 KiB in small pages
     (2 * MIB + HUGE_REST, 4 * MIB), (4 * MIB + HUGE_REST - 8, 4 * MIB), (5 * MIB, 6 * MIB),
 ])
-def test_huge_part_is_the_whole_huge_pages_and_a_rest_of_a_quarter(size, expected):
+def test_huge_part_is_the_whole_huge_pages_and_a_rest_of_a_quarter_beside_them(size, expected):
     assert huge_part(size) == expected
 
 

@@ -5,8 +5,10 @@ new process each page of new memory costs a page fault at its first write, and a
 the kernel far more than the loop's writes: measured on the project's machine (a virtual
 machine, Linux 6.18, THP ``madvise``), about 1.6 us per 4 KiB page (0.4 ms per MiB), and
 40 us to 230 us per 2 MiB huge page (0.02 to 0.12 ms per MiB: 40 us for a page the process
-just freed, the upper figure for its first).  The 2.2 MB of logs of the 2 s step (20,001
-samples of 14 values) in 4 KiB pages are 547 faults, as long as the loop's whole arithmetic.
+just freed, the upper figure for new memory; now and then a few ms, the kernel's or the
+host's, in about one new process of ten).  The 2.2 MB of logs of the 2 s step (20,001
+samples of 14 values) in 4 KiB pages are 547 faults, as long as the loop's whole arithmetic;
+in one huge page and 35 small ones they cost about 0.25 ms (``benchmarks/bench_simulate.py``).
 
 So the logs are one block, laid out as :func:`huge_part` says: its whole huge pages
 (:data:`HUGE_PAGE`) start on a huge-page boundary, advised ``MADV_HUGEPAGE`` before anything
@@ -39,9 +41,12 @@ SMALL_PAGE = 4096
 
 def huge_part(size: int) -> int:
     """The bytes of a ``size``-byte block to put in huge pages: its whole huge pages, and one more
-    for a rest of at least :data:`HUGE_REST` (0: the block stays in small pages)."""
+    for a rest of at least :data:`HUGE_REST`.  0 below one huge page: a smaller block stays plain
+    ``np.empty`` in small pages, with no advice to give (the sweeps' 1 s runs, 1.1 MB, reuse the
+    memory their process freed: given a huge page, such a run took 0.15-0.2 ms less fresh but 15 us
+    more warm, 3.5 %, for its two calls to ``madvise``)."""
     whole = size // HUGE_PAGE * HUGE_PAGE
-    return whole + (HUGE_PAGE if size - whole >= HUGE_REST else 0)
+    return whole + (HUGE_PAGE if whole and size - whole >= HUGE_REST else 0)
 
 
 def log_block(columns: tuple[int, ...], samples: int) -> tuple[np.ndarray, ...]:
