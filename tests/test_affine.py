@@ -157,3 +157,28 @@ def test_scenario_sensitivity_refuses_an_affine_model(weighted_screw):
     system = weighted_screw
     with pytest.raises(AnalysisError, match=r"source Wg \(Fg\)"):
         run_scenario_sensitivities(system, linearise(system), dict(system.graph.parameter_values), ["R_a"], "step", t_end=0.01)
+
+
+def test_a_stage_that_is_not_quadratic_leaves_the_balance_exact():
+    """The screw drive with three more stages, abs(U i), f(jm)^3 and f(jm): the balance keeps its exact integral (the
+    numbers of the same model without them, to the last bit: it moved 2.8e-4 when the whole report fell back to the
+    trapezoid); abs(U i) equals the exact U i where U i keeps its sign; the integral of f(jm) is the screw position
+    over the lead (the spring's state x); f(jm)^3 agrees with the Radau plant's own quadrature to 1e-10."""
+    staged = compile_model(DATA / "motor_stages.toml")
+    plain = compile_text((DATA / "motor_stages.toml").read_text().split("absel = ")[0])
+    chosen = scenario("step").with_options(t_end=1.0)
+    trajectory = simulate(staged, chosen, SimulateOptions())  # the extra stages change nothing of the run
+    assert trajectory.integrator == "zoh"
+    base, report = (analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values)) for system in (plain, staged))
+    assert report.integration == "exact" and abs(report.balance_residual) < 1e-11
+    for key in ("energy_in_J", "energy_out_J", "energy_dissipated_J", "stored_change_J", "balance_residual"):
+        assert getattr(report, key) == getattr(base, key)
+    stages = {s.name: s for s in report.stages}
+    assert [stages[n].integration for n in ("electric", "absel", "cube", "lin")] == ["exact", *["gauss-legendre"] * 3]
+    assert stages["absel"].energy_J == pytest.approx(stages["electric"].energy_J, rel=1e-12)
+    values = staged.graph.parameter_values
+    assert stages["lin"].energy_J == pytest.approx(trajectory.output("x")[-1] / values["lead"], rel=1e-11)
+    radau = simulate(staged, chosen, SimulateOptions(integrator="radau"))
+    by_radau = {s.name: s for s in analyse(staged, radau, linearise(staged).numeric(values)).stages}
+    assert by_radau["cube"].integration == "radau"
+    assert stages["cube"].energy_J == pytest.approx(by_radau["cube"].energy_J, rel=1e-10)  # 5e-15 measured

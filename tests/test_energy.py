@@ -73,7 +73,7 @@ def test_energy_cli_json_contract(capsys, tmp_path):
     data = json.loads(capsys.readouterr().out)
     for key in ("energy_in_J", "energy_out_J", "energy_dissipated_J", "stored_change_J", "balance_residual", "stages", "losses"):
         assert key in data
-    assert [set(s) for s in data["stages"]] == [{"name", "mean_power_W", "energy_J", "efficiency"}] * 4
+    assert [set(s) for s in data["stages"]] == [{"name", "mean_power_W", "energy_J", "efficiency", "integration"}] * 4
     assert abs(data["balance_residual"]) <= 1e-6
     header = table.read_text().splitlines()[0].split(",")
     assert header[:2] == ["t", "P_electric_input"] and header[-1] == "H"

@@ -20,8 +20,10 @@ time): the balance closes to rounding.  Summed over the run this is
 the Gram matrix of the samples (:func:`interval_gramian`), one block
 exponential for every power.  Plants advanced by the Radau IIA step have
 every power integrated by that step's own quadrature on its stage values
-(:mod:`ehspcs_sym.analysis.energy_states`); anything else falls back to the
-trapezoidal rule on the samples.
+(:mod:`ehspcs_sym.analysis.energy_states`).  On the exact hold, a stage power
+that is not a quadratic form (``f(jm)**3``) is integrated alone by
+Gauss-Legendre on the exact transition, the others keep the exact integral
+(each stage states its method).
 """
 
 from __future__ import annotations
@@ -45,10 +47,13 @@ from ehspcs_sym.simulate.run import Trajectory
 
 @dataclass(frozen=True)
 class StageEnergy:
+    """One stage's energy over the run; ``integration`` says how its power was integrated (:func:`_integrate`)."""
+
     name: str
     mean_power_W: float
     energy_J: float
     efficiency: float
+    integration: str = "exact"
 
 
 @dataclass(frozen=True)
@@ -325,7 +330,9 @@ def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: Ener
     terms = terms or energy_terms(system)
     resistors = system.resistors
     components = {e.name: e.component or "other" for e in system.graph.elements}
-    energies, integration = _integrate(system, trajectory, numeric, terms, compiled)
+    energies, methods = _integrate(system, trajectory, numeric, terms, compiled)
+    balance = list(dict.fromkeys(methods[: 2 + len(resistors)]))  # one method on a linear or a Radau run
+    integration = "+".join(balance)  # a stage may have its own (StageEnergy.integration)
     e_in, e_out, dissipated = energies[0], energies[1], energies[2 : 2 + len(resistors)]
     stage_energies = energies[2 + len(resistors) :]
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
@@ -339,8 +346,8 @@ def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: Ener
     duration = trajectory.t[-1] - trajectory.t[0]
     reference = stage_energies[0] if len(stage_energies) else e_in
     stages = tuple(
-        StageEnergy(name, float(energy) / duration, float(energy), float(energy) / reference if reference else float("nan"))
-        for name, energy in zip(system.stage_names, stage_energies)
+        StageEnergy(name, float(energy) / duration, float(energy), float(energy) / reference if reference else float("nan"), method)
+        for name, energy, method in zip(system.stage_names, stage_energies, methods[2 + len(resistors):])
     )
     return EnergyReport(
         energy_in_J=float(e_in), energy_out_J=float(e_out), energy_dissipated_J=e_diss, stored_change_J=stored_change,
@@ -364,7 +371,8 @@ def markdown(report: EnergyReport, trajectory: Trajectory) -> str:
         *(f"| {name} | {energy:.6g} |" for name, energy in report.losses.items()),
         "",
         f"Balance: E_in {report.energy_in_J:.9g} J - E_out {report.energy_out_J:.9g} J - E_R {report.energy_dissipated_J:.9g} J "
-        f"- dH {report.stored_change_J:.6g} J = residual {report.balance_residual:.2e} of E_in ({report.integration} integration).",
+        f"- dH {report.stored_change_J:.6g} J = residual {report.balance_residual:.2e} of E_in ({report.integration} integration"
+        + "".join(f"; stage {st.name}: {st.integration}" for st in report.stages if st.integration != report.integration) + ").",
         "",
     ]
     return "\n".join(lines)
@@ -386,26 +394,71 @@ def _evaluate(expression: sympy.Expr | Callable, variables, system: SymbolicSyst
     return np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],)).copy()
 
 
-def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, compiled=None) -> tuple[np.ndarray, str]:
-    """The integral of each power over the run: exact per interval when possible, else trapezoidal."""
-    variables = [*system.state_symbols, *system.input_symbols]
+GAUSS_NODES = (0.5 - 15**0.5 / 10, 0.5, 0.5 + 15**0.5 / 10)
+GAUSS_WEIGHTS = (5 / 18, 8 / 18, 5 / 18)
+MAX_GAUSS_PIECES = 8
+"""Most equal pieces of a sample interval for :func:`_gauss_energies` (``|M| h / 2`` of them, at least one)."""
+
+
+def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, compiled=None) -> tuple[np.ndarray, list[str]]:
+    """The integral of each power over the run and the method of each (``exact``, ``gauss-legendre``, ``radau``).
+
+    On the exact hold every power that is a quadratic form at these values is
+    integrated exactly (:func:`interval_gramian`); one that is not (a stage
+    ``f(jm)**3`` or ``abs(...)``; the balance's own powers always are one on a
+    linear model) by Gauss-Legendre on the exact transition
+    (:func:`_gauss_energies`), so adding such a stage changes no other number.
+    """
     h = trajectory.scenario.h
-    forms = [None]
     if trajectory.integrator == "zoh":  # the exact path needs every power as a quadratic form at these values
         nonlinear = any(form.rest != 0 for form in terms.forms)  # only then are the values needed as sympy numbers
         values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()} if nonlinear else {}
         parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
         forms = [form.at(parameters, values) for form in terms.forms]
-    if all(f is not None for f in forms):
         z = np.hstack([trajectory.states, trajectory.inputs])[:-1]  # interval k starts at row k
         gramian = interval_gramian(augmented_generator(numeric), z.T @ z, h)  # one block exponential for every power
-        return np.array([float(np.sum(q * gramian)) for q in forms]), "exact"
+        energies = np.array([float(np.sum(q * gramian)) if q is not None else np.nan for q in forms])
+        others = [k for k, q in enumerate(forms) if q is None]
+        if others:
+            energies[others] = _gauss_energies(system, z, numeric, [terms.power_functions[k] for k in others], h)
+        return energies, ["exact" if q is not None else "gauss-legendre" for q in forms]
     if trajectory.integrator == "radau":  # every power by the Radau step's own quadrature (energy_states.py)
         from ehspcs_sym.analysis.energy_states import logged_energies, radau_energies
 
         logged = logged_energies(system, trajectory, len(terms.powers))
-        if logged is not None:  # integrated by the loop on the stages it took: no second pass
-            return logged, "radau"
-        return radau_energies(system, trajectory, terms.power_functions, compiled), "radau"
+        if logged is None:  # integrated by the loop on the stages it took: no second pass
+            logged = radau_energies(system, trajectory, terms.power_functions, compiled)
+        return logged, ["radau"] * len(terms.powers)
+    variables = [*system.state_symbols, *system.input_symbols]
     rows = np.hstack([trajectory.states, trajectory.inputs])
-    return np.array([np.trapezoid(_evaluate(p, variables, system, rows), dx=h) for p in terms.powers]), "trapezoid"
+    return (np.array([np.trapezoid(_evaluate(p, variables, system, rows), dx=h) for p in terms.powers]),
+            ["trapezoid"] * len(terms.powers))
+
+
+def _gauss_energies(system, z: np.ndarray, numeric, functions: Sequence[Callable], h: float) -> np.ndarray:
+    """The integrals of ``functions`` (powers as numpy functions of ``(z columns, parameters)``) over the run.
+
+    Each interval ``[t_k, t_k + h)`` is cut into ``p`` equal pieces (``|M| h / 2``
+    after balancing, at most :data:`MAX_GAUSS_PIECES`), and each piece is
+    integrated by three-point Gauss-Legendre (exact for a polynomial of degree
+    5 in t) at the states the exact transition gives there,
+    ``z(t_k + s) = exp(M s) z_k`` with the input held.
+    """
+    from ehspcs_sym.simulate.integrators import zero_order_hold
+
+    generator = augmented_generator(numeric)
+    n = numeric.A.shape[0]
+    balanced, _ = balance(generator)
+    pieces = int(min(MAX_GAUSS_PIECES, max(1, np.ceil(float(np.abs(balanced).sum(axis=1).max()) * h / 2))))
+    parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
+    totals = np.zeros(len(functions))
+    for piece in range(pieces):
+        for node, weight in zip(GAUSS_NODES, GAUSS_WEIGHTS):
+            phi, gamma = zero_order_hold(numeric, (piece + node) * h / pieces)
+            transition = np.eye(generator.shape[0])
+            transition[:n, :n], transition[:n, n:] = phi, gamma
+            rows = z @ transition.T
+            for j, function in enumerate(functions):
+                values = np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],))
+                totals[j] += weight * h / pieces * float(np.sum(values))
+    return totals
