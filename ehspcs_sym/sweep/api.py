@@ -88,7 +88,11 @@ def _settings(chosen: Scenario | str, options: SweepOptions) -> RunSettings:
     )
 
 
-def _check_names(points: SweepPoints, system) -> None:
+def _check_names(points: SweepPoints, system, fixed: Mapping[str, float]) -> None:
+    both = [n for n in points.names if n in fixed]
+    if both:
+        raise SweepError(f"--set {both[0]}: {both[0]!r} is also swept (--grid or --dist), which would override it; "
+                         "give each parameter one way only")
     unknown = [n for n in points.names if n not in system.parameters]
     if unknown:
         raise SweepError(f"{unknown[0]!r} is not a parameter of {system.graph.name} (valid: {', '.join(system.parameters)})")
@@ -145,7 +149,7 @@ def _plan(model, scenario, grid, samples, options: SweepOptions) -> _Plan:
     settings = _settings(scenario, options)
     spec = ModelSpec.from_file(model, options.set)
     system = spec.system()
-    _check_names(points, system)
+    _check_names(points, system, options.set)
     return _Plan(points, spec, settings, system.stage_names, _library(system))
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+MAX_SEED = 2**63 - 1  # numpy's generators take any non-negative integer; a seed of one 64-bit word is portable
 DEFAULT_METRICS = ("energy_in_J", "final_error_m", "settle_time_s", "max_abs_U_V", "max_abs_i_A", "max_p_Pa")
 
 
@@ -19,7 +20,7 @@ def add_arguments(command: argparse.ArgumentParser) -> None:
     command.add_argument("--sample", type=int, metavar="N", help="Monte Carlo: N points drawn from the --dist distributions")
     command.add_argument("--dist", action="append", metavar="NAME=uniform(a,b)|normal(mu,sigma)|lognormal(mu,sigma)",
                          help="a sampled parameter's distribution (repeatable; lognormal: mu, sigma of the log)")
-    command.add_argument("--seed", type=int, default=0, metavar="K", help="random seed (default 0)")
+    command.add_argument("--seed", type=int, metavar="K", help=f"random seed of --sample, 0 to {MAX_SEED} (default 0)")
     command.add_argument("--lhs", action="store_true", help="Latin hypercube instead of plain random sampling")
     engine = command.add_mutually_exclusive_group()
     engine.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the number of cores)")
@@ -37,8 +38,9 @@ def _points(args: argparse.Namespace):
     if bool(args.grid) == (args.sample is not None):
         raise SweepError("give either --grid NAME=... (repeatable) or --sample N with --dist NAME=...")
     if args.grid:
-        if args.dist or args.lhs:
-            raise SweepError("--dist and --lhs go with --sample, not --grid")
+        if args.dist or args.lhs or args.seed is not None:
+            given = "--dist" if args.dist else "--lhs" if args.lhs else "--seed"
+            raise SweepError(f"{given} goes with --sample, not --grid (--dist, --lhs and --seed choose the Monte Carlo points)")
         axes = dict(parse_axis(text) for text in args.grid)
         if len(axes) != len(args.grid):
             raise SweepError("--grid: a parameter is given twice")
@@ -46,7 +48,19 @@ def _points(args: argparse.Namespace):
     distributions = dict(parse_distribution(text) for text in args.dist or [])
     if len(distributions) != len(args.dist or []):
         raise SweepError("--dist: a parameter is given twice")
-    return None, MonteCarlo(args.sample, distributions, args.seed, "lhs" if args.lhs else "random")
+    seed = 0 if args.seed is None else args.seed
+    if not 0 <= seed <= MAX_SEED:
+        raise SweepError(f"--seed {seed}: must be an integer from 0 to {MAX_SEED}")
+    return None, MonteCarlo(args.sample, distributions, seed, "lhs" if args.lhs else "random")
+
+
+def _refuse_ignored(args: argparse.Namespace) -> None:
+    """Flags that would change nothing are refused, so that no number in the table silently ignores one
+    (a ``--set`` of a swept parameter is refused by :func:`ehspcs_sym.sweep.api.sweep`)."""
+    from ehspcs_sym.sweep.points import SweepError
+
+    if args.metric and not args.plot:
+        raise SweepError("--metric chooses the plotted columns: it needs --plot (the table holds every metric)")
 
 
 def run_command(args: argparse.Namespace, assignments) -> int:
@@ -59,6 +73,7 @@ def run_command(args: argparse.Namespace, assignments) -> int:
     grid, samples = _points(args)
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers {args.workers}: needs at least one worker")
+    _refuse_ignored(args)
     options = SweepOptions(
         set=assignments(args.set, "--set"), load=args.load, t_end=args.t_end, controller=args.controller,
         workers=args.workers, scheduler=args.scheduler, batch=args.batch, out=args.out, resume=args.resume,
