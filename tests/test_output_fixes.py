@@ -10,7 +10,7 @@ from ehspcs_sym.cli import main
 @pytest.mark.parametrize("flags, fragment", [
     (["--grid", "R_w=1.5,3", "--set", "R_w=100"], "'R_w' is also swept"),
     (["--sample", "2", "--dist", "R_w=uniform(1,2)", "--set", "R_w=100"], "'R_w' is also swept"),
-    (["--grid", "R_w=1.5,3", "--seed", "7"], "--seed goes with --sample"),
+    (["--grid", "R_w=1.5,3", "--seed", "7"], "--seed: --dist, --lhs and --seed go with --sample"),
     (["--grid", "R_w=1.5,3", "--metric", "energy_in_J"], "needs --plot"),
     (["--sample", "2", "--dist", "R_w=uniform(1,2)", "--seed", "-1"], "--seed -1: must be an integer from 0"),
     (["--sample", "2", "--dist", "R_w=uniform(1,2)", "--seed", str(2**64)], "must be an integer from 0"),

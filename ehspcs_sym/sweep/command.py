@@ -40,7 +40,7 @@ def _points(args: argparse.Namespace):
     if args.grid:
         if args.dist or args.lhs or args.seed is not None:
             given = "--dist" if args.dist else "--lhs" if args.lhs else "--seed"
-            raise SweepError(f"{given} goes with --sample, not --grid (--dist, --lhs and --seed choose the Monte Carlo points)")
+            raise SweepError(f"{given}: --dist, --lhs and --seed go with --sample, not --grid (they choose Monte Carlo points)")
         axes = dict(parse_axis(text) for text in args.grid)
         if len(axes) != len(args.grid):
             raise SweepError("--grid: a parameter is given twice")
