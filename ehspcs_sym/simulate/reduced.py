@@ -53,18 +53,24 @@ def modal_moments(numeric: NumericStateSpace, column: int, output: int, count: i
     volume of the paper's model (an eigenvalue 0 with no residue) is no
     obstacle; a mode at 0 that the output does see is refused.
     """
+    r, lam = seen_modes(numeric, column, output)
+    return np.array([float(np.real(-(r / lam ** (k + 1)).sum())) for k in range(count)])
+
+
+def seen_modes(numeric: NumericStateSpace, column: int, output: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(r_i, lambda_i)`` of the modes of one input-to-output response the output sees, as
+    :func:`modal_moments` uses them (empty when the response is 0); :class:`DesignError` for a seen pole at 0."""
     eigenvalues, vectors = np.linalg.eig(numeric.A)
     left = np.linalg.inv(vectors)
     residues = (numeric.C[output] @ vectors) * (left @ numeric.B[:, column])
     scale = np.abs(residues).max()
     if scale == 0:
-        return np.zeros(count)
+        return residues[:0], eigenvalues[:0]
     seen = np.abs(residues) > 1e-9 * scale
     if np.any(seen & (np.abs(eigenvalues) < 1e-9 * np.abs(eigenvalues).max())):
         raise DesignError(f"the response of output {numeric.outputs[output]} to input {numeric.inputs[column]} has "
                           "a pole at 0 (an integrator): no reduced model with a finite steady gain")
-    r, lam = residues[seen], eigenvalues[seen]
-    return np.array([float(np.real(-(r / lam ** (k + 1)).sum())) for k in range(count)])
+    return residues[seen], eigenvalues[seen]
 
 
 def frequency_response(numeric: NumericStateSpace, column: int, output: int, omegas: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller
 from ehspcs_sym.simulate.health import LoopHealth, health_warnings, loop_health
 from ehspcs_sym.simulate.events import force_text, machine_events
 from ehspcs_sym.simulate.integrators import zero_order_hold
-from ehspcs_sym.simulate.reduced import DesignError, modal_moments
+from ehspcs_sym.simulate.reduced import DesignError
 from ehspcs_sym.simulate.scenarios import Scenario
 from ehspcs_sym.statespace import NumericStateSpace, StateSpace, linearise
 
@@ -243,9 +243,11 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     space = plant.space
     numeric, start = plant.numeric(system), np.zeros(len(system.states))
     rest = (scenario.x_start, 0.0)
+    linearised = space  # where ``numeric`` is taken: the rest point of a nonlinear model
     if not space.linear:  # start held still at the command, and design the controller there
         point = plant.rest_state(system, scenario.x_start)
         start = np.array([point[s.name] for s in system.states])
+        linearised = plant.linearised_at(system, point)
         numeric = plant.numeric(system, point)
         rest = (scenario.x_start, point["U"])
     integrator = plant_integrator(options.integrator, space.linear, lambda: plant.constant_terms(system))
@@ -281,7 +283,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     )
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
-    notes = health_warnings(health, options.u_max, design.i_max) + physics_warnings(trajectory, numeric)
+    notes = health_warnings(health, options.u_max, design.i_max) + physics_warnings(trajectory, numeric, system, linearised)
     if "stroke" in system.graph.parameter_values:  # the linear creep estimate ignores the stops: say what happened instead
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
@@ -289,23 +291,28 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.capability)))
 
 
-def physics_warnings(trajectory: Trajectory, numeric) -> list[str]:
-    """A plain statement when the drive cannot hold the load (the saturation is :mod:`~ehspcs_sym.simulate.health`'s)."""
+def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, space: StateSpace) -> list[str]:
+    """A plain statement when the drive cannot hold the load (the saturation is :mod:`~ehspcs_sym.simulate.health`'s):
+    the sign of :func:`~ehspcs_sym.simulate.holding.creep_speed`, decided on the exact matrices of ``space``
+    (linearised where ``numeric`` was) when doubles cannot tell it from rounding."""
+    from ehspcs_sym.simulate.holding import creep_speed, has_leaking_pump
+
     d = trajectory.design
     notes = []
     load = trajectory.scenario.load
     if load and d.input_load >= 0:
-        # steady piston velocity with the voltage at its limit, from the model's steady gains
-        try:
-            gain_u = modal_moments(numeric, d.input_u, d.output_v, 1)[0]
-            gain_f = modal_moments(numeric, d.input_load, d.output_v, 1)[0]
-        except DesignError:  # no finite steady gain: no creep speed to state
-            return notes
-        creep = gain_u * d.u_max * np.sign(load) + gain_f * load
-        if creep * np.sign(load) < 0:
+        def exact():
+            from ehspcs_sym.analysis.operating_point import Linearisation
+
+            return Linearisation(system, space, numeric, system.graph.parameter_values).exact
+
+        creep = creep_speed(numeric, (d.input_u, d.input_load), d.output_v, d.u_max, load, exact)
+        if creep is not None and creep * np.sign(load) < 0:
+            why = (", because the leakage at the holding pressure exceeds what the pump delivers at full speed"
+                   if has_leaking_pump(system.graph) else " (the model's steady speed there)")
             notes.append(
                 f"the drive cannot hold {force_text(load)}: even at {d.u_max:g} V the load pushes the piston back at "
-                f"{abs(creep):.3g} m/s, because the leakage at the holding pressure exceeds what the pump delivers "
-                f"at full speed; the position error at the end is {trajectory.x_ref[-1] - trajectory.output('x')[-1]:.3g} m"
+                f"{abs(creep):.3g} m/s{why}; the position error at the end is "
+                f"{trajectory.x_ref[-1] - trajectory.output('x')[-1]:.3g} m"
             )
     return notes

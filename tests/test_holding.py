@@ -1,0 +1,98 @@
+"""Whether the drive holds a constant load: the sign of the steady creep speed, decided beyond rounding.
+
+Oracles by hand.  A DC motor (R_a, K_t, B_m) driving a mass through a ball
+screw of lead ``l`` (rad -> m) against a damper ``c``: at steady state
+``omega = (K_t U / R_a - l F) / (B_m + K_t^2 / R_a + l^2 c)`` and ``v = l omega``,
+so at 380 V it holds at most ``F = K_t 380 / (R_a l)`` and the creep speed
+beyond it is that formula.  With a spring to ground on the mass, every
+constant input ends at rest (``dx/dt = v`` is a state equation), so the DC
+gains ``U -> v`` and ``F -> v`` are exactly 0 and no load is "pushed back".
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from ehspcs_sym.cli import main
+from ehspcs_sym.pipeline import compile_model
+from ehspcs_sym.simulate.holding import creep_speed, has_leaking_pump
+from ehspcs_sym.simulate.reduced import modal_moments
+from ehspcs_sym.simulate.run import simulate
+from ehspcs_sym.simulate.scenarios import SCENARIOS
+from ehspcs_sym.statespace import linearise
+
+MODELS = Path(__file__).parent / "data" / "models"
+SPRING, FREE, TANH = (str(MODELS / f"motor_screw_{name}.toml") for name in ("spring", "free", "tanh"))
+K_T, R_A, B_M, C, LEAD = 0.5, 1.0, 1e-4, 2000.0, 5e-3 / (2 * math.pi)
+HAND_HOLD = K_T * 380.0 / (R_A * LEAD)
+
+
+def _hand_creep(load: float) -> float:
+    return LEAD * (K_T * 380.0 / R_A - LEAD * load) / (B_M + K_T**2 / R_A + LEAD**2 * C)
+
+
+def _pair(system):
+    return (system.inputs.index("U"), system.inputs.index("F")), system.output_names.index("v")
+
+
+@pytest.mark.parametrize("c", [1000.0, 2000.0, 3000.0, 4000.0])
+@pytest.mark.parametrize("load", [100.0, -100.0, 5e4])
+def test_a_spring_to_ground_creeps_at_exactly_zero(c, load):
+    """The doubles give gains of 1e-18 of either sign; the exact matrices decide 0, so no creep."""
+    system = compile_model(SPRING, {"c": c})
+    space = linearise(system)
+    numeric = space.numeric(system.graph.parameter_values)
+    columns, output = _pair(system)
+    from ehspcs_sym.analysis.operating_point import Linearisation
+
+    exact = Linearisation(system, space, numeric, system.graph.parameter_values)
+    assert creep_speed(numeric, columns, output, 380.0, load, lambda: exact.exact) == 0.0
+
+
+def test_the_spring_sweep_holds_100_N_at_every_damping():
+    """The tester's sweep point by point: c = 2000 was 'infeasible' from a creep of 4.9e-16 m/s of rounding."""
+    from ehspcs_sym.sweep.evaluate import RunSettings, evaluate_point, prepare
+
+    prepared = prepare(compile_model(SPRING))
+    settings = RunSettings(SCENARIOS["hold"].with_options(load=100.0, t_end=0.05))
+    rows = [evaluate_point(prepared, {"c": c}, settings) for c in (1000.0, 2000.0, 3000.0)]
+    assert [row["status"] for row in rows] == ["ok", "ok", "ok"], [row["message"] for row in rows]
+    assert all(abs(row["final_error_m"]) < 1e-5 for row in rows)  # held: nothing pushes it back
+
+
+@pytest.mark.parametrize("c", [1000.0, 4000.0])
+def test_a_nonlinear_spring_model_holds_without_a_warning(c):
+    """tanh friction: entries that are not rational, the gains decided at 60 and 90 digits (c = 4000 warned)."""
+    trajectory = simulate(compile_model(TANH, {"c": c}), SCENARIOS["hold"].with_options(load=100.0, t_end=0.01))
+    assert not any("cannot hold" in w for w in trajectory.warnings)
+
+
+@pytest.mark.parametrize("factor", [0.99, 1.01])
+def test_the_free_screw_creeps_at_the_hand_speed(factor):
+    """Without the spring the creep is a number decided in doubles, equal to the hand balance."""
+    system = compile_model(FREE)
+    numeric = linearise(system).numeric(system.graph.parameter_values)
+    columns, output = _pair(system)
+    load = factor * HAND_HOLD
+
+    def no_exact():
+        raise AssertionError("decided in doubles")
+
+    speed = creep_speed(numeric, columns, output, 380.0, load, no_exact)
+    assert speed == pytest.approx(_hand_creep(load), rel=1e-9)
+    assert math.copysign(1.0, speed) == (1.0 if factor < 1 else -1.0)
+    gain_u, gain_f = (modal_moments(numeric, column, output, 1)[0] for column in columns)
+    assert gain_u == pytest.approx(LEAD * K_T / R_A / (B_M + K_T**2 / R_A + LEAD**2 * C), rel=1e-9)
+
+
+def test_the_warning_says_the_models_reason():
+    """The hydraulic reason only for a model with the library's pump; a motor and screw get the plain one."""
+    trajectory = simulate(compile_model(FREE), SCENARIOS["hold"].with_options(load=1.01 * HAND_HOLD, t_end=0.01))
+    (said,) = [w for w in trajectory.warnings if "pushes the piston back" in w]
+    assert f"{abs(_hand_creep(1.01 * HAND_HOLD)):.3g} m/s" in said
+    assert "leakage" not in said and "pump" not in said
+    assert has_leaking_pump(compile_model().graph) and has_leaking_pump(compile_model("ehspcs_rig").graph)
+    assert not has_leaking_pump(compile_model(SPRING).graph)
