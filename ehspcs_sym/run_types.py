@@ -1,0 +1,66 @@
+"""Which options a command line's run uses: the others are refused, not ignored.
+
+Some subcommands run in more than one way (``simulate --input`` runs the
+open loop, ``analyse --freq`` takes explicit frequencies instead of the log
+grid, a ``sweep --grid`` draws nothing at random).  Each way is a
+:class:`RunType` naming the options it has no use for; an option the user
+gave (spelled on the command line, even at its default value) that the run
+does not use is a usage error, one line for all of them.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RunType:
+    """One way ``command`` runs (``applies(args)``), and the options it does not use."""
+
+    command: str
+    applies: Callable[[argparse.Namespace], bool]
+    description: str
+    unused: tuple[str, ...]
+
+
+RUN_TYPES = (
+    RunType("simulate", lambda args: bool(args.input), "an --input run (the open loop: no controller, no scenario; "
+            "drive the load with --input F=SIGNAL)", ("scenario", "load", "controller", "u_max", "json")),
+    RunType("simulate", lambda args: not args.input, "the closed loop (it chooses the plotted outputs of an --input run)",
+            ("outputs",)),
+    RunType("analyse", lambda args: args.freq is not None, "--freq (the explicit frequencies replace the log grid)",
+            ("fmin", "fmax", "points")),
+    RunType("sweep", lambda args: bool(args.grid), "a --grid sweep (nothing is drawn at random)", ("seed",)),
+    RunType("sweep", lambda args: not args.plot, "a sweep without --plot (it chooses the plotted columns)", ("metric",)),
+    RunType("report", lambda args: bool(args.model), "the report of a MODEL (the result cache is the paper's study's)",
+            ("no_cache",)),
+)
+
+
+def given_options(argv: Sequence[str]) -> list[str]:
+    """The destinations of the long options spelled in ``argv`` (``--u-max 3``, ``--u-max=3``), in order,
+    up to a ``--``.  Every option of this command line is a long one whose destination is its name."""
+    given = []
+    for token in argv:
+        if token == "--":
+            break
+        if token.startswith("--"):
+            name = token[2:].split("=", 1)[0].replace("-", "_")
+            if name not in given:
+                given.append(name)
+    return given
+
+
+def unused_options(args: argparse.Namespace, argv: Sequence[str]) -> str | None:
+    """The usage error for the options in ``argv`` that the run ``args`` asks for does not use, or None."""
+    given = given_options(argv)
+    for run in RUN_TYPES:
+        if run.command == args.command and run.applies(args):
+            unused = [name for name in given if name in run.unused]
+            if unused:
+                flags = ["--" + name.replace("_", "-") for name in unused]
+                listed = flags[0] if len(flags) == 1 else ", ".join(flags[:-1]) + " and " + flags[-1]
+                return f"{listed} {'does' if len(flags) == 1 else 'do'} not apply to {run.description}"
+    return None
