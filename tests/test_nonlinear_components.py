@@ -198,7 +198,7 @@ def test_inspect_reports_the_regularisations_and_warns_when_one_is_too_fast(caps
     assert "nonlinear check_1_valve: conductance d flow/d effort = 9.996e-10" in out and "warning" not in err
     assert "nonlinear seal_friction" in out and "nonlinear pump_internal_leakage" not in out
     assert main(["inspect", "ehspcs_rig", "--set", "K_check=1e-2"]) == 0
-    assert "an eigenvalue of 1.11e+11 1/s" in capsys.readouterr().err
+    assert "an eigenvalue of -1.11e+11 1/s" in capsys.readouterr().err
     assert main(["inspect"]) == 0
     assert "nonlinear" not in capsys.readouterr().out  # the paper's model has no regularised law
 
@@ -218,4 +218,4 @@ def test_inspect_attributes_each_regularisation_its_eigenvalue(capsys):
     assert nearest == pytest.approx(local, rel=0.02)
     assert main(["inspect", "ehspcs_rig", "--set", "v_coul=1e-9"]) == 0
     err = capsys.readouterr().err
-    assert "the regularisation of seal_friction introduces an eigenvalue of 1.33e+09 1/s" in err
+    assert "the regularisation of seal_friction introduces an eigenvalue of -1.33e+09 1/s" in err

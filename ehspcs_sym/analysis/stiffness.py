@@ -46,27 +46,32 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
         at = float(port.xreplace(values).xreplace(state_point))
         slope = float(derivative.xreplace(values).xreplace({**state_point, own: sympy.Float(at)}))
         what = "damping d effort/d flow" if element.law.output is LawOutput.EFFORT else "conductance d flow/d effort"
-        local = local_eigenvalue(system, element, slope, {**values, **state_point})
+        local = 0.0 if slope == 0 else local_eigenvalue(system, element, slope, {**values, **state_point})
         lines.append(f"nonlinear {element.name}: {what} = {slope:.4g} at {own.name} = {at:.4g}")
-        if local is not None:
-            found.append((element.name, local))
+        found.append((element.name, local))
     if not lines:  # no regularised law: nothing to place among the eigenvalues (and no linear analysis to import)
         return [], []
     eigenvalues, unresolved = _operating_eigenvalues(space, numeric, system.graph.parameter_values)
     fastest = float(np.abs(eigenvalues).max()) if eigenvalues.size else 0.0
     warnings = []
     for name, local in found:
+        if local is None or local == 0:
+            lines.append(f"  {name}: its local estimate cannot be made (its port variable depends on a state without a stored "
+                         "energy, or the energy's Hessian is singular there)"
+                         if local is None else f"  {name}: no eigenvalue of its own here (its slope is 0)")
+            continue
         nearest = _nearest(eigenvalues, local)
         lines.append(f"  {name}: its eigenvalue {_shown(nearest)} 1/s (the one nearest its local estimate, "
-                     f"-slope x the stiffness of the storages it acts on, {local:.4g} 1/s)" if nearest is not None else
-                     f"  {name}: local estimate {local:.4g} 1/s, no eigenvalue of A within a factor 3")
+                     f"-slope x the stiffness of the storages it acts on, {_shown(local)} 1/s)" if nearest is not None else
+                     f"  {name}: local estimate {_shown(local)} 1/s, no eigenvalue of A within a factor 3")
         if nearest is not None and abs(nearest) > FAST:
-            warnings.append(f"the regularisation of {name} introduces an eigenvalue of {abs(nearest):.3g} 1/s at the operating "
+            warnings.append(f"the regularisation of {name} introduces an eigenvalue of {_shown(nearest, 3)} 1/s at the operating "
                             f"point, faster than {FAST:g} 1/s: too steep for a fixed step; widen its band or width")
     lines.append("eigenvalues at the operating point: " + (", ".join(_shown(v) for v in sorted(eigenvalues, key=abs))
                                                             if unresolved is None else f"not listed: {unresolved}"))
     if fastest > FAST and not warnings:
-        warnings.append(f"an eigenvalue of {fastest:.3g} 1/s at the operating point is faster than {FAST:g} 1/s: a "
+        quickest = eigenvalues[int(np.argmax(np.abs(eigenvalues)))]
+        warnings.append(f"an eigenvalue of {_shown(quickest, 3)} 1/s at the operating point is faster than {FAST:g} 1/s: a "
                         "regularisation is too steep for a fixed step; widen its band or width")
     return lines, warnings
 
@@ -89,10 +94,11 @@ def _operating_eigenvalues(space, numeric, values) -> tuple[np.ndarray, str | No
     return eigen(BalancedSystem.of(numeric))[0], None
 
 
-def _shown(value: complex) -> str:
-    """``-3.426`` for a real eigenvalue, ``-0.01131+8.22e+05j`` for a complex one."""
+def _shown(value: complex, digits: int = 4) -> str:
+    """``-3.426`` for a real eigenvalue, ``-0.01131+8.22e+05j`` for a complex one (a zero without its sign)."""
     value = complex(value)
-    return f"{value.real:.4g}" if value.imag == 0 else f"{value.real:.4g}{value.imag:+.4g}j"
+    real = value.real + 0.0  # -0.0 + 0.0 is 0.0: no "-0"
+    return f"{real:.{digits}g}" if value.imag == 0 else f"{real:.{digits}g}{value.imag:+.{digits}g}j"
 
 
 def _nearest(eigenvalues: np.ndarray, local: float):
@@ -104,47 +110,31 @@ def _nearest(eigenvalues: np.ndarray, local: float):
     return eigenvalues[k] if gaps[k] < np.log(3.0) else None
 
 
-def _cluster(system: SymbolicSystem, start: str, kind: ElementKind) -> set[str]:
-    """The junctions of ``kind`` joined to ``start`` by bonds between junctions of that kind (one effort or flow)."""
-    element, seen, todo = system.graph.element, {start}, [start]
-    while todo:
-        for bond in system.graph.bonds_of[todo.pop()]:
-            for name in (bond.tail, bond.head):
-                if name not in seen and element[name].kind is kind:
-                    seen.add(name)
-                    todo.append(name)
-    return seen
-
-
-def _storage_stiffness(system: SymbolicSystem, junctions: set[str], kind: ElementKind, point: dict) -> float:
-    """Sum of d(co-energy variable)/d(state) of the storages of ``kind`` on ``junctions`` (1/m of an I, 1/C of a C)."""
-    element, total = system.graph.element, 0.0
-    for state in system.states:
-        if state.element is None or element[state.element].kind is not kind:
-            continue
-        (bond,) = system.graph.bonds_of[state.element]
-        if not {bond.tail, bond.head} & junctions:
-            continue
-        variable = (system.flows if kind is ElementKind.I else system.efforts)[bond.index]
-        total += float(sympy.diff(variable, state.symbol).xreplace(point))
-    return total
-
-
 def local_eigenvalue(system: SymbolicSystem, element, slope: float, point: dict) -> float | None:
-    """The eigenvalue a resistor's slope makes with the storages next to it: ``-b/m`` for a damping ``b`` on a
-    mass, ``-g (1/C_1 + 1/C_2)`` for a conductance ``g`` between two chambers (``-g/C`` against a source)."""
+    """The eigenvalue a resistor's slope makes with the storages it acts on: ``-b/m`` for a damping ``b`` on a
+    mass, ``-g (1/C_1 + 1/C_2)`` for a conductance ``g`` between two chambers (``-g/C`` against a source).
+
+    The resistor's port variable (the flow into a damping, the effort across a conductance) is ``w^T x``
+    to first order, ``w = d(port)/dx``; its law acts back on the states through the junctions, which are
+    power-conserving, so its part of the Jacobian is ``-slope Q^-1 w w^T`` with ``Q`` the Hessian of the
+    stored energy ``H(x)`` (``diag(1/m, 1/C)`` for linear storages), and the one eigenvalue of that part
+    is ``-slope w^T Q^-1 w``.  ``H`` counts every storage, so a mass merged into another (an inertia in
+    derivative causality behind a transformer) is the merged inertia, ``m + J/l^2``.  None when the port
+    variable depends on a state that stores no energy (an integrator) or ``Q`` (scaled to a unit diagonal)
+    is singular there.
+    """
     (bond,) = system.graph.bonds_of[element.name]
-    junction = system.graph.element[bond.head if bond.tail == element.name else bond.tail]
-    if element.law.output is LawOutput.EFFORT and junction.kind is ElementKind.ONE:
-        return -slope * _storage_stiffness(system, _cluster(system, junction.name, ElementKind.ONE), ElementKind.I, point)
-    if element.law.output is LawOutput.FLOW and junction.kind is ElementKind.ZERO:
-        return -slope * _storage_stiffness(system, _cluster(system, junction.name, ElementKind.ZERO), ElementKind.C, point)
-    if element.law.output is LawOutput.FLOW and junction.kind is ElementKind.ONE:
-        ones, total = _cluster(system, junction.name, ElementKind.ONE), 0.0
-        for name in ones:
-            for side in system.graph.bonds_of[name]:
-                other = side.head if side.tail == name else side.tail
-                if system.graph.element[other].kind is ElementKind.ZERO:
-                    total += _storage_stiffness(system, _cluster(system, other, ElementKind.ZERO), ElementKind.C, point)
-        return -slope * total
-    return None
+    port = (system.flows if element.law.output is LawOutput.EFFORT else system.efforts)[bond.index]
+    symbols = [state.symbol for state in system.states]
+    w = np.array([float(sympy.diff(port, x).xreplace(point)) for x in symbols])
+    energy = system.hamiltonian
+    hessian = np.array([[float(sympy.diff(energy, a, b).xreplace(point)) for b in symbols] for a in symbols])
+    storing = np.flatnonzero(np.abs(hessian).sum(axis=1) > 0)
+    if np.any(w[np.setdiff1d(np.arange(len(symbols)), storing)] != 0):
+        return None
+    q, w = hessian[np.ix_(storing, storing)], w[storing]
+    scale = 1.0 / np.sqrt(np.abs(np.diag(q)))  # Q of the rig's storages spans 6e-6 to 1e13: scaled, it is the identity
+    if not w.size or not np.all(np.isfinite(scale)) or np.linalg.cond(q * np.outer(scale, scale)) > 1e12:
+        return None
+    scaled = w * scale
+    return float(-slope * scaled @ np.linalg.solve(q * np.outer(scale, scale), scaled))
