@@ -707,14 +707,10 @@ _DOES_NOT_APPLY = (
 )
 
 
-def _refuse_inapplicable(parser: argparse.ArgumentParser, args: argparse.Namespace, argv: Sequence[str]) -> None:
-    """Options that would be ignored are usage errors (issue 11.9; the run types of :mod:`ehspcs_sym.run_types`)."""
-    from ehspcs_sym.run_types import unused_options
-
+def _refuse_inapplicable(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Options that would be ignored are usage errors (issue 11.9; the others: :mod:`ehspcs_sym.run_types`)."""
     if getattr(args, "sparse", False) and not args.json:
         parser.error("--sparse needs --json")
-    if (unused := unused_options(args, argv)) is not None:
-        parser.error(unused)
     for mode, others, why in _DOES_NOT_APPLY:
         if getattr(args, mode, False):
             given = [name for name in others if getattr(args, name, None) not in (None, False, [])]
@@ -757,10 +753,13 @@ def _stderr_handler() -> logging.Handler:
 def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    _refuse_inapplicable(parser, args, sys.argv[1:] if argv is None else argv)
+    _refuse_inapplicable(parser, args)
     _refuse_shared_outputs(parser, args)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, handlers=[_stderr_handler()])
     try:
+        from ehspcs_sym.run_types import refuse_unused
+
+        refuse_unused(args, sys.argv[1:] if argv is None else argv)
         return args.run(args)
     except EhspcsError as exc:
         for problem in exc.problems or ("unknown error",):

@@ -14,6 +14,12 @@ import argparse
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from ehspcs_sym.errors import EhspcsError
+
+
+class UnusedOptionError(EhspcsError):
+    """An option the command line's run does not use (a usage error, exit 2)."""
+
 
 @dataclass(frozen=True)
 class RunType:
@@ -64,3 +70,10 @@ def unused_options(args: argparse.Namespace, argv: Sequence[str]) -> str | None:
                 listed = flags[0] if len(flags) == 1 else ", ".join(flags[:-1]) + " and " + flags[-1]
                 return f"{listed} {'does' if len(flags) == 1 else 'do'} not apply to {run.description}"
     return None
+
+
+def refuse_unused(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """Raise :class:`UnusedOptionError` for the options of ``argv`` the run ``args`` does not use."""
+    message = unused_options(args, argv)
+    if message is not None:
+        raise UnusedOptionError(message)

@@ -76,20 +76,20 @@ def test_every_option_of_every_subcommand_is_classified():
                          ids=lambda v: v if isinstance(v, str) else None)
 def test_an_option_the_run_does_not_use_is_refused(argv, option, extra, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # the refusal comes before any work: nothing is written
-    with pytest.raises(SystemExit) as exited:
-        main([*argv, *extra])
+    try:
+        code = main([*argv, *extra])
+    except SystemExit as exited:  # argparse's usage errors (--sparse, the --check/--two-ports/--energy table)
+        code = exited.code
     err = capsys.readouterr().err
     flag = "--" + option.replace("_", "-")
-    assert exited.value.code == 2 and err.count("\n") == 1 and err.startswith("ehspcs-gen: error: "), err
+    assert code == 2 and err.count("\n") == 1 and err.startswith("ehspcs-gen: error: "), err
     assert f"{flag} does not apply" in err or f"{flag} needs" in err, err
     assert not any(tmp_path.iterdir())
 
 
 def test_several_unused_options_are_named_in_one_line(capsys):
-    with pytest.raises(SystemExit) as exited:
-        main(["simulate", RLC, "--input", "E=step(0,1)", "--scenario", "hold", "--controller", "pi", "--u-max", "3"])
+    assert main(["simulate", RLC, "--input", "E=step(0,1)", "--scenario", "hold", "--controller", "pi", "--u-max", "3"]) == 2
     err = capsys.readouterr().err
-    assert exited.value.code == 2
     assert err == ("ehspcs-gen: error: --scenario, --controller and --u-max do not apply to an --input run (the open loop: "
                    "no controller, no scenario; drive the load with --input F=SIGNAL)\n")
 
