@@ -32,12 +32,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.sources import PREAMBLE
+
 REPO = Path(__file__).resolve().parents[1]
 _LAUNCH = "\n".join((
-    "import os, sys",
-    "sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__module__.startswith('__editable__')]",
-    "sys.path.insert(0, sys.argv[1]); sys.argv = ['ehspcs-gen', *sys.argv[2:]]",
-    "for variable in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'): os.environ.setdefault(variable, '1')",
+    *PREAMBLE,
+    "sys.argv = ['ehspcs-gen', *sys.argv[2:]]",
     "try:",  # the worker forced on or off, whatever the load (older sources: one process anyway)
     "    import ehspcs_sym.report.parallel as p; p.parallel_pays = lambda: os.environ.get('BENCH_REPORT_SERIAL') != '1'",
     "except ImportError:",

@@ -129,3 +129,74 @@ def test_the_overlapping_case_is_one_where_the_title_moves():
     unmoved = _pixels(figure_png(figure, dpi=int(figure.dpi)))
     moved = _pixels(png(figure, int(figure.dpi)))
     assert not np.array_equal(unmoved, moved)
+
+
+def _log_axes(limits, gather: bool):
+    """(pixels, whether gathered) of a log-log plot over ``limits`` with major and minor grid lines."""
+    from ehspcs_sym.report.rendering import gathered_minor_ticks
+
+    figure = new_figure(5, 3)
+    axis = figure.subplots()
+    x = np.geomspace(*limits, 50)
+    axis.loglog(x, 1 / (1 + x), linewidth=1.0)
+    axis.grid(True, which="both", linewidth=0.3)
+    gathered = gathered_minor_ticks(axis) if gather else False
+    return _pixels(figure_png(figure, dpi=int(figure.dpi))), gathered
+
+
+@pytest.mark.parametrize("limits, gathers", [((3e-2, 5e6), True), ((0.5, 40.0), True), ((2.0, 9.0), False)])
+def test_gathered_minor_ticks_draw_what_the_ticks_draw(limits, gathers):
+    """Oracle: the same axes with matplotlib's own minor ticks: the same pixels.  Over less than a decade the
+    minor ticks have labels and are left to the axis."""
+    gathered_pixels, gathered = _log_axes(limits, True)
+    reference, _ = _log_axes(limits, False)
+    assert gathered == gathers
+    assert np.array_equal(gathered_pixels, reference)
+
+
+def _text_figure(canvas_of, colour: str, values):
+    """A figure with repeated strings (ticks, titles, a legend) drawn twice on one canvas, the second time with
+    other data, another colour and a clipped text; the PNG bytes of both drawings."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(4, 3), dpi=110)
+    canvas_of(figure)
+    axis = figure.subplots()
+    drawn = []
+    for k, value in enumerate(values):
+        for line in [*axis.lines]:
+            line.remove()
+        axis.plot([0, 1, 2], [0, value, 1], label=f"series {k % 2}")
+        axis.set_title("the same title", color=colour if k else "black")
+        label = axis.text(1.9, 0.5, "clipped at the right edge", clip_on=True)
+        axis.legend(loc="upper left")
+        axis.set_xlabel("t [s]")
+        drawn.append(figure_png(figure, dpi=110))
+        label.remove()
+    return drawn
+
+
+def test_text_cached_canvas_draws_the_same_bytes_as_agg():
+    """Oracle: matplotlib's own Agg canvas.  Strings drawn again at the same place (the title in a new colour,
+    a clipped text, the legend) give the same PNG bytes as when Agg lays them out and renders them anew."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from ehspcs_sym.report.rendering import new_canvas
+
+    values = [1.0, 1.0, 3.0, 1.0]
+    cached = _text_figure(new_canvas, "red", values)
+    plain = _text_figure(FigureCanvasAgg, "red", values)
+    assert cached == plain
+    assert cached[1] != cached[0]  # the colour of the second drawing is seen (not the glyphs' first colour)
+
+
+def test_the_text_cache_is_used():
+    """The second drawing of a figure hands Agg remembered glyphs: the renderer holds the strings it drew."""
+    from ehspcs_sym.report.rendering import new_canvas
+
+    figure = new_figure(3, 2)
+    new_canvas(figure)
+    figure.subplots().set_title("a title")
+    figure_png(figure, dpi=110)
+    texts = figure.canvas.get_renderer().drawn_texts
+    assert any(key[0] == "a title" for key in texts) and all(glyphs for glyphs in texts.values())

@@ -40,10 +40,13 @@ def column_samples(x: np.ndarray, values: np.ndarray) -> np.ndarray:
     columns = np.floor(x).astype(np.int64)
     first = np.flatnonzero(np.r_[True, columns[1:] != columns[:-1]])
     last = np.r_[first[1:] - 1, n - 1]
-    lowest = np.lexsort((values, columns))  # by column, then value; lexsort is stable, so a tie keeps its first sample
-    highest = np.lexsort((-values, columns))
-    starts = np.r_[0, np.cumsum(last - first + 1)[:-1]]  # where each column begins in the sorted orders
-    return np.unique(np.concatenate([first, last, lowest[starts], highest[starts]]))
+    counts = last - first + 1
+    kept = np.zeros(n, dtype=bool)
+    kept[first] = kept[last] = True
+    for extreme in (np.minimum, np.maximum):  # each column's extreme, then its first sample equal to it
+        reached = np.flatnonzero(values == np.repeat(extreme.reduceat(values, first), counts))
+        kept[reached[np.searchsorted(reached, first)]] = True
+    return np.flatnonzero(kept)
 
 
 SUBCOLUMNS = 4

@@ -31,7 +31,7 @@ from ehspcs_sym.codegen.build import build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.files import write_file
 from ehspcs_sym.report.columns import plot_series
-from ehspcs_sym.report.rendering import plain_log_labels, png, set_title
+from ehspcs_sym.report.rendering import gathered_minor_ticks, new_canvas, plain_log_labels, png, set_title
 from ehspcs_sym.simulate.run import Trajectory
 
 # (title, unit, tail, head, "effort"|"flow") of bonds of the built-in model's components
@@ -113,11 +113,10 @@ def new_figure(width: float, height: float, margins: tuple[float, float, float, 
                space: tuple[float, float] = (0.3, 0.35)):
     """An Agg figure of ``width`` x ``height`` inches at :data:`DPI` with fixed margins (left, right, bottom, top,
     in inches) and spacing between panels (``wspace``, ``hspace``, as fractions of a panel), without pyplot."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(width, height), dpi=DPI)
-    FigureCanvasAgg(figure)
+    new_canvas(figure)
     left, right, bottom, top = margins
     figure.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height,
                            wspace=space[0], hspace=space[1])
@@ -345,6 +344,7 @@ def linear_png(numeric, analysis) -> bytes:
     phase.set_xlabel("frequency [Hz]")
     for axis in (magnitude, phase):
         axis.grid(True, which="both", linewidth=0.3)
+        gathered_minor_ticks(axis)
     poles_zeros = figure.add_subplot(grid[0, 1])
     poles = np.asarray(analysis.poles, dtype=complex)
     zeros = np.asarray(analysis.zeros, dtype=complex)

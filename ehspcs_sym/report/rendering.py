@@ -16,12 +16,23 @@ most of matplotlib's time went to work that does not change the picture:
   pole-zero figure).  :func:`plain_log_labels` writes the same labels in
   plain text with Unicode superscripts (``10⁻³``, ``2×10⁻¹``, ``−10⁵``);
   a label outside that small grammar is left in mathtext.
+- **The same text rasterised again.**  Laying out a string and rendering
+  its glyphs costs about 70 us a character; the report's eight energy
+  figures repeat most of their strings (tick labels of the time axis,
+  titles, legends, stage names) at the very same places.  The canvas of
+  :func:`new_canvas` remembers, for each string drawn at a position with a
+  font, the glyph images Agg was handed, and hands over the same images when
+  that string is drawn there again: the same pixels (tested byte for byte),
+  a quarter less time for an energy figure.
+- **Minor ticks one by one.**  :func:`gathered_minor_ticks`.
 """
 
 from __future__ import annotations
 
 import functools
 import re
+
+import numpy as np
 
 SUPERSCRIPTS = str.maketrans("0123456789-+", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻⁺")
 MINUS = "\N{MINUS SIGN}"  # what mathtext draws for '-', and matplotlib's tick labels use (axes.unicode_minus)
@@ -140,3 +151,118 @@ def png(figure, dpi: int) -> bytes:
 
     data = figure_png(figure, dpi=dpi)
     return figure_png(figure, dpi=dpi) if _raised_titles(figure) else data
+
+
+def gathered_minor_ticks(axes) -> bool:
+    """Draw the x axis' minor ticks and grid lines as two lines instead of one tick object each.
+
+    A log axis has eight minor ticks a decade; each is a tick object of five
+    artists, made (with a deep copy of its marker) and laid out one by one.
+    Here one minor tick is made to take its style from (size, width, colours,
+    grid style, clipping, as the axis would give every one), the tick marks
+    are then one line of that marker at every minor location in the view and
+    the grid lines one line broken between locations, at the zorder the ticks
+    have, and the axis itself draws no minor ticks.  Only where no minor tick
+    has a label (a log axis over more than a decade or so); returns whether
+    the ticks were gathered.  Call once the limits are final.
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import NullLocator
+
+    xaxis = axes.xaxis
+    locations = np.asarray(xaxis.get_minorticklocs(), dtype=float)
+    low, high = sorted(xaxis.get_transform().transform(np.asarray(axes.get_xlim(), dtype=float)))
+    scaled = xaxis.get_transform().transform(locations)
+    tolerance = 1e-10 * (high - low)  # as the axis' own test of a tick in its view interval
+    locations = locations[(scaled >= low - tolerance) & (scaled <= high + tolerance)]
+    if any(xaxis.get_minor_formatter().format_ticks(locations)):
+        return False
+    (tick,) = xaxis.get_minor_ticks(1)
+    marks, grid = Line2D([], []), Line2D([], [])
+    marks.set_data(locations, np.zeros(len(locations)))
+    breaks = np.full(len(locations), np.nan)
+    grid.set_data(np.column_stack([locations, locations, breaks]).ravel(), np.tile([0.0, 1.0, np.nan], len(locations)))
+    for line, model in ((grid, tick.gridline), (marks, tick.tick1line)):  # the order a tick draws its parts in
+        axes.add_artist(line)  # which would clip it to the axes: the tick's own clipping is set after
+        line.update_from(model)
+        line.set_transform(model.get_transform())
+        line.set_clip_path(model.get_clip_path())
+        line.set_clip_box(model.get_clip_box())
+        line.set_zorder(xaxis.get_zorder())
+        line.set_visible(model.get_visible())
+    xaxis.set_minor_locator(NullLocator())
+    return True
+
+
+@functools.cache
+def _text_caching_canvas():
+    """The canvas class of :func:`new_canvas` (made on first use: matplotlib is imported only to draw)."""
+    import matplotlib as mpl
+    from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
+
+    class GlyphRecorder:
+        """Stands in for Agg's renderer while one string is drawn: records each glyph image handed to it (and
+        hands it on); any other call makes the string one not to remember."""
+
+        def __init__(self, agg):
+            self.agg, self.glyphs, self.complete = agg, [], True
+
+        def draw_text_image(self, image, x, y, angle, gc):
+            try:
+                self.glyphs.append((np.array(image, dtype=np.uint8, copy=True), x, y, angle))
+            except (TypeError, ValueError):  # an image numpy cannot copy: draw it, remember nothing
+                self.complete = False
+            return self.agg.draw_text_image(image, x, y, angle, gc)
+
+        def __getattr__(self, name):
+            self.complete = False
+            return getattr(self.agg, name)
+
+    class TextCachingRenderer(RendererAgg):
+        """``RendererAgg`` that draws a plain string drawn before at the same place with the same font from the
+        glyph images it drew then (colour, alpha and clipping come from the new call's graphics context, as
+        Agg applies them when it blends the images)."""
+
+        def __init__(self, width, height, dpi):
+            super().__init__(width, height, dpi)
+            self.drawn_texts: dict[tuple, list] = {}
+
+        def draw_text(self, gc, x, y, s, prop, angle, ismath=False, mtext=None):
+            if ismath:
+                return super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
+            key = (s, x, y, angle, prop.copy(), gc.get_antialiased(), self.dpi,
+                   *(mpl.rcParams[name] for name in ("text.hinting", "text.hinting_factor", "text.kerning_factor")),
+                   *(repr(getattr(mtext, name)()) for name in ("get_fontfeatures", "get_language") if hasattr(mtext, name)))
+            glyphs = self.drawn_texts.get(key)
+            if glyphs is not None:
+                for image, gx, gy, gangle in glyphs:
+                    self._renderer.draw_text_image(image, gx, gy, gangle, gc)
+                return None
+            agg = self._renderer
+            recorder = self._renderer = GlyphRecorder(agg)
+            try:
+                super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
+            finally:
+                self._renderer = agg
+            if recorder.complete:
+                self.drawn_texts[key] = recorder.glyphs
+            return None
+
+    class TextCachingCanvas(FigureCanvasAgg):
+        """An Agg canvas whose renderer is a :class:`TextCachingRenderer`, kept while the size and dpi are."""
+
+        def get_renderer(self):
+            width, height = self.get_width_height(physical=True)
+            key = width, height, self.figure.dpi
+            if getattr(self, "_text_caching_key", None) != key:
+                self.renderer = TextCachingRenderer(width, height, self.figure.dpi)
+                self._text_caching_key = key
+            return self.renderer
+
+    return TextCachingCanvas
+
+
+def new_canvas(figure):
+    """Put ``figure`` on an Agg canvas that draws a string it drew before at the same place from the same glyph
+    images (for a figure drawn again and again, as a painter's); returns the canvas."""
+    return _text_caching_canvas()(figure)
