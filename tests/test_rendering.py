@@ -200,3 +200,29 @@ def test_the_text_cache_is_used():
     figure_png(figure, dpi=110)
     texts = figure.canvas.get_renderer().drawn_texts
     assert any(key[0] == "a title" for key in texts) and all(glyphs for glyphs in texts.values())
+
+
+def _shared_panels(gather: bool, seed: int):
+    """(pixels) of three rows of panels sharing x, the upper rows' x ticks gathered or the axis' own."""
+    from ehspcs_sym.report.rendering import gathered_x_ticks, unlabelled_x_ticks
+
+    rng = np.random.default_rng(seed)
+    figure = new_figure(6, 5)
+    axes = figure.subplots(3, 2, sharex=True, squeeze=False)
+    if gather:
+        for upper in axes[:-1].flat:
+            unlabelled_x_ticks(upper)
+    t = np.linspace(-0.3, 1.7 + seed, 400)
+    for k, axis in enumerate(axes.flat[:5]):  # the last panel empty, as for an odd number of signals
+        axis.plot(t, np.cumsum(rng.normal(size=t.size)) * 10.0 ** k, linewidth=1.0)
+        axis.grid(True, linewidth=0.3)
+    if gather:
+        for upper in axes[:-1].flat:
+            gathered_x_ticks(upper)
+    return _pixels(figure_png(figure, dpi=int(figure.dpi)))
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_gathered_x_ticks_of_upper_panels_draw_what_shared_ticks_draw(seed):
+    """Oracle: the same panels with matplotlib's shared x ticks (the upper rows' labels hidden by sharing)."""
+    assert np.array_equal(_shared_panels(True, seed), _shared_panels(False, seed))

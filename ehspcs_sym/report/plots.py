@@ -31,7 +31,15 @@ from ehspcs_sym.codegen.build import build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.files import write_file
 from ehspcs_sym.report.columns import plot_series
-from ehspcs_sym.report.rendering import gathered_minor_ticks, new_canvas, plain_log_labels, png, set_title
+from ehspcs_sym.report.rendering import (
+    gathered_minor_ticks,
+    gathered_x_ticks,
+    new_canvas,
+    plain_log_labels,
+    png,
+    set_title,
+    unlabelled_x_ticks,
+)
 from ehspcs_sym.simulate.run import Trajectory
 
 # (title, unit, tail, head, "effort"|"flow") of bonds of the built-in model's components
@@ -156,7 +164,10 @@ class PanelsPlot:
 
         def layout():
             figure = new_figure(11, 2.2 * rows, margins=(0.8, 0.2, 0.5, 0.7), space=(0.22, 0.55))
-            return figure, figure.subplots(rows, 2, sharex=True, squeeze=False)
+            axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
+            for upper in axes[:-1].flat:  # no x tick labels: their ticks drawn as two lines each
+                unlabelled_x_ticks(upper)
+            return figure, axes
 
         figure, axes = (painter or Painter()).figure(("panels", len(self.panels)), layout)
         for axis, (name, unit, values) in zip(axes.flat, self.panels):
@@ -170,6 +181,8 @@ class PanelsPlot:
             axis.grid(True, linewidth=0.3)
         for axis in axes[-1]:
             axis.set_xlabel("t [s]")
+        for upper in axes[:-1].flat:
+            gathered_x_ticks(upper)
         figure.suptitle(self.title, fontsize=10)
         return png(figure, DPI)
 

@@ -24,7 +24,11 @@ most of matplotlib's time went to work that does not change the picture:
   font, the glyph images Agg was handed, and hands over the same images when
   that string is drawn there again: the same pixels (tested byte for byte),
   a quarter less time for an energy figure.
-- **Minor ticks one by one.**  :func:`gathered_minor_ticks`.
+- **Ticks one by one.**  Each tick is an object of five artists, made with
+  a deep copy of its marker, updated and drawn one by one.  Where no tick
+  has a label (a log axis' minor ticks, the x axis of a panel above another)
+  :func:`gathered_minor_ticks` and :func:`gathered_x_ticks` draw the marks
+  and grid lines as two lines, the same pixels.
 """
 
 from __future__ import annotations
@@ -153,6 +157,34 @@ def png(figure, dpi: int) -> bytes:
     return figure_png(figure, dpi=dpi) if _raised_titles(figure) else data
 
 
+def _in_view(xaxis, locations: np.ndarray) -> np.ndarray:
+    """The ``locations`` inside the axis' view interval, by the axis' own test (in its scale, a tolerance of
+    1e-10 of the interval)."""
+    low, high = sorted(xaxis.get_transform().transform(np.asarray(xaxis.axes.get_xlim(), dtype=float)))
+    scaled = xaxis.get_transform().transform(locations)
+    tolerance = 1e-10 * (high - low)
+    return locations[(scaled >= low - tolerance) & (scaled <= high + tolerance)]
+
+
+def _gathered(axes, tick, locations: np.ndarray) -> None:
+    """Add to ``axes`` one line of ``tick``'s grid line and one of its tick mark at every x in ``locations``,
+    styled, clipped and ordered as the tick's own (the grid line first, at the axis' zorder)."""
+    from matplotlib.lines import Line2D
+
+    grid, marks = Line2D([], []), Line2D([], [])
+    marks.set_data(locations, np.zeros(len(locations)))
+    breaks = np.full(len(locations), np.nan)
+    grid.set_data(np.column_stack([locations, locations, breaks]).ravel(), np.tile([0.0, 1.0, np.nan], len(locations)))
+    for line, model in ((grid, tick.gridline), (marks, tick.tick1line)):  # the order a tick draws its parts in
+        axes.add_artist(line)  # which would clip it to the axes: the tick's own clipping is set after
+        line.update_from(model)
+        line.set_transform(model.get_transform())
+        line.set_clip_path(model.get_clip_path())
+        line.set_clip_box(model.get_clip_box())
+        line.set_zorder(axes.xaxis.get_zorder())
+        line.set_visible(model.get_visible())
+
+
 def gathered_minor_ticks(axes) -> bool:
     """Draw the x axis' minor ticks and grid lines as two lines instead of one tick object each.
 
@@ -166,32 +198,40 @@ def gathered_minor_ticks(axes) -> bool:
     has a label (a log axis over more than a decade or so); returns whether
     the ticks were gathered.  Call once the limits are final.
     """
-    from matplotlib.lines import Line2D
     from matplotlib.ticker import NullLocator
 
     xaxis = axes.xaxis
-    locations = np.asarray(xaxis.get_minorticklocs(), dtype=float)
-    low, high = sorted(xaxis.get_transform().transform(np.asarray(axes.get_xlim(), dtype=float)))
-    scaled = xaxis.get_transform().transform(locations)
-    tolerance = 1e-10 * (high - low)  # as the axis' own test of a tick in its view interval
-    locations = locations[(scaled >= low - tolerance) & (scaled <= high + tolerance)]
+    locations = _in_view(xaxis, np.asarray(xaxis.get_minorticklocs(), dtype=float))
     if any(xaxis.get_minor_formatter().format_ticks(locations)):
         return False
     (tick,) = xaxis.get_minor_ticks(1)
-    marks, grid = Line2D([], []), Line2D([], [])
-    marks.set_data(locations, np.zeros(len(locations)))
-    breaks = np.full(len(locations), np.nan)
-    grid.set_data(np.column_stack([locations, locations, breaks]).ravel(), np.tile([0.0, 1.0, np.nan], len(locations)))
-    for line, model in ((grid, tick.gridline), (marks, tick.tick1line)):  # the order a tick draws its parts in
-        axes.add_artist(line)  # which would clip it to the axes: the tick's own clipping is set after
-        line.update_from(model)
-        line.set_transform(model.get_transform())
-        line.set_clip_path(model.get_clip_path())
-        line.set_clip_box(model.get_clip_box())
-        line.set_zorder(xaxis.get_zorder())
-        line.set_visible(model.get_visible())
+    _gathered(axes, tick, locations)
     xaxis.set_minor_locator(NullLocator())
     return True
+
+
+def unlabelled_x_ticks(axes) -> None:
+    """Give ``axes`` an x axis that makes no major tick objects (:func:`gathered_x_ticks` draws its ticks):
+    for a panel above others that shares their x axis and shows no x tick labels.  Its limits stay shared;
+    its ticker (locator and formatter, which sharing also shares) becomes its own."""
+    from matplotlib.axis import Ticker
+    from matplotlib.ticker import NullFormatter, NullLocator
+
+    axes.xaxis.major = Ticker()
+    axes.xaxis.set_major_locator(NullLocator())
+    axes.xaxis.set_major_formatter(NullFormatter())
+
+
+def gathered_x_ticks(axes) -> None:
+    """Draw the major x ticks and grid lines of ``axes`` (made by :func:`unlabelled_x_ticks`) where the axis'
+    default locator puts them, as two lines (:func:`gathered_minor_ticks`), with no labels.  Call once the
+    limits are final and the grid is set."""
+    from matplotlib.ticker import AutoLocator
+
+    locator = AutoLocator()  # what a linear axis' default locator gives for this axis' view and length
+    locator.set_axis(axes.xaxis)
+    (tick,) = axes.xaxis.get_major_ticks(1)
+    _gathered(axes, tick, _in_view(axes.xaxis, np.asarray(locator(), dtype=float)))
 
 
 @functools.cache
