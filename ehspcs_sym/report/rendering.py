@@ -196,7 +196,9 @@ def gathered_minor_ticks(axes) -> bool:
     the grid lines one line broken between locations, at the zorder the ticks
     have, and the axis itself draws no minor ticks.  Only where no minor tick
     has a label (a log axis over more than a decade or so); returns whether
-    the ticks were gathered.  Call once the limits are final.
+    the ticks were gathered.  Call once the limits are final, once for an
+    axes (the axis is left without minor ticks of its own: not for an axes
+    a painter draws on again).
     """
     from matplotlib.ticker import NullLocator
 
@@ -272,6 +274,7 @@ def _text_caching_canvas():
                 return super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
             key = (s, x, y, angle, prop.copy(), gc.get_antialiased(), self.dpi,
                    *(mpl.rcParams[name] for name in ("text.hinting", "text.hinting_factor", "text.kerning_factor")),
+                   *(tuple(mpl.rcParams[f"font.{family}"]) for family in prop.get_family() if f"font.{family}" in mpl.rcParams),
                    *(repr(getattr(mtext, name)()) for name in ("get_fontfeatures", "get_language") if hasattr(mtext, name)))
             glyphs = self.drawn_texts.get(key)
             if glyphs is not None:
