@@ -2,7 +2,7 @@
 
 Some subcommands run in more than one way (``simulate --input`` runs the
 open loop, ``analyse --freq`` takes explicit frequencies instead of the log
-grid, a ``sweep --grid`` draws nothing at random).  Each way is a
+grid; ``sweep`` refuses its own, :mod:`ehspcs_sym.sweep.command`).  Each way is a
 :class:`RunType` naming the options it has no use for; an option the user
 gave (spelled on the command line, even at its default value) that the run
 does not use is a usage error, one line for all of them.
@@ -38,8 +38,6 @@ RUN_TYPES = (
             ("outputs",)),
     RunType("analyse", lambda args: args.freq is not None, "--freq (the explicit frequencies replace the log grid)",
             ("fmin", "fmax", "points")),
-    RunType("sweep", lambda args: bool(args.grid), "a --grid sweep (nothing is drawn at random)", ("seed",)),
-    RunType("sweep", lambda args: not args.plot, "a sweep without --plot (it chooses the plotted columns)", ("metric",)),
     RunType("report", lambda args: bool(args.model), "the report of a MODEL (the result cache is the paper's study's)",
             ("no_cache",)),
 )

@@ -10,6 +10,7 @@ unclassified.
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 
 import pytest
@@ -83,7 +84,7 @@ def test_an_option_the_run_does_not_use_is_refused(argv, option, extra, capsys, 
     err = capsys.readouterr().err
     flag = "--" + option.replace("_", "-")
     assert code == 2 and err.count("\n") == 1 and err.startswith("ehspcs-gen: error: "), err
-    assert f"{flag} does not apply" in err or f"{flag} needs" in err, err
+    assert re.match(f"ehspcs-gen: error: {flag}[ :]", err) and re.search("apply|needs|go(es)? with", err), err
     assert not any(tmp_path.iterdir())
 
 
