@@ -114,39 +114,44 @@ def weighted_screw():
 
 
 def test_closed_loop_carries_the_weight(weighted_screw):
-    """The screw drive lifting a 50 N weight in closed loop: the C loop (auto: Radau) follows the Python controller on
-    the exact affine hold to 1e-6 of the largest state; the current tends to the one whose torque holds the weight
-    through the lead (Fg lead / (2 pi K_t), lead in m/rev); an explicit zoh is refused."""
+    """The screw drive holding a 50 N weight in closed loop (hold, no load): it starts held still, the current
+    whose torque carries the weight through the lead (K_t i = Fg lead, lead in m/rad) and the states at rest
+    (the compiled f is 0 there); the C loop (auto: Radau) follows the Python controller on the exact affine hold
+    to 1e-6 of the largest state over a step of the command too; an explicit zoh is refused."""
     system = weighted_screw
-    chosen = scenario("hold").with_options(load=0.0, t_end=0.3)
+    values = system.graph.parameter_values
+    library = build_library(system)
+    hold = simulate(system, scenario("hold").with_options(load=0.0, t_end=0.3), SimulateOptions())
+    assert hold.integrator == "radau"
+    held_current = values["Fg"] * values["lead"] / values["K_t"]
+    assert hold.output("i")[0] == pytest.approx(held_current, rel=1e-9) and hold.output("i")[-1] == pytest.approx(held_current, rel=1e-9)
+    assert np.abs(library.rhs(hold.states[0], hold.inputs[0])).max() < 1e-9 * np.abs(library.rhs(hold.states[0], 0 * hold.inputs[0])).max()
+    chosen = scenario("step").with_options(t_end=0.9)
     trajectory = simulate(system, chosen, SimulateOptions())
-    assert trajectory.integrator == "radau"
-    numeric = linearise(system).numeric(system.graph.parameter_values)
-    constant = build_library(system).rhs(np.zeros(len(system.states)), np.zeros(len(system.inputs)))
+    numeric = linearise(system).numeric(values)
+    constant = library.rhs(np.zeros(len(system.states)), np.zeros(len(system.inputs)))
     phi, gamma, c_d = _affine_hold(numeric, constant, chosen.h)
-    oracle = python_closed_loop(system, numeric, trajectory.design, chosen, lambda x, u: phi @ x + gamma @ u + c_d)
+    oracle = python_closed_loop(system, numeric, trajectory.design, chosen, lambda x, u: phi @ x + gamma @ u + c_d,
+                                start=trajectory.states[0])
     scale = np.abs(oracle).max(axis=0)
     assert np.all(np.abs(trajectory.states - oracle) <= 1e-6 * scale)
-    values = system.graph.parameter_values
-    held_current = values["Fg"] * values["lead"] / values["K_t"]  # lead is stored in m/rad
-    assert 0.5 * held_current < trajectory.output("i")[-1] < 1.5 * held_current  # settling towards it (0.3 s)
     with pytest.raises(AffineModelError, match=r"source Wg \(Fg\)"):
         simulate(system, chosen, SimulateOptions(integrator="zoh"))
 
 
 def test_energy_of_a_held_weight(weighted_screw):
-    """energy of the hold with load 0: the copper loss of holding the weight is there (the exact hold gave 0 J); the
-    dissipation is the integral of R_a i^2 + B_m omega^2 + c v^2 (trapezoid on the samples); the balance closes."""
+    """energy of the hold with load 0 (2 s): holding the weight still costs the copper loss R_a i^2 t with
+    K_t i = Fg lead, about 0.0127 J (the exact hold gave 0 J); nothing else dissipates, nothing is stored;
+    the balance closes."""
     system = weighted_screw
-    chosen = scenario("hold").with_options(load=0.0, t_end=0.3)
-    trajectory = simulate(system, chosen, SimulateOptions())
-    report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
-    assert report.integration == "radau" and abs(report.balance_residual) < 1e-9
     values = system.graph.parameter_values
-    current, v = trajectory.output("i"), trajectory.output("v")
-    losses = values["R_a"] * current**2 + values["B_m"] * (v / values["lead"]) ** 2 + values["c"] * v**2
-    assert report.energy_dissipated_J == pytest.approx(np.trapezoid(losses, dx=chosen.h), rel=1e-4)
-    assert values["R_a"] * np.trapezoid(current**2, dx=chosen.h) > 1e-3  # the copper loss of holding the weight
+    chosen = scenario("hold").with_options(load=0.0)
+    trajectory = simulate(system, chosen, SimulateOptions())
+    report = analyse(system, trajectory, linearise(system).numeric(values))
+    assert report.integration == "radau" and abs(report.balance_residual) < 1e-9
+    copper = values["R_a"] * (values["Fg"] * values["lead"] / values["K_t"]) ** 2 * chosen.t_end
+    assert report.energy_dissipated_J == pytest.approx(copper, rel=1e-9) and copper == pytest.approx(0.0127, rel=3e-3)
+    assert report.energy_in_J == pytest.approx(copper, rel=1e-9) and abs(report.stored_change_J) < 1e-12 * copper
 
 
 def test_scenario_sensitivity_refuses_an_affine_model(weighted_screw):

@@ -254,16 +254,17 @@ def measure(design: ControllerDesign, y: np.ndarray, x_ref: float, load: float) 
 
 
 def python_closed_loop(system: SymbolicSystem, numeric: NumericStateSpace, design: ControllerDesign, scenario, step,
-                       samples=None, outputs=None) -> np.ndarray:
+                       samples=None, outputs=None, start=None) -> np.ndarray:
     """The closed loop in plain Python: :class:`PythonController`, the plant advanced by ``step(x, u)``.
 
     ``outputs(x, u)`` gives the measured outputs (default ``C x + D u`` of the
     linear model).  Returns the state at every sample of ``samples`` (default:
-    the whole scenario).
+    the whole scenario), from ``start`` (default the zero state).
     """
     outputs = outputs or (lambda x, u: numeric.C @ x + numeric.D @ u)
     controller = PythonController(design)
-    x, held, states = np.zeros(len(system.states)), np.zeros(len(system.inputs)), []
+    x = np.zeros(len(system.states)) if start is None else np.array(start, dtype=float)
+    held, states = np.zeros(len(system.inputs)), []
     command, loads = scenario.command(), scenario.loads()
     for k in range(scenario.samples) if samples is None else samples:
         states.append(x.copy())

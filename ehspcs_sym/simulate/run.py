@@ -243,9 +243,9 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     space = plant.space
     numeric, start = plant.numeric(system), np.zeros(len(system.states))
     rest = (scenario.x_start, 0.0)
-    linearised = space  # where ``numeric`` is taken: the rest point of a nonlinear model
-    if not space.linear:  # start held still at the command, and design the controller there
-        point = plant.rest_state(system, scenario.x_start)
+    linearised = space  # where ``numeric`` is taken: the rest point of a nonlinear or affine model
+    point = _held_start(system, scenario, plant)
+    if point is not None:  # start held still at the command, and design the controller there
         start = np.array([point[s.name] for s in system.states])
         linearised = plant.linearised_at(system, point)
         numeric = plant.numeric(system, point)
@@ -289,6 +289,20 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
         notes = [note for note in notes if not note.startswith("not settled")]
     return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.capability)))
+
+
+def _held_start(system: SymbolicSystem, scenario: Scenario, plant: Plant) -> dict[str, float] | None:
+    """The rest state a run starts from: a nonlinear model's, or an affine one's (a constant source: a weight
+    is held from the start), whose zero state is not at rest; None for a linear model (the zero state), or an
+    affine one without the rest state's inputs and outputs (it starts from the zero state)."""
+    if not plant.space.linear:
+        return plant.rest_state(system, scenario.x_start)
+    if not plant.constant_terms(system).rates:
+        return None
+    try:
+        return plant.rest_state(system, scenario.x_start)
+    except CapabilityError:
+        return None
 
 
 def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, space: StateSpace) -> list[str]:
