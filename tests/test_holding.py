@@ -96,3 +96,21 @@ def test_the_warning_says_the_models_reason():
     assert "leakage" not in said and "pump" not in said
     assert has_leaking_pump(compile_model().graph) and has_leaking_pump(compile_model("ehspcs_rig").graph)
     assert not has_leaking_pump(compile_model(SPRING).graph)
+
+
+def test_capability_has_no_steady_speed_against_a_spring_to_ground():
+    """The tester's 0.6015 m/s 'free speed' of the spring model was the free screw's, with x pinned at 0."""
+    from ehspcs_sym.analysis.capability import capability
+    from ehspcs_sym.analysis.zero_modes import ExactMatrices
+
+    spring = compile_model(SPRING)
+    space = linearise(spring)
+    (iu, _), output = _pair(spring)
+    assert ExactMatrices.of(space, spring.graph.parameter_values).dc_gain(iu, output) == 0.0  # the reason, exactly
+    result = capability(spring)
+    assert result.free_speed_m_s == 0.0 and result.envelope == (result.hold,)
+    assert "position x" in result.steady_motion and "spring to ground" in result.steady_motion
+    assert result.max_hold_force_N == pytest.approx(HAND_HOLD, rel=1e-9)  # held still at x = 0: the motor takes it all
+    free = capability(compile_model(FREE))
+    assert free.steady_motion is None and free.free_speed_m_s == pytest.approx(_hand_creep(0.0), rel=1e-9)
+    assert capability(compile_model(SPRING, {"k": 1e-300})).steady_motion is not None  # any stiffness at all

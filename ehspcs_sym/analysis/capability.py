@@ -63,6 +63,8 @@ class Capability:
     max_hold_force_at_current_limit_N: float | None
     hold: SteadyPoint
     envelope: tuple[SteadyPoint, ...]
+    free_speed_m_s: float = float("nan")
+    steady_motion: str | None = None  # None: the envelope's speeds are steady; else why there is no steady motion
 
     def as_json(self) -> dict:
         data = asdict(self)
@@ -103,6 +105,31 @@ class SteadyEquations:
         self.jacobian = sympy.lambdify([variables, parameters], matrix.jacobian(variables).tolist(), "numpy")
         self.has_omega = "omega" in outputs
         self.n, self.m = len(system.states), len(system.inputs)
+        self.springs = _constant_stiffness(system, self.positions, [system.rhs[k] for k in self.free] + [speed])
+
+
+def _constant_stiffness(system: SymbolicSystem, positions: list[int], equations: list) -> dict[str, list]:
+    """The positions that enter the steady equations with a derivative that no state or input changes (a
+    linear spring to ground: the same stiffness at every position), by name, with those derivatives."""
+    variables = {*system.state_symbols, *system.input_symbols}
+    springs = {}
+    for k in positions:
+        derivatives = [sympy.diff(f, system.state_symbols[k]) for f in equations]
+        constant = [d for d in derivatives if d != 0 and not d.free_symbols & variables]
+        if constant:
+            springs[system.states[k].name] = constant
+    return springs
+
+
+def no_steady_motion(system: SymbolicSystem, springs: dict[str, list]) -> str | None:
+    """Why no steady motion exists (a position pushes back with a stiffness that is the same at every
+    position, so every constant voltage and load ends at rest), or None; judged at ``system``'s values."""
+    values = {make_symbol(k): v for k, v in system.graph.parameter_values.items()}
+    stiff = [name for name, terms in springs.items() if any(float(t.xreplace(values)) != 0 for t in terms)]
+    if not stiff:
+        return None
+    return (f"none: the position {', '.join(stiff)} enters the force balance with a stiffness that is the same at every "
+            "position (a spring to ground), so every constant voltage and load ends at rest: the DC gain U -> v is 0")
 
 
 class _Steady:
@@ -111,6 +138,7 @@ class _Steady:
     def __init__(self, system: SymbolicSystem, equations: SteadyEquations | None = None):
         equations = equations or SteadyEquations(system, substituted=True)  # none shared: this value set's own
         self.system = system
+        self.springs = equations.springs
         self.positions, self.free, self.has_omega = equations.positions, equations.free, equations.has_omega
         self.n, self.m = equations.n, equations.m
         parameters = [system.graph.parameter_values[name] for name in system.parameters]
@@ -210,6 +238,14 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
     if omega_max is not None and abs(hold.omega_rad_s) > omega_max:  # the motor would turn faster than the drive allows
         at_speed = steady.solve({}, {speed: 0.0, omega: omega_max}, guess)
         hold, guess = steady.point(at_speed, "speed"), at_speed
+    motion = no_steady_motion(system, steady.springs)
+    if motion is not None:  # held still is the only steady state with the piston where it is: no envelope to trace
+        return Capability(
+            model=system.graph.name, u_max=u_max, i_max=i_max, omega_max=omega_max,
+            max_hold_force_N=hold.rod_force_N, max_hold_force_at_voltage_limit_N=hold_voltage.rod_force_N,
+            max_hold_force_at_current_limit_N=hold_current.rod_force_N if hold_current else None,
+            hold=hold, envelope=(hold,), free_speed_m_s=0.0, steady_motion=motion,
+        )
     envelope = []
     for load in np.linspace(hold.load_N, 0.0, points)[1:]:  # from the hold down: each point starts the next
         z = steady.solve({iu: u_max, ifo: load}, {}, guess)
@@ -227,7 +263,7 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
         model=system.graph.name, u_max=u_max, i_max=i_max, omega_max=omega_max,
         max_hold_force_N=hold.rod_force_N, max_hold_force_at_voltage_limit_N=hold_voltage.rod_force_N,
         max_hold_force_at_current_limit_N=hold_current.rod_force_N if hold_current else None,
-        hold=hold, envelope=tuple(envelope),
+        hold=hold, envelope=tuple(envelope), free_speed_m_s=envelope[0].speed_m_s,
     )
 
 
@@ -240,6 +276,7 @@ def capability_text(result: Capability) -> str:
         f"{result.model}: {limits}",
         f"max_hold_force_N {result.max_hold_force_N:.6g} ({h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
         + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + ")",
+        *([f"steady motion: {result.steady_motion}"] if result.steady_motion else []),
         "| load [N] | speed [m/s] | voltage [V] | current [A] | binding |",
         "| --- | --- | --- | --- | --- |",
         *(f"| {p.load_N:.6g} | {p.speed_m_s:.6g} | {p.voltage_V:.4g} | {p.current_A:.4g} | {p.binding} |" for p in result.envelope),
