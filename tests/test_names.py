@@ -102,3 +102,63 @@ def test_header_guards_spell_the_prefix_exactly():
     guards = lambda files: {m for text in files.values() for m in re.findall(r"#ifndef (\w+_h_)", text)}
     assert "rlc_h_" in guards(lower) and "RLC_h_" in guards(upper)
     assert not guards(lower) & guards(upper)
+
+
+PREFIX_CANDIDATES = ["x__y", "a_", "rlc__series", "rlc_", "a_b", "ab", "A1", "a1_b2_c3", "x___y", "a__", "null", "jac", "hess", "Z"]
+
+
+@pytest.mark.parametrize("prefix", PREFIX_CANDIDATES)
+def test_a_prefix_is_accepted_exactly_when_casadi_accepts_its_function_names(prefix):
+    """The oracle is casadi.Function.check_name on the names render_casadi gives its functions."""
+    import casadi
+
+    from ehspcs_sym.codegen.names import prefix_problem
+
+    casadi_ok = all(casadi.Function.check_name(f"{prefix}_casadi_{q}") for q in ("rhs", "outputs", "jacobian_x"))
+    assert (prefix_problem(prefix, (prefix,)) is None) == casadi_ok
+
+
+@pytest.mark.parametrize(("argv_tail", "model_name"), [
+    (["--prefix", "x__y"], "named"), (["--prefix", "a_"], "named"), ([], "rlc__series"), ([], "rlc_"),
+])
+@pytest.mark.parametrize("command", ["generate", "fmu"])
+def test_prefixes_casadi_refuses_are_refused_in_one_line(command, argv_tail, model_name, tmp_path, capsys):
+    model = tmp_path / "m.toml"
+    model.write_text(RLC_WITH.format(name="R").replace('name = "named"', f'name = "{model_name}"'))
+    out = tmp_path / "out"
+    assert main([command, str(model), "--out", str(out), *argv_tail]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err and "CasADi" in err
+    assert not out.exists()
+
+
+def test_simulate_refuses_a_model_name_casadi_refuses(tmp_path, capsys):
+    model = tmp_path / "m.toml"
+    model.write_text(RLC_WITH.format(name="R").replace('name = "named"', 'name = "rlc__series"'))
+    assert main(["simulate", str(model), "--t-end", "0.001", "--csv", str(tmp_path / "r.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "rlc__series" in err
+    assert not (tmp_path / "r.csv").exists()
+
+
+def test_every_macro_the_generated_casadi_header_defines_is_refused_as_a_parameter(tmp_path):
+    """The oracle is the header the installed CasADi writes, read for every #define outside the function names."""
+    import casadi
+
+    x = casadi.SX.sym("x", 2)
+    generator = casadi.CodeGenerator("probe_casadi.c", {"with_header": True})
+    generator.add(casadi.Function("probe_casadi_rhs", [x], [x * 2]))
+    generator.generate(str(tmp_path) + "/")
+    header = (tmp_path / "probe_casadi.h").read_text()
+    macros = {m for m in re.findall(r"^\s*#\s*define\s+(\w+)", header, re.M) if not m.startswith("probe_casadi_")}
+    assert {"casadi_real", "casadi_int"} <= macros
+    assert sorted(m for m in macros if parameter_name_problem(m) is None) == []
+
+
+@pytest.mark.parametrize("name", ["casadi_real", "casadi_int"])
+def test_casadi_header_macros_are_refused_in_one_line(name, tmp_path, capsys):
+    model = tmp_path / "named.toml"
+    model.write_text(RLC_WITH.format(name=name))
+    assert main(["generate", str(model), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"parameter {name!r}" in err and "CasADi" in err

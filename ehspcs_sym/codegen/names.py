@@ -16,8 +16,14 @@ in GNU mode, gcc's predefined macros.  The policy:
    an underscore (reserved to the implementation), is in
    :data:`RESERVED_MACROS` (every macro of the included C99/POSIX/GNU
    headers, the errno names, gcc's predefined ``unix``/``linux``/...), or
-   begins with ``fmi2``/``fmi3``/``FMI2``/``FMI3`` (the FMI namespace).
-3. A prefix is refused when it begins with an underscore, when one of its
+   begins with ``fmi2``/``fmi3``/``FMI2``/``FMI3`` (the FMI namespace), or
+   is one of :data:`CASADI_MACROS`, the macros of the generated
+   ``<prefix>_casadi.h`` (``casadi_real``, ``casadi_int``), which a program
+   including that header before ``<prefix>.h`` would substitute.
+3. A prefix is refused when it begins with an underscore, when it is not
+   the start of a CasADi function name (``<prefix>_casadi_rhs``, ...:
+   CasADi's rule, a letter, then letters, digits and single underscores,
+   so no ``__`` and no trailing ``_``), when one of its
    components after the first is ``rt`` or ``casadi`` (``P_rt`` and
    ``P_casadi`` would take the runtime and CasADi names of ``P``), or when
    a generated header would shadow a system or FMI header (``math``,
@@ -107,6 +113,11 @@ RESERVED_MACROS = frozenset(
 )
 """Macros of the headers generated C includes, errno names, and gcc's GNU-mode predefined macros."""
 
+CASADI_MACROS = frozenset({"casadi_real", "casadi_int"})
+"""The macros ``casadi.CodeGenerator(..., {"with_header": True})`` writes into ``<prefix>_casadi.h`` outside
+the ``<prefix>_casadi_`` namespace (CasADi 3.6-3.8; ``tests/test_names.py`` re-reads what the installed CasADi
+generates)."""
+
 SYSTEM_HEADERS = frozenset(
     """
     assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal stdalign stdarg
@@ -124,6 +135,9 @@ SYSTEM_HEADERS = frozenset(
 _SHADOWED = frozenset(name.lower() for name in SYSTEM_HEADERS)
 _RESERVED_COMPONENT = re.compile(r"_(rt|casadi)(_|$)")
 _FMI = re.compile(r"(fmi|FMI)[23]")
+_CASADI_NAME_START = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*\Z")
+"""A prefix ``P`` whose ``P_casadi_<quantity>`` passes ``casadi.Function.check_name`` (the names ``null``,
+``jac`` and ``hess`` CasADi also refuses never end in ``_casadi_<quantity>``)."""
 
 
 def parameter_name_problem(name: str) -> str | None:
@@ -134,6 +148,8 @@ def parameter_name_problem(name: str) -> str | None:
         return f"parameter {name!r} is a macro of the C headers or of gcc ({name} would be replaced in the generated C); rename it"
     if _FMI.match(name):
         return f"parameter {name!r} is in the FMI namespace (fmi2*/fmi3*); rename it"
+    if name in CASADI_MACROS:
+        return f"parameter {name!r} is a macro of the generated CasADi header ({name} would be replaced in the generated C); rename it"
     return None
 
 
@@ -141,6 +157,9 @@ def prefix_problem(prefix: str, header_stems: tuple[str, ...]) -> str | None:
     """Why ``prefix`` cannot name generated C whose headers are ``<stem>.h`` for ``header_stems``, or None."""
     if prefix.startswith("_"):
         return f"prefix {prefix!r} begins with an underscore, which C reserves to the compiler and its library"
+    if not _CASADI_NAME_START.match(prefix):
+        return (f"prefix {prefix!r} has two underscores in a row or ends with one, which CasADi function names "
+                f"({prefix}_casadi_rhs, ...) may not; choose another prefix (--prefix) or model name")
     if (match := _RESERVED_COMPONENT.search(prefix)) is not None:
         return f"prefix {prefix!r} contains {match.group(0).rstrip('_')!r}, the namespace of the runtime or the CasADi C of another prefix"
     for stem in header_stems:
