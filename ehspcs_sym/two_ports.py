@@ -149,12 +149,12 @@ def model_two_ports(path: str | Path | None, values: Mapping[str, float] | None 
         in file order; empty when the model has none.
     """
     from ehspcs_sym.model.checks import override_parameters
-    from ehspcs_sym.model.format import default_model_path, load_model
+    from ehspcs_sym.model.format import model_source, parse_model
 
-    graph = load_model(path)
+    text, source = model_source(path)
+    graph = parse_model(text, source=source)
     if values:
         graph = override_parameters(graph, values)
-    text = Path(path if path is not None else default_model_path()).read_text(encoding="utf-8")
     components = tomllib.loads(text).get("components") or {}
     parameters = {p.name: make_symbol(p.name) for p in graph.parameters}
     numbers = {make_symbol(n): sympy.Float(v) for n, v in graph.parameter_values.items()}

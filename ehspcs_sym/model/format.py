@@ -89,11 +89,20 @@ def load_model(path: str | Path | None = None) -> BondGraph:
     ModelError
         When the file cannot be read or is not a valid model.
     """
-    path = resolve_model(path)
+    text, source = model_source(path)
+    return parse_model(text, source=source)
+
+
+def model_source(model: str | Path | None = None) -> tuple[str, str]:
+    """The text of a model given by path or built-in name (the paper's when None) and its name in messages.
+
+    The one resolver every model-taking path reads through (:func:`resolve_model`, then
+    :func:`~ehspcs_sym.model.source.read_model_text`): a built-in model is named ``<name>.toml``.
+    """
+    path = resolve_model(model)
     builtin = {file: f"{name}.toml" for name, file in builtin_models().items()}
     source = builtin.get(path) or display_path(path)
-    text = read_model_text(path, source)
-    return parse_model(text, source=source)
+    return read_model_text(path, source), source
 
 
 @paused_collection()

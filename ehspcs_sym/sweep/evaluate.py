@@ -58,13 +58,10 @@ class ModelSpec:
     @staticmethod
     def from_file(path=None, overrides: Mapping[str, float] | None = None) -> "ModelSpec":
         """The text of a model file (the built-in model if None), read as ``load_model`` reads it."""
-        from pathlib import Path
+        from ehspcs_sym.model.format import model_source
 
-        from ehspcs_sym.model.format import DEFAULT_MODEL, display_path, read_model_text
-
-        target = Path(path) if path is not None else default_model_path()
-        source = display_path(target) if path is not None else DEFAULT_MODEL
-        return ModelSpec(read_model_text(target, source), source, dict(overrides or {}))
+        text, source = model_source(path)
+        return ModelSpec(text, source, dict(overrides or {}))
 
     def system(self) -> SymbolicSystem:
         """Parse, apply the fixed values (checked as ``--set``) and derive."""
