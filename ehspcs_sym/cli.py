@@ -21,6 +21,9 @@ import sys
 from collections.abc import Sequence
 
 from ehspcs_sym.errors import EhspcsError, did_you_mean
+from ehspcs_sym.numbers import DECIMAL
+from ehspcs_sym.numbers import count_option as _count_option
+from ehspcs_sym.numbers import number_option as _number_option
 
 EXIT_PROBLEMS = 3
 """``check``: the model has dimensional problems."""
@@ -28,7 +31,6 @@ EXIT_BROKEN_PIPE = 141
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
 """Standard output was closed by its reader (128 + SIGPIPE)."""
 
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,7 +39,7 @@ class _Parser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         # "--h -1e-4" is a value the range check refuses, not an unknown option (argparse < 3.13 takes -1, -.5 only)
-        self._negative_number_matcher = re.compile(rf"^-{_NUMBER.pattern[len('[+-]?'):]}$")
+        self._negative_number_matcher = re.compile(rf"^-{DECIMAL.pattern[len('[+-]?'):]}$")
 
     def error(self, message: str) -> None:  # type: ignore[override]
         bad = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
@@ -58,28 +60,16 @@ class _Help(argparse.HelpFormatter):
 
 
 def strict_number(text: str, what: str = "value") -> float:
-    """A finite decimal number, refusing what ``float`` accepts too readily (``1_5``, `` 1``, ``inf``, ``nan``).
+    """A finite decimal number in ASCII (:func:`ehspcs_sym.numbers.read_number`: no ``1_5``, ``٣``, `` 1``, ``inf``).
 
     Raises
     ------
     EhspcsError
         One line naming ``what`` and the text.
     """
-    if not _NUMBER.fullmatch(text):
-        raise EhspcsError(f"{what} {text!r}: expected a decimal number such as 1.5 or 2e-3")
-    from ehspcs_sym.units import range_problem
+    from ehspcs_sym.numbers import read_number
 
-    if (why := range_problem(text)) is not None:  # 1e-400 is not the 0 float() makes of it
-        raise EhspcsError(f"{what} {text!r} {why}")
-    return float(text)
-
-
-def _number_option(text: str) -> float:
-    """argparse ``type=`` for a strict, finite number."""
-    try:
-        return strict_number(text)
-    except EhspcsError as exc:
-        raise argparse.ArgumentTypeError(exc.problems[0]) from None
+    return read_number(text, what)
 
 
 def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
@@ -91,9 +81,9 @@ def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
             raise EhspcsError(f"{flag} {item!r}: expected NAME=VALUE with a finite number")
         if name.strip() in values:  # as --input: the last one silently winning hides a typo
             raise EhspcsError(f"{flag} {name.strip()}: given twice")
-        if not _NUMBER.fullmatch(text.strip()):
+        if not DECIMAL.fullmatch(text.strip()):
             raise EhspcsError(f"{flag} {item!r}: expected NAME=VALUE with a finite number (such as R_w=1.5)")
-        values[name.strip()] = strict_number(text.strip(), f"{flag} {name.strip()}:")
+        values[name.strip()] = strict_number(text.strip(), f"{flag} {name.strip()}")
     return values
 
 
@@ -579,7 +569,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     capability = commands.add_parser("capability", help="steady envelope: max load held still, force-speed curve, binding limit")
     _model_arguments(capability)
-    capability.add_argument("--u-max", type=float, default=380.0, metavar="V", help="voltage limit (default 380 V)")
+    capability.add_argument("--u-max", type=_number_option, default=380.0, metavar="V", help="voltage limit (default 380 V)")
     capability.add_argument("--json", action="store_true", help="machine-readable output")
     capability.add_argument("--plot", metavar="FILE.png", help="the envelope with the paper's working points")
     capability.set_defaults(run=_cmd_capability)
@@ -595,8 +585,8 @@ def build_parser() -> argparse.ArgumentParser:
     analyse.add_argument("--freq", metavar="F1,F2,...", help="explicit frequencies [Hz]")
     analyse.add_argument("--fmin", type=_number_option, metavar="HZ", help="lowest frequency of the log grid")
     analyse.add_argument("--fmax", type=_number_option, metavar="HZ", help="highest frequency of the log grid")
-    analyse.add_argument("--points", type=int, default=400, help="points of the log grid (default 400)")
-    analyse.add_argument("--reduce", type=int, metavar="N", help="keep the N slowest modes, residualise the rest")
+    analyse.add_argument("--points", type=_count_option, default=400, help="points of the log grid (default 400)")
+    analyse.add_argument("--reduce", type=_count_option, metavar="N", help="keep the N slowest modes, residualise the rest")
     analyse.add_argument("--json", action="store_true", help="machine-readable output")
     analyse.add_argument("--plot", metavar="FILE.png", help="Bode, pole-zero and step-response plots")
     analyse.set_defaults(run=_cmd_analyse)

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import sympy
 
 from ehspcs_sym.graph import effort_symbol, flow_symbol
+from ehspcs_sym.numbers import DECIMAL
 from ehspcs_sym.units import range_problem, resolve_name
 
 MAX_LENGTH = 4000
@@ -238,7 +239,10 @@ class _Builder:
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 raise ExpressionError(f"literal {node.value!r} is not a real number")
-            return _number(node.value, ast.get_source_segment(self.source, node))
+            written = ast.get_source_segment(self.source, node)
+            if written is not None and not DECIMAL.fullmatch(written):  # Python reads 1_0 as 10 and 0x10 as 16
+                raise ExpressionError(f"number {written!r} is not a decimal number (write it such as 1.5 or 2e-3)")
+            return _number(node.value, written)
         if isinstance(node, ast.Name):
             return self._name(node.id)
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):

@@ -30,6 +30,7 @@ import numpy as np
 
 from ehspcs_sym.errors import EhspcsError, ModelError
 from ehspcs_sym.model.source import read_model_text
+from ehspcs_sym.numbers import read_number
 
 logger = logging.getLogger(__name__)
 _CALL = re.compile(r"^\s*([a-z]+)\s*\((.*)\)\s*$", re.S)
@@ -93,13 +94,8 @@ def warn_aliased(signals: Mapping[str, Signal], h: float) -> None:
 
 
 def _number(text: str, where: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise SignalError(f"{where}: {text.strip()!r} is not a number") from None
-    if not math.isfinite(value):
-        raise SignalError(f"{where}: {text.strip()!r} is not finite")
-    return value
+    """A number of a signal or a table cell, read strictly (:func:`ehspcs_sym.numbers.read_number`)."""
+    return read_number(text.strip(), where, SignalError)
 
 
 def parse_signal(text: str, base: Path | None = None) -> Signal:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ehspcs_sym.numbers import count_option
+
 MAX_SEED = 2**63 - 1  # numpy's generators take any non-negative integer; a seed of one 64-bit word is portable
 DEFAULT_METRICS = ("energy_in_J", "final_error_m", "settle_time_s", "max_abs_U_V", "max_abs_i_A", "max_p_Pa")
 
@@ -17,15 +19,15 @@ def add_arguments(command: argparse.ArgumentParser) -> None:
     """The sweep's own flags (the model, ``--set`` and the scenario flags come from cli.py)."""
     command.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=start:stop:num[:log]",
                          help="a grid axis (repeatable; the points are the Cartesian product)")
-    command.add_argument("--sample", type=int, metavar="N", help="Monte Carlo: N points drawn from the --dist distributions")
+    command.add_argument("--sample", type=count_option, metavar="N", help="Monte Carlo: N points drawn from the --dist distributions")
     command.add_argument("--dist", action="append", metavar="NAME=uniform(a,b)|normal(mu,sigma)|lognormal(mu,sigma)",
                          help="a sampled parameter's distribution (repeatable; lognormal: mu, sigma of the log)")
-    command.add_argument("--seed", type=int, metavar="K", help=f"random seed of --sample, 0 to {MAX_SEED} (default 0)")
+    command.add_argument("--seed", type=count_option, metavar="K", help=f"random seed of --sample, 0 to {MAX_SEED} (default 0)")
     command.add_argument("--lhs", action="store_true", help="Latin hypercube instead of plain random sampling")
     engine = command.add_mutually_exclusive_group()
-    engine.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the number of cores)")
+    engine.add_argument("--workers", type=count_option, metavar="N", help="local worker processes (default: the number of cores)")
     engine.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
-    command.add_argument("--batch", type=int, metavar="B", help="points per task (default: about 4 tasks per worker, at most 200)")
+    command.add_argument("--batch", type=count_option, metavar="B", help="points per task (default: about 4 tasks per worker, at most 200)")
     command.add_argument("--out", required=True, metavar="FILE.parquet|FILE.csv", help="the table, one row per point")
     command.add_argument("--resume", action="store_true", help="skip the batches the manifest beside --out marks as done")
     command.add_argument("--plot", metavar="FILE.png", help="heat maps (2-D grid), curves (1-D grid) or histograms and a scatter matrix")

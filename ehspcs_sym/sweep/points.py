@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.numbers import read_count, read_number
 
 RESERVED_COLUMNS = frozenset({"sample", "status", "message"})
 DISTRIBUTIONS = ("uniform", "normal", "lognormal")
@@ -113,13 +114,8 @@ def _check_count(count: int, where: str) -> None:
 
 
 def _number(text: str, where: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise SweepError(f"{where}: {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise SweepError(f"{where}: {text!r} is not finite")
-    return value
+    """A grid value or distribution argument, read strictly (:func:`ehspcs_sym.numbers.read_number`)."""
+    return read_number(text.strip(), where, SweepError)
 
 
 def _check_name(name: str, where: str) -> str:
@@ -143,10 +139,7 @@ def parse_axis(text: str) -> tuple[str, tuple[float, ...]]:
         if len(parts) not in (3, 4) or (len(parts) == 4 and parts[3].strip() != "log"):
             raise SweepError(f"{where}: a range is start:stop:num or start:stop:num:log")
         start, stop = _number(parts[0], where), _number(parts[1], where)
-        try:
-            count = int(parts[2])
-        except ValueError:
-            raise SweepError(f"{where}: num {parts[2]!r} is not a whole number") from None
+        count = read_count(parts[2].strip(), f"{where}: num", SweepError)
         if count < 1:
             raise SweepError(f"{where}: num must be at least 1")
         _check_count(count, where)
