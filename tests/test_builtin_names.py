@@ -14,26 +14,8 @@ import pytest
 
 import ehspcs_sym.model.format as model_format
 from ehspcs_sym.cli import build_parser, main
+from tests.test_bad_models import GOOD as RLC
 
-RLC = """
-format = "ehspcs-bondgraph/1"
-name = "rlc_series"
-bonds = ["E -> j", "j -> R1", "j -> L1", "j -> C1"]
-[parameters]
-R = 10.0
-L = 0.5
-C = 1e-3
-[inputs]
-E = { unit = "V" }
-[elements]
-E  = { kind = "Se", input = "E" }
-j  = { kind = "1" }
-R1 = { kind = "R", value = "R" }
-L1 = { kind = "I", value = "L", state = "p_L" }
-C1 = { kind = "C", value = "C", state = "q_C" }
-[outputs]
-i = "f(L1)"
-"""
 
 # cheap arguments per subcommand: a run, or a refusal that comes only after the model was read
 ARGUMENTS = {
@@ -74,4 +56,4 @@ def test_a_built_in_name_works_for_every_subcommand(command, extra, tmp_path, mo
     code = main([command, "tiny", *(a.replace("{tmp}", str(tmp_path)) for a in extra)])
     err = capsys.readouterr().err
     assert "cannot read" not in err and "no such model" not in err and "Traceback" not in err
-    assert code in (0, 3) or any(fragment in err for fragment in ("tiny.toml", "rlc_series", "p_L, q_C")), err
+    assert code in (0, 3) or any(fragment in err for fragment in ("tiny.toml", "parameter of rlc ", "p_L, q_C")), err

@@ -14,26 +14,9 @@ import pytest
 from ehspcs_sym.cli import main
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.numbers import read_count, read_number
+from tests.test_bad_models import GOOD
 
-RLC = """
-format = "ehspcs-bondgraph/1"
-name = "rlc_series"
-bonds = ["E -> j", "j -> R1", "j -> L1", "j -> C1"]
-[parameters]
-R = 10.0
-L = 0.5
-C = 1e-3
-[inputs]
-E = {{ unit = "V" }}
-[elements]
-E  = {{ kind = "Se", input = "E" }}
-j  = {{ kind = "1" }}
-R1 = {{ kind = "R", value = "{value}" }}
-L1 = {{ kind = "I", value = "L", state = "p_L" }}
-C1 = {{ kind = "C", value = "C", state = "q_C" }}
-[outputs]
-i = "f(L1)"
-"""
+RLC = GOOD.replace('value = "R"', 'value = "{value}"')
 
 
 def test_every_non_ascii_decimal_digit_is_refused_though_float_reads_it():
@@ -69,7 +52,7 @@ def test_counts_are_ascii_digits_only(text):
 @pytest.fixture
 def rlc(tmp_path):
     path = tmp_path / "rlc.toml"
-    path.write_text(RLC.format(value="R"), encoding="utf-8")
+    path.write_text(RLC.replace("{value}", "R"), encoding="utf-8")
     (tmp_path / "table.csv").write_text("t,value\n0,1\n0.001,1_0\n", encoding="utf-8")
     return path
 
@@ -107,7 +90,7 @@ def test_each_place_a_number_is_written_refuses_in_one_line(argv, text, rlc, tmp
 @pytest.mark.parametrize("value", ["1_0", "0x10", "0b11"])
 def test_a_model_expression_literal_is_a_decimal(value, tmp_path, capsys):
     path = tmp_path / "m.toml"
-    path.write_text(RLC.format(value=value), encoding="utf-8")
+    path.write_text(RLC.replace("{value}", value), encoding="utf-8")
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and repr(value) in err
