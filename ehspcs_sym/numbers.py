@@ -21,6 +21,7 @@ from ehspcs_sym.errors import EhspcsError
 DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
 """A decimal or scientific number in ASCII (``re.ASCII``: ``\\d`` would take every Unicode digit)."""
 COUNT = re.compile(r"[0-9]+", re.ASCII)
+INTEGER = re.compile(r"[+-]?[0-9]+", re.ASCII)
 
 
 def _lead(what: str) -> str:
@@ -57,6 +58,13 @@ def read_count(text: str, what: str = "value", error: type[EhspcsError] = Ehspcs
     return int(text)
 
 
+def read_integer(text: str, what: str = "value", error: type[EhspcsError] = EhspcsError) -> int:
+    """A signed whole number in ASCII digits (a seed: its range is the caller's to check), or ``error``."""
+    if not isinstance(text, str) or not INTEGER.fullmatch(text):
+        raise error(f"{_lead(what)}{str(text)!r} is not a whole number (expected ASCII digits, such as 7)")
+    return int(text)
+
+
 def option_type(reader: Callable[[str, str], float | int]) -> Callable[[str], float | int]:
     """An argparse ``type=`` reading an option's text with ``reader`` (argparse names the option in its refusal)."""
 
@@ -72,5 +80,7 @@ def option_type(reader: Callable[[str, str], float | int]) -> Callable[[str], fl
 
 number_option = option_type(read_number)
 """argparse ``type=`` for a strict, finite number."""
+integer_option = option_type(read_integer)
+"""argparse ``type=`` for a signed whole number in ASCII digits."""
 count_option = option_type(read_count)
 """argparse ``type=`` for a whole number in ASCII digits (``int`` reads ``1_0`` and ``١٠`` as 10)."""

@@ -68,6 +68,7 @@ CASES = [
     (["sweep", "--grid", "R_w=1_5,2", "--out", "{tmp}/s.csv"], "1_5"),
     (["sweep", "--grid", "R_w=1:2:1_0", "--out", "{tmp}/s.csv"], "1_0"),
     (["sweep", "--sample", "3", "--dist", "R_w=uniform(1_0,2_0)", "--out", "{tmp}/s.csv"], "1_0"),
+    (["sweep", "--sample", "2", "--dist", "R_w=uniform(1,2)", "--seed", "٧", "--out", "{tmp}/s.csv"], "٧"),
     (["sweep", "--sample", "３", "--dist", "R_w=uniform(1,2)", "--out", "{tmp}/s.csv"], "３"),
     (["simulate", "{rlc}", "--input", "E=1_0", "--t-end", "0.001"], "1_0"),
     (["simulate", "{rlc}", "--input", "E=step(0,1_0)", "--t-end", "0.001"], "1_0"),

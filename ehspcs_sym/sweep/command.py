@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ehspcs_sym.numbers import count_option
+from ehspcs_sym.numbers import count_option, integer_option
 
 MAX_SEED = 2**63 - 1  # numpy's generators take any non-negative integer; a seed of one 64-bit word is portable
 DEFAULT_METRICS = ("energy_in_J", "final_error_m", "settle_time_s", "max_abs_U_V", "max_abs_i_A", "max_p_Pa")
@@ -22,7 +22,7 @@ def add_arguments(command: argparse.ArgumentParser) -> None:
     command.add_argument("--sample", type=count_option, metavar="N", help="Monte Carlo: N points drawn from the --dist distributions")
     command.add_argument("--dist", action="append", metavar="NAME=uniform(a,b)|normal(mu,sigma)|lognormal(mu,sigma)",
                          help="a sampled parameter's distribution (repeatable; lognormal: mu, sigma of the log)")
-    command.add_argument("--seed", type=count_option, metavar="K", help=f"random seed of --sample, 0 to {MAX_SEED} (default 0)")
+    command.add_argument("--seed", type=integer_option, metavar="K", help=f"random seed of --sample, 0 to {MAX_SEED} (default 0)")
     command.add_argument("--lhs", action="store_true", help="Latin hypercube instead of plain random sampling")
     engine = command.add_mutually_exclusive_group()
     engine.add_argument("--workers", type=count_option, metavar="N", help="local worker processes (default: the number of cores)")
