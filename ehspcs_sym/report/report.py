@@ -27,6 +27,7 @@ from ehspcs_sym.report.parallel import Beside
 from ehspcs_sym.report.plots import Painter, energy_plot, fig8_signals, panels_plot
 from ehspcs_sym.report.readings import Reading, readings
 from ehspcs_sym.codegen.build import structure_digest
+from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, Trajectory, prepare_plant, simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
 
@@ -296,13 +297,17 @@ def write_report(out: Path) -> Path:
     return out / "report.md"
 
 
+@paused_collection()
 def report_files() -> dict[str, bytes | str]:
     """Run everything: the report's files by name, ``report.md`` and its figures.
 
     The rig's half (which shares no run with the paper model's) is computed in
     a worker beside this process where a CPU is free for it
     (:mod:`ehspcs_sym.report.parallel`); the figures of both halves are drawn
-    by whichever process is free.
+    by whichever process is free.  The cyclic garbage collector is paused
+    throughout, in the worker too (it inherits the state): its walks of the
+    heap took about 8 % of the report's CPU, and what it would have freed is
+    about 11 MB (peak resident 358 MB against 347 MB).
     """
     with Beside(_rig_column, serve=Painter()) as drawing:  # each process keeps its figures to draw the next on
         runs = _Runs()

@@ -122,8 +122,10 @@ def cached_report(compute: Callable[[], Files], enabled: bool = True) -> tuple[F
 
 
 def _compute() -> Files:
-    from ehspcs_sym.report.report import report_files
+    from ehspcs_sym.collection import paused_collection
 
+    with paused_collection():  # imports leave no cyclic garbage: no walks of the growing heap while they run
+        from ehspcs_sym.report.report import report_files
     return report_files()
 
 
