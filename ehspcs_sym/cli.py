@@ -709,6 +709,15 @@ def _refuse_inapplicable(parser: argparse.ArgumentParser, args: argparse.Namespa
                 parser.error(f"{flag(given[0])} does not apply with {flag(mode)} (which {why})")
 
 
+def _refuse_empty(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """An empty (or blank) path, name or value is a usage error for every option: ``--csv ''`` wrote nothing,
+    ``--prefix ''`` took the default, ``--out ''`` wrote into the working folder."""
+    for name, value in vars(args).items():
+        if any(isinstance(item, str) and not item.strip() for item in (value if isinstance(value, list) else [value])):
+            shown = name.upper() if name in ("model", "type") else "--" + name.replace("_", "-")
+            parser.error(f"{shown}: an empty value names nothing; give a file, name or value (or leave the option out)")
+
+
 _OUTPUT_FILES = ("csv", "plot", "markdown")
 
 
@@ -744,6 +753,7 @@ def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _refuse_inapplicable(parser, args)
+    _refuse_empty(parser, args)
     _refuse_shared_outputs(parser, args)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, handlers=[_stderr_handler()])
     try:

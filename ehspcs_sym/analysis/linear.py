@@ -244,6 +244,18 @@ class AnalysisOptions:
     points: int = 400
     reduce: int | None = None
 
+    def __post_init__(self) -> None:
+        count = len(self.frequencies_Hz) if self.frequencies_Hz is not None else self.points
+        if count > MAX_FREQUENCY_POINTS:
+            given = "--freq" if self.frequencies_Hz is not None else f"--points {self.points}"
+            raise AnalysisError(f"{given}: {count} frequencies, more than the analysis takes (at most {MAX_FREQUENCY_POINTS})")
+
+
+MAX_FREQUENCY_POINTS = 100_000
+"""Most frequencies of one response: one complex solve of the model's size each (the paper's model:
+about 26 microseconds and 0.6 kB a point, so 2.6 s and 60 MB here; ``--points 100000000`` ran for
+minutes before this bound)."""
+
 
 # -- modes ---------------------------------------------------------------------------
 def eigen(balanced: BalancedSystem, zero_multiplicity: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -7,10 +7,14 @@ this module imports only argparse at parser-building time.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ehspcs_sym.numbers import count_option, integer_option
 
+WORKERS_PER_CORE = 4
+"""Most local worker processes per core: each is a Python process with the model (about 150 MB); more
+only compete for the same cores."""
 MAX_SEED = 2**63 - 1  # numpy's generators take any non-negative integer; a seed of one 64-bit word is portable
 DEFAULT_METRICS = ("energy_in_J", "final_error_m", "settle_time_s", "max_abs_U_V", "max_abs_i_A", "max_p_Pa")
 
@@ -75,6 +79,8 @@ def run_command(args: argparse.Namespace, assignments) -> int:
     grid, samples = _points(args)
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers {args.workers}: needs at least one worker")
+    if args.workers is not None and args.workers > (most := WORKERS_PER_CORE * (os.cpu_count() or 1)):
+        raise SweepError(f"--workers {args.workers}: more than {WORKERS_PER_CORE} per core of this machine (at most {most})")
     _refuse_ignored(args)
     options = SweepOptions(
         set=assignments(args.set, "--set"), load=args.load, t_end=args.t_end, controller=args.controller,
