@@ -75,10 +75,38 @@ def expanded_terms(expression: sympy.Basic, limit: int = MAX_EXPANDED_TERMS) -> 
 
 
 def bounded_cancel(expression: sympy.Expr) -> sympy.Expr:
-    """``sympy.cancel(expression)`` when its expansion stays within budget, else ``expression``."""
+    """``sympy.cancel(expression)`` when its expansion stays within budget, else ``expression``.
+
+    Only the rational structure is cancelled: every function of the expression (``exp``,
+    ``tanh``, ...) and every root is held as an opaque factor (:func:`_opaque_parts`).
+    ``cancel`` alone writes ``exp(-a)`` as ``1/exp(a)`` and multiplies the fraction through by
+    ``exp(a)``, so a seal friction's ``exp(-(v/v_St)**2)`` became ``exp(+(v/v_St)**2)`` on both
+    sides of the fraction, which overflows to inf/inf above ``v = 26.6 v_St``; and it
+    rationalises roots, so the end stop's ``z/sqrt(z**2 + w**2)`` became a polynomial over
+    ``(z+**2 + w**2)(z-**2 + w**2)``: thousands of terms of kilonewtons that sum to millinewtons.
+    """
     if expanded_terms(expression) > MAX_EXPANDED_TERMS:
         return expression
-    return sympy.cancel(expression)
+    opaque = _opaque_parts(expression)
+    if not opaque:
+        return sympy.cancel(expression)
+    return sympy.cancel(expression.xreplace(opaque)).xreplace({d: e for e, d in opaque.items()})
+
+
+def _opaque_parts(expression: sympy.Expr) -> dict[sympy.Expr, sympy.Dummy]:
+    """A fresh symbol for each outermost function application or non-integer power in ``expression``."""
+    parts: dict[sympy.Expr, sympy.Dummy] = {}
+
+    def visit(node: sympy.Basic) -> None:
+        if isinstance(node, sympy.Function) or (node.is_Pow and not node.exp.is_Integer):
+            if node.free_symbols:
+                parts.setdefault(node, sympy.Dummy("opaque"))
+            return
+        for argument in node.args:
+            visit(argument)
+
+    visit(expression)
+    return parts
 
 
 def bounded_simplify(expression: sympy.Expr) -> sympy.Expr:

@@ -6,9 +6,13 @@ and for the slopes of :mod:`ehspcs_sym.laws`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import sympy
 
-__all__ = ["NON_SMOOTH", "partial_derivative"]
+from ehspcs_sym.errors import EhspcsError
+
+__all__ = ["NON_SMOOTH", "NoParameterDerivative", "parameter_derivative", "partial_derivative"]
 
 NON_SMOOTH = (sympy.sign, sympy.Abs, sympy.Min, sympy.Max, sympy.Heaviside, sympy.Piecewise)
 """Functions whose derivative does not exist everywhere (at their kinks)."""
@@ -78,3 +82,56 @@ def _extremum_derivative(expression: sympy.Expr, symbol: sympy.Symbol) -> sympy.
         branches.append((partial_derivative(argument, symbol), condition))
     branches.append((partial_derivative(arguments[-1], symbol), True))
     return sympy.Piecewise(*branches)
+
+
+class NoParameterDerivative(EhspcsError):
+    """A derivative by a parameter that does not exist at its value or cannot be evaluated."""
+
+
+def _signed(symbol: sympy.Symbol, value: float | None) -> sympy.Dummy:
+    """A real symbol of the sign of ``value`` (only real when it is 0 or not given)."""
+    if value is not None and value > 0:
+        return sympy.Dummy(symbol.name, positive=True)
+    if value is not None and value < 0:
+        return sympy.Dummy(symbol.name, negative=True)
+    return sympy.Dummy(symbol.name, real=True)
+
+
+def parameter_derivative(expression: sympy.Expr, parameter: sympy.Symbol, values: Mapping[str, float],
+                         where: str) -> sympy.Expr:
+    """``d expression / d parameter``, valid at the parameter ``values`` (on the side of 0 each lies).
+
+    Every symbol is taken real, and each parameter of the sign of its value, before
+    differentiating: sympy differentiates ``Abs(m)`` or ``sign(1/m)`` of a symbol of unknown
+    sign into an unevaluated ``Derivative``, but ``Abs(m) = m`` and ``sign(1/m) = 1`` for a
+    positive ``m``.  A ``DiracDelta`` left by a ``sign`` or ``Heaviside`` is 0 where its argument
+    is not (the derivative of the step away from its kink); a ``DiracDelta``, ``sign`` or
+    ``Heaviside`` of an argument 0 at the values is a kink (``|c - 3|'`` at ``c = 3`` would
+    read ``sign(0) = 0``, the mean of two one-sided slopes): refused.
+
+    Raises
+    ------
+    NoParameterDerivative
+        Naming ``where`` (the entry) and the parameter, when the derivative does not exist at
+        the values (a kink: a ``DiracDelta`` of an argument 0 there) or is left unevaluated.
+    """
+    if not expression.has(parameter):
+        return sympy.Integer(0)
+    real = {s: _signed(s, values.get(s.name)) for s in expression.free_symbols}
+    derivative = expression.xreplace(real).diff(real[parameter])
+    back = {d: s for s, d in real.items()}
+    deltas = {}
+    for step in derivative.atoms(sympy.DiracDelta, sympy.sign, sympy.Heaviside):
+        kink = step.args[0].xreplace(back)
+        argument = kink.xreplace({s: sympy.Float(values[s.name]) for s in kink.free_symbols if s.name in values})
+        at_kink = argument.is_number and argument == 0
+        if at_kink or (isinstance(step, sympy.DiracDelta) and not argument.is_number):
+            raise NoParameterDerivative(f"{where}: no derivative by {parameter} at {parameter} = {values.get(parameter.name)!r}: "
+                                        f"the entry has a kink where {kink} = 0")
+        if isinstance(step, sympy.DiracDelta):
+            deltas[step] = sympy.Integer(0)
+    derivative = derivative.xreplace(deltas).xreplace(back)
+    if derivative.has(sympy.Derivative, sympy.Subs):
+        raise NoParameterDerivative(f"{where}: the derivative by {parameter} cannot be evaluated ({expression})")
+    return derivative
+

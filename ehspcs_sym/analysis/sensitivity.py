@@ -36,6 +36,7 @@ import numpy as np
 
 from ehspcs_sym.analysis.linear import AnalysisError, BalancedSystem, did_you_mean, double_range, drazin, eigen
 from ehspcs_sym.analysis.operating_point import Linearisation, linearise_at
+from ehspcs_sym.derivatives import parameter_derivative
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.statespace import MATRIX_NAMES, NumericStateSpace, StateSpace
@@ -110,17 +111,33 @@ class Sensitivities:
         return result
 
 
-def symbolic_derivative(space: StateSpace, parameter: str) -> StateSpace:
-    """``d(A, B, C, D)/d parameter``: the symbolic entries differentiated exactly."""
+def symbolic_derivative(space: StateSpace, parameter: str, values: Mapping[str, float]) -> StateSpace:
+    """``d(A, B, C, D)/d parameter``: the symbolic entries differentiated exactly, valid at the
+    parameter ``values`` (:func:`~ehspcs_sym.derivatives.parameter_derivative`: each parameter of
+    the sign of its value, so ``Abs`` and ``sign`` differentiate).
+
+    Raises
+    ------
+    NoParameterDerivative
+        Naming the entry and the parameter, where a derivative does not exist at the values.
+    """
     symbol = make_symbol(parameter)
-    entries = {name: {k: v.diff(symbol) for k, v in space.entries[name].items() if v.has(symbol)} for name in MATRIX_NAMES}
+    entries = {name: {k: parameter_derivative(v, symbol, values, _entry_name(space, name, k))
+                      for k, v in space.entries[name].items() if v.has(symbol)} for name in MATRIX_NAMES}
     return StateSpace({n: {k: v for k, v in e.items() if v != 0} for n, e in entries.items()},
                       space.states, space.inputs, space.outputs, space.operating_point, space.linear, space.source)
 
 
+def _entry_name(space: StateSpace, matrix: str, entry: tuple[int, int]) -> str:
+    """``A(p, p)``: the entry named by its row and column (states, inputs, outputs)."""
+    rows = space.outputs if matrix in "CD" else space.states
+    columns = space.inputs if matrix in "BD" else space.states
+    return f"{matrix}({rows[entry[0]]}, {columns[entry[1]]})"
+
+
 def matrix_derivative(space: StateSpace, parameter: str, values: Mapping[str, float]) -> NumericStateSpace:
     """``d(A, B, C, D)/d parameter``: the symbolic entries differentiated exactly, then evaluated."""
-    return symbolic_derivative(space, parameter).numeric(values)
+    return symbolic_derivative(space, parameter, values).numeric(values)
 
 
 def _balanced_derivative(balanced: BalancedSystem, derivative: NumericStateSpace) -> BalancedSystem:
@@ -284,7 +301,7 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
     for name, derivative in derivatives.items():
         eigenvalues, changes[name] = eigenvalue_derivatives(balanced, derivative, zeros)
         simple = np.flatnonzero(~np.isnan(changes[name]))  # a defective eigenvalue has no derivative to decide
-        decided = precise_eigenvalue_derivatives(point.space, symbolic_derivative(point.space, name), values,
+        decided = precise_eigenvalue_derivatives(point.space, symbolic_derivative(point.space, name, values), values,
                                                  eigenvalues[simple], balanced.scaling, name)
         for index, change in (decided or {}).items():
             changes[name][simple[index]] = change
@@ -315,7 +332,7 @@ def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, 
 
     result = []
     numeric, precise = point.numeric, point.precise
-    symbolic = {p: symbolic_derivative(point.space, p) for p in derivatives} if precise is not None else {}
+    symbolic = {p: symbolic_derivative(point.space, p, point.parameters) for p in derivatives} if precise is not None else {}
     none = {p: None for p in derivatives}
     for j, input_name in enumerate(numeric.inputs):
         for k, output_name in enumerate(numeric.outputs):

@@ -235,6 +235,7 @@ class CompiledModel:
         self._functions["storage_energy"] = self._call("storage_energy", [_DOUBLES, params, _DOUBLES], None)
         self._stored_energy = self._call("stored_energy", [_DOUBLES, params], ctypes.c_double)
         self._step = self._call("step", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_int)
+        self._step_sample = self._call("step_sample", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_long)
         self._rows = {name: self._call(f"{name}_rows", [ctypes.c_long, _DOUBLES, _DOUBLES, params, _DOUBLES], None)
                       for name in ("bond_effort", "bond_flow", "dissipation", "balance_powers")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
@@ -387,6 +388,21 @@ class CompiledModel:
 
     def step(self, x, u, h: float) -> np.ndarray:
         """One Radau IIA step of size ``h`` from ``x`` under the held input ``u``."""
+        state, status = self._stepped(self._step, x, u, h)
+        if status != 0:
+            raise CodegenError(f"step failed with status {status} ({STEP_STATUS.get(status, 'unknown status')})")
+        return state
+
+    def sample(self, x, u, h: float) -> tuple[np.ndarray, int]:
+        """``(x(t + h), steps)``: one sample of ``h``, in one Radau IIA step or, where Newton fails,
+        in halves down to ``h/1024`` (``<prefix>_step_sample``); ``steps`` is 1 without a failure."""
+        state, steps = self._stepped(self._step_sample, x, u, h)
+        if steps <= 0:
+            raise CodegenError(f"step failed with status {steps} ({STEP_STATUS.get(steps, 'unknown status')}) "
+                               f"also in {h / 1024:g} s steps")
+        return state, int(steps)
+
+    def _stepped(self, function, x, u, h: float):
         if self._workspace is None or self._workspace[1] != h:
             size = self._call("workspace_size", [], ctypes.c_size_t)()
             buffer = (ctypes.c_char * size)()
@@ -394,10 +410,7 @@ class CompiledModel:
             self._workspace = (buffer, h)
         state = np.array(_array(x, self.nx), dtype=np.float64)
         held = _array(u, self.nu)
-        status = self._step(self._workspace[0], ctypes.byref(self.params), state.ctypes.data, held.ctypes.data)
-        if status != 0:
-            raise CodegenError(f"step failed with status {status} ({STEP_STATUS.get(status, 'unknown status')})")
-        return state
+        return state, function(self._workspace[0], ctypes.byref(self.params), state.ctypes.data, held.ctypes.data)
 
 
 _LOOP_DOUBLES = ("lam", "a0", "a1", "a2", "b", "b_load", "phi", "k0", "gain_small", "gain_medium", "gain_big", "rate_scale", "kp", "ki")

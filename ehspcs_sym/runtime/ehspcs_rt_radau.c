@@ -182,12 +182,13 @@ static void ehspcs_rt_radau_solve(const ehspcs_rt_radau_system *system, const eh
 /* One Newton update: R = h (A kron I) F(x + Z) - Z, solved in place, Z += R.  On the first
  * (at_start: Z = 0) the three stage states x + 0 are the same numbers, so f is evaluated at the
  * first and copied to the others (the very values three calls would give).
- * Returns 1 when every correction is within the tolerance (0 also for NaN). */
+ * Returns 1 when every correction is within the tolerance, 2 when not but every one is within the
+ * stall tolerance (ehspcs_rt_radau.h), 0 otherwise (also for NaN). */
 static int ehspcs_rt_radau_newton(const ehspcs_rt_radau_system *system, const ehspcs_rt_radau_state *state,
                                   const ehspcs_rt_radau_arrays *arrays, const double *x, const double *u, int at_start)
 {
     const int n = system->n;
-    int s, j, i, converged = 1;
+    int s, j, i, converged = 1, stalled = 1;
     for (s = 0; s < 3; ++s) {
         if (at_start && s > 0) {
             for (i = 0; i < n; ++i) {
@@ -214,14 +215,18 @@ static int ehspcs_rt_radau_newton(const ehspcs_rt_radau_system *system, const eh
         double *Z = &arrays->Z[s * n];
         const double *R = &arrays->R[s * n];
         for (i = 0; i < n; ++i) {
-            const double bound = ehspcs_rt_RADAU_TOLERANCE * (fabs(Z[i]) + fabs(x[i])) + arrays->floor[i];
+            const double scale = fabs(Z[i]) + fabs(x[i]);
+            const double bound = ehspcs_rt_RADAU_TOLERANCE * scale + arrays->floor[i];
             Z[i] += R[i];
             if (!(fabs(R[i]) <= bound)) {
                 converged = 0;
             }
+            if (!(fabs(R[i]) <= ehspcs_rt_RADAU_STALL_TOLERANCE * scale + ehspcs_rt_RADAU_STALL_FLOOR * arrays->floor[i])) {
+                stalled = 0;
+            }
         }
     }
-    return converged;
+    return converged ? 1 : 2 * stalled;
 }
 
 /* The rounding level of a correction: f_i is a sum of terms of about sum_j |J_ij x_j|, so
@@ -283,7 +288,8 @@ int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_s
         if (ehspcs_rt_first_non_finite(arrays->Z, 3 * n) >= 0) {
             return ehspcs_rt_NOT_FINITE;
         }
-        if (converged || system->linear) {
+        /* the stall test only after the last iteration: a step the strict test takes is taken as before */
+        if (converged == 1 || (converged == 2 && iteration == max_iterations) || system->linear) {
             for (i = 0; i < n; ++i) {
                 x[i] += arrays->Z[2 * n + i];
             }
@@ -291,6 +297,68 @@ int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_s
         }
     }
     return ehspcs_rt_NEWTON_FAILED;
+}
+
+/* The sample [0, h] from x in 2^depth equal steps of h / 2^depth, then (depth < MAX_HALVINGS)
+ * each half of any such step that fails again in two; *steps counts the steps taken.  Returns
+ * ehspcs_rt_OK, or the status of a step that fails at the deepest level (x then part-way). */
+static int ehspcs_rt_radau_halves(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
+                                  const ehspcs_rt_radau_arrays *arrays, double *x, const double *u, int n_inputs,
+                                  double h, int depth, long *steps)
+{
+    int status, half;
+    state->h = h;
+    state->factored = 0; /* factors of another step size (a linear model's too) */
+    status = ehspcs_rt_radau_step(system, state, arrays, x, u, n_inputs);
+    if (status == ehspcs_rt_OK) {
+        ++*steps;
+        return status;
+    }
+    if (depth >= ehspcs_rt_RADAU_MAX_HALVINGS || status == ehspcs_rt_BAD_STEP) {
+        return status;
+    }
+    for (half = 0; half < 2; ++half) { /* a failed step leaves x as it was: the half starts where the last ended */
+        status = ehspcs_rt_radau_halves(system, state, arrays, x, u, n_inputs, 0.5 * h, depth + 1, steps);
+        if (status != ehspcs_rt_OK) {
+            return status;
+        }
+    }
+    return ehspcs_rt_OK;
+}
+
+long ehspcs_rt_radau_sample(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
+                            const ehspcs_rt_radau_arrays *arrays, double *x, const double *u, int n_inputs)
+{
+    const double h = state->h;
+    long steps = 0;
+    int status, i;
+    if (!(h > 0.0) || !ehspcs_rt_is_finite(h)) {
+        return ehspcs_rt_BAD_STEP;
+    }
+    status = ehspcs_rt_radau_step(system, state, arrays, x, u, n_inputs);
+    if (status == ehspcs_rt_OK) {
+        return 1;
+    }
+    if (status == ehspcs_rt_BAD_STEP || ehspcs_rt_first_non_finite(x, system->n) >= 0
+        || ehspcs_rt_first_non_finite(u, n_inputs) >= 0) {
+        return status;
+    }
+    for (i = 0; i < system->n; ++i) {
+        arrays->start[i] = x[i];
+    }
+    status = ehspcs_rt_radau_halves(system, state, arrays, x, u, n_inputs, 0.5 * h, 1, &steps);
+    if (status == ehspcs_rt_OK) {
+        status = ehspcs_rt_radau_halves(system, state, arrays, x, u, n_inputs, 0.5 * h, 1, &steps);
+    }
+    state->h = h;
+    state->factored = 0;
+    if (status != ehspcs_rt_OK) {
+        for (i = 0; i < system->n; ++i) {
+            x[i] = arrays->start[i];
+        }
+        return status;
+    }
+    return steps;
 }
 
 /* d of the embedded estimate (Hairer & Wanner, sec. IV.8, eq. (8.20)): -(13 + 7 sqrt 6)/3, (-13 + 7 sqrt 6)/3, -1/3. */

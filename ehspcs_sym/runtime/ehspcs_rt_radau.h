@@ -53,12 +53,23 @@ typedef struct {
     double *xs;      /* [n] a stage state */
     double *floor;   /* [n] the rounding level of a correction at the step's start (see ehspcs_rt_radau.c) */
     double *b;       /* [3n] banded only (else unused): the transformed correction in the band order */
+    double *start;   /* [n] the state at the start of a sample (ehspcs_rt_radau_sample only) */
 } ehspcs_rt_radau_arrays;
 
 /* Newton stops when every correction is below tolerance * (|Z| + |x|), or below the
- * rounding level of its own computation (a state at rest at 0). */
+ * rounding level of its own computation (a state at rest at 0).  After the last iteration
+ * the step is also taken when every correction is below the stall tolerance, in the same
+ * scaled norm: STALL_TOLERANCE * (|Z| + |x|) + STALL_FLOOR * rounding level.  A right-hand
+ * side summed from terms far larger than its value (a stop force against a motor torque)
+ * rounds to more than the estimated level, and its corrections then stall there, alternating,
+ * however long Newton runs (measured: 2.7e-16 on a momentum of 2e-6, a correction 1.3e-10 of
+ * it): such a step is converged as far as doubles go; a smaller step would not help. */
 #define ehspcs_rt_RADAU_TOLERANCE 1e-10
 #define ehspcs_rt_RADAU_MAX_ITERATIONS 10
+#define ehspcs_rt_RADAU_STALL_TOLERANCE 1e-8
+#define ehspcs_rt_RADAU_STALL_FLOOR 1e3
+/* Most halvings of a sample by ehspcs_rt_radau_sample: steps of h / 1024 at the finest. */
+#define ehspcs_rt_RADAU_MAX_HALVINGS 10
 
 /* Prepare for steps of size h (forgets any factors).  Returns ehspcs_rt_BAD_STEP
  * unless h is positive and finite (the state is then unusable for steps). */
@@ -70,6 +81,17 @@ int ehspcs_rt_radau_init(ehspcs_rt_radau_state *state, double h);
  * ehspcs_rt_NEWTON_FAILED, ehspcs_rt_SINGULAR, ehspcs_rt_BAD_STEP (not initialised). */
 int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
                          const ehspcs_rt_radau_arrays *arrays, double *x, const double *u, int n_inputs);
+
+/* Advance x (n) over one sample of state->h under the held input u, as stiff solvers do on a
+ * failed step: one step of h; if it fails (Newton does not converge, or the Newton matrix is
+ * singular, or the result is not finite), the sample again in two steps of h/2, and each of those
+ * that fails in two of h/4, down to h / 2^MAX_HALVINGS, with df/dx evaluated again at the start of
+ * every step.  A sample whose step of h succeeds gives exactly what ehspcs_rt_radau_step gives.
+ * Returns the number of steps taken (1 without a failure), or a negative status with x unchanged
+ * (also the statuses of ehspcs_rt_radau_step on entry).  state->h is h again afterwards, and
+ * after a failure the factors are marked stale (a linear model is factored again). */
+long ehspcs_rt_radau_sample(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
+                            const ehspcs_rt_radau_arrays *arrays, double *x, const double *u, int n_inputs);
 
 /* The embedded error estimate of the step just taken from x0 under u (Hairer & Wanner, Solving
  * ODEs II, sec. IV.8, eq. (8.20), as their RADAU5 without its second, filtered solve):

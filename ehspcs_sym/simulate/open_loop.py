@@ -8,7 +8,8 @@ zero-order-hold transition ``x+ = Phi x + Gamma u``
 (:func:`ehspcs_sym.simulate.integrators.zero_order_hold`, on the balanced
 generator), so for inputs that are constant between samples (a step on the
 sample grid) the states at the samples are exact; a nonlinear, affine or larger one
-by the generated Radau IIA step of its C library, whose Newton matrix is
+by the generated Radau IIA step of its C library (a sample whose Newton
+iteration fails is taken again in halves, down to ``h/1024``), whose Newton matrix is
 banded (reverse Cuthill-McKee order) above that size, so no dense
 ``NX x NX`` matrix is formed.  Parameter values are run-time
 data: the matrices are evaluated, and the library's parameters set, at the
@@ -160,9 +161,10 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     states = np.zeros((len(u), len(system.states)))
     for k in range(1, len(u)):
         try:
-            states[k] = library.step(states[k - 1], u[k - 1], h)
+            states[k] = library.sample(states[k - 1], u[k - 1], h)[0]
         except CodegenError:
-            raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge; try a smaller --h)") from None
+            raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge, "
+                              f"also in steps of {h / 1024:g} s)") from None
         if not np.all(np.isfinite(states[k])):
             _finite(states[: k + 1], h)
     outputs = np.array([library.outputs(x, v) for x, v in zip(states, u)]).reshape(len(u), len(system.outputs))

@@ -57,10 +57,29 @@ static void cubic_jacobian(const double *x, const double *u, const void *params,
     J[0] = -3.0 * x[0] * x[0];
 }
 
+/* dx/dt = (offset - x) - offset: -x, rounded to the spacing of the doubles near offset (1e4: 1.8e-12),
+ * far above the rounding level the step estimates from J x (16 eps h |x|).  From x = 1.19e-4 a step
+ * of 0.1 cannot correct below about 7e-14 (6e-10 of x) against the strict bound of 1.2e-14:
+ * Newton's corrections stall there, alternating (found by a scan over x; most x reach a fixed point). */
+static void rounded_rhs(const double *x, const double *u, const void *params, double *dxdt)
+{
+    const double offset = *(const double *)params;
+    (void)u;
+    dxdt[0] = (offset - x[0]) - offset;
+}
+
+static void rounded_jacobian(const double *x, const double *u, const void *params, double *J)
+{
+    (void)x;
+    (void)u;
+    (void)params;
+    J[0] = -1.0;
+}
+
 /* Room for the dense Newton matrix (36) or the banded systems of two states, J with 1 sub-
  * and 1 super-diagonal: 2 (2 + 1 + 1) + 4 (4 + 2 + 1) = 36 (96 leaves room to spare). */
 typedef struct {
-    double J[4], M[96], Z[6], F[6], R[6], xs[2], floor[2], b[6];
+    double J[4], M[96], Z[6], F[6], R[6], xs[2], floor[2], b[6], start[2];
     int pivot[6];
 } storage;
 
@@ -78,6 +97,7 @@ static ehspcs_rt_radau_arrays arrays_of(storage *s)
     a.xs = s->xs;
     a.floor = s->floor;
     a.b = s->b;
+    a.start = s->start;
     return a;
 }
 
@@ -192,8 +212,63 @@ static void failures(void)
     }
 }
 
+/* Newton stalled at the rounding of its right-hand side is converged: the step is taken (it
+ * failed, NEWTON_FAILED, before the stall test), and equals exp(-h) x to that rounding. */
+static void stalled_newton(void)
+{
+    static storage s;
+    const double offset = 1e4, x0 = 1.1937766417144368e-4, h = 0.1;
+    ehspcs_rt_radau_system system = { 1, 0, rounded_rhs, rounded_jacobian, cubic_colptr, cubic_rowind, { NULL, 0, 0 }, 0 };
+    ehspcs_rt_radau_state state;
+    ehspcs_rt_radau_arrays a = arrays_of(&s);
+    double x[1] = { x0 }, u[1] = { 0.0 };
+    system.params = &offset;
+    CHECK(ehspcs_rt_radau_init(&state, h) == ehspcs_rt_OK);
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 0) == ehspcs_rt_OK);
+    CHECK(state.iterations == ehspcs_rt_RADAU_MAX_ITERATIONS);
+    CHECK_CLOSE(x[0], x0 * exp(-h), 2e-9 * x0);
+}
+
+/* A sample whose one step fails is taken in halves: dx/dt = -x^3 from 10 over 1 (Newton on the
+ * Jacobian -300 of the start diverges), against x0 / sqrt(1 + 2 x0^2 t); a sample whose step
+ * succeeds gives that step's very result; one that fails at every depth leaves x as it was. */
+static void sample_in_halves(void)
+{
+    static storage s;
+    ehspcs_rt_radau_system system = { 1, 0, cubic_rhs, cubic_jacobian, cubic_colptr, cubic_rowind, { NULL, 0, 0 }, 0 };
+    ehspcs_rt_radau_state state;
+    ehspcs_rt_radau_arrays a = arrays_of(&s);
+    double x[1] = { 10.0 }, y[1] = { 10.0 }, u[1] = { 0.0 };
+    long steps;
+    CHECK(ehspcs_rt_radau_init(&state, 1.0) == ehspcs_rt_OK);
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, y, u, 0) != ehspcs_rt_OK);
+    steps = ehspcs_rt_radau_sample(&system, &state, &a, x, u, 0);
+    CHECK(steps > 2 && steps <= 1024);
+    CHECK_CLOSE(x[0], 10.0 / sqrt(1.0 + 200.0), 1e-4); /* the first steps of h/2^k on x = 10: an error of 4e-5 */
+    CHECK(state.h == 1.0 && state.factored == 0);
+
+    x[0] = y[0] = 2.0;
+    CHECK(ehspcs_rt_radau_init(&state, 0.01) == ehspcs_rt_OK);
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, y, u, 0) == ehspcs_rt_OK);
+    CHECK(ehspcs_rt_radau_sample(&system, &state, &a, x, u, 0) == 1);
+    CHECK(x[0] == y[0]);
+
+    {
+        rotation r = { 1e4, 30.0, 0, 1 }; /* a zero Jacobian: simplified Newton diverges at h/1024 too */
+        ehspcs_rt_radau_system wrong = { 2, 0, rotation_rhs, rotation_jacobian, rotation_colptr, rotation_rowind, { NULL, 1, 1 }, 0 };
+        double z[2] = { 1.0, 0.0 }, v[1] = { 0.0 };
+        wrong.params = &r;
+        CHECK(ehspcs_rt_radau_init(&state, 1.0) == ehspcs_rt_OK);
+        steps = ehspcs_rt_radau_sample(&wrong, &state, &a, z, v, 1);
+        CHECK(steps == ehspcs_rt_NEWTON_FAILED || steps == ehspcs_rt_NOT_FINITE);
+        CHECK(z[0] == 1.0 && z[1] == 0.0 && state.h == 1.0);
+    }
+}
+
 int main(void)
 {
+    stalled_newton();
+    sample_in_halves();
     exponential(1, NULL);
     exponential(0, NULL);
     exponential(1, swapped_position);
