@@ -111,10 +111,10 @@ class Sensitivities:
         return result
 
 
-def symbolic_derivative(space: StateSpace, parameter: str, values: Mapping[str, float]) -> StateSpace:
+def symbolic_derivative(space: StateSpace, parameter: str, values: Mapping[str, float] | None = None) -> StateSpace:
     """``d(A, B, C, D)/d parameter``: the symbolic entries differentiated exactly, valid at the
     parameter ``values`` (:func:`~ehspcs_sym.derivatives.parameter_derivative`: each parameter of
-    the sign of its value, so ``Abs`` and ``sign`` differentiate).
+    the sign of its value, so ``Abs`` and ``sign`` differentiate; without values, only real).
 
     Raises
     ------
@@ -122,7 +122,7 @@ def symbolic_derivative(space: StateSpace, parameter: str, values: Mapping[str, 
         Naming the entry and the parameter, where a derivative does not exist at the values.
     """
     symbol = make_symbol(parameter)
-    entries = {name: {k: parameter_derivative(v, symbol, values, _entry_name(space, name, k))
+    entries = {name: {k: parameter_derivative(v, symbol, values or {}, _entry_name(space, name, k))
                       for k, v in space.entries[name].items() if v.has(symbol)} for name in MATRIX_NAMES}
     return StateSpace({n: {k: v for k, v in e.items() if v != 0} for n, e in entries.items()},
                       space.states, space.inputs, space.outputs, space.operating_point, space.linear, space.source)
