@@ -18,7 +18,7 @@ import pytest
 
 from ehspcs_sym.cli import main
 from ehspcs_sym.pipeline import compile_model
-from ehspcs_sym.simulate.holding import creep_speed, has_leaking_pump
+from ehspcs_sym.simulate.holding import HoldQuestion, has_leaking_pump, pushed_back_speed
 from ehspcs_sym.simulate.reduced import modal_moments
 from ehspcs_sym.simulate.run import simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
@@ -49,7 +49,7 @@ def test_a_spring_to_ground_creeps_at_exactly_zero(c, load):
     from ehspcs_sym.analysis.operating_point import Linearisation
 
     exact = Linearisation(system, space, numeric, system.graph.parameter_values)
-    assert creep_speed(numeric, columns, output, 380.0, load, lambda: exact.exact) == 0.0
+    assert pushed_back_speed(numeric, HoldQuestion(columns, output, 380.0, load), lambda: exact.exact) == 0.0
 
 
 def test_the_spring_sweep_holds_100_N_at_every_damping():
@@ -72,7 +72,7 @@ def test_a_nonlinear_spring_model_holds_without_a_warning(c):
 
 @pytest.mark.parametrize("factor", [0.99, 1.01])
 def test_the_free_screw_creeps_at_the_hand_speed(factor):
-    """Without the spring the creep is a number decided in doubles, equal to the hand balance."""
+    """Without the spring the pushed-back speed is a number decided in doubles, equal to the hand balance."""
     system = compile_model(FREE)
     numeric = linearise(system).numeric(system.graph.parameter_values)
     columns, output = _pair(system)
@@ -81,9 +81,12 @@ def test_the_free_screw_creeps_at_the_hand_speed(factor):
     def no_exact():
         raise AssertionError("decided in doubles")
 
-    speed = creep_speed(numeric, columns, output, 380.0, load, no_exact)
-    assert speed == pytest.approx(_hand_creep(load), rel=1e-9)
-    assert math.copysign(1.0, speed) == (1.0 if factor < 1 else -1.0)
+    pushed = pushed_back_speed(numeric, HoldQuestion(columns, output, 380.0, load), no_exact)
+    assert pushed == pytest.approx(max(-_hand_creep(load), 0.0), rel=1e-9)  # held below the hand limit
+    assert (pushed > 0) == (factor > 1)
+    # a rest voltage shifts the balance: linearised where +100 V holds no load, the limit is 280 V away
+    shifted = pushed_back_speed(numeric, HoldQuestion(columns, output, 380.0, load, u_rest=100.0), no_exact)
+    assert shifted == pytest.approx(max(-_hand_creep(load) + LEAD * K_T * 100.0 / R_A / (B_M + K_T**2 / R_A + LEAD**2 * C), 0), rel=1e-9)
     gain_u, gain_f = (modal_moments(numeric, column, output, 1)[0] for column in columns)
     assert gain_u == pytest.approx(LEAD * K_T / R_A / (B_M + K_T**2 / R_A + LEAD**2 * C), rel=1e-9)
 
@@ -114,3 +117,22 @@ def test_capability_has_no_steady_speed_against_a_spring_to_ground():
     free = capability(compile_model(FREE))
     assert free.steady_motion is None and free.free_speed_m_s == pytest.approx(_hand_creep(0.0), rel=1e-9)
     assert capability(compile_model(SPRING, {"k": 1e-300})).steady_motion is not None  # any stiffness at all
+
+
+@pytest.mark.parametrize("factor", [0.9, 1.1])
+def test_a_weight_on_a_vertical_drive_counts(factor):
+    """The paper's drive lifting 100 kg (a constant source): the capability's steady Newton solve of the
+    full equations, gravity included, holds at most 347.5 N of load; the run is linearised at its rest
+    state (the voltage that holds the weight), so the balance is taken from there (it was taken from 0 V)."""
+    from ehspcs_sym.analysis.capability import SteadyEquations, capability, rest_state
+
+    system = compile_model(str(MODELS / "ehspcs_vertical.toml"))
+    limit = capability(system).hold.load_N
+    assert 300 < limit < 400  # 1.33 kN of the level drive less the 981 N weight
+    rest = rest_state(system, 0.0, SteadyEquations(system))  # as the runs solve it (the values not substituted)
+    numeric = linearise(system, at=rest).numeric(system.graph.parameter_values)
+    columns, output = _pair(system)
+    question = HoldQuestion(columns, output, 380.0, factor * limit, u_rest=rest["U"])
+    pushed = pushed_back_speed(numeric, question, lambda: None)
+    assert (pushed > 0) == (factor > 1)
+    assert pushed_back_speed(numeric, HoldQuestion(columns, output, 380.0, factor * limit), lambda: None) == 0.0  # from 0 V

@@ -283,7 +283,8 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     )
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
-    notes = health_warnings(health, options.u_max, design.i_max) + physics_warnings(trajectory, numeric, system, linearised)
+    notes = health_warnings(health, options.u_max, design.i_max) + physics_warnings(
+        trajectory, numeric, system, linearised, None if point is not None else plant.constant_terms(system))
     if "stroke" in system.graph.parameter_values:  # the linear creep estimate ignores the stops: say what happened instead
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
@@ -305,11 +306,13 @@ def _held_start(system: SymbolicSystem, scenario: Scenario, plant: Plant) -> dic
         return None
 
 
-def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, space: StateSpace) -> list[str]:
+def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, space: StateSpace,
+                     constants: ConstantTerms | None = None) -> list[str]:
     """A plain statement when the drive cannot hold the load (the saturation is :mod:`~ehspcs_sym.simulate.health`'s):
-    the sign of :func:`~ehspcs_sym.simulate.holding.creep_speed`, decided on the exact matrices of ``space``
-    (linearised where ``numeric`` was) when doubles cannot tell it from rounding."""
-    from ehspcs_sym.simulate.holding import creep_speed, has_leaking_pump
+    :func:`~ehspcs_sym.simulate.holding.pushed_back_speed`, decided on the exact matrices of ``space``
+    (linearised where ``numeric`` was) when doubles cannot tell it from rounding; ``constants``: those of a
+    linear affine model (its ``f(0, 0)``)."""
+    from ehspcs_sym.simulate.holding import HoldQuestion, pushed_back_speed, has_leaking_pump
 
     d = trajectory.design
     notes = []
@@ -320,13 +323,30 @@ def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, sp
 
             return Linearisation(system, space, numeric, system.graph.parameter_values).exact
 
-        creep = creep_speed(numeric, (d.input_u, d.input_load), d.output_v, d.u_max, load, exact)
-        if creep is not None and creep * np.sign(load) < 0:
+        question = HoldQuestion((d.input_u, d.input_load), d.output_v, d.u_max, load, d.u_rest,
+                                _constant_rates(system, constants))
+        pushed = pushed_back_speed(numeric, question, exact)
+        if pushed:
             why = (", because the leakage at the holding pressure exceeds what the pump delivers at full speed"
-                   if has_leaking_pump(system.graph) else " (the model's steady speed there)")
+                   if has_leaking_pump(system.graph) else " (its steady speed at full voltage under this load)")
             notes.append(
                 f"the drive cannot hold {force_text(load)}: even at {d.u_max:g} V the load pushes the piston back at "
-                f"{abs(creep):.3g} m/s{why}; the position error at the end is "
+                f"{pushed:.3g} m/s{why}; the position error at the end is "
                 f"{trajectory.x_ref[-1] - trajectory.output('x')[-1]:.3g} m"
             )
     return notes
+
+
+def _constant_rates(system: SymbolicSystem, constants: ConstantTerms | None) -> tuple[np.ndarray, float] | None:
+    """``(c, v0)`` of an affine model at ``system``'s values (None without constant terms)."""
+    if constants is None or not constants.affine:
+        return None
+    from ehspcs_sym.graph import make_symbol
+
+    values = {make_symbol(k): v for k, v in system.graph.parameter_values.items()}
+    index = {s.name: i for i, s in enumerate(system.states)}
+    rates = np.zeros(len(system.states))
+    for state, term in constants.rates:
+        rates[index[state]] = float(term.xreplace(values))
+    offset = sum(float(term.xreplace(values)) for output, term in constants.outputs if output == "v")
+    return rates, offset
