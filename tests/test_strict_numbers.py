@@ -95,3 +95,22 @@ def test_a_model_expression_literal_is_a_decimal(value, tmp_path, capsys):
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and repr(value) in err
+
+
+@pytest.mark.parametrize("spec", ["lognormal(1000,1)", "lognormal(-1000,1)", "lognormal(0,100)", "uniform(-1e308,1e308)", "normal(1e308,1e307)"])
+def test_a_distribution_whose_samples_are_not_finite_doubles_is_refused_before_sampling(spec, tmp_path, capsys):
+    """The oracle: numpy's own draws at the extremes of its uniform generator, mapped by the distribution."""
+    import numpy as np
+    from scipy.special import ndtri
+
+    kind, args = spec.split("(")
+    a, b = (float(x) for x in args.rstrip(")").split(","))
+    w = np.array([2.0**-53, 1 - 2.0**-53])
+    with np.errstate(all="ignore"):
+        drawn = a + (b - a) * w if kind == "uniform" else a + b * ndtri(w)
+        drawn = np.exp(drawn) if kind == "lognormal" else drawn
+    assert not np.all(np.isfinite(drawn) & (np.abs(drawn) >= np.finfo(float).tiny))
+    code = main(["sweep", "--sample", "2", "--dist", f"R_w={spec}", "--out", str(tmp_path / "s.csv")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and f"--dist 'R_w={spec}'" in err and "Warning" not in err, err
+    assert not (tmp_path / "s.csv").exists()

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -26,6 +27,9 @@ from ehspcs_sym.numbers import read_count, read_number
 
 RESERVED_COLUMNS = frozenset({"sample", "status", "message"})
 DISTRIBUTIONS = ("uniform", "normal", "lognormal")
+EXTREME_DRAWS = (2.0**-53, 1.0 - 2.0**-53)
+"""The smallest positive and the largest uniform draw of numpy's generators (53-bit doubles in [0, 1)):
+a distribution whose quantiles there are not finite doubles would give a point that fails."""
 METHODS = ("random", "lhs")
 _CALL = re.compile(r"\s*([a-z]+)\s*\(\s*([^,()]+?)\s*,\s*([^,()]+?)\s*\)\s*\Z")
 
@@ -79,15 +83,21 @@ class Distribution:
             raise SweepError(f"uniform({self.first:g}, {self.second:g}): needs a < b")
         if self.kind != "uniform" and not self.second > 0:
             raise SweepError(f"{self.kind}({self.first:g}, {self.second:g}): sigma must be positive")
+        low, high = (float(v) for v in self.quantile(np.array(EXTREME_DRAWS)))
+        if not (math.isfinite(low) and math.isfinite(high)):
+            raise SweepError(f"{self}: its samples overflow a double (from {low:g} to {high:g} at the extreme draws)")
+        if self.kind == "lognormal" and low < sys.float_info.min:
+            raise SweepError(f"{self}: its samples underflow a double (down to {low:g} at the extreme draws)")
 
     def quantile(self, w: np.ndarray) -> np.ndarray:
         """The inverse distribution function at ``w`` in ``(0, 1)``."""
         from scipy.special import ndtri
 
-        if self.kind == "uniform":
-            return self.first + (self.second - self.first) * w
-        z = self.first + self.second * ndtri(w)
-        return z if self.kind == "normal" else np.exp(z)
+        with np.errstate(over="ignore", under="ignore", invalid="ignore"):  # out of range: refused in __post_init__
+            if self.kind == "uniform":
+                return self.first + (self.second - self.first) * w
+            z = self.first + self.second * ndtri(w)
+            return z if self.kind == "normal" else np.exp(z)
 
     def __str__(self) -> str:
         return f"{self.kind}({self.first:g},{self.second:g})"
@@ -162,7 +172,11 @@ def parse_distribution(text: str) -> tuple[str, Distribution]:
     if match is None:
         raise SweepError(f"{where}: expected NAME=uniform(a,b), NAME=normal(mu,sigma) or NAME=lognormal(mu,sigma)")
     kind, first, second = match.groups()
-    return _check_name(name, where), Distribution(kind, _number(first, where), _number(second, where))
+    first, second = _number(first, where), _number(second, where)
+    try:
+        return _check_name(name, where), Distribution(kind, first, second)
+    except SweepError as exc:
+        raise SweepError(f"{where}: {exc.problems[0]}") from None
 
 
 def grid_points(axes: Mapping[str, Sequence[float]]) -> SweepPoints:
