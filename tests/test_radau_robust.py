@@ -101,3 +101,16 @@ def test_open_loop_run_settles_on_the_stop(motor):
     assert reference.status == 0
     np.testing.assert_allclose(run.states[-1], reference.y[:, -1], rtol=1e-6, atol=1e-11)
     assert 5.25e-3 < run.output("x")[-1] < 5.27e-3  # the nut on the stop (stroke/2 = 5 mm, the stop's spring yields)
+
+
+def test_closed_loop_energy_passes_the_fast_stroke(capsys):
+    """The closed-loop step drives the nut at up to 0.27 m/s at 0.90 s (where it stopped with
+    the overflowing seal term); the run goes on, and its energy balance closes."""
+    import json
+
+    from ehspcs_sym.cli import main
+
+    assert main(["energy", str(MODEL), "--t-end", "1", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert abs(report["balance_residual"]) < 1e-10
+    assert report["energy_in_J"] > 0 and report["energy_dissipated_J"] > 0
