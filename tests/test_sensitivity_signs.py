@@ -50,3 +50,11 @@ def test_parameter_derivative_of_a_negative_value_and_a_step():
     assert parameter_derivative(sympy.Heaviside(m - 1) * c, m, {"m": 2.0, "c": 3.0}, "A(x, x)") == 0
     with pytest.raises(NoParameterDerivative, match="B\\(x, u\\): no derivative by m at m = 1.0"):
         parameter_derivative(sympy.Max(m, 1) * c, m, {"m": 1.0, "c": 3.0}, "B(x, u)")
+
+
+def test_inspect_names_the_kink_of_a_coulomb_law(capsys):
+    """``c v + sign(v)`` at rest: its slope there is 2 DiracDelta(0), not a number (inspect stopped on it)."""
+    from ehspcs_sym.cli import main
+
+    assert main(["inspect", str(MODELS / "coulomb_damper.toml")]) == 0
+    assert "nonlinear d: no damping d effort/d flow at f(d) = 0 (the law has a kink there)" in capsys.readouterr().out

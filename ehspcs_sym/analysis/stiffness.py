@@ -44,8 +44,12 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
         (bond,) = system.graph.bonds_of[element.name]
         port = (system.flows if element.law.output is LawOutput.EFFORT else system.efforts)[bond.index]
         at = float(port.xreplace(values).xreplace(state_point))
-        slope = float(derivative.xreplace(values).xreplace({**state_point, own: sympy.Float(at)}))
         what = "damping d effort/d flow" if element.law.output is LawOutput.EFFORT else "conductance d flow/d effort"
+        slope = derivative.xreplace(values).xreplace({**state_point, own: sympy.Float(at)})
+        if not (slope.is_number and slope.is_finite and not slope.has(sympy.DiracDelta)):  # sign(f)' = 2 DiracDelta(f) at f = 0
+            lines.append(f"nonlinear {element.name}: no {what} at {own.name} = {at:.4g} (the law has a kink there)")
+            continue
+        slope = float(slope)
         local = 0.0 if slope == 0 else local_eigenvalue(system, element, slope, {**values, **state_point})
         lines.append(f"nonlinear {element.name}: {what} = {slope:.4g} at {own.name} = {at:.4g}")
         found.append((element.name, local))
