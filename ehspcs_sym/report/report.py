@@ -9,6 +9,7 @@ and friction parameters to Table 2 as a separate, labelled parameter set.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -367,6 +368,25 @@ def _stage_row(label: str, energy: EnergyReport) -> str:
     return f"| {label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in energy.stages) + " |"
 
 
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+"""IPOPT's return statuses of a minimum found; any other leaves the fit at its last iterate."""
+
+
+def fit_parameter_lines(fit: FitResult, defaults: Mapping[str, float]) -> list[str]:
+    """The fitted parameters' table and the solver's status; a fit IPOPT did not converge is labelled as its
+    last iterate, which Table 2 does not determine, never as fitted values."""
+    converged = fit.status in CONVERGED
+    lines = [f"| parameter | default | {'fitted' if converged else 'where IPOPT stopped'} |", "| --- | --- | --- |",
+             *(f"| {n} | {defaults[n]:.4g} | {v:.4g} |" for n, v in fit.values.items()), "",
+             f"Solver status: {fit.status}. Remaining misfit: rms of ln(|P_model| / P_table) = {fit.misfit:.3g}",
+             f"(a factor of about {2.718281828 ** fit.misfit:.3g})."]
+    if not converged:
+        lines += ["IPOPT did not converge: these values are its last iterate, not a minimum of the misfit, and Table 2",
+                  "does not determine them (the misfit is nearly flat there: a few iterations more or fewer give other",
+                  "values, and the last iterate's misfit can be larger than an earlier one's)."]
+    return lines
+
+
 def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Run], study: list[ReadingRuns]) -> str:
     stage_names = [s.name for s in step.energy.stages]
     header = "| | " + " | ".join(stage_names) + " |"
@@ -429,16 +449,12 @@ def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Ru
         "",
         "## A fitted parameter set (not the default model)",
         "",
-        f"IPOPT (CasADi `nlpsol`) fitted {', '.join(fit.values)} to Table 2's stage powers at a steady hold,",
+        f"IPOPT (CasADi `nlpsol`) fits {', '.join(fit.values)} to Table 2's stage powers at a steady hold,",
         "on a logarithmic misfit, from the same symbolic system, each within a factor e^10 of a physical scale.",
         "The default model is unchanged.",
         "",
-        "| parameter | default | fitted |",
-        "| --- | --- | --- |",
-        *(f"| {n} | {system.graph.parameter_values[n]:.4g} | {v:.4g} |" for n, v in fit.values.items()),
-        "",
-        f"Solver status: {fit.status}. Remaining misfit: rms of ln(|P_model| / P_table) = {fit.misfit:.3g}",
-        f"(a factor of about {2.718281828 ** fit.misfit:.3g}). Steady-hold stage powers with the fitted set:",
+        *fit_parameter_lines(fit, system.graph.parameter_values),
+        "Steady-hold stage powers with this set:",
         "",
         "| load | " + " | ".join(stage_names) + " |",
         "| --- " * (len(stage_names) + 1) + "|",
