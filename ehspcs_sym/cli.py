@@ -192,7 +192,7 @@ def _cmd_fmu(args: argparse.Namespace) -> int:
     if args.out.endswith("/") or (target.is_dir() and not target.is_symlink()):
         target = target / f"{prefix}.fmu"  # a folder: the FMU goes inside, named after its model identifier
     target = build_fmu(system, target, FmuOptions(prefix))
-    sys.stdout.write(f"{target}: FMI 2.0 FMU (Model Exchange and Co-Simulation)\n")
+    _summary_stream(args).write(f"{target}: FMI 2.0 FMU (Model Exchange and Co-Simulation)\n")
     return 0
 
 
@@ -230,7 +230,7 @@ def _cmd_schema(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
-    from ehspcs_sym.files import write_file
+    from ehspcs_sym.files import write_files
     from ehspcs_sym.simulate.open_loop import OpenLoopOptions, run_open_loop
 
     if args.load is not None:
@@ -242,11 +242,8 @@ def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
     outputs = [name.strip() for name in args.outputs.split(",")] if args.outputs else None
     summary, trajectory, png = run_open_loop(args.model, args.input, _assignments(args.set, "--set"), options,
                                              bool(args.plot), outputs)
-    if args.csv:
-        write_file(args.csv, trajectory.csv())
-    if png is not None:
-        write_file(args.plot, png)
-    sys.stdout.write(summary + "\n")
+    write_files([*([(args.csv, trajectory.csv())] if args.csv else []), *([(args.plot, png)] if png is not None else [])])
+    _summary_stream(args).write(summary + "\n")
     return 0
 
 
@@ -255,7 +252,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         return _cmd_simulate_open_loop(args)
     if args.outputs:
         raise EhspcsError("--outputs does not apply to the closed loop: it chooses the plotted outputs of an --input run")
-    from ehspcs_sym.files import write_file
+    from ehspcs_sym.files import write_files
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
 
@@ -263,21 +260,19 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     chosen = _scenario(args, system, energy=False)
     options = SimulateOptions(args.controller, args.u_max, args.integrator, progress=sys.stderr.isatty() and chosen.samples > 20000)
     trajectory = simulate(system, chosen, options)
-    if args.csv:
-        write_file(args.csv, trajectory.csv())
+    outputs = [(args.csv, trajectory.csv())] if args.csv else []
     if args.plot:
-        from pathlib import Path
+        from ehspcs_sym.report.plots import fig8_png
 
-        from ehspcs_sym.report.plots import plot_fig8
-
-        plot_fig8(system, trajectory, Path(args.plot))
+        outputs.append((args.plot, fig8_png(system, trajectory)))
+    write_files(outputs)  # all or none
     error = trajectory.x_ref[-1] - trajectory.output("x")[-1]
     if args.json:
         import json
 
         sys.stdout.write(json.dumps(trajectory.summary(), indent=2) + "\n")
     else:
-        sys.stdout.write(
+        _summary_stream(args).write(
             f"{chosen.name}: {chosen.samples} samples of {chosen.h:g} s, {args.controller} control, {trajectory.integrator} plant; "
             f"final position error {error:.3g} m, max |U| {abs(trajectory.input('U')).max():.4g} V\n"
         )
@@ -287,12 +282,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_energy(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     import numpy as np
 
     from ehspcs_sym.analysis.energy import analyse, markdown, power_samples, samples_csv
-    from ehspcs_sym.files import write_file
+    from ehspcs_sym.files import write_files
     from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
@@ -304,10 +297,9 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     with np.errstate(over="raise", invalid="raise", divide="raise"):  # a non-finite power fails loudly
         report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
         samples = power_samples(system, trajectory) if args.csv or args.plot else None
-    if args.csv:
-        write_file(args.csv, samples_csv(trajectory, samples))
+    outputs = [(args.csv, samples_csv(trajectory, samples))] if args.csv else []
     if args.plot:
-        from ehspcs_sym.report.plots import plot_energy
+        from ehspcs_sym.report.plots import energy_png
 
         from ehspcs_sym.report.report import figure_title
 
@@ -315,13 +307,14 @@ def _cmd_energy(args: argparse.Namespace) -> int:
         paper = [FIG10_RATIOS_PERCENT[s.name] for s in report.stages] if chosen.name == "step" and paper_model and all(
             s.name in FIG10_RATIOS_PERCENT for s in report.stages) else None
         label = "Table 1 (as printed)" if paper_model else (", ".join(args.set) if args.set else system.graph.source)
-        plot_energy(trajectory, report, samples, Path(args.plot), paper, figure_title(system, chosen, label))
+        outputs.append((args.plot, energy_png(trajectory, report, samples, paper, figure_title(system, chosen, label))))
     if args.markdown:
-        write_file(args.markdown, markdown(report, trajectory))
+        outputs.append((args.markdown, markdown(report, trajectory)))
+    write_files(outputs)  # all or none
     if args.json:
         _json(report.as_json())
     else:
-        sys.stdout.write(markdown(report, trajectory))
+        _summary_stream(args).write(markdown(report, trajectory))
     for warning in trajectory.warnings:
         sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
@@ -719,10 +712,26 @@ def _refuse_empty(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
 
 
 _OUTPUT_FILES = ("csv", "plot", "markdown")
+_STREAM_OUTPUTS = ("csv", "plot", "markdown", "out")
+
+
+def _stdout_outputs(args: argparse.Namespace) -> list[str]:
+    """The file options of this run that name standard output (``-``, ``/dev/stdout``, ...)."""
+    from ehspcs_sym.files import is_standard_output
+
+    return [name for name in _STREAM_OUTPUTS if isinstance(getattr(args, name, None), str) and is_standard_output(getattr(args, name))]
+
+
+def _summary_stream(args: argparse.Namespace):
+    """Where the human summary goes: standard error when a data output goes to standard output."""
+    return sys.stderr if _stdout_outputs(args) else sys.stdout
 
 
 def _refuse_shared_outputs(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    """Two outputs of one run named as the same file would overwrite each other: a usage error."""
+    """Two outputs of one run named as the same file, or on standard output, would mix: a usage error."""
+    on_stdout = ["--" + name for name in _stdout_outputs(args)] + (["--json"] if getattr(args, "json", False) else [])
+    if len(on_stdout) > 1:
+        parser.error(f"{' and '.join(on_stdout)} would write to standard output together: send all but one to a file")
     seen: dict[str, str] = {}
     for name in _OUTPUT_FILES:
         value = getattr(args, name, None)
@@ -768,6 +777,8 @@ def _run(argv: Sequence[str] | None) -> int:
     except FloatingPointError as exc:  # numpy under errstate("raise"): a value overflowed or went non-finite
         sys.stderr.write(f"ehspcs-gen: error: numbers overflow or go non-finite ({exc}); check the parameter values\n")
         return 2
+    except BrokenPipeError as exc:  # a data output on a closed pipe: the convention of standard output (141)
+        raise _StdoutFailed(exc) from None
     except OSError as exc:  # a file the one writer did not see (a model, a cache): one line, never a traceback
         where = f"{exc.filename}: " if exc.filename else ""
         sys.stderr.write(f"ehspcs-gen: error: {where}{exc.strerror or exc}\n")

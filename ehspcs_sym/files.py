@@ -14,6 +14,15 @@ Public API (use nothing else to write output):
     directory, a path with a trailing slash, a parent that is a file.  Missing
     parent folders are created (``make_parents=False`` refuses them instead).
 
+``write_files([(path, content), ...]) -> list[Path]``
+    The several outputs of one command, all or none: every target checked
+    and every regular file staged as its temporary before any is renamed
+    over its target; streams, devices and FIFOs are written through last.
+    ``check_output(path)`` refuses a bad target (and creates its parents)
+    before the work that fills it; ``is_standard_output(path)`` tells the CLI
+    to send its human summary to standard error.  A closed pipe on a stream
+    or FIFO is a ``BrokenPipeError`` (exit 141, as on standard output).
+
 ``write_tree(files, outdir, owner) -> TreeResult``
     A whole output folder (``generate``, ``report``) that the tool *owns*: it
     records the files it wrote, with their SHA-256, in ``MANIFEST_NAME``
@@ -70,7 +79,7 @@ import struct
 import sys
 import time
 import zlib
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -227,20 +236,104 @@ def write_file(path: str | os.PathLike, content: Content, *, make_parents: bool 
     OutputError
         One line naming the path and the reason; nothing is left behind.
     """
+    return write_files([(path, content)], make_parents=make_parents)[0]
+
+
+def write_files(outputs: Sequence[tuple[str | os.PathLike, Content]], *, make_parents: bool = True) -> list[Path]:
+    """Write the several outputs of one command all or none.
+
+    Every target is checked first and every regular file is written to its
+    temporary; only when all of them are there are they renamed over their
+    targets, so an output that cannot be written (a permission, a full disk)
+    leaves every existing output as it was.  Streams, devices and FIFOs,
+    which cannot be staged, are written through last.
+
+    Raises
+    ------
+    OutputError
+        One line naming the path and the reason; no temporary is left behind
+        and no target was replaced.  A closed pipe on a stream or FIFO is a
+        :class:`BrokenPipeError` (the command exits 141, as for standard output).
+    """
+    plans = [_plan_output(path, _bytes(content), make_parents) for path, content in outputs]
+    files = [plan for plan in plans if plan.mode is not None]
+    parents = sorted({plan.target.parent for plan in files})
+    with contextlib.ExitStack() as locks:
+        for parent in parents:  # sorted: two multi-file writers never wait on each other crosswise
+            locks.enter_context(_locked(parent))
+        temporaries: list[Path] = []
+        try:
+            for plan in files:
+                temporaries.append(_stage_file(plan.target, plan.data, plan.mode))
+            for plan, temporary in zip(files, temporaries):
+                _rename(temporary, plan.target)
+        finally:
+            for temporary in temporaries:
+                with contextlib.suppress(OSError):
+                    os.unlink(temporary)
+        for parent in parents:
+            _fsync_dir(parent)
+    for plan in plans:
+        if plan.mode is None:
+            _write_stream(plan)
+    return [plan.target for plan in plans]
+
+
+@dataclass(frozen=True)
+class _PlannedOutput:
+    """One checked target: a regular file (``mode`` set) or a stream/device (``descriptor``, or a path to open)."""
+
+    target: Path
+    data: bytes
+    mode: int | None = None
+    descriptor: int | None = None
+
+
+def _plan_output(path: str | os.PathLike, data: bytes, make_parents: bool) -> _PlannedOutput:
     text = os.fspath(path)
-    data = _bytes(content)
     if not text:
         raise OutputError("an empty output path")
     descriptor = _std_descriptor(text)
     if descriptor is not None:
-        for stream in (sys.stdout, sys.stderr):
-            with contextlib.suppress(Exception):
-                stream.flush()
-        try:
-            _write_through(descriptor, data)
-        except OSError as exc:
-            raise _error(text, exc) from None
+        return _PlannedOutput(Path(text), data, descriptor=descriptor)
+    target, info = _checked_target(text, make_parents)
+    if info is not None and (stat.S_ISCHR(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
+        return _PlannedOutput(target, data)
+    mode = stat.S_IMODE(info.st_mode) if info is not None else 0o666 & ~_umask()
+    return _PlannedOutput(target, data, mode=mode)
+
+
+def check_output(path: str | os.PathLike, *, make_parents: bool = True) -> Path:
+    """Check an output path before the work that fills it (and create its missing parent folders).
+
+    Refuses what :func:`write_file` refuses, in one line; returns the path
+    that will be written (a symlink's file).  Whether the folder can be written
+    is known only when the file is: use :func:`write_files` for all or none.
+    """
+    text = os.fspath(path)
+    if not text:
+        raise OutputError("an empty output path")
+    if _std_descriptor(text) is not None:
         return Path(text)
+    return _checked_target(text, make_parents)[0]
+
+
+def is_standard_output(path: str | os.PathLike | None) -> bool:
+    """Whether an output path writes to this process's standard output (``-``, ``/dev/stdout``, ``/dev/fd/1``,
+    or a path naming the same file or pipe as descriptor 1)."""
+    if path is None:
+        return False
+    text = os.fspath(path)
+    if _std_descriptor(text) == 1:
+        return True
+    try:  # a device (a terminal, /dev/null) may be shared by outputs; a file or pipe may not
+        stdout = os.fstat(1)
+        return bool(text) and not stat.S_ISCHR(stdout.st_mode) and os.path.samestat(os.stat(text), stdout)
+    except (OSError, ValueError):
+        return False
+
+
+def _checked_target(text: str, make_parents: bool) -> tuple[Path, os.stat_result | None]:
     if text.endswith("/"):
         raise OutputError(f"{text}: cannot write: a trailing slash names a folder, not a file")
     target = Path(text)
@@ -255,36 +348,59 @@ def write_file(path: str | os.PathLike, content: Content, *, make_parents: bool 
         raise _error(target, exc) from None
     if info is not None and stat.S_ISDIR(info.st_mode):
         raise OutputError(f"{target}: cannot write: is a folder")
-    if info is not None and (stat.S_ISCHR(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
-        try:
-            fd = os.open(target, os.O_WRONLY)
-            try:
-                _write_through(fd, data)
-            finally:
-                os.close(fd)
-        except OSError as exc:
-            raise _error(target, exc) from None
-        return target
-    if info is not None and not stat.S_ISREG(info.st_mode):
+    if info is not None and not (stat.S_ISREG(info.st_mode) or stat.S_ISCHR(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
         raise OutputError(f"{target}: cannot write: not a regular file, device or FIFO")
-    mode = stat.S_IMODE(info.st_mode) if info is not None else 0o666 & ~_umask()
-    with _locked(target.parent):
-        _replace_file(target, data, mode)
-    return target
+    return target, info
 
 
-def _replace_file(target: Path, data: bytes, mode: int) -> None:
+def _write_stream(plan: _PlannedOutput) -> None:
+    """Write through to a standard stream, a device or a FIFO (a closed pipe stays a BrokenPipeError)."""
+    if plan.descriptor is not None:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+    try:
+        fd = plan.descriptor if plan.descriptor is not None else os.open(plan.target, os.O_WRONLY)
+        try:
+            _write_through(fd, plan.data)
+        finally:
+            if plan.descriptor is None:
+                os.close(fd)
+    except BrokenPipeError:
+        raise
+    except OSError as exc:
+        raise _error(plan.target, exc) from None
+
+
+def _stage_file(target: Path, data: bytes, mode: int) -> Path:
+    """The new content in a temporary beside ``target`` (stale temporaries of killed runs removed first)."""
     for stale in target.parent.glob(f".{glob.escape(target.name)}{_TEMP_TAG}*"):
         with contextlib.suppress(OSError):
             stale.unlink()
     temporary = target.with_name(f".{target.name}{_TEMP_TAG}{secrets.token_hex(4)}")
     try:
         _write_new(temporary, data, mode)
-        os.replace(temporary, target)
     except OSError as exc:
         with contextlib.suppress(OSError):
             os.unlink(temporary)
         raise _error(target, exc) from None
+    return temporary
+
+
+def _rename(temporary: Path, target: Path) -> None:
+    try:
+        os.replace(temporary, target)
+    except OSError as exc:
+        raise _error(target, exc) from None
+
+
+def _replace_file(target: Path, data: bytes, mode: int) -> None:
+    temporary = _stage_file(target, data, mode)
+    try:
+        _rename(temporary, target)
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
     _fsync_dir(target.parent)
 
 

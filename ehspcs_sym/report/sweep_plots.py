@@ -13,14 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ehspcs_sym.files import figure_png, write_file
+from ehspcs_sym.files import figure_png, write_files
 from ehspcs_sym.sweep.points import SweepError
 
 DRAWN = ("ok", "infeasible")
 
 
-def _save(figure, path: Path) -> Path:
-    return write_file(path, figure_png(figure))
+def _save(figure, path: Path) -> tuple[Path, bytes]:
+    return path, figure_png(figure)
 
 
 def _panels(count: int, margins: tuple[float, float, float, float] = (0.75, 0.2, 0.6, 0.45)):
@@ -42,7 +42,7 @@ def _check_metrics(frame, metrics: Sequence[str]) -> None:
         raise SweepError(f"--metric {unknown[0]}: not a column (valid: {', '.join(frame.columns)})")
 
 
-def plot_heatmaps(frame, names: Sequence[str], metrics: Sequence[str], path: Path) -> Path:
+def plot_heatmaps(frame, names: Sequence[str], metrics: Sequence[str], path: Path) -> tuple[Path, bytes]:
     """One heat map per metric over the two swept parameters (cells by grid index, labelled with the values)."""
     first, second = names
     rows, cols = np.unique(frame[first]), np.unique(frame[second])
@@ -64,7 +64,7 @@ def plot_heatmaps(frame, names: Sequence[str], metrics: Sequence[str], path: Pat
     return _save(figure, path)
 
 
-def plot_curves(frame, name: str, metrics: Sequence[str], path: Path) -> Path:
+def plot_curves(frame, name: str, metrics: Sequence[str], path: Path) -> tuple[Path, bytes]:
     """Each metric against the one swept parameter."""
     figure, axes = _panels(len(metrics))
     drawn = frame[frame["status"].isin(DRAWN)].sort_values(name)
@@ -76,7 +76,7 @@ def plot_curves(frame, name: str, metrics: Sequence[str], path: Path) -> Path:
     return _save(figure, path)
 
 
-def plot_histograms(frame, metrics: Sequence[str], path: Path) -> Path:
+def plot_histograms(frame, metrics: Sequence[str], path: Path) -> tuple[Path, bytes]:
     """The distribution of each metric over the points that ran."""
     figure, axes = _panels(len(metrics), margins=(0.75, 0.2, 0.6, 0.6))
     drawn = frame[frame["status"].isin(DRAWN)]
@@ -88,7 +88,7 @@ def plot_histograms(frame, metrics: Sequence[str], path: Path) -> Path:
     return _save(figure, path)
 
 
-def plot_scatter_matrix(frame, names: Sequence[str], metrics: Sequence[str], path: Path) -> Path:
+def plot_scatter_matrix(frame, names: Sequence[str], metrics: Sequence[str], path: Path) -> tuple[Path, bytes]:
     """Every pair of sampled parameters and metrics (pandas' scatter matrix), histograms on the diagonal."""
     import pandas.plotting
 
@@ -105,11 +105,16 @@ def plot_scatter_matrix(frame, names: Sequence[str], metrics: Sequence[str], pat
         data = figure_png(figure)
     finally:
         plt.close(figure)
-    return write_file(path, data)
+    return path, data
 
 
 def plot_sweep(frame, names: Sequence[str], kind: str, metrics: Sequence[str], path: Path) -> list[Path]:
-    """The figures that suit the sweep; returns the files written.
+    """Write :func:`sweep_figures` (all or none); returns the files written."""
+    return write_files(sweep_figures(frame, names, kind, metrics, path))
+
+
+def sweep_figures(frame, names: Sequence[str], kind: str, metrics: Sequence[str], path: Path) -> list[tuple[Path, bytes]]:
+    """The figures that suit the sweep, as (file, PNG bytes) pairs, for the one writer.
 
     A 2-D grid gives heat maps in ``path``; a 1-D grid curves; Monte Carlo (or a
     grid of more dimensions) histograms in ``path`` and the scatter matrix in

@@ -143,18 +143,38 @@ def _table(parts: list[str], base: Path | None, where: str, text: str) -> Signal
         path = base / path
     try:  # a regular file of bounded size, read with a bound: a FIFO or /dev/zero never blocks
         text_of_file = read_model_text(path, str(path), noun="table")
-        rows = list(csv.DictReader(io.StringIO(text_of_file, newline="")))
+        rows = _table_rows(text_of_file, f"{where}: {path}")
     except ModelError as exc:
         raise SignalError(f"{where}: {exc}") from None
-    except csv.Error as exc:
-        raise SignalError(f"{where}: {path} is not a CSV file ({exc})") from None
-    if not rows or not {"t", "value"} <= set(rows[0]):
-        raise SignalError(f"{where}: {path} needs a header with columns t and value, and at least one row")
-    times = [_number(r["t"] or "", f"{where}: {path} line {k + 2}") for k, r in enumerate(rows)]
-    values = [_number(r["value"] or "", f"{where}: {path} line {k + 2}") for k, r in enumerate(rows)]
+    times = [_number(r["t"], f"{where}: {path} line {line}") for line, r in rows]
+    values = [_number(r["value"], f"{where}: {path} line {line}") for line, r in rows]
     if any(b <= a for a, b in zip(times, times[1:])):
         raise SignalError(f"{where}: {path}: the t column must be strictly increasing")
     return Signal("table", (), tuple(times), tuple(values), held=mode == "held", text=text)
+
+
+def _table_rows(text: str, where: str) -> list[tuple[int, dict[str, str]]]:
+    """The rows of a ``table()`` CSV, strictly: a header of exactly the columns ``t`` and ``value`` (in
+    either order, a UTF-8 byte-order mark allowed), every row with exactly as many fields; blank lines skipped.
+
+    Returns ``(line number, {column: field})`` pairs.
+    """
+    try:
+        records = [(reader.line_num, row) for reader in [csv.reader(io.StringIO(text.removeprefix("\ufeff"), newline=""),
+                                                                     strict=True)] for row in reader]
+    except csv.Error as exc:
+        raise SignalError(f"{where} is not a CSV file ({exc})") from None
+    records = [(line, row) for line, row in records if any(field.strip() for field in row)]
+    header = [name.strip() for name in records[0][1]] if records else []
+    if sorted(header) != ["t", "value"] or len(records) < 2:
+        found = f"found {', '.join(header) or 'nothing'}" if sorted(header) != ["t", "value"] else "found no rows"
+        raise SignalError(f"{where} needs a header of exactly the columns t and value and at least one row ({found})")
+    rows = []
+    for line, row in records[1:]:
+        if len(row) != len(header):
+            raise SignalError(f"{where} line {line}: {len(row)} fields under the {len(header)} columns {','.join(header)}")
+        rows.append((line, dict(zip(header, row))))
+    return rows
 
 
 def parse_inputs(items: list[str] | None, valid: tuple[str, ...]) -> dict[str, Signal]:

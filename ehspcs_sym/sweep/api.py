@@ -165,6 +165,7 @@ def sweep(
     samples: MonteCarlo | SweepPoints | None = None,
     client=None,
     options: SweepOptions = SweepOptions(),
+    figures=None,
 ):
     """Run ``scenario`` at every point of a grid or Monte Carlo sample, in parallel on Dask.
 
@@ -182,6 +183,8 @@ def sweep(
         A ``distributed.Client``; default a LocalCluster (or ``options.scheduler``).
     options
         See :class:`SweepOptions`.
+    figures
+        ``figures(frame) -> [(path, bytes), ...]``: files written with the table, all or none.
 
     Returns
     -------
@@ -196,6 +199,7 @@ def sweep(
         written first).
     """
     from ehspcs_sym.sweep.engine import dask_client
+    from ehspcs_sym.files import write_files
     from ehspcs_sym.sweep.store import output_target, write_table
 
     target = output_target(options.out) if options.out is not None else None
@@ -204,9 +208,12 @@ def sweep(
     with context as active:
         tables = _run(active, plan, target, options)
     frame = _frame([tables[k] for k in sorted(tables)], plan.columns, plan.points.names)
+    others = figures(frame) if figures is not None else []
     if target is not None:
-        write_table(frame, target)
+        write_table(frame, target, others)
         _remove_manifest(target)
+    elif others:
+        write_files(others)
     _refuse_all_failed(frame)
     return frame
 
@@ -227,7 +234,7 @@ def _run(client, plan: _Plan, target, options: SweepOptions) -> dict[int, dict]:
         raise SweepError(f"--batch {size}: needs at least one point per task")
     schedule = batches(len(plan.points), size)
     manifest = Manifest.start(target, plan.sweep_id(size), len(schedule), options.resume) if target is not None else None
-    frames = manifest.finished_frames() if manifest is not None else {}
+    frames = manifest.finished_frames({b.index: range(b.start, b.stop) for b in schedule}) if manifest is not None else {}
     tables = {k: {c: frame[c].tolist() for c in plan.columns} for k, frame in frames.items()}
     todo = [b for b in schedule if b.index not in tables]
     progress = _progress(len(plan.points), sum(len(t["sample"]) for t in tables.values()), options.progress)

@@ -87,12 +87,21 @@ def run_command(args: argparse.Namespace, assignments) -> int:
         workers=args.workers, scheduler=args.scheduler, batch=args.batch, out=args.out, resume=args.resume,
         progress=True,
     )
-    frame = sweep(args.model, args.scenario, grid, samples, options=options)
+    figures, written = None, []
     if args.plot:
-        from ehspcs_sym.report.sweep_plots import plot_sweep
+        from ehspcs_sym.files import check_output
+        from ehspcs_sym.report.sweep_plots import sweep_figures
 
+        check_output(args.plot)  # before the points run
         names = [c for c in (grid or samples.distributions)]
-        written = plot_sweep(frame, names, "grid" if grid else "samples", tuple(args.metric or DEFAULT_METRICS), Path(args.plot))
+
+        def figures(frame):  # written with the table, all or none
+            pairs = sweep_figures(frame, names, "grid" if grid else "samples", tuple(args.metric or DEFAULT_METRICS), Path(args.plot))
+            written.extend(path for path, _ in pairs)
+            return pairs
+
+    frame = sweep(args.model, args.scenario, grid, samples, options=options, figures=figures)
+    if written:
         sys.stderr.write("".join(f"ehspcs-gen: wrote {p}\n" for p in written))
     counts = frame["status"].value_counts()
     summary = ", ".join(f"{int(counts.get(s, 0))} {s}" for s in ("ok", "infeasible", "unstable", "error"))

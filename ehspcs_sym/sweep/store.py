@@ -15,13 +15,16 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import logging
 import shutil
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ehspcs_sym.files import write_file
+from ehspcs_sym.files import check_output, write_file, write_files
 from ehspcs_sym.sweep.points import SweepError
 
+logger = logging.getLogger(__name__)
 FORMATS = {".parquet": "parquet", ".csv": "csv"}
 MANIFEST_FORMAT = "ehspcs-sweep-manifest/1"
 
@@ -43,11 +46,12 @@ class OutputTarget:
 
 
 def output_target(path: str | Path) -> OutputTarget:
-    """Validate the output path: a ``.parquet`` or ``.csv`` file (missing folders are created)."""
+    """Validate the output path: a ``.parquet`` or ``.csv`` file (missing folders are created, by the one writer)."""
     target = Path(path)
     kind = FORMATS.get(target.suffix.lower())
     if kind is None:
         raise SweepError(f"--out {path}: must end in .parquet or .csv")
+    check_output(target)
     return OutputTarget(target, kind)
 
 
@@ -70,6 +74,7 @@ class Manifest:
     def __init__(self, target: OutputTarget, sweep_id: str, batch_count: int):
         self.target, self.sweep_id, self.batch_count = target, sweep_id, batch_count
         self.done: dict[int, str] = {}
+        self.checks: dict[int, dict] = {}  # per part: its SHA-256 and the sample indices of its rows
 
     @classmethod
     def start(cls, target: OutputTarget, sweep_id: str, batch_count: int, resume: bool) -> "Manifest":
@@ -85,7 +90,10 @@ class Manifest:
                     f"{target.manifest}: describes a different sweep (model, values, scenario, points or batch size "
                     "changed); run without --resume to start again"
                 )
-            manifest.done = {int(k): name for k, name in recorded.get("done", {}).items() if (target.parts / name).is_file()}
+            checks = recorded.get("parts") if isinstance(recorded.get("parts"), dict) else {}
+            manifest.done = {int(k): name for k, name in recorded.get("done", {}).items()
+                             if isinstance(checks.get(k), dict) and (target.parts / name).is_file()}
+            manifest.checks = {k: checks[str(k)] for k in manifest.done}
         else:
             shutil.rmtree(target.parts, ignore_errors=True)
             target.manifest.unlink(missing_ok=True)
@@ -95,26 +103,54 @@ class Manifest:
     def record(self, batch_index: int, frame) -> None:
         """Write a finished batch's rows as a part, then name it in the manifest."""
         name = f"batch-{batch_index:06d}.parquet"
-        write_file(self.target.parts / name, _parquet_bytes(frame))
+        data = _parquet_bytes(frame)
+        write_file(self.target.parts / name, data)
         self.done[batch_index] = name
+        self.checks[batch_index] = {"sha256": hashlib.sha256(data).hexdigest(), "samples": [int(v) for v in frame["sample"]]}
         text = json.dumps({"format": MANIFEST_FORMAT, "sweep": self.sweep_id, "batches": self.batch_count,
-                           "done": {str(k): v for k, v in sorted(self.done.items())}}, indent=1)
+                           "done": {str(k): v for k, v in sorted(self.done.items())},
+                           "parts": {str(k): v for k, v in sorted(self.checks.items())}}, indent=1)
         write_file(self.target.manifest, text)
 
-    def finished_frames(self) -> dict[int, object]:
-        """The rows of the batches already finished, by batch index."""
+    def finished_frames(self, samples: Mapping[int, Sequence[int]] | None = None) -> dict[int, object]:
+        """The rows of the batches already finished, by batch index: only the parts whose bytes have the
+        SHA-256 the manifest recorded and whose rows are the recorded samples (and ``samples[k]``, the
+        points batch ``k`` must hold).  Any other part is left out, with a warning, and so is recomputed."""
+        frames = {}
+        for k, name in sorted(self.done.items()):
+            frame = self._checked_part(k, name, samples.get(k) if samples is not None else None)
+            if frame is not None:
+                frames[k] = frame
+        return frames
+
+    def _checked_part(self, batch_index: int, name: str, expected: Sequence[int] | None):
         import pandas
 
-        return {k: pandas.read_parquet(self.target.parts / name) for k, name in self.done.items()}
+        path, check = self.target.parts / name, self.checks.get(batch_index, {})
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            return _distrusted(path, exc.strerror or str(exc))
+        if hashlib.sha256(data).hexdigest() != check.get("sha256"):
+            return _distrusted(path, "its SHA-256 is not the one the manifest recorded")
+        frame = pandas.read_parquet(io.BytesIO(data))
+        rows = [int(v) for v in frame["sample"]] if "sample" in frame.columns else None
+        if rows != check.get("samples") or (expected is not None and rows != list(expected)):
+            return _distrusted(path, "its rows are not the samples of its batch")
+        return frame
 
     def remove(self) -> None:
         shutil.rmtree(self.target.parts, ignore_errors=True)
         self.target.manifest.unlink(missing_ok=True)
 
 
-def write_table(frame, target: OutputTarget) -> None:
-    """Write the whole table at once (Parquet or CSV with round-trip floats), by rename."""
-    if target.format == "parquet":
-        write_file(target.path, _parquet_bytes(frame))
-    else:
-        write_file(target.path, frame.to_csv(index=False, float_format="%.17g"))
+def _distrusted(path: Path, why: str) -> None:
+    logger.warning("%s: %s; the batch runs again", path, why)
+    return None
+
+
+def write_table(frame, target: OutputTarget, others=()) -> None:
+    """Write the whole table at once (Parquet or CSV with round-trip floats), by rename, with ``others``
+    (``(path, content)`` pairs: the figures) all or none."""
+    table = _parquet_bytes(frame) if target.format == "parquet" else frame.to_csv(index=False, float_format="%.17g")
+    write_files([(target.path, table), *others])
