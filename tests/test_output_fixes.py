@@ -203,3 +203,20 @@ def test_resume_recomputes_a_part_whose_rows_are_not_its_batch(tmp_path):
     target = _interrupted_sweep(tmp_path)
     manifest = Manifest.start(target, "sweep-a", 3, resume=True)
     assert sorted(manifest.finished_frames({0: range(0, 1), 1: range(5, 6), 2: range(2, 3)})) == [0, 2]
+
+
+def test_sweep_workers_start_with_interrupts_blocked_so_a_ctrl_c_reaches_only_the_main_process():
+    """Bit 2 of /proc/PID/status SigIgn is SIGINT: set in every worker; the main process has its handler back."""
+    import os
+    import signal
+
+    from ehspcs_sym.sweep.engine import dask_client
+
+    def ignored(pid: int) -> int:
+        line = next(l for l in open(f"/proc/{pid}/status") if l.startswith("SigIgn:"))
+        return int(line.split()[1], 16)
+
+    with dask_client(1, None) as client:
+        workers = client.run(os.getpid)
+        assert workers and all(ignored(pid) & (1 << (signal.SIGINT - 1)) for pid in workers.values())
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

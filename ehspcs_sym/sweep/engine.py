@@ -20,6 +20,7 @@ import logging
 import math
 import os
 import platform
+import signal
 import sys
 import sysconfig
 import threading
@@ -208,7 +209,7 @@ def dask_client(workers: int | None, scheduler: str | None, timeout: float = 60.
     count = workers or os.cpu_count() or 1
     if count < 1:
         raise SweepError(f"--workers {count}: needs at least one worker")
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environment()}):
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environment()}), _interrupts_held():
         cluster = LocalCluster(
             n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.ERROR,
@@ -221,6 +222,21 @@ def dask_client(workers: int | None, scheduler: str | None, timeout: float = 60.
             client.close()
     finally:
         cluster.close()
+
+
+@contextmanager
+def _interrupts_held() -> Iterator[None]:
+    """SIGINT ignored while the cluster starts: the worker processes spawned then inherit the ignored signal
+    (a blocked mask would not survive their exec), so a Ctrl-C reaches only the main process, which closes the
+    cluster, and no worker prints its own traceback.  A Ctrl-C during those seconds of start is dropped."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def worker_count(client) -> int:

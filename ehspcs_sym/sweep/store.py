@@ -106,7 +106,7 @@ class Manifest:
         data = _parquet_bytes(frame)
         write_file(self.target.parts / name, data)
         self.done[batch_index] = name
-        self.checks[batch_index] = {"sha256": hashlib.sha256(data).hexdigest(), "samples": [int(v) for v in frame["sample"]]}
+        self.checks[batch_index] = {"sha256": hashlib.sha256(data).hexdigest(), "samples": _sample_runs(frame["sample"])}
         text = json.dumps({"format": MANIFEST_FORMAT, "sweep": self.sweep_id, "batches": self.batch_count,
                            "done": {str(k): v for k, v in sorted(self.done.items())},
                            "parts": {str(k): v for k, v in sorted(self.checks.items())}}, indent=1)
@@ -134,14 +134,25 @@ class Manifest:
         if hashlib.sha256(data).hexdigest() != check.get("sha256"):
             return _distrusted(path, "its SHA-256 is not the one the manifest recorded")
         frame = pandas.read_parquet(io.BytesIO(data))
-        rows = [int(v) for v in frame["sample"]] if "sample" in frame.columns else None
-        if rows != check.get("samples") or (expected is not None and rows != list(expected)):
+        rows = _sample_runs(frame["sample"]) if "sample" in frame.columns else None
+        if rows != check.get("samples") or (expected is not None and rows != _sample_runs(expected)):
             return _distrusted(path, "its rows are not the samples of its batch")
         return frame
 
     def remove(self) -> None:
         shutil.rmtree(self.target.parts, ignore_errors=True)
         self.target.manifest.unlink(missing_ok=True)
+
+
+def _sample_runs(samples) -> list[list[int]]:
+    """Sample indices as ``[first, last]`` runs of consecutive integers (a batch is one run: the manifest stays small)."""
+    runs: list[list[int]] = []
+    for value in (int(v) for v in samples):
+        if runs and value == runs[-1][1] + 1:
+            runs[-1][1] = value
+        else:
+            runs.append([value, value])
+    return runs
 
 
 def _distrusted(path: Path, why: str) -> None:
