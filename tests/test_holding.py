@@ -112,6 +112,7 @@ def test_capability_has_no_steady_speed_against_a_spring_to_ground():
     assert ExactMatrices.of(space, spring.graph.parameter_values).dc_gain(iu, output) == 0.0  # the reason, exactly
     result = capability(spring)
     assert result.free_speed_m_s == 0.0 and result.envelope == (result.hold,)
+    assert result.hold.speed_m_s == 0.0  # the hold's target, not its rounding (-3.1e-31 m/s was printed)
     assert "position x" in result.steady_motion and "spring to ground" in result.steady_motion
     assert result.max_hold_force_N == pytest.approx(HAND_HOLD, rel=1e-9)  # held still at x = 0: the motor takes it all
     free = capability(compile_model(FREE))

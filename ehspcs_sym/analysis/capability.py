@@ -184,11 +184,14 @@ class _Steady:
                 break
         return z
 
-    def point(self, z: np.ndarray, binding: str) -> SteadyPoint:
+    def point(self, z: np.ndarray, binding: str, held: bool = False) -> SteadyPoint:
+        """The quantities at ``z``; ``held``: a hold, solved for ``v = 0`` (its speed is that target, not the
+        rounding it was met to: ``-3e-31`` m/s on a screw drive)."""
         q = np.asarray(self.value(z), dtype=float)
         k = len(self.free)
         return SteadyPoint(
-            load_N=float(z[self.n + self.system.inputs.index("F")]), rod_force_N=float(q[k + 3]), speed_m_s=float(q[k]),
+            load_N=float(z[self.n + self.system.inputs.index("F")]), rod_force_N=float(q[k + 3]),
+            speed_m_s=0.0 if held else float(q[k]),
             voltage_V=float(z[self.n + self.system.inputs.index("U")]), current_A=float(q[k + 1]),
             omega_rad_s=float(q[k + 2]) if self.has_omega else None, binding=binding,
         )
@@ -228,16 +231,16 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
     speed, current, omega = k, k + 1, k + 2
     start = np.zeros(n + steady.m)
     at_voltage = steady.solve({iu: u_max}, {speed: 0.0}, start)
-    hold_voltage = steady.point(at_voltage, "voltage")
+    hold_voltage = steady.point(at_voltage, "voltage", held=True)
     hold, hold_current, guess = hold_voltage, None, at_voltage
     if i_max is not None:
         at_current = steady.solve({}, {speed: 0.0, current: i_max}, at_voltage)
-        hold_current = steady.point(at_current, "current")
+        hold_current = steady.point(at_current, "current", held=True)
         if abs(hold_voltage.current_A) > i_max:
             hold, guess = hold_current, at_current
     if omega_max is not None and abs(hold.omega_rad_s) > omega_max:  # the motor would turn faster than the drive allows
         at_speed = steady.solve({}, {speed: 0.0, omega: omega_max}, guess)
-        hold, guess = steady.point(at_speed, "speed"), at_speed
+        hold, guess = steady.point(at_speed, "speed", held=True), at_speed
     motion = no_steady_motion(system, steady.springs)
     if motion is not None:  # held still is the only steady state with the piston where it is: no envelope to trace
         return Capability(
