@@ -355,7 +355,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         for reason in result.null_reasons():
             sys.stderr.write(f"ehspcs-gen: warning: {reason}\n")
     else:
-        sys.stdout.write(analysis_text(name, result))
+        _summary_stream(args).write(analysis_text(name, result))
     return 0
 
 
@@ -405,7 +405,7 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
         from ehspcs_sym.report.plots import tornado_png
 
         write_file(args.plot, tornado_png(result))
-    _json(result.as_json()) if args.json else sys.stdout.write(sensitivity_text(result))
+    _json(result.as_json()) if args.json else _summary_stream(args).write(sensitivity_text(result))
     return 0
 
 
@@ -449,7 +449,7 @@ def _cmd_capability(args: argparse.Namespace) -> int:
     if args.json:
         _json(result.as_json())
     else:
-        sys.stdout.write(capability_text(result))
+        _summary_stream(args).write(capability_text(result))
     return 0
 
 

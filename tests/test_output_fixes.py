@@ -220,3 +220,10 @@ def test_sweep_workers_start_with_interrupts_blocked_so_a_ctrl_c_reaches_only_th
         workers = client.run(os.getpid)
         assert workers and all(ignored(pid) & (1 << (signal.SIGINT - 1)) for pid in workers.values())
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_figure_on_standard_output_sends_the_text_to_standard_error(rlc_model, capfdbinary):
+    assert main(["sensitivity", str(rlc_model), "--wrt", "R", "--plot", "-"]) == 0
+    out, err = capfdbinary.readouterr()
+    assert out.startswith(b"\x89PNG\r\n\x1a\n") and out.endswith(b"IEND\xaeB`\x82")  # the PNG and nothing after it
+    assert b"R" in err
