@@ -227,3 +227,30 @@ def test_a_figure_on_standard_output_sends_the_text_to_standard_error(rlc_model,
     out, err = capfdbinary.readouterr()
     assert out.startswith(b"\x89PNG\r\n\x1a\n") and out.endswith(b"IEND\xaeB`\x82")  # the PNG and nothing after it
     assert b"R" in err
+
+
+@pytest.mark.parametrize("edit", [
+    lambda m: m.update(done={"0": "../rows.csv.manifest.json"}),  # a part outside the parts folder
+    lambda m: m.update(done={"x": "batch-000000.parquet"}),
+    lambda m: m.update(done=["batch-000000.parquet"], parts=[]),
+])
+def test_resume_trusts_no_entry_of_a_garbled_manifest(edit, tmp_path):
+    import json
+
+    from ehspcs_sym.sweep.store import Manifest
+
+    target = _interrupted_sweep(tmp_path)
+    recorded = json.loads(target.manifest.read_text())
+    edit(recorded)
+    target.manifest.write_text(json.dumps(recorded))
+    assert Manifest.start(target, "sweep-a", 3, resume=True).done == {}
+
+
+def test_resume_of_a_manifest_that_is_not_an_object_is_one_error(tmp_path):
+    from ehspcs_sym.sweep.points import SweepError
+    from ehspcs_sym.sweep.store import Manifest
+
+    target = _interrupted_sweep(tmp_path)
+    target.manifest.write_text("[1, 2]")
+    with pytest.raises(SweepError, match="describes a different sweep"):
+        Manifest.start(target, "sweep-a", 3, resume=True)

@@ -85,15 +85,14 @@ class Manifest:
                 recorded = json.loads(target.manifest.read_text())
             except (OSError, ValueError) as exc:
                 raise SweepError(f"{target.manifest}: cannot read the manifest: {exc}") from None
-            if recorded.get("format") != MANIFEST_FORMAT or recorded.get("sweep") != sweep_id:
+            if not isinstance(recorded, dict) or recorded.get("format") != MANIFEST_FORMAT or recorded.get("sweep") != sweep_id:
                 raise SweepError(
                     f"{target.manifest}: describes a different sweep (model, values, scenario, points or batch size "
                     "changed); run without --resume to start again"
                 )
-            checks = recorded.get("parts") if isinstance(recorded.get("parts"), dict) else {}
-            manifest.done = {int(k): name for k, name in recorded.get("done", {}).items()
-                             if isinstance(checks.get(k), dict) and (target.parts / name).is_file()}
-            manifest.checks = {k: checks[str(k)] for k in manifest.done}
+            entries = _recorded_parts(recorded, target.parts)
+            manifest.done = {k: name for k, (name, _) in entries.items()}
+            manifest.checks = {k: check for k, (_, check) in entries.items()}
         else:
             shutil.rmtree(target.parts, ignore_errors=True)
             target.manifest.unlink(missing_ok=True)
@@ -102,7 +101,7 @@ class Manifest:
 
     def record(self, batch_index: int, frame) -> None:
         """Write a finished batch's rows as a part, then name it in the manifest."""
-        name = f"batch-{batch_index:06d}.parquet"
+        name = _part_name(batch_index)
         data = _parquet_bytes(frame)
         write_file(self.target.parts / name, data)
         self.done[batch_index] = name
@@ -142,6 +141,23 @@ class Manifest:
     def remove(self) -> None:
         shutil.rmtree(self.target.parts, ignore_errors=True)
         self.target.manifest.unlink(missing_ok=True)
+
+
+def _part_name(batch_index: int) -> str:
+    return f"batch-{batch_index:06d}.parquet"
+
+
+def _recorded_parts(recorded: dict, parts: Path) -> dict[int, tuple[str, dict]]:
+    """The manifest's finished batches that name their own part file, present, with a recorded check."""
+    done, checks = recorded.get("done"), recorded.get("parts")
+    if not isinstance(done, dict) or not isinstance(checks, dict):
+        return {}
+    entries = {}
+    for key, name in done.items():
+        index = int(key) if isinstance(key, str) and key.isdigit() else None
+        if index is not None and name == _part_name(index) and isinstance(checks.get(key), dict) and (parts / name).is_file():
+            entries[index] = (name, checks[key])
+    return entries
 
 
 def _sample_runs(samples) -> list[list[int]]:
