@@ -63,10 +63,21 @@ def header_stems(prefix: str) -> tuple[str, ...]:
     return (prefix, f"{prefix}_loop", f"{prefix}_casadi", f"{prefix}_fmu", *runtime)
 
 
-def comment_text(text: str) -> str:
-    """Text safe inside a C block comment: printable ASCII, no comment delimiters."""
+COMMENT_LIMIT = 200
+"""Most characters of a doc text in a generated comment; longer ones are cut at a word, ending ``...``."""
+
+
+def comment_text(text: str, limit: int | None = COMMENT_LIMIT) -> str:
+    """Text safe inside a C block comment: printable ASCII, no comment delimiters, at most ``limit`` characters
+    (cut after a whole word, marked ``...``; ``None``: whole, as for the banner line)."""
     cleaned = "".join(ch if " " <= ch <= "~" else " " for ch in text)
-    return " ".join(cleaned.replace("*/", "* /").replace("/*", "/ *").split())[:200]
+    words = " ".join(cleaned.replace("*/", "* /").replace("/*", "/ *").split())
+    if limit is None or len(words) <= limit:
+        return words
+    cut = words[: limit - 3]
+    if " " in cut and words[limit - 3] != " ":
+        cut = cut.rsplit(" ", 1)[0]
+    return cut.rstrip() + "..."
 
 
 PATTERN_COMMENT_LIMIT = 200
@@ -157,7 +168,7 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
     checks = parameter_checks(rules, names, prefix)
     fields = params or [{"name": "unused_", "value": "0.0", "comment": "the model has no parameters"}]
     return {
-        "banner": comment_text(options.banner),
+        "banner": comment_text(options.banner, None),
         "prefix": prefix,
         "guard": f"{prefix}_h_",
         "loop_guard": f"{prefix}_loop_h_",

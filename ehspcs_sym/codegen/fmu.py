@@ -117,13 +117,13 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     digest = content_hash(system, GenerateOptions(prefix))
     line = banner(system, digest)
     library = render_library(system, CLibraryOptions(prefix, line))
-    library.update(render_runtime(prefix, (RuntimeModule.FMI,), comment_text(line)))
+    library.update(render_runtime(prefix, (RuntimeModule.FMI,), comment_text(line, None)))
     glue = f"{prefix}_fmu.c"
     units = variable_units(system)
     variables, structure, free_outputs = model_variables(system, units)
     sources = sorted([glue, *(name for name in library if name.endswith(".c"))])
     context = {
-        "banner": comment_text(line), "prefix": prefix, "guid": "", "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,
+        "banner": comment_text(line, None), "prefix": prefix, "guid": "", "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,
         "n_fmu_outputs": len(free_outputs), "fmu_output_indices": free_outputs,
         "params": list(system.parameters), "nx_alloc": max(len(system.states), 1),
         "nu_alloc": max(len(system.inputs), 1), "ny_alloc": max(len(system.outputs), 1),

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import ehspcs_sym
-from ehspcs_sym.codegen.c_library import CLibraryOptions, check_identifiers, render_library
+from ehspcs_sym.codegen.c_library import CLibraryOptions, check_identifiers, comment_text, render_library
 from ehspcs_sym.codegen.casadi_functions import render_casadi
 from ehspcs_sym.codegen.digest import hash_on_disk, input_hash, library_versions, versions_on_disk, versions_text
 from ehspcs_sym.equations import SymbolicSystem
@@ -53,7 +53,7 @@ def banner(system: SymbolicSystem, digest: str) -> str:
 def render_all(system: SymbolicSystem, options: GenerateOptions) -> dict[str, Content]:
     """Every file of the generated output, in memory."""
     digest = content_hash(system, options)
-    line = banner(system, digest)
+    line = comment_text(banner(system, digest), None)  # whole, and safe in the CasADi files' comment too
     files: dict[str, Content] = {}
     files.update(render_library(system, CLibraryOptions(options.prefix, line, dict(options.parameter_values))))
     files.update(render_casadi(system, options.prefix, line))

@@ -129,7 +129,13 @@ def double_value(value: sympy.Expr) -> tuple[complex | None, str | None]:
         number = complex(value)
     except (TypeError, ValueError, OverflowError):
         return None, " does not evaluate to a number"
-    finite = bool(value.is_finite) and not value.has(sympy.nan, sympy.zoo)
+    if value.has(sympy.zoo):  # sympy's complex infinity: what 1/0 gives
+        return None, " divides by zero (the value is infinite)"
+    if value.has(sympy.nan):
+        return None, " is undefined (0/0, or infinity minus infinity)"
+    if value.has(sympy.oo, -sympy.oo):
+        return None, " is infinite"
+    finite = bool(value.is_finite)
     if number.imag != 0 or value.is_real is False or not (finite or math.isfinite(number.real)):
         return None, f" = {str(value)[:60]} is not a finite real number"
     exact = _shown(value)
