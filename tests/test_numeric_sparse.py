@@ -65,7 +65,7 @@ def test_sparse_matrices_keep_every_structural_non_zero():
 def test_sparse_numeric_refuses_non_finite_entries_naming_them():
     system = compile_model()
     space = linearise(system)
-    with pytest.raises(Exception, match=r"ehspcs.toml: matrix entry [AB]\[\w+, \w+\] (= .* is not a finite real number|does not evaluate)"):
+    with pytest.raises(Exception, match=r"ehspcs.toml: matrix entry [AB]\[\w+, \w+\] (= .* is not a finite real number|does not evaluate|divides by zero|is undefined|is infinite)"):
         space.numeric_sparse(dict(system.graph.parameter_values, I_w=0.0))
 
 

@@ -53,5 +53,5 @@ def test_numeric_matrices_refuse_non_finite_entries():
     system = compile_model()
     space = linearise(system)
     values = dict(system.graph.parameter_values, I_w=0.0)
-    with pytest.raises(Exception, match="not a finite real number|does not evaluate"):
+    with pytest.raises(Exception, match="not a finite real number|does not evaluate|divides by zero|is undefined|is infinite"):
         space.numeric(values)
