@@ -137,3 +137,15 @@ def test_a_weight_on_a_vertical_drive_counts(factor):
     pushed = pushed_back_speed(numeric, question, lambda: None)
     assert (pushed > 0) == (factor > 1)
     assert pushed_back_speed(numeric, HoldQuestion(columns, output, 380.0, factor * limit), lambda: None) == 0.0  # from 0 V
+
+
+def test_an_upward_load_on_a_weight_is_not_judged_by_the_downward_limit():
+    """The capability's 347.5 N is the limit against +380 V; pulled the other way the weight helps
+    (|-1400 + 981| N is far inside the 1.33 kN of the level drive), so neither warning may claim it."""
+    system = compile_model(str(MODELS / "ehspcs_vertical.toml"))
+    trajectory = simulate(system, SCENARIOS["hold"].with_options(load=-1400.0, t_end=0.005))
+    assert trajectory.design.u_rest != 0
+    assert not any("cannot hold" in w for w in trajectory.warnings), trajectory.warnings
+    pushed = simulate(system, SCENARIOS["hold"].with_options(load=500.0, t_end=0.005)).warnings
+    assert any("cannot hold 500 N; at 380 V it holds at most 348 N" in w for w in pushed), pushed
+    assert any("cannot hold 500 N: even at 380 V the load pushes the piston back" in w for w in pushed), pushed

@@ -43,7 +43,10 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=Non
         if lowest < 0:
             notes.append(f"a chamber fell to {lowest / 1e6:.3g} MPa (gauge) despite the check valves")
     load = trajectory.scenario.load
-    if load and "F" in system.inputs:
+    # the capability holds a load pushing against +u_max; a load the other way on a drive that is not symmetric
+    # (a rest voltage holds a weight or a preload) has another limit, which it does not give
+    one_sided = load < 0 and trajectory.design.u_rest != 0
+    if load and "F" in system.inputs and not one_sided:
         result = capable(system, u_max) if capable else _capability(system, u_max)
         if result is not None and abs(load) > result.max_hold_force_N:
             limits = ", ".join([f"{u_max:g} V", *([f"{result.i_max:g} A"] if result.i_max else []),
