@@ -330,6 +330,10 @@ def _frequencies(text: str | None) -> tuple[float, ...] | None:
     """``F1,F2,...`` -> frequencies in Hz (finite and > 0)."""
     if text is None:
         return None
+    from ehspcs_sym.analysis.linear import MAX_FREQUENCY_POINTS, AnalysisError
+
+    if (count := text.count(",") + 1) > MAX_FREQUENCY_POINTS:  # before reading them
+        raise AnalysisError(f"--freq: {count} frequencies, more than the analysis takes (at most {MAX_FREQUENCY_POINTS})")
     try:
         values = tuple(strict_number(item.strip(), "--freq") for item in text.split(","))
     except EhspcsError:
