@@ -254,3 +254,28 @@ def test_resume_of_a_manifest_that_is_not_an_object_is_one_error(tmp_path):
     target.manifest.write_text("[1, 2]")
     with pytest.raises(SweepError, match="describes a different sweep"):
         Manifest.start(target, "sweep-a", 3, resume=True)
+
+
+def test_a_figure_refused_after_the_run_keeps_the_computed_table(tmp_path):
+    import pandas
+    from distributed import Client
+
+    from ehspcs_sym.report.sweep_plots import sweep_figures
+    from ehspcs_sym.sweep.api import SweepOptions, sweep
+    from ehspcs_sym.sweep.points import SweepError
+
+    out = tmp_path / "rows.csv"
+    options = SweepOptions(load=1000.0, t_end=0.05, out=out)
+    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
+        with pytest.raises(SweepError, match="--metric nope: not a column"):
+            sweep(None, "hold", grid={"R_w": [1.5]}, client=client, options=options,
+                  figures=lambda frame: sweep_figures(frame, ["R_w"], "grid", ["nope"], tmp_path / "p.png"))
+    assert pandas.read_csv(out)["R_w"].tolist() == [1.5] and not (tmp_path / "p.png").exists()
+
+
+def test_energy_csv_on_standard_output_holds_only_the_table(capfd):
+    assert main(["energy", "--t-end", "0.001", "--csv", "/dev/stdout"]) == 0
+    out, err = capfd.readouterr()
+    rows = out.splitlines()
+    assert len(rows) == 1 + 11 and {row.count(",") for row in rows} == {rows[0].count(",")}
+    assert "Balance:" in err  # the Markdown summary

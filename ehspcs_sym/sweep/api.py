@@ -199,8 +199,7 @@ def sweep(
         written first).
     """
     from ehspcs_sym.sweep.engine import dask_client
-    from ehspcs_sym.files import write_files
-    from ehspcs_sym.sweep.store import output_target, write_table
+    from ehspcs_sym.sweep.store import output_target
 
     target = output_target(options.out) if options.out is not None else None
     plan = _plan(model, scenario, grid, samples, options)
@@ -208,14 +207,25 @@ def sweep(
     with context as active:
         tables = _run(active, plan, target, options)
     frame = _frame([tables[k] for k in sorted(tables)], plan.columns, plan.points.names)
-    others = figures(frame) if figures is not None else []
+    try:
+        others = figures(frame) if figures is not None else []
+    except SweepError:  # a figure that cannot be drawn (a --metric that is no column) loses no computed rows
+        _write_rows(frame, target, [])
+        raise
+    _write_rows(frame, target, others)
+    _refuse_all_failed(frame)
+    return frame
+
+
+def _write_rows(frame, target, others) -> None:
+    from ehspcs_sym.files import write_files
+    from ehspcs_sym.sweep.store import write_table
+
     if target is not None:
         write_table(frame, target, others)
         _remove_manifest(target)
     elif others:
         write_files(others)
-    _refuse_all_failed(frame)
-    return frame
 
 
 def _remove_manifest(target) -> None:
