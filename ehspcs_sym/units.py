@@ -330,7 +330,7 @@ class UnitSyntaxError(ValueError):
 
 _TOKEN = re.compile(
     r"\s*(?:(?P<pow>\*\*|\^)|(?P<mul>[*\u00b7\u22c5])|(?P<div>/)|(?P<open>\()|(?P<close>\))|"
-    r"(?P<number>\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)|(?P<name>[^\W\d]\w*)|(?P<sign>[-+])|(?P<other>\S))"
+    r"(?P<number>[0-9]+(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?)|(?P<name>[^\W\d]\w*)|(?P<sign>[-+])|(?P<other>\S))"
 )
 _ATOM, _POWER, _PRODUCT = 0, 1, 2
 

@@ -114,3 +114,11 @@ def test_a_distribution_whose_samples_are_not_finite_doubles_is_refused_before_s
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and f"--dist 'R_w={spec}'" in err and "Warning" not in err, err
     assert not (tmp_path / "s.csv").exists()
+
+
+def test_a_unit_exponent_in_non_ascii_digits_is_refused(tmp_path, capsys):
+    path = tmp_path / "m.toml"
+    path.write_text(RLC.replace("{value}", "R").replace("R = 10.0", 'R = { value = 10.0, unit = "V*s^٢" }'), encoding="utf-8")
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'V*s^٢'" in err
