@@ -338,6 +338,14 @@ class LinearPlot:
         return linear_png(self.numeric, self.analysis)
 
 
+def symlog_threshold(values: np.ndarray) -> float:
+    """The linear range of a pole-zero axis: 1, or the smallest non-zero ``|value|`` when that is below 1, so
+    that no pole or zero off 0 lies inside it and the axis gets decade ticks (with 1 and every value within
+    it the axis had ticks only at its ends and 0, the end's label over the 0's)."""
+    magnitudes = np.abs(values[np.isfinite(values) & (values != 0)])
+    return float(min(1.0, magnitudes.min())) if magnitudes.size else 1.0
+
+
 def linear_png(numeric, analysis) -> bytes:
     """Bode, pole-zero and step-response plots of the analysed input-output pair of ``numeric``.
 
@@ -367,8 +375,9 @@ def linear_png(numeric, analysis) -> bytes:
     poles_zeros.axhline(0.0, color="black", linewidth=0.4)
     poles_zeros.axvline(0.0, color="black", linewidth=0.4)
     set_title(poles_zeros, "poles (x) and zeros (o)", fontsize=10)
-    poles_zeros.set_xscale("symlog", linthresh=1.0)
-    poles_zeros.set_yscale("symlog", linthresh=1.0)
+    points = np.concatenate([poles, zeros])
+    poles_zeros.set_xscale("symlog", linthresh=symlog_threshold(points.real))
+    poles_zeros.set_yscale("symlog", linthresh=symlog_threshold(points.imag))
     for axis in (magnitude, phase, poles_zeros):
         plain_log_labels(axis)
     poles_zeros.set_xlabel("real [1/s]")
