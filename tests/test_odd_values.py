@@ -53,7 +53,7 @@ def test_a_table_signal_from_a_fifo_or_device_is_refused_at_once(tmp_path):
         run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(RLC), "--input", f"E=table({path})",
                               "--t-end", "0.01"], capture_output=True, text=True, timeout=60)
         assert run.returncode == 2, run.stderr
-        assert run.stderr.splitlines() == [f"ehspcs-gen: error: signal 'table({path})': {path}: the table path is {what}, not a regular file"]
+        assert run.stderr.splitlines() == [f"ehspcs-gen: error: --input E: signal 'table({path})': {path}: the table path is {what}, not a regular file"]
 
 
 def test_ctrl_c_is_one_line_and_exit_130(monkeypatch, capsys):

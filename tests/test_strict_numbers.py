@@ -85,6 +85,8 @@ def test_each_place_a_number_is_written_refuses_in_one_line(argv, text, rlc, tmp
         code = exit_.code
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err and text in err, err
+    if "--input" in argv:
+        assert "--input E" in err
     assert not (tmp_path / "s.csv").exists()
 
 

@@ -191,5 +191,8 @@ def parse_inputs(items: list[str] | None, valid: tuple[str, ...]) -> dict[str, S
             raise SignalError(did_you_mean(name, valid, "input").summary())
         if name in signals:
             raise SignalError(f"--input {name}: given twice")
-        signals[name] = parse_signal(text)
+        try:
+            signals[name] = parse_signal(text)
+        except SignalError as exc:  # the option and the input it drives, then the signal's own message
+            raise SignalError(f"--input {name}: {exc.problems[0]}") from None
     return signals
