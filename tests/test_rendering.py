@@ -169,6 +169,7 @@ def _text_figure(canvas_of, colour: str, values):
         axis.plot([0, 1, 2], [0, value, 1], label=f"series {k % 2}")
         axis.set_title("the same title", color=colour if k else "black")
         label = axis.text(1.9, 0.5, "clipped at the right edge", clip_on=True)
+        axis.text(0.1, 0.6, "two lines\nof a text", fontsize=7 + k, family="serif" if k % 2 else "sans-serif")
         axis.legend(loc="upper left")
         axis.set_xlabel("t [s]")
         drawn.append(figure_png(figure, dpi=110))
@@ -226,3 +227,22 @@ def _shared_panels(gather: bool, seed: int):
 def test_gathered_x_ticks_of_upper_panels_draw_what_shared_ticks_draw(seed):
     """Oracle: the same panels with matplotlib's shared x ticks (the upper rows' labels hidden by sharing)."""
     assert np.array_equal(_shared_panels(True, seed), _shared_panels(False, seed))
+
+
+@pytest.mark.parametrize("size, family", [(7, "sans-serif"), (10, "serif"), (13.5, "monospace")])
+def test_font_height_metrics_lay_texts_out_as_matplotlib_does(size, family):
+    """Oracle: matplotlib's own layout of the same texts on its Agg canvas (which reads the font's tables for
+    every text): the same extents, one line and several."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from ehspcs_sym.report.rendering import new_canvas
+
+    extents = []
+    for canvas_of in (new_canvas, FigureCanvasAgg):
+        figure = Figure(figsize=(3, 2), dpi=110)
+        canvas_of(figure)
+        texts = [figure.text(0.1, 0.5, text, fontsize=size, family=family) for text in ("lp", "one\ntwo\nthree", "Ag")]
+        renderer = figure.canvas.get_renderer()
+        extents.append([t.get_window_extent(renderer).bounds for t in texts])
+    assert extents[0] == extents[1]
