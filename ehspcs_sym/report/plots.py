@@ -338,12 +338,27 @@ class LinearPlot:
         return linear_png(self.numeric, self.analysis)
 
 
+PZ_TICKS = 9
+"""At most about this many major ticks on a pole-zero axis (matplotlib's symlog locator gives up to 15: their
+labels ran into each other across the paper model's 17 decades)."""
+
+
 def symlog_threshold(values: np.ndarray) -> float:
-    """The linear range of a pole-zero axis: 1, or the smallest non-zero ``|value|`` when that is below 1, so
-    that no pole or zero off 0 lies inside it and the axis gets decade ticks (with 1 and every value within
-    it the axis had ticks only at its ends and 0, the end's label over the 0's)."""
+    """The linear range of a pole-zero axis: 1, or the decade at or below the smallest non-zero ``|value|`` when
+    that is below 1, so that no pole or zero off 0 lies inside it and the ticks of the decades either side of 0
+    sit at its ends (with 1 and every value within it the axis had ticks only at its ends and 0, the end's
+    label over the 0's)."""
     magnitudes = np.abs(values[np.isfinite(values) & (values != 0)])
-    return float(min(1.0, magnitudes.min())) if magnitudes.size else 1.0
+    return float(min(1.0, 10.0 ** np.floor(np.log10(magnitudes.min())))) if magnitudes.size else 1.0
+
+
+def pole_zero_scales(axes, points: np.ndarray) -> None:
+    """Symlog axes for the complex ``points``: the linear range by :func:`symlog_threshold`, drawn two decades
+    wide (the labels either side of 0 apart), at most about :data:`PZ_TICKS` decades labelled."""
+    axes.set_xscale("symlog", linthresh=symlog_threshold(points.real), linscale=2.0)
+    axes.set_yscale("symlog", linthresh=symlog_threshold(points.imag), linscale=2.0)
+    for axis in (axes.xaxis, axes.yaxis):
+        axis.get_major_locator().set_params(numticks=PZ_TICKS)  # every other decade when there are many
 
 
 def linear_png(numeric, analysis) -> bytes:
@@ -375,9 +390,7 @@ def linear_png(numeric, analysis) -> bytes:
     poles_zeros.axhline(0.0, color="black", linewidth=0.4)
     poles_zeros.axvline(0.0, color="black", linewidth=0.4)
     set_title(poles_zeros, "poles (x) and zeros (o)", fontsize=10)
-    points = np.concatenate([poles, zeros])
-    poles_zeros.set_xscale("symlog", linthresh=symlog_threshold(points.real))
-    poles_zeros.set_yscale("symlog", linthresh=symlog_threshold(points.imag))
+    pole_zero_scales(poles_zeros, np.concatenate([poles, zeros]))
     for axis in (magnitude, phase, poles_zeros):
         plain_log_labels(axis)
     poles_zeros.set_xlabel("real [1/s]")
