@@ -77,7 +77,7 @@ def test_the_paper_model_is_proved_and_its_refusals_keep_their_words(plain):
     assert not passes_exactly(plain, values, at={"P1": 1.0})  # away from zero the laws are evaluated
     for name, value, words in (("C_a", 0.0, "capacitance must be positive, got 0"),
                                ("R_p", -2.0, "resistance must be positive, got -2"),
-                               ("A", 0.0, "value 1/A = ")):
+                               ("A", 0.0, "value 1/A divides by zero")):
         problems = law_problems(plain, {name: value})
         assert not passes_exactly(plain, {**values, name: value})
         assert any(words in p for p in problems), problems
