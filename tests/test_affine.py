@@ -1,10 +1,13 @@
-"""Affine models (constant sources, output offsets): never the exact hold of A, B, C, D, which drops the constants.
+"""Affine models (constant sources, output offsets) on the exact zero-order hold with their constants.
 
+``dx/dt = A x + B u + c``, ``y = C x + D u + d``: the hold takes ``c`` as one more
+input held at 1 (``x+ = Phi x + Gamma u + c_h``) and adds ``d`` to the outputs.
 The oracles: closed forms (a capacitor charged through a resistor by a constant
-source), scipy's Radau at rtol 1e-10 on hand-written equations, and the exact
-affine zero-order hold ``x+ = Phi x + Gamma u + c_d`` with ``c_d`` from the
-block exponential of ``[[A, B, c], [0, 0, 0]]`` (the constant held as an input
-at 1), written here in numpy.
+2 V source, a mass on a spring and damper under gravity, a held weight's copper
+loss), scipy's Radau at rtol 1e-10 on hand-written equations, the generated
+Radau step, and the exact affine hold written here in numpy from an unbalanced
+``expm([[A, B, c], [0, 0, 0]] h)``.  The hold of ``A, B, C, D`` alone (the code
+before the constants were carried) gives 0 V, 0 m and 0 J on these models.
 """
 
 from __future__ import annotations
@@ -32,9 +35,29 @@ from tests.conftest import compile_text
 DATA = Path(__file__).parent / "data" / "affine"
 TEXTBOOK = Path(__file__).parent / "data" / "textbook"
 
+WEIGHTED_CUBIC_DAMPER = """
+format = "ehspcs-bondgraph/1"
+name = "cubic_weight"
+bonds = ["S -> j", "W -> j", "j -> m", "j -> d"]
+[parameters]
+m = 2.0
+c = 3.0
+W0 = 5.0
+[inputs]
+F = {}
+[elements]
+S = { kind = "Se", input = "F" }
+W = { kind = "Se", value = "W0" }
+j = { kind = "1" }
+m = { kind = "I", value = "m", state = "p" }
+d = { kind = "R", effort = "c*f(d) + f(d)**3" }
+[outputs]
+v = "f(j)"
+"""
+
 
 def _affine_hold(numeric, constant: np.ndarray, h: float):
-    """``(Phi, Gamma, c_d)`` of the exact hold with the constant rate ``c`` as an input held at 1."""
+    """``(Phi, Gamma, c_h)`` of the exact hold with the constant rate ``c`` as an input held at 1 (plain expm)."""
     n, m = numeric.B.shape
     block = np.zeros((n + m + 1, n + m + 1))
     block[:n, :n], block[:n, n:n + m], block[:n, -1] = numeric.A, numeric.B, constant
@@ -42,70 +65,94 @@ def _affine_hold(numeric, constant: np.ndarray, h: float):
     return transition[:n, :n], transition[:n, n:n + m], transition[:n, -1]
 
 
-def _offsets_only() -> str:
-    """The RLC of ``rlc_e0.toml`` without its constant source: only the outputs have constant terms."""
-    text = (DATA / "rlc_e0.toml").read_text()
-    return text.replace('"E0 -> j", ', "").replace('E0 = { kind = "Se", value = "V0" }\n', "").replace("V0 = 2.0\n", "")
-
-
-def test_constant_terms_name_the_sources_and_offsets():
-    """f(0, 0) and g(0, 0) symbolically: the RLC's constant source and output offsets, the gravity component on the
-    paper's model; none in the paper's model or the textbook RLC, which keep the exact hold."""
-    terms = constant_terms(compile_model(DATA / "rlc_e0.toml"))
-    assert terms.affine and [(n, str(v)) for n, v in terms.rates] == [("p_L", "V0")]
+def test_constant_terms_are_found_symbolically_and_evaluated():
+    """f(0, 0) and g(0, 0) symbolically (the RLC's source and output offsets, the gravity component), evaluated at
+    other values than the defaults; auto keeps the exact hold for a linear affine model and takes Radau for a
+    nonlinear one with a constant source; a constant that is not finite at the values is refused in one line."""
+    rlc = compile_model(DATA / "rlc_e0.toml")
+    terms = constant_terms(rlc)
     assert terms.describe() == "source E0 (V0), output voff (3/2), output vpar (R)"
-    offsets = constant_terms(compile_text(_offsets_only()))
-    assert not offsets.rates and offsets.describe() == "output voff (3/2), output vpar (R)"
+    vectors = terms.at(rlc, {**rlc.graph.parameter_values, "V0": 7.0, "R": 3.0})
+    assert vectors.rates.tolist() == [7.0, 0.0, 0.0] and vectors.outputs.tolist() == [0.0, 0.0, 1.5, 3.0]
     vertical = compile_model(DATA / "vert.toml")
     weight = constant_terms(vertical)
     assert weight.describe() == "source load_weight (load_M*load_g)" and [n for n, _ in weight.rates] == ["P4"]
-    assert plant_integrator("auto", linearise(vertical).linear, lambda: weight) == "radau"
-    with pytest.raises(AffineModelError, match=r"load_weight .*use --integrator radau"):
-        plant_integrator("zoh", True, lambda: weight)
+    assert plant_integrator("auto", linearise(vertical).linear) == "zoh"
+    nonlinear = compile_text(WEIGHTED_CUBIC_DAMPER)
+    assert constant_terms(nonlinear).affine and not linearise(nonlinear).linear
+    run = simulate_open_loop(nonlinear, {}, nonlinear.graph.parameter_values, OpenLoopOptions(0.5, 1e-2))
+    assert run.integrator == "radau"
     for plain in (compile_model(), compile_model(TEXTBOOK / "rlc.toml")):
         assert not constant_terms(plain).affine
-        assert plant_integrator("auto", True, lambda: constant_terms(plain)) == "zoh"
+    divided = compile_text((DATA / "rlc_e0.toml").read_text().replace('value = "V0"', 'value = "1/V0"'))
+    with pytest.raises(AffineModelError, match="not a finite real number"):
+        constant_terms(divided).at(divided, {**divided.graph.parameter_values, "V0": 0.0})
 
 
-def test_constant_source_charges_the_capacitor():
-    """RLC with E = 0 and a constant 2 V source: auto takes Radau and agrees with scipy Radau (rtol 1e-10) on the
-    hand equations dp/dt = V0 - R p/L - q/C, dq/dt = p/L; the capacitor charges to 2 V (the exact hold gave 0)."""
+def test_capacitor_charged_by_a_constant_source_closed_form():
+    """RC with a constant source: v = V0 (1 - exp(-t/(R C))), i = V0/R exp(-t/(R C)) at every sample to rounding,
+    at the default 2 V and at 5 V given at run time; the generated Radau step agrees to 1e-8 V."""
+    system = compile_model(DATA / "rc_v0.toml")
+    values = system.graph.parameter_values
+    tau = values["R"] * values["C"]
+    for volts in (2.0, 5.0):
+        run = simulate_open_loop(system, {}, {**values, "V0": volts}, OpenLoopOptions(1.0, 1e-3))
+        assert run.integrator == "zoh"
+        np.testing.assert_allclose(run.output("v"), volts * (1 - np.exp(-run.t / tau)), rtol=0, atol=1e-13 * volts)
+        np.testing.assert_allclose(run.output("i"), volts / values["R"] * np.exp(-run.t / tau), rtol=0, atol=1e-16 * volts)
+    radau = simulate_open_loop(system, {}, {**values, "V0": 5.0}, OpenLoopOptions(1.0, 1e-3, "radau"))
+    np.testing.assert_allclose(radau.output("v"), run.output("v"), rtol=0, atol=1e-8)
+
+
+def test_mass_on_a_spring_under_gravity():
+    """m x'' = -m g - b x' - k x from rest: the damped response x = x_inf (1 - exp(-z w t) (cos(w_d t) +
+    z w / w_d sin(w_d t))) settling at x_inf = -m g / k, at every sample to rounding; scipy Radau agrees."""
+    system = compile_model(DATA / "spring_g.toml")
+    values = system.graph.parameter_values
+    m, b, k, g = (values[n] for n in ("m", "b", "k", "g"))
+    run = simulate_open_loop(system, {"F": parse_signal("0")}, values, OpenLoopOptions(20.0, 1e-2, "zoh"))
+    natural, damping = np.sqrt(k / m), b / (2 * np.sqrt(k * m))
+    damped, settled = natural * np.sqrt(1 - damping**2), -m * g / k
+    t = run.t
+    expected = settled * (1 - np.exp(-damping * natural * t) * (np.cos(damped * t) + damping * natural / damped * np.sin(damped * t)))
+    np.testing.assert_allclose(run.output("x"), expected, rtol=0, atol=1e-14)
+    assert run.output("x")[-1] == pytest.approx(settled, rel=1e-8) and settled == pytest.approx(-0.0981)
+    oracle = solve_ivp(lambda _, z: [-m * g - b * z[0] / m - k * z[1], z[0] / m], (0, 20), [0.0, 0.0], method="Radau",
+                       t_eval=t, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(run.output("v"), oracle.y[0] / m, rtol=0, atol=1e-8)
+
+
+def test_rlc_with_offsets_against_scipy_radau(capsys):
+    """RLC with E = 0, a constant 2 V source and outputs with constant terms: auto takes the exact hold and agrees
+    with scipy Radau (rtol 1e-10) on dp/dt = V0 - R p/L - q/C, dq/dt = p/L; voff = e(C1) + 1.5 and
+    vpar = e(C1) + R keep their constants at every sample, also as simulate --integrator zoh prints them."""
     system = compile_model(DATA / "rlc_e0.toml")
     values = system.graph.parameter_values
     run = simulate_open_loop(system, {"E": parse_signal("0")}, values, OpenLoopOptions(1.0, 1e-3))
-    assert run.integrator == "radau"
+    assert run.integrator == "zoh"
     R, L, C, V0 = (values[k] for k in ("R", "L", "C", "V0"))
     oracle = solve_ivp(lambda t, x: [V0 - R * x[0] / L - x[1] / C, x[0] / L], (0, 1), [0.0, 0.0], method="Radau",
                        t_eval=run.t, rtol=1e-10, atol=1e-14)
-    np.testing.assert_allclose(run.output("vc"), oracle.y[1] / C, rtol=0, atol=1e-7 * V0)
-    np.testing.assert_allclose(run.output("i"), oracle.y[0] / L, rtol=0, atol=1e-7 * V0 / R)
-    assert abs(run.output("vc")[-1] - V0) < 1e-3 * V0
-    with pytest.raises(AffineModelError, match=r"source E0 \(V0\).*use --integrator radau"):
-        simulate_open_loop(system, {"E": parse_signal("0")}, values, OpenLoopOptions(1.0, 1e-3, "zoh"))
-
-
-def test_constant_flow_source_closed_form():
-    """Two capacitors on a node with a constant flow Q0 and a resistor: p = Q0 R (1 - exp(-t/(R (C0 + C1))))."""
-    system = compile_model(DATA / "twoC_q0.toml")
-    run = simulate_open_loop(system, {}, system.graph.parameter_values, OpenLoopOptions(20.0, 0.05))
-    assert run.integrator == "radau"
-    expected = 2.0 * (1 - np.exp(-run.t / 8.0))
-    np.testing.assert_allclose(run.output("p"), expected, rtol=0, atol=1e-8)
-    assert run.output("p")[-1] == pytest.approx(1.83583, abs=1e-5)
-
-
-def test_output_offsets_are_kept(capsys):
-    """voff = e(C1) + 1.5 and vpar = e(C1) + R keep their constants at every sample; zoh is refused in one line."""
-    system = compile_model(DATA / "rlc_e0.toml")
-    values = system.graph.parameter_values
-    run = simulate_open_loop(system, {"E": parse_signal("step(0, 1)")}, values, OpenLoopOptions(0.05, 1e-3))
-    assert run.integrator == "radau"
+    np.testing.assert_allclose(run.output("vc"), oracle.y[1] / C, rtol=0, atol=1e-8 * V0)
+    np.testing.assert_allclose(run.output("i"), oracle.y[0] / L, rtol=0, atol=1e-8 * V0 / R)
     np.testing.assert_allclose(run.output("voff") - run.output("vc"), 1.5, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(run.output("vpar") - run.output("vc"), values["R"], rtol=0, atol=1e-12)
-    assert main(["simulate", str(DATA / "rlc_e0.toml"), "--input", "E=1", "--t-end", "0.01", "--h", "1e-3", "--integrator", "zoh"]) == 2
+    np.testing.assert_allclose(run.output("vpar") - run.output("vc"), R, rtol=0, atol=1e-12)
+    assert main(["simulate", str(DATA / "rlc_e0.toml"), "--input", "E=0", "--t-end", "1", "--h", "1e-3", "--integrator", "zoh"]) == 0
     out, err = capsys.readouterr()
-    assert out == "" and err.count("\n") == 1
-    assert "(source E0 (V0), output voff (3/2), output vpar (R)); use --integrator radau" in err
+    assert "zoh plant" in out and f"voff = {run.output('voff')[-1]:.6g}" in out and "voff = 3.4" in out
+
+
+def test_paper_model_with_gravity_open_loop():
+    """The built-in model with the library's gravity load (100 kg) and no voltage: the piston sinks to
+    x = -7.87 mm at 0.05 s (as measured on the Radau step), the exact hold equal to the generated Radau to 1e-9."""
+    system = compile_model(DATA / "vert.toml")
+    values = system.graph.parameter_values
+    zoh, radau = (simulate_open_loop(system, {"U": parse_signal("0")}, values, OpenLoopOptions(0.05, 1e-4, i))
+                  for i in ("zoh", "radau"))
+    assert (zoh.integrator, radau.integrator) == ("zoh", "radau")
+    assert zoh.output("x")[-1] == pytest.approx(radau.output("x")[-1], rel=1e-9)
+    assert zoh.output("v")[-1] == pytest.approx(radau.output("v")[-1], rel=1e-9)
+    assert zoh.output("x")[-1] == pytest.approx(-7.872e-3, abs=1e-6)
 
 
 @pytest.fixture(scope="module")
@@ -114,48 +161,95 @@ def weighted_screw():
 
 
 def test_closed_loop_carries_the_weight(weighted_screw):
-    """The screw drive holding a 50 N weight in closed loop (hold, no load): it starts held still, the current
-    whose torque carries the weight through the lead (K_t i = Fg lead, lead in m/rad) and the states at rest
-    (the compiled f is 0 there); the C loop (auto: Radau) follows the Python controller on the exact affine hold
-    to 1e-6 of the largest state over a step of the command too; an explicit zoh is refused."""
+    """The screw drive holding a 50 N weight in closed loop: auto takes the exact hold with its constant; held
+    still from the start by the current whose torque carries the weight (K_t i = Fg lead); over a step of the
+    command the C loop equals the Python controller on the numpy affine hold to 1e-9 and the Radau loop to 1e-7
+    of each state's range."""
     system = weighted_screw
     values = system.graph.parameter_values
-    library = build_library(system)
     hold = simulate(system, scenario("hold").with_options(load=0.0, t_end=0.3), SimulateOptions())
-    assert hold.integrator == "radau"
+    assert hold.integrator == "zoh"
     held_current = values["Fg"] * values["lead"] / values["K_t"]
     assert hold.output("i")[0] == pytest.approx(held_current, rel=1e-9) and hold.output("i")[-1] == pytest.approx(held_current, rel=1e-9)
-    assert np.abs(library.rhs(hold.states[0], hold.inputs[0])).max() < 1e-9 * np.abs(library.rhs(hold.states[0], 0 * hold.inputs[0])).max()
+    assert np.abs(hold.output("x")).max() < 1e-12
     chosen = scenario("step").with_options(t_end=0.9)
-    trajectory = simulate(system, chosen, SimulateOptions())
+    trajectory = simulate(system, chosen, SimulateOptions(integrator="zoh"))
     numeric = linearise(system).numeric(values)
-    constant = library.rhs(np.zeros(len(system.states)), np.zeros(len(system.inputs)))
-    phi, gamma, c_d = _affine_hold(numeric, constant, chosen.h)
-    oracle = python_closed_loop(system, numeric, trajectory.design, chosen, lambda x, u: phi @ x + gamma @ u + c_d,
+    constant = build_library(system).rhs(np.zeros(len(system.states)), np.zeros(len(system.inputs)))
+    phi, gamma, c_h = _affine_hold(numeric, constant, chosen.h)
+    oracle = python_closed_loop(system, numeric, trajectory.design, chosen, lambda x, u: phi @ x + gamma @ u + c_h,
                                 start=trajectory.states[0])
     scale = np.abs(oracle).max(axis=0)
-    assert np.all(np.abs(trajectory.states - oracle) <= 1e-6 * scale)
-    with pytest.raises(AffineModelError, match=r"source Wg \(Fg\)"):
-        simulate(system, chosen, SimulateOptions(integrator="zoh"))
+    assert np.all(np.abs(trajectory.states - oracle) <= 1e-9 * scale)
+    radau = simulate(system, chosen, SimulateOptions(integrator="radau"))
+    assert np.all(np.abs(trajectory.states - radau.states) <= 1e-7 * scale)
+
+
+def test_the_loops_of_the_generated_c_add_the_offset(weighted_screw, tmp_path):
+    """The register loop (simulate's) and the general loop (rendered without it) take c_h from the loop settings
+    and give the same bits; without it (the transition of A, B alone) the piston moves."""
+    from ehspcs_sym.codegen import loop_context
+    from ehspcs_sym.codegen.build import CompiledModel, compile_shared
+    from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
+
+    system = weighted_screw
+    chosen = scenario("hold").with_options(load=0.0, t_end=0.05)
+    trajectory = simulate(system, chosen, SimulateOptions())
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(loop_context, "REGISTER_LIMIT", 0)
+        sources = render_library(system, CLibraryOptions(system.graph.name, "test"))
+    assert "_register_loop(" not in sources[f"{system.graph.name}_loop.c"]
+    general = CompiledModel(system, compile_shared(sources, tmp_path / f"lib{system.graph.name}.so"), system.graph.name)
+    numeric = linearise(system).numeric(system.graph.parameter_values)
+    transition = _affine_hold(numeric, trajectory.constants.rates, chosen.h)
+    x_index = system.output_names.index("x")
+    runs = []
+    for model in (build_library(system), general):
+        for kept in (transition, transition[:2]):
+            loop = model.closed_loop(trajectory.design, kept)
+            x = trajectory.states[0].copy()
+            runs.append((*loop.run(x, chosen.command(), chosen.loads()), x, bytes(loop.state)))
+    for a, b in zip(runs[0], runs[2]):
+        assert (a.tobytes() if isinstance(a, np.ndarray) else a) == (b.tobytes() if isinstance(b, np.ndarray) else b)
+    assert np.abs(trajectory.states - runs[0][0]).max() <= 1e-15 * np.abs(trajectory.states).max()  # simulate's c_h
+    assert np.abs(runs[0][2][:, x_index]).max() < 1e-12
+    assert abs(runs[1][2][-1, x_index]) > 1e-5 and abs(runs[3][2][-1, x_index]) > 1e-5  # held for a weight not there
 
 
 def test_energy_of_a_held_weight(weighted_screw):
-    """energy of the hold with load 0 (2 s): holding the weight still costs the copper loss R_a i^2 t with
-    K_t i = Fg lead, about 0.0127 J (the exact hold gave 0 J); nothing else dissipates, nothing is stored;
-    the balance closes."""
+    """energy of the hold with load 0 (2 s) on the exact hold: holding the weight still costs the copper loss
+    R_a i^2 t with K_t i = Fg lead, about 0.0127 J (0 J without the constant); nothing else, the balance closes to
+    rounding; the step's energies equal the Radau loop's own quadrature to 1e-9."""
     system = weighted_screw
     values = system.graph.parameter_values
-    chosen = scenario("hold").with_options(load=0.0)
-    trajectory = simulate(system, chosen, SimulateOptions())
-    report = analyse(system, trajectory, linearise(system).numeric(values))
-    assert report.integration == "radau" and abs(report.balance_residual) < 1e-9
-    copper = values["R_a"] * (values["Fg"] * values["lead"] / values["K_t"]) ** 2 * chosen.t_end
+    numeric = linearise(system).numeric(values)
+    report = analyse(system, simulate(system, scenario("hold").with_options(load=0.0), SimulateOptions()), numeric)
+    assert report.integration == "exact" and abs(report.balance_residual) < 1e-12
+    copper = values["R_a"] * (values["Fg"] * values["lead"] / values["K_t"]) ** 2 * 2.0
     assert report.energy_dissipated_J == pytest.approx(copper, rel=1e-9) and copper == pytest.approx(0.0127, rel=3e-3)
     assert report.energy_in_J == pytest.approx(copper, rel=1e-9) and abs(report.stored_change_J) < 1e-12 * copper
+    chosen = scenario("step").with_options(t_end=1.0)
+    exact, radau = (analyse(system, simulate(system, chosen, SimulateOptions(integrator=i)), numeric) for i in ("zoh", "radau"))
+    assert exact.integration == "exact" and abs(exact.balance_residual) < 1e-12
+    for key in ("energy_in_J", "energy_out_J", "energy_dissipated_J", "stored_change_J"):
+        assert getattr(exact, key) == pytest.approx(getattr(radau, key), rel=1e-9)
+
+
+def test_energy_of_the_paper_model_with_gravity():
+    """The built-in model with the gravity load, stepping +3 mm (1 s): the exact energies close the balance to 1e-8
+    (the constant source's power a cross term with the held 1) and equal the Radau loop's to 1e-8."""
+    system = compile_model(DATA / "vert.toml")
+    numeric = linearise(system).numeric(system.graph.parameter_values)
+    chosen = scenario("step").with_options(t_end=1.0)
+    exact, radau = (analyse(system, simulate(system, chosen, SimulateOptions(integrator=i)), numeric) for i in ("auto", "radau"))
+    assert exact.integration == "exact" and abs(exact.balance_residual) < 1e-8
+    for key in ("energy_in_J", "energy_dissipated_J", "stored_change_J"):
+        assert getattr(exact, key) == pytest.approx(getattr(radau, key), rel=1e-8)
 
 
 def test_scenario_sensitivity_refuses_an_affine_model(weighted_screw):
-    """The differentiated closed loop is the exact hold of A, B: refused for a model with a constant source."""
+    """The differentiated closed loop starts from the zero state: an affine model's run starts held at its rest
+    state, which the CasADi loop does not differentiate: refused, naming the constants."""
     from ehspcs_sym.analysis.linear import AnalysisError
     from ehspcs_sym.analysis.scenario_sensitivity import run_scenario_sensitivities
 

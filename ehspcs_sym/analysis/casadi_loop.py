@@ -234,9 +234,9 @@ def closed_loop_graph(system: SymbolicSystem, space: StateSpace, values: Mapping
     from ehspcs_sym.simulate.affine import constant_terms
 
     terms = constant_terms(system)
-    if terms.affine:  # the loop below is the exact hold of A, B alone: it would drop them
-        raise AnalysisError(f"closed-loop scenario sensitivities use the exact zero-order hold of A, B, which would drop "
-                            f"the model's constant terms ({terms.describe()}); simulate and energy run such a model by Radau")
+    if terms.affine:  # its run starts from the rest state, solved numerically: not differentiated here (docs/affine.md)
+        raise AnalysisError(f"closed-loop scenario sensitivities start from the zero state and do not differentiate the "
+                            f"rest state an affine model's run starts from (its constant terms: {terms.describe()})")
     n, m = len(system.states), len(system.inputs)
     vector = DesignVector.of(design)
     theta = casadi.SX.sym("theta", len(wrt))

@@ -15,7 +15,12 @@ quadratic form ``z^T Q z`` of ``z = [x; u]`` with ``dz/dt = M z`` on each
 interval, so its integral over an interval is ``z_k^T W z_k`` with ``W =
 integral of exp(M^T t) Q exp(M t)`` (Van Loan's block exponential, over a
 step small enough to be well conditioned, then doubled up to the sample
-time): the balance closes to rounding.  Summed over the run this is
+time): the balance closes to rounding.  On an affine plant
+(:mod:`~ehspcs_sym.simulate.affine`, ``dx/dt = A x + B u + c``) the constant is
+one more variable held at 1, ``z = [x; u; 1]`` with ``M = [[A, B, c], [0, 0,
+0]]``: a constant source's power ``V0 i`` is linear in ``x``, the cross term
+of ``x`` and that 1, so it too is a quadratic form of ``z`` and its integral as
+exact.  Summed over the run this is
 ``sum(Q * X)`` with ``X`` the integral of ``exp(M t) G exp(M^T t)`` and ``G``
 the Gram matrix of the samples (:func:`interval_gramian`), one block
 exponential for every power.  Plants advanced by the Radau IIA step have
@@ -41,7 +46,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.power_balance import balance_powers, source_powers
-from ehspcs_sym.simulate.integrators import augmented_generator, balance, squaring_plan
+from ehspcs_sym.simulate.integrators import augmented_generator, balance, held_transition, squaring_plan
 from ehspcs_sym.simulate.run import Trajectory
 
 
@@ -102,12 +107,14 @@ class EnergyTerms:
     parameters: tuple[sympy.Symbol, ...] = ()
     _forms: dict = field(default_factory=dict, compare=False, repr=False)  # power index -> its QuadraticForm, made on first use
 
-    def form(self, index: int) -> "QuadraticForm":
-        """Power ``index`` as a :class:`QuadraticForm` of ``z = [x; u]``, split on first use only (the exact path
-        needs every power's, the per-sample stage powers only the stages'; the Radau path's energies none)."""
-        if index not in self._forms:
-            self._forms[index] = quadratic_form(self.powers[index], self.variables, self.parameters)
-        return self._forms[index]
+    def form(self, index: int, homogeneous: bool = False) -> "QuadraticForm":
+        """Power ``index`` as a :class:`QuadraticForm` of ``z = [x; u]`` (``homogeneous``: of ``z = [x; u; 1]``,
+        an affine plant's), split on first use only (the exact path needs every power's, the per-sample stage
+        powers only the stages'; the Radau path's energies none)."""
+        key = (index, homogeneous)
+        if key not in self._forms:
+            self._forms[key] = quadratic_form(self.powers[index], self.variables, self.parameters, homogeneous)
+        return self._forms[key]
 
     @property
     def forms(self) -> tuple["QuadraticForm", ...]:
@@ -224,7 +231,8 @@ class QuadraticForm:
 
     ``rest`` holds the terms that are not quadratic in ``z = [x; u]`` (zero for a
     linear model's powers); ``P`` is a quadratic form for given values when
-    ``rest`` vanishes at them.
+    ``rest`` vanishes at them.  A homogeneous form (:func:`quadratic_form`) is one
+    of ``z = [x; u; 1]``: ``size`` counts the 1.
     """
 
     size: int
@@ -243,9 +251,15 @@ class QuadraticForm:
         return q
 
 
-def quadratic_form(expression: sympy.Expr, variables: Sequence[sympy.Symbol], parameters: Sequence[sympy.Symbol]) -> QuadraticForm:
-    """Split ``expression`` into its part quadratic in ``variables`` (coefficients in ``parameters``) and the rest."""
+def quadratic_form(expression: sympy.Expr, variables: Sequence[sympy.Symbol], parameters: Sequence[sympy.Symbol],
+                   homogeneous: bool = False) -> QuadraticForm:
+    """Split ``expression`` into its part quadratic in ``variables`` (coefficients in ``parameters``) and the rest.
+
+    ``homogeneous``: in ``variables`` and one more held at 1 (index ``len(variables)``), so that a term of degree 1
+    (``V0 i``) is a cross term with the 1 and a constant term the 1's square: every polynomial of degree at most 2.
+    """
     index = {v: i for i, v in enumerate(variables)}
+    unit = len(variables)
     cells: dict[tuple[int, int], sympy.Expr] = {}
     rest = []
     for term in sympy.Add.make_args(sympy.expand(expression)):
@@ -253,13 +267,13 @@ def quadratic_form(expression: sympy.Expr, variables: Sequence[sympy.Symbol], pa
         factors = [(v, powers[v]) for v in index if v in powers]
         degree = sum(p for _, p in factors) if all(p.is_Integer and p > 0 for _, p in factors) else 0
         coefficient = term / sympy.Mul(*(v**p for v, p in factors)) if factors else term
-        if degree != 2 or coefficient.has(*variables):
+        if not (degree == 2 or homogeneous and degree < 2 and (degree or not factors)) or coefficient.has(*variables):
             rest.append(term)
             continue
-        cell = tuple(sorted(index[v] for v, p in factors for _ in range(int(p))))
+        cell = tuple(sorted(index[v] for v, p in factors for _ in range(int(p)))) + (unit,) * (2 - degree)
         cells[cell] = cells.get(cell, sympy.Integer(0)) + coefficient
     function = sympy.lambdify(list(parameters), list(cells.values()), "math")
-    return QuadraticForm(len(variables), tuple(cells), function, sympy.Add(*rest))
+    return QuadraticForm(len(variables) + homogeneous, tuple(cells), function, sympy.Add(*rest))
 
 
 def interval_weights(generator: np.ndarray, forms: Sequence[np.ndarray], h: float) -> list[np.ndarray]:
@@ -411,16 +425,20 @@ def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, comp
     """
     h = trajectory.scenario.h
     if trajectory.integrator == "zoh":  # the exact path needs every power as a quadratic form at these values
-        nonlinear = any(form.rest != 0 for form in terms.forms)  # only then are the values needed as sympy numbers
+        constants = trajectory.constants
+        affine = constants is not None  # then z = [x; u; 1] and M = [[A, B, c], [0, 0, 0]]
+        all_forms = [terms.form(k, affine) for k in range(len(terms.powers))]
+        nonlinear = any(form.rest != 0 for form in all_forms)  # only then are the values needed as sympy numbers
         values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()} if nonlinear else {}
         parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
-        forms = [form.at(parameters, values) for form in terms.forms]
-        z = np.hstack([trajectory.states, trajectory.inputs])[:-1]  # interval k starts at row k
-        gramian = interval_gramian(augmented_generator(numeric), z.T @ z, h)  # one block exponential for every power
+        forms = [form.at(parameters, values) for form in all_forms]
+        z = np.hstack([trajectory.states, trajectory.inputs, np.ones((len(trajectory.t), int(affine)))])[:-1]  # interval k: row k
+        generator = augmented_generator(numeric, constants.rates if affine else None)
+        gramian = interval_gramian(generator, z.T @ z, h)  # one block exponential for every power
         energies = np.array([float(np.sum(q * gramian)) if q is not None else np.nan for q in forms])
         others = [k for k, q in enumerate(forms) if q is None]
         if others:
-            energies[others] = _gauss_energies(system, z, numeric, [terms.power_functions[k] for k in others], h)
+            energies[others] = _gauss_energies(system, z, generator, [terms.power_functions[k] for k in others], h)
         return energies, ["exact" if q is not None else "gauss-legendre" for q in forms]
     if trajectory.integrator == "radau":  # every power by the Radau step's own quadrature (energy_states.py)
         from ehspcs_sym.analysis.energy_states import logged_energies, radau_energies
@@ -435,29 +453,24 @@ def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, comp
             ["trapezoid"] * len(terms.powers))
 
 
-def _gauss_energies(system, z: np.ndarray, numeric, functions: Sequence[Callable], h: float) -> np.ndarray:
+def _gauss_energies(system, z: np.ndarray, generator: np.ndarray, functions: Sequence[Callable], h: float) -> np.ndarray:
     """The integrals of ``functions`` (powers as numpy functions of ``(z columns, parameters)``) over the run.
 
     Each interval ``[t_k, t_k + h)`` is cut into ``p`` equal pieces (``|M| h / 2``
     after balancing, at most :data:`MAX_GAUSS_PIECES`), and each piece is
     integrated by three-point Gauss-Legendre (exact for a polynomial of degree
     5 in t) at the states the exact transition gives there,
-    ``z(t_k + s) = exp(M s) z_k`` with the input held.
+    ``z(t_k + s) = exp(M s) z_k`` with the input held (``M``: ``generator``, an
+    affine plant's with the 1 as the last entry of ``z``, which the powers do not take).
     """
-    from ehspcs_sym.simulate.integrators import zero_order_hold
-
-    generator = augmented_generator(numeric)
-    n = numeric.A.shape[0]
+    width = len(system.states) + len(system.inputs)
     balanced, _ = balance(generator)
     pieces = int(min(MAX_GAUSS_PIECES, max(1, np.ceil(float(np.abs(balanced).sum(axis=1).max()) * h / 2))))
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     totals = np.zeros(len(functions))
     for piece in range(pieces):
         for node, weight in zip(GAUSS_NODES, GAUSS_WEIGHTS):
-            phi, gamma = zero_order_hold(numeric, (piece + node) * h / pieces)
-            transition = np.eye(generator.shape[0])
-            transition[:n, :n], transition[:n, n:] = phi, gamma
-            rows = z @ transition.T
+            rows = (z @ held_transition(generator, (piece + node) * h / pieces).T)[:, :width]
             for j, function in enumerate(functions):
                 values = np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],))
                 totals[j] += weight * h / pieces * float(np.sum(values))

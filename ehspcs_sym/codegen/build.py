@@ -427,7 +427,7 @@ def _loop_types(nx: int, nu: int):
         ("u_rest", ctypes.c_double), ("x_rest", ctypes.c_double),
         ("observer_phi", ctypes.c_double * 9), ("observer_gamma", ctypes.c_double * 12),
         *[(name, ctypes.c_double) for name in _LOOP_LIMITS],
-        ("phi_matrix", ctypes.c_void_p), ("gamma_matrix", ctypes.c_void_p),
+        ("phi_matrix", ctypes.c_void_p), ("gamma_matrix", ctypes.c_void_p), ("offset_vector", ctypes.c_void_p),
     ]})
     state = type("LoopState", (ctypes.Structure,), {"_fields_": [
         ("u", ctypes.c_double * max(nu, 1)), ("integral", ctypes.c_double), ("s", ctypes.c_double),
@@ -440,7 +440,9 @@ def _loop_types(nx: int, nu: int):
 class ClosedLoop:
     """One closed-loop run in the generated C, advanced in chunks (state carried between them)."""
 
-    def __init__(self, model: "CompiledModel", design, transition: tuple[np.ndarray, np.ndarray] | None):
+    def __init__(self, model: "CompiledModel", design, transition: tuple[np.ndarray, ...] | None):
+        """``transition``: ``(Phi, Gamma)`` of the exact hold, or ``(Phi, Gamma, c_h)`` of an affine plant's
+        ``x+ = Phi x + Gamma u + c_h``; None for the Radau step."""
         self.model = model
         Loop, State, size, step_init, self._run = model._loop_binding
         self.config, self.state = Loop(), State()
@@ -453,10 +455,13 @@ class ClosedLoop:
         if transition is not None:
             self._transition = tuple(np.asfortranarray(m, dtype=np.float64) for m in transition)  # column-major, kept alive
             shapes = tuple(m.shape for m in self._transition)
-            if shapes != ((model.nx, model.nx), (model.nx, model.nu)):
-                raise CodegenError(f"expected a transition (Phi, Gamma) of shapes {(model.nx, model.nx)} and "
-                                   f"{(model.nx, model.nu)}, got {shapes}")
-            self.config.phi_matrix, self.config.gamma_matrix = (m.ctypes.data for m in self._transition)
+            expected = ((model.nx, model.nx), (model.nx, model.nu), (model.nx,))
+            if shapes not in (expected[:2], expected):
+                raise CodegenError(f"expected a transition (Phi, Gamma) or (Phi, Gamma, c_h) of shapes "
+                                   f"{', '.join(map(str, expected))}, got {shapes}")
+            self.config.phi_matrix, self.config.gamma_matrix = (m.ctypes.data for m in self._transition[:2])
+            if len(self._transition) == 3:
+                self.config.offset_vector = self._transition[2].ctypes.data
         self.workspace = (ctypes.c_char * size)()
         step_init(self.workspace, design.h)
 

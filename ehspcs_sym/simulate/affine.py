@@ -1,32 +1,46 @@
 """The constant terms of a model that is linear but not homogeneous (an affine model).
 
 ``A, B, C, D`` (eq. (16)) are Jacobians: they describe ``dx/dt = A x + B u + c``,
-``y = C x + D u + y0`` only up to the constants ``c = f(0, 0)`` and
-``y0 = g(0, 0)``.  A constant effort or flow source (``Se``/``Sf`` with a
+``y = C x + D u + d`` only up to the constants ``c = f(0, 0)`` and
+``d = g(0, 0)``.  A constant effort or flow source (``Se``/``Sf`` with a
 ``value``, the library's ``gravity`` and ``constant_force``) puts a term in
-``c``; an output with a constant term (``e(C1) + 1.5``) puts one in ``y0``.
-The exact zero-order-hold transition ``x+ = Phi x + Gamma u`` and the exact
-energy quadrature on it know only ``A, B, C, D``: on an affine model they
-would drop those terms and give a silently wrong trajectory.  This module
-decides, symbolically and once per model structure, whether the constants
-are there (:func:`constant_terms`), and refuses the exact hold on such a
-model (:func:`refuse_exact_hold`); ``--integrator auto`` takes the Radau
-step instead (:func:`plant_integrator`), which integrates ``f`` itself.
+``c``; an output with a constant term (``e(C1) + 1.5``) puts one in ``d``.
+This module finds them symbolically, once per model structure
+(:func:`constant_terms`), and evaluates them at a run's values
+(:meth:`ConstantTerms.at`): the exact zero-order hold takes ``c`` as one more
+input held at 1 (:func:`~ehspcs_sym.simulate.integrators.affine_hold`) and adds
+``d`` to the outputs, so an affine model keeps the exact hold.  Which
+integrator a run takes is :func:`plant_integrator`'s.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
 import sympy
 
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
-from ehspcs_sym.graph import ElementKind
+from ehspcs_sym.graph import ElementKind, make_symbol
 
 
 class AffineModelError(EhspcsError):
-    """The exact zero-order hold was asked for a model with constant terms it would drop."""
+    """The constant terms of an affine model do not evaluate to finite numbers at a run's values."""
+
+
+@dataclass(frozen=True)
+class ConstantVectors:
+    """``c = f(0, 0)`` (one entry per state) and ``d = g(0, 0)`` (one per output) at one set of parameter values."""
+
+    rates: np.ndarray
+    outputs: np.ndarray
+
+    @property
+    def has_rates(self) -> bool:
+        """True when some state equation has a constant term (the hold then needs ``c``)."""
+        return bool(np.any(self.rates != 0))
 
 
 @dataclass(frozen=True)
@@ -63,6 +77,36 @@ class ConstantTerms:
             named = [f"the equation of d{name}/dt ({value})" for name, value in self.rates]
         return ", ".join(named + [f"output {name} ({value})" for name, value in self.outputs])
 
+    def at(self, system: SymbolicSystem, values: Mapping[str, float]) -> ConstantVectors:
+        """``c`` and ``d`` at the parameter ``values`` (every parameter of ``system`` by name).
+
+        Raises
+        ------
+        AffineModelError
+            When a constant term is not a finite number there (``1/V0`` at ``V0 = 0``).
+        """
+        table = {make_symbol(name): sympy.Float(value) for name, value in values.items()}
+        states = {s.name: i for i, s in enumerate(system.states)}
+        outputs = {name: j for j, name in enumerate(system.output_names)}
+        rates, offsets = np.zeros(len(states)), np.zeros(len(outputs))
+        for vector, index, terms in ((rates, states, self.rates), (offsets, outputs, self.outputs)):
+            for name, term in terms:
+                value = _number(term.xreplace(table))
+                if not np.isfinite(value):
+                    raise AffineModelError(f"the constant term {term} of {name} is not a finite real number at these "
+                                           f"values; check the parameter values")
+                vector[index[name]] = value
+        return ConstantVectors(rates, offsets)
+
+
+def _number(value: sympy.Expr) -> float:
+    """``value`` as a float; NaN for a symbol left over, a complex value or an infinity."""
+    try:
+        number = complex(value)
+    except (TypeError, ValueError):
+        return float("nan")
+    return number.real if number.imag == 0 else float("nan")
+
 
 def _constant(expression: sympy.Expr, zero: dict) -> sympy.Expr:
     """``expression`` at ``x = 0, u = 0``; 0 only when it is exactly zero (an undecided form counts as non-zero)."""
@@ -91,36 +135,12 @@ def constant_terms(system: SymbolicSystem) -> ConstantTerms:
     return ConstantTerms(rates, outputs, sources)
 
 
-def refuse_exact_hold(terms: ConstantTerms) -> None:
-    """Refuse the exact zero-order hold (and its exact energy quadrature) on an affine model.
+def plant_integrator(requested: str, linear: bool) -> str:
+    """The integrator a run takes: ``auto`` is ``zoh`` for a linear model (affine or not), else ``radau``.
 
-    Raises
-    ------
-    AffineModelError
-        Naming the constant terms that the transition of ``A, B, C, D`` would drop.
+    The exact hold carries an affine model's constants (:meth:`ConstantTerms.at`), so
+    whether a model is affine no longer decides the integrator; whether it is linear does.
     """
-    if terms.affine:
-        raise AffineModelError(
-            f"the exact zero-order-hold transition uses only A, B, C, D and would drop the model's constant terms "
-            f"({terms.describe()}); use --integrator radau (auto chooses it for such a model)"
-        )
-
-
-def plant_integrator(requested: str, linear: bool, terms_of) -> str:
-    """The integrator a run takes: ``auto`` is ``zoh`` for a linear model without constant terms, else ``radau``.
-
-    ``terms_of`` (a callable returning :class:`ConstantTerms`) is only called
-    when the exact hold is in question, so a nonlinear model never pays for it.
-
-    Raises
-    ------
-    AffineModelError
-        For an explicit ``zoh`` on an affine model.
-    """
-    if requested == "radau" or not linear:
-        return "radau" if requested == "auto" else requested
-    terms = terms_of()
-    if requested == "zoh":
-        refuse_exact_hold(terms)
-        return "zoh"
-    return "radau" if terms.affine else "zoh"
+    if requested == "auto":
+        return "zoh" if linear else "radau"
+    return requested

@@ -3,7 +3,10 @@
 * the generated Radau IIA step (any model; in the C library);
 * the exact zero-order-hold transition of a linear plant,
   ``x+ = Phi x + Gamma u`` with ``[[Phi, Gamma], [0, I]] = expm([[A, B], [0, 0]] h)``
-  (scipy), computed once per parameter set;
+  (scipy), computed once per parameter set; of an affine one
+  (``dx/dt = A x + B u + c``, :mod:`~ehspcs_sym.simulate.affine`) the constant is
+  one more input held at 1, ``x+ = Phi x + Gamma u + c_h`` with ``c_h`` the last
+  column of ``expm([[A, B, c], [0, 0, 0]] h)`` (Van Loan), as exact as the rest;
 * a reference for tests and benchmarks: CasADi's cvodes at tight tolerances over
   every sample interval, driven from Python with the Python controller.
 """
@@ -50,11 +53,19 @@ def squaring_plan(generator: np.ndarray, h: float) -> tuple[float, int]:
     return h / 2**doublings, doublings
 
 
-def augmented_generator(numeric: NumericStateSpace) -> np.ndarray:
-    """``M = [[A, B], [0, 0]]``: the flow of ``z = [x; u]`` with the input held."""
+def augmented_generator(numeric: NumericStateSpace, constant: np.ndarray | None = None) -> np.ndarray:
+    """``M = [[A, B], [0, 0]]``: the flow of ``z = [x; u]`` with the input held.
+
+    With ``constant`` (the ``c`` of an affine model's ``dx/dt = A x + B u + c``)
+    ``M = [[A, B, c], [0, 0, 0]]``, the flow of ``z = [x; u; 1]``: the constant
+    is one more input, held at 1.
+    """
     n, m = numeric.B.shape
-    generator = np.zeros((n + m, n + m))
-    generator[:n, :n], generator[:n, n:] = numeric.A, numeric.B
+    size = n + m + (constant is not None)
+    generator = np.zeros((size, size))
+    generator[:n, :n], generator[:n, n:n + m] = numeric.A, numeric.B
+    if constant is not None:
+        generator[:n, -1] = constant
     return generator
 
 
@@ -73,20 +84,39 @@ def balance(generator: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return generator * scaling[None, :] / scaling[:, None], scaling
 
 
-def zero_order_hold(numeric: NumericStateSpace, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(Phi, Gamma)`` of the exact transition over one sample of length ``h``.
+def held_transition(generator: np.ndarray, h: float) -> np.ndarray:
+    """``expm(M h)`` of an augmented generator (:func:`augmented_generator`), its first rows ``[Phi, Gamma(, c_h)]``.
 
     ``expm`` of the balanced generator on a short step, squared ``k`` times:
     the same sequence the energy analysis uses, so the two agree to rounding.
     """
-    n = numeric.A.shape[0]
-    balanced, scaling = balance(augmented_generator(numeric))
+    balanced, scaling = balance(generator)
     tau, doublings = squaring_plan(balanced, h)
     transition = expm(balanced * tau)
     for _ in range(doublings):
         transition = transition @ transition
-    transition = transition * scaling[:, None] / scaling[None, :]
+    return transition * scaling[:, None] / scaling[None, :]
+
+
+def zero_order_hold(numeric: NumericStateSpace, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(Phi, Gamma)`` of the exact transition over one sample of length ``h`` (:func:`held_transition`)."""
+    n = numeric.A.shape[0]
+    transition = held_transition(augmented_generator(numeric), h)
     return transition[:n, :n].copy(), transition[:n, n:].copy()
+
+
+def affine_hold(numeric: NumericStateSpace, constant: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(Phi, Gamma, c_h)`` of the exact transition ``x+ = Phi x + Gamma u + c_h`` of ``dx/dt = A x + B u + c``.
+
+    The constant ``c`` is an input held at 1 over the sample, so
+    ``c_h = integral_0^h exp(A s) ds c``, the last column of
+    ``expm([[A, B, c], [0, 0, 0]] h)`` (Van Loan's block exponential, by
+    :func:`held_transition`): exact like ``Phi`` and ``Gamma``, also where
+    ``A`` is singular (a weight on a free mass: ``c_h`` grows as ``h^2``).
+    """
+    n, m = numeric.B.shape
+    transition = held_transition(augmented_generator(numeric, np.asarray(constant, dtype=float)), h)
+    return transition[:n, :n].copy(), transition[:n, n:n + m].copy(), transition[:n, -1].copy()
 
 
 def cvodes_stepper(system: SymbolicSystem, h: float, rtol: float = 1e-12, atol: float = 1e-18):

@@ -2,12 +2,14 @@
 
 Each input is sampled at ``t_k = k h`` and held over ``[t_k, t_k+1)``
 (inputs not given are zero).  A linear model of at most
-:data:`~ehspcs_sym.codegen.c_functions.DENSE_LIMIT` states and without
-constant terms (:mod:`ehspcs_sym.simulate.affine`) advances by its exact
+:data:`~ehspcs_sym.codegen.c_functions.DENSE_LIMIT` states advances by its exact
 zero-order-hold transition ``x+ = Phi x + Gamma u``
 (:func:`ehspcs_sym.simulate.integrators.zero_order_hold`, on the balanced
-generator), so for inputs that are constant between samples (a step on the
-sample grid) the states at the samples are exact; a nonlinear, affine or larger one
+generator), an affine one (constant sources and output offsets,
+:mod:`ehspcs_sym.simulate.affine`) by ``x+ = Phi x + Gamma u + c_h`` with
+``y = C x + D u + d`` (:func:`~ehspcs_sym.simulate.integrators.affine_hold`),
+so for inputs that are constant between samples (a step on the
+sample grid) the states at the samples are exact; a nonlinear or larger one
 by the generated Radau IIA step of its C library (a sample whose Newton
 iteration fails is taken again in halves, down to ``h/1024``), whose Newton matrix is
 banded (reverse Cuthill-McKee order) above that size, so no dense
@@ -28,7 +30,7 @@ import numpy as np
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
-from ehspcs_sym.simulate.affine import constant_terms, plant_integrator
+from ehspcs_sym.simulate.affine import ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
 from ehspcs_sym.statespace import linearise
 
@@ -37,7 +39,7 @@ INTEGRATORS = ("auto", "zoh", "radau")
 
 @dataclass(frozen=True)
 class OpenLoopOptions:
-    """Duration and sample time [s] and the integrator (``auto``: zoh if linear without constant terms, else radau)."""
+    """Duration and sample time [s] and the integrator (``auto``: zoh if linear, affine or not, else radau)."""
 
     t_end: float = 2.0
     h: float = 1e-4
@@ -103,7 +105,7 @@ def simulate_open_loop(
     Raises
     ------
     EhspcsError
-        For bad times, an unknown integrator, zoh on a nonlinear or affine model, or a
+        For bad times, an unknown integrator, zoh on a nonlinear model, or a
         run that diverges (naming the time).
     """
     _check(options)
@@ -112,7 +114,7 @@ def simulate_open_loop(
         raise EhspcsError(f"--input {unknown[0]}: not an input (valid: {', '.join(system.inputs)})")
     space = linearise(system)
     small = len(system.states) <= DENSE_LIMIT
-    integrator = plant_integrator(options.integrator, space.linear and small, lambda: constant_terms(system))
+    integrator = plant_integrator(options.integrator, space.linear and small)
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
     if integrator == "zoh" and not small:
@@ -122,34 +124,41 @@ def simulate_open_loop(
     warn_aliased(signals, options.h)
     u = input_samples(system, signals, t)
     if integrator == "zoh":
-        states, outputs = _run_zoh(space.numeric(dict(parameters)), u, options.h)
+        constants = constant_terms(system).at(system, {**system.graph.parameter_values, **parameters})
+        states, outputs = _run_zoh(space.numeric(dict(parameters)), constants, u, options.h)
     else:
         states, outputs = _run_radau(system, parameters, u, t, options.h)
     return OpenLoopTrajectory(integrator, t, states, u, outputs, tuple(s.name for s in system.states),
                               system.inputs, system.output_names)
 
 
-def _run_zoh(numeric, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    from ehspcs_sym.simulate.integrators import zero_order_hold
+def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """States by ``x+ = Phi x + Gamma u (+ c_h)``, outputs ``C x + D u (+ d)``: the exact hold of an affine model too."""
+    from ehspcs_sym.simulate.integrators import affine_hold, zero_order_hold
 
     n = numeric.A.shape[0]
     states = np.zeros((len(u), n))
     if n:
         with np.errstate(over="raise", invalid="raise", divide="raise"):  # never numpy's warnings on stderr
             try:
-                phi, gamma = zero_order_hold(numeric, h)
+                if constants.has_rates:
+                    phi, gamma, offset = affine_hold(numeric, constants.rates, h)
+                else:
+                    (phi, gamma), offset = zero_order_hold(numeric, h), None
             except FloatingPointError as exc:
                 raise EhspcsError(
                     f"the exact zero-order-hold transition overflows or goes non-finite ({exc}) for these values "
                     f"(the largest |A| entry is {np.abs(numeric.A).max():.3g}); check the parameter values, or use --integrator radau"
                 ) from None
-        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(gamma))):
+        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(gamma)) and (offset is None or np.all(np.isfinite(offset)))):
             raise EhspcsError(f"the exact zero-order-hold transition is not finite for these values (the largest |A| entry is "
                               f"{np.abs(numeric.A).max():.3g}); check the parameter values, or use --integrator radau")
         for k in range(1, len(u)):
             states[k] = phi @ states[k - 1] + gamma @ u[k - 1]
+            if offset is not None:
+                states[k] += offset
     _finite(states, h)
-    return states, states @ numeric.C.T + u @ numeric.D.T
+    return states, states @ numeric.C.T + u @ numeric.D.T + constants.outputs
 
 
 def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray, h: float):

@@ -3,8 +3,9 @@
 :func:`simulate` compiles the model (once per content hash), designs the
 controller from the derived model, and runs the closed loop in C in chunks
 (a progress bar on a terminal); the plant advances by the exact
-zero-order-hold transition when it is linear without constant terms
-(:mod:`~ehspcs_sym.simulate.affine`), else by the generated Radau IIA step.  :func:`physics_warnings` says plainly when the drive cannot do
+zero-order-hold transition when it is linear, with the constant terms of an
+affine one (:mod:`~ehspcs_sym.simulate.affine`: ``x+ = Phi x + Gamma u + c_h``),
+else by the generated Radau IIA step.  :func:`physics_warnings` says plainly when the drive cannot do
 what the scenario asks.
 """
 
@@ -22,12 +23,12 @@ from ehspcs_sym.analysis.capability import Capability, CapabilityError, SteadyEq
 from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
-from ehspcs_sym.simulate.affine import ConstantTerms, constant_terms, plant_integrator
+from ehspcs_sym.simulate.affine import ConstantTerms, ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller
 from ehspcs_sym.simulate.health import LoopHealth, health_warnings, loop_health
 from ehspcs_sym.simulate.events import force_text, machine_events
-from ehspcs_sym.simulate.integrators import zero_order_hold
+from ehspcs_sym.simulate.integrators import affine_hold, zero_order_hold
 from ehspcs_sym.simulate.reduced import DesignError
 from ehspcs_sym.simulate.scenarios import Scenario
 from ehspcs_sym.statespace import NumericStateSpace, StateSpace, linearise
@@ -79,6 +80,7 @@ class Trajectory:
     warnings: tuple[str, ...] = field(default=())
     health: LoopHealth | None = None
     interval_energies: IntervalEnergies | None = None
+    constants: ConstantVectors | None = None  # c and d of an affine plant on the exact hold, at the run's values
 
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
@@ -158,6 +160,14 @@ class Plant:
         if "constant_terms" not in self.memo:
             self.memo["constant_terms"] = constant_terms(system)
         return self.memo["constant_terms"]
+
+    def constant_vectors(self, system: SymbolicSystem) -> ConstantVectors | None:
+        """The constant terms at ``system``'s values (:meth:`ConstantTerms.at`), once per value set; None without any."""
+        key = ("constants", _values_key(system))
+        if key not in self.memo:
+            terms = self.constant_terms(system)
+            self.memo[key] = terms.at(system, system.graph.parameter_values) if terms.affine else None
+        return self.memo[key]
 
     def rest_state(self, system: SymbolicSystem, position: float) -> dict[str, float]:
         """:func:`~ehspcs_sym.analysis.capability.rest_state` of ``system`` at ``position``, solved once per value set."""
@@ -250,11 +260,16 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         linearised = plant.linearised_at(system, point)
         numeric = plant.numeric(system, point)
         rest = (scenario.x_start, point["U"])
-    integrator = plant_integrator(options.integrator, space.linear, lambda: plant.constant_terms(system))
+    integrator = plant_integrator(options.integrator, space.linear)
     design = design_controller(system, numeric, options.controller, scenario.h, options.u_max, rest=rest)
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
-    transition = zero_order_hold(numeric, scenario.h) if integrator == "zoh" else None
+    constants = plant.constant_vectors(system) if integrator == "zoh" else None
+    transition = None
+    if constants is not None and constants.has_rates:  # the constant an input held at 1: x+ = Phi x + Gamma u + c_h
+        transition = affine_hold(numeric, constants.rates, scenario.h)
+    elif integrator == "zoh":
+        transition = zero_order_hold(numeric, scenario.h)
     library = plant.library
     library.set_parameters(**system.graph.parameter_values)
     loop = library.closed_loop(design, transition)
@@ -280,6 +295,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     trajectory = Trajectory(
         scenario, design, integrator, scenario.times(), states, inputs, outputs, x_ref,
         tuple(s.name for s in system.states), system.inputs, system.output_names, interval_energies=logged,
+        constants=constants,
     )
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
@@ -341,12 +357,5 @@ def _constant_rates(system: SymbolicSystem, constants: ConstantTerms | None) -> 
     """``(c, v0)`` of an affine model at ``system``'s values (None without constant terms)."""
     if constants is None or not constants.affine:
         return None
-    from ehspcs_sym.graph import make_symbol
-
-    values = {make_symbol(k): v for k, v in system.graph.parameter_values.items()}
-    index = {s.name: i for i, s in enumerate(system.states)}
-    rates = np.zeros(len(system.states))
-    for state, term in constants.rates:
-        rates[index[state]] = float(term.xreplace(values))
-    offset = sum(float(term.xreplace(values)) for output, term in constants.outputs if output == "v")
-    return rates, offset
+    vectors = constants.at(system, system.graph.parameter_values)
+    return vectors.rates, float(vectors.outputs[system.output_names.index("v")]) if "v" in system.output_names else 0.0
