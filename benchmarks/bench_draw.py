@@ -38,7 +38,7 @@ REPO = Path(__file__).resolve().parents[1]
 _DRAW = "\n".join((
     *PREAMBLE,
     "import json, pickle, time",
-    "from ehspcs_sym.report.plots import Painter",
+    "from ehspcs_sym.report.figures import Painter",
     "plots = pickle.loads(open(sys.argv[2], 'rb').read())",
     "assert 'matplotlib' not in sys.modules",
     "painter, out, times = Painter(), sys.argv[3], {'fresh': {}, 'warm': {}}",

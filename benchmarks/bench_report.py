@@ -121,11 +121,11 @@ def stage_breakdown() -> None:
 
     rig_column = report._rig_column
 
-    def rig_half():
+    def rig_half(*args):
         half[0] = "rig's half"
         began = time.process_time()
         try:
-            return rig_column()
+            return rig_column(*args)
         finally:
             spent["rig's half (total)"] += time.process_time() - began
             half[0] = "paper model's half"

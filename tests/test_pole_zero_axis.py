@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ehspcs_sym.report.plots import pole_zero_scales, symlog_threshold
+from ehspcs_sym.report.figures import pole_zero_scales, symlog_threshold
 from ehspcs_sym.report.rendering import plain_log_labels
 
 

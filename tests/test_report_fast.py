@@ -3,24 +3,23 @@
 Oracles: the stage powers of the steady rows against the model's own stage
 expressions evaluated by sympy at those rows, and against the samples of the
 whole run; the column decimation against a brute-force pass over every column
-and against the picture of every sample; the jobs shared with the worker
-against their values computed directly; a figure drawn on the last plot's
+and against the picture of every sample; the jobs served by the drawing
+process against their values computed directly; a figure drawn on the last plot's
 figure against a new figure, byte for byte."""
 
 from __future__ import annotations
 
 import os
-import time
 
 import numpy as np
 import pytest
 import sympy
 
 from ehspcs_sym.analysis.energy import energy_terms, power_samples, stage_power_rows
-from ehspcs_sym.errors import ModelError
+from ehspcs_sym.errors import EhspcsError, ModelError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.pipeline import compile_model
-from ehspcs_sym.report.parallel import Beside
+from ehspcs_sym.report.parallel import Beside, Drawer
 from ehspcs_sym.simulate.run import prepare_plant, simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
 
@@ -125,48 +124,79 @@ def test_the_decimated_line_draws_the_picture_of_every_sample():
     assert difference.max() <= 64 and (difference > 32).sum() <= 0.002 * difference.size
 
 
-# ------------------------------------------------------------------ jobs shared with the worker
+# ------------------------------------------------------------------ jobs served by the drawing process
 
 def _square_job(job):
     number, _ = job
+    if number == 999:
+        os._exit(3)
     if number < 0:
         raise ModelError(f"job {number}: refused")
     return os.getpid(), number * number
 
 
-def _half_with_jobs(count):
-    """A worker's half that hands out jobs of its own: its value is its pid."""
-    return os.getpid(), {f"own{k}": (100 + k, b"x" * 200_000) for k in range(count)}
+def _squares():
+    """What the drawer's worker prepares: the function that serves a job."""
+    return _square_job
+
+
+def _refused_preparation():
+    raise ModelError("model.toml: cannot prepare to draw")
+
+
+def _half_with_jobs(drawer, count):
+    """A worker's half that hands jobs of its own to the drawer: its pid and their keys."""
+    keys = [f"own{k}" for k in range(count)]
+    for k, key in enumerate(keys):
+        drawer.submit(key, (100 + k, b"x" * 200_000))
+    return os.getpid(), keys
 
 
 @pytest.mark.parametrize("fork", [True, False])
-def test_jobs_from_both_processes_are_all_done_once_with_their_values(fork):
-    """Oracle: the squares, by key, whichever process served each job (a 200 kB payload each, more than a pipe holds)."""
-    with Beside(_half_with_jobs, 3, fork=fork, serve=_square_job) as half:
-        for k in range(6):
-            half.submit(f"mine{k}", (k, b"y" * 200_000))
-        value = half.result()
-        done = half.job_results()
-    assert (value != os.getpid()) is fork
+def test_jobs_from_the_caller_and_its_worker_are_all_done_once_with_their_values(fork):
+    """Oracle: the squares, by key, from both processes, served in the drawer's own process when forked (a 200 kB
+    payload each, more than a pipe holds)."""
+    with Drawer(_squares, fork=fork) as drawer:
+        with Beside(_half_with_jobs, drawer, 3, fork=drawer.forked) as half:
+            for k in range(6):
+                drawer.submit(f"mine{k}", (k, b"y" * 200_000))
+            worker, theirs = half.result()
+        done = drawer.results(also=theirs)
+    assert (worker != os.getpid()) is fork
+    assert {pid != os.getpid() for pid, _ in done.values()} == {fork}
     assert {key: square for key, (_, square) in done.items()} == {**{f"mine{k}": k * k for k in range(6)},
                                                                    **{f"own{k}": (100 + k) ** 2 for k in range(3)}}
 
 
-def test_a_failed_job_in_the_worker_keeps_its_type_and_message():
+@pytest.mark.parametrize("fork", [True, False])
+def test_a_failed_job_keeps_its_type_and_message(fork):
     with pytest.raises(ModelError, match="job -2: refused"):
-        with Beside(_half_with_jobs, 0, fork=True, serve=_square_job) as half:
-            half.result()  # the worker's half is done: from now on it serves jobs
-            half.submit("bad", (-2, b""))
-            time.sleep(0.5)  # the caller leaves the job to the worker
-            half.job_results()
+        with Drawer(_squares, fork=fork) as drawer:
+            drawer.submit("good", (2, b""))
+            drawer.submit("bad", (-2, b""))
+            drawer.results()
+
+
+def test_a_failed_preparation_is_the_error_of_every_job():
+    with pytest.raises(ModelError, match="cannot prepare to draw"):
+        with Drawer(_refused_preparation, fork=True) as drawer:
+            drawer.submit("any", (1, b""))
+            drawer.results()
 
 
 def test_an_unpicklable_job_is_refused_where_it_is_submitted():
-    with Beside(_half_with_jobs, 0, fork=True, serve=_square_job) as half:
+    with Drawer(_squares, fork=True) as drawer:
         with pytest.raises(Exception, match="pickle"):
-            half.submit("lambda", (1, lambda: None))
-        half.result()
-        assert half.job_results() == {}
+            drawer.submit("lambda", (1, lambda: None))
+        drawer.submit("one", (1, b""))
+        assert {key: square for key, (_, square) in drawer.results().items() if key != "lambda"} == {"one": 1}
+
+
+def test_a_drawer_that_dies_is_an_error_naming_its_exit_code():
+    with pytest.raises(EhspcsError, match="exit code 3"):
+        with Drawer(_squares, fork=True) as drawer:
+            drawer.submit("exit", (999, b""))  # the worker ends without answering
+            drawer.results()
 
 
 # ------------------------------------------------------------------ figures drawn on the figure of the last plot
@@ -194,7 +224,7 @@ def _panels(seed, count):
 def test_a_figure_drawn_on_the_last_plots_figure_is_the_same_as_on_a_new_one():
     """Oracle: each plot drawn on a new figure.  One painter draws them in an order that changes the number of
     stages, the paper's bars, the scale and the panels, forwards and backwards: the same PNG bytes."""
-    from ehspcs_sym.report.plots import Painter
+    from ehspcs_sym.report.figures import Painter
 
     plots = [_energy(1, 4, True), _energy(2, 3, False), _panels(4, 3), _panels(5, 3)]
     fresh = [plot.png() for plot in plots]

@@ -104,6 +104,27 @@ def test_a_nonlinear_plant_starts_from_the_rest_state_to_the_last_bit():
     assert (shared.numeric(values).A == linearise(rig, at=point).numeric(values).A).all()
 
 
+def test_the_holds_of_one_value_set_decide_their_creep_on_one_set_of_exact_matrices():
+    """The rig's holds at three loads share one rest point: its 60 and 90 digit matrices are made once, and
+    they give the DC gains the matrices made afresh give (the oracle: what each hold made before)."""
+    from ehspcs_sym.analysis.operating_point import Linearisation
+    from ehspcs_sym.simulate.run import Plant
+    from ehspcs_sym.statespace import linearise
+
+    rig = compile_model("ehspcs_rig")
+    plant = Plant(linearise(rig), library=None)
+    point = plant.rest_state(rig, 0.0)
+    space, numeric = plant.linearised_at(rig, point), plant.numeric(rig, point)
+    shared = plant.exact_matrices(rig, point, space, numeric)
+    assert plant.exact_matrices(rig, dict(point), space, numeric) is shared
+    fresh = Linearisation(rig, space, numeric, rig.graph.parameter_values).exact
+    assert shared is not fresh and type(shared) is type(fresh)
+    u, v = numeric.inputs.index("U"), numeric.outputs.index("v")
+    assert shared.dc_gain(u, v) == fresh.dc_gain(u, v)
+    other = with_parameter_values(rig, {"R_w": 2 * rig.graph.parameter_values["R_w"]})
+    assert plant.exact_matrices(other, point, space, plant.numeric(other, point)) is not shared  # other values: their own
+
+
 def _steps_one_by_one(sizes, h):
     """The oracle: walk the steps sample by sample, as the replay's sizes were read before."""
     counts, position = [], 0

@@ -27,7 +27,7 @@ from ehspcs_sym.report.tables import modes_table
 @dataclass(frozen=True)
 class ReportSections:
     """Markdown text of the sections and the files it links to (name -> content), the figures among them as
-    what they draw (name -> :class:`~ehspcs_sym.report.plots.LinearPlot`, drawn by the caller)."""
+    what they draw (name -> :class:`~ehspcs_sym.report.figures.LinearPlot`, drawn by the caller)."""
 
     markdown: str
     files: dict[str, str | bytes]
@@ -63,7 +63,7 @@ def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float)
 
 def model_report_sections(point: Linearisation, options: AnalysisOptions = AnalysisOptions(), level: int = 2) -> ReportSections:
     """The generic sections for the linearised model ``point``."""
-    from ehspcs_sym.report.plots import LinearPlot, step_times
+    from ehspcs_sym.report.plots import linear_plot, step_times
 
     system = point.system
     heading = "#" * level
@@ -83,7 +83,7 @@ def model_report_sections(point: Linearisation, options: AnalysisOptions = Analy
     parts.append(f"{heading} Modes\n\n" + modes_table(analysis))
     if analysis.frequency_response is not None:
         response = analysis.frequency_response
-        plots["linear.png"] = LinearPlot(point.numeric, analysis)
+        plots["linear.png"] = linear_plot(point.numeric, analysis)
         gain = (analysis.dc_gain_note or "infinite") if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
         parts.append(f"{heading} Bode and step response\n\n![Bode, poles and zeros, step](linear.png)\n\n"
                      f"`{response.input}` -> `{response.output}`: DC gain {gain}, "

@@ -1,4 +1,4 @@
-"""One independent piece of the report computed in a forked worker process while the caller goes on.
+"""Pieces of the report computed in forked worker processes while the caller goes on.
 
 The report's runs fall into two halves that share nothing but imports: the
 rig (``ehspcs_rig``, a nonlinear plant whose Radau loop and energy replay are
@@ -12,7 +12,13 @@ Where a second process cannot pay (one CPU, a busy machine, no ``fork``, or
 inside a daemon worker) the function is simply called when its result is
 asked for.
 
-A failure in the child is raised in the caller as it was raised (an
+Its figures are drawn by a third process, the :class:`Drawer`, forked before
+the report's heavy imports: it imports matplotlib (a third of a second) on
+the CPU those imports leave idle, and draws each figure as it is handed one,
+from the caller or the rig's worker, while both still compute.  Where the
+rig's half runs in the caller, so are the figures drawn.
+
+A failure in a child is raised in the caller as it was raised (an
 :class:`~ehspcs_sym.errors.EhspcsError` keeps its type and message); a child
 that dies without answering is an ``EhspcsError`` naming its exit code,
 except on Ctrl-C, which reaches both and is raised in the caller as
@@ -85,146 +91,170 @@ def _next_job(jobs, caller: int) -> bytes:
                 return _STOP
 
 
-def _child(results, jobs, function: Callable[..., Any], args: tuple, serve: Callable[[Any], Any] | None, caller: int) -> None:
-    """The worker: ``function(*args)``, its value sent as ``("value", count, status, value)``; with ``serve``, the
-    function's own jobs queued first (``count`` of them), then jobs served until the end of the queue, each
-    answered ``("job", key, status, value)``."""
-    status, value = _outcome(lambda: function(*args))
-    own = {}
-    if status == "ok" and serve is not None:
-        value, own = value
-        for key, job in own.items():
-            jobs.put(pickle.dumps((key, job), protocol=pickle.HIGHEST_PROTOCOL))
-    results.put(_pickled(("value", len(own), status, value)))
-    while serve is not None and status == "ok" and (item := _next_job(jobs, caller)) != _STOP:
-        key, job = pickle.loads(item)
-        results.put(_pickled(("job", key, *_outcome(lambda: serve(job)))))
+def _child(results, function: Callable[..., Any], args: tuple) -> None:
+    """The worker of :class:`Beside`: ``function(*args)``, its value sent as ``(status, value)``."""
+    results.put(_pickled(_outcome(lambda: function(*args))))
     results.close()
     results.join_thread()  # everything sent before the worker ends
+
+
+def _died(process, what: str) -> EhspcsError:
+    """The error of a worker that ended without answering (``KeyboardInterrupt`` raised for Ctrl-C)."""
+    process.join()
+    code = process.exitcode
+    if code in (130, -signal.SIGINT):  # Ctrl-C reached the worker: the caller was interrupted too
+        raise KeyboardInterrupt from None
+    return EhspcsError(f"a worker process of the report ended without {what} (exit code {code})")
+
+
+def _ended(process, *channels) -> None:
+    """``process`` ended (if it still runs) and its queues let go, nothing left to send."""
+    if process.is_alive():
+        process.terminate()
+    process.join()
+    for channel in channels:
+        channel.cancel_join_thread()
+        channel.close()
 
 
 class Beside:
     """``function(*args)`` started in a forked worker now, its value taken by :meth:`result`
     (``fork``: True or False to decide, None to fork when :func:`parallel_pays`).
 
-    With ``serve`` (a function of one job, e.g. drawing a figure), jobs are
-    shared between the two processes: ``function`` returns ``(value, jobs)``
-    (a dict of jobs by key, queued where they were made), :meth:`submit`
-    queues the caller's, the worker serves jobs once ``function`` is done
-    and the caller does too while it waits in :meth:`result` and
-    :meth:`job_results`, so whichever process is free takes the next one.
-    Without a worker each job is served in the caller.  Jobs and their
-    values must pickle (they are pickled where they are made, so a failure
-    is raised there).
-
     Use as a context manager: leaving the block early (an error in the
     caller) ends the worker.
     """
 
-    def __init__(self, function: Callable[..., Any], *args: Any, fork: bool | None = None,
-                 serve: Callable[[Any], Any] | None = None):
-        self._call, self._serve = (function, args), serve
+    def __init__(self, function: Callable[..., Any], *args: Any, fork: bool | None = None):
+        self._call = (function, args)
         self._process = None
         self._value: tuple[str, Any] | None = None
-        self._done: dict = {}
-        self._expected = 0  # jobs whose values are owed: the caller's, then the worker's as it says how many
         if (parallel_pays() if fork is None else fork and can_fork()):
             context = multiprocessing.get_context("fork")
-            self._results, self._jobs = context.Queue(), context.Queue()
-            self._process = context.Process(target=_child, args=(self._results, self._jobs, function, args, serve, os.getpid()),
-                                            daemon=True)
+            self._results = context.Queue()
+            self._process = context.Process(target=_child, args=(self._results, function, args), daemon=True)
             self._process.start()
-
-    def submit(self, key: Any, job: Any) -> None:
-        """A job for ``serve``, done by whichever process is free (here at once without a worker)."""
-        if self._process is None:
-            self._done[key] = self._serve(job)
-            return
-        self._jobs.put(pickle.dumps((key, job), protocol=pickle.HIGHEST_PROTOCOL))
-        self._expected += 1
 
     def result(self) -> Any:
         """The function's value (computed here if no worker was started); raises what the function raised."""
         if self._process is None and self._value is None:
             function, args = self._call
-            value = function(*args)
-            if self._serve is not None:
-                value, own = value
-                for key, job in own.items():
-                    self.submit(key, job)
-            self._value = ("ok", value)
+            self._value = ("ok", function(*args))
         while self._value is None:
-            self._step()
+            try:
+                self._value = pickle.loads(self._results.get(timeout=_POLL_S))
+            except queue.Empty:
+                if not self._process.is_alive() and self._results.empty():
+                    error = _died(self._process, "its result")
+                    self._end()
+                    raise error from None
+        if self._process is not None:
+            self._process.join()
+            self._process = None
         status, value = self._value
         if status == "error":
-            self._end()
             raise value
         return value
 
-    def job_results(self) -> dict:
-        """Every job's value by key, the caller serving jobs until all are done; raises what a job raised."""
-        self.result()
-        while self._process is not None and len(self._done) < self._expected:
-            self._step()
-        if self._process is not None:
-            self._jobs.put(_STOP)
-            self._process.join()
-            self._process = None
-        return self._done
-
-    def _step(self) -> None:
-        """Take the worker's next message; if there is none, serve one queued job here, or wait a little."""
-        try:
-            message = pickle.loads(self._results.get(timeout=0 if self._serve else _POLL_S))
-        except queue.Empty:
-            message = None
-        if message is not None:
-            self._take(message)
-            return
-        if self._serve is not None:
-            try:
-                key, job = pickle.loads(self._jobs.get(timeout=_POLL_S))
-            except queue.Empty:
-                pass
-            else:
-                self._done[key] = self._serve(job)
-                return
-        if not self._process.is_alive() and self._results.empty():
-            self._died()
-
-    def _take(self, message: tuple) -> None:
-        if message[0] == "value":
-            _, count, status, value = message
-            self._value, self._expected = (status, value), self._expected + count
-            return
-        _, key, status, value = message
-        if status == "error":
-            self._end()
-            raise value
-        self._done[key] = value
-
-    def _died(self) -> None:
-        self._process.join()
-        code = self._process.exitcode
-        self._end()
-        if code in (130, -signal.SIGINT):  # Ctrl-C reached the worker: the caller was interrupted too
-            raise KeyboardInterrupt from None
-        raise EhspcsError(f"a worker process of the report ended without its result (exit code {code})") from None
-
     def _end(self) -> None:
-        """The worker ended (if it still runs) and the queues let go, nothing left to send."""
-        if self._process is None:
-            return
-        if self._process.is_alive():
-            self._process.terminate()
-        self._process.join()
-        for channel in (self._results, self._jobs):
-            channel.cancel_join_thread()
-            channel.close()
-        self._process = None
+        if self._process is not None:
+            _ended(self._process, self._results)
+            self._process = None
 
     def __enter__(self) -> "Beside":
         return self
 
     def __exit__(self, *exc_info) -> None:
         self._end()  # the caller failed before asking: the worker's work is not wanted
+
+
+def _drawing(jobs, results, prepare: Callable[[], Callable[[Any], Any]], caller: int) -> None:
+    """The worker of :class:`Drawer`: ``serve = prepare()``, then each job answered ``(key, status, value)``
+    until the end of the queue (every job answered with ``prepare``'s error if it failed)."""
+    try:
+        status, serve = _outcome(prepare)
+        while (item := _next_job(jobs, caller)) != _STOP:
+            key, job = pickle.loads(item)
+            results.put(_pickled((key, *(_outcome(lambda: serve(job)) if status == "ok" else (status, serve)))))
+        results.close()
+        results.join_thread()  # every answer sent before the worker ends
+    except KeyboardInterrupt:  # Ctrl-C while waiting for a job: the caller says so, in one line
+        os._exit(130)
+
+
+class Drawer:
+    """Jobs served in a forked worker of their own, started now (``fork``), or in the caller.
+
+    ``prepare`` runs in the worker as soon as it starts and returns the
+    function that serves a job (:func:`~ehspcs_sym.report.figures.prepared_painter`:
+    matplotlib imported, a painter that draws a figure to PNG bytes): while
+    the caller imports and computes, the worker gets ready and then serves
+    each job as it comes.  :meth:`submit` may be called from the caller and
+    from any process forked from it after the drawer started (the rig's
+    :class:`Beside` worker); :meth:`results` waits in the caller for the
+    values of the keys it names.  Without a worker each job is served in the
+    caller as it is submitted.  Jobs and their values must pickle (they are
+    pickled where they are made, so a failure is raised there).
+
+    Use as a context manager: leaving the block ends the worker.
+    """
+
+    def __init__(self, prepare: Callable[[], Callable[[Any], Any]], fork: bool):
+        self._prepare, self._serve = prepare, None
+        self._process = None
+        self._done: dict = {}
+        self._submitted: list = []  # the keys of the jobs submitted by this process
+        if fork and can_fork():
+            context = multiprocessing.get_context("fork")
+            self._jobs, self._results = context.Queue(), context.Queue()
+            self._process = context.Process(target=_drawing, args=(self._jobs, self._results, prepare, os.getpid()),
+                                            daemon=True)
+            self._process.start()
+
+    @property
+    def forked(self) -> bool:
+        """True when the jobs are served in a worker (a process forked from the caller may submit them too)."""
+        return self._process is not None
+
+    def submit(self, key: Any, job: Any) -> None:
+        """A job for the worker (served here at once without one)."""
+        if self._process is None:
+            self._serve = self._serve or self._prepare()
+            self._done[key] = self._serve(job)
+        else:
+            self._jobs.put(pickle.dumps((key, job), protocol=pickle.HIGHEST_PROTOCOL))
+        self._submitted.append(key)
+
+    def results(self, also=()) -> dict:
+        """The values of every job this process submitted and of the keys ``also`` (submitted by a process forked
+        from it), by key, waiting for them; raises what a job raised."""
+        keys = [*self._submitted, *also]
+        while any(key not in self._done for key in keys):
+            try:
+                key, status, value = pickle.loads(self._results.get(timeout=_POLL_S))
+            except queue.Empty:
+                if not self._process.is_alive() and self._results.empty():
+                    error = _died(self._process, "drawing every figure")
+                    self._end()
+                    raise error from None
+                continue
+            if status == "error":
+                self._end()
+                raise value
+            self._done[key] = value
+        return {key: self._done[key] for key in keys}
+
+    def _end(self, wait: float = 0.0) -> None:
+        """The worker told to end, given ``wait`` seconds to do so, then ended (if it still runs)."""
+        if self._process is not None:
+            if wait and self._process.is_alive():
+                self._jobs.put(_STOP)
+                self._process.join(wait)
+            _ended(self._process, self._jobs, self._results)
+            self._process = None
+
+    def __enter__(self) -> "Drawer":
+        return self
+
+    def __exit__(self, exc_type, *exc_info) -> None:
+        self._end(wait=1.0 if exc_type is None else 0.0)  # after an error in the caller its figures are not wanted

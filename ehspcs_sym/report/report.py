@@ -24,8 +24,10 @@ from ehspcs_sym.pipeline import compile_model, with_parameter_values
 from ehspcs_sym.files import write_tree
 from ehspcs_sym.analysis.operating_point import linearise_at
 from ehspcs_sym.report.model_report import model_report_sections
-from ehspcs_sym.report.parallel import Beside
-from ehspcs_sym.report.plots import Painter, energy_plot, fig8_signals, panels_plot
+from ehspcs_sym.report import parallel
+from ehspcs_sym.report.figures import prepared_painter
+from ehspcs_sym.report.parallel import Beside, Drawer
+from ehspcs_sym.report.plots import energy_plot, fig8_signals, panels_plot
 from ehspcs_sym.report.readings import Reading, readings
 from ehspcs_sym.codegen.build import structure_digest
 from ehspcs_sym.collection import paused_collection
@@ -101,7 +103,7 @@ class _Runs:
 
 def _figures(runs: _Runs, system, scenario, label: str, parameter_set: str = "Table 1 (as printed)") -> tuple[Run, dict]:
     """The run and what its figures draw, by file name: the energy figure, and the Fig. 8 analogue of a step
-    (drawn by a :class:`~ehspcs_sym.report.plots.Painter` wherever a CPU is free)."""
+    (drawn by a :class:`~ehspcs_sym.report.figures.Painter`, in the drawing process where there is one)."""
     trajectory, energy = runs.run(system, scenario)
     plant, _ = runs.shared(system)
     paper_model = system.graph.name == "ehspcs" and parameter_set == "Table 1 (as printed)"  # compare only the paper's model
@@ -114,11 +116,11 @@ def _figures(runs: _Runs, system, scenario, label: str, parameter_set: str = "Ta
     return Run(label, trajectory, energy), plots
 
 
-def _run(runs: _Runs, system, scenario, label: str, drawing: Beside, parameter_set: str = "Table 1 (as printed)") -> Run:
-    """The run, its figures handed to ``drawing``."""
+def _run(runs: _Runs, system, scenario, label: str, drawer: Drawer, parameter_set: str = "Table 1 (as printed)") -> Run:
+    """The run, its figures handed to ``drawer``."""
     run, plots = _figures(runs, system, scenario, label, parameter_set)
     for name, plot in plots.items():
-        drawing.submit(name, plot)
+        drawer.submit(name, plot)
     return run
 
 
@@ -299,31 +301,35 @@ def write_report(out: Path) -> Path:
 
 
 @paused_collection()
-def report_files() -> dict[str, bytes | str]:
+def report_files(drawer: Drawer | None = None) -> dict[str, bytes | str]:
     """Run everything: the report's files by name, ``report.md`` and its figures.
 
     The rig's half (which shares no run with the paper model's) is computed in
-    a worker beside this process where a CPU is free for it
-    (:mod:`ehspcs_sym.report.parallel`); the figures of both halves are drawn
-    by whichever process is free.  The cyclic garbage collector is paused
-    throughout, in the worker too (it inherits the state): its walks of the
+    a worker beside this process where a CPU is free for it, and the figures
+    of both halves are drawn by ``drawer`` as each is made
+    (:mod:`ehspcs_sym.report.parallel`; without one, a drawer forked here
+    when the rig's worker is).  The cyclic garbage collector is paused
+    throughout, in the workers too (they inherit the state): its walks of the
     heap took about 8 % of the report's CPU, and what it would have freed is
     about 11 MB (peak resident 358 MB against 347 MB).
     """
-    with Beside(_rig_column, serve=Painter()) as drawing:  # each process keeps its figures to draw the next on
+    if drawer is None:
+        with Drawer(prepared_painter, fork=parallel.parallel_pays()) as drawer:
+            return report_files(drawer)
+    with Beside(_rig_column, drawer, fork=drawer.forked) as rig:
         runs = _Runs()
         system = runs.system()
         sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
         for name, plot in sections.plots.items():  # the longest figure first: queued early, it is not the last one drawn
-            drawing.submit(name, plot)
-        step = _run(runs, system, SCENARIOS["step"], "step", drawing)
-        holds = [_run(runs, system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", drawing) for load in HOLD_LOADS]
+            drawer.submit(name, plot)
+        step = _run(runs, system, SCENARIOS["step"], "step", drawer)
+        holds = [_run(runs, system, SCENARIOS["hold"].with_options(load=load), f"hold_{load / 1e3:.0f}kN", drawer) for load in HOLD_LOADS]
         fit = fit_table2(system, TABLE2)
         fitted = runs.system(fit.values)
-        refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", drawing) for load in HOLD_LOADS]
+        refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", drawer) for load in HOLD_LOADS]
         study = [_reading_runs(runs, reading) for reading in readings()]
-        rig_step, rig_study = drawing.result()
-        files: dict[str, bytes | str] = dict(sorted(drawing.job_results().items()))  # one order, whoever drew what
+        rig_step, rig_study, rig_figures = rig.result()
+    files: dict[str, bytes | str] = dict(sorted(drawer.results(also=rig_figures).items()))  # one order, whoever drew what
     study.append(rig_study)
     text = _compose(system, step, holds, fit, refit, study) + _rig_section(rig_step)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
@@ -331,13 +337,15 @@ def report_files() -> dict[str, bytes | str]:
     return files
 
 
-def _rig_column() -> tuple[tuple[Run, ReadingRuns], dict]:
-    """The rig's half of the report, which shares no run with the paper model's: its step with what its figures
-    draw, and its column of the reproduction study."""
+def _rig_column(drawer: Drawer) -> tuple[Run, ReadingRuns, tuple[str, ...]]:
+    """The rig's half of the report, which shares no run with the paper model's: its step, its column of the
+    reproduction study, and the names of its figures (handed to ``drawer`` as soon as the step has run)."""
     runs = _Runs()
     rig = runs.system(None, RIG.model)
     step, plots = _figures(runs, rig, SCENARIOS["step"], "rig_step", "ehspcs_rig.toml (Table 1 and the assumed values)")
-    return (step, _reading_runs(runs, RIG)), plots
+    for name, plot in plots.items():
+        drawer.submit(name, plot)
+    return step, _reading_runs(runs, RIG), tuple(plots)
 
 
 def _rig_section(run: Run) -> str:

@@ -122,11 +122,17 @@ def cached_report(compute: Callable[[], Files], enabled: bool = True) -> tuple[F
 
 
 def _compute() -> Files:
+    """The report's files, its drawing process (where a worker pays) forked before the heavy imports, so that it
+    imports matplotlib while this process imports sympy and the rest (:class:`~ehspcs_sym.report.parallel.Drawer`)."""
     from ehspcs_sym.collection import paused_collection
+    from ehspcs_sym.report import parallel
+    from ehspcs_sym.report.figures import prepared_painter
 
     with paused_collection():  # imports leave no cyclic garbage: no walks of the growing heap while they run
-        from ehspcs_sym.report.report import report_files
-    return report_files()
+        with parallel.Drawer(prepared_painter, fork=parallel.parallel_pays()) as drawer:
+            from ehspcs_sym.report.report import report_files
+
+            return report_files(drawer)
 
 
 def write_cached_report(out: Path, enabled: bool = True) -> tuple[Path, bool]:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -200,6 +200,16 @@ class Plant:
             self.memo[key] = numeric
         return self.memo[key]
 
+    def exact_matrices(self, system: SymbolicSystem, point: Mapping[str, float] | None, space: StateSpace,
+                       numeric: NumericStateSpace):
+        """The exact (or precise) matrices of ``space``, linearised at ``point`` (None: the plant's own) where
+        ``numeric`` was, once per value set and point: the holds of one value set at several loads decide their
+        creep on the same matrices (the 60 and 90 digit SVDs of a nonlinear model cost a tenth of a second each)."""
+        key = ("exact", _values_key(system), None if point is None else tuple(sorted(point.items())))
+        if key not in self.memo:
+            self.memo[key] = _exact_matrices(system, space, numeric)
+        return self.memo[key]
+
     def linearised_at(self, system: SymbolicSystem, point: Mapping[str, float]) -> StateSpace:
         """:func:`~ehspcs_sym.statespace.linearise` of ``system`` at ``point`` (its law checks there included),
         once per value set and point: the runs that start from one rest state share its matrices' evaluator."""
@@ -207,6 +217,13 @@ class Plant:
         if key not in self.memo:
             self.memo[key] = linearise(system, at=point)
         return self.memo[key]
+
+
+def _exact_matrices(system: SymbolicSystem, space: StateSpace, numeric: NumericStateSpace):
+    """:attr:`~ehspcs_sym.analysis.operating_point.Linearisation.exact` of ``space`` at ``system``'s values."""
+    from ehspcs_sym.analysis.operating_point import Linearisation
+
+    return Linearisation(system, space, numeric, system.graph.parameter_values).exact
 
 
 def _values_key(system: SymbolicSystem) -> tuple:
@@ -300,7 +317,8 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
     notes = health_warnings(health, options.u_max, design.i_max) + physics_warnings(
-        trajectory, numeric, system, linearised, None if point is not None else plant.constant_terms(system))
+        trajectory, numeric, system, linearised, None if point is not None else plant.constant_terms(system),
+        lambda: plant.exact_matrices(system, point, linearised, numeric))
     if "stroke" in system.graph.parameter_values:  # the linear creep estimate ignores the stops: say what happened instead
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
@@ -323,22 +341,18 @@ def _held_start(system: SymbolicSystem, scenario: Scenario, plant: Plant) -> dic
 
 
 def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, space: StateSpace,
-                     constants: ConstantTerms | None = None) -> list[str]:
+                     constants: ConstantTerms | None = None, exact: Callable[[], object] | None = None) -> list[str]:
     """A plain statement when the drive cannot hold the load (the saturation is :mod:`~ehspcs_sym.simulate.health`'s):
     :func:`~ehspcs_sym.simulate.holding.pushed_back_speed`, decided on the exact matrices of ``space``
     (linearised where ``numeric`` was) when doubles cannot tell it from rounding; ``constants``: those of a
-    linear affine model (its ``f(0, 0)``)."""
+    linear affine model (its ``f(0, 0)``); ``exact``: gives those matrices (default: made here, for this call only)."""
     from ehspcs_sym.simulate.holding import HoldQuestion, pushed_back_speed, has_leaking_pump
 
     d = trajectory.design
     notes = []
     load = trajectory.scenario.load
     if load and d.input_load >= 0:
-        def exact():
-            from ehspcs_sym.analysis.operating_point import Linearisation
-
-            return Linearisation(system, space, numeric, system.graph.parameter_values).exact
-
+        exact = exact or (lambda: _exact_matrices(system, space, numeric))
         question = HoldQuestion((d.input_u, d.input_load), d.output_v, d.u_max, load, d.u_rest,
                                 _constant_rates(system, constants))
         pushed = pushed_back_speed(numeric, question, exact)
