@@ -13,7 +13,8 @@ a process of the report does:
 
 ``--before SRC`` draws the same pickled plots with older sources (a folder
 holding ``ehspcs_sym/``, e.g. ``git archive main ehspcs_sym templates | tar
--x -C SRC``), interleaved run by run, and compares the two sides' PNGs pixel
+-x -C SRC``, with the plot objects in ``ehspcs_sym/report/figures.py``, as
+since this tree), interleaved run by run, and compares the two sides' PNGs pixel
 by pixel (largest difference in a channel, pixels above 32 of 255) and by
 size.  The times are medians over the runs; the ratios are before / this.
 """
@@ -61,18 +62,18 @@ def gather_plots() -> dict:
     for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(variable, "1")
     gathered: dict = {}
-    submit = parallel.Beside.submit
+    submit = parallel.Drawer.submit
 
     def keep(self, name, plot):
         gathered[name] = plot
         return submit(self, name, plot)
 
     parallel.parallel_pays = lambda: False
-    parallel.Beside.submit = keep
+    parallel.Drawer.submit = keep
     try:
         report.report_files()
     finally:
-        parallel.Beside.submit = submit
+        parallel.Drawer.submit = submit
     return gathered
 
 

@@ -232,3 +232,13 @@ def test_a_figure_drawn_on_the_last_plots_figure_is_the_same_as_on_a_new_one():
         painter = Painter()
         drawn = {id(plot): painter(plot) for plot in order}
         assert [drawn[id(plot)] for plot in plots] == fresh
+
+
+def test_a_prepared_painter_draws_what_a_new_figure_draws():
+    """Oracle: each plot on a new figure.  The drawing process's painter has the report's layouts made before
+    its first plot (an energy figure, a Fig. 8 analogue of REPORT_PANELS panels): the same PNG bytes."""
+    from ehspcs_sym.report.figures import REPORT_PANELS, prepared_painter
+
+    plots = [_energy(3, 4, True), _panels(6, REPORT_PANELS), _energy(7, 3, False)]
+    painter = prepared_painter()
+    assert [painter(plot) for plot in plots] == [plot.png() for plot in plots]

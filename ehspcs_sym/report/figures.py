@@ -47,6 +47,21 @@ def new_figure(width: float, height: float, margins: tuple[float, float, float, 
 
 
 
+def _panels_layout(count: int) -> tuple:
+    """The figure of a :class:`PanelsPlot` of ``count`` panels, two columns, and its axes."""
+    figure = new_figure(11, 2.2 * ((count + 1) // 2), margins=(0.8, 0.2, 0.5, 0.7), space=(0.22, 0.55))
+    axes = figure.subplots((count + 1) // 2, 2, sharex=True, squeeze=False)
+    for upper in axes[:-1].flat:  # no x tick labels: their ticks drawn as two lines each
+        unlabelled_x_ticks(upper)
+    return figure, axes
+
+
+def _energy_layout() -> tuple:
+    """The figure of an :class:`EnergyPlot` and its two axes (stage powers, energy ratios)."""
+    figure = new_figure(12, 4, margins=(0.85, 0.2, 0.75, 0.7), space=(0.22, 0.3))  # room for the suptitle
+    return figure, figure.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
+
+
 @dataclass(frozen=True)
 class PanelsPlot:
     """What the Fig. 8 analogue draws: ``(title, unit, values)`` panels over the times ``t`` (a 2-D ``values``:
@@ -58,16 +73,7 @@ class PanelsPlot:
 
     def png(self, painter: "Painter | None" = None) -> bytes:
         """The PNG bytes (``painter``: the figure of this layout to draw on, else a new one)."""
-        rows = (len(self.panels) + 1) // 2
-
-        def layout():
-            figure = new_figure(11, 2.2 * rows, margins=(0.8, 0.2, 0.5, 0.7), space=(0.22, 0.55))
-            axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
-            for upper in axes[:-1].flat:  # no x tick labels: their ticks drawn as two lines each
-                unlabelled_x_ticks(upper)
-            return figure, axes
-
-        figure, axes = (painter or Painter()).figure(("panels", len(self.panels)), layout)
+        figure, axes = (painter or Painter()).figure(("panels", len(self.panels)), lambda: _panels_layout(len(self.panels)))
         for axis, (name, unit, values) in zip(axes.flat, self.panels):
             if np.ndim(values) == 2:  # a signal and its command
                 plot_series(axis, self.t, values[:, 0], linewidth=1.0)
@@ -100,12 +106,7 @@ class EnergyPlot:
 
     def png(self, painter: "Painter | None" = None) -> bytes:
         """The PNG bytes (``painter``: the figure of this layout to draw on, else a new one)."""
-
-        def layout():
-            figure = new_figure(12, 4, margins=(0.85, 0.2, 0.75, 0.7), space=(0.22, 0.3))  # room for the suptitle
-            return figure, figure.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
-
-        figure, (powers, ratios) = (painter or Painter()).figure(("energy",), layout)
+        figure, (powers, ratios) = (painter or Painter()).figure(("energy",), _energy_layout)
         for label, values in self.powers:
             plot_series(powers, self.t, values, linewidth=1.0, label=label)
         powers.set_xlabel("t [s]")
@@ -170,13 +171,20 @@ def _emptied(axis) -> None:
 
 
 
-def prepared_painter() -> "Painter":
-    """A :class:`Painter` with matplotlib imported and the canvas class made: what a process forked to draw does
-    first, while the process that forked it imports the rest (:class:`~ehspcs_sym.report.parallel.Drawer`)."""
-    from matplotlib.figure import Figure
+REPORT_PANELS = 10
+"""Panels of the report's Fig. 8 analogues (the built-in models' seven bond quantities, the rod force, the
+position with its command and the position error: :func:`~ehspcs_sym.report.plots.fig8_signals`)."""
 
-    new_canvas(Figure())
-    return Painter()
+
+def prepared_painter() -> Painter:
+    """A :class:`Painter` with matplotlib imported and the figures of the report's two layouts made (an energy
+    figure, a Fig. 8 analogue of :data:`REPORT_PANELS` panels): what a process forked to draw does first, while
+    the process that forked it imports the rest (:class:`~ehspcs_sym.report.parallel.Drawer`).  A figure made
+    ahead is drawn on as any figure of its layout is the second time: the same bytes as a new one."""
+    painter = Painter()
+    painter.figure(("energy",), _energy_layout)
+    painter.figure(("panels", REPORT_PANELS), lambda: _panels_layout(REPORT_PANELS))
+    return painter
 
 
 @dataclass(frozen=True)
