@@ -1,4 +1,4 @@
-"""The report's time, fresh and by stage: ``python -m benchmarks.bench_report [--runs 3] [--before SRC]``.
+"""The report's time, fresh and by stage: ``python -m benchmarks.bench_report [--runs 3] [--before SRC] [--timeline]``.
 
 Fresh: ``ehspcs-gen report --out DIR --no-cache`` in a new process, the
 compiled-library cache filled by a first run (not the first compile), wall
@@ -17,6 +17,11 @@ each stage (process time, so the machine's load inflates it less than the
 wall), split into the rig's half and the paper model's half: which is the
 longer one sets the wall time with the worker on.  The report's numbers are
 checked to be the same with the worker on and off.
+
+``--timeline``: one report in a new process, the workers forced on, each
+step of each process (the caller, the rig's worker, the drawing process)
+with its wall time since the interpreter started and its CPU: where the
+wall time goes on the critical path.
 """
 
 from __future__ import annotations
@@ -45,6 +50,89 @@ _LAUNCH = "\n".join((
     "import ehspcs_sym.cli as cli",  # the console script's own entry (older sources: main and the usual exit)
     "cli.entry() if hasattr(cli, 'entry') else sys.exit(cli.main())",
 ))
+
+
+_TIMELINE = "\n".join((
+    "import time; T0 = time.perf_counter()",
+    *PREAMBLE,
+    "import json",
+    "import ehspcs_sym.report.parallel as p; p.parallel_pays = lambda: True",
+    "import ehspcs_sym.report.figures as figures",
+    "ROLE = ['caller']",  # this process's role (the rig's worker sets its own copy)
+    "def log(role, what):",  # one line per event on stderr: seconds since the start, process role, its CPU so far
+    "    sys.stderr.write(json.dumps([time.perf_counter() - T0, role or ROLE[0], time.process_time(), what]) + '\\n')",
+    "def timed(owner, name, role, what):",
+    "    function = getattr(owner, name)",
+    "    def wrapper(*args, **kwargs):",
+    "        log(role, what + ' starts')",
+    "        try:",
+    "            return function(*args, **kwargs)",
+    "        finally:",
+    "            log(role, what + ' ends')",
+    "    setattr(owner, name, wrapper)",
+    "class Logged:",  # the drawer's painter, each figure logged
+    "    def __init__(self, painter): self.painter = painter",
+    "    def __call__(self, plot):",
+    "        log('drawer', 'draws ' + type(plot).__name__)",
+    "        data = self.painter(plot)",
+    "        log('drawer', 'drew it')",
+    "        return data",
+    "prepare = figures.prepared_painter",
+    "def prepared():",
+    "    log('drawer', 'forked, imports matplotlib')",
+    "    painter = Logged(prepare())",
+    "    log('drawer', 'ready')",
+    "    return painter",
+    "figures.prepared_painter = prepared",
+    "start = p.Drawer.__init__",
+    "def drawer_started(self, *args, **kwargs):",  # the drawer is forked before the report's imports: wrap them after it
+    "    start(self, *args, **kwargs)",
+    "    log('caller', 'drawer forked; imports the report')",
+    "    import ehspcs_sym.report.report as report",
+    "    log('caller', 'imported')",
+    "    rig = report._rig_column",
+    "    def rig_half(*args):",
+    "        ROLE[0] = 'rig'",
+    "        log('rig', 'forked, starts its half')",
+    "        try:",
+    "            return rig(*args)",
+    "        finally:",
+    "            log('rig', 'half done')",
+    "    report._rig_column = rig_half",
+    "    for name, what in (('model_report_sections', 'model sections'), ('fit_table2', 'IPOPT fit'),",
+    "                       ('_reading_runs', 'a reading')):",
+    "        timed(report, name, None, what)",
+    "    timed(p.Beside, 'result', 'caller', 'waiting for the rig')",
+    "    timed(p.Drawer, 'results', 'caller', 'waiting for the figures')",
+    "p.Drawer.__init__ = drawer_started",
+    "sys.argv = ['ehspcs-gen', *sys.argv[2:]]",
+    "import ehspcs_sym.cli as cli",
+    "try:",
+    "    cli.entry()",
+    "finally:",
+    "    log('caller', 'ends')",
+))
+
+
+def timeline(out: Path) -> None:
+    """One report in a new process, the workers forced on, every process's steps with their wall time since the
+    start and their CPU: where the wall time goes on the critical path."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    subprocess.run([sys.executable, "-c", _TIMELINE, str(REPO), "report", "--out", str(out), "--no-cache"], env=env, cwd=REPO,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)  # a first run: .pyc files, library cache
+    done = subprocess.run([sys.executable, "-c", _TIMELINE, str(REPO), "report", "--out", str(out), "--no-cache"], env=env,
+                          cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=True)
+    import json
+
+    events = sorted(json.loads(line) for line in done.stderr.splitlines() if line.startswith("["))
+    print(f"\nTimeline of one report (workers forced on), load {os.getloadavg()[0]:.1f}: wall since the start, the "
+          "process, its CPU so far")
+    last: dict[str, float] = {}
+    for wall, role, cpu, what in events:
+        print(f"  {wall:6.3f} s  {role:6s}  CPU {cpu:5.2f} s (+{cpu - last.get(role, 0.0):4.2f})  {what}")
+        last[role] = cpu
+    print("  CPU by process: " + ", ".join(f"{role} {cpu:.2f} s" for role, cpu in last.items())
+          + f"; {sum(last.values()):.2f} s in all")
 
 
 def _command(source: Path, out: Path, cache: bool) -> list[str]:
@@ -162,7 +250,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=int, default=3, help="fresh runs of each side (default 3)")
     parser.add_argument("--before", type=Path, help="older sources to time in the same run")
     parser.add_argument("--no-stages", action="store_true", help="skip the in-process breakdown")
+    parser.add_argument("--timeline", action="store_true", help="only the timeline of one report's processes")
     args = parser.parse_args(argv)
+    if args.timeline:
+        with tempfile.TemporaryDirectory(prefix="ehspcs-bench-report-") as scratch:
+            timeline(Path(scratch) / "report")
+        return 0
     sides = {"worker on": (REPO, False, False), "worker off": (REPO, True, False), "repeated": (REPO, False, True)}
     if args.before:
         sides["before"] = (args.before.resolve(), True, False)

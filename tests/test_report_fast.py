@@ -242,3 +242,37 @@ def test_a_prepared_painter_draws_what_a_new_figure_draws():
     plots = [_energy(3, 4, True), _panels(6, REPORT_PANELS), _energy(7, 3, False)]
     painter = prepared_painter()
     assert [painter(plot) for plot in plots] == [plot.png() for plot in plots]
+
+
+_DRAWER_IMPORTS = """
+import sys
+import numpy as np
+from ehspcs_sym.report import parallel
+from ehspcs_sym.report.figures import EnergyPlot, prepared_painter
+
+HEAVY = ("sympy", "scipy", "casadi", "ehspcs_sym.simulate.run")
+
+def prepare():
+    painter = prepared_painter()
+    return lambda plot: (painter(plot), [m for m in HEAVY if m in sys.modules], "matplotlib" in sys.modules)
+
+t = np.linspace(0.0, 2.0, 501)
+plot = EnergyPlot(t, (("electric input", np.sin(t)),), (("electric_input", 100.0),), None, "a run")
+with parallel.Drawer(prepare, fork=True) as drawer:
+    import ehspcs_sym.report.report  # the caller imports the rest meanwhile
+    drawer.submit("energy.png", plot)
+    png, imported, drawing = drawer.results()["energy.png"]
+print(png == plot.png(), imported, drawing, [m for m in HEAVY if m in sys.modules] == list(HEAVY))
+"""
+
+
+def test_the_drawing_process_never_imports_the_derivation():
+    """The drawer is forked before the caller's heavy imports and draws from numpy arrays: in a new process,
+    after the caller imported the report (sympy, scipy, casadi, the simulation), the drawer has none of them,
+    has matplotlib, and draws the bytes the caller draws."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _DRAWER_IMPORTS], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-500:]
+    assert done.stdout.split() == ["True", "[]", "True", "True"]

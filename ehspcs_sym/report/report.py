@@ -316,9 +316,9 @@ def report_files(drawer: Drawer | None = None) -> dict[str, bytes | str]:
     if drawer is None:
         with Drawer(prepared_painter, fork=parallel.parallel_pays()) as drawer:
             return report_files(drawer)
+    runs = _Runs()
+    system = runs.system()  # before the rig's worker is forked: it inherits what this imported and cached (a fifth of its own derivation)
     with Beside(_rig_column, drawer, fork=drawer.forked) as rig:
-        runs = _Runs()
-        system = runs.system()
         sections = model_report_sections(linearise_at(system))  # the generic sections every model's report has (issue 13)
         for name, plot in sections.plots.items():  # the longest figure first: queued early, it is not the last one drawn
             drawer.submit(name, plot)
