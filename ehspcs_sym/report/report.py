@@ -9,7 +9,6 @@ and friction parameters to Table 2 as a separate, labelled parameter set.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from ehspcs_sym.laws import check_laws
 from ehspcs_sym.pipeline import compile_model, with_parameter_values
 from ehspcs_sym.files import write_tree
 from ehspcs_sym.analysis.operating_point import linearise_at
+from ehspcs_sym.report.fit_section import fitted_section
 from ehspcs_sym.report.model_report import model_report_sections
 from ehspcs_sym.report import parallel
 from ehspcs_sym.report.figures import prepared_painter
@@ -331,7 +331,7 @@ def report_files(drawer: Drawer | None = None) -> dict[str, bytes | str]:
         rig_step, rig_study, rig_figures = rig.result()
     files: dict[str, bytes | str] = dict(sorted(drawer.results(also=rig_figures).items()))  # one order, whoever drew what
     study.append(rig_study)
-    text = _compose(system, step, holds, fit, refit, study) + _rig_section(rig_step)
+    text = _compose(system, step, holds, fit, refit, study, [_steady_powers(runs, fitted, SCENARIOS["hold"].with_options(load=load)) for load in HOLD_LOADS]) + _rig_section(rig_step)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
     files.update(sections.files)
     return files
@@ -376,26 +376,8 @@ def _stage_row(label: str, energy: EnergyReport) -> str:
     return f"| {label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in energy.stages) + " |"
 
 
-CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-"""IPOPT's return statuses of a minimum found; any other leaves the fit at its last iterate."""
-
-
-def fit_parameter_lines(fit: FitResult, defaults: Mapping[str, float]) -> list[str]:
-    """The fitted parameters' table and the solver's status; a fit IPOPT did not converge is labelled as its
-    last iterate, which Table 2 does not determine, never as fitted values."""
-    converged = fit.status in CONVERGED
-    lines = [f"| parameter | default | {'fitted' if converged else 'where IPOPT stopped'} |", "| --- | --- | --- |",
-             *(f"| {n} | {defaults[n]:.4g} | {v:.4g} |" for n, v in fit.values.items()), "",
-             f"Solver status: {fit.status}. Remaining misfit: rms of ln(|P_model| / P_table) = {fit.misfit:.3g}",
-             f"(a factor of about {2.718281828 ** fit.misfit:.3g})."]
-    if not converged:
-        lines += ["IPOPT did not converge: these values are its last iterate, not a minimum of the misfit, and Table 2",
-                  "does not determine them (the misfit is nearly flat there: a few iterations more or fewer give other",
-                  "values, and the last iterate's misfit can be larger than an earlier one's)."]
-    return lines
-
-
-def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Run], study: list[ReadingRuns]) -> str:
+def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Run], study: list[ReadingRuns],
+             refit_means: list[dict[str, float]]) -> str:
     stage_names = [s.name for s in step.energy.stages]
     header = "| | " + " | ".join(stage_names) + " |"
     rule = "| --- " * (len(stage_names) + 1) + "|"
@@ -455,28 +437,6 @@ def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Ru
         "(the warnings above). Table 2's watts imply a very different machine (a much larger area, a",
         "much smaller leakage or displacement, or a holding brake); they cannot come from Table 1.",
         "",
-        "## A fitted parameter set (not the default model)",
-        "",
-        f"IPOPT (CasADi `nlpsol`) fits {', '.join(fit.values)} to Table 2's stage powers at a steady hold,",
-        "on a logarithmic misfit, from the same symbolic system, each within a factor e^10 of a physical scale.",
-        "The default model is unchanged.",
-        "",
-        *fit_parameter_lines(fit, system.graph.parameter_values),
-        "Steady-hold stage powers with this set:",
-        "",
-        "| load | " + " | ".join(stage_names) + " |",
-        "| --- " * (len(stage_names) + 1) + "|",
-        *(f"| {load / 1e3:.0f} kN | " + " | ".join(f"{fit.powers[load][n]:.4g} W" for n in stage_names) + " |" for load in HOLD_LOADS),
-        "",
-        "Friction and leakage cannot remove the copper loss of the holding torque, so no fit of these",
-        "parameters reaches Table 2: once the leakage is at its bound the misfit hardly depends on the other",
-        "parameters, IPOPT stops without converging, and the electric power stays at the copper-loss floor",
-        "above. The holding scenario again, with the fitted parameters (labelled as such):",
-        "",
-        "| load (fitted set) | " + " | ".join(stage_names) + " | balance residual |",
-        "| --- " * (len(stage_names) + 2) + "|",
-        *(f"| {load / 1e3:.0f} kN | " + " | ".join(f"{s.mean_power_W:.4g} W" for s in run.energy.stages)
-          + f" | {run.energy.balance_residual:.1e} |" for load, run in zip(HOLD_LOADS, refit)),
-        "",
+        *fitted_section(system, fit, TABLE2, refit, refit_means),
     ]
     return "\n".join(lines)
