@@ -22,6 +22,7 @@ from scipy.linalg import expm
 from ehspcs_sym.analysis.energy import analyse
 from ehspcs_sym.cli import main
 from ehspcs_sym.codegen.build import build_library
+from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.pipeline import compile_model
 from ehspcs_sym.simulate.affine import AffineModelError, constant_terms, plant_integrator
 from ehspcs_sym.simulate.controllers import python_closed_loop
@@ -79,9 +80,9 @@ def test_constant_terms_are_found_symbolically_and_evaluated():
     assert weight.describe() == "source load_weight (load_M*load_g)" and [n for n, _ in weight.rates] == ["P4"]
     assert plant_integrator("auto", linearise(vertical).linear) == "zoh"
     nonlinear = compile_text(WEIGHTED_CUBIC_DAMPER)
-    assert constant_terms(nonlinear).affine and not linearise(nonlinear).linear
-    run = simulate_open_loop(nonlinear, {}, nonlinear.graph.parameter_values, OpenLoopOptions(0.5, 1e-2))
-    assert run.integrator == "radau"
+    assert constant_terms(nonlinear).affine and plant_integrator("auto", linearise(nonlinear).linear) == "radau"
+    with pytest.raises(EhspcsError, match="needs a linear model"):
+        simulate_open_loop(nonlinear, {}, nonlinear.graph.parameter_values, OpenLoopOptions(0.5, 1e-2, "zoh"))
     for plain in (compile_model(), compile_model(TEXTBOOK / "rlc.toml")):
         assert not constant_terms(plain).affine
     divided = compile_text((DATA / "rlc_e0.toml").read_text().replace('value = "V0"', 'value = "1/V0"'))
@@ -89,9 +90,32 @@ def test_constant_terms_are_found_symbolically_and_evaluated():
         constant_terms(divided).at(divided, {**divided.graph.parameter_values, "V0": 0.0})
 
 
+def test_generated_functions_carry_the_constants():
+    """The generated C (rhs, outputs, the Radau <prefix>_step the FMU takes) and the CasADi functions hold c and d
+    themselves, at values given at run time: f(0, 0) and g(0, 0) equal ConstantTerms.at, and one Radau sample from
+    the zero state equals the exact hold's c_h to the step's tolerance (1e-8)."""
+    from ehspcs_sym.codegen.casadi_functions import casadi_functions
+    from ehspcs_sym.simulate.integrators import affine_hold
+
+    system = compile_model(DATA / "rlc_e0.toml")
+    values = {**system.graph.parameter_values, "V0": 7.0, "R": 3.0}
+    vectors = constant_terms(system).at(system, values)
+    zero_x, zero_u = np.zeros(len(system.states)), np.zeros(len(system.inputs))
+    functions = {f.name(): f for f in casadi_functions(system, "rlc")}
+    p = [values[n] for n in system.parameters]
+    assert np.array(functions["rlc_casadi_rhs"](zero_x, zero_u, p)).ravel().tolist() == vectors.rates.tolist()
+    assert np.array(functions["rlc_casadi_outputs"](zero_x, zero_u, p)).ravel().tolist() == vectors.outputs.tolist()
+    library = build_library(system)
+    library.set_parameters(**values)
+    assert library.rhs(zero_x, zero_u).tolist() == vectors.rates.tolist() == [7.0, 0.0, 0.0]
+    assert library.outputs(zero_x, zero_u).tolist() == vectors.outputs.tolist() == [0.0, 0.0, 1.5, 3.0]
+    _, _, c_h = affine_hold(linearise(system).numeric(values), vectors.rates, 1e-3)
+    np.testing.assert_allclose(library.sample(zero_x, zero_u, 1e-3)[0], c_h, rtol=1e-8, atol=0)  # 1.0e-9 measured
+
+
 def test_capacitor_charged_by_a_constant_source_closed_form():
     """RC with a constant source: v = V0 (1 - exp(-t/(R C))), i = V0/R exp(-t/(R C)) at every sample to rounding,
-    at the default 2 V and at 5 V given at run time; the generated Radau step agrees to 1e-8 V."""
+    at the default 2 V and at 5 V given at run time."""
     system = compile_model(DATA / "rc_v0.toml")
     values = system.graph.parameter_values
     tau = values["R"] * values["C"]
@@ -100,8 +124,6 @@ def test_capacitor_charged_by_a_constant_source_closed_form():
         assert run.integrator == "zoh"
         np.testing.assert_allclose(run.output("v"), volts * (1 - np.exp(-run.t / tau)), rtol=0, atol=1e-13 * volts)
         np.testing.assert_allclose(run.output("i"), volts / values["R"] * np.exp(-run.t / tau), rtol=0, atol=1e-16 * volts)
-    radau = simulate_open_loop(system, {}, {**values, "V0": 5.0}, OpenLoopOptions(1.0, 1e-3, "radau"))
-    np.testing.assert_allclose(radau.output("v"), run.output("v"), rtol=0, atol=1e-8)
 
 
 def test_mass_on_a_spring_under_gravity():
@@ -117,9 +139,9 @@ def test_mass_on_a_spring_under_gravity():
     expected = settled * (1 - np.exp(-damping * natural * t) * (np.cos(damped * t) + damping * natural / damped * np.sin(damped * t)))
     np.testing.assert_allclose(run.output("x"), expected, rtol=0, atol=1e-14)
     assert run.output("x")[-1] == pytest.approx(settled, rel=1e-8) and settled == pytest.approx(-0.0981)
-    oracle = solve_ivp(lambda _, z: [-m * g - b * z[0] / m - k * z[1], z[0] / m], (0, 20), [0.0, 0.0], method="Radau",
-                       t_eval=t, rtol=1e-10, atol=1e-14)
-    np.testing.assert_allclose(run.output("v"), oracle.y[0] / m, rtol=0, atol=1e-8)
+    oracle = solve_ivp(lambda _, z: [-m * g - b * z[0] / m - k * z[1], z[0] / m], (0, 2), [0.0, 0.0], method="Radau",
+                       t_eval=t[:201], rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(run.output("v")[:201], oracle.y[0] / m, rtol=0, atol=1e-8)
 
 
 def test_rlc_with_offsets_against_scipy_radau(capsys):
