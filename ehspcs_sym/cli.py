@@ -99,10 +99,13 @@ def _json(data) -> None:
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
     from ehspcs_sym.output_cache import cached_output
+    from ehspcs_sym.shipped_output import shipped_output
 
     options = _inspect_options(args)
-    # the same inputs print the same text: answered from the cache (no sympy imported) when nothing changed
-    output = cached_output("inspect", args.model, options, lambda: _inspect_output(args, options), enabled=not args.verbose)
+    # the built-in model's output as generate shipped it, when every part of its key matches (no sympy imported);
+    # else the same inputs print the same text: answered from the cache when nothing changed
+    output = shipped_output(args.model, options, args.verbose) or cached_output(
+        "inspect", args.model, options, lambda: _inspect_output(args, options), enabled=not args.verbose)
     sys.stdout.write(output.stdout)
     for line in output.stderr:
         sys.stderr.write(line)
@@ -157,9 +160,12 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ehspcs_sym.codegen.digest import unchanged_output
+    from ehspcs_sym.shipped_output import artifact_current, other_versions, shipped_files
 
     overrides = _assignments(args.set, "--set")
-    if not (args.check or args.force) and (current := unchanged_output(args.model, overrides, args.prefix, args.out)):
+    ships = args.model is None and not overrides  # the built-in model's inspect output is shipped beside its code
+    if not (args.check or args.force) and (current := unchanged_output(args.model, overrides, args.prefix, args.out)) and (
+            not ships or artifact_current(current)):
         sys.stdout.write(f"{current}: up to date\n")  # the input hash matched: nothing parsed or derived
         return 0
     from ehspcs_sym.codegen.output import GenerateOptions, generate
@@ -168,7 +174,10 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     system = compile_model(args.model, overrides)
     options = GenerateOptions(args.prefix or system.graph.name, overrides)
     outdir = Path(args.out) if args.out else Path("generated") / system.graph.name
-    result = generate(system, outdir, options, check=args.check, force=args.force)
+    if args.check and ships and (note := other_versions(outdir)):  # as for the C below: other versions, other bytes
+        sys.stderr.write(f"ehspcs-gen: {outdir} cannot be compared byte for byte: {note} (install with -c constraints.txt)\n")
+        return EXIT_PROBLEMS
+    result = generate(system, outdir, options, check=args.check, force=args.force, extra=shipped_files(args.model, overrides))
     if result.status == "differs":
         sys.stderr.write(f"ehspcs-gen: {outdir} is out of date: {', '.join(result.changed)}\n")
         return 1
@@ -721,9 +730,12 @@ _STREAM_OUTPUTS = ("csv", "plot", "markdown", "out")
 
 def _stdout_outputs(args: argparse.Namespace) -> list[str]:
     """The file options of this run that name standard output (``-``, ``/dev/stdout``, ...)."""
+    named = [name for name in _STREAM_OUTPUTS if isinstance(getattr(args, name, None), str)]
+    if not named:  # nothing to look at (inspect, generate): ehspcs_sym.files not imported
+        return []
     from ehspcs_sym.files import is_standard_output
 
-    return [name for name in _STREAM_OUTPUTS if isinstance(getattr(args, name, None), str) and is_standard_output(getattr(args, name))]
+    return [name for name in named if is_standard_output(getattr(args, name))]
 
 
 def _summary_stream(args: argparse.Namespace):

@@ -8,12 +8,10 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import sympy
 
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.statespace import MATRIX_NAMES, NumericStateSpace, SparseNumericStateSpace, StateSpace
-from ehspcs_sym.units import parse_unit_text
 
 
 def _sparse(shape: tuple[int, int], entries: list[tuple[int, int, Any]]) -> dict[str, Any]:
@@ -48,7 +46,7 @@ def _symbolic_matrix(space: StateSpace, name: str, sparse: bool, texts: dict) ->
 def _numeric_matrix(space: StateSpace, numeric: NumericStateSpace | SparseNumericStateSpace, name: str, sparse: bool) -> Any:
     array = getattr(numeric, name)
     if sparse:
-        if isinstance(array, np.ndarray):
+        if not hasattr(array, "tocoo"):  # a dense NumericStateSpace
             return _sparse(array.shape, [(r, c, float(array[r, c])) for (r, c) in space.entries[name]])
         coordinates = array.tocoo()  # a SparseNumericStateSpace: every structural non-zero is stored
         return _sparse(array.shape, list(zip(coordinates.row.tolist(), coordinates.col.tolist(), coordinates.data.tolist())))
@@ -61,6 +59,8 @@ def parameter_units(system: SymbolicSystem) -> dict[str, dict[str, Any]]:
     ``value = factor * (the value in the unit as written)``; ``unit``,
     ``si_unit`` and ``factor`` are null for a parameter without a unit.
     """
+    from ehspcs_sym.units import parse_unit_text  # the unit grammar: only the JSON form prints units
+
     result = {}
     for parameter in system.graph.parameters:
         unit = parse_unit_text(parameter.unit) if parameter.unit is not None else None

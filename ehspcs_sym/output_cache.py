@@ -50,10 +50,12 @@ class CommandOutput:
     stderr: tuple[str, ...] = ()
 
 
-def package_digest(package: Path = _PACKAGE) -> str:
-    """sha256 of every file of the package (relative names and bytes; ``__pycache__`` left out)."""
+def package_digest(package: Path = _PACKAGE, exclude: tuple[str, ...] = ()) -> str:
+    """sha256 of every file of the package (relative names and bytes; ``__pycache__`` and the top-level folders
+    named in ``exclude`` left out)."""
     digest = hashlib.sha256(b"ehspcs-package/1\0")
-    files = sorted(p for p in package.rglob("*") if "__pycache__" not in p.parts and p.is_file())
+    files = sorted(p for p in package.rglob("*") if "__pycache__" not in p.parts and p.is_file()
+                   and p.relative_to(package).parts[0] not in exclude)
     for path in files:
         digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()

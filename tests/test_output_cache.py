@@ -40,6 +40,7 @@ def _model(tmp_path: Path, resistance: str) -> Path:
 
 @pytest.mark.parametrize("args", [(), ("--json", "--sparse")])
 def test_a_repeated_inspect_prints_the_same_bytes_without_sympy(tmp_path, args):
+    args = (str(_model(tmp_path, "1.5")), *args)  # a copy of the built-in model: its own output is shipped (test_shipped_output.py)
     first = _inspect(tmp_path, *args)
     second = _inspect(tmp_path, *args)
     fresh = _inspect(tmp_path, *args, verbose=True)
@@ -59,17 +60,18 @@ def test_another_model_text_or_value_is_derived_again(tmp_path):
 
 
 def test_a_damaged_entry_is_never_served(tmp_path):
-    reference = _inspect(tmp_path)
+    model = str(_model(tmp_path, "1.5"))
+    reference = _inspect(tmp_path, model)
     (entry,) = tmp_path.glob("output-*.json")
     data = json.loads(entry.read_text())
     data["body"]["stdout"] = "forged\n"
     entry.write_text(json.dumps(data))
-    again = _inspect(tmp_path)
+    again = _inspect(tmp_path, model)
     assert again[3] and again[1] == reference[1]
     data["body"]["modules"] = {"sympy": [data["body"]["modules"]["sympy"][0], 1, 1]}  # a library upgraded meanwhile
     data["sha256"] = __import__("ehspcs_sym.output_cache", fromlist=["_checksum"])._checksum(data["body"])
     entry.write_text(json.dumps(data))
-    assert _inspect(tmp_path)[3]
+    assert _inspect(tmp_path, model)[3]
 
 
 def test_errors_are_not_cached(tmp_path):
@@ -112,8 +114,9 @@ def _folders(root: Path, *names: str) -> list[Path]:
 
 def test_the_same_inspect_from_another_folder_answers_from_the_cache(tmp_path):
     cache, first, second = _folders(tmp_path, "cache", "a", "b")
-    derived = _inspect_in(first, cache)
-    again = _inspect_in(second, cache)
+    model = str(_model(tmp_path, "3.5"))  # by its absolute path: the built-in model's own output is shipped
+    derived = _inspect_in(first, cache, model)
+    again = _inspect_in(second, cache, model)
     assert derived[0] == again[0] == 0 and derived[3] and not again[3] and again[1] == derived[1]
     # a relative model path names another file in another folder: its own bytes, its own entry
     _model(first, "1.5"), _model(second, "2.5")
@@ -122,7 +125,7 @@ def test_the_same_inspect_from_another_folder_answers_from_the_cache(tmp_path):
     repeated = _inspect_in(first, cache, "model.toml")
     assert not repeated[3] and repeated[1] == one[1]
     # a folder on sys.path (python -c puts '' there) may hold modules that shadow others: then it is part of the key
-    assert _inspect_in(second, cache, safe_path=False)[3]
+    assert _inspect_in(second, cache, model, safe_path=False)[3]
 
 
 def test_a_relative_entry_of_sys_path_puts_the_folder_in_the_key(tmp_path, monkeypatch):

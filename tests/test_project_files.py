@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import tomllib
 from pathlib import Path
@@ -39,8 +40,10 @@ def test_ci_pins_the_printing_libraries_that_wrote_the_committed_output():
     pins = dict(
         line.split("==") for line in (REPO / "constraints.txt").read_text().splitlines() if line and not line.startswith("#")
     )
-    assert versions_on_disk(REPO / "generated" / "ehspcs", "ehspcs") == pins
+    shipped = json.loads((REPO / "generated" / "ehspcs" / "ehspcs-inspect.json").read_text())["key"]["versions"]
+    assert {**shipped, **versions_on_disk(REPO / "generated" / "ehspcs", "ehspcs")} == pins  # the C's and the shipped inspect's
     floors = _floors()
     for name, version in pins.items():
-        assert tuple(int(part) for part in version.split(".")) >= floors[name], name
+        if name in floors:  # the project's own dependencies (the others come with them)
+            assert tuple(int(part) for part in version.split(".")) >= floors[name], name
     assert "-c constraints.txt" in (REPO / ".ci" / "run").read_text()

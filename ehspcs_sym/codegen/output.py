@@ -71,8 +71,14 @@ class GenerateResult:
     note: str = ""  # for "other versions": the versions on disk and installed
 
 
-def generate(system: SymbolicSystem, outdir: Path, options: GenerateOptions, check: bool = False, force: bool = False) -> GenerateResult:
+def generate(system: SymbolicSystem, outdir: Path, options: GenerateOptions, check: bool = False, force: bool = False,
+             extra: Mapping[str, Content] | None = None) -> GenerateResult:
     """Render the generated output and write it, or compare it (``check``).
+
+    ``extra``: files rendered elsewhere that belong to the same output (the
+    shipped inspect output of the built-in model,
+    :mod:`ehspcs_sym.shipped_output`); with them the quick skip is left to the
+    byte comparison of the writer.
 
     Skips everything when the content hash on disk is current and every
     file the folder's manifest lists is intact (unless ``force`` or
@@ -88,14 +94,14 @@ def generate(system: SymbolicSystem, outdir: Path, options: GenerateOptions, che
     """
     outdir = Path(outdir)
     check_identifiers(system, options.prefix)
-    if not (check or force) and manifest_matches(outdir) and hash_on_disk(outdir, options.prefix) == content_hash(system, options):
+    if not (check or force or extra) and manifest_matches(outdir) and hash_on_disk(outdir, options.prefix) == content_hash(system, options):
         return GenerateResult("up to date", outdir)
     if check:
         recorded, installed = versions_on_disk(outdir, options.prefix), library_versions()
         if recorded is not None and recorded != installed:
             note = f"printed by {versions_text(recorded)}, installed: {versions_text(installed)}"
             return GenerateResult("other versions", outdir, (), note)
-    files = render_all(system, options)
+    files = {**render_all(system, options), **(extra or {})}
     if check:
         changed = tree_differences(files, outdir, OWNER)
         return GenerateResult("differs" if changed else "matches", outdir, tuple(changed))
