@@ -160,12 +160,12 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ehspcs_sym.codegen.digest import unchanged_output
-    from ehspcs_sym.shipped_output import artifact_current, other_versions, shipped_files
+    from ehspcs_sym.shipped_output import artifact_current, other_versions, shipped_files, ships
 
     overrides = _assignments(args.set, "--set")
-    ships = args.model is None and not overrides  # the built-in model's inspect output is shipped beside its code
+    shipped = ships(args.model, overrides)  # the built-in model's inspect output is shipped beside its code
     if not (args.check or args.force) and (current := unchanged_output(args.model, overrides, args.prefix, args.out)) and (
-            not ships or artifact_current(current)):
+            not shipped or artifact_current(current)):
         sys.stdout.write(f"{current}: up to date\n")  # the input hash matched: nothing parsed or derived
         return 0
     from ehspcs_sym.codegen.output import GenerateOptions, generate
@@ -174,7 +174,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     system = compile_model(args.model, overrides)
     options = GenerateOptions(args.prefix or system.graph.name, overrides)
     outdir = Path(args.out) if args.out else Path("generated") / system.graph.name
-    if args.check and ships and (note := other_versions(outdir)):  # as for the C below: other versions, other bytes
+    if args.check and shipped and (note := other_versions(outdir)):  # as for the C below: other versions, other bytes
         sys.stderr.write(f"ehspcs-gen: {outdir} cannot be compared byte for byte: {note} (install with -c constraints.txt)\n")
         return EXIT_PROBLEMS
     result = generate(system, outdir, options, check=args.check, force=args.force, extra=shipped_files(args.model, overrides))

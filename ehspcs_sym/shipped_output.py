@@ -64,7 +64,7 @@ def source_digest(package: Path = _PACKAGE) -> str:
 def installed_versions(distributions: Mapping[str, str] = DISTRIBUTIONS) -> dict[str, str] | None:
     """``{distribution: version}`` from the ``*.dist-info`` beside each module that an import would load, or None
     when one is missing or ambiguous (no dist-info, or several)."""
-    versions = {}
+    versions, listings = {}, {}
     for name, module in distributions.items():
         try:
             spec = importlib.util.find_spec(module)
@@ -75,11 +75,12 @@ def installed_versions(distributions: Mapping[str, str] = DISTRIBUTIONS) -> dict
         origin = Path(spec.origin)
         site = origin.parent.parent if spec.submodule_search_locations is not None else origin.parent
         stem = name.replace("-", "_").lower()
-        try:
-            found = [entry[len(stem) + 1:-len(".dist-info")] for entry in os.listdir(site)
-                     if entry.endswith(".dist-info") and entry.lower().startswith(stem + "-")]
-        except OSError:
-            return None
+        if site not in listings:  # each folder read once (they are usually all one site-packages)
+            try:
+                listings[site] = [entry for entry in os.listdir(site) if entry.endswith(".dist-info")]
+            except OSError:
+                return None
+        found = [entry[len(stem) + 1:-len(".dist-info")] for entry in listings[site] if entry.lower().startswith(stem + "-")]
         if len(found) != 1:
             return None
         versions[name] = found[0]
@@ -222,7 +223,23 @@ def other_versions(outdir: Path) -> str | None:
     return f"{ARTIFACT} derived under {shown(recorded)}, installed: {shown(installed)}"
 
 
+def ships(model: str | None, overrides: Mapping[str, float]) -> bool:
+    """Whether ``generate`` of this model writes the shipped file: the built-in model (no ``MODEL``, its name, or its
+    file), without ``--set``; resolved as :func:`ehspcs_sym.model.format.resolve_model` does (a path that exists wins)."""
+    if overrides:
+        return False
+    if model is None:
+        return True
+    path = Path(model)
+    if not (path.exists() or path.suffix):
+        return str(model) == model_file().stem
+    try:
+        return path.is_file() and os.path.samefile(path, model_file())
+    except OSError:
+        return False
+
+
 def shipped_files(model: str | None, overrides: Mapping[str, float]) -> dict[str, str]:
     """What ``generate`` adds to its output for the shipped derivation: the file for the built-in model without
-    ``--set``, nothing for any other."""
-    return {ARTIFACT: derive_artifact()} if model is None and not overrides else {}
+    ``--set`` (:func:`ships`), nothing for any other."""
+    return {ARTIFACT: derive_artifact()} if ships(model, overrides) else {}

@@ -134,6 +134,19 @@ def test_a_working_folder_on_sys_path_is_a_miss(tmp_path, monkeypatch):
     assert shipped_output.shipped_output(None, PLAIN) is not None
 
 
+def test_generate_ships_the_file_for_the_built_in_model_only(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    builtin = PACKAGE / "data" / "ehspcs.toml"
+    assert shipped_output.ships(None, {}) and shipped_output.ships("ehspcs", {}) and shipped_output.ships(str(builtin), {})
+    (tmp_path / "link.toml").symlink_to(builtin)
+    assert shipped_output.ships("link.toml", {})
+    shutil.copy(builtin, tmp_path / "copy.toml")  # the same bytes, but another file (inspect names it by its own name)
+    assert not shipped_output.ships("copy.toml", {}) and not shipped_output.ships(None, {"R_w": 2.0})
+    assert not shipped_output.ships("ehspcs_rig", {}) and not shipped_output.ships("missing.toml", {})
+    (tmp_path / "ehspcs").write_text("a file named as the model: it wins")
+    assert not shipped_output.ships("ehspcs", {})
+
+
 def _installed_patterns() -> list[str]:
     """What ``pip install .`` puts in ``ehspcs_sym/`` (from ``pyproject.toml``): each package's ``*.py`` and the package data."""
     setup = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
