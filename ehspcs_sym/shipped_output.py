@@ -34,6 +34,7 @@ import hashlib
 import importlib.util
 import json
 import os
+import stat
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -137,8 +138,13 @@ def derive_artifact() -> str:
 def read_artifact(path: Path) -> dict | None:
     """The body of the file at ``path`` if it is sound (format, checksum, fields); None otherwise."""
     try:
-        with open(path, "rb") as handle:
-            data = handle.read(1 << 20)
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)  # a FIFO does not block
+        try:
+            if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+                return None
+            data = os.read(descriptor, 1 << 20)  # the file is about 10 kB; a longer one is cut and refused
+        finally:
+            os.close(descriptor)
         entry = json.loads(data.decode("utf-8"))
         body = {name: entry[name] for name in ("format", "key", "outputs")}
         if body["format"] != FORMAT or entry["sha256"] != _checksum(body):

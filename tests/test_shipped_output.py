@@ -8,6 +8,7 @@ derivation depends on (a source file, a library's version, the file itself) must
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -78,6 +79,8 @@ def test_an_unsound_shipped_file_is_a_miss(tmp_path, monkeypatch):
         target.write_text(broken)
         assert shipped_output.shipped_output(None, PLAIN, package=package, versions=versions) is None
     target.unlink()
+    assert shipped_output.shipped_output(None, PLAIN, package=package, versions=versions) is None
+    os.mkfifo(target)  # not a regular file: refused without blocking on it
     assert shipped_output.shipped_output(None, PLAIN, package=package, versions=versions) is None
 
 
