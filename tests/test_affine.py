@@ -113,6 +113,23 @@ def test_generated_functions_carry_the_constants():
     np.testing.assert_allclose(library.sample(zero_x, zero_u, 1e-3)[0], c_h, rtol=1e-8, atol=0)  # 1.0e-9 measured
 
 
+def test_the_fmu_carries_the_constant_source(tmp_path):
+    """The FMU (co-simulation on the generated Radau step) of the RC charged by a constant source, its V0 set to 5 V
+    through the FMU: v = V0 (1 - exp(-t/(R C))) at its output samples, to the step's tolerance."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    path = tmp_path / "rc_v0.fmu"
+    assert main(["fmu", str(DATA / "rc_v0.toml"), "--out", str(path)]) == 0
+    assert validate_fmu(str(path)) == []
+    values = compile_model(DATA / "rc_v0.toml").graph.parameter_values
+    result = simulate_fmu(str(path), fmi_type="CoSimulation", stop_time=1.0, output_interval=1e-2,
+                          start_values={"V0": 5.0}, output=["v"])
+    expected = 5.0 * (1 - np.exp(-result["time"] / (values["R"] * values["C"])))
+    np.testing.assert_allclose(result["v"], expected, rtol=0, atol=1e-9 * 5.0)  # 8.9e-15 V measured
+    assert result["v"][-1] == pytest.approx(5.0 * (1 - np.exp(-5.0)), rel=1e-6)
+
+
 def test_capacitor_charged_by_a_constant_source_closed_form():
     """RC with a constant source: v = V0 (1 - exp(-t/(R C))), i = V0/R exp(-t/(R C)) at every sample to rounding,
     at the default 2 V and at 5 V given at run time."""
