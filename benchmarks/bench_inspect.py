@@ -94,8 +94,9 @@ def main(argv: list[str] | None = None) -> None:
         cells = [_cell(times[name][row]) for name in names]
         ratios = ""
         if args.before:
-            base = statistics.median(r.wall for r in times["before"][row])
-            ratios = "".join(f" {base / statistics.median(r.wall for r in times[side][row]):.2f}x |" for side in ("shipped", "derived afresh"))
+            median = lambda side, what: statistics.median(getattr(r, what) for r in times[side][row])  # noqa: E731
+            ratios = "".join(f" {median('before', 'wall') / median(side, 'wall'):.2f}x (CPU {median('before', 'cpu') / median(side, 'cpu'):.2f}x) |"
+                             for side in ("shipped", "derived afresh"))
         print(f"| {row} | " + " | ".join(cells) + " |" + ratios)
 
 

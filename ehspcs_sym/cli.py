@@ -121,7 +121,6 @@ def _inspect_options(args: argparse.Namespace) -> dict:
 def _inspect_output(args: argparse.Namespace, options: dict, fast: bool = True):
     """``inspect``'s output; ``fast``: by the linear fast path where it applies (the same bytes: tests/test_linear_inspect.py)."""
     from ehspcs_sym.display import inspect_json, inspect_latex, inspect_text
-    from ehspcs_sym.files import json_text
     from ehspcs_sym.output_cache import CommandOutput
     from ehspcs_sym.pipeline import compile_graph, load_graph
     from ehspcs_sym.statespace import linearise
@@ -145,6 +144,8 @@ def _inspect_output(args: argparse.Namespace, options: dict, fast: bool = True):
     values = system.graph.parameter_values
     numeric = space.numeric_sparse(values) if args.json and args.sparse else space.numeric(values)
     if args.json:
+        from ehspcs_sym.files import json_text
+
         text, replaced = json_text(inspect_json(system, space, numeric, sparse=args.sparse))
         return CommandOutput(text, tuple(f"ehspcs-gen: warning: {warning}\n" for warning in replaced))
     if args.latex:
