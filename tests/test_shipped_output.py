@@ -97,7 +97,10 @@ _RUN = """
 import io, json, sys
 from ehspcs_sym import cli
 sys.stdout, real = io.StringIO(), sys.stdout
-code = cli.main(sys.argv[1:])
+try:
+    code = cli.main(sys.argv[1:])
+except SystemExit as exit:  # --help
+    code = exit.code
 text, sys.stdout = sys.stdout.getvalue(), real
 print(json.dumps({"code": code, "text": text, "modules": sorted(sys.modules)}))
 """
@@ -124,6 +127,17 @@ def test_a_new_process_answers_from_the_shipped_file_without_sympy(tmp_path):
     owners = packages_distributions()
     ran = {owner.lower().replace("_", "-") for module in third_party for owner in owners.get(module, ())} - {"ehspcs-sym", "setuptools"}
     assert ran <= set(DISTRIBUTIONS), f"the derivation imports distributions missing from DISTRIBUTIONS: {ran - set(DISTRIBUTIONS)}"
+
+
+def test_help_and_an_unchanged_generate_import_no_heavy_library(tmp_path):
+    """``--help`` and ``generate`` of an output that is up to date (its C and its shipped file) import none of the
+    libraries a derivation needs; the oracle is the same probe on a derivation, which sees sympy (test above)."""
+    out = tmp_path / "out"
+    shutil.copytree(REPO / "generated" / "ehspcs", out)
+    heavy = {"sympy", "numpy", "jsonschema", "scipy", "casadi", "jinja2"}
+    generate = _inspect(tmp_path, "generate", "--out", str(out))
+    assert generate["code"] == 0 and generate["text"] == f"{out}: up to date\n"
+    assert not heavy & set(generate["modules"]) and not heavy & set(_inspect(tmp_path, "--help")["modules"])
 
 
 def test_a_working_folder_on_sys_path_is_a_miss(tmp_path, monkeypatch):
