@@ -8,7 +8,8 @@ everything the printed text depends on:
 - the built-in model file's bytes (sha256);
 - every file of the ``ehspcs_sym`` package (code, built-in models, schema,
   runtime; :func:`source_digest`), so any change to the tool is a miss;
-- the interpreter (implementation, major and minor version);
+- the interpreter (implementation, major and minor version) and the platform
+  (system and machine: the numbers went through its floating-point library);
 - the versions of the distributions the derivation imports
   (:data:`DISTRIBUTIONS`: sympy does the algebra and the printing, mpmath its
   numbers, numpy holds the values, jsonschema and its helpers accept the
@@ -88,6 +89,12 @@ def installed_versions(distributions: Mapping[str, str] = DISTRIBUTIONS) -> dict
     return versions
 
 
+def platform_name() -> str:
+    """``linux x86_64``: the system and machine, whose floating-point library the numbers went through (a pure-Python
+    wheel installs anywhere; its shipped numbers are claimed for the platform that derived them only)."""
+    return f"{sys.platform} {os.uname().machine if hasattr(os, 'uname') else 'unknown'}"
+
+
 def model_file() -> Path:
     """The built-in model's file (as :func:`ehspcs_sym.model.format.default_model_path` resolves it)."""
     return _PACKAGE / "data" / "ehspcs.toml"
@@ -104,7 +111,7 @@ def shipped_key(package: Path = _PACKAGE, versions: Mapping[str, str] | None = N
     if versions is None:
         return None
     python = f"{sys.implementation.name} {sys.version_info.major}.{sys.version_info.minor}"
-    return {"model_sha256": model, "package_sha256": source, "python": python, "versions": versions}
+    return {"model_sha256": model, "package_sha256": source, "platform": platform_name(), "python": python, "versions": versions}
 
 
 def _checksum(body: Mapping[str, object]) -> str:
@@ -220,8 +227,8 @@ def other_versions(outdir: Path) -> str | None:
     now = shipped_key()
     if body is None or now is None:
         return None
-    recorded = {**body["key"].get("versions", {}), "python": body["key"].get("python")}
-    installed = {**now["versions"], "python": now["python"]}
+    recorded = {**body["key"].get("versions", {}), "python": body["key"].get("python"), "platform": body["key"].get("platform")}
+    installed = {**now["versions"], "python": now["python"], "platform": now["platform"]}
     differing = sorted(name for name in recorded.keys() | installed.keys() if recorded.get(name) != installed.get(name))
     if not differing:
         return None

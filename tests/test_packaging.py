@@ -36,3 +36,12 @@ def test_the_wheel_carries_templates_components_and_the_model(tmp_path):
                    "ehspcs_sym/templates/modelDescription.xml.j2", "ehspcs_sym/data/ehspcs.toml",
                    "ehspcs_sym/components/pmsm.py", "ehspcs_sym/simulate/run.py", "ehspcs_sym/codegen/fmu.py"):
         assert needed in names, needed
+    # the shipped inspect output is installed, and the installed package's key is the checkout's: it answers there
+    from ehspcs_sym import shipped_output
+
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site, [name for name in names if name.startswith("ehspcs_sym/")])
+    installed = site / "ehspcs_sym"
+    assert shipped_output.artifact_path(installed) == installed / "shipped" / shipped_output.ARTIFACT
+    assert (installed / "shipped" / shipped_output.ARTIFACT).read_bytes() == (REPO / "generated" / "ehspcs" / shipped_output.ARTIFACT).read_bytes()
+    assert shipped_output.read_artifact(installed / "shipped" / shipped_output.ARTIFACT)["key"] == shipped_output.shipped_key(installed)

@@ -58,6 +58,9 @@ def test_a_changed_source_file_or_library_version_is_a_miss(tmp_path, monkeypatc
     for name in ("sympy", "mpmath", "numpy"):  # another version string of a library the derivation runs
         assert shipped_output.shipped_output(None, PLAIN, package=package, versions={**versions, name: versions[name] + ".post1"}) is None
     assert shipped_output.shipped_output(None, PLAIN, package=package, versions={k: v for k, v in versions.items() if k != "sympy"}) is None
+    with pytest.MonkeyPatch.context() as patch:  # another machine (its floating-point library)
+        patch.setattr(shipped_output, "platform_name", lambda: "linux riscv64")
+        assert shipped_output.shipped_output(None, PLAIN, package=package, versions=versions) is None
     display = package / "display.py"
     display.write_text(display.read_text() + "\n# one comment more\n")  # the text printed would not change: still a miss
     assert shipped_output.shipped_output(None, PLAIN, package=package, versions=versions) is None
