@@ -11,6 +11,11 @@ output was a closed pipe (ended quietly, as a ``SIGPIPE`` would); 130 interrupte
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # python -m ehspcs_sym.cli: the console script, whose Ctrl-C handling covers the imports below
+    from ehspcs_sym.console import entry as _console_entry
+
+    _console_entry()
+
 import argparse
 import errno
 import logging
@@ -670,6 +675,12 @@ def _silence_stdout() -> None:
     os.close(devnull)
 
 
+def _interrupted_message(argv: Sequence[str]) -> str:
+    """The line for Ctrl-C: only a sweep (the command, the first word not an option) can continue with ``--resume``."""
+    command = next((word for word in argv if not word.startswith("-")), None)
+    return f"ehspcs-gen: interrupted{' (a sweep continues with --resume)' if command == 'sweep' else ''}\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``ehspcs-gen``; returns the exit code (see the module docstring)."""
     for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # before numpy loads: the
@@ -683,7 +694,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()
         return code
     except KeyboardInterrupt:  # Ctrl-C: outputs are written whole or not at all, so one line is all there is to say
-        sys.stderr.write("ehspcs-gen: interrupted (a sweep continues with --resume)\n")
+        sys.stderr.write(_interrupted_message(sys.argv[1:] if argv is None else argv))
         return EXIT_INTERRUPTED
     except _StdoutFailed as failed:
         sys.stdout = original
@@ -759,6 +770,13 @@ def _refuse_shared_outputs(parser: argparse.ArgumentParser, args: argparse.Names
             seen[where] = name
 
 
+def _refuse_misnamed_plot(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Every ``--plot`` is written as PNG: under another suffix (``x.svg``, ``x.jpg``, none) a viewer would be misled."""
+    plot = getattr(args, "plot", None)
+    if isinstance(plot, str) and not plot.lower().endswith(".png") and "plot" not in _stdout_outputs(args):
+        parser.error(f"--plot {plot!r}: the figure is written as PNG; give a file name ending in .png")
+
+
 class _MessageFormat(logging.Formatter):
     """The tool's own warnings read like its other warnings (``ehspcs-gen: warning: ...``); ``--verbose``
     progress lines and other libraries' records keep their logger's name."""
@@ -781,6 +799,7 @@ def _run(argv: Sequence[str] | None) -> int:
     _refuse_inapplicable(parser, args)
     _refuse_empty(parser, args)
     _refuse_shared_outputs(parser, args)
+    _refuse_misnamed_plot(parser, args)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, handlers=[_stderr_handler()])
     try:
         from ehspcs_sym.run_types import refuse_unused
@@ -809,7 +828,3 @@ def entry() -> None:
     from ehspcs_sym.process_end import end_process
 
     end_process(code)
-
-
-if __name__ == "__main__":
-    entry()

@@ -36,6 +36,10 @@ RUN_TYPES = (
             "drive the load with --input F=SIGNAL)", ("scenario", "load", "controller", "u_max", "json")),
     RunType("simulate", lambda args: not args.input, "the closed loop (it chooses the plotted outputs of an --input run)",
             ("outputs",)),
+    RunType("simulate", lambda args: bool(args.input) and not args.plot, "an --input run without --plot "
+            "(--outputs chooses the plotted outputs)", ("outputs",)),
+    RunType("draw", lambda args: args.json and not args.out, "--json without --out (the scenario only sets the "
+            "SVG's bond widths)", ("scenario",)),
     RunType("analyse", lambda args: args.freq is not None, "--freq (the explicit frequencies replace the log grid)",
             ("fmin", "fmax", "points")),
     RunType("report", lambda args: bool(args.model), "the report of a MODEL (the result cache is the paper's study's)",

@@ -68,7 +68,7 @@ def test_ctrl_c_is_one_line_and_exit_130(monkeypatch, capsys):
     except KeyboardInterrupt:  # escaping would stop the whole test session, not fail this test
         code = None
     assert code == 130
-    assert capsys.readouterr().err == "ehspcs-gen: interrupted (a sweep continues with --resume)\n"
+    assert capsys.readouterr().err == "ehspcs-gen: interrupted\n"  # not a sweep: nothing to resume
 
 
 def test_capability_at_an_absurd_voltage_limit_is_one_line_and_exit_2():

@@ -1,0 +1,139 @@
+"""The command line's promises, second set: Ctrl-C from the first import, options that do not apply refused
+before any work, output names that match their bytes, defaults in every --help, the output cache setting."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from pathlib import Path
+
+import pytest
+
+from tests.entry_points import console_command
+
+RLC = str(Path(__file__).parent / "data" / "textbook" / "rlc.toml")
+
+# Ctrl-C while the command line is still being imported: a SIGINT delivered (by the process itself) at the moment
+# the module named is imported, the same as an interactive Ctrl-C in the first ~0.15 s
+_INTERRUPT_AT_IMPORT = """
+import os, signal, sys
+class _CtrlC:
+    def find_spec(self, name, path=None, target=None):
+        if name == {module!r}:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+sys.meta_path.insert(0, _CtrlC())
+"""
+
+
+def _console_code() -> str:
+    """The ``-c`` code of the installed console script (tests/entry_points.py: what [project.scripts] names)."""
+    return console_command("ehspcs-gen")[-1]
+
+
+@pytest.mark.parametrize("how, module", [(how, module) for how in ("console script", "python -m ehspcs_sym.cli")
+                                         for module in ("ehspcs_sym.cli", "argparse", "ehspcs_sym.errors", "ehspcs_sym.numbers")
+                                         if (how, module) != ("python -m ehspcs_sym.cli", "ehspcs_sym.cli")])  # runpy's own look-up
+def test_ctrl_c_while_the_cli_is_imported_is_one_line_and_exit_130(how, module):
+    hook = _INTERRUPT_AT_IMPORT.format(module=module)
+    code = hook + (_console_code() if how == "console script" else
+                   "import runpy; sys.argv[1:] = ['schema']; runpy.run_module('ehspcs_sym.cli', run_name='__main__', alter_sys=True)")
+    run = subprocess.run([sys.executable, "-c", code, "schema"], capture_output=True, text=True, timeout=60)
+    assert (run.returncode, run.stderr, run.stdout) == (130, "ehspcs-gen: interrupted\n", "")
+
+
+@pytest.mark.parametrize("delay", [0.02, 0.05, 0.1])
+def test_ctrl_c_early_in_a_command_never_prints_a_traceback(delay):
+    """SIGINT at several moments after the interpreter's own start (site's .pth files are Python's, before the
+    tool's first line): one line, exit 130 (or the command was already done)."""
+    code = "import os; os.write(2, b'started\\n'); " + _console_code()
+    child = subprocess.Popen([sys.executable, "-c", code, "inspect", "ehspcs_rig", "--set", f"R_w=4.{os.getpid()}{int(delay * 1000)}"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        assert child.stderr.readline() == "started\n"
+        time.sleep(delay)
+        child.send_signal(signal.SIGINT)
+        rest = child.stderr.read()
+        child.wait(timeout=60)
+    finally:
+        child.kill()
+    assert "Traceback" not in rest
+    assert (child.returncode, rest) in ((130, "ehspcs-gen: interrupted\n"), (0, ""))
+
+
+@pytest.mark.parametrize("argv, line", [
+    (["inspect"], "ehspcs-gen: interrupted\n"),
+    (["-v", "simulate", "--t-end", "1"], "ehspcs-gen: interrupted\n"),
+    (["sweep", "--grid", "R_w=1:2:2"], "ehspcs-gen: interrupted (a sweep continues with --resume)\n"),
+    (["-v", "sweep"], "ehspcs-gen: interrupted (a sweep continues with --resume)\n"),
+])
+def test_only_a_sweep_is_told_about_resume(monkeypatch, capsys, argv, line):
+    from ehspcs_sym import cli
+
+    def interrupted(argv):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_run", interrupted)
+    try:
+        code = cli.main(argv)
+    except KeyboardInterrupt:  # escaping would stop the whole test session, not fail this test
+        code = None
+    assert (code, capsys.readouterr().err) == (130, line)
+
+
+def _refused_before_running(monkeypatch, capsys, argv: list[str]) -> str:
+    """Run ``ehspcs-gen argv`` in this process with every command's work replaced by a failure: the one line."""
+    from ehspcs_sym import cli
+
+    def ran(args):
+        raise AssertionError(f"{args.command} ran: the refusal came after the work")
+
+    for name in dir(cli):
+        if name.startswith("_cmd_"):
+            monkeypatch.setattr(cli, name, ran)
+    with pytest.raises(SystemExit) as exited:  # the parser's own refusal (exit 2)
+        code = cli.main(argv)
+        raise SystemExit(code)
+    err = capsys.readouterr().err
+    assert exited.value.code == 2 and len(err.splitlines()) == 1, err
+    return err
+
+
+def test_outputs_without_plot_is_refused_for_an_open_loop_run(monkeypatch, capsys):
+    """README: an --input run plots the --outputs chosen; without --plot nothing reads them."""
+    err = _refused_before_running(monkeypatch, capsys, ["simulate", "--input", "U=1", "--t-end", "0.01", "--outputs", "v"])
+    assert err == "ehspcs-gen: error: --outputs does not apply to an --input run without --plot (--outputs chooses the plotted outputs)\n"
+
+
+@pytest.mark.parametrize("argv", [["simulate", RLC, "--input", "E=1", "--plot", "{tmp}/v.png", "--outputs", "u_C"],
+                                  ["sensitivity", RLC, "--wrt", "R", "--plot", "{tmp}/FIG.PNG"],
+                                  ["draw", "--scenario", "hold", "--json", "--out", "{tmp}/d.svg"]])
+def test_the_same_options_where_they_apply_reach_the_command(monkeypatch, tmp_path, argv):
+    from ehspcs_sym import cli
+
+    reached = []
+    monkeypatch.setattr(cli, f"_cmd_{argv[0]}", lambda args: reached.append(args.command) or 0)
+    assert cli.main([word.replace("{tmp}", str(tmp_path)) for word in argv]) == 0
+    assert reached == [argv[0]]
+
+
+@pytest.mark.parametrize("argv", [["draw", "--scenario", "hold", "--json"], ["draw", "ehspcs_rig", "--json", "--scenario", "step"]])
+def test_draw_refuses_a_scenario_whose_widths_nothing_shows(monkeypatch, capsys, argv):
+    err = _refused_before_running(monkeypatch, capsys, argv)
+    assert err == "ehspcs-gen: error: --scenario does not apply to --json without --out (the scenario only sets the SVG's bond widths)\n"
+
+
+@pytest.mark.parametrize("name", ["x.svg", "x.JPG", "figure", "x.png.svg"])
+@pytest.mark.parametrize("argv", [["simulate", "--t-end", "0.1"], ["simulate", "--input", "U=1"], ["energy"], ["capability"],
+                                  ["analyse"], ["sensitivity", "--wrt", "R_w"], ["sweep", "--grid", "R_w=1:2:2", "--out", "{tmp}/s.csv"]])
+def test_a_plot_is_named_as_the_png_it_is(monkeypatch, capsys, tmp_path, argv, name):
+    target = tmp_path / name
+    argv = [word.replace("{tmp}", str(tmp_path)) for word in argv]
+    err = _refused_before_running(monkeypatch, capsys, [*argv, "--plot", str(target)])
+    assert err == f"ehspcs-gen: error: --plot {str(target)!r}: the figure is written as PNG; give a file name ending in .png\n"
+    assert not target.exists()
