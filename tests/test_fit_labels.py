@@ -10,10 +10,11 @@ from ehspcs_sym.report.fit_section import fit_parameter_lines
 DEFAULTS = {"R_p": 1.98e8, "k_ep": 0.0}
 
 
-def _fit(status: str, at_bound: tuple[str, ...] = (), unfitted: tuple[str, ...] = ()) -> FitResult:
+def _fit(status: str, at_bound: tuple[str, ...] = (), unfitted: tuple[str, ...] = (),
+         undetermined: tuple[str, ...] = (), sensitivity: tuple[float, ...] = (2.3, 0.15)) -> FitResult:
     holds = SteadyHold({}, {})
     return FitResult({"R_p": 4.2e12, "k_ep": 4.5e-16}, 10.7, holds, holds, status, {"electric_input": 12.5},
-                     unfitted, at_bound)
+                     unfitted, at_bound, sensitivity, undetermined)
 
 
 def test_a_fit_that_did_not_converge_is_its_last_iterate():
@@ -35,3 +36,11 @@ def test_a_value_on_its_box_and_a_stage_not_fitted_are_named():
     assert "| R_p | 1.98e+08 | 4.2e+12 (on the edge of its box: set by the box, not by Table 2) |" in lines
     assert "| k_ep | 0 | 4.5e-16 |" in lines
     assert "Not fitted: cylinder_output, which is 0 at every still hold" in " ".join(lines)
+
+
+def test_a_value_the_misfit_does_not_change_with_is_not_determined():
+    lines = fit_parameter_lines(_fit("Solve_Succeeded", undetermined=("k_ep",), sensitivity=(2.3, 1e-12)), DEFAULTS)
+    assert "| k_ep | 0 | 4.5e-16 (not determined: the misfit does not change with it) |" in lines
+    text = " ".join(lines)
+    assert "singular values 2.3, 1e-12: not determined by Table 2: k_ep." in text and "determines every" not in text
+    assert "none near 0" in " ".join(fit_parameter_lines(_fit("Solve_Succeeded"), DEFAULTS))

@@ -103,9 +103,35 @@ def test_equations_chosen_where_the_oil_volume_is_conserved_are_refused_where_it
         evaluate_holds(system, holds, [70e3], {**values, "k_ep": 1e-12})
 
 
-def test_external_leakage_is_not_determined_by_table2(system, fit):
-    """Fitting k_ep too leaves it where it starts and the leakages where the two-parameter fit puts them."""
-    wider = fit_table2(system, TABLE2, {"R_p": None, "R_c": None, "k_ep": 1e-11})
+def _hand_slopes(values: dict, names: list[str]) -> np.ndarray:
+    """d ln(P_model / P_table) / d ln(value) of the hand-written still hold, by central differences."""
+    loads, step = sorted(TABLE2), 1e-5
+
+    def terms(logs):
+        changed = {**values, **{n: float(np.exp(v)) for n, v in zip(names, logs)}}
+        return np.array([np.log(still_hold(changed, f)[s] / TABLE2[f][s]) for f in loads for s in STAGES])
+
+    base = np.log([values[n] for n in names])
+    return np.column_stack([(terms(base + step * e) - terms(base - step * e)) / (2 * step) for e in np.eye(len(names))])
+
+
+def test_the_fit_says_how_well_table2_determines_it(system, fit):
+    """The slopes' singular values are the hand model's (R_c 2.3, R_p 0.15: determined, R_p weakly)."""
+    values = {**system.graph.parameter_values, **fit.values}
+    expected = np.linalg.svd(_hand_slopes(values, list(fit.values)), compute_uv=False)
+    assert fit.undetermined == () and np.allclose(fit.sensitivity, expected, rtol=1e-5)
+    assert fit.sensitivity[-1] > 0.1
+
+
+def test_friction_and_external_leakage_are_not_determined_by_table2(system, fit):
+    """Fitting B_m, B_p and k_ep too: they are named as not determined (the hand model's slopes along them are
+    below 1e-6 of the largest), k_ep stays where it starts, and R_p, R_c where the two-parameter fit puts them."""
+    names = {"R_p": None, "R_c": None, "B_m": 1e-3, "B_p": 1e-3, "k_ep": 1e-11}
+    wider = fit_table2(system, TABLE2, names)
+    assert wider.undetermined == ("B_m", "B_p", "k_ep")
+    slopes = _hand_slopes({**system.graph.parameter_values, **wider.values}, ["R_p", "R_c", "B_m", "B_p"])
+    largest = np.linalg.svd(slopes, compute_uv=False)[0]
+    assert np.abs(slopes[:, 2:]).max() < 1e-6 * largest  # k_ep is not in the hand model at all
     assert wider.values["k_ep"] == pytest.approx(1e-11, rel=1e-6)
     assert wider.values["R_p"] == pytest.approx(fit.values["R_p"], rel=1e-5)
     assert wider.values["R_c"] == pytest.approx(fit.values["R_c"], rel=1e-5)

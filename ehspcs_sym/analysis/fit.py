@@ -69,6 +69,9 @@ solved hold to rounding by construction.  Those terms are the lines' flows at th
 start, each fitted parameter off 0), never at values where a fitted leakage is 0."""
 REFINEMENTS = 2
 """Steps of iterative refinement of a steady hold's solve."""
+UNDETERMINED = 1e-6
+"""A direction of ``ln(values)`` along which the misfit terms change less than this share of the most sensitive
+direction's change is not determined by Table 2; a parameter with a weight above 0.1 in it is named."""
 ZERO_STAGE = 1e-12
 """A stage power below this share of the largest stage at every still hold is zero there (the cylinder's F v
 with v = 0): it is not fitted, whatever the parameters."""
@@ -92,6 +95,8 @@ class FitResult:
     stage_misfit: dict[str, float]     # rms of ln(|P_model| / P_table) over the loads, by fitted stage
     unfitted_stages: tuple[str, ...]   # stages that are 0 at every still hold (not in the misfit)
     at_bound: tuple[str, ...]          # fitted parameters on the edge of their box (the box, not Table 2, sets them)
+    sensitivity: tuple[float, ...] = ()  # singular values of d(misfit terms)/d(ln values) at the result, largest first
+    undetermined: tuple[str, ...] = ()   # fitted parameters along which the misfit does not change (UNDETERMINED)
 
     @property
     def powers(self) -> dict[float, dict[str, float]]:
@@ -288,6 +293,7 @@ def fit_table2(system: SymbolicSystem, table2: Mapping[float, Mapping[str, float
     values = {n: float(scales[k] * np.exp(fitted[k])) for k, n in enumerate(names)}
     final = evaluate_holds(system, holds, loads, {**system.graph.parameter_values, **values})
     logs = {stage: [np.log(abs(final.powers[load][stage]) / table2[load][stage]) for load in loads] for stage in fitted_stages}
+    sensitivity, undetermined = _identifiability(casadi.Function("slopes", [w], [casadi.jacobian(casadi.vertcat(*misfit), w)])(fitted), list(names))
     return FitResult(
         values=values,
         misfit=float(np.sqrt(np.mean(np.square([v for per in logs.values() for v in per])))),
@@ -297,4 +303,16 @@ def fit_table2(system: SymbolicSystem, table2: Mapping[float, Mapping[str, float
         stage_misfit={stage: float(np.sqrt(np.mean(np.square(per)))) for stage, per in logs.items()},
         unfitted_stages=unfitted,
         at_bound=tuple(n for k, n in enumerate(names) if abs(fitted[k]) >= SPAN - 1e-4),
+        sensitivity=sensitivity,
+        undetermined=undetermined,
     )
+
+
+def _identifiability(slopes, names: Sequence[str]) -> tuple[tuple[float, ...], tuple[str, ...]]:
+    """The singular values of the misfit terms' slopes in ``ln(values)`` (one column per name), and the names
+    with a weight above 0.1 in a direction below :data:`UNDETERMINED` of the largest (or in none at all, with
+    fewer terms than names)."""
+    matrix = np.array(slopes, dtype=float).reshape(-1, len(names))
+    _, singular, vt = np.linalg.svd(matrix)
+    flat = [vt[i] for i in range(len(names)) if i >= len(singular) or singular[i] < UNDETERMINED * singular[0]]
+    return tuple(float(v) for v in singular), tuple(n for k, n in enumerate(names) if any(abs(v[k]) > 0.1 for v in flat))

@@ -28,11 +28,17 @@ def fit_parameter_lines(fit: FitResult, defaults: Mapping[str, float]) -> list[s
     labelled as set by the box."""
     converged = fit.status in CONVERGED
     edge = {n: " (on the edge of its box: set by the box, not by Table 2)" for n in fit.at_bound}
+    edge.update({n: " (not determined: the misfit does not change with it)" for n in fit.undetermined})
     lines = [f"| parameter | default | {'fitted' if converged else 'where IPOPT stopped'} |", "| --- | --- | --- |",
              *(f"| {n} | {defaults[n]:.4g} | {v:.4g}{edge.get(n, '')} |" for n, v in fit.values.items()), "",
              f"Solver status: {fit.status}. Remaining misfit: rms of ln(|P_model| / P_table) = {fit.misfit:.3g}",
              f"(a factor of about {np.exp(fit.misfit):.3g}); by column: "
              + ", ".join(f"{stage} {value:.3g} (a factor {np.exp(value):.3g})" for stage, value in fit.stage_misfit.items()) + "."]
+    if fit.sensitivity:
+        slopes = ", ".join(f"{v:.3g}" for v in fit.sensitivity)
+        lines.append(f"The misfit terms' slopes in ln of the parameters have singular values {slopes}: "
+                     + (f"not determined by Table 2: {', '.join(fit.undetermined)}." if fit.undetermined
+                        else "none near 0, so Table 2 determines each of these values (the smaller, the more weakly)."))
     if fit.unfitted_stages:
         lines.append(f"Not fitted: {', '.join(fit.unfitted_stages)}, which is 0 at every still hold (F v with v = 0), "
                      "whatever the parameters.")
