@@ -440,6 +440,9 @@ def _cmd_model_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from ehspcs_sym.files import check_tree
+
+    check_tree(args.out, "ehspcs-gen report")  # before any work: a folder another command or nobody owns is refused
     if args.model:
         return _cmd_model_report(args)
     if args.set or args.at:
@@ -482,7 +485,7 @@ def _cmd_models(args: argparse.Namespace) -> int:
 
 def _model_arguments(command: argparse.ArgumentParser) -> None:
     command.add_argument("model", nargs="?", help="model file or built-in model name (ehspcs-gen models; default: ehspcs)")
-    command.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter value")
+    command.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter value (default: the model's values)")
 
 
 def _scenario_arguments(command: argparse.ArgumentParser) -> None:
@@ -517,7 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     inspect = commands.add_parser("inspect", help="derive and print the state equations and A, B, C, D")
     _model_arguments(inspect)
-    inspect.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input")
+    inspect.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input (default: zero)")
     form = inspect.add_mutually_exclusive_group()
     form.add_argument("--json", action="store_true", help="machine-readable output")
     form.add_argument("--latex", action="store_true", help="the matrices as LaTeX")
@@ -551,7 +554,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--json", action="store_true", help="closed loop: the run's summary and loop health as JSON")
     simulate.add_argument("--plot", metavar="FILE.png", help="write the analogue of the paper's Fig. 8")
     simulate.add_argument("--input", action="append", metavar="NAME=SIGNAL",
-                          help="open loop: drive an input (step(t0,a), ramp(t0,k), sine(a,f[,deg]), chirp(a,f0,f1), table(FILE.csv))")
+                          help="open loop: drive an input (step(t0,a), ramp(t0,k), sine(a,f[,deg]), chirp(a,f0,f1), table(FILE.csv); default: none, the closed loop)")
     simulate.add_argument("--outputs", metavar="A,B", help="open loop: the outputs to plot (default: all)")
     simulate.set_defaults(run=_cmd_simulate)
 
@@ -575,7 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
     report = commands.add_parser("report", help="the paper's working conditions, side by side with its figures")
     report.add_argument("--out", default="report", metavar="DIR", help="output directory (default: report)")
     _model_arguments(report)  # a MODEL gives the generic report of that model
-    report.add_argument("--at", action="append", metavar="NAME=VALUE", help="with MODEL: operating point of a state or input")
+    report.add_argument("--at", action="append", metavar="NAME=VALUE", help="with MODEL: operating point of a state or input (default: zero)")
     report.add_argument("--no-cache", action="store_true", help="compute the paper's report afresh, not from the result cache")
     report.set_defaults(run=_cmd_report)
 
@@ -591,14 +594,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     analyse = commands.add_parser("analyse", help="modes, frequency response, poles, zeros and DC gain at an operating point")
     _model_arguments(analyse)
-    analyse.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input")
+    analyse.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input (default: zero)")
     analyse.add_argument("--input", metavar="NAME", help="input of the frequency response (default: the first)")
     analyse.add_argument("--output", metavar="NAME", help="output of the frequency response (default: the first)")
-    analyse.add_argument("--freq", metavar="F1,F2,...", help="explicit frequencies [Hz]")
-    analyse.add_argument("--fmin", type=_number_option, metavar="HZ", help="lowest frequency of the log grid")
-    analyse.add_argument("--fmax", type=_number_option, metavar="HZ", help="highest frequency of the log grid")
+    analyse.add_argument("--freq", metavar="F1,F2,...", help="explicit frequencies [Hz] (default: the log grid of --fmin, --fmax, --points)")
+    analyse.add_argument("--fmin", type=_number_option, metavar="HZ", help="lowest frequency of the log grid (default: a decade below the slowest non-zero mode; 0.01 Hz without one)")
+    analyse.add_argument("--fmax", type=_number_option, metavar="HZ", help="highest frequency of the log grid (default: a decade above the fastest non-zero mode; 100 Hz without one)")
     analyse.add_argument("--points", type=_count_option, default=400, help="points of the log grid (default 400)")
-    analyse.add_argument("--reduce", type=_count_option, metavar="N", help="keep the N slowest modes, residualise the rest")
+    analyse.add_argument("--reduce", type=_count_option, metavar="N", help="keep the N slowest modes, residualise the rest (default: keep every mode)")
     analyse.add_argument("--json", action="store_true", help="machine-readable output")
     analyse.add_argument("--plot", metavar="FILE.png", help="Bode, pole-zero and step-response plots")
     analyse.set_defaults(run=_cmd_analyse)
@@ -607,7 +610,7 @@ def build_parser() -> argparse.ArgumentParser:
     _model_arguments(draw)
     draw.add_argument("--out", metavar="FILE.svg", help="write the SVG here (default: print it)")
     draw.add_argument("--json", action="store_true", help="bonds (with the causal stroke end) and element positions")
-    draw.add_argument("--scenario", help="bond widths follow the mean |power| of this closed-loop scenario (step, hold)")
+    draw.add_argument("--scenario", help="bond widths follow the mean |power| of this closed-loop scenario (step, hold; default: none, equal widths)")
     draw.set_defaults(run=_cmd_draw)
 
     components = commands.add_parser("components", help="the component types: ports, parameters, states, equations")
@@ -621,10 +624,10 @@ def build_parser() -> argparse.ArgumentParser:
     _model_arguments(sensitivity)
     sensitivity.add_argument("--wrt", required=True, metavar="P1,P2", help="the parameters")
     sensitivity.add_argument("--of", metavar="Q1,Q2", help="modes, dc_gain, energy (default: modes,dc_gain, and energy with --scenario)")
-    sensitivity.add_argument("--scenario", help="the closed-loop scenario whose stage energies are differentiated (--wrt may name its load)")
+    sensitivity.add_argument("--scenario", help="the closed-loop scenario whose stage energies are differentiated (--wrt may name its load; default: none)")
     sensitivity.add_argument("--t-end", type=_number_option, metavar="S", help="the scenario's duration [s] (default: 2)")
     sensitivity.add_argument("--load", type=_number_option, metavar="NEWTONS", help="the scenario's load force (default: its own)")
-    sensitivity.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input")
+    sensitivity.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input (default: zero)")
     sensitivity.add_argument("--json", action="store_true", help="machine-readable output")
     sensitivity.add_argument("--plot", metavar="FILE.png", help="a tornado chart of the normalised sensitivities")
     sensitivity.set_defaults(run=_cmd_sensitivity)

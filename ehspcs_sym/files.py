@@ -551,6 +551,29 @@ def _cleanup_stale(outdir: Path) -> None:
                 temporary.unlink()
 
 
+def _tree_folder(outdir: str | os.PathLike) -> Path:
+    """The folder an output tree goes to (a symlink's target), refusing a dangling symlink or a non-folder."""
+    outdir = Path(os.path.abspath(outdir))
+    if outdir.is_symlink():
+        if not outdir.exists():
+            raise OutputError(f"{outdir}: a dangling symlink (to {os.readlink(outdir)}); refusing to write through it")
+        outdir = Path(os.path.realpath(outdir))
+    if os.path.lexists(outdir) and not outdir.is_dir():
+        raise OutputError(f"{outdir}: exists and is not a folder")
+    return outdir
+
+
+def check_tree(outdir: str | os.PathLike, owner: str) -> None:
+    """Refuse, before the work that fills it, an output folder :func:`write_tree` would refuse for ``owner``
+    (not a folder, a dangling symlink, a folder another command or nobody owns); writes nothing."""
+    outdir = _tree_folder(outdir)
+    try:
+        if outdir.is_dir():
+            _owned(outdir, owner)
+    except OSError as exc:
+        raise _error(outdir, exc, "cannot read") from None
+
+
 def write_tree(files: Mapping[str, Content], outdir: str | os.PathLike, owner: str) -> TreeResult:
     """Make the tool's files in ``outdir`` exactly ``files``, crash-safely, keeping every other entry.
 
@@ -569,13 +592,7 @@ def write_tree(files: Mapping[str, Content], outdir: str | os.PathLike, owner: s
         For a folder the tool does not own, an entry in the way, or any OSError.
     """
     _validate_names(files)
-    outdir = Path(os.path.abspath(outdir))
-    if outdir.is_symlink():
-        if not outdir.exists():
-            raise OutputError(f"{outdir}: a dangling symlink (to {os.readlink(outdir)}); refusing to write through it")
-        outdir = Path(os.path.realpath(outdir))
-    if os.path.lexists(outdir) and not outdir.is_dir():
-        raise OutputError(f"{outdir}: exists and is not a folder")
+    outdir = _tree_folder(outdir)
     if not outdir.exists():
         _check_parent(outdir, make_parents=True)
     manifest = manifest_for(files, owner)

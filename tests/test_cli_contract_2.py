@@ -137,3 +137,69 @@ def test_a_plot_is_named_as_the_png_it_is(monkeypatch, capsys, tmp_path, argv, n
     err = _refused_before_running(monkeypatch, capsys, [*argv, "--plot", str(target)])
     assert err == f"ehspcs-gen: error: --plot {str(target)!r}: the figure is written as PNG; give a file name ending in .png\n"
     assert not target.exists()
+
+
+@pytest.mark.parametrize("model", [[], [RLC]])
+@pytest.mark.parametrize("folder", ["foreign", "generated"])
+def test_report_refuses_a_folder_it_does_not_own_before_any_work(monkeypatch, capsys, tmp_path, model, folder):
+    """The folder's owner is known before the report is computed (~15 s for the paper's): refused at once."""
+    from ehspcs_sym import cli
+    from ehspcs_sym.analysis import operating_point
+    from ehspcs_sym.files import write_tree
+    from ehspcs_sym.report import result_cache
+
+    out = tmp_path / "out"
+    if folder == "foreign":
+        out.mkdir()
+        (out / "a.txt").write_text("mine\n")
+        expected = "refusing to write into a folder that ehspcs-gen does not own"
+    else:
+        write_tree({"model.h": "/* generated */\n"}, out, "ehspcs-gen generate")
+        expected = "written by 'ehspcs-gen generate', not 'ehspcs-gen report'"
+
+    def work(*args, **kwargs):
+        raise AssertionError("the report was computed before its folder was checked")
+
+    monkeypatch.setattr(result_cache, "cached_report", work)
+    monkeypatch.setattr(operating_point, "linearise_at", work)
+    before = sorted((p.name, p.read_bytes()) for p in out.iterdir())
+    assert cli.main(["report", *model, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and expected in err, err
+    assert sorted((p.name, p.read_bytes()) for p in out.iterdir()) == before
+
+
+_FILE_OUTPUTS = ("csv", "plot", "markdown")  # without one, that file is not written: nothing to default to
+
+
+def _value_options():
+    """(command, action, rendered help) of every optional option of every subcommand that takes a value."""
+    import argparse
+
+    from ehspcs_sym.cli import build_parser
+
+    parser = build_parser()
+    (commands,) = [action for action in parser._actions if isinstance(action, argparse._SubParsersAction)]
+    for name, command in commands.choices.items():
+        formatter = command._get_formatter()
+        for action in command._actions:
+            if action.option_strings and action.nargs != 0 and not action.required:
+                yield name, action, formatter._expand_help(action) if action.help else ""
+
+
+def test_every_help_states_the_defaults():
+    """README: every --help states the defaults (``analyse --fmin``/``--fmax`` did not)."""
+    silent = [f"{name} {action.option_strings[0]}" for name, action, text in _value_options()
+              if action.dest not in _FILE_OUTPUTS and "default" not in text and "is needed" not in text]
+    assert silent == []
+
+
+def test_a_stated_default_is_the_default():
+    """An option with a default value names that value in its help (``--points`` 400, ``--u-max`` 380 V)."""
+    wrong = []
+    for name, action, text in _value_options():
+        if action.default is not None:
+            value = action.default if isinstance(action.default, str) else f"{action.default:g}"
+            if value not in text:
+                wrong.append(f"{name} {action.option_strings[0]}: {value!r} not in {text!r}")
+    assert wrong == []

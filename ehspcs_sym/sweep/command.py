@@ -22,20 +22,20 @@ DEFAULT_METRICS = ("energy_in_J", "final_error_m", "settle_time_s", "max_abs_U_V
 def add_arguments(command: argparse.ArgumentParser) -> None:
     """The sweep's own flags (the model, ``--set`` and the scenario flags come from cli.py)."""
     command.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=start:stop:num[:log]",
-                         help="a grid axis (repeatable; the points are the Cartesian product)")
-    command.add_argument("--sample", type=count_option, metavar="N", help="Monte Carlo: N points drawn from the --dist distributions")
+                         help="a grid axis (repeatable; the points are the Cartesian product; --grid or --sample is needed)")
+    command.add_argument("--sample", type=count_option, metavar="N", help="Monte Carlo: N points drawn from the --dist distributions (--grid or --sample is needed)")
     command.add_argument("--dist", action="append", metavar="NAME=uniform(a,b)|normal(mu,sigma)|lognormal(mu,sigma)",
-                         help="a sampled parameter's distribution (repeatable; lognormal: mu, sigma of the log)")
+                         help="a sampled parameter's distribution (repeatable; lognormal: mu, sigma of the log; default: none)")
     command.add_argument("--seed", type=integer_option, metavar="K", help=f"random seed of --sample, 0 to {MAX_SEED} (default 0)")
     command.add_argument("--lhs", action="store_true", help="Latin hypercube instead of plain random sampling")
     engine = command.add_mutually_exclusive_group()
     engine.add_argument("--workers", type=count_option, metavar="N", help="local worker processes (default: the number of cores)")
-    engine.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    engine.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a local cluster of --workers processes)")
     command.add_argument("--batch", type=count_option, metavar="B", help="points per task (default: about 4 tasks per worker, at most 200)")
     command.add_argument("--out", required=True, metavar="FILE.parquet|FILE.csv", help="the table, one row per point")
     command.add_argument("--resume", action="store_true", help="skip the batches the manifest beside --out marks as done")
     command.add_argument("--plot", metavar="FILE.png", help="heat maps (2-D grid), curves (1-D grid) or histograms and a scatter matrix")
-    command.add_argument("--metric", action="append", metavar="NAME", help="a column to plot (repeatable)")
+    command.add_argument("--metric", action="append", metavar="NAME", help=f"a column to plot (repeatable; default: {', '.join(DEFAULT_METRICS)})")
 
 
 def _points(args: argparse.Namespace):
