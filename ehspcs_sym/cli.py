@@ -145,7 +145,7 @@ def _inspect_output(args: argparse.Namespace, options: dict, fast: bool = True):
         from ehspcs_sym.analysis.energy import identity_text
 
         return CommandOutput(identity_text(system))
-    space = linearise(system, options["at"])
+    space = linearise(system, options["at"], movable=True)
     values = system.graph.parameter_values
     numeric = space.numeric_sparse(values) if args.json and args.sparse else space.numeric(values)
     if args.json:
@@ -809,8 +809,8 @@ def _run(argv: Sequence[str] | None) -> int:
 
         refuse_unused(args, sys.argv[1:] if argv is None else argv)
         return args.run(args)
-    except EhspcsError as exc:
-        for problem in exc.problems or ("unknown error",):
+    except EhspcsError as exc:  # advice only where this command has the option it names
+        for problem in exc.lines("--" + name.replace("_", "-") for name in vars(args)):
             sys.stderr.write(f"ehspcs-gen: error: {' '.join(problem.split())}\n")
         return 2
     except FloatingPointError as exc:  # numpy under errstate("raise"): a value overflowed or went non-finite

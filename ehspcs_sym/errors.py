@@ -19,13 +19,27 @@ class EhspcsError(Exception):
     problems
         One message, or several; each should name the file and the element,
         bond or line it is about.
+    advice
+        ``(option, phrase)`` pairs: what the user can do with a command-line
+        option, each phrase spelled to follow the first problem (``", or use
+        --integrator radau"``).  Only a command that has the option prints its
+        phrase (:meth:`lines`): a message never suggests an option the command
+        lacks.  The problems themselves name no option.
     """
 
-    def __init__(self, problems: str | Iterable[str]):
+    def __init__(self, problems: str | Iterable[str], advice: Iterable[tuple[str, str]] = ()):
         if isinstance(problems, str):
             problems = [problems]
         self.problems: tuple[str, ...] = tuple(problems)
+        self.advice: tuple[tuple[str, str], ...] = tuple(advice)
         super().__init__(self.summary())
+
+    def lines(self, options: Iterable[str] = ()) -> tuple[str, ...]:
+        """The problems as the CLI prints them: the first followed by the advice whose option is in ``options``."""
+        options = set(options)
+        problems = list(self.problems) or ["unknown error"]
+        problems[0] += "".join(phrase for option, phrase in self.advice if option in options)
+        return tuple(problems)
 
     def summary(self) -> str:
         """The first problem, with a count of the others, on one line."""

@@ -316,7 +316,7 @@ def _term_coefficients(term: sympy.Expr, column: Mapping[sympy.Symbol, int]) -> 
 
 
 @paused_collection()
-def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None) -> StateSpace:
+def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, movable: bool = False) -> StateSpace:
     """The state-space matrices of ``system`` (Jacobians at ``at`` if nonlinear).
 
     Parameters
@@ -326,6 +326,10 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None) -> 
     at
         Operating-point values of states and inputs by name; missing ones are
         zero.
+    movable
+        True when ``at`` is the user's choice (``--at``): a refusal at a kink
+        then also suggests linearising elsewhere.  A run that starts from
+        ``x = 0`` (``simulate``) cannot move its point.
 
     Raises
     ------
@@ -356,7 +360,7 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None) -> 
     for name, (expressions, variables) in blocks.items():
         entries = sparse_jacobian(expressions, variables)
         if kinked:
-            _check_derivatives_exist(system, name, expressions, variables, entries, point, kinked)
+            _check_derivatives_exist(system, name, expressions, variables, entries, point, kinked, movable)
         for key, entry in entries.items():
             if entry.free_symbols & point.keys():
                 linear = False
@@ -402,8 +406,9 @@ def _kink_arguments(expression: sympy.Expr) -> list[sympy.Expr]:
     return arguments
 
 
-def _check_derivatives_exist(system, matrix, expressions, variables, entries, point, kinked) -> None:
-    """Refuse a Jacobian entry taken at a kink whose one-sided derivatives differ or are infinite."""
+def _check_derivatives_exist(system, matrix, expressions, variables, entries, point, kinked, movable) -> None:
+    """Refuse a Jacobian entry taken at a kink whose one-sided derivatives differ or are infinite (``movable``: the
+    caller's point is the user's ``--at``, so the refusal suggests moving it)."""
     values = {make_symbol(n): sympy.Float(v, 30) for n, v in system.graph.parameter_values.items()}
     at_point = {**values, **point}
     names = system.states if matrix in ("A", "C") else system.inputs
@@ -429,7 +434,9 @@ def _check_derivatives_exist(system, matrix, expressions, variables, entries, po
                     detail = "is not finite"
                 raise NonSmoothError(
                     f"{system.graph.source}: {matrix}[{rows[row]}, {column}] at the operating point: the law of "
-                    f"{', '.join(map(repr, kinked))} has no derivative there (the derivative {detail}); linearise elsewhere (--at)"
+                    f"{', '.join(map(repr, kinked))} has no derivative there (the derivative {detail}); give it a law "
+                    f"that is smooth there (a regularised one, as the root G*e/(e**2 + p_cr**2)**(1/4) of the library's "
+                    f"orifice component)", advice=[("--at", ", or linearise elsewhere (--at NAME=VALUE)")] if movable else ()
                 )
 
 

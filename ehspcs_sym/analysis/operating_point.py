@@ -95,7 +95,7 @@ def linearise_at(
 
     system = as_system(model, parameters)
     values = parameter_values(system, parameters)
-    space = linearise(system, at)  # checks the laws at a non-zero ``at`` with the file's values
+    space = linearise(system, at, movable=True)  # checks the laws at a non-zero ``at`` with the file's values
     if parameters and at and any(at.values()):
         from ehspcs_sym.laws import check_laws
 

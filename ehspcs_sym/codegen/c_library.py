@@ -46,15 +46,17 @@ def check_identifiers(system: SymbolicSystem, prefix: str) -> None:
         Naming every offending name, one line each.
     """
     problems = []
+    advice = []
     if (why := check_name(prefix, "prefix")) is not None:
         problems.append(why)
     elif (why := prefix_problem(prefix, header_stems(prefix))) is not None:
         problems.append(why)
+        advice = [("--prefix", " or prefix (--prefix)")]  # generate and fmu have --prefix; simulate takes the model's name
     problems += [why for name in system.parameters if (why := parameter_name_problem(name)) is not None]
     problems += [f"parameter {name!r} is the name of the derived-coefficient member of the generated parameter struct; rename it"
                  for name in system.parameters if name == DERIVED_MEMBER]
     if problems:
-        raise CodegenError([f"{system.graph.source}: {p}" for p in problems])
+        raise CodegenError([f"{system.graph.source}: {p}" for p in problems], advice)
 
 
 def header_stems(prefix: str) -> tuple[str, ...]:

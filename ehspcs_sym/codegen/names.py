@@ -159,12 +159,12 @@ def prefix_problem(prefix: str, header_stems: tuple[str, ...]) -> str | None:
         return f"prefix {prefix!r} begins with an underscore, which C reserves to the compiler and its library"
     if not _CASADI_NAME_START.match(prefix):
         return (f"prefix {prefix!r} has two underscores in a row or ends with one, which CasADi function names "
-                f"({prefix}_casadi_rhs, ...) may not; choose another prefix (--prefix) or model name")
+                f"({prefix}_casadi_rhs, ...) may not; choose another model name")
     if (match := _RESERVED_COMPONENT.search(prefix)) is not None:
         return f"prefix {prefix!r} contains {match.group(0).rstrip('_')!r}, the namespace of the runtime or the CasADi C of another prefix"
     for stem in header_stems:
         if stem.lower() in _SHADOWED:
-            return f"prefix {prefix!r} would write {stem}.h, which shadows a system or FMI header; choose another prefix"
+            return f"prefix {prefix!r} would write {stem}.h, which shadows a system or FMI header; choose another model name"
     return None
 
 

@@ -53,8 +53,8 @@ def check_run_memory(t_end: float, h: float, columns: int, what: str = "the run"
     if not math.isfinite(estimate) or estimate > MEMORY_LIMIT_BYTES:
         raise BudgetError(
             f"{what}: {samples:.3g} samples of {columns} columns (t_end {t_end:g} s / h {h:g} s) need about "
-            f"{estimate / 1024**3:.3g} GiB, over the limit of {MEMORY_LIMIT_BYTES / 1024**3:g} GiB; "
-            f"shorten --t-end or lengthen --h"
+            f"{estimate / 1024**3:.3g} GiB, over the limit of {MEMORY_LIMIT_BYTES / 1024**3:g} GiB: a shorter or coarser run fits",
+            advice=[("--t-end", "; shorten --t-end"), ("--h", " or lengthen --h")],
         )
     return int(round(t_end / h)) + 1
 

@@ -80,7 +80,7 @@ def balance(generator: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         _, (scaling, _) = matrix_balance(generator, permute=False, separate=True)
     if not (np.isfinite(scaling).all() and (scaling > 0).all()):
         raise EhspcsError("the balancing of the zero-order-hold generator overflows at these values: "
-                          "look for a parameter with an extreme value, or use --integrator radau")
+                          "look for a parameter with an extreme value", advice=[("--integrator", ", or use --integrator radau")])
     return generator * scaling[None, :] / scaling[:, None], scaling
 
 

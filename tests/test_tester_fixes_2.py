@@ -1,0 +1,111 @@
+"""Defects a tester found in the second round, each with the physics or the contract it breaks.
+
+A. An error's advice names only options the command has (the turbulent orifice refused at dp = 0: ``simulate``
+   has no ``--at``; the memory budget: ``energy`` has no ``--h``).
+"""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from ehspcs_sym.cli import build_parser, main
+from ehspcs_sym.errors import EhspcsError
+
+TANK_ORIFICE = textwrap.dedent('''\
+    format = "ehspcs-bondgraph/1"
+    name = "tank_orifice"
+    bonds = ["Q -> n", "n -> Ct", "n -> Or"]
+
+    [parameters]
+    Ct = { value = 0.2, unit = "L/bar" }
+    Gd = { value = 3e-6, unit = "m^3/(s*Pa^(1/2))" }
+
+    [inputs]
+    Qin = { unit = "m^3/s" }
+
+    [elements]
+    Q = { kind = "Sf", input = "Qin" }
+    n = { kind = "0" }
+    Ct = { kind = "C", value = "Ct", state = "V" }
+    Or = { kind = "R", flow = "Gd*sign(e(Or))*sqrt(abs(e(Or)))" }
+
+    [outputs]
+    p = "e(Ct)"
+    ''')
+
+
+def _refusal(capsys, args) -> str:
+    code = main(args)
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and "Traceback" not in err, (code, out, err)
+    assert len(err.strip().splitlines()) == 1, err
+    return err.strip()
+
+
+def _options(command: str) -> set[str]:
+    """The long options of one subcommand, read from the parser itself (the oracle of what a command has)."""
+    parser = build_parser()
+    commands = next(a for a in parser._actions if a.dest == "command")
+    return {s for a in commands.choices[command]._actions for s in a.option_strings if s.startswith("--")}
+
+
+@pytest.fixture
+def tank(tmp_path) -> Path:
+    path = tmp_path / "tank_orifice.toml"
+    path.write_text(TANK_ORIFICE)
+    return path
+
+
+def test_simulate_at_a_kink_suggests_a_regularised_law_not_the_at_option_it_lacks(capsys, tank):
+    # sign(dp)*sqrt(|dp|) has an infinite slope at dp = 0, where an open-loop run starts (x = 0)
+    assert "--at" not in _options("simulate")
+    line = _refusal(capsys, ["simulate", str(tank), "--input", "Qin=1e-3", "--t-end", "0.01", "--h", "1e-3"])
+    assert "'Or' has no derivative there" in line and "regularised" in line and "orifice" in line, line
+    assert "--at" not in line, line
+
+
+@pytest.mark.parametrize("command", [["inspect"], ["analyse"], ["sensitivity", "--wrt", "Gd"]])
+def test_commands_with_at_still_suggest_moving_the_operating_point(capsys, tank, command):
+    assert "--at" in _options(command[0])
+    line = _refusal(capsys, [command[0], str(tank), *command[1:]])
+    assert "regularised" in line and "linearise elsewhere (--at NAME=VALUE)" in line, line
+
+
+def test_the_suggested_point_is_accepted_where_at_is_offered(capsys, tank):
+    # the advice must work: at V = 1e-5 m^3 (p = V/Ct = 5 kPa) the law is smooth, dQ/dV = -Gd/(2 Ct sqrt(p))
+    assert main(["inspect", str(tank), "--at", "V=1e-5"]) == 0
+    ct, gd = 0.2e-3 / 1e5, 3e-6
+    expected = -gd / (2 * ct * (1e-5 / ct) ** 0.5)
+    assert f"= {expected:.6g}" in capsys.readouterr().out, expected
+
+
+def test_the_memory_budget_suggests_h_only_where_the_command_has_it(capsys):
+    assert "--h" in _options("simulate") and "--h" not in _options("energy")
+    simulate = _refusal(capsys, ["simulate", "--t-end", "1e7"])
+    energy = _refusal(capsys, ["energy", "--t-end", "1e7"])
+    assert simulate.endswith("shorten --t-end or lengthen --h"), simulate
+    assert energy.endswith("shorten --t-end") and "--h" not in energy, energy
+
+
+def test_advice_is_kept_by_option_and_spelled_after_the_first_problem():
+    error = EhspcsError(["first", "second"], advice=[("--at", ", or move (--at)"), ("--h", "; or --h")])
+    assert error.lines({"--at"}) == ("first, or move (--at)", "second")
+    assert error.lines(()) == ("first", "second") and str(error) == "first (and 1 more problem)"
+
+
+def test_a_bad_prefix_suggests_the_prefix_option_only_to_commands_that_have_it(tmp_path, capsys):
+    # CasADi refuses "__" in function names; generate has --prefix, simulate takes the model's name
+    from ehspcs_sym.codegen.c_library import check_identifiers
+    from ehspcs_sym.pipeline import compile_graph, load_graph
+
+    rlc = (Path(__file__).parent / "data" / "textbook" / "rlc.toml").read_text()
+    path = tmp_path / "rlc.toml"
+    path.write_text(rlc.replace('name = "rlc"', 'name = "rl__c"'))
+    line = _refusal(capsys, ["generate", str(path), "--out", str(tmp_path / "out")])
+    assert line.endswith("choose another model name or prefix (--prefix)"), line
+    with pytest.raises(EhspcsError) as refused:
+        check_identifiers(compile_graph(load_graph(str(path), {})), "rl__c")
+    assert refused.value.lines(_options("simulate"))[0].endswith("choose another model name"), refused.value.lines()
