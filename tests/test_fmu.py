@@ -163,7 +163,7 @@ def test_set_real_refuses_unusable_parameters_and_keeps_the_old_value(ehspcs_fmu
         with pytest.raises(FMICallException):
             slave.setReal([vr[name]], [value])
         message = capsys.readouterr().out
-        assert ("parameter " + name in message) or "not finite" in message, message
+        assert f"parameter {name} = " in message and "is not usable" in message, message  # by name, NaN and inf too
     assert slave.getReal([vr["C_c1"], vr["R_p"]]) == before
     slave.setReal([vr["R_w"]], [3.0])  # a usable value is taken
     assert slave.getReal([vr["R_w"]]) == [3.0]

@@ -223,6 +223,22 @@ static fmi2Status ehspcs_rt_fmi_set_parameter(ehspcs_rt_fmi_instance *m, size_t 
     return fmi2OK;
 }
 
+/* A value that is not finite, logged with what it was for: a parameter by name (as an unusable one), else the value reference. */
+static void ehspcs_rt_fmi_refuse_not_finite(ehspcs_rt_fmi_instance *m, size_t r, double value)
+{
+    const ehspcs_rt_fmi_model *model = m->model;
+    const size_t first_parameter = 2 * (size_t)model->nx + (size_t)model->nu + (size_t)model->n_outputs;
+    const char *name = r >= first_parameter && r < first_parameter + (size_t)model->np
+        ? model->parameter_name((int)(r - first_parameter)) : NULL;
+    char message[160];
+    if (name) {
+        snprintf(message, sizeof message, "fmi2SetReal: parameter %.64s = %g is not usable: it is not finite", name, value);
+    } else {
+        snprintf(message, sizeof message, "fmi2SetReal: the value for value reference %lu is not finite", (unsigned long)r);
+    }
+    ehspcs_rt_fmi_log(m, fmi2Error, message);
+}
+
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
     ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
@@ -233,7 +249,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (i = 0; i < nvr; ++i) {
         const size_t r = vr[i];
         if (!ehspcs_rt_is_finite(value[i])) {
-            ehspcs_rt_fmi_log(m, fmi2Error, "fmi2SetReal: the value is not finite");
+            ehspcs_rt_fmi_refuse_not_finite(m, r, value[i]);
             return fmi2Error;
         }
         if (r < nx) {

@@ -102,6 +102,11 @@ int main(void)
     CHECK(fmi2GetReal(c, &vr_a, 1, &value) == fmi2OK && value == 2.0);
     value = nan("");
     CHECK(fmi2SetReal(c, &vr_u, 1, &value) == fmi2Error);
+    CHECK(strstr(last_message, "not finite") != NULL);
+    /* a parameter that is not finite is logged by name too, and the old value kept */
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2Error);
+    CHECK(strstr(last_message, "parameter a = nan is not usable") != NULL);
+    CHECK(fmi2GetReal(c, &vr_a, 1, &value) == fmi2OK && value == 2.0);
 
     /* a communication step of 2.5e-4 is three Euler sub-steps of 2.5e-4/3 */
     value = 1.0;
