@@ -47,7 +47,11 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.graph import BondGraph, Parameter
 
-CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared")
+CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-pedantic-errors", "-Werror=overflow")
+"""Compiler flags of every build.  ``-pedantic-errors`` makes gcc's 'integer constant is too large
+for its type' (which no ``-W`` option names, and which truncates the constant) an error, and
+``-Werror=overflow`` a floating constant beyond a double or an overflowing constant expression:
+a number the printer got wrong fails the build instead of giving silently wrong results."""
 _DOUBLES = ctypes.c_void_p  # addresses of contiguous float64 numpy arrays
 
 
@@ -161,9 +165,9 @@ def compile_shared(sources: Mapping[str, str], target: Path, extra_flags: tuple[
             with ThreadPoolExecutor(os.cpu_count() or 1) as pool:
                 for result in pool.map(_run_compiler, ([*compiler(), *CFLAGS, *extra_flags, "-I", scratch, "-c", c, "-o", o]
                                                        for c, o in zip(c_files, objects))):
-                    _compiler_succeeded(result)
+                    _compiler_succeeded(result, scratch)
             c_files = objects
-        _compiler_succeeded(_run_compiler([*compiler(), *CFLAGS, *extra_flags, "-I", scratch, *c_files, "-o", str(built), "-lm"]))
+        _compiler_succeeded(_run_compiler([*compiler(), *CFLAGS, *extra_flags, "-I", scratch, *c_files, "-o", str(built), "-lm"]), scratch)
         if built.is_symlink() or not built.is_file() or built.stat().st_size == 0:
             raise CodegenError(f"the C compiler ({compiler()[0]}) exited 0 but wrote no library")
         staged = target.with_name(f".{target.name}.{os.getpid()}")
@@ -183,9 +187,11 @@ def _run_compiler(command: list[str]) -> subprocess.CompletedProcess:
         raise CompilerNotFound(f"needs a C compiler: install gcc or set CC ({command[0]}: {exc.strerror or exc})") from None
 
 
-def _compiler_succeeded(result: subprocess.CompletedProcess) -> None:
+def _compiler_succeeded(result: subprocess.CompletedProcess, scratch: str) -> None:
+    """Raise with the compiler's first error line (file names relative to the scratch folder)."""
     if result.returncode != 0:
-        first = next((line for line in result.stderr.splitlines() if "error" in line), result.stderr.strip())
+        stderr = result.stderr.replace(scratch + os.sep, "")
+        first = next((line for line in stderr.splitlines() if "error" in line), stderr.strip())
         raise CodegenError(f"C compiler failed: {first[:300]}")
 
 

@@ -51,7 +51,7 @@ def to_casadi(expression: sympy.Expr, table: Mapping[sympy.Symbol, casadi.SX]) -
             if node not in table:
                 raise CodegenError(f"symbol {node.name!r} has no CasADi variable")
             result = table[node]
-        elif node.is_Number:
+        elif node.is_Number or isinstance(node, sympy.NumberSymbol):  # pi, E, ...: the nearest double
             result = casadi.SX(float(node))
         elif node.is_Add:
             result = sum((walk(a) for a in node.args[1:]), walk(node.args[0]))

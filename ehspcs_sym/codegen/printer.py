@@ -5,17 +5,61 @@ name, or a function C99 lacks, is a :class:`~ehspcs_sym.errors.CodegenError`
 instead of half-printed code.  :meth:`CPrinter.block` prints a set of
 assignments after common-subexpression elimination, with numbered
 temporaries, deterministically.
+
+Numbers are printed so that C reads the value sympy means.  An integer of
+at most :data:`EXACT_INTEGER` in magnitude is printed as it is (every C99
+integer type it lands in holds it, and a double holds it exactly); a larger
+one (decimal literals and a merged storage give integers like
+``152415787526596567801``) is printed as the double nearest to it, with 17
+significant digits, never as a C integer constant, which gcc would truncate
+to 64 bits with only a warning.  A rational with both parts within
+:data:`EXACT_INTEGER` is ``p.0/q.0`` (two exact doubles, one correctly
+rounded division); any other is the nearest double to ``p/q``.  ``pi``,
+``E`` and the other number symbols sympy folds constants to (``atan(1)`` is
+``pi/4``) are printed as 17-digit literals inline.  A number beyond the
+range of a double is a :class:`~ehspcs_sym.errors.CodegenError`.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
+from fractions import Fraction
 
 import sympy
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 
 from ehspcs_sym.errors import CodegenError
+
+EXACT_INTEGER = 2**53
+"""The largest integer magnitude printed as a C integer constant: beyond it a double is not exact."""
+
+
+def double_literal(value: sympy.Expr | Fraction | int) -> str:
+    """The C double literal (17 significant digits) nearest to the exact real ``value``.
+
+    ``value`` is a rational (``int``, :class:`~fractions.Fraction`, sympy
+    ``Rational``) or a sympy number symbol (``pi``, ``E``, ...).  Python's
+    ``int/int`` and ``Fraction`` to ``float`` round correctly; a number
+    symbol is evaluated to 30 digits first.
+
+    Raises
+    ------
+    CodegenError
+        When the value is beyond the range of a double, or a non-zero value
+        that would be written as 0.
+    """
+    if isinstance(value, sympy.Rational):
+        value = Fraction(int(value.p), int(value.q))
+    try:
+        number = float(value) if isinstance(value, (int, Fraction)) else float(sympy.N(value, 30))
+    except OverflowError:
+        number = float("inf")
+    if not math.isfinite(number) or (number == 0.0 and value != 0):
+        raise CodegenError(f"the number {value} is beyond the range of a double; rescale the model's units")
+    text = f"{number:.17g}"
+    return text if any(mark in text for mark in ".en") else f"{text}.0"
 
 
 class CPrinter(C99CodePrinter):
@@ -39,6 +83,30 @@ class CPrinter(C99CodePrinter):
             raise CodegenError(f"symbol {symbol.name!r} has no C name in this function") from None
 
     _print_Dummy = _print_Symbol  # derived coefficients (ehspcs_sym.codegen.coefficients)
+
+    def _print_Integer(self, number: sympy.Integer) -> str:
+        value = int(number.p)
+        return str(value) if abs(value) <= EXACT_INTEGER else double_literal(value)
+
+    def _print_Rational(self, number: sympy.Rational) -> str:
+        p, q = int(number.p), int(number.q)
+        if q == 1:
+            return self._print_Integer(number)
+        if abs(p) <= EXACT_INTEGER and q <= EXACT_INTEGER:
+            return f"{p}.0/{q}.0"
+        return double_literal(Fraction(p, q))
+
+    def _print_Float(self, number: sympy.Float) -> str:
+        if not math.isfinite(float(number)):
+            raise CodegenError(f"the number {number} is beyond the range of a double; rescale the model's units")
+        return super()._print_Float(number)
+
+    def _print_NumberSymbol(self, number: sympy.NumberSymbol) -> str:
+        # sympy's own prints a name and a 'const double pi = ...;' line before the statement
+        return double_literal(number)
+
+    _print_Pi = _print_Exp1 = _print_EulerGamma = _print_GoldenRatio = _print_NumberSymbol
+    _print_Catalan = _print_TribonacciConstant = _print_NumberSymbol
 
     def expression(self, expression: sympy.Expr) -> str:
         """One expression as C source."""

@@ -4,7 +4,9 @@ Model files are data, never code: an expression is parsed with Python's
 :mod:`ast` (which only builds a syntax tree, it runs nothing) and every node
 is checked against a short whitelist before a sympy expression is built from
 it.  Allowed: numbers, names of the model, ``+ - * / **``, parentheses, the
-functions in :data:`FUNCTIONS`, and ``e(X)`` / ``f(X)`` for the effort / flow
+functions in :data:`FUNCTIONS`, the constants in :data:`CONSTANTS` (``pi``;
+a parameter, input or state of the model named the same is what the name
+means in that model), and ``e(X)`` / ``f(X)`` for the effort / flow
 of element ``X`` where the context permits.  Nothing is passed to ``eval`` or
 ``sympify``.
 
@@ -59,6 +61,10 @@ FUNCTIONS: Mapping[str, tuple[Callable[..., sympy.Expr], int]] = {
 """Functions an expression may call, with their argument counts."""
 
 PORT_FUNCTIONS = {"e": effort_symbol, "f": flow_symbol}
+
+CONSTANTS: Mapping[str, sympy.Expr] = {"pi": sympy.pi}
+"""Named constants, exact (``lead/(2*pi)``); a model's own name ``pi`` takes precedence, so
+a file that declared one before the constant existed keeps its meaning."""
 
 _BINARY = {
     ast.Add: lambda a, b: a + b,
@@ -262,9 +268,9 @@ class _Builder:
         raise ExpressionError(f"{type(node).__name__} is not allowed in an expression")
 
     def _name(self, name: str) -> sympy.Expr:
-        symbol = self.scope.symbols.get(name)
+        symbol = self.scope.symbols.get(name, CONSTANTS.get(name))
         if symbol is None:
-            known = sorted(self.scope.symbols)
+            known = sorted({*self.scope.symbols, *CONSTANTS})
             hint = ", ".join(known[:12]) + (", ..." if len(known) > 12 else "")
             unit = "" if resolve_name(name) is None else (
                 f"; if {name!r} is meant as a unit: expressions take none, give a parameter its value and unit")
