@@ -88,7 +88,7 @@ class NoParameterDerivative(EhspcsError):
     """A derivative by a parameter that does not exist at its value or cannot be evaluated."""
 
 
-def _signed(symbol: sympy.Symbol, value: float | None) -> sympy.Dummy:
+def signed_symbol(symbol: sympy.Symbol, value: float | None) -> sympy.Dummy:
     """A real symbol of the sign of ``value`` (only real when it is 0 or not given)."""
     if value is not None and value > 0:
         return sympy.Dummy(symbol.name, positive=True)
@@ -117,7 +117,7 @@ def parameter_derivative(expression: sympy.Expr, parameter: sympy.Symbol, values
     """
     if not expression.has(parameter):
         return sympy.Integer(0)
-    real = {s: _signed(s, values.get(s.name)) for s in expression.free_symbols}
+    real = {s: signed_symbol(s, values.get(s.name)) for s in expression.free_symbols}
     derivative = expression.xreplace(real).diff(real[parameter])
     back = {d: s for s, d in real.items()}
     deltas = {}

@@ -2,6 +2,9 @@
 
 A. An error's advice names only options the command has (the turbulent orifice refused at dp = 0: ``simulate``
    has no ``--at``; the memory budget: ``energy`` has no ``--h``).
+B. ``inspect --energy`` never reads as a failed balance when sympy only cannot show the identity: a saturating
+   spring's residual is 0 for ``x0 > 0`` (by hand: ``dH/dx = k clip(x, -x0, x0) + 0.1 k x``, the law) but
+   stays a ``Piecewise``; it is checked at random points, and a wrong energy fails at a named point.
 """
 
 from __future__ import annotations
@@ -109,3 +112,70 @@ def test_a_bad_prefix_suggests_the_prefix_option_only_to_commands_that_have_it(t
     with pytest.raises(EhspcsError) as refused:
         check_identifiers(compile_graph(load_graph(str(path), {})), "rl__c")
     assert refused.value.lines(_options("simulate"))[0].endswith("choose another model name"), refused.value.lines()
+
+
+SAT_SPRING = textwrap.dedent('''\
+    format = "ehspcs-bondgraph/1"
+    name = "sat_spring"
+    bonds = ["SF -> j", "j -> m", "j -> d", "j -> k"]
+
+    [parameters]
+    M = { value = 1, unit = "kg" }
+    c = { value = 2, unit = "N*s/m" }
+    kk = { value = 100, unit = "N/m" }
+    x0 = { value = 5, unit = "cm" }
+
+    [inputs]
+    F = { unit = "N" }
+
+    [elements]
+    SF = { kind = "Se", input = "F" }
+    j = { kind = "1" }
+    m = { kind = "I", value = "M", state = "p" }
+    d = { kind = "R", value = "c" }
+    k = { kind = "C", effort = "kk*max(-x0, min(x, x0)) + 0.1*kk*x", energy = "kk*(min(abs(x), x0)**2/2 + x0*max(abs(x) - x0, 0)) + 0.05*kk*x**2", state = "x" }
+
+    [outputs]
+    v = "f(m)"
+    ''')
+
+
+def _identity_line(capsys, tmp_path, text: str, *options: str) -> str:
+    path = tmp_path / "model.toml"
+    path.write_text(text)
+    assert main(["inspect", str(path), "--energy", *options]) == 0
+    (line,) = [line for line in capsys.readouterr().out.splitlines() if line.startswith("dH/dt")]
+    return line
+
+
+def test_a_true_identity_sympy_cannot_simplify_is_checked_numerically_not_shown_as_a_residual(capsys, tmp_path):
+    line = _identity_line(capsys, tmp_path, SAT_SPRING)
+    assert line.endswith("is not shown 0 symbolically; holds numerically at 200 points to 1e-12 "
+                         "(random states and inputs, parameters of the signs of their values)"), line
+    assert "Piecewise" not in line and "simplifies to" not in line
+
+
+def test_an_energy_that_is_not_the_laws_integral_fails_at_a_named_point(capsys, tmp_path):
+    # with x0 < 0 the law is k*|x0| + 0.1 k x, while dH/dx = -k|x0| sign(x) + 0.1 k x: they differ for x > 0 only
+    line = _identity_line(capsys, tmp_path, SAT_SPRING, "--set", "x0=-0.05")
+    assert "FAILS at " in line and "holds" not in line, line
+    point = dict(item.split(" = ") for item in line.split("FAILS at ")[1].split(":")[0].split(", "))
+    assert float(point["x"]) > 0 and float(point["x0"]) < 0, point
+
+
+def test_an_identity_shown_with_the_parameter_signs_says_which(capsys, tmp_path):
+    # abs(x0)/x0 is 1 only for x0 > 0: the energy k x^2/2 is the law's integral there, not for every real x0
+    text = SAT_SPRING.replace('effort = "kk*max(-x0, min(x, x0)) + 0.1*kk*x", energy = "kk*(min(abs(x), x0)**2/2 '
+                              '+ x0*max(abs(x) - x0, 0)) + 0.05*kk*x**2"', 'effort = "kk*x*abs(x0)/x0", energy = "kk*x**2/2"')
+    line = _identity_line(capsys, tmp_path, text)
+    assert line.endswith("simplifies to 0 (with M > 0, kk > 0, x0 > 0, the signs of their values)"), line
+
+
+def test_the_numerical_check_catches_an_energy_off_by_a_relative_1e_9(capsys, tmp_path):
+    # 0.05000000005 k x^2 differs from the integral of 0.1 k x by 1e-9 of that term: the file's own energy check
+    # lets it through, the identity must not (its share of all the powers is below 1e-9, above the 1e-12 tolerance)
+    text = SAT_SPRING.replace("+ 0.05*kk*x**2", "+ 0.05000000005*kk*x**2")
+    line = _identity_line(capsys, tmp_path, text)
+    assert "FAILS at " in line, line
+    relative = float(line.split("|residual| is ")[1].split(" ")[0])
+    assert 1e-12 < relative <= 1e-9, line

@@ -41,7 +41,7 @@ import numpy as np
 import sympy
 from scipy.linalg import expm
 
-from ehspcs_sym.budget import bounded_simplify
+from ehspcs_sym.analysis.power_identity import identity_terms, identity_verdict
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
@@ -143,21 +143,19 @@ def energy_terms(system: SymbolicSystem) -> EnergyTerms:
 
 def energy_identity(system: SymbolicSystem) -> sympy.Expr:
     """``dH/dt - (P_supplied - P_absorbed) + P_R``, which is identically zero for a correct derivation."""
-    supplied, absorbed = source_powers(system)
-    rate = sympy.Add(*(system.hamiltonian.diff(s.symbol) * f for s, f in zip(system.states, system.rhs)))
-    return sympy.expand(rate - sympy.Add(*supplied) + sympy.Add(*absorbed) + sympy.Add(*system.dissipation))
+    return sympy.expand(sympy.Add(*identity_terms(system)))
 
 
 def identity_text(system: SymbolicSystem) -> str:
-    """The power identity of the derived model, for ``inspect --energy``."""
+    """The power identity of the derived model, for ``inspect --energy``: its terms and whether it is shown 0,
+    holds numerically, or fails at a point (:func:`~ehspcs_sym.analysis.power_identity.identity_verdict`)."""
     supplied, absorbed = source_powers(system)
     lines = [
         f"H = {system.hamiltonian}",
         f"P_supplied = {sympy.Add(*supplied)}",
         f"P_absorbed = {sympy.Add(*absorbed)}",
         f"P_dissipated = {sympy.Add(*system.dissipation)}",
-        "dH/dt - (P_supplied - P_absorbed - P_dissipated) simplifies to "
-        f"{bounded_simplify(energy_identity(system))}",
+        f"dH/dt - (P_supplied - P_absorbed - P_dissipated) {identity_verdict(system).text()}",
     ]
     lines += [f"stage {name} = {power}" for name, power in zip(system.stage_names, system.stage_powers)]
     return "\n".join(lines) + "\n"
