@@ -203,3 +203,37 @@ def test_a_stated_default_is_the_default():
             if value not in text:
                 wrong.append(f"{name} {action.option_strings[0]}: {value!r} not in {text!r}")
     assert wrong == []
+
+
+def test_the_phase_stays_right_where_the_magnitude_underflows(capsys):
+    """RLC, E -> u_C: G(s) = 1 / (LC s^2 + RC s + 1) (R = 10, L = 0.5, C = 1e-3): the phase tends to -180 deg.
+    At 1e200 Hz |G| = 1/(LC w^2) is about 1e-403, below the double range: the magnitude is 0.0 and the phase
+    must still be -180 deg (it was the 0 deg of the rounded 0)."""
+    import json
+    import math
+
+    from ehspcs_sym import cli
+
+    freqs = (1.0, 1e3, 1e100, 1e200, 1e300)
+    assert cli.main(["analyse", RLC, "--json", "--freq", ",".join(f"{f:g}" for f in freqs)]) == 0
+    out, err = capsys.readouterr()
+    response = json.loads(out)["frequency_response"]
+    assert err == ""
+    R, L, C = 10.0, 0.5, 1e-3
+    for f, magnitude, phase in zip(freqs, response["magnitude"], response["phase_deg"]):
+        w = 2 * math.pi * f
+        expected = -math.degrees(math.atan2(R * C * w, 1 - L * C * w * w)) if f < 1e150 else -180.0
+        assert phase == pytest.approx(expected, abs=1e-9), (f, phase)
+        if f > 1e150:
+            assert magnitude == 0.0  # the true magnitude is below the double range
+
+
+def test_a_phase_that_cannot_be_known_is_null_with_a_warning():
+    """An underflowed value whose leading term is not known (NaN from the leading-term estimate) is null, not 0."""
+    import numpy as np
+
+    from ehspcs_sym.analysis.linear import FrequencyResponse
+
+    response = FrequencyResponse("E", "u_C", np.array([1.0, 1e200]), np.array([1j, 0j]), np.array([np.nan, np.nan]))
+    assert response.phase_deg[0] == 90.0 and np.isnan(response.phase_deg[1])
+    assert response.null_phases() == 1

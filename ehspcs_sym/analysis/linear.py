@@ -157,9 +157,23 @@ class FrequencyResponse:
     def magnitude(self) -> np.ndarray:
         return np.abs(self.response)
 
+    underflow_phase_rad: np.ndarray | None = None  # where |G| underflows: the phase of its leading term, NaN if unknown
+
     @property
     def phase_deg(self) -> np.ndarray:
-        return np.degrees(np.unwrap(np.angle(self.response)))
+        """The unwrapped phase; where ``|G|`` underflowed the angle of the rounded value (0) is not G's: the phase of
+        the leading term ``M_r / (j w)^r`` (:func:`underflow_phase`) replaces it, or NaN (null in JSON) when unknown."""
+        angle = np.angle(self.response)
+        if self.underflow_phase_rad is not None:
+            angle = np.where(underflowed(self.response), self.underflow_phase_rad, angle)
+        phase = np.full(angle.shape, np.nan)
+        known = np.isfinite(angle)
+        phase[known] = np.degrees(np.unwrap(angle[known]))
+        return phase
+
+    def null_phases(self) -> int:
+        """How many phases are null: ``|G|`` underflowed and its leading term was not found."""
+        return int(np.sum(~np.isfinite(self.phase_deg)))
 
     def as_json(self) -> dict:
         return {
@@ -221,6 +235,9 @@ class LinearAnalysis:
                            "integrators): it has no eigenvector basis" if len(defective) == first.multiplicity else
                            f"modes {', '.join(map(str, defective))}: participation is null: defective eigenvalues "
                            "(no eigenvector basis)")
+        if self.frequency_response is not None and (lost := self.frequency_response.null_phases()):
+            reasons.append(f"frequency_response: {lost} phase_deg values are null: |G| underflows the double range there "
+                           "and the phase of its leading high-frequency term is not known")
         if self.frequency_response is not None and self.dc_gain is None and self.dc_gain_note and (
                 defective or not self.dc_gain_note.endswith("of order 1)")):  # a simple pole at 0: null says it
             reasons.append(f"dc_gain is null: {self.dc_gain_note}")
@@ -390,6 +407,40 @@ def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz:
     for i, f in enumerate(frequencies_Hz):
         response[i] = c @ np.linalg.solve(2j * math.pi * f * identity - balanced.A, b) + balanced.D[k, j]
     return response
+
+
+def underflowed(response: np.ndarray) -> np.ndarray:
+    """Where ``|G|`` is 0 or subnormal: its rounded value keeps no reliable angle."""
+    return np.abs(response) < np.finfo(float).tiny
+
+
+def underflow_phase(balanced: BalancedSystem, j: int, k: int, frequencies_Hz: np.ndarray, response: np.ndarray) -> np.ndarray:
+    """The phase [rad] of ``G_kj(j w)`` where its magnitude underflows, from its leading high-frequency term.
+
+    Far above every mode ``G(s) = D + M_r s^-r (1 + O(rho(A)/|s|))`` (``M_r = C A^(r-1) B``, the first Markov
+    parameter that is not zero), so its phase tends to ``arg M_r - r pi/2`` as ``1/w``: it is extrapolated from
+    ``G`` computed at ``w_1 = 1e5 rho(A)`` and ``10 w_1``, which must agree on it (to 1e-3 rad) and differ by a
+    whole power of ten (``|G(w_1)/G(10 w_1)| = 10^r``).  Where that fails, or the
+    frequency is below ``w_1``, the phase is NaN (unknown): never the 0 of an underflowed value.
+    """
+    phase = np.full(len(frequencies_Hz), np.nan)
+    lost = underflowed(response)
+    if not lost.any():
+        return phase
+    radius = float(np.max(np.abs(np.linalg.eigvals(balanced.A))))
+    w_1 = 1e5 * max(radius, 1.0)
+    far = lost & (2 * math.pi * np.asarray(frequencies_Hz, dtype=float) >= w_1)
+    near, beyond = frequency_response(balanced, j, k, np.array([w_1, 10 * w_1]) / (2 * math.pi))
+    if not far.any() or underflowed(np.array([near, beyond])).any():
+        return phase
+    decades = math.log10(abs(near) / abs(beyond))
+    turn = abs(math.remainder(math.atan2(beyond.imag, beyond.real) - math.atan2(near.imag, near.real), 2 * math.pi))
+    if abs(decades - round(decades)) < 1e-3 and round(decades) >= 0 and turn < 1e-3:
+        # the phase approaches its limit as 1/w: extrapolated from w_1 and 10 w_1 (Richardson), the rest is O(w^-2)
+        angle = math.atan2(beyond.imag, beyond.real)
+        phase[far] = angle + (angle - math.atan2(near.imag, near.real) - 2 * math.pi * round(
+            (angle - math.atan2(near.imag, near.real)) / (2 * math.pi))) / 9
+    return phase
 
 
 def frequency_grid(values: np.ndarray, options: AnalysisOptions) -> np.ndarray:
@@ -582,7 +633,8 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
     gain, note = origin_gain(balanced, j, k, exact)
     return LinearAnalysis(
         modes=found,
-        frequency_response=FrequencyResponse(numeric.inputs[j], numeric.outputs[k], grid, response),
+        frequency_response=FrequencyResponse(numeric.inputs[j], numeric.outputs[k], grid, response,
+                                             None if not response.any() else underflow_phase(balanced, j, k, grid, response)),
         poles=poles,
         zeros=zeros(balanced, j, k, exact),
         dc_gain=gain,
