@@ -51,7 +51,12 @@ def _cases() -> list[tuple[str, sympy.Expr, float]]:
     cases += [("atan(1) = pi/4", sympy.atan(1) * X, float(sympy.N(sympy.pi / 4, 30))),
               ("sqrt of a big integer", sympy.sqrt(sympy.Integer(10**40)) * X, 1e20),
               ("big integer over x", sympy.Integer(10**30) / X, 1e30),
-              ("big integer power", X ** sympy.Integer(2**60) * sympy.Integer(10**25), 1e25)]
+              ("big integer power", X ** sympy.Integer(2**60) * sympy.Integer(10**25), 1e25),
+              # products sympy did not fold (C would compute 3/2 = 1 and overflow 65536*65536 as int)
+              ("unevaluated 3/2", sympy.Mul(3, sympy.Pow(2, -1, evaluate=False), evaluate=False), 1.5),
+              ("unevaluated 3/2 x", sympy.Mul(3, X, sympy.Pow(2, -1, evaluate=False), evaluate=False), 1.5),
+              ("unevaluated 65536*65536 x", sympy.Mul(65536, 65536, X, evaluate=False), 2.0**32),
+              ("unevaluated x/2**2", sympy.Mul(X, sympy.Pow(2, -2, evaluate=False), evaluate=False), 0.25)]
     return cases
 
 

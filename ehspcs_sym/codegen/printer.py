@@ -96,6 +96,16 @@ class CPrinter(C99CodePrinter):
             return f"{p}.0/{q}.0"
         return double_literal(Fraction(p, q))
 
+    def _print_Mul(self, product: sympy.Mul, **kwargs) -> str:
+        # an unevaluated product of numbers would be C integer arithmetic (3/2 is 1, 65536*65536
+        # overflows): sympy folds it exactly first, as it does for every evaluated product
+        numbers = [f for f in product.args if f.is_Number or (f.is_Pow and f.base.is_Number and f.exp.is_Number)]
+        if len(numbers) > 1 or any(f.is_Pow and f.exp.is_negative for f in numbers):
+            folded = sympy.Mul(*product.args)
+            if folded != product or not isinstance(folded, sympy.Mul):
+                return self._print(folded)
+        return super()._print_Mul(product, **kwargs)
+
     def _print_Float(self, number: sympy.Float) -> str:
         if not math.isfinite(float(number)):
             raise CodegenError(f"the number {number} is beyond the range of a double; rescale the model's units")
