@@ -236,14 +236,25 @@ def _remove_manifest(target) -> None:
 
 def _run(client, plan: _Plan, target, options: SweepOptions) -> dict[int, dict]:
     """The tables of every batch: those the manifest has, and those the workers compute now."""
-    from ehspcs_sym.sweep.engine import batches, default_batch_size, run_batches, worker_count
+    from ehspcs_sym.sweep.engine import batches, default_batch_size, worker_count
     from ehspcs_sym.sweep.store import Manifest
 
-    size = options.batch or default_batch_size(len(plan.points), worker_count(client))
+    size = options.batch if options.batch is not None else default_batch_size(len(plan.points), worker_count(client))
     if size < 1:
         raise SweepError(f"--batch {size}: needs at least one point per task")
     schedule = batches(len(plan.points), size)
     manifest = Manifest.start(target, plan.sweep_id(size), len(schedule), options.resume) if target is not None else None
+    try:
+        return _run_batches(client, plan, schedule, manifest, options)
+    except BaseException:  # Ctrl-C or a failure: keep what --resume can use, remove a manifest with nothing done
+        if manifest is not None and not manifest.done:
+            manifest.remove()
+        raise
+
+
+def _run_batches(client, plan: _Plan, schedule, manifest, options: SweepOptions) -> dict[int, dict]:
+    from ehspcs_sym.sweep.engine import run_batches
+
     frames = manifest.finished_frames({b.index: range(b.start, b.stop) for b in schedule}) if manifest is not None else {}
     tables = {k: {c: frame[c].tolist() for c in plan.columns} for k, frame in frames.items()}
     todo = [b for b in schedule if b.index not in tables]

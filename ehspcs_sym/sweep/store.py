@@ -5,9 +5,17 @@ Beside ``FILE.parquet`` (or ``FILE.csv``) a running sweep keeps
 model text, the fixed values, the scenario, the options, the points and the
 batch size) and lists the finished batches, and ``FILE.parquet.parts/``, one
 Parquet file per finished batch.  Each part is written before the manifest
-names it, both by rename (:func:`ehspcs_sym.files.write_file`), so an interrupted sweep leaves a consistent pair.
+names it, both by rename (:func:`ehspcs_sym.files.write_file`), and the
+manifest is written before the folder is made, so an interrupted sweep
+leaves a consistent pair (or, when no batch had finished, nothing).
 The output itself is written once, complete, by rename; the manifest and
 the parts are then removed.
+
+Only the sweep's own leftovers are ever replaced or removed
+(:func:`check_leftovers`): a manifest carrying :data:`MANIFEST_FORMAT`, and a
+parts folder holding nothing but part files (or their temporaries) beside
+such a manifest, or empty.  Anything else of that name is the user's, and
+the sweep is refused before any work.
 """
 
 from __future__ import annotations
@@ -16,17 +24,20 @@ import hashlib
 import io
 import json
 import logging
-import shutil
+import os
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ehspcs_sym.files import check_output, write_file, write_files
+from ehspcs_sym.files import _TEMP_TAG, check_output, write_file, write_files
 from ehspcs_sym.sweep.points import SweepError
 
 logger = logging.getLogger(__name__)
 FORMATS = {".parquet": "parquet", ".csv": "csv"}
 MANIFEST_FORMAT = "ehspcs-sweep-manifest/1"
+_PART_FILE = re.compile(r"batch-[0-9]{6}\.parquet")
+_PART_TEMPORARY = re.compile(r"\.batch-[0-9]{6}\.parquet" + re.escape(_TEMP_TAG) + r"[0-9a-f]+")
 
 
 @dataclass(frozen=True)
@@ -47,12 +58,86 @@ class OutputTarget:
 
 def output_target(path: str | Path) -> OutputTarget:
     """Validate the output path: a ``.parquet`` or ``.csv`` file (missing folders are created, by the one writer)."""
+    check_output(os.fspath(path))  # the path as given: a trailing slash names a folder, refused
     target = Path(path)
     kind = FORMATS.get(target.suffix.lower())
     if kind is None:
         raise SweepError(f"--out {path}: must end in .parquet or .csv")
-    check_output(target)
-    return OutputTarget(target, kind)
+    chosen = OutputTarget(target, kind)
+    check_leftovers(chosen)
+    return chosen
+
+
+def _refuse_foreign(path: Path, what: str) -> None:
+    raise SweepError(f"{path}: not written by a sweep of ehspcs-gen ({what}); refusing to replace or remove it: "
+                     "move it away, or choose another --out")
+
+
+def own_manifest(target: OutputTarget) -> dict | None:
+    """The manifest beside ``target`` if the sweep wrote it (it carries :data:`MANIFEST_FORMAT`), None if there is none.
+
+    Raises
+    ------
+    SweepError
+        When something else has the manifest's name (a symlink, a folder, a file without the marker).
+    """
+    path = target.manifest
+    if not os.path.lexists(path):
+        return None
+    if path.is_symlink() or not path.is_file():
+        _refuse_foreign(path, "it is a symlink or not a regular file")
+    try:
+        body = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        body = None
+    if not isinstance(body, dict) or body.get("format") != MANIFEST_FORMAT:
+        _refuse_foreign(path, f'it has no "format": "{MANIFEST_FORMAT}"')
+    return body
+
+
+def _is_own_part(entry: Path) -> bool:
+    return (_PART_FILE.fullmatch(entry.name) or _PART_TEMPORARY.fullmatch(entry.name)) is not None and (
+        not entry.is_symlink() and entry.is_file())
+
+
+def check_leftovers(target: OutputTarget) -> dict | None:
+    """Refuse, before any work, a manifest or parts folder beside ``target`` that the sweep did not write.
+
+    The sweep's own: a manifest with :data:`MANIFEST_FORMAT`; a parts folder
+    (not a symlink) that is empty, or holds only part files
+    (``batch-NNNNNN.parquet`` and the writer's temporaries of them) beside
+    such a manifest.  Returns the manifest's body (None if there is none).
+    """
+    manifest = own_manifest(target)
+    parts = target.parts
+    if not os.path.lexists(parts):
+        return manifest
+    if parts.is_symlink() or not parts.is_dir():
+        _refuse_foreign(parts, "it is a symlink or not a folder")
+    try:
+        entries = sorted(parts.iterdir())
+    except OSError as exc:
+        raise SweepError(f"{parts}: cannot read the folder: {exc.strerror or exc}") from None
+    foreign = [e.name for e in entries if manifest is None or not _is_own_part(e)]
+    if foreign:
+        held = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        why = "which are not part files" if manifest is not None else "and no sweep manifest is beside it"
+        _refuse_foreign(parts, f"it holds {held}, {why}")
+    return manifest
+
+
+def remove_leftovers(target: OutputTarget) -> None:
+    """Remove the sweep's own part files, its parts folder if that leaves it empty, and its manifest."""
+    if target.parts.is_dir() and not target.parts.is_symlink():
+        for entry in target.parts.iterdir():
+            if _is_own_part(entry):
+                entry.unlink(missing_ok=True)
+        try:
+            target.parts.rmdir()
+        except OSError:  # something appeared in it meanwhile: not ours to remove
+            logger.warning("%s: left in place: it holds files that are not the sweep's parts", target.parts)
+    if own_manifest(target) is not None:
+        target.manifest.unlink(missing_ok=True)
 
 
 def fingerprint(description: dict, values_bytes: bytes) -> str:
@@ -80,12 +165,9 @@ class Manifest:
     def start(cls, target: OutputTarget, sweep_id: str, batch_count: int, resume: bool) -> "Manifest":
         """A fresh manifest, or with ``resume`` the one on disk (which must describe the same sweep)."""
         manifest = cls(target, sweep_id, batch_count)
-        if resume and target.manifest.is_file():
-            try:
-                recorded = json.loads(target.manifest.read_text())
-            except (OSError, ValueError) as exc:
-                raise SweepError(f"{target.manifest}: cannot read the manifest: {exc}") from None
-            if not isinstance(recorded, dict) or recorded.get("format") != MANIFEST_FORMAT or recorded.get("sweep") != sweep_id:
+        recorded = check_leftovers(target)
+        if resume and recorded is not None:
+            if recorded.get("sweep") != sweep_id:
                 raise SweepError(
                     f"{target.manifest}: describes a different sweep (model, values, scenario, points or batch size "
                     "changed); run without --resume to start again"
@@ -94,10 +176,16 @@ class Manifest:
             manifest.done = {k: name for k, (name, _) in entries.items()}
             manifest.checks = {k: check for k, (_, check) in entries.items()}
         else:
-            shutil.rmtree(target.parts, ignore_errors=True)
-            target.manifest.unlink(missing_ok=True)
+            remove_leftovers(target)
+        manifest._write()  # before the folder: a parts folder never stands without its manifest
         target.parts.mkdir(exist_ok=True)
         return manifest
+
+    def _write(self) -> None:
+        text = json.dumps({"format": MANIFEST_FORMAT, "sweep": self.sweep_id, "batches": self.batch_count,
+                           "done": {str(k): v for k, v in sorted(self.done.items())},
+                           "parts": {str(k): v for k, v in sorted(self.checks.items())}}, indent=1)
+        write_file(self.target.manifest, text)
 
     def record(self, batch_index: int, frame) -> None:
         """Write a finished batch's rows as a part, then name it in the manifest."""
@@ -106,10 +194,7 @@ class Manifest:
         write_file(self.target.parts / name, data)
         self.done[batch_index] = name
         self.checks[batch_index] = {"sha256": hashlib.sha256(data).hexdigest(), "samples": _sample_runs(frame["sample"])}
-        text = json.dumps({"format": MANIFEST_FORMAT, "sweep": self.sweep_id, "batches": self.batch_count,
-                           "done": {str(k): v for k, v in sorted(self.done.items())},
-                           "parts": {str(k): v for k, v in sorted(self.checks.items())}}, indent=1)
-        write_file(self.target.manifest, text)
+        self._write()
 
     def finished_frames(self, samples: Mapping[int, Sequence[int]] | None = None) -> dict[int, object]:
         """The rows of the batches already finished, by batch index: only the parts whose bytes have the
@@ -139,8 +224,8 @@ class Manifest:
         return frame
 
     def remove(self) -> None:
-        shutil.rmtree(self.target.parts, ignore_errors=True)
-        self.target.manifest.unlink(missing_ok=True)
+        """Remove the manifest and the parts (the output is complete, or nothing can be resumed)."""
+        remove_leftovers(self.target)
 
 
 def _part_name(batch_index: int) -> str:
