@@ -739,7 +739,7 @@ def _refuse_empty(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
             parser.error(f"{shown}: an empty value names nothing; give a file, name or value (or leave the option out)")
 
 
-_OUTPUT_FILES = ("csv", "plot", "markdown")
+_OUTPUT_FILES = ("out", "csv", "plot", "markdown")  # "out": sweep's table beside its --plot
 _STREAM_OUTPUTS = ("csv", "plot", "markdown", "out")
 
 

@@ -194,7 +194,7 @@ def test_plots_for_grids_and_samples(tmp_path):
     written = plot_sweep(frame, ["R_w", "I_c"], "grid", ["energy_in_J"], tmp_path / "grid.png")
     written += plot_sweep(frame[frame.I_c == 100], ["R_w"], "grid", ["energy_in_J"], tmp_path / "line.png")
     written += plot_sweep(frame, ["R_w", "I_c"], "samples", ["energy_in_J"], tmp_path / "mc.png")
-    assert [p.name for p in written] == ["grid.png", "line.png", "mc.png", "mc_scatter.png"]
+    assert [p.name for p in written] == ["grid.png", "line.png", "mc.png"]
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)
     with pytest.raises(SweepError, match="not a column"):
         plot_sweep(frame, ["R_w", "I_c"], "grid", ["nope"], tmp_path / "x.png")

@@ -40,12 +40,23 @@ def no_work(monkeypatch):
 
 
 @pytest.fixture
+def no_cluster(monkeypatch):
+    """Starting the cluster (or any point) fails the test: the model may be derived, nothing run."""
+    import ehspcs_sym.sweep.engine as engine
+
+    def started(*args, **kwargs):
+        raise AssertionError("the sweep started its cluster before refusing")
+
+    monkeypatch.setattr(engine, "dask_client", started)
+
+
+@pytest.fixture
 def fake_cluster(monkeypatch):
     """A stand-in cluster whose batches are given by the test (``fake_cluster.batches = callable``)."""
     import ehspcs_sym.sweep.engine as engine
 
     @contextmanager
-    def client(workers, scheduler, timeout=60.0):
+    def client(workers, scheduler, **options):
         yield _Client()
 
     class Runs:
@@ -160,3 +171,120 @@ def test_out_with_a_trailing_slash_is_refused(tmp_path, capsys, no_work):
     assert main([*GRID, "--out", str(tmp_path / "out.parquet") + "/"]) == 2
     _one_line_refusal(capsys, "a trailing slash names a folder")
     assert list(tmp_path.iterdir()) == []
+
+
+# --- 2, 3, 5, 8. refused before any point runs ---------------------------------------------------
+
+def test_a_metric_that_is_no_column_is_refused_before_any_point(tmp_path, capsys, no_cluster):
+    out, plot = tmp_path / "b2.csv", tmp_path / "b2.png"
+    assert main(["sweep", "--sample", "3", "--dist", "R_w=uniform(1,2)", "--t-end", "0.01", "--out", str(out),
+                 "--plot", str(plot), "--metric", "energy_in_J", "--metric", "nonexistent"]) == 2
+    err = _one_line_refusal(capsys, "--metric nonexistent: not a metric column")
+    assert "efficiency_pump_output" in err  # the valid ones, with the model's stages
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_out_and_plot_naming_one_file_are_refused_at_once(tmp_path, capsys, no_work):
+    same = tmp_path / "same.csv"
+    with pytest.raises(SystemExit) as exited:  # a usage error, from the parser's check of simulate and energy
+        main([*GRID, "--out", str(same), "--plot", str(same)])
+    assert exited.value.code == 2
+    _one_line_refusal(capsys, f"--out and --plot name the same file {str(same)!r}")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("count", ["0", "00"])
+def test_a_batch_of_no_points_is_refused(count, tmp_path, capsys, no_work):
+    assert main([*GRID, "--batch", count, "--out", str(tmp_path / "b.parquet")]) == 2
+    _one_line_refusal(capsys, "--batch 0: needs at least one point per task")
+    assert list(tmp_path.iterdir()) == []
+
+
+RLC = """format = "ehspcs-bondgraph/1"
+name = "rlc_series"
+bonds = ["E -> j", "j -> R1", "j -> L1", "j -> C1"]
+[parameters]
+R = { value = 10.0, unit = "ohm" }
+L = 0.5
+C = { value = 1e-3, unit = "F" }
+[inputs]
+E = { unit = "V" }
+[elements]
+E  = { kind = "Se", input = "E" }
+j  = { kind = "1" }
+R1 = { kind = "R", value = "R" }
+L1 = { kind = "I", value = "L", state = "p_L" }
+C1 = { kind = "C", value = "C", state = "q_C" }
+[outputs]
+i = "f(L1)"
+"""
+
+
+def test_a_model_the_scenario_cannot_run_is_refused_as_simulate_refuses_it(tmp_path, capsys, no_cluster):
+    model = tmp_path / "rlc.toml"
+    model.write_text(RLC)
+    assert main(["simulate", str(model)]) == 2
+    expected = capsys.readouterr().err
+    assert "missing: U, x, v" in expected  # the oracle: simulate's own refusal
+    assert main(["sweep", str(model), "--grid", "R=1,2", "--out", str(tmp_path / "q.csv")]) == 2
+    assert _one_line_refusal(capsys, "missing: U, x, v") == expected
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rlc.toml"]
+
+
+
+# --- 12, 15. the figures: one named file, no library warnings -----------------------------------------
+
+def _constant_rows(points, todo, stage_names, on_result):
+    """``ok`` rows whose metrics are constant (one NaN column: a metric the model would not define)."""
+    from ehspcs_sym.sweep.evaluate import metric_columns
+
+    for batch in todo:
+        count = batch.stop - batch.start
+        table = {n: list(points.values[batch.start:batch.stop, j]) for j, n in enumerate(points.names)}
+        table.update(sample=list(range(batch.start, batch.stop)), status=["ok"] * count, message=[""] * count)
+        table.update({c: [1.5] * count for c in metric_columns(stage_names)})
+        table["max_p_Pa"] = [float("nan")] * count
+        on_result(batch, table)
+
+
+def test_monte_carlo_figures_go_to_the_one_named_file(tmp_path, capsys, fake_cluster):
+    fake_cluster.batches = _constant_rows
+    (tmp_path / "m_scatter.png").write_text("userdata")
+    assert main(["sweep", "--sample", "3", "--dist", "R_w=uniform(1,2)", "--t-end", "0.01", "--workers", "1",
+                 "--out", str(tmp_path / "m.csv"), "--plot", str(tmp_path / "m.png"), "--metric", "energy_in_J"]) == 0
+    assert (tmp_path / "m_scatter.png").read_text() == "userdata"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv", "m.png", "m_scatter.png"]
+    assert (tmp_path / "m.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert f"wrote {tmp_path / 'm.png'}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind, names", [("samples", ["R_w"]), ("grid", ["R_w"]), ("grid", ["R_w", "I_c"])])
+def test_constant_and_empty_columns_draw_without_library_warnings(kind, names, tmp_path):
+    import warnings
+
+    import pandas
+
+    from ehspcs_sym.report.sweep_plots import sweep_figures
+
+    frame = pandas.DataFrame({"R_w": [1.0, 1.0, 2.0, 2.0], "I_c": [100.0, 200.0, 100.0, 200.0], "status": ["ok"] * 4,
+                              "energy_in_J": [3.0] * 4, "final_error_m": [0.0] * 4, "max_p_Pa": [float("nan")] * 4})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any warning of pandas or matplotlib fails the test
+        pairs = sweep_figures(frame, names, kind, ["energy_in_J", "final_error_m", "max_p_Pa"], tmp_path / "f.png")
+    assert [path for path, _ in pairs] == [tmp_path / "f.png"]
+    assert pairs[0][1][:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# --- a scheduler that does not answer ---------------------------------------------------------------
+
+def test_connecting_to_a_scheduler_is_said_at_once_and_its_timeout_is_in_the_help(capsys):
+    from ehspcs_sym.cli import build_parser
+    from ehspcs_sym.sweep import SCHEDULER_TIMEOUT_S
+    from ehspcs_sym.sweep.engine import dask_client
+
+    with pytest.raises(SweepError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:1"):
+        with dask_client(None, "tcp://127.0.0.1:1", timeout=0.5, announce=True):
+            pass
+    assert capsys.readouterr().err == "ehspcs-gen: connecting to the Dask scheduler at tcp://127.0.0.1:1 (waiting up to 0.5 s)\n"
+    sweep = next(a for a in build_parser()._subparsers._group_actions[0].choices.values() if a.prog.endswith("sweep"))
+    assert f"waits up to {SCHEDULER_TIMEOUT_S:g} s" in " ".join(sweep.format_help().split())

@@ -1,4 +1,4 @@
-"""Figures of a sweep's table: heat maps over a 2-D grid, curves over a 1-D grid, histograms and a scatter matrix.
+"""Figures of a sweep's table: heat maps over a 2-D grid, curves over a 1-D grid, a scatter matrix with histograms.
 
 They draw the table they are handed (only its rows with status ``ok`` or
 ``infeasible``; failed points are blank cells or left out) and compute
@@ -7,7 +7,9 @@ nothing else.
 
 from __future__ import annotations
 
+import logging
 import math
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -16,6 +18,7 @@ import numpy as np
 from ehspcs_sym.files import figure_png, write_files
 from ehspcs_sym.sweep.points import SweepError
 
+logger = logging.getLogger(__name__)
 DRAWN = ("ok", "infeasible")
 
 
@@ -25,7 +28,7 @@ def _save(figure, path: Path) -> tuple[Path, bytes]:
 
 def _panels(count: int, margins: tuple[float, float, float, float] = (0.75, 0.2, 0.6, 0.45)):
     """Panels on an Agg figure with fixed margins in inches (no pyplot, no tight_layout)."""
-    from ehspcs_sym.report.plots import new_figure
+    from ehspcs_sym.report.figures import new_figure
 
     columns = min(count, 3)
     rows = math.ceil(count / columns)
@@ -76,36 +79,61 @@ def plot_curves(frame, name: str, metrics: Sequence[str], path: Path) -> tuple[P
     return _save(figure, path)
 
 
-def plot_histograms(frame, metrics: Sequence[str], path: Path) -> tuple[Path, bytes]:
-    """The distribution of each metric over the points that ran."""
-    figure, axes = _panels(len(metrics), margins=(0.75, 0.2, 0.6, 0.6))
-    drawn = frame[frame["status"].isin(DRAWN)]
-    for axis, metric in zip(axes, metrics):
-        values = drawn[metric].to_numpy(dtype=float)
-        axis.hist(values[np.isfinite(values)], bins=min(50, max(5, int(np.sqrt(len(values)) + 1))))
-        axis.set_title(metric, fontsize=9)
-    figure.suptitle(f"{len(drawn)} of {len(frame)} points ran")
-    return _save(figure, path)
+def _limits(values: np.ndarray) -> tuple[float, float] | None:
+    """Axis limits for a column: its finite range with a margin, a band around a constant, None if nothing is finite
+    (so a constant column never asks matplotlib for equal low and high limits)."""
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return None
+    low, high = float(finite.min()), float(finite.max())
+    pad = 0.05 * (high - low) if high > low else (0.05 * abs(low) or 1.0)
+    return low - pad, high + pad
 
 
 def plot_scatter_matrix(frame, names: Sequence[str], metrics: Sequence[str], path: Path) -> tuple[Path, bytes]:
-    """Every pair of sampled parameters and metrics (pandas' scatter matrix), histograms on the diagonal."""
-    import pandas.plotting
+    """Every pair of sampled parameters and metrics, with each column's histogram on the diagonal, in one figure.
 
-    drawn = frame[frame["status"].isin(DRAWN)][[*names, *metrics]]
-    size = 2.0 * (len(names) + len(metrics))
-    axes = pandas.plotting.scatter_matrix(drawn, figsize=(size, size), s=6, alpha=0.5, diagonal="hist")
-    figure = axes.flat[0].figure  # pandas draws through pyplot: close its figure after rendering
-    for axis in axes.flat:
-        axis.xaxis.label.set_size(7)
-        axis.yaxis.label.set_size(7)
-    from matplotlib import pyplot as plt
+    Only the points that ran are drawn (the title says how many of all); a
+    constant column is drawn in a band around its value, a column with no
+    finite value (a metric the model does not define) as an empty panel.
+    """
+    from ehspcs_sym.report.figures import new_figure
 
-    try:
-        data = figure_png(figure)
-    finally:
-        plt.close(figure)
-    return path, data
+    columns = [*names, *metrics]
+    count = len(columns)
+    drawn = frame[frame["status"].isin(DRAWN)]
+    data = {c: drawn[c].to_numpy(dtype=float) for c in columns}
+    limits = {c: _limits(data[c]) for c in columns}
+    side = max(1.5, min(2.2, 14.0 / count))
+    figure = new_figure(side * count + 1.0, side * count + 0.9, margins=(0.8, 0.2, 0.7, 0.5), space=(0.15, 0.15))
+    axes = figure.subplots(count, count, squeeze=False)
+    for i, row in enumerate(columns):
+        for j, column in enumerate(columns):
+            axis = axes[i, j]
+            x = data[column]
+            if i == j:
+                finite = x[np.isfinite(x)]
+                if finite.size:
+                    axis.hist(finite, bins=min(50, max(5, int(np.sqrt(finite.size) + 1))), range=limits[column])
+            else:
+                both = np.isfinite(x) & np.isfinite(data[row])
+                axis.scatter(x[both], data[row][both], s=6, alpha=0.5)
+                if limits[row] is not None:
+                    axis.set_ylim(*limits[row])
+            if limits[column] is not None:
+                axis.set_xlim(*limits[column])
+            axis.tick_params(labelsize=6)
+            if i < count - 1:
+                axis.tick_params(labelbottom=False)
+            else:
+                axis.set_xlabel(column, fontsize=7)
+            if j > 0 or i == 0:
+                axis.tick_params(labelleft=False)
+            if j == 0 and i > 0:
+                axis.set_ylabel(row, fontsize=7)
+    axes[0, 0].set_ylabel(f"{columns[0]} (count)", fontsize=7)
+    figure.suptitle(f"{len(drawn)} of {len(frame)} points ran: each column's histogram on the diagonal")
+    return _save(figure, path)
 
 
 def plot_sweep(frame, names: Sequence[str], kind: str, metrics: Sequence[str], path: Path) -> list[Path]:
@@ -114,19 +142,25 @@ def plot_sweep(frame, names: Sequence[str], kind: str, metrics: Sequence[str], p
 
 
 def sweep_figures(frame, names: Sequence[str], kind: str, metrics: Sequence[str], path: Path) -> list[tuple[Path, bytes]]:
-    """The figures that suit the sweep, as (file, PNG bytes) pairs, for the one writer.
+    """The figure that suits the sweep, as one (file, PNG bytes) pair in a list, for the one writer.
 
-    A 2-D grid gives heat maps in ``path``; a 1-D grid curves; Monte Carlo (or a
-    grid of more dimensions) histograms in ``path`` and the scatter matrix in
-    ``<stem>_scatter<suffix>``.
+    A 2-D grid gives heat maps, a 1-D grid curves, Monte Carlo (or a grid of
+    more dimensions) a scatter matrix with histograms on its diagonal: always
+    the one file ``path``.  The plotting libraries' own warnings (a degenerate
+    axis, say) are logged at INFO level, never printed.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     _check_metrics(frame, metrics)
-    if kind == "grid" and len(names) == 2:
-        return [plot_heatmaps(frame, names, metrics, path)]
-    if kind == "grid" and len(names) == 1:
-        return [plot_curves(frame, names[0], metrics, path)]
-    scatter = path.with_name(f"{path.stem}_scatter{path.suffix}")
-    return [plot_histograms(frame, metrics, path), plot_scatter_matrix(frame, names, metrics, scatter)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if kind == "grid" and len(names) == 2:
+            figure = plot_heatmaps(frame, names, metrics, path)
+        elif kind == "grid" and len(names) == 1:
+            figure = plot_curves(frame, names[0], metrics, path)
+        else:
+            figure = plot_scatter_matrix(frame, names, metrics, path)
+    for warning in caught:
+        logger.info("%s: while drawing: %s", path, warning.message)
+    return [figure]

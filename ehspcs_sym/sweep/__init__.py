@@ -16,6 +16,9 @@ from __future__ import annotations
 import sys
 import types
 
+SCHEDULER_TIMEOUT_S = 60.0
+"""How long ``--scheduler ADDRESS`` waits for the scheduler to answer."""
+
 
 def sweep(*args, **kwargs):
     """See :func:`ehspcs_sym.sweep.api.sweep`."""
@@ -33,4 +36,4 @@ class _CallableModule(types.ModuleType):
 
 sys.modules[__name__].__class__ = _CallableModule
 
-__all__ = ["sweep"]
+__all__ = ["SCHEDULER_TIMEOUT_S", "sweep"]

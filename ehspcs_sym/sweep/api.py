@@ -144,12 +144,37 @@ class _Plan:
         return fingerprint(description, np.ascontiguousarray(self.points.values).tobytes())
 
 
-def _plan(model, scenario, grid, samples, options: SweepOptions) -> _Plan:
+def _check_runnable(system, settings: RunSettings, options: SweepOptions) -> None:
+    """Refuse what every point would fail on, as ``simulate`` and ``energy`` refuse it before their one run: a
+    model without the voltage input and the outputs the controller needs, a load on a model without a load
+    input, a run whose logged samples exceed the memory budget (each worker holds one run)."""
+    from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
+    from ehspcs_sym.simulate.controllers import plant_indices
+
+    plant_indices(system)
+    if "F" not in system.inputs and (options.load is not None or settings.scenario.name == "hold"):
+        what = "--load" if options.load is not None else "--scenario hold"
+        raise SweepError(f"{system.graph.source}: {what} does not apply: the model has no load input F "
+                         f"(inputs: {', '.join(system.inputs) or 'none'})")
+    check_run_memory(settings.scenario.t_end, settings.scenario.h, logged_columns(system, True), "sweep")
+
+
+def check_metrics(metrics: Sequence[str], stage_names: Sequence[str]) -> None:
+    """Refuse a plotted ``--metric`` that is not a metric column of the table (known before any point runs)."""
+    valid = metric_columns(stage_names)
+    unknown = [m for m in metrics if m not in valid]
+    if unknown:
+        raise SweepError(f"--metric {unknown[0]}: not a metric column of the table (valid: {', '.join(valid)})")
+
+
+def _plan(model, scenario, grid, samples, options: SweepOptions, metrics: Sequence[str] = ()) -> _Plan:
     points = _points(grid, samples)
     settings = _settings(scenario, options)
     spec = ModelSpec.from_file(model, options.set)
     system = spec.system()
     _check_names(points, system, options.set)
+    check_metrics(metrics, system.stage_names)
+    _check_runnable(system, settings, options)
     return _Plan(points, spec, settings, system.stage_names, _library(system))
 
 
@@ -166,6 +191,7 @@ def sweep(
     client=None,
     options: SweepOptions = SweepOptions(),
     figures=None,
+    metrics: Sequence[str] = (),
 ):
     """Run ``scenario`` at every point of a grid or Monte Carlo sample, in parallel on Dask.
 
@@ -185,6 +211,8 @@ def sweep(
         See :class:`SweepOptions`.
     figures
         ``figures(frame) -> [(path, bytes), ...]``: files written with the table, all or none.
+    metrics
+        The metric columns ``figures`` draws: checked before any point runs.
 
     Returns
     -------
@@ -202,17 +230,13 @@ def sweep(
     from ehspcs_sym.sweep.store import output_target
 
     target = output_target(options.out) if options.out is not None else None
-    plan = _plan(model, scenario, grid, samples, options)
-    context = nullcontext(client) if client is not None else dask_client(options.workers, options.scheduler)
+    plan = _plan(model, scenario, grid, samples, options, metrics)
+    context = nullcontext(client) if client is not None else dask_client(options.workers, options.scheduler, announce=options.progress)
     with context as active:
         tables = _run(active, plan, target, options)
     frame = _frame([tables[k] for k in sorted(tables)], plan.columns, plan.points.names)
-    try:
-        others = figures(frame) if figures is not None else []
-    except SweepError:  # a figure that cannot be drawn (a --metric that is no column) loses no computed rows
-        _write_rows(frame, target, [])
-        raise
-    _write_rows(frame, target, others)
+    # the table and its figures all or none: a figure that fails keeps the manifest, so --resume redraws at once
+    _write_rows(frame, target, figures(frame) if figures is not None else [])
     _refuse_all_failed(frame)
     return frame
 

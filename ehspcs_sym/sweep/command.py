@@ -11,6 +11,7 @@ import os
 import sys
 
 from ehspcs_sym.numbers import count_option, integer_option
+from ehspcs_sym.sweep import SCHEDULER_TIMEOUT_S
 
 WORKERS_PER_CORE = 4
 """Most local worker processes per core: each is a Python process with the model (about 150 MB); more
@@ -30,11 +31,13 @@ def add_arguments(command: argparse.ArgumentParser) -> None:
     command.add_argument("--lhs", action="store_true", help="Latin hypercube instead of plain random sampling")
     engine = command.add_mutually_exclusive_group()
     engine.add_argument("--workers", type=count_option, metavar="N", help="local worker processes (default: the number of cores)")
-    engine.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a local cluster of --workers processes)")
+    engine.add_argument("--scheduler", metavar="ADDRESS",
+                        help=f"an existing Dask scheduler, e.g. tcp://host:8786 (default: a local cluster of --workers "
+                             f"processes; waits up to {SCHEDULER_TIMEOUT_S:g} s for it)")
     command.add_argument("--batch", type=count_option, metavar="B", help="points per task (default: about 4 tasks per worker, at most 200)")
     command.add_argument("--out", required=True, metavar="FILE.parquet|FILE.csv", help="the table, one row per point")
     command.add_argument("--resume", action="store_true", help="skip the batches the manifest beside --out marks as done")
-    command.add_argument("--plot", metavar="FILE.png", help="heat maps (2-D grid), curves (1-D grid) or histograms and a scatter matrix")
+    command.add_argument("--plot", metavar="FILE.png", help="heat maps (2-D grid), curves (1-D grid) or a scatter matrix with histograms (Monte Carlo), in this one file")
     command.add_argument("--metric", action="append", metavar="NAME", help=f"a column to plot (repeatable; default: {', '.join(DEFAULT_METRICS)})")
 
 
@@ -77,8 +80,9 @@ def run_command(args: argparse.Namespace, assignments) -> int:
     from ehspcs_sym.sweep.points import SweepError
 
     grid, samples = _points(args)
-    if args.workers is not None and args.workers < 1:
-        raise SweepError(f"--workers {args.workers}: needs at least one worker")
+    for flag, count, what in (("--workers", args.workers, "worker"), ("--batch", args.batch, "point per task")):
+        if count is not None and count < 1:
+            raise SweepError(f"{flag} {count}: needs at least one {what}")
     if args.workers is not None and args.workers > (most := WORKERS_PER_CORE * (os.cpu_count() or 1)):
         raise SweepError(f"--workers {args.workers}: more than {WORKERS_PER_CORE} per core of this machine (at most {most})")
     _refuse_ignored(args)
@@ -87,7 +91,7 @@ def run_command(args: argparse.Namespace, assignments) -> int:
         workers=args.workers, scheduler=args.scheduler, batch=args.batch, out=args.out, resume=args.resume,
         progress=True,
     )
-    figures, written = None, []
+    figures, written, metrics = None, [], tuple(args.metric or DEFAULT_METRICS)
     if args.plot:
         from ehspcs_sym.files import check_output
         from ehspcs_sym.report.sweep_plots import sweep_figures
@@ -96,11 +100,11 @@ def run_command(args: argparse.Namespace, assignments) -> int:
         names = [c for c in (grid or samples.distributions)]
 
         def figures(frame):  # written with the table, all or none
-            pairs = sweep_figures(frame, names, "grid" if grid else "samples", tuple(args.metric or DEFAULT_METRICS), Path(args.plot))
+            pairs = sweep_figures(frame, names, "grid" if grid else "samples", metrics, Path(args.plot))
             written.extend(path for path, _ in pairs)
             return pairs
 
-    frame = sweep(args.model, args.scenario, grid, samples, options=options, figures=figures)
+    frame = sweep(args.model, args.scenario, grid, samples, options=options, figures=figures, metrics=metrics if figures else ())
     if written:
         sys.stderr.write("".join(f"ehspcs-gen: wrote {p}\n" for p in written))
     counts = frame["status"].value_counts()

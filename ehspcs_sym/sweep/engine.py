@@ -34,6 +34,7 @@ import numpy as np
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from ehspcs_sym.sweep.evaluate import ModelSpec, PreparedModel, RunSettings, evaluate_batch, metric_columns, prepare
+from ehspcs_sym.sweep import SCHEDULER_TIMEOUT_S
 from ehspcs_sym.sweep.points import SweepError, SweepPoints
 
 logger = logging.getLogger(__name__)
@@ -190,13 +191,20 @@ def worker_environment() -> dict:
 
 
 @contextmanager
-def dask_client(workers: int | None, scheduler: str | None, timeout: float = 60.0) -> Iterator[object]:
-    """A client of the scheduler at ``scheduler``, else of a new LocalCluster of ``workers`` processes (one thread each)."""
+def dask_client(workers: int | None, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT_S,
+                announce: bool = False) -> Iterator[object]:
+    """A client of the scheduler at ``scheduler``, else of a new LocalCluster of ``workers`` processes (one thread each).
+
+    With ``announce``, a line on stderr says that it is connecting to ``scheduler`` (which may take ``timeout`` s).
+    """
     from distributed import Client, LocalCluster
 
     if not logger.isEnabledFor(logging.INFO):  # dask logs its start and stop at INFO; -v shows them
         logging.getLogger("distributed").setLevel(logging.ERROR)
     if scheduler is not None:
+        if announce:
+            sys.stderr.write(f"ehspcs-gen: connecting to the Dask scheduler at {scheduler} (waiting up to {timeout:g} s)\n")
+            sys.stderr.flush()
         try:
             client = Client(scheduler, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as exc:
