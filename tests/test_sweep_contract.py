@@ -15,6 +15,7 @@ import pytest
 from ehspcs_sym.cli import main
 from ehspcs_sym.sweep.points import SweepError
 from ehspcs_sym.sweep.store import MANIFEST_FORMAT, Manifest, output_target
+from tests.test_textbook import RLC  # the README's model: no input U, no outputs x and v
 
 GRID = ["sweep", "--grid", "R_w=1,2", "--t-end", "0.01", "--workers", "1"]
 
@@ -200,24 +201,6 @@ def test_a_batch_of_no_points_is_refused(count, tmp_path, capsys, no_work):
     assert list(tmp_path.iterdir()) == []
 
 
-RLC = """format = "ehspcs-bondgraph/1"
-name = "rlc_series"
-bonds = ["E -> j", "j -> R1", "j -> L1", "j -> C1"]
-[parameters]
-R = { value = 10.0, unit = "ohm" }
-L = 0.5
-C = { value = 1e-3, unit = "F" }
-[inputs]
-E = { unit = "V" }
-[elements]
-E  = { kind = "Se", input = "E" }
-j  = { kind = "1" }
-R1 = { kind = "R", value = "R" }
-L1 = { kind = "I", value = "L", state = "p_L" }
-C1 = { kind = "C", value = "C", state = "q_C" }
-[outputs]
-i = "f(L1)"
-"""
 
 
 def test_a_model_the_scenario_cannot_run_is_refused_as_simulate_refuses_it(tmp_path, capsys, no_cluster):
