@@ -5,6 +5,9 @@ A. An error's advice names only options the command has (the turbulent orifice r
 B. ``inspect --energy`` never reads as a failed balance when sympy only cannot show the identity: a saturating
    spring's residual is 0 for ``x0 > 0`` (by hand: ``dH/dx = k clip(x, -x0, x0) + 0.1 k x``, the law) but
    stays a ``Piecewise``; it is checked at random points, and a wrong energy fails at a named point.
+C. The sliding-mode design's load feed-forward is the derived model's own steady state (oracle: a least-squares
+   solve of ``A x + B_U U + B_F F = 0`` with ``v = 0`` and ``x = 0``), not the band-centre fit, which had the
+   wrong sign on a PMSM-driven pump (-21.8 V at 500 N where holding needs +3.7 V); a poor fit is warned.
 """
 
 from __future__ import annotations
@@ -179,3 +182,132 @@ def test_the_numerical_check_catches_an_energy_off_by_a_relative_1e_9(capsys, tm
     assert "FAILS at " in line, line
     relative = float(line.split("|residual| is ")[1].split(" ")[0])
     assert 1e-12 < relative <= 1e-9, line
+
+
+EHA = """format = "ehspcs-bondgraph/1"
+name = "eha"
+bonds = ["SU -> motor.electric", "motor.shaft -> pump.shaft", "pump.outlet -> hp.a", "hp.b -> cyl.chamber1", "cyl.chamber2 -> lp.a", "lp.b -> pump.inlet", "cyl.rod -> SF"]
+
+[parameters]
+Rs = { value = 0.5, unit = "ohm" }
+Lq = { value = 4, unit = "mH" }
+Kt = { value = 0.9, unit = "N*m/A" }
+Jm = { value = 20, unit = "kg*cm^2" }
+Bm = { value = 2e-3, unit = "N*m*s/rad" }
+Dp = { value = 8, unit = "cm^3/rev" }
+Jp = { value = 4, unit = "kg*cm^2" }
+kip = { value = 0.05, unit = "L/(min*bar)" }
+kep = { value = 0.01, unit = "L/(min*bar)" }
+Ca = { value = 0.5, unit = "mm^3/kPa" }
+Cb = { value = 2, unit = "mm^3/kPa" }
+Ac = { value = 1256, unit = "mm^2" }
+kc = { value = 0.02, unit = "L/(min*bar)" }
+Mc = { value = 150, unit = "kg" }
+Bc = { value = 2, unit = "kN*s/m" }
+C1 = { value = 70, unit = "mm^3/kPa" }
+C2 = { value = 70, unit = "mm^3/kPa" }
+Rhp = { value = 2, unit = "bar*min/L" }
+Rlp = { value = 1, unit = "bar*min/L" }
+
+[inputs]
+U = { unit = "V" }
+F = { unit = "N" }
+
+[elements]
+SU = { kind = "Se", input = "U" }
+SF = { kind = "Se", input = "F" }
+
+[components]
+motor = { type = "pmsm", R_s = "Rs", L_q = "Lq", K_t = "Kt", J_m = "Jm", B_m = "Bm", states = { flux = "lam", momentum = "pm" } }
+pump = { type = "fixed_displacement_pump", D_p = "Dp", J_p = "Jp", k_ip = "kip", k_ep = "kep", C_a = "Ca", C_b = "Cb", states = { outlet_volume = "Va", inlet_volume = "Vb" } }
+hp = { type = "hydraulic_line", R = "Rhp" }
+lp = { type = "hydraulic_line", R = "Rlp" }
+cyl = { type = "hydraulic_cylinder", A = "Ac", k_c = "kc", M = "Mc", B = "Bc", C_1 = "C1", C_2 = "C2", states = { chamber1_volume = "V1", momentum = "pc", chamber2_volume = "V2" } }
+
+[integrators]
+x = "pc/Mc"
+
+[outputs]
+v = "pc/Mc"
+x = "x"
+i = "lam/Lq"
+"""
+
+
+def _holding_voltage_per_newton(system) -> float:
+    """The voltage that holds the piston still per newton of load, by a direct linear solve of the steady state."""
+    import numpy as np
+
+    from ehspcs_sym.statespace import linearise
+
+    numeric = linearise(system).numeric(system.graph.parameter_values)
+    u, f = system.inputs.index("U"), system.inputs.index("F")
+    v, x = system.output_names.index("v"), system.output_names.index("x")
+    n = numeric.A.shape[0]
+    matrix = np.block([[numeric.A, numeric.B[:, [u]]], [numeric.C[[v, x]], numeric.D[[v, x]][:, [u]]]])
+    rhs = -np.concatenate([numeric.B[:, f], numeric.D[[v, x], f]])
+    columns = np.abs(matrix).max(axis=0)
+    columns[columns == 0] = 1.0
+    scaled, *_ = np.linalg.lstsq(matrix / columns, rhs, rcond=None)  # volumes of 1e-9 next to momenta of 1
+    solution = scaled / columns
+    size = np.abs(matrix) @ np.abs(solution) + np.abs(rhs)
+    assert np.all(np.abs(matrix @ solution - rhs) <= 1e-9 * size.max())  # consistent: a true steady state
+    return float(solution[n])
+
+
+@pytest.mark.parametrize("model", ["eha", "paper"])
+def test_the_load_feed_forward_is_the_derived_models_steady_state(tmp_path, model):
+    from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.simulate.controllers import design_controller
+    from ehspcs_sym.statespace import linearise
+
+    if model == "eha":
+        path = tmp_path / "eha.toml"
+        path.write_text(EHA)
+        system = compile_model(str(path), {})
+    else:
+        system = compile_model(None, {})
+    numeric = linearise(system).numeric(system.graph.parameter_values)
+    design = design_controller(system, numeric)
+    exact = _holding_voltage_per_newton(system)
+    assert exact > 0  # a load pushing the piston back is held by a positive voltage
+    if model == "eha":  # the band-centre gain had the opposite sign (-0.044 V/N): the steady state's is used
+        assert -design.b_load / design.b == pytest.approx(exact, rel=1e-6)
+    else:  # within 25 % of it (4.7 %), the band-centre gain is kept: the paper's closed-loop results are unchanged
+        import numpy as np
+
+        s = 20j  # the band's geometric centre, sqrt(2 * 200) rad/s
+        u, f, v = system.inputs.index("U"), system.inputs.index("F"), system.output_names.index("v")
+        load_response = numeric.C[v] @ np.linalg.solve(s * np.eye(len(numeric.A)) - numeric.A, numeric.B[:, f])
+        assert design.b_load == pytest.approx(np.real(load_response * (design.a1 + design.a2 * s + s * s)), rel=1e-9)
+        assert 0.01 < abs(-design.b_load / design.b / exact - 1) < 0.25
+
+
+def test_simulate_holds_the_eha_load_with_the_right_sign_and_warns_of_the_poor_fit(tmp_path, capsys):
+    import csv
+
+    from ehspcs_sym.pipeline import compile_model
+
+    path = tmp_path / "eha.toml"
+    path.write_text(EHA)
+    expected = 5000.0 * _holding_voltage_per_newton(compile_model(str(path), {}))  # about +37.3 V
+    table = tmp_path / "hold.csv"
+    assert main(["simulate", str(path), "--scenario", "hold", "--load", "5000", "--t-end", "0.002", "--csv", str(table)]) == 0
+    first = next(csv.DictReader(table.open()))
+    assert float(first["U"]) == pytest.approx(expected, rel=1e-6), first["U"]  # s = 0 at t = 0: U is the feed-forward
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "reduced model fits this plant poorly" in line]
+    assert len(warnings) == 1 and "52 % off the derived model's" in warnings[0], warnings
+
+
+def test_the_paper_models_fit_is_not_warned():
+    from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.simulate.controllers import design_controller
+    from ehspcs_sym.simulate.reduced import POOR_FIT
+    from ehspcs_sym.statespace import linearise
+
+    for values in ({}, {"R_p": 1e12}):
+        system = compile_model(None, values)
+        design = design_controller(system, linearise(system).numeric(system.graph.parameter_values))
+        assert design.fit_warning == ""
+    assert 0.1 < POOR_FIT < 0.5
+

@@ -93,6 +93,7 @@ class ControllerDesign:
     rate_scale: float = 60.0
     kp: float = 200.0  # V/m, and ki V/(m s): the smallest final error of a scan (docs/controller.md)
     ki: float = 2.0
+    fit_warning: str = ""  # the reduced model's fit is poor (:meth:`~ehspcs_sym.simulate.reduced.ReducedModel.fit_warning`)
 
 
 def plant_indices(system: SymbolicSystem) -> tuple[int, int, int, int]:
@@ -166,7 +167,7 @@ def design_controller(
         lam=lam, a0=model.a0, a1=model.a1, a2=model.a2, b=model.b, b_load=model.b_load, phi=phi, k0=60.0 * phi,
         observer_bandwidth=bandwidth, observer_phi=tuple(map(float, observer_phi.ravel())),
         observer_gamma=tuple(map(float, observer_gamma.ravel())), x_rest=float(rest[0]), u_rest=float(rest[1]),
-        **_drive_limits(system, numeric, input_u, output_v, h),
+        fit_warning=model.fit_warning() if kind == "smc" else "", **_drive_limits(system, numeric, input_u, output_v, h),
     )
 
 

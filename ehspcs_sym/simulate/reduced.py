@@ -33,15 +33,41 @@ class DesignError(EhspcsError):
     """The derived model does not give what the controller design needs."""
 
 
+LOAD_GAIN_AGREEMENT = 0.25
+"""The band-centre load gain is kept where it is within this fraction of the exact steady-state one (the paper
+model: 4.7 %, the rig: 20 %); else (a PMSM-driven pump: the opposite sign) the steady state's is used."""
+POOR_FIT = 0.25
+"""The RMS relative error of the reduced voltage-to-velocity response over the band above which the design warns
+(the paper model: 0.066 to 0.113 for R_p from 1e8 to 1e12; a PMSM-driven pump whose motor pole sits in the band: 0.52)."""
+
+
 @dataclass(frozen=True)
 class ReducedModel:
-    """``x''' = -a2 x'' - a1 x' - a0 x + b U + b_load F``: the controller's model of the piston."""
+    """``x''' = -a2 x'' - a1 x' - a0 x + b U + b_load F``: the controller's model of the piston.
+
+    ``fit_error``: the RMS over the band of ``|G_red(j w) / G(j w) - 1|`` of the voltage-to-velocity
+    response, ``worst_error`` its largest value, at ``worst_omega`` [rad/s]; ``load_gain_source`` says how
+    ``b_load`` was found (``"steady state"``, exact, or ``"band centre"``, the fit's).
+    """
 
     a0: float
     a1: float
     a2: float
     b: float
     b_load: float
+    fit_error: float = 0.0
+    worst_error: float = 0.0
+    worst_omega: float = 0.0
+    load_gain_source: str = "steady state"
+
+    def fit_warning(self, band: tuple[float, float] = (2.0, 200.0)) -> str:
+        """One line when the fit is poor (:data:`POOR_FIT`), else ``""``."""
+        if not self.fit_error > POOR_FIT:
+            return ""
+        return (f"the sliding-mode design's reduced model fits this plant poorly: its voltage-to-velocity response is "
+                f"{100 * self.fit_error:.0f} % off the derived model's (RMS relative error over {band[0]:g}-{band[1]:g} "
+                f"rad/s; {100 * self.worst_error:.0f} % at {self.worst_omega:.3g} rad/s), so its equivalent control and "
+                f"observer may not hold the surface")
 
 
 def modal_moments(numeric: NumericStateSpace, column: int, output: int, count: int = 3) -> np.ndarray:
@@ -93,8 +119,14 @@ def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, out
     velocity response falls with the frequency below the band (``|G(j w/100)| <
     0.3 |G(j w/10)|`` at its lower edge: the steady velocity under a constant
     voltage is 0; else ``a0 = 0``: the paper's
-    leakage lets a constant voltage move the piston for ever); ``b_load`` gives the
-    load path the same poles and its response at the band's geometric centre.
+    leakage lets a constant voltage move the piston for ever).  ``b_load`` gives the
+    load path the same poles and its response at the band's geometric centre,
+    where that agrees with the derived model's own steady state
+    (:func:`steady_load_gain`: the load-to-voltage ratio that holds the piston
+    still, exact from ``A, B``) within :data:`LOAD_GAIN_AGREEMENT`; else the
+    steady state's value (the fit's has the wrong sign or size: its ``1/G`` is
+    not the plant's at the band centre).  The fit's error over the band is kept
+    (:meth:`ReducedModel.fit_warning`).
 
     Raises
     ------
@@ -121,13 +153,44 @@ def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, out
     b, a0, a1, a2 = 1 / c2, c_inv / c2, c0 / c2, c1 / c2
     if a2 <= 0:
         raise DesignError(f"the reduced velocity model is not damped (a2 = {a2:.3g} 1/s): cannot design the controller")
-    b_load = 0.0
+    b_load, source = 0.0, "steady state"
     if input_load >= 0:
         centre = np.sqrt(band[0] * band[1])
         sc = 1j * centre
         load_response = frequency_response(numeric, input_load, output_v, np.array([centre]))[0]
-        b_load = float(np.real(load_response * (a0 / sc + a1 + a2 * sc + sc * sc)))
-    return ReducedModel(a0=float(a0), a1=float(a1), a2=float(a2), b=float(b), b_load=b_load)
+        fitted = float(np.real(load_response * (a0 / sc + a1 + a2 * sc + sc * sc)))
+        steady = steady_load_gain(numeric, input_u, input_load, output_v, b, spring, band[0])
+        if steady is not None and not abs(fitted - steady) <= LOAD_GAIN_AGREEMENT * abs(steady):
+            b_load = steady  # the fit's value has the wrong sign or size: the derived model's own steady state
+        else:
+            b_load, source = fitted, "band centre"
+    errors = np.abs(b * s / (s**3 + a2 * s**2 + a1 * s + a0) / response - 1)
+    worst = int(np.argmax(errors))
+    return ReducedModel(a0=float(a0), a1=float(a1), a2=float(a2), b=float(b), b_load=float(b_load),
+                        fit_error=float(np.sqrt(np.mean(errors**2))), worst_error=float(errors[worst]),
+                        worst_omega=float(omegas[worst]), load_gain_source=source)
+
+
+def steady_load_gain(numeric: NumericStateSpace, input_u: int, input_load: int, output_v: int, b: float,
+                     spring: bool, lowest: float) -> float | None:
+    """``b_load = b G_F / G_U`` from the derived model's steady state, or None where it is not defined.
+
+    The reduced model holds still (``v = a = 0``, ``x`` at rest) under a load ``F`` at
+    ``dU = -b_load F / b`` (``a0 = 0``; with a spring the same ratio keeps ``x`` where it is).  The derived
+    model's steady velocity is ``G_vU(0) U + G_vF(0) F`` (its DC gains, the first modal moments
+    :func:`modal_moments`), so it holds still at ``dU = -G_vF(0) F / G_vU(0)``; with a spring (``G_v(0) = 0``)
+    the position's DC gains, the velocity's next moments, give the ratio.  Not defined (None) when the
+    voltage's moment is below 1e-6 of what the next one gives at ``lowest`` rad/s (no steady gain), or a seen
+    pole at 0 refuses the moments.
+    """
+    k = 1 if spring else 0
+    try:
+        voltage, load = modal_moments(numeric, input_u, output_v, k + 2), modal_moments(numeric, input_load, output_v, k + 2)
+    except DesignError:
+        return None
+    if not (np.all(np.isfinite(voltage)) and np.all(np.isfinite(load)) and abs(voltage[k]) > 1e-6 * abs(voltage[k + 1]) * lowest):
+        return None
+    return float(b * load[k] / voltage[k])
 
 
 def observer_gains(model: ReducedModel, bandwidth: float) -> np.ndarray:

@@ -316,7 +316,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     )
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
-    notes = health_warnings(health, options.u_max, design.i_max) + physics_warnings(
+    notes = [design.fit_warning] * bool(design.fit_warning) + health_warnings(health, options.u_max, design.i_max) + physics_warnings(
         trajectory, numeric, system, linearised, None if point is not None else plant.constant_terms(system),
         lambda: plant.exact_matrices(system, point, linearised, numeric))
     if "stroke" in system.graph.parameter_values:  # the linear creep estimate ignores the stops: say what happened instead
