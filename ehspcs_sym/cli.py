@@ -808,6 +808,9 @@ def _run(argv: Sequence[str] | None) -> int:
         from ehspcs_sym.run_types import refuse_unused
 
         refuse_unused(args, sys.argv[1:] if argv is None else argv)
+        from ehspcs_sym.codegen.cache import check_setting
+
+        check_setting()  # a bad EHSPCS_CACHE is refused by every command, before any work
         return args.run(args)
     except EhspcsError as exc:  # advice only where this command has the option it names
         for problem in exc.lines("--" + name.replace("_", "-") for name in vars(args)):

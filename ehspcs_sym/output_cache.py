@@ -23,7 +23,8 @@ does not match in every respect, or cannot be read safely, is a miss: the
 output is computed as usual and the entry replaced.  Only successful runs
 (exit 0) are stored; errors are always computed afresh.  The folder is the
 compiled-library cache's (:mod:`ehspcs_sym.codegen.cache`: private, checked
-like ssh's, nothing followed through a link).
+like ssh's, nothing followed through a link); a folder that fails those checks
+is refused (``CacheError``, one line), as by the library cache, never skipped.
 """
 
 from __future__ import annotations
@@ -172,12 +173,12 @@ def _entry_name(key: str) -> str:
 def read_entry(name: str, key: str, format_: str = FORMAT) -> dict | None:
     """The body of the cache entry ``name`` if it is sound (its format, key and checksum) and still current
     (every third-party module it recorded unchanged); None otherwise (a miss)."""
-    from ehspcs_sym.codegen.cache import CacheError, _read_private, cache_folder
+    from ehspcs_sym.codegen.cache import _read_private, cache_folder
 
+    folder = cache_folder()  # a folder that cannot be trusted is refused (CacheError), as by the library cache
     try:
-        folder = cache_folder()
         folder_fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
-    except (CacheError, OSError):
+    except OSError:
         return None
     try:
         data = _read_private(folder_fd, name)
@@ -202,8 +203,9 @@ def write_entry(name: str, key: str, content: Mapping[str, object], format_: str
 
     body = {"format": format_, "key": key, "modules": _imported_modules(), **content}
     data = json.dumps({"body": body, "sha256": _checksum(body)}).encode()
-    try:
-        _install(cache_folder(), name, data)
+    folder = cache_folder()  # refused (CacheError) as in read_entry; a folder that then fails to take the entry:
+    try:  # left alone, the output was computed
+        _install(folder, name, data)
     except (CacheError, OSError):
         return
 

@@ -87,7 +87,8 @@ def test_only_a_sweep_is_told_about_resume(monkeypatch, capsys, argv, line):
 
 
 def _refused_before_running(monkeypatch, capsys, argv: list[str]) -> str:
-    """Run ``ehspcs-gen argv`` in this process with every command's work replaced by a failure: the one line."""
+    """Run ``ehspcs-gen argv`` in this process with every command's work replaced by a failure: the one line of
+    its refusal (exit 2, from the parser or an ``EhspcsError``)."""
     from ehspcs_sym import cli
 
     def ran(args):
@@ -96,11 +97,12 @@ def _refused_before_running(monkeypatch, capsys, argv: list[str]) -> str:
     for name in dir(cli):
         if name.startswith("_cmd_"):
             monkeypatch.setattr(cli, name, ran)
-    with pytest.raises(SystemExit) as exited:  # the parser's own refusal (exit 2)
+    try:
         code = cli.main(argv)
-        raise SystemExit(code)
+    except SystemExit as exited:  # the parser's own refusal
+        code = exited.code
     err = capsys.readouterr().err
-    assert exited.value.code == 2 and len(err.splitlines()) == 1, err
+    assert code == 2 and len(err.splitlines()) == 1, err
     return err
 
 
@@ -237,3 +239,40 @@ def test_a_phase_that_cannot_be_known_is_null_with_a_warning():
     response = FrequencyResponse("E", "u_C", np.array([1.0, 1e200]), np.array([1j, 0j]), np.array([np.nan, np.nan]))
     assert response.phase_deg[0] == 90.0 and np.isnan(response.phase_deg[1])
     assert response.null_phases() == 1
+
+
+@pytest.mark.parametrize("setting", ["relative/cache", "a file", "mode 0777"])
+@pytest.mark.parametrize("argv", [["inspect", RLC], ["inspect"], ["simulate", RLC, "--input", "E=1", "--t-end", "0.001"],
+                                  ["simulate", "--t-end", "0.001"], ["report", "--out", "{tmp}/r"]])
+def test_a_bad_cache_setting_is_refused_by_every_command_before_any_work(monkeypatch, capsys, tmp_path, setting, argv):
+    """inspect and open-loop simulate skipped a bad EHSPCS_CACHE silently while the closed loop refused it."""
+    if setting == "a file":
+        value = tmp_path / "cache"
+        value.write_text("")
+        reason = "not a folder"
+    elif setting == "mode 0777":
+        value = tmp_path / "cache"
+        value.mkdir()
+        value.chmod(0o777)
+        reason = "bad permissions 0777"
+    else:
+        value, reason = setting, "a relative path is refused"
+    monkeypatch.setenv("EHSPCS_CACHE", str(value))
+    err = _refused_before_running(monkeypatch, capsys, [word.replace("{tmp}", str(tmp_path)) for word in argv])
+    assert err.startswith(f"ehspcs-gen: error: EHSPCS_CACHE={str(value)!r}: {reason}"), err
+    assert not (tmp_path / "r").exists()
+
+
+def test_the_output_cache_refuses_a_folder_it_cannot_trust(monkeypatch, tmp_path):
+    """The output cache read and write refuse as the library cache does (was: a silent miss)."""
+    from ehspcs_sym.codegen.cache import CacheError
+    from ehspcs_sym.output_cache import read_entry, write_entry
+
+    folder = tmp_path / "cache"
+    folder.mkdir()
+    folder.chmod(0o777)
+    monkeypatch.setenv("EHSPCS_CACHE", str(folder))
+    for call in (lambda: read_entry("output-x.json", "x"), lambda: write_entry("output-x.json", "x", {})):
+        with pytest.raises(CacheError, match="bad permissions 0777"):
+            call()
+    assert list(folder.iterdir()) == []

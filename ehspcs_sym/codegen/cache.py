@@ -21,7 +21,6 @@ import fcntl
 import hashlib
 import os
 import stat
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -40,6 +39,34 @@ def _where(path: Path, from_variable: bool) -> str:
     return f"{VARIABLE}={str(path)!r}" if from_variable else f"cache folder {str(path)!r} (set {VARIABLE} to use another)"
 
 
+def _configured() -> tuple[Path, str]:
+    """The cache folder the environment names and how to name it in a message; a relative path or a dangling
+    link is refused."""
+    text = os.environ.get(VARIABLE, "")
+    from_variable = bool(text.strip())
+    path = Path(os.path.expanduser(text)) if from_variable else Path.home() / ".cache" / "ehspcs_sym"
+    where = _where(path, from_variable)
+    if not path.is_absolute():
+        raise CacheError(f"{where}: a relative path is refused; give an absolute folder")
+    if path.is_symlink() and not path.exists():
+        raise CacheError(f"{where}: a dangling symbolic link")
+    return path, where
+
+
+def check_setting() -> None:
+    """Refuse a cache setting :func:`cache_folder` would refuse, before any work and without creating the folder
+    (every command calls it: a bad ``EHSPCS_CACHE`` is a user error wherever it would be read).
+
+    Raises
+    ------
+    CacheError
+        As :func:`cache_folder`, for a folder that exists or a path that cannot be one.
+    """
+    path, where = _configured()
+    if os.path.lexists(path):
+        check_folder(path, where)
+
+
 def cache_folder() -> Path:
     """The cache folder, created (mode 0700) if missing, after the ssh-like checks.
 
@@ -49,14 +76,7 @@ def cache_folder() -> Path:
         One line naming the variable: a relative path, a file, a dangling link,
         a folder of another user, writable by group or others, or read-only.
     """
-    text = os.environ.get(VARIABLE, "")
-    from_variable = bool(text.strip())
-    path = Path(os.path.expanduser(text)) if from_variable else Path.home() / ".cache" / "ehspcs_sym"
-    where = _where(path, from_variable)
-    if not path.is_absolute():
-        raise CacheError(f"{where}: a relative path is refused; give an absolute folder")
-    if path.is_symlink() and not path.exists():
-        raise CacheError(f"{where}: a dangling symbolic link")
+    path, where = _configured()
     if not path.exists():
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -123,6 +143,8 @@ def verified(folder: Path, stem: str) -> Path | None:
 
 def _install(folder: Path, name: str, data: bytes) -> None:
     """Write ``data`` to a file created exclusively in ``folder`` and rename it over ``name`` (never through a link)."""
+    import tempfile  # here, not at the top: every command imports this module for check_setting
+
     fd, temporary = tempfile.mkstemp(prefix=".tmp-", dir=folder)
     try:
         with os.fdopen(fd, "wb") as handle:
@@ -157,6 +179,8 @@ def cached_library(stem: str, build: Callable[[Path], Path]) -> Path:
         found = verified(folder, stem)  # another process may have built it meanwhile
         if found is not None:
             return found
+        import tempfile
+
         with tempfile.TemporaryDirectory(prefix="ehspcs-build-") as scratch:
             built = build(Path(scratch))
             data = built.read_bytes() if built.is_file() and not built.is_symlink() else b""
