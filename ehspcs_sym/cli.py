@@ -92,14 +92,15 @@ def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
     return values
 
 
-def _json(data) -> None:
-    """Print JSON with non-finite numbers as null, warning about each."""
+def _json(data, reasons: dict[str, str] | None = None) -> None:
+    """Print JSON with non-finite numbers as null, warning about each (with its reason from ``reasons``, by path)."""
     from ehspcs_sym.files import json_text
 
     text, replaced = json_text(data)
     sys.stdout.write(text)
     for warning in replaced:
-        sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
+        why = next((why for path, why in (reasons or {}).items() if warning.startswith(f"{path} is ")), None)
+        sys.stderr.write(f"ehspcs-gen: warning: {warning}{f' ({why})' if why else ''}\n")
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
@@ -327,7 +328,7 @@ def _cmd_energy(args: argparse.Namespace) -> int:
         outputs.append((args.markdown, markdown(report, trajectory)))
     write_files(outputs)  # all or none
     if args.json:
-        _json(report.as_json())
+        _json(report.as_json(), report.null_reasons())
     else:
         _summary_stream(args).write(markdown(report, trajectory))
     for warning in trajectory.warnings:
@@ -501,7 +502,10 @@ def _with_formatter(add_parser):
     (``simulate --out F`` is refused, not read as ``--outputs F``)."""
 
     def add(name: str, **kwargs) -> argparse.ArgumentParser:
-        return add_parser(name, formatter_class=_Help, allow_abbrev=False, **kwargs)
+        command = add_parser(name, formatter_class=_Help, allow_abbrev=False, **kwargs)
+        # -v after the subcommand too (``inspect M --json -v``); not given there, the one before it stands
+        command.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS, help="log what each stage does")
+        return command
 
     return add
 

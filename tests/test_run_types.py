@@ -61,7 +61,7 @@ USED = {
 def _subcommands() -> dict[str, list[str]]:
     parser = build_parser()
     (commands,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    return {name: [a.dest for a in sub._actions if a.option_strings and a.dest != "help"] for name, sub in commands.choices.items()}
+    return {name: [a.dest for a in sub._actions if a.option_strings and a.dest not in ("help", "verbose")] for name, sub in commands.choices.items()}
 
 
 def test_every_option_of_every_subcommand_is_classified():

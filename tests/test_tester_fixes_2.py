@@ -8,6 +8,7 @@ B. ``inspect --energy`` never reads as a failed balance when sympy only cannot s
 C. The sliding-mode design's load feed-forward is the derived model's own steady state (oracle: a least-squares
    solve of ``A x + B_U U + B_F F = 0`` with ``v = 0`` and ``x = 0``), not the band-centre fit, which had the
    wrong sign on a PMSM-driven pump (-21.8 V at 500 N where holding needs +3.7 V); a poor fit is warned.
+D. ``-v`` after the subcommand; a null efficiency says why; a chirp from 0 Hz.
 """
 
 from __future__ import annotations
@@ -311,3 +312,88 @@ def test_the_paper_models_fit_is_not_warned():
         assert design.fit_warning == ""
     assert 0.1 < POOR_FIT < 0.5
 
+
+@pytest.mark.parametrize("argv, verbose", [
+    (["inspect", "m.toml", "--json", "-v"], True), (["-v", "inspect", "m.toml"], True),
+    (["simulate", "--verbose"], True), (["inspect", "m.toml"], False),
+])
+def test_verbose_is_taken_before_or_after_the_subcommand(argv, verbose):
+    assert build_parser().parse_args(argv).verbose is verbose
+
+
+STAGE0 = """format = "ehspcs-bondgraph/1"
+name = "screw_stage0"
+bonds = ["SU -> je", "je -> Ra", "je -> La", "je -> gy", "gy -> jm", "jm -> Jm", "jm -> bm", "jm -> sc", "sc -> jl", "jl -> ml", "jl -> bl", "jl -> SF"]
+
+[parameters]
+R = { value = 0.8, unit = "ohm" }
+L = { value = 2, unit = "mH" }
+K = { value = 0.12, unit = "N*m/A" }
+Jm = { value = 3, unit = "kg*cm^2" }
+bm = { value = 2e-4, unit = "N*m*s/rad" }
+rs = { value = 0.0007957747154594767, unit = "m/rad" }
+M = { value = 20, unit = "kg" }
+bL = { value = 500, unit = "N*s/m" }
+g0 = 9.81
+
+[inputs]
+U = { unit = "V" }
+F = { unit = "N" }
+
+[elements]
+SU = { kind = "Se", input = "U" }
+je = { kind = "1" }
+Ra = { kind = "R", value = "R" }
+La = { kind = "I", value = "L", state = "lam" }
+gy = { kind = "GY", value = "K" }
+jm = { kind = "1" }
+Jm = { kind = "I", value = "Jm", state = "pm" }
+bm = { kind = "R", value = "bm" }
+sc = { kind = "TF", value = "rs" }
+jl = { kind = "1" }
+ml = { kind = "I", value = "M", state = "pl" }
+bl = { kind = "R", value = "bL" }
+SF = { kind = "Se", input = "F" }
+
+[outputs]
+v = "f(ml)"
+i = "f(La)"
+x = "x"
+
+[integrators]
+x = "f(ml)"
+
+[stages]
+mech = "e(SF)*f(SF)"
+elec = "e(SU)*f(SU)"
+cubic = "f(ml)**3"
+"""
+
+
+def test_a_null_efficiency_says_the_first_stage_did_no_work(tmp_path, capsys):
+    # the first stage is the load's power e(SF) f(SF) with no load: 0 J, so no stage has a share of it
+    path = tmp_path / "screw.toml"
+    path.write_text(STAGE0)
+    assert main(["energy", str(path), "--json", "--t-end", "0.05"]) == 0
+    captured = capsys.readouterr()
+    import json
+
+    stages = json.loads(captured.out)["stages"]
+    assert stages[0]["energy_J"] == 0 and all(stage["efficiency"] is None for stage in stages)
+    warnings = [line for line in captured.err.splitlines() if "efficiency" in line]
+    assert warnings == [f"ehspcs-gen: warning: stages[{k}].efficiency is nan; written as null (the first stage's energy "
+                        "is 0 J, so there is no share of it)" for k in range(3)], warnings
+
+
+def test_a_chirp_may_start_at_0_hz_but_not_below():
+    import numpy as np
+
+    from ehspcs_sym.simulate.signals import SignalError, parse_signal
+
+    t = np.linspace(0.0, 2.0, 9)
+    # from 0 Hz the phase is 2 pi f1 t^2 / (2 T): its frequency f1 t / T rises from 0 to f1 at T
+    assert np.allclose(parse_signal("chirp(1, 0, 100)").at(t, 2.0), np.sin(2 * np.pi * 100 * t * t / 4))
+    assert np.allclose(parse_signal("chirp(2, 5, 0)").at(t, 2.0), 2 * np.sin(2 * np.pi * (5 * t - 5 * t * t / 4)))
+    for text in ("chirp(1, -1, 100)", "chirp(1, 0, 0)", "sine(1, 0)"):
+        with pytest.raises(SignalError):
+            parse_signal(text)

@@ -33,6 +33,7 @@ Gauss-Legendre on the exact transition, the others keep the exact integral
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -85,6 +86,14 @@ class EnergyReport:
             "losses": dict(self.losses),
             "integration": self.integration,
         }
+
+    def null_reasons(self) -> dict[str, str]:
+        """Why a value of :meth:`as_json` is null, by its JSON path: a stage's efficiency is its share of the
+        first stage's energy, which has none when that energy is 0 (a run the first stage does no work in)."""
+        if not self.stages or self.stages[0].energy_J != 0:
+            return {}
+        return {f"stages[{k}].efficiency": "the first stage's energy is 0 J, so there is no share of it"
+                for k, stage in enumerate(self.stages) if not math.isfinite(stage.efficiency)}
 
 
 @dataclass(frozen=True)

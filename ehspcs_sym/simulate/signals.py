@@ -129,8 +129,10 @@ def parse_signal(text: str, base: Path | None = None) -> Signal:
     if kind == "table":
         return _table(parts, base, where, text)
     arguments = tuple(_number(p, where) for p in parts)
-    if kind == "sine" and arguments[1] <= 0 or kind == "chirp" and min(arguments[1:]) <= 0:
-        raise SignalError(f"{where}: frequencies must be > 0 Hz")
+    if kind == "sine" and arguments[1] <= 0:
+        raise SignalError(f"{where}: the frequency must be > 0 Hz")
+    if kind == "chirp" and (min(arguments[1:]) < 0 or max(arguments[1:]) == 0):  # the sweep's phase is defined from 0 Hz
+        raise SignalError(f"{where}: the frequencies must be >= 0 Hz, and not both 0")
     return Signal(kind, arguments, text=text)
 
 
