@@ -141,7 +141,7 @@ def test_cli_open_loop_csv_columns_and_bad_names(tmp_path, capsys):
     assert lines[0] == "t,flux,charge,E,u_C,i" and len(lines) == 12
     assert main(["simulate", model, "--input", "e=step(0, 1)"]) == 2
     assert "did you mean 'E'" in capsys.readouterr().err
-    assert main(["simulate", model, "--input", "E=step(0, 1)", "--outputs", "u_c"]) == 2
+    assert main(["simulate", model, "--input", "E=step(0, 1)", "--plot", str(tmp_path / "u.png"), "--outputs", "u_c"]) == 2
     assert "did you mean 'u_C'" in capsys.readouterr().err
     assert main(["simulate", model, "--input", "E=1", "--load", "5"]) == 2
     assert "--load does not apply" in capsys.readouterr().err
