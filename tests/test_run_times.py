@@ -29,8 +29,8 @@ def _cli(*args: str) -> tuple[int, str, str]:
     (["--h", "0"], "--h 0.0: must be a positive number of seconds"),
     (["--h", "-1e-4"], "--h -0.0001: must be a positive number of seconds"),
     (["--t-end", "-2"], "--t-end -2.0: must be a positive number of seconds"),
-    (["--t-end", "0.00015"], "--t-end 0.00015: must be a whole number (at least 1) of samples of --h 0.0001 s"),
-    (["--h", "1", "--t-end", "0.5"], "--t-end 0.5: must be a whole number (at least 1) of samples of --h 1 s"),
+    (["--t-end", "0.00015"], "--t-end 0.00015: must be a whole number (at least 1) of samples of h = 0.0001 s (--h)"),
+    (["--h", "1", "--t-end", "0.5"], "--t-end 0.5: must be a whole number (at least 1) of samples of h = 1 s (--h)"),
 ])
 @pytest.mark.parametrize("loop", [["--input", "E=1"], ["--scenario", "step"]])
 def test_bad_times_are_refused_alike_by_the_open_and_the_closed_loop(tmp_path, options, message, loop):

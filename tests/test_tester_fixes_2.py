@@ -97,6 +97,11 @@ def test_the_memory_budget_suggests_h_only_where_the_command_has_it(capsys):
     assert energy.endswith("shorten --t-end") and "--h" not in energy, energy
 
 
+def test_a_run_time_off_the_sample_grid_names_h_as_an_option_only_where_the_command_has_it(capsys):
+    assert _refusal(capsys, ["energy", "--t-end", "5e-5"]).endswith("samples of h = 0.0001 s")
+    assert _refusal(capsys, ["simulate", "--t-end", "5e-5"]).endswith("samples of h = 0.0001 s (--h)")
+
+
 def test_advice_is_kept_by_option_and_spelled_after_the_first_problem():
     error = EhspcsError(["first", "second"], advice=[("--at", ", or move (--at)"), ("--h", "; or --h")])
     assert error.lines({"--at"}) == ("first, or move (--at)", "second")

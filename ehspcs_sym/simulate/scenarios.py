@@ -82,7 +82,8 @@ def check_run_times(t_end: float, h: float) -> None:
             raise EhspcsError(f"{flag} {value}: must be a positive number of seconds")
     steps = t_end / h
     if steps < 1 or abs(steps - round(steps)) > 1e-6 * steps:
-        raise EhspcsError(f"--t-end {t_end:g}: must be a whole number (at least 1) of samples of --h {h:g} s")
+        raise EhspcsError(f"--t-end {t_end:g}: must be a whole number (at least 1) of samples of h = {h:g} s",
+                          advice=[("--h", " (--h)")])  # energy and sweep sample at the default h: they have no --h
 
 
 SCENARIOS = {
