@@ -3,17 +3,22 @@
 The command line (:mod:`ehspcs_sym.cli`) answers Ctrl-C with one line and
 exit code 130, but only once its own ``try`` runs: an interrupt while its
 modules are still being imported (argparse, numpy, the first ~0.15 s) would
-print Python's traceback.  This module imports nothing of the package, so
-the window before :func:`entry` takes over is only the interpreter's own
-start: while the command line is imported, SIGINT ends the process at once
-with the same one line (nothing has been written yet, so nothing is left
-half-written), and the usual handling is restored before the command runs.
+print Python's traceback.  Importing this module starts the command line: it
+imports nothing of the package and, as its first statements, makes SIGINT end
+the process at once with the same one line (nothing has been written yet, so
+nothing is left half-written); :func:`entry` restores the usual handling once
+the command line is imported, before the command runs.  What is left before
+it is the interpreter's own start (``site`` and its ``.pth`` files, the look-up
+of the package), which is Python's.  Not a module to import for anything else.
 """
 
 from __future__ import annotations
 
 import os
-import signal
+
+# the C module under ``signal``: importing it runs no Python code, so no Ctrl-C can land before the handler is set
+# (``signal`` itself is a Python module built on it, whose own import was such a window)
+import _signal as signal
 
 EXIT_INTERRUPTED = 130
 """128 + SIGINT, as a shell reports it (:data:`ehspcs_sym.cli.EXIT_INTERRUPTED`)."""
@@ -26,18 +31,17 @@ def _end_quietly(signum: int | None = None, frame=None) -> None:
     os._exit(EXIT_INTERRUPTED)
 
 
-def entry() -> None:
-    """Import the command line with SIGINT ending the process quietly, then run it with the usual handling.
+# a SIGINT the process inherited as ignored (a non-interactive background job) stays ignored
+_QUIET_WHILE_IMPORTING = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+if _QUIET_WHILE_IMPORTING:  # the console script runs more lines (sys.argv[0] = re.sub(...)) before entry()
+    signal.signal(signal.SIGINT, _end_quietly)
 
-    A SIGINT that the process inherited as ignored (a non-interactive
-    background job) stays ignored.
-    """
-    quiet = signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    if quiet:
-        signal.signal(signal.SIGINT, _end_quietly)
+
+def entry() -> None:
+    """Import the command line (SIGINT still ending the process quietly), then run it with the usual handling."""
     from ehspcs_sym.cli import entry as run
 
-    if quiet:
+    if _QUIET_WHILE_IMPORTING:
         signal.signal(signal.SIGINT, signal.default_int_handler)  # the command turns Ctrl-C into its own line
     try:
         run()
