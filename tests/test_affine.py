@@ -286,15 +286,62 @@ def test_energy_of_the_paper_model_with_gravity():
         assert getattr(exact, key) == pytest.approx(getattr(radau, key), rel=1e-8)
 
 
-def test_scenario_sensitivity_refuses_an_affine_model(weighted_screw):
-    """The differentiated closed loop starts from the zero state: an affine model's run starts held at its rest
-    state, which the CasADi loop does not differentiate: refused, naming the constants."""
-    from ehspcs_sym.analysis.linear import AnalysisError
-    from ehspcs_sym.analysis.scenario_sensitivity import run_scenario_sensitivities
+def test_scenario_sensitivities_of_an_affine_model(weighted_screw):
+    """The closed loop differentiated in CasADi with the constant held at 1 and the run started at the rest state:
+    the CasADi loop is the C loop to 1e-12 of each state's range (both the C loop's own (Phi, Gamma, c_h) and
+    CasADi's exponential), and the stage energies' derivatives w.r.t. R_a (copper) and Fg (the weight: through
+    the constant, the rest state and its voltage) equal central differences of the energy --set code path to 1e-5."""
+    from ehspcs_sym.analysis.casadi_loop import DesignVector, closed_loop_graph
+    from ehspcs_sym.analysis.scenario_sensitivity import LoopSettings, closed_loop_sensitivities, start_state
+    from ehspcs_sym.pipeline import with_parameter_values
+    from ehspcs_sym.simulate.integrators import affine_hold
+    from ehspcs_sym.simulate.run import prepare_plant
+    from ehspcs_sym.simulate.scenarios import Scenario
 
     system = weighted_screw
-    with pytest.raises(AnalysisError, match=r"source Wg \(Fg\)"):
-        run_scenario_sensitivities(system, linearise(system), dict(system.graph.parameter_values), ["R_a"], "step", t_end=0.01)
+    space, plant = linearise(system), prepare_plant(system)
+    short = Scenario("short step", "3 mm at 10 ms", t_end=0.06, x_step=3e-3, t_step=0.01)
+    values = dict(system.graph.parameter_values)
+
+    def energy_run(at):
+        valued = with_parameter_values(system, at)
+        trajectory = simulate(valued, short, SimulateOptions(), plant)
+        return trajectory, np.array([s.energy_J for s in analyse(valued, trajectory, space.numeric(at)).stages])
+
+    trajectory, energies = energy_run(values)
+    assert trajectory.integrator == "zoh"
+    start = start_state(system, values, ["R_a"], LoopSettings(short))  # the rest state the C loop starts from
+    assert start.x0[0] > 0 and np.abs(start.x0 - trajectory.states[0]).max() <= 1e-12 * np.abs(start.x0).max()
+    n, scale = len(system.states), np.abs(trajectory.states).max(axis=0) + 1e-300
+    for fixed in (affine_hold(space.numeric(values), trajectory.constants.rates, short.h), None):
+        graph = closed_loop_graph(system, space, values, ["R_a"], trajectory.design, short, transition=fixed, start=start)
+        z = np.array(graph.function()([values["R_a"]], DesignVector.of(trajectory.design).values)[0])
+        assert np.abs(z[:n].T - trajectory.states).max(axis=0) / scale == pytest.approx(0, abs=1e-12)
+    wrt = ["R_a", "Fg"]
+    stages = closed_loop_sensitivities(system, space, values, wrt, LoopSettings(short))
+    assert [s.energy_J for s in stages] == pytest.approx(energies, rel=1e-9, abs=1e-15)
+    for name in wrt:
+        step = 1e-3 * abs(values[name])
+        plus, minus = (energy_run({**values, name: values[name] + sign * step})[1] for sign in (1, -1))
+        for stage, central in zip(stages, (plus - minus) / (2 * step)):
+            assert stage.d_energy[name] == pytest.approx(central, rel=1e-5, abs=1e-9 * abs(stages[0].d_energy[name])), (stage.name, name)
+    assert stages[0].d_energy["Fg"] > 0  # a heavier weight costs more copper to hold and lift
+
+
+def test_sensitivities_of_holding_a_weight_closed_form(capsys):
+    """sensitivity --scenario hold --load 0 on the screw drive: the electric energy is the copper loss
+    R_a (Fg lead / K_t)^2 t, so its normalised derivatives are 1 (R_a), 2 (Fg) and -2 (K_t) and its derivative
+    w.r.t. R_a is (Fg lead / K_t)^2 t."""
+    import json
+
+    assert main(["sensitivity", str(DATA / "motor_g.toml"), "--wrt", "R_a,Fg,K_t", "--of", "energy", "--scenario", "hold",
+                 "--load", "0", "--t-end", "0.2", "--json"]) == 0
+    electric = json.loads(capsys.readouterr().out)["energy"]["stages"][0]
+    values = compile_model(DATA / "motor_g.toml").graph.parameter_values
+    current = values["Fg"] * values["lead"] / values["K_t"]
+    assert electric["name"] == "electric" and electric["energy_J"] == pytest.approx(values["R_a"] * current**2 * 0.2, rel=1e-12)
+    assert electric["normalised"] == pytest.approx({"R_a": 1.0, "Fg": 2.0, "K_t": -2.0}, rel=1e-10)
+    assert electric["d_energy"]["R_a"] == pytest.approx(current**2 * 0.2, rel=1e-10)
 
 
 def test_a_stage_that_is_not_quadratic_leaves_the_balance_exact():

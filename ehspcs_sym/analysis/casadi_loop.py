@@ -5,7 +5,9 @@ with ``runtime/ehspcs_rt_control.c``, in Python :class:`~ehspcs_sym.simulate.con
 written in CasADi so that it can be differentiated:
 
 * the plant: ``x_(k+1) = Phi x_k + Gamma u_k`` with ``[[Phi, Gamma], [0, I]] =
-  expm([[A, B], [0, 0]] h)``, ``A, B`` the model's symbolic entries translated
+  expm([[A, B], [0, 0]] h)`` (an affine model's constant ``c`` one more input held
+  at 1, ``+ c_h`` from ``expm([[A, B, c], [0, 0, 0]] h)``, its run from the rest
+  state the C loop starts from: :class:`StartState`), ``A, B`` the model's symbolic entries translated
   to CasADi (``codegen.casadi_functions.to_casadi``), the exponential by a
   degree-18 Taylor polynomial of the LAPACK-balanced generator scaled by
   ``2**-k``, then ``k`` squarings (the plan of
@@ -181,6 +183,20 @@ def _law(d: _Design, carried: casadi.SX, first: casadi.SX, measured: dict):
 
 
 @dataclass(frozen=True)
+class StartState:
+    """Where the run starts, to first order in ``theta``: ``x_0(theta) = x0 + slopes (theta - theta0)``.
+
+    An affine model's run starts held at its rest state (``capability.rest_state``, solved numerically per
+    value set); ``slopes`` are its derivatives (central differences), so the derivatives at ``theta0`` are
+    exact to those differences' error and the value there is the run's own.
+    """
+
+    x0: np.ndarray
+    slopes: np.ndarray
+    theta0: np.ndarray
+
+
+@dataclass(frozen=True)
 class ClosedLoopGraph:
     """The closed loop as CasADi MX expressions of ``theta`` (the parameters ``wrt``) and ``design``, with
     the balancing plan of its transition (``h = tau * 2**doublings``).
@@ -210,6 +226,7 @@ class ClosedLoopGraph:
     wrt: tuple[str, ...]
     states: int
     inputs: int
+    held_one: int = 0  # 1 for an affine model: the generator is that of z = [x; u; 1]
 
     def function(self) -> casadi.Function:
         """``(theta, design) -> (z, branches)``."""
@@ -218,14 +235,15 @@ class ClosedLoopGraph:
 
 
 def closed_loop_graph(system: SymbolicSystem, space: StateSpace, values: Mapping[str, float], wrt: Sequence[str],
-                      design: ControllerDesign, scenario, transition: tuple[np.ndarray, np.ndarray] | None = None
-                      ) -> ClosedLoopGraph:
+                      design: ControllerDesign, scenario, transition: tuple[np.ndarray, ...] | None = None,
+                      start: StartState | None = None) -> ClosedLoopGraph:
     """The closed loop of ``scenario`` from rest, in CasADi, as a function of the parameters ``wrt`` and the design.
 
     ``wrt`` may name :data:`LOAD`, the scenario's constant load force.
 
-    ``transition``: fixed ``(Phi, Gamma)`` instead of the CasADi exponential
-    (to compare the law alone with the C loop's, on the same matrices).
+    ``transition``: fixed ``(Phi, Gamma)`` (an affine model's ``(Phi, Gamma, c_h)``) instead of the CasADi
+    exponential (to compare the law alone with the C loop's, on the same matrices).  ``start``: the state the
+    run starts from (default the zero state).
     """
     from ehspcs_sym.simulate.integrators import augmented_generator, balance, squaring_plan
 
@@ -234,17 +252,19 @@ def closed_loop_graph(system: SymbolicSystem, space: StateSpace, values: Mapping
     from ehspcs_sym.simulate.affine import constant_terms
 
     terms = constant_terms(system)
-    if terms.affine:  # its run starts from the rest state, solved numerically: not differentiated here (docs/affine.md)
-        raise AnalysisError(f"closed-loop scenario sensitivities start from the zero state and do not differentiate the "
-                            f"rest state an affine model's run starts from (its constant terms: {terms.describe()})")
     n, m = len(system.states), len(system.inputs)
+    one = int(terms.affine)  # the held 1 of an affine model's z = [x; u; 1]
     vector = DesignVector.of(design)
     theta = casadi.SX.sym("theta", len(wrt))
     design_symbols = casadi.SX.sym("design", len(vector.names))
     table = {make_symbol(p): (theta[list(wrt).index(p)] if p in wrt else casadi.SX(values[p])) for p in system.parameters}
     matrices = symbolic_matrices(space, table)
-    generator = casadi.blockcat([[matrices["A"], matrices["B"]], [casadi.SX(m, n), casadi.SX(m, m)]])
-    nominal = augmented_generator(space.numeric({p: values[p] for p in system.parameters}))
+    matrices.update(_constant_vectors(system, terms, table))
+    generator = casadi.blockcat([[matrices["A"], matrices["B"], matrices["c"][:, :one]],
+                                 [casadi.SX(m + one, n), casadi.SX(m + one, m), casadi.SX(m + one, one)]])
+    numeric = space.numeric({p: values[p] for p in system.parameters})
+    rates = terms.at(system, {p: values[p] for p in system.parameters}).rates if one else None
+    nominal = augmented_generator(numeric, rates)
     _, scaling = balance(nominal)
     tau, doublings = squaring_plan(nominal * scaling[None, :] / scaling[:, None], scenario.h)
     balanced_of = casadi.Function("balanced", [theta], [generator * casadi.DM(scaling[None, :] / scaling[:, None]) * tau])
@@ -252,27 +272,48 @@ def closed_loop_graph(system: SymbolicSystem, space: StateSpace, values: Mapping
     design_mx = casadi.MX.sym("design", len(vector.names))
     balanced = balanced_of(theta_mx)
     if transition is None:
-        exponential = taylor_expm(balanced, n + m, doublings) * casadi.DM(scaling[:, None] / scaling[None, :])
-        phi, gamma = exponential[:n, :n], exponential[:n, n:]
+        exponential = taylor_expm(balanced, n + m + one, doublings) * casadi.DM(scaling[:, None] / scaling[None, :])
+        phi, gamma = exponential[:n, :n], exponential[:n, n:n + m]
+        offset = exponential[:n, n + m] if one else casadi.MX(casadi.DM.zeros(n))
     else:
         phi, gamma = casadi.DM(transition[0]), casadi.DM(transition[1])
+        offset = casadi.DM(transition[2]) if len(transition) == 3 else casadi.DM.zeros(n)
     step = _step_function(matrices, theta, design_symbols, _Design(design, vector, design_symbols), n, m)
     samples = scenario.samples
     data = casadi.MX(casadi.DM(np.vstack([scenario.command(), scenario.loads(), (np.arange(samples) == 0).astype(float)])))
     if LOAD in wrt and LOAD not in system.parameters:  # the scenario's load force as a variable
         data = casadi.vertcat(data[0, :], theta_mx[list(wrt).index(LOAD)] * casadi.DM.ones(1, samples), data[2, :])
     run = step.mapaccum("closed_loop", samples)
-    _, z, branches = run(casadi.DM.zeros(n + m + _CARRIED), data, phi, gamma, theta_mx, design_mx)
-    return ClosedLoopGraph(theta_mx, design_mx, z, branches, balanced, scaling, tau, doublings, vector, tuple(wrt), n, m)
+    first = casadi.MX(casadi.DM.zeros(n))
+    if start is not None:  # the rest state, to first order in theta (exact at theta0 with its derivatives)
+        first = casadi.DM(start.x0) + casadi.mtimes(casadi.DM(start.slopes), theta_mx - casadi.DM(start.theta0))
+    carry = casadi.vertcat(first, casadi.DM.zeros(m + _CARRIED))
+    _, z, branches = run(carry, data, phi, gamma, offset, theta_mx, design_mx)
+    return ClosedLoopGraph(theta_mx, design_mx, z, branches, balanced, scaling, tau, doublings, vector, tuple(wrt), n, m, one)
+
+
+def _constant_vectors(system: SymbolicSystem, terms, table: Mapping) -> dict[str, casadi.SX]:
+    """``c`` and ``d`` of an affine model (:mod:`~ehspcs_sym.simulate.affine`) in CasADi (zeros when there are none)."""
+    from ehspcs_sym.codegen.casadi_functions import to_casadi
+
+    result = {}
+    for name, names, constants in (("c", [s.name for s in system.states], terms.rates),
+                                   ("d", list(system.output_names), terms.outputs)):
+        vector = casadi.SX(len(names), 1)
+        for target, term in constants:
+            vector[names.index(target)] = to_casadi(term, table)
+        result[name] = vector
+    return result
 
 
 def _step_function(matrices, theta, design_symbols, d: _Design, n: int, m: int) -> casadi.Function:
-    """``(carry, data, Phi, Gamma, theta, design) -> (carry', z_k, branches_k)`` for one sample."""
+    """``(carry, data, Phi, Gamma, c_h, theta, design) -> (carry', z_k, branches_k)`` for one sample
+    (``c_h``: an affine model's offset of the transition, else zeros; its outputs add ``d``)."""
     carry = casadi.SX.sym("carry", n + m + _CARRIED)
     data = casadi.SX.sym("data", 3)  # x_ref, load, first sample
-    phi, gamma = casadi.SX.sym("Phi", n, n), casadi.SX.sym("Gamma", n, m)
+    phi, gamma, offset = casadi.SX.sym("Phi", n, n), casadi.SX.sym("Gamma", n, m), casadi.SX.sym("c_h", n)
     x, held, carried = carry[:n], carry[n : n + m], carry[n + m :]
-    y = casadi.mtimes(matrices["C"], x) + casadi.mtimes(matrices["D"], held)
+    y = casadi.mtimes(matrices["C"], x) + casadi.mtimes(matrices["D"], held) + matrices["d"]
     x_ref, load, first = data[0], data[1], data[2]
     measured = {
         "e": x_ref - y[d.output_x], "x": y[d.output_x], "v": y[d.output_v], "load": load,
@@ -284,6 +325,6 @@ def _step_function(matrices, theta, design_symbols, d: _Design, n: int, m: int) 
     if d.input_load >= 0:
         applied[d.input_load] = load
     applied = casadi.vertcat(*applied)
-    following = casadi.mtimes(phi, x) + casadi.mtimes(gamma, applied)
-    return casadi.Function("sample", [carry, data, phi, gamma, theta, design_symbols],
+    following = casadi.mtimes(phi, x) + casadi.mtimes(gamma, applied) + offset
+    return casadi.Function("sample", [carry, data, phi, gamma, offset, theta, design_symbols],
                            [casadi.vertcat(following, applied, carried), casadi.vertcat(x, applied), codes])

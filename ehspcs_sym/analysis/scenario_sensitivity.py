@@ -20,7 +20,12 @@ This module differentiates that very number:
   of :func:`~ehspcs_sym.simulate.controllers.design_controller` at relative
   steps of :data:`DESIGN_STEP` and half of it, Richardson-extrapolated (a
   smooth function: the error is about ``DESIGN_STEP**4``), then ``dE/dtheta = dE/dtheta|_d + dE/dd . dd/dtheta`` by
-  forward AD along ``(e_j, dd/dtheta_j)``.
+  forward AD along ``(e_j, dd/dtheta_j)``;
+* an affine model (a constant source, ``docs/affine.md``): ``c`` is one more
+  column of the generator, held at 1 (``z = [x; u; 1]``, each power a quadratic
+  form of it), and its run starts held at its rest state ``x_0(theta)``, whose
+  derivatives are central differences of the rest-state solve as the design's
+  (:func:`start_state`).
 
 The closed loop is smooth only between switches of the law (the voltage
 limit, the current and speed window, the sliding layer, the fuzzy ramps,
@@ -33,12 +38,13 @@ same branch at every sample at ``theta_j (1 +- CHECK_STEP)`` as at
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import casadi
 import numpy as np
 
-from ehspcs_sym.analysis.casadi_loop import BRANCHES, LOAD, STRUCTURE_FIELDS, ClosedLoopGraph, DesignVector, closed_loop_graph, taylor_expm
+from ehspcs_sym.analysis.casadi_loop import (BRANCHES, LOAD, STRUCTURE_FIELDS, ClosedLoopGraph, DesignVector, StartState,
+                                             closed_loop_graph, taylor_expm)
 from ehspcs_sym.analysis.linear import AnalysisError
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
@@ -70,22 +76,68 @@ class StageSensitivity:
 
 @dataclass(frozen=True)
 class LoopSettings:
-    """What the ``energy`` run is: the scenario and the controller options (as ``simulate``)."""
+    """What the ``energy`` run is: the scenario and the controller options (as ``simulate``); ``steady``: the
+    rest state's equations of an affine model (``capability.SteadyEquations``, value-free: one for every value set)."""
 
     scenario: object
     controller: str = "smc"
     u_max: float = 380.0
     check_step: float = CHECK_STEP
+    steady: object = field(default=None, compare=False, repr=False)
+
+
+def rest_point(system: SymbolicSystem, values: Mapping[str, float], settings: LoopSettings) -> dict[str, float] | None:
+    """The rest state (states and ``U``) ``simulate`` starts a linear affine model from at ``values``; None where it
+    starts from the zero state (no constant rate, or no rest state the model's inputs and outputs define)."""
+    from ehspcs_sym.analysis.capability import CapabilityError, SteadyEquations, rest_state
+    from ehspcs_sym.simulate.affine import constant_terms
+
+    if settings.steady is None and not constant_terms(system).rates:
+        return None
+    values = {name: value for name, value in values.items() if name in system.graph.parameter_values}
+    try:
+        equations = settings.steady or SteadyEquations(system)  # value-free, as simulate's for a linear plant
+        return rest_state(replace(system, graph=system.graph.with_parameter_values(values)), settings.scenario.x_start, equations)
+    except CapabilityError:
+        return None
 
 
 def design_at(system: SymbolicSystem, space: StateSpace, values: Mapping[str, float], settings: LoopSettings):
-    """The controller ``simulate`` designs for a linear model with ``values``."""
+    """The controller ``simulate`` designs for a linear model with ``values`` (an affine one's with its rest voltage)."""
     from ehspcs_sym.simulate.controllers import design_controller
 
+    point = rest_point(system, values, settings)
     values = {name: value for name, value in values.items() if name in system.graph.parameter_values}
     valued = replace(system, graph=system.graph.with_parameter_values(values))
     s = settings.scenario
-    return design_controller(valued, space.numeric(values), settings.controller, s.h, settings.u_max, rest=(s.x_start, 0.0))
+    rest = (s.x_start, 0.0 if point is None else point["U"])
+    return design_controller(valued, space.numeric(values), settings.controller, s.h, settings.u_max, rest=rest)
+
+
+def start_state(system: SymbolicSystem, values: Mapping[str, float], wrt: Sequence[str], settings: LoopSettings
+                ) -> StartState | None:
+    """The rest state the run starts from and its derivatives w.r.t. ``wrt`` (central differences at
+    :data:`DESIGN_STEP` and half of it, Richardson-extrapolated, as :func:`design_derivatives`); None for a run
+    from the zero state."""
+    def state(at: Mapping[str, float]) -> np.ndarray:
+        point = rest_point(system, at, settings)
+        if point is None:
+            raise NoDerivative("the rest state the run starts from is not found near these values")
+        return np.array([point[s.name] for s in system.states])
+
+    if rest_point(system, values, settings) is None:
+        return None
+    columns = []
+    for name in wrt:
+        if name not in system.parameters:  # the load: the rest state is the one without it
+            columns.append(np.zeros(len(system.states)))
+            continue
+        step = _step(values[name], DESIGN_STEP)
+        coarse, fine = ((state({**values, name: values[name] + size}) - state({**values, name: values[name] - size})) / (2 * size)
+                        for size in (step, step / 2))
+        columns.append((4 * fine - coarse) / 3)
+    slopes = np.column_stack(columns) if columns else np.zeros((len(system.states), 0))
+    return StartState(state(values), slopes, np.array([values[p] for p in wrt], dtype=float))
 
 
 def _step(value: float, relative: float) -> float:
@@ -123,26 +175,41 @@ def design_derivatives(system, space, values, wrt, settings, vector: DesignVecto
     return np.column_stack(columns) if columns else np.zeros((len(vector.names), 0))
 
 
-def _power_forms(system: SymbolicSystem, values: Mapping[str, float], wrt: Sequence[str], theta: casadi.SX) -> casadi.Function:
-    """``theta -> [Q_1, ..., Q_k]`` (each ``(n+m)^2``, column-major): half the Hessians of the powers ``energy`` integrates."""
+def _power_forms(system: SymbolicSystem, values: Mapping[str, float], wrt: Sequence[str], theta: casadi.SX,
+                 held_one: int = 0) -> casadi.Function:
+    """``theta -> [Q_1, ..., Q_k]`` (each ``(n+m)^2``, column-major): half the Hessians of the powers ``energy`` integrates.
+
+    ``held_one``: of ``z = [x; u; 1]`` (an affine model's), ``Q = [[H/2, g/2], [g^T/2, P(0)]]`` with ``g`` the
+    gradient at ``z = 0``: a constant source's power, linear in ``z``, is a cross term with the 1.
+    """
     from ehspcs_sym.analysis.energy import energy_terms
     from ehspcs_sym.codegen.casadi_functions import to_casadi
 
     terms = energy_terms(system)
-    if any(form.rest != 0 for form in terms.forms):
+    if any(terms.form(k, bool(held_one)).rest != 0 for k in range(len(terms.powers))):
         raise AnalysisError("a power of this model is not a quadratic form of the states and inputs: no exact energies to differentiate")
     variables = [*system.state_symbols, *system.input_symbols]
     z = casadi.SX.sym("z", len(variables))
     table = {make_symbol(p): (theta[list(wrt).index(p)] if p in wrt else casadi.SX(values[p])) for p in system.parameters}
     table.update({v: z[k] for k, v in enumerate(variables)})
-    forms = [casadi.reshape(casadi.hessian(to_casadi(p, table), z)[0] / 2, -1, 1) for p in terms.powers]
+    forms = []
+    for power in terms.powers:
+        expression = to_casadi(power, table)
+        hessian, gradient = casadi.hessian(expression, z)
+        form = hessian / 2
+        if held_one:
+            at_zero = casadi.Function("at_zero", [z, theta], [gradient, expression])(casadi.DM.zeros(len(variables)), theta)
+            form = casadi.blockcat([[form, at_zero[0] / 2], [at_zero[0].T / 2, at_zero[1]]])
+        forms.append(casadi.reshape(form, -1, 1))
     return casadi.Function("power_forms", [theta], [casadi.horzcat(*forms)])
 
 
 def interval_energies(graph: ClosedLoopGraph, forms: casadi.Function, normaliser: float) -> casadi.MX:
     """``sum(Q_q * X)`` for every power: the exact integrals over the run's intervals (the dual Gramian ``X``)."""
-    size = graph.states + graph.inputs
+    size = graph.states + graph.inputs + graph.held_one
     samples = graph.z[:, : graph.z.size2() - 1]  # interval k starts at sample k; the last sample starts none
+    if graph.held_one:
+        samples = casadi.vertcat(samples, casadi.DM.ones(1, samples.size2()))
     outer = np.outer(graph.scaling, graph.scaling)
     gram = casadi.mtimes(samples, samples.T) * casadi.DM(graph.tau / outer / normaliser)
     block = casadi.blockcat([[-graph.balanced, gram], [casadi.MX(size, size), graph.balanced.T]])
@@ -181,17 +248,21 @@ def closed_loop_sensitivities(system: SymbolicSystem, space: StateSpace, values:
         raise AnalysisError("the model declares no [stages]: there are no stage energies")
     scenario = settings.scenario
     values = {**values, LOAD: scenario.load} if LOAD in wrt and LOAD not in system.parameters else dict(values)
+    settings = _with_steady_equations(system, settings)
     design = design_at(system, space, values, settings)
-    graph = closed_loop_graph(system, space, values, wrt, design, scenario)
+    graph = closed_loop_graph(system, space, values, wrt, design, scenario, start=start_state(system, values, wrt, settings))
     theta0, design0 = np.array([values[p] for p in wrt], dtype=float), graph.vector.values
     run = graph.function()
     reference_z, reference_branches = (np.array(v) for v in run(theta0, design0))
     _refuse_at_switches(system, space, values, wrt, settings, run, reference_branches)
     slopes = design_derivatives(system, space, values, wrt, settings, graph.vector)
     samples = reference_z[:, :-1]
+    if graph.held_one:
+        samples = np.vstack([samples, np.ones((1, samples.shape[1]))])
     outer = np.outer(graph.scaling, graph.scaling)
     normaliser = 2 * max(float(np.abs(samples @ samples.T * graph.tau / outer).sum(axis=1).max()), 1e-300)
-    energies = interval_energies(graph, _power_forms(system, values, wrt, casadi.SX.sym("theta", len(wrt))), normaliser)
+    forms = _power_forms(system, values, wrt, casadi.SX.sym("theta", len(wrt)), graph.held_one)
+    energies = interval_energies(graph, forms, normaliser)
     stages = energies[energies.size1() - len(system.stage_names) :]
     efficiencies = stages / stages[0]
     outputs = casadi.Function("stage_energies", [graph.theta, graph.design], [stages, efficiencies])
@@ -209,6 +280,20 @@ def closed_loop_sensitivities(system: SymbolicSystem, space: StateSpace, values:
             {p: None if energy == 0 else values[p] * d_energy[p] / energy for p in wrt},
         ))
     return tuple(result)
+
+
+def _with_steady_equations(system: SymbolicSystem, settings: LoopSettings) -> LoopSettings:
+    """``settings`` with the rest state's equations of an affine model prepared once (every rest state of the
+    derivatives and checks solves them at its own values)."""
+    from ehspcs_sym.analysis.capability import CapabilityError, SteadyEquations
+    from ehspcs_sym.simulate.affine import constant_terms
+
+    if settings.steady is not None or not constant_terms(system).rates:
+        return settings
+    try:
+        return replace(settings, steady=SteadyEquations(system))
+    except CapabilityError:
+        return settings
 
 
 def _refuse_at_switches(system, space, values, wrt, settings, run, reference) -> None:
