@@ -18,7 +18,7 @@ import pytest
 
 from ehspcs_sym.cli import main
 from ehspcs_sym.pipeline import compile_model
-from ehspcs_sym.simulate.holding import HoldQuestion, has_leaking_pump, pushed_back_speed
+from ehspcs_sym.simulate.holding import HoldQuestion, pushed_back_speed
 from ehspcs_sym.simulate.reduced import modal_moments
 from ehspcs_sym.simulate.run import simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
@@ -91,14 +91,18 @@ def test_the_free_screw_creeps_at_the_hand_speed(factor):
     assert gain_u == pytest.approx(LEAD * K_T / R_A / (B_M + K_T**2 / R_A + LEAD**2 * C), rel=1e-9)
 
 
-def test_the_warning_says_the_models_reason():
-    """The hydraulic reason only for a model with the library's pump; a motor and screw get the plain one."""
+def test_the_warning_names_no_cause_the_values_do_not_show():
+    """The speed the load pushes the piston back at is stated with no cause: the paper model's hold at Table 1's
+    values is lost to the leakage, the fit to Table 2's (R_p, R_c of order 1e15) to the holding current's copper
+    loss; the warning once blamed the pump's leakage for every model that has the library's pump."""
     trajectory = simulate(compile_model(FREE), SCENARIOS["hold"].with_options(load=1.01 * HAND_HOLD, t_end=0.01))
     (said,) = [w for w in trajectory.warnings if "pushes the piston back" in w]
     assert f"{abs(_hand_creep(1.01 * HAND_HOLD)):.3g} m/s" in said
-    assert "leakage" not in said and "pump" not in said
-    assert has_leaking_pump(compile_model().graph) and has_leaking_pump(compile_model("ehspcs_rig").graph)
-    assert not has_leaking_pump(compile_model(SPRING).graph)
+    tight = compile_model(parameters={"R_p": 8.1e15, "R_c": 1.06e15})
+    trajectory = simulate(tight, SCENARIOS["hold"].with_options(load=70e3, t_end=0.01))
+    (said,) = [w for w in trajectory.warnings if "pushes the piston back" in w]
+    assert "because" not in said and "leakage" not in said
+    assert "its steady speed at full voltage under this load" in said
 
 
 def test_capability_has_no_steady_speed_against_a_spring_to_ground():

@@ -124,12 +124,3 @@ def _exact_margin(matrices, q: HoldQuestion) -> float | None:
     parts = (gain_f * q.load, gain_u * q.u_rest, abs(gain_u) * q.u_max)
     margin = abs(parts[0] - parts[1]) - parts[2]
     return 0.0 if abs(margin) <= SUM_ROUNDING * sum(map(abs, parts)) else max(margin, 0.0)
-
-
-def has_leaking_pump(graph) -> bool:
-    """True when the model contains the library's pump (whose internal and external leakage the hydraulic
-    explanation of a creep speaks of): its transformer and its internal leakage under one instance's prefix."""
-    names = {element.name: element.component for element in graph.elements}
-    instances = {component for component in names.values() if component}
-    return any(all(names.get(f"{instance}_{local}") == instance for local in ("TF", "internal_leakage"))
-               for instance in instances)

@@ -346,7 +346,7 @@ def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, sp
     :func:`~ehspcs_sym.simulate.holding.pushed_back_speed`, decided on the exact matrices of ``space``
     (linearised where ``numeric`` was) when doubles cannot tell it from rounding; ``constants``: those of a
     linear affine model (its ``f(0, 0)``); ``exact``: gives those matrices (default: made here, for this call only)."""
-    from ehspcs_sym.simulate.holding import HoldQuestion, pushed_back_speed, has_leaking_pump
+    from ehspcs_sym.simulate.holding import HoldQuestion, pushed_back_speed
 
     d = trajectory.design
     notes = []
@@ -357,11 +357,11 @@ def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, sp
                                 _constant_rates(system, constants))
         pushed = pushed_back_speed(numeric, question, exact)
         if pushed:
-            why = (", because the leakage at the holding pressure exceeds what the pump delivers at full speed"
-                   if has_leaking_pump(system.graph) else " (its steady speed at full voltage under this load)")
+            # no cause is named: whether the leakage, the copper loss or the back-EMF uses up the voltage depends
+            # on the values (Table 1's: leakage; the fit to Table 2's: the holding current's copper loss)
             notes.append(
                 f"the drive cannot hold {force_text(load)}: even at {d.u_max:g} V the load pushes the piston back at "
-                f"{pushed:.3g} m/s{why}; the position error at the end is "
+                f"{pushed:.3g} m/s (its steady speed at full voltage under this load); the position error at the end is "
                 f"{trajectory.x_ref[-1] - trajectory.output('x')[-1]:.3g} m"
             )
     return notes
