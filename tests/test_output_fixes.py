@@ -252,17 +252,22 @@ def test_resume_of_a_manifest_that_is_not_an_object_is_one_error(tmp_path):
 
     target = _interrupted_sweep(tmp_path)
     target.manifest.write_text("[1, 2]")
-    with pytest.raises(SweepError, match="describes a different sweep"):
+    with pytest.raises(SweepError, match="not written by a sweep of ehspcs-gen"):  # not the sweep's: left alone
         Manifest.start(target, "sweep-a", 3, resume=True)
+    assert target.manifest.read_text() == "[1, 2]"
 
 
-def test_a_figure_refused_after_the_run_keeps_the_computed_table(tmp_path):
+def test_a_figure_refused_after_the_run_writes_nothing_and_keeps_what_resume_uses(tmp_path):
+    """The table and its figures all or none: a figure that fails after the run writes neither, and the
+    manifest stays, so --resume writes both without running a point again (a --metric that is no column is
+    refused before the run: tests/test_sweep_contract.py)."""
     import pandas
     from distributed import Client
 
     from ehspcs_sym.report.sweep_plots import sweep_figures
     from ehspcs_sym.sweep.api import SweepOptions, sweep
     from ehspcs_sym.sweep.points import SweepError
+    from ehspcs_sym.sweep.store import output_target
 
     out = tmp_path / "rows.csv"
     options = SweepOptions(load=1000.0, t_end=0.05, out=out)
@@ -270,7 +275,12 @@ def test_a_figure_refused_after_the_run_keeps_the_computed_table(tmp_path):
         with pytest.raises(SweepError, match="--metric nope: not a column"):
             sweep(None, "hold", grid={"R_w": [1.5]}, client=client, options=options,
                   figures=lambda frame: sweep_figures(frame, ["R_w"], "grid", ["nope"], tmp_path / "p.png"))
-    assert pandas.read_csv(out)["R_w"].tolist() == [1.5] and not (tmp_path / "p.png").exists()
+        assert not out.exists() and not (tmp_path / "p.png").exists()
+        assert output_target(out).manifest.is_file()
+        resumed = sweep(None, "hold", grid={"R_w": [1.5]}, client=client, options=SweepOptions(
+            load=1000.0, t_end=0.05, out=out, resume=True), figures=lambda frame: [(tmp_path / "p.png", b"png")])
+    assert pandas.read_csv(out)["R_w"].tolist() == [1.5] == resumed["R_w"].tolist()
+    assert (tmp_path / "p.png").read_bytes() == b"png" and not output_target(out).manifest.exists()
 
 
 def test_energy_csv_on_standard_output_holds_only_the_table(capfd):
