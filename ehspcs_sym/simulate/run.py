@@ -273,6 +273,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     linearised = space  # where ``numeric`` is taken: the rest point of a nonlinear or affine model
     point = _held_start(system, scenario, plant)
     if point is not None:  # start held still at the command, and design the controller there
+        _check_rest_voltage(point["U"], options.u_max, scenario.x_start)
         start = np.array([point[s.name] for s in system.states])
         linearised = plant.linearised_at(system, point)
         numeric = plant.numeric(system, point)
@@ -324,6 +325,23 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
         notes = [note for note in notes if not note.startswith("not settled")]
     return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.capability)))
+
+
+def _check_rest_voltage(u_rest: float, u_max: float, position: float) -> None:
+    """Refuse a start held at rest by a voltage beyond the drive's limit: such a state (a weight the drive
+    cannot hold, a rotor spinning faster than the limit can keep it) was never reached by the limited drive, and
+    the run's energies would spend what the supply never gave.
+
+    Raises
+    ------
+    SimulationError
+        When ``|u_rest|`` exceeds ``u_max`` beyond rounding.
+    """
+    if abs(u_rest) > u_max * (1 + 1e-12):
+        raise SimulationError(
+            f"the drive cannot hold the model's own constant load still at x = {position:g} m: that needs "
+            f"U = {u_rest:.4g} V, beyond the {u_max:g} V limit, so no run can start from that rest",
+            advice=[("--u-max", " (raise --u-max or lighten the load)")])
 
 
 def _held_start(system: SymbolicSystem, scenario: Scenario, plant: Plant) -> dict[str, float] | None:
