@@ -177,5 +177,32 @@ def override_parameters(graph: BondGraph, values: Mapping[str, float]) -> BondGr
     updated = graph.with_parameter_values(dict(values))
     for problem in value_problems(updated):
         problems.add("--set", problem)
+    for where, problem in stated_energy_problems(updated, set(values)):
+        problems.add(where, problem)
     problems.raise_if_any()
     return updated
+
+
+def stated_energy_problems(graph: BondGraph, changed: set[str]) -> list[tuple[str, str]]:
+    """``(where, why)`` for each stated stored energy (``energy = "..."`` beside a C's or I's law) that is no
+    longer its law's integral at ``graph``'s values, where a ``changed`` parameter enters its law or energy.
+
+    The reader checks ``d energy / d state = law`` at the file's values
+    (:func:`~ehspcs_sym.model.format.energy_problem`); an energy that is the
+    law's integral there need not be at others (a saturating spring's with its
+    limit made negative), and every stored energy, balance and stage of a run
+    would then be wrong.
+    """
+    from ehspcs_sym.model.format import energy_problem  # the reader's own check (it imports this module)
+
+    changed_symbols = {make_symbol(name) for name in changed}
+    numbers = {make_symbol(name): value for name, value in graph.parameter_values.items()}
+    found = []
+    for element in graph.elements:
+        law = element.law
+        if law is None or law.energy is None or not (law.energy.free_symbols | law.expression.free_symbols) & changed_symbols:
+            continue
+        why = energy_problem(law.energy, law.expression, make_symbol(element.state), numbers)
+        if why is not None:
+            found.append((f"--set: element {element.name!r}", why))
+    return found

@@ -1,0 +1,73 @@
+"""A stated stored energy is checked against its law at --set's values too, not only at the file's.
+
+The tester's saturating spring: its energy is the law's integral for a positive limit x0; with x0 < 0 it is not
+(by hand, at small x > 0: d energy/dx = kk x0 = -5 N against the law's kk max(-x0, min(x, x0)) = +5 N), and every
+stored energy, balance and stage of a run would then be wrong. The reader checked it only at the file's values.
+"""
+
+import subprocess
+import sys
+
+import pytest
+
+from ehspcs_sym.errors import ModelError
+from ehspcs_sym.pipeline import compile_model, with_parameter_values
+
+SPRING = """
+format = "ehspcs-bondgraph/1"
+name = "sat_spring"
+bonds = ["SF -> j", "j -> m", "j -> d", "j -> k"]
+
+[parameters]
+M = { value = 1, unit = "kg" }
+c = { value = 2, unit = "N*s/m" }
+kk = { value = 100, unit = "N/m" }
+x0 = { value = 5, unit = "cm" }
+
+[inputs]
+F = { unit = "N" }
+
+[elements]
+SF = { kind = "Se", input = "F" }
+j = { kind = "1" }
+m = { kind = "I", value = "M", state = "p" }
+d = { kind = "R", value = "c" }
+k = { kind = "C", effort = "kk*max(-x0, min(x, x0)) + 0.1*kk*x", energy = "kk*(min(abs(x), x0)**2/2 + x0*max(abs(x) - x0, 0)) + 0.05*kk*x**2", state = "x" }
+
+[outputs]
+v = "f(m)"
+"""
+
+
+@pytest.fixture
+def spring(tmp_path):
+    path = tmp_path / "sat_spring.toml"
+    path.write_text(SPRING)
+    return path
+
+
+def _inspect(path, *args):
+    return subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(path), *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_a_negative_limit_is_refused_naming_the_element_and_the_two_sides(spring):
+    result = _inspect(spring, "--set", "x0=-0.05")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    (line,) = result.stderr.strip().splitlines()
+    assert "element 'k'" in line and "energy" in line
+    assert "-5 differs from the law 5" in line  # kk x0 against kk (-x0), by hand
+
+
+def test_other_values_where_it_stays_the_integral_pass(spring):
+    assert _inspect(spring, "--set", "x0=0.08").returncode == 0
+    assert _inspect(spring, "--set", "M=2").returncode == 0  # a parameter outside the law is not re-checked
+
+
+def test_the_python_api_checks_the_same(spring):
+    system = compile_model(spring)
+    with pytest.raises(ModelError, match="energy"):
+        with_parameter_values(system, {"x0": -0.05})
+    with pytest.raises(ModelError, match="energy"):
+        compile_model(spring, {"x0": -0.05})
+    assert with_parameter_values(system, {"x0": 0.02}).graph.parameter_values["x0"] == 0.02
