@@ -164,12 +164,13 @@ def test_a_true_identity_sympy_cannot_simplify_is_checked_numerically_not_shown_
     assert "Piecewise" not in line and "simplifies to" not in line
 
 
-def test_an_energy_that_is_not_the_laws_integral_fails_at_a_named_point(capsys, tmp_path):
-    # with x0 < 0 the law is k*|x0| + 0.1 k x, while dH/dx = -k|x0| sign(x) + 0.1 k x: they differ for x > 0 only
-    line = _identity_line(capsys, tmp_path, SAT_SPRING, "--set", "x0=-0.05")
-    assert "FAILS at " in line and "holds" not in line, line
-    point = dict(item.split(" = ") for item in line.split("FAILS at ")[1].split(":")[0].split(", "))
-    assert float(point["x"]) > 0 and float(point["x0"]) < 0, point
+def test_an_energy_that_is_not_the_laws_integral_at_set_values_is_refused_before_the_identity(capsys, tmp_path):
+    # with x0 < 0 the law is k*|x0| + 0.1 k x, while dH/dx = -k|x0| sign(x) + 0.1 k x: they differ for x > 0; --set
+    # now checks a stated energy at its values as the reader does at the file's (tests/test_stated_energy_values.py)
+    path = tmp_path / "model.toml"
+    path.write_text(SAT_SPRING)
+    assert main(["inspect", str(path), "--energy", "--set", "x0=-0.05"]) == 2
+    assert "energy: its derivative" in capsys.readouterr().err
 
 
 def test_an_identity_shown_with_the_parameter_signs_says_which(capsys, tmp_path):
@@ -186,6 +187,8 @@ def test_the_numerical_check_catches_an_energy_off_by_a_relative_1e_9(capsys, tm
     text = SAT_SPRING.replace("+ 0.05*kk*x**2", "+ 0.05000000005*kk*x**2")
     line = _identity_line(capsys, tmp_path, text)
     assert "FAILS at " in line, line
+    point = dict(item.split(" = ") for item in line.split("FAILS at ")[1].split(":")[0].split(", "))
+    assert "x" in point and "p" in point, point  # the named point: the states and parameters it failed at
     relative = float(line.split("|residual| is ")[1].split(" ")[0])
     assert 1e-12 < relative <= 1e-9, line
 
