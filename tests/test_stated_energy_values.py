@@ -7,36 +7,14 @@ stored energy, balance and stage of a run would then be wrong. The reader checke
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from ehspcs_sym.errors import ModelError
 from ehspcs_sym.pipeline import compile_model, with_parameter_values
 
-SPRING = """
-format = "ehspcs-bondgraph/1"
-name = "sat_spring"
-bonds = ["SF -> j", "j -> m", "j -> d", "j -> k"]
-
-[parameters]
-M = { value = 1, unit = "kg" }
-c = { value = 2, unit = "N*s/m" }
-kk = { value = 100, unit = "N/m" }
-x0 = { value = 5, unit = "cm" }
-
-[inputs]
-F = { unit = "N" }
-
-[elements]
-SF = { kind = "Se", input = "F" }
-j = { kind = "1" }
-m = { kind = "I", value = "M", state = "p" }
-d = { kind = "R", value = "c" }
-k = { kind = "C", effort = "kk*max(-x0, min(x, x0)) + 0.1*kk*x", energy = "kk*(min(abs(x), x0)**2/2 + x0*max(abs(x) - x0, 0)) + 0.05*kk*x**2", state = "x" }
-
-[outputs]
-v = "f(m)"
-"""
+SPRING = (Path(__file__).parent / "data" / "sat_spring.toml").read_text()
 
 
 @pytest.fixture

@@ -123,30 +123,7 @@ def test_a_bad_prefix_suggests_the_prefix_option_only_to_commands_that_have_it(t
     assert refused.value.lines(_options("simulate"))[0].endswith("choose another model name"), refused.value.lines()
 
 
-SAT_SPRING = textwrap.dedent('''\
-    format = "ehspcs-bondgraph/1"
-    name = "sat_spring"
-    bonds = ["SF -> j", "j -> m", "j -> d", "j -> k"]
-
-    [parameters]
-    M = { value = 1, unit = "kg" }
-    c = { value = 2, unit = "N*s/m" }
-    kk = { value = 100, unit = "N/m" }
-    x0 = { value = 5, unit = "cm" }
-
-    [inputs]
-    F = { unit = "N" }
-
-    [elements]
-    SF = { kind = "Se", input = "F" }
-    j = { kind = "1" }
-    m = { kind = "I", value = "M", state = "p" }
-    d = { kind = "R", value = "c" }
-    k = { kind = "C", effort = "kk*max(-x0, min(x, x0)) + 0.1*kk*x", energy = "kk*(min(abs(x), x0)**2/2 + x0*max(abs(x) - x0, 0)) + 0.05*kk*x**2", state = "x" }
-
-    [outputs]
-    v = "f(m)"
-    ''')
+SAT_SPRING = (Path(__file__).parent / "data" / "sat_spring.toml").read_text()
 
 
 def _identity_line(capsys, tmp_path, text: str, *options: str) -> str:
