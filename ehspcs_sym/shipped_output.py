@@ -14,7 +14,10 @@ everything the printed text depends on:
   (:data:`DISTRIBUTIONS`: sympy does the algebra and the printing, mpmath its
   numbers, numpy holds the values, jsonschema and its helpers accept the
   model), each read from the ``*.dist-info`` beside the module that would be
-  imported, nothing imported.
+  imported, nothing imported.  The optional format checkers that ``import
+  jsonschema`` loads when they happen to be installed (idna, jsonpointer,
+  rfc3339-validator, ...) are not in the key: the model's validator has no
+  format checker, so their code decides nothing printed.
 
 The file is package data (``pyproject.toml`` installs ``generated/ehspcs/`` as
 ``ehspcs_sym/shipped/``), so ``pip install .`` ships it.  ``inspect`` answers

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -109,26 +110,72 @@ print(json.dumps({"code": code, "text": text, "modules": sorted(sys.modules)}))
 """
 
 
-def _inspect(tmp_path: Path, *argv: str) -> dict:
+def _run(tmp_path: Path, code: str, *argv: str) -> dict:
     cache = tmp_path / f"cache{len(list(tmp_path.iterdir()))}"
     cache.mkdir(mode=0o700)
-    done = subprocess.run([sys.executable, "-P", "-c", _RUN, *argv], capture_output=True, text=True, cwd=tmp_path, check=True,
+    done = subprocess.run([sys.executable, "-P", "-c", code, *argv], capture_output=True, text=True, cwd=tmp_path, check=True,
                           env={"EHSPCS_CACHE": str(cache), "PATH": "/usr/bin:/bin"})
     return json.loads(done.stdout)
 
 
+def _inspect(tmp_path: Path, *argv: str) -> dict:
+    return _run(tmp_path, _RUN, *argv)
+
+
+def _distributions(modules) -> set[str]:
+    """The installed distributions that own the third-party top-level modules among ``modules``."""
+    from importlib.metadata import packages_distributions
+
+    owners = packages_distributions()
+    third_party = {m.split(".")[0] for m in modules} - set(sys.stdlib_module_names)
+    return {owner.lower().replace("_", "-") for module in third_party for owner in owners.get(module, ())} - {"ehspcs-sym", "setuptools"}
+
+
+def _required(distribution: str, extras: bool) -> set[str]:
+    """What ``distribution`` requires: its plain requirements, or (``extras``) only those of its extras."""
+    from importlib.metadata import requires
+
+    names = set()
+    for line in requires(distribution) or ():
+        if ("extra ==" in line) == extras:
+            names.add(re.split(r"[ ;<>=!~\[]", line, maxsplit=1)[0].lower().replace("_", "-"))
+    return names
+
+
+def _with_requirements(names: set[str]) -> set[str]:
+    """``names`` and, transitively, the plain requirements of each one installed."""
+    from importlib.metadata import PackageNotFoundError
+
+    found, todo = set(), set(names)
+    while todo:
+        name = todo.pop()
+        found.add(name)
+        try:
+            todo |= _required(name, extras=False) - found
+        except PackageNotFoundError:
+            pass
+    return found
+
+
 def test_a_new_process_answers_from_the_shipped_file_without_sympy(tmp_path):
     """A new process, an empty cache folder: the shipped text, no sympy, numpy or jsonschema imported; the same bytes
-    as ``-v`` (which derives)."""
+    as ``-v`` (which derives).  Every distribution the derivation imports is in the key (:data:`DISTRIBUTIONS`), except
+    those the interpreter imports before any of ours (a ``.pth`` hook) and the optional format checkers that
+    ``import jsonschema`` loads when they are installed: the model's validator has no format checker, so their code
+    decides nothing printed."""
+    from ehspcs_sym.model import schema
+
     shipped, derived = _inspect(tmp_path, "inspect"), _inspect(tmp_path, "-v", "inspect")
     assert shipped["code"] == derived["code"] == 0 and shipped["text"] == derived["text"]
     assert not {"sympy", "numpy", "jsonschema"} & set(shipped["modules"])
     assert "sympy" in derived["modules"]
-    third_party = {m.split(".")[0] for m in derived["modules"]} - set(sys.stdlib_module_names)
-    from importlib.metadata import packages_distributions
-
-    owners = packages_distributions()
-    ran = {owner.lower().replace("_", "-") for module in third_party for owner in owners.get(module, ())} - {"ehspcs-sym", "setuptools"}
+    probe = "import json, sys\n{}\nprint(json.dumps(sorted(sys.modules)))"
+    at_start = _distributions(_run(tmp_path, probe.format("")))
+    by_jsonschema = _distributions(_run(tmp_path, probe.format("import jsonschema"))) - at_start
+    assert schema._validator().format_checker is None
+    format_checkers = by_jsonschema & _with_requirements(_required("jsonschema", extras=True))
+    assert _required("jsonschema", extras=False) <= set(DISTRIBUTIONS)
+    ran = _distributions(derived["modules"]) - at_start - format_checkers
     assert ran <= set(DISTRIBUTIONS), f"the derivation imports distributions missing from DISTRIBUTIONS: {ran - set(DISTRIBUTIONS)}"
 
 
