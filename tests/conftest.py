@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import textwrap
 
 import pytest
@@ -10,6 +11,14 @@ import sympy
 from ehspcs_sym.model.format import parse_model
 from ehspcs_sym.pipeline import compile_graph
 from ehspcs_sym.statespace import linearise
+
+
+def pytest_configure(config):
+    """Ctrl-C as at an interactive prompt: a job started in the background (``pytest &``) inherits SIGINT
+    ignored, which the tool keeps on purpose (:mod:`ehspcs_sym.console`), and the tests of its Ctrl-C
+    handling, in this process and in the commands it starts, would then have nothing to test."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def compile_text(text: str):
