@@ -25,6 +25,7 @@ from __future__ import annotations
 import atexit
 import gc
 import io
+import itertools
 import os
 import sys
 import threading
@@ -34,7 +35,10 @@ from typing import NoReturn
 def _flush_writers() -> None:
     """Flush every open file object that can be written (standard output and error last)."""
     last = [sys.stdout, sys.stderr]
-    for stream in [obj for obj in gc.get_objects() if isinstance(obj, io.IOBase)] + last:
+    objects = gc.get_objects()
+    kinds = list(map(type, objects))  # one subclass check per type, not an ABC instance check per object (0.1 s
+    files = {kind for kind in set(kinds) if issubclass(kind, io.IOBase)}  # over a report's heap), in C loops
+    for stream in [*itertools.compress(objects, map(files.__contains__, kinds)), *last]:
         try:
             if stream is not None and not stream.closed and stream.writable():
                 stream.flush()

@@ -123,16 +123,29 @@ def cached_report(compute: Callable[[], Files], enabled: bool = True) -> tuple[F
 
 def _compute() -> Files:
     """The report's files, its drawing process (where a worker pays) forked before the heavy imports, so that it
-    imports matplotlib while this process imports sympy and the rest (:class:`~ehspcs_sym.report.parallel.Drawer`)."""
+    imports matplotlib while this process imports sympy and the rest (:class:`~ehspcs_sym.report.parallel.Drawer`).
+
+    The collector stays paused until the files are made; then every object that survived is moved to the
+    oldest generation (``gc.freeze`` and ``gc.unfreeze``), where a collection that had run would have
+    promoted it: otherwise the collector's first young-generation pass after the pause walks the whole heap
+    of the report (0.06-0.11 s of CPU, serial, before the files are written) to find almost nothing.
+    """
+    import gc
+
     from ehspcs_sym.collection import paused_collection
     from ehspcs_sym.report import parallel
     from ehspcs_sym.report.figures import prepared_painter
+    from ehspcs_sym.report.lean_imports import without_numpy_tools
 
     with paused_collection():  # imports leave no cyclic garbage: no walks of the growing heap while they run
         with parallel.Drawer(prepared_painter, fork=parallel.parallel_pays()) as drawer:
-            from ehspcs_sym.report.report import report_files
+            with without_numpy_tools():  # scipy's namespace would load numpy.f2py and numpy.testing
+                from ehspcs_sym.report.report import report_files
 
-            return report_files(drawer)
+            files = report_files(drawer)
+        gc.freeze()
+        gc.unfreeze()
+    return files
 
 
 def write_cached_report(out: Path, enabled: bool = True) -> tuple[Path, bool]:
