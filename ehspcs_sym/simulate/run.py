@@ -317,10 +317,11 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     )
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
-    notes = [design.fit_warning] * bool(design.fit_warning) + health_warnings(health, options.u_max, design.i_max) + physics_warnings(
+    stops = "stroke" in system.graph.parameter_values  # the linear creep estimate ignores the stops: not made for them
+    notes = [design.fit_warning] * bool(design.fit_warning) + health_warnings(health, options.u_max, design.i_max) + ([] if stops else physics_warnings(
         trajectory, numeric, system, linearised, None if point is not None else plant.constant_terms(system),
-        lambda: plant.exact_matrices(system, point, linearised, numeric))
-    if "stroke" in system.graph.parameter_values:  # the linear creep estimate ignores the stops: say what happened instead
+        lambda: plant.exact_matrices(system, point, linearised, numeric)))
+    if stops:  # say what happened instead (machine_events)
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
         notes = [note for note in notes if not note.startswith("not settled")]
