@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import sympy
 
+from ehspcs_sym.analysis.sympy_rules import sympy_diff, sympy_jacobian
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
@@ -102,7 +103,7 @@ class SteadyEquations:
             matrix = matrix.xreplace({make_symbol(k): v for k, v in system.graph.parameter_values.items()})
         parameters = list(system.parameter_symbols)
         self.value = sympy.lambdify([variables, parameters], list(matrix), "numpy")
-        self.jacobian = sympy.lambdify([variables, parameters], matrix.jacobian(variables).tolist(), "numpy")
+        self.jacobian = sympy.lambdify([variables, parameters], sympy_jacobian(matrix, variables), "numpy")  # = jacobian()
         self.has_omega = "omega" in outputs
         self.n, self.m = len(system.states), len(system.inputs)
         self.springs = _constant_stiffness(system, self.positions, [system.rhs[k] for k in self.free] + [speed])
@@ -114,7 +115,7 @@ def _constant_stiffness(system: SymbolicSystem, positions: list[int], equations:
     variables = {*system.state_symbols, *system.input_symbols}
     springs = {}
     for k in positions:
-        derivatives = [sympy.diff(f, system.state_symbols[k]) for f in equations]
+        derivatives = [sympy_diff(f, system.state_symbols[k]) for f in equations]
         constant = [d for d in derivatives if d != 0 and not d.free_symbols & variables]
         if constant:
             springs[system.states[k].name] = constant
