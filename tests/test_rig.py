@@ -85,6 +85,35 @@ def test_rig_hold_of_210_kN_is_bounded_by_the_stop_and_the_checks():
     assert "pushes the piston back" not in said  # the linear creep estimate ignores the stop
 
 
+def test_rig_piston_held_short_of_the_stop_by_the_contact_law_is_on_it():
+    """20 kN pushes the piston onto the retracted stop at 28 ms; from 30 ms on the smooth contact law holds it about
+    1.3 um short of -stroke/2 (the stop carries 18-19 kN there), so it is on the stop 91% of the run, not the 1% of the
+    samples beyond -stroke/2; the depth is the impact's 0.092 mm on that side (the old text took |x| over both sides)."""
+    system = compile_model("ehspcs_rig")
+    values = system.graph.parameter_values
+    trajectory = simulate(system, scenario("hold").with_options(load=20e3, t_end=0.3), SimulateOptions())
+    x, half, w = trajectory.output("x"), values["stroke"] / 2, values["w_contact"]
+    assert -half < x[-1] < -half + w and np.mean(x <= -half) < 0.02  # held inside the law's width, short of the stop
+    said = [note for note in trajectory.warnings if "stop after" in note]
+    assert len(said) == 1 and said[0].startswith("piston at the retracted stop after 28.2 ms (on it 91% of the run, ")
+    assert "deepest 0.0919 mm in" in said[0] and "within the contact law's 0.01 mm of the stop" in said[0]
+
+
+def test_stop_contacts_follow_one_rule():
+    """First contact, share and depth all by z > -w; short of the stop is said as such; a sharp stop (w = 0) is z >= 0."""
+    from ehspcs_sym.simulate.events import stop_contacts
+
+    t = np.arange(10) * 0.01
+    x = np.array([0, -0.3, -0.49, -0.4999, -0.49995, -0.49998, -0.49998, -0.4, 0.2, 0.1])
+    said = stop_contacts(t, x, 0.5, 1e-4)
+    assert said == ["piston at the retracted stop after 30 ms (on it 40% of the run, at most 0.02 mm short of it; "
+                    "on it: within the contact law's 0.1 mm of the stop)"]
+    assert stop_contacts(t, -x, 0.5, 1e-4) == [said[0].replace("retracted", "extended")]
+    assert stop_contacts(t, x, 0.5, 0.0) == []  # a sharp stop: only beyond it
+    x[4] = -0.5003
+    assert stop_contacts(t, x, 0.5, 0.0) == ["piston at the retracted stop after 40 ms (on it 10% of the run, deepest 0.3 mm in)"]
+
+
 def test_capability_holds_within_the_speed_limit():
     """At the rig's 1571 rad/s the pump turns too slowly to feed the leakage of the 380 V hold (1781 rad/s): the speed
     limit binds, and the hold is the balance at omega = omega_max, v = 0."""

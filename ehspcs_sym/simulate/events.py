@@ -2,7 +2,7 @@
 
 Read from the trajectory's outputs and the model's parameters by name: the
 relief valves (``p_relief``, outputs ``p1`` and ``p2``), the end stops
-(``stroke``, output ``x``), the charge pressure (``p_charge``), and, for a
+(``stroke``, ``w_contact``, output ``x``), the charge pressure (``p_charge``), and, for a
 constant load, the largest load the drive holds still
 (:func:`~ehspcs_sym.analysis.capability.capability`).  Each statement is one
 plain sentence; a model without these parts gets none.
@@ -32,12 +32,7 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=Non
             notes.append(f"relief valve never opened (largest chamber pressure difference {difference.max() / 1e6:.3g} MPa, "
                          f"setting {values['p_relief'] / 1e6:.3g} MPa)")
     if "x" in names and "stroke" in values:
-        x, half = trajectory.output("x"), values["stroke"] / 2
-        for side, touching in (("retracted", x <= -half), ("extended", x >= half)):
-            if touching.any():
-                first = int(np.argmax(touching))
-                notes.append(f"piston at the {side} stop after {1e3 * (t[first] - t[0]):.3g} ms "
-                             f"(on it {100 * touching.mean():.0f}% of the run, deepest {1e3 * (np.abs(x).max() - half):.3g} mm in)")
+        notes += stop_contacts(t, trajectory.output("x"), values["stroke"] / 2, values.get("w_contact", 0.0))
     if {"p1", "p2"} <= set(names) and "p_charge" in values:
         lowest = min(trajectory.output("p1").min(), trajectory.output("p2").min())
         if lowest < 0:
@@ -54,6 +49,46 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=Non
             binding = f" ({result.hold.binding} limit binds)" if result.i_max or result.omega_max else ""
             notes.append(f"the drive cannot hold {force_text(load)}; at {limits} it holds at most "
                          f"{force_text(result.max_hold_force_N, 3)}{binding}")
+    return notes
+
+
+def stop_contacts(t: np.ndarray, x: np.ndarray, half: float, width: float) -> list[str]:
+    """When and how long the piston is on each end stop, and how deep, by the stops' smooth contact law.
+
+    Parameters
+    ----------
+    t, x
+        Sample times (s) and rod positions (m, 0 at mid-stroke).
+    half
+        Half the stroke (m): the stops sit at ``+-half``.
+    width
+        The contact law's transition width ``w`` (m; 0 for a sharp stop).
+
+    Returns
+    -------
+    list of str
+        One statement per stop the piston reached.
+
+    Notes
+    -----
+    The law (:mod:`ehspcs_sym.components.end_stop`) rounds the contact over the
+    penetration ``|z| ~ w``: a stop carries ``k ramp(z) switch(z)``, which is
+    already ``0.03 k w`` at ``z = -w`` (3 kN for the rig's 1e10 N/m and 10 um)
+    and what holds a load still sits a few um *short* of ``z = 0``.  So the
+    piston is on a stop where ``z > -w`` (where the law's switch exceeds
+    ``(1 - 1/sqrt 2)/2 = 0.15``); the first contact, the share of the run and
+    the depth (the largest ``z`` on it, negative when the piston never passes
+    the nominal stop) all follow that one rule.
+    """
+    notes = []
+    for side, z in (("retracted", -x - half), ("extended", x - half)):
+        touching = z > -width if width > 0 else z >= 0
+        if touching.any():
+            first, deepest = int(np.argmax(touching)), float(z[touching].max())
+            depth = f"deepest {1e3 * deepest:.3g} mm in" if deepest >= 0 else f"at most {-1e3 * deepest:.3g} mm short of it"
+            rule = f"; on it: within the contact law's {1e3 * width:.3g} mm of the stop" if width > 0 else ""
+            notes.append(f"piston at the {side} stop after {1e3 * (t[first] - t[0]):.3g} ms "
+                         f"(on it {100 * touching.mean():.0f}% of the run, {depth}{rule})")
     return notes
 
 
