@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from contextlib import contextmanager
+from pathlib import Path
 
 import pytest
 
@@ -256,6 +257,58 @@ def test_constant_and_empty_columns_draw_without_library_warnings(kind, names, t
         pairs = sweep_figures(frame, names, kind, ["energy_in_J", "final_error_m", "max_p_Pa"], tmp_path / "f.png")
     assert [path for path, _ in pairs] == [tmp_path / "f.png"]
     assert pairs[0][1][:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _never_settled_rows(points, todo, stage_names, on_result):
+    from ehspcs_sym.sweep.evaluate import metric_columns
+
+    for batch in todo:
+        count = batch.stop - batch.start
+        table = {n: list(points.values[batch.start:batch.stop, j]) for j, n in enumerate(points.names)}
+        table.update(sample=list(range(batch.start, batch.stop)), status=["ok"] * count, message=[""] * count)
+        table.update({c: [1.5] * count for c in metric_columns(stage_names)})
+        table["settle_time_s"] = [float("nan")] * count
+        on_result(batch, table)
+
+
+def test_a_metric_nan_at_every_point_is_said_once_and_not_as_failed_points(tmp_path, capsys, fake_cluster):
+    """The tester's 2x2 grid whose runs never settle: all 4 points ok, settle_time_s NaN at each."""
+    fake_cluster.batches = _never_settled_rows
+    assert main(["sweep", "--grid", "R_w=1,2", "--grid", "B=0,1", "--t-end", "0.01", "--workers", "1",
+                 "--out", str(tmp_path / "pl2.csv"), "--plot", str(tmp_path / "pl2.png"), "--metric", "settle_time_s",
+                 "--metric", "energy_in_J"]) == 0
+    err = capsys.readouterr().err
+    assert "ehspcs-gen: warning: --metric settle_time_s: never settled at all 4 points that ran, so its panel is empty\n" in err
+    assert err.count("warning") == 1  # energy_in_J has values
+
+
+def _heatmap_figure(monkeypatch, frame, metrics):
+    import ehspcs_sym.report.sweep_plots as sweep_plots
+
+    drawn = []
+    monkeypatch.setattr(sweep_plots, "_save", lambda figure, path: drawn.append(figure) or (path, b""))
+    sweep_plots.sweep_figures(frame, ["R_w", "B"], "grid", metrics, Path("f.png"))
+    return drawn[0]
+
+
+def test_heat_map_cells_say_failed_or_never_settled_and_an_empty_metric_has_no_colour_bar(monkeypatch):
+    import pandas
+
+    nan = float("nan")
+    frame = pandas.DataFrame({"R_w": [1.0, 1.0, 2.0, 2.0], "B": [0.0, 1.0, 0.0, 1.0], "status": ["ok", "ok", "error", "ok"],
+                              "settle_time_s": [0.2, nan, nan, 0.3], "max_p_Pa": [nan] * 4})
+    figure = _heatmap_figure(monkeypatch, frame, ["settle_time_s", "max_p_Pa"])
+    settle, pressure, *bars = figure.axes
+    assert len(bars) == 1  # the colour bar of settle_time_s only: max_p_Pa has no value to scale
+    assert settle.get_title() == "settle_time_s\nhatched: never settled; crossed: failed"
+    assert pressure.get_title() == "max_p_Pa\nhatched: no value; crossed: failed"
+    assert [t.get_text() for t in pressure.texts] == ["no value at every point that ran:\nno colour scale"]
+    assert sorted(p.get_hatch() for p in settle.patches) == ["//", "xx"] and len(pressure.patches) == 4
+    assert "blank: failed points" not in figure.get_suptitle()
+    all_failed = frame.assign(status="error")
+    figure = _heatmap_figure(monkeypatch, all_failed, ["settle_time_s"])
+    assert [t.get_text() for t in figure.axes[0].texts] == ["every point failed:\nno colour scale"]
+    assert figure.axes[0].get_title() == "settle_time_s\ncrossed: failed" and len(figure.axes) == 1
 
 
 # --- a scheduler that does not answer ---------------------------------------------------------------

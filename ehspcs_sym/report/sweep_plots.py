@@ -1,8 +1,9 @@
 """Figures of a sweep's table: heat maps over a 2-D grid, curves over a 1-D grid, a scatter matrix with histograms.
 
 They draw the table they are handed (only its rows with status ``ok`` or
-``infeasible``; failed points are blank cells or left out) and compute
-nothing else.
+``infeasible``; failed points are crossed cells or left out, a NaN metric
+of a point that ran a hatched cell that says what the NaN means) and
+compute nothing else.
 """
 
 from __future__ import annotations
@@ -45,34 +46,83 @@ def _check_metrics(frame, metrics: Sequence[str]) -> None:
         raise SweepError(f"--metric {unknown[0]}: not a column (valid: {', '.join(frame.columns)})")
 
 
+# what a NaN metric of a point that ran means (a failed point has every metric NaN, and is said as failed)
+NAN_MEANING = {"settle_time_s": "never settled"}
+_FAILED_STYLE = {"facecolor": "0.85", "hatch": "xx", "edgecolor": "0.55"}
+_NAN_STYLE = {"facecolor": "white", "hatch": "//", "edgecolor": "0.55"}
+
+
+def nan_meaning(metric: str) -> str:
+    """What a NaN of ``metric`` at a point that ran means: ``never settled`` for the settle time, else ``no value``."""
+    return NAN_MEANING.get(metric, "no value")
+
+
+def empty_metric_notes(frame, metrics: Sequence[str]) -> list[str]:
+    """One line for each plotted metric with no finite value at any point that ran (its panel has no colour scale).
+
+    Nothing when no point ran: every cell is then a failed point, which the sweep's summary already says.
+    """
+    drawn = frame[frame["status"].isin(DRAWN)]
+    if drawn.empty:
+        return []
+    return [f"--metric {metric}: {nan_meaning(metric)} at all {len(drawn)} points that ran, so its panel is empty"
+            for metric in metrics if not np.isfinite(drawn[metric].to_numpy(dtype=float)).any()]
+
+
 def plot_heatmaps(frame, names: Sequence[str], metrics: Sequence[str], path: Path) -> tuple[Path, bytes]:
-    """One heat map per metric over the two swept parameters (cells by grid index, labelled with the values)."""
+    """One heat map per metric over the two swept parameters (cells by grid index, labelled with the values).
+
+    A blank cell says why it is blank: a failed point (grey, crossed) or a
+    point that ran whose metric is NaN (white, hatched: ``never settled`` for
+    the settle time, ``no value`` otherwise), each named in the panel's title.
+    A metric with no finite value gets no colour bar, only that statement.
+    """
+    from matplotlib.patches import Rectangle
+
     first, second = names
     rows, cols = np.unique(frame[first]), np.unique(frame[second])
-    figure, axes = _panels(len(metrics), margins=(0.9, 0.2, 0.9, 0.6))  # rotated value labels below, a title above
+    figure, axes = _panels(len(metrics), margins=(0.9, 0.2, 0.9, 0.75))  # rotated value labels below, titles above
     drawn = frame["status"].isin(DRAWN)
     for axis, metric in zip(axes, metrics):
         grid = np.full((len(rows), len(cols)), np.nan)
+        failed, ran = np.zeros(grid.shape, dtype=bool), np.zeros(grid.shape, dtype=bool)
         for r, c, value, keep in zip(frame[first], frame[second], frame[metric], drawn):
+            cell = np.searchsorted(rows, r), np.searchsorted(cols, c)
+            (ran if keep else failed)[cell] = True
             if keep:
-                grid[np.searchsorted(rows, r), np.searchsorted(cols, c)] = value
-        image = axis.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap="viridis")
-        figure.colorbar(image, ax=axis)
+                grid[cell] = value
+        empty = ran & ~np.isfinite(grid)
+        kinds = [text for text, where in ((f"hatched: {nan_meaning(metric)}", empty), ("crossed: failed", failed)) if where.any()]
+        if np.isfinite(grid).any():
+            image = axis.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap="viridis")
+            figure.colorbar(image, ax=axis)
+        else:
+            axis.set_xlim(-0.5, len(cols) - 0.5)
+            axis.set_ylim(-0.5, len(rows) - 0.5)
+            why = f"{nan_meaning(metric)} at every point that ran" if ran.any() else "every point failed"
+            axis.text(0.5, 0.5, f"{why}:\nno colour scale", transform=axis.transAxes, ha="center", va="center",
+                      fontsize=8, bbox={"facecolor": "white", "edgecolor": "0.55"})
+        for (r, c), is_failed in np.ndenumerate(failed):
+            if is_failed or empty[r, c]:
+                axis.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, **(_FAILED_STYLE if is_failed else _NAN_STYLE)))
         axis.set_xticks(range(len(cols)), [f"{v:.3g}" for v in cols], rotation=45, fontsize=7)
         axis.set_yticks(range(len(rows)), [f"{v:.3g}" for v in rows], fontsize=7)
         axis.set_xlabel(second)
         axis.set_ylabel(first)
-        axis.set_title(metric, fontsize=9)
-    figure.suptitle(f"sweep over {first} x {second} (blank: failed points)")
+        axis.set_title("\n".join([metric, *(["; ".join(kinds)] if kinds else [])]), fontsize=9)
+    figure.suptitle(f"sweep over {first} x {second}")
     return _save(figure, path)
 
 
 def plot_curves(frame, name: str, metrics: Sequence[str], path: Path) -> tuple[Path, bytes]:
-    """Each metric against the one swept parameter."""
+    """Each metric against the one swept parameter (a metric with no finite value says why its panel is empty)."""
     figure, axes = _panels(len(metrics))
     drawn = frame[frame["status"].isin(DRAWN)].sort_values(name)
     for axis, metric in zip(axes, metrics):
         axis.plot(drawn[name], drawn[metric], "o-", markersize=3)
+        if not np.isfinite(drawn[metric].to_numpy(dtype=float)).any():
+            why = f"{nan_meaning(metric)} at every point that ran" if len(drawn) else "every point failed"
+            axis.text(0.5, 0.5, why, transform=axis.transAxes, ha="center", va="center", fontsize=8)
         axis.set_xlabel(name)
         axis.set_title(metric, fontsize=9)
         axis.grid(True, alpha=0.3)

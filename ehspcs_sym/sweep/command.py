@@ -106,7 +106,10 @@ def run_command(args: argparse.Namespace, assignments) -> int:
 
     frame = sweep(args.model, args.scenario, grid, samples, options=options, figures=figures, metrics=metrics if figures else ())
     if written:
+        from ehspcs_sym.report.sweep_plots import empty_metric_notes
+
         sys.stderr.write("".join(f"ehspcs-gen: wrote {p}\n" for p in written))
+        sys.stderr.write("".join(f"ehspcs-gen: warning: {note}\n" for note in empty_metric_notes(frame, metrics)))
     counts = frame["status"].value_counts()
     summary = ", ".join(f"{int(counts.get(s, 0))} {s}" for s in ("ok", "infeasible", "unstable", "error"))
     sys.stdout.write(f"{args.out}: {len(frame)} points ({summary})\n")
