@@ -158,10 +158,29 @@ def test_a_compiler_that_writes_nothing_leaves_no_entry(cache, monkeypatch):
     assert sorted(p.name for p in cache.iterdir()) == [".lock"]
 
 
+@pytest.mark.parametrize("cc, said", [
+    ("false", "C compiler failed: CC=false exited with code 1 and printed nothing"),
+    ("sh -c 'exit 3'", "C compiler failed: CC='sh -c '\"'\"'exit 3'\"'\"'' exited with code 3 and printed nothing"),
+    ("sh -c 'echo; echo one >&2; echo two >&2; exit 1'", "C compiler failed: one"),  # its first line, one line
+])
+def test_a_compiler_that_fails_says_how(cc, said, cache, monkeypatch, capsys):
+    monkeypatch.setenv("CC", cc)
+    assert main(["simulate", "--t-end", "0.01"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err == f"ehspcs-gen: error: {said}\n"
+
+
 def test_no_compiler_is_one_line_and_cc_may_carry_arguments(cache, monkeypatch, capsys, tmp_path):
     system = compile_text(RLC)
-    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    with pytest.raises(CompilerNotFound, match="^needs a C compiler: install gcc or set CC$"):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))  # CC is set: the message names its value
+    with pytest.raises(CompilerNotFound) as raised:
+        build_library(system)
+    assert str(raised.value) == f"CC={tmp_path / 'no-such-cc'}: not found; install gcc or set CC to a C compiler"
+    monkeypatch.setenv("CC", "no-such-cc -O2")
+    with pytest.raises(CompilerNotFound, match="^CC='no-such-cc -O2': no-such-cc not found; install gcc or set CC to a C compiler$"):
+        build_library(system)
+    monkeypatch.setenv("CC", str(tmp_path))
+    with pytest.raises(CompilerNotFound, match=": not an executable file; install gcc"):
         build_library(system)
     monkeypatch.delenv("CC")
     monkeypatch.setenv("PATH", str(tmp_path))  # no cc anywhere

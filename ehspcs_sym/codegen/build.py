@@ -70,16 +70,33 @@ def compiler() -> list[str]:
     Raises
     ------
     CompilerNotFound
-        When the command is not an executable on PATH.
+        When the command is not an executable on PATH (the message names ``$CC`` when it is set).
     """
-    text = os.environ.get("CC", "").strip() or "cc"
+    given = os.environ.get("CC", "").strip()
+    text = given or "cc"
     try:
         command = shlex.split(text)
     except ValueError as exc:
         raise CompilerNotFound(f"CC={text!r} cannot be split as a shell would: {exc}") from None
     if not command or shutil.which(command[0]) is None:
-        raise CompilerNotFound("needs a C compiler: install gcc or set CC")
+        if not given:
+            raise CompilerNotFound("needs a C compiler: install gcc or set CC")
+        missing = "" if command == [given] else f" {command[0] if command else 'nothing'}"
+        why = "not an executable file" if command and os.sep in command[0] and os.path.exists(command[0]) else "not found"
+        raise CompilerNotFound(f"{_named(given)}:{missing} {why}; install gcc or set CC to a C compiler")
     return command
+
+
+def _named(given: str) -> str:
+    """``CC=<value>`` as a shell would write it, shortened to a line (``$CC`` as the user set it)."""
+    text = shlex.quote(given)
+    return f"CC={text if len(text) <= 120 else text[:117] + '...'}"
+
+
+def _compiler_name(command: list[str]) -> str:
+    """The compiler as the user chose it: ``CC=<value>`` when ``$CC`` is set, else its command (``cc``)."""
+    given = os.environ.get("CC", "").strip()
+    return _named(given) if given else command[0]
 
 
 def compiler_identity(command: list[str]) -> str:
@@ -184,15 +201,22 @@ def _run_compiler(command: list[str]) -> subprocess.CompletedProcess:
     try:
         return subprocess.run(command, capture_output=True, text=True)
     except OSError as exc:
-        raise CompilerNotFound(f"needs a C compiler: install gcc or set CC ({command[0]}: {exc.strerror or exc})") from None
+        raise CompilerNotFound(f"{_compiler_name(command)}: cannot run {command[0]} ({exc.strerror or exc}); "
+                               f"install gcc or set CC to a C compiler") from None
 
 
 def _compiler_succeeded(result: subprocess.CompletedProcess, scratch: str) -> None:
-    """Raise with the compiler's first error line (file names relative to the scratch folder)."""
+    """Raise with the compiler's first error line (file names relative to the scratch folder), or, when it
+    printed nothing, its exit code."""
     if result.returncode != 0:
-        stderr = result.stderr.replace(scratch + os.sep, "")
-        first = next((line for line in stderr.splitlines() if "error" in line), stderr.strip())
-        raise CodegenError(f"C compiler failed: {first[:300]}")
+        printed = [line.strip() for line in (result.stderr + "\n" + result.stdout).replace(scratch + os.sep, "").splitlines()]
+        printed = [line for line in printed if line]
+        first = next((line for line in printed if "error" in line), printed[0] if printed else None)
+        if first is not None:
+            raise CodegenError(f"C compiler failed: {first[:300]}")
+        code = result.returncode
+        ended = f"was killed by signal {-code}" if code < 0 else f"exited with code {code}"
+        raise CodegenError(f"C compiler failed: {_compiler_name(result.args)} {ended} and printed nothing")
 
 
 class CompiledModel:
