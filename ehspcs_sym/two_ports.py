@@ -150,12 +150,13 @@ def model_two_ports(path: str | Path | None, values: Mapping[str, float] | None 
     """
     from ehspcs_sym.model.checks import override_parameters
     from ehspcs_sym.model.format import model_source, parse_model
+    from ehspcs_sym.model.source import toml_text
 
     text, source = model_source(path)
     graph = parse_model(text, source=source)
     if values:
         graph = override_parameters(graph, values)
-    components = tomllib.loads(text).get("components") or {}
+    components = tomllib.loads(toml_text(text)).get("components") or {}
     parameters = {p.name: make_symbol(p.name) for p in graph.parameters}
     numbers = {make_symbol(n): sympy.Float(v) for n, v in graph.parameter_values.items()}
     forms = paper_two_ports()

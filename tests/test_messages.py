@@ -209,3 +209,44 @@ def test_a_zero_is_written_without_a_sign_in_json(capsys):
     assert main(["inspect", "--json"]) == 0
     text = capsys.readouterr().out
     assert "-0.0," not in text and "-0.0\n" not in text and '"P2"' in text
+
+
+def test_a_model_saved_with_a_byte_order_mark_reads_as_without_and_hashes_its_bytes(tmp_path, capsys):
+    """A UTF-8 BOM (as editors on Windows write it) is accepted: the same graph and the same inspect output, while the
+    content hash (which keys the generated code) stays the file's bytes, so the two files are two inputs."""
+    import hashlib
+    from dataclasses import replace
+
+    from ehspcs_sym.codegen.digest import unchanged_output
+    from ehspcs_sym.model.format import load_model
+    from ehspcs_sym.two_ports import model_two_ports
+
+    plain, marked = tmp_path / "plain.toml", tmp_path / "marked.toml"
+    plain.write_text(BUILTIN, encoding="utf-8")
+    marked.write_bytes(b"\xef\xbb\xbf" + BUILTIN.encode("utf-8"))
+    with_mark, without = load_model(marked), load_model(plain)
+    assert replace(with_mark, source=without.source) == without  # the content hash is not compared
+    assert with_mark.content_hash == hashlib.sha256(marked.read_bytes()).hexdigest() != without.content_hash
+    assert len(model_two_ports(marked)) == len(model_two_ports(plain)) == 3
+    assert main(["inspect", str(plain)]) == 0
+    said = capsys.readouterr().out
+    assert main(["inspect", str(marked)]) == 0
+    assert capsys.readouterr().out == said.replace("plain.toml", "marked.toml")
+    out = tmp_path / "out"
+    assert main(["generate", str(marked), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert unchanged_output(marked, {}, None, out) == out and unchanged_output(plain, {}, None, out) is None
+    marked.write_bytes(b"\xef\xbb\xbf" + BUILTIN.replace('format = "', 'format = ', 1).encode("utf-8"))
+    assert "(at line" in _refusal(capsys, ["inspect", str(marked)])  # positions still those an editor shows
+
+
+@pytest.mark.parametrize("name, said", [
+    ("ehspcs_rgi", "(did you mean 'ehspcs_rig'?) (built-in: ehspcs, ehspcs_rig)"),
+    ("EHSPCS", "(did you mean 'ehspcs'?) (built-in: ehspcs, ehspcs_rig)"),
+    ("zzz", "no built-in model of that name (built-in: ehspcs, ehspcs_rig)"),
+])
+def test_an_unknown_built_in_model_name_gets_a_did_you_mean(name, said, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    line = _refusal(capsys, ["inspect", name])
+    assert line.startswith(f"ehspcs-gen: error: {name}: no such model file and no built-in model of that name")
+    assert line.endswith(said)

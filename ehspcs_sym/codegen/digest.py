@@ -202,7 +202,7 @@ def unchanged_output(model: str | os.PathLike | None, overrides: Mapping[str, fl
         if not stat.S_ISREG(status.st_mode) or status.st_size > MODEL_SIZE_LIMIT:
             return None
         data = path.read_bytes()
-        name = tomllib.loads(data.decode("utf-8")).get("name")
+        name = tomllib.loads(data.decode("utf-8").removeprefix("\ufeff")).get("name")  # as model.source.toml_text reads it
         digest = model_text_digest(data)
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return None

@@ -22,7 +22,7 @@ import sympy
 from ehspcs_sym.budget import bounded_cancel
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.components import ComponentLibrary, default_library
-from ehspcs_sym.errors import ModelError, Problems
+from ehspcs_sym.errors import ModelError, Problems, did_you_mean
 from ehspcs_sym.graph import (
     Bond,
     BondGraph,
@@ -44,7 +44,7 @@ from ehspcs_sym.model.checks import (
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
 from ehspcs_sym.model.products import symbol_product
 from ehspcs_sym.model.schema import schema_problems
-from ehspcs_sym.model.source import display_path, read_model_text, toml_float
+from ehspcs_sym.model.source import display_path, read_model_text, toml_float, toml_text
 from ehspcs_sym.units import parse_unit, parse_unit_text, range_problem
 
 FORMAT = "ehspcs-bondgraph/1"
@@ -74,7 +74,8 @@ def resolve_model(model: str | Path | None) -> Path:
     builtin = builtin_models()
     if str(model) in builtin:
         return builtin[str(model)]
-    raise ModelError(f"{model}: no such model file and no built-in model of that name (built-in: {', '.join(builtin)})")
+    raise ModelError(f"{model}: no such model file and no built-in model of that name{did_you_mean(str(model), builtin)} "
+                     f"(built-in: {', '.join(builtin)})")
 
 
 def load_model(path: str | Path | None = None) -> BondGraph:
@@ -124,7 +125,7 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
         reference the tests hold the shared path to).
     """
     try:
-        document = tomllib.loads(text, parse_float=toml_float)
+        document = tomllib.loads(toml_text(text), parse_float=toml_float)  # a leading BOM is accepted
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"{source}: TOML syntax: {exc}") from None
     problems = Problems(source)
@@ -135,7 +136,7 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
     problems.raise_if_any()
     refuse_oversized(document.get("elements"), source)
     graph = _Reader(document, source, share).read()
-    return replace(graph, content_hash=hashlib.sha256(text.encode("utf-8")).hexdigest())
+    return replace(graph, content_hash=hashlib.sha256(text.encode("utf-8")).hexdigest())  # the file's bytes, BOM and all
 
 
 def _bond_where(index: int, text: object) -> str:

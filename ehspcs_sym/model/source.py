@@ -70,6 +70,20 @@ def read_model_text(path: Path, source: str, noun: str = "model") -> str:
         raise ModelError(f"{source}: {noun} file is not UTF-8 text (byte {data[exc.start]:#04x} at offset {exc.start})") from None
 
 
+BYTE_ORDER_MARK = "\ufeff"
+"""U+FEFF, which editors on Windows write at the start of a UTF-8 file (TOML 1.0 does not allow it)."""
+
+
+def toml_text(text: str) -> str:
+    """The model text TOML reads: ``text`` without a leading UTF-8 byte-order mark.
+
+    Only the parser's view drops it: the model's content hash stays that of
+    the file's bytes, the mark included (:func:`~ehspcs_sym.model.format.parse_model`).
+    Positions in TOML's messages are then those an editor shows, which hides the mark.
+    """
+    return text[1:] if text.startswith(BYTE_ORDER_MARK) else text
+
+
 def _check_regular(info: os.stat_result, source: str, noun: str = "model") -> None:
     """Refuse anything but a regular file of bounded size, before reading it."""
     mode = info.st_mode
