@@ -6,8 +6,11 @@ positions (the states whose derivative is the piston velocity itself), with
 the positions held where they are.  One drive limit closes the system:
 
 * the voltage limit, ``U = u_max``;
-* the current limit, ``i = i_max`` (the model parameter ``i_max``, if it has one);
+* the current limit, ``i = i_max`` (the model parameter ``i_max`` and an output ``i``);
 * the speed limit, ``omega = omega_max`` (the parameter ``omega_max`` and an output ``omega``).
+
+A declared limit whose output is missing is refused (one line, as ``simulate``
+refuses it: :func:`~ehspcs_sym.drive_limits.require_limit_outputs`), never dropped.
 
 For a hold the load is the unknown (``max_hold_force_N``); along the
 envelope the load is given and the speed is the unknown.  At each point the
@@ -29,6 +32,7 @@ import numpy as np
 import sympy
 
 from ehspcs_sym.analysis.sympy_rules import sympy_diff, sympy_jacobian
+from ehspcs_sym.drive_limits import require_limit_outputs
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
@@ -220,12 +224,15 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
     ------
     CapabilityError
         When the model lacks U, F or v, or has no steady state at a limit.
+    EhspcsError
+        When the model declares ``i_max`` without an output ``i`` or ``omega_max`` without ``omega``.
     """
     if not (np.isfinite(u_max) and u_max > 0):
         raise EhspcsError(f"--u-max {u_max}: must be a positive voltage")
+    require_limit_outputs(system)  # a declared limit without its output would be dropped: optimistic numbers
     steady = _Steady(system, equations)
     values = system.graph.parameter_values
-    i_max, omega_max = values.get("i_max"), values.get("omega_max") if steady.has_omega else None
+    i_max, omega_max = values.get("i_max"), values.get("omega_max")
     n = steady.n
     iu, ifo = n + system.inputs.index("U"), n + system.inputs.index("F")
     k = len(steady.free)

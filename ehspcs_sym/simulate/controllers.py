@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ehspcs_sym.drive_limits import declared_limits, require_limit_outputs
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
 from ehspcs_sym.simulate.reduced import acceleration_observer, motor_current_model, reduced_model
@@ -111,15 +112,12 @@ def plant_indices(system: SymbolicSystem) -> tuple[int, int, int, int]:
 def _drive_limits(system: SymbolicSystem, numeric: NumericStateSpace, input_u: int, output_v: int, h: float) -> dict:
     """The current limit (parameter ``i_max``) and speed limit (``omega_max``), with the outputs ``i`` and ``omega``."""
     values, names = system.graph.parameter_values, system.output_names
-    wanted = [name for name in ("i_max", "omega_max") if name in values]
+    wanted = declared_limits(system)
     if not wanted:
         return {}
     if "i_max" not in values:
         raise EhspcsError(f"{system.graph.source}: the speed limit omega_max acts through the current limit: give i_max too")
-    missing = [name for name in ("i", "omega") if name not in names]
-    if missing:
-        raise EhspcsError(f"{system.graph.source}: the drive limits {', '.join(wanted)} need the measured outputs i "
-                          f"(motor current) and omega (motor speed); missing: {', '.join(missing)}")
+    require_limit_outputs(system, measured=("i", "omega"))  # the current model reads both, for either limit
     limits = {"output_i": names.index("i"), "output_omega": names.index("omega")}
     for name in wanted:
         if not (values[name] > 0 and math.isfinite(values[name])):
