@@ -1,7 +1,10 @@
 """Renderings of a derived system for people and for other tools.
 
 ``inspect_json`` follows the ``inspect --json`` contract; ``inspect_text`` is
-the readable default; ``inspect_latex`` prints the four matrices.
+the readable default; ``inspect_latex`` prints the four matrices.  Both
+``inspect_json`` and ``inspect_text`` give the constant terms ``c`` and ``d``
+(:mod:`ehspcs_sym.model_constants`) without which an affine model's matrices
+are not the model.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from typing import Any
 import sympy
 
 from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.model_constants import ModelConstants, model_constants
 from ehspcs_sym.statespace import MATRIX_NAMES, NumericStateSpace, SparseNumericStateSpace, StateSpace
 
 
@@ -73,8 +77,15 @@ def parameter_units(system: SymbolicSystem) -> dict[str, dict[str, Any]]:
     return result
 
 
-def inspect_json(system: SymbolicSystem, space: StateSpace, numeric: NumericStateSpace | SparseNumericStateSpace, sparse: bool = False) -> dict[str, Any]:
-    """The ``inspect --json`` object (see the README's contract)."""
+def inspect_json(system: SymbolicSystem, space: StateSpace, numeric: NumericStateSpace | SparseNumericStateSpace,
+                 sparse: bool = False, constants: ModelConstants | None = None) -> dict[str, Any]:
+    """The ``inspect --json`` object (see the README's contract and ``docs/outputs.md``).
+
+    ``constants`` are ``c`` and ``d`` (:func:`~ehspcs_sym.model_constants.model_constants` of ``system``
+    when not given; the exact linear path, whose class has none, gives :meth:`ModelConstants.none`).
+    """
+    constants = constants if constants is not None else model_constants(system, space)
+    rates, offsets = constants.numeric(system.graph.parameter_values, system.graph.source)
     result: dict[str, Any] = {
         "model": system.graph.name,
         "states": [{"name": s.name, "element": s.element, "kind": s.kind} for s in system.states],
@@ -89,6 +100,11 @@ def inspect_json(system: SymbolicSystem, space: StateSpace, numeric: NumericStat
         result[name] = _numeric_matrix(space, numeric, name, sparse)
     texts: dict = {}
     result["symbolic"] = {name: _symbolic_matrix(space, name, sparse, texts) for name in MATRIX_NAMES}
+    # dx/dt = A x + B u + c, y = C x + D u + d: without c and d an affine model loses its constant sources and offsets
+    result["affine"] = constants.affine
+    result["c"], result["d"] = rates, offsets
+    result["symbolic_constants"] = {"c": [_printed(t, texts) for t in constants.rates],
+                                    "d": [_printed(t, texts) for t in constants.outputs]}
     result["merged"] = [
         {
             "element": m.element,
@@ -137,6 +153,14 @@ def inspect_text(system: SymbolicSystem, space: StateSpace, numeric: NumericStat
         array = getattr(numeric, name)
         for (r, c), entry in sorted(space.entries[name].items()):
             lines.append(f"  {name}[{rows[name][r]}, {cols[name][c]}] = {_printed(entry, texts)} = {array[r, c] + 0.0:.6g}")  # + 0.0: -0.0 is printed 0
+    constants = model_constants(system, space)
+    if constants.affine:
+        lines += ["", "constant terms (dx/dt = A x + B u + c, y = C x + D u + d), non-zero entries:"]
+        values = constants.numeric(graph.parameter_values, graph.source)
+        for label, names, terms, numbers in (("c", space.states, constants.rates, values[0]),
+                                             ("d", space.outputs, constants.outputs, values[1])):
+            lines += [f"  {label}[{names[k]}] = {_printed(term, texts)} = {numbers[k]:.6g}"
+                      for k, term in enumerate(terms) if term != 0]
     return "\n".join(lines) + "\n"
 
 

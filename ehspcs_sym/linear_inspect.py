@@ -114,7 +114,11 @@ def linear_inspect_output(graph: BondGraph, options: Mapping) -> CommandOutput |
         from ehspcs_sym.display import inspect_json
         from ehspcs_sym.files import json_text
 
-        text, replaced = json_text(inspect_json(linear_summary(graph, exact), space, numeric, sparse=options["sparse"]))
+        from ehspcs_sym.model_constants import ModelConstants
+
+        constants = ModelConstants.none(space)  # every source an input, every output linear: no constant terms
+        text, replaced = json_text(inspect_json(linear_summary(graph, exact), space, numeric, sparse=options["sparse"],
+                                                constants=constants))
         return CommandOutput(text, tuple(f"ehspcs-gen: warning: {warning}\n" for warning in replaced))
     from ehspcs_sym.display import inspect_latex
 
