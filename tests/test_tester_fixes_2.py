@@ -13,6 +13,7 @@ D. ``-v`` after the subcommand; a null efficiency says why; a chirp from 0 Hz.
 
 from __future__ import annotations
 
+import re
 import textwrap
 from pathlib import Path
 
@@ -139,6 +140,18 @@ def test_a_true_identity_sympy_cannot_simplify_is_checked_numerically_not_shown_
     assert line.endswith("is not shown 0 symbolically; holds numerically at 200 points to 1e-12 "
                          "(random states and inputs, parameters of the signs of their values)"), line
     assert "Piecewise" not in line and "simplifies to" not in line
+
+
+def test_the_identity_says_how_many_of_its_random_points_it_checked(capsys, tmp_path):
+    """A damper with a square root of its flow (not real below f = -1): of the 200 random points only those where
+    the residual is real are checked, and the line says how many (it said "at 148 points", the README "200")."""
+    root = SAT_SPRING.replace('d = { kind = "R", value = "c" }', 'd = { kind = "R", effort = "c*f(d) + c*(sqrt(1 + f(d)) - 1)" }')
+    assert root != SAT_SPRING
+    line = _identity_line(capsys, tmp_path, root)
+    found = re.search(r"holds numerically at (\d+) of 200 random points \(not a real number at the other (\d+)\) to 1e-12 ", line)
+    assert found and 0 < int(found[1]) < 200 and int(found[1]) + int(found[2]) == 200, line
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    assert "holds numerically at 200 points to 1e-12" in readme and " of 200 random\npoints (not a real number at the other " in readme
 
 
 def test_an_energy_that_is_not_the_laws_integral_at_set_values_is_refused_before_the_identity(capsys, tmp_path):

@@ -17,8 +17,10 @@ was shown:
    their values scaled by random factors of 1/10 to 10 (so of the sign of their
    values).  ``|r|`` is compared with the size of the powers it balances, the
    sum of the magnitudes of its terms.  The verdict says that the identity
-   was not shown, and either holds at N points to 1e-12 or fails at a point
-   it names.
+   was not shown, and either holds at the N points where ``r`` is real to
+   1e-12 (all :data:`RANDOM_POINTS`, or "N of 200 random points (not a real
+   number at the other 200 - N)": a square root of a flow of random sign) or
+   fails at a point it names.
 """
 
 from __future__ import annotations
@@ -48,8 +50,8 @@ class IdentityVerdict:
 
     ``residual`` is the simplified ``r``; ``shown`` says it is exactly 0, ``signs`` lists the sign
     assumptions the proof needed (``("x0 > 0",)``), ``points`` how many random points evaluated to a
-    real number, ``failure`` the first point where ``|r|`` exceeds the tolerance (names to values) and
-    ``relative`` its ``|r|`` over the powers' size there.
+    real number (of the ``tried`` drawn), ``failure`` the first point where ``|r|`` exceeds the tolerance
+    (names to values) and ``relative`` its ``|r|`` over the powers' size there.
     """
 
     residual: sympy.Expr
@@ -58,6 +60,7 @@ class IdentityVerdict:
     points: int = 0
     failure: tuple[tuple[str, float], ...] = ()
     relative: float = 0.0
+    tried: int = RANDOM_POINTS
 
     def text(self) -> str:
         """One line, after ``dH/dt - (P_supplied - P_absorbed - P_dissipated)``."""
@@ -68,9 +71,11 @@ class IdentityVerdict:
             return (f"FAILS at {where}: |residual| is {self.relative:.3g} of the powers' size (tolerance "
                     f"{RELATIVE_TOLERANCE:g}); the residual simplifies to {self.residual}")
         if self.points == 0:
-            return (f"is not shown 0 symbolically, and is not real at any of {RANDOM_POINTS} random points, so it "
+            return (f"is not shown 0 symbolically, and is not real at any of {self.tried} random points, so it "
                     f"is not checked; the residual simplifies to {self.residual}")
-        return (f"is not shown 0 symbolically; holds numerically at {self.points} points to {RELATIVE_TOLERANCE:g} "
+        where = (f"{self.points} points" if self.points == self.tried else  # the others are not real: say so
+                 f"{self.points} of {self.tried} random points (not a real number at the other {self.tried - self.points})")
+        return (f"is not shown 0 symbolically; holds numerically at {where} to {RELATIVE_TOLERANCE:g} "
                 f"(random states and inputs, parameters of the signs of their values)")
 
 
@@ -127,8 +132,8 @@ def _numerical_verdict(simplified: sympy.Expr, terms: list[sympy.Expr], values, 
             parts = [mpmath.re(p) for p in parts]
             size, total = sum(abs(p) for p in parts), abs(sum(parts))
             if total > RELATIVE_TOLERANCE * size:
-                return IdentityVerdict(simplified, False, (), real, tuple(point.items()), float(total / size))
-    return IdentityVerdict(simplified, False, (), real)
+                return IdentityVerdict(simplified, False, (), real, tuple(point.items()), float(total / size), points)
+    return IdentityVerdict(simplified, False, (), real, tried=points)
 
 
 def _random_value(name: str, values, random: np.random.Generator) -> float:
