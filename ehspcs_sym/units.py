@@ -264,8 +264,31 @@ def resolve_name(name: str) -> BaseUnit | None:
     return BaseUnit(SI_PREFIXES[prefix] * base.factor, base.dimension, base.si)
 
 
+_SUPERSCRIPTS = str.maketrans("\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079\u207b\u207a", "0123456789-+")
+_SUPERSCRIPT_EXPONENT = re.compile("[\u207b\u207a]?[\u2070\u00b9\u00b2\u00b3\u2074-\u2079]+")
+"""A Unicode superscript exponent (``²``, ``³``, ``⁻¹``): not in the grammar, which writes ``^2``."""
+
+
+def ascii_exponents(text: str) -> str:
+    """``text`` with each superscript exponent written in the grammar's form: ``mm²`` -> ``mm^2``, ``s⁻¹`` -> ``s^-1``.
+
+    The grammar reads exponents after ``^`` or ``**`` only (one spelling for every
+    unit string, which the JSON, the FMU and the C comments repeat as written);
+    this is what its messages suggest for a superscript.
+    """
+    return _SUPERSCRIPT_EXPONENT.sub(lambda match: "^" + match.group().translate(_SUPERSCRIPTS), text)
+
+
 def _suggestion(name: str) -> str:
     """A 'did you mean' for an unknown unit name, or the list of known units."""
+    if (written := ascii_exponents(name)) != name:  # mm² is mm^2 (not mm, the nearest name)
+        base = _SUPERSCRIPT_EXPONENT.sub("", name)
+        if base and resolve_name(base) is not None:
+            return f"did you mean {written!r}? an exponent is written with '^'"
+        hint = _suggestion(base) if base else "a unit name comes first"
+        return f"{hint}{' ' if hint.endswith('?') else '; '}an exponent is written with '^'"
+    if (digits := re.fullmatch(r"(.*\D)(\d+)", name)) and resolve_name(digits[1]) is not None:  # mm2: mm^2
+        return f"did you mean {digits[1] + '^' + digits[2]!r}? an exponent is written with '^'"
     if name in _HINTS:
         return f"did you mean {_HINTS[name]!r}?"
     if name in _NOT_SI:
@@ -382,6 +405,9 @@ class _UnitParser:
             return UnitSyntaxError(f"{token!r} is not allowed: a unit is a product of powers of units, e.g. 'N*m/s^2'")
         if kind == "name":
             return UnitSyntaxError(f"cannot parse: {token!r} follows without an operator (write '*' between units)")
+        if (written := ascii_exponents(self.text)) != self.text:  # s⁻¹: the superscript minus is not a name
+            return UnitSyntaxError(f"cannot parse: unexpected {token!r} (did you mean {written!r}? an exponent is "
+                                   "written with '^')")
         return UnitSyntaxError(f"cannot parse: unexpected {token!r}")
 
     def product(self, depth: int) -> _Value:

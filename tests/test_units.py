@@ -128,6 +128,12 @@ def test_a_whole_unit_name_wins_over_a_prefix_split(text, meaning):
     ("Nm", "did you mean 'N*m'?"),
     ("Bar", "did you mean 'bar'?"),
     ("sec", "did you mean 's'?"),
+    ("mm\u00b2", "unknown name 'mm\u00b2' (did you mean 'mm^2'? an exponent is written with '^')"),  # was 'mm'
+    ("cm\u00b3/rev", "(did you mean 'cm^3'? an exponent"),
+    ("kg\u00b7m\u00b2", "unknown name 'm\u00b2' (did you mean 'm^2'?"),
+    ("N*m\u207b\u00b2", "unexpected '\u207b' (did you mean 'N*m^-2'?"),
+    ("mm2", "(did you mean 'mm^2'?"),  # not 'mm', the nearest name
+    ("xyz\u00b2", "an exponent is written with '^'"),  # no 'xyz^2': xyz is no unit
     ("ft", "not supported"),  # not a femtotonne: the tonne takes k, M, G only
     ("pt", "unknown name 'pt'"),
     ("mdeg", "unknown name 'mdeg'"),  # deg, rev, min, h take no prefix
