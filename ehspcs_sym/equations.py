@@ -22,7 +22,7 @@ The state equations of the paper's EHSPCS come out as its eq. (15).
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import sympy
@@ -552,7 +552,7 @@ def _merge_derivative_storages(causal: CausalGraph, states, rhs, efforts, flows)
     dependents, merges, eliminated = [], [], {}
     for name in causal.derivative_storages:
         element = graph.element[name]
-        coupling = _checked_coupling(causal, element, efforts, flows)
+        coupling = _checked_coupling(causal, element, efforts, flows, states)
         gradient = tuple((x, coupling.diff(x)) for x in state_symbols if coupling.has(x))
         dependents.append(_DerivativeStorage(_derivative_output(name), element.law.linear_value, gradient))
         eliminated[make_symbol(element.state)] = element.law.linear_value * coupling
@@ -578,19 +578,38 @@ def _derivative_value(storage: _DerivativeStorage, rates: Mapping[sympy.Symbol, 
     return bounded_cancel(storage.constant * sympy.Add(*(slope * rates[x] for x, slope in storage.gradient)))
 
 
-def _checked_coupling(causal: CausalGraph, element: Element, efforts, flows) -> sympy.Expr:
+def _checked_coupling(causal: CausalGraph, element: Element, efforts, flows, states: Sequence[State]) -> sympy.Expr:
     """The co-energy variable of a derivative storage, refused unless it can be merged."""
     graph, name = causal.graph, element.name
     (bond,) = graph.bonds_of[name]
     coupling = flows[bond.index] if element.kind is ElementKind.I else efforts[bond.index]
     where = f"{graph.source}: element {name!r} (derivative causality)"
     if element.law.linear_value is None:
-        raise CausalityError(f"{where}: a nonlinear storage cannot be merged; add a compliance or resistance")
+        raise CausalityError(f"{where}: {_unmergeable_hint(element, coupling, states)}")
     if coupling.free_symbols & {make_symbol(i.name) for i in graph.inputs}:
         raise CausalityError(f"{where}: its {'flow' if element.kind is ElementKind.I else 'effort'} follows an input, whose derivative is unknown")
     if any(coupling.has(_derivative_output(n)) for n in causal.derivative_storages):
         raise CausalityError(f"{where}: it is tied only to other derivative storages")
     return coupling
+
+
+def _unmergeable_hint(element: Element, coupling: sympy.Expr, states: Sequence[State]) -> str:
+    """Why a nonlinear storage in derivative causality is refused, and the element that frees it.
+
+    A C shares its effort with the storages it is tied to (a 0-junction: one
+    pressure); only a resistance between them (a 1-junction with an R, as a
+    ``hydraulic_line`` is) gives it an effort of its own: another compliance
+    on the node shares the same effort.  An I shares its flow (a 1-junction:
+    one speed); only a compliance between them (a 0-junction with a C, as a
+    ``compliant_shaft`` is) frees it, not another resistance on the junction.
+    """
+    others = [s.element or s.name for s in states if coupling.has(s.symbol)]
+    tied = f" with {', '.join(repr(o) for o in others)}" if others else ""
+    if element.kind is ElementKind.I:
+        return (f"a nonlinear storage cannot be merged: it shares its flow{tied}; put a compliance between them "
+                "(a 0-junction with a C, e.g. a compliant_shaft), not a resistance on the same junction")
+    return (f"a nonlinear storage cannot be merged: it shares its effort{tied}; put a resistance between them "
+            "(a 1-junction with an R, e.g. a hydraulic_line), not another compliance on the same node")
 
 
 def _tied_rates(graph: BondGraph, dependents, rhs_of) -> dict[sympy.Symbol, sympy.Expr]:
