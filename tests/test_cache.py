@@ -19,17 +19,22 @@ import pytest
 
 from ehspcs_sym.cli import main
 from ehspcs_sym.codegen.build import CompilerNotFound, build_library, compile_shared, library_key, library_stem
-from ehspcs_sym.codegen.cache import CacheError, cache_folder, cached_library
+from ehspcs_sym.codegen.cache import CacheError, cache_folder, cached_library, library_identity
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.statespace import linearise
 from tests.conftest import compile_text
 from tests.test_textbook import RLC
 
-ANSWER = {"answer.c": "int answer(void) { return 42; }\n"}
+KEY = hashlib.sha256(b"the answer library").hexdigest()
+ANSWER = {"answer.c": f'int answer(void) {{ return 42; }}\nconst char answer_library_key[] = "{library_identity(KEY)}";\n'}
 
 
 def _answer_build(scratch: Path) -> Path:
     return compile_shared(ANSWER, scratch / "libanswer.so")
+
+
+def _entry(stem: str) -> Path:
+    return cached_library(stem, KEY, _answer_build)
 
 
 def _plant(path: Path, marker: Path) -> bytes:
@@ -56,18 +61,22 @@ def _record(folder: Path, stem: str) -> str:
     return (folder / f"{stem}.sha256").read_text().strip()
 
 
+def _expected_record(library: bytes, key: str = KEY) -> str:
+    return f"ehspcs-library-cache/2 key={key} sha256={hashlib.sha256(library).hexdigest()}"
+
+
 def test_a_new_cache_is_private_and_every_entry_has_its_sha256(cache):
-    library = cached_library("libanswer-new", _answer_build)
+    library = _entry("libanswer-new")
     assert stat.S_IMODE(cache.stat().st_mode) == 0o700
     assert library == cache / "libanswer-new.so" and not library.is_symlink()
-    assert _record(cache, "libanswer-new") == hashlib.sha256(library.read_bytes()).hexdigest()
+    assert _record(cache, "libanswer-new") == _expected_record(library.read_bytes())
     assert ctypes.CDLL(str(library)).answer() == 42
     assert not list(cache.glob(".tmp-*"))
 
 
 def _refused_fragment(cache: Path, marker: Path) -> str:
     with pytest.raises(CacheError) as caught:
-        cached_library("libanswer-shared", _answer_build)
+        _entry("libanswer-shared")
     assert not marker.exists()
     message = caught.value.summary()
     assert "\n" not in message and message.startswith(f"EHSPCS_CACHE='{cache}'")
@@ -79,7 +88,7 @@ def test_a_folder_others_can_write_or_of_another_user_is_refused(cache, tmp_path
     marker = tmp_path / "marker"
     cache.mkdir(mode=0o700)
     planted = _plant(cache / "libanswer-shared.so", marker)
-    (cache / "libanswer-shared.sha256").write_text(hashlib.sha256(planted).hexdigest() + "\n")
+    (cache / "libanswer-shared.sha256").write_text(_expected_record(planted) + "\n")
     for mode in (0o777, 0o770, 0o702):
         os.chmod(cache, mode)
         assert f"bad permissions {mode:04o}" in _refused_fragment(cache, marker)
@@ -96,13 +105,13 @@ def test_a_planted_library_never_runs_and_is_rebuilt(cache, tmp_path):
     cache.mkdir(mode=0o700)
     stem = "libanswer-planted"
     _plant(cache / f"{stem}.so", marker)  # no record
-    library = cached_library(stem, _answer_build)
+    library = _entry(stem)
     assert not marker.exists()
     _plant(cache / f"{stem}.so", marker)
     (cache / f"{stem}.sha256").write_text("0" * 64 + "\n")  # a record that does not match
-    library = cached_library(stem, _answer_build)
+    library = _entry(stem)
     assert not marker.exists()
-    assert _record(cache, stem) == hashlib.sha256(library.read_bytes()).hexdigest()
+    assert _record(cache, stem) == _expected_record(library.read_bytes())
     assert ctypes.CDLL(str(library)).answer() == 42
     assert not marker.exists()
 
@@ -117,12 +126,12 @@ def _replace(path: Path, data: bytes) -> None:
 
 def test_a_truncated_or_empty_library_is_rebuilt(cache):
     stem = "libanswer-damaged"
-    good = cached_library(stem, _answer_build).read_bytes()
+    good = _entry(stem).read_bytes()
     for damaged in (good[: len(good) // 2], b"", good + b"\0"):
         _replace(cache / f"{stem}.so", damaged)
-        rebuilt = cached_library(stem, _answer_build)
+        rebuilt = _entry(stem)
         assert rebuilt.read_bytes() == good  # gcc is deterministic here; the record matches the new file
-        assert _record(cache, stem) == hashlib.sha256(good).hexdigest()
+        assert _record(cache, stem) == _expected_record(good)
 
 
 def test_links_in_the_cache_are_never_followed(cache, tmp_path):
@@ -132,29 +141,29 @@ def test_links_in_the_cache_are_never_followed(cache, tmp_path):
     victim = tmp_path / "victim"  # stands for a file of another user that a build must not overwrite
     victim.write_text("precious")
     planted = _plant(tmp_path / "elsewhere.so", marker)
-    (tmp_path / "elsewhere.sha256").write_text(hashlib.sha256(planted).hexdigest() + "\n")
+    (tmp_path / "elsewhere.sha256").write_text(_expected_record(planted) + "\n")
     (cache / f"{stem}.so").symlink_to(tmp_path / "elsewhere.so")  # a valid library with a valid record ...
     (cache / f"{stem}.sha256").symlink_to(tmp_path / "elsewhere.sha256")  # ... both behind links
-    library = cached_library(stem, _answer_build)
+    library = _entry(stem)
     assert not marker.exists() and not library.is_symlink()
     assert ctypes.CDLL(str(library)).answer() == 42 and not marker.exists()
     other = "libanswer-victim"
     (cache / f"{other}.so").symlink_to(victim)
     (cache / f"{other}.sha256").symlink_to(victim)
-    cached_library(other, _answer_build)
+    _entry(other)
     assert victim.read_text() == "precious"
     assert not (cache / f"{other}.so").is_symlink() and not (cache / f"{other}.sha256").is_symlink()
     (cache / ".lock").unlink()
     (cache / ".lock").symlink_to(victim)
     with pytest.raises(CacheError, match="lock file"):
-        cached_library("libanswer-after-lock", _answer_build)
+        _entry("libanswer-after-lock")
     assert victim.read_text() == "precious"
 
 
 def test_a_compiler_that_writes_nothing_leaves_no_entry(cache, monkeypatch):
     monkeypatch.setenv("CC", "true")
     with pytest.raises(CodegenError, match="exited 0 but wrote no library"):
-        cached_library("libanswer-nothing", _answer_build)
+        _entry("libanswer-nothing")
     assert sorted(p.name for p in cache.iterdir()) == [".lock"]
 
 

@@ -4,8 +4,11 @@ The shared library is built with the system C compiler (``$CC``, else
 ``cc``; ``CC`` may carry arguments, split as a shell would) into the
 compiled-library cache (``$EHSPCS_CACHE``, else ``~/.cache/ehspcs_sym``),
 whose trust rules are in :mod:`ehspcs_sym.codegen.cache`: a private folder,
-no links followed, every library checked against its SHA-256 before it is
-loaded.
+no links followed, every library checked against its SHA-256 and its key
+before it is loaded.  The key is compiled into the library
+(``const char <prefix>_library_key[]``, :func:`library_sources`) and read
+back after loading, before any call, so a library is used only for the model
+it was built for.
 
 Parameter values are run-time data: the cache key (:func:`library_key`)
 covers the model's structure (the bond graph with symbolic parameters, its
@@ -36,7 +39,7 @@ import numpy as np
 import sympy
 
 import ehspcs_sym
-from ehspcs_sym.codegen.cache import cached_library, cache_folder
+from ehspcs_sym.codegen.cache import cached_library, cache_folder, library_identity
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT, DERIVED_MEMBER
 from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
 from ehspcs_sym.codegen.digest import generator_digest
@@ -205,14 +208,19 @@ class CompiledModel:
     used.
     """
 
-    def __init__(self, system: SymbolicSystem, library: Path, prefix: str):
+    def __init__(self, system: SymbolicSystem, library: Path, prefix: str, key: str | None = None):
+        """``key``: the cache key the library was built for (:func:`library_key`); given, the library's
+        ``<prefix>_library_key`` must name it, checked before any call."""
         self.system = system
         self.prefix = prefix
         self.path = library
+        self.key = key
         try:
             self._lib = ctypes.CDLL(str(library))
         except OSError as exc:
             raise CodegenError(f"{library}: cannot load the compiled library: {exc}") from None
+        if key is not None:
+            self._check_key(key)
         names = list(system.parameters) or ["unused_"]
         size = self._call("params_size", [], ctypes.c_size_t)()
         derived = size // ctypes.sizeof(ctypes.c_double) - len(names)
@@ -246,6 +254,17 @@ class CompiledModel:
                       for name in ("bond_effort", "bond_flow", "dissipation", "balance_powers")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
         self._loop_binding = None  # ctypes types and entry points of the closed loop, built on first use
+
+    def _check_key(self, key: str) -> None:
+        """Refuse a loaded library whose compiled-in key is not ``key`` (it was built for another model)."""
+        expected = (library_identity(key) + "\0").encode()
+        try:
+            found = (ctypes.c_char * len(expected)).in_dll(self._lib, f"{self.prefix}_{KEY_SYMBOL}").raw
+        except ValueError:  # no such symbol
+            found = b""
+        if found != expected:
+            raise CodegenError(f"{self.path}: the library was built for another model (its compiled-in key is not "
+                               f"{key[:32]}); it is not used; run again to rebuild it")
 
     def _pattern(self, name: str, columns: int) -> tuple[np.ndarray, np.ndarray]:
         """``(colptr, rowind)`` of the static CSC pattern of ``jacobian_<name>``, read from the library."""
@@ -548,11 +567,21 @@ def _matrix(values, width: int, rows: int | None = None) -> np.ndarray:
     return array if width else np.zeros((array.shape[0], 1))
 
 
+KEY_SYMBOL = "library_key"
+"""``<prefix>_library_key``: the string constant of a cached library that names its key (``ehspcs-library-key/1:<key>``)."""
+
+
 def library_sources(system: SymbolicSystem, prefix: str, key: str) -> dict[str, str]:
-    """The C of the cached library: every parameter default zero, so no value is ever baked in."""
+    """The C of the cached library: every parameter default zero, so no value is ever baked in, and the unit
+    ``<prefix>_library_key.c`` defining ``const char <prefix>_library_key[]``, the text of
+    :func:`~ehspcs_sym.codegen.cache.library_identity` of ``key`` (the cache and :class:`CompiledModel` check it)."""
     zeros = {name: 0.0 for name in system.parameters}
     line = f"Compiled-library cache of ehspcs_sym {ehspcs_sym.__version__}; structure key {key}; parameter values are pushed at run time."
-    return render_library(system, CLibraryOptions(prefix, line, zeros))
+    sources = render_library(system, CLibraryOptions(prefix, line, zeros))
+    name = f"{prefix}_{KEY_SYMBOL}"
+    sources[f"{name}.c"] = (f"/* The key this library was built for: the compiled-library cache loads it for that key only. */\n"
+                            f"extern const char {name}[];\nconst char {name}[] = \"{library_identity(key)}\";\n")
+    return sources
 
 
 def library_stem(prefix: str, key: str) -> str:
@@ -569,5 +598,5 @@ def build_library(system: SymbolicSystem, prefix: str | None = None) -> Compiled
     def build(scratch: Path) -> Path:
         return compile_shared(library_sources(system, prefix, key), scratch / f"lib{prefix}.so")
 
-    target = cached_library(library_stem(prefix, key), build)
-    return CompiledModel(system, target, prefix)
+    target = cached_library(library_stem(prefix, key), key, build)
+    return CompiledModel(system, target, prefix, key)

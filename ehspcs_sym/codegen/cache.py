@@ -4,15 +4,20 @@ The cache folder is ``$EHSPCS_CACHE`` (empty or unset: ``~/.cache/ehspcs_sym``;
 ``~`` expanded; a relative path refused).  Like ssh with its keys, the
 folder must belong to the user and be writable by nobody else; it is created
 with mode 0700.  Each entry is a library ``<stem>.so`` and its record
-``<stem>.sha256``, the SHA-256 of the bytes this tool compiled:
+``<stem>.sha256``, which names the entry's key and the SHA-256 of the bytes
+this tool compiled; the library itself carries its key (the text
+:func:`library_identity` gives, compiled in as a constant), so a library and
+record swapped or copied between entries, or a library copied with a record
+recomputed for it, is refused for any other key:
 
 - nothing in the folder is followed through a symbolic link (every open is
   ``O_NOFOLLOW``, relative to the opened folder);
 - a library is built in a private scratch folder, copied into a file created
   exclusively in the cache (``mkstemp``) and renamed into place, under a lock;
 - before every load the entry must be a regular file of the user, writable by
-  nobody else, non-empty, and hash to its record; anything else (no record,
-  a mismatch, a truncated or empty file, a link) is rebuilt, never loaded.
+  nobody else, non-empty, hash to its record, and both record and library must
+  name the key asked for; anything else (no record, a mismatch, another key, a
+  truncated or empty file, a link) is rebuilt, never loaded.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import os
+import re
 import stat
 from collections.abc import Callable
 from pathlib import Path
@@ -29,6 +35,9 @@ from ehspcs_sym.errors import EhspcsError
 VARIABLE = "EHSPCS_CACHE"
 _OPEN_FILE = os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC
 _LOCK_NAME = ".lock"
+RECORD_FORMAT = "ehspcs-library-cache/2"
+IDENTITY_TAG = "ehspcs-library-key/1:"
+_KEY = re.compile(r"[0-9a-f]{64}")
 
 
 class CacheError(EhspcsError):
@@ -128,15 +137,39 @@ def _read_private(folder_fd: int, name: str) -> bytes | None:
         os.close(fd)
 
 
-def verified(folder: Path, stem: str) -> Path | None:
-    """The path of ``<stem>.so`` if it hashes to its record ``<stem>.sha256``; None otherwise (rebuild it)."""
+def library_identity(key: str) -> str:
+    """The text a library built for ``key`` must carry in its bytes, NUL-terminated (a C string constant).
+
+    Raises
+    ------
+    ValueError
+        For a key that is not 64 lower-case hexadecimal digits (a SHA-256).
+    """
+    if not _KEY.fullmatch(key):
+        raise ValueError(f"a cache key is a SHA-256 in hexadecimal, not {key!r}")
+    return IDENTITY_TAG + key
+
+
+def _carries(library: bytes, key: str) -> bool:
+    return (library_identity(key) + "\0").encode() in library
+
+
+def _record(key: str, library: bytes) -> bytes:
+    """The record of an entry: its format, its key and the SHA-256 of its library."""
+    return f"{RECORD_FORMAT} key={key} sha256={_sha256(library)}\n".encode()
+
+
+def verified(folder: Path, stem: str, key: str) -> Path | None:
+    """The path of ``<stem>.so`` if its record ``<stem>.sha256`` names ``key`` and the library's SHA-256, and the
+    library carries ``key`` (:func:`library_identity`); None otherwise (rebuild it)."""
+    library_identity(key)  # a bad key is refused before anything is read
     folder_fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
     try:
         record = _read_private(folder_fd, f"{stem}.sha256")
         library = _read_private(folder_fd, f"{stem}.so")
     finally:
         os.close(folder_fd)
-    if record is None or library is None or record.strip().decode("ascii", "replace") != _sha256(library):
+    if record is None or library is None or record != _record(key, library) or not _carries(library, key):
         return None
     return folder / f"{stem}.so"
 
@@ -157,16 +190,19 @@ def _install(folder: Path, name: str, data: bytes) -> None:
         raise
 
 
-def cached_library(stem: str, build: Callable[[Path], Path]) -> Path:
-    """The verified library ``<stem>.so`` of the cache, built with ``build(scratch_folder) -> library`` if needed.
+def cached_library(stem: str, key: str, build: Callable[[Path], Path]) -> Path:
+    """The verified library ``<stem>.so`` of ``key``, built with ``build(scratch_folder) -> library`` if needed.
+
+    ``build`` must compile the text of :func:`library_identity` of ``key`` into the library as a string
+    constant: an entry is used only for the key its record and its own bytes name.
 
     Raises
     ------
     CacheError
-        If the folder cannot be trusted, or the build gives no library.
+        If the folder cannot be trusted, or the build gives no library or one that does not carry ``key``.
     """
     folder = cache_folder()
-    found = verified(folder, stem)
+    found = verified(folder, stem, key)
     if found is not None:
         return found
     where = _where(folder, bool(os.environ.get(VARIABLE, "").strip()))
@@ -176,7 +212,7 @@ def cached_library(stem: str, build: Callable[[Path], Path]) -> Path:
         raise CacheError(f"{where}: cannot open its lock file {_LOCK_NAME}: {exc.strerror or exc}") from None
     try:
         fcntl.flock(lock_fd, fcntl.LOCK_EX)
-        found = verified(folder, stem)  # another process may have built it meanwhile
+        found = verified(folder, stem, key)  # another process may have built it meanwhile
         if found is not None:
             return found
         import tempfile
@@ -186,14 +222,16 @@ def cached_library(stem: str, build: Callable[[Path], Path]) -> Path:
             data = built.read_bytes() if built.is_file() and not built.is_symlink() else b""
         if not data:
             raise CacheError(f"the C compiler exited 0 but wrote no library for {stem}; nothing was cached")
+        if not _carries(data, key):
+            raise CacheError(f"the library built for {stem} does not carry its key; nothing was cached")
         try:
             _install(folder, f"{stem}.so", data)
-            _install(folder, f"{stem}.sha256", (_sha256(data) + "\n").encode())
+            _install(folder, f"{stem}.sha256", _record(key, data))
         except OSError as exc:
             raise CacheError(f"{where}: cannot write: {exc.strerror or exc}") from None
     finally:
         os.close(lock_fd)
-    found = verified(folder, stem)
+    found = verified(folder, stem, key)
     if found is None:
         raise CacheError(f"{folder}: the library {stem}.so changed while it was installed; run again")
     return found

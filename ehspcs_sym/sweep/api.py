@@ -106,7 +106,7 @@ def _library(system):
 
     compiled = build_library(system)
     data = compiled.path.read_bytes()
-    return CompiledLibrary(hashlib.sha256(data).hexdigest(), compiled.prefix, platform_tag(), data)
+    return CompiledLibrary(hashlib.sha256(data).hexdigest(), compiled.prefix, platform_tag(), data, compiled.key)
 
 
 def _frame(tables: Sequence[dict], columns: Sequence[str], names: Sequence[str]):

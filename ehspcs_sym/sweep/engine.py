@@ -57,6 +57,8 @@ class CompiledLibrary:
     prefix: str
     platform: str
     data: bytes
+    key: str | None = None
+    """The cache key it was built for (its compiled-in ``<prefix>_library_key``, checked on loading)."""
 
 
 @dataclass(frozen=True)
@@ -122,7 +124,7 @@ class ModelPlugin(WorkerPlugin):
             staged = target.with_name(f".{target.name}.{os.getpid()}")
             staged.write_bytes(self.library.data)
             os.replace(staged, target)
-        return prepare(system, Plant(linearise(system), CompiledModel(system, target, self.library.prefix)))
+        return prepare(system, Plant(linearise(system), CompiledModel(system, target, self.library.prefix, self.library.key)))
 
 
 def plugin_key(spec: ModelSpec, library: CompiledLibrary) -> str:
