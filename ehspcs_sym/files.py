@@ -9,10 +9,12 @@ Public API (use nothing else to write output):
     A character device or FIFO (``/dev/stdout``, ``/dev/null``, a named pipe)
     is written through, never renamed over; ``-``, ``/dev/stdout``,
     ``/dev/stderr`` and ``/dev/fd/N`` write to the process's own descriptor.
-    A symlink to a file writes the file it names (the link stays).  Refused in
-    one line (:class:`~ehspcs_sym.errors.OutputError`): a dangling symlink, a
-    directory, a path with a trailing slash, a parent that is a file.  Missing
-    parent folders are created (``make_parents=False`` refuses them instead).
+    A symlink to a device or FIFO writes through it.  Refused in one line
+    (:class:`~ehspcs_sym.errors.OutputError`): a symlink to a file (the file it
+    names may be anyone's, anywhere: name the file itself to replace it), a
+    dangling symlink, a directory, a path with a trailing slash, a parent that
+    is a file.  Missing parent folders are created (``make_parents=False``
+    refuses them instead).
 
 ``write_files([(path, content), ...]) -> list[Path]``
     The several outputs of one command, all or none: every target checked
@@ -307,7 +309,7 @@ def check_output(path: str | os.PathLike, *, make_parents: bool = True) -> Path:
     """Check an output path before the work that fills it (and create its missing parent folders).
 
     Refuses what :func:`write_file` refuses, in one line; returns the path
-    that will be written (a symlink's file).  Whether the folder can be written
+    that will be written (a symlink's device or FIFO).  Whether the folder can be written
     is known only when the file is: use :func:`write_files` for all or none.
     """
     text = os.fspath(path)
@@ -340,6 +342,9 @@ def _checked_target(text: str, make_parents: bool) -> tuple[Path, os.stat_result
     if target.is_symlink():
         if not target.exists():
             raise OutputError(f"{target}: cannot write: a dangling symlink (to {os.readlink(target)})")
+        if target.is_file():  # the file a link names is not the path the user gave: never replaced through it
+            raise OutputError(f"{target}: cannot write: a symbolic link (to {os.readlink(target)}); a file is never "
+                              "replaced through a link: give the file itself, or remove the link")
         target = Path(os.path.realpath(target))
     _check_parent(target, make_parents)
     try:

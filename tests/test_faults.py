@@ -163,11 +163,14 @@ def test_dangling_links_and_file_parents_are_refused(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dangling", "file", "gen"]
 
 
-def test_a_link_to_a_file_replaces_the_file_and_keeps_the_link(tmp_path):
+def test_a_link_to_a_file_is_refused_and_both_are_kept(tmp_path):
+    """The file a link names may be anyone's: never replaced through the link (tests/test_output_links.py: every writer)."""
     (tmp_path / "real.csv").write_text("old")
     (tmp_path / "link.csv").symlink_to("real.csv")
-    files.write_file(tmp_path / "link.csv", "new")
-    assert (tmp_path / "link.csv").is_symlink() and (tmp_path / "real.csv").read_text() == "new"
+    with pytest.raises(OutputError, match=r"link\.csv: cannot write: a symbolic link \(to real\.csv\)"):
+        files.write_file(tmp_path / "link.csv", "new")
+    assert (tmp_path / "link.csv").is_symlink() and (tmp_path / "real.csv").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.csv", "real.csv"]  # no temporary left
 
 
 def test_missing_parents_are_created_for_csv_and_plots(tmp_path):

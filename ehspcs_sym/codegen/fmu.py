@@ -28,7 +28,7 @@ from ehspcs_sym.codegen.runtime import RuntimeModule, render_runtime
 from ehspcs_sym.codegen.templates import render
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError, OutputError
-from ehspcs_sym.files import write_file
+from ehspcs_sym.files import check_output, write_file
 
 MAX_STEP = 1e-4
 """Largest internal step of Co-Simulation (the paper's controller sample time)."""
@@ -145,11 +145,14 @@ def build_fmu(system: SymbolicSystem, target: Path, options: FmuOptions) -> Path
 
     An existing ``target`` is replaced only if it is an FMU this tool made
     (its ``modelDescription.xml`` names ehspcs_sym as the generation tool);
-    a device or FIFO is written through.
+    a device or FIFO is written through.  A symbolic link to a file is
+    refused (as by every writer, :func:`ehspcs_sym.files.check_output`),
+    before anything is compiled.
     """
     files = render_fmu_sources(system, options)
     sources = {name: text for name, text in files.items() if name != "modelDescription.xml"}
     target = Path(target)
+    check_output(target)
     _refuse_foreign(target)
     with tempfile.TemporaryDirectory() as scratch:
         binary = compile_shared(sources, Path(scratch) / f"{options.prefix}.so", ("-I", str(fmi_headers())))
@@ -163,8 +166,9 @@ def build_fmu(system: SymbolicSystem, target: Path, options: FmuOptions) -> Path
 
 
 def _refuse_foreign(target: Path) -> None:
-    """Refuse to replace a regular file that is not an FMU made by ehspcs_sym (the FMU's ownership mark)."""
-    if target.is_symlink() or not target.is_file():
+    """Refuse to replace a regular file that is not an FMU made by ehspcs_sym (the FMU's ownership mark); a link is
+    judged by the file it names (and refused by the writer anyway)."""
+    if not target.is_file():
         return
     try:
         with zipfile.ZipFile(target) as archive:
