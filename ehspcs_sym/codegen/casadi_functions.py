@@ -27,10 +27,32 @@ _FUNCTIONS = {
     sympy.sign: casadi.sign,
     sympy.exp: casadi.exp,
     sympy.log: casadi.log,
-    sympy.tanh: casadi.tanh,
     sympy.sin: casadi.sin,
     sympy.cos: casadi.cos,
+    sympy.tan: casadi.tan,
+    sympy.asin: casadi.asin,
+    sympy.acos: casadi.acos,
     sympy.atan: casadi.atan,
+    sympy.sinh: casadi.sinh,
+    sympy.cosh: casadi.cosh,
+    sympy.tanh: casadi.tanh,
+    sympy.asinh: casadi.asinh,
+    sympy.acosh: casadi.acosh,
+    sympy.atanh: casadi.atanh,
+    sympy.erf: casadi.erf,
+    sympy.atan2: casadi.atan2,
+}
+"""sympy function -> CasADi: every function of :data:`ehspcs_sym.energy_law.PRINTABLE` (the ones an
+integrated energy may contain) and the laws' own; ``Min``, ``Max``, ``Piecewise`` and powers are walked
+in :func:`to_casadi`."""
+
+_RELATIONS = {
+    sympy.StrictLessThan: lambda a, b: a < b,
+    sympy.LessThan: lambda a, b: a <= b,
+    sympy.StrictGreaterThan: lambda a, b: a > b,
+    sympy.GreaterThan: lambda a, b: a >= b,
+    sympy.Equality: lambda a, b: a == b,
+    sympy.Unequality: lambda a, b: a != b,
 }
 
 
@@ -69,6 +91,23 @@ def to_casadi(expression: sympy.Expr, table: Mapping[sympy.Symbol, casadi.SX]) -
                 result = combine(result, walk(other))
         elif node.func in _FUNCTIONS:
             result = _FUNCTIONS[node.func](*(walk(a) for a in node.args))
+        elif isinstance(node, sympy.Piecewise):
+            result = casadi.SX(float("nan"))  # no branch holds: sympy's value is nan too
+            for value, condition in reversed(node.args):
+                result = walk(value) if condition == sympy.true else casadi.if_else(walk(condition), walk(value), result)
+        elif node.func in _RELATIONS:
+            result = _RELATIONS[node.func](walk(node.lhs), walk(node.rhs))
+        elif isinstance(node, (sympy.And, sympy.Or)):
+            combine = casadi.logic_and if isinstance(node, sympy.And) else casadi.logic_or
+            result = walk(node.args[0])
+            for other in node.args[1:]:
+                result = combine(result, walk(other))
+        elif isinstance(node, sympy.Not):
+            result = casadi.logic_not(walk(node.args[0]))
+        elif node is sympy.true or node is sympy.false:
+            result = casadi.SX(1.0 if node is sympy.true else 0.0)
+        elif node.has(sympy.I):
+            raise CodegenError(f"cannot translate {node} to CasADi: it is complex (holds sympy's I) and CasADi is real")
         else:
             raise CodegenError(f"cannot translate {node} to CasADi")
         memo[node] = result
@@ -77,10 +116,29 @@ def to_casadi(expression: sympy.Expr, table: Mapping[sympy.Symbol, casadi.SX]) -
     return walk(sympy.sympify(expression))
 
 
-def _vector(expressions: Sequence[sympy.Expr], table) -> casadi.SX:
+def _vector(expressions: Sequence[sympy.Expr], table, where: Sequence[str]) -> casadi.SX:
+    """The expressions as one CasADi column; a failed translation names its ``where`` (file and element)."""
     if not expressions:
         return casadi.SX(0, 1)
-    return casadi.vertcat(*(to_casadi(e, table) for e in expressions))
+    entries = []
+    for expression, place in zip(expressions, where, strict=True):
+        try:
+            entries.append(to_casadi(expression, table))
+        except CodegenError as exc:
+            raise CodegenError(f"{place}: {exc}") from None
+    return casadi.vertcat(*entries)
+
+
+def _places(system: SymbolicSystem) -> dict[str, list[str]]:
+    """What each entry of the translated vectors belongs to, for the one line of a failed translation."""
+    source = system.graph.source
+    bonds = [f"{source}: bond {b.index} ({b.tail} -> {b.head})" for b in system.graph.bonds]
+    return {
+        "rhs": [f"{source}: element {s.element or s.name!r} (equation of d{s.name}/dt)" for s in system.states],
+        "outputs": [f"{source}: output {name!r}" for name in system.output_names],
+        "bonds": bonds,
+        "storages": [f"{source}: element {name!r} (its stored energy)" for name in system.storages],
+    }
 
 
 def casadi_functions(system: SymbolicSystem, prefix: str) -> list[casadi.Function]:
@@ -96,20 +154,22 @@ def casadi_functions(system: SymbolicSystem, prefix: str) -> list[casadi.Functio
     table.update({make_symbol(n): u[i] for i, n in enumerate(system.inputs)})
     table.update({make_symbol(n): p[i] for i, n in enumerate(system.parameters)})
     bonds = system.graph.bonds
-    efforts = _vector(system.efforts, table)
-    flows = _vector(system.flows, table)
-    rhs = _vector(system.rhs, table)
+    places = _places(system)
+    efforts = _vector(system.efforts, table, places["bonds"])
+    flows = _vector(system.flows, table, places["bonds"])
+    rhs = _vector(system.rhs, table, places["rhs"])
+    storage_energy = _vector(system.stored_energy, table, places["storages"])  # first: names the element
     quantities = {
         "rhs": ([x, u, p], rhs, "dxdt"),
-        "outputs": ([x, u, p], _vector(system.outputs, table), "y"),
+        "outputs": ([x, u, p], _vector(system.outputs, table, places["outputs"]), "y"),
         "jacobian_x": ([x, u, p], casadi.jacobian(rhs, x), "J"),
         "jacobian_u": ([x, u, p], casadi.jacobian(rhs, u), "J"),
         "bond_effort": ([x, u, p], efforts, "effort"),
         "bond_flow": ([x, u, p], flows, "flow"),
         "bond_power": ([x, u, p], efforts * flows if bonds else casadi.SX(0, 1), "power"),
-        "storage_energy": ([x, p], _vector(system.stored_energy, table), "energy"),
+        "storage_energy": ([x, p], storage_energy, "energy"),
         "stored_energy": ([x, p], to_casadi(system.hamiltonian, table), "H"),
-        "dissipation": ([x, u, p], _vector(system.dissipation, table), "power"),
+        "dissipation": ([x, u, p], _vector(system.dissipation, table, [f"{system.graph.source}: element {r!r} (its dissipation)" for r in system.resistors]), "power"),
     }
     functions = []
     for name, (arguments, output, output_name) in quantities.items():
