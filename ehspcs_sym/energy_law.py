@@ -34,8 +34,19 @@ SAMPLE_STATES = (-2.3, -0.71, -0.013, 0.0097, 0.43, 1.9)
 """States at which a given energy's derivative is compared with the law, when sympy cannot decide."""
 
 
-def integrate_law(law: sympy.Expr, state: sympy.Symbol) -> sympy.Expr | None:
-    """``integral_0^state law ds`` within budget, or None when it is out of reach."""
+def integrate_law(law: sympy.Expr, state: sympy.Symbol, where: str = "law") -> sympy.Expr | None:
+    """``integral_0^state law ds`` within budget, or None when it is out of reach.
+
+    The result is real (:func:`real_energy`): sympy's antiderivatives may
+    hold ``log`` of a negative argument (``log(tanh(z)**2 - 1)`` for
+    ``tanh(z)**3``) and ``I*pi`` constants that are real only on paper.
+
+    Raises
+    ------
+    ModelError
+        When the integral is complex and no real form is found (``where``
+        names the element).
+    """
     if node_count(law, MAX_INTEGRAND_NODES) > MAX_INTEGRAND_NODES:
         return None
     from sympy.integrals.manualintegrate import manualintegrate  # imported here: a model of linear laws never
@@ -53,7 +64,64 @@ def integrate_law(law: sympy.Expr, state: sympy.Symbol) -> sympy.Expr | None:
     if antiderivative.has(sympy.Integral) or not _printable(antiderivative):
         return None
     energy = antiderivative.xreplace({dummy: state}) - antiderivative.xreplace({dummy: 0})
-    return bounded_cancel(energy) if energy.is_rational_function(state) else energy
+    energy = bounded_cancel(energy) if energy.is_rational_function(state) else energy
+    if energy.has(sympy.I):
+        real = real_energy(energy, state)
+        if real is None:
+            raise ModelError(
+                f"{where}: sympy's integral of its law is complex ({energy}) and no real form was found; "
+                f'give energy = "..." explicitly (a real function of {state} whose derivative is the law)'
+            )
+        energy = real
+    return energy
+
+
+_SIGN_PARAMETERS = (0.37, 1.0, 2.9, 41.0)
+"""Parameter values (each symbol but the state takes one, in turn) at which a logarithm's argument is sampled."""
+
+_SIGN_STATES = (-7.3, -1.9, -0.41, -0.013, 0.0071, 0.29, 1.3, 6.1)
+
+
+def real_energy(energy: sympy.Expr, state: sympy.Symbol) -> sympy.Expr | None:
+    """``energy`` without sympy's imaginary unit, or None when no real form is found.
+
+    Each ``log(a)`` whose argument is negative at every sampled state and
+    parameter value (and positive at none) is ``log(-a) + I*pi``; the energy
+    is then ``A + I*B`` and must have ``B = 0`` exactly (the constants of
+    ``F(x) - F(0)`` cancel), leaving the real ``A``, still 0 at a zero state.
+    """
+    flips = {}
+    for logarithm in energy.atoms(sympy.log):
+        (argument,) = logarithm.args
+        signs = _signs(argument, state)
+        if signs == {-1}:
+            flips[logarithm] = sympy.log(bounded_cancel(-argument)) + sympy.I * sympy.pi
+        elif -1 in signs:
+            return None
+    unit = sympy.Dummy("j")
+    candidate = sympy.expand_mul(energy.xreplace(flips)).xreplace({sympy.I: unit})
+    imaginary = sympy.diff(candidate, unit)
+    if imaginary.has(unit) or bounded_cancel(sympy.expand(imaginary)) != 0:
+        return None
+    real = candidate.xreplace({unit: sympy.Integer(0)})
+    return None if real.has(sympy.I) else real
+
+
+def _signs(argument: sympy.Expr, state: sympy.Symbol) -> set[int]:
+    """The signs ``argument`` takes at the sample points where it is real and finite (0 counts as +1)."""
+    others = sorted(argument.free_symbols - {state}, key=str)
+    function = sympy.lambdify([state, *others], argument, "mpmath")
+    signs = set()
+    for index, value in enumerate(_SIGN_PARAMETERS):
+        for sample in _SIGN_STATES:
+            parameters = [_SIGN_PARAMETERS[(index + k) % len(_SIGN_PARAMETERS)] for k in range(len(others))]
+            try:
+                number = complex(function(sample * value, *parameters))
+            except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+                continue
+            if number.imag == 0 and math.isfinite(number.real):
+                signs.add(-1 if number.real < 0 else 1)
+    return signs
 
 
 def _printable(expression: sympy.Expr) -> bool:

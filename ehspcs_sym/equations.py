@@ -254,7 +254,7 @@ def _stored_energy(causal: CausalGraph, element: Element, efforts, flows) -> sym
         return state**2 / (2 * constant)
     if element.law.energy is not None:  # stated in the model file, checked against the law by the reader
         return element.law.energy - element.law.energy.xreplace({state: 0})
-    energy = integrate_law(element.law.expression, state)
+    energy = integrate_law(element.law.expression, state, where)
     if energy is None:
         raise BudgetError(
             f"{where}: cannot integrate its law for the stored energy within the budget; "

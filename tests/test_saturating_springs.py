@@ -2,6 +2,9 @@
 
 a. Every function a derived energy can contain translates to CasADi (checked against sympy's value),
    and one that cannot names the model file and the element.
+b. The derived energy of ``k*x0*tanh(xs/x0)**3`` is real (sympy's has ``log(tanh**2 - 1) + I*pi``), 0 at 0,
+   with the law as its derivative; a complex integral without a real form is refused naming the element,
+   and sympy's ``I`` never reaches C or CasADi.
 """
 
 from __future__ import annotations
@@ -16,6 +19,10 @@ import sympy
 from ehspcs_sym.cli import main
 from ehspcs_sym.codegen import casadi_functions
 from ehspcs_sym.codegen.casadi_functions import to_casadi
+from ehspcs_sym.codegen.printer import CPrinter
+from ehspcs_sym.errors import CodegenError
+from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.pipeline import compile_model
 
 NLC = """\
 format = "ehspcs-bondgraph/1"
@@ -83,3 +90,51 @@ def test_an_untranslatable_function_names_the_file_and_the_element(tmp_path, cap
     assert main(["generate", str(_model(tmp_path)), "--out", str(tmp_path / "g")]) == 2
     message = capsys.readouterr().err.strip()
     assert "\n" not in message and "nlc.toml: element 'spring'" in message and "cosh" in message, message
+
+
+CUBE = "k*x0*tanh(xs/x0)**3"
+
+
+def test_the_derived_energy_of_a_tanh_cubed_spring_is_real_zero_at_zero_and_integrates_the_law(tmp_path):
+    system = compile_model(_model(tmp_path, CUBE))
+    energy = system.stored_energy[system.storages.index("spring")]
+    xs, k, x0 = (make_symbol(n) for n in ("xs", "k", "x0"))
+    assert not energy.has(sympy.I), energy
+    assert sympy.simplify(sympy.diff(energy, xs) - k * x0 * sympy.tanh(xs / x0) ** 3) == 0
+    assert energy.xreplace({xs: 0}) == 0
+    evaluate = sympy.lambdify([xs, k, x0], energy, "mpmath")
+    for state in (-0.7, -0.05, 1e-4, 0.03, 0.2, 1.5):
+        value = evaluate(state, 100.0, 0.1)
+        assert isinstance(value, float) or value.imag == 0
+        assert math.isfinite(float(value)) and float(value) > 0, (state, value)
+
+
+@pytest.mark.parametrize("command", [["generate", "--out", "g"], ["simulate", "--input", "F=1", "--t-end", "0.05"]])
+def test_a_tanh_cubed_spring_generates_and_simulates(tmp_path, capsys, monkeypatch, command):
+    monkeypatch.chdir(tmp_path)
+    path = _model(tmp_path, CUBE)
+    assert main([command[0], str(path), *command[1:]]) == 0, capsys.readouterr().err
+
+
+def test_a_complex_integral_without_a_real_form_is_refused_naming_the_element(tmp_path, capsys, monkeypatch):
+    from ehspcs_sym import energy_law
+
+    monkeypatch.setattr(energy_law, "real_energy", lambda energy, state: None)
+    assert main(["inspect", str(_model(tmp_path, CUBE))]) == 2
+    message = capsys.readouterr().err.strip()
+    assert "\n" not in message and "nlc.toml: element 'spring'" in message and "complex" in message, message
+    assert 'energy = "..."' in message
+
+
+def test_the_c_printer_refuses_a_complex_constant_in_one_line():
+    with pytest.raises(CodegenError) as caught:
+        CPrinter({X: "x[0]"}).expression(X + sympy.I * sympy.pi / 2)
+    assert "\n" not in str(caught.value) and "complex" in str(caught.value)
+    with pytest.raises(CodegenError) as caught:
+        CPrinter({X: "x[0]"}).block([("y", sympy.log(X) * (1 + sympy.I))])
+    assert "complex" in str(caught.value)
+
+
+def test_casadi_refuses_a_complex_constant_in_one_line():
+    with pytest.raises(CodegenError, match="complex"):
+        to_casadi(X + sympy.I, {X: casadi.SX.sym("x")})

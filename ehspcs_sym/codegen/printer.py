@@ -118,8 +118,22 @@ class CPrinter(C99CodePrinter):
     _print_Pi = _print_Exp1 = _print_EulerGamma = _print_GoldenRatio = _print_NumberSymbol
     _print_Catalan = _print_TribonacciConstant = _print_NumberSymbol
 
+    def _print_ImaginaryUnit(self, unit: sympy.Expr) -> str:
+        raise CodegenError("cannot print sympy's imaginary unit I as C: the generated C is real")
+
     def expression(self, expression: sympy.Expr) -> str:
-        """One expression as C source."""
+        """One expression as C source.
+
+        Raises
+        ------
+        CodegenError
+            For an expression C99 cannot print, or a complex one (sympy's
+            ``I``, which would reach the compiler as an undeclared name).
+        """
+        if expression.has(sympy.I):
+            text = str(expression)
+            text = text if len(text) <= 200 else f"{text[:200]}..."
+            raise CodegenError(f"cannot print {text} as C: it is complex (holds sympy's I) and the generated C is real")
         try:
             return self.doprint(expression)
         except PrintMethodNotImplementedError as exc:
