@@ -5,11 +5,14 @@ a. Every function a derived energy can contain translates to CasADi (checked aga
 b. The derived energy of ``k*x0*tanh(xs/x0)**3`` is real (sympy's has ``log(tanh**2 - 1) + I*pi``), 0 at 0,
    with the law as its derivative; a complex integral without a real form is refused naming the element,
    and sympy's ``I`` never reaches C or CasADi.
+c. The energy check does not lose to cancellation at small states (the exact energy of the tanh^3 law is
+   accepted) and prints numbers that differ when it refuses.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import casadi
@@ -138,3 +141,21 @@ def test_the_c_printer_refuses_a_complex_constant_in_one_line():
 def test_casadi_refuses_a_complex_constant_in_one_line():
     with pytest.raises(CodegenError, match="complex"):
         to_casadi(X + sympy.I, {X: casadi.SX.sym("x")})
+
+
+EXACT_CUBE_ENERGY = ', energy = "k*x0**2*(log((exp(xs/x0) + exp(-xs/x0))/2) - tanh(xs/x0)**2/2)"'
+
+
+def test_the_exact_energy_of_the_tanh_cubed_law_is_accepted(tmp_path, capsys):
+    assert main(["inspect", str(_model(tmp_path, CUBE, EXACT_CUBE_ENERGY))]) == 0, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("effort, energy", [
+    (CUBE, EXACT_CUBE_ENERGY.replace("**2/2)", "**2/2.000001)")),  # wrong by 1e-6 of a term: seen at small xs
+    ("k*xs", ', energy = "k*xs**2/2*(1 + 1e-8)"'),  # 1.00000001 against 1: equal at 6 digits
+])
+def test_a_wrong_energy_is_refused_with_two_numbers_that_differ(tmp_path, capsys, effort, energy):
+    assert main(["inspect", str(_model(tmp_path, effort, energy))]) == 2
+    message = capsys.readouterr().err.strip()
+    found = re.search(r"its derivative (\S+) differs from the law (\S+) at", message)
+    assert found and found.group(1) != found.group(2), message

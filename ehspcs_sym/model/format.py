@@ -546,9 +546,14 @@ def _linear_inverse(kind: ElementKind, name: str, output: LawOutput, expression:
 def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, values: Mapping) -> str | None:
     """Why a stated stored energy is not the integral of the storage's law, or None.
 
-    ``d energy / d state`` must equal the law.  Checked numerically (30 digits)
-    at the file's parameter values and at a perturbed set, for states from
-    1e-9 to 1e3 of both signs; points where either side is not real are skipped.
+    ``d energy / d state`` must equal the law to a relative 1e-9.  Checked
+    numerically at the file's parameter values and at a perturbed set, for
+    states from 1e-9 to 1e3 of both signs; points where either side is not
+    real are skipped.  Each side is evaluated at 30 digits and again at 60;
+    where the two disagree (cancellation: ``tanh(z) - tanh(z)*sech(z)**2`` is
+    ``tanh(z)**3``, 1e-16 of its terms at ``z = 1e-8``) the digits are doubled
+    until two evaluations agree (:func:`_settled`), so what is compared are
+    the sides' values, not their rounding errors.
     """
     if energy.free_symbols - set(values) - {state}:
         return "energy: may use only parameters and the element's own state"
@@ -556,22 +561,54 @@ def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, val
     used = sorted((derivative.free_symbols | law.free_symbols) - {state}, key=str)
     functions = [sympy.lambdify([state, *used], side, "mpmath") for side in (derivative, law)]
     checked = 0
-    with mpmath.workdps(30):
-        for scale in (1.0, 1.37):
-            at = [mpmath.mpf(values[symbol]) * mpmath.mpf(scale) for symbol in used]
-            for magnitude in (1e-9, 1e-6, 1e-4, 1e-3, 3e-2, 0.1, 1.0, 1e3):
-                for point in (magnitude, -magnitude):
-                    try:
-                        left, right = (function(mpmath.mpf(point), *at) for function in functions)
-                    except (ZeroDivisionError, ValueError, OverflowError):
-                        continue
-                    if not all(isinstance(side, mpmath.mpf) and mpmath.isfinite(side) and abs(side) < 1e100
-                               for side in (left, right)):
-                        continue  # outside the law's domain (an accumulator beyond its gas volume)
-                    checked += 1
-                    if abs(left - right) > 1e-9 * (abs(left) + abs(right)) + mpmath.mpf(1e-200):
-                        return (f"energy: its derivative {float(left):.6g} differs from the law {float(right):.6g} "
-                                f"at {state} = {point:g}")
+    for scale in (1.0, 1.37):
+        for magnitude in (1e-9, 1e-6, 1e-4, 1e-3, 3e-2, 0.1, 1.0, 1e3):
+            for point in (magnitude, -magnitude):
+                sides = [_settled(function, point, [values[symbol] * scale for symbol in used]) for function in functions]
+                if any(side is None for side in sides):
+                    continue  # outside the law's domain (an accumulator beyond its gas volume)
+                left, right = sides
+                checked += 1
+                if abs(left - right) > mpmath.mpf(1e-9) * (abs(left) + abs(right)) + mpmath.mpf(1e-200):
+                    shown = _distinct(left, right)
+                    return (f"energy: its derivative {shown[0]} differs from the law {shown[1]} "
+                            f"at {state} = {point:g}")
     if checked < 4:
         return "energy: could not be checked against the law (not real at the test points)"
     return None
+
+
+def _settled(function, point: float, arguments: list[float]) -> mpmath.mpf | None:
+    """``function(point, *arguments)`` to the digits at which it stops changing, or None where it is not real.
+
+    Evaluated at 30, 60, 120 and 240 digits: the first value that two
+    successive precisions agree on to 1e-20 relative is returned (the last
+    one if none settle); None where it is not a finite real below 1e100.
+    """
+    previous = None
+    for digits in (30, 60, 120, 240):
+        with mpmath.workdps(digits):
+            try:
+                value = function(mpmath.mpf(point), *(mpmath.mpf(a) for a in arguments))
+            except (ZeroDivisionError, ValueError, OverflowError):
+                return None
+            if not (isinstance(value, mpmath.mpf) and mpmath.isfinite(value) and abs(value) < 1e100):
+                return None
+            value = +value
+            if previous is not None and abs(value - previous) <= mpmath.mpf(1e-20) * abs(value):
+                return value
+            previous = value
+    return previous
+
+
+def _distinct(left: mpmath.mpf, right: mpmath.mpf) -> tuple[str, str]:
+    """The two numbers with the fewest significant digits (6 at least) that tell them apart."""
+    for digits in range(6, 18):
+        shown = f"{float(left):.{digits}g}", f"{float(right):.{digits}g}"
+        if shown[0] != shown[1]:
+            return shown
+    for digits in range(18, 31):  # closer than doubles tell apart
+        shown = mpmath.nstr(left, digits), mpmath.nstr(right, digits)
+        if shown[0] != shown[1]:
+            break
+    return shown
