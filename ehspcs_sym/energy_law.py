@@ -22,11 +22,12 @@ from ehspcs_sym.budget import MAX_INTEGRAND_NODES, BudgetError, bounded_cancel, 
 from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.derivatives import partial_derivative
+from ehspcs_sym.log_cosh import log_cosh, stable_logarithms
 
 PRINTABLE = (
     sympy.exp, sympy.log, sympy.sin, sympy.cos, sympy.tan, sympy.sinh, sympy.cosh, sympy.tanh, sympy.asin,
     sympy.acos, sympy.atan, sympy.asinh, sympy.acosh, sympy.atanh, sympy.Abs, sympy.sign, sympy.Min, sympy.Max,
-    sympy.Piecewise, sympy.erf,
+    sympy.Piecewise, sympy.erf, log_cosh,
 )
 """Functions an integrated energy may contain (the C printer has them all)."""
 
@@ -40,6 +41,9 @@ def integrate_law(law: sympy.Expr, state: sympy.Symbol, where: str = "law") -> s
     The result is real (:func:`real_energy`): sympy's antiderivatives may
     hold ``log`` of a negative argument (``log(tanh(z)**2 - 1)`` for
     ``tanh(z)**3``) and ``I*pi`` constants that are real only on paper.
+    ``log(cosh(z))`` and the logarithms of ``1 - tanh(z)**2``, ``1 - tanh(z)``
+    and ``1 + tanh(z)`` are written with :class:`~ehspcs_sym.log_cosh.log_cosh`,
+    which every backend evaluates without overflow at large ``|z|``.
 
     Raises
     ------
@@ -73,7 +77,7 @@ def integrate_law(law: sympy.Expr, state: sympy.Symbol, where: str = "law") -> s
                 f'give energy = "..." explicitly (a real function of {state} whose derivative is the law)'
             )
         energy = real
-    return energy
+    return stable_logarithms(energy)
 
 
 _SIGN_PARAMETERS = (0.37, 1.0, 2.9, 41.0)

@@ -7,24 +7,32 @@ b. The derived energy of ``k*x0*tanh(xs/x0)**3`` is real (sympy's has ``log(tanh
    and sympy's ``I`` never reaches C or CasADi.
 c. The energy check does not lose to cancellation at small states (the exact energy of the tanh^3 law is
    accepted) and prints numbers that differ when it refuses.
+d. The derived ``log(cosh(z))`` is evaluated without overflow by numpy, the C printer and CasADi (checked at
+   z = 1e4 and at small z against mpmath), and ``energy`` of a screw axis with x0 = 1e-6 runs.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 import re
+import subprocess
 from pathlib import Path
 
 import casadi
+import mpmath
+import numpy as np
 import pytest
 import sympy
 
 from ehspcs_sym.cli import main
 from ehspcs_sym.codegen import casadi_functions
+from ehspcs_sym.codegen.build import compiler
 from ehspcs_sym.codegen.casadi_functions import to_casadi
 from ehspcs_sym.codegen.printer import CPrinter
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.log_cosh import log_cosh
 from ehspcs_sym.pipeline import compile_model
 
 NLC = """\
@@ -89,8 +97,9 @@ def test_the_log_cosh_energy_of_a_tanh_spring_generates(tmp_path, capsys):
 
 
 def test_an_untranslatable_function_names_the_file_and_the_element(tmp_path, capsys, monkeypatch):
-    monkeypatch.delitem(casadi_functions._FUNCTIONS, sympy.cosh)
-    assert main(["generate", str(_model(tmp_path)), "--out", str(tmp_path / "g")]) == 2
+    monkeypatch.delitem(casadi_functions._FUNCTIONS, sympy.cosh)  # a stated energy is taken as written
+    path = _model(tmp_path, extra=', energy = "k*x0*log(cosh(xs/x0))"')
+    assert main(["generate", str(path), "--out", str(tmp_path / "g")]) == 2
     message = capsys.readouterr().err.strip()
     assert "\n" not in message and "nlc.toml: element 'spring'" in message and "cosh" in message, message
 
@@ -159,3 +168,65 @@ def test_a_wrong_energy_is_refused_with_two_numbers_that_differ(tmp_path, capsys
     message = capsys.readouterr().err.strip()
     found = re.search(r"its derivative (\S+) differs from the law (\S+) at", message)
     assert found and found.group(1) != found.group(2), message
+
+
+POINTS = (1e4, -1e4, 800.0, 25.0, 20.0, 19.999, 3.0, -0.7, 1e-3, 1e-9, -1e-9, 0.0)
+
+
+def _exact_log_cosh(z: float) -> float:
+    with mpmath.workdps(50):
+        return float(mpmath.log(mpmath.cosh(mpmath.mpf(z))))
+
+
+def _close(computed: float, z: float) -> bool:
+    return math.isclose(computed, _exact_log_cosh(z), rel_tol=4e-16, abs_tol=1e-300)
+
+
+def test_the_tanh_springs_derived_energy_is_written_with_log_cosh(tmp_path):
+    system = compile_model(_model(tmp_path))
+    xs, k, x0 = (make_symbol(n) for n in ("xs", "k", "x0"))
+    assert system.stored_energy[system.storages.index("spring")] == k * x0 * log_cosh(xs / x0)
+    assert sympy.diff(log_cosh(X), X) == sympy.tanh(X) and log_cosh(0) == 0
+
+
+def test_numpy_and_math_evaluate_log_cosh_at_1e4_as_mpmath():
+    for module in ("numpy", "math"):
+        function = sympy.lambdify([X], 3 * log_cosh(X / 2), module)
+        for z in POINTS:
+            assert _close(function(2 * z) / 3, z), (module, z)
+    array = sympy.lambdify([X], log_cosh(X), "numpy")(np.array(POINTS))
+    assert all(_close(value, z) for value, z in zip(array, POINTS))
+    with mpmath.workdps(30):
+        assert sympy.lambdify([X], log_cosh(X), "mpmath")(mpmath.mpf(10000)) == mpmath.log(mpmath.cosh(mpmath.mpf(10000)))
+    assert math.isclose(float(log_cosh(sympy.Float(1e4)).evalf(30)), _exact_log_cosh(1e4), rel_tol=1e-15)
+
+
+def test_the_c_printer_evaluates_log_cosh_at_1e4_as_mpmath(tmp_path):
+    source = f"#include <math.h>\ndouble f(double x);\ndouble f(double x) {{ return {CPrinter({X: 'x'}).expression(log_cosh(X))}; }}\n"
+    (tmp_path / "lc.c").write_text(source)
+    result = subprocess.run([*compiler(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-fPIC", "-shared",
+                             "lc.c", "-o", "liblc.so", "-lm"], cwd=tmp_path, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    function = ctypes.CDLL(str(tmp_path / "liblc.so")).f
+    function.argtypes, function.restype = [ctypes.c_double], ctypes.c_double
+    for z in POINTS:
+        assert _close(function(z), z), z
+
+
+def test_casadi_evaluates_log_cosh_at_1e4_as_mpmath():
+    x = casadi.SX.sym("x")
+    function = casadi.Function("f", [x], [to_casadi(log_cosh(X), {X: x})])
+    for z in POINTS:
+        assert _close(float(function(z)), z), z
+
+
+SCREW = Path(__file__).parent / "data" / "models" / "motor_screw_spring.toml"
+
+
+def test_energy_of_a_screw_axis_with_a_micrometre_saturating_spring_runs(tmp_path, capsys):
+    text = SCREW.read_text().replace('k = { value = 100.0, unit = "kN/m" }', 'Fk = { value = 50.0, unit = "N" }\nx0 = { value = 1e-6, unit = "m" }')
+    text = text.replace('Ck = { kind = "C", value = "1/k", state = "x" }', 'Ck = { kind = "C", effort = "Fk*tanh(x/x0)", state = "x" }')
+    assert "Fk*tanh" in text and "Fk = " in text
+    path = tmp_path / "screw.toml"
+    path.write_text(text)
+    assert main(["energy", str(path), "--json"]) == 0, capsys.readouterr().err

@@ -21,6 +21,7 @@ import sympy
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.log_cosh import casadi_value, log_cosh
 
 _FUNCTIONS = {
     sympy.Abs: casadi.fabs,
@@ -91,6 +92,8 @@ def to_casadi(expression: sympy.Expr, table: Mapping[sympy.Symbol, casadi.SX]) -
                 result = combine(result, walk(other))
         elif node.func in _FUNCTIONS:
             result = _FUNCTIONS[node.func](*(walk(a) for a in node.args))
+        elif isinstance(node, log_cosh):  # log(cosh(z)) without overflow (ehspcs_sym.log_cosh)
+            result = casadi_value(walk(node.args[0]))
         elif isinstance(node, sympy.Piecewise):
             result = casadi.SX(float("nan"))  # no branch holds: sympy's value is nan too
             for value, condition in reversed(node.args):

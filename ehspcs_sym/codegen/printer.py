@@ -31,6 +31,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 
 from ehspcs_sym.errors import CodegenError
+from ehspcs_sym.log_cosh import c_source
 
 EXACT_INTEGER = 2**53
 """The largest integer magnitude printed as a C integer constant: beyond it a double is not exact."""
@@ -117,6 +118,9 @@ class CPrinter(C99CodePrinter):
 
     _print_Pi = _print_Exp1 = _print_EulerGamma = _print_GoldenRatio = _print_NumberSymbol
     _print_Catalan = _print_TribonacciConstant = _print_NumberSymbol
+
+    def _print_log_cosh(self, function: sympy.Expr) -> str:
+        return c_source(self._print(function.args[0]))
 
     def _print_ImaginaryUnit(self, unit: sympy.Expr) -> str:
         raise CodegenError("cannot print sympy's imaginary unit I as C: the generated C is real")
