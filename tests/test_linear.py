@@ -68,7 +68,8 @@ def test_a_proved_check_is_one_the_general_check_passes(plain, model):
         else:
             refused += not not general
         assert law_problems(system, values) == general  # the same answer, word for word, either way
-    assert proved >= 6 and refused >= 5
+    # the line's segment resistances (R_l) set their efforts (e = R*f): a 0 there is a lossless line, accepted
+    assert proved >= 6 and refused >= (5 if model == "paper" else 4)
 
 
 def test_the_paper_model_is_proved_and_its_refusals_keep_their_words(plain):

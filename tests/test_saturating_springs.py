@@ -9,6 +9,8 @@ c. The energy check does not lose to cancellation at small states (the exact ene
    accepted) and prints numbers that differ when it refuses.
 d. The derived ``log(cosh(z))`` is evaluated without overflow by numpy, the C printer and CasADi (checked at
    z = 1e4 and at small z against mpmath), and ``energy`` of a screw axis with x0 = 1e-6 runs.
+e. A linear R of value 0 is accepted in resistance causality (e = R*f: an undamped oscillator, the same
+   run as the law b*f(damper) at b = 0) and refused in conductance causality (f = e/R), naming the element.
 """
 
 from __future__ import annotations
@@ -230,3 +232,55 @@ def test_energy_of_a_screw_axis_with_a_micrometre_saturating_spring_runs(tmp_pat
     path = tmp_path / "screw.toml"
     path.write_text(text)
     assert main(["energy", str(path), "--json"]) == 0, capsys.readouterr().err
+
+
+CONDUCTANCE = """\
+format = "ehspcs-bondgraph/1"
+name = "cond"
+bonds = ["S -> j", "j -> c", "j -> r"]
+[parameters]
+Cv = 1.0
+Rv = 2.0
+[inputs]
+Q = { unit = "m^3/s" }
+[elements]
+S = { kind = "Sf", input = "Q" }
+j = { kind = "0" }
+c = { kind = "C", value = "Cv", state = "q" }
+r = { kind = "R", value = "Rv" }
+[outputs]
+P = "q"
+"""
+
+
+def _final_position(capsys, path: Path, *options: str) -> str:
+    assert main(["simulate", str(path), "--input", "F=1", "--t-end", "0.5", *options]) == 0, capsys.readouterr().err
+    return capsys.readouterr().out.strip().rsplit("pos = ", 1)[1]
+
+
+def test_a_zero_resistance_in_resistance_causality_runs_as_the_same_law_does(tmp_path, capsys):
+    linear = _model(tmp_path)
+    (tmp_path / "law").mkdir()
+    law = tmp_path / "law" / "nlc.toml"
+    law.write_text(linear.read_text().replace('damper = { kind = "R", value = "b" }', 'damper = { kind = "R", effort = "b*f(damper)" }'))
+    written = tmp_path / "zero" / "nlc.toml"
+    written.parent.mkdir()
+    written.write_text(linear.read_text().replace("\nb = 1.0", "\nb = 0"))
+    undamped = _final_position(capsys, law, "--set", "b=0")
+    assert _final_position(capsys, linear, "--set", "b=0") == undamped
+    assert _final_position(capsys, written) == undamped
+    assert _final_position(capsys, linear) != undamped
+
+
+@pytest.mark.parametrize("options", [["--set", "Rv=0"], []])
+def test_a_zero_resistance_in_conductance_causality_is_refused_naming_the_element(tmp_path, capsys, options):
+    path = tmp_path / "cond.toml"
+    path.write_text(CONDUCTANCE if options else CONDUCTANCE.replace("Rv = 2.0", "Rv = 0.0"))
+    assert main(["simulate", str(path), "--input", "Q=1", *options]) == 2
+    message = capsys.readouterr().err.strip()
+    assert "\n" not in message and "element 'r'" in message and "conductance causality (f = e/R)" in message, message
+
+
+def test_a_negative_resistance_is_still_refused(tmp_path, capsys):
+    assert main(["simulate", str(_model(tmp_path)), "--input", "F=1", "--set", "b=-1"]) == 2
+    assert "resistance must be positive, got -1" in capsys.readouterr().err

@@ -89,9 +89,11 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float]) 
     """Problems with the numbers of C/I/R constants and TF/GY moduli for one parameter set.
 
     A capacitance, inertance or resistance must be positive and finite, a
-    fixed modulus non-zero and finite, every value a finite double.  The
-    laws given as ``effort =`` / ``flow =`` are checked at an operating point
-    by :func:`ehspcs_sym.laws.law_problems`.
+    fixed modulus non-zero and finite, every value a finite double.  A
+    resistance may be 0 where the causality assigned makes it ``e = R*f``
+    (:func:`zero_resistance_problem`): an undamped element divides nothing.
+    The laws given as ``effort =`` / ``flow =`` are checked at an operating
+    point by :func:`ehspcs_sym.laws.law_problems`.
     """
     problems = [f"parameter {n!r}: value {v!r} is not finite" for n, v in parameter_values.items() if not math.isfinite(v)]
     if problems:
@@ -107,12 +109,37 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float]) 
         number, fault = numbers[expression]
         if fault is not None:
             problems.append(f"element {element.name!r}: value {expression}{fault}")
+        elif element.kind is ElementKind.R and number.real == 0 and number.imag == 0:
+            if (why := zero_resistance_problem(graph, element.name)) is not None:
+                problems.append(f"element {element.name!r}: {why}")
         elif element.kind in (ElementKind.C, ElementKind.I, ElementKind.R) and number.real <= 0:
             what = {"C": "capacitance", "I": "inertance", "R": "resistance"}[element.kind.value]
             problems.append(f"element {element.name!r}: {what} must be positive, got {number.real:g}")
         elif element.kind.is_two_port and number.real == 0:
             problems.append(f"element {element.name!r}: modulus must be non-zero")
     return problems
+
+
+def zero_resistance_problem(graph: BondGraph, name: str) -> str | None:
+    """Why the linear resistor ``name`` may not have the value 0, or None when it may.
+
+    In resistance causality (the resistor sets its bond's effort, ``e = R*f``)
+    a zero resistance is a lossless element and divides nothing.  In
+    conductance causality (``f = e/R``) it divides by zero.  Where causality
+    cannot be assigned, 0 is refused (the assignment's own error follows).
+    """
+    from ehspcs_sym.causality import assign_causality  # only a zero resistance needs the causality
+    from ehspcs_sym.errors import CausalityError
+
+    try:
+        causal = assign_causality(graph)
+    except (CausalityError, ModelError):
+        return "resistance must be positive, got 0"
+    (bond,) = graph.bonds_of[name]
+    if causal.effort_setter(bond) == name:
+        return None
+    return ("resistance 0 divides by zero: the causality assigned gives it conductance causality (f = e/R); "
+            "a zero resistance is allowed only where it sets its effort (e = R*f)")
 
 
 def double_value(value: sympy.Expr) -> tuple[complex | None, str | None]:
