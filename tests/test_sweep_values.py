@@ -69,7 +69,8 @@ def test_a_constant_that_is_not_a_monomial_takes_the_exact_check():
     assert check.function is None
     points = [{"R": 4.0}, {"R": 4.0 + 1e-15}, {"R_b": 11.0}, {"L": 2.0}]
     assert _agree(check, graph, points) == 0
-    assert _outcome(check.apply, graph, {"R": 4.0})[0] == "refused"
+    assert _outcome(check.apply, graph, {"R": 3.0})[0] == "refused"  # R1 = -1
+    assert _outcome(check.apply, graph, {"R": 4.0})[0] == "ok"  # R1 = 0 in resistance causality (e = R*f): lossless
 
 
 def test_a_root_of_a_negative_value_is_refused_as_set_refuses_it():
