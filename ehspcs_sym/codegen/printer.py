@@ -31,6 +31,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 
 from ehspcs_sym.errors import CodegenError
+from ehspcs_sym.log_cosh import c_source
 
 EXACT_INTEGER = 2**53
 """The largest integer magnitude printed as a C integer constant: beyond it a double is not exact."""
@@ -118,8 +119,25 @@ class CPrinter(C99CodePrinter):
     _print_Pi = _print_Exp1 = _print_EulerGamma = _print_GoldenRatio = _print_NumberSymbol
     _print_Catalan = _print_TribonacciConstant = _print_NumberSymbol
 
+    def _print_log_cosh(self, function: sympy.Expr) -> str:
+        return c_source(self._print(function.args[0]))
+
+    def _print_ImaginaryUnit(self, unit: sympy.Expr) -> str:
+        raise CodegenError("cannot print sympy's imaginary unit I as C: the generated C is real")
+
     def expression(self, expression: sympy.Expr) -> str:
-        """One expression as C source."""
+        """One expression as C source.
+
+        Raises
+        ------
+        CodegenError
+            For an expression C99 cannot print, or a complex one (sympy's
+            ``I``, which would reach the compiler as an undeclared name).
+        """
+        if expression.has(sympy.I):
+            text = str(expression)
+            text = text if len(text) <= 200 else f"{text[:200]}..."
+            raise CodegenError(f"cannot print {text} as C: it is complex (holds sympy's I) and the generated C is real")
         try:
             return self.doprint(expression)
         except PrintMethodNotImplementedError as exc:
