@@ -254,7 +254,7 @@ def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
     if args.json:
         raise EhspcsError("--json applies to the closed loop; an --input run writes its summary as text")
     options = OpenLoopOptions(*(default if given is None else given for given, default in ((args.t_end, 2.0), (args.h, 1e-4))),
-                              args.integrator)
+                              args.integrator, csv=bool(args.csv))
     outputs = [name.strip() for name in args.outputs.split(",")] if args.outputs else None
     summary, trajectory, png = run_open_loop(args.model, args.input, _assignments(args.set, "--set"), options,
                                              bool(args.plot), outputs)

@@ -15,7 +15,10 @@ iteration fails is taken again in halves, down to ``h/1024``), whose Newton matr
 banded (reverse Cuthill-McKee order) above that size, so no dense
 ``NX x NX`` matrix is formed.  Parameter values are run-time
 data: the matrices are evaluated, and the library's parameters set, at the
-values given.
+values given.  A run whose samples would exceed the memory budget
+(:func:`~ehspcs_sym.simulate.budget.check_run_memory`: the time, states,
+inputs and outputs of every sample, and its CSV text when asked for) is
+refused before any work.
 """
 
 from __future__ import annotations
@@ -31,19 +34,24 @@ from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.simulate.affine import ConstantVectors, constant_terms, plant_integrator
+from ehspcs_sym.simulate.budget import check_run_memory, open_loop_columns
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
 from ehspcs_sym.statespace import linearise
 
 INTEGRATORS = ("auto", "zoh", "radau")
+CSV_BLOCK_ROWS = 4096
+"""Rows of the CSV turned into text at a time: the per-value strings of a block only, never of the whole run."""
 
 
 @dataclass(frozen=True)
 class OpenLoopOptions:
-    """Duration and sample time [s] and the integrator (``auto``: zoh if linear, affine or not, else radau)."""
+    """Duration and sample time [s] and the integrator (``auto``: zoh if linear, affine or not, else radau);
+    ``csv``: the run's CSV text will be made (its size counted in the memory budget)."""
 
     t_end: float = 2.0
     h: float = 1e-4
     integrator: str = "auto"
+    csv: bool = False
 
     @property
     def samples(self) -> int:
@@ -73,7 +81,8 @@ class OpenLoopTrajectory:
         kept = [k for k, name in enumerate(self.output_names) if name not in self.state_names]
         writer.writerow(["t", *self.state_names, *self.input_names, *(self.output_names[k] for k in kept)])
         table = np.column_stack([self.t, self.states, self.inputs, self.outputs[:, kept]])
-        writer.writerows([[repr(float(v)) for v in row] for row in table])
+        for start in range(0, len(table), CSV_BLOCK_ROWS):
+            writer.writerows([[repr(v) for v in row] for row in table[start:start + CSV_BLOCK_ROWS].tolist()])
         return buffer.getvalue()
 
 
@@ -105,13 +114,15 @@ def simulate_open_loop(
     Raises
     ------
     EhspcsError
-        For bad times, an unknown integrator, zoh on a nonlinear model, or a
-        run that diverges (naming the time).
+        For bad times, an unknown integrator, zoh on a nonlinear model, a run
+        over the memory budget, or a run that diverges (naming the time).
     """
     _check(options)
     unknown = sorted(set(signals) - set(system.inputs))
     if unknown:
         raise EhspcsError(f"--input {unknown[0]}: not an input (valid: {', '.join(system.inputs)})")
+    columns = open_loop_columns(system)
+    check_run_memory(options.t_end, options.h, columns, "simulate", columns if options.csv else 0)
     space = linearise(system)
     small = len(system.states) <= DENSE_LIMIT
     integrator = plant_integrator(options.integrator, space.linear and small)
@@ -158,7 +169,10 @@ def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tu
             if offset is not None:
                 states[k] += offset
     _finite(states, h)
-    return states, states @ numeric.C.T + u @ numeric.D.T + constants.outputs
+    outputs = states @ numeric.C.T
+    outputs += u @ numeric.D.T
+    outputs += constants.outputs
+    return states, outputs
 
 
 def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray, h: float):
@@ -176,7 +190,9 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
                               f"also in steps of {h / 1024:g} s)") from None
         if not np.all(np.isfinite(states[k])):
             _finite(states[: k + 1], h)
-    outputs = np.array([library.outputs(x, v) for x, v in zip(states, u)]).reshape(len(u), len(system.outputs))
+    outputs = np.zeros((len(u), len(system.outputs)))  # filled row by row: no array object kept per sample
+    for k in range(len(u)):
+        outputs[k] = library.outputs(states[k], u[k])
     return states, outputs
 
 
