@@ -13,7 +13,11 @@ frequency grids:
   participation factors ``p_ki = |v_ki w_ik| / sum_k |v_ki w_ik|`` do not
   depend on the diagonal scaling;
 * frequency response: ``G(jw) = C (jwI - A)^-1 B + D`` with one linear solve
-  per frequency in the balanced coordinates (never an inverse);
+  per frequency in the balanced coordinates (never an inverse); infinite
+  (``inf``) at a frequency where ``jwI - A_b`` is singular to working
+  precision (LAPACK's estimate of its reciprocal condition number below
+  eps, the rule of its expert drivers) and the pair sees the pole there,
+  finite (the Drazin inverse, as for the DC gain) where it does not;
 * zeros: the finite generalised eigenvalues of the Rosenbrock pencil;
 * DC gain: ``D - C A^D B`` (``A^D`` the inverse, or for a singular ``A`` with a
   semisimple zero eigenvalue the Drazin inverse ``(A + P)^-1 - P``, ``P`` the
@@ -50,6 +54,8 @@ if TYPE_CHECKING:
 _RANK_FACTOR = 1e3
 _BASIS_CONDITION = 1e10  # cond(V) above which the eigenvectors are not used as a basis (V is not inverted)
 _DEFECTIVE_OVERLAP = 1e-7  # |w_i^H v_i| of unit eigenvectors at or below which lambda_i is defective
+AT_POLE = "infinite (a pole at this frequency)"
+"""How the text and the warnings call a response at a frequency on a pole the pair sees (JSON: null)."""
 
 
 class AnalysisError(EhspcsError):
@@ -155,7 +161,13 @@ class FrequencyResponse:
 
     @property
     def magnitude(self) -> np.ndarray:
+        """``|G|``; ``inf`` at a frequency on a pole the pair sees (:attr:`at_pole`)."""
         return np.abs(self.response)
+
+    @property
+    def at_pole(self) -> np.ndarray:
+        """Where the response is infinite: ``j w I - A`` is singular there and the pair sees the pole."""
+        return ~np.isfinite(self.response)
 
     underflow_phase_rad: np.ndarray | None = None  # where |G| underflows: the phase of its leading term, NaN if unknown
 
@@ -166,22 +178,25 @@ class FrequencyResponse:
         angle = np.angle(self.response)
         if self.underflow_phase_rad is not None:
             angle = np.where(underflowed(self.response), self.underflow_phase_rad, angle)
+        angle = np.where(self.at_pole, np.nan, angle)  # an infinite G has no phase
         phase = np.full(angle.shape, np.nan)
         known = np.isfinite(angle)
         phase[known] = np.degrees(np.unwrap(angle[known]))
         return phase
 
     def null_phases(self) -> int:
-        """How many phases are null: ``|G|`` underflowed and its leading term was not found."""
-        return int(np.sum(~np.isfinite(self.phase_deg)))
+        """How many phases are null: ``|G|`` underflowed and its leading term was not found (not at a pole)."""
+        return int(np.sum(~np.isfinite(self.phase_deg) & ~self.at_pole))
 
     def as_json(self) -> dict:
+        """The grid, ``|G|`` and the phase; both null at a pole (:attr:`at_pole`, named by the analysis' null reasons)."""
+        at_pole = self.at_pole
         return {
             "input": self.input,
             "output": self.output,
             "frequency_Hz": self.frequency_Hz.tolist(),
-            "magnitude": self.magnitude.tolist(),
-            "phase_deg": self.phase_deg.tolist(),
+            "magnitude": [None if pole else value for pole, value in zip(at_pole, self.magnitude.tolist())],
+            "phase_deg": [None if pole else value for pole, value in zip(at_pole, self.phase_deg.tolist())],
         }
 
 
@@ -235,6 +250,10 @@ class LinearAnalysis:
                            "integrators): it has no eigenvector basis" if len(defective) == first.multiplicity else
                            f"modes {', '.join(map(str, defective))}: participation is null: defective eigenvalues "
                            "(no eigenvector basis)")
+        if self.frequency_response is not None and (poles := self.frequency_response.at_pole).any():
+            shown = ", ".join(f"{f:.6g}" for f in self.frequency_response.frequency_Hz[poles][:6])
+            reasons.append(f"frequency_response: magnitude and phase_deg are null at {int(poles.sum())} of the frequencies "
+                           f"({shown}{', ...' if poles.sum() > 6 else ''} Hz): {AT_POLE}")
         if self.frequency_response is not None and (lost := self.frequency_response.null_phases()):
             reasons.append(f"frequency_response: {lost} phase_deg values are null: |G| underflows the double range there "
                            "and the phase of its leading high-frequency term is not known")
@@ -399,14 +418,52 @@ def pair_index(numeric: NumericStateSpace, input: str | None, output: str | None
 
 
 def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz: np.ndarray) -> np.ndarray:
-    """``G_kj(j 2 pi f) = C_k (j w I - A)^-1 B_j + D_kj``, one solve per frequency."""
+    """``G_kj(j 2 pi f) = C_k (j w I - A)^-1 B_j + D_kj``, one solve per frequency.
+
+    Where ``j w I - A_b`` is singular to working precision (an exactly zero pivot, or LAPACK's estimate of the
+    reciprocal condition number in the 1-norm below eps, as its expert drivers ``xGESVX`` report it), ``j w`` is
+    a pole on the axis: :func:`_on_pole` gives ``inf`` or, when the pair does not see it, the finite value.
+    Off it, however near, the solve stands: its relative error is about eps times that condition number.
+    """
     n = balanced.A.shape[0]
     identity = np.eye(n)
     b, c = balanced.B[:, j], balanced.C[k, :]
+    getrf, gecon = scipy.linalg.get_lapack_funcs(("getrf", "gecon"), (identity.astype(complex),))
+    eps = np.finfo(float).eps
+    omegas = 2 * math.pi * np.asarray(frequencies_Hz, dtype=float)
+    off_diagonal = np.abs(balanced.A).sum(axis=0) - np.abs(np.diag(balanced.A))  # the 1-norms of j w I - A at once
+    norms = (off_diagonal + np.abs(1j * omegas[:, None] - np.diag(balanced.A))).max(axis=1, initial=0.0)
     response = np.empty(len(frequencies_Hz), dtype=complex)
     for i, f in enumerate(frequencies_Hz):
-        response[i] = c @ np.linalg.solve(2j * math.pi * f * identity - balanced.A, b) + balanced.D[k, j]
+        matrix = 2j * math.pi * f * identity - balanced.A
+        lu, _, info = getrf(matrix)  # the decision's factor; the value is numpy's solve, as before the check
+        singular = info > 0 or gecon(lu, float(norms[i]), norm="1")[0] < eps
+        response[i] = (_on_pole(matrix, b, c) if singular else c @ np.linalg.solve(matrix, b)) + balanced.D[k, j]
     return response
+
+
+def _on_pole(matrix: np.ndarray, b: np.ndarray, c: np.ndarray) -> complex:
+    """``G - D`` where ``matrix = j w I - A_b`` is singular to working precision: ``j w`` is an eigenvalue of ``A``,
+    whose eigenvectors are the singular vectors of the smallest singular value and of any others within
+    ``n eps`` of the largest.
+
+    With ``P`` the spectral projector on those eigenvectors (as for the
+    DC gain, :func:`drazin`) the pair sees the pole when the residue ``c P b`` is not 0 (below
+    ``1e-9 |c| |b|``): ``inf``; when it does not, ``G`` is finite there, ``c ((M + P)^-1 - P) b``.  A defective
+    eigenvalue on the axis (no eigenvector basis) is a pole of higher order: ``inf``.
+    """
+    n = matrix.shape[0]
+    u, sigma, vh = np.linalg.svd(matrix)
+    null = sigma <= n * np.finfo(float).eps * sigma[0]
+    null[-1] = True
+    right, left = vh[null].conj().T, u[:, null].conj().T  # matrix right = 0, left matrix = 0
+    coupling = left @ right
+    if np.linalg.cond(coupling) > 1e8:
+        return complex(math.inf)
+    projector = right @ np.linalg.solve(coupling, left)
+    if abs(c @ projector @ b) > 1e-9 * _norm(c) * _norm(b):
+        return complex(math.inf)
+    return complex(c @ (np.linalg.solve(matrix + projector, b) - projector @ b))
 
 
 def underflowed(response: np.ndarray) -> np.ndarray:
@@ -593,8 +650,11 @@ def _nothing_to_reduce(n: int) -> str:
 def _reduction(numeric, balanced, order, j, k, grid, full) -> Reduction:
     reduced = reduce_model(numeric, order, balanced)
     plain = BalancedSystem(reduced.A, reduced.B, reduced.C, reduced.D, np.ones(order))
-    error = np.abs(frequency_response(plain, j, k, grid) - full)
-    peak = np.abs(full).max()
+    finite = np.isfinite(full)  # compared where the full response is finite (not on its poles)
+    error = np.abs(frequency_response(plain, j, k, grid[finite]) - full[finite])
+    if not error.size:
+        return Reduction(order, reduced, math.nan, math.nan)
+    peak = np.abs(full[finite]).max()
     return Reduction(order, reduced, float(error.max()), float(error.max() / peak) if peak > 0 else math.inf)
 
 

@@ -209,8 +209,13 @@ class LinearPlot:
         figure = new_figure(12, 7, margins=(0.9, 0.25, 0.6, 0.45), space=(0.25, 0.35))
         grid = figure.add_gridspec(2, 2)
         magnitude, phase = figure.add_subplot(grid[0, 0]), figure.add_subplot(grid[1, 0], sharex=None)
-        magnitude.loglog(self.frequency_Hz, self.magnitude, linewidth=1.0)
+        at_pole = ~np.isfinite(self.magnitude)  # infinite on a pole the pair sees: not drawn, named in a note
+        magnitude.loglog(self.frequency_Hz, np.where(at_pole, np.nan, self.magnitude), linewidth=1.0)
         set_title(magnitude, f"Bode: {self.input} -> {self.output}", fontsize=10)
+        if at_pole.any():
+            shown = ", ".join(f"{f:.4g}" for f in self.frequency_Hz[at_pole][:3]) + (", ..." if at_pole.sum() > 3 else "")
+            magnitude.text(0.01, 0.02, f"not drawn at {shown} Hz: infinite (a pole at this frequency)",
+                           transform=magnitude.transAxes, fontsize=8, va="bottom")
         magnitude.set_ylabel("magnitude")
         phase.semilogx(self.frequency_Hz, self.phase_deg, linewidth=1.0)
         phase.set_ylabel("phase [deg]")

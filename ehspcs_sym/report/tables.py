@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from ehspcs_sym.analysis.linear import LinearAnalysis
+import numpy as np
+
+from ehspcs_sym.analysis.linear import AT_POLE, LinearAnalysis
 
 
 def _number(value: float | None, digits: int = 4) -> str:
@@ -38,8 +40,12 @@ def analysis_text(name: str, analysis: LinearAnalysis) -> str:
                      f"{len(analysis.zeros)} finite zeros; {len(analysis.poles)} poles\n")
         parts.append("\n| f [Hz] | magnitude | phase [deg] |\n|---|---|---|\n")
         shown = range(0, len(response.frequency_Hz), max(1, len(response.frequency_Hz) // 12))
-        for i in shown:
-            parts.append(f"| {response.frequency_Hz[i]:.4g} | {response.magnitude[i]:.4g} | {response.phase_deg[i]:.1f} |\n")
+        at_pole = response.at_pole
+        for i in sorted({*shown, *np.flatnonzero(at_pole).tolist()}):  # every frequency on a pole is shown
+            if at_pole[i]:
+                parts.append(f"| {response.frequency_Hz[i]:.4g} | {AT_POLE} | - |\n")
+            else:
+                parts.append(f"| {response.frequency_Hz[i]:.4g} | {response.magnitude[i]:.4g} | {response.phase_deg[i]:.1f} |\n")
     if analysis.reduction is not None:
         r = analysis.reduction
         parts.append(f"\nreduced to {r.order} states (fast modes residualised): max |G - G_r| = {r.max_abs_error:.3g} "
