@@ -245,7 +245,12 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
+_CLOSED_LOOP_OPTIONS = ("scenario", "load", "controller", "u_max", "json")
+"""The options that ask ``simulate`` for the closed loop: without them a model with no inputs runs its open loop."""
+
+
+def _cmd_simulate_open_loop(args: argparse.Namespace, system=None) -> int:
+    """``simulate --input ...``, or (``system``: already compiled) the open loop of a model without inputs."""
     from ehspcs_sym.files import write_files
     from ehspcs_sym.simulate.open_loop import OpenLoopOptions, run_open_loop
 
@@ -256,7 +261,8 @@ def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
     options = OpenLoopOptions(*(default if given is None else given for given, default in ((args.t_end, 2.0), (args.h, 1e-4))),
                               args.integrator, csv=bool(args.csv))
     outputs = [name.strip() for name in args.outputs.split(",")] if args.outputs else None
-    summary, trajectory, png = run_open_loop(args.model, args.input, _assignments(args.set, "--set"), options,
+    summary, trajectory, png = run_open_loop(args.model if system is None else system, args.input,
+                                             _assignments(args.set, "--set"), options,
                                              bool(args.plot), outputs)
     write_files([*([(args.csv, trajectory.csv())] if args.csv else []), *([(args.plot, png)] if png is not None else [])])
     _summary_stream(args).write(summary + "\n")
@@ -273,6 +279,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
+    asked = ["--" + name.replace("_", "-") for name in getattr(args, "given", ()) if name in _CLOSED_LOOP_OPTIONS]
+    if not system.inputs and not asked:  # an autonomous model (constant sources only): its open loop is what runs
+        return _cmd_simulate_open_loop(args, system)
+    _closed_loop_plant(system, asked)
     chosen = _scenario(args, system, energy=False)
     options = SimulateOptions(args.controller, args.u_max, args.integrator, progress=sys.stderr.isatty() and chosen.samples > 20000)
     trajectory = simulate(system, chosen, options)
@@ -295,6 +305,21 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for warning in trajectory.warnings:
         sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
+
+
+def _closed_loop_plant(system, asked: list[str]) -> None:
+    """Refuse the closed loop of a model without the voltage input and the outputs its controller needs, saying
+    how the model runs open loop instead."""
+    from ehspcs_sym.simulate.controllers import plant_indices
+
+    try:
+        plant_indices(system)
+    except EhspcsError as exc:
+        if system.inputs:
+            hint = f"for an open-loop run drive its inputs with --input NAME=SIGNAL (inputs: {', '.join(system.inputs)})"
+        else:
+            hint = f"the model has no inputs: without {' and '.join(asked)} simulate runs its open loop"
+        raise EhspcsError(f"{exc.problems[0]}; {hint}") from None
 
 
 def _cmd_energy(args: argparse.Namespace) -> int:
@@ -811,7 +836,11 @@ def _run(argv: Sequence[str] | None) -> int:
     try:
         from ehspcs_sym.run_types import refuse_unused
 
-        refuse_unused(args, sys.argv[1:] if argv is None else argv)
+        given = sys.argv[1:] if argv is None else argv
+        refuse_unused(args, given)
+        from ehspcs_sym.run_types import given_options
+
+        args.given = tuple(given_options(given))  # the options spelled on the command line (simulate: which loop)
         from ehspcs_sym.codegen.cache import check_setting
 
         check_setting()  # a bad EHSPCS_CACHE is refused by every command, before any work

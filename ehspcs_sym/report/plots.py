@@ -202,8 +202,9 @@ def open_loop_png(name: str, trajectory, outputs: list[str]) -> bytes:
     axes = figure.subplots(panels, 1, sharex=True, squeeze=False)
     for j, input_name in enumerate(trajectory.input_names):
         axes[0, 0].step(*envelope(trajectory.t, trajectory.inputs[:, j]), where="post", linewidth=1.0, label=input_name)
-    set_title(axes[0, 0], "inputs (held over each sample)", fontsize=9)
-    axes[0, 0].legend(fontsize=8)
+    set_title(axes[0, 0], "inputs (held over each sample)" if trajectory.input_names else "no inputs", fontsize=9)
+    if trajectory.input_names:
+        axes[0, 0].legend(fontsize=8)
     for axis, output in zip(axes[1:, 0], outputs):
         plot_series(axis, trajectory.t, trajectory.output(output), linewidth=1.0)
         set_title(axis, output, fontsize=9)

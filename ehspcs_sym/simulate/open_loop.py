@@ -230,6 +230,6 @@ def run_open_loop(model, inputs: list[str], parameters: Mapping[str, float], opt
 
         png = open_loop_png(system.graph.name, trajectory, chosen)
     finals = ", ".join(f"{n} = {v:.6g}" for n, v in zip(trajectory.output_names, trajectory.outputs[-1]))
-    driven = ", ".join(f"{n} = {s.text}" for n, s in signals.items())
+    driven = ", ".join(f"{n} = {s.text}" for n, s in signals.items()) or ("no inputs" if not system.inputs else "inputs zero")
     return (f"{system.graph.name}: open loop, {driven}; {options.samples} samples of {options.h:g} s, "
             f"{trajectory.integrator} plant; at t = {trajectory.t[-1]:g} s: {finals or 'no outputs'}"), trajectory, png

@@ -189,6 +189,9 @@ def parse_inputs(items: list[str] | None, valid: tuple[str, ...]) -> dict[str, S
         name = name.strip()
         if not sep or not name or not text.strip():
             raise SignalError(f"--input {item!r}: expected NAME=SIGNAL")
+        if not valid:  # its sources are constants: the open loop runs without --input
+            raise SignalError(f"--input {name}: the model has no inputs (its sources are constant values); "
+                              "simulate without --input runs its open loop")
         if name not in valid:
             raise SignalError(did_you_mean(name, valid, "input").summary())
         if name in signals:
