@@ -117,3 +117,35 @@ def test_a_pole_the_pair_does_not_see_leaves_the_response_finite(tmp_path):
     assert not response.at_pole.any()
     w = 2 * math.pi * np.array([float(POLE_HZ), 0.05])
     assert np.abs(response.response - 1 / (1 + 1j * w)).max() < 1e-12
+
+
+UNDAMPED_DRIVE = """
+format = "ehspcs-bondgraph/1"
+name = "ms"
+bonds = ["F -> v1", "v1 -> mass", "v1 -> spring"]
+[parameters]
+m = 1.0
+k = 4.0
+[inputs]
+U = { unit = "N" }
+[elements]
+F = { kind = "Se", input = "U" }
+v1 = { kind = "1" }
+mass = { kind = "I", value = "m", state = "p" }
+spring = { kind = "C", value = "1/k", state = "x" }
+[outputs]
+x = "x"
+v = "f(mass)"
+"""
+
+
+def test_the_closed_loop_design_on_an_undamped_mode_is_one_line(tmp_path, capsys):
+    """The controller's fit samples the velocity response from 2 rad/s: an undamped mass on a spring at exactly
+    2 rad/s (k/m = 4) made its stacked solve raise numpy's LinAlgError; now the design's one-line refusal."""
+    path = tmp_path / "ms.toml"
+    path.write_text(UNDAMPED_DRIVE)
+    assert main(["simulate", str(path), "--t-end", "0.1"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err == ("ehspcs-gen: error: simulation failed at t = 0 s: the controller cannot be designed for "
+                                 "these values: the velocity response has a pole on the imaginary axis at 2 rad/s (an "
+                                 "undamped mode), where the controller's design samples it: add damping\n")

@@ -20,6 +20,7 @@ the model's own modes for the parameter values it runs with:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,10 +101,21 @@ def seen_modes(numeric: NumericStateSpace, column: int, output: int) -> tuple[np
 
 
 def frequency_response(numeric: NumericStateSpace, column: int, output: int, omegas: np.ndarray) -> np.ndarray:
-    """``G(j omega) = C (j omega I - A)^-1 B + D`` of one input-to-output pair, one solve per frequency (stacked)."""
+    """``G(j omega) = C (j omega I - A)^-1 B + D`` of one input-to-output pair, one solve per frequency (stacked);
+    ``inf`` at a frequency where ``j omega I - A`` is exactly singular (an undamped mode there)."""
     n = numeric.A.shape[0]
     pencils = 1j * np.asarray(omegas, dtype=float)[:, None, None] * np.eye(n) - numeric.A
-    return np.linalg.solve(pencils, numeric.B[:, column]) @ numeric.C[output] + numeric.D[output, column]
+    b, c, d = numeric.B[:, column], numeric.C[output], numeric.D[output, column]
+    try:
+        return np.linalg.solve(pencils, b) @ c + d
+    except np.linalg.LinAlgError:  # some pencil is singular: each frequency alone, inf on the pole
+        response = np.empty(len(pencils), dtype=complex)
+        for i, pencil in enumerate(pencils):
+            try:
+                response[i] = np.linalg.solve(pencil, b) @ c + d
+            except np.linalg.LinAlgError:
+                response[i] = math.inf
+        return response
 
 
 def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, output_v: int,
@@ -136,10 +148,14 @@ def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, out
     """
     omegas = np.geomspace(*band, 60)
     response = frequency_response(numeric, input_u, output_v, omegas)
+    low = np.abs(frequency_response(numeric, input_u, output_v, np.array([band[0] / 100, band[0] / 10])))
+    on_pole = [w for w, g in zip([*omegas, band[0] / 100, band[0] / 10], [*response, *low]) if np.isinf(g)]
+    if on_pole:
+        raise DesignError(f"the velocity response has a pole on the imaginary axis at {on_pole[0]:.6g} rad/s (an undamped "
+                          "mode), where the controller's design samples it: add damping")
     if not np.all(np.isfinite(response)) or np.abs(response).max() == 0:
         raise DesignError("the voltage does not move the piston in the controller's band: cannot design the controller")
     s = 1j * omegas
-    low = np.abs(frequency_response(numeric, input_u, output_v, np.array([band[0] / 100, band[0] / 10])))
     spring = bool(low[0] < 0.3 * low[1])  # |G| falls with the frequency below the band: v settles to 0, a0 > 0
     terms = [1 / s] if spring else []
     basis = response[:, None] * np.column_stack([*terms, np.ones_like(s), s, s * s])
