@@ -149,3 +149,20 @@ def test_the_closed_loop_design_on_an_undamped_mode_is_one_line(tmp_path, capsys
     assert out == "" and err == ("ehspcs-gen: error: simulation failed at t = 0 s: the controller cannot be designed for "
                                  "these values: the velocity response has a pole on the imaginary axis at 2 rad/s (an "
                                  "undamped mode), where the controller's design samples it: add damping\n")
+
+
+def test_a_defective_pole_on_the_axis_is_infinite():
+    """A Jordan block at +-j (two equal undamped modes in a chain): no eigenvector basis there, a pole of order
+    2, infinite; beside it, at 0.1 Hz, the finite value of the same transfer function (1 / (1 + s^2)^2 at s = j w)."""
+    from ehspcs_sym.analysis.linear import BalancedSystem, double_range, frequency_response
+
+    rotation = np.array([[0.0, -1.0], [1.0, 0.0]])
+    A = np.block([[rotation, np.eye(2)], [np.zeros((2, 2)), rotation]])
+    B, C = np.array([[0.0], [0.0], [0.0], [1.0]]), np.array([[1.0, 0.0, 0.0, 0.0]])
+    with double_range("the test"):
+        response = frequency_response(BalancedSystem(A, B, C, np.zeros((1, 1)), np.ones(4)), 0, 0,
+                                      np.array([1 / (2 * math.pi), 0.1]))
+    assert np.isinf(response[0])
+    s = 2j * math.pi * 0.1
+    expected = (C @ np.linalg.solve(s * np.eye(4) - A, B))[0, 0]
+    assert response[1] == pytest.approx(expected, rel=1e-12)

@@ -458,7 +458,8 @@ def _on_pole(matrix: np.ndarray, b: np.ndarray, c: np.ndarray) -> complex:
     null[-1] = True
     right, left = vh[null].conj().T, u[:, null].conj().T  # matrix right = 0, left matrix = 0
     coupling = left @ right
-    if np.linalg.cond(coupling) > 1e8:
+    overlap = np.linalg.svd(coupling, compute_uv=False)
+    if overlap[-1] <= 1e-8 * overlap[0]:  # cond(coupling) > 1e8, as drazin(): without dividing by an exact 0
         return complex(math.inf)
     projector = right @ np.linalg.solve(coupling, left)
     if abs(c @ projector @ b) > 1e-9 * _norm(c) * _norm(b):
