@@ -276,16 +276,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise EhspcsError("--outputs does not apply to the closed loop: it chooses the plotted outputs of an --input run")
     from ehspcs_sym.files import write_files
     from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.simulate.controllers import PlantError
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
     asked = ["--" + name.replace("_", "-") for name in getattr(args, "given", ()) if name in _CLOSED_LOOP_OPTIONS]
     if not system.inputs and not asked:  # an autonomous model (constant sources only): its open loop is what runs
         return _cmd_simulate_open_loop(args, system)
-    _closed_loop_plant(system, asked)
     chosen = _scenario(args, system, energy=False)
     options = SimulateOptions(args.controller, args.u_max, args.integrator, progress=sys.stderr.isatty() and chosen.samples > 20000)
-    trajectory = simulate(system, chosen, options)
+    try:
+        trajectory = simulate(system, chosen, options)
+    except PlantError as exc:  # no voltage input: a model without inputs runs open loop when nothing asks otherwise
+        if system.inputs:
+            raise
+        raise EhspcsError(f"{exc.problems[0]}; the model has no inputs: without {' and '.join(asked)} simulate runs "
+                          "its open loop") from None
     outputs = [(args.csv, trajectory.csv())] if args.csv else []
     if args.plot:
         from ehspcs_sym.report.plots import fig8_png
@@ -305,21 +311,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for warning in trajectory.warnings:
         sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
-
-
-def _closed_loop_plant(system, asked: list[str]) -> None:
-    """Refuse the closed loop of a model without the voltage input and the outputs its controller needs, saying
-    how the model runs open loop instead."""
-    from ehspcs_sym.simulate.controllers import plant_indices
-
-    try:
-        plant_indices(system)
-    except EhspcsError as exc:
-        if system.inputs:
-            hint = f"for an open-loop run drive its inputs with --input NAME=SIGNAL (inputs: {', '.join(system.inputs)})"
-        else:
-            hint = f"the model has no inputs: without {' and '.join(asked)} simulate runs its open loop"
-        raise EhspcsError(f"{exc.problems[0]}; {hint}") from None
 
 
 def _cmd_energy(args: argparse.Namespace) -> int:

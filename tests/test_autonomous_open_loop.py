@@ -1,5 +1,6 @@
 """A model without inputs (constant sources only) runs its open loop under ``simulate`` with no --input and no
-closed-loop option; the closed loop, when asked for, and a stray --input say how to run it."""
+closed-loop option; the closed loop, when asked for, and a stray --input say how to run it (a model with
+inputs but no voltage keeps the closed loop's refusal, the one sweep gives too)."""
 
 from __future__ import annotations
 
@@ -22,24 +23,6 @@ C = { value = 0.01, unit = "F" }
 E = { kind = "Se", value = "V0" }
 j = { kind = "1" }
 R1 = { kind = "R", value = "R" }
-C1 = { kind = "C", value = "C", state = "q" }
-[outputs]
-vc = "e(C1)"
-"""
-
-LC = """
-format = "ehspcs-bondgraph/1"
-name = "lc"
-bonds = ["E -> j", "j -> L1", "j -> C1"]
-[parameters]
-L = 1.0
-C = 1.0
-[inputs]
-E = { unit = "V" }
-[elements]
-E = { kind = "Se", input = "E" }
-j = { kind = "1" }
-L1 = { kind = "I", value = "L", state = "flux" }
 C1 = { kind = "C", value = "C", state = "q" }
 [outputs]
 vc = "e(C1)"
@@ -87,12 +70,3 @@ def test_what_does_not_run_says_how_it_runs(model, capsys, flags, hint):
     assert main(["simulate", str(model), *flags]) == 2
     out, err = capsys.readouterr()
     assert out == "" and len(err.splitlines()) == 1 and hint in err and "Traceback" not in err, err
-
-
-def test_a_model_with_inputs_but_no_voltage_says_how_to_drive_it(tmp_path, capsys):
-    path = tmp_path / "lc.toml"
-    path.write_text(LC)
-    assert main(["simulate", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert len(err.splitlines()) == 1
-    assert "missing: U, x, v; for an open-loop run drive its inputs with --input NAME=SIGNAL (inputs: E)" in err

@@ -96,11 +96,15 @@ class ControllerDesign:
     fit_warning: str = ""  # the reduced model's fit is poor (:meth:`~ehspcs_sym.simulate.reduced.ReducedModel.fit_warning`)
 
 
+class PlantError(EhspcsError):
+    """The model lacks the voltage input or the outputs the position controller needs."""
+
+
 def plant_indices(system: SymbolicSystem) -> tuple[int, int, int, int]:
     """Indices of the voltage input ``U``, the load input ``F`` (-1 if none), the outputs ``x`` and ``v``."""
     missing = [n for n in ("U",) if n not in system.inputs] + [n for n in ("x", "v") if n not in system.output_names]
     if missing:
-        raise EhspcsError(
+        raise PlantError(
             f"{system.graph.source}: simulate needs an input U (voltage) and outputs x and v (position, velocity); "
             f"missing: {', '.join(missing)}"
         )
