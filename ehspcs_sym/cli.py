@@ -245,7 +245,12 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
+_CLOSED_LOOP_OPTIONS = ("scenario", "load", "controller", "u_max", "json")
+"""The options that ask ``simulate`` for the closed loop: without them a model with no inputs runs its open loop."""
+
+
+def _cmd_simulate_open_loop(args: argparse.Namespace, system=None) -> int:
+    """``simulate --input ...``, or (``system``: already compiled) the open loop of a model without inputs."""
     from ehspcs_sym.files import write_files
     from ehspcs_sym.simulate.open_loop import OpenLoopOptions, run_open_loop
 
@@ -254,9 +259,10 @@ def _cmd_simulate_open_loop(args: argparse.Namespace) -> int:
     if args.json:
         raise EhspcsError("--json applies to the closed loop; an --input run writes its summary as text")
     options = OpenLoopOptions(*(default if given is None else given for given, default in ((args.t_end, 2.0), (args.h, 1e-4))),
-                              args.integrator)
+                              args.integrator, csv=bool(args.csv))
     outputs = [name.strip() for name in args.outputs.split(",")] if args.outputs else None
-    summary, trajectory, png = run_open_loop(args.model, args.input, _assignments(args.set, "--set"), options,
+    summary, trajectory, png = run_open_loop(args.model if system is None else system, args.input,
+                                             _assignments(args.set, "--set"), options,
                                              bool(args.plot), outputs)
     write_files([*([(args.csv, trajectory.csv())] if args.csv else []), *([(args.plot, png)] if png is not None else [])])
     _summary_stream(args).write(summary + "\n")
@@ -270,12 +276,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise EhspcsError("--outputs does not apply to the closed loop: it chooses the plotted outputs of an --input run")
     from ehspcs_sym.files import write_files
     from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.simulate.controllers import PlantError
     from ehspcs_sym.simulate.run import SimulateOptions, simulate
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
+    asked = ["--" + name.replace("_", "-") for name in getattr(args, "given", ()) if name in _CLOSED_LOOP_OPTIONS]
+    if not system.inputs and not asked:  # an autonomous model (constant sources only): its open loop is what runs
+        return _cmd_simulate_open_loop(args, system)
     chosen = _scenario(args, system, energy=False)
     options = SimulateOptions(args.controller, args.u_max, args.integrator, progress=sys.stderr.isatty() and chosen.samples > 20000)
-    trajectory = simulate(system, chosen, options)
+    try:
+        trajectory = simulate(system, chosen, options)
+    except PlantError as exc:  # no voltage input: a model without inputs runs open loop when nothing asks otherwise
+        if system.inputs:
+            raise
+        raise EhspcsError(f"{exc.problems[0]}; the model has no inputs: without {' and '.join(asked)} simulate runs "
+                          "its open loop") from None
     outputs = [(args.csv, trajectory.csv())] if args.csv else []
     if args.plot:
         from ehspcs_sym.report.plots import fig8_png
@@ -811,7 +827,11 @@ def _run(argv: Sequence[str] | None) -> int:
     try:
         from ehspcs_sym.run_types import refuse_unused
 
-        refuse_unused(args, sys.argv[1:] if argv is None else argv)
+        given = sys.argv[1:] if argv is None else argv
+        refuse_unused(args, given)
+        from ehspcs_sym.run_types import given_options
+
+        args.given = tuple(given_options(given))  # the options spelled on the command line (simulate: which loop)
         from ehspcs_sym.codegen.cache import check_setting
 
         check_setting()  # a bad EHSPCS_CACHE is refused by every command, before any work
