@@ -88,7 +88,12 @@ _TIMELINE = "\n".join((
     "def drawer_started(self, *args, **kwargs):",  # the drawer is forked before the report's imports: wrap them after it
     "    start(self, *args, **kwargs)",
     "    log('caller', 'drawer forked; imports the report')",
-    "    import ehspcs_sym.report.report as report",
+    "    try:",  # imported as the command imports it (without numpy's tools, where the sources have that)
+    "        from ehspcs_sym.report.lean_imports import without_numpy_tools",
+    "    except ImportError:",
+    "        import contextlib; without_numpy_tools = contextlib.nullcontext",
+    "    with without_numpy_tools():",
+    "        import ehspcs_sym.report.report as report",
     "    log('caller', 'imported')",
     "    rig = report._rig_column",
     "    def rig_half(*args):",

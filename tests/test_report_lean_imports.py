@@ -65,3 +65,29 @@ def test_nothing_else_on_the_reports_import_path_loads_them():
     print([n for n in ("numpy.f2py", "numpy.testing", "scipy.linalg") if n in sys.modules])
     """
     assert _run(script) == "['scipy.linalg']"
+
+
+def test_the_reports_lambdify_calls_load_neither_tool():
+    """``result_cache._compute`` runs the report inside the block, not only its imports: sympy's lambdify fills
+    its numpy namespace with ``from numpy import *`` at its first call in a process, which would load both tools
+    there (0.05-0.1 s of CPU in the caller and again in the rig's worker).  The report itself is replaced by a
+    lambdify of the kind it makes; without the block around it the same script loads both."""
+    script = """
+    import sys
+    from ehspcs_sym.report.lean_imports import without_numpy_tools
+    with without_numpy_tools():
+        import ehspcs_sym.report.report as report
+    import ehspcs_sym.report.parallel as parallel
+    import ehspcs_sym.report.result_cache as result_cache
+    import sympy
+
+    def lambdified(drawer):
+        x = sympy.Symbol("x")
+        return {"value": float(sympy.lambdify([x], sympy.sqrt(x) + x**2, "numpy")(4.0))}
+
+    parallel.parallel_pays = lambda: False
+    report.report_files = lambdified
+    files = result_cache._compute()
+    print(files["value"], [n for n in ("numpy.f2py", "numpy.testing") if n in sys.modules])
+    """
+    assert _run(script) == "18.0 []"

@@ -11,6 +11,14 @@ rig worker can be forked, for modules the report never calls.  scipy's
 namespace uses ``testing`` only for CuPy and PyTorch arrays (numpy's are
 checked with ``numpy.testing`` itself) and ``f2py`` nowhere.
 
+sympy's ``lambdify(..., "numpy")`` does the same: its first call in a
+process fills the numpy namespace of every lambdified function with ``from
+numpy import *``, which loads both tools (about 0.05 s of CPU in the
+report's caller and 0.1 s in its rig worker, where the rig's first lambdify
+is).  No lambdified expression names either, so the report runs inside the
+block too (:func:`ehspcs_sym.report.result_cache._compute`; the rig's
+worker, forked inside it, inherits the shortened lists).
+
 :func:`without_numpy_tools` leaves those two names out of ``numpy.__all__``
 and ``dir(numpy)`` while its block imports, and puts both back as they were
 when it ends: ``numpy.f2py`` and ``numpy.testing`` still load on first use

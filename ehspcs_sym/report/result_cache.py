@@ -139,10 +139,10 @@ def _compute() -> Files:
 
     with paused_collection():  # imports leave no cyclic garbage: no walks of the growing heap while they run
         with parallel.Drawer(prepared_painter, fork=parallel.parallel_pays()) as drawer:
-            with without_numpy_tools():  # scipy's namespace would load numpy.f2py and numpy.testing
+            with without_numpy_tools():  # scipy's namespace and lambdify's would load numpy.f2py and numpy.testing
                 from ehspcs_sym.report.report import report_files
 
-            files = report_files(drawer)
+                files = report_files(drawer)  # its lambdify calls, in this process and in the rig's worker
         gc.freeze()
         gc.unfreeze()
     return files
