@@ -23,6 +23,7 @@ from ehspcs_sym.derivatives import NON_SMOOTH, partial_derivative
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError, did_you_mean
 from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.lambdified import lambdified
 
 MATRIX_NAMES = ("A", "B", "C", "D")
 MAX_DENSE_STATES = 5000
@@ -184,7 +185,7 @@ class StateSpace:
         """``(parameter names, f)``: every distinct entry as one lambdified function of the parameters, built once."""
         expressions, _ = self._distinct_entries
         symbols = sorted(set().union(*(e.free_symbols for e in expressions)), key=lambda s: s.name)
-        return tuple(s.name for s in symbols), sympy.lambdify(symbols, list(expressions), "math")
+        return tuple(s.name for s in symbols), lambdified(symbols, list(expressions), "math")
 
     def _entry_values(self, parameters: Mapping[str, float]) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """``{matrix: (rows, cols, values)}`` of the non-zero entries at the parameter values.

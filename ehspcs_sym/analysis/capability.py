@@ -32,6 +32,7 @@ from ehspcs_sym.analysis.sympy_rules import sympy_diff, sympy_jacobian
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.lambdified import lambdified
 
 
 class CapabilityError(EhspcsError):
@@ -102,8 +103,8 @@ class SteadyEquations:
         if substituted:
             matrix = matrix.xreplace({make_symbol(k): v for k, v in system.graph.parameter_values.items()})
         parameters = list(system.parameter_symbols)
-        self.value = sympy.lambdify([variables, parameters], list(matrix), "numpy")
-        self.jacobian = sympy.lambdify([variables, parameters], sympy_jacobian(matrix, variables), "numpy")  # = jacobian()
+        self.value = lambdified([variables, parameters], list(matrix), "numpy")
+        self.jacobian = lambdified([variables, parameters], sympy_jacobian(matrix, variables), "numpy")  # = jacobian()
         self.has_omega = "omega" in outputs
         self.n, self.m = len(system.states), len(system.inputs)
         self.springs = _constant_stiffness(system, self.positions, [system.rhs[k] for k in self.free] + [speed])

@@ -46,6 +46,7 @@ from ehspcs_sym.analysis.power_identity import identity_terms, identity_verdict
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.power_balance import balance_powers, source_powers
 from ehspcs_sym.simulate.integrators import augmented_generator, balance, held_transition, squaring_plan
 from ehspcs_sym.simulate.run import Trajectory
@@ -134,13 +135,13 @@ class EnergyTerms:
     def power_functions(self) -> tuple[Callable, ...]:
         """Each power as a numpy function of ``(z columns, parameter vector)``, lambdified on first use only
         (the Radau and trapezoidal paths need them; the exact path never does)."""
-        return tuple(sympy.lambdify([list(self.variables), list(self.parameters)], p, "numpy") for p in self.powers)
+        return tuple(lambdified([list(self.variables), list(self.parameters)], p, "numpy") for p in self.powers)
 
 
 def energy_terms(system: SymbolicSystem) -> EnergyTerms:
     """The powers of :func:`analyse` and ``H`` as a numpy function of states and parameters."""
     powers = balance_powers(system)
-    function = sympy.lambdify([system.state_symbols, system.parameter_symbols], system.hamiltonian, "numpy")
+    function = lambdified([system.state_symbols, system.parameter_symbols], system.hamiltonian, "numpy")
 
     def hamiltonian(states: np.ndarray, parameters: Sequence[float]) -> np.ndarray:
         values = np.asarray(function(states.T, list(parameters)), dtype=float)
@@ -279,7 +280,7 @@ def quadratic_form(expression: sympy.Expr, variables: Sequence[sympy.Symbol], pa
             continue
         cell = tuple(sorted(index[v] for v, p in factors for _ in range(int(p)))) + (unit,) * (2 - degree)
         cells[cell] = cells.get(cell, sympy.Integer(0)) + coefficient
-    function = sympy.lambdify(list(parameters), list(cells.values()), "math")
+    function = lambdified(list(parameters), list(cells.values()), "math")
     return QuadraticForm(len(variables) + homogeneous, tuple(cells), function, sympy.Add(*rest))
 
 
@@ -410,7 +411,7 @@ def samples_csv(trajectory: Trajectory, samples: dict) -> str:
 def _evaluate(expression: sympy.Expr | Callable, variables, system: SymbolicSystem, rows: np.ndarray) -> np.ndarray:
     """``expression`` at every row of ``rows`` (columns in the order of ``variables``), vectorised; an expression
     already lambdified (:attr:`EnergyTerms.power_functions`) is called as it is."""
-    function = sympy.lambdify([variables, system.parameter_symbols], expression, "numpy") if isinstance(expression, sympy.Basic) else expression
+    function = lambdified([variables, system.parameter_symbols], expression, "numpy") if isinstance(expression, sympy.Basic) else expression
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     return np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],)).copy()
 

@@ -35,6 +35,7 @@ import sympy
 
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.lambdified import lambdified
 
 RADAU_WEIGHTS = np.array([(16 - 6**0.5) / 36, (16 + 6**0.5) / 36, 1 / 9])
 
@@ -82,7 +83,7 @@ def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Ex
     parameters = [system.graph.parameter_values[n] for n in system.parameters]
     totals = []
     for power in powers:
-        function = sympy.lambdify([variables, system.parameter_symbols], power, "numpy") if isinstance(power, sympy.Basic) else power
+        function = lambdified([variables, system.parameter_symbols], power, "numpy") if isinstance(power, sympy.Basic) else power
         values = np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],))
         totals.append(float(weight @ values))
     return np.array(totals)

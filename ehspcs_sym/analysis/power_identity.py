@@ -31,6 +31,7 @@ import sympy
 from ehspcs_sym.budget import bounded_simplify
 from ehspcs_sym.derivatives import signed_symbol
 from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.power_balance import source_powers
 
 RELATIVE_TOLERANCE = 1e-12
@@ -111,7 +112,7 @@ def _numerical_verdict(simplified: sympy.Expr, terms: list[sympy.Expr], values, 
     import mpmath
 
     symbols = sorted(set().union(*(t.free_symbols for t in terms)), key=lambda s: s.name)
-    evaluate = sympy.lambdify(symbols, terms, "mpmath")
+    evaluate = lambdified(symbols, terms, "mpmath")
     random = np.random.default_rng(SEED)
     real = 0
     with mpmath.workdps(DIGITS):

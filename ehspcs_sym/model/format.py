@@ -37,6 +37,7 @@ from ehspcs_sym.graph import (
     flow_symbol,
     make_symbol,
 )
+from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.components import expand_components
 from ehspcs_sym.model.checks import (
     RESERVED, check_name, refuse_oversized, text_problem, value_problems, with_article,
@@ -554,7 +555,7 @@ def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, val
         return "energy: may use only parameters and the element's own state"
     derivative = sympy.diff(energy, state)
     used = sorted((derivative.free_symbols | law.free_symbols) - {state}, key=str)
-    functions = [sympy.lambdify([state, *used], side, "mpmath") for side in (derivative, law)]
+    functions = [lambdified([state, *used], side, "mpmath") for side in (derivative, law)]
     checked = 0
     with mpmath.workdps(30):
         for scale in (1.0, 1.37):

@@ -20,6 +20,7 @@ import sympy
 from ehspcs_sym.analysis.linear import AnalysisOptions, LinearAnalysis, analyse_linear
 from ehspcs_sym.analysis.operating_point import Linearisation
 from ehspcs_sym.display import inspect_latex
+from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.report.draw import drawing, render_svg
 from ehspcs_sym.report.tables import modes_table
 
@@ -51,7 +52,7 @@ def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float)
              "| stage | power | energy [J] | share of the first |", "|---|---|---|---|"]
     energies = []
     for name, power in zip(system.stage_names, system.stage_powers):
-        evaluate = sympy.lambdify(arguments, power.xreplace(values), "numpy")
+        evaluate = lambdified(arguments, power.xreplace(values), "numpy")
         series = np.broadcast_to(evaluate(*run.states.T, *run.inputs.T), run.t.shape)
         energies.append((name, power, float(np.trapezoid(series, run.t))))
     first = energies[0][2] if energies else 0.0

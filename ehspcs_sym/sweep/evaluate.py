@@ -24,12 +24,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import sympy
 
 from ehspcs_sym.analysis.energy import EnergyTerms, analyse, energy_terms
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import ElementKind
+from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import default_model_path, parse_model
 from ehspcs_sym.pipeline import compile_graph
@@ -153,7 +153,7 @@ def make_probes(system: SymbolicSystem) -> Probes:
     capacitors = _pressure_capacitors(system)
     expressions += [system.efforts[bonds[c.name][0].index] for c in capacitors]
     variables = [system.state_symbols, system.input_symbols, system.parameter_symbols]
-    function = sympy.lambdify(variables, expressions, "numpy") if expressions else None
+    function = lambdified(variables, expressions, "numpy") if expressions else None
     return Probes(has_current, tuple(c.name for c in capacitors), function)
 
 

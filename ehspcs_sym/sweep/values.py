@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import sympy
 
 from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
+from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.checks import override_parameters
 
 SAFE_RANGE = (1e-300, 1e300)
@@ -131,7 +132,7 @@ def compile_value_check(graph: BondGraph) -> ValueCheck:
         constants.append(sympy.sympify(expression))
     if not all(_is_monomial(c, set(symbols)) for c in constants):
         return ValueCheck(graph, names, (), None)
-    body = sympy.lambdify(symbols, constants, "math")
+    body = lambdified(symbols, constants, "math")
 
     def function(*values: float) -> tuple:
         return tuple(float(v) for v in body(*values))  # a complex root of a negative value: TypeError
