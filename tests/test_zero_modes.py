@@ -89,3 +89,30 @@ def test_its_step_plot_is_refused_in_one_line(tmp_path):
     run = _cli("analyse", str(RLC), "--set", "C=1e-300", "--plot", str(target))
     assert run.returncode == 2 and len(run.stderr.splitlines()) == 1, run.stderr
     assert "leaves the double range" in run.stderr and not target.exists()
+
+
+@pytest.mark.parametrize("size, density", [(1, 0.5), (5, 0.2), (11, 0.15), (40, 0.05), (40, 0.3), (200, 0.01)])
+def test_the_matching_is_scipys_structural_rank(size, density):
+    """``matching_size`` against scipy's ``structural_rank`` on random patterns (empty rows and columns,
+    deficient and full structural rank), and ``structural_nullity`` from it."""
+    import numpy as np
+    from scipy.sparse import csr_array
+    from scipy.sparse.csgraph import structural_rank
+
+    from ehspcs_sym.analysis.zero_modes import matching_size
+
+    rng = np.random.default_rng(size)
+    for _ in range(20):
+        pattern = rng.random((size, size)) < density
+        expected = int(structural_rank(csr_array(pattern.astype(np.int8))))
+        assert matching_size(pattern) == expected
+        assert structural_nullity(np.where(pattern, rng.standard_normal((size, size)), 0.0)) == size - expected
+
+
+def test_a_small_models_structural_count_imports_no_sparse_graph_routines():
+    """The report's models are counted without ``scipy.sparse`` (imported for one call, 0.04 s of CPU)."""
+    script = ("import sys\nfrom ehspcs_sym.analysis.operating_point import linearise_at\nlinearise_at(None)\n"
+              "print([m for m in ('scipy.sparse', 'scipy.sparse.csgraph') if m in sys.modules])")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"

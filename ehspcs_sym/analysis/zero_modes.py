@@ -51,12 +51,48 @@ def numerical_nullity(A_b: np.ndarray, tolerance: float) -> int:
     return int(np.sum(np.linalg.svd(A_b, compute_uv=False) <= tolerance)) if A_b.size else 0
 
 
+SMALL_PATTERN_STATES = 200
+"""Largest ``A`` whose structural rank :func:`structural_nullity` finds by :func:`matching_size` in Python;
+above it by scipy's sparse ``structural_rank``."""
+
+
 def structural_nullity(A: np.ndarray) -> int:
-    """``n - structural_rank`` of the pattern of non-zero values of ``A`` (at most the exact nullity)."""
+    """``n - structural_rank`` of the pattern of non-zero values of ``A`` (at most the exact nullity).
+
+    The structural rank is the size of a maximum matching of rows to columns through non-zero entries.
+    Up to :data:`SMALL_PATTERN_STATES` states it is found by :func:`matching_size` (for the report's models
+    a fraction of a millisecond, where importing ``scipy.sparse`` and its graph routines for the one call
+    took 0.04 s of the report's CPU); above, by ``scipy.sparse.csgraph.structural_rank``.
+    """
+    if not A.size:
+        return 0
+    pattern = A != 0
+    if A.shape[0] <= SMALL_PATTERN_STATES:
+        return A.shape[0] - matching_size(pattern)
     from scipy.sparse import csr_array
     from scipy.sparse.csgraph import structural_rank
 
-    return A.shape[0] - int(structural_rank(csr_array((A != 0).astype(np.int8)))) if A.size else 0
+    return A.shape[0] - int(structural_rank(csr_array(pattern.astype(np.int8))))
+
+
+def matching_size(pattern: np.ndarray) -> int:
+    """The size of a maximum matching of the rows of the boolean ``pattern`` to its columns through its true
+    entries (its structural rank): Kuhn's augmenting paths, each row offered once, a column taken from the
+    row that holds it when that row can move to another free column (Berge: a matching without an
+    augmenting path is maximum).  The recursion is at most as deep as there are rows."""
+    columns_of = [np.flatnonzero(row).tolist() for row in pattern]
+    row_of_column: dict[int, int] = {}
+
+    def augment(row: int, seen: set[int]) -> bool:
+        for column in columns_of[row]:
+            if column not in seen:
+                seen.add(column)
+                if column not in row_of_column or augment(row_of_column[column], seen):
+                    row_of_column[column] = row
+                    return True
+        return False
+
+    return sum(augment(row, set()) for row in range(len(columns_of)))
 
 
 @dataclass(frozen=True)
