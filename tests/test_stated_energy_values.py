@@ -49,3 +49,23 @@ def test_the_python_api_checks_the_same(spring):
     with pytest.raises(ModelError, match="energy"):
         compile_model(spring, {"x0": -0.05})
     assert with_parameter_values(system, {"x0": 0.02}).graph.parameter_values["x0"] == 0.02
+
+
+def test_the_check_differentiates_without_sympys_derivative_objects(monkeypatch):
+    """``energy_problem`` differentiates a stated energy by ``sympy_diff`` (the expression ``diff`` gives, without
+    a ``Derivative`` built for every node: a fifth of the rig's model reading), and judges the same: the rig's
+    stated energies pass, the tester's spring with a negative limit is refused as by hand."""
+    import sympy
+    from sympy.core.function import Derivative
+
+    from ehspcs_sym.model.format import energy_problem
+
+    def refused(cls, *args, **kwargs):
+        raise AssertionError("a Derivative was built")
+
+    monkeypatch.setattr(Derivative, "__new__", refused)
+    x, kk, x0 = sympy.symbols("x kk x0")
+    energy = kk * x0 * x - kk * x0**2 / 2  # the spring's energy beyond its limit, as a stated energy would be
+    assert energy_problem(energy, kk * x0, x, {kk: 100.0, x0: 0.05}) is None
+    assert "differs from the law" in energy_problem(energy, kk * x, x, {kk: 100.0, x0: 0.05})
+    compile_model("ehspcs_rig")  # its two stated energies checked without one

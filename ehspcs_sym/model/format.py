@@ -19,6 +19,7 @@ from typing import Any
 import mpmath
 import sympy
 
+from ehspcs_sym.analysis.sympy_rules import sympy_diff
 from ehspcs_sym.budget import bounded_cancel
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.components import ComponentLibrary, default_library
@@ -553,7 +554,7 @@ def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, val
     """
     if energy.free_symbols - set(values) - {state}:
         return "energy: may use only parameters and the element's own state"
-    derivative = sympy.diff(energy, state)
+    derivative = sympy_diff(energy, state)  # sympy's diff without a Derivative at every node (same expression)
     used = sorted((derivative.free_symbols | law.free_symbols) - {state}, key=str)
     functions = [lambdified([state, *used], side, "mpmath") for side in (derivative, law)]
     checked = 0
