@@ -793,11 +793,12 @@ def png_bytes(pixels, software: str = "ehspcs-gen") -> bytes:
     """
     import numpy as np
 
-    pixels = np.asarray(pixels, dtype=np.uint8)
-    opaque = bool((pixels[:, :, 3] == 255).all())
-    if opaque:
-        pixels = pixels[:, :, :3]
+    pixels = np.ascontiguousarray(pixels, dtype=np.uint8)
     height, width, channels = pixels.shape
+    words = pixels.reshape(height * width * 4).view("<u4")  # one pixel a word, its alpha the most significant byte
+    opaque = bool((words >= 0xFF000000).all())  # alpha 255 everywhere: a contiguous pass, not a strided one
+    if opaque:
+        pixels, channels = _rgb(pixels), 3
     rows = pixels.reshape(height, width * channels)
     filtered = np.empty((height, width * channels + 1), dtype=np.uint8)
     filtered[:, 0] = 2
@@ -809,7 +810,20 @@ def png_bytes(pixels, software: str = "ehspcs-gen") -> bytes:
 
     header = struct.pack(">IIBBBBB", width, height, 8, 2 if opaque else 6, 0, 0, 0)
     return b"".join((b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", header), chunk(b"tEXt", b"Software\x00" + software.encode("latin-1")),
-                     chunk(b"IDAT", zlib.compress(filtered.tobytes(), 1)), chunk(b"IEND", b"")))
+                     chunk(b"IDAT", zlib.compress(filtered, 1)), chunk(b"IEND", b"")))
+
+
+def _rgb(pixels):
+    """The red, green and blue planes of the RGBA ``pixels`` as a contiguous height x width x 3 array.
+
+    Copied one plane at a time: numpy's single strided copy of three bytes out of every four
+    (``pixels[:, :, :3]`` made contiguous) took twice as long, 3 ms of a report figure's 10 ms encoding."""
+    import numpy as np
+
+    rgb = np.empty(pixels.shape[:2] + (3,), dtype=np.uint8)
+    for channel in range(3):
+        rgb[:, :, channel] = pixels[:, :, channel]
+    return rgb
 
 
 def json_text(data, indent: int | None = 1) -> tuple[str, list[str]]:

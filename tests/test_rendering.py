@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -36,6 +37,40 @@ def test_png_bytes_decode_to_the_same_pixels(shape):
     opaque = png_bytes(rgba)
     assert Image.open(io.BytesIO(opaque)).mode == "RGB"  # no alpha channel when every pixel is opaque
     assert np.array_equal(_pixels(opaque), rgba)
+
+
+def _reference_idat(rgba: np.ndarray) -> bytes:
+    """The IDAT payload by the PNG specification, row by row: 'Up' filter bytes (the row minus the one above,
+    modulo 256, the first row against zeros), RGB when every alpha is 255, zlib at level 1."""
+    pixels = rgba if (rgba[:, :, 3] != 255).any() else rgba[:, :, :3]
+    previous = bytes(pixels.shape[1] * pixels.shape[2])
+    stream = bytearray()
+    for row in pixels:
+        raw = row.tobytes()
+        stream += b"\x02" + bytes((a - b) % 256 for a, b in zip(raw, previous))
+        previous = raw
+    return zlib.compress(bytes(stream), 1)
+
+
+@pytest.mark.parametrize("alpha", [255, 254, None])
+def test_png_bytes_are_the_specifications_encoding(alpha):
+    """Byte for byte: an opaque image, one pixel at alpha 254 (RGBA), random alpha; from a strided view too
+    (``pixels[::2, ::3]``, as an array handed in need not be contiguous)."""
+    rng = np.random.default_rng(7)
+    rgba = rng.integers(0, 256, size=(23, 31, 4), dtype=np.uint8)
+    if alpha is not None:
+        rgba[:, :, 3] = 255
+        rgba[4, 6, 3] = alpha  # in the strided view too
+    for pixels in (rgba, rgba[::2, ::3]):
+        chunks, data, at = {}, png_bytes(pixels), 8
+        while at < len(data):  # length, kind, payload, CRC of kind and payload
+            length, kind = int.from_bytes(data[at:at + 4], "big"), data[at + 4:at + 8]
+            chunks[kind] = data[at + 8:at + 8 + length]
+            assert data[at + 8 + length:at + 12 + length] == zlib.crc32(kind + chunks[kind]).to_bytes(4, "big")
+            at += 12 + length
+        assert list(chunks) == [b"IHDR", b"tEXt", b"IDAT", b"IEND"]
+        assert chunks[b"IHDR"][9] == (2 if alpha == 255 else 6)  # colour type: RGB or RGBA
+        assert chunks[b"IDAT"] == _reference_idat(np.ascontiguousarray(pixels))
 
 
 def test_a_figure_is_encoded_with_the_pixels_savefig_writes():
