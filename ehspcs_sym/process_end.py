@@ -37,13 +37,23 @@ def _flush_writers() -> None:
     last = [sys.stdout, sys.stderr]
     objects = gc.get_objects()
     kinds = list(map(type, objects))  # one subclass check per type, not an ABC instance check per object (0.1 s
-    files = {kind for kind in set(kinds) if issubclass(kind, io.IOBase)}  # over a report's heap), in C loops
+    files = {kind for kind in set(kinds) if _file_type(kind)}  # over a report's heap), in C loops
     for stream in [*itertools.compress(objects, map(files.__contains__, kinds)), *last]:
         try:
             if stream is not None and not stream.closed and stream.writable():
                 stream.flush()
         except (OSError, ValueError):  # a closed pipe, a detached buffer: as a normal exit, nothing more to write
             pass
+
+
+def _file_type(kind: type) -> bool:
+    """``issubclass(kind, io.IOBase)``, asked only of a type with the three methods the flush calls.
+
+    ``io.IOBase`` is an abstract base class: the first check of each type walks its registry and its
+    subclasses' (about 35 us a type, 0.02 s for the 600 types of a report's heap, serial at its end).  A
+    type without ``closed``, ``writable`` and ``flush`` could not be flushed anyway; attribute look-ups on
+    a type are its MRO's dictionaries, a fraction of that."""
+    return hasattr(kind, "flush") and hasattr(kind, "writable") and hasattr(kind, "closed") and issubclass(kind, io.IOBase)
 
 
 def _threads_to_join() -> bool:

@@ -74,3 +74,37 @@ def test_a_thread_to_join_leaves_the_exit_to_the_interpreter(tmp_path):
     _wrote(tmp_path, done)
     assert (tmp_path / "worker").read_text() == "done"
     assert (tmp_path / "teardown").read_text() == "ran"
+
+
+CHECKS = """
+import abc, io, sys
+import numpy, sympy  # a heap of some hundreds of types
+from ehspcs_sym.process_end import _flush_writers
+
+class Virtual:  # a writer registered with io.IOBase, not derived from it: flushed as before
+    closed = False
+    def __init__(self): self.flushed = False
+    def writable(self): return True
+    def flush(self): self.flushed = True
+io.IOBase.register(Virtual)
+virtual = Virtual()
+asked = []
+check = abc.ABCMeta.__subclasscheck__
+def counted(cls, sub):
+    if cls is io.IOBase:
+        asked.append(sub)
+    return check(cls, sub)
+abc.ABCMeta.__subclasscheck__ = counted
+_flush_writers()
+abc.ABCMeta.__subclasscheck__ = check
+print(virtual.flushed, len(asked) < 20, len({type(o) for o in __import__('gc').get_objects()}) > 200)
+"""
+
+
+def test_only_types_with_a_writers_methods_are_asked_the_abstract_class_check():
+    """io.IOBase's check (its registry and subclasses walked for each new type) is asked only of types that
+    have ``closed``, ``writable`` and ``flush``, not of every type on the heap; a registered writer is still
+    flushed."""
+    done = subprocess.run([sys.executable, "-c", CHECKS], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "True True True"
