@@ -281,3 +281,33 @@ def test_font_height_metrics_lay_texts_out_as_matplotlib_does(size, family):
         renderer = figure.canvas.get_renderer()
         extents.append([t.get_window_extent(renderer).bounds for t in texts])
     assert extents[0] == extents[1]
+
+
+def _legend_figure(place):
+    """A figure whose legend's best place is not the first candidate (the data fill the upper right)."""
+    figure = new_figure(6, 3)
+    axis = figure.subplots()
+    t = np.linspace(0.0, 1.0, 400)
+    for k in range(3):
+        axis.plot(t, np.exp(3 * t) + k, label=f"line {k}")
+    axis.bar([0.1, 0.2], [5.0, 8.0], width=0.05, label="bars")
+    place(axis)
+    return figure
+
+
+def test_a_best_legend_is_searched_for_once_per_drawing_and_drawn_where_matplotlib_puts_it(monkeypatch):
+    from matplotlib.legend import Legend
+
+    from ehspcs_sym.report.rendering import legend
+
+    searches = []
+    search = Legend._find_best_position
+    monkeypatch.setattr(Legend, "_find_best_position", lambda self, *args: searches.append(args[:2]) or search(self, *args))
+    theirs = figure_png(_legend_figure(lambda axis: axis.legend(fontsize=8)))
+    assert len(searches) == 2  # matplotlib's own: twice in one drawing
+    searches.clear()
+    figure = _legend_figure(lambda axis: legend(axis, fontsize=8))
+    ours = figure_png(figure)
+    assert len(searches) == 1
+    assert ours == theirs
+    assert figure_png(figure) == theirs and len(searches) == 2  # drawn again: searched for again

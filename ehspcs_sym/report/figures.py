@@ -21,6 +21,7 @@ from ehspcs_sym.report.columns import plot_series
 from ehspcs_sym.report.rendering import (
     gathered_minor_ticks,
     gathered_x_ticks,
+    legend,
     new_canvas,
     plain_log_labels,
     png,
@@ -112,7 +113,7 @@ class EnergyPlot:
         powers.set_xlabel("t [s]")
         powers.set_ylabel("power [W]")
         set_title(powers, "stage powers (cf. Fig. 9)", fontsize=10)
-        powers.legend(fontsize=8)
+        legend(powers, fontsize=8)
         powers.grid(True, linewidth=0.3)
         names = [name.replace("_", "\n") for name, _ in self.shares]
         positions = np.arange(len(names))
@@ -122,7 +123,7 @@ class EnergyPlot:
         ratios.set_xticks(positions, names, fontsize=7)
         ratios.set_ylabel("energy / electric input [%]")
         set_title(ratios, "energy output ratios (cf. Fig. 10)", fontsize=10)
-        ratios.legend(fontsize=8)
+        legend(ratios, fontsize=8)
         figure.suptitle(self.title, fontsize=10)
         return png(figure, DPI)
 

@@ -27,6 +27,11 @@ most of matplotlib's time went to work that does not change the picture:
   matplotlib's question for a font's ascent, descent and line gap (asked for
   every text laid out, read from the font's tables each time) once per font
   and size, read the same way: another 10-15 % of an energy figure.
+- **A legend placed twice.**  A legend at ``loc="best"`` searches for its
+  place (every line's vertices counted inside each of nine candidate boxes)
+  once when ``Legend.draw`` sizes its frame and again when it draws its
+  box, from the same data: 6-9 % of an energy figure.  :func:`legend`
+  keeps the first answer for the second within one drawing.
 - **Ticks one by one.**  Each tick is an object of five artists, made with
   a deep copy of its marker, updated and drawn one by one.  Where no tick
   has a label (a log axis' minor ticks, the x axis of a panel above another)
@@ -113,6 +118,41 @@ def plain_log_labels(axes) -> None:
                                   (axis.get_minor_formatter(), axis.set_minor_formatter)):
             if isinstance(formatter, LogFormatterMathtext):
                 setter(_plain_log_formatter()(formatter))
+
+
+def legend(axes, **style):
+    """``axes.legend(**style)`` whose "best" place is searched for once per drawing of the legend, not twice.
+
+    ``Legend.draw`` asks for the legend's offset when it sizes the frame and again when it draws the box;
+    at ``loc="best"`` each asks ``_find_best_position``, which counts the vertices of every line of the
+    axes inside each candidate box.  Nothing those counts read changes between the two (the axes' artists,
+    the legend's size, the renderer), so the second call is handed the first's answer: the same place, the
+    same pixels (tested).  The answers are forgotten before and after each drawing.  (Where matplotlib has
+    no ``_find_best_position`` the legend is left as it is.)
+    """
+    made = axes.legend(**style)
+    search = getattr(made, "_find_best_position", None)
+    if search is None:
+        return made
+    draw = made.draw
+    found: dict[tuple, tuple] = {}
+
+    def best_position(width, height, renderer):
+        key = (width, height, id(renderer))
+        if key not in found:
+            found[key] = search(width, height, renderer)
+        return found[key]
+
+    def drawn(renderer):
+        found.clear()
+        try:
+            return draw(renderer)
+        finally:
+            found.clear()
+
+    made._find_best_position = best_position
+    made.draw = drawn
+    return made
 
 
 TITLE_Y = 1.0
