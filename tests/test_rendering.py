@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -36,6 +37,40 @@ def test_png_bytes_decode_to_the_same_pixels(shape):
     opaque = png_bytes(rgba)
     assert Image.open(io.BytesIO(opaque)).mode == "RGB"  # no alpha channel when every pixel is opaque
     assert np.array_equal(_pixels(opaque), rgba)
+
+
+def _reference_idat(rgba: np.ndarray) -> bytes:
+    """The IDAT payload by the PNG specification, row by row: 'Up' filter bytes (the row minus the one above,
+    modulo 256, the first row against zeros), RGB when every alpha is 255, zlib at level 1."""
+    pixels = rgba if (rgba[:, :, 3] != 255).any() else rgba[:, :, :3]
+    previous = bytes(pixels.shape[1] * pixels.shape[2])
+    stream = bytearray()
+    for row in pixels:
+        raw = row.tobytes()
+        stream += b"\x02" + bytes((a - b) % 256 for a, b in zip(raw, previous))
+        previous = raw
+    return zlib.compress(bytes(stream), 1)
+
+
+@pytest.mark.parametrize("alpha", [255, 254, None])
+def test_png_bytes_are_the_specifications_encoding(alpha):
+    """Byte for byte: an opaque image, one pixel at alpha 254 (RGBA), random alpha; from a strided view too
+    (``pixels[::2, ::3]``, as an array handed in need not be contiguous)."""
+    rng = np.random.default_rng(7)
+    rgba = rng.integers(0, 256, size=(23, 31, 4), dtype=np.uint8)
+    if alpha is not None:
+        rgba[:, :, 3] = 255
+        rgba[4, 6, 3] = alpha  # in the strided view too
+    for pixels in (rgba, rgba[::2, ::3]):
+        chunks, data, at = {}, png_bytes(pixels), 8
+        while at < len(data):  # length, kind, payload, CRC of kind and payload
+            length, kind = int.from_bytes(data[at:at + 4], "big"), data[at + 4:at + 8]
+            chunks[kind] = data[at + 8:at + 8 + length]
+            assert data[at + 8 + length:at + 12 + length] == zlib.crc32(kind + chunks[kind]).to_bytes(4, "big")
+            at += 12 + length
+        assert list(chunks) == [b"IHDR", b"tEXt", b"IDAT", b"IEND"]
+        assert chunks[b"IHDR"][9] == (2 if alpha == 255 else 6)  # colour type: RGB or RGBA
+        assert chunks[b"IDAT"] == _reference_idat(np.ascontiguousarray(pixels))
 
 
 def test_a_figure_is_encoded_with_the_pixels_savefig_writes():
@@ -246,3 +281,33 @@ def test_font_height_metrics_lay_texts_out_as_matplotlib_does(size, family):
         renderer = figure.canvas.get_renderer()
         extents.append([t.get_window_extent(renderer).bounds for t in texts])
     assert extents[0] == extents[1]
+
+
+def _legend_figure(place):
+    """A figure whose legend's best place is not the first candidate (the data fill the upper right)."""
+    figure = new_figure(6, 3)
+    axis = figure.subplots()
+    t = np.linspace(0.0, 1.0, 400)
+    for k in range(3):
+        axis.plot(t, np.exp(3 * t) + k, label=f"line {k}")
+    axis.bar([0.1, 0.2], [5.0, 8.0], width=0.05, label="bars")
+    place(axis)
+    return figure
+
+
+def test_a_best_legend_is_searched_for_once_per_drawing_and_drawn_where_matplotlib_puts_it(monkeypatch):
+    from matplotlib.legend import Legend
+
+    from ehspcs_sym.report.rendering import legend
+
+    searches = []
+    search = Legend._find_best_position
+    monkeypatch.setattr(Legend, "_find_best_position", lambda self, *args: searches.append(args[:2]) or search(self, *args))
+    theirs = figure_png(_legend_figure(lambda axis: axis.legend(fontsize=8)))
+    assert len(searches) == 2  # matplotlib's own: twice in one drawing
+    searches.clear()
+    figure = _legend_figure(lambda axis: legend(axis, fontsize=8))
+    ours = figure_png(figure)
+    assert len(searches) == 1
+    assert ours == theirs
+    assert figure_png(figure) == theirs and len(searches) == 2  # drawn again: searched for again

@@ -19,6 +19,7 @@ from typing import Any
 import mpmath
 import sympy
 
+from ehspcs_sym.analysis.sympy_rules import sympy_diff
 from ehspcs_sym.budget import bounded_cancel
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.components import ComponentLibrary, default_library
@@ -37,6 +38,7 @@ from ehspcs_sym.graph import (
     flow_symbol,
     make_symbol,
 )
+from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.components import expand_components
 from ehspcs_sym.model.checks import (
     RESERVED, check_name, refuse_oversized, text_problem, value_problems, with_article,
@@ -558,9 +560,9 @@ def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, val
     """
     if energy.free_symbols - set(values) - {state}:
         return "energy: may use only parameters and the element's own state"
-    derivative = sympy.diff(energy, state)
+    derivative = sympy_diff(energy, state)  # sympy's diff without a Derivative at every node (same expression)
     used = sorted((derivative.free_symbols | law.free_symbols) - {state}, key=str)
-    functions = [sympy.lambdify([state, *used], side, "mpmath") for side in (derivative, law)]
+    functions = [lambdified([state, *used], side, "mpmath") for side in (derivative, law)]
     checked = 0
     for scale in (1.0, 1.37):
         for magnitude in (1e-9, 1e-6, 1e-4, 1e-3, 3e-2, 0.1, 1.0, 1e3):
