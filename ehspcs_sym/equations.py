@@ -32,6 +32,7 @@ from ehspcs_sym.budget import MAX_TORN_VARIABLES, BudgetError, bounded_cancel, e
 from ehspcs_sym.causality import CausalGraph, StorageCausality
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.energy_law import integrate_law
+from ehspcs_sym.log_cosh import stable_logarithms
 from ehspcs_sym.errors import CausalityError
 from ehspcs_sym.graph import Bond, BondGraph, Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 
@@ -253,7 +254,8 @@ def _stored_energy(causal: CausalGraph, element: Element, efforts, flows) -> sym
     if constant is not None:
         return state**2 / (2 * constant)
     if element.law.energy is not None:  # stated in the model file, checked against the law by the reader
-        return element.law.energy - element.law.energy.xreplace({state: 0})
+        energy = stable_logarithms(element.law.energy)  # log((e^z + e^-z)/2) overflows beyond |z| = 710
+        return energy - energy.xreplace({state: 0})
     energy = integrate_law(element.law.expression, state, where)
     if energy is None:
         raise BudgetError(

@@ -105,12 +105,19 @@ def stable_logarithms(energy: sympy.Expr) -> sympy.Expr:
     ``log(cosh(z))`` is ``log_cosh(z)``; ``log(1 - tanh(z)**2)`` is
     ``-2*log_cosh(z)``, ``log(1 - tanh(z))`` is ``-z - log_cosh(z)`` and
     ``log(1 + tanh(z))`` is ``z - log_cosh(z)`` (exact for a real ``z``).
+    An argument that is a sum of exponentials, as a model file may state an
+    energy (``log((exp(z) + exp(-z))/2)``), is first written with sympy's
+    ``exptrigsimp`` (``cosh(z)``), and ``log(c*cosh(z))`` of a positive number
+    ``c`` is ``log(c) + log_cosh(z)``.
     """
     replacements = {}
     for logarithm in energy.atoms(sympy.log):
         (argument,) = logarithm.args
-        if isinstance(argument, sympy.cosh):
-            replacements[logarithm] = log_cosh(argument.args[0])
+        if argument.has(sympy.exp) and sympy.count_ops(argument) <= 40:  # exp(z)/2 + exp(-z)/2, as a file states it
+            argument = sympy.exptrigsimp(argument)
+        factor, rest = argument.as_coeff_Mul()
+        if isinstance(rest, sympy.cosh) and factor.is_positive:  # c*cosh(z): log(c) + log_cosh(z)
+            replacements[logarithm] = sympy.log(factor) + log_cosh(rest.args[0])
             continue
         for tanh in argument.atoms(sympy.tanh):
             (z,) = tanh.args

@@ -8,6 +8,7 @@ file and the element, bond or table entry) and raised once as a
 from __future__ import annotations
 
 import hashlib
+import math
 import re
 import tomllib
 from collections.abc import Mapping
@@ -551,8 +552,11 @@ def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, val
 
     ``d energy / d state`` must equal the law to a relative 1e-9.  Checked
     numerically at the file's parameter values and at a perturbed set, for
-    states from 1e-9 to 1e3 of both signs; points where either side is not
-    real are skipped.  Each side is evaluated at 30 digits and again at 60;
+    states from 1e-9 to 1e3 of both signs, then between them by a dense scan
+    in doubles (:func:`_scan_suspects`, 100 states a decade, 1e-18 to 1e6, and
+    the law's parameter scales) whose
+    worst disagreements are checked the same way; points where either side
+    is not real are skipped.  Each side is evaluated at 30 digits and again at 60;
     where the two disagree (cancellation: ``tanh(z) - tanh(z)*sech(z)**2`` is
     ``tanh(z)**3``, 1e-16 of its terms at ``z = 1e-8``) the digits are doubled
     until two evaluations agree (:func:`_settled`), so what is compared are
@@ -578,7 +582,74 @@ def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, val
                             f"at {state} = {point:g}")
     if checked < 4:
         return "energy: could not be checked against the law (not real at the test points)"
+    for scale in (1.0, 1.37):  # between those points: a dense scan in doubles, its suspects settled as above
+        arguments = [values[symbol] * scale for symbol in used]
+        for point in _scan_suspects(derivative, law, state, used, arguments):
+            sides = [_settled(function, point, arguments) for function in functions]
+            if any(side is None for side in sides):
+                continue
+            left, right = sides
+            if abs(left - right) > mpmath.mpf(1e-9) * (abs(left) + abs(right)) + mpmath.mpf(1e-200):
+                shown = _distinct(left, right)
+                return f"energy: its derivative {shown[0]} differs from the law {shown[1]} at {state} = {point:.6g}"
     return None
+
+
+SCAN_DECADES = (-18, 6, 100)
+"""The dense scan's states: 100 a decade from 1e-18 to 1e6, both signs (neighbours 2.3 % apart), so a
+difference confined to a narrow band (a bump of the energy 40 widths from 0) is not stepped over; and
+each parameter value of the law times 1e-3 to 1e3 (a law whose scale is below 1e-18 or above 1e6)."""
+SCAN_SUSPECTS = 64
+"""Points of the scan settled in many digits: the state where the sides differ most in doubles in each decade
+of each sign (at most this many), and the first states where one side overflows in doubles."""
+
+
+def _scan_suspects(derivative: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, used: list, arguments: list[float]) -> list[float]:
+    """The states of the scan (:data:`SCAN_DECADES`) where, in doubles, ``derivative`` and ``law`` differ by more than a
+    relative 1e-6 (far above their rounding for any but a cancelling law), the worst of each decade of each sign
+    first; then states where one side is a number in doubles and the other is not (its doubles overflow, or it
+    is out of its domain there, which the settling in many digits tells apart)."""
+    import warnings
+
+    import numpy as np
+
+    low, high, per_decade = SCAN_DECADES
+    scales = [abs(a) for a in arguments if a and math.isfinite(a)]  # the law's own scales (x0 = 1e-14, a stroke)
+    magnitudes = np.concatenate([np.logspace(low, high, (high - low) * per_decade + 1),
+                                 np.outer(scales, np.geomspace(1e-3, 1e3, 61)).ravel()])
+    magnitudes = np.unique(magnitudes[magnitudes > 0])
+    states = np.concatenate([-magnitudes[::-1], magnitudes])
+    sides = []
+    for side in (derivative, law):
+        function = lambdified([state, *used], side, "numpy")
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                value = np.asarray(function(states, *arguments), dtype=complex)
+            except (ZeroDivisionError, ValueError, OverflowError, TypeError, FloatingPointError):
+                return []
+        sides.append(np.broadcast_to(value, states.shape))
+    left, right = sides
+    with np.errstate(all="ignore"):
+        real = (left.imag == 0) & (right.imag == 0) & ~np.isnan(left.real) & ~np.isnan(right.real)
+        finite = np.isfinite(left.real) & np.isfinite(right.real)
+        gap = np.abs(left.real - right.real) / (np.abs(left.real) + np.abs(right.real) + 1e-300)
+        gap = np.where(real & finite, gap, 0.0)
+    suspects = np.flatnonzero(gap > 1e-6)
+    # the worst state of each decade of each sign: rounding near 0 (a difference of exponentials in doubles)
+    # cannot crowd out a real disagreement elsewhere
+    bands = np.sign(states[suspects]) * (np.floor(np.log10(np.abs(states[suspects]))) + 400)
+    ranked = suspects[np.argsort(-gap[suspects], kind="stable")]
+    _, first = np.unique(bands[np.argsort(-gap[suspects], kind="stable")], return_index=True)
+    worst = ranked[np.sort(first)][:SCAN_SUSPECTS]
+    # where one side is a number in doubles and the other is not (out of a side's domain, or its doubles
+    # overflow; mpmath does not): the state nearest 0 and the farthest of each decade of each sign
+    usable = [(side.imag == 0) & np.isfinite(side.real) for side in (left, right)]
+    lopsided = np.flatnonzero(usable[0] != usable[1])
+    bands = np.sign(states[lopsided]) * (np.floor(np.log10(np.abs(states[lopsided]))) + 400)
+    farthest = [lopsided[bands == band][np.argmax(np.abs(states[lopsided[bands == band]]))] for band in np.unique(bands)]
+    nearest = [*lopsided[states[lopsided] < 0][-1:], *lopsided[states[lopsided] > 0][:1]]
+    return [float(states[k]) for k in [*worst, *nearest, *farthest[:SCAN_SUSPECTS]]]
 
 
 def _settled(function, point: float, arguments: list[float]) -> mpmath.mpf | None:
@@ -586,7 +657,8 @@ def _settled(function, point: float, arguments: list[float]) -> mpmath.mpf | Non
 
     Evaluated at 30, 60, 120 and 240 digits: the first value that two
     successive precisions agree on to 1e-20 relative is returned (the last
-    one if none settle); None where it is not a finite real below 1e100.
+    one if none settle); None where it is not a finite real (mpmath's numbers do
+    not overflow, so a side that grows far beyond the other is compared, not skipped).
     """
     previous = None
     for digits in (30, 60, 120, 240):
@@ -595,8 +667,10 @@ def _settled(function, point: float, arguments: list[float]) -> mpmath.mpf | Non
                 value = function(mpmath.mpf(point), *(mpmath.mpf(a) for a in arguments))
             except (ZeroDivisionError, ValueError, OverflowError):
                 return None
-            if not (isinstance(value, mpmath.mpf) and mpmath.isfinite(value) and abs(value) < 1e100):
-                return None
+            if isinstance(value, (int, sympy.Integer, sympy.Float, sympy.Rational)):  # a constant side (energy = 5)
+                value = mpmath.mpf(float(value)) if not isinstance(value, int) else mpmath.mpf(value)
+            if not (isinstance(value, mpmath.mpf) and mpmath.isfinite(value)):
+                return None  # not real there (mpmath has no overflow: a huge side is compared, not skipped)
             value = +value
             if previous is not None and abs(value - previous) <= mpmath.mpf(1e-20) * abs(value):
                 return value

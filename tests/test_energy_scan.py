@@ -1,0 +1,113 @@
+"""A stated stored energy is checked between the fixed test states too (``model/format.py``, ``_scan_suspects``).
+
+A wrong energy whose error lives in a narrow band between the fixed states (1e-9 ... 1e3, times 1 and 1.37)
+passed the reader's check: ``k x0 log cosh(x/x0)`` plus a bump ``k x0 (x/x0)^2 exp(-(x/x0 - 40)^2)`` at
+x = 4 (x0 = 0.1), and ``inspect --energy`` then ran sympy's simplify on its power identity for minutes.
+Oracle: the bump's derivative by hand, d/dx [k x0 a^2 e^(-(a-40)^2)] with a = x/x0, is of order k a^2 e^0 = 1.6e5 near
+x = 4, against the law's k tanh(40) = 100: the two cannot agree there.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+MODEL = """
+format = "ehspcs-bondgraph/1"
+name = "nlc"
+bonds = ["F -> v", "v -> mass", "v -> spring", "v -> damper"]
+[parameters]
+m = 1.0
+k = 100.0
+x0 = 0.1
+b = 1.0
+[inputs]
+F = { unit = "N" }
+[elements]
+F = { kind = "Se", input = "F" }
+v = { kind = "1" }
+mass = { kind = "I", value = "m", state = "p" }
+spring = { kind = "C", effort = "k*tanh(xs/x0)", energy = "ENERGY", state = "xs" }
+damper = { kind = "R", value = "b" }
+[outputs]
+pos = "xs"
+"""
+RIGHT = "k*x0*log((exp(xs/x0) + exp(-xs/x0))/2)"
+
+
+def _inspect(tmp_path, energy: str, *options: str) -> subprocess.CompletedProcess:
+    path = tmp_path / "nlc.toml"
+    path.write_text(textwrap.dedent(MODEL).replace("ENERGY", energy))
+    return subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(path), "--energy", *options],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("centre", [40, 300, -75])
+def test_an_energy_wrong_only_in_a_narrow_band_is_refused(tmp_path, centre):
+    run = _inspect(tmp_path, f"{RIGHT} + k*x0*(xs/x0)**2*exp(-(xs/x0 - ({centre}))**2)")
+    assert run.returncode == 2 and run.stdout == ""
+    (line,) = run.stderr.splitlines()
+    assert "element 'spring': energy: its derivative" in line and "differs from the law" in line
+    at = float(line.rsplit("xs = ", 1)[1])
+    assert abs(at / 0.1 - centre) < 3  # found in the band, within a few widths of its centre
+
+
+def test_the_right_energy_is_still_accepted(tmp_path):
+    run = _inspect(tmp_path, RIGHT)
+    assert run.returncode == 0, run.stderr
+    assert "holds numerically" in run.stdout or "= 0" in run.stdout
+
+
+@pytest.mark.parametrize("extra", [
+    "1e-20*k*x0*(exp(xs/x0) - 1 - xs/x0)",  # 2.7e24 J too much at xs = 10: its derivative beyond 1e100 was skipped
+    "1e-30*xs**8",  # 1e-4 of the law at xs = 1e4, beyond the fixed states
+])
+def test_an_energy_wrong_far_from_zero_is_refused(tmp_path, extra):
+    run = _inspect(tmp_path, f"{RIGHT} + {extra}")
+    assert run.returncode == 2 and "differs from the law" in run.stderr, run.stderr
+
+
+def test_an_energy_wrong_at_the_laws_own_tiny_scale_is_refused(tmp_path):
+    """k xs (1 + (xs/a)^2) with a = 1e-14: the stated energy lacks k xs^2/2, a third of H at xs = a, and 1e-10 of
+    it at the smallest fixed state 1e-9."""
+    text = (textwrap.dedent(MODEL).replace("x0 = 0.1", "x0 = 0.1\na = 1e-14")
+            .replace('effort = "k*tanh(xs/x0)", energy = "ENERGY"', 'effort = "k*xs*(1 + (xs/a)**2)", energy = "ENERGY"'))
+    path = tmp_path / "tiny.toml"
+    path.write_text(text.replace("ENERGY", "k*xs**4/(4*a**2)"))
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(path)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and "differs from the law" in run.stderr, run.stderr
+    path.write_text(text.replace("ENERGY", "k*xs**2/2 + k*xs**4/(4*a**2)"))
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(path)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+
+
+def test_a_constant_energy_is_compared_not_called_unreal(tmp_path):
+    """energy = 5 for the law k tanh: its derivative is the integer 0 (was: 'could not be checked ... not real')."""
+    run = _inspect(tmp_path, "5")
+    assert run.returncode == 2 and "its derivative 0 differs from the law" in run.stderr, run.stderr
+
+
+def test_a_stated_log_of_exponentials_is_evaluated_without_overflow():
+    """The exact energy of k x0 tanh^3, stated as k x0^2 (log((e^z + e^-z)/2) - tanh(z)^2/2), z = xs/x0: its log
+    overflowed to inf beyond z = 710 in C and CasADi. By hand at z = 1e4: k x0^2 (z - log 2 - 1/2) = 9998.81 J."""
+    import math
+
+    import sympy
+
+    from ehspcs_sym.lambdified import lambdified
+    from ehspcs_sym.log_cosh import log_cosh
+    from tests.conftest import compile_text
+
+    text = (MODEL.replace('effort = "k*tanh(xs/x0)"', 'effort = "k*x0*tanh(xs/x0)**3"')
+            .replace("ENERGY", "k*x0**2*(log((exp(xs/x0) + exp(-xs/x0))/2) - tanh(xs/x0)**2/2)"))
+    system = compile_text(text)
+    assert system.hamiltonian.has(log_cosh)
+    values = {sympy.Symbol(n, real=True): v for n, v in system.graph.parameter_values.items()}
+    xs = next(s.symbol for s in system.states if s.name == "xs")
+    spring = system.hamiltonian.xreplace({s.symbol: 0 for s in system.states if s.name != "xs"})
+    energy = lambdified([xs, *values], spring, "numpy")
+    assert math.isclose(float(energy(1000.0, *values.values())), 100 * 0.01 * (1e4 - math.log(2) - 0.5), rel_tol=1e-12)
+    assert not spring.has(sympy.exp)  # nothing left to overflow in C or CasADi
