@@ -36,11 +36,22 @@ def test_without_a_second_cpu_the_function_is_called_when_asked(monkeypatch):
         assert half.result() == (os.getpid(), 9)
 
 
-@pytest.mark.parametrize("cpus, load, pays", [(2, 0.4, True), (2, 1.0, True), (2, 1.6, False), (1, 0.0, False), (4, 2.5, True)])
-def test_a_worker_is_forked_only_onto_a_free_cpu(monkeypatch, cpus, load, pays):
+@pytest.mark.parametrize("cpus, load, others, pays", [
+    (2, 0.4, 1, True), (2, 1.0, 1, True), (2, 1.6, 1, False), (1, 0.0, 0, False), (4, 2.5, 3, True),
+    (2, 1.1, 0, True),  # the lag of the average after a run just ended: nothing else runnable now
+    (2, 1.1, None, False), (2, 2.0, 0, False), (4, 3.5, 0, True), (4, 3.5, 1, False),
+])
+def test_a_worker_is_forked_only_onto_a_free_cpu(monkeypatch, cpus, load, others, pays):
     monkeypatch.setattr(parallel, "_cpus", lambda: cpus)
     monkeypatch.setattr(parallel.os, "getloadavg", lambda: (load, load, load))
+    monkeypatch.setattr(parallel, "_running_others", lambda: others)
     assert parallel.parallel_pays() is pays
+
+
+def test_the_runnable_count_leaves_this_process_out():
+    """/proc/loadavg counts its reader among the runnable: on an otherwise idle machine the count is 0 or small."""
+    others = parallel._running_others()
+    assert others is None or 0 <= others < 1000
 
 
 @pytest.mark.parametrize("fork", [True, False])

@@ -50,12 +50,30 @@ def can_fork() -> bool:
     return "fork" in multiprocessing.get_all_start_methods() and not multiprocessing.current_process().daemon
 
 
+def _running_others() -> int | None:
+    """Processes runnable on the machine now, this one left out (``/proc/loadavg``'s fourth field, which
+    counts the reader), or None where there is no such file."""
+    try:
+        with open("/proc/loadavg", encoding="ascii") as file:
+            running = int(file.read().split()[3].split("/")[0])
+    except (OSError, ValueError, IndexError):
+        return None
+    return max(running - 1, 0)
+
+
 def parallel_pays() -> bool:
     """True when a forked worker can run beside the caller on a CPU of its own: two or more usable CPUs and a
-    load average (one minute) that leaves one of them free for it; on a busy machine two processes only
-    share the same cores, and the forking costs."""
+    load average (one minute) that leaves one of them free for it, or, below a load of every CPU, no other
+    process runnable now; on a busy machine two processes only share the same cores, and the forking costs.
+
+    The one-minute average lags: a report run right after another sees about 1 on two CPUs from its own
+    predecessor, and ran in one process (3.8 s against 2.3 s); what is runnable now tells that apart from a
+    job that keeps a CPU busy."""
     cpus = _cpus()
-    return cpus >= 2 and can_fork() and os.getloadavg()[0] <= cpus - 1
+    if cpus < 2 or not can_fork():
+        return False
+    load = os.getloadavg()[0]
+    return load <= cpus - 1 or (load < cpus and _running_others() == 0)
 
 
 _STOP = b""
