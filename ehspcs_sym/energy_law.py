@@ -112,19 +112,26 @@ def real_energy(energy: sympy.Expr, state: sympy.Symbol) -> sympy.Expr | None:
 
 
 def _signs(argument: sympy.Expr, state: sympy.Symbol) -> set[int]:
-    """The signs ``argument`` takes at the sample points where it is real and finite (0 counts as +1)."""
+    """The signs ``argument`` takes at the sample points where it is real, finite and not 0.
+
+    Evaluated and compared in mpmath (30 digits), never rounded to a double: ``tanh(z)**2 - 1`` is
+    -4e-588 at z = 676, which a double makes -0.0 (and the sign +1: a state over two parameters, z up to
+    676 at these samples, was refused as complex)."""
+    import mpmath
+
     others = sorted(argument.free_symbols - {state}, key=str)
     function = sympy.lambdify([state, *others], argument, "mpmath")
     signs = set()
-    for index, value in enumerate(_SIGN_PARAMETERS):
-        for sample in _SIGN_STATES:
-            parameters = [_SIGN_PARAMETERS[(index + k) % len(_SIGN_PARAMETERS)] for k in range(len(others))]
-            try:
-                number = complex(function(sample * value, *parameters))
-            except (TypeError, ValueError, OverflowError, ZeroDivisionError):
-                continue
-            if number.imag == 0 and math.isfinite(number.real):
-                signs.add(-1 if number.real < 0 else 1)
+    with mpmath.workdps(30):
+        for index, value in enumerate(_SIGN_PARAMETERS):
+            for sample in _SIGN_STATES:
+                parameters = [_SIGN_PARAMETERS[(index + k) % len(_SIGN_PARAMETERS)] for k in range(len(others))]
+                try:
+                    number = mpmath.mpmathify(function(mpmath.mpf(sample * value), *(mpmath.mpf(p) for p in parameters)))
+                except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+                    continue
+                if mpmath.im(number) == 0 and mpmath.isfinite(number) and number != 0:
+                    signs.add(-1 if mpmath.re(number) < 0 else 1)
     return signs
 
 

@@ -111,3 +111,20 @@ def test_a_stated_log_of_exponentials_is_evaluated_without_overflow():
     energy = lambdified([xs, *values], spring, "numpy")
     assert math.isclose(float(energy(1000.0, *values.values())), 100 * 0.01 * (1e4 - math.log(2) - 0.5), rel_tol=1e-12)
     assert not spring.has(sympy.exp)  # nothing left to overflow in C or CasADi
+
+
+@pytest.mark.parametrize("law", ["k*x0*tanh(xs/(m*x0))**3", "k*x0*tanh(xs*b/x0)**3", "k*x0*tanh(xs/x0)**3"])
+def test_a_cubed_tanh_over_two_parameters_has_a_real_energy(law):
+    """sympy's integral holds log(tanh(z)**2 - 1) + I*pi; its argument's sign was sampled in doubles, where it is -0.0
+    at z = 676 (true -4e-588), so a state over two parameters was refused as complex. Oracle: dH/dxs = the law, H real."""
+    import sympy
+
+    from ehspcs_sym.energy_law import integrate_law
+
+    xs = sympy.Symbol("xs", real=True)
+    names = {n: sympy.Symbol(n, real=True) for n in ("k", "x0", "m", "b")}
+    expression = sympy.sympify(law, locals={"xs": xs, **names})
+    energy = integrate_law(expression, xs, "element 'spring'")
+    assert energy is not None and not energy.has(sympy.I)
+    assert sympy.simplify(sympy.diff(energy, xs) - expression) == 0
+    assert energy.xreplace({xs: 0}) == 0
