@@ -12,29 +12,12 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
-MODEL = """
-format = "ehspcs-bondgraph/1"
-name = "nlc"
-bonds = ["F -> v", "v -> mass", "v -> spring", "v -> damper"]
-[parameters]
-m = 1.0
-k = 100.0
-x0 = 0.1
-b = 1.0
-[inputs]
-F = { unit = "N" }
-[elements]
-F = { kind = "Se", input = "F" }
-v = { kind = "1" }
-mass = { kind = "I", value = "m", state = "p" }
-spring = { kind = "C", effort = "k*tanh(xs/x0)", energy = "ENERGY", state = "xs" }
-damper = { kind = "R", value = "b" }
-[outputs]
-pos = "xs"
-"""
+MODEL = (Path(__file__).parent / "data" / "nlc.toml").read_text().replace(
+    'effort = "k*tanh(xs/x0)"', 'effort = "k*tanh(xs/x0)", energy = "ENERGY"')
 RIGHT = "k*x0*log((exp(xs/x0) + exp(-xs/x0))/2)"
 
 

@@ -37,26 +37,8 @@ from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.log_cosh import log_cosh
 from ehspcs_sym.pipeline import compile_model
 
-NLC = """\
-format = "ehspcs-bondgraph/1"
-name = "nlc"
-bonds = ["F -> v", "v -> mass", "v -> spring", "v -> damper"]
-[parameters]
-m = 1.0
-k = 100.0
-x0 = 0.1
-b = 1.0
-[inputs]
-F = { unit = "N" }
-[elements]
-F = { kind = "Se", input = "F" }
-v = { kind = "1" }
-mass = { kind = "I", value = "m", state = "p" }
-spring = { kind = "C", effort = "k*tanh(xs/x0)", state = "xs" }
-damper = { kind = "R", value = "b" }
-[outputs]
-pos = "xs"
-"""
+NLC = (Path(__file__).parent / "data" / "nlc.toml").read_text()
+"""A mass on a saturating spring with a damper (the tester's model), read by tests/test_energy_scan.py too."""
 
 X = sympy.Symbol("x", real=True)
 

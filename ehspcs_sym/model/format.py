@@ -638,18 +638,24 @@ def _scan_suspects(derivative: sympy.Expr, law: sympy.Expr, state: sympy.Symbol,
     suspects = np.flatnonzero(gap > 1e-6)
     # the worst state of each decade of each sign: rounding near 0 (a difference of exponentials in doubles)
     # cannot crowd out a real disagreement elsewhere
-    bands = np.sign(states[suspects]) * (np.floor(np.log10(np.abs(states[suspects]))) + 400)
     ranked = suspects[np.argsort(-gap[suspects], kind="stable")]
-    _, first = np.unique(bands[np.argsort(-gap[suspects], kind="stable")], return_index=True)
+    _, first = np.unique(_decades(states[ranked]), return_index=True)  # each decade's first, i.e. worst, state
     worst = ranked[np.sort(first)][:SCAN_SUSPECTS]
     # where one side is a number in doubles and the other is not (out of a side's domain, or its doubles
     # overflow; mpmath does not): the state nearest 0 and the farthest of each decade of each sign
     usable = [(side.imag == 0) & np.isfinite(side.real) for side in (left, right)]
     lopsided = np.flatnonzero(usable[0] != usable[1])
-    bands = np.sign(states[lopsided]) * (np.floor(np.log10(np.abs(states[lopsided]))) + 400)
+    bands = _decades(states[lopsided])
     farthest = [lopsided[bands == band][np.argmax(np.abs(states[lopsided[bands == band]]))] for band in np.unique(bands)]
     nearest = [*lopsided[states[lopsided] < 0][-1:], *lopsided[states[lopsided] > 0][:1]]
     return [float(states[k]) for k in [*worst, *nearest, *farthest[:SCAN_SUSPECTS]]]
+
+
+def _decades(states):
+    """A label for the decade and sign of each state (non-zero): ``sign * (floor(log10 |x|) + 400)``."""
+    import numpy as np
+
+    return np.sign(states) * (np.floor(np.log10(np.abs(states))) + 400)
 
 
 def _settled(function, point: float, arguments: list[float]) -> mpmath.mpf | None:
@@ -667,8 +673,8 @@ def _settled(function, point: float, arguments: list[float]) -> mpmath.mpf | Non
                 value = function(mpmath.mpf(point), *(mpmath.mpf(a) for a in arguments))
             except (ZeroDivisionError, ValueError, OverflowError):
                 return None
-            if isinstance(value, (int, sympy.Integer, sympy.Float, sympy.Rational)):  # a constant side (energy = 5)
-                value = mpmath.mpf(float(value)) if not isinstance(value, int) else mpmath.mpf(value)
+            if isinstance(value, (int, float)):  # a constant side: lambdify returns a plain number (energy = 5)
+                value = mpmath.mpf(value)
             if not (isinstance(value, mpmath.mpf) and mpmath.isfinite(value)):
                 return None  # not real there (mpmath has no overflow: a huge side is compared, not skipped)
             value = +value
