@@ -52,23 +52,8 @@ def test_delayed_step_and_radau_agree_with_the_exact_response():
     assert np.abs(radau.output("u_C") - expected).max() < 1e-6 * 2
 
 
-NONLINEAR = """
-format = "ehspcs-bondgraph/1"
-name = "tank_orifice"
-bonds = ["Q -> tank", "tank -> C1", "tank -> orifice"]
-[parameters]
-C = 2e-3
-k = 40.0
-[inputs]
-Q_in = {}
-[elements]
-Q = { kind = "Sf", input = "Q_in" }
-tank = { kind = "0" }
-C1 = { kind = "C", value = "C", state = "V" }
-orifice = { kind = "R", flow = "k*e(orifice)/sqrt(1 + e(orifice)**2)" }
-[outputs]
-p = "e(C1)"
-"""
+NONLINEAR = (Path(__file__).parent / "data" / "models" / "tank_orifice.toml").read_text()
+"""A tank drained by a smooth orifice (also tests/test_open_loop_budget.py)."""
 
 
 def test_nonlinear_model_uses_radau_and_matches_a_fine_reference():

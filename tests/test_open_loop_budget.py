@@ -3,6 +3,8 @@ integrator; a run that fits still runs; the CSV text is counted when asked for a
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -35,23 +37,7 @@ velocity = "f(mass)"
 force_spring = "e(spring)"
 """
 
-TANK = """
-format = "ehspcs-bondgraph/1"
-name = "tank_orifice"
-bonds = ["Q -> tank", "tank -> C1", "tank -> orifice"]
-[parameters]
-C = 2e-3
-k = 40.0
-[inputs]
-Q_in = {}
-[elements]
-Q = { kind = "Sf", input = "Q_in" }
-tank = { kind = "0" }
-C1 = { kind = "C", value = "C", state = "V" }
-orifice = { kind = "R", flow = "k*e(orifice)/sqrt(1 + e(orifice)**2)" }
-[outputs]
-p = "e(C1)"
-"""
+TANK = (Path(__file__).parent / "data" / "models" / "tank_orifice.toml").read_text()
 
 
 @pytest.fixture
