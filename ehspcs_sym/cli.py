@@ -793,6 +793,24 @@ def _refuse_shared_outputs(parser: argparse.ArgumentParser, args: argparse.Names
             seen[where] = name
 
 
+_WRITTEN_AT_THE_END = {"simulate": ("csv", "plot"), "energy": ("csv", "plot", "markdown"), "analyse": ("plot",),
+                       "capability": ("plot",), "sensitivity": ("plot",), "draw": ("out",)}
+"""The output files of the commands that write them only once their work is done (sweep, fmu, generate and
+report check theirs themselves)."""
+
+
+def _check_output_files(args: argparse.Namespace) -> None:
+    """Refuse, before any work, an output file of :data:`_WRITTEN_AT_THE_END` that cannot be written
+    (:func:`ehspcs_sym.files.check_output_early`): a long run is not spent on an output it cannot write."""
+    names = [getattr(args, name, None) for name in _WRITTEN_AT_THE_END.get(args.command, ())]
+    if any(isinstance(name, str) for name in names):
+        from ehspcs_sym.files import check_output_early
+
+        for name in names:
+            if isinstance(name, str):
+                check_output_early(name)
+
+
 def _refuse_misnamed_plot(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """Every ``--plot`` is written as PNG: under another suffix (``x.svg``, ``x.jpg``, none) a viewer would be misled."""
     plot = getattr(args, "plot", None)
@@ -835,6 +853,7 @@ def _run(argv: Sequence[str] | None) -> int:
         from ehspcs_sym.codegen.cache import check_setting
 
         check_setting()  # a bad EHSPCS_CACHE is refused by every command, before any work
+        _check_output_files(args)
         return args.run(args)
     except EhspcsError as exc:  # advice only where this command has the option it names
         for problem in exc.lines("--" + name.replace("_", "-") for name in vars(args)):

@@ -155,13 +155,14 @@ def _fsync_dir(directory: Path) -> None:
             os.close(fd)
 
 
-def _check_parent(path: Path, make_parents: bool) -> None:
-    """Refuse a parent that is a file or a dangling link; create missing parents (or refuse)."""
+def _check_parent(path: Path, make_parents: bool | None) -> None:
+    """Refuse a parent that is a file or a dangling link; create missing parents (or refuse them; None: leave
+    them missing)."""
     for ancestor in reversed(path.parents):
         if os.path.lexists(ancestor) and not ancestor.is_dir():
             what = "a dangling symlink" if ancestor.is_symlink() and not ancestor.exists() else "not a folder"
             raise OutputError(f"{path}: cannot write: {ancestor} is {what}")
-    if not path.parent.is_dir():
+    if make_parents is not None and not path.parent.is_dir():
         if not make_parents:
             raise OutputError(f"{path}: cannot write: folder {path.parent} does not exist")
         try:
@@ -320,6 +321,30 @@ def check_output(path: str | os.PathLike, *, make_parents: bool = True) -> Path:
     return _checked_target(text, make_parents)[0]
 
 
+def check_output_early(path: str | os.PathLike) -> None:
+    """Refuse, before the work that fills it, an output path the writer would refuse, creating nothing.
+
+    What :func:`write_file` refuses is refused here in the same line (a
+    trailing slash, a folder, a link to a file, a dangling link, a parent
+    that is a file), and so is a path whose nearest existing folder cannot
+    be written (the file is staged beside its target): a long run is not
+    spent on an output that cannot be written.  Missing parent folders are
+    not made here (a run refused later leaves nothing behind): the writer
+    makes them.
+    """
+    text = os.fspath(path)
+    if not text:
+        raise OutputError("an empty output path")
+    if _std_descriptor(text) is not None:
+        return
+    target, _ = _checked_target(text, make_parents=None)
+    folder = target.parent
+    while not folder.is_dir():  # the first folder that exists: the missing ones will be made in it
+        folder = folder.parent
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"{target}: cannot write: folder {folder} is not writable")
+
+
 def is_standard_output(path: str | os.PathLike | None) -> bool:
     """Whether an output path writes to this process's standard output (``-``, ``/dev/stdout``, ``/dev/fd/1``,
     or a path naming the same file or pipe as descriptor 1)."""
@@ -335,7 +360,7 @@ def is_standard_output(path: str | os.PathLike | None) -> bool:
         return False
 
 
-def _checked_target(text: str, make_parents: bool) -> tuple[Path, os.stat_result | None]:
+def _checked_target(text: str, make_parents: bool | None) -> tuple[Path, os.stat_result | None]:
     if text.endswith("/"):
         raise OutputError(f"{text}: cannot write: a trailing slash names a folder, not a file")
     target = Path(text)
