@@ -272,8 +272,6 @@ def _cmd_simulate_open_loop(args: argparse.Namespace, system=None) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.input:
         return _cmd_simulate_open_loop(args)
-    if args.outputs:
-        raise EhspcsError("--outputs does not apply to the closed loop: it chooses the plotted outputs of an --input run")
     from ehspcs_sym.files import write_files
     from ehspcs_sym.pipeline import compile_model
     from ehspcs_sym.simulate.controllers import PlantError
@@ -283,6 +281,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     asked = ["--" + name.replace("_", "-") for name in getattr(args, "given", ()) if name in _CLOSED_LOOP_OPTIONS]
     if not system.inputs and not asked:  # an autonomous model (constant sources only): its open loop is what runs
         return _cmd_simulate_open_loop(args, system)
+    if args.outputs:
+        raise EhspcsError("--outputs does not apply to the closed loop (it chooses the plotted outputs of an open-loop "
+                          "run: --input, or a model without inputs)")
     chosen = _scenario(args, system, energy=False)
     options = SimulateOptions(args.controller, args.u_max, args.integrator, progress=sys.stderr.isatty() and chosen.samples > 20000)
     try:

@@ -34,10 +34,10 @@ class RunType:
 RUN_TYPES = (
     RunType("simulate", lambda args: bool(args.input), "an --input run (the open loop: no controller, no scenario; "
             "drive the load with --input F=SIGNAL)", ("scenario", "load", "controller", "u_max", "json")),
-    RunType("simulate", lambda args: not args.input, "the closed loop (it chooses the plotted outputs of an --input run)",
-            ("outputs",)),
-    RunType("simulate", lambda args: bool(args.input) and not args.plot, "an --input run without --plot "
-            "(--outputs chooses the plotted outputs)", ("outputs",)),
+    # --outputs without --input: the closed loop refuses it, a model without inputs runs its open loop with it
+    # (cli._cmd_simulate, once the model is read)
+    RunType("simulate", lambda args: not args.plot, "a run without --plot (--outputs chooses the plotted outputs "
+            "of an open-loop run)", ("outputs",)),
     RunType("draw", lambda args: args.json and not args.out, "--json without --out (the scenario only sets the "
             "SVG's bond widths)", ("scenario",)),
     RunType("analyse", lambda args: args.freq is not None, "--freq (the explicit frequencies replace the log grid)",

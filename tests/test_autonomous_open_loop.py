@@ -54,6 +54,31 @@ def test_the_capacitor_charges_as_the_closed_form(model, tmp_path, capsys, integ
     assert f"vc = {3.0 * (1 - math.exp(-0.5 / 0.2)):.6g}" in capsys.readouterr().out
 
 
+def test_outputs_choose_what_the_open_loop_of_a_model_without_inputs_plots(model, tmp_path, capsys):
+    """``--outputs`` chooses the plotted outputs of the open loop a model without inputs runs, as of an
+    --input run: another output name gets the list of the valid ones; the closed loop, asked for, refuses it."""
+    plot, chosen = tmp_path / "all.png", tmp_path / "vc.png"
+    assert main(["simulate", str(model), "--t-end", "0.1", "--plot", str(plot)]) == 0
+    assert main(["simulate", str(model), "--t-end", "0.1", "--plot", str(chosen), "--outputs", "vc"]) == 0
+    assert capsys.readouterr().err == "" and chosen.read_bytes()[:4] == b"\x89PNG"
+    extra = model.with_name("two.toml")
+    extra.write_text(NO_INPUTS + 'i = "f(R1)"\n')
+    both, one = tmp_path / "both.png", tmp_path / "one.png"
+    assert main(["simulate", str(extra), "--t-end", "0.1", "--plot", str(both)]) == 0
+    assert main(["simulate", str(extra), "--t-end", "0.1", "--plot", str(one), "--outputs", "vc"]) == 0
+    assert both.read_bytes() != one.read_bytes()  # one panel fewer
+    capsys.readouterr()
+    assert main(["simulate", str(extra), "--t-end", "0.1", "--plot", str(tmp_path / "x.png"), "--outputs", "w"]) == 2
+    assert "unknown output 'w' (valid: vc, i)" in capsys.readouterr().err
+    assert main(["simulate", str(extra), "--t-end", "0.1", "--outputs", "vc"]) == 2
+    assert "--outputs does not apply to a run without --plot" in capsys.readouterr().err
+    for closed in (["--load", "5"], ["--scenario", "hold"]):
+        assert main(["simulate", str(extra), "--t-end", "0.1", "--plot", str(tmp_path / "y.png"), "--outputs", "vc",
+                     *closed]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err and not (tmp_path / "y.png").exists()
+
+
 def test_the_open_loop_plot_has_no_warnings(model, tmp_path, capsys):
     plot = tmp_path / "run.png"
     assert main(["simulate", str(model), "--t-end", "0.1", "--plot", str(plot)]) == 0

@@ -109,7 +109,8 @@ def _refused_before_running(monkeypatch, capsys, argv: list[str]) -> str:
 def test_outputs_without_plot_is_refused_for_an_open_loop_run(monkeypatch, capsys):
     """README: an --input run plots the --outputs chosen; without --plot nothing reads them."""
     err = _refused_before_running(monkeypatch, capsys, ["simulate", "--input", "U=1", "--t-end", "0.01", "--outputs", "v"])
-    assert err == "ehspcs-gen: error: --outputs does not apply to an --input run without --plot (--outputs chooses the plotted outputs)\n"
+    assert err == ("ehspcs-gen: error: --outputs does not apply to a run without --plot (--outputs chooses the plotted "
+                   "outputs of an open-loop run)\n")
 
 
 @pytest.mark.parametrize("argv", [["simulate", RLC, "--input", "E=1", "--plot", "{tmp}/v.png", "--outputs", "u_C"],

@@ -38,6 +38,33 @@ def test_the_schema_is_valid_draft_7_and_matches_the_reader():
     assert schema["definitions"]["element"]["properties"]["kind"]["enum"] == [k.value for k in ElementKind]
 
 
+def test_every_list_of_the_schema_names_each_item_once():
+    """Draft 7 asks ``enum`` items to be unique, and the refusal of an unknown key lists them: a C element's
+    list named 'energy' twice ("valid: kind, value, effort, energy, state, energy, doc, component")."""
+    def lists(node):
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if key in ("enum", "required") and isinstance(value, list):
+                    yield value
+                yield from lists(value)
+        elif isinstance(node, list):
+            for item in node:
+                yield from lists(item)
+
+    found = list(lists(json.loads(schema_text())))
+    assert len(found) > 10
+    assert [items for items in found if len(items) != len({json.dumps(item) for item in items})] == []
+
+
+def test_an_unknown_key_of_a_storage_lists_each_valid_key_once(tmp_path, capsys):
+    model = tmp_path / "m.toml"
+    model.write_text(GOOD.replace('C1 = { kind = "C", value = "C", state = "q_C" }',
+                                  'C1 = { kind = "C", value = "C", state = "q_C", initial = 1 }'))
+    assert main(["check", str(model)]) == 2
+    line = capsys.readouterr().err
+    assert "unknown key 'initial' for kind 'C' (valid: kind, value, effort, energy, state, doc, component)" in line
+
+
 @pytest.mark.parametrize("path", MODELS, ids=[p.stem for p in MODELS])
 def test_every_shipped_model_fits_the_schema(path):
     assert schema_problems(tomllib.loads(path.read_text(encoding="utf-8"))) == []
