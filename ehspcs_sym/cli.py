@@ -155,7 +155,9 @@ def _inspect_output(args: argparse.Namespace, options: dict, fast: bool = True):
         text, replaced = json_text(inspect_json(system, space, numeric, sparse=args.sparse))
         return CommandOutput(text, tuple(f"ehspcs-gen: warning: {warning}\n" for warning in replaced))
     if args.latex:
-        return CommandOutput(inspect_latex(space))
+        from ehspcs_sym.model_constants import model_constants
+
+        return CommandOutput(inspect_latex(space, model_constants(system, space)))
     from ehspcs_sym.analysis.stiffness import regularisation_notes
 
     notes, warnings = regularisation_notes(system, space, numeric)

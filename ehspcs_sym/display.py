@@ -164,11 +164,19 @@ def inspect_text(system: SymbolicSystem, space: StateSpace, numeric: NumericStat
     return "\n".join(lines) + "\n"
 
 
-def inspect_latex(space: StateSpace) -> str:
-    """The four matrices as LaTeX ``bmatrix`` environments."""
-    blocks = []
-    for name in MATRIX_NAMES:
-        matrix = getattr(space, name)
-        body = sympy.latex(sympy.Matrix(matrix), mat_delim="", mat_str="bmatrix") if matrix.shape[0] * matrix.shape[1] else r"\begin{bmatrix}\end{bmatrix}"
-        blocks.append(f"{name} = {body}")
+def inspect_latex(space: StateSpace, constants: ModelConstants | None = None) -> str:
+    """The four matrices as LaTeX ``bmatrix`` environments, and for an affine model (``constants`` of it,
+    :func:`~ehspcs_sym.model_constants.model_constants`) the constant columns ``c`` and ``d`` of
+    ``dx/dt = A x + B u + c``, ``y = C x + D u + d`` after them."""
+    blocks = [f"{name} = {_latex_matrix(getattr(space, name))}" for name in MATRIX_NAMES]
+    if constants is not None and constants.affine:
+        blocks += [f"{label} = {_latex_matrix(sympy.Matrix(len(terms), 1, list(terms)))}"
+                   for label, terms in (("c", constants.rates), ("d", constants.outputs))]
     return "\n\n".join(blocks) + "\n"
+
+
+def _latex_matrix(matrix) -> str:
+    """``matrix`` as a LaTeX ``bmatrix`` (an empty one where it has no entries)."""
+    if not matrix.shape[0] * matrix.shape[1]:
+        return r"\begin{bmatrix}\end{bmatrix}"
+    return sympy.latex(sympy.Matrix(matrix), mat_delim="", mat_str="bmatrix")

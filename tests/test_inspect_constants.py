@@ -72,6 +72,19 @@ def test_the_text_lists_the_constant_terms(capsys):
     assert "  c[p] = -g*m = -19.62\n" in text and "  d[pos_mm] = 3 = 3\n" in text and "c[x]" not in text
 
 
+def test_the_latex_has_c_and_d_after_the_matrices(capsys):
+    """``--latex`` of the affine model ends with the columns c (the weight -g m on p, none on x) and d (the 3 mm
+    offset of pos_mm), as the text lists them; a model without constants has none."""
+    assert main(["inspect", str(SPRING_MM), "--latex"]) == 0
+    blocks = capsys.readouterr().out.strip().split("\n\n")
+    assert [block.split(" = ")[0] for block in blocks] == ["A", "B", "C", "D", "c", "d"]
+    assert blocks[4] == r"c = \begin{bmatrix}- g m\\0\end{bmatrix}"
+    assert blocks[5] == r"d = \begin{bmatrix}0\\0\\3\end{bmatrix}"
+    assert main(["inspect", "ehspcs", "--latex"]) == 0
+    out = capsys.readouterr().out
+    assert [block.split(" = ")[0] for block in out.strip().split("\n\n")] == ["A", "B", "C", "D"]
+
+
 def test_a_nonlinear_model_at_an_operating_point_is_its_first_order_model(tmp_path, capsys):
     """The cubic damper carrying a weight, linearised at p = 1.5, F = 0.25: A x0 + B u0 + c = f(x0, u0), and the
     first-order model's error at a nearby point is second order."""

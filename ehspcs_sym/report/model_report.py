@@ -20,6 +20,7 @@ import sympy
 from ehspcs_sym.analysis.linear import AnalysisOptions, LinearAnalysis, analyse_linear
 from ehspcs_sym.analysis.operating_point import Linearisation
 from ehspcs_sym.display import inspect_latex
+from ehspcs_sym.model_constants import model_constants
 from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.report.draw import drawing, render_svg
 from ehspcs_sym.report.tables import modes_table
@@ -75,7 +76,7 @@ def model_report_sections(point: Linearisation, options: AnalysisOptions = Analy
              + (f"; {len(system.algebraic_loops)} algebraic loops solved" if system.algebraic_loops else "") + ".\n",
              f"{heading} Matrices\n\n" + ("At the operating point " + ", ".join(f"{k} = {v:g}" for k, v in point.space.operating_point.items())
                                           + ".\n\n" if point.space.operating_point else "")
-             + "$$\n" + inspect_latex(point.space).replace("\n\n", "\n$$\n\n$$\n") + "$$\n"]
+             + "$$\n" + inspect_latex(point.space, model_constants(system, point.space)).replace("\n\n", "\n$$\n\n$$\n") + "$$\n"]
     if not system.states:
         parts.append(f"{heading} Modes\n\nThe model has no states.\n")
         return ReportSections("\n".join(parts), files)
