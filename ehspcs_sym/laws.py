@@ -224,6 +224,12 @@ class _Context:
         if lowest < 0:
             kind, reason = _WHAT[element.kind]
             output = "e" if element.law.output is LawOutput.EFFORT else "f"
+            at_point = _evaluate(slope, at)
+            if _finite(at_point) and at_point.real >= 0:  # 0 at the point, negative on one side (k x^2 at 0): the
+                above, below = (side.real < 0 for side in sides)  # side's value is only the step's size (-2e-38)
+                side = "on both sides of" if above and below else "just above" if above else "just below"
+                return [f"{where}: the slope d{output}/d{own} of its law is {_show(at_point.real)} at the operating "
+                        f"point ({own} = {_show(own_value)}) and negative {side} it: {reason}"]
             return [
                 f"{where}: the slope d{output}/d{own} of its law is {lowest:.6g} at the operating point "
                 f"({own} = {_show(own_value)}): {reason}"

@@ -83,6 +83,18 @@ def test_the_slope_is_taken_at_the_operating_point(tmp_path, capsys):
     assert main(["inspect", str(model), "--at", "p_L=0.25"]) == 0
 
 
+@pytest.mark.parametrize("effort, side", [("R*f(R1)**2", "just below"), ("-R*f(R1)**2", "just above"), ("-R*f(R1)**3", "on both sides of")])
+def test_a_slope_of_zero_at_the_point_is_named_with_the_side_that_falls(effort, side):
+    """e = R f^2 at f = 0: slope 0 there, negative just below it. The message gave the one-sided slope's value,
+    -2e-39, which is only the size of the step it is taken at; it says the slope at the point and the side."""
+    with pytest.raises(ModelError) as refused:
+        compile_graph(law_model(effort, 10.0))
+    message = str(refused.value)
+    assert (f"the slope de/df(R1) of its law is 0 at the operating point (f(R1) = 0) and negative {side} it: "
+            "a resistor must not generate power (passivity)") in message
+    assert "e-" not in message
+
+
 def test_set_is_checked_as_strictly_as_the_file(tmp_path, capsys):
     model = tmp_path / "law.toml"
     model.write_text(GOOD.replace('R1 = { kind = "R", value = "R" }', 'R1 = { kind = "R", flow = "e(R1)/R" }'))
