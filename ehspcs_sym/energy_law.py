@@ -53,6 +53,26 @@ def integrate_law(law: sympy.Expr, state: sympy.Symbol, where: str = "law") -> s
     """
     if node_count(law, MAX_INTEGRAND_NODES) > MAX_INTEGRAND_NODES:
         return None
+    energy = _integral(law, state)
+    if energy is None:
+        return None
+    if energy.has(sympy.I):
+        real = real_energy(energy, state)
+        if real is None:
+            real = _integral_with_nonzero_divisors(law, state)
+        if real is None:
+            shown = str(energy)
+            raise ModelError(
+                f"{where}: sympy's integral of its law is complex "
+                f"({shown if len(shown) <= 120 else shown[:117] + '...'}) and no real form was found; "
+                f'give energy = "..." explicitly (a real function of {state} whose derivative is the law)'
+            )
+        energy = real
+    return stable_logarithms(energy)
+
+
+def _integral(law: sympy.Expr, state: sympy.Symbol) -> sympy.Expr | None:
+    """``integral_0^state law ds`` by sympy (rational algorithm or rules), or None when out of reach."""
     from sympy.integrals.manualintegrate import manualintegrate  # imported here: a model of linear laws never
     from sympy.integrals.rationaltools import ratint  # integrates one, and the module takes a tenth of sympy's start
 
@@ -68,16 +88,33 @@ def integrate_law(law: sympy.Expr, state: sympy.Symbol, where: str = "law") -> s
     if antiderivative.has(sympy.Integral) or not _printable(antiderivative):
         return None
     energy = antiderivative.xreplace({dummy: state}) - antiderivative.xreplace({dummy: 0})
-    energy = bounded_cancel(energy) if energy.is_rational_function(state) else energy
-    if energy.has(sympy.I):
-        real = real_energy(energy, state)
-        if real is None:
-            raise ModelError(
-                f"{where}: sympy's integral of its law is complex ({energy}) and no real form was found; "
-                f'give energy = "..." explicitly (a real function of {state} whose derivative is the law)'
-            )
-        energy = real
-    return stable_logarithms(energy)
+    return bounded_cancel(energy) if energy.is_rational_function(state) else energy
+
+
+def _integral_with_nonzero_divisors(law: sympy.Expr, state: sympy.Symbol) -> sympy.Expr | None:
+    """The real integral of ``law`` found with each parameter it divides by taken as non-zero, or None.
+
+    The law is not defined where such a parameter is 0 (the law check
+    refuses that value), so neither is its energy; sympy, not told, splits
+    the integral on it into a ``Piecewise`` whose other branch is complex
+    (``k x0 log(1 + a + a^2/2)``, ``a = x/x0``: ``atan`` for ``x0**2 > 0``, a
+    difference of complex logarithms otherwise).  The result is kept only
+    when its derivative is the law, simplified to 0, and it holds no ``I``.
+    """
+    divisors = sorted({power.base for power in law.atoms(sympy.Pow)
+                       if power.exp.is_negative and power.base.is_Symbol and power.base != state}, key=str)
+    if not divisors:
+        return None
+    nonzero = {symbol: sympy.Dummy(symbol.name, real=True, nonzero=True) for symbol in divisors}
+    energy = _integral(law.xreplace(nonzero), state)
+    if energy is None or energy.has(sympy.I) or energy.has(sympy.Piecewise):
+        return None
+    energy = energy.xreplace({dummy: symbol for symbol, dummy in nonzero.items()})
+    try:
+        exact = sympy.simplify(partial_derivative(energy, state) - law) == 0
+    except (TypeError, ValueError, NotImplementedError, RecursionError):
+        return None
+    return energy if exact else None
 
 
 _SIGN_PARAMETERS = (0.37, 1.0, 2.9, 41.0)

@@ -111,3 +111,38 @@ def test_a_cubed_tanh_over_two_parameters_has_a_real_energy(law):
     assert energy is not None and not energy.has(sympy.I)
     assert sympy.simplify(sympy.diff(energy, xs) - expression) == 0
     assert energy.xreplace({xs: 0}) == 0
+
+
+LOG_QUADRATIC = "k*x0*log(1 + xs/x0 + (xs/x0)**2/2)"
+"""A softening spring whose integral sympy splits on ``x0**2 > 0`` into atan and a complex branch for x0 = 0,
+where the law (which divides by x0) is not defined."""
+
+
+@pytest.mark.parametrize("x0", [0.1, -0.1, 3.0])
+def test_a_law_that_divides_by_a_parameter_gets_the_real_energy_of_its_defined_branch(x0):
+    """The energy was refused as complex (a 576-character line); it is the real integral taken with x0 non-zero.
+    Oracles: dH/dxs = the law (sympy), and scipy's quadrature of the law at states either side of 0."""
+    import sympy
+    from scipy.integrate import quad
+
+    from ehspcs_sym.energy_law import integrate_law
+
+    xs, k, x0_symbol = sympy.symbols("xs k x0", real=True)
+    law = sympy.sympify(LOG_QUADRATIC, locals={"xs": xs, "k": k, "x0": x0_symbol})
+    energy = integrate_law(law, xs, "element 'spring'")
+    assert energy is not None and not energy.has(sympy.I) and not energy.has(sympy.Piecewise)
+    assert sympy.simplify(sympy.diff(energy, xs) - law) == 0 and energy.xreplace({xs: 0}) == 0
+    value, integrand = (sympy.lambdify([xs, k, x0_symbol], e) for e in (energy, law))
+    for state in (-0.3, -0.05, 0.02, 0.5):
+        reference = quad(lambda s: integrand(s, 100.0, x0), 0.0, state, epsabs=0.0, epsrel=1e-13, limit=200)[0]
+        assert value(state, 100.0, x0) == pytest.approx(reference, rel=1e-12)
+
+
+def test_the_model_with_the_log_quadratic_spring_proves_its_power_identity(tmp_path):
+    """End to end: the model is accepted and inspect --energy proves dH/dt = supplied - dissipated with it."""
+    model = tmp_path / "soft.toml"
+    model.write_text(MODEL.replace('effort = "k*tanh(xs/x0)"', f'effort = "{LOG_QUADRATIC}"').replace(", energy = \"ENERGY\"", ""))
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(model), "--energy"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert "simplifies to 0" in run.stdout and "atan" in run.stdout
