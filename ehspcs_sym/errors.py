@@ -37,7 +37,7 @@ class EhspcsError(Exception):
     def lines(self, options: Iterable[str] = ()) -> tuple[str, ...]:
         """The problems as the CLI prints them: the first followed by the advice whose option is in ``options``."""
         options = set(options)
-        problems = list(self.problems) or ["unknown error"]
+        problems = list(dict.fromkeys(self.problems)) or ["unknown error"]  # a problem found twice is said once
         problems[0] += "".join(phrase for option, phrase in self.advice if option in options)
         return tuple(problems)
 

@@ -250,3 +250,33 @@ def test_an_unknown_built_in_model_name_gets_a_did_you_mean(name, said, capsys, 
     line = _refusal(capsys, ["inspect", name])
     assert line.startswith(f"ehspcs-gen: error: {name}: no such model file and no built-in model of that name")
     assert line.endswith(said)
+
+
+def test_two_ambiguous_references_are_said_once_each_in_one_order(tmp_path):
+    """A stage ``e(S)*f(S)`` of a transformer names two ambiguous ports: two lines, e before f, in every new
+    process (the order came from a set, so it changed with the hash seed), and no line twice."""
+    import subprocess
+    import sys
+
+    text = (Path(__file__).parent / "data" / "textbook" / "rlc.toml").read_text()
+    text = text.replace('bonds = ["E -> loop", "loop -> R1", "loop -> L1", "loop -> C1"]',
+                        'bonds = ["E -> loop", "loop -> R1", "loop -> L1", "loop -> T", "T -> j2", "j2 -> C1"]')
+    text = text.replace('C1 = { kind = "C", value = "C", state = "charge" }',
+                        'C1 = { kind = "C", value = "C", state = "charge" }\nT = { kind = "TF", value = "2" }\nj2 = { kind = "1" }')
+    model = tmp_path / "tf.toml"
+    model.write_text(text + '[stages]\nratio = "e(T)*f(T)"\n')
+    seen = set()
+    for seed in ("1", "2", "3", "4"):
+        run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "check", str(model)], capture_output=True, text=True,
+                             env={**os.environ, "PYTHONHASHSEED": seed})
+        assert run.returncode == 2
+        lines = run.stderr.splitlines()
+        assert len(lines) == 2 and "e(T) is ambiguous" in lines[0] and "f(T) is ambiguous" in lines[1], run.stderr
+        seen.add(run.stderr)
+    assert len(seen) == 1
+
+
+def test_an_error_never_prints_the_same_line_twice():
+    from ehspcs_sym.errors import ModelError
+
+    assert ModelError(["m.toml: a", "m.toml: b", "m.toml: a"]).lines() == ("m.toml: a", "m.toml: b")

@@ -274,6 +274,7 @@ class CompiledModel:
         self._stored_energy = self._call("stored_energy", [_DOUBLES, params], ctypes.c_double)
         self._step = self._call("step", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_int)
         self._step_sample = self._call("step_sample", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_long)
+        self._advance = self._call("advance", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_long)
         self._rows = {name: self._call(f"{name}_rows", [ctypes.c_long, _DOUBLES, _DOUBLES, params, _DOUBLES], None)
                       for name in ("bond_effort", "bond_flow", "dissipation", "balance_powers")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
@@ -449,6 +450,16 @@ class CompiledModel:
         if steps <= 0:
             raise CodegenError(f"step failed with status {steps} ({STEP_STATUS.get(steps, 'unknown status')}) "
                                f"also in {h / 1024:g} s steps")
+        return state, int(steps)
+
+    def advance(self, x, u, h: float) -> tuple[np.ndarray, int]:
+        """``(x(t + h), m)``: one sample of ``h`` in ``m`` equal Radau IIA steps, error-controlled as the closed
+        loop's samples are (``<prefix>_advance``: ``m`` doubled until two counts agree within 1e-9 of the states,
+        or the embedded estimate of two steps is within it; at most 4096)."""
+        state, steps = self._stepped(self._advance, x, u, h)
+        if steps <= 0:
+            raise CodegenError(f"step failed with status {steps} ({STEP_STATUS.get(steps, 'unknown status')}) "
+                               f"also in {h / 4096:g} s steps")
         return state, int(steps)
 
     def _stepped(self, function, x, u, h: float):

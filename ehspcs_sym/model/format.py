@@ -508,7 +508,7 @@ class _Reader:
         """``e(X)``/``f(X)`` need a one-port, ``e`` of a 0- or ``f`` of a 1-junction (``expressions``: (what, expression),
         what being ``output``, ``integrator`` or ``stage``)."""
         for what, output in expressions:
-            for symbol in output.expression.free_symbols:
+            for symbol in sorted(output.expression.free_symbols, key=lambda s: s.name):  # one order in every process
                 port, _, element = symbol.name.partition("(")
                 element = element.rstrip(")")
                 if element not in kinds:

@@ -9,11 +9,14 @@ generator), an affine one (constant sources and output offsets,
 :mod:`ehspcs_sym.simulate.affine`) by ``x+ = Phi x + Gamma u + c_h`` with
 ``y = C x + D u + d`` (:func:`~ehspcs_sym.simulate.integrators.affine_hold`),
 so for inputs that are constant between samples (a step on the
-sample grid) the states at the samples are exact; a nonlinear or larger one
-by the generated Radau IIA step of its C library (a sample whose Newton
-iteration fails is taken again in halves, down to ``h/1024``), whose Newton matrix is
-banded (reverse Cuthill-McKee order) above that size, so no dense
-``NX x NX`` matrix is formed.  Parameter values are run-time
+sample grid) the states at the samples are exact; a nonlinear one of at most
+that size by the generated Radau IIA step of its C library, error-controlled
+as the closed loop's samples are (``<prefix>_advance``: each sample in
+``m`` equal steps, ``m`` doubled until two counts agree within 1e-9 of the
+states, up to 4096), and a larger one by one Radau IIA step per sample (a
+sample whose Newton iteration fails is taken again in halves, down to
+``h/1024``), whose Newton matrix is banded (reverse Cuthill-McKee order), so
+no dense ``NX x NX`` matrix is formed: there ``h`` sets the accuracy.  Parameter values are run-time
 data: the matrices are evaluated, and the library's parameters set, at the
 values given.  A run whose samples would exceed the memory budget
 (:func:`~ehspcs_sym.simulate.budget.check_run_memory`: the time, states,
@@ -139,6 +142,7 @@ def simulate_open_loop(
         states, outputs = _run_zoh(space.numeric(dict(parameters)), constants, u, options.h)
     else:
         states, outputs = _run_radau(system, parameters, u, t, options.h)
+    _finite_outputs(system, states, outputs, t)
     return OpenLoopTrajectory(integrator, t, states, u, outputs, tuple(s.name for s in system.states),
                               system.inputs, system.output_names)
 
@@ -164,14 +168,18 @@ def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tu
         if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(gamma)) and (offset is None or np.all(np.isfinite(offset)))):
             raise EhspcsError(f"the exact zero-order-hold transition is not finite for these values (the largest |A| entry is "
                               f"{np.abs(numeric.A).max():.3g}); check the parameter values, or use --integrator radau")
-        for k in range(1, len(u)):
-            states[k] = phi @ states[k - 1] + gamma @ u[k - 1]
-            if offset is not None:
-                states[k] += offset
+        with np.errstate(over="ignore", invalid="ignore"):  # a state that overflows is refused below, by its time
+            for k in range(1, len(u)):
+                states[k] = phi @ states[k - 1] + gamma @ u[k - 1]
+                if offset is not None:
+                    states[k] += offset
+                if not np.all(np.isfinite(states[k])):
+                    break
     _finite(states, h)
-    outputs = states @ numeric.C.T
-    outputs += u @ numeric.D.T
-    outputs += constants.outputs
+    with np.errstate(over="ignore", invalid="ignore"):  # finite states, huge C entries: refused by _finite_outputs
+        outputs = states @ numeric.C.T
+        outputs += u @ numeric.D.T
+        outputs += constants.outputs
     return states, outputs
 
 
@@ -182,18 +190,34 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     library = build_library(system)
     library.set_parameters(**dict(parameters))
     states = np.zeros((len(u), len(system.states)))
+    # error-controlled where the model is small (as the closed loop's samples are), one step a sample above
+    step, finest = (library.advance, 4096) if len(system.states) <= DENSE_LIMIT else (library.sample, 1024)
     for k in range(1, len(u)):
         try:
-            states[k] = library.sample(states[k - 1], u[k - 1], h)[0]
+            states[k] = step(states[k - 1], u[k - 1], h)[0]
         except CodegenError:
             raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge, "
-                              f"also in steps of {h / 1024:g} s)") from None
+                              f"also in steps of {h / finest:g} s)") from None
         if not np.all(np.isfinite(states[k])):
             _finite(states[: k + 1], h)
     outputs = np.zeros((len(u), len(system.outputs)))  # filled row by row: no array object kept per sample
     for k in range(len(u)):
         outputs[k] = library.outputs(states[k], u[k])
     return states, outputs
+
+
+def _finite_outputs(system: SymbolicSystem, states: np.ndarray, outputs: np.ndarray, t: np.ndarray) -> None:
+    """Refuse a run whose outputs leave the finite numbers (``log(e(C1))`` of a negative voltage, ``p_L/q_C``
+    at an empty capacitor): the first such sample, the output, its value and the state there, never a CSV or a
+    summary of ``nan``."""
+    bad = np.argwhere(~np.isfinite(outputs))
+    if not len(bad):
+        return
+    k, j = bad[0]
+    state = ", ".join(f"{s.name} = {v:.6g}" for s, v in list(zip(system.states, states[k]))[:6])
+    more = ", ..." if len(system.states) > 6 else ""
+    raise EhspcsError(f"output {system.output_names[j]!r} is {outputs[k, j]} at t = {t[k]:.6g} s: its expression "
+                      f"{str(system.outputs[j])[:60]} is not a finite number at the state reached ({state}{more})")
 
 
 def _finite(states: np.ndarray, h: float) -> None:
