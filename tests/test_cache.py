@@ -208,11 +208,30 @@ def test_no_compiler_is_one_line_and_cc_may_carry_arguments(cache, monkeypatch, 
     assert compiled.path.name == f"{library_stem('rlc_cc_args', library_key(system, 'rlc_cc_args'))}.so"
 
 
+def test_the_default_folder_follows_xdg_cache_home(tmp_path, monkeypatch):
+    """Unset or empty EHSPCS_CACHE: ``$XDG_CACHE_HOME/ehspcs_sym`` (a tester's private XDG_CACHE_HOME was not
+    used), and ``~/.cache/ehspcs_sym`` where it is unset, empty or relative (ignored, as the XDG rule says)."""
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.setenv("EHSPCS_CACHE", "")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_folder() == tmp_path / "xdg" / "ehspcs_sym"
+    assert stat.S_IMODE((tmp_path / "xdg" / "ehspcs_sym").stat().st_mode) == 0o700
+    for ignored in ("", "relative/cache"):
+        monkeypatch.setenv("XDG_CACHE_HOME", ignored)
+        assert cache_folder() == home / ".cache" / "ehspcs_sym"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setenv("EHSPCS_CACHE", str(tmp_path / "own"))
+    assert cache_folder() == tmp_path / "own"  # the tool's own variable wins
+
+
 def test_the_cache_variable(tmp_path, monkeypatch, capsys):
     home = tmp_path / "home"
     home.mkdir()
     monkeypatch.setenv("HOME", str(home))
     monkeypatch.setenv("EHSPCS_CACHE", "")
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
     assert cache_folder() == home / ".cache" / "ehspcs_sym"  # empty means the default
     assert stat.S_IMODE((home / ".cache" / "ehspcs_sym").stat().st_mode) == 0o700
     monkeypatch.setenv("EHSPCS_CACHE", "~/mine")

@@ -2,7 +2,7 @@
 
 The shared library is built with the system C compiler (``$CC``, else
 ``cc``; ``CC`` may carry arguments, split as a shell would) into the
-compiled-library cache (``$EHSPCS_CACHE``, else ``~/.cache/ehspcs_sym``),
+compiled-library cache (``$EHSPCS_CACHE``, else ``$XDG_CACHE_HOME/ehspcs_sym`` or ``~/.cache/ehspcs_sym``),
 whose trust rules are in :mod:`ehspcs_sym.codegen.cache`: a private folder,
 no links followed, every library checked against its SHA-256 and its key
 before it is loaded.  The key is compiled into the library

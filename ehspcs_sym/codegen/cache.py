@@ -1,6 +1,6 @@
 """The compiled-library cache: code we load, so it is treated as such.
 
-The cache folder is ``$EHSPCS_CACHE`` (empty or unset: ``~/.cache/ehspcs_sym``;
+The cache folder is ``$EHSPCS_CACHE`` (empty or unset: ``$XDG_CACHE_HOME/ehspcs_sym``, else ``~/.cache/ehspcs_sym``;
 ``~`` expanded; a relative path refused).  Like ssh with its keys, the
 folder must belong to the user and be writable by nobody else; it is created
 with mode 0700.  Each entry is a library ``<stem>.so`` and its record
@@ -48,12 +48,19 @@ def _where(path: Path, from_variable: bool) -> str:
     return f"{VARIABLE}={str(path)!r}" if from_variable else f"cache folder {str(path)!r} (set {VARIABLE} to use another)"
 
 
+def default_folder() -> Path:
+    """``$XDG_CACHE_HOME/ehspcs_sym``, or ``~/.cache/ehspcs_sym`` where that variable is unset, empty or not
+    absolute (the XDG Base Directory rule: a relative value is ignored)."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    return (Path(base) if base and os.path.isabs(base) else Path.home() / ".cache") / "ehspcs_sym"
+
+
 def _configured() -> tuple[Path, str]:
     """The cache folder the environment names and how to name it in a message; a relative path or a dangling
     link is refused."""
     text = os.environ.get(VARIABLE, "")
     from_variable = bool(text.strip())
-    path = Path(os.path.expanduser(text)) if from_variable else Path.home() / ".cache" / "ehspcs_sym"
+    path = Path(os.path.expanduser(text)) if from_variable else default_folder()
     where = _where(path, from_variable)
     if not path.is_absolute():
         raise CacheError(f"{where}: a relative path is refused; give an absolute folder")
