@@ -815,10 +815,14 @@ def _check_output_files(args: argparse.Namespace) -> None:
 
 
 def _refuse_misnamed_plot(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    """Every ``--plot`` is written as PNG: under another suffix (``x.svg``, ``x.jpg``, none) a viewer would be misled."""
+    """Every ``--plot`` is written as PNG and ``draw --out`` as SVG: under another suffix (``x.svg`` for a PNG,
+    ``x.png`` for an SVG, none) a viewer would be misled."""
     plot = getattr(args, "plot", None)
     if isinstance(plot, str) and not plot.lower().endswith(".png") and "plot" not in _stdout_outputs(args):
         parser.error(f"--plot {plot!r}: the figure is written as PNG; give a file name ending in .png")
+    drawn = getattr(args, "out", None) if args.command == "draw" else None
+    if isinstance(drawn, str) and not drawn.lower().endswith(".svg") and "out" not in _stdout_outputs(args):
+        parser.error(f"--out {drawn!r}: the bond graph is written as SVG; give a file name ending in .svg")
 
 
 class _MessageFormat(logging.Formatter):

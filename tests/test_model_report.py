@@ -34,6 +34,43 @@ def test_report_of_a_model_with_stages(tmp_path, capsys):
     u_c = 1 - math.exp(-a * t_end) * (math.cos(w * t_end) + a / w * math.sin(w * t_end))
     supplied = float(re.search(r"\| supplied \| .* \| ([0-9.e+-]+) \| 100 % \|", text).group(1))
     assert math.isclose(supplied, C * u_c, rel_tol=1e-5)
+    # the resistor's heat is what was supplied less what is stored, C u_C^2/2 + L i^2/2, i = e^(-a t) sin(w t)/(w L)
+    current = math.exp(-a * t_end) * math.sin(w * t_end) / (w * L)
+    heat = float(re.search(r"\| resistor \| .* \| ([0-9.e+-]+) \| [0-9.]+ % \|", text).group(1))
+    assert math.isclose(heat, C * u_c - C * u_c**2 / 2 - L * current**2 / 2, rel_tol=1e-5)
+    assert "integrated exactly on the zero-order hold" in text and "trapezoid" not in text
+
+
+def test_the_paper_models_stage_energies_are_exact_not_the_trapezoid_of_its_samples():
+    """The built-in model's unit step of U over 448 s in 4000 samples (0.11 s apart) hides a 1.7 ms current
+    transient: the samples' trapezoid gave 1.87171 J of electric input, 1.8 % short. Oracle: scipy's Radau on
+    the state equations with the electric power integrated as one more state (rtol 1e-9)."""
+    import numpy as np
+    import sympy
+    from scipy.integrate import solve_ivp
+
+    from ehspcs_sym.report.model_report import model_report_sections
+
+    point = linearise_at(None)
+    text = model_report_sections(point).markdown
+    t_end = float(re.search(r"unit step of `U` \(([0-9.e+-]+) s", text).group(1))
+    electric = float(re.search(r"\| electric_input \| .* \| ([0-9.e+-]+) \| 100 % \|", text).group(1))
+    system, numeric = point.system, point.numeric
+    values = {sympy.Symbol(k, real=True): v for k, v in point.parameters.items()}
+    power = sympy.lambdify([*system.state_symbols, *system.input_symbols], system.stage_powers[0].xreplace(values))
+    u = np.zeros(len(system.inputs))
+    u[system.inputs.index("U")] = 1.0
+    n = len(system.states)
+    jacobian = np.zeros((n + 1, n + 1))
+    jacobian[:n, :n] = numeric.A
+
+    def rates(t, z):
+        return np.concatenate([numeric.A @ z[:n] + numeric.B @ u, [power(*z[:n], *u)]])
+
+    reference = solve_ivp(rates, (0.0, t_end), np.zeros(n + 1), method="Radau", rtol=1e-9, atol=1e-16,
+                          jac=lambda t, z: jacobian).y[-1, -1]
+    assert math.isclose(electric, reference, rel_tol=2e-5)
+    assert abs(electric - 1.87171) > 0.03  # not the trapezoid's
 
 
 def test_report_sections_without_stages():

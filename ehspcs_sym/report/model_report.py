@@ -6,8 +6,9 @@ they refer to (``bond_graph.svg``, ``linear.png``, ``step_response.csv``);
 model's reproduction study (``report/report.py``) can append these
 sections to its own.  Energy stages (a model's ``[stages]``) are integrated
 over the open-loop unit step of the analysed input (the same run as the step
-plot, exact zero-order hold for a linear model), by the trapezoidal rule on
-the samples.
+plot, exact zero-order hold for a linear model): exactly on the hold where a
+stage's power is a quadratic form of the states and inputs, else by the
+trapezoidal rule on the samples.
 """
 
 from __future__ import annotations
@@ -44,23 +45,58 @@ def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float)
     system = point.system
     response = analysis.frequency_response
     samples = 4000
+    h = t_end / samples
     run = simulate_open_loop(system, {response.input: parse_signal("step(0, 1)")}, point.parameters,
-                             OpenLoopOptions(t_end, t_end / samples))
+                             OpenLoopOptions(t_end, h))
     values = {make_symbol(n): v for n, v in point.parameters.items()}
     arguments = [*system.state_symbols, *system.input_symbols]
+    exact = _exact_stage_energies(point, run, h) if run.integrator == "zoh" else [None] * len(system.stage_powers)
+    energies, methods = [], set()
+    for name, power, energy in zip(system.stage_names, system.stage_powers, exact):
+        method = "exact"
+        if energy is None:  # not a quadratic form, or a Radau run: the samples' trapezoid
+            evaluate = lambdified(arguments, power.xreplace(values), "numpy")
+            series = np.broadcast_to(evaluate(*run.states.T, *run.inputs.T), run.t.shape)
+            energy, method = float(np.trapezoid(series, run.t)), "trapezoid"
+        methods.add(method)
+        energies.append((name, power, energy))
+    how = {"exact": "integrated exactly on the zero-order hold (Van Loan's block exponential over each of the "
+                    f"{samples} samples)",
+           "trapezoid": f"trapezoidal rule on {samples} samples"}
     lines = [f"Stage powers over the open-loop unit step of `{response.input}` ({t_end:.4g} s, "
-             f"{run.integrator} plant; trapezoidal rule on {samples} samples):", "",
+             f"{run.integrator} plant; {'; '.join(how[m] for m in sorted(methods)) or 'no stages'}):", "",
              "| stage | power | energy [J] | share of the first |", "|---|---|---|---|"]
-    energies = []
-    for name, power in zip(system.stage_names, system.stage_powers):
-        evaluate = lambdified(arguments, power.xreplace(values), "numpy")
-        series = np.broadcast_to(evaluate(*run.states.T, *run.inputs.T), run.t.shape)
-        energies.append((name, power, float(np.trapezoid(series, run.t))))
     first = energies[0][2] if energies else 0.0
     for name, power, energy in energies:
         share = f"{100 * energy / first:.3g} %" if first else "-"
         lines.append(f"| {name} | ${sympy.latex(power)}$ | {energy:.6g} | {share} |")
     return "\n".join(lines) + "\n", {"step_response.csv": run.csv()}
+
+
+def _exact_stage_energies(point: Linearisation, run, h: float) -> list[float | None]:
+    """Each stage's energy over the exact-hold run, exactly where its power is a quadratic form of ``z = [x; u; 1]``
+    at these values (None where it is not): the inputs are held over every sample, so ``z`` follows ``exp(M t)``
+    there and the sum over the samples of ``z_k^T W(h) z_k`` is the integral (:func:`interval_gramian`).  The
+    samples' trapezoid missed the paper model's 1.7 ms current transient at its 0.11 s spacing: 1.8 % of the
+    electric input."""
+    from ehspcs_sym.analysis.energy import interval_gramian, quadratic_form
+    from ehspcs_sym.graph import make_symbol
+    from ehspcs_sym.simulate.affine import constant_terms
+    from ehspcs_sym.simulate.integrators import augmented_generator
+
+    system = point.system
+    constants = constant_terms(system).at(system, {**system.graph.parameter_values, **point.parameters})
+    generator = augmented_generator(point.numeric, constants.rates)  # z = [x; u; 1]: the 1 carries c and constant terms
+    z = np.hstack([run.states, run.inputs, np.ones((len(run.t), 1))])[:-1]  # sample k starts interval k
+    gramian = interval_gramian(generator, z.T @ z, h)
+    variables = [*system.state_symbols, *system.input_symbols]
+    parameters = [point.parameters[name] for name in system.parameters]
+    numbers = {make_symbol(name): sympy.Float(value) for name, value in point.parameters.items()}
+    result = []
+    for power in system.stage_powers:
+        form = quadratic_form(power, variables, system.parameter_symbols, homogeneous=True).at(parameters, numbers)
+        result.append(None if form is None else float(np.sum(form * gramian)))
+    return result
 
 
 def model_report_sections(point: Linearisation, options: AnalysisOptions = AnalysisOptions(), level: int = 2) -> ReportSections:
