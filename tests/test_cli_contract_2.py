@@ -277,3 +277,12 @@ def test_the_output_cache_refuses_a_folder_it_cannot_trust(monkeypatch, tmp_path
         with pytest.raises(CacheError, match="bad permissions 0777"):
             call()
     assert list(folder.iterdir()) == []
+
+
+@pytest.mark.parametrize("name", ["x.png", "graph", "x.svg.png"])
+def test_a_drawing_is_named_as_the_svg_it_is(monkeypatch, capsys, tmp_path, name):
+    """draw --out x.png wrote an SVG under a PNG's name; refused as --plot refuses the reverse."""
+    target = tmp_path / name
+    err = _refused_before_running(monkeypatch, capsys, ["draw", "--out", str(target)])
+    assert err == f"ehspcs-gen: error: --out {str(target)!r}: the bond graph is written as SVG; give a file name ending in .svg\n"
+    assert not target.exists()
