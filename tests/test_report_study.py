@@ -52,7 +52,8 @@ def test_a_command_speed_makes_the_command_a_ramp():
 
 
 def test_moving_piston_in_newtons_reproduces_the_efficiency_falling_with_load():
-    """Steady powers (1-2 s): the cylinder delivers F v with v about the commanded 0.07 m/s; copper grows as F^2."""
+    """The rows are the steady motion at the commanded 0.07 m/s, solved: the cylinder delivers F v exactly (the
+    closed loop lagged the ramp at 0.061 m/s and its rows were 12 % short); copper grows as F^2."""
     from ehspcs_sym.report.report import _reading_runs, _Runs, _trends
 
     reading = next(r for r in readings() if r.name == "moving_piston_loads_in_newtons")
@@ -60,13 +61,36 @@ def test_moving_piston_in_newtons_reproduces_the_efficiency_falling_with_load():
     efficiencies = []
     for load, powers in runs.holds:
         force = load * reading.load_scale
-        # the SMC lags the 0.07 m/s ramp: it keeps a speed v only by its switching term (lambda^2 v = K <= 1.6 k0,
-        # docs/controller.md), 0.061 m/s here with the observer at 400 s^-1 (0.065 m/s at 200 s^-1)
-        assert powers["cylinder_output"] == pytest.approx(force * 0.07, rel=0.15)
+        assert powers["cylinder_output"] == pytest.approx(force * 0.07, rel=1e-9)
         assert powers["electric_input"] > powers["pmsm_output"] > powers["pump_output"] > powers["cylinder_output"] > 0
         efficiencies.append(powers["cylinder_output"] / powers["electric_input"])
     assert efficiencies[0] > efficiencies[1] > efficiencies[2] > 0.5
     assert _trends(runs)[2] is True
+    assert [note.split(":")[0] for note in runs.notes] == ["70 N", "140 N", "210 N"]
+    assert all("solved" in note for note in runs.notes)
+
+
+def test_the_solved_motion_is_where_the_open_loop_at_its_voltage_settles():
+    """Oracle for the solved row at 70 N: the model's own open loop, U held at the solved voltage and F = 70 N for
+    60 s (exact hold), settles at v = 0.07 m/s, and its electric power there is the row's (R_p = 1.98e11)."""
+    import re
+
+    from ehspcs_sym.analysis.capability import steady_motion
+    from ehspcs_sym.report.report import _reading_runs, _Runs
+    from ehspcs_sym.simulate.open_loop import OpenLoopOptions, simulate_open_loop
+    from ehspcs_sym.simulate.signals import parse_signal
+
+    reading = next(r for r in readings() if r.name == "moving_piston_loads_in_newtons")
+    runs = _reading_runs(_Runs(), reading)
+    voltage = float(re.search(r"solved \(([0-9.]+) V\)", runs.notes[0]).group(1))
+    system = compile_model(None, reading.parameters)
+    exact = steady_motion(system, 70.0, 0.07)["U"]
+    assert voltage == pytest.approx(exact, rel=1e-3)  # the note's 4 digits
+    run = simulate_open_loop(system, {"U": parse_signal(repr(exact)), "F": parse_signal("70")},
+                             system.graph.parameter_values, OpenLoopOptions(60.0, 0.01))
+    assert run.output("v")[-1] == pytest.approx(0.07, rel=1e-9)
+    current = run.states[-1][0] / system.graph.parameter_values["I_w"]  # P1 / I_w: the winding current
+    assert exact * current == pytest.approx(runs.holds[0][1]["electric_input"], rel=1e-9)
 
 
 def test_figures_are_titled_with_model_scenario_load_and_parameter_set():

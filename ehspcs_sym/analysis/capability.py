@@ -316,3 +316,27 @@ def rest_state(system: SymbolicSystem, position: float = 0.0, equations: SteadyE
     start[steady.positions] = position
     z = steady.solve({steady.n + system.inputs.index("F"): 0.0}, {len(steady.free): 0.0}, start)
     return dict(zip([*(s.name for s in system.states), *system.inputs], map(float, z)))
+
+
+def steady_motion(system: SymbolicSystem, load: float, speed: float, equations: SteadyEquations | None = None) -> dict[str, float]:
+    """The steady state moving the piston at ``speed`` [m/s] against ``load`` [N] (``v = speed``, ``F = load``).
+
+    The positions stay where they start (0; a constant speed moves them, which
+    a model whose force balance holds no position does not feel); every other
+    state and the voltage ``U`` solve ``f(x, u) = 0`` without the position
+    rows.  Returns every state and input by name; ``equations`` as
+    :func:`capability`.  What Table 2's "moving piston" readings ask: the
+    stage powers of the piston moving at 7 cm/s (or 70 um/s), not those of a
+    closed loop that lags its ramp command.
+
+    Raises
+    ------
+    CapabilityError
+        When the model lacks U, F or v, has no such steady state, or a position pushes back with a constant
+        stiffness (a spring to ground: no constant speed is steady).
+    """
+    steady = _Steady(system, equations)
+    if (why := no_steady_motion(system, steady.springs)) is not None:
+        raise CapabilityError(f"{system.graph.source}: no steady motion at {speed:g} m/s: {why}")
+    z = steady.solve({steady.n + system.inputs.index("F"): load}, {len(steady.free): speed}, np.zeros(steady.n + steady.m))
+    return dict(zip([*(s.name for s in system.states), *system.inputs], map(float, z)))

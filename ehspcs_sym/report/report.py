@@ -154,6 +154,7 @@ class ReadingRuns:
     reading: Reading
     step: EnergyReport
     holds: tuple[tuple[float, dict[str, float]], ...]  # (load, steady mean stage powers [W])
+    notes: tuple[str, ...] = ()  # how a moving reading's rows were found (solved, or the closed loop where the drive cannot)
 
 
 RIG = Reading(
@@ -177,12 +178,38 @@ def _steady_powers(runs: _Runs, system, scenario) -> dict[str, float]:
 def _reading_runs(runs: _Runs, reading: Reading) -> ReadingRuns:
     system = runs.system(reading.parameters, reading.model)
     step = runs.run(system, SCENARIOS["step"])[1]
-    holds = tuple(
-        (load, _steady_powers(runs, system, replace(SCENARIOS["hold"].with_options(load=load * reading.load_scale),
-                                                    x_rate=reading.command_speed)))
-        for load in HOLD_LOADS
-    )
-    return ReadingRuns(reading, step, holds)
+    holds, notes = [], []
+    for load in HOLD_LOADS:
+        force = load * reading.load_scale
+        moving = _moving_powers(runs, system, force, reading.command_speed) if reading.command_speed else None
+        if moving is not None and abs(moving[1]) <= SimulateOptions().u_max:
+            holds.append((load, moving[0]))
+            notes.append(f"{force:.6g} N: the steady motion at {reading.command_speed:g} m/s, solved ({moving[1]:.4g} V)")
+            continue
+        scenario = replace(SCENARIOS["hold"].with_options(load=force), x_rate=reading.command_speed)
+        holds.append((load, _steady_powers(runs, system, scenario)))
+        if moving is not None:
+            notes.append(f"{force:.6g} N: the closed loop's run (the steady motion at {reading.command_speed:g} m/s needs "
+                         f"{moving[1]:.4g} V, beyond the drive's {SimulateOptions().u_max:g} V)")
+    return ReadingRuns(reading, step, tuple(holds), tuple(notes))
+
+
+def _moving_powers(runs: _Runs, system, load: float, speed: float) -> tuple[dict[str, float], float] | None:
+    """A moving reading's row: the stage powers of the piston moving steadily at ``speed`` against ``load``, and the
+    voltage that takes (:func:`~ehspcs_sym.analysis.capability.steady_motion`), or None where there is no such
+    steady state.  The closed loop is built for piecewise-constant commands and lags a ramp: at 7 cm/s against
+    70 N it moved at 6.13 cm/s, 24 mm behind, and its mean powers were those of the wrong speed."""
+    from ehspcs_sym.analysis.capability import CapabilityError, steady_motion
+
+    plant, terms = runs.shared(system)
+    try:
+        point = steady_motion(system, load, speed, plant.steady_equations(system))
+    except CapabilityError:
+        return None
+    states = np.array([[point[s.name] for s in system.states]])
+    inputs = np.array([[point[name] for name in system.inputs]])
+    samples = stage_power_rows(system, states, inputs, plant.library, terms)
+    return {name: float(samples[f"P_{name}"][0]) for name in system.stage_names}, point["U"]
 
 
 def _powers(energy: EnergyReport) -> dict[str, float]:
@@ -222,7 +249,8 @@ def _study(all_runs: list[ReadingRuns]) -> list[str]:
         *(f"| {r.reading.label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in r.step.stages) + " |" for r in all_runs),
         "",
         "Table 2 (steady holding: mean stage powers over the second half of each 2 s run, 1-2 s, once the start is",
-        "over, and the efficiency cylinder/electric; a reading with a command speed moves the piston at it):",
+        "over, and the efficiency cylinder/electric; a reading with a command speed gives the steady motion at that",
+        "speed, solved, where the drive reaches it, else its closed-loop run, as listed under the table):",
         "",
         "| reading | load | " + " | ".join(names) + " | efficiency |",
         "| --- " * (len(names) + 3) + "|",
@@ -249,7 +277,8 @@ def _study(all_runs: list[ReadingRuns]) -> list[str]:
         "'efficiencies'), and where it holds, the piston is still and does no work (a cylinder column near 0).",
         "Table 2's cylinder column is exactly F x 7.0e-5 m/s: a slowly moving piston, which no still hold gives.",
         "",
-        *(f"- **{r.reading.label}**: {r.reading.rationale}" for r in all_runs),
+        *(f"- **{r.reading.label}**: {r.reading.rationale}" + (f" Rows: {'; '.join(r.notes)}." if r.notes else "")
+          for r in all_runs),
         "",
     ]
     return lines
