@@ -118,3 +118,21 @@ def test_report_compares_with_the_paper(tmp_path, capsys):
         assert (tmp_path / image).read_bytes()[:4] == b"\x89PNG"
     residuals = [float(line.rsplit("|", 2)[-2]) for line in text.splitlines() if line.startswith("| ") and "kN |" in line and line.count("|") == 7]
     assert residuals and max(abs(r) for r in residuals) <= 1e-6
+
+
+def test_shares_that_are_not_efficiencies_are_said_to_be_so(capsys):
+    """The paper model cannot hold 70 kN: the load drives the machine, and in 0.4 s the pump and cylinder stages
+    deliver negative energy (-807 % and -3450 % of the input were printed as shares without a word); before the
+    step's 0.75 s nothing enters at all (the shares were 'nan %')."""
+    from ehspcs_sym.cli import main
+
+    assert main(["energy", "--scenario", "hold", "--load", "70e3", "--t-end", "0.4"]) == 0
+    out = capsys.readouterr().out
+    assert "Negative energy at pump_output, cylinder_output: power flowed back through those stages" in out
+    assert main(["energy", "--t-end", "0.2"]) == 0
+    out = capsys.readouterr().out
+    assert "| electric_input | 0 | 0 | - |" in out and "nan" not in out
+    assert "The first stage (electric_input) took 0 J: the shares are not efficiencies" in out
+    assert main(["energy", "--t-end", "1"]) == 0  # the step: every share a fraction of the input, no note
+    out = capsys.readouterr().out
+    assert "not efficiencies" not in out

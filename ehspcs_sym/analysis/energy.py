@@ -386,7 +386,9 @@ def markdown(report: EnergyReport, trajectory: Trajectory) -> str:
         "",
         "| stage | mean power [W] | energy [J] | share of the electric input |",
         "| --- | --- | --- | --- |",
-        *(f"| {st.name} | {st.mean_power_W:.6g} | {st.energy_J:.6g} | {100 * st.efficiency:.3g} % |" for st in report.stages),
+        *(f"| {st.name} | {st.mean_power_W:.6g} | {st.energy_J:.6g} | "
+          f"{f'{100 * st.efficiency:.3g} %' if math.isfinite(st.efficiency) else '-'} |" for st in report.stages),
+        *_share_note(report),
         "",
         "| losses by component | energy [J] |",
         "| --- | --- |",
@@ -398,6 +400,23 @@ def markdown(report: EnergyReport, trajectory: Trajectory) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _share_note(report: EnergyReport) -> list[str]:
+    """A line under the stage table where its shares are not efficiencies: a stage that delivered negative
+    energy (the load drove it back: -140 % of the input), or a first stage that took none (no share at all)."""
+    if not report.stages:
+        return []
+    first = report.stages[0]
+    if first.energy_J <= 0:
+        return ["", f"The first stage ({first.name}) took {first.energy_J:.3g} J: the shares are not efficiencies "
+                    "(nothing, or less than nothing, entered it)."]
+    backwards = [st.name for st in report.stages if st.energy_J < 0]
+    if backwards:
+        return ["", f"Negative energy at {', '.join(backwards)}: power flowed back through "
+                    f"{'that stage' if len(backwards) == 1 else 'those stages'} (the load drove the machine), so "
+                    "their shares are not efficiencies."]
+    return []
 
 
 def samples_csv(trajectory: Trajectory, samples: dict) -> str:
