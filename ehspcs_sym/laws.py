@@ -230,11 +230,24 @@ class _Context:
                 side = "on both sides of" if above and below else "just above" if above else "just below"
                 return [f"{where}: the slope d{output}/d{own} of its law is {_show(at_point.real)} at the operating "
                         f"point ({own} = {_show(own_value)}) and negative {side} it: {reason}"]
+            if element.kind is ElementKind.R and not self._generates(law_expression, own, own_value):
+                reason = ("a negative incremental resistance: its linearisation about this point generates power, "
+                          "though the law's own power e f does not turn negative here (a falling friction branch)")
             return [
                 f"{where}: the slope d{output}/d{own} of its law is {lowest:.6g} at the operating point "
                 f"({own} = {_show(own_value)}): {reason}"
             ]
         return []
+
+    def _generates(self, law_expression: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr) -> bool:
+        """Whether a resistor's power ``own * law(own)`` is negative at the operating point or just beside it (as
+        ``R |f|`` is below ``f = 0``): then its law generates power, not only its slope."""
+        for side in (0, 1, -1):
+            at = own_value + side * ONE_SIDED_STEP
+            value = _evaluate(law_expression, ChainMap({own: at}, self.numbers))
+            if _finite(value) and float(sympy.sign(at)) * value.real < 0:  # the sign of own * law(own)
+                return True
+        return False
 
     def energy(self, name: str, energy: sympy.Expr) -> list[str]:
         where = f"{self.where}: element {name!r}"

@@ -180,3 +180,12 @@ def test_partial_derivative_matches_central_differences_away_from_kinks(expressi
         h = 1e-6
         central = (f(point[0] + h, *point[1:]) - f(point[0] - h, *point[1:])) / (2 * h)
         assert df(*point) == pytest.approx(central, rel=1e-6, abs=1e-9)
+
+
+def test_a_falling_friction_branch_is_refused_as_incrementally_active_not_as_generating(capsys):
+    """The rig's Stribeck seal friction at v = 0.02 m/s (P4 = 3) falls with the speed (slope -2989 N s/m), but its
+    power F v stays positive: the refusal said the resistor 'must not generate power', which this law does not."""
+    assert main(["inspect", "ehspcs_rig", "--json", "--at", "P4=3"]) == 2
+    err = capsys.readouterr().err
+    assert "element 'seal_friction': the slope de/df(seal_friction) of its law is -2989" in err
+    assert "a negative incremental resistance" in err and "must not generate power" not in err and err.count("\n") == 1
