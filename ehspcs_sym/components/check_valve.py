@@ -6,10 +6,16 @@
 with ``dp = p_a - p_b`` from the charge side ``a`` to the protected node ``b``.
 It is the relief valve's law with a small cracking pressure and a large flow
 gain: when a chamber falls below the charge pressure by more than
-``p_crack``, oil flows in and holds it there; backwards only ``G_leak``
-passes.  Increasing with ``Q(0) = 0``: passive.  Conductance causality only
-(pressure in, flow out).  Open, it adds the eigenvalue ``-K_open/C`` of the
-node's capacitance ``C`` (and ``-K_open w^2/(4 p_crack^2 C)`` closed).
+``p_crack``, oil flows in and holds it there.  Increasing with ``Q(0) = 0``:
+passive.  Closed it is not shut: backwards it passes ``G_leak dp`` and, from
+the smooth ramp's tail, a nearly constant ``-K_open ramp(-p_crack)``, about
+``-K_open w^2 / (4 p_crack)`` for ``w << p_crack`` (the rig's checks: 3.0e-6
+m^3/s, 0.18 L/min, out of each chamber into the charge line at rest, 1.3 W
+dissipated at 0.96 MPa; an analytic law cannot be both 0 at ``dp = 0`` and
+exactly 0 for every ``dp < 0``).  A narrower band shrinks it as ``w^2``.
+Conductance causality only (pressure in, flow out).  Open, it adds the
+eigenvalue ``-K_open/C`` of the node's capacitance ``C`` (and
+``-K_open w^2/(4 p_crack^2 C)`` closed).
 """
 
 from __future__ import annotations
