@@ -482,6 +482,8 @@ def _cmd_capability(args: argparse.Namespace) -> int:
     from ehspcs_sym.pipeline import compile_model
 
     result = capability(compile_model(args.model, _assignments(args.set, "--set")), args.u_max)
+    if result.free_speed_m_s is None:  # no envelope: said beside the output, as the other commands' warnings
+        sys.stderr.write(f"ehspcs-gen: warning: no free speed or force-speed curve: steady motion {result.steady_motion}\n")
     if args.plot:
         from pathlib import Path
 

@@ -26,12 +26,15 @@ balance of FACTS' hand computation: pressure ``F/A``, leakage through
 
 from __future__ import annotations
 
+import copy
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
 import sympy
 
 from ehspcs_sym.analysis.sympy_rules import sympy_diff, sympy_jacobian
+from ehspcs_sym.analysis.travel import far_offsets, law_limit, travel_terms
 from ehspcs_sym.drive_limits import require_limit_outputs
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
@@ -69,8 +72,26 @@ class Capability:
     max_hold_force_at_current_limit_N: float | None
     hold: SteadyPoint
     envelope: tuple[SteadyPoint, ...]
-    free_speed_m_s: float = float("nan")
+    free_speed_m_s: float | None = float("nan")  # None: no steady motion, or none decided (steady_motion says why)
     steady_motion: str | None = None  # None: the envelope's speeds are steady; else why there is no steady motion
+    motion: str | None = None  # how the envelope's steady motion was found where a position enters (a far force)
+    hold_position_m: float = 0.0  # the position (every position state) the holds are evaluated at
+    reverse_hold: SteadyPoint | None = None  # held at -u_max: the load pushing the other way (None: no such state)
+    max_hold_force_reverse_N: float | None = None
+
+    def load_limit(self, load: float) -> tuple[float, SteadyPoint] | None:
+        """The largest load of ``load``'s sign held still (the input ``F``, either way the bond points) and the hold
+        that gives it, when ``load`` exceeds it; None when it is held, or when no hold pushes that way.
+
+        The loads held at the limits lie between the holds at ``+u_max`` and ``-u_max`` (``hold.load_N`` and
+        ``reverse_hold.load_N``, of either sign: a bond ``SF -> jx`` makes a load of positive ``F`` push the
+        piston forward, and ``+u_max`` then holds a negative ``F``)."""
+        holds = [h for h in (self.hold, self.reverse_hold) if h is not None]
+        beyond = [h for h in holds if h.load_N * load > 0 and abs(load) > abs(h.load_N)]
+        within = [h for h in holds if h.load_N * load > 0 and abs(load) <= abs(h.load_N)]
+        if within or not beyond:
+            return None
+        return beyond[0].load_N, beyond[0]
 
     def as_json(self) -> dict:
         data = asdict(self)
@@ -112,6 +133,7 @@ class SteadyEquations:
         self.has_omega = "omega" in outputs
         self.n, self.m = len(system.states), len(system.inputs)
         self.springs = _constant_stiffness(system, self.positions, [system.rhs[k] for k in self.free] + [speed])
+        self.travel = travel_terms(system, self.positions, quantities)  # the positions' other (nonlinear) laws
 
 
 def _constant_stiffness(system: SymbolicSystem, positions: list[int], equations: list) -> dict[str, list]:
@@ -144,12 +166,26 @@ class _Steady:
     def __init__(self, system: SymbolicSystem, equations: SteadyEquations | None = None):
         equations = equations or SteadyEquations(system, substituted=True)  # none shared: this value set's own
         self.system = system
-        self.springs = equations.springs
+        self.springs, self.travel = equations.springs, equations.travel
         self.positions, self.free, self.has_omega = equations.positions, equations.free, equations.has_omega
         self.n, self.m = equations.n, equations.m
         parameters = [system.graph.parameter_values[name] for name in system.parameters]
-        self.value = lambda z: equations.value(z, parameters)
+        self.shift = np.zeros(len(self.free) + 4)  # constant terms added to the quantities (a far force)
+        self._value = lambda z: equations.value(z, parameters)
         self.jacobian = lambda z: equations.jacobian(z, parameters)
+
+    def value(self, z: np.ndarray) -> np.ndarray:
+        """The quantities at ``z`` (with :attr:`shift` added)."""
+        return np.asarray(self._value(z), dtype=float) + self.shift
+
+    def shifted(self, offsets: dict[int, float]) -> "_Steady":
+        """The same equations with the constants ``offsets`` (quantity row -> value) added: the limits of the
+        position-dependent forces far along a motion, with the positions kept at 0."""
+        other = copy.copy(self)
+        other.shift = self.shift.copy()
+        for row, value in offsets.items():
+            other.shift[row] += value
+        return other
 
     def solve(self, fixed: dict[int, float], targets: dict[int, float], start: np.ndarray) -> np.ndarray:
         """Variables ``z = [x; u]`` with ``z[k] = fixed[k]``, the state equations and ``quantity[j] = targets[j]``."""
@@ -162,16 +198,27 @@ class _Steady:
         with np.errstate(all="ignore"):  # a value that overflows is refused below, never a numpy warning
             z = self._newton(z, rows, goal, unknown)
             residual = np.asarray(self.value(z), dtype=float)[rows] - goal
-            scale = np.abs(np.asarray(self.jacobian(z), dtype=float)[rows]) @ np.abs(z) + np.abs(goal)  # the size of the terms
-            met = bool(np.all(np.abs(residual) <= 1e-8 * scale + 1e-25))  # 1e-25: a zero target met to rounding
+            met = bool(np.all(np.abs(residual) <= 1e-8 * self._scale(z, rows, goal) + 1e-25))  # 1e-25: a zero met to rounding
         if not met:
             raise CapabilityError(f"{self.system.graph.source}: no steady state found at this drive limit (residual {np.abs(residual).max():.3g})")
         return z
 
+    def _scale(self, z: np.ndarray, rows: list[int], goal: np.ndarray) -> np.ndarray:
+        """The size of the terms of each row, each variable taken at least at its natural size: the size at which
+        it makes a term as large as the other terms of a row where its coefficient is not negligible (1e-3 of the
+        row's largest).  A speed held at 0 by a rotor momentum of 8e-17 (rounding) otherwise has terms of 1e-16
+        only, and the hold was refused or kept by the last bit of the solve."""
+        jac = np.abs(np.asarray(self.jacobian(z), dtype=float)[rows])
+        size = jac @ np.abs(z) + np.abs(goal) + np.abs(self.shift[rows])
+        significant = jac >= 1e-3 * jac.max(axis=1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            natural = np.where(significant & (jac > 0), size[:, None] / jac, 0.0).max(axis=0)
+        return jac @ np.maximum(np.abs(z), natural) + np.abs(goal) + np.abs(self.shift[rows])
+
     def _newton(self, z: np.ndarray, rows: list[int], goal: np.ndarray, unknown: list[int]) -> np.ndarray:
         """Damped Newton iterations on the scaled equations; stops early on values that are not finite."""
         for _ in range(100):
-            residual = np.asarray(self.value(z), dtype=float)[rows] - goal
+            residual = self.value(z)[rows] - goal
             jac = np.asarray(self.jacobian(z), dtype=float)[np.ix_(rows, unknown)]
             if not (np.all(np.isfinite(residual)) and np.all(np.isfinite(jac))):  # LAPACK would fail on them
                 raise CapabilityError(f"{self.system.graph.source}: no steady state found at this drive limit (the numbers overflow)")
@@ -182,7 +229,7 @@ class _Steady:
             for _ in range(30):  # damped: halve the step until the scaled residual falls
                 trial = z.copy()
                 trial[unknown] += size * step * col_scale
-                if np.linalg.norm((np.asarray(self.value(trial), dtype=float)[rows] - goal) * row_scale) < norm or size < 1e-6:
+                if np.linalg.norm((self.value(trial)[rows] - goal) * row_scale) < norm or size < 1e-6:
                     break
                 size /= 2
             z = trial
@@ -193,7 +240,7 @@ class _Steady:
     def point(self, z: np.ndarray, binding: str, held: bool = False) -> SteadyPoint:
         """The quantities at ``z``; ``held``: a hold, solved for ``v = 0`` (its speed is that target, not the
         rounding it was met to: ``-3e-31`` m/s on a screw drive)."""
-        q = np.asarray(self.value(z), dtype=float)
+        q = self.value(z)
         k = len(self.free)
         return SteadyPoint(
             load_N=float(z[self.n + self.system.inputs.index("F")]), rod_force_N=float(q[k + 3]),
@@ -213,8 +260,17 @@ def _source_flow(system: SymbolicSystem, name: str) -> sympy.Expr:
 
 
 def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
-               equations: SteadyEquations | None = None) -> Capability:
+               equations: SteadyEquations | None = None, position: float = 0.0) -> Capability:
     """The steady envelope at the voltage limit ``u_max`` and the model's ``i_max`` and ``omega_max``.
+
+    The holds (at ``+u_max`` and ``-u_max``) are evaluated with every position
+    at ``position`` (a spring to ground takes its share there).  The envelope
+    is the steady motion: where a position enters the force balance through a
+    law that is not a constant stiffness, the motion carries it far, so the
+    envelope is solved with the law's limit there (:mod:`~ehspcs_sym.analysis.travel`),
+    in the direction the drive then moves, and ``motion`` says so; where that
+    limit is not finite or not decided there is no envelope (``free_speed_m_s``
+    None, ``steady_motion`` says why).
 
     ``equations`` (:class:`SteadyEquations` of a system of this structure) saves
     the symbolic work; the values are always ``system``'s (without it the
@@ -233,62 +289,132 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
     require_limit_outputs(system)  # a declared limit without its output would be dropped: optimistic numbers
     steady = _Steady(system, equations)
     values = system.graph.parameter_values
-    i_max, omega_max = values.get("i_max"), values.get("omega_max")
-    n = steady.n
-    iu, ifo = n + system.inputs.index("U"), n + system.inputs.index("F")
-    k = len(steady.free)
-    speed, current, omega = k, k + 1, k + 2
-    start = np.zeros(n + steady.m)
-    at_voltage = steady.solve({iu: u_max}, {speed: 0.0}, start)
-    hold_voltage = steady.point(at_voltage, "voltage", held=True)
-    hold, hold_current, guess = hold_voltage, None, at_voltage
-    if i_max is not None:
-        at_current = steady.solve({}, {speed: 0.0, current: i_max}, at_voltage)
-        hold_current = steady.point(at_current, "current", held=True)
-        if abs(hold_voltage.current_A) > i_max:
-            hold, guess = hold_current, at_current
-    if omega_max is not None and abs(hold.omega_rad_s) > omega_max:  # the motor would turn faster than the drive allows
-        at_speed = steady.solve({}, {speed: 0.0, omega: omega_max}, guess)
-        hold, guess = steady.point(at_speed, "speed", held=True), at_speed
+    limits = _Limits(system, steady, u_max, values.get("i_max"), values.get("omega_max"))
+    start = np.zeros(steady.n + steady.m)
+    start[steady.positions] = position
+    hold, hold_voltage, hold_current, guess = limits.hold(steady, u_max, start)
+    try:  # the load pushing the other way: held at -u_max (None where the model has no such steady state)
+        reverse = limits.hold(steady, -u_max, start)[0]
+    except CapabilityError:
+        reverse = None
+    result = dict(
+        model=system.graph.name, u_max=u_max, i_max=limits.i_max, omega_max=limits.omega_max,
+        max_hold_force_N=abs(hold.rod_force_N), max_hold_force_at_voltage_limit_N=abs(hold_voltage.rod_force_N),
+        max_hold_force_at_current_limit_N=abs(hold_current.rod_force_N) if hold_current else None,
+        hold=hold, hold_position_m=position, reverse_hold=reverse,
+        max_hold_force_reverse_N=abs(reverse.rod_force_N) if reverse else None,
+    )
     motion = no_steady_motion(system, steady.springs)
     if motion is not None:  # held still is the only steady state with the piston where it is: no envelope to trace
-        return Capability(
-            model=system.graph.name, u_max=u_max, i_max=i_max, omega_max=omega_max,
-            max_hold_force_N=hold.rod_force_N, max_hold_force_at_voltage_limit_N=hold_voltage.rod_force_N,
-            max_hold_force_at_current_limit_N=hold_current.rod_force_N if hold_current else None,
-            hold=hold, envelope=(hold,), free_speed_m_s=0.0, steady_motion=motion,
-        )
+        return Capability(**result, envelope=(hold,), free_speed_m_s=0.0, steady_motion=motion)
+    moving, said = _far_motion(system, steady, limits)
+    if moving is None:
+        return Capability(**result, envelope=(hold,), free_speed_m_s=None, steady_motion=said)
+    if moving is not steady:  # the motion meets the far force: it stalls at another load than the hold's
+        stall, _, _, guess = limits.hold(moving, u_max, np.zeros(steady.n + steady.m))
+    else:
+        stall = hold
     envelope = []
-    for load in np.linspace(hold.load_N, 0.0, points)[1:]:  # from the hold down: each point starts the next
-        z = steady.solve({iu: u_max, ifo: load}, {}, guess)
-        point = steady.point(z, "voltage")
-        if i_max is not None and abs(point.current_A) > i_max:
-            z = steady.solve({ifo: load}, {current: i_max}, z)
-            point = steady.point(z, "current")
-        if omega_max is not None and abs(point.omega_rad_s) > omega_max:
-            z = steady.solve({ifo: load}, {omega: omega_max}, z)
-            point = steady.point(z, "speed")
+    for load in np.linspace(stall.load_N, 0.0, points)[1:]:  # from the stall down: each point starts the next
+        guess, point = limits.moving(moving, load, guess)
         envelope.append(point)
-        guess = z
-    envelope = [*reversed(envelope), hold]
-    return Capability(
-        model=system.graph.name, u_max=u_max, i_max=i_max, omega_max=omega_max,
-        max_hold_force_N=hold.rod_force_N, max_hold_force_at_voltage_limit_N=hold_voltage.rod_force_N,
-        max_hold_force_at_current_limit_N=hold_current.rod_force_N if hold_current else None,
-        hold=hold, envelope=tuple(envelope), free_speed_m_s=envelope[0].speed_m_s,
-    )
+    envelope = [*reversed(envelope), stall]
+    return Capability(**result, envelope=tuple(envelope), free_speed_m_s=envelope[0].speed_m_s, motion=said)
+
+
+class _Limits:
+    """The drive's limits and the indices of the variables and quantities they act on."""
+
+    def __init__(self, system: SymbolicSystem, steady: _Steady, u_max: float, i_max: float | None, omega_max: float | None):
+        self.u_max, self.i_max, self.omega_max = u_max, i_max, omega_max
+        self.iu, self.ifo = steady.n + system.inputs.index("U"), steady.n + system.inputs.index("F")
+        k = len(steady.free)
+        self.speed, self.current, self.omega = k, k + 1, k + 2
+
+    def hold(self, steady: _Steady, u: float, start: np.ndarray) -> tuple[SteadyPoint, SteadyPoint, SteadyPoint | None, np.ndarray]:
+        """Held still (``v = 0``) at the voltage ``u`` (``+-u_max``), or at the current or speed limit (of the sign
+        the voltage hold has) where the voltage alone would exceed it: the hold, the voltage's and the current's
+        holds, and the solution."""
+        at_voltage = steady.solve({self.iu: u}, {self.speed: 0.0}, start)
+        hold_voltage = steady.point(at_voltage, "voltage", held=True)
+        hold, hold_current, guess = hold_voltage, None, at_voltage
+        if self.i_max is not None:
+            target = math.copysign(self.i_max, hold_voltage.current_A)
+            at_current = steady.solve({}, {self.speed: 0.0, self.current: target}, at_voltage)
+            hold_current = steady.point(at_current, "current", held=True)
+            if abs(hold_voltage.current_A) > self.i_max:
+                hold, guess = hold_current, at_current
+        if self.omega_max is not None and abs(hold.omega_rad_s) > self.omega_max:  # the motor would turn faster than allowed
+            target = math.copysign(self.omega_max, hold.omega_rad_s)
+            at_speed = steady.solve({}, {self.speed: 0.0, self.omega: target}, guess)
+            hold, guess = steady.point(at_speed, "speed", held=True), at_speed
+        return hold, hold_voltage, hold_current, guess
+
+    def moving(self, steady: _Steady, load: float, guess: np.ndarray) -> tuple[np.ndarray, SteadyPoint]:
+        """The steady motion under ``load`` at ``+u_max``, or at the current or speed limit where it binds."""
+        z = steady.solve({self.iu: self.u_max, self.ifo: load}, {}, guess)
+        point = steady.point(z, "voltage")
+        if self.i_max is not None and abs(point.current_A) > self.i_max:
+            z = steady.solve({self.ifo: load}, {self.current: self.i_max}, z)
+            point = steady.point(z, "current")
+        if self.omega_max is not None and abs(point.omega_rad_s) > self.omega_max:
+            z = steady.solve({self.ifo: load}, {self.omega: self.omega_max}, z)
+            point = steady.point(z, "speed")
+        return z, point
+
+
+def _far_motion(system: SymbolicSystem, steady: _Steady, limits: _Limits) -> tuple[_Steady | None, str | None]:
+    """The equations the steady motion at ``+u_max`` meets, with what was found, or None and why there is none.
+
+    Without a position in the steady quantities: ``steady`` itself (and None).  Otherwise, for each direction
+    where every position-dependent part has a finite limit (:func:`~ehspcs_sym.analysis.travel.far_offsets`),
+    the unloaded motion is solved with those limits; it is the motion where it moves that way."""
+    terms = steady.travel
+    if not terms.rows:
+        return steady, None
+    values = system.graph.parameter_values
+    why, decided = [], True
+    for direction in (1, -1):
+        where = "+inf" if direction > 0 else "-inf"
+        offsets, said = far_offsets(terms, values, direction)
+        if offsets is None:
+            why.append(f"as the position goes to {where} its force {said}")
+            decided = decided and said.startswith("has no finite limit")
+            continue
+        moving = steady.shifted(offsets)
+        try:
+            _, free = limits.moving(moving, 0.0, np.zeros(steady.n + steady.m))
+        except CapabilityError:
+            why.append(f"as the position goes to {where} its force {said}, but no unloaded steady motion with it was found")
+            decided = False
+            continue
+        forces = law_limit(terms, values, direction)
+        force = "; ".join(f"{element}'s law tends to {value:.6g}" for element, value in forces.items())
+        said = f"{said}{f' ({force})' if force else ''}"
+        if free.speed_m_s * direction > 0:
+            return moving, (f"toward {where}: as the position goes to {where} the force of {terms.named()} {said}, and the steady motion is solved with "
+                            "that limit force (the force the motion meets), not with the force at the hold's position")
+        why.append(f"as the position goes to {where} its force {said}, but against it the unloaded drive at "
+                   f"{limits.u_max:g} V moves {'the other way' if free.speed_m_s * direction < 0 else 'not at all'}")
+    return None, (f"{'none' if decided else 'none decided'}: {terms.named()} enters the force balance through a law that "
+                  "is not a constant stiffness, and a constant-speed motion needs that force to tend to a finite limit "
+                  f"along the motion: {'; '.join(why)}. No free speed or force-speed curve is given")
 
 
 def capability_text(result: Capability) -> str:
     """A short table of the envelope, for the terminal."""
     limits = f"U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else "") + (
         f", omega <= {result.omega_max:g} rad/s" if result.omega_max else "")
-    h = result.hold
+    h, r = result.hold, result.reverse_hold
     lines = [
         f"{result.model}: {limits}",
         f"max_hold_force_N {result.max_hold_force_N:.6g} ({h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
-        + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + ")",
+        + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + f"; load F = {h.load_N:.6g} N)",
+        *([f"the other way: {result.max_hold_force_reverse_N:.6g} ({r.binding} limit binds: {r.voltage_V:.4g} V; "
+           f"load F = {r.load_N:.6g} N)"] if r is not None else []),
+        f"held still with the positions at {result.hold_position_m:g}",
         *([f"steady motion: {result.steady_motion}"] if result.steady_motion else []),
+        *([f"steady motion: {result.motion}"] if result.motion else []),
         "| load [N] | speed [m/s] | voltage [V] | current [A] | binding |",
         "| --- | --- | --- | --- | --- |",
         *(f"| {p.load_N:.6g} | {p.speed_m_s:.6g} | {p.voltage_V:.4g} | {p.current_A:.4g} | {p.binding} |" for p in result.envelope),

@@ -17,8 +17,11 @@ from ehspcs_sym.equations import SymbolicSystem
 
 def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=None) -> list[str]:
     """Plain statements of what the machine did: valves, stops, and whether the drive can hold the load
-    (``capable(system, u_max)`` gives the :func:`~ehspcs_sym.analysis.capability.capability` to compare the load
-    with, None where there is none, as :meth:`~ehspcs_sym.simulate.run.Plant.capability` does; None: computed here)."""
+    (``capable(system, u_max, position)`` gives the :func:`~ehspcs_sym.analysis.capability.capability` held at the
+    run's last commanded position to compare the load with, None where there is none, as
+    :meth:`~ehspcs_sym.simulate.run.Plant.capability` does; None: computed here).  The load is the input ``F``
+    of either sign, whichever way its bond points: it is compared with the hold that pushes against it
+    (:meth:`~ehspcs_sym.analysis.capability.Capability.load_limit`), at ``+u_max`` or ``-u_max``."""
     values = system.graph.parameter_values
     names = trajectory.output_names
     t, duration = trajectory.t, trajectory.t[-1] - trajectory.t[0]
@@ -38,17 +41,18 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=Non
         if lowest < 0:
             notes.append(f"a chamber fell to {lowest / 1e6:.3g} MPa (gauge) despite the check valves")
     load = trajectory.scenario.load
-    # the capability holds a load pushing against +u_max; a load the other way on a drive that is not symmetric
-    # (a rest voltage holds a weight or a preload) has another limit, which it does not give
-    one_sided = load < 0 and trajectory.design.u_rest != 0
-    if load and "F" in system.inputs and not one_sided:
-        result = capable(system, u_max) if capable else _capability(system, u_max)
-        if result is not None and abs(load) > result.max_hold_force_N:
-            limits = ", ".join([f"{u_max:g} V", *([f"{result.i_max:g} A"] if result.i_max else []),
+    if load and "F" in system.inputs:
+        held = float(trajectory.x_ref[-1])  # the position the run holds (a spring to ground takes its share there)
+        result = capable(system, u_max, held) if capable else _capability(system, u_max, held)
+        beyond = result.load_limit(load) if result is not None else None
+        if beyond is not None:  # the load (input F, of either sign) exceeds the hold that pushes against it
+            most, hold = beyond
+            volts = u_max if hold is result.hold else -u_max
+            limits = ", ".join([f"{volts:g} V", *([f"{result.i_max:g} A"] if result.i_max else []),
                                 *([f"{result.omega_max:g} rad/s"] if result.omega_max else [])])
-            binding = f" ({result.hold.binding} limit binds)" if result.i_max or result.omega_max else ""
+            binding = f" ({hold.binding} limit binds)" if result.i_max or result.omega_max else ""
             notes.append(f"the drive cannot hold {force_text(load)}; at {limits} it holds at most "
-                         f"{force_text(result.max_hold_force_N, 3)}{binding}")
+                         f"{force_text(most, 3)}{binding}")
     return notes
 
 
@@ -92,12 +96,13 @@ def stop_contacts(t: np.ndarray, x: np.ndarray, half: float, width: float) -> li
     return notes
 
 
-def _capability(system: SymbolicSystem, u_max: float):
-    """The capability with two envelope points, or None where the model has no steady state at a drive limit."""
+def _capability(system: SymbolicSystem, u_max: float, position: float = 0.0):
+    """The capability with two envelope points, held at ``position``, or None where the model has no steady state
+    at a drive limit."""
     from ehspcs_sym.analysis.capability import CapabilityError, capability
 
     try:
-        return capability(system, u_max, points=2)
+        return capability(system, u_max, points=2, position=position)
     except CapabilityError:
         return None
 

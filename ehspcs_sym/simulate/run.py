@@ -176,14 +176,16 @@ class Plant:
             self.memo[key] = rest_state(system, position, self.steady_equations(system))
         return dict(self.memo[key])
 
-    def capability(self, system: SymbolicSystem, u_max: float) -> Capability | None:
-        """:func:`~ehspcs_sym.analysis.capability.capability` of ``system`` at ``u_max`` with two envelope points, as
-        the runs' warnings use it (None where the model has no steady state at a drive limit), once per value set
-        and ``u_max``: the holds of one value set at several loads share it (it does not depend on the load)."""
-        key = ("capability", _values_key(system), u_max)
+    def capability(self, system: SymbolicSystem, u_max: float, position: float = 0.0) -> Capability | None:
+        """:func:`~ehspcs_sym.analysis.capability.capability` of ``system`` at ``u_max`` held at ``position``, with two
+        envelope points, as the runs' warnings use it (None where the model has no steady state at a drive limit),
+        once per value set, ``u_max`` and position: the holds of one value set at several loads share it (it does
+        not depend on the load)."""
+        key = ("capability", _values_key(system), u_max, position)
         if key not in self.memo:
             try:
-                self.memo[key] = capability(system, u_max, points=2, equations=self.steady_equations(system))
+                self.memo[key] = capability(system, u_max, points=2, equations=self.steady_equations(system),
+                                            position=position)
             except CapabilityError:
                 self.memo[key] = None
         return self.memo[key]

@@ -30,7 +30,9 @@ class Scenario:
         A constant speed added to the command [m/s] (0: none): the slowly
         moving piston Table 2's cylinder column implies (F x 7.0e-5 m/s).
     load
-        Constant load force on the piston [N] (opposing positive motion).
+        Constant load force on the piston [N]: the value of the input ``F``, which opposes positive motion
+        when its bond points out of the piston's junction (``jx -> SF``, the library's models) and aids it
+        when the bond points in (``SF -> jx``).
     """
 
     name: str
