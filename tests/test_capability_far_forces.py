@@ -150,3 +150,16 @@ def test_the_aiding_sweep_is_feasible_at_both_dampings():
     settings = RunSettings(SCENARIOS["hold"].with_options(load=1000.0, t_end=0.05))
     rows = [evaluate_point(prepared, {"c": c}, settings) for c in (800.0, 900.0)]
     assert [row["status"] for row in rows] == ["ok", "ok"], [row["message"] for row in rows]
+
+
+def test_the_loads_held_lie_between_the_two_holds():
+    """A weight heavier than the drive: +380 V holds F = -80 kN (a load lifting it), -380 V F = -319 kN; a load
+    of -50 kN is not held (|-50| < |-319| was enough for a comparison by size), nor is +1 kN, nor -400 kN."""
+    from dataclasses import replace
+
+    result = capability(compile_model(AIDS))
+    heavy = replace(result, hold=replace(result.hold, load_N=-80e3), reverse_hold=replace(result.reverse_hold, load_N=-319e3))
+    assert heavy.load_limit(-50e3)[0] == -80e3 and heavy.load_limit(1e3)[0] == -80e3
+    assert heavy.load_limit(-400e3)[0] == -319e3 and heavy.load_limit(-100e3) is None
+    one_sided = replace(result, reverse_hold=None)  # no hold found at -380 V: the other side is not judged
+    assert one_sided.load_limit(2e5) is None and one_sided.load_limit(-2e5)[0] == result.hold.load_N

@@ -80,18 +80,22 @@ class Capability:
     max_hold_force_reverse_N: float | None = None
 
     def load_limit(self, load: float) -> tuple[float, SteadyPoint] | None:
-        """The largest load of ``load``'s sign held still (the input ``F``, either way the bond points) and the hold
-        that gives it, when ``load`` exceeds it; None when it is held, or when no hold pushes that way.
+        """The load held at most beyond which ``load`` lies (the input ``F``, either way the bond points) and the
+        hold that gives it; None when ``load`` is held, or lies on a side no hold was found for.
 
-        The loads held at the limits lie between the holds at ``+u_max`` and ``-u_max`` (``hold.load_N`` and
-        ``reverse_hold.load_N``, of either sign: a bond ``SF -> jx`` makes a load of positive ``F`` push the
-        piston forward, and ``+u_max`` then holds a negative ``F``)."""
-        holds = [h for h in (self.hold, self.reverse_hold) if h is not None]
-        beyond = [h for h in holds if h.load_N * load > 0 and abs(load) > abs(h.load_N)]
-        within = [h for h in holds if h.load_N * load > 0 and abs(load) <= abs(h.load_N)]
-        if within or not beyond:
-            return None
-        return beyond[0].load_N, beyond[0]
+        The loads held still at the limits are those between the holds at ``+u_max`` and ``-u_max``
+        (``hold.load_N`` and ``reverse_hold.load_N``, of either sign: a bond ``SF -> jx`` makes a positive ``F``
+        push the piston forward, and ``+u_max`` then holds a negative ``F``; a weight heavier than the drive
+        makes both negative)."""
+        if self.reverse_hold is None:  # one side known: the loads pushing against +u_max, up to its hold
+            h = self.hold
+            return (h.load_N, h) if h.load_N * load > 0 and abs(load) > abs(h.load_N) else None
+        low, high = sorted((self.hold, self.reverse_hold), key=lambda h: h.load_N)
+        if load > high.load_N:
+            return high.load_N, high
+        if load < low.load_N:
+            return low.load_N, low
+        return None
 
     def as_json(self) -> dict:
         data = asdict(self)
