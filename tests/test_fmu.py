@@ -55,8 +55,14 @@ def test_fmu_passes_fmpy_validation_with_the_model_states(ehspcs_fmu):
 
 
 def test_fmu_passes_fmutool_check(ehspcs_fmu):
-    fmutool = Path(sys.executable).with_name("fmutool")  # beside the interpreter: the venv need not be on PATH
-    result = subprocess.run([str(fmutool), "-input", str(ehspcs_fmu), "-check"], capture_output=True, text=True)
+    # the distribution's own console-script entry, run by this interpreter: its script may be neither on PATH nor
+    # beside the interpreter (a venv that sees a system installation of the toolbox has no script of its own)
+    from importlib.metadata import entry_points
+
+    (point,) = [e for e in entry_points(group="console_scripts") if e.name == "fmutool"]
+    command = f"import sys; from {point.module} import {point.attr}; sys.argv[0] = 'fmutool'; sys.exit({point.attr}())"
+    result = subprocess.run([sys.executable, "-c", command, "-input", str(ehspcs_fmu), "-check"], capture_output=True,
+                            text=True)
     report = result.stdout + result.stderr
     assert result.returncode == 0, report
     assert "compliant with FMI-2.0" in report and "No semantic error" in report

@@ -29,18 +29,19 @@ COMMANDS = [
 ]
 
 
-def _bad_targets(folder: Path) -> dict[str, tuple[str, str]]:
-    """Each refused kind of output path (named for a .png, which every --plot needs) and its message."""
+def _bad_targets(folder: Path, suffix: str) -> dict[str, tuple[str, str]]:
+    """Each refused kind of output path (named with the ``suffix`` its option needs: .png for --plot, .svg for
+    draw --out) and its message."""
     (folder / "a-file").write_text("")
-    (folder / "a-folder.png").mkdir()
-    (folder / "kept.png").write_text("kept")
-    (folder / "link.png").symlink_to("kept.png")
-    (folder / "dangling.png").symlink_to("nothing-here")
+    (folder / f"a-folder{suffix}").mkdir()
+    (folder / f"kept{suffix}").write_text("kept")
+    (folder / f"link{suffix}").symlink_to(f"kept{suffix}")
+    (folder / f"dangling{suffix}").symlink_to("nothing-here")
     return {
-        "under a file": (str(folder / "a-file" / "x.png"), "is not a folder"),
-        "a folder": (str(folder / "a-folder.png"), "is a folder"),
-        "a link to a file": (str(folder / "link.png"), "a symbolic link"),
-        "a dangling link": (str(folder / "dangling.png"), "a dangling symlink"),
+        "under a file": (str(folder / "a-file" / f"x{suffix}"), "is not a folder"),
+        "a folder": (str(folder / f"a-folder{suffix}"), "is a folder"),
+        "a link to a file": (str(folder / f"link{suffix}"), "a symbolic link"),
+        "a dangling link": (str(folder / f"dangling{suffix}"), "a dangling symlink"),
     }
 
 
@@ -48,12 +49,13 @@ def _bad_targets(folder: Path) -> dict[str, tuple[str, str]]:
 @pytest.mark.parametrize("kind", ["under a file", "a folder", "a link to a file", "a dangling link"])
 def test_an_unwritable_output_is_refused_before_the_model_is_read(command, kind, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    target, fragment = _bad_targets(tmp_path)[kind]
+    suffix = ".svg" if command[0] == "draw" else ".png"
+    target, fragment = _bad_targets(tmp_path, suffix)[kind]
     before = sorted(os.listdir(tmp_path))
     assert main([*command, target]) == 2
     err = capsys.readouterr().err
     assert fragment in err and "MISSING" not in err and err.count("\n") == 1 and "Traceback" not in err
-    assert sorted(os.listdir(tmp_path)) == before and (tmp_path / "kept.png").read_text() == "kept"
+    assert sorted(os.listdir(tmp_path)) == before and (tmp_path / f"kept{suffix}").read_text() == "kept"
 
 
 def test_missing_parent_folders_are_left_to_the_writer(tmp_path, capsys):
