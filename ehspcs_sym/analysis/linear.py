@@ -38,7 +38,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -170,18 +170,29 @@ class FrequencyResponse:
         return ~np.isfinite(self.response)
 
     underflow_phase_rad: np.ndarray | None = None  # where |G| underflows: the phase of its leading term, NaN if unknown
+    continuous_phase_rad: np.ndarray | None = None  # the phase continuous from the low-frequency asymptote (phase.py)
 
     @property
-    def phase_deg(self) -> np.ndarray:
-        """The unwrapped phase; where ``|G|`` underflowed the angle of the rounded value (0) is not G's: the phase of
-        the leading term ``M_r / (j w)^r`` (:func:`underflow_phase`) replaces it, or NaN (null in JSON) when unknown."""
+    def angle(self) -> np.ndarray:
+        """The angle [rad] of ``G``; where ``|G|`` underflowed the angle of the rounded value (0) is not G's: the phase
+        of the leading term ``M_r / (j w)^r`` (:func:`underflow_phase`) replaces it, NaN when unknown or at a pole."""
         angle = np.angle(self.response)
         if self.underflow_phase_rad is not None:
             angle = np.where(underflowed(self.response), self.underflow_phase_rad, angle)
-        angle = np.where(self.at_pole, np.nan, angle)  # an infinite G has no phase
+        return np.where(self.at_pole, np.nan, angle)  # an infinite G has no phase
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """The phase [deg], continuous in frequency from its low-frequency asymptote (:attr:`continuous_phase_rad`,
+        which the analysis gives: the same at a frequency whatever the grid); without it, :attr:`angle` unwrapped
+        along this grid.  NaN (null in JSON) at a pole and where an underflowed value's phase is unknown."""
+        angle = self.angle
         phase = np.full(angle.shape, np.nan)
         known = np.isfinite(angle)
-        phase[known] = np.degrees(np.unwrap(angle[known]))
+        if self.continuous_phase_rad is not None:
+            phase[known] = np.degrees(self.continuous_phase_rad[known])
+        else:
+            phase[known] = np.degrees(np.unwrap(angle[known]))
         return phase
 
     def null_phases(self) -> int:
@@ -501,6 +512,20 @@ def underflow_phase(balanced: BalancedSystem, j: int, k: int, frequencies_Hz: np
     return phase
 
 
+def phase_along(balanced: BalancedSystem, j: int, k: int, response: FrequencyResponse, poles: np.ndarray,
+                pair_zeros: np.ndarray) -> np.ndarray:
+    """The phase [rad] of ``response`` continuous in frequency from its low-frequency asymptote, whatever the grid
+    (:mod:`ehspcs_sym.analysis.phase`): ``G`` followed along an internal grid from below every pole and zero."""
+    from ehspcs_sym.analysis.phase import PhaseGuide, continuous_phase
+
+    guide = PhaseGuide(poles, pair_zeros, balanced.rank_tolerance, balanced.A.shape[0])
+    omegas = 2 * math.pi * np.asarray(response.frequency_Hz, dtype=float)
+    internal = guide.grid(float(omegas.min()))
+    with np.errstate(all="ignore"):  # a point of the walk that leaves the double range is skipped, not refused
+        values = frequency_response(balanced, j, k, internal / (2 * math.pi))
+    return continuous_phase(guide, omegas, response.angle, internal, values)
+
+
 def frequency_grid(values: np.ndarray, options: AnalysisOptions) -> np.ndarray:
     """The explicit grid of ``options``, or a log grid a decade beyond the non-zero modes."""
     if options.frequencies_Hz is not None:
@@ -688,16 +713,21 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
         return LinearAnalysis(found, None, poles, np.array([]), None)
     j, k = pair_index(numeric, options.input, options.output)
     response = frequency_response(balanced, j, k, grid)
-    if getattr(exact, "transfer_is_zero", None) is not None and exact.transfer_is_zero(j, k):
+    identically_zero = getattr(exact, "transfer_is_zero", None) is not None and exact.transfer_is_zero(j, k)
+    if identically_zero:
         response = np.zeros_like(response)  # an identically 0 response, not its rounding noise (1e-17)
     reduction = None if options.reduce is None else _reduction(numeric, balanced, options.reduce, j, k, grid, response)
     gain, note = origin_gain(balanced, j, k, exact)
+    pair_zeros = zeros(balanced, j, k, exact)
+    result = FrequencyResponse(numeric.inputs[j], numeric.outputs[k], grid, response,
+                               None if identically_zero else underflow_phase(balanced, j, k, grid, response))
+    if not identically_zero:  # (all of a grid far enough out underflows to 0: its phase is still the leading term's)
+        result = replace(result, continuous_phase_rad=phase_along(balanced, j, k, result, poles, pair_zeros))
     return LinearAnalysis(
         modes=found,
-        frequency_response=FrequencyResponse(numeric.inputs[j], numeric.outputs[k], grid, response,
-                                             None if not response.any() else underflow_phase(balanced, j, k, grid, response)),
+        frequency_response=result,
         poles=poles,
-        zeros=zeros(balanced, j, k, exact),
+        zeros=pair_zeros,
         dc_gain=gain,
         reduction=reduction,
         dc_gain_note=note,
