@@ -445,6 +445,8 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
 
         write_file(args.plot, tornado_png(result))
     _json(result.as_json()) if args.json else _summary_stream(args).write(sensitivity_text(result))
+    for warning in result.warnings():
+        sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
 
 

@@ -57,15 +57,20 @@ class EigenvalueSensitivity:
     derivatives: dict[str, complex | None]  # parameter -> d lambda / d theta
     normalised: dict[str, float | None]  # parameter -> (theta/|lambda|) d|lambda|/d theta
     note: str | None = None
+    repeated: dict | None = None  # a repeated eigenvalue: its modes, whether paired, the derivative sets (JSON)
 
     def as_json(self) -> dict:
+        """The eigenvalue, ``d_re``, ``d_im``, ``normalised``; ``note`` and ``repeated`` only when set (``repeated``:
+        ``modes`` (numbers from 1), ``multiplicity``, ``paired`` and per parameter the cluster's sets ``d_re``,
+        ``d_im``, ``normalised``, the same for each of its modes)."""
         result = {
             "eigenvalue_re": self.eigenvalue.real, "eigenvalue_im": self.eigenvalue.imag,
             "d_re": {p: None if d is None else d.real for p, d in self.derivatives.items()},
             "d_im": {p: None if d is None else d.imag for p, d in self.derivatives.items()},
             "normalised": self.normalised,
         }
-        return result if self.note is None else {**result, "note": self.note}
+        result = result if self.note is None else {**result, "note": self.note}
+        return result if self.repeated is None else {**result, "repeated": self.repeated}
 
 
 @dataclass(frozen=True)
@@ -99,6 +104,19 @@ class Sensitivities:
     dc_gain: tuple[GainSensitivity, ...] | None
     energy: tuple | None = None  # StageSensitivity per stage (analysis.scenario_sensitivity)
     scenario: str | None = None
+
+    def warnings(self) -> list[str]:
+        """One line per repeated eigenvalue whose derivatives do not pair with its modes (they are null)."""
+        lines, seen = [], set()
+        for mode in self.modes or ():
+            if mode.repeated is None or mode.repeated["paired"] or tuple(mode.repeated["modes"]) in seen:
+                continue
+            seen.add(tuple(mode.repeated["modes"]))
+            lines.append(f"modes {', '.join(map(str, mode.repeated['modes']))}: the eigenvalue {_complex_text(mode.eigenvalue)} "
+                         f"is repeated ({mode.repeated['multiplicity']} times) and its derivatives by "
+                         f"{', '.join(mode.derivatives)} do not pair with its modes: no mode's own derivative is given "
+                         "(d_re, d_im, normalised null); each parameter's set for the eigenvalue is under 'repeated'")
+        return lines
 
     def as_json(self) -> dict:
         result: dict = {"parameters": {p: self.values[p] for p in self.parameters}}
@@ -146,6 +164,16 @@ def _balanced_derivative(balanced: BalancedSystem, derivative: NumericStateSpace
                           derivative.D, t)
 
 
+COINCIDING = 1e-8
+"""Eigenvalues within ``COINCIDING`` times the spectral radius of each other (and within the rank tolerance
+``1e3 n eps |A_b|`` of a 0) are one repeated eigenvalue.  Doubles give a semisimple eigenvalue of a balanced
+matrix to about ``eps |A_b|`` times its condition number: the band keeps together the copies of one
+eigenvalue up to condition numbers near 1e7 (two independent RC circuits with equal R and C: -1 twice,
+to the last bit here), while eigenvalues 1e-8 of the radius apart are resolved to about eight digits.
+Where the model allows, 60 and 90 digits decide whether the copies are really one eigenvalue
+(:func:`_mode_sensitivities`)."""
+
+
 def _groups(values: np.ndarray, tolerance: float) -> list[list[int]]:
     groups: list[list[int]] = []
     for i, value in enumerate(values):
@@ -158,23 +186,105 @@ def _groups(values: np.ndarray, tolerance: float) -> list[list[int]]:
     return groups
 
 
-def eigenvalue_derivatives(balanced: BalancedSystem, derivative: BalancedSystem,
-                           zero_multiplicity: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """``(lambda, d lambda)`` in the order of :func:`ehspcs_sym.analysis.linear.eigen` (``zero_multiplicity``
-    as there); ``d lambda`` is NaN for a defective eigenvalue, which has no derivative."""
+@dataclass(frozen=True)
+class RepeatedEigenvalue:
+    """A repeated semisimple eigenvalue (modes ``indices``, the order of :func:`~ehspcs_sym.analysis.linear.eigen`)
+    and its derivatives.
+
+    Per parameter the derivatives of the copies are the eigenvalues of the projected derivative
+    ``W_g dA V_g`` (``sets``, sorted); they are a mode's derivatives only where one eigenvector basis of the
+    eigenvalue diagonalises every parameter's projected derivative at once (``paired``: independent
+    subsystems, the block-diagonal case), which then says which copy moves with which parameter.  Otherwise
+    no copy has a derivative of its own (the k-th derivative by one parameter and the k-th by another may
+    belong to different eigenvectors): the modes' derivatives are None and only the sets are given.
+    """
+
+    indices: tuple[int, ...]
+    paired: bool
+    sets: dict[str, np.ndarray]
+
+
+_PAIRING_TOLERANCE = 1e-8  # off-diagonal part of Q^-1 W_g dA V_g Q, relative to |dA| |W_g| |V_g|, that is rounding
+_PAIRING_CONDITION = 1e8  # cond(Q) above which the common eigenvectors are not a basis
+
+
+def _common_diagonal(blocks: dict[str, np.ndarray], scales: dict[str, float]) -> dict[str, np.ndarray] | None:
+    """The diagonals of every block in one eigenvector basis ``Q`` of them all, or None when there is none.
+
+    ``Q`` diagonalises a combination of the blocks with fixed generic weights (a local generator, the same
+    every run): blocks that commute and are diagonalisable are all diagonal in it; blocks that are not
+    simultaneously diagonalisable leave an off-diagonal part above the rounding ``scales``.
+    """
+    generator = np.random.default_rng(20261214)
+    weights = generator.uniform(1.0, 2.0, len(blocks))
+    combination = sum(w * block / (np.linalg.norm(block) or 1.0) for w, block in zip(weights, blocks.values()))
+    _, basis = np.linalg.eig(combination)
+    if not np.linalg.cond(basis) < _PAIRING_CONDITION:
+        return None
+    inverse = np.linalg.inv(basis)
+    diagonals = {}
+    for name, block in blocks.items():
+        transformed = inverse @ block @ basis
+        diagonal = np.diag(transformed).copy()
+        if np.linalg.norm(transformed - np.diag(diagonal)) > _PAIRING_TOLERANCE * scales[name]:
+            return None
+        diagonals[name] = diagonal
+    return diagonals
+
+
+def mode_derivatives(balanced: BalancedSystem, derivatives: Mapping[str, BalancedSystem],
+                     zero_multiplicity: int | None = None) -> tuple[np.ndarray, dict[str, np.ndarray], list[RepeatedEigenvalue]]:
+    """``(lambda, {parameter: d lambda}, repeated)`` in the order of :func:`ehspcs_sym.analysis.linear.eigen`
+    (``zero_multiplicity`` as there).
+
+    ``d lambda`` is NaN for a defective eigenvalue, which has no derivative, and for the copies of a repeated
+    eigenvalue whose derivatives do not pair with its eigenvectors across the parameters
+    (:class:`RepeatedEigenvalue`, listed in ``repeated`` with the derivative sets); where they pair each copy
+    has its own (ordered by their values, parameter by parameter).
+    """
     values, right, left = eigen(balanced, zero_multiplicity)
-    change = np.empty(len(values), dtype=complex)
-    tolerance = 1e-8 * max(np.abs(values).max(), 1.0)
+    changes = {name: np.empty(len(values), dtype=complex) for name in derivatives}
+    repeated = []
+    tolerance = max(COINCIDING * float(np.abs(values).max()), balanced.rank_tolerance)
     for group in _groups(values, tolerance):
         if np.isnan(left[group]).any():
-            change[group] = np.nan
+            for name in derivatives:
+                changes[name][group] = np.nan
             continue
-        block = left[group] @ derivative.A @ right[:, group]
+        blocks = {name: left[group] @ derivative.A @ right[:, group] for name, derivative in derivatives.items()}
         if len(group) == 1:
-            change[group[0]] = block[0, 0]
-        else:
+            for name in derivatives:
+                changes[name][group[0]] = blocks[name][0, 0]
+            continue
+        sets = {}
+        for name, block in blocks.items():
             inner = np.linalg.eigvals(block)
-            change[group] = inner[np.lexsort((inner.imag, inner.real))]
+            sets[name] = inner[np.lexsort((inner.imag, inner.real))]
+        scales = {name: np.linalg.norm(derivatives[name].A) * np.linalg.norm(left[group]) * np.linalg.norm(right[:, group])
+                  for name in derivatives}
+        diagonals = _common_diagonal(blocks, scales)
+        if diagonals is not None:
+            keys = [part for name in reversed(list(diagonals)) for part in (diagonals[name].imag, diagonals[name].real)]
+            order = np.lexsort(keys)
+            for name in derivatives:
+                changes[name][group] = diagonals[name][order]
+        else:
+            for name in derivatives:
+                changes[name][group] = np.nan
+        repeated.append(RepeatedEigenvalue(tuple(group), diagonals is not None, sets))
+    return values, changes, repeated
+
+
+def eigenvalue_derivatives(balanced: BalancedSystem, derivative: BalancedSystem,
+                           zero_multiplicity: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(lambda, d lambda)`` by one parameter (:func:`mode_derivatives`; a repeated eigenvalue's copies take
+    the sorted eigenvalues of ``W_g dA V_g``, which by one parameter alone pair with some eigenvector basis);
+    NaN for a defective eigenvalue."""
+    values, changes, repeated = mode_derivatives(balanced, {"theta": derivative}, zero_multiplicity)
+    change = changes["theta"]
+    for cluster in repeated:
+        if not cluster.paired:
+            change[list(cluster.indices)] = cluster.sets["theta"]
     return values, change
 
 
@@ -289,35 +399,68 @@ def sensitivities(
 
 
 def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSensitivity, ...]:
-    """Eigenvalue derivatives in doubles, those of simple eigenvalues decided at 60 and 90 digits where the
-    model is small enough (:func:`~ehspcs_sym.analysis.precise_modes.precise_eigenvalue_derivatives`)."""
+    """Eigenvalue derivatives in doubles (:func:`mode_derivatives`), those of simple eigenvalues decided at 60 and 90
+    digits where the model is small enough (:func:`~ehspcs_sym.analysis.precise_modes.precise_eigenvalue_derivatives`);
+    eigenvalues that coincide in doubles but are simple at those precisions (every copy decided by every
+    parameter) take those derivatives and are not repeated."""
     from ehspcs_sym.analysis.linear import resolved_eigenvalues, zero_multiplicity
     from ehspcs_sym.analysis.precise_modes import precise_eigenvalue_derivatives
 
     values = point.parameters
-    changes = {}
-    eigenvalues = None
-    zeros = zero_multiplicity(point.exact)
-    for name, derivative in derivatives.items():
-        eigenvalues, changes[name] = eigenvalue_derivatives(balanced, derivative, zeros)
-        simple = np.flatnonzero(~np.isnan(changes[name]))  # a defective eigenvalue has no derivative to decide
+    eigenvalues, changes, repeated = mode_derivatives(balanced, derivatives, zero_multiplicity(point.exact))
+    in_cluster = {i for cluster in repeated for i in cluster.indices}
+    decided_by: dict[str, dict[int, complex]] = {}
+    for name in derivatives:
+        simple = np.array([i for i in range(len(eigenvalues)) if i in in_cluster or not np.isnan(changes[name][i])], dtype=int)
         decided = precise_eigenvalue_derivatives(point.space, symbolic_derivative(point.space, name, values), values,
                                                  eigenvalues[simple], balanced.scaling, name)
-        for index, change in (decided or {}).items():
-            changes[name][simple[index]] = change
+        decided_by[name] = {int(simple[index]): change for index, change in (decided or {}).items()}
+    kept = []
+    for cluster in repeated:
+        if all(i in decided_by[name] for name in derivatives for i in cluster.indices):
+            continue  # simple at 60 and 90 digits: each copy its own derivative
+        kept.append(cluster)
+    for name in derivatives:
+        for index, change in decided_by[name].items():
+            if not any(index in cluster.indices for cluster in kept):
+                changes[name][index] = change
     eigenvalues = resolved_eigenvalues(eigenvalues, balanced, point.exact)  # (a damping below double precision decided)
+    clusters = {i: cluster for cluster in kept for i in cluster.indices}
     result = []
     for i, value in enumerate(eigenvalues):
+        modulus = abs(value)
+
+        def normalised_of(name, d, value=value, modulus=modulus):
+            return None if modulus == 0 else float(values[name] * (value.conjugate() * d).real / modulus**2) + 0.0
+
+        cluster = clusters.get(i)
+        summary = None if cluster is None else {
+            "modes": [j + 1 for j in cluster.indices], "multiplicity": len(cluster.indices), "paired": cluster.paired,
+            "d_re": {name: [float(d.real) for d in cluster.sets[name]] for name in derivatives},
+            "d_im": {name: [float(d.imag) for d in cluster.sets[name]] for name in derivatives},
+            "normalised": {name: [normalised_of(name, complex(d)) for d in cluster.sets[name]] for name in derivatives},
+        }
+        if cluster is not None and not cluster.paired:
+            none = {name: None for name in derivatives}
+            result.append(EigenvalueSensitivity(complex(value), none, none, REPEATED_NOTE, summary))
+            continue
         if any(np.isnan(changes[name][i]) for name in derivatives):
             none = {name: None for name in derivatives}
             result.append(EigenvalueSensitivity(complex(value), none, none, DEFECTIVE_NOTE))
             continue
         d = {name: complex(changes[name][i]) for name in derivatives}
-        modulus = abs(value)
-        normalised = {name: None if modulus == 0 else float(values[name] * (value.conjugate() * d[name]).real / modulus**2) + 0.0
-                      for name in derivatives}
-        result.append(EigenvalueSensitivity(complex(value), d, normalised))
+        result.append(EigenvalueSensitivity(complex(value), d, {name: normalised_of(name, d[name]) for name in derivatives},
+                                            None, summary))
     return tuple(result)
+
+
+REPEATED_NOTE = ("repeated: no derivative of its own (each parameter moves the copies along its own eigenvectors, so "
+                 "the derivatives do not pair with modes across parameters; each parameter's set is listed below, "
+                 "in JSON under 'repeated')")
+
+
+def _complex_text(z: complex) -> str:
+    return f"{z.real:.6g}{f' {z.imag:+.6g}j' if z.imag else ''}"
 
 
 DEFECTIVE_NOTE = ("defective (a chain of integrators, no eigenvector basis): no derivative (such an eigenvalue splits "
@@ -362,6 +505,25 @@ def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, 
     return tuple(result)
 
 
+def _repeated_text(modes, names) -> list[str]:
+    """Per repeated eigenvalue: paired (each copy its own row, from the eigenvectors every parameter shares) or
+    not (each parameter's set of normalised sensitivities, belonging to no row)."""
+    lines, seen = [], set()
+    for mode in modes:
+        cluster = mode.repeated
+        if cluster is None or tuple(cluster["modes"]) in seen:
+            continue
+        seen.add(tuple(cluster["modes"]))
+        where = f"rows {', '.join(map(str, cluster['modes']))}: the eigenvalue {_complex_text(mode.eigenvalue)} is repeated"
+        if cluster["paired"]:
+            lines.append(f"{where}; each row is one of its eigenvectors, which every parameter's projected derivative shares")
+        else:
+            sets = "; ".join(f"{p} {{{', '.join('-' if v is None else f'{v:.4g}' for v in cluster['normalised'][p])}}}"
+                             for p in names)
+            lines.append(f"{where}; its normalised sensitivities belong to no row, per parameter: {sets}")
+    return lines + ([""] if lines else [])
+
+
 def sensitivity_text(result: Sensitivities) -> str:
     """The human-readable ``sensitivity`` output: normalised sensitivities as Markdown tables."""
     names = result.parameters
@@ -378,6 +540,7 @@ def sensitivity_text(result: Sensitivities) -> str:
         counts = {note: sum(mode.note == note for mode in result.modes) for note in notes}
         lines += [f"-: {counts[note]} eigenvalue{'s' if counts[note] > 1 else ''} {note}" for note in notes]
         lines += [""] if notes else []
+        lines += _repeated_text(result.modes, names)
     if result.dc_gain is not None:
         lines += ["normalised DC-gain sensitivities (theta/G) dG/d theta:", "",
                   "| input -> output | DC gain | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]

@@ -215,18 +215,34 @@ def open_loop_png(name: str, trajectory, outputs: list[str]) -> bytes:
     return png(figure, DPI)
 
 
-def tornado_png(result, top: int = 20) -> bytes:
-    """A tornado chart of normalised sensitivities (eigenvalue moduli, DC gains, stage energies), largest first."""
-    bars = []
+def tornado_bars(result, top: int = 20) -> list[tuple[str, float]]:
+    """The chart's ``(label, value)`` bars, smallest of the ``top`` largest first: a sensitivity that is None (a
+    defective eigenvalue, a gain of 0) has no bar.  The copies of a repeated eigenvalue whose derivatives do not
+    pair with its modes have none of their own: one bar per parameter for the eigenvalue, named by all its modes,
+    the largest of its set (some copy moves so much; which one is not said)."""
+    bars, shown = [], set()
     for k, mode in enumerate(result.modes or ()):
         z = mode.eigenvalue
         label = f"|lambda_{k + 1}| ({abs(z):.3g} 1/s)"
         bars += [(f"{label} / {p}", v) for p, v in mode.normalised.items() if v is not None]
+        cluster = getattr(mode, "repeated", None)
+        if cluster is not None and not cluster["paired"] and tuple(cluster["modes"]) not in shown:
+            shown.add(tuple(cluster["modes"]))
+            label = f"|lambda_{','.join(map(str, cluster['modes']))}| ({abs(z):.3g} 1/s, repeated: largest)"
+            for p, values in cluster["normalised"].items():
+                known = [v for v in values if v is not None]
+                if known:
+                    bars.append((f"{label} / {p}", max(known, key=abs)))
     for gain in result.dc_gain or ():
         bars += [(f"DC {gain.input}->{gain.output} / {p}", v) for p, v in gain.normalised.items() if v is not None]
     for stage in result.energy or ():
         bars += [(f"E {stage.name} / {p}", v) for p, v in stage.normalised.items() if v is not None]
-    bars = sorted(bars, key=lambda item: -abs(item[1]))[:top][::-1]
+    return sorted(bars, key=lambda item: -abs(item[1]))[:top][::-1]
+
+
+def tornado_png(result, top: int = 20) -> bytes:
+    """A tornado chart of normalised sensitivities (eigenvalue moduli, DC gains, stage energies), largest first."""
+    bars = tornado_bars(result, top)
     label_width = 0.3 + 0.06 * max((len(name) for name, _ in bars), default=0)  # 7 pt labels: about 0.06 in a character
     figure = new_figure(9 + label_width, 0.32 * max(len(bars), 3) + 1.2, margins=(label_width, 0.25, 0.55, 0.35))
     axis = figure.subplots()
