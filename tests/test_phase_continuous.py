@@ -166,3 +166,27 @@ def test_the_paper_model_across_its_shaft_mode():
         assert phase[np.searchsorted(grid, f)] == pytest.approx(value, abs=1e-6)
         assert _phase(numeric, (f,), input="U", output="v")[0] == pytest.approx(value, abs=1e-6)
     assert expected[2] - expected[1] < -170  # across the shaft mode
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_walk_never_steps_more_than_45_degrees_of_pole_and_zero_phase(seed):
+    """The bound the walk rests on: between two successive points (the internal cuts it keeps, the asked
+    frequencies) the summed angle variation V of the poles and zeros off the axis grows by at most pi/4, for
+    dampings down to 1e-12 and whatever grid is asked; the points number at most 4 (poles + zeros) + 2."""
+    from ehspcs_sym.analysis.phase import PhaseGuide
+
+    generator = np.random.default_rng(seed)
+    moduli = 10.0 ** generator.uniform(-3, 6, 12)
+    dampings = 10.0 ** generator.uniform(-12, 0, 12)
+    upper = -dampings * moduli + 1j * moduli * np.sqrt(1 - dampings**2)
+    poles = np.concatenate([upper, upper.conj(), [-1.0, -1e4]])
+    zeros = np.array([-3e2 + 5e2j, -3e2 - 5e2j, 40.0, -7e5])
+    guide = PhaseGuide(poles, zeros, 1e-20, 30)
+    asked = 10.0 ** np.sort(generator.uniform(-5, 8, generator.integers(1, 50)))
+    internal = guide.grid(float(asked.min()))
+    assert (len(internal) - 2) // 2 <= 4 * (len(poles) + len(zeros))  # the cuts, each bracketed by two neighbours
+    kept = guide.needed(internal, asked)
+    chain = np.sort(np.concatenate([kept, asked]))
+    steps = np.diff(guide.variation(chain))
+    assert steps.max() <= math.pi / 4 * (1 + 1e-9) and steps.min() >= -1e-12
+    assert guide.variation(np.array([chain[0]]))[0] < 1e-2  # the walk starts on the low-frequency asymptote

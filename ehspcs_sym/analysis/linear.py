@@ -520,9 +520,16 @@ def phase_along(balanced: BalancedSystem, j: int, k: int, response: FrequencyRes
 
     guide = PhaseGuide(poles, pair_zeros, balanced.rank_tolerance, balanced.A.shape[0])
     omegas = 2 * math.pi * np.asarray(response.frequency_Hz, dtype=float)
-    internal = guide.grid(float(omegas.min()))
+    internal = guide.needed(guide.grid(float(omegas.min())), omegas)
+    identity = np.eye(balanced.A.shape[0])
+    b, c = balanced.B[:, j], balanced.C[k, :]
+    values = np.full(len(internal), np.nan, dtype=complex)
     with np.errstate(all="ignore"):  # a point of the walk that leaves the double range is skipped, not refused
-        values = frequency_response(balanced, j, k, internal / (2 * math.pi))
+        for i, omega in enumerate(internal):  # only the branch is taken from these: a plain solve, NaN if singular
+            try:
+                values[i] = c @ np.linalg.solve(1j * omega * identity - balanced.A, b) + balanced.D[k, j]
+            except np.linalg.LinAlgError:
+                pass
     return continuous_phase(guide, omegas, response.angle, internal, values)
 
 

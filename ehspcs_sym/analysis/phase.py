@@ -14,7 +14,8 @@ pole and zero up to it.  Along ``w`` the angle of each factor ``j w - p`` of a p
 ``pi / 4`` (bisection, to neighbouring doubles): between two successive points of the grid (those cuts,
 the asked frequencies) the phase of the rational function changes by at most ``pi / 4`` apart from the
 jumps at the axis, however lightly damped a mode (a damping ratio of 1e-12 needs points 1e-12 apart near
-it, the number of points is at most ``4 (poles + zeros) + 2`` whatever the damping).  Each step takes the
+it; at most ``4 (poles + zeros)`` cuts whatever the damping, and of their points the walk evaluates ``G``
+only where the asked grid is coarser than the bound, :meth:`PhaseGuide.needed`).  Each step takes the
 branch of the computed angle nearest to the previous phase plus the change the poles and zeros predict
 (that change is at most ``pi / 4``, or the axis jumps, so a misplaced zero cannot move the branch: the
 computed ``G`` decides it).
@@ -90,6 +91,25 @@ class PhaseGuide:
         return np.concatenate([[start, 10 * start], np.exp(low), np.exp(high)])
 
 
+    def needed(self, internal: np.ndarray, asked: np.ndarray) -> np.ndarray:
+        """The points of ``internal`` the walk needs beside ``asked``: its first two (the start) and those without
+        which two successive points would be more than ``pi / 4`` of ``V`` apart (a grid fine enough already,
+        such as the paper model's 400 points below its shaft mode, needs none of them)."""
+        points = np.concatenate([internal, asked])
+        kinds = np.concatenate([np.arange(len(internal)), np.full(len(asked), -1)])
+        order = np.lexsort((kinds >= 0, points))
+        points, kinds = points[order], kinds[order]
+        variation = self.variation(points)
+        keep, last = [0, 1], variation[0]  # (the start is the lowest point)
+        for i, kind in enumerate(kinds):
+            if kind < 0 or kind in (0, 1):  # asked, or the start: always there
+                last = variation[i]
+            elif i + 1 < len(points) and variation[i + 1] - last > _STEP:  # without it the next step would be too long
+                keep.append(int(kind))
+                last = variation[i]
+        return internal[np.unique(keep)]
+
+
 def _axis_crossings(omegas: np.ndarray, signs: np.ndarray) -> list[tuple[float, int]]:
     """``(omega, zeros - poles)`` of the roots on the positive imaginary axis, those within ``_AXIS_CLUSTER``
     of each other one crossing (an undamped mode the pair does not see is a pole and a zero there: none)."""
@@ -106,11 +126,12 @@ def _axis_crossings(omegas: np.ndarray, signs: np.ndarray) -> list[tuple[float, 
     return [(float(np.mean(group)), net) for group, net in crossings if net]
 
 
-def low_frequency_phase(near: complex, beyond: complex, origin_order: int) -> float:
-    """The phase [rad] of the leading low-frequency term ``K_0 s^-r`` from ``G`` at ``w_0`` and ``10 w_0``:
-    ``r`` from the slope of ``|G|`` (``|G(w_0) / G(10 w_0)| = 10^r``; the net count of poles at 0 where the
-    slope is not a whole number or ``G`` is not finite there), the sign of ``K_0`` from the angle at ``w_0``:
-    ``-r pi/2``, or ``-pi - r pi/2`` for ``K_0 < 0``."""
+def low_frequency_phase(near: complex, beyond: complex, origin_order: int) -> tuple[float, bool]:
+    """The phase [rad] of the leading low-frequency term ``K_0 s^-r`` from ``G`` at ``w_0`` and ``10 w_0``, and
+    whether the sign of ``K_0`` is in it: ``r`` from the slope of ``|G|`` (``|G(w_0) / G(10 w_0)| = 10^r``; the
+    net count of poles at 0 where the slope is not a whole number or ``G`` is not finite there), the sign of
+    ``K_0`` from the angle at ``w_0``: ``-r pi/2``, or ``-pi - r pi/2`` for ``K_0 < 0`` (``-r pi/2`` and False
+    where ``G(w_0)`` is not a finite non-zero number: the first point of the walk with an angle decides)."""
     order = origin_order
     usable = all(np.isfinite(g) and g != 0 for g in (near, beyond))
     if usable:
@@ -119,9 +140,13 @@ def low_frequency_phase(near: complex, beyond: complex, origin_order: int) -> fl
             order = round(decades)
     base = -order * math.pi / 2
     if not (np.isfinite(near) and near != 0):
-        return base
-    negative = abs(math.remainder(math.atan2(near.imag, near.real) - base, 2 * math.pi)) > math.pi / 2
-    return base - math.pi if negative else base
+        return base, False
+    return base - math.pi if _opposite(math.atan2(near.imag, near.real), base) else base, True
+
+
+def _opposite(angle: float, phase: float) -> bool:
+    """Whether ``angle`` is nearer ``phase + pi`` than ``phase`` (modulo ``2 pi``)."""
+    return abs(math.remainder(angle - phase, 2 * math.pi)) > math.pi / 2
 
 
 def continuous_phase(guide: PhaseGuide, omegas: np.ndarray, angles: np.ndarray, internal: np.ndarray,
@@ -129,7 +154,7 @@ def continuous_phase(guide: PhaseGuide, omegas: np.ndarray, angles: np.ndarray, 
     """The phase [rad] at ``omegas`` (their angles ``angles``, NaN where unknown: on a pole, an underflow of
     unknown phase) continuous from the low-frequency asymptote, followed along ``internal`` (whose first two
     points are ``w_0`` and ``10 w_0``, :meth:`PhaseGuide.grid`) with the response ``internal_response`` there."""
-    start = low_frequency_phase(complex(internal_response[0]), complex(internal_response[1]), guide.origin_order)
+    start, signed = low_frequency_phase(complex(internal_response[0]), complex(internal_response[1]), guide.origin_order)
     with np.errstate(invalid="ignore"):
         internal_angles = np.angle(internal_response)
     internal_angles = np.where(np.isfinite(internal_response) & (np.abs(internal_response) >= np.finfo(float).tiny),
@@ -144,6 +169,8 @@ def continuous_phase(guide: PhaseGuide, omegas: np.ndarray, angles: np.ndarray, 
     for index, angle, change in zip(asked[order], known[order], predicted):
         if not np.isfinite(angle):
             continue
+        if not signed:  # the sign of K_0 from the first angle known
+            previous, signed = previous - math.pi if _opposite(angle, previous + change) else previous, True
         target = previous + change - previous_change
         value = angle + 2 * math.pi * round((target - angle) / (2 * math.pi))
         previous, previous_change = value, change
