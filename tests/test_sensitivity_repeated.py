@@ -115,3 +115,30 @@ def test_the_tornado_of_independent_circuits_names_the_right_row():
         by_row.setdefault(row.split(" ")[0], {})[parameter] = value
     assert sorted(by_row.values(), key=lambda r: r["R1"]) == [{"R1": pytest.approx(-1.0), "C2": 0.0},
                                                                 {"R1": 0.0, "C2": pytest.approx(-1.0)}]
+
+
+def test_a_repeated_complex_pair_of_independent_oscillators_pairs_by_finite_differences():
+    """Two equal oscillators x'' + 0.2 x' + x = 0 (a complex pair twice): theta_1 stiffens the first, theta_2 damps
+    the second; each copy of each eigenvalue moves with one parameter only, as finite differences of
+    the eigenvalues of A + h dA_1 + h' dA_2 say."""
+    from ehspcs_sym.analysis.linear import BalancedSystem
+    from ehspcs_sym.analysis.sensitivity import mode_derivatives
+
+    block = np.array([[0.0, 1.0], [-1.0, -0.2]])
+    A = np.kron(np.eye(2), block)
+    stiffer, damper = np.zeros((4, 4)), np.zeros((4, 4))
+    stiffer[1, 0] = -1.0
+    damper[3, 3] = -1.0
+    empty = np.zeros((4, 1)), np.zeros((1, 4)), np.zeros((1, 1))
+
+    def system(matrix):
+        return BalancedSystem(matrix, *empty, np.ones(4))
+
+    values, changes, repeated = mode_derivatives(system(A), {"k1": system(stiffer), "c2": system(damper)})
+    assert len(repeated) == 2 and all(cluster.paired for cluster in repeated)
+    for direction in ((1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, -2.0)):
+        h = 1e-7
+        moved = np.linalg.eigvals(A + h * (direction[0] * stiffer + direction[1] * damper))
+        predicted = values + h * (direction[0] * changes["k1"] + direction[1] * changes["c2"])
+        for value in predicted:  # each predicted copy is one of the moved eigenvalues, to O(h^2)
+            assert np.min(np.abs(moved - value)) < 1e-12, (direction, value)
