@@ -27,6 +27,7 @@ balance of FACTS' hand computation: pressure ``F/A``, leakage through
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from dataclasses import asdict, dataclass
 
@@ -137,7 +138,14 @@ class SteadyEquations:
         self.has_omega = "omega" in outputs
         self.n, self.m = len(system.states), len(system.inputs)
         self.springs = _constant_stiffness(system, self.positions, [system.rhs[k] for k in self.free] + [speed])
-        self.travel = travel_terms(system, self.positions, quantities)  # the positions' other (nonlinear) laws
+        self._travel_of = (system, quantities)
+
+    @functools.cached_property
+    def travel(self):
+        """The positions' other (nonlinear) laws in the quantities (:func:`~ehspcs_sym.analysis.travel.travel_terms`),
+        split when first asked: only a traced envelope needs them, never a run's holds (0.05 s of the rig's)."""
+        system, quantities = self._travel_of
+        return travel_terms(system, self.positions, quantities)
 
 
 def _constant_stiffness(system: SymbolicSystem, positions: list[int], equations: list) -> dict[str, list]:
@@ -169,14 +177,19 @@ class _Steady:
 
     def __init__(self, system: SymbolicSystem, equations: SteadyEquations | None = None):
         equations = equations or SteadyEquations(system, substituted=True)  # none shared: this value set's own
-        self.system = system
-        self.springs, self.travel = equations.springs, equations.travel
+        self.system, self.equations = system, equations
+        self.springs = equations.springs
         self.positions, self.free, self.has_omega = equations.positions, equations.free, equations.has_omega
         self.n, self.m = equations.n, equations.m
         parameters = [system.graph.parameter_values[name] for name in system.parameters]
         self.shift = np.zeros(len(self.free) + 4)  # constant terms added to the quantities (a far force)
         self._value = lambda z: equations.value(z, parameters)
         self.jacobian = lambda z: equations.jacobian(z, parameters)
+
+    @property
+    def travel(self):
+        """:attr:`SteadyEquations.travel` of the equations."""
+        return self.equations.travel
 
     def value(self, z: np.ndarray) -> np.ndarray:
         """The quantities at ``z`` (with :attr:`shift` added)."""
@@ -264,7 +277,7 @@ def _source_flow(system: SymbolicSystem, name: str) -> sympy.Expr:
 
 
 def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
-               equations: SteadyEquations | None = None, position: float = 0.0) -> Capability:
+               equations: SteadyEquations | None = None, position: float = 0.0, trace: bool = True) -> Capability:
     """The steady envelope at the voltage limit ``u_max`` and the model's ``i_max`` and ``omega_max``.
 
     The holds (at ``+u_max`` and ``-u_max``) are evaluated with every position
@@ -279,7 +292,9 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
     ``equations`` (:class:`SteadyEquations` of a system of this structure) saves
     the symbolic work; the values are always ``system``'s (without it the
     values are substituted into the expressions, which rounds differently in
-    the last bits).
+    the last bits).  Without ``trace`` only the holds are solved (what a run's
+    "cannot hold" warning compares, :meth:`Capability.load_limit`): no
+    envelope, ``free_speed_m_s`` None, and no limit of a position's law taken.
 
     Raises
     ------
@@ -308,6 +323,8 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
         hold=hold, hold_position_m=position, reverse_hold=reverse,
         max_hold_force_reverse_N=abs(reverse.rod_force_N) if reverse else None,
     )
+    if not trace:
+        return Capability(**result, envelope=(hold,), free_speed_m_s=None, steady_motion="not traced: the holds only")
     motion = no_steady_motion(system, steady.springs)
     if motion is not None:  # held still is the only steady state with the piston where it is: no envelope to trace
         return Capability(**result, envelope=(hold,), free_speed_m_s=0.0, steady_motion=motion)

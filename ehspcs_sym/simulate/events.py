@@ -97,12 +97,12 @@ def stop_contacts(t: np.ndarray, x: np.ndarray, half: float, width: float) -> li
 
 
 def _capability(system: SymbolicSystem, u_max: float, position: float = 0.0):
-    """The capability with two envelope points, held at ``position``, or None where the model has no steady state
-    at a drive limit."""
+    """The capability's holds at ``position`` (no envelope: the warning compares the holds), or None where the model
+    has no steady state at a drive limit."""
     from ehspcs_sym.analysis.capability import CapabilityError, capability
 
     try:
-        return capability(system, u_max, points=2, position=position)
+        return capability(system, u_max, position=position, trace=False)
     except CapabilityError:
         return None
 

@@ -177,15 +177,15 @@ class Plant:
         return dict(self.memo[key])
 
     def capability(self, system: SymbolicSystem, u_max: float, position: float = 0.0) -> Capability | None:
-        """:func:`~ehspcs_sym.analysis.capability.capability` of ``system`` at ``u_max`` held at ``position``, with two
-        envelope points, as the runs' warnings use it (None where the model has no steady state at a drive limit),
-        once per value set, ``u_max`` and position: the holds of one value set at several loads share it (it does
-        not depend on the load)."""
+        """:func:`~ehspcs_sym.analysis.capability.capability` of ``system`` at ``u_max`` held at ``position``, its
+        holds only (``trace=False``: what the runs' "cannot hold" warnings compare; None where the model has no
+        steady state at a drive limit), once per value set, ``u_max`` and position: the holds of one value set at
+        several loads share it (it does not depend on the load)."""
         key = ("capability", _values_key(system), u_max, position)
         if key not in self.memo:
             try:
-                self.memo[key] = capability(system, u_max, points=2, equations=self.steady_equations(system),
-                                            position=position)
+                self.memo[key] = capability(system, u_max, equations=self.steady_equations(system), position=position,
+                                            trace=False)
             except CapabilityError:
                 self.memo[key] = None
         return self.memo[key]
