@@ -6,7 +6,7 @@ input or a file that cannot be written (one line per problem on stderr,
 never a traceback); 3 ``check`` found dimensional problems, or ``generate
 --check`` met output printed by other sympy/casadi/jinja2 versions; 141 standard
 output was a closed pipe (ended quietly, as a ``SIGPIPE`` would); 130 interrupted
-(Ctrl-C: one line, no traceback).
+(Ctrl-C: one line, no traceback); 143 a sweep stopped by SIGTERM (one line, resumable).
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import math
 import os
 import re
 import sys
+import signal
 from collections.abc import Sequence
 
 from ehspcs_sym.errors import EhspcsError, did_you_mean
@@ -701,10 +702,12 @@ def _silence_stdout() -> None:
     os.close(devnull)
 
 
-def _interrupted_message(argv: Sequence[str]) -> str:
-    """The line for Ctrl-C: only a sweep (the command, the first word not an option) can continue with ``--resume``."""
+def _interrupted_message(argv: Sequence[str], terminated: bool = False) -> str:
+    """The line for Ctrl-C (or a sweep's SIGTERM): only a sweep (the command, the first word not an option) can
+    continue with ``--resume``."""
     command = next((word for word in argv if not word.startswith("-")), None)
-    return f"ehspcs-gen: interrupted{' (a sweep continues with --resume)' if command == 'sweep' else ''}\n"
+    what = "terminated" if terminated else "interrupted"
+    return f"ehspcs-gen: {what}{' (a sweep continues with --resume)' if command == 'sweep' else ''}\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -719,9 +722,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = _run(argv)
         sys.stdout.flush()
         return code
-    except KeyboardInterrupt:  # Ctrl-C: outputs are written whole or not at all, so one line is all there is to say
-        sys.stderr.write(_interrupted_message(sys.argv[1:] if argv is None else argv))
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:  # Ctrl-C: outputs are written whole or not at all, so one line is all there is
+        # to say; a sweep stops on SIGTERM as well (ehspcs_sym/sweep/interrupts.py): 128 + its number, 143
+        signum = getattr(exc, "signum", signal.SIGINT)
+        sys.stderr.write(_interrupted_message(sys.argv[1:] if argv is None else argv, signum == signal.SIGTERM))
+        return EXIT_INTERRUPTED if signum == signal.SIGINT else 128 + signum
     except _StdoutFailed as failed:
         sys.stdout = original
         _silence_stdout()

@@ -219,7 +219,9 @@ def test_sweep_workers_start_with_interrupts_blocked_so_a_ctrl_c_reaches_only_th
     with dask_client(1, None) as client:
         workers = client.run(os.getpid)
         assert workers and all(ignored(pid) & (1 << (signal.SIGINT - 1)) for pid in workers.values())
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        handler = signal.getsignal(signal.SIGINT)  # the sweep's own, which raises KeyboardInterrupt
+        assert callable(handler) and handler is not signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Python's again after the cluster
 
 
 def test_a_figure_on_standard_output_sends_the_text_to_standard_error(rlc_model, capfdbinary):

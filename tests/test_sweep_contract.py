@@ -64,7 +64,7 @@ def fake_cluster(monkeypatch):
     class Runs:
         batches = None
 
-    def run_batches(client, spec, library, points, todo, settings, stage_names, on_result, retries=2):
+    def run_batches(client, spec, library, points, todo, settings, stage_names, on_result, retries=2, **options):
         Runs.batches(points, todo, stage_names, on_result)
 
     monkeypatch.setattr(engine, "dask_client", client)
@@ -324,3 +324,41 @@ def test_connecting_to_a_scheduler_is_said_at_once_and_its_timeout_is_in_the_hel
     assert capsys.readouterr().err == "ehspcs-gen: connecting to the Dask scheduler at tcp://127.0.0.1:1 (waiting up to 0.5 s)\n"
     sweep = next(a for a in build_parser()._subparsers._group_actions[0].choices.values() if a.prog.endswith("sweep"))
     assert f"waits up to {SCHEDULER_TIMEOUT_S:g} s" in " ".join(sweep.format_help().split())
+
+
+# --- a swept parameter named like a result column -------------------------------------------------
+
+@pytest.mark.parametrize("name, flag", [
+    ("efficiency_friction", "--grid"),  # a column of this model's stages only
+    ("energy_in_J", "--grid"),
+    ("max_p_Pa", "--dist"),
+])
+def test_a_swept_parameter_named_like_a_result_column_is_refused_before_any_point(name, flag, tmp_path, capsys,
+                                                                                 no_cluster):
+    import re
+
+    text = (Path(__file__).parent / "data" / "models" / "motor_screw_tanh.toml").read_text()
+    model = tmp_path / "coll.toml"
+    model.write_text(re.sub(r"\bFc\b", name, text))
+    points = ["--grid", f"{name}=10,20"] if flag == "--grid" else ["--sample", "2", "--dist", f"{name}=uniform(10,20)"]
+    assert main(["sweep", str(model), *points, "--workers", "1", "--t-end", "0.3", "--out", str(tmp_path / "c.csv")]) == 2
+    err = _one_line_refusal(capsys, f"{flag} {name}: the parameter {name!r} has the name of a result column")
+    assert "efficiency_friction" in err and "efficiency_electric" in err  # the columns of this model's stages
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["coll.toml"]
+
+
+def test_a_parameter_named_like_another_models_stage_column_still_sweeps(tmp_path, fake_cluster, capsys):
+    """``efficiency_friction`` is a result column only of a model with a stage ``friction``."""
+    import re
+
+    from ehspcs_sym.sweep.engine import failed_batch
+
+    text = (Path(__file__).parent / "data" / "models" / "motor_screw_tanh.toml").read_text()
+    model = tmp_path / "other.toml"
+    model.write_text(re.sub(r"\bFc\b", "efficiency_pump", text))
+    fake_cluster.batches = lambda points, todo, stages, on_result: [
+        on_result(b, failed_batch(points, b, stages, "stand-in")) for b in todo]
+    code = main(["sweep", str(model), "--grid", "efficiency_pump=10,20", "--workers", "1", "--t-end", "0.3",
+                 "--out", str(tmp_path / "o.csv")])
+    assert "has the name of a result column" not in capsys.readouterr().err and code == 2  # all failed: stand-in rows
+    assert (tmp_path / "o.csv").is_file()

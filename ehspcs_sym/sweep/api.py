@@ -98,6 +98,12 @@ def _check_names(points: SweepPoints, system, fixed: Mapping[str, float]) -> Non
         raise SweepError(f"{unknown[0]!r} is not a parameter of {system.graph.name} (valid: {', '.join(system.parameters)})")
     if len(set(points.names)) != len(points.names):
         raise SweepError("a parameter is swept twice")
+    results = metric_columns(system.stage_names)
+    clash = [n for n in points.names if n in results]
+    if clash:
+        flag = "--grid" if points.kind == "grid" else "--dist"
+        raise SweepError(f"{flag} {clash[0]}: the parameter {clash[0]!r} has the name of a result column of this "
+                         f"model's table ({', '.join(results)}); rename the parameter in the model file to sweep it")
 
 
 def _library(system):
@@ -229,14 +235,21 @@ def sweep(
     from ehspcs_sym.sweep.engine import dask_client
     from ehspcs_sym.sweep.store import output_target
 
+    from ehspcs_sym.sweep.interrupts import SweepSignals
+
     target = output_target(options.out) if options.out is not None else None
     plan = _plan(model, scenario, grid, samples, options, metrics)
-    context = nullcontext(client) if client is not None else dask_client(options.workers, options.scheduler, announce=options.progress)
-    with context as active:
-        tables = _run(active, plan, target, options)
-    frame = _frame([tables[k] for k in sorted(tables)], plan.columns, plan.points.names)
-    # the table and its figures all or none: a figure that fails keeps the manifest, so --resume redraws at once
-    _write_rows(frame, target, figures(frame) if figures is not None else [])
+    signals = SweepSignals()  # SIGINT and SIGTERM stop the sweep resumably, whenever they come
+    with signals.installed():
+        context = nullcontext(client) if client is not None else dask_client(
+            options.workers, options.scheduler, announce=options.progress, signals=signals)
+        with context as active:
+            tables = _run(active, plan, target, options, signals)
+        frame = _frame([tables[k] for k in sorted(tables)], plan.columns, plan.points.names)
+        pairs = figures(frame) if figures is not None else []
+        signals.check()  # one that was swallowed: the manifest stays, the table is not written
+        # the table and its figures all or none: a figure that fails keeps the manifest, so --resume redraws at once
+        _write_rows(frame, target, pairs)
     _refuse_all_failed(frame)
     return frame
 
@@ -258,7 +271,7 @@ def _remove_manifest(target) -> None:
     Manifest(target, "", 0).remove()
 
 
-def _run(client, plan: _Plan, target, options: SweepOptions) -> dict[int, dict]:
+def _run(client, plan: _Plan, target, options: SweepOptions, signals=None) -> dict[int, dict]:
     """The tables of every batch: those the manifest has, and those the workers compute now."""
     from ehspcs_sym.sweep.engine import batches, default_batch_size, worker_count
     from ehspcs_sym.sweep.store import Manifest
@@ -269,14 +282,14 @@ def _run(client, plan: _Plan, target, options: SweepOptions) -> dict[int, dict]:
     schedule = batches(len(plan.points), size)
     manifest = Manifest.start(target, plan.sweep_id(size), len(schedule), options.resume) if target is not None else None
     try:
-        return _run_batches(client, plan, schedule, manifest, options)
+        return _run_batches(client, plan, schedule, manifest, options, signals)
     except BaseException:  # Ctrl-C or a failure: keep what --resume can use, remove a manifest with nothing done
         if manifest is not None and not manifest.done:
             manifest.remove()
         raise
 
 
-def _run_batches(client, plan: _Plan, schedule, manifest, options: SweepOptions) -> dict[int, dict]:
+def _run_batches(client, plan: _Plan, schedule, manifest, options: SweepOptions, signals=None) -> dict[int, dict]:
     from ehspcs_sym.sweep.engine import run_batches
 
     frames = manifest.finished_frames({b.index: range(b.start, b.stop) for b in schedule}) if manifest is not None else {}
@@ -291,7 +304,8 @@ def _run_batches(client, plan: _Plan, schedule, manifest, options: SweepOptions)
         progress.advance(batch.stop - batch.start, sum(s in FAILED for s in table["status"]))
 
     if todo:
-        run_batches(client, plan.spec, plan.library, plan.points, todo, plan.settings, plan.stage_names, record)
+        run_batches(client, plan.spec, plan.library, plan.points, todo, plan.settings, plan.stage_names, record,
+                    signals=signals)
     return tables
 
 

@@ -20,10 +20,11 @@ import logging
 import math
 import os
 import platform
-import signal
+import stat
 import sys
 import sysconfig
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -35,6 +36,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from ehspcs_sym.sweep.evaluate import ModelSpec, PreparedModel, RunSettings, evaluate_batch, metric_columns, prepare
 from ehspcs_sym.sweep import SCHEDULER_TIMEOUT_S
+from ehspcs_sym.sweep.interrupts import SweepSignals
 from ehspcs_sym.sweep.points import SweepError, SweepPoints
 
 logger = logging.getLogger(__name__)
@@ -98,7 +100,8 @@ class ModelPlugin(WorkerPlugin):
         self.spec, self.library = spec, library
 
     def setup(self, worker) -> None:
-        self.directory = Path(worker.local_directory) / "ehspcs" / self.library.digest[:24]
+        self.root = Path(worker.local_directory) / "ehspcs"
+        self.directory = self.root / self.library.digest[:24]
         self._lock = threading.Lock()
         self._prepared: PreparedModel | None = None
 
@@ -118,13 +121,61 @@ class ModelPlugin(WorkerPlugin):
         if self.library.platform != platform_tag():
             logger.info("worker platform %s differs from %s: compiling here", platform_tag(), self.library.platform)
             return prepare(system)
-        target = self.directory / f"lib{self.library.prefix}.so"
-        if not target.is_file():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            staged = target.with_name(f".{target.name}.{os.getpid()}")
-            staged.write_bytes(self.library.data)
-            os.replace(staged, target)
+        target = stage_library(self.root, self.directory, self.library)
         return prepare(system, Plant(linearise(system), CompiledModel(system, target, self.library.prefix, self.library.key)))
+
+
+def _private_folder(path: Path) -> None:
+    """Make ``path`` (mode 0700) or accept it only as a real folder of this user that no one else can enter."""
+    try:
+        path.mkdir(mode=0o700)
+    except FileExistsError:
+        pass
+    status = os.lstat(path)
+    if not stat.S_ISDIR(status.st_mode) or status.st_uid != os.getuid() or status.st_mode & 0o077:
+        raise SweepError(f"{path}: not a private folder of this user (a link, another owner, or open to others): "
+                         "refusing to load a library from it")
+
+
+def _digest_of(path: Path) -> str | None:
+    """The SHA-256 of the regular file ``path`` of this user, read without following a link; None if there is none."""
+    try:
+        descriptor = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise SweepError(f"{path}: cannot be read as the sweep's library: {exc.strerror or exc}") from None
+    with os.fdopen(descriptor, "rb") as file:
+        status = os.fstat(file.fileno())
+        if not stat.S_ISREG(status.st_mode) or status.st_uid != os.getuid():
+            raise SweepError(f"{path}: not a regular file of this user: refusing to load it")
+        return hashlib.sha256(file.read()).hexdigest()
+
+
+def stage_library(root: Path, directory: Path, library: CompiledLibrary) -> Path:
+    """The library's file in ``directory`` under ``root`` (a worker's scratch space), checked before it is loaded.
+
+    The bytes must have the SHA-256 the client computed (``library.digest``); both folders are private
+    (0700, this user's, no links); the file is written by exclusive create without following links and
+    renamed into place, and a file already there is loaded only when its SHA-256 is the library's.
+    Anything else is refused (the batch's task fails, its points become ``error`` rows).
+    """
+    if hashlib.sha256(library.data).hexdigest() != library.digest:
+        raise SweepError("the library the client shipped does not match its SHA-256: refusing to load it")
+    for folder in (root, directory):
+        _private_folder(folder)
+    target = directory / f"lib{library.prefix}.so"
+    found = _digest_of(target)
+    if found is None:
+        staged = directory / f".{target.name}.{os.getpid()}.{os.urandom(4).hex()}"
+        descriptor = os.open(staged, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+        with os.fdopen(descriptor, "wb") as file:
+            file.write(library.data)
+        os.replace(staged, target)
+        found = _digest_of(target)
+    if found != library.digest:
+        raise SweepError(f"{target}: its SHA-256 is not that of the library the client shipped: refusing to load it")
+    return target
 
 
 def plugin_key(spec: ModelSpec, library: CompiledLibrary) -> str:
@@ -194,11 +245,24 @@ def worker_environment() -> dict:
 
 @contextmanager
 def dask_client(workers: int | None, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT_S,
-                announce: bool = False) -> Iterator[object]:
+                announce: bool = False, signals: SweepSignals | None = None) -> Iterator[object]:
     """A client of the scheduler at ``scheduler``, else of a new LocalCluster of ``workers`` processes (one thread each).
 
+    The LocalCluster is the tool's own: it talks TLS with certificates made for it in memory
+    (``Security.temporary()``, both sides authenticated), so no other process, local user or not, can
+    connect to its scheduler, nanny or workers and run code there; it serves no dashboard and its HTTP
+    servers no pages (:data:`OWN_CLUSTER_CONFIG`).  A
+    ``scheduler`` is the user's cluster and is used as its address and Dask's configuration say.
     With ``announce``, a line on stderr says that it is connecting to ``scheduler`` (which may take ``timeout`` s).
+    ``signals`` holds a Ctrl-C or SIGTERM while the cluster starts and keeps its shutdown from being
+    cut short (:class:`~ehspcs_sym.sweep.interrupts.SweepSignals`); on such an interrupt distributed's
+    log lines are silenced while the cluster closes.
     """
+    if signals is None:  # on its own (not inside sweep()): it handles the signals itself
+        signals = SweepSignals()
+        with signals.installed(), dask_client(workers, scheduler, timeout, announce, signals) as client:
+            yield client
+        return
     from distributed import Client, LocalCluster
 
     if not logger.isEnabledFor(logging.INFO):  # dask logs its start and stop at INFO; -v shows them
@@ -214,39 +278,80 @@ def dask_client(workers: int | None, scheduler: str | None, timeout: float = SCH
         try:
             yield client
         finally:
-            client.close()
+            with signals.quiet(), _silenced_if(signals):
+                client.close()
         return
     count = workers or os.cpu_count() or 1
     if count < 1:
         raise SweepError(f"--workers {count}: needs at least one worker")
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environment()}), _interrupts_held():
-        cluster = LocalCluster(
-            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0",
-            silence_logs=logging.ERROR,
-        )
+    security = own_cluster_security()
+    cluster = None
     try:
+        with dask.config.set(OWN_CLUSTER_CONFIG | {"distributed.nanny.pre-spawn-environ": worker_environment()}), \
+                signals.held():
+            cluster = LocalCluster(
+                n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
+                silence_logs=logging.ERROR, security=security, protocol="tls://", host="127.0.0.1",
+            )
         client = Client(cluster, timeout=timeout)
         try:
             yield client
         finally:
-            client.close()
+            with signals.quiet(), _silenced_if(signals):
+                if signals.received is not None:  # the workers' own log lines while they are stopped mid-task
+                    client.run(silence_distributed_logs, on_error="ignore")
+                client.close()
     finally:
-        cluster.close()
+        if cluster is not None:
+            with signals.quiet(), _silenced_if(signals):
+                cluster.close()
+
+
+OWN_CLUSTER_CONFIG = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+"""The HTTP servers that every scheduler and worker starts serve nothing (only 404): besides the dashboard
+(``dashboard_address=None``) their default routes are plain HTTP, readable by any local process: task and
+worker pages, JSON, Prometheus metrics and a proxy."""
+
+
+def own_cluster_security():
+    """The TLS settings of the tool's own LocalCluster: a key and certificate made now, in memory only.
+
+    Every connection is TLS with both sides showing that certificate (``require_encryption``), so a
+    process that does not hold the key cannot connect.  Needs the ``cryptography`` package.
+    """
+    from distributed.security import Security
+
+    try:
+        return Security.temporary()
+    except ImportError:
+        raise SweepError("the local cluster secures its connections with TLS, which needs the cryptography "
+                         "package: python -m pip install cryptography") from None
+
+
+SILENCED_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+def silence_distributed_logs() -> None:
+    """Run on a worker of the tool's own cluster that is about to be stopped after an interrupt: its heartbeat's
+    ``CommClosedError`` and closing lines would otherwise print between the progress and the one line."""
+    for name in SILENCED_LOGGERS:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
 @contextmanager
-def _interrupts_held() -> Iterator[None]:
-    """SIGINT ignored while the cluster starts: the worker processes spawned then inherit the ignored signal
-    (a blocked mask would not survive their exec), so a Ctrl-C reaches only the main process, which closes the
-    cluster, and no worker prints its own traceback.  A Ctrl-C during those seconds of start is dropped."""
-    if threading.current_thread() is not threading.main_thread():
+def _silenced_if(signals: SweepSignals) -> Iterator[None]:
+    """distributed's loggers silent while a cluster closes after an interrupt (its workers' log lines and
+    ``CommClosedError`` tracebacks say nothing a user can act on then); as they were otherwise."""
+    if signals.received is None:
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    levels = {name: logging.getLogger(name).level for name in SILENCED_LOGGERS}
+    silence_distributed_logs()
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for name, level in levels.items():
+            logging.getLogger(name).setLevel(level)
 
 
 def worker_count(client) -> int:
@@ -256,9 +361,13 @@ def worker_count(client) -> int:
 
 def run_batches(
     client, spec: ModelSpec, library: CompiledLibrary, points: SweepPoints, todo: list[Batch], settings: RunSettings,
-    stage_names, on_result: Callable[[Batch, dict], None], retries: int = 2,
+    stage_names, on_result: Callable[[Batch, dict], None], retries: int = 2, signals: SweepSignals | None = None,
 ) -> None:
-    """Run the batches ``todo`` on ``client``'s workers; ``on_result(batch, table)`` as each finishes."""
+    """Run the batches ``todo`` on ``client``'s workers; ``on_result(batch, table)`` as each finishes.
+
+    ``signals`` is asked between results whether an interrupt arrived whose ``KeyboardInterrupt`` was
+    swallowed (raised inside a garbage collector callback): the wait polls every :data:`POLL_S`.
+    """
     from distributed import as_completed
 
     plugin_name = f"ehspcs-sweep-{plugin_key(spec, library)[:16]}"
@@ -271,7 +380,7 @@ def run_batches(
             key=f"ehspcs-sweep-{token}-{batch.index}", retries=retries, pure=False,
         )
         futures[future] = batch
-    for future in as_completed(list(futures)):
+    for future in _finished(as_completed(list(futures)), signals or SweepSignals()):
         batch = futures.pop(future)
         error = None if future.status == "finished" else future.exception()  # waits if a lost result is recomputed
         if error is None:
@@ -282,3 +391,20 @@ def run_batches(
             table = failed_batch(points, batch, stage_names, " ".join(message.split()))
         future.release()
         on_result(batch, table)
+
+
+POLL_S = 0.05
+"""How often the wait for results looks for an interrupt that was swallowed (20 wake-ups a second: no measurable CPU)."""
+
+
+def _finished(pending, signals: SweepSignals) -> Iterator[object]:
+    """The futures of ``pending`` (a ``distributed.as_completed``) as they finish, checking ``signals`` meanwhile."""
+    while True:
+        signals.check()
+        ready = pending.next_batch(block=False)
+        if ready:
+            yield from ready
+        elif pending.is_empty():
+            return
+        else:
+            time.sleep(POLL_S)

@@ -1,0 +1,137 @@
+"""Ctrl-C and SIGTERM during a sweep: recorded, raised where the sweep can stop cleanly, never dropped.
+
+A sweep is stopped by ``SIGINT`` (Ctrl-C) or ``SIGTERM`` as by Ctrl-C
+elsewhere in the tool: :class:`Interrupted` (a ``KeyboardInterrupt``) ends
+the run, the cluster is shut down, the manifest and the finished parts stay
+for ``--resume``, and the command line prints one line and exits with
+128 + the signal's number (130, 143).
+
+Three things made a plain ``KeyboardInterrupt`` unreliable there, each met
+here by :class:`SweepSignals`:
+
+- while the LocalCluster starts, SIGINT must be ignored (``SIG_IGN``) so
+  that the worker processes spawned then inherit the ignored signal (a
+  terminal's Ctrl-C goes to the whole process group; only the main process
+  should act on it).  An ignored signal is dropped, so the main thread also
+  *blocks* SIGINT then: Linux keeps a blocked signal pending even when its
+  action is to ignore it, and it is delivered, to the recording handler,
+  once the start is over (:meth:`SweepSignals.held`).  Every thread must
+  block it: multiprocessing's resource tracker unblocks SIGINT in the thread
+  that starts it, so it is started before;
+- Python runs a signal's handler in whatever Python code the main thread
+  runs next, which may be a garbage collector callback (distributed
+  installs one) or a finaliser, where an exception is printed ("Exception
+  ignored in ...") and swallowed.  The handler records the signal before it
+  raises, and the waiting loop asks :meth:`SweepSignals.check` between
+  results, so a swallowed interrupt is raised again within a poll;
+- a second signal while the cluster shuts down would leave worker processes
+  behind: :meth:`SweepSignals.quiet` records it without raising.
+
+Handlers are installed only in the main thread, and only over Python's
+defaults (``default_int_handler`` for SIGINT, ``SIG_DFL`` for SIGTERM): a
+signal the process ignores, or one a caller handles itself, is left alone.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+HANDLED = (signal.SIGINT, signal.SIGTERM)
+
+
+class Interrupted(KeyboardInterrupt):
+    """A sweep stopped by ``signum`` (SIGINT or SIGTERM): the process should end with 128 + ``signum``."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = int(signum)
+
+
+class SweepSignals:
+    """The SIGINT and SIGTERM handling of one sweep (see the module docstring).
+
+    Attributes
+    ----------
+    received
+        The first signal received, or None.
+    """
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._raising = True
+        self._owned: tuple[int, ...] = ()
+
+    def _on_signal(self, signum: int, frame) -> None:
+        if self.received is None:
+            self.received = signum
+        if self._raising:
+            raise Interrupted(signum)
+
+    def check(self) -> None:
+        """Raise :class:`Interrupted` if a signal was received (its handler's own raise may have been swallowed)."""
+        if self.received is not None:
+            raise Interrupted(self.received)
+
+    @contextmanager
+    def installed(self) -> Iterator["SweepSignals"]:
+        """Handle SIGINT and SIGTERM for the sweep; the previous handlers are back afterwards."""
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+        previous = {s: signal.getsignal(s) for s in HANDLED}
+        owned = tuple(s for s in HANDLED if previous[s] is defaults[s])
+        outer, self._owned = self._owned, owned
+        for s in owned:
+            signal.signal(s, self._on_signal)
+        try:
+            yield self
+            self.check()
+        finally:
+            for s in owned:
+                signal.signal(s, previous[s])
+            self._owned = outer
+
+    @contextmanager
+    def held(self) -> Iterator[None]:
+        """While worker processes start: they inherit SIGINT ignored; a signal now is raised when this ends.
+
+        The main thread blocks SIGINT before ignoring it, so that a Ctrl-C stays
+        pending (Linux never drops a blocked signal) and reaches the recording
+        handler when it is restored and unblocked.  Threads started meanwhile
+        (distributed's event loop) inherit the blocked mask.
+        """
+        if signal.SIGINT not in self._owned or threading.current_thread() is not threading.main_thread():
+            with self.quiet():
+                yield
+            self.check()
+            return
+        from multiprocessing import resource_tracker
+
+        # the resource tracker's start unblocks SIGINT in the thread that starts it (resource_tracker.py): started
+        # here first, the event loop thread that starts the worker processes keeps the mask it inherits
+        resource_tracker.ensure_running()
+        self._raising = False
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        if signal.SIGINT in signal.sigpending():  # arrived since the handler was set: ignoring it would drop it
+            self.received = self.received or signal.SIGINT
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, self._on_signal)
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a pending SIGINT is handled (recorded) here
+            self._raising = True
+        self.check()
+
+    @contextmanager
+    def quiet(self) -> Iterator[None]:
+        """While the cluster shuts down: a signal is recorded, not raised, so that the shutdown completes."""
+        raising, self._raising = self._raising, False
+        try:
+            yield
+        finally:
+            self._raising = raising

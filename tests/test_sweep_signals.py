@@ -1,0 +1,109 @@
+"""Ctrl-C and SIGTERM stop a sweep whenever they come: one line, exit 130 or 143, a state ``--resume`` uses.
+
+Each test runs the real command in a subprocess on a LocalCluster of one worker and signals it at a moment
+it polls for: while the worker process starts (the window in which a Ctrl-C used to be dropped), or once
+a batch has finished.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+INTERRUPTED = "ehspcs-gen: interrupted (a sweep continues with --resume)\n"
+TERMINATED = "ehspcs-gen: terminated (a sweep continues with --resume)\n"
+
+
+def _sweep(*args: str, cwd: Path, stderr=subprocess.PIPE) -> subprocess.Popen:
+    environment = dict(os.environ, EHSPCS_CACHE=os.environ.get("EHSPCS_CACHE", str(cwd / "cache")))
+    return subprocess.Popen([sys.executable, "-m", "ehspcs_sym.cli", *args], cwd=cwd, env=environment,
+                            stdout=subprocess.PIPE, stderr=stderr, text=True)
+
+
+def _children(pid: int) -> list[str]:
+    """The command lines of the child processes of ``pid``."""
+    lines = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        for child in (task / "children").read_text().split():
+            try:
+                lines.append(Path(f"/proc/{child}/cmdline").read_bytes().replace(b"\0", b" ").decode())
+            except OSError:
+                continue
+    return lines
+
+
+def _wait_for(condition, process: subprocess.Popen, what: str, limit: float = 90.0) -> None:
+    deadline = time.monotonic() + limit
+    while not condition():
+        assert process.poll() is None, f"the sweep ended before {what}: {process.communicate()}"
+        assert time.monotonic() < deadline, f"no {what} within {limit:g} s"
+        time.sleep(0.005)
+
+
+def _recorded(manifest: Path) -> bool:
+    """True once the manifest names a finished batch (a part is written before the manifest names it)."""
+    try:
+        return bool(json.loads(manifest.read_text())["done"])
+    except (OSError, ValueError, KeyError):
+        return False
+
+
+def _finish(process: subprocess.Popen) -> tuple[int, str]:
+    try:
+        _, err = process.communicate(timeout=90)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        raise AssertionError("the sweep did not end within 90 s of the signal")
+    return process.returncode, err
+
+
+GRID = ["--grid", "R_w=1,2", "--t-end", "0.05", "--workers", "1", "--batch", "1"]
+
+
+def test_ctrl_c_while_the_worker_process_starts_ends_the_sweep_in_one_line(tmp_path):
+    """The tester's case: SIGINT while the LocalCluster spawns its worker ran every point and exited 0."""
+    process = _sweep("sweep", *GRID, "--out", "rows.csv", cwd=tmp_path)
+    _wait_for(lambda: any("spawn_main" in c for c in _children(process.pid)), process, "worker process")
+    process.send_signal(signal.SIGINT)
+    code, err = _finish(process)
+    assert (code, err) == (130, INTERRUPTED)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "cache") == []  # nothing had finished
+
+
+def test_ctrl_c_when_verbose_shows_the_nanny_starting_is_one_line_too(tmp_path):
+    process = _sweep("-v", "sweep", *GRID, "--out", "rows.csv", cwd=tmp_path)
+    seen = []
+    for line in process.stderr:
+        seen.append(line)
+        if "Start Nanny at" in line:
+            process.send_signal(signal.SIGINT)
+            break
+    else:
+        raise AssertionError("".join(seen))
+    code, err = _finish(process)
+    assert code == 130, err
+    assert err.count(INTERRUPTED) == 1 and err.endswith(INTERRUPTED)
+    assert "Traceback" not in err and "Exception ignored" not in err and "sweep [" not in err  # no point ran
+    assert not (tmp_path / "rows.csv").exists()
+
+
+@pytest.mark.parametrize("signum, line, code", [(signal.SIGTERM, TERMINATED, 143), (signal.SIGINT, INTERRUPTED, 130)])
+def test_a_signal_mid_sweep_keeps_the_finished_batches_for_resume(signum, line, code, tmp_path):
+    grid = ["--grid", "R_w=0.2:1:3000", "--t-end", "0.3", "--workers", "1", "--batch", "5"]  # ~10 s: stopped at ~0.1
+    process = _sweep("sweep", *grid, "--out", "rows.csv", cwd=tmp_path)
+    parts = tmp_path / "rows.csv.parts"
+    _wait_for(lambda: _recorded(tmp_path / "rows.csv.manifest.json"), process, "batch in the manifest")
+    process.send_signal(signum)
+    returned, err = _finish(process)
+    others = [text for text in err.splitlines(keepends=True) if not text.startswith("sweep [")]  # the progress bar
+    assert (returned, others) == (code, [line]), err  # no worker log, no CommClosedError, no leaked-semaphore warning
+    assert (tmp_path / "rows.csv.manifest.json").is_file() and any(parts.iterdir())
+    assert not (tmp_path / "rows.csv").exists()
+    assert not [c for c in _children(os.getpid()) if "spawn_main" in c]  # its workers are gone with it
