@@ -316,6 +316,19 @@ def _term_coefficients(term: sympy.Expr, column: Mapping[sympy.Symbol, int]) -> 
     return {j: rest if coefficient == 1 else rest * coefficient for j, coefficient in inner.items()}
 
 
+def _steps_in(system: SymbolicSystem, variables, laws: bool) -> bool:
+    """Whether an equation or output holds a non-smooth function of a state or input (``100 sign(x)``): its
+    derivative is 0 away from the step, so the Jacobian alone would call the model linear and its exact hold
+    would drop the step's force.  The equations are read only where a law is non-smooth (``laws``); the
+    outputs, which may write their own, always."""
+    variables = set(variables)
+    for expression in (*(system.rhs if laws else ()), *system.outputs):
+        for function in expression.atoms(*NON_SMOOTH):
+            if function.free_symbols & variables:
+                return True
+    return False
+
+
 @paused_collection()
 def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, movable: bool = False) -> StateSpace:
     """The state-space matrices of ``system`` (Jacobians at ``at`` if nonlinear).
@@ -367,6 +380,7 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, mov
                 linear = False
                 entries[key] = entry.xreplace(point)
         matrices[name] = {k: v for k, v in entries.items() if v != 0}
+    linear = linear and not _steps_in(system, point.keys(), bool(kinked))
     return StateSpace(
         entries=matrices,
         states=tuple(s.name for s in system.states),

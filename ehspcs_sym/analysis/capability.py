@@ -134,7 +134,11 @@ class SteadyEquations:
             matrix = matrix.xreplace({make_symbol(k): v for k, v in system.graph.parameter_values.items()})
         parameters = list(system.parameter_symbols)
         self.value = lambdified([variables, parameters], list(matrix), "numpy")
-        self.jacobian = lambdified([variables, parameters], sympy_jacobian(matrix, variables), "numpy")  # = jacobian()
+        jacobian = sympy_jacobian(matrix, variables)  # = jacobian(); a step's DiracDelta is its slope away from the step, 0
+        if any(entry.has(sympy.DiracDelta) for row in jacobian for entry in row):  # (as ehspcs_sym.derivatives takes
+            jacobian = [[entry.replace(sympy.DiracDelta, lambda *arguments: sympy.Integer(0)) for entry in row]  # sign'),
+                        for row in jacobian]  # which numpy can evaluate
+        self.jacobian = lambdified([variables, parameters], jacobian, "numpy")
         self.has_omega = "omega" in outputs
         self.n, self.m = len(system.states), len(system.inputs)
         self.springs = _constant_stiffness(system, self.positions, [system.rhs[k] for k in self.free] + [speed])
