@@ -163,3 +163,13 @@ def test_the_loads_held_lie_between_the_two_holds():
     assert heavy.load_limit(-400e3)[0] == -319e3 and heavy.load_limit(-100e3) is None
     one_sided = replace(result, reverse_hold=None)  # no hold found at -380 V: the other side is not judged
     assert one_sided.load_limit(2e5) is None and one_sided.load_limit(-2e5)[0] == result.hold.load_N
+
+
+def test_a_cannot_hold_warning_never_reads_as_holding_more_than_the_load(capsys):
+    """14890 N against a limit of 14883.4 N printed "cannot hold 14.89 kN; it holds at most 14.9 kN": the limit
+    gets the digits that show it below the load."""
+    from ehspcs_sym.cli import main
+
+    model = Path(__file__).parent / "data" / "models" / "screw_hardening_spring.toml"
+    assert main(["simulate", str(model), "--scenario", "hold", "--load", "14890", "--u-max", "48", "--t-end", "0.05"]) == 0
+    assert "the drive cannot hold 14.89 kN; at 48 V it holds at most 14.88 kN" in capsys.readouterr().err

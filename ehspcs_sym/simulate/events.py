@@ -51,8 +51,8 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=Non
             limits = ", ".join([f"{volts:g} V", *([f"{result.i_max:g} A"] if result.i_max else []),
                                 *([f"{result.omega_max:g} rad/s"] if result.omega_max else [])])
             binding = f" ({hold.binding} limit binds)" if result.i_max or result.omega_max else ""
-            notes.append(f"the drive cannot hold {force_text(load)}; at {limits} it holds at most "
-                         f"{force_text(most, 3)}{binding}")
+            shown, limit = _apart(load, most)
+            notes.append(f"the drive cannot hold {shown}; at {limits} it holds at most {limit}{binding}")
     return notes
 
 
@@ -105,6 +105,20 @@ def _capability(system: SymbolicSystem, u_max: float, position: float = 0.0):
         return capability(system, u_max, position=position, trace=False)
     except CapabilityError:
         return None
+
+
+def _apart(load: float, most: float) -> tuple[str, str]:
+    """The load (4 digits) and the most held (3), with more digits where rounding would show the load no larger
+    than the most held ("cannot hold 14.89 kN; it holds at most 14.9 kN" for a limit of 14883.4 N)."""
+    def newtons(text: str) -> float:
+        number, unit = text.split()
+        return abs(float(number)) * (1e3 if unit == "kN" else 1.0)
+
+    for extra in range(8):
+        shown, limit = force_text(load, 4 + extra), force_text(most, 3 + extra)
+        if newtons(shown) > newtons(limit):
+            return shown, limit
+    return shown, limit
 
 
 def force_text(newtons: float, digits: int = 4) -> str:
