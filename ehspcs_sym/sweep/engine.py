@@ -328,7 +328,7 @@ def own_cluster_security():
                          "package: python -m pip install cryptography") from None
 
 
-SILENCED_LOGGERS = ("distributed", "tornado", "asyncio")
+SILENCED_LOGGERS = ("distributed", "tornado", "tornado.application", "asyncio")  # distributed sets the child's level
 
 
 def silence_distributed_logs() -> None:

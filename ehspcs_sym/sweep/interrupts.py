@@ -34,6 +34,7 @@ signal the process ignores, or one a caller handles itself, is left alone.
 
 from __future__ import annotations
 
+import logging
 import signal
 import threading
 from collections.abc import Iterator
@@ -48,6 +49,17 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)
         self.signum = int(signum)
+
+
+EVENT_LOOP_LOGGERS = ("tornado", "tornado.application", "asyncio")  # the child too: distributed sets its level
+"""The loggers of the event loops a Dask client runs on: once a signal stops the sweep, the callbacks it interrupts
+(``sync``'s cancel) log their exception ("tornado.application: Exception in callback ...") before the one line."""
+
+
+def _quiet_event_loops() -> None:
+    """Silence :data:`EVENT_LOOP_LOGGERS` for the rest of this process: the sweep is ending on a signal."""
+    for name in EVENT_LOOP_LOGGERS:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
 class SweepSignals:
@@ -67,6 +79,7 @@ class SweepSignals:
     def _on_signal(self, signum: int, frame) -> None:
         if self.received is None:
             self.received = signum
+            _quiet_event_loops()
         if self._raising:
             raise Interrupted(signum)
 
