@@ -319,8 +319,8 @@ def _term_coefficients(term: sympy.Expr, column: Mapping[sympy.Symbol, int]) -> 
 def _steps_in(system: SymbolicSystem, variables, laws: bool) -> bool:
     """Whether an equation or output holds a non-smooth function of a state or input (``100 sign(x)``): its
     derivative is 0 away from the step, so the Jacobian alone would call the model linear and its exact hold
-    would drop the step's force.  The equations are read only where a law is non-smooth (``laws``); the
-    outputs, which may write their own, always."""
+    would drop the step's force.  The equations are read only where a law or an integrator's rate is non-smooth
+    (``laws``); the outputs, which may write their own, always."""
     variables = set(variables)
     for expression in (*(system.rhs if laws else ()), *system.outputs):
         for function in expression.atoms(*NON_SMOOTH):
@@ -380,7 +380,8 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, mov
                 linear = False
                 entries[key] = entry.xreplace(point)
         matrices[name] = {k: v for k, v in entries.items() if v != 0}
-    linear = linear and not _steps_in(system, point.keys(), bool(kinked))
+    stepped = bool(kinked) or any(i.expression.has(*NON_SMOOTH) for i in system.graph.integrators)  # sign(f) rates too
+    linear = linear and not _steps_in(system, point.keys(), stepped)
     return StateSpace(
         entries=matrices,
         states=tuple(s.name for s in system.states),

@@ -51,3 +51,23 @@ def test_capability_of_a_step_law_answers_without_a_traceback(model, capsys):
     assert main(["capability", str(model), "--u-max", "48", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["free_speed_m_s"] > 0 and "tends to a finite limit" in data["motion"]
+
+
+def test_an_integrator_of_a_step_makes_the_model_nonlinear(tmp_path, capsys):
+    """An integrator of sign(i) on the RLC was called linear (its rate's Jacobian is 0) and the exact hold kept it at
+    0; the integral of sign(i) over 0.1 s is 0.1 - 2 (0.1 - pi/w), w = sqrt(1/(L C) - (R/2L)^2), the current
+    changing sign once, at pi/w. The Radau plant's sample holding the switch is not split to resolve it (an error
+    of about half of h = 1e-4 here, left open), so the check is to 2 h."""
+    import math
+
+    model = tmp_path / "rlc_sign.toml"
+    model.write_text((Path(__file__).parent / "data" / "textbook" / "rlc.toml").read_text()
+                     + '[integrators]\nQs = "sign(f(L1))"\n')
+    assert main(["inspect", str(model), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["linear"] is False
+    target = tmp_path / "run.csv"
+    assert main(["simulate", str(model), "--input", "E=1", "--t-end", "0.1", "--csv", str(target)]) == 0
+    header, *rows = target.read_text().splitlines()
+    integral = float(rows[-1].split(",")[header.split(",").index("Qs")])
+    w = math.sqrt(1 / (0.5 * 1e-3) - (10.0 / (2 * 0.5)) ** 2)
+    assert abs(integral - (0.1 - 2 * (0.1 - math.pi / w))) < 2e-4
