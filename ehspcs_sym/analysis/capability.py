@@ -134,10 +134,10 @@ class SteadyEquations:
             matrix = matrix.xreplace({make_symbol(k): v for k, v in system.graph.parameter_values.items()})
         parameters = list(system.parameter_symbols)
         self.value = lambdified([variables, parameters], list(matrix), "numpy")
-        jacobian = sympy_jacobian(matrix, variables)  # = jacobian(); a step's DiracDelta is its slope away from the step, 0
-        if any(entry.has(sympy.DiracDelta) for row in jacobian for entry in row):  # (as ehspcs_sym.derivatives takes
-            jacobian = [[entry.replace(sympy.DiracDelta, lambda *arguments: sympy.Integer(0)) for entry in row]  # sign'),
-                        for row in jacobian]  # which numpy can evaluate
+        # = jacobian(); the DiracDelta of a step (sign, Heaviside) is its slope away from the step, 0, as
+        # ehspcs_sym.derivatives takes it (numpy has no DiracDelta to evaluate)
+        jacobian = [[entry.replace(sympy.DiracDelta, lambda *arguments: sympy.Integer(0)) if entry.has(sympy.DiracDelta)
+                     else entry for entry in row] for row in sympy_jacobian(matrix, variables)]
         self.jacobian = lambdified([variables, parameters], jacobian, "numpy")
         self.has_omega = "omega" in outputs
         self.n, self.m = len(system.states), len(system.inputs)
@@ -466,6 +466,11 @@ def rest_state(system: SymbolicSystem, position: float = 0.0, equations: SteadyE
     start = np.zeros(steady.n + steady.m)
     start[steady.positions] = position
     z = steady.solve({steady.n + system.inputs.index("F"): 0.0}, {len(steady.free): 0.0}, start)
+    return _by_name(system, z)
+
+
+def _by_name(system: SymbolicSystem, z: np.ndarray) -> dict[str, float]:
+    """``z = [x; u]`` as every state and input by name."""
     return dict(zip([*(s.name for s in system.states), *system.inputs], map(float, z)))
 
 
@@ -493,4 +498,4 @@ def steady_motion(system: SymbolicSystem, load: float, speed: float, equations: 
         raise CapabilityError(f"{system.graph.source}: no steady motion at {speed:g} m/s decided here: "
                               f"{steady.travel.named()} changes the force as the piston moves")
     z = steady.solve({steady.n + system.inputs.index("F"): load}, {len(steady.free): speed}, np.zeros(steady.n + steady.m))
-    return dict(zip([*(s.name for s in system.states), *system.inputs], map(float, z)))
+    return _by_name(system, z)
