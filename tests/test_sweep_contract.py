@@ -218,21 +218,24 @@ def test_a_model_the_scenario_cannot_run_is_refused_as_simulate_refuses_it(tmp_p
 
 # --- 12, 15. the figures: one named file, no library warnings -----------------------------------------
 
-def _constant_rows(points, todo, stage_names, on_result):
-    """``ok`` rows whose metrics are constant (one NaN column: a metric the model would not define)."""
-    from ehspcs_sym.sweep.evaluate import metric_columns
+def _rows_with_nan(column: str):
+    """A stand-in for the cluster's batches: ``ok`` rows whose metrics are constant, ``column`` NaN at every point
+    (a metric the model would not define, or a run that never settles)."""
+    def batches(points, todo, stage_names, on_result):
+        from ehspcs_sym.sweep.evaluate import metric_columns
 
-    for batch in todo:
-        count = batch.stop - batch.start
-        table = {n: list(points.values[batch.start:batch.stop, j]) for j, n in enumerate(points.names)}
-        table.update(sample=list(range(batch.start, batch.stop)), status=["ok"] * count, message=[""] * count)
-        table.update({c: [1.5] * count for c in metric_columns(stage_names)})
-        table["max_p_Pa"] = [float("nan")] * count
-        on_result(batch, table)
+        for batch in todo:
+            count = batch.stop - batch.start
+            table = {n: list(points.values[batch.start:batch.stop, j]) for j, n in enumerate(points.names)}
+            table.update(sample=list(range(batch.start, batch.stop)), status=["ok"] * count, message=[""] * count)
+            table.update({c: [1.5] * count for c in metric_columns(stage_names)})
+            table[column] = [float("nan")] * count
+            on_result(batch, table)
+    return batches
 
 
 def test_monte_carlo_figures_go_to_the_one_named_file(tmp_path, capsys, fake_cluster):
-    fake_cluster.batches = _constant_rows
+    fake_cluster.batches = _rows_with_nan("max_p_Pa")
     (tmp_path / "m_scatter.png").write_text("userdata")
     assert main(["sweep", "--sample", "3", "--dist", "R_w=uniform(1,2)", "--t-end", "0.01", "--workers", "1",
                  "--out", str(tmp_path / "m.csv"), "--plot", str(tmp_path / "m.png"), "--metric", "energy_in_J"]) == 0
@@ -259,21 +262,9 @@ def test_constant_and_empty_columns_draw_without_library_warnings(kind, names, t
     assert pairs[0][1][:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def _never_settled_rows(points, todo, stage_names, on_result):
-    from ehspcs_sym.sweep.evaluate import metric_columns
-
-    for batch in todo:
-        count = batch.stop - batch.start
-        table = {n: list(points.values[batch.start:batch.stop, j]) for j, n in enumerate(points.names)}
-        table.update(sample=list(range(batch.start, batch.stop)), status=["ok"] * count, message=[""] * count)
-        table.update({c: [1.5] * count for c in metric_columns(stage_names)})
-        table["settle_time_s"] = [float("nan")] * count
-        on_result(batch, table)
-
-
 def test_a_metric_nan_at_every_point_is_said_once_and_not_as_failed_points(tmp_path, capsys, fake_cluster):
     """The tester's 2x2 grid whose runs never settle: all 4 points ok, settle_time_s NaN at each."""
-    fake_cluster.batches = _never_settled_rows
+    fake_cluster.batches = _rows_with_nan("settle_time_s")
     assert main(["sweep", "--grid", "R_w=1,2", "--grid", "B=0,1", "--t-end", "0.01", "--workers", "1",
                  "--out", str(tmp_path / "pl2.csv"), "--plot", str(tmp_path / "pl2.png"), "--metric", "settle_time_s",
                  "--metric", "energy_in_J"]) == 0
