@@ -68,7 +68,7 @@ def test_the_replay_takes_the_loops_steps_and_refuses_a_log_that_is_not_the_loop
     nx, h = len(system.states), trajectory.scenario.h
     stages, sizes = replay_stages(compiled, nx, trajectory)
     assert sizes.sum() == pytest.approx(h * (len(trajectory.states) - 1), rel=1e-12)
-    assert sizes.min() < h / 2  # the impact needed more than the usual two steps somewhere
+    assert sizes.min() < h / 2  # the impact needed more than two steps somewhere
 
     size = compiled._call("workspace_size", [], ctypes.c_size_t)()
     init = compiled._call("step_init", [ctypes.c_void_p, ctypes.c_double], ctypes.c_int)

@@ -455,7 +455,7 @@ class CompiledModel:
     def advance(self, x, u, h: float) -> tuple[np.ndarray, int]:
         """``(x(t + h), m)``: one sample of ``h`` in ``m`` equal Radau IIA steps, error-controlled as the closed
         loop's samples are (``<prefix>_advance``: ``m`` doubled until two counts agree within 1e-9 of the states,
-        or the embedded estimate of two steps is within it; at most 4096)."""
+        or the embedded estimate of each of 1 or 2 steps is within it; at most 4096)."""
         state, steps = self._stepped(self._advance, x, u, h)
         if steps <= 0:
             raise CodegenError(f"step failed with status {steps} ({STEP_STATUS.get(steps, 'unknown status')}) "
