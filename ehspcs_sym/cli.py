@@ -329,7 +329,7 @@ def _cmd_energy(args: argparse.Namespace) -> int:
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
     chosen = _scenario(args, system, energy=True)
-    trajectory = simulate(system, chosen, SimulateOptions(controller=args.controller))
+    trajectory = simulate(system, chosen, SimulateOptions(args.controller, args.u_max, args.integrator))
     with np.errstate(over="raise", invalid="raise", divide="raise"):  # a non-finite power fails loudly
         report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
         samples = power_samples(system, trajectory) if args.csv or args.plot else None
@@ -513,6 +513,14 @@ def _model_arguments(command: argparse.ArgumentParser) -> None:
     command.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter value (default: the model's values)")
 
 
+def _run_arguments(command: argparse.ArgumentParser) -> None:
+    """How a run is sampled, driven and integrated (``simulate`` and ``energy``: an energy is checked for
+    convergence by running it again at a smaller ``--h``)."""
+    command.add_argument("--h", type=_number_option, metavar="S", help="controller sample time [s] (default: 1e-4)")
+    command.add_argument("--u-max", type=_number_option, default=380.0, metavar="V", help="voltage limit [V]")
+    command.add_argument("--integrator", default="auto", help="auto, zoh (exact, linear plants) or radau (generated step)")
+
+
 def _scenario_arguments(command: argparse.ArgumentParser) -> None:
     command.add_argument("--scenario", default="step", help="step (3 mm at 0.75 s) or hold (a constant load)")
     command.add_argument("--load", type=_number_option, metavar="NEWTONS",
@@ -575,9 +583,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate = commands.add_parser("simulate", help="closed-loop position control driven by the generated C")
     _model_arguments(simulate)
     _scenario_arguments(simulate)
-    simulate.add_argument("--h", type=_number_option, metavar="S", help="controller sample time [s] (default: 1e-4)")
-    simulate.add_argument("--u-max", type=_number_option, default=380.0, metavar="V", help="voltage limit [V]")
-    simulate.add_argument("--integrator", default="auto", help="auto, zoh (exact, linear plants) or radau (generated step)")
+    _run_arguments(simulate)
     simulate.add_argument("--csv", metavar="FILE", help="write the trajectory, one row per sample")
     simulate.add_argument("--json", action="store_true", help="closed loop: the run's summary and loop health as JSON")
     simulate.add_argument("--plot", metavar="FILE.png", help="write the analogue of the paper's Fig. 8")
@@ -589,6 +595,7 @@ def build_parser() -> argparse.ArgumentParser:
     energy = commands.add_parser("energy", help="stage energies, losses and the energy balance of a scenario")
     _model_arguments(energy)
     _scenario_arguments(energy)
+    _run_arguments(energy)
     energy.add_argument("--json", action="store_true", help="machine-readable output")
     energy.add_argument("--csv", metavar="FILE", help="per-sample stage powers, losses and stored energy")
     energy.add_argument("--plot", metavar="FILE.png", help="the analogues of the paper's Fig. 9 and Fig. 10")
