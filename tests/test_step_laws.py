@@ -53,11 +53,15 @@ def test_capability_of_a_step_law_answers_without_a_traceback(model, capsys):
     assert data["free_speed_m_s"] > 0 and "tends to a finite limit" in data["motion"]
 
 
-def test_an_integrator_of_a_step_makes_the_model_nonlinear(tmp_path, capsys):
+@pytest.mark.parametrize("h, tolerance", [(1e-4, 1e-8), (1e-3, 1e-7)])
+def test_an_integrator_of_a_step_makes_the_model_nonlinear_and_its_switch_is_resolved(tmp_path, capsys, h, tolerance):
     """An integrator of sign(i) on the RLC was called linear (its rate's Jacobian is 0) and the exact hold kept it at
     0; the integral of sign(i) over 0.1 s is 0.1 - 2 (0.1 - pi/w), w = sqrt(1/(L C) - (R/2L)^2), the current
-    changing sign once, at pi/w. The Radau plant's sample holding the switch is not split to resolve it (an error
-    of about half of h = 1e-4 here, left open), so the check is to 2 h."""
+    changing sign once, at pi/w = 0.0720731 s.  The generated step called the model linear too (one Newton iteration,
+    at f(x0): the sample holding the switch was integrated as if the current kept its sign, 5.4e-5 off at h = 1e-4);
+    at h = 1e-3 the switch lies 7 % into its sample, before the first stage point of one and of two steps, so the two
+    counts agreed on a sample 0.146 h off, and only the embedded estimate sees it (f at the start is not f at the
+    stages).  Now the sample is split down to h / 4096 around the switch."""
     import math
 
     model = tmp_path / "rlc_sign.toml"
@@ -66,8 +70,8 @@ def test_an_integrator_of_a_step_makes_the_model_nonlinear(tmp_path, capsys):
     assert main(["inspect", str(model), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["linear"] is False
     target = tmp_path / "run.csv"
-    assert main(["simulate", str(model), "--input", "E=1", "--t-end", "0.1", "--csv", str(target)]) == 0
+    assert main(["simulate", str(model), "--input", "E=1", "--t-end", "0.1", "--h", str(h), "--csv", str(target)]) == 0
     header, *rows = target.read_text().splitlines()
     integral = float(rows[-1].split(",")[header.split(",").index("Qs")])
     w = math.sqrt(1 / (0.5 * 1e-3) - (10.0 / (2 * 0.5)) ** 2)
-    assert abs(integral - (0.1 - 2 * (0.1 - math.pi / w))) < 2e-4
+    assert abs(integral - (0.1 - 2 * (0.1 - math.pi / w))) < tolerance

@@ -18,6 +18,7 @@ import sympy
 from ehspcs_sym.codegen.coefficients import CoefficientTable, hoist_assignments
 from ehspcs_sym.codegen.printer import CPrinter
 from ehspcs_sym.codegen.tables import CodeForm, Decomposer, FormTable, RowTable, TableBuilder
+from ehspcs_sym.derivatives import NON_SMOOTH
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.power_balance import balance_powers
@@ -82,6 +83,7 @@ class ModelFunctions:
     form: CodeForm = CodeForm.STRAIGHT
     forms: FormTable | None = None      # the table form's affine forms (None: straight-line)
     rows: dict[str, RowTable] = field(default_factory=dict)  # the tabled rows of each function, by name
+    stepped: bool = False               # a step (sign, Heaviside, ...) of a state or input in the right-hand side
 
 
 def c_names(system: SymbolicSystem) -> dict[sympy.Symbol, str]:
@@ -205,6 +207,9 @@ def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None =
         writer.function("dissipation", xup + ["double *power"], "power", enumerate(system.dissipation)),
         _balance_powers(writer, system, xup),
     ]
-    linear = all(not (entry.free_symbols & varying) for entry in jac_x.values())
+    # a step of a state or input (sign, Heaviside) has a Jacobian free of it, 0 away from the step, yet the right-hand
+    # side is not linear: the step must then iterate Newton on its stages (one iteration at F(x0) ignores a switch)
+    stepped = any(function.free_symbols & varying for f in system.rhs for function in f.atoms(*NON_SMOOTH))
+    linear = all(not (entry.free_symbols & varying) for entry in jac_x.values()) and not stepped
     return ModelFunctions(tuple(functions), tuple(writer.parts), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear,
-                          form, writer.forms.frozen() if writer.forms else None, dict(writer.rows))
+                          form, writer.forms.frozen() if writer.forms else None, dict(writer.rows), stepped)

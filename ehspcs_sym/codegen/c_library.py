@@ -184,7 +184,7 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         "stage_list": comment_text(", ".join(system.stage_names) or "none"),
         "nu_alloc": max(nu, 1), "ny_alloc": max(len(system.outputs), 1),
         "nnz_x": len(generated.jacobian_x.entries), "nnz_u": len(generated.jacobian_u.entries),
-        "linear": int(generated.linear), "nx_alloc": max(nx, 1),
+        "linear": int(generated.linear), "stepped": int(generated.stepped), "nx_alloc": max(nx, 1),
         "outputs_use_u": int(any(g.free_symbols & set(system.input_symbols) for g in system.outputs)),
         "states": [s.name for s in system.states], "inputs": list(system.inputs), "outputs": list(system.output_names),
         "bonds": [f"{b.tail} -> {b.head}" for b in bonds],
