@@ -16,7 +16,6 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from xml.sax.saxutils import escape
 
 import sympy
 
@@ -294,6 +293,8 @@ class VariableUnits:
 
 
 def _xml(text: str) -> str:
+    from xml.sax.saxutils import escape  # here, not at import: it loads urllib.request, http and email
+
     return escape(text, {'"': "&quot;"})
 
 

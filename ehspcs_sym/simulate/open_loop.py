@@ -84,8 +84,8 @@ class OpenLoopTrajectory:
         kept = [k for k, name in enumerate(self.output_names) if name not in self.state_names]
         writer.writerow(["t", *self.state_names, *self.input_names, *(self.output_names[k] for k in kept)])
         table = np.column_stack([self.t, self.states, self.inputs, self.outputs[:, kept]])
-        for start in range(0, len(table), CSV_BLOCK_ROWS):
-            writer.writerows([[repr(v) for v in row] for row in table[start:start + CSV_BLOCK_ROWS].tolist()])
+        for start in range(0, len(table), CSV_BLOCK_ROWS):  # numbers need no quoting: the rows csv.writer would write
+            buffer.write("".join(",".join(map(repr, row)) + "\n" for row in table[start:start + CSV_BLOCK_ROWS].tolist()))
         return buffer.getvalue()
 
 
@@ -169,12 +169,11 @@ def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tu
             raise EhspcsError(f"the exact zero-order-hold transition is not finite for these values (the largest |A| entry is "
                               f"{np.abs(numeric.A).max():.3g}); check the parameter values, or use --integrator radau")
         with np.errstate(over="ignore", invalid="ignore"):  # a state that overflows is refused below, by its time
+            held = [gamma @ row for row in u[:-1]]  # the same products, before the loop
             for k in range(1, len(u)):
-                states[k] = phi @ states[k - 1] + gamma @ u[k - 1]
+                states[k] = phi @ states[k - 1] + held[k - 1]
                 if offset is not None:
                     states[k] += offset
-                if not np.all(np.isfinite(states[k])):
-                    break
     _finite(states, h)
     with np.errstate(over="ignore", invalid="ignore"):  # finite states, huge C entries: refused by _finite_outputs
         outputs = states @ numeric.C.T
