@@ -39,7 +39,8 @@ def section():
     refit = [Run(f"fitted_hold_{s.load:g}", *runs.run(fitted, s)) for s in scenarios]
     means = [_steady_powers(runs, fitted, s) for s in scenarios]
     values = {**system.graph.parameter_values, **fit.values}
-    return values, fitted_section(system, fit, TABLE2, refit, means), refit, means
+    pushed = [runs.pushed_back(fitted, load, 380.0) for load in HOLD_LOADS]
+    return values, fitted_section(system, fit, TABLE2, refit, means, pushed=pushed), refit, means
 
 
 def test_the_still_hold_table_is_the_hand_solution(section):
@@ -53,14 +54,22 @@ def test_the_still_hold_table_is_the_hand_solution(section):
 
 def test_the_closed_loop_holds_are_near_the_steady_push_back_at_380_V(section):
     """The runs cannot hold (the still hold needs 1254 V at 70 kN): over 1-2 s they are within 3 % of the steady
-    push-back, and the piston's speed at 2 s within 1 % of it."""
+    push-back, and the piston's speed, averaged over a period of its oscillation, within 1 % of it at 2 s and
+    still approaching it; the steady push-back printed is the hand one."""
+    from ehspcs_sym.analysis.ripple import ripple
+
     values, lines, refit, means = section
+    text = "\n".join(lines)
     for load, run, mean in zip(HOLD_LOADS, refit, means):
         steady = pushed_back(values, load, run.trajectory.design.u_max)
         for stage in ("electric_input", "pmsm_output", "pump_output", "cylinder_output"):
             assert mean[stage] == pytest.approx(steady[stage], rel=0.03), (load, stage)
-        assert run.trajectory.output("v")[-1] == pytest.approx(steady["v"], rel=0.01)
-        assert f"| {load / 1e3:.0f} kN | {mean['electric_input']:.4g} W |" in "\n".join(lines)
+        wave = ripple(run.trajectory.t, run.trajectory.output("v"), 1.0)
+        assert wave.trend_end == pytest.approx(steady["v"], rel=0.01)
+        assert abs(wave.trend_end - steady["v"]) < abs(wave.trend_start - steady["v"])
+        assert f"| {load / 1e3:.0f} kN | {mean['electric_input']:.4g} W |" in text
+        assert f"| {load / 1e3:.0f} kN | {steady['v']:.5g} m/s | {steady['electric_input']:.4g} W |" in text
+    assert "is one sample of that oscillation, not the steady" in text and "speeding up towards" not in text
 
 
 def test_the_arithmetic_that_links_the_tables(section):

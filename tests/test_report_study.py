@@ -54,7 +54,8 @@ def test_a_command_speed_makes_the_command_a_ramp():
 def test_moving_piston_in_newtons_reproduces_the_efficiency_falling_with_load():
     """The rows are the steady motion at the commanded 0.07 m/s, solved: the cylinder delivers F v exactly (the
     closed loop lagged the ramp at 0.061 m/s and its rows were 12 % short); copper grows as F^2."""
-    from ehspcs_sym.report.report import _reading_runs, _Runs, _trends
+    from ehspcs_sym.report.report import _reading_runs, _Runs
+    from ehspcs_sym.report.study import trends as _trends
 
     reading = next(r for r in readings() if r.name == "moving_piston_loads_in_newtons")
     runs = _reading_runs(_Runs(), reading)
@@ -126,7 +127,7 @@ def test_a_still_piston_reproduces_no_trend_of_table_2():
     """The rig on its stop: powers positive but the cylinder's 1e-10 W is rounding, not work; no trend is claimed."""
     from types import SimpleNamespace
 
-    from ehspcs_sym.report.report import ReadingRuns, _trends
+    from ehspcs_sym.report.study import ReadingRuns, trends as _trends
 
     step = SimpleNamespace(stages=[SimpleNamespace(efficiency=e) for e in (1.0, 0.3, 0.01, 0.001)])
     still = [(load, {"electric_input": 4622.0, "pmsm_output": 4333.0, "pump_output": 4.66, "cylinder_output": c})

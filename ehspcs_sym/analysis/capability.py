@@ -491,11 +491,31 @@ def steady_motion(system: SymbolicSystem, load: float, speed: float, equations: 
         When the model lacks U, F or v, has no such steady state, or a position pushes back with a constant
         stiffness (a spring to ground: no constant speed is steady).
     """
-    steady = _Steady(system, equations)
-    if (why := no_steady_motion(system, steady.springs)) is not None:
-        raise CapabilityError(f"{system.graph.source}: no steady motion at {speed:g} m/s: {why}")
-    if steady.travel.rows:  # a nonlinear law of a position: the force changes as the piston moves
-        raise CapabilityError(f"{system.graph.source}: no steady motion at {speed:g} m/s decided here: "
-                              f"{steady.travel.named()} changes the force as the piston moves")
+    steady = _moving_steady(system, equations, f"{speed:g} m/s")
     z = steady.solve({steady.n + system.inputs.index("F"): load}, {len(steady.free): speed}, np.zeros(steady.n + steady.m))
     return _by_name(system, z)
+
+
+def steady_at_voltage(system: SymbolicSystem, load: float, voltage: float, equations: SteadyEquations | None = None) -> dict[str, float]:
+    """The steady state at the constant voltage ``voltage`` [V] under ``load`` [N] (``U = voltage``, ``F = load``).
+
+    Where the voltage cannot hold the load this is the steady push-back a
+    voltage-limited hold heads to (the speed ``v`` negative); the positions
+    stay at 0 as in :func:`steady_motion`, and the same refusals apply.
+    Returns every state and input by name, and the speed as ``v``.
+    """
+    steady = _moving_steady(system, equations, f"{voltage:g} V")
+    fixed = {steady.n + system.inputs.index("U"): voltage, steady.n + system.inputs.index("F"): load}
+    z = steady.solve(fixed, {}, np.zeros(steady.n + steady.m))
+    return {**_by_name(system, z), "v": float(steady.value(z)[len(steady.free)])}
+
+
+def _moving_steady(system: SymbolicSystem, equations: SteadyEquations | None, at: str) -> _Steady:
+    """The steady equations of a constant-speed motion, refused where no such motion is steady (or decided)."""
+    steady = _Steady(system, equations)
+    if (why := no_steady_motion(system, steady.springs)) is not None:
+        raise CapabilityError(f"{system.graph.source}: no steady motion at {at}: {why}")
+    if steady.travel.rows:  # a nonlinear law of a position: the force changes as the piston moves
+        raise CapabilityError(f"{system.graph.source}: no steady motion at {at} decided here: "
+                              f"{steady.travel.named()} changes the force as the piston moves")
+    return steady

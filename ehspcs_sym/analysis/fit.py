@@ -52,7 +52,8 @@ SPAN = 25.0
 
 NOT_DETERMINED = {
     "k_ep": "with any external leakage the steady hold has p_a = 0 (the pump's outlet drains to the case until no "
-            "more leaks), so k_ep p_a = 0 and no stage power depends on k_ep",
+            "more leaks), so k_ep p_a = 0 and no stage power depends on k_ep; the low-pressure side then carries the "
+            "whole load as suction, -F/A gauge, which no oil does (the caveat below)",
     "B_p": "the pump's friction torque B_p w adds B_p w^2 to the PMSM output, and w is proportional to F as the "
            "leakage is, so it scales with F^2 exactly as 1/R_p does: only one combination of the two is determined",
     "B_m": "the motor's friction only adds B_m w i to the electric input, about 1e-5 of its copper loss, which "

@@ -61,10 +61,32 @@ def closed_form_leakages(values: Mapping[str, float], table2: Mapping[float, Map
     return r_c, (1.0 / (conductance - 1.0 / r_c) if conductance > 1.0 / r_c else float("inf"))
 
 
+CAVITATION_PA = -0.1e6
+"""About where oil cavitates (gauge pressure, Pa): a chamber below it boils, whatever a linear model says."""
+
+
+def suction_caveat(values: Mapping[str, float], loads: Sequence[float]) -> list[str]:
+    """Why a still hold's pressures are the model's, not a machine's: with ``p_a = 0`` the low-pressure side holds
+    the whole load as suction, ``-F/A`` gauge; without external leakage eq. (15)'s closed circuit keeps its oil
+    volume and splits it, about ``-F/(2A)``; oil cavitates near :data:`CAVITATION_PA`."""
+    suction = ", ".join(f"{-load / values['A'] / 1e6:.4g} MPa at {load / 1e3:.0f} kN" for load in loads)
+    return [
+        f"Caveat on p_a = 0: the low-pressure side then holds the whole load as suction, -F/A gauge ({suction});",
+        "without external leakage eq. (15)'s closed circuit keeps its oil volume and splits the load between the two",
+        f"sides, about -F/(2A) = {-loads[0] / (2 * values['A']) / 1e6:.3g} MPa at {loads[0] / 1e3:.0f} kN. Neither is "
+        f"physical: oil cavitates near {CAVITATION_PA / 1e6:g} MPa gauge, and the linear model has no cavitation (a "
+        "machine is charged and has check valves, as `ehspcs_rig` has). The still holds' powers do not depend on these",
+        "pressures' level (only on the differences), but no real circuit holds such a state.",
+        "",
+    ]
+
+
 def fitted_section(system, fit: FitResult, table2: Mapping[float, Mapping[str, float]], refit: Sequence,
-                   refit_means: Sequence[Mapping[str, float]]) -> list[str]:
+                   refit_means: Sequence[Mapping[str, float]], pushed: Sequence | None = None) -> list[str]:
     """The section's lines: the fit, what Table 2 determines, the still holds of the fitted set, and the
-    closed-loop holds of the same set (``refit``: the runs; ``refit_means``: their stage powers over 1-2 s)."""
+    closed-loop holds of the same set (``refit``: the runs; ``refit_means``: their stage powers over 1-2 s;
+    ``pushed``: per load, the steady push-back at the drive's voltage limit as ``(speed, stage powers)``, or None
+    where it is not solved)."""
     defaults = system.graph.parameter_values
     values = {**defaults, **fit.values}
     stages = list(system.stage_names)
@@ -86,6 +108,7 @@ def fitted_section(system, fit: FitResult, table2: Mapping[float, Mapping[str, f
         "",
         *(f"- {name}: {reason}." for name, reason in NOT_DETERMINED.items()),
         "",
+        *(suction_caveat(defaults, loads) if "k_ep" in NOT_DETERMINED else []),
         *fit_parameter_lines(fit, defaults),
         "",
         "By hand, the geometric means over the three loads (line drops and the electric column left out):",
@@ -108,7 +131,8 @@ def fitted_section(system, fit: FitResult, table2: Mapping[float, Mapping[str, f
     lines += [
         "",
         "The holding scenario again with the fitted parameters (labelled as such), in the closed loop with the",
-        "drive's voltage limit: mean stage powers over 1-2 s of each 2 s run, as in the study above:",
+        "drive's voltage limit: mean stage powers over t = 1-2 s of each 2 s run, as in the study above (not a steady",
+        "state: see below):",
         "",
         "| load (fitted set) | " + " | ".join(stages) + " | piston speed at 2 s | balance residual |",
         "| --- " * (len(stages) + 3) + "|",
@@ -119,6 +143,7 @@ def fitted_section(system, fit: FitResult, table2: Mapping[float, Mapping[str, f
         *(f"- {w}" for run in refit for w in run.trajectory.warnings if "holds at most" in w),
         "",
         *_why_they_differ(values, fit, loads, refit, refit_means),
+        *_not_steady(stages, loads, refit, refit_means, pushed),
         "",
     ]
     return lines
@@ -147,7 +172,38 @@ def _why_they_differ(values: Mapping[str, float], fit: FitResult, loads: Sequenc
             f"the motor carries the holding current all the same ({current:.0f} A at {load / 1e3:.0f} kN) and the electric",
             f"input is {limit:.0f} V x {current:.0f} A = {limit * current:.4g} W instead of {volts:.0f} V x {current:.0f} A = "
             f"{volts * current:.4g} W: smaller by the voltage ratio ({ratios}).",
-            f"The run's mean over 1-2 s is {refit_means[0]['electric_input']:.4g} W at {load / 1e3:.0f} kN: the piston is",
-            "still speeding up towards that steady push-back (the line drops lower the pressure a little).",
         ]
+    return lines
+
+
+def _not_steady(stages: Sequence[str], loads: Sequence[float], refit: Sequence, refit_means: Sequence[Mapping[str, float]],
+                pushed: Sequence | None) -> list[str]:
+    """The steady push-back solved at the voltage limit, and how far the runs are from it: the speed's trend and
+    its oscillation (:func:`~ehspcs_sym.analysis.ripple.ripple` over 1-2 s), so that one sample is not read as steady."""
+    from ehspcs_sym.analysis.ripple import ripple
+
+    if not pushed or pushed[0] is None:
+        return []
+    limit = refit[0].trajectory.design.u_max
+    trajectory = refit[0].trajectory
+    wave = ripple(trajectory.t, trajectory.output("v"), trajectory.t[-1] / 2)
+    speed, steady = pushed[0]
+    lines = [
+        "",
+        f"The steady push-back itself, solved at {limit:g} V (every derivative 0 but the position's: `steady_at_voltage`",
+        "in `ehspcs_sym/analysis/capability.py`; the line drops lower the pressure a little from F/A):",
+        "",
+        "| load (fitted set) | steady speed | " + " | ".join(stages) + " |",
+        "| --- " * (len(stages) + 2) + "|",
+        *(f"| {load / 1e3:.0f} kN | {p[0]:.5g} m/s | " + " | ".join(f"{p[1][n]:.4g} W" for n in stages) + " |"
+          for load, p in zip(loads, pushed) if p is not None),
+        "",
+        f"The runs have not reached it. At {loads[0] / 1e3:.0f} kN the speed carries an oscillation of about "
+        f"{wave.frequency_Hz:.2g} Hz and +-{wave.amplitude:.2g} m/s;",
+        f"averaged over one period it goes from {wave.trend_start:.4g} m/s at the window's start to {wave.trend_end:.4g} m/s "
+        f"at its end, still short of the steady {speed:.5g} m/s. The speed at 2 s ({wave.last:.4g} m/s) is one sample of "
+        "that oscillation, not the steady",
+        f"speed, and the mean over 1-2 s ({refit_means[0]['electric_input']:.4g} W electric) is not the steady "
+        f"{steady['electric_input']:.4g} W.",
+    ]
     return lines

@@ -16,6 +16,7 @@ import numpy as np
 
 from ehspcs_sym.analysis.energy import (EnergyReport, EnergyTerms, analyse, energy_terms, markdown, power_samples,
                                        stage_power_rows)
+from ehspcs_sym.analysis.efficiency_bound import EfficiencyBound, steady_efficiency_bound
 from ehspcs_sym.analysis.fit import FitResult, fit_table2
 from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT, TABLE2
 from ehspcs_sym.laws import check_laws
@@ -23,21 +24,18 @@ from ehspcs_sym.pipeline import compile_model, with_parameter_values
 from ehspcs_sym.files import write_tree
 from ehspcs_sym.analysis.operating_point import linearise_at
 from ehspcs_sym.report.fit_section import fitted_section
+from ehspcs_sym.report.hold_text import hold_outcome, resolution_W
 from ehspcs_sym.report.model_report import model_report_sections
 from ehspcs_sym.report import parallel
 from ehspcs_sym.report.figures import prepared_painter
 from ehspcs_sym.report.parallel import Beside, Drawer
 from ehspcs_sym.report.plots import energy_plot, fig8_signals, panels_plot
 from ehspcs_sym.report.readings import Reading, readings
+from ehspcs_sym.report.study import CHANNEL_FREE, HOLD_LOADS, ReadingRuns, steady_holds_lines, study_lines
 from ehspcs_sym.codegen.build import structure_digest
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, Trajectory, prepare_plant, simulate
 from ehspcs_sym.simulate.scenarios import SCENARIOS
-
-HOLD_LOADS = (70e3, 140e3, 210e3)
-DELIVERING = 1e-3
-"""A hold counts for the paper's trends only if the cylinder delivers at least 0.1 % of the electric input."""
-
 
 @dataclass(frozen=True)
 class Run:
@@ -57,6 +55,7 @@ class _Runs:
         self._structures: dict = {}
         self._runs: dict = {}
         self._samples: dict = {}
+        self._bounds: dict = {}
 
     def system(self, overrides: dict[str, float] | None = None, model: str | None = None):
         key = (model, tuple(sorted((overrides or {}).items())))
@@ -99,6 +98,45 @@ class _Runs:
             plant, terms = self.shared(system)
             self._samples[key] = power_samples(system, trajectory, plant.library, terms)
         return self._samples[key]
+
+    def efficiency_bound(self, system) -> EfficiencyBound | None:
+        """:func:`~ehspcs_sym.analysis.efficiency_bound.steady_efficiency_bound` of ``system``, once per value set
+        (None where the model has no linear steady motion: the rig's stops and valves)."""
+        from ehspcs_sym.analysis.capability import CapabilityError
+
+        key = self._key(system, None)
+        if key not in self._bounds:
+            plant, terms = self.shared(system)
+            if not plant.space.linear:  # the bound is that of a linear steady map (and no 0.05 s of a law's limits)
+                self._bounds[key] = None
+                return None
+            try:
+                self._bounds[key] = steady_efficiency_bound(
+                    system, lambda states, inputs: stage_power_rows(system, states, inputs, plant.library, terms),
+                    plant.steady_equations(system))
+            except CapabilityError:
+                self._bounds[key] = None
+        return self._bounds[key]
+
+    def pushed_back(self, system, load: float, voltage: float) -> tuple[float, dict[str, float]] | None:
+        """The steady state a voltage-limited hold heads to (:func:`~ehspcs_sym.analysis.capability.steady_at_voltage`):
+        its speed and stage powers, or None where the model has no such steady motion (stops, valves)."""
+        from ehspcs_sym.analysis.capability import CapabilityError, steady_at_voltage
+
+        plant, _ = self.shared(system)
+        try:
+            point = steady_at_voltage(system, load, voltage, plant.steady_equations(system))
+        except CapabilityError:
+            return None
+        return point["v"], self.point_powers(system, point)
+
+    def point_powers(self, system, point: dict[str, float]) -> dict[str, float]:
+        """The stage powers at one steady state (every state and input by name)."""
+        plant, terms = self.shared(system)
+        states = np.array([[point[s.name] for s in system.states]])
+        inputs = np.array([[point[name] for name in system.inputs]])
+        samples = stage_power_rows(system, states, inputs, plant.library, terms)
+        return {name: float(samples[f"P_{name}"][0]) for name in system.stage_names}
 
 
 def _figures(runs: _Runs, system, scenario, label: str, parameter_set: str = "Table 1 (as printed)") -> tuple[Run, dict]:
@@ -147,16 +185,6 @@ def _holding_arithmetic(system) -> list[str]:
     return lines
 
 
-@dataclass(frozen=True)
-class ReadingRuns:
-    """One reading of the paper's tables run through both working conditions."""
-
-    reading: Reading
-    step: EnergyReport
-    holds: tuple[tuple[float, dict[str, float]], ...]  # (load, steady mean stage powers [W])
-    notes: tuple[str, ...] = ()  # how a moving reading's rows were found (solved, or the closed loop where the drive cannot)
-
-
 RIG = Reading(
     "ehspcs_rig", "the rig (ehspcs_rig)",
     "Table 1's machine with what a rig has: cross-port relief valves (31.5 MPa), anti-cavitation checks on a 0.5 MPa "
@@ -178,20 +206,26 @@ def _steady_powers(runs: _Runs, system, scenario) -> dict[str, float]:
 def _reading_runs(runs: _Runs, reading: Reading) -> ReadingRuns:
     system = runs.system(reading.parameters, reading.model)
     step = runs.run(system, SCENARIOS["step"])[1]
-    holds, notes = [], []
+    holds, notes, outcomes, resolutions = [], [], [], []
     for load in HOLD_LOADS:
         force = load * reading.load_scale
         moving = _moving_powers(runs, system, force, reading.command_speed) if reading.command_speed else None
         if moving is not None and abs(moving[1]) <= SimulateOptions().u_max:
             holds.append((load, moving[0]))
+            outcomes.append(None)
+            resolutions.append(None)
             notes.append(f"{force:.6g} N: the steady motion at {reading.command_speed:g} m/s, solved ({moving[1]:.4g} V)")
             continue
         scenario = replace(SCENARIOS["hold"].with_options(load=force), x_rate=reading.command_speed)
         holds.append((load, _steady_powers(runs, system, scenario)))
+        trajectory, energy = runs.run(system, scenario)
+        outcomes.append(hold_outcome(trajectory.warnings, trajectory.health.final_error_m if trajectory.health else None))
+        resolutions.append(resolution_W(energy))
         if moving is not None:
             notes.append(f"{force:.6g} N: the closed loop's run (the steady motion at {reading.command_speed:g} m/s needs "
                          f"{moving[1]:.4g} V, beyond the drive's {SimulateOptions().u_max:g} V)")
-    return ReadingRuns(reading, step, tuple(holds), tuple(notes))
+    return ReadingRuns(reading, step, tuple(holds), tuple(notes), tuple(outcomes), tuple(resolutions),
+                       runs.efficiency_bound(system))
 
 
 def _moving_powers(runs: _Runs, system, load: float, speed: float) -> tuple[dict[str, float], float] | None:
@@ -201,87 +235,16 @@ def _moving_powers(runs: _Runs, system, load: float, speed: float) -> tuple[dict
     70 N it moved at 6.13 cm/s, 24 mm behind, and its mean powers were those of the wrong speed."""
     from ehspcs_sym.analysis.capability import CapabilityError, steady_motion
 
-    plant, terms = runs.shared(system)
+    plant, _ = runs.shared(system)
     try:
         point = steady_motion(system, load, speed, plant.steady_equations(system))
     except CapabilityError:
         return None
-    states = np.array([[point[s.name] for s in system.states]])
-    inputs = np.array([[point[name] for name in system.inputs]])
-    samples = stage_power_rows(system, states, inputs, plant.library, terms)
-    return {name: float(samples[f"P_{name}"][0]) for name in system.stage_names}, point["U"]
+    return runs.point_powers(system, point), point["U"]
 
 
 def _powers(energy: EnergyReport) -> dict[str, float]:
     return {s.name: s.mean_power_W for s in energy.stages}
-
-
-def _trends(runs: ReadingRuns) -> tuple[bool, bool, bool]:
-    """(Fig. 10 shares fall along the chain; PMSM loss > pump loss > cylinder loss at every load; efficiency falls with load)."""
-    shares = [s.efficiency for s in runs.step.stages]
-    falling = all(a > b for a, b in zip(shares, shares[1:])) and shares[-1] > 0
-    ordered, efficiency = True, []
-    for _, p in runs.holds:
-        # a trend means nothing while the load drives the machine, or while the cylinder does no work (a still piston):
-        # every stage positive and the cylinder delivering at least DELIVERING of the electric input
-        delivering = all(p[n] > 0 for n in p) and p["cylinder_output"] >= DELIVERING * p["electric_input"]
-        losses = (p["electric_input"] - p["pmsm_output"], p["pmsm_output"] - p["pump_output"], p["pump_output"] - p["cylinder_output"])
-        ordered &= delivering and losses[0] > losses[1] > losses[2] > 0
-        efficiency.append(p["cylinder_output"] / p["electric_input"] if delivering else float("nan"))
-    return falling, ordered, all(a > b for a, b in zip(efficiency, efficiency[1:]))  # NaN compares False
-
-
-def _study(all_runs: list[ReadingRuns]) -> list[str]:
-    """The reproduction study: every reading next to the paper, Fig. 10 and Table 2 with its efficiency column."""
-    names = ["electric_input", "pmsm_output", "pump_output", "cylinder_output"]
-    yes = {True: "yes", False: "no"}
-    lines = [
-        "## Reproduction study: the paper against each reading of its tables",
-        "",
-        "Each reading is a parameter-set file in `ehspcs_sym/data/readings/` with its rationale, applied to the",
-        "built-in paper model; none is a default. The last column is the rig (`ehspcs_rig`), the paper's machine with",
-        "relief and check valves, end stops, friction, the pole piece and drive limits. Fig. 10 (step, shares of the",
-        "electric input):",
-        "",
-        "| reading | " + " | ".join(names) + " |",
-        "| --- " * (len(names) + 1) + "|",
-        "| paper, Fig. 10 | " + " | ".join(f"{FIG10_RATIOS_PERCENT[n]:.3g} %" for n in names) + " |",
-        *(f"| {r.reading.label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in r.step.stages) + " |" for r in all_runs),
-        "",
-        "Table 2 (steady holding: mean stage powers over the second half of each 2 s run, 1-2 s, once the start is",
-        "over, and the efficiency cylinder/electric; a reading with a command speed gives the steady motion at that",
-        "speed, solved, where the drive reaches it, else its closed-loop run, as listed under the table):",
-        "",
-        "| reading | load | " + " | ".join(names) + " | efficiency |",
-        "| --- " * (len(names) + 3) + "|",
-    ]
-    for load in HOLD_LOADS:
-        paper = TABLE2[load]
-        lines.append(f"| paper, Table 2 | {load / 1e3:.0f} kN | " + " | ".join(f"{paper[n]} W" for n in names) + f" | {paper['efficiency']} % |")
-    for runs in all_runs:
-        for load, p in runs.holds:
-            efficiency = 100 * p["cylinder_output"] / p["electric_input"] if p["electric_input"] else float("nan")
-            lines.append(f"| {runs.reading.label} | {load * runs.reading.load_scale:.6g} N | "
-                         + " | ".join(f"{p[n]:.4g} W" for n in names) + f" | {efficiency:.4g} % |")
-    lines += [
-        "",
-        "Which of the paper's trends each reading reproduces:",
-        "",
-        "| reading | Fig. 10 shares fall along the chain | PMSM loss > pump loss > cylinder loss (Table 2) | efficiency falls with load |",
-        "| --- | --- | --- | --- |",
-        "| paper | yes | yes | yes |",
-        *(f"| {r.reading.label} | " + " | ".join(yes[t] for t in _trends(r)) + " |" for r in all_runs),
-        "",
-        "A trend counts only where every stage delivers power (positive powers, the cylinder at least 0.1 % of the input): where the",
-        "drive cannot hold the load, the load pushes the piston back and drives the machine (negative powers and",
-        "'efficiencies'), and where it holds, the piston is still and does no work (a cylinder column near 0).",
-        "Table 2's cylinder column is exactly F x 7.0e-5 m/s: a slowly moving piston, which no still hold gives.",
-        "",
-        *(f"- **{r.reading.label}**: {r.reading.rationale}" + (f" Rows: {'; '.join(r.notes)}." if r.notes else "")
-          for r in all_runs),
-        "",
-    ]
-    return lines
 
 
 def _paper_needs(system) -> list[str]:
@@ -360,7 +323,14 @@ def report_files(drawer: Drawer | None = None) -> dict[str, bytes | str]:
         rig_step, rig_study, rig_figures = rig.result()
     files: dict[str, bytes | str] = dict(sorted(drawer.results(also=rig_figures).items()))  # one order, whoever drew what
     study.append(rig_study)
-    text = _compose(system, step, holds, fit, refit, study, [_steady_powers(runs, fitted, SCENARIOS["hold"].with_options(load=load)) for load in HOLD_LOADS]) + _rig_section(rig_step)
+    u_max = SimulateOptions().u_max
+    parts = _Parts(
+        step, holds, fit, refit, study,
+        refit_means=[_steady_powers(runs, fitted, SCENARIOS["hold"].with_options(load=load)) for load in HOLD_LOADS],
+        pushed=[runs.pushed_back(system, load, u_max) for load in HOLD_LOADS],
+        refit_pushed=[runs.pushed_back(fitted, load, u_max) for load in HOLD_LOADS],
+        channel_free=runs.efficiency_bound(with_parameter_values(system, {"R_g1": CHANNEL_FREE * system.graph.parameter_values["R_g2"]})))
+    text = _compose(system, parts) + _rig_section(rig_step)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
     files.update(sections.files)
     return files
@@ -405,8 +375,23 @@ def _stage_row(label: str, energy: EnergyReport) -> str:
     return f"| {label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in energy.stages) + " |"
 
 
-def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Run], study: list[ReadingRuns],
-             refit_means: list[dict[str, float]]) -> str:
+@dataclass(frozen=True)
+class _Parts:
+    """What the report's text is written from: the paper model's runs, the fit, the study, and the steady states."""
+
+    step: Run
+    holds: list[Run]
+    fit: FitResult
+    refit: list[Run]
+    study: list[ReadingRuns]
+    refit_means: list[dict[str, float]]  # the fitted set's holds: mean stage powers over 1-2 s
+    pushed: list  # per hold load: (speed, stage powers) of the steady push-back at u_max (runs.pushed_back), or None
+    refit_pushed: list  # the same for the fitted set
+    channel_free: EfficiencyBound | None  # the best steady efficiency with R_g1 -> 0
+
+
+def _compose(system, parts: _Parts) -> str:
+    step, holds = parts.step, parts.holds
     stage_names = [s.name for s in step.energy.stages]
     header = "| | " + " | ".join(stage_names) + " |"
     rule = "| --- " * (len(stage_names) + 1) + "|"
@@ -418,7 +403,7 @@ def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Ru
         "integrated exactly over every sample. Paper figures: Sec. 5.2 (Fig. 10) and Sec. 5.3 (Table 2) of",
         '"Research on Energy Transmission Mechanism of the Electro-Hydraulic Servo Pump Control System".',
         "",
-        *_study(study),
+        *study_lines(parts.study, parts.channel_free),
         *_paper_needs(system),
         "## Dynamic position following (+3 mm at 0.75 s, no load)",
         "",
@@ -437,17 +422,19 @@ def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Ru
         "step; the piston's 3 mm need a fraction of a joule. The paper's 87.4 / 77.7 / 72.6 % were measured on",
         "its rolling-mill rig under load, which Table 1's model does not describe.",
         "",
-        "## Steady-state position holding at 70, 140, 210 kN",
+        "## Position holding at 70, 140, 210 kN (the paper's steady-state holding)",
         "",
-        "Mean stage powers over the 2 s run, next to Table 2:",
+        "Mean stage powers over t = 0-2 s, the whole run with its start (the study's Table 2 above takes t = 1-2 s of",
+        "the same runs), next to Table 2:",
         "",
-        "| load | " + " | ".join(stage_names) + " | balance residual |",
-        "| --- " * (len(stage_names) + 2) + "|",
+        "| load | " + " | ".join(stage_names) + " | piston speed at 2 s | balance residual |",
+        "| --- " * (len(stage_names) + 3) + "|",
     ]
     for load, run in zip(HOLD_LOADS, holds):
         cells = " | ".join(f"{s.mean_power_W:.4g} W (paper {TABLE2[load][s.name]} W)" for s in run.energy.stages)
-        lines.append(f"| {load / 1e3:.0f} kN | {cells} | {run.energy.balance_residual:.1e} |")
+        lines.append(f"| {load / 1e3:.0f} kN | {cells} | {run.trajectory.output('v')[-1]:.4g} m/s | {run.energy.balance_residual:.1e} |")
     lines += ["", *(f"- {w}" for run in holds for w in run.trajectory.warnings if "cannot hold" in w), ""]
+    lines += steady_holds_lines(stage_names, parts.pushed, holds[0].trajectory.design.u_max)
     lines += [f"![hold {run.label}]({run.label}_energy.png)" for run in holds]
     lines += [
         "",
@@ -466,6 +453,6 @@ def _compose(system, step: Run, holds: list[Run], fit: FitResult, refit: list[Ru
         "(the warnings above). Table 2's watts imply a very different machine (a much larger area, a",
         "much smaller leakage or displacement, or a holding brake); they cannot come from Table 1.",
         "",
-        *fitted_section(system, fit, TABLE2, refit, refit_means),
+        *fitted_section(system, parts.fit, TABLE2, parts.refit, parts.refit_means, pushed=parts.refit_pushed),
     ]
     return "\n".join(lines)
