@@ -61,6 +61,7 @@ def test_the_rigs_hold_rows_say_the_piston_is_on_its_end_stop(rig_study):
     for row in rows:
         assert "no: on the retracted end stop" in row and "| 0 W (< " in row and "| 0 % |" in row
     assert "a cylinder column near 0" not in text and "onto an end stop" in text
+    assert "mean stage powers over t = 1-2 s of each 2 s closed-loop run" in text and "is no steady state" in text
 
 
 def test_the_paper_models_rows_say_which_runs_held(paper):

@@ -41,13 +41,13 @@ class EfficiencyBound:
     efficiency: float
     speed_per_newton: float  # v / F at the best motion [m/s per N]
     voltage_per_newton: float  # U / F there [V per N]
-    output: str
-    input: str
+    output_stage: str
+    input_stage: str
 
 
 def steady_efficiency_bound(system: SymbolicSystem, powers: Powers, equations: SteadyEquations | None = None,
-                            output: str = "cylinder_output", input: str = "electric_input") -> EfficiencyBound:
-    """The largest ``P_output / P_input`` of ``system`` at any steady motion (any load, any voltage).
+                            output_stage: str = "cylinder_output", input_stage: str = "electric_input") -> EfficiencyBound:
+    """The largest ``P_output_stage / P_input_stage`` of ``system`` at any steady motion (any load, any voltage).
 
     Raises
     ------
@@ -63,13 +63,13 @@ def steady_efficiency_bound(system: SymbolicSystem, powers: Powers, equations: S
                               "no efficiency bound from three motions")
     n = len(system.states)
     rows = powers(table[:, :n], table[:, n:])
-    best = _largest_ratio(_form(rows[f"P_{output}"]), _form(rows[f"P_{input}"]))
+    best = _largest_ratio(_form(rows[f"P_{output_stage}"]), _form(rows[f"P_{input_stage}"]))
     if best is None:
-        raise CapabilityError(f"{system.graph.source}: no steady motion draws power from the {input} stage")
+        raise CapabilityError(f"{system.graph.source}: no steady motion draws power from the {input_stage} stage")
     eta, (a, b) = best
     load, speed = a * BASIS[0][0], b * BASIS[1][1]
     voltage = a * table[0, names.index("U")] + b * table[1, names.index("U")]
-    return EfficiencyBound(eta, float(speed / load), float(voltage / load), output, input)
+    return EfficiencyBound(eta, float(speed / load), float(voltage / load), output_stage, input_stage)
 
 
 def _form(values: np.ndarray) -> np.ndarray:

@@ -73,10 +73,10 @@ def power_cell(power: float, resolution: float | None) -> str:
     return f"{power:.4g} W"
 
 
-def efficiency_cell(output: float, input: float, resolution: float | None) -> str:
-    """The efficiency ``output / input`` in percent, 0 where the output is below what the run resolves."""
-    if not input:
+def efficiency_cell(delivered: float, supplied: float, resolution: float | None) -> str:
+    """The efficiency ``delivered / supplied`` in percent, 0 where the delivered power is below what the run resolves."""
+    if not supplied:
         return "nan %"
-    if resolution is not None and abs(output) < resolution:
+    if resolution is not None and abs(delivered) < resolution:
         return "0 %"
-    return f"{100 * output / input:.4g} %"
+    return f"{100 * delivered / supplied:.4g} %"
