@@ -18,6 +18,9 @@ frequency grids:
   precision (LAPACK's estimate of its reciprocal condition number below
   eps, the rule of its expert drivers) and the pair sees the pole there,
   finite (the Drazin inverse, as for the DC gain) where it does not;
+  for rational matrices the exact transfer function (rational arithmetic,
+  :mod:`ehspcs_sym.analysis.exact_response`) where the solve is singular off
+  every pole (a chain of integrators) or cancels (a double zero at 0);
 * zeros: the finite generalised eigenvalues of the Rosenbrock pencil;
 * DC gain: ``D - C A^D B`` (``A^D`` the inverse, or for a singular ``A`` with a
   semisimple zero eigenvalue the Drazin inverse ``(A + P)^-1 - P``, ``P`` the
@@ -428,29 +431,83 @@ def pair_index(numeric: NumericStateSpace, input: str | None, output: str | None
     return numeric.inputs.index(input), numeric.outputs.index(output)
 
 
-def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz: np.ndarray) -> np.ndarray:
+def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz: np.ndarray,
+                       exact: "ExactMatrices | None" = None) -> np.ndarray:
     """``G_kj(j 2 pi f) = C_k (j w I - A)^-1 B_j + D_kj``, one solve per frequency.
 
     Where ``j w I - A_b`` is singular to working precision (an exactly zero pivot, or LAPACK's estimate of the
     reciprocal condition number in the 1-norm below eps, as its expert drivers ``xGESVX`` report it), ``j w`` is
     a pole on the axis: :func:`_on_pole` gives ``inf`` or, when the pair does not see it, the finite value.
     Off it, however near, the solve stands: its relative error is about eps times that condition number.
+
+    With ``exact`` (rational matrices, :meth:`~ehspcs_sym.analysis.zero_modes.ExactMatrices.transfer`) the exact
+    ``N / D`` decides two cases the doubles cannot (:mod:`ehspcs_sym.analysis.exact_response`): a singular
+    ``j w I - A_b`` whose ``j w`` is not an eigenvalue off 0 (a chain of integrators, singular to working
+    precision at 1e-9 Hz though its poles are exactly at 0), and a value ``d + c z`` whose rounding
+    ``eps (|d| + |c| |z|)`` exceeds ``1e-13 |G|``, a cancellation of more than 450 times (a double zero at 0:
+    ``m s^2 / (m s^2 + b s + k)`` far below its mode).
+
+    Raises
+    ------
+    AnalysisError
+        Where the exact ``|G|`` is finite but beyond the double range, naming the frequency.
     """
-    n = balanced.A.shape[0]
-    identity = np.eye(n)
-    b, c = balanced.B[:, j], balanced.C[k, :]
-    getrf, gecon = scipy.linalg.get_lapack_funcs(("getrf", "gecon"), (identity.astype(complex),))
-    eps = np.finfo(float).eps
-    omegas = 2 * math.pi * np.asarray(frequencies_Hz, dtype=float)
-    off_diagonal = np.abs(balanced.A).sum(axis=0) - np.abs(np.diag(balanced.A))  # the 1-norms of j w I - A at once
-    norms = (off_diagonal + np.abs(1j * omegas[:, None] - np.diag(balanced.A))).max(axis=1, initial=0.0)
+    from ehspcs_sym.analysis.exact_response import ResponseRangeError
+
     response = np.empty(len(frequencies_Hz), dtype=complex)
+    evaluate = _Evaluator(balanced, j, k, exact)
     for i, f in enumerate(frequencies_Hz):
-        matrix = 2j * math.pi * f * identity - balanced.A
-        lu, _, info = getrf(matrix)  # the decision's factor; the value is numpy's solve, as before the check
-        singular = info > 0 or gecon(lu, float(norms[i]), norm="1")[0] < eps
-        response[i] = (_on_pole(matrix, b, c) if singular else c @ np.linalg.solve(matrix, b)) + balanced.D[k, j]
+        try:
+            response[i] = evaluate(float(f))
+        except ResponseRangeError as error:
+            raise AnalysisError(f"frequency {float(f):g} Hz: the response there is finite but beyond the double range "
+                                f"({error}): ask for frequencies where |G| is a double") from None
     return response
+
+
+_CANCELLED = 1e-13  # the solve's G = d + c z is replaced by the exact one where eps (|d| + |c| |z|) exceeds this of |G|
+
+
+class _Evaluator:
+    """``G(j w)`` at one frequency at a time: the solve in balanced coordinates, with the exact transfer function
+    (built on first need) where the solve is singular off every pole or cancels (:func:`frequency_response`)."""
+
+    def __init__(self, balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | None"):
+        self.balanced, self.j, self.k, self.exact = balanced, j, k, exact
+        self.b, self.c, self.d = balanced.B[:, j], balanced.C[k, :], balanced.D[k, j]
+        n = balanced.A.shape[0]
+        self.identity = np.eye(n)
+        self.getrf, self.gecon = scipy.linalg.get_lapack_funcs(("getrf", "gecon"), (self.identity.astype(complex),))
+        self.off_diagonal = np.abs(balanced.A).sum(axis=0) - np.abs(np.diag(balanced.A))  # 1-norms of j w I - A
+        self._transfer = None
+
+    @property
+    def transfer(self):
+        """The exact ``N / D`` of the pair, or None without rational matrices (or above their size limit)."""
+        if self._transfer is None and hasattr(self.exact, "transfer"):
+            self._transfer = self.exact.transfer(self.j, self.k) or False
+        return self._transfer or None
+
+    def __call__(self, f: float) -> complex:
+        """``G`` at ``f`` Hz (``w = 2 pi f`` as a double, the same ``w`` for the solve and the exact value)."""
+        omega = 2 * math.pi * f
+        matrix = 2j * math.pi * f * self.identity - self.balanced.A
+        norm = float((self.off_diagonal + np.abs(1j * omega - np.diag(self.balanced.A))).max(initial=0.0))
+        lu, _, info = self.getrf(matrix)  # the decision's factor; the value is numpy's solve, as before the check
+        if info > 0 or self.gecon(lu, norm, norm="1")[0] < np.finfo(float).eps:
+            if self.transfer is not None and not self.transfer.near_axis_pole(omega):
+                value = self.transfer.at(omega)
+                if value is not None:
+                    return value
+            return _on_pole(matrix, self.b, self.c) + self.d
+        z = np.linalg.solve(matrix, self.b)
+        value = self.c @ z + self.d
+        terms = abs(self.d) + float(np.abs(self.c) @ np.abs(z))
+        if np.finfo(float).eps * terms > _CANCELLED * abs(value) and self.transfer is not None:
+            exact_value = self.transfer.at(omega)
+            if exact_value is not None:
+                return exact_value
+        return complex(value)
 
 
 def _on_pole(matrix: np.ndarray, b: np.ndarray, c: np.ndarray) -> complex:
@@ -512,23 +569,36 @@ def underflow_phase(balanced: BalancedSystem, j: int, k: int, frequencies_Hz: np
     return phase
 
 
+def _underflow_angles(balanced: BalancedSystem, j: int, k: int, frequencies_Hz: np.ndarray, response: np.ndarray,
+                      exact: "ExactMatrices | None") -> np.ndarray:
+    """The angle [rad] where ``|G|`` underflows: of the exact ``N / D`` where there is one (at any frequency: a
+    double zero at 0 at 1e-200 Hz), else of the leading high-frequency term (:func:`underflow_phase`)."""
+    transfer = exact.transfer(j, k) if hasattr(exact, "transfer") else None
+    if transfer is None or not underflowed(response).any():
+        return underflow_phase(balanced, j, k, frequencies_Hz, response)
+    return np.array([transfer.angle(2 * math.pi * float(f)) if lost else math.nan
+                     for f, lost in zip(frequencies_Hz, underflowed(response))])
+
+
 def phase_along(balanced: BalancedSystem, j: int, k: int, response: FrequencyResponse, poles: np.ndarray,
-                pair_zeros: np.ndarray) -> np.ndarray:
+                pair_zeros: np.ndarray, exact: "ExactMatrices | None" = None) -> np.ndarray:
     """The phase [rad] of ``response`` continuous in frequency from its low-frequency asymptote, whatever the grid
-    (:mod:`ehspcs_sym.analysis.phase`): ``G`` followed along an internal grid from below every pole and zero."""
+    (:mod:`ehspcs_sym.analysis.phase`): ``G`` followed along an internal grid from below every pole and zero,
+    evaluated as the response is (:func:`frequency_response`, with ``exact``)."""
     from ehspcs_sym.analysis.phase import PhaseGuide, continuous_phase
 
     guide = PhaseGuide(poles, pair_zeros, balanced.rank_tolerance, balanced.A.shape[0])
     omegas = 2 * math.pi * np.asarray(response.frequency_Hz, dtype=float)
     internal = guide.needed(guide.grid(float(omegas.min())), omegas)
-    identity = np.eye(balanced.A.shape[0])
-    b, c = balanced.B[:, j], balanced.C[k, :]
+    from ehspcs_sym.analysis.exact_response import ResponseRangeError
+
+    evaluate = _Evaluator(balanced, j, k, exact)
     values = np.full(len(internal), np.nan, dtype=complex)
     with np.errstate(all="ignore"):  # a point of the walk that leaves the double range is skipped, not refused
-        for i, omega in enumerate(internal):  # only the branch is taken from these: a plain solve, NaN if singular
+        for i, omega in enumerate(internal):  # only the branch is taken from these; NaN where not a finite double
             try:
-                values[i] = c @ np.linalg.solve(1j * omega * identity - balanced.A, b) + balanced.D[k, j]
-            except np.linalg.LinAlgError:
+                values[i] = evaluate(omega / (2 * math.pi))
+            except (np.linalg.LinAlgError, ResponseRangeError):
                 pass
     return continuous_phase(guide, omegas, response.angle, internal, values)
 
@@ -556,8 +626,10 @@ def zeros(balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | None
     """Invariant zeros of the pair ``(j, k)``: finite eigenvalues of ``[[A, B], [C, D]] - s [[I, 0], [0, 0]]``.
 
     A mode the pair does not see appears here and among the poles (nothing is cancelled).
-    A zero within the rank tolerance of 0 is set to exactly 0 only when ``s = 0``
-    is a zero of the exact matrices (``exact``, :class:`~ehspcs_sym.analysis.zero_modes.ExactMatrices`);
+    With the exact transfer function (``exact``, :meth:`~ehspcs_sym.analysis.zero_modes.ExactMatrices.transfer`)
+    the ``m`` zeros nearest 0 are set to exactly 0, ``m`` the lowest power of ``s`` in its numerator (a double
+    zero at 0 is computed as a pair near ``+-sqrt(eps |A|)``); otherwise a zero within the rank tolerance of 0
+    is set to 0 only when ``s = 0`` is a zero of the matrices (60 and 90 digits: ``origin_is_zero``), and
     without them no zero is rounded.
     """
     n = balanced.A.shape[0]
@@ -573,7 +645,10 @@ def zeros(balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | None
     (alpha, beta), _ = scipy.linalg.eig(pencil, mass, homogeneous_eigvals=True)
     finite = np.abs(beta) > 1e-9 * np.maximum(np.abs(alpha), np.abs(beta))
     result = alpha[finite] / beta[finite]
-    if exact is not None and exact.origin_is_zero(j, k):
+    transfer = exact.transfer(j, k) if hasattr(exact, "transfer") else None
+    if transfer is not None:  # a multiple zero at 0 scatters by (eps |A|)^(1/m): m = 2 gave +-2.3e-8
+        result[np.argsort(np.abs(result))[:transfer.origin_zeros or 0]] = 0.0
+    elif exact is not None and exact.origin_is_zero(j, k):
         result[np.abs(result) <= balanced.rank_tolerance] = 0.0
     return result[np.lexsort((result.imag, np.abs(result)))]
 
@@ -719,7 +794,7 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
             pair_index(numeric, options.input, options.output)
         return LinearAnalysis(found, None, poles, np.array([]), None)
     j, k = pair_index(numeric, options.input, options.output)
-    response = frequency_response(balanced, j, k, grid)
+    response = frequency_response(balanced, j, k, grid, exact)
     identically_zero = getattr(exact, "transfer_is_zero", None) is not None and exact.transfer_is_zero(j, k)
     if identically_zero:
         response = np.zeros_like(response)  # an identically 0 response, not its rounding noise (1e-17)
@@ -727,9 +802,9 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
     gain, note = origin_gain(balanced, j, k, exact)
     pair_zeros = zeros(balanced, j, k, exact)
     result = FrequencyResponse(numeric.inputs[j], numeric.outputs[k], grid, response,
-                               None if identically_zero else underflow_phase(balanced, j, k, grid, response))
+                               None if identically_zero else _underflow_angles(balanced, j, k, grid, response, exact))
     if not identically_zero:  # (all of a grid far enough out underflows to 0: its phase is still the leading term's)
-        result = replace(result, continuous_phase_rad=phase_along(balanced, j, k, result, poles, pair_zeros))
+        result = replace(result, continuous_phase_rad=phase_along(balanced, j, k, result, poles, pair_zeros, exact))
     return LinearAnalysis(
         modes=found,
         frequency_response=result,

@@ -30,11 +30,15 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy
 
 from ehspcs_sym.statespace import NumericStateSpace, StateSpace, make_symbol
+
+if TYPE_CHECKING:
+    from ehspcs_sym.analysis.exact_response import ExactTransfer
 
 EXACT_MAX_STATES = 400
 """Largest model whose nullity is found exactly when the quick structural count does not settle it."""
@@ -170,24 +174,38 @@ class ExactMatrices:
         """The coefficients of ``det(s I - A)``, highest power first, over the rationals."""
         return self._characteristic
 
+    @cached_property
+    def _transfers(self) -> dict:
+        return {}  # (j, k) -> ExactTransfer, filled by transfer()
+
+    def transfer(self, j: int, k: int) -> "ExactTransfer | None":
+        """``G_kj = N / D`` over the rationals (:class:`~ehspcs_sym.analysis.exact_response.ExactTransfer`),
+        found once per pair; None above :data:`EXACT_GAIN_STATES` states (two characteristic polynomials)."""
+        from ehspcs_sym.analysis.exact_response import ExactTransfer
+
+        if self.A.shape[0] > EXACT_GAIN_STATES:
+            return None
+        if (j, k) not in self._transfers:
+            b, c, d = self._column(j), self._row(k), self.D.extract([k], [j]).to_Matrix()[0, 0]
+            self._transfers[(j, k)] = ExactTransfer.of(self._characteristic, list((self.A - b * c).charpoly()), d)
+        return self._transfers[(j, k)]
+
     def origin_order(self, j: int, k: int) -> tuple[int, sympy.Rational]:
         """``(m, g)`` with ``G_kj(s) = g s^-m (1 + O(s))`` near ``s = 0``: ``m > 0`` a pole at 0 of order
         ``m``, ``m = 0`` a finite DC gain ``g``, ``m < 0`` a DC gain of 0 (``(0, 0)`` when ``G = 0``).
 
         ``G = N / D`` with ``D(s) = det(s I - A)`` and, since ``det(s I - A + b c) = D(s) (1 + c (s I - A)^-1 b)``,
         ``N = d D + det(s I - (A - b c)) - D``: exact at any multiplicity of 0 (a chain of integrators too)."""
-        from sympy.polys.domains import QQ
+        from ehspcs_sym.analysis.exact_response import ExactTransfer
 
         b, c, d = self._column(j), self._row(k), self.D.extract([k], [j]).to_Matrix()[0, 0]
-        denominator = self._characteristic
-        shifted = list((self.A - b * c).charpoly())
-        numerator = [QQ.from_sympy(sympy.Rational(d)) * p + q - p for p, q in zip(denominator, shifted)]
-        low_d = _lowest_power(denominator)
-        low_n = _lowest_power(numerator)
+        transfer = self.transfer(j, k) or ExactTransfer.of(self._characteristic, list((self.A - b * c).charpoly()), d)
+        low_n = transfer.origin_zeros
         if low_n is None:
             return 0, sympy.Integer(0)
-        ratio = QQ.to_sympy(numerator[-1 - low_n]) / QQ.to_sympy(denominator[-1 - low_d])
-        return low_d - low_n, ratio
+        low_d = transfer.origin_poles
+        ratio = transfer.numerator[low_n] / transfer.denominator[low_d]
+        return low_d - low_n, sympy.Rational(ratio.numerator, ratio.denominator)
 
     def origin_pole_seen(self, j: int, k: int) -> bool | None:
         """True when the pole at 0 reaches output ``k`` from input ``j`` (an infinite DC gain): the
@@ -212,11 +230,6 @@ class ExactMatrices:
             solved = (self.A + projector).lu_solve(b) - projector * b
         gain = (self.D.extract([k], [j]) - self._row(k) * solved).to_Matrix()[0, 0]
         return float(sympy.Rational(gain))
-
-
-def _lowest_power(coefficients: list) -> int | None:
-    """The lowest power of ``s`` with a non-zero coefficient (highest power first), None for 0."""
-    return next((i for i, c in enumerate(reversed(coefficients)) if c != 0), None)
 
 
 def _exact_point(space: StateSpace, values: Mapping[str, float]) -> dict:
