@@ -372,8 +372,8 @@ def _frequencies(text: str | None) -> tuple[float, ...] | None:
         raise AnalysisError(f"--freq: {count} frequencies, more than the analysis takes (at most {MAX_FREQUENCY_POINTS})")
     try:
         values = tuple(strict_number(item.strip(), "--freq") for item in text.split(","))
-    except EhspcsError:
-        raise EhspcsError(f"--freq {text!r}: expected comma-separated frequencies in Hz") from None
+    except EhspcsError as error:  # read_number's reason (not a number, or beyond the double range) kept
+        raise EhspcsError(f"{error}; --freq takes comma-separated frequencies in Hz") from None
     if not all(math.isfinite(f) and f > 0 for f in values):
         raise EhspcsError(f"--freq {text!r}: every frequency must be finite and > 0 Hz")
     return values

@@ -126,3 +126,27 @@ def test_a_finite_response_beyond_the_double_range_is_refused_naming_the_frequen
     assert main(["analyse", str(path), "--freq", "1e-300"]) == 2
     out, err = capsys.readouterr()
     assert out == "" and len(err.splitlines()) == 1 and "1e-300 Hz" in err
+
+
+@pytest.mark.parametrize("option, text, words", [
+    ("--freq", "1e308", "frequency 1e+308 Hz: above the highest frequency the analysis takes, 7.153e+306 Hz"),
+    ("--fmax", "1e308", "frequency 1e+308 Hz: above the highest frequency the analysis takes, 7.153e+306 Hz"),
+    ("--freq", "1e-320", "--freq: '1e-320' underflows the double range"),
+    ("--freq", "1,1e400", "--freq: '1e400' overflows the double range"),
+])
+def test_a_frequency_outside_the_double_range_is_named(msd, capsys, option, text, words):
+    """--freq 1e308 blamed "a parameter with an extreme value" (2 pi f overflowed) and 1e-320 said only "expected
+    comma-separated frequencies": now one line naming the frequency and why, exit 2."""
+    assert main(["analyse", str(msd), option, text]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.splitlines()) == 1 and words in err and "parameter" not in err, err
+
+
+def test_the_highest_frequency_taken_is_computed(msd, tmp_path):
+    """At 7e306 Hz the force on the mass is its input (G -> 1) and 1 / (m s^2) underflows to 0 at -180 deg."""
+    _, result, _ = analyse(msd, options=AnalysisOptions(frequencies_Hz=(7e306,)))
+    assert result.frequency_response.response[0] == pytest.approx(1.0, rel=1e-15)
+    path = tmp_path / "chain.toml"
+    path.write_text(chain(2))
+    _, result, _ = analyse(path, options=AnalysisOptions(frequencies_Hz=(7e306,)))
+    assert abs(result.frequency_response.response[0]) == 0 and result.frequency_response.phase_deg[0] == -180.0

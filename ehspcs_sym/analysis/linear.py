@@ -596,6 +596,8 @@ def phase_along(balanced: BalancedSystem, j: int, k: int, response: FrequencyRes
     values = np.full(len(internal), np.nan, dtype=complex)
     with np.errstate(all="ignore"):  # a point of the walk that leaves the double range is skipped, not refused
         for i, omega in enumerate(internal):  # only the branch is taken from these; NaN where not a finite double
+            if not math.isfinite(omega):  # (10 w_0 above the double range, for a grid asked at 1e306 Hz)
+                continue
             try:
                 values[i] = evaluate(omega / (2 * math.pi))
             except (np.linalg.LinAlgError, ResponseRangeError):
@@ -615,11 +617,37 @@ def frequency_grid(values: np.ndarray, options: AnalysisOptions) -> np.ndarray:
             raise AnalysisError(f"--points {options.points}: need at least 2")
         if not (fmin > 0 and fmax > fmin and math.isfinite(fmax)):
             raise AnalysisError(f"frequency range {fmin:g}..{fmax:g} Hz: need 0 < fmin < fmax")
+        _check_angular_range(np.array([fmin, fmax]))  # the range's ends named, not a point of its grid
         grid = np.geomspace(fmin, fmax, options.points)
     if len(grid) == 0 or not np.all(np.isfinite(grid)) or np.any(grid <= 0):
         bad = next((f for f in grid if not (f > 0 and math.isfinite(f))), None)
         raise AnalysisError(f"frequency {bad!r} Hz: frequencies must be finite and > 0")
+    _check_angular_range(grid)
     return grid
+
+
+HIGHEST_FREQUENCY_HZ = float(np.finfo(float).max) / (8 * math.pi)
+"""The highest frequency analysed, about 7.15e306 Hz: ``w = 2 pi f`` at most a quarter of the largest double, so
+``j w I - A`` and its norms stay finite for any ``A`` whose entries are far below the double range."""
+
+
+def _check_angular_range(grid: np.ndarray) -> None:
+    """Refuse a frequency whose ``w = 2 pi f`` is not a normal double, naming it (not a parameter: ``--freq
+    1e308`` overflowed in ``2 pi f`` and was blamed on "a parameter with an extreme value").
+
+    Raises
+    ------
+    AnalysisError
+        For ``f`` above :data:`HIGHEST_FREQUENCY_HZ` or with ``2 pi f`` below the smallest normal double.
+    """
+    tiny = float(np.finfo(float).tiny)
+    high, low = grid[grid > HIGHEST_FREQUENCY_HZ], grid[grid < tiny / (2 * math.pi)]
+    if high.size:
+        raise AnalysisError(f"frequency {high[0]:g} Hz: above the highest frequency the analysis takes, "
+                            f"{HIGHEST_FREQUENCY_HZ:.4g} Hz (its 2 pi f must stay well inside the double range)")
+    if low.size:
+        raise AnalysisError(f"frequency {low[0]:g} Hz: its angular frequency 2 pi f is below the smallest normal "
+                            f"double ({tiny:.3g} rad/s), where it keeps too few digits")
 
 
 def zeros(balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | None" = None) -> np.ndarray:
