@@ -85,6 +85,35 @@ def travel_terms(system, positions: list[int], quantities: list[sympy.Expr]) -> 
     return TravelTerms(rows, coupled, laws)
 
 
+def far_branches(expression: sympy.Expr, variable: sympy.Symbol, direction: int) -> sympy.Expr:
+    """``expression`` with each ``Max`` and ``Min`` (innermost first) replaced by the argument it equals far
+    along ``variable -> direction * inf``, which :func:`sympy.limit` cannot take through (an end stop
+    ``k max(x - x_e, 0)``: the limit raised NotImplementedError, so the drive's motion into it was "none
+    decided").
+
+    Of two arguments ``a``, ``b`` the one ``lim (b - a)`` says is larger (smaller for ``Min``) is kept; where
+    the difference tends to 0 either is (they agree far along; the caller checks the limit against the law
+    itself far out).
+
+    Raises
+    ------
+    NotImplementedError
+        Where the order of two arguments far along has no limit sympy can take (an oscillating difference).
+    """
+    def branch(node: sympy.Expr) -> sympy.Expr:
+        chosen = node.args[0]
+        for other in node.args[1:]:
+            difference = sympy.limit(other - chosen, variable, direction * sympy.oo)
+            if difference.has(sympy.AccumBounds) or not (difference.is_extended_real and difference.is_comparable
+                                                         or difference in (sympy.oo, -sympy.oo)):
+                raise NotImplementedError(f"the order of {chosen} and {other} far along")
+            if (difference > 0) == isinstance(node, sympy.Max) and difference != 0:
+                chosen = other
+        return chosen
+
+    return expression.replace(lambda node: isinstance(node, (sympy.Max, sympy.Min)), branch)
+
+
 def far_offsets(terms: TravelTerms, values: dict[str, float], direction: int) -> tuple[dict[int, float] | None, str]:
     """The limits of the position-dependent parts as the travel goes to ``direction * inf``, or None and why not.
 
@@ -102,7 +131,7 @@ def far_offsets(terms: TravelTerms, values: dict[str, float], direction: int) ->
     for r, h in terms.rows.items():
         law = h.xreplace(numbers)
         try:
-            limit = sympy.limit(law, TRAVEL, direction * sympy.oo)
+            limit = sympy.limit(far_branches(law, TRAVEL, direction), TRAVEL, direction * sympy.oo)
         except (NotImplementedError, ValueError, TypeError, RecursionError):
             return None, "has no limit sympy can take"
         if limit.has(sympy.oo, -sympy.oo, sympy.zoo) or limit.has(sympy.AccumBounds) or not limit.is_number:
@@ -126,7 +155,8 @@ def law_limit(terms: TravelTerms, values: dict[str, float], direction: int) -> d
         if expression.free_symbols != {make_symbol(name)}:
             continue
         try:
-            limit = sympy.limit(expression, make_symbol(name), direction * sympy.oo)
+            far = far_branches(expression, make_symbol(name), direction)
+            limit = sympy.limit(far, make_symbol(name), direction * sympy.oo)
         except (NotImplementedError, ValueError, TypeError, RecursionError):
             continue
         if limit.is_number and limit.is_finite and limit.is_real:
