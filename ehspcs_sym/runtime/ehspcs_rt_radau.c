@@ -1,6 +1,7 @@
 /* 3-stage Radau IIA (Hairer & Wanner, Solving ODEs II, Table IV.5.6), in
  * increments Z_s = x_s - x: solve Z = h (A kron I) F(x + Z) by simplified
- * Newton iterations on I - h (A kron J), J = df/dx at the step's start; the
+ * Newton iterations on I - h (A kron J), J = df/dx at the step's start (once
+ * more at the last iterate's end state where those do not converge); the
  * new state is x + Z_3 (the method is stiffly accurate, c_3 = 1).
  *
  * Dense (small models): the 3n x 3n Newton matrix itself.  Banded (large
@@ -260,30 +261,21 @@ static void ehspcs_rt_radau_floor(const ehspcs_rt_radau_system *system, const eh
     }
 }
 
-int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
-                         const ehspcs_rt_radau_arrays *arrays, double *x, const double *u, int n_inputs)
+/* Up to max_iterations Newton updates of Z from its present value with the present factors; on
+ * convergence x += Z_3 and ehspcs_rt_OK.  The first update of a step (Z = 0) evaluates f once. */
+static int ehspcs_rt_radau_iterate(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
+                                   const ehspcs_rt_radau_arrays *arrays, double *x, const double *u, int max_iterations)
 {
     const int n = system->n;
-    const int max_iterations = system->linear ? 1 : ehspcs_rt_RADAU_MAX_ITERATIONS;
-    int i, iteration;
-    if (!(state->h > 0.0) || !ehspcs_rt_is_finite(state->h)) {
-        return ehspcs_rt_BAD_STEP;
-    }
-    if (ehspcs_rt_first_non_finite(x, n) >= 0 || ehspcs_rt_first_non_finite(u, n_inputs) >= 0) {
-        return ehspcs_rt_NOT_FINITE;
-    }
-    if (!system->linear || !state->factored) {
-        const int status = ehspcs_rt_radau_factor(system, state, arrays, x, u);
-        if (status != ehspcs_rt_OK) {
-            return status;
+    int i, iteration, at_start = 1;
+    for (i = 0; i < 3 * n; ++i) {
+        if (arrays->Z[i] != 0.0) {
+            at_start = 0;
+            break;
         }
     }
-    for (i = 0; i < 3 * n; ++i) {
-        arrays->Z[i] = 0.0;
-    }
-    ehspcs_rt_radau_floor(system, state, arrays, x); /* also for a linear step: callers compare results with it */
     for (iteration = 1; iteration <= max_iterations; ++iteration) {
-        const int converged = ehspcs_rt_radau_newton(system, state, arrays, x, u, iteration == 1);
+        const int converged = ehspcs_rt_radau_newton(system, state, arrays, x, u, at_start && iteration == 1);
         state->iterations = iteration;
         if (ehspcs_rt_first_non_finite(arrays->Z, 3 * n) >= 0) {
             return ehspcs_rt_NOT_FINITE;
@@ -297,6 +289,47 @@ int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_s
         }
     }
     return ehspcs_rt_NEWTON_FAILED;
+}
+
+int ehspcs_rt_radau_step(const ehspcs_rt_radau_system *system, ehspcs_rt_radau_state *state,
+                         const ehspcs_rt_radau_arrays *arrays, double *x, const double *u, int n_inputs)
+{
+    const int n = system->n;
+    const int max_iterations = system->linear ? 1 : ehspcs_rt_RADAU_MAX_ITERATIONS;
+    int i, status;
+    if (!(state->h > 0.0) || !ehspcs_rt_is_finite(state->h)) {
+        return ehspcs_rt_BAD_STEP;
+    }
+    if (ehspcs_rt_first_non_finite(x, n) >= 0 || ehspcs_rt_first_non_finite(u, n_inputs) >= 0) {
+        return ehspcs_rt_NOT_FINITE;
+    }
+    if (!system->linear || !state->factored) {
+        status = ehspcs_rt_radau_factor(system, state, arrays, x, u);
+        if (status != ehspcs_rt_OK) {
+            return status;
+        }
+    }
+    for (i = 0; i < 3 * n; ++i) {
+        arrays->Z[i] = 0.0;
+    }
+    ehspcs_rt_radau_floor(system, state, arrays, x); /* also for a linear step: callers compare results with it */
+    status = ehspcs_rt_radau_iterate(system, state, arrays, x, u, max_iterations);
+    if (status != ehspcs_rt_NEWTON_FAILED || system->linear) {
+        return status;
+    }
+    /* Where J changes across the step the simplified iteration contracts only by how far J at the start
+     * differs from J along it, however small h: a stuck friction F_c tanh(v / v_s) at v = 0 has the slope
+     * F_c / v_s there and (1 - (F / F_c)^2) of it at the solution, so a load of F_c / 2 contracts by 1/4 an
+     * iteration and 10 of them do not reach the tolerance at any h.  Once more, from the last iterate, with J
+     * at its end state x + Z_3 (RADAU5 too recomputes J on slow convergence). */
+    for (i = 0; i < n; ++i) {
+        arrays->xs[i] = x[i] + arrays->Z[2 * n + i];
+    }
+    status = ehspcs_rt_radau_factor(system, state, arrays, arrays->xs, u);
+    if (status != ehspcs_rt_OK) {
+        return status;
+    }
+    return ehspcs_rt_radau_iterate(system, state, arrays, x, u, max_iterations);
 }
 
 /* The sample [0, h] from x in 2^depth equal steps of h / 2^depth, then (depth < MAX_HALVINGS)
