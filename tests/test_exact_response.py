@@ -150,3 +150,29 @@ def test_the_highest_frequency_taken_is_computed(msd, tmp_path):
     path.write_text(chain(2))
     _, result, _ = analyse(path, options=AnalysisOptions(frequencies_Hz=(7e306,)))
     assert abs(result.frequency_response.response[0]) == 0 and result.frequency_response.phase_deg[0] == -180.0
+
+
+def _with_ladder(text: str, lumps: int) -> str:
+    """``text`` with an RC ladder of ``lumps`` lumps that no input drives (2 lumps' states each: above the size of
+    the exact transfer function), which leaves the pair's response as it is."""
+    bonds, elements = [], []
+    for i in range(lumps):
+        bonds += [f'"r{i} -> R{i}"', f'"r{i} -> c{i}"', f'"c{i} -> C{i}"', f'"c{i} -> L{i}"']
+        elements += [f'r{i} = {{ kind = "1" }}', f'R{i} = {{ kind = "R", value = "1.0" }}', f'c{i} = {{ kind = "0" }}',
+                     f'C{i} = {{ kind = "C", value = "1.0", state = "q_{i}" }}', f'L{i} = {{ kind = "I", value = "1.0", state = "l_{i}" }}']
+    text = text.replace('bonds = ["Fs -> j", "j -> m1", "j -> b1", "j -> k1"]',
+                        'bonds = ["Fs -> j", "j -> m1", "j -> b1", "j -> k1", ' + ", ".join(bonds) + "]")
+    return text.replace("[outputs]", "\n".join(elements) + "\n[outputs]")
+
+
+def test_a_cancelled_value_without_the_exact_transfer_function_is_refused(tmp_path):
+    """With 102 states (above the 100 of the exact N / D) the double zero's response at 1e-9 Hz is the solve's
+    rounding: refused in one line naming the frequency, never printed (the same pair at 10 Hz stands)."""
+    path = tmp_path / "msd_ladder.toml"
+    path.write_text(_with_ladder(SPRING_MASS_DAMPER, 50))
+    with pytest.raises(AnalysisError, match=r"^frequency 1e-09 Hz: the response cancels there below what double "
+                                            r"precision resolves \(\|G\| = .* with a rounding of .*\), and the exact "
+                                            r"transfer function needs rational matrices of at most 100 states"):
+        analyse(path, options=AnalysisOptions(output="Fm", frequencies_Hz=(10.0, 1e-9)))
+    _, result, _ = analyse(path, options=AnalysisOptions(output="Fm", frequencies_Hz=(10.0,)))
+    assert result.frequency_response.response[0] == pytest.approx(_closed_form_msd(1.0, 1.0, 1.0, 10.0, "Fm"), rel=1e-12)

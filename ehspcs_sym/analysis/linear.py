@@ -37,6 +37,7 @@ below ``1e3 n eps |A_b|``) are reported as exactly 0.
 
 from __future__ import annotations
 
+import cmath
 import math
 import warnings
 from collections.abc import Sequence
@@ -450,7 +451,9 @@ def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz:
     Raises
     ------
     AnalysisError
-        Where the exact ``|G|`` is finite but beyond the double range, naming the frequency.
+        Where the exact ``|G|`` is finite but beyond the double range, or where the rounding of the solve's value
+        exceeds 1e-4 of it with no exact transfer function to decide it (the rig's ``U -> v``, exactly ``K s`` near 0,
+        was 2.966e-21 at 1e-300 Hz for about 2e-304), naming the frequency.
     """
     from ehspcs_sym.analysis.exact_response import ResponseRangeError
 
@@ -462,6 +465,12 @@ def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz:
         except ResponseRangeError as error:
             raise AnalysisError(f"frequency {float(f):g} Hz: the response there is finite but beyond the double range "
                                 f"({error}): ask for frequencies where |G| is a double") from None
+        except UnresolvedResponse as error:
+            from ehspcs_sym.analysis.zero_modes import EXACT_GAIN_STATES
+
+            raise AnalysisError(f"frequency {float(f):g} Hz: the response cancels there below what double precision "
+                                f"resolves ({error}), and the exact transfer function needs rational matrices of at most "
+                                f"{EXACT_GAIN_STATES} states: ask for frequencies nearer the model's modes") from None
     return response
 
 
@@ -499,21 +508,38 @@ class _Evaluator:
                 value = self.transfer.at(omega)
                 if value is not None:
                     return value
-            return _on_pole(matrix, self.b, self.c) + self.d
-        z = np.linalg.solve(matrix, self.b)
-        value = self.c @ z + self.d
-        terms = abs(self.d) + float(np.abs(self.c) @ np.abs(z))
-        if np.finfo(float).eps * terms > _CANCELLED * abs(value) and self.transfer is not None:
+            value, terms = _on_pole(matrix, self.b, self.c)
+            if not cmath.isfinite(value):
+                return value
+            value += self.d
+        else:
+            z = np.linalg.solve(matrix, self.b)
+            value, terms = self.c @ z + self.d, float(np.abs(self.c) @ np.abs(z))
+        rounding = np.finfo(float).eps * (abs(self.d) + terms)
+        if rounding > _CANCELLED * abs(value) and self.transfer is not None:
             exact_value = self.transfer.at(omega)
             if exact_value is not None:
                 return exact_value
+        if rounding > _UNRESOLVED * abs(value):
+            raise UnresolvedResponse(abs(value), rounding)
         return complex(value)
 
 
-def _on_pole(matrix: np.ndarray, b: np.ndarray, c: np.ndarray) -> complex:
+_UNRESOLVED = 1e-4  # without the exact N / D, a value whose rounding exceeds this of |G| (not its 4 shown digits) is refused
+
+
+class UnresolvedResponse(ArithmeticError):
+    """``G = d + c z`` cancels below what doubles resolve (its rounding ``eps (|d| + |c| |z|)`` above
+    :data:`_UNRESOLVED` of ``|G|``) and there is no exact transfer function to decide it."""
+
+    def __init__(self, magnitude: float, rounding: float):
+        super().__init__(f"|G| = {magnitude:.3g} with a rounding of {rounding:.3g}")
+
+
+def _on_pole(matrix: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[complex, float]:
     """``G - D`` where ``matrix = j w I - A_b`` is singular to working precision: ``j w`` is an eigenvalue of ``A``,
     whose eigenvectors are the singular vectors of the smallest singular value and of any others within
-    ``n eps`` of the largest.
+    ``n eps`` of the largest; and the size of the terms summed in it (``|c| |z| + |c| |P b|``, for the rounding).
 
     With ``P`` the spectral projector on those eigenvectors (as for the
     DC gain, :func:`drazin`) the pair sees the pole when the residue ``c P b`` is not 0 (below
@@ -528,11 +554,12 @@ def _on_pole(matrix: np.ndarray, b: np.ndarray, c: np.ndarray) -> complex:
     coupling = left @ right
     overlap = np.linalg.svd(coupling, compute_uv=False)
     if overlap[-1] <= 1e-8 * overlap[0]:  # cond(coupling) > 1e8, as drazin(): without dividing by an exact 0
-        return complex(math.inf)
+        return complex(math.inf), math.inf
     projector = right @ np.linalg.solve(coupling, left)
     if abs(c @ projector @ b) > 1e-9 * _norm(c) * _norm(b):
-        return complex(math.inf)
-    return complex(c @ (np.linalg.solve(matrix + projector, b) - projector @ b))
+        return complex(math.inf), math.inf
+    solved, projected = np.linalg.solve(matrix + projector, b), projector @ b
+    return complex(c @ (solved - projected)), float(np.abs(c) @ (np.abs(solved) + np.abs(projected)))
 
 
 def underflowed(response: np.ndarray) -> np.ndarray:
@@ -600,7 +627,7 @@ def phase_along(balanced: BalancedSystem, j: int, k: int, response: FrequencyRes
                 continue
             try:
                 values[i] = evaluate(omega / (2 * math.pi))
-            except (np.linalg.LinAlgError, ResponseRangeError):
+            except (np.linalg.LinAlgError, ResponseRangeError, UnresolvedResponse):
                 pass
     return continuous_phase(guide, omegas, response.angle, internal, values)
 
@@ -822,10 +849,9 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
             pair_index(numeric, options.input, options.output)
         return LinearAnalysis(found, None, poles, np.array([]), None)
     j, k = pair_index(numeric, options.input, options.output)
-    response = frequency_response(balanced, j, k, grid, exact)
     identically_zero = getattr(exact, "transfer_is_zero", None) is not None and exact.transfer_is_zero(j, k)
-    if identically_zero:
-        response = np.zeros_like(response)  # an identically 0 response, not its rounding noise (1e-17)
+    # an identically 0 response, not its rounding noise (1e-17)
+    response = np.zeros(len(grid), dtype=complex) if identically_zero else frequency_response(balanced, j, k, grid, exact)
     reduction = None if options.reduce is None else _reduction(numeric, balanced, options.reduce, j, k, grid, response)
     gain, note = origin_gain(balanced, j, k, exact)
     pair_zeros = zeros(balanced, j, k, exact)
