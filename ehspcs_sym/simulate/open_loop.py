@@ -39,6 +39,7 @@ from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.simulate.affine import ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, open_loop_columns
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
+from ehspcs_sym.simulate.stuck_steps import refuse_stuck_steps, step_resistors
 from ehspcs_sym.statespace import linearise
 
 INTEGRATORS = ("auto", "zoh", "radau")
@@ -200,6 +201,8 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
                               f"also in steps of {h / finest:g} s)") from None
         if not np.all(np.isfinite(states[k])):
             _finite(states[: k + 1], h)
+    if step_resistors(system):
+        refuse_stuck_steps(system, library.bond_flow_rows(states, u), states, lambda k: library.rhs(states[k], u[k]), t)
     outputs = np.zeros((len(u), len(system.outputs)))  # filled row by row: no array object kept per sample
     for k in range(len(u)):
         outputs[k] = library.outputs(states[k], u[k])
