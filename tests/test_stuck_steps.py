@@ -54,7 +54,8 @@ def _end(tmp_path) -> dict[str, float]:
 def test_a_step_friction_that_would_hold_is_refused(tmp_path, capsys):
     code, out, err = _simulate(tmp_path, FRICTION, 50.0, capsys)
     assert code == 2 and out == "" and len(err.splitlines()) == 1, err
-    assert err.startswith("ehspcs-gen: error: the run sticks on a step law at t = 0.0001 s: fr's law F_c*sign(f(fr)) ")
+    # from the start (50 N against F_c = 100 N): the generated step iterates a model with a step and does not converge
+    assert err.startswith("ehspcs-gen: error: the run sticks on a step law at t = 0 s: fr's law F_c*sign(f(fr)) ")
     assert "regularise it, e.g. F_c*tanh(f(fr)/v_s)" in err
 
 

@@ -39,7 +39,7 @@ from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.simulate.affine import ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, open_loop_columns
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
-from ehspcs_sym.simulate.stuck_steps import refuse_stuck_steps, step_resistors
+from ehspcs_sym.simulate.stuck_steps import refuse_diverged_step, refuse_stuck_steps, step_resistors
 from ehspcs_sym.statespace import linearise
 
 INTEGRATORS = ("auto", "zoh", "radau")
@@ -196,6 +196,7 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
         try:
             states[k] = step(states[k - 1], u[k - 1], h)[0]
         except CodegenError:
+            refuse_diverged_step(system, float(t[k - 1]))
             raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge, "
                               f"also in steps of {h / finest:g} s)") from None
         if not np.all(np.isfinite(states[k])):

@@ -9,7 +9,10 @@ the position creeps by a distance of order ``h`` (a mass of 1 kg held by
 ``F_c = 100`` N under 50 N: ``F h / (4 m)`` a second, 1.25e-4 m in 0.1 s at
 ``h = 1e-4`` s, 1.25e-3 m at ``h = 1e-3`` s, where it does not move at all).
 The regularised law ``F_c*tanh(f(fr)/v_s)`` creeps at the law's own
-``v_s atanh(F/F_c)``.
+``v_s atanh(F/F_c)``.  Since the generated step iterates Newton on a model
+with a step (``<prefix>_STEPPED``), a run stuck from its start mostly ends in
+a step that does not converge instead: that is refused the same way
+(:func:`refuse_diverged_step`).
 """
 
 from __future__ import annotations
@@ -57,9 +60,19 @@ def refuse_stuck_steps(system: SymbolicSystem, flows: np.ndarray, states: np.nda
         for k in np.flatnonzero((flows[1:-1, bond] == 0) & (flows[2:, bond] == 0)) + 1:
             held = states[k + 1] == states[k]
             if np.any(held & (np.abs(rates(int(k))) * h > 1e-12 * np.abs(states[k]))):
-                regularised = law.replace(sympy.sign, lambda argument: sympy.tanh(argument / sympy.Symbol("v_s")))
-                raise EhspcsError(
-                    f"the run sticks on a step law at t = {t[k]:.6g} s: {name}'s law {law} is a step in its own flow, "
-                    "which stays exactly 0 there against a force that would move it: a step gives no force at 0 "
-                    "(sign(0) = 0), so it cannot hold the load and the run creeps by a distance of order h; "
-                    f"regularise it, e.g. {regularised} with a small v_s")
+                raise EhspcsError(_stuck(name, law, float(t[k]), "stays exactly 0 there against a force that would move it"))
+
+
+def refuse_diverged_step(system: SymbolicSystem, time: float) -> None:
+    """Where the Radau step does not converge at ``time`` on a model with a step law of a resistor's own flow
+    (:func:`step_resistors`), say that law is why: Newton on its stages chases the step, whose force at 0 is 0
+    (the generated step iterates a model with a step, so a stuck start ends there, not in a creep)."""
+    for name, _, law in step_resistors(system)[:1]:
+        raise EhspcsError(_stuck(name, law, time, "has no steady value there: the Radau step does not converge"))
+
+
+def _stuck(name: str, law: sympy.Expr, time: float, what: str) -> str:
+    regularised = law.replace(sympy.sign, lambda argument: sympy.tanh(argument / sympy.Symbol("v_s")))
+    return (f"the run sticks on a step law at t = {time:.6g} s: {name}'s law {law} is a step in its own flow, which "
+            f"{what}: a step gives no force at 0 (sign(0) = 0), so it cannot hold the load; "
+            f"regularise it, e.g. {regularised} with a small v_s")
