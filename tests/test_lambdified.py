@@ -48,9 +48,15 @@ def test_the_expression_is_not_printed_for_a_docstring(modules):
 
 
 @pytest.mark.parametrize("modules", ["numpy", "math", "mpmath"])
-def test_the_same_code_and_values_as_sympys_lambdify(modules):
+def test_the_same_code_as_sympys_lambdify_but_the_order_of_sums(modules):
+    """sympy's code printed with ``order="none"``: the terms of each sum in sympy's own argument order (``1 + y``,
+    not the polynomial print order ``y + 1``), the same values to rounding."""
     arguments, expressions = _expression()
     ours, theirs = lambdified(arguments, expressions, modules), sympy.lambdify(arguments, expressions, modules)
-    assert inspect.getsource(ours) == inspect.getsource(theirs)
+    from ehspcs_sym.lambdified import _printer
+
+    same_order = sympy.lambdify(arguments, expressions, modules, printer=_printer(modules))
+    assert inspect.getsource(ours).splitlines()[-1] == inspect.getsource(same_order).splitlines()[-1]
+    assert "(1 + y)" in inspect.getsource(ours) and "(y + 1)" in inspect.getsource(theirs)
     for point in ((0.5, 2.0), (4.0, -0.25), (1e-9, 3e5)):
-        assert np.array_equal(np.asarray(ours(*point), dtype=float), np.asarray(theirs(*point), dtype=float))
+        assert np.allclose(np.asarray(ours(*point), dtype=float), np.asarray(theirs(*point), dtype=float), rtol=4e-16, atol=0)

@@ -39,7 +39,7 @@ def test_a_weight_the_drive_cannot_hold_is_refused_naming_the_voltage_it_needs()
     assert said == pytest.approx(needed, rel=1e-3)
     energy = _run("energy", str(VERT), "--scenario", "hold", "--load", "0", "--t-end", "0.01", "--set", "load_M=200")
     assert energy.returncode == 2 and "cannot hold the model's own constant load" in energy.stderr
-    assert "--u-max" not in energy.stderr  # energy has no such option
+    assert "--u-max" in energy.stderr  # energy runs simulate's closed loop, with its --u-max
 
 
 def test_a_weight_within_the_limit_still_starts_held():

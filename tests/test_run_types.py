@@ -44,7 +44,7 @@ USED = {
     "check": {"set"},
     "schema": set(),
     "simulate": {"set", "t_end", "h", "integrator", "csv", "plot", "input"},
-    "energy": {"set", "scenario", "load", "controller", "t_end", "json", "csv", "plot", "markdown"},
+    "energy": {"set", "scenario", "load", "controller", "t_end", "h", "u_max", "integrator", "json", "csv", "plot", "markdown"},
     "sweep": {"set", "scenario", "load", "controller", "t_end", "grid", "sample", "dist", "lhs", "workers", "scheduler",
               "batch", "out", "resume", "plot"},
     "report": {"out", "set", "at"},  # --set/--at without a MODEL: refused by the command (test_model_report)

@@ -91,15 +91,20 @@ def test_the_suggested_point_is_accepted_where_at_is_offered(capsys, tank):
 
 
 def test_the_memory_budget_suggests_h_only_where_the_command_has_it(capsys):
-    assert "--h" in _options("simulate") and "--h" not in _options("energy")
+    # energy runs simulate's closed loop with its --h; sweep samples at the default h
+    assert "--h" in _options("simulate") and "--h" in _options("energy") and "--h" not in _options("sweep")
     simulate = _refusal(capsys, ["simulate", "--t-end", "1e7"])
     energy = _refusal(capsys, ["energy", "--t-end", "1e7"])
+    sweep = _refusal(capsys, ["sweep", "--t-end", "1e7", "--grid", "R_w=1,2", "--out", "points.csv"])
     assert simulate.endswith("shorten --t-end or lengthen --h"), simulate
-    assert energy.endswith("shorten --t-end") and "--h" not in energy, energy
+    assert energy.endswith("shorten --t-end or lengthen --h"), energy
+    assert sweep.endswith("shorten --t-end") and "--h" not in sweep, sweep
 
 
 def test_a_run_time_off_the_sample_grid_names_h_as_an_option_only_where_the_command_has_it(capsys):
-    assert _refusal(capsys, ["energy", "--t-end", "5e-5"]).endswith("samples of h = 0.0001 s")
+    assert _refusal(capsys, ["sweep", "--t-end", "5e-5", "--grid", "R_w=1,2", "--out", "points.csv"]).endswith(
+        "samples of h = 0.0001 s")
+    assert _refusal(capsys, ["energy", "--t-end", "5e-5"]).endswith("samples of h = 0.0001 s (--h)")
     assert _refusal(capsys, ["simulate", "--t-end", "5e-5"]).endswith("samples of h = 0.0001 s (--h)")
 
 
