@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import re
 import tempfile
 import uuid
 import zipfile
@@ -133,11 +134,55 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
         "variables": variables, "structure": structure, "unit_definitions": units.xml_definitions(),
     }
     context["guid"] = _guid(digest, render("modelDescription.xml.j2", context))
-    return {
-        "modelDescription.xml": render("modelDescription.xml.j2", context),
-        glue: render("fmu.c.j2", context),
-        **library,
-    }
+    c_files = export_only_fmi({glue: render("fmu.c.j2", context), **library}, prefix, comment_text(line, None))
+    return {"modelDescription.xml": render("modelDescription.xml.j2", context), **c_files}
+
+
+_SYSTEM_INCLUDE = re.compile(r"^#include <([A-Za-z0-9_./]+)>", re.MULTILINE)
+_GUARDED_INCLUDES = {"emmintrin.h": "defined(__SSE2__)"}
+"""System headers the sources include only under a condition, with that condition."""
+
+
+def export_only_fmi(sources: dict[str, str], prefix: str, banner: str) -> dict[str, str]:
+    """``sources`` with every C file made to export only the fmi2 functions, through ``<prefix>_fmu.h``.
+
+    The FMU's library holds the model's whole C library (``<prefix>_rhs``,
+    ``<prefix>_step``, ``<prefix>_rt_*``, ...).  Exported, those names would
+    be bound at load time to the first definition in the process: a host
+    linked ``-rdynamic``, or that loaded another generated library of the same
+    prefix ``RTLD_GLOBAL``, would make the FMU compute that other model's
+    numbers and return fmi2OK.  So every ``.c`` file includes
+    ``<prefix>_fmu.h`` first (after its banner): it includes every system and
+    FMI header the sources use, whose declarations keep their own visibility,
+    then ``#pragma GCC visibility push(hidden)`` makes every later
+    declaration and definition of the file hidden, except the fmi2 functions,
+    which ``fmi2Functions.h`` declares ``visibility("default")``.  The
+    pragma is in the sources, so the ``sources/`` of the FMU build the same
+    library with any flags an importer uses (FMI 2.0 source FMUs).
+    """
+    wanted = sorted({name for text in sources.values() for name in _SYSTEM_INCLUDE.findall(text)})
+    includes = []
+    for name in wanted:
+        condition = _GUARDED_INCLUDES.get(name)
+        includes += [f"#if {condition}", f"#include <{name}>", "#endif"] if condition else [f"#include <{name}>"]
+    header = "\n".join([
+        f"/* {banner} */",
+        "/* Included first by every C file of this FMU: the system and FMI headers the sources use, then",
+        " * hidden visibility for everything the files declare and define after it, so the shared library",
+        " * exports only the fmi2 functions (fmi2Functions.h declares them visibility(\"default\")) and its",
+        " * calls to its own functions never bind to another library of the same prefix in the process. */",
+        f"#ifndef {prefix}_fmu_h_", f"#define {prefix}_fmu_h_", "",
+        *includes, '#include "fmi2Functions.h"', "",
+        "#if defined(__GNUC__) && __GNUC__ >= 4", "#pragma GCC visibility push(hidden)", "#endif", "",
+        f"#endif /* {prefix}_fmu_h_ */", "",
+    ])
+    made = {f"{prefix}_fmu.h": header}
+    for name, text in sources.items():
+        if name.endswith(".c"):
+            first, _, rest = text.partition("\n")
+            text = f'{first}\n#include "{prefix}_fmu.h"\n{rest}'
+        made[name] = text
+    return made
 
 
 def build_fmu(system: SymbolicSystem, target: Path, options: FmuOptions) -> Path:

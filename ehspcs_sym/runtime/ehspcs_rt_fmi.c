@@ -93,6 +93,23 @@ static void ehspcs_rt_fmi_start(ehspcs_rt_fmi_instance *m)
     m->workspace_h = -1.0;
 }
 
+/* fmi2FreeInstance's work, called directly: a call to an exported fmi2 function from inside the
+ * library could bind to another FMU's in the process. */
+static void ehspcs_rt_fmi_release(fmi2Component c)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    if (m) {
+        const fmi2CallbackFunctions f = m->functions;
+        ehspcs_rt_fmi_free(&f, m->params);
+        ehspcs_rt_fmi_free(&f, m->x);
+        ehspcs_rt_fmi_free(&f, m->u);
+        ehspcs_rt_fmi_free(&f, m->dxdt);
+        ehspcs_rt_fmi_free(&f, m->y);
+        ehspcs_rt_fmi_free(&f, m->workspace);
+        f.freeMemory(m);
+    }
+}
+
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
@@ -125,27 +142,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->y = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->ny), sizeof(double));
     m->workspace = functions->allocateMemory(1, model->workspace_size);
     if (!m->params || !m->x || !m->u || !m->dxdt || !m->y || !m->workspace) {
-        fmi2FreeInstance(m);
+        ehspcs_rt_fmi_release(m);
         return NULL;
     }
     ehspcs_rt_fmi_start(m);
     return m;
 }
 
-void fmi2FreeInstance(fmi2Component c)
-{
-    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
-    if (m) {
-        const fmi2CallbackFunctions f = m->functions;
-        ehspcs_rt_fmi_free(&f, m->params);
-        ehspcs_rt_fmi_free(&f, m->x);
-        ehspcs_rt_fmi_free(&f, m->u);
-        ehspcs_rt_fmi_free(&f, m->dxdt);
-        ehspcs_rt_fmi_free(&f, m->y);
-        ehspcs_rt_fmi_free(&f, m->workspace);
-        f.freeMemory(m);
-    }
-}
+void fmi2FreeInstance(fmi2Component c) { ehspcs_rt_fmi_release(c); }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
