@@ -162,3 +162,47 @@ def test_casadi_header_macros_are_refused_in_one_line(name, tmp_path, capsys):
     assert main(["generate", str(model), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"parameter {name!r}" in err and "CasADi" in err
+
+
+def _header_names(prefix: str) -> set[str]:
+    """The ``<name>`` of every ``<prefix>_<name>`` identifier in the generated headers of a linear and a nonlinear model."""
+    from tests.test_textbook import ORIFICE
+
+    names = set()
+    for text in (RLC_WITH.format(name="R"), ORIFICE):
+        files = render_library(compile_text(text), CLibraryOptions(prefix, "test"))
+        for header in (t for f, t in files.items() if f.endswith(".h")):
+            names |= {m[len(prefix) + 1:] for m in re.findall(rf"\b{prefix}_\w+", header)}
+    return names
+
+
+def test_no_two_accepted_prefixes_share_a_header_identifier_except_p_and_p_loop():
+    """Prefix P writes P_<a>; prefix Q = P_<s> writes Q_<b>: they clash when a = s_b.  Every such Q must be refused,
+    but P_loop (documented: its files are P's loop files); P_closed was accepted (P_closed_loop: P's closed-loop
+    function, P_closed's loop type)."""
+    from ehspcs_sym.codegen.c_library import header_stems
+    from ehspcs_sym.codegen.names import prefix_problem
+
+    prefix = "rlc"
+    names = _header_names(prefix)
+    assert {"closed_loop", "loop", "params", "rhs"} <= names
+    clashing = set()
+    for name in names:
+        parts = name.split("_")
+        for k in range(1, len(parts)):
+            other = f"{prefix}_{'_'.join(parts[:k])}"
+            if "_".join(parts[k:]) in names and prefix_problem(other, header_stems(other)) is None:
+                clashing.add(other)
+    assert clashing == {"rlc_loop"}
+
+
+@pytest.mark.parametrize("command", ["generate", "fmu"])
+def test_a_prefix_ending_in_closed_is_refused_in_one_line(command, tmp_path, capsys):
+    model = tmp_path / "m.toml"
+    model.write_text(RLC_WITH.format(name="R"))
+    out = tmp_path / ("out.fmu" if command == "fmu" else "out")
+    assert main([command, str(model), "--out", str(out), "--prefix", "named_closed"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'_closed'" in err and "named_closed_loop" in err
+    assert not out.exists()
+    assert main(["generate", str(model), "--out", str(tmp_path / "near"), "--prefix", "named_closed_x"]) == 0

@@ -25,12 +25,18 @@ in GNU mode, gcc's predefined macros.  The policy:
    CasADi's rule, a letter, then letters, digits and single underscores,
    so no ``__`` and no trailing ``_``), when one of its
    components after the first is ``rt`` or ``casadi`` (``P_rt`` and
-   ``P_casadi`` would take the runtime and CasADi names of ``P``), or when
-   a generated header would shadow a system or FMI header (``math``,
-   ``stddef``, ``fmi2Functions``, ..., compared case-insensitively).
-   Two prefixes ``P`` and ``P_loop`` (or ``P_closed``, ``P_fmu``) can still
-   not share one program: ``P_loop.h`` would be both the library of one and
-   the loop of the other.  Model names such as ``rc_loop`` stay allowed.
+   ``P_casadi`` would take the runtime and CasADi names of ``P``), when its
+   last component after the first is ``closed`` (``P_closed_loop`` is the
+   closed-loop function in ``P_loop.h`` and the loop type in
+   ``P_closed_loop.h``, so the headers of ``P`` and ``P_closed`` could not
+   be included together), or when a generated header would shadow a system
+   or FMI header (``math``, ``stddef``, ``fmi2Functions``, ..., compared
+   case-insensitively).  Every other pair of accepted prefixes shares no
+   identifier of a generated header (``tests/test_names.py`` checks every
+   split of every header identifier) except ``P`` and ``P_loop``:
+   ``P_loop.h``/``.c`` would be both the library of one and the loop of the
+   other (with the header guard ``P_loop_h_``).  Model names such as
+   ``rc_loop`` stay allowed, so such a pair is documented, not refused.
 
 :data:`RESERVED_MACROS` was read from ``gcc -std=gnu99 -D_GNU_SOURCE -dM -E``
 over the included headers plus ``<stdio.h>``, ``<stdlib.h>``,
@@ -134,6 +140,8 @@ SYSTEM_HEADERS = frozenset(
 
 _SHADOWED = frozenset(name.lower() for name in SYSTEM_HEADERS)
 _RESERVED_COMPONENT = re.compile(r"_(rt|casadi)(_|$)")
+_CLOSED_END = re.compile(r"_closed\Z")
+"""``P_closed``: its loop type ``P_closed_loop`` is the closed-loop function of the prefix ``P``."""
 _FMI = re.compile(r"(fmi|FMI)[23]")
 _CASADI_NAME_START = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*\Z")
 """A prefix ``P`` whose ``P_casadi_<quantity>`` passes ``casadi.Function.check_name`` (the names ``null``,
@@ -162,6 +170,10 @@ def prefix_problem(prefix: str, header_stems: tuple[str, ...]) -> str | None:
                 f"({prefix}_casadi_rhs, ...) may not; choose another model name")
     if (match := _RESERVED_COMPONENT.search(prefix)) is not None:
         return f"prefix {prefix!r} contains {match.group(0).rstrip('_')!r}, the namespace of the runtime or the CasADi C of another prefix"
+    if _CLOSED_END.search(prefix):
+        stem = prefix[: -len("_closed")]
+        return (f"prefix {prefix!r} ends in '_closed': its loop type {prefix}_loop would be the closed-loop function of "
+                f"the prefix {stem!r}, so the two could not share a program; choose another model name")
     for stem in header_stems:
         if stem.lower() in _SHADOWED:
             return f"prefix {prefix!r} would write {stem}.h, which shadows a system or FMI header; choose another model name"
