@@ -41,7 +41,7 @@ class RuntimeModule(str, enum.Enum):
 STEP_STATUS = {
     -1: "the Newton iteration did not converge",
     -2: "the Newton matrix is singular",
-    -3: "a state, input or result is not finite",
+    -3: "a state, input, the Jacobian or a result is not finite",
     -4: "the step size is not a positive finite number",
 }
 """The failures of ``<prefix>_step`` (``ehspcs_rt.h``), by status code."""

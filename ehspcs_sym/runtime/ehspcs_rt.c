@@ -37,7 +37,7 @@ const char *ehspcs_rt_status_text(int status)
     case ehspcs_rt_SINGULAR:
         return "the Newton matrix is singular";
     case ehspcs_rt_NOT_FINITE:
-        return "a state, input or result is not finite";
+        return "a state, input, the Jacobian or a result is not finite";
     case ehspcs_rt_BAD_STEP:
         return "the step size is not a positive finite number";
     default:

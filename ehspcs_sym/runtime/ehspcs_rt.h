@@ -15,7 +15,7 @@ enum {
     ehspcs_rt_OK = 0,
     ehspcs_rt_NEWTON_FAILED = -1, /* the Newton iteration did not converge */
     ehspcs_rt_SINGULAR = -2,      /* a zero or non-finite pivot: the matrix cannot be factored */
-    ehspcs_rt_NOT_FINITE = -3,    /* a state, input or result is NaN or infinite */
+    ehspcs_rt_NOT_FINITE = -3,    /* a state, input, the Jacobian or a result is NaN or infinite */
     ehspcs_rt_BAD_STEP = -4       /* the step size is not a positive finite number */
 };
 

@@ -133,6 +133,9 @@ static int ehspcs_rt_radau_factor(const ehspcs_rt_radau_system *system, ehspcs_r
     int status;
     state->factored = 0;
     system->jacobian_x(x, u, system->params, arrays->J);
+    if (ehspcs_rt_first_non_finite(arrays->J, system->colptr[system->n]) >= 0) {
+        return ehspcs_rt_NOT_FINITE; /* at a finite x and u: a parameter value the functions cannot use */
+    }
     if (system->layout.position) {
         ehspcs_rt_radau_banded(system, arrays, state->h);
         status = ehspcs_rt_radau_banded_factor(system, arrays);
@@ -141,7 +144,7 @@ static int ehspcs_rt_radau_factor(const ehspcs_rt_radau_system *system, ehspcs_r
         status = ehspcs_rt_lu_factor(arrays->M, size, arrays->pivot);
     }
     if (status == ehspcs_rt_NOT_FINITE) {
-        status = ehspcs_rt_SINGULAR; /* a non-finite Jacobian cannot give a usable Newton matrix */
+        status = ehspcs_rt_SINGULAR; /* a finite Jacobian whose Newton matrix overflows (h J beyond a double) */
     }
     state->factored = status == ehspcs_rt_OK;
     return status;

@@ -188,11 +188,12 @@ static void failures(void)
     CHECK(x[0] == 1.0 && x[1] == 0.0);
     u[0] = 0.0;
 
-    /* a Jacobian that cannot be factored: an error, and the factors are never marked usable */
+    /* a Jacobian that is not finite (a parameter the functions cannot use): not finite, not "singular",
+     * and the factors are never marked usable */
     r.poison_jacobian = 1;
-    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_SINGULAR);
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_NOT_FINITE);
     CHECK(state.factored == 0);
-    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_SINGULAR); /* tries again, fails again */
+    CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_NOT_FINITE); /* tries again, fails again */
     CHECK(x[0] == 1.0 && x[1] == 0.0);
     r.poison_jacobian = 0;
     CHECK(ehspcs_rt_radau_step(&system, &state, &a, x, u, 1) == ehspcs_rt_OK);
