@@ -403,7 +403,9 @@ def test_params_check_returns_the_first_unusable_parameter_in_struct_order():
         compiled.set_parameters(C_b=0.0, I_w=0.0)
     with pytest.raises(CodegenError, match="'R_p' = 0.0 .*non-zero"):
         compiled.set_parameters(R_p=0.0)
-    compiled.set_parameters(R_p=-1e9)  # non-zero: usable by the C (a model check may still refuse it)
+    with pytest.raises(CodegenError, match="'R_p' = -1000000000.0 .*passivity"):  # was taken: --set refuses it
+        compiled.set_parameters(R_p=-1e9)
+    compiled.set_parameters(R_p=1e9)
 
 
 @pytest.mark.parametrize("state, h, fragment", [

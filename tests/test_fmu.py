@@ -165,7 +165,8 @@ def test_set_real_refuses_unusable_parameters_and_keeps_the_old_value(ehspcs_fmu
 
     slave, vr = _slave(ehspcs_fmu, tmp_path)
     before = slave.getReal([vr["C_c1"], vr["R_p"]])
-    for name, value in (("C_c1", 0.0), ("C_c1", -1e-12), ("R_p", 0.0), ("C_c1", float("nan")), ("R_w", float("inf"))):
+    for name, value in (("C_c1", 0.0), ("C_c1", -1e-12), ("R_p", 0.0), ("C_c1", float("nan")), ("R_w", float("inf")),
+                        ("C_k", 1e-320), ("I_w", 4e-309), ("R_p", -1.0)):  # subnormals, an active leakage: were taken
         with pytest.raises(FMICallException):
             slave.setReal([vr[name]], [value])
         message = capsys.readouterr().out

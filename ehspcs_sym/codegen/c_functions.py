@@ -84,6 +84,7 @@ class ModelFunctions:
     forms: FormTable | None = None      # the table form's affine forms (None: straight-line)
     rows: dict[str, RowTable] = field(default_factory=dict)  # the tabled rows of each function, by name
     stepped: bool = False               # a step (sign, Heaviside, ...) of a state or input in the right-hand side
+    derived_charged: tuple[int, ...] = ()  # per derived coefficient: the first parameter (struct order) it holds, -1 for a number
 
 
 def c_names(system: SymbolicSystem) -> dict[sympy.Symbol, str]:
@@ -211,5 +212,7 @@ def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None =
     # side is not linear: the step must then iterate Newton on its stages (one iteration at F(x0) ignores a switch)
     stepped = any(function.free_symbols & varying for f in system.rhs for function in f.atoms(*NON_SMOOTH))
     linear = all(not (entry.free_symbols & varying) for entry in jac_x.values()) and not stepped
+    order = {make_symbol(name): k for k, name in enumerate(system.parameters)}
+    charged = tuple(min((order[s] for s in e.free_symbols if s in order), default=-1) for e in writer.table.expressions)
     return ModelFunctions(tuple(functions), tuple(writer.parts), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear,
-                          form, writer.forms.frozen() if writer.forms else None, dict(writer.rows), stepped)
+                          form, writer.forms.frozen() if writer.forms else None, dict(writer.rows), stepped, charged)

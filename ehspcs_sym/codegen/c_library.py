@@ -9,6 +9,7 @@ C (LU, Radau IIA step, zero-order hold, controllers) is the runtime of
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import sympy
@@ -174,9 +175,9 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         "prefix": prefix,
         "guard": f"{prefix}_h_",
         "loop_guard": f"{prefix}_loop_h_",
-        "parameter_checks": checks,
+        "parameter_checks": checks, "derived_checks": derived_checks(generated, prefix),
         "parameter_rules": [comment_text(rule.describe(system.parameters)) for rule in rules
-                            if rule.relation is not Relation.FINITE] or ["every parameter finite, no other rule"],
+                            if rule.relation is not Relation.VALUE] or ["no rule but every parameter's own"],
         "nx": nx, "nu": nu, "ny": len(system.outputs), "nbonds": len(bonds), "np": len(params),
         "nstorages": len(system.storages), "nresistors": len(system.resistors),
         "npowers": 2 + len(system.resistors) + len(system.stage_powers),
@@ -211,10 +212,12 @@ PARTS_PER_UNIT = 8
 """Function parts (of at most CHUNK assignments each) per translation unit ``<prefix>_part<k>.c``."""
 
 _CONDITIONS = {
+    Relation.VALUE: "{prefix}_rt_is_value({c})",
     Relation.FINITE: "{prefix}_rt_is_finite({c})",
-    Relation.POSITIVE: "{c} > 0.0",
-    Relation.NONZERO: "{c} != 0.0",
-    Relation.NONNEGATIVE: "{c} >= 0.0",
+    Relation.POSITIVE: "{prefix}_rt_is_finite({c}) && {c} > 0.0",
+    Relation.NONZERO: "{prefix}_rt_is_finite({c}) && {c} != 0.0",
+    Relation.NONNEGATIVE: "{prefix}_rt_is_finite({c}) && {c} >= 0.0",
+    Relation.SLOPE: "{prefix}_rt_is_finite({c}) && {c} >= 0.0",
 }
 
 
@@ -229,6 +232,23 @@ def parameter_checks(rules: tuple[ParameterRule, ...], names: dict[sympy.Symbol,
         {"condition": _CONDITIONS[rule.relation].format(prefix=prefix, c=printer.expression(rule.expression)), "index": rule.index}
         for rule in rules
     ]
+
+
+_DERIVED_LINE = re.compile(rf"p->{DERIVED_MEMBER}\[(\d+)\] = (.*);\Z")
+
+
+def derived_checks(generated: ModelFunctions, prefix: str) -> list[str]:
+    """The statements of ``<prefix>_params_check`` that compute every derived coefficient as
+    ``<prefix>_params_update`` does (its shared temporaries, then each coefficient) and return the index of
+    the parameter it is charged to when it is not finite: an overflowing ``R_w/I_w`` or ``1/kk`` at ``kk = 0``."""
+    lines = []
+    for line in generated.params_update:
+        match = _DERIVED_LINE.match(line)
+        if match is None:
+            lines.append(line)  # a shared temporary
+        elif (charged := generated.derived_charged[int(match.group(1))]) >= 0:
+            lines.append(f"if (!{prefix}_rt_is_finite({match.group(2)})) {{ return {charged}; }}")
+    return lines if any(line.startswith("if ") for line in lines) else []
 
 
 def render_library(system: SymbolicSystem, options: CLibraryOptions) -> dict[str, str]:

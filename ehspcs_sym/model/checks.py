@@ -8,10 +8,12 @@ constants must be positive and finite, and fixed moduli non-zero.
 
 from __future__ import annotations
 
+import enum
 import keyword
 import math
 import re
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import sympy
 
@@ -80,6 +82,55 @@ def check_name(name: object, what: str) -> str | None:
     return None
 
 
+class Requirement(str, enum.Enum):
+    """What an element constant must be, besides a finite double (:func:`constant_rules`)."""
+
+    POSITIVE = "positive"   # a capacitance, inertance or resistance
+    NONZERO = "non-zero"    # a fixed TF or GY modulus
+    FINITE = "finite"       # any other value (a source's)
+
+
+@dataclass(frozen=True)
+class ConstantRule:
+    """One element constant and what it must be: the rule list of ``--set`` and of the generated ``params_check``."""
+
+    element: str
+    kind: ElementKind
+    expression: sympy.Expr
+    requirement: Requirement
+
+    @property
+    def what(self) -> str:
+        """``capacitance``, ``inertance``, ``resistance``, ``modulus`` or ``value``."""
+        return {ElementKind.C: "capacitance", ElementKind.I: "inertance", ElementKind.R: "resistance"}.get(
+            self.kind, "modulus" if self.kind.is_two_port else "value")
+
+
+def constant_rules(graph: BondGraph) -> tuple[ConstantRule, ...]:
+    """The element constants a parameter set must keep usable, in element order.
+
+    The linear value of a C, I or R (a law's, else the element's) is
+    positive, a fixed TF or GY modulus non-zero (modulated ones, MTF and
+    MGY, are checked with their laws), any other value (a source's) finite;
+    each is a finite double.  A resistance may be 0 where causality makes it
+    ``e = R*f`` (:func:`zero_resistance_problem`).  :func:`parameter_problems`
+    (``--set``, the reader, a fit) evaluates these rules; the generated
+    ``<prefix>_params_check`` prints them
+    (:mod:`ehspcs_sym.codegen.parameter_rules`), so the two refuse the same values.
+    """
+    rules = []
+    for element in graph.elements:
+        expression = element.law.linear_value if element.law is not None else element.value
+        if expression is None or element.kind in (ElementKind.MTF, ElementKind.MGY):
+            continue
+        if element.kind in (ElementKind.C, ElementKind.I, ElementKind.R):
+            requirement = Requirement.POSITIVE
+        else:
+            requirement = Requirement.NONZERO if element.kind.is_two_port else Requirement.FINITE
+        rules.append(ConstantRule(element.name, element.kind, sympy.sympify(expression), requirement))
+    return tuple(rules)
+
+
 def value_problems(graph: BondGraph) -> list[str]:
     """:func:`parameter_problems` for the parameter values in ``graph``."""
     return parameter_problems(graph, graph.parameter_values)
@@ -100,23 +151,20 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float]) 
         return problems
     values = {make_symbol(name): sympy.Float(value) for name, value in parameter_values.items()}
     numbers: dict[sympy.Expr, complex | None] = {}  # each distinct value evaluated once (a line: one C, I, R each)
-    for element in graph.elements:
-        expression = element.law.linear_value if element.law is not None else element.value
-        if expression is None or (element.kind in (ElementKind.MTF, ElementKind.MGY)):
-            continue
+    for rule in constant_rules(graph):
+        expression = rule.expression
         if expression not in numbers:
             numbers[expression] = double_value(expression.xreplace(values))
         number, fault = numbers[expression]
         if fault is not None:
-            problems.append(f"element {element.name!r}: value {expression}{fault}")
-        elif element.kind is ElementKind.R and number.real == 0 and number.imag == 0:
-            if (why := zero_resistance_problem(graph, element.name)) is not None:
-                problems.append(f"element {element.name!r}: {why}")
-        elif element.kind in (ElementKind.C, ElementKind.I, ElementKind.R) and number.real <= 0:
-            what = {"C": "capacitance", "I": "inertance", "R": "resistance"}[element.kind.value]
-            problems.append(f"element {element.name!r}: {what} must be positive, got {number.real:g}")
-        elif element.kind.is_two_port and number.real == 0:
-            problems.append(f"element {element.name!r}: modulus must be non-zero")
+            problems.append(f"element {rule.element!r}: value {expression}{fault}")
+        elif rule.kind is ElementKind.R and number.real == 0 and number.imag == 0:
+            if (why := zero_resistance_problem(graph, rule.element)) is not None:
+                problems.append(f"element {rule.element!r}: {why}")
+        elif rule.requirement is Requirement.POSITIVE and number.real <= 0:
+            problems.append(f"element {rule.element!r}: {rule.what} must be positive, got {number.real:g}")
+        elif rule.requirement is Requirement.NONZERO and number.real == 0:
+            problems.append(f"element {rule.element!r}: modulus must be non-zero")
     return problems
 
 

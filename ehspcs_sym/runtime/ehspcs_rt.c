@@ -9,6 +9,12 @@ int ehspcs_rt_is_finite(double value)
     return value >= -DBL_MAX && value <= DBL_MAX;
 }
 
+int ehspcs_rt_is_value(double value)
+{
+    /* a subnormal (0 < |value| < DBL_MIN) has lost precision, and 1/value overflows */
+    return value == 0.0 || (ehspcs_rt_is_finite(value) && (value >= DBL_MIN || value <= -DBL_MIN));
+}
+
 int ehspcs_rt_first_non_finite(const double *v, int n)
 {
     double total = 0.0;

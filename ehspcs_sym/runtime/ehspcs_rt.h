@@ -21,6 +21,8 @@ enum {
 
 /* 1 when value is neither NaN nor infinite. */
 int ehspcs_rt_is_finite(double value);
+/* 1 when value is 0 or a finite normal double (|value| >= DBL_MIN): a parameter value the tool accepts. */
+int ehspcs_rt_is_value(double value);
 /* Index of the first NaN or infinite entry of v[0..n-1], or -1 when all are finite. */
 int ehspcs_rt_first_non_finite(const double *v, int n);
 /* A one-line description of a status code (never NULL). */

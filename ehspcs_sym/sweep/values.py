@@ -29,7 +29,7 @@ import sympy
 
 from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
 from ehspcs_sym.lambdified import lambdified
-from ehspcs_sym.model.checks import override_parameters
+from ehspcs_sym.model.checks import Requirement, constant_rules, override_parameters
 
 SAFE_RANGE = (1e-300, 1e300)
 """Magnitudes the fast path accepts; outside it the exact check decides."""
@@ -120,16 +120,9 @@ def compile_value_check(graph: BondGraph) -> ValueCheck:
     """
     names = tuple(p.name for p in graph.parameters)
     symbols = [make_symbol(n) for n in names]
-    rules, constants = [], []
-    for element in graph.elements:
-        expression = element.law.linear_value if element.law is not None else element.value
-        if expression is None or element.kind in (ElementKind.MTF, ElementKind.MGY):
-            continue
-        if element.kind in (ElementKind.C, ElementKind.I, ElementKind.R):
-            rules.append(POSITIVE)
-        else:
-            rules.append(NONZERO if element.kind.is_two_port else FINITE)
-        constants.append(sympy.sympify(expression))
+    shared = constant_rules(graph)  # the rule list of --set and of the generated params_check
+    rules = [{Requirement.POSITIVE: POSITIVE, Requirement.NONZERO: NONZERO, Requirement.FINITE: FINITE}[r.requirement] for r in shared]
+    constants = [r.expression for r in shared]
     if not all(_is_monomial(c, set(symbols)) for c in constants):
         return ValueCheck(graph, names, (), None)
     body = lambdified(symbols, constants, "math")
