@@ -379,7 +379,8 @@ def test_odd_models_compile_strictly(name, graph, tmp_path):
 
 
 def test_binding_refuses_parameters_the_c_cannot_use_and_keeps_the_old_values():
-    """RLC: L and C divide (di/dt = (E - R i - q/C)/L...), so they must be positive; R multiplies, so any finite R runs."""
+    """RLC: L and C divide (di/dt = (E - R i - q/C)/L...), so they must be positive; R sets its effort (e = R i), so
+    it may be 0, and as --set it must not be negative (a resistor that generates power)."""
     from ehspcs_sym.errors import CodegenError
 
     compiled = build_library(system_of("rlc"))
@@ -389,8 +390,10 @@ def test_binding_refuses_parameters_the_c_cannot_use_and_keeps_the_old_values():
             compiled.set_parameters(**{name: value})
         assert name in str(refused.value)
         assert compiled.parameter_values == before
-    compiled.set_parameters(R=-1.0)  # not the runtime's business: passivity is a model check
-    assert compiled.parameter_values["R"] == -1.0
+    with pytest.raises(CodegenError, match="'R' = -1.0 .*resistance of R1"):  # was taken: --set refuses it
+        compiled.set_parameters(R=-1.0)
+    compiled.set_parameters(R=0.0)
+    assert compiled.parameter_values["R"] == 0.0
 
 
 def test_params_check_returns_the_first_unusable_parameter_in_struct_order():
