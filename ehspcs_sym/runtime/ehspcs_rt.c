@@ -9,6 +9,12 @@ int ehspcs_rt_is_finite(double value)
     return value >= -DBL_MAX && value <= DBL_MAX;
 }
 
+int ehspcs_rt_is_value(double value)
+{
+    /* a subnormal (0 < |value| < DBL_MIN) has lost precision, and 1/value overflows */
+    return value == 0.0 || (ehspcs_rt_is_finite(value) && (value >= DBL_MIN || value <= -DBL_MIN));
+}
+
 int ehspcs_rt_first_non_finite(const double *v, int n)
 {
     double total = 0.0;
@@ -37,7 +43,7 @@ const char *ehspcs_rt_status_text(int status)
     case ehspcs_rt_SINGULAR:
         return "the Newton matrix is singular";
     case ehspcs_rt_NOT_FINITE:
-        return "a state, input or result is not finite";
+        return "a state, input, the Jacobian or a result is not finite";
     case ehspcs_rt_BAD_STEP:
         return "the step size is not a positive finite number";
     default:
