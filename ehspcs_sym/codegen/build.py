@@ -275,6 +275,8 @@ class CompiledModel:
         self._step = self._call("step", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_int)
         self._step_sample = self._call("step_sample", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_long)
         self._advance = self._call("advance", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_long)
+        self._advance_energy = self._call("advance_energy", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES, _DOUBLES],
+                                          ctypes.c_long)
         self._rows = {name: self._call(f"{name}_rows", [ctypes.c_long, _DOUBLES, _DOUBLES, params, _DOUBLES], None)
                       for name in ("bond_effort", "bond_flow", "dissipation", "balance_powers")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
@@ -457,6 +459,19 @@ class CompiledModel:
         loop's samples are (``<prefix>_advance``: ``m`` doubled until two counts agree within 1e-9 of the states,
         or the embedded estimate of each of 1 or 2 steps is within it; at most 4096)."""
         state, steps = self._stepped(self._advance, x, u, h)
+        if steps <= 0:
+            raise CodegenError(f"step failed with status {steps} ({STEP_STATUS.get(steps, 'unknown status')}) "
+                               f"also in {h / 4096:g} s steps")
+        return state, int(steps)
+
+    def advance_energy(self, x, u, h: float, energy: np.ndarray) -> tuple[np.ndarray, int]:
+        """:meth:`advance`, and ``energy`` (a writeable contiguous float64 vector of :attr:`npowers`) receives the
+        integral over the sample of every power of the energy balance
+        (:func:`~ehspcs_sym.power_balance.balance_powers` order) by the Radau quadrature of the ``m`` steps kept,
+        on their own stages (``<prefix>_advance_energy``, as the closed loop integrates them)."""
+        if not _writeable_doubles(energy, (self.npowers,)):
+            raise CodegenError(f"expected the energy as a writeable contiguous float64 vector of length {self.npowers}")
+        state, steps = self._stepped(lambda w, p, xs, us: self._advance_energy(w, p, xs, us, energy.ctypes.data), x, u, h)
         if steps <= 0:
             raise CodegenError(f"step failed with status {steps} ({STEP_STATUS.get(steps, 'unknown status')}) "
                                f"also in {h / 4096:g} s steps")

@@ -7,8 +7,11 @@ model's reproduction study (``report/report.py``) can append these
 sections to its own.  Energy stages (a model's ``[stages]``) are integrated
 over the open-loop unit step of the analysed input (the same run as the step
 plot, exact zero-order hold for a linear model): exactly on the hold where a
-stage's power is a quadratic form of the states and inputs, else by the
-trapezoidal rule on the samples.
+stage's power is a quadratic form of the states and inputs; on a nonlinear
+model's error-controlled Radau plant by the quadrature of the steps it kept, on
+their own stages, in the same run (``OpenLoopTrajectory.interval_energies``);
+else (a power that is not a quadratic form on the hold, a large model's one
+Radau step a sample) by the trapezoidal rule on the samples.
 """
 
 from __future__ import annotations
@@ -50,11 +53,17 @@ def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float)
                              OpenLoopOptions(t_end, h))
     values = {make_symbol(n): v for n, v in point.parameters.items()}
     arguments = [*system.state_symbols, *system.input_symbols]
-    exact = _exact_stage_energies(point, run, h) if run.integrator == "zoh" else [None] * len(system.stage_powers)
+    logged = _logged_stage_energies(system, run)
+    if logged is not None:
+        integrated, default = logged, "radau"
+    elif run.integrator == "zoh":
+        integrated, default = _exact_stage_energies(point, run, h), "exact"
+    else:
+        integrated, default = [None] * len(system.stage_powers), "trapezoid"
     energies, methods = [], set()
-    for name, power, energy in zip(system.stage_names, system.stage_powers, exact):
-        method = "exact"
-        if energy is None:  # not a quadratic form, or a Radau run: the samples' trapezoid
+    for name, power, energy in zip(system.stage_names, system.stage_powers, integrated):
+        method = default
+        if energy is None:  # not a quadratic form on the hold, or one Radau step a sample: the samples' trapezoid
             evaluate = lambdified(arguments, power.xreplace(values), "numpy")
             series = np.broadcast_to(evaluate(*run.states.T, *run.inputs.T), run.t.shape)
             energy, method = float(np.trapezoid(series, run.t)), "trapezoid"
@@ -62,6 +71,8 @@ def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float)
         energies.append((name, power, energy))
     how = {"exact": "integrated exactly on the zero-order hold (Van Loan's block exponential over each of the "
                     f"{samples} samples)",
+           "radau": f"by the quadrature of the error-controlled Radau IIA steps kept in each of the {samples} samples, "
+                    "on their own stages",
            "trapezoid": f"trapezoidal rule on {samples} samples"}
     lines = [f"Stage powers over the open-loop unit step of `{response.input}` ({t_end:.4g} s, "
              f"{run.integrator} plant; {'; '.join(how[m] for m in sorted(methods)) or 'no stages'}):", "",
@@ -71,6 +82,16 @@ def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float)
         share = f"{100 * energy / first:.3g} %" if first else "-"
         lines.append(f"| {name} | ${sympy.latex(power)}$ | {energy:.6g} | {share} |")
     return "\n".join(lines) + "\n", {"step_response.csv": run.csv()}
+
+
+def _logged_stage_energies(system, run) -> list[float] | None:
+    """Each stage's energy as the Radau plant integrated it in the run (None without that log): the stages are the
+    last columns of the balance powers (:func:`~ehspcs_sym.power_balance.balance_powers`).  The samples' trapezoid
+    missed 0.17 % of the rig's 18.49 J electric input at 4000 samples."""
+    if run.interval_energies is None:
+        return None
+    first = 2 + len(system.resistors)
+    return [float(e) for e in run.interval_energies[:, first:first + len(system.stage_powers)].sum(axis=0)]
 
 
 def _exact_stage_energies(point: Linearisation, run, h: float) -> list[float | None]:

@@ -16,7 +16,13 @@ as the closed loop's samples are (``<prefix>_advance``: each sample in
 states, up to 4096), and a larger one by one Radau IIA step per sample (a
 sample whose Newton iteration fails is taken again in halves, down to
 ``h/1024``), whose Newton matrix is banded (reverse Cuthill-McKee order), so
-no dense ``NX x NX`` matrix is formed: there ``h`` sets the accuracy.  Parameter values are run-time
+no dense ``NX x NX`` matrix is formed: there ``h`` sets the accuracy.  On the
+error-controlled Radau path the same C call integrates, sample by sample, every
+power of the energy balance (:func:`~ehspcs_sym.power_balance.balance_powers`:
+supplied, absorbed, every R, every stage) by the quadrature of the steps it kept
+on their own stages (``<prefix>_advance_energy``, as the closed loop does;
+:mod:`~ehspcs_sym.analysis.energy_states`): ``interval_energies``, which sees what
+happens inside a sample and the samples' trapezoid misses.  Parameter values are run-time
 data: the matrices are evaluated, and the library's parameters set, at the
 values given.  A run whose samples would exceed the memory budget
 (:func:`~ehspcs_sym.simulate.budget.check_run_memory`: the time, states,
@@ -73,6 +79,10 @@ class OpenLoopTrajectory:
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]
     output_names: tuple[str, ...]
+    interval_energies: np.ndarray | None = None
+    """``(samples - 1, NPOWERS)``: row ``k`` the integral over ``[t_k, t_k+1)`` of every power of the energy
+    balance (:func:`~ehspcs_sym.power_balance.balance_powers` order) by the Radau quadrature of the steps kept;
+    None on the exact hold and on the one-step-a-sample path of a large model."""
 
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
@@ -137,14 +147,19 @@ def simulate_open_loop(
     t = np.arange(options.samples) * options.h
     warn_aliased(signals, options.h)
     u = input_samples(system, signals, t)
+    energies = None
     if integrator == "zoh":
         constants = constant_terms(system).at(system, {**system.graph.parameter_values, **parameters})
         states, outputs = _run_zoh(space.numeric(dict(parameters)), constants, u, options.h)
     else:
-        states, outputs = _run_radau(system, parameters, u, t, options.h)
+        if small:  # the energy log of the error-controlled step: one row of every balance power per interval
+            check_run_memory(options.t_end, options.h, columns + 2 + len(system.resistors) + len(system.stage_powers),
+                             "simulate",
+                             columns if options.csv else 0)
+        states, outputs, energies = _run_radau(system, parameters, u, t, options.h)
     _finite_outputs(system, states, outputs, t)
     return OpenLoopTrajectory(integrator, t, states, u, outputs, tuple(s.name for s in system.states),
-                              system.inputs, system.output_names)
+                              system.inputs, system.output_names, energies)
 
 
 def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -184,6 +199,7 @@ def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tu
 
 
 def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray, h: float):
+    """States, outputs and (error-controlled path only, else None) the interval energies of the Radau run."""
     from ehspcs_sym.codegen.build import build_library
     from ehspcs_sym.errors import CodegenError
 
@@ -191,10 +207,12 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     library.set_parameters(**dict(parameters))
     states = np.zeros((len(u), len(system.states)))
     # error-controlled where the model is small (as the closed loop's samples are), one step a sample above
-    step, finest = (library.advance, 4096) if len(system.states) <= DENSE_LIMIT else (library.sample, 1024)
+    small = len(system.states) <= DENSE_LIMIT
+    energies = np.zeros((max(len(u) - 1, 0), library.npowers)) if small else None
+    step, finest = (library.advance_energy, 4096) if small else (library.sample, 1024)
     for k in range(1, len(u)):
         try:
-            states[k] = step(states[k - 1], u[k - 1], h)[0]
+            states[k] = (step(states[k - 1], u[k - 1], h, energies[k - 1]) if small else step(states[k - 1], u[k - 1], h))[0]
         except CodegenError:
             raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge, "
                               f"also in steps of {h / finest:g} s)") from None
@@ -203,7 +221,7 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     outputs = np.zeros((len(u), len(system.outputs)))  # filled row by row: no array object kept per sample
     for k in range(len(u)):
         outputs[k] = library.outputs(states[k], u[k])
-    return states, outputs
+    return states, outputs, energies
 
 
 def _finite_outputs(system: SymbolicSystem, states: np.ndarray, outputs: np.ndarray, t: np.ndarray) -> None:
