@@ -107,6 +107,16 @@ class CPrinter(C99CodePrinter):
                 return self._print(folded)
         return super()._print_Mul(product, **kwargs)
 
+    def _print_Pow(self, power: sympy.Pow, **kwargs) -> str:
+        # b**(n/2), |n| >= 3 (a smooth law's derivatives: the check valve's S**-3 and S**-5): pow(b, k)*sqrt(b),
+        # a square root and a product, not a pow of a fractional exponent (several times the cost)
+        exponent = power.exp
+        if exponent.is_Rational and exponent.q == 2 and abs(exponent.p) >= 3:
+            base, whole = self._print(power.base), (abs(int(exponent.p)) - 1) // 2
+            text = f"({base})*sqrt({base})" if whole == 1 else f"pow({base}, {whole})*sqrt({base})"
+            return f"({text})" if exponent > 0 else f"(1.0/({text}))"
+        return super()._print_Pow(power, **kwargs)
+
     def _print_Float(self, number: sympy.Float) -> str:
         if not math.isfinite(float(number)):
             raise CodegenError(f"the number {number} is beyond the range of a double; rescale the model's units")
