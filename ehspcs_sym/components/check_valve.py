@@ -1,21 +1,25 @@
 """Check valve: make-up and anti-cavitation flow from a charge-pressure source.
 
-    Q = G_leak dp + K_open (ramp(dp - p_crack) - ramp(-p_crack)),
-    ramp(z) = (z + sqrt(z^2 + w^2)) / 2
+    Q = G_leak dp + K_open (tight_ramp(dp - p_crack) - tight_ramp(-p_crack)),
+    tight_ramp(z) = (z + S)/2 - w^2/(4 S) - w^4/(16 S^3),   S = sqrt(z^2 + w^2)
 
 with ``dp = p_a - p_b`` from the charge side ``a`` to the protected node ``b``.
-It is the relief valve's law with a small cracking pressure and a large flow
-gain: when a chamber falls below the charge pressure by more than
-``p_crack``, oil flows in and holds it there.  Increasing with ``Q(0) = 0``:
-passive.  Closed it is not shut: backwards it passes ``G_leak dp`` and, from
-the smooth ramp's tail, a nearly constant ``-K_open ramp(-p_crack)``, about
-``-K_open w^2 / (4 p_crack)`` for ``w << p_crack`` (the rig's checks: 3.0e-6
-m^3/s, 0.18 L/min, out of each chamber into the charge line at rest, 1.3 W
-dissipated at 0.96 MPa; an analytic law cannot be both 0 at ``dp = 0`` and
-exactly 0 for every ``dp < 0``).  A narrower band shrinks it as ``w^2``.
+When a chamber falls below the charge pressure by more than ``p_crack``, oil
+flows in and holds it there.  Increasing with ``Q(0) = 0``: passive.  Closed,
+it passes ``G_leak dp`` and a constant ``-K_open tight_ramp(-p_crack)``, the
+flow of the rounded seat at ``dp = 0`` (about ``-K_open w^6/(32 p_crack^5)``
+for ``w << p_crack``; the rig's checks: 4.1e-8 m^3/s, against the leakage's
+9.6e-9 m^3/s at their 0.96 MPa at rest and 3.2e-7 m^3/s at 31.5 MPa).  The
+relief valve's rounding, ``ramp(z) = (z + S)/2``, left ``K_open w^2/(4 p_crack)``
+there, 3.0e-6 m^3/s on the rig: with the other check a bypass across the
+piston of three times the cylinder's own leakage.  No analytic law can pass
+exactly ``G_leak dp`` backwards: the valve's own flow ``Q - G_leak dp``,
+increasing, 0 at ``dp = 0`` and 0 as ``dp -> -inf``, would be 0 on the whole
+reverse half-line, which only the zero function is; the tail is made small
+instead (``tight_ramp``'s slope is the quintic smoothstep of ``z/S``).
 Conductance causality only (pressure in, flow out).  Open, it adds the
-eigenvalue ``-K_open/C`` of the node's capacitance ``C`` (and
-``-K_open w^2/(4 p_crack^2 C)`` closed).
+eigenvalue ``-K_open/C`` of the node's capacitance ``C`` (and about
+``-5 K_open w^6/(32 p_crack^6 C)`` closed).
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from ehspcs_sym.components.base import ComponentParameter, ComponentType, Port, 
 def equations() -> dict[str, sympy.Eq]:
     """The check law in the port variables."""
     Q, dp, p_crack, band, K, G = laplace_symbols("Q dp p_crack band K_open G_leak")
-    return {"check": sympy.Eq(Q, smooth.opening_flow(dp, p_crack, band, K, G))}
+    return {"check": sympy.Eq(Q, smooth.seated_flow(dp, p_crack, band, K, G))}
 
 
 CHECK_VALVE = ComponentType(
@@ -46,7 +50,7 @@ CHECK_VALVE = ComponentType(
         "flow": {"kind": "1", "doc": "make-up flow"},
         "valve": {
             "kind": "R",
-            "flow": smooth.opening_flow_text("e(valve)", "p_crack", "band", "K_open", "G_leak"),
+            "flow": smooth.seated_flow_text("e(valve)", "p_crack", "band", "K_open", "G_leak"),
             "doc": "check law Q(dp)",
         },
     },

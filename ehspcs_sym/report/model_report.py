@@ -87,7 +87,7 @@ def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float)
 def _logged_stage_energies(system, run) -> list[float] | None:
     """Each stage's energy as the Radau plant integrated it in the run (None without that log): the stages are the
     last columns of the balance powers (:func:`~ehspcs_sym.power_balance.balance_powers`).  The samples' trapezoid
-    missed 0.17 % of the rig's 18.49 J electric input at 4000 samples."""
+    missed 0.18 % of the rig's 18.62 J electric input at 4000 samples."""
     if run.interval_energies is None:
         return None
     first = 2 + len(system.resistors)
