@@ -118,8 +118,10 @@ class SteadyEquations:
     """
 
     def __init__(self, system: SymbolicSystem, substituted: bool = False):
-        if "U" not in system.inputs or "F" not in system.inputs or "v" not in system.output_names:
-            raise CapabilityError(f"{system.graph.source}: capability needs inputs U and F and an output v")
+        missing = [n for n in ("U",) if n not in system.inputs] + [n for n in ("v",) if n not in system.output_names]
+        if missing:  # the load input F is optional: the rest state sets it to 0, a model without it has none
+            raise CapabilityError(f"{system.graph.source}: a steady state needs an input U (voltage) and an output v "
+                                  f"(velocity); missing: {', '.join(missing)}")
         outputs = dict(zip(system.output_names, system.outputs))
         speed = outputs["v"]
         self.positions = [k for k, f in enumerate(system.rhs)
@@ -128,7 +130,7 @@ class SteadyEquations:
         current = outputs.get("i", _source_flow(system, "U"))
         variables = [*system.state_symbols, *system.input_symbols]
         quantities = [*(system.rhs[k] for k in self.free), speed, current, outputs.get("omega", sympy.Integer(0)),
-                      outputs.get("F_rod", make_symbol("F"))]
+                      outputs.get("F_rod", make_symbol("F") if "F" in system.inputs else sympy.Integer(0))]
         matrix = sympy.Matrix(quantities)
         if substituted:
             matrix = matrix.xreplace({make_symbol(k): v for k, v in system.graph.parameter_values.items()})
@@ -264,7 +266,8 @@ class _Steady:
         q = self.value(z)
         k = len(self.free)
         return SteadyPoint(
-            load_N=float(z[self.n + self.system.inputs.index("F")]), rod_force_N=float(q[k + 3]),
+            load_N=float(z[self.n + self.system.inputs.index("F")]) if "F" in self.system.inputs else 0.0,
+            rod_force_N=float(q[k + 3]),
             speed_m_s=0.0 if held else float(q[k]),
             voltage_V=float(z[self.n + self.system.inputs.index("U")]), current_A=float(q[k + 1]),
             omega_rad_s=float(q[k + 2]) if self.has_omega else None, binding=binding,
@@ -309,6 +312,10 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
     """
     if not (np.isfinite(u_max) and u_max > 0):
         raise EhspcsError(f"--u-max {u_max}: must be a positive voltage")
+    missing = [n for n in ("U", "F") if n not in system.inputs] + [n for n in ("v",) if n not in system.output_names]
+    if missing:  # a hold solves for the load it holds: without a load input F there is none to find
+        raise CapabilityError(f"{system.graph.source}: capability needs inputs U (voltage) and F (the load it holds) "
+                              f"and an output v (velocity); missing: {', '.join(missing)}")
     require_limit_outputs(system)  # a declared limit without its output would be dropped: optimistic numbers
     steady = _Steady(system, equations)
     values = system.graph.parameter_values
@@ -454,18 +461,20 @@ def rest_state(system: SymbolicSystem, position: float = 0.0, equations: SteadyE
     ``x`` and the pole piece's ``x_pole``) are put at ``position``; the other
     states and the voltage ``U`` solve ``f(x, u) = 0`` with ``v = 0`` (the
     charged chambers and the spinning pump that hold a preloaded rod against
-    the pump's leakage).  Returns every state and input by name; ``equations``
-    as :func:`capability` (without them the values are substituted).
+    the pump's leakage).  A model without a load input ``F`` needs none: its
+    load is 0.  Returns every state and input by name; ``equations`` as
+    :func:`capability` (without them the values are substituted).
 
     Raises
     ------
     CapabilityError
-        When the model lacks U, F or v or has no such steady state.
+        When the model lacks U or v or has no such steady state.
     """
     steady = _Steady(system, equations)
     start = np.zeros(steady.n + steady.m)
     start[steady.positions] = position
-    z = steady.solve({steady.n + system.inputs.index("F"): 0.0}, {len(steady.free): 0.0}, start)
+    unloaded = {steady.n + system.inputs.index("F"): 0.0} if "F" in system.inputs else {}
+    z = steady.solve(unloaded, {len(steady.free): 0.0}, start)
     return _by_name(system, z)
 
 
@@ -488,7 +497,7 @@ def steady_motion(system: SymbolicSystem, load: float, speed: float, equations: 
     Raises
     ------
     CapabilityError
-        When the model lacks U, F or v, has no such steady state, or a position pushes back with a constant
+        When the model lacks U or v (or F, for a load), has no such steady state, or a position pushes back with a constant
         stiffness (a spring to ground: no constant speed is steady).
     """
     steady = _Steady(system, equations)
@@ -497,5 +506,8 @@ def steady_motion(system: SymbolicSystem, load: float, speed: float, equations: 
     if steady.travel.rows:  # a nonlinear law of a position: the force changes as the piston moves
         raise CapabilityError(f"{system.graph.source}: no steady motion at {speed:g} m/s decided here: "
                               f"{steady.travel.named()} changes the force as the piston moves")
-    z = steady.solve({steady.n + system.inputs.index("F"): load}, {len(steady.free): speed}, np.zeros(steady.n + steady.m))
+    if "F" not in system.inputs and load != 0:
+        raise CapabilityError(f"{system.graph.source}: no steady motion against {load:g} N: the model has no load input F")
+    loaded = {steady.n + system.inputs.index("F"): load} if "F" in system.inputs else {}
+    z = steady.solve(loaded, {len(steady.free): speed}, np.zeros(steady.n + steady.m))
     return _by_name(system, z)

@@ -88,7 +88,14 @@ class LoopSettings:
 
 def rest_point(system: SymbolicSystem, values: Mapping[str, float], settings: LoopSettings) -> dict[str, float] | None:
     """The rest state (states and ``U``) ``simulate`` starts a linear affine model from at ``values``; None where it
-    starts from the zero state (no constant rate, or no rest state the model's inputs and outputs define)."""
+    starts from the zero state (no constant rate: the zero state is at rest).
+
+    Raises
+    ------
+    AnalysisError
+        Where the model has no rest state at these values (``simulate`` refuses that run too: it never starts
+        from the zero state instead).
+    """
     from ehspcs_sym.analysis.capability import CapabilityError, SteadyEquations, rest_state
     from ehspcs_sym.simulate.affine import constant_terms
 
@@ -98,8 +105,9 @@ def rest_point(system: SymbolicSystem, values: Mapping[str, float], settings: Lo
     try:
         equations = settings.steady or SteadyEquations(system)  # value-free, as simulate's for a linear plant
         return rest_state(replace(system, graph=system.graph.with_parameter_values(values)), settings.scenario.x_start, equations)
-    except CapabilityError:
-        return None
+    except CapabilityError as exc:
+        raise AnalysisError(f"{exc.problems[0]}; the run starts held still at its rest state (v = 0 at x = "
+                            f"{settings.scenario.x_start:g} m, no external load), and none was found there") from None
 
 
 def design_at(system: SymbolicSystem, space: StateSpace, values: Mapping[str, float], settings: LoopSettings):
@@ -120,7 +128,10 @@ def start_state(system: SymbolicSystem, values: Mapping[str, float], wrt: Sequen
     :data:`DESIGN_STEP` and half of it, Richardson-extrapolated, as :func:`design_derivatives`); None for a run
     from the zero state."""
     def state(at: Mapping[str, float]) -> np.ndarray:
-        point = rest_point(system, at, settings)
+        try:
+            point = rest_point(system, at, settings)
+        except AnalysisError:
+            point = None
         if point is None:
             raise NoDerivative("the rest state the run starts from is not found near these values")
         return np.array([point[s.name] for s in system.states])

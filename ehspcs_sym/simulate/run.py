@@ -148,7 +148,7 @@ class Plant:
         Raises
         ------
         CapabilityError
-            When the model lacks U, F or v.
+            When the model lacks U or v.
         """
         key = ("steady",) if self.space.linear else ("steady", _values_key(system))
         if key not in self.memo:
@@ -349,16 +349,24 @@ def _check_rest_voltage(u_rest: float, u_max: float, position: float) -> None:
 
 def _held_start(system: SymbolicSystem, scenario: Scenario, plant: Plant) -> dict[str, float] | None:
     """The rest state a run starts from: a nonlinear model's, or an affine one's (a constant source: a weight
-    is held from the start), whose zero state is not at rest; None for a linear model (the zero state), or an
-    affine one without the rest state's inputs and outputs (it starts from the zero state)."""
-    if not plant.space.linear:
-        return plant.rest_state(system, scenario.x_start)
-    if not plant.constant_terms(system).rates:
+    is held from the start), whose zero state is not at rest; None for a linear model without constant rates,
+    whose zero state is its rest.  A model without a load input ``F`` has its rest with no load all the same.
+
+    Raises
+    ------
+    SimulationError
+        Where the model has no rest state at the command: a run never starts silently from another state
+        (from the zero state a weight falls before the controller acts).
+    """
+    if plant.space.linear and not plant.constant_terms(system).rates:
         return None
     try:
         return plant.rest_state(system, scenario.x_start)
-    except CapabilityError:
-        return None
+    except CapabilityError as exc:
+        kind = "nonlinear" if not plant.space.linear else "affine (a constant source)"
+        raise SimulationError(
+            f"{exc.problems[0]}; a closed-loop run of a {kind} model starts held still at its rest state "
+            f"(v = 0 at x = {scenario.x_start:g} m, no external load), and none was found there") from None
 
 
 def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, space: StateSpace,
