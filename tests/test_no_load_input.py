@@ -168,3 +168,35 @@ def test_a_nonlinear_model_without_a_load_input_runs_its_closed_loop_from_rest()
     x = trajectory.states[last, names.index("x")]
     assert abs(x) > 1e-4 and y[2] == pytest.approx(x, rel=1e-9)  # 1.2e-13 measured
 
+
+def test_capability_and_the_closed_loop_name_what_they_miss():
+    """Without F: capability (a hold solves for the load) names F; without U the closed-loop commands name U, x, v
+    for the closed loop, not a requirement of capability."""
+    from ehspcs_sym.analysis.capability import CapabilityError, capability
+    from ehspcs_sym.simulate.controllers import PlantError
+
+    with pytest.raises(CapabilityError, match="missing: F$"):
+        capability(compile_text(PRELOADED_SOLENOID))
+    driven = compile_text(PRELOADED_SOLENOID.replace('input = "U"', 'input = "Q"').replace('U = { unit = "V" }', 'Q = { unit = "V" }'))
+    with pytest.raises(PlantError, match=r"the closed loop \(simulate, energy, draw --scenario, sweep\) needs an input U.*missing: U$"):
+        simulate(driven, scenario("step").with_options(t_end=0.01), SimulateOptions())
+
+
+@pytest.mark.parametrize("command", [["simulate"], ["energy"], ["draw", "--scenario", "step"], ["sweep", "--grid", "Rc=5,6"]])
+def test_every_closed_loop_command_names_the_missing_voltage_input(command, tmp_path, capsys, monkeypatch):
+    """A nonlinear model without U: each closed-loop command refuses in one line naming U (it named capability's
+    inputs U and F before), and sweep before it starts its cluster."""
+    import ehspcs_sym.sweep.engine as engine
+    from ehspcs_sym.cli import main
+
+    def started(*args, **kwargs):
+        raise AssertionError("the sweep started its cluster before refusing")
+
+    monkeypatch.setattr(engine, "dask_client", started)
+    model = tmp_path / "solenoid_q.toml"
+    model.write_text(PRELOADED_SOLENOID.replace('input = "U"', 'input = "Q"').replace('U = { unit = "V" }', 'Q = { unit = "V" }'))
+    out = ["--out", str(tmp_path / ("sw.csv" if command[0] == "sweep" else "d.svg"))] if command[0] in ("sweep", "draw") else []
+    assert main([command[0], str(model), *command[1:], *out]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and "capability" not in err
+    assert "the closed loop (simulate, energy, draw --scenario, sweep) needs an input U" in err and err.endswith("missing: U\n")

@@ -106,7 +106,8 @@ def plant_indices(system: SymbolicSystem) -> tuple[int, int, int, int]:
     missing = [n for n in ("U",) if n not in system.inputs] + [n for n in ("x", "v") if n not in system.output_names]
     if missing:
         raise PlantError(
-            f"{system.graph.source}: simulate needs an input U (voltage) and outputs x and v (position, velocity); "
+            f"{system.graph.source}: the closed loop (simulate, energy, draw --scenario, sweep) needs an input U "
+            "(voltage) and outputs x and v (position, velocity); "
             f"missing: {', '.join(missing)}"
         )
     load = system.inputs.index("F") if "F" in system.inputs else -1

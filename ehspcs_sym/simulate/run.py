@@ -25,7 +25,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
 from ehspcs_sym.simulate.affine import ConstantTerms, ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
-from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller
+from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, plant_indices
 from ehspcs_sym.simulate.health import LoopHealth, health_warnings, loop_health
 from ehspcs_sym.simulate.events import force_text, machine_events
 from ehspcs_sym.simulate.integrators import affine_hold, zero_order_hold
@@ -268,6 +268,7 @@ def simulate(
 
 
 def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptions, plant: Plant | None) -> Trajectory:
+    plant_indices(system)  # what the closed loop needs, named before the rest state asks for it
     plant = plant or prepare_plant(system)
     space = plant.space
     numeric, start = plant.numeric(system), np.zeros(len(system.states))
