@@ -109,9 +109,13 @@ def test_the_cli_warns_when_it_gives_no_free_speed(capsys):
 
 def test_a_load_bond_into_the_junction_holds_either_way():
     """SF -> jx: a positive F pushes the piston forward, so +380 V holds F = -119184 N and -380 V holds
-    F = +119577 N (the weight helps); max_hold_force_N is the size, -119184 was printed."""
+    F = +119577 N (the weight helps); max_hold_force_N is the size of the rod force, the screw's 119381 N either way
+    (the load and the weight on the rod), signed as the load in rod_force_N; the load was reported, 196 N off."""
     result = capability(compile_model(AIDS))
-    assert result.max_hold_force_N == pytest.approx(_screw_force(380) - M * G, rel=1e-9)
+    assert result.max_hold_force_N == pytest.approx(_screw_force(380), rel=1e-9)
+    assert result.max_hold_force_reverse_N == pytest.approx(_screw_force(380), rel=1e-9)
+    assert result.hold.rod_force_N == pytest.approx(-_screw_force(380), rel=1e-9)
+    assert result.reverse_hold.rod_force_N == pytest.approx(_screw_force(380), rel=1e-9)
     assert result.hold.load_N == pytest.approx(-(_screw_force(380) - M * G), rel=1e-9)
     assert result.reverse_hold.load_N == pytest.approx(_screw_force(380) + M * G, rel=1e-9)
     assert result.load_limit(1000.0) is None and result.load_limit(-1000.0) is None

@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import sympy
 
+from ehspcs_sym.analysis.rod_force import rod_force
 from ehspcs_sym.analysis.sympy_rules import sympy_diff, sympy_jacobian
 from ehspcs_sym.analysis.travel import far_offsets, law_limit, travel_terms
 from ehspcs_sym.drive_limits import require_limit_outputs
@@ -130,7 +131,7 @@ class SteadyEquations:
         current = outputs.get("i", _source_flow(system, "U"))
         variables = [*system.state_symbols, *system.input_symbols]
         quantities = [*(system.rhs[k] for k in self.free), speed, current, outputs.get("omega", sympy.Integer(0)),
-                      outputs.get("F_rod", make_symbol("F") if "F" in system.inputs else sympy.Integer(0))]
+                      rod_force(system)]
         matrix = sympy.Matrix(quantities)
         if substituted:
             matrix = matrix.xreplace({make_symbol(k): v for k, v in system.graph.parameter_values.items()})
@@ -440,9 +441,9 @@ def capability_text(result: Capability) -> str:
     h, r = result.hold, result.reverse_hold
     lines = [
         f"{result.model}: {limits}",
-        f"max_hold_force_N {result.max_hold_force_N:.6g} ({h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
+        f"max_hold_force_N {result.max_hold_force_N:.6g} N (the rod force; {h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
         + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + f"; load F = {h.load_N:.6g} N)",
-        *([f"the other way: {result.max_hold_force_reverse_N:.6g} ({r.binding} limit binds: {r.voltage_V:.4g} V; "
+        *([f"the other way: {result.max_hold_force_reverse_N:.6g} N ({r.binding} limit binds: {r.voltage_V:.4g} V; "
            f"load F = {r.load_N:.6g} N)"] if r is not None else []),
         f"held still with the positions at {result.hold_position_m:g}",
         *([f"steady motion: {result.steady_motion}"] if result.steady_motion else []),

@@ -2,8 +2,9 @@
 
 The signals of Fig. 8 come from the generated bond efforts and flows of the
 built-in models' components (found by element name), with the force the rod
-delivers (the output ``F_rod`` where the model has one, else the effort on
-the bond into the load source, never ``A p_1``), the piston position with its
+delivers (the output ``F_rod`` where the model has one, else the load and the
+other forces on its junction, :mod:`~ehspcs_sym.analysis.rod_force`, never
+``A p_1``), the piston position with its
 command and the position error; for any other model the figure shows its
 inputs and outputs.
 
@@ -71,12 +72,13 @@ def fig8_signals(system: SymbolicSystem, trajectory: Trajectory, compiled=None) 
 
 
 def _rod_force(system: SymbolicSystem, trajectory: Trajectory, efforts: np.ndarray) -> np.ndarray:
-    """The force the rod delivers: the output ``F_rod``, else the effort on the bond into the source of input ``F``."""
+    """The force the rod delivers: the output ``F_rod``, else the load and the other forces on its junction
+    (:mod:`~ehspcs_sym.analysis.rod_force`: a weight on the rod, a spring), as capability's ``rod_force_N``."""
+    from ehspcs_sym.analysis.rod_force import rod_force_samples
+
     if "F_rod" in trajectory.output_names:
         return trajectory.output("F_rod")
-    load = next(e.name for e in system.graph.elements if e.input == "F")
-    (bond,) = system.graph.bonds_of[load]
-    return efforts[:, bond.index]
+    return rod_force_samples(system.graph, efforts)
 
 
 ENVELOPE_BUCKETS = 1000

@@ -1,0 +1,95 @@
+"""The force the rod delivers to what it drives: capability's ``rod_force_N`` and ``max_hold_force_N``.
+
+The load's source (input ``F``) is bonded to a 1-junction, the rod, which the
+drive (the source of the input ``U``) reaches through one or more bonds.  The
+rod delivers the load and every other force on that junction that is not the
+drive's and not a mass's (a weight, a spring or its preload, a damper), signed
+as the load:
+
+    F_rod = F + s_F sum_o s_o e_o
+
+over those other bonds ``o`` (``s`` +1 for a bond into the junction): with
+nothing but the load it is ``F``; under a weight ``Fg`` it is ``F + Fg``.  Held
+still (a capability hold), a mass or damper takes nothing, and this is the
+force the drive holds.  A model's output ``F_rod`` is taken as it is (the rig's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy
+
+from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
+
+
+@dataclass(frozen=True)
+class RodBonds:
+    """The load's bond and the other forces' bonds on its 1-junction, each as ``(bond index, s)``."""
+
+    load: tuple[int, int]
+    others: tuple[tuple[int, int], ...]
+
+
+def rod_bonds(graph: BondGraph) -> RodBonds | None:
+    """The bonds of :func:`rod_force`; None where the load's source is not on a 1-junction the drive reaches (the
+    rod force is then the load itself)."""
+    source = next((e.name for e in graph.elements if e.input == "F"), None)
+    drive = next((e.name for e in graph.elements if e.input == "U"), None)
+    if source is None or drive is None:
+        return None
+    (bond,) = graph.bonds_of[source]
+    junction = bond.other_end(source)
+    if graph.element[junction].kind is not ElementKind.ONE:
+        return None
+    others, driven = [], False
+    for b in graph.bonds_of[junction]:
+        far = b.other_end(junction)
+        if b is bond or graph.element[far].kind is ElementKind.I:
+            continue
+        if _reaches(graph, far, drive, junction):
+            driven = True
+        else:
+            others.append((b.index, b.sign_at(junction)))
+    return RodBonds((bond.index, bond.sign_at(junction)), tuple(others)) if driven else None
+
+
+def rod_force(system: SymbolicSystem) -> sympy.Expr:
+    """``F_rod`` in the states and inputs: the output ``F_rod``, else :func:`rod_bonds`' forces, else ``F``
+    (0 without a load input)."""
+    outputs = dict(zip(system.output_names, system.outputs))
+    if "F_rod" in outputs:
+        return outputs["F_rod"]
+    if "F" not in system.inputs:
+        return sympy.Integer(0)
+    bonds = rod_bonds(system.graph)
+    load = make_symbol("F")
+    if bonds is None:
+        return load
+    return load + bonds.load[1] * sympy.Add(*(sign * system.efforts[index] for index, sign in bonds.others))
+
+
+def rod_force_samples(graph: BondGraph, efforts: np.ndarray) -> np.ndarray:
+    """``F_rod`` at every sample from the bond efforts (one column per bond) of a model with a load input."""
+    bonds = rod_bonds(graph)
+    if bonds is None:
+        source = next(e.name for e in graph.elements if e.input == "F")
+        return efforts[:, graph.bonds_of[source][0].index]
+    return efforts[:, bonds.load[0]] + bonds.load[1] * sum((sign * efforts[:, index] for index, sign in bonds.others),
+                                                          np.zeros(len(efforts)))
+
+
+def _reaches(graph: BondGraph, start: str, target: str, blocked: str) -> bool:
+    """Whether a path of bonds leads from element ``start`` to ``target`` without passing ``blocked``."""
+    seen, frontier = {start, blocked}, [start]
+    while frontier:
+        name = frontier.pop()
+        if name == target:
+            return True
+        for bond in graph.bonds_of[name]:
+            if (other := bond.other_end(name)) not in seen:
+                seen.add(other)
+                frontier.append(other)
+    return False
