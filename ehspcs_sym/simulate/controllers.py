@@ -26,14 +26,14 @@ that would speed the motor past it), and to ``+-u_max``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ehspcs_sym.drive_limits import declared_limits, require_limit_outputs
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
-from ehspcs_sym.simulate.reduced import acceleration_observer, motor_current_model, reduced_model
+from ehspcs_sym.simulate.reduced import DesignError, acceleration_observer, motor_current_model, reduced_model
 from ehspcs_sym.statespace import NumericStateSpace
 
 KINDS = ("smc", "pi")
@@ -161,7 +161,11 @@ def design_controller(
     if not (np.isfinite(u_max) and u_max > 0):
         raise EhspcsError(f"voltage limit {u_max}: must be positive")
     input_u, input_load, output_x, output_v = plant_indices(system)
-    model = reduced_model(numeric, input_u, input_load, output_v)
+    try:
+        model = reduced_model(numeric, input_u, input_load, output_v)
+    except DesignError as exc:
+        reversed_voltage = _reversed_voltage(system, numeric, input_u, input_load, output_v)
+        raise (reversed_voltage or exc) from None
     lam, phi = SURFACE_BANDWIDTH, 0.3
     bandwidth = min(OBSERVER_RATIO * lam, 0.1 / h)
     observer_phi, observer_gamma = acceleration_observer(model, bandwidth, h)
@@ -172,6 +176,26 @@ def design_controller(
         observer_gamma=tuple(map(float, observer_gamma.ravel())), x_rest=float(rest[0]), u_rest=float(rest[1]),
         fit_warning=model.fit_warning() if kind == "smc" else "", **_drive_limits(system, numeric, input_u, output_v, h),
     )
+
+
+def _reversed_voltage(system: SymbolicSystem, numeric: NumericStateSpace, input_u: int, input_load: int,
+                      output_v: int) -> DesignError | None:
+    """Why the design failed where the cause is the sign of the gain ``U -> v``: the response to ``-U`` is one
+    the design takes (a positive voltage drives the piston backward), naming the supply bond where it points into
+    its source (``je -> SU``: the junction sees ``-U``); None where ``-U`` fails as well."""
+    B, D = numeric.B.copy(), numeric.D.copy()
+    B[:, input_u] *= -1
+    D[:, input_u] *= -1
+    try:
+        reduced_model(replace(numeric, B=B, D=D), input_u, input_load, output_v)
+    except DesignError:
+        return None
+    source = next(e.name for e in system.graph.elements if e.input == "U")
+    (bond,) = system.graph.bonds_of[source]
+    cause = (f"the supply bond '{bond.tail} -> {bond.head}' points into its source, so the junction sees -U: write "
+             f"'{bond.head} -> {bond.tail}'" if bond.head == source else "a modulus or bond of the drive train reverses it")
+    return DesignError(f"the velocity's response to the voltage U has the wrong sign (a positive U drives the piston "
+                       f"backward: {cause}); the controllers need a positive U to move it forward")
 
 
 @dataclass(frozen=True)

@@ -165,7 +165,7 @@ def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, out
     c_inv, c0, c1, c2 = coefficients if spring else (0.0, *coefficients)
     if not c2 > 0:
         raise DesignError(f"the velocity's response to the voltage has no damped third-order fit (1/b = {c2:.3g}): "
-                          "cannot design the sliding-mode controller")
+                          "cannot design the controller")
     b, a0, a1, a2 = 1 / c2, c_inv / c2, c0 / c2, c1 / c2
     if a2 <= 0:
         raise DesignError(f"the reduced velocity model is not damped (a2 = {a2:.3g} 1/s): cannot design the controller")
