@@ -220,7 +220,8 @@ _HINTS = {
 _NOT_SI = {
     "psi": "bar or kPa", "ft": "m", "in": "mm", "inch": "mm", "lb": "kg", "lbf": "N", "lbs": "kg", "gal": "L",
     "gpm": "L/min", "hp": "kW", "atm": "bar", "Torr": "Pa", "mmHg": "Pa", "degC": "K", "degF": "K", "kWh": "J",
-    "Wh": "J", "oz": "g", "mph": "m/s", "kph": "m/s",
+    "Wh": "J", "oz": "g", "mph": "m/s", "kph": "m/s", "kgf": "N (1 kgf = 9.80665 N)", "kp": "N (1 kp = 9.80665 N)",
+    "tf": "kN (1 tf = 9.80665 kN)",
 }
 
 

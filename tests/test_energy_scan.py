@@ -34,7 +34,7 @@ def test_an_energy_wrong_only_in_a_narrow_band_is_refused(tmp_path, centre):
     assert run.returncode == 2 and run.stdout == ""
     (line,) = run.stderr.splitlines()
     assert "element 'spring': energy: its derivative" in line and "differs from the law" in line
-    at = float(line.rsplit("xs = ", 1)[1])
+    at = float(line.rsplit("xs = ", 1)[1].split()[0])  # then the relative difference
     assert abs(at / 0.1 - centre) < 3  # found in the band, within a few widths of its centre
 
 

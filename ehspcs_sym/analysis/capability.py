@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import sympy
 
-from ehspcs_sym.analysis.rod_force import rod_force
+from ehspcs_sym.analysis.rod_force import load_units, rod_force
 from ehspcs_sym.analysis.sympy_rules import sympy_diff, sympy_jacobian
 from ehspcs_sym.analysis.travel import far_offsets, law_limit, travel_terms
 from ehspcs_sym.drive_limits import require_limit_outputs
@@ -80,6 +80,8 @@ class Capability:
     hold_position_m: float = 0.0  # the position (every position state) the holds are evaluated at
     reverse_hold: SteadyPoint | None = None  # held at -u_max: the load pushing the other way (None: no such state)
     max_hold_force_reverse_N: float | None = None
+    load_unit: str = "N"  # the SI units of every force and speed above, whatever their keys say: N*m and rad/s
+    speed_unit: str = "m/s"  # for a rotary drive (rod_force.load_units)
 
     def load_limit(self, load: float) -> tuple[float, SteadyPoint] | None:
         """The load held at most beyond which ``load`` lies (the input ``F``, either way the bond points) and the
@@ -335,6 +337,7 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
         hold=hold, hold_position_m=position, reverse_hold=reverse,
         max_hold_force_reverse_N=abs(reverse.rod_force_N) if reverse else None,
     )
+    result["load_unit"], result["speed_unit"] = load_units(system)
     if not trace:
         return Capability(**result, envelope=(hold,), free_speed_m_s=None, steady_motion="not traced: the holds only")
     motion = no_steady_motion(system, steady.springs)
@@ -435,20 +438,21 @@ def _far_motion(system: SymbolicSystem, steady: _Steady, limits: _Limits) -> tup
 
 
 def capability_text(result: Capability) -> str:
-    """A short table of the envelope, for the terminal."""
+    """A short table of the envelope, for the terminal (forces and speeds in the model's units: N*m and rad/s for a
+    rotary drive)."""
     limits = f"U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else "") + (
         f", omega <= {result.omega_max:g} rad/s" if result.omega_max else "")
-    h, r = result.hold, result.reverse_hold
+    h, r, force, speed = result.hold, result.reverse_hold, result.load_unit, result.speed_unit
     lines = [
         f"{result.model}: {limits}",
-        f"max_hold_force_N {result.max_hold_force_N:.6g} N (the rod force; {h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
-        + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + f"; load F = {h.load_N:.6g} N)",
-        *([f"the other way: {result.max_hold_force_reverse_N:.6g} N ({r.binding} limit binds: {r.voltage_V:.4g} V; "
-           f"load F = {r.load_N:.6g} N)"] if r is not None else []),
+        f"max_hold_force_N {result.max_hold_force_N:.6g} {force} (the rod force; {h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
+        + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + f"; load F = {h.load_N:.6g} {force})",
+        *([f"the other way: {result.max_hold_force_reverse_N:.6g} {force} ({r.binding} limit binds: {r.voltage_V:.4g} V; "
+           f"load F = {r.load_N:.6g} {force})"] if r is not None else []),
         f"held still with the positions at {result.hold_position_m:g}",
         *([f"steady motion: {result.steady_motion}"] if result.steady_motion else []),
         *([f"steady motion: {result.motion}"] if result.motion else []),
-        "| load [N] | speed [m/s] | voltage [V] | current [A] | binding |",
+        f"| load [{force}] | speed [{speed}] | voltage [V] | current [A] | binding |",
         "| --- | --- | --- | --- | --- |",
         *(f"| {p.load_N:.6g} | {p.speed_m_s:.6g} | {p.voltage_V:.4g} | {p.current_A:.4g} | {p.binding} |" for p in result.envelope),
     ]

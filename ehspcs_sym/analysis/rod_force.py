@@ -93,3 +93,14 @@ def _reaches(graph: BondGraph, start: str, target: str, blocked: str) -> bool:
                 seen.add(other)
                 frontier.append(other)
     return False
+
+
+def load_units(system: SymbolicSystem) -> tuple[str, str]:
+    """The SI units of the load ``F`` and of the speed ``v`` it acts against: ``("N", "m/s")`` for a linear
+    drive, ``("N*m", "rad/s")`` for a rotary one (a torque load), from the unit the model declares for ``F``
+    (``N`` where it declares none); the speed is power over the load's unit."""
+    from ehspcs_sym.units import si_unit
+
+    declared = next((i.unit for i in system.graph.inputs if i.name == "F"), None)
+    force = si_unit(declared) or "N"
+    return force, {"N": "m/s", "N*m": "rad/s"}.get(force, f"W/({force})")

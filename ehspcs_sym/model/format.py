@@ -577,9 +577,7 @@ def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, val
                 left, right = sides
                 checked += 1
                 if abs(left - right) > mpmath.mpf(1e-9) * (abs(left) + abs(right)) + mpmath.mpf(1e-200):
-                    shown = _distinct(left, right)
-                    return (f"energy: its derivative {shown[0]} differs from the law {shown[1]} "
-                            f"at {state} = {point:g}")
+                    return _differs(left, right, state, f"{point:g}")
     if checked < 4:
         return "energy: could not be checked against the law (not real at the test points)"
     for scale in (1.0, 1.37):  # between those points: a dense scan in doubles, its suspects settled as above
@@ -590,8 +588,7 @@ def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, val
                 continue
             left, right = sides
             if abs(left - right) > mpmath.mpf(1e-9) * (abs(left) + abs(right)) + mpmath.mpf(1e-200):
-                shown = _distinct(left, right)
-                return f"energy: its derivative {shown[0]} differs from the law {shown[1]} at {state} = {point:.6g}"
+                return _differs(left, right, state, f"{point:.6g}")
     return None
 
 
@@ -682,6 +679,14 @@ def _settled(function, point: float, arguments: list[float]) -> mpmath.mpf | Non
                 return value
             previous = value
     return previous
+
+
+def _differs(left: mpmath.mpf, right: mpmath.mpf, state: sympy.Symbol, point: str) -> str:
+    """The energy's problem where its derivative ``left`` is not the law ``right``: both values and how far apart."""
+    shown = _distinct(left, right)
+    relative = abs(left - right) / max(abs(left), abs(right))
+    return (f"energy: its derivative {shown[0]} differs from the law {shown[1]} at {state} = {point} (relative "
+            f"difference {float(relative):.3g}, more than the 1e-9 allowed)")
 
 
 def _distinct(left: mpmath.mpf, right: mpmath.mpf) -> tuple[str, str]:

@@ -34,14 +34,14 @@ def capability_png(result: Capability, paper_points: bool = True) -> bytes:
         chosen = [(f, v) for f, v, p in zip(forces, speeds, result.envelope) if p.binding == binding]
         if chosen:
             axis.plot(*zip(*chosen), marker, color="C3", label=f"{binding} limit binds")
-    axis.axvline(result.max_hold_force_N, color="C1", ls="--", label=f"max hold {result.max_hold_force_N:.4g} N ({result.hold.binding} limit)")
+    axis.axvline(result.max_hold_force_N, color="C1", ls="--", label=f"max hold {result.max_hold_force_N:.4g} {result.load_unit} ({result.hold.binding} limit)")
     if paper_points:
         loads = sorted(TABLE2)
         axis.plot(loads, [7.0e-5] * len(loads), "kx", ms=9,
                   label="paper's holds (Table 2: 70/140/210 kN, 7e-5 m/s)")
         axis.set_xscale("log")
-    axis.set_xlabel("rod force [N]")
-    axis.set_ylabel("steady piston speed [m/s]")
+    axis.set_xlabel(f"rod force [{result.load_unit}]")
+    axis.set_ylabel(f"steady piston speed [{result.speed_unit}]")
     axis.set_title(f"capability: {result.model}, U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else ""))
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=8)
