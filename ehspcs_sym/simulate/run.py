@@ -261,15 +261,15 @@ def simulate(
             raise SimulationError(f"simulation failed at t = 0 s: the controller cannot be designed for these values: {exc}") from None
         except FloatingPointError as exc:
             raise SimulationError(
-                f"simulation failed at t = 0 s from the zero state: numbers overflow or go non-finite ({exc}) while "
+                f"simulation failed at t = 0 s: numbers overflow or go non-finite ({exc}) while "
                 f"preparing the run; check the parameter values (the largest |A| entry is "
                 f"{np.abs(linearise(system).numeric(system.graph.parameter_values).A).max():.3g})"
             ) from None
 
 
 def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptions, plant: Plant | None) -> Trajectory:
+    plant = plant or prepare_plant(system)  # a model the generators refuse (a name CasADi reserves) is refused first
     plant_indices(system)  # what the closed loop needs, named before the rest state asks for it
-    plant = plant or prepare_plant(system)
     space = plant.space
     numeric, start = plant.numeric(system), np.zeros(len(system.states))
     rest = (scenario.x_start, 0.0)
