@@ -478,8 +478,7 @@ def rest_state(system: SymbolicSystem, position: float = 0.0, equations: SteadyE
     steady = _Steady(system, equations)
     start = np.zeros(steady.n + steady.m)
     start[steady.positions] = position
-    unloaded = {steady.n + system.inputs.index("F"): 0.0} if "F" in system.inputs else {}
-    z = steady.solve(unloaded, {len(steady.free): 0.0}, start)
+    z = steady.solve(_loaded(system, steady, 0.0), {len(steady.free): 0.0}, start)
     return _by_name(system, z)
 
 
@@ -505,14 +504,48 @@ def steady_motion(system: SymbolicSystem, load: float, speed: float, equations: 
         When the model lacks U or v (or F, for a load), has no such steady state, or a position pushes back with a constant
         stiffness (a spring to ground: no constant speed is steady).
     """
+    steady = _moving_steady(system, equations, f"{speed:g} m/s")
+    z = steady.solve(_loaded(system, steady, load), {len(steady.free): speed}, np.zeros(steady.n + steady.m))
+    return _by_name(system, z)
+
+
+def steady_at_voltage(system: SymbolicSystem, load: float, voltage: float, equations: SteadyEquations | None = None) -> dict[str, float]:
+    """The steady state at the constant voltage ``voltage`` [V] under ``load`` [N] (``U = voltage``, ``F = load``).
+
+    Where the voltage cannot hold the load this is the steady push-back a
+    voltage-limited hold heads to (the speed ``v`` negative); the positions
+    stay at 0 as in :func:`steady_motion`, and the same refusals apply.
+    Returns every state and input by name, and the speed as ``v``.
+    """
+    steady = _moving_steady(system, equations, f"{voltage:g} V")
+    fixed = {steady.n + system.inputs.index("U"): voltage, **_loaded(system, steady, load)}
+    z = steady.solve(fixed, {}, np.zeros(steady.n + steady.m))
+    return {**_by_name(system, z), "v": float(steady.value(z)[len(steady.free)])}
+
+
+def _loaded(system: SymbolicSystem, steady: _Steady, load: float) -> dict[int, float]:
+    """The load input fixed at ``load`` (``{index in z: load}``); none for a model without a load input F, whose
+    load is 0.
+
+    Raises
+    ------
+    CapabilityError
+        For a load other than 0 on a model without F.
+    """
+    if "F" in system.inputs:
+        return {steady.n + system.inputs.index("F"): load}
+    if load != 0:
+        raise CapabilityError(f"{system.graph.source}: no steady state under a load of {load:g} N: the model has no "
+                              "load input F")
+    return {}
+
+
+def _moving_steady(system: SymbolicSystem, equations: SteadyEquations | None, at: str) -> _Steady:
+    """The steady equations of a constant-speed motion, refused where no such motion is steady (or decided)."""
     steady = _Steady(system, equations)
     if (why := no_steady_motion(system, steady.springs)) is not None:
-        raise CapabilityError(f"{system.graph.source}: no steady motion at {speed:g} m/s: {why}")
+        raise CapabilityError(f"{system.graph.source}: no steady motion at {at}: {why}")
     if steady.travel.rows:  # a nonlinear law of a position: the force changes as the piston moves
-        raise CapabilityError(f"{system.graph.source}: no steady motion at {speed:g} m/s decided here: "
+        raise CapabilityError(f"{system.graph.source}: no steady motion at {at} decided here: "
                               f"{steady.travel.named()} changes the force as the piston moves")
-    if "F" not in system.inputs and load != 0:
-        raise CapabilityError(f"{system.graph.source}: no steady motion against {load:g} N: the model has no load input F")
-    loaded = {steady.n + system.inputs.index("F"): load} if "F" in system.inputs else {}
-    z = steady.solve(loaded, {len(steady.free): speed}, np.zeros(steady.n + steady.m))
-    return _by_name(system, z)
+    return steady
