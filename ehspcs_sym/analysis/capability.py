@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import sympy
 
+from ehspcs_sym.analysis.rod_force import load_units, rod_force
 from ehspcs_sym.analysis.sympy_rules import sympy_diff, sympy_jacobian
 from ehspcs_sym.analysis.travel import far_offsets, law_limit, travel_terms
 from ehspcs_sym.drive_limits import require_limit_outputs
@@ -79,6 +80,8 @@ class Capability:
     hold_position_m: float = 0.0  # the position (every position state) the holds are evaluated at
     reverse_hold: SteadyPoint | None = None  # held at -u_max: the load pushing the other way (None: no such state)
     max_hold_force_reverse_N: float | None = None
+    load_unit: str = "N"  # the SI units of every force and speed above, whatever their keys say: N*m and rad/s
+    speed_unit: str = "m/s"  # for a rotary drive (rod_force.load_units)
 
     def load_limit(self, load: float) -> tuple[float, SteadyPoint] | None:
         """The load held at most beyond which ``load`` lies (the input ``F``, either way the bond points) and the
@@ -118,8 +121,10 @@ class SteadyEquations:
     """
 
     def __init__(self, system: SymbolicSystem, substituted: bool = False):
-        if "U" not in system.inputs or "F" not in system.inputs or "v" not in system.output_names:
-            raise CapabilityError(f"{system.graph.source}: capability needs inputs U and F and an output v")
+        missing = [n for n in ("U",) if n not in system.inputs] + [n for n in ("v",) if n not in system.output_names]
+        if missing:  # the load input F is optional: the rest state sets it to 0, a model without it has none
+            raise CapabilityError(f"{system.graph.source}: a steady state needs an input U (voltage) and an output v "
+                                  f"(velocity); missing: {', '.join(missing)}")
         outputs = dict(zip(system.output_names, system.outputs))
         speed = outputs["v"]
         self.positions = [k for k, f in enumerate(system.rhs)
@@ -128,7 +133,7 @@ class SteadyEquations:
         current = outputs.get("i", _source_flow(system, "U"))
         variables = [*system.state_symbols, *system.input_symbols]
         quantities = [*(system.rhs[k] for k in self.free), speed, current, outputs.get("omega", sympy.Integer(0)),
-                      outputs.get("F_rod", make_symbol("F"))]
+                      rod_force(system)]
         matrix = sympy.Matrix(quantities)
         if substituted:
             matrix = matrix.xreplace({make_symbol(k): v for k, v in system.graph.parameter_values.items()})
@@ -264,7 +269,8 @@ class _Steady:
         q = self.value(z)
         k = len(self.free)
         return SteadyPoint(
-            load_N=float(z[self.n + self.system.inputs.index("F")]), rod_force_N=float(q[k + 3]),
+            load_N=float(z[self.n + self.system.inputs.index("F")]) if "F" in self.system.inputs else 0.0,
+            rod_force_N=float(q[k + 3]),
             speed_m_s=0.0 if held else float(q[k]),
             voltage_V=float(z[self.n + self.system.inputs.index("U")]), current_A=float(q[k + 1]),
             omega_rad_s=float(q[k + 2]) if self.has_omega else None, binding=binding,
@@ -309,6 +315,10 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
     """
     if not (np.isfinite(u_max) and u_max > 0):
         raise EhspcsError(f"--u-max {u_max}: must be a positive voltage")
+    missing = [n for n in ("U", "F") if n not in system.inputs] + [n for n in ("v",) if n not in system.output_names]
+    if missing:  # a hold solves for the load it holds: without a load input F there is none to find
+        raise CapabilityError(f"{system.graph.source}: capability needs inputs U (voltage) and F (the load it holds) "
+                              f"and an output v (velocity); missing: {', '.join(missing)}")
     require_limit_outputs(system)  # a declared limit without its output would be dropped: optimistic numbers
     steady = _Steady(system, equations)
     values = system.graph.parameter_values
@@ -327,6 +337,7 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
         hold=hold, hold_position_m=position, reverse_hold=reverse,
         max_hold_force_reverse_N=abs(reverse.rod_force_N) if reverse else None,
     )
+    result["load_unit"], result["speed_unit"] = load_units(system)
     if not trace:
         return Capability(**result, envelope=(hold,), free_speed_m_s=None, steady_motion="not traced: the holds only")
     motion = no_steady_motion(system, steady.springs)
@@ -427,20 +438,21 @@ def _far_motion(system: SymbolicSystem, steady: _Steady, limits: _Limits) -> tup
 
 
 def capability_text(result: Capability) -> str:
-    """A short table of the envelope, for the terminal."""
+    """A short table of the envelope, for the terminal (forces and speeds in the model's units: N*m and rad/s for a
+    rotary drive)."""
     limits = f"U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else "") + (
         f", omega <= {result.omega_max:g} rad/s" if result.omega_max else "")
-    h, r = result.hold, result.reverse_hold
+    h, r, force, speed = result.hold, result.reverse_hold, result.load_unit, result.speed_unit
     lines = [
         f"{result.model}: {limits}",
-        f"max_hold_force_N {result.max_hold_force_N:.6g} ({h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
-        + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + f"; load F = {h.load_N:.6g} N)",
-        *([f"the other way: {result.max_hold_force_reverse_N:.6g} ({r.binding} limit binds: {r.voltage_V:.4g} V; "
-           f"load F = {r.load_N:.6g} N)"] if r is not None else []),
+        f"max_hold_force_N {result.max_hold_force_N:.6g} {force} (the rod force; {h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
+        + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + f"; load F = {h.load_N:.6g} {force})",
+        *([f"the other way: {result.max_hold_force_reverse_N:.6g} {force} ({r.binding} limit binds: {r.voltage_V:.4g} V; "
+           f"load F = {r.load_N:.6g} {force})"] if r is not None else []),
         f"held still with the positions at {result.hold_position_m:g}",
         *([f"steady motion: {result.steady_motion}"] if result.steady_motion else []),
         *([f"steady motion: {result.motion}"] if result.motion else []),
-        "| load [N] | speed [m/s] | voltage [V] | current [A] | binding |",
+        f"| load [{force}] | speed [{speed}] | voltage [V] | current [A] | binding |",
         "| --- | --- | --- | --- | --- |",
         *(f"| {p.load_N:.6g} | {p.speed_m_s:.6g} | {p.voltage_V:.4g} | {p.current_A:.4g} | {p.binding} |" for p in result.envelope),
     ]
@@ -454,18 +466,19 @@ def rest_state(system: SymbolicSystem, position: float = 0.0, equations: SteadyE
     ``x`` and the pole piece's ``x_pole``) are put at ``position``; the other
     states and the voltage ``U`` solve ``f(x, u) = 0`` with ``v = 0`` (the
     charged chambers and the spinning pump that hold a preloaded rod against
-    the pump's leakage).  Returns every state and input by name; ``equations``
-    as :func:`capability` (without them the values are substituted).
+    the pump's leakage).  A model without a load input ``F`` needs none: its
+    load is 0.  Returns every state and input by name; ``equations`` as
+    :func:`capability` (without them the values are substituted).
 
     Raises
     ------
     CapabilityError
-        When the model lacks U, F or v or has no such steady state.
+        When the model lacks U or v or has no such steady state.
     """
     steady = _Steady(system, equations)
     start = np.zeros(steady.n + steady.m)
     start[steady.positions] = position
-    z = steady.solve({steady.n + system.inputs.index("F"): 0.0}, {len(steady.free): 0.0}, start)
+    z = steady.solve(_loaded(system, steady, 0.0), {len(steady.free): 0.0}, start)
     return _by_name(system, z)
 
 
@@ -488,11 +501,11 @@ def steady_motion(system: SymbolicSystem, load: float, speed: float, equations: 
     Raises
     ------
     CapabilityError
-        When the model lacks U, F or v, has no such steady state, or a position pushes back with a constant
+        When the model lacks U or v (or F, for a load), has no such steady state, or a position pushes back with a constant
         stiffness (a spring to ground: no constant speed is steady).
     """
     steady = _moving_steady(system, equations, f"{speed:g} m/s")
-    z = steady.solve({steady.n + system.inputs.index("F"): load}, {len(steady.free): speed}, np.zeros(steady.n + steady.m))
+    z = steady.solve(_loaded(system, steady, load), {len(steady.free): speed}, np.zeros(steady.n + steady.m))
     return _by_name(system, z)
 
 
@@ -505,9 +518,26 @@ def steady_at_voltage(system: SymbolicSystem, load: float, voltage: float, equat
     Returns every state and input by name, and the speed as ``v``.
     """
     steady = _moving_steady(system, equations, f"{voltage:g} V")
-    fixed = {steady.n + system.inputs.index("U"): voltage, steady.n + system.inputs.index("F"): load}
+    fixed = {steady.n + system.inputs.index("U"): voltage, **_loaded(system, steady, load)}
     z = steady.solve(fixed, {}, np.zeros(steady.n + steady.m))
     return {**_by_name(system, z), "v": float(steady.value(z)[len(steady.free)])}
+
+
+def _loaded(system: SymbolicSystem, steady: _Steady, load: float) -> dict[int, float]:
+    """The load input fixed at ``load`` (``{index in z: load}``); none for a model without a load input F, whose
+    load is 0.
+
+    Raises
+    ------
+    CapabilityError
+        For a load other than 0 on a model without F.
+    """
+    if "F" in system.inputs:
+        return {steady.n + system.inputs.index("F"): load}
+    if load != 0:
+        raise CapabilityError(f"{system.graph.source}: no steady state under a load of {load:g} N: the model has no "
+                              "load input F")
+    return {}
 
 
 def _moving_steady(system: SymbolicSystem, equations: SteadyEquations | None, at: str) -> _Steady:
