@@ -116,8 +116,12 @@ def test_report_compares_with_the_paper(tmp_path, capsys):
     for image in ("step_fig8.png", "step_energy.png", "hold_70kN_energy.png", "fitted_hold_210kN_energy.png", "linear.png",
                   "rig_step_fig8.png", "rig_step_energy.png"):
         assert (tmp_path / image).read_bytes()[:4] == b"\x89PNG"
-    residuals = [float(line.rsplit("|", 2)[-2]) for line in text.splitlines() if line.startswith("| ") and "kN |" in line and line.count("|") == 7]
-    assert residuals and max(abs(r) for r in residuals) <= 1e-6
+    residuals, lines = [], text.splitlines()
+    for k, line in enumerate(lines):  # the last column of every table headed "... | balance residual |"
+        if line.startswith("| ") and line.endswith("| balance residual |"):
+            rows = [row for row in lines[k + 2:] if row.startswith("| ")][:3]
+            residuals += [float(row.rsplit("|", 2)[-2]) for row in rows]
+    assert len(residuals) == 6 and max(abs(r) for r in residuals) <= 1e-6  # the three holds and the fitted set's three
 
 
 def test_shares_that_are_not_efficiencies_are_said_to_be_so(capsys):
