@@ -8,6 +8,7 @@ forms of sticking and of sliding, (F - F_c) t / m."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -15,27 +16,7 @@ from ehspcs_sym.pipeline import compile_model
 from ehspcs_sym.simulate.open_loop import OpenLoopOptions, simulate_open_loop
 from ehspcs_sym.simulate.signals import parse_signal
 
-FRICTION = """
-format = "ehspcs-bondgraph/1"
-name = "coulomb"
-bonds = ["Fs -> j", "j -> m1", "j -> fr"]
-[parameters]
-m = 1.0
-F_c = 100.0
-v_s = 1e-6
-[inputs]
-F = { unit = "N" }
-[elements]
-Fs = { kind = "Se", input = "F" }
-j = { kind = "1" }
-m1 = { kind = "I", value = "m", state = "p" }
-fr = { kind = "R", effort = "F_c*tanh(f(fr)/v_s)" }
-[integrators]
-x = "f(m1)"
-[outputs]
-v = "f(m1)"
-x = "x"
-"""
+FRICTION = (Path(__file__).parent / "data" / "models" / "friction_mass.toml").read_text()
 
 T_END = 0.1
 

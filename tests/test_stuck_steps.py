@@ -6,30 +6,14 @@ slides, or sits unloaded at rest, runs (oracle: the closed form of the motion)."
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from ehspcs_sym.cli import main
 
-FRICTION = """
-format = "ehspcs-bondgraph/1"
-name = "coulomb"
-bonds = ["Fs -> j", "j -> m1", "j -> fr"]
-[parameters]
-m = 1.0
-F_c = 100.0
-[inputs]
-F = { unit = "N" }
-[elements]
-Fs = { kind = "Se", input = "F" }
-j = { kind = "1" }
-m1 = { kind = "I", value = "m", state = "p" }
-fr = { kind = "R", effort = "F_c*sign(f(fr))" }
-[integrators]
-x = "f(m1)"
-[outputs]
-v = "f(m1)"
-x = "x"
-"""
+TANH = (Path(__file__).parent / "data" / "models" / "friction_mass.toml").read_text()
+FRICTION = TANH.replace('effort = "F_c*tanh(f(fr)/v_s)"', 'effort = "F_c*sign(f(fr))"').replace("v_s = 1e-6\n", "")
 
 # the same friction on a second mass that nothing pushes, beside the pushed free mass
 UNLOADED = FRICTION.replace('bonds = ["Fs -> j", "j -> m1", "j -> fr"]',
