@@ -77,9 +77,9 @@ def test_valve_holds_its_setting_plus_the_override(kind, setting):
     assert abs(rate) < 1e-9 * 1e3**2 / (4 * (p - 2e7)) * 1.01  # the band's w^2/(4 z) rounding only
     closed = evaluate(system, {"V": 1e7 * 1e-13}, {"Qin": 0.0})["V"]  # half the setting: only the w^2 tail leaks
     assert -1e-9 * 1e3**2 / (4 * 1e7) * 1.01 < closed <= 0.0
-    # flow follows the pressure drop: passive, to the rounding of the check's seat (its tight_ramp's tail, 1e-20
+    # flow follows the pressure drop: passive, to the rounding of the seat (its tight_ramp's tail, 1e-20
     # at 3e7 below the setting, is below the ulp of the terms it is the difference of: K ulp(3e7) = 3.7e-18)
-    assert evaluate(system, {"V": -1e7 * 1e-13})["V"] >= (-4e-9 * math.ulp(3e7) if kind == "check_valve" else 0.0)
+    assert evaluate(system, {"V": -1e7 * 1e-13})["V"] >= -4e-9 * math.ulp(3e7)
 
 
 MASS_ON = """

@@ -10,7 +10,7 @@ it passes ``G_leak dp`` and a constant ``-K_open tight_ramp(-p_crack)``, the
 flow of the rounded seat at ``dp = 0`` (about ``-K_open w^6/(32 p_crack^5)``
 for ``w << p_crack``; the rig's checks: 4.1e-8 m^3/s, against the leakage's
 9.6e-9 m^3/s at their 0.96 MPa at rest and 3.2e-7 m^3/s at 31.5 MPa).  The
-relief valve's rounding, ``ramp(z) = (z + S)/2``, left ``K_open w^2/(4 p_crack)``
+plain rounding, ``ramp(z) = (z + S)/2``, left ``K_open w^2/(4 p_crack)``
 there, 3.0e-6 m^3/s on the rig: with the other check a bypass across the
 piston of three times the cylinder's own leakage.  No analytic law can pass
 exactly ``G_leak dp`` backwards: the valve's own flow ``Q - G_leak dp``,

@@ -40,16 +40,6 @@ def switch(z: sympy.Expr, width: sympy.Expr) -> sympy.Expr:
     return (1 + z / sympy.sqrt(z**2 + width**2)) / 2
 
 
-def opening_flow_text(dp: str, setting: str, band: str, gain: str, leakage: str) -> str:
-    """A pressure-opened valve: ``Q = G_leak dp + K (ramp(dp - p_set) - ramp(-p_set))`` over the band."""
-    return f"{leakage}*{dp} + {gain}*({ramp_text(f'{dp} - {setting}', band)} - {ramp_text(f'-{setting}', band)})"
-
-
-def opening_flow(dp, setting, band, gain, leakage) -> sympy.Expr:
-    """The sympy form of :func:`opening_flow_text`: increasing in ``dp`` and zero at ``dp = 0``, hence passive."""
-    return leakage * dp + gain * (ramp(dp - setting, band) - ramp(-setting, band))
-
-
 def tight_ramp_text(z: str, width: str) -> str:
     root = f"sqrt(({z})**2 + ({width})**2)"
     return f"((({z}) + {root})/2 - ({width})**2/(4*{root}) - ({width})**4/(16*{root}**3))"
