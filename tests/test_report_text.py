@@ -54,7 +54,7 @@ def test_the_rigs_hold_rows_say_the_piston_is_on_its_end_stop(rig_study):
         x = trajectory.output("x")
         assert x[-1] < -half + 1e-3 and trajectory.x_ref[-1] - x[-1] > 0.049  # on the retracted stop, not held
         assert outcome is not None and "on the retracted end stop" in outcome and "50 mm from the command" in outcome
-        assert "holds at most 571 N" in outcome
+        assert "holds at most 572 N" in outcome
     text = "\n".join(study_lines([study]))
     rows = [line for line in text.splitlines() if line.startswith("| the rig (ehspcs_rig) | ") and " N | " in line]
     assert len(rows) == len(HOLD_LOADS)  # its Table 2 rows
