@@ -45,6 +45,7 @@ evaluated.
 
 from __future__ import annotations
 
+import logging
 import math
 import sys
 from collections import ChainMap
@@ -57,11 +58,30 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import BondGraph, Element, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.model.checks import parameter_problems
-from ehspcs_sym.derivatives import partial_derivative
+from ehspcs_sym.derivatives import NON_SMOOTH, partial_derivative
 from ehspcs_sym.linear import element_constants, monomial_is_safe, monomial_of
 
-ONE_SIDED_STEP = sympy.Rational(1, 10**40)
-"""Offset of the one-sided slopes (exact; evaluated with 60 significant digits)."""
+SLOPE_OFFSETS = tuple(sympy.Rational(1, 10**k) for k in range(40, 301, 10))
+"""Offsets from rest, in the law's own variable, at which a law's one-sided slopes must not be negative (exact;
+evaluated with 60 significant digits): 1e-40, 1e-50, ..., 1e-300; at 1e-40 they must also be finite (the rule
+before), nearer a NaN or an infinity is left to the other offsets and to the slope at rest.  With the slope at
+rest itself (not negative where it is a number) a smooth transition of any width is seen (``tanh(f/vs)``, ``atan``,
+``f/sqrt(f**2 + eps)``, ``erf``): one narrower than 1e-300 by the slope at rest, one between by the offset at or
+below its width.  (1e-40 was the single offset of the check before: ``tanh(f/vs)`` with ``vs = 1e-50`` was flat
+there, so an active ``Fc < 0`` passed.)  The rule stays local: a slope that turns negative only farther than
+1e-40 from rest (the falling Stribeck branch of the library's ``seal_friction``, a softening spring) is a law's
+shape away from rest, judged where the model is linearised, not here."""
+
+logger = logging.getLogger(__name__)
+
+ONE_SIDED_STEP = SLOPE_OFFSETS[0]
+"""The largest of :data:`SLOPE_OFFSETS` (1e-40)."""
+
+NARROW_WIDTH = sympy.Rational(1, 10**15)
+"""A smooth law whose slope at rest is more than twice its slope this far from rest, on both sides, is a step in
+effect (:func:`narrow_steps`): 1e-15 in its own variable's SI unit is below what a run's doubles resolve in it
+(a tester's ``Fc*tanh(f/vs)`` friction: at ``vs = 1e-20`` to ``1e-50`` the position was 9.3e-5 of its largest
+value off an exact stick-slip reference, with no warning; at ``vs = 0.01``, 5.7e-9)."""
 
 _WHAT = {
     ElementKind.R: ("resistor", "a resistor must not generate power (passivity)"),
@@ -169,8 +189,8 @@ def _evaluated_problems(
     problems = [f"{graph.source}: {p}" for p in parameter_problems(graph, merged)]
     if problems:
         return problems
-    numbers = {make_symbol(n): sympy.Float(v, 30) for n, v in merged.items()}
-    point = {make_symbol(n): sympy.Float(v, 30) for n, v in (at or {}).items()}
+    numbers = {make_symbol(n): _exact(v) for n, v in merged.items()}
+    point = {make_symbol(n): _exact(v) for n, v in (at or {}).items()}
     point.update({s: sympy.Integer(0) for s in (*system.state_symbols, *system.input_symbols) if s not in point})
     context = _Context(system, {**numbers, **point})
     for element in graph.elements:
@@ -187,10 +207,49 @@ def _evaluated_problems(
 
 
 def check_laws(system: SymbolicSystem, values: Mapping[str, float] | None = None, at: Mapping[str, float] | None = None) -> None:
-    """Raise :class:`~ehspcs_sym.errors.ModelError` with every :func:`law_problems` found."""
+    """Raise :class:`~ehspcs_sym.errors.ModelError` with every :func:`law_problems` found; at rest (``at`` None),
+    log a warning for each law of :func:`narrow_steps`."""
     problems = law_problems(system, values, at)
     if problems:
         raise ModelError(problems)
+    if at is None:
+        for line in narrow_steps(system, values):
+            logger.warning("%s", line)
+
+
+def narrow_steps(system: SymbolicSystem, values: Mapping[str, float] | None = None) -> list[str]:
+    """One line per smooth law (no ``sign``, ``abs``, ``max``, ...) whose slope at rest is more than twice its
+    slope :data:`NARROW_WIDTH` from rest on both sides: a step narrower than a run resolves (``tanh(f/vs)`` with
+    ``vs = 1e-50``).  The generated step locates the switches of a law written as a step (``STEPPED``), not of
+    this one, so its run may be off by far more than the tolerance: the line says so and names the law.
+
+    ``values`` as :func:`law_problems`; call it for values that function accepts.
+    """
+    graph = system.graph
+    merged = {**graph.parameter_values, **dict(values or {})}
+    numbers = {make_symbol(n): _exact(v) for n, v in merged.items()}
+    numbers.update({s: sympy.Integer(0) for s in (*system.state_symbols, *system.input_symbols)})
+    context = _Context(system, numbers)
+    lines = []
+    for element in graph.elements:
+        law = element.law
+        if law is None or law.linear_value is not None or element.kind not in _WHAT or law.expression.has(*NON_SMOOTH):
+            continue
+        own, law_expression = context._own_variable(element)
+        own_value = context._own_value(element, own)
+        slope = partial_derivative(law_expression, own)
+        at_rest = _evaluate(slope, ChainMap({own: own_value}, numbers))
+        beside = [_evaluate(slope, ChainMap({own: own_value + side * NARROW_WIDTH}, numbers)) for side in (1, -1)]
+        if not (_finite(at_rest) and at_rest.real > 0 and all(map(_finite, beside))):
+            continue
+        if max(side.real for side in beside) * 2 < at_rest.real:
+            lines.append(
+                f"{graph.source}: element {element.name!r}: its law's slope d/d{own} is {at_rest.real:.3g} at rest but "
+                f"{min(side.real for side in beside):.3g} at {_show(NARROW_WIDTH)} from it: a smooth step narrower than "
+                f"a run resolves, which the generated step does not treat as a step (its switches are not located); "
+                f"the run may be off by far more than its tolerance (1e-4 of the position for a tanh friction); "
+                f"write it as a step (sign(...)) or widen it")
+    return lines
 
 
 class _Context:
@@ -215,35 +274,54 @@ class _Context:
         if element.law.linear_value is not None:
             return []  # a positive constant (checked with the values); the slope is that constant
         slope = partial_derivative(law_expression, own)
-        sides = [_evaluate(slope, ChainMap({own: own_value + side * ONE_SIDED_STEP}, self.numbers)) for side in (1, -1)]
-        for side in sides:
-            if not _finite(side):
-                what = "does not fit a double" if side.imag == 0 and math.isinf(side.real) else f"is {_describe(side)}"
-                return [f"{where}: the slope of its law {what} at the operating point ({own} = {_show(own_value)})"]
-        lowest = min(side.real for side in sides)
-        if lowest < 0:
-            kind, reason = _WHAT[element.kind]
-            output = "e" if element.law.output is LawOutput.EFFORT else "f"
-            at_point = _evaluate(slope, at)
-            if _finite(at_point) and at_point.real >= 0:  # 0 at the point, negative on one side (k x^2 at 0): the
-                above, below = (side.real < 0 for side in sides)  # side's value is only the step's size (-2e-38)
-                side = "on both sides of" if above and below else "just above" if above else "just below"
-                return [f"{where}: the slope d{output}/d{own} of its law is {_show(at_point.real)} at the operating "
-                        f"point ({own} = {_show(own_value)}) and negative {side} it: {reason}"]
-            if element.kind is ElementKind.R and not self._generates(law_expression, own, own_value):
-                reason = ("a negative incremental resistance: its linearisation about this point generates power, "
-                          "though the law's own power e f does not turn negative here (a falling friction branch)")
-            return [
-                f"{where}: the slope d{output}/d{own} of its law is {lowest:.6g} at the operating point "
-                f"({own} = {_show(own_value)}): {reason}"
-            ]
+        at_rest = _evaluate(slope, at)
+        if at_rest.imag == 0 and at_rest.real < 0:  # -inf too: b + Fc/vs at vs = 1e-320 and Fc < 0
+            return [self._negative_slope(element, law_expression, own, own_value, at_rest.real, at_rest.real)]
+        for offset in SLOPE_OFFSETS:  # 1e-40 first: a law refused before is refused with the same numbers
+            sides = [self._beside(slope, own, own_value, side * offset) for side in (1, -1)]
+            if offset != ONE_SIDED_STEP:  # nearer: only a negative slope is refused (-inf too), as at rest
+                sides = [side if side.imag == 0 and not math.isnan(side.real) else complex(0.0, 0.0) for side in sides]
+            for side in sides:
+                if not _finite(side):
+                    what = "does not fit a double" if side.imag == 0 and math.isinf(side.real) else f"is {_describe(side)}"
+                    return [f"{where}: the slope of its law {what} at the operating point ({own} = {_show(own_value)})"]
+            lowest = min(side.real for side in sides)
+            if lowest < 0:
+                above, below = (side.real < 0 for side in sides)
+                return [self._negative_slope(element, law_expression, own, own_value, lowest, at_rest, (above, below, offset))]
         return []
+
+    def _beside(self, slope: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr, offset: sympy.Rational) -> complex:
+        """``slope`` at ``own_value + offset``, with 60 digits plus twice the offset's decades beyond 1e-20: terms
+        of about 1/offset that cancel (``f/sqrt(f**2 + vs**2)`` far outside its width) keep about 60 digits."""
+        digits = 60 + max(0, 2 * (len(str(abs(offset).q)) - 21))
+        if digits == 60:
+            return _evaluate(slope, ChainMap({own: own_value + offset}, self.numbers))
+        values = {s: sympy.Float(self.numbers[s], digits) for s in slope.free_symbols if s in self.numbers and s != own}
+        values[own] = sympy.Float(own_value, digits) + offset
+        return _evaluate(slope, values, digits)
+
+    def _negative_slope(self, element: Element, law_expression: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr,
+                        lowest: float, at_rest: complex, beside: tuple[bool, bool, sympy.Expr] | None = None) -> str:
+        """The line for a law whose slope is negative at the operating point or ``beside`` it (which sides, the offset)."""
+        where = f"{self.where}: element {element.name!r}"
+        kind, reason = _WHAT[element.kind]
+        output = "e" if element.law.output is LawOutput.EFFORT else "f"
+        if beside is not None and _finite(at_rest) and at_rest.real >= 0:  # 0 at the point, negative on one side
+            above, below, _ = beside  # (k x^2 at 0): the side's value is only the offset's size (-2e-38)
+            side = "on both sides of" if above and below else "just above" if above else "just below"
+            return (f"{where}: the slope d{output}/d{own} of its law is {_show(at_rest.real)} at the operating "
+                    f"point ({own} = {_show(own_value)}) and negative {side} it: {reason}")
+        if element.kind is ElementKind.R and not self._generates(law_expression, own, own_value):
+            reason = ("a negative incremental resistance: its linearisation about this point generates power, "
+                      "though the law's own power e f does not turn negative here (a falling friction branch)")
+        return (f"{where}: the slope d{output}/d{own} of its law is {lowest:.6g} at the operating point "
+                f"({own} = {_show(own_value)}): {reason}")
 
     def _generates(self, law_expression: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr) -> bool:
         """Whether a resistor's power ``own * law(own)`` is negative at the operating point or just beside it (as
         ``R |f|`` is below ``f = 0``): then its law generates power, not only its slope."""
-        for side in (0, 1, -1):
-            at = own_value + side * ONE_SIDED_STEP
+        for at in (own_value, *(own_value + side * offset for offset in SLOPE_OFFSETS for side in (1, -1))):
             value = _evaluate(law_expression, ChainMap({own: at}, self.numbers))
             if _finite(value) and float(sympy.sign(at)) * value.real < 0:  # the sign of own * law(own)
                 return True
@@ -313,7 +391,7 @@ class _Context:
 
     def _evaluate_expr(self, expression: sympy.Expr, values) -> sympy.Expr:
         number = _evaluate(expression, values)
-        return sympy.Float(number.real, 30) if _finite(number) else sympy.Integer(0)
+        return _exact(number.real) if _finite(number) else sympy.Integer(0)
 
     def _denominators(self, expression: sympy.Expr, values, parameters_only: bool = False,
                       say_point: bool = False) -> Iterable[str]:
@@ -335,10 +413,10 @@ class _Context:
                 yield f"divides by zero: {_short(node.base)} is 0{because}"
 
 
-def _evaluate(expression: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]) -> complex:
+def _evaluate(expression: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr], digits: int = 60) -> complex:
     """``expression`` at ``values`` as a complex double (NaN if it is not a number, inf if it overflows)."""
     try:
-        number = expression.xreplace(values).evalf(60)
+        number = expression.xreplace(values).evalf(digits)
     except (TypeError, ValueError, ZeroDivisionError):
         return complex(math.nan, 0.0)
     if number.has(sympy.zoo, sympy.oo, -sympy.oo):
@@ -369,3 +447,12 @@ def _show(value: sympy.Expr) -> str:
 def _short(expression: sympy.Expr) -> str:
     text = str(expression)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _exact(value: float) -> sympy.Expr:
+    """A parameter's double, exact, as a 60-digit Float: evaluated at 60 digits, a cancellation keeps about 60
+    (with a 30-digit Float it kept 30: the slope of ``f/sqrt(f**2 + vs**2)`` 1e-40 from rest at ``vs = 1e-120``,
+    two terms of 2e40 that cancel to 2e-120, came out -2e9, and a passive law was refused).  Not a Rational:
+    sympy's adaptive precision then returns noise for a cancellation below any precision (``1 - tanh(u)**2``
+    at ``u = 1e210``)."""
+    return sympy.Float(value, 60)

@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 from ehspcs_sym.cli import main
 from ehspcs_sym.codegen.build import build_library
 from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.laws import law_problems
 from ehspcs_sym.pipeline import compile_graph, compile_model
 from ehspcs_sym.model.format import parse_model
 from ehspcs_sym.statespace import linearise
@@ -261,3 +262,102 @@ def test_guid_changes_with_start_values_and_default_experiment():
     assert guid({"m": 2000.0}) != base
     assert guid(stop_time=3.0) != base
     assert len({base, guid({"m": 2000.0}), guid({"m": 3000.0})}) == 3
+
+
+@pytest.fixture(scope="module")
+def friction_fmu(tmp_path_factory):
+    """A tester's mass-spring with a tanh friction ``b f + Fc tanh(f/vs)`` (b = 0.5, Fc = 2, vs = 0.01)."""
+    from tests.test_passivity_widths import DUFFING, STEPS
+
+    directory = tmp_path_factory.mktemp("friction")
+    model = directory / "duff.toml"
+    model.write_text(DUFFING.replace("STEP", STEPS["tanh"]))
+    path = directory / "duff.fmu"
+    assert main(["fmu", str(model), "--out", str(path)]) == 0
+    return path, compile_model(model)
+
+
+def _uninitialised(fmu, directory):
+    """The FMU's Co-Simulation instance in initialisation mode, and its value references by name."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    description = read_model_description(str(fmu))
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu), str(directory)),
+                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName="test")
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    return slave, {v.name: v.valueReference for v in description.modelVariables}
+
+
+def test_set_real_names_the_parameter_set_and_the_rule_that_fails(friction_fmu, tmp_path, capsys):
+    """vs = 0 divides the law: the log named b (whose slope rule came first and is not finite at vs = 0) with
+    vs's value; it names vs, its value and the divisor rule.  Fc = -2 makes the slope at rest b + Fc/vs negative."""
+    from fmpy.fmi1 import FMICallException
+
+    fmu, _ = friction_fmu
+    slave, vr = _slave(fmu, tmp_path)
+    for name, value, rule in (("vs", 0.0, "vs must be non-zero (a divisor)"),
+                              ("Fc", -2.0, "Fc/vs + b must be not negative")):
+        with pytest.raises(FMICallException):
+            slave.setReal([vr[name]], [value])
+        message = capsys.readouterr().out
+        assert f"parameter {name} = {value:g} is not usable" in message and rule in message, message
+        assert "parameter b" not in message
+    assert slave.getReal([vr["vs"], vr["Fc"]]) == [0.01, 2.0]
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_set_real_takes_a_call_whole_or_not_at_all(friction_fmu, tmp_path, capsys):
+    """Fc = -1 alone is an active law (slope at rest 0.5 - 100), with b = 200 a passive one (200 - 100): the
+    law check of --set says so (the oracle).  One call setting both is taken (it was refused at Fc); a call with
+    an active combination is refused whole: neither its state nor its parameter values are taken."""
+    from fmpy.fmi1 import FMICallException
+
+    fmu, system = friction_fmu
+    values = system.graph.parameter_values
+    assert law_problems(system, {**values, "Fc": -1.0}) and not law_problems(system, {**values, "Fc": -1.0, "b": 200.0})
+    slave, vr = _slave(fmu, tmp_path)
+    slave.setReal([vr["Fc"], vr["b"]], [-1.0, 200.0])
+    assert slave.getReal([vr["Fc"], vr["b"]]) == [-1.0, 200.0]
+    with pytest.raises(FMICallException):
+        slave.setReal([vr["xs"], vr["b"], vr["vs"]], [0.5, 0.5, 1e-50])
+    message = capsys.readouterr().out
+    assert "parameters b = 0.5, vs = 1e-50 are not usable together" in message, message
+    assert slave.getReal([vr["xs"], vr["b"], vr["vs"]]) == [0.0, 200.0, 0.01]
+    slave.terminate()
+    slave.freeInstance()
+
+
+def test_parameters_set_before_initialisation_ends_are_checked_together_there(friction_fmu, tmp_path, capsys):
+    """FMI 2.0 lets an importer set parameters in any order before fmi2ExitInitializationMode: Fc = -1, then
+    b = 200 in another call, is taken; vs = 0 left there is refused at it, naming vs, and the defaults kept."""
+    from fmpy.fmi1 import FMICallException
+
+    fmu, system = friction_fmu
+    slave, vr = _uninitialised(fmu, tmp_path)
+    slave.setReal([vr["Fc"]], [-1.0])
+    slave.setReal([vr["b"]], [200.0])
+    slave.exitInitializationMode()
+    assert slave.getReal([vr["Fc"], vr["b"]]) == [-1.0, 200.0]
+    slave.setReal([vr["F"]], [5.0])
+    slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+    compiled = build_library(system)
+    compiled.set_parameters(Fc=-1.0, b=200.0)
+    expected = compiled.step(np.zeros(2), np.array([5.0]), 1e-3)
+    # the binding's one step of 1e-3 against the FMU's sub-steps: 7e-6 apart; with the defaults p is 0.00455, 4 % off
+    assert slave.getReal([vr["p"], vr["xs"]]) == pytest.approx(list(expected), rel=1e-4)
+    slave.terminate()
+    slave.freeInstance()
+
+    slave, vr = _uninitialised(fmu, tmp_path / "again")
+    slave.setReal([vr["vs"]], [0.0])
+    with pytest.raises(FMICallException):
+        slave.exitInitializationMode()
+    message = capsys.readouterr().out
+    assert "fmi2ExitInitializationMode" in message and "parameter vs = 0 is not usable" in message, message
+    assert "vs must be non-zero (a divisor)" in message
+    assert slave.getReal([vr["vs"]]) == [0.01]
+    slave.freeInstance()

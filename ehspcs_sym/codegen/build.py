@@ -254,7 +254,8 @@ class CompiledModel:
         self._Params = type(f"{prefix}_params", (ctypes.Structure,), {"_fields_": fields})
         self.params = self._Params()
         self._call("params_default", [ctypes.POINTER(self._Params)], None)(ctypes.byref(self.params))
-        self._params_check = self._call("params_check", [ctypes.POINTER(self._Params)], ctypes.c_int)
+        self._params_rule = self._call("params_rule", [ctypes.POINTER(self._Params)], ctypes.c_int)
+        self._params_rule_text = self._call("params_rule_text", [ctypes.c_int], ctypes.c_char_p)
         self._params_update = self._call("params_update", [ctypes.POINTER(self._Params)], None)
         values = system.graph.parameter_values
         self.set_parameters(**{name: values[name] for name in system.parameters})
@@ -308,8 +309,10 @@ class CompiledModel:
     def set_parameters(self, **values: float) -> None:
         """Write parameter values into the struct (the next call uses them).
 
-        The library's ``<prefix>_params_check`` vets the new struct first; on
-        a value it refuses, the struct keeps its previous values.
+        The library's ``<prefix>_params_rule`` vets the new struct, with every
+        value of the call, first; when it refuses, the struct keeps all its
+        previous values and the error names the values set and the rule that
+        failed.
 
         Raises
         ------
@@ -326,9 +329,10 @@ class CompiledModel:
                 raise CodegenError(f"parameter {name!r}: value {value!r} is not finite")
             if name in self.system.parameters:  # a parameter the equations do not use has no field
                 setattr(candidate, name, float(value))
-        bad = self._params_check(ctypes.byref(candidate))
-        if bad >= 0:  # the generated rules (see <prefix>.h); the struct keeps its previous values
-            raise CodegenError(invalid_parameter_message(self.system, bad, getattr(candidate, self.system.parameters[bad])))
+        rule = self._params_rule(ctypes.byref(candidate))
+        if rule >= 0:  # the generated rules (see <prefix>.h); the struct keeps its previous values
+            text = (self._params_rule_text(rule) or b"a rule of params_check").decode()
+            raise CodegenError(invalid_parameter_message(self.system, rule, text, {n: float(v) for n, v in values.items()}))
         self._params_update(ctypes.byref(candidate))  # the derived coefficients of the new values
         ctypes.memmove(ctypes.byref(self.params), ctypes.byref(candidate), ctypes.sizeof(candidate))
         self._workspace = None

@@ -17,7 +17,8 @@ import sympy
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT, DERIVED_MEMBER, ModelFunctions, SparsePattern, c_names, model_functions
 from ehspcs_sym.codegen.loop_context import loop_context
 from ehspcs_sym.codegen.ordering import band_layout
-from ehspcs_sym.codegen.parameter_rules import ParameterRule, Relation, parameter_rules
+from ehspcs_sym.codegen.parameter_rules import OFFSET, ParameterRule, Relation, parameter_rules
+from ehspcs_sym.laws import SLOPE_OFFSETS
 from ehspcs_sym.codegen.printer import CPrinter
 from ehspcs_sym.codegen.tables import CodeForm, RowTable, c_integers
 from ehspcs_sym.codegen.names import parameter_name_problem, prefix_problem, reserved_identifiers
@@ -169,14 +170,21 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
     ]
     rules = parameter_rules(system)
     checks = parameter_checks(rules, names, prefix)
+    derived, derived_texts = derived_checks(generated, prefix, len(rules), system.parameters)
+    rule_texts = [rule.describe(system.parameters) for rule in rules] + [text for text, _ in derived_texts]
+    rule_parameters = [rule.index for rule in rules] + [index for _, index in derived_texts]
     fields = params or [{"name": "unused_", "value": "0.0", "comment": "the model has no parameters"}]
     return {
         "banner": comment_text(options.banner, None),
         "prefix": prefix,
         "guard": f"{prefix}_h_",
         "loop_guard": f"{prefix}_loop_h_",
-        "parameter_checks": checks, "derived_checks": derived_checks(generated, prefix),
-        "parameter_rules": [comment_text(rule.describe(system.parameters)) for rule in rules
+        "parameter_checks": checks, "derived_checks": derived,
+        "rule_texts": [c_string(text) for text in rule_texts] or ['""'], "nrules": len(rule_texts),
+        "rule_parameters": ", ".join(map(str, rule_parameters)) or "-1",
+        "slope_offsets": ", ".join(repr(float(offset)) for offset in SLOPE_OFFSETS[1:]), "nslope_offsets": len(SLOPE_OFFSETS) - 1,
+        "any_over_offsets": any(check["over_offsets"] for check in checks),
+        "parameter_rules": [comment_text(f"{k}: {rule.describe(system.parameters)}", None) for k, rule in enumerate(rules)
                             if rule.relation is not Relation.VALUE] or ["no rule but every parameter's own"],
         "nx": nx, "nu": nu, "ny": len(system.outputs), "nbonds": len(bonds), "np": len(params),
         "nstorages": len(system.storages), "nresistors": len(system.resistors),
@@ -212,6 +220,8 @@ PARTS_PER_UNIT = 8
 """Function parts (of at most CHUNK assignments each) per translation unit ``<prefix>_part<k>.c``."""
 
 _CONDITIONS = {
+    Relation.SLOPE_AT_REST: "!({c} < 0.0)",
+    Relation.SLOPE_NEARER: "!({c} < 0.0)",
     Relation.VALUE: "{prefix}_rt_is_value({c})",
     Relation.FINITE: "{prefix}_rt_is_finite({c})",
     Relation.POSITIVE: "{prefix}_rt_is_finite({c}) && {c} > 0.0",
@@ -222,33 +232,56 @@ _CONDITIONS = {
 
 
 def parameter_checks(rules: tuple[ParameterRule, ...], names: dict[sympy.Symbol, str], prefix: str) -> list[dict]:
-    """The conditions of ``<prefix>_params_check`` as C, in order: ``{"condition", "index"}``.
+    """The conditions of ``<prefix>_params_rule`` as C, in order: ``{"condition", "rule", "over_offsets"}``.
 
     Each condition is true for a usable value (false for NaN, as every
-    comparison with NaN is), so the C returns ``index`` when it fails.
+    comparison with NaN is, except the slope at rest's, which leaves NaN to
+    the one-sided slopes), so the C returns the rule's number when it fails;
+    a nearer one-sided slope's condition is tested for every ``offset`` of
+    :data:`~ehspcs_sym.laws.SLOPE_OFFSETS` but 1e-40 (a loop over the array
+    ``<prefix>_slope_offset``).
     """
-    printer = CPrinter(names)
+    printer = CPrinter({**names, OFFSET: "offset"})
     return [
-        {"condition": _CONDITIONS[rule.relation].format(prefix=prefix, c=printer.expression(rule.expression)), "index": rule.index}
-        for rule in rules
+        {"condition": _CONDITIONS[rule.relation].format(prefix=prefix, c=printer.expression(rule.expression)),
+         "rule": number, "over_offsets": rule.over_offsets}
+        for number, rule in enumerate(rules)
     ]
 
 
 _DERIVED_LINE = re.compile(rf"p->{DERIVED_MEMBER}\[(\d+)\] = (.*);\Z")
 
 
-def derived_checks(generated: ModelFunctions, prefix: str) -> list[str]:
-    """The statements of ``<prefix>_params_check`` that compute every derived coefficient as
-    ``<prefix>_params_update`` does (its shared temporaries, then each coefficient) and return the index of
-    the parameter it is charged to when it is not finite: an overflowing ``R_w/I_w`` or ``1/kk`` at ``kk = 0``."""
-    lines = []
+def derived_checks(generated: ModelFunctions, prefix: str, first_rule: int,
+                   parameters: tuple[str, ...]) -> tuple[list[str], list[tuple[str, int]]]:
+    """The statements of ``<prefix>_params_rule`` that compute every derived coefficient as
+    ``<prefix>_params_update`` does (its shared temporaries, then each coefficient) and return the rule's number
+    (from ``first_rule`` on) when it is not finite: an overflowing ``R_w/I_w`` or ``1/kk`` at ``kk = 0``; and per
+    such rule its text and the index of the parameter it is charged to."""
+    lines, rules = [], []
     for line in generated.params_update:
         match = _DERIVED_LINE.match(line)
         if match is None:
             lines.append(line)  # a shared temporary
         elif (charged := generated.derived_charged[int(match.group(1))]) >= 0:
-            lines.append(f"if (!{prefix}_rt_is_finite({match.group(2)})) {{ return {charged}; }}")
-    return lines if any(line.startswith("if ") for line in lines) else []
+            number = first_rule + len(rules)
+            rules.append((f"the derived coefficient {DERIVED_MEMBER}[{match.group(1)}] = {match.group(2)} of "
+                          f"{prefix}_params_update must be finite; charged to {parameters[charged]}", charged))
+            lines.append(f"if (!{prefix}_rt_is_finite({match.group(2)})) {{ return {number}; }}")
+    return (lines, rules) if rules else ([], [])
+
+
+C_STRING_LIMIT = 400
+"""Most characters of a rule's text in the generated table (longer ones end ``...``)."""
+
+
+def c_string(text: str) -> str:
+    """``text`` as a C string literal: printable ASCII, ``"``, ``\\`` and ``?`` escaped (no trigraph), at most
+    :data:`C_STRING_LIMIT` characters."""
+    cleaned = "".join(ch if " " <= ch <= "~" else " " for ch in text)
+    if len(cleaned) > C_STRING_LIMIT:
+        cleaned = cleaned[: C_STRING_LIMIT - 3] + "..."
+    return '"' + cleaned.replace("\\", "\\\\").replace('"', '\\"').replace("?", "\\?") + '"'
 
 
 def render_library(system: SymbolicSystem, options: CLibraryOptions) -> dict[str, str]:

@@ -26,15 +26,23 @@ rules are derived here, per parameter, from the symbolic system:
   by the check itself, so it does not depend on the struct's coefficients.
 
 A rule on an expression of several parameters is charged to the first of
-them in struct order, so ``params_check`` returns the index of the first
-parameter whose value breaks a rule.  The slopes of every law given as
-``effort =``/``flow =`` just above and below rest (at the offset ``--set``'s
-law check takes, :data:`ehspcs_sym.laws.ONE_SIDED_STEP`), where they are
-expressions of parameters, are finite and not negative (its passivity and
-stiffness check at the zero operating point; C evaluates them in doubles,
-the check at 60 digits).  Not checked: denominators and slopes away from
-rest; the step functions detect the non-finite results those cause
-(status -3).
+them in struct order.  The rules are numbered; ``<prefix>_params_rule``
+returns the number of the first that fails (``<prefix>_params_rule_text``
+says it, the FMU's log and the binding's error quote it) and
+``params_check`` the parameter it is charged to.  Every parameter's value
+and domain rule (constants, divisors, roots, logarithms) comes before any
+slope rule, so a divisor that is 0 is reported as that divisor, never as a
+slope that is not finite because of it.  The slopes of every law given as
+``effort =``/``flow =``, where they are expressions of parameters, are
+``--set``'s passivity and stiffness check at the zero operating point
+(:mod:`ehspcs_sym.laws`): the slope at rest is not negative where it is
+defined (``b + Fc/vs``: an active ``Fc < 0`` however small ``vs``), and the
+slopes just above and below rest are finite and not negative at 1e-40 and
+not negative at every nearer offset of :data:`ehspcs_sym.laws.SLOPE_OFFSETS`
+(1e-50 down to 1e-300, a loop in C).  C evaluates them in doubles, the
+check at 60 digits: where a slope overflows in doubles (an ``exp`` of a
+huge argument) C may refuse what ``--set`` takes, never the reverse.  Not checked: denominators and slopes away from rest; the step
+functions detect the non-finite results those cause (status -3).
 """
 
 from __future__ import annotations
@@ -48,7 +56,7 @@ import sympy
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.derivatives import partial_derivative
 from ehspcs_sym.graph import ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
-from ehspcs_sym.laws import ONE_SIDED_STEP
+from ehspcs_sym.laws import SLOPE_OFFSETS
 from ehspcs_sym.model.checks import Requirement, constant_rules
 
 
@@ -61,6 +69,15 @@ class Relation(str, enum.Enum):
     NONZERO = "non-zero"
     NONNEGATIVE = "not negative"
     SLOPE = "a finite slope that is not negative"
+    SLOPE_NEARER = "not negative where it is a number, at every offset 1e-50, 1e-60, ..., 1e-300"
+    SLOPE_AT_REST = "not negative where it is a number"
+
+
+OFFSET = sympy.Symbol("offset", positive=True)
+"""The offset from rest in a one-sided slope rule (:data:`Relation.SLOPE_NEARER`), each of
+:data:`ehspcs_sym.laws.SLOPE_OFFSETS` but the first in turn; not a model symbol (those are ``real``, not ``positive``)."""
+
+_SLOPE_RELATIONS = (Relation.SLOPE, Relation.SLOPE_NEARER, Relation.SLOPE_AT_REST)
 
 
 @dataclass(frozen=True)
@@ -73,8 +90,13 @@ class ParameterRule:
     reason: str
 
     def describe(self, parameters: tuple[str, ...]) -> str:
-        """One line: ``R_w must be positive (resistance of motor_R, a divisor)``."""
+        """One line: ``R_w must be positive (resistance of motor_R, a divisor); charged to R_w``."""
         return f"{self.expression} must be {self.relation.value} ({self.reason}); charged to {parameters[self.index]}"
+
+    @property
+    def over_offsets(self) -> bool:
+        """True for the one-sided slope rule evaluated at every offset of :data:`~ehspcs_sym.laws.SLOPE_OFFSETS` but 1e-40."""
+        return self.relation is Relation.SLOPE_NEARER
 
 
 def _expressions(system: SymbolicSystem) -> Iterable[sympy.Expr]:
@@ -140,10 +162,11 @@ def _constant_requirements(system: SymbolicSystem, symbols: frozenset[sympy.Symb
 
 def _slopes_at_rest(system: SymbolicSystem, symbols: frozenset[sympy.Symbol],
                     rest: Mapping[sympy.Symbol, sympy.Expr]) -> Iterable[tuple[sympy.Expr, Relation, str]]:
-    """The slopes just above and just below rest of every law given as ``effort =``/``flow =``, where they are
-    expressions of parameters: finite and not negative, as ``--set``'s law check at the zero operating point
-    requires them (:mod:`ehspcs_sym.laws`, its one-sided slopes at the same offset: an R's passivity, a C's or
-    I's positive stiffness); ``cq*f*abs(f)`` gives ``2e-40*cq``, so a negative ``cq`` is refused."""
+    """The slope at rest and the slopes just above and just below it of every law given as ``effort =``/``flow =``,
+    where they are expressions of parameters, as ``--set``'s law check at the zero operating point requires them
+    (:mod:`ehspcs_sym.laws`: an R's passivity, a C's or I's positive stiffness): at rest not negative where defined
+    (``b + Fc/vs``), beside it a function of :data:`OFFSET`, finite and not negative at each of its values
+    (``cq*f*abs(f)`` gives ``2*cq*offset``, so a negative ``cq`` is refused)."""
     for element in system.graph.elements:
         law = element.law
         if law is None or law.linear_value is not None or element.kind not in _LAW_REASONS:
@@ -156,10 +179,22 @@ def _slopes_at_rest(system: SymbolicSystem, symbols: frozenset[sympy.Symbol],
             own = flow_symbol(element.name) if by_effort else effort_symbol(element.name)
             own_at_rest = (system.flows if by_effort else system.efforts)[bond.index].xreplace(rest)
         slope = partial_derivative(law.expression, own)
+        reason = _LAW_REASONS[element.kind]
+        at_rest = slope.xreplace({own: own_at_rest}).xreplace(rest)
+        constant = False  # a slope the offset does not change (B*f): the rule at 1e-40 says all
         for side, where in ((1, "just above"), (-1, "just below")):
-            beside = slope.xreplace({own: own_at_rest + side * ONE_SIDED_STEP}).xreplace(rest)
-            if beside.free_symbols and beside.free_symbols <= symbols:
-                yield beside, Relation.SLOPE, f"the slope of {element.name}'s law {where} rest: {_LAW_REASONS[element.kind]}"
+            beside = slope.xreplace({own: own_at_rest + side * OFFSET}).xreplace(rest)
+            if beside.free_symbols - {OFFSET} and beside.free_symbols <= symbols | {OFFSET}:
+                why = f"the slope of {element.name}'s law {where} rest: {reason}"
+                yield beside.xreplace({OFFSET: SLOPE_OFFSETS[0]}), Relation.SLOPE, why  # the rule before, at 1e-40
+                if beside.has(OFFSET) and not beside.has(*_NOT_NUMBERS):
+                    yield beside, Relation.SLOPE_NEARER, why
+                constant = constant or not beside.has(OFFSET)
+        if at_rest.free_symbols and at_rest.free_symbols <= symbols and not at_rest.has(*_NOT_NUMBERS) and not constant:
+            yield at_rest, Relation.SLOPE_AT_REST, f"the slope of {element.name}'s law at rest: {reason}"
+
+
+_NOT_NUMBERS = (sympy.zoo, sympy.oo, -sympy.oo, sympy.nan)
 
 
 _LAW_REASONS = {ElementKind.R: "passivity", ElementKind.C: "a positive stiffness", ElementKind.I: "a positive stiffness"}
@@ -172,7 +207,8 @@ def _sets_effort(system: SymbolicSystem, name: str) -> bool:
 
 
 def parameter_rules(system: SymbolicSystem) -> tuple[ParameterRule, ...]:
-    """Every run-time rule on the parameters of ``system``, sorted by the parameter charged.
+    """Every run-time rule on the parameters of ``system``: the value and domain rules by the parameter charged,
+    then the slope rules by the parameter charged (a slope is only meaningful where its divisors are not 0).
 
     Within one parameter, the value's own rule comes first, so a NaN is reported as such.
     """
@@ -192,15 +228,21 @@ def parameter_rules(system: SymbolicSystem) -> tuple[ParameterRule, ...]:
     for (expression, relation), reason in found.items():
         if (expression, Relation.POSITIVE) in found and relation in (Relation.NONZERO, Relation.NONNEGATIVE):
             continue  # implied by the positive rule on the same expression
-        first = min(order[s] for s in expression.free_symbols)
+        first = min(order[s] for s in expression.free_symbols if s in order)
         rules.append(ParameterRule(first, expression, relation, reason))
-    rank = {Relation.VALUE: 0, Relation.FINITE: 1, Relation.POSITIVE: 2, Relation.NONZERO: 3, Relation.NONNEGATIVE: 4, Relation.SLOPE: 5}
-    return tuple(sorted(rules, key=lambda r: (r.index, rank[r.relation], sympy.default_sort_key(r.expression))))
+    rank = {Relation.VALUE: 0, Relation.FINITE: 1, Relation.POSITIVE: 2, Relation.NONZERO: 3, Relation.NONNEGATIVE: 4,
+            Relation.SLOPE_AT_REST: 5, Relation.SLOPE: 6, Relation.SLOPE_NEARER: 7}
+    return tuple(sorted(rules, key=lambda r: (r.relation in _SLOPE_RELATIONS, r.index, rank[r.relation],
+                                              sympy.default_sort_key(r.expression))))
 
 
-def invalid_parameter_message(system: SymbolicSystem, index: int, value: float) -> str:
-    """One line for a value that ``params_check`` refused: the parameter, its value and its rules."""
-    name = system.parameters[index]
-    rules = [r for r in parameter_rules(system) if r.index == index and r.relation is not Relation.VALUE]
-    what = "; ".join(f"{r.expression} must be {r.relation.value} ({r.reason})" for r in rules)
-    return f"parameter {name!r} = {value!r} is not usable: {what or 'it must be 0 or a finite normal double'}"
+def invalid_parameter_message(system: SymbolicSystem, rule: int, text: str, values: Mapping[str, float]) -> str:
+    """One line for values that ``<prefix>_params_rule`` refused with rule number ``rule`` (its ``text``, from
+    ``<prefix>_params_rule_text``): the values set that the rule holds (all of them for a derived coefficient's
+    rule), and the rule: ``parameter 'vs' = 0.0 is not usable: vs must be non-zero (a divisor); charged to vs``."""
+    rules = parameter_rules(system)
+    held = {s.name for s in rules[rule].expression.free_symbols} if 0 <= rule < len(rules) else set(values)
+    named = {name: value for name, value in values.items() if name in held} or dict(values)
+    shown = ", ".join(f"{name!r} = {value!r}" for name, value in named.items()) or "the values"
+    together = " are not usable together" if len(named) > 1 else " is not usable"
+    return f"parameter{'s' * (len(named) > 1)} {shown}{together}: {text} (no value of the call was taken)"

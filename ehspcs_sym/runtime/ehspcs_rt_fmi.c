@@ -3,7 +3,12 @@
  * headers of the standard (fmi2Functions.h), taken from an installed copy.
  * Co-Simulation advances by the library's stiff step, sub-stepped to at most
  * max_step.  Values that are not finite are refused where they enter
- * (fmi2SetReal, fmi2SetContinuousStates) and steps that fail say why. */
+ * (fmi2SetReal, fmi2SetContinuousStates) and steps that fail say why.
+ * Parameter values are checked as a set (FMI 2.0 lets an importer set them in
+ * any order): until fmi2ExitInitializationMode they are only kept, and checked
+ * there; after it, every fmi2SetReal call is applied whole, then checked, and
+ * on a refusal none of its values is taken.  A refusal names the values set
+ * and the rule of params_rule that failed. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -19,6 +24,9 @@ typedef struct {
     double time;
     double workspace_h;   /* step size the workspace is prepared for, or -1 */
     void *params;
+    void *accepted;       /* the last parameter values params_rule accepted (the defaults at first) */
+    unsigned char *pending; /* [np]: set since accepted, not yet checked (before fmi2ExitInitializationMode) */
+    int deferred;         /* 1 until fmi2ExitInitializationMode: parameter values are checked there */
     double *x, *u, *dxdt, *y;
     void *workspace;
 } ehspcs_rt_fmi_instance;
@@ -87,6 +95,9 @@ static void ehspcs_rt_fmi_start(ehspcs_rt_fmi_instance *m)
 {
     const ehspcs_rt_fmi_model *model = m->model;
     model->params_default(m->params);
+    memcpy(m->accepted, m->params, model->params_size);
+    memset(m->pending, 0, ehspcs_rt_fmi_count(model->np));
+    m->deferred = 1;
     memset(m->x, 0, ehspcs_rt_fmi_count(model->nx) * sizeof(double));
     memset(m->u, 0, ehspcs_rt_fmi_count(model->nu) * sizeof(double));
     m->time = 0.0;
@@ -101,6 +112,8 @@ static void ehspcs_rt_fmi_release(fmi2Component c)
     if (m) {
         const fmi2CallbackFunctions f = m->functions;
         ehspcs_rt_fmi_free(&f, m->params);
+        ehspcs_rt_fmi_free(&f, m->accepted);
+        ehspcs_rt_fmi_free(&f, m->pending);
         ehspcs_rt_fmi_free(&f, m->x);
         ehspcs_rt_fmi_free(&f, m->u);
         ehspcs_rt_fmi_free(&f, m->dxdt);
@@ -136,12 +149,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->functions = *functions;
     m->logging = loggingOn;
     m->params = functions->allocateMemory(1, model->params_size);
+    m->accepted = functions->allocateMemory(1, model->params_size);
+    m->pending = (unsigned char *)functions->allocateMemory(ehspcs_rt_fmi_count(model->np), 1);
     m->x = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nx), sizeof(double));
     m->u = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nu), sizeof(double));
     m->dxdt = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nx), sizeof(double));
     m->y = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->ny), sizeof(double));
     m->workspace = functions->allocateMemory(1, model->workspace_size);
-    if (!m->params || !m->x || !m->u || !m->dxdt || !m->y || !m->workspace) {
+    if (!m->params || !m->accepted || !m->pending || !m->x || !m->u || !m->dxdt || !m->y || !m->workspace) {
         ehspcs_rt_fmi_release(m);
         return NULL;
     }
@@ -168,7 +183,66 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+/* "Fc = -2, vs = 1e-50" for the parameters marked in set (at most the room of text), and how many there are. */
+static size_t ehspcs_rt_fmi_list(const ehspcs_rt_fmi_instance *m, const unsigned char *set, char *text, size_t room)
+{
+    const ehspcs_rt_fmi_model *model = m->model;
+    size_t count = 0, used = 0;
+    int i;
+    text[0] = '\0';
+    for (i = 0; i < model->np; ++i) {
+        if (set[i]) {
+            const char *name = model->parameter_name(i);
+            const double value = *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[i]);
+            if (used + 100 < room) {
+                used += (size_t)snprintf(text + used, room - used, "%s%.64s = %.17g", count ? ", " : "", name ? name : "?", value);
+            } else if (used + 5 < room && text[used - 1] != '.') {
+                used += (size_t)snprintf(text + used, room - used, ", ...");
+            }
+            ++count;
+        }
+    }
+    return count;
+}
+
+/* Check the parameter struct with the values marked in set; on a refusal log it (for function), restore the
+ * accepted values and return fmi2Error; else accept them (update the derived coefficients). */
+static fmi2Status ehspcs_rt_fmi_check(ehspcs_rt_fmi_instance *m, const unsigned char *set, const char *function)
+{
+    const ehspcs_rt_fmi_model *model = m->model;
+    const int rule = model->params_rule(m->params);
+    if (rule >= 0) {
+        char values[600], message[1200];
+        const char *text = model->params_rule_text(rule);
+        const size_t count = ehspcs_rt_fmi_list(m, set, values, sizeof values);
+        snprintf(message, sizeof message, "%s: parameter%s %s %s not usable%s: rule %d fails: %.400s (none of these values was taken)",
+                 function, count > 1 ? "s" : "", count ? values : "values", count > 1 ? "are" : "is",
+                 count > 1 ? " together" : "", rule, text ? text : "see the model's header");
+        memcpy(m->params, m->accepted, model->params_size);
+        ehspcs_rt_fmi_log(m, fmi2Error, message);
+        return fmi2Error;
+    }
+    model->params_update(m->params); /* no call may see the derived coefficients of the old values */
+    memcpy(m->accepted, m->params, model->params_size);
+    m->workspace_h = -1.0; /* the Newton matrix depends on the parameters */
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    fmi2Status status = fmi2OK;
+    if (m->deferred) {
+        status = ehspcs_rt_fmi_check(m, m->pending, "fmi2ExitInitializationMode: the values set before it");
+        if (status != fmi2OK) {
+            m->model->params_update(m->params); /* the accepted values' coefficients */
+        }
+        memset(m->pending, 0, ehspcs_rt_fmi_count(m->model->np));
+        m->deferred = 0;
+    }
+    return status;
+}
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 
 fmi2Status fmi2Reset(fmi2Component c)
@@ -205,28 +279,6 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return fmi2OK;
 }
 
-/* A parameter value, kept only when params_check accepts the struct with it. */
-static fmi2Status ehspcs_rt_fmi_set_parameter(ehspcs_rt_fmi_instance *m, size_t index, double value)
-{
-    const ehspcs_rt_fmi_model *model = m->model;
-    double *field = ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[index]);
-    const double previous = *field;
-    int bad;
-    *field = value;
-    bad = model->params_check(m->params);
-    if (bad >= 0) {
-        char message[320];
-        *field = previous;
-        snprintf(message, sizeof message, "fmi2SetReal: parameter %.64s = %.17g is not usable (the rules are in the model's header)",
-                model->parameter_name(bad) ? model->parameter_name(bad) : "?", value);
-        ehspcs_rt_fmi_log(m, fmi2Error, message);
-        return fmi2Error;
-    }
-    model->params_update(m->params); /* no call may see the derived coefficients of the old value */
-    m->workspace_h = -1.0; /* the Newton matrix depends on the parameters */
-    return fmi2OK;
-}
-
 /* A value that is not finite, logged with what it was for: a parameter by name (as an unusable one), else the value reference. */
 static void ehspcs_rt_fmi_refuse_not_finite(ehspcs_rt_fmi_instance *m, size_t r, double value)
 {
@@ -248,25 +300,46 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
     const ehspcs_rt_fmi_model *model = m->model;
     const size_t nx = (size_t)model->nx, nu = (size_t)model->nu, no = (size_t)model->n_outputs;
-    const size_t first_parameter = 2 * nx + nu + no;
+    const size_t first_parameter = 2 * nx + nu + no, np = (size_t)model->np;
+    int parameters = 0;
     size_t i;
-    for (i = 0; i < nvr; ++i) {
+    for (i = 0; i < nvr; ++i) { /* every value usable on its own, or none is taken */
         const size_t r = vr[i];
         if (!ehspcs_rt_is_finite(value[i])) {
             ehspcs_rt_fmi_refuse_not_finite(m, r, value[i]);
             return fmi2Error;
         }
-        if (r < nx) {
-            m->x[r] = value[i];
-        } else if (r >= 2 * nx && r < 2 * nx + nu) {
-            m->u[r - 2 * nx] = value[i];
-        } else if (r >= first_parameter && r < first_parameter + (size_t)model->np) {
-            if (ehspcs_rt_fmi_set_parameter(m, r - first_parameter, value[i]) != fmi2OK) {
-                return fmi2Error;
-            }
-        } else {
+        if (!(r < nx || (r >= 2 * nx && r < 2 * nx + nu) || (r >= first_parameter && r < first_parameter + np))) {
             ehspcs_rt_fmi_log(m, fmi2Error, "fmi2SetReal: value reference is not settable");
             return fmi2Error;
+        }
+        parameters |= r >= first_parameter;
+    }
+    if (parameters) { /* all the call's parameter values into the struct, then checked together */
+        for (i = 0; i < nvr; ++i) {
+            if (vr[i] >= first_parameter) {
+                const size_t index = vr[i] - first_parameter;
+                *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[index]) = value[i];
+                m->pending[index] = 1; /* after fmi2ExitInitializationMode: this call's only */
+            }
+        }
+        if (m->deferred) {
+            model->params_update(m->params); /* checked at fmi2ExitInitializationMode */
+            m->workspace_h = -1.0;
+        } else {
+            const fmi2Status status = ehspcs_rt_fmi_check(m, m->pending, "fmi2SetReal");
+            memset(m->pending, 0, ehspcs_rt_fmi_count(model->np));
+            if (status != fmi2OK) {
+                return status;
+            }
+        }
+    }
+    for (i = 0; i < nvr; ++i) {
+        const size_t r = vr[i];
+        if (r < nx) {
+            m->x[r] = value[i];
+        } else if (r < first_parameter) {
+            m->u[r - 2 * nx] = value[i];
         }
     }
     return fmi2OK;
@@ -338,6 +411,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
         return fmi2Error;
     }
     memcpy(m->params, s->params, model->params_size);
+    memcpy(m->accepted, s->params, model->params_size);
     memcpy(m->x, s->x, ehspcs_rt_fmi_count(model->nx) * sizeof(double));
     memcpy(m->u, s->u, ehspcs_rt_fmi_count(model->nu) * sizeof(double));
     m->time = s->time;

@@ -26,7 +26,8 @@ typedef struct {
     double max_step;                  /* largest sub-step of fmi2DoStep */
     long max_substeps;                /* most sub-steps one fmi2DoStep may take */
     void (*params_default)(void *params);
-    int (*params_check)(const void *params);          /* index of the first unusable parameter, or -1 */
+    int (*params_rule)(const void *params);           /* number of the first rule the values break, or -1 */
+    const char *(*params_rule_text)(int rule);        /* that rule's text, or NULL */
     void (*params_update)(void *params);              /* the derived coefficients of the values: after every change */
     const char *(*parameter_name)(int i);
     void (*rhs)(const double *x, const double *u, const void *params, double *dxdt);

@@ -16,7 +16,8 @@ typedef struct { double h; } lag_workspace;
 
 static void lag_update(void *p) { ((lag_params *)p)->minus_a = -((lag_params *)p)->a; }
 static void lag_default(void *p) { ((lag_params *)p)->a = 2.0; lag_update(p); }
-static int lag_check(const void *p) { return ((const lag_params *)p)->a > 0.0 ? -1 : 0; }
+static int lag_rule(const void *p) { return ((const lag_params *)p)->a > 0.0 ? -1 : 0; }
+static const char *lag_rule_text(int rule) { return rule == 0 ? "a must be positive; charged to a" : NULL; }
 static const char *lag_name(int i) { return i == 0 ? "a" : NULL; }
 
 static void lag_rhs(const double *x, const double *u, const void *p, double *dxdt)
@@ -50,7 +51,7 @@ static const size_t offsets[] = { offsetof(lag_params, a) };
 
 const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model = {
     "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, offsets, sizeof(lag_params), sizeof(lag_workspace),
-    1e-4, 1000L, lag_default, lag_check, lag_update, lag_name, lag_rhs, lag_outputs, lag_init, lag_step,
+    1e-4, 1000L, lag_default, lag_rule, lag_rule_text, lag_update, lag_name, lag_rhs, lag_outputs, lag_init, lag_step,
 };
 
 static char last_message[400];
@@ -95,11 +96,39 @@ int main(void)
     }
     CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 1.0) == fmi2OK);
 
-    /* an unusable parameter is refused, logged by name, and the old value kept */
+    /* before fmi2ExitInitializationMode parameter values are kept unchecked (any order of setting works) and
+     * checked there: a = 0 then a = 3 passes, a = 0 left is refused there, naming it, and the defaults restored */
+    CHECK(fmi2EnterInitializationMode(c) == fmi2OK);
+    value = 0.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
+    CHECK(fmi2ExitInitializationMode(c) == fmi2Error);
+    CHECK(strstr(last_message, "fmi2ExitInitializationMode") != NULL && strstr(last_message, "parameter a = 0 is not usable") != NULL);
+    CHECK(strstr(last_message, "a must be positive") != NULL);
+    CHECK(fmi2GetReal(c, &vr_a, 1, &value) == fmi2OK && value == 2.0);
+    CHECK(fmi2Reset(c) == fmi2OK);
+    value = 0.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
+    value = 3.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
+    CHECK(fmi2EnterInitializationMode(c) == fmi2OK);
+    CHECK(fmi2ExitInitializationMode(c) == fmi2OK);
+    CHECK(fmi2GetReal(c, &vr_a, 1, &value) == fmi2OK && value == 3.0);
+    value = 2.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
+
+    /* after it, an unusable parameter is refused, logged by name with its rule, and the old value kept; a call
+     * is taken whole or not at all: the state set with the refused value is not taken either */
     value = 0.0;
     CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2Error);
-    CHECK(strstr(last_message, "parameter a = 0") != NULL);
+    CHECK(strstr(last_message, "parameter a = 0 is not usable: rule 0 fails: a must be positive") != NULL);
     CHECK(fmi2GetReal(c, &vr_a, 1, &value) == fmi2OK && value == 2.0);
+    {
+        const fmi2ValueReference both[] = { vr_x, vr_a };
+        const double values[] = { 5.0, -1.0 };
+        CHECK(fmi2SetReal(c, both, 2, values) == fmi2Error);
+        CHECK(fmi2GetReal(c, &vr_x, 1, &value) == fmi2OK && value == 0.0);
+        CHECK(fmi2GetReal(c, &vr_a, 1, &value) == fmi2OK && value == 2.0);
+    }
     value = nan("");
     CHECK(fmi2SetReal(c, &vr_u, 1, &value) == fmi2Error);
     CHECK(strstr(last_message, "not finite") != NULL);

@@ -1,0 +1,148 @@
+"""A law's passivity at rest is checked for smooth steps of any width, in Python and in the generated C.
+
+The model is a tester's: a mass on a spring with a friction ``b f + Fc s(f/vs)``, ``s`` a smooth step (tanh,
+atan, ``u/sqrt(u**2 + 1)``, a tanh written with exp).  The oracle is the slope at rest by hand,
+``b + Fc s'(0)/vs`` with ``s'(0) = 1`` for each of them: negative (``Fc < 0``) is an active law whatever the
+width, positive a passive one.  The check looked at one offset, 1e-40 from rest, where ``tanh(f/vs)`` with
+``vs = 1e-50`` is flat: ``Fc = -2`` passed, and the run went 24 % off.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import pytest
+
+from ehspcs_sym.codegen.build import build_library
+from ehspcs_sym.errors import CodegenError
+from ehspcs_sym.laws import law_problems, narrow_steps
+from ehspcs_sym.model.format import parse_model
+from ehspcs_sym.pipeline import compile_graph
+
+DUFFING = """\
+format = "ehspcs-bondgraph/1"
+name = "duff"
+bonds = ["F -> v", "v -> mass", "v -> spring", "v -> damper"]
+[parameters]
+m = 1.0
+k = 100.0
+k3 = 1e4
+b = 0.5
+Fc = 2.0
+vs = 0.01
+[inputs]
+F = { unit = "N" }
+[elements]
+F = { kind = "Se", input = "F" }
+v = { kind = "1" }
+mass = { kind = "I", value = "m", state = "p" }
+spring = { kind = "C", effort = "k*xs + k3*xs**3", state = "xs" }
+damper = { kind = "R", effort = "b*f(damper) + Fc*STEP" }
+[outputs]
+pos = "xs"
+"""
+
+U = "(f(damper)/vs)"
+STEPS = {  # each with slope 1 at 0 in u = f/vs
+    "tanh": f"tanh{U}",
+    "atan": f"atan{U}",
+    "algebraic": f"{U}/sqrt({U}**2 + 1)",
+    "exp": f"(exp(2*{U}) - 1)/(exp(2*{U}) + 1)",
+}
+WIDTHS = (1e-2, 1e-39, 1e-50, 1e-120, 1e-250, 1e-300)
+
+
+def model(step: str):
+    return compile_graph(parse_model(DUFFING.replace("STEP", STEPS[step]), source="duff.toml"))
+
+
+@pytest.fixture(scope="module")
+def systems():
+    return {step: model(step) for step in STEPS}
+
+
+def hand_slope(values) -> float:
+    """de/df at rest: b + Fc/vs (every step here has slope 1 at 0)."""
+    return values["b"] + values["Fc"] / values["vs"]
+
+
+def refused_by_set(system, **values) -> bool:
+    return bool(law_problems(system, {**system.graph.parameter_values, **values}))
+
+
+@pytest.mark.parametrize("step", STEPS)
+@pytest.mark.parametrize("vs", WIDTHS)
+def test_an_active_step_of_any_width_is_refused_and_a_passive_one_taken(systems, step, vs):
+    """(The tanh written with exp is checked only for the active sign: far outside its width its slope is two
+    terms of exp(2e80) that cancel, below any precision, so a passive one that narrow is not proved.)"""
+    system = systems[step]
+    for fc in (-2.0, 2.0) if step != "exp" or vs > 1e-40 else (-2.0,):
+        values = {**system.graph.parameter_values, "Fc": fc, "vs": vs}
+        active = hand_slope(values) < 0
+        assert refused_by_set(system, Fc=fc, vs=vs) == active, (step, vs, fc)
+
+
+def test_a_negative_slope_nearer_than_1e40_is_refused_where_the_slope_at_rest_is_not():
+    """``b f + c f/sqrt(f**2 + eps)`` with c < 0 and b = 0 has slope c/sqrt(eps) at rest: the at-rest rule; a
+    law whose slope at rest is positive but which falls below 0 between 1e-250 and 1e-40 from rest (a
+    Stribeck dip 1e-200 wide: ``Fc tanh(f/vs) - Fs tanh(f/vs2)``, slope Fc/vs - Fs/vs2 > 0 at rest, about
+    -Fs/vs2 between vs and vs2) is seen only by the nearer offsets."""
+    text = DUFFING.replace("STEP", "tanh(f(damper)/vs) - Fs*tanh(f(damper)/vs2)").replace(
+        "vs = 0.01", "vs = 0.01\nFs = 1.0\nvs2 = 0.02")
+    system = compile_graph(parse_model(text, source="stribeck.toml"))
+    # at rest: b + Fc/vs - Fs/vs2 = 0.5 + 2e250 - 1e200 > 0; at 1e-240 (vs << f << vs2): b - Fs/vs2 = 0.5 - 1e200
+    problems = law_problems(system, {**system.graph.parameter_values, "vs": 1e-250, "vs2": 1e-200, "b": 0.5})
+    assert problems and "negative on both sides" in problems[0], problems
+    assert not law_problems(system, {**system.graph.parameter_values, "vs": 1e-250, "vs2": 1e-200, "Fs": -1.0})
+
+
+@pytest.fixture(scope="module")
+def tanh_library(systems):
+    return build_library(systems["tanh"])
+
+
+@pytest.mark.parametrize("vs", WIDTHS)
+def test_the_generated_check_refuses_an_active_step_of_any_width(tanh_library, vs):
+    """params_check (through the binding) refuses Fc = -2 and takes Fc = 2 at each width, as --set does."""
+    values = tanh_library.system.graph.parameter_values
+    with pytest.raises(CodegenError, match="not usable together: Fc/vs . b must be not negative"):
+        tanh_library.set_parameters(Fc=-2.0, vs=vs)
+    assert tanh_library.parameter_values["vs"] == values["vs"]  # nothing half-applied
+    tanh_library.set_parameters(Fc=2.0, vs=vs)
+    tanh_library.set_parameters(**values)
+
+
+def test_the_generated_check_refuses_the_nearer_dip_too():
+    text = DUFFING.replace("STEP", "tanh(f(damper)/vs) - Fs*tanh(f(damper)/vs2)").replace(
+        "vs = 0.01", "vs = 0.01\nFs = 1.0\nvs2 = 0.02")
+    compiled = build_library(compile_graph(parse_model(text, source="stribeck.toml")))
+    with pytest.raises(CodegenError, match="just (above|below) rest"):
+        compiled.set_parameters(vs=1e-250, vs2=1e-200)
+    compiled.set_parameters(vs=1e-250, vs2=1e-200, Fs=-1.0)
+
+
+def test_a_zero_divisor_is_reported_as_that_divisor(tanh_library):
+    """vs = 0: the slope rule charged to b is not finite, but the divisor rule comes first and is vs's: the
+    C check returns vs's index (5), and the message names vs with its own value (it named b with 0)."""
+    with pytest.raises(CodegenError) as refused:
+        tanh_library.set_parameters(vs=0.0)
+    assert str(refused.value).startswith("parameter 'vs' = 0.0 is not usable: vs must be non-zero (a divisor)")
+    candidate = tanh_library._Params.from_buffer_copy(tanh_library.params)
+    candidate.vs = 0.0
+    import ctypes
+
+    check = tanh_library._call("params_check", [ctypes.POINTER(tanh_library._Params)], ctypes.c_int)
+    assert check(ctypes.byref(candidate)) == list(tanh_library.system.parameters).index("vs")
+
+
+def test_a_step_narrower_than_a_run_resolves_is_warned_naming_the_law(systems, caplog):
+    """vs = 1e-50 (and 1e-20) is Coulomb friction in effect, a law that is not a step (not STEPPED): the run was
+    9.3e-5 of the largest position off an exact stick-slip reference with no warning; vs = 0.01 is resolved."""
+    system = systems["tanh"]
+    for vs in (1e-50, 1e-20):
+        (line,) = narrow_steps(system, {"vs": vs})
+        assert "element 'damper'" in line and "sign(" in line
+    assert narrow_steps(system, {"vs": 1e-2}) == []
+    with caplog.at_level(logging.WARNING, logger="ehspcs_sym.laws"):
+        compile_graph(system.graph.with_parameter_values({"vs": 1e-50}))
+    assert any("element 'damper'" in r.getMessage() and "narrower" in r.getMessage() for r in caplog.records)
