@@ -851,9 +851,29 @@ class _MessageFormat(logging.Formatter):
         return f"{record.name}: {record.getMessage()}"
 
 
+class _SaidOnce(logging.Filter):
+    """A warning of the tool's whose text was already written is not written again: one run may derive its
+    model twice (a ``--set`` run, the closed loop's design), and each derivation checks the laws, which would
+    repeat the same warning word for word."""
+
+    def __init__(self):
+        super().__init__()
+        self._said: set[str] = set()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno < logging.WARNING or record.name.split(".")[0] != "ehspcs_sym":
+            return True
+        text = record.getMessage()
+        if text in self._said:
+            return False
+        self._said.add(text)
+        return True
+
+
 def _stderr_handler() -> logging.Handler:
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(_MessageFormat())
+    handler.addFilter(_SaidOnce())
     return handler
 
 

@@ -146,3 +146,18 @@ def test_a_step_narrower_than_a_run_resolves_is_warned_naming_the_law(systems, c
     with caplog.at_level(logging.WARNING, logger="ehspcs_sym.laws"):
         compile_graph(system.graph.with_parameter_values({"vs": 1e-50}))
     assert any("element 'damper'" in r.getMessage() and "narrower" in r.getMessage() for r in caplog.records)
+
+
+def test_the_command_line_says_the_narrow_step_once(tmp_path):
+    """An open-loop ``--set`` run derives its model twice (the file's values, then the set ones), each
+    derivation checking the laws: the warning was written twice, word for word; now once."""
+    import subprocess
+    import sys
+
+    model = tmp_path / "duff.toml"
+    model.write_text(DUFFING.replace("STEP", "tanh(f(damper)/vs)"))
+    done = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(model), "--input", "F=sine(10,3)",
+                           "--t-end", "0.01", "--h", "1e-3", "--set", "vs=1e-50", "--csv", str(tmp_path / "run.csv")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.count("narrower than a run resolves") == 1, done.stderr
