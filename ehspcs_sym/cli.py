@@ -803,6 +803,7 @@ def _refuse_shared_outputs(parser: argparse.ArgumentParser, args: argparse.Names
     if len(on_stdout) > 1:
         parser.error(f"{' and '.join(on_stdout)} would write to standard output together: send all but one to a file")
     seen: dict[str, str] = {}
+    read = _input_files(args)
     for name in _OUTPUT_FILES:
         value = getattr(args, name, None)
         if isinstance(value, str) and value not in ("", "-"):
@@ -810,6 +811,24 @@ def _refuse_shared_outputs(parser: argparse.ArgumentParser, args: argparse.Names
             if where in seen:
                 parser.error(f"--{seen[where]} and --{name} name the same file {value!r}: give each output its own file")
             seen[where] = name
+            for path, what in read.items():
+                if where == path or (os.path.exists(where) and os.path.samefile(where, path)):
+                    parser.error(f"--{name} {value!r} is {what}, which this run reads: writing there would replace it; "
+                                 "give the output another file")
+
+
+def _input_files(args: argparse.Namespace) -> dict[str, str]:
+    """The files a run reads (its model file, the tables of its ``--input`` signals), by real path, each with
+    what names it: an output file naming one of them would replace the user's own file with the output."""
+    files: dict[str, str] = {}
+    model = getattr(args, "model", None)
+    if isinstance(model, str) and os.path.isfile(model):
+        files[os.path.realpath(model)] = f"the model file {model!r}"
+    for signal in getattr(args, "input", None) or []:
+        match = re.search(r"table\(\s*([^,)]+?)\s*[,)]", signal) if isinstance(signal, str) else None
+        if match and os.path.isfile(match.group(1)):
+            files[os.path.realpath(match.group(1))] = f"the table {match.group(1)!r} of --input {signal!r}"
+    return files
 
 
 _WRITTEN_AT_THE_END = {"simulate": ("csv", "plot"), "energy": ("csv", "plot", "markdown"), "analyse": ("plot",),
