@@ -143,7 +143,7 @@ def test_a_load_beyond_the_drive_is_said_at_every_damping(c):
     shared = capability(system, equations=SteadyEquations(system))  # as a run's Plant solves it
     assert shared.hold.load_N == pytest.approx(_screw_force(380) - M * G, rel=1e-9)
     trajectory = simulate(system, SCENARIOS["hold"].with_options(load=2e5, t_end=0.05))
-    assert any("cannot hold 200 kN; at 380 V it holds at most 119 kN" in w for w in trajectory.warnings), trajectory.warnings
+    assert any("cannot hold 200 kN; at 380 V it holds a load F of at most 119 kN" in w for w in trajectory.warnings), trajectory.warnings
 
 
 def test_the_aiding_sweep_is_feasible_at_both_dampings():
@@ -176,4 +176,4 @@ def test_a_cannot_hold_warning_never_reads_as_holding_more_than_the_load(capsys)
 
     model = Path(__file__).parent / "data" / "models" / "screw_hardening_spring.toml"
     assert main(["simulate", str(model), "--scenario", "hold", "--load", "14890", "--u-max", "48", "--t-end", "0.05"]) == 0
-    assert "the drive cannot hold 14.89 kN; at 48 V it holds at most 14.88 kN" in capsys.readouterr().err
+    assert "the drive cannot hold 14.89 kN; at 48 V it holds a load F of at most 14.88 kN" in capsys.readouterr().err

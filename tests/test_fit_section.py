@@ -78,7 +78,7 @@ def test_the_arithmetic_that_links_the_tables(section):
     hand = still_hold(values, 70e3)
     current = hand["electric_input"] / hand["U"]
     assert f"380 V x {current:.0f} A = {380 * current:.4g} W instead of {hand['U']:.0f} V x {current:.0f} A" in text
-    assert f"380 V holds at most 70 kN x 380 / {hand['U']:.0f} = {70 * 380 / hand['U']:.3g} kN" in text
+    assert f"380 V holds a load F of at most 70 kN x 380 / {hand['U']:.0f} = {70 * 380 / hand['U']:.3g} kN" in text
     ratios = re.search(r"smaller by the voltage ratio \(([^)]*)\)", text).group(1)
     assert ratios == ", ".join(f"{still_hold(values, f)['U'] / 380:.2f} at {f / 1e3:.0f} kN" for f in HOLD_LOADS)
     assert "at most 21.2 kN" in text  # the closed loop's own capability check says the same

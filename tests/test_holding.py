@@ -151,5 +151,6 @@ def test_an_upward_load_on_a_weight_is_not_judged_by_the_downward_limit():
     assert trajectory.design.u_rest != 0
     assert not any("cannot hold" in w for w in trajectory.warnings), trajectory.warnings
     pushed = simulate(system, SCENARIOS["hold"].with_options(load=500.0, t_end=0.005)).warnings
-    assert any("cannot hold 500 N; at 380 V it holds at most 348 N" in w for w in pushed), pushed
+    # the load F held at most, and the rod force it is with the weight: 347.5 + 981 N = 1.33 kN
+    assert any("cannot hold 500 N; at 380 V it holds a load F of at most 348 N (rod force 1.33 kN)" in w for w in pushed), pushed
     assert any("cannot hold 500 N: even at 380 V the load pushes the piston back" in w for w in pushed), pushed

@@ -54,7 +54,11 @@ def test_the_rigs_hold_rows_say_the_piston_is_on_its_end_stop(rig_study):
         x = trajectory.output("x")
         assert x[-1] < -half + 1e-3 and trajectory.x_ref[-1] - x[-1] > 0.049  # on the retracted stop, not held
         assert outcome is not None and "on the retracted end stop" in outcome and "50 mm from the command" in outcome
-        assert "holds at most 571 N" in outcome
+        # which force: the load F held (571 N), and the rod force, which also carries the pole piece at x = 0:
+        # its preload and its spring over the 1 mm from first contact, 500 + 1e5 x 1e-3 = 600 N by hand
+        values = system.graph.parameter_values
+        rod = 571.49 + values["F_pre"] + values["k_pole"] * (0.0 - values["x_contact"])
+        assert f"holds a load F of at most 571 N (rod force {rod / 1e3:.3g} kN; speed limit binds)" in outcome
     text = "\n".join(study_lines([study]))
     rows = [line for line in text.splitlines() if line.startswith("| the rig (ehspcs_rig) | ") and " N | " in line]
     assert len(rows) == len(HOLD_LOADS)  # its Table 2 rows
@@ -70,7 +74,7 @@ def test_the_paper_models_rows_say_which_runs_held(paper):
     runs = _Runs()
     table1, newtons = [next(r for r in readings() if r.name == name) for name in ("table1_as_printed", "loads_in_newtons")]
     for outcome in _reading_runs(runs, table1).outcomes:
-        assert outcome.startswith("pushed back at ") and outcome.endswith("holds at most 1.33 kN")
+        assert outcome.startswith("pushed back at ") and outcome.endswith("holds a load F of at most 1.33 kN")
     assert _reading_runs(runs, newtons).outcomes == (None,) * len(HOLD_LOADS)
 
 

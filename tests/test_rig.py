@@ -81,7 +81,8 @@ def test_rig_hold_of_210_kN_is_bounded_by_the_stop_and_the_checks():
     assert np.isfinite(trajectory.states).all()
     said = " | ".join(trajectory.warnings)  # what happened, physically
     assert "piston at the retracted stop after" in said and "relief valve never opened" in said
-    assert "the drive cannot hold 210 kN; at 380 V, 100 A, 1571 rad/s it holds at most 571 N (speed limit binds)" in said  # the load F, not the rod force (1.17 kN with the pole piece)
+    assert ("the drive cannot hold 210 kN; at 380 V, 100 A, 1571 rad/s it holds a load F of at most 571 N "
+            "(rod force 1.17 kN; speed limit binds)") in said  # the load F, and the rod force (+600 N of pole piece)
     assert "pushes the piston back" not in said  # the linear creep estimate ignores the stop
 
 

@@ -54,7 +54,13 @@ def test_the_rod_force_of_a_screw_holding_a_weight_is_the_same_either_way():
     data = json.loads(json.dumps(result.as_json()))
     assert data["hold"]["rod_force_N"] == pytest.approx(screw, rel=1e-12)
     text = capability_text(result)
-    assert "max_hold_force_N 238761 N (the rod force;" in text and "load F = 238711 N" in text
+    # the headline says which force: the rod force held, and the load F it is (the screw's force less the weight)
+    assert "max_hold_force_N 238761 N: held still (voltage limit binds" in text
+    assert "a rod force of at most 238761 N, which is a load F of at most 238711 N" in text
+    assert f"the difference, {values['Fg']:.6g} N, is the other forces on the rod (a preload, a weight)" in text
+    assert "a load F of at most 238811 N (F = -238811 N)" in text  # the other way: -screw - Fg
+    assert data["max_hold_load_F_N"] == pytest.approx(screw - values["Fg"], rel=1e-12)
+    assert data["max_hold_load_F_reverse_N"] == pytest.approx(-screw - values["Fg"], rel=1e-12)
 
 
 def test_the_paper_model_carrying_a_weight_holds_its_own_rod_force():

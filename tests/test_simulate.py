@@ -91,7 +91,7 @@ def test_cli_hold_warns_on_stderr(capsys):
     assert main(["simulate", "--scenario", "hold", "--load", "70000", "--t-end", "0.05"]) == 0
     err = capsys.readouterr().err
     assert "warning: the drive cannot hold 70 kN: even at 380 V" in err
-    assert "warning: the drive cannot hold 70 kN; at 380 V it holds at most 1.33 kN" in err
+    assert "warning: the drive cannot hold 70 kN; at 380 V it holds a load F of at most 1.33 kN" in err
 
 
 @pytest.mark.parametrize(

@@ -101,9 +101,22 @@ class Capability:
             return low.load_N, low
         return None
 
+    @property
+    def max_hold_load_F_N(self) -> float:
+        """The load input ``F`` of the hold at ``+u_max`` (signed as the input): the most load held that way, which
+        differs from the rod force ``max_hold_force_N`` by the rod's other forces (a preload, a weight)."""
+        return self.hold.load_N
+
+    @property
+    def max_hold_load_F_reverse_N(self) -> float | None:
+        """The load input ``F`` of the hold at ``-u_max`` (None where there is none)."""
+        return self.reverse_hold.load_N if self.reverse_hold is not None else None
+
     def as_json(self) -> dict:
         data = asdict(self)
         data["binding"] = self.hold.binding
+        data["max_hold_load_F_N"] = self.max_hold_load_F_N
+        data["max_hold_load_F_reverse_N"] = self.max_hold_load_F_reverse_N
         return data
 
 
@@ -445,18 +458,30 @@ def capability_text(result: Capability) -> str:
     h, r, force, speed = result.hold, result.reverse_hold, result.load_unit, result.speed_unit
     lines = [
         f"{result.model}: {limits}",
-        f"max_hold_force_N {result.max_hold_force_N:.6g} {force} (the rod force; {h.binding} limit binds: {h.voltage_V:.4g} V, {h.current_A:.4g} A"
-        + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "") + f"; load F = {h.load_N:.6g} {force})",
-        *([f"the other way: {result.max_hold_force_reverse_N:.6g} {force} ({r.binding} limit binds: {r.voltage_V:.4g} V; "
-           f"load F = {r.load_N:.6g} {force})"] if r is not None else []),
+        f"max_hold_force_N {result.max_hold_force_N:.6g} {force}: held still ({h.binding} limit binds: {h.voltage_V:.4g} V, "
+        f"{h.current_A:.4g} A" + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "")
+        + f"), {_held_forces(h, force)}",
+        *([f"the other way: max_hold_force_reverse_N {result.max_hold_force_reverse_N:.6g} {force} ({r.binding} limit "
+           f"binds: {r.voltage_V:.4g} V), {_held_forces(r, force)}"] if r is not None else []),
         f"held still with the positions at {result.hold_position_m:g}",
         *([f"steady motion: {result.steady_motion}"] if result.steady_motion else []),
         *([f"steady motion: {result.motion}"] if result.motion else []),
-        f"| load [{force}] | speed [{speed}] | voltage [V] | current [A] | binding |",
+        f"| load F [{force}] | speed [{speed}] | voltage [V] | current [A] | binding |",
         "| --- | --- | --- | --- | --- |",
         *(f"| {p.load_N:.6g} | {p.speed_m_s:.6g} | {p.voltage_V:.4g} | {p.current_A:.4g} | {p.binding} |" for p in result.envelope),
     ]
     return "\n".join(lines) + "\n"
+
+
+def _held_forces(point: SteadyPoint, unit: str) -> str:
+    """Which force a hold holds at most: the rod force and the load input F, which differ by the rod's other forces
+    (the rig's 600 N pole preload, a weight), or one number where they agree."""
+    rod, load = abs(point.rod_force_N), point.load_N
+    held = f"a load F of at most {abs(load):.6g} {unit}" + (f" (F = {load:.6g} {unit})" if load < 0 else "")
+    if f"{rod:.6g}" == f"{abs(load):.6g}":
+        return f"{held}, the rod force (nothing else acts on the rod)"
+    return (f"a rod force of at most {rod:.6g} {unit}, which is {held}: the difference, {abs(rod - abs(load)):.6g} "
+            f"{unit}, is the other forces on the rod (a preload, a weight)")
 
 
 def rest_state(system: SymbolicSystem, position: float = 0.0, equations: SteadyEquations | None = None) -> dict[str, float]:

@@ -34,7 +34,10 @@ def capability_png(result: Capability, paper_points: bool = True) -> bytes:
         chosen = [(f, v) for f, v, p in zip(forces, speeds, result.envelope) if p.binding == binding]
         if chosen:
             axis.plot(*zip(*chosen), marker, color="C3", label=f"{binding} limit binds")
-    axis.axvline(result.max_hold_force_N, color="C1", ls="--", label=f"max hold {result.max_hold_force_N:.4g} {result.load_unit} ({result.hold.binding} limit)")
+    unit = result.load_unit
+    load = "" if f"{abs(result.hold.load_N):.4g}" == f"{result.max_hold_force_N:.4g}" else f", load F {result.hold.load_N:.4g} {unit}"
+    axis.axvline(result.max_hold_force_N, color="C1", ls="--",
+                 label=f"max hold: rod force {result.max_hold_force_N:.4g} {unit}{load} ({result.hold.binding} limit)")
     if paper_points:
         loads = sorted(TABLE2)
         axis.plot(loads, [7.0e-5] * len(loads), "kx", ms=9,

@@ -140,7 +140,7 @@ def fitted_section(system, fit: FitResult, table2: Mapping[float, Mapping[str, f
           + f" | {run.trajectory.output('v')[-1]:.3g} m/s | {run.energy.balance_residual:.1e} |"
           for load, run, means in zip(loads, refit, refit_means)),
         "",
-        *(f"- {w}" for run in refit for w in run.trajectory.warnings if "holds at most" in w),
+        *(f"- {w}" for run in refit for w in run.trajectory.warnings if "holds a load F of at most" in w),
         "",
         *_why_they_differ(values, fit, loads, refit, refit_means),
         *_not_steady(stages, loads, refit, refit_means, pushed),
@@ -163,7 +163,7 @@ def _why_they_differ(values: Mapping[str, float], fit: FitResult, loads: Sequenc
         + ", ".join(f"{v:.0f} V at {f / 1e3:.0f} kN" for f, v in zip(loads, needed)) + f", the drive gives at most {limit:.0f} V,",
         "so the closed loop cannot hold the load and it pushes the piston back (the speeds above): the load drives",
         "the pump as a motor, and the PMSM, pump and cylinder columns are negative. A still hold is linear in the",
-        f"load, so {limit:.0f} V holds at most {load / 1e3:.0f} kN x {limit:.0f} / {volts:.0f} = {load * limit / volts / 1e3:.3g} kN (the warnings).",
+        f"load, so {limit:.0f} V holds a load F of at most {load / 1e3:.0f} kN x {limit:.0f} / {volts:.0f} = {load * limit / volts / 1e3:.3g} kN (the warnings).",
     ]
     if all(values.get(name, 0.0) == 0.0 for name in FRICTION):
         ratios = ", ".join(f"{v / limit:.2f} at {f / 1e3:.0f} kN" for f, v in zip(loads, needed))

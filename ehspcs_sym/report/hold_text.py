@@ -23,15 +23,16 @@ WINDOW_S = 1.0
 
 _STOP = re.compile(r"piston at the (\w+) stop after (\S+ ms) \(on it (\d+%) of the run")
 _PUSHED = re.compile(r"the load pushes the piston back at (\S+ m/s)")
-_AT_MOST = re.compile(r"holds at most (.+)$")
+_AT_MOST = re.compile(r"holds (a load F of at most .+)$")
 
 
 def hold_outcome(warnings: tuple[str, ...], final_error_m: float | None) -> str | None:
     """What a hold run did where it did not hold, from its ``warnings`` and final position error; None where it held.
 
     >>> hold_outcome(("piston at the retracted stop after 14.9 ms (on it 99% of the run, deepest 0.177 mm in)",
-    ...               "the drive cannot hold 70 kN; at 380 V it holds at most 571 N (speed limit binds)"), 0.05)
-    'on the retracted end stop from 14.9 ms (99% of the run), 50 mm from the command; holds at most 571 N (speed limit binds)'
+    ...               "the drive cannot hold 70 kN; at 380 V it holds a load F of at most 571 N (rod force 1.17 kN; "
+    ...               "speed limit binds)"), 0.05)
+    'on the retracted end stop from 14.9 ms (99% of the run), 50 mm from the command; holds a load F of at most 571 N (rod force 1.17 kN; speed limit binds)'
     """
     parts = []
     for warning in warnings:
@@ -46,7 +47,7 @@ def hold_outcome(warnings: tuple[str, ...], final_error_m: float | None) -> str 
         parts.append(f"{distance(abs(final_error_m))} from the command")
     text = ", ".join(parts) if parts else "not settled"
     most = [m[1] for w in warnings if w.startswith("the drive cannot hold") and (m := _AT_MOST.search(w))]
-    return text + (f"; holds at most {most[0]}" if most else "")
+    return text + (f"; holds {most[0]}" if most else "")
 
 
 def distance(metres: float) -> str:

@@ -50,9 +50,12 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=Non
             volts = u_max if hold is result.hold else -u_max
             limits = ", ".join([f"{volts:g} V", *([f"{result.i_max:g} A"] if result.i_max else []),
                                 *([f"{result.omega_max:g} rad/s"] if result.omega_max else [])])
-            binding = f" ({hold.binding} limit binds)" if result.i_max or result.omega_max else ""
             shown, limit = _apart(load, most)
-            notes.append(f"the drive cannot hold {shown}; at {limits} it holds at most {limit}{binding}")
+            rod = force_text(hold.rod_force_N, 3)
+            said = [*([f"rod force {rod}"] if rod != force_text(most, 3) else []),  # the rod carries more than F
+                    *([f"{hold.binding} limit binds"] if result.i_max or result.omega_max else [])]
+            notes.append(f"the drive cannot hold {shown}; at {limits} it holds a load F of at most {limit}"
+                         + (f" ({'; '.join(said)})" if said else ""))
     return notes
 
 
@@ -109,7 +112,7 @@ def _capability(system: SymbolicSystem, u_max: float, position: float = 0.0):
 
 def _apart(load: float, most: float) -> tuple[str, str]:
     """The load (4 digits) and the most held (3), with more digits where rounding would show the load no larger
-    than the most held ("cannot hold 14.89 kN; it holds at most 14.9 kN" for a limit of 14883.4 N)."""
+    than the most held ("cannot hold 14.89 kN; it holds a load F of at most 14.9 kN" for a limit of 14883.4 N)."""
     def newtons(text: str) -> float:
         number, unit = text.split()
         return abs(float(number)) * (1e3 if unit == "kN" else 1.0)
