@@ -345,12 +345,12 @@ def _cmd_energy(args: argparse.Namespace) -> int:
         label = "Table 1 (as printed)" if paper_model else (", ".join(args.set) if args.set else system.graph.source)
         outputs.append((args.plot, energy_png(trajectory, report, samples, paper, figure_title(system, chosen, label))))
     if args.markdown:
-        outputs.append((args.markdown, markdown(report, trajectory)))
+        outputs.append((args.markdown, markdown(report, trajectory, system)))
     write_files(outputs)  # all or none
     if args.json:
         _json(report.as_json(), report.null_reasons())
     else:
-        _summary_stream(args).write(markdown(report, trajectory))
+        _summary_stream(args).write(markdown(report, trajectory, system))
     for warning in trajectory.warnings:
         sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0

@@ -151,7 +151,8 @@ def test_the_memory_budget_counts_the_energy_log(rig):
     from ehspcs_sym.simulate.budget import MEMORY_LIMIT_BYTES, BudgetError, logged_columns
 
     system, plant, _ = rig
-    powers = 2 + len(system.resistors) + len(system.stage_powers)
+    sources = sum(1 for e in system.graph.elements if e.kind.is_source)  # each source's own power is logged too
+    powers = 2 + len(system.resistors) + len(system.stage_powers) + sources
     h = 1e-4
     samples = MEMORY_LIMIT_BYTES / (16.0 * (logged_columns(system) + powers / 2))  # between the two estimates
     run = scenario("hold").with_options(t_end=round(samples) * h, h=h)

@@ -156,7 +156,8 @@ def test_screw_holding_a_weight_draws_the_hand_current_and_power(ratio):
     powers = compiled.balance_powers(state, inputs)
     expected = np.array(_numpy(balance_powers(system), system)(*state, *inputs), dtype=float)
     np.testing.assert_allclose(powers, expected, rtol=1e-12, atol=1e-12)
-    assert powers[-1] == pytest.approx(voltage * holding, rel=1e-6)  # the stage elec = e(SU) f(SU)
+    stage = 2 + len(system.resistors)  # the stages follow the sources' sums and the resistors; each source's power last
+    assert powers[stage] == pytest.approx(voltage * holding, rel=1e-6)  # the stage elec = e(SU) f(SU)
     point = np.array([0.01, -2e-4])
     np.testing.assert_allclose(compiled.rhs(point, inputs), _numpy(system.rhs, system)(*point, *inputs), rtol=1e-12)
 

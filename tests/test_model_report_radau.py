@@ -106,7 +106,8 @@ def test_the_open_loops_interval_energies_are_the_replayed_quadrature_and_close_
     system = compile_model("ehspcs_rig")
     run = simulate_open_loop(system, {"U": parse_signal("step(0, 1)")}, system.graph.parameter_values,
                              OpenLoopOptions(0.05, 1e-4))
-    assert run.interval_energies.shape == (len(run.t) - 1, 2 + len(system.resistors) + len(system.stage_powers))
+    sources = sum(1 for e in system.graph.elements if e.kind.is_source)  # then each source's own power
+    assert run.interval_energies.shape == (len(run.t) - 1, 2 + len(system.resistors) + len(system.stage_powers) + sources)
     logged = run.interval_energies.sum(axis=0)
     replayed = radau_energies(system, SimpleNamespace(states=run.states, inputs=run.inputs, scenario=SimpleNamespace(h=1e-4)),
                               balance_powers(system))

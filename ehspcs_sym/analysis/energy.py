@@ -1,8 +1,8 @@
 """Energy transmission: stage energies, losses by component, and a closed energy balance.
 
-Over a run, the energy supplied by the sources whose bonds point out of them
-(``E_in``, the electric input here), the energy taken by the sources whose
-bonds point into them (``E_out``, the load), the energy dissipated in every
+Over a run, the net energy of the sources whose bonds point out of them
+(``E_in``, the electric input here), that of the sources whose bonds point
+into them (``E_out``, the load), the energy dissipated in every
 R (grouped by the component it belongs to) and the change of the stored
 energy ``H`` must satisfy
 
@@ -28,7 +28,11 @@ every power integrated by that step's own quadrature on its stage values
 (:mod:`ehspcs_sym.analysis.energy_states`).  On the exact hold, a stage power
 that is not a quadratic form (``f(jm)**3``) is integrated alone by
 Gauss-Legendre on the exact transition, the others keep the exact integral
-(each stage states its method).
+(each stage states its method).  Each source's own power is integrated too
+(:class:`SourceEnergy`), so the balance can say what each source supplied and
+what each absorbed (a weight lifted is work done on its source, not a
+negative supply): ``E_supplied - E_absorbed - E_R - dH = 0``, the same
+identity sorted by what the sources did rather than by their bonds.
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.lambdified import lambdified
-from ehspcs_sym.power_balance import balance_powers, source_powers
+from ehspcs_sym.power_balance import balance_powers, first_source, source_powers, sources
 from ehspcs_sym.simulate.integrators import augmented_generator, balance, held_transition, squaring_plan
 from ehspcs_sym.simulate.run import Trajectory
 
@@ -64,8 +68,38 @@ class StageEnergy:
 
 
 @dataclass(frozen=True)
+class SourceEnergy:
+    """What one source gave the system over the run.
+
+    ``energy_J`` is the net energy it delivered into the system (its bond's
+    ``e * f`` integrated, negated for a bond pointing into it): positive, it
+    *supplied* that energy; negative, the system did that much work on it, which
+    it *absorbed* (a weight lifted stores it as potential energy, a load pushed
+    takes it).  ``outward`` says whether its bond points out of it.
+    """
+
+    name: str
+    outward: bool
+    energy_J: float
+
+    @property
+    def supplied(self) -> bool:
+        """Whether the source supplied energy over the run (a source at exactly 0 J is read by its bond's direction)."""
+        return self.energy_J > 0 or (self.energy_J == 0 and self.outward)
+
+    def as_json(self) -> dict:
+        return {"name": self.name, "bond": "out of it" if self.outward else "into it", "energy_J": self.energy_J,
+                "role": "supplied" if self.supplied else "absorbed"}
+
+
+@dataclass(frozen=True)
 class EnergyReport:
-    """The energy analysis of one run (the ``energy --json`` object)."""
+    """The energy analysis of one run (the ``energy --json`` object).
+
+    ``energy_in_J`` and ``energy_out_J`` are the net energies of the sources by their bonds' direction (out of the
+    source, into it), as they always were; ``sources`` says what each source supplied or absorbed, and
+    :attr:`energy_supplied_J` and :attr:`energy_absorbed_by_sources_J` sum them (docs/energy.md).
+    """
 
     energy_in_J: float
     energy_out_J: float
@@ -75,6 +109,29 @@ class EnergyReport:
     stages: tuple[StageEnergy, ...]
     losses: dict[str, float]
     integration: str
+    sources: tuple[SourceEnergy, ...] = ()
+
+    @property
+    def energy_supplied_J(self) -> float:
+        """The energy the sources supplied: the sum of every source's positive net delivery (never negative)."""
+        if not self.sources:
+            return max(self.energy_in_J, 0.0) + max(-self.energy_out_J, 0.0)
+        return float(sum(s.energy_J for s in self.sources if s.supplied))
+
+    @property
+    def energy_absorbed_by_sources_J(self) -> float:
+        """The energy the system gave the sources that took it (work done on a weight, a load), never negative."""
+        if not self.sources:
+            return max(-self.energy_in_J, 0.0) + max(self.energy_out_J, 0.0)
+        return float(0.0 - sum(s.energy_J for s in self.sources if not s.supplied))
+
+    @property
+    def residual_of_supplied(self) -> float:
+        """``(E_supplied - E_absorbed - E_R - dH) / E_supplied``: the residual of :attr:`balance_residual` relative
+        to the energy supplied (the same number wherever no source takes energy through a bond out of it or gives
+        it through a bond into it)."""
+        numerator = self.energy_supplied_J - self.energy_absorbed_by_sources_J - self.energy_dissipated_J - self.stored_change_J
+        return float(numerator / (self.energy_supplied_J or 1.0))
 
     def as_json(self) -> dict:
         return {
@@ -83,6 +140,10 @@ class EnergyReport:
             "energy_dissipated_J": self.energy_dissipated_J,
             "stored_change_J": self.stored_change_J,
             "balance_residual": self.balance_residual,
+            "energy_supplied_J": self.energy_supplied_J,
+            "energy_absorbed_by_sources_J": self.energy_absorbed_by_sources_J,
+            "balance_residual_of_supplied": self.residual_of_supplied,
+            "sources": [s.as_json() for s in self.sources],
             "stages": [s.__dict__ for s in self.stages],
             "losses": dict(self.losses),
             "integration": self.integration,
@@ -162,8 +223,8 @@ def identity_text(system: SymbolicSystem) -> str:
     supplied, absorbed = source_powers(system)
     lines = [
         f"H = {system.hamiltonian}",
-        f"P_supplied = {sympy.Add(*supplied)}",
-        f"P_absorbed = {sympy.Add(*absorbed)}",
+        f"P_supplied = {sympy.Add(*supplied)}  (the sources whose bonds point out of them, whatever its sign)",
+        f"P_absorbed = {sympy.Add(*absorbed)}  (the sources whose bonds point into them, whatever its sign)",
         f"P_dissipated = {sympy.Add(*system.dissipation)}",
         f"dH/dt - (P_supplied - P_absorbed - P_dissipated) {identity_verdict(system).text()}",
     ]
@@ -227,7 +288,8 @@ def _stage_forms(system: SymbolicSystem, terms: EnergyTerms | None) -> list[np.n
     """``Q`` of each stage power at ``system``'s values (None where it is not a quadratic form there, or no terms)."""
     if terms is None:
         return [None] * len(system.stage_powers)
-    forms = [terms.form(k) for k in range(len(terms.powers) - len(system.stage_powers), len(terms.powers))]
+    first = 2 + len(system.resistors)
+    forms = [terms.form(k) for k in range(first, first + len(system.stage_powers))]
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()}
     return [form.at(parameters, values) for form in forms]
@@ -356,7 +418,10 @@ def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: Ener
     balance = list(dict.fromkeys(methods[: 2 + len(resistors)]))  # one method on a linear or a Radau run
     integration = "+".join(balance)  # a stage may have its own (StageEnergy.integration)
     e_in, e_out, dissipated = energies[0], energies[1], energies[2 : 2 + len(resistors)]
-    stage_energies = energies[2 + len(resistors) :]
+    stage_energies = energies[2 + len(resistors) : first_source(system)]
+    own = sources(system)
+    source_energies = tuple(SourceEnergy(s.name, s.outward, float(e if s.outward else -e))
+                            for s, e in zip(own, energies[first_source(system):]))
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     h_values = terms.hamiltonian(trajectory.states[[0, -1]], parameters)
     stored_change = float(h_values[1] - h_values[0])
@@ -374,32 +439,81 @@ def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: Ener
     return EnergyReport(
         energy_in_J=float(e_in), energy_out_J=float(e_out), energy_dissipated_J=e_diss, stored_change_J=stored_change,
         balance_residual=float((e_in - e_out - e_diss - stored_change) / scale), stages=stages, losses=losses,
-        integration=integration,
+        integration=integration, sources=source_energies,
     )
 
 
-def markdown(report: EnergyReport, trajectory: Trajectory) -> str:
-    """A Markdown summary of one run's energy analysis."""
+def markdown(report: EnergyReport, trajectory: Trajectory, system: SymbolicSystem | None = None) -> str:
+    """A Markdown summary of one run's energy analysis (``system``, the run's model: its load's unit, or that it
+    has no load input; without it the load is in newtons, as the built-in models')."""
     s = trajectory.scenario
+    first = report.stages[0].name if report.stages else None
     lines = [
-        f"### {s.name}: {s.doc}, load {s.load:g} N, {trajectory.design.kind} control, {s.t_end:g} s",
+        f"### {s.name}: {s.doc}, {_load_words(s.load, system)}, {trajectory.design.kind} control, {s.t_end:g} s",
         "",
-        "| stage | mean power [W] | energy [J] | share of the electric input |",
-        "| --- | --- | --- | --- |",
-        *(f"| {st.name} | {st.mean_power_W:.6g} | {st.energy_J:.6g} | "
-          f"{f'{100 * st.efficiency:.3g} %' if math.isfinite(st.efficiency) else '-'} |" for st in report.stages),
+        *([f"| stage | mean power [W] | energy [J] | share of the first stage ({first}) |",
+           "| --- | --- | --- | --- |",
+           *(f"| {st.name} | {st.mean_power_W:.6g} | {st.energy_J:.6g} | "
+             f"{f'{100 * st.efficiency:.3g} %' if math.isfinite(st.efficiency) else '-'} |" for st in report.stages)]
+          if report.stages else ["The model declares no [stages]: no stage energies."]),
         *_share_note(report),
         "",
         "| losses by component | energy [J] |",
         "| --- | --- |",
         *(f"| {name} | {energy:.6g} |" for name, energy in report.losses.items()),
         "",
-        f"Balance: E_in {report.energy_in_J:.9g} J - E_out {report.energy_out_J:.9g} J - E_R {report.energy_dissipated_J:.9g} J "
-        f"- dH {report.stored_change_J:.6g} J = residual {report.balance_residual:.2e} of E_in ({report.integration} integration"
-        + "".join(f"; stage {st.name}: {st.integration}" for st in report.stages if st.integration != report.integration) + ").",
+        balance_line(report),
+        *_balance_note(report),
         "",
     ]
     return "\n".join(lines)
+
+
+def _load_words(load: float, system: SymbolicSystem | None) -> str:
+    """The scenario's load as the header says it: in the unit of the model's input F, or that it has none."""
+    if system is None:
+        return f"load {load:g} N"
+    if "F" not in system.inputs:
+        return "no load input F"
+    from ehspcs_sym.analysis.rod_force import load_units
+
+    return f"load F {load:g} {load_units(system)[0]}"
+
+
+def balance_line(report: EnergyReport) -> str:
+    """The balance in words: the energy each source supplied (``E_in``), what the sources that took energy absorbed
+    (``E_absorbed``, each by name), the dissipation, the change of the stored energy, and the residual."""
+    supplied = [s for s in report.sources if s.supplied]
+    absorbed = [s for s in report.sources if not s.supplied]
+    def named(items, sign):
+        return f" ({', '.join(f'{s.name} {sign * s.energy_J:.9g} J' for s in items)})" if items else ""
+    return (
+        f"Balance: E_in {report.energy_supplied_J:.9g} J supplied{named(supplied, 1)} - E_absorbed "
+        f"{report.energy_absorbed_by_sources_J:.9g} J absorbed by sources{named(absorbed, -1)} - E_R "
+        f"{report.energy_dissipated_J:.9g} J dissipated - dH {report.stored_change_J:.6g} J stored = residual "
+        f"{report.residual_of_supplied:.2e} of E_in ({report.integration} integration"
+        + "".join(f"; stage {st.name}: {st.integration}" for st in report.stages if st.integration != report.integration) + ")."
+    )
+
+
+def _balance_note(report: EnergyReport) -> list[str]:
+    """Where a source took energy, or gave it through a bond into it, what the balance's terms are and how they
+    differ from ``energy_in_J``/``energy_out_J`` (which net the sources by their bonds' direction)."""
+    taken = [s.name for s in report.sources if not s.supplied and s.energy_J < 0]
+    crossed = [s for s in report.sources if s.supplied != s.outward]
+    if not taken and not crossed:
+        return []
+    lines = [""]
+    if taken:
+        lines.append(f"E_absorbed is the energy the system delivered to {', '.join(taken)}, work done on "
+                     f"{'it' if len(taken) == 1 else 'them'} (a weight lifted holds it as potential energy): not a "
+                     "negative supply, and in neither E_R nor dH.")
+    if crossed:
+        lines.append(f"By the bonds' direction the sources net {report.energy_in_J:.9g} J out of them (JSON energy_in_J) "
+                     f"and {report.energy_out_J:.9g} J into them (energy_out_J): {', '.join(s.name for s in crossed)} "
+                     f"gave or took energy against the direction of "
+                     f"{'its bond' if len(crossed) == 1 else 'their bonds'}.")
+    return lines
 
 
 def _share_note(report: EnergyReport) -> list[str]:

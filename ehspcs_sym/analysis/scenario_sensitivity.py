@@ -274,7 +274,8 @@ def closed_loop_sensitivities(system: SymbolicSystem, space: StateSpace, values:
     normaliser = 2 * max(float(np.abs(samples @ samples.T * graph.tau / outer).sum(axis=1).max()), 1e-300)
     forms = _power_forms(system, values, wrt, casadi.SX.sym("theta", len(wrt)), graph.held_one)
     energies = interval_energies(graph, forms, normaliser)
-    stages = energies[energies.size1() - len(system.stage_names) :]
+    first = 2 + len(system.resistors)  # the stages follow the sources' sums and the resistors (power_balance.py)
+    stages = energies[first : first + len(system.stage_names)]
     efficiencies = stages / stages[0]
     outputs = casadi.Function("stage_energies", [graph.theta, graph.design], [stages, efficiencies])
     w = casadi.MX.sym("w", len(wrt))

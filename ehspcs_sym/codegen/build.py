@@ -49,6 +49,7 @@ from ehspcs_sym.codegen.runtime import STEP_STATUS
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.graph import BondGraph, Parameter
+from ehspcs_sym.power_balance import power_count
 
 CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-pedantic-errors", "-Werror=overflow")
 """Compiler flags of every build.  ``-pedantic-errors`` makes gcc's 'integer constant is too large
@@ -260,7 +261,7 @@ class CompiledModel:
         self.set_parameters(**{name: values[name] for name in system.parameters})
         self.nx, self.nu = len(system.states), len(system.inputs)
         self.ny, self.nbonds = len(system.outputs), len(system.graph.bonds)
-        self.npowers = 2 + len(system.resistors) + len(system.stage_powers)  # balance_powers' length
+        self.npowers = power_count(system)  # balance_powers' length
         self._workspace = None
         params = ctypes.POINTER(self._Params)
         dense = ("jacobian_x", "jacobian_u") if self.nx <= DENSE_LIMIT else ()

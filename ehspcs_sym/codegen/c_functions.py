@@ -164,9 +164,9 @@ def _dense(name: str, entries: dict, rows: int, columns: int) -> tuple[str, list
 
 def _balance_powers(writer: _Writer, system: SymbolicSystem, signature_args: list[str]) -> CFunction:
     """``<prefix>_balance_powers``: the powers of :func:`~ehspcs_sym.power_balance.balance_powers` in its order,
-    the resistors' from ``<prefix>_dissipation`` (printed once), the sources' and the stages' here."""
+    the resistors' from ``<prefix>_dissipation`` (printed once), the sources' sums, the stages' and each source's here."""
     supplied, absorbed, *rest = balance_powers(system)
-    stages = rest[len(system.dissipation):]
+    stages = rest[len(system.dissipation):]  # the stages, then each source's own power
     first_stage = 2 + len(system.dissipation)
     rows = [(0, supplied), (1, absorbed), *((first_stage + k, power) for k, power in enumerate(stages))]
     call = (f"{writer.prefix}_dissipation(x, u, p, power + 2);",)

@@ -26,6 +26,7 @@ from ehspcs_sym.codegen.templates import render
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.model.checks import check_name
+from ehspcs_sym.power_balance import power_count
 from ehspcs_sym.units import si_unit
 
 @dataclass(frozen=True)
@@ -180,9 +181,10 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
                             if rule.relation is not Relation.VALUE] or ["no rule but every parameter's own"],
         "nx": nx, "nu": nu, "ny": len(system.outputs), "nbonds": len(bonds), "np": len(params),
         "nstorages": len(system.storages), "nresistors": len(system.resistors),
-        "npowers": 2 + len(system.resistors) + len(system.stage_powers),
-        "npowers_alloc": 2 + len(system.resistors) + len(system.stage_powers),
+        "npowers": power_count(system),
+        "npowers_alloc": power_count(system),
         "stage_list": comment_text(", ".join(system.stage_names) or "none"),
+        "source_list": comment_text(", ".join(e.name for e in system.graph.elements if e.kind.is_source) or "none"),
         "nu_alloc": max(nu, 1), "ny_alloc": max(len(system.outputs), 1),
         "nnz_x": len(generated.jacobian_x.entries), "nnz_u": len(generated.jacobian_u.entries),
         "linear": int(generated.linear), "stepped": int(generated.stepped), "nx_alloc": max(nx, 1),

@@ -42,6 +42,7 @@ import numpy as np
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.power_balance import power_count
 from ehspcs_sym.simulate.affine import ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, open_loop_columns
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
@@ -154,7 +155,7 @@ def simulate_open_loop(
         states, outputs = _run_zoh(space.numeric(dict(parameters)), constants, u, options.h)
     else:
         if small:  # the energy log of the error-controlled step: one row of every balance power per interval
-            check_run_memory(options.t_end, options.h, columns + 2 + len(system.resistors) + len(system.stage_powers),
+            check_run_memory(options.t_end, options.h, columns + power_count(system),
                              "simulate",
                              columns if options.csv else 0)
         states, outputs, energies = _run_radau(system, parameters, u, t, options.h)

@@ -23,6 +23,7 @@ from ehspcs_sym.analysis.capability import Capability, CapabilityError, SteadyEq
 from ehspcs_sym.codegen.build import CompiledModel, build_library
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError, did_you_mean
+from ehspcs_sym.power_balance import power_count
 from ehspcs_sym.simulate.affine import ConstantTerms, ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, plant_indices
@@ -252,7 +253,7 @@ def simulate(
     """
     if options.integrator not in INTEGRATORS:
         raise EhspcsError(f"unknown integrator {options.integrator!r}{did_you_mean(options.integrator, INTEGRATORS)} (valid: {', '.join(INTEGRATORS)})")
-    energy_log = 0 if options.integrator == "zoh" else 2 + len(system.resistors) + len(system.stage_powers)  # the Radau loop's
+    energy_log = 0 if options.integrator == "zoh" else power_count(system)  # the Radau loop's
     check_run_memory(scenario.t_end, scenario.h, logged_columns(system) + energy_log, "simulate")  # (auto: counted always)
     with np.errstate(over="raise", invalid="raise", divide="raise"):
         try:

@@ -114,6 +114,7 @@ def metric_columns(stage_names: Sequence[str]) -> tuple[str, ...]:
     """The metric columns of a sweep's table, in order."""
     return (
         "energy_in_J", "energy_out_J", "energy_dissipated_J", "balance_residual",
+        "energy_supplied_J", "energy_absorbed_by_sources_J",
         *(f"efficiency_{name}" for name in stage_names),
         "final_error_m", "settle_time_s", "max_abs_U_V", "max_abs_i_A", "max_p_Pa",
     )
@@ -209,6 +210,8 @@ def measure(prepared: PreparedModel, system: SymbolicSystem, trajectory: Traject
         "energy_out_J": report.energy_out_J,
         "energy_dissipated_J": report.energy_dissipated_J,
         "balance_residual": report.balance_residual,
+        "energy_supplied_J": report.energy_supplied_J,
+        "energy_absorbed_by_sources_J": report.energy_absorbed_by_sources_J,
     }
     row.update({f"efficiency_{stage.name}": float(stage.efficiency) for stage in report.stages})
     row.update({
