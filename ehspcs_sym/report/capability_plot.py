@@ -45,7 +45,8 @@ def capability_png(result: Capability, paper_points: bool = True) -> bytes:
         axis.set_xscale("log")
     axis.set_xlabel(f"rod force [{result.load_unit}]")
     axis.set_ylabel(f"steady piston speed [{result.speed_unit}]")
-    axis.set_title(f"capability: {result.model}, U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else ""))
+    axis.set_title(f"capability: {result.model}, U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else "")
+                   + (f", omega <= {result.omega_max:g} rad/s" if result.omega_max else ""))  # the rig's binding limit too
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=8)
     return figure_png(figure)
