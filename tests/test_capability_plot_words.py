@@ -1,5 +1,6 @@
 """The capability plot names its forces and limits as the text does: the rig's hold is a rod force of 1171 N, a
-load F of 571.6 N (the pole piece carries 500 N of preload + 1e5 N/m x 1 mm = 600 N at x = 0), and the limit
+load F of 571.6 N (the pole piece carries 500 N of preload + 1e5 N/m x 1 mm = 600 N at x = 0, by hand;
+599.988 N with its rounded contact), and the limit
 that binds there, the speed limit, is in the title (it said only "U <= 380 V, i <= 100 A")."""
 
 from __future__ import annotations
@@ -23,5 +24,5 @@ def test_the_rig_plot_says_rod_force_load_and_the_binding_limit(monkeypatch):
     (axis,) = drawn["figure"].axes
     assert f"omega <= {values['omega_max']:g} rad/s" in axis.get_title() and result.hold.binding == "speed"
     labels = axis.get_legend_handles_labels()[1]
-    assert (f"max hold: rod force {result.max_hold_force_N:.4g} N, load F {result.max_hold_force_N - pole:.4g} N "
+    assert (f"max hold: rod force {result.max_hold_force_N:.4g} N, load F {result.hold.load_N:.4g} N "
             "(speed limit)") in labels
