@@ -1,11 +1,14 @@
 """SymbolicSystem -> an FMI 2.0 FMU (Model Exchange and Co-Simulation).
 
 The FMU wraps the generated C library: Model Exchange hands out the
-generated right-hand side, Co-Simulation advances with the generated
-Radau IIA step.  Variables: the states, their derivatives, the inputs, the
-outputs (an output equal to a state is that state, with causality
-``output``) and the parameters (tunable), named after the model.  The FMI
-headers of the standard are taken at build time from FMPy's installed copy.
+generated right-hand side, Co-Simulation advances each sub-step of a
+communication step (at most MAX_STEP) as one error-controlled sample of the
+tool's own simulations, by the generated ``<prefix>_advance`` of
+``<prefix>_loop.c`` (compiled into the FMU, hidden as the rest).
+Variables: the states, their derivatives, the inputs, the outputs (an
+output equal to a state is that state, with causality ``output``) and the
+parameters (tunable), named after the model.  The FMI headers of the
+standard are taken at build time from FMPy's installed copy.
 """
 
 from __future__ import annotations
@@ -32,7 +35,9 @@ from ehspcs_sym.errors import CodegenError, OutputError
 from ehspcs_sym.files import check_output, write_file
 
 MAX_STEP = 1e-4
-"""Largest internal step of Co-Simulation (the paper's controller sample time)."""
+"""Largest sub-step of Co-Simulation (the paper's controller sample time, the default sample of ``simulate``):
+each is one ``<prefix>_advance``, m equal Radau IIA steps with m = 1, 2, 4, ... 4096 chosen by the error
+control of the tool's samples (``templates/closed_loop.c.j2``), taken again in halves where it fails."""
 
 MAX_SUBSTEPS = 100_000_000
 """Most sub-steps one ``fmi2DoStep`` may take (10^4 s of model time at MAX_STEP); a longer

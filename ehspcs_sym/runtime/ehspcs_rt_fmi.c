@@ -1,9 +1,10 @@
 /* Every fmi2 function of Model Exchange and Co-Simulation, for the model of
  * ehspcs_rt_fmi_the_model (see ehspcs_rt_fmi.h).  Compiled against the FMI 2.0
  * headers of the standard (fmi2Functions.h), taken from an installed copy.
- * Co-Simulation advances by the library's stiff step, sub-stepped to at most
- * max_step.  Values that are not finite are refused where they enter
- * (fmi2SetReal, fmi2SetContinuousStates) and steps that fail say why. */
+ * Co-Simulation advances in sub-steps of at most max_step, each the model's
+ * step (<prefix>_fmu.c: one error-controlled sample, <prefix>_advance).
+ * Values that are not finite are refused where they enter (fmi2SetReal,
+ * fmi2SetContinuousStates) and steps that fail say why. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
