@@ -269,6 +269,8 @@ def _cmd_simulate_open_loop(args: argparse.Namespace, system=None) -> int:
                                              bool(args.plot), outputs)
     write_files([*([(args.csv, trajectory.csv())] if args.csv else []), *([(args.plot, png)] if png is not None else [])])
     _summary_stream(args).write(summary + "\n")
+    for warning in trajectory.warnings:
+        sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
 
 
@@ -348,7 +350,8 @@ def _cmd_energy(args: argparse.Namespace) -> int:
         outputs.append((args.markdown, markdown(report, trajectory)))
     write_files(outputs)  # all or none
     if args.json:
-        _json(report.as_json(), report.null_reasons())
+        _json({**report.as_json(), "unmet_substeps": trajectory.unmet.as_json() if trajectory.unmet else None},
+              report.null_reasons())
     else:
         _summary_stream(args).write(markdown(report, trajectory))
     for warning in trajectory.warnings:

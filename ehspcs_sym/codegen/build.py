@@ -477,6 +477,16 @@ class CompiledModel:
                                f"also in {h / 4096:g} s steps")
         return state, int(steps)
 
+    def advance_record(self) -> AdvanceRecord:
+        """What :meth:`advance` and :meth:`advance_energy` recorded since :meth:`reset_advance_record` (or the
+        workspace's making, for a new ``h``): the samples that ended at ``h/4096`` without meeting the tolerance."""
+        return _advance_record(self, None if self._workspace is None else self._workspace[0])
+
+    def reset_advance_record(self) -> None:
+        """Forget what the samples so far recorded (:meth:`advance_record`)."""
+        if self._workspace is not None:
+            self._call("advance_reset", [ctypes.c_void_p], None)(self._workspace[0])
+
     def _stepped(self, function, x, u, h: float):
         if self._workspace is None or self._workspace[1] != h:
             size = self._call("workspace_size", [], ctypes.c_size_t)()
@@ -490,6 +500,33 @@ class CompiledModel:
 
 _LOOP_DOUBLES = ("lam", "a0", "a1", "a2", "b", "b_load", "phi", "k0", "gain_small", "gain_medium", "gain_big", "rate_scale", "kp", "ki")
 _LOOP_LIMITS = ("i_max", "current_alpha", "current_gain", "current_emf", "omega_max", "speed_band")
+
+
+@dataclasses.dataclass(frozen=True)
+class AdvanceRecord:
+    """``<prefix>_advance_unmet``: of ``advanced`` samples, ``unmet`` ended at ``h/4096`` without meeting the
+    tolerance (a switch of a step inside them, resolved to about ``h/4096``); ``first`` the index among them of
+    the first such (-1: none); ``bound`` (NX) each state's error bound summed over those samples, ``worst`` (NX)
+    its largest in one of them (the sum of each step's embedded estimate, or the difference of the counts 2048
+    and 4096, the larger where both exist)."""
+
+    advanced: int
+    unmet: int
+    first: int
+    bound: np.ndarray
+    worst: np.ndarray
+
+
+def _advance_record(model: CompiledModel, workspace) -> AdvanceRecord:
+    """Read ``<prefix>_advance_unmet`` of ``workspace`` (None: nothing advanced yet)."""
+    bound, worst = np.zeros(max(model.nx, 1)), np.zeros(max(model.nx, 1))
+    if workspace is None:
+        return AdvanceRecord(0, 0, -1, bound[: model.nx], worst[: model.nx])
+    advanced, first = ctypes.c_long(), ctypes.c_long()
+    read = model._call("advance_unmet", [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, _DOUBLES, _DOUBLES],
+                       ctypes.c_long)
+    unmet = read(workspace, ctypes.byref(advanced), ctypes.byref(first), bound.ctypes.data, worst.ctypes.data)
+    return AdvanceRecord(int(advanced.value), int(unmet), int(first.value), bound[: model.nx], worst[: model.nx])
 
 
 def _loop_types(nx: int, nu: int):
@@ -582,6 +619,11 @@ class ClosedLoop:
             if size == 0:
                 log[:, 0] = 0.0  # the spare column of a size of 0, which the C never writes
         return logs[0][:, : m.nx], logs[1][:, : m.nu], logs[2][:, : m.ny], failed
+
+    def advance_record(self) -> AdvanceRecord:
+        """What the Radau step's samples of this loop recorded (:meth:`CompiledModel.advance_record`): sample
+        ``k`` of the run is the ``k``-th advanced, over all chunks."""
+        return _advance_record(self.model, self.workspace)
 
     def new_logs(self, samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """State, input and output logs for ``samples`` samples (one spare column for a size of 0), not

@@ -45,6 +45,7 @@ from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.simulate.affine import ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, open_loop_columns
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
+from ehspcs_sym.simulate.substeps import UnmetSubsteps, unmet_substeps
 from ehspcs_sym.simulate.stuck_steps import refuse_diverged_step, refuse_stuck_steps, step_resistors
 from ehspcs_sym.statespace import linearise
 
@@ -84,6 +85,13 @@ class OpenLoopTrajectory:
     """``(samples - 1, NPOWERS)``: row ``k`` the integral over ``[t_k, t_k+1)`` of every power of the energy
     balance (:func:`~ehspcs_sym.power_balance.balance_powers` order) by the Radau quadrature of the steps kept;
     None on the exact hold and on the one-step-a-sample path of a large model."""
+    unmet: UnmetSubsteps | None = None
+    """The samples that ended at ``h/4096`` without meeting the tolerance (:mod:`~ehspcs_sym.simulate.substeps`)."""
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """The run's warning lines (``ehspcs-gen: warning: ...`` on stderr)."""
+        return (self.unmet.warning(),) if self.unmet is not None and self.unmet.matters else ()
 
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
@@ -148,7 +156,7 @@ def simulate_open_loop(
     t = np.arange(options.samples) * options.h
     warn_aliased(signals, options.h)
     u = input_samples(system, signals, t)
-    energies = None
+    energies, unmet = None, None
     if integrator == "zoh":
         constants = constant_terms(system).at(system, {**system.graph.parameter_values, **parameters})
         states, outputs = _run_zoh(space.numeric(dict(parameters)), constants, u, options.h)
@@ -157,10 +165,11 @@ def simulate_open_loop(
             check_run_memory(options.t_end, options.h, columns + 2 + len(system.resistors) + len(system.stage_powers),
                              "simulate",
                              columns if options.csv else 0)
-        states, outputs, energies = _run_radau(system, parameters, u, t, options.h)
+        states, outputs, energies, record = _run_radau(system, parameters, u, t, options.h)
+        unmet = None if record is None else unmet_substeps(record, options.h, tuple(s.name for s in system.states), states)
     _finite_outputs(system, states, outputs, t)
     return OpenLoopTrajectory(integrator, t, states, u, outputs, tuple(s.name for s in system.states),
-                              system.inputs, system.output_names, energies)
+                              system.inputs, system.output_names, energies, unmet)
 
 
 def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -199,7 +208,8 @@ def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tu
 
 
 def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray, h: float):
-    """States, outputs and (error-controlled path only, else None) the interval energies of the Radau run."""
+    """States, outputs and (error-controlled path only, else None) the interval energies of the Radau run and
+    what its samples recorded (:meth:`~ehspcs_sym.codegen.build.CompiledModel.advance_record`)."""
     from ehspcs_sym.codegen.build import build_library
     from ehspcs_sym.errors import CodegenError
 
@@ -210,6 +220,7 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     small = len(system.states) <= DENSE_LIMIT
     energies = np.zeros((max(len(u) - 1, 0), library.npowers)) if small else None
     step, finest = (library.advance_energy, 4096) if small else (library.sample, 1024)
+    library.reset_advance_record()  # the samples of this run only
     for k in range(1, len(u)):
         try:
             states[k] = (step(states[k - 1], u[k - 1], h, energies[k - 1]) if small else step(states[k - 1], u[k - 1], h))[0]
@@ -224,7 +235,7 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     outputs = np.zeros((len(u), len(system.outputs)))  # filled row by row: no array object kept per sample
     for k in range(len(u)):
         outputs[k] = library.outputs(states[k], u[k])
-    return states, outputs, energies
+    return states, outputs, energies, library.advance_record() if small else None
 
 
 def _finite_outputs(system: SymbolicSystem, states: np.ndarray, outputs: np.ndarray, t: np.ndarray) -> None:

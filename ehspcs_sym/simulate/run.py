@@ -31,6 +31,7 @@ from ehspcs_sym.simulate.events import force_text, machine_events
 from ehspcs_sym.simulate.integrators import affine_hold, zero_order_hold
 from ehspcs_sym.simulate.reduced import DesignError
 from ehspcs_sym.simulate.scenarios import Scenario
+from ehspcs_sym.simulate.substeps import UnmetSubsteps, unmet_substeps
 from ehspcs_sym.statespace import NumericStateSpace, StateSpace, linearise
 
 INTEGRATORS = ("auto", "zoh", "radau")
@@ -81,6 +82,7 @@ class Trajectory:
     health: LoopHealth | None = None
     interval_energies: IntervalEnergies | None = None
     constants: ConstantVectors | None = None  # c and d of an affine plant on the exact hold, at the run's values
+    unmet: UnmetSubsteps | None = None  # the Radau samples that ended at h/4096 short of the tolerance (substeps.py)
 
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
@@ -95,6 +97,7 @@ class Trajectory:
             "samples": len(self.t), "final_position_error_m": float(self.x_ref[-1] - self.output("x")[-1]),
             "max_abs_voltage_V": float(np.abs(self.inputs[:, self.design.input_u]).max()),
             "health": self.health.as_json() if self.health else None, "warnings": list(self.warnings),
+            "unmet_substeps": self.unmet.as_json() if self.unmet else None,
         }
 
     def csv(self) -> str:
@@ -317,6 +320,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         scenario, design, integrator, scenario.times(), states, inputs, outputs, x_ref,
         tuple(s.name for s in system.states), system.inputs, system.output_names, interval_energies=logged,
         constants=constants,
+        unmet=None if integrator != "radau" else unmet_substeps(loop.advance_record(), scenario.h, tuple(s.name for s in system.states), states),
     )
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
@@ -328,6 +332,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         notes = [note for note in notes if not note.startswith("the drive cannot hold")]
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
         notes = [note for note in notes if not note.startswith("not settled")]
+    notes += [trajectory.unmet.warning()] if trajectory.unmet and trajectory.unmet.matters else []
     return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.capability)))
 
 
