@@ -4,8 +4,9 @@ A hold row of the report is a mean over part of a closed-loop run; the run's
 own warnings (:func:`~ehspcs_sym.simulate.run.simulate`: the health notes, the
 physics estimate and the machine events) say whether it held.  A run did not
 hold where one of them says so: the drive cannot hold the load (pushed back,
-or at most some load), the piston is on an end stop, or the position has not
-settled.  The row then says what happened, in the run's own words, shortened.
+or at most some load), the piston is on an end stop, the position has not
+settled, or it cycles or grows (a limit cycle, unstable: said in place of
+not settled).  The row then says what happened, in the run's own words, shortened.
 
 A still piston's cylinder power is a mean of ``F v`` with ``v`` at rounding:
 a mean power smaller than what the run's energy balance resolves is printed
@@ -39,7 +40,10 @@ def hold_outcome(warnings: tuple[str, ...], final_error_m: float | None) -> str 
             parts.append(f"on the {stop[1]} end stop from {stop[2]} ({stop[3]} of the run)")
         elif pushed := _PUSHED.search(warning):
             parts.append(f"pushed back at {pushed[1]}")
-    failed = any(w.startswith(("the drive cannot hold", "not settled", "piston at the ")) for w in warnings)
+        elif warning.startswith(("a limit cycle", "unstable")):  # the health names these instead of "not settled"
+            parts.append("in a limit cycle" if warning.startswith("a limit cycle") else "unstable")
+    failed = any(w.startswith(("the drive cannot hold", "not settled", "piston at the ", "a limit cycle", "unstable"))
+                 for w in warnings)
     if not failed:
         return None
     if final_error_m is not None:

@@ -5,12 +5,18 @@
   ``|i| <= i_max`` (recomputed from the logged current and speed with the
   design's current model).
 * **Oscillation**: over the last third of the run after the last command
-  change, the position error is split into two halves; it *oscillates* when
-  it changes sign at least 4 times (two periods) with a peak above
-  :data:`OSCILLATION_FLOOR_M`.  It is a **limit cycle** when the second half's
-  peak is at least half the first's (the oscillation does not decay), and
-  **unstable** when it is more than 1.5 times it (the oscillation grows).
-  The period is twice the mean spacing of the sign changes.
+  change, the position error *oscillates* when it turns back at least 4 times
+  (:func:`turning_points`: a reversal by more than the larger of
+  :data:`OSCILLATION_FLOOR_M` and :data:`TURN_FRACTION` of its range) and half
+  its range exceeds :data:`OSCILLATION_FLOOR_M`, whatever the level it swings
+  about: a loop cycling about an offset (short of its command, under friction
+  or an end stop) never changes the sign of its error.  The window is split
+  into two halves: a **limit cycle** when the second half's swing (its range)
+  is at least half the first's (the oscillation does not decay), **unstable**
+  when it is more than 1.5 times it (the oscillation grows).  The period is
+  the mean spacing of the turning points of one kind (peaks, or troughs: a
+  cycle whose rise and fall differ is not read off its half-swings); the
+  amplitude half the second half's range, the centre its middle.
 * **Final error**: the position error at the end of the run; a run that ends
   more than :data:`SETTLE_TOLERANCE_M` from its command has not settled, and
   says so even when nothing oscillates (a drive that saturates and lets the
@@ -39,7 +45,11 @@ import numpy as np
 from ehspcs_sym.simulate.controllers import SPEED_TAPER
 
 OSCILLATION_FLOOR_M = 1e-7
-"""Peak position error [m] below which a sign-changing error is rounding and settling, not an oscillation."""
+"""Half the range of the position error [m] below which a swinging error is rounding and settling, not an oscillation."""
+TURN_FRACTION = 0.05
+"""A turn back of the error by less than this fraction of its range over the window is a ripple, not a turning point."""
+TURNING_POINTS = 4
+"""Fewest turning points (two periods' worth of half-swings) that make an oscillation."""
 SETTLE_TOLERANCE_M = 1e-6
 """Position error [m] at the end of a run above which the loop has not settled (issue 12: a step settles to 1 um)."""
 LIMIT_BAND = 0.02
@@ -90,6 +100,7 @@ class LoopHealth:
     oscillation: str  # "none", "decaying", "limit cycle", "unstable"
     oscillation_period_s: float | None
     oscillation_amplitude_m: float | None
+    oscillation_centre_m: float | None  # the error it swings about (the middle of the second half's range)
     window_s: tuple[float, float]
     final_error_m: float  # x_ref - x at the end of the run
 
@@ -169,19 +180,51 @@ def chattering(t: np.ndarray, side: np.ndarray, names: np.ndarray | None = None,
     return tuple(episodes)
 
 
-def oscillation(t: np.ndarray, error: np.ndarray) -> tuple[str, float | None, float | None]:
-    """``(kind, period, amplitude)`` of an error over a window (see the module's definitions)."""
-    signs = np.sign(error[np.abs(error) > 1e-3 * OSCILLATION_FLOOR_M])
-    changes = np.flatnonzero(np.diff(signs) != 0)
-    peak = float(np.abs(error).max()) if len(error) else 0.0
-    if len(changes) < 4 or peak < OSCILLATION_FLOOR_M:
-        return "none", None, None
-    times = t[np.abs(error) > 1e-3 * OSCILLATION_FLOOR_M][changes]
-    period = float(2 * np.diff(times).mean())
+def turning_points(values: np.ndarray, threshold: float) -> np.ndarray:
+    """Indices of the extremes of ``values`` after which it turns back by at least ``threshold`` (a zigzag with
+    hysteresis: ripples smaller than that are passed over); the ends of the series are not turning points."""
+    values = np.asarray(values, dtype=float)
+    steps = np.diff(values)
+    moving = np.flatnonzero(steps != 0)
+    direction = np.sign(steps[moving])
+    candidates = np.concatenate([[0], moving[1:][direction[1:] != direction[:-1]], [len(values) - 1]]) if len(values) else []
+    found, heading, low, high = [], 0, 0, 0  # heading 0: no move by threshold yet between the running low and high
+    for i in (int(c) for c in candidates):
+        v = values[i]
+        if heading == 0:
+            high, low = (i if v > values[high] else high), (i if v < values[low] else low)
+            if values[high] - values[low] >= threshold:  # the first move: from the earlier extreme to the later
+                heading = 1 if low < high else -1
+        elif heading > 0:
+            if v > values[high]:
+                high = i
+            elif values[high] - v >= threshold:  # turned down from the high
+                found.append(high)
+                heading, low = -1, i
+        elif v < values[low]:
+            low = i
+        elif v - values[low] >= threshold:  # turned up from the low
+            found.append(low)
+            heading, high = 1, i
+    return np.array(found, dtype=int)
+
+
+def oscillation(t: np.ndarray, error: np.ndarray) -> tuple[str, float | None, float | None, float | None]:
+    """``(kind, period, amplitude, centre)`` of an error over a window (see the module's definitions)."""
+    error = np.asarray(error, dtype=float)
+    span = float(np.ptp(error)) if len(error) else 0.0
+    if span / 2 < OSCILLATION_FLOOR_M:
+        return "none", None, None, None
+    turns = turning_points(error, max(OSCILLATION_FLOOR_M, TURN_FRACTION * span))
+    if len(turns) < TURNING_POINTS:
+        return "none", None, None, None
+    halves = len(turns) - 1  # between the first turning point of the last one's kind and the last: whole periods
+    period = float((t[turns[-1]] - t[turns[halves % 2]]) / (halves // 2))
     half = len(error) // 2
-    first, second = np.abs(error[:half]).max(), np.abs(error[half:]).max()
+    first, second = np.ptp(error[:half]), np.ptp(error[half:])
     kind = "unstable" if second > 1.5 * first else ("limit cycle" if second >= 0.5 * first else "decaying")
-    return kind, period, float(second)
+    centre = (error[half:].max() + error[half:].min()) / 2
+    return kind, period, float(second / 2), float(centre)
 
 
 def loop_health(trajectory) -> LoopHealth:
@@ -193,14 +236,14 @@ def loop_health(trajectory) -> LoopHealth:
     begin = int(np.searchsorted(t, start_time + 2 * (t[-1] - start_time) / 3))
     begin = min(begin, len(t) - 1)
     error = x_ref[begin:] - trajectory.output("x")[begin:]
-    kind, period, amplitude = oscillation(t[begin:], error)
+    kind, period, amplitude, centre = oscillation(t[begin:], error)
     side, names, in_speed_band = limit_sides(trajectory)
     episodes = chattering(t, side, names, x_ref - trajectory.output("x"), in_speed_band)
     return LoopHealth(
         voltage_limited_fraction=float(at_voltage.mean()), current_limited_fraction=float(at_current.mean()),
         saturation_fraction=float((at_voltage | at_current).mean()), speed_limited_fraction=float(in_speed_band.mean()),
         chattering=episodes,
-        oscillation=kind, oscillation_period_s=period, oscillation_amplitude_m=amplitude,
+        oscillation=kind, oscillation_period_s=period, oscillation_amplitude_m=amplitude, oscillation_centre_m=centre,
         window_s=(float(t[begin]), float(t[-1])),
         final_error_m=float(x_ref[-1] - trajectory.output("x")[-1]),
     )
@@ -220,7 +263,9 @@ def health_warnings(health: LoopHealth, u_max: float, i_max: float) -> list[str]
     if health.oscillation in ("limit cycle", "unstable"):
         what = "a limit cycle: the position error oscillates without decaying" if health.oscillation == "limit cycle" \
             else "unstable: the position error oscillates and grows"
-        notes.append(f"{what} (period {health.oscillation_period_s:.3g} s, amplitude {health.oscillation_amplitude_m:.3g} m "
+        about = "" if abs(health.oscillation_centre_m) <= health.oscillation_amplitude_m else \
+            f" about an error of {health.oscillation_centre_m:.3g} m"
+        notes.append(f"{what} (period {health.oscillation_period_s:.3g} s, amplitude {health.oscillation_amplitude_m:.3g} m{about} "
                      f"over {health.window_s[0]:.3g}-{health.window_s[1]:.3g} s; saturated "
                      f"{100 * health.saturation_fraction:.0f}% of the samples)")
     elif not abs(health.final_error_m) <= SETTLE_TOLERANCE_M:
