@@ -97,15 +97,17 @@ def _pattern(entries, name: str) -> str:
     return "\n *   ".join(lines) or "none"
 
 
-def _newton_context(pattern: SparsePattern) -> dict:
+def _newton_context(pattern: SparsePattern, stepped: bool = False) -> dict:
     """How the step stores its Newton matrix: banded in RCM order above DENSE_LIMIT states, and below it too
     when the banded factors are smaller than the dense 3n x 3n matrix (their LU then costs less still: about
-    ``n l (l + u)`` against ``n^3`` operations); else dense.  The two solve the same Newton systems, so the
-    steps agree to rounding (the rig's 11 states: bandwidths 2 and 2, 363 doubles against 1089, the
-    factorisation several times cheaper)."""
+    ``n l (l + u)`` against ``n^3`` operations), or when the right-hand side holds a step or kink of a state
+    (``stepped``: only the banded step has the embedded error estimate, which alone keeps a count there;
+    without it two counts that both step over a contact agree on a wrong sample); else dense.  The two solve
+    the same Newton systems, so the steps agree to rounding (the rig's 11 states: bandwidths 2 and 2, 363
+    doubles against 1089, the factorisation several times cheaper)."""
     n = pattern.columns
     layout = band_layout(n, pattern.entries) if n else None
-    if n <= DENSE_LIMIT and (layout is None or layout.storage >= 9 * n * n):
+    if n <= DENSE_LIMIT and (layout is None or (layout.storage >= 9 * n * n and not stepped)):
         return {"newton_banded": 0, "newton_lower": 0, "newton_upper": 0, "newton_storage": 9 * max(n, 1) ** 2,
                 "newton_position": "0", "newton_note": "dense, stage-major"}
     lower2, upper2 = layout.pair_bandwidths
@@ -119,7 +121,7 @@ def _newton_context(pattern: SparsePattern) -> dict:
 def _sparse_context(generated: ModelFunctions) -> dict:
     """The static CSC patterns (``colptr``, ``rowind``), whether the dense Jacobians exist, the Newton layout."""
     context = {"dense_jacobians": int(len(generated.jacobian_x.colptr) - 1 <= DENSE_LIMIT), "dense_limit": DENSE_LIMIT,
-               **_newton_context(generated.jacobian_x)}
+               **_newton_context(generated.jacobian_x, generated.stepped)}
     for name, pattern in (("x", generated.jacobian_x), ("u", generated.jacobian_u)):
         context[f"colptr_{name}"] = ", ".join(map(str, pattern.colptr))
         context[f"rowind_{name}"] = ", ".join(map(str, pattern.rowind)) or "0"
