@@ -277,24 +277,49 @@ class _Context:
         at_rest = _evaluate(slope, at)
         if at_rest.imag == 0 and at_rest.real < 0:  # -inf too: b + Fc/vs at vs = 1e-320 and Fc < 0
             return [self._negative_slope(element, law_expression, own, own_value, at_rest.real, at_rest.real)]
+        found = self._ladder(slope, own, own_value)
+        if found is None:
+            return []
+        sides, offset = found
+        for side in sides:
+            if not _finite(side):
+                what = "does not fit a double" if side.imag == 0 and math.isinf(side.real) else f"is {_describe(side)}"
+                return [f"{where}: the slope of its law {what} at the operating point ({own} = {_show(own_value)})"]
+        above, below = (side.real < 0 for side in sides)
+        lowest = min(side.real for side in sides)
+        return [self._negative_slope(element, law_expression, own, own_value, lowest, at_rest, (above, below, offset))]
+
+    def _ladder(self, slope: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr) -> tuple[list[complex], sympy.Rational] | None:
+        """The first offset of :data:`SLOPE_OFFSETS` where ``slope`` fails (not finite at 1e-40, negative on a
+        side at any), with its two sides, or None where it passes at every one.  A pure function of the slope and
+        the numbers it uses, so kept in :data:`_LADDERS` (a law is checked again, with the same numbers, when
+        its model is linearised at its rest point, or its values are set again)."""
+        used = sorted(slope.free_symbols - {own}, key=str)
+        key = (slope, own, own_value, tuple((symbol, self.numbers.get(symbol)) for symbol in used))
+        if key in _LADDERS:
+            return _LADDERS[key]
+        screen = _SlopeScreen.of(slope, own, self.numbers)
+        found = None
         for offset in SLOPE_OFFSETS:  # 1e-40 first: a law refused before is refused with the same numbers
-            sides = [self._beside(slope, own, own_value, side * offset) for side in (1, -1)]
+            sides = [self._beside(slope, own, own_value, side * offset, screen) for side in (1, -1)]
             if offset != ONE_SIDED_STEP:  # nearer: only a negative slope is refused (-inf too), as at rest
                 sides = [side if side.imag == 0 and not math.isnan(side.real) else complex(0.0, 0.0) for side in sides]
-            for side in sides:
-                if not _finite(side):
-                    what = "does not fit a double" if side.imag == 0 and math.isinf(side.real) else f"is {_describe(side)}"
-                    return [f"{where}: the slope of its law {what} at the operating point ({own} = {_show(own_value)})"]
-            lowest = min(side.real for side in sides)
-            if lowest < 0:
-                above, below = (side.real < 0 for side in sides)
-                return [self._negative_slope(element, law_expression, own, own_value, lowest, at_rest, (above, below, offset))]
-        return []
+            if not all(_finite(side) for side in sides) or min(side.real for side in sides) < 0:
+                found = (sides, offset)
+                break
+        if len(_LADDERS) >= LADDER_MEMORY:
+            _LADDERS.pop(next(iter(_LADDERS)))
+        _LADDERS[key] = found
+        return found
 
-    def _beside(self, slope: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr, offset: sympy.Rational) -> complex:
+    def _beside(self, slope: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr, offset: sympy.Rational,
+                screen: "_SlopeScreen | None" = None) -> complex:
         """``slope`` at ``own_value + offset``, with 60 digits plus twice the offset's decades beyond 1e-20: terms
-        of about 1/offset that cancel (``f/sqrt(f**2 + vs**2)`` far outside its width) keep about 60 digits."""
+        of about 1/offset that cancel (``f/sqrt(f**2 + vs**2)`` far outside its width) keep about 60 digits.
+        A value the ``screen`` finds finite and not negative at those digits is taken; any other is sympy's."""
         digits = 60 + max(0, 2 * (len(str(abs(offset).q)) - 21))
+        if screen is not None and (screened := screen(own_value, offset, digits)) is not None:
+            return complex(screened, 0.0)
         if digits == 60:
             return _evaluate(slope, ChainMap({own: own_value + offset}, self.numbers))
         values = {s: sympy.Float(self.numbers[s], digits) for s in slope.free_symbols if s in self.numbers and s != own}
@@ -411,6 +436,89 @@ class _Context:
                 if say_point and not node.base.free_symbols <= parameters:
                     because += " at the operating point"
                 yield f"divides by zero: {_short(node.base)} is 0{because}"
+
+
+LADDER_MEMORY = 4096
+"""Most ladder verdicts (:meth:`_Context._ladder`) kept in a process, the oldest dropped first."""
+
+_LADDERS: dict = {}
+"""The ladder verdicts of this process by slope, own variable, its value and the numbers the slope uses: a
+memo of a pure function (the same arguments give the same verdict), not a state that changes a result."""
+
+
+class _SlopeScreen:
+    """A law's slope as an mpmath function of its own variable, the other values bound: a fast screen for the
+    ladder of offsets (:data:`SLOPE_OFFSETS`, 54 points a law), evaluated at the digits sympy's ``evalf`` would
+    be asked for.  Only a value that is real, finite and not negative is taken from it (the slope passes
+    there); any other, and any error, is left to sympy's ``evalf``, so every refusal and its numbers are
+    sympy's as before.  (``xreplace`` and ``evalf`` at up to 620 digits took 1.2 s of CPU for the rig's 18
+    laws.)"""
+
+    def __init__(self, function, values: list):
+        self._function, self._values = function, values
+
+    @classmethod
+    def of(cls, slope: sympy.Expr, own: sympy.Symbol, numbers: Mapping[sympy.Symbol, sympy.Expr]) -> "_SlopeScreen | None":
+        """The screen of ``slope``, or None where a value is missing or mpmath cannot take the expression."""
+        from ehspcs_sym.lambdified import lambdified
+
+        symbols = sorted(slope.free_symbols - {own}, key=str)
+        if any(symbol not in numbers for symbol in symbols):
+            return None
+        try:
+            function = lambdified([own, *symbols], slope, "mpmath")
+        except Exception:  # a function mpmath's printer cannot print: sympy decides every point
+            return None
+        return cls(function, [numbers[symbol] for symbol in symbols])
+
+    def __call__(self, own_value: sympy.Expr, offset: sympy.Rational, digits: int) -> float | None:
+        """The slope at ``own_value + offset`` where two evaluations agree on a value that is real, finite and
+        not negative, else None: at 30 significant digits beyond the point's own (the offset held exactly
+        beside the value), then 20 more; two that agree to 1e-12 settle it, cancellation or not (as stated
+        energies are settled).  Where they do not, at ``digits`` (sympy's count), and then sympy decides."""
+        import mpmath
+
+        scale = abs(float(own_value)) / float(offset) if own_value != 0 else 0.0
+        low = 30 + (math.ceil(math.log10(scale)) if scale > 1 else 0)
+        first, second = self._at(own_value, offset, low), self._at(own_value, offset, low + 20)
+        if first is not None and second is not None and abs(first - second) <= 1e-12 * abs(second):
+            return float(second)
+        if digits <= low + 20:
+            return None
+        value = self._at(own_value, offset, digits)
+        return None if value is None else float(value)
+
+    def _at(self, own_value: sympy.Expr, offset: sympy.Rational, digits: int):
+        """The slope at ``own_value + offset`` with ``digits`` significant digits, as an mpmath number, where it
+        is real, finite and not negative; else None."""
+        import mpmath
+
+        with mpmath.workdps(digits):
+            try:
+                point = _to_mpmath(own_value) + mpmath.mpf(offset.p) / offset.q
+                value = self._function(point, *(_to_mpmath(v) for v in self._values))
+                if isinstance(value, mpmath.mpc):
+                    if value.imag != 0:
+                        return None
+                    value = value.real
+                value = mpmath.mpf(value)
+            except Exception:  # a domain error, a function mpmath does not define: sympy decides
+                return None
+            if not mpmath.isfinite(value) or value < 0:
+                return None
+            return value
+
+
+def _to_mpmath(value: sympy.Expr):
+    """An exact sympy number (Integer, Rational, Float) as an mpmath number at the working precision."""
+    import mpmath
+
+    number = sympy.sympify(value)
+    if number.is_Rational:
+        return mpmath.mpf(int(number.p)) / int(number.q)
+    if number.is_Float:
+        return mpmath.mpf(number._mpf_)
+    raise TypeError(f"not an exact number: {number}")
 
 
 def _evaluate(expression: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr], digits: int = 60) -> complex:
