@@ -81,6 +81,14 @@ class StateSpace:
         True when the matrices do not depend on the operating point.
     source
         The model file, named in a refusal of an entry's value.
+    exact_entries
+        The same entries with the operating point put in as the exact
+        rationals of its doubles (a function of a state, ``cos(th)``, left
+        unevaluated, so it is evaluated at whatever precision a decision
+        works at); None when no entry depends on the point (then they are
+        :attr:`entries`).  :attr:`entries` hold the point as 15-digit
+        floats (``cos(0.7)`` evaluated), as printed; the decisions about
+        ``s = 0`` and the DC gains read :attr:`decision_entries`.
 
     ``A``, ``B``, ``C``, ``D`` are the same as sparse sympy matrices, built on
     first use.
@@ -93,6 +101,12 @@ class StateSpace:
     operating_point: Mapping[str, float] = field(default_factory=dict)
     linear: bool = True
     source: str = field(default="", compare=False)
+    exact_entries: Mapping[str, Mapping[tuple[int, int], sympy.Expr]] | None = field(default=None, compare=False)
+
+    @property
+    def decision_entries(self) -> Mapping[str, Mapping[tuple[int, int], sympy.Expr]]:
+        """The entries the exact and high-precision decisions take: :attr:`exact_entries` where the point enters."""
+        return self.entries if self.exact_entries is None else self.exact_entries
 
     def shape(self, name: str) -> tuple[int, int]:
         rows = self.states if name in ("A", "B") else self.outputs
@@ -241,7 +255,13 @@ def _to_float(value: sympy.Expr, where: str) -> float:
 
 
 def _exact(value: float) -> sympy.Expr:
+    """A point's value as the printed matrices take it (a 15-digit float: ``cos`` of it is evaluated)."""
     return sympy.Integer(int(value)) if float(value).is_integer() else sympy.Float(value)
+
+
+def _rational(value: float) -> sympy.Rational:
+    """A point's value as the decisions take it: the exact rational of the double (``cos`` of it stays unevaluated)."""
+    return sympy.Rational(float(value))
 
 
 def sparse_jacobian(
@@ -366,20 +386,23 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, mov
 
         check_laws(system, at=at)
     point = {make_symbol(n): _exact(at.get(n, 0.0)) for n in names}
+    rational_point = {make_symbol(n): _rational(at.get(n, 0.0)) for n in names}
     x, u = system.state_symbols, system.input_symbols
     blocks = {"A": (system.rhs, x), "B": (system.rhs, u), "C": (system.outputs, x), "D": (system.outputs, u)}
-    linear = True
-    matrices = {}
+    linear = independent = True
+    matrices, exact = {}, {}
     kinked = _non_smooth_elements(system)
     for name, (expressions, variables) in blocks.items():
         entries = sparse_jacobian(expressions, variables)
         if kinked:
-            _check_derivatives_exist(system, name, expressions, variables, entries, point, kinked, movable)
+            _check_derivatives_exist(system, name, expressions, variables, entries, rational_point, kinked, movable)
+        exact[name] = dict(entries)
         for key, entry in entries.items():
             if entry.free_symbols & point.keys():
-                linear = False
+                linear = independent = False
                 entries[key] = entry.xreplace(point)
-        matrices[name] = {k: v for k, v in entries.items() if v != 0}
+                exact[name][key] = entry.xreplace(rational_point)
+        matrices[name] = entries  # every structural non-zero, even one whose value is 0 at the point
     stepped = bool(kinked) or any(i.expression.has(*NON_SMOOTH) for i in system.graph.integrators)  # sign(f) rates too
     linear = linear and not _steps_in(system, point.keys(), stepped)
     return StateSpace(
@@ -390,6 +413,7 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, mov
         operating_point={k: float(v) for k, v in at.items()},
         linear=linear,
         source=system.graph.source,
+        exact_entries=None if independent else exact,  # (None: no entry depends on the point)
     )
 
 

@@ -81,30 +81,40 @@ def test_the_json_is_null_with_its_reason(lc, capsys):
                                 f"frequencies (0.159155 Hz): {AT_POLE}"]
 
 
-@pytest.mark.parametrize("grid", [["--fmin", "0.01", "--fmax", POLE_HZ, "--points", "50"], ["--points", "51"]])
-def test_a_grid_through_the_pole_plots_and_lists_it(lc, tmp_path, capsys, grid):
-    """A grid ending on the pole, and the default grid with an odd count (its middle point is the pole): the table
-    shows the pole's row (though it lists only every few points) and the plot is written, the point left out."""
+@pytest.mark.parametrize("grid, row", [(["--fmin", "0.01", "--fmax", POLE_HZ, "--points", "50"], f"{AT_POLE} | -"),
+                                       (["--points", "51"], None)])
+def test_a_grid_through_the_pole_plots_and_lists_it(lc, tmp_path, capsys, grid, row):
+    """A grid ending on the pole: the table shows the pole's row (though it lists only every few points) and the
+    plot is written, the point left out.  The default grid with an odd count has its middle point one ulp above
+    the pole (0.15915494309189537 Hz, w = 1 + 2**-52): there the exact 1 / (1 - w^2) = -2.252e15 is its value
+    (no pole row; test_near_the_pole_the_value_is_the_closed_form checks the value)."""
     plot = tmp_path / "lc.png"
     assert main(["analyse", str(lc), *grid, "--plot", str(plot)]) == 0
     out, err = capsys.readouterr()
-    assert f"| 0.1592 | {AT_POLE} | - |" in out and err == "", err
+    assert (f"| 0.1592 | {row} |" in out if row else AT_POLE not in out) and err == "", err
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_near_the_pole_the_value_is_the_closed_form(lc):
     """vc/E = 1 / (1 - w^2 L C) at relative distances from 4 ulp to 1e-3 of the pole (accurate to about
-    eps / distance), and infinite within one ulp (where 1 - w^2 is rounding)."""
+    eps / distance); infinite where the double w is the pole (w = 1 exactly), and one ulp above it the exact
+    1 / (1 - w^2) of the double w = 1 + 2**-52, -2.25e15 (it was called 'a pole at this frequency')."""
+    from fractions import Fraction
+
     f0 = 1 / (2 * math.pi)
     offsets = [4 * 2.2e-16, 1e-14, 1e-12, 1e-9, 1e-6, 1e-3]
     frequencies = [f0 * (1 + s * d) for d in offsets for s in (1, -1)]
-    _, result, _ = analyse(lc, options=AnalysisOptions(frequencies_Hz=(*frequencies, f0, np.nextafter(f0, 1.0))))
+    above = float(np.nextafter(f0, 1.0))
+    _, result, _ = analyse(lc, options=AnalysisOptions(frequencies_Hz=(*frequencies, f0, above)))
     response = result.frequency_response
-    assert response.at_pole.tolist() == [False] * len(frequencies) + [True, True]
+    assert 2 * math.pi * f0 == 1.0 and 2 * math.pi * above == 1.0 + 2.0**-52
+    assert response.at_pole.tolist() == [False] * len(frequencies) + [True, False]
     for f, value in zip(frequencies, response.response):
         w = 2 * math.pi * f
         exact = 1 / (1 - w * w)
         assert value.imag == 0 and value.real == pytest.approx(exact, rel=20 * 2.2e-16 / abs(1 - w * w)), f
+    w = Fraction(2 * math.pi * above)
+    assert response.response[-1] == float(1 / (1 - w * w))  # (exact, rounded once)
 
 
 def test_a_pole_the_pair_does_not_see_leaves_the_response_finite(tmp_path):

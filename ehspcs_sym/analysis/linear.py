@@ -58,8 +58,10 @@ if TYPE_CHECKING:
 _RANK_FACTOR = 1e3
 _BASIS_CONDITION = 1e10  # cond(V) above which the eigenvectors are not used as a basis (V is not inverted)
 _DEFECTIVE_OVERLAP = 1e-7  # |w_i^H v_i| of unit eigenvectors at or below which lambda_i is defective
-AT_POLE = "infinite (a pole at this frequency)"
-"""How the text and the warnings call a response at a frequency on a pole the pair sees (JSON: null)."""
+AT_POLE = "infinite (a pole at this frequency, to working precision)"
+"""How the text and the warnings call a response at a frequency on a pole the pair sees (JSON: null): with rational
+matrices only where ``D(j w) = 0`` exactly at the double ``w``; without them where ``j w I - A_b`` is singular to
+working precision."""
 
 
 class AnalysisError(EhspcsError):
@@ -240,13 +242,18 @@ class LinearAnalysis:
     dc_gain: float | None
     reduction: Reduction | None = None
     dc_gain_note: str | None = None  # why dc_gain is None
+    identically_zero: bool = False  # G(s) = 0 at every s: no zero list (zeros empty, null in the JSON)
+
+    def zeros_text(self) -> str:
+        """``3 finite zeros``, or for a response that is identically 0 why there is no count."""
+        return IDENTICALLY_ZERO if self.identically_zero else f"{len(self.zeros)} finite zeros"
 
     def as_json(self) -> dict:
         result = {
             "modes": [m.as_json() for m in self.modes],
             "frequency_response": self.frequency_response.as_json() if self.frequency_response else None,
             "poles": [[float(p.real), float(p.imag)] for p in self.poles],
-            "zeros": [[float(z.real), float(z.imag)] for z in self.zeros],
+            "zeros": None if self.identically_zero else [[float(z.real), float(z.imag)] for z in self.zeros],
             "dc_gain": self.dc_gain,
         }
         if self.reduction is not None:
@@ -275,7 +282,12 @@ class LinearAnalysis:
         if self.frequency_response is not None and self.dc_gain is None and self.dc_gain_note and (
                 defective or not self.dc_gain_note.endswith("of order 1)")):  # a simple pole at 0: null says it
             reasons.append(f"dc_gain is null: {self.dc_gain_note}")
+        if self.identically_zero:
+            reasons.append(f"zeros is null: {IDENTICALLY_ZERO}")
         return reasons
+
+
+IDENTICALLY_ZERO = "the response is identically 0 (every s is a zero of G = 0: no list of zeros)"
 
 
 @dataclass(frozen=True)
@@ -443,8 +455,8 @@ def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz:
 
     With ``exact`` (rational matrices, :meth:`~ehspcs_sym.analysis.zero_modes.ExactMatrices.transfer`) the exact
     ``N / D`` decides two cases the doubles cannot (:mod:`ehspcs_sym.analysis.exact_response`): a singular
-    ``j w I - A_b`` whose ``j w`` is not an eigenvalue off 0 (a chain of integrators, singular to working
-    precision at 1e-9 Hz though its poles are exactly at 0), and a value ``d + c z`` whose rounding
+    ``j w I - A_b`` where ``D(j w)`` is not 0 exactly (a chain of integrators, singular to working precision at
+    1e-9 Hz though its poles are exactly at 0; an undamped pole one ulp from ``w``, where ``|G|`` is 1e15), and a value ``d + c z`` whose rounding
     ``eps (|d| + |c| |z|)`` exceeds ``1e-13 |G|``, a cancellation of more than 450 times (a double zero at 0:
     ``m s^2 / (m s^2 + b s + k)`` far below its mode).
 
@@ -504,8 +516,8 @@ class _Evaluator:
         norm = float((self.off_diagonal + np.abs(1j * omega - np.diag(self.balanced.A))).max(initial=0.0))
         lu, _, info = self.getrf(matrix)  # the decision's factor; the value is numpy's solve, as before the check
         if info > 0 or self.gecon(lu, norm, norm="1")[0] < np.finfo(float).eps:
-            if self.transfer is not None and not self.transfer.near_axis_pole(omega):
-                value = self.transfer.at(omega)
+            if self.transfer is not None:  # the exact G at this double w: finite unless D(j w) is 0 exactly
+                value = self.transfer.at(omega)  # (1e15 one ulp off an undamped pole, not 'a pole at this frequency')
                 if value is not None:
                     return value
             value, terms = _on_pole(matrix, self.b, self.c)
@@ -854,7 +866,7 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
     response = np.zeros(len(grid), dtype=complex) if identically_zero else frequency_response(balanced, j, k, grid, exact)
     reduction = None if options.reduce is None else _reduction(numeric, balanced, options.reduce, j, k, grid, response)
     gain, note = origin_gain(balanced, j, k, exact)
-    pair_zeros = zeros(balanced, j, k, exact)
+    pair_zeros = np.array([], dtype=complex) if identically_zero else zeros(balanced, j, k, exact)
     result = FrequencyResponse(numeric.inputs[j], numeric.outputs[k], grid, response,
                                None if identically_zero else _underflow_angles(balanced, j, k, grid, response, exact))
     if not identically_zero:  # (all of a grid far enough out underflows to 0: its phase is still the leading term's)
@@ -867,6 +879,7 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
         dc_gain=gain,
         reduction=reduction,
         dc_gain_note=note,
+        identically_zero=identically_zero,
     )
 
 

@@ -135,7 +135,7 @@ class PreciseMatrices:
 
     @cached_property
     def _levels(self) -> tuple[_Solved, _Solved]:
-        return tuple(_Solved(m, self._projector(m)) for m in (self._evaluate(self.space.entries, d) for d in (LOW, HIGH)))
+        return tuple(_Solved(m, self._projector(m)) for m in (self._evaluate(self.space.decision_entries, d) for d in (LOW, HIGH)))
 
     def _projector(self, m: _Matrices):
         """``P = R (L R)^-1 L`` on the null space of A (None when A is regular; "defective" when L R is singular)."""
@@ -263,7 +263,7 @@ class PreciseMatrices:
         what = f"the derivative of {self._pair(j, k)} by {parameter}"
         if self.nullity and any(level.projector is DEFECTIVE for level in self._levels):
             raise AnalysisError(f"{what} is undefined: the zero eigenvalue of A is defective (a chain of integrators)")
-        changes = {d: self._evaluate(derivative.entries, d) for d in (LOW, HIGH)}
+        changes = {d: self._evaluate(derivative.decision_entries, d) for d in (LOW, HIGH)}
         if self.nullity:
             moved = [self._moved_zero(level, changes[level.matrices.digits]) for level in self._levels]
             (low, _), (high, scale) = moved

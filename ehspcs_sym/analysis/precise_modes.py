@@ -60,8 +60,8 @@ def precise_eigenvalue_derivatives(space: StateSpace, derivative: StateSpace, va
     point = _exact_point(space, values)
     levels = []
     for digits in (LOW, HIGH):
-        A = _balanced_matrix(space.entries["A"], n, point, digits, scaling)
-        dA = _balanced_matrix(derivative.entries["A"], n, point, digits, scaling)
+        A = _balanced_matrix(space.decision_entries["A"], n, point, digits, scaling)
+        dA = _balanced_matrix(derivative.decision_entries["A"], n, point, digits, scaling)
         with mpmath.workdps(digits):
             E, left, right = mpmath.eig(A, left=True, right=True)
             found = []
@@ -94,4 +94,63 @@ def _matched(levels, eigenvalues: np.ndarray, parameter: str) -> dict[int, compl
                 raise AnalysisError(f"the derivative of the eigenvalue {complex(value):.6g} by {parameter} cannot be decided at "
                                     f"{LOW} and {HIGH} digits (it is {mpmath.nstr(high, 4)} and {mpmath.nstr(low, 4)})")
             result[index] = complex(float(parts[0]), float(parts[1]))
+    return result
+
+
+def precise_cluster_derivatives(space: StateSpace, derivative: StateSpace, values: Mapping[str, float],
+                                clusters: list[complex], sizes: list[int], scaling: np.ndarray
+                                ) -> list[list[tuple[complex, float]] | None] | None:
+    """Per repeated eigenvalue (``clusters``: its value in doubles, ``sizes``: its multiplicity) the derivatives of
+    its copies by one parameter, decided at 60 and 90 digits: ``[(d lambda, d|lambda|), ...]`` (each part a number
+    where the two precisions agree to 20 digits, 0 where both are far below the scale of the terms, as
+    :func:`~ehspcs_sym.analysis.precise_gains.decide`), or None for a cluster some part of which is undecided (its
+    doubles then stand); None above the size limit.
+
+    The copies' derivatives are the eigenvalues of the projected derivative ``(W V)^-1 W dA V`` on the
+    eigenvectors ``V``, ``W`` of the copies at each precision, and ``d|lambda| = Re(conj(lambda) d lambda) / |lambda|``
+    is decided itself (in doubles it is the difference of two equal products: ``|lambda|^2 = k/m`` exactly gave
+    -8.3e-20 for a damper's 0).
+    """
+    import mpmath
+
+    from ehspcs_sym.analysis.zero_modes import _exact_point
+
+    n = len(space.states)
+    if n == 0 or n > RESOLVE_MAX_STATES or not clusters:
+        return None
+    point = _exact_point(space, values)
+    levels = []
+    for digits in (LOW, HIGH):
+        A = _balanced_matrix(space.decision_entries["A"], n, point, digits, scaling)
+        dA = _balanced_matrix(derivative.decision_entries["A"], n, point, digits, scaling)
+        with mpmath.workdps(digits):
+            E, left, right = mpmath.eig(A, left=True, right=True)
+            found = []
+            for value, size in zip(clusters, sizes):
+                target = mpmath.mpc(complex(value))
+                copies = sorted(range(n), key=lambda i: abs(E[i] - target))[:size]
+                W = mpmath.matrix([[left[i, c] for c in range(n)] for i in copies])
+                V = mpmath.matrix([[right[r, i] for i in copies] for r in range(n)])
+                inner = mpmath.inverse(W * V)
+                block = inner * W * dA * V
+                scale = mpmath.mnorm(dA, "f") * mpmath.mnorm(W, "f") * mpmath.mnorm(V, "f") * mpmath.mnorm(inner, "f")
+                eigenvalue = sum(E[i] for i in copies) / size
+                changes = mpmath.eig(block, left=False, right=False)
+                modulus = abs(eigenvalue) if value != 0 else 0  # (a zero eigenvalue has no d|lambda| to normalise)
+                found.append([(d, (eigenvalue.real * d.real + eigenvalue.imag * d.imag) / modulus if modulus else None, scale)
+                              for d in changes])
+        levels.append(found)
+    result = []
+    with mpmath.workdps(HIGH):
+        for low_set, high_set in zip(*levels):
+            decided = []
+            for d_high, radial_high, scale in high_set:
+                d_low, radial_low, _ = min(low_set, key=lambda item: abs(item[0] - d_high))
+                parts = [decide(d_low.real, d_high.real, scale), decide(d_low.imag, d_high.imag, scale),
+                         None if radial_high is None else decide(radial_low, radial_high, scale)]
+                if parts[0] is None or parts[1] is None or (radial_high is not None and parts[2] is None):
+                    decided = None
+                    break
+                decided.append((complex(float(parts[0]), float(parts[1])), None if radial_high is None else float(parts[2])))
+            result.append(decided)
     return result

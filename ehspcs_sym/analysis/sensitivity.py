@@ -140,10 +140,15 @@ def symbolic_derivative(space: StateSpace, parameter: str, values: Mapping[str, 
         Naming the entry and the parameter, where a derivative does not exist at the values.
     """
     symbol = make_symbol(parameter)
-    entries = {name: {k: parameter_derivative(v, symbol, values or {}, _entry_name(space, name, k))
-                      for k, v in space.entries[name].items() if v.has(symbol)} for name in MATRIX_NAMES}
-    return StateSpace({n: {k: v for k, v in e.items() if v != 0} for n, e in entries.items()},
-                      space.states, space.inputs, space.outputs, space.operating_point, space.linear, space.source)
+
+    def differentiated(matrices):
+        entries = {name: {k: parameter_derivative(v, symbol, values or {}, _entry_name(space, name, k))
+                          for k, v in matrices[name].items() if v.has(symbol)} for name in MATRIX_NAMES}
+        return {n: {k: v for k, v in e.items() if v != 0} for n, e in entries.items()}
+
+    exact = None if space.exact_entries is None else differentiated(space.exact_entries)  # (the point as rationals)
+    return StateSpace(differentiated(space.entries), space.states, space.inputs, space.outputs, space.operating_point,
+                      space.linear, space.source, exact)
 
 
 def _entry_name(space: StateSpace, matrix: str, entry: tuple[int, int]) -> str:
@@ -410,9 +415,10 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
     eigenvalues, changes, repeated = mode_derivatives(balanced, derivatives, zero_multiplicity(point.exact))
     in_cluster = {i for cluster in repeated for i in cluster.indices}
     decided_by: dict[str, dict[int, complex]] = {}
+    symbolic = {name: symbolic_derivative(point.space, name, values) for name in derivatives}
     for name in derivatives:
         simple = np.array([i for i in range(len(eigenvalues)) if i in in_cluster or not np.isnan(changes[name][i])], dtype=int)
-        decided = precise_eigenvalue_derivatives(point.space, symbolic_derivative(point.space, name, values), values,
+        decided = precise_eigenvalue_derivatives(point.space, symbolic[name], values,
                                                  eigenvalues[simple], balanced.scaling, name)
         decided_by[name] = {int(simple[index]): change for index, change in (decided or {}).items()}
     kept = []
@@ -424,14 +430,21 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
         for index, change in decided_by[name].items():
             if not any(index in cluster.indices for cluster in kept):
                 changes[name][index] = change
+    radial = _decided_clusters(point, symbolic, balanced, eigenvalues, kept, changes)
     eigenvalues = resolved_eigenvalues(eigenvalues, balanced, point.exact)  # (a damping below double precision decided)
     clusters = {i: cluster for cluster in kept for i in cluster.indices}
     result = []
     for i, value in enumerate(eigenvalues):
         modulus = abs(value)
 
-        def normalised_of(name, d, value=value, modulus=modulus):
-            return None if modulus == 0 else float(values[name] * (value.conjugate() * d).real / modulus**2) + 0.0
+        def normalised_of(name, d, value=value, modulus=modulus, i=i):
+            if modulus == 0:
+                return None
+            cluster = clusters.get(i)  # a repeated eigenvalue's d|lambda|, decided at 60 and 90 digits
+            decided = None if cluster is None else radial.get((name, cluster.indices, complex(d)))
+            if decided is not None:
+                return float(values[name] * decided / modulus) + 0.0
+            return float(values[name] * (value.conjugate() * d).real / modulus**2) + 0.0
 
         cluster = clusters.get(i)
         summary = None if cluster is None else {
@@ -452,6 +465,41 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
         result.append(EigenvalueSensitivity(complex(value), d, {name: normalised_of(name, d[name]) for name in derivatives},
                                             None, summary))
     return tuple(result)
+
+
+def _decided_clusters(point, symbolic, balanced, eigenvalues, kept, changes) -> dict[tuple, float]:
+    """The repeated eigenvalues' derivatives decided at 60 and 90 digits where the model allows
+    (:func:`~ehspcs_sym.analysis.precise_modes.precise_cluster_derivatives`): each copy's double derivative (and
+    each element of the cluster's sets) replaced by the nearest decided one, in place; returns
+    ``{(parameter, the cluster's modes, d lambda): d|lambda|}`` for those, decided (its exact 0 is not the doubles' -8.3e-20)."""
+    from ehspcs_sym.analysis.precise_modes import precise_cluster_derivatives
+
+    radial: dict[tuple, float] = {}
+    if not kept:
+        return radial
+    values = [complex(eigenvalues[cluster.indices[0]]) for cluster in kept]
+    sizes = [len(cluster.indices) for cluster in kept]
+    for name in symbolic:
+        try:
+            found = precise_cluster_derivatives(point.space, symbolic[name], point.parameters, values, sizes, balanced.scaling)
+        except ArithmeticError:  # (mpmath: a numerically singular W V)
+            continue  # (the eigenvectors of a copy are not independent at high precision: the doubles stand)
+        for cluster, decided in zip(kept, found or ()):
+            if not decided:
+                continue
+
+            def nearest(d, decided=decided):
+                return min(decided, key=lambda item: abs(item[0] - d))
+
+            if cluster.paired:
+                for i in cluster.indices:
+                    if not np.isnan(changes[name][i]):
+                        changes[name][i] = nearest(complex(changes[name][i]))[0]
+            cluster.sets[name] = np.array([nearest(complex(d))[0] for d in cluster.sets[name]])
+            for d, r in decided:
+                if r is not None:
+                    radial[(name, cluster.indices, d)] = r
+    return radial
 
 
 REPEATED_NOTE = ("repeated: no derivative of its own (each parameter moves the copies along its own eigenvectors, so "
@@ -476,6 +524,7 @@ def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, 
     result = []
     numeric, precise = point.numeric, point.precise
     symbolic = {p: symbolic_derivative(point.space, p, point.parameters) for p in derivatives} if precise is not None else {}
+    symbolic_exact = _ExactDerivatives(point, derivatives)
     none = {p: None for p in derivatives}
     for j, input_name in enumerate(numeric.inputs):
         for k, output_name in enumerate(numeric.outputs):
@@ -485,8 +534,12 @@ def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, 
                 result.append(GainSensitivity(input_name, output_name, None, none, none, str(undecided)))
                 continue
             except DefectiveZeroError as error:
-                note = origin_gain(balanced, j, k, point.exact)[1] or f"{error}: its derivatives are undefined"
-                result.append(GainSensitivity(input_name, output_name, None, none, none, note))
+                gain, note = origin_gain(balanced, j, k, point.exact)  # the exact polynomials' gain where there are
+                if gain is None:
+                    note = note or f"{error}: its derivatives are undefined"
+                    result.append(GainSensitivity(input_name, output_name, None, none, none, note))
+                    continue
+                result.append(_beside_chain(point, symbolic_exact, input_name, output_name, gain, j, k, error))
                 continue
             if gain is None:
                 result.append(GainSensitivity(input_name, output_name, None, none, none))
@@ -503,6 +556,47 @@ def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, 
                                           {p: None if d[p] is None else _normalised(gain, d[p], point.parameters[p]) for p in d},
                                           "; ".join(notes) or None))
     return tuple(result)
+
+
+class _ExactDerivatives:
+    """The exact ``d(A, B, C, D)/d theta`` (:class:`~ehspcs_sym.analysis.zero_modes.ExactMatrices`) per parameter,
+    made on first need (None where an entry is not rational)."""
+
+    def __init__(self, point, parameters):
+        self.point, self.parameters, self.made = point, list(parameters), {}
+
+    def __getitem__(self, parameter: str):
+        from ehspcs_sym.analysis.zero_modes import ExactMatrices
+
+        if parameter not in self.made:
+            change = symbolic_derivative(self.point.space, parameter, self.point.parameters)
+            self.made[parameter] = ExactMatrices.of(change, self.point.parameters)
+        return self.made[parameter]
+
+
+def _beside_chain(point, changes: _ExactDerivatives, input_name: str, output_name: str, gain: float, j: int, k: int,
+                  error: Exception) -> GainSensitivity:
+    """A pair with a finite DC gain beside a defective zero eigenvalue (a chain of integrators it does not see): the
+    gain and its derivatives from the exact polynomials (:meth:`~ehspcs_sym.analysis.zero_modes.ExactMatrices.origin_gain_derivative`);
+    without rational matrices the derivatives are not given and the note says why."""
+    from ehspcs_sym.analysis.zero_modes import ExactMatrices
+
+    exact = point.exact
+    d, notes = {}, []
+    for p in changes.parameters:
+        change = changes[p] if isinstance(exact, ExactMatrices) else None
+        if change is None:
+            d[p] = None
+            notes.append(f"the derivative by {p} is not given: {error} and the matrices are not rational")
+            continue
+        try:
+            d[p] = float(exact.origin_gain_derivative(change, j, k, p))
+        except AnalysisError as refused:
+            d[p] = None
+            notes.append(str(refused))
+    return GainSensitivity(input_name, output_name, gain, d,
+                           {p: None if d[p] is None else _normalised(gain, d[p], point.parameters[p]) for p in d},
+                           "; ".join(dict.fromkeys(notes)) or None)
 
 
 def _repeated_text(modes, names) -> list[str]:

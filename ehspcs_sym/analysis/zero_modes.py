@@ -122,7 +122,7 @@ class ExactMatrices:
         point = _exact_point(space, values)
         matrices = {}
         for name in ("A", "B", "C", "D"):
-            entries = {key: _rational(entry.xreplace(point)) for key, entry in space.entries[name].items()}
+            entries = {key: _rational(entry.xreplace(point)) for key, entry in space.decision_entries[name].items()}
             if any(e is None for e in entries.values()):
                 return None
             matrices[name] = _domain_matrix(entries, space.shape(name))
@@ -232,6 +232,59 @@ class ExactMatrices:
         return float(sympy.Rational(gain))
 
 
+    def origin_gain_derivative(self, change: "ExactMatrices", j: int, k: int, parameter: str) -> sympy.Rational:
+        """``d G_kj(0) / d theta`` of a pair with a finite DC gain, ``change`` the exact ``d(A, B, C, D)/d theta``:
+        from the polynomials of :meth:`origin_order` on the tangent matrices ``A + e dA`` (and ``b``, ``c``, ``d``),
+        over ``QQ[e]``, to first order in ``e``.  Exact at any multiplicity of 0, so it serves the pairs that do not
+        see a defective zero eigenvalue (a chain of integrators beside them), where the group inverse does not exist.
+
+        With ``D(s) = sum D_i s^i`` of lowest index ``m`` at ``e = 0`` and ``N`` likewise, ``G(0) = N_m / D_m`` and
+        its derivative ``(N_m' D_m - N_m D_m') / D_m^2``; refused (:class:`~ehspcs_sym.analysis.precise_gains.RankChange`,
+        or an :class:`~ehspcs_sym.analysis.linear.AnalysisError`) when ``theta`` moves a zero eigenvalue off 0
+        (``D_i' != 0`` for ``i < m``) or makes the pole at 0 seen (``N_i' != 0`` for ``i < m``), and above
+        :data:`EXACT_TANGENT_STATES` states."""
+        from sympy.polys.domains import QQ
+
+        from ehspcs_sym.analysis.linear import AnalysisError
+        from ehspcs_sym.analysis.precise_gains import RankChange, UndecidedGain
+
+        if self.A.shape[0] > EXACT_TANGENT_STATES:
+            raise UndecidedGain(f"the DC gain's derivative by {parameter} is not given: the zero eigenvalue of A is "
+                                f"defective (a chain of integrators) and its exact polynomials are found up to "
+                                f"{EXACT_TANGENT_STATES} states")
+        ring = QQ[sympy.Symbol("e")]
+        e = ring.gens[0]
+
+        def tangent(value, slope):
+            return value.convert_to(ring) + slope.convert_to(ring) * e
+
+        A, B, C, D = (tangent(getattr(self, n), getattr(change, n)) for n in ("A", "B", "C", "D"))
+        b, c = B.extract(list(range(B.shape[0])), [j]), C.extract([k], list(range(C.shape[1])))
+        d = D.extract([k], [j]).to_Matrix()[0, 0]
+        d = ring.from_sympy(d)
+        denominator = A.charpoly()[::-1]  # lowest power first
+        closed = (A - b * c).charpoly()[::-1]
+        numerator = [d * p + q - p for p, q in zip(denominator, closed)]
+
+        def part(p, order):
+            return QQ(dict(p).get((order,), 0)) if p else QQ(0)
+
+        m = next(i for i, p in enumerate(denominator) if part(p, 0) != 0)
+        if any(part(p, 1) != 0 for p in denominator[:m]):
+            raise RankChange(f"{parameter} moves a zero eigenvalue of A off 0 (the rank of A changes with it): the DC "
+                             "gain's derivative is not given")
+        if any(part(p, 0) != 0 or part(p, 1) != 0 for p in numerator[:m]):
+            raise AnalysisError(f"the DC gain's derivative by {parameter} is undefined here: the pole at s = 0 is seen "
+                                "from the pair at nearby values")
+        n0, n1, d0, d1 = part(numerator[m], 0), part(numerator[m], 1), part(denominator[m], 0), part(denominator[m], 1)
+        value = (n1 * d0 - n0 * d1) / (d0 * d0)
+        return sympy.Rational(int(value.numerator), int(value.denominator))
+
+
+EXACT_TANGENT_STATES = 30
+"""Largest model whose DC-gain derivatives beside a defective zero eigenvalue are found from exact polynomials over ``QQ[e]``."""
+
+
 def _exact_point(space: StateSpace, values: Mapping[str, float]) -> dict:
     point = {make_symbol(k): sympy.Rational(float(v)) for k, v in values.items()}
     point.update({make_symbol(k): sympy.Rational(float(v)) for k, v in space.operating_point.items()})
@@ -256,14 +309,14 @@ def exact_nullity(space: StateSpace, values: Mapping[str, float]) -> int | None:
     if n > EXACT_MAX_STATES:
         return None
     point = _exact_point(space, values)
-    entries = {key: _rational(entry.xreplace(point)) for key, entry in space.entries["A"].items()}
+    entries = {key: _rational(entry.xreplace(point)) for key, entry in space.decision_entries["A"].items()}
     if all(e is not None for e in entries.values()):
         return n - _domain_matrix(entries, (n, n)).rank()
     import mpmath
 
     with mpmath.workdps(_DIGITS):
         matrix = mpmath.zeros(n, n)
-        for (r, c), entry in space.entries["A"].items():
+        for (r, c), entry in space.decision_entries["A"].items():
             matrix[r, c] = mpmath.mpmathify(sympy.N(entry.xreplace(point), _DIGITS))
         singular = mpmath.svd_r(matrix, compute_uv=False) if n else []
         largest = max((abs(s) for s in singular), default=0)
@@ -300,10 +353,21 @@ def check_zero_modes(space: StateSpace, numeric: NumericStateSpace, values: Mapp
     exact = exact_nullity(space, values)
     if exact is not None and found == exact:
         return
+    near = near_zero_eigenvalues(balanced.A, balanced.rank_tolerance) if found >= 0 else -1
+    if exact is not None and found > exact == near:
+        return  # a small singular value of a stiff A whose eigenvalues stand off 0 (1e-3 beside 1e9): the modes are resolved
     largest = float(np.abs(numeric.A).max())
     exactly = f"where A has {exact} zero eigenvalues exactly" if exact is not None else f"which cannot be confirmed above {EXACT_MAX_STATES} states"
+    counted = (f"{near} eigenvalue{'s' if near != 1 else ''} of the balanced A fall{'s' if near == 1 else ''} within "
+               f"{balanced.rank_tolerance:.3g} 1/s of 0 ({found} of its singular values)") if near >= 0 else \
+        "the balanced A is not finite"
     raise AnalysisError(
-        f"the modes span more than double precision resolves at these values: {max(found, 0)} eigenvalues fall within "
-        f"{balanced.rank_tolerance:.3g} 1/s of 0 beside entries of A up to {largest:.3g}, {exactly}; "
-        "look for a parameter with an extreme value"
+        f"the modes span more than double precision resolves at these values: {counted} beside entries of A up to "
+        f"{largest:.3g}, {exactly}; look for a parameter with an extreme value"
     )
+
+
+def near_zero_eigenvalues(A_b: np.ndarray, tolerance: float) -> int:
+    """How many eigenvalues of the balanced ``A_b`` (numpy) are within ``tolerance`` of 0: those the analyses'
+    rule (:func:`~ehspcs_sym.analysis.linear.eigen`) could set to 0."""
+    return int(np.sum(np.abs(np.linalg.eigvals(A_b)) <= tolerance)) if A_b.size else 0

@@ -214,8 +214,10 @@ class LinearPlot:
         magnitude.loglog(self.frequency_Hz, np.where(at_pole, np.nan, self.magnitude), linewidth=1.0)
         set_title(magnitude, f"Bode: {self.input} -> {self.output}", fontsize=10)
         if at_pole.any():
+            from ehspcs_sym.analysis.linear import AT_POLE
+
             shown = ", ".join(f"{f:.4g}" for f in self.frequency_Hz[at_pole][:3]) + (", ..." if at_pole.sum() > 3 else "")
-            magnitude.text(0.01, 0.02, f"not drawn at {shown} Hz: infinite (a pole at this frequency)",
+            magnitude.text(0.01, 0.02, f"not drawn at {shown} Hz: {AT_POLE}",
                            transform=magnitude.transAxes, fontsize=8, va="bottom")
         magnitude.set_ylabel("magnitude")
         phase.semilogx(self.frequency_Hz, self.phase_deg, linewidth=1.0)

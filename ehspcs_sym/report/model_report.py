@@ -146,7 +146,7 @@ def model_report_sections(point: Linearisation, options: AnalysisOptions = Analy
         gain = (analysis.dc_gain_note or "infinite") if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
         parts.append(f"{heading} Bode and step response\n\n![Bode, poles and zeros, step](linear.png)\n\n"
                      f"`{response.input}` -> `{response.output}`: DC gain {gain}, "
-                     f"{len(analysis.zeros)} finite zeros, {len(analysis.poles)} poles.\n")
+                     f"{analysis.zeros_text()}, {len(analysis.poles)} poles.\n")
         if system.stage_names:
             text, extra = _stage_section(point, analysis, float(step_times(analysis)[-1]))
             parts.append(f"{heading} Energy stages\n\n" + text)

@@ -37,7 +37,7 @@ def analysis_text(name: str, analysis: LinearAnalysis) -> str:
     if response is not None:
         gain = analysis.dc_gain_note or "infinite (a pole at s = 0 the pair sees)" if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
         parts.append(f"\n{response.input} -> {response.output}: DC gain {gain}; "
-                     f"{len(analysis.zeros)} finite zeros; {len(analysis.poles)} poles\n")
+                     f"{analysis.zeros_text()}; {len(analysis.poles)} poles\n")
         parts.append("\n| f [Hz] | magnitude | phase [deg] |\n|---|---|---|\n")
         shown = range(0, len(response.frequency_Hz), max(1, len(response.frequency_Hz) // 12))
         at_pole = response.at_pole
