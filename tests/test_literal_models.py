@@ -14,6 +14,8 @@ the square of the ratio n):
 
 from __future__ import annotations
 
+import re
+
 import math
 import subprocess
 
@@ -168,7 +170,8 @@ def test_the_gear_models_c_compiles_with_every_warning_an_error(tmp_path):
     files = render_library(system, CLibraryOptions("gear", "test"))
     for name, text in files.items():
         (tmp_path / name).write_text(text)
-    assert "152415787526596567801" not in files["gear.c"]
+    code = re.sub(r'"(?:\\.|[^"\\])*"', '""', re.sub(r"/\*.*?\*/", "", files["gear.c"], flags=re.S))
+    assert "152415787526596567801" not in code  # no integer literal of it (a rule's text may quote the divisor)
     strict = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c", "gear.c"]
     result = subprocess.run([*compiler(), *strict], cwd=tmp_path, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr[:2000]
