@@ -136,6 +136,23 @@ def test_settle_time_is_when_the_error_enters_the_band_for_good(prepared):
     assert error[np.flatnonzero(after)[0] - 1] > band
 
 
+def test_a_run_that_ends_before_the_step_has_no_settle_time_and_says_why(prepared):
+    """The tester's --t-end 0.5 with the step at 0.75 s: settle_time_s was 0 ("settled at once")."""
+    row = evaluate_point(prepared, {"R_w": 1.5}, RunSettings(scenario("step").with_options(t_end=0.3)))
+    assert row["status"] == "ok" and math.isnan(row["settle_time_s"])
+    assert "settle_time_s is NaN: the run ends at 0.3 s, before the command's step at 0.75 s" in row["message"]
+
+
+def test_a_run_whose_error_oscillates_and_grows_is_not_ok(prepared):
+    """The tester's R_w = 0: the row's own message said "unstable: the position error oscillates and grows"
+    under status ok; the loop-health verdict now makes it ``oscillating``, with the run's metrics."""
+    row = evaluate_point(prepared, {"R_w": 0.0}, RunSettings(scenario("step")))
+    assert row["status"] == "oscillating" and "oscillates and grows" in row["message"]
+    assert math.isfinite(row["energy_in_J"])
+    settled = evaluate_point(prepared, {"R_w": 1.5}, RunSettings(scenario("step").with_options(t_end=1.5)))
+    assert settled["status"] == "ok"
+
+
 def test_the_interval_gramian_gives_every_power_of_a_run_at_once():
     """sum_k z_k^T W_Q z_k = sum(Q * X): against the per-form weights and a fine quadrature of X itself."""
     from scipy.integrate import simpson

@@ -353,3 +353,108 @@ def test_a_parameter_named_like_another_models_stage_column_still_sweeps(tmp_pat
                  "--out", str(tmp_path / "o.csv")])
     assert "has the name of a result column" not in capsys.readouterr().err and code == 2  # all failed: stand-in rows
     assert (tmp_path / "o.csv").is_file()
+
+
+@pytest.mark.parametrize("flags, fragment", [
+    (["--controller", "lqr"], "unknown controller 'lqr' (valid: smc, pi)"),
+    (["--scenario", "ramp"], "unknown scenario 'ramp'"),
+])
+def test_a_bad_run_option_is_refused_before_the_cluster_and_any_file(flags, fragment, tmp_path, capsys, no_cluster):
+    """The tester's ``--controller lqr``: the cluster started, every point ran, an all-error table replaced the file."""
+    out = tmp_path / "a.csv"
+    out.write_text("the user's\n")
+    assert main([*GRID, *flags, "--out", str(out)]) == 2
+    _one_line_refusal(capsys, fragment)
+    assert out.read_text() == "the user's\n" and sorted(p.name for p in tmp_path.iterdir()) == ["a.csv"]
+
+
+PRODUCT_MODEL = """
+format = "ehspcs-bondgraph/1"
+name = "mini_product"
+bonds = ["SU -> je", "je -> Ra", "je -> La", "je -> K", "K -> jm", "jm -> Jm", "jm -> Bm", "jm -> P",
+         "P -> n", "n -> Ch", "n -> Rl", "n -> Cy", "Cy -> jx", "jx -> M", "jx -> c", "jx -> SF"]
+[parameters]
+R1 = { value = 0.5, unit = "ohm" }
+R2 = { value = 1.0, unit = "1" }
+L_a = { value = 2.0, unit = "mH" }
+K_t = { value = 0.3, unit = "N*m/A" }
+J = { value = 1e-3, unit = "kg*m^2" }
+B_m = { value = 1e-4, unit = "N*m*s/rad" }
+D = { value = 2e-6, unit = "m^3/rad" }
+C_h = { value = 1e-12, unit = "m^3/Pa" }
+R_l = { value = 1e11, unit = "Pa*s/m^3" }
+A = { value = 10.0, unit = "cm^2" }
+M = { value = 50.0, unit = "kg" }
+c = { value = 500.0, unit = "N*s/m" }
+[inputs]
+U = { unit = "V" }
+F = { unit = "N" }
+[elements]
+SU = { kind = "Se", input = "U" }
+je = { kind = "1" }
+Ra = { kind = "R", value = "R1*R2" }
+La = { kind = "I", value = "L_a", state = "lam" }
+K = { kind = "GY", value = "K_t" }
+jm = { kind = "1" }
+Jm = { kind = "I", value = "J", state = "h" }
+Bm = { kind = "R", value = "B_m" }
+P = { kind = "TF", value = "D" }
+n = { kind = "0" }
+Ch = { kind = "C", value = "C_h", state = "V" }
+Rl = { kind = "R", value = "R_l" }
+Cy = { kind = "TF", value = "1/A" }
+jx = { kind = "1" }
+M = { kind = "I", value = "M", state = "pM" }
+c = { kind = "R", value = "c" }
+SF = { kind = "Se", input = "F" }
+[integrators]
+x = "f(jx)"
+[outputs]
+x = "x"
+v = "f(jx)"
+"""
+
+
+def test_fixed_values_are_checked_with_each_points_values_not_the_files(tmp_path, capsys, monkeypatch):
+    """The tester's ``--set R2=-1 --grid R1=-1,1`` on Ra = R1*R2 was refused for Ra = -0.5 (the file's R1 = 0.5,
+    which no point runs): the point R1 = -1 (Ra = 1) runs, the point R1 = 1 is an error row."""
+    import pandas
+
+    import ehspcs_sym.sweep.engine as engine
+    from ehspcs_sym.sweep.evaluate import evaluate_batch, prepare
+
+    @contextmanager
+    def client(workers, scheduler, **options):
+        yield _Client()
+
+    def run_batches(client, spec, library, points, todo, settings, stage_names, on_result, retries=2, **options):
+        prepared = prepare(spec.system())  # as a worker: from the spec it was shipped
+        for batch in todo:
+            on_result(batch, evaluate_batch(prepared, points.names, points.values[batch.start:batch.stop], batch.start, settings))
+
+    monkeypatch.setattr(engine, "dask_client", client)
+    monkeypatch.setattr(engine, "run_batches", run_batches)
+    model, out = tmp_path / "mini_product.toml", tmp_path / "combo.csv"
+    model.write_text(PRODUCT_MODEL)
+    flags = ["sweep", str(model), "--scenario", "hold", "--load", "2000", "--t-end", "0.02", "--workers", "1"]
+    assert main([*flags, "--set", "R2=-1", "--grid", "R1=-1,1", "--out", str(out)]) == 0, capsys.readouterr().err
+    rows = pandas.read_csv(out)
+    assert list(rows["status"]) == ["ok", "error"]
+    assert "element 'Ra': resistance must be positive, got -1" in rows["message"][1]
+    # a fixed value that is invalid whatever the swept one is refused up front, in one line, nothing written
+    capsys.readouterr()
+    assert main([*flags, "--set", "R_l=-1", "--grid", "R1=-1,1", "--out", str(tmp_path / "other.csv")]) == 2
+    _one_line_refusal(capsys, "element 'Rl': resistance must be positive, got -1")
+    assert not (tmp_path / "other.csv").exists()
+
+
+def test_the_help_says_swept_values_are_si_whatever_the_files_unit():
+    """The tester: a model writing R_w in mohm takes --grid R_w=1.5 as 1.5 ohm; only docs/units.md said so, for --set."""
+    from ehspcs_sym.cli import build_parser
+
+    sweep = next(a for a in build_parser()._subparsers._group_actions[0].choices.values() if a.prog.endswith("sweep"))
+    text = " ".join(sweep.format_help().split())
+    assert text.count("in SI units, whatever unit the model file writes") == 2  # --grid and --dist
+    docs = " ".join((Path(__file__).parents[1] / "docs" / "sweep.md").read_text().split())
+    assert "`--grid` and `--dist` values (as `--set` values) are SI numbers, whatever unit the model file writes" in docs
+    assert "| `oscillating` |" in docs

@@ -128,3 +128,26 @@ def test_a_link_in_place_of_the_library_or_a_folder_open_to_others_is_refused(tm
     with pytest.raises(SweepError, match="not a private folder"):
         engine.stage_library(root, linked, library)
     assert hashlib.sha256(elsewhere.read_bytes()).hexdigest() == library.digest  # untouched
+
+
+def test_the_own_cluster_says_nothing_when_port_8787_is_taken():
+    """The tester's stderr: with 8787 in use the scheduler's HTTP server moved and warned "Hosting the HTTP server
+    on port ... instead"; it now takes a free port itself, without a dashboard and without a word."""
+    import socket
+    import warnings
+
+    holder = socket.socket()
+    try:
+        holder.bind(("127.0.0.1", 8787))  # taken already (another cluster): the case the tester met
+        holder.listen(1)
+    except OSError:
+        pass
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with dask_client(1, None) as client:
+                services = client.scheduler_info().get("services", {})
+    finally:
+        holder.close()
+    assert not [w for w in caught if "already in use" in str(w.message)], [str(w.message) for w in caught]
+    assert services.get("dashboard") != 8787

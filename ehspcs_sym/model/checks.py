@@ -12,7 +12,7 @@ import enum
 import keyword
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 
 import sympy
@@ -131,13 +131,16 @@ def constant_rules(graph: BondGraph) -> tuple[ConstantRule, ...]:
     return tuple(rules)
 
 
-def value_problems(graph: BondGraph) -> list[str]:
+def value_problems(graph: BondGraph, varying: Collection[str] = ()) -> list[str]:
     """:func:`parameter_problems` for the parameter values in ``graph``."""
-    return parameter_problems(graph, graph.parameter_values)
+    return parameter_problems(graph, graph.parameter_values, varying)
 
 
-def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float]) -> list[str]:
+def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float], varying: Collection[str] = ()) -> list[str]:
     """Problems with the numbers of C/I/R constants and TF/GY moduli for one parameter set.
+
+    A constant that involves a ``varying`` parameter is not checked (a
+    sweep checks it at each point, with that point's value).
 
     A capacitance, inertance or resistance must be positive and finite, a
     fixed modulus non-zero and finite, every value a finite double.  A
@@ -151,8 +154,11 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float]) 
         return problems
     values = {make_symbol(name): sympy.Float(value) for name, value in parameter_values.items()}
     numbers: dict[sympy.Expr, complex | None] = {}  # each distinct value evaluated once (a line: one C, I, R each)
+    skipped = {make_symbol(name) for name in varying}
     for rule in constant_rules(graph):
         expression = rule.expression
+        if expression.free_symbols & skipped:
+            continue
         if expression not in numbers:
             numbers[expression] = double_value(expression.xreplace(values))
         number, fault = numbers[expression]
@@ -232,8 +238,13 @@ def _shown(value: sympy.Expr) -> str:
     return f" = {text}" if len(text) < 16 else ""
 
 
-def override_parameters(graph: BondGraph, values: Mapping[str, float]) -> BondGraph:
+def override_parameters(graph: BondGraph, values: Mapping[str, float], varying: Collection[str] = ()) -> BondGraph:
     """``graph`` with some parameter values replaced (the CLI's ``--set``).
+
+    The constants and stated energies that involve a ``varying`` parameter
+    are left unchecked: a sweep checks them at each point, whose values
+    replace the ``varying`` ones (the fixed values alone are refused only
+    where no point's values can change the verdict).
 
     Raises
     ------
@@ -250,15 +261,15 @@ def override_parameters(graph: BondGraph, values: Mapping[str, float]) -> BondGr
             problems.add(f"--set {name}", f"value {value!r} {why}")
     problems.raise_if_any()
     updated = graph.with_parameter_values(dict(values))
-    for problem in value_problems(updated):
+    for problem in value_problems(updated, varying):
         problems.add("--set", problem)
-    for where, problem in stated_energy_problems(updated, set(values)):
+    for where, problem in stated_energy_problems(updated, set(values), varying):
         problems.add(where, problem)
     problems.raise_if_any()
     return updated
 
 
-def stated_energy_problems(graph: BondGraph, changed: set[str]) -> list[tuple[str, str]]:
+def stated_energy_problems(graph: BondGraph, changed: set[str], varying: Collection[str] = ()) -> list[tuple[str, str]]:
     """``(where, why)`` for each stated stored energy (``energy = "..."`` beside a C's or I's law) that is no
     longer its law's integral at ``graph``'s values, where a ``changed`` parameter enters its law or energy.
 
@@ -271,11 +282,14 @@ def stated_energy_problems(graph: BondGraph, changed: set[str]) -> list[tuple[st
     from ehspcs_sym.model.format import energy_problem  # the reader's own check (it imports this module)
 
     changed_symbols = {make_symbol(name) for name in changed}
+    varying_symbols = {make_symbol(name) for name in varying}
     numbers = {make_symbol(name): value for name, value in graph.parameter_values.items()}
     found = []
     for element in graph.elements:
         law = element.law
         if law is None or law.energy is None or not (law.energy.free_symbols | law.expression.free_symbols) & changed_symbols:
+            continue
+        if (law.energy.free_symbols | law.expression.free_symbols) & varying_symbols:
             continue
         why = energy_problem(law.energy, law.expression, make_symbol(element.state), numbers)
         if why is not None:

@@ -20,7 +20,7 @@ from ehspcs_sym.files import figure_png, write_files
 from ehspcs_sym.sweep.points import SweepError
 
 logger = logging.getLogger(__name__)
-DRAWN = ("ok", "infeasible")
+DRAWN = ("ok", "infeasible", "oscillating")  # the rows that ran to the end: their metrics are the run's
 
 
 def _save(figure, path: Path) -> tuple[Path, bytes]:

@@ -135,6 +135,15 @@ def _drive_limits(system: SymbolicSystem, numeric: NumericStateSpace, input_u: i
     return limits
 
 
+def check_controller(kind: str, u_max: float) -> None:
+    """Refuse an unknown controller ``kind`` or a voltage limit that is not positive (what
+    :func:`design_controller` refuses before it looks at the model: a sweep asks it before any point runs)."""
+    if kind not in KINDS:
+        raise EhspcsError(f"unknown controller {kind!r}{did_you_mean(kind, KINDS)} (valid: {', '.join(KINDS)})")
+    if not (np.isfinite(u_max) and u_max > 0):
+        raise EhspcsError(f"voltage limit {u_max}: must be positive")
+
+
 def design_controller(
     system: SymbolicSystem,
     numeric: NumericStateSpace,
@@ -156,10 +165,7 @@ def design_controller(
     the plant's state.
     """
     del linear
-    if kind not in KINDS:
-        raise EhspcsError(f"unknown controller {kind!r}{did_you_mean(kind, KINDS)} (valid: {', '.join(KINDS)})")
-    if not (np.isfinite(u_max) and u_max > 0):
-        raise EhspcsError(f"voltage limit {u_max}: must be positive")
+    check_controller(kind, u_max)
     input_u, input_load, output_x, output_v = plant_indices(system)
     try:
         model = reduced_model(numeric, input_u, input_load, output_v)

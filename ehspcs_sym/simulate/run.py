@@ -241,6 +241,12 @@ def prepare_plant(system: SymbolicSystem) -> Plant:
     return Plant(linearise(system), build_library(system))
 
 
+def check_integrator(integrator: str) -> None:
+    """Refuse an ``integrator`` that is not one of :data:`INTEGRATORS` (as :func:`simulate` does first)."""
+    if integrator not in INTEGRATORS:
+        raise EhspcsError(f"unknown integrator {integrator!r}{did_you_mean(integrator, INTEGRATORS)} (valid: {', '.join(INTEGRATORS)})")
+
+
 def simulate(
     system: SymbolicSystem, scenario: Scenario, options: SimulateOptions = SimulateOptions(), plant: Plant | None = None
 ) -> Trajectory:
@@ -254,8 +260,7 @@ def simulate(
     SimulationError
         Naming the time and the state when the run diverges.
     """
-    if options.integrator not in INTEGRATORS:
-        raise EhspcsError(f"unknown integrator {options.integrator!r}{did_you_mean(options.integrator, INTEGRATORS)} (valid: {', '.join(INTEGRATORS)})")
+    check_integrator(options.integrator)
     energy_log = 0 if options.integrator == "zoh" else power_count(system)  # the Radau loop's
     check_run_memory(scenario.t_end, scenario.h, logged_columns(system) + energy_log, "simulate")  # (auto: counted always)
     with np.errstate(over="raise", invalid="raise", divide="raise"):

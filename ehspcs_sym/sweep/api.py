@@ -173,11 +173,73 @@ def check_metrics(metrics: Sequence[str], stage_names: Sequence[str]) -> None:
         raise SweepError(f"--metric {unknown[0]}: not a metric column of the table (valid: {', '.join(valid)})")
 
 
+BASE_TRIES = 200
+"""Points tried, in order, for one valid with the fixed values when the file's values of the swept ones are not."""
+BASE_DERIVATIONS = 3
+"""Of those, the most whose derivation runs (the law checks): each costs what deriving the model costs."""
+
+
+def fixed_values_system(spec: ModelSpec, points: SweepPoints):
+    """``(spec, system)``: the model with the fixed ``--set`` values, checked with each point's values.
+
+    The fixed values are first checked beside the file's values of the swept parameters (as ``--set``
+    would). If that refuses, no point runs those file values: the check is repeated leaving out every
+    constant that involves a swept parameter (a refusal left holds at every point, and is raised in
+    ``--set``'s words), then the model is derived at the first of the first :data:`BASE_TRIES` points
+    that passes with the fixed values (``spec.base``): every point then checks its own combination and
+    one invalid with the fixed values is an ``error`` row.
+
+    Raises
+    ------
+    ModelError, SweepError
+        When the fixed values are invalid for every point tried.
+    """
+    from dataclasses import replace
+
+    from ehspcs_sym.errors import ModelError
+    from ehspcs_sym.model.checks import override_parameters
+    from ehspcs_sym.model.format import parse_model
+
+    try:
+        return spec, spec.system()
+    except ModelError as refusal:
+        graph = parse_model(spec.text, spec.source)
+        names = set(points.names)
+        if not spec.overrides or not names <= {p.name for p in graph.parameters} or names & set(spec.overrides):
+            raise  # no --set, or a swept name that _check_names refuses in its own words
+        override_parameters(graph, spec.overrides, varying=points.names)  # what no swept value changes
+        derivations = 0
+        for row in points.values[:BASE_TRIES]:
+            base = dict(zip(points.names, map(float, row)))
+            try:
+                override_parameters(graph, {**spec.overrides, **base})
+                derivations += 1
+                chosen = replace(spec, base=base)
+                return chosen, chosen.system()
+            except ModelError:
+                if derivations >= BASE_DERIVATIONS:
+                    break
+        tried = min(len(points), BASE_TRIES)
+        which = "no point of the sweep" if tried == len(points) else f"none of its first {tried} points"
+        raise SweepError(f"{refusal.summary()} (with the file's values of the swept parameters; {which} is valid "
+                         "with the --set values either)") from None
+
+
+def _check_options(settings: RunSettings) -> None:
+    """Refuse the run options that every point would fail on (an unknown controller or integrator, a
+    voltage limit that is not positive), with ``simulate``'s words, before the model is derived."""
+    from ehspcs_sym.simulate.controllers import check_controller
+    from ehspcs_sym.simulate.run import check_integrator
+
+    check_controller(settings.options.controller, settings.options.u_max)
+    check_integrator(settings.options.integrator)
+
+
 def _plan(model, scenario, grid, samples, options: SweepOptions, metrics: Sequence[str] = ()) -> _Plan:
     points = _points(grid, samples)
     settings = _settings(scenario, options)
-    spec = ModelSpec.from_file(model, options.set)
-    system = spec.system()
+    _check_options(settings)
+    spec, system = fixed_values_system(ModelSpec.from_file(model, options.set), points)
     _check_names(points, system, options.set)
     check_metrics(metrics, system.stage_names)
     _check_runnable(system, settings, options)

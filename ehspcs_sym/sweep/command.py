@@ -23,10 +23,12 @@ DEFAULT_METRICS = ("energy_in_J", "final_error_m", "settle_time_s", "max_abs_U_V
 def add_arguments(command: argparse.ArgumentParser) -> None:
     """The sweep's own flags (the model, ``--set`` and the scenario flags come from cli.py)."""
     command.add_argument("--grid", action="append", metavar="NAME=v1,v2,...|NAME=start:stop:num[:log]",
-                         help="a grid axis (repeatable; the points are the Cartesian product; --grid or --sample is needed)")
+                         help="a grid axis (repeatable; the points are the Cartesian product; --grid or --sample is needed); "
+                              "values in SI units, whatever unit the model file writes")
     command.add_argument("--sample", type=count_option, metavar="N", help="Monte Carlo: N points drawn from the --dist distributions (--grid or --sample is needed)")
     command.add_argument("--dist", action="append", metavar="NAME=uniform(a,b)|normal(mu,sigma)|lognormal(mu,sigma)",
-                         help="a sampled parameter's distribution (repeatable; lognormal: mu, sigma of the log; default: none)")
+                         help="a sampled parameter's distribution (repeatable; lognormal: mu, sigma of the log; default: none); "
+                              "in SI units, whatever unit the model file writes")
     command.add_argument("--seed", type=integer_option, metavar="K", help=f"random seed of --sample, 0 to {MAX_SEED} (default 0)")
     command.add_argument("--lhs", action="store_true", help="Latin hypercube instead of plain random sampling")
     engine = command.add_mutually_exclusive_group()
@@ -111,6 +113,6 @@ def run_command(args: argparse.Namespace, assignments) -> int:
         sys.stderr.write("".join(f"ehspcs-gen: wrote {p}\n" for p in written))
         sys.stderr.write("".join(f"ehspcs-gen: warning: {note}\n" for note in empty_metric_notes(frame, metrics)))
     counts = frame["status"].value_counts()
-    summary = ", ".join(f"{int(counts.get(s, 0))} {s}" for s in ("ok", "infeasible", "unstable", "error"))
+    summary = ", ".join(f"{int(counts.get(s, 0))} {s}" for s in ("ok", "infeasible", "oscillating", "unstable", "error"))
     sys.stdout.write(f"{args.out}: {len(frame)} points ({summary})\n")
     return 0

@@ -182,7 +182,8 @@ def plugin_key(spec: ModelSpec, library: CompiledLibrary) -> str:
     """Names the plugin by everything it carries: a worker keeps the first plugin of a name
     (``idempotent``), so a sweep of the same structure with other fixed values needs its own."""
     digest = hashlib.sha256(spec.text.encode())
-    digest.update(repr((sorted(spec.overrides.items()), spec.source, library.digest, library.platform)).encode())
+    digest.update(repr((sorted(spec.overrides.items()), sorted(spec.base.items()), spec.source, library.digest,
+                        library.platform)).encode())
     return digest.hexdigest()
 
 
@@ -291,6 +292,7 @@ def dask_client(workers: int | None, scheduler: str | None, timeout: float = SCH
                 signals.held():
             cluster = LocalCluster(
                 n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
+                scheduler_kwargs=OWN_SCHEDULER_OPTIONS,
                 silence_logs=logging.ERROR, security=security, protocol="tls://", host="127.0.0.1",
             )
         client = Client(cluster, timeout=timeout)
@@ -311,6 +313,12 @@ OWN_CLUSTER_CONFIG = {"distributed.scheduler.http.routes": [], "distributed.work
 """The HTTP servers that every scheduler and worker starts serve nothing (only 404): besides the dashboard
 (``dashboard_address=None``) their default routes are plain HTTP, readable by any local process: task and
 worker pages, JSON, Prometheus metrics and a proxy."""
+
+
+OWN_SCHEDULER_OPTIONS = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
+"""No dashboard, and the scheduler's HTTP server (which it opens whatever ``dashboard_address`` says: None means
+its default port 8787) on a free port the system picks: with 8787 taken (another cluster on the machine) the
+scheduler would otherwise move to another port and warn on stderr that it is "Hosting the HTTP server" there."""
 
 
 def own_cluster_security():

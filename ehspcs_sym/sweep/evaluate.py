@@ -13,8 +13,11 @@ interval integrals of every power).
 
 A point's ``status``: ``ok``; ``infeasible`` (it ran, but the drive cannot do
 what the scenario asks, e.g. hold the load: the metrics are those of the
-run); ``unstable`` (the run diverged); ``error`` (invalid values, or the
-controller cannot be designed).  The last two have NaN metrics and a message.
+run); ``oscillating`` (it ran, but the loop-health verdict of
+:mod:`~ehspcs_sym.simulate.health` is a limit cycle or a growing
+oscillation: the metrics are those of the run); ``unstable`` (the run
+diverged); ``error`` (invalid values, or the controller cannot be designed).
+The last two have NaN metrics and a message.
 """
 
 from __future__ import annotations
@@ -41,7 +44,9 @@ from ehspcs_sym.sweep.values import LawCheck, ValueCheck, compile_law_check, com
 
 logger = logging.getLogger(__name__)
 
-STATUSES = ("ok", "error", "unstable", "infeasible")
+STATUSES = ("ok", "error", "unstable", "infeasible", "oscillating")
+OSCILLATING = ("limit cycle", "unstable")
+"""The loop-health verdicts (:class:`~ehspcs_sym.simulate.health.LoopHealth` ``oscillation``) of an ``oscillating`` row."""
 SETTLE_FRACTION = 0.02  # settled: within 2 % of the commanded step
 SETTLE_BAND_NO_STEP_M = 1e-5  # ... or within 10 um of the command when it has no step
 _VOLUME_PER_PRESSURE = "m^3/Pa"
@@ -49,11 +54,17 @@ _VOLUME_PER_PRESSURE = "m^3/Pa"
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """How any process rebuilds the model: the file's text, its name in messages, the fixed ``--set`` values."""
+    """How any process rebuilds the model: the file's text, its name in messages, the fixed ``--set`` values.
+
+    ``base`` gives swept parameters the values of one point valid with the fixed ones (every point replaces
+    them): a sweep sets it when the fixed values are refused beside the file's values of the swept
+    parameters, which no point runs (:func:`ehspcs_sym.sweep.api.fixed_values_system`).
+    """
 
     text: str
     source: str
     overrides: Mapping[str, float] = field(default_factory=dict)
+    base: Mapping[str, float] = field(default_factory=dict)
 
     @staticmethod
     def from_file(path=None, overrides: Mapping[str, float] | None = None) -> "ModelSpec":
@@ -64,10 +75,10 @@ class ModelSpec:
         return ModelSpec(text, source, dict(overrides or {}))
 
     def system(self) -> SymbolicSystem:
-        """Parse, apply the fixed values (checked as ``--set``) and derive."""
+        """Parse, apply the fixed values and ``base`` (checked as ``--set``) and derive."""
         graph = parse_model(self.text, self.source)
-        if self.overrides:
-            graph = override_parameters(graph, self.overrides)
+        if self.overrides or self.base:
+            graph = override_parameters(graph, {**self.overrides, **self.base})
         return compile_graph(graph)
 
 
@@ -179,6 +190,8 @@ def settle_time(trajectory: Trajectory) -> float:
     start = s.t_step if step > 0 and s.t_step > 0 else 0.0
     error = np.abs(trajectory.x_ref - trajectory.output("x"))
     after = trajectory.t >= start - 1e-12
+    if not after.any():  # the run ends before the step: nothing settled (see settle_time_note)
+        return float("nan")
     outside = np.flatnonzero(after & (error > band))
     if outside.size == 0:
         return 0.0
@@ -186,6 +199,15 @@ def settle_time(trajectory: Trajectory) -> float:
     if last == len(trajectory.t) - 1:
         return float("nan")
     return float(trajectory.t[last + 1] - start)
+
+
+def settle_time_note(trajectory: Trajectory) -> str | None:
+    """Why :func:`settle_time` is NaN for a run that ends before the command's step (None otherwise)."""
+    s = trajectory.scenario
+    if s.x_step != s.x_start and s.t_step > 0 and trajectory.t[-1] < s.t_step - 1e-12:
+        return (f"settle_time_s is NaN: the run ends at {trajectory.t[-1]:.6g} s, before the command's step at "
+                f"{s.t_step:g} s (a longer --t-end includes it)")
+    return None
 
 
 def _probe_maxima(prepared: PreparedModel, trajectory: Trajectory, parameters: list[float]) -> tuple[float, float]:
@@ -245,7 +267,11 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
         return {"status": "error", "message": f"{type(exc).__name__}: {exc}"[:500], **nan_row}
     # physics_warnings says "cannot hold" when the load pushes the piston back even at the voltage limit
     infeasible = any("cannot hold" in w for w in trajectory.warnings)
-    return {"status": "infeasible" if infeasible else "ok", "message": "; ".join(trajectory.warnings), **metrics}
+    # the loop-health verdict (its warning is in the message): a limit cycle or a growing oscillation is no ok run
+    oscillating = trajectory.health is not None and trajectory.health.oscillation in OSCILLATING
+    status = "infeasible" if infeasible else "oscillating" if oscillating else "ok"
+    notes = [*trajectory.warnings, *filter(None, [settle_time_note(trajectory)])]
+    return {"status": status, "message": "; ".join(notes), **metrics}
 
 
 def evaluate_batch(
