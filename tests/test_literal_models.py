@@ -14,9 +14,8 @@ the square of the ratio n):
 
 from __future__ import annotations
 
-import re
-
 import math
+import re
 import subprocess
 
 import numpy as np
