@@ -824,9 +824,15 @@ def _input_files(args: argparse.Namespace) -> dict[str, str]:
     """The files a run reads (its model file, the tables of its ``--input`` signals), by real path, each with
     what names it: an output file naming one of them would replace the user's own file with the output."""
     files: dict[str, str] = {}
-    model = getattr(args, "model", None)
-    if isinstance(model, str) and os.path.isfile(model):
-        files[os.path.realpath(model)] = f"the model file {model!r}"
+    if hasattr(args, "model"):
+        from ehspcs_sym.model.builtin import builtin_models, default_model_path
+
+        model = args.model
+        if isinstance(model, str) and os.path.isfile(model):
+            files[os.path.realpath(model)] = f"the model file {model!r}"
+        elif model is None or model in builtin_models():  # a built-in model: its file in the package
+            path = default_model_path() if model is None else builtin_models()[model]
+            files[os.path.realpath(path)] = f"the file of the built-in model {model or 'ehspcs'!r}"
     for signal in getattr(args, "input", None) or []:
         match = re.search(r"table\(\s*([^,)]+?)\s*[,)]", signal) if isinstance(signal, str) else None
         if match and os.path.isfile(match.group(1)):

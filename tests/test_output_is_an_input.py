@@ -63,3 +63,21 @@ def test_an_output_naming_an_input_table_is_refused_and_another_file_written(tmp
     done = _run("simulate", "model.toml", "--input", "F=table(force.csv)", "--t-end", "0.01", "--csv", "run.csv", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "run.csv").read_text().startswith("t,")
+
+
+@pytest.mark.parametrize("model", [[], ["ehspcs"], ["ehspcs_rig"]])
+def test_an_output_naming_a_built_in_models_file_is_refused(tmp_path, model):
+    """The built-in model given by name or by default is read from the package's data folder: an output there
+    replaced the package's model (every later run of it failed)."""
+    from ehspcs_sym.model.builtin import builtin_models
+
+    path = builtin_models()[model[0] if model else "ehspcs"]
+    before = path.read_bytes()
+    try:
+        done = _run("simulate", *model, "--input", "U=1", "--t-end", "0.001", "--csv", str(path), cwd=tmp_path)
+        replaced = path.read_bytes() != before
+    finally:  # a regression must not leave the package's model replaced for every later test
+        if path.read_bytes() != before:
+            path.write_bytes(before)
+    _refused(done, "--csv")
+    assert "built-in model" in done.stderr and not replaced

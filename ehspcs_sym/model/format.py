@@ -13,7 +13,6 @@ import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import replace
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -47,24 +46,13 @@ from ehspcs_sym.model.checks import (
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
 from ehspcs_sym.model.products import symbol_product
 from ehspcs_sym.model.schema import schema_problems
+from ehspcs_sym.model.builtin import DEFAULT_MODEL, builtin_models, default_model_path
 from ehspcs_sym.model.source import display_path, read_model_text, toml_float, toml_text
 from ehspcs_sym.units import parse_unit, parse_unit_text, range_problem
 
 FORMAT = "ehspcs-bondgraph/1"
-DEFAULT_MODEL = "ehspcs.toml"
 
 _BOND = re.compile(r"\s*([^\s\-<>]+)\s*->\s*([^\s\-<>]+)\s*\Z")
-
-
-def default_model_path() -> Path:
-    """The built-in paper model (eq. (15) with Table 1's values)."""
-    return Path(str(resources.files("ehspcs_sym") / "data" / DEFAULT_MODEL))
-
-
-def builtin_models() -> dict[str, Path]:
-    """The built-in models by name (``ehspcs``: the paper's; ``ehspcs_rig``: the real machine)."""
-    folder = resources.files("ehspcs_sym") / "data"
-    return {Path(str(entry)).stem: Path(str(entry)) for entry in sorted(folder.iterdir(), key=str) if str(entry).endswith(".toml")}
 
 
 def resolve_model(model: str | Path | None) -> Path:
