@@ -1,4 +1,4 @@
-"""A switch of a step inside a sample is resolved to about h/4096, and the run says so once, with a bound.
+"""A switch of a step inside a sample is resolved to about h/4096, and the run says so once, with the samples' local error estimate.
 
 ``end_stop_sign.toml`` integrates ``z = sign(v)`` of a mass on a spring with an end stop: every sign change
 of ``v`` inside a sample leaves ``z`` off by up to h/4096 (2e-8 to 7e-8 s at h = 1e-3), far beyond the

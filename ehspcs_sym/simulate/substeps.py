@@ -6,8 +6,10 @@ step of a state in the right-hand side (``sign(v)``, ``max(x - d, 0)``) never
 meets the tolerance by the embedded estimate: it ends at ``h/4096`` and the
 switch is resolved to about that fraction of ``h``, not to the tolerance (an
 integrator of ``sign(v)`` at ``h = 1e-3``: 2e-8 to 7e-8 s per switch).  The C
-records such samples in its workspace (``<prefix>_advance_unmet``) with an
-error bound per state; :func:`unmet_substeps` reads that record into the
+records such samples in its workspace (``<prefix>_advance_unmet``) with a
+local error estimate per state (not a bound on the run's error: a tester's
+event-located reference was 1.8 times the summed estimate at h = 3e-3, the
+samples' errors carried on by the later ones); :func:`unmet_substeps` reads that record into the
 run's one warning line and its ``--json`` entry.
 """
 
@@ -26,8 +28,8 @@ ADVANCE_RTOL = 1e-9
 @dataclass(frozen=True)
 class UnmetSubsteps:
     """``count`` samples of ``samples`` ended at ``h/4096`` without meeting the tolerance; the first over
-    ``[first_t, first_t + h)``; ``state`` the state whose error bound is largest against its largest
-    magnitude over the run, ``bound`` that bound summed over the samples, ``worst`` its largest in one
+    ``[first_t, first_t + h)``; ``state`` the state whose local error estimate is largest against its largest
+    magnitude over the run, ``bound`` that estimate summed over the samples, ``worst`` its largest in one
     sample, ``relative`` the sum over that magnitude."""
 
     count: int
@@ -41,25 +43,25 @@ class UnmetSubsteps:
 
     @property
     def matters(self) -> bool:
-        """Whether the bound exceeds the tolerance against the run's own magnitudes (a state resting at 0 can miss
+        """Whether the estimate exceeds the tolerance against the run's own magnitudes (a state resting at 0 can miss
         its rounding-level floor by 1e-20 there: not worth a warning, though counted in ``--json``)."""
         return self.relative > ADVANCE_RTOL
 
     def warning(self) -> str | None:
-        """The run's one warning line (None when the bound does not :attr:`matter <matters>`)."""
+        """The run's one warning line (None when the estimate does not :attr:`matter <matters>`)."""
         if not self.matters:
             return None
         return (f"{self.count} of {self.samples} samples ended at the finest substep (h/{FINEST} = "
                 f"{self.h / FINEST:.3g} s) without meeting the tolerance ({ADVANCE_RTOL:g} relative): a switch of a "
                 f"step inside them is resolved only to about h/{FINEST}; the first over t = [{self.first_t:.6g}, "
-                f"{self.first_t + self.h:.6g}) s; error bound achieved: {self.bound:.3g} in {self.state} summed over "
-                f"them ({self.relative:.3g} of its largest magnitude; {self.worst:.3g} in the worst one); a smaller "
-                f"--h shrinks it")
+                f"{self.first_t + self.h:.6g}) s; their local error estimate: {self.bound:.3g} in {self.state} summed over "
+                f"them ({self.relative:.3g} of its largest magnitude; {self.worst:.3g} in the worst one), an estimate, "
+                f"not a bound on the run's error (it is carried on by the later samples); a smaller --h shrinks it")
 
     def as_json(self) -> dict:
         return {"count": self.count, "samples": self.samples, "substep_s": self.h / FINEST, "first_t_s": self.first_t,
-                "state": self.state, "error_bound": self.bound, "worst_sample_bound": self.worst,
-                "relative_error_bound": self.relative}
+                "state": self.state, "error_estimate": self.bound, "worst_sample_estimate": self.worst,
+                "relative_error_estimate": self.relative}
 
 
 def unmet_substeps(record, h: float, state_names: tuple[str, ...], states: np.ndarray) -> UnmetSubsteps | None:
