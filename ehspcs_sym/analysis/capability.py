@@ -3,7 +3,10 @@
 A steady state of the model with the piston moving at a constant speed
 ``v`` (or held, ``v = 0``) solves ``f(x, u) = 0`` for every state except the
 positions (the states whose derivative is the piston velocity itself), with
-the positions held where they are.  One drive limit closes the system:
+the positions held where they are.  The other integrators (an angle inside a
+law, an energy meter: :func:`integral_states`) are held at 0 and their rows
+dropped: their rate row cannot decide where they rest.  One drive limit closes
+the system:
 
 * the voltage limit, ``U = u_max``;
 * the current limit, ``i = i_max`` (the model parameter ``i_max`` and an output ``i``);
@@ -18,7 +21,7 @@ limit that binds is the one whose solution respects all the others.  The
 equations are solved by Newton's method on the exact Jacobian with
 least-squares steps (the paper's model conserves its oil volume, so its
 steady states form a line: the minimum-norm one is taken), and refused when
-the residual does not vanish.  For the paper's model the hold is the
+the residual does not vanish beside the size of each equation's own terms.  For the paper's model the hold is the
 balance of FACTS' hand computation: pressure ``F/A``, leakage through
 ``R_p`` and ``R_c``, torque ``D_p dp``, current ``torque/K_t``, voltage
 ``R_w i + K_t omega``.
@@ -42,6 +45,11 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.lambdified import lambdified
+
+
+RESOLUTION = 1e-8
+"""The relative residual a steady solve is accepted at (to the size of each row's terms); a speed or current below
+it, relative to its own scale, is the solve's rounding and is reported as 0."""
 
 
 class CapabilityError(EhspcsError):
@@ -78,6 +86,7 @@ class Capability:
     steady_motion: str | None = None  # None: the envelope's speeds are steady; else why there is no steady motion
     motion: str | None = None  # how the envelope's steady motion was found where a position enters (a far force)
     hold_position_m: float = 0.0  # the position (every position state) the holds are evaluated at
+    held_integrals: tuple[str, ...] = ()  # the integrators other than the positions, held at 0 (integral_states)
     reverse_hold: SteadyPoint | None = None  # held at -u_max: the load pushing the other way (None: no such state)
     max_hold_force_reverse_N: float | None = None
     load_unit: str = "N"  # the SI units of every force and speed above, whatever their keys say: N*m and rad/s
@@ -129,16 +138,23 @@ class SteadyEquations:
         speed = outputs["v"]
         self.positions = [k for k, f in enumerate(system.rhs)
                           if f.free_symbols <= speed.free_symbols and sympy.expand(f - speed) == 0]
-        self.free = [k for k in range(len(system.states)) if k not in self.positions]
+        self.integrals = integral_states(system, self.positions)
+        self.free = [k for k in range(len(system.states)) if k not in self.positions and k not in self.integrals]
         current = outputs.get("i", _source_flow(system, "U"))
         variables = [*system.state_symbols, *system.input_symbols]
         quantities = [*(system.rhs[k] for k in self.free), speed, current, outputs.get("omega", sympy.Integer(0)),
                       rod_force(system)]
         matrix = sympy.Matrix(quantities)
+        values = {make_symbol(k): v for k, v in system.graph.parameter_values.items()}
         if substituted:
-            matrix = matrix.xreplace({make_symbol(k): v for k, v in system.graph.parameter_values.items()})
+            matrix = matrix.xreplace(values)
         parameters = list(system.parameter_symbols)
         self.value = lambdified([variables, parameters], list(matrix), "numpy")
+        terms = [_terms(q) for q in matrix]
+        self.term_rows = np.repeat(np.arange(len(terms)), [len(t) for t in terms])
+        self.terms = lambdified([variables, parameters], [t for row in terms for t in row], "numpy")
+        # the integrals that the steady quantities depend on (an angle in a law: r0*cos(th)), with where they enter
+        self.acting_integrals = [k for k in self.integrals if system.state_symbols[k] in matrix.free_symbols]
         # = jacobian(); the DiracDelta of a step (sign, Heaviside) is its slope away from the step, 0, as
         # ehspcs_sym.derivatives takes it (numpy has no DiracDelta to evaluate)
         jacobian = [[entry.replace(sympy.DiracDelta, lambda *arguments: sympy.Integer(0)) if entry.has(sympy.DiracDelta)
@@ -157,6 +173,24 @@ class SteadyEquations:
         return travel_terms(system, self.positions, quantities)
 
 
+def integral_states(system: SymbolicSystem, positions: list[int]) -> list[int]:
+    """The integrators other than the positions (an angle ``th = f(jm)``, an energy or charge meter): states whose
+    rate row does not hold the state itself, so it cannot decide where the state rests.  A steady solve holds them
+    at 0 (where a run starts them) and drops their rows: what they integrate (the speed of a pump that spins to
+    make up a leakage, the power drawn) need not vanish at a hold."""
+    return [k for k, state in enumerate(system.states)
+            if state.kind == "integrator" and k not in positions and state.symbol not in system.rhs[k].free_symbols]
+
+
+def _terms(quantity: sympy.Expr) -> tuple[sympy.Expr, ...]:
+    """The terms of a steady quantity whose sizes scale its residual (products multiplied out once)."""
+    terms = []
+    for term in sympy.Add.make_args(quantity):
+        terms.extend(sympy.Add.make_args(sympy.expand_mul(term)) if term.is_Mul and any(f.is_Add for f in term.args)
+                     else (term,))
+    return tuple(terms)
+
+
 def _constant_stiffness(system: SymbolicSystem, positions: list[int], equations: list) -> dict[str, list]:
     """The positions that enter the steady equations with a derivative that no state or input changes (a
     linear spring to ground: the same stiffness at every position), by name, with those derivatives."""
@@ -168,6 +202,16 @@ def _constant_stiffness(system: SymbolicSystem, positions: list[int], equations:
         if constant:
             springs[system.states[k].name] = constant
     return springs
+
+
+def _turning_integrals(system: SymbolicSystem, equations: SteadyEquations) -> str | None:
+    """Why a steady motion is not decided where an integrator held at 0 (an angle) enters the steady equations
+    (a motion turns it, and the law it enters changes as it turns), or None."""
+    if not equations.acting_integrals:
+        return None
+    names = ", ".join(system.states[k].name for k in equations.acting_integrals)
+    return (f"the integrator {names} enters the steady equations (a law of it, held at 0 here), and the motion "
+            "moves it, so the law changes along the motion")
 
 
 def no_steady_motion(system: SymbolicSystem, springs: dict[str, list]) -> str | None:
@@ -189,11 +233,13 @@ class _Steady:
         self.system, self.equations = system, equations
         self.springs = equations.springs
         self.positions, self.free, self.has_omega = equations.positions, equations.free, equations.has_omega
+        self.integrals = equations.integrals
         self.n, self.m = equations.n, equations.m
         parameters = [system.graph.parameter_values[name] for name in system.parameters]
         self.shift = np.zeros(len(self.free) + 4)  # constant terms added to the quantities (a far force)
         self._value = lambda z: equations.value(z, parameters)
         self.jacobian = lambda z: equations.jacobian(z, parameters)
+        self._terms = lambda z: equations.terms(z, parameters)
 
     @property
     def travel(self):
@@ -217,29 +263,33 @@ class _Steady:
         """Variables ``z = [x; u]`` with ``z[k] = fixed[k]``, the state equations and ``quantity[j] = targets[j]``."""
         rows = list(range(len(self.free))) + list(targets)
         goal = np.array([0.0] * len(self.free) + list(targets.values()))
-        unknown = [k for k in range(self.n + self.m) if k not in fixed and k not in self.positions]
+        unknown = [k for k in range(self.n + self.m) if k not in fixed and k not in self.positions and k not in self.integrals]
         z = start.copy()
         for k, value in fixed.items():
             z[k] = value
         with np.errstate(all="ignore"):  # a value that overflows is refused below, never a numpy warning
             z = self._newton(z, rows, goal, unknown)
             residual = np.asarray(self.value(z), dtype=float)[rows] - goal
-            met = bool(np.all(np.abs(residual) <= 1e-8 * self._scale(z, rows, goal) + 1e-25))  # 1e-25: a zero met to rounding
+            met = bool(np.all(np.abs(residual) <= RESOLUTION * self._scale(z, rows, goal) + 1e-25))  # 1e-25: a zero met to rounding
         if not met:
             raise CapabilityError(f"{self.system.graph.source}: no steady state found at this drive limit (residual {np.abs(residual).max():.3g})")
         return z
 
     def _scale(self, z: np.ndarray, rows: list[int], goal: np.ndarray) -> np.ndarray:
-        """The size of the terms of each row, each variable taken at least at its natural size: the size at which
-        it makes a term as large as the other terms of a row where its coefficient is not negligible (1e-3 of the
-        row's largest).  A speed held at 0 by a rotor momentum of 8e-17 (rounding) otherwise has terms of 1e-16
-        only, and the hold was refused or kept by the last bit of the solve."""
+        """The size of each row: the sum of its terms' magnitudes at ``z`` (the equation's own terms, never the size
+        of an unknown times its coefficient: an angle run off to 1e283 inside a cosine has terms of the cosine's
+        size, and its residual of 6000 N was passed), plus each variable's natural size times its coefficient: the
+        size at which it makes a term as large as the other terms of a row where its coefficient is not
+        negligible (1e-3 of the row's largest).  A speed held at 0 by a rotor momentum of 8e-17 (rounding)
+        otherwise has terms of 1e-16 only, and the hold was refused or kept by the last bit of the solve."""
         jac = np.abs(np.asarray(self.jacobian(z), dtype=float)[rows])
-        size = jac @ np.abs(z) + np.abs(goal) + np.abs(self.shift[rows])
+        magnitudes = np.abs(np.broadcast_to(np.asarray(self._terms(z), dtype=float), self.equations.term_rows.shape))
+        terms = np.bincount(self.equations.term_rows, weights=magnitudes, minlength=len(self.free) + 4)
+        size = terms[rows] + np.abs(goal) + np.abs(self.shift[rows])
         significant = jac >= 1e-3 * jac.max(axis=1, keepdims=True)
         with np.errstate(divide="ignore", invalid="ignore"):
             natural = np.where(significant & (jac > 0), size[:, None] / jac, 0.0).max(axis=0)
-        return jac @ np.maximum(np.abs(z), natural) + np.abs(goal) + np.abs(self.shift[rows])
+        return size + jac @ natural
 
     def _newton(self, z: np.ndarray, rows: list[int], goal: np.ndarray, unknown: list[int]) -> np.ndarray:
         """Damped Newton iterations on the scaled equations; stops early on values that are not finite."""
@@ -268,6 +318,10 @@ class _Steady:
         rounding it was met to: ``-3e-31`` m/s on a screw drive)."""
         q = self.value(z)
         k = len(self.free)
+        rows = [k, k + 1, k + 2]  # a speed, current or rotor speed below the solve's resolution is its rounding: 0
+        with np.errstate(all="ignore"):  # scaled beside the state rows, which give the variables their natural sizes
+            scale = self._scale(z, list(range(k)) + rows, np.zeros(k + 3))[k:]
+            q[rows] = np.where(np.abs(q[rows]) <= RESOLUTION * scale, 0.0, q[rows])
         return SteadyPoint(
             load_N=float(z[self.n + self.system.inputs.index("F")]) if "F" in self.system.inputs else 0.0,
             rod_force_N=float(q[k + 3]),
@@ -338,8 +392,11 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
         max_hold_force_reverse_N=abs(reverse.rod_force_N) if reverse else None,
     )
     result["load_unit"], result["speed_unit"] = load_units(system)
+    result["held_integrals"] = tuple(system.states[k].name for k in steady.integrals)
     if not trace:
         return Capability(**result, envelope=(hold,), free_speed_m_s=None, steady_motion="not traced: the holds only")
+    if (turning := _turning_integrals(system, steady.equations)) is not None:
+        return Capability(**result, envelope=(hold,), free_speed_m_s=None, steady_motion=f"none decided: {turning}")
     motion = no_steady_motion(system, steady.springs)
     if motion is not None:  # held still is the only steady state with the piston where it is: no envelope to trace
         return Capability(**result, envelope=(hold,), free_speed_m_s=0.0, steady_motion=motion)
@@ -450,6 +507,8 @@ def capability_text(result: Capability) -> str:
         *([f"the other way: {result.max_hold_force_reverse_N:.6g} {force} ({r.binding} limit binds: {r.voltage_V:.4g} V; "
            f"load F = {r.load_N:.6g} {force})"] if r is not None else []),
         f"held still with the positions at {result.hold_position_m:g}",
+        *([f"the integrators {', '.join(result.held_integrals)} held at 0 (not solved for: what they integrate need "
+           "not vanish at a hold)"] if result.held_integrals else []),
         *([f"steady motion: {result.steady_motion}"] if result.steady_motion else []),
         *([f"steady motion: {result.motion}"] if result.motion else []),
         f"| load [{force}] | speed [{speed}] | voltage [V] | current [A] | binding |",
@@ -543,6 +602,8 @@ def _loaded(system: SymbolicSystem, steady: _Steady, load: float) -> dict[int, f
 def _moving_steady(system: SymbolicSystem, equations: SteadyEquations | None, at: str) -> _Steady:
     """The steady equations of a constant-speed motion, refused where no such motion is steady (or decided)."""
     steady = _Steady(system, equations)
+    if (why := _turning_integrals(system, steady.equations)) is not None:
+        raise CapabilityError(f"{system.graph.source}: no steady motion at {at} decided here: {why}")
     if (why := no_steady_motion(system, steady.springs)) is not None:
         raise CapabilityError(f"{system.graph.source}: no steady motion at {at}: {why}")
     if steady.travel.rows:  # a nonlinear law of a position: the force changes as the piston moves
