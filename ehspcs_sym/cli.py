@@ -386,17 +386,28 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
     from ehspcs_sym.report.tables import analysis_text
 
     options = AnalysisOptions(args.input, args.output, _frequencies(args.freq), args.fmin, args.fmax, args.points, args.reduce)
-    name, result, png = analyse(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at"), options,
-                                plot=bool(args.plot))
+    name, result, png, point = analyse(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at"), options,
+                                       plot=bool(args.plot))
     if png is not None:
         write_file(args.plot, png)
     if args.json:
-        _json(result.as_json())
+        _json({**result.as_json(), "operating_point": point.values})
         for reason in result.null_reasons():
             sys.stderr.write(f"ehspcs-gen: warning: {reason}\n")
     else:
-        _summary_stream(args).write(analysis_text(name, result))
+        head, _, rest = analysis_text(name, result).partition("\n")
+        _summary_stream(args).write("\n".join([head, *_point_line(args.at, point.values), rest]))
+    if point.warning:
+        sys.stderr.write(f"ehspcs-gen: warning: {point.warning}\n")
     return 0
+
+
+def _point_line(at: list[str] | None, values: dict[str, float]) -> list[str]:
+    """The operating point a ``--at`` run linearised at, as one line (none without ``--at``)."""
+    if not at:
+        return []
+    given = [f"{name}={value:.10g}" for name, value in values.items() if value != 0]
+    return [f"linearised at {', '.join(given) or 'the origin'} (every other state and input at 0)"]
 
 
 def _cmd_draw(args: argparse.Namespace) -> int:
@@ -405,12 +416,20 @@ def _cmd_draw(args: argparse.Namespace) -> int:
     from ehspcs_sym.report.draw import drawing, render_svg
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
-    powers = None
+    powers, shown, notes = None, None, ()
+    if args.load is not None and not args.scenario:
+        raise EhspcsError("--load applies to the bond widths of a scenario: give --scenario step or hold")
     if args.scenario:
         from ehspcs_sym.analysis.bond_power import scenario_bond_powers
 
-        powers = scenario_bond_powers(system, args.scenario)
-    picture = drawing(system, powers)
+        if "F" not in system.inputs and (args.load is not None or args.scenario == "hold"):
+            what = "--load" if args.load is not None else "--scenario hold"
+            raise EhspcsError(f"{system.graph.source}: {what} does not apply: the model has no load input F "
+                              f"(inputs: {', '.join(system.inputs) or 'none'})")
+        powers, shown, notes = scenario_bond_powers(system, args.scenario, args.load)
+    picture = drawing(system, powers, shown)
+    for note in notes:
+        sys.stderr.write(f"ehspcs-gen: warning: {note}\n")
     if args.out:
         write_file(args.out, render_svg(picture))
     if args.json:
@@ -510,7 +529,8 @@ def _cmd_models(args: argparse.Namespace) -> int:
 
 def _model_arguments(command: argparse.ArgumentParser) -> None:
     command.add_argument("model", nargs="?", help="model file or built-in model name (ehspcs-gen models; default: ehspcs)")
-    command.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter value (default: the model's values)")
+    command.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter value, in SI units whatever unit the file writes it in (rad/s, not rpm; Pa, not bar; "
+                              "default: the model's values)")
 
 
 def _run_arguments(command: argparse.ArgumentParser) -> None:
@@ -646,6 +666,8 @@ def build_parser() -> argparse.ArgumentParser:
     draw.add_argument("--out", metavar="FILE.svg", help="write the SVG here (default: print it)")
     draw.add_argument("--json", action="store_true", help="bonds (with the causal stroke end) and element positions")
     draw.add_argument("--scenario", help="bond widths follow the mean |power| of this closed-loop scenario (step, hold; default: none, equal widths)")
+    draw.add_argument("--load", type=_number_option, metavar="NEWTONS",
+                      help="the scenario's load force on the piston (default: 0 for step, 70e3 for hold; needs a load input F)")
     draw.set_defaults(run=_cmd_draw)
 
     components = commands.add_parser("components", help="the component types: ports, parameters, states, equations")
@@ -662,7 +684,9 @@ def build_parser() -> argparse.ArgumentParser:
     sensitivity.add_argument("--scenario", help="the closed-loop scenario whose stage energies are differentiated (--wrt may name its load; default: none)")
     sensitivity.add_argument("--t-end", type=_number_option, metavar="S", help="the scenario's duration [s] (default: 2)")
     sensitivity.add_argument("--load", type=_number_option, metavar="NEWTONS", help="the scenario's load force (default: its own)")
-    sensitivity.add_argument("--at", action="append", metavar="NAME=VALUE", help="operating point of a state or input (default: zero)")
+    sensitivity.add_argument("--at", action="append", metavar="NAME=VALUE",
+                             help="operating point of a state or input (default: zero), SI; held fixed: the derivatives "
+                                  "are at this point, they do not follow an equilibrium as a parameter moves")
     sensitivity.add_argument("--json", action="store_true", help="machine-readable output")
     sensitivity.add_argument("--plot", metavar="FILE.png", help="a tornado chart of the normalised sensitivities")
     sensitivity.set_defaults(run=_cmd_sensitivity)

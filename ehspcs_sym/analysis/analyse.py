@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
+from ehspcs_sym.analysis.equilibrium import OperatingPoint, operating_point_check
 from ehspcs_sym.analysis.linear import AnalysisOptions, LinearAnalysis, analyse_linear
 from ehspcs_sym.analysis.operating_point import linearise_at
 from ehspcs_sym.equations import SymbolicSystem
@@ -16,9 +17,11 @@ def analyse(
     at: Mapping[str, float] | None = None,
     options: AnalysisOptions = AnalysisOptions(),
     plot: bool = False,
-) -> tuple[str, LinearAnalysis, bytes | None]:
-    """The model's name, its linear analysis and (with ``plot``) the Bode, pole-zero and step plots as PNG."""
+) -> tuple[str, LinearAnalysis, bytes | None, OperatingPoint]:
+    """The model's name, its linear analysis, (with ``plot``) the Bode, pole-zero and step plots as PNG, and the
+    operating point with a warning where it is not an equilibrium of a nonlinear model."""
     point = linearise_at(model, parameters, at)
+    operating = operating_point_check(point.system, point.parameters, at, point.space.linear)
     if point.numeric.A.shape[0] == 0:
         _refuse_static(point.system.graph.source, point.numeric)
     result = analyse_linear(point.numeric, options, point.exact)
@@ -30,7 +33,7 @@ def analyse(
         if result.frequency_response is None:
             raise AnalysisError("--plot needs an input and an output")
         png = linear_png(point.numeric, result)
-    return point.system.graph.name, result, png
+    return point.system.graph.name, result, png, operating
 
 
 def _refuse_static(source: str, numeric) -> None:

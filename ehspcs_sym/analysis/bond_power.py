@@ -19,10 +19,15 @@ def mean_bond_powers(system: SymbolicSystem, states: np.ndarray, inputs: np.ndar
     return {b.index: float(means[b.index]) for b in system.graph.bonds}
 
 
-def scenario_bond_powers(system: SymbolicSystem, scenario_name: str) -> dict[int, float]:
-    """Run the closed-loop scenario ``scenario_name`` and average each bond's ``|e f|``."""
+def scenario_bond_powers(system: SymbolicSystem, scenario_name: str, load: float | None = None
+                         ) -> tuple[dict[int, float], str, tuple[str, ...]]:
+    """Run the closed-loop scenario ``scenario_name`` (``load``: its load force, default the scenario's own) and
+    average each bond's ``|e f|``; with what the widths show (the scenario and its load) and the run's warnings
+    (a load the drive cannot hold among them, as ``energy`` says)."""
     from ehspcs_sym.simulate.run import simulate
     from ehspcs_sym.simulate.scenarios import scenario
 
-    trajectory = simulate(system, scenario(scenario_name))
-    return mean_bond_powers(system, trajectory.states, trajectory.inputs)
+    chosen = scenario(scenario_name).with_options(load=load)
+    trajectory = simulate(system, chosen)
+    shown = f"mean |power| of the {chosen.name} scenario, load F = {chosen.load:g} N"
+    return mean_bond_powers(system, trajectory.states, trajectory.inputs), shown, tuple(trajectory.warnings)

@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import sympy
 
+from ehspcs_sym.analysis.equilibrium import row_terms
 from ehspcs_sym.analysis.rod_force import load_units, rod_force
 from ehspcs_sym.analysis.sympy_rules import sympy_diff, sympy_jacobian
 from ehspcs_sym.analysis.travel import far_offsets, law_limit, travel_terms
@@ -150,7 +151,7 @@ class SteadyEquations:
             matrix = matrix.xreplace(values)
         parameters = list(system.parameter_symbols)
         self.value = lambdified([variables, parameters], list(matrix), "numpy")
-        terms = [_terms(q) for q in matrix]
+        terms = [row_terms(q) for q in matrix]  # the sizes that scale each row's residual
         self.term_rows = np.repeat(np.arange(len(terms)), [len(t) for t in terms])
         self.terms = lambdified([variables, parameters], [t for row in terms for t in row], "numpy")
         # the integrals that the steady quantities depend on (an angle in a law: r0*cos(th)), with where they enter
@@ -180,15 +181,6 @@ def integral_states(system: SymbolicSystem, positions: list[int]) -> list[int]:
     make up a leakage, the power drawn) need not vanish at a hold."""
     return [k for k, state in enumerate(system.states)
             if state.kind == "integrator" and k not in positions and state.symbol not in system.rhs[k].free_symbols]
-
-
-def _terms(quantity: sympy.Expr) -> tuple[sympy.Expr, ...]:
-    """The terms of a steady quantity whose sizes scale its residual (products multiplied out once)."""
-    terms = []
-    for term in sympy.Add.make_args(quantity):
-        terms.extend(sympy.Add.make_args(sympy.expand_mul(term)) if term.is_Mul and any(f.is_Add for f in term.args)
-                     else (term,))
-    return tuple(terms)
 
 
 def _constant_stiffness(system: SymbolicSystem, positions: list[int], equations: list) -> dict[str, list]:

@@ -28,6 +28,8 @@ eigenvalue (``d|lambda|/d theta``) and are None when ``q`` is 0.
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -104,10 +106,14 @@ class Sensitivities:
     dc_gain: tuple[GainSensitivity, ...] | None
     energy: tuple | None = None  # StageSensitivity per stage (analysis.scenario_sensitivity)
     scenario: str | None = None
+    operating_point: object = None  # analysis.equilibrium.OperatingPoint: the point, held fixed, and its warning
 
     def warnings(self) -> list[str]:
-        """One line per repeated eigenvalue whose derivatives do not pair with its modes (they are null)."""
+        """One line per repeated eigenvalue whose derivatives do not pair with its modes (they are null), and one
+        where the operating point of a nonlinear model is not an equilibrium."""
         lines, seen = [], set()
+        if self.operating_point is not None and self.operating_point.warning:
+            lines.append(self.operating_point.warning)
         for mode in self.modes or ():
             if mode.repeated is None or mode.repeated["paired"] or tuple(mode.repeated["modes"]) in seen:
                 continue
@@ -126,6 +132,8 @@ class Sensitivities:
             result["dc_gain"] = [g.as_json() for g in self.dc_gain]
         if self.energy is not None:
             result["energy"] = {"scenario": self.scenario, "inputs": "closed loop", "stages": [e.as_json() for e in self.energy]}
+        if self.operating_point is not None:  # held fixed: the derivatives do not follow the equilibrium's move
+            result["operating_point"] = self.operating_point.values
         return result
 
 
@@ -395,7 +403,10 @@ def sensitivities(
         from ehspcs_sym.simulate.scenarios import scenario as named
 
         values["load"] = named(scenario).with_options(load=(scenario_options or {}).get("load")).load
-    return Sensitivities(tuple(wrt), values, modes, gains, energy, scenario)
+    from ehspcs_sym.analysis.equilibrium import operating_point_check
+
+    operating = operating_point_check(point.system, point.parameters, at, point.space.linear)
+    return Sensitivities(tuple(wrt), values, modes, gains, energy, scenario, operating)
 
 
 def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSensitivity, ...]:
@@ -528,6 +539,10 @@ def sensitivity_text(result: Sensitivities) -> str:
     """The human-readable ``sensitivity`` output: normalised sensitivities as Markdown tables."""
     names = result.parameters
     lines = []
+    if result.operating_point is not None and any(result.operating_point.values.values()):
+        given = ", ".join(f"{k}={v:.10g}" for k, v in result.operating_point.values.items() if v != 0)
+        lines += [f"at the operating point {given} (every other state and input at 0), held fixed: the derivatives "
+                  "are those of the linearisation there, not following the equilibrium as a parameter moves", ""]
     if result.modes is not None:
         lines += ["normalised eigenvalue sensitivities (theta/|lambda|) d|lambda|/d theta:", "",
                   "| eigenvalue [1/s] | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
@@ -559,6 +574,12 @@ def sensitivity_text(result: Sensitivities) -> str:
                   "| stage | energy [J] | efficiency | " + " | ".join(names) + " |", "|---|---|---|" + "---|" * len(names)]
         for stage in result.energy:
             cells = ["-" if stage.normalised[p] is None else f"{stage.normalised[p]:.4g}" for p in names]
-            lines.append(f"| {stage.name} | {stage.energy_J:.6g} | {stage.efficiency:.4g} | " + " | ".join(cells) + " |")
+            efficiency = f"{stage.efficiency:.4g}" if math.isfinite(stage.efficiency) else "-"
+            lines.append(f"| {stage.name} | {stage.energy_J:.6g} | {efficiency} | " + " | ".join(cells) + " |")
         lines.append("")
+        if not all(math.isfinite(stage.efficiency) for stage in result.energy):  # JSON writes these null
+            first = result.energy[0]
+            why = (f"the {first.name} stage's energy is 0 over the run (nothing flowed: does the run end before the "
+                   "scenario's command moves?)" if first.energy_J == 0 else "it is not a finite number")
+            lines += [f"-: no efficiency (the stage's energy over the {first.name} stage's, and its derivatives): {why}", ""]
     return "\n".join(lines)

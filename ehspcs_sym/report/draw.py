@@ -63,6 +63,7 @@ class Drawing:
     model: str
     elements: tuple[PlacedElement, ...]
     bonds: tuple[DrawnBond, ...]
+    widths: str | None = None  # what the bond widths show (the scenario and its load), named in the SVG's title
 
     def as_json(self) -> dict:
         return {
@@ -160,8 +161,8 @@ def bond_domains(system: SymbolicSystem) -> dict[int, str]:
     return {index: known.get(str(u.effort), "other") if u.effort is not None else "other" for index, u in units.items()}
 
 
-def drawing(system: SymbolicSystem, mean_powers: Mapping[int, float] | None = None) -> Drawing:
-    """Place the elements and decorate the bonds of a derived system."""
+def drawing(system: SymbolicSystem, mean_powers: Mapping[int, float] | None = None, widths: str | None = None) -> Drawing:
+    """Place the elements and decorate the bonds of a derived system; ``widths``: what ``mean_powers`` are of."""
     graph, causal = system.graph, system.causal
     places = layout(system)
     derivative = set(causal.derivative_storages)
@@ -177,7 +178,7 @@ def drawing(system: SymbolicSystem, mean_powers: Mapping[int, float] | None = No
         )
         for b in graph.bonds
     )
-    return Drawing(graph.name, elements, bonds)
+    return Drawing(graph.name, elements, bonds, widths)
 
 
 # -- SVG --------------------------------------------------------------------------------
@@ -239,7 +240,7 @@ def render_svg(picture: Drawing) -> str:
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{_f(width)}" height="{_f(height)}" '
         f'viewBox="0 0 {_f(width)} {_f(height)}" font-family="sans-serif">',
-        f"<title>{html.escape(picture.model)}: bond graph</title>",
+        f"<title>{html.escape(picture.model)}: bond graph{f' ({html.escape(picture.widths)})' if picture.widths else ''}</title>",
     ]
     for bond in picture.bonds:
         scale = 1.5 if bond.mean_power_W is None or peak <= 0 else 1.0 + 7.0 * bond.mean_power_W / peak
