@@ -194,7 +194,7 @@ def test_analyse_json_has_exactly_the_contract_keys():
     result = _cli("analyse", str(TEXTBOOK / "msd.toml"), "--json", "--freq", "1,2", "--output", "velocity")
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
-    assert set(data) == {"modes", "frequency_response", "poles", "zeros", "dc_gain"}
+    assert set(data) == {"modes", "frequency_response", "poles", "zeros", "dc_gain", "operating_point"}
     assert set(data["modes"][0]) == {"eigenvalue_re", "eigenvalue_im", "natural_frequency_Hz", "damping_ratio",
                                      "time_constant_s", "participation"}
     assert set(data["frequency_response"]) == {"input", "output", "frequency_Hz", "magnitude", "phase_deg"}

@@ -77,7 +77,7 @@ def test_cli_sensitivity_json_and_bad_names(capsys, tmp_path):
 
     assert main(["sensitivity", str(TEXTBOOK / "rlc.toml"), "--wrt", "R,C", "--json", "--plot", str(tmp_path / "t.png")]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data) == {"parameters", "modes", "dc_gain"} and data["parameters"] == {"R": 10.0, "C": 1e-3}
+    assert set(data) == {"parameters", "modes", "dc_gain", "operating_point"} and data["parameters"] == {"R": 10.0, "C": 1e-3}
     assert (tmp_path / "t.png").read_bytes()[:4] == b"\x89PNG"
     assert main(["sensitivity", str(TEXTBOOK / "rlc.toml"), "--wrt", "Rr"]) == 2
     assert "did you mean 'R'" in capsys.readouterr().err
