@@ -380,13 +380,13 @@ def _frequencies(text: str | None) -> tuple[float, ...] | None:
 
 
 def _cmd_analyse(args: argparse.Namespace) -> int:
-    from ehspcs_sym.analysis.analyse import analyse
+    from ehspcs_sym.analysis.analyse import analyse_at
     from ehspcs_sym.analysis.linear import AnalysisOptions
     from ehspcs_sym.files import write_file
     from ehspcs_sym.report.tables import analysis_text
 
     options = AnalysisOptions(args.input, args.output, _frequencies(args.freq), args.fmin, args.fmax, args.points, args.reduce)
-    name, result, png, point = analyse(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at"), options,
+    name, result, png, point = analyse_at(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at"), options,
                                        plot=bool(args.plot))
     if png is not None:
         write_file(args.plot, png)

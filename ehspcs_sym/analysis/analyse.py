@@ -17,9 +17,20 @@ def analyse(
     at: Mapping[str, float] | None = None,
     options: AnalysisOptions = AnalysisOptions(),
     plot: bool = False,
+) -> tuple[str, LinearAnalysis, bytes | None]:
+    """The model's name, its linear analysis and (with ``plot``) the Bode, pole-zero and step plots as PNG."""
+    return analyse_at(model, parameters, at, options, plot)[:3]
+
+
+def analyse_at(
+    model: SymbolicSystem | str | Path | None,
+    parameters: Mapping[str, float] | None = None,
+    at: Mapping[str, float] | None = None,
+    options: AnalysisOptions = AnalysisOptions(),
+    plot: bool = False,
 ) -> tuple[str, LinearAnalysis, bytes | None, OperatingPoint]:
-    """The model's name, its linear analysis, (with ``plot``) the Bode, pole-zero and step plots as PNG, and the
-    operating point with a warning where it is not an equilibrium of a nonlinear model."""
+    """:func:`analyse` and the operating point, with a warning where it is not an equilibrium of a nonlinear
+    model (``ehspcs-gen analyse`` echoes the point and prints the warning)."""
     point = linearise_at(model, parameters, at)
     operating = operating_point_check(point.system, point.parameters, at, point.space.linear)
     if point.numeric.A.shape[0] == 0:
