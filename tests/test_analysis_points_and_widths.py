@@ -1,7 +1,7 @@
 """A tester's items on analyse, sensitivity and draw: the operating point echoed and a non-equilibrium named
 (M1, M2), an efficiency of a run with no energy (M4), ``--set`` in SI (M6), draw's scenario load (M10).
 
-Oracles: the state rates by hand (tests/data/models/pump_turbulent_leak_spring.toml, a tester's m4: dxs/dt = pM/M
+Oracles: the state rates by hand (tests/data/tester_t2s/pump_turbulent_leak_spring.toml, a tester's m4: dxs/dt = pM/M
 = 3/150 kg = 0.02 m/s at pM = 3), an equilibrium of it found by the tester with fsolve (residual 1e-11), and the
 pump cylinder's hold by hand (tests/test_capability_integrators.py: 6180.37 N at 380 V), which 70 kN exceeds.
 """
@@ -16,7 +16,7 @@ import pytest
 from ehspcs_sym.cli import main
 from tests.test_capability_integrators import _pump_hold
 
-MODELS = Path(__file__).parent / "data" / "models"
+MODELS = Path(__file__).parent / "data" / "tester_t2s"
 NONLINEAR = str(MODELS / "pump_turbulent_leak_spring.toml")
 STAGES = str(MODELS / "pump_cylinder_stages.toml")
 MOVING = ["--at", "xs=0.01", "--at", "q1=2e-7", "--at", "lam=0.02", "--at", "h=1", "--at", "pM=3", "--at", "U=100"]

@@ -6,9 +6,9 @@ it as a free unknown, and a least-squares Newton ran the crank's angle off to -6
 hold of 12147.4 N (5700/cos(-6.9e282)) and an envelope of rows leaving 600-6000 N unbalanced, and refused the meter
 and ripple models ("residual 2.69", "27.6").  Now they are held at 0 like the positions.
 
-Oracles: the steady balances by hand.  Crank (tests/data/models/crank.toml) held still: h = 0, pM = 0, so the
+Oracles: the steady balances by hand.  Crank (tests/data/tester_t2s/crank.toml) held still: h = 0, pM = 0, so the
 current is U/R_a and the torque K_t U/R_a = r0 cos(th) F, F = 5700 N at th = 0.  Pump cylinder
-(tests/data/models/pump_cylinder_meters_base.toml, a tester's m1): pressure F/A leaks through R_l, the pump makes
+(tests/data/tester_t2s/pump_cylinder_meters_base.toml, a tester's m1): pressure F/A leaks through R_l, the pump makes
 it up at omega = (p/R_l)/D_p, torque D_p p + B_m omega, U = R_w i + K_t omega.
 """
 
@@ -23,7 +23,7 @@ import pytest
 from ehspcs_sym.analysis.capability import CapabilityError, _Steady, capability, steady_at_voltage
 from ehspcs_sym.pipeline import compile_model
 
-MODELS = Path(__file__).parent / "data" / "models"
+MODELS = Path(__file__).parent / "data" / "tester_t2s"
 CRANK, PUMP, SCREW = MODELS / "crank.toml", MODELS / "pump_cylinder_meters_base.toml", MODELS / "screw_merged_mass.toml"
 
 

@@ -109,7 +109,7 @@ def test_the_printed_tables_show_exact_zeros_and_no_noise(capsys, rig_sensitivit
     import json
 
     data = json.loads(capsys.readouterr().out)
-    assert set(data) == {"modes", "frequency_response", "poles", "zeros", "dc_gain"} and data["dc_gain"] == 0.0
+    assert set(data) == {"modes", "frequency_response", "poles", "zeros", "dc_gain", "operating_point"} and data["dc_gain"] == 0.0
     assert main(["inspect", "ehspcs_rig"]) == 0  # its integrator was listed as 6.502e-30+0j, a positive rounding
     line = next(l for l in capsys.readouterr().out.splitlines() if l.startswith("eigenvalues at the operating point"))
     assert line.startswith("eigenvalues at the operating point: 0, -0.4455, ") and "+0j" not in line
