@@ -417,8 +417,6 @@ def _cmd_draw(args: argparse.Namespace) -> int:
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
     powers, shown, notes = None, None, ()
-    if args.load is not None and not args.scenario:
-        raise EhspcsError("--load applies to the bond widths of a scenario: give --scenario step or hold")
     if args.scenario:
         from ehspcs_sym.analysis.bond_power import scenario_bond_powers
 

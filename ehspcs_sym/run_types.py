@@ -39,7 +39,9 @@ RUN_TYPES = (
     RunType("simulate", lambda args: not args.plot, "a run without --plot (--outputs chooses the plotted outputs "
             "of an open-loop run)", ("outputs",)),
     RunType("draw", lambda args: args.json and not args.out, "--json without --out (the scenario only sets the "
-            "SVG's bond widths)", ("scenario",)),
+            "SVG's bond widths)", ("scenario", "load")),
+    RunType("draw", lambda args: not args.scenario, "a drawing without --scenario (--load is the load of the scenario "
+            "the bond widths are run with)", ("load",)),
     RunType("analyse", lambda args: args.freq is not None, "--freq (the explicit frequencies replace the log grid)",
             ("fmin", "fmax", "points")),
     RunType("report", lambda args: bool(args.model), "the report of a MODEL (the result cache is the paper's study's)",
