@@ -35,6 +35,7 @@ REFUSED = [
     (["inspect", "--energy"], {"json": ["--json"], "latex": ["--latex"], "at": ["--at", "U=1"]}),
     (["generate", "--check"], {"force": ["--force"]}),
     (["inspect"], {"sparse": ["--sparse"]}),
+    (["draw"], {"load": ["--load", "5000"]}),  # the scenario's load: without --scenario there is none
 ]
 
 # options every run of the subcommand uses (or that decide which run it is)
