@@ -478,8 +478,10 @@ class _SlopeScreen:
         energies are settled).  Where they do not, at ``digits`` (sympy's count), and then sympy decides."""
         import mpmath
 
-        scale = abs(float(own_value)) / float(offset) if own_value != 0 else 0.0
-        low = 30 + (math.ceil(math.log10(scale)) if scale > 1 else 0)
+        decades, point = 0, abs(_to_mpmath(own_value))  # decades of |own_value| / offset (1e10 beside 1e-300)
+        if point != 0:  # (sympy's Float(0.0) != 0 is True)
+            decades = max(0, math.ceil(float(mpmath.log10(point))) + len(str(offset.q)) - 1)
+        low = 30 + decades
         first, second = self._at(own_value, offset, low), self._at(own_value, offset, low + 20)
         if first is not None and second is not None and abs(first - second) <= 1e-12 * abs(second):
             return float(second)
