@@ -361,3 +361,46 @@ def test_parameters_set_before_initialisation_ends_are_checked_together_there(fr
     assert "vs must be non-zero (a divisor)" in message
     assert slave.getReal([vr["vs"]]) == [0.01]
     slave.freeInstance()
+
+
+def test_a_state_taken_during_initialisation_keeps_its_values_unchecked(friction_fmu, tmp_path, capsys):
+    """A state taken while vs = 0 (a divisor) waits for fmi2ExitInitializationMode's check: restored after the exit
+    it is refused, naming vs, and the instance keeps its own state (vs, p) and steps on; restored before the exit,
+    vs = 0 is unchecked again and the exit refuses it.  A state whose waiting values pass (b = 200) is restored."""
+    from fmpy.fmi1 import FMICallException
+
+    fmu, _ = friction_fmu
+    slave, vr = _uninitialised(fmu, tmp_path)
+    slave.setReal([vr["vs"]], [0.0])
+    bad = slave.getFMUstate()
+    slave.setReal([vr["vs"], vr["b"]], [0.01, 200.0])
+    good = slave.getFMUstate()
+    slave.setReal([vr["b"]], [0.5])
+    slave.exitInitializationMode()
+    slave.setReal([vr["p"]], [0.25])
+    with pytest.raises(FMICallException):
+        slave.setFMUstate(bad)
+    message = capsys.readouterr().out
+    assert "fmi2SetFMUstate" in message and "parameter vs = 0 is not usable" in message, message
+    assert "vs must be non-zero (a divisor)" in message
+    assert slave.getReal([vr["vs"], vr["b"], vr["p"]]) == [0.01, 0.5, 0.25]
+    slave.setReal([vr["Fc"]], [3.0])  # a valid set is still taken: nothing unusable was installed
+    slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+    slave.setFMUstate(good)
+    assert slave.getReal([vr["vs"], vr["b"], vr["Fc"], vr["p"]]) == [0.01, 200.0, 2.0, 0.0]
+    slave.freeFMUstate(bad)
+    slave.freeFMUstate(good)
+    slave.freeInstance()
+
+    slave, vr = _uninitialised(fmu, tmp_path / "again")
+    slave.setReal([vr["vs"]], [0.0])
+    bad = slave.getFMUstate()
+    slave.setReal([vr["vs"]], [0.01])
+    slave.setFMUstate(bad)
+    assert slave.getReal([vr["vs"]]) == [0.0]
+    with pytest.raises(FMICallException):
+        slave.exitInitializationMode()
+    assert "parameter vs = 0 is not usable" in capsys.readouterr().out
+    assert slave.getReal([vr["vs"]]) == [0.01]
+    slave.freeFMUstate(bad)
+    slave.freeInstance()

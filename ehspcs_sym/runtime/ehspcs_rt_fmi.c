@@ -9,7 +9,11 @@
  * any order): until fmi2ExitInitializationMode they are only kept, and checked
  * there; after it, every fmi2SetReal call is applied whole, then checked, and
  * on a refusal none of its values is taken.  A refusal names the values set
- * and the rule of params_rule that failed. */
+ * and the rule of params_rule that failed.
+ * An FMU state (fmi2GetFMUstate) keeps the parameter values with their status: the accepted ones, and
+ * those set during initialisation and not yet checked.  fmi2SetFMUstate before
+ * fmi2ExitInitializationMode restores them as they were (unchecked values are checked at the exit);
+ * after it, the restored set is checked first, and on a refusal the current state is kept whole. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -34,6 +38,8 @@ typedef struct {
 
 typedef struct {
     void *params;
+    void *accepted;         /* the instance's accepted values when the state was taken */
+    unsigned char *pending; /* [np]: the values of params not checked yet (set during initialisation) */
     double *x, *u;
     double time;
 } ehspcs_rt_fmi_snapshot;
@@ -371,6 +377,8 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 static void ehspcs_rt_fmi_free_snapshot(const fmi2CallbackFunctions *f, ehspcs_rt_fmi_snapshot *s)
 {
     ehspcs_rt_fmi_free(f, s->params);
+    ehspcs_rt_fmi_free(f, s->accepted);
+    ehspcs_rt_fmi_free(f, s->pending);
     ehspcs_rt_fmi_free(f, s->x);
     ehspcs_rt_fmi_free(f, s->u);
     f->freeMemory(s);
@@ -388,14 +396,18 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
             return fmi2Error;
         }
         s->params = m->functions.allocateMemory(1, model->params_size);
+        s->accepted = m->functions.allocateMemory(1, model->params_size);
+        s->pending = (unsigned char *)m->functions.allocateMemory(ehspcs_rt_fmi_count(model->np), 1);
         s->x = (double *)m->functions.allocateMemory(nx, sizeof(double));
         s->u = (double *)m->functions.allocateMemory(nu, sizeof(double));
-        if (!s->params || !s->x || !s->u) {
+        if (!s->params || !s->accepted || !s->pending || !s->x || !s->u) {
             ehspcs_rt_fmi_free_snapshot(&m->functions, s);
             return fmi2Error;
         }
     }
     memcpy(s->params, m->params, model->params_size);
+    memcpy(s->accepted, m->accepted, model->params_size);
+    memcpy(s->pending, m->pending, ehspcs_rt_fmi_count(model->np));
     memcpy(s->x, m->x, nx * sizeof(double));
     memcpy(s->u, m->u, nu * sizeof(double));
     s->time = m->time;
@@ -412,7 +424,14 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
         return fmi2Error;
     }
     memcpy(m->params, s->params, model->params_size);
-    memcpy(m->accepted, s->params, model->params_size);
+    if (m->deferred) { /* as the state was: its unchecked values stay unchecked until fmi2ExitInitializationMode */
+        memcpy(m->accepted, s->accepted, model->params_size);
+        memcpy(m->pending, s->pending, ehspcs_rt_fmi_count(model->np));
+        model->params_update(m->params);
+    } else if (ehspcs_rt_fmi_check(m, s->pending, "fmi2SetFMUstate (the state is not restored: it holds values set during initialisation, never checked)")
+               != fmi2OK) {
+        return fmi2Error; /* the current parameters restored by the check; nothing else was touched */
+    }
     memcpy(m->x, s->x, ehspcs_rt_fmi_count(model->nx) * sizeof(double));
     memcpy(m->u, s->u, ehspcs_rt_fmi_count(model->nu) * sizeof(double));
     m->time = s->time;
