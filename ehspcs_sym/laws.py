@@ -70,7 +70,9 @@ rest itself (not negative where it is a number) a smooth transition of any width
 below its width.  (1e-40 was the single offset of the check before: ``tanh(f/vs)`` with ``vs = 1e-50`` was flat
 there, so an active ``Fc < 0`` passed.)  The rule stays local: a slope that turns negative only farther than
 1e-40 from rest (the falling Stribeck branch of the library's ``seal_friction``, a softening spring) is a law's
-shape away from rest, judged where the model is linearised, not here."""
+shape away from rest, judged where the model is linearised, not here.  A law holding a non-smooth function of
+its own variable must also rise across the point: ``law(v + o) - law(v - o)`` not negative at each offset
+(``-F_c*sign(f)``, whose slope is 0 beside rest, generates ``F_c |f|``)."""
 
 logger = logging.getLogger(__name__)
 
@@ -279,7 +281,7 @@ class _Context:
             return [self._negative_slope(element, law_expression, own, own_value, at_rest.real, at_rest.real)]
         found = self._ladder(slope, own, own_value)
         if found is None:
-            return []
+            return self._secant(element, law_expression, own, own_value)
         sides, offset = found
         for side in sides:
             if not _finite(side):
@@ -311,6 +313,29 @@ class _Context:
             _LADDERS.pop(next(iter(_LADDERS)))
         _LADDERS[key] = found
         return found
+
+    def _secant(self, element: Element, law_expression: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr) -> list[str]:
+        """The line for a law that steps down across the operating point, or none: where the law holds a
+        non-smooth function of its own variable (:data:`~ehspcs_sym.derivatives.NON_SMOOTH`), whose slope is 0
+        or undefined across its step (``-F_c*sign(f)``: 0 beside rest, though ``e f = -F_c |f|``), its secant
+        ``law(v + o) - law(v - o)`` must not be negative at each offset ``o`` of :data:`SLOPE_OFFSETS`."""
+        if not any(own in function.free_symbols for function in law_expression.atoms(*NON_SMOOTH)):
+            return []
+        used = sorted(law_expression.free_symbols - {own}, key=str)
+        key = ("secant", law_expression, own, own_value, tuple((symbol, self.numbers.get(symbol)) for symbol in used))
+        if key not in _LADDERS:
+            if len(_LADDERS) >= LADDER_MEMORY:
+                _LADDERS.pop(next(iter(_LADDERS)))
+            _LADDERS[key] = _first_step_down(law_expression, own, own_value, used, self.numbers)
+        found = _LADDERS[key]
+        if found is None:
+            return []
+        offset, secant = found
+        kind, reason = _WHAT[element.kind]
+        output = "e" if element.law.output is LawOutput.EFFORT else "f"
+        return [f"{self.where}: element {element.name!r}: its law steps down across the operating point "
+                f"({own} = {_show(own_value)}): {output} at {own} = {_show(own_value)} + {_show(offset)} minus {output} at "
+                f"{_show(own_value)} - {_show(offset)} is {secant:.6g}: {reason}"]
 
     def _beside(self, slope: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr, offset: sympy.Rational,
                 screen: "_SlopeScreen | None" = None) -> complex:
@@ -507,6 +532,53 @@ class _SlopeScreen:
             if not mpmath.isfinite(value) or value < 0:
                 return None
             return value
+
+
+def _first_step_down(law_expression: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr, used: list,
+                     numbers: Mapping[sympy.Symbol, sympy.Expr]) -> tuple[sympy.Rational, float] | None:
+    """The first offset ``o`` of :data:`SLOPE_OFFSETS` where ``law(v + o) - law(v - o)`` is negative beyond
+    its rounding, with that secant, or None.  In mpmath at 30 digits beyond the offset's and the point's decades
+    (both points and their difference resolved); a law mpmath cannot take, or a value missing, is sympy's evalf."""
+    import mpmath
+
+    from ehspcs_sym.lambdified import lambdified
+
+    function = None
+    if all(symbol in numbers for symbol in used):
+        try:
+            function = lambdified([own, *used], law_expression, "mpmath")
+        except Exception:  # a function mpmath's printer cannot print: sympy evaluates
+            function = None
+    size = abs(float(own_value))
+    decades = math.ceil(math.log10(size)) if size > 0 else 0
+    for offset in SLOPE_OFFSETS:
+        digits = 30 + len(str(offset.q)) + max(0, decades)
+        sides = []
+        for side in (1, -1):
+            value = None
+            if function is not None:
+                with mpmath.workdps(digits):
+                    try:
+                        point = _to_mpmath(own_value) + side * mpmath.mpf(offset.p) / offset.q
+                        number = mpmath.mpmathify(function(point, *(_to_mpmath(numbers[s]) for s in used)))
+                        if not isinstance(number, mpmath.mpc) or number.imag == 0:
+                            value = mpmath.mpf(number.real)
+                    except Exception:  # a domain error: sympy decides
+                        value = None
+            if value is None:
+                at = ChainMap({own: sympy.Float(own_value, digits) + side * offset}, numbers)
+                number = _evaluate(law_expression, at, digits)
+                value = mpmath.mpf(number.real) if _finite(number) else None
+            if value is None or not mpmath.isfinite(value):
+                break  # not a number here: the law's other checks speak for it
+            sides.append(value)
+        if len(sides) < 2:
+            continue
+        with mpmath.workdps(digits):
+            secant = sides[0] - sides[1]
+            if secant < -mpmath.mpf(10) ** (10 - digits) * max(abs(sides[0]), abs(sides[1])):
+                return offset, float(secant)
+    return None
 
 
 def _to_mpmath(value: sympy.Expr):

@@ -14,7 +14,7 @@ import logging
 import pytest
 
 from ehspcs_sym.codegen.build import build_library
-from ehspcs_sym.errors import CodegenError
+from ehspcs_sym.errors import CodegenError, ModelError
 from ehspcs_sym.laws import law_problems, narrow_steps
 from ehspcs_sym.model.format import parse_model
 from ehspcs_sym.pipeline import compile_graph
@@ -161,3 +161,83 @@ def test_the_command_line_says_the_narrow_step_once(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stderr.count("narrower than a run resolves") == 1, done.stderr
+
+
+SIGN = DUFFING.replace("STEP", "sign(f(damper))").replace(
+    'spring = { kind = "C", effort = "k*xs + k3*xs**3", state = "xs" }',
+    'spring = { kind = "C", effort = "k*xs + ks*max(xs - x0, 0)", energy = "k*xs**2/2 + ks*max(xs - x0, 0)**2/2", '
+    'state = "xs" }').replace(
+    "k3 = 1e4", "ks = 1e6\nx0 = 1e-3")
+"""A Coulomb friction ``b f + Fc sign(f)`` and an end stop ``k x + ks max(x - x0, 0)``.  The oracle by hand: the
+friction's power is ``b f**2 + Fc |f|``, negative for small ``f`` exactly when ``Fc < 0`` (whatever b); the
+stop's stiffness at rest is ``k`` for ``x0 > 0`` and ``k + ks`` for ``x0 < 0``."""
+
+
+@pytest.fixture(scope="module")
+def sign_system():
+    return compile_graph(parse_model(SIGN, source="coulomb.toml"))
+
+
+@pytest.mark.parametrize("fc, b", [(-2.0, 0.5), (-1e-300, 0.5), (-0.5, 0.0), (2.0, 0.5), (0.0, 0.5), (1e-300, 0.0)])
+def test_a_step_down_of_zero_width_is_refused_and_a_step_up_taken(sign_system, fc, b):
+    """sign' is 0 beside rest, so the slopes saw b only: Fc = -2 (the friction accelerating the mass) passed."""
+    problems = law_problems(sign_system, {**sign_system.graph.parameter_values, "Fc": fc, "b": b})
+    if fc < 0:
+        assert len(problems) == 1 and "'damper': its law steps down across the operating point" in problems[0], problems
+        assert "a resistor must not generate power" in problems[0]
+    else:
+        assert not problems, problems
+
+
+def test_a_law_written_as_a_step_down_is_refused_when_loaded():
+    text = SIGN.replace("Fc*sign(f(damper))", "-Fc*sign(f(damper))")
+    with pytest.raises(ModelError, match="'damper': its law steps down across the operating point"):
+        compile_graph(parse_model(text, source="negative.toml"))
+    assert not law_problems(compile_graph(parse_model(text.replace("Fc = 2.0", "Fc = -2.0"), source="ok.toml")))
+
+
+def test_an_end_stop_passes_where_its_stiffness_at_rest_does(sign_system):
+    """x0 = -1e-3 puts rest inside the stop: k = -500 with ks = 1e6 is a positive stiffness there (the secant
+    2 (k + ks) o, whose terms ks (o - x0) cancel in doubles, must not be refused by the generated rule)."""
+    values = sign_system.graph.parameter_values
+    assert not law_problems(sign_system, {**values, "x0": -1e-3, "k": -500.0})
+    assert law_problems(sign_system, {**values, "k": -500.0})
+
+
+def test_the_generated_check_refuses_a_step_down(sign_system):
+    """params_check (through the binding), as --set: Fc < 0 refused by the rise of the law across rest."""
+    compiled = build_library(sign_system)
+    for fc in (-2.0, -1e-300):
+        with pytest.raises(CodegenError, match="rise of damper's law across rest: passivity"):
+            compiled.set_parameters(Fc=fc)
+        assert compiled.parameter_values["Fc"] == 2.0
+    compiled.set_parameters(Fc=0.0)
+    compiled.set_parameters(x0=-1e-3, k=-500.0)
+    compiled.set_parameters(Fc=2.0, x0=1e-3, k=100.0)
+
+
+def test_the_fmu_refuses_a_step_down(tmp_path, capsys):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    from ehspcs_sym.cli import main
+
+    (tmp_path / "coulomb.toml").write_text(SIGN)
+    fmu = tmp_path / "coulomb.fmu"
+    assert main(["fmu", str(tmp_path / "coulomb.toml"), "--out", str(fmu)]) == 0
+    description = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(fmu), str(tmp_path / "unzipped")),
+                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName="test")
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    capsys.readouterr()
+    with pytest.raises(FMICallException):
+        slave.setReal([vr["Fc"]], [-0.5])
+    assert "parameter Fc = -0.5 is not usable" in capsys.readouterr().out
+    assert slave.getReal([vr["Fc"]]) == [2.0]
+    slave.setReal([vr["x0"], vr["k"]], [-1e-3, -500.0])
+    slave.freeInstance()

@@ -232,7 +232,11 @@ _CONDITIONS = {
     Relation.NONZERO: "{prefix}_rt_is_finite({c}) && {c} != 0.0",
     Relation.NONNEGATIVE: "{prefix}_rt_is_finite({c}) && {c} >= 0.0",
     Relation.SLOPE: "{prefix}_rt_is_finite({c}) && {c} >= 0.0",
+    Relation.SECANT: "!({c} < -1e-12 * ({scale}))",
+    Relation.SECANT_NEARER: "!({c} < -1e-12 * ({scale}))",
 }
+"""A secant's condition leaves its rounding in doubles alone: ``k*(offset - x_s) - k*(-offset - x_s)`` is 0 there,
+and a smooth part's rise 2 k offset is the slope rules' (a NaN passes, left to the other rules)."""
 
 
 def parameter_checks(rules: tuple[ParameterRule, ...], names: dict[sympy.Symbol, str], prefix: str) -> list[dict]:
@@ -246,8 +250,14 @@ def parameter_checks(rules: tuple[ParameterRule, ...], names: dict[sympy.Symbol,
     ``<prefix>_slope_offset``).
     """
     printer = CPrinter({**names, OFFSET: "offset"})
+
+    def scale(expression: sympy.Expr) -> str:  # the sizes of a secant's terms, whose rounding its rule leaves alone
+        return printer.expression(sympy.Add(*(sympy.Abs(term) for term in sympy.Add.make_args(expression))))
+
     return [
-        {"condition": _CONDITIONS[rule.relation].format(prefix=prefix, c=printer.expression(rule.expression)),
+        {"condition": _CONDITIONS[rule.relation].format(
+            prefix=prefix, c=printer.expression(rule.expression),
+            scale=scale(rule.expression) if rule.relation in (Relation.SECANT, Relation.SECANT_NEARER) else ""),
          "rule": number, "over_offsets": rule.over_offsets}
         for number, rule in enumerate(rules)
     ]

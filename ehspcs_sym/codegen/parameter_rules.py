@@ -39,7 +39,13 @@ slope that is not finite because of it.  The slopes of every law given as
 defined (``b + Fc/vs``: an active ``Fc < 0`` however small ``vs``), and the
 slopes just above and below rest are finite and not negative at 1e-40 and
 not negative at every nearer offset of :data:`ehspcs_sym.laws.SLOPE_OFFSETS`
-(1e-50 down to 1e-300, a loop in C).  C evaluates them in doubles, the
+(1e-50 down to 1e-300, a loop in C).  A law holding a non-smooth function
+of its own variable (``sign``, ``max``, ...) also rises across rest:
+``law(o) - law(-o)`` is not negative at those offsets (``-Fc*sign(f)``
+gives ``-2*Fc``, a step down whose slopes beside rest are 0); in doubles
+its rounding, up to 1e-12 of its terms' sizes, is left alone (the terms
+``ks*max(o - x0, 0)`` of an end stop cancel there), the smooth part's rise
+being the slope rules'.  C evaluates them in doubles, the
 check at 60 digits: where a slope overflows in doubles (an ``exp`` of a
 huge argument) C may refuse what ``--set`` takes, never the reverse.  Not checked: denominators and slopes away from rest; the step
 functions detect the non-finite results those cause (status -3).
@@ -54,7 +60,7 @@ from dataclasses import dataclass
 import sympy
 
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.derivatives import partial_derivative
+from ehspcs_sym.derivatives import NON_SMOOTH, partial_derivative
 from ehspcs_sym.graph import ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.laws import SLOPE_OFFSETS
 from ehspcs_sym.model.checks import Requirement, constant_rules
@@ -71,13 +77,15 @@ class Relation(str, enum.Enum):
     SLOPE = "a finite slope that is not negative"
     SLOPE_NEARER = "not negative where it is a number, at every offset 1e-50, 1e-60, ..., 1e-300"
     SLOPE_AT_REST = "not negative where it is a number"
+    SECANT = "not negative beyond 1e-12 of its terms' sizes"
+    SECANT_NEARER = "not negative beyond 1e-12 of its terms' sizes, at every offset 1e-50, 1e-60, ..., 1e-300"
 
 
 OFFSET = sympy.Symbol("offset", positive=True)
 """The offset from rest in a one-sided slope rule (:data:`Relation.SLOPE_NEARER`), each of
 :data:`ehspcs_sym.laws.SLOPE_OFFSETS` but the first in turn; not a model symbol (those are ``real``, not ``positive``)."""
 
-_SLOPE_RELATIONS = (Relation.SLOPE, Relation.SLOPE_NEARER, Relation.SLOPE_AT_REST)
+_SLOPE_RELATIONS = (Relation.SLOPE, Relation.SLOPE_NEARER, Relation.SLOPE_AT_REST, Relation.SECANT, Relation.SECANT_NEARER)
 
 
 @dataclass(frozen=True)
@@ -96,7 +104,7 @@ class ParameterRule:
     @property
     def over_offsets(self) -> bool:
         """True for the one-sided slope rule evaluated at every offset of :data:`~ehspcs_sym.laws.SLOPE_OFFSETS` but 1e-40."""
-        return self.relation is Relation.SLOPE_NEARER
+        return self.relation in (Relation.SLOPE_NEARER, Relation.SECANT_NEARER)
 
 
 def _expressions(system: SymbolicSystem) -> Iterable[sympy.Expr]:
@@ -192,6 +200,23 @@ def _slopes_at_rest(system: SymbolicSystem, symbols: frozenset[sympy.Symbol],
                 constant = constant or not beside.has(OFFSET)
         if at_rest.free_symbols and at_rest.free_symbols <= symbols and not at_rest.has(*_NOT_NUMBERS) and not constant:
             yield at_rest, Relation.SLOPE_AT_REST, f"the slope of {element.name}'s law at rest: {reason}"
+        yield from _secants(element.name, law.expression, own, own_at_rest, symbols, rest, reason)
+
+
+def _secants(name: str, law: sympy.Expr, own: sympy.Symbol, own_at_rest: sympy.Expr, symbols: frozenset[sympy.Symbol],
+             rest: Mapping[sympy.Symbol, sympy.Expr], reason: str) -> Iterable[tuple[sympy.Expr, Relation, str]]:
+    """``law(rest + offset) - law(rest - offset)`` of a law holding a non-smooth function of its own variable
+    (``-Fc*sign(f)`` gives ``-2*Fc``: a step down, whose slope is 0 beside rest), not negative at 1e-40 and, where
+    it depends on the offset, at every nearer offset: :mod:`ehspcs_sym.laws`'s secant rule."""
+    if not any(own in function.free_symbols for function in law.atoms(*NON_SMOOTH)):
+        return
+    secant = (law.xreplace({own: own_at_rest + OFFSET}) - law.xreplace({own: own_at_rest - OFFSET})).xreplace(rest)
+    if not secant.free_symbols - {OFFSET} or not secant.free_symbols <= symbols | {OFFSET} or secant.has(*_NOT_NUMBERS):
+        return
+    why = f"the rise of {name}'s law across rest: {reason}"
+    yield secant.xreplace({OFFSET: SLOPE_OFFSETS[0]}), Relation.SECANT, why
+    if secant.has(OFFSET):
+        yield secant, Relation.SECANT_NEARER, why
 
 
 _NOT_NUMBERS = (sympy.zoo, sympy.oo, -sympy.oo, sympy.nan)
@@ -231,7 +256,8 @@ def parameter_rules(system: SymbolicSystem) -> tuple[ParameterRule, ...]:
         first = min(order[s] for s in expression.free_symbols if s in order)
         rules.append(ParameterRule(first, expression, relation, reason))
     rank = {Relation.VALUE: 0, Relation.FINITE: 1, Relation.POSITIVE: 2, Relation.NONZERO: 3, Relation.NONNEGATIVE: 4,
-            Relation.SLOPE_AT_REST: 5, Relation.SLOPE: 6, Relation.SLOPE_NEARER: 7}
+            Relation.SLOPE_AT_REST: 5, Relation.SLOPE: 6, Relation.SLOPE_NEARER: 7, Relation.SECANT: 8,
+            Relation.SECANT_NEARER: 9}
     return tuple(sorted(rules, key=lambda r: (r.relation in _SLOPE_RELATIONS, r.index, rank[r.relation],
                                               sympy.default_sort_key(r.expression))))
 
