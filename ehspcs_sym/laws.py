@@ -503,8 +503,9 @@ class _SlopeScreen:
         energies are settled).  Where they do not, at ``digits`` (sympy's count), and then sympy decides."""
         import mpmath
 
-        scale = abs(float(own_value)) / float(offset) if own_value != 0 else 0.0
-        low = 30 + (math.ceil(math.log10(scale)) if scale > 1 else 0)
+        size = abs(float(own_value))  # decades of the point over the offset, in logs: 2e13/1e-300 overflows
+        decades = math.log10(size) - math.log10(abs(float(offset))) if size > 0 else 0.0
+        low = 30 + (math.ceil(decades) if decades > 0 else 0)
         first, second = self._at(own_value, offset, low), self._at(own_value, offset, low + 20)
         if first is not None and second is not None and abs(first - second) <= 1e-12 * abs(second):
             return float(second)
