@@ -182,3 +182,44 @@ def test_a_line_above_the_dense_size_runs_banded_radau_and_matches_the_exact_tra
         build_library(system).jacobian_x(np.zeros(len(system.states)), np.zeros(1))
     with pytest.raises(EhspcsError, match="dense 120 x 120"):
         simulate_open_loop(system, {"Q_in": parse_signal("step(0, 1)")}, values, OpenLoopOptions(0.01, 1e-4, "zoh"))
+
+
+def test_a_line_above_the_dense_size_warns_when_one_step_a_sample_is_too_coarse(tmp_path):
+    """51 lumps (102 states): above DENSE_LIMIT a sample is one Radau IIA step without error control.  At
+    h = 4e-3 the end pressure is about 10 % off the exact zero-order-hold transition (scipy's expm on the
+    balanced generator), and the run says so in one warning from the steps' embedded error estimates, naming
+    a smaller --h; at h = 2e-4 the run is within 1e-3 of the exact transition in every state and says
+    nothing."""
+    from benchmarks.lumped_line import lumped_line_model
+    from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
+    from ehspcs_sym.simulate.integrators import zero_order_hold
+    from ehspcs_sym.simulate.one_step import ONE_STEP_TOLERANCE
+    from ehspcs_sym.statespace import linearise
+
+    path = tmp_path / "line.toml"
+    path.write_text(lumped_line_model(51))
+    system = compile_model(path)
+    assert len(system.states) == DENSE_LIMIT + 2
+    values = system.graph.parameter_values
+    numeric = linearise(system).numeric(values)
+    signals = {"Q_in": parse_signal("step(0, 1e-4)")}
+
+    def errors(h):
+        run = simulate_open_loop(system, signals, values, OpenLoopOptions(0.2, h))
+        phi, gamma = zero_order_hold(numeric, h)
+        exact = np.zeros_like(run.states)
+        for k in range(1, len(exact)):
+            exact[k] = phi @ exact[k - 1] + gamma @ run.inputs[k - 1]
+        scale = np.abs(exact).max(axis=0)
+        return run, np.abs(run.states - exact).max(axis=0) / scale
+
+    coarse, off = errors(4e-3)
+    assert coarse.integrator == "radau" and off.max() > 0.05  # the oracle sees what the warning is about
+    (line,) = coarse.warnings
+    assert "embedded error estimate" in line and "choose --h" in line
+    assert coarse.one_step.relative > ONE_STEP_TOLERANCE
+    suggested = coarse.one_step.suggested_h()
+    assert suggested < 4e-3
+    fine, off = errors(2e-4)
+    assert off.max() < 1e-3 and fine.warnings == ()
+    assert fine.one_step.estimated == fine.one_step.samples == 1000

@@ -276,6 +276,7 @@ class CompiledModel:
         self._stored_energy = self._call("stored_energy", [_DOUBLES, params], ctypes.c_double)
         self._step = self._call("step", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_int)
         self._step_sample = self._call("step_sample", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_long)
+        self._step_error = self._call("step_error", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES, _DOUBLES], ctypes.c_int)
         self._advance = self._call("advance", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_long)
         self._advance_energy = self._call("advance_energy", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES, _DOUBLES],
                                           ctypes.c_long)
@@ -458,6 +459,20 @@ class CompiledModel:
             raise CodegenError(f"step failed with status {steps} ({STEP_STATUS.get(steps, 'unknown status')}) "
                                f"also in {h / 1024:g} s steps")
         return state, int(steps)
+
+    def sample_estimated(self, x, u, h: float) -> tuple[np.ndarray, int, np.ndarray | None]:
+        """:meth:`sample`, and the embedded error estimate of its one step (``<prefix>_step_error``, NX): None
+        where the sample took more than one step (a Newton failure halved it) or the step has no estimate (the
+        dense Newton layout)."""
+        before = np.array(_array(x, self.nx), dtype=np.float64)
+        state, steps = self.sample(before, u, h)
+        if steps != 1:
+            return state, steps, None
+        error = np.zeros(max(self.nx, 1))
+        held = _array(u, self.nu)
+        status = self._step_error(self._workspace[0], ctypes.byref(self.params), before.ctypes.data, held.ctypes.data,
+                                  error.ctypes.data)
+        return state, steps, (error[: self.nx] if status == 0 else None)
 
     def advance(self, x, u, h: float) -> tuple[np.ndarray, int]:
         """``(x(t + h), m)``: one sample of ``h`` in ``m`` equal Radau IIA steps, error-controlled as the closed

@@ -16,7 +16,9 @@ as the closed loop's samples are (``<prefix>_advance``: each sample in
 states, up to 4096), and a larger one by one Radau IIA step per sample (a
 sample whose Newton iteration fails is taken again in halves, down to
 ``h/1024``), whose Newton matrix is banded (reverse Cuthill-McKee order), so
-no dense ``NX x NX`` matrix is formed: there ``h`` sets the accuracy.  On the
+no dense ``NX x NX`` matrix is formed: there ``h`` sets the accuracy, and each
+step's embedded error estimate is taken so that the run warns when ``h`` is too
+coarse (:mod:`~ehspcs_sym.simulate.one_step`).  On the
 error-controlled Radau path the same C call integrates, sample by sample, every
 power of the energy balance (:func:`~ehspcs_sym.power_balance.balance_powers`:
 supplied, absorbed, every R, every stage) by the quadrature of the steps it kept
@@ -45,6 +47,7 @@ from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.power_balance import power_count
 from ehspcs_sym.simulate.affine import ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, open_loop_columns
+from ehspcs_sym.simulate.one_step import EstimateTally, OneStepEstimate
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
 from ehspcs_sym.simulate.substeps import UnmetSubsteps, unmet_substeps
 from ehspcs_sym.simulate.stuck_steps import refuse_diverged_step, refuse_stuck_steps, step_resistors
@@ -88,11 +91,14 @@ class OpenLoopTrajectory:
     None on the exact hold and on the one-step-a-sample path of a large model."""
     unmet: UnmetSubsteps | None = None
     """The samples that ended at ``h/4096`` without meeting the tolerance (:mod:`~ehspcs_sym.simulate.substeps`)."""
+    one_step: OneStepEstimate | None = None
+    """The one-step-a-sample path's largest embedded error estimate (:mod:`~ehspcs_sym.simulate.one_step`)."""
 
     @property
     def warnings(self) -> tuple[str, ...]:
         """The run's warning lines (``ehspcs-gen: warning: ...`` on stderr)."""
-        return (self.unmet.warning(),) if self.unmet is not None and self.unmet.matters else ()
+        said = (self.unmet, self.one_step)
+        return tuple(entry.warning() for entry in said if entry is not None and entry.matters)
 
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
@@ -157,7 +163,7 @@ def simulate_open_loop(
     t = np.arange(options.samples) * options.h
     warn_aliased(signals, options.h)
     u = input_samples(system, signals, t)
-    energies, unmet = None, None
+    energies, unmet, one_step = None, None, None
     if integrator == "zoh":
         constants = constant_terms(system).at(system, {**system.graph.parameter_values, **parameters})
         states, outputs = _run_zoh(space.numeric(dict(parameters)), constants, u, options.h)
@@ -167,10 +173,14 @@ def simulate_open_loop(
                              "simulate",
                              columns if options.csv else 0)
         states, outputs, energies, record = _run_radau(system, parameters, u, t, options.h)
-        unmet = None if record is None else unmet_substeps(record, options.h, tuple(s.name for s in system.states), states)
+        names = tuple(s.name for s in system.states)
+        if isinstance(record, EstimateTally):
+            one_step = record.result(options.h, names)
+        else:
+            unmet = unmet_substeps(record, options.h, names, states)
     _finite_outputs(system, states, outputs, t)
     return OpenLoopTrajectory(integrator, t, states, u, outputs, tuple(s.name for s in system.states),
-                              system.inputs, system.output_names, energies, unmet)
+                              system.inputs, system.output_names, energies, unmet, one_step)
 
 
 def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -210,7 +220,8 @@ def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tu
 
 def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray, h: float):
     """States, outputs and (error-controlled path only, else None) the interval energies of the Radau run and
-    what its samples recorded (:meth:`~ehspcs_sym.codegen.build.CompiledModel.advance_record`)."""
+    what its samples recorded (:meth:`~ehspcs_sym.codegen.build.CompiledModel.advance_record`; on the one-step
+    path the :class:`~ehspcs_sym.simulate.one_step.EstimateTally` of each step's embedded error estimate)."""
     from ehspcs_sym.codegen.build import build_library
     from ehspcs_sym.errors import CodegenError
 
@@ -220,11 +231,16 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     # error-controlled where the model is small (as the closed loop's samples are), one step a sample above
     small = len(system.states) <= DENSE_LIMIT
     energies = np.zeros((max(len(u) - 1, 0), library.npowers)) if small else None
-    step, finest = (library.advance_energy, 4096) if small else (library.sample, 1024)
+    finest = 4096 if small else 1024
+    tally = None if small else EstimateTally(len(system.states))
     library.reset_advance_record()  # the samples of this run only
     for k in range(1, len(u)):
         try:
-            states[k] = (step(states[k - 1], u[k - 1], h, energies[k - 1]) if small else step(states[k - 1], u[k - 1], h))[0]
+            if small:
+                states[k] = library.advance_energy(states[k - 1], u[k - 1], h, energies[k - 1])[0]
+            else:
+                states[k], _, error = library.sample_estimated(states[k - 1], u[k - 1], h)
+                tally.add(k - 1, states[k], error)
         except CodegenError:
             refuse_diverged_step(system, float(t[k - 1]))
             raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge, "
@@ -236,7 +252,7 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     outputs = np.zeros((len(u), len(system.outputs)))  # filled row by row: no array object kept per sample
     for k in range(len(u)):
         outputs[k] = library.outputs(states[k], u[k])
-    return states, outputs, energies, library.advance_record() if small else None
+    return states, outputs, energies, library.advance_record() if small else tally
 
 
 def _finite_outputs(system: SymbolicSystem, states: np.ndarray, outputs: np.ndarray, t: np.ndarray) -> None:

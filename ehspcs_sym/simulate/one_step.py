@@ -1,0 +1,103 @@
+"""The accuracy of the one-step-a-sample path of a large model, said once per run.
+
+Above :data:`~ehspcs_sym.codegen.c_functions.DENSE_LIMIT` states ``simulate
+--input`` takes each sample in one Radau IIA step (``<prefix>_step_sample``):
+the error control of ``<prefix>_advance`` (``m`` steps a sample, doubled until
+within 1e-9 of the states) would cost about 230x the run (the 4000-state
+line's step response at ``h = 1e-4``: 75 s CPU against 0.33 s for 0.1 s of
+it, mean ``m`` 138).  Instead every one-step sample is followed by its
+embedded error estimate (``<prefix>_step_error``: one banded solve with the
+real factor the step already holds, about +26 % of the stepping), and the run
+warns when, for some state, the largest estimate of one step exceeds
+:data:`ONE_STEP_TOLERANCE` of that state's largest magnitude over the run
+(the 102-state line at ``h = 4e-3``: 0.19, its end pressure 10 % off; at
+``h = 4e-4``: 5.8e-4, its states up to 1.2e-3 off; at ``h = 2e-4``: 4.6e-5, quiet; the 4000-state
+line's step at ``h = 1e-4``: 2.8e-5, quiet).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+ONE_STEP_TOLERANCE = 1e-4
+"""The largest embedded estimate of one step, against the state's largest magnitude over the run, a run may
+reach without a warning."""
+SUGGESTION_ORDER = 3
+"""The ``--h`` suggested scales the estimate as O(h^3): it is O(h^4) for small ``h lambda``, less where ``h`` is
+coarse (the 102-state line: 0.2 at ``h = 4e-3``, 0.011 at ``1e-3``), so the suggestion errs small."""
+
+
+@dataclass(frozen=True)
+class OneStepEstimate:
+    """Of ``samples`` one-step samples of ``h``, ``estimated`` had an estimate; ``state`` the state whose largest
+    estimate ``worst`` (at the sample starting at ``worst_t``) is largest against its largest magnitude ``scale``
+    over the run, ``relative`` that ratio."""
+
+    samples: int
+    estimated: int
+    h: float
+    state: str
+    worst: float
+    worst_t: float
+    scale: float
+    relative: float
+
+    @property
+    def matters(self) -> bool:
+        return self.relative > ONE_STEP_TOLERANCE
+
+    def suggested_h(self) -> float:
+        """The ``h`` at which the worst estimate would be about the tolerance (:data:`SUGGESTION_ORDER`)."""
+        return self.h * (ONE_STEP_TOLERANCE / self.relative) ** (1.0 / SUGGESTION_ORDER)
+
+    def warning(self) -> str | None:
+        """The run's one warning line (None unless it :attr:`matters`)."""
+        if not self.matters:
+            return None
+        return (f"above the dense limit each sample is one Radau IIA step without error control, and its embedded "
+                f"error estimate reaches {self.worst:.3g} in {self.state} at t = {self.worst_t:.6g} s, "
+                f"{self.relative:.3g} of its largest magnitude {self.scale:.3g} (tolerance {ONE_STEP_TOLERANCE:g}): "
+                f"the results may be that far off; choose --h {self.suggested_h():.2g} or smaller")
+
+    def as_json(self) -> dict:
+        return {"samples": self.samples, "estimated": self.estimated, "h_s": self.h, "state": self.state,
+                "worst_estimate": self.worst, "worst_t_s": self.worst_t, "state_scale": self.scale,
+                "relative_estimate": self.relative, "tolerance": ONE_STEP_TOLERANCE}
+
+
+class EstimateTally:
+    """The largest estimate of each state over a run's one-step samples, and where it was, and each state's
+    largest magnitude (kept as the run goes: no temporary of the size of the run's states)."""
+
+    def __init__(self, nx: int):
+        self.largest = np.zeros(nx)
+        self.worst = np.zeros(nx)
+        self.at = np.zeros(nx, dtype=np.int64)
+        self.samples = 0
+        self.estimated = 0
+
+    def add(self, k: int, state: np.ndarray, error: np.ndarray | None) -> None:
+        """The estimate of the sample starting at sample ``k`` (None: none, a sample Newton halved) and the
+        state it ended at."""
+        np.maximum(self.largest, np.abs(state), out=self.largest)
+        self.samples += 1
+        if error is None:
+            return
+        self.estimated += 1
+        size = np.abs(error)
+        larger = size > self.worst
+        self.worst[larger] = size[larger]
+        self.at[larger] = k
+
+    def result(self, h: float, state_names: tuple[str, ...]) -> OneStepEstimate | None:
+        """What the run's estimates say against its states' magnitudes; None with no estimate."""
+        if not self.estimated or not len(state_names):
+            return None
+        largest = self.largest
+        ratio = np.where(largest > 0, self.worst / np.where(largest > 0, largest, 1.0), 0.0)
+        ratio[~np.isfinite(ratio)] = np.inf
+        j = int(np.argmax(ratio))
+        return OneStepEstimate(self.samples, self.estimated, h, state_names[j], float(self.worst[j]),
+                               float(self.at[j] * h), float(largest[j]), float(ratio[j]))
