@@ -75,7 +75,7 @@ class ModelFunctions:
 
     functions: tuple[CFunction, ...]
     parts: tuple[CFunction, ...]    # the parts of the long functions (their own translation units)
-    params_update: tuple[str, ...]  # statements of <prefix>_params_update
+    update_parts: tuple[tuple[str, ...], ...]  # statements of <prefix>_params_update: one block, or one a part
     derived_count: int
     jacobian_x: SparsePattern
     jacobian_u: SparsePattern
@@ -85,6 +85,11 @@ class ModelFunctions:
     rows: dict[str, RowTable] = field(default_factory=dict)  # the tabled rows of each function, by name
     stepped: bool = False               # a step (sign, Heaviside, ...) of a state or input in the right-hand side
     derived_charged: tuple[int, ...] = ()  # per derived coefficient: the first parameter (struct order) it holds, -1 for a number
+
+    @property
+    def params_update(self) -> tuple[str, ...]:
+        """Every statement of ``<prefix>_params_update`` (the parts' temporaries are distinct: valid in one scope)."""
+        return tuple(line for part in self.update_parts for line in part)
 
 
 def c_names(system: SymbolicSystem) -> dict[sympy.Symbol, str]:
@@ -149,12 +154,18 @@ class _Writer:
     def _printer(self) -> CPrinter:
         return CPrinter({**self.names, **self.table.c_names(DERIVED_MEMBER)})
 
-    def update(self) -> tuple[str, ...]:
-        """``p->derived_[k] = ...;`` for every coefficient, sharing subexpressions."""
-        printer = CPrinter(self.names)
+    def update(self) -> tuple[tuple[str, ...], ...]:
+        """``p->derived_[k] = ...;`` for every coefficient, sharing subexpressions: one block, or above
+        :data:`CHUNK` coefficients one block per CHUNK of them, each with its own temporaries (``t<k>_<i>``),
+        the body of a part ``<prefix>_params_update_part<k>`` (one function of 10^4 statements does not
+        compile in time linear in its size: 1000 lumps of their own parameters, over 1500 s)."""
         if not self.table.symbols:
-            return (f"p->{DERIVED_MEMBER}[0] = 0.0; /* none: the member only keeps the struct layout uniform */",)
-        return tuple(printer.block([(f"p->{DERIVED_MEMBER}[{k}]", e) for k, e in enumerate(self.table.expressions)]))
+            return ((f"p->{DERIVED_MEMBER}[0] = 0.0; /* none: the member only keeps the struct layout uniform */",),)
+        assignments = [(f"p->{DERIVED_MEMBER}[{k}]", e) for k, e in enumerate(self.table.expressions)]
+        if len(assignments) <= CHUNK:
+            return (tuple(CPrinter(self.names).block(assignments)),)
+        return tuple(tuple(CPrinter(self.names).block(assignments[start : start + CHUNK], temporary=f"t{k}_"))
+                     for k, start in enumerate(range(0, len(assignments), CHUNK)))
 
 
 def _dense(name: str, entries: dict, rows: int, columns: int) -> tuple[str, list, tuple[str, ...]]:

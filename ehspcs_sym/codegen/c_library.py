@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import sympy
 
-from ehspcs_sym.codegen.c_functions import DENSE_LIMIT, DERIVED_MEMBER, ModelFunctions, SparsePattern, c_names, model_functions
+from ehspcs_sym.codegen.c_functions import CHUNK, DENSE_LIMIT, DERIVED_MEMBER, ModelFunctions, SparsePattern, c_names, model_functions
 from ehspcs_sym.codegen.loop_context import loop_context
 from ehspcs_sym.codegen.ordering import band_layout
 from ehspcs_sym.codegen.parameter_rules import OFFSET, ParameterRule, Relation, parameter_rules
@@ -174,6 +174,7 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
     rules = parameter_rules(system)
     checks = parameter_checks(rules, names, prefix)
     derived, derived_texts = derived_checks(generated, prefix, len(rules), system.parameters)
+    rule_parts = _rule_parts(checks, generated, prefix, len(rules), system.parameters)
     rule_texts = [rule.describe(system.parameters) for rule in rules] + [text for text, _ in derived_texts]
     rule_parameters = [rule.index for rule in rules] + [index for _, index in derived_texts]
     fields = params or [{"name": "unused_", "value": "0.0", "comment": "the model has no parameters"}]
@@ -182,7 +183,8 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         "prefix": prefix,
         "guard": f"{prefix}_h_",
         "loop_guard": f"{prefix}_loop_h_",
-        "parameter_checks": checks, "derived_checks": derived,
+        "parameter_checks": checks, "derived_checks": derived, "rule_parts": rule_parts,
+        "update_parts": generated.update_parts if len(generated.update_parts) > 1 else [],
         "rule_texts": [c_string(text) for text in rule_texts] or ['""'], "nrules": len(rule_texts),
         "rule_parameters": ", ".join(map(str, rule_parameters)) or "-1",
         "slope_offsets": ", ".join(repr(float(offset)) for offset in SLOPE_OFFSETS[1:]), "nslope_offsets": len(SLOPE_OFFSETS) - 1,
@@ -256,14 +258,15 @@ def parameter_checks(rules: tuple[ParameterRule, ...], names: dict[sympy.Symbol,
 _DERIVED_LINE = re.compile(rf"p->{DERIVED_MEMBER}\[(\d+)\] = (.*);\Z")
 
 
-def derived_checks(generated: ModelFunctions, prefix: str, first_rule: int,
-                   parameters: tuple[str, ...]) -> tuple[list[str], list[tuple[str, int]]]:
+def derived_checks(generated: ModelFunctions, prefix: str, first_rule: int, parameters: tuple[str, ...],
+                   update: tuple[str, ...] | None = None) -> tuple[list[str], list[tuple[str, int]]]:
     """The statements of ``<prefix>_params_rule`` that compute every derived coefficient as
     ``<prefix>_params_update`` does (its shared temporaries, then each coefficient) and return the rule's number
     (from ``first_rule`` on) when it is not finite: an overflowing ``R_w/I_w`` or ``1/kk`` at ``kk = 0``; and per
-    such rule its text and the index of the parameter it is charged to."""
+    such rule its text and the index of the parameter it is charged to; of the statements ``update`` (one part of
+    ``<prefix>_params_update``) when given."""
     lines, rules = [], []
-    for line in generated.params_update:
+    for line in generated.params_update if update is None else update:
         match = _DERIVED_LINE.match(line)
         if match is None:
             lines.append(line)  # a shared temporary
@@ -273,6 +276,26 @@ def derived_checks(generated: ModelFunctions, prefix: str, first_rule: int,
                           f"{prefix}_params_update must be finite; charged to {parameters[charged]}", charged))
             lines.append(f"if (!{prefix}_rt_is_finite({match.group(2)})) {{ return {number}; }}")
     return (lines, rules) if rules else ([], [])
+
+
+def _rule_parts(checks: list[dict], generated: ModelFunctions, prefix: str, first_rule: int,
+                parameters: tuple[str, ...]) -> list[dict]:
+    """``<prefix>_params_rule`` in parts of bounded size (its checks :data:`CHUNK` at a time, then the derived
+    coefficients' checks part by part of ``<prefix>_params_update``), each ``{"checks", "derived", "offsets"}``,
+    in the rules' order; [] for a model whose checks fit one function (one function of 35,000 lines, 1000
+    lumps of their own parameters, did not compile in 1500 s)."""
+    if len(checks) <= CHUNK and len(generated.update_parts) <= 1:
+        return []
+    parts = [{"checks": checks[start : start + CHUNK], "derived": [],
+              "offsets": any(c["over_offsets"] for c in checks[start : start + CHUNK])}
+             for start in range(0, len(checks), CHUNK)]
+    number = first_rule
+    for update in generated.update_parts:
+        lines, texts = derived_checks(generated, prefix, number, parameters, update)
+        if texts:
+            parts.append({"checks": [], "derived": lines, "offsets": False})
+            number += len(texts)
+    return parts
 
 
 C_STRING_LIMIT = 400
