@@ -399,6 +399,8 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
             sys.stderr.write(f"ehspcs-gen: warning: {reason}\n")
     else:
         _summary_stream(args).write(analysis_text(name, result))
+    if result.path_note is not None:  # which path decided s = 0, said on every output form
+        sys.stderr.write(f"ehspcs-gen: note: {result.path_note}\n")
     return 0
 
 

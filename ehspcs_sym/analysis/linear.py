@@ -240,6 +240,7 @@ class LinearAnalysis:
     dc_gain: float | None
     reduction: Reduction | None = None
     dc_gain_note: str | None = None  # why dc_gain is None
+    path_note: str | None = None  # s = 0 decided in double precision, the exact polynomial over its budget (why)
 
     def as_json(self) -> dict:
         result = {
@@ -251,6 +252,8 @@ class LinearAnalysis:
         }
         if self.reduction is not None:
             result["reduction"] = self.reduction.as_json()
+        if self.path_note is not None:
+            result["zero_eigenvalues_path"] = "double precision"
         return result
 
     def null_reasons(self) -> list[str]:
@@ -382,6 +385,8 @@ def zero_multiplicity(exact: "ExactMatrices | None") -> int | None:
     if polynomial is None:
         return None
     coefficients = polynomial()
+    if coefficients is None:  # over the exact polynomial's budget: decided in double precision
+        return None
     return next(i for i, c in enumerate(reversed(coefficients)) if c != 0)
 
 
@@ -847,7 +852,8 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
     if not numeric.inputs or not numeric.outputs:
         if options.input or options.output:
             pair_index(numeric, options.input, options.output)
-        return LinearAnalysis(found, None, poles, np.array([]), None)
+        return LinearAnalysis(found, None, poles, np.array([]), None,
+                              path_note=exact.numeric_note() if hasattr(exact, "numeric_note") else None)
     j, k = pair_index(numeric, options.input, options.output)
     identically_zero = getattr(exact, "transfer_is_zero", None) is not None and exact.transfer_is_zero(j, k)
     # an identically 0 response, not its rounding noise (1e-17)
@@ -867,6 +873,7 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
         dc_gain=gain,
         reduction=reduction,
         dc_gain_note=note,
+        path_note=exact.numeric_note() if hasattr(exact, "numeric_note") else None,
     )
 
 

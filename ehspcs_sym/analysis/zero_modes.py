@@ -46,6 +46,19 @@ EXACT_MAX_STATES = 400
 EXACT_GAIN_STATES = 100
 """Largest model whose DC gains are solved in exact arithmetic (above it: in doubles)."""
 
+EXACT_POLYNOMIAL_STATES = 100
+"""Largest model whose characteristic polynomials are computed over the rationals (a uniform line of 140 states,
+a cost estimate within the budget: 60 s CPU in ``analyse``; 100 states: 3.7 s), within
+:data:`EXACT_POLYNOMIAL_BUDGET` too."""
+
+EXACT_POLYNOMIAL_BUDGET = 1e10
+"""Largest :attr:`ExactMatrices.polynomial_cost` (``n^4 d^2``, ``d`` the distinct non-zero entries of ``A``) for
+which the characteristic polynomials over the rationals are computed (Berkowitz; measured 1.3e-10 s a unit on lines
+of their own random values: 40 states 3.2 s, 60 states 41 s; a uniform line of 100 states 1.2 s).  Above it
+the multiplicity of 0 and the order of a pole at 0 are decided in double precision, as above
+:data:`EXACT_MAX_STATES` states (with the same checks: :func:`check_zero_modes`, the exact rank up to that
+size and 60 digits for irrational entries), and the analysis says so (:meth:`ExactMatrices.numeric_note`)."""
+
 _DIGITS = 60
 
 
@@ -142,15 +155,40 @@ class ExactMatrices:
 
     def transfer_is_zero(self, j: int, k: int) -> bool:
         """True when ``G_kj(s) = d + c (sI - A)^-1 b`` is identically 0: ``d`` and every Markov parameter
-        ``c A^i b`` (i < n) are 0 (two equal branches seen through their difference)."""
+        ``c A^i b`` (i < n) are 0 (two equal branches seen through their difference).  Over
+        :data:`EXACT_POLYNOMIAL_BUDGET` (the Markov parameters' rationals grow as the polynomial's: 35 s on a
+        102-state line of random values) only structurally: True when no state ``b`` reaches is read by ``c``
+        along the pattern of ``A``."""
         if self.D.extract([k], [j]).to_Matrix()[0, 0] != 0:
             return False
         row, vector = self._row(k), self._column(j)
+        if not self.polynomial_affordable:
+            return not self._structurally_reaches(vector, row)
         for _ in range(self.A.shape[0]):
             if (row * vector).to_Matrix()[0, 0] != 0:
                 return False
             vector = self.A * vector
         return True
+
+    def _structurally_reaches(self, column, row) -> bool:
+        """Whether a state the non-zero entries of ``column`` excite is read by a non-zero entry of ``row`` along
+        the non-zero entries of ``A`` (entry ``(r, c)``: state ``c`` drives state ``r``)."""
+        targets = set(row.to_sdm().get(0, {}))
+        frontier = [r for r, entries in column.to_sdm().items() if entries]
+        driven: dict[int, list[int]] = {}
+        for r, entries in self.A.to_sdm().items():
+            for c in entries:
+                driven.setdefault(c, []).append(r)
+        seen = set(frontier)
+        while frontier:
+            state = frontier.pop()
+            if state in targets:
+                return True
+            for nxt in driven.get(state, ()):
+                if nxt not in seen:
+                    seen.add(nxt)
+                    frontier.append(nxt)
+        return False
 
     @cached_property
     def _projector(self):
@@ -170,9 +208,33 @@ class ExactMatrices:
     def _characteristic(self) -> list:
         return list(self.A.charpoly())
 
-    def characteristic_polynomial(self) -> list:
-        """The coefficients of ``det(s I - A)``, highest power first, over the rationals."""
-        return self._characteristic
+    @cached_property
+    def polynomial_cost(self) -> float:
+        """The cost estimate ``n^4 d^2`` of an exact characteristic polynomial (``d``: the distinct non-zero
+        entries of ``A``; the coefficients grow with them, measured n^6 on lines of random values)."""
+        distinct = {v for row in self.A.to_sdm().values() for v in row.values()}
+        return float(self.A.shape[0]) ** 4 * float(max(len(distinct), 1)) ** 2
+
+    @property
+    def polynomial_affordable(self) -> bool:
+        """Whether the model has at most :data:`EXACT_POLYNOMIAL_STATES` states and :attr:`polynomial_cost` is within
+        :data:`EXACT_POLYNOMIAL_BUDGET`."""
+        return self.A.shape[0] <= EXACT_POLYNOMIAL_STATES and self.polynomial_cost <= EXACT_POLYNOMIAL_BUDGET
+
+    def numeric_note(self) -> str | None:
+        """Which path decided ``s = 0``, when it is not the exact polynomial (None: it is)."""
+        if self.polynomial_affordable:
+            return None
+        return (f"the zero eigenvalues and the order of a pole at s = 0 were decided in double precision (and whether "
+                f"the pair's transfer is identically 0 by its pattern): the exact "
+                f"characteristic polynomial of this {self.A.shape[0]}-state A is over the budget (at most "
+                f"{EXACT_POLYNOMIAL_STATES} states and a cost estimate of {EXACT_POLYNOMIAL_BUDGET:g}; here "
+                f"{self.polynomial_cost:.3g})")
+
+    def characteristic_polynomial(self) -> list | None:
+        """The coefficients of ``det(s I - A)``, highest power first, over the rationals; None when its cost is over
+        :data:`EXACT_POLYNOMIAL_BUDGET`."""
+        return self._characteristic if self.polynomial_affordable else None
 
     @cached_property
     def _transfers(self) -> dict:
@@ -183,21 +245,24 @@ class ExactMatrices:
         found once per pair; None above :data:`EXACT_GAIN_STATES` states (two characteristic polynomials)."""
         from ehspcs_sym.analysis.exact_response import ExactTransfer
 
-        if self.A.shape[0] > EXACT_GAIN_STATES:
+        if self.A.shape[0] > EXACT_GAIN_STATES or not self.polynomial_affordable:
             return None
         if (j, k) not in self._transfers:
             b, c, d = self._column(j), self._row(k), self.D.extract([k], [j]).to_Matrix()[0, 0]
             self._transfers[(j, k)] = ExactTransfer.of(self._characteristic, list((self.A - b * c).charpoly()), d)
         return self._transfers[(j, k)]
 
-    def origin_order(self, j: int, k: int) -> tuple[int, sympy.Rational]:
+    def origin_order(self, j: int, k: int) -> tuple[int, sympy.Rational] | None:
         """``(m, g)`` with ``G_kj(s) = g s^-m (1 + O(s))`` near ``s = 0``: ``m > 0`` a pole at 0 of order
-        ``m``, ``m = 0`` a finite DC gain ``g``, ``m < 0`` a DC gain of 0 (``(0, 0)`` when ``G = 0``).
+        ``m``, ``m = 0`` a finite DC gain ``g``, ``m < 0`` a DC gain of 0 (``(0, 0)`` when ``G = 0``); None
+        when the polynomials are over :data:`EXACT_POLYNOMIAL_BUDGET`.
 
         ``G = N / D`` with ``D(s) = det(s I - A)`` and, since ``det(s I - A + b c) = D(s) (1 + c (s I - A)^-1 b)``,
         ``N = d D + det(s I - (A - b c)) - D``: exact at any multiplicity of 0 (a chain of integrators too)."""
         from ehspcs_sym.analysis.exact_response import ExactTransfer
 
+        if not self.polynomial_affordable:
+            return None
         b, c, d = self._column(j), self._row(k), self.D.extract([k], [j]).to_Matrix()[0, 0]
         transfer = self.transfer(j, k) or ExactTransfer.of(self._characteristic, list((self.A - b * c).charpoly()), d)
         low_n = transfer.origin_zeros

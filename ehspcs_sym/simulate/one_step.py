@@ -24,6 +24,9 @@ import numpy as np
 ONE_STEP_TOLERANCE = 1e-4
 """The largest embedded estimate of one step, against the state's largest magnitude over the run, a run may
 reach without a warning."""
+RESOLVED_SCALE = np.finfo(float).tiny / np.finfo(float).eps
+"""About 1e-292: a state whose largest magnitude over the run is at most this (subnormal, or nearly: the far
+end of a line the step has not reached) is not judged (its 1 ulp was 0.2 of it on a 2000-state line)."""
 SUGGESTION_ORDER = 3
 """The ``--h`` suggested scales the estimate as O(h^3): it is O(h^4) for small ``h lambda``, less where ``h`` is
 coarse (the 102-state line: 0.2 at ``h = 4e-3``, 0.011 at ``1e-3``), so the suggestion errs small."""
@@ -96,7 +99,8 @@ class EstimateTally:
         if not self.estimated or not len(state_names):
             return None
         largest = self.largest
-        ratio = np.where(largest > 0, self.worst / np.where(largest > 0, largest, 1.0), 0.0)
+        resolved = largest > RESOLVED_SCALE  # a state that stays subnormal has no relative accuracy to speak of
+        ratio = np.where(resolved, self.worst / np.where(resolved, largest, 1.0), 0.0)
         ratio[~np.isfinite(ratio)] = np.inf
         j = int(np.argmax(ratio))
         return OneStepEstimate(self.samples, self.estimated, h, state_names[j], float(self.worst[j]),
