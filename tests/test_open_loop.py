@@ -152,7 +152,7 @@ def test_a_line_above_the_dense_size_runs_banded_radau_and_matches_the_exact_tra
     """60 lumps (120 states, above DENSE_LIMIT): auto picks the generated Radau step with its banded
     Newton matrix; the states at every sample agree with the exact zero-order-hold transition (scipy's
     expm of the same A, B: no C involved) to 1e-6 of their largest value; no dense Jacobian exists, and
-    the exact path, a dense 120 x 120 transition, is refused by name."""
+    the exact path, for at most DENSE_LIMIT states, is refused by that limit (not by a memory it does not need)."""
     from benchmarks.lumped_line import lumped_line_model
     from ehspcs_sym.codegen.build import build_library
     from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
@@ -180,7 +180,7 @@ def test_a_line_above_the_dense_size_runs_banded_radau_and_matches_the_exact_tra
     assert (np.abs(run.states - exact).max(axis=0)[reached] < 1e-5 * scale[reached]).all()
     with pytest.raises(CodegenError, match="no dense Jacobian"):
         build_library(system).jacobian_x(np.zeros(len(system.states)), np.zeros(1))
-    with pytest.raises(EhspcsError, match="dense 120 x 120"):
+    with pytest.raises(EhspcsError, match="zoh is for models of at most 100 states .*this one has 120"):
         simulate_open_loop(system, {"Q_in": parse_signal("step(0, 1)")}, values, OpenLoopOptions(0.01, 1e-4, "zoh"))
 
 

@@ -158,8 +158,8 @@ def simulate_open_loop(
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
     if integrator == "zoh" and not small:
-        raise EhspcsError(f"the exact zero-order-hold transition is a dense {len(system.states)} x {len(system.states)} matrix; "
-                          f"above {DENSE_LIMIT} states use --integrator radau (sparse)")
+        raise EhspcsError(f"--integrator zoh is for models of at most {DENSE_LIMIT} states (the dense limit); this one has "
+                          f"{len(system.states)}: use --integrator radau (banded)")
     t = np.arange(options.samples) * options.h
     warn_aliased(signals, options.h)
     u = input_samples(system, signals, t)
