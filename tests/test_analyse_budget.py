@@ -9,7 +9,7 @@ from benchmarks.lumped_line import lumped_line_model
 from ehspcs_sym.analysis.zero_modes import EXACT_POLYNOMIAL_BUDGET, ExactMatrices
 from ehspcs_sym.statespace import linearise
 
-LUMPS = 70  # 140 states, above EXACT_POLYNOMIAL_STATES: 60 s CPU before the bound
+LUMPS = 70  # 140 states, above EXACT_POLYNOMIAL_STATES: 13.6 s CPU before the bound, 1.8 s after
 
 
 def test_a_line_over_the_polynomial_budget_is_analysed_in_double_precision_and_says_so(tmp_path):

@@ -48,7 +48,7 @@ EXACT_GAIN_STATES = 100
 
 EXACT_POLYNOMIAL_STATES = 100
 """Largest model whose characteristic polynomials are computed over the rationals (a uniform line of 140 states,
-a cost estimate within the budget: 60 s CPU in ``analyse``; 100 states: 3.7 s), within
+a cost estimate within the budget: 13.6 s CPU in ``analyse``, 1.8 s above the bound; 200 states: 58 s), within
 :data:`EXACT_POLYNOMIAL_BUDGET` too."""
 
 EXACT_POLYNOMIAL_BUDGET = 1e10

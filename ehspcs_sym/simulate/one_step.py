@@ -27,6 +27,10 @@ reach without a warning."""
 RESOLVED_SCALE = np.finfo(float).tiny / np.finfo(float).eps
 """About 1e-292: a state whose largest magnitude over the run is at most this (subnormal, or nearly: the far
 end of a line the step has not reached) is not judged (its 1 ulp was 0.2 of it on a 2000-state line)."""
+NEGLIGIBLE = 1e-30
+"""A state whose largest magnitude is at most this fraction of the largest of any state's is not judged (units
+differ by far less; a 2000-lump line of its own values with a nonlinear R every 10th: 0.0055 at a state of
+1.3e-291, the wave 200 lumps short of it)."""
 SUGGESTION_ORDER = 3
 """The ``--h`` suggested scales the estimate as O(h^3): it is O(h^4) for small ``h lambda``, less where ``h`` is
 coarse (the 102-state line: 0.2 at ``h = 4e-3``, 0.011 at ``1e-3``), so the suggestion errs small."""
@@ -99,7 +103,9 @@ class EstimateTally:
         if not self.estimated or not len(state_names):
             return None
         largest = self.largest
-        resolved = largest > RESOLVED_SCALE  # a state that stays subnormal has no relative accuracy to speak of
+        # a state that stays subnormal, or 30 decades below the run's largest (the far end of a line the step has
+        # not reached: its exponentially small tail), has no relative accuracy to speak of
+        resolved = largest > max(RESOLVED_SCALE, NEGLIGIBLE * float(largest.max(initial=0.0)))
         ratio = np.where(resolved, self.worst / np.where(resolved, largest, 1.0), 0.0)
         ratio[~np.isfinite(ratio)] = np.inf
         j = int(np.argmax(ratio))
