@@ -402,6 +402,8 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         _summary_stream(args).write("\n".join([head, *_point_line(args.at, point.values), rest]))
     if point.warning:
         sys.stderr.write(f"ehspcs-gen: warning: {point.warning}\n")
+    if result.path_note is not None:  # which path decided s = 0, said on every output form
+        sys.stderr.write(f"ehspcs-gen: note: {result.path_note}\n")
     return 0
 
 

@@ -243,6 +243,7 @@ class LinearAnalysis:
     reduction: Reduction | None = None
     dc_gain_note: str | None = None  # why dc_gain is None
     identically_zero: bool = False  # G(s) = 0 at every s: no zero list (zeros empty, null in the JSON)
+    path_note: str | None = None  # s = 0 decided in double precision, the exact polynomial over its budget (why)
 
     def zeros_text(self) -> str:
         """``3 finite zeros``, or for a response that is identically 0 why there is no count."""
@@ -258,6 +259,8 @@ class LinearAnalysis:
         }
         if self.reduction is not None:
             result["reduction"] = self.reduction.as_json()
+        if self.path_note is not None:
+            result["zero_eigenvalues_path"] = "double precision"
         return result
 
     def null_reasons(self) -> list[str]:
@@ -394,6 +397,8 @@ def zero_multiplicity(exact: "ExactMatrices | None") -> int | None:
     if polynomial is None:
         return None
     coefficients = polynomial()
+    if coefficients is None:  # over the exact polynomial's budget: decided in double precision
+        return None
     return next(i for i, c in enumerate(reversed(coefficients)) if c != 0)
 
 
@@ -859,7 +864,8 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
     if not numeric.inputs or not numeric.outputs:
         if options.input or options.output:
             pair_index(numeric, options.input, options.output)
-        return LinearAnalysis(found, None, poles, np.array([]), None)
+        return LinearAnalysis(found, None, poles, np.array([]), None,
+                              path_note=exact.numeric_note() if hasattr(exact, "numeric_note") else None)
     j, k = pair_index(numeric, options.input, options.output)
     identically_zero = getattr(exact, "transfer_is_zero", None) is not None and exact.transfer_is_zero(j, k)
     # an identically 0 response, not its rounding noise (1e-17)
@@ -880,6 +886,7 @@ def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact)
         reduction=reduction,
         dc_gain_note=note,
         identically_zero=identically_zero,
+        path_note=exact.numeric_note() if hasattr(exact, "numeric_note") else None,
     )
 
 
