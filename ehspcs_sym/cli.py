@@ -912,6 +912,10 @@ class _SaidOnce(logging.Filter):
         super().__init__()
         self._said: set[str] = set()
 
+    def forget(self) -> None:
+        """A new run: every warning may be said once again."""
+        self._said.clear()
+
     def filter(self, record: logging.LogRecord) -> bool:
         if record.levelno < logging.WARNING or record.name.split(".")[0] != "ehspcs_sym":
             return True
@@ -937,6 +941,10 @@ def _run(argv: Sequence[str] | None) -> int:
     _refuse_shared_outputs(parser, args)
     _refuse_misnamed_plot(parser, args)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, handlers=[_stderr_handler()])
+    for handler in logging.getLogger().handlers:  # a run in a process that ran main() before says its warnings anew
+        for said in handler.filters:
+            if isinstance(said, _SaidOnce):
+                said.forget()
     try:
         from ehspcs_sym.run_types import refuse_unused
 

@@ -241,3 +241,19 @@ def test_the_fmu_refuses_a_step_down(tmp_path, capsys):
     assert slave.getReal([vr["Fc"]]) == [2.0]
     slave.setReal([vr["x0"], vr["k"]], [-1e-3, -500.0])
     slave.freeInstance()
+
+
+def test_a_second_run_in_the_same_process_says_its_warning_again(tmp_path):
+    """The once-per-run filter is per run: main() called twice in one process (a script, a test) warns twice."""
+    import subprocess
+    import sys
+
+    model = tmp_path / "duff.toml"
+    model.write_text(DUFFING.replace("STEP", "tanh(f(damper)/vs)"))
+    run = (f"from ehspcs_sym.cli import main\n"
+           f"for _ in range(2):\n"
+           f"    main(['simulate', {str(model)!r}, '--input', 'F=1', '--t-end', '0.002', '--h', '1e-3', '--set', "
+           f"'vs=1e-50', '--csv', {str(tmp_path / 'run.csv')!r}])\n")
+    done = subprocess.run([sys.executable, "-c", run], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.count("narrower than a run resolves") == 2, done.stderr
