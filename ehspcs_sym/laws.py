@@ -79,6 +79,33 @@ logger = logging.getLogger(__name__)
 ONE_SIDED_STEP = SLOPE_OFFSETS[0]
 """The largest of :data:`SLOPE_OFFSETS` (1e-40)."""
 
+RESOLVED_DECADES = 20
+"""Beside an operating point ``v`` other than rest, the offsets nearer than ``10**-20 |v|`` are not looked at
+(:func:`offsets_beside`): a point that near ``v`` lies between ``v`` and the next double (2.2e-16 |v| away), so no
+run's numbers reach it, and the slope at ``v`` itself, which the linearisation uses, is checked exactly."""
+
+
+def offsets_beside(own_value: sympy.Expr) -> tuple[sympy.Rational, ...]:
+    """The offsets at which a law's slope is checked beside its own variable's value ``own_value``.
+
+    At rest (0), all of :data:`SLOPE_OFFSETS` (a step of any width down to 1e-300 centred on rest).  Beside a
+    value ``v`` other than 0, those of them at least ``10**-RESOLVED_DECADES |v|``; where none is (``|v|`` above
+    1e-20), the one decade ``10**-k`` nearest above ``10**-RESOLVED_DECADES |v|``: finite and not negative one
+    step beside ``v`` on each side, at about 50 digits, not at the 350 that ``v + 1e-300`` needs (0.2 s of the
+    rig's 0.47 s of law checks, all of it below what a double resolves).  The first offset is the one where
+    the slope must also be finite (:data:`ONE_SIDED_STEP` at rest)."""
+    size = abs(float(own_value))
+    if size == 0:  # (sympy's Float(0.0) != 0 is True: compare the double)
+        return SLOPE_OFFSETS
+    floor = sympy.Rational(size) / 10**RESOLVED_DECADES
+    kept = tuple(offset for offset in SLOPE_OFFSETS if offset >= floor)
+    if kept:
+        return kept
+    decade = math.floor(RESOLVED_DECADES - math.log10(size))  # 10**-decade >= size * 1e-20, within a factor 10
+    while sympy.Integer(10) ** -decade < floor:  # (the double's log10 rounded down)
+        decade -= 1
+    return (sympy.Integer(10) ** -decade,)
+
 NARROW_WIDTH = sympy.Rational(1, 10**15)
 """A smooth law whose slope at rest is more than twice its slope this far from rest, on both sides, is a step in
 effect (:func:`narrow_steps`): 1e-15 in its own variable's SI unit is below what a run's doubles resolve in it
@@ -292,8 +319,8 @@ class _Context:
         return [self._negative_slope(element, law_expression, own, own_value, lowest, at_rest, (above, below, offset))]
 
     def _ladder(self, slope: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr) -> tuple[list[complex], sympy.Rational] | None:
-        """The first offset of :data:`SLOPE_OFFSETS` where ``slope`` fails (not finite at 1e-40, negative on a
-        side at any), with its two sides, or None where it passes at every one.  A pure function of the slope and
+        """The first offset of :func:`offsets_beside` where ``slope`` fails (not finite at the first, 1e-40 at
+        rest, negative on a side at any), with its two sides, or None where it passes at every one.  A pure function of the slope and
         the numbers it uses, so kept in :data:`_LADDERS` (a law is checked again, with the same numbers, when
         its model is linearised at its rest point, or its values are set again)."""
         used = sorted(slope.free_symbols - {own}, key=str)
@@ -302,9 +329,10 @@ class _Context:
             return _LADDERS[key]
         screen = _SlopeScreen.of(slope, own, self.numbers)
         found = None
-        for offset in SLOPE_OFFSETS:  # 1e-40 first: a law refused before is refused with the same numbers
+        offsets = offsets_beside(own_value)
+        for offset in offsets:  # 1e-40 first (at rest): a law refused before is refused with the same numbers
             sides = [self._beside(slope, own, own_value, side * offset, screen) for side in (1, -1)]
-            if offset != ONE_SIDED_STEP:  # nearer: only a negative slope is refused (-inf too), as at rest
+            if offset != offsets[0]:  # nearer: only a negative slope is refused (-inf too), as at rest
                 sides = [side if side.imag == 0 and not math.isnan(side.real) else complex(0.0, 0.0) for side in sides]
             if not all(_finite(side) for side in sides) or min(side.real for side in sides) < 0:
                 found = (sides, offset)
@@ -318,7 +346,7 @@ class _Context:
         """The line for a law that steps down across the operating point, or none: where the law holds a
         non-smooth function of its own variable (:data:`~ehspcs_sym.derivatives.NON_SMOOTH`), whose slope is 0
         or undefined across its step (``-F_c*sign(f)``: 0 beside rest, though ``e f = -F_c |f|``), its secant
-        ``law(v + o) - law(v - o)`` must not be negative at each offset ``o`` of :data:`SLOPE_OFFSETS`."""
+        ``law(v + o) - law(v - o)`` must not be negative at each offset ``o`` of :func:`offsets_beside`."""
         if not any(own in function.free_symbols for function in law_expression.atoms(*NON_SMOOTH)):
             return []
         used = sorted(law_expression.free_symbols - {own}, key=str)
@@ -471,6 +499,27 @@ _LADDERS: dict = {}
 memo of a pure function (the same arguments give the same verdict), not a state that changes a result."""
 
 
+_MPMATH_FUNCTIONS: dict = {}
+"""The mpmath functions of this process's law checks by arguments and expression (lambdify took 11 ms a law,
+and a law is checked at rest and again where its model is linearised): a memo of a pure function."""
+
+
+def _mpmath_function(arguments: tuple[sympy.Symbol, ...], expression: sympy.Expr):
+    """``expression`` as an mpmath function of ``arguments`` (kept in :data:`_MPMATH_FUNCTIONS`), or None where
+    mpmath's printer cannot print it."""
+    from ehspcs_sym.lambdified import lambdified
+
+    key = (arguments, expression)
+    if key not in _MPMATH_FUNCTIONS:
+        if len(_MPMATH_FUNCTIONS) >= LADDER_MEMORY:
+            _MPMATH_FUNCTIONS.pop(next(iter(_MPMATH_FUNCTIONS)))
+        try:
+            _MPMATH_FUNCTIONS[key] = lambdified(list(arguments), expression, "mpmath")
+        except Exception:  # a function mpmath's printer cannot print
+            _MPMATH_FUNCTIONS[key] = None
+    return _MPMATH_FUNCTIONS[key]
+
+
 class _SlopeScreen:
     """A law's slope as an mpmath function of its own variable, the other values bound: a fast screen for the
     ladder of offsets (:data:`SLOPE_OFFSETS`, 54 points a law), evaluated at the digits sympy's ``evalf`` would
@@ -485,14 +534,11 @@ class _SlopeScreen:
     @classmethod
     def of(cls, slope: sympy.Expr, own: sympy.Symbol, numbers: Mapping[sympy.Symbol, sympy.Expr]) -> "_SlopeScreen | None":
         """The screen of ``slope``, or None where a value is missing or mpmath cannot take the expression."""
-        from ehspcs_sym.lambdified import lambdified
-
         symbols = sorted(slope.free_symbols - {own}, key=str)
         if any(symbol not in numbers for symbol in symbols):
             return None
-        try:
-            function = lambdified([own, *symbols], slope, "mpmath")
-        except Exception:  # a function mpmath's printer cannot print: sympy decides every point
+        function = _mpmath_function((own, *symbols), slope)
+        if function is None:  # a function mpmath's printer cannot print: sympy decides every point
             return None
         return cls(function, [numbers[symbol] for symbol in symbols])
 
@@ -538,22 +584,17 @@ class _SlopeScreen:
 
 def _first_step_down(law_expression: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr, used: list,
                      numbers: Mapping[sympy.Symbol, sympy.Expr]) -> tuple[sympy.Rational, float] | None:
-    """The first offset ``o`` of :data:`SLOPE_OFFSETS` where ``law(v + o) - law(v - o)`` is negative beyond
+    """The first offset ``o`` of :func:`offsets_beside` where ``law(v + o) - law(v - o)`` is negative beyond
     its rounding, with that secant, or None.  In mpmath at 30 digits beyond the offset's and the point's decades
     (both points and their difference resolved); a law mpmath cannot take, or a value missing, is sympy's evalf."""
     import mpmath
 
-    from ehspcs_sym.lambdified import lambdified
-
-    function = None
+    function = None  # a function mpmath's printer cannot print, or a value missing: sympy evaluates
     if all(symbol in numbers for symbol in used):
-        try:
-            function = lambdified([own, *used], law_expression, "mpmath")
-        except Exception:  # a function mpmath's printer cannot print: sympy evaluates
-            function = None
+        function = _mpmath_function((own, *used), law_expression)
     size = abs(float(own_value))
     decades = math.ceil(math.log10(size)) if size > 0 else 0
-    for offset in SLOPE_OFFSETS:
+    for offset in offsets_beside(own_value):
         digits = 30 + len(str(offset.q)) + max(0, decades)
         sides = []
         for side in (1, -1):

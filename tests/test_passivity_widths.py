@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 
 import pytest
+import sympy
 
 from ehspcs_sym.codegen.build import build_library
 from ehspcs_sym.errors import CodegenError, ModelError
@@ -257,3 +258,38 @@ def test_a_second_run_in_the_same_process_says_its_warning_again(tmp_path):
     done = subprocess.run([sys.executable, "-c", run], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stderr.count("narrower than a run resolves") == 2, done.stderr
+
+
+def test_beside_a_point_other_than_rest_the_offsets_stop_where_a_double_does():
+    """At rest every offset, 1e-40 ... 1e-300; beside v != 0 only those of at least 1e-20 |v| (nearer ones lie
+    between v and the next double, 2.2e-16 |v| away), and where none is, the one decade just above 1e-20 |v|:
+    the rig's pressures at its held start took 350-digit evaluations at 1e-300 beside 1e6 Pa."""
+    from ehspcs_sym.laws import SLOPE_OFFSETS, offsets_beside
+
+    assert offsets_beside(sympy.Float(0.0)) == offsets_beside(sympy.Integer(0)) == SLOPE_OFFSETS
+    assert offsets_beside(sympy.Float(0.5)) == (sympy.Rational(1, 10**20),)
+    assert offsets_beside(sympy.Float(-3e6)) == (sympy.Rational(1, 10**13),)
+    assert offsets_beside(sympy.Float(1e300)) == (sympy.Integer(10) ** 281,)
+    assert offsets_beside(sympy.Float(1e-255)) == SLOPE_OFFSETS[:24]  # 1e-40 ... 1e-270 >= 1e-275
+    for v in (1e-255, 1e-30, 0.5, -3e6, 1e300):
+        offsets = offsets_beside(sympy.Float(v))
+        assert all(o >= sympy.Rational(abs(v)) / 10**20 for o in offsets)
+
+
+DIP_AT = DUFFING.replace("STEP", "tanh((f(damper) - f0)/vs) - Fs*tanh((f(damper) - f0)/vs2)").replace(
+    "vs = 0.01", "vs = 1e-30\nFs = 1.0\nvs2 = 1e-19\nf0 = 0.5")
+"""A Stribeck-like dip centred on the damper's speed at the point p = 0.5 (m = 1): slope b + Fc/vs - Fs/vs2 > 0
+there, about b - Fs/vs2 sech(0.1)**2 = -9.9e18 at 1e-20 beside it (vs << 1e-20 < vs2).  The offsets from rest,
+1e-40 and nearer, lay inside vs beside 0.5: the dip passed."""
+
+
+def test_a_dip_beside_a_point_other_than_rest_is_refused_where_a_double_resolves_it():
+    system = compile_graph(parse_model(DIP_AT, source="dip.toml"))
+    at = {"p": 0.5, "xs": 0.0}
+    problems = law_problems(system, at=at)
+    assert problems and "'damper'" in problems[0] and "negative on both sides" in problems[0], problems
+    assert not law_problems(system, {"Fs": -1.0}, at=at)  # the same shape rising: passive
+    # a dip 1e-45 wide about f = 0.5 lies between 0.5 and the next double: no run reaches it, and the slope
+    # at the point (which the linearisation uses) is still checked exactly
+    assert not law_problems(system, {"vs": 1e-60, "vs2": 1e-45}, at=at)
+    assert law_problems(system, {"vs": 1e-60, "vs2": 1e-45, "Fc": 1e-20}, at=at)  # slope at f0 negative
