@@ -26,3 +26,19 @@ def test_the_rig_plot_says_rod_force_load_and_the_binding_limit(monkeypatch):
     labels = axis.get_legend_handles_labels()[1]
     assert (f"max hold: rod force {result.max_hold_force_N:.4g} N, load F {result.hold.load_N:.4g} N "
             "(speed limit)") in labels
+
+
+def test_the_envelope_is_labelled_with_its_bounds_not_one_voltage(monkeypatch):
+    """Points where the current or speed limit binds sit below u_max (the rig's at its speed limit): the legend
+    said "steady envelope at 380 V"; it now gives the bounds every point meets, as the title does."""
+    system = compile_model("ehspcs_rig")
+    result = capability(system, trace=False)
+    below = [p for p in result.envelope if p.binding != "voltage" and p.voltage_V < result.u_max - 1.0]
+    assert below, [(p.binding, p.voltage_V) for p in result.envelope]
+    drawn = {}
+    monkeypatch.setattr(capability_plot, "figure_png", lambda figure: drawn.setdefault("figure", figure) and b"")
+    capability_plot.capability_png(result, paper_points=False)
+    (axis,) = drawn["figure"].axes
+    labels = axis.get_legend_handles_labels()[1]
+    bound = f"U <= {result.u_max:g} V, i <= {result.i_max:g} A, omega <= {result.omega_max:g} rad/s"
+    assert labels[0] == f"steady envelope ({bound})" and not any(" at 380 V" in label for label in labels), labels

@@ -29,7 +29,9 @@ def capability_png(result: Capability, paper_points: bool = True) -> bytes:
     axis = figure.subplots()
     forces = [abs(p.rod_force_N) for p in result.envelope]
     speeds = [p.speed_m_s for p in result.envelope]
-    axis.plot(forces, speeds, "o-", label=f"steady envelope at {result.u_max:g} V")
+    bound = f"U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else "") + (
+        f", omega <= {result.omega_max:g} rad/s" if result.omega_max else "")  # a point where i binds is below u_max
+    axis.plot(forces, speeds, "o-", label=f"steady envelope ({bound})")
     for binding, marker in (("current", "s"), ("speed", "^")):
         chosen = [(f, v) for f, v, p in zip(forces, speeds, result.envelope) if p.binding == binding]
         if chosen:
@@ -45,8 +47,7 @@ def capability_png(result: Capability, paper_points: bool = True) -> bytes:
         axis.set_xscale("log")
     axis.set_xlabel(f"rod force [{result.load_unit}]")
     axis.set_ylabel(f"steady piston speed [{result.speed_unit}]")
-    axis.set_title(f"capability: {result.model}, U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else "")
-                   + (f", omega <= {result.omega_max:g} rad/s" if result.omega_max else ""))  # the rig's binding limit too
+    axis.set_title(f"capability: {result.model}, {bound}")  # the rig's binding limit too
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=8)
     return figure_png(figure)
