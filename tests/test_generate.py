@@ -78,7 +78,7 @@ def test_a_failure_mid_write_leaves_the_previous_output(tmp_path, monkeypatch, c
 @pytest.mark.parametrize(
     "argv, fragment",
     [
-        (["--prefix", "int"], "prefix 'int' is a C or Python keyword"),
+        (["--prefix", "int"], "prefix 'int' is a C, C++ or Python keyword"),
         (["--prefix", "2fast"], "prefix '2fast' is not an identifier"),
         (["--prefix", "math"], "prefix 'math' would write math.h, which shadows a system or FMI header"),
         (["--prefix", "fmi2Functions"], "shadows a system or FMI header"),

@@ -206,3 +206,44 @@ def test_a_prefix_ending_in_closed_is_refused_in_one_line(command, tmp_path, cap
     assert len(err.splitlines()) == 1 and "'_closed'" in err and "named_closed_loop" in err
     assert not out.exists()
     assert main(["generate", str(model), "--out", str(tmp_path / "near"), "--prefix", "named_closed_x"]) == 0
+
+
+CANDIDATES = """new this delete template operator private public protected namespace virtual using typename throw
+    try catch mutable explicit friend nullptr export decltype noexcept concept requires co_await co_return co_yield
+    char8_t char16_t char32_t wchar_t const_cast dynamic_cast reinterpret_cast static_cast typeid consteval
+    constinit alignas alignof asm static_assert thread_local constexpr typeof typeof_unqual class bool true false
+    and and_eq bitand bitor compl not not_eq or or_eq xor xor_eq final override import module news thisone
+    newton operators templates typed""".split()
+"""Words a C++ or GNU C compiler may take as keywords (and some near them that are not)."""
+
+
+def _compiles(compiler: list[str], name: str, tmp_path, suffix: str) -> bool:
+    source = tmp_path / f"field_{name}{suffix}"
+    source.write_text(f"#include <iso646.h>\nstruct fields {{ double {name}; }};\nint main(void) {{ return 0; }}\n")
+    done = subprocess.run([*compiler, "-fsyntax-only", str(source)], capture_output=True, text=True)
+    return done.returncode == 0
+
+
+@pytest.mark.parametrize("compiler, suffix", [(["c++", "-std=c++20"], ".cpp"), (["cc", "-std=gnu17"], ".c"),
+                                              (["cc", "-std=gnu99"], ".c")])
+def test_every_name_a_cpp_or_gnu_compiler_refuses_as_a_field_is_refused(compiler, suffix, tmp_path):
+    """The headers are ``extern "C"`` for C++, and an FMU's sources may be rebuilt in gcc's default (GNU) mode:
+    ``new``, ``this``, ``typeof``, ``asm`` were taken as parameters and the header did not compile there.  The
+    oracle is the compiler: each candidate it does not take as a struct field must be refused by the model's
+    name check (and the ones it takes are not all refused: ``final``, ``news``)."""
+    from ehspcs_sym.model.checks import check_name
+
+    refused_by_compiler = [name for name in CANDIDATES if not _compiles(compiler, name, tmp_path, suffix)]
+    assert "new" in refused_by_compiler or suffix == ".c"
+    missed = [name for name in refused_by_compiler if check_name(name, "parameter") is None]
+    assert not missed, missed
+    assert check_name("final", "parameter") is None and check_name("news", "parameter") is None
+
+
+def test_a_cpp_keyword_parameter_is_refused_in_one_line(tmp_path, capsys):
+    model = tmp_path / "named.toml"
+    model.write_text(RLC_WITH.format(name="new"))
+    assert main(["generate", str(model), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'new' is a C, C++ or Python keyword" in err, err
+    assert not (tmp_path / "out").exists()

@@ -27,8 +27,18 @@ _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _C_KEYWORDS = frozenset(
     """auto break case char const continue default do double else enum extern float for goto if
     inline int long register restrict return short signed sizeof static struct switch typedef union
-    unsigned void volatile while _Bool _Complex _Imaginary bool true false NULL main""".split()
+    unsigned void volatile while _Bool _Complex _Imaginary bool true false NULL main
+    _Alignas _Alignof _Atomic _BitInt _Generic _Noreturn _Static_assert _Thread_local alignas alignof constexpr
+    nullptr static_assert thread_local typeof typeof_unqual asm
+    catch char8_t char16_t char32_t class concept consteval constinit const_cast co_await co_return co_yield
+    decltype delete dynamic_cast explicit export friend mutable namespace new noexcept operator private
+    protected public reinterpret_cast requires static_cast template this throw try typeid typename using
+    virtual wchar_t and and_eq bitand bitor compl not not_eq or or_eq xor xor_eq""".split()
 )
+"""C99's keywords, C11/C23's and GNU C's (``typeof``, ``asm``: gcc's default mode, which an importer rebuilding
+an FMU's sources may use), and C++'s with its alternative tokens (the headers declare ``extern "C"`` for C++;
+``xor`` and the like are macros of ``<iso646.h>``): a parameter is a struct field, so a name among them does
+not compile somewhere."""
 RESERVED = frozenset(FUNCTIONS) | {"e", "f"}
 """Names no parameter, input, state or output may take."""
 
@@ -78,7 +88,7 @@ def check_name(name: object, what: str) -> str | None:
     if len(name) > MAX_NAME_LENGTH:
         return f"{what} {name[:20]!r}... is longer than {MAX_NAME_LENGTH} characters"
     if keyword.iskeyword(name) or name in _C_KEYWORDS:
-        return f"{what} {name!r} is a C or Python keyword"
+        return f"{what} {name!r} is a C, C++ or Python keyword"
     return None
 
 
