@@ -48,7 +48,7 @@ from scipy.linalg import expm
 
 from ehspcs_sym.analysis.power_identity import identity_terms, identity_verdict
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.errors import EhspcsError, ModelError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.power_balance import balance_powers, first_source, source_powers, sources
@@ -309,15 +309,34 @@ class QuadraticForm:
     cells: tuple[tuple[int, int], ...]
     coefficients: Callable[..., list]
     rest: sympy.Expr
+    expressions: tuple[sympy.Expr, ...] = ()
 
     def at(self, parameters: Sequence[float], values: dict) -> np.ndarray | None:
-        """``Q`` (symmetric) for the parameter vector, or None if ``rest`` does not vanish there."""
+        """``Q`` (symmetric) for the parameter vector, or None if ``rest`` does not vanish there.
+
+        A coefficient whose Python float arithmetic overflows (``B_m/I_m**2`` at ``I_m = 1e200``: ``I_m**2``
+        raises) is evaluated in IEEE doubles, as the generated C does (``B_m/inf = 0``, the true 1e-400
+        rounded); one that is then not finite (``I_m**2 B_m`` beyond a double, ``inf - inf``) is refused in
+        one line (:class:`~ehspcs_sym.errors.ModelError`), never integrated.
+        """
         if self.rest != 0 and self.rest.xreplace(values) != 0:
             return None
+        try:
+            coefficients = [float(c) for c in self.coefficients(*parameters)]
+        except (OverflowError, ZeroDivisionError):
+            try:
+                with np.errstate(all="ignore"):
+                    coefficients = [float(c) for c in self.coefficients(*map(np.float64, parameters))]
+            except (OverflowError, ZeroDivisionError):  # math.exp of a double beyond 709
+                coefficients = [math.inf] * len(self.cells)
         q = np.zeros((self.size, self.size))
-        for (a, b), c in zip(self.cells, self.coefficients(*parameters)):
-            q[a, b] += float(c) / 2
-            q[b, a] += float(c) / 2
+        for (a, b), c, expression in zip(self.cells, coefficients, self.expressions or (None,) * len(self.cells)):
+            if not math.isfinite(c):
+                shown = "" if expression is None else f" {str(expression)[:60]}"
+                raise ModelError(f"a power's coefficient{shown} is {c} at these parameter values (beyond a double): "
+                                 f"its energy cannot be integrated; bring the values nearer 1")
+            q[a, b] += c / 2
+            q[b, a] += c / 2
         return q
 
 
@@ -343,7 +362,7 @@ def quadratic_form(expression: sympy.Expr, variables: Sequence[sympy.Symbol], pa
         cell = tuple(sorted(index[v] for v, p in factors for _ in range(int(p)))) + (unit,) * (2 - degree)
         cells[cell] = cells.get(cell, sympy.Integer(0)) + coefficient
     function = lambdified(list(parameters), list(cells.values()), "math")
-    return QuadraticForm(len(variables) + homogeneous, tuple(cells), function, sympy.Add(*rest))
+    return QuadraticForm(len(variables) + homogeneous, tuple(cells), function, sympy.Add(*rest), tuple(cells.values()))
 
 
 def interval_weights(generator: np.ndarray, forms: Sequence[np.ndarray], h: float) -> list[np.ndarray]:
