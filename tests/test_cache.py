@@ -250,3 +250,34 @@ def test_the_cache_variable(tmp_path, monkeypatch, capsys):
     assert main(["simulate", "--t-end", "0.01"]) == 2  # the CLI: one line, exit 2
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1 and f"EHSPCS_CACHE='{read_only}': the folder is read-only" in err
+
+
+def test_a_fifo_planted_in_the_cache_is_rebuilt_not_waited_on(cache, tmp_path):
+    """A FIFO at an entry's library or record: the open waited for a writer forever (the tester's simulate
+    hung past 120 s); it is now opened without blocking, found not a regular file, and the entry rebuilt."""
+    import sys
+
+    script = tmp_path / "entry.py"
+    script.write_text(
+        "import hashlib, sys\n"
+        "from pathlib import Path\n"
+        "from ehspcs_sym.codegen.build import compile_shared\n"
+        "from ehspcs_sym.codegen.cache import cached_library, library_identity\n"
+        f"KEY = {KEY!r}\n"
+        "source = {'answer.c': 'int answer(void) { return 42; }\\nconst char answer_library_key[] = \"' + library_identity(KEY) + '\";\\n'}\n"
+        "print(cached_library(sys.argv[1], KEY, lambda scratch: compile_shared(source, scratch / 'libanswer.so')))\n")
+    for planted in (".so", ".sha256"):
+        stem = f"libanswer-fifo{planted.replace('.', '-')}"
+        cache.mkdir(mode=0o700, exist_ok=True)
+        if planted == ".sha256":
+            _entry(stem)
+            (cache / f"{stem}.sha256").unlink()
+        else:
+            (cache / f"{stem}.so").unlink(missing_ok=True)
+        os.mkfifo(cache / f"{stem}{planted}", 0o600)
+        done = subprocess.run([sys.executable, str(script), stem], capture_output=True, text=True, timeout=120,
+                              env={**os.environ, "EHSPCS_CACHE": str(cache)})
+        assert done.returncode == 0, done.stderr
+        library = Path(done.stdout.strip())
+        assert stat.S_ISREG(os.lstat(cache / f"{stem}{planted}").st_mode)
+        assert ctypes.CDLL(str(library)).answer() == 42

@@ -33,7 +33,7 @@ from pathlib import Path
 from ehspcs_sym.errors import EhspcsError
 
 VARIABLE = "EHSPCS_CACHE"
-_OPEN_FILE = os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC
+_OPEN_FILE = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC  # a FIFO planted in the cache: opened, not waited on
 _LOCK_NAME = ".lock"
 RECORD_FORMAT = "ehspcs-library-cache/2"
 IDENTITY_TAG = "ehspcs-library-key/1:"

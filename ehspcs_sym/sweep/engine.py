@@ -140,7 +140,7 @@ def _private_folder(path: Path) -> None:
 def _digest_of(path: Path) -> str | None:
     """The SHA-256 of the regular file ``path`` of this user, read without following a link; None if there is none."""
     try:
-        descriptor = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+        descriptor = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)  # a FIFO: opened, refused below
     except FileNotFoundError:
         return None
     except OSError as exc:
