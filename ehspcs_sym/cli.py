@@ -842,6 +842,18 @@ def _refuse_shared_outputs(parser: argparse.ArgumentParser, args: argparse.Names
                 if where == path or (os.path.exists(where) and os.path.samefile(where, path)):
                     parser.error(f"--{name} {value!r} is {what}, which this run reads: writing there would replace it; "
                                  "give the output another file")
+            if _in_package(where):
+                parser.error(f"--{name} {value!r} is inside the installed package ehspcs_sym (its code and built-in "
+                             "models): writing there would change the tool itself; give the output another file")
+
+
+def _in_package(where: str) -> bool:
+    """Whether the real path ``where`` lies in the installed package's folder (a sibling built-in model, a module:
+    ``--csv .../ehspcs_sym/data/ehspcs_rig.toml`` replaced the rig's file and the rig no longer loaded)."""
+    from importlib import resources
+
+    package = os.path.realpath(str(resources.files("ehspcs_sym")))
+    return os.path.commonpath([package, where]) == package
 
 
 def _input_files(args: argparse.Namespace) -> dict[str, str]:

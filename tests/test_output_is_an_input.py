@@ -81,3 +81,24 @@ def test_an_output_naming_a_built_in_models_file_is_refused(tmp_path, model):
             path.write_bytes(before)
     _refused(done, "--csv")
     assert "built-in model" in done.stderr and not replaced
+
+
+@pytest.mark.parametrize("target", ["data/ehspcs_rig.toml", "data/new_output.csv", "cli.py"])
+def test_an_output_inside_the_installed_package_is_refused(tmp_path, target):
+    """A sibling built-in model (the run reads ehspcs, the output names ehspcs_rig's file), a new file in the
+    package's data folder (it would be listed as a built-in model if it ended in .toml), a module: the rig's file
+    was replaced by a CSV, exit 0, and the rig no longer loaded."""
+    from importlib import resources
+
+    path = Path(str(resources.files("ehspcs_sym"))) / target
+    before = path.read_bytes() if path.exists() else None
+    try:
+        done = _run("simulate", "--t-end", "0.001", "--csv", str(path), cwd=tmp_path)
+        changed = (path.read_bytes() if path.exists() else None) != before
+    finally:
+        if before is None:
+            path.unlink(missing_ok=True)
+        elif path.read_bytes() != before:
+            path.write_bytes(before)
+    assert done.returncode == 2 and "inside the installed package" in done.stderr, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and not changed
