@@ -709,10 +709,24 @@ class _Stdout:
         self._stream = stream
 
     def write(self, text: str) -> int:
+        """Write ``text`` whole, to the descriptor itself where the stream has one: a pipe whose reader leaves
+        mid-write takes part of a large write, and the buffered stream then reported the whole written and its
+        flush succeeded (``inspect`` of a 2000-lump model ``| head -1``: exit 0 with 65536 of 405131 bytes
+        delivered); each ``os.write`` returns what it took, and the next one the closed pipe's error."""
         if self._stream is None:
             raise _StdoutFailed(OSError(errno.EBADF, "the descriptor is closed"))
         try:
-            return self._stream.write(text)
+            descriptor = self._stream.fileno()
+        except (AttributeError, OSError, ValueError):  # a stream without a descriptor (a test's capture)
+            descriptor = None
+        try:
+            if descriptor is None:
+                return self._stream.write(text)
+            self._stream.flush()  # what the stream holds goes first
+            view = memoryview(text.encode(self._stream.encoding or "utf-8", self._stream.errors or "strict"))
+            while view:
+                view = view[os.write(descriptor, view):]
+            return len(text)
         except OSError as exc:
             raise _StdoutFailed(exc) from None
 
@@ -722,6 +736,34 @@ class _Stdout:
                 self._stream.flush()
             except OSError as exc:
                 raise _StdoutFailed(exc) from None
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+class _Stderr:
+    """Standard error that cannot fail: with descriptor 2 closed (``2>&-``: ``sys.stderr`` is None) or full
+    (``2>/dev/full``) a refusal's line has nowhere to go, and writing it raised, so the process ended with 1
+    (a ``generate --check`` difference) instead of 2; the line is dropped and the exit code kept."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            if self._stream is not None:
+                self._stream.write(text)
+                self._stream.flush()
+        except (OSError, ValueError):  # nowhere to say it
+            pass
+        return len(text)
+
+    def flush(self) -> None:
+        try:
+            if self._stream is not None:
+                self._stream.flush()
+        except (OSError, ValueError):
+            pass
 
     def __getattr__(self, name: str):
         return getattr(self._stream, name)
@@ -756,6 +798,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if original is None:  # descriptor 1 closed at start: hold it with /dev/null so no file reuses it
         _silence_stdout()
     sys.stdout = _Stdout(original)
+    original_error = sys.stderr
+    # a closed or full standard error: the exit code still says what happened (closed: /dev/null holds descriptor 2)
+    sys.stderr = _Stderr(original_error if original_error is not None else open(os.devnull, "w", encoding="utf-8"))
     try:
         code = _run(argv)
         sys.stdout.flush()
@@ -775,6 +820,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if isinstance(sys.stdout, _Stdout):
             sys.stdout = original
+        if isinstance(sys.stderr, _Stderr):
+            sys.stderr = original_error
 
 
 _DOES_NOT_APPLY = (

@@ -337,3 +337,33 @@ def test_kill_a_real_generate_between_build_and_exchange(tmp_path):
     assert len(leftovers(out)) == 1  # the staging folder, removed by the next run
     assert main([*argv[3:], "--set", "R=7.5"]) == 0
     assert "p->R = 7.5;" in (out / "rlc_series.c").read_text() and leftovers(out) == [] and files.manifest_matches(out)
+
+
+def test_a_reader_leaving_mid_output_is_exit_141(tmp_path):
+    """The reader takes part of a large output and leaves (``inspect BIG | head -1``): the kernel took part of the
+    one write, the buffered stream reported it whole and the run ended 0; each write now goes to the descriptor
+    itself, whose next write meets the closed pipe.  (A 200-lump line's ``inspect --json``: one write of about
+    1.5 MB, far beyond a pipe's 64 KiB.)"""
+    from benchmarks.lumped_line import lumped_line_model
+
+    model = tmp_path / "line.toml"
+    model.write_text(lumped_line_model(200))
+    process = subprocess.Popen([sys.executable, "-m", "ehspcs_sym.cli", "inspect", str(model), "--json"],
+                               env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    first = process.stdout.read(100)  # the first line or so, then the reader leaves
+    process.stdout.close()
+    _, err = process.communicate(timeout=300)
+    assert first.startswith(b"{") and process.returncode == 141, (process.returncode, err)
+    assert b"Traceback" not in err
+
+
+@pytest.mark.parametrize("redirect", ["2>&-", "2>/dev/full"])
+def test_a_closed_or_full_standard_error_keeps_the_exit_code(tmp_path, redirect):
+    """A refusal with nowhere to write its line ended with 1 (what ``generate --check`` says for a difference):
+    the line is dropped, the exit code is 2 (3 for check's findings, 0 for a run)."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text("garbage\n")
+    for arguments, code in ((f"inspect {bad}", 2), ("inspect --bogus", 2), ("simulate --t-end 0.001", 0)):
+        result = subprocess.run(["sh", "-c", f"{cli(arguments)} >/dev/null {redirect}"], env=ENV, capture_output=True,
+                                text=True, timeout=300)
+        assert result.returncode == code, (arguments, result.returncode)
