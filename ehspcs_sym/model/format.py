@@ -39,6 +39,7 @@ from ehspcs_sym.graph import (
     make_symbol,
 )
 from ehspcs_sym.lambdified import lambdified
+from ehspcs_sym.model.columns import loss_components, stage_column_problem, trajectory_column_problem
 from ehspcs_sym.model.components import expand_components
 from ehspcs_sym.model.checks import (
     RESERVED, check_name, refuse_oversized, text_problem, value_problems, with_article,
@@ -166,8 +167,9 @@ class _Reader:
         outputs = self._outputs(symbols, kinds, set(states.values()) | set(integrator_names), integrators)
         self._check_inputs_used(inputs, elements, outputs, integrators)
         stages = self._expressions("stages", symbols, kinds)
+        losses = loss_components(elements)
         for stage in stages:
-            if (why := check_name(stage.name, "stage name")) is not None:
+            if (why := check_name(stage.name, "stage name") or stage_column_problem(stage.name, losses)) is not None:
                 self.problems.add(f"stage {stage.name!r}", why)
         self._check_port_references(kinds, [*(("output", o) for o in outputs), *(("integrator", i) for i in integrators),
                                             *(("stage", s) for s in stages)])
@@ -305,6 +307,8 @@ class _Reader:
                 continue
             if name in RESERVED:
                 self.problems.add(f"{what} {name!r}", f"name {name!r} is reserved")
+            elif what != "parameter" and (why := trajectory_column_problem(name)) is not None:
+                self.problems.add(f"{what} {name!r}", why)  # a parameter is no column of simulate --csv
             elif name in seen:
                 self.problems.add(f"{what} {name!r}", f"duplicate name: also a {seen[name]}")
             else:
@@ -486,6 +490,8 @@ class _Reader:
                 self.problems.add(where, why)
             elif output.name in RESERVED:
                 self.problems.add(where, f"name {output.name!r} is reserved")
+            elif (why := trajectory_column_problem(output.name)) is not None and output.name not in state_names:
+                self.problems.add(where, why)  # (an output equal to its state is refused with the state)
             elif output.name in names and not (
                 output.name in state_names and output.expression == make_symbol(output.name)
             ):

@@ -1,0 +1,166 @@
+"""What the energy, simulate and report outputs name, say and rewrite (a tester's five findings).
+
+- Column names: a stage ``loss_<component>`` was the column ``P_loss_<component>`` of ``energy --csv``
+  (one column lost, the stage's curve carrying the component's loss); a state ``t`` or an output ``x_ref``
+  was a second ``t``/``x_ref`` column of ``simulate --csv``.  Refused at load, in one line.  Oracle for the
+  numbers: the CSV's columns integrated by the trapezoidal rule against the run's JSON energies.
+- The note under the stage table: a stage at rounding-level energy (the power into an inertia over a run
+  from rest to rest) was said to be driven back by a load the model did not have.  Oracle: the stage's
+  exact energy is the change of the inertia's stored energy ``h^2/(2J)`` between the run's ends.
+- A model the controller cannot be designed for: said in its own terms, with the open loop, not as a
+  simulation that failed.  Oracle: ``v/U = s/(m s^2 + c s + k)`` has no ``s^2`` term in ``1/G``, so 1/b is 0.
+- ``energy --plot`` without stages: no matplotlib warning.
+- ``report --out`` over an edited report.md: the rewrite is said, naming the file.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import warnings
+
+import numpy as np
+import pytest
+
+from ehspcs_sym.cli import main
+from ehspcs_sym.model.builtin import default_model_path
+
+DC_MOTOR = """\
+format = "ehspcs-bondgraph/1"
+name = "dcmR"
+bonds = ["SU -> je", "je -> Ra", "je -> La", "je -> K", "K -> jm", "jm -> Jm", "jm -> RL", "jm -> SF"]
+[parameters]
+R_a = { value = 2.0, unit = "ohm" }
+L_a = { value = 5.0, unit = "mH" }
+K_t = { value = 0.1, unit = "N*m/A" }
+J = { value = 2e-4, unit = "kg*m^2" }
+b = { value = 0.05, unit = "N*m*s/rad" }
+[inputs]
+U = { unit = "V" }
+F = { unit = "N*m" }
+[elements]
+SU = { kind = "Se", input = "U" }
+je = { kind = "1" }
+Ra = { kind = "R", value = "R_a" }
+La = { kind = "I", value = "L_a", state = "lam" }
+K = { kind = "GY", value = "K_t" }
+jm = { kind = "1" }
+Jm = { kind = "I", value = "J", state = "h" }
+RL = { kind = "R", value = "b" }
+SF = { kind = "Se", input = "F" }
+[integrators]
+x = "f(jm)"
+[outputs]
+x = "x"
+v = "f(jm)"
+i = "f(je)"
+[stages]
+electric = "e(SU)*f(SU)"
+shaft = "K_t*f(je)*f(jm)"
+load_resistor = "e(RL)*f(RL)"
+load = "e(SF)*f(SF)"
+"""
+
+MASS_SPRING_DAMPER = """\
+format = "ehspcs-bondgraph/1"
+name = "msd"
+bonds = ["Fs -> j", "j -> mass", "j -> spring", "j -> damper", "j -> SF"]
+[parameters]
+m = { value = 2.0, unit = "kg" }
+k = { value = 500.0, unit = "N/m" }
+c = { value = 30.0, unit = "N*s/m" }
+[inputs]
+U = { unit = "N" }
+F = { unit = "N" }
+[elements]
+Fs = { kind = "Se", input = "U" }
+j = { kind = "1" }
+mass = { kind = "I", value = "m", state = "p" }
+spring = { kind = "C", value = "1/k", state = "x" }
+damper = { kind = "R", value = "c" }
+SF = { kind = "Se", input = "F" }
+[outputs]
+x = "x"
+v = "f(j)"
+[stages]
+drive = "e(Fs)*f(Fs)"
+damping = "e(damper)*f(damper)"
+"""
+
+
+def _model(tmp_path, text: str, name: str = "m.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+def _one_line_error(capsys) -> str:
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and err.startswith("ehspcs-gen: error: "), err
+    return err
+
+
+# -- 1. column names -----------------------------------------------------------------------------------------------
+
+def test_a_stage_named_like_a_loss_column_is_refused(tmp_path, capsys):
+    """The tester's model: the built-in model with a stage loss_pump, whose P_loss_pump column was the pump's
+    loss (0.50714 J) in place of the stage's own 0.00067385 J; now refused before anything runs."""
+    text = default_model_path().read_text().replace(
+        'cylinder_output = "e(Se2)*f(Se2)"', 'cylinder_output = "e(Se2)*f(Se2)"\nloss_pump = "e(pump_outlet)*f(line_hp_flow)"')
+    assert "loss_pump" in text
+    assert main(["energy", _model(tmp_path, text), "--json"]) == 2
+    err = _one_line_error(capsys)
+    assert "stage 'loss_pump'" in err and "P_loss_pump" in err and "'pump_loss'" in err
+
+
+def test_a_stage_named_like_the_loss_of_no_component_is_refused(tmp_path, capsys):
+    """The resistors of no component are the column P_loss_other: a stage loss_other was that column."""
+    path = _model(tmp_path, DC_MOTOR.replace('load = "e(SF)*f(SF)"', 'load = "e(SF)*f(SF)"\nloss_other = "e(Ra)*f(Ra)"'))
+    assert main(["energy", path, "--t-end", "0.01"]) == 2
+    assert "stage 'loss_other'" in _one_line_error(capsys)
+
+
+def test_the_energy_columns_are_distinct_and_each_is_its_own_energy(tmp_path, capsys):
+    """Renamed as the refusal suggests, the stage has its own column: every header name once, and each column
+    integrated by the trapezoidal rule is the JSON's energy of that stage or component (the held input makes
+    the powers smooth between samples, so 1e-3 is ample; the copper loss is 91 % of the loss, the rest the
+    friction's)."""
+    path = _model(tmp_path, DC_MOTOR.replace('load = "e(SF)*f(SF)"', 'load = "e(SF)*f(SF)"\nother_loss = "e(Ra)*f(Ra)"'))
+    csv = tmp_path / "p.csv"
+    assert main(["energy", path, "--csv", str(csv), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    header = csv.read_text().splitlines()[0].split(",")
+    assert len(header) == len(set(header)), header
+    table = np.loadtxt(csv, delimiter=",", skiprows=1)
+    column = dict(zip(header, table.T))
+    integral = {name: float(np.sum(np.diff(column["t"]) * (values[1:] + values[:-1]) / 2)) for name, values in column.items()}
+    stages = {s["name"]: s["energy_J"] for s in report["stages"]}
+    assert integral["P_other_loss"] == pytest.approx(stages["other_loss"], rel=1e-3)
+    assert integral["P_loss_other"] == pytest.approx(report["losses"]["other"], rel=1e-3)
+    # the two columns are not one: what the copper loss leaves of all the loss is the friction's, the stage load_resistor
+    assert integral["P_loss_other"] - integral["P_other_loss"] == pytest.approx(stages["load_resistor"], rel=1e-2)
+
+
+@pytest.mark.parametrize("change, named", [
+    (('state = "lam"', 'state = "t"'), "state of element 'La' 't'"),
+    (('v = "f(jm)"', 'v = "f(jm)"\nx_ref = "f(je)"'), "output 'x_ref'"),
+    (('x = "f(jm)"\n[outputs]\nx = "x"', 't = "f(jm)"\n[outputs]\nx = "t"'), "integrator 't'"),
+])
+def test_a_name_of_a_simulate_column_is_refused(tmp_path, capsys, change, named):
+    """simulate --csv wrote 't,t,h,...' for a state t and '...,x_ref,i,x_ref' for an output x_ref."""
+    text = DC_MOTOR.replace(*change)
+    assert text != DC_MOTOR
+    assert main(["simulate", _model(tmp_path, text), "--t-end", "0.01"]) == 2
+    err = _one_line_error(capsys)
+    assert named in err and "simulate --csv" in err
+
+
+def test_a_parameter_may_be_named_t(tmp_path, capsys):
+    """A parameter is no column of any CSV: t stays a parameter name (the tonne is a unit, not a name)."""
+    path = _model(tmp_path, DC_MOTOR.replace("R_a", "t"))
+    csv = tmp_path / "s.csv"
+    assert main(["simulate", path, "--t-end", "0.01", "--csv", str(csv)]) == 0
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header == ["t", "lam", "h", "x", "U", "F", "v", "i", "x_ref"]
+
+
