@@ -164,3 +164,58 @@ def test_a_parameter_may_be_named_t(tmp_path, capsys):
     assert header == ["t", "lam", "h", "x", "U", "F", "v", "i", "x_ref"]
 
 
+# -- 2. the note under the stage table -------------------------------------------------------------------------------
+
+def test_a_stage_at_rounding_is_zero_below_the_run_resolution(tmp_path, capsys):
+    """The power into the rotor's inertia over a run from rest to rest: its exact energy is the change of
+    h^2/(2J) between the ends (the oracle, from simulate's states), far below the balance's resolution; it
+    integrated to -2.1e-21 J and was said to be a load driving the machine (the run has load 0)."""
+    path = _model(tmp_path, DC_MOTOR.replace('load = "e(SF)*f(SF)"', 'load = "e(SF)*f(SF)"\nkin = "e(Jm)*f(Jm)"'))
+    csv = tmp_path / "s.csv"
+    assert main(["simulate", path, "--csv", str(csv)]) == 0
+    capsys.readouterr()
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    h = rows[:, 2]
+    exact = (h[-1] ** 2 - h[0] ** 2) / (2 * 2e-4)
+    assert main(["energy", path, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    kin = next(s for s in report["stages"] if s["name"] == "kin")
+    supplied = report["energy_supplied_J"]
+    assert abs(exact) < 1e-18 * supplied and abs(kin["energy_J"]) < 2.0**-52 * supplied  # rounding, as the oracle says
+    assert main(["energy", path]) == 0
+    out = capsys.readouterr().out
+    assert "Negative energy" not in out and "load drove" not in out
+    assert re.search(r"\| kin \| 0 \(< [0-9.e+-]+\) \| 0 \(< [0-9.e+-]+\) \| 0 % \|", out), out
+
+
+def test_a_frictionless_shaft_at_rounding_is_not_negative(tmp_path, capsys):
+    """b = 0: the shaft's power goes into the inertia alone, so its energy is that of the run from rest to rest,
+    0; it printed -5.7e-23 J and the load note."""
+    path = _model(tmp_path, DC_MOTOR)
+    assert main(["energy", path, "--set", "b=0"]) == 0
+    out = capsys.readouterr().out
+    assert "Negative energy" not in out
+    assert re.search(r"\| shaft \| 0 \(< ", out), out
+
+
+def test_a_negative_stage_without_a_load_names_no_load(tmp_path, capsys):
+    """A stage written with the other sign (the electric power into the source) is negative far beyond the
+    resolution; with load 0 the note says no load drove anything, and one stage takes 'its share'."""
+    path = _model(tmp_path, DC_MOTOR.replace('load = "e(SF)*f(SF)"', 'load = "e(SF)*f(SF)"\nback = "-e(SU)*f(SU)"'))
+    assert main(["energy", path]) == 0
+    out = capsys.readouterr().out
+    assert ("Negative energy at back: its power was negative on balance over the run, so its share is not an "
+            "efficiency.") in out
+    assert "load drove" not in out
+
+
+def test_a_negative_stage_under_a_load_names_the_load(tmp_path, capsys):
+    """A load torque that turns the motor backwards: the electric stage takes energy, the load stage gives it
+    (its bond points into the source, so its power is negative): the load drove the machine."""
+    path = _model(tmp_path, DC_MOTOR)
+    assert main(["energy", path, "--scenario", "hold", "--load", "0.05", "--t-end", "0.3"]) == 0
+    out = capsys.readouterr().out
+    assert "(the load drove the machine), so its share is not an efficiency." in out or \
+        "(the load drove the machine), so their shares are not efficiencies." in out, out
+
+

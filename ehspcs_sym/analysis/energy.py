@@ -47,6 +47,7 @@ import sympy
 from scipy.linalg import expm
 
 from ehspcs_sym.analysis.power_identity import identity_terms, identity_verdict
+from ehspcs_sym.analysis.stage_text import resolved_energy_J, share_note, stage_row
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
@@ -453,10 +454,9 @@ def markdown(report: EnergyReport, trajectory: Trajectory, system: SymbolicSyste
         "",
         *([f"| stage | mean power [W] | energy [J] | share of the first stage ({first}) |",
            "| --- | --- | --- | --- |",
-           *(f"| {st.name} | {st.mean_power_W:.6g} | {st.energy_J:.6g} | "
-             f"{f'{100 * st.efficiency:.3g} %' if math.isfinite(st.efficiency) else '-'} |" for st in report.stages)]
+           *(stage_row(st, resolved_energy_J(report)) for st in report.stages)]
           if report.stages else ["The model declares no [stages]: no stage energies."]),
-        *_share_note(report),
+        *share_note(report, _load_acts(s.load, system)),
         "",
         "| losses by component | energy [J] |",
         "| --- | --- |",
@@ -478,6 +478,12 @@ def _load_words(load: float, system: SymbolicSystem | None) -> str:
     from ehspcs_sym.analysis.rod_force import load_units
 
     return f"load F {load:g} {load_units(system)[0]}"
+
+
+def _load_acts(load: float, system: SymbolicSystem | None) -> bool:
+    """Whether the run has a load that can drive the machine: a load input F (the built-in models' without
+    ``system``) and a load that is not 0."""
+    return load != 0 and (system is None or "F" in system.inputs)
 
 
 def balance_line(report: EnergyReport) -> str:
@@ -514,23 +520,6 @@ def _balance_note(report: EnergyReport) -> list[str]:
                      f"gave or took energy against the direction of "
                      f"{'its bond' if len(crossed) == 1 else 'their bonds'}.")
     return lines
-
-
-def _share_note(report: EnergyReport) -> list[str]:
-    """A line under the stage table where its shares are not efficiencies: a stage that delivered negative
-    energy (the load drove it back: -140 % of the input), or a first stage that took none (no share at all)."""
-    if not report.stages:
-        return []
-    first = report.stages[0]
-    if first.energy_J <= 0:
-        return ["", f"The first stage ({first.name}) took {first.energy_J:.3g} J: the shares are not efficiencies "
-                    "(nothing, or less than nothing, entered it)."]
-    backwards = [st.name for st in report.stages if st.energy_J < 0]
-    if backwards:
-        return ["", f"Negative energy at {', '.join(backwards)}: power flowed back through "
-                    f"{'that stage' if len(backwards) == 1 else 'those stages'} (the load drove the machine), so "
-                    "their shares are not efficiencies."]
-    return []
 
 
 def samples_csv(trajectory: Trajectory, samples: dict) -> str:
