@@ -156,9 +156,11 @@ def test_the_closed_loop_design_on_an_undamped_mode_is_one_line(tmp_path, capsys
     path.write_text(UNDAMPED_DRIVE)
     assert main(["simulate", str(path), "--t-end", "0.1"]) == 2
     out, err = capsys.readouterr()
-    assert out == "" and err == ("ehspcs-gen: error: simulation failed at t = 0 s: the controller cannot be designed for "
-                                 "these values: the velocity response has a pole on the imaginary axis at 2 rad/s (an "
-                                 "undamped mode), where the controller's design samples it: add damping\n")
+    assert out == "" and err == (f"ehspcs-gen: error: {path}: the closed-loop position controller cannot be designed for "
+                                 "this model with these values: the velocity v's response to the input U [N] has a pole "
+                                 "on the imaginary axis at 2 rad/s (an undamped mode), where the controller's design "
+                                 "samples it: add damping; nothing was simulated. The open loop needs no controller: "
+                                 "simulate MODEL --input 'U=step(0, 1)' (U stepped to 1 N at t = 0)\n")
 
 
 def test_a_defective_pole_on_the_axis_is_infinite():

@@ -219,3 +219,19 @@ def test_a_negative_stage_under_a_load_names_the_load(tmp_path, capsys):
         "(the load drove the machine), so their shares are not efficiencies." in out, out
 
 
+# -- 3. a model the controller cannot be designed for -----------------------------------------------------------------
+
+def test_a_force_driven_mass_is_refused_in_its_own_terms(tmp_path, capsys):
+    """A mass-spring-damper driven by a force U [N]: 1/G = m s + c + k/s has no s^2 term, so the controller's
+    third-order model has 1/b = 0 (the fit's -3.81e-15); said so, with the open loop, not as a failed run."""
+    path = _model(tmp_path, MASS_SPRING_DAMPER)
+    assert main(["energy", path]) == 2
+    err = _one_line_error(capsys)
+    assert "simulation failed" not in err and "voltage" not in err
+    assert "closed-loop position controller cannot be designed for this model" in err
+    assert "the input U [N]" in err and "--input 'U=step(0, 1)'" in err and "1 N" in err
+    one_over_b = float(re.search(r"1/b = ([-+0-9.e]+)", err)[1])
+    assert abs(one_over_b) < 1e-9 * 2.0  # the exact 1/b is 0 against the mass's m = 2 kg of the s term
+    assert main(["simulate", path, "--input", "U=step(0, 1)", "--t-end", "0.1"]) == 0  # the path it points to runs
+
+

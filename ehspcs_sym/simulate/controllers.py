@@ -168,7 +168,7 @@ def design_controller(
     check_controller(kind, u_max)
     input_u, input_load, output_x, output_v = plant_indices(system)
     try:
-        model = reduced_model(numeric, input_u, input_load, output_v)
+        model = reduced_model(numeric, input_u, input_load, output_v, drive=drive_words(system))
     except DesignError as exc:
         reversed_voltage = _reversed_voltage(system, numeric, input_u, input_load, output_v)
         raise (reversed_voltage or exc) from None
@@ -182,6 +182,12 @@ def design_controller(
         observer_gamma=tuple(map(float, observer_gamma.ravel())), x_rest=float(rest[0]), u_rest=float(rest[1]),
         fit_warning=model.fit_warning() if kind == "smc" else "", **_drive_limits(system, numeric, input_u, output_v, h),
     )
+
+
+def drive_words(system: SymbolicSystem) -> str:
+    """The controller's input in the model's own terms: ``the input U [V]`` (its name and the unit the file gives it)."""
+    unit = next((item.unit for item in system.graph.inputs if item.name == "U"), None)
+    return f"the input U [{unit}]" if unit else "the input U"
 
 
 def _reversed_voltage(system: SymbolicSystem, numeric: NumericStateSpace, input_u: int, input_load: int,

@@ -119,7 +119,7 @@ def frequency_response(numeric: NumericStateSpace, column: int, output: int, ome
 
 
 def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, output_v: int,
-                  band: tuple[float, float] = (2.0, 200.0)) -> ReducedModel:
+                  band: tuple[float, float] = (2.0, 200.0), drive: str = "the input U [V]") -> ReducedModel:
     """The third-order position model fitted to the derived model's velocity response over the controller's band.
 
     ``v = b s / (s^3 + a2 s^2 + a1 s + a0) U``, i.e. ``x''' = -a2 x'' - a1 x' - a0 x + b U + b_load F``:
@@ -138,7 +138,8 @@ def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, out
     still, exact from ``A, B``) within :data:`LOAD_GAIN_AGREEMENT`; else the
     steady state's value (the fit's has the wrong sign or size: its ``1/G`` is
     not the plant's at the band centre).  The fit's error over the band is kept
-    (:meth:`ReducedModel.fit_warning`).
+    (:meth:`ReducedModel.fit_warning`).  ``drive`` names the input in the messages, in the model's own terms
+    (its name and unit: ``the input U [N]`` of a force-driven mass).
 
     Raises
     ------
@@ -151,10 +152,10 @@ def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, out
     low = np.abs(frequency_response(numeric, input_u, output_v, np.array([band[0] / 100, band[0] / 10])))
     on_pole = [w for w, g in zip([*omegas, band[0] / 100, band[0] / 10], [*response, *low]) if np.isinf(g)]
     if on_pole:
-        raise DesignError(f"the velocity response has a pole on the imaginary axis at {on_pole[0]:.6g} rad/s (an undamped "
-                          "mode), where the controller's design samples it: add damping")
+        raise DesignError(f"the velocity v's response to {drive} has a pole on the imaginary axis at {on_pole[0]:.6g} "
+                          "rad/s (an undamped mode), where the controller's design samples it: add damping")
     if not np.all(np.isfinite(response)) or np.abs(response).max() == 0:
-        raise DesignError("the voltage does not move the piston in the controller's band: cannot design the controller")
+        raise DesignError(f"{drive} does not move the velocity v in the controller's band ({band[0]:g} to {band[1]:g} rad/s)")
     s = 1j * omegas
     spring = bool(low[0] < 0.3 * low[1])  # |G| falls with the frequency below the band: v settles to 0, a0 > 0
     terms = [1 / s] if spring else []
@@ -164,11 +165,15 @@ def reduced_model(numeric: NumericStateSpace, input_u: int, input_load: int, out
     coefficients, *_ = np.linalg.lstsq(rows, target, rcond=None)
     c_inv, c0, c1, c2 = coefficients if spring else (0.0, *coefficients)
     if not c2 > 0:
-        raise DesignError(f"the velocity's response to the voltage has no damped third-order fit (1/b = {c2:.3g}): "
-                          "cannot design the controller")
+        centre = float(np.sqrt(band[0] * band[1]))
+        second = abs(c2) * centre**2 < 1e-6 * (abs(c_inv) / centre + abs(c0) + abs(c1) * centre)
+        raise DesignError(f"the velocity v's response to {drive} has no third-order fit v = b s U/(s^3 + a2 s^2 + a1 s + "
+                          f"a0) with b > 0, the design's model of a drive (1/b = {c2:.3g}"
+                          + (": v follows U as a second-order system, without a drive's lag between U and the motion)"
+                             if second else ")"))
     b, a0, a1, a2 = 1 / c2, c_inv / c2, c0 / c2, c1 / c2
     if a2 <= 0:
-        raise DesignError(f"the reduced velocity model is not damped (a2 = {a2:.3g} 1/s): cannot design the controller")
+        raise DesignError(f"the third-order fit of the velocity v's response to {drive} is not damped (a2 = {a2:.3g} 1/s)")
     b_load, source = 0.0, "steady state"
     if input_load >= 0:
         centre = np.sqrt(band[0] * band[1])

@@ -267,13 +267,22 @@ def simulate(
         try:
             return _simulate(system, scenario, options, plant)
         except DesignError as exc:
-            raise SimulationError(f"simulation failed at t = 0 s: the controller cannot be designed for these values: {exc}") from None
+            raise SimulationError(design_refusal(system, exc)) from None  # nothing was simulated
         except FloatingPointError as exc:
             raise SimulationError(
                 f"simulation failed at t = 0 s: numbers overflow or go non-finite ({exc}) while "
                 f"preparing the run; check the parameter values (the largest |A| entry is "
                 f"{np.abs(linearise(system).numeric(system.graph.parameter_values).A).max():.3g})"
             ) from None
+
+
+def design_refusal(system: SymbolicSystem, why: DesignError) -> str:
+    """The line that refuses a closed loop whose controller cannot be designed: why, in the model's terms (the
+    input's name and unit), and the open-loop path, which needs no controller."""
+    unit = next((item.unit for item in system.graph.inputs if item.name == "U"), None)
+    return (f"{system.graph.source}: the closed-loop position controller cannot be designed for this model with these "
+            f"values: {why}; nothing was simulated. The open loop needs no controller: simulate MODEL --input "
+            f"'U=step(0, 1)' (U stepped to 1{f' {unit}' if unit else ''} at t = 0)")
 
 
 def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptions, plant: Plant | None) -> Trajectory:
