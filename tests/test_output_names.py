@@ -235,3 +235,17 @@ def test_a_force_driven_mass_is_refused_in_its_own_terms(tmp_path, capsys):
     assert main(["simulate", path, "--input", "U=step(0, 1)", "--t-end", "0.1"]) == 0  # the path it points to runs
 
 
+# -- 4. no library warning -------------------------------------------------------------------------------------------
+
+def test_an_energy_plot_without_stages_warns_nothing(tmp_path, capsys):
+    """matplotlib's 'No artists with labels found to put in legend' reached stderr for a model without stages."""
+    text = re.sub(r"\[stages\]\n(.*\n)*", "", DC_MOTOR)
+    assert "[stages]" not in text
+    plot = tmp_path / "e.png"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any warning fails the run
+        assert main(["energy", _model(tmp_path, text), "--plot", str(plot), "--t-end", "0.1"]) == 0
+    out, err = capsys.readouterr()
+    assert err == "" and plot.read_bytes()[:4] == b"\x89PNG"
+
+

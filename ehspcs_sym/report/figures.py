@@ -112,17 +112,20 @@ class EnergyPlot:
             plot_series(powers, self.t, values, linewidth=1.0, label=label)
         powers.set_xlabel("t [s]")
         powers.set_ylabel("power [W]")
-        set_title(powers, "stage powers (cf. Fig. 9)", fontsize=10)
+        set_title(powers, "stage powers (cf. Fig. 9)" if self.powers else "no [stages] in the model: no stage powers",
+                  fontsize=10)
         legend(powers, fontsize=8)
         powers.grid(True, linewidth=0.3)
         names = [name.replace("_", "\n") for name, _ in self.shares]
         positions = np.arange(len(names))
-        ratios.bar(positions - 0.2, [share for _, share in self.shares], width=0.4, label="this model")
+        if self.shares:
+            ratios.bar(positions - 0.2, [share for _, share in self.shares], width=0.4, label="this model")
         if self.paper is not None:
             ratios.bar(positions + 0.2, self.paper, width=0.4, label="paper")
         ratios.set_xticks(positions, names, fontsize=7)
         ratios.set_ylabel("energy / electric input [%]")
-        set_title(ratios, "energy output ratios (cf. Fig. 10)", fontsize=10)
+        set_title(ratios, "energy output ratios (cf. Fig. 10)" if self.shares else "no stages: no energy ratios",
+                  fontsize=10)
         legend(ratios, fontsize=8)
         figure.suptitle(self.title, fontsize=10)
         return png(figure, DPI)

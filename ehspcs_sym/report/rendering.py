@@ -128,8 +128,10 @@ def legend(axes, **style):
     axes inside each candidate box.  Nothing those counts read changes between the two (the axes' artists,
     the legend's size, the renderer), so the second call is handed the first's answer: the same place, the
     same pixels (tested).  The answers are forgotten before and after each drawing.  (Where matplotlib has
-    no ``_find_best_position`` the legend is left as it is.)
+    no ``_find_best_position`` the legend is left as it is.)  Axes with nothing labelled get no legend (None).
     """
+    if not axes.get_legend_handles_labels()[0]:
+        return None  # nothing labelled (a model without [stages]): no legend, and no matplotlib warning that there is none
     made = axes.legend(**style)
     search = getattr(made, "_find_best_position", None)
     if search is None:
