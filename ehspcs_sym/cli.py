@@ -196,6 +196,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         return EXIT_PROBLEMS
     detail = f" ({len(result.changed)} files changed)" if result.status == "written" else ""
     sys.stdout.write(f"{outdir}: {result.status}{detail}\n")
+    _warn_rewritten(outdir, result.edited)
     return 0
 
 
@@ -479,9 +480,22 @@ def _cmd_model_report(args: argparse.Namespace) -> int:
     from ehspcs_sym.report.model_report import model_report_files
 
     point = linearise_at(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at"))
-    write_tree(model_report_files(point), args.out, "ehspcs-gen report")
+    written = write_tree(model_report_files(point), args.out, "ehspcs-gen report")
     sys.stdout.write(f"{args.out}: bond graph, matrices, modes, Bode and step plots of {point.system.graph.name}\n")
+    _warn_rewritten(args.out, written.edited)
     return 0
+
+
+def _warn_rewritten(outdir, edited: tuple[str, ...]) -> None:
+    """Say which files of ``outdir`` were rewritten over a change made since the tool wrote them (an edit, a
+    removal): the tool's output replaces them, as the folder's manifest says it owns them."""
+    if edited:
+        from pathlib import Path
+
+        names = ", ".join(str(Path(outdir) / name) for name in edited)
+        sys.stderr.write(f"ehspcs-gen: warning: rewrote {names}: changed since ehspcs-gen wrote "
+                         f"{'it' if len(edited) == 1 else 'them'} (the folder's manifest records the tool's output); "
+                         "copy a file elsewhere to keep an edit\n")
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -496,9 +510,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     from ehspcs_sym.report.result_cache import write_cached_report
 
-    target, cached = write_cached_report(Path(args.out), enabled=not args.no_cache)
+    target, cached, edited = write_cached_report(Path(args.out), enabled=not args.no_cache)
+    note = " (from the result cache: nothing changed)" if not edited else " (from the result cache: the tool and its inputs have not changed)"
     sys.stdout.write(f"{target}: the step and holding scenarios next to the paper's Fig. 10 and Table 2"
-                     f"{' (from the result cache: nothing changed)' if cached else ''}\n")
+                     f"{note if cached else ''}\n")
+    _warn_rewritten(args.out, edited)
     return 0
 
 

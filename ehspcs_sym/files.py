@@ -518,12 +518,15 @@ def tree_differences(files: Mapping[str, Content], outdir: Path, owner: str) -> 
 
 @dataclass(frozen=True)
 class TreeResult:
-    """What ``write_tree`` did: the files it changed and removed, and how it swapped."""
+    """What ``write_tree`` did: the files it changed and removed, and how it swapped; ``edited``, the files it
+    rewrote that were not as the tool had written them (on disk, their bytes differ from the old manifest's hash,
+    or they were missing): the user's edits it replaced."""
 
     outdir: Path
     changed: tuple[str, ...]
     removed: tuple[str, ...]
     method: str
+    edited: tuple[str, ...] = ()
 
 
 def _validate_names(files: Mapping[str, Content]) -> None:
@@ -633,6 +636,23 @@ def write_tree(files: Mapping[str, Content], outdir: str | os.PathLike, owner: s
             raise _error(outdir, exc) from None
 
 
+def _edited(outdir: Path, changed: tuple[str, ...], old: Manifest) -> tuple[str, ...]:
+    """The files of ``changed`` the old manifest lists that are not on disk as it recorded them (edited, replaced
+    or removed since the tool wrote them)."""
+    edited = []
+    for name in changed:
+        if name not in old.files:
+            continue
+        path = outdir / name
+        try:
+            same = _is_plain_file(path) and _sha256(path.read_bytes()) == old.files[name]
+        except OSError:
+            same = False
+        if not same:
+            edited.append(name)
+    return tuple(edited)
+
+
 def _write_tree_locked(files: Mapping[str, Content], outdir: Path, manifest: Manifest) -> TreeResult:
     if outdir.is_dir():
         _recover_journal(outdir)
@@ -648,6 +668,7 @@ def _write_tree_locked(files: Mapping[str, Content], outdir: Path, manifest: Man
         os.rename(stage, outdir)
         _fsync_dir(outdir.parent)
         return TreeResult(outdir, changed, removed, "created")
+    edited = _edited(outdir, changed, old)
     if _exchange_allowed():
         try:
             stage = _build_stage(files, manifest, outdir, outdir, old)
@@ -662,9 +683,9 @@ def _write_tree_locked(files: Mapping[str, Content], outdir: Path, manifest: Man
             finally:
                 shutil.rmtree(stage, ignore_errors=True)
             if exchanged:
-                return TreeResult(outdir, changed, removed, "exchange")
+                return TreeResult(outdir, changed, removed, "exchange", edited)
     _replace_in_place(files, manifest, outdir, old)
-    return TreeResult(outdir, changed, removed, "in place")
+    return TreeResult(outdir, changed, removed, "in place", edited)
 
 
 class _CannotCarry(Exception):

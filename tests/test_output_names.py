@@ -249,3 +249,26 @@ def test_an_energy_plot_without_stages_warns_nothing(tmp_path, capsys):
     assert err == "" and plot.read_bytes()[:4] == b"\x89PNG"
 
 
+# -- 5. an edited report file ---------------------------------------------------------------------------------------
+
+def test_a_rewritten_edited_report_is_said(tmp_path, capsys, monkeypatch):
+    """From the cache the report said 'nothing changed' and silently put its report.md back over the user's edit."""
+    from ehspcs_sym.report import result_cache
+
+    folder = tmp_path / "cache"
+    folder.mkdir(mode=0o700)
+    monkeypatch.setenv("EHSPCS_CACHE", str(folder))
+    files = {"report.md": "# a report\n", "step_energy.png": bytes(range(256))}
+    monkeypatch.setattr(result_cache, "_compute", lambda: dict(files))
+    out = tmp_path / "rep"
+    assert main(["report", "--out", str(out)]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(["report", "--out", str(out)]) == 0  # from the cache, nothing edited: nothing to say
+    said, err = capsys.readouterr()
+    assert "(from the result cache: nothing changed)" in said and err == ""
+    (out / "report.md").write_text("# my edit\n")
+    assert main(["report", "--out", str(out)]) == 0
+    said, err = capsys.readouterr()
+    assert "nothing changed" not in said
+    assert err.count("\n") == 1 and err.startswith(f"ehspcs-gen: warning: rewrote {out / 'report.md'}: changed since")
+    assert (out / "report.md").read_text() == "# a report\n"

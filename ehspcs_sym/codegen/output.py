@@ -69,6 +69,7 @@ class GenerateResult:
     outdir: Path
     changed: tuple[str, ...] = ()
     note: str = ""  # for "other versions": the versions on disk and installed
+    edited: tuple[str, ...] = ()  # files rewritten that were not as the tool had written them (the user's edits)
 
 
 def generate(system: SymbolicSystem, outdir: Path, options: GenerateOptions, check: bool = False, force: bool = False,
@@ -107,4 +108,4 @@ def generate(system: SymbolicSystem, outdir: Path, options: GenerateOptions, che
         return GenerateResult("differs" if changed else "matches", outdir, tuple(changed))
     result = write_tree(files, outdir, OWNER)
     changed = result.changed + result.removed
-    return GenerateResult("written" if changed else "up to date", outdir, changed)
+    return GenerateResult("written" if changed else "up to date", outdir, changed, edited=result.edited)

@@ -148,11 +148,12 @@ def _compute() -> Files:
     return files
 
 
-def write_cached_report(out: Path, enabled: bool = True) -> tuple[Path, bool]:
+def write_cached_report(out: Path, enabled: bool = True) -> tuple[Path, bool, tuple[str, ...]]:
     """``ehspcs-gen report``: write the report's files to ``out`` (through :func:`ehspcs_sym.files.write_tree`),
-    from the cache when it holds them for this installation; returns the report's path and whether it was cached."""
+    from the cache when it holds them for this installation; returns the report's path, whether it was cached
+    and the files it rewrote that were not as the report had written them (edited since: ``TreeResult.edited``)."""
     from ehspcs_sym.files import write_tree
 
     files, from_cache = cached_report(_compute, enabled)
-    write_tree(files, out, "ehspcs-gen report")
-    return out / "report.md", from_cache
+    written = write_tree(files, out, "ehspcs-gen report")
+    return out / "report.md", from_cache, written.edited
