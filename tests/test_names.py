@@ -247,3 +247,15 @@ def test_a_cpp_keyword_parameter_is_refused_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "'new' is a C, C++ or Python keyword" in err, err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_refused_element_name_is_one_line_not_also_its_bonds(tmp_path, capsys):
+    """``double`` as an element name: the name's line, and then a false ``bond 1 ('j -> double'): names no element
+    'double'``; ``main`` was called a keyword (it is reserved, not a keyword)."""
+    text = RLC_WITH.format(name="R").replace('"j -> R1"', '"j -> NAME"').replace("R1 = ", "NAME = ")
+    for name, said in (("double", "is a C, C++ or Python keyword"), ("main", "is reserved in C (the program's entry point)")):
+        model = tmp_path / f"{name}.toml"
+        model.write_text(text.replace("NAME", name))
+        assert main(["inspect", str(model)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"element name {name!r} {said}" in err[0], err

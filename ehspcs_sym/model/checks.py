@@ -39,6 +39,8 @@ _C_KEYWORDS = frozenset(
 an FMU's sources may use), and C++'s with its alternative tokens (the headers declare ``extern "C"`` for C++;
 ``xor`` and the like are macros of ``<iso646.h>``): a parameter is a struct field, so a name among them does
 not compile somewhere."""
+_C_RESERVED = {"main": "the program's entry point", "NULL": "the null pointer"}
+"""Names of C that are not keywords but must not be a struct field or function of the generated code."""
 RESERVED = frozenset(FUNCTIONS) | {"e", "f"}
 """Names no parameter, input, state or output may take."""
 
@@ -87,6 +89,8 @@ def check_name(name: object, what: str) -> str | None:
         return f"{what} {shown} is not an identifier (a letter or _, then letters, digits or _)"
     if len(name) > MAX_NAME_LENGTH:
         return f"{what} {name[:20]!r}... is longer than {MAX_NAME_LENGTH} characters"
+    if name in _C_RESERVED:
+        return f"{what} {name!r} is reserved in C ({_C_RESERVED[name]})"
     if keyword.iskeyword(name) or name in _C_KEYWORDS:
         return f"{what} {name!r} is a C, C++ or Python keyword"
     return None

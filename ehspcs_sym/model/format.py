@@ -278,6 +278,8 @@ class _Reader:
                 bonds.append(Bond(len(bonds), tail, head))
                 continue
             missing = [n for n in (tail, head) if n not in kinds]
+            if missing and all(n in self.doc.get("elements", {}) for n in missing):
+                continue  # an element refused by its name: its own line says why, the bond adds nothing
             if missing:
                 self.problems.add(_bond_where(index, text), f"names no element {missing[0][:40]!r}")
             else:
