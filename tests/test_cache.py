@@ -281,3 +281,16 @@ def test_a_fifo_planted_in_the_cache_is_rebuilt_not_waited_on(cache, tmp_path):
         library = Path(done.stdout.strip())
         assert stat.S_ISREG(os.lstat(cache / f"{stem}{planted}").st_mode)
         assert ctypes.CDLL(str(library)).answer() == 42
+
+
+def test_a_folder_in_an_entrys_place_is_named_and_left_alone(cache):
+    """A folder where an entry's library goes: the message named only the cache ('cannot write: Is a
+    directory'); it now names the entry and what to do, and the folder (not the cache's) is not removed."""
+    stem = "libanswer-folder"
+    cache.mkdir(mode=0o700)
+    (cache / f"{stem}.so").mkdir()
+    (cache / f"{stem}.so" / "keep").write_text("the user's")
+    with pytest.raises(CacheError, match=rf"cannot write its entry {stem}\.so: Is a directory; something the cache did "
+                                         "not make is in its place: remove it"):
+        _entry(stem)
+    assert (cache / f"{stem}.so" / "keep").read_text() == "the user's"

@@ -231,11 +231,12 @@ def cached_library(stem: str, key: str, build: Callable[[Path], Path]) -> Path:
             raise CacheError(f"the C compiler exited 0 but wrote no library for {stem}; nothing was cached")
         if not _carries(data, key):
             raise CacheError(f"the library built for {stem} does not carry its key; nothing was cached")
-        try:
-            _install(folder, f"{stem}.so", data)
-            _install(folder, f"{stem}.sha256", _record(key, data))
-        except OSError as exc:
-            raise CacheError(f"{where}: cannot write: {exc.strerror or exc}") from None
+        for name, content in ((f"{stem}.so", data), (f"{stem}.sha256", _record(key, data))):
+            try:
+                _install(folder, name, content)
+            except OSError as exc:  # a folder in the entry's place is not removed: the cache did not make it
+                hint = "; something the cache did not make is in its place: remove it" if (folder / name).is_dir() else ""
+                raise CacheError(f"{where}: cannot write its entry {name}: {exc.strerror or exc}{hint}") from None
     finally:
         os.close(lock_fd)
     found = verified(folder, stem, key)
