@@ -304,6 +304,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
         outputs.append((args.plot, fig8_png(system, trajectory)))
     write_files(outputs)  # all or none
+    from ehspcs_sym.analysis.rod_force import drive_units
+
     error = trajectory.x_ref[-1] - trajectory.output("x")[-1]
     if args.json:
         import json
@@ -312,7 +314,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     else:
         _summary_stream(args).write(
             f"{chosen.name}: {chosen.samples} samples of {chosen.h:g} s, {args.controller} control, {trajectory.integrator} plant; "
-            f"final position error {error:.3g} m, max |U| {abs(trajectory.input('U')).max():.4g} V\n"
+            f"final position error {error:.3g} {drive_units(system).position}, max |U| {abs(trajectory.input('U')).max():.4g} V\n"
         )
     for warning in trajectory.warnings:
         sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")

@@ -29,5 +29,7 @@ def scenario_bond_powers(system: SymbolicSystem, scenario_name: str, load: float
 
     chosen = scenario(scenario_name).with_options(load=load)
     trajectory = simulate(system, chosen)
-    shown = f"mean |power| of the {chosen.name} scenario, load F = {chosen.load:g} N"
+    from ehspcs_sym.analysis.rod_force import load_units
+
+    shown = f"mean |power| of the {chosen.name} scenario, load F = {chosen.load:g} {load_units(system)[0]}"
     return mean_bond_powers(system, trajectory.states, trajectory.inputs), shown, tuple(trajectory.warnings)

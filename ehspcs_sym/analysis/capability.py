@@ -38,7 +38,7 @@ import numpy as np
 import sympy
 
 from ehspcs_sym.analysis.equilibrium import row_terms
-from ehspcs_sym.analysis.rod_force import load_units, rod_force
+from ehspcs_sym.analysis.rod_force import DriveUnits, load_units, rod_force
 from ehspcs_sym.analysis.sympy_rules import sympy_diff, sympy_jacobian
 from ehspcs_sym.analysis.travel import far_offsets, law_limit, travel_terms
 from ehspcs_sym.drive_limits import require_limit_outputs
@@ -110,6 +110,11 @@ class Capability:
         if load < low.load_N:
             return low.load_N, low
         return None
+
+    @property
+    def units(self) -> DriveUnits:
+        """The units and words the forces and speeds are printed in (a rotary drive's: N*m, rad/s, shaft torque)."""
+        return DriveUnits(self.load_unit, self.speed_unit, "rad" if self.load_unit == "N*m" else "m")
 
     @property
     def max_hold_load_F_N(self) -> float:
@@ -505,13 +510,14 @@ def capability_text(result: Capability) -> str:
     limits = f"U <= {result.u_max:g} V" + (f", i <= {result.i_max:g} A" if result.i_max else "") + (
         f", omega <= {result.omega_max:g} rad/s" if result.omega_max else "")
     h, r, force, speed = result.hold, result.reverse_hold, result.load_unit, result.speed_unit
+    units = result.units
     lines = [
         f"{result.model}: {limits}",
         f"max_hold_force_N {result.max_hold_force_N:.6g} {force}: held still ({h.binding} limit binds: {h.voltage_V:.4g} V, "
         f"{h.current_A:.4g} A" + (f", {h.omega_rad_s:.4g} rad/s" if h.omega_rad_s is not None else "")
-        + f"), {_held_forces(h, force)}",
+        + f"), {_held_forces(h, units)}",
         *([f"the other way: max_hold_force_reverse_N {result.max_hold_force_reverse_N:.6g} {force} ({r.binding} limit "
-           f"binds: {r.voltage_V:.4g} V), {_held_forces(r, force)}"] if r is not None else []),
+           f"binds: {r.voltage_V:.4g} V), {_held_forces(r, units)}"] if r is not None else []),
         f"held still with the positions at {result.hold_position_m:g}",
         *([f"the integrators {', '.join(result.held_integrals)} held at 0 (not solved for: what they integrate need "
            "not vanish at a hold)"] if result.held_integrals else []),
@@ -524,15 +530,16 @@ def capability_text(result: Capability) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _held_forces(point: SteadyPoint, unit: str) -> str:
+def _held_forces(point: SteadyPoint, units: DriveUnits) -> str:
     """Which force a hold holds at most: the rod force and the load input F, which differ by the rod's other forces
-    (the rig's 600 N pole preload, a weight), or one number where they agree."""
-    rod, load = abs(point.rod_force_N), point.load_N
+    (the rig's 600 N pole preload, a weight), or one number where they agree; a rotary drive's (a torque load) are
+    the shaft torque and the shaft's other torques."""
+    rod, load, unit, member = abs(point.rod_force_N), point.load_N, units.load, units.member
     held = f"a load F of at most {abs(load):.6g} {unit}" + (f" (F = {load:.6g} {unit})" if load < 0 else "")
     if f"{rod:.6g}" == f"{abs(load):.6g}":
-        return f"{held}, the rod force (nothing else acts on the rod)"
-    return (f"a rod force of at most {rod:.6g} {unit}, which is {held}: the difference, {abs(rod - abs(load)):.6g} "
-            f"{unit}, is the other forces on the rod (a preload, a weight)")
+        return f"{held}, the {units.force_words} (nothing else acts on the {member})"
+    return (f"a {units.force_words} of at most {rod:.6g} {unit}, which is {held}: the difference, {abs(rod - abs(load)):.6g} "
+            f"{unit}, is the other {'torques' if units.rotary else 'forces'} on the {member} (a preload, a weight)")
 
 
 def rest_state(system: SymbolicSystem, position: float = 0.0, equations: SteadyEquations | None = None) -> dict[str, float]:

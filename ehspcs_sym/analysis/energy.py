@@ -445,11 +445,14 @@ def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: Ener
 
 def markdown(report: EnergyReport, trajectory: Trajectory, system: SymbolicSystem | None = None) -> str:
     """A Markdown summary of one run's energy analysis (``system``, the run's model: its load's unit, or that it
-    has no load input; without it the load is in newtons, as the built-in models')."""
+    has no load input, and its position's unit for the step; without it the load is in newtons and the position in
+    metres, as the built-in models')."""
+    from ehspcs_sym.analysis.rod_force import drive_units
+
     s = trajectory.scenario
     first = report.stages[0].name if report.stages else None
     lines = [
-        f"### {s.name}: {s.doc}, {_load_words(s.load, system)}, {trajectory.design.kind} control, {s.t_end:g} s",
+        f"### {s.name}: {s.described(drive_units(system).position)}, {_load_words(s.load, system)}, {trajectory.design.kind} control, {s.t_end:g} s",
         "",
         *([f"| stage | mean power [W] | energy [J] | share of the first stage ({first}) |",
            "| --- | --- | --- | --- |",

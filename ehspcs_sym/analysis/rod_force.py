@@ -104,3 +104,66 @@ def load_units(system: SymbolicSystem) -> tuple[str, str]:
     declared = next((i.unit for i in system.graph.inputs if i.name == "F"), None)
     force = si_unit(declared) or "N"
     return force, {"N": "m/s", "N*m": "rad/s"}.get(force, f"W/({force})")
+
+
+@dataclass(frozen=True)
+class DriveUnits:
+    """The units and words a model's position, speed and load are printed in (:func:`drive_units`).
+
+    Attributes
+    ----------
+    load, speed, position
+        SI units of the load ``F``, of the speed it acts against and of the position ``x``: ``N``, ``m/s``, ``m``
+        for a linear drive (the paper's), ``N*m``, ``rad/s``, ``rad`` for a rotary one.
+    """
+
+    load: str = "N"
+    speed: str = "m/s"
+    position: str = "m"
+
+    @property
+    def rotary(self) -> bool:
+        """True for a torque load or an angle: the rod is a shaft."""
+        return self.load == "N*m" or self.position == "rad"
+
+    @property
+    def member(self) -> str:
+        """What the load acts on: ``rod`` (a cylinder's) or ``shaft``."""
+        return "shaft" if self.rotary else "rod"
+
+    @property
+    def force_words(self) -> str:
+        """``rod force`` or ``shaft torque``: what the rod (shaft) delivers."""
+        return "shaft torque" if self.rotary else "rod force"
+
+    @property
+    def speed_words(self) -> str:
+        """``piston speed`` or ``shaft speed``."""
+        return "shaft speed" if self.rotary else "piston speed"
+
+    def step_words(self, metres: float) -> str:
+        """A position step as the paper writes it for its model (``3 mm``), else in the model's position unit."""
+        return f"{metres * 1e3:g} mm" if self.position == "m" else f"{metres:g} {self.position}"
+
+
+def drive_units(system: SymbolicSystem | None) -> DriveUnits:
+    """The units of ``system``'s load (:func:`load_units`) and position: the unit the bond-unit propagation gives
+    the output ``x`` (an angle, dimensionless, is ``rad``), else the load's speed unit times seconds.  ``None``
+    (the built-in models) is the paper's linear drive."""
+    if system is None:
+        return DriveUnits()
+    from ehspcs_sym.check import variable_units
+
+    load, speed = load_units(system)
+    position = variable_units(system).units.get("x", (None, None))[0] if "x" in system.output_names else None
+    if position is None:
+        position = speed[:-2] if speed.endswith("/s") else f"({speed})*s"
+    return DriveUnits(load, speed, {"1": "rad", "m": "m"}.get(position, position))
+
+
+def load_text(load: float, system: SymbolicSystem | None) -> str:
+    """A scenario's load in a figure's title: ``load 70000 N`` in the unit of the model's input ``F`` (``N*m``
+    for a torque), or ``no load input F`` (``system`` None: a built-in model, in newtons)."""
+    if system is not None and "F" not in system.inputs:
+        return "no load input F"
+    return f"load {load:g} {load_units(system)[0] if system is not None else 'N'}"

@@ -39,14 +39,14 @@ def capability_png(result: Capability, paper_points: bool = True) -> bytes:
     unit = result.load_unit
     load = "" if f"{abs(result.hold.load_N):.4g}" == f"{result.max_hold_force_N:.4g}" else f", load F {result.hold.load_N:.4g} {unit}"
     axis.axvline(result.max_hold_force_N, color="C1", ls="--",
-                 label=f"max hold: rod force {result.max_hold_force_N:.4g} {unit}{load} ({result.hold.binding} limit)")
+                 label=f"max hold: {result.units.force_words} {result.max_hold_force_N:.4g} {unit}{load} ({result.hold.binding} limit)")
     if paper_points:
         loads = sorted(TABLE2)
         axis.plot(loads, [7.0e-5] * len(loads), "kx", ms=9,
                   label="paper's holds (Table 2: 70/140/210 kN, 7e-5 m/s)")
         axis.set_xscale("log")
-    axis.set_xlabel(f"rod force [{result.load_unit}]")
-    axis.set_ylabel(f"steady piston speed [{result.speed_unit}]")
+    axis.set_xlabel(f"{result.units.force_words} [{result.load_unit}]")
+    axis.set_ylabel(f"steady {result.units.speed_words} [{result.speed_unit}]")
     axis.set_title(f"capability: {result.model}, {bound}")  # the rig's binding limit too
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=8)

@@ -96,14 +96,19 @@ class PanelsPlot:
 @dataclass(frozen=True)
 class EnergyPlot:
     """What the analogues of the paper's Fig. 9 and Fig. 10 draw: each stage's power at the times ``t``
-    (``powers``: legend label and watts) and each stage's energy as a share of the electric input
-    (``shares``: name and percent), with the paper's bars beside them where given."""
+    (``powers``: legend label and watts) and each stage's energy as a share of the first stage's, the electric
+    input in the paper's model (``shares``: name and percent), with the paper's bars beside them where given."""
 
     t: np.ndarray
     powers: tuple[tuple[str, np.ndarray], ...]
     shares: tuple[tuple[str, float], ...]
     paper: tuple[float, ...] | None
     title: str
+
+    @property
+    def reference(self) -> str:
+        """The stage the shares are of, as the y axis names it: the first (``electric_input``, the paper's)."""
+        return self.shares[0][0] if self.shares else "electric_input"
 
     def png(self, painter: "Painter | None" = None) -> bytes:
         """The PNG bytes (``painter``: the figure of this layout to draw on, else a new one)."""
@@ -121,7 +126,7 @@ class EnergyPlot:
         if self.paper is not None:
             ratios.bar(positions + 0.2, self.paper, width=0.4, label="paper")
         ratios.set_xticks(positions, names, fontsize=7)
-        ratios.set_ylabel("energy / electric input [%]")
+        ratios.set_ylabel(f"energy / {self.reference.replace('_', ' ')} [%]")
         set_title(ratios, "energy output ratios (cf. Fig. 10)", fontsize=10)
         legend(ratios, fontsize=8)
         figure.suptitle(self.title, fontsize=10)

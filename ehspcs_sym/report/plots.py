@@ -120,8 +120,10 @@ def plot_energy(trajectory: Trajectory, report, samples: dict, path: Path, paper
 def fig8_png(system: SymbolicSystem, trajectory: Trajectory, compiled=None, title: str | None = None) -> bytes:
     """The Fig. 8 analogue as PNG bytes (``compiled`` as :func:`fig8_signals`; ``title``: model, scenario, load and
     parameter set, by default the model file's values)."""
+    from ehspcs_sym.analysis.rod_force import load_text
+
     s = trajectory.scenario
-    title = title or f"{system.graph.name}: {s.name} scenario, load {s.load:g} N, parameters: {system.graph.source}"
+    title = title or f"{system.graph.name}: {s.name} scenario, {load_text(s.load, system)}, parameters: {system.graph.source}"
     return panels_png(fig8_signals(system, trajectory, compiled), trajectory, title)
 
 

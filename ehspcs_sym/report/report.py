@@ -163,8 +163,10 @@ def _run(runs: _Runs, system, scenario, label: str, drawer: Drawer, parameter_se
 
 
 def figure_title(system, scenario, parameter_set: str) -> str:
-    """Every figure's title: model, scenario, load and parameter set."""
-    return f"{system.graph.name}: {scenario.name} scenario, load {scenario.load:g} N, parameters: {parameter_set}"
+    """Every figure's title: model, scenario, load (in the unit of the model's ``F``) and parameter set."""
+    from ehspcs_sym.analysis.rod_force import load_text
+
+    return f"{system.graph.name}: {scenario.name} scenario, {load_text(scenario.load, system)}, parameters: {parameter_set}"
 
 
 def _holding_arithmetic(system) -> list[str]:

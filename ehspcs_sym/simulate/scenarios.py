@@ -59,6 +59,14 @@ class Scenario:
     def loads(self) -> np.ndarray:
         return np.full(self.samples, float(self.load))
 
+    def described(self, position_unit: str = "m") -> str:
+        """``doc`` with the command's step in the model's position unit: the paper's ``+3 mm`` for a position in
+        metres, ``+0.003 rad`` for an angle (the same 0.003 of the command, in the model's own unit)."""
+        paper = f"+{self.x_step * 1e3:g} mm"
+        if position_unit == "m" or not self.x_step or paper not in self.doc:
+            return self.doc
+        return self.doc.replace(paper, f"+{self.x_step:g} {position_unit}")
+
     def with_options(self, load: float | None = None, t_end: float | None = None, h: float | None = None) -> "Scenario":
         """A copy with the CLI's overrides; refuses non-positive or non-finite times."""
         changed = {k: v for k, v in {"load": load, "t_end": t_end, "h": h}.items() if v is not None}
