@@ -28,7 +28,7 @@ def test_report_of_a_model_with_stages(tmp_path, capsys):
     for heading in ("## Bond graph", "## Matrices", "## Modes", "## Bode and step response", "## Energy stages"):
         assert heading in text
     assert files["bond_graph.svg"].count('id="bond-') == 4 and files["linear.png"][:4] == b"\x89PNG"
-    t_end = float(re.search(r"unit step of `E` \(([0-9.e+-]+) s", text).group(1))
+    t_end = float(re.search(r"`E` stepped from 0 to 1 at t = 0[^(]* \(([0-9.e+-]+) s", text).group(1))
     R, L, C = 10.0, 0.5, 1e-3
     a, w = R / (2 * L), math.sqrt(1 / (L * C) - (R / (2 * L)) ** 2)
     u_c = 1 - math.exp(-a * t_end) * (math.cos(w * t_end) + a / w * math.sin(w * t_end))
@@ -53,7 +53,7 @@ def test_the_paper_models_stage_energies_are_exact_not_the_trapezoid_of_its_samp
 
     point = linearise_at(None)
     text = model_report_sections(point).markdown
-    t_end = float(re.search(r"unit step of `U` \(([0-9.e+-]+) s", text).group(1))
+    t_end = float(re.search(r"`U` stepped from 0 to 1 at t = 0[^(]* \(([0-9.e+-]+) s", text).group(1))
     electric = float(re.search(r"\| electric_input \| .* \| ([0-9.e+-]+) \| 100 % \|", text).group(1))
     system, numeric = point.system, point.numeric
     values = {sympy.Symbol(k, real=True): v for k, v in point.parameters.items()}

@@ -27,7 +27,7 @@ DUFFING_STAGES = '[stages]\nsupplied = "e(SF)*f(SF)"\ndamper = "e(d)*f(d)"\nquad
 
 def _printed(text: str, input_name: str) -> tuple[float, dict[str, str]]:
     """The run's duration and each stage's printed energy (as printed) from the report's stage table."""
-    t_end = float(re.search(rf"unit step of `{input_name}` \(([0-9.e+-]+) s", text).group(1))
+    t_end = float(re.search(rf"`{input_name}` stepped from 0 to 1 at t = 0[^(]* \(([0-9.e+-]+) s", text).group(1))
     rows = dict(re.findall(r"^\| (\w+) \| \$.*\$ \| ([0-9.e+-]+) \| ", text, flags=re.M))
     return t_end, rows
 

@@ -10,5 +10,5 @@ def test_the_report_of_the_rig_is_written(tmp_path, capsys):
     out = tmp_path / "rig"
     assert main(["report", "ehspcs_rig", "--out", str(out)]) == 0, capsys.readouterr().err
     text = (out / "report.md").read_text(encoding="utf-8")
-    assert "ehspcs_rig" in text and "open-loop unit step" in text
+    assert "ehspcs_rig" in text and "open-loop run of the model from rest (x = 0), `U` stepped from 0 to 1" in text
     assert "--h" not in capsys.readouterr().err

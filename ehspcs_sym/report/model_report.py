@@ -5,8 +5,13 @@ they refer to (``bond_graph.svg``, ``linear.png``, ``step_response.csv``);
 :func:`model_report_files` adds a title and ``report.md``.  The paper
 model's reproduction study (``report/report.py``) can append these
 sections to its own.  Energy stages (a model's ``[stages]``) are integrated
-over the open-loop unit step of the analysed input (the same run as the step
-plot, exact zero-order hold for a linear model): exactly on the hold where a
+over the open-loop run of the model itself from rest (x = 0), the analysed
+input stepped from 0 to 1 at t = 0, its other inputs 0 and its constant
+sources (a weight ``Se`` with a value) acting, over the step plot's time
+(:func:`_run_words` says which run it is): the step plot is the change
+``A, B, C, D`` give from x = 0, without the constant sources, at the operating
+point, so the two are one response only for a linear model without constant
+sources.  A linear model's run is the exact zero-order hold: exactly on the hold where a
 stage's power is a quadratic form of the states and inputs; on a nonlinear
 model's error-controlled Radau plant by the quadrature of the steps it kept, on
 their own stages, in the same run (``OpenLoopTrajectory.interval_energies``);
@@ -74,14 +79,79 @@ def _stage_section(point: Linearisation, analysis: LinearAnalysis, t_end: float)
            "radau": f"by the quadrature of the error-controlled Radau IIA steps kept in each of the {samples} samples, "
                     "on their own stages",
            "trapezoid": f"trapezoidal rule on {samples} samples"}
-    lines = [f"Stage powers over the open-loop unit step of `{response.input}` ({t_end:.4g} s, "
-             f"{run.integrator} plant; {'; '.join(how[m] for m in sorted(methods)) or 'no stages'}):", "",
+    described, relation = _run_words(point, response.input)
+    lines = [f"Stage powers over {described} ({t_end:.4g} s, {run.integrator} plant; "
+             f"{'; '.join(how[m] for m in sorted(methods)) or 'no stages'}). {relation}:", "",
              "| stage | power | energy [J] | share of the first |", "|---|---|---|---|"]
     first = energies[0][2] if energies else 0.0
     for name, power, energy in energies:
-        share = f"{100 * energy / first:.3g} %" if first else "-"
-        lines.append(f"| {name} | ${sympy.latex(power)}$ | {energy:.6g} | {share} |")
-    return "\n".join(lines) + "\n", {"step_response.csv": run.csv()}
+        lines.append(f"| {name} | ${sympy.latex(power)}$ | {energy + 0.0:.6g} | {_share_cell(energy, first)} |")  # no -0
+    return "\n".join(lines + _share_note([(name, energy) for name, _, energy in energies])) + "\n", \
+        {"step_response.csv": run.csv()}
+
+
+def _run_words(point: Linearisation, input_name: str) -> tuple[str, str]:
+    """Which run the energy stages are integrated over, and a sentence on how it differs from the step plot's
+    (``A, B, C, D`` from x = 0, without constant terms, at the operating point): the model's own open loop from
+    rest, with its constant sources acting (named, ``Wg = m*g``), its other inputs 0, at no operating point."""
+    from ehspcs_sym.simulate.affine import constant_terms
+
+    system = point.system
+    others = [name for name in system.inputs if name != input_name]
+    words = (f"the open-loop run of the model from rest (x = 0), `{input_name}` stepped from 0 to 1 at t = 0"
+             + (f", {', '.join(f'`{n}`' for n in others)} at 0" if others else ""))
+    sources = constant_terms(system).sources
+    differences = []
+    if sources:
+        words += (" and the constant source" + ("s " if len(sources) > 1 else " ")
+                  + ", ".join(f"{name} = {value}" for name, value in sources) + " acting")
+        differences.append("without the constant source" + ("s" if len(sources) > 1 else ""))
+    if not point.space.linear:
+        differences.append("of the linearisation (this run is the nonlinear model's)")
+    if any(value != 0 for value in point.space.operating_point.values()):
+        differences.append("at the operating point (this run starts at rest)")
+    if differences:
+        return words, ("This is not the step plot's run: that is the change the matrices A, B, C, D give from x = 0, "
+                       + ", ".join(differences))
+    return words, "This is the step plot's response (a linear model without constant sources), at more samples"
+
+
+def _step_plot_words(system) -> str:
+    """What the step plot leaves out, where the model has constant sources: it is the change A, B, C, D give."""
+    from ehspcs_sym.simulate.affine import constant_terms
+
+    sources = constant_terms(system).sources
+    if not sources:
+        return ""
+    return (" The step plot is the change A, B, C, D give from x = 0, without the constant source"
+            + ("s " if len(sources) > 1 else " ") + ", ".join(f"{name} = {value}" for name, value in sources) + ".")
+
+
+def _share_cell(energy: float, first: float) -> str:
+    """A stage's energy as a share of the first stage's: ``-`` where the first took nothing or less (no share of
+    it), and never ``-0 %`` (a stage that took exactly nothing, or a share that rounds to 0, is ``0 %``)."""
+    if not first > 0:
+        return "-"
+    share = f"{100 * energy / first:.3g}"
+    return f"{'0' if float(share) == 0 else share} %"
+
+
+def _share_note(energies: list[tuple[str, float]]) -> list[str]:
+    """A line under the stage table where its shares are not efficiencies, in ``energy``'s words: a first stage
+    that took no energy or less (the table gives no shares), or stages that took negative energy (power flowed
+    back through them: the vertical model's falling weight drove its pump, -2.54e+04 % of the input)."""
+    if not energies:
+        return []
+    name, first = energies[0]
+    if not first > 0:
+        return ["", f"The first stage ({name}) took {first:.3g} J: the shares are not efficiencies "
+                    "(nothing, or less than nothing, entered it)."]
+    backwards = [n for n, energy in energies if energy < 0]
+    if backwards:
+        return ["", f"Negative energy at {', '.join(backwards)}: power flowed back through "
+                    f"{'that stage' if len(backwards) == 1 else 'those stages'} (a source drove the machine), so "
+                    "the shares are not efficiencies."]
+    return []
 
 
 def _logged_stage_energies(system, run) -> list[float] | None:
@@ -146,7 +216,7 @@ def model_report_sections(point: Linearisation, options: AnalysisOptions = Analy
         gain = (analysis.dc_gain_note or "infinite") if analysis.dc_gain is None else f"{analysis.dc_gain:.6g}"
         parts.append(f"{heading} Bode and step response\n\n![Bode, poles and zeros, step](linear.png)\n\n"
                      f"`{response.input}` -> `{response.output}`: DC gain {gain}, "
-                     f"{analysis.zeros_text()}, {len(analysis.poles)} poles.\n")
+                     f"{analysis.zeros_text()}, {len(analysis.poles)} poles." + _step_plot_words(system) + "\n")
         if system.stage_names:
             text, extra = _stage_section(point, analysis, float(step_times(analysis)[-1]))
             parts.append(f"{heading} Energy stages\n\n" + text)
