@@ -136,3 +136,22 @@ def test_a_still_piston_reproduces_no_trend_of_table_2():
     moving = [(load, {"electric_input": e, "pmsm_output": 0.8 * e, "pump_output": 0.75 * e, "cylinder_output": c})
               for load, e, c in ((70e3, 6.0, 4.5), (140e3, 13.6, 9.0), (210e3, 23.5, 13.6))]
     assert _trends(ReadingRuns(readings()[0], step, tuple(moving)))[2] is True
+
+
+def test_the_delivering_rule_counts_for_the_steps_fig_10_shares_too():
+    """The footnote says a trend counts only where the cylinder delivers at least 0.1 % of the input; the rig's step
+    (its cylinder at 0.0154 % of the electric input) was still "yes" for "Fig. 10 shares fall along the chain",
+    the rule being applied to the holds only."""
+    from types import SimpleNamespace
+
+    from ehspcs_sym.report.study import DELIVERING, ReadingRuns, _study_footnote, trends as _trends
+
+    def falling(*shares):
+        step = SimpleNamespace(stages=[SimpleNamespace(efficiency=e) for e in shares])
+        return _trends(ReadingRuns(readings()[0], step, ()))[0]
+
+    assert not falling(1.0, 0.928, 0.0507, 1.54e-4)  # the rig's step: falling, but the cylinder does no work
+    assert falling(1.0, 0.928, 0.0507, DELIVERING) and falling(1.0, 0.874, 0.777, 0.726)
+    assert not falling(1.0, 0.9, -0.1, -0.2) and not falling(1.0, 0.9, 0.95, 0.5)
+    said = _study_footnote([])[0]
+    assert "the cylinder at least 0.1 % of the electric input" in said and "Fig. 10 shares" in said and "Table 2" in said

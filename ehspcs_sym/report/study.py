@@ -21,7 +21,8 @@ CHANNEL_FREE = 1e-9
 """R_g1 / R_g2 at which the best steady efficiency without the assumed high-pressure channel is evaluated (R_g1 = 0
 divides by zero in eq. (15); the bound at 1e-9 is the limit's to 1e-9)."""
 DELIVERING = 1e-3
-"""A hold counts for the paper's trends only if the cylinder delivers at least 0.1 % of the electric input."""
+"""A row counts for the paper's trends (the step's Fig. 10 shares and each hold of Table 2) only if every stage
+delivers power and the cylinder at least 0.1 % of the electric input."""
 
 
 @dataclass(frozen=True)
@@ -38,13 +39,16 @@ class ReadingRuns:
 
 
 def trends(runs: ReadingRuns) -> tuple[bool, bool, bool]:
-    """(Fig. 10 shares fall along the chain; PMSM loss > pump loss > cylinder loss at every load; efficiency falls with load)."""
+    """(Fig. 10 shares fall along the chain; PMSM loss > pump loss > cylinder loss at every load; efficiency falls with load).
+
+    A trend means nothing while the load drives the machine, or while the cylinder does no work (a still piston):
+    the step and every hold count only with every stage positive and the cylinder delivering at least
+    :data:`DELIVERING` of the electric input (the rig's step, its cylinder at 0.0154 %, falls along the chain but
+    delivers nothing to speak of: no)."""
     shares = [s.efficiency for s in runs.step.stages]
-    falling = all(a > b for a, b in zip(shares, shares[1:])) and shares[-1] > 0
+    falling = all(a > b for a, b in zip(shares, shares[1:])) and shares[-1] >= DELIVERING * shares[0] > 0
     ordered, efficiency = True, []
     for _, p in runs.holds:
-        # a trend means nothing while the load drives the machine, or while the cylinder does no work (a still piston):
-        # every stage positive and the cylinder delivering at least DELIVERING of the electric input
         delivering = all(p[n] > 0 for n in p) and p["cylinder_output"] >= DELIVERING * p["electric_input"]
         losses = (p["electric_input"] - p["pmsm_output"], p["pmsm_output"] - p["pump_output"], p["pump_output"] - p["cylinder_output"])
         ordered &= delivering and losses[0] > losses[1] > losses[2] > 0
@@ -111,7 +115,8 @@ def study_lines(all_runs: list[ReadingRuns], channel_free: EfficiencyBound | Non
 def _study_footnote(all_runs: list[ReadingRuns]) -> list[str]:
     """What the rows that are no trend are: pushed back, on an end stop, or still; said for the cases the runs show."""
     outcomes = [o for r in all_runs for o in r.outcomes if o is not None]
-    lines = ["A trend counts only where every stage delivers power (positive powers, the cylinder at least 0.1 % of the input)."]
+    lines = [f"A trend counts only where every stage delivers power (positive powers, the cylinder at least "
+             f"{100 * DELIVERING:g} % of the electric input), in the step's Fig. 10 shares as in every hold of Table 2."]
     if any("pushed back" in o for o in outcomes):
         lines.append("Where the drive cannot hold the load and nothing stops the piston, the load pushes it back and drives the "
                      "machine (negative powers and 'efficiencies').")
