@@ -155,3 +155,39 @@ def test_the_delivering_rule_counts_for_the_steps_fig_10_shares_too():
     assert not falling(1.0, 0.9, -0.1, -0.2) and not falling(1.0, 0.9, 0.95, 0.5)
     said = _study_footnote([])[0]
     assert "the cylinder at least 0.1 % of the electric input" in said and "Fig. 10 shares" in said and "Table 2" in said
+
+
+def test_the_study_claims_of_the_paper_only_what_it_says():
+    """Sec. 5.3 says Table 2 shows "the power values and transfer efficiency" after "the simulation and experimental
+    results": the rows said "measured". Sec. 5.2 states no load for the step: the report said its shares "were
+    measured on its rolling-mill rig under load"."""
+    from ehspcs_sym.report.report import STEP_PAPER_NOTE
+    from ehspcs_sym.report.study import study_lines
+
+    rows = [line for line in study_lines([]) if line.startswith("| paper, Table 2 |")]
+    assert len(rows) == 3 and all(row.endswith("| the paper's holding (Sec. 5.3); simulated or measured: not said |")
+                                  for row in rows), rows
+    note = " ".join(STEP_PAPER_NOTE)
+    assert '"during the experiment" (Sec. 5.2)' in note and "a lithium battery rolling machine (Sec. 5.1)" in note
+    assert "under load" not in note and "it states no load for the step" in note
+
+
+def test_the_per_litre_rationale_states_the_step_it_measures_the_leakage_in():
+    """"the pump leaks 92 % of its flow at 40 kPa" held only for a flow it did not state; the rationale now names
+    the sample (the step's largest pump pressure rise) and the flows there, and they are the run's."""
+    from ehspcs_sym.simulate.run import simulate
+    from ehspcs_sym.simulate.scenarios import SCENARIOS
+
+    system = compile_model()
+    p = system.graph.parameter_values
+    run = simulate(system, SCENARIOS["step"].with_options(t_end=1.0))
+    state = {s.name: run.states[:, k] for k, s in enumerate(system.states)}
+    rise = state["V2"] / p["C_a"] - state["V4"] / p["C_b"]
+    k = int(np.argmax(rise))
+    leak, flow = rise[k] / p["R_p"], p["D_p"] * state["P3"][k] / p["I_p"]
+    said = next(r for r in readings() if r.name == "rp_per_litre").rationale
+    litres = f"{leak:.1e}".replace("e-0", "e-")
+    assert (f"the pump's largest pressure rise, {rise[k] / 1e3:.3g} kPa at t = {run.t[k]:.2f} s, drives {litres} m^3/s "
+            f"through its leakage, {100 * leak / flow:.0f} % of its displacement flow D_p omega") in said
+    assert f"the piston, at {run.output('v')[k]:.2g} m/s, takes the rest" in said
+    assert leak + p["A"] * run.output("v")[k] == pytest.approx(flow, rel=2e-2)  # the rest is the piston's A v

@@ -338,6 +338,15 @@ def report_files(drawer: Drawer | None = None) -> dict[str, bytes | str]:
     return files
 
 
+STEP_PAPER_NOTE = (
+    "Without a load almost all of the electric energy heats the winding during the voltage pulse of the",
+    "step; the piston's 3 mm need a fraction of a joule. The paper gives its 87.4 / 77.7 / 72.6 % as found",
+    "\"during the experiment\" (Sec. 5.2) on its experimental platform, a lithium battery rolling machine",
+    "(Sec. 5.1); it states no load for the step, and this run has none.",
+)
+"""What the report says of the paper's Fig. 10 beside the step: only what Sec. 5.1 and 5.2 say (no load is stated)."""
+
+
 def _rig_column(drawer: Drawer) -> tuple[Run, ReadingRuns, tuple[str, ...]]:
     """The rig's half of the report, which shares no run with the paper model's: its step, its column of the
     reproduction study, and the names of its figures (handed to ``drawer`` as soon as the step has run)."""
@@ -420,9 +429,7 @@ def _compose(system, parts: _Parts) -> str:
         "| paper, Fig. 10 | " + " | ".join(f"{FIG10_RATIOS_PERCENT[n]:.3g} %" for n in stage_names) + " |",
         "",
         markdown(step.energy, step.trajectory),
-        "Without a load almost all of the electric energy heats the winding during the voltage pulse of the",
-        "step; the piston's 3 mm need a fraction of a joule. The paper's 87.4 / 77.7 / 72.6 % were measured on",
-        "its rolling-mill rig under load, which Table 1's model does not describe.",
+        *STEP_PAPER_NOTE,
         "",
         "## Position holding at 70, 140, 210 kN (the paper's steady-state holding)",
         "",

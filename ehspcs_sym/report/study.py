@@ -17,6 +17,9 @@ from ehspcs_sym.report.hold_text import efficiency_cell, power_cell
 from ehspcs_sym.report.readings import Reading
 
 HOLD_LOADS = (70e3, 140e3, 210e3)
+PAPER_HOLD = "the paper's holding (Sec. 5.3); simulated or measured: not said"
+"""The paper's Table 2 rows in the study's "held?" column: Sec. 5.3 says only that Table 2 shows "the power values
+and transfer efficiency" after "the simulation and experimental results" of Fig. 11, not which of them it lists."""
 CHANNEL_FREE = 1e-9
 """R_g1 / R_g2 at which the best steady efficiency without the assumed high-pressure channel is evaluated (R_g1 = 0
 divides by zero in eq. (15); the bound at 1e-9 is the limit's to 1e-9)."""
@@ -87,7 +90,7 @@ def study_lines(all_runs: list[ReadingRuns], channel_free: EfficiencyBound | Non
     for load in HOLD_LOADS:
         paper = TABLE2[load]
         lines.append(f"| paper, Table 2 | {load / 1e3:.0f} kN | " + " | ".join(f"{paper[n]} W" for n in names)
-                     + f" | {paper['efficiency']} % | measured |")
+                     + f" | {paper['efficiency']} % | {PAPER_HOLD} |")
     for runs in all_runs:
         for (load, p), outcome, resolution in zip(runs.holds, runs.outcomes, runs.resolutions):
             held = "solved (steady motion)" if resolution is None else ("yes" if outcome is None else f"no: {outcome}")
