@@ -5,8 +5,8 @@ step of its C library; ``<prefix>_advance_energy`` integrates every power of the
 energy balance (the stages among them) on the stages of the steps it keeps, in
 the same run.  The samples' trapezoid (what the report printed before) missed
 what happens inside a sample: on the rig, 0.18 % of the electric input at 4000
-samples (18.5888 J against 18.6232 J), and the pump stage's sign (+0.0209509 J
-against -0.0275475 J: the chambers fill from the charge line in 0.3 ms of a
+samples (18.5898 J against 18.6242 J), and the pump stage's sign (+0.0200930 J
+against -0.0284088 J: the chambers fill from the charge line in 0.3 ms of a
 0.11 s sample).
 """
 
@@ -75,10 +75,10 @@ def _duffing_text() -> str:
 
 def test_the_rigs_stage_energies_are_the_radau_quadratures_and_refine_to_the_digits_printed():
     """The rig's open-loop step of U over 442 s in 4000 samples: every printed stage energy equals the same run
-    at 40,000 samples (ten times finer) to the digits printed, and is not the trapezoid's (18.5888 J of electric
-    input, +0.0209509 J at the pump).  The rig rings at 131 kHz in its shaft (damping ratio 1.4e-8), so an oracle
+    at 40,000 samples (ten times finer) to the digits printed, and is not the trapezoid's (18.5898 J of electric
+    input, +0.0200930 J at the pump).  The rig rings at 131 kHz in its shaft (damping ratio 1.4e-8), so an oracle
     that resolves it (scipy, cvodes) takes 6e7 cycles; the refinement is the check here, and the trapezoid on
-    400,000 samples approaches it too (18.62318 J of electric input against 18.62322 J)."""
+    400,000 samples approaches it too (18.62417 J of electric input against 18.62421 J)."""
     point = linearise_at("ehspcs_rig")
     text = model_report_sections(point).markdown
     t_end, printed = _printed(text, "U")
@@ -89,7 +89,7 @@ def test_the_rigs_stage_energies_are_the_radau_quadratures_and_refine_to_the_dig
     first = 2 + len(system.resistors)
     refined = fine.interval_energies[:, first:first + len(system.stage_powers)].sum(axis=0)
     assert printed == {name: f"{value:.6g}" for name, value in zip(system.stage_names, refined)}
-    assert printed["electric_input"] != "18.5888" and printed["pump_output"] != "0.0209509"
+    assert printed["electric_input"] != "18.5898" and printed["pump_output"] != "0.020093"
 
 
 def test_the_open_loops_interval_energies_are_the_replayed_quadrature_and_close_the_balance():
