@@ -191,3 +191,13 @@ def test_the_per_litre_rationale_states_the_step_it_measures_the_leakage_in():
             f"through its leakage, {100 * leak / flow:.0f} % of its displacement flow D_p omega") in said
     assert f"the piston, at {run.output('v')[k]:.2g} m/s, takes the rest" in said
     assert leak + p["A"] * run.output("v")[k] == pytest.approx(flow, rel=2e-2)  # the rest is the piston's A v
+
+
+def test_the_rig_section_says_its_cylinder_share_is_below_what_a_trend_counts():
+    """The rig's section said "falling along the chain, the cylinder doing work" beside the study's "no" for its
+    step (the cylinder at 0.0154 % of the input, under the 0.1 % rule)."""
+    from ehspcs_sym.report.report import _rig_cylinder_words
+
+    assert _rig_cylinder_words(1.539e-4) == ("the cylinder's work on the pole piece below the 0.1 % of the input a "
+                                              "trend of the study counts")
+    assert _rig_cylinder_words(0.3) == "the cylinder doing work on the pole piece"

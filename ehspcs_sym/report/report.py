@@ -31,7 +31,7 @@ from ehspcs_sym.report.figures import prepared_painter
 from ehspcs_sym.report.parallel import Beside, Drawer
 from ehspcs_sym.report.plots import energy_plot, fig8_signals, panels_plot
 from ehspcs_sym.report.readings import Reading, readings
-from ehspcs_sym.report.study import CHANNEL_FREE, HOLD_LOADS, ReadingRuns, steady_holds_lines, study_lines
+from ehspcs_sym.report.study import CHANNEL_FREE, DELIVERING, HOLD_LOADS, ReadingRuns, steady_holds_lines, study_lines
 from ehspcs_sym.codegen.build import structure_digest
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, Trajectory, prepare_plant, simulate
@@ -361,13 +361,14 @@ def _rig_column(drawer: Drawer) -> tuple[Run, ReadingRuns, tuple[str, ...]]:
 def _rig_section(run: Run) -> str:
     """The rig's step: its Fig. 8 analogue (rod force, position and command) and its energy (no paper bars: not the paper's model)."""
     shares = " / ".join(f"{100 * s.efficiency:.4g}" for s in run.energy.stages)
+    work = _rig_cylinder_words(run.energy.stages[-1].efficiency)
     lines = [
         "",
         "## The rig: the step against the pole piece",
         "",
         "`ehspcs_rig` starts held still at mid-stroke with the rod pressing the pole piece (600 N at x = 0) and steps",
-        f"3 mm into it. Stage shares of the electric input: {shares} % (falling along the chain, the cylinder doing",
-        f"work on the pole piece); balance residual {run.energy.balance_residual:.1e}; final position error",
+        f"3 mm into it. Stage shares of the electric input: {shares} % (falling along the chain,",
+        f"{work}); balance residual {run.energy.balance_residual:.1e}; final position error",
         f"{run.trajectory.x_ref[-1] - run.trajectory.output('x')[-1]:.2g} m. The figures are not set beside the paper's:",
         "this is not the paper's model.",
         "",
@@ -380,6 +381,14 @@ def _rig_section(run: Run) -> str:
         markdown(run.energy, run.trajectory),
     ]
     return "\n".join(lines)
+
+
+def _rig_cylinder_words(share: float) -> str:
+    """The rig's cylinder share in words, by the study's rule (:data:`~ehspcs_sym.report.study.DELIVERING`): its
+    0.0154 % of the input is work on the pole piece, but below what the study's trends count."""
+    if share >= DELIVERING:
+        return "the cylinder doing work on the pole piece"
+    return f"the cylinder's work on the pole piece below the {100 * DELIVERING:g} % of the input a trend of the study counts"
 
 
 def _stage_row(label: str, energy: EnergyReport) -> str:
