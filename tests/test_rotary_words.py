@@ -86,3 +86,21 @@ def test_the_paper_models_keep_their_words(model, monkeypatch):
     capability_plot.capability_png(result, paper_points=False)
     (axis,) = drawn["figure"].axes
     assert axis.get_xlabel() == "rod force [N]" and axis.get_ylabel() == "steady piston speed [m/s]"
+
+
+def test_the_runs_warnings_give_torques_angles_and_the_shaft(capsys):
+    """"the drive cannot hold 200 N: even at 380 V the load pushes the piston back at 434 m/s ...; the position error
+    at the end is 59.5 m" and "holds a load F of at most 142 N" for a 200 N*m torque on the rotary model."""
+    from ehspcs_sym.report.hold_text import hold_outcome
+
+    assert main(["simulate", str(ROTARY), "--scenario", "hold", "--load", "200", "--t-end", "0.2"]) == 0
+    said = [line for line in capsys.readouterr().err.splitlines() if "cannot hold" in line]
+    assert len(said) == 2 and all("200 N*m" in line and " N " not in line + " " for line in said), said
+    assert "pushes the shaft back at " in said[0] and " rad/s (" in said[0] and said[0].endswith(" rad")
+    assert said[1].endswith("holds a load F of at most 142 N*m")
+    warnings = tuple(line.removeprefix("ehspcs-gen: warning: ") for line in said)
+    assert hold_outcome(warnings, 59.5).startswith("pushed back at 434 rad/s")
+    assert main(["simulate", str(ROTARY), "--t-end", "0.76"]) == 0
+    assert "not settled: the position error at the end is 0.003 rad (more than 1e-06 rad)" in capsys.readouterr().err
+    assert main(["simulate", "--t-end", "0.76"]) == 0
+    assert "not settled: the position error at the end is 0.003 m (more than 1 um)" in capsys.readouterr().err

@@ -147,15 +147,18 @@ class DriveUnits:
 
 
 def drive_units(system: SymbolicSystem | None) -> DriveUnits:
-    """The units of ``system``'s load (:func:`load_units`) and position: the unit the bond-unit propagation gives
-    the output ``x`` (an angle, dimensionless, is ``rad``), else the load's speed unit times seconds.  ``None``
-    (the built-in models) is the paper's linear drive."""
+    """The units of ``system``'s load (:func:`load_units`) and position: the load's speed unit times seconds where
+    the model declares the unit of ``F`` (``N*m``: ``rad``), else the unit the bond-unit propagation gives the
+    output ``x`` (an angle, dimensionless, is ``rad``).  ``None`` (the built-in models) is the paper's linear drive."""
     if system is None:
         return DriveUnits()
-    from ehspcs_sym.check import variable_units
-
     load, speed = load_units(system)
-    position = variable_units(system).units.get("x", (None, None))[0] if "x" in system.output_names else None
+    declared = next((i.unit for i in system.graph.inputs if i.name == "F"), None) is not None
+    position = None
+    if not declared and "x" in system.output_names:  # the propagation only where F does not say (a few ms)
+        from ehspcs_sym.check import variable_units
+
+        position = variable_units(system).units.get("x", (None, None))[0]
     if position is None:
         position = speed[:-2] if speed.endswith("/s") else f"({speed})*s"
     return DriveUnits(load, speed, {"1": "rad", "m": "m"}.get(position, position))

@@ -23,7 +23,7 @@ WINDOW_S = 1.0
 """The length of the window Table 2's means are taken over (1-2 s of each 2 s run)."""
 
 _STOP = re.compile(r"piston at the (\w+) stop after (\S+ ms) \(on it (\d+%) of the run")
-_PUSHED = re.compile(r"the load pushes the piston back at (\S+ m/s)")
+_PUSHED = re.compile(r"the load pushes the (?:piston|shaft) back at (\S+ \S+/s)")
 _AT_MOST = re.compile(r"holds (a load F of at most .+)$")
 
 

@@ -50,9 +50,10 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=Non
             volts = u_max if hold is result.hold else -u_max
             limits = ", ".join([f"{volts:g} V", *([f"{result.i_max:g} A"] if result.i_max else []),
                                 *([f"{result.omega_max:g} rad/s"] if result.omega_max else [])])
-            shown, limit = _apart(load, most)
-            rod = force_text(hold.rod_force_N, 3)
-            said = [*([f"rod force {rod}"] if rod != force_text(most, 3) else []),  # the rod carries more than F
+            units = result.units
+            shown, limit = _apart(load, most, units.load)
+            rod = force_text(hold.rod_force_N, 3, units.load)
+            said = [*([f"{units.force_words} {rod}"] if rod != force_text(most, 3, units.load) else []),  # the rod carries more than F
                     *([f"{hold.binding} limit binds"] if result.i_max or result.omega_max else [])]
             notes.append(f"the drive cannot hold {shown}; at {limits} it holds a load F of at most {limit}"
                          + (f" ({'; '.join(said)})" if said else ""))
@@ -110,20 +111,24 @@ def _capability(system: SymbolicSystem, u_max: float, position: float = 0.0):
         return None
 
 
-def _apart(load: float, most: float) -> tuple[str, str]:
+def _apart(load: float, most: float, unit: str = "N") -> tuple[str, str]:
     """The load (4 digits) and the most held (3), with more digits where rounding would show the load no larger
-    than the most held ("cannot hold 14.89 kN; it holds a load F of at most 14.9 kN" for a limit of 14883.4 N)."""
+    than the most held ("cannot hold 14.89 kN; it holds a load F of at most 14.9 kN" for a limit of 14883.4 N);
+    ``unit``: the load's (:func:`force_text`)."""
     def newtons(text: str) -> float:
         number, unit = text.split()
         return abs(float(number)) * (1e3 if unit == "kN" else 1.0)
 
     for extra in range(8):
-        shown, limit = force_text(load, 4 + extra), force_text(most, 3 + extra)
+        shown, limit = force_text(load, 4 + extra, unit), force_text(most, 3 + extra, unit)
         if newtons(shown) > newtons(limit):
             return shown, limit
     return shown, limit
 
 
-def force_text(newtons: float, digits: int = 4) -> str:
-    """A load as the warnings say it, with its sign: ``-70 kN``, ``500 N``."""
+def force_text(newtons: float, digits: int = 4, unit: str = "N") -> str:
+    """A load as the warnings say it, with its sign: ``-70 kN``, ``500 N``; in another ``unit`` (a torque's
+    ``N*m``) as it is: ``200 N*m``."""
+    if unit != "N":
+        return f"{newtons:.{digits}g} {unit}"
     return f"{newtons / 1e3:.{digits}g} kN" if abs(newtons) >= 1e3 else f"{newtons:.{digits}g} N"

@@ -249,8 +249,11 @@ def loop_health(trajectory) -> LoopHealth:
     )
 
 
-def health_warnings(health: LoopHealth, u_max: float, i_max: float) -> list[str]:
-    """Plain statements of saturation above 5 % of the samples, of chattering and of an error that does not settle."""
+def health_warnings(health: LoopHealth, u_max: float, i_max: float, position_unit: str = "m") -> list[str]:
+    """Plain statements of saturation above 5 % of the samples, of chattering and of an error that does not settle
+    (``position_unit``: the model's position's, ``rad`` for an angle; the tolerance is the same number,
+    :data:`SETTLE_TOLERANCE_M`, in that unit)."""
+    unit = position_unit
     notes = []
     if health.voltage_limited_fraction > 0.05:
         notes.append(f"the voltage is at its +/-{u_max:g} V limit in {100 * health.voltage_limited_fraction:.0f}% of the samples")
@@ -264,11 +267,12 @@ def health_warnings(health: LoopHealth, u_max: float, i_max: float) -> list[str]
         what = "a limit cycle: the position error oscillates without decaying" if health.oscillation == "limit cycle" \
             else "unstable: the position error oscillates and grows"
         about = "" if abs(health.oscillation_centre_m) <= health.oscillation_amplitude_m else \
-            f" about an error of {health.oscillation_centre_m:.3g} m"
-        notes.append(f"{what} (period {health.oscillation_period_s:.3g} s, amplitude {health.oscillation_amplitude_m:.3g} m{about} "
+            f" about an error of {health.oscillation_centre_m:.3g} {unit}"
+        notes.append(f"{what} (period {health.oscillation_period_s:.3g} s, amplitude {health.oscillation_amplitude_m:.3g} {unit}{about} "
                      f"over {health.window_s[0]:.3g}-{health.window_s[1]:.3g} s; saturated "
                      f"{100 * health.saturation_fraction:.0f}% of the samples)")
     elif not abs(health.final_error_m) <= SETTLE_TOLERANCE_M:
-        notes.append(f"not settled: the position error at the end is {health.final_error_m:.3g} m "
-                     f"(more than {SETTLE_TOLERANCE_M * 1e6:g} um)")
+        tolerance = f"{SETTLE_TOLERANCE_M * 1e6:g} um" if unit == "m" else f"{SETTLE_TOLERANCE_M:g} {unit}"
+        notes.append(f"not settled: the position error at the end is {health.final_error_m:.3g} {unit} "
+                     f"(more than {tolerance})")
     return notes

@@ -331,7 +331,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
     stops = "stroke" in system.graph.parameter_values  # the linear creep estimate ignores the stops: not made for them
-    notes = [design.fit_warning] * bool(design.fit_warning) + health_warnings(health, options.u_max, design.i_max) + ([] if stops else physics_warnings(
+    notes = [design.fit_warning] * bool(design.fit_warning) + health_warnings(health, options.u_max, design.i_max, _position_unit(system)) + ([] if stops else physics_warnings(
         trajectory, numeric, system, linearised, None if point is not None else plant.constant_terms(system),
         lambda: plant.exact_matrices(system, point, linearised, numeric)))
     if stops:  # say what happened instead (machine_events)
@@ -340,6 +340,13 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         notes = [note for note in notes if not note.startswith("not settled")]
     notes += [trajectory.unmet.warning()] if trajectory.unmet and trajectory.unmet.matters else []
     return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.capability)))
+
+
+def _position_unit(system: SymbolicSystem) -> str:
+    """The unit the warnings give a position error in: the model's (``rad`` for an angle; ``m`` for the paper's)."""
+    from ehspcs_sym.analysis.rod_force import drive_units
+
+    return drive_units(system).position
 
 
 def _check_rest_voltage(u_rest: float, u_max: float, position: float) -> None:
@@ -400,10 +407,14 @@ def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, sp
         if pushed:
             # no cause is named: whether the leakage, the copper loss or the back-EMF uses up the voltage depends
             # on the values (Table 1's: leakage; the fit to Table 2's: the holding current's copper loss)
+            from ehspcs_sym.analysis.rod_force import drive_units
+
+            units = drive_units(system)
             notes.append(
-                f"the drive cannot hold {force_text(load)}: even at {d.u_max:g} V the load pushes the piston back at "
-                f"{pushed:.3g} m/s (its steady speed at full voltage under this load); the position error at the end is "
-                f"{trajectory.x_ref[-1] - trajectory.output('x')[-1]:.3g} m"
+                f"the drive cannot hold {force_text(load, 4, units.load)}: even at {d.u_max:g} V the load pushes the "
+                f"{'shaft' if units.rotary else 'piston'} back at {pushed:.3g} {units.speed} (its steady speed at full "
+                f"voltage under this load); the position error at the end is "
+                f"{trajectory.x_ref[-1] - trajectory.output('x')[-1]:.3g} {units.position}"
             )
     return notes
 
