@@ -53,3 +53,35 @@ def test_shares_of_a_first_stage_that_took_nothing_or_less_are_not_given_and_nev
                         "than nothing, entered it).")
     assert model_report._share_note([("electric", 2.0), ("load", -0.0)]) == []  # -0 J is no backward flow
     assert "Negative energy at load:" in model_report._share_note([("electric", 2.0), ("load", -18.5)])[-1]
+
+
+OFFSET = """\
+format = "ehspcs-bondgraph/1"
+name = "offset_damper"
+bonds = ["SF -> j", "j -> m", "j -> d"]
+[parameters]
+M = 1.0
+c = 2.0
+f0 = 0.5
+[inputs]
+U = {}
+[elements]
+SF = { kind = "Se", input = "U" }
+j = { kind = "1" }
+m = { kind = "I", value = "M", state = "p" }
+d = { kind = "R", effort = "c*f(d) + f0" }
+[outputs]
+v = "f(j)"
+[stages]
+supplied = "e(SF)*f(SF)"
+"""
+
+
+def test_an_offset_in_a_law_is_named_as_the_constant_term_it_makes(tmp_path):
+    """No constant source, but the damper's offset f0 puts a constant in dp/dt: the energy run has it, the step
+    plot not, and both say so."""
+    model = tmp_path / "offset.toml"
+    model.write_text(OFFSET)
+    bode, stages = _sections(model).split("## Energy stages")
+    assert "The step plot is the change A, B, C, D give from x = 0, without the constant terms of dp/dt." in bode
+    assert "and the constant terms of dp/dt acting" in stages and "without the constant terms of dp/dt:" in stages

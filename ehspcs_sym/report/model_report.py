@@ -100,12 +100,11 @@ def _run_words(point: Linearisation, input_name: str) -> tuple[str, str]:
     others = [name for name in system.inputs if name != input_name]
     words = (f"the open-loop run of the model from rest (x = 0), `{input_name}` stepped from 0 to 1 at t = 0"
              + (f", {', '.join(f'`{n}`' for n in others)} at 0" if others else ""))
-    sources = constant_terms(system).sources
+    constants = _constant_words(system)
     differences = []
-    if sources:
-        words += (" and the constant source" + ("s " if len(sources) > 1 else " ")
-                  + ", ".join(f"{name} = {value}" for name, value in sources) + " acting")
-        differences.append("without the constant source" + ("s" if len(sources) > 1 else ""))
+    if constants is not None:
+        words += f" and {constants} acting"
+        differences.append(f"without {constants}")
     if not point.space.linear:
         differences.append("of the linearisation (this run is the nonlinear model's)")
     if any(value != 0 for value in point.space.operating_point.values()):
@@ -116,15 +115,24 @@ def _run_words(point: Linearisation, input_name: str) -> tuple[str, str]:
     return words, "This is the step plot's response (a linear model without constant sources), at more samples"
 
 
-def _step_plot_words(system) -> str:
-    """What the step plot leaves out, where the model has constant sources: it is the change A, B, C, D give."""
+def _constant_words(system) -> str | None:
+    """The constant terms of the state equations by what makes them: ``the constant source Wg = m*g`` (sources
+    with a value), else ``the constant terms of dx/dt`` (an offset in a law); None without any."""
     from ehspcs_sym.simulate.affine import constant_terms
 
-    sources = constant_terms(system).sources
-    if not sources:
-        return ""
-    return (" The step plot is the change A, B, C, D give from x = 0, without the constant source"
-            + ("s " if len(sources) > 1 else " ") + ", ".join(f"{name} = {value}" for name, value in sources) + ".")
+    terms = constant_terms(system)
+    if not terms.rates:
+        return None
+    if terms.sources:
+        return ("the constant source" + ("s " if len(terms.sources) > 1 else " ")
+                + ", ".join(f"{name} = {value}" for name, value in terms.sources))
+    return "the constant terms of " + ", ".join(f"d{name}/dt" for name, _ in terms.rates)
+
+
+def _step_plot_words(system) -> str:
+    """What the step plot leaves out, where the state equations have constant terms: it is the change A, B, C, D give."""
+    constants = _constant_words(system)
+    return "" if constants is None else f" The step plot is the change A, B, C, D give from x = 0, without {constants}."
 
 
 def _share_cell(energy: float, first: float) -> str:
