@@ -34,7 +34,7 @@ def test_the_vertical_models_energy_run_names_its_weight_and_is_not_the_step_plo
 
 
 def test_a_linear_model_without_constant_sources_is_the_step_plots_response():
-    stages = _sections(MODELS / "dc_motor_rotary.toml").split("## Energy stages")[1]
+    stages = _sections(MODELS.parent / "rotary" / "dc_motor_rotary.toml").split("## Energy stages")[1]
     assert "This is the step plot's response (a linear model without constant sources)" in stages
     assert "constant source" not in stages.replace("without constant sources", "") and "not efficiencies" not in stages
 

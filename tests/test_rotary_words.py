@@ -17,7 +17,7 @@ from ehspcs_sym.pipeline import compile_model
 from ehspcs_sym.report import capability_plot, figures
 from ehspcs_sym.report.figures import EnergyPlot
 
-ROTARY = Path(__file__).parent / "data" / "models" / "dc_motor_rotary.toml"
+ROTARY = Path(__file__).parent / "data" / "rotary" / "dc_motor_rotary.toml"
 
 
 def run(capsys, *argv: str) -> str:
