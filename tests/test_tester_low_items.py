@@ -35,7 +35,7 @@ def test_capability_of_a_rotary_drive_is_in_newton_metres_and_radians_per_second
     result = capability(compile_text(GEAR.format(supply="SU -> je")), points=3)
     assert result.max_hold_force_N == pytest.approx(0.3 * 380 / (0.8 * 0.25 * 0.2), rel=1e-12)
     text = capability_text(result)
-    assert "max_hold_force_N 2850 N*m: held still" in text and "a load F of at most 2850 N*m, the rod force" in text
+    assert "max_hold_force_N 2850 N*m: held still" in text and "a load F of at most 2850 N*m, the shaft torque (nothing else acts on the shaft)" in text
     assert "| load F [N*m] | speed [rad/s] |" in text
     data = json.loads(json.dumps(result.as_json()))
     assert (data["load_unit"], data["speed_unit"]) == ("N*m", "rad/s")
