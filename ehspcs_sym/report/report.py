@@ -31,7 +31,7 @@ from ehspcs_sym.report.figures import prepared_painter
 from ehspcs_sym.report.parallel import Beside, Drawer
 from ehspcs_sym.report.plots import energy_plot, fig8_signals, panels_plot
 from ehspcs_sym.report.readings import Reading, readings
-from ehspcs_sym.report.study import CHANNEL_FREE, HOLD_LOADS, ReadingRuns, steady_holds_lines, study_lines
+from ehspcs_sym.report.study import CHANNEL_FREE, DELIVERING, HOLD_LOADS, ReadingRuns, steady_holds_lines, study_lines
 from ehspcs_sym.codegen.build import structure_digest
 from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.simulate.run import Plant, SimulateOptions, Trajectory, prepare_plant, simulate
@@ -163,8 +163,10 @@ def _run(runs: _Runs, system, scenario, label: str, drawer: Drawer, parameter_se
 
 
 def figure_title(system, scenario, parameter_set: str) -> str:
-    """Every figure's title: model, scenario, load and parameter set."""
-    return f"{system.graph.name}: {scenario.name} scenario, load {scenario.load:g} N, parameters: {parameter_set}"
+    """Every figure's title: model, scenario, load (in the unit of the model's ``F``) and parameter set."""
+    from ehspcs_sym.analysis.rod_force import load_text
+
+    return f"{system.graph.name}: {scenario.name} scenario, {load_text(scenario.load, system)}, parameters: {parameter_set}"
 
 
 def _holding_arithmetic(system) -> list[str]:
@@ -336,6 +338,15 @@ def report_files(drawer: Drawer | None = None) -> dict[str, bytes | str]:
     return files
 
 
+STEP_PAPER_NOTE = (
+    "Without a load almost all of the electric energy heats the winding during the voltage pulse of the",
+    "step; the piston's 3 mm need a fraction of a joule. The paper gives its 87.4 / 77.7 / 72.6 % as found",
+    "\"during the experiment\" (Sec. 5.2) on its experimental platform, a lithium battery rolling machine",
+    "(Sec. 5.1); it states no load for the step, and this run has none.",
+)
+"""What the report says of the paper's Fig. 10 beside the step: only what Sec. 5.1 and 5.2 say (no load is stated)."""
+
+
 def _rig_column(drawer: Drawer) -> tuple[Run, ReadingRuns, tuple[str, ...]]:
     """The rig's half of the report, which shares no run with the paper model's: its step, its column of the
     reproduction study, and the names of its figures (handed to ``drawer`` as soon as the step has run)."""
@@ -350,13 +361,14 @@ def _rig_column(drawer: Drawer) -> tuple[Run, ReadingRuns, tuple[str, ...]]:
 def _rig_section(run: Run) -> str:
     """The rig's step: its Fig. 8 analogue (rod force, position and command) and its energy (no paper bars: not the paper's model)."""
     shares = " / ".join(f"{100 * s.efficiency:.4g}" for s in run.energy.stages)
+    work = _rig_cylinder_words(run.energy.stages[-1].efficiency)
     lines = [
         "",
         "## The rig: the step against the pole piece",
         "",
         "`ehspcs_rig` starts held still at mid-stroke with the rod pressing the pole piece (600 N at x = 0) and steps",
-        f"3 mm into it. Stage shares of the electric input: {shares} % (falling along the chain, the cylinder doing",
-        f"work on the pole piece); balance residual {run.energy.balance_residual:.1e}; final position error",
+        f"3 mm into it. Stage shares of the electric input: {shares} % (falling along the chain,",
+        f"{work}); balance residual {run.energy.balance_residual:.1e}; final position error",
         f"{run.trajectory.x_ref[-1] - run.trajectory.output('x')[-1]:.2g} m. The figures are not set beside the paper's:",
         "this is not the paper's model.",
         "",
@@ -369,6 +381,14 @@ def _rig_section(run: Run) -> str:
         markdown(run.energy, run.trajectory),
     ]
     return "\n".join(lines)
+
+
+def _rig_cylinder_words(share: float) -> str:
+    """The rig's cylinder share in words, by the study's rule (:data:`~ehspcs_sym.report.study.DELIVERING`): its
+    0.0154 % of the input is work on the pole piece, but below what the study's trends count."""
+    if share >= DELIVERING:
+        return "the cylinder doing work on the pole piece"
+    return f"the cylinder's work on the pole piece below the {100 * DELIVERING:g} % of the input a trend of the study counts"
 
 
 def _stage_row(label: str, energy: EnergyReport) -> str:
@@ -418,9 +438,7 @@ def _compose(system, parts: _Parts) -> str:
         "| paper, Fig. 10 | " + " | ".join(f"{FIG10_RATIOS_PERCENT[n]:.3g} %" for n in stage_names) + " |",
         "",
         markdown(step.energy, step.trajectory),
-        "Without a load almost all of the electric energy heats the winding during the voltage pulse of the",
-        "step; the piston's 3 mm need a fraction of a joule. The paper's 87.4 / 77.7 / 72.6 % were measured on",
-        "its rolling-mill rig under load, which Table 1's model does not describe.",
+        *STEP_PAPER_NOTE,
         "",
         "## Position holding at 70, 140, 210 kN (the paper's steady-state holding)",
         "",
