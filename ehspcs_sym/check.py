@@ -7,7 +7,10 @@ share one effort unit and one flow unit, and a TF or GY converts them by its
 modulus.  Each C, I and R is then checked against the units of its bond
 (``C = q/e`` with ``q = integral of f``, ``I = p/f`` with ``p = integral of
 e``, ``R = e/f``, or its nonlinear law), so a capacitance given in henries is
-reported at that element.  Finally every entry of A, B, C, D must have the
+reported at that element.  A TF or GY modulus on a rotary bond (effort N*m,
+flow 1/s: rad/s) must hold the angle its ports give it (:func:`angle_problems`:
+a screw lead in ``mm`` where ``mm/rev`` is meant is 2*pi off, and SI cannot
+tell them apart, the radian being 1).  Finally every entry of A, B, C, D must have the
 unit of ``(row quantity)/(column quantity)``, per second for A and B.
 """
 
@@ -23,7 +26,9 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import BondGraph, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.statespace import sparse_jacobian
-from ehspcs_sym.units import POWER, TIME, Dimension, UnknownUnit, dimension_of, parse_unit, parse_unit_text
+from ehspcs_sym.units import (
+    DIMENSIONLESS, ENERGY, POWER, TIME, Dimension, UnknownUnit, angle_problem, dimension_of, parse_unit, parse_unit_text,
+)
 
 
 @dataclass
@@ -165,6 +170,72 @@ def _element_problems(graph: BondGraph, units, dims) -> list[str]:
     return problems
 
 
+_ROTARY_FLOW = TIME**-1
+
+
+def _rotary(units: _BondUnits) -> bool:
+    """A shaft's bond: a torque (N*m) and an angular speed (rad/s, which SI writes 1/s)."""
+    return units.effort == ENERGY and units.flow == _ROTARY_FLOW
+
+
+def _angle_shown(power) -> str:
+    return "no angle" if power == 0 else ("rad" if power == 1 else f"rad^{power}")
+
+
+def angle_problems(graph: BondGraph, units: Mapping[int, _BondUnits]) -> list[str]:
+    """Each TF or GY on a rotary bond whose modulus, from its parameters' units, holds another angle than its ports.
+
+    The angle is no SI dimension, so the dimensional check cannot see it; the units as written can
+    (:attr:`ehspcs_sym.units.Unit.angle`): with a torque in N*m (no angle) and a speed in rad/s (angle 1),
+    a TF ``f2 = r*f1`` from a shaft (port 1) to a rod or a pump's flow needs ``r`` per radian (``mm/rev``,
+    ``cm^3/rad``), one to a shaft ``r`` in radians per metre, one between two shafts none (a gear ratio).
+    A GY on one shaft may be a torque constant (N*m/A, no angle) or a back-EMF constant (V*s/rad), so only
+    other angles are reported.  A modulus with a parameter without a unit, or none, is not checked.
+    """
+    angles = {}
+    for parameter in graph.parameters:
+        try:
+            if parameter.unit is not None:
+                power = parse_unit_text(parameter.unit).angle
+                angles[make_symbol(parameter.name)] = Dimension((("angle", power),)) if power else DIMENSIONLESS
+        except ModelError:
+            continue
+    problems = []
+    for element in graph.elements:
+        if not element.kind.is_two_port or element.value is None:
+            continue
+        port1, port2 = graph.ports(element.name)
+        one, two = _rotary(units[port1.index]), _rotary(units[port2.index])
+        if not (one or two) or not sympy.sympify(element.value).free_symbols:
+            continue
+        try:
+            held = dict(dimension_of(element.value, angles).exponents).get("angle", 0)
+        except ValueError:  # UnknownUnit too: a parameter without a unit
+            continue
+        if element.kind.is_transformer:
+            wanted = (int(two) - int(one),)
+            meaning = {-1: "per radian, from the shaft (write e.g. 'mm/rev', 'cm^3/rev')",
+                       1: "in radians per unit of the other port (write e.g. 'rev/mm')", 0: "no angle (a ratio of two shafts)"}
+            what = meaning[wanted[0]]
+        elif one and two:
+            continue
+        else:
+            wanted, what = (0, -1), "no angle (a torque constant, N*m/A) or per radian (a back-EMF constant, V*s/rad)"
+        if held in wanted:
+            continue
+        unit = next((p.unit for p in graph.parameters if make_symbol(p.name) == element.value), None)
+        if unit is not None and held == 0:  # one parameter, given without an angle: say what to write
+            si = parse_unit_text(unit).si
+            expected = {(-1,): f"{si}/rad", (1,): f"rad*{si}", (0,): si}.get(wanted, f"{si} or {si}/rad")
+            side = {(-1,): "from a shaft", (1,): "to a shaft", (0,): "between two shafts"}.get(wanted, "on a shaft")
+            why = angle_problem(unit, expected, f"the modulus of {element.kind.value} {element.name!r} {side}", wanted)
+            problems.append(f"parameter {str(element.value)!r}: {why}")
+        else:
+            problems.append(f"element {element.name!r}: modulus {element.value} holds {_angle_shown(held)} in its "
+                            f"parameters' units, but a {element.kind.value} on a shaft's bond needs {what}")
+    return problems
+
+
 def state_dimensions(system: SymbolicSystem, units, dims) -> dict[sympy.Symbol, Dimension]:
     """Dimensions of the states (``q = integral of f``, ``p = integral of e``, integrators)."""
     graph = system.graph
@@ -227,6 +298,7 @@ def check_units(system: SymbolicSystem) -> list[str]:
         if units[bond.index].effort is None:
             problems.append(f"{bond.label()}: no unit reaches it (give its sources' inputs units)")
     problems += _element_problems(graph, units, dims)
+    problems += angle_problems(graph, units)
     states = state_dimensions(system, units, dims)
     everything = {**dims, **states}
     x = [(s.name, states.get(s.symbol)) for s in system.states]

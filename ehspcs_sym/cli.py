@@ -78,6 +78,27 @@ def strict_number(text: str, what: str = "value") -> float:
     return read_number(text, what)
 
 
+def _assignment_hint(name: str, text: str, flag: str) -> str:
+    """What a ``NAME=VALUE`` whose value is no number should be: a value with a unit (``A=12.56cm^2``) is
+    told to give the SI value without the unit, with that value and its SI unit (``A=0.001256``, m^2)."""
+    from ehspcs_sym.units import parse_unit_text
+
+    what = "a parameter's" if flag == "--set" else "a state's or input's"
+    example = "R_w=1.5" if flag == "--set" else "x=0.003"
+    number = re.match(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?", text)
+    if number and text[number.end():].strip():
+        unit_text = text[number.end():].strip()
+        try:
+            unit = parse_unit_text(unit_text)
+            si = unit.to_si(float(number.group()))
+        except (EhspcsError, ValueError):
+            unit = None
+        if unit is not None:
+            where = "; inspect --json gives each parameter's si_unit" if flag == "--set" else ""
+            return f"{flag} takes {what} value in SI units, without a unit: {text} is {name}={si:.15g} (in {unit.si}{where})"
+    return f"expected NAME=VALUE with {what} value, a finite number in SI units without a unit (such as {example})"
+
+
 def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
     """``NAME=VALUE`` pairs -> dict, refusing malformed or non-finite values."""
     values: dict[str, float] = {}
@@ -88,7 +109,7 @@ def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
         if name.strip() in values:  # as --input: the last one silently winning hides a typo
             raise EhspcsError(f"{flag} {name.strip()}: given twice")
         if not DECIMAL.fullmatch(text.strip()):
-            raise EhspcsError(f"{flag} {item!r}: expected NAME=VALUE with a finite number (such as R_w=1.5)")
+            raise EhspcsError(f"{flag} {item!r}: {_assignment_hint(name.strip(), text.strip(), flag)}")
         values[name.strip()] = strict_number(text.strip(), f"{flag} {name.strip()}")
     return values
 

@@ -25,8 +25,11 @@ unit string there are no model symbols and no functions: ``t`` is the tonne
 (prefixes k, M, G only, so ``ft`` is not a femtotonne), ``min`` the minute
 (``min(m, s)`` is refused), ``h`` the hour.  Angles are dimensionless: ``rad``
 is 1, ``rev`` 2*pi, ``deg`` pi/180, ``rpm`` 2*pi/60 per second, while ``Hz``
-is 1/s (a speed in revolutions per second is ``rev/s``).  ``mohm`` is the
-milliohm and ``Mohm`` the megaohm.
+is 1/s (a speed in revolutions per second is ``rev/s``).  The power of the
+angle is kept beside the dimension (:attr:`Unit.angle`) so that a value per
+revolution is told from one with no angle where the expected unit is known
+(:func:`angle_problem`; docs/units.md, "Angles").  ``mohm`` is the
+milliohm and ``Mohm`` the megaohm; ``Ω`` is U+03A9 or U+2126.
 """
 
 from __future__ import annotations
@@ -154,6 +157,7 @@ UNITS: Mapping[str, tuple[str, str, object]] = {
     "A": ("ampere", "A", _ALL), "K": ("kelvin", "K", _ALL), "mol": ("mole", "mol", _ALL), "cd": ("candela", "cd", _ALL),
     "N": ("newton", "N", _ALL), "Pa": ("pascal", "Pa", _ALL), "J": ("joule", "J", _ALL), "W": ("watt", "W", _ALL),
     "V": ("volt", "V", _ALL), "ohm": ("ohm", "ohm", _ALL), "Ohm": ("ohm", "ohm", _ALL), "\u03a9": ("ohm", "ohm", _ALL),
+    "\u2126": ("ohm", "ohm", _ALL),
     "H": ("henry", "H", _ALL), "F": ("farad", "F", _ALL), "C": ("coulomb", "C", _ALL), "S": ("siemens", "S", _ALL),
     "Wb": ("weber", "Wb", _ALL), "T": ("tesla", "T", _ALL), "Hz": ("hertz", "Hz", _ALL),
     "L": ("liter", "m^3", _ALL), "l": ("liter", "m^3", _ALL), "bar": ("bar", "Pa", _ALL),
@@ -172,6 +176,7 @@ _FACTORS_AND_DIMENSIONS: Mapping[str, tuple[sympy.Expr, Dimension]] = {
     "J": (sympy.Integer(1), ENERGY), "W": (sympy.Integer(1), POWER),
     "V": (sympy.Integer(1), _dimension(mass=1, length=2, time=-3, current=-1)),
     "ohm": (sympy.Integer(1), RESISTANCE), "Ohm": (sympy.Integer(1), RESISTANCE), "\u03a9": (sympy.Integer(1), RESISTANCE),
+    "\u2126": (sympy.Integer(1), RESISTANCE),
     "H": (sympy.Integer(1), _dimension(mass=1, length=2, time=-2, current=-2)),
     "F": (sympy.Integer(1), _dimension(mass=-1, length=-2, time=4, current=2)),
     "C": (sympy.Integer(1), _dimension(current=1, time=1)),
@@ -214,7 +219,7 @@ _HINTS = {
     "sec": "s", "secs": "s", "hr": "h", "hrs": "h", "hour": "h", "mins": "min", "minute": "min", "liter": "L",
     "litre": "L", "ltr": "L", "ohms": "ohm", "Ohms": "Ohm", "degree": "deg", "degrees": "deg", "radian": "rad", "rads": "rad",
     "tonne": "t", "ton": "t", "gram": "g", "meter": "m", "metre": "m", "newton": "N", "pascal": "Pa", "volt": "V",
-    "amp": "A", "amps": "A", "watt": "W", "joule": "J", "henry": "H", "farad": "F", "kelvin": "K", "cc": "cm^3",
+    "amp": "A", "amps": "A", "watt": "W", "joule": "J", "henry": "H", "farad": "F", "kelvin": "K",
     "rps": "rev/s", "RPM": "rpm", "Nm": "N*m",
 }
 _NOT_SI = {
@@ -232,12 +237,22 @@ class BaseUnit:
     factor: sympy.Expr
     dimension: Dimension
     si: str
+    angle: sympy.Rational = sympy.Integer(0)
+
+
+ANGLE_EXPONENTS: Mapping[str, int] = {"rad": 1, "deg": 1, "rev": 1, "rpm": 1}
+"""The power of the plane angle in each unit that carries one (``rpm`` is rev/min); every other unit has none.
+
+The angle is no SI dimension (``rad`` is 1), so :class:`Dimension` leaves it out and the SI value of
+``cm^3`` and ``cm^3/rad`` is the same number; the angle is kept beside it, as :attr:`Unit.angle`, only
+to tell a quantity per revolution or per radian from one with no angle (:func:`angle_problem`)."""
 
 
 @lru_cache(maxsize=1)
 def _base_units() -> dict[str, BaseUnit]:
-    """UNITS with their factors and dimensions (built once, on first use)."""
-    return {name: BaseUnit(*_FACTORS_AND_DIMENSIONS[name], si) for name, (_, si, _) in UNITS.items()}
+    """UNITS with their factors, dimensions and angles (built once, on first use)."""
+    return {name: BaseUnit(*_FACTORS_AND_DIMENSIONS[name], si, sympy.Integer(ANGLE_EXPONENTS.get(name, 0)))
+            for name, (_, si, _) in UNITS.items()}
 
 
 def _prefixed(name: str) -> list[tuple[str, str]]:
@@ -262,7 +277,7 @@ def resolve_name(name: str) -> BaseUnit | None:
         return None
     prefix, rest = splits[0]
     base = bases[rest]
-    return BaseUnit(SI_PREFIXES[prefix] * base.factor, base.dimension, base.si)
+    return BaseUnit(SI_PREFIXES[prefix] * base.factor, base.dimension, base.si, base.angle)
 
 
 _SUPERSCRIPTS = str.maketrans("\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079\u207b\u207a", "0123456789-+")
@@ -290,6 +305,8 @@ def _suggestion(name: str) -> str:
         return f"{hint}{' ' if hint.endswith('?') else '; '}an exponent is written with '^'"
     if (digits := re.fullmatch(r"(.*\D)(\d+)", name)) and resolve_name(digits[1]) is not None:  # mm2: mm^2
         return f"did you mean {digits[1] + '^' + digits[2]!r}? an exponent is written with '^'"
+    if name in ("cc", "ccm"):  # a datasheet's "8 cc" of a pump is per revolution
+        return "did you mean 'cm^3/rev' (a displacement, per revolution) or 'cm^3' (a volume)?"
     if name in _HINTS:
         return f"did you mean {_HINTS[name]!r}?"
     if name in _NOT_SI:
@@ -302,7 +319,7 @@ def _suggestion(name: str) -> str:
     close = difflib.get_close_matches(name, candidates, n=3, cutoff=0.6)
     if close:
         return "did you mean " + " or ".join(repr(c) for c in close) + "?"
-    return f"known units: {', '.join(UNITS)}, with SI prefixes"
+    return f"known units: {', '.join(name for name in UNITS if name != chr(0x2126))}, with SI prefixes"
 
 
 @dataclass(frozen=True)
@@ -319,12 +336,16 @@ class Unit:
         Its SI base dimension.
     si
         The coherent SI unit of the same structure (``"bar*s/L"`` -> ``"Pa*s/m^3"``).
+    angle
+        The power of the plane angle in it (``cm^3/rev``: -1, ``rpm``: 1, ``cm^3`` and ``Hz``: 0),
+        which :attr:`dimension` leaves out (see :data:`ANGLE_EXPONENTS`).
     """
 
     text: str
     factor: sympy.Expr
     dimension: Dimension
     si: str
+    angle: sympy.Rational = sympy.Integer(0)
 
     @property
     def scale(self) -> float:
@@ -337,12 +358,14 @@ class Unit:
         Raises
         ------
         ModelError
-            When the SI value is not a finite, normal double.
+            When the SI value is not a finite, normal double, or is 0 for a value that is not.
         """
         if (why := range_problem(value)) is not None:
             raise ModelError(f"value {value!r} {self.text} {why}")
         si_value = float(value) * self.scale
         why = OVERFLOW if math.isinf(si_value) else range_problem(si_value)
+        if why is None and si_value == 0 and float(value) != 0:  # 1e-290 yN*s/Ym is 1e-386: not the 0 of a model
+            why = UNDERFLOW
         if why is not None:
             raise ModelError(f"value {value!r} {self.text} is {si_value!r} in SI, which {why}")
         return si_value
@@ -369,6 +392,7 @@ class _Value:
     precedence: int
     changed: bool
     magnitude: sympy.Rational = _ONE
+    angle: sympy.Rational = sympy.Integer(0)
 
 
 class _UnitParser:
@@ -406,6 +430,19 @@ class _UnitParser:
             return UnitSyntaxError(f"{token!r} is not allowed: a unit is a product of powers of units, e.g. 'N*m/s^2'")
         if kind == "name":
             return UnitSyntaxError(f"cannot parse: {token!r} follows without an operator (write '*' between units)")
+        if token == ".":  # kg.m, N.m: the product is '*'
+            starred = self.text.replace(".", "*")
+            try:
+                _UnitParser(starred).parse()
+            except UnitSyntaxError:
+                return UnitSyntaxError("cannot parse: unexpected '.' (a product is written with '*')")
+            return UnitSyntaxError(f"cannot parse: unexpected '.' (did you mean {starred!r}? a product is written with '*')")
+        if token == "\u00b0":  # °C, °F, °
+            if re.search("\u00b0\\s*[CF]", self.text):
+                return UnitSyntaxError("a temperature in degrees Celsius or Fahrenheit is not supported: "
+                                       "give the value in K (a temperature difference of 1 degC is 1 K)")
+            return UnitSyntaxError(f"cannot parse: unexpected '\u00b0' (an angle in degrees is written 'deg', "
+                                   f"e.g. {self.text.replace(chr(176), 'deg')!r})")
         if (written := ascii_exponents(self.text)) != self.text:  # s⁻¹: the superscript minus is not a name
             return UnitSyntaxError(f"cannot parse: unexpected {token!r} (did you mean {written!r}? an exponent is "
                                    "written with '^')")
@@ -420,10 +457,12 @@ class _UnitParser:
             if kind == "div":
                 wrapped = f"({term.si})" if term.precedence == _PRODUCT else term.si
                 value = _Value(value.factor / term.factor, value.dimension / term.dimension, f"{value.si}/{wrapped}",
-                               _PRODUCT, value.changed or term.changed, max(value.magnitude, term.magnitude))
+                               _PRODUCT, value.changed or term.changed, max(value.magnitude, term.magnitude),
+                               value.angle - term.angle)
             else:
                 value = _Value(value.factor * term.factor, value.dimension * term.dimension, f"{value.si}*{term.si}",
-                               _PRODUCT, value.changed or term.changed, max(value.magnitude, term.magnitude))
+                               _PRODUCT, value.changed or term.changed, max(value.magnitude, term.magnitude),
+                               value.angle + term.angle)
             terms.append(term)
         return value
 
@@ -440,7 +479,8 @@ class _UnitParser:
         magnitude = base.magnitude * abs(exponent)
         if magnitude > MAX_UNIT_EXPONENT:
             raise UnitSyntaxError(f"nested exponents multiply to {magnitude}, more than {MAX_UNIT_EXPONENT}")
-        return _Value(base.factor**exponent, base.dimension**exponent, f"{text}^{shown}", _POWER, base.changed, magnitude)
+        return _Value(base.factor**exponent, base.dimension**exponent, f"{text}^{shown}", _POWER, base.changed, magnitude,
+                      base.angle * exponent)
 
     def exponent(self) -> sympy.Rational:
         parenthesised = self.peek()[0] == "open"
@@ -458,9 +498,13 @@ class _UnitParser:
                 raise UnitSyntaxError("an exponent in parentheses is an integer or a fraction, e.g. m^(1/2)")
         if denominator == 0:
             raise UnitSyntaxError("an exponent divides by zero")
-        value = sympy.Rational(sign * numerator, denominator)
-        if abs(value) > MAX_UNIT_EXPONENT or denominator > MAX_UNIT_EXPONENT:
-            raise UnitSyntaxError(f"exponent {value} is larger than {MAX_UNIT_EXPONENT}")
+        value = sympy.Rational(sign * numerator, denominator)  # in lowest terms: m^(26/13) is m^2
+        written = f"{'-' if sign < 0 else ''}{numerator}" + (f"/{denominator}" if parenthesised and denominator != 1 else "")
+        shown = written if written == str(value) else f"{written} (= {value})"
+        if abs(value) > MAX_UNIT_EXPONENT:
+            raise UnitSyntaxError(f"exponent {shown} is larger than {MAX_UNIT_EXPONENT}")
+        if value.q > MAX_UNIT_EXPONENT:
+            raise UnitSyntaxError(f"exponent {shown} has a denominator larger than {MAX_UNIT_EXPONENT}")
         return value
 
     def integer(self) -> int:
@@ -470,9 +514,7 @@ class _UnitParser:
         if kind != "number" or not token.isdigit():
             shown = token or "nothing"
             raise UnitSyntaxError(f"an exponent must be an integer or a fraction like (1/2), got {shown!r}")
-        if len(token) > 3:
-            raise UnitSyntaxError(f"exponent {token} is larger than {MAX_UNIT_EXPONENT}")
-        return int(token)
+        return int(token)  # at most MAX_UNIT_LENGTH digits: 00000000000002 is 2
 
     def atom(self, depth: int) -> _Value:
         if depth > MAX_UNIT_NESTING:
@@ -482,7 +524,7 @@ class _UnitParser:
             inner = self.product(depth + 1)
             if self.take()[0] != "close":
                 raise UnitSyntaxError("cannot parse: a '(' is not closed")
-            return _Value(inner.factor, inner.dimension, f"({inner.si})", _ATOM, inner.changed, inner.magnitude)
+            return _Value(inner.factor, inner.dimension, f"({inner.si})", _ATOM, inner.changed, inner.magnitude, inner.angle)
         if kind == "number":
             if token != "1":
                 raise UnitSyntaxError(
@@ -494,9 +536,13 @@ class _UnitParser:
                 raise UnitSyntaxError(f"{token}(...) is a function call, and a unit has no functions")
             base = resolve_name(token)
             if base is None:
+                if token in ("r", "U") and re.fullmatch(r"\s*[rU]\s*/\s*min\s*", self.text):  # r/min, U/min
+                    raise UnitSyntaxError(f"unknown name {token!r} (did you mean 'rev/min' or 'rpm'?)")
+                if token in ("cc", "ccm") and re.search(r"rev|rad|deg", self.text):  # cc/rev: the angle is there
+                    raise UnitSyntaxError(f"unknown name {token!r} (did you mean 'cm^3'? 'cc' is the cm^3)")
                 raise UnitSyntaxError(f"unknown name {token!r} ({_suggestion(token)})")
             precedence = _PRODUCT if ("*" in base.si or "/" in base.si) else (_POWER if "^" in base.si else _ATOM)
-            return _Value(base.factor, base.dimension, base.si, precedence, base.si != token)
+            return _Value(base.factor, base.dimension, base.si, precedence, base.si != token, _ONE, base.angle)
         raise self.unexpected(kind, token)
 
 
@@ -526,7 +572,8 @@ def _parse_cached(text: str) -> Unit:
     if not (1e-300 < scale < 1e300):
         raise ModelError(f"unit {text!r}: its scale factor to SI, {scale:g}, is out of range")
     as_written = text.strip()
-    return Unit(text, value.factor, value.dimension, value.si if value.changed or not as_written.isascii() else as_written)
+    return Unit(text, value.factor, value.dimension, value.si if value.changed or not as_written.isascii() else as_written,
+                value.angle)
 
 
 def parse_unit(text: str | None) -> Dimension | None:
@@ -596,3 +643,60 @@ def dimension_of(expression: sympy.Expr, symbols: Mapping[sympy.Symbol, Dimensio
         if not dimension_of(argument, symbols).dimensionless:
             raise ValueError(f"{expression}: the argument of {expression.func.__name__} must be dimensionless")
     return DIMENSIONLESS
+
+
+def _angle_power(power: sympy.Rational) -> str:
+    return "no angle" if power == 0 else ("rad" if power == 1 else f"rad^{power}")
+
+
+def _with_angle(text: str, power: int) -> list[str]:
+    """``text`` with the angle ``power`` (1 or -1) written in, per revolution first: ``cm^3`` -> ``cm^3/rev``."""
+    if power == -1:
+        return [f"{text}/rev", f"{text}/rad"]
+    bare = text.strip()
+    if bare == "Hz":
+        return ["rev/s", "rad/s"]
+    if bare.startswith("1/"):
+        return [f"rev{bare[1:]}", f"rad{bare[1:]}"]
+    if (inverse := re.fullmatch(r"([^\W\d]\w*)\s*(?:\^|\*\*)\s*(?:-1|\(-1\))", bare)):
+        return [f"rev/{inverse[1]}", f"rad/{inverse[1]}"]
+    return [f"rev*{bare}", f"rad*{bare}"]
+
+
+def angle_problem(text: str, expected: str, what: str, accepted: tuple[int, ...] | None = None) -> str | None:
+    """Why the unit ``text`` does not hold the angle a quantity of unit ``expected`` holds, or None.
+
+    The angle is dimensionless in SI, so ``cm^3`` and ``cm^3/rad`` have the same dimension and SI value,
+    and a datasheet's "8 cc" (per revolution) given as ``cm^3`` where ``m^3/rad`` is expected would be
+    2*pi too large; the angle power of each (:attr:`Unit.angle`) tells them apart.
+
+    Parameters
+    ----------
+    text
+        The unit as written (it must parse, and have the dimension of ``expected``).
+    expected
+        The unit the quantity is declared in (``"m^3/rad"``, ``"rad/s"``, ``"1"``).
+    what
+        What the quantity is, for the message (``"D_p, the displacement"``).
+    accepted
+        The angle powers allowed (``(0, -1)`` for a motor constant, N*m/A or V*s/rad); by default
+        that of ``expected``.
+
+    Returns
+    -------
+    str or None
+        A phrase after ``NAME: `` in a one-line message, saying what to write.
+    """
+    given = parse_unit_text(text).angle
+    wanted = tuple(accepted) if accepted is not None else (int(parse_unit_text(expected).angle),)
+    if given in wanted:
+        return None
+    if given == 0 and len(wanted) == 1 and wanted[0] in (1, -1):
+        written = " or ".join(repr(option) for option in _with_angle(text, wanted[0]))
+        kind = "per revolution or per radian" if wanted[0] == -1 else "in revolutions or radians"
+        return f"{text!r} has no angle; {what} is {kind} ({expected}): write {written}"
+    if wanted == (0,):
+        return (f"{text!r} holds an angle ({_angle_power(given)}), but {what} has none ({expected}): "
+                "write its unit without rad, rev, deg or rpm")
+    shown = " or ".join(_angle_power(sympy.Integer(w)) for w in wanted)
+    return f"{text!r} holds {_angle_power(given)}, but {what} ({expected}) holds {shown}"

@@ -26,6 +26,10 @@ class ComponentParameter:
         Used when an instance omits it; None makes it required.
     optional_element
         If set, omitting the parameter leaves this element (and its bond) out.
+    angles
+        The powers of the plane angle the unit of a value may hold (``(0, -1)`` for a motor constant:
+        N*m/A as a torque constant, V*s/rad or V/krpm as a back-EMF constant); None: that of
+        ``unit`` only (``m^3/rad``: -1, ``1``: 0), see :func:`ehspcs_sym.units.angle_problem`.
     """
 
     name: str
@@ -33,6 +37,7 @@ class ComponentParameter:
     doc: str
     default: float | None = None
     optional_element: str | None = None
+    angles: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True)

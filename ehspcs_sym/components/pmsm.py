@@ -33,7 +33,7 @@ PMSM = ComponentType(
     parameters=(
         ComponentParameter("R_s", "ohm", "stator (armature) resistance"),
         ComponentParameter("L_q", "H", "q-axis (armature) inductance"),
-        ComponentParameter("K_t", "N*m/A", "torque and back-EMF constant K_e*p"),
+        ComponentParameter("K_t", "N*m/A", "torque and back-EMF constant K_e*p", angles=(0, -1)),
         ComponentParameter("J_m", "kg*m^2", "rotor inertia"),
         ComponentParameter("B_m", "N*m*s/rad", "viscous damping of the rotor", default=0.0),
     ),

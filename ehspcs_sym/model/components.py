@@ -21,7 +21,7 @@ from ehspcs_sym.components.base import ComponentLibrary, ComponentType
 from ehspcs_sym.errors import ModelError, Problems
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
-from ehspcs_sym.units import UnknownUnit, dimension_of, parse_unit, range_problem
+from ehspcs_sym.units import DIMENSIONLESS, Dimension, UnknownUnit, angle_problem, dimension_of, parse_unit, parse_unit_text, range_problem
 
 _TOKEN = re.compile(r"([ef]\(\s*)?\b([A-Za-z_][A-Za-z0-9_]*)\b")
 _INSTANCE_KEYS = {"type", "states", "doc"}
@@ -90,13 +90,13 @@ def _component_type(instance: str, spec: Any, library: ComponentLibrary, problem
 
 
 def _parameter_dimensions(parameters: Mapping[str, Any]) -> dict:
-    """Dimensions of the model's own parameters that have a parseable unit."""
+    """The parsed units (dimension and angle) of the model's own parameters that have a parseable unit."""
     dims = {}
     for name, spec in parameters.items():
         unit = spec.get("unit") if isinstance(spec, dict) else None
         try:
-            if unit is not None:
-                dims[make_symbol(name)] = parse_unit(unit)
+            if isinstance(unit, str):
+                dims[make_symbol(name)] = parse_unit_text(unit)
         except ModelError:
             pass  # reported by ehspcs-gen check
     return dims
@@ -138,10 +138,11 @@ def _parameters(instance, spec, ctype: ComponentType, parameters: dict, dims: Ma
 
 
 def _check_unit(where: str, parameter, text: str, parameters: Mapping[str, Any], dims: Mapping, problems: Problems) -> None:
-    """The unit of an expression of model parameters must be the component parameter's."""
+    """The unit of an expression of model parameters must be the component parameter's, angle included
+    (:func:`_angle_check`)."""
     try:
         expression = parse_expression(text, Scope({n: make_symbol(n) for n in parameters}))
-        got, wanted = dimension_of(expression, dims), parse_unit(parameter.unit)
+        got, wanted = dimension_of(expression, {s: u.dimension for s, u in dims.items()}), parse_unit(parameter.unit)
     except ExpressionError as exc:  # said here once, in the user's names, not for each element it reaches
         problems.add(where, f"parameter {parameter.name} = {text!r}: {exc}")
         return
@@ -152,6 +153,36 @@ def _check_unit(where: str, parameter, text: str, parameters: Mapping[str, Any],
         return
     if got != wanted:
         problems.add(where, f"parameter {parameter.name} = {text!r} has unit [{got}], but {parameter.name} needs {parameter.unit} [{wanted}]")
+        return
+    if (why := _angle_check(parameter, expression, dims)) is not None:
+        problems.add(where, f"parameter {parameter.name} = {text!r}: {why}")
+
+
+def _angle_check(parameter, expression, dims: Mapping) -> str | None:
+    """Why the angle that ``expression``'s units hold is not the one ``parameter`` is declared with, or None.
+
+    The angle is dimensionless in SI (``cm^3`` and ``cm^3/rev`` have one dimension), so the dimension check
+    passes a displacement given without its "per revolution"; the angle powers of the units
+    (:attr:`ehspcs_sym.units.Unit.angle`) tell them apart.  A parameter of the expression without a unit
+    has no known angle: nothing is checked then.
+    """
+    what = f"the {parameter.doc}"
+    if expression.is_Symbol:
+        unit = dims.get(expression)
+        return None if unit is None else angle_problem(unit.text, parameter.unit, what, parameter.angles)
+    angles = {s: Dimension((("angle", u.angle),)) if u.angle else DIMENSIONLESS for s, u in dims.items()}
+    try:
+        held = dict(dimension_of(expression, angles).exponents).get("angle", 0)
+    except UnknownUnit:
+        return None
+    except ValueError as exc:  # a sum of terms with different angles
+        return f"{exc} in their angles (rad, rev, deg, rpm)"
+    wanted = parameter.angles if parameter.angles is not None else (int(parse_unit_text(parameter.unit).angle),)
+    if held in wanted:
+        return None
+    shown = lambda power: "no angle" if power == 0 else f"rad^{power}"  # noqa: E731
+    return (f"its parameters' units hold {shown(held)}, but {what} ({parameter.unit}) holds "
+            f"{' or '.join(shown(w) for w in wanted)} (per revolution: write '/rev' in a unit)")
 
 
 def _substitute(text: Any, instance: str, mapping: Mapping[str, str]) -> Any:
