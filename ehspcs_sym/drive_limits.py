@@ -6,19 +6,58 @@ current) and ``omega`` (motor speed).  A declared limit whose output is
 missing cannot be applied: every command that applies the limits
 (``simulate``'s controller, ``capability``'s steady envelope) refuses the
 model with the same one-line message rather than silently dropping the limit.
+
+One rule holds for a limit's value wherever it is read (the model file, ``--set``,
+every command, the generated ``params_check``): it is positive and finite
+(:func:`limit_value_problem`), and its unit, where one is written, is that of
+:data:`LIMIT_UNITS`, angle included (:func:`limit_unit_problem`: ``omega_max`` in
+``1/min`` or ``Hz`` has no angle, and would be 2*pi too small).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
-from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.errors import EhspcsError, ModelError
+from ehspcs_sym.units import angle_problem, parse_unit, parse_unit_text
+
+if TYPE_CHECKING:
+    from ehspcs_sym.equations import SymbolicSystem
 
 LIMIT_OUTPUTS = {"i_max": "i", "omega_max": "omega"}
 """Each drive limit (a model parameter) and the output it limits."""
 
 OUTPUT_MEANINGS = {"i": "motor current", "omega": "motor speed"}
+
+LIMIT_UNITS = {"i_max": "A", "omega_max": "rad/s"}
+"""The SI unit of each drive limit (the controller and the capability envelope read them so)."""
+
+LIMIT_MEANINGS = {"i_max": "the current limit", "omega_max": "the speed limit"}
+
+
+def limit_value_problem(name: str, value: float) -> str | None:
+    """Why ``value`` is no value of the drive limit ``name`` (a phrase after ``name = value: ``), or None."""
+    if name in LIMIT_OUTPUTS and not (value > 0 and math.isfinite(value)):
+        return "a drive limit must be positive and finite"
+    return None
+
+
+def limit_unit_problem(name: str, unit: str) -> str | None:
+    """Why ``unit`` (which parses) is not the unit of the drive limit ``name``, or None (also for a parameter
+    that is no drive limit): its dimension is not that of :data:`LIMIT_UNITS`, or its angle differs
+    (:func:`ehspcs_sym.units.angle_problem`)."""
+    if name not in LIMIT_UNITS:
+        return None
+    wanted, what = LIMIT_UNITS[name], LIMIT_MEANINGS[name]
+    try:
+        given = parse_unit(unit)
+    except ModelError:
+        return None  # the reader reports the unit itself
+    if given != parse_unit(wanted):
+        return f"unit {unit!r} is [{given}], but {what} {name} is in {wanted} [{parse_unit(wanted)}]"
+    return angle_problem(unit, wanted, what)
 
 
 def declared_limits(system: SymbolicSystem) -> list[str]:

@@ -22,6 +22,8 @@ rules are derived here, per parameter, from the symbolic system:
   power or a logarithm) is so at rest (every state and input 0, the
   operating point at which ``--set`` checks the laws, :mod:`ehspcs_sym.laws`):
   the regularisation ``pcr`` of ``e/(e**2 + pcr**2)**(1/4)`` is non-zero;
+- a drive limit (``i_max``, ``omega_max``) is positive (and finite), as
+  :func:`ehspcs_sym.drive_limits.limit_value_problem` requires everywhere;
 - every derived coefficient (``<prefix>_params_update``) is finite, computed
   by the check itself, so it does not depend on the struct's coefficients.
 
@@ -61,6 +63,7 @@ import sympy
 
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.derivatives import NON_SMOOTH, partial_derivative
+from ehspcs_sym.drive_limits import LIMIT_OUTPUTS
 from ehspcs_sym.graph import ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.laws import SLOPE_OFFSETS
 from ehspcs_sym.model.checks import Requirement, constant_rules
@@ -249,6 +252,9 @@ def parameter_rules(system: SymbolicSystem) -> tuple[ParameterRule, ...]:
         if relation is Relation.POSITIVE:
             found.pop((expression, Relation.NONZERO), None)  # positive says it
         found[(expression, relation)] = reason
+    for name in LIMIT_OUTPUTS:  # the drive limits' rule (ehspcs_sym.drive_limits.limit_value_problem)
+        if make_symbol(name) in order:
+            found[(make_symbol(name), Relation.POSITIVE)] = "a drive limit"
     rules = [ParameterRule(k, make_symbol(name), Relation.VALUE, "every parameter") for k, name in enumerate(system.parameters)]
     for (expression, relation), reason in found.items():
         if (expression, Relation.POSITIVE) in found and relation in (Relation.NONZERO, Relation.NONNEGATIVE):

@@ -152,6 +152,8 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float], 
     A constant that involves a ``varying`` parameter is not checked (a
     sweep checks it at each point, with that point's value).
 
+    A drive limit (``i_max``, ``omega_max``) must be positive and finite
+    (:func:`ehspcs_sym.drive_limits.limit_value_problem`).
     A capacitance, inertance or resistance must be positive and finite, a
     fixed modulus non-zero and finite, every value a finite double.  A
     resistance may be 0 where the causality assigned makes it ``e = R*f``
@@ -162,6 +164,10 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float], 
     problems = [f"parameter {n!r}: value {v!r} is not finite" for n, v in parameter_values.items() if not math.isfinite(v)]
     if problems:
         return problems
+    from ehspcs_sym.drive_limits import limit_value_problem  # the drive limits' one rule (it imports the units only)
+
+    problems = [f"parameter {n!r} = {v!r}: {why}" for n, v in parameter_values.items()
+                if n not in varying and (why := limit_value_problem(n, v)) is not None]
     values = {make_symbol(name): sympy.Float(value) for name, value in parameter_values.items()}
     numbers: dict[sympy.Expr, complex | None] = {}  # each distinct value evaluated once (a line: one C, I, R each)
     skipped = {make_symbol(name) for name in varying}

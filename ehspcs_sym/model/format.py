@@ -48,6 +48,7 @@ from ehspcs_sym.model.products import symbol_product
 from ehspcs_sym.model.schema import schema_problems
 from ehspcs_sym.model.builtin import DEFAULT_MODEL, builtin_models, default_model_path
 from ehspcs_sym.model.source import display_path, read_model_text, toml_float, toml_text
+from ehspcs_sym.drive_limits import limit_unit_problem
 from ehspcs_sym.units import parse_unit, parse_unit_text, range_problem
 
 FORMAT = "ehspcs-bondgraph/1"
@@ -219,6 +220,9 @@ class _Reader:
                 si_value = parse_unit_text(unit).to_si(value) if unit is not None else float(value)
             except ModelError as exc:
                 self.problems.add(where, str(exc))
+                continue
+            if unit is not None and (why := limit_unit_problem(name, unit)) is not None:
+                self.problems.add(where, why)
                 continue
             result.append(Parameter(name, si_value, unit, doc))
         return tuple(result)
