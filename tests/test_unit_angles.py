@@ -197,6 +197,18 @@ def test_a_drive_limit_is_positive_for_every_command(tmp_path, capsys, argv):
     assert not (tmp_path / "g").exists()
 
 
+def test_a_sweep_point_with_a_nonpositive_drive_limit_is_refused():
+    """A sweep's fast value check proved i_max = -1 good (its constants are the C, I, R and moduli only)."""
+    from ehspcs_sym.sweep.values import compile_value_check
+
+    check = compile_value_check(load_graph(RIG))
+    assert check.accepts({"i_max": 60.0, "omega_max": 471.24})
+    for values in ({"i_max": -1.0}, {"i_max": 0.0}, {"omega_max": -1571.0}):
+        assert not check.accepts(values)
+        with pytest.raises(ModelError, match="a drive limit must be positive and finite"):
+            check.apply(values)
+
+
 def test_a_drive_limit_in_the_file_is_positive(tmp_path, capsys):
     path = _with(RIG, tmp_path, CURRENT, 'i_max = { value = -100.0, unit = "A"')
     assert "parameter 'i_max' = -100.0: a drive limit must be positive and finite" in _refusal(capsys, "inspect", str(path))

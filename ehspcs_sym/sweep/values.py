@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import sympy
 
+from ehspcs_sym.drive_limits import LIMIT_OUTPUTS, limit_value_problem
 from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
 from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.checks import Requirement, constant_rules, override_parameters
@@ -72,6 +73,8 @@ class ValueCheck:
         numbers = list(merged.values())
         if not all(math.isfinite(v) and (v == 0 or abs(v) >= sys.float_info.min) for v in numbers):
             return False  # a subnormal value is refused by override_parameters (units.range_problem)
+        if any(limit_value_problem(name, merged[name]) is not None for name in LIMIT_OUTPUTS if name in merged):
+            return False  # a drive limit that is not positive: override_parameters refuses it
         try:
             constants = self.function(*(merged[n] for n in self.names))
         except (ArithmeticError, ValueError, TypeError):
