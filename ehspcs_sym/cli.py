@@ -202,7 +202,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 def _cmd_fmu(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ehspcs_sym.codegen.fmu import FmuOptions, build_fmu
+    from ehspcs_sym.codegen.fmu import FmuOptions, build_fmu, fast_mode_warning
     from ehspcs_sym.pipeline import compile_model
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
@@ -212,6 +212,9 @@ def _cmd_fmu(args: argparse.Namespace) -> int:
         target = target / f"{prefix}.fmu"  # a folder: the FMU goes inside, named after its model identifier
     target = build_fmu(system, target, FmuOptions(prefix))
     _summary_stream(args).write(f"{target}: FMI 2.0 FMU (Model Exchange and Co-Simulation)\n")
+    warning = fast_mode_warning(system, FmuOptions(prefix))
+    if warning:
+        sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
 
 
@@ -252,6 +255,13 @@ _CLOSED_LOOP_OPTIONS = ("scenario", "load", "controller", "u_max", "json")
 """The options that ask ``simulate`` for the closed loop: without them a model with no inputs runs its open loop."""
 
 
+def _min_substeps(args: argparse.Namespace) -> int:
+    """``--min-substeps``, refused outside 1 ... 4096 (the counts ``<prefix>_advance`` takes)."""
+    if not 1 <= args.min_substeps <= 4096:
+        raise EhspcsError(f"--min-substeps {args.min_substeps}: expected 1 ... 4096 (the counts of equal Radau steps a sample takes)")
+    return args.min_substeps
+
+
 def _cmd_simulate_open_loop(args: argparse.Namespace, system=None) -> int:
     """``simulate --input ...``, or (``system``: already compiled) the open loop of a model without inputs."""
     from ehspcs_sym.files import write_files
@@ -261,6 +271,8 @@ def _cmd_simulate_open_loop(args: argparse.Namespace, system=None) -> int:
         raise EhspcsError("--load does not apply to an open-loop run: drive the load input with --input F=SIGNAL")
     if args.json:
         raise EhspcsError("--json applies to the closed loop; an --input run writes its summary as text")
+    if args.min_substeps != 1:
+        raise EhspcsError("--min-substeps applies to the closed loop's Radau samples, not an open-loop run")
     options = OpenLoopOptions(*(default if given is None else given for given, default in ((args.t_end, 2.0), (args.h, 1e-4))),
                               args.integrator, csv=bool(args.csv))
     outputs = [name.strip() for name in args.outputs.split(",")] if args.outputs else None
@@ -290,7 +302,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise EhspcsError("--outputs does not apply to the closed loop (it chooses the plotted outputs of an open-loop "
                           "run: --input, or a model without inputs)")
     chosen = _scenario(args, system, energy=False)
-    options = SimulateOptions(args.controller, args.u_max, args.integrator, progress=sys.stderr.isatty() and chosen.samples > 20000)
+    options = SimulateOptions(args.controller, args.u_max, args.integrator, progress=sys.stderr.isatty() and chosen.samples > 20000,
+                              min_substeps=_min_substeps(args))
     try:
         trajectory = simulate(system, chosen, options)
     except PlantError as exc:  # no voltage input: a model without inputs runs open loop when nothing asks otherwise
@@ -331,7 +344,8 @@ def _cmd_energy(args: argparse.Namespace) -> int:
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
     chosen = _scenario(args, system, energy=True)
-    trajectory = simulate(system, chosen, SimulateOptions(args.controller, args.u_max, args.integrator))
+    trajectory = simulate(system, chosen, SimulateOptions(args.controller, args.u_max, args.integrator,
+                                                          min_substeps=_min_substeps(args)))
     with np.errstate(over="raise", invalid="raise", divide="raise"):  # a non-finite power fails loudly
         report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
         samples = power_samples(system, trajectory) if args.csv or args.plot else None
@@ -350,7 +364,8 @@ def _cmd_energy(args: argparse.Namespace) -> int:
         outputs.append((args.markdown, markdown(report, trajectory, system)))
     write_files(outputs)  # all or none
     if args.json:
-        _json({**report.as_json(), "unmet_substeps": trajectory.unmet.as_json() if trajectory.unmet else None},
+        _json({**report.as_json(), "unmet_substeps": trajectory.unmet.as_json() if trajectory.unmet else None,
+               "unfollowed_mode": trajectory.unfollowed.as_json() if trajectory.unfollowed else None},
               report.null_reasons())
     else:
         _summary_stream(args).write(markdown(report, trajectory, system))
@@ -542,6 +557,10 @@ def _run_arguments(command: argparse.ArgumentParser) -> None:
     command.add_argument("--h", type=_number_option, metavar="S", help="controller sample time [s] (default: 1e-4)")
     command.add_argument("--u-max", type=_number_option, default=380.0, metavar="V", help="voltage limit [V]")
     command.add_argument("--integrator", default="auto", help="auto, zoh (exact, linear plants) or radau (generated step)")
+    command.add_argument("--min-substeps", type=_count_option, default=1, metavar="N",
+                         help="Radau samples: start each at N equal steps at least (rounded up to a power of two, at most "
+                              "4096), to follow a fast, hardly damped mode the error control damps out unseen, at N "
+                              "steps a sample")
 
 
 def _scenario_arguments(command: argparse.ArgumentParser) -> None:

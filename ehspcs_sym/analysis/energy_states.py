@@ -128,6 +128,8 @@ def replay_stages(compiled, nx: int, trajectory) -> tuple[np.ndarray, np.ndarray
     workspace = (ctypes.c_char * size)()
     if init(workspace, h) != 0:
         raise EhspcsError(f"the generated step refuses a step of {h:g} s")
+    if getattr(trajectory, "min_substeps", 1) > 1:  # the samples started from that count (--min-substeps): so do these
+        compiled._call("advance_min_substeps", [ctypes.c_void_p, ctypes.c_long], ctypes.c_long)(workspace, trajectory.min_substeps)
     capacity = max(4 * n, 4096)
     chunks, first = [], 0
     while first < n:

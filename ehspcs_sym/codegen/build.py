@@ -528,13 +528,15 @@ class AdvanceRecord:
     tolerance (a switch of a step inside them, resolved to about ``h/4096``); ``first`` the index among them of
     the first such (-1: none); ``bound`` (NX) each state's error bound summed over those samples, ``worst`` (NX)
     its largest in one of them (the sum of each step's embedded estimate, or the difference of the counts 2048
-    and 4096, the larger where both exist)."""
+    and 4096, the larger where both exist); ``kept[k]`` how many of the samples kept the count ``2^k``
+    (``<prefix>_advance_counts``, ``k = 0 ... 12``)."""
 
     advanced: int
     unmet: int
     first: int
     bound: np.ndarray
     worst: np.ndarray
+    kept: tuple[int, ...] = (0,) * 13
 
 
 def _advance_record(model: CompiledModel, workspace) -> AdvanceRecord:
@@ -546,7 +548,16 @@ def _advance_record(model: CompiledModel, workspace) -> AdvanceRecord:
     read = model._call("advance_unmet", [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, _DOUBLES, _DOUBLES],
                        ctypes.c_long)
     unmet = read(workspace, ctypes.byref(advanced), ctypes.byref(first), bound.ctypes.data, worst.ctypes.data)
-    return AdvanceRecord(int(advanced.value), int(unmet), int(first.value), bound[: model.nx], worst[: model.nx])
+    kept = (ctypes.c_long * 13)()
+    model._call("advance_counts", [ctypes.c_void_p, ctypes.c_void_p], ctypes.c_long)(workspace, kept)
+    return AdvanceRecord(int(advanced.value), int(unmet), int(first.value), bound[: model.nx], worst[: model.nx],
+                         tuple(int(k) for k in kept))
+
+
+def _set_min_substeps(model: CompiledModel, workspace, m: int) -> int:
+    """``<prefix>_advance_min_substeps``: every later sample of ``workspace`` starts at no fewer than ``m`` equal
+    steps (rounded up to a power of two, at most 4096 by the C); returns the count set."""
+    return int(model._call("advance_min_substeps", [ctypes.c_void_p, ctypes.c_long], ctypes.c_long)(workspace, int(m)))
 
 
 def _loop_types(nx: int, nu: int):
@@ -644,6 +655,11 @@ class ClosedLoop:
         """What the Radau step's samples of this loop recorded (:meth:`CompiledModel.advance_record`): sample
         ``k`` of the run is the ``k``-th advanced, over all chunks."""
         return _advance_record(self.model, self.workspace)
+
+    def min_substeps(self, m: int) -> int:
+        """Start every later Radau sample of this loop at no fewer than ``m`` equal steps (``<prefix>_advance_min_substeps``:
+        a power of two up to 4096; 1, the default, lets the error control choose from one step); returns the count set."""
+        return _set_min_substeps(self.model, self.workspace, m)
 
     def new_logs(self, samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """State, input and output logs for ``samples`` samples (one spare column for a size of 0), not

@@ -4,7 +4,11 @@ The FMU wraps the generated C library: Model Exchange hands out the
 generated right-hand side, Co-Simulation advances each sub-step of a
 communication step (at most MAX_STEP) as one error-controlled sample of the
 tool's own simulations, by the generated ``<prefix>_advance`` of
-``<prefix>_loop.c`` (compiled into the FMU, hidden as the rest).
+``<prefix>_loop.c`` (compiled into the FMU, hidden as the rest).  It shares
+their limitation: an oscillatory mode much faster than the sub-step and hardly
+damped (the built-in model's 131 kHz shaft mode) is damped out by the L-stable
+Radau steps, which neither the embedded estimate nor step doubling detects;
+:func:`fast_mode_warning` says so when the FMU is built.
 Variables: the states, their derivatives, the inputs, the outputs (an
 output equal to a state is that state, with causality ``output``) and the
 parameters (tunable), named after the model.  The FMI headers of the
@@ -213,6 +217,28 @@ def build_fmu(system: SymbolicSystem, target: Path, options: FmuOptions) -> Path
             for name, text in sorted(sources.items()):
                 _add(archive, f"sources/{name}", text.encode())
     return write_file(target, buffer.getvalue())
+
+
+def fast_mode_warning(system: SymbolicSystem, options: FmuOptions) -> str | None:
+    """The warning of ``ehspcs-gen fmu`` for a mode of the linearisation at the FMU's start values that its
+    Co-Simulation sub-steps of :data:`MAX_STEP` damp out (:func:`~ehspcs_sym.simulate.fast_modes.unfollowed_mode`,
+    over the default experiment's stop time); None without one, or where the matrices are not finite there."""
+    import numpy as np
+
+    from ehspcs_sym.errors import EhspcsError
+    from ehspcs_sym.simulate.fast_modes import unfollowed_mode
+    from ehspcs_sym.statespace import linearise
+
+    with np.errstate(all="ignore"):
+        try:
+            numeric = linearise(system).numeric(system.graph.parameter_values)
+        except (ArithmeticError, ValueError, EhspcsError):
+            return None
+    mode = unfollowed_mode(numeric, MAX_STEP, max(int(round(options.stop_time / MAX_STEP)), 1))
+    if mode is None:
+        return None
+    return (f"Co-Simulation advances sub-steps of at most {MAX_STEP:g} s by the error-controlled Radau step: "
+            f"{mode.sentence().replace('over the run', f'over the default stop time ({options.stop_time:g} s)')}")
 
 
 def _refuse_foreign(target: Path) -> None:

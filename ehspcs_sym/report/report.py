@@ -359,16 +359,26 @@ def _rig_section(run: Run) -> str:
         f"work on the pole piece); balance residual {run.energy.balance_residual:.1e}; final position error",
         f"{run.trajectory.x_ref[-1] - run.trajectory.output('x')[-1]:.2g} m. The figures are not set beside the paper's:",
         "this is not the paper's model.",
+        *_unfollowed_text(run.trajectory.unfollowed),
         "",
         "![rig Fig. 8 analogue](rig_step_fig8.png)",
         "",
         "![rig energy](rig_step_energy.png)",
         "",
-        *(f"- {w}" for w in run.trajectory.warnings),
+        *(f"- {w}" for w in run.trajectory.warnings
+          if not (run.trajectory.unfollowed and w == run.trajectory.unfollowed.warning())),
         "",
         markdown(run.energy, run.trajectory),
     ]
     return "\n".join(lines)
+
+
+def _unfollowed_text(mode) -> list[str]:
+    """The rig step's one sentence on a mode its Radau samples damp out (said in the text, not as a warning)."""
+    if mode is None:
+        return []
+    sentence = mode.sentence()
+    return [f"In its Radau samples {sentence}."]
 
 
 def _stage_row(label: str, energy: EnergyReport) -> str:

@@ -47,6 +47,7 @@ from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.power_balance import power_count
 from ehspcs_sym.simulate.affine import ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, open_loop_columns
+from ehspcs_sym.simulate.fast_modes import UnfollowedMode, unfollowed_mode
 from ehspcs_sym.simulate.one_step import EstimateTally, OneStepEstimate
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
 from ehspcs_sym.simulate.substeps import UnmetSubsteps, unmet_substeps
@@ -93,11 +94,14 @@ class OpenLoopTrajectory:
     """The samples that ended at ``h/4096`` without meeting the tolerance (:mod:`~ehspcs_sym.simulate.substeps`)."""
     one_step: OneStepEstimate | None = None
     """The one-step-a-sample path's largest embedded error estimate (:mod:`~ehspcs_sym.simulate.one_step`)."""
+    unfollowed: UnfollowedMode | None = None
+    """A fast, hardly damped mode of the linearisation at rest that the error-controlled Radau samples damp out
+    (:mod:`~ehspcs_sym.simulate.fast_modes`; None on the exact hold and on the one-step-a-sample path)."""
 
     @property
     def warnings(self) -> tuple[str, ...]:
         """The run's warning lines (``ehspcs-gen: warning: ...`` on stderr)."""
-        said = (self.unmet, self.one_step)
+        said = (self.unmet, self.one_step, self.unfollowed)
         return tuple(entry.warning() for entry in said if entry is not None and entry.matters)
 
     def output(self, name: str) -> np.ndarray:
@@ -163,7 +167,7 @@ def simulate_open_loop(
     t = np.arange(options.samples) * options.h
     warn_aliased(signals, options.h)
     u = input_samples(system, signals, t)
-    energies, unmet, one_step = None, None, None
+    energies, unmet, one_step, unfollowed = None, None, None, None
     if integrator == "zoh":
         constants = constant_terms(system).at(system, {**system.graph.parameter_values, **parameters})
         states, outputs = _run_zoh(space.numeric(dict(parameters)), constants, u, options.h)
@@ -178,9 +182,21 @@ def simulate_open_loop(
             one_step = record.result(options.h, names)
         else:
             unmet = unmet_substeps(record, options.h, names, states)
+            unfollowed = _unfollowed(space, {**system.graph.parameter_values, **parameters}, options, record.kept)
     _finite_outputs(system, states, outputs, t)
     return OpenLoopTrajectory(integrator, t, states, u, outputs, tuple(s.name for s in system.states),
-                              system.inputs, system.output_names, energies, unmet, one_step)
+                              system.inputs, system.output_names, energies, unmet, one_step, unfollowed)
+
+
+def _unfollowed(space, values: Mapping[str, float], options: OpenLoopOptions, kept: tuple[int, ...]) -> UnfollowedMode | None:
+    """:func:`~ehspcs_sym.simulate.fast_modes.unfollowed_mode` of the linearisation at rest (the run's start);
+    None where its matrices are not finite there (a law singular at 0: nothing is said, the run is not refused)."""
+    with np.errstate(all="ignore"):
+        try:
+            numeric = space.numeric(dict(values))
+        except (ArithmeticError, ValueError, EhspcsError):
+            return None
+    return unfollowed_mode(numeric, options.h, options.samples, kept)
 
 
 def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:

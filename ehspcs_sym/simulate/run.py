@@ -5,8 +5,10 @@ controller from the derived model, and runs the closed loop in C in chunks
 (a progress bar on a terminal); the plant advances by the exact
 zero-order-hold transition when it is linear, with the constant terms of an
 affine one (:mod:`~ehspcs_sym.simulate.affine`: ``x+ = Phi x + Gamma u + c_h``),
-else by the generated Radau IIA step.  :func:`physics_warnings` says plainly when the drive cannot do
-what the scenario asks.
+else by the generated Radau IIA step (``SimulateOptions.min_substeps``: the least count of equal steps a
+sample starts from).  :func:`physics_warnings` says plainly when the drive cannot do what the scenario asks;
+on the Radau step a fast, hardly damped mode that its samples damp out is said once
+(:mod:`~ehspcs_sym.simulate.fast_modes`).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, plant_indices
 from ehspcs_sym.simulate.health import LoopHealth, health_warnings, loop_health
 from ehspcs_sym.simulate.events import force_text, machine_events
+from ehspcs_sym.simulate.fast_modes import UnfollowedMode, unfollowed_mode
 from ehspcs_sym.simulate.integrators import affine_hold, zero_order_hold
 from ehspcs_sym.simulate.reduced import DesignError
 from ehspcs_sym.simulate.scenarios import Scenario
@@ -48,6 +51,7 @@ class SimulateOptions:
     u_max: float = 380.0
     integrator: str = "auto"
     progress: bool = False
+    min_substeps: int = 1  # the least count of equal Radau steps a sample starts from (<prefix>_advance_min_substeps)
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,8 @@ class Trajectory:
     interval_energies: IntervalEnergies | None = None
     constants: ConstantVectors | None = None  # c and d of an affine plant on the exact hold, at the run's values
     unmet: UnmetSubsteps | None = None  # the Radau samples that ended at h/4096 short of the tolerance (substeps.py)
+    unfollowed: UnfollowedMode | None = None  # a fast, hardly damped mode the Radau samples damp out (fast_modes.py)
+    min_substeps: int = 1  # the least count of equal Radau steps its samples started from (the replay takes the same)
 
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
@@ -99,6 +105,7 @@ class Trajectory:
             "max_abs_voltage_V": float(np.abs(self.inputs[:, self.design.input_u]).max()),
             "health": self.health.as_json() if self.health else None, "warnings": list(self.warnings),
             "unmet_substeps": self.unmet.as_json() if self.unmet else None,
+            "unfollowed_mode": self.unfollowed.as_json() if self.unfollowed else None,
         }
 
     def csv(self) -> str:
@@ -291,6 +298,9 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         numeric = plant.numeric(system, point)
         rest = (scenario.x_start, point["U"])
     integrator = plant_integrator(options.integrator, space.linear)
+    if options.min_substeps > 1 and integrator != "radau":
+        raise EhspcsError("--min-substeps applies to the Radau samples (a nonlinear model, or --integrator radau); "
+                          "the exact zero-order hold has no substeps")
     design = design_controller(system, numeric, options.controller, scenario.h, options.u_max, rest=rest)
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
@@ -303,6 +313,8 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     library = plant.library
     library.set_parameters(**system.graph.parameter_values)
     loop = library.closed_loop(design, transition)
+    if options.min_substeps > 1:
+        loop.min_substeps(options.min_substeps)
     x = start.copy()
     x_ref, load = scenario.command(), scenario.loads()
     total = scenario.samples
@@ -322,11 +334,14 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
             _progress(stop, total)
     states, inputs, outputs = (log[:, :size] for log, size in zip(logs, (len(system.states), len(system.inputs), len(system.outputs))))
     logged = None if energies is None else IntervalEnergies(energies[:-1], _values_key(system))  # the last row: after the end
+    record = loop.advance_record() if integrator == "radau" else None
     trajectory = Trajectory(
         scenario, design, integrator, scenario.times(), states, inputs, outputs, x_ref,
         tuple(s.name for s in system.states), system.inputs, system.output_names, interval_energies=logged,
         constants=constants,
-        unmet=None if integrator != "radau" else unmet_substeps(loop.advance_record(), scenario.h, tuple(s.name for s in system.states), states),
+        unmet=None if record is None else unmet_substeps(record, scenario.h, tuple(s.name for s in system.states), states),
+        unfollowed=None if record is None else unfollowed_mode(numeric, scenario.h, total, record.kept),
+        min_substeps=options.min_substeps,
     )
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
@@ -339,6 +354,7 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
         notes = [note for note in notes if not note.startswith("not settled")]
     notes += [trajectory.unmet.warning()] if trajectory.unmet and trajectory.unmet.matters else []
+    notes += [trajectory.unfollowed.warning()] if trajectory.unfollowed else []
     return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.capability)))
 
 
