@@ -272,7 +272,7 @@ def _cmd_simulate_open_loop(args: argparse.Namespace, system=None) -> int:
     if args.json:
         raise EhspcsError("--json applies to the closed loop; an --input run writes its summary as text")
     if args.min_substeps != 1:
-        raise EhspcsError("--min-substeps applies to the closed loop's Radau samples, not an open-loop run")
+        raise EhspcsError("--min-substeps does not apply to an open-loop run: it is for the closed loop's Radau samples")
     options = OpenLoopOptions(*(default if given is None else given for given, default in ((args.t_end, 2.0), (args.h, 1e-4))),
                               args.integrator, csv=bool(args.csv))
     outputs = [name.strip() for name in args.outputs.split(",")] if args.outputs else None

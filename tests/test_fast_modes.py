@@ -98,7 +98,7 @@ def test_min_substeps_follows_the_mode_at_a_known_cost():
 
 def test_min_substeps_is_refused_off_the_radau_path(capsys):
     assert main(["simulate", "--min-substeps", "64", "--t-end", "0.01"]) == 2
-    assert "--min-substeps applies to the Radau samples" in capsys.readouterr().err
+    assert "--min-substeps does not apply to the exact zero-order hold" in capsys.readouterr().err
     assert main(["simulate", "--integrator", "radau", "--min-substeps", "5000", "--t-end", "0.01"]) == 2
     assert "expected 1 ... 4096" in capsys.readouterr().err
 

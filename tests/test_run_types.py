@@ -23,10 +23,12 @@ RLC = str(Path(__file__).parent / "data" / "textbook" / "rlc.toml")
 REFUSED = [
     (["simulate", RLC, "--input", "E=step(0,1)"], {
         "scenario": ["--scenario", "hold"], "load": ["--load", "5"], "controller": ["--controller", "pi"],
-        "u_max": ["--u-max", "3"], "json": ["--json"],
+        "u_max": ["--u-max", "3"], "json": ["--json"], "min_substeps": ["--min-substeps", "64"],
     }),
     (["simulate", RLC, "--input", "E=step(0,1)"], {"scenario": ["--scenario=step"], "u_max": ["--u-max", "380"]}),  # defaults too
     (["simulate"], {"outputs": ["--outputs", "x"]}),
+    (["simulate"], {"min_substeps": ["--min-substeps", "64"]}),  # the linear built-in model: the exact hold
+    (["energy"], {"min_substeps": ["--min-substeps", "64"]}),
     (["analyse", "--freq", "1,2"], {"fmin": ["--fmin", "1"], "fmax": ["--fmax", "9"], "points": ["--points", "400"]}),
     (["sweep", "--grid", "R_w=1,2", "--out", "never.csv"], {"seed": ["--seed", "0"]}),
     (["sweep", "--grid", "R_w=1,2", "--out", "never.csv"], {"metric": ["--metric", "energy_in_J"]}),

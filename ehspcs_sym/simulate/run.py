@@ -299,8 +299,8 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         rest = (scenario.x_start, point["U"])
     integrator = plant_integrator(options.integrator, space.linear)
     if options.min_substeps > 1 and integrator != "radau":
-        raise EhspcsError("--min-substeps applies to the Radau samples (a nonlinear model, or --integrator radau); "
-                          "the exact zero-order hold has no substeps")
+        raise EhspcsError("--min-substeps does not apply to the exact zero-order hold (it has no substeps): it is for "
+                          "the Radau samples (a nonlinear model, or --integrator radau)")
     design = design_controller(system, numeric, options.controller, scenario.h, options.u_max, rest=rest)
     if integrator == "zoh" and not space.linear:
         raise EhspcsError("the exact zero-order-hold transition needs a linear model; use --integrator radau")
