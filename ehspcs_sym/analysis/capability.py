@@ -21,7 +21,9 @@ limit that binds is the one whose solution respects all the others.  The
 equations are solved by Newton's method on the exact Jacobian with
 least-squares steps (the paper's model conserves its oil volume, so its
 steady states form a line: the minimum-norm one is taken), and refused when
-the residual does not vanish beside the size of each equation's own terms.  For the paper's model the hold is the
+the residual does not vanish beside the size of each equation's own terms; every test is relative, so a drive limit
+scaled by any factor takes the same steps, and a steady state whose states would lie below the smallest normal
+double is refused in one line, never given to a few digits.  For the paper's model the hold is the
 balance of FACTS' hand computation: pressure ``F/A``, leakage through
 ``R_p`` and ``R_c``, torque ``D_p dp``, current ``torque/K_t``, voltage
 ``R_w i + K_t omega``.
@@ -53,8 +55,23 @@ RESOLUTION = 1e-8
 it, relative to its own scale, is the solve's rounding and is reported as 0."""
 
 
+ROUNDING = 16 * np.finfo(float).eps
+"""The relative rounding of a row's terms: an unknown is known to this fraction of what moves a row it enters by
+its terms' size (:meth:`_Steady._pinned`)."""
+
+
+TINY = float(np.finfo(float).tiny)
+"""The smallest normal double (2.2e-308): below it a double's rounding is no longer relative, and a steady state
+there is refused, not given to a few digits."""
+
+
 class CapabilityError(EhspcsError):
     """The model has no steady state at a drive limit (or lacks what the analysis needs)."""
+
+
+class UnresolvedError(CapabilityError):
+    """A steady state at the drive limit would lie below what a double resolves: refused, never taken as the
+    absence of a steady state (no reverse hold, no steady motion)."""
 
 
 @dataclass(frozen=True)
@@ -265,7 +282,10 @@ class _Steady:
         return other
 
     def solve(self, fixed: dict[int, float], targets: dict[int, float], start: np.ndarray) -> np.ndarray:
-        """Variables ``z = [x; u]`` with ``z[k] = fixed[k]``, the state equations and ``quantity[j] = targets[j]``."""
+        """Variables ``z = [x; u]`` with ``z[k] = fixed[k]``, the state equations and ``quantity[j] = targets[j]``.
+
+        Refused (one line) where no steady state is met beside the rows' own terms, and where one would lie below
+        what a double resolves (:meth:`_unresolved`)."""
         rows = list(range(len(self.free))) + list(targets)
         goal = np.array([0.0] * len(self.free) + list(targets.values()))
         unknown = [k for k in range(self.n + self.m) if k not in fixed and k not in self.positions and k not in self.integrals]
@@ -273,12 +293,30 @@ class _Steady:
         for k, value in fixed.items():
             z[k] = value
         with np.errstate(all="ignore"):  # a value that overflows is refused below, never a numpy warning
+            given = self._unresolved_given(fixed, targets)
+            if given is not None:
+                raise UnresolvedError(f"{self.system.graph.source}: no steady state resolved at this drive limit: {given}")
             z = self._newton(z, rows, goal, unknown)
             residual = np.asarray(self.value(z), dtype=float)[rows] - goal
-            met = bool(np.all(np.abs(residual) <= RESOLUTION * self._scale(z, rows, goal) + 1e-25))  # 1e-25: a zero met to rounding
+            jac, size = self._sizes(z, rows, goal)
+            pinned = self._pinned(jac[:, unknown], size, rows)
+            target = np.asarray(rows) >= len(self.free)
+            tolerance = RESOLUTION * self._scale(z, rows, goal) + np.where(target, ROUNDING * (jac[:, unknown] @ pinned), 0.0)
+            met = bool(np.all(np.abs(residual) <= tolerance))
+            unresolved = self._unresolved(np.where(size > tolerance, size, 0.0), rows, pinned, unknown)
+        if unresolved is not None:  # beside the smallest normal double the rounding is no longer relative
+            raise UnresolvedError(f"{self.system.graph.source}: no steady state resolved at this drive limit: {unresolved}")
         if not met:
             raise CapabilityError(f"{self.system.graph.source}: no steady state found at this drive limit (residual {np.abs(residual).max():.3g})")
         return z
+
+    def _sizes(self, z: np.ndarray, rows: list[int], goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The Jacobian's magnitudes in ``rows`` (every variable's column) and each row's size: the sum of its terms'
+        magnitudes at ``z``, with the goal and the constant shift."""
+        jac = np.abs(np.asarray(self.jacobian(z), dtype=float)[rows])
+        magnitudes = np.abs(np.broadcast_to(np.asarray(self._terms(z), dtype=float), self.equations.term_rows.shape))
+        terms = np.bincount(self.equations.term_rows, weights=magnitudes, minlength=len(self.free) + 4)
+        return jac, terms[rows] + np.abs(goal) + np.abs(self.shift[rows])
 
     def _scale(self, z: np.ndarray, rows: list[int], goal: np.ndarray) -> np.ndarray:
         """The size of each row: the sum of its terms' magnitudes at ``z`` (the equation's own terms, never the size
@@ -287,34 +325,103 @@ class _Steady:
         size at which it makes a term as large as the other terms of a row where its coefficient is not
         negligible (1e-3 of the row's largest).  A speed held at 0 by a rotor momentum of 8e-17 (rounding)
         otherwise has terms of 1e-16 only, and the hold was refused or kept by the last bit of the solve."""
-        jac = np.abs(np.asarray(self.jacobian(z), dtype=float)[rows])
-        magnitudes = np.abs(np.broadcast_to(np.asarray(self._terms(z), dtype=float), self.equations.term_rows.shape))
-        terms = np.bincount(self.equations.term_rows, weights=magnitudes, minlength=len(self.free) + 4)
-        size = terms[rows] + np.abs(goal) + np.abs(self.shift[rows])
+        jac, size = self._sizes(z, rows, goal)
         significant = jac >= 1e-3 * jac.max(axis=1, keepdims=True)
         with np.errstate(divide="ignore", invalid="ignore"):
             natural = np.where(significant & (jac > 0), size[:, None] / jac, 0.0).max(axis=0)
         return size + jac @ natural
 
+    def _pinned(self, jac: np.ndarray, size: np.ndarray, rows: list[int]) -> np.ndarray:
+        """Each unknown's own size (``jac``: its columns' slopes): the largest ``size / slope`` over the state rows
+        where its slope counts (1e-3 of its largest, the rows scaled by their largest slope), the change of it
+        that moves such a row by its terms' size (0 where it enters none, or rows whose terms vanish).
+
+        Times :data:`ROUNDING` it is what the unknown is known to, and a target is met within its slopes times
+        those: a target whose terms vanish (``v = 0`` at a hold, ``v = p/I_c`` with ``p`` a rounding remnant) has
+        no size of its own to be met to.  The paper model's ``p`` is fixed by the chambers' flow rows, so the
+        speed to the rounding of the flows it would displace (1.4e-15 m/s at 1 V); a crank's mass momentum by its
+        force row through the damper (its belt row is a remnant at a hold, every speed being 0: 1.4e-13 m/s).  The slopes
+        that count are judged in the column, so a damper of 1e-20 N*s/m does not make the speed's rounding
+        1e8 m/s.  Nothing is absolute, so the test is the same for a problem scaled by any factor (it was
+        ``+ 1e-25`` on every row, which passed an unconverged solve at 1e-160 V, 3.33e-166 N for 3.50e-160 N, and
+        refused a converged one at 1e-10 V)."""
+        state = (np.asarray(rows) < len(self.free))[:, None]
+        slopes = np.where(state, jac, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            equilibrated = slopes * _reciprocal(slopes.max(axis=1, initial=0.0))[:, None]
+            counts = (equilibrated > 0) & (equilibrated >= 1e-3 * equilibrated.max(axis=0, initial=0.0))
+            pinned = np.where(counts, size[:, None] / np.where(counts, slopes, 1.0), 0.0).max(axis=0, initial=0.0)
+        return np.where(np.isfinite(pinned), pinned, 0.0)
+
+    def _unresolved_given(self, fixed: dict[int, float], targets: dict[int, float]) -> str | None:
+        """Why a fixed variable or a target is below what a double resolves (a nonzero magnitude under the smallest
+        normal double, :data:`TINY`), or None."""
+        names = self._names()
+        for k, value in fixed.items():
+            if 0 < abs(value) < TINY:
+                return f"{names[k]} = {value:.3g} lies below the smallest normal double ({TINY:.3g})"
+        for value in targets.values():
+            if 0 < abs(value) < TINY:
+                return f"the target {value:.3g} lies below the smallest normal double ({TINY:.3g})"
+        return None
+
+    def _unresolved(self, size: np.ndarray, rows: list[int], pinned: np.ndarray, unknown: list[int]) -> str | None:
+        """Why the steady state at ``z`` is below what a double resolves, or None: a row whose terms' size (``size``,
+        0 where they are the rounding of the unknowns: the speed row of a hold), or an unknown whose own size
+        (:meth:`_pinned`), is not 0 but under the smallest normal double (:data:`TINY`), where a double's
+        rounding is no longer relative (the paper model's chamber volumes at ``--u-max`` 1e-305
+        are 3e-316 m^3, known to 1e-8, and its free speed came out 2e-8 off)."""
+        names, k = self._names(), len(self.free)
+        small = [(pinned[j], names[v]) for j, v in enumerate(unknown) if 0 < pinned[j] < TINY]
+        small += [(size[i], f"the terms of d{names[self.free[r]]}/dt" if r < k else "the terms of a limit's row")
+                  for i, r in enumerate(rows) if 0 < size[i] < TINY]
+        if not small:
+            return None
+        value, name = min(small)
+        return (f"{name} would be about {value:.3g}, below the smallest normal double ({TINY:.3g}), where a double "
+                "no longer holds its 16 digits")
+
+    def _names(self) -> list[str]:
+        """The names of ``z = [x; u]``: every state and input."""
+        return [*(s.name for s in self.system.states), *self.system.inputs]
+
     def _newton(self, z: np.ndarray, rows: list[int], goal: np.ndarray, unknown: list[int]) -> np.ndarray:
-        """Damped Newton iterations on the scaled equations; stops early on values that are not finite."""
+        """Damped Newton iterations on the scaled equations; stops early on values that are not finite.
+
+        Every test is relative, so a problem scaled by any factor (a linear model at ``--u-max`` 1e-150 or 1e100)
+        takes the same steps: the rows are scaled by their Jacobian's largest entry and the unknowns by their
+        columns' (an all-zero row or column by 1, never a floor such as 1e-300), the residual by its own largest
+        scaled entry before its norm is taken (the norm of a 1e-160 residual squares to 0: every damped step then
+        looked no better and the solve stopped at 1e-6 of a step, 3.33e-166 N for 3.50e-160 N), and the solve
+        stops where each unknown's step is small beside its own scaled size, or where the residual no longer
+        halves and the steps are small beside the largest unknown (not at a step of 1e-12 absolute: at 1e-10 V
+        the first step already was, and the solve stopped one step short, residual 4.3e-19, refused; nor at
+        steps small beside the largest alone: a turbulent leak's hold at 7.2e144 V stopped with its pump speed
+        and load still falling into place, 3.8e-6 off)."""
         for _ in range(100):
             residual = self.value(z)[rows] - goal
             jac = np.asarray(self.jacobian(z), dtype=float)[np.ix_(rows, unknown)]
             if not (np.all(np.isfinite(residual)) and np.all(np.isfinite(jac))):  # LAPACK would fail on them
                 raise CapabilityError(f"{self.system.graph.source}: no steady state found at this drive limit (the numbers overflow)")
-            row_scale = 1.0 / np.maximum(np.abs(jac).max(axis=1), 1e-300)
-            col_scale = 1.0 / np.maximum(np.abs(jac * row_scale[:, None]).max(axis=0), 1e-300)
-            step = np.linalg.lstsq(jac * row_scale[:, None] * col_scale[None, :], -residual * row_scale, rcond=1e-13)[0]
-            size, norm = 1.0, np.linalg.norm(residual * row_scale)
+            row_scale = _reciprocal(np.abs(jac).max(axis=1, initial=0.0))
+            col_scale = _reciprocal(np.abs(jac * row_scale[:, None]).max(axis=0, initial=0.0))
+            scaled = residual * row_scale
+            reference = np.abs(scaled).max(initial=0.0)
+            if reference == 0.0:  # met exactly (a rest at 0)
+                break
+            step = np.linalg.lstsq(jac * row_scale[:, None] * col_scale[None, :], -scaled / reference, rcond=1e-13)[0] * reference
+            size, before = 1.0, np.linalg.norm(scaled / reference)
             for _ in range(30):  # damped: halve the step until the scaled residual falls
                 trial = z.copy()
                 trial[unknown] += size * step * col_scale
-                if np.linalg.norm((self.value(trial)[rows] - goal) * row_scale) < norm or size < 1e-6:
+                after = np.linalg.norm((self.value(trial)[rows] - goal) * row_scale / reference)
+                if after < before or size < 1e-6:
                     break
                 size /= 2
             z = trial
-            if np.all(np.abs(step) < 1e-12):
+            scaled_z = np.abs(z[unknown] / col_scale)
+            if np.all(np.abs(step) <= 1e-12 * scaled_z) or (  # every unknown's step small beside itself, or
+                    not after < 0.5 * before and np.all(np.abs(step) <= 1e-12 * scaled_z.max(initial=0.0))):  # stalled
                 break
         return z
 
@@ -334,6 +441,13 @@ class _Steady:
             voltage_V=float(z[self.n + self.system.inputs.index("U")]), current_A=float(q[k + 1]),
             omega_rad_s=float(q[k + 2]) if self.has_omega else None, binding=binding,
         )
+
+
+def _reciprocal(sizes: np.ndarray) -> np.ndarray:
+    """``1 / sizes``, with 1 where a size is 0 (a row or column without a slope at the point: nothing to scale) or
+    below the smallest normal double (its reciprocal would overflow)."""
+    with np.errstate(divide="ignore", over="ignore"):
+        return np.where(sizes >= TINY, 1.0 / sizes, 1.0)
 
 
 def _source_flow(system: SymbolicSystem, name: str) -> sympy.Expr:
@@ -387,6 +501,8 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
     hold, hold_voltage, hold_current, guess = limits.hold(steady, u_max, start)
     try:  # the load pushing the other way: held at -u_max (None where the model has no such steady state)
         reverse = limits.hold(steady, -u_max, start)[0]
+    except UnresolvedError:
+        raise
     except CapabilityError:
         reverse = None
     result = dict(
@@ -482,6 +598,8 @@ def _far_motion(system: SymbolicSystem, steady: _Steady, limits: _Limits) -> tup
         moving = steady.shifted(offsets)
         try:
             _, free = limits.moving(moving, 0.0, np.zeros(steady.n + steady.m))
+        except UnresolvedError:
+            raise
         except CapabilityError:
             why.append(f"as the position goes to {where} its force {said}, but no unloaded steady motion with it was found")
             decided = False
