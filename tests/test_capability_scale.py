@@ -112,3 +112,33 @@ def test_the_turbulent_leak_pump_beyond_a_double_is_refused_in_one_line():
     voltage, _, _ = _pump_hold(1e160)
     with pytest.raises(CapabilityError, match="the numbers overflow"):
         capability(compile_model(str(PUMP)), voltage)
+
+
+VERTICAL = Path(__file__).parent / "data" / "models" / "ehspcs_vertical.toml"
+
+
+@pytest.mark.parametrize("u_max", [1e-3, 1.0, 380.0, 1e100])
+def test_the_paper_model_under_a_weight_holds_its_rod_force_in_proportion(u_max):
+    """Under 100 kg the rod holds what the plain model holds (the hand balance, linear in U); the load is that
+    less the weight."""
+    result = capability(compile_model(str(VERTICAL)), u_max, trace=False)
+    assert result.max_hold_force_N == pytest.approx(u_max / _paper_voltage(1.0), rel=1e-9)
+    assert result.max_hold_force_reverse_N == pytest.approx(u_max / _paper_voltage(1.0), rel=1e-9)
+
+
+@pytest.mark.parametrize("model, u_max", [(str(VERTICAL), 1e-16), (str(VERTICAL), 1e-120), ("ehspcs_rig", 1e-12),
+                                          ("ehspcs_rig", 1e-120)])
+def test_a_hold_within_the_rounding_of_a_weight_or_preload_is_refused(model, u_max):
+    """The rod force of a hold against a weight (981 N) or the rig's 600 N pole preload is their difference from
+    the load: below about 3e-4 N it is their rounding (0 N at 1e-16 V under the weight, 2.2 N/V on the rig at
+    1e-12 V for 3.49 N/V), refused in one line."""
+    with pytest.raises(CapabilityError, match=r"the rod force held, .* is within the rounding of the forces it balances"):
+        capability(compile_model(model), u_max, trace=False)
+
+
+def test_the_rig_holds_the_same_force_per_volt_where_it_is_resolved():
+    """The rig's holds from 1e-3 V to 1 V: 3.4934 N/V (the pole preload's law bends it by 7e-6 between them)."""
+    system = compile_model("ehspcs_rig")
+    per_volt = [capability(system, u, trace=False).max_hold_force_N / u for u in (1e-3, 1e-2, 1.0)]
+    assert per_volt == pytest.approx([per_volt[0]] * 3, rel=1e-5)
+    assert per_volt[0] == pytest.approx(3.49336, rel=1e-5)

@@ -425,15 +425,37 @@ class _Steady:
                 break
         return z
 
+    def _require_resolved_hold(self, z: np.ndarray, rod: float) -> None:
+        """Refuse (one line) a hold whose rod force is not resolved: not above its rounding over
+        :data:`RESOLUTION`, the rounding being its slopes times the variables' magnitudes, times :data:`ROUNDING`.
+
+        A hold against a weight or a preload balances the load against that force, so its rod force is their
+        difference, known only to the rounding of theirs: the built-in model under 100 kg held 0 N at 1e-16 V
+        (3.5e-16 N by linearity) and -2.8e-29 A at 1e-120 V, and the rig, with its 600 N pole preload, 2.2 N/V at
+        1e-12 V for 3.49 N/V; they are now resolved from 3.5e-4 N (1e-4 V) and 2.2e-4 N (6e-5 V).  Scale-free: a
+        hold of the plain model is resolved at any drive limit."""
+        k = len(self.free)
+        slopes = np.abs(np.asarray(self.jacobian(z), dtype=float)[k + 3])
+        rounding = ROUNDING * float(slopes @ np.abs(z))
+        if rounding > 0 and not abs(rod) > rounding / RESOLUTION:
+            unit = load_units(self.system)[0]
+            raise UnresolvedError(
+                f"{self.system.graph.source}: no steady state resolved at this drive limit: the rod force held, "
+                f"{rod:.3g} {unit}, is within the rounding of the forces it balances ({rounding:.3g} {unit}: a hold "
+                f"is resolved from {rounding / RESOLUTION:.3g} {unit})")
+
     def point(self, z: np.ndarray, binding: str, held: bool = False) -> SteadyPoint:
         """The quantities at ``z``; ``held``: a hold, solved for ``v = 0`` (its speed is that target, not the
-        rounding it was met to: ``-3e-31`` m/s on a screw drive)."""
+        rounding it was met to: ``-3e-31`` m/s on a screw drive), refused where its rod force is not resolved
+        (:meth:`_require_resolved_hold`)."""
         q = self.value(z)
         k = len(self.free)
         rows = [k, k + 1, k + 2]  # a speed, current or rotor speed below the solve's resolution is its rounding: 0
         with np.errstate(all="ignore"):  # scaled beside the state rows, which give the variables their natural sizes
             scale = self._scale(z, list(range(k)) + rows, np.zeros(k + 3))[k:]
             q[rows] = np.where(np.abs(q[rows]) <= RESOLUTION * scale, 0.0, q[rows])
+            if held:
+                self._require_resolved_hold(z, float(q[k + 3]))
         return SteadyPoint(
             load_N=float(z[self.n + self.system.inputs.index("F")]) if "F" in self.system.inputs else 0.0,
             rod_force_N=float(q[k + 3]),
