@@ -34,6 +34,7 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
     state_point = {s.symbol: point.get(s.symbol, zero) for s in system.states}
     state_point.update({make_symbol(n): point.get(make_symbol(n), zero) for n in system.inputs})
     lines, found = [], []
+    hessian = None  # the stored energy's Hessian at the point: made at the first resistor that needs it, shared
     for element in system.graph.elements:
         if element.kind is not ElementKind.R or element.law is None or element.law.linear_value is not None:
             continue
@@ -50,7 +51,9 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
             lines.append(f"nonlinear {element.name}: no {what} at {own.name} = {at:.4g} (the law has a kink there)")
             continue
         slope = float(slope)
-        local = 0.0 if slope == 0 else local_eigenvalue(system, element, slope, {**values, **state_point})
+        if slope != 0 and hessian is None:
+            hessian = StorageHessian(system, {**values, **state_point})
+        local = 0.0 if slope == 0 else local_eigenvalue(system, element, slope, {**values, **state_point}, hessian)
         lines.append(f"nonlinear {element.name}: {what} = {slope:.4g} at {own.name} = {at:.4g}")
         found.append((element.name, local))
     if not lines:  # no regularised law: nothing to place among the eigenvalues (and no linear analysis to import)
@@ -114,7 +117,84 @@ def _nearest(eigenvalues: np.ndarray, local: float):
     return eigenvalues[k] if gaps[k] < np.log(3.0) else None
 
 
-def local_eigenvalue(system: SymbolicSystem, element, slope: float, point: dict) -> float | None:
+class StorageHessian:
+    """The Hessian ``Q`` of the stored energy ``H(x)`` at an operating point, made once for every resistor.
+
+    ``H`` is a sum of per-storage energies, each in one state or a few (a merged storage): ``Q`` is block
+    diagonal, its blocks the groups of states that share an energy term.  Only those entries are
+    differentiated (``sum(len(term states)^2)`` derivatives, not ``n^2`` per resistor: the 50-orifice chain's
+    ``inspect`` took over 120 s), the scaled blocks' singular values give the condition number of the
+    whole scaled ``Q`` (the union of its blocks'), and each block is solved on its own.
+    """
+
+    def __init__(self, system: SymbolicSystem, point: dict):
+        symbols = [state.symbol for state in system.states]
+        index = {x: k for k, x in enumerate(symbols)}
+        terms_of: dict[tuple[int, int], list] = {}
+        parent = list(range(len(symbols)))
+
+        def root(k: int) -> int:
+            while parent[k] != k:
+                parent[k] = parent[parent[k]]
+                k = parent[k]
+            return k
+
+        for term in system.stored_energy:
+            own = sorted(index[x] for x in term.free_symbols if x in index)
+            for a in own:
+                parent[root(a)] = root(own[0])
+                for b in own:
+                    terms_of.setdefault((a, b), []).append(term)
+        entries = {pair: float(sympy.diff(sympy.Add(*terms), symbols[pair[0]], symbols[pair[1]]).xreplace(point))
+                   for pair, terms in terms_of.items()}
+        rows = np.zeros(len(symbols))
+        for (a, _), value in entries.items():
+            rows[a] += abs(value)
+        self.symbols, self.index = symbols, index
+        self.storing = np.flatnonzero(rows > 0)
+        diagonal = np.array([entries.get((k, k), 0.0) for k in self.storing])
+        with np.errstate(divide="ignore"):
+            self.scale = 1.0 / np.sqrt(np.abs(diagonal))  # Q of the rig's storages spans 6e-6 to 1e13: scaled, it is the identity
+        position = {int(k): j for j, k in enumerate(self.storing)}
+        groups: dict[int, list[int]] = {}
+        for k in self.storing:
+            groups.setdefault(root(int(k)), []).append(position[int(k)])
+        self.blocks: list[tuple[np.ndarray, np.ndarray]] = []  # (positions in storing, scaled block of Q)
+        self.block_of = np.zeros(len(self.storing), dtype=int)
+        singular = []
+        finite = bool(np.all(np.isfinite(self.scale)))
+        for members in groups.values():
+            members = np.array(sorted(members))
+            states = self.storing[members]
+            block = np.array([[entries.get((int(a), int(b)), 0.0) for b in states] for a in states])
+            if finite:
+                block = block * np.outer(self.scale[members], self.scale[members])
+                singular.append(np.linalg.svd(block, compute_uv=False))
+            self.block_of[members] = len(self.blocks)
+            self.blocks.append((members, block))
+        values = np.concatenate(singular) if singular else np.array([])
+        self.regular = finite and values.size > 0 and (values.min() > 0 and values.max() / values.min() <= 1e12)
+
+    def solve_quadratic(self, w: np.ndarray) -> float | None:
+        """``w^T Q^-1 w`` for ``w`` over every state, None when ``w`` touches a state without a stored energy
+        or ``Q`` (scaled to a unit diagonal) is singular."""
+        outside = np.ones(len(self.symbols), dtype=bool)
+        outside[self.storing] = False
+        if np.any(w[outside] != 0):
+            return None
+        w = w[self.storing]
+        if not w.size or not self.regular:
+            return None
+        scaled = w * self.scale
+        total = 0.0
+        for k in np.unique(self.block_of[np.flatnonzero(scaled)]):
+            members, block = self.blocks[k]
+            total += float(scaled[members] @ np.linalg.solve(block, scaled[members]))
+        return total
+
+
+def local_eigenvalue(system: SymbolicSystem, element, slope: float, point: dict,
+                     hessian: StorageHessian | None = None) -> float | None:
     """The eigenvalue a resistor's slope makes with the storages it acts on: ``-b/m`` for a damping ``b`` on a
     mass, ``-g (1/C_1 + 1/C_2)`` for a conductance ``g`` between two chambers (``-g/C`` against a source).
 
@@ -125,20 +205,14 @@ def local_eigenvalue(system: SymbolicSystem, element, slope: float, point: dict)
     is ``-slope w^T Q^-1 w``.  ``H`` counts every storage, so a mass merged into another (an inertia in
     derivative causality behind a transformer) is the merged inertia, ``m + J/l^2``.  None when the port
     variable depends on a state that stores no energy (an integrator) or ``Q`` (scaled to a unit diagonal)
-    is singular there.
+    is singular there.  ``hessian``: ``Q`` at ``point`` made once for many resistors (made here if None).
     """
+    hessian = StorageHessian(system, point) if hessian is None else hessian
     (bond,) = system.graph.bonds_of[element.name]
     port = (system.flows if element.law.output is LawOutput.EFFORT else system.efforts)[bond.index]
-    symbols = [state.symbol for state in system.states]
-    w = np.array([float(sympy.diff(port, x).xreplace(point)) for x in symbols])
-    energy = system.hamiltonian
-    hessian = np.array([[float(sympy.diff(energy, a, b).xreplace(point)) for b in symbols] for a in symbols])
-    storing = np.flatnonzero(np.abs(hessian).sum(axis=1) > 0)
-    if np.any(w[np.setdiff1d(np.arange(len(symbols)), storing)] != 0):
-        return None
-    q, w = hessian[np.ix_(storing, storing)], w[storing]
-    scale = 1.0 / np.sqrt(np.abs(np.diag(q)))  # Q of the rig's storages spans 6e-6 to 1e13: scaled, it is the identity
-    if not w.size or not np.all(np.isfinite(scale)) or np.linalg.cond(q * np.outer(scale, scale)) > 1e12:
-        return None
-    scaled = w * scale
-    return float(-slope * scaled @ np.linalg.solve(q * np.outer(scale, scale), scaled))
+    w = np.zeros(len(hessian.symbols))
+    for x in port.free_symbols:  # d(port)/dx is 0 for the states it does not name
+        if x in hessian.index:
+            w[hessian.index[x]] = float(sympy.diff(port, x).xreplace(point))
+    quadratic = hessian.solve_quadratic(w)
+    return None if quadratic is None else float(-slope * quadratic)
