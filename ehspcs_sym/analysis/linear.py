@@ -38,6 +38,7 @@ below ``1e3 n eps |A_b|``) are reported as exactly 0.
 from __future__ import annotations
 
 import cmath
+import functools
 import math
 import warnings
 from collections.abc import Sequence
@@ -120,10 +121,21 @@ class BalancedSystem:
             scaling,
         )
 
+    @functools.cached_property
+    def singular_values(self) -> np.ndarray:
+        """The singular values of ``A_b``, computed once (an SVD was made six times per analysis: 11 s of the
+        1000-lump line's 15 s of ``--points 5`` beside the phase walk)."""
+        return np.linalg.svd(self.A, compute_uv=False)
+
+    @property
+    def norm_2(self) -> float:
+        """``||A_b||_2`` (``np.linalg.norm(A_b, 2)``: the same largest singular value)."""
+        return float(self.singular_values.max())
+
     @property
     def rank_tolerance(self) -> float:
         n = self.A.shape[0]
-        return _RANK_FACTOR * n * np.finfo(float).eps * max(np.linalg.norm(self.A, 2), 1e-300)
+        return _RANK_FACTOR * n * np.finfo(float).eps * max(self.norm_2, 1e-300)
 
 
 @dataclass(frozen=True)
@@ -337,7 +349,7 @@ def eigen(balanced: BalancedSystem, zero_multiplicity: int | None = None) -> tup
     eigenvector basis, no participation factors); ``V`` is never inverted then.
     """
     values, vectors = np.linalg.eig(balanced.A)
-    nullity = int(np.sum(np.linalg.svd(balanced.A, compute_uv=False) <= balanced.rank_tolerance))
+    nullity = int(np.sum(balanced.singular_values <= balanced.rank_tolerance))
     values = values.copy()
     if zero_multiplicity:
         values[np.argsort(np.abs(values))[:zero_multiplicity]] = 0.0
@@ -465,6 +477,10 @@ def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz:
     ``eps (|d| + |c| |z|)`` exceeds ``1e-13 |G|``, a cancellation of more than 450 times (a double zero at 0:
     ``m s^2 / (m s^2 + b s + k)`` far below its mode).
 
+    A large sparse ``A`` (:func:`~ehspcs_sym.analysis.sparse_response.is_sparse`: 100 states or more) is solved
+    by sparse LU, O(n) a point on a line, each point it cannot decide handed to the dense solve
+    (:class:`~ehspcs_sym.analysis.sparse_response.SparseResponse`).
+
     Raises
     ------
     AnalysisError
@@ -473,9 +489,12 @@ def frequency_response(balanced: BalancedSystem, j: int, k: int, frequencies_Hz:
         was 2.966e-21 at 1e-300 Hz for about 2e-304), naming the frequency.
     """
     from ehspcs_sym.analysis.exact_response import ResponseRangeError
+    from ehspcs_sym.analysis.sparse_response import SparseResponse, is_sparse
 
     response = np.empty(len(frequencies_Hz), dtype=complex)
-    evaluate = _Evaluator(balanced, j, k, exact)
+    evaluate = dense = _Evaluator(balanced, j, k, exact)
+    if len(frequencies_Hz) >= _SPARSE_POINTS and is_sparse(balanced.A):  # a large line: O(n) a point, not O(n^3)
+        evaluate = SparseResponse(balanced.A, dense.b, dense.c, dense.d, dense, _CANCELLED)
     for i, f in enumerate(frequencies_Hz):
         try:
             response[i] = evaluate(float(f))
@@ -624,19 +643,27 @@ def _underflow_angles(balanced: BalancedSystem, j: int, k: int, frequencies_Hz: 
                      for f, lost in zip(frequencies_Hz, underflowed(response))])
 
 
+_SPARSE_POINTS = 8
+"""From this many points of the phase walk on, ``G`` is evaluated by a sparse solve where ``A`` is sparse
+(:class:`~ehspcs_sym.analysis.sparse_response.SparseResponse`), not by a dense solve at each."""
+
+
 def phase_along(balanced: BalancedSystem, j: int, k: int, response: FrequencyResponse, poles: np.ndarray,
                 pair_zeros: np.ndarray, exact: "ExactMatrices | None" = None) -> np.ndarray:
     """The phase [rad] of ``response`` continuous in frequency from its low-frequency asymptote, whatever the grid
     (:mod:`ehspcs_sym.analysis.phase`): ``G`` followed along an internal grid from below every pole and zero,
     evaluated as the response is (:func:`frequency_response`, with ``exact``)."""
     from ehspcs_sym.analysis.phase import PhaseGuide, continuous_phase
+    from ehspcs_sym.analysis.sparse_response import SparseResponse, is_sparse
 
     guide = PhaseGuide(poles, pair_zeros, balanced.rank_tolerance, balanced.A.shape[0])
     omegas = 2 * math.pi * np.asarray(response.frequency_Hz, dtype=float)
     internal = guide.needed(guide.grid(float(omegas.min())), omegas)
     from ehspcs_sym.analysis.exact_response import ResponseRangeError
 
-    evaluate = _Evaluator(balanced, j, k, exact)
+    evaluate = dense = _Evaluator(balanced, j, k, exact)
+    if len(internal) >= _SPARSE_POINTS and is_sparse(balanced.A):
+        evaluate = SparseResponse(balanced.A, dense.b, dense.c, dense.d, dense, _CANCELLED)  # O(n) a point on a line
     values = np.full(len(internal), np.nan, dtype=complex)
     with np.errstate(all="ignore"):  # a point of the walk that leaves the double range is skipped, not refused
         for i, omega in enumerate(internal):  # only the branch is taken from these; NaN where not a finite double
@@ -705,7 +732,7 @@ def zeros(balanced: BalancedSystem, j: int, k: int, exact: "ExactMatrices | None
     without them no zero is rounded.
     """
     n = balanced.A.shape[0]
-    scale = max(np.linalg.norm(balanced.A, 2), 1.0)
+    scale = max(balanced.norm_2, 1.0)
     b, c = balanced.B[:, [j]], balanced.C[[k], :]
     b = b / (_norm(b) or 1.0) * scale
     gain = _norm(c) or 1.0

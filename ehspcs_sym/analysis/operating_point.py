@@ -43,12 +43,12 @@ class Linearisation:
         None without states or above its size limits): the derivatives of the DC gains are decided on them."""
         from ehspcs_sym.analysis.linear import BalancedSystem
         from ehspcs_sym.analysis.precise_gains import precise_matrices
-        from ehspcs_sym.analysis.zero_modes import numerical_nullity
+        import numpy as np
 
         if not self.numeric.A.size:
             return None
         balanced = BalancedSystem.of(self.numeric)
-        return precise_matrices(self.space, self.parameters, numerical_nullity(balanced.A, balanced.rank_tolerance))
+        return precise_matrices(self.space, self.parameters, int(np.sum(balanced.singular_values <= balanced.rank_tolerance)))
 
 
 def as_system(model: SymbolicSystem | str | Path | None, parameters: Mapping[str, float] | None = None) -> SymbolicSystem:

@@ -412,7 +412,7 @@ def check_zero_modes(space: StateSpace, numeric: NumericStateSpace, values: Mapp
         return
     balanced = BalancedSystem.of(numeric)
     with np.errstate(all="ignore"):
-        found = numerical_nullity(balanced.A, balanced.rank_tolerance) if np.isfinite(balanced.A).all() else -1
+        found = int(np.sum(balanced.singular_values <= balanced.rank_tolerance)) if np.isfinite(balanced.A).all() else -1
     if found == structural_nullity(numeric.A):
         return
     exact = exact_nullity(space, values)
