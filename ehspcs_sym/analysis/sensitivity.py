@@ -148,9 +148,17 @@ def symbolic_derivative(space: StateSpace, parameter: str, values: Mapping[str, 
         Naming the entry and the parameter, where a derivative does not exist at the values.
     """
     symbol = make_symbol(parameter)
+    found: dict = {}  # an entry's derivative by its expression: a line's 6 n entries are
+    # a few distinct ones (the 1000-lump line differentiated 6000 entries, 34 s; each derivative makes fresh
+    # signed symbols, so sympy's own cache never answered)
+
+    def derivative(entry, where: str):
+        if entry not in found:  # (the first entry of an expression without a derivative is the one named)
+            found[entry] = parameter_derivative(entry, symbol, values or {}, where)
+        return found[entry]
 
     def differentiated(matrices):
-        entries = {name: {k: parameter_derivative(v, symbol, values or {}, _entry_name(space, name, k))
+        entries = {name: {k: derivative(v, _entry_name(space, name, k))
                           for k, v in matrices[name].items() if v.has(symbol)} for name in MATRIX_NAMES}
         return {n: {k: v for k, v in e.items() if v != 0} for n, e in entries.items()}
 
