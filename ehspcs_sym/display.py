@@ -179,4 +179,11 @@ def _latex_matrix(matrix) -> str:
     """``matrix`` as a LaTeX ``bmatrix`` (an empty one where it has no entries)."""
     if not matrix.shape[0] * matrix.shape[1]:
         return r"\begin{bmatrix}\end{bmatrix}"
-    return sympy.latex(sympy.Matrix(matrix), mat_delim="", mat_str="bmatrix")
+    from sympy.printing.latex import LatexPrinter
+
+    printer, texts = LatexPrinter({"mat_delim": "", "mat_str": "bmatrix"}), {}
+    # sympy.latex(Matrix) prints every entry, the 500-lump line's 250,000 zeros of A included (26 s of its
+    # report's 139 s): each distinct entry is printed once here, the rows joined as sympy joins them
+    rows = [" & ".join(texts[e] if e in texts else texts.setdefault(e, printer.doprint(e)) for e in row)
+            for row in sympy.Matrix(matrix).tolist()]
+    return r"\begin{bmatrix}" + r"\\".join(rows) + r"\end{bmatrix}"
