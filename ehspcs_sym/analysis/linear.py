@@ -94,6 +94,27 @@ def double_range(what: str):
                             "look for a parameter with an extreme value") from None
 
 
+MAX_DENSE_STATES = 2500
+"""The most states the dense analyses take (``analyse``, ``sensitivity``, a model's ``report``): their
+eigen-decomposition, SVDs and the zeros' QZ are O(n^3) in time and O(n^2) in memory (2001 states: 70 s
+CPU and 791 MB for ``analyse --points 5``, 41 s for ``sensitivity``; 5000 states would take 15 times that
+and over 4 GB)."""
+
+
+def check_dense_size(states: int, what: str) -> None:
+    """Refuse ``what`` for a model above :data:`MAX_DENSE_STATES` states, in one line.
+
+    Raises
+    ------
+    AnalysisError
+        Naming the count, the limit, and what to use instead.
+    """
+    if states > MAX_DENSE_STATES:
+        raise AnalysisError(f"{what} of {states} states is refused: above {MAX_DENSE_STATES} states its dense "
+                            "eigen-decompositions and SVDs (O(n^3)) take many minutes; use `inspect --json --sparse` "
+                            "for A, B, C, D and `simulate --input` for a response")
+
+
 @dataclass(frozen=True)
 class BalancedSystem:
     """``A_b = T^-1 A T``, ``B_b = T^-1 B``, ``C_b = C T`` with ``T = diag(scaling)``."""
@@ -875,15 +896,16 @@ def analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions = Analys
     Raises
     ------
     AnalysisError
-        For a model without states, an unknown input or output (with a
-        suggestion), a non-positive frequency or a bad reduction order, or
-        values at which a step overflows the double range.
+        For a model without states or above :data:`MAX_DENSE_STATES` states, an
+        unknown input or output (with a suggestion), a non-positive frequency or
+        a bad reduction order, or values at which a step overflows the double range.
     """
     with double_range("the linear analysis"):
         return _analyse_linear(numeric, options, exact)
 
 
 def _analyse_linear(numeric: NumericStateSpace, options: AnalysisOptions, exact) -> LinearAnalysis:
+    check_dense_size(numeric.A.shape[0], "the linear analysis")
     balanced = BalancedSystem.of(numeric)
     found = modes(numeric, balanced, exact)
     poles = np.array([m.eigenvalue for m in found])

@@ -36,7 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ehspcs_sym.analysis.linear import AnalysisError, BalancedSystem, did_you_mean, double_range, drazin, eigen
+from ehspcs_sym.analysis.linear import (AnalysisError, BalancedSystem, check_dense_size, did_you_mean, double_range, drazin,
+                                        eigen)
 from ehspcs_sym.analysis.operating_point import Linearisation, linearise_at
 from ehspcs_sym.derivatives import parameter_derivative
 from ehspcs_sym.equations import SymbolicSystem
@@ -399,6 +400,8 @@ def sensitivities(
             raise did_you_mean(name, point.system.parameters, "parameter")
     if not wrt:
         raise AnalysisError("--wrt: name at least one parameter")
+    if "modes" in of or "dc_gain" in of:
+        check_dense_size(point.numeric.A.shape[0], "the sensitivity analysis")
     with double_range("the sensitivity analysis"):
         balanced = BalancedSystem.of(point.numeric)
         derivatives = {p: _balanced_derivative(balanced, matrix_derivative(point.space, p, point.parameters))
