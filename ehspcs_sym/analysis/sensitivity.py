@@ -36,7 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ehspcs_sym.analysis.linear import AnalysisError, BalancedSystem, did_you_mean, double_range, drazin, eigen
+from ehspcs_sym.analysis.linear import (AnalysisError, BalancedSystem, check_dense_size, did_you_mean, double_range, drazin,
+                                        eigen)
 from ehspcs_sym.analysis.operating_point import Linearisation, linearise_at
 from ehspcs_sym.derivatives import parameter_derivative
 from ehspcs_sym.equations import SymbolicSystem
@@ -148,9 +149,17 @@ def symbolic_derivative(space: StateSpace, parameter: str, values: Mapping[str, 
         Naming the entry and the parameter, where a derivative does not exist at the values.
     """
     symbol = make_symbol(parameter)
+    found: dict = {}  # an entry's derivative by its expression: a line's 6 n entries are
+    # a few distinct ones (the 1000-lump line differentiated 6000 entries, 34 s; each derivative makes fresh
+    # signed symbols, so sympy's own cache never answered)
+
+    def derivative(entry, where: str):
+        if entry not in found:  # (the first entry of an expression without a derivative is the one named)
+            found[entry] = parameter_derivative(entry, symbol, values or {}, where)
+        return found[entry]
 
     def differentiated(matrices):
-        entries = {name: {k: parameter_derivative(v, symbol, values or {}, _entry_name(space, name, k))
+        entries = {name: {k: derivative(v, _entry_name(space, name, k))
                           for k, v in matrices[name].items() if v.has(symbol)} for name in MATRIX_NAMES}
         return {n: {k: v for k, v in e.items() if v != 0} for n, e in entries.items()}
 
@@ -391,6 +400,8 @@ def sensitivities(
             raise did_you_mean(name, point.system.parameters, "parameter")
     if not wrt:
         raise AnalysisError("--wrt: name at least one parameter")
+    if "modes" in of or "dc_gain" in of:
+        check_dense_size(point.numeric.A.shape[0], "the sensitivity analysis")
     with double_range("the sensitivity analysis"):
         balanced = BalancedSystem.of(point.numeric)
         derivatives = {p: _balanced_derivative(balanced, matrix_derivative(point.space, p, point.parameters))
