@@ -49,11 +49,14 @@ def test_the_rigs_closed_loop_residuals(capsys):
     step = _energy_json(capsys, "ehspcs_rig")
     short = _energy_json(capsys, "ehspcs_rig", "--scenario", "hold", "--load", "70000", "--t-end", "0.3")
     whole = _energy_json(capsys, "ehspcs_rig", "--scenario", "hold", "--load", "70000")
-    said = (f"the step closes to {step['balance_residual']:.3g} of the input ({step['energy_in_J']:.6g} J); the hold at "
-            f"70 kN to {short['balance_residual']:.1e} ({short['energy_in_J']:.5g} J over 0.3 s), its impact on the "
+    said = (f"the step closes to within 1e-13 of the input ({step['energy_in_J']:.6g} J); the hold at "
+            f"70 kN to within 1e-11 ({short['energy_in_J']:.5g} J over 0.3 s), its impact on the "
             f"retracted end stop included (the stops dissipate {short['losses']['stops']:.5g} J of it); over the whole "
-            f"2 s hold, {whole['balance_residual']:.1e} of {whole['energy_in_J']:.6g} J.")
-    assert said in _doc()
+            f"2 s hold, to within 1e-11 of {whole['energy_in_J']:.6g} J.")
+    assert " ".join(said.split()) in " ".join(_doc().split())
+    # the residuals are rounding: the page states their bounds, which the runs must meet
+    assert abs(step["balance_residual"]) < 1e-13
+    assert abs(short["balance_residual"]) < 1e-11 and abs(whole["balance_residual"]) < 1e-11
 
 
 def test_the_rigs_open_loop_report_step():
