@@ -51,8 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FINEST = 4096
-"""The most equal steps ``<prefix>_advance`` divides a sample into (:data:`~ehspcs_sym.simulate.substeps.FINEST`)."""
+from ehspcs_sym.simulate.substeps import FINEST  # the most equal steps <prefix>_advance divides a sample into
 KEPT = 1e-3
 """A mode is said when two successive counts both keep at most this of it over the sample (against its own decay)."""
 FOLLOWED = 0.9
