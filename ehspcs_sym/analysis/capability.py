@@ -198,8 +198,14 @@ class SteadyEquations:
         self.jacobian = lambdified([variables, parameters], jacobian, "numpy")
         self.has_omega = "omega" in outputs
         self.n, self.m = len(system.states), len(system.inputs)
-        self.springs = _constant_stiffness(system, self.positions, [system.rhs[k] for k in self.free] + [speed])
         self._travel_of = (system, quantities)
+
+    @functools.cached_property
+    def springs(self) -> dict[str, list]:
+        """The positions held by a stiffness that is the same at every position (:func:`_constant_stiffness`),
+        found when first asked: a steady motion asks, a rest state never does (0.02 s of the rig's)."""
+        system, quantities = self._travel_of
+        return _constant_stiffness(system, self.positions, [system.rhs[k] for k in self.free] + [quantities[len(self.free)]])
 
     @functools.cached_property
     def travel(self):
@@ -258,7 +264,6 @@ class _Steady:
     def __init__(self, system: SymbolicSystem, equations: SteadyEquations | None = None):
         equations = equations or SteadyEquations(system, substituted=True)  # none shared: this value set's own
         self.system, self.equations = system, equations
-        self.springs = equations.springs
         self.positions, self.free, self.has_omega = equations.positions, equations.free, equations.has_omega
         self.integrals = equations.integrals
         self.n, self.m = equations.n, equations.m
@@ -272,6 +277,11 @@ class _Steady:
     def travel(self):
         """:attr:`SteadyEquations.travel` of the equations."""
         return self.equations.travel
+
+    @property
+    def springs(self) -> dict[str, list]:
+        """:attr:`SteadyEquations.springs` of the equations."""
+        return self.equations.springs
 
     def value(self, z: np.ndarray) -> np.ndarray:
         """The quantities at ``z`` (with :attr:`shift` added)."""

@@ -193,19 +193,25 @@ def _check_numeric_power(base: sympy.Expr, exponent: sympy.Expr) -> None:
         raise ExpressionError(f"{_short(base)}**{_short(exponent)} does not fit a double")
 
 
-def _refuse_complex(result: sympy.Expr, what: str) -> sympy.Expr:
-    """``result`` if it is real (and, when it is a number, a finite double); refused otherwise."""
+def _refuse_complex(result: sympy.Expr, what: str | Callable[[], str]) -> sympy.Expr:
+    """``result`` if it is real (and, when it is a number, a finite double); refused otherwise.
+
+    ``what`` names it in the refusal: a string, or a function giving one, called only to refuse (printing the
+    operands of every node of every expression took a tenth of the rig's model reading)."""
+    def refused(why: str) -> ExpressionError:
+        return ExpressionError(f"{what() if callable(what) else what} {why}")
+
     if result.has(sympy.I):
-        raise ExpressionError(f"{what} is not a real number")
+        raise refused("is not a real number")
     if result.is_number and not result.is_Number:
         try:
             value = complex(result.evalf(20))
         except (TypeError, ValueError, OverflowError):
-            raise ExpressionError(f"{what} does not evaluate to a number") from None
+            raise refused("does not evaluate to a number") from None
         if value.imag != 0:
-            raise ExpressionError(f"{what} is not a real number")
+            raise refused("is not a real number")
         if not math.isfinite(value.real) or (value.real != 0 and abs(value.real) < sys.float_info.min):
-            raise ExpressionError(f"{what} does not fit a double")
+            raise refused("does not fit a double")
     return result
 
 
@@ -262,7 +268,7 @@ class _Builder:
             if right.is_Number and abs(right) > MAX_EXPONENT:
                 raise ExpressionError(f"exponent {_short(right)} is larger than {MAX_EXPONENT} in size")
             _check_numeric_power(left, right)
-            return _refuse_complex(left**right, f"({_short(left)})**({_short(right)})")
+            return _refuse_complex(left**right, lambda: f"({_short(left)})**({_short(right)})")
         if isinstance(node, ast.Call):
             return self._call(node, depth)
         raise ExpressionError(f"{type(node).__name__} is not allowed in an expression")
@@ -292,12 +298,12 @@ class _Builder:
             raise ExpressionError(f"{name}() takes {arity} argument{'s' * (arity > 1)}")
         arguments = [self.build(arg, depth + 1) for arg in node.args]
         for argument in arguments:
-            _refuse_complex(argument, f"the argument {_short(argument)} of {name}()")
+            _refuse_complex(argument, lambda: f"the argument {_short(argument)} of {name}()")
         try:
             result = function(*arguments)
         except (TypeError, ValueError) as exc:
             raise ExpressionError(f"{name}() of {', '.join(map(_short, arguments))}: {exc}") from None
-        return _refuse_complex(result, f"{name}({', '.join(map(_short, arguments))})")
+        return _refuse_complex(result, lambda: f"{name}({', '.join(map(_short, arguments))})")
 
     def _port(self, name: str, args: list[ast.expr]) -> sympy.Expr:
         if len(args) != 1 or not isinstance(args[0], ast.Name):

@@ -539,10 +539,36 @@ def _linear_inverse(kind: ElementKind, name: str, output: LawOutput, expression:
         return None
     own = flow_symbol(name) if output is LawOutput.EFFORT else effort_symbol(name)
     other = effort_symbol(name) if output is LawOutput.EFFORT else flow_symbol(name)
-    coefficient = bounded_cancel(expression / own)
+    quotient = expression / own
+    if quotient.has(own) and _varies_with(quotient, own):
+        return None  # not c*own: no cancellation can take own out of it (cancel took 4-10 ms a valve law)
+    coefficient = bounded_cancel(quotient)
     if coefficient.has(own) or coefficient == 0:
         return None
     return other / coefficient
+
+
+_PROBE_POINTS = (sympy.Rational(3, 7), sympy.Rational(-5, 11))
+"""Two values of a law's own variable at which :func:`_varies_with` compares ``law / own``."""
+
+
+def _varies_with(quotient: sympy.Expr, own: sympy.Symbol) -> bool:
+    """Whether ``quotient`` surely changes with ``own``: its values at the two :data:`_PROBE_POINTS` (every other
+    symbol at one fixed rational each) differ by more than 1e-20 of their size at 40 digits.  A quotient that is
+    the same at both, or not a finite real number at either, is not decided here (False): the cancellation decides."""
+    others = sorted(quotient.free_symbols - {own}, key=str)
+    values = {symbol: sympy.Rational(2 * k + 13, k + 17) for k, symbol in enumerate(others)}
+    sides = []
+    for point in _PROBE_POINTS:
+        try:
+            number = quotient.xreplace({**values, own: point}).evalf(40)
+            value = mpmath.mpf(number._mpf_) if number.is_Float else mpmath.mpf(int(number.p)) / int(number.q) if number.is_Rational else None
+        except (TypeError, ValueError, ZeroDivisionError, AttributeError):
+            return False
+        if value is None or not mpmath.isfinite(value):
+            return False
+        sides.append(value)
+    return abs(sides[0] - sides[1]) > mpmath.mpf(10) ** -20 * (abs(sides[0]) + abs(sides[1]))
 
 
 
