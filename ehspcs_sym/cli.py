@@ -224,19 +224,23 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 def _cmd_fmu(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ehspcs_sym.codegen.fmu import FmuOptions, build_fmu, fast_mode_warning
+    from ehspcs_sym.codegen.fmu import FmuOptions, build_fmu, fast_mode_warning, fmu_nominals
+    from ehspcs_sym.codegen.nominals import check_overrides, fallback_warning
     from ehspcs_sym.pipeline import compile_model
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
+    nominals = _assignments(args.nominal, "--nominal")
+    check_overrides(system, nominals)  # before anything is built or written
     prefix = args.prefix or system.graph.name
     target = Path(args.out)
     if args.out.endswith("/") or (target.is_dir() and not target.is_symlink()):
         target = target / f"{prefix}.fmu"  # a folder: the FMU goes inside, named after its model identifier
-    target = build_fmu(system, target, FmuOptions(prefix))
+    options = FmuOptions(prefix, nominals=tuple(nominals.items()))
+    target = build_fmu(system, target, options)
     _summary_stream(args).write(f"{target}: FMI 2.0 FMU (Model Exchange and Co-Simulation)\n")
-    warning = fast_mode_warning(system, FmuOptions(prefix))
-    if warning:
-        sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
+    for warning in (fast_mode_warning(system, options), fallback_warning(fmu_nominals(system, options))):
+        if warning:
+            sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
 
 
@@ -756,6 +760,8 @@ def build_parser() -> argparse.ArgumentParser:
     _model_arguments(fmu)
     fmu.add_argument("--out", metavar="FILE.fmu", required=True, help="the FMU to write")
     fmu.add_argument("--prefix", metavar="NAME", help="model identifier and C prefix (default: the model name)")
+    fmu.add_argument("--nominal", action="append", metavar="STATE=VALUE",
+                     help="a state's nominal in its SI unit, replacing its typical magnitude (README: FMU nominals); repeatable")
     fmu.set_defaults(run=_cmd_fmu)
     return parser
 

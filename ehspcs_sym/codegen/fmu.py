@@ -31,6 +31,7 @@ import ehspcs_sym
 from ehspcs_sym.check import VariableUnits, variable_units
 from ehspcs_sym.codegen.build import compile_shared
 from ehspcs_sym.codegen.c_library import CLibraryOptions, comment_text, render_library
+from ehspcs_sym.codegen.nominals import StateNominals, state_nominals
 from ehspcs_sym.codegen.output import GenerateOptions, banner, content_hash
 from ehspcs_sym.codegen.runtime import RuntimeModule, render_runtime
 from ehspcs_sym.codegen.templates import render
@@ -53,6 +54,15 @@ class FmuOptions:
     prefix: str
     stop_time: float = 2.0
     step_size: float = 1e-4
+    nominals: tuple[tuple[str, float], ...] = ()
+    """``--nominal NAME=VALUE``: states whose nominal is given, replacing the rule of
+    :mod:`ehspcs_sym.codegen.nominals`."""
+
+
+def fmu_nominals(system: SymbolicSystem, options: FmuOptions) -> StateNominals:
+    """The nominal of each state of the FMU (:func:`~ehspcs_sym.codegen.nominals.state_nominals`): the
+    ``nominal`` attributes of modelDescription.xml and what ``fmi2GetNominalsOfContinuousStates`` returns."""
+    return state_nominals(system, options.stop_time, dict(options.nominals))
 
 
 def fmi_headers() -> Path:
@@ -71,8 +81,10 @@ def _attribute(text: str) -> str:
     return escape(" ".join(text.split()), {'"': "&quot;"})[:200]
 
 
-def model_variables(system: SymbolicSystem, units: VariableUnits | None = None) -> tuple[list[dict], list[dict], list[int]]:
-    """The ModelVariables (with value references, 1-based indices and units) and ModelStructure sections."""
+def model_variables(system: SymbolicSystem, units: VariableUnits | None = None,
+                    nominals: tuple[float, ...] | None = None) -> tuple[list[dict], list[dict], list[int]]:
+    """The ModelVariables (with value references, 1-based indices, units and the states' ``nominal``) and
+    ModelStructure sections."""
     units = units or variable_units(system)
     nx, nu = len(system.states), len(system.inputs)
     state_names = [s.name for s in system.states]
@@ -87,7 +99,8 @@ def model_variables(system: SymbolicSystem, units: VariableUnits | None = None) 
 
     for i, state in enumerate(system.states):
         causality = "output" if state.name in aliased else "local"
-        add(state.name, i, causality, "continuous", "exact", f"state of {state.element or 'an integrator'}", ' start="0.0"')
+        nominal = f' nominal="{nominals[i]!r}"' if nominals is not None else ""
+        add(state.name, i, causality, "continuous", "exact", f"state of {state.element or 'an integrator'}", ' start="0.0"' + nominal)
     for i, state in enumerate(system.states):
         add(f"der({state.name})", nx + i, "local", "continuous", None, f"time derivative of {state.name}", f' derivative="{i + 1}"')
     docs = {item.name: item.doc or item.name for item in system.graph.inputs}
@@ -130,7 +143,8 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     library.update(render_runtime(prefix, (RuntimeModule.FMI,), comment_text(line, None)))
     glue = f"{prefix}_fmu.c"
     units = variable_units(system)
-    variables, structure, free_outputs = model_variables(system, units)
+    nominals = fmu_nominals(system, options).values
+    variables, structure, free_outputs = model_variables(system, units, nominals)
     sources = sorted([glue, *(name for name in library if name.endswith(".c"))])
     context = {
         "banner": comment_text(line, None), "prefix": prefix, "guid": "", "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,
@@ -141,6 +155,7 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
         "description": _attribute(system.graph.doc or system.graph.name), "source_files": sources,
         "stop_time": repr(options.stop_time), "step_size": repr(options.step_size),
         "variables": variables, "structure": structure, "unit_definitions": units.xml_definitions(),
+        "state_nominals": [repr(value) for value in nominals],
     }
     context["guid"] = _guid(digest, render("modelDescription.xml.j2", context))
     c_files = export_only_fmi({glue: render("fmu.c.j2", context), **library}, prefix, comment_text(line, None))

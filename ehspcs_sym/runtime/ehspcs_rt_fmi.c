@@ -546,13 +546,15 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
 { (void)eventIndicators; return ehspcs_rt_fmi_none(c, ni, "no event indicators"); }
 
+/* The nominals of modelDescription.xml: each state's typical magnitude, fixed when the FMU was built
+ * (importers scale their absolute tolerances by them: atol_i = rtol * nominal_i). */
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
 {
-    size_t i;
-    (void)c;
-    for (i = 0; i < nx; ++i) {
-        x_nominal[i] = 1.0;
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    if (!ehspcs_rt_fmi_states_match(m, nx, "fmi2GetNominalsOfContinuousStates")) {
+        return fmi2Error;
     }
+    memcpy(x_nominal, m->model->state_nominal, nx * sizeof(double));
     return fmi2OK;
 }
 

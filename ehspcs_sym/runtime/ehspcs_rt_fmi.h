@@ -34,6 +34,7 @@ typedef struct {
     void (*outputs)(const double *x, const double *u, const void *params, double *y);
     int (*step_init)(void *workspace, double h);      /* 0 or a negative ehspcs_rt status */
     int (*step)(void *workspace, const void *params, double *x, const double *u);
+    const double *state_nominal;      /* [nx]: each state's nominal, as modelDescription.xml gives it */
 } ehspcs_rt_fmi_model;
 
 /* The model of this FMU: defined once, by the generated <prefix>_fmu.c. */

@@ -48,10 +48,12 @@ static int lag_step(void *w, const void *p, double *x, const double *u)
 
 static const int no_outputs[] = { -1 };
 static const size_t offsets[] = { offsetof(lag_params, a) };
+static const double nominals[] = { 2.5e-9 };
 
 const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model = {
     "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, offsets, sizeof(lag_params), sizeof(lag_workspace),
     1e-4, 1000L, lag_default, lag_rule, lag_rule_text, lag_update, lag_name, lag_rhs, lag_outputs, lag_init, lag_step,
+    nominals,
 };
 
 static char last_message[400];
@@ -95,6 +97,11 @@ int main(void)
         return check_report("fmi");
     }
     CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 1.0) == fmi2OK);
+
+    /* the nominals are the model's (were 1.0 for every state); a wrong count is refused */
+    value = 0.0;
+    CHECK(fmi2GetNominalsOfContinuousStates(c, &value, 1) == fmi2OK && value == 2.5e-9);
+    CHECK(fmi2GetNominalsOfContinuousStates(c, &value, 2) == fmi2Error);
 
     /* before fmi2ExitInitializationMode parameter values are kept unchecked (any order of setting works) and
      * checked there: a = 0 then a = 3 passes, a = 0 left is refused there, naming it, and the defaults restored */
