@@ -761,7 +761,7 @@ def build_parser() -> argparse.ArgumentParser:
     fmu.add_argument("--out", metavar="FILE.fmu", required=True, help="the FMU to write")
     fmu.add_argument("--prefix", metavar="NAME", help="model identifier and C prefix (default: the model name)")
     fmu.add_argument("--nominal", action="append", metavar="STATE=VALUE",
-                     help="a state's nominal in its SI unit, replacing its typical magnitude (README: FMU nominals); repeatable")
+                     help="a state's nominal in its SI unit; repeatable (default: the state's typical magnitude, README: FMU nominals)")
     fmu.set_defaults(run=_cmd_fmu)
     return parser
 
