@@ -189,3 +189,20 @@ def test_a_large_line_gets_its_nominals_without_dense_matrices(monkeypatch):
     assert len(nominals.values) == 120 and all(math.isfinite(v) and v > 0 for v in nominals.values)
     volumes = [v for s, v in zip(system.states, nominals.values) if s.name.startswith("V")]
     assert max(volumes) / min(volumes) < 10.0  # one flow fills every lump alike
+
+
+def test_cvode_on_the_rig_follows_the_chamber_pressures(tmp_path):
+    """The rig (nonlinear: end stops, pole spring; i_max declared) at U = 50 V, F = -2 kN over 0.05 s, FMPy's CVode at
+    rtol 1e-8 against the tool's own error-controlled Radau samples (``simulate``): the chamber pressures within
+    1e-6 of their peak (measured 2e-8; with every nominal 1, as before, 2.3e-3: 1.1 kPa of 0.5 MPa)."""
+    rig = DATA.parent.parent / "ehspcs_sym" / "data" / "ehspcs_rig.toml"
+    fmu, table = tmp_path / "rig.fmu", tmp_path / "rig.csv"
+    assert main(["fmu", str(rig), "--out", str(fmu)]) == 0
+    assert main(["simulate", str(rig), "--input", "U=step(0,50)", "--input", "F=step(0,-2000)", "--t-end", "0.05",
+                 "--csv", str(table)]) == 0
+    reference = np.genfromtxt(table, delimiter=",", names=True)
+    result = simulate_fmu(str(fmu), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-8, stop_time=0.05,
+                          output_interval=1e-4, start_values={"U": 50.0, "F": -2000.0}, output=["p1", "p2"])
+    for name in ("p1", "p2"):
+        error = np.abs(np.interp(reference["t"], result["time"], result[name]) - reference[name]).max()
+        assert error < 1e-6 * np.abs(reference[name]).max(), (name, error)
