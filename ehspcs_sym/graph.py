@@ -123,6 +123,32 @@ class Parameter:
 
 
 @dataclass(frozen=True)
+class SignedValue:
+    """A component parameter whose value has a sign by what it means: a piston area, a damping, ...
+
+    Attributes
+    ----------
+    component, component_type
+        The instance (``cylinder``) and its type (``hydraulic_cylinder``).
+    name, doc, unit
+        The component's parameter (``A``), its meaning and its unit.
+    expression
+        Its value as an expression of the model's parameters (``A``, ``1/R_c``).
+    sign
+        ``positive`` or ``nonnegative`` (:class:`ehspcs_sym.components.base.Sign`), checked by
+        :func:`ehspcs_sym.model.checks.sign_problem`.
+    """
+
+    component: str
+    component_type: str
+    name: str
+    doc: str
+    unit: str
+    expression: sympy.Expr
+    sign: str
+
+
+@dataclass(frozen=True)
 class Input:
     """A named input ``u`` of the model, driving a source or a modulus."""
 
@@ -225,6 +251,8 @@ class BondGraph:
     state_order
         When given, the order of the state vector; otherwise storages in
         element order, then integrators.
+    signed
+        The parameters of its components whose values have a sign (:class:`SignedValue`), in file order.
     """
 
     name: str
@@ -238,6 +266,7 @@ class BondGraph:
     doc: str | None = None
     state_order: tuple[str, ...] = ()  # optional order of the state vector (all state names)
     stages: tuple[Output, ...] = ()  # named stage powers of the energy analysis (the paper's Fig. 3)
+    signed: tuple[SignedValue, ...] = ()  # component parameters with a sign (a piston area is positive)
     content_hash: str = field(default="", compare=False)
 
     @cached_property

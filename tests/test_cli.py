@@ -77,7 +77,7 @@ def test_readable_default_and_latex(capsys):
         (["inspect", "--set", "R_w=abc"], "expected NAME=VALUE"),
         (["inspect", "--set", "R_w=nan"], "expected NAME=VALUE"),
         (["inspect", "--set", "nope=1"], "--set nope: not a parameter"),
-        (["inspect", "--set", "C_k=0"], "capacitance must be positive"),
+        (["inspect", "--set", "C_k=0"], "parameter 'C_k' (compliant_shaft 'shaft': torsional compliance) must be positive"),
         (["inspect", "--at", "nope=1"], "--at nope: not a state or input"),
         (["inspect", "missing.toml"], "missing.toml: cannot read model file"),
         (["inspect", "--sparse"], "--sparse needs --json"),

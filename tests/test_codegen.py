@@ -406,7 +406,7 @@ def test_params_check_returns_the_first_unusable_parameter_in_struct_order():
         compiled.set_parameters(C_b=0.0, I_w=0.0)
     with pytest.raises(CodegenError, match="'R_p' = 0.0 .*non-zero"):
         compiled.set_parameters(R_p=0.0)
-    with pytest.raises(CodegenError, match="'R_p' = -1000000000.0 .*passivity"):  # was taken: --set refuses it
+    with pytest.raises(CodegenError, match=r"'R_p' = -1000000000.0 .*1/R_p must be not negative \(internal leakage"):  # --set too
         compiled.set_parameters(R_p=-1e9)
     compiled.set_parameters(R_p=1e9)
 

@@ -108,7 +108,8 @@ def test_set_is_checked_as_strictly_as_the_file(tmp_path, capsys):
 
 def test_negative_damping_of_the_paper_model_is_refused_before_simulating(tmp_path, capsys):
     assert main(["simulate", "--set", "B_m=-50", "--t-end", "0.01", "--csv", str(tmp_path / "out.csv")]) == 2
-    assert "element 'motor_damping'" in capsys.readouterr().err and not (tmp_path / "out.csv").exists()
+    assert "parameter 'B_m' (pmsm 'motor': viscous damping of the rotor) must not be negative" in capsys.readouterr().err
+    assert not (tmp_path / "out.csv").exists()
 
 
 def test_a_solved_division_that_cancels_is_not_refused():

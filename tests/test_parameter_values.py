@@ -134,7 +134,7 @@ def test_with_parameter_values_matches_a_fresh_derivation_and_checks_values():
     np.testing.assert_array_equal(a.A, b.A)
     assert shortcut.causal.graph.parameter_values["R_w"] == 2.0
     assert system.graph.parameter_values["R_w"] == 1.5  # the original is untouched
-    with pytest.raises(ModelError, match="capacitance must be positive"):
+    with pytest.raises(ModelError, match="'C_k' .*torsional compliance.* must be positive"):
         with_parameter_values(system, {"C_k": 0.0})
 
 

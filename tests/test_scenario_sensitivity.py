@@ -140,9 +140,9 @@ def test_a_switch_of_the_voltage_limit_within_the_step_is_refused(paper):
 
 
 def test_a_value_at_the_edge_of_what_set_allows_is_refused(paper):
-    """B_m = 0 (its default): B_m < 0 is a motor that generates power, which --set refuses."""
+    """B_m = 0 (its default): B_m < 0 is a motor that generates power, which --set refuses (a damping is not negative)."""
     system, space, _ = paper
-    with pytest.raises(NoDerivative, match=r"B_m = -0\.0001 .*refused by --set.*passivity"):
+    with pytest.raises(NoDerivative, match=r"B_m = -0\.0001 .*refused by --set.*viscous damping of the rotor\) must not be negative"):
         closed_loop_sensitivities(system, space, dict(system.graph.parameter_values), ["B_m"], LoopSettings(STEP))
 
 

@@ -97,7 +97,7 @@ def test_a_plant_prepared_at_other_values_gives_the_same_run():
 
 def test_an_invalid_point_is_an_error_row_with_nan_metrics(prepared):
     row = evaluate_point(prepared, {"R_g1": -1.0}, RunSettings(HOLD))
-    assert row["status"] == "error" and "resistance must be positive" in row["message"]
+    assert row["status"] == "error" and "'R_g1' (hydraulic_line 'line_hp': flow resistance) must not be negative" in row["message"]
     assert all(math.isnan(row[c]) for c in metric_columns(prepared.stage_names))
 
 

@@ -79,7 +79,7 @@ def test_an_invalid_point_is_one_error_row_and_the_rest_succeed(local_client):
     frame = sweep(None, "hold", grid={"R_g1": [9.17e6, -1.0e6, 4.0e6]}, client=local_client, options=OPTIONS)
     assert frame.status.tolist() == ["ok", "error", "ok"]
     bad = frame.iloc[1]
-    assert "resistance must be positive" in bad.message and math.isnan(bad.energy_in_J) and math.isnan(bad.max_p_Pa)
+    assert "(hydraulic_line 'line_hp': flow resistance) must not be negative" in bad.message and math.isnan(bad.energy_in_J) and math.isnan(bad.max_p_Pa)
     assert frame.energy_in_J[[0, 2]].notna().all() and frame.energy_in_J[0] != frame.energy_in_J[2]
 
 
@@ -137,13 +137,14 @@ def test_a_value_beyond_double_precision_is_one_error_row_with_the_serial_messag
 
 
 def test_values_the_laws_refuse_are_error_rows_with_the_message_of_set(local_client, capsys):
-    """B_m < 0 passes the element checks but its law generates power: --set refuses it, so must the sweep."""
+    """B_m < 0 passes the element checks but its law generates power: --set refuses it (a damping is not negative),
+    so must the sweep."""
     frame = sweep(None, "hold", grid={"B_m": [0.0, -1e3]}, client=local_client, options=OPTIONS)
     assert frame.status.tolist() == ["ok", "error"]
     capsys.readouterr()
     assert main(["energy", "--json", *HOLD, "--set", "B_m=-1000.0"]) == 2
     assert capsys.readouterr().err.strip() == f"ehspcs-gen: error: {frame.message[1]}"
-    assert "passivity" in frame.message[1]
+    assert "(pmsm 'motor': viscous damping of the rotor) must not be negative" in frame.message[1]
 
 
 class KillOnce(WorkerPlugin):

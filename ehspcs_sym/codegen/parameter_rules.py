@@ -22,6 +22,9 @@ rules are derived here, per parameter, from the symbolic system:
   power or a logarithm) is so at rest (every state and input 0, the
   operating point at which ``--set`` checks the laws, :mod:`ehspcs_sym.laws`):
   the regularisation ``pcr`` of ``e/(e**2 + pcr**2)**(1/4)`` is non-zero;
+- a component's parameter has the sign its type declares (a piston area,
+  a displacement, a motor constant positive; a damping, a leakage not
+  negative), as :func:`ehspcs_sym.model.checks.sign_problem` requires;
 - a drive limit (``i_max``, ``omega_max``) is positive (and finite), as
   :func:`ehspcs_sym.drive_limits.limit_value_problem` requires everywhere;
 - every derived coefficient (``<prefix>_params_update``) is finite, computed
@@ -61,6 +64,7 @@ from dataclasses import dataclass
 
 import sympy
 
+from ehspcs_sym.components.base import Sign
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.derivatives import NON_SMOOTH, partial_derivative
 from ehspcs_sym.drive_limits import LIMIT_OUTPUTS
@@ -171,6 +175,16 @@ def _constant_requirements(system: SymbolicSystem, symbols: frozenset[sympy.Symb
             yield rule.expression, relation[rule.requirement], f"{rule.what} of {rule.element}"
 
 
+def _sign_requirements(system: SymbolicSystem, symbols: frozenset[sympy.Symbol]) -> Iterable[tuple[sympy.Expr, Relation, str]]:
+    """The components' signed parameters (``--set``'s :func:`~ehspcs_sym.model.checks.sign_problem`) that hold
+    parameters: a piston area positive, a damping not negative."""
+    for signed in system.graph.signed:
+        if not signed.expression.free_symbols or not signed.expression.free_symbols <= symbols:
+            continue
+        relation = Relation.POSITIVE if Sign(signed.sign) is Sign.POSITIVE else Relation.NONNEGATIVE
+        yield signed.expression, relation, f"{signed.doc} of {signed.component_type} {signed.component}"
+
+
 def _slopes_at_rest(system: SymbolicSystem, symbols: frozenset[sympy.Symbol],
                     rest: Mapping[sympy.Symbol, sympy.Expr]) -> Iterable[tuple[sympy.Expr, Relation, str]]:
     """The slope at rest and the slopes just above and just below it of every law given as ``effort =``/``flow =``,
@@ -252,6 +266,12 @@ def parameter_rules(system: SymbolicSystem) -> tuple[ParameterRule, ...]:
         if relation is Relation.POSITIVE:
             found.pop((expression, Relation.NONZERO), None)  # positive says it
         found[(expression, relation)] = reason
+    for expression, relation, reason in _sign_requirements(system, symbols):
+        if expression.is_Pow and expression.exp == -1 and (expression.base, Relation.POSITIVE) in found:
+            continue  # 1/R_c of a resistance R_c already positive
+        if relation is Relation.POSITIVE:
+            found.pop((expression, Relation.NONZERO), None)  # positive says it
+        found.setdefault((expression, relation), reason)
     for name in LIMIT_OUTPUTS:  # the drive limits' rule (ehspcs_sym.drive_limits.limit_value_problem)
         if make_symbol(name) in order:
             found[(make_symbol(name), Relation.POSITIVE)] = "a drive limit"

@@ -36,9 +36,9 @@ ACCUMULATOR = ComponentType(
     name="accumulator",
     doc="gas accumulator, polytropic: p = p_0 (V_0/(V_0 - V))^n",
     parameters=(
-        ComponentParameter("p_0", "Pa", "precharge pressure"),
-        ComponentParameter("V_0", "m^3", "gas volume at the precharge"),
-        ComponentParameter("n", "1", "polytropic exponent (not 1)", default=1.4),
+        ComponentParameter("p_0", "Pa", "precharge pressure", sign="positive"),
+        ComponentParameter("V_0", "m^3", "gas volume at the precharge", sign="positive"),
+        ComponentParameter("n", "1", "polytropic exponent (not 1)", default=1.4, sign="positive"),
     ),
     ports=(Port("port", "port", "the oil port (pressure, flow in)"),),
     elements={

@@ -8,10 +8,36 @@ component's parameters; expansion substitutes the instance's values.
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import sympy
+
+
+class Sign(str, enum.Enum):
+    """The sign a component parameter's value must have, by what it means (an area, a damping, ...).
+
+    The rule is the component's, not the bond graph's: a plain TF or GY a
+    model writes may have either sign (a convention of its own graph), but a
+    piston area, a pump displacement or a motor constant is a positive
+    magnitude, and a damping or leakage coefficient is never negative.
+    :func:`ehspcs_sym.model.checks.sign_problem` applies it wherever a value
+    enters (the model file, ``--set``, a sweep's points, the generated
+    ``params_check``).
+    """
+
+    POSITIVE = "positive"        # strictly > 0: areas, displacements, motor constants, masses, lengths, capacities
+    NONNEGATIVE = "nonnegative"  # >= 0: damping and leakage coefficients, preloads, where 0 means "none"
+
+    @property
+    def phrase(self) -> str:
+        """``must be positive`` or ``must not be negative``, as a message says it."""
+        return "must be positive" if self is Sign.POSITIVE else "must not be negative"
+
+    def holds(self, value: float) -> bool:
+        """True when the finite ``value`` has this sign (``-0.0`` is 0)."""
+        return value > 0 if self is Sign.POSITIVE else value >= 0
 
 
 @dataclass(frozen=True)
@@ -30,6 +56,9 @@ class ComponentParameter:
         The powers of the plane angle the unit of a value may hold (``(0, -1)`` for a motor constant:
         N*m/A as a torque constant, V*s/rad or V/krpm as a back-EMF constant); None: that of
         ``unit`` only (``m^3/rad``: -1, ``1``: 0), see :func:`ehspcs_sym.units.angle_problem`.
+    sign
+        The sign its value must have (:class:`Sign`), or None where either sign means something
+        (a position, a force that may aid or oppose).
     """
 
     name: str
@@ -38,6 +67,11 @@ class ComponentParameter:
     default: float | None = None
     optional_element: str | None = None
     angles: tuple[int, ...] | None = None
+    sign: Sign | None = None
+
+    def __post_init__(self) -> None:
+        if self.sign is not None and not isinstance(self.sign, Sign):
+            object.__setattr__(self, "sign", Sign(self.sign))  # "positive" is Sign.POSITIVE; anything else is refused
 
 
 @dataclass(frozen=True)

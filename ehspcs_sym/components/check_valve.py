@@ -40,10 +40,10 @@ CHECK_VALVE = ComponentType(
     name="check_valve",
     doc="check valve a -> b (charge side to node): cracking pressure p_crack, flow gain K_open, back leakage G_leak",
     parameters=(
-        ComponentParameter("p_crack", "Pa", "cracking pressure"),
-        ComponentParameter("K_open", "m^3/(s*Pa)", "flow gain of the open valve"),
-        ComponentParameter("band", "Pa", "width of the smooth transition at the cracking pressure"),
-        ComponentParameter("G_leak", "m^3/(s*Pa)", "leakage conductance of the closed valve", default=1e-14),
+        ComponentParameter("p_crack", "Pa", "cracking pressure", sign="nonnegative"),
+        ComponentParameter("K_open", "m^3/(s*Pa)", "flow gain of the open valve", sign="nonnegative"),
+        ComponentParameter("band", "Pa", "width of the smooth transition at the cracking pressure", sign="positive"),
+        ComponentParameter("G_leak", "m^3/(s*Pa)", "leakage conductance of the closed valve", default=1e-14, sign="nonnegative"),
     ),
     ports=(Port("a", "flow", "charge side (pressure p_a)"), Port("b", "flow", "protected node (pressure p_b)")),
     elements={

@@ -29,12 +29,12 @@ CYLINDER = ComponentType(
     name="hydraulic_cylinder",
     doc="hydraulic cylinder, eqs. (9)-(11): area A, leakage k_c, chambers C_1, C_2 (V/beta_e), damping B, mass M",
     parameters=(
-        ComponentParameter("A", "m^2", "effective piston area"),
-        ComponentParameter("k_c", "m^3/(s*Pa)", "cross-piston leakage coefficient"),
-        ComponentParameter("M", "kg", "piston, rod and load mass"),
-        ComponentParameter("B", "N*s/m", "viscous damping of the piston", default=0.0),
-        ComponentParameter("C_1", "m^3/Pa", "capacitance V_1/beta_e of chamber 1", optional_element="chamber1_volume"),
-        ComponentParameter("C_2", "m^3/Pa", "capacitance V_2/beta_e of chamber 2", optional_element="chamber2_volume"),
+        ComponentParameter("A", "m^2", "effective piston area", sign="positive"),
+        ComponentParameter("k_c", "m^3/(s*Pa)", "cross-piston leakage coefficient", sign="nonnegative"),
+        ComponentParameter("M", "kg", "piston, rod and load mass", sign="positive"),
+        ComponentParameter("B", "N*s/m", "viscous damping of the piston", default=0.0, sign="nonnegative"),
+        ComponentParameter("C_1", "m^3/Pa", "capacitance V_1/beta_e of chamber 1", optional_element="chamber1_volume", sign="positive"),
+        ComponentParameter("C_2", "m^3/Pa", "capacitance V_2/beta_e of chamber 2", optional_element="chamber2_volume", sign="positive"),
     ),
     ports=(
         Port("chamber1", "chamber1", "chamber 1 (pressure p_1, inflow)"),

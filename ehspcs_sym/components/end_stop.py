@@ -53,10 +53,10 @@ END_STOP = ComponentType(
     name="end_stop",
     doc="end stops at +-stroke/2 of a rod position 0 at mid-stroke: stiff spring (stored) and damper, smooth contact",
     parameters=(
-        ComponentParameter("stroke", "m", "stroke; the stops are at +-stroke/2"),
-        ComponentParameter("k_stop", "N/m", "contact stiffness of a stop"),
-        ComponentParameter("c_stop", "N*s/m", "contact damping of a stop"),
-        ComponentParameter("w", "m", "width of the smooth contact switch"),
+        ComponentParameter("stroke", "m", "stroke; the stops are at +-stroke/2", sign="positive"),
+        ComponentParameter("k_stop", "N/m", "contact stiffness of a stop", sign="nonnegative"),
+        ComponentParameter("c_stop", "N*s/m", "contact damping of a stop", sign="nonnegative"),
+        ComponentParameter("w", "m", "width of the smooth contact switch", sign="positive"),
     ),
     ports=(Port("rod", "contact", "the rod (force, velocity)"),),
     elements={

@@ -12,7 +12,7 @@ from ehspcs_sym.components.base import ComponentParameter, ComponentType, Port
 LINE = ComponentType(
     name="hydraulic_line",
     doc="hydraulic line or channel: a flow resistance R (R_g1, R_g2 of eq. (15))",
-    parameters=(ComponentParameter("R", "Pa*s/m^3", "flow resistance"),),
+    parameters=(ComponentParameter("R", "Pa*s/m^3", "flow resistance", sign="nonnegative"),),
     ports=(Port("a", "flow", "upstream end (pressure, flow)"), Port("b", "flow", "downstream end (pressure, flow)")),
     elements={"flow": {"kind": "1", "doc": "flow through the line"}, "R": {"kind": "R", "value": "R", "doc": "pressure drop R*Q"}},
     bonds=("flow -> R",),
@@ -21,7 +21,7 @@ LINE = ComponentType(
 SHAFT = ComponentType(
     name="compliant_shaft",
     doc="torsionally compliant shaft between two rotors: compliance C_k of eq. (15)",
-    parameters=(ComponentParameter("C_k", "rad/(N*m)", "torsional compliance"),),
+    parameters=(ComponentParameter("C_k", "rad/(N*m)", "torsional compliance", sign="positive"),),
     ports=(Port("a", "torque", "driving end (torque, speed)"), Port("b", "torque", "driven end (torque, speed)")),
     elements={"torque": {"kind": "0", "doc": "shaft torque"}, "twist": {"kind": "C", "value": "C_k", "state": "twist", "doc": "shaft twist"}},
     bonds=("torque -> twist",),

@@ -39,10 +39,10 @@ POLE_PIECE = ComponentType(
     doc="battery pole piece between rolls: preload, stiffness and damping acting in contact from x_c on",
     parameters=(
         ComponentParameter("x_c", "m", "rod position at first contact"),
-        ComponentParameter("F_pre", "N", "preload once in contact"),
-        ComponentParameter("k", "N/m", "stiffness of the pole piece and rolls"),
-        ComponentParameter("c", "N*s/m", "damping in contact"),
-        ComponentParameter("w", "m", "width of the smooth contact switch"),
+        ComponentParameter("F_pre", "N", "preload once in contact", sign="nonnegative"),
+        ComponentParameter("k", "N/m", "stiffness of the pole piece and rolls", sign="nonnegative"),
+        ComponentParameter("c", "N*s/m", "damping in contact", sign="nonnegative"),
+        ComponentParameter("w", "m", "width of the smooth contact switch", sign="positive"),
     ),
     ports=(Port("rod", "contact", "the rod (force, velocity)"),),
     elements={
@@ -73,7 +73,7 @@ GRAVITY = ComponentType(
     name="gravity",
     doc="weight M g of a load on a vertical rod, opposing extension",
     parameters=(
-        ComponentParameter("M", "kg", "mass lifted"),
+        ComponentParameter("M", "kg", "mass lifted", sign="positive"),
         ComponentParameter("g", "m/s^2", "gravitational acceleration", default=9.80665),
     ),
     ports=(Port("rod", "rod", "the rod (force, velocity)"),),

@@ -27,10 +27,10 @@ ORIFICE = ComponentType(
     name="orifice",
     doc="turbulent orifice a -> b: Q = Cd A_o sqrt(2/rho) dp/(dp^2 + p_cr^2)^(1/4)",
     parameters=(
-        ComponentParameter("C_d", "1", "discharge coefficient", default=0.61),
-        ComponentParameter("A_o", "m^2", "opening area"),
-        ComponentParameter("rho", "kg/m^3", "oil density", default=870.0),
-        ComponentParameter("p_cr", "Pa", "regularisation pressure (laminar below it)"),
+        ComponentParameter("C_d", "1", "discharge coefficient", default=0.61, sign="positive"),
+        ComponentParameter("A_o", "m^2", "opening area", sign="nonnegative"),
+        ComponentParameter("rho", "kg/m^3", "oil density", default=870.0, sign="positive"),
+        ComponentParameter("p_cr", "Pa", "regularisation pressure (laminar below it)", sign="positive"),
     ),
     ports=(Port("a", "flow", "upstream (pressure p_a)"), Port("b", "flow", "downstream (pressure p_b)")),
     elements={

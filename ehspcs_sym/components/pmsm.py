@@ -31,11 +31,11 @@ PMSM = ComponentType(
     name="pmsm",
     doc="PMSM with i_d = 0 vector control, eqs. (1)-(5): winding R_s, L_q, torque constant K_t = K_e*p, rotor J_m, B_m",
     parameters=(
-        ComponentParameter("R_s", "ohm", "stator (armature) resistance"),
-        ComponentParameter("L_q", "H", "q-axis (armature) inductance"),
-        ComponentParameter("K_t", "N*m/A", "torque and back-EMF constant K_e*p", angles=(0, -1)),
-        ComponentParameter("J_m", "kg*m^2", "rotor inertia"),
-        ComponentParameter("B_m", "N*m*s/rad", "viscous damping of the rotor", default=0.0),
+        ComponentParameter("R_s", "ohm", "stator (armature) resistance", sign="nonnegative"),
+        ComponentParameter("L_q", "H", "q-axis (armature) inductance", sign="positive"),
+        ComponentParameter("K_t", "N*m/A", "torque and back-EMF constant K_e*p", angles=(0, -1), sign="positive"),
+        ComponentParameter("J_m", "kg*m^2", "rotor inertia", sign="positive"),
+        ComponentParameter("B_m", "N*m*s/rad", "viscous damping of the rotor", default=0.0, sign="nonnegative"),
     ),
     ports=(
         Port("electric", "current", "the q-axis circuit (effort: voltage, flow: current)"),

@@ -49,10 +49,10 @@ RELIEF_VALVE = ComponentType(
     name="relief_valve",
     doc="pressure relief valve a -> b: leakage floor G_leak, opening above p_set with gradient K_open over a band",
     parameters=(
-        ComponentParameter("p_set", "Pa", "cracking (setting) pressure"),
-        ComponentParameter("K_open", "m^3/(s*Pa)", "flow gain above the setting (pressure override gradient)"),
-        ComponentParameter("band", "Pa", "width of the smooth transition at the setting"),
-        ComponentParameter("G_leak", "m^3/(s*Pa)", "leakage conductance of the closed valve", default=1e-14),
+        ComponentParameter("p_set", "Pa", "cracking (setting) pressure", sign="nonnegative"),
+        ComponentParameter("K_open", "m^3/(s*Pa)", "flow gain above the setting (pressure override gradient)", sign="nonnegative"),
+        ComponentParameter("band", "Pa", "width of the smooth transition at the setting", sign="positive"),
+        ComponentParameter("G_leak", "m^3/(s*Pa)", "leakage conductance of the closed valve", default=1e-14, sign="nonnegative"),
     ),
     ports=(Port("a", "flow", "inlet, the protected side (pressure p_a)"), Port("b", "flow", "outlet, the side relieved into (pressure p_b)")),
     elements={

@@ -33,11 +33,11 @@ SEAL_FRICTION = ComponentType(
     name="seal_friction",
     doc="seal friction: Stribeck + Coulomb (tanh) + viscous",
     parameters=(
-        ComponentParameter("F_brk", "N", "break-away force"),
-        ComponentParameter("F_C", "N", "Coulomb force"),
-        ComponentParameter("v_St", "m/s", "Stribeck velocity"),
-        ComponentParameter("v_C", "m/s", "Coulomb rounding velocity"),
-        ComponentParameter("f_v", "N*s/m", "viscous coefficient", default=0.0),
+        ComponentParameter("F_brk", "N", "break-away force", sign="nonnegative"),
+        ComponentParameter("F_C", "N", "Coulomb force", sign="nonnegative"),
+        ComponentParameter("v_St", "m/s", "Stribeck velocity", sign="positive"),
+        ComponentParameter("v_C", "m/s", "Coulomb rounding velocity", sign="positive"),
+        ComponentParameter("f_v", "N*s/m", "viscous coefficient", default=0.0, sign="nonnegative"),
     ),
     ports=(Port("rod", "sliding", "the sliding contact (force, velocity)"),),
     elements={

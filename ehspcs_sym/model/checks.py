@@ -3,7 +3,9 @@
 Names reach generated C, XML and file names, so they must be plain
 identifiers; doc and unit strings reach comments and XML attributes, so they
 must not carry comment delimiters or control characters; C, I and R
-constants must be positive and finite, and fixed moduli non-zero.
+constants must be positive and finite, and fixed moduli non-zero; a
+component's parameter has the sign its type declares (a piston area is
+positive, a damping not negative: :func:`sign_problem`).
 """
 
 from __future__ import annotations
@@ -12,13 +14,14 @@ import enum
 import keyword
 import math
 import re
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import sympy
 
+from ehspcs_sym.components.base import Sign
 from ehspcs_sym.errors import ModelError, Problems, did_you_mean
-from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
+from ehspcs_sym.graph import BondGraph, ElementKind, SignedValue, make_symbol
 from ehspcs_sym.model.expressions import FUNCTIONS
 from ehspcs_sym.units import range_problem
 
@@ -145,6 +148,62 @@ def constant_rules(graph: BondGraph) -> tuple[ConstantRule, ...]:
     return tuple(rules)
 
 
+def sign_problem(signed: SignedValue | Sequence[SignedValue], number: float) -> str | None:
+    """Why the finite ``number`` is no value of the component parameter ``signed``, or None: the one sign rule.
+
+    ``parameter 'A' (hydraulic_cylinder 'cylinder': effective piston area) must be positive, got -0.0002 m^2``;
+    a value given as an expression of the model's parameters is named by it (``k_c = 1/R_c (...)``).  Several
+    component parameters of one value (``p_relief`` of two relief valves) are one line naming each.  The
+    reader and ``--set`` (:func:`parameter_problems`), a sweep's fast check
+    (:func:`ehspcs_sym.sweep.values.compile_value_check`) and the generated ``params_check``
+    (:mod:`ehspcs_sym.codegen.parameter_rules`) apply it.
+    """
+    claims = [signed] if isinstance(signed, SignedValue) else list(signed)
+    broken = [c for c in claims if not Sign(c.sign).holds(number)]
+    if not broken:
+        return None
+    first = broken[0]
+    sign = Sign.POSITIVE if any(Sign(c.sign) is Sign.POSITIVE for c in broken) else Sign.NONNEGATIVE
+    expression = first.expression
+    what = f"parameter {str(expression)!r}" if expression.is_Symbol else f"{first.name} = {expression}"
+    groups: dict[tuple[str, str], list[str]] = {}
+    for claim in broken:
+        names = groups.setdefault((claim.component_type, claim.doc), [])
+        if repr(claim.component) not in names:
+            names.append(repr(claim.component))
+    whose = "; ".join(f"{kind} {' and '.join(names)}: {doc}" for (kind, doc), names in groups.items())
+    return f"{what} ({whose}) {sign.phrase}, got {number:g} {first.unit}"
+
+
+def _sign_problems(graph: BondGraph, parameter_values: Mapping[str, float], values: Mapping[sympy.Symbol, sympy.Expr],
+                   numbers: dict, skipped: set[sympy.Symbol]) -> list[tuple[sympy.Expr, str]]:
+    """``(expression, why)`` for each value of the graph's signed component parameters that breaks a sign.
+
+    A value that is no finite double (``1/R_c`` at ``R_c = 0``) is left to the element constant it makes
+    (its own message says why); one holding a ``skipped`` (swept) parameter or a name that is no parameter
+    is not checked.  ``numbers`` is :func:`parameter_problems`'s evaluation of each distinct expression.
+    """
+    claims: dict[sympy.Expr, list[SignedValue]] = {}
+    for signed in graph.signed:
+        symbols = signed.expression.free_symbols
+        if not symbols & skipped and symbols <= values.keys():
+            claims.setdefault(signed.expression, []).append(signed)
+    found = []
+    for expression, group in claims.items():
+        if expression.is_Symbol:
+            number = parameter_values[expression.name]  # the value itself: nothing to evaluate
+        else:
+            if expression not in numbers:
+                numbers[expression] = double_value(expression.xreplace(values))
+            value, fault = numbers[expression]
+            if fault is not None:
+                continue
+            number = value.real
+        if (why := sign_problem(group, number)) is not None:
+            found.append((expression, why))
+    return found
+
+
 def value_problems(graph: BondGraph, varying: Collection[str] = ()) -> list[str]:
     """:func:`parameter_problems` for the parameter values in ``graph``."""
     return parameter_problems(graph, graph.parameter_values, varying)
@@ -162,6 +221,10 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float], 
     fixed modulus non-zero and finite, every value a finite double.  A
     resistance may be 0 where the causality assigned makes it ``e = R*f``
     (:func:`zero_resistance_problem`): an undamped element divides nothing.
+    A component's parameter has the sign its type declares (:func:`sign_problem`):
+    said before the element constants, and an element constant of the same
+    component that holds a parameter so refused is not said again (a mass
+    of -150 kg is one line, the mass's, not also the inertance's).
     The laws given as ``effort =`` / ``flow =`` are checked at an operating
     point by :func:`ehspcs_sym.laws.law_problems`.
     """
@@ -175,10 +238,18 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float], 
     values = {make_symbol(name): sympy.Float(value) for name, value in parameter_values.items()}
     numbers: dict[sympy.Expr, complex | None] = {}  # each distinct value evaluated once (a line: one C, I, R each)
     skipped = {make_symbol(name) for name in varying}
+    signs = _sign_problems(graph, parameter_values, values, numbers, skipped)
+    problems += [why for _, why in signs]
+    said: dict[str, set[sympy.Symbol]] = {}  # per component, the parameters whose sign was refused
+    for signed in graph.signed:
+        if any(signed.expression == expression for expression, _ in signs):
+            said.setdefault(signed.component, set()).update(signed.expression.free_symbols)
     for rule in constant_rules(graph):
         expression = rule.expression
         if expression.free_symbols & skipped:
             continue
+        if expression.free_symbols & said.get(graph.element[rule.element].component, set()):
+            continue  # its component's own sign rule said it
         if expression not in numbers:
             numbers[expression] = double_value(expression.xreplace(values))
         number, fault = numbers[expression]

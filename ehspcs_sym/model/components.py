@@ -15,9 +15,9 @@ from __future__ import annotations
 import copy
 import re
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
-from ehspcs_sym.components.base import ComponentLibrary, ComponentType
+from ehspcs_sym.components.base import ComponentLibrary, ComponentParameter, ComponentType
 from ehspcs_sym.errors import ModelError, Problems
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
@@ -28,8 +28,25 @@ _INSTANCE_KEYS = {"type", "states", "doc"}
 _LAW_KEYS = ("value", "effort", "flow", "energy")
 
 
-def expand_components(document: Mapping[str, Any], library: ComponentLibrary, problems: Problems) -> dict[str, Any]:
-    """``document`` with its ``[components]`` expanded (problems are collected, not raised)."""
+class SignClaim(NamedTuple):
+    """A signed parameter of one instance: its instance and type names, the parameter, and its value's text
+    (a model parameter's name, ``pump_D_p`` for a number given in the instance, or an expression)."""
+
+    component: str
+    component_type: str
+    parameter: ComponentParameter
+    text: str
+
+
+def expand_components(document: Mapping[str, Any], library: ComponentLibrary, problems: Problems,
+                      signed: list[SignClaim] | None = None) -> dict[str, Any]:
+    """``document`` with its ``[components]`` expanded (problems are collected, not raised).
+
+    ``signed``, when given, receives a :class:`SignClaim` for each instance's parameter whose type
+    declares a sign (:attr:`~ehspcs_sym.components.base.ComponentParameter.sign`), with its value as
+    model-level expression text; the reader turns them into the graph's
+    :attr:`~ehspcs_sym.graph.BondGraph.signed`.
+    """
     components = document.get("components")
     if components is None:
         return dict(document)
@@ -49,6 +66,9 @@ def expand_components(document: Mapping[str, Any], library: ComponentLibrary, pr
         if ctype is None:
             continue
         mapping, omitted = _parameters(instance, spec, ctype, parameters, dims, problems)
+        if signed is not None:
+            signed.extend(SignClaim(instance, ctype.name, p, mapping[p.name])
+                          for p in ctype.parameters if p.sign is not None and p.name in mapping)
         renames = spec.get("states", {})
         if not isinstance(renames, dict) or any(k not in ctype.states for k in renames):
             problems.add(where, f"states must map some of {', '.join(ctype.states) or 'no states'} to names")

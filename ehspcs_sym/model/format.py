@@ -11,7 +11,7 @@ import hashlib
 import math
 import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -34,13 +34,14 @@ from ehspcs_sym.graph import (
     LawOutput,
     Output,
     Parameter,
+    SignedValue,
     effort_symbol,
     flow_symbol,
     make_symbol,
 )
 from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.columns import loss_components, stage_column_problem, trajectory_column_problem
-from ehspcs_sym.model.components import expand_components
+from ehspcs_sym.model.components import SignClaim, expand_components
 from ehspcs_sym.model.checks import (
     RESERVED, check_name, refuse_oversized, text_problem, value_problems, with_article,
 )
@@ -125,10 +126,11 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
     for line in schema_problems(document):
         problems.add("", line)
     problems.raise_if_any()
-    document = expand_components(document, library or default_library(), problems)
+    signed: list[SignClaim] = []
+    document = expand_components(document, library or default_library(), problems, signed)
     problems.raise_if_any()
     refuse_oversized(document.get("elements"), source)
-    graph = _Reader(document, source, share).read()
+    graph = _Reader(document, source, share, signed).read()
     return replace(graph, content_hash=hashlib.sha256(text.encode("utf-8")).hexdigest())  # the file's bytes, BOM and all
 
 
@@ -140,8 +142,9 @@ def _bond_where(index: int, text: object) -> str:
 class _Reader:
     """One pass over a parsed TOML document, collecting problems."""
 
-    def __init__(self, document: Mapping[str, Any], source: str, share: bool = True):
+    def __init__(self, document: Mapping[str, Any], source: str, share: bool = True, signed: Sequence[SignClaim] = ()):
         self.doc = document
+        self._signed = tuple(signed)  # the components' signed parameters (model/components.py)
         self.problems = Problems(source)
         self._share = share  # parse each distinct text once per scope (False: every element on its own, for tests)
         self._parsed: dict[tuple, tuple[Scope, sympy.Expr | None, str | None]] = {}
@@ -188,11 +191,27 @@ class _Reader:
             doc=self._text("", self.doc, "doc"),
             state_order=order,
             stages=stages,
+            signed=self._signed_values(parameters),
         )
         for problem in value_problems(graph):
             self.problems.add("", problem)
         self.problems.raise_if_any()
         return graph
+
+    def _signed_values(self, parameters: tuple[Parameter, ...]) -> tuple[SignedValue, ...]:
+        """The components' signed parameters as expressions of the model's parameters (a text that does not
+        parse was reported by the expansion, in the user's names)."""
+        scope = Scope({p.name: make_symbol(p.name) for p in parameters})
+        found = []
+        for claim in self._signed:
+            try:
+                expression = parse_expression(claim.text, scope)
+            except ExpressionError:
+                continue
+            parameter = claim.parameter
+            found.append(SignedValue(claim.component, claim.component_type, parameter.name, parameter.doc,
+                                     parameter.unit, expression, parameter.sign.value))
+        return tuple(found)
 
     # -- top level -----------------------------------------------------
     def _header(self) -> None:

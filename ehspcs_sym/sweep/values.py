@@ -11,8 +11,10 @@ The fast path only *accepts*.  It is taken when every checked constant is a
 monomial ``c * p1**k1 * p2**k2 ...`` of parameters (its sign and finiteness
 are then exact in floating point: no cancellation) and every value at the
 point is safely inside the rules (a C, I or R constant positive, a fixed
-modulus non-zero, every number finite, with a margin of 1e-300 to 1e300 so
-that no rounding at the ends of the double range can decide).  Anything else,
+modulus non-zero, a component's signed parameter of its sign, every number
+finite, with a margin of 1e-300 to 1e300 so that no rounding at the ends of
+the double range can decide; a parameter declared not negative may also be
+exactly 0, where a factor is 0).  Anything else,
 a constant that is not a monomial, a value near or beyond a rule, an unknown
 name, goes through ``override_parameters`` itself, so a refusal and its message
 are exactly those of ``ehspcs-gen energy --set``.
@@ -27,6 +29,7 @@ from dataclasses import dataclass
 
 import sympy
 
+from ehspcs_sym.components.base import Sign
 from ehspcs_sym.drive_limits import LIMIT_OUTPUTS, limit_value_problem
 from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
 from ehspcs_sym.lambdified import lambdified
@@ -34,7 +37,7 @@ from ehspcs_sym.model.checks import Requirement, constant_rules, override_parame
 
 SAFE_RANGE = (1e-300, 1e300)
 """Magnitudes the fast path accepts; outside it the exact check decides."""
-POSITIVE, NONZERO, FINITE = "positive", "non-zero", "finite"
+POSITIVE, NONZERO, FINITE, NONNEGATIVE = "positive", "non-zero", "finite", "nonnegative"
 
 
 @dataclass(frozen=True)
@@ -49,17 +52,24 @@ class ValueCheck:
         The parameters, in the order of ``function``'s arguments.
     rules
         The rule of each of ``function``'s results: :data:`POSITIVE` (a C,
-        I or R constant), :data:`NONZERO` (a fixed TF or GY modulus) or
-        :data:`FINITE` (any other element's value).
+        I or R constant, or a component parameter declared positive),
+        :data:`NONZERO` (a fixed TF or GY modulus), :data:`FINITE` (any
+        other element's value) or :data:`NONNEGATIVE` (a component parameter
+        declared so: a damping, a leakage).
     function
         ``function(*values) -> tuple`` of the constants, or None when some
         constant is not a monomial (every point then takes the exact check).
+    held
+        For each result, the indices in ``names`` of the parameters it holds: a
+        :data:`NONNEGATIVE` result of 0 is exactly 0 only where one of them is 0
+        (otherwise it may be a negative product that underflowed).
     """
 
     graph: BondGraph
     names: tuple[str, ...]
     rules: tuple[str, ...]
     function: Callable[..., tuple] | None
+    held: tuple[tuple[int, ...], ...] = ()
 
     def accepts(self, values: Mapping[str, float]) -> bool:
         """True when the fast path proves the values pass every rule of ``override_parameters``."""
@@ -80,9 +90,13 @@ class ValueCheck:
         except (ArithmeticError, ValueError, TypeError):
             return False
         low, high = SAFE_RANGE
-        for rule, constant in zip(self.rules, constants, strict=True):
+        for k, (rule, constant) in enumerate(zip(self.rules, constants, strict=True)):
             if not math.isfinite(constant):
                 return False
+            if rule == NONNEGATIVE:
+                if constant == 0 and any(merged[self.names[j]] == 0 for j in self.held[k]):
+                    continue  # a monomial with a factor exactly 0 (a zero divisor raised above): exactly 0
+                rule = POSITIVE  # else it must be safely positive, as a positive one
             size = constant if rule == POSITIVE else abs(constant)
             if not (low < size < high or (rule == FINITE and size < high)):
                 return False
@@ -119,21 +133,27 @@ def compile_value_check(graph: BondGraph) -> ValueCheck:
 
     The same constants in the same way: the law's linear value (else the
     element's value) of every C, I and R element and of every fixed TF and GY
-    (modulated ones are skipped there too).
+    (modulated ones are skipped there too), and the components' signed
+    parameters (:func:`~ehspcs_sym.model.checks.sign_problem`'s rule).
     """
     names = tuple(p.name for p in graph.parameters)
     symbols = [make_symbol(n) for n in names]
     shared = constant_rules(graph)  # the rule list of --set and of the generated params_check
     rules = [{Requirement.POSITIVE: POSITIVE, Requirement.NONZERO: NONZERO, Requirement.FINITE: FINITE}[r.requirement] for r in shared]
     constants = [r.expression for r in shared]
+    for signed in graph.signed:  # the components' sign rule (a piston area positive, a damping not negative)
+        rules.append(POSITIVE if Sign(signed.sign) is Sign.POSITIVE else NONNEGATIVE)
+        constants.append(signed.expression)
     if not all(_is_monomial(c, set(symbols)) for c in constants):
         return ValueCheck(graph, names, (), None)
     body = lambdified(symbols, constants, "math")
+    index = {s: k for k, s in enumerate(symbols)}
+    held = tuple(tuple(sorted(index[s] for s in sympy.sympify(c).free_symbols)) for c in constants)
 
     def function(*values: float) -> tuple:
         return tuple(float(v) for v in body(*values))  # a complex root of a negative value: TypeError
 
-    return ValueCheck(graph, names, tuple(rules), function)
+    return ValueCheck(graph, names, tuple(rules), function, held)
 
 
 @dataclass(frozen=True)
