@@ -32,6 +32,11 @@ def test_a_long_doc_text_is_cut_after_a_whole_word(text):
 
 
 def test_a_parameter_that_makes_a_value_divide_by_zero_is_said_in_words(capsys):
+    """A = 0 (the TF 1/A) is said as the piston area it is (tests/test_component_signs.py); R_p = 0 divides."""
     code = main(["inspect", "ehspcs", "--set", "A=0"])
     err = capsys.readouterr().err
-    assert code == 2 and "1/A divides by zero" in err and "zoo" not in err
+    assert code == 2 and "parameter 'A' (hydraulic_cylinder 'cylinder': effective piston area) must be positive, got 0" in err
+    assert "zoo" not in err
+    code = main(["inspect", "ehspcs", "--set", "R_p=0"])
+    err = capsys.readouterr().err
+    assert code == 2 and "divides by zero: R_p is 0" in err and "zoo" not in err
