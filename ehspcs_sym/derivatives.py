@@ -11,8 +11,10 @@ from collections.abc import Mapping
 import sympy
 
 from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.sech_squared import sech_squared
 
-__all__ = ["NON_SMOOTH", "NoParameterDerivative", "parameter_derivative", "partial_derivative"]
+__all__ = ["NON_SMOOTH", "NoParameterDerivative", "function_slope", "parameter_derivative", "partial_derivative",
+           "stable_diff"]
 
 NON_SMOOTH = (sympy.sign, sympy.Abs, sympy.Min, sympy.Max, sympy.Heaviside, sympy.Piecewise)
 """Functions whose derivative does not exist everywhere (at their kinks)."""
@@ -34,6 +36,8 @@ def partial_derivative(expression: sympy.Expr, symbol: sympy.Symbol) -> sympy.Ex
     ``sqrt(|a|)`` at ``a = 0``); :func:`linearise` reports a kink at its
     operating point instead of using it.  The result never holds a
     ``DiracDelta`` or an unevaluated ``Derivative``, so it can be printed as C.
+    ``tanh(a)' = sech_squared(a) a'`` (:func:`function_slope`), not sympy's
+    ``1 - tanh(a)**2``, which cancels in doubles.
     """
     if expression == symbol:
         return sympy.Integer(1)
@@ -65,8 +69,39 @@ def partial_derivative(expression: sympy.Expr, symbol: sympy.Symbol) -> sympy.Ex
         return sympy.Piecewise(*((partial_derivative(e, symbol), c) for e, c in expression.args))
     if isinstance(expression, sympy.Function) and len(expression.args) == 1:
         (argument,) = expression.args
-        return expression.fdiff(1) * partial_derivative(argument, symbol)
-    return expression.diff(symbol)
+        return function_slope(expression) * partial_derivative(argument, symbol)
+    return stable_diff(expression, symbol)
+
+
+def function_slope(function: sympy.Function) -> sympy.Expr:
+    """``f'(a)`` of a function ``f(a)`` of one argument, written without cancellation.
+
+    sympy's ``fdiff``, but for ``tanh``: :class:`~ehspcs_sym.sech_squared.sech_squared` instead of
+    ``1 - tanh(a)**2``, which loses every digit in doubles as ``tanh(a)`` nears 1 (4.3 % off at
+    ``a = 18``, exactly 0 from 19.1 on).  Of the other functions a model may call
+    (:data:`ehspcs_sym.model.expressions.FUNCTIONS`) none has a cancelling derivative: ``exp``,
+    ``1/a``, ``1/(2 sqrt(a))``, ``cos``, ``-sin``, ``1/(1 + a**2)``.
+    """
+    if isinstance(function, sympy.tanh):
+        return sech_squared(function.args[0])
+    return function.fdiff(1)
+
+
+class _StableTanh(sympy.tanh):
+    """``tanh`` differentiated into :class:`~ehspcs_sym.sech_squared.sech_squared`: what ``tanh`` is in :func:`stable_diff`."""
+
+    def fdiff(self, argindex=1):
+        return sech_squared(self.args[0])
+
+
+def stable_diff(expression: sympy.Expr, *variables) -> sympy.Expr:
+    """``expression.diff(*variables)`` with ``tanh' = sech_squared`` (:func:`function_slope`) at every order.
+
+    Every ``tanh`` is a :class:`_StableTanh` while sympy differentiates, and a ``tanh`` again after.
+    """
+    if not expression.has(sympy.tanh):
+        return expression.diff(*variables)
+    return expression.replace(sympy.tanh, _StableTanh).diff(*variables).replace(_StableTanh, sympy.tanh)
 
 
 def _extremum_derivative(expression: sympy.Expr, symbol: sympy.Symbol) -> sympy.Expr:
@@ -118,7 +153,7 @@ def parameter_derivative(expression: sympy.Expr, parameter: sympy.Symbol, values
     if not expression.has(parameter):
         return sympy.Integer(0)
     real = {s: signed_symbol(s, values.get(s.name)) for s in expression.free_symbols}
-    derivative = expression.xreplace(real).diff(real[parameter])
+    derivative = stable_diff(expression.xreplace(real), real[parameter])
     back = {d: s for s, d in real.items()}
     deltas = {}
     for step in derivative.atoms(sympy.DiracDelta, sympy.sign, sympy.Heaviside):

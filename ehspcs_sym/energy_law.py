@@ -23,6 +23,7 @@ from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.derivatives import partial_derivative
 from ehspcs_sym.log_cosh import log_cosh, stable_logarithms
+from ehspcs_sym.sech_squared import as_tanh
 
 PRINTABLE = (
     sympy.exp, sympy.log, sympy.sin, sympy.cos, sympy.tan, sympy.sinh, sympy.cosh, sympy.tanh, sympy.asin,
@@ -111,7 +112,7 @@ def _integral_with_nonzero_divisors(law: sympy.Expr, state: sympy.Symbol) -> sym
         return None
     energy = energy.xreplace({dummy: symbol for symbol, dummy in nonzero.items()})
     try:
-        exact = sympy.simplify(partial_derivative(energy, state) - law) == 0
+        exact = sympy.simplify(as_tanh(partial_derivative(energy, state)) - law) == 0
     except (TypeError, ValueError, NotImplementedError, RecursionError):
         return None
     return energy if exact else None
@@ -190,7 +191,7 @@ def check_given_energy(
     if node_count(energy, MAX_INTEGRAND_NODES) > MAX_INTEGRAND_NODES:
         raise BudgetError(f"{where}: energy has more than {MAX_INTEGRAND_NODES} nodes (the budget)")
     values = {make_symbol(n): sympy.Float(v, 30) for n, v in parameters.items()}
-    difference = bounded_cancel(partial_derivative(energy, state) - law)
+    difference = bounded_cancel(as_tanh(partial_derivative(energy, state)) - law)
     if difference != 0:
         checked = 0
         for sample in SAMPLE_STATES:

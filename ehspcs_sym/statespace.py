@@ -24,6 +24,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError, did_you_mean
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.lambdified import lambdified
+from ehspcs_sym.sech_squared import sech_squared
 
 MATRIX_NAMES = ("A", "B", "C", "D")
 MAX_DENSE_STATES = 5000
@@ -217,7 +218,7 @@ class StateSpace:
             for name in MATRIX_NAMES:
                 for ((row, col), entry), k in zip(self.entries[name].items(), positions[name][2].tolist()):
                     if k not in found and (suspect is None or k in suspect):
-                        found[k] = _to_float(entry.xreplace(symbols), self._entry_name(name, row, col))
+                        found[k] = _entry_float(entry, symbols, self._entry_name(name, row, col))
             if values is None:
                 values = np.array([found[k] for k in range(len(expressions))], dtype=float)
         return {name: (rows, cols, values[index]) for name, (rows, cols, index) in positions.items()}
@@ -241,6 +242,32 @@ class StateSpace:
         if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in flat):
             return None
         return np.array(flat, dtype=float)
+
+
+def _entry_float(entry: sympy.Expr, symbols: Mapping[sympy.Symbol, sympy.Expr], where: str) -> float:
+    """The double of one entry at the parameter values ``symbols`` (:func:`_to_float`), or 0 where only
+    the slope of a saturated ``tanh`` takes it below the double range.
+
+    ``F_c*sech(v/v_s)**2/(m*v_s)`` sliding at ``v = 1000 v_s`` is 1e-860: it underflows, but not by the
+    model's scales (``F_c/(m*v_s)`` is a double, as it is not for ``1/(R*C)`` at ``R = C = 1e200``, which
+    is refused): the law is saturated there, and 0 is the double nearest to its slope.
+    """
+    value = entry.xreplace(symbols)
+    if entry.has(sech_squared) and _saturated(entry, value, symbols):
+        return 0.0
+    return _to_float(value, where)
+
+
+def _saturated(entry: sympy.Expr, value: sympy.Expr, symbols: Mapping[sympy.Symbol, sympy.Expr]) -> bool:
+    """Whether ``value`` (``entry`` at ``symbols``) is 0 in doubles while ``entry`` with each
+    :class:`~ehspcs_sym.sech_squared.sech_squared` taken as 1 is a finite non-zero double."""
+    try:
+        if complex(value) != 0 or value.is_zero:
+            return False
+        scales = complex(entry.replace(sech_squared, lambda z: sympy.Integer(1)).xreplace(symbols))
+    except (TypeError, ValueError, OverflowError):
+        return False
+    return scales != 0 and math.isfinite(abs(scales))
 
 
 def _to_float(value: sympy.Expr, where: str) -> float:

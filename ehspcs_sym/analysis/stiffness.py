@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 import sympy
 
+from ehspcs_sym.derivatives import stable_diff
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 
@@ -39,7 +40,7 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
         if element.kind is not ElementKind.R or element.law is None or element.law.linear_value is not None:
             continue
         own = flow_symbol(element.name) if element.law.output is LawOutput.EFFORT else effort_symbol(element.name)
-        derivative = sympy.diff(element.law.expression, own)
+        derivative = stable_diff(element.law.expression, own)
         if not derivative.free_symbols & ({own} | set(state_point)):
             continue  # a linear law written out (B*f(R)): no regularisation
         (bond,) = system.graph.bonds_of[element.name]
@@ -145,7 +146,7 @@ class StorageHessian:
                 parent[root(a)] = root(own[0])
                 for b in own:
                     terms_of.setdefault((a, b), []).append(term)
-        entries = {pair: float(sympy.diff(sympy.Add(*terms), symbols[pair[0]], symbols[pair[1]]).xreplace(point))
+        entries = {pair: float(stable_diff(sympy.Add(*terms), symbols[pair[0]], symbols[pair[1]]).xreplace(point))
                    for pair, terms in terms_of.items()}
         rows = np.zeros(len(symbols))
         for (a, _), value in entries.items():
@@ -213,6 +214,6 @@ def local_eigenvalue(system: SymbolicSystem, element, slope: float, point: dict,
     w = np.zeros(len(hessian.symbols))
     for x in port.free_symbols:  # d(port)/dx is 0 for the states it does not name
         if x in hessian.index:
-            w[hessian.index[x]] = float(sympy.diff(port, x).xreplace(point))
+            w[hessian.index[x]] = float(stable_diff(port, x).xreplace(point))
     quadratic = hessian.solve_quadratic(w)
     return None if quadratic is None else float(-slope * quadratic)

@@ -25,6 +25,13 @@ own) is handed to ``diff`` itself, and so is a whole expression whose
 derivative holds an unevaluated ``Derivative`` (which ``diff`` would make
 canonical).  Whether the result is sympy's is tested entry by entry
 against ``diff`` on the built-in models and on every kind of node.
+
+One rule is not sympy's: ``tanh(a)' = sech_squared(a) a'``
+(:func:`ehspcs_sym.derivatives.function_slope`), where sympy writes
+``1 - tanh(a)**2``, which cancels in doubles (4.3 % off at ``a = 18``, 0
+from 19.1 on); where ``diff`` itself is called it is
+:func:`ehspcs_sym.derivatives.stable_diff`, the same rule.  The oracle of the
+tests is ``diff`` with that rule.
 """
 
 from __future__ import annotations
@@ -34,6 +41,8 @@ from sympy.core.basic import Basic
 from sympy.core.function import ArgumentIndexError, Function
 from sympy.ntheory.multinomial import multinomial_coefficients_iterator
 
+from ehspcs_sym.derivatives import function_slope, stable_diff
+
 __all__ = ["sympy_diff", "sympy_jacobian"]
 
 _FUNCTION_RULE = Function._eval_derivative
@@ -41,9 +50,9 @@ _N_TIMES = Basic._eval_derivative_n_times
 
 
 def sympy_diff(expression: sympy.Expr, symbol: sympy.Symbol) -> sympy.Expr:
-    """``expression.diff(symbol)``, the same expression, for a symbol ``symbol``."""
+    """``expression.diff(symbol)``, the same expression, for a symbol ``symbol`` (``tanh' = sech_squared``)."""
     result = _derivative(expression, symbol)
-    return expression.diff(symbol) if result.has(sympy.Derivative) else result
+    return stable_diff(expression, symbol) if result.has(sympy.Derivative) else result
 
 
 def sympy_jacobian(expressions, variables) -> list[list[sympy.Expr]]:
@@ -69,7 +78,7 @@ def _derivative(expression: sympy.Expr, symbol: sympy.Symbol) -> sympy.Expr:
             and kind._eval_derivative_n_times is _N_TIMES:
         result = _function(expression, symbol)
     else:
-        return expression.diff(symbol)
+        return stable_diff(expression, symbol)
     return result  # Derivative.__new__ returns a zero as it is, and anything else too once canonical
 
 
@@ -84,14 +93,14 @@ def _product(expression: sympy.Mul, symbol: sympy.Symbol) -> sympy.Expr:
 
 
 def _function(expression: Function, symbol: sympy.Symbol) -> sympy.Expr:
-    """``Function._eval_derivative``: the chain rule over the arguments."""
+    """``Function._eval_derivative``: the chain rule over the arguments (``tanh' = sech_squared``)."""
     terms = []
     for index, argument in enumerate(expression.args, start=1):
         inner = _derivative(argument, symbol)
         if inner.is_zero:
             continue
         try:
-            outer = expression.fdiff(index)
+            outer = function_slope(expression) if isinstance(expression, sympy.tanh) else expression.fdiff(index)
         except ArgumentIndexError:
             outer = Function.fdiff(expression, index)
         terms.append(outer * inner)

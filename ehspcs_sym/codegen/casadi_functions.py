@@ -22,6 +22,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.log_cosh import casadi_value, log_cosh
+from ehspcs_sym.sech_squared import casadi_tanh, casadi_value as sech_squared_value, sech_squared
 
 _FUNCTIONS = {
     sympy.Abs: casadi.fabs,
@@ -36,7 +37,7 @@ _FUNCTIONS = {
     sympy.atan: casadi.atan,
     sympy.sinh: casadi.sinh,
     sympy.cosh: casadi.cosh,
-    sympy.tanh: casadi.tanh,
+    sympy.tanh: casadi_tanh,  # its derivative sech**2, not CasADi's 1 - tanh**2 (ehspcs_sym.sech_squared)
     sympy.asinh: casadi.asinh,
     sympy.acosh: casadi.acosh,
     sympy.atanh: casadi.atanh,
@@ -94,6 +95,8 @@ def to_casadi(expression: sympy.Expr, table: Mapping[sympy.Symbol, casadi.SX]) -
             result = _FUNCTIONS[node.func](*(walk(a) for a in node.args))
         elif isinstance(node, log_cosh):  # log(cosh(z)) without overflow (ehspcs_sym.log_cosh)
             result = casadi_value(walk(node.args[0]))
+        elif isinstance(node, sech_squared):  # tanh's derivative (ehspcs_sym.sech_squared)
+            result = sech_squared_value(walk(node.args[0]))
         elif isinstance(node, sympy.Piecewise):
             result = casadi.SX(float("nan"))  # no branch holds: sympy's value is nan too
             for value, condition in reversed(node.args):

@@ -32,6 +32,7 @@ from sympy.printing.codeprinter import PrintMethodNotImplementedError
 
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.log_cosh import c_source
+from ehspcs_sym.sech_squared import c_source as sech_squared_source
 
 EXACT_INTEGER = 2**53
 """The largest integer magnitude printed as a C integer constant: beyond it a double is not exact."""
@@ -131,6 +132,9 @@ class CPrinter(C99CodePrinter):
 
     def _print_log_cosh(self, function: sympy.Expr) -> str:
         return c_source(self._print(function.args[0]))
+
+    def _print_sech_squared(self, function: sympy.Expr) -> str:
+        return sech_squared_source(self._print(function.args[0]))
 
     def _print_ImaginaryUnit(self, unit: sympy.Expr) -> str:
         raise CodegenError("cannot print sympy's imaginary unit I as C: the generated C is real")

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import sympy
 
+from ehspcs_sym.derivatives import stable_diff
 from ehspcs_sym.drive_limits import LIMIT_OUTPUTS, limit_value_problem
 from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
 from ehspcs_sym.lambdified import lambdified
@@ -302,7 +303,7 @@ def compile_law_check(system) -> LawCheck:
                 raise _Unsupported(law.expression)
             values_at_zero(law.expression, own)
             if law.linear_value is None:
-                slope = sympy.diff(law.expression, own)
+                slope = stable_diff(law.expression, own)
                 if own in slope.free_symbols:  # not linear in its own variable: the slope depends on where
                     raise _Unsupported(slope)
                 values_at_zero(slope, own)
