@@ -14,6 +14,7 @@ Oracles, each independent of the code under test:
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import mpmath
 import pytest
@@ -410,3 +411,22 @@ def test_repeated_eigenvalue_rows_decide_their_exact_zeros(tmp_path):
         assert mode.derivatives["b2"].real == (0.0 if first else -0.5)  # d Re lambda / d b = -1/(2m)
         for name in ("k1", "b2", "m1"):
             assert all(v == 0.0 or abs(v) > 1e-3 for v in mode.repeated["normalised"][name])
+
+
+DUFFING = Path(__file__).parent / "data" / "models" / "duffing.toml"
+
+
+@pytest.mark.parametrize("at", [{}, {"x": 0.05, "p": 0.2}], ids=["rest", "moving"])
+def test_simple_eigenvalue_rows_decide_their_exact_zeros(at):
+    """A mass on a spring with two dampers (tests/data/models/duffing.toml): one complex pair, simple.  Of the 2x2 A,
+    |lambda|^2 = det A = (k1 + 3 k3 x^2)/M, which neither damper changes: (theta/|lambda|) d|lambda|/d theta is 0 for
+    c and c2 (printed -4.163e-20 at rest, -1.11e-20 and -8.327e-20 at x = 0.05, p = 0.2), 1/2 for k1, -1/2 for M
+    (d|lambda|^2 = -|lambda|^2 dM/M: k1 + 3 k3 x^2 does not hold M), while d Re lambda by c is -1/(2M) = -1."""
+    modes = sensitivities(DUFFING, ["c2", "c", "k1", "M"], ("modes",), at=at).modes
+    assert len(modes) == 2 and all(m.repeated is None and m.eigenvalue.imag != 0 for m in modes)
+    stiffness = 200.0 + 3 * 4e4 * at.get("x", 0.0) ** 2  # k1 + 3 k3 x^2 [N/m]
+    for mode in modes:
+        assert mode.normalised["c"] == 0.0 and mode.normalised["c2"] == 0.0
+        assert mode.derivatives["c"].real == pytest.approx(-1.0, rel=1e-14)
+        assert mode.normalised["k1"] == pytest.approx(0.5 * 200.0 / stiffness, rel=1e-13)
+        assert mode.normalised["M"] == pytest.approx(-0.5, rel=1e-13)

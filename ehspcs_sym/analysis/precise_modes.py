@@ -13,7 +13,11 @@ precision, balanced by the doubles' powers of two, and
 with the left and right eigenvectors of mpmath; the real and imaginary parts
 are decided by :func:`~ehspcs_sym.analysis.precise_gains.decide` against the
 scale ``|dA| |w_i| |v_i| / |w_i v_i|`` (a number when the precisions agree, 0
-when both are far below it).  Eigenvalues that are repeated (closer than
+when both are far below it).  So is ``d|lambda_i| = Re(conj(lambda_i) d lambda_i) /
+|lambda_i|``, against the same scale, as for a repeated eigenvalue
+(:func:`precise_cluster_derivatives`): in doubles it is the difference of two
+nearly equal products (a damper of a mass on a spring, ``|lambda|^2 = k/m``:
+-4.163e-20 for its 0).  Eigenvalues that are repeated (closer than
 1e-20 of their modulus at 90 digits) are left to the doubles' group rule.
 """
 
@@ -41,9 +45,11 @@ def _balanced_matrix(entries: Mapping, n: int, point: Mapping, digits: int, scal
 
 
 def precise_eigenvalue_derivatives(space: StateSpace, derivative: StateSpace, values: Mapping[str, float],
-                                   eigenvalues: np.ndarray, scaling: np.ndarray, parameter: str) -> dict[int, complex] | None:
-    """``{index: d lambda / d theta}`` for the simple eigenvalues among ``eigenvalues`` (the doubles' order),
-    decided at two precisions; None above the size limit.
+                                   eigenvalues: np.ndarray, scaling: np.ndarray, parameter: str
+                                   ) -> dict[int, tuple[complex, float | None]] | None:
+    """``{index: (d lambda / d theta, d|lambda| / d theta)}`` for the simple eigenvalues among ``eigenvalues``
+    (the doubles' order), decided at two precisions; None above the size limit.  ``d|lambda|`` is None for a
+    zero eigenvalue and where it is undecided (its doubles then stand).
 
     Raises
     ------
@@ -70,17 +76,19 @@ def precise_eigenvalue_derivatives(space: StateSpace, derivative: StateSpace, va
                 inner = (w * v)[0, 0]
                 change = (w * dA * v)[0, 0] / inner
                 scale = mpmath.mnorm(dA, "f") * mpmath.mnorm(w, "f") * mpmath.mnorm(v, "f") / abs(inner)
-                found.append((E[i], change, scale))
+                modulus = abs(E[i])
+                radial = (E[i].real * change.real + E[i].imag * change.imag) / modulus if modulus else None
+                found.append((E[i], change, scale, radial))
         levels.append(found)
     return _matched(levels, eigenvalues, parameter)
 
 
-def _matched(levels, eigenvalues: np.ndarray, parameter: str) -> dict[int, complex]:
+def _matched(levels, eigenvalues: np.ndarray, parameter: str) -> dict[int, tuple[complex, float | None]]:
     import mpmath
 
     result = {}
     with mpmath.workdps(HIGH):
-        high_values = [value for value, _, _ in levels[1]]
+        high_values = [found[0] for found in levels[1]]
         for index, value in enumerate(eigenvalues):
             target = mpmath.mpc(complex(value))
             near = [min(range(len(level)), key=lambda i: abs(level[i][0] - target)) for level in levels]
@@ -88,12 +96,13 @@ def _matched(levels, eigenvalues: np.ndarray, parameter: str) -> dict[int, compl
             if any(abs(other - high_values[near[1]]) <= mpmath.mpf(10) ** -20 * modulus
                    for i, other in enumerate(high_values) if i != near[1]):
                 continue  # a repeated eigenvalue: the doubles' group rule
-            (_, low, _), (_, high, scale) = levels[0][near[0]], levels[1][near[1]]
+            (_, low, _, radial_low), (_, high, scale, radial_high) = levels[0][near[0]], levels[1][near[1]]
             parts = [decide(low.real, high.real, scale), decide(low.imag, high.imag, scale)]
             if any(part is None for part in parts):
                 raise AnalysisError(f"the derivative of the eigenvalue {complex(value):.6g} by {parameter} cannot be decided at "
                                     f"{LOW} and {HIGH} digits (it is {mpmath.nstr(high, 4)} and {mpmath.nstr(low, 4)})")
-            result[index] = complex(float(parts[0]), float(parts[1]))
+            radial = None if radial_high is None or radial_low is None else decide(radial_low, radial_high, scale)
+            result[index] = (complex(float(parts[0]), float(parts[1])), None if radial is None else float(radial))
     return result
 
 

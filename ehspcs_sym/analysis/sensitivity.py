@@ -437,12 +437,14 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
     eigenvalues, changes, repeated = mode_derivatives(balanced, derivatives, zero_multiplicity(point.exact))
     in_cluster = {i for cluster in repeated for i in cluster.indices}
     decided_by: dict[str, dict[int, complex]] = {}
+    radial_by: dict[str, dict[int, float]] = {}  # d|lambda| of the simple eigenvalues, decided at 60 and 90 digits
     symbolic = {name: symbolic_derivative(point.space, name, values) for name in derivatives}
     for name in derivatives:
         simple = np.array([i for i in range(len(eigenvalues)) if i in in_cluster or not np.isnan(changes[name][i])], dtype=int)
         decided = precise_eigenvalue_derivatives(point.space, symbolic[name], values,
                                                  eigenvalues[simple], balanced.scaling, name)
-        decided_by[name] = {int(simple[index]): change for index, change in (decided or {}).items()}
+        decided_by[name] = {int(simple[index]): change for index, (change, _) in (decided or {}).items()}
+        radial_by[name] = {int(simple[index]): radial for index, (_, radial) in (decided or {}).items() if radial is not None}
     kept = []
     for cluster in repeated:
         if all(i in decided_by[name] for name in derivatives for i in cluster.indices):
@@ -463,7 +465,7 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
             if modulus == 0:
                 return None
             cluster = clusters.get(i)  # a repeated eigenvalue's d|lambda|, decided at 60 and 90 digits
-            decided = None if cluster is None else radial.get((name, cluster.indices, complex(d)))
+            decided = radial_by[name].get(i) if cluster is None else radial.get((name, cluster.indices, complex(d)))
             if decided is not None:
                 return float(values[name] * decided / modulus) + 0.0
             return float(values[name] * (value.conjugate() * d).real / modulus**2) + 0.0
