@@ -98,6 +98,12 @@ class sech_squared(sympy.Function):  # noqa: N801 (sympy's own function names ar
     def _sympystr(self, printer) -> str:
         return f"sech({printer._print(self.args[0])})**2"  # what a matrix entry shows (inspect)
 
+    def _latex(self, printer) -> str:
+        return printer._print(sympy.sech(self.args[0]) ** 2)  # inspect --latex: \operatorname{sech}^{2}
+
+    def _pretty(self, printer):
+        return printer._print(sympy.sech(self.args[0]) ** 2)
+
 
 def c_source(argument: str) -> str:
     """The C99 expression of ``sech(argument)**2`` (``argument`` is C source): 0, not NaN, where ``cosh`` overflows."""
