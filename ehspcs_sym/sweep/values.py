@@ -29,11 +29,8 @@ from dataclasses import dataclass
 
 import sympy
 
-<<<<<<< HEAD
 from ehspcs_sym.components.base import Sign
-=======
 from ehspcs_sym.derivatives import stable_diff
->>>>>>> fix-tanh
 from ehspcs_sym.drive_limits import LIMIT_OUTPUTS, limit_value_problem
 from ehspcs_sym.graph import BondGraph, ElementKind, make_symbol
 from ehspcs_sym.lambdified import lambdified
