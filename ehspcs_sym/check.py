@@ -27,7 +27,8 @@ from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import BondGraph, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.statespace import sparse_jacobian
 from ehspcs_sym.units import (
-    DIMENSIONLESS, ENERGY, POWER, TIME, Dimension, UnknownUnit, angle_problem, dimension_of, parse_unit, parse_unit_text,
+    DIMENSIONLESS, ENERGY, POWER, TIME, Dimension, UnknownUnit, angle_problem, dimension_of, named_unit, parse_unit,
+    parse_unit_text,
 )
 
 
@@ -370,11 +371,56 @@ def _xml(text: str) -> str:
     return escape(text, {'"': "&quot;"})
 
 
-def _base(dimension: Dimension) -> tuple[tuple[str, int], ...] | None:
+def _base(dimension: Dimension, angle: int = 0) -> tuple[tuple[str, int], ...] | None:
     exponents = dimension.base_exponents()
     if any(not exponent.is_Integer for exponent in exponents.values()):
         return None  # FMI base-unit exponents are integers
-    return tuple((symbol, int(exponents[symbol])) for symbol in ("kg", "m", "s", "A", "K", "mol", "cd") if symbol in exponents)
+    base = tuple((symbol, int(exponents[symbol])) for symbol in ("kg", "m", "s", "A", "K", "mol", "cd") if symbol in exponents)
+    return base + ((("rad", int(angle)),) if angle else ())
+
+
+PRESSURE_DISPLAY = ("bar", 1e-5)
+"""The display unit of a pressure (Pa) state or output, and its factor (FMI: display = factor * value)."""
+
+
+def _angle_powers(system: SymbolicSystem, bond_units) -> dict[str, int]:
+    """The power of the plane angle in each state and output (by name) where it is not 0: a shaft's bond
+    (:func:`_rotary`) carries a torque (no angle) and a speed in rad/s (angle 1), so the displacement of a C on it
+    and an integrator of its flow are in rad; parameters and inputs hold the angle of the unit they are written in.
+    An expression whose angles do not add up (a law of an angle and a length) is given none."""
+    graph = system.graph
+    angle = lambda power: Dimension((("angle", sympy.Integer(power)),)) if power else DIMENSIONLESS  # noqa: E731
+    symbols: dict[sympy.Symbol, Dimension] = {}
+    for item in (*graph.parameters, *graph.inputs):
+        try:
+            symbols[make_symbol(item.name)] = angle(parse_unit_text(item.unit).angle if item.unit is not None else 0)
+        except ModelError:
+            symbols[make_symbol(item.name)] = DIMENSIONLESS
+    for element in graph.elements:
+        (bond, *_) = graph.bonds_of[element.name]
+        rotary = bond_units.get(bond.index) is not None and _rotary(bond_units[bond.index])
+        symbols[effort_symbol(element.name)] = DIMENSIONLESS
+        symbols[flow_symbol(element.name)] = angle(1 if rotary else 0)
+    for state in system.states:
+        if state.element is not None:
+            (bond,) = graph.bonds_of[state.element]
+            rotary = _rotary(bond_units[bond.index]) if bond.index in bond_units else False
+            symbols[state.symbol] = angle(1 if rotary and state.kind == "C" else 0)
+    integrators = {make_symbol(i.name): i.expression for i in graph.integrators}
+    for symbol, expression in integrators.items():
+        try:
+            symbols[symbol] = dimension_of(expression, symbols)
+        except ValueError:
+            symbols[symbol] = DIMENSIONLESS
+    powers = {}
+    for state in system.states:
+        powers[state.name] = dict(symbols.get(state.symbol, DIMENSIONLESS).exponents).get("angle", 0)
+    for output in graph.outputs:  # as written, in efforts and flows: f(shaft) is a speed
+        try:
+            powers.setdefault(output.name, dict(dimension_of(output.expression, symbols).exponents).get("angle", 0))
+        except ValueError:
+            powers.setdefault(output.name, 0)
+    return {name: int(power) for name, power in powers.items() if power and sympy.Integer(power) == power}
 
 
 def variable_units(system: SymbolicSystem) -> VariableUnits:
@@ -384,43 +430,54 @@ def variable_units(system: SymbolicSystem) -> VariableUnits:
     (``mm^2``, shown with factor 1e6 from ``m^2``).  States, derivatives
     and outputs get the units of :func:`check_units`' propagation, and none
     when the model's units are incomplete or inconsistent: an FMU is never
-    labelled with a unit the check would not confirm.
+    labelled with a unit the check would not confirm.  Those are named as an
+    FMU user expects them (:func:`ehspcs_sym.units.named_unit`: ``Pa``, shown
+    in ``bar``; ``rad`` and ``rad/s`` on a shaft, where SI writes ``1`` and
+    ``1/s``), the angle in the ``BaseUnit``'s ``rad``.
     """
     graph = system.graph
     problems: list[str] = []
     dims = symbol_dimensions(graph, problems)
-    definitions: dict[str, tuple[Dimension, dict[str, float]]] = {}
+    definitions: dict[str, tuple[Dimension, dict[str, float], int]] = {}
     units: dict[str, tuple[str, str | None]] = {}
 
-    def record(variable: str, si: str, dimension: Dimension, written: str | None = None, scale: float = 1.0) -> None:
-        _, displays = definitions.setdefault(si, (dimension, {}))
+    def record(variable: str, si: str, dimension: Dimension, written: str | None = None, scale: float = 1.0,
+               angle: int = 0) -> None:
+        _, displays, _ = definitions.setdefault(si, (dimension, {}, angle))
         display = written if written is not None and written.strip() != si else None
         if display is not None:
             displays[display] = 1.0 / scale
         units[variable] = (si, display)
 
+    def derived(variable: str, dimension: Dimension, angle: int) -> None:
+        name = named_unit(dimension, angle)
+        if name == "Pa":
+            record(variable, name, dimension, PRESSURE_DISPLAY[0], 1 / PRESSURE_DISPLAY[1])
+        else:
+            record(variable, name, dimension, angle=angle)
+
     for item in (*graph.parameters, *graph.inputs):
         if item.unit is not None and make_symbol(item.name) in dims:
             unit = parse_unit_text(item.unit)
-            record(item.name, unit.si, unit.dimension, item.unit, unit.scale)
+            record(item.name, unit.si, unit.dimension, item.unit, unit.scale, int(unit.angle) if unit.angle.is_Integer else 0)
     if not problems:
         bond_units = _Propagation(graph, dims, problems).run()
         states = state_dimensions(system, bond_units, dims)
         if not problems:
+            angles = _angle_powers(system, bond_units)
             for state in system.states:
                 if state.symbol in states:
-                    record(state.name, str(states[state.symbol]), states[state.symbol])
-                    rate = states[state.symbol] / TIME
-                    record(f"der({state.name})", str(rate), rate)
+                    derived(state.name, states[state.symbol], angles.get(state.name, 0))
+                    derived(f"der({state.name})", states[state.symbol] / TIME, angles.get(state.name, 0))
             for name, expression in zip(system.output_names, system.outputs):
                 try:
                     dimension = dimension_of(expression, {**dims, **states})
                 except ValueError:
                     continue
                 if name not in units:
-                    record(name, str(dimension), dimension)
+                    derived(name, dimension, angles.get(name, 0))
     result = tuple(
-        UnitDefinition(name, _base(dimension), tuple(sorted(displays.items())))
-        for name, (dimension, displays) in sorted(definitions.items())
+        UnitDefinition(name, _base(dimension, angle), tuple(sorted(displays.items())))
+        for name, (dimension, displays, angle) in sorted(definitions.items())
     )
     return VariableUnits(result, units)

@@ -232,9 +232,9 @@ def _cmd_fmu(args: argparse.Namespace) -> int:
     target = Path(args.out)
     if args.out.endswith("/") or (target.is_dir() and not target.is_symlink()):
         target = target / f"{prefix}.fmu"  # a folder: the FMU goes inside, named after its model identifier
+    warning = fast_mode_warning(system, FmuOptions(prefix))  # every check before the file is written
     target = build_fmu(system, target, FmuOptions(prefix))
     _summary_stream(args).write(f"{target}: FMI 2.0 FMU (Model Exchange and Co-Simulation)\n")
-    warning = fast_mode_warning(system, FmuOptions(prefix))
     if warning:
         sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0

@@ -144,6 +144,37 @@ ENERGY = _dimension(mass=1, length=2, time=-2)
 POWER = _dimension(mass=1, length=2, time=-3)
 RESISTANCE = _dimension(mass=1, length=2, time=-3, current=-2)
 
+_NAMED_SI = {
+    PRESSURE: "Pa", _dimension(mass=1, length=1, time=-2): "N", ENERGY: "N*m", POWER: "W",
+    _dimension(mass=1, length=2, time=-3, current=-1): "V", RESISTANCE: "Ohm",
+    _dimension(mass=1, length=2, time=-2, current=-2): "H", _dimension(mass=1, length=2, time=-2, current=-1): "Wb",
+    _dimension(time=1, current=1): "C", _dimension(mass=-1, length=-2, time=4, current=2): "F", CURRENT: "A",
+    _dimension(mass=1, length=1, time=-1): "N*s", _dimension(mass=1, length=2, time=-1): "N*m*s",
+    LENGTH: "m", _dimension(length=1, time=-1): "m/s", _dimension(length=1, time=-2): "m/s^2", MASS: "kg", TIME: "s",
+    _dimension(length=3): "m^3", _dimension(length=3, time=-1): "m^3/s", _dimension(mass=-1, length=4, time=2): "m^3/Pa",
+    _dimension(mass=1, length=-4, time=-1): "Pa*s/m^3", _dimension(mass=1, length=-4): "Pa*s^2/m^3",
+    _dimension(mass=1, time=-2): "N/m", _dimension(mass=1, time=-1): "N*s/m", _dimension(time=-1): "1/s",
+    DIMENSIONLESS: "1",
+}
+"""The name an FMU user expects of a coherent SI unit, by dimension (``Pa``, not ``kg*m^-1*s^-2``)."""
+
+_NAMED_ANGLES = {(DIMENSIONLESS, 1): "rad", (_dimension(time=-1), 1): "rad/s", (_dimension(time=-2), 1): "rad/s^2",
+                 (ENERGY, -1): "N*m/rad", (_dimension(mass=1, length=2, time=-1), -1): "N*m*s/rad"}
+
+
+def named_unit(dimension: Dimension, angle: int = 0) -> str:
+    """The coherent SI unit of ``dimension`` holding the plane angle to the power ``angle``, by the name an FMU
+    user expects: ``Pa`` for a pressure, ``rad`` and ``rad/s`` for a shaft's angle and speed (SI writes ``1`` and
+    ``1/s``: the angle is no dimension), else the base units (``kg*m^-4*s^-1``), with ``*rad^angle`` where an
+    angle is not named."""
+    if angle and (dimension, angle) in _NAMED_ANGLES:
+        return _NAMED_ANGLES[(dimension, angle)]
+    name = _NAMED_SI.get(dimension, str(dimension))
+    if not angle:
+        return name
+    return f"{name}*rad" if angle == 1 else f"{name}/rad" if angle == -1 else f"{name}*rad^{angle}"
+
+
 MAX_UNIT_LENGTH = 200
 MAX_UNIT_EXPONENT = 12
 MAX_UNIT_NESTING = 8

@@ -265,4 +265,4 @@ def test_a_zero_resistance_in_conductance_causality_is_refused_naming_the_elemen
 
 def test_a_negative_resistance_is_still_refused(tmp_path, capsys):
     assert main(["simulate", str(_model(tmp_path)), "--input", "F=1", "--set", "b=-1"]) == 2
-    assert "resistance must be positive, got -1" in capsys.readouterr().err
+    assert "resistance must be not negative (0 allowed: it sets its effort, e = R*f), got -1" in capsys.readouterr().err

@@ -440,7 +440,7 @@ def test_fixed_values_are_checked_with_each_points_values_not_the_files(tmp_path
     assert main([*flags, "--set", "R2=-1", "--grid", "R1=-1,1", "--out", str(out)]) == 0, capsys.readouterr().err
     rows = pandas.read_csv(out)
     assert list(rows["status"]) == ["ok", "error"]
-    assert "element 'Ra': resistance must be positive, got -1" in rows["message"][1]
+    assert "element 'Ra': resistance must be not negative (0 allowed: it sets its effort, e = R*f), got -1" in rows["message"][1]
     # a fixed value that is invalid whatever the swept one is refused up front, in one line, nothing written
     capsys.readouterr()
     assert main([*flags, "--set", "R_l=-1", "--grid", "R1=-1,1", "--out", str(tmp_path / "other.csv")]) == 2

@@ -85,6 +85,7 @@ class ModelFunctions:
     rows: dict[str, RowTable] = field(default_factory=dict)  # the tabled rows of each function, by name
     stepped: bool = False               # a step (sign, Heaviside, ...) of a state or input in the right-hand side
     derived_charged: tuple[int, ...] = ()  # per derived coefficient: the first parameter (struct order) it holds, -1 for a number
+    derived_expressions: tuple[sympy.Expr, ...] = ()  # per derived coefficient: its expression of the parameters
 
     @property
     def params_update(self) -> tuple[str, ...]:
@@ -226,4 +227,5 @@ def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None =
     order = {make_symbol(name): k for k, name in enumerate(system.parameters)}
     charged = tuple(min((order[s] for s in e.free_symbols if s in order), default=-1) for e in writer.table.expressions)
     return ModelFunctions(tuple(functions), tuple(writer.parts), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear,
-                          form, writer.forms.frozen() if writer.forms else None, dict(writer.rows), stepped, charged)
+                          form, writer.forms.frozen() if writer.forms else None, dict(writer.rows), stepped, charged,
+                          writer.table.expressions)

@@ -268,6 +268,23 @@ def parameter_checks(rules: tuple[ParameterRule, ...], names: dict[sympy.Symbol,
 _DERIVED_LINE = re.compile(rf"p->{DERIVED_MEMBER}\[(\d+)\] = (.*);\Z")
 
 
+DERIVED_SHOWN = 120
+"""Most characters of a derived coefficient's expression quoted in its rule's text (longer ones end ``...``)."""
+
+
+def derived_rule_text(expression: sympy.Expr, charged: str) -> str:
+    """The rule that a derived coefficient is finite, in the model's names: ``a coefficient derived from M (1/M)
+    must be finite; charged to M`` (the parameters it holds, in their order of name, and its expression)."""
+    names = sorted(symbol.name for symbol in expression.free_symbols)
+    held = names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
+    if len(names) > 6:
+        held = f"{', '.join(names[:5])} and {len(names) - 5} more parameters"
+    shown = str(expression)
+    if len(shown) > DERIVED_SHOWN:
+        shown = shown[: DERIVED_SHOWN - 3].rsplit(" ", 1)[0] + " ..."
+    return f"a coefficient derived from {held} ({shown}) must be finite; charged to {charged}"
+
+
 def derived_checks(generated: ModelFunctions, prefix: str, first_rule: int, parameters: tuple[str, ...],
                    update: tuple[str, ...] | None = None) -> tuple[list[str], list[tuple[str, int]]]:
     """The statements of ``<prefix>_params_rule`` that compute every derived coefficient as
@@ -282,8 +299,8 @@ def derived_checks(generated: ModelFunctions, prefix: str, first_rule: int, para
             lines.append(line)  # a shared temporary
         elif (charged := generated.derived_charged[int(match.group(1))]) >= 0:
             number = first_rule + len(rules)
-            rules.append((f"the derived coefficient {DERIVED_MEMBER}[{match.group(1)}] = {match.group(2)} of "
-                          f"{prefix}_params_update must be finite; charged to {parameters[charged]}", charged))
+            rules.append((derived_rule_text(generated.derived_expressions[int(match.group(1))], parameters[charged]),
+                          charged))
             lines.append(f"if (!{prefix}_rt_is_finite({match.group(2)})) {{ return {number}; }}")
     return (lines, rules) if rules else ([], [])
 

@@ -8,10 +8,15 @@ tool's own simulations, by the generated ``<prefix>_advance`` of
 their limitation: an oscillatory mode much faster than the sub-step and hardly
 damped (the built-in model's 131 kHz shaft mode) is damped out by the L-stable
 Radau steps, which neither the embedded estimate nor step doubling detects;
-:func:`fast_mode_warning` says so when the FMU is built.
+:func:`fast_mode_warning` says so when the FMU is built, for the values it is
+built with (the FMU logs a warning when an importer sets others).  Before the
+file is written, the built library's own ``fmi2ExitInitializationMode`` checks
+those values (:mod:`ehspcs_sym.codegen.fmu_probe`): an FMU every instance of
+which would refuse them is not written.
 Variables: the states, their derivatives, the inputs, the outputs (an
 output equal to a state is that state, with causality ``output``) and the
-parameters (tunable), named after the model.  The FMI headers of the
+parameters the equations read (tunable; :func:`exposed_parameters`), named
+after the model.  The FMI headers of the
 standard are taken at build time from FMPy's installed copy.
 """
 
@@ -31,6 +36,7 @@ import ehspcs_sym
 from ehspcs_sym.check import VariableUnits, variable_units
 from ehspcs_sym.codegen.build import compile_shared
 from ehspcs_sym.codegen.c_library import CLibraryOptions, comment_text, render_library
+from ehspcs_sym.codegen.fmu_probe import start_value_refusal
 from ehspcs_sym.codegen.output import GenerateOptions, banner, content_hash
 from ehspcs_sym.codegen.runtime import RuntimeModule, render_runtime
 from ehspcs_sym.codegen.templates import render
@@ -68,7 +74,17 @@ def fmi_headers() -> Path:
 
 
 def _attribute(text: str) -> str:
-    return escape(" ".join(text.split()), {'"': "&quot;"})[:200]
+    """``text`` as an XML attribute value, its white space collapsed, whole (a description is not cut)."""
+    return escape(" ".join(text.split()), {'"': "&quot;"})
+
+
+def exposed_parameters(system: SymbolicSystem) -> list[int]:
+    """The entries of the parameter struct that are parameter variables of the FMU: those its equations (the
+    right-hand side and the outputs) read.  A parameter they do not read would be a tunable variable that changes
+    nothing: the rig's drive limits ``i_max`` and ``omega_max`` act only in ``simulate``'s controller (and
+    ``capability``'s envelope), which the FMU does not hold."""
+    read = {symbol.name for expression in (*system.rhs, *system.outputs) for symbol in expression.free_symbols}
+    return [k for k, name in enumerate(system.parameters) if name in read]
 
 
 def model_variables(system: SymbolicSystem, units: VariableUnits | None = None) -> tuple[list[dict], list[dict], list[int]]:
@@ -96,7 +112,9 @@ def model_variables(system: SymbolicSystem, units: VariableUnits | None = None) 
     free_outputs = [k for k, name in enumerate(system.output_names) if name not in aliased]
     for n, k in enumerate(free_outputs):
         add(system.output_names[k], 2 * nx + nu + n, "output", "continuous", None, f"output {system.output_names[k]}", "")
-    for n, parameter in enumerate(system.graph.parameters):
+    parameters = {parameter.name: parameter for parameter in system.graph.parameters}
+    for n, k in enumerate(exposed_parameters(system)):
+        parameter = parameters[system.parameters[k]]
         add(parameter.name, 2 * nx + nu + len(free_outputs) + n, "parameter", "tunable", "exact",
             parameter.doc or parameter.name, f' start="{parameter.value!r}"')
     outputs = [v["index"] for v in variables if v["causality"] == "output"]
@@ -135,6 +153,7 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     context = {
         "banner": comment_text(line, None), "prefix": prefix, "guid": "", "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,
         "n_fmu_outputs": len(free_outputs), "fmu_output_indices": free_outputs,
+        "fmu_parameter_indices": exposed_parameters(system),
         "params": list(system.parameters), "nx_alloc": max(len(system.states), 1),
         "nu_alloc": max(len(system.inputs), 1), "ny_alloc": max(len(system.outputs), 1),
         "model_name": system.graph.name, "identifier": prefix, "version": ehspcs_sym.__version__,
@@ -210,6 +229,11 @@ def build_fmu(system: SymbolicSystem, target: Path, options: FmuOptions) -> Path
     _refuse_foreign(target)
     with tempfile.TemporaryDirectory() as scratch:
         binary = compile_shared(sources, Path(scratch) / f"{options.prefix}.so", ("-I", str(fmi_headers())))
+        refusal = start_value_refusal(binary, _guid_of(files["modelDescription.xml"]))
+        if refusal is not None:  # every instance would fail so: no FMU is written
+            raise CodegenError(f"{system.graph.source}: the FMU would refuse the values it is built with: "
+                               f"{refusal.removeprefix('fmi2ExitInitializationMode: ')} (its own rule, run at "
+                               f"fmi2ExitInitializationMode); no FMU written")
         buffer = io.BytesIO()
         with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
             _add(archive, "modelDescription.xml", files["modelDescription.xml"].encode())
@@ -217,6 +241,14 @@ def build_fmu(system: SymbolicSystem, target: Path, options: FmuOptions) -> Path
             for name, text in sorted(sources.items()):
                 _add(archive, f"sources/{name}", text.encode())
     return write_file(target, buffer.getvalue())
+
+
+def _guid_of(description: str) -> str:
+    """The GUID written in ``modelDescription.xml``."""
+    match = re.search(r'\bguid="([^"]+)"', description)
+    if match is None:
+        raise CodegenError("modelDescription.xml holds no guid")
+    return match.group(1)
 
 
 def fast_mode_warning(system: SymbolicSystem, options: FmuOptions) -> str | None:

@@ -188,7 +188,11 @@ def parameter_problems(graph: BondGraph, parameter_values: Mapping[str, float], 
             if (why := zero_resistance_problem(graph, rule.element)) is not None:
                 problems.append(f"element {rule.element!r}: {why}")
         elif rule.requirement is Requirement.POSITIVE and number.real <= 0:
-            problems.append(f"element {rule.element!r}: {rule.what} must be positive, got {number.real:g}")
+            if rule.kind is ElementKind.R and zero_resistance_problem(graph, rule.element) is None:  # 0 allowed
+                problems.append(f"element {rule.element!r}: resistance must be not negative (0 allowed: it sets its "
+                                f"effort, e = R*f), got {number.real:g}")
+            else:
+                problems.append(f"element {rule.element!r}: {rule.what} must be positive, got {number.real:g}")
         elif rule.requirement is Requirement.NONZERO and number.real == 0:
             problems.append(f"element {rule.element!r}: modulus must be non-zero")
     return problems

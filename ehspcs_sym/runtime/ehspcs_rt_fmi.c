@@ -13,7 +13,15 @@
  * An FMU state (fmi2GetFMUstate) keeps the parameter values with their status: the accepted ones, and
  * those set during initialisation and not yet checked.  fmi2SetFMUstate before
  * fmi2ExitInitializationMode restores them as they were (unchecked values are checked at the exit);
- * after it, the restored set is checked first, and on a refusal the current state is kept whole. */
+ * after it, the restored set is checked first, and on a refusal the current state is kept whole.
+ * The build's checks (a hardly damped mode faster than the Co-Simulation's sub-steps, a smooth step narrower
+ * than a run resolves) were done by ehspcs-gen fmu for the values it built the FMU with (the start values):
+ * they need the model's eigenvalues and laws, which the FMU cannot compute.  So whenever the accepted
+ * parameter values come to differ from those (at fmi2ExitInitializationMode, or at a later change), one
+ * fmi2Warning (category logStatusWarning) names the changed parameters and the command that checks them.
+ * Logging (FMI 2.0, 2.1.5): errors are always passed to the logger; warnings and other messages only with
+ * logging on (fmi2Instantiate's loggingOn, fmi2SetDebugLogging) and their category enabled (no category
+ * given: all of them). */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -25,13 +33,18 @@
 typedef struct {
     const ehspcs_rt_fmi_model *model;
     fmi2CallbackFunctions functions;
-    int logging;
+    int logging;          /* debug logging on (fmi2Instantiate, fmi2SetDebugLogging) */
+    int log_warnings;     /* category logStatusWarning enabled */
+    int log_all;          /* category logAll enabled */
     double time;
     double workspace_h;   /* step size the workspace is prepared for, or -1 */
     void *params;
     void *accepted;       /* the last parameter values params_rule accepted (the defaults at first) */
     unsigned char *pending; /* [np]: set since accepted, not yet checked (before fmi2ExitInitializationMode) */
     int deferred;         /* 1 until fmi2ExitInitializationMode: parameter values are checked there */
+    void *built;          /* the values the FMU was built with, for which ehspcs-gen fmu did its checks */
+    void *warned;         /* the accepted values last warned about as differing from built */
+    int warned_valid;     /* 1 once warned holds such values */
     double *x, *u, *dxdt, *y;
     void *workspace;
 } ehspcs_rt_fmi_instance;
@@ -64,9 +77,11 @@ long ehspcs_rt_fmi_substeps(double step, double max_step, long max_substeps)
 
 static void ehspcs_rt_fmi_log(ehspcs_rt_fmi_instance *m, fmi2Status status, const char *message)
 {
-    if (m->functions.logger && (m->logging || status != fmi2OK)) {
+    const int error = status == fmi2Error || status == fmi2Fatal;
+    const int wanted = error || (m->logging && (status == fmi2Warning ? m->log_warnings || m->log_all : m->log_all));
+    if (m->functions.logger && wanted) {
         m->functions.logger(m->functions.componentEnvironment, m->model->identifier, status,
-                            status == fmi2OK ? "logAll" : "logStatusError", "%s", message);
+                            error ? "logStatusError" : status == fmi2Warning ? "logStatusWarning" : "logAll", "%s", message);
     }
 }
 
@@ -90,11 +105,30 @@ static double *ehspcs_rt_fmi_parameter(void *params, size_t offset)
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
+/* The categories of modelDescription.xml's LogCategories: no category given enables them all (FMI 2.0,
+ * fmi2SetDebugLogging); a name it does not list is refused and the categories are left as they were. */
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
 {
-    (void)nCategories;
-    (void)categories;
-    ((ehspcs_rt_fmi_instance *)c)->logging = loggingOn;
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    int warnings = nCategories == 0, all = nCategories == 0;
+    size_t i;
+    for (i = 0; i < nCategories; ++i) {
+        const char *name = categories ? categories[i] : NULL;
+        if (name && strcmp(name, "logStatusWarning") == 0) {
+            warnings = 1;
+        } else if (name && strcmp(name, "logAll") == 0) {
+            all = 1;
+        } else if (!name || strcmp(name, "logStatusError") != 0) {
+            char message[240];
+            snprintf(message, sizeof message, "fmi2SetDebugLogging: unknown log category %.60s (the categories are "
+                     "logStatusWarning, logStatusError and logAll)", name ? name : "(null)");
+            ehspcs_rt_fmi_log(m, fmi2Error, message);
+            return fmi2Error;
+        }
+    }
+    m->logging = loggingOn;
+    m->log_warnings = warnings;
+    m->log_all = all;
     return fmi2OK;
 }
 
@@ -105,6 +139,8 @@ static void ehspcs_rt_fmi_start(ehspcs_rt_fmi_instance *m)
     memcpy(m->accepted, m->params, model->params_size);
     memset(m->pending, 0, ehspcs_rt_fmi_count(model->np));
     m->deferred = 1;
+    memcpy(m->built, m->params, model->params_size);
+    m->warned_valid = 0;
     memset(m->x, 0, ehspcs_rt_fmi_count(model->nx) * sizeof(double));
     memset(m->u, 0, ehspcs_rt_fmi_count(model->nu) * sizeof(double));
     m->time = 0.0;
@@ -121,6 +157,8 @@ static void ehspcs_rt_fmi_release(fmi2Component c)
         ehspcs_rt_fmi_free(&f, m->params);
         ehspcs_rt_fmi_free(&f, m->accepted);
         ehspcs_rt_fmi_free(&f, m->pending);
+        ehspcs_rt_fmi_free(&f, m->built);
+        ehspcs_rt_fmi_free(&f, m->warned);
         ehspcs_rt_fmi_free(&f, m->x);
         ehspcs_rt_fmi_free(&f, m->u);
         ehspcs_rt_fmi_free(&f, m->dxdt);
@@ -155,15 +193,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->model = model;
     m->functions = *functions;
     m->logging = loggingOn;
+    m->log_warnings = 1;
+    m->log_all = 1;
     m->params = functions->allocateMemory(1, model->params_size);
     m->accepted = functions->allocateMemory(1, model->params_size);
     m->pending = (unsigned char *)functions->allocateMemory(ehspcs_rt_fmi_count(model->np), 1);
+    m->built = functions->allocateMemory(1, model->params_size);
+    m->warned = functions->allocateMemory(1, model->params_size);
     m->x = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nx), sizeof(double));
     m->u = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nu), sizeof(double));
     m->dxdt = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nx), sizeof(double));
     m->y = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->ny), sizeof(double));
     m->workspace = functions->allocateMemory(1, model->workspace_size);
-    if (!m->params || !m->accepted || !m->pending || !m->x || !m->u || !m->dxdt || !m->y || !m->workspace) {
+    if (!m->params || !m->accepted || !m->pending || !m->built || !m->warned || !m->x || !m->u || !m->dxdt || !m->y || !m->workspace) {
         ehspcs_rt_fmi_release(m);
         return NULL;
     }
@@ -191,8 +233,10 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
 
-/* "Fc = -2, vs = 1e-50" for the parameters marked in set (at most the room of text), and how many there are. */
-static size_t ehspcs_rt_fmi_list(const ehspcs_rt_fmi_instance *m, const unsigned char *set, char *text, size_t room)
+/* "Fc = -2, vs = 1e-50" for the struct entries marked in set (at most the room of text), and how many there are;
+ * with built, each followed by " (built with 0.01)". */
+static size_t ehspcs_rt_fmi_list(const ehspcs_rt_fmi_instance *m, const unsigned char *set, const void *built, char *text,
+                                 size_t room)
 {
     const ehspcs_rt_fmi_model *model = m->model;
     size_t count = 0, used = 0;
@@ -202,8 +246,12 @@ static size_t ehspcs_rt_fmi_list(const ehspcs_rt_fmi_instance *m, const unsigned
         if (set[i]) {
             const char *name = model->parameter_name(i);
             const double value = *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[i]);
-            if (used + 100 < room) {
+            if (used + 130 < room) {
                 used += (size_t)snprintf(text + used, room - used, "%s%.64s = %.17g", count ? ", " : "", name ? name : "?", value);
+                if (built) {
+                    used += (size_t)snprintf(text + used, room - used, " (built with %.17g)",
+                                             *ehspcs_rt_fmi_parameter((void *)built, model->parameter_offset[i]));
+                }
             } else if (used + 5 < room && text[used - 1] != '.') {
                 used += (size_t)snprintf(text + used, room - used, ", ...");
             }
@@ -213,19 +261,76 @@ static size_t ehspcs_rt_fmi_list(const ehspcs_rt_fmi_instance *m, const unsigned
     return count;
 }
 
-/* Check the parameter struct with the values marked in set; on a refusal log it (for function), restore the
- * accepted values and return fmi2Error; else accept them (update the derived coefficients). */
-static fmi2Status ehspcs_rt_fmi_check(ehspcs_rt_fmi_instance *m, const unsigned char *set, const char *function)
+/* One fmi2Warning when the accepted values differ from those the FMU was built with (and from the values last
+ * warned about): ehspcs-gen fmu's checks of the Co-Simulation were done for the built values only. */
+static void ehspcs_rt_fmi_warn_changed(ehspcs_rt_fmi_instance *m, const char *function)
+{
+    const ehspcs_rt_fmi_model *model = m->model;
+    unsigned char changed[512];
+    char values[700], command[400], message[1800];
+    int i, n = 0, renewed = !m->warned_valid;
+    size_t used = 0;
+    memset(changed, 0, sizeof changed);
+    for (i = 0; i < model->n_parameters; ++i) {
+        const int k = model->parameter_index[i];
+        const double value = *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[k]);
+        if (value != *ehspcs_rt_fmi_parameter(m->built, model->parameter_offset[k])) {
+            if (k < (int)sizeof changed) {
+                changed[k] = 1;
+            }
+            ++n;
+        }
+        renewed = renewed || value != *ehspcs_rt_fmi_parameter(m->warned, model->parameter_offset[k]);
+    }
+    if (n == 0 || !renewed) {
+        return;
+    }
+    memcpy(m->warned, m->params, model->params_size);
+    m->warned_valid = 1;
+    ehspcs_rt_fmi_list(m, changed, m->built, values, sizeof values);
+    command[0] = '\0';
+    for (i = 0; i < model->np && used + 100 < sizeof command; ++i) {
+        if (i < (int)sizeof changed && changed[i]) {
+            used += (size_t)snprintf(command + used, sizeof command - used, " --set %.64s=%.17g", model->parameter_name(i),
+                                     *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[i]));
+        }
+    }
+    snprintf(message, sizeof message, "%.60s: parameter%s %s differ%s from the value%s this FMU was built with: the checks "
+             "ehspcs-gen fmu made when it built it (a hardly damped mode far faster than the Co-Simulation's sub-steps, "
+             "which their Radau steps damp out unseen, and a smooth step narrower than a run resolves) were done for "
+             "the built values only, not for these; ehspcs-gen fmu MODEL%s checks them for the new ones",
+             function, n > 1 ? "s" : "", values, n > 1 ? "" : "s", n > 1 ? "s" : "", command);
+    ehspcs_rt_fmi_log(m, fmi2Warning, message);
+}
+
+/* Check the parameter struct with the values marked in set; on a refusal log it (for function, ending with note),
+ * restore the accepted values and return fmi2Error; else accept them (update the derived coefficients) and, after
+ * initialisation, warn if they differ from the built values (ehspcs_rt_fmi_warn_changed). */
+static fmi2Status ehspcs_rt_fmi_check(ehspcs_rt_fmi_instance *m, const unsigned char *set, const char *function,
+                                      const char *note)
 {
     const ehspcs_rt_fmi_model *model = m->model;
     const int rule = model->params_rule(m->params);
     if (rule >= 0) {
-        char values[600], message[1200];
+        char values[600], message[1400];
         const char *text = model->params_rule_text(rule);
-        const size_t count = ehspcs_rt_fmi_list(m, set, values, sizeof values);
-        snprintf(message, sizeof message, "%s: parameter%s %s %s not usable%s: rule %d fails: %.400s (none of these values was taken)",
-                 function, count > 1 ? "s" : "", count ? values : "values", count > 1 ? "are" : "is",
-                 count > 1 ? " together" : "", rule, text ? text : "see the model's header");
+        const size_t count = ehspcs_rt_fmi_list(m, set, NULL, values, sizeof values);
+        if (count == 0) { /* none was set: the values the FMU was built with, by the parameter the rule is charged to */
+            const int charged = model->params_charged(m->params);
+            const char *name = charged >= 0 ? model->parameter_name(charged) : NULL;
+            if (name) {
+                snprintf(values, sizeof values, "%.64s = %.17g", name,
+                         *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[charged]));
+            }
+            snprintf(message, sizeof message, "%.60s: the start value%s%s%s is not usable: rule %d fails: %.400s",
+                     function, name ? " of parameter " : "s", name ? values : "", name ? "" : " together", rule,
+                     text ? text : "see the model's header");
+        } else {
+            snprintf(message, sizeof message, "%.60s: parameter%s %s %s not usable%s: rule %d fails: %.400s (%.200s)",
+                     function, count > 1 ? "s" : "", values, count > 1 ? "are" : "is",
+                     count > 1 ? " together" : "", rule, text ? text : "see the model's header",
+                     note ? note : "none of these values was taken");
+        }
         memcpy(m->params, m->accepted, model->params_size);
         ehspcs_rt_fmi_log(m, fmi2Error, message);
         return fmi2Error;
@@ -233,6 +338,9 @@ static fmi2Status ehspcs_rt_fmi_check(ehspcs_rt_fmi_instance *m, const unsigned 
     model->params_update(m->params); /* no call may see the derived coefficients of the old values */
     memcpy(m->accepted, m->params, model->params_size);
     m->workspace_h = -1.0; /* the Newton matrix depends on the parameters */
+    if (!m->deferred) {
+        ehspcs_rt_fmi_warn_changed(m, function);
+    }
     return fmi2OK;
 }
 
@@ -241,15 +349,16 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
     fmi2Status status = fmi2OK;
     if (m->deferred) {
-        status = ehspcs_rt_fmi_check(m, m->pending, "fmi2ExitInitializationMode: the values set before it");
+        m->deferred = 0;
+        status = ehspcs_rt_fmi_check(m, m->pending, "fmi2ExitInitializationMode", NULL);
         if (status != fmi2OK) {
             m->model->params_update(m->params); /* the accepted values' coefficients */
         }
         memset(m->pending, 0, ehspcs_rt_fmi_count(m->model->np));
-        m->deferred = 0;
     }
     return status;
 }
+
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 
 fmi2Status fmi2Reset(fmi2Component c)
@@ -276,8 +385,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             value[i] = m->u[r - 2 * nx];
         } else if (r < 2 * nx + nu + no) {
             value[i] = m->y[model->output_index[r - 2 * nx - nu]];
-        } else if (r < 2 * nx + nu + no + (size_t)model->np) {
-            value[i] = *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[r - 2 * nx - nu - no]);
+        } else if (r < 2 * nx + nu + no + (size_t)model->n_parameters) {
+            value[i] = *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[model->parameter_index[r - 2 * nx - nu - no]]);
         } else {
             ehspcs_rt_fmi_log(m, fmi2Error, "fmi2GetReal: unknown value reference");
             return fmi2Error;
@@ -286,16 +395,42 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return fmi2OK;
 }
 
-/* A value that is not finite, logged with what it was for: a parameter by name (as an unusable one), else the value reference. */
+/* The name of the variable of value reference r ("der(x)" written into room), or NULL for no variable. */
+static const char *ehspcs_rt_fmi_variable_name(const ehspcs_rt_fmi_model *model, size_t r, char *room, size_t size)
+{
+    const size_t nx = (size_t)model->nx, nu = (size_t)model->nu, no = (size_t)model->n_outputs;
+    const char *name = NULL;
+    if (r < nx) {
+        name = model->state_name((int)r);
+    } else if (r < 2 * nx) {
+        name = model->state_name((int)(r - nx));
+        if (name) {
+            snprintf(room, size, "der(%.64s)", name);
+            name = room;
+        }
+    } else if (r < 2 * nx + nu) {
+        name = model->input_name((int)(r - 2 * nx));
+    } else if (r < 2 * nx + nu + no) {
+        name = model->output_name(model->output_index[r - 2 * nx - nu]);
+    } else if (r < 2 * nx + nu + no + (size_t)model->n_parameters) {
+        name = model->parameter_name(model->parameter_index[r - 2 * nx - nu - no]);
+    }
+    return name;
+}
+
+/* A value that is not finite, logged with what it was for: a parameter by name (as an unusable one), else the
+ * variable by name and value reference. */
 static void ehspcs_rt_fmi_refuse_not_finite(ehspcs_rt_fmi_instance *m, size_t r, double value)
 {
     const ehspcs_rt_fmi_model *model = m->model;
     const size_t first_parameter = 2 * (size_t)model->nx + (size_t)model->nu + (size_t)model->n_outputs;
-    const char *name = r >= first_parameter && r < first_parameter + (size_t)model->np
-        ? model->parameter_name((int)(r - first_parameter)) : NULL;
-    char message[160];
-    if (name) {
+    char room[80], message[240];
+    const char *name = ehspcs_rt_fmi_variable_name(model, r, room, sizeof room);
+    if (name && r >= first_parameter) {
         snprintf(message, sizeof message, "fmi2SetReal: parameter %.64s = %g is not usable: it is not finite", name, value);
+    } else if (name) {
+        snprintf(message, sizeof message, "fmi2SetReal: the value %g for %.70s (value reference %lu) is not finite",
+                 value, name, (unsigned long)r);
     } else {
         snprintf(message, sizeof message, "fmi2SetReal: the value for value reference %lu is not finite", (unsigned long)r);
     }
@@ -307,7 +442,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
     const ehspcs_rt_fmi_model *model = m->model;
     const size_t nx = (size_t)model->nx, nu = (size_t)model->nu, no = (size_t)model->n_outputs;
-    const size_t first_parameter = 2 * nx + nu + no, np = (size_t)model->np;
+    const size_t first_parameter = 2 * nx + nu + no, np = (size_t)model->n_parameters;
     int parameters = 0;
     size_t i;
     for (i = 0; i < nvr; ++i) { /* every value usable on its own, or none is taken */
@@ -325,7 +460,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (parameters) { /* all the call's parameter values into the struct, then checked together */
         for (i = 0; i < nvr; ++i) {
             if (vr[i] >= first_parameter) {
-                const size_t index = vr[i] - first_parameter;
+                const int index = model->parameter_index[vr[i] - first_parameter];
                 *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[index]) = value[i];
                 m->pending[index] = 1; /* after fmi2ExitInitializationMode: this call's only */
             }
@@ -334,7 +469,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             model->params_update(m->params); /* checked at fmi2ExitInitializationMode */
             m->workspace_h = -1.0;
         } else {
-            const fmi2Status status = ehspcs_rt_fmi_check(m, m->pending, "fmi2SetReal");
+            const fmi2Status status = ehspcs_rt_fmi_check(m, m->pending, "fmi2SetReal", NULL);
             memset(m->pending, 0, ehspcs_rt_fmi_count(model->np));
             if (status != fmi2OK) {
                 return status;
@@ -428,7 +563,8 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
         memcpy(m->accepted, s->accepted, model->params_size);
         memcpy(m->pending, s->pending, ehspcs_rt_fmi_count(model->np));
         model->params_update(m->params);
-    } else if (ehspcs_rt_fmi_check(m, s->pending, "fmi2SetFMUstate (the state is not restored: it holds values set during initialisation, never checked)")
+    } else if (ehspcs_rt_fmi_check(m, s->pending, "fmi2SetFMUstate",
+                                     "the state is not restored: it holds values set during initialisation, never checked")
                != fmi2OK) {
         return fmi2Error; /* the current parameters restored by the check; nothing else was touched */
     }
@@ -532,6 +668,22 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
     return fmi2OK;
 }
 
+/* fmi2OK, or fmi2Error with a log line naming the first derivative (of dxdt) that is not finite: the state is
+ * then beyond what the model's numbers hold, as Co-Simulation's step refuses it ("the result is not finite"). */
+static fmi2Status ehspcs_rt_fmi_derivatives_finite(ehspcs_rt_fmi_instance *m, const char *function)
+{
+    const int k = ehspcs_rt_first_non_finite(m->dxdt, m->model->nx);
+    if (k >= 0) {
+        char message[300];
+        const char *name = m->model->state_name(k);
+        snprintf(message, sizeof message, "%s: the derivative der(%.64s) = %g is not finite at t = %.17g: the state is "
+                 "beyond what the model's numbers hold", function, name ? name : "?", m->dxdt[k], m->time);
+        ehspcs_rt_fmi_log(m, fmi2Error, message);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
 {
     ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
@@ -540,7 +692,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
     }
     m->model->rhs(m->x, m->u, m->params, m->dxdt);
     memcpy(derivatives, m->dxdt, nx * sizeof(double));
-    return fmi2OK;
+    return ehspcs_rt_fmi_derivatives_finite(m, "fmi2GetDerivatives");
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
@@ -578,6 +730,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         snprintf(message, sizeof message, "fmi2DoStep: communication step %.17g at %.17g refused: it must be positive, finite and "
                 "at most %ld sub-steps of %.17g s", communicationStepSize, currentCommunicationPoint,
                 model->max_substeps, model->max_step);
+        ehspcs_rt_fmi_log(m, fmi2Error, message);
+        return fmi2Error;
+    }
+    if (fabs(currentCommunicationPoint - m->time) > 1e-9 * fmax(fabs(m->time), fabs(communicationStepSize))) {
+        snprintf(message, sizeof message, "fmi2DoStep: the communication point %.17g is not the instance's time %.17g "
+                 "(FMI 2.0: a step starts where the last one ended, or at the start time)", currentCommunicationPoint, m->time);
         ehspcs_rt_fmi_log(m, fmi2Error, message);
         return fmi2Error;
     }

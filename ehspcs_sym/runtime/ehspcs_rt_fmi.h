@@ -4,7 +4,7 @@
  * model description below; the generated <prefix>_fmu.c defines that
  * description (ehspcs_rt_fmi_the_model) from the library's functions.
  * Variables, by value reference: the states, their derivatives, the inputs,
- * the outputs that are not states, the parameters. */
+ * the outputs that are not states, the parameters the equations read. */
 #ifndef ehspcs_rt_fmi_h_
 #define ehspcs_rt_fmi_h_
 
@@ -17,9 +17,11 @@ extern "C" {
 typedef struct {
     const char *guid;                 /* must match modelDescription.xml */
     const char *identifier;           /* the model identifier, for log messages */
-    int nx, nu, ny, np;               /* states, inputs, outputs of the library, parameters */
+    int nx, nu, ny, np;               /* states, inputs, outputs of the library, parameters of its struct */
     int n_outputs;                    /* output variables of the FMU that are not states */
     const int *output_index;          /* [n_outputs]: the entry of y each of them is */
+    int n_parameters;                 /* parameter variables of the FMU: those its equations read */
+    const int *parameter_index;       /* [n_parameters]: the entry of the parameter struct each of them is */
     const size_t *parameter_offset;   /* [np]: offsetof each parameter in the parameter struct */
     size_t params_size;               /* sizeof the parameter struct */
     size_t workspace_size;            /* sizeof the step's workspace */
@@ -29,7 +31,11 @@ typedef struct {
     int (*params_rule)(const void *params);           /* number of the first rule the values break, or -1 */
     const char *(*params_rule_text)(int rule);        /* that rule's text, or NULL */
     void (*params_update)(void *params);              /* the derived coefficients of the values: after every change */
-    const char *(*parameter_name)(int i);
+    int (*params_charged)(const void *params);        /* the struct entry the first broken rule is charged to, or -1 */
+    const char *(*parameter_name)(int i);             /* of struct entry i */
+    const char *(*state_name)(int i);
+    const char *(*input_name)(int i);
+    const char *(*output_name)(int i);                /* of entry i of y */
     void (*rhs)(const double *x, const double *u, const void *params, double *dxdt);
     void (*outputs)(const double *x, const double *u, const void *params, double *y);
     int (*step_init)(void *workspace, double h);      /* 0 or a negative ehspcs_rt status */

@@ -62,8 +62,19 @@ MOST_SUBSTEPS = 2 ** 30
 
 def radau_factor(z: complex) -> complex:
     """The stability function of the 3-stage Radau IIA method,
-    ``R(z) = (1 + 2z/5 + z^2/20) / (1 - 3z/5 + 3z^2/20 - z^3/60)``."""
-    return (1 + 2 * z / 5 + z * z / 20) / (1 - 3 * z / 5 + 3 * z * z / 20 - z ** 3 / 60)
+    ``R(z) = (1 + 2z/5 + z^2/20) / (1 - 3z/5 + 3z^2/20 - z^3/60)``.
+
+    Beyond ``|z| = 1`` it is evaluated in ``w = 1/z``, numerator and denominator multiplied by ``w^3`` (the same
+    function in real arithmetic): ``R = (w/20 + 2w^2/5 + w^3) / (-1/60 + 3w/20 - 3w^2/5 + w^3)``, so no power of a
+    large ``z`` is formed and ``w`` is factored out (``z**3`` overflowed above ``|z|`` = 1e103, ``|lambda| h`` of a spring of 1e220 N/m).
+    As ``w -> 0`` the ratio tends to ``(w/20) / (-1/60) = -3w``: ``R(z) ~ -3/z`` (L-stability), which is 0 where
+    ``w`` underflows.
+    """
+    z = complex(z)
+    if abs(z) <= 1.0:
+        return (1 + 2 * z / 5 + z * z / 20) / (1 - 3 * z / 5 + 3 * z * z / 20 - z * z * z / 60)
+    w = 1 / z
+    return w * ((1 / 20 + 2 * w / 5 + w * w) / (-1 / 60 + 3 * w / 20 - 3 * w * w / 5 + w * w * w))
 
 
 def sample_factor(eigenvalue: complex, h: float, m: int) -> float:

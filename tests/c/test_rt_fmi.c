@@ -19,6 +19,10 @@ static void lag_default(void *p) { ((lag_params *)p)->a = 2.0; lag_update(p); }
 static int lag_rule(const void *p) { return ((const lag_params *)p)->a > 0.0 ? -1 : 0; }
 static const char *lag_rule_text(int rule) { return rule == 0 ? "a must be positive; charged to a" : NULL; }
 static const char *lag_name(int i) { return i == 0 ? "a" : NULL; }
+static int lag_charged(const void *p) { return lag_rule(p) >= 0 ? 0 : -1; }
+static const char *lag_state_name(int i) { return i == 0 ? "x" : NULL; }
+static const char *lag_input_name(int i) { return i == 0 ? "u" : NULL; }
+static const char *lag_output_name(int i) { return i == 0 ? "y" : NULL; }
 
 static void lag_rhs(const double *x, const double *u, const void *p, double *dxdt)
 {
@@ -48,21 +52,26 @@ static int lag_step(void *w, const void *p, double *x, const double *u)
 
 static const int no_outputs[] = { -1 };
 static const size_t offsets[] = { offsetof(lag_params, a) };
+static const int parameter_index[] = { 0 };
 
 const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model = {
-    "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, offsets, sizeof(lag_params), sizeof(lag_workspace),
-    1e-4, 1000L, lag_default, lag_rule, lag_rule_text, lag_update, lag_name, lag_rhs, lag_outputs, lag_init, lag_step,
+    "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, 1, parameter_index, offsets, sizeof(lag_params), sizeof(lag_workspace),
+    1e-4, 1000L, lag_default, lag_rule, lag_rule_text, lag_update, lag_charged, lag_name, lag_state_name, lag_input_name,
+    lag_output_name, lag_rhs, lag_outputs, lag_init, lag_step,
 };
 
-static char last_message[400];
+static char last_message[2000];
+static fmi2Status last_status;
+static int messages;
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category, fmi2String message, ...)
 {
     va_list args;
     (void)env;
     (void)name;
-    (void)status;
     (void)category;
+    last_status = status;
+    ++messages;
     va_start(args, message);
     vsnprintf(last_message, sizeof last_message, message, args);
     va_end(args);
@@ -131,7 +140,7 @@ int main(void)
     }
     value = nan("");
     CHECK(fmi2SetReal(c, &vr_u, 1, &value) == fmi2Error);
-    CHECK(strstr(last_message, "not finite") != NULL);
+    CHECK(strstr(last_message, "the value nan for u (value reference 2) is not finite") != NULL);
     /* a parameter that is not finite is logged by name too, and the old value kept */
     CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2Error);
     CHECK(strstr(last_message, "parameter a = nan is not usable") != NULL);
@@ -155,14 +164,52 @@ int main(void)
     CHECK(fmi2DoStep(c, 2.5e-4, HUGE_VAL, fmi2True) == fmi2Error);
     CHECK(fmi2DoStep(c, 2.5e-4, 1.0, fmi2True) == fmi2Error); /* 10^4 sub-steps, more than the 1000 allowed */
     CHECK(fmi2DoStep(c, nan(""), 1e-4, fmi2True) == fmi2Error);
+    CHECK(fmi2DoStep(c, 0.0, 1e-4, fmi2True) == fmi2Error); /* not the instance's time, 2.5e-4 */
+    CHECK(strstr(last_message, "the communication point 0 is not the instance's time 0.00025") != NULL);
     CHECK(fmi2GetReal(c, &vr_x, 1, &value) == fmi2OK);
     CHECK_CLOSE(value, x, 1e-15);
+
+    /* a parameter that differs from the built value (a = 2) is warned of, once, with logging on (a = 3 was
+     * set with it off: nothing said); its category can be switched off */
+    messages = 0;
+    value = 3.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 0);
+    CHECK(fmi2SetDebugLogging(c, fmi2True, 0, NULL) == fmi2OK);
+    value = 4.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 1 && last_status == fmi2Warning);
+    CHECK(strstr(last_message, "fmi2SetReal: parameter a = 4 (built with 2) differs") != NULL);
+    CHECK(strstr(last_message, "ehspcs-gen fmu MODEL --set a=4 checks them") != NULL);
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 1); /* the same values: said once */
+    {
+        const fmi2String warnings_off[] = { "logStatusError" };
+        const fmi2String unknown[] = { "logEverything" };
+        CHECK(fmi2SetDebugLogging(c, fmi2True, 1, warnings_off) == fmi2OK);
+        value = 5.0;
+        CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 1);
+        CHECK(fmi2SetDebugLogging(c, fmi2True, 1, unknown) == fmi2Error && last_status == fmi2Error);
+    }
+    value = 2.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
+
+    /* Model Exchange: a derivative that is not finite is an error, named */
+    value = 1e300;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
+    {
+        const double huge = 1e300;
+        double derivative;
+        CHECK(fmi2SetContinuousStates(c, &huge, 1) == fmi2OK);
+        CHECK(fmi2GetDerivatives(c, &derivative, 1) == fmi2Error);
+        CHECK(strstr(last_message, "fmi2GetDerivatives: the derivative der(x) = -inf is not finite") != NULL);
+        CHECK(fmi2SetContinuousStates(c, &x, 1) == fmi2OK);
+    }
+    value = 2.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
 
     /* a step whose result is not finite says so: -a x with a = 1e300, x = 1e300 overflows */
     value = 1e300;
     CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
     CHECK(fmi2SetReal(c, &vr_x, 1, &value) == fmi2OK);
-    CHECK(fmi2DoStep(c, 0.0, 1e-4, fmi2True) == fmi2Error);
+    CHECK(fmi2DoStep(c, 2.5e-4, 1e-4, fmi2True) == fmi2Error);
     CHECK(strstr(last_message, "not finite") != NULL);
     fmi2FreeInstance(c);
     return check_report("fmi");
