@@ -236,9 +236,10 @@ def _cmd_fmu(args: argparse.Namespace) -> int:
     if args.out.endswith("/") or (target.is_dir() and not target.is_symlink()):
         target = target / f"{prefix}.fmu"  # a folder: the FMU goes inside, named after its model identifier
     options = FmuOptions(prefix, nominals=tuple(nominals.items()))
+    warnings = (fast_mode_warning(system, options), fallback_warning(fmu_nominals(system, options)))  # every check before the file is written
     target = build_fmu(system, target, options)
     _summary_stream(args).write(f"{target}: FMI 2.0 FMU (Model Exchange and Co-Simulation)\n")
-    for warning in (fast_mode_warning(system, options), fallback_warning(fmu_nominals(system, options))):
+    for warning in warnings:
         if warning:
             sys.stderr.write(f"ehspcs-gen: warning: {warning}\n")
     return 0
