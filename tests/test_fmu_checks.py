@@ -244,10 +244,12 @@ def test_a_value_that_is_not_finite_is_named(tmp_path, capsys):
 
 
 def test_a_negative_resistance_that_may_be_zero_is_told_so(tmp_path, capsys):
-    """R_w sets its effort, so 0 is allowed (the FMU's rule says "must be not negative"); -1 was "must be positive"."""
+    """R_w sets its effort, so 0 is allowed (the FMU's rule says "must be not negative"); -1 was "must be positive".
+    The component's sign rule says it first, in the words of the parameter it is."""
     assert main(["fmu", "--set", "R_w=-1", "--out", str(tmp_path / "x.fmu")]) == 2
     err = capsys.readouterr().err
-    assert "resistance must be not negative (0 allowed: it sets its effort, e = R*f), got -1" in err, err
+    assert "parameter 'R_w' (pmsm 'motor': stator (armature) resistance) must not be negative, got -1 ohm" in err, err
+    assert main(["fmu", "--set", "R_w=0", "--out", str(tmp_path / "y.fmu")]) == 0
     assert not (tmp_path / "x.fmu").exists()
 
 
