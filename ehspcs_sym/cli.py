@@ -1080,7 +1080,9 @@ def _run(argv: Sequence[str] | None) -> int:
             sys.stderr.write(f"ehspcs-gen: error: {' '.join(problem.split())}\n")
         return 2
     except FloatingPointError as exc:  # numpy under errstate("raise"): a value overflowed or went non-finite
-        sys.stderr.write(f"ehspcs-gen: error: numbers overflow or go non-finite ({exc}); check the parameter values\n")
+        from ehspcs_sym.errors import non_finite_refusal
+
+        sys.stderr.write(f"ehspcs-gen: error: {non_finite_refusal(exc)}\n")
         return 2
     except BrokenPipeError as exc:  # a data output on a closed pipe: the convention of standard output (141)
         raise _StdoutFailed(exc) from None

@@ -48,6 +48,12 @@ class EhspcsError(Exception):
         return first if rest <= 0 else f"{first} (and {rest} more problem{'s' * (rest > 1)})"
 
 
+def non_finite_refusal(error: FloatingPointError) -> str:
+    """The line that refuses a computation numpy stopped under ``errstate(..., "raise")`` (``energy``'s powers,
+    a sweep point's): a value overflowed or went non-finite."""
+    return f"numbers overflow or go non-finite ({error}); check the parameter values"
+
+
 def did_you_mean(name: str, known) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``known`` names, or ``""``."""
     import difflib

@@ -108,6 +108,18 @@ def test_a_controller_that_cannot_be_designed_is_an_error_row_not_unstable(prepa
     assert math.isnan(row["energy_in_J"])
 
 
+def test_a_point_whose_powers_overflow_is_an_error_row_in_the_words_of_energy(prepared, capsys):
+    """I_c = 1e300: the run finishes, but its powers overflow; energy --set refuses it, so the row is no ok row
+    with NaN energies (it was: energy_supplied_J 0, every other energy NaN)."""
+    short = scenario("step").with_options(t_end=0.05)
+    row = evaluate_point(prepared, {"I_c": 1e300}, RunSettings(short))
+    assert row["status"] == "error" and row["message"].startswith("numbers overflow or go non-finite (")
+    assert math.isnan(row["energy_supplied_J"])
+    assert main(["energy", "--set", "I_c=1e300", "--t-end", "0.05"]) == 2
+    assert capsys.readouterr().err == f"ehspcs-gen: error: {row['message']}\n"
+    assert evaluate_point(prepared, {"I_c": 150.0}, RunSettings(short))["status"] == "ok"
+
+
 def test_current_and_pressure_maxima_are_those_of_the_states(prepared):
     """Motor current = flux linkage / inductance (P1/I_w); chamber pressures = volume / capacitance."""
     values = {"R_w": 2.0, "C_c1": 1.2e-13}

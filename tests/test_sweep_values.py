@@ -169,3 +169,70 @@ def test_a_model_the_fast_law_path_cannot_decide_runs_check_laws_itself():
     system = compile_model(Path(__file__).parent / "data" / "models" / "rigid_ehspcs.toml")
     assert compile_law_check(system).nonzero is None
     assert _laws_agree(system, [{"B_m": -1.0}, {"B_m": 2.0}]) == 0
+
+
+SATURATING_MOTOR = """format = "ehspcs-bondgraph/1"
+name = "sat_motor"
+bonds = ["SU -> je", "je -> Ra", "je -> La", "je -> K", "K -> jm", "jm -> Jm", "jm -> Bm", "jm -> Ks", "jm -> SF"]
+[parameters]
+R_a = { value = 0.8, unit = "ohm" }
+L_a = { value = 2e-3, unit = "H" }
+K_t = { value = 0.3, unit = "N*m/A" }
+J_m = { value = 0.01, unit = "kg*m^2" }
+B_m = { value = 0.02, unit = "N*m*s/rad" }
+kk = { value = 5.0, unit = "N*m/rad" }
+x0 = { value = 0.001, unit = "rad" }
+c = { value = 100.0, unit = "N*m/rad^3" }
+[inputs]
+U = { unit = "V" }
+F = { unit = "N*m" }
+[elements]
+SU = { kind = "Se", input = "U" }
+je = { kind = "1" }
+Ra = { kind = "R", value = "R_a" }
+La = { kind = "I", value = "L_a", state = "lam" }
+K = { kind = "GY", value = "K_t" }
+jm = { kind = "1" }
+Jm = { kind = "I", value = "J_m", state = "h" }
+Bm = { kind = "R", value = "B_m" }
+Ks = { kind = "C", effort = "kk*max(-x0, min(th, x0)) + 0.1*kk*th", energy = "kk*(min(abs(th), x0)**2/2 + x0*max(abs(th) - x0, 0)) + 0.05*kk*th**2", state = "th" }
+Kc = { kind = "C", effort = "kk*y + c*y**3", energy = "kk*y**2/2 + abs(c)*y**4/4", state = "y" }
+SF = { kind = "Se", input = "F" }
+[integrators]
+x = "f(jm)"
+[outputs]
+x = "x"
+v = "f(jm)"
+[stages]
+electric_input = "e(SU)*f(SU)"
+""".replace('"jm -> SF"]', '"jm -> Kc", "jm -> SF"]')
+
+
+def test_a_point_whose_stated_energy_is_no_longer_the_laws_integral_is_refused_as_set_refuses_it():
+    """x0 < 0 or c < 0: the stated energies are the laws' integrals no more (the law's slope is fine, so only
+    ``stated_energy_problems`` sees it); the fast path, whose constants are all monomials, must not accept."""
+    graph = parse_model(SATURATING_MOTOR, "sat_motor.toml")
+    check = compile_value_check(graph)
+    assert check.function is not None and check.stated == {"kk", "x0", "c"}
+    points = [{"x0": -0.001}, {"c": -100.0}, {"x0": 0.002}, {"c": 50.0, "R_a": 2.0}, {"R_a": 2.0}, {"kk": 10.0}]
+    assert [_outcome(check.apply, graph, p)[0] for p in points] == ["refused", "refused", "ok", "ok", "ok", "ok"]
+    assert _agree(check, graph, points) == 1  # only R_a, which no stated energy holds, takes the fast path
+    assert "its derivative -0.005 differs from the law 0.005" in _outcome(check.apply, graph, points[0])[1]
+
+
+def test_a_sweep_point_with_a_wrong_stated_energy_is_an_error_row_in_the_words_of_energy_set(tmp_path, capsys):
+    from ehspcs_sym.cli import main
+    from ehspcs_sym.simulate.scenarios import scenario
+    from ehspcs_sym.sweep.evaluate import ModelSpec, RunSettings, evaluate_point, prepare
+
+    model = tmp_path / "sat_motor.toml"
+    model.write_text(SATURATING_MOTOR)
+    prepared = prepare(ModelSpec.from_file(model).system())
+    settings = RunSettings(scenario("step").with_options(t_end=0.02))
+    assert evaluate_point(prepared, {"x0": 0.002}, settings)["status"] == "ok"
+    for values in ({"x0": -0.001}, {"c": -2000.0}):
+        row = evaluate_point(prepared, values, settings)
+        assert row["status"] == "error" and np.isnan(row["balance_residual"]), values
+        (name, value), = values.items()
+        assert main(["energy", str(model), "--set", f"{name}={value}", "--t-end", "0.02"]) == 2
+        assert capsys.readouterr().err == f"ehspcs-gen: error: {row['message']}\n"

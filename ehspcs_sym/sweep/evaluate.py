@@ -30,7 +30,7 @@ import numpy as np
 
 from ehspcs_sym.analysis.energy import EnergyTerms, analyse, energy_terms
 from ehspcs_sym.equations import SymbolicSystem
-from ehspcs_sym.errors import EhspcsError
+from ehspcs_sym.errors import EhspcsError, non_finite_refusal
 from ehspcs_sym.graph import ElementKind
 from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.checks import override_parameters
@@ -224,7 +224,8 @@ def _probe_maxima(prepared: PreparedModel, trajectory: Trajectory, parameters: l
 def measure(prepared: PreparedModel, system: SymbolicSystem, trajectory: Trajectory) -> dict[str, float]:
     """The metric columns of one run (energy from :func:`~ehspcs_sym.analysis.energy.analyse`)."""
     numeric = prepared.plant.space.numeric(system.graph.parameter_values)
-    report = analyse(system, trajectory, numeric, prepared.terms)
+    with np.errstate(over="raise", invalid="raise", divide="raise"):  # as energy: a non-finite power is refused
+        report = analyse(system, trajectory, numeric, prepared.terms)
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
     current, pressure = _probe_maxima(prepared, trajectory, parameters)
     row = {
@@ -262,6 +263,8 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
         return {"status": status, "message": exc.summary(), **nan_row}
     except EhspcsError as exc:
         return {"status": "error", "message": exc.summary(), **nan_row}
+    except FloatingPointError as exc:  # energy's refusal of a power that overflows or goes non-finite
+        return {"status": "error", "message": non_finite_refusal(exc), **nan_row}
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:  # numerical breakdown at extreme values
         logger.info("point %s failed: %s", dict(values), exc)
         return {"status": "error", "message": f"{type(exc).__name__}: {exc}"[:500], **nan_row}

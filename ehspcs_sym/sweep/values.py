@@ -12,10 +12,14 @@ monomial ``c * p1**k1 * p2**k2 ...`` of parameters (its sign and finiteness
 are then exact in floating point: no cancellation) and every value at the
 point is safely inside the rules (a C, I or R constant positive, a fixed
 modulus non-zero, every number finite, with a margin of 1e-300 to 1e300 so
-that no rounding at the ends of the double range can decide).  Anything else,
-a constant that is not a monomial, a value near or beyond a rule, an unknown
-name, goes through ``override_parameters`` itself, so a refusal and its message
-are exactly those of ``ehspcs-gen energy --set``.
+that no rounding at the ends of the double range can decide), and no value
+at the point enters a stated stored energy (``energy = "..."`` beside a C's
+or I's law, whose agreement with the law's integral
+:func:`~ehspcs_sym.model.checks.stated_energy_problems` checks for the
+values).  Anything else, a constant that is not a monomial, a value near or
+beyond a rule, an unknown name, a swept parameter of a stated energy, goes
+through ``override_parameters`` itself, so a refusal and its message are
+exactly those of ``ehspcs-gen energy --set``.
 """
 
 from __future__ import annotations
@@ -54,17 +58,24 @@ class ValueCheck:
     function
         ``function(*values) -> tuple`` of the constants, or None when some
         constant is not a monomial (every point then takes the exact check).
+    stated
+        The parameters of the elements with a stated energy (in the law or
+        the energy): a point that sets one takes the exact check, which runs
+        ``stated_energy_problems`` on exactly those elements.
     """
 
     graph: BondGraph
     names: tuple[str, ...]
     rules: tuple[str, ...]
     function: Callable[..., tuple] | None
+    stated: frozenset[str] = frozenset()
 
     def accepts(self, values: Mapping[str, float]) -> bool:
         """True when the fast path proves the values pass every rule of ``override_parameters``."""
         if self.function is None:
             return False
+        if not self.stated.isdisjoint(values):
+            return False  # a stated energy that a value enters: stated_energy_problems decides (override_parameters)
         merged = dict(self.graph.parameter_values)
         for name, value in values.items():
             if name not in merged:
@@ -123,17 +134,29 @@ def compile_value_check(graph: BondGraph) -> ValueCheck:
     """
     names = tuple(p.name for p in graph.parameters)
     symbols = [make_symbol(n) for n in names]
+    stated = stated_energy_parameters(graph)
     shared = constant_rules(graph)  # the rule list of --set and of the generated params_check
     rules = [{Requirement.POSITIVE: POSITIVE, Requirement.NONZERO: NONZERO, Requirement.FINITE: FINITE}[r.requirement] for r in shared]
     constants = [r.expression for r in shared]
     if not all(_is_monomial(c, set(symbols)) for c in constants):
-        return ValueCheck(graph, names, (), None)
+        return ValueCheck(graph, names, (), None, stated)
     body = lambdified(symbols, constants, "math")
 
     def function(*values: float) -> tuple:
         return tuple(float(v) for v in body(*values))  # a complex root of a negative value: TypeError
 
-    return ValueCheck(graph, names, tuple(rules), function)
+    return ValueCheck(graph, names, tuple(rules), function, stated)
+
+
+def stated_energy_parameters(graph: BondGraph) -> frozenset[str]:
+    """The parameters that :func:`~ehspcs_sym.model.checks.stated_energy_problems` looks at when they change:
+    those in the law or the stated energy of an element that states one (empty for a model that states none)."""
+    found = set()
+    for element in graph.elements:
+        law = element.law
+        if law is not None and law.energy is not None:
+            found |= {s.name for s in law.energy.free_symbols | law.expression.free_symbols}
+    return frozenset(found & {p.name for p in graph.parameters})
 
 
 @dataclass(frozen=True)
