@@ -848,6 +848,18 @@ def _interrupted_message(argv: Sequence[str], terminated: bool = False) -> str:
     return f"ehspcs-gen: {what}{' (a sweep continues with --resume)' if command == 'sweep' else ''}\n"
 
 
+def _sweep_signals(argv: Sequence[str]):
+    """For a sweep, SIGTERM is answered as Ctrl-C from the command's start (the model's derivation and its library's
+    build come before the sweep's own handling): :func:`~ehspcs_sym.sweep.interrupts.terminated_as_interrupted`."""
+    from contextlib import nullcontext
+
+    if next((word for word in argv if not word.startswith("-")), None) != "sweep":
+        return nullcontext()
+    from ehspcs_sym.sweep.interrupts import terminated_as_interrupted
+
+    return terminated_as_interrupted()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``ehspcs-gen``; returns the exit code (see the module docstring)."""
     for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # before numpy loads: the
@@ -860,7 +872,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # a closed or full standard error: the exit code still says what happened (closed: /dev/null holds descriptor 2)
     sys.stderr = _Stderr(original_error if original_error is not None else open(os.devnull, "w", encoding="utf-8"))
     try:
-        code = _run(argv)
+        with _sweep_signals(sys.argv[1:] if argv is None else argv):
+            code = _run(argv)
         sys.stdout.flush()
         return code
     except KeyboardInterrupt as exc:  # Ctrl-C: outputs are written whole or not at all, so one line is all there is

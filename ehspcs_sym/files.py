@@ -414,6 +414,10 @@ def _stage_file(target: Path, data: bytes, mode: int) -> Path:
         with contextlib.suppress(OSError):
             os.unlink(temporary)
         raise _error(target, exc) from None
+    except BaseException:  # Ctrl-C (or a sweep's SIGTERM) while it is written or flushed: no temporary left behind
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
+        raise
     return temporary
 
 

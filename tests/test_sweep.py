@@ -243,6 +243,23 @@ def test_cli_refuses_bad_sweeps_in_one_line_before_starting_workers(flags, fragm
     assert not (tmp_path / "rows.csv").exists()
 
 
+def test_drive_limits_without_their_outputs_are_refused_up_front_as_energy_refuses_them(tmp_path, capsys):
+    """No i_max value gives the model the outputs i and omega: refused before the cluster starts, in energy's
+    words (every point was an error row)."""
+    from pathlib import Path
+
+    text = (Path(__file__).parent / "data" / "models" / "pump_cylinder_limits.toml").read_text()
+    model = tmp_path / "pc_noout.toml"
+    model.write_text("".join(line for line in text.splitlines(keepends=True) if not line.startswith(("i = ", "omega = "))))
+    assert main(["energy", str(model), "--t-end", "0.05"]) == 2
+    refusal = capsys.readouterr().err
+    assert "need the measured outputs i (motor current) and omega (motor speed)" in refusal
+    assert main(["sweep", str(model), "--grid", "i_max=5,10", "--t-end", "0.05", "--workers", "1",
+                 "--out", str(tmp_path / "rows.csv")]) == 2
+    assert capsys.readouterr().err == refusal
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pc_noout.toml"]
+
+
 # --- the worker plugin, without a cluster ---------------------------------------------------------
 
 class _Worker:

@@ -107,3 +107,65 @@ def test_a_signal_mid_sweep_keeps_the_finished_batches_for_resume(signum, line, 
     assert (tmp_path / "rows.csv.manifest.json").is_file() and any(parts.iterdir())
     assert not (tmp_path / "rows.csv").exists()
     assert not [c for c in _children(os.getpid()) if "spawn_main" in c]  # its workers are gone with it
+
+
+def _sweep_in_its_own_group(*args: str, cwd: Path) -> subprocess.Popen:
+    """The command as a shell's job: its own process group, whose every process (the workers too) a
+    ``kill -TERM -- -PGID`` reaches."""
+    environment = dict(os.environ, EHSPCS_CACHE=os.environ.get("EHSPCS_CACHE", str(cwd / "cache")))
+    return subprocess.Popen([sys.executable, "-m", "ehspcs_sym.cli", *args], cwd=cwd, env=environment,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def test_sigterm_to_the_process_group_while_the_cluster_starts_is_one_line(tmp_path):
+    """The tester's case: the workers a nanny is starting die of the same SIGTERM; the start then failed with
+    a 60-line traceback ("RuntimeError: Nanny failed to start") and exit code 1."""
+    process = _sweep_in_its_own_group("sweep", *GRID, "--out", "rows.csv", cwd=tmp_path)
+    _wait_for(lambda: any("spawn_main" in c for c in _children(process.pid)), process, "worker process")
+    os.killpg(process.pid, signal.SIGTERM)
+    assert _finish(process) == (143, TERMINATED)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "cache") == []
+
+
+def _catches(pid: int, signum: int) -> bool:
+    """True once the process ``pid`` has a handler for ``signum`` (``SigCgt`` of /proc/PID/status)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = int(next(line for line in status.splitlines() if line.startswith("SigCgt:")).split()[1], 16)
+    return bool(caught >> (signum - 1) & 1)
+
+
+@pytest.mark.parametrize("delay", [0.0, 1.0])
+def test_sigterm_before_the_sweep_starts_its_cluster_is_one_line(delay, tmp_path):
+    """From the first handler the process sets (the first of its imports) through the model's derivation and
+    its library's build: SIGTERM ended the process silently (143, nothing on stderr) where Ctrl-C printed
+    the line.  (Before that handler is the interpreter's own start.)"""
+    process = _sweep_in_its_own_group("sweep", *GRID, "--out", "rows.csv", cwd=tmp_path)
+    _wait_for(lambda: _catches(process.pid, signal.SIGTERM), process, "SIGTERM handler", limit=30.0)
+    time.sleep(delay)
+    os.killpg(process.pid, signal.SIGTERM)
+    assert _finish(process) == (143, TERMINATED)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "cache") == []
+
+
+@pytest.mark.parametrize("signum, line, code", [(signal.SIGTERM, TERMINATED, 143), (signal.SIGINT, INTERRUPTED, 130)])
+def test_a_signal_to_the_process_group_mid_sweep_keeps_only_whole_finished_batches(signum, line, code, tmp_path):
+    """SIGTERM reaches the workers too: the batches they were running fail, and must not be recorded as
+    finished (error rows a --resume would keep); no distributed log line, no temporary file left."""
+    import pandas
+
+    grid = ["--grid", "R_w=0.2:1:3000", "--t-end", "0.3", "--workers", "1", "--batch", "5"]
+    process = _sweep_in_its_own_group("sweep", *grid, "--out", "rows.csv", cwd=tmp_path)
+    _wait_for(lambda: _recorded(tmp_path / "rows.csv.manifest.json"), process, "batch in the manifest")
+    os.killpg(process.pid, signum)
+    returned, err = _finish(process)
+    others = [text for text in err.splitlines(keepends=True) if not text.startswith("sweep [")]
+    assert (returned, others) == (code, [line]), err
+    names = sorted(p.name for p in tmp_path.iterdir() if p.name != "cache")
+    assert names == ["rows.csv.manifest.json", "rows.csv.parts"]
+    parts = sorted((tmp_path / "rows.csv.parts").iterdir())
+    assert parts and not [p.name for p in parts if not p.name.endswith(".parquet")]
+    rows = pandas.concat([pandas.read_parquet(p) for p in parts])
+    assert set(rows["status"]) <= {"ok", "infeasible", "oscillating"}, rows["message"].tolist()

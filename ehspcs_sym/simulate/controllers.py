@@ -114,15 +114,23 @@ def plant_indices(system: SymbolicSystem) -> tuple[int, int, int, int]:
     return system.inputs.index("U"), load, system.output_names.index("x"), system.output_names.index("v")
 
 
+def check_limit_structure(system: SymbolicSystem) -> None:
+    """Refuse drive limits that no value can make usable: ``omega_max`` without ``i_max``, or a limit without the
+    outputs ``i`` and ``omega`` the current model reads (a sweep asks before any point runs, as every point would)."""
+    if not declared_limits(system):
+        return
+    if "i_max" not in system.graph.parameter_values:
+        raise EhspcsError(f"{system.graph.source}: the speed limit omega_max acts through the current limit: give i_max too")
+    require_limit_outputs(system, measured=("i", "omega"))  # the current model reads both, for either limit
+
+
 def _drive_limits(system: SymbolicSystem, numeric: NumericStateSpace, input_u: int, output_v: int, h: float) -> dict:
     """The current limit (parameter ``i_max``) and speed limit (``omega_max``), with the outputs ``i`` and ``omega``."""
     values, names = system.graph.parameter_values, system.output_names
     wanted = declared_limits(system)
     if not wanted:
         return {}
-    if "i_max" not in values:
-        raise EhspcsError(f"{system.graph.source}: the speed limit omega_max acts through the current limit: give i_max too")
-    require_limit_outputs(system, measured=("i", "omega"))  # the current model reads both, for either limit
+    check_limit_structure(system)
     limits = {"output_i": names.index("i"), "output_omega": names.index("omega")}
     for name in wanted:
         if not (values[name] > 0 and math.isfinite(values[name])):

@@ -153,11 +153,13 @@ class _Plan:
 def _check_runnable(system, settings: RunSettings, options: SweepOptions) -> None:
     """Refuse what every point would fail on, as ``simulate`` and ``energy`` refuse it before their one run: a
     model without the voltage input and the outputs the controller needs, a load on a model without a load
-    input, a run whose logged samples exceed the memory budget (each worker holds one run)."""
+    input, a run whose logged samples exceed the memory budget (each worker holds one run), drive limits
+    without the outputs they act on (the controller's own check)."""
     from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
-    from ehspcs_sym.simulate.controllers import plant_indices
+    from ehspcs_sym.simulate.controllers import check_limit_structure, plant_indices
 
     plant_indices(system)
+    check_limit_structure(system)
     if "F" not in system.inputs and (options.load is not None or settings.scenario.name == "hold"):
         what = "--load" if options.load is not None else "--scenario hold"
         raise SweepError(f"{system.graph.source}: {what} does not apply: the model has no load input F "
@@ -299,10 +301,10 @@ def sweep(
 
     from ehspcs_sym.sweep.interrupts import SweepSignals
 
-    target = output_target(options.out) if options.out is not None else None
-    plan = _plan(model, scenario, grid, samples, options, metrics)
-    signals = SweepSignals()  # SIGINT and SIGTERM stop the sweep resumably, whenever they come
+    signals = SweepSignals()  # SIGINT and SIGTERM stop the sweep resumably, whenever they come (the plan's too)
     with signals.installed():
+        target = output_target(options.out) if options.out is not None else None
+        plan = _plan(model, scenario, grid, samples, options, metrics)
         context = nullcontext(client) if client is not None else dask_client(
             options.workers, options.scheduler, announce=options.progress, signals=signals)
         with context as active:
@@ -361,8 +363,9 @@ def _run_batches(client, plan: _Plan, schedule, manifest, options: SweepOptions,
 
     def record(batch, table) -> None:
         tables[batch.index] = table
-        if manifest is not None:
-            manifest.record(batch.index, _frame([table], plan.columns, plan.points.names))
+        if manifest is not None:  # a part and its manifest entry whole: a signal meanwhile acts once they are written
+            with signals.quiet() if signals is not None else nullcontext():
+                manifest.record(batch.index, _frame([table], plan.columns, plan.points.names))
         progress.advance(batch.stop - batch.start, sum(s in FAILED for s in table["status"]))
 
     if todo:

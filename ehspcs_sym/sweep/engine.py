@@ -36,7 +36,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from ehspcs_sym.sweep.evaluate import ModelSpec, PreparedModel, RunSettings, evaluate_batch, metric_columns, prepare
 from ehspcs_sym.sweep import SCHEDULER_TIMEOUT_S
-from ehspcs_sym.sweep.interrupts import SweepSignals
+from ehspcs_sym.sweep.interrupts import SILENCED_LOGGERS, SweepSignals, silence_distributed_logs
 from ehspcs_sym.sweep.points import SweepError, SweepPoints
 
 logger = logging.getLogger(__name__)
@@ -336,14 +336,6 @@ def own_cluster_security():
                          "package: python -m pip install cryptography") from None
 
 
-SILENCED_LOGGERS = ("distributed", "tornado", "tornado.application", "asyncio")  # distributed sets the child's level
-
-
-def silence_distributed_logs() -> None:
-    """Run on a worker of the tool's own cluster that is about to be stopped after an interrupt: its heartbeat's
-    ``CommClosedError`` and closing lines would otherwise print between the progress and the one line."""
-    for name in SILENCED_LOGGERS:
-        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
 @contextmanager
@@ -410,9 +402,12 @@ def _finished(pending, signals: SweepSignals) -> Iterator[object]:
     while True:
         signals.check()
         ready = pending.next_batch(block=False)
+        for future in ready:  # none recorded once a signal came (a worker it ended fails its batch)
+            signals.check()
+            yield future
         if ready:
-            yield from ready
-        elif pending.is_empty():
+            continue
+        if pending.is_empty():
             return
         else:
             time.sleep(POLL_S)

@@ -51,15 +51,38 @@ class Interrupted(KeyboardInterrupt):
         self.signum = int(signum)
 
 
-EVENT_LOOP_LOGGERS = ("tornado", "tornado.application", "asyncio")  # the child too: distributed sets its level
-"""The loggers of the event loops a Dask client runs on: once a signal stops the sweep, the callbacks it interrupts
-(``sync``'s cancel) log their exception ("tornado.application: Exception in callback ...") before the one line."""
+SILENCED_LOGGERS = ("distributed", "tornado", "tornado.application", "asyncio")
+"""distributed's loggers and those of the event loops a Dask client runs on (``tornado.application``'s level too: it
+is set on its own).  Once a signal stops the sweep they say nothing a user can act on, before the one line: the
+callbacks it interrupts (``sync``'s cancel: "tornado.application: Exception in callback ..."), the scheduler's
+broadcast to workers that a SIGTERM to the process group ended ("distributed.scheduler: broadcast to tls://...
+failed: CommClosedError"), a nanny whose worker process ended while it started ("Nanny failed to start worker
+process", with its traceback)."""
 
 
-def _quiet_event_loops() -> None:
-    """Silence :data:`EVENT_LOOP_LOGGERS` for the rest of this process: the sweep is ending on a signal."""
-    for name in EVENT_LOOP_LOGGERS:
+def silence_distributed_logs() -> None:
+    """Silence :data:`SILENCED_LOGGERS` for the rest of this process: the sweep is ending on a signal."""
+    for name in SILENCED_LOGGERS:
         logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+def raise_interrupted(signum: int, frame) -> None:
+    """The SIGTERM handler of the ``sweep`` command until its :class:`SweepSignals` are installed (the model's
+    derivation, its library's build): SIGTERM is then what Ctrl-C is, one line and 143, not a silent death."""
+    raise Interrupted(signum)
+
+
+@contextmanager
+def terminated_as_interrupted() -> Iterator[None]:
+    """SIGTERM raises :class:`Interrupted` while this lasts, where the process has the default (main thread only)."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield
+        return
+    signal.signal(signal.SIGTERM, raise_interrupted)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 class SweepSignals:
@@ -79,7 +102,7 @@ class SweepSignals:
     def _on_signal(self, signum: int, frame) -> None:
         if self.received is None:
             self.received = signum
-            _quiet_event_loops()
+            silence_distributed_logs()
         if self._raising:
             raise Interrupted(signum)
 
@@ -94,15 +117,23 @@ class SweepSignals:
         if threading.current_thread() is not threading.main_thread():
             yield self
             return
-        defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+        defaults = {signal.SIGINT: (signal.default_int_handler,), signal.SIGTERM: (signal.SIG_DFL, raise_interrupted)}
         previous = {s: signal.getsignal(s) for s in HANDLED}
-        owned = tuple(s for s in HANDLED if previous[s] is defaults[s])
+        owned = tuple(s for s in HANDLED if any(previous[s] is d for d in defaults[s]))
         outer, self._owned = self._owned, owned
         for s in owned:
             signal.signal(s, self._on_signal)
         try:
             yield self
             self.check()
+        except Interrupted:
+            raise
+        except BaseException:
+            # what fails once a signal came is its doing (a SIGTERM to the process group ends the worker
+            # processes a nanny is starting: "RuntimeError: Nanny failed to start"): the signal's one line
+            if self.received is not None:
+                raise Interrupted(self.received) from None
+            raise
         finally:
             for s in owned:
                 signal.signal(s, previous[s])
