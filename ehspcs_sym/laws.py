@@ -164,6 +164,12 @@ def _divides(expression: sympy.Expr) -> bool:
     return any(node.is_Pow and node.exp.is_negative for node in sympy.preorder_traversal(expression))
 
 
+def own_divisions(graph: BondGraph) -> bool:
+    """True when an output, integrator or stage of the model's own divides (``e(C1)/K``): the law checks then look
+    at every derived denominator, which may be zero for the values (``K = 0``)."""
+    return any(_divides(o.expression) for o in (*graph.outputs, *graph.integrators, *graph.stages))
+
+
 def constants_proved(graph: BondGraph, values: Mapping[str, float]) -> bool:
     """True when ``graph`` is of the fast class and every constant is proved a positive (C, I, R) or non-zero (TF, GY) finite double.
 
@@ -172,7 +178,7 @@ def constants_proved(graph: BondGraph, values: Mapping[str, float]) -> bool:
     """
     if not all(map(math.isfinite, values.values())):
         return False
-    if any(_divides(o.expression) for o in (*graph.outputs, *graph.integrators, *graph.stages)):
+    if own_divisions(graph):
         return False  # an output, integrator or stage of its own may divide by zero: the general checks see it
     constants = element_constants(graph)
     if constants is None:
@@ -229,8 +235,7 @@ def _evaluated_problems(
         if name not in proved:
             problems += context.energy(name, energy)
     modulated = any(e.kind in (ElementKind.MTF, ElementKind.MGY) for e in graph.elements)
-    own_divisions = any(_divides(o.expression) for o in (*graph.outputs, *graph.integrators, *graph.stages))  # e(C1)/K, K = 0
-    if system.algebraic_loops or system.merged or modulated or own_divisions or context.solved_laws():
+    if system.algebraic_loops or system.merged or modulated or own_divisions(graph) or context.solved_laws():  # e(C1)/K
         problems += context.derived_denominators()
     return problems
 

@@ -236,3 +236,15 @@ def test_a_sweep_point_with_a_wrong_stated_energy_is_an_error_row_in_the_words_o
         (name, value), = values.items()
         assert main(["energy", str(model), "--set", f"{name}={value}", "--t-end", "0.02"]) == 2
         assert capsys.readouterr().err == f"ehspcs-gen: error: {row['message']}\n"
+
+
+def test_an_output_that_divides_by_a_swept_parameter_is_refused_as_check_laws_refuses_it():
+    """y = e(C1)/K: law_problems checks the derived denominators of a model whose own outputs divide; the fast
+    law path checked only the laws, and accepted K = 0."""
+    from ehspcs_sym.pipeline import compile_graph
+    from ehspcs_sym.sweep.values import compile_law_check
+
+    text = RLC.replace('C = { value = 1e-3, unit = "F" }', 'C = { value = 1e-3, unit = "F" }\nK = { value = 2.0, unit = "1" }')
+    system = compile_graph(parse_model(text.replace('i = "f(L1)"', 'i = "f(L1)"\ny = "e(C1)/K"'), "own.toml"))
+    assert _laws_agree(system, [{"K": 0.0}, {"K": 3.0}, {"R": 0.5}]) == 0
+    assert _law_outcome(lambda: compile_law_check(system).check({"K": 0.0})) == "own.toml: output 'y' divides by zero: K is 0"

@@ -286,8 +286,11 @@ class LawCheck:
 def compile_law_check(system) -> LawCheck:
     """Analyse the laws of ``system`` once; see :class:`LawCheck`."""
     from ehspcs_sym.graph import LawOutput, effort_symbol, flow_symbol
+    from ehspcs_sym.laws import own_divisions
 
     names = tuple(system.parameters)
+    if own_divisions(system.graph):  # check_laws then checks every derived denominator, stages and integrators
+        return LawCheck(system, names, None)  # included, at the point: check_laws itself decides each point
     index = {make_symbol(n): k for k, n in enumerate(names)}
     zero = {s: sympy.Integer(0) for s in (*system.state_symbols, *system.input_symbols)}
     nonzero, nonnegative, finite = set(), set(), set()
