@@ -108,6 +108,18 @@ def test_a_controller_that_cannot_be_designed_is_an_error_row_not_unstable(prepa
     assert math.isnan(row["energy_in_J"])
 
 
+def test_a_point_whose_powers_overflow_is_an_error_row_in_the_words_of_energy(prepared, capsys):
+    """I_c = 1e300: the run finishes, but its powers overflow; energy --set refuses it, so the row is no ok row
+    with NaN energies (it was: energy_supplied_J 0, every other energy NaN)."""
+    short = scenario("step").with_options(t_end=0.05)
+    row = evaluate_point(prepared, {"I_c": 1e300}, RunSettings(short))
+    assert row["status"] == "error" and row["message"].startswith("numbers overflow or go non-finite (")
+    assert math.isnan(row["energy_supplied_J"])
+    assert main(["energy", "--set", "I_c=1e300", "--t-end", "0.05"]) == 2
+    assert capsys.readouterr().err == f"ehspcs-gen: error: {row['message']}\n"
+    assert evaluate_point(prepared, {"I_c": 150.0}, RunSettings(short))["status"] == "ok"
+
+
 def test_current_and_pressure_maxima_are_those_of_the_states(prepared):
     """Motor current = flux linkage / inductance (P1/I_w); chamber pressures = volume / capacitance."""
     values = {"R_w": 2.0, "C_c1": 1.2e-13}
@@ -229,6 +241,23 @@ def test_cli_refuses_bad_sweeps_in_one_line_before_starting_workers(flags, fragm
     err = capsys.readouterr().err
     assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
     assert not (tmp_path / "rows.csv").exists()
+
+
+def test_drive_limits_without_their_outputs_are_refused_up_front_as_energy_refuses_them(tmp_path, capsys):
+    """No i_max value gives the model the outputs i and omega: refused before the cluster starts, in energy's
+    words (every point was an error row)."""
+    from pathlib import Path
+
+    text = (Path(__file__).parent / "data" / "models" / "pump_cylinder_limits.toml").read_text()
+    model = tmp_path / "pc_noout.toml"
+    model.write_text("".join(line for line in text.splitlines(keepends=True) if not line.startswith(("i = ", "omega = "))))
+    assert main(["energy", str(model), "--t-end", "0.05"]) == 2
+    refusal = capsys.readouterr().err
+    assert "need the measured outputs i (motor current) and omega (motor speed)" in refusal
+    assert main(["sweep", str(model), "--grid", "i_max=5,10", "--t-end", "0.05", "--workers", "1",
+                 "--out", str(tmp_path / "rows.csv")]) == 2
+    assert capsys.readouterr().err == refusal
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pc_noout.toml"]
 
 
 # --- the worker plugin, without a cluster ---------------------------------------------------------

@@ -14,10 +14,13 @@ point is safely inside the rules (a C, I or R constant positive, a fixed
 modulus non-zero, a component's signed parameter of its sign, every number
 finite, with a margin of 1e-300 to 1e300 so that no rounding at the ends of
 the double range can decide; a parameter declared not negative may also be
-exactly 0, where a factor is 0).  Anything else,
-a constant that is not a monomial, a value near or beyond a rule, an unknown
-name, goes through ``override_parameters`` itself, so a refusal and its message
-are exactly those of ``ehspcs-gen energy --set``.
+exactly 0, where a factor is 0), and no value at the point enters a stated
+stored energy (``energy = "..."`` beside a C's or I's law, whose agreement
+with the law's integral :func:`~ehspcs_sym.model.checks.stated_energy_problems`
+checks for the values).  Anything else, a constant that is not a monomial, a
+value near or beyond a rule, an unknown name, a swept parameter of a stated
+energy, goes through ``override_parameters`` itself, so a refusal and its
+message are exactly those of ``ehspcs-gen energy --set``.
 """
 
 from __future__ import annotations
@@ -64,6 +67,10 @@ class ValueCheck:
         For each result, the indices in ``names`` of the parameters it holds: a
         :data:`NONNEGATIVE` result of 0 is exactly 0 only where one of them is 0
         (otherwise it may be a negative product that underflowed).
+    stated
+        The parameters of the elements with a stated energy (in the law or
+        the energy): a point that sets one takes the exact check, which runs
+        ``stated_energy_problems`` on exactly those elements.
     """
 
     graph: BondGraph
@@ -71,11 +78,14 @@ class ValueCheck:
     rules: tuple[str, ...]
     function: Callable[..., tuple] | None
     held: tuple[tuple[int, ...], ...] = ()
+    stated: frozenset[str] = frozenset()
 
     def accepts(self, values: Mapping[str, float]) -> bool:
         """True when the fast path proves the values pass every rule of ``override_parameters``."""
         if self.function is None:
             return False
+        if not self.stated.isdisjoint(values):
+            return False  # a stated energy that a value enters: stated_energy_problems decides (override_parameters)
         merged = dict(self.graph.parameter_values)
         for name, value in values.items():
             if name not in merged:
@@ -139,6 +149,7 @@ def compile_value_check(graph: BondGraph) -> ValueCheck:
     """
     names = tuple(p.name for p in graph.parameters)
     symbols = [make_symbol(n) for n in names]
+    stated = stated_energy_parameters(graph)
     shared = constant_rules(graph)  # the rule list of --set and of the generated params_check
     rules = [{Requirement.POSITIVE: POSITIVE, Requirement.NONZERO: NONZERO, Requirement.FINITE: FINITE}[r.requirement] for r in shared]
     constants = [r.expression for r in shared]
@@ -146,7 +157,7 @@ def compile_value_check(graph: BondGraph) -> ValueCheck:
         rules.append(POSITIVE if Sign(signed.sign) is Sign.POSITIVE else NONNEGATIVE)
         constants.append(signed.expression)
     if not all(_is_monomial(c, set(symbols)) for c in constants):
-        return ValueCheck(graph, names, (), None)
+        return ValueCheck(graph, names, (), None, stated=stated)
     body = lambdified(symbols, constants, "math")
     index = {s: k for k, s in enumerate(symbols)}
     held = tuple(tuple(sorted(index[s] for s in sympy.sympify(c).free_symbols)) for c in constants)
@@ -154,7 +165,18 @@ def compile_value_check(graph: BondGraph) -> ValueCheck:
     def function(*values: float) -> tuple:
         return tuple(float(v) for v in body(*values))  # a complex root of a negative value: TypeError
 
-    return ValueCheck(graph, names, tuple(rules), function, held)
+    return ValueCheck(graph, names, tuple(rules), function, held, stated)
+
+
+def stated_energy_parameters(graph: BondGraph) -> frozenset[str]:
+    """The parameters that :func:`~ehspcs_sym.model.checks.stated_energy_problems` looks at when they change:
+    those in the law or the stated energy of an element that states one (empty for a model that states none)."""
+    found = set()
+    for element in graph.elements:
+        law = element.law
+        if law is not None and law.energy is not None:
+            found |= {s.name for s in law.energy.free_symbols | law.expression.free_symbols}
+    return frozenset(found & {p.name for p in graph.parameters})
 
 
 @dataclass(frozen=True)
@@ -284,8 +306,11 @@ class LawCheck:
 def compile_law_check(system) -> LawCheck:
     """Analyse the laws of ``system`` once; see :class:`LawCheck`."""
     from ehspcs_sym.graph import LawOutput, effort_symbol, flow_symbol
+    from ehspcs_sym.laws import own_divisions
 
     names = tuple(system.parameters)
+    if own_divisions(system.graph):  # check_laws then checks every derived denominator, stages and integrators
+        return LawCheck(system, names, None)  # included, at the point: check_laws itself decides each point
     index = {make_symbol(n): k for k, n in enumerate(names)}
     zero = {s: sympy.Integer(0) for s in (*system.state_symbols, *system.input_symbols)}
     nonzero, nonnegative, finite = set(), set(), set()
