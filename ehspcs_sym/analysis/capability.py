@@ -1,9 +1,14 @@
 """The steady envelope of a drive from its derived model: the largest load held still and the force-speed curve.
 
-A steady state of the model with the piston moving at a constant speed
+A steady state of the model with the load moving at a constant speed
 ``v`` (or held, ``v = 0``) solves ``f(x, u) = 0`` for every state except the
-positions (the states whose derivative is the piston velocity itself), with
-the positions held where they are.  The other integrators (an angle inside a
+positions (the states whose derivative is that speed, or the output ``v``), with
+the positions held where they are.  The speed is the load's own: the flow of
+the bond of the load input ``F`` (:func:`load_speed`; m/s for a force, rad/s
+for a torque), not whatever output is called ``v`` (a piston behind a screw
+while ``F`` is a shaft torque, a speed in mm/s).  Every input but ``U`` and
+``F`` (a second load, a torque on the shaft) is held at 0 (:func:`held_inputs`),
+never solved for.  The other integrators (an angle inside a
 law, an energy meter: :func:`integral_states`) are held at 0 and their rows
 dropped: their rate row cannot decide where they rest.  One drive limit closes
 the system:
@@ -69,6 +74,15 @@ class CapabilityError(EhspcsError):
     """The model has no steady state at a drive limit (or lacks what the analysis needs)."""
 
 
+class OutsideLimitsError(CapabilityError):
+    """No steady motion respects every drive limit (:meth:`_Limits.moving`); ``reason`` says what the last one
+    tried would take."""
+
+    def __init__(self, message: str, reason: str):
+        super().__init__(message)
+        self.reason = reason
+
+
 class UnresolvedError(CapabilityError):
     """A steady state at the drive limit would lie below what a double resolves: refused, never taken as the
     absence of a steady state (no reverse hold, no steady motion)."""
@@ -80,7 +94,7 @@ class SteadyPoint:
 
     load_N: float
     rod_force_N: float
-    speed_m_s: float
+    speed_m_s: float  # the load's own speed (the flow of F's bond), in Capability.speed_unit
     voltage_V: float
     current_A: float
     omega_rad_s: float | None
@@ -105,6 +119,7 @@ class Capability:
     motion: str | None = None  # how the envelope's steady motion was found where a position enters (a far force)
     hold_position_m: float = 0.0  # the position (every position state) the holds are evaluated at
     held_integrals: tuple[str, ...] = ()  # the integrators other than the positions, held at 0 (integral_states)
+    held_inputs: tuple[str, ...] = ()  # the inputs other than U and F, held at 0 in every steady state (held_inputs)
     reverse_hold: SteadyPoint | None = None  # held at -u_max: the load pushing the other way (None: no such state)
     max_hold_force_reverse_N: float | None = None
     load_unit: str = "N"  # the SI units of every force and speed above, whatever their keys say: N*m and rad/s
@@ -171,10 +186,14 @@ class SteadyEquations:
             raise CapabilityError(f"{system.graph.source}: a steady state needs an input U (voltage) and an output v "
                                   f"(velocity); missing: {', '.join(missing)}")
         outputs = dict(zip(system.output_names, system.outputs))
-        speed = outputs["v"]
-        self.positions = [k for k, f in enumerate(system.rhs)
-                          if f.free_symbols <= speed.free_symbols and sympy.expand(f - speed) == 0]
+        speed = load_speed(system)
+        self.positions = [k for k, f in enumerate(system.rhs) if _follows(f, speed) or _follows(f, outputs["v"])]
+        # positions that follow the output v but not the load's own speed (a piston behind a screw, the load on the
+        # shaft): a travel of them is the load's only where they all do, at a ratio to it that no state or input moves
+        self.apart = [k for k in self.positions if not _follows(system.rhs[k], speed)]
+        self.apart_ratio = _ratio(outputs["v"], speed, system) if self.apart and self.apart == self.positions else None
         self.integrals = integral_states(system, self.positions)
+        self.held_inputs = held_inputs(system)
         self.free = [k for k in range(len(system.states)) if k not in self.positions and k not in self.integrals]
         current = outputs.get("i", _source_flow(system, "U"))
         variables = [*system.state_symbols, *system.input_symbols]
@@ -213,6 +232,37 @@ class SteadyEquations:
         split when first asked: only a traced envelope needs them, never a run's holds (0.05 s of the rig's)."""
         system, quantities = self._travel_of
         return travel_terms(system, self.positions, quantities)
+
+
+def load_speed(system: SymbolicSystem) -> sympy.Expr:
+    """The speed every steady state is held at or moved with: the flow of the load's own bond (the flow conjugate to
+    the input ``F``, in its power over F's unit: m/s for a force, rad/s for a torque), else (a model without F) the
+    output ``v``.  The output ``v`` is whatever the model calls it (a piston behind a screw while the load is a
+    shaft torque, a speed in mm/s): the speed reported against ``F`` is the load's."""
+    source = next((e.name for e in system.graph.elements if e.input == "F"), None)
+    if source is None:
+        return dict(zip(system.output_names, system.outputs))["v"]
+    (bond,) = system.graph.bonds_of[source]
+    return system.flows[bond.index]
+
+
+def held_inputs(system: SymbolicSystem) -> list[int]:
+    """The inputs other than the voltage ``U`` and the load ``F`` (a second load, a torque on the shaft), by index in
+    ``system.inputs``: a steady solve holds them at 0, never solves for them (left free, a second load ``F2``
+    took whatever value let the first be held: 303464 N for the 18328.1 N of ``tests/data/models/pump_two_cylinders.toml``)."""
+    return [j for j, name in enumerate(system.inputs) if name not in ("U", "F")]
+
+
+def _ratio(rate: sympy.Expr, speed: sympy.Expr, system: SymbolicSystem) -> sympy.Expr | None:
+    """``rate / speed`` where no state or input enters it (a screw's lead: the piston's speed over the shaft's),
+    else None."""
+    ratio = sympy.cancel(rate / speed)
+    return None if ratio.free_symbols & {*system.state_symbols, *system.input_symbols} else ratio
+
+
+def _follows(rate: sympy.Expr, speed: sympy.Expr) -> bool:
+    """Whether a state's rate is ``speed`` itself."""
+    return rate.free_symbols <= speed.free_symbols and sympy.expand(rate - speed) == 0
 
 
 def integral_states(system: SymbolicSystem, positions: list[int]) -> list[int]:
@@ -267,6 +317,7 @@ class _Steady:
         self.positions, self.free, self.has_omega = equations.positions, equations.free, equations.has_omega
         self.integrals = equations.integrals
         self.n, self.m = equations.n, equations.m
+        self.held = [self.n + j for j in equations.held_inputs]  # the other inputs, held at 0 in z = [x; u]
         parameters = [system.graph.parameter_values[name] for name in system.parameters]
         self.shift = np.zeros(len(self.free) + 4)  # constant terms added to the quantities (a far force)
         self._value = lambda z: equations.value(z, parameters)
@@ -303,8 +354,10 @@ class _Steady:
         what a double resolves (:meth:`_unresolved`)."""
         rows = list(range(len(self.free))) + list(targets)
         goal = np.array([0.0] * len(self.free) + list(targets.values()))
-        unknown = [k for k in range(self.n + self.m) if k not in fixed and k not in self.positions and k not in self.integrals]
+        held = set(self.positions) | set(self.integrals) | set(self.held)
+        unknown = [k for k in range(self.n + self.m) if k not in fixed and k not in held]
         z = start.copy()
+        z[self.held] = 0.0  # every input but U and F: held at 0, whatever the start
         for k, value in fixed.items():
             z[k] = value
         with np.errstate(all="ignore"):  # a value that overflows is refused below, never a numpy warning
@@ -551,6 +604,7 @@ def capability(system: SymbolicSystem, u_max: float = 380.0, points: int = 11,
     )
     result["load_unit"], result["speed_unit"] = load_units(system)
     result["held_integrals"] = tuple(system.states[k].name for k in steady.integrals)
+    result["held_inputs"] = tuple(system.inputs[k - steady.n] for k in steady.held)
     if not trace:
         return Capability(**result, envelope=(hold,), free_speed_m_s=None, steady_motion="not traced: the holds only")
     if (turning := _turning_integrals(system, steady.equations)) is not None:
@@ -602,16 +656,39 @@ class _Limits:
         return hold, hold_voltage, hold_current, guess
 
     def moving(self, steady: _Steady, load: float, guess: np.ndarray) -> tuple[np.ndarray, SteadyPoint]:
-        """The steady motion under ``load`` at ``+u_max``, or at the current or speed limit where it binds."""
+        """The steady motion under ``load`` at ``+u_max``, or at the current or speed limit where it binds (of the
+        sign the motion beyond it has): the first of these that respects every limit.
+
+        Refused (one line) where none does.  The current and speed limits were targets of ``+i_max`` and
+        ``+omega_max`` whatever the motion's sign, and the speed-limited point was taken without a look at the
+        others: a torsion spring of 2000 N*m back-driving the rotary drive of ``tests/data/rotary`` gave a free
+        speed of +3000 rad/s at 6393 V and 6867 A, beside limits of 380 V and 60 A."""
         z = steady.solve({self.iu: self.u_max, self.ifo: load}, {}, guess)
         point = steady.point(z, "voltage")
+        candidates = [(z, point)]
         if self.i_max is not None and abs(point.current_A) > self.i_max:
-            z = steady.solve({self.ifo: load}, {self.current: self.i_max}, z)
+            z = steady.solve({self.ifo: load}, {self.current: math.copysign(self.i_max, point.current_A)}, z)
             point = steady.point(z, "current")
+            candidates.append((z, point))
         if self.omega_max is not None and abs(point.omega_rad_s) > self.omega_max:
-            z = steady.solve({self.ifo: load}, {self.omega: self.omega_max}, z)
+            z = steady.solve({self.ifo: load}, {self.omega: math.copysign(self.omega_max, point.omega_rad_s)}, z)
             point = steady.point(z, "speed")
-        return z, point
+            candidates.append((z, point))
+        for z, point in candidates:
+            if self._within(point):
+                return z, point
+        reason = (f"none within every drive limit (at its {point.binding} limit it would take {point.voltage_V:.4g} V, "
+                  f"{point.current_A:.4g} A" + (f", {point.omega_rad_s:.4g} rad/s" if point.omega_rad_s is not None else "") + ")")
+        raise OutsideLimitsError(f"{steady.system.graph.source}: no steady motion under a load of {load:g} "
+                                 f"{load_units(steady.system)[0]}: {reason}", reason)
+
+    def _within(self, point: SteadyPoint) -> bool:
+        """Whether a steady point respects every limit (to :data:`RESOLUTION` of each: the limit it is solved at is
+        met to that)."""
+        bound = 1 + RESOLUTION
+        return (abs(point.voltage_V) <= self.u_max * bound
+                and (self.i_max is None or abs(point.current_A) <= self.i_max * bound)
+                and (self.omega_max is None or point.omega_rad_s is None or abs(point.omega_rad_s) <= self.omega_max * bound))
 
 
 def _far_motion(system: SymbolicSystem, steady: _Steady, limits: _Limits) -> tuple[_Steady | None, str | None]:
@@ -624,6 +701,12 @@ def _far_motion(system: SymbolicSystem, steady: _Steady, limits: _Limits) -> tup
     if not terms.rows:
         return steady, None
     values = system.graph.parameter_values
+    if (apart := steady.equations.apart) and not _same_way(steady.equations.apart_ratio, values):
+        names = ", ".join(system.states[k].name for k in apart)  # its travel is not the load's (or of another sign)
+        return None, (f"none decided: {terms.named()} enters the force balance through a law that is not a constant "
+                      f"stiffness, and the position {names} moves with the output v, not at a positive ratio to the "
+                      "load F's own speed, so its travel along the motion is not decided here. No free speed or "
+                      "force-speed curve is given")
     why, decided = [], True
     for direction in (1, -1):
         where = "+inf" if direction > 0 else "-inf"
@@ -637,9 +720,10 @@ def _far_motion(system: SymbolicSystem, steady: _Steady, limits: _Limits) -> tup
             _, free = limits.moving(moving, 0.0, np.zeros(steady.n + steady.m))
         except UnresolvedError:
             raise
-        except CapabilityError:
-            why.append(f"as the position goes to {where} its force {said}, but no unloaded steady motion with it was found")
-            decided = False
+        except CapabilityError as error:
+            found = f": {error.reason}" if isinstance(error, OutsideLimitsError) else " was found"
+            why.append(f"as the position goes to {where} its force {said}, but no unloaded steady motion with it{found}")
+            decided = decided and isinstance(error, OutsideLimitsError)  # a motion beyond the limits is none
             continue
         forces = law_limit(terms, values, direction)
         force = "; ".join(f"{element}'s law tends to {value:.6g}" for element, value in forces.items())
@@ -647,11 +731,32 @@ def _far_motion(system: SymbolicSystem, steady: _Steady, limits: _Limits) -> tup
         if free.speed_m_s * direction > 0:
             return moving, (f"toward {where}: as the position goes to {where} the force of {terms.named()} {said}, and the steady motion is solved with "
                             "that limit force (the force the motion meets), not with the force at the hold's position")
-        why.append(f"as the position goes to {where} its force {said}, but against it the unloaded drive at "
-                   f"{limits.u_max:g} V moves {'the other way' if free.speed_m_s * direction < 0 else 'not at all'}")
+        why.append(f"as the position goes to {where} its force {said}, but against it the unloaded drive "
+                   f"({_binding_words(free, limits)}) moves {'the other way' if free.speed_m_s * direction < 0 else 'not at all'}")
     return None, (f"{'none' if decided else 'none decided'}: {terms.named()} enters the force balance through a law that "
                   "is not a constant stiffness, and a constant-speed motion needs that force to tend to a finite limit "
                   f"along the motion: {'; '.join(why)}. No free speed or force-speed curve is given")
+
+
+def _same_way(ratio: sympy.Expr | None, values: dict[str, float]) -> bool:
+    """Whether the positions move at ``ratio`` (positive, finite) times the load's speed, so a travel toward +inf is
+    the load moving forward."""
+    if ratio is None:
+        return False
+    try:
+        number = float(ratio.xreplace({make_symbol(k): v for k, v in values.items()}))
+    except TypeError:
+        return False
+    return math.isfinite(number) and number > 0
+
+
+def _binding_words(point: SteadyPoint, limits: "_Limits") -> str:
+    """The limit a steady motion is at, as a message names it: ``at its current limit 1e-09 A, -150 V``."""
+    if point.binding == "current":
+        return f"at its current limit {limits.i_max:g} A, {point.voltage_V:.4g} V"
+    if point.binding == "speed":
+        return f"at its speed limit {limits.omega_max:g} rad/s, {point.voltage_V:.4g} V"
+    return f"at its voltage limit {limits.u_max:g} V"
 
 
 def capability_text(result: Capability) -> str:
@@ -671,6 +776,9 @@ def capability_text(result: Capability) -> str:
         f"held still with the positions at {result.hold_position_m:g}",
         *([f"the integrators {', '.join(result.held_integrals)} held at 0 (not solved for: what they integrate need "
            "not vanish at a hold)"] if result.held_integrals else []),
+        *([f"the input{'s' if len(result.held_inputs) > 1 else ''} {', '.join(result.held_inputs)} held at 0 in every "
+           "steady state above (only U, the drive, and F, the load, are set by the limits and the envelope)"]
+          if result.held_inputs else []),
         *([f"steady motion: {result.steady_motion}"] if result.steady_motion else []),
         *([f"steady motion: {result.motion}"] if result.motion else []),
         f"| load F [{force}] | speed [{speed}] | voltage [V] | current [A] | binding |",
@@ -693,7 +801,8 @@ def _held_forces(point: SteadyPoint, units: DriveUnits) -> str:
 
 
 def rest_state(system: SymbolicSystem, position: float = 0.0, equations: SteadyEquations | None = None) -> dict[str, float]:
-    """The steady state holding the piston still at ``position`` with no external load (``v = 0``, ``F = 0``).
+    """The steady state holding the piston still at ``position`` with no external load (``v = 0``, ``F = 0``, every
+    other input held at 0).
 
     The positions (every state whose derivative is the piston velocity, e.g.
     ``x`` and the pole piece's ``x_pole``) are put at ``position``; the other
@@ -721,7 +830,8 @@ def _by_name(system: SymbolicSystem, z: np.ndarray) -> dict[str, float]:
 
 
 def steady_motion(system: SymbolicSystem, load: float, speed: float, equations: SteadyEquations | None = None) -> dict[str, float]:
-    """The steady state moving the piston at ``speed`` [m/s] against ``load`` [N] (``v = speed``, ``F = load``).
+    """The steady state moving the load at ``speed`` against ``load`` (the load's own speed, :func:`load_speed`, in
+    m/s against a force in N, rad/s against a torque in N*m; ``F = load``), every other input held at 0.
 
     The positions stay where they start (0; a constant speed moves them, which
     a model whose force balance holds no position does not feel); every other
@@ -743,12 +853,13 @@ def steady_motion(system: SymbolicSystem, load: float, speed: float, equations: 
 
 
 def steady_at_voltage(system: SymbolicSystem, load: float, voltage: float, equations: SteadyEquations | None = None) -> dict[str, float]:
-    """The steady state at the constant voltage ``voltage`` [V] under ``load`` [N] (``U = voltage``, ``F = load``).
+    """The steady state at the constant voltage ``voltage`` [V] under ``load`` (``U = voltage``, ``F = load``, every
+    other input held at 0).
 
     Where the voltage cannot hold the load this is the steady push-back a
     voltage-limited hold heads to (the speed ``v`` negative); the positions
     stay at 0 as in :func:`steady_motion`, and the same refusals apply.
-    Returns every state and input by name, and the speed as ``v``.
+    Returns every state and input by name, and the load's speed (:func:`load_speed`) as ``v``.
     """
     steady = _moving_steady(system, equations, f"{voltage:g} V")
     fixed = {steady.n + system.inputs.index("U"): voltage, **_loaded(system, steady, load)}

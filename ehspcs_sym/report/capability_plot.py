@@ -47,7 +47,8 @@ def capability_png(result: Capability, paper_points: bool = True) -> bytes:
         axis.set_xscale("log")
     axis.set_xlabel(f"{result.units.force_words} [{result.load_unit}]")
     axis.set_ylabel(f"steady {result.units.speed_words} [{result.speed_unit}]")
-    axis.set_title(f"capability: {result.model}, {bound}")  # the rig's binding limit too
+    held = f"; {', '.join(result.held_inputs)} held at 0" if result.held_inputs else ""  # the other inputs
+    axis.set_title(f"capability: {result.model}, {bound}{held}")  # the rig's binding limit too
     axis.grid(True, which="both", alpha=0.3)
     axis.legend(fontsize=8)
     return figure_png(figure)
