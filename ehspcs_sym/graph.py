@@ -184,6 +184,34 @@ class Element:
 
 
 @dataclass(frozen=True)
+class ComponentInstance:
+    """One instance of a ``[components]`` type, as the graph keeps it after expansion.
+
+    Attributes
+    ----------
+    name, type
+        The instance's name (its elements are ``<name>_<local>``, each with ``component = name``) and its
+        type's (``"end_stop"``, ``"relief_valve"``).
+    parameters
+        Each of the type's parameters given or defaulted, with its value as an expression of the model's
+        parameters: a number given in the instance is the model parameter ``<name>_<parameter>``.
+    """
+
+    name: str
+    type: str
+    parameters: tuple[tuple[str, sympy.Expr], ...] = ()
+
+    def value(self, parameter: str, values: dict[str, float]) -> float:
+        """The parameter's value at the model's parameter ``values`` (by name)."""
+        expression = dict(self.parameters)[parameter]
+        return float(expression.subs({make_symbol(n): v for n, v in values.items()}))
+
+    def element(self, local: str) -> str:
+        """The model name of the fragment's element ``local``."""
+        return f"{self.name}_{local}"
+
+
+@dataclass(frozen=True)
 class Bond:
     """A power bond ``tail -> head``, numbered from 0 in model-file order."""
 
@@ -238,6 +266,7 @@ class BondGraph:
     doc: str | None = None
     state_order: tuple[str, ...] = ()  # optional order of the state vector (all state names)
     stages: tuple[Output, ...] = ()  # named stage powers of the energy analysis (the paper's Fig. 3)
+    components: tuple[ComponentInstance, ...] = ()  # the [components] instances the elements came from
     content_hash: str = field(default="", compare=False)
 
     @cached_property
@@ -260,6 +289,10 @@ class BondGraph:
         port1 = next(b for b in bonds if b.head == element)
         port2 = next(b for b in bonds if b.tail == element)
         return port1, port2
+
+    def instances_of(self, type_name: str) -> tuple[ComponentInstance, ...]:
+        """The component instances of type ``type_name``, in model order."""
+        return tuple(c for c in self.components if c.type == type_name)
 
     @property
     def storages(self) -> tuple[Element, ...]:

@@ -110,7 +110,8 @@ def test_a_weight_lifted_is_absorbed_not_a_negative_supply(tmp_path, capsys):
     absorbed = re.search(r"- E_absorbed (\S+) J absorbed by sources \(SF 0 J, W (\S+) J\)", line)
     assert absorbed and float(absorbed[1]) == pytest.approx(LIFT_J, rel=1e-5) == float(absorbed[2])
     assert "E_in 1.48757" not in text  # the old line's "E_in", half the electric input
-    assert "E_absorbed is the energy the system delivered to W, work done on it" in text
+    assert ("E_absorbed is the energy the system delivered to W (an effort source of constant value -981*M/100 = "
+            "-490.5), work done on it") in text  # said as what it is, not as what it may stand for
     assert "net 1.48757" in text and "(JSON energy_in_J)" in text  # the old key's value, said to be what it is
 
 

@@ -485,7 +485,7 @@ def markdown(report: EnergyReport, trajectory: Trajectory, system: SymbolicSyste
         *(f"| {name} | {energy:.6g} |" for name, energy in report.losses.items()),
         "",
         balance_line(report),
-        *_balance_note(report),
+        *_balance_note(report, system),
         "",
     ]
     return "\n".join(lines)
@@ -524,24 +524,48 @@ def balance_line(report: EnergyReport) -> str:
     )
 
 
-def _balance_note(report: EnergyReport) -> list[str]:
+def _balance_note(report: EnergyReport, system: SymbolicSystem | None = None) -> list[str]:
     """Where a source took energy, or gave it through a bond into it, what the balance's terms are and how they
-    differ from ``energy_in_J``/``energy_out_J`` (which net the sources by their bonds' direction)."""
+    differ from ``energy_in_J``/``energy_out_J`` (which net the sources by their bonds' direction); each source that
+    took energy is said as what it is in ``system`` (:func:`source_words`)."""
     taken = [s.name for s in report.sources if not s.supplied and s.energy_J < 0]
     crossed = [s for s in report.sources if s.supplied != s.outward]
     if not taken and not crossed:
         return []
     lines = [""]
     if taken:
-        lines.append(f"E_absorbed is the energy the system delivered to {', '.join(taken)}, work done on "
-                     f"{'it' if len(taken) == 1 else 'them'} (a weight lifted holds it as potential energy): not a "
-                     "negative supply, and in neither E_R nor dH.")
+        named = ", ".join(f"{name} ({source_words(system, name)})" if system is not None else name for name in taken)
+        lines.append(f"E_absorbed is the energy the system delivered to {named}, work done on "
+                     f"{'it' if len(taken) == 1 else 'them'}: it leaves the model there (what the source stands for "
+                     "keeps it or loses it), not a negative supply, and in neither E_R nor dH.")
     if crossed:
         lines.append(f"By the bonds' direction the sources net {report.energy_in_J:.9g} J out of them (JSON energy_in_J) "
                      f"and {report.energy_out_J:.9g} J into them (energy_out_J): {', '.join(s.name for s in crossed)} "
                      f"gave or took energy against the direction of "
                      f"{'its bond' if len(crossed) == 1 else 'their bonds'}.")
     return lines
+
+
+def source_words(system: SymbolicSystem, name: str) -> str:
+    """What the source ``name`` is, from its element: ``"an effort source of constant value p_T = 200000 Pa"`` or
+    ``"an effort source driven by the input F"`` (a flow source likewise)."""
+    element = system.graph.element.get(name)
+    if element is None:
+        return "a source"
+    kind = "an effort source" if element.kind.value == "Se" else "a flow source"
+    if element.input is not None:
+        return f"{kind} driven by the input {element.input}"
+    if element.value is None:
+        return kind
+    value = element.value
+    number = value.subs({make_symbol(n): v for n, v in system.graph.parameter_values.items()})
+    shown = f"{float(number):.6g}" if number.is_number else str(number)
+    parameter = next((p for p in system.graph.parameters if p.symbol == value), None)
+    if parameter is not None and parameter.unit is not None:  # one parameter: its value in SI, with that unit
+        from ehspcs_sym.units import parse_unit_text
+
+        shown += f" {parse_unit_text(parameter.unit).si}"
+    return f"{kind} of constant value {value}" + (f" = {shown}" if str(value) != shown else "")
 
 
 def samples_csv(trajectory: Trajectory, samples: dict) -> str:

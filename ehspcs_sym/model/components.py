@@ -26,6 +26,9 @@ from ehspcs_sym.units import DIMENSIONLESS, Dimension, UnknownUnit, angle_proble
 _TOKEN = re.compile(r"([ef]\(\s*)?\b([A-Za-z_][A-Za-z0-9_]*)\b")
 _INSTANCE_KEYS = {"type", "states", "doc"}
 _LAW_KEYS = ("value", "effort", "flow", "energy")
+INSTANCES = "component instances"
+"""The key of the expanded document that lists each instance's type and parameter texts (a name no TOML table of
+the format can have: the schema refuses it before expansion)."""
 
 
 def expand_components(document: Mapping[str, Any], library: ComponentLibrary, problems: Problems) -> dict[str, Any]:
@@ -43,12 +46,14 @@ def expand_components(document: Mapping[str, Any], library: ComponentLibrary, pr
     internal_bonds: list[str] = []
     ports: dict[str, str] = {}
     dims = _parameter_dimensions(parameters)
+    instances: dict[str, dict[str, Any]] = {}
     for instance, spec in components.items():
         where = f"component {instance!r}"
         ctype = _component_type(instance, spec, library, problems)
         if ctype is None:
             continue
         mapping, omitted = _parameters(instance, spec, ctype, parameters, dims, problems)
+        instances[instance] = {"type": ctype.name, "parameters": dict(mapping)}
         renames = spec.get("states", {})
         if not isinstance(renames, dict) or any(k not in ctype.states for k in renames):
             problems.add(where, f"states must map some of {', '.join(ctype.states) or 'no states'} to names")
@@ -72,6 +77,7 @@ def expand_components(document: Mapping[str, Any], library: ComponentLibrary, pr
                 internal_bonds.append(f"{instance}_{tail} -> {instance}_{head}")
         ports.update({f"{instance}.{p.name}": f"{instance}_{p.junction}" for p in ctype.ports})
     result["bonds"] = internal_bonds + _connect(result.get("bonds"), ports, problems)
+    result[INSTANCES] = instances
     return result
 
 

@@ -27,6 +27,7 @@ from ehspcs_sym.errors import ModelError, Problems, did_you_mean
 from ehspcs_sym.graph import (
     Bond,
     BondGraph,
+    ComponentInstance,
     Element,
     ElementKind,
     Input,
@@ -40,7 +41,7 @@ from ehspcs_sym.graph import (
 )
 from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.columns import loss_components, stage_column_problem, trajectory_column_problem
-from ehspcs_sym.model.components import expand_components
+from ehspcs_sym.model.components import INSTANCES, expand_components
 from ehspcs_sym.model.checks import (
     RESERVED, check_name, refuse_oversized, text_problem, value_problems, with_article,
 )
@@ -188,11 +189,27 @@ class _Reader:
             doc=self._text("", self.doc, "doc"),
             state_order=order,
             stages=stages,
+            components=self._components({p.name for p in parameters}),
         )
         for problem in value_problems(graph):
             self.problems.add("", problem)
         self.problems.raise_if_any()
         return graph
+
+    def _components(self, parameter_names) -> tuple[ComponentInstance, ...]:
+        """The expanded ``[components]`` instances, each parameter an expression of the model's parameters (their
+        texts were checked in the expansion; one that does not parse here is left out)."""
+        scope = Scope({n: make_symbol(n) for n in parameter_names})
+        result = []
+        for name, spec in self.doc.get(INSTANCES, {}).items():
+            parameters = []
+            for parameter, text in spec["parameters"].items():
+                try:
+                    parameters.append((parameter, parse_expression(text, scope)))
+                except ExpressionError:
+                    continue
+            result.append(ComponentInstance(name, spec["type"], tuple(parameters)))
+        return tuple(result)
 
     # -- top level -----------------------------------------------------
     def _header(self) -> None:

@@ -22,8 +22,8 @@ from ehspcs_sym.analysis.energy import EnergyReport
 WINDOW_S = 1.0
 """The length of the window Table 2's means are taken over (1-2 s of each 2 s run)."""
 
-_STOP = re.compile(r"piston at the (\w+) stop after (\S+ ms) \(on it (\d+%) of the run")
-_PUSHED = re.compile(r"the load pushes the (?:piston|shaft) back at (\S+ \S+/s)")
+_STOP = re.compile(r"piston at the (\w+) stop(?: \(\w+\))? after (\S+ ms) \(on it (\d+%) of the run")
+_PUSHED = re.compile(r"the load (pushes|pulls) the (?:piston|shaft) (back|forward) at (\S+ \S+/s)")
 _AT_MOST = re.compile(r"holds (a load F of at most .+)$")
 
 
@@ -40,7 +40,7 @@ def hold_outcome(warnings: tuple[str, ...], final_error_m: float | None) -> str 
         if stop := _STOP.match(warning):
             parts.append(f"on the {stop[1]} end stop from {stop[2]} ({stop[3]} of the run)")
         elif pushed := _PUSHED.search(warning):
-            parts.append(f"pushed back at {pushed[1]}")
+            parts.append(f"{'pushed' if pushed[1] == 'pushes' else 'pulled'} {pushed[2]} at {pushed[3]}")
         elif warning.startswith(("a limit cycle", "unstable")):  # the health names these instead of "not settled"
             parts.append("in a limit cycle" if warning.startswith("a limit cycle") else "unstable")
     failed = any(w.startswith(("the drive cannot hold", "not settled", "piston at the ", "a limit cycle", "unstable"))

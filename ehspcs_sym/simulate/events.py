@@ -1,11 +1,10 @@
 """What happened physically in a run of a model with limits: relief, stops, cavitation, the drive's capability.
 
-Read from the trajectory's outputs and the model's parameters by name: the
-relief valves (``p_relief``, outputs ``p1`` and ``p2``), the end stops
-(``stroke``, ``w_contact``, output ``x``), the charge pressure (``p_charge``), and, for a
-constant load, the largest load the drive holds still
-(:func:`~ehspcs_sym.analysis.capability.capability`).  Each statement is one
-plain sentence; a model without these parts gets none.
+Read from the model's structure (:mod:`~ehspcs_sym.simulate.machine_parts`): its ``relief_valve``,
+``end_stop`` and ``check_valve`` instances, each on its own bonds and states with its own parameters (a
+parameter or output of some name decides nothing), and, for a constant load, the largest load the drive holds
+still (:func:`~ehspcs_sym.analysis.capability.capability`).  Each statement is one plain sentence; a model
+without these parts gets none.
 """
 
 from __future__ import annotations
@@ -13,33 +12,21 @@ from __future__ import annotations
 import numpy as np
 
 from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.simulate.machine_parts import MachineParts, machine_parts
 
 
-def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=None) -> list[str]:
+def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=None,
+                   parts: MachineParts | None = None) -> list[str]:
     """Plain statements of what the machine did: valves, stops, and whether the drive can hold the load
     (``capable(system, u_max, position)`` gives the :func:`~ehspcs_sym.analysis.capability.capability` held at the
     run's last commanded position to compare the load with, None where there is none, as
-    :meth:`~ehspcs_sym.simulate.run.Plant.capability` does; None: computed here).  The load is the input ``F``
+    :meth:`~ehspcs_sym.simulate.run.Plant.capability` does; None: computed here; ``parts``: the model's
+    :func:`~ehspcs_sym.simulate.machine_parts.machine_parts`, found here when None).  The load is the input ``F``
     of either sign, whichever way its bond points: it is compared with the hold that pushes against it
     (:meth:`~ehspcs_sym.analysis.capability.Capability.load_limit`), at ``+u_max`` or ``-u_max``."""
-    values = system.graph.parameter_values
-    names = trajectory.output_names
-    t, duration = trajectory.t, trajectory.t[-1] - trajectory.t[0]
-    notes = []
-    if {"p1", "p2"} <= set(names) and "p_relief" in values:
-        difference = np.abs(trajectory.output("p1") - trajectory.output("p2"))
-        open_time = float(np.count_nonzero(difference > values["p_relief"]) * trajectory.scenario.h)
-        if open_time > 0:
-            notes.append(f"relief valve open {open_time:.3g} s of {duration:.3g} s")
-        else:
-            notes.append(f"relief valve never opened (largest chamber pressure difference {difference.max() / 1e6:.3g} MPa, "
-                         f"setting {values['p_relief'] / 1e6:.3g} MPa)")
-    if "x" in names and "stroke" in values:
-        notes += stop_contacts(t, trajectory.output("x"), values["stroke"] / 2, values.get("w_contact", 0.0))
-    if {"p1", "p2"} <= set(names) and "p_charge" in values:
-        lowest = min(trajectory.output("p1").min(), trajectory.output("p2").min())
-        if lowest < 0:
-            notes.append(f"a chamber fell to {lowest / 1e6:.3g} MPa (gauge) despite the check valves")
+    parts = parts or machine_parts(system)
+    notes = relief_events(system, trajectory, parts) + stop_events(system, trajectory, parts)
+    notes += check_events(system, trajectory, parts)
     load = trajectory.scenario.load
     if load and "F" in system.inputs:
         held = float(trajectory.x_ref[-1])  # the position the run holds (a spring to ground takes its share there)
@@ -58,6 +45,80 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=Non
             notes.append(f"the drive cannot hold {shown}; at {limits} it holds a load F of at most {limit}"
                          + (f" ({'; '.join(said)})" if said else ""))
     return notes
+
+
+def relief_events(system: SymbolicSystem, trajectory, parts: MachineParts) -> list[str]:
+    """Whether the relief valves opened (``dp > p_set`` across any of them) and for how long, in one statement;
+    one that never opened is said with its largest ``dp`` and its setting."""
+    values, duration = system.graph.parameter_values, trajectory.t[-1] - trajectory.t[0]
+    measured = [(part, part.instance.value("p_set", values), parts.efforts(system, trajectory, part.bond))
+                for part in parts.reliefs]
+    measured = [m for m in measured if m[2] is not None]
+    if not measured:
+        return []
+    opened = np.zeros(len(trajectory.t), dtype=bool)
+    for _, setting, dp in measured:
+        opened |= dp > setting
+    if opened.any():
+        return [f"relief valve open {float(np.count_nonzero(opened) * trajectory.scenario.h):.3g} s of {duration:.3g} s"]
+    largest = max(float(dp.max()) for *_, dp in measured)
+    settings = sorted({setting for _, setting, _ in measured})
+    where = "chamber pressure difference" if all(part.chambers for part, *_ in measured) else \
+        "pressure difference across a relief valve"
+    return [f"relief valve never opened (largest {where} {largest / 1e6:.3g} MPa, "
+            f"setting {' / '.join(f'{p / 1e6:.3g}' for p in settings)} MPa)"]
+
+
+def stop_events(system: SymbolicSystem, trajectory, parts: MachineParts) -> list[str]:
+    """Each end stop's contacts (:func:`stop_contacts`, on the stop's own rod position), and a command beyond
+    its stroke (:func:`command_beyond`)."""
+    values, notes = system.graph.parameter_values, []
+    for part in parts.stops:
+        if part.state is None:
+            continue
+        position = trajectory.states[:, trajectory.state_names.index(part.state)]
+        half, width = part.instance.value("stroke", values) / 2, part.instance.value("w", values)
+        said = stop_contacts(trajectory.t, position, half, width)
+        beyond = command_beyond(trajectory, position, half)
+        label = f" ({part.instance.name})" if len(parts.stops) > 1 else ""
+        notes += [note.replace(" stop after", f" stop{label} after", 1) for note in said]
+        notes += [note.replace("the stroke", f"the stroke{label}", 1) for note in beyond]
+    return notes
+
+
+def command_beyond(trajectory, position: np.ndarray, half: float) -> list[str]:
+    """A statement when the commanded position lies outside the stops at ``+-half``, or none.
+
+    The command is of the output ``x``; the stop's own ``position`` is compared with it when the two differ by a
+    constant over the run (the same velocity integrated from another origin): the command is moved by that
+    constant.  Otherwise the two positions are not the same coordinate and nothing is said.
+    """
+    if "x" not in trajectory.output_names:
+        return []
+    offset = position - trajectory.output("x")
+    scale = max(float(np.abs(position).max()), half)
+    if float(np.ptp(offset)) > 1e-9 * scale:
+        return []
+    command = trajectory.x_ref + float(offset[0])
+    far = float(command[np.argmax(np.abs(command))])
+    if abs(far) <= half:
+        return []
+    side, stop = ("extended", half) if far > 0 else ("retracted", -half)
+    return [f"the commanded position {1e3 * (far - offset[0]):.4g} mm lies beyond the {side} stop at {1e3 * (stop - offset[0]):.4g} mm "
+            f"(the stroke is {2e3 * half:.4g} mm): the piston cannot reach it"]
+
+
+def check_events(system: SymbolicSystem, trajectory, parts: MachineParts) -> list[str]:
+    """A node the check valves protect that still fell below 0 (gauge), or none."""
+    lows = [(part, parts.efforts(system, trajectory, part.bond)) for part in parts.checks]
+    lows = [(part, float(p.min())) for part, p in lows if p is not None]
+    if not lows:
+        return []
+    part, lowest = min(lows, key=lambda item: item[1])
+    if lowest >= 0:
+        return []
+    where = "a chamber" if part.chambers else f"the node check valve {part.instance.name} protects"
+    return [f"{where} fell to {lowest / 1e6:.3g} MPa (gauge) despite the check valves"]
 
 
 def stop_contacts(t: np.ndarray, x: np.ndarray, half: float, width: float) -> list[str]:

@@ -83,9 +83,42 @@ class Chattering:
         text += ", while the position error keeps its sign)" if self.error_sign_changes == 0 else \
             f"; the position error changes sign {self.error_sign_changes} times)"
         if self.speed_limited_fraction > 0:
-            text += (f"; the speed is within {100 * SPEED_TAPER:g} % of its limit in "
-                     f"{100 * self.speed_limited_fraction:.0f}% of the episode")
+            text += (f"; the speed limit narrowed the current window (the sampled speed in the last "
+                     f"{100 * SPEED_TAPER:g} % below its limit, or beyond it) in {100 * self.speed_limited_fraction:.0f}% of the episode")
         return text
+
+
+@dataclass(frozen=True)
+class Exceedance:
+    """The run's own samples of a limited quantity (``i`` or ``omega``) beyond its limit.
+
+    The current window bounds the current the design's model *predicts* for the next sample with the speed
+    frozen over the sample (docs/controller.md, Drive limits); the samples themselves can pass the limit when
+    the speed changes within a sample, by more the coarser ``h``.
+    """
+
+    limit: float
+    peak: float  # the largest |value| sampled
+    first_s: float  # the first sample beyond the limit
+    fraction: float  # the share of the samples beyond it
+
+    @property
+    def over_percent(self) -> float:
+        return 100 * (self.peak / self.limit - 1)
+
+
+EXCEEDANCE_TOLERANCE = 1e-9
+"""Relative margin above a limit within which a sample is at the limit (rounding), not beyond it."""
+
+
+def exceedance(t: np.ndarray, values: np.ndarray, limit: float) -> Exceedance | None:
+    """The samples of ``values`` beyond ``+-limit`` (by more than :data:`EXCEEDANCE_TOLERANCE`), or None."""
+    magnitude = np.abs(np.asarray(values, dtype=float))
+    over = magnitude > limit * (1 + EXCEEDANCE_TOLERANCE)
+    if not np.isfinite(limit) or not over.any():
+        return None
+    return Exceedance(limit=float(limit), peak=float(magnitude.max()), first_s=float(t[int(np.argmax(over))]),
+                      fraction=float(over.mean()))
 
 
 @dataclass(frozen=True)
@@ -103,6 +136,8 @@ class LoopHealth:
     oscillation_centre_m: float | None  # the error it swings about (the middle of the second half's range)
     window_s: tuple[float, float]
     final_error_m: float  # x_ref - x at the end of the run
+    over_current: Exceedance | None = None  # the run's own samples of i beyond i_max (None: never, or no limit)
+    over_speed: Exceedance | None = None  # the run's own samples of omega beyond omega_max
 
     def as_json(self) -> dict:
         return asdict(self)
@@ -239,6 +274,9 @@ def loop_health(trajectory) -> LoopHealth:
     kind, period, amplitude, centre = oscillation(t[begin:], error)
     side, names, in_speed_band = limit_sides(trajectory)
     episodes = chattering(t, side, names, x_ref - trajectory.output("x"), in_speed_band)
+    d = trajectory.design
+    over_current = exceedance(t, trajectory.outputs[:, d.output_i], d.i_max) if d.output_i >= 0 else None
+    over_speed = exceedance(t, trajectory.outputs[:, d.output_omega], d.omega_max) if d.output_omega >= 0 else None
     return LoopHealth(
         voltage_limited_fraction=float(at_voltage.mean()), current_limited_fraction=float(at_current.mean()),
         saturation_fraction=float((at_voltage | at_current).mean()), speed_limited_fraction=float(in_speed_band.mean()),
@@ -246,22 +284,49 @@ def loop_health(trajectory) -> LoopHealth:
         oscillation=kind, oscillation_period_s=period, oscillation_amplitude_m=amplitude, oscillation_centre_m=centre,
         window_s=(float(t[begin]), float(t[-1])),
         final_error_m=float(x_ref[-1] - trajectory.output("x")[-1]),
+        over_current=over_current, over_speed=over_speed,
     )
 
 
-def health_warnings(health: LoopHealth, u_max: float, i_max: float, position_unit: str = "m") -> list[str]:
-    """Plain statements of saturation above 5 % of the samples, of chattering and of an error that does not settle
-    (``position_unit``: the model's position's, ``rad`` for an angle; the tolerance is the same number,
-    :data:`SETTLE_TOLERANCE_M`, in that unit)."""
+_WHY_PASSED = {
+    "current": "the current window bounds the current it predicts for the next sample with the speed frozen over the "
+               "sample, and the speed's change within a sample{step} carries the sampled current past it",
+    "speed": "the speed limit narrows the current window by the speed sampled at the start of each sample, and the "
+             "speed's rise within a sample{step} carries it past the limit",
+}
+
+
+def over_limit_text(what: str, symbol: str, unit: str, over: Exceedance, h: float | None = None) -> str:
+    """``"the sampled current passes its +/-20 A limit: |i| reaches 22.31 A (11.6 % over), first at t = ..."``
+    (``what``: ``"current"`` or ``"speed"``; ``h``: the sample time the advice names)."""
+    why = _WHY_PASSED[what].format(step=f" (--h {h:g} s)" if h else "")
+    return (f"the sampled {what} passes its +/-{over.limit:.5g} {unit} limit: |{symbol}| reaches {over.peak:.4g} {unit} "
+            f"({over.over_percent:.3g} % over), first beyond it at t = {over.first_s:.4g} s, in "
+            f"{100 * over.fraction:.2g}% of the samples; {why}: a smaller --h keeps the window's prediction near "
+            f"the samples")
+
+
+def health_warnings(health: LoopHealth, u_max: float, i_max: float, position_unit: str = "m",
+                    h: float | None = None) -> list[str]:
+    """Plain statements of saturation above 5 % of the samples, of samples beyond the current or speed limit, of
+    chattering and of an error that does not settle (``position_unit``: the model's position's, ``rad`` for an
+    angle; the tolerance is the same number, :data:`SETTLE_TOLERANCE_M`, in that unit; ``h``: the run's sample
+    time, named in the advice on a limit passed)."""
     unit = position_unit
     notes = []
     if health.voltage_limited_fraction > 0.05:
         notes.append(f"the voltage is at its +/-{u_max:g} V limit in {100 * health.voltage_limited_fraction:.0f}% of the samples")
     if health.current_limited_fraction > 0.05:
-        notes.append(f"the current is at its +/-{i_max:g} A limit in {100 * health.current_limited_fraction:.0f}% of the samples")
+        notes.append(f"the voltage was cut back by the current window in {100 * health.current_limited_fraction:.0f}% of "
+                     f"the samples (the window keeps the current predicted for the next sample, with the speed frozen "
+                     f"over the sample, within +/-{i_max:g} A)")
     if health.speed_limited_fraction > 0.05:
-        notes.append(f"the speed is within {100 * SPEED_TAPER:g} % of its limit in "
-                     f"{100 * health.speed_limited_fraction:.0f}% of the samples")
+        notes.append(f"the speed limit narrowed the current window in {100 * health.speed_limited_fraction:.0f}% of the "
+                     f"samples (the sampled speed in the last {100 * SPEED_TAPER:g} % below its limit, or beyond it)")
+    for what, symbol, units, over in (("current", "i", "A", health.over_current),
+                                      ("speed", "omega", "rad/s", health.over_speed)):
+        if over is not None:
+            notes.append(over_limit_text(what, symbol, units, over, h))
     notes.extend(episode.describe() for episode in health.chattering)
     if health.oscillation in ("limit cycle", "unstable"):
         what = "a limit cycle: the position error oscillates without decaying" if health.oscillation == "limit cycle" \

@@ -95,6 +95,24 @@ def pushed_back_speed(numeric: NumericStateSpace, question: HoldQuestion, exact:
     return _exact_margin(exact(), q)
 
 
+def creep_signs(numeric: NumericStateSpace, question: HoldQuestion) -> tuple[int, int] | None:
+    """``(speed, voltage)``: the signs of the steady speed the load wins at and of the limit voltage that opposes it
+    (``U = -sign(v_rest G_U) u_max``, ``v_rest = G_F F + v_c - G_U u_rest``), from the modal gains in doubles; None
+    where those cannot tell the signs from rounding (:data:`DOUBLE_RESOLUTION`)."""
+    q = question
+    try:
+        (gain_u, scale_u), (gain_f, scale_f) = (_modal_gain(numeric, column, q.output) for column in q.columns)
+        offset, scale_c = (0.0, 0.0) if q.constant is None else _constant_speed(numeric, q.output, *q.constant)
+    except DesignError:
+        return None
+    rest = gain_f * q.load + offset - gain_u * q.u_rest
+    if abs(rest) <= DOUBLE_RESOLUTION * (scale_f * abs(q.load) + scale_c + scale_u * abs(q.u_rest)) or \
+            abs(gain_u) <= DOUBLE_RESOLUTION * scale_u:
+        return None
+    speed = 1 if rest > 0 else -1
+    return speed, -speed * (1 if gain_u > 0 else -1)
+
+
 def _modal_gain(numeric: NumericStateSpace, column: int, output: int) -> tuple[float, float]:
     """``(G(0), sum |r_i / lambda_i|)`` of one input: the DC gain from the modal residues and the size of its terms."""
     r, lam = seen_modes(numeric, column, output)

@@ -31,6 +31,7 @@ from ehspcs_sym.simulate.budget import check_run_memory, logged_columns
 from ehspcs_sym.simulate.controllers import ControllerDesign, design_controller, plant_indices
 from ehspcs_sym.simulate.health import LoopHealth, health_warnings, loop_health
 from ehspcs_sym.simulate.events import force_text, machine_events
+from ehspcs_sym.simulate.machine_parts import MachineParts, machine_parts
 from ehspcs_sym.simulate.fast_modes import UnfollowedMode, unfollowed_mode
 from ehspcs_sym.simulate.integrators import affine_hold, zero_order_hold
 from ehspcs_sym.simulate.reduced import DesignError
@@ -90,6 +91,7 @@ class Trajectory:
     unmet: UnmetSubsteps | None = None  # the Radau samples that ended at h/4096 short of the tolerance (substeps.py)
     unfollowed: UnfollowedMode | None = None  # a fast, hardly damped mode the Radau samples damp out (fast_modes.py)
     min_substeps: int = 1  # the least count of equal Radau steps its samples started from (the replay takes the same)
+    position_unit: str = "m"  # the unit of the output x and of every position in the summary ("rad": an angle)
 
     def output(self, name: str) -> np.ndarray:
         return self.outputs[:, self.output_names.index(name)]
@@ -98,10 +100,15 @@ class Trajectory:
         return self.inputs[:, self.input_names.index(name)]
 
     def summary(self) -> dict:
-        """``simulate --json``: the final error, the largest voltage, the loop's health and the warnings."""
+        """``simulate --json``: the final error, the largest voltage, the loop's health and the warnings.
+
+        ``final_position_error_m`` (and the health's ``final_error_m``, ``oscillation_amplitude_m`` and
+        ``oscillation_centre_m``) keep their names for the tools that read them, and are in ``position_unit``:
+        ``"m"``, or ``"rad"`` for a rotary model's angle (as ``capability --json`` gives ``load_unit``)."""
         return {
             "scenario": self.scenario.name, "controller": self.design.kind, "integrator": self.integrator,
             "samples": len(self.t), "final_position_error_m": float(self.x_ref[-1] - self.output("x")[-1]),
+            "position_unit": self.position_unit,
             "max_abs_voltage_V": float(np.abs(self.inputs[:, self.design.input_u]).max()),
             "health": self.health.as_json() if self.health else None, "warnings": list(self.warnings),
             "unmet_substeps": self.unmet.as_json() if self.unmet else None,
@@ -200,6 +207,13 @@ class Plant:
             except CapabilityError:
                 self.memo[key] = None
         return self.memo[key]
+
+    def machine_parts(self, system: SymbolicSystem) -> MachineParts:
+        """:func:`~ehspcs_sym.simulate.machine_parts.machine_parts` of the structure (its stops and valves, their
+        efforts lambdified with the parameters as arguments), found once."""
+        if "machine_parts" not in self.memo:
+            self.memo["machine_parts"] = machine_parts(system)
+        return self.memo["machine_parts"]
 
     def numeric(self, system: SymbolicSystem, point: Mapping[str, float] | None = None) -> NumericStateSpace:
         """The matrices at ``system``'s values (at ``point`` through :meth:`linearised_at`, for a nonlinear plant),
@@ -350,21 +364,30 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
         constants=constants,
         unmet=None if record is None else unmet_substeps(record, scenario.h, tuple(s.name for s in system.states), states),
         unfollowed=None if record is None else unfollowed_mode(numeric, scenario.h, total, record.kept),
-        min_substeps=options.min_substeps,
+        min_substeps=options.min_substeps, position_unit=_position_unit(system),
     )
     health = loop_health(trajectory)
     trajectory = replace(trajectory, health=health)
-    stops = "stroke" in system.graph.parameter_values  # the linear creep estimate ignores the stops: not made for them
-    notes = [design.fit_warning] * bool(design.fit_warning) + health_warnings(health, options.u_max, design.i_max, _position_unit(system)) + ([] if stops else physics_warnings(
+    parts = plant.machine_parts(system)
+    stops = bool(parts.stops)  # end_stop instances: the linear creep estimate ignores the stops, not made for them
+    notes = [design.fit_warning] * bool(design.fit_warning)
+    notes += health_warnings(health, options.u_max, design.i_max, trajectory.position_unit, scenario.h)
+    notes += [] if stops else physics_warnings(  # with stops, machine_events says what happened instead
         trajectory, numeric, system, linearised, None if point is not None else plant.constant_terms(system),
-        lambda: plant.exact_matrices(system, point, linearised, numeric)))
-    if stops:  # say what happened instead (machine_events)
-        notes = [note for note in notes if not note.startswith("the drive cannot hold")]
-    elif any(note.startswith("the drive cannot hold") for note in notes):  # which states the final error already
-        notes = [note for note in notes if not note.startswith("not settled")]
+        lambda: plant.exact_matrices(system, point, linearised, numeric))
     notes += [trajectory.unmet.warning()] if trajectory.unmet and trajectory.unmet.matters else []
     notes += [trajectory.unfollowed.warning()] if trajectory.unfollowed else []
-    return replace(trajectory, warnings=tuple(notes + machine_events(system, trajectory, options.u_max, plant.capability)))
+    notes += machine_events(system, trajectory, options.u_max, plant.capability, parts)
+    return replace(trajectory, warnings=tuple(specific_first(notes)))
+
+
+def specific_first(notes: list[str]) -> list[str]:
+    """``notes`` without "not settled" where "the drive cannot hold" states the final error's cause (whichever
+    of :func:`physics_warnings` and :func:`~ehspcs_sym.simulate.events.machine_events` said it, a linear model
+    or a nonlinear one)."""
+    if any(note.startswith("the drive cannot hold") for note in notes):
+        return [note for note in notes if not note.startswith("not settled")]
+    return notes
 
 
 def _position_unit(system: SymbolicSystem) -> str:
@@ -419,7 +442,7 @@ def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, sp
     :func:`~ehspcs_sym.simulate.holding.pushed_back_speed`, decided on the exact matrices of ``space``
     (linearised where ``numeric`` was) when doubles cannot tell it from rounding; ``constants``: those of a
     linear affine model (its ``f(0, 0)``); ``exact``: gives those matrices (default: made here, for this call only)."""
-    from ehspcs_sym.simulate.holding import HoldQuestion, pushed_back_speed
+    from ehspcs_sym.simulate.holding import HoldQuestion, creep_signs, pushed_back_speed
 
     d = trajectory.design
     notes = []
@@ -435,13 +458,29 @@ def physics_warnings(trajectory: Trajectory, numeric, system: SymbolicSystem, sp
             from ehspcs_sym.analysis.rod_force import drive_units
 
             units = drive_units(system)
+            volts, moves = _held_against(trajectory, d, creep_signs(numeric, question))
             notes.append(
-                f"the drive cannot hold {force_text(load, 4, units.load)}: even at {d.u_max:g} V the load pushes the "
-                f"{'shaft' if units.rotary else 'piston'} back at {pushed:.3g} {units.speed} (its steady speed at full "
-                f"voltage under this load); the position error at the end is "
+                f"the drive cannot hold {force_text(load, 4, units.load)}: even at {volts:g} V the load {moves} the "
+                f"{'shaft' if units.rotary else 'piston'} {'back' if moves == 'pushes' else 'forward'} at {pushed:.3g} "
+                f"{units.speed} (its steady speed at full voltage under this load); the position error at the end is "
                 f"{trajectory.x_ref[-1] - trajectory.output('x')[-1]:.3g} {units.position}"
             )
     return notes
+
+
+def _held_against(trajectory: Trajectory, design: ControllerDesign, signs: tuple[int, int] | None) -> tuple[float, str]:
+    """The limit voltage that opposes the load (``+u_max`` or ``-u_max``) and how the load moves the piston against
+    it: ``"pushes"`` (back, to negative speeds) or ``"pulls"`` (forward).  From ``signs``, the model's
+    (:func:`~ehspcs_sym.simulate.holding.creep_signs`: speed, voltage); where the doubles cannot tell them, from the
+    run: the sign of its last voltage and of the speed over its last tenth."""
+    if signs is not None:
+        speed, voltage = signs
+        return voltage * design.u_max, "pulls" if speed > 0 else "pushes"
+    u_end = float(trajectory.inputs[-1, design.input_u])
+    tail = float(np.mean(trajectory.outputs[-max(len(trajectory.t) // 10, 1):, design.output_v]))
+    forward = tail > 0 if tail != 0 else trajectory.scenario.load < 0
+    volts = -design.u_max if (u_end < 0 if u_end != 0 else forward) else design.u_max
+    return volts, "pulls" if forward else "pushes"
 
 
 def _constant_rates(system: SymbolicSystem, constants: ConstantTerms | None) -> tuple[np.ndarray, float] | None:
