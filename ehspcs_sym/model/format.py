@@ -27,6 +27,7 @@ from ehspcs_sym.errors import ModelError, Problems, did_you_mean
 from ehspcs_sym.graph import (
     Bond,
     BondGraph,
+    ComponentInstance,
     Element,
     ElementKind,
     Input,
@@ -41,7 +42,7 @@ from ehspcs_sym.graph import (
 )
 from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.columns import loss_components, stage_column_problem, trajectory_column_problem
-from ehspcs_sym.model.components import SignClaim, expand_components
+from ehspcs_sym.model.components import INSTANCES, SignClaim, expand_components
 from ehspcs_sym.model.checks import (
     RESERVED, check_name, refuse_oversized, text_problem, value_problems, with_article,
 )
@@ -192,6 +193,7 @@ class _Reader:
             state_order=order,
             stages=stages,
             signed=self._signed_values(parameters),
+            components=self._components({p.name for p in parameters}),
         )
         for problem in value_problems(graph):
             self.problems.add("", problem)
@@ -212,6 +214,21 @@ class _Reader:
             found.append(SignedValue(claim.component, claim.component_type, parameter.name, parameter.doc,
                                      parameter.unit, expression, parameter.sign.value))
         return tuple(found)
+
+    def _components(self, parameter_names) -> tuple[ComponentInstance, ...]:
+        """The expanded ``[components]`` instances, each parameter an expression of the model's parameters (their
+        texts were checked in the expansion; one that does not parse here is left out)."""
+        scope = Scope({n: make_symbol(n) for n in parameter_names})
+        result = []
+        for name, spec in self.doc.get(INSTANCES, {}).items():
+            parameters = []
+            for parameter, text in spec["parameters"].items():
+                try:
+                    parameters.append((parameter, parse_expression(text, scope)))
+                except ExpressionError:
+                    continue
+            result.append(ComponentInstance(name, spec["type"], tuple(parameters)))
+        return tuple(result)
 
     # -- top level -----------------------------------------------------
     def _header(self) -> None:
