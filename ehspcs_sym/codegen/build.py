@@ -280,6 +280,9 @@ class CompiledModel:
         self._advance = self._call("advance", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES], ctypes.c_long)
         self._advance_energy = self._call("advance_energy", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES, _DOUBLES],
                                           ctypes.c_long)
+        self._advance_halved = self._call("advance_halved", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES, _DOUBLES],
+                                          ctypes.c_long)
+        self._step_law_sticks = self._call("step_law_sticks", [params, _DOUBLES, _DOUBLES], ctypes.c_int)
         self._rows = {name: self._call(f"{name}_rows", [ctypes.c_long, _DOUBLES, _DOUBLES, params, _DOUBLES], None)
                       for name in ("bond_effort", "bond_flow", "dissipation", "balance_powers")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
@@ -496,6 +499,27 @@ class CompiledModel:
             raise CodegenError(f"step failed with status {steps} ({STEP_STATUS.get(steps, 'unknown status')}) "
                                f"also in {h / 4096:g} s steps")
         return state, int(steps)
+
+    def advance_halved(self, x, u, h: float, energy: np.ndarray) -> tuple[np.ndarray, int]:
+        """:meth:`advance_energy`, and where that sample fails, the sample again in halves, each so again, up to
+        :data:`~ehspcs_sym.codegen.c_library.ADVANCE_HALVINGS` times (``<prefix>_advance_halved``, the FMU's
+        sub-step): where a step law's flow reverses just before the end of a step of ``h/4096``, that step has
+        no Newton solution, and the halves' steps end elsewhere.  Recorded as one sample."""
+        if not _writeable_doubles(energy, (self.npowers,)):
+            raise CodegenError(f"expected the energy as a writeable contiguous float64 vector of length {self.npowers}")
+        state, steps = self._stepped(lambda w, p, xs, us: self._advance_halved(w, p, xs, us, energy.ctypes.data), x, u, h)
+        if steps <= 0:
+            raise CodegenError(f"step failed with status {steps} ({STEP_STATUS.get(steps, 'unknown status')}) "
+                               f"also in {h / 4096:g} s steps, the sample halved")
+        return state, int(steps)
+
+    def step_law_sticks(self, x, u) -> int:
+        """``<prefix>_step_law_sticks``: 1 + the index (among
+        :func:`~ehspcs_sym.simulate.stuck_steps.step_resistors`) of the first step law of a resistor's own flow
+        that sticks at ``x`` under ``u`` (Filippov's sliding condition), or 0 where none does."""
+        state = np.array(_array(x, self.nx), dtype=np.float64)
+        held = _array(u, self.nu)
+        return int(self._step_law_sticks(ctypes.byref(self.params), state.ctypes.data, held.ctypes.data))
 
     def advance_record(self) -> AdvanceRecord:
         """What :meth:`advance` and :meth:`advance_energy` recorded since :meth:`reset_advance_record` (or the

@@ -153,6 +153,22 @@ def _table_context(generated: ModelFunctions, prefix: str) -> dict:
             "row_tables": tables}
 
 
+ADVANCE_HALVINGS = 20
+"""Most halvings of a sample whose error-controlled steps fail (``<prefix>_advance_halved``, of simulate's
+samples and the FMU's sub-steps): a reversal of a step law's flow within ``2^-20`` of a step of ``h/4096``
+before its end moves away from the ends of the halves' steps (each halving doubles that distance in steps)."""
+
+
+def _step_law_context(system: SymbolicSystem) -> dict:
+    """The step laws of a resistor's own flow for ``<prefix>_step_law_sticks``: each one's bond and the reason
+    its stick is refused (:func:`~ehspcs_sym.simulate.stuck_steps.stuck_reason`, the text simulate prints)."""
+    from ehspcs_sym.simulate.stuck_steps import step_resistors, stuck_reason
+
+    laws = step_resistors(system)
+    return {"step_laws": [{"bond": bond, "reason": c_string(stuck_reason(name, law))} for name, bond, law in laws],
+            "advance_halvings": ADVANCE_HALVINGS}
+
+
 def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
     """The template context of the C library (every value precomputed)."""
     prefix = options.prefix
@@ -206,7 +222,7 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         "storages": list(system.storages), "resistors": list(system.resistors),
         "jacobian_x_pattern": _pattern(generated.jacobian_x.entries, f"{prefix}_jacobian_x"),
         "jacobian_u_pattern": _pattern(generated.jacobian_u.entries, f"{prefix}_jacobian_u"),
-        **_sparse_context(generated),
+        **_sparse_context(generated), **_step_law_context(system),
         **_table_context(generated, prefix), "code_form": generated.form.value,
         "struct_fields": fields,
         "derived_member": DERIVED_MEMBER, "nderived": generated.derived_count, "nderived_alloc": max(generated.derived_count, 1),

@@ -570,7 +570,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
     const ehspcs_rt_fmi_model *model = m->model;
     const long steps = ehspcs_rt_fmi_substeps(communicationStepSize, model->max_step, model->max_substeps);
-    char message[320];
+    char message[1024];
     double h;
     long k;
     (void)noSetFMUStatePriorToCurrentCommunicationPoint;
@@ -594,8 +594,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     for (k = 0; k < steps; ++k) {
         const int status = model->step(m->workspace, m->params, m->x, m->u);
         if (status != ehspcs_rt_OK) {
-            snprintf(message, sizeof message, "fmi2DoStep: the step failed at t = %.17g: %s", currentCommunicationPoint + (double)k * h,
-                    ehspcs_rt_status_text(status));
+            const char *why = model->step_failure(m->params, m->x, m->u);
+            snprintf(message, sizeof message, "fmi2DoStep: the step failed at t = %.17g: %s%s%s", currentCommunicationPoint + (double)k * h,
+                    ehspcs_rt_status_text(status), why != NULL ? ": the run sticks on a step law: " : "", why != NULL ? why : "");
             ehspcs_rt_fmi_log(m, fmi2Error, message);
             m->workspace_h = -1.0;
             return fmi2Error;

@@ -34,6 +34,8 @@ typedef struct {
     void (*outputs)(const double *x, const double *u, const void *params, double *y);
     int (*step_init)(void *workspace, double h);      /* 0 or a negative ehspcs_rt status */
     int (*step)(void *workspace, const void *params, double *x, const double *u);
+    /* why a step from x under u failed where the model can tell (a step law that sticks there), else NULL */
+    const char *(*step_failure)(const void *params, const double *x, const double *u);
 } ehspcs_rt_fmi_model;
 
 /* The model of this FMU: defined once, by the generated <prefix>_fmu.c. */

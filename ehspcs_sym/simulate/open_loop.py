@@ -13,8 +13,9 @@ sample grid) the states at the samples are exact; a nonlinear one of at most
 that size by the generated Radau IIA step of its C library, error-controlled
 as the closed loop's samples are (``<prefix>_advance``: each sample in
 ``m`` equal steps, ``m`` doubled until two counts agree within 1e-9 of the
-states, up to 4096), and a larger one by one Radau IIA step per sample (a
-sample whose Newton iteration fails is taken again in halves, down to
+states, up to 4096; a sample that fails so is taken again in halves,
+``<prefix>_advance_halved``, as the FMU's are), and a larger one by one
+Radau IIA step per sample (a sample whose Newton iteration fails is taken again in halves, down to
 ``h/1024``), whose Newton matrix is banded (reverse Cuthill-McKee order), so
 no dense ``NX x NX`` matrix is formed: there ``h`` sets the accuracy, and each
 step's embedded error estimate is taken so that the run warns when ``h`` is too
@@ -42,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT
+from ehspcs_sym.codegen.c_library import ADVANCE_HALVINGS
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.power_balance import power_count
@@ -253,14 +255,14 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     for k in range(1, len(u)):
         try:
             if small:
-                states[k] = library.advance_energy(states[k - 1], u[k - 1], h, energies[k - 1])[0]
+                states[k] = library.advance_halved(states[k - 1], u[k - 1], h, energies[k - 1])[0]
             else:
                 states[k], _, error = library.sample_estimated(states[k - 1], u[k - 1], h)
                 tally.add(k - 1, states[k], error)
         except CodegenError:
-            refuse_diverged_step(system, float(t[k - 1]))
+            refuse_diverged_step(system, library, states[k - 1], u[k - 1], float(t[k - 1]))
             raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge, "
-                              f"also in steps of {h / finest:g} s)") from None
+                              f"also in steps of {h / finest:g} s{_halved(small)})") from None
         if not np.all(np.isfinite(states[k])):
             _finite(states[: k + 1], h)
     if step_resistors(system):
@@ -269,6 +271,10 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
     for k in range(len(u)):
         outputs[k] = library.outputs(states[k], u[k])
     return states, outputs, energies, library.advance_record() if small else tally
+
+
+def _halved(small: bool) -> str:
+    return f", the sample in {ADVANCE_HALVINGS} halvings" if small else ""
 
 
 def _finite_outputs(system: SymbolicSystem, states: np.ndarray, outputs: np.ndarray, t: np.ndarray) -> None:

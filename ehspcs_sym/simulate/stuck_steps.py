@@ -12,7 +12,14 @@ The regularised law ``F_c*tanh(f(fr)/v_s)`` creeps at the law's own
 ``v_s atanh(F/F_c)``.  Since the generated step iterates Newton on a model
 with a step (``<prefix>_STEPPED``), a run stuck from its start mostly ends in
 a step that does not converge instead: that is refused the same way
-(:func:`refuse_diverged_step`).
+(:func:`refuse_diverged_step`), but only where the generated rule
+``<prefix>_step_law_sticks`` says the law sticks there (Filippov's sliding
+condition).  A step of ``h/4096`` also fails where the flow reverses (the load beyond the
+law's bound) just before the step's end, its last stage past the switch
+(measured: ``stop_friction_mass`` under 12 N at ``t = 0.2494`` s, ``h = 1e-4``,
+the reversal at 0.24945 s under 8.6 N against ``F_c = 0.5`` N): such a
+sample is taken again in halves (``<prefix>_advance_halved``), which move the
+reversal away from the steps' ends, and the motion goes on the other way.
 """
 
 from __future__ import annotations
@@ -63,16 +70,42 @@ def refuse_stuck_steps(system: SymbolicSystem, flows: np.ndarray, states: np.nda
                 raise EhspcsError(_stuck(name, law, float(t[k]), "stays exactly 0 there against a force that would move it"))
 
 
-def refuse_diverged_step(system: SymbolicSystem, time: float) -> None:
-    """Where the Radau step does not converge at ``time`` on a model with a step law of a resistor's own flow
-    (:func:`step_resistors`), say that law is why: Newton on its stages chases the step, whose force at 0 is 0
-    (the generated step iterates a model with a step, so a stuck start ends there, not in a creep)."""
-    for name, _, law in step_resistors(system)[:1]:
-        raise EhspcsError(_stuck(name, law, time, "has no steady value there: the Radau step does not converge"))
+def refuse_diverged_step(system: SymbolicSystem, library, x: np.ndarray, u: np.ndarray, time: float) -> None:
+    """Where the Radau sample from ``x`` under ``u`` at ``time`` fails, in halves too, on a model with a step
+    law of a resistor's own flow (:func:`step_resistors`), refuse it as a stick when the generated rule says
+    that law sticks there (``<prefix>_step_law_sticks``, by which the FMU's ``fmi2DoStep`` says it too).
+
+    The rule is Filippov's sliding condition: ``x`` is moved along the gradient of the law's flow ``f`` to
+    ``f = +eta`` and to ``f = -eta`` (``eta`` 1e-9 of the sizes of ``f``'s terms), and the law sticks when the
+    rate of ``f`` there is ``<= 0`` above and ``>= 0`` below: the rest of the model pushes ``f`` back to 0 from
+    both sides, the load within the law's bound.  A reversal (the load beyond the bound: both rates of one
+    sign) passes through 0: it is no stick, and is not refused here.
+
+    ``library``: the :class:`~ehspcs_sym.codegen.build.CompiledModel` of ``system``.
+
+    Raises
+    ------
+    EhspcsError
+        One line naming the time, the element, its law and the regularised law to use instead.
+    """
+    laws = step_resistors(system)
+    k = library.step_law_sticks(x, u) if laws else 0
+    if k:
+        name, _, law = laws[k - 1]
+        raise EhspcsError(f"the run sticks on a step law at t = {time:.6g} s: {stuck_reason(name, law)}")
+
+
+STICKS = ("holds its flow at 0 there (the rest of the model pushes that flow back to 0 from both sides: "
+          "the load is within the law's bound), a state the Radau step has no solution for")
+"""What a law that sticks does (:func:`stuck_reason`)."""
+
+
+def stuck_reason(name: str, law: sympy.Expr, what: str = STICKS) -> str:
+    """Why a run sticks on ``name``'s step law ``law`` and what to write instead (no time: the C has it too)."""
+    regularised = law.replace(sympy.sign, lambda argument: sympy.tanh(argument / sympy.Symbol("v_s")))
+    return (f"{name}'s law {law} is a step in its own flow, which {what}: a step gives no force at 0 "
+            f"(sign(0) = 0), so it cannot hold the load; regularise it, e.g. {regularised} with a small v_s")
 
 
 def _stuck(name: str, law: sympy.Expr, time: float, what: str) -> str:
-    regularised = law.replace(sympy.sign, lambda argument: sympy.tanh(argument / sympy.Symbol("v_s")))
-    return (f"the run sticks on a step law at t = {time:.6g} s: {name}'s law {law} is a step in its own flow, which "
-            f"{what}: a step gives no force at 0 (sign(0) = 0), so it cannot hold the load; "
-            f"regularise it, e.g. {regularised} with a small v_s")
+    return f"the run sticks on a step law at t = {time:.6g} s: {stuck_reason(name, law, what)}"
