@@ -46,12 +46,21 @@ static int lag_step(void *w, const void *p, double *x, const double *u)
     return ehspcs_rt_is_finite(x[0]) ? ehspcs_rt_OK : ehspcs_rt_NOT_FINITE;
 }
 
+/* why a step failed, as a model with a step law that sticks tells it (the glue appends it to the status) */
+static const char *lag_step_failure(const void *p, const double *x, const double *u)
+{
+    (void)x;
+    (void)u;
+    return ((const lag_params *)p)->a > 1e299 ? "the lag's own reason" : NULL;
+}
+
 static const int no_outputs[] = { -1 };
 static const size_t offsets[] = { offsetof(lag_params, a) };
 
 const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model = {
     "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, offsets, sizeof(lag_params), sizeof(lag_workspace),
     1e-4, 1000L, lag_default, lag_rule, lag_rule_text, lag_update, lag_name, lag_rhs, lag_outputs, lag_init, lag_step,
+    lag_step_failure,
 };
 
 static char last_message[400];
@@ -164,6 +173,7 @@ int main(void)
     CHECK(fmi2SetReal(c, &vr_x, 1, &value) == fmi2OK);
     CHECK(fmi2DoStep(c, 0.0, 1e-4, fmi2True) == fmi2Error);
     CHECK(strstr(last_message, "not finite") != NULL);
+    CHECK(strstr(last_message, "not finite: the run sticks on a step law: the lag's own reason") != NULL);
     fmi2FreeInstance(c);
     return check_report("fmi");
 }
