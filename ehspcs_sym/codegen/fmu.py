@@ -8,10 +8,15 @@ tool's own simulations, by the generated ``<prefix>_advance`` of
 their limitation: an oscillatory mode much faster than the sub-step and hardly
 damped (the built-in model's 131 kHz shaft mode) is damped out by the L-stable
 Radau steps, which neither the embedded estimate nor step doubling detects;
-:func:`fast_mode_warning` says so when the FMU is built.
+:func:`fast_mode_warning` says so when the FMU is built, for the values it is
+built with (the FMU logs a warning when an importer sets others).  Before the
+file is written, the built library's own ``fmi2ExitInitializationMode`` checks
+those values (:mod:`ehspcs_sym.codegen.fmu_probe`): an FMU every instance of
+which would refuse them is not written.
 Variables: the states, their derivatives, the inputs, the outputs (an
 output equal to a state is that state, with causality ``output``) and the
-parameters (tunable), named after the model.  The FMI headers of the
+parameters the equations read (tunable; :func:`exposed_parameters`), named
+after the model.  The FMI headers of the
 standard are taken at build time from FMPy's installed copy.
 """
 
@@ -31,6 +36,8 @@ import ehspcs_sym
 from ehspcs_sym.check import VariableUnits, variable_units
 from ehspcs_sym.codegen.build import compile_shared
 from ehspcs_sym.codegen.c_library import CLibraryOptions, comment_text, render_library
+from ehspcs_sym.codegen.fmu_probe import start_value_refusal
+from ehspcs_sym.codegen.nominals import StateNominals, state_nominals
 from ehspcs_sym.codegen.output import GenerateOptions, banner, content_hash
 from ehspcs_sym.codegen.runtime import RuntimeModule, render_runtime
 from ehspcs_sym.codegen.templates import render
@@ -53,6 +60,15 @@ class FmuOptions:
     prefix: str
     stop_time: float = 2.0
     step_size: float = 1e-4
+    nominals: tuple[tuple[str, float], ...] = ()
+    """``--nominal NAME=VALUE``: states whose nominal is given, replacing the rule of
+    :mod:`ehspcs_sym.codegen.nominals`."""
+
+
+def fmu_nominals(system: SymbolicSystem, options: FmuOptions) -> StateNominals:
+    """The nominal of each state of the FMU (:func:`~ehspcs_sym.codegen.nominals.state_nominals`): the
+    ``nominal`` attributes of modelDescription.xml and what ``fmi2GetNominalsOfContinuousStates`` returns."""
+    return state_nominals(system, options.stop_time, dict(options.nominals))
 
 
 def fmi_headers() -> Path:
@@ -68,11 +84,23 @@ def fmi_headers() -> Path:
 
 
 def _attribute(text: str) -> str:
-    return escape(" ".join(text.split()), {'"': "&quot;"})[:200]
+    """``text`` as an XML attribute value, its white space collapsed, whole (a description is not cut)."""
+    return escape(" ".join(text.split()), {'"': "&quot;"})
 
 
-def model_variables(system: SymbolicSystem, units: VariableUnits | None = None) -> tuple[list[dict], list[dict], list[int]]:
-    """The ModelVariables (with value references, 1-based indices and units) and ModelStructure sections."""
+def exposed_parameters(system: SymbolicSystem) -> list[int]:
+    """The entries of the parameter struct that are parameter variables of the FMU: those its equations (the
+    right-hand side and the outputs) read.  A parameter they do not read would be a tunable variable that changes
+    nothing: the rig's drive limits ``i_max`` and ``omega_max`` act only in ``simulate``'s controller (and
+    ``capability``'s envelope), which the FMU does not hold."""
+    read = {symbol.name for expression in (*system.rhs, *system.outputs) for symbol in expression.free_symbols}
+    return [k for k, name in enumerate(system.parameters) if name in read]
+
+
+def model_variables(system: SymbolicSystem, units: VariableUnits | None = None,
+                    nominals: tuple[float, ...] | None = None) -> tuple[list[dict], list[dict], list[int]]:
+    """The ModelVariables (with value references, 1-based indices, units and the states' ``nominal``) and
+    ModelStructure sections."""
     units = units or variable_units(system)
     nx, nu = len(system.states), len(system.inputs)
     state_names = [s.name for s in system.states]
@@ -87,7 +115,8 @@ def model_variables(system: SymbolicSystem, units: VariableUnits | None = None) 
 
     for i, state in enumerate(system.states):
         causality = "output" if state.name in aliased else "local"
-        add(state.name, i, causality, "continuous", "exact", f"state of {state.element or 'an integrator'}", ' start="0.0"')
+        nominal = f' nominal="{nominals[i]!r}"' if nominals is not None else ""
+        add(state.name, i, causality, "continuous", "exact", f"state of {state.element or 'an integrator'}", ' start="0.0"' + nominal)
     for i, state in enumerate(system.states):
         add(f"der({state.name})", nx + i, "local", "continuous", None, f"time derivative of {state.name}", f' derivative="{i + 1}"')
     docs = {item.name: item.doc or item.name for item in system.graph.inputs}
@@ -96,7 +125,9 @@ def model_variables(system: SymbolicSystem, units: VariableUnits | None = None) 
     free_outputs = [k for k, name in enumerate(system.output_names) if name not in aliased]
     for n, k in enumerate(free_outputs):
         add(system.output_names[k], 2 * nx + nu + n, "output", "continuous", None, f"output {system.output_names[k]}", "")
-    for n, parameter in enumerate(system.graph.parameters):
+    parameters = {parameter.name: parameter for parameter in system.graph.parameters}
+    for n, k in enumerate(exposed_parameters(system)):
+        parameter = parameters[system.parameters[k]]
         add(parameter.name, 2 * nx + nu + len(free_outputs) + n, "parameter", "tunable", "exact",
             parameter.doc or parameter.name, f' start="{parameter.value!r}"')
     outputs = [v["index"] for v in variables if v["causality"] == "output"]
@@ -130,17 +161,20 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     library.update(render_runtime(prefix, (RuntimeModule.FMI,), comment_text(line, None)))
     glue = f"{prefix}_fmu.c"
     units = variable_units(system)
-    variables, structure, free_outputs = model_variables(system, units)
+    nominals = fmu_nominals(system, options).values
+    variables, structure, free_outputs = model_variables(system, units, nominals)
     sources = sorted([glue, *(name for name in library if name.endswith(".c"))])
     context = {
         "banner": comment_text(line, None), "prefix": prefix, "guid": "", "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,
         "n_fmu_outputs": len(free_outputs), "fmu_output_indices": free_outputs,
+        "fmu_parameter_indices": exposed_parameters(system),
         "params": list(system.parameters), "nx_alloc": max(len(system.states), 1),
         "nu_alloc": max(len(system.inputs), 1), "ny_alloc": max(len(system.outputs), 1),
         "model_name": system.graph.name, "identifier": prefix, "version": ehspcs_sym.__version__,
         "description": _attribute(system.graph.doc or system.graph.name), "source_files": sources,
         "stop_time": repr(options.stop_time), "step_size": repr(options.step_size),
         "variables": variables, "structure": structure, "unit_definitions": units.xml_definitions(),
+        "state_nominals": [repr(value) for value in nominals],
     }
     context["guid"] = _guid(digest, render("modelDescription.xml.j2", context))
     c_files = export_only_fmi({glue: render("fmu.c.j2", context), **library}, prefix, comment_text(line, None))
@@ -210,6 +244,11 @@ def build_fmu(system: SymbolicSystem, target: Path, options: FmuOptions) -> Path
     _refuse_foreign(target)
     with tempfile.TemporaryDirectory() as scratch:
         binary = compile_shared(sources, Path(scratch) / f"{options.prefix}.so", ("-I", str(fmi_headers())))
+        refusal = start_value_refusal(binary, _guid_of(files["modelDescription.xml"]))
+        if refusal is not None:  # every instance would fail so: no FMU is written
+            raise CodegenError(f"{system.graph.source}: the FMU would refuse the values it is built with: "
+                               f"{refusal.removeprefix('fmi2ExitInitializationMode: ')} (its own rule, run at "
+                               f"fmi2ExitInitializationMode); no FMU written")
         buffer = io.BytesIO()
         with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
             _add(archive, "modelDescription.xml", files["modelDescription.xml"].encode())
@@ -217,6 +256,14 @@ def build_fmu(system: SymbolicSystem, target: Path, options: FmuOptions) -> Path
             for name, text in sorted(sources.items()):
                 _add(archive, f"sources/{name}", text.encode())
     return write_file(target, buffer.getvalue())
+
+
+def _guid_of(description: str) -> str:
+    """The GUID written in ``modelDescription.xml``."""
+    match = re.search(r'\bguid="([^"]+)"', description)
+    if match is None:
+        raise CodegenError("modelDescription.xml holds no guid")
+    return match.group(1)
 
 
 def fast_mode_warning(system: SymbolicSystem, options: FmuOptions) -> str | None:
