@@ -57,7 +57,7 @@ USED = {
     "draw": {"set", "out", "json", "scenario"},
     "components": {"json", "markdown"},
     "sensitivity": {"set", "wrt", "of", "scenario", "t_end", "load", "at", "json", "plot"},  # t_end, load: the command's check
-    "fmu": {"set", "out", "prefix"},
+    "fmu": {"set", "out", "prefix", "nominal"},
 }
 
 
