@@ -23,6 +23,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.power_balance import balance_powers
 from ehspcs_sym.statespace import sparse_jacobian
+from ehspcs_sym.switching import switching_functions
 
 DENSE_LIMIT = 100
 """Most states for which the dense Jacobians ``<prefix>_jacobian_x``/``_u`` (NX*NX) are generated
@@ -86,6 +87,7 @@ class ModelFunctions:
     stepped: bool = False               # a step (sign, Heaviside, ...) of a state or input in the right-hand side
     derived_charged: tuple[int, ...] = ()  # per derived coefficient: the first parameter (struct order) it holds, -1 for a number
     derived_expressions: tuple[sympy.Expr, ...] = ()  # per derived coefficient: its expression of the parameters
+    event_count: int = 0                # switching functions of the right-hand side (<prefix>_event_indicators)
 
     @property
     def params_update(self) -> tuple[str, ...]:
@@ -198,6 +200,7 @@ def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None =
     jac_x, jac_u = sparse_jacobian(system.rhs, x), sparse_jacobian(system.rhs, u)
     pattern_x, pattern_u = SparsePattern.of(jac_x, nx, nx), SparsePattern.of(jac_u, nx, nu)
     varying = set(x) | set(u)
+    switching = switching_functions(system.rhs, varying)  # where f has a kink or a step: the FMU's event indicators
     xup = ["const double *x", "const double *u", f"const {prefix}_params *p"]
     xp = ["const double *x", f"const {prefix}_params *p"]
     bonds = system.graph.bonds
@@ -219,6 +222,7 @@ def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None =
         writer.function("stored_energy", xp, "energy", [(0, system.hamiltonian)], prologue=("double energy;",), epilogue=("return energy;",)),
         writer.function("dissipation", xup + ["double *power"], "power", enumerate(system.dissipation)),
         _balance_powers(writer, system, xup),
+        writer.function("event_indicators", xup + ["double *z"], "z", enumerate(switching)),
     ]
     # a step of a state or input (sign, Heaviside) has a Jacobian free of it, 0 away from the step, yet the right-hand
     # side is not linear: the step must then iterate Newton on its stages (one iteration at F(x0) ignores a switch)
@@ -228,4 +232,4 @@ def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None =
     charged = tuple(min((order[s] for s in e.free_symbols if s in order), default=-1) for e in writer.table.expressions)
     return ModelFunctions(tuple(functions), tuple(writer.parts), writer.update(), len(writer.table.symbols), pattern_x, pattern_u, linear,
                           form, writer.forms.frozen() if writer.forms else None, dict(writer.rows), stepped, charged,
-                          writer.table.expressions)
+                          writer.table.expressions, len(switching))

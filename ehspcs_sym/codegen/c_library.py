@@ -210,7 +210,7 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
         "nx": nx, "nu": nu, "ny": len(system.outputs), "nbonds": len(bonds), "np": len(params),
         "nstorages": len(system.storages), "nresistors": len(system.resistors),
         "npowers": power_count(system),
-        "npowers_alloc": power_count(system),
+        "npowers_alloc": power_count(system), "nz": generated.event_count,
         "stage_list": comment_text(", ".join(system.stage_names) or "none"),
         "source_list": comment_text(", ".join(e.name for e in system.graph.elements if e.kind.is_source) or "none"),
         "nu_alloc": max(nu, 1), "ny_alloc": max(len(system.outputs), 1),

@@ -44,6 +44,7 @@ from ehspcs_sym.codegen.templates import render
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError, OutputError
 from ehspcs_sym.files import check_output, write_file
+from ehspcs_sym.switching import switching_functions
 
 MAX_STEP = 1e-4
 """Largest sub-step of Co-Simulation (the paper's controller sample time, the default sample of ``simulate``):
@@ -175,6 +176,7 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
         "stop_time": repr(options.stop_time), "step_size": repr(options.step_size),
         "variables": variables, "structure": structure, "unit_definitions": units.xml_definitions(),
         "state_nominals": [repr(value) for value in nominals],
+        "n_event_indicators": len(switching_functions(system.rhs, (*system.state_symbols, *system.input_symbols))),
     }
     context["guid"] = _guid(digest, render("modelDescription.xml.j2", context))
     c_files = export_only_fmi({glue: render("fmu.c.j2", context), **library}, prefix, comment_text(line, None))

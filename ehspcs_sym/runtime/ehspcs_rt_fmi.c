@@ -47,6 +47,8 @@ typedef struct {
     int warned_valid;     /* 1 once warned holds such values */
     double *x, *u, *dxdt, *y;
     void *workspace;
+    int state_event;      /* 1 between fmi2EnterEventMode and fmi2EnterContinuousTimeMode (an event of the run, not
+                           * the initial event iteration after fmi2ExitInitializationMode) */
 } ehspcs_rt_fmi_instance;
 
 typedef struct {
@@ -145,6 +147,7 @@ static void ehspcs_rt_fmi_start(ehspcs_rt_fmi_instance *m)
     memset(m->u, 0, ehspcs_rt_fmi_count(model->nu) * sizeof(double));
     m->time = 0.0;
     m->workspace_h = -1.0;
+    m->state_event = 0;
 }
 
 /* fmi2FreeInstance's work, called directly: a call to an exported fmi2 function from inside the
@@ -601,11 +604,25 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 }
 
 /* ---- Model Exchange ---- */
-fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2EnterEventMode(fmi2Component c)
+{
+    ((ehspcs_rt_fmi_instance *)c)->state_event = 1;
+    return fmi2OK;
+}
 
+/* At an event of the run (an indicator's zero crossing: a flow through a step law at 0), a step law that holds its
+ * flow at 0 from both sides sticks there: the equations have no solution beyond it (the law's force would chatter
+ * between its two values), so the run ends with the reason, as fmi2DoStep's and ehspcs-gen simulate's do. */
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 {
-    (void)c;
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    const char *why = m->state_event ? m->model->step_failure(m->params, m->x, m->u) : NULL;
+    if (why != NULL) {
+        char message[512];
+        snprintf(message, sizeof message, "fmi2NewDiscreteStates: the run sticks on a step law at t = %.17g: %s", m->time, why);
+        ehspcs_rt_fmi_log(m, fmi2Error, message);
+        return fmi2Error;
+    }
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
@@ -615,7 +632,11 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
     return fmi2OK;
 }
 
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    ((ehspcs_rt_fmi_instance *)c)->state_event = 0;
+    return fmi2OK;
+}
 
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
@@ -695,8 +716,23 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
     return ehspcs_rt_fmi_derivatives_finite(m, "fmi2GetDerivatives");
 }
 
+/* The switching functions of the right-hand side (<prefix>_event_indicators): each changes sign where a law of a
+ * state or input switches, so the importer locates the switch instead of stepping over it. */
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
-{ (void)eventIndicators; return ehspcs_rt_fmi_none(c, ni, "no event indicators"); }
+{
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    if (ni != (size_t)m->model->nz) {
+        char message[160];
+        snprintf(message, sizeof message, "fmi2GetEventIndicators: the model has %d event indicators, asked for %lu",
+                 m->model->nz, (unsigned long)ni);
+        ehspcs_rt_fmi_log(m, fmi2Error, message);
+        return fmi2Error;
+    }
+    if (ni > 0) {
+        m->model->event_indicators(m->x, m->u, m->params, eventIndicators);
+    }
+    return fmi2OK;
+}
 
 /* The nominals of modelDescription.xml: each state's typical magnitude, fixed when the FMU was built
  * (importers scale their absolute tolerances by them: atol_i = rtol * nominal_i). */

@@ -43,6 +43,8 @@ typedef struct {
     const double *state_nominal;      /* [nx]: each state's nominal, as modelDescription.xml gives it */
     /* why a step from x under u failed where the model can tell (a step law that sticks there), else NULL */
     const char *(*step_failure)(const void *params, const double *x, const double *u);
+    int nz;                           /* event indicators: the switching functions of f (modelDescription.xml) */
+    void (*event_indicators)(const double *x, const double *u, const void *params, double *z);
 } ehspcs_rt_fmi_model;
 
 /* The model of this FMU: defined once, by the generated <prefix>_fmu.c. */
