@@ -499,10 +499,13 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
     from ehspcs_sym.analysis.sensitivity import sensitivities, sensitivity_text
     from ehspcs_sym.files import write_file
 
-    wrt = [name.strip() for name in args.wrt.split(",") if name.strip()]
+    wrt = [name.strip() for name in args.wrt.split(",")]
     default = "modes,dc_gain" + (",energy" if args.scenario else "")
-    of = [name.strip() for name in (args.of or default).split(",") if name.strip()]
+    of = [name.strip() for name in (args.of or default).split(",")]
     for flag, names in (("--wrt", wrt), ("--of", of)):
+        if "" in names and names != [""]:  # "R_p," or "R_p,,B": a name left out (an empty list is refused below)
+            raise EhspcsError(f"{flag} {','.join(names)}: a name left empty (a comma too many)")
+        names[:] = [name for name in names if name]
         if twice := sorted({name for name in names if names.count(name) > 1}):
             raise EhspcsError(f"{flag} {twice[0]}: given twice")
     result = sensitivities(args.model, wrt, of, _assignments(args.set, "--set"), _assignments(args.at, "--at"), args.scenario,

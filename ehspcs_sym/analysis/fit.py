@@ -56,8 +56,9 @@ NOT_DETERMINED = {
             "whole load as suction, -F/A gauge, which no oil does (the caveat below)",
     "B_p": "the pump's friction torque B_p w adds B_p w^2 to the PMSM output, and w is proportional to F as the "
            "leakage is, so it scales with F^2 exactly as 1/R_p does: only one combination of the two is determined",
-    "B_m": "the motor's friction only adds B_m w i to the electric input, about 1e-5 of its copper loss, which "
-           "no fit can bring down to Table 2",
+    "B_m": "the motor's friction torque B_m w only adds its loss B_m w^2 and, through the current it takes, "
+           "2 B_m w / (m i) of the copper loss; the still holds turn the shaft too slowly (the leakage's speed) for "
+           "either to bring the electric input down to Table 2",
 }
 """Leakage and friction parameters Table 2's still holds do not determine, with the reason (kept at the model's values)."""
 

@@ -142,6 +142,9 @@ _SHADOWED = frozenset(name.lower() for name in SYSTEM_HEADERS)
 _RESERVED_COMPONENT = re.compile(r"_(rt|casadi)(_|$)")
 _CLOSED_END = re.compile(r"_closed\Z")
 """``P_closed``: its loop type ``P_closed_loop`` is the closed-loop function of the prefix ``P``."""
+_FILE_END = re.compile(r"_(loop|part[0-9]+)\Z")
+"""``P_loop``, ``P_part<k>``: the main files ``<prefix>.h``/``.c`` of such a prefix are the loop files of the prefix
+``P`` (the same names and include guard) or one of its part files (one program, or one build folder, cannot hold both)."""
 _FMI = re.compile(r"(fmi|FMI)[23]")
 _CASADI_NAME_START = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*\Z")
 """A prefix ``P`` whose ``P_casadi_<quantity>`` passes ``casadi.Function.check_name`` (the names ``null``,
@@ -164,12 +167,14 @@ def parameter_name_problem(name: str) -> str | None:
 def prefix_problem(prefix: str, header_stems: tuple[str, ...]) -> str | None:
     """Why ``prefix`` cannot name generated C whose headers are ``<stem>.h`` for ``header_stems``, or None."""
     if prefix.startswith("_"):
-        return f"prefix {prefix!r} begins with an underscore, which C reserves to the compiler and its library"
+        return (f"prefix {prefix!r} begins with an underscore, which C reserves to the compiler and its library; "
+                f"choose another model name")
     if not _CASADI_NAME_START.match(prefix):
         return (f"prefix {prefix!r} has two underscores in a row or ends with one, which CasADi function names "
                 f"({prefix}_casadi_rhs, ...) may not; choose another model name")
     if (match := _RESERVED_COMPONENT.search(prefix)) is not None:
-        return f"prefix {prefix!r} contains {match.group(0).rstrip('_')!r}, the namespace of the runtime or the CasADi C of another prefix"
+        return (f"prefix {prefix!r} contains {match.group(0).rstrip('_')!r}, the namespace of the runtime or the CasADi C "
+                f"of another prefix; choose another model name")
     if _CLOSED_END.search(prefix):
         stem = prefix[: -len("_closed")]
         return (f"prefix {prefix!r} ends in '_closed': its loop type {prefix}_loop would be the closed-loop function of "
@@ -178,6 +183,19 @@ def prefix_problem(prefix: str, header_stems: tuple[str, ...]) -> str | None:
         if stem.lower() in _SHADOWED:
             return f"prefix {prefix!r} would write {stem}.h, which shadows a system or FMI header; choose another model name"
     return None
+
+
+def companion_problem(prefix: str) -> str | None:
+    """Why the files of ``prefix`` would be another prefix's companions (``X_loop`` writes ``X_loop.h``, the loop
+    header of ``X``, with its include guard; ``X_part2`` writes ``X_part2.c``), or None.  Asked where the C is written for a user to build
+    (``generate``): the tool's own builds compile each library alone."""
+    if (match := _FILE_END.search(prefix)) is None:
+        return None
+    stem = prefix[: match.start()]
+    clash = (f"its {prefix}.h and {prefix}.c are the names (and include guard) of the loop files of the prefix {stem!r}"
+             if match.group(1) == "loop" else f"its {prefix}.c is the name of a part file of the prefix {stem!r}")
+    return (f"prefix {prefix!r} ends in {match.group(0)!r}: {clash}, so the two libraries could not share a program; "
+            f"choose another model name")
 
 
 def reserved_identifiers(prefix: str, sources: dict[str, str]) -> list[str]:

@@ -21,7 +21,9 @@ import ehspcs_sym
 from ehspcs_sym.codegen.c_library import CLibraryOptions, check_identifiers, comment_text, render_library
 from ehspcs_sym.codegen.casadi_functions import render_casadi
 from ehspcs_sym.codegen.digest import hash_on_disk, input_hash, library_versions, versions_on_disk, versions_text
+from ehspcs_sym.codegen.names import companion_problem
 from ehspcs_sym.equations import SymbolicSystem
+from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.files import manifest_matches, tree_differences, write_tree
 
 Content = str | bytes
@@ -95,6 +97,8 @@ def generate(system: SymbolicSystem, outdir: Path, options: GenerateOptions, che
     """
     outdir = Path(outdir)
     check_identifiers(system, options.prefix)
+    if (why := companion_problem(options.prefix)) is not None:
+        raise CodegenError(f"{system.graph.source}: {why}", [("--prefix", " or prefix (--prefix)")])
     if not (check or force or extra) and manifest_matches(outdir) and hash_on_disk(outdir, options.prefix) == content_hash(system, options):
         return GenerateResult("up to date", outdir)
     if check:

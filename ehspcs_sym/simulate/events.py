@@ -43,7 +43,8 @@ def machine_events(system: SymbolicSystem, trajectory, u_max: float, capable=Non
             said = [*([f"{units.force_words} {rod}"] if rod != force_text(most, 3, units.load) else []),  # the rod carries more than F
                     *([f"{hold.binding} limit binds"] if result.i_max or result.omega_max else [])]
             said += [f"{', '.join(result.held_inputs)} held at 0"] if result.held_inputs else []  # as capability's holds
-            notes.append(f"the drive cannot hold {shown}; at {limits} it holds a load F of at most {limit}"
+            bound = f"of at most {limit}" if most >= 0 else f"down to {limit}"  # a pulling load: at most in magnitude
+            notes.append(f"the drive cannot hold {shown}; at {limits} it holds a load F {bound}"
                          + (f" ({'; '.join(said)})" if said else ""))
     return notes
 

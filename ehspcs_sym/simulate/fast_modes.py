@@ -47,6 +47,7 @@ its amplitude over the run (``D(m)^N``, ``N`` samples, against the mode's own
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,13 +89,19 @@ def _log_kept(eigenvalue: complex, h: float, m: int) -> float:
     return m * math.log(factor) - eigenvalue.real * h if factor > 0 else -math.inf
 
 
+def _fraction(log_kept: float) -> float:
+    """``exp(log_kept)``, the largest double where that overflows: a step that keeps far more of a heavily damped mode
+    than its own decay (``Re(eigenvalue) h`` of -24500 for a 49 1/s mode over samples of 500 s) hides nothing."""
+    return math.exp(min(log_kept, math.log(sys.float_info.max)))
+
+
 def hiding_pair(eigenvalue: complex, h: float) -> tuple[int, float]:
     """The count ``m`` (2 ... 4096) whose pair ``(m/2, m)`` keeps least of the mode against its own decay over a
     sample of ``h``, and the larger of the two fractions they keep."""
     counts = [2 ** k for k in range(1, FINEST.bit_length())]
     kept = [max(_log_kept(eigenvalue, h, m // 2), _log_kept(eigenvalue, h, m)) for m in counts]
     best = int(np.argmin(kept))
-    return counts[best], math.exp(kept[best])
+    return counts[best], _fraction(kept[best])
 
 
 def following_substeps(eigenvalue: complex, h: float, samples: int) -> int | None:
@@ -180,7 +187,7 @@ def run_fraction(eigenvalue: complex, h: float, kept: tuple[int, ...]) -> float:
     """What the samples counted in ``kept`` (``kept[k]``: those that kept the count ``2^k``,
     :attr:`~ehspcs_sym.codegen.build.AdvanceRecord.kept`) keep of the mode over the run, against its own decay:
     the product of their :func:`sample_factor` over ``exp(Re(eigenvalue) h)``."""
-    return math.exp(sum(n * _log_kept(eigenvalue, h, 2 ** k) for k, n in enumerate(kept) if n))
+    return _fraction(sum(n * _log_kept(eigenvalue, h, 2 ** k) for k, n in enumerate(kept) if n))
 
 
 def unfollowed_mode(numeric, h: float, samples: int, kept: tuple[int, ...] | None = None) -> UnfollowedMode | None:

@@ -90,9 +90,9 @@ def check_run_times(t_end: float, h: float) -> None:
     for flag, value in (("--t-end", t_end), ("--h", h)):
         if not (np.isfinite(value) and value > 0):
             raise EhspcsError(f"{flag} {value}: must be a positive number of seconds")
-    steps = t_end / h
-    if steps < 1 or abs(steps - round(steps)) > 1e-6 * steps:
-        raise EhspcsError(f"--t-end {t_end:g}: must be a whole number (at least 1) of samples of h = {h:g} s",
+    steps = t_end / h  # within 1e-6 of a whole number either side (the run ends on the grid, at round(steps) h)
+    if round(steps) < 1 or abs(steps - round(steps)) > 1e-6 * steps:
+        raise EhspcsError(f"--t-end {t_end:.15g}: must be a whole number (at least 1) of samples of h = {h:.15g} s",
                           advice=[("--h", " (--h)")])  # energy and sweep sample at the default h: they have no --h
 
 
