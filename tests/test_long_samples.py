@@ -53,3 +53,24 @@ def test_run_times_within_the_grid_tolerance_either_side(tmp_path, t_end):
 def test_a_run_time_off_the_grid_is_said_with_its_digits(capsys):
     assert main(["simulate", str(MODELS / "duffing.toml"), "--input", "F=1", "--t-end", "0.09999", "--h", "0.1"]) == 2
     assert "--t-end 0.09999: must be a whole number (at least 1) of samples of h = 0.1 s" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [
+    ["simulate", str(MODELS / "duffing.toml"), "--input", "F=step(0,1)", "--t-end", "1e308"],
+    ["simulate", "--t-end", "2e304"],
+    ["energy", "--t-end", "1e308"],
+])
+def test_more_samples_than_a_double_counts(capsys, command):
+    """``t_end / h`` of inf was an OverflowError traceback in ``round``; now one line."""
+    assert main(command) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is more samples than a double counts" in err, err
+
+
+def test_a_signal_beyond_a_double_is_said_as_such(capsys):
+    """``sine(1,1e308)`` is NaN from t = 0 (2 pi 1e308 overflows): it leaked numpy's warnings and was called a
+    divergence of the solver."""
+    assert main(["simulate", str(MODELS / "duffing.toml"), "--input", "F=sine(1,1e308)", "--t-end", "0.05"]) == 2
+    err = capsys.readouterr().err
+    assert "RuntimeWarning" not in err and "diverged" not in err
+    assert "--input F=sine(1,1e308): the signal is not a finite number at t = 0 s" in err

@@ -134,7 +134,12 @@ def input_samples(system: SymbolicSystem, signals: Mapping[str, Signal], t: np.n
     samples = np.zeros((len(t), len(system.inputs)))
     for j, name in enumerate(system.inputs):
         if name in signals:
-            samples[:, j] = signals[name].at(t, float(t[-1]) if len(t) > 1 else 1.0)
+            with np.errstate(all="ignore"):  # a value beyond a double is refused below, in one line
+                samples[:, j] = signals[name].at(t, float(t[-1]) if len(t) > 1 else 1.0)
+            if not np.isfinite(samples[:, j]).all():
+                k = int(np.argmin(np.isfinite(samples[:, j])))
+                raise EhspcsError(f"--input {name}={signals[name].text}: the signal is not a finite number at t = {t[k]:.15g} s "
+                                  f"(its arguments' product is beyond a double)")
     return samples
 
 

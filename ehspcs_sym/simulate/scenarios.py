@@ -8,6 +8,8 @@ force, 70, 140 or 210 kN in the paper.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -91,6 +93,8 @@ def check_run_times(t_end: float, h: float) -> None:
         if not (np.isfinite(value) and value > 0):
             raise EhspcsError(f"{flag} {value}: must be a positive number of seconds")
     steps = t_end / h  # within 1e-6 of a whole number either side (the run ends on the grid, at round(steps) h)
+    if not math.isfinite(steps):
+        raise EhspcsError(f"--t-end {t_end:.15g}: {t_end:.15g} s / {h:.15g} s is more samples than a double counts")
     if round(steps) < 1 or abs(steps - round(steps)) > 1e-6 * steps:
         raise EhspcsError(f"--t-end {t_end:.15g}: must be a whole number (at least 1) of samples of h = {h:.15g} s",
                           advice=[("--h", " (--h)")])  # energy and sweep sample at the default h: they have no --h
