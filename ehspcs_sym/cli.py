@@ -364,7 +364,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_energy(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ehspcs_sym.analysis.energy import analyse, markdown, power_samples, samples_csv
+    from ehspcs_sym.analysis.energy import analyse, energy_terms, markdown, power_samples, samples_csv
     from ehspcs_sym.files import write_files
     from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT
     from ehspcs_sym.pipeline import compile_model
@@ -376,9 +376,14 @@ def _cmd_energy(args: argparse.Namespace) -> int:
     trajectory = simulate(system, chosen, SimulateOptions(args.controller, args.u_max, args.integrator,
                                                           min_substeps=_min_substeps(args)))
     with np.errstate(over="raise", invalid="raise", divide="raise"):  # a non-finite power fails loudly
-        report = analyse(system, trajectory, linearise(system).numeric(system.graph.parameter_values))
+        numeric, terms = linearise(system).numeric(system.graph.parameter_values), energy_terms(system)
+        report = analyse(system, trajectory, numeric, terms)
         samples = power_samples(system, trajectory) if args.csv or args.plot else None
-    outputs = [(args.csv, samples_csv(trajectory, samples))] if args.csv else []
+        if args.csv:
+            from ehspcs_sym.analysis.energy_samples import energy_columns
+
+            energies = energy_columns(system, trajectory, numeric, terms)
+    outputs = [(args.csv, samples_csv(trajectory, samples, energies))] if args.csv else []
     if args.plot:
         from ehspcs_sym.report.plots import energy_png
 
@@ -670,7 +675,8 @@ def build_parser() -> argparse.ArgumentParser:
     _model_arguments(simulate)
     _scenario_arguments(simulate)
     _run_arguments(simulate)
-    simulate.add_argument("--csv", metavar="FILE", help="write the trajectory, one row per sample")
+    simulate.add_argument("--csv", metavar="FILE", help="write the trajectory, one row per sample: states and outputs at t_k, inputs as "
+                               "held over [t_k, t_k+1) (the right limit at a jump)")
     simulate.add_argument("--json", action="store_true", help="closed loop: the run's summary and loop health as JSON")
     simulate.add_argument("--plot", metavar="FILE.png", help="write the analogue of the paper's Fig. 8")
     simulate.add_argument("--input", action="append", metavar="NAME=SIGNAL",
@@ -683,7 +689,11 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_arguments(energy)
     _run_arguments(energy)
     energy.add_argument("--json", action="store_true", help="machine-readable output")
-    energy.add_argument("--csv", metavar="FILE", help="per-sample stage powers, losses and stored energy")
+    energy.add_argument("--csv", metavar="FILE",
+                        help="per sample: stage powers P_<stage>, losses P_loss_<component> and stored energy H at t_k "
+                             "with the input held from t_k (the right limit at an input jump); then E_<stage> and "
+                             "E_loss_<component>, the exact energies over [t_k, t_k+1) (0 on the last row), which sum "
+                             "to the report's totals (the powers' trapezoid does not)")
     energy.add_argument("--plot", metavar="FILE.png", help="the analogues of the paper's Fig. 9 and Fig. 10")
     energy.add_argument("--markdown", metavar="FILE", help="a Markdown summary")
     energy.set_defaults(run=_cmd_energy)

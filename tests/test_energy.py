@@ -76,7 +76,10 @@ def test_energy_cli_json_contract(capsys, tmp_path):
     assert [set(s) for s in data["stages"]] == [{"name", "mean_power_W", "energy_J", "efficiency", "integration"}] * 4
     assert abs(data["balance_residual"]) <= 1e-6
     header = table.read_text().splitlines()[0].split(",")
-    assert header[:2] == ["t", "P_electric_input"] and header[-1] == "H"
+    # the powers and H first, as they always were; the per-sample energies appended after H, in the same order
+    powers = ["P_electric_input", "P_pmsm_output", "P_pump_output", "P_cylinder_output",
+              *(f"P_loss_{c}" for c in ("motor", "pump", "line_hp", "line_lp", "cylinder"))]
+    assert header == ["t", *powers, "H", *(f"E_{p[2:]}" for p in powers)]
     assert figure.read_bytes()[:4] == b"\x89PNG"
 
 

@@ -398,21 +398,23 @@ def interval_gramian(generator: np.ndarray, gram: np.ndarray, h: float) -> np.nd
     ``sum_k z_k^T W_Q z_k = sum(Q * X)`` for every quadratic form ``Q``: one
     block exponential serves all the powers.  Van Loan on the balanced
     generator, ``exp([[-M, G], [0, M^T]] tau)``, then ``X(2 tau) = X(tau) +
-    Phi X(tau) Phi^T`` up to ``h``, as :func:`interval_weights`.
+    Phi X(tau) Phi^T`` up to ``h``, as :func:`interval_weights`.  A stack of
+    matrices ``gram`` (shape ``(m, n, n)``) gives the stack of their ``X``, one
+    block exponential each, in one call.
     """
     balanced, scaling = balance(generator)
     n = generator.shape[0]
     tau, doublings = squaring_plan(balanced, h)
     base = expm(balanced * tau)
     outer = np.outer(scaling, scaling)
-    block = np.zeros((2 * n, 2 * n))
-    block[:n, :n], block[:n, n:], block[n:, n:] = -balanced, gram / outer, balanced.T
-    x = base @ expm(block * tau)[:n, n:]
+    block = np.zeros((*np.shape(gram)[:-2], 2 * n, 2 * n))
+    block[..., :n, :n], block[..., :n, n:], block[..., n:, n:] = -balanced, gram / outer, balanced.T
+    x = base @ expm(block * tau)[..., :n, n:]
     phi = base
     for _ in range(doublings):
         x = x + phi @ x @ phi.T
         phi = phi @ phi
-    return (x + x.T) / 2 * outer  # back to z, exactly (powers of two)
+    return (x + np.swapaxes(x, -1, -2)) / 2 * outer  # back to z, exactly (powers of two)
 
 
 def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: EnergyTerms | None = None,
@@ -568,10 +570,15 @@ def source_words(system: SymbolicSystem, name: str) -> str:
     return f"{kind} of constant value {value}" + (f" = {shown}" if str(value) != shown else "")
 
 
-def samples_csv(trajectory: Trajectory, samples: dict) -> str:
-    """Per-sample powers: header ``t, P_<stage>..., P_loss_<component>..., H``."""
-    names = list(samples)
-    rows = np.column_stack([trajectory.t, *(samples[n] for n in names)])
+def samples_csv(trajectory: Trajectory, samples: dict, energies: dict | None = None) -> str:
+    """Per-sample powers and energies: header ``t, P_<stage>..., P_loss_<component>..., H`` then, with ``energies``
+    (:func:`~ehspcs_sym.analysis.energy_samples.energy_columns`), ``E_<stage>..., E_loss_<component>...``.
+
+    Row ``k``'s powers are at ``t_k`` with the input held from ``t_k`` (the right limit at an input jump); its
+    energies are the integrals over ``[t_k, t_k+1)``, 0 on the last row, so they sum to the run's totals."""
+    columns = {**samples, **(energies or {})}
+    names = list(columns)
+    rows = np.column_stack([trajectory.t, *(columns[n] for n in names)])
     lines = [",".join(["t", *names])] + [",".join(repr(float(v)) for v in row) for row in rows]
     return "\n".join(lines) + "\n"
 
@@ -590,6 +597,25 @@ MAX_GAUSS_PIECES = 8
 """Most equal pieces of a sample interval for :func:`_gauss_energies` (``|M| h / 2`` of them, at least one)."""
 
 
+def held_forms(system, trajectory: Trajectory, numeric, terms: EnergyTerms) -> tuple[list, np.ndarray, np.ndarray]:
+    """What the exact hold integrates on: ``(forms, z, generator)``.
+
+    ``forms[j]``: ``Q`` of power ``j`` of ``terms`` at ``system``'s values (None where it is not a quadratic form
+    there); ``z``: row ``k`` the start ``[x_k; u_k]`` of interval ``[t_k, t_k+1)`` (``[x_k; u_k; 1]`` on an affine
+    plant), the input held over it; ``generator``: ``M`` of ``dz/dt = M z`` on every interval.
+    """
+    constants = trajectory.constants
+    affine = constants is not None  # then z = [x; u; 1] and M = [[A, B, c], [0, 0, 0]]
+    all_forms = [terms.form(k, affine) for k in range(len(terms.powers))]
+    nonlinear = any(form.rest != 0 for form in all_forms)  # only then are the values needed as sympy numbers
+    values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()} if nonlinear else {}
+    parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
+    forms = [form.at(parameters, values) for form in all_forms]
+    z = np.hstack([trajectory.states, trajectory.inputs, np.ones((len(trajectory.t), int(affine)))])[:-1]  # interval k: row k
+    generator = augmented_generator(numeric, constants.rates if affine else None)
+    return forms, z, generator
+
+
 def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, compiled=None) -> tuple[np.ndarray, list[str]]:
     """The integral of each power over the run and the method of each (``exact``, ``gauss-legendre``, ``radau``).
 
@@ -601,15 +627,7 @@ def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, comp
     """
     h = trajectory.scenario.h
     if trajectory.integrator == "zoh":  # the exact path needs every power as a quadratic form at these values
-        constants = trajectory.constants
-        affine = constants is not None  # then z = [x; u; 1] and M = [[A, B, c], [0, 0, 0]]
-        all_forms = [terms.form(k, affine) for k in range(len(terms.powers))]
-        nonlinear = any(form.rest != 0 for form in all_forms)  # only then are the values needed as sympy numbers
-        values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()} if nonlinear else {}
-        parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
-        forms = [form.at(parameters, values) for form in all_forms]
-        z = np.hstack([trajectory.states, trajectory.inputs, np.ones((len(trajectory.t), int(affine)))])[:-1]  # interval k: row k
-        generator = augmented_generator(numeric, constants.rates if affine else None)
+        forms, z, generator = held_forms(system, trajectory, numeric, terms)
         gramian = interval_gramian(generator, z.T @ z, h)  # one block exponential for every power
         energies = np.array([float(np.sum(q * gramian)) if q is not None else np.nan for q in forms])
         others = [k for k, q in enumerate(forms) if q is None]
@@ -629,7 +647,8 @@ def _integrate(system, trajectory: Trajectory, numeric, terms: EnergyTerms, comp
             ["trapezoid"] * len(terms.powers))
 
 
-def _gauss_energies(system, z: np.ndarray, generator: np.ndarray, functions: Sequence[Callable], h: float) -> np.ndarray:
+def _gauss_energies(system, z: np.ndarray, generator: np.ndarray, functions: Sequence[Callable], h: float,
+                    per_sample: bool = False) -> np.ndarray:
     """The integrals of ``functions`` (powers as numpy functions of ``(z columns, parameters)``) over the run.
 
     Each interval ``[t_k, t_k + h)`` is cut into ``p`` equal pieces (``|M| h / 2``
@@ -638,16 +657,22 @@ def _gauss_energies(system, z: np.ndarray, generator: np.ndarray, functions: Seq
     5 in t) at the states the exact transition gives there,
     ``z(t_k + s) = exp(M s) z_k`` with the input held (``M``: ``generator``, an
     affine plant's with the 1 as the last entry of ``z``, which the powers do not take).
+
+    ``per_sample``: the integral over each interval instead, shape ``(len(z), len(functions))``, the same
+    nodes and weights (its columns sum to the totals to rounding).
     """
     width = len(system.states) + len(system.inputs)
     balanced, _ = balance(generator)
     pieces = int(min(MAX_GAUSS_PIECES, max(1, np.ceil(float(np.abs(balanced).sum(axis=1).max()) * h / 2))))
     parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
-    totals = np.zeros(len(functions))
+    totals = np.zeros((len(z), len(functions)) if per_sample else len(functions))
     for piece in range(pieces):
         for node, weight in zip(GAUSS_NODES, GAUSS_WEIGHTS):
             rows = (z @ held_transition(generator, (piece + node) * h / pieces).T)[:, :width]
             for j, function in enumerate(functions):
                 values = np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],))
-                totals[j] += weight * h / pieces * float(np.sum(values))
+                if per_sample:
+                    totals[:, j] += weight * h / pieces * values
+                else:
+                    totals[j] += weight * h / pieces * float(np.sum(values))
     return totals

@@ -51,22 +51,32 @@ def logged_energies(system: SymbolicSystem, trajectory, count: int) -> np.ndarra
     parameter values than ``system``'s (then the replay decides, and refuses a log
     that is not the loop's).
     """
+    values = logged_interval_energies(system, trajectory, count)
+    return None if values is None else values.sum(axis=0)
+
+
+def logged_interval_energies(system: SymbolicSystem, trajectory, count: int) -> np.ndarray | None:
+    """The loop's log itself: row ``k`` the integral of each power over ``[t_k, t_k+1)``, shape ``(samples - 1,
+    count)``; None as :func:`logged_energies` (whose totals are its column sums)."""
     logged = getattr(trajectory, "interval_energies", None)
     if logged is None or logged.parameters != tuple(sorted(system.graph.parameter_values.items())):
         return None
     values = np.asarray(logged.values, dtype=float)
     if values.shape != (len(trajectory.states) - 1, count):
         raise EhspcsError(f"the loop's energy log has shape {values.shape}, expected {(len(trajectory.states) - 1, count)}")
-    return values.sum(axis=0)
+    return values
 
 
-def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Expr | Callable], compiled=None) -> np.ndarray:
+def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Expr | Callable], compiled=None,
+                   per_sample: bool = False) -> np.ndarray:
     """The integral of each power over the run, by the Radau step's quadrature on every sample interval.
 
     Each power is an expression or its numpy function of ``(z columns,
     parameter vector)`` (:attr:`~ehspcs_sym.analysis.energy.EnergyTerms.power_functions`,
     lambdified once per structure); ``compiled`` is a library of this
     structure (loaded here if None), set to ``system``'s values here.
+    ``per_sample``: the integral over each sample interval instead, shape
+    ``(samples - 1, len(powers))``, the same stages and weights.
     """
     if compiled is None:
         from ehspcs_sym.codegen.build import build_library
@@ -85,8 +95,11 @@ def radau_energies(system: SymbolicSystem, trajectory, powers: Sequence[sympy.Ex
     for power in powers:
         function = lambdified([variables, system.parameter_symbols], power, "numpy") if isinstance(power, sympy.Basic) else power
         values = np.broadcast_to(np.asarray(function(rows.T, parameters), dtype=float), (rows.shape[0],))
-        totals.append(float(weight @ values))
-    return np.array(totals)
+        if per_sample:
+            totals.append(np.bincount(np.repeat(repeats, 3), weights=weight * values, minlength=len(trajectory.states) - 1))
+        else:
+            totals.append(float(weight @ values))
+    return np.array(totals).T if per_sample else np.array(totals)
 
 
 def _steps_per_sample(sizes: np.ndarray, h: float) -> np.ndarray:

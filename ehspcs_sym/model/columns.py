@@ -8,8 +8,9 @@ reader (pandas keeps the last, a dict the last written):
   (the position command of the closed loop);
 - ``energy --csv`` (and the Fig. 9 curves): ``t``, ``P_<stage>`` for every
   stage, ``P_loss_<component>`` for every component that has a resistor
-  (``other`` for the resistors of no component) and ``H``: a stage named
-  ``loss_<component>`` would be that component's loss column.
+  (``other`` for the resistors of no component), ``H``, then the per-sample
+  energies ``E_<stage>`` and ``E_loss_<component>``: a stage named
+  ``loss_<component>`` would be that component's loss columns.
 
 A name that would collide is refused at model load, naming the column and a
 rename; the column names themselves are the CSV contract (README).
@@ -38,8 +39,9 @@ def loss_components(elements: Iterable[Element]) -> dict[str, None]:
 def stage_column_problem(stage: str, components: Iterable[str]) -> str | None:
     """Why stage ``stage``'s column ``P_<stage>`` is another column of ``energy --csv``, or None."""
     if stage.startswith(LOSS_PREFIX) and (component := stage[len(LOSS_PREFIX):]) in set(components):
-        return (f"its column P_{stage} in energy --csv (and its Fig. 9 curve) would be the same column as the "
-                f"dissipation of component {component!r} (P_loss_<component>); rename the stage, "
+        return (f"its columns P_{stage} and E_{stage} in energy --csv (and its Fig. 9 curve) would be the same "
+                f"columns as the dissipation of component {component!r} (P_loss_<component>, E_loss_<component>); "
+                f"rename the stage, "
                 f"e.g. {component + '_loss'!r}")
     return None
 
