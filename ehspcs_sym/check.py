@@ -55,8 +55,9 @@ def symbol_dimensions(graph: BondGraph, problems: list[str]) -> dict[sympy.Symbo
 class _Propagation:
     """Spreads effort and flow units over the bonds from the sources (and, failing those, storages)."""
 
-    def __init__(self, graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension], problems: list[str]):
-        self.graph, self.dims, self.problems = graph, dims, problems
+    def __init__(self, graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension], problems: list[str],
+                 inputs: bool = True):
+        self.graph, self.dims, self.problems, self.inputs = graph, dims, problems, inputs
         self.units = {b.index: _BondUnits() for b in graph.bonds}
         self.queue: deque[str] = deque()
 
@@ -83,7 +84,7 @@ class _Propagation:
             return None
 
     def run(self) -> dict[int, _BondUnits]:
-        for element in self.graph.elements:
+        for element in self.graph.elements if self.inputs else ():
             if element.kind.is_source and element.input and make_symbol(element.input) in self.dims:
                 (bond,) = self.graph.bonds_of[element.name]
                 unit = self.dims[make_symbol(element.input)]
@@ -136,6 +137,41 @@ class _Propagation:
                 self.set(port2, one.flow * r, one.effort / r, where)
             elif two.effort is not None:
                 self.set(port1, two.flow * r, two.effort / r, where)
+
+
+def input_unit_problems(graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension]) -> list[str]:
+    """Each input whose unit is the one thing wrong: the model's other elements agree on its bond's unit, and not with it.
+
+    An input-driven source fixes the unit of its bond, so an input given in m/s where volts are meant makes every
+    element its units reach look wrong.  The units are spread once more from the elements alone (no input, so
+    from the storages' constants): if that finds no problem and gives the source's bond an effort (an Se) or a
+    flow (an Sf) other than its input's, while the input's own units give two problems or more, the input is
+    named, with the unit wanted and the unit given.  A model whose other elements do not agree, or do not fix
+    that bond's unit, keeps its problems where they are found (one wrong storage is not blamed on an input).
+    """
+    found: list[str] = []
+    units = _Propagation(graph, dims, found).run()
+    if len(found + _element_problems(graph, units, dims)) < 2:
+        return []
+    others: list[str] = []
+    rest = _Propagation(graph, dims, others, inputs=False).run()
+    if others or _element_problems(graph, rest, dims):
+        return []
+    problems = []
+    for element in graph.elements:
+        if not (element.kind.is_source and element.input and make_symbol(element.input) in dims):
+            continue
+        (bond,) = graph.bonds_of[element.name]
+        is_effort = element.kind is ElementKind.SE
+        wanted = rest[bond.index].effort if is_effort else rest[bond.index].flow
+        given = dims[make_symbol(element.input)]
+        if wanted is None or wanted == given or not all(e.is_Integer for e in wanted.base_exponents().values()):
+            continue
+        unit = next(i.unit for i in graph.inputs if i.name == element.input)
+        problems.append(f"input {element.input!r}: unit {unit!r} [{given}] given, {named_unit(wanted)} [{wanted}] expected "
+                        f"(the {'effort' if is_effort else 'flow'} of its source {element.name!r} in the units of the "
+                        f"model's other elements)")
+    return problems
 
 
 def _element_problems(graph: BondGraph, units, dims) -> list[str]:
@@ -294,6 +330,8 @@ def check_units(system: SymbolicSystem) -> list[str]:
     graph = system.graph
     problems: list[str] = []
     dims = symbol_dimensions(graph, problems)
+    if wrong := input_unit_problems(graph, dims):
+        raise ModelError([f"{graph.source}: {p}" for p in wrong])
     units = _Propagation(graph, dims, problems).run()
     for bond in graph.bonds:
         if units[bond.index].effort is None:

@@ -106,3 +106,50 @@ def test_a_unit_conflict_at_a_two_port_is_reported_once(tmp_path, capsys):
     lines = captured.err.splitlines() + captured.out.splitlines()
     conflicts = [line for line in lines if "conflicts with" in line]
     assert len(conflicts) == 1 and "element 'T'" in conflicts[0], lines
+
+
+TANK = """format = "ehspcs-bondgraph/1"
+name = "tank"
+bonds = ["Q -> tank", "tank -> C1", "tank -> R1"]
+[parameters]
+C = { value = 2e-12, unit = "m^3/Pa" }
+R = { value = 1e10, unit = "Pa*s/m^3" }
+[inputs]
+Q_in = { unit = "m^3/s" }
+[elements]
+Q = { kind = "Sf", input = "Q_in" }
+tank = { kind = "0" }
+C1 = { kind = "C", value = "C", state = "V" }
+R1 = { kind = "R", value = "R" }
+[outputs]
+p = "e(C1)"
+"""
+
+
+def test_an_input_in_the_wrong_unit_is_named_with_the_units_expected_and_given(tmp_path, capsys):
+    """An effort input in m/s where volts are meant, a flow input in N: the input is named (not the storages
+    its unit reaches), with the unit its source's bond has by the other elements; one line, exit 2."""
+    cases = [
+        (UNITS.replace('E = { unit = "V" }', 'E = { unit = "m/s" }'),
+         "input 'E': unit 'm/s' [m*s^-1] given, V [kg*m^2*s^-3*A^-1] expected (the effort of its source 'E'"),
+        (TANK.replace('unit = "m^3/s"', 'unit = "N"'),
+         "input 'Q_in': unit 'N' [kg*m*s^-2] given, m^3/s [m^3*s^-1] expected (the flow of its source 'Q'"),
+    ]
+    for text, fragment in cases:
+        path = tmp_path / "wrong_input.toml"
+        path.write_text(text)
+        assert main(["check", str(path)]) == 2
+        captured = capsys.readouterr()
+        lines = captured.err.strip().splitlines()
+        assert captured.out == "" and len(lines) == 1 and fragment in lines[0], lines
+        assert all(word not in lines[0] for word in ("'C1'", "'L1'", "'R1'", "A[", "B["))
+    assert check_units(compile_text(TANK)) == []
+
+
+def test_a_wrong_storage_beside_a_right_input_is_not_blamed_on_the_input():
+    """The other elements disagree among themselves (a capacitance in henries, a TF modulus in metres): the
+    input is not named, the problems stay where they are found (exit 3)."""
+    problems = check_units(compile_text(UNITS.replace('unit = "F"', 'unit = "H"')))
+    assert problems and all("input" not in p for p in problems)
+    problems = check_units(compile_text(SHAFT_TF))
+    assert any("conflicts with" in p for p in problems) and all("input" not in p for p in problems)
