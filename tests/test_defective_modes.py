@@ -113,3 +113,69 @@ def test_sensitivity_of_the_simple_eigenvalue_beside_a_defective_zero(tmp_path, 
     assert main(["sensitivity", str(path), "--wrt", "b,m", "--of", "modes"]) == 0
     text = capsys.readouterr().out
     assert "| -1.5 | 1 | -1 |" in text and "-: 2 eigenvalues defective" in text
+
+
+STIFF_CHAIN = """format = "ehspcs-bondgraph/1"
+name = "stiff_chain"
+bonds = ["Fs -> j", "j -> m1", "j -> k1", "k1 -> c1", "k1 -> j2", "j2 -> m2", "j2 -> b2"]
+[parameters]
+m = 2.0
+m_s = 1e-30
+k = 100.0
+b = 3.0
+[inputs]
+F = { unit = "N" }
+[elements]
+Fs = { kind = "Se", input = "F" }
+j = { kind = "1" }
+m1 = { kind = "I", value = "m", state = "p" }
+k1 = { kind = "0" }
+c1 = { kind = "C", value = "1/k", state = "q" }
+j2 = { kind = "1" }
+m2 = { kind = "I", value = "m_s", state = "p2" }
+b2 = { kind = "R", value = "b" }
+[integrators]
+x = "f(m1)"
+y = "x"
+[outputs]
+out = "y"
+"""
+
+
+def _stiff_chain(tmp_path):
+    """A pushed mass m whose position x and its integral y are a chain (0 twice, one eigenvector), held by a
+    spring k to a mass m_s on a damper b: the stiff mode -b/m_s beside the slow s^2 + (k/b) s + k/m."""
+    path = tmp_path / "stiff_chain.toml"
+    path.write_text(STIFF_CHAIN)
+    return path
+
+
+def test_a_chain_beside_a_stiff_mode_counts_both_zeros(tmp_path):
+    """m_s = 1e-30: the slow modes fall within the rank tolerance (3.3e18 1/s) and the values are refused, the
+    count being the eigenvalues' (A has 0 twice: a chain), not the one eigenvector's (it said "1 zero eigenvalues")."""
+    path = _stiff_chain(tmp_path)
+    for command in (["analyse"], ["sensitivity", "--wrt", "m"]):
+        done = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", *command, str(path)], capture_output=True, text=True)
+        lines = done.stderr.splitlines()
+        assert done.returncode == 2 and len(lines) == 1 and done.stdout == "", done.stderr
+        assert "4 eigenvalues of the balanced A fall within" in lines[0], lines[0]
+        assert "where A has 2 zero eigenvalues exactly (defective: a chain of integrators, 1 eigenvector)" in lines[0], lines[0]
+    from ehspcs_sym.analysis.operating_point import as_system, linearise, parameter_values
+    from ehspcs_sym.analysis.zero_modes import exact_nullity, exact_zero_multiplicity
+
+    system = as_system(str(path), None)
+    space, values = linearise(system, None, movable=True), parameter_values(system, None)
+    assert (exact_nullity(space, values), exact_zero_multiplicity(space, values)) == (1, 2)
+
+
+def test_a_chain_beside_a_resolved_stiff_mode_is_analysed(tmp_path):
+    """m_s = 1e-9, k = b = 1e6, m = 1e-3: one singular value of the balanced A below its tolerance (1.1e3 1/s)
+    beside the chain's, and only the chain's two eigenvalues within it: the modes are resolved (it was refused,
+    the two zeros counted as one), -1e15 and -0.5 +- 31622.8j of s^2 + s + 1e9 as by hand."""
+    settings = {"m_s": 1e-9, "k": 1e6, "b": 1e6, "m": 1e-3}
+    _, result, _ = analyse(_stiff_chain(tmp_path), settings, options=AnalysisOptions(frequencies_Hz=(1.0,)))
+    values = [m.eigenvalue for m in result.modes]
+    assert values[:2] == [0, 0] and all(m.defective and m.multiplicity == 2 for m in result.modes[:2])
+    slow = complex(-0.5, math.sqrt(1e9 - 0.25))
+    assert sorted(values[2:4], key=lambda z: z.imag) == [pytest.approx(slow.conjugate(), rel=1e-9), pytest.approx(slow, rel=1e-9)]
+    assert values[4] == pytest.approx(-1e15, rel=1e-9)

@@ -22,7 +22,10 @@ checked against an independent count before any analysis uses it:
   singular values at 60 digits.
 
 A numerical nullity that differs from the exact one is refused in one line:
-the modes cannot be told apart from 0 in double precision at these values.
+the modes cannot be told apart from 0 in double precision at these values,
+unless the eigenvalues within the tolerance of 0 are exactly A's zero
+eigenvalues (:func:`exact_zero_multiplicity`: a chain of integrators counts
+each of its zeros, where the nullity counts its one eigenvector).
 """
 
 from __future__ import annotations
@@ -388,6 +391,29 @@ def exact_nullity(space: StateSpace, values: Mapping[str, float]) -> int | None:
         return sum(1 for s in singular if abs(s) <= mpmath.mpf(10) ** (20 - _DIGITS) * largest)
 
 
+def exact_zero_multiplicity(space: StateSpace, values: Mapping[str, float]) -> int | None:
+    """The algebraic multiplicity of the eigenvalue 0 of ``A`` at ``values``, in exact arithmetic: ``n - rank(A^k)``
+    once the ranks of the powers ``A, A^2, ...`` stop falling (a chain of ``k`` integrators is one eigenvector of
+    ``k`` zero eigenvalues, so it counts ``k`` where :func:`exact_nullity` counts 1).  None when an entry is not
+    rational at the values (a linearised ``tanh`` law) or the model is larger than :data:`EXACT_MAX_STATES`."""
+    n = len(space.states)
+    if n > EXACT_MAX_STATES:
+        return None
+    point = _exact_point(space, values)
+    entries = {key: _rational(entry.xreplace(point)) for key, entry in space.decision_entries["A"].items()}
+    if any(e is None for e in entries.values()):
+        return None
+    A = _domain_matrix(entries, (n, n))
+    power, rank = A, A.rank()
+    while 0 < rank:
+        power = power * A
+        lower = power.rank()
+        if lower == rank:
+            break
+        rank = lower
+    return n - rank
+
+
 def _rational(value: sympy.Expr) -> sympy.Rational | None:
     if value.is_Rational:
         return value
@@ -419,10 +445,19 @@ def check_zero_modes(space: StateSpace, numeric: NumericStateSpace, values: Mapp
     if exact is not None and found == exact:
         return
     near = near_zero_eigenvalues(balanced.A, balanced.rank_tolerance) if found >= 0 else -1
-    if exact is not None and found > exact == near:
+    zeros = exact_zero_multiplicity(space, values) if exact is not None else None  # a chain counts each of its zeros
+    if exact is not None and found > exact and near == (exact if zeros is None else zeros):
         return  # a small singular value of a stiff A whose eigenvalues stand off 0 (1e-3 beside 1e9): the modes are resolved
     largest = float(np.abs(numeric.A).max())
-    exactly = f"where A has {exact} zero eigenvalues exactly" if exact is not None else f"which cannot be confirmed above {EXACT_MAX_STATES} states"
+    if exact is None:
+        exactly = f"which cannot be confirmed above {EXACT_MAX_STATES} states"
+    elif zeros is None:
+        exactly = f"where the null space of A has dimension {exact} exactly"
+    elif zeros > exact:
+        exactly = (f"where A has {zeros} zero eigenvalues exactly (defective: a chain of integrators, "
+                   f"{exact} eigenvector{'s' if exact != 1 else ''})")
+    else:
+        exactly = f"where A has {zeros} zero eigenvalue{'s' if zeros != 1 else ''} exactly"
     counted = (f"{near} eigenvalue{'s' if near != 1 else ''} of the balanced A fall{'s' if near == 1 else ''} within "
                f"{balanced.rank_tolerance:.3g} 1/s of 0 ({found} of its singular values)") if near >= 0 else \
         "the balanced A is not finite"
