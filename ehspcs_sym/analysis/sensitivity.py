@@ -39,6 +39,7 @@ import numpy as np
 from ehspcs_sym.analysis.linear import (AnalysisError, BalancedSystem, check_dense_size, did_you_mean, double_range, drazin,
                                         eigen)
 from ehspcs_sym.analysis.operating_point import Linearisation, linearise_at
+from ehspcs_sym.analysis.stage_text import share_number
 from ehspcs_sym.derivatives import parameter_derivative
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
@@ -681,7 +682,7 @@ def sensitivity_text(result: Sensitivities) -> str:
                   "| stage | energy [J] | efficiency | " + " | ".join(names) + " |", "|---|---|---|" + "---|" * len(names)]
         for stage in result.energy:
             cells = ["-" if stage.normalised[p] is None else f"{stage.normalised[p]:.4g}" for p in names]
-            efficiency = f"{stage.efficiency:.4g}" if math.isfinite(stage.efficiency) else "-"
+            efficiency = share_number(stage.efficiency, 4) if math.isfinite(stage.efficiency) else "-"
             lines.append(f"| {stage.name} | {stage.energy_J:.6g} | {efficiency} | " + " | ".join(cells) + " |")
         lines.append("")
         if not all(math.isfinite(stage.efficiency) for stage in result.energy):  # JSON writes these null

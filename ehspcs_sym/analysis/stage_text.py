@@ -23,6 +23,20 @@ ROUNDING = 2.0**-52
 """A double's relative spacing at 1: the balance cannot resolve less than this of the magnitudes it sums."""
 
 
+def share_number(value: float, digits: int = 3) -> str:
+    """``value`` to ``digits`` significant digits as every share and percentage is printed (the energy tables, the
+    report's Fig. 10 and hold tables, its sentences, the sensitivity table's efficiencies): ``0``, never ``-0``, for
+    a negative zero (a stage that took nothing, over a first stage that took less than nothing) or a value that
+    rounds to 0.  The JSON and CSV numbers are the values as computed."""
+    text = f"{value:.{digits}g}"
+    return "0" if float(text) == 0 else text
+
+
+def percent(value: float, digits: int = 3) -> str:
+    """A percentage ``value`` as the tables and sentences print it: ``5.44 %``, ``0 %`` (:func:`share_number`)."""
+    return f"{share_number(value, digits)} %"
+
+
 def resolved_energy_J(report: "EnergyReport") -> float:
     """The smallest energy ``report``'s run resolves: what its balance leaves over, ``|E_supplied - E_absorbed -
     E_R - dH|``, and never less than :data:`ROUNDING` times the sum of those terms' magnitudes (a balance that
@@ -44,7 +58,7 @@ def stage_row(stage: "StageEnergy", bound: float) -> str:
     if unresolved(stage, bound):
         duration = stage.energy_J / stage.mean_power_W
         return f"| {stage.name} | 0 (< {bound / duration:.2g}) | 0 (< {bound:.2g}) | 0 % |"
-    share = f"{100 * stage.efficiency:.3g} %" if math.isfinite(stage.efficiency) else "-"
+    share = percent(100 * stage.efficiency) if math.isfinite(stage.efficiency) else "-"
     return f"| {stage.name} | {stage.mean_power_W:.6g} | {stage.energy_J:.6g} | {share} |"
 
 

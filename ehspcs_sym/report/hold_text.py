@@ -18,6 +18,7 @@ from __future__ import annotations
 import re
 
 from ehspcs_sym.analysis.energy import EnergyReport
+from ehspcs_sym.analysis.stage_text import percent
 
 WINDOW_S = 1.0
 """The length of the window Table 2's means are taken over (1-2 s of each 2 s run)."""
@@ -84,4 +85,4 @@ def efficiency_cell(delivered: float, supplied: float, resolution: float | None)
         return "nan %"
     if resolution is not None and abs(delivered) < resolution:
         return "0 %"
-    return f"{100 * delivered / supplied:.4g} %"
+    return percent(100 * delivered / supplied, 4)

@@ -28,6 +28,7 @@ import sympy
 
 from ehspcs_sym.analysis.linear import AnalysisOptions, LinearAnalysis, analyse_linear
 from ehspcs_sym.analysis.operating_point import Linearisation
+from ehspcs_sym.analysis.stage_text import percent
 from ehspcs_sym.display import inspect_latex
 from ehspcs_sym.model_constants import model_constants
 from ehspcs_sym.lambdified import lambdified
@@ -140,8 +141,7 @@ def _share_cell(energy: float, first: float) -> str:
     it), and never ``-0 %`` (a stage that took exactly nothing, or a share that rounds to 0, is ``0 %``)."""
     if not first > 0:
         return "-"
-    share = f"{100 * energy / first:.3g}"
-    return f"{'0' if float(share) == 0 else share} %"
+    return percent(100 * energy / first)
 
 
 def _share_note(energies: list[tuple[str, float]]) -> list[str]:

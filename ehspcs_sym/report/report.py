@@ -23,6 +23,7 @@ from ehspcs_sym.laws import check_laws
 from ehspcs_sym.pipeline import compile_model, with_parameter_values
 from ehspcs_sym.files import write_tree
 from ehspcs_sym.analysis.operating_point import linearise_at
+from ehspcs_sym.analysis.stage_text import percent, share_number
 from ehspcs_sym.report.fit_section import fitted_section
 from ehspcs_sym.report.hold_text import hold_outcome, resolution_W
 from ehspcs_sym.report.model_report import model_report_sections
@@ -360,7 +361,7 @@ def _rig_column(drawer: Drawer) -> tuple[Run, ReadingRuns, tuple[str, ...]]:
 
 def _rig_section(run: Run) -> str:
     """The rig's step: its Fig. 8 analogue (rod force, position and command) and its energy (no paper bars: not the paper's model)."""
-    shares = " / ".join(f"{100 * s.efficiency:.4g}" for s in run.energy.stages)
+    shares = " / ".join(share_number(100 * s.efficiency, 4) for s in run.energy.stages)
     work = _rig_cylinder_words(run.energy.stages[-1].efficiency)
     lines = [
         "",
@@ -402,7 +403,7 @@ def _unfollowed_text(mode) -> list[str]:
 
 
 def _stage_row(label: str, energy: EnergyReport) -> str:
-    return f"| {label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in energy.stages) + " |"
+    return f"| {label} | " + " | ".join(percent(100 * s.efficiency) for s in energy.stages) + " |"
 
 
 @dataclass(frozen=True)
@@ -445,7 +446,7 @@ def _compose(system, parts: _Parts) -> str:
         "",
         header, rule,
         _stage_row("this model", step.energy),
-        "| paper, Fig. 10 | " + " | ".join(f"{FIG10_RATIOS_PERCENT[n]:.3g} %" for n in stage_names) + " |",
+        "| paper, Fig. 10 | " + " | ".join(percent(FIG10_RATIOS_PERCENT[n]) for n in stage_names) + " |",
         "",
         markdown(step.energy, step.trajectory),
         *STEP_PAPER_NOTE,

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from ehspcs_sym.analysis.efficiency_bound import EfficiencyBound
 from ehspcs_sym.analysis.energy import EnergyReport
+from ehspcs_sym.analysis.stage_text import percent
 from ehspcs_sym.paper_data import FIG10_RATIOS_PERCENT, TABLE2
 from ehspcs_sym.report.hold_text import efficiency_cell, power_cell
 from ehspcs_sym.report.readings import Reading
@@ -73,8 +74,8 @@ def study_lines(all_runs: list[ReadingRuns], channel_free: EfficiencyBound | Non
         "",
         "| reading | " + " | ".join(names) + " | best steady efficiency (any load, any voltage) |",
         "| --- " * (len(names) + 2) + "|",
-        "| paper, Fig. 10 | " + " | ".join(f"{FIG10_RATIOS_PERCENT[n]:.3g} %" for n in names) + " | |",
-        *(f"| {r.reading.label} | " + " | ".join(f"{100 * s.efficiency:.3g} %" for s in r.step.stages) + f" | {_bound_cell(r.bound)} |"
+        "| paper, Fig. 10 | " + " | ".join(percent(FIG10_RATIOS_PERCENT[n]) for n in names) + " | |",
+        *(f"| {r.reading.label} | " + " | ".join(percent(100 * s.efficiency) for s in r.step.stages) + f" | {_bound_cell(r.bound)} |"
           for r in all_runs),
         "",
         *_bound_lines(all_runs, channel_free),
@@ -139,7 +140,7 @@ def _study_footnote(all_runs: list[ReadingRuns]) -> list[str]:
 
 
 def _bound_cell(bound: EfficiencyBound | None) -> str:
-    return f"{100 * bound.efficiency:.3g} %" if bound is not None else "not computed (not a linear model)"
+    return percent(100 * bound.efficiency) if bound is not None else "not computed (not a linear model)"
 
 
 def _bound_lines(all_runs: list[ReadingRuns], channel_free: EfficiencyBound | None) -> list[str]:
@@ -155,14 +156,14 @@ def _bound_lines(all_runs: list[ReadingRuns], channel_free: EfficiencyBound | No
         "derivative 0 but the position's, any load F and any voltage U): the steady state is linear in (F, v) and each",
         "stage power a quadratic form of it, so the ratio depends on v/F alone and its maximum is the largest root of",
         "det(M_out - eta M_in) = 0, from four steady solves (`ehspcs_sym/analysis/efficiency_bound.py`). For",
-        f"{first.reading.label} it is {100 * b.efficiency:.3g} %, at v/F = {b.speed_per_newton:.3g} m/s per N and",
+        f"{first.reading.label} it is {percent(100 * b.efficiency)}, at v/F = {b.speed_per_newton:.3g} m/s per N and",
         f"U/F = {b.voltage_per_newton:.3g} V per N (e.g. {1 / b.voltage_per_newton * 100:.3g} N at "
         f"{b.speed_per_newton / b.voltage_per_newton * 100:.3g} m/s and 100 V)"
-        + (f"; {100 * channel_free.efficiency:.3g} % with R_g1 -> 0 (the assumed channel resistance left out, evaluated at "
+        + (f"; {percent(100 * channel_free.efficiency)} with R_g1 -> 0 (the assumed channel resistance left out, evaluated at "
            f"R_g1 = {CHANNEL_FREE:g} R_g2)" if channel_free is not None else "")
-        + f". {'Both are' if channel_free is not None else 'It is'} below Fig. 10's {paper:.3g} %: no steady motion of "
+        + f". {'Both are' if channel_free is not None else 'It is'} below Fig. 10's {percent(paper)}: no steady motion of "
         f"{first.reading.label} delivers the share of the input that the paper reports"
-        + (f"; the bound is above it for {' / '.join(f'{label} ({value:.3g} %)' for label, value in above)}." if above else ".")
+        + (f"; the bound is above it for {' / '.join(f'{label} ({percent(value)})' for label, value in above)}." if above else ".")
         + " The rig is nonlinear (valves, stops): not computed.",
         "",
     ]
