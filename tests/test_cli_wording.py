@@ -21,3 +21,10 @@ def test_an_empty_name_in_a_list_is_refused(capsys):
         assert err.count("\n") == 1 and f"--wrt {listed}: a name left empty (a comma too many)" in err
     assert main(["sensitivity", "--wrt", "R_p", "--of", "modes,"]) == 2
     assert "--of modes,: a name left empty" in capsys.readouterr().err
+
+
+def test_a_negative_zero_load_is_no_load(capsys):
+    """``--load -0`` headed the energy table "load F -0 N"."""
+    assert main(["energy", "--load", "-0", "--t-end", "0.01"]) == 0
+    out = capsys.readouterr().out
+    assert "load F 0 N" in out and "-0 N" not in out

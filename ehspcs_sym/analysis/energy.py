@@ -495,6 +495,7 @@ def markdown(report: EnergyReport, trajectory: Trajectory, system: SymbolicSyste
 
 def _load_words(load: float, system: SymbolicSystem | None) -> str:
     """The scenario's load as the header says it: in the unit of the model's input F, or that it has none."""
+    load = load + 0.0  # --load -0 is no load: "0 N", not "-0 N"
     if system is None:
         return f"load {load:g} N"
     if "F" not in system.inputs:
