@@ -60,3 +60,41 @@ def test_the_same_code_as_sympys_lambdify_but_the_order_of_sums(modules):
     assert "(1 + y)" in inspect.getsource(ours) and "(y + 1)" in inspect.getsource(theirs)
     for point in ((0.5, 2.0), (4.0, -0.25), (1e-9, 3e5)):
         assert np.allclose(np.asarray(ours(*point), dtype=float), np.asarray(theirs(*point), dtype=float), rtol=4e-16, atol=0)
+
+
+@pytest.mark.parametrize("modules", ["numpy", "math", "mpmath"])
+def test_plain_symbols_are_not_sorted_first(modules, monkeypatch):
+    """Arguments that are symbols named by identifiers (and lists of them, as ``[states, parameters]``) make the
+    function without lambdify's sort of the arguments (``sympy.ordered``: 2.5 ms a call with 60 of them), and the
+    same code: its ``return`` line is lambdify's, its values the same bits."""
+    from ehspcs_sym.lambdified import _printer
+
+    x, y, p = sympy.symbols("x y p")
+    expressions = [sympy.sqrt(x) * p + sympy.exp(-y), x**2 / (1 + p)]
+    theirs = sympy.lambdify([[x, y], [p]], expressions, modules, printer=_printer(modules))
+
+    def refused(*arguments, **options):
+        raise AssertionError("the arguments were sorted")
+
+    monkeypatch.setattr("sympy.core.sorting.ordered", refused)
+    ours = lambdified([[x, y], [p]], expressions, modules)
+    assert inspect.getsource(ours).splitlines()[-1] == inspect.getsource(theirs).splitlines()[-1]
+    for point in (([0.5, 2.0], [3.0]), ([4.0, -0.25], [1e-9])):
+        assert [complex(v) for v in ours(*point)] == [complex(v) for v in theirs(*point)]
+
+
+def test_other_arguments_go_through_lambdify():
+    """A ``Dummy``, or a name that is not an identifier, is renamed by lambdify itself: the same values."""
+    x, odd = sympy.Dummy("x"), sympy.Symbol("a.b")
+    function = lambdified([x, odd], x * odd + 1, "math")
+    assert function(2.0, 3.0) == 7.0
+
+
+def test_an_implemented_function_and_a_free_symbol():
+    """A function with its own ``_imp_`` (``log_cosh``) is called as lambdify calls it; a single expression's
+    symbol that is not an argument is bound to the symbol, as in lambdify's namespace."""
+    from ehspcs_sym.log_cosh import log_cosh
+
+    x, q = sympy.symbols("x q")
+    assert lambdified([x], log_cosh(x), "math")(0.5) == sympy.lambdify([x], log_cosh(x), "math")(0.5)
+    assert lambdified([x], x + q, "math")(1.0) == sympy.lambdify([x], x + q, "math")(1.0)
