@@ -228,9 +228,13 @@ class ComponentInstance:
     parameters: tuple[tuple[str, sympy.Expr], ...] = ()
 
     def value(self, parameter: str, values: dict[str, float]) -> float:
-        """The parameter's value at the model's parameter ``values`` (by name)."""
+        """The parameter's value at the model's parameter ``values`` (by name).
+
+        Only the expression's own symbols are substituted: ``subs`` with every value of the model (47 for the rig)
+        sympified and sorted all of them, 2.5 ms a call, for the same result (a symbol absent from the
+        expression changes nothing, and the order of the others does not depend on it)."""
         expression = dict(self.parameters)[parameter]
-        return float(expression.subs({make_symbol(n): v for n, v in values.items()}))
+        return float(expression.subs({s: values[s.name] for s in expression.free_symbols if s.name in values}))
 
     def element(self, local: str) -> str:
         """The model name of the fragment's element ``local``."""

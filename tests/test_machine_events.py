@@ -64,6 +64,18 @@ def test_the_rig_parts_are_its_instances():
     assert parts.reliefs[0].instance.value("p_set", values) == 31.5e6
 
 
+def test_an_instance_parameter_takes_only_its_own_values():
+    """An instance's parameter is evaluated at the values of its own symbols only (``k_ip = 1/R_p``: ``R_p``): the
+    model's other values are not even read (``subs`` with all 47 of the rig's sympified every one, 2.5 ms a
+    call), so a value it does not use cannot change or break it."""
+    system = compile_model("ehspcs_rig")
+    values = dict(system.graph.parameter_values)
+    pump = next(c for c in system.graph.components if c.name == "pump")
+    expected = 1 / values["R_p"]
+    values["A"] = object()  # not a number: read, it would not sympify
+    assert pump.value("k_ip", values) == expected
+
+
 def test_a_users_end_stop_is_said_with_its_own_stroke_and_the_command_beyond_it():
     """``stops = { type = "end_stop", stroke = 0.02, ... }`` with --set stops_stroke=0.004 (stops at +-2 mm) and the
     3 mm step: the piston sits on the extended stop (x = 2.13 mm) and nothing said so; now both are said."""
