@@ -76,3 +76,29 @@ def test_the_shared_matrices_are_those_of_each_value_set_and_read_only(paper):
             with pytest.raises(ValueError):
                 getattr(shared, name)[0, 0] = 1.0
     assert not np.array_equal(plant.numeric(system).A, plant.numeric(leaky).A)
+
+
+def test_one_structure_digest_per_model_structure(monkeypatch):
+    """The report's runs hash a model's structure once: a value set of the same derivation (``--set``, the fit,
+    the channel-free bound) has its digest (values are no part of it), and the library's key is given it rather
+    than hashing the graph again (each digest is an srepr of the whole graph, 15 ms for the paper's model);
+    the digest given is the one the graph has."""
+    import ehspcs_sym.codegen.build as build
+    import ehspcs_sym.report.report as report
+
+    digested = []
+    own = build.structure_digest
+
+    def counted(graph):
+        digested.append(graph.name)
+        return own(graph)
+
+    monkeypatch.setattr(build, "structure_digest", counted)
+    monkeypatch.setattr(report, "structure_digest", counted)
+    runs = report._Runs()
+    system = runs.system()
+    leaky = runs.system({"R_p": system.graph.parameter_values["R_p"] / 7})
+    free = runs.with_values(system, {"R_g1": 1.0})
+    assert runs.shared(system) is runs.shared(leaky) is runs.shared(free)
+    assert digested == ["ehspcs"]
+    assert runs._digest(free) == own(free.graph) == own(system.graph)

@@ -159,10 +159,12 @@ def structure_digest(graph: BondGraph) -> str:
     return hashlib.sha256("".join(parts).encode()).hexdigest()
 
 
-def library_key(system: SymbolicSystem, prefix: str) -> str:
-    """The cache key of a compiled library: structure, prefix, generator, compiler and flags; never a value."""
+def library_key(system: SymbolicSystem, prefix: str, structure: str | None = None) -> str:
+    """The cache key of a compiled library: structure, prefix, generator, compiler and flags; never a value
+    (``structure``: the graph's :func:`structure_digest` where the caller has it, else computed here)."""
     digest = hashlib.sha256(b"ehspcs-library-cache/1\0")
-    for part in (structure_digest(system.graph), prefix, generator_digest(), compiler_identity(compiler()), " ".join(CFLAGS)):
+    structure = structure if structure is not None else structure_digest(system.graph)
+    for part in (structure, prefix, generator_digest(), compiler_identity(compiler()), " ".join(CFLAGS)):
         digest.update(part.encode() + b"\0")
     return digest.hexdigest()
 
@@ -741,11 +743,11 @@ def library_stem(prefix: str, key: str) -> str:
     return f"lib{prefix}-{key[:32]}"
 
 
-def build_library(system: SymbolicSystem, prefix: str | None = None) -> CompiledModel:
+def build_library(system: SymbolicSystem, prefix: str | None = None, structure: str | None = None) -> CompiledModel:
     """Generate, compile (once per structure, see :func:`library_key`) and load a model's C library,
-    with the parameter values of ``system`` pushed into its struct."""
+    with the parameter values of ``system`` pushed into its struct (``structure``: as :func:`library_key`)."""
     prefix = prefix or system.graph.name
-    key = library_key(system, prefix)
+    key = library_key(system, prefix, structure)
 
     def build(scratch: Path) -> Path:
         return compile_shared(library_sources(system, prefix, key), scratch / f"lib{prefix}.so")

@@ -51,7 +51,8 @@ class _Runs:
 
     def __init__(self):
         self._systems: dict = {}
-        self._digests: dict[int, str] = {}  # id of a system held in _systems -> its structure digest
+        self._digests: dict[int, str] = {}  # id of a system held in _held -> its structure digest
+        self._held: list = []  # every system digested, kept so that its id stays its own
         self._structures: dict = {}
         self._runs: dict = {}
         self._samples: dict = {}
@@ -61,22 +62,34 @@ class _Runs:
         key = (model, tuple(sorted((overrides or {}).items())))
         if key not in self._systems:
             if key[1]:  # the model's derivation with other values: nothing is re-derived, the laws are checked
-                system = with_parameter_values(self.system(None, model), dict(key[1]))
+                system = self.with_values(self.system(None, model), dict(key[1]))
                 check_laws(system)
             else:
                 system = compile_model(model)
             self._systems[key] = system
-            self._digests[id(system)] = structure_digest(system.graph)
         return self._systems[key]
 
+    def with_values(self, system, values: dict[str, float]):
+        """:func:`~ehspcs_sym.pipeline.with_parameter_values` of ``system``, known to have its structure digest
+        (the values are no part of it: 15 ms of srepr saved for each value set)."""
+        other = with_parameter_values(system, values)
+        self._remember(other, self._digest(system))
+        return other
+
     def _digest(self, system) -> str:
+        """The :func:`~ehspcs_sym.codegen.build.structure_digest` of ``system``'s graph, computed once per system."""
         known = self._digests.get(id(system))
-        return known if known is not None else structure_digest(system.graph)
+        return known if known is not None else self._remember(system, structure_digest(system.graph))
+
+    def _remember(self, system, digest: str) -> str:
+        self._held.append(system)
+        self._digests[id(system)] = digest
+        return digest
 
     def shared(self, system) -> tuple[Plant, EnergyTerms]:
         structure = self._digest(system)
         if structure not in self._structures:
-            self._structures[structure] = (prepare_plant(system), energy_terms(system))
+            self._structures[structure] = (prepare_plant(system, structure), energy_terms(system))
         return self._structures[structure]
 
     def _key(self, system, scenario) -> tuple:
@@ -331,7 +344,7 @@ def report_files(drawer: Drawer | None = None) -> dict[str, bytes | str]:
         refit_means=[_steady_powers(runs, fitted, SCENARIOS["hold"].with_options(load=load)) for load in HOLD_LOADS],
         pushed=[runs.pushed_back(system, load, u_max) for load in HOLD_LOADS],
         refit_pushed=[runs.pushed_back(fitted, load, u_max) for load in HOLD_LOADS],
-        channel_free=runs.efficiency_bound(with_parameter_values(system, {"R_g1": CHANNEL_FREE * system.graph.parameter_values["R_g2"]})))
+        channel_free=runs.efficiency_bound(runs.with_values(system, {"R_g1": CHANNEL_FREE * system.graph.parameter_values["R_g2"]})))
     text = _compose(system, parts) + _rig_section(rig_step)
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
     files.update(sections.files)

@@ -257,9 +257,10 @@ def _values_key(system: SymbolicSystem) -> tuple:
     return tuple(sorted(system.graph.parameter_values.items()))
 
 
-def prepare_plant(system: SymbolicSystem) -> Plant:
-    """Linearise ``system`` and load its compiled library (built once per content hash)."""
-    return Plant(linearise(system), build_library(system))
+def prepare_plant(system: SymbolicSystem, structure: str | None = None) -> Plant:
+    """Linearise ``system`` and load its compiled library (built once per content hash; ``structure``: the
+    graph's :func:`~ehspcs_sym.codegen.build.structure_digest` where the caller has it)."""
+    return Plant(linearise(system), build_library(system, structure=structure))
 
 
 def check_integrator(integrator: str) -> None:
