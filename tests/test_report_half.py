@@ -102,3 +102,20 @@ def test_one_structure_digest_per_model_structure(monkeypatch):
     assert runs.shared(system) is runs.shared(leaky) is runs.shared(free)
     assert digested == ["ehspcs"]
     assert runs._digest(free) == own(free.graph) == own(system.graph)
+
+
+def test_a_run_from_a_held_start_evaluates_no_matrices_at_zero():
+    """A nonlinear model's run starts held at its rest state and takes its matrices there; those at the zero state
+    were evaluated as well (0.02 s of the rig's half) and read by nothing: a Radau run's energies come from its
+    loop, not from the matrices.  Only the rest state's are evaluated, and the run's energies are those of a
+    plant that has both."""
+    from ehspcs_sym.analysis.energy import analyse, energy_terms
+
+    rig = compile_model("ehspcs_rig")
+    plant, scenario = prepare_plant(rig), SCENARIOS["step"].with_options(t_end=SHORT)
+    trajectory = simulate(rig, scenario, plant=plant)
+    evaluated = [key[2] for key in plant.memo if key[0] == "numeric"]
+    assert len(evaluated) == 1 and evaluated[0] is not None
+    terms = energy_terms(rig)
+    assert analyse(rig, trajectory, None, terms, plant.library) == analyse(rig, trajectory, plant.numeric(rig), terms,
+                                                                           plant.library)

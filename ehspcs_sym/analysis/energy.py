@@ -419,9 +419,11 @@ def analyse(system: SymbolicSystem, trajectory: Trajectory, numeric, terms: Ener
             compiled=None) -> EnergyReport:
     """Stage energies, losses and the energy balance of a simulated run.
 
-    ``terms`` (from :func:`energy_terms` on a system of the same structure)
-    saves the symbolic work, ``compiled`` (a library of this structure) the
-    loading of the library for the Radau replay; the values are always ``system``'s.
+    ``numeric``: the run's matrices, which only the exact hold's energies read
+    (None will do for a Radau or trapezoidal run).  ``terms`` (from
+    :func:`energy_terms` on a system of the same structure) saves the
+    symbolic work, ``compiled`` (a library of this structure) the loading of
+    the library for the Radau replay; the values are always ``system``'s.
 
     Raises
     ------

@@ -100,7 +100,8 @@ class _Runs:
         if key not in self._runs:
             plant, terms = self.shared(system)
             trajectory = simulate(system, scenario, SimulateOptions(), plant)
-            self._runs[key] = (trajectory, analyse(system, trajectory, plant.numeric(system), terms, plant.library))
+            numeric = plant.numeric(system) if trajectory.integrator == "zoh" else None  # (a Radau run's are not read)
+            self._runs[key] = (trajectory, analyse(system, trajectory, numeric, terms, plant.library))
         return self._runs[key]
 
     def samples(self, system, scenario) -> dict[str, np.ndarray]:

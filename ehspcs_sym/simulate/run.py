@@ -311,11 +311,13 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     plant = plant or prepare_plant(system)  # a model the generators refuse (a name CasADi reserves) is refused first
     plant_indices(system)  # what the closed loop needs, named before the rest state asks for it
     space = plant.space
-    numeric, start = plant.numeric(system), np.zeros(len(system.states))
+    start = np.zeros(len(system.states))
     rest = (scenario.x_start, 0.0)
     linearised = space  # where ``numeric`` is taken: the rest point of a nonlinear or affine model
     point = _held_start(system, scenario, plant)
-    if point is not None:  # start held still at the command, and design the controller there
+    if point is None:
+        numeric = plant.numeric(system)
+    else:  # start held still at the command, and design the controller there (the matrices at 0 are not needed)
         _check_rest_voltage(point["U"], options.u_max, scenario.x_start)
         start = np.array([point[s.name] for s in system.states])
         linearised = plant.linearised_at(system, point)
