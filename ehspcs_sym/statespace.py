@@ -31,6 +31,36 @@ MAX_DENSE_STATES = 5000
 """Largest dimension of the dense numeric matrices (A alone: 200 MB at 5000 states)."""
 
 
+class EntriesAtPoint(Mapping):
+    """:attr:`StateSpace.exact_entries`: the Jacobians' entries with the operating point put in as exact rationals,
+    each matrix's substituted when it is first read (a decision reads ``A`` alone, most runs none: a double's
+    rational in ``sqrt(...)`` makes sympy ask its assumptions, 0.1 s of the rig's linearisation at rest).
+
+    Parameters
+    ----------
+    jacobians
+        For each matrix name, its entries ``{(row, col): expression}`` in the states and inputs.
+    point
+        The rationals of the operating point, by state and input symbol.
+    """
+
+    def __init__(self, jacobians: Mapping[str, Mapping[tuple[int, int], sympy.Expr]], point: Mapping[sympy.Symbol, sympy.Expr]):
+        self._jacobians, self._point = jacobians, point
+        self._substituted: dict[str, dict[tuple[int, int], sympy.Expr]] = {}
+
+    def __getitem__(self, name: str) -> Mapping[tuple[int, int], sympy.Expr]:
+        if name not in self._substituted:
+            self._substituted[name] = {key: entry.xreplace(self._point) if entry.free_symbols & self._point.keys() else entry
+                                       for key, entry in self._jacobians[name].items()}
+        return self._substituted[name]
+
+    def __iter__(self):
+        return iter(self._jacobians)
+
+    def __len__(self) -> int:
+        return len(self._jacobians)
+
+
 class NonSmoothError(ModelError):
     """A law has no derivative at the operating point asked for."""
 
@@ -86,8 +116,9 @@ class StateSpace:
         The same entries with the operating point put in as the exact
         rationals of its doubles (a function of a state, ``cos(th)``, left
         unevaluated, so it is evaluated at whatever precision a decision
-        works at); None when no entry depends on the point (then they are
-        :attr:`entries`).  :attr:`entries` hold the point as 15-digit
+        works at), each matrix's substituted when it is first read
+        (:class:`EntriesAtPoint`); None when no entry depends on the point
+        (then they are :attr:`entries`).  :attr:`entries` hold the point as 15-digit
         floats (``cos(0.7)`` evaluated), as printed; the decisions about
         ``s = 0`` and the DC gains read :attr:`decision_entries`.
 
@@ -417,18 +448,17 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, mov
     x, u = system.state_symbols, system.input_symbols
     blocks = {"A": (system.rhs, x), "B": (system.rhs, u), "C": (system.outputs, x), "D": (system.outputs, u)}
     linear = independent = True
-    matrices, exact = {}, {}
+    matrices, jacobians = {}, {}
     kinked = _non_smooth_elements(system)
     for name, (expressions, variables) in blocks.items():
         entries = sparse_jacobian(expressions, variables)
         if kinked:
             _check_derivatives_exist(system, name, expressions, variables, entries, rational_point, kinked, movable)
-        exact[name] = dict(entries)
+        jacobians[name] = dict(entries)
         for key, entry in entries.items():
             if entry.free_symbols & point.keys():
                 linear = independent = False
                 entries[key] = entry.xreplace(point)
-                exact[name][key] = entry.xreplace(rational_point)
         matrices[name] = entries  # every structural non-zero, even one whose value is 0 at the point
     stepped = bool(kinked) or any(i.expression.has(*NON_SMOOTH) for i in system.graph.integrators)  # sign(f) rates too
     linear = linear and not _steps_in(system, point.keys(), stepped)
@@ -440,7 +470,7 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, mov
         operating_point={k: float(v) for k, v in at.items()},
         linear=linear,
         source=system.graph.source,
-        exact_entries=None if independent else exact,  # (None: no entry depends on the point)
+        exact_entries=None if independent else EntriesAtPoint(jacobians, rational_point),  # (None: no entry depends on the point)
     )
 
 

@@ -55,3 +55,22 @@ def test_numeric_matrices_refuse_non_finite_entries():
     values = dict(system.graph.parameter_values, I_w=0.0)
     with pytest.raises(Exception, match="not a finite real number|does not evaluate|divides by zero|is undefined|is infinite"):
         space.numeric(values)
+
+
+def test_the_exact_entries_are_the_point_as_rationals_put_in_when_read():
+    """Linearised away from zero, the exact entries are the Jacobian's with the point's doubles as exact
+    rationals; each matrix's are substituted when it is first read (a run that decides nothing exactly, as the
+    rig's four, reads none), the same entries either way."""
+    system = compile_graph(parse_model(MODELS["orifice"], "orifice.toml"))
+    at = {state.name: 0.3 + 0.1 * k for k, state in enumerate(system.states)}
+    space = linearise(system, at=at)
+    assert space.exact_entries is not None and not space.exact_entries._substituted  # nothing substituted yet
+    x, u = sympy.Matrix(system.state_symbols), sympy.Matrix(system.input_symbols)
+    rational = {s: sympy.Rational(at.get(s.name, 0.0)) for s in (*system.state_symbols, *system.input_symbols)}
+    dense = {"A": sympy.Matrix(system.rhs).jacobian(x), "B": sympy.Matrix(system.rhs).jacobian(u)}
+    for name, matrix in dense.items():
+        exact = space.exact_entries[name]
+        assert list(space.exact_entries._substituted) == [*list(dense)[: list(dense).index(name) + 1]]
+        for (row, col), entry in exact.items():
+            assert sympy.simplify(entry - matrix[row, col].xreplace(rational)) == 0
+    assert sorted(space.exact_entries) == ["A", "B", "C", "D"]
