@@ -119,3 +119,20 @@ def test_a_run_from_a_held_start_evaluates_no_matrices_at_zero():
     terms = energy_terms(rig)
     assert analyse(rig, trajectory, None, terms, plant.library) == analyse(rig, trajectory, plant.numeric(rig), terms,
                                                                            plant.library)
+
+
+def test_the_stage_forms_are_found_once_per_value_set(paper):
+    """The stage powers' matrices Q at a value set are found once and kept with the energy terms, read-only (a
+    report asks 44 times for 6 value sets); another value set gets its own, each equal to Q found afresh."""
+    from ehspcs_sym.analysis.energy import _stage_forms, energy_terms
+
+    system, _ = paper
+    leaky = with_parameter_values(system, {"R_p": system.graph.parameter_values["R_p"] / 7})
+    terms = energy_terms(system)
+    first = _stage_forms(system, terms)
+    assert all(a is b for a, b in zip(first, _stage_forms(system, terms)))
+    assert all(not q.flags.writeable for q in first if q is not None)
+    for values in (system, leaky):
+        kept, fresh = _stage_forms(values, terms), _stage_forms(values, energy_terms(values))
+        assert all(np.array_equal(a, b) for a, b in zip(kept, fresh))
+    assert len(terms._stage_matrices) == 2

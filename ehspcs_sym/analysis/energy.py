@@ -178,6 +178,7 @@ class EnergyTerms:
     variables: tuple[sympy.Symbol, ...] = ()
     parameters: tuple[sympy.Symbol, ...] = ()
     _forms: dict = field(default_factory=dict, compare=False, repr=False)  # power index -> its QuadraticForm, made on first use
+    _stage_matrices: dict = field(default_factory=dict, compare=False, repr=False)  # values -> each stage's Q (_stage_forms)
 
     def form(self, index: int, homogeneous: bool = False) -> "QuadraticForm":
         """Power ``index`` as a :class:`QuadraticForm` of ``z = [x; u]`` (``homogeneous``: of ``z = [x; u; 1]``,
@@ -286,14 +287,22 @@ def _stage_samples(system: SymbolicSystem, table: np.ndarray, stage_forms: list,
 
 
 def _stage_forms(system: SymbolicSystem, terms: EnergyTerms | None) -> list[np.ndarray | None]:
-    """``Q`` of each stage power at ``system``'s values (None where it is not a quadratic form there, or no terms)."""
+    """``Q`` of each stage power at ``system``'s values (None where it is not a quadratic form there, or no terms),
+    found once per value set and kept in ``terms`` (read-only: a report asks 44 times for 6 value sets)."""
     if terms is None:
         return [None] * len(system.stage_powers)
-    first = 2 + len(system.resistors)
-    forms = [terms.form(k) for k in range(first, first + len(system.stage_powers))]
-    parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
-    values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()}
-    return [form.at(parameters, values) for form in forms]
+    key = tuple(sorted(system.graph.parameter_values.items()))
+    if key not in terms._stage_matrices:
+        first = 2 + len(system.resistors)
+        forms = [terms.form(k) for k in range(first, first + len(system.stage_powers))]
+        parameters = list(map(system.graph.parameter_values.__getitem__, system.parameters))
+        values = {make_symbol(k): sympy.Float(v) for k, v in system.graph.parameter_values.items()}
+        matrices = [form.at(parameters, values) for form in forms]
+        for q in matrices:
+            if q is not None:
+                q.setflags(write=False)
+        terms._stage_matrices[key] = matrices
+    return list(terms._stage_matrices[key])
 
 
 @dataclass(frozen=True)
