@@ -146,3 +146,24 @@ def test_the_model_with_the_log_quadratic_spring_proves_its_power_identity(tmp_p
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert "simplifies to 0" in run.stdout and "atan" in run.stdout
+
+
+def test_the_scan_lambdifies_each_side_once_for_both_scales(monkeypatch):
+    """The dense scan runs at the file's values and at the perturbed set (times 1.37) on the same two numpy
+    functions, the energy's derivative and the law, lambdified once (it made both again for each scale)."""
+    import sympy
+
+    import ehspcs_sym.model.format as model_format
+
+    made = []
+    own = model_format.lambdified
+
+    def counted(arguments, expression, modules):
+        made.append(modules)
+        return own(arguments, expression, modules)
+
+    monkeypatch.setattr(model_format, "lambdified", counted)
+    xs, k, x0 = sympy.symbols("xs k x0")
+    energy = k * x0 * sympy.log((sympy.exp(xs / x0) + sympy.exp(-xs / x0)) / 2)
+    assert model_format.energy_problem(energy, k * sympy.tanh(xs / x0), xs, {k: 100.0, x0: 0.1}) is None
+    assert made.count("numpy") == 2 and made.count("mpmath") == 2

@@ -642,9 +642,10 @@ def energy_problem(energy: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, val
                     return _differs(left, right, state, f"{point:g}")
     if checked < 4:
         return "energy: could not be checked against the law (not real at the test points)"
+    doubles = [lambdified([state, *used], side, "numpy") for side in (derivative, law)]  # (both scales' scan)
     for scale in (1.0, 1.37):  # between those points: a dense scan in doubles, its suspects settled as above
         arguments = [values[symbol] * scale for symbol in used]
-        for point in _scan_suspects(derivative, law, state, used, arguments):
+        for point in _scan_suspects(doubles, arguments):
             sides = [_settled(function, point, arguments) for function in functions]
             if any(side is None for side in sides):
                 continue
@@ -663,8 +664,9 @@ SCAN_SUSPECTS = 64
 of each sign (at most this many), and the first states where one side overflows in doubles."""
 
 
-def _scan_suspects(derivative: sympy.Expr, law: sympy.Expr, state: sympy.Symbol, used: list, arguments: list[float]) -> list[float]:
-    """The states of the scan (:data:`SCAN_DECADES`) where, in doubles, ``derivative`` and ``law`` differ by more than a
+def _scan_suspects(functions: list, arguments: list[float]) -> list[float]:
+    """The states of the scan (:data:`SCAN_DECADES`) where, in doubles, the energy's derivative and the law (``functions``:
+    both as numpy functions of the state and the ``arguments``, lambdified once for both scales) differ by more than a
     relative 1e-6 (far above their rounding for any but a cancelling law), the worst of each decade of each sign
     first; then states where one side is a number in doubles and the other is not (its doubles overflow, or it
     is out of its domain there, which the settling in many digits tells apart)."""
@@ -679,8 +681,7 @@ def _scan_suspects(derivative: sympy.Expr, law: sympy.Expr, state: sympy.Symbol,
     magnitudes = np.unique(magnitudes[magnitudes > 0])
     states = np.concatenate([-magnitudes[::-1], magnitudes])
     sides = []
-    for side in (derivative, law):
-        function = lambdified([state, *used], side, "numpy")
+    for function in functions:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
