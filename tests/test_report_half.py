@@ -76,3 +76,63 @@ def test_the_shared_matrices_are_those_of_each_value_set_and_read_only(paper):
             with pytest.raises(ValueError):
                 getattr(shared, name)[0, 0] = 1.0
     assert not np.array_equal(plant.numeric(system).A, plant.numeric(leaky).A)
+
+
+def test_one_structure_digest_per_model_structure(monkeypatch):
+    """The report's runs hash a model's structure once: a value set of the same derivation (``--set``, the fit,
+    the channel-free bound) has its digest (values are no part of it), and the library's key is given it rather
+    than hashing the graph again (each digest is an srepr of the whole graph, 15 ms for the paper's model);
+    the digest given is the one the graph has."""
+    import ehspcs_sym.codegen.build as build
+    import ehspcs_sym.report.report as report
+
+    digested = []
+    own = build.structure_digest
+
+    def counted(graph):
+        digested.append(graph.name)
+        return own(graph)
+
+    monkeypatch.setattr(build, "structure_digest", counted)
+    monkeypatch.setattr(report, "structure_digest", counted)
+    runs = report._Runs()
+    system = runs.system()
+    leaky = runs.system({"R_p": system.graph.parameter_values["R_p"] / 7})
+    free = runs.with_values(system, {"R_g1": 1.0})
+    assert runs.shared(system) is runs.shared(leaky) is runs.shared(free)
+    assert digested == ["ehspcs"]
+    assert runs._digest(free) == own(free.graph) == own(system.graph)
+
+
+def test_a_run_from_a_held_start_evaluates_no_matrices_at_zero():
+    """A nonlinear model's run starts held at its rest state and takes its matrices there; those at the zero state
+    were evaluated as well (0.02 s of the rig's half) and read by nothing: a Radau run's energies come from its
+    loop, not from the matrices.  Only the rest state's are evaluated, and the run's energies are those of a
+    plant that has both."""
+    from ehspcs_sym.analysis.energy import analyse, energy_terms
+
+    rig = compile_model("ehspcs_rig")
+    plant, scenario = prepare_plant(rig), SCENARIOS["step"].with_options(t_end=SHORT)
+    trajectory = simulate(rig, scenario, plant=plant)
+    evaluated = [key[2] for key in plant.memo if key[0] == "numeric"]
+    assert len(evaluated) == 1 and evaluated[0] is not None
+    terms = energy_terms(rig)
+    assert analyse(rig, trajectory, None, terms, plant.library) == analyse(rig, trajectory, plant.numeric(rig), terms,
+                                                                           plant.library)
+
+
+def test_the_stage_forms_are_found_once_per_value_set(paper):
+    """The stage powers' matrices Q at a value set are found once and kept with the energy terms, read-only (a
+    report asks 44 times for 6 value sets); another value set gets its own, each equal to Q found afresh."""
+    from ehspcs_sym.analysis.energy import _stage_forms, energy_terms
+
+    system, _ = paper
+    leaky = with_parameter_values(system, {"R_p": system.graph.parameter_values["R_p"] / 7})
+    terms = energy_terms(system)
+    first = _stage_forms(system, terms)
+    assert all(a is b for a, b in zip(first, _stage_forms(system, terms)))
+    assert all(not q.flags.writeable for q in first if q is not None)
+    for values in (system, leaky):
+        kept, fresh = _stage_forms(values, terms), _stage_forms(values, energy_terms(values))
+        assert all(np.array_equal(a, b) for a, b in zip(kept, fresh))
+    assert len(terms._stage_matrices) == 2

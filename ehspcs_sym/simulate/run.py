@@ -257,9 +257,10 @@ def _values_key(system: SymbolicSystem) -> tuple:
     return tuple(sorted(system.graph.parameter_values.items()))
 
 
-def prepare_plant(system: SymbolicSystem) -> Plant:
-    """Linearise ``system`` and load its compiled library (built once per content hash)."""
-    return Plant(linearise(system), build_library(system))
+def prepare_plant(system: SymbolicSystem, structure: str | None = None) -> Plant:
+    """Linearise ``system`` and load its compiled library (built once per content hash; ``structure``: the
+    graph's :func:`~ehspcs_sym.codegen.build.structure_digest` where the caller has it)."""
+    return Plant(linearise(system), build_library(system, structure=structure))
 
 
 def check_integrator(integrator: str) -> None:
@@ -310,11 +311,13 @@ def _simulate(system: SymbolicSystem, scenario: Scenario, options: SimulateOptio
     plant = plant or prepare_plant(system)  # a model the generators refuse (a name CasADi reserves) is refused first
     plant_indices(system)  # what the closed loop needs, named before the rest state asks for it
     space = plant.space
-    numeric, start = plant.numeric(system), np.zeros(len(system.states))
+    start = np.zeros(len(system.states))
     rest = (scenario.x_start, 0.0)
     linearised = space  # where ``numeric`` is taken: the rest point of a nonlinear or affine model
     point = _held_start(system, scenario, plant)
-    if point is not None:  # start held still at the command, and design the controller there
+    if point is None:
+        numeric = plant.numeric(system)
+    else:  # start held still at the command, and design the controller there (the matrices at 0 are not needed)
         _check_rest_voltage(point["U"], options.u_max, scenario.x_start)
         start = np.array([point[s.name] for s in system.states])
         linearised = plant.linearised_at(system, point)
