@@ -67,9 +67,21 @@ def lambdified(arguments, expression, modules: str) -> Callable:
     a second time for its docstring, with the terms of each sum in sympy's own order, and (for arguments that
     are plain symbols) without sorting the arguments first."""
     names = _argument_names(arguments)
-    if names is None or _has_subs(expression):
+    if names is None or _has_subs(expression) or not _LAMBDIFY_PARTS:
         return sympy.lambdify(arguments, expression, modules, docstring_limit=0, printer=_printer(modules))
     return _written(names, expression, modules)
+
+
+def _lambdify_parts() -> bool:
+    """Whether the installed sympy has the three helpers of lambdify that :func:`_written` calls (private to
+    sympy: another version may not, and then every function goes through lambdify itself)."""
+    import importlib
+
+    module = importlib.import_module("sympy.utilities.lambdify")  # the module (sympy.utilities.lambdify is also the function)
+    return all(hasattr(module, name) for name in ("_get_namespace", "_imp_namespace", "_recursive_to_string"))
+
+
+_LAMBDIFY_PARTS = _lambdify_parts()
 
 
 def _argument_names(arguments) -> list | None:

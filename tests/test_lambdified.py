@@ -98,3 +98,16 @@ def test_an_implemented_function_and_a_free_symbol():
     x, q = sympy.symbols("x q")
     assert lambdified([x], log_cosh(x), "math")(0.5) == sympy.lambdify([x], log_cosh(x), "math")(0.5)
     assert lambdified([x], x + q, "math")(1.0) == sympy.lambdify([x], x + q, "math")(1.0)
+
+
+def test_without_sympys_helpers_every_function_goes_through_lambdify(monkeypatch):
+    """The written path calls three helpers private to sympy; where a sympy lacks them, lambdify itself is used."""
+    import ehspcs_sym.lambdified as module
+
+    x, p = sympy.symbols("x p")
+    monkeypatch.setattr(module, "_LAMBDIFY_PARTS", False)
+    calls = []
+    real = sympy.lambdify
+    monkeypatch.setattr(sympy, "lambdify", lambda *a, **k: calls.append(a) or real(*a, **k))
+    assert module.lambdified([x, p], x * p + 1, "math")(2.0, 3.0) == 7.0
+    assert calls
