@@ -225,7 +225,7 @@ def _cmd_fmu(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ehspcs_sym.codegen.fmu import FmuOptions, build_fmu, fast_mode_warning, fmu_nominals
-    from ehspcs_sym.codegen.nominals import check_overrides, fallback_warning
+    from ehspcs_sym.codegen.nominals import check_overrides, fallback_warning, input_warning
     from ehspcs_sym.pipeline import compile_model
 
     system = compile_model(args.model, _assignments(args.set, "--set"))
@@ -236,7 +236,8 @@ def _cmd_fmu(args: argparse.Namespace) -> int:
     if args.out.endswith("/") or (target.is_dir() and not target.is_symlink()):
         target = target / f"{prefix}.fmu"  # a folder: the FMU goes inside, named after its model identifier
     options = FmuOptions(prefix, nominals=tuple(nominals.items()))
-    warnings = (fast_mode_warning(system, options), fallback_warning(fmu_nominals(system, options)))  # every check before the file is written
+    nominal_rule = fmu_nominals(system, options)
+    warnings = (fast_mode_warning(system, options), fallback_warning(nominal_rule), input_warning(nominal_rule))  # every check before the file is written
     target = build_fmu(system, target, options)
     _summary_stream(args).write(f"{target}: FMI 2.0 FMU (Model Exchange and Co-Simulation)\n")
     for warning in warnings:
@@ -761,8 +762,10 @@ def build_parser() -> argparse.ArgumentParser:
     _model_arguments(fmu)
     fmu.add_argument("--out", metavar="FILE.fmu", required=True, help="the FMU to write")
     fmu.add_argument("--prefix", metavar="NAME", help="model identifier and C prefix (default: the model name)")
-    fmu.add_argument("--nominal", action="append", metavar="STATE=VALUE",
-                     help="a state's nominal in its SI unit; repeatable (default: the state's typical magnitude, README: FMU nominals)")
+    fmu.add_argument("--nominal", action="append", metavar="NAME=VALUE",
+                     help="a state's nominal, or an input's typical magnitude (the step the states' nominals are derived from, "
+                          "and the input's nominal), in its SI unit; repeatable (default: the state's typical magnitude, "
+                          "from 1 of each input's unit or the drive limits, README: FMU nominals)")
     fmu.set_defaults(run=_cmd_fmu)
     return parser
 

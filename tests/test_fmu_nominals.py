@@ -127,7 +127,7 @@ def test_nominal_option_replaces_the_rule_in_the_description_and_the_fmu(ehspcs_
 @pytest.mark.parametrize("assignment, words", [
     ("Q=1e-9", "--nominal Q: not a state"),
     ("v=1", "--nominal v: not a state"),
-    ("U=10", "--nominal U: not a state"),
+    ("U1=10", "--nominal U1: not a state or input"),
     ("V1=0", "must be a positive finite number"),
     ("V1=-1e-9", "must be a positive finite number"),
     ("V1=inf", "--nominal"),

@@ -28,6 +28,7 @@ import re
 import tempfile
 import uuid
 import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import escape
@@ -62,7 +63,8 @@ class FmuOptions:
     step_size: float = 1e-4
     nominals: tuple[tuple[str, float], ...] = ()
     """``--nominal NAME=VALUE``: states whose nominal is given, replacing the rule of
-    :mod:`ehspcs_sym.codegen.nominals`."""
+    :mod:`ehspcs_sym.codegen.nominals`, and inputs whose reference magnitude (SI) is given, the rule's step of that
+    input and its ``nominal`` attribute."""
 
 
 def fmu_nominals(system: SymbolicSystem, options: FmuOptions) -> StateNominals:
@@ -98,9 +100,10 @@ def exposed_parameters(system: SymbolicSystem) -> list[int]:
 
 
 def model_variables(system: SymbolicSystem, units: VariableUnits | None = None,
-                    nominals: tuple[float, ...] | None = None) -> tuple[list[dict], list[dict], list[int]]:
-    """The ModelVariables (with value references, 1-based indices, units and the states' ``nominal``) and
-    ModelStructure sections."""
+                    nominals: tuple[float, ...] | None = None,
+                    input_nominals: Mapping[str, float] | None = None) -> tuple[list[dict], list[dict], list[int]]:
+    """The ModelVariables (with value references, 1-based indices, units, the states' ``nominal`` and that of the
+    inputs in ``input_nominals``) and ModelStructure sections."""
     units = units or variable_units(system)
     nx, nu = len(system.states), len(system.inputs)
     state_names = [s.name for s in system.states]
@@ -121,7 +124,8 @@ def model_variables(system: SymbolicSystem, units: VariableUnits | None = None,
         add(f"der({state.name})", nx + i, "local", "continuous", None, f"time derivative of {state.name}", f' derivative="{i + 1}"')
     docs = {item.name: item.doc or item.name for item in system.graph.inputs}
     for j, name in enumerate(system.inputs):
-        add(name, 2 * nx + j, "input", "continuous", None, docs[name], ' start="0.0"')
+        nominal = f' nominal="{float(input_nominals[name])!r}"' if input_nominals and name in input_nominals else ""
+        add(name, 2 * nx + j, "input", "continuous", None, docs[name], ' start="0.0"' + nominal)
     free_outputs = [k for k, name in enumerate(system.output_names) if name not in aliased]
     for n, k in enumerate(free_outputs):
         add(system.output_names[k], 2 * nx + nu + n, "output", "continuous", None, f"output {system.output_names[k]}", "")
@@ -161,8 +165,9 @@ def render_fmu_sources(system: SymbolicSystem, options: FmuOptions) -> dict[str,
     library.update(render_runtime(prefix, (RuntimeModule.FMI,), comment_text(line, None)))
     glue = f"{prefix}_fmu.c"
     units = variable_units(system)
-    nominals = fmu_nominals(system, options).values
-    variables, structure, free_outputs = model_variables(system, units, nominals)
+    rule = fmu_nominals(system, options)
+    nominals = rule.values
+    variables, structure, free_outputs = model_variables(system, units, nominals, rule.given)
     sources = sorted([glue, *(name for name in library if name.endswith(".c"))])
     context = {
         "banner": comment_text(line, None), "prefix": prefix, "guid": "", "max_step": repr(MAX_STEP), "max_substeps": MAX_SUBSTEPS,

@@ -10,12 +10,21 @@ The rule (:func:`state_nominals`), derived from the model at build time:
 
 * the linearisation at rest (``x = 0, u = 0``; the model's constant sources included as the
   response they drive) is stepped from rest, each input on its own to its reference magnitude;
-* the reference magnitude of an input is 1 in the unit the model writes it in (1 V, 1 N, 1 L/min;
-  1 in SI for an input without a unit); where the model declares drive limits (``i_max``,
-  ``omega_max`` of :mod:`ehspcs_sym.drive_limits`) every input's is scaled by one factor, the
-  largest that keeps each limited output (``i``, ``omega``) within its limit under each input
-  stepped alone (one factor, not one per input: a load that a spring carries hardly moves the
-  drive's current, and its own factor would be a step of meganewtons);
+* the reference magnitude of an input is, first, the one given (``--nominal INPUT=VALUE``, in the input's
+  SI unit, which is the unit the model writes it in: the model format refuses a scaled input unit; the
+  FMU's ``nominal`` attribute of that input is that value); else 1 in the unit the model writes it in
+  (1 V, 1 N; 1 in SI for an input without a unit), where the model declares drive limits (``i_max``,
+  ``omega_max`` of :mod:`ehspcs_sym.drive_limits`) scaled by one factor for every input not given, the
+  largest that keeps each limited output (``i``, ``omega``) within its limit under each of those inputs
+  stepped alone (one factor, not one per input: a load that a spring carries hardly moves the drive's
+  current, and its own factor would be a step of meganewtons).  The model format holds no other scale of
+  an input (no start value, no parameter of a source: a source element takes the input itself);
+* the states' nominals are proportional to the inputs' reference magnitudes (the responses are linear), so
+  an input that runs at 1e-4 of its reference (a flow source of 6 L/min stepped to 1 m^3/s) makes every
+  nominal it drives 1e4 too large, and the importer's tolerance as loose: an input left at 1 of its unit
+  with no drive limit, whose unit is one of :data:`SUSPECT_UNITS` (a flow, a volume, a speed, a length, a
+  pressure, a torque, a mass flow: 1 SI unit of those is seldom a typical magnitude) or that has no unit,
+  is named by :func:`input_warning` (one line on stderr from ``ehspcs-gen fmu``, naming ``--nominal``);
 * the response is followed by backward Euler steps on a geometric time grid (ratio 2^(1/4), from
   2^-40 of the horizon) with a sparse LU of ``I - h A`` per step, so the work is linear in the
   states for a banded model and no dense ``NX x NX`` matrix is formed; the steps are L-stable,
@@ -31,14 +40,16 @@ The rule (:func:`state_nominals`), derived from the model at build time:
 A state the responses do not reach (zero, or not finite: an unstable or singular linearisation,
 one that has no value at a kink) gets the smallest nominal of the states of its unit, else
 :data:`FALLBACK` (FMI's value for a state of unknown size); :func:`fallback_warning` names them.
-``ehspcs-gen fmu --nominal NAME=VALUE`` replaces any state's nominal (in the state's SI unit).
+``ehspcs-gen fmu --nominal NAME=VALUE`` replaces any state's nominal (in the state's SI unit) or sets any
+input's reference magnitude (in the input's SI unit); a state's given nominal is kept as given, the other
+states' follow the inputs' given magnitudes.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -54,6 +65,17 @@ SETTLED = 1e-2
 FALLBACK = 1.0
 """The nominal of a state no response reaches and no state of its unit scales: FMI 2.0's value for a state of
 unknown size."""
+SUSPECT_UNITS = {
+    "m^3/s": "1 m^3/s is 60 000 L/min",
+    "m^3": "1 m^3 is 1000 L",
+    "m/s": "1 m/s is a fast piston",
+    "m": "1 m is a long stroke",
+    "Pa": "1 Pa is 1e-5 bar",
+    "N*m": "1 N*m is a large torque for a small motor, a small one for a large motor",
+    "kg/s": "1 kg/s is about 70 L/min of oil",
+}
+"""Units (compared by dimension) of which 1 is seldom the typical magnitude of an input, with why: an input in
+one of them that nothing scales is named by :func:`input_warning`."""
 
 
 @dataclass(frozen=True)
@@ -72,6 +94,12 @@ class StateNominals:
         The states that got a fallback nominal (not reached by any response), in state order.
     reason
         Why no response was computed at all (the linearisation at rest has no finite value), or None.
+    given
+        The inputs whose reference magnitude was given (``--nominal INPUT=VALUE``): input -> value (SI), the
+        ``nominal`` attribute of the input in the FMU.
+    suspect
+        The inputs stepped to 1 of a unit that nothing scaled and whose 1 is suspect (:data:`SUSPECT_UNITS`, or
+        no unit): ``(input, why)``, in input order.
     """
 
     values: tuple[float, ...]
@@ -79,10 +107,13 @@ class StateNominals:
     horizon: float
     fallback: tuple[str, ...] = ()
     reason: str | None = None
+    given: Mapping[str, float] = field(default_factory=dict)
+    suspect: tuple[tuple[str, str], ...] = ()
 
 
 def check_overrides(system: SymbolicSystem, overrides: Mapping[str, float]) -> None:
-    """Refuse a ``--nominal NAME=VALUE`` whose name is not a state or whose value is not positive and finite.
+    """Refuse a ``--nominal NAME=VALUE`` whose name is neither a state nor an input or whose value is not positive
+    and finite.
 
     Raises
     ------
@@ -90,10 +121,12 @@ def check_overrides(system: SymbolicSystem, overrides: Mapping[str, float]) -> N
         In one line naming the assignment.
     """
     names = [s.name for s in system.states]
+    known = [*names, *system.inputs]
     for name, value in overrides.items():
-        if name not in names:
-            raise EhspcsError(f"--nominal {name}: not a state{did_you_mean(name, names)} "
-                              f"(states: {', '.join(names[:12])}{', ...' if len(names) > 12 else ''})")
+        if name not in known:
+            inputs = f"; inputs: {', '.join(system.inputs[:12])}{', ...' if len(system.inputs) > 12 else ''}" if system.inputs else ""
+            raise EhspcsError(f"--nominal {name}: not a state or input{did_you_mean(name, known)} "
+                              f"(states: {', '.join(names[:12])}{', ...' if len(names) > 12 else ''}{inputs})")
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise EhspcsError(f"--nominal {name}={value!r}: a nominal must be a positive finite number (in the unit of {name})")
 
@@ -108,12 +141,14 @@ def state_nominals(system: SymbolicSystem, stop_time: float, overrides: Mapping[
     stop_time
         The FMU's default stop time: the longest horizon of the responses.
     overrides
-        State name -> nominal, given by the user.
+        State name -> nominal (SI), input name -> reference magnitude (SI), given by the user.
     """
     overrides = dict(overrides or {})
     check_overrides(system, overrides)
+    given = {name: float(value) for name, value in overrides.items() if name in system.inputs}
+    overrides = {name: value for name, value in overrides.items() if name not in given}
     names = [s.name for s in system.states]
-    peaks, magnitudes, horizon, reason = _response_peaks(system, stop_time)
+    peaks, magnitudes, horizon, reason, limited = _response_peaks(system, stop_time, given)
     values, fallback = [], []
     for i, name in enumerate(names):
         peak = float(peaks[i]) if peaks is not None else 0.0
@@ -129,7 +164,8 @@ def state_nominals(system: SymbolicSystem, stop_time: float, overrides: Mapping[
         values[i] = min(same) if same else FALLBACK
     for name, value in overrides.items():
         values[names.index(name)] = float(value)
-    return StateNominals(tuple(values), magnitudes, horizon, tuple(names[i] for i in fallback), reason)
+    suspect = () if limited else _suspect_inputs(system, given)
+    return StateNominals(tuple(values), magnitudes, horizon, tuple(names[i] for i in fallback), reason, given, suspect)
 
 
 def fallback_warning(nominals: StateNominals) -> str | None:
@@ -141,6 +177,41 @@ def fallback_warning(nominals: StateNominals) -> str | None:
     return (f"state nominals: {shown} got the smallest nominal of the states of their unit, else {FALLBACK:g} ({why}); "
             f"an importer's absolute tolerance is its relative tolerance times the nominal: give "
             f"--nominal NAME=VALUE with each state's typical magnitude")
+
+
+def input_warning(nominals: StateNominals) -> str | None:
+    """The one-line warning of ``ehspcs-gen fmu`` for inputs stepped to a suspect 1 of their unit, or None."""
+    if not nominals.suspect:
+        return None
+    shown = "; ".join(f"{name} ({why})" for name, why in nominals.suspect[:4]) + ("; ..." if len(nominals.suspect) > 4 else "")
+    one = len(nominals.suspect) == 1
+    inputs, were, whose = ("input", "was", "its") if one else ("inputs", "were", "each one's")
+    return (f"state nominals: the {inputs} {shown} {were} stepped to 1 in SI, which nothing in the model scales; the "
+            f"states' nominals, and an importer's absolute tolerance (its relative tolerance times the nominal), grow "
+            f"with that step: give --nominal {nominals.suspect[0][0]}=VALUE with {whose} typical magnitude in SI")
+
+
+def _suspect_inputs(system: SymbolicSystem, given: Mapping[str, float]) -> tuple[tuple[str, str], ...]:
+    """The inputs not in ``given`` whose unit is one of :data:`SUSPECT_UNITS` (by dimension) or that have none."""
+    from ehspcs_sym.units import parse_unit
+
+    suspects = {parse_unit(unit): (unit, why) for unit, why in SUSPECT_UNITS.items()}
+    units = {item.name: item.unit for item in system.graph.inputs}
+    result = []
+    for name in system.inputs:
+        if name in given:
+            continue
+        unit = units.get(name)
+        if unit is None:
+            result.append((name, "no unit"))
+            continue
+        try:
+            dimension = parse_unit(unit)
+        except EhspcsError:
+            continue
+        if dimension in suspects:
+            result.append((name, f"{unit}: {suspects[dimension][1]}"))
+    return tuple(result)
 
 
 def _state_units(system: SymbolicSystem) -> list[str | None]:
@@ -168,9 +239,10 @@ def _input_scales(system: SymbolicSystem) -> np.ndarray:
     return np.array(scales, dtype=float)
 
 
-def _response_peaks(system: SymbolicSystem, stop_time: float):
-    """``(peaks, magnitudes, horizon, reason)``: the largest ``|x_i|`` over the responses (None with a reason
-    where the linearisation at rest has no finite value)."""
+def _response_peaks(system: SymbolicSystem, stop_time: float, given: Mapping[str, float]):
+    """``(peaks, magnitudes, horizon, reason, limited)``: the largest ``|x_i|`` over the responses (None with a
+    reason where the linearisation at rest has no finite value), the inputs' given magnitudes (SI) kept, and
+    whether drive limits scaled the others."""
     import scipy.sparse
 
     from ehspcs_sym.drive_limits import LIMIT_OUTPUTS, declared_limits
@@ -179,6 +251,10 @@ def _response_peaks(system: SymbolicSystem, stop_time: float):
 
     n, m = len(system.states), len(system.inputs)
     scales = _input_scales(system)
+    free = np.array([name not in given for name in system.inputs], dtype=bool)
+    for j, name in enumerate(system.inputs):
+        if name in given:
+            scales[j] = given[name]
     magnitudes = dict(zip(system.inputs, scales.tolist()))
     values = system.graph.parameter_values
     with np.errstate(all="ignore"):
@@ -186,16 +262,16 @@ def _response_peaks(system: SymbolicSystem, stop_time: float):
             numeric = linearise(system).numeric_sparse(values)
             rates = constant_terms(system).at(system, values).rates
         except (ArithmeticError, ValueError, EhspcsError) as exc:
-            return None, magnitudes, 0.0, f"the linearisation at rest has no value: {str(exc)[:80]}"
+            return None, magnitudes, 0.0, f"the linearisation at rest has no value: {str(exc)[:80]}", False
     a = scipy.sparse.csc_matrix(numeric.A, dtype=float)
     drives = numeric.B.toarray() * scales[None, :] if m else np.zeros((n, 0))
     constant = np.asarray(rates, dtype=float).reshape(n, 1)
     if np.any(constant != 0):
         drives = np.hstack([drives, constant])
     if not (np.all(np.isfinite(a.data)) and np.all(np.isfinite(drives))):
-        return None, magnitudes, 0.0, "the linearisation at rest is not finite"
+        return None, magnitudes, 0.0, "the linearisation at rest is not finite", False
     if not drives.shape[1] or not np.any(drives):
-        return None, magnitudes, 0.0, "the model has no input or constant source"
+        return None, magnitudes, 0.0, "the model has no input or constant source", False
     horizon = float(stop_time)
     limits = [(values[name], system.output_names.index(LIMIT_OUTPUTS[name])) for name in declared_limits(system)
               if LIMIT_OUTPUTS[name] in system.output_names]
@@ -204,13 +280,14 @@ def _response_peaks(system: SymbolicSystem, stop_time: float):
     d = numeric.D.toarray()[rows] * scales[None, :] if rows and m else None
     peaks_x, peaks_y, horizon = _march(a, drives, horizon, c, d, m)
     if not np.all(np.isfinite(peaks_x)):
-        return None, magnitudes, horizon, "the response at rest is not finite (an unstable linearisation?)"
+        return None, magnitudes, horizon, "the response at rest is not finite (an unstable linearisation?)", False
     factors = np.ones(drives.shape[1])
-    allowed = [limit / peaks_y[r, j] for r, (limit, _) in enumerate(limits) for j in range(m) if peaks_y[r, j] > 0]
-    if allowed and math.isfinite(min(allowed)) and min(allowed) > 0:
-        factors[:m] = min(allowed)  # one factor for every input: none alone drives a limited output past its limit
-        magnitudes = {name: float(scale * factors[0]) for name, scale in zip(system.inputs, scales)}
-    return (peaks_x * factors[None, :]).max(axis=1), magnitudes, horizon, None
+    allowed = [limit / peaks_y[r, j] for r, (limit, _) in enumerate(limits) for j in range(m) if free[j] and peaks_y[r, j] > 0]
+    limited = bool(allowed and math.isfinite(min(allowed)) and min(allowed) > 0)
+    if limited:
+        factors[:m][free] = min(allowed)  # one factor for every input not given: none alone drives a limited output past its limit
+        magnitudes = {name: float(scale * factors[j]) for j, (name, scale) in enumerate(zip(system.inputs, scales))}
+    return (peaks_x * factors[None, :]).max(axis=1), magnitudes, horizon, None, limited
 
 
 def _march(a, drives: np.ndarray, horizon: float, c, d, m: int):
