@@ -181,7 +181,7 @@ def test_the_line_of_100_lumps_equals_its_hand_derivation_by_the_fast_path():
 
 
 def test_every_test_model_takes_the_fast_path_only_when_it_is_linear():
-    inside = {"ehspcs_eq15_plain"}
+    inside = {"ehspcs_eq15_plain", "flow_source_line"}
     for path in sorted(MODELS.glob("*.toml")) + [None]:
         graph = load_model(path)
         exact = linear_state_space(assign_causality(graph))

@@ -25,7 +25,7 @@ from ehspcs_sym.pipeline import load_graph
 ROOT = Path(__file__).parents[1]
 FILES = sorted((ROOT / "tests" / "data" / "models").glob("*.toml")) + sorted((ROOT / "ehspcs_sym" / "data").glob("*.toml"))
 FORMS = ((), ("--json",), ("--json", "--sparse"), ("--latex",))
-IN_CLASS = {"ehspcs_eq15_plain.toml"}  # the files of the fast path's class (the others have zero-valued R, leakage laws)
+IN_CLASS = {"ehspcs_eq15_plain.toml", "flow_source_line.toml"}  # the files of the fast path's class (the others have zero-valued R, leakage laws)
 
 
 def _run(argv: list[str], fast: bool):
