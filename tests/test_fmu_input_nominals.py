@@ -106,6 +106,12 @@ def test_no_warning_once_the_flow_is_given(tmp_path, capsys):
     assert "Q_in" not in capsys.readouterr().err
 
 
+def test_no_warning_once_every_state_is_given():
+    system = compile_model(LINE)
+    assert state_nominals(system, 2.0, {"V1": 7e-7, "G": 1700.0}).suspect == (("Q_in", "m^3/s: 1 m^3/s is 60 000 L/min"),)
+    assert state_nominals(system, 2.0, {"V1": 7e-7, "G": 1700.0, "V2": 9e-7}).suspect == ()
+
+
 def test_the_built_in_models_inputs_are_not_suspect_and_keep_their_reference():
     nominals = state_nominals(compile_model(), 2.0)
     assert nominals.magnitudes == {"U": 1.0, "F": 1.0} and not nominals.suspect and input_warning(nominals) is None

@@ -24,7 +24,8 @@ The rule (:func:`state_nominals`), derived from the model at build time:
   nominal it drives 1e4 too large, and the importer's tolerance as loose: an input left at 1 of its unit
   with no drive limit, whose unit is one of :data:`SUSPECT_UNITS` (a flow, a volume, a speed, a length, a
   pressure, a torque, a mass flow: 1 SI unit of those is seldom a typical magnitude) or that has no unit,
-  is named by :func:`input_warning` (one line on stderr from ``ehspcs-gen fmu``, naming ``--nominal``);
+  is named by :func:`input_warning` (one line on stderr from ``ehspcs-gen fmu``, naming ``--nominal``),
+  unless every state's nominal is given;
 * the response is followed by backward Euler steps on a geometric time grid (ratio 2^(1/4), from
   2^-40 of the horizon) with a sparse LU of ``I - h A`` per step, so the work is linear in the
   states for a banded model and no dense ``NX x NX`` matrix is formed; the steps are L-stable,
@@ -164,7 +165,7 @@ def state_nominals(system: SymbolicSystem, stop_time: float, overrides: Mapping[
         values[i] = min(same) if same else FALLBACK
     for name, value in overrides.items():
         values[names.index(name)] = float(value)
-    suspect = () if limited else _suspect_inputs(system, given)
+    suspect = () if limited or set(names) <= set(overrides) else _suspect_inputs(system, given)  # every state given: no input matters
     return StateNominals(tuple(values), magnitudes, horizon, tuple(names[i] for i in fallback), reason, given, suspect)
 
 
