@@ -169,3 +169,23 @@ def test_a_signal_to_the_process_group_mid_sweep_keeps_only_whole_finished_batch
     assert parts and not [p.name for p in parts if not p.name.endswith(".parquet")]
     rows = pandas.concat([pandas.read_parquet(p) for p in parts])
     assert set(rows["status"]) <= {"ok", "infeasible", "oscillating"}, rows["message"].tolist()
+
+
+def test_silencing_reaches_the_loggers_dask_sets_a_level_of_its_own():
+    """dask's configuration sets ``distributed.client`` to WARNING, so silencing ``distributed`` left its "Couldn't
+    gather 1 keys, rescheduling ..." under load, after a SIGTERM to the process group, beside the one line."""
+    import logging
+
+    import distributed  # noqa: F401 (configures its loggers)
+
+    from ehspcs_sym.sweep.interrupts import silence_distributed_logs, silenced_names
+
+    names = silenced_names()
+    assert "distributed.client" in names
+    levels = {name: logging.getLogger(name).level for name in names}
+    try:
+        silence_distributed_logs()
+        assert not logging.getLogger("distributed.client").isEnabledFor(logging.CRITICAL)
+    finally:
+        for name, level in levels.items():  # setLevel, which also clears the loggers' cached answers
+            logging.getLogger(name).setLevel(level)

@@ -36,7 +36,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from ehspcs_sym.sweep.evaluate import ModelSpec, PreparedModel, RunSettings, evaluate_batch, metric_columns, prepare
 from ehspcs_sym.sweep import SCHEDULER_TIMEOUT_S
-from ehspcs_sym.sweep.interrupts import SILENCED_LOGGERS, SweepSignals, silence_distributed_logs
+from ehspcs_sym.sweep.interrupts import SweepSignals, silence_distributed_logs, silenced_names
 from ehspcs_sym.sweep.points import SweepError, SweepPoints
 
 logger = logging.getLogger(__name__)
@@ -345,7 +345,7 @@ def _silenced_if(signals: SweepSignals) -> Iterator[None]:
     if signals.received is None:
         yield
         return
-    levels = {name: logging.getLogger(name).level for name in SILENCED_LOGGERS}
+    levels = {name: logging.getLogger(name).level for name in silenced_names()}
     silence_distributed_logs()
     try:
         yield

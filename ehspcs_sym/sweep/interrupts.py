@@ -60,9 +60,18 @@ failed: CommClosedError"), a nanny whose worker process ended while it started (
 process", with its traceback)."""
 
 
+def silenced_names() -> list[str]:
+    """:data:`SILENCED_LOGGERS` and every logger under them that has a level of its own: dask's configuration sets
+    ``distributed.client`` to WARNING, so the parent's level does not reach it ("Couldn't gather 1 keys,
+    rescheduling ..." when a SIGTERM to the process group ended the worker holding a result)."""
+    known = [name for name in logging.root.manager.loggerDict
+             if any(name.startswith(f"{parent}.") for parent in SILENCED_LOGGERS) and logging.getLogger(name).level]
+    return [*SILENCED_LOGGERS, *sorted(set(known) - set(SILENCED_LOGGERS))]
+
+
 def silence_distributed_logs() -> None:
-    """Silence :data:`SILENCED_LOGGERS` for the rest of this process: the sweep is ending on a signal."""
-    for name in SILENCED_LOGGERS:
+    """Silence :func:`silenced_names` for the rest of this process: the sweep is ending on a signal."""
+    for name in silenced_names():
         logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
