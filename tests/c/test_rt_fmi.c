@@ -58,6 +58,13 @@ static const char *lag_step_failure(const void *p, const double *x, const double
     return ((const lag_params *)p)->a > 1e299 ? "the lag's own reason" : NULL;
 }
 
+/* the lag's one switching function: its state against its input (as a sign(x - u) law's would be) */
+static void lag_event_indicators(const double *x, const double *u, const void *p, double *z)
+{
+    (void)p;
+    z[0] = x[0] - u[0];
+}
+
 static const int no_outputs[] = { -1 };
 static const size_t offsets[] = { offsetof(lag_params, a) };
 static const double nominals[] = { 2.5e-9 };
@@ -66,7 +73,7 @@ static const int parameter_index[] = { 0 };
 const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model = {
     "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, 1, parameter_index, offsets, sizeof(lag_params), sizeof(lag_workspace),
     1e-4, 1000L, lag_default, lag_rule, lag_rule_text, lag_update, lag_charged, lag_name, lag_state_name, lag_input_name,
-    lag_output_name, lag_rhs, lag_outputs, lag_init, lag_step, nominals, lag_step_failure,
+    lag_output_name, lag_rhs, lag_outputs, lag_init, lag_step, nominals, lag_step_failure, 1, lag_event_indicators,
 };
 
 static char last_message[2000];
@@ -118,6 +125,13 @@ int main(void)
     value = 0.0;
     CHECK(fmi2GetNominalsOfContinuousStates(c, &value, 1) == fmi2OK && value == 2.5e-9);
     CHECK(fmi2GetNominalsOfContinuousStates(c, &value, 2) == fmi2Error);
+
+    /* the event indicators are the model's switching functions at the instance's state and input; a wrong
+     * count is refused, naming both counts */
+    value = 7.0;
+    CHECK(fmi2GetEventIndicators(c, &value, 1) == fmi2OK && value == 0.0);
+    CHECK(fmi2GetEventIndicators(c, &value, 0) == fmi2Error);
+    CHECK(strstr(last_message, "the model has 1 event indicators, asked for 0") != NULL);
 
     /* before fmi2ExitInitializationMode parameter values are kept unchecked (any order of setting works) and
      * checked there: a = 0 then a = 3 passes, a = 0 left is refused there, naming it, and the defaults restored */
