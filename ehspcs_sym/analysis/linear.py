@@ -372,7 +372,7 @@ def eigen(balanced: BalancedSystem, zero_multiplicity: int | None = None) -> tup
     values, vectors = np.linalg.eig(balanced.A)
     nullity = int(np.sum(balanced.singular_values <= balanced.rank_tolerance))
     values = values.copy()
-    if zero_multiplicity:
+    if zero_multiplicity is not None:  # (0: A is regular, exactly; no eigenvalue is set to 0)
         values[np.argsort(np.abs(values))[:zero_multiplicity]] = 0.0
     elif nullity:
         smallest = np.argsort(np.abs(values))[:nullity]
@@ -423,12 +423,40 @@ def resolved_eigenvalues(values: np.ndarray, balanced: BalancedSystem, exact: "E
     return values
 
 
+def refined_eigenvalues(values: np.ndarray, balanced: BalancedSystem, exact: "ExactMatrices | None",
+                        bounds: np.ndarray | None = None) -> np.ndarray:
+    """``values`` with the eigenvalues whose doubles are not resolved to the digits printed (error bound
+    ``kappa_i eps ||A_b||`` above 1e-9 of a part) recomputed at 60 and 90 digits from the exact matrices
+    (:mod:`~ehspcs_sym.analysis.refined_eigenvalues`; ``bounds`` in the order of ``values``, found here when None);
+    unchanged without exact or precise matrices or above
+    :data:`~ehspcs_sym.analysis.precise_gains.RESOLVE_MAX_STATES` states."""
+    from ehspcs_sym.analysis.precise_gains import RESOLVE_MAX_STATES
+    from ehspcs_sym.analysis import refined_eigenvalues as refinement
+
+    if exact is None or not len(values) or len(values) > RESOLVE_MAX_STATES:
+        return values
+    if bounds is None:
+        bounds = refinement.error_bounds(balanced, values)
+    return refinement.refine(values, bounds, exact, balanced.scaling)[0]
+
+
+def _error_bounds(balanced: BalancedSystem, values: np.ndarray, right: np.ndarray, left: np.ndarray) -> np.ndarray:
+    """``|w_i| |v_i| eps ||A_b||_2`` from :func:`eigen`'s vectors (``w_i v_i = 1``); inf without a left vector
+    (a defective eigenvalue), 0 for an eigenvalue set to 0."""
+    with np.errstate(invalid="ignore"):
+        kappa = np.linalg.norm(left, axis=1) * np.linalg.norm(right, axis=0)
+    bounds = np.where(np.isnan(kappa), np.inf, kappa * np.finfo(float).eps * balanced.norm_2)
+    return np.where(values == 0, 0.0, bounds)
+
+
 def zero_multiplicity(exact: "ExactMatrices | None") -> int | None:
     """The algebraic multiplicity of the eigenvalue 0 of the exact ``A`` (the lowest power of ``s`` in
-    its characteristic polynomial), or None without exact rational matrices."""
+    its characteristic polynomial); for matrices at 60 and 90 digits
+    (:class:`~ehspcs_sym.analysis.precise_gains.PreciseMatrices`) their nullity, checked against the exact one
+    (a defective zero eigenvalue then counts once per eigenvector, as the doubles' rule); None without either."""
     polynomial = getattr(exact, "characteristic_polynomial", None)
     if polynomial is None:
-        return None
+        return getattr(exact, "nullity", None)
     coefficients = polynomial()
     if coefficients is None:  # over the exact polynomial's budget: decided in double precision
         return None
@@ -442,6 +470,7 @@ def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None,
     balanced = balanced or BalancedSystem.of(numeric)
     values, right, left = eigen(balanced, zero_multiplicity(exact))
     values = resolved_eigenvalues(values, balanced, exact)
+    values = refined_eigenvalues(values, balanced, exact, _error_bounds(balanced, values, right, left))
     weights = np.abs(right * left.T)  # |v_ki w_ik|, column i per mode
     result = []
     for i, value in enumerate(values):

@@ -47,8 +47,13 @@ class Linearisation:
 
         if not self.numeric.A.size:
             return None
+        from ehspcs_sym.analysis.zero_modes import exact_nullity, structural_nullity
+
         balanced = BalancedSystem.of(self.numeric)
-        return precise_matrices(self.space, self.parameters, int(np.sum(balanced.singular_values <= balanced.rank_tolerance)))
+        nullity = int(np.sum(balanced.singular_values <= balanced.rank_tolerance))
+        if nullity != structural_nullity(self.numeric.A):  # (the doubles' count in doubt: the checked exact one)
+            nullity = exact_nullity(self.space, self.parameters)
+        return None if nullity is None else precise_matrices(self.space, self.parameters, nullity)
 
 
 def as_system(model: SymbolicSystem | str | Path | None, parameters: Mapping[str, float] | None = None) -> SymbolicSystem:
@@ -103,5 +108,5 @@ def linearise_at(
     if not isinstance(values, dict):
         raise ModelError("parameter values must be a mapping of names to numbers")
     numeric = space.numeric(values)
-    check_zero_modes(space, numeric, values)
+    check_zero_modes(space, numeric, values, {"--set": dict(parameters or {}), "--at": dict(at or {})})
     return Linearisation(system, space, numeric, values)

@@ -430,7 +430,7 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
     digits where the model is small enough (:func:`~ehspcs_sym.analysis.precise_modes.precise_eigenvalue_derivatives`);
     eigenvalues that coincide in doubles but are simple at those precisions (every copy decided by every
     parameter) take those derivatives and are not repeated."""
-    from ehspcs_sym.analysis.linear import resolved_eigenvalues, zero_multiplicity
+    from ehspcs_sym.analysis.linear import refined_eigenvalues, resolved_eigenvalues, zero_multiplicity
     from ehspcs_sym.analysis.precise_modes import precise_eigenvalue_derivatives
 
     values = point.parameters
@@ -456,6 +456,7 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
                 changes[name][index] = change
     radial = _decided_clusters(point, symbolic, balanced, eigenvalues, kept, changes)
     eigenvalues = resolved_eigenvalues(eigenvalues, balanced, point.exact)  # (a damping below double precision decided)
+    eigenvalues = refined_eigenvalues(eigenvalues, balanced, point.exact)  # (ill-conditioned ones at 60 and 90 digits)
     clusters = {i: cluster for cluster in kept for i in cluster.indices}
     result = []
     for i, value in enumerate(eigenvalues):

@@ -21,8 +21,10 @@ checked against an independent count before any analysis uses it:
   rational); for entries that are not rational (a linearised ``tanh`` law) the
   singular values at 60 digits.
 
-A numerical nullity that differs from the exact one is refused in one line:
-the modes cannot be told apart from 0 in double precision at these values.
+A numerical nullity that differs from the exact one is refused in one line
+(naming the values given by ``--at`` and ``--set``), unless the eigenvalues at
+60 and 90 digits show that the doubles resolve every mode: a small eigenvalue
+that the doubles' rule would call 0 is then given, not refused.
 """
 
 from __future__ import annotations
@@ -396,8 +398,15 @@ def _rational(value: sympy.Expr) -> sympy.Rational | None:
     return None
 
 
-def check_zero_modes(space: StateSpace, numeric: NumericStateSpace, values: Mapping[str, float]) -> None:
+def check_zero_modes(space: StateSpace, numeric: NumericStateSpace, values: Mapping[str, float],
+                     given: Mapping[str, Mapping[str, float]] | None = None) -> None:
     """Refuse values at which the analyses would call an eigenvalue 0 that is not (or the reverse).
+
+    Where the doubles' count of eigenvalues near 0 differs from the exact nullity, the eigenvalues are
+    found at 60 and 90 digits (:func:`resolved_at_high_precision`): the values pass when those give the exact
+    count of zeros and every double eigenvalue is its high-precision value to 1e-6 (a slow mode of 1e-14 beside
+    one of 362: the analyses then give it, not 0).  ``given``: the values the user gave, ``{"--set": {...},
+    "--at": {...}}``, which the refusal names as what to look at.
 
     Raises
     ------
@@ -421,6 +430,8 @@ def check_zero_modes(space: StateSpace, numeric: NumericStateSpace, values: Mapp
     near = near_zero_eigenvalues(balanced.A, balanced.rank_tolerance) if found >= 0 else -1
     if exact is not None and found > exact == near:
         return  # a small singular value of a stiff A whose eigenvalues stand off 0 (1e-3 beside 1e9): the modes are resolved
+    if exact is not None and near >= 0 and resolved_at_high_precision(space, values, balanced, exact):
+        return  # the doubles resolve the modes; the analyses take the exact count of zeros (zero_multiplicity)
     largest = float(np.abs(numeric.A).max())
     exactly = f"where A has {exact} zero eigenvalues exactly" if exact is not None else f"which cannot be confirmed above {EXACT_MAX_STATES} states"
     counted = (f"{near} eigenvalue{'s' if near != 1 else ''} of the balanced A fall{'s' if near == 1 else ''} within "
@@ -428,8 +439,47 @@ def check_zero_modes(space: StateSpace, numeric: NumericStateSpace, values: Mapp
         "the balanced A is not finite"
     raise AnalysisError(
         f"the modes span more than double precision resolves at these values: {counted} beside entries of A up to "
-        f"{largest:.3g}, {exactly}; look for a parameter with an extreme value"
+        f"{largest:.3g}, {exactly}; {_where_to_look(given)}"
     )
+
+
+def _where_to_look(given: Mapping[str, Mapping[str, float]] | None) -> str:
+    """The refusal's hint: the values the user gave (``--at`` first, then ``--set``), or the model's parameters."""
+    named = [f"{option} {', '.join(f'{k}={v:g}' for k, v in entries.items())}"
+             for option in ("--at", "--set") if (entries := (given or {}).get(option))]
+    if named:
+        return f"look for an extreme value among those given ({'; '.join(named)}) or the model's parameters"
+    return "look for a parameter with an extreme value"
+
+
+def resolved_at_high_precision(space: StateSpace, values: Mapping[str, float], balanced, exact: int) -> bool:
+    """Whether the eigenvalues of the balanced ``A`` at 60 and 90 digits (from its sympy entries at ``values``)
+    have ``exact`` zeros (both precisions far below ``||A_b||``) and every other eigenvalue in doubles is its
+    high-precision value to 1e-6 relative; False above
+    :data:`~ehspcs_sym.analysis.precise_gains.RESOLVE_MAX_STATES` states."""
+    import mpmath
+
+    from ehspcs_sym.analysis.precise_gains import HIGH, LOW, RESOLVE_MAX_STATES, decide, high_precision_eigenvalues, \
+        precise_matrices
+
+    if balanced.A.shape[0] > RESOLVE_MAX_STATES or not np.isfinite(balanced.A).all():
+        return False
+    precise = precise_matrices(space, values, exact)
+    levels = [high_precision_eigenvalues(precise, digits, balanced.scaling) for digits in (LOW, HIGH)]
+    if precise is None or any(level is None for level in levels):
+        return False
+    doubles = np.linalg.eigvals(balanced.A)
+    scale = float(np.abs(balanced.A).max())
+    zeros = 0
+    with mpmath.workdps(HIGH):
+        for low, high in zip(*(sorted(level, key=lambda z: (float(abs(z)), float(mpmath.im(z)))) for level in levels)):
+            if decide(abs(low), abs(high), scale) == 0:
+                zeros += 1
+                continue
+            nearest = min(doubles, key=lambda z: abs(mpmath.mpc(complex(z)) - high))
+            if abs(mpmath.mpc(complex(nearest)) - high) > mpmath.mpf(1e-6) * abs(high):
+                return False
+    return zeros == exact
 
 
 def near_zero_eigenvalues(A_b: np.ndarray, tolerance: float) -> int:
