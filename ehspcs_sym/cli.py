@@ -448,6 +448,8 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         sys.stderr.write(f"ehspcs-gen: warning: {point.warning}\n")
     if result.path_note is not None:  # which path decided s = 0, said on every output form
         sys.stderr.write(f"ehspcs-gen: note: {result.path_note}\n")
+    if result.precision_note is not None:  # digits of an eigenvalue double precision does not resolve
+        sys.stderr.write(f"ehspcs-gen: warning: {result.precision_note}\n")
     return 0
 
 

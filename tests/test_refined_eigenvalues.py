@@ -89,3 +89,18 @@ def test_a_refusal_names_the_values_given():
     assert "more than double precision resolves" in run.stderr and "(--set k_ep=1e-18)" in run.stderr, run.stderr
     assert "--at Va=-1" in _where_to_look({"--at": {"Va": -1.0}, "--set": {}})
     assert _where_to_look(None) == "look for a parameter with an extreme value"
+
+
+def test_without_matrices_to_refine_on_the_unresolved_digits_are_said_and_bounded():
+    from ehspcs_sym.analysis.linear import analyse_linear
+
+    point = linearise_at(None, {"k_ep": 3e-18})
+    bare = analyse_linear(point.numeric, exact=None)  # as above 30 states: the doubles stand
+    slow = bare.modes[1]
+    exact = _oracle(None, {"k_ep": 3e-18})[1]
+    assert abs(slow.eigenvalue - exact) > 1e-6 * abs(exact)  # (-9.42198e-06: two printed digits wrong)
+    assert abs(slow.eigenvalue - exact) <= slow.error_bound  # the bound holds
+    assert bare.precision_note.startswith("modes 2") and "-9.42198e-06 is resolved" in bare.precision_note
+    assert bare.as_json()["eigenvalue_error_bounds"][1] == slow.error_bound
+    refined = analyse_linear(point.numeric, exact=point.exact)
+    assert refined.precision_note is None and "eigenvalue_error_bounds" not in refined.as_json()

@@ -159,6 +159,10 @@ class BalancedSystem:
         return _RANK_FACTOR * n * np.finfo(float).eps * max(self.norm_2, 1e-300)
 
 
+DIGITS_AT_RISK = 5e-7
+"""Relative error bound of a part of an eigenvalue above which its 6 printed digits are not all resolved."""
+
+
 @dataclass(frozen=True)
 class Mode:
     """One eigenvalue ``lambda`` of ``A`` and what it means.
@@ -177,6 +181,14 @@ class Mode:
     participation: dict[str, float] | None
     multiplicity: int = 1
     defective: bool = False
+    error_bound: float = 0.0  # bound of the error of its smaller non-zero part, 1/s (first order; once refined its rounding)
+
+    @property
+    def digits_at_risk(self) -> bool:
+        """Whether :attr:`error_bound` exceeds 5e-7 of a non-zero part: the 6 digits the text prints may be wrong."""
+        from ehspcs_sym.analysis.refined_eigenvalues import smallest_part
+
+        return self.eigenvalue != 0 and self.error_bound > DIGITS_AT_RISK * smallest_part(self.eigenvalue)
 
     def as_json(self) -> dict:
         return {
@@ -294,7 +306,23 @@ class LinearAnalysis:
             result["reduction"] = self.reduction.as_json()
         if self.path_note is not None:
             result["zero_eigenvalues_path"] = "double precision"
+        if self.precision_note is not None:
+            result["eigenvalue_error_bounds"] = [m.error_bound for m in self.modes]
         return result
+
+    @property
+    def precision_note(self) -> str | None:
+        """One line when an eigenvalue could not be recomputed at high precision and its doubles' error bound
+        (:attr:`Mode.error_bound`) leaves some of its printed digits unresolved; the JSON then has
+        ``eigenvalue_error_bounds`` (1/s, one per mode)."""
+        risky = [i for i, m in enumerate(self.modes, 1) if m.digits_at_risk]
+        if not risky:
+            return None
+        first = self.modes[risky[0] - 1]
+        return (f"mode{'s' if len(risky) > 1 else ''} {', '.join(map(str, risky))}: the eigenvalue "
+                f"{_complex_shown(first.eigenvalue)} is resolved in double precision only to within {first.error_bound:.2g} 1/s "
+                "(its condition number times eps |A|; no exact matrices to recompute it at high precision, or more "
+                "than 30 states): trust only its leading digits (JSON: eigenvalue_error_bounds)")
 
     def null_reasons(self) -> list[str]:
         """Why a value of :meth:`as_json` is null where it is not obvious (the JSON keeps its keys; the CLI
@@ -321,6 +349,10 @@ class LinearAnalysis:
         if self.identically_zero:
             reasons.append(f"zeros is null: {IDENTICALLY_ZERO}")
         return reasons
+
+
+def _complex_shown(z: complex) -> str:
+    return f"{z.real:.6g}" if z.imag == 0 else f"{z.real:.6g} {z.imag:+.6g}j"
 
 
 IDENTICALLY_ZERO = "the response is identically 0 (every s is a zero of G = 0: no list of zeros)"
@@ -424,20 +456,22 @@ def resolved_eigenvalues(values: np.ndarray, balanced: BalancedSystem, exact: "E
 
 
 def refined_eigenvalues(values: np.ndarray, balanced: BalancedSystem, exact: "ExactMatrices | None",
-                        bounds: np.ndarray | None = None) -> np.ndarray:
+                        bounds: np.ndarray | None = None, with_bounds: bool = False):
     """``values`` with the eigenvalues whose doubles are not resolved to the digits printed (error bound
     ``kappa_i eps ||A_b||`` above 1e-9 of a part) recomputed at 60 and 90 digits from the exact matrices
     (:mod:`~ehspcs_sym.analysis.refined_eigenvalues`; ``bounds`` in the order of ``values``, found here when None);
     unchanged without exact or precise matrices or above
-    :data:`~ehspcs_sym.analysis.precise_gains.RESOLVE_MAX_STATES` states."""
+    :data:`~ehspcs_sym.analysis.precise_gains.RESOLVE_MAX_STATES` states.  ``with_bounds``: ``(values, bounds)``,
+    the bounds of the refined eigenvalues the rounding of their smaller part."""
     from ehspcs_sym.analysis.precise_gains import RESOLVE_MAX_STATES
     from ehspcs_sym.analysis import refined_eigenvalues as refinement
 
     if exact is None or not len(values) or len(values) > RESOLVE_MAX_STATES:
-        return values
+        return (values, bounds if bounds is not None else np.zeros(len(values))) if with_bounds else values
     if bounds is None:
         bounds = refinement.error_bounds(balanced, values)
-    return refinement.refine(values, bounds, exact, balanced.scaling)[0]
+    refined, bounds = refinement.refine(values, bounds, exact, balanced.scaling)
+    return (refined, bounds) if with_bounds else refined
 
 
 def _error_bounds(balanced: BalancedSystem, values: np.ndarray, right: np.ndarray, left: np.ndarray) -> np.ndarray:
@@ -470,7 +504,8 @@ def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None,
     balanced = balanced or BalancedSystem.of(numeric)
     values, right, left = eigen(balanced, zero_multiplicity(exact))
     values = resolved_eigenvalues(values, balanced, exact)
-    values = refined_eigenvalues(values, balanced, exact, _error_bounds(balanced, values, right, left))
+    values, bounds = refined_eigenvalues(values, balanced, exact, _error_bounds(balanced, values, right, left),
+                                         with_bounds=True)
     weights = np.abs(right * left.T)  # |v_ki w_ik|, column i per mode
     result = []
     for i, value in enumerate(values):
@@ -486,6 +521,7 @@ def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None,
             participation=None if defective else {name: float(f) for name, f in zip(numeric.states, factors)},
             multiplicity=_multiplicity(values, i),
             defective=defective,
+            error_bound=float(bounds[i]),
         ))
     return tuple(result)
 

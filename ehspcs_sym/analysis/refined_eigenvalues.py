@@ -61,8 +61,8 @@ def unresolved(values: np.ndarray, bounds: np.ndarray) -> list[int]:
 def refine(values: np.ndarray, bounds: np.ndarray, exact, scaling) -> tuple[np.ndarray, np.ndarray]:
     """``(values, bounds)`` with the eigenvalues :func:`unresolved` recomputed at 60 and 90 digits from ``exact``
     (:class:`~ehspcs_sym.analysis.zero_modes.ExactMatrices` or
-    :class:`~ehspcs_sym.analysis.precise_gains.PreciseMatrices`), their bounds then the rounding of a double
-    (``eps |lambda|``); unchanged where there are no such matrices, the model is larger than
+    :class:`~ehspcs_sym.analysis.precise_gains.PreciseMatrices`), their bounds then the rounding of their
+    smaller part (``eps min(|Re|, |Im|)``, each part rounded once to a double); unchanged where there are no such matrices, the model is larger than
     :data:`~ehspcs_sym.analysis.precise_gains.RESOLVE_MAX_STATES`, the eigenvalue is repeated at high precision,
     or the precisions do not agree."""
     suspects = unresolved(values, bounds)
@@ -95,5 +95,5 @@ def refine(values: np.ndarray, bounds: np.ndarray, exact, scaling) -> tuple[np.n
                     continue
                 refined = refined.real  # (numpy's real eigenvalues stay a real array)
             values[i] = refined
-            bounds[i] = _EPS * abs(refined)
+            bounds[i] = _EPS * smallest_part(complex(refined))  # (each part rounded once, to its own ulp)
     return values, bounds
