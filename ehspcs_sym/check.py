@@ -10,8 +10,11 @@ e``, ``R = e/f``, or its nonlinear law), so a capacitance given in henries is
 reported at that element.  A TF or GY modulus on a rotary bond (effort N*m,
 flow 1/s: rad/s) must hold the angle its ports give it (:func:`angle_problems`:
 a screw lead in ``mm`` where ``mm/rev`` is meant is 2*pi off, and SI cannot
-tell them apart, the radian being 1).  Finally every entry of A, B, C, D must have the
-unit of ``(row quantity)/(column quantity)``, per second for A and B.
+tell them apart, the radian being 1), and every other element's constant the
+angle of its bonds (:mod:`ehspcs_sym.angle_check`: none off a shaft, so a
+mass in ``g*rad^2`` or a damping in ``kN*s/(m*deg)`` is reported).  Finally
+every entry of A, B, C, D must have the unit of ``(row quantity)/(column
+quantity)``, per second for A and B.
 """
 
 from __future__ import annotations
@@ -22,12 +25,15 @@ from dataclasses import dataclass
 
 import sympy
 
+from ehspcs_sym.angle_check import constant_problems, modulus_problems, parameter_angles
+from ehspcs_sym.angle_check import rotary as _rotary
+from ehspcs_sym.angle_check import shown as _angle_shown
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import BondGraph, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.statespace import sparse_jacobian
 from ehspcs_sym.units import (
-    DIMENSIONLESS, ENERGY, POWER, TIME, Dimension, UnknownUnit, angle_problem, dimension_of, named_unit, parse_unit,
+    DIMENSIONLESS, POWER, TIME, Dimension, UnknownUnit, angle_problem, dimension_of, named_unit, parse_unit,
     parse_unit_text,
 )
 
@@ -171,18 +177,6 @@ def _element_problems(graph: BondGraph, units, dims) -> list[str]:
     return problems
 
 
-_ROTARY_FLOW = TIME**-1
-
-
-def _rotary(units: _BondUnits) -> bool:
-    """A shaft's bond: a torque (N*m) and an angular speed (rad/s, which SI writes 1/s)."""
-    return units.effort == ENERGY and units.flow == _ROTARY_FLOW
-
-
-def _angle_shown(power) -> str:
-    return "no angle" if power == 0 else ("rad" if power == 1 else f"rad^{power}")
-
-
 def angle_problems(graph: BondGraph, units: Mapping[int, _BondUnits]) -> list[str]:
     """Each TF or GY on a rotary bond whose modulus, from its parameters' units, holds another angle than its ports.
 
@@ -192,6 +186,10 @@ def angle_problems(graph: BondGraph, units: Mapping[int, _BondUnits]) -> list[st
     ``cm^3/rad``), one to a shaft ``r`` in radians per metre, one between two shafts none (a gear ratio).
     A GY on one shaft may be a torque constant (N*m/A, no angle) or a back-EMF constant (V*s/rad), so only
     other angles are reported.  A modulus with a parameter without a unit, or none, is not checked.
+
+    Then every other element's constant (:mod:`ehspcs_sym.angle_check`): a TF or GY between two bonds
+    that are no shaft's, a C, I or R constant or law, and a source's constant must hold the angle of its
+    bond (none off a shaft: a piston area in ``mm^2/rev`` or a mass in ``g*rad^2`` is reported).
     """
     angles = {}
     for parameter in graph.parameters:
@@ -234,7 +232,8 @@ def angle_problems(graph: BondGraph, units: Mapping[int, _BondUnits]) -> list[st
         else:
             problems.append(f"element {element.name!r}: modulus {element.value} holds {_angle_shown(held)} in its "
                             f"parameters' units, but a {element.kind.value} on a shaft's bond needs {what}")
-    return problems
+    everything = parameter_angles(graph)
+    return problems + modulus_problems(graph, units, everything) + constant_problems(graph, units, everything)
 
 
 def state_dimensions(system: SymbolicSystem, units, dims) -> dict[sympy.Symbol, Dimension]:
