@@ -17,8 +17,9 @@ bonds give it (docs/units.md, "Angles"):
 - a source's constant the angle of its effort (none) or of its flow (on a shaft a speed: ``rpm``,
   ``rad/s``, not ``1/min``, as a drive's speed limit).
 
-A constant with a parameter without a unit (or a state or an integrator), a bond whose units do not
-propagate and, on a shaft, a law whose angles do not add up are not checked.
+A number, a constant with a parameter without a unit (or a state or an integrator), a bond whose units
+do not propagate and, on a shaft, a law whose angles do not add up or whose parameters hold none
+(``k*x**3``, ``k`` in ``N*m``) are not checked.
 """
 
 from __future__ import annotations
@@ -225,8 +226,8 @@ def constant_problems(graph: BondGraph, units, angles: Mapping[sympy.Symbol, sym
         on_shaft = rotary(bond_units)
         flow = sympy.Integer(1 if on_shaft else 0)
         if element.kind.is_source:
-            if element.value is None or element.input:
-                continue
+            if element.value is None or element.input or not sympy.sympify(element.value).free_symbols:
+                continue  # a number (Sf 0) is not checked
             what, value, accepted = ("effort", element.value, (0,)) if element.kind is ElementKind.SE else (
                 "flow", element.value, (flow,))
             dimension = bond_units.effort if element.kind is ElementKind.SE else bond_units.flow
@@ -248,6 +249,8 @@ def constant_problems(graph: BondGraph, units, angles: Mapping[sympy.Symbol, sym
                 value, held = law.linear_value, angle_power(law.linear_value, angles)
             else:
                 value = law.expression
+                if on_shaft and not any(angles.get(symbol, 0) for symbol in value.free_symbols):
+                    continue  # no angle written (k*x**3, k in N*m): SI's convention, as kg*m^2 for an inertia
                 held = _law_gain(element, law, angle_power(law.expression, {**angles, **own}), flow)
         except UnknownUnit:
             continue

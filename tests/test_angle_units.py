@@ -253,3 +253,41 @@ def test_no_model_of_the_repository_has_a_stray_angle(tmp_path):
             continue
         problems = [line.removeprefix(f"{system.graph.source}: ") for line in check_units(system)]
         assert not [problem for problem in problems if "angle" in problem], path
+
+
+CUBIC_SHAFT_SPRING = """\
+format = "ehspcs-bondgraph/1"
+name = "cubic_shaft_spring"
+bonds = ["T -> j", "j -> Ck", "j -> Bl", "j -> Jr"]
+[parameters]
+k = { value = 200, unit = "N*m/rad^3" }
+B = { value = 0.1, unit = "N*m*s/rad" }
+J = { value = 0.01, unit = "kg*m^2" }
+[inputs]
+T = { unit = "N*m" }
+[elements]
+T = { kind = "Se", input = "T" }
+j = { kind = "1" }
+Ck = { kind = "C", effort = "k*th**3", state = "th" }
+Bl = { kind = "R", value = "B" }
+Jr = { kind = "I", value = "J", state = "h" }
+[outputs]
+tq = "e(Ck)"
+"""
+
+
+@pytest.mark.parametrize(("unit", "code"), [("N*m/rad^3", 0), ("N*m", 0), ("N*m*rad", 3)])
+def test_a_law_on_a_shaft_is_checked_where_its_parameters_hold_an_angle(tmp_path, capsys, unit, code):
+    """k*th**3: k in N*m/rad^3 holds the angles of th; in N*m none is written (SI's convention); N*m*rad is neither."""
+    path = _model(tmp_path, [('unit = "N*m/rad^3"', f'unit = "{unit}"')], text=CUBIC_SHAFT_SPRING)
+    result, lines = _check(capsys, path)
+    assert result == code, lines
+    if code:
+        assert lines == [f"{path}: element 'Ck': its effort law k*th**3 holds rad^-3 as a capacitance in its parameters' "
+                         "units (from k in 'N*m*rad'), but a C on a shaft's bond takes no angle (kg^-1*m^-2*s^2), rad "
+                         "(kg^-1*m^-2*s^2*rad) or rad^2 (kg^-1*m^-2*s^2*rad^2)"]
+
+
+def test_a_speed_source_that_is_a_number_is_not_checked(tmp_path, capsys):
+    path = _model(tmp_path, [('value = "w0"', 'value = "150"')], text=SPEED_SOURCE)
+    assert _check(capsys, path)[0] == 0
