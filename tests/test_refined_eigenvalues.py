@@ -104,3 +104,20 @@ def test_without_matrices_to_refine_on_the_unresolved_digits_are_said_and_bounde
     assert bare.as_json()["eigenvalue_error_bounds"][1] == slow.error_bound
     refined = analyse_linear(point.numeric, exact=point.exact)
     assert refined.precision_note is None and "eigenvalue_error_bounds" not in refined.as_json()
+
+
+def test_a_polytropic_exponent_at_a_far_operating_point_is_evaluated_in_time():
+    """``analyse orifice_accumulator.toml --at Va=-1e4`` ran for minutes: the exact evaluation of the accumulator's
+    law raised a rational base to n = 1.3 as the rational 5854679515581645/2^52, and sympy looked for an exact
+    root of that order.  The power is now evaluated at 60 digits; the slow mode is mpmath's of the model's own A."""
+    model = str(Path(__file__).resolve().parent / "data" / "models" / "orifice_accumulator.toml")
+    run = [sys.executable, "-m", "ehspcs_sym.cli"]
+    done = subprocess.run([*run, "analyse", model, "--at", "Va=-1e4", "--json"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    inspected = subprocess.run([*run, "inspect", model, "--at", "Va=-1e4", "--json"], capture_output=True, text=True, timeout=120)
+    with mpmath.workdps(50):
+        matrix = mpmath.matrix([[mpmath.mpf(repr(v)) for v in row] for row in json.loads(inspected.stdout)["A"]])
+        slow = min(mpmath.eig(matrix)[0], key=abs)
+    modes = json.loads(done.stdout)["modes"]
+    smallest = min(modes, key=lambda m: abs(complex(m["eigenvalue_re"], m.get("eigenvalue_im", 0.0))))
+    assert smallest["eigenvalue_re"] == pytest.approx(float(slow), rel=1e-9)

@@ -124,12 +124,14 @@ class PreciseMatrices:
     def _evaluate(self, entries: Mapping[str, Mapping], digits: int) -> _Matrices:
         import mpmath
 
+        from ehspcs_sym.analysis.zero_modes import at_values
+
         with mpmath.workdps(digits):
             arrays = {}
             for name in MATRIX_NAMES:
                 matrix = mpmath.zeros(*self.space.shape(name))
                 for (r, c), entry in entries[name].items():
-                    matrix[r, c] = mpmath.mpmathify(sympy.N(entry.xreplace(self.point), digits + 10))
+                    matrix[r, c] = mpmath.mpmathify(sympy.N(at_values(entry, self.point), digits + 10))
                 arrays[name] = matrix
         return _Matrices(digits, **arrays)
 

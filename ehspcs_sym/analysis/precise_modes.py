@@ -36,11 +36,13 @@ from ehspcs_sym.statespace import StateSpace
 def _balanced_matrix(entries: Mapping, n: int, point: Mapping, digits: int, scaling):
     import mpmath
 
+    from ehspcs_sym.analysis.zero_modes import at_values
+
     with mpmath.workdps(digits):
         t = [mpmath.mpf(float(v)) for v in scaling]
         matrix = mpmath.zeros(n, n)
         for (r, c), entry in entries.items():
-            matrix[r, c] = mpmath.mpmathify(sympy.N(entry.xreplace(point), digits + 10)) * t[c] / t[r]
+            matrix[r, c] = mpmath.mpmathify(sympy.N(at_values(entry, point), digits + 10)) * t[c] / t[r]
         return matrix
 
 

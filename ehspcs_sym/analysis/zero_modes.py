@@ -141,7 +141,7 @@ class ExactMatrices:
         point = _exact_point(space, values)
         matrices = {}
         for name in ("A", "B", "C", "D"):
-            entries = {key: _rational(entry.xreplace(point)) for key, entry in space.decision_entries[name].items()}
+            entries = {key: _rational(at_values(entry, point)) for key, entry in space.decision_entries[name].items()}
             if any(e is None for e in entries.values()):
                 return None
             matrices[name] = _domain_matrix(entries, space.shape(name))
@@ -356,6 +356,24 @@ EXACT_TANGENT_STATES = 30
 """Largest model whose DC-gain derivatives beside a defective zero eigenvalue are found from exact polynomials over ``QQ[e]``."""
 
 
+class _RealPower(sympy.Function):
+    """``base**exponent`` for an exponent that is not an integer, kept unevaluated at exact values and computed by
+    ``evalf`` alone: with the exponent a double's rational (a polytropic n = 1.3 is 5854679515581645/2^52), sympy
+    looked for an exact root of order 2^52 of the base and took minutes (an accumulator at ``--at Va=-1e4``)."""
+
+    def _eval_evalf(self, prec):
+        base, exponent = (argument._evalf(prec) for argument in self.args)
+        return sympy.Pow(base, exponent)._evalf(prec)
+
+
+def at_values(entry: sympy.Expr, point: Mapping) -> sympy.Expr:
+    """``entry`` at the exact ``point`` (:func:`_exact_point`): rational where its powers are integers, else with
+    each other power a :class:`_RealPower` (not rational: the callers evaluate it at 60 digits and more)."""
+    if any(not power.exp.is_Integer for power in entry.atoms(sympy.Pow)):
+        entry = entry.replace(lambda e: e.is_Pow and not e.exp.is_Integer, lambda e: _RealPower(*e.args))
+    return entry.xreplace(point)
+
+
 def _exact_point(space: StateSpace, values: Mapping[str, float]) -> dict:
     point = {make_symbol(k): sympy.Rational(float(v)) for k, v in values.items()}
     point.update({make_symbol(k): sympy.Rational(float(v)) for k, v in space.operating_point.items()})
@@ -380,7 +398,7 @@ def exact_nullity(space: StateSpace, values: Mapping[str, float]) -> int | None:
     if n > EXACT_MAX_STATES:
         return None
     point = _exact_point(space, values)
-    entries = {key: _rational(entry.xreplace(point)) for key, entry in space.decision_entries["A"].items()}
+    entries = {key: _rational(at_values(entry, point)) for key, entry in space.decision_entries["A"].items()}
     if all(e is not None for e in entries.values()):
         return n - _domain_matrix(entries, (n, n)).rank()
     import mpmath
@@ -388,7 +406,7 @@ def exact_nullity(space: StateSpace, values: Mapping[str, float]) -> int | None:
     with mpmath.workdps(_DIGITS):
         matrix = mpmath.zeros(n, n)
         for (r, c), entry in space.decision_entries["A"].items():
-            matrix[r, c] = mpmath.mpmathify(sympy.N(entry.xreplace(point), _DIGITS))
+            matrix[r, c] = mpmath.mpmathify(sympy.N(at_values(entry, point), _DIGITS))
         singular = mpmath.svd_r(matrix, compute_uv=False) if n else []
         largest = max((abs(s) for s in singular), default=0)
         return sum(1 for s in singular if abs(s) <= mpmath.mpf(10) ** (20 - _DIGITS) * largest)
@@ -403,7 +421,7 @@ def exact_zero_multiplicity(space: StateSpace, values: Mapping[str, float]) -> i
     if n > EXACT_MAX_STATES:
         return None
     point = _exact_point(space, values)
-    entries = {key: _rational(entry.xreplace(point)) for key, entry in space.decision_entries["A"].items()}
+    entries = {key: _rational(at_values(entry, point)) for key, entry in space.decision_entries["A"].items()}
     if any(e is None for e in entries.values()):
         return None
     A = _domain_matrix(entries, (n, n))
