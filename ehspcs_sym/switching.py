@@ -4,12 +4,13 @@ A law written with ``sign``, ``abs``, ``min``, ``max`` (or a ``Heaviside`` or
 ``Piecewise`` of sympy's) is smooth except where one argument of such a
 function crosses a threshold: ``sign(v)`` and ``|v|`` at ``v = 0``,
 ``max(x - x_s, 0)`` at ``x = x_s``, a branch of a piecewise law at its
-condition's boundary.  An integrator that steps over such a point with error
-control alone loses accuracy there (a Model Exchange FMU of the end-stop model
-at rtol 1e-8 was 2.2e-6 of its peak off, over 200 times the tolerance), so the
-FMU hands these functions to its importer as event indicators
-(FMI 2.0 section 3.1: ``fmi2GetEventIndicators``), whose zero crossings the
-importer locates and restarts at.
+condition's boundary.  An integrator that steps over such a point has only its
+error control to find it, so the FMU hands these functions to its importer as
+event indicators (FMI 2.0 section 3.1: ``fmi2GetEventIndicators``), whose zero
+crossings the importer locates and restarts at, and an event where a step law
+sticks ends the run with its reason (``fmi2NewDiscreteStates``).  With FMPy's
+CVode the end-stop model's accuracy changed little (2.2e-6 -> 1.8e-6 of its
+peak position at rtol 1e-8): its error control had resolved the switches.
 
 Each switching function is a real expression of the states, inputs and
 parameters that changes sign where the law switches:
