@@ -17,6 +17,7 @@ from ehspcs_sym.cli import main
 @pytest.mark.parametrize("prefix, words", [
     ("pap_loop", "its pap_loop.h and pap_loop.c are the names (and include guard) of the loop files of the prefix 'pap'"),
     ("pap_part2", "its pap_part2.c is the name of a part file of the prefix 'pap'"),
+    ("pap_parts", "its pap_parts.h is the name (and include guard) of the header of the part files of the prefix 'pap'"),
     ("pap_casadi", "contains '_casadi', the namespace of the runtime or the CasADi C of another prefix"),
     ("_pap", "begins with an underscore, which C reserves to the compiler and its library"),
 ])

@@ -65,7 +65,7 @@ def check_identifiers(system: SymbolicSystem, prefix: str) -> None:
 def header_stems(prefix: str) -> tuple[str, ...]:
     """The stems of every header the C library of ``prefix`` writes."""
     runtime = tuple(spell(module.stem, prefix) for module in LIBRARY_MODULES)
-    return (prefix, f"{prefix}_loop", f"{prefix}_casadi", f"{prefix}_fmu", *runtime)
+    return (prefix, f"{prefix}_loop", f"{prefix}_parts", f"{prefix}_casadi", f"{prefix}_fmu", *runtime)
 
 
 COMMENT_LIMIT = 200
@@ -239,7 +239,8 @@ def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
 
 
 PARTS_PER_UNIT = 8
-"""Function parts (of at most CHUNK assignments each) per translation unit ``<prefix>_part<k>.c``."""
+"""Function parts (of at most CHUNK assignments each) per translation unit ``<prefix>_part<k>.c``; their
+prototypes are the internal header ``<prefix>_parts.h``, which every part file and ``<prefix>.c`` include."""
 
 _CONDITIONS = {
     Relation.SLOPE_AT_REST: "!({c} < 0.0)",
@@ -365,6 +366,8 @@ def render_library(system: SymbolicSystem, options: CLibraryOptions) -> dict[str
         **render_runtime(options.prefix, LIBRARY_MODULES, context["banner"]),
     }
     parts = context["parts"]
+    if parts:
+        files[f"{options.prefix}_parts.h"] = render("model_parts.h.j2", context)
     for k, start in enumerate(range(0, len(parts), PARTS_PER_UNIT)):
         files[f"{options.prefix}_part{k}.c"] = render("model_part.c.j2", {**context, "unit": parts[start : start + PARTS_PER_UNIT]})
     if clashes := reserved_identifiers(options.prefix, files):

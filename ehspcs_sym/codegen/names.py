@@ -142,9 +142,10 @@ _SHADOWED = frozenset(name.lower() for name in SYSTEM_HEADERS)
 _RESERVED_COMPONENT = re.compile(r"_(rt|casadi)(_|$)")
 _CLOSED_END = re.compile(r"_closed\Z")
 """``P_closed``: its loop type ``P_closed_loop`` is the closed-loop function of the prefix ``P``."""
-_FILE_END = re.compile(r"_(loop|part[0-9]+)\Z")
-"""``P_loop``, ``P_part<k>``: the main files ``<prefix>.h``/``.c`` of such a prefix are the loop files of the prefix
-``P`` (the same names and include guard) or one of its part files (one program, or one build folder, cannot hold both)."""
+_FILE_END = re.compile(r"_(loop|parts|part[0-9]+)\Z")
+"""``P_loop``, ``P_parts``, ``P_part<k>``: the main files ``<prefix>.h``/``.c`` of such a prefix are the loop files of
+the prefix ``P`` (the same names and include guard), its internal header of the parts' prototypes (``P_parts.h``, with
+its guard) or one of its part files (one program, or one build folder, cannot hold both)."""
 _FMI = re.compile(r"(fmi|FMI)[23]")
 _CASADI_NAME_START = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*\Z")
 """A prefix ``P`` whose ``P_casadi_<quantity>`` passes ``casadi.Function.check_name`` (the names ``null``,
@@ -187,13 +188,15 @@ def prefix_problem(prefix: str, header_stems: tuple[str, ...]) -> str | None:
 
 def companion_problem(prefix: str) -> str | None:
     """Why the files of ``prefix`` would be another prefix's companions (``X_loop`` writes ``X_loop.h``, the loop
-    header of ``X``, with its include guard; ``X_part2`` writes ``X_part2.c``), or None.  Asked where the C is written for a user to build
+    header of ``X``, with its include guard; ``X_parts`` writes ``X_parts.h``, the header of the part files of ``X``;
+    ``X_part2`` writes ``X_part2.c``), or None.  Asked where the C is written for a user to build
     (``generate``): the tool's own builds compile each library alone."""
     if (match := _FILE_END.search(prefix)) is None:
         return None
     stem = prefix[: match.start()]
-    clash = (f"its {prefix}.h and {prefix}.c are the names (and include guard) of the loop files of the prefix {stem!r}"
-             if match.group(1) == "loop" else f"its {prefix}.c is the name of a part file of the prefix {stem!r}")
+    clash = {"loop": f"its {prefix}.h and {prefix}.c are the names (and include guard) of the loop files of the prefix {stem!r}",
+             "parts": f"its {prefix}.h is the name (and include guard) of the header of the part files of the prefix {stem!r}",
+             }.get(match.group(1), f"its {prefix}.c is the name of a part file of the prefix {stem!r}")
     return (f"prefix {prefix!r} ends in {match.group(0)!r}: {clash}, so the two libraries could not share a program; "
             f"choose another model name")
 
