@@ -223,3 +223,37 @@ def test_a_line_above_the_dense_size_warns_when_one_step_a_sample_is_too_coarse(
     fine, off = errors(2e-4)
     assert off.max() < 1e-3 and fine.warnings == ()
     assert fine.one_step.estimated == fine.one_step.samples == 1000
+
+
+def test_states_ahead_of_a_line_s_front_are_judged_against_their_quantity_s_largest(tmp_path):
+    """A tester's 300-lump line warned of 3.4e-4 in G60, whose peak was 1.15e-27 (the front had not reached it)
+    while G1 peaked at 557, and the whole run was within 1.8e-7 of a Radau run at rtol 1e-10.  Here the
+    51-lump line over 0.01 s at h = 1e-4: the estimate was 0.0014 of G41's own peak of 1.9e-27 and the run
+    warned; against at least 1e-4 of the largest momentum (or volume) it is 1.8e-5, quiet, and the exact
+    zero-order-hold transition agrees: every state within 1e-5 of the largest of its quantity."""
+    from benchmarks.lumped_line import lumped_line_model
+    from ehspcs_sym.simulate.integrators import zero_order_hold
+    from ehspcs_sym.simulate.one_step import ONE_STEP_TOLERANCE
+    from ehspcs_sym.statespace import linearise
+
+    path = tmp_path / "line.toml"
+    path.write_text(lumped_line_model(51))
+    system = compile_model(path)
+    values = system.graph.parameter_values
+    h = 1e-4
+    run = simulate_open_loop(system, {"Q_in": parse_signal("step(0, 1e-4)")}, values, OpenLoopOptions(0.01, h))
+    assert run.warnings == () and run.one_step.relative < ONE_STEP_TOLERANCE
+    phi, gamma = zero_order_hold(linearise(system).numeric(values), h)
+    exact = np.zeros_like(run.states)
+    for k in range(1, len(exact)):
+        exact[k] = phi @ exact[k - 1] + gamma @ run.inputs[k - 1]
+    from ehspcs_sym.simulate.one_step import state_quantities
+
+    quantities = state_quantities(system)
+    assert set(quantities) == {("name", "C", "V"), ("name", "I", "G")}
+    peak = np.abs(exact).max(axis=0)
+    for quantity in set(quantities):
+        mine = np.array([q == quantity for q in quantities])
+        assert np.abs(run.states - exact)[:, mine].max() < 1e-5 * peak[mine].max()
+    far = np.abs(run.states[:, -1]).max()
+    assert 0 < far < 1e-20 * peak.max()  # the far end: ahead of the front, as the tester's G60 was

@@ -50,7 +50,7 @@ from ehspcs_sym.power_balance import power_count
 from ehspcs_sym.simulate.affine import ConstantVectors, constant_terms, plant_integrator
 from ehspcs_sym.simulate.budget import check_run_memory, open_loop_columns
 from ehspcs_sym.simulate.fast_modes import UnfollowedMode, unfollowed_mode
-from ehspcs_sym.simulate.one_step import EstimateTally, OneStepEstimate
+from ehspcs_sym.simulate.one_step import EstimateTally, OneStepEstimate, state_quantities
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
 from ehspcs_sym.simulate.substeps import UnmetSubsteps, unmet_substeps
 from ehspcs_sym.simulate.stuck_steps import refuse_diverged_step, refuse_stuck_steps, step_resistors
@@ -186,7 +186,7 @@ def simulate_open_loop(
         states, outputs, energies, record = _run_radau(system, parameters, u, t, options.h)
         names = tuple(s.name for s in system.states)
         if isinstance(record, EstimateTally):
-            one_step = record.result(options.h, names)
+            one_step = record.result(options.h, names, state_quantities(system))
         else:
             unmet = unmet_substeps(record, options.h, names, states)
             unfollowed = _unfollowed(space, {**system.graph.parameter_values, **parameters}, options, record.kept)
