@@ -199,7 +199,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
             not shipped or artifact_current(current)):
         sys.stdout.write(f"{current}: up to date\n")  # the input hash matched: nothing parsed or derived
         return 0
-    from ehspcs_sym.codegen.output import GenerateOptions, generate
+    from ehspcs_sym.codegen.output import GenerateOptions, casadi_size_warning, generate
     from ehspcs_sym.pipeline import compile_model
 
     system = compile_model(args.model, overrides)
@@ -218,6 +218,8 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     detail = f" ({len(result.changed)} files changed)" if result.status == "written" else ""
     sys.stdout.write(f"{outdir}: {result.status}{detail}\n")
     _warn_rewritten(outdir, result.edited)
+    if result.status == "written" and (large := casadi_size_warning(outdir, options.prefix)) is not None:
+        sys.stderr.write(f"ehspcs-gen: warning: {large}\n")
     return 0
 
 

@@ -213,3 +213,17 @@ def test_trailing_slash_and_missing_parents_make_folders(tmp_path, capsys):
     (tmp_path / "plain").write_text("a file")
     assert main(["generate", "--out", str(tmp_path / "plain")]) == 2
     assert "not a folder" in capsys.readouterr().err
+
+
+def test_a_large_casadi_c_is_said_once_to_be_for_casadi_users_only(tmp_path, capsys, monkeypatch):
+    """The 2000-lump line's ``<prefix>_casadi.c`` (4.7 MB) did not compile at -O2 in 500 s, while the README said
+    to build every .c file: ``generate`` now warns in one line, with its size, above ``CASADI_LARGE`` bytes (here
+    lowered to the paper model's); the paper model's own writes nothing on stderr."""
+    assert main(["generate", "--out", str(tmp_path / "small")]) == 0
+    assert capsys.readouterr().err == ""
+    size = (tmp_path / "small" / "ehspcs_casadi.c").stat().st_size
+    monkeypatch.setattr(output, "CASADI_LARGE", size - 1)
+    assert main(["generate", "--out", str(tmp_path / "large")]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"ehspcs-gen: warning: ehspcs_casadi.c is {size / 1e6:.1f} MB: "), err
+    assert "for CasADi users only" in err and "the library is every other .c file" in err

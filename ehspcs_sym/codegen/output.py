@@ -74,6 +74,21 @@ class GenerateResult:
     edited: tuple[str, ...] = ()  # files rewritten that were not as the tool had written them (the user's edits)
 
 
+CASADI_LARGE = 1_000_000
+"""Bytes of ``<prefix>_casadi.c`` above which ``generate`` says, in one warning, that it is CasADi's C only: the
+500-lump line's 1.2 MB took many times the library's compile time; the 2000-lump line's 4.7 MB did not compile
+at -O2 in 500 s (``benchmarks/README.md``)."""
+
+
+def casadi_size_warning(outdir: Path, prefix: str) -> str | None:
+    """The warning that the written ``<prefix>_casadi.c`` is large (above :data:`CASADI_LARGE` bytes), or None."""
+    path = outdir / f"{prefix}_casadi.c"
+    if not path.is_file() or (size := path.stat().st_size) <= CASADI_LARGE:
+        return None
+    return (f"{path.name} is {size / 1e6:.1f} MB: it is CasADi's C, for CasADi users only, and may take minutes to "
+            f"compile (try -O0 or -O1); the library is every other .c file of {outdir}")
+
+
 def generate(system: SymbolicSystem, outdir: Path, options: GenerateOptions, check: bool = False, force: bool = False,
              extra: Mapping[str, Content] | None = None) -> GenerateResult:
     """Render the generated output and write it, or compare it (``check``).
