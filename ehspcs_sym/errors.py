@@ -41,9 +41,10 @@ class EhspcsError(Exception):
         problems[0] += "".join(phrase for option, phrase in self.advice if option in options)
         return tuple(problems)
 
-    def summary(self) -> str:
-        """The first problem, with a count of the others, on one line."""
-        first = " ".join(self.problems[0].split()) if self.problems else "unknown error"
+    def summary(self, options: Iterable[str] = ()) -> str:
+        """The first problem, with a count of the others, on one line (with the advice of ``options``, as
+        :meth:`lines` gives it: a sweep's row carries its command's first line word for word)."""
+        first = " ".join(self.lines(options)[0].split()) if self.problems else "unknown error"
         rest = len(self.problems) - 1
         return first if rest <= 0 else f"{first} (and {rest} more problem{'s' * (rest > 1)})"
 

@@ -46,6 +46,12 @@ class SimulationError(EhspcsError):
     """The run diverged or the integrator failed."""
 
 
+class StartRefusal(SimulationError):
+    """A run refused before its first sample: nothing was simulated (no rest state at the command, a rest held
+    beyond the drive's limit, a controller that cannot be designed).  ``energy --set`` refuses it as it refuses
+    invalid values, and a sweep's row is an ``error``, not ``unstable`` (a run that diverged)."""
+
+
 @dataclass(frozen=True)
 class SimulateOptions:
     controller: str = "smc"
@@ -280,7 +286,7 @@ def simulate(
     Raises
     ------
     SimulationError
-        Naming the time and the state when the run diverges.
+        Naming the time and the state when the run diverges; a :class:`StartRefusal` when it cannot start.
     """
     check_integrator(options.integrator)
     energy_log = 0 if options.integrator == "zoh" else power_count(system)  # the Radau loop's
@@ -289,7 +295,7 @@ def simulate(
         try:
             return _simulate(system, scenario, options, plant)
         except DesignError as exc:
-            raise SimulationError(design_refusal(system, exc)) from None  # nothing was simulated
+            raise StartRefusal(design_refusal(system, exc)) from None  # nothing was simulated
         except FloatingPointError as exc:
             raise SimulationError(
                 f"simulation failed at t = 0 s: numbers overflow or go non-finite ({exc}) while "
@@ -407,14 +413,16 @@ def _check_rest_voltage(u_rest: float, u_max: float, position: float) -> None:
 
     Raises
     ------
-    SimulationError
+    StartRefusal
         When ``|u_rest|`` exceeds ``u_max`` beyond rounding.
     """
     if abs(u_rest) > u_max * (1 + 1e-12):
-        raise SimulationError(
+        raise StartRefusal(
             f"the drive cannot hold the model's own constant load still at x = {position:g} m: that needs "
             f"U = {u_rest:.4g} V, beyond the {u_max:g} V limit, so no run can start from that rest",
-            advice=[("--u-max", " (raise --u-max or lighten the load)")])
+            advice=[("--u-max", " (raise --u-max or lighten the load)"),
+                    ("--grid", f" (lighten the load or change the values that set it, --set or the swept ones: a sweep "
+                               f"runs at {u_max:g} V, it has no --u-max)")])
 
 
 def _held_start(system: SymbolicSystem, scenario: Scenario, plant: Plant) -> dict[str, float] | None:
@@ -424,7 +432,7 @@ def _held_start(system: SymbolicSystem, scenario: Scenario, plant: Plant) -> dic
 
     Raises
     ------
-    SimulationError
+    StartRefusal
         Where the model has no rest state at the command: a run never starts silently from another state
         (from the zero state a weight falls before the controller acts).
     """
@@ -434,7 +442,7 @@ def _held_start(system: SymbolicSystem, scenario: Scenario, plant: Plant) -> dic
         return plant.rest_state(system, scenario.x_start)
     except CapabilityError as exc:
         kind = "nonlinear" if not plant.space.linear else "affine (a constant source)"
-        raise SimulationError(
+        raise StartRefusal(
             f"{exc.problems[0]}; a closed-loop run of a {kind} model starts held still at its rest state "
             f"(v = 0 at x = {scenario.x_start:g} m, no external load), and none was found there") from None
 

@@ -16,7 +16,8 @@ what the scenario asks, e.g. hold the load: the metrics are those of the
 run); ``oscillating`` (it ran, but the loop-health verdict of
 :mod:`~ehspcs_sym.simulate.health` is a limit cycle or a growing
 oscillation: the metrics are those of the run); ``unstable`` (the run
-diverged); ``error`` (invalid values, or the controller cannot be designed).
+diverged); ``error`` (invalid values, or a run refused before it starts: no rest state, a rest beyond the
+drive's limit, a controller that cannot be designed).
 The last two have NaN metrics and a message.
 """
 
@@ -38,7 +39,8 @@ from ehspcs_sym.model.format import default_model_path, parse_model
 from ehspcs_sym.pipeline import compile_graph
 from ehspcs_sym.simulate.integrators import TransitionPrecisionError
 from ehspcs_sym.simulate.reduced import DesignError
-from ehspcs_sym.simulate.run import Plant, SimulateOptions, SimulationError, Trajectory, prepare_plant, simulate
+from ehspcs_sym.simulate.run import (Plant, SimulateOptions, SimulationError, StartRefusal, Trajectory, prepare_plant,
+                                     simulate)
 from ehspcs_sym.simulate.scenarios import Scenario
 from ehspcs_sym.sweep.values import LawCheck, ValueCheck, compile_law_check, compile_value_check
 
@@ -50,6 +52,9 @@ OSCILLATING = ("limit cycle", "unstable")
 SETTLE_FRACTION = 0.02  # settled: within 2 % of the commanded step
 SETTLE_BAND_NO_STEP_M = 1e-5  # ... or within 10 um of the command when it has no step
 _VOLUME_PER_PRESSURE = "m^3/Pa"
+SWEEP_OPTIONS = ("--set", "--scenario", "--load", "--controller", "--t-end", "--grid", "--sample", "--dist")
+"""The options of ``ehspcs-gen sweep`` whose advice a row's message carries, as the command's own refusal would
+(:meth:`~ehspcs_sym.errors.EhspcsError.lines`): never an option a sweep lacks (``--u-max``, ``--h``)."""
 
 
 @dataclass(frozen=True)
@@ -257,12 +262,13 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
         trajectory = simulate(system, settings.scenario, settings.options, prepared.plant)
         metrics = measure(prepared, system, trajectory)
     except SimulationError as exc:
-        # simulate reports a controller it cannot design as a failure at t = 0 (raised while handling the DesignError)
-        # and a transition beyond double precision (an extreme value) as one too: refused, not unstable
-        status = "error" if isinstance(exc.__context__, (DesignError, TransitionPrecisionError)) else "unstable"
-        return {"status": status, "message": exc.summary(), **nan_row}
+        # a run refused before its first sample (no rest state, a rest beyond the drive's limit, a controller it
+        # cannot design: StartRefusal) and a transition beyond double precision (an extreme value) are refusals, as
+        # energy --set refuses them: error; only a run that diverged is unstable
+        refused = isinstance(exc, StartRefusal) or isinstance(exc.__context__, (DesignError, TransitionPrecisionError))
+        return {"status": "error" if refused else "unstable", "message": exc.summary(SWEEP_OPTIONS), **nan_row}
     except EhspcsError as exc:
-        return {"status": "error", "message": exc.summary(), **nan_row}
+        return {"status": "error", "message": exc.summary(SWEEP_OPTIONS), **nan_row}
     except FloatingPointError as exc:  # energy's refusal of a power that overflows or goes non-finite
         return {"status": "error", "message": non_finite_refusal(exc), **nan_row}
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:  # numerical breakdown at extreme values
