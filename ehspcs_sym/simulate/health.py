@@ -13,10 +13,18 @@
   or an end stop) never changes the sign of its error.  The window is split
   into two halves: a **limit cycle** when the second half's swing (its range)
   is at least half the first's (the oscillation does not decay), **unstable**
-  when it is more than 1.5 times it (the oscillation grows).  The period is
+  when it is more than 1.5 times it (the oscillation grows).  A window whose
+  error turns back only 1 to 3 times holds fewer than two periods: it is
+  **undetermined** when its second half's swing is at least half the first's
+  (too short to tell a limit cycle from a slow decay: a longer run decides),
+  and **none** when the swing shrinks (a settling overshoot).  The period is
   the mean spacing of the turning points of one kind (peaks, or troughs: a
   cycle whose rise and fall differ is not read off its half-swings); the
   amplitude half the second half's range, the centre its middle.
+* **Rail to rail**: the drive reaches both opposite limits (``+-u_max``, or
+  ``+-i_max``, within :data:`LIMIT_BAND`) within the window, however short it
+  is: flagged (``window_rail_to_rail``, and warned) even when the window holds
+  too few reversals for :func:`chattering`.
 * **Final error**: the position error at the end of the run; a run that ends
   more than :data:`SETTLE_TOLERANCE_M` from its command has not settled, and
   says so even when nothing oscillates (a drive that saturates and lets the
@@ -130,7 +138,7 @@ class LoopHealth:
     saturation_fraction: float
     speed_limited_fraction: float
     chattering: tuple[Chattering, ...]
-    oscillation: str  # "none", "decaying", "limit cycle", "unstable"
+    oscillation: str  # "none", "decaying", "limit cycle", "unstable", "undetermined" (the window is too short to tell)
     oscillation_period_s: float | None
     oscillation_amplitude_m: float | None
     oscillation_centre_m: float | None  # the error it swings about (the middle of the second half's range)
@@ -138,6 +146,7 @@ class LoopHealth:
     final_error_m: float  # x_ref - x at the end of the run
     over_current: Exceedance | None = None  # the run's own samples of i beyond i_max (None: never, or no limit)
     over_speed: Exceedance | None = None  # the run's own samples of omega beyond omega_max
+    window_rail_to_rail: bool = False  # the drive reaches both its opposite limits within the window
 
     def as_json(self) -> dict:
         return asdict(self)
@@ -251,14 +260,18 @@ def oscillation(t: np.ndarray, error: np.ndarray) -> tuple[str, float | None, fl
     if span / 2 < OSCILLATION_FLOOR_M:
         return "none", None, None, None
     turns = turning_points(error, max(OSCILLATION_FLOOR_M, TURN_FRACTION * span))
-    if len(turns) < TURNING_POINTS:
+    if len(turns) == 0:
+        return "none", None, None, None
+    half = len(error) // 2
+    first, second = np.ptp(error[:half]), np.ptp(error[half:])
+    centre = (error[half:].max() + error[half:].min()) / 2
+    if len(turns) < TURNING_POINTS:  # fewer than two periods: a swing that does not shrink cannot be told apart
+        if second >= 0.5 * first:
+            return "undetermined", None, float(second / 2), float(centre)
         return "none", None, None, None
     halves = len(turns) - 1  # between the first turning point of the last one's kind and the last: whole periods
     period = float((t[turns[-1]] - t[turns[halves % 2]]) / (halves // 2))
-    half = len(error) // 2
-    first, second = np.ptp(error[:half]), np.ptp(error[half:])
     kind = "unstable" if second > 1.5 * first else ("limit cycle" if second >= 0.5 * first else "decaying")
-    centre = (error[half:].max() + error[half:].min()) / 2
     return kind, period, float(second / 2), float(centre)
 
 
@@ -274,6 +287,7 @@ def loop_health(trajectory) -> LoopHealth:
     kind, period, amplitude, centre = oscillation(t[begin:], error)
     side, names, in_speed_band = limit_sides(trajectory)
     episodes = chattering(t, side, names, x_ref - trajectory.output("x"), in_speed_band)
+    rail_to_rail = bool((side[begin:] > 0).any() and (side[begin:] < 0).any())
     d = trajectory.design
     over_current = exceedance(t, trajectory.outputs[:, d.output_i], d.i_max) if d.output_i >= 0 else None
     over_speed = exceedance(t, trajectory.outputs[:, d.output_omega], d.omega_max) if d.output_omega >= 0 else None
@@ -284,7 +298,7 @@ def loop_health(trajectory) -> LoopHealth:
         oscillation=kind, oscillation_period_s=period, oscillation_amplitude_m=amplitude, oscillation_centre_m=centre,
         window_s=(float(t[begin]), float(t[-1])),
         final_error_m=float(x_ref[-1] - trajectory.output("x")[-1]),
-        over_current=over_current, over_speed=over_speed,
+        over_current=over_current, over_speed=over_speed, window_rail_to_rail=rail_to_rail,
     )
 
 
@@ -328,7 +342,16 @@ def health_warnings(health: LoopHealth, u_max: float, i_max: float, position_uni
         if over is not None:
             notes.append(over_limit_text(what, symbol, units, over, h))
     notes.extend(episode.describe() for episode in health.chattering)
-    if health.oscillation in ("limit cycle", "unstable"):
+    window = f"{health.window_s[0]:.3g}-{health.window_s[1]:.3g} s"
+    if health.window_rail_to_rail and not health.chattering:
+        notes.append(f"the drive swings between its opposite limits over {window} (the last third of the run after "
+                     f"the last command change; too few reversals there to count as chattering)")
+    if health.oscillation == "undetermined":
+        notes.append(f"oscillation undetermined: the position error swings without shrinking over {window} "
+                     f"(amplitude {health.oscillation_amplitude_m:.3g} {unit}, about an error of "
+                     f"{health.oscillation_centre_m:.3g} {unit}), a window of fewer than two periods: too short to "
+                     f"tell a limit cycle from a slow decay (a longer --t-end decides)")
+    elif health.oscillation in ("limit cycle", "unstable"):
         what = "a limit cycle: the position error oscillates without decaying" if health.oscillation == "limit cycle" \
             else "unstable: the position error oscillates and grows"
         about = "" if abs(health.oscillation_centre_m) <= health.oscillation_amplitude_m else \

@@ -14,8 +14,8 @@ interval integrals of every power).
 A point's ``status``: ``ok``; ``infeasible`` (it ran, but the drive cannot do
 what the scenario asks, e.g. hold the load: the metrics are those of the
 run); ``oscillating`` (it ran, but the loop-health verdict of
-:mod:`~ehspcs_sym.simulate.health` is a limit cycle or a growing
-oscillation: the metrics are those of the run); ``unstable`` (the run
+:mod:`~ehspcs_sym.simulate.health` is a limit cycle, a growing
+oscillation, or undetermined, a swing over a window too short to tell: the metrics are those of the run); ``unstable`` (the run
 diverged); ``error`` (invalid values, or a run refused before it starts: no rest state, a rest beyond the
 drive's limit, a controller that cannot be designed).
 The last two have NaN metrics and a message.
@@ -47,8 +47,9 @@ from ehspcs_sym.sweep.values import LawCheck, ValueCheck, compile_law_check, com
 logger = logging.getLogger(__name__)
 
 STATUSES = ("ok", "error", "unstable", "infeasible", "oscillating")
-OSCILLATING = ("limit cycle", "unstable")
-"""The loop-health verdicts (:class:`~ehspcs_sym.simulate.health.LoopHealth` ``oscillation``) of an ``oscillating`` row."""
+OSCILLATING = ("limit cycle", "unstable", "undetermined")
+"""The loop-health verdicts (:class:`~ehspcs_sym.simulate.health.LoopHealth` ``oscillation``) of an ``oscillating`` row:
+"undetermined" (an error that swings without shrinking over a window too short to tell) is no ok run either."""
 SETTLE_FRACTION = 0.02  # settled: within 2 % of the commanded step
 SETTLE_BAND_NO_STEP_M = 1e-5  # ... or within 10 um of the command when it has no step
 _VOLUME_PER_PRESSURE = "m^3/Pa"
