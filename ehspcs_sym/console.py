@@ -41,11 +41,15 @@ def _end_quietly(signum: int | None = None, frame=None) -> None:
     os._exit(128 + signum)
 
 
+_WORKER = "multiprocessing.spawn" in sys.modules or "--multiprocessing-fork" in getattr(sys, "orig_argv", ())
+"""This module runs as part of a spawned process's copy of the console script (a sweep's Dask worker: multiprocessing
+imports the parent's ``__main__`` in it, under the parent's ``sys.argv``): it installs nothing there, so a SIGTERM to
+the process group ends the workers silently and only the main process prints the line (it printed once per worker)."""
 # a SIGINT the process inherited as ignored (a non-interactive background job) stays ignored
-_QUIET_WHILE_IMPORTING = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+_QUIET_WHILE_IMPORTING = not _WORKER and signal.getsignal(signal.SIGINT) is signal.default_int_handler
 if _QUIET_WHILE_IMPORTING:  # the console script runs more lines (sys.argv[0] = re.sub(...)) before entry()
     signal.signal(signal.SIGINT, _end_quietly)
-_TERM_WHILE_IMPORTING = _SWEEP and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+_TERM_WHILE_IMPORTING = not _WORKER and _SWEEP and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 if _TERM_WHILE_IMPORTING:
     signal.signal(signal.SIGTERM, _end_quietly)
 

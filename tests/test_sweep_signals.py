@@ -189,3 +189,35 @@ def test_silencing_reaches_the_loggers_dask_sets_a_level_of_its_own():
     finally:
         for name, level in levels.items():  # setLevel, which also clears the loggers' cached answers
             logging.getLogger(name).setLevel(level)
+
+
+def _worker_pids(pid: int) -> list[int]:
+    """The process ids of the spawned worker processes under ``pid`` (nanny's children included)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == pid:
+            continue
+        try:
+            if os.getpgid(int(entry.name)) == pid and b"spawn_main" in (entry / "cmdline").read_bytes():
+                found.append(int(entry.name))
+        except OSError:
+            continue
+    return found
+
+
+def test_sigterm_to_the_group_of_the_console_script_is_one_line_not_one_per_worker(tmp_path):
+    """``ehspcs-gen sweep ... --workers 2`` (the console script, whose module every spawned worker imports with the
+    parent's argv) and ``kill -TERM -- -PGID`` once the workers run: the line came three times, main and two workers
+    (the workers had the console script's SIGTERM handler)."""
+    environment = dict(os.environ, EHSPCS_CACHE=os.environ.get("EHSPCS_CACHE", str(tmp_path / "cache")))
+    script = Path(sys.executable).with_name("ehspcs-gen")
+    grid = ["--grid", "R_w=0.2:1:3000", "--t-end", "0.3", "--workers", "2", "--batch", "5"]
+    process = subprocess.Popen([str(script), "sweep", *grid, "--out", "rows.csv"], cwd=tmp_path, env=environment,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    _wait_for(lambda: len(_worker_pids(process.pid)) >= 2, process, "two worker processes")
+    time.sleep(1.5)  # their imports done (the console script's among them)
+    assert not [pid for pid in _worker_pids(process.pid) if _catches(pid, signal.SIGTERM)]
+    os.killpg(process.pid, signal.SIGTERM)
+    returned, err = _finish(process)
+    others = [text for text in err.replace("\r", "\n").splitlines(keepends=True) if text.strip() and not text.startswith("sweep [")]
+    assert (returned, others) == (143, [TERMINATED]), err
