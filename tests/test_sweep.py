@@ -327,3 +327,14 @@ def test_a_grid_table_as_an_xarray_dataset():
     assert "message" not in dataset
     with pytest.raises(SweepError, match="not a grid"):
         grid_dataset(pandas.concat([frame, frame]), ["R_w", "I_c"])
+
+
+def test_a_row_that_settled_into_the_band_does_not_say_not_settled():
+    """tests/data/models/motor_friction_nonlinear.toml, vc = 0.01, --load 200 --t-end 1.1: settle_time_s 0.306 (the 2 %
+    band, 60 um) while the error at the end is 1.91 um; the row said "not settled: ... (more than 1 um)"."""
+    prepared = prepare(ModelSpec.from_file("tests/data/models/motor_friction_nonlinear.toml").system())
+    row = evaluate_point(prepared, {"vc": 0.01}, RunSettings(scenario("step").with_options(load=200.0, t_end=1.1)))
+    assert row["settle_time_s"] == pytest.approx(0.3061, abs=2e-3) and abs(row["final_error_m"]) > 1e-6
+    assert "not settled" not in row["message"]
+    assert row["message"].startswith("settled into the 2 % band at 0.306 s (settle_time_s); the error at the end, 1.91 um, "
+                                     "is more than the 1 um of a held position"), row["message"]

@@ -37,6 +37,7 @@ from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import default_model_path, parse_model
 from ehspcs_sym.pipeline import compile_graph
+from ehspcs_sym.simulate.health import SETTLE_TOLERANCE_M
 from ehspcs_sym.simulate.integrators import TransitionPrecisionError
 from ehspcs_sym.simulate.reduced import DesignError
 from ehspcs_sym.simulate.run import (Plant, SimulateOptions, SimulationError, StartRefusal, Trajectory, prepare_plant,
@@ -216,6 +217,24 @@ def settle_time_note(trajectory: Trajectory) -> str | None:
     return None
 
 
+def settled_in_band_note(trajectory: Trajectory, settle: float, note: str) -> str:
+    """``note`` reworded where it would contradict ``settle_time_s``: health's "not settled" (the error at the end
+    beyond the 1 um of a held position, :data:`~ehspcs_sym.simulate.health.SETTLE_TOLERANCE_M`) of a run that did
+    settle into :func:`settle_time`'s band, a looser one (2 % of a 3 mm step: 60 um)."""
+    if not note.startswith("not settled:") or not np.isfinite(settle) or trajectory.health is None:
+        return note
+    s = trajectory.scenario
+    step = abs(s.x_step - s.x_start) > 0 and s.t_step > 0
+    unit = trajectory.position_unit
+    band = f"{100 * SETTLE_FRACTION:g} % band" if step else \
+        (f"{SETTLE_BAND_NO_STEP_M * 1e6:g} um band" if unit == "m" else f"{SETTLE_BAND_NO_STEP_M:g} {unit} band")
+    error = trajectory.health.final_error_m
+    error_text = f"{abs(error) * 1e6:.3g} um" if unit == "m" else f"{abs(error):.3g} {unit}"
+    held = f"{SETTLE_TOLERANCE_M * 1e6:g} um" if unit == "m" else f"{SETTLE_TOLERANCE_M:g} {unit}"
+    return (f"settled into the {band} at {settle:.3g} s (settle_time_s); the error at the end, {error_text}, is more "
+            f"than the {held} of a held position")
+
+
 def _probe_maxima(prepared: PreparedModel, trajectory: Trajectory, parameters: list[float]) -> tuple[float, float]:
     probes = prepared.probes
     if probes.function is None:
@@ -280,7 +299,8 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
     # the loop-health verdict (its warning is in the message): a limit cycle or a growing oscillation is no ok run
     oscillating = trajectory.health is not None and trajectory.health.oscillation in OSCILLATING
     status = "infeasible" if infeasible else "oscillating" if oscillating else "ok"
-    notes = [*trajectory.warnings, *filter(None, [settle_time_note(trajectory)])]
+    notes = [settled_in_band_note(trajectory, metrics["settle_time_s"], note) for note in trajectory.warnings]
+    notes += filter(None, [settle_time_note(trajectory)])
     return {"status": status, "message": "; ".join(notes), **metrics}
 
 
