@@ -234,7 +234,8 @@ def test_plots_for_grids_and_samples(tmp_path):
     (["--sample", "3"], "at least one --dist"),
     (["--grid", "nope=1,2"], "not a parameter"),
     (["--grid", "R_w=1,2", "--lhs"], "go with --sample"),
-    (["--grid", "R_w=1", "--grid", "R_w=2"], "given twice"),
+    (["--grid", "R_w=1", "--grid", "R_w=2"], "--grid R_w: given twice"),
+    (["--sample", "3", "--dist", "R_w=uniform(1,2)", "--dist", "R_w=uniform(1,3)"], "--dist R_w: given twice"),
 ])
 def test_cli_refuses_bad_sweeps_in_one_line_before_starting_workers(flags, fragment, tmp_path, capsys):
     assert main(["sweep", *flags, "--out", str(tmp_path / "rows.csv")]) == 2
@@ -338,3 +339,11 @@ def test_a_row_that_settled_into_the_band_does_not_say_not_settled():
     assert "not settled" not in row["message"]
     assert row["message"].startswith("settled into the 2 % band at 0.306 s (settle_time_s); the error at the end, 1.91 um, "
                                      "is more than the 1 um of a held position"), row["message"]
+
+
+def test_an_out_whose_manifest_cannot_be_written_is_refused_naming_the_out_path(capsys):
+    """--out /proc/x.parquet: the refusal named /proc/x.parquet.manifest.json, a file the user never gave."""
+    assert main(["sweep", "--grid", "R_w=1.5", "--t-end", "0.01", "--workers", "1", "--out", "/proc/x.parquet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ehspcs-gen: error: /proc/x.parquet: cannot write: "), err
+    assert err.count("\n") == 1

@@ -52,17 +52,24 @@ def _points(args: argparse.Namespace):
         if args.dist or args.lhs or args.seed is not None:
             given = "--dist" if args.dist else "--lhs" if args.lhs else "--seed"
             raise SweepError(f"{given}: --dist, --lhs and --seed go with --sample, not --grid (they choose Monte Carlo points)")
-        axes = dict(parse_axis(text) for text in args.grid)
-        if len(axes) != len(args.grid):
-            raise SweepError("--grid: a parameter is given twice")
+        axes = _once_each("--grid", [parse_axis(text) for text in args.grid])
         return axes, None
-    distributions = dict(parse_distribution(text) for text in args.dist or [])
-    if len(distributions) != len(args.dist or []):
-        raise SweepError("--dist: a parameter is given twice")
+    distributions = _once_each("--dist", [parse_distribution(text) for text in args.dist or []])
     seed = 0 if args.seed is None else args.seed
     if not 0 <= seed <= MAX_SEED:
         raise SweepError(f"--seed {seed}: must be an integer from 0 to {MAX_SEED}")
     return None, MonteCarlo(args.sample, distributions, seed, "lhs" if args.lhs else "random")
+
+
+def _once_each(flag: str, pairs: list) -> dict:
+    """``(name, value)`` pairs as a dict, refusing a name given twice (named in the refusal)."""
+    from ehspcs_sym.sweep.points import SweepError
+
+    names = [name for name, _ in pairs]
+    twice = list(dict.fromkeys(name for name in names if names.count(name) > 1))
+    if twice:
+        raise SweepError(f"{flag} {', '.join(twice)}: given twice (one {flag} per parameter)")
+    return dict(pairs)
 
 
 def _refuse_ignored(args: argparse.Namespace) -> None:

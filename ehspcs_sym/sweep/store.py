@@ -30,6 +30,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from ehspcs_sym.errors import OutputError
 from ehspcs_sym.files import _TEMP_TAG, check_output, write_file, write_files
 from ehspcs_sym.sweep.points import SweepError
 
@@ -177,8 +178,11 @@ class Manifest:
             manifest.checks = {k: check for k, (_, check) in entries.items()}
         else:
             remove_leftovers(target)
-        manifest._write()  # before the folder: a parts folder never stands without its manifest
-        target.parts.mkdir(exist_ok=True)
+        try:
+            manifest._write()  # before the folder: a parts folder never stands without its manifest
+            target.parts.mkdir(exist_ok=True)
+        except (OutputError, OSError) as exc:  # the first file written beside --out: named by the path the user gave
+            raise _beside_out_error(target, exc) from None
         return manifest
 
     def _write(self) -> None:
@@ -226,6 +230,17 @@ class Manifest:
     def remove(self) -> None:
         """Remove the manifest and the parts (the output is complete, or nothing can be resumed)."""
         remove_leftovers(self.target)
+
+
+def _beside_out_error(target: OutputTarget, exc: OutputError | OSError) -> OutputError:
+    """The refusal of the manifest or parts folder a sweep writes first, beside ``--out``, in the words of the
+    ``--out`` path (``/proc/x.parquet: cannot write: No such file or directory``), the file it was writing after."""
+    if isinstance(exc, OutputError):
+        reason = exc.problems[0].split(": ", 1)[1] if ": " in exc.problems[0] else exc.problems[0]
+    else:
+        reason = f"cannot write: {exc.strerror or exc}"
+    return OutputError(f"{target.path}: {reason} (writing the sweep's manifest or parts folder beside it, "
+                       f"{target.manifest.name}, {target.parts.name})")
 
 
 def _part_name(batch_index: int) -> str:
