@@ -15,9 +15,10 @@ A point's ``status``: ``ok``; ``infeasible`` (it ran, but the drive cannot do
 what the scenario asks, e.g. hold the load: the metrics are those of the
 run); ``oscillating`` (it ran, but the loop-health verdict of
 :mod:`~ehspcs_sym.simulate.health` is a limit cycle, a growing
-oscillation, or undetermined, a swing over a window too short to tell: the metrics are those of the run); ``unstable`` (the run
-diverged); ``error`` (invalid values, or a run refused before it starts: no rest state, a rest beyond the
-drive's limit, a controller that cannot be designed).
+oscillation, or undetermined, a swing over a window too short to tell: the
+metrics are those of the run); ``unstable`` (the run diverged); ``error``
+(invalid values, or a run refused before it starts: no rest state, a rest
+beyond the drive's limit, a controller that cannot be designed).
 The last two have NaN metrics and a message.
 """
 
@@ -296,7 +297,8 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
         return {"status": "error", "message": f"{type(exc).__name__}: {exc}"[:500], **nan_row}
     # physics_warnings says "cannot hold" when the load pushes the piston back even at the voltage limit
     infeasible = any("cannot hold" in w for w in trajectory.warnings)
-    # the loop-health verdict (its warning is in the message): a limit cycle or a growing oscillation is no ok run
+    # the loop-health verdict (its warning is in the message): a limit cycle, a growing oscillation or a swing
+    # over a window too short to tell (undetermined) is no ok run
     oscillating = trajectory.health is not None and trajectory.health.oscillation in OSCILLATING
     status = "infeasible" if infeasible else "oscillating" if oscillating else "ok"
     notes = [settled_in_band_note(trajectory, metrics["settle_time_s"], note) for note in trajectory.warnings]

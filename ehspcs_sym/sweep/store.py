@@ -236,7 +236,9 @@ def _beside_out_error(target: OutputTarget, exc: OutputError | OSError) -> Outpu
     """The refusal of the manifest or parts folder a sweep writes first, beside ``--out``, in the words of the
     ``--out`` path (``/proc/x.parquet: cannot write: No such file or directory``), the file it was writing after."""
     if isinstance(exc, OutputError):
-        reason = exc.problems[0].split(": ", 1)[1] if ": " in exc.problems[0] else exc.problems[0]
+        reason = exc.problems[0]
+        for written in (f"{target.manifest}: ", f"{target.parts}: "):
+            reason = reason.removeprefix(written)
     else:
         reason = f"cannot write: {exc.strerror or exc}"
     return OutputError(f"{target.path}: {reason} (writing the sweep's manifest or parts folder beside it, "
