@@ -14,9 +14,11 @@ interval integrals of every power).
 A point's ``status``: ``ok``; ``infeasible`` (it ran, but the drive cannot do
 what the scenario asks, e.g. hold the load: the metrics are those of the
 run); ``oscillating`` (it ran, but the loop-health verdict of
-:mod:`~ehspcs_sym.simulate.health` is a limit cycle or a growing
-oscillation: the metrics are those of the run); ``unstable`` (the run
-diverged); ``error`` (invalid values, or the controller cannot be designed).
+:mod:`~ehspcs_sym.simulate.health` is a limit cycle, a growing
+oscillation, or undetermined, a swing over a window too short to tell: the
+metrics are those of the run); ``unstable`` (the run diverged); ``error``
+(invalid values, or a run refused before it starts: no rest state, a rest
+beyond the drive's limit, a controller that cannot be designed).
 The last two have NaN metrics and a message.
 """
 
@@ -36,20 +38,26 @@ from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import default_model_path, parse_model
 from ehspcs_sym.pipeline import compile_graph
+from ehspcs_sym.simulate.health import SETTLE_TOLERANCE_M
 from ehspcs_sym.simulate.integrators import TransitionPrecisionError
 from ehspcs_sym.simulate.reduced import DesignError
-from ehspcs_sym.simulate.run import Plant, SimulateOptions, SimulationError, Trajectory, prepare_plant, simulate
+from ehspcs_sym.simulate.run import (Plant, SimulateOptions, SimulationError, StartRefusal, Trajectory, prepare_plant,
+                                     simulate)
 from ehspcs_sym.simulate.scenarios import Scenario
 from ehspcs_sym.sweep.values import LawCheck, ValueCheck, compile_law_check, compile_value_check
 
 logger = logging.getLogger(__name__)
 
 STATUSES = ("ok", "error", "unstable", "infeasible", "oscillating")
-OSCILLATING = ("limit cycle", "unstable")
-"""The loop-health verdicts (:class:`~ehspcs_sym.simulate.health.LoopHealth` ``oscillation``) of an ``oscillating`` row."""
+OSCILLATING = ("limit cycle", "unstable", "undetermined")
+"""The loop-health verdicts (:class:`~ehspcs_sym.simulate.health.LoopHealth` ``oscillation``) of an ``oscillating`` row:
+"undetermined" (an error that swings without shrinking over a window too short to tell) is no ok run either."""
 SETTLE_FRACTION = 0.02  # settled: within 2 % of the commanded step
 SETTLE_BAND_NO_STEP_M = 1e-5  # ... or within 10 um of the command when it has no step
 _VOLUME_PER_PRESSURE = "m^3/Pa"
+SWEEP_OPTIONS = ("--set", "--scenario", "--load", "--controller", "--t-end", "--grid", "--sample", "--dist")
+"""The options of ``ehspcs-gen sweep`` whose advice a row's message carries, as the command's own refusal would
+(:meth:`~ehspcs_sym.errors.EhspcsError.lines`): never an option a sweep lacks (``--u-max``, ``--h``)."""
 
 
 @dataclass(frozen=True)
@@ -210,6 +218,24 @@ def settle_time_note(trajectory: Trajectory) -> str | None:
     return None
 
 
+def settled_in_band_note(trajectory: Trajectory, settle: float, note: str) -> str:
+    """``note`` reworded where it would contradict ``settle_time_s``: health's "not settled" (the error at the end
+    beyond the 1 um of a held position, :data:`~ehspcs_sym.simulate.health.SETTLE_TOLERANCE_M`) of a run that did
+    settle into :func:`settle_time`'s band, a looser one (2 % of a 3 mm step: 60 um)."""
+    if not note.startswith("not settled:") or not np.isfinite(settle) or trajectory.health is None:
+        return note
+    s = trajectory.scenario
+    step = abs(s.x_step - s.x_start) > 0 and s.t_step > 0
+    unit = trajectory.position_unit
+    band = f"{100 * SETTLE_FRACTION:g} % band" if step else \
+        (f"{SETTLE_BAND_NO_STEP_M * 1e6:g} um band" if unit == "m" else f"{SETTLE_BAND_NO_STEP_M:g} {unit} band")
+    error = trajectory.health.final_error_m
+    error_text = f"{abs(error) * 1e6:.3g} um" if unit == "m" else f"{abs(error):.3g} {unit}"
+    held = f"{SETTLE_TOLERANCE_M * 1e6:g} um" if unit == "m" else f"{SETTLE_TOLERANCE_M:g} {unit}"
+    return (f"settled into the {band} at {settle:.3g} s (settle_time_s); the error at the end, {error_text}, is more "
+            f"than the {held} of a held position")
+
+
 def _probe_maxima(prepared: PreparedModel, trajectory: Trajectory, parameters: list[float]) -> tuple[float, float]:
     probes = prepared.probes
     if probes.function is None:
@@ -257,12 +283,13 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
         trajectory = simulate(system, settings.scenario, settings.options, prepared.plant)
         metrics = measure(prepared, system, trajectory)
     except SimulationError as exc:
-        # simulate reports a controller it cannot design as a failure at t = 0 (raised while handling the DesignError)
-        # and a transition beyond double precision (an extreme value) as one too: refused, not unstable
-        status = "error" if isinstance(exc.__context__, (DesignError, TransitionPrecisionError)) else "unstable"
-        return {"status": status, "message": exc.summary(), **nan_row}
+        # a run refused before its first sample (no rest state, a rest beyond the drive's limit, a controller it
+        # cannot design: StartRefusal) and a transition beyond double precision (an extreme value) are refusals, as
+        # energy --set refuses them: error; only a run that diverged is unstable
+        refused = isinstance(exc, StartRefusal) or isinstance(exc.__context__, (DesignError, TransitionPrecisionError))
+        return {"status": "error" if refused else "unstable", "message": exc.summary(SWEEP_OPTIONS), **nan_row}
     except EhspcsError as exc:
-        return {"status": "error", "message": exc.summary(), **nan_row}
+        return {"status": "error", "message": exc.summary(SWEEP_OPTIONS), **nan_row}
     except FloatingPointError as exc:  # energy's refusal of a power that overflows or goes non-finite
         return {"status": "error", "message": non_finite_refusal(exc), **nan_row}
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:  # numerical breakdown at extreme values
@@ -270,10 +297,12 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
         return {"status": "error", "message": f"{type(exc).__name__}: {exc}"[:500], **nan_row}
     # physics_warnings says "cannot hold" when the load pushes the piston back even at the voltage limit
     infeasible = any("cannot hold" in w for w in trajectory.warnings)
-    # the loop-health verdict (its warning is in the message): a limit cycle or a growing oscillation is no ok run
+    # the loop-health verdict (its warning is in the message): a limit cycle, a growing oscillation or a swing
+    # over a window too short to tell (undetermined) is no ok run
     oscillating = trajectory.health is not None and trajectory.health.oscillation in OSCILLATING
     status = "infeasible" if infeasible else "oscillating" if oscillating else "ok"
-    notes = [*trajectory.warnings, *filter(None, [settle_time_note(trajectory)])]
+    notes = [settled_in_band_note(trajectory, metrics["settle_time_s"], note) for note in trajectory.warnings]
+    notes += filter(None, [settle_time_note(trajectory)])
     return {"status": status, "message": "; ".join(notes), **metrics}
 
 
