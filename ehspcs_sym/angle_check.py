@@ -33,7 +33,7 @@ from ehspcs_sym.graph import BondGraph, ElementKind, LawOutput, effort_symbol, f
 from ehspcs_sym.units import ENERGY, TIME, Dimension, UnknownUnit, angle_problem, named_unit, parse_unit_text
 
 _ROTARY_FLOW = TIME**-1
-_SHAFT = "a shaft's (effort N*m, flow rad/s)"
+_SHAFT = "a shaft's (a shaft's bond carries a torque in N*m and a speed in rad/s)"
 _TRIGONOMETRIC = sympy.functions.elementary.trigonometric.TrigonometricFunction
 _NAMES = {ElementKind.C: "capacitance", ElementKind.I: "inertance", ElementKind.R: "resistance"}
 
@@ -205,19 +205,21 @@ def _law_gain(element, law, held, flow) -> sympy.Rational:
     return (flow if element.kind is ElementKind.C else 0) - held
 
 
-def constant_problems(graph: BondGraph, units, angles: Mapping[sympy.Symbol, sympy.Rational]) -> list[str]:
+def constant_problems(graph: BondGraph, units, angles: Mapping[sympy.Symbol, sympy.Rational],
+                      skip: frozenset[str] = frozenset()) -> list[str]:
     """Each C, I or R constant or law, and each source's constant, holding another angle than its bond gives it.
 
     The strict angle of a constant is that of its bond: ``C = q/e`` holds the flow's angle, ``I = p/f``
     and ``R = e/f`` minus it (no angle off a shaft).  On a shaft the constant may also hold none (an inertia
     in ``kg*m^2``, a damping in ``N*m*s``, as datasheets write them) or twice the strict one (from the
     energy ``J*omega^2/2``: ``kg*m^2/rad^2``).  A law stands for the constant of its output over its
-    input (:func:`_law_gain`).
+    input (:func:`_law_gain`).  The elements named in ``skip`` (whose dimension is wrong, which is said
+    first) are not checked: an angle's advice assumes the dimension is right.
     """
     problems = []
     own = _bond_angles(graph, units)
     for element in graph.elements:
-        if not element.kind.is_one_port:
+        if not element.kind.is_one_port or element.name in skip:
             continue
         (bond,) = graph.bonds_of[element.name]
         bond_units = units[bond.index]

@@ -62,8 +62,8 @@ class _Propagation:
     """Spreads effort and flow units over the bonds from the sources (and, failing those, storages)."""
 
     def __init__(self, graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension], problems: list[str],
-                 inputs: bool = True):
-        self.graph, self.dims, self.problems, self.inputs = graph, dims, problems, inputs
+                 inputs: bool = True, cut: str | None = None):
+        self.graph, self.dims, self.problems, self.inputs, self.cut = graph, dims, problems, inputs, cut
         self.units = {b.index: _BondUnits() for b in graph.bonds}
         self.queue: deque[str] = deque()
 
@@ -124,7 +124,7 @@ class _Propagation:
                 for bond in bonds:
                     if known is not None:
                         self.set(bond, known.effort, known.flow, f"{element.kind.value}-junction {name!r}")
-            elif element.kind.is_two_port:
+            elif element.kind.is_two_port and name != self.cut:
                 self._two_port(element, where)
 
     def _two_port(self, element, where: str) -> None:
@@ -180,6 +180,82 @@ def input_unit_problems(graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension]
     return problems
 
 
+def _side(graph: BondGraph, start: str, cut: str) -> set[str]:
+    """The elements joined to ``start`` by bonds, not through the element ``cut``."""
+    seen, todo = {start}, [start]
+    while todo:
+        for bond in graph.bonds_of[todo.pop()]:
+            for name in (bond.tail, bond.head):
+                if name not in seen and name != cut:
+                    seen.add(name)
+                    todo.append(name)
+    return seen
+
+
+def _constrained(graph: BondGraph, names: set[str], dims) -> int:
+    """How many one-ports of ``names`` fix or check their bond's unit: a source with an input, a C, I or R."""
+    count = 0
+    for name in names:
+        element = graph.element[name]
+        if element.kind.is_source:
+            count += bool(element.input and make_symbol(element.input) in dims)
+        elif element.kind.is_one_port:
+            count += 1
+    return count
+
+
+def modulus_unit_problems(graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension]) -> list[str]:
+    """Each TF or GY modulus whose dimension is the one thing wrong: the elements on each side agree, and not with it.
+
+    A wrong modulus (a back-EMF constant in V/m, a piston's TF given ``A_p`` for ``1/A_p``) carries wrong units
+    to every element beyond it, so each of those looked wrong.  The units are spread once more with the
+    two-port cut (each side from its own sources and storages): if that finds no problem, each side holding
+    two elements or more that fix or check its units (an input's source, a C, I or R: one wrong storage alone
+    is not blamed on a modulus), while the model as it is gives two problems or more, the modulus is named, with
+    the unit its bonds want and the unit given.
+    """
+    found: list[str] = []
+    units = _Propagation(graph, dims, found).run()
+    if len(found + _element_problems(graph, units, dims)) < 2:
+        return []
+    problems = []
+    for element in graph.elements:
+        if not element.kind.is_two_port or element.value is None:
+            continue
+        port1, port2 = graph.ports(element.name)
+        one_end, two_end = port1.other_end(element.name), port2.other_end(element.name)
+        one_side, two_side = _side(graph, one_end, element.name), _side(graph, two_end, element.name)
+        if one_side & two_side or min(_constrained(graph, one_side, dims), _constrained(graph, two_side, dims)) < 2:
+            continue  # in a loop, or a side too small to tell a wrong modulus from a wrong element
+        try:
+            given = dimension_of(sympy.sympify(element.value), dims)
+        except ValueError:
+            continue
+        others: list[str] = []
+        rest = _Propagation(graph, dims, others, cut=element.name).run()
+        if others or _element_problems(graph, rest, dims):
+            continue
+        one, two = rest[port1.index], rest[port2.index]
+        if one.effort is None or two.effort is None:
+            continue
+        wanted = one.effort / two.effort if element.kind.is_transformer else one.effort / two.flow
+        if wanted == given:
+            continue
+        value = sympy.sympify(element.value)
+        unit = next((p.unit for p in graph.parameters if make_symbol(p.name) == value), None)
+        where = f"the modulus of {element.kind.value} {element.name!r} in the units of its bonds"
+        shown = named_unit(wanted)
+        if not element.kind.is_transformer and (_rotary(one) or _rotary(two)) and shown == "Wb":
+            shown = "N*m/A or V*s/rad"  # a motor constant, as its datasheet writes it
+        if unit is not None:
+            problems.append(f"parameter {str(value)!r}: unit {unit!r} [{given}] given, {shown} [{wanted}] "
+                            f"expected ({where})")
+        else:
+            problems.append(f"element {element.name!r}: modulus {value} is [{given}], but {shown} [{wanted}] is "
+                            f"expected ({where})")
+    return problems
+
+
 def _element_problems(graph: BondGraph, units, dims) -> list[str]:
     problems = []
     names = {ElementKind.C: "capacitance", ElementKind.I: "inertance", ElementKind.R: "resistance"}
@@ -213,7 +289,47 @@ def _element_problems(graph: BondGraph, units, dims) -> list[str]:
     return problems
 
 
-def angle_problems(graph: BondGraph, units: Mapping[int, _BondUnits]) -> list[str]:
+def source_problems(graph: BondGraph, units, dims) -> tuple[list[str], set[str]]:
+    """Each source's constant whose dimension is not its bond's effort (an Se) or flow (an Sf), and those sources.
+
+    A constant source (``Se`` of ``F0``, ``Sf`` of ``w0``) does not fix its bond's unit, as an input does: the
+    rest of the model does, and the constant must have it (``F0`` in ``kg`` on a force's bond is refused).
+    A number (``Se 0``) and a constant with a parameter without a unit are not checked.
+    """
+    problems, wrong = [], set()
+    for element in graph.elements:
+        if not element.kind.is_source or element.input or element.value is None:
+            continue
+        value = sympy.sympify(element.value)
+        (bond,) = graph.bonds_of[element.name]
+        is_effort = element.kind is ElementKind.SE
+        wanted = units[bond.index].effort if is_effort else units[bond.index].flow
+        if wanted is None or not value.free_symbols:
+            continue
+        what = "effort" if is_effort else "flow"
+        try:
+            got = dimension_of(value, dims)
+        except UnknownUnit:
+            continue
+        except ValueError as exc:
+            problems.append(f"element {element.name!r}: its {what} {value}: {exc}")
+            wrong.add(element.name)
+            continue
+        if got == wanted:
+            continue
+        wrong.add(element.name)
+        shown = named_unit(wanted, 1 if not is_effort and _rotary(units[bond.index]) else 0)
+        unit = next((p.unit for p in graph.parameters if make_symbol(p.name) == value), None)
+        if unit is not None:
+            problems.append(f"parameter {str(value)!r}: unit {unit!r} [{got}] given, {shown} [{wanted}] expected "
+                            f"(the {what} of its source {element.name!r} in the units of the model's other elements)")
+        else:
+            problems.append(f"element {element.name!r}: {what} {value} is [{got}] but its bond needs {shown} "
+                            f"[{wanted}]")
+    return problems, wrong
+
+
+def angle_problems(graph: BondGraph, units: Mapping[int, _BondUnits], skip: frozenset[str] = frozenset()) -> list[str]:
     """Each TF or GY on a rotary bond whose modulus, from its parameters' units, holds another angle than its ports.
 
     The angle is no SI dimension, so the dimensional check cannot see it; the units as written can
@@ -256,9 +372,9 @@ def angle_problems(graph: BondGraph, units: Mapping[int, _BondUnits]) -> list[st
             continue
         else:
             wanted, what = (0, -1), "no angle (a torque constant, N*m/A) or per radian (a back-EMF constant, V*s/rad)"
-        if held in wanted:
-            continue
         unit = next((p.unit for p in graph.parameters if make_symbol(p.name) == element.value), None)
+        if held in wanted and (unit is None or len(wanted) == 1 or angle_problem(unit, "", "", wanted) is None):
+            continue  # a back-EMF constant in V*min has no angle but is per minute: refused below
         if unit is not None and held == 0:  # one parameter, given without an angle: say what to write
             si = parse_unit_text(unit).si
             expected = {(-1,): f"{si}/rad", (1,): f"rad*{si}", (0,): si}.get(wanted, f"{si} or {si}/rad")
@@ -269,7 +385,7 @@ def angle_problems(graph: BondGraph, units: Mapping[int, _BondUnits]) -> list[st
             problems.append(f"element {element.name!r}: modulus {element.value} holds {_angle_shown(held)} in its "
                             f"parameters' units, but a {element.kind.value} on a shaft's bond needs {what}")
     everything = parameter_angles(graph)
-    return problems + modulus_problems(graph, units, everything) + constant_problems(graph, units, everything)
+    return problems + modulus_problems(graph, units, everything) + constant_problems(graph, units, everything, skip)
 
 
 def state_dimensions(system: SymbolicSystem, units, dims) -> dict[sympy.Symbol, Dimension]:
@@ -331,12 +447,16 @@ def check_units(system: SymbolicSystem) -> list[str]:
     dims = symbol_dimensions(graph, problems)
     if wrong := input_unit_problems(graph, dims):
         raise ModelError([f"{graph.source}: {p}" for p in wrong])
+    if wrong := modulus_unit_problems(graph, dims):  # the one root cause, not every element beyond it
+        return [f"{graph.source}: {p}" for p in problems + wrong]
     units = _Propagation(graph, dims, problems).run()
     for bond in graph.bonds:
         if units[bond.index].effort is None:
             problems.append(f"{bond.label()}: no unit reaches it (give its sources' inputs units)")
     problems += _element_problems(graph, units, dims)
-    problems += angle_problems(graph, units)
+    sources, wrong = source_problems(graph, units, dims)
+    problems += sources
+    problems += angle_problems(graph, units, frozenset(wrong))
     states = state_dimensions(system, units, dims)
     everything = {**dims, **states}
     x = [(s.name, states.get(s.symbol)) for s in system.states]

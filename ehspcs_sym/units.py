@@ -38,6 +38,7 @@ import difflib
 import math
 import re
 import sys
+import unicodedata
 from collections.abc import Mapping
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
@@ -326,6 +327,10 @@ def ascii_exponents(text: str) -> str:
     return _SUPERSCRIPT_EXPONENT.sub(lambda match: "^" + match.group().translate(_SUPERSCRIPTS), text)
 
 
+_COMMON_PREFIXES = ("k", "M", "G", "m", "c", "u", "\u00b5", "\u03bc", "n")
+"""The prefixes a unit in the wrong case is matched with (``KG``: ``kg``), not the rare ones (``As``: not ``as``)."""
+
+
 def _suggestion(name: str) -> str:
     """A 'did you mean' for an unknown unit name, or the list of known units."""
     if (written := ascii_exponents(name)) != name:  # mm² is mm^2 (not mm, the nearest name)
@@ -342,11 +347,19 @@ def _suggestion(name: str) -> str:
         return f"did you mean {_HINTS[name]!r}?"
     if name in _NOT_SI:
         return f"not supported: give the value in {_NOT_SI[name]}"
+    candidates = list(UNITS) + [p + n for n, (_, _, allowed) in UNITS.items() for p in SI_PREFIXES
+                                if allowed == _ALL or p in allowed]  # type: ignore[operator]
+    shown: dict[str, str] = {}  # one of each that looks the same: Ω (U+03A9) and Ω (U+2126), µ and μ
+    candidates = [shown.setdefault(unicodedata.normalize("NFKC", c), c) for c in candidates
+                  if unicodedata.normalize("NFKC", c) not in shown]
+    if name in SI_PREFIXES:  # k, da: a prefix alone
+        return f"{name!r} is an SI prefix: write it before a unit ({name}N, {name}Pa)"
+    common = [c for c in candidates if c in UNITS or any(c.startswith(p) and c[len(p):] in UNITS for p in _COMMON_PREFIXES)]
+    if cased := [c for c in common if c.lower() == name.lower()][:3]:  # Kg, KG: kg, not K*g (As: A*s, not as)
+        return "did you mean " + " or ".join(repr(c) for c in cased) + "?"
     for k in range(1, len(name)):
         if resolve_name(name[:k]) is not None and resolve_name(name[k:]) is not None:
             return f"did you mean {name[:k] + '*' + name[k:]!r}?"
-    candidates = list(UNITS) + [p + n for n, (_, _, allowed) in UNITS.items() for p in SI_PREFIXES
-                                if allowed == _ALL or p in allowed]  # type: ignore[operator]
     close = difflib.get_close_matches(name, candidates, n=3, cutoff=0.6)
     if close:
         return "did you mean " + " or ".join(repr(c) for c in close) + "?"
@@ -629,6 +642,11 @@ class UnknownUnit(ValueError):
     """A symbol of the expression has no unit (already reported where it is declared)."""
 
 
+def _zero(expression) -> bool:
+    """A literal 0, which has the dimension of whatever it is compared with or taken the larger of."""
+    return bool(expression.is_Number) and expression == 0
+
+
 def dimension_of(expression: sympy.Expr, symbols: Mapping[sympy.Symbol, Dimension]) -> Dimension:
     """The dimension of an expression whose symbols have known dimensions.
 
@@ -662,11 +680,24 @@ def dimension_of(expression: sympy.Expr, symbols: Mapping[sympy.Symbol, Dimensio
                 raise ValueError(f"{expression}: a dimensioned base with a symbolic exponent")
             return DIMENSIONLESS
         return dimension_of(base, symbols) ** exponent
-    if isinstance(expression, (sympy.Abs, sympy.Min, sympy.Max)):
-        dimensions = {dimension_of(a, symbols) for a in expression.args}
+    if isinstance(expression, (sympy.Abs, sympy.Min, sympy.Max)):  # max(x - d, 0): a 0 has every dimension
+        dimensions = {dimension_of(a, symbols) for a in expression.args if not _zero(a)}
         if len(dimensions) > 1:
             raise ValueError(f"{expression}: arguments differ in dimension")
-        return dimensions.pop()
+        return dimensions.pop() if dimensions else DIMENSIONLESS
+    if expression.is_Relational:  # d - x >= 0: its sides agree, and it is a truth value
+        if len({dimension_of(a, symbols) for a in expression.args if not _zero(a)}) > 1:
+            raise ValueError(f"{expression}: its sides differ in dimension")
+        return DIMENSIONLESS
+    if isinstance(expression, sympy.Piecewise):
+        dimensions = set()
+        for value, condition in expression.args:
+            dimension_of(condition, symbols)
+            if not _zero(value):
+                dimensions.add(dimension_of(value, symbols))
+        if len(dimensions) > 1:
+            raise ValueError(f"{expression}: its pieces differ in dimension")
+        return dimensions.pop() if dimensions else DIMENSIONLESS
     if isinstance(expression, sympy.sign):
         dimension_of(expression.args[0], symbols)
         return DIMENSIONLESS
@@ -692,6 +723,19 @@ def _with_angle(text: str, power: int) -> list[str]:
     if (inverse := re.fullmatch(r"([^\W\d]\w*)\s*(?:\^|\*\*)\s*(?:-1|\(-1\))", bare)):
         return [f"rev/{inverse[1]}", f"rad/{inverse[1]}"]
     return [f"rev*{bare}", f"rad*{bare}"]
+
+
+_CLOCK_TIMES = {"min": "minute", "h": "hour", "Hz": "hertz"}
+"""The time units a speed is written per without its revolution (``1/min``, ``Hz``): not SI's second."""
+
+
+def _clock_time(text: str) -> str | None:
+    """The minute, hour or hertz that ``text`` names (``V*min``, ``V/(1/min)``, ``V/kHz``), or None."""
+    for name in re.findall(r"[^\W\d_]+", text):
+        for unit in [name] + [rest for _, rest in _prefixed(name)]:
+            if unit in _CLOCK_TIMES and (unit == name or unit == "Hz"):
+                return _CLOCK_TIMES[unit]
+    return None
 
 
 def angle_problem(text: str, expected: str, what: str, accepted: tuple[int, ...] | None = None) -> str | None:
@@ -720,6 +764,11 @@ def angle_problem(text: str, expected: str, what: str, accepted: tuple[int, ...]
     """
     given = parse_unit_text(text).angle
     wanted = tuple(accepted) if accepted is not None else (int(parse_unit_text(expected).angle),)
+    if given == 0 and 0 in wanted and -1 in wanted and (clock := _clock_time(text)) is not None:
+        written = " or ".join(repr(option) for option in _with_angle(text, -1))
+        return (f"{text!r} holds the {clock} but no angle (a speed in 1/min or Hz without its revolution, 2*pi "
+                f"off); {what} ({expected}) as a back-EMF constant is per revolution or per radian "
+                f"(V/rpm = V*min/rev, V*s/rad): write {written}")
     if given in wanted:
         return None
     if given == 0 and len(wanted) == 1 and wanted[0] in (1, -1):

@@ -76,7 +76,7 @@ i = "f(je)"
 AREA_PER_REV = [('unit = "mm^2"', 'unit = "mm^2/rev"')]
 MASS_AND_DAMPING_WITH_ANGLES = [('value = 12500, unit = "g"', 'value = 12500, unit = "g*rad^2"'),
                                 ('value = 1.5, unit = "kN*s/m"', 'value = 1.5, unit = "kN*s/(m*deg)"')]
-SHAFT = "a shaft's (effort N*m, flow rad/s)"
+SHAFT = "a shaft's (a shaft's bond carries a torque in N*m and a speed in rad/s)"
 
 
 def _model(tmp_path: Path, changes=(), text: str = MOTOR_PUMP_CYLINDER, name: str = "m.toml") -> Path:

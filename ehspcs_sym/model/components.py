@@ -21,6 +21,8 @@ from ehspcs_sym.components.base import ComponentLibrary, ComponentParameter, Com
 from ehspcs_sym.errors import ModelError, Problems
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.model.expressions import ExpressionError, Scope, parse_expression
+from ehspcs_sym.model.source import toml_float
+from ehspcs_sym.numbers import DECIMAL
 from ehspcs_sym.units import DIMENSIONLESS, Dimension, UnknownUnit, angle_problem, dimension_of, parse_unit, parse_unit_text, range_problem
 
 _TOKEN = re.compile(r"([ef]\(\s*)?\b([A-Za-z_][A-Za-z0-9_]*)\b")
@@ -144,6 +146,8 @@ def _parameters(instance, spec, ctype: ComponentType, parameters: dict, dims: Ma
             else:
                 problems.add(where, f"missing parameter {parameter.name!r} ({parameter.doc}, {parameter.unit})")
             continue
+        if isinstance(value, str) and DECIMAL.fullmatch(value.strip()):
+            value = toml_float(value.strip())  # "0", "5e8": a number in the parameter's SI unit, as 0 and 5e8 are
         if value is None or (isinstance(value, (int, float)) and not isinstance(value, bool)):
             name = f"{instance}_{parameter.name}"
             if name in parameters:
