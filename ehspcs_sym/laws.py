@@ -119,6 +119,13 @@ _WHAT = {
 }
 
 
+class LocallyActive(str):
+    """A law problem that is only a negative slope at a chosen operating point (a softening spring past its peak,
+    a friction on its falling branch, where neither the stored energy nor the law's own power is negative): the
+    linearisation there is locally active and legitimate, with growing or saddle modes.  ``check_laws(...,
+    active=True)`` (``--at``) warns of it instead of refusing; a run from rest still refuses it."""
+
+
 def law_problems(
     system: SymbolicSystem, values: Mapping[str, float] | None = None, at: Mapping[str, float] | None = None
 ) -> list[str]:
@@ -240,10 +247,17 @@ def _evaluated_problems(
     return problems
 
 
-def check_laws(system: SymbolicSystem, values: Mapping[str, float] | None = None, at: Mapping[str, float] | None = None) -> None:
+def check_laws(system: SymbolicSystem, values: Mapping[str, float] | None = None, at: Mapping[str, float] | None = None,
+               active: bool = False) -> None:
     """Raise :class:`~ehspcs_sym.errors.ModelError` with every :func:`law_problems` found; at rest (``at`` None),
-    log a warning for each law of :func:`narrow_steps`."""
+    log a warning for each law of :func:`narrow_steps`.  ``active`` (a linearisation at a chosen ``--at``): the
+    problems that are only a negative slope there (:class:`LocallyActive`) are logged as warnings, not raised."""
     problems = law_problems(system, values, at)
+    if active and at and any(at.values()):
+        for line in problems:
+            if isinstance(line, LocallyActive):
+                logger.warning("%s; the linearisation there is locally active (its eigenvalues may grow or form a saddle)", line)
+        problems = [line for line in problems if not isinstance(line, LocallyActive)]
     if problems:
         raise ModelError(problems)
     if at is None:
@@ -395,11 +409,18 @@ class _Context:
             side = "on both sides of" if above and below else "just above" if above else "just below"
             return (f"{where}: the slope d{output}/d{own} of its law is {_show(at_rest.real)} at the operating "
                     f"point ({own} = {_show(own_value)}) and negative {side} it: {reason}")
+        active = False
         if element.kind is ElementKind.R and not self._generates(law_expression, own, own_value):
             reason = ("a negative incremental resistance: its linearisation about this point generates power, "
                       "though the law's own power e f does not turn negative here (a falling friction branch)")
-        return (f"{where}: the slope d{output}/d{own} of its law is {lowest:.6g} at the operating point "
+            active = beside is None
+        elif element.kind is not ElementKind.R and float(sympy.Abs(own_value)) != 0:
+            reason = ("a negative incremental stiffness: the law's force falls as its state grows here (past a "
+                      "softening spring's peak)")
+            active = beside is None
+        line = (f"{where}: the slope d{output}/d{own} of its law is {lowest:.6g} at the operating point "
                 f"({own} = {_show(own_value)}): {reason}")
+        return LocallyActive(line) if active else line
 
     def _generates(self, law_expression: sympy.Expr, own: sympy.Symbol, own_value: sympy.Expr) -> bool:
         """Whether a resistor's power ``own * law(own)`` is negative at the operating point or just beside it (as

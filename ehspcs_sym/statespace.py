@@ -442,7 +442,7 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, mov
     if any(at.values()):
         from ehspcs_sym.laws import check_laws  # the zero point was checked when the system was compiled
 
-        check_laws(system, at=at)
+        check_laws(system, at=at, active=movable)  # (--at: a negative slope there is warned of: locally active)
     point = {make_symbol(n): _exact(at.get(n, 0.0)) for n in names}
     rational_point = {make_symbol(n): _rational(at.get(n, 0.0)) for n in names}
     x, u = system.state_symbols, system.input_symbols

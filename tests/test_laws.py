@@ -6,6 +6,7 @@ central differences of the lambdified right-hand side.
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -183,10 +184,12 @@ def test_partial_derivative_matches_central_differences_away_from_kinks(expressi
         assert df(*point) == pytest.approx(central, rel=1e-6, abs=1e-9)
 
 
-def test_a_falling_friction_branch_is_refused_as_incrementally_active_not_as_generating(capsys):
+def test_a_falling_friction_branch_is_warned_of_as_incrementally_active_not_as_generating(caplog):
     """The rig's Stribeck seal friction at v = 0.02 m/s (P4 = 3) falls with the speed (slope -2989 N s/m), but its
-    power F v stays positive: the refusal said the resistor 'must not generate power', which this law does not."""
-    assert main(["inspect", "ehspcs_rig", "--json", "--at", "P4=3"]) == 2
-    err = capsys.readouterr().err
-    assert "element 'seal_friction': the slope de/df(seal_friction) of its law is -2989" in err
+    power F v stays positive: the message said the resistor 'must not generate power', which this law does not.
+    At a chosen --at the linearisation there is legitimate (locally active): one warning line, not a refusal."""
+    with caplog.at_level(logging.WARNING):
+        assert main(["inspect", "ehspcs_rig", "--json", "--at", "P4=3"]) == 0
+    err = "".join(f"{record.getMessage()}\n" for record in caplog.records if record.levelno >= logging.WARNING)
+    assert "locally active" in err and "element 'seal_friction': the slope de/df(seal_friction) of its law is -2989" in err
     assert "a negative incremental resistance" in err and "must not generate power" not in err and err.count("\n") == 1

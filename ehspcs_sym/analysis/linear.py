@@ -171,7 +171,9 @@ class Mode:
     (None for lambda = 0); ``time_constant_s = 1 / |Re(lambda)|`` (None when the
     real part is 0); ``participation``: state name -> factor (sums to 1), None
     for a ``defective`` eigenvalue (fewer eigenvectors than its ``multiplicity``:
-    a chain of integrators), which has no eigenvector basis.
+    a Jordan block, such as a critically damped pair, or a chain of integrators
+    at 0), which has no eigenvector basis, and for a nearly defective one (its
+    eigenvectors parallel in doubles, the eigenvalue simple at 60 and 90 digits).
     """
 
     eigenvalue: complex
@@ -291,8 +293,19 @@ class LinearAnalysis:
     path_note: str | None = None  # s = 0 decided in double precision, the exact polynomial over its budget (why)
 
     def zeros_text(self) -> str:
-        """``3 finite zeros``, or for a response that is identically 0 why there is no count."""
-        return IDENTICALLY_ZERO if self.identically_zero else f"{len(self.zeros)} finite zeros"
+        """``3 finite zeros``, or for a response that is identically 0 why there is no count; zeros cancelled by
+        poles (decoupling zeros: modes the pair does not see) are counted and named, with the minimal transfer
+        function's counts."""
+        if self.identically_zero:
+            return IDENTICALLY_ZERO
+        cancelled = cancelled_zeros(self.zeros, self.poles)
+        text = f"{len(self.zeros)} finite zeros"
+        if not cancelled:
+            return text
+        shown = ", ".join(_complex_shown(z) for z in cancelled[:4]) + (", ..." if len(cancelled) > 4 else "")
+        return (f"{text} ({len(cancelled)} cancelled by poles, at {shown}: modes the pair does not see; the minimal "
+                f"transfer function has {len(self.zeros) - len(cancelled)} finite zeros and "
+                f"{len(self.poles) - len(cancelled)} poles)")
 
     def as_json(self) -> dict:
         result = {
@@ -332,10 +345,16 @@ class LinearAnalysis:
         if defective:
             first = self.modes[defective[0] - 1]
             reasons.append(f"modes {', '.join(map(str, defective))}: participation is null: the eigenvalue "
-                           f"{first.eigenvalue.real:g} of multiplicity {first.multiplicity} is defective (a chain of "
-                           "integrators): it has no eigenvector basis" if len(defective) == first.multiplicity else
+                           f"{first.eigenvalue.real:g} of multiplicity {first.multiplicity} is defective "
+                           f"({defective_kind(first.eigenvalue)}): it has no eigenvector basis"
+                           if len(defective) == first.multiplicity else
                            f"modes {', '.join(map(str, defective))}: participation is null: defective eigenvalues "
                            "(no eigenvector basis)")
+        nearly = [i for i, m in enumerate(self.modes, 1) if m.participation is None and not m.defective]
+        if nearly:
+            reasons.append(f"modes {', '.join(map(str, nearly))}: participation is null: nearly defective (their "
+                           "eigenvectors are parallel in double precision; the eigenvalues, distinct, are decided at "
+                           "60 and 90 digits)")
         if self.frequency_response is not None and (poles := self.frequency_response.at_pole).any():
             shown = ", ".join(f"{f:.6g}" for f in self.frequency_response.frequency_Hz[poles][:6])
             reasons.append(f"frequency_response: magnitude and phase_deg are null at {int(poles.sum())} of the frequencies "
@@ -512,18 +531,44 @@ def modes(numeric: NumericStateSpace, balanced: BalancedSystem | None = None,
         modulus = abs(value)
         total = weights[:, i].sum()
         factors = weights[:, i] / total if total > 0 else weights[:, i]
-        defective = bool(np.isnan(total))
+        multiplicity = _multiplicity(values, i)
+        unmeasured = bool(np.isnan(total))  # (no eigenvector basis in doubles)
+        defective = unmeasured and multiplicity > 1  # (else nearly defective: distinct at 60 and 90 digits)
         result.append(Mode(
             eigenvalue=complex(value),
             natural_frequency_Hz=modulus / (2 * math.pi),
             damping_ratio=float(-value.real / modulus) + 0.0 if modulus > 0 else None,  # (+ 0.0: never -0)
             time_constant_s=float(1.0 / abs(value.real)) if value.real != 0 else None,
-            participation=None if defective else {name: float(f) for name, f in zip(numeric.states, factors)},
-            multiplicity=_multiplicity(values, i),
+            participation=None if unmeasured else {name: float(f) for name, f in zip(numeric.states, factors)},
+            multiplicity=multiplicity,
             defective=defective,
             error_bound=float(bounds[i]),
         ))
     return tuple(result)
+
+
+def cancelled_zeros(zeros, poles, relative: float = 1e-9) -> list[complex]:
+    """The zeros that a pole cancels (each pole once): equal to it, both exactly 0 or within ``relative`` of the
+    larger modulus."""
+    free = [complex(p) for p in poles]
+    found = []
+    for zero in (complex(z) for z in zeros):
+        for k, pole in enumerate(free):
+            if zero == pole or abs(zero - pole) <= relative * max(abs(zero), abs(pole)):
+                found.append(zero)
+                del free[k]
+                break
+    return found
+
+
+def defective_kind(eigenvalue: complex) -> str:
+    """What a defective eigenvalue is: a chain of integrators at 0, a Jordan block elsewhere (a critically damped
+    oscillator's double real eigenvalue, say)."""
+    if eigenvalue == 0:
+        return "a chain of integrators"
+    if eigenvalue.imag == 0 and eigenvalue.real < 0:
+        return "a Jordan block: critically damped"
+    return "a Jordan block"
 
 
 def _multiplicity(values: np.ndarray, i: int) -> int:

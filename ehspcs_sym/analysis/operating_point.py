@@ -104,7 +104,7 @@ def linearise_at(
     if parameters and at and any(at.values()):
         from ehspcs_sym.laws import check_laws
 
-        check_laws(system, values, at)
+        check_laws(system, values, at, active=True)
     if not isinstance(values, dict):
         raise ModelError("parameter values must be a mapping of names to numbers")
     numeric = space.numeric(values)

@@ -88,12 +88,14 @@ def precise_eigenvalue_derivatives(space: StateSpace, derivative: StateSpace, va
 def _matched(levels, eigenvalues: np.ndarray, parameter: str) -> dict[int, tuple[complex, float | None]]:
     import mpmath
 
+    from ehspcs_sym.analysis.refined_eigenvalues import matched
+
     result = {}
+    high_values = [found[0] for found in levels[1]]
+    pairs = matched(eigenvalues, [found[0] for found in levels[0]], high_values)  # (one to one, across precisions too)
     with mpmath.workdps(HIGH):
-        high_values = [found[0] for found in levels[1]]
         for index, value in enumerate(eigenvalues):
-            target = mpmath.mpc(complex(value))
-            near = [min(range(len(level)), key=lambda i: abs(level[i][0] - target)) for level in levels]
+            near = pairs[index]
             modulus = max(abs(high_values[near[1]]), mpmath.mpf(10) ** -300)
             if any(abs(other - high_values[near[1]]) <= mpmath.mpf(10) ** -20 * modulus
                    for i, other in enumerate(high_values) if i != near[1]):

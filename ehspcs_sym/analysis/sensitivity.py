@@ -52,7 +52,7 @@ QUANTITIES = ("modes", "dc_gain", "energy")
 class EigenvalueSensitivity:
     """One eigenvalue, its derivatives and normalised sensitivities.
 
-    A defective eigenvalue (a chain of integrators: fewer eigenvectors than its multiplicity) is not
+    A defective eigenvalue (a Jordan block, a chain of integrators at 0: fewer eigenvectors than its multiplicity) is not
     differentiable in the parameters (it splits like a root, ``theta**(1/k)``): its derivatives and
     normalised sensitivities are None and ``note`` says why (in the JSON only when set).
     """
@@ -441,7 +441,7 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
     radial_by: dict[str, dict[int, float]] = {}  # d|lambda| of the simple eigenvalues, decided at 60 and 90 digits
     symbolic = {name: symbolic_derivative(point.space, name, values) for name in derivatives}
     for name in derivatives:
-        simple = np.array([i for i in range(len(eigenvalues)) if i in in_cluster or not np.isnan(changes[name][i])], dtype=int)
+        simple = np.arange(len(eigenvalues))  # (defective in doubles too: distinct at 60 and 90 digits, decided there)
         decided = precise_eigenvalue_derivatives(point.space, symbolic[name], values,
                                                  eigenvalues[simple], balanced.scaling, name)
         decided_by[name] = {int(simple[index]): change for index, (change, _) in (decided or {}).items()}
@@ -459,6 +459,7 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
     eigenvalues = resolved_eigenvalues(eigenvalues, balanced, point.exact)  # (a damping below double precision decided)
     eigenvalues = refined_eigenvalues(eigenvalues, balanced, point.exact)  # (ill-conditioned ones at 60 and 90 digits)
     clusters = {i: cluster for cluster in kept for i in cluster.indices}
+    nearly = _nearly_defective(eigenvalues, clusters, balanced)
     result = []
     for i, value in enumerate(eigenvalues):
         modulus = abs(value)
@@ -485,12 +486,43 @@ def _mode_sensitivities(balanced, derivatives, point, wrt) -> tuple[EigenvalueSe
             continue
         if any(np.isnan(changes[name][i]) for name in derivatives):
             none = {name: None for name in derivatives}
-            result.append(EigenvalueSensitivity(complex(value), none, none, DEFECTIVE_NOTE))
+            result.append(EigenvalueSensitivity(complex(value), none, none, defective_note(complex(value))))
             continue
         d = {name: complex(changes[name][i]) for name in derivatives}
         result.append(EigenvalueSensitivity(complex(value), d, {name: normalised_of(name, d[name]) for name in derivatives},
-                                            None, summary))
+                                            nearly.get(i), summary))
     return tuple(result)
+
+
+NEARLY_DEFECTIVE_CONDITION = 1e4
+"""The condition number ``|w| |v| / |w v|`` above which a nearly repeated eigenvalue is nearly defective (its
+eigenvectors nearly parallel; a split of a repeated eigenvalue with independent eigenvectors stays near 1)."""
+
+
+def _nearly_defective(eigenvalues: np.ndarray, clusters: dict, balanced) -> dict[int, str]:
+    """``{index: note}`` for the eigenvalues nearly repeated but distinct (within
+    :data:`~ehspcs_sym.analysis.refined_eigenvalues.CLUSTER_RELATIVE` of another, not an exactly repeated cluster)
+    and nearly defective (condition above :data:`NEARLY_DEFECTIVE_CONDITION`, or no eigenvector basis in doubles):
+    near a double root the derivative is genuinely large, like ``1 / sqrt`` of the distance to it (a damper
+    1e-16 below critical gives ``d lambda / d c = -1.7e6 +- 3.6e14j``), and linear only over a change that moves the
+    eigenvalue much less than the gap to its partner."""
+    from ehspcs_sym.analysis.refined_eigenvalues import clustered, error_bounds
+
+    near = [i for i in clustered(eigenvalues) if i not in clusters]
+    if not near:
+        return {}
+    conditions = error_bounds(balanced, eigenvalues) / (np.finfo(float).eps * balanced.norm_2)
+    notes = {}
+    for i in near:
+        if not conditions[i] > NEARLY_DEFECTIVE_CONDITION:
+            continue
+        gap = min(abs(complex(eigenvalues[j]) - complex(eigenvalues[i])) for j in range(len(eigenvalues)) if j != i)
+        if gap == 0:
+            continue
+        notes[i] = (f"nearly defective ({gap:.3g} 1/s from another eigenvalue): its derivatives are large (they grow "
+                    "like 1/sqrt of the distance to the double root) and hold only for changes that move it much "
+                    "less than that gap")
+    return notes
 
 
 def _decided_clusters(point, symbolic, balanced, eigenvalues, kept, changes) -> dict[tuple, float]:
@@ -537,8 +569,12 @@ def _complex_text(z: complex) -> str:
     return f"{z.real:.6g}{f' {z.imag:+.6g}j' if z.imag else ''}"
 
 
-DEFECTIVE_NOTE = ("defective (a chain of integrators, no eigenvector basis): no derivative (such an eigenvalue splits "
-                  "like a root of the parameter's change)")
+def defective_note(eigenvalue: complex) -> str:
+    """Why a defective eigenvalue has no derivative (a chain of integrators at 0, a Jordan block elsewhere)."""
+    from ehspcs_sym.analysis.linear import defective_kind
+
+    return (f"defective ({defective_kind(eigenvalue)}, no eigenvector basis): no derivative (such an eigenvalue splits "
+            "like a root of the parameter's change)")
 
 
 def _gain_sensitivities(point, balanced, derivatives) -> tuple[GainSensitivity, ...]:
@@ -662,10 +698,14 @@ def sensitivity_text(result: Sensitivities) -> str:
         lines.append("")
         notes = sorted({mode.note for mode in result.modes if mode.note})
         counts = {note: sum(mode.note == note for mode in result.modes) for note in notes}
-        lines += [f"-: {counts[note]} eigenvalue{'s' if counts[note] > 1 else ''} {note}" for note in notes]
+        marks = {note: "-" if any(mode.note == note and all(v is None for v in mode.normalised.values())
+                                  for mode in result.modes) else "note" for note in notes}
+        lines += [f"{marks[note]}: {counts[note]} eigenvalue{'s' if counts[note] > 1 else ''} {note}" for note in notes]
         lines += [""] if notes else []
         lines += _repeated_text(result.modes, names)
-    if result.dc_gain is not None:
+    if result.dc_gain is not None and not result.dc_gain:
+        lines += ["no DC-gain sensitivities: the model has no inputs (or no outputs), so no input -> output pair", ""]
+    elif result.dc_gain is not None:
         lines += ["normalised DC-gain sensitivities (theta/G) dG/d theta:", "",
                   "| input -> output | DC gain | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
         for gain in result.dc_gain:

@@ -20,7 +20,9 @@ def modes_table(analysis: LinearAnalysis, top: int = 2) -> str:
     for k, mode in enumerate(analysis.modes, 1):
         z = mode.eigenvalue
         value = f"{z.real:.6g}" + (f" {'+' if z.imag >= 0 else '-'} {abs(z.imag):.6g}j" if z.imag else "")
-        if mode.participation is None:
+        if mode.participation is None and not mode.defective:
+            states = "nearly defective: no participation (eigenvectors parallel in doubles)"
+        elif mode.participation is None:
             states = f"defective (multiplicity {mode.multiplicity}): no eigenvector basis"
         else:
             main = sorted(mode.participation.items(), key=lambda item: -item[1])[:top]
