@@ -73,3 +73,42 @@ def _surfaces(function: sympy.Expr) -> list[sympy.Expr]:
                 relations |= condition.atoms(sympy.core.relational.Relational)
         return [relation.lhs - relation.rhs for relation in sorted(relations, key=sympy.default_sort_key)]
     return [function.args[0]]  # sign, Abs, Heaviside (its second argument is the value at 0)
+
+
+def mode_symbols(count: int) -> tuple[sympy.Symbol, ...]:
+    """The frozen sign of each switching function (``mode[j]`` in ``<prefix>_rhs_frozen``): +1, -1 or 0."""
+    return tuple(sympy.Symbol(f"mode_{j}_", real=True) for j in range(count))
+
+
+def frozen_signs(expressions: Iterable[sympy.Expr], surfaces: tuple[sympy.Expr, ...]) -> list[sympy.Expr]:
+    """``expressions`` with each ``sign(a)`` of a switching function ``a = +-surfaces[j]`` replaced by ``+-mode_j``.
+
+    Model Exchange keeps the right-hand side smooth between events (FMI 2.0: a discontinuity only at an event):
+    its ``sign`` of a state or input is the mode that the last event set (``fmi2NewDiscreteStates``), so the
+    importer's integrator passes the switch smoothly, locates the indicator's crossing, and the event decides
+    the new mode, or that a step law sticks.  The other non-smooth functions (``abs``, ``min``, ``max``:
+    continuous; ``Heaviside``, ``Piecewise``) are kept as they are.
+    """
+    modes = mode_symbols(len(surfaces))
+    index = {surface: j for j, surface in enumerate(surfaces)}
+
+    def frozen(argument: sympy.Expr) -> sympy.Expr:
+        if argument in index:
+            return modes[index[argument]]
+        if -argument in index:
+            return -modes[index[-argument]]
+        return sympy.sign(argument)
+
+    return [sympy.sympify(e).replace(sympy.sign, frozen) for e in expressions]
+
+
+def surface_of_sign(argument: sympy.Expr, surfaces: tuple[sympy.Expr, ...]) -> int:
+    """The index in ``surfaces`` of ``sign(argument)``'s switching function (up to its sign), or -1."""
+    argument = sympy.sign(argument)
+    if not isinstance(argument, sympy.sign):
+        return -1
+    argument = argument.args[0]
+    for j, surface in enumerate(surfaces):
+        if argument == surface or -argument == surface:
+            return j
+    return -1

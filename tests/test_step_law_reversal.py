@@ -141,17 +141,24 @@ def test_the_real_stick_is_refused_at_its_sample_at_every_h(motion, capsys, h):
 def test_the_rule_tells_a_stick_from_a_reversal():
     """``<prefix>_step_law_sticks`` at rest (p = 0): at the reversal's position under 12 N (net 8.6 N) no stick,
     in the stop under its net 0.14 N a stick (1: fr); off the stop under 2 N, F_c + 0.01 N net none, F_c - 0.01 N
-    net a stick, also at p = 1e-9 (just before it comes to rest), and at x = 0 under 0.4 N but not 0.6 N."""
+    net a stick, also at p = 1e-9 (just before it comes to rest, within a sample of 1e-4 s), and at x = 0 under
+    0.4 N but not 0.6 N.  Away from the switch it never sticks: at p = 0.5 under the same load (before, 1: the
+    state was moved to the switch from wherever the flow was), nor at p = 1e-5 moving 0.01 m/s^2 to 0 (1e-3 s
+    away, 10 samples); at p = -1e-9, moving 0.99 m/s^2 up to 0, it does."""
     from ehspcs_sym.analysis.operating_point import as_system
     from ehspcs_sym.codegen.build import build_library
 
     library = build_library(as_system(str(MODEL), {}))
-    assert library.step_law_sticks([0.0, 3.38274792e-3], [FORCE]) == 0
-    assert library.step_law_sticks([0.0, 5.00006857e-3], [FORCE]) == 1
-    assert library.step_law_sticks([0.0, (2.0 - Fc - 0.01) / k], [2.0]) == 0
-    assert library.step_law_sticks([0.0, (2.0 - Fc + 0.01) / k], [2.0]) == 1
-    assert library.step_law_sticks([1e-9, (2.0 - Fc + 0.01) / k], [2.0]) == 1
-    assert library.step_law_sticks([0.0, 0.0], [0.4]) == 1 and library.step_law_sticks([0.0, 0.0], [0.6]) == 0
+    h = 1e-4
+    assert library.step_law_sticks([0.0, 3.38274792e-3], [FORCE], h) == 0
+    assert library.step_law_sticks([0.0, 5.00006857e-3], [FORCE], h) == 1
+    assert library.step_law_sticks([0.0, (2.0 - Fc - 0.01) / k], [2.0], h) == 0
+    assert library.step_law_sticks([0.0, (2.0 - Fc + 0.01) / k], [2.0], h) == 1
+    assert library.step_law_sticks([1e-9, (2.0 - Fc + 0.01) / k], [2.0], h) == 1
+    assert library.step_law_sticks([0.0, 0.0], [0.4], h) == 1 and library.step_law_sticks([0.0, 0.0], [0.6], h) == 0
+    assert library.step_law_sticks([0.5, (2.0 - Fc + 0.01) / k], [2.0], h) == 0
+    assert library.step_law_sticks([1e-5, (2.0 - Fc + 0.01) / k], [2.0], h) == 0
+    assert library.step_law_sticks([-1e-9, (2.0 - Fc + 0.01) / k], [2.0], h) == 1
 
 
 def _co_simulate(fmu: Path, directory: Path, force: float, step: float, t_end: float) -> tuple[np.ndarray, float]:

@@ -284,7 +284,7 @@ class CompiledModel:
                                           ctypes.c_long)
         self._advance_halved = self._call("advance_halved", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES, _DOUBLES],
                                           ctypes.c_long)
-        self._step_law_sticks = self._call("step_law_sticks", [params, _DOUBLES, _DOUBLES], ctypes.c_int)
+        self._step_law_sticks = self._call("step_law_sticks", [params, _DOUBLES, _DOUBLES, ctypes.c_double], ctypes.c_int)
         self._rows = {name: self._call(f"{name}_rows", [ctypes.c_long, _DOUBLES, _DOUBLES, params, _DOUBLES], None)
                       for name in ("bond_effort", "bond_flow", "dissipation", "balance_powers")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
@@ -515,13 +515,14 @@ class CompiledModel:
                                f"also in {h / 4096:g} s steps, the sample halved")
         return state, int(steps)
 
-    def step_law_sticks(self, x, u) -> int:
+    def step_law_sticks(self, x, u, h: float) -> int:
         """``<prefix>_step_law_sticks``: 1 + the index (among
         :func:`~ehspcs_sym.simulate.stuck_steps.step_resistors`) of the first step law of a resistor's own flow
-        that sticks at ``x`` under ``u`` (Filippov's sliding condition), or 0 where none does."""
+        that sticks at ``x`` under ``u`` (Filippov's sliding condition) within a sample of ``h`` (its flow at
+        most ``2 h`` times its rate from 0, moving to 0), or 0 where none does."""
         state = np.array(_array(x, self.nx), dtype=np.float64)
         held = _array(u, self.nu)
-        return int(self._step_law_sticks(ctypes.byref(self.params), state.ctypes.data, held.ctypes.data))
+        return int(self._step_law_sticks(ctypes.byref(self.params), state.ctypes.data, held.ctypes.data, float(h)))
 
     def advance_record(self) -> AdvanceRecord:
         """What :meth:`advance` and :meth:`advance_energy` recorded since :meth:`reset_advance_record` (or the

@@ -23,7 +23,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import make_symbol
 from ehspcs_sym.power_balance import balance_powers
 from ehspcs_sym.statespace import sparse_jacobian
-from ehspcs_sym.switching import switching_functions
+from ehspcs_sym.switching import frozen_signs, mode_symbols, switching_functions
 
 DENSE_LIMIT = 100
 """Most states for which the dense Jacobians ``<prefix>_jacobian_x``/``_u`` (NX*NX) are generated
@@ -187,6 +187,18 @@ def _balance_powers(writer: _Writer, system: SymbolicSystem, signature_args: lis
     return writer.function("balance_powers", signature_args + ["double *power"], "power", rows, prologue=call)
 
 
+def _rhs_frozen(writer: _Writer, system: SymbolicSystem, switching: tuple[sympy.Expr, ...], signature_args: list[str]) -> CFunction:
+    """``<prefix>_rhs_frozen``: f with each sign of a switching function read from ``mode``
+    (:func:`~ehspcs_sym.switching.frozen_signs`); f itself, called, where f has no such sign."""
+    frozen = frozen_signs(system.rhs, switching)
+    arguments = signature_args + ["const double *mode", "double *dxdt"]
+    if all(a == b for a, b in zip(frozen, system.rhs)):
+        return CFunction(f"void {writer.prefix}_rhs_frozen({', '.join(arguments)})", ("mode",),
+                         (f"{writer.prefix}_rhs(x, u, p, dxdt);",))
+    writer.names.update({mode: f"mode[{j}]" for j, mode in enumerate(mode_symbols(len(switching)))})
+    return writer.function("rhs_frozen", arguments, "dxdt", enumerate(frozen))
+
+
 def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None = None) -> ModelFunctions:
     """Every function of ``<prefix>.c`` but the parameter defaults, checks and name tables.
 
@@ -224,6 +236,7 @@ def model_functions(system: SymbolicSystem, prefix: str, form: CodeForm | None =
         _balance_powers(writer, system, xup),
         writer.function("event_indicators", xup + ["double *z"], "z", enumerate(switching)),
     ]
+    functions.append(_rhs_frozen(writer, system, switching, xup))
     # a step of a state or input (sign, Heaviside) has a Jacobian free of it, 0 away from the step, yet the right-hand
     # side is not linear: the step must then iterate Newton on its stages (one iteration at F(x0) ignores a switch)
     stepped = any(function.free_symbols & varying for f in system.rhs for function in f.atoms(*NON_SMOOTH))

@@ -28,6 +28,7 @@ from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import CodegenError
 from ehspcs_sym.model.checks import check_name
 from ehspcs_sym.power_balance import power_count
+from ehspcs_sym.switching import surface_of_sign, switching_functions
 from ehspcs_sym.units import si_unit
 
 @dataclass(frozen=True)
@@ -162,11 +163,14 @@ before its end moves away from the ends of the halves' steps (each halving doubl
 def _step_law_context(system: SymbolicSystem) -> dict:
     """The step laws of a resistor's own flow for ``<prefix>_step_law_sticks``: each one's bond and the reason
     its stick is refused (:func:`~ehspcs_sym.simulate.stuck_steps.stuck_reason`, the text simulate prints)."""
-    from ehspcs_sym.simulate.stuck_steps import step_resistors, stuck_reason
+    from ehspcs_sym.simulate.stuck_steps import event_stuck_reason, step_resistors, stuck_reason
 
     laws = step_resistors(system)
-    return {"step_laws": [{"bond": bond, "reason": c_string(stuck_reason(name, law))} for name, bond, law in laws],
-            "advance_halvings": ADVANCE_HALVINGS}
+    surfaces = switching_functions(system.rhs, (*system.state_symbols, *system.input_symbols))
+    return {"step_laws": [{"bond": bond, "reason": c_string(stuck_reason(name, law, system=system)),
+                           "event_reason": c_string(event_stuck_reason(name, law, system)),
+                           "indicator": surface_of_sign(system.flows[bond], surfaces)} for name, bond, law in laws],
+            "advance_halvings": ADVANCE_HALVINGS, "nz_alloc": max(len(surfaces), 1)}
 
 
 def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:

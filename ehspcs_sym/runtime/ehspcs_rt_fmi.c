@@ -24,6 +24,7 @@
  * given: all of them). */
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
@@ -49,6 +50,10 @@ typedef struct {
     void *workspace;
     int state_event;      /* 1 between fmi2EnterEventMode and fmi2EnterContinuousTimeMode (an event of the run, not
                            * the initial event iteration after fmi2ExitInitializationMode) */
+    int exchange;         /* 1 for Model Exchange: f's signs of the switching functions frozen to mode between events */
+    double *mode;         /* [nz]: the sign of each switching function, as the last event set it */
+    double *z;            /* [nz]: the switching functions at the state (fmi2CompletedIntegratorStep) */
+    int modes_set;        /* 0 until the first fmi2NewDiscreteStates (or fmi2ExitInitializationMode) sets mode */
 } ehspcs_rt_fmi_instance;
 
 typedef struct {
@@ -56,6 +61,8 @@ typedef struct {
     void *accepted;         /* the instance's accepted values when the state was taken */
     unsigned char *pending; /* [np]: the values of params not checked yet (set during initialisation) */
     double *x, *u;
+    double *mode;           /* [nz] */
+    int modes_set;
     double time;
 } ehspcs_rt_fmi_snapshot;
 
@@ -148,6 +155,8 @@ static void ehspcs_rt_fmi_start(ehspcs_rt_fmi_instance *m)
     m->time = 0.0;
     m->workspace_h = -1.0;
     m->state_event = 0;
+    memset(m->mode, 0, ehspcs_rt_fmi_count(model->nz) * sizeof(double));
+    m->modes_set = 0;
 }
 
 /* fmi2FreeInstance's work, called directly: a call to an exported fmi2 function from inside the
@@ -167,6 +176,8 @@ static void ehspcs_rt_fmi_release(fmi2Component c)
         ehspcs_rt_fmi_free(&f, m->dxdt);
         ehspcs_rt_fmi_free(&f, m->y);
         ehspcs_rt_fmi_free(&f, m->workspace);
+        ehspcs_rt_fmi_free(&f, m->mode);
+        ehspcs_rt_fmi_free(&f, m->z);
         f.freeMemory(m);
     }
 }
@@ -177,7 +188,6 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 {
     const ehspcs_rt_fmi_model *model = ehspcs_rt_MODEL;
     ehspcs_rt_fmi_instance *m;
-    (void)fmuType;
     (void)fmuResourceLocation;
     (void)visible;
     if (!functions || !functions->allocateMemory || !functions->freeMemory) {
@@ -208,7 +218,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->dxdt = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nx), sizeof(double));
     m->y = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->ny), sizeof(double));
     m->workspace = functions->allocateMemory(1, model->workspace_size);
-    if (!m->params || !m->accepted || !m->pending || !m->built || !m->warned || !m->x || !m->u || !m->dxdt || !m->y || !m->workspace) {
+    m->mode = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nz), sizeof(double));
+    m->z = (double *)functions->allocateMemory(ehspcs_rt_fmi_count(model->nz), sizeof(double));
+    m->exchange = fmuType == fmi2ModelExchange;
+    if (!m->params || !m->accepted || !m->pending || !m->built || !m->warned || !m->x || !m->u || !m->dxdt || !m->y || !m->workspace
+        || !m->mode || !m->z) {
         ehspcs_rt_fmi_release(m);
         return NULL;
     }
@@ -238,6 +252,19 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK
 
 /* "Fc = -2, vs = 1e-50" for the struct entries marked in set (at most the room of text), and how many there are;
  * with built, each followed by " (built with 0.01)". */
+/* value in the fewest significant digits (15, 16 or 17) that read back as it: 1.4 set as 1.4 prints "1.4", not
+ * %.17g's "1.3999999999999999" (as Python's repr); out holds 32 characters. */
+static void ehspcs_rt_fmi_shortest(double value, char *out)
+{
+    int digits;
+    for (digits = 15; digits <= 17; ++digits) {
+        snprintf(out, 32, "%.*g", digits, value);
+        if (strtod(out, NULL) == value) {
+            return;
+        }
+    }
+}
+
 static size_t ehspcs_rt_fmi_list(const ehspcs_rt_fmi_instance *m, const unsigned char *set, const void *built, char *text,
                                  size_t room)
 {
@@ -250,10 +277,12 @@ static size_t ehspcs_rt_fmi_list(const ehspcs_rt_fmi_instance *m, const unsigned
             const char *name = model->parameter_name(i);
             const double value = *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[i]);
             if (used + 130 < room) {
-                used += (size_t)snprintf(text + used, room - used, "%s%.64s = %.17g", count ? ", " : "", name ? name : "?", value);
+                char number[32];
+                ehspcs_rt_fmi_shortest(value, number);
+                used += (size_t)snprintf(text + used, room - used, "%s%.64s = %s", count ? ", " : "", name ? name : "?", number);
                 if (built) {
-                    used += (size_t)snprintf(text + used, room - used, " (built with %.17g)",
-                                             *ehspcs_rt_fmi_parameter((void *)built, model->parameter_offset[i]));
+                    ehspcs_rt_fmi_shortest(*ehspcs_rt_fmi_parameter((void *)built, model->parameter_offset[i]), number);
+                    used += (size_t)snprintf(text + used, room - used, " (built with %s)", number);
                 }
             } else if (used + 5 < room && text[used - 1] != '.') {
                 used += (size_t)snprintf(text + used, room - used, ", ...");
@@ -294,8 +323,9 @@ static void ehspcs_rt_fmi_warn_changed(ehspcs_rt_fmi_instance *m, const char *fu
     command[0] = '\0';
     for (i = 0; i < model->np && used + 100 < sizeof command; ++i) {
         if (i < (int)sizeof changed && changed[i]) {
-            used += (size_t)snprintf(command + used, sizeof command - used, " --set %.64s=%.17g", model->parameter_name(i),
-                                     *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[i]));
+            char number[32];
+            ehspcs_rt_fmi_shortest(*ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[i]), number);
+            used += (size_t)snprintf(command + used, sizeof command - used, " --set %.64s=%s", model->parameter_name(i), number);
         }
     }
     snprintf(message, sizeof message, "%.60s: parameter%s %s differ%s from the value%s this FMU was built with: the checks "
@@ -322,8 +352,9 @@ static fmi2Status ehspcs_rt_fmi_check(ehspcs_rt_fmi_instance *m, const unsigned 
             const int charged = model->params_charged(m->params);
             const char *name = charged >= 0 ? model->parameter_name(charged) : NULL;
             if (name) {
-                snprintf(values, sizeof values, "%.64s = %.17g", name,
-                         *ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[charged]));
+                char number[32];
+                ehspcs_rt_fmi_shortest(*ehspcs_rt_fmi_parameter(m->params, model->parameter_offset[charged]), number);
+                snprintf(values, sizeof values, "%.64s = %s", name, number);
             }
             snprintf(message, sizeof message, "%.60s: the start value%s%s%s is not usable: rule %d fails: %.400s",
                      function, name ? " of parameter " : "s", name ? values : "", name ? "" : " together", rule,
@@ -345,6 +376,21 @@ static fmi2Status ehspcs_rt_fmi_check(ehspcs_rt_fmi_instance *m, const unsigned 
         ehspcs_rt_fmi_warn_changed(m, function);
     }
     return fmi2OK;
+}
+
+/* dx/dt at the instance's state into m->dxdt: in Model Exchange with the signs of the switching functions frozen
+ * to the modes the last event set (smooth between events, FMI 2.0 section 3.1), else f itself. */
+static void ehspcs_rt_fmi_rates(ehspcs_rt_fmi_instance *m)
+{
+    const ehspcs_rt_fmi_model *model = m->model;
+    if (m->exchange && model->nz > 0) {
+        if (!m->modes_set) { /* before the initial event iteration: the modes of the start, decided there */
+            (void)model->modes(m->params, m->x, m->u, m->mode, 1);
+        }
+        model->rhs_frozen(m->x, m->u, m->params, m->mode, m->dxdt);
+    } else {
+        model->rhs(m->x, m->u, m->params, m->dxdt);
+    }
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
@@ -376,7 +422,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     const ehspcs_rt_fmi_model *model = m->model;
     const size_t nx = (size_t)model->nx, nu = (size_t)model->nu, no = (size_t)model->n_outputs;
     size_t i;
-    model->rhs(m->x, m->u, m->params, m->dxdt);
+    ehspcs_rt_fmi_rates(m);
     model->outputs(m->x, m->u, m->params, m->y);
     for (i = 0; i < nvr; ++i) {
         const size_t r = vr[i];
@@ -519,6 +565,7 @@ static void ehspcs_rt_fmi_free_snapshot(const fmi2CallbackFunctions *f, ehspcs_r
     ehspcs_rt_fmi_free(f, s->pending);
     ehspcs_rt_fmi_free(f, s->x);
     ehspcs_rt_fmi_free(f, s->u);
+    ehspcs_rt_fmi_free(f, s->mode);
     f->freeMemory(s);
 }
 
@@ -538,7 +585,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
         s->pending = (unsigned char *)m->functions.allocateMemory(ehspcs_rt_fmi_count(model->np), 1);
         s->x = (double *)m->functions.allocateMemory(nx, sizeof(double));
         s->u = (double *)m->functions.allocateMemory(nu, sizeof(double));
-        if (!s->params || !s->accepted || !s->pending || !s->x || !s->u) {
+        s->mode = (double *)m->functions.allocateMemory(ehspcs_rt_fmi_count(model->nz), sizeof(double));
+        if (!s->params || !s->accepted || !s->pending || !s->x || !s->u || !s->mode) {
             ehspcs_rt_fmi_free_snapshot(&m->functions, s);
             return fmi2Error;
         }
@@ -548,6 +596,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
     memcpy(s->pending, m->pending, ehspcs_rt_fmi_count(model->np));
     memcpy(s->x, m->x, nx * sizeof(double));
     memcpy(s->u, m->u, nu * sizeof(double));
+    memcpy(s->mode, m->mode, ehspcs_rt_fmi_count(model->nz) * sizeof(double));
+    s->modes_set = m->modes_set;
     s->time = m->time;
     *state = s;
     return fmi2OK;
@@ -573,6 +623,8 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
     }
     memcpy(m->x, s->x, ehspcs_rt_fmi_count(model->nx) * sizeof(double));
     memcpy(m->u, s->u, ehspcs_rt_fmi_count(model->nu) * sizeof(double));
+    memcpy(m->mode, s->mode, ehspcs_rt_fmi_count(model->nz) * sizeof(double));
+    m->modes_set = s->modes_set;
     m->time = s->time;
     m->workspace_h = -1.0;
     return fmi2OK;
@@ -610,15 +662,20 @@ fmi2Status fmi2EnterEventMode(fmi2Component c)
     return fmi2OK;
 }
 
-/* At an event of the run (an indicator's zero crossing: a flow through a step law at 0), a step law that holds its
- * flow at 0 from both sides sticks there: the equations have no solution beyond it (the law's force would chatter
- * between its two values), so the run ends with the reason, as fmi2DoStep's and ehspcs-gen simulate's do. */
+/* At every event (the initial event iteration too) the modes of the switching functions are set from the state
+ * (model->modes).  Where a step law's function is at its switch (its indicator crossed since the last event, or is
+ * exactly 0) and the rest of the model holds it at 0 from both sides, the law sticks there: the equations have no
+ * solution beyond it (the law's force would chatter between its two values), so the run ends with the reason, as
+ * fmi2DoStep's and ehspcs-gen simulate's do.  Any other event (an input's change, another indicator's crossing)
+ * leaves a step law that is sliding alone.  Between events the right-hand side keeps the modes
+ * (ehspcs_rt_fmi_rates), so the importer's integrator passes a switch smoothly and locates the crossing. */
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 {
     ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
-    const char *why = m->state_event ? m->model->step_failure(m->params, m->x, m->u) : NULL;
+    const char *why = m->model->nz > 0 ? m->model->modes(m->params, m->x, m->u, m->mode, !m->modes_set) : NULL;
+    m->modes_set = 1;
     if (why != NULL) {
-        char message[512];
+        char message[2048];
         snprintf(message, sizeof message, "fmi2NewDiscreteStates: the run sticks on a step law at t = %.17g: %s", m->time, why);
         ehspcs_rt_fmi_log(m, fmi2Error, message);
         return fmi2Error;
@@ -638,13 +695,25 @@ fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
     return fmi2OK;
 }
 
+/* An event is asked for where a switching function's sign is no longer its mode: an importer that stepped over the
+ * crossing without locating it (no root finding) still lets the event set the modes (fmi2NewDiscreteStates). */
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
 {
-    (void)c;
+    ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
+    int j;
     (void)noSetFMUStatePriorToCurrentPoint;
     *enterEventMode = fmi2False;
     *terminateSimulation = fmi2False;
+    if (m->exchange && m->modes_set && m->model->nz > 0) {
+        m->model->event_indicators(m->x, m->u, m->params, m->z);
+        for (j = 0; j < m->model->nz; ++j) {
+            const double side = m->z[j] > 0.0 ? 1.0 : m->z[j] < 0.0 ? -1.0 : 0.0;
+            if (side != m->mode[j]) {
+                *enterEventMode = fmi2True;
+            }
+        }
+    }
     return fmi2OK;
 }
 
@@ -711,7 +780,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
     if (!ehspcs_rt_fmi_states_match(m, nx, "fmi2GetDerivatives")) {
         return fmi2Error;
     }
-    m->model->rhs(m->x, m->u, m->params, m->dxdt);
+    ehspcs_rt_fmi_rates(m);
     memcpy(derivatives, m->dxdt, nx * sizeof(double));
     return ehspcs_rt_fmi_derivatives_finite(m, "fmi2GetDerivatives");
 }
@@ -760,7 +829,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     ehspcs_rt_fmi_instance *m = (ehspcs_rt_fmi_instance *)c;
     const ehspcs_rt_fmi_model *model = m->model;
     const long steps = ehspcs_rt_fmi_substeps(communicationStepSize, model->max_step, model->max_substeps);
-    char message[1024];
+    char message[2048];
     double h;
     long k;
     (void)noSetFMUStatePriorToCurrentCommunicationPoint;
@@ -790,7 +859,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     for (k = 0; k < steps; ++k) {
         const int status = model->step(m->workspace, m->params, m->x, m->u);
         if (status != ehspcs_rt_OK) {
-            const char *why = model->step_failure(m->params, m->x, m->u);
+            const char *why = model->step_failure(m->params, m->x, m->u, h);
             snprintf(message, sizeof message, "fmi2DoStep: the step failed at t = %.17g: %s%s%s", currentCommunicationPoint + (double)k * h,
                     ehspcs_rt_status_text(status), why != NULL ? ": the run sticks on a step law: " : "", why != NULL ? why : "");
             ehspcs_rt_fmi_log(m, fmi2Error, message);

@@ -41,10 +41,16 @@ typedef struct {
     int (*step_init)(void *workspace, double h);      /* 0 or a negative ehspcs_rt status */
     int (*step)(void *workspace, const void *params, double *x, const double *u);
     const double *state_nominal;      /* [nx]: each state's nominal, as modelDescription.xml gives it */
-    /* why a step from x under u failed where the model can tell (a step law that sticks there), else NULL */
-    const char *(*step_failure)(const void *params, const double *x, const double *u);
+    /* why a step of size h from x under u failed where the model can tell (a step law that sticks there), else NULL */
+    const char *(*step_failure)(const void *params, const double *x, const double *u, double h);
     int nz;                           /* event indicators: the switching functions of f (modelDescription.xml) */
     void (*event_indicators)(const double *x, const double *u, const void *params, double *z);
+    /* Model Exchange: f with the sign of each switching function j frozen to mode[j] (nz of them), smooth between events */
+    void (*rhs_frozen)(const double *x, const double *u, const void *params, const double *mode, double *dxdt);
+    /* the modes at an event from x under u: each switching function's sign, a step law's decided where its function
+     * is at its switch (crossed since mode was set, or exactly 0; first: mode not set yet, only the latter); returns
+     * why the run sticks there on a step law (mode then unchanged), else NULL */
+    const char *(*modes)(const void *params, const double *x, const double *u, double *mode, int first);
 } ehspcs_rt_fmi_model;
 
 /* The model of this FMU: defined once, by the generated <prefix>_fmu.c. */

@@ -265,7 +265,7 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
                 states[k], _, error = library.sample_estimated(states[k - 1], u[k - 1], h)
                 tally.add(k - 1, states[k], error)
         except CodegenError:
-            refuse_diverged_step(system, library, states[k - 1], u[k - 1], float(t[k - 1]))
+            refuse_diverged_step(system, library, states[k - 1], u[k - 1], float(t[k - 1]), h)
             raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge, "
                               f"also in steps of {h / finest:g} s{_halved(small)})") from None
         if not np.all(np.isfinite(states[k])):

@@ -70,15 +70,16 @@ def refuse_stuck_steps(system: SymbolicSystem, flows: np.ndarray, states: np.nda
                 raise EhspcsError(_stuck(name, law, float(t[k]), "stays exactly 0 there against a force that would move it"))
 
 
-def refuse_diverged_step(system: SymbolicSystem, library, x: np.ndarray, u: np.ndarray, time: float) -> None:
-    """Where the Radau sample from ``x`` under ``u`` at ``time`` fails, in halves too, on a model with a step
+def refuse_diverged_step(system: SymbolicSystem, library, x: np.ndarray, u: np.ndarray, time: float, h: float) -> None:
+    """Where the Radau sample of ``h`` from ``x`` under ``u`` at ``time`` fails, in halves too, on a model with a step
     law of a resistor's own flow (:func:`step_resistors`), refuse it as a stick when the generated rule says
     that law sticks there (``<prefix>_step_law_sticks``, by which the FMU's ``fmi2DoStep`` says it too).
 
     The rule is Filippov's sliding condition: ``x`` is moved along the gradient of the law's flow ``f`` to
     ``f = +eta`` and to ``f = -eta`` (``eta`` 1e-9 of the sizes of ``f``'s terms), and the law sticks when the
     rate of ``f`` there is ``<= 0`` above and ``>= 0`` below: the rest of the model pushes ``f`` back to 0 from
-    both sides, the load within the law's bound.  A reversal (the load beyond the bound: both rates of one
+    both sides, the load within the law's bound; only where ``f`` is at its switch within the sample (``|f|`` at
+    most ``2 h`` times its rate, moving to 0): a sample that fails far from it is no stick.  A reversal (the load beyond the bound: both rates of one
     sign) passes through 0: it is no stick, and is not refused here.
 
     ``library``: the :class:`~ehspcs_sym.codegen.build.CompiledModel` of ``system``.
@@ -89,22 +90,42 @@ def refuse_diverged_step(system: SymbolicSystem, library, x: np.ndarray, u: np.n
         One line naming the time, the element, its law and the regularised law to use instead.
     """
     laws = step_resistors(system)
-    k = library.step_law_sticks(x, u) if laws else 0
+    k = library.step_law_sticks(x, u, h) if laws else 0
     if k:
         name, _, law = laws[k - 1]
-        raise EhspcsError(f"the run sticks on a step law at t = {time:.6g} s: {stuck_reason(name, law)}")
+        raise EhspcsError(f"the run sticks on a step law at t = {time:.6g} s: {stuck_reason(name, law, system=system)}")
 
 
 STICKS = ("holds its flow at 0 there (the rest of the model pushes that flow back to 0 from both sides: "
           "the load is within the law's bound), a state the Radau step has no solution for")
 """What a law that sticks does (:func:`stuck_reason`)."""
 
+def stuck_reason(name: str, law: sympy.Expr, what: str = STICKS, system: SymbolicSystem | None = None) -> str:
+    """Why a run sticks on ``name``'s step law ``law`` and what to write instead (no time: the C has it too).
 
-def stuck_reason(name: str, law: sympy.Expr, what: str = STICKS) -> str:
-    """Why a run sticks on ``name``'s step law ``law`` and what to write instead (no time: the C has it too)."""
-    regularised = law.replace(sympy.sign, lambda argument: sympy.tanh(argument / sympy.Symbol("v_s")))
+    The regularised law's new parameter is ``v_s``, or ``v_s_``, ... where ``system`` has a symbol of that name.
+    """
+    regularised, width = _regularised(law, system)
     return (f"{name}'s law {law} is a step in its own flow, which {what}: a step gives no force at 0 "
-            f"(sign(0) = 0), so it cannot hold the load; regularise it, e.g. {regularised} with a small v_s")
+            f"(sign(0) = 0), so it cannot hold the load; regularise it, e.g. {regularised} with a new parameter "
+            f"{width} small against the flow's typical size")
+
+
+def event_stuck_reason(name: str, law: sympy.Expr, system: SymbolicSystem | None = None) -> str:
+    """Why a Model Exchange run sticks on ``name``'s step law at an event (``fmi2NewDiscreteStates``), short
+    enough for an importer's log line (FMPy's holds 476 characters)."""
+    regularised, width = _regularised(law, system)
+    return (f"{name}'s law {law} is a step in its own flow: its event indicator at 0 (crossed, or at the start) with the load within the "
+            f"law's bound, which sign(0) = 0 cannot hold; regularise it, e.g. {regularised} ({width} a new "
+            f"parameter, small against the flow's typical size)")
+
+
+def _regularised(law: sympy.Expr, system: SymbolicSystem | None) -> tuple[sympy.Expr, str]:
+    taken = {str(s) for s in law.free_symbols} | (set(system.parameters) if system is not None else set())
+    width = "v_s"
+    while width in taken:
+        width += "_"
+    return law.replace(sympy.sign, lambda argument: sympy.tanh(argument / sympy.Symbol(width))), width
 
 
 def _stuck(name: str, law: sympy.Expr, time: float, what: str) -> str:

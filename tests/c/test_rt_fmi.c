@@ -51,10 +51,11 @@ static int lag_step(void *w, const void *p, double *x, const double *u)
 }
 
 /* why a step failed, as a model with a step law that sticks tells it (the glue appends it to the status) */
-static const char *lag_step_failure(const void *p, const double *x, const double *u)
+static const char *lag_step_failure(const void *p, const double *x, const double *u, double h)
 {
     (void)x;
     (void)u;
+    (void)h;
     return ((const lag_params *)p)->a > 1e299 ? "the lag's own reason" : NULL;
 }
 
@@ -63,6 +64,26 @@ static void lag_event_indicators(const double *x, const double *u, const void *p
 {
     (void)p;
     z[0] = x[0] - u[0];
+}
+
+/* Model Exchange's right-hand side with the sign of the switching function frozen to mode[0]: the lag's own plus
+ * 10 mode[0] (as a law 10 sign(x - u) would add), so which mode the glue hands it shows in the derivative */
+static void lag_rhs_frozen(const double *x, const double *u, const void *p, const double *mode, double *dxdt)
+{
+    dxdt[0] = ((const lag_params *)p)->minus_a * x[0] + u[0] + 10.0 * mode[0];
+}
+
+/* the modes at an event: the switching function's sign; a = 1e299 or more "sticks" (mode unchanged) */
+static const char *lag_modes(const void *p, const double *x, const double *u, double *mode, int first)
+{
+    double z;
+    (void)first;
+    if (((const lag_params *)p)->a >= 1e299) {
+        return "the lag's own stick";
+    }
+    lag_event_indicators(x, u, p, &z);
+    mode[0] = z > 0.0 ? 1.0 : z < 0.0 ? -1.0 : 0.0;
+    return NULL;
 }
 
 static const int no_outputs[] = { -1 };
@@ -74,6 +95,7 @@ const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model = {
     "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, 1, parameter_index, offsets, sizeof(lag_params), sizeof(lag_workspace),
     1e-4, 1000L, lag_default, lag_rule, lag_rule_text, lag_update, lag_charged, lag_name, lag_state_name, lag_input_name,
     lag_output_name, lag_rhs, lag_outputs, lag_init, lag_step, nominals, lag_step_failure, 1, lag_event_indicators,
+    lag_rhs_frozen, lag_modes,
 };
 
 static char last_message[2000];
@@ -208,12 +230,22 @@ int main(void)
     CHECK(strstr(last_message, "fmi2SetReal: parameter a = 4 (built with 2) differs") != NULL);
     CHECK(strstr(last_message, "ehspcs-gen fmu MODEL --set a=4 checks them") != NULL);
     CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 1); /* the same values: said once */
+    /* each value in the fewest digits that read back as it: 1.4, not %.17g's 1.3999999999999999; 0.1 + 0.2 needs 17 */
+    value = 1.4;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 2);
+    CHECK(strstr(last_message, "parameter a = 1.4 (built with 2) differs") != NULL);
+    CHECK(strstr(last_message, "ehspcs-gen fmu MODEL --set a=1.4 checks them") != NULL);
+    value = 0.1 + 0.2;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 3);
+    CHECK(strstr(last_message, "--set a=0.30000000000000004 checks them") != NULL);
+    value = 4.0;
+    CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 4);
     {
         const fmi2String warnings_off[] = { "logStatusError" };
         const fmi2String unknown[] = { "logEverything" };
         CHECK(fmi2SetDebugLogging(c, fmi2True, 1, warnings_off) == fmi2OK);
         value = 5.0;
-        CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 1);
+        CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK && messages == 4);
         CHECK(fmi2SetDebugLogging(c, fmi2True, 1, unknown) == fmi2Error && last_status == fmi2Error);
     }
     value = 2.0;
@@ -241,5 +273,49 @@ int main(void)
     CHECK(strstr(last_message, "not finite") != NULL);
     CHECK(strstr(last_message, "not finite: the run sticks on a step law: the lag's own reason") != NULL);
     fmi2FreeInstance(c);
+
+    /* Model Exchange keeps the mode the last event set between events (FMI 2.0: a discontinuity only at an event):
+     * from x = 1, u = 0 the initial event iteration sets mode +1 (dx/dt = -2 + 10); past the switch (x = -1) the
+     * derivative keeps it (2 + 10) and fmi2CompletedIntegratorStep asks for an event, whose fmi2NewDiscreteStates
+     * sets -1 (2 - 10); a stick there is an error naming the reason.  Co-Simulation's f is the model's own. */
+    c = fmi2Instantiate("me", fmi2ModelExchange, "{lag}", "", &callbacks, fmi2False, fmi2False);
+    CHECK(c != NULL);
+    if (c) {
+        fmi2EventInfo info;
+        fmi2Boolean enter = fmi2True, terminate = fmi2True;
+        double derivative, state = 1.0;
+        CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 1.0) == fmi2OK);
+        CHECK(fmi2EnterInitializationMode(c) == fmi2OK);
+        CHECK(fmi2SetContinuousStates(c, &state, 1) == fmi2OK);
+        CHECK(fmi2ExitInitializationMode(c) == fmi2OK);
+        CHECK(fmi2NewDiscreteStates(c, &info) == fmi2OK && info.newDiscreteStatesNeeded == fmi2False);
+        CHECK(fmi2EnterContinuousTimeMode(c) == fmi2OK);
+        CHECK(fmi2GetDerivatives(c, &derivative, 1) == fmi2OK && derivative == 8.0);
+        CHECK(fmi2CompletedIntegratorStep(c, fmi2True, &enter, &terminate) == fmi2OK && enter == fmi2False && terminate == fmi2False);
+        state = -1.0;
+        CHECK(fmi2SetContinuousStates(c, &state, 1) == fmi2OK);
+        CHECK(fmi2GetDerivatives(c, &derivative, 1) == fmi2OK && derivative == 12.0);
+        CHECK(fmi2CompletedIntegratorStep(c, fmi2True, &enter, &terminate) == fmi2OK && enter == fmi2True);
+        CHECK(fmi2EnterEventMode(c) == fmi2OK);
+        CHECK(fmi2NewDiscreteStates(c, &info) == fmi2OK);
+        CHECK(fmi2EnterContinuousTimeMode(c) == fmi2OK);
+        CHECK(fmi2GetDerivatives(c, &derivative, 1) == fmi2OK && derivative == -8.0);
+        CHECK(fmi2CompletedIntegratorStep(c, fmi2True, &enter, &terminate) == fmi2OK && enter == fmi2False);
+        value = 1e299;
+        CHECK(fmi2SetReal(c, &vr_a, 1, &value) == fmi2OK);
+        CHECK(fmi2EnterEventMode(c) == fmi2OK);
+        CHECK(fmi2NewDiscreteStates(c, &info) == fmi2Error);
+        CHECK(strstr(last_message, "fmi2NewDiscreteStates: the run sticks on a step law at t = 0: the lag's own stick") != NULL);
+        fmi2FreeInstance(c);
+    }
+    c = fmi2Instantiate("cs", fmi2CoSimulation, "{lag}", "", &callbacks, fmi2False, fmi2False);
+    CHECK(c != NULL);
+    if (c) {
+        double derivative, state = 1.0;
+        const fmi2ValueReference vr_dx = 1;
+        CHECK(fmi2SetContinuousStates(c, &state, 1) == fmi2OK);
+        CHECK(fmi2GetReal(c, &vr_dx, 1, &derivative) == fmi2OK && derivative == -2.0);
+        fmi2FreeInstance(c);
+    }
     return check_report("fmi");
 }
