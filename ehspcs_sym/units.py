@@ -663,7 +663,9 @@ def dimension_of(expression: sympy.Expr, symbols: Mapping[sympy.Symbol, Dimensio
             return DIMENSIONLESS
         return dimension_of(base, symbols) ** exponent
     if isinstance(expression, (sympy.Abs, sympy.Min, sympy.Max)):
-        dimensions = {dimension_of(a, symbols) for a in expression.args}
+        # a literal 0 has every dimension: max(p - p_s, 0) is a pressure
+        compared = [a for a in expression.args if not (a.is_Number and a == 0)] or list(expression.args)
+        dimensions = {dimension_of(a, symbols) for a in compared}
         if len(dimensions) > 1:
             raise ValueError(f"{expression}: arguments differ in dimension")
         return dimensions.pop()

@@ -187,9 +187,10 @@ def input_warning(nominals: StateNominals) -> str | None:
     shown = "; ".join(f"{name} ({why})" for name, why in nominals.suspect[:4]) + ("; ..." if len(nominals.suspect) > 4 else "")
     one = len(nominals.suspect) == 1
     inputs, were, whose = ("input", "was", "its") if one else ("inputs", "were", "each one's")
+    options = " ".join(f"--nominal {name}=VALUE" for name, _ in nominals.suspect[:4]) + (" ..." if len(nominals.suspect) > 4 else "")
     return (f"state nominals: the {inputs} {shown} {were} stepped to 1 in SI, which nothing in the model scales; the "
             f"states' nominals, and an importer's absolute tolerance (its relative tolerance times the nominal), grow "
-            f"with that step: give --nominal {nominals.suspect[0][0]}=VALUE with {whose} typical magnitude in SI")
+            f"with that step: give {options} with {whose} typical magnitude in SI")
 
 
 def _suspect_inputs(system: SymbolicSystem, given: Mapping[str, float]) -> tuple[tuple[str, str], ...]:
