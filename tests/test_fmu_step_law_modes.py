@@ -152,3 +152,24 @@ def test_model_exchange_through_end_stop_contacts_with_a_sliding_law(tmp_path):
         assert result["i"][-1] == pytest.approx(i, abs=error * abs(i))
         assert result["w_m"][-1] == pytest.approx(w_m, abs=error * abs(w_m))
         assert result["th"][-1] == pytest.approx(th, abs=error * abs(th))
+
+
+def test_model_exchange_through_many_reversals_to_the_real_stick(tmp_path, capfd):
+    """stop_friction_mass under 12 N bounces on its stop, its friction reversing 233 times, before it sticks in the
+    stop at 0.69904399 s (scipy's Radau at rtol 1e-12 with every reversal and contact located:
+    tests/test_step_law_reversal.py's reference); at rtol 1e-10 Model Exchange says so at 0.6990440 s.  A guard of
+    the frozen modes (each reversal an event that sets the law's new mode): the run said so before them too."""
+    from tests.test_step_law_reversal import reference
+
+    segments = reference(12.0, 1.0)
+    assert segments[-1][0] == "stick" and len(segments) > 200
+    expected = float(segments[-1][1])
+    path = tmp_path / "stop.fmu"
+    assert main(["fmu", str(MODELS / "stop_friction_mass.toml"), "--out", str(path)]) == 0
+    capfd.readouterr()
+    with pytest.raises(Exception, match="fmi2NewDiscreteStates"):
+        simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=1.0, relative_tolerance=1e-10,
+                     start_values={"F": 12.0}, output=["x"], output_interval=1e-3)
+    text = "".join(capfd.readouterr())
+    at = float(text.split("sticks on a step law at t = ")[1].split(":")[0])
+    assert at == pytest.approx(expected, abs=1e-6)
