@@ -51,3 +51,19 @@ def test_the_halved_sample_is_recorded_as_unmet(runs):
     _, before, switched, _ = runs  # their samples up to 0.0658 s and up to 0.0659 s
     assert switched.unmet.samples == before.unmet.samples + 1
     assert switched.unmet.count == before.unmet.count + 1
+
+
+def test_a_sample_newton_cannot_solve_at_any_step_is_refused_not_halved_for_minutes(tmp_path):
+    """At h = 1e-3 the chamber of ``relief_stop_drive`` rests at V ~ 1e-20 m^3 while the closed relief valve's law
+    rounds to ~1e-19 m^3/s: no count of any sample from t = 0.004 s converges, and twenty halvings of each such sample
+    took seconds a sample (the run did not end in 300 s).  The closed loop halves four times at most
+    (CLOSED_LOOP_HALVINGS) and refuses the sample in one line, as before the loop halved at all."""
+    import subprocess
+    import sys
+
+    env = {**__import__("os").environ, "EHSPCS_CACHE": str(tmp_path / "cache")}
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(DRIVE), "--h", "1e-3", "--t-end", "0.2"],
+                         capture_output=True, text=True, env=env, timeout=240)
+    assert run.returncode == 2, run.stderr
+    errors = [line for line in run.stderr.splitlines() if line.startswith("ehspcs-gen: error:")]
+    assert len(errors) == 1 and "simulation diverged at t = " in errors[0], run.stderr

@@ -158,6 +158,12 @@ ADVANCE_HALVINGS = 20
 samples and the FMU's sub-steps): a reversal of a step law's flow within ``2^-20`` of a step of ``h/4096``
 before its end moves away from the ends of the halves' steps (each halving doubles that distance in steps)."""
 
+CLOSED_LOOP_HALVINGS = 4
+"""Most halvings of a closed-loop sample (``<prefix>_closed_loop_energy``): a sample whose counts all fail
+costs every count again in each half that fails, and a closed loop runs its samples in one call, so it refuses
+such a sample after four (a stop's contact at h/4096, tests/test_closed_loop_halved.py, needs fewer) rather
+than spend seconds a sample where Newton cannot converge at any step size."""
+
 
 def _step_law_context(system: SymbolicSystem) -> dict:
     """The step laws of a resistor's own flow for ``<prefix>_step_law_sticks``: each one's bond and the reason
@@ -166,7 +172,8 @@ def _step_law_context(system: SymbolicSystem) -> dict:
 
     laws = step_resistors(system)
     return {"step_laws": [{"bond": bond, "reason": c_string(stuck_reason(name, law))} for name, bond, law in laws],
-            "advance_halvings": ADVANCE_HALVINGS}
+            "advance_halvings": ADVANCE_HALVINGS,
+            "closed_loop_halvings": CLOSED_LOOP_HALVINGS}
 
 
 def library_context(system: SymbolicSystem, options: CLibraryOptions) -> dict:
