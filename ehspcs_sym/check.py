@@ -413,6 +413,15 @@ def state_dimensions(system: SymbolicSystem, units, dims) -> dict[sympy.Symbol, 
     return result
 
 
+def variable_dimensions(system: SymbolicSystem) -> dict[str, Dimension]:
+    """The dimension of each state and input of ``system`` (by name) that its units give."""
+    dims = symbol_dimensions(system.graph, [])
+    states = state_dimensions(system, _Propagation(system.graph, dims, []).run(), dims)
+    result = {s.name: states[s.symbol] for s in system.states if s.symbol in states}
+    result.update({name: dims[make_symbol(name)] for name in system.inputs if make_symbol(name) in dims})
+    return result
+
+
 def check_matrix(
     name: str,
     entries: Mapping[tuple[int, int], sympy.Expr],

@@ -78,10 +78,12 @@ def strict_number(text: str, what: str = "value") -> float:
     return read_number(text, what)
 
 
-def _assignment_hint(name: str, text: str, flag: str) -> str:
+def _assignment_hint(name: str, text: str, flag: str, model=None) -> str:
     """What a ``NAME=VALUE`` whose value is no number should be: a value with a unit (``A=12.56cm^2``) is
-    told to give the SI value without the unit, with that value and its SI unit (``A=0.001256``, m^2)."""
-    from ehspcs_sym.units import parse_unit_text
+    told to give the SI value without the unit, with that value and its SI unit (``A=0.001256``, m^2), or,
+    for ``--at`` on a ``model`` whose units give the state or input another dimension (``V1=1mm`` for a
+    volume), that the dimension is wrong."""
+    from ehspcs_sym.units import named_unit, parse_unit_text
 
     what = "a parameter's" if flag == "--set" else "a state's or input's"
     example = "R_w=1.5" if flag == "--set" else "x=0.003"
@@ -93,14 +95,30 @@ def _assignment_hint(name: str, text: str, flag: str) -> str:
             si = unit.to_si(float(number.group()))
         except (EhspcsError, ValueError):
             unit = None
+        wanted = _at_dimension(model, name) if unit is not None and flag == "--at" and model is not None else None
+        if unit is not None and wanted is not None and wanted != unit.dimension:
+            return (f"unit {unit_text!r} is [{unit.dimension}], but {name} is in {named_unit(wanted)} [{wanted}] (and "
+                    f"{flag} takes a value in SI units, without a unit)")
         if unit is not None:
             where = "; inspect --json gives each parameter's si_unit" if flag == "--set" else ""
             return f"{flag} takes {what} value in SI units, without a unit: {text} is {name}={si:.15g} (in {unit.si}{where})"
     return f"expected NAME=VALUE with {what} value, a finite number in SI units without a unit (such as {example})"
 
 
-def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
-    """``NAME=VALUE`` pairs -> dict, refusing malformed or non-finite values."""
+def _at_dimension(model, name: str):
+    """The dimension of the state or input ``name`` of ``model`` from its units, or None (unknown, or no such model)."""
+    from ehspcs_sym.check import variable_dimensions
+    from ehspcs_sym.pipeline import compile_model
+
+    try:
+        return variable_dimensions(compile_model(model)).get(name)
+    except EhspcsError:
+        return None
+
+
+def _assignments(items: Sequence[str] | None, flag: str, model=None) -> dict[str, float]:
+    """``NAME=VALUE`` pairs -> dict, refusing malformed or non-finite values (a value with a unit of the wrong
+    dimension for ``model``'s ``--at`` state or input as such)."""
     values: dict[str, float] = {}
     for item in items or []:
         name, sep, text = item.partition("=")
@@ -109,7 +127,7 @@ def _assignments(items: Sequence[str] | None, flag: str) -> dict[str, float]:
         if name.strip() in values:  # as --input: the last one silently winning hides a typo
             raise EhspcsError(f"{flag} {name.strip()}: given twice")
         if not DECIMAL.fullmatch(text.strip()):
-            raise EhspcsError(f"{flag} {item!r}: {_assignment_hint(name.strip(), text.strip(), flag)}")
+            raise EhspcsError(f"{flag} {item!r}: {_assignment_hint(name.strip(), text.strip(), flag, model)}")
         values[name.strip()] = strict_number(text.strip(), f"{flag} {name.strip()}")
     return values
 
@@ -142,7 +160,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 
 def _inspect_options(args: argparse.Namespace) -> dict:
     """``inspect``'s normalised options (the output cache's key, and what :func:`_inspect_output` reads)."""
-    return {"set": _assignments(args.set, "--set"), "at": _assignments(args.at, "--at"),
+    return {"set": _assignments(args.set, "--set"), "at": _assignments(args.at, "--at", args.model),
             **{flag: bool(getattr(args, flag)) for flag in ("json", "latex", "sparse", "two_ports", "energy")}}
 
 
@@ -441,7 +459,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
     from ehspcs_sym.report.tables import analysis_text
 
     options = AnalysisOptions(args.input, args.output, _frequencies(args.freq), args.fmin, args.fmax, args.points, args.reduce)
-    name, result, png, point = analyse_at(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at"), options,
+    name, result, png, point = analyse_at(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at", args.model), options,
                                        plot=bool(args.plot))
     if png is not None:
         write_file(args.plot, png)
@@ -518,7 +536,7 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
         names[:] = [name for name in names if name]
         if twice := sorted({name for name in names if names.count(name) > 1}):
             raise EhspcsError(f"{flag} {twice[0]}: given twice")
-    result = sensitivities(args.model, wrt, of, _assignments(args.set, "--set"), _assignments(args.at, "--at"), args.scenario,
+    result = sensitivities(args.model, wrt, of, _assignments(args.set, "--set"), _assignments(args.at, "--at", args.model), args.scenario,
                            scenario_options={"t_end": args.t_end, "load": args.load})
     if args.plot:
         from ehspcs_sym.report.plots import tornado_png
@@ -535,7 +553,7 @@ def _cmd_model_report(args: argparse.Namespace) -> int:
     from ehspcs_sym.files import write_tree
     from ehspcs_sym.report.model_report import model_report_files
 
-    point = linearise_at(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at"))
+    point = linearise_at(args.model, _assignments(args.set, "--set"), _assignments(args.at, "--at", args.model))
     written = write_tree(model_report_files(point), args.out, "ehspcs-gen report")
     sys.stdout.write(f"{args.out}: bond graph, matrices, modes, Bode and step plots of {point.system.graph.name}\n")
     _warn_rewritten(args.out, written.edited)

@@ -258,3 +258,36 @@ def test_the_two_ohms_and_the_two_micros_are_suggested_once(name):
 
     shown = [unicodedata.normalize("NFKC", text) for text in re.findall(r"'([^']*)'", _suggestion(name))]
     assert len(shown) == len(set(shown)), shown
+
+
+VOLUME = """\
+format = "ehspcs-bondgraph/1"
+name = "vol"
+bonds = ["Q -> n", "n -> C1", "n -> R1"]
+[parameters]
+C = { value = 0.1, unit = "cm^3/bar" }
+R = { value = 1e9, unit = "Pa*s/m^3" }
+[inputs]
+Q = { unit = "m^3/s" }
+[elements]
+Q = { kind = "Sf", input = "Q" }
+n = { kind = "0" }
+C1 = { kind = "C", value = "C", state = "V1" }
+R1 = { kind = "R", value = "R" }
+[outputs]
+p = "e(C1)"
+"""
+
+
+@pytest.mark.parametrize(("at", "line"), [
+    ("V1=1mm", "--at 'V1=1mm': unit 'mm' is [m], but V1 is in m^3 [m^3] (and --at takes a value in SI units, without "
+               "a unit)"),
+    ("Q=1bar", "--at 'Q=1bar': unit 'bar' is [kg*m^-1*s^-2], but Q is in m^3/s [m^3*s^-1] (and --at takes a value in "
+               "SI units, without a unit)"),
+    ("V1=1cm^3", "--at 'V1=1cm^3': --at takes a state's or input's value in SI units, without a unit: 1cm^3 is "
+                 "V1=1e-06 (in m^3)")])
+def test_an_operating_point_with_a_unit_of_another_dimension_is_refused_as_such(tmp_path, capsys, at, line):
+    """V1=1mm for a volume was told "1mm is V1=0.001 (in m)": a length given for a volume."""
+    assert main(["inspect", str(_model(tmp_path, VOLUME)), "--at", at]) == 2
+    captured = capsys.readouterr()
+    assert (captured.out, captured.err) == ("", f"ehspcs-gen: error: {line}\n")
