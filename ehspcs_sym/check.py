@@ -242,18 +242,24 @@ def modulus_unit_problems(graph: BondGraph, dims: Mapping[sympy.Symbol, Dimensio
         if wanted == given:
             continue
         value = sympy.sympify(element.value)
-        unit = next((p.unit for p in graph.parameters if make_symbol(p.name) == value), None)
         where = f"the modulus of {element.kind.value} {element.name!r} in the units of its bonds"
         shown = named_unit(wanted)
         if not element.kind.is_transformer and (_rotary(one) or _rotary(two)) and shown == "Wb":
             shown = "N*m/A or V*s/rad"  # a motor constant, as its datasheet writes it
-        if unit is not None:
-            problems.append(f"parameter {str(value)!r}: unit {unit!r} [{given}] given, {shown} [{wanted}] "
-                            f"expected ({where})")
-        else:
-            problems.append(f"element {element.name!r}: modulus {value} is [{given}], but {shown} [{wanted}] is "
-                            f"expected ({where})")
+        problems.append(_parameter_line(graph, value, given, shown, wanted, where)
+                        or f"element {element.name!r}: modulus {value} is [{given}], but {shown} [{wanted}] is "
+                           f"expected ({where})")
     return problems
+
+
+def _parameter_line(graph: BondGraph, value, given, shown: str, wanted, where: str) -> str | None:
+    """The problem of a constant that is one parameter, ``value``, in the unit it was given: that unit's dimension
+    ``given`` against the ``wanted`` one (shown as ``shown``), ``where`` saying what it stands for; None where the
+    constant is no parameter (an expression, a number)."""
+    unit = next((p.unit for p in graph.parameters if make_symbol(p.name) == value), None)
+    if unit is None:
+        return None
+    return f"parameter {str(value)!r}: unit {unit!r} [{given}] given, {shown} [{wanted}] expected ({where})"
 
 
 def _element_problems(graph: BondGraph, units, dims) -> list[str]:
@@ -319,13 +325,9 @@ def source_problems(graph: BondGraph, units, dims) -> tuple[list[str], set[str]]
             continue
         wrong.add(element.name)
         shown = named_unit(wanted, 1 if not is_effort and _rotary(units[bond.index]) else 0)
-        unit = next((p.unit for p in graph.parameters if make_symbol(p.name) == value), None)
-        if unit is not None:
-            problems.append(f"parameter {str(value)!r}: unit {unit!r} [{got}] given, {shown} [{wanted}] expected "
-                            f"(the {what} of its source {element.name!r} in the units of the model's other elements)")
-        else:
-            problems.append(f"element {element.name!r}: {what} {value} is [{got}] but its bond needs {shown} "
-                            f"[{wanted}]")
+        where = f"the {what} of its source {element.name!r} in the units of the model's other elements"
+        problems.append(_parameter_line(graph, value, got, shown, wanted, where)
+                        or f"element {element.name!r}: {what} {value} is [{got}] but its bond needs {shown} [{wanted}]")
     return problems, wrong
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from ehspcs_sym.cli import main
+from tests.test_angle_units import SPEED_SOURCE  # a speed source in rpm on a shaft
 
 ROOT = Path(__file__).parent.parent
 MODELS = ROOT / "tests" / "data" / "models"
@@ -37,26 +38,6 @@ c = { kind = "R", value = "c" }
 K = { kind = "C", value = "1/k", state = "x" }
 [outputs]
 x = "x"
-"""
-
-SPEED_SOURCE = """\
-format = "ehspcs-bondgraph/1"
-name = "shaft_speed"
-bonds = ["W -> j", "j -> Ck", "T -> j", "j -> Bl"]
-[parameters]
-w0 = { value = 1500, unit = "rpm" }
-k = { value = 200, unit = "N*m/rad" }
-B = { value = 0.1, unit = "N*m*s/rad" }
-[inputs]
-T = { unit = "N*m" }
-[elements]
-W = { kind = "Sf", value = "w0" }
-T = { kind = "Se", input = "T" }
-j = { kind = "1" }
-Ck = { kind = "C", value = "1/k", state = "th" }
-Bl = { kind = "R", value = "B" }
-[outputs]
-tq = "e(Ck)"
 """
 
 SHAFT_MOTOR = """\
