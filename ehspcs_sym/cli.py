@@ -476,6 +476,8 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
         sys.stderr.write(f"ehspcs-gen: note: {result.path_note}\n")
     if result.precision_note is not None:  # digits of an eigenvalue double precision does not resolve
         sys.stderr.write(f"ehspcs-gen: warning: {result.precision_note}\n")
+    if result.unstable_note is not None and (result.frequency_response is not None or result.dc_gain is not None):
+        sys.stderr.write(f"ehspcs-gen: warning: {result.unstable_note}\n")
     return 0
 
 

@@ -266,7 +266,7 @@ def test_a_plain_two_port_of_the_users_graph_may_have_either_sign(capsys):
 # --- a sweep -----------------------------------------------------------------------------------------
 
 def test_the_sweeps_fast_check_refuses_what_set_refuses_and_accepts_the_zeros_of_the_defaults():
-    from ehspcs_sym.sweep.values import compile_value_check
+    from ehspcs_sym.sweep.values import POINT, compile_value_check
 
     graph = load_model()
     check = compile_value_check(graph)
@@ -277,7 +277,7 @@ def test_the_sweeps_fast_check_refuses_what_set_refuses_and_accepts_the_zeros_of
         with pytest.raises(ModelError) as fast:
             check.apply(values)
         with pytest.raises(ModelError) as exact:
-            override_parameters(graph, values)
+            override_parameters(graph, values, given=POINT)
         assert str(fast.value) == str(exact.value)
     assert not check.accepts({"B": -1e-200, "B_m": 0.0})
 
@@ -304,7 +304,7 @@ def test_a_sweep_flags_its_points_that_break_a_sign_as_it_flags_a_negative_capac
         captured = capsys.readouterr()
         assert captured.out == "" and "Traceback" not in captured.err
         last = captured.err.splitlines()[-1]
-        assert last.startswith("ehspcs-gen: error: all 2 points failed; the first: ehspcs.toml: --set: ") and fragment in last
+        assert last.startswith("ehspcs-gen: error: all 2 points failed; the first: ehspcs.toml: this point's --grid/--sample values: ") and fragment in last
         with out.open() as table:
             rows = list(csv.DictReader(table))
         assert [r["status"] for r in rows] == ["error", "error"] and all(fragment in r["message"] for r in rows)

@@ -77,3 +77,42 @@ def test_falling_friction_branch_is_linearised_with_a_warning(caplog):
         _, result, _ = analyse(path, at={"p": 1.2, "x": 0.0})
     assert "element 'fr_friction'" in caplog.text and "negative incremental resistance" in caplog.text
     assert max(mode.eigenvalue.real for mode in result.modes) > 0  # (the falling branch: a growing velocity)
+
+
+LOSSLESS = '''format = "ehspcs-bondgraph/1"
+name = "lossless"
+bonds = ["SF -> j", "j -> m", "j -> k"]
+[parameters]
+M = { value = 3, unit = "kg" }
+k1 = { value = 7e5, unit = "N/m" }
+[inputs]
+F = { unit = "N" }
+[elements]
+SF = { kind = "Se", input = "F" }
+j = { kind = "1" }
+m = { kind = "I", value = "M", state = "p" }
+k = { kind = "C", value = "1/k1", state = "x" }
+[outputs]
+pos = "x"
+'''
+
+
+@pytest.mark.parametrize("x, grows", [(0.1, True), (0.01, False)])
+def test_an_unstable_linearisation_says_its_dc_gain_and_response_are_formal(tmp_path, x, grows):
+    """Past the spring's peak the saddle's mode 1 grows (44.4174 1/s by the oracle above): the printed DC gain and
+    Bode table are values of G(s) the response never settles to, and the CLI says so in one warning; before the
+    peak (both eigenvalues in the left half plane) and for a lossless oscillator (on the axis) it does not."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "soft.toml"
+    path.write_text(SOFT)
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "analyse", str(path), "--at", f"x={x}"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert ("the linearisation is unstable (mode 1: eigenvalue 44.4174 1/s grows)" in run.stderr) == grows
+    assert ("DC gain and frequency response are formal" in run.stderr) == grows
+    (tmp_path / "lossless.toml").write_text(LOSSLESS)
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "analyse", str(tmp_path / "lossless.toml"), "--json"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and "unstable" not in run.stderr, run.stderr

@@ -1,5 +1,8 @@
 """The sweep's compiled value checks decide every point exactly as ``--set`` (``override_parameters``) does.
 
+A refusal's words are ``--set``'s but for where the values came from: a point's are its ``--grid``/``--sample``
+values (:data:`~ehspcs_sym.sweep.values.POINT`).
+
 The oracle is ``override_parameters`` itself, the sympy substitution the CLI
 runs: at random points with signs, zeros, non-finite values and values at
 the ends of the double range, the compiled check must give the same graph
@@ -17,7 +20,7 @@ from ehspcs_sym.errors import ModelError
 from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import parse_model
 from ehspcs_sym.pipeline import compile_model
-from ehspcs_sym.sweep.values import compile_value_check
+from ehspcs_sym.sweep.values import POINT, compile_value_check
 
 RLC = (Path(__file__).parent / "data" / "textbook" / "rlc.toml").read_text()
 STRANGE = [0.0, -0.0, -1.0, 1e-310, -1e-310, 1e305, 1e-305, float("inf"), float("nan"), 3.0, 2.5e8, -7e-3]
@@ -33,7 +36,7 @@ def _outcome(function, graph, values):
 def _agree(check, graph, points) -> int:
     accepted = 0
     for values in points:
-        exact = _outcome(lambda v: override_parameters(graph, v), graph, values)
+        exact = _outcome(lambda v: override_parameters(graph, v, given=POINT), graph, values)
         assert _outcome(check.apply, graph, values) == exact, values
         accepted += check.accepts(values)
     return accepted
@@ -248,3 +251,16 @@ def test_an_output_that_divides_by_a_swept_parameter_is_refused_as_check_laws_re
     system = compile_graph(parse_model(text.replace('i = "f(L1)"', 'i = "f(L1)"\ny = "e(C1)/K"'), "own.toml"))
     assert _laws_agree(system, [{"K": 0.0}, {"K": 3.0}, {"R": 0.5}]) == 0
     assert _law_outcome(lambda: compile_law_check(system).check({"K": 0.0})) == "own.toml: output 'y' divides by zero: K is 0"
+
+
+def test_a_refused_point_names_its_grid_or_sample_values_not_set(tmp_path):
+    """The row of a point refused by a value check said ``--set: parameter 'I_m' ... must be positive`` for a
+    ``--grid I_m=-1,...`` the user never gave as ``--set``."""
+    from ehspcs_sym.simulate.scenarios import scenario
+    from ehspcs_sym.sweep.evaluate import ModelSpec, RunSettings, evaluate_point, prepare
+
+    prepared = prepare(ModelSpec.from_file().system())
+    row = evaluate_point(prepared, {"I_m": -1.0}, RunSettings(scenario("step").with_options(t_end=0.01)))
+    assert row["status"] == "error"
+    assert row["message"].startswith("ehspcs.toml: this point's --grid/--sample values: parameter 'I_m' "), row["message"]
+    assert "--set" not in row["message"]

@@ -337,6 +337,21 @@ class LinearAnalysis:
                 "(its condition number times eps |A|; no exact matrices to recompute it at high precision, or more "
                 "than 30 states): trust only its leading digits (JSON: eigenvalue_error_bounds)")
 
+    @property
+    def unstable_note(self) -> str | None:
+        """One line when a mode grows (``Re lambda > 0`` beyond its error bound and 1e-9 of ``|lambda|``): the DC
+        gain and the frequency response are then formal, values of ``G(s)`` on the imaginary axis that no step or
+        sine reaches, since the response grows instead of settling (a saddle of a locally active ``--at``, a
+        controller's unstable plant)."""
+        growing = [i for i, m in enumerate(self.modes, 1)
+                   if m.eigenvalue.real > max(m.error_bound, 1e-9 * abs(m.eigenvalue))]
+        if not growing:
+            return None
+        first = self.modes[growing[0] - 1]
+        return (f"the linearisation is unstable (mode{'s' if len(growing) > 1 else ''} {', '.join(map(str, growing))}: "
+                f"eigenvalue {_complex_shown(first.eigenvalue)} 1/s grows): its DC gain and frequency response are "
+                "formal, values of G(s) on the imaginary axis that no step or sine settles to")
+
     def null_reasons(self) -> list[str]:
         """Why a value of :meth:`as_json` is null where it is not obvious (the JSON keeps its keys; the CLI
         prints these as warnings): a defective eigenvalue's participation, an infinite or undecided DC gain."""

@@ -333,13 +333,16 @@ def _shown(value: sympy.Expr) -> str:
     return f" = {text}" if len(text) < 16 else ""
 
 
-def override_parameters(graph: BondGraph, values: Mapping[str, float], varying: Collection[str] = ()) -> BondGraph:
+def override_parameters(graph: BondGraph, values: Mapping[str, float], varying: Collection[str] = (),
+                        given: str = "--set") -> BondGraph:
     """``graph`` with some parameter values replaced (the CLI's ``--set``).
 
     The constants and stated energies that involve a ``varying`` parameter
     are left unchecked: a sweep checks them at each point, whose values
     replace the ``varying`` ones (the fixed values alone are refused only
-    where no point's values can change the verdict).
+    where no point's values can change the verdict).  ``given`` names where
+    the values came from in a refusal (a sweep's point: its ``--grid`` or
+    ``--sample`` values, not ``--set``).
 
     Raises
     ------
@@ -351,13 +354,13 @@ def override_parameters(graph: BondGraph, values: Mapping[str, float], varying: 
     known = {p.name for p in graph.parameters}
     for name, value in values.items():
         if name not in known:
-            problems.add(f"--set {name}", f"not a parameter{did_you_mean(name, known)} (valid: {', '.join(sorted(known))})")
+            problems.add(f"{given} {name}", f"not a parameter{did_you_mean(name, known)} (valid: {', '.join(sorted(known))})")
         elif (why := range_problem(value)) is not None:
-            problems.add(f"--set {name}", f"value {value!r} {why}")
+            problems.add(f"{given} {name}", f"value {value!r} {why}")
     problems.raise_if_any()
     updated = graph.with_parameter_values(dict(values))
     for problem in value_problems(updated, varying):
-        problems.add("--set", problem)
+        problems.add(given, problem)
     for where, problem in stated_energy_problems(updated, set(values), varying):
         problems.add(where, problem)
     problems.raise_if_any()

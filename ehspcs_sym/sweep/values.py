@@ -20,7 +20,8 @@ with the law's integral :func:`~ehspcs_sym.model.checks.stated_energy_problems`
 checks for the values).  Anything else, a constant that is not a monomial, a
 value near or beyond a rule, an unknown name, a swept parameter of a stated
 energy, goes through ``override_parameters`` itself, so a refusal and its
-message are exactly those of ``ehspcs-gen energy --set``.
+message are exactly those of ``ehspcs-gen energy --set``, but for where the
+values came from (:data:`POINT`, not ``--set``).
 """
 
 from __future__ import annotations
@@ -42,6 +43,8 @@ from ehspcs_sym.model.checks import Requirement, constant_rules, override_parame
 SAFE_RANGE = (1e-300, 1e300)
 """Magnitudes the fast path accepts; outside it the exact check decides."""
 POSITIVE, NONZERO, FINITE, NONNEGATIVE = "positive", "non-zero", "finite", "nonnegative"
+POINT = "this point's --grid/--sample values"
+"""Where a refused point's values came from, in its row's message (the fixed ones are ``--set``'s)."""
 
 
 @dataclass(frozen=True)
@@ -123,7 +126,7 @@ class ValueCheck:
         """
         if self.accepts(values):
             return self.graph.with_parameter_values({n: float(v) for n, v in values.items()})
-        return override_parameters(self.graph, values)
+        return override_parameters(self.graph, values, given=POINT)
 
 
 def _is_monomial(expression: sympy.Expr, parameters: set) -> bool:
