@@ -36,9 +36,10 @@ def _flush_writers() -> None:
     """Flush every open file object that can be written (standard output and error last)."""
     last = [sys.stdout, sys.stderr]
     objects = gc.get_objects()
-    kinds = list(map(type, objects))  # one subclass check per type, not an ABC instance check per object (0.1 s
-    files = {kind for kind in set(kinds) if _file_type(kind)}  # over a report's heap), in C loops
-    for stream in [*itertools.compress(objects, map(files.__contains__, kinds)), *last]:
+    files = {kind for kind in set(map(type, objects)) if _file_type(kind)}  # one subclass check per type, not an ABC
+    # instance check per object (0.1 s over a report's heap), in C loops; the types are taken twice rather than kept
+    # in a list as long as the heap (a million entries after a report: a quarter of the walk's time)
+    for stream in [*itertools.compress(objects, map(files.__contains__, map(type, objects))), *last]:
         try:
             if stream is not None and not stream.closed and stream.writable():
                 stream.flush()

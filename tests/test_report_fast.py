@@ -199,6 +199,24 @@ def test_a_drawer_that_dies_is_an_error_naming_its_exit_code():
             drawer.results()
 
 
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_a_closed_drawer_ends_on_its_own_and_takes_no_more_jobs(fork):
+    """:meth:`Drawer.close` after the results: the worker ends by itself (before the block is left), and a job
+    submitted after it is refused in one line, the results kept."""
+    with Drawer(_squares, fork=fork) as drawer:
+        drawer.submit("two", (2, b""))
+        assert {key: square for key, (_, square) in drawer.results().items()} == {"two": 4}
+        drawer.close()
+        process = drawer._process
+        if fork:
+            process.join(30)
+            assert process.exitcode == 0
+        with pytest.raises(EhspcsError, match=r"\('three'\) was submitted after the drawer was closed"):
+            drawer.submit("three", (3, b""))
+        drawer.close()  # a second close changes nothing
+    assert drawer._process is None or not fork
+
 # ------------------------------------------------------------------ figures drawn on the figure of the last plot
 
 def _energy(seed, stages, paper):
@@ -250,7 +268,7 @@ import numpy as np
 from ehspcs_sym.report import parallel
 from ehspcs_sym.report.figures import EnergyPlot, prepared_painter
 
-HEAVY = ("sympy", "scipy", "casadi", "ehspcs_sym.simulate.run")
+HEAVY = ("sympy", "scipy", "ehspcs_sym.simulate.run")  # (CasADi: imported by the fit when it runs, see test_report_lean_imports)
 
 def prepare():
     painter = prepared_painter()
@@ -268,7 +286,7 @@ print(png == plot.png(), imported, drawing, [m for m in HEAVY if m in sys.module
 
 def test_the_drawing_process_never_imports_the_derivation():
     """The drawer is forked before the caller's heavy imports and draws from numpy arrays: in a new process,
-    after the caller imported the report (sympy, scipy, casadi, the simulation), the drawer has none of them,
+    after the caller imported the report (sympy, scipy, the simulation), the drawer has none of them,
     has matplotlib, and draws the bytes the caller draws."""
     import subprocess
     import sys

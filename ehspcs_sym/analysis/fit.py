@@ -33,10 +33,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-import casadi
 import numpy as np
 
-from ehspcs_sym.codegen.casadi_functions import to_casadi
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.graph import make_symbol
@@ -113,6 +111,10 @@ def _steady_hold(system: SymbolicSystem, theta: casadi.SX, load: casadi.SX, at: 
     the largest residual of the equations of ``A x + B u = 0`` left out, relative to their terms, which is
     rounding wherever that choice holds (and not where, say, an external leakage ends a conservation).  Linear in the load, so it is built once with the load as a symbol.
     """
+    import casadi
+
+    from ehspcs_sym.codegen.casadi_functions import to_casadi
+
     u_index, f_index, x_out, v_out = plant_indices(system)
     space = linearise(system)
     table = {make_symbol(n): theta[i] for i, n in enumerate(system.parameters)}
@@ -212,6 +214,10 @@ def steady_hold_function(system: SymbolicSystem, loads: Sequence[float], at: Map
     fitted parameter off 0).  The residuals are
     the largest relative residual of ``A x + B u = 0`` at each load (see :data:`STEADY_TOLERANCE`).
     """
+    import casadi
+
+    from ehspcs_sym.codegen.casadi_functions import to_casadi
+
     theta = casadi.SX.sym("theta", len(system.parameters))
     load = casadi.SX.sym("F")
     x, voltage, worst = _steady_hold(system, theta, load, system.graph.parameter_values if at is None else at)
@@ -263,6 +269,8 @@ def fit_table2(system: SymbolicSystem, table2: Mapping[float, Mapping[str, float
     Stages that are 0 at every still hold (below :data:`ZERO_STAGE` of the largest: the cylinder's F v) are
     left out of the misfit and listed in :attr:`FitResult.unfitted_stages`.
     """
+    import casadi  # here, not with the module: the report's rig worker, forked after its imports, never fits
+
     missing = [n for n in names if n not in system.parameters] + [s for s in next(iter(table2.values())) if s not in system.stage_names and s != "efficiency"]
     if missing:
         raise EhspcsError(f"{system.graph.source}: cannot fit Table 2: the model lacks {', '.join(missing)}")

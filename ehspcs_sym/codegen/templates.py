@@ -9,8 +9,6 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-import jinja2
-
 from ehspcs_sym.codegen.runtime import runtime_digest
 
 
@@ -23,7 +21,11 @@ def templates_dir() -> Path:
     return package.parent / "templates"
 
 
-def environment() -> jinja2.Environment:
+def environment() -> "jinja2.Environment":
+    """The templates' environment (jinja2 imported here, when a library or an output is rendered: a process whose
+    compiled libraries are all in the cache never imports it, 0.02-0.03 s of the report's serial start)."""
+    import jinja2
+
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(templates_dir())),
         undefined=jinja2.StrictUndefined,

@@ -196,6 +196,16 @@ def prepared_painter() -> Painter:
     return painter
 
 
+def drawing_painter() -> Painter:
+    """:func:`prepared_painter` for a process of the command line that only draws or is about to end (the
+    report's): matplotlib imported without the property tables of its docstrings
+    (:func:`~ehspcs_sym.report.lean_imports.without_property_tables`); the same figures, byte for byte."""
+    from ehspcs_sym.report.lean_imports import without_property_tables
+
+    with without_property_tables():
+        return prepared_painter()
+
+
 @dataclass(frozen=True)
 class LinearPlot:
     """What the Bode, pole-zero and step-response figure draws (made by

@@ -54,3 +54,31 @@ def without_numpy_tools() -> Iterator[None]:
     finally:
         numpy.__all__ = names
         numpy.__dir__ = listing
+
+
+@contextmanager
+def without_property_tables() -> Iterator[None]:
+    """matplotlib imported inside the block without the property tables of its docstrings.
+
+    Every :class:`matplotlib.artist.Artist` subclass defined at import gets a
+    ``set()`` whose docstring lists all its properties
+    (``matplotlib.artist.kwdoc``, which inspects every setter of the class and
+    formats a table), and ``%(Line2D:kwdoc)s``-style substitutions fill others
+    the same way: about 0.09 s of the 0.44 s a drawing process spends
+    importing matplotlib and making its figures, for text nothing reads
+    there.  Inside the block ``kwdoc`` returns an empty table; the signatures
+    of ``set()`` and everything that draws are unchanged, and ``kwdoc`` is
+    put back when the block ends.  Where matplotlib's artists are already
+    imported, nothing changes.  For processes that only draw (the report's).
+    """
+    if "matplotlib.lines" in sys.modules:  # the artists are defined: nothing left to save
+        yield
+        return
+    import matplotlib.artist as artist
+
+    kwdoc = artist.kwdoc
+    artist.kwdoc = lambda artists: ""
+    try:
+        yield
+    finally:
+        artist.kwdoc = kwdoc

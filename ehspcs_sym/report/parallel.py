@@ -222,6 +222,7 @@ class Drawer:
         self._process = None
         self._done: dict = {}
         self._submitted: list = []  # the keys of the jobs submitted by this process
+        self._closed = False  # True once the end of the job queue is sent (close)
         if fork and can_fork():
             context = multiprocessing.get_context("fork")
             self._jobs, self._results = context.Queue(), context.Queue()
@@ -235,7 +236,9 @@ class Drawer:
         return self._process is not None
 
     def submit(self, key: Any, job: Any) -> None:
-        """A job for the worker (served here at once without one)."""
+        """A job for the worker (served here at once without one); refused after :meth:`close`."""
+        if self._closed:
+            raise EhspcsError(f"a drawing job ({key!r}) was submitted after the drawer was closed")
         if self._process is None:
             self._serve = self._serve or self._prepare()
             self._done[key] = self._serve(job)
@@ -262,11 +265,20 @@ class Drawer:
             self._done[key] = value
         return {key: self._done[key] for key in keys}
 
+    def close(self) -> None:
+        """No more jobs: the worker, once it has answered every job, ends on its own while the caller goes on
+        (leaving the block then waits less for it); a job submitted after it is refused, with a worker or
+        without one."""
+        if self._process is not None and not self._closed:
+            self._jobs.put(_STOP)
+        self._closed = True
+
     def _end(self, wait: float = 0.0) -> None:
         """The worker told to end, given ``wait`` seconds to do so, then ended (if it still runs)."""
         if self._process is not None:
             if wait and self._process.is_alive():
-                self._jobs.put(_STOP)
+                if not self._closed:
+                    self._jobs.put(_STOP)
                 self._process.join(wait)
             _ended(self._process, self._jobs, self._results)
             self._process = None

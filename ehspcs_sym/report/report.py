@@ -320,7 +320,9 @@ def report_files(drawer: Drawer | None = None) -> dict[str, bytes | str]:
     when the rig's worker is).  The cyclic garbage collector is paused
     throughout, in the workers too (they inherit the state): its walks of the
     heap took about 8 % of the report's CPU, and what it would have freed is
-    about 11 MB (peak resident 358 MB against 347 MB).
+    about 11 MB (peak resident 358 MB against 347 MB).  Once every figure is
+    drawn the drawer is closed (:meth:`~ehspcs_sym.report.parallel.Drawer.close`):
+    its process ends while the text is composed.
     """
     if drawer is None:
         with Drawer(prepared_painter, fork=parallel.parallel_pays()) as drawer:
@@ -337,17 +339,18 @@ def report_files(drawer: Drawer | None = None) -> dict[str, bytes | str]:
         fitted = runs.system(fit.values)
         refit = [_run(runs, fitted, SCENARIOS["hold"].with_options(load=load), f"fitted_hold_{load / 1e3:.0f}kN", drawer) for load in HOLD_LOADS]
         study = [_reading_runs(runs, reading) for reading in readings()]
-        rig_step, rig_study, rig_figures = rig.result()
+        u_max = SimulateOptions().u_max  # what else the text needs of this half, before waiting for the rig's
+        refit_means = [_steady_powers(runs, fitted, SCENARIOS["hold"].with_options(load=load)) for load in HOLD_LOADS]
+        pushed = [runs.pushed_back(system, load, u_max) for load in HOLD_LOADS]
+        refit_pushed = [runs.pushed_back(fitted, load, u_max) for load in HOLD_LOADS]
+        channel_free = runs.efficiency_bound(runs.with_values(system, {"R_g1": CHANNEL_FREE * system.graph.parameter_values["R_g2"]}))
+        rig_text, rig_study, rig_figures = rig.result()
     files: dict[str, bytes | str] = dict(sorted(drawer.results(also=rig_figures).items()))  # one order, whoever drew what
+    drawer.close()  # no more jobs: the drawing process ends while the text is composed
     study.append(rig_study)
-    u_max = SimulateOptions().u_max
-    parts = _Parts(
-        step, holds, fit, refit, study,
-        refit_means=[_steady_powers(runs, fitted, SCENARIOS["hold"].with_options(load=load)) for load in HOLD_LOADS],
-        pushed=[runs.pushed_back(system, load, u_max) for load in HOLD_LOADS],
-        refit_pushed=[runs.pushed_back(fitted, load, u_max) for load in HOLD_LOADS],
-        channel_free=runs.efficiency_bound(runs.with_values(system, {"R_g1": CHANNEL_FREE * system.graph.parameter_values["R_g2"]})))
-    text = _compose(system, parts) + _rig_section(rig_step)
+    parts = _Parts(step, holds, fit, refit, study, refit_means=refit_means, pushed=pushed, refit_pushed=refit_pushed,
+                   channel_free=channel_free)
+    text = _compose(system, parts) + rig_text
     files["report.md"] = text + "\n## The model itself\n\nThe sections every model's report has, for the built-in model at rest.\n\n" + sections.markdown.replace("\n## ", "\n### ").replace("## ", "### ", 1)
     files.update(sections.files)
     return files
@@ -362,15 +365,18 @@ STEP_PAPER_NOTE = (
 """What the report says of the paper's Fig. 10 beside the step: only what Sec. 5.1 and 5.2 say (no load is stated)."""
 
 
-def _rig_column(drawer: Drawer) -> tuple[Run, ReadingRuns, tuple[str, ...]]:
-    """The rig's half of the report, which shares no run with the paper model's: its step, its column of the
-    reproduction study, and the names of its figures (handed to ``drawer`` as soon as the step has run)."""
+def _rig_column(drawer: Drawer) -> tuple[str, ReadingRuns, tuple[str, ...]]:
+    """The rig's half of the report, which shares no run with the paper model's: the text of its step's section
+    (:func:`_rig_section`), its column of the reproduction study, and the names of its figures (handed to
+    ``drawer`` as soon as the step has run).  The section is written here, not from the step's run in the
+    caller: the run (its samples, 7.5 MB pickled) took 0.03-0.04 s to hand back, at the end of the critical
+    path, for a few numbers of its last sample."""
     runs = _Runs()
     rig = runs.system(None, RIG.model)
     step, plots = _figures(runs, rig, SCENARIOS["step"], "rig_step", "ehspcs_rig.toml (Table 1 and the assumed values)")
     for name, plot in plots.items():
         drawer.submit(name, plot)
-    return step, _reading_runs(runs, RIG), tuple(plots)
+    return _rig_section(step), _reading_runs(runs, RIG), tuple(plots)
 
 
 def _rig_section(run: Run) -> str:

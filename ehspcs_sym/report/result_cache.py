@@ -134,11 +134,11 @@ def _compute() -> Files:
 
     from ehspcs_sym.collection import paused_collection
     from ehspcs_sym.report import parallel
-    from ehspcs_sym.report.figures import prepared_painter
+    from ehspcs_sym.report.figures import drawing_painter
     from ehspcs_sym.report.lean_imports import without_numpy_tools
 
     with paused_collection():  # imports leave no cyclic garbage: no walks of the growing heap while they run
-        with parallel.Drawer(prepared_painter, fork=parallel.parallel_pays()) as drawer:
+        with parallel.Drawer(drawing_painter, fork=parallel.parallel_pays()) as drawer:
             with without_numpy_tools():  # scipy's namespace and lambdify's would load numpy.f2py and numpy.testing
                 from ehspcs_sym.report.report import report_files
 

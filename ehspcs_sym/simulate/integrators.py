@@ -13,11 +13,9 @@
 
 from __future__ import annotations
 
-import casadi
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
-from ehspcs_sym.codegen.casadi_functions import casadi_functions
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import EhspcsError
 from ehspcs_sym.statespace import NumericStateSpace
@@ -120,7 +118,12 @@ def affine_hold(numeric: NumericStateSpace, constant: np.ndarray, h: float) -> t
 
 
 def cvodes_stepper(system: SymbolicSystem, h: float, rtol: float = 1e-12, atol: float = 1e-18):
-    """``step(x, u) -> x(t + h)`` by CasADi's cvodes on the model's right-hand side."""
+    """``step(x, u) -> x(t + h)`` by CasADi's cvodes on the model's right-hand side (CasADi imported here, for
+    the tests and benchmarks that ask for the reference: not by every run's import of this module)."""
+    import casadi
+
+    from ehspcs_sym.codegen.casadi_functions import casadi_functions
+
     rhs = casadi_functions(system, system.graph.name)[0]
     x = casadi.SX.sym("x", len(system.states))
     u = casadi.SX.sym("u", len(system.inputs))
