@@ -76,7 +76,10 @@ def without_property_tables() -> Iterator[None]:
         return
     import matplotlib.artist as artist
 
-    kwdoc = artist.kwdoc
+    kwdoc = getattr(artist, "kwdoc", None)
+    if kwdoc is None:  # another matplotlib than the one this was measured on: import it as it is
+        yield
+        return
     artist.kwdoc = lambda artists: ""
     try:
         yield
