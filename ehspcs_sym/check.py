@@ -176,8 +176,49 @@ def input_unit_problems(graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension]
         unit = next(i.unit for i in graph.inputs if i.name == element.input)
         problems.append(f"input {element.input!r}: unit {unit!r} [{given}] given, {named_unit(wanted)} [{wanted}] expected "
                         f"(the {'effort' if is_effort else 'flow'} of its source {element.name!r} in the units of the "
-                        f"model's other elements)")
+                        f"model's other elements)" + _or_modulus(graph, dims, element.name, element.input, unit))
     return problems
+
+
+def _or_modulus(graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension], source: str, name: str, unit: str) -> str:
+    """``; or ...`` naming the TF or GY modulus that is as likely wrong as the source's unit, or ``""``.
+
+    A source that reaches every element that fixes or checks units through one TF or GY (a speed source
+    driving a pump's displacement ``D``: nothing else on its side) cannot tell a wrong source unit from a wrong
+    modulus: a ``D`` in ``kPa`` made check say the speed input in ``rad/s`` should be ``kg^-1*m^4*s``.  The
+    modulus that the source's own unit and the rest's units want is then given beside it, as an alternative.
+    """
+    for element in graph.elements:
+        if not element.kind.is_two_port or element.value is None:
+            continue
+        port1, port2 = graph.ports(element.name)
+        one_side = _side(graph, port1.other_end(element.name), element.name)
+        two_side = _side(graph, port2.other_end(element.name), element.name)
+        if one_side & two_side or source not in one_side | two_side:
+            continue
+        near = one_side if source in one_side else two_side
+        if _constrained(graph, near - {source}, dims) or _constrained(graph, one_side ^ two_side ^ near, dims) < 2:
+            continue  # the source is not alone on its side, or the far side cannot fix the units alone
+        try:
+            given = dimension_of(sympy.sympify(element.value), dims)
+        except ValueError:
+            return ""
+        units = _Propagation(graph, dims, [], cut=element.name).run()
+        own = parse_unit(unit)  # the source's side holds nothing else: its units are the source's own
+        near_units = _BondUnits(own, POWER / own) if graph.element[source].kind is ElementKind.SE else _BondUnits(POWER / own, own)
+        one, two = (near_units, units[port2.index]) if source in one_side else (units[port1.index], near_units)
+        if one.effort is None or two.effort is None:
+            return ""
+        wanted = one.effort / two.effort if element.kind.is_transformer else one.effort / two.flow
+        if wanted == given:
+            return ""
+        value = sympy.sympify(element.value)
+        modulus = next((f"parameter {p.name!r} (given {p.unit!r} [{given}])" for p in graph.parameters
+                        if make_symbol(p.name) == value and p.unit is not None), f"{value} [{given}]")
+        angle = int(_rotary(two)) - int(_rotary(one)) if element.kind.is_transformer else 0  # f2 = r f1: per radian from a shaft
+        return (f"; or the modulus of {element.kind.value} {element.name!r} between them is wrong: with {name!r} in "
+                f"{unit!r}, its {modulus} would be {named_unit(wanted, angle)} [{wanted}]")
+    return ""
 
 
 def _side(graph: BondGraph, start: str, cut: str) -> set[str]:
@@ -326,8 +367,11 @@ def source_problems(graph: BondGraph, units, dims) -> tuple[list[str], set[str]]
         wrong.add(element.name)
         shown = named_unit(wanted, 1 if not is_effort and _rotary(units[bond.index]) else 0)
         where = f"the {what} of its source {element.name!r} in the units of the model's other elements"
-        problems.append(_parameter_line(graph, value, got, shown, wanted, where)
-                        or f"element {element.name!r}: {what} {value} is [{got}] but its bond needs {shown} [{wanted}]")
+        unit = next((p.unit for p in graph.parameters if make_symbol(p.name) == value), None)
+        alternative = _or_modulus(graph, dims, element.name, str(value), unit) if unit is not None else ""
+        problems.append((_parameter_line(graph, value, got, shown, wanted, where)
+                         or f"element {element.name!r}: {what} {value} is [{got}] but its bond needs {shown} [{wanted}]")
+                        + alternative)
     return problems, wrong
 
 
@@ -456,8 +500,8 @@ def check_units(system: SymbolicSystem) -> list[str]:
     graph = system.graph
     problems: list[str] = []
     dims = symbol_dimensions(graph, problems)
-    if wrong := input_unit_problems(graph, dims):
-        raise ModelError([f"{graph.source}: {p}" for p in wrong])
+    if wrong := input_unit_problems(graph, dims):  # the one root cause, as a wrong modulus below (exit 3)
+        return [f"{graph.source}: {p}" for p in problems + wrong]
     if wrong := modulus_unit_problems(graph, dims):  # the one root cause, not every element beyond it
         return [f"{graph.source}: {p}" for p in problems + wrong]
     units = _Propagation(graph, dims, problems).run()

@@ -128,7 +128,8 @@ p = "e(C1)"
 
 def test_an_input_in_the_wrong_unit_is_named_with_the_units_expected_and_given(tmp_path, capsys):
     """An effort input in m/s where volts are meant, a flow input in N: the input is named (not the storages
-    its unit reaches), with the unit its source's bond has by the other elements; one line, exit 2."""
+    its unit reaches), with the unit its source's bond has by the other elements; one line on stdout, exit 3 (a
+    dimensional problem, as a parameter's wrong unit)."""
     cases = [
         (UNITS.replace('E = { unit = "V" }', 'E = { unit = "m/s" }'),
          "input 'E': unit 'm/s' [m*s^-1] given, V [kg*m^2*s^-3*A^-1] expected (the effort of its source 'E'"),
@@ -138,10 +139,10 @@ def test_an_input_in_the_wrong_unit_is_named_with_the_units_expected_and_given(t
     for text, fragment in cases:
         path = tmp_path / "wrong_input.toml"
         path.write_text(text)
-        assert main(["check", str(path)]) == 2
+        assert main(["check", str(path)]) == 3
         captured = capsys.readouterr()
-        lines = captured.err.strip().splitlines()
-        assert captured.out == "" and len(lines) == 1 and fragment in lines[0], lines
+        lines = captured.out.strip().splitlines()
+        assert captured.err == "" and len(lines) == 1 and fragment in lines[0], lines
         assert all(word not in lines[0] for word in ("'C1'", "'L1'", "'R1'", "A[", "B["))
     assert check_units(compile_text(TANK)) == []
 

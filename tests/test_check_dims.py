@@ -272,3 +272,57 @@ def test_an_operating_point_with_a_unit_of_another_dimension_is_refused_as_such(
     assert main(["inspect", str(_model(tmp_path, VOLUME)), "--at", at]) == 2
     captured = capsys.readouterr()
     assert (captured.out, captured.err) == ("", f"ehspcs-gen: error: {line}\n")
+
+
+SPEED_PUMP = """format = "ehspcs-bondgraph/1"
+name = "speed_pump"
+bonds = ["SW -> P", "P -> j0", "j0 -> Ch", "j0 -> Rl", "j0 -> Acyl", "Acyl -> jx", "jx -> M", "jx -> b", "jx -> k", "jx -> SF"]
+[parameters]
+D = { value = 10.0, unit = "cm^3/rev" }
+Ch = { value = 50.0, unit = "mm^3/bar" }
+Rl = { value = 2000.0, unit = "bar*min/L" }
+A = { value = 1256.0, unit = "mm^2" }
+M = { value = 0.2, unit = "t" }
+b = { value = 3.0, unit = "kN*s/m" }
+k = { value = 5.0, unit = "kN/mm" }
+w0 = { value = 1500.0, unit = "rpm" }
+[inputs]
+w = { unit = "rad/s" }
+F = { unit = "N" }
+[elements]
+SW = { kind = "Sf", input = "w" }
+P = { kind = "TF", value = "D" }
+j0 = { kind = "0" }
+Ch = { kind = "C", value = "Ch", state = "V" }
+Rl = { kind = "R", value = "Rl" }
+Acyl = { kind = "TF", value = "1/A" }
+jx = { kind = "1" }
+M = { kind = "I", value = "M", state = "pm" }
+b = { kind = "R", value = "b" }
+k = { kind = "C", value = "1/k", state = "x" }
+SF = { kind = "Se", input = "F" }
+[outputs]
+p = "e(Ch)"
+"""
+
+
+@pytest.mark.parametrize("constant", [False, True])
+@pytest.mark.parametrize(("unit", "dimension", "expected", "shown"),
+                         [("kPa", "kg*m^-1*s^-2", "kg^-1*m^4*s", "kg^-1*m^4*s"), ("mm^2", "m^2", "m*s^-1", "m/s")])
+def test_a_speed_source_alone_behind_a_wrong_displacement_names_the_displacement_too(tmp_path, capsys, constant, unit,
+                                                                                     dimension, expected, shown):
+    """The tester's pump: D in kPa (or mm^2) behind a speed source with nothing else on its side; check blamed
+    only the speed ('rad/s' given, kg^-1*m^4*s expected: no unit a speed is written in) and exited 2 for an
+    input; either may be wrong, so both are named, one line, exit 3."""
+    changes = [('unit = "cm^3/rev"', f'unit = "{unit}"')]
+    if constant:
+        changes += [('SW = { kind = "Sf", input = "w" }', 'SW = { kind = "Sf", value = "w0" }'), ('w = { unit = "rad/s" }\n', '')]
+    path = _model(tmp_path, SPEED_PUMP, changes)
+    code, out, err = _check(capsys, path)
+    source = "parameter 'w0': unit 'rpm'" if constant else "input 'w': unit 'rad/s'"
+    given = "'w0' in 'rpm'" if constant else "'w' in 'rad/s'"
+    assert (code, err) == (3, [])
+    assert out == [f"{path}: {source} [s^-1] given, {shown} [{expected}] expected (the flow of its source 'SW' in "
+                   f"the units of the model's other elements); or the modulus of TF 'P' between them is wrong: with "
+                   f"{given}, its parameter 'D' (given '{unit}' [{dimension}]) would be m^3/rad [m^3]"]
+    assert _check(capsys, _model(tmp_path, SPEED_PUMP, name="right.toml"))[:2] == (0, ["no dimensional problems"])

@@ -209,6 +209,23 @@ def test_a_negative_stage_without_a_load_names_no_load(tmp_path, capsys):
     assert "load drove" not in out
 
 
+def test_a_negative_stage_under_an_opposing_load_does_not_say_the_load_drove_the_machine(tmp_path, capsys):
+    """The tester's case: a stage written with the other sign under a load the machine works against (the load's
+    source absorbed energy: its role in the JSON is 'absorbed'); the note said "the load drove the machine"
+    because the load was not 0."""
+    path = _model(tmp_path, DC_MOTOR.replace('load = "e(SF)*f(SF)"', 'load = "e(SF)*f(SF)"\nback = "-e(SU)*f(SU)"'))
+    assert main(["energy", path, "--json", "--load", "0.005"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    load = next(s for s in report["sources"] if s["name"] == "SF")
+    assert load["role"] == "absorbed" and load["energy_J"] < 0
+    assert next(s for s in report["stages"] if s["name"] == "back")["energy_J"] < 0
+    assert main(["energy", path, "--load", "0.005"]) == 0
+    out = capsys.readouterr().out
+    assert ("Negative energy at back: its power was negative on balance over the run, so its share is not an "
+            "efficiency.") in out
+    assert "load drove" not in out
+
+
 def test_a_negative_stage_under_a_load_names_the_load(tmp_path, capsys):
     """A load torque that turns the motor backwards: the electric stage takes energy, the load stage gives it
     (its bond points into the source, so its power is negative): the load drove the machine."""

@@ -491,7 +491,7 @@ def markdown(report: EnergyReport, trajectory: Trajectory, system: SymbolicSyste
            "| --- | --- | --- | --- |",
            *(stage_row(st, resolved_energy_J(report)) for st in report.stages)]
           if report.stages else ["The model declares no [stages]: no stage energies."]),
-        *share_note(report, _load_acts(s.load, system)),
+        *share_note(report, _load_acts(s.load, system, report)),
         "",
         "| losses by component | energy [J] |",
         "| --- | --- |",
@@ -516,10 +516,16 @@ def _load_words(load: float, system: SymbolicSystem | None) -> str:
     return f"load F {load:g} {load_units(system)[0]}"
 
 
-def _load_acts(load: float, system: SymbolicSystem | None) -> bool:
-    """Whether the run has a load that can drive the machine: a load input F (the built-in models' without
-    ``system``) and a load that is not 0."""
-    return load != 0 and (system is None or "F" in system.inputs)
+def _load_acts(load: float, system: SymbolicSystem | None, report: EnergyReport) -> bool:
+    """Whether the load drove the machine: a load input F (the built-in models' without ``system``), a load
+    that is not 0, and F's source supplied energy over the run (an opposing load that absorbed the machine's
+    work drove nothing: a stage negative by its own definition is then only negative on balance)."""
+    if load == 0 or (system is not None and "F" not in system.inputs):
+        return False
+    if system is None:
+        return True
+    sources = {e.name for e in system.graph.elements if e.kind.is_source and e.input == "F"}
+    return any(s.energy_J > 0 for s in report.sources if s.name in sources)
 
 
 def balance_line(report: EnergyReport) -> str:

@@ -204,7 +204,7 @@ def unchanged_output(model: str | os.PathLike | None, overrides: Mapping[str, fl
         data = path.read_bytes()
         name = tomllib.loads(data.decode("utf-8").removeprefix("\ufeff")).get("name")  # as model.source.toml_text reads it
         digest = model_text_digest(data)
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):  # the full path refuses it
         return None
     if not isinstance(name, str) or not name.isidentifier():
         return None

@@ -123,6 +123,9 @@ def parse_model(text: str, source: str = "<string>", library: ComponentLibrary |
         document = tomllib.loads(toml_text(text), parse_float=toml_float)  # a leading BOM is accepted
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"{source}: TOML syntax: {exc}") from None
+    except RecursionError:  # tomllib reads nested arrays and inline tables recursively: ~330-500 levels
+        raise ModelError(f"{source}: TOML nested too deeply (arrays or inline tables inside each other, hundreds of "
+                         "levels; a model needs two or three)") from None
     problems = Problems(source)
     for line in schema_problems(document):
         problems.add("", line)
