@@ -124,9 +124,16 @@ def test_a_reversal_of_a_step_friction_runs_on_as_the_reference(motion, tmp_path
         np.testing.assert_allclose(run[name], expected[:, column], rtol=0, atol=bound * peak, err_msg=name)
 
 
+STICK_ERROR = {1e-4: 1e-8, 5e-5: 1e-8, 1e-3: 5e-8}
+"""Measured: the stick said 2.9e-9 s, -2.2e-9 s and -2.6e-8 s off the reference's (0.6990439869 s), the run's own
+error through its 233 reversals; before, 0.6990 s, 0.69904 s and 0.699 s (the samples' starts, 4.4e-5 s early at
+h = 1e-3)."""
+
+
 @pytest.mark.parametrize("h", [1e-4, 5e-5, 1e-3])
-def test_the_real_stick_is_refused_at_its_sample_at_every_h(motion, capsys, h):
-    """To 0.8 s: refused in one line at the sample that holds the reference's stick (0.69904 s), at every h."""
+def test_the_real_stick_is_refused_at_its_time_at_every_h(motion, capsys, h):
+    """To 0.8 s: refused in one line at the reference's stick (0.699043987 s), located inside its sample (before,
+    the sample's start was said, up to h early), at every h."""
     code = main(["simulate", str(MODEL), "--input", f"F={FORCE:g}", "--t-end", "0.8", "--h", str(h)])
     out, err = capsys.readouterr()
     assert code == 2 and out == "" and len(err.splitlines()) == 1, err
@@ -135,7 +142,7 @@ def test_the_real_stick_is_refused_at_its_sample_at_every_h(motion, capsys, h):
     assert said, err
     assert "within the law's bound" in err and "regularise it, e.g. F_c*tanh(f(fr)/v_s)" in err
     t_said = float(said.group(1))
-    assert t_said <= stick_time(motion) < t_said + h * (1 + 1e-9)
+    assert t_said == pytest.approx(stick_time(motion), abs=STICK_ERROR[h])
 
 
 def test_the_rule_tells_a_stick_from_a_reversal():
@@ -191,15 +198,18 @@ def _co_simulate(fmu: Path, directory: Path, force: float, step: float, t_end: f
 
 def test_the_fmu_runs_through_the_reversals_and_says_why_it_stops(motion, tmp_path, capsys):
     """Co-Simulation at a communication step of 1e-4 s: on as the reference to its stick (x within 1e-6 of its
-    peak, measured 4.4e-8), where fmi2DoStep fails at 0.699 s and its log names the stick, the law and its tanh
-    form (before: "the Newton iteration did not converge" only)."""
+    peak, measured 4.4e-8), where fmi2DoStep fails at 0.699 s and its log names the stick at its time inside the
+    sub-step (before: the sub-step's start, "the step failed at t = 0.699"; before that "the Newton iteration did not
+    converge" only), the law and its tanh form."""
     fmu = tmp_path / "stop.fmu"
     assert main(["fmu", str(MODEL), "--out", str(fmu)]) == 0
     rows, failed = _co_simulate(fmu, tmp_path / "unzipped", FORCE, 1e-4, 0.8)
     out = capsys.readouterr().out
     assert failed <= stick_time(motion) < failed + 1e-4
-    assert re.search(r"fmi2DoStep: the step failed at t = 0\.69[0-9]*: the Newton iteration did not converge: the run sticks on "
-                     r"a step law: fr's law F_c\*sign\(f\(fr\)\) .*within the law's bound.*F_c\*tanh\(f\(fr\)/v_s\)", out), out
+    said = re.search(r"fmi2DoStep: the run sticks on a step law at t = (0\.69[0-9]*): fr's law F_c\*sign\(f\(fr\)\) "
+                     r".*within the law's bound.*F_c\*tanh\(f\(fr\)/v_s\)", out)
+    assert said, out
+    assert float(said.group(1)) == pytest.approx(stick_time(motion), abs=1e-8)
     expected = at(motion, np.arange(len(rows)) * 1e-4)
     for column, bound in ((1, 1e-6), (0, 3e-5)):
         peak = np.abs(expected[:, column]).max()
@@ -213,6 +223,6 @@ def test_the_fmu_says_why_a_coulomb_damper_that_would_hold_fails(tmp_path, capsy
     _, failed = _co_simulate(fmu, tmp_path / "unzipped", 0.5, 1e-4, 1e-3)
     out = capsys.readouterr().out
     assert failed == 0.0
-    assert ("fmi2DoStep: the step failed at t = 0: the Newton iteration did not converge: the run sticks on a step law: "
+    assert ("fmi2DoStep: the run sticks on a step law at t = 0: "
             "d's law c*f(d) + sign(f(d)) is a step in its own flow") in out, out
     assert "tanh(f(d)/v_s)" in out

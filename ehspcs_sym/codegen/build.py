@@ -285,6 +285,8 @@ class CompiledModel:
         self._advance_halved = self._call("advance_halved", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES, _DOUBLES],
                                           ctypes.c_long)
         self._step_law_sticks = self._call("step_law_sticks", [params, _DOUBLES, _DOUBLES, ctypes.c_double], ctypes.c_int)
+        self._step_law_stick = self._call("step_law_stick", [ctypes.c_void_p, params, _DOUBLES, _DOUBLES, _DOUBLES,
+                                                              ctypes.c_void_p], ctypes.c_int)
         self._rows = {name: self._call(f"{name}_rows", [ctypes.c_long, _DOUBLES, _DOUBLES, params, _DOUBLES], None)
                       for name in ("bond_effort", "bond_flow", "dissipation", "balance_powers")}
         self._rows["stored_energy"] = self._call("stored_energy_rows", [ctypes.c_long, _DOUBLES, params, _DOUBLES], None)
@@ -523,6 +525,20 @@ class CompiledModel:
         state = np.array(_array(x, self.nx), dtype=np.float64)
         held = _array(u, self.nu)
         return int(self._step_law_sticks(ctypes.byref(self.params), state.ctypes.data, held.ctypes.data, float(h)))
+
+    def step_law_stick(self, x, u, h: float, energy: np.ndarray | None = None) -> tuple[int, np.ndarray, float]:
+        """``<prefix>_step_law_stick`` on the sample of ``h`` from ``x`` under ``u`` that failed: ``(verdict, state,
+        at)``, ``at`` the time into the sample at which the sticking law's flow reaches 0.  ``verdict`` 1 + the law's
+        index (among :func:`~ehspcs_sym.simulate.stuck_steps.step_resistors`) where nothing loads that flow there:
+        ``state`` is the sample's end, held at rest from ``at`` (``energy``, given, receives the sample's integrals);
+        0 where the load is within the law's bound (``state`` at the stick); -1 where no stick was located."""
+        if energy is not None and not _writeable_doubles(energy, (self.npowers,)):
+            raise CodegenError(f"expected the energy as a writeable contiguous float64 vector of length {self.npowers}")
+        at = ctypes.c_double()
+        pointer = None if energy is None else energy.ctypes.data
+        state, verdict = self._stepped(lambda w, p, xs, us: self._step_law_stick(w, p, xs, us, pointer, ctypes.byref(at)),
+                                       x, u, h)
+        return int(verdict), state, float(at.value)
 
     def advance_record(self) -> AdvanceRecord:
         """What :meth:`advance` and :meth:`advance_energy` recorded since :meth:`reset_advance_record` (or the

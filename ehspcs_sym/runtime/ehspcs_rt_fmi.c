@@ -860,6 +860,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         const int status = model->step(m->workspace, m->params, m->x, m->u);
         if (status != ehspcs_rt_OK) {
             const char *why = model->step_failure(m->params, m->x, m->u, h);
+            double at = 0.0;
+            const int stuck = why != NULL ? model->step_stick(m->workspace, m->params, m->x, m->u, &at) : -1;
+            if (stuck > 0) {
+                continue; /* nothing loads the law's flow at its stick: held at rest, as Model Exchange's event does */
+            }
+            if (stuck == 0) {
+                snprintf(message, sizeof message, "fmi2DoStep: the run sticks on a step law at t = %.17g: %s",
+                         currentCommunicationPoint + (double)k * h + at, why);
+                ehspcs_rt_fmi_log(m, fmi2Error, message);
+                m->workspace_h = -1.0;
+                return fmi2Error;
+            }
             snprintf(message, sizeof message, "fmi2DoStep: the step failed at t = %.17g: %s%s%s", currentCommunicationPoint + (double)k * h,
                     ehspcs_rt_status_text(status), why != NULL ? ": the run sticks on a step law: " : "", why != NULL ? why : "");
             ehspcs_rt_fmi_log(m, fmi2Error, message);

@@ -51,6 +51,11 @@ typedef struct {
      * is at its switch (crossed since mode was set, or exactly 0; first: mode not set yet, only the latter); returns
      * why the run sticks there on a step law (mode then unchanged), else NULL */
     const char *(*modes)(const void *params, const double *x, const double *u, double *mode, int first);
+    /* where a step of the workspace's h from x under u failed on a step law that sticks in it: *at the time into the
+     * step at which the law's flow reaches 0; returns 1 + the law's index where nothing loads that flow there (x the
+     * step's end, held at rest from *at), 0 where the load is within the law's bound (x at the stick), -1 where no
+     * stick was located (x the step's start) */
+    int (*step_stick)(void *workspace, const void *params, double *x, const double *u, double *at);
 } ehspcs_rt_fmi_model;
 
 /* The model of this FMU: defined once, by the generated <prefix>_fmu.c. */

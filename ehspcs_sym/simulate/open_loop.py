@@ -53,7 +53,7 @@ from ehspcs_sym.simulate.fast_modes import UnfollowedMode, unfollowed_mode
 from ehspcs_sym.simulate.one_step import EstimateTally, OneStepEstimate, state_quantities
 from ehspcs_sym.simulate.signals import Signal, warn_aliased
 from ehspcs_sym.simulate.substeps import UnmetSubsteps, unmet_substeps
-from ehspcs_sym.simulate.stuck_steps import refuse_diverged_step, refuse_stuck_steps, step_resistors
+from ehspcs_sym.simulate.stuck_steps import held_stick, refuse_diverged_step, refuse_stuck_steps, step_resistors
 from ehspcs_sym.statespace import linearise
 
 INTEGRATORS = ("auto", "zoh", "radau")
@@ -265,6 +265,11 @@ def _run_radau(system: SymbolicSystem, parameters, u: np.ndarray, t: np.ndarray,
                 states[k], _, error = library.sample_estimated(states[k - 1], u[k - 1], h)
                 tally.add(k - 1, states[k], error)
         except CodegenError:
+            held = held_stick(system, library, states[k - 1], u[k - 1], float(t[k - 1]), h,
+                              energies[k - 1] if small else None)
+            if held is not None:
+                states[k] = held
+                continue
             refuse_diverged_step(system, library, states[k - 1], u[k - 1], float(t[k - 1]), h)
             raise EhspcsError(f"simulation diverged at t = {t[k - 1]:.6g} s (the generated Radau step did not converge, "
                               f"also in steps of {h / finest:g} s{_halved(small)})") from None

@@ -20,6 +20,14 @@ law's bound) just before the step's end, its last stage past the switch
 the reversal at 0.24945 s under 8.6 N against ``F_c = 0.5`` N): such a
 sample is taken again in halves (``<prefix>_advance_halved``), which move the
 reversal away from the steps' ends, and the motion goes on the other way.
+
+Where the rule says the law sticks, the stick is located inside the failed sample (:func:`held_stick`,
+``<prefix>_step_law_stick``: sub-samples from the sample's start bisected to 1e-9 ``h``): the refusal names
+its time, not the sample's start (``coast_friction`` under 0.3 N after 2 N to 0.5 s: 4.172375802 s, the closed
+form's 4.1723758022 s; before, 4.1723 s).  Where nothing loads the law's flow there (its rate with the flow
+exactly 0, ``sign(0) = 0``, within 1e-12 of its rate before the stick, as Model Exchange's event decides), the
+law holds the model at rest and the run goes on: a Coulomb coast-down under no load ends at rest, ``x``
+constant (before, it was refused as a stick that "cannot hold the load").
 """
 
 from __future__ import annotations
@@ -68,6 +76,33 @@ def refuse_stuck_steps(system: SymbolicSystem, flows: np.ndarray, states: np.nda
             held = states[k + 1] == states[k]
             if np.any(held & (np.abs(rates(int(k))) * h > 1e-12 * np.abs(states[k]))):
                 raise EhspcsError(_stuck(name, law, float(t[k]), "stays exactly 0 there against a force that would move it"))
+
+
+def held_stick(system: SymbolicSystem, library, x: np.ndarray, u: np.ndarray, time: float, h: float,
+               energy: np.ndarray | None = None) -> np.ndarray | None:
+    """Where the Radau sample of ``h`` from ``x`` under ``u`` at ``time`` fails on a step law of a resistor's own flow
+    that sticks in it (``<prefix>_step_law_sticks``), the stick located in the sample (``<prefix>_step_law_stick``:
+    sub-samples bisected to 1e-9 ``h``): the state at the sample's end where nothing loads the law's flow there
+    (a Coulomb coast-down with nothing pushing ends at rest and stays there, as Model Exchange's event decides;
+    ``energy`` receives the sample's integrals), None where no stick was located.
+
+    Raises
+    ------
+    EhspcsError
+        Where the load is within the law's bound, which ``sign(0) = 0`` cannot hold: one line naming the stick's
+        time (to 1e-9 ``h`` in the sample, not the sample's start), the element, its law and the regularised law.
+    """
+    laws = step_resistors(system)
+    if not laws:
+        return None
+    verdict, state, at = library.step_law_stick(x, u, h, energy)
+    if verdict > 0:
+        return state
+    if verdict == 0:
+        k = library.step_law_sticks(x, u, h)
+        name, _, law = laws[k - 1]
+        raise EhspcsError(f"the run sticks on a step law at t = {time + at:.10g} s: {stuck_reason(name, law, system=system)}")
+    return None
 
 
 def refuse_diverged_step(system: SymbolicSystem, library, x: np.ndarray, u: np.ndarray, time: float, h: float) -> None:

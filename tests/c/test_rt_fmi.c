@@ -86,6 +86,17 @@ static const char *lag_modes(const void *p, const double *x, const double *u, do
     return NULL;
 }
 
+/* where a failed step sticks: never located here (-1), so the glue says the failure with lag_step_failure's reason */
+static int lag_step_stick(void *w, const void *p, double *x, const double *u, double *at)
+{
+    (void)w;
+    (void)p;
+    (void)x;
+    (void)u;
+    *at = 0.0;
+    return -1;
+}
+
 static const int no_outputs[] = { -1 };
 static const size_t offsets[] = { offsetof(lag_params, a) };
 static const double nominals[] = { 2.5e-9 };
@@ -95,7 +106,7 @@ const ehspcs_rt_fmi_model ehspcs_rt_fmi_the_model = {
     "{lag}", "lag", 1, 1, 1, 1, 0, no_outputs, 1, parameter_index, offsets, sizeof(lag_params), sizeof(lag_workspace),
     1e-4, 1000L, lag_default, lag_rule, lag_rule_text, lag_update, lag_charged, lag_name, lag_state_name, lag_input_name,
     lag_output_name, lag_rhs, lag_outputs, lag_init, lag_step, nominals, lag_step_failure, 1, lag_event_indicators,
-    lag_rhs_frozen, lag_modes,
+    lag_rhs_frozen, lag_modes, lag_step_stick,
 };
 
 static char last_message[2000];
