@@ -236,6 +236,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     detail = f" ({len(result.changed)} files changed)" if result.status == "written" else ""
     sys.stdout.write(f"{outdir}: {result.status}{detail}\n")
     _warn_rewritten(outdir, result.edited)
+    _warn_kept(outdir, result.kept)
     if result.status == "written" and (large := casadi_size_warning(outdir, options.prefix)) is not None:
         sys.stderr.write(f"ehspcs-gen: warning: {large}\n")
     return 0
@@ -559,6 +560,7 @@ def _cmd_model_report(args: argparse.Namespace) -> int:
     written = write_tree(model_report_files(point), args.out, "ehspcs-gen report")
     sys.stdout.write(f"{args.out}: bond graph, matrices, modes, Bode and step plots of {point.system.graph.name}\n")
     _warn_rewritten(args.out, written.edited)
+    _warn_kept(args.out, written.kept)
     return 0
 
 
@@ -574,6 +576,19 @@ def _warn_rewritten(outdir, edited: tuple[str, ...]) -> None:
                          "copy a file elsewhere to keep an edit\n")
 
 
+def _warn_kept(outdir, kept: tuple[str, ...]) -> None:
+    """Say which files of ``outdir`` the tool wrote, the user edited and the new output no longer has: they are
+    left as they are and dropped from the folder's manifest (the user's files now, never deleted)."""
+    if kept:
+        from pathlib import Path
+
+        names = ", ".join(str(Path(outdir) / name) for name in kept)
+        one = len(kept) == 1
+        sys.stderr.write(f"ehspcs-gen: warning: kept {names}: changed since ehspcs-gen wrote {'it' if one else 'them'} "
+                         f"and no longer in its output, so {'it is' if one else 'they are'} yours now (dropped from the "
+                         "folder's manifest; move a file away before generating one of its name again)\n")
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from ehspcs_sym.files import check_tree
 
@@ -586,11 +601,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     from ehspcs_sym.report.result_cache import write_cached_report
 
-    target, cached, edited = write_cached_report(Path(args.out), enabled=not args.no_cache)
+    target, cached, edited, kept = write_cached_report(Path(args.out), enabled=not args.no_cache)
     note = " (from the result cache: nothing changed)" if not edited else " (from the result cache: the tool and its inputs have not changed)"
     sys.stdout.write(f"{target}: the step and holding scenarios next to the paper's Fig. 10 and Table 2"
                      f"{note if cached else ''}\n")
     _warn_rewritten(args.out, edited)
+    _warn_kept(args.out, kept)
     return 0
 
 

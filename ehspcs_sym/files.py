@@ -31,7 +31,13 @@ Public API (use nothing else to write output):
     (written with the files).  A folder is refused unless it is missing,
     empty, or holds a manifest.  A regeneration replaces or deletes only files
     listed in the manifest; every other entry (the user's files, symlinks,
-    FIFOs, empty folders) is kept with its inode, content and mode.
+    FIFOs, empty folders) is kept with its inode, content and mode.  A listed
+    file the new output no longer contains is deleted only if it is as the
+    tool wrote it (its recorded SHA-256); one edited since is kept with its
+    inode, content and mode and dropped from the manifest (it is the user's
+    now: ``TreeResult.kept``, for one warning line naming it).  A listed file
+    the new output rewrites is replaced even if edited (``TreeResult.edited``,
+    for one warning line): its name is the output's.
     ``tree_differences`` compares ``files`` (and the manifest they imply)
     with a folder, for ``--check``.
 
@@ -524,13 +530,16 @@ def tree_differences(files: Mapping[str, Content], outdir: Path, owner: str) -> 
 class TreeResult:
     """What ``write_tree`` did: the files it changed and removed, and how it swapped; ``edited``, the files it
     rewrote that were not as the tool had written them (on disk, their bytes differ from the old manifest's hash,
-    or they were missing): the user's edits it replaced."""
+    or they were missing): the user's edits it replaced; ``kept``, the files the old manifest listed that the new
+    output no longer contains and that were edited since the tool wrote them: left in the folder as they were
+    and dropped from the manifest (the user's files now)."""
 
     outdir: Path
     changed: tuple[str, ...]
     removed: tuple[str, ...]
     method: str
     edited: tuple[str, ...] = ()
+    kept: tuple[str, ...] = ()
 
 
 def _validate_names(files: Mapping[str, Content]) -> None:
@@ -623,6 +632,13 @@ def write_tree(files: Mapping[str, Content], outdir: str | os.PathLike, owner: s
     owner
         The command that owns the folder (recorded in the manifest).
 
+    Returns
+    -------
+    TreeResult
+        The files changed and removed, and those rewritten over an edit
+        (``edited``) or left in place because they were edited and the new
+        output no longer has them (``kept``: no longer in the manifest).
+
     Raises
     ------
     OutputError
@@ -641,8 +657,8 @@ def write_tree(files: Mapping[str, Content], outdir: str | os.PathLike, owner: s
 
 
 def _edited(outdir: Path, changed: tuple[str, ...], old: Manifest) -> tuple[str, ...]:
-    """The files of ``changed`` the old manifest lists that are not on disk as it recorded them (edited, replaced
-    or removed since the tool wrote them)."""
+    """The files of ``changed`` (or of those the new output drops) the old manifest lists that are not on disk as
+    it recorded them (edited, replaced or removed since the tool wrote them)."""
     edited = []
     for name in changed:
         if name not in old.files:
@@ -664,8 +680,10 @@ def _write_tree_locked(files: Mapping[str, Content], outdir: Path, manifest: Man
     old = _owned(outdir, manifest.owner) if outdir.is_dir() else Manifest("", {})
     _check_targets(outdir, files, old)
     changed = tuple(n for n in tree_differences(files, outdir, manifest.owner) if n != MANIFEST_NAME)
-    removed = tuple(sorted(n for n in old.files if n not in files and _is_plain_file(outdir / n)))
-    if not changed and not removed and old.files == manifest.files:
+    dropped = tuple(sorted(n for n in old.files if n not in files and _is_plain_file(outdir / n)))
+    kept = _edited(outdir, dropped, old)  # edited since the tool wrote them: the user's now, never deleted
+    removed = tuple(n for n in dropped if n not in kept)
+    if not changed and not dropped and old.files == manifest.files:
         return TreeResult(outdir, (), (), "unchanged")
     if not outdir.exists():
         stage = _build_stage(files, manifest, outdir, None, old)
@@ -675,7 +693,7 @@ def _write_tree_locked(files: Mapping[str, Content], outdir: Path, manifest: Man
     edited = _edited(outdir, changed, old)
     if _exchange_allowed():
         try:
-            stage = _build_stage(files, manifest, outdir, outdir, old)
+            stage = _build_stage(files, manifest, outdir, outdir, old, kept)
         except _CannotCarry:
             stage = None
         if stage is not None:
@@ -687,24 +705,26 @@ def _write_tree_locked(files: Mapping[str, Content], outdir: Path, manifest: Man
             finally:
                 shutil.rmtree(stage, ignore_errors=True)
             if exchanged:
-                return TreeResult(outdir, changed, removed, "exchange", edited)
-    _replace_in_place(files, manifest, outdir, old)
-    return TreeResult(outdir, changed, removed, "in place", edited)
+                return TreeResult(outdir, changed, removed, "exchange", edited, kept)
+    _replace_in_place(files, manifest, outdir, old, kept)
+    return TreeResult(outdir, changed, removed, "in place", edited, kept)
 
 
 class _CannotCarry(Exception):
     """An entry of the old folder cannot be carried into the staging folder without copying it."""
 
 
-def _build_stage(files, manifest: Manifest, outdir: Path, old_dir: Path | None, old: Manifest) -> Path:
-    """A sibling folder holding the new files, the manifest and (from ``old_dir``) every foreign entry."""
+def _build_stage(files, manifest: Manifest, outdir: Path, old_dir: Path | None, old: Manifest,
+                 kept: tuple[str, ...] = ()) -> Path:
+    """A sibling folder holding the new files, the manifest and (from ``old_dir``) every foreign entry (the
+    files ``kept``, listed by the old manifest but edited since, among them)."""
     stage = outdir.parent / f".{outdir.name}{_STAGE_TAG}{secrets.token_hex(4)}"
     mask = _umask()
     os.mkdir(stage, 0o700)
     try:
         os.chmod(stage, stat.S_IMODE(outdir.stat().st_mode) if old_dir is not None else 0o777 & ~mask)
         if old_dir is not None:
-            _carry(old_dir, stage, Path(), set(files) | set(old.files) | {MANIFEST_NAME, _JOURNAL})
+            _carry(old_dir, stage, Path(), (set(files) | set(old.files) | {MANIFEST_NAME, _JOURNAL}) - set(kept))
         for index, (name, content) in enumerate(sorted({**files, MANIFEST_NAME: manifest.text()}.items())):
             target = stage / name
             for folder in reversed(target.relative_to(stage).parents[:-1]):
@@ -768,8 +788,9 @@ def _exchange(stage: Path, outdir: Path) -> bool:
     raise OSError(code, os.strerror(code), str(outdir))
 
 
-def _replace_in_place(files, manifest: Manifest, outdir: Path, old: Manifest) -> None:
-    """Fallback: temporaries beside each target, a journal of the renames, then the renames."""
+def _replace_in_place(files, manifest: Manifest, outdir: Path, old: Manifest, kept: tuple[str, ...] = ()) -> None:
+    """Fallback: temporaries beside each target, a journal of the renames and removals (never of a file
+    ``kept``), then the renames."""
     mask = _umask()
     renames: list[tuple[str, str]] = []
     try:
@@ -787,7 +808,7 @@ def _replace_in_place(files, manifest: Manifest, outdir: Path, old: Manifest) ->
             with contextlib.suppress(OSError):
                 os.unlink(outdir / temporary)
         raise
-    removals = sorted(n for n in old.files if n not in files)
+    removals = sorted(n for n in old.files if n not in files and n not in kept)
     journal = {"renames": renames, "remove": removals}
     _replace_file(outdir / _JOURNAL, json.dumps(journal).encode(), 0o600)
     _apply_journal(outdir, journal)

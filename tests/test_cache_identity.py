@@ -126,9 +126,77 @@ def test_a_library_copied_under_another_key_is_rebuilt_even_with_a_recomputed_re
 def test_a_loaded_library_whose_compiled_in_key_differs_is_refused_before_any_call(cache):
     system_a, system_b = (compile_text(_text(name)) for name in LAWS)
     library_b = build_library(system_b).path
-    with pytest.raises(CodegenError, match="built for another model") as caught:
-        CompiledModel(system_a, library_b, "swapped", library_key(system_a, "swapped"))
+    key_a, key_b = (library_key(system, "swapped") for system in (system_a, system_b))
+    with pytest.raises(CodegenError, match=f"not the library of key {key_a[:32]} \\(its swapped_library_key names "
+                                           f"the key {key_b[:32]}, of another build\\); it is not used") as caught:
+        CompiledModel(system_a, library_b, "swapped", key_a)
     assert "\n" not in caught.value.summary()
+
+
+def _plant(path: Path, key: str) -> None:
+    """A library that carries the key's text (so the record and byte checks pass) but not as ``swapped_library_key``,
+    with its record recomputed: what the load-time check alone refuses."""
+    from ehspcs_sym.codegen.build import compile_shared
+
+    source = {"planted.c": f'const char ident[] = "{library_identity(key)}";\nint planted(void) {{ return 1; }}\n'}
+    built = compile_shared(source, path.with_name("planted.so"))
+    data = built.read_bytes()
+    built.unlink()
+    _replace(path, data)
+    _replace(path.with_suffix(".sha256"), f"ehspcs-library-cache/2 key={key} sha256={hashlib.sha256(data).hexdigest()}\n".encode())
+
+
+def test_a_planted_library_refused_after_loading_is_evicted_and_rebuilt_with_one_warning(cache, tmp_path):
+    """It used to be refused on every run, 'built for another model', 'run again to rebuild it', and never was."""
+    model = tmp_path / "a.toml"
+    model.write_text(_text("a"))
+    good = _simulate(model)  # in a new process: this one has not loaded the entry's path
+    stem = _stem("a")
+    library = cache / f"{stem}.so"
+    _plant(library, library_key(compile_text(_text("a")), "swapped"))
+    command = [*console_command("ehspcs-gen"), "simulate", str(model), "--input", "U=5", "--t-end", "0.5"]
+    first = subprocess.run(command, capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.strip().splitlines()[-1] == good
+    assert first.stderr == (f"ehspcs-gen: warning: {library}: not the library of key {stem[-32:]} (it defines no "
+                            "swapped_library_key); it is not used; its cache entry was removed and built again\n")
+    assert b"swapped_library_key" in library.read_bytes()
+    assert _simulate(model) == good  # and the next run says nothing
+
+
+def test_a_refused_library_is_unloaded_so_that_this_process_loads_the_one_built_again(cache, tmp_path, caplog):
+    system = compile_text(_text("a"))
+    key = library_key(system, "swapped")
+    x, u = np.array([0.3]), np.array([5.0])
+    model = tmp_path / "a.toml"
+    model.write_text(_text("a"))
+    _simulate(model)  # fills the entry from another process: this one has never loaded its path
+    _plant(cache / f"{library_stem('swapped', key)}.so", key)
+    compiled = build_library(system)
+    assert compiled.rhs(x, u).shape == (1,)
+    assert [r.getMessage().endswith("its cache entry was removed and built again") for r in caplog.records] == [True]
+
+
+def test_a_library_refused_again_after_its_rebuild_says_to_delete_it(cache, monkeypatch):
+    """Advice that works: a rebuild that is refused too (here a build whose key constant has another name) stops
+    with the files to delete, not 'run again'."""
+    from ehspcs_sym.codegen import build
+
+    real = build.library_sources
+
+    def misnamed(system, prefix, key):
+        sources = real(system, prefix, key)
+        sources[f"{prefix}_library_key.c"] = sources[f"{prefix}_library_key.c"].replace(f"{prefix}_library_key", "misnamed_key")
+        return sources
+
+    monkeypatch.setattr(build, "library_sources", misnamed)
+    system = compile_text(_text("b"))
+    stem = library_stem("swapped", library_key(system, "swapped"))
+    with pytest.raises(CodegenError) as caught:
+        build_library(system)
+    assert caught.value.summary() == (f"{cache / stem}.so: not the library of key {stem[-32:]} (it defines no swapped_library_key); "
+                                      f"it is not used (it was built again and is still refused); delete {cache / stem}.so and "
+                                      f"{cache / stem}.sha256, and run again")
 
 
 def test_swapped_output_cache_entries_are_misses(cache):

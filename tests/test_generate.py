@@ -227,3 +227,71 @@ def test_a_large_casadi_c_is_said_once_to_be_for_casadi_users_only(tmp_path, cap
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"ehspcs-gen: warning: ehspcs_casadi.c is {size / 1e6:.1f} MB: "), err
     assert "for CasADi users only" in err and "the library is every other .c file" in err
+
+
+TANK = """\
+format = "ehspcs-bondgraph/1"
+name = "NAME"
+bonds = ["Q -> tank", "tank -> C1", "tank -> orifice"]
+[parameters]
+C = { value = 2e-3, unit = "m^3/Pa" }
+k = 40.0
+[inputs]
+Q_in = {}
+[elements]
+Q = { kind = "Sf", input = "Q_in" }
+tank = { kind = "0" }
+C1 = { kind = "C", value = "C", state = "V" }
+orifice = { kind = "R", value = "k" }
+[outputs]
+p = "e(C1)"
+"""
+
+
+@pytest.mark.parametrize("swap", ["exchange", "inplace"])
+def test_an_edited_file_the_new_output_no_longer_has_is_kept_and_disowned(tmp_path, monkeypatch, swap):
+    """A dropped file the user edited is left with its inode, content and mode, and leaves the manifest; the
+    unedited dropped ones go; the journal of the in-place fallback never lists it."""
+    if swap == "inplace":
+        monkeypatch.setenv("EHSPCS_TEST_SWAP", "inplace")
+    out = tmp_path / "out"
+    files.write_tree({"a.c": "a", "sub/old.c": "old", "gone.c": "gone"}, out, "ehspcs-gen generate")
+    (out / "sub" / "old.c").write_text("old\n// precious edit\n")
+    os.chmod(out / "sub" / "old.c", 0o640)
+    inode = (out / "sub" / "old.c").stat().st_ino
+    result = files.write_tree({"a.c": "a2"}, out, "ehspcs-gen generate")
+    assert result.method == ("in place" if swap == "inplace" else "exchange")
+    assert result.kept == ("sub/old.c",) and result.removed == ("gone.c",) and result.edited == ()
+    assert (out / "sub" / "old.c").read_text() == "old\n// precious edit\n"
+    assert (out / "sub" / "old.c").stat().st_ino == inode and stat.S_IMODE((out / "sub" / "old.c").stat().st_mode) == 0o640
+    assert not (out / "gone.c").exists()
+    assert json.loads((out / files.MANIFEST_NAME).read_text())["files"].keys() == {"a.c"}
+    again = files.write_tree({"a.c": "a2"}, out, "ehspcs-gen generate")  # the user's now: nothing more to say
+    assert again.method == "unchanged" and again.kept == ()
+    with pytest.raises(OutputError, match="not in ehspcs-manifest.json"):  # never replaced as the tool's again
+        files.write_tree({"a.c": "a2", "sub/old.c": "new"}, out, "ehspcs-gen generate")
+    assert (out / "sub" / "old.c").read_text() == "old\n// precious edit\n"
+
+
+def test_generating_another_model_into_the_folder_keeps_an_edited_file_with_one_warning(tmp_path, capsys):
+    """The tester's case: tank then tunk into one folder, tank.c edited between: it stays, said in one line;
+    every other tank file (as the tool wrote it) goes."""
+    for name in ("tank", "tunk"):
+        (tmp_path / f"m_{name}.toml").write_text(TANK.replace("NAME", name))
+    out = tmp_path / "rn"
+    assert main(["generate", str(tmp_path / "m_tank.toml"), "--out", str(out)]) == 0
+    written = len(json.loads((out / files.MANIFEST_NAME).read_text())["files"])  # 28: tank*, casadi/tank_*
+    with open(out / "tank.c", "a") as handle:
+        handle.write("// precious edit\n")
+    edited = (out / "tank.c").read_text()
+    capsys.readouterr()
+    assert main(["generate", str(tmp_path / "m_tunk.toml"), "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == (f"ehspcs-gen: warning: kept {out / 'tank.c'}: changed since ehspcs-gen wrote it and no "
+                            "longer in its output, so it is yours now (dropped from the folder's manifest; move a file "
+                            "away before generating one of its name again)\n")
+    assert f"written ({2 * written - 1} files changed)" in captured.out  # the other tank files went, the tunk ones came
+    assert (out / "tank.c").read_text() == edited
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("tank*")) == ["tank.c"]
+    manifest = json.loads((out / files.MANIFEST_NAME).read_text())["files"]
+    assert "tank.c" not in manifest and "tunk.c" in manifest

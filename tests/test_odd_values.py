@@ -26,12 +26,65 @@ def _simulate(*extra: str) -> subprocess.CompletedProcess:
 
 
 def test_a_transition_that_overflows_is_one_line_and_exit_2():
-    run = _simulate("--set", "C=1e-300")
+    run = _simulate("--set", "C=1e-300", "--integrator", "zoh")
     assert run.returncode == 2, run.stderr
     lines = run.stderr.splitlines()
     assert len(lines) == 1 and "Warning" not in run.stderr, run.stderr
     assert lines[0].startswith("ehspcs-gen: error: the exact zero-order-hold transition"), lines
+    assert lines[0].endswith("; check the parameter values, or use --integrator radau"), lines
     assert run.stdout == ""
+
+
+TANK = """\
+format = "ehspcs-bondgraph/1"
+name = "tank"
+bonds = ["Q -> tank", "tank -> C1", "tank -> orifice"]
+[parameters]
+C = { value = 2e-3, unit = "m^3/Pa" }
+k = 40.0
+[inputs]
+Q_in = {}
+[elements]
+Q = { kind = "Sf", input = "Q_in" }
+tank = { kind = "0" }
+C1 = { kind = "C", value = "C", state = "V" }
+orifice = { kind = "R", value = "k" }
+[outputs]
+p = "e(C1)"
+"""
+
+
+def test_auto_takes_radau_where_doubles_cannot_form_the_exact_hold(tmp_path):
+    """k = C = 1e-10: |A| = 1/(k C) = 1e20, the hold over 1 ms would need 58 squarings (at most 36). auto used to
+    take zoh and fail, advising --integrator radau; it takes Radau itself (p = Q k = 1e-13), saying so once; an
+    explicit zoh is still refused."""
+    model = tmp_path / "m_ok.toml"
+    model.write_text(TANK)
+    argv = [sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(model), "--set", "k=1e-10", "--set", "C=1e-10",
+            "--input", "Q_in=step(0,1e-3)", "--t-end", "0.2", "--h", "1e-3"]
+    auto = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert auto.returncode == 0, auto.stderr
+    assert "radau plant" in auto.stdout and float(auto.stdout.rsplit("p = ", 1)[1].split()[0]) == pytest.approx(1e-13, rel=1e-9)
+    assert auto.stderr.splitlines() == [
+        "ehspcs-gen: warning: the exact zero-order-hold transition overflows or goes non-finite (the transition over "
+        "0.001 s would need 58 squarings (|M| h = 1e+17 after balancing; at most 36)) for these values (the largest |A| "
+        "entry is 1e+20); --integrator auto takes the Radau step instead"]
+    zoh = subprocess.run([*argv, "--integrator", "zoh"], capture_output=True, text=True, timeout=300)
+    assert zoh.returncode == 2 and zoh.stdout == ""
+    assert zoh.stderr.splitlines() == [
+        "ehspcs-gen: error: the exact zero-order-hold transition overflows or goes non-finite (the transition over "
+        "0.001 s would need 58 squarings (|M| h = 1e+17 after balancing; at most 36)) for these values (the largest |A| "
+        "entry is 1e+20); check the parameter values, or use --integrator radau"]
+
+
+def test_set_on_a_model_without_parameters_says_it_has_none(tmp_path):
+    model = tmp_path / "m_nop.toml"
+    model.write_text(TANK.replace('C = { value = 2e-3, unit = "m^3/Pa" }\nk = 40.0\n', "")
+                     .replace('value = "C"', "value = 2e-3").replace('value = "k"', "value = 40.0"))
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(model), "--set", "C1=1",
+                          "--input", "Q_in=1", "--t-end", "0.01", "--h", "1e-3"], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2
+    assert run.stderr.splitlines() == [f"ehspcs-gen: error: {model}: --set C1: not a parameter (the model has no parameters)"]
 
 
 def test_a_tiny_representable_capacitance_still_gives_the_analytic_response():

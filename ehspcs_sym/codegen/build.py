@@ -7,8 +7,10 @@ whose trust rules are in :mod:`ehspcs_sym.codegen.cache`: a private folder,
 no links followed, every library checked against its SHA-256 and its key
 before it is loaded.  The key is compiled into the library
 (``const char <prefix>_library_key[]``, :func:`library_sources`) and read
-back after loading, before any call, so a library is used only for the model
-it was built for.
+back after loading, before any call, so a library is used only for the key
+it was built for; a cached entry that fails this check (a damaged or planted
+file that carries the key's text elsewhere in its bytes) is unloaded, removed
+from the cache and built again, with one warning (:func:`build_library`).
 
 Parameter values are run-time data: the cache key (:func:`library_key`)
 covers the model's structure (the bond graph with symbolic parameters, its
@@ -21,10 +23,12 @@ numbers whichever run filled the cache.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import dataclasses
 import enum
 import hashlib
+import logging
 import math
 import os
 import shlex
@@ -39,7 +43,7 @@ import numpy as np
 import sympy
 
 import ehspcs_sym
-from ehspcs_sym.codegen.cache import cached_library, cache_folder, library_identity
+from ehspcs_sym.codegen.cache import IDENTITY_TAG, cache_folder, cached_entry, evict, library_identity
 from ehspcs_sym.codegen.c_functions import DENSE_LIMIT, DERIVED_MEMBER
 from ehspcs_sym.codegen.c_library import CLibraryOptions, render_library
 from ehspcs_sym.codegen.digest import generator_digest
@@ -57,6 +61,7 @@ for its type' (which no ``-W`` option names, and which truncates the constant) a
 ``-Werror=overflow`` a floating constant beyond a double or an overflowing constant expression:
 a number the printer got wrong fails the build instead of giving silently wrong results."""
 _DOUBLES = ctypes.c_void_p  # addresses of contiguous float64 numpy arrays
+logger = logging.getLogger(__name__)
 
 
 def cache_dir() -> Path:
@@ -66,6 +71,10 @@ def cache_dir() -> Path:
 
 class CompilerNotFound(CodegenError):
     """No usable C compiler (``$CC`` or ``cc``)."""
+
+
+class LibraryKeyMismatch(CodegenError):
+    """A loaded library whose ``<prefix>_library_key`` is not the key it was loaded for (it has been unloaded)."""
 
 
 def compiler() -> list[str]:
@@ -291,15 +300,29 @@ class CompiledModel:
         self._loop_binding = None  # ctypes types and entry points of the closed loop, built on first use
 
     def _check_key(self, key: str) -> None:
-        """Refuse a loaded library whose compiled-in key is not ``key`` (it was built for another model)."""
+        """Refuse a loaded library whose compiled-in key is not ``key``, and unload it (so that a library built
+        again at the same path is loaded afresh, not found among the loaded ones by its name)."""
+        symbol = f"{self.prefix}_{KEY_SYMBOL}"
         expected = (library_identity(key) + "\0").encode()
         try:
-            found = (ctypes.c_char * len(expected)).in_dll(self._lib, f"{self.prefix}_{KEY_SYMBOL}").raw
+            found = (ctypes.c_char * len(expected)).in_dll(self._lib, symbol).raw
         except ValueError:  # no such symbol
-            found = b""
-        if found != expected:
-            raise CodegenError(f"{self.path}: the library was built for another model (its compiled-in key is not "
-                               f"{key[:32]}); it is not used; run again to rebuild it")
+            found = None
+        if found == expected:
+            return
+        import _ctypes
+
+        with contextlib.suppress(OSError):
+            _ctypes.dlclose(self._lib._handle)
+        self._lib = None
+        other = found[len(IDENTITY_TAG):-1].decode("ascii", "replace") if found and found.startswith(IDENTITY_TAG.encode()) else ""
+        if found is None:
+            detail = f"it defines no {symbol}"
+        elif len(other) == 64 and all(c in "0123456789abcdef" for c in other):
+            detail = f"its {symbol} names the key {other[:32]}, of another build"
+        else:
+            detail = f"its {symbol} is not a library key"
+        raise LibraryKeyMismatch(f"{self.path}: not the library of key {key[:32]} ({detail}); it is not used")
 
     def _pattern(self, name: str, columns: int) -> tuple[np.ndarray, np.ndarray]:
         """``(colptr, rowind)`` of the static CSC pattern of ``jacobian_<name>``, read from the library."""
@@ -749,9 +772,20 @@ def build_library(system: SymbolicSystem, prefix: str | None = None, structure: 
     with the parameter values of ``system`` pushed into its struct (``structure``: as :func:`library_key`)."""
     prefix = prefix or system.graph.name
     key = library_key(system, prefix, structure)
+    stem = library_stem(prefix, key)
 
     def build(scratch: Path) -> Path:
         return compile_shared(library_sources(system, prefix, key), scratch / f"lib{prefix}.so")
 
-    target = cached_library(library_stem(prefix, key), key, build)
-    return CompiledModel(system, target, prefix, key)
+    target, digest = cached_entry(stem, key, build)
+    try:
+        return CompiledModel(system, target, prefix, key)
+    except LibraryKeyMismatch as refused:  # it passed the cache's checks of its bytes: a damaged or planted entry
+        evict(stem, digest)
+        logger.warning("%s; its cache entry was removed and built again", refused.summary())
+    target, _ = cached_entry(stem, key, build)
+    try:
+        return CompiledModel(system, target, prefix, key)
+    except LibraryKeyMismatch as refused:  # the first library stayed loaded in this process, or a new one is bad
+        raise CodegenError(f"{refused.summary()} (it was built again and is still refused); delete {target} and "
+                           f"{target.with_suffix('.sha256')}, and run again") from None

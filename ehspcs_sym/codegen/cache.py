@@ -17,17 +17,22 @@ recomputed for it, is refused for any other key:
 - before every load the entry must be a regular file of the user, writable by
   nobody else, non-empty, hash to its record, and both record and library must
   name the key asked for; anything else (no record, a mismatch, another key, a
-  truncated or empty file, a link) is rebuilt, never loaded.
+  truncated or empty file, a link) is rebuilt, never loaded;
+- an entry that passes these checks but that its loader refuses after loading
+  it (:class:`~ehspcs_sym.codegen.build.CompiledModel` reads the key back from
+  the library's own constant) is removed with :func:`evict`, under the lock and
+  only while its bytes are those refused, and built again.
 """
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import hashlib
 import os
 import re
 import stat
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from ehspcs_sym.errors import EhspcsError
@@ -169,6 +174,12 @@ def _record(key: str, library: bytes) -> bytes:
 def verified(folder: Path, stem: str, key: str) -> Path | None:
     """The path of ``<stem>.so`` if its record ``<stem>.sha256`` names ``key`` and the library's SHA-256, and the
     library carries ``key`` (:func:`library_identity`); None otherwise (rebuild it)."""
+    found = _verified_entry(folder, stem, key)
+    return None if found is None else found[0]
+
+
+def _verified_entry(folder: Path, stem: str, key: str) -> tuple[Path, str] | None:
+    """:func:`verified`'s path and the SHA-256 of the library's bytes it checked, or None."""
     library_identity(key)  # a bad key is refused before anything is read
     folder_fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
     try:
@@ -178,7 +189,52 @@ def verified(folder: Path, stem: str, key: str) -> Path | None:
         os.close(folder_fd)
     if record is None or library is None or record != _record(key, library) or not _carries(library, key):
         return None
-    return folder / f"{stem}.so"
+    return folder / f"{stem}.so", _sha256(library)
+
+
+@contextlib.contextmanager
+def _locked(folder: Path) -> Iterator[None]:
+    """The cache's lock (``.lock``, ``flock``): one process at a time builds, installs or removes an entry."""
+    where = _where(folder, bool(os.environ.get(VARIABLE, "").strip()))
+    try:
+        lock_fd = os.open(folder / _LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
+    except OSError as exc:
+        raise CacheError(f"{where}: cannot open its lock file {_LOCK_NAME}: {exc.strerror or exc}") from None
+    try:
+        fcntl.flock(lock_fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(lock_fd)
+
+
+def evict(stem: str, digest: str) -> bool:
+    """Remove the entry ``<stem>`` (library and record) if its library's bytes still have the SHA-256 ``digest``
+    (the bytes a loader refused); an entry another process has rebuilt meanwhile is left.  Returns whether the
+    entry is gone (removed now, or already missing).
+
+    Raises
+    ------
+    CacheError
+        If the folder cannot be trusted, or the entry cannot be removed (the message names its files).
+    """
+    folder = cache_folder()
+    with _locked(folder):
+        folder_fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+        try:
+            library = _read_private(folder_fd, f"{stem}.so")
+            if library is not None and _sha256(library) != digest:
+                return False
+            for name in (f"{stem}.so", f"{stem}.sha256"):
+                try:
+                    os.unlink(name, dir_fd=folder_fd)  # removes a link itself, never its target
+                except FileNotFoundError:
+                    pass
+                except OSError as exc:
+                    raise CacheError(f"{folder / name}: cannot remove a cache entry that failed its check: "
+                                     f"{exc.strerror or exc}; delete it") from None
+        finally:
+            os.close(folder_fd)
+    return True
 
 
 def _install(folder: Path, name: str, data: bytes) -> None:
@@ -208,18 +264,18 @@ def cached_library(stem: str, key: str, build: Callable[[Path], Path]) -> Path:
     CacheError
         If the folder cannot be trusted, or the build gives no library or one that does not carry ``key``.
     """
+    return cached_entry(stem, key, build)[0]
+
+
+def cached_entry(stem: str, key: str, build: Callable[[Path], Path]) -> tuple[Path, str]:
+    """:func:`cached_library`'s path and the SHA-256 of the bytes verified there (for :func:`evict`)."""
     folder = cache_folder()
-    found = verified(folder, stem, key)
+    found = _verified_entry(folder, stem, key)
     if found is not None:
         return found
     where = _where(folder, bool(os.environ.get(VARIABLE, "").strip()))
-    try:
-        lock_fd = os.open(folder / _LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
-    except OSError as exc:
-        raise CacheError(f"{where}: cannot open its lock file {_LOCK_NAME}: {exc.strerror or exc}") from None
-    try:
-        fcntl.flock(lock_fd, fcntl.LOCK_EX)
-        found = verified(folder, stem, key)  # another process may have built it meanwhile
+    with _locked(folder):
+        found = _verified_entry(folder, stem, key)  # another process may have built it meanwhile
         if found is not None:
             return found
         import tempfile
@@ -237,9 +293,7 @@ def cached_library(stem: str, key: str, build: Callable[[Path], Path]) -> Path:
             except OSError as exc:  # a folder in the entry's place is not removed: the cache did not make it
                 hint = "; something the cache did not make is in its place: remove it" if (folder / name).is_dir() else ""
                 raise CacheError(f"{where}: cannot write its entry {name}: {exc.strerror or exc}{hint}") from None
-    finally:
-        os.close(lock_fd)
-    found = verified(folder, stem, key)
+    found = _verified_entry(folder, stem, key)
     if found is None:
         raise CacheError(f"{folder}: the library {stem}.so changed while it was installed; run again")
     return found

@@ -72,6 +72,7 @@ class GenerateResult:
     changed: tuple[str, ...] = ()
     note: str = ""  # for "other versions": the versions on disk and installed
     edited: tuple[str, ...] = ()  # files rewritten that were not as the tool had written them (the user's edits)
+    kept: tuple[str, ...] = ()  # edited files the output no longer has: left in the folder, out of the manifest
 
 
 CASADI_LARGE = 1_000_000
@@ -127,4 +128,5 @@ def generate(system: SymbolicSystem, outdir: Path, options: GenerateOptions, che
         return GenerateResult("differs" if changed else "matches", outdir, tuple(changed))
     result = write_tree(files, outdir, OWNER)
     changed = result.changed + result.removed
-    return GenerateResult("written" if changed else "up to date", outdir, changed, edited=result.edited)
+    return GenerateResult("written" if changed or result.kept else "up to date", outdir, changed, edited=result.edited,
+                          kept=result.kept)

@@ -354,7 +354,8 @@ def override_parameters(graph: BondGraph, values: Mapping[str, float], varying: 
     known = {p.name for p in graph.parameters}
     for name, value in values.items():
         if name not in known:
-            problems.add(f"{given} {name}", f"not a parameter{did_you_mean(name, known)} (valid: {', '.join(sorted(known))})")
+            valid = f"valid: {', '.join(sorted(known))}" if known else "the model has no parameters"
+            problems.add(f"{given} {name}", f"not a parameter{did_you_mean(name, known)} ({valid})")
         elif (why := range_problem(value)) is not None:
             problems.add(f"{given} {name}", f"value {value!r} {why}")
     problems.raise_if_any()

@@ -148,12 +148,13 @@ def _compute() -> Files:
     return files
 
 
-def write_cached_report(out: Path, enabled: bool = True) -> tuple[Path, bool, tuple[str, ...]]:
+def write_cached_report(out: Path, enabled: bool = True) -> tuple[Path, bool, tuple[str, ...], tuple[str, ...]]:
     """``ehspcs-gen report``: write the report's files to ``out`` (through :func:`ehspcs_sym.files.write_tree`),
-    from the cache when it holds them for this installation; returns the report's path, whether it was cached
-    and the files it rewrote that were not as the report had written them (edited since: ``TreeResult.edited``)."""
+    from the cache when it holds them for this installation; returns the report's path, whether it was cached,
+    the files it rewrote that were not as the report had written them (edited since: ``TreeResult.edited``) and
+    the edited files it no longer writes, left in the folder (``TreeResult.kept``)."""
     from ehspcs_sym.files import write_tree
 
     files, from_cache = cached_report(_compute, enabled)
     written = write_tree(files, out, "ehspcs-gen report")
-    return out / "report.md", from_cache, written.edited
+    return out / "report.md", from_cache, written.edited, written.kept

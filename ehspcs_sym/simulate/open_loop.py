@@ -9,7 +9,12 @@ generator), an affine one (constant sources and output offsets,
 :mod:`ehspcs_sym.simulate.affine`) by ``x+ = Phi x + Gamma u + c_h`` with
 ``y = C x + D u + d`` (:func:`~ehspcs_sym.simulate.integrators.affine_hold`),
 so for inputs that are constant between samples (a step on the
-sample grid) the states at the samples are exact; a nonlinear one of at most
+sample grid) the states at the samples are exact (where ``auto`` chose the
+hold and doubles cannot form it at the values given, its balancing or
+squarings overflowing or needing more than
+:data:`~ehspcs_sym.simulate.integrators.MAX_DOUBLINGS` squarings, the run
+takes the Radau step below, with one warning; ``--integrator zoh`` is refused
+there); a nonlinear one of at most
 that size by the generated Radau IIA step of its C library, error-controlled
 as the closed loop's samples are (``<prefix>_advance``: each sample in
 ``m`` equal steps, ``m`` doubled until two counts agree within 1e-9 of the
@@ -37,6 +42,7 @@ from __future__ import annotations
 
 import csv
 import io
+import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -57,6 +63,7 @@ from ehspcs_sym.simulate.stuck_steps import refuse_diverged_step, refuse_stuck_s
 from ehspcs_sym.statespace import linearise
 
 INTEGRATORS = ("auto", "zoh", "radau")
+logger = logging.getLogger(__name__)
 CSV_BLOCK_ROWS = 4096
 """Rows of the CSV turned into text at a time: the per-value strings of a block only, never of the whole run."""
 
@@ -177,7 +184,16 @@ def simulate_open_loop(
     energies, unmet, one_step, unfollowed = None, None, None, None
     if integrator == "zoh":
         constants = constant_terms(system).at(system, {**system.graph.parameter_values, **parameters})
-        states, outputs = _run_zoh(space.numeric(dict(parameters)), constants, u, options.h)
+        numeric = space.numeric(dict(parameters))
+        try:
+            hold = _hold(numeric, constants, options.h) if numeric.A.shape[0] else None
+        except HoldRefusal as refused:
+            if options.integrator != "auto":
+                raise
+            logger.warning("%s; --integrator auto takes the Radau step instead", refused.reason)
+            integrator = "radau"
+    if integrator == "zoh":
+        states, outputs = _run_zoh(numeric, constants, hold, u, options.h)
     else:
         if small:  # the energy log of the error-controlled step: one row of every balance power per interval
             check_run_memory(options.t_end, options.h, columns + power_count(system),
@@ -206,27 +222,50 @@ def _unfollowed(space, values: Mapping[str, float], options: OpenLoopOptions, ke
     return unfollowed_mode(numeric, options.h, options.samples, kept)
 
 
-def _run_zoh(numeric, constants: ConstantVectors, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """States by ``x+ = Phi x + Gamma u (+ c_h)``, outputs ``C x + D u (+ d)``: the exact hold of an affine model too."""
+class HoldRefusal(EhspcsError):
+    """The exact hold cannot be formed in doubles at these values (``reason``: why, without the advice); the
+    Radau step has no such limit, so ``auto`` takes it instead."""
+
+    def __init__(self, reason: str):
+        self.reason = reason
+        super().__init__(f"{reason}; check the parameter values, or use --integrator radau")
+
+
+def _hold(numeric, constants: ConstantVectors, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(Phi, Gamma, c_h or None)`` of the exact hold over ``h`` (None for a model without states' constants).
+
+    Raises
+    ------
+    HoldRefusal
+        Where doubles cannot form it: the balancing or the squarings overflow, more than
+        :data:`~ehspcs_sym.simulate.integrators.MAX_DOUBLINGS` squarings would be needed, or the result is not finite.
+    """
     from ehspcs_sym.simulate.integrators import affine_hold, zero_order_hold
 
+    largest = f"the largest |A| entry is {np.abs(numeric.A).max():.3g}"
+    with np.errstate(over="raise", invalid="raise", divide="raise"):  # never numpy's warnings on stderr
+        try:
+            if constants.has_rates:
+                phi, gamma, offset = affine_hold(numeric, constants.rates, h)
+            else:
+                (phi, gamma), offset = zero_order_hold(numeric, h), None
+        except FloatingPointError as exc:
+            raise HoldRefusal(f"the exact zero-order-hold transition overflows or goes non-finite ({exc}) for these "
+                              f"values ({largest})") from None
+        except EhspcsError as exc:  # the balancing overflowed
+            raise HoldRefusal(f"the balancing of the zero-order-hold generator overflows at these values ({largest})") from None
+    if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(gamma)) and (offset is None or np.all(np.isfinite(offset)))):
+        raise HoldRefusal(f"the exact zero-order-hold transition is not finite for these values ({largest})")
+    return phi, gamma, offset
+
+
+def _run_zoh(numeric, constants: ConstantVectors, hold, u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """States by ``x+ = Phi x + Gamma u (+ c_h)`` (``hold``: :func:`_hold`'s, or None without states), outputs
+    ``C x + D u (+ d)``: the exact hold of an affine model too."""
     n = numeric.A.shape[0]
     states = np.zeros((len(u), n))
     if n:
-        with np.errstate(over="raise", invalid="raise", divide="raise"):  # never numpy's warnings on stderr
-            try:
-                if constants.has_rates:
-                    phi, gamma, offset = affine_hold(numeric, constants.rates, h)
-                else:
-                    (phi, gamma), offset = zero_order_hold(numeric, h), None
-            except FloatingPointError as exc:
-                raise EhspcsError(
-                    f"the exact zero-order-hold transition overflows or goes non-finite ({exc}) for these values "
-                    f"(the largest |A| entry is {np.abs(numeric.A).max():.3g}); check the parameter values, or use --integrator radau"
-                ) from None
-        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(gamma)) and (offset is None or np.all(np.isfinite(offset)))):
-            raise EhspcsError(f"the exact zero-order-hold transition is not finite for these values (the largest |A| entry is "
-                              f"{np.abs(numeric.A).max():.3g}); check the parameter values, or use --integrator radau")
+        phi, gamma, offset = hold
         with np.errstate(over="ignore", invalid="ignore"):  # a state that overflows is refused below, by its time
             held = [gamma @ row for row in u[:-1]]  # the same products, before the loop
             for k in range(1, len(u)):

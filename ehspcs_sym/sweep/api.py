@@ -95,7 +95,8 @@ def _check_names(points: SweepPoints, system, fixed: Mapping[str, float]) -> Non
                          "give each parameter one way only")
     unknown = [n for n in points.names if n not in system.parameters]
     if unknown:
-        raise SweepError(f"{unknown[0]!r} is not a parameter of {system.graph.name} (valid: {', '.join(system.parameters)})")
+        valid = f"valid: {', '.join(system.parameters)}" if system.parameters else "the model has no parameters"
+        raise SweepError(f"{unknown[0]!r} is not a parameter of {system.graph.name} ({valid})")
     if len(set(points.names)) != len(points.names):
         raise SweepError("a parameter is swept twice")
     results = metric_columns(system.stage_names)
