@@ -17,6 +17,10 @@ bonds give it (docs/units.md, "Angles"):
 - a source's constant the angle of its effort (none) or of its flow (on a shaft a speed: ``rpm``,
   ``rad/s``, not ``1/min``, as a drive's speed limit).
 
+On a shaft a literal pi factor of a TF modulus or a speed source's constant is a revolution
+(:func:`literal_angle`): ``2*pi/V_m`` with ``V_m`` in ``cm^3`` holds its angle, with ``V_m`` in
+``cm^3/rev`` converts it twice (2*pi off, reported).
+
 A number, a constant with a parameter without a unit (or a state or an integrator), a bond whose units
 do not propagate and, on a shaft, a law whose angles do not add up or whose parameters hold none
 (``k*x**3``, ``k`` in ``N*m``) are not checked.
@@ -101,6 +105,62 @@ def angle_power(expression: sympy.Expr, angles: Mapping[sympy.Symbol, sympy.Rati
         if power != 0 and not (trigonometric and power == 1):
             raise AngleMismatch(f"{expression}: its argument holds {shown(power)}")
     return sympy.Integer(0)
+
+
+def pi_power(expression: sympy.Expr) -> sympy.Rational | None:
+    """The power of the literal pi among the factors of ``expression``: 1 in ``2*pi/V_m`` and
+    ``pi*(D**2 - d**2)/4``, -1 in ``D_p/(2*pi)``, 0 in ``n_p``; None where the terms of a sum differ.
+
+    A pi inside a function (``sin(pi*t/T)``) is no factor of the value.
+    """
+    if expression is sympy.pi:
+        return sympy.Integer(1)
+    if expression.is_Mul:
+        powers = [pi_power(factor) for factor in expression.args]
+        return None if None in powers else sum(powers, sympy.Integer(0))
+    if expression.is_Pow:
+        base, exponent = expression.args
+        power = pi_power(base)
+        if power == 0:
+            return power
+        return power * exponent if power is not None and exponent.is_Rational else None
+    if expression.is_Add:
+        powers = {pi_power(term) for term in expression.args}
+        return powers.pop() if len(powers) == 1 else None
+    return sympy.Integer(0)
+
+
+def literal_factor(expression: sympy.Expr) -> sympy.Expr:
+    """The factor of ``expression`` that holds no symbol: ``2*pi`` of ``2*pi/V_m``, ``pi/30`` of ``pi*n/30``."""
+    expression = sympy.factor_terms(expression)
+    return expression.as_independent(*expression.free_symbols, as_Add=False)[0]
+
+
+def literal_angle(expression: sympy.Expr, held, wanted) -> str | None:
+    """What a literal pi factor of a constant on a shaft does to its angle, where ``wanted`` is not 0.
+
+    ``"supplies"``: the parameters' units hold no angle and the power of pi is the angle wanted
+    (``2*pi/V_m`` with ``V_m`` per revolution written in ``cm^3``, ``2*pi*n`` with ``n`` in ``1/min``:
+    1 rev = 2*pi rad, so the value is right).  ``"twice"``: the parameters' units already hold the angle
+    wanted and a pi factor converts again (``V_m`` in ``cm^3/rev`` with the 2*pi: 2*pi off).  None
+    otherwise (no pi, or an angle that neither rule explains: left to the usual report).
+    """
+    power = pi_power(expression)
+    if not power or wanted == 0:
+        return None
+    if held == 0 and power == wanted:
+        return "supplies"
+    return "twice" if held == wanted else None
+
+
+def twice_line(graph: BondGraph, element, what: str, value, held,
+               angles: Mapping[sympy.Symbol, sympy.Rational]) -> str:
+    """The line for a constant whose parameters' units hold its angle and whose literal pi converts again."""
+    literal = literal_factor(sympy.sympify(value))
+    return (f"element {element.name!r}: {what} {value} converts the revolution twice: its parameters' units "
+            f"hold {shown(held)}{_held_by(graph, value, angles)}, as {_a(element)} on a shaft's bond takes, and "
+            f"the literal {literal} converts again (1 rev = 2*pi rad), so it is {literal} off: drop the literal "
+            f"or write the unit without its angle")
 
 
 def parameter_angles(graph: BondGraph) -> dict[sympy.Symbol, sympy.Rational]:
@@ -237,7 +297,11 @@ def constant_problems(graph: BondGraph, units, angles: Mapping[sympy.Symbol, sym
                 held = angle_power(sympy.sympify(value), angles)
             except (UnknownUnit, AngleMismatch):
                 continue
-            if held not in accepted:
+            literal = literal_angle(sympy.sympify(value), held, accepted[0])  # 2*pi*n_p: n_p in 1/min, not rpm
+            if literal == "twice":
+                problems.append(twice_line(graph, element, what, value, held, angles))
+                continue
+            if held not in accepted and literal != "supplies":
                 problems.append(_report(graph, element, what, value, held, accepted, dimension, on_shaft, angles))
             continue
         if element.kind not in _NAMES or element.law is None:

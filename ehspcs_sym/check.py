@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import sympy
 
-from ehspcs_sym.angle_check import constant_problems, modulus_problems, parameter_angles
+from ehspcs_sym.angle_check import constant_problems, literal_angle, modulus_problems, parameter_angles, twice_line
 from ehspcs_sym.angle_check import rotary as _rotary
 from ehspcs_sym.angle_check import shown as _angle_shown
 from ehspcs_sym.equations import SymbolicSystem
@@ -418,6 +418,13 @@ def angle_problems(graph: BondGraph, units: Mapping[int, _BondUnits], skip: froz
             continue
         else:
             wanted, what = (0, -1), "no angle (a torque constant, N*m/A) or per radian (a back-EMF constant, V*s/rad)"
+        if element.kind.is_transformer:  # 2*pi/V_m: V_m per revolution in cm^3, not cm^3/rev
+            literal = literal_angle(sympy.sympify(element.value), held, wanted[0])
+            if literal == "supplies":
+                continue
+            if literal == "twice":
+                problems.append(twice_line(graph, element, "modulus", element.value, held, parameter_angles(graph)))
+                continue
         unit = next((p.unit for p in graph.parameters if make_symbol(p.name) == element.value), None)
         if held in wanted and (unit is None or len(wanted) == 1 or angle_problem(unit, "", "", wanted) is None):
             continue  # a back-EMF constant in V*min has no angle but is per minute: refused below
