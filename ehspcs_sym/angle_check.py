@@ -14,8 +14,8 @@ bonds give it (docs/units.md, "Angles"):
   of its bond (a compliance rad/(N*m), an inertia kg*m^2/rad, a damping N*m*s/rad), or none (``kg*m^2``,
   as datasheets write it), or twice it (from the energy: ``kg*m^2/rad^2``, ``N*m*s/rad^2``)
   (:func:`constant_problems`);
-- a source's constant the angle of its effort (none) or of its flow (on a shaft a speed: ``rpm``,
-  ``rad/s``, not ``1/min``, as a drive's speed limit).
+- a source's constant or input the angle of its effort (none) or of its flow (on a shaft a speed:
+  ``rpm``, ``rad/s``, not ``1/min`` or ``Hz``, as a drive's speed limit).
 
 On a shaft a literal pi factor of a TF modulus or a speed source's constant is a revolution
 (:func:`literal_angle`): ``2*pi/V_m`` with ``V_m`` in ``cm^3`` holds its angle, with ``V_m`` in
@@ -34,7 +34,8 @@ import sympy
 
 from ehspcs_sym.errors import ModelError
 from ehspcs_sym.graph import BondGraph, ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
-from ehspcs_sym.units import ENERGY, TIME, Dimension, UnknownUnit, angle_problem, named_unit, parse_unit_text
+from ehspcs_sym.units import (ENERGY, TIME, Dimension, UnknownUnit, angle_problem, clock_problem, named_unit,
+                              parse_unit_text)
 
 _ROTARY_FLOW = TIME**-1
 _SHAFT = "a shaft's (a shaft's bond carries a torque in N*m and a speed in rad/s)"
@@ -288,11 +289,14 @@ def constant_problems(graph: BondGraph, units, angles: Mapping[sympy.Symbol, sym
         on_shaft = rotary(bond_units)
         flow = sympy.Integer(1 if on_shaft else 0)
         if element.kind.is_source:
-            if element.value is None or element.input or not sympy.sympify(element.value).free_symbols:
-                continue  # a number (Sf 0) is not checked
             what, value, accepted = ("effort", element.value, (0,)) if element.kind is ElementKind.SE else (
                 "flow", element.value, (flow,))
             dimension = bond_units.effort if element.kind is ElementKind.SE else bond_units.flow
+            if element.input:  # a speed input in Hz or 1/s is refused as the same constant is
+                problems += _input_problem(graph, element, what, accepted, dimension, on_shaft, angles)
+                continue
+            if element.value is None or not sympy.sympify(element.value).free_symbols:
+                continue  # a number (Sf 0) is not checked
             try:
                 held = angle_power(sympy.sympify(value), angles)
             except (UnknownUnit, AngleMismatch):
@@ -326,6 +330,7 @@ def constant_problems(graph: BondGraph, units, angles: Mapping[sympy.Symbol, sym
                                 f"up ({exc}), and {_a(element)} on a bond that is not {_SHAFT} takes none")
             continue
         if held in accepted:
+            problems += _clock_problem(graph, element, value, held, dimension, on_shaft)
             continue
         if law.linear_value is not None:
             what = _NAMES[element.kind]
@@ -340,6 +345,31 @@ def constant_problems(graph: BondGraph, units, angles: Mapping[sympy.Symbol, sym
                             f"{_held_by(graph, value, angles)}, but the {law.output.value} of {_a(element)} on a bond "
                             f"that is not {_SHAFT} holds none")
     return problems
+
+
+def _input_problem(graph: BondGraph, element, what: str, accepted, dimension: Dimension, on_shaft: bool,
+                   angles: Mapping[sympy.Symbol, sympy.Rational]) -> list[str]:
+    """The line for a source's input whose unit holds another angle than the source's constant would take.
+
+    An input in ``Hz`` or ``1/s`` driving a shaft's Sf is a speed without its revolution, refused as a
+    constant ``n_p`` in ``1/min`` and ``omega_max`` in ``Hz`` are (write ``rev/s`` or ``rad/s``).
+    """
+    unit = next((i.unit for i in graph.inputs if i.name == element.input), None)
+    if unit is None or make_symbol(element.input) not in angles:
+        return []
+    where = "on a shaft's bond" if on_shaft else f"on a bond that is not {_SHAFT}"
+    expected = named_unit(dimension, int(accepted[0]))
+    why = angle_problem(unit, expected, f"the {what} of {element.kind.value} {element.name!r}, {where},", accepted)
+    return [f"input {element.input!r}: {why}"] if why else []
+
+
+def _clock_problem(graph: BondGraph, element, value, held, dimension: Dimension, on_shaft: bool) -> list[str]:
+    """The line for a shaft's damping of one parameter in ``N*m*min`` or ``N*m/Hz`` (no angle, per minute)."""
+    unit = _single_unit(graph, value)
+    if not on_shaft or held != 0 or element.kind is not ElementKind.R or unit is None:
+        return []
+    why = clock_problem(unit, named_unit(dimension, -1), f"the resistance of R {element.name!r}, on a shaft's bond,")
+    return [f"parameter {str(value)!r}: {why}"] if why else []
 
 
 def _a(element) -> str:

@@ -738,6 +738,20 @@ def _clock_time(text: str) -> str | None:
     return None
 
 
+def clock_problem(text: str, expected: str, what: str) -> str | None:
+    """Why ``text``, holding no angle, is a constant per speed written without its revolution, or None.
+
+    A shaft's damping in ``N*m*min`` or ``N*m/Hz`` is a torque per speed in ``1/min`` or ``Hz``: 2*pi off
+    if ``N*m/rpm`` was meant, as a back-EMF constant in ``V*min`` is (:func:`angle_problem`).  ``expected``
+    is the unit per radian (``N*m*s/rad``).
+    """
+    if parse_unit_text(text).angle != 0 or (clock := _clock_time(text)) is None:
+        return None
+    written = " or ".join(repr(option) for option in _with_angle(text, -1))
+    return (f"{text!r} holds the {clock} but no angle (a speed in 1/min or Hz without its revolution, 2*pi off); "
+            f"{what} is per revolution or per radian ({expected}): write {written}")
+
+
 def angle_problem(text: str, expected: str, what: str, accepted: tuple[int, ...] | None = None) -> str | None:
     """Why the unit ``text`` does not hold the angle a quantity of unit ``expected`` holds, or None.
 

@@ -172,3 +172,59 @@ def test_pi_power_and_literal_factor():
     assert pi_power(sympy.pi * a + b) is None
     assert literal_factor(2 * sympy.pi / Vm) == 2 * sympy.pi
     assert literal_factor(sympy.sympify("2*pi*n/60")) == sympy.pi / 30
+
+
+SPEED_INPUT = [('n_p = { value = 1500.0, unit = "rpm" }\n', ''), ('[inputs]\n', '[inputs]\nn = { unit = "UNIT" }\n'),
+               ('SW = { kind = "Sf", value = "n_p" }', 'SW = { kind = "Sf", input = "n" }')]
+
+
+@pytest.mark.parametrize(("unit", "written"), [("Hz", "'rev/s' or 'rad/s'"), ("1/s", "'rev/s' or 'rad/s'")])
+def test_a_speed_input_without_its_revolution_is_reported(tmp_path, capsys, unit, written):
+    """An input in Hz driving a shaft's Sf passed, while the same unit as the source's constant was refused.
+
+    (An input is in SI units: rpm or 1/min is refused at reading, exit 2.)
+    """
+    changes = [(old, new.replace("UNIT", unit)) for old, new in SPEED_INPUT]
+    path = _model(tmp_path, changes)
+    assert _check(capsys, path) == (3, [
+        f"{path}: input 'n': {unit!r} has no angle; the flow of Sf 'SW', on a shaft's bond, is in revolutions or "
+        f"radians (rad/s): write {written}"])
+    constant = _model(tmp_path, _speed(unit, "n_p"))
+    assert _check(capsys, constant)[0] == 3
+
+
+@pytest.mark.parametrize("unit", ["rad/s", "rad*s^-1"])
+def test_a_speed_input_with_its_angle_is_taken(tmp_path, capsys, unit):
+    path = _model(tmp_path, [(old, new.replace("UNIT", unit)) for old, new in SPEED_INPUT])
+    assert _check(capsys, path) == (0, ["no dimensional problems"])
+
+
+def _damping(unit: str):
+    return [('BL = { value = 0.05, unit = "N*m/(rad/s)" }', f'BL = {{ value = 0.05, unit = "{unit}" }}')]
+
+
+@pytest.mark.parametrize(("unit", "clock", "written"), [("N*m*min", "minute", "'N*m*min/rev' or 'N*m*min/rad'"),
+                                                         ("N*m/Hz", "hertz", "'N*m/Hz/rev' or 'N*m/Hz/rad'")])
+def test_a_shaft_damping_per_minute_without_its_revolution_is_reported(tmp_path, capsys, unit, clock, written):
+    """N*m*min is a torque per speed in 1/min: 2*pi off if N*m/rpm was meant, as a GY in V*min is refused."""
+    path = _model(tmp_path, _damping(unit))
+    assert _check(capsys, path) == (3, [
+        f"{path}: parameter 'BL': {unit!r} holds the {clock} but no angle (a speed in 1/min or Hz without its "
+        f"revolution, 2*pi off); the resistance of R 'BL', on a shaft's bond, is per revolution or per radian "
+        f"(N*m*s/rad): write {written}"])
+
+
+@pytest.mark.parametrize("unit", ["N*m*s", "N*m/rpm", "N*m*min/rev", "N*m*s/rad^2"])
+def test_a_shaft_damping_with_its_angle_or_in_seconds_is_taken(tmp_path, capsys, unit):
+    assert _check(capsys, _model(tmp_path, _damping(unit))) == (0, ["no dimensional problems"])
+
+
+def test_the_damping_numbers_by_hand(tmp_path, capsys):
+    """A[hL, hL] = -BL/JL: 0.05 N*m*min is 3 N*m*s (rad: 1), 0.05 N*m/rpm = 0.05*60/(2*pi) N*m*s/rad."""
+    def a(unit):
+        assert main(["inspect", str(_model(tmp_path, _damping(unit))), "--json"]) == 0
+        report = json.loads(capsys.readouterr().out)
+        names = [state["name"] for state in report["states"]]
+        return report["A"][names.index("hL")][names.index("hL")]
+    assert a("N*m*min") == pytest.approx(-3 / 0.35, rel=1e-12)
+    assert a("N*m/rpm") == pytest.approx(-3 / (2 * math.pi) / 0.35, rel=1e-12)
