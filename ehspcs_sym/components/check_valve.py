@@ -2,6 +2,7 @@
 
     Q = G_leak dp + K_open (tight_ramp(dp - p_crack) - tight_ramp(-p_crack)),
     tight_ramp(z) = (z + S)/2 - w^2/(4 S) - w^4/(16 S^3),   S = sqrt(z^2 + w^2)
+                  = P^2 (P^2/(4 S^2) + 2 w^2)/(64 S^5),   P = (z + S)^2 + w^2   (the form evaluated)
 
 with ``dp = p_a - p_b`` from the charge side ``a`` to the protected node ``b``.
 When a chamber falls below the charge pressure by more than ``p_crack``, oil

@@ -2,6 +2,7 @@
 
     Q = G_leak dp + K_open (tight_ramp(dp - p_set) - tight_ramp(-p_set)),
     tight_ramp(z) = (z + S)/2 - w^2/(4 S) - w^4/(16 S^3),   S = sqrt(z^2 + w^2)
+                  = P^2 (P^2/(4 S^2) + 2 w^2)/(64 S^5),   P = (z + S)^2 + w^2   (the form evaluated)
 
 (``w``: the transition band; the seated rounding of
 :func:`ehspcs_sym.components.smooth.tight_ramp`, as the check valve's).
