@@ -138,12 +138,15 @@ def test_a_value_beyond_double_precision_is_one_error_row_with_the_serial_messag
 
 def test_values_the_laws_refuse_are_error_rows_with_the_message_of_set(local_client, capsys):
     """B_m < 0 passes the element checks but its law generates power: --set refuses it (a damping is not negative),
-    so must the sweep."""
+    so must the sweep, in --set's words but for where the value came from (the point's --grid values)."""
+    from ehspcs_sym.sweep.values import POINT
+
     frame = sweep(None, "hold", grid={"B_m": [0.0, -1e3]}, client=local_client, options=OPTIONS)
     assert frame.status.tolist() == ["ok", "error"]
     capsys.readouterr()
     assert main(["energy", "--json", *HOLD, "--set", "B_m=-1000.0"]) == 2
-    assert capsys.readouterr().err.strip() == f"ehspcs-gen: error: {frame.message[1]}"
+    assert capsys.readouterr().err.strip() == f"ehspcs-gen: error: {frame.message[1]}".replace(POINT, "--set")
+    assert POINT in frame.message[1]
     assert "(pmsm 'motor': viscous damping of the rotor) must not be negative" in frame.message[1]
 
 
