@@ -268,9 +268,13 @@ def _cmd_fmu(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from ehspcs_sym.check import check_units
-    from ehspcs_sym.pipeline import compile_model
+    from ehspcs_sym.laws import check_laws
+    from ehspcs_sym.pipeline import derive_graph, load_graph
 
-    problems = check_units(compile_model(args.model, _assignments(args.set, "--set")))
+    system = derive_graph(load_graph(args.model, _assignments(args.set, "--set")))
+    problems = check_units(system)  # first: the law checks' numbers mean nothing where the dimensions are wrong
+    if not problems:
+        check_laws(system)  # (raises as compiling the model does)
     for problem in problems:
         sys.stdout.write(problem + "\n")
     if not problems:

@@ -54,6 +54,8 @@ def partial_derivative(expression: sympy.Expr, symbol: sympy.Symbol) -> sympy.Ex
         return sympy.Add(*terms)
     if expression.is_Pow:
         base, exponent = expression.args
+        if _singular_of_extremum(base, exponent):
+            return partial_derivative(_folded(expression), symbol)
         if not exponent.has_free(symbol):
             return exponent * base ** (exponent - 1) * partial_derivative(base, symbol)
         return expression * (partial_derivative(exponent, symbol) * sympy.log(base)
@@ -102,6 +104,31 @@ def stable_diff(expression: sympy.Expr, *variables) -> sympy.Expr:
     if not expression.has(sympy.tanh):
         return expression.diff(*variables)
     return expression.replace(sympy.tanh, _StableTanh).diff(*variables).replace(_StableTanh, sympy.tanh)
+
+
+def _singular_of_extremum(base: sympy.Expr, exponent: sympy.Expr) -> bool:
+    """True for a power below 1 of a ``max``/``min`` (``sqrt(max(dp - p_cr, 0))``, a deadband or one-way orifice):
+    its chain-rule derivative is ``0 * inf`` (not a number) wherever the extremum takes a constant 0 branch."""
+    return exponent.is_number and exponent.is_real and bool(exponent < 1) and base.has(sympy.Max, sympy.Min)
+
+
+def _folded(expression: sympy.Expr) -> sympy.Expr:
+    """``expression`` with every ``max``/``min`` written as a piecewise function and the branches taken outermost
+    (``sqrt(max(a, 0))`` is ``sqrt(a)`` where ``a >= 0`` and ``0`` elsewhere), so that each branch is differentiated
+    on its own: 0 where the branch is a constant, not ``0 * inf``.  The branch conditions are those of
+    :func:`_extremum_derivative` (the first largest argument, for ``max``)."""
+    def piecewise(extremum: sympy.Expr) -> sympy.Expr:
+        arguments = list(extremum.args)
+        branches = []
+        for k, argument in enumerate(arguments[:-1]):
+            others = arguments[:k] + arguments[k + 1:]
+            if isinstance(extremum, sympy.Max):
+                branches.append((argument, sympy.And(*(argument >= other for other in others))))
+            else:
+                branches.append((argument, sympy.And(*(argument <= other for other in others))))
+        return sympy.Piecewise(*branches, (arguments[-1], True))
+
+    return sympy.piecewise_fold(expression.replace(lambda e: isinstance(e, (sympy.Max, sympy.Min)), piecewise))
 
 
 def _extremum_derivative(expression: sympy.Expr, symbol: sympy.Symbol) -> sympy.Expr:

@@ -22,9 +22,17 @@ from ehspcs_sym.model.format import load_model
 @paused_collection()
 def compile_graph(graph: BondGraph) -> SymbolicSystem:
     """Assign causality to a validated bond graph, derive its equations, check its laws for its values."""
-    system = derive_equations(assign_causality(graph))
+    system = derive_graph(graph)
     check_laws(system)
     return system
+
+
+@paused_collection()
+def derive_graph(graph: BondGraph) -> SymbolicSystem:
+    """Assign causality to a validated bond graph and derive its equations, its laws not checked (``check``
+    reports a model's dimensional problems before its laws' values are judged: a law whose terms differ in
+    dimension has no meaningful slope)."""
+    return derive_equations(assign_causality(graph))
 
 
 @paused_collection()

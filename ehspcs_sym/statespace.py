@@ -432,7 +432,9 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, mov
         If a law is at a kink there (``abs``, ``sign``, ``min``, ``max``,
         piecewise) and the Jacobian has no value: the one-sided derivatives
         differ or are not finite (the turbulent orifice ``sign(dp)*sqrt(|dp|)``
-        at ``dp = 0``).
+        at ``dp = 0``); and, where ``movable`` (an analysis), if a law steps
+        there (``F_c*sign(v)`` at rest) or its kink is within rounding of the
+        point (:mod:`ehspcs_sym.law_kinks`).
     """
     at = dict(at or {})
     names = [s.name for s in system.states] + list(system.inputs)
@@ -460,6 +462,8 @@ def linearise(system: SymbolicSystem, at: Mapping[str, float] | None = None, mov
                 linear = independent = False
                 entries[key] = entry.xreplace(point)
         matrices[name] = entries  # every structural non-zero, even one whose value is 0 at the point
+    if kinked and movable:
+        _check_laws_beside_kinks(system, point)
     stepped = bool(kinked) or any(i.expression.has(*NON_SMOOTH) for i in system.graph.integrators)  # sign(f) rates too
     linear = linear and not _steps_in(system, point.keys(), stepped)
     return StateSpace(
@@ -535,6 +539,19 @@ def _check_derivatives_exist(system, matrix, expressions, variables, entries, po
                     f"that is smooth there (a regularised one, as the root G*e/(e**2 + p_cr**2)**(1/4) of the library's "
                     f"orifice component)", advice=[("--at", ", or linearise elsewhere (--at NAME=VALUE)")] if movable else ()
                 )
+
+
+def _check_laws_beside_kinks(system: SymbolicSystem, point: Mapping[sympy.Symbol, sympy.Expr]) -> None:
+    """Refuse an analysis (``inspect``, ``analyse``, ``sensitivity``: a linearisation the user may move) at a step
+    or kink of a law that the Jacobian's own test passes (:mod:`ehspcs_sym.law_kinks`: ``F_c*sign(f)`` at rest, a
+    kink reached by a decimal ``--at``).  A run from rest keeps its Jacobian: its step is located by the run."""
+    from ehspcs_sym.law_kinks import law_kink
+
+    values = {make_symbol(n): sympy.Float(v, 60) for n, v in system.graph.parameter_values.items()}
+    line = law_kink(system, {**values, **point})
+    if line is not None:
+        raise NonSmoothError(f"{line}; give it a law that is smooth there, or linearise beside it",
+                             advice=[("--at", " (--at NAME=VALUE)")])
 
 
 def _evaluate(expression: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]):

@@ -26,6 +26,8 @@ ROOT = Path(__file__).parents[1]
 FILES = sorted((ROOT / "tests" / "data" / "models").glob("*.toml")) + sorted((ROOT / "ehspcs_sym" / "data").glob("*.toml"))
 FORMS = ((), ("--json",), ("--json", "--sparse"), ("--latex",))
 IN_CLASS = {"ehspcs_eq15_plain.toml", "flow_source_line.toml"}  # the files of the fast path's class (the others have zero-valued R, leakage laws)
+STEP_AT_REST = {"coast_friction.toml", "coulomb_damper.toml", "gear_stop_friction.toml", "stop_friction_mass.toml"}
+"""Files whose Coulomb friction ``F_c*sign(f)`` steps at rest: inspect refuses to linearise there (tests/test_law_kinks.py)."""
 
 
 def _run(argv: list[str], fast: bool):
@@ -71,7 +73,10 @@ CASES = [(p, f) for p in FILES for f in (FORMS if p.name in IN_CLASS else FORMS[
 def test_every_model_file_prints_the_same_bytes(path, form):
     """Each file in every form the fast path could take (a file outside the class: once, to see it declines)."""
     output = _assert_same([str(path), *form])
-    assert isinstance(output[0], str) and output[0]
+    if path.name in STEP_AT_REST:
+        assert output[0] is ehspcs_sym.statespace.NonSmoothError and "it steps there" in output[1][0]
+    else:
+        assert isinstance(output[0], str) and output[0]
     taken = linear_inspect_output(load_graph(path), cli._inspect_options(cli.build_parser().parse_args(["inspect", str(path), *form])))
     assert (taken is not None) == (path.name in IN_CLASS and bool(form))
 

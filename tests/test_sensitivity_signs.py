@@ -53,8 +53,12 @@ def test_parameter_derivative_of_a_negative_value_and_a_step():
 
 
 def test_inspect_names_the_kink_of_a_coulomb_law(capsys):
-    """``c v + sign(v)`` at rest: its slope there is 2 DiracDelta(0), not a number (inspect stopped on it)."""
+    """``c v + sign(v)`` at rest steps from -1 to 1: it has no derivative there, and inspect refuses it (it printed
+    A = -c/m, a damper without its Coulomb force, and a note); beside it (v = p/m = 1) its slope is c = 3."""
     from ehspcs_sym.cli import main
 
-    assert main(["inspect", str(MODELS / "coulomb_damper.toml")]) == 0
-    assert "nonlinear d: no damping d effort/d flow at f(d) = 0 (the law has a kink there)" in capsys.readouterr().out
+    assert main(["inspect", str(MODELS / "coulomb_damper.toml")]) == 2
+    assert ("the law of 'd' has no derivative at the operating point (f(d) = 0): it steps there, from e = -1 below "
+            "to 1 above") in capsys.readouterr().err
+    assert main(["inspect", str(MODELS / "coulomb_damper.toml"), "--at", "p=2"]) == 0
+    assert "nonlinear d: damping d effort/d flow = 3 at f(d) = 1" in capsys.readouterr().out

@@ -33,7 +33,9 @@ def test_a_step_law_makes_the_model_nonlinear_and_its_force_is_kept(model, tmp_p
     100 + M g) with r = lead / (2 pi); the run settles there within 0.1 s (its time constants are a few ms)."""
     import math
 
-    assert main(["inspect", str(model), "--json"]) == 0
+    assert main(["inspect", str(model), "--json"]) == 2  # at rest the step 100 sign(x) has no derivative
+    assert "the law of 'Ck' has no derivative at the operating point (x = 0): it steps there" in capsys.readouterr().err
+    assert main(["inspect", str(model), "--json", "--at", "x=0.001"]) == 0
     assert json.loads(capsys.readouterr().out)["linear"] is False
     target = tmp_path / "run.csv"
     assert main(["simulate", str(model), "--input", "U=1", "--input", "F=0", "--t-end", "0.1", "--h", "1e-3",

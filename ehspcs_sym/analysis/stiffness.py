@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import sympy
 
-from ehspcs_sym.derivatives import stable_diff
+from ehspcs_sym.derivatives import partial_derivative, stable_diff
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.graph import ElementKind, LawOutput, effort_symbol, flow_symbol, make_symbol
 
@@ -40,7 +40,10 @@ def regularisation_notes(system: SymbolicSystem, space, numeric) -> tuple[list[s
         if element.kind is not ElementKind.R or element.law is None or element.law.linear_value is not None:
             continue
         own = flow_symbol(element.name) if element.law.output is LawOutput.EFFORT else effort_symbol(element.name)
-        derivative = stable_diff(element.law.expression, own)
+        law = element.law.expression
+        # a max/min: its branches differentiated one by one (sympy's Heaviside(-p_cr)/(2 sqrt(0)) of a closed deadband
+        # orifice is 0/0, its slope 0); a point at the kink itself was refused by the linearisation
+        derivative = partial_derivative(law, own) if law.has(sympy.Max, sympy.Min) else stable_diff(law, own)
         if not derivative.free_symbols & ({own} | set(state_point)):
             continue  # a linear law written out (B*f(R)): no regularisation
         (bond,) = system.graph.bonds_of[element.name]
