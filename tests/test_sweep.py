@@ -20,6 +20,7 @@ from ehspcs_sym.sweep.points import (
 from ehspcs_sym.sweep.store import Manifest, output_target, write_table
 
 HOLD = scenario("hold").with_options(load=1000.0, t_end=0.05)
+HOLD_STATUS = "unsettled"  # at 0.05 s the 1 kN load still pushes the piston back, the drive on its rail
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +130,7 @@ def test_current_and_pressure_maxima_are_those_of_the_states(prepared):
     p = system.graph.parameter_values
     names = [s.name for s in system.states]
     state = {n: trajectory.states[:, names.index(n)] for n in names}
-    assert row["status"] == "ok"
+    assert row["status"] == HOLD_STATUS
     assert row["max_abs_i_A"] == pytest.approx(np.abs(state["P1"] / p["I_w"]).max(), rel=1e-12)
     pressures = [state["V2"] / p["C_a"], state["V3"] / p["C_c1"], state["V4"] / p["C_b"], state["V5"] / p["C_c2"]]
     assert row["max_p_Pa"] == pytest.approx(np.max(pressures), rel=1e-12)
@@ -289,7 +290,7 @@ def test_the_plugin_loads_the_shipped_library_bytes(tmp_path):
     assert prepared.plant.library.path.parent.parent == tmp_path / "ehspcs"
     assert prepared.plant.library.path.read_bytes() == plugin.library.data
     assert plugin.prepared() is prepared  # once per worker
-    assert evaluate_point(prepared, {"R_w": 2.0}, RunSettings(HOLD))["status"] == "ok"
+    assert evaluate_point(prepared, {"R_w": 2.0}, RunSettings(HOLD))["status"] == HOLD_STATUS
 
 
 def test_a_worker_of_another_platform_compiles_the_library_itself(tmp_path):
@@ -301,7 +302,7 @@ def test_a_worker_of_another_platform_compiles_the_library_itself(tmp_path):
     plugin.setup(_Worker(tmp_path))
     prepared = plugin.prepared()
     assert not (tmp_path / "ehspcs").exists()  # the shipped bytes were not used
-    assert evaluate_point(prepared, {"R_w": 2.0}, RunSettings(HOLD))["status"] == "ok"
+    assert evaluate_point(prepared, {"R_w": 2.0}, RunSettings(HOLD))["status"] == HOLD_STATUS
 
 
 def test_progress_goes_to_stderr(capsys):

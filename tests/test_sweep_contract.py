@@ -439,7 +439,7 @@ def test_fixed_values_are_checked_with_each_points_values_not_the_files(tmp_path
     flags = ["sweep", str(model), "--scenario", "hold", "--load", "2000", "--t-end", "0.02", "--workers", "1"]
     assert main([*flags, "--set", "R2=-1", "--grid", "R1=-1,1", "--out", str(out)]) == 0, capsys.readouterr().err
     rows = pandas.read_csv(out)
-    assert list(rows["status"]) == ["ok", "error"]
+    assert list(rows["status"]) == ["unsettled", "error"]  # 0.02 s of a 2 kN hold: not settled
     assert "element 'Ra': resistance must be not negative (0 allowed: it sets its effort, e = R*f), got -1" in rows["message"][1]
     # a fixed value that is invalid whatever the swept one is refused up front, in one line, nothing written
     capsys.readouterr()

@@ -31,6 +31,7 @@ from ehspcs_sym.sweep.store import Manifest, output_target
 
 HOLD = ["--scenario", "hold", "--load", "1000", "--t-end", "0.05"]
 OPTIONS = SweepOptions(load=1000.0, t_end=0.05, batch=1)
+RAN = "unsettled"  # a 0.05 s hold of 1 kN: the load still pushes the piston back, the drive on its rail
 ENERGY = ("energy_in_J", "energy_out_J", "energy_dissipated_J", "balance_residual")
 
 
@@ -43,7 +44,7 @@ def serial_energy(point: dict, capsys) -> dict:
 
 
 def assert_rows_equal_serial(frame: pandas.DataFrame, names, capsys) -> None:
-    for _, row in frame[frame.status == "ok"].iterrows():
+    for _, row in frame[frame.status == RAN].iterrows():
         serial = serial_energy({n: row[n] for n in names}, capsys)
         for column in ENERGY:
             assert row[column] == pytest.approx(serial[column], rel=1e-9, abs=1e-9 * abs(serial["energy_in_J"])), column
@@ -70,14 +71,14 @@ def test_grid_on_two_local_workers_equals_the_serial_runs(local_client, capsys):
     assert len(local_client.nthreads()) == 2
     assert frame.columns[:4].tolist() == ["R_w", "I_c", "sample", "status"]
     assert frame[["R_w", "I_c"]].values.tolist() == [[1.5, 150], [1.5, 300], [3.0, 150], [3.0, 300]]
-    assert frame.status.tolist() == ["ok"] * 4 and frame["sample"].tolist() == [0, 1, 2, 3]
+    assert frame.status.tolist() == [RAN] * 4 and frame["sample"].tolist() == [0, 1, 2, 3]
     assert frame.energy_in_J.nunique() == 4  # the values reached the runs
     assert_rows_equal_serial(frame, ["R_w", "I_c"], capsys)
 
 
 def test_an_invalid_point_is_one_error_row_and_the_rest_succeed(local_client):
     frame = sweep(None, "hold", grid={"R_g1": [9.17e6, -1.0e6, 4.0e6]}, client=local_client, options=OPTIONS)
-    assert frame.status.tolist() == ["ok", "error", "ok"]
+    assert frame.status.tolist() == [RAN, "error", RAN]
     bad = frame.iloc[1]
     assert "(hydraulic_line 'line_hp': flow resistance) must not be negative" in bad.message and math.isnan(bad.energy_in_J) and math.isnan(bad.max_p_Pa)
     assert frame.energy_in_J[[0, 2]].notna().all() and frame.energy_in_J[0] != frame.energy_in_J[2]
@@ -126,7 +127,7 @@ def test_a_value_beyond_double_precision_is_one_error_row_with_the_serial_messag
     would need over a hundred squarings) is refused, in the sweep's row as by ``energy --set``; the
     neighbouring points run."""
     frame = sweep(None, "hold", grid={"C_c1": [8.97e-14, 1e-40, 1.2e-13]}, client=local_client, options=OPTIONS)
-    assert frame.status.tolist() == ["ok", "error", "ok"]
+    assert frame.status.tolist() == [RAN, "error", RAN]
     bad = frame.iloc[1]
     assert math.isnan(bad.energy_in_J) and math.isnan(bad.max_abs_i_A) and math.isnan(bad.settle_time_s)
     capsys.readouterr()
@@ -140,7 +141,7 @@ def test_values_the_laws_refuse_are_error_rows_with_the_message_of_set(local_cli
     """B_m < 0 passes the element checks but its law generates power: --set refuses it (a damping is not negative),
     so must the sweep."""
     frame = sweep(None, "hold", grid={"B_m": [0.0, -1e3]}, client=local_client, options=OPTIONS)
-    assert frame.status.tolist() == ["ok", "error"]
+    assert frame.status.tolist() == [RAN, "error"]
     capsys.readouterr()
     assert main(["energy", "--json", *HOLD, "--set", "B_m=-1000.0"]) == 2
     assert capsys.readouterr().err.strip() == f"ehspcs-gen: error: {frame.message[1]}"
@@ -185,7 +186,7 @@ def test_a_worker_killed_mid_batch_is_replaced_and_its_batch_rerun(local_client,
     killed = int(marker.read_text())
     assert killed in pids  # a worker of this cluster died while running batch 3
     frame = result["frame"]
-    assert frame.status.tolist() == ["ok"] * len(grid["R_w"])
+    assert frame.status.tolist() == [RAN] * len(grid["R_w"])
     assert frame.drop(columns="message").equals(reference.drop(columns="message"))  # batch 3 was run again, elsewhere
     assert killed not in set(local_client.run(os.getpid).values())  # it is gone (its nanny starts a new one)
 
@@ -224,9 +225,9 @@ def test_cli_sweep_on_a_scheduler_reached_by_address(tmp_path, capsys):
         code = main(["sweep", *HOLD, "--grid", "R_w=1.5,2.5", "--grid", "R_p=1e9", "--scheduler", address,
                      "--batch", "1", "--out", str(out)])
         assert code == 0, capsys.readouterr().err
-        assert f"{out}: 2 points (2 ok" in capsys.readouterr().out
+        assert f"{out}: 2 points (0 ok, 0 infeasible, 0 oscillating, 2 unsettled" in capsys.readouterr().out
         frame = pandas.read_csv(out, keep_default_na=False, na_values=["NaN", "nan", ""])
-        assert frame.status.tolist() == ["ok"] * 2 and frame.R_p.tolist() == [1e9, 1e9]
+        assert frame.status.tolist() == [RAN] * 2 and frame.R_p.tolist() == [1e9, 1e9]
         assert_rows_equal_serial(frame, ["R_w", "R_p"], capsys)
     finally:
         if worker is not None:

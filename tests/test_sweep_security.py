@@ -68,7 +68,7 @@ def test_a_sweep_on_the_own_cluster_gives_the_rows_of_the_serial_runs():
     settings = RunSettings(HOLD)
     for _, row in frame.iterrows():
         serial = evaluate_point(prepared, {"R_w": row["R_w"]}, settings)
-        assert row["status"] == serial["status"] == "ok"
+        assert row["status"] == serial["status"] == "unsettled"  # a 0.05 s hold of 1 kN: still pushed back
         assert row["energy_in_J"] == pytest.approx(serial["energy_in_J"], rel=1e-12)
         assert row["max_p_Pa"] == pytest.approx(serial["max_p_Pa"], rel=1e-12)
 

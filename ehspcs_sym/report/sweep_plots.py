@@ -1,7 +1,7 @@
 """Figures of a sweep's table: heat maps over a 2-D grid, curves over a 1-D grid, a scatter matrix with histograms.
 
-They draw the table they are handed (only its rows with status ``ok`` or
-``infeasible``; failed points are crossed cells or left out, a NaN metric
+They draw the table they are handed (only its rows with status ``ok``,
+``infeasible``, ``oscillating`` or ``unsettled``, the runs that ran to the end; failed points are crossed cells or left out, a NaN metric
 of a point that ran a hatched cell that says what the NaN means) and
 compute nothing else.
 """
@@ -20,7 +20,7 @@ from ehspcs_sym.files import figure_png, write_files
 from ehspcs_sym.sweep.points import SweepError
 
 logger = logging.getLogger(__name__)
-DRAWN = ("ok", "infeasible", "oscillating")  # the rows that ran to the end: their metrics are the run's
+DRAWN = ("ok", "infeasible", "oscillating", "unsettled")  # the rows that ran to the end: their metrics are the run's
 
 
 def _save(figure, path: Path) -> tuple[Path, bytes]:

@@ -29,6 +29,22 @@
   more than :data:`SETTLE_TOLERANCE_M` from its command has not settled, and
   says so even when nothing oscillates (a drive that saturates and lets the
   load push the piston away, a controller that stalls short of the command).
+* **Settling** (``settling``, for the sweep's status): the error at the end
+  against the settle band (:func:`settle_band`: :data:`SETTLE_FRACTION` of the
+  command's step, or :data:`SETTLE_BAND_NO_STEP_M` without a step, the band of
+  the sweep's ``settle_time_s``), read over the same window: **settled** when
+  the error at the end is within the band; **diverging** when it is outside,
+  ``|error|`` grows over the window by more than the band without turning back
+  (:func:`turning_points`) while the drive swings between its opposite limits
+  (``side`` below: both within the window) and is at one in at least
+  :data:`DIVERGING_LIMITED_FRACTION` of its samples (the loop has lost the
+  piston: the drive slams from rail to rail and the error keeps growing; a
+  drive held on one rail while the error grows is doing all it can, a load
+  outrunning it until the pressure builds, or one it cannot hold at all: the
+  window cannot tell, so that is unsettled); **unsettled** when it is outside
+  and still changing, by more than the band over the window's second half;
+  **steady** when it is outside but holds still (an
+  offset: friction or a stop short of the command).
 * **Speed-limited fraction**: the share of samples whose motor speed is inside
   the band below ``+-omega_max`` where the current window closes
   (``SPEED_TAPER`` of the limit).
@@ -60,6 +76,14 @@ TURNING_POINTS = 4
 """Fewest turning points (two periods' worth of half-swings) that make an oscillation."""
 SETTLE_TOLERANCE_M = 1e-6
 """Position error [m] at the end of a run above which the loop has not settled (issue 12: a step settles to 1 um)."""
+SETTLE_FRACTION = 0.02
+"""Settled: within this fraction of the commanded step (the band of the sweep's ``settle_time_s``)."""
+SETTLE_BAND_NO_STEP_M = 1e-5
+"""... or within this distance [m] of the command when it has no step."""
+DIVERGING_LIMITED_FRACTION = 0.5
+"""Fewest share of the window's samples at a drive limit (swinging between both) for a growing error to be diverging."""
+SETTLING = ("settled", "steady", "unsettled", "diverging")
+"""The values of :class:`LoopHealth` ``settling`` (see the module's definitions)."""
 LIMIT_BAND = 0.02
 """A voltage or current within this fraction of its limit counts as at the limit for :func:`chattering`."""
 CHATTER_REVERSALS = 4
@@ -147,6 +171,10 @@ class LoopHealth:
     over_current: Exceedance | None = None  # the run's own samples of i beyond i_max (None: never, or no limit)
     over_speed: Exceedance | None = None  # the run's own samples of omega beyond omega_max
     window_rail_to_rail: bool = False  # the drive reaches both its opposite limits within the window
+    settling: str = "settled"  # "settled", "steady", "unsettled", "diverging" (SETTLING; the module's definitions)
+    settle_band_m: float = SETTLE_BAND_NO_STEP_M  # the band the error at the end is held to for settling
+    window_start_error_m: float | None = None  # x_ref - x at the window's first sample
+    window_limited_fraction: float = 0.0  # share of the window's samples with the drive at a limit (LIMIT_BAND)
 
     def as_json(self) -> dict:
         return asdict(self)
@@ -275,6 +303,30 @@ def oscillation(t: np.ndarray, error: np.ndarray) -> tuple[str, float | None, fl
     return kind, period, float(second / 2), float(centre)
 
 
+def settle_band(scenario) -> float:
+    """The settle band [m] of a scenario's command: :data:`SETTLE_FRACTION` of its step, or
+    :data:`SETTLE_BAND_NO_STEP_M` for a command without a step."""
+    step = abs(scenario.x_step - scenario.x_start)
+    return SETTLE_FRACTION * step if step > 0 and scenario.t_step > 0 else SETTLE_BAND_NO_STEP_M
+
+
+def settling(error: np.ndarray, side: np.ndarray, band: float) -> str:
+    """``settling`` of the position error over a window, with the per-sample drive ``side`` (+1, -1, 0) and the
+    settle ``band`` (see the module's definitions)."""
+    error, side = np.asarray(error, dtype=float), np.asarray(side, dtype=float)
+    if not len(error) or abs(error[-1]) <= band:
+        return "settled"
+    if len(error) < 3:  # one or two samples (a command that changes to the end): nothing to read a trend from
+        return "steady"
+    magnitude = np.abs(error)
+    threshold = max(OSCILLATION_FLOOR_M, TURN_FRACTION * float(np.ptp(magnitude)))
+    grows = magnitude[-1] - magnitude[0] > band and len(turning_points(magnitude, threshold)) == 0
+    rail_to_rail = (side > 0).any() and (side < 0).any()
+    if grows and rail_to_rail and (side != 0).mean() >= DIVERGING_LIMITED_FRACTION:
+        return "diverging"
+    return "unsettled" if np.ptp(error[len(error) // 2:]) > band else "steady"
+
+
 def loop_health(trajectory) -> LoopHealth:
     """The saturation fractions and the oscillation of the position error of a closed-loop run."""
     at_voltage, at_current = limited_samples(trajectory)
@@ -288,6 +340,7 @@ def loop_health(trajectory) -> LoopHealth:
     side, names, in_speed_band = limit_sides(trajectory)
     episodes = chattering(t, side, names, x_ref - trajectory.output("x"), in_speed_band)
     rail_to_rail = bool((side[begin:] > 0).any() and (side[begin:] < 0).any())
+    band = settle_band(trajectory.scenario)
     d = trajectory.design
     over_current = exceedance(t, trajectory.outputs[:, d.output_i], d.i_max) if d.output_i >= 0 else None
     over_speed = exceedance(t, trajectory.outputs[:, d.output_omega], d.omega_max) if d.output_omega >= 0 else None
@@ -299,6 +352,8 @@ def loop_health(trajectory) -> LoopHealth:
         window_s=(float(t[begin]), float(t[-1])),
         final_error_m=float(x_ref[-1] - trajectory.output("x")[-1]),
         over_current=over_current, over_speed=over_speed, window_rail_to_rail=rail_to_rail,
+        settling=settling(error, side[begin:], band), settle_band_m=float(band),
+        window_start_error_m=float(error[0]), window_limited_fraction=float((side[begin:] != 0).mean()),
     )
 
 
@@ -359,8 +414,27 @@ def health_warnings(health: LoopHealth, u_max: float, i_max: float, position_uni
         notes.append(f"{what} (period {health.oscillation_period_s:.3g} s, amplitude {health.oscillation_amplitude_m:.3g} {unit}{about} "
                      f"over {health.window_s[0]:.3g}-{health.window_s[1]:.3g} s; saturated "
                      f"{100 * health.saturation_fraction:.0f}% of the samples)")
-    elif not abs(health.final_error_m) <= SETTLE_TOLERANCE_M:
-        tolerance = f"{SETTLE_TOLERANCE_M * 1e6:g} um" if unit == "m" else f"{SETTLE_TOLERANCE_M:g} {unit}"
-        notes.append(f"not settled: the position error at the end is {health.final_error_m:.3g} {unit} "
-                     f"(more than {tolerance})")
+    else:
+        said = []
+        if not abs(health.final_error_m) <= SETTLE_TOLERANCE_M:
+            tolerance = f"{SETTLE_TOLERANCE_M * 1e6:g} um" if unit == "m" else f"{SETTLE_TOLERANCE_M:g} {unit}"
+            said.append(f"not settled: the position error at the end is {health.final_error_m:.3g} {unit} "
+                        f"(more than {tolerance})")
+        said += filter(None, [settling_text(health, unit)])
+        notes += ["; ".join(said)] * bool(said)
     return notes
+
+
+def settling_text(health: LoopHealth, unit: str = "m") -> str | None:
+    """What a ``diverging`` or ``unsettled`` :attr:`LoopHealth.settling` means for this run (None otherwise)."""
+    band = f"{health.settle_band_m * 1e6:.3g} um" if unit == "m" else f"{health.settle_band_m:.3g} {unit}"
+    window = f"{health.window_s[0]:.3g}-{health.window_s[1]:.3g} s"
+    moved = f"from {health.window_start_error_m:.3g} to {health.final_error_m:.3g} {unit} over {window}"
+    if health.settling == "diverging":
+        return (f"diverging: the position error grows away from the command without turning back ({moved}) with "
+                f"the drive swinging between its opposite limits, at one in {100 * health.window_limited_fraction:.0f}% "
+                f"of those samples")
+    if health.settling == "unsettled":
+        return (f"unsettled: the position error is outside its {band} settle band at the end and still changing "
+                f"({moved}; a longer --t-end shows where it goes)")
+    return None

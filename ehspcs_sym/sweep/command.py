@@ -119,7 +119,16 @@ def run_command(args: argparse.Namespace, assignments) -> int:
 
         sys.stderr.write("".join(f"ehspcs-gen: wrote {p}\n" for p in written))
         sys.stderr.write("".join(f"ehspcs-gen: warning: {note}\n" for note in empty_metric_notes(frame, metrics)))
-    counts = frame["status"].value_counts()
-    summary = ", ".join(f"{int(counts.get(s, 0))} {s}" for s in ("ok", "infeasible", "oscillating", "unstable", "error"))
-    sys.stdout.write(f"{args.out}: {len(frame)} points ({summary})\n")
+    sys.stdout.write(summary_line(args.out, frame) + "\n")
     return 0
+
+
+SUMMARY_ORDER = ("ok", "infeasible", "oscillating", "unsettled", "unstable", "error")
+"""The statuses the summary line counts, in its order (every one of ``evaluate.STATUSES``)."""
+
+
+def summary_line(out, frame) -> str:
+    """``"sw.csv: 2 points (1 ok, 0 infeasible, 0 oscillating, 0 unsettled, 1 unstable, 0 error)"``."""
+    counts = frame["status"].value_counts()
+    summary = ", ".join(f"{int(counts.get(s, 0))} {s}" for s in SUMMARY_ORDER)
+    return f"{out}: {len(frame)} points ({summary})"

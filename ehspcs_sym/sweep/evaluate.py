@@ -16,7 +16,11 @@ what the scenario asks, e.g. hold the load: the metrics are those of the
 run); ``oscillating`` (it ran, but the loop-health verdict of
 :mod:`~ehspcs_sym.simulate.health` is a limit cycle, a growing
 oscillation, or undetermined, a swing over a window too short to tell: the
-metrics are those of the run); ``unstable`` (the run diverged); ``error``
+metrics are those of the run); ``unsettled`` (it ran, but the error at its
+end is outside the settle band and still changing: the health's ``settling``
+is ``unsettled``; the metrics are those of the run); ``unstable`` (the run
+diverged: numerically, or its error grows away from the command with the
+drive at its limits, the health's ``settling`` ``diverging``); ``error``
 (invalid values, or a run refused before it starts: no rest state, a rest
 beyond the drive's limit, a controller that cannot be designed).
 The last two have NaN metrics and a message.
@@ -38,7 +42,7 @@ from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.model.checks import override_parameters
 from ehspcs_sym.model.format import default_model_path, parse_model
 from ehspcs_sym.pipeline import compile_graph
-from ehspcs_sym.simulate.health import SETTLE_TOLERANCE_M
+from ehspcs_sym.simulate.health import SETTLE_BAND_NO_STEP_M, SETTLE_FRACTION, SETTLE_TOLERANCE_M, settle_band
 from ehspcs_sym.simulate.integrators import TransitionPrecisionError
 from ehspcs_sym.simulate.reduced import DesignError
 from ehspcs_sym.simulate.run import (Plant, SimulateOptions, SimulationError, StartRefusal, Trajectory, prepare_plant,
@@ -48,12 +52,10 @@ from ehspcs_sym.sweep.values import LawCheck, ValueCheck, compile_law_check, com
 
 logger = logging.getLogger(__name__)
 
-STATUSES = ("ok", "error", "unstable", "infeasible", "oscillating")
+STATUSES = ("ok", "error", "unstable", "infeasible", "oscillating", "unsettled")
 OSCILLATING = ("limit cycle", "unstable", "undetermined")
 """The loop-health verdicts (:class:`~ehspcs_sym.simulate.health.LoopHealth` ``oscillation``) of an ``oscillating`` row:
 "undetermined" (an error that swings without shrinking over a window too short to tell) is no ok run either."""
-SETTLE_FRACTION = 0.02  # settled: within 2 % of the commanded step
-SETTLE_BAND_NO_STEP_M = 1e-5  # ... or within 10 um of the command when it has no step
 _VOLUME_PER_PRESSURE = "m^3/Pa"
 SWEEP_OPTIONS = ("--set", "--scenario", "--load", "--controller", "--t-end", "--grid", "--sample", "--dist")
 """The options of ``ehspcs-gen sweep`` whose advice a row's message carries, as the command's own refusal would
@@ -194,7 +196,7 @@ def settle_time(trajectory: Trajectory) -> float:
     """
     s = trajectory.scenario
     step = abs(s.x_step - s.x_start)
-    band = SETTLE_FRACTION * step if step > 0 and s.t_step > 0 else SETTLE_BAND_NO_STEP_M
+    band = settle_band(s)
     start = s.t_step if step > 0 and s.t_step > 0 else 0.0
     error = np.abs(trajectory.x_ref - trajectory.output("x"))
     after = trajectory.t >= start - 1e-12
@@ -300,10 +302,15 @@ def evaluate_point(prepared: PreparedModel, values: Mapping[str, float], setting
     # the loop-health verdict (its warning is in the message): a limit cycle, a growing oscillation or a swing
     # over a window too short to tell (undetermined) is no ok run
     oscillating = trajectory.health is not None and trajectory.health.oscillation in OSCILLATING
-    status = "infeasible" if infeasible else "oscillating" if oscillating else "ok"
+    # and its settling: an error growing away from the command with the drive at its limits is a run that
+    # diverged (as the same point run longer ends in a SimulationError: unstable, NaN metrics); one outside the
+    # settle band at the end and still changing has not settled
+    settling = trajectory.health.settling if trajectory.health is not None else "settled"
+    status = "infeasible" if infeasible else "oscillating" if oscillating else \
+        {"diverging": "unstable", "unsettled": "unsettled"}.get(settling, "ok")
     notes = [settled_in_band_note(trajectory, metrics["settle_time_s"], note) for note in trajectory.warnings]
     notes += filter(None, [settle_time_note(trajectory)])
-    return {"status": status, "message": "; ".join(notes), **metrics}
+    return {"status": status, "message": "; ".join(notes), **(nan_row if status == "unstable" else metrics)}
 
 
 def evaluate_batch(
