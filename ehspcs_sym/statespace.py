@@ -22,7 +22,7 @@ from ehspcs_sym.collection import paused_collection
 from ehspcs_sym.derivatives import NON_SMOOTH, partial_derivative
 from ehspcs_sym.equations import SymbolicSystem
 from ehspcs_sym.errors import ModelError, did_you_mean
-from ehspcs_sym.graph import make_symbol
+from ehspcs_sym.graph import effort_symbol, flow_symbol, make_symbol
 from ehspcs_sym.lambdified import lambdified
 from ehspcs_sym.sech_squared import sech_squared
 
@@ -529,6 +529,7 @@ def _check_derivatives_exist(system, matrix, expressions, variables, entries, po
                 if _agree(*sides) and _finite(exact):
                     continue
                 column = names[col] if isinstance(names[col], str) else names[col].name
+                kinked = _at_their_kink(system, kinked, at_point)
                 if all(map(_finite, sides)) and _finite(exact):
                     detail = f"is {sides[1].real:.6g} on one side and {sides[0].real:.6g} on the other"
                 else:
@@ -552,6 +553,26 @@ def _check_laws_beside_kinks(system: SymbolicSystem, point: Mapping[sympy.Symbol
     if line is not None:
         raise NonSmoothError(f"{line}; give it a law that is smooth there, or linearise beside it",
                              advice=[("--at", " (--at NAME=VALUE)")])
+
+
+def _at_their_kink(system, kinked: tuple[str, ...], at_point: Mapping[sympy.Symbol, sympy.Expr]) -> tuple[str, ...]:
+    """Those of the ``kinked`` elements one of whose own kink arguments is 0 at the point (the law in its bond's
+    effort and flow as the equations give them): a model's relief valve and end stop, smooth at rest, were named
+    beside the orifice whose root law has no derivative there.  All of them where none can be told."""
+    found = []
+    for name in kinked:
+        element = system.graph.element[name]
+        expression = element.law.expression if element.law is not None else None
+        bonds = system.graph.bonds_of[name]
+        if expression is None or len(bonds) != 1:
+            return kinked
+        ports = {effort_symbol(name): system.efforts[bonds[0].index], flow_symbol(name): system.flows[bonds[0].index]}
+        values = [_evaluate(argument.xreplace(ports), at_point) for argument in _kink_arguments(expression)]
+        if any(v == 0 for v in values):
+            found.append(name)
+        elif not all(_finite(v) for v in values):
+            return kinked
+    return tuple(found) or kinked
 
 
 def _evaluate(expression: sympy.Expr, values: Mapping[sympy.Symbol, sympy.Expr]):

@@ -181,3 +181,46 @@ def test_check_still_refuses_a_law_of_a_dimensionally_clean_model(capsys, tmp_pa
     path.write_text(text)
     assert main(["check", str(path)]) == 2
     assert "element 'o2'" in capsys.readouterr().err
+
+
+NAMED = '''format = "ehspcs-bondgraph/1"
+name = "named_kink"
+bonds = ["Sq -> n1", "n1 -> C1", "n1 -> rv", "n1 -> jo", "jo -> orif", "jo -> n2", "n2 -> stop"]
+[parameters]
+C1 = 1e-12
+C2 = 2e-12
+Gl = 1e-12
+Kr = 1e-9
+ps = 1e7
+K = 1e-7
+ks = 1e12
+d = 1e-6
+[inputs]
+Q = { unit = "m^3/s" }
+[elements]
+Sq = { kind = "Sf", input = "Q" }
+n1 = { kind = "0" }
+C1 = { kind = "C", value = "C1", state = "V1" }
+rv = { kind = "R", flow = "Gl*e(rv) + Kr*max(e(rv) - ps, 0)" }
+jo = { kind = "1" }
+orif = { kind = "R", flow = "K*sign(e(orif))*sqrt(abs(e(orif)))" }
+n2 = { kind = "0" }
+stop = { kind = "C", effort = "V3/C2 + ks*max(V3 - d, 0)", energy = "V3**2/(2*C2) + ks*max(V3 - d, 0)**2/2", state = "V3" }
+[outputs]
+p1 = "e(C1)"
+'''
+
+
+def test_only_the_law_at_its_kink_is_named(tmp_path):
+    """A tester's open-loop run named "the law of 'rv', 'orif', 'stop'" for the orifice's root law at rest: the
+    relief valve (kink at 10 MPa) and the stop (kink at 1e-6 m^3) are smooth there and are no longer named."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "named.toml"
+    path.write_text(NAMED)
+    run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "simulate", str(path), "--input", "Q=step(0.01,1e-6)",
+                          "--t-end", "0.05"], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2
+    assert "the law of 'orif' has no derivative there" in run.stderr, run.stderr
+    assert "'rv'" not in run.stderr and "'stop'" not in run.stderr

@@ -26,7 +26,8 @@ ROOT = Path(__file__).parents[1]
 FILES = sorted((ROOT / "tests" / "data" / "models").glob("*.toml")) + sorted((ROOT / "ehspcs_sym" / "data").glob("*.toml"))
 FORMS = ((), ("--json",), ("--json", "--sparse"), ("--latex",))
 IN_CLASS = {"ehspcs_eq15_plain.toml", "flow_source_line.toml"}  # the files of the fast path's class (the others have zero-valued R, leakage laws)
-STEP_AT_REST = {"coast_friction.toml", "coulomb_damper.toml", "gear_stop_friction.toml", "stop_friction_mass.toml"}
+STEP_AT_REST = {"clutch_friction.toml", "coast_friction.toml", "coulomb_damper.toml", "gear_stop_friction.toml",
+                "stop_friction_mass.toml", "two_mass_friction.toml"}
 """Files whose Coulomb friction ``F_c*sign(f)`` steps at rest: inspect refuses to linearise there (tests/test_law_kinks.py)."""
 
 

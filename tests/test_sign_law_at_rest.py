@@ -132,6 +132,15 @@ def test_simulate_says_a_stick_from_rest_at_t_0(capsys):
     assert "the run sticks on a step law at t = 0 s: fr2's law F_c2*sign(f(fr2))" in err and "diverged" not in err, err
 
 
+def test_the_stick_named_is_the_law_that_holds_a_load(capsys):
+    """F = 0, G = 1 N from rest: mass 2 is held by fr2 (1 N within its 3 N), mass 1 feels nothing (the spring at
+    0). The first law at its switch, fr1 with no load at all, was named once the rule took a law exactly at 0."""
+    code = main(["simulate", str(TWO_MASS), "--input", "F=0", "--input", "G=step(0,1)", "--t-end", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "the run sticks on a step law at t = 0 s: fr2's law F_c2*sign(f(fr2))" in err, err
+    assert "fr1" not in err
+
+
 def test_co_simulation_says_a_stick_from_rest_at_t_0(fmus, capfd):
     """And in Co-Simulation: fmi2DoStep's failure at t = 0 names the stick of fr2 (before: "the Newton iteration
     did not converge" only)."""
