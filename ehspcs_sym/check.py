@@ -187,7 +187,10 @@ def _or_modulus(graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension], source
     driving a pump's displacement ``D``: nothing else on its side) cannot tell a wrong source unit from a wrong
     modulus: a ``D`` in ``kPa`` made check say the speed input in ``rad/s`` should be ``kg^-1*m^4*s``.  The
     modulus that the source's own unit and the rest's units want is then given beside it, as an alternative.
+    Where several TF and GY stand between the source and the rest (a gear before the pump), each could be the
+    wrong one: they are named, without a unit for any.
     """
+    between = []
     for element in graph.elements:
         if not element.kind.is_two_port or element.value is None:
             continue
@@ -199,6 +202,13 @@ def _or_modulus(graph: BondGraph, dims: Mapping[sympy.Symbol, Dimension], source
         near = one_side if source in one_side else two_side
         if _constrained(graph, near - {source}, dims) or _constrained(graph, one_side ^ two_side ^ near, dims) < 2:
             continue  # the source is not alone on its side, or the far side cannot fix the units alone
+        between.append(element)
+    if len(between) > 1:
+        return ("; or a modulus between them is wrong ("
+                + ", ".join(f"{e.kind.value} {e.name!r} {str(e.value)!r}" for e in between) + ")")
+    for element in between:
+        port1, port2 = graph.ports(element.name)
+        one_side = _side(graph, port1.other_end(element.name), element.name)
         try:
             given = dimension_of(sympy.sympify(element.value), dims)
         except ValueError:

@@ -326,3 +326,16 @@ def test_a_speed_source_alone_behind_a_wrong_displacement_names_the_displacement
                    f"the units of the model's other elements); or the modulus of TF 'P' between them is wrong: with "
                    f"{given}, its parameter 'D' (given '{unit}' [{dimension}]) would be m^3/rad [m^3]"]
     assert _check(capsys, _model(tmp_path, SPEED_PUMP, name="right.toml"))[:2] == (0, ["no dimensional problems"])
+
+
+def test_two_moduli_between_a_source_and_the_rest_are_both_named_without_a_unit(tmp_path, capsys):
+    """A gear before the pump (the tester's chain SW -> G -> P with D in kPa): the alternative named the gear
+    alone, its ratio 'would be m^3/Pa/rad'; either modulus may be the wrong one, so both are named."""
+    text = SPEED_PUMP.replace('"SW -> P"', '"SW -> G", "G -> P"').replace(
+        'SW = { kind = "Sf", input = "w" }', 'SW = { kind = "Sf", input = "w" }\nG = { kind = "TF", value = "N_g" }').replace(
+        'w0 = { value = 1500.0, unit = "rpm" }', 'w0 = { value = 1500.0, unit = "rpm" }\nN_g = { value = 0.5, unit = "1" }')
+    path = _model(tmp_path, text, [('unit = "cm^3/rev"', 'unit = "kPa"')])
+    code, out, err = _check(capsys, path)
+    assert (code, err, len(out)) == (3, [], 1)
+    assert out[0].endswith("; or a modulus between them is wrong (TF 'G' 'N_g', TF 'P' 'D')"), out
+    assert _check(capsys, _model(tmp_path, text, name="right.toml"))[:2] == (0, ["no dimensional problems"])
