@@ -221,3 +221,35 @@ def test_sigterm_to_the_group_of_the_console_script_is_one_line_not_one_per_work
     returned, err = _finish(process)
     others = [text for text in err.replace("\r", "\n").splitlines(keepends=True) if text.strip() and not text.startswith("sweep [")]
     assert (returned, others) == (143, [TERMINATED]), err
+
+
+def test_an_interrupt_swallowed_in_a_finaliser_prints_nothing_and_is_raised_again(capsys):
+    """A SIGTERM whose handler ran inside distributed's garbage-collector callback printed "Exception ignored in
+    <bound method GCDiagnosis._gc_callback ...>" and a traceback beside the one line (a CI run of the console
+    script test above, by chance of timing). Inside the sweep's signals an Interrupted that Python cannot
+    propagate is dropped quietly (check raises it again); any other unraisable exception still reaches the hook."""
+    from ehspcs_sym.sweep.interrupts import Interrupted, SweepSignals
+
+    class Raises:
+        def __init__(self, error):
+            self.error = error
+
+        def __del__(self):
+            raise self.error
+
+    reached = []
+    before = sys.unraisablehook
+    sys.unraisablehook = lambda unraisable: reached.append(unraisable.exc_value)  # the hook the sweep found
+    try:
+        recorder = sys.unraisablehook
+        signals = SweepSignals()
+        with pytest.raises(Interrupted):
+            with signals.installed():
+                signals.received = signal.SIGTERM  # as the handler records it before it raises
+                Raises(Interrupted(signal.SIGTERM))  # collected at once: its __del__'s exception is unraisable
+                assert reached == [] and capsys.readouterr().err == ""
+                Raises(ValueError("kept"))
+                assert [str(e) for e in reached] == ["kept"]
+        assert sys.unraisablehook is recorder
+    finally:
+        sys.unraisablehook = before

@@ -20,10 +20,12 @@ here by :class:`SweepSignals`:
   that starts it, so it is started before;
 - Python runs a signal's handler in whatever Python code the main thread
   runs next, which may be a garbage collector callback (distributed
-  installs one) or a finaliser, where an exception is printed ("Exception
-  ignored in ...") and swallowed.  The handler records the signal before it
-  raises, and the waiting loop asks :meth:`SweepSignals.check` between
-  results, so a swallowed interrupt is raised again within a poll;
+  installs one) or a finaliser, where an exception is swallowed (and was
+  printed, "Exception ignored in ..." with a traceback, before the sweep's
+  ``sys.unraisablehook`` dropped its :class:`Interrupted`).  The handler
+  records the signal before it raises, and the waiting loop asks
+  :meth:`SweepSignals.check` between results, so a swallowed interrupt is
+  raised again within a poll;
 - a second signal while the cluster shuts down would leave worker processes
   behind: :meth:`SweepSignals.quiet` records it without raising.
 
@@ -36,6 +38,7 @@ from __future__ import annotations
 
 import logging
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -73,6 +76,17 @@ def silence_distributed_logs() -> None:
     """Silence :func:`silenced_names` for the rest of this process: the sweep is ending on a signal."""
     for name in silenced_names():
         logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+def _quiet_interrupted(hook):
+    """``sys.unraisablehook`` that drops an :class:`Interrupted` raised where Python cannot propagate it (the
+    handler ran inside a garbage-collector callback of distributed's, or a ``__del__``: "Exception ignored in
+    ...", a traceback on stderr beside the one line) and hands everything else to ``hook``; the signal is
+    recorded, and :meth:`SweepSignals.check` raises it where it can be."""
+    def quiet(unraisable) -> None:
+        if not isinstance(unraisable.exc_value, Interrupted):
+            hook(unraisable)
+    return quiet
 
 
 def raise_interrupted(signum: int, frame) -> None:
@@ -132,6 +146,8 @@ class SweepSignals:
         outer, self._owned = self._owned, owned
         for s in owned:
             signal.signal(s, self._on_signal)
+        unraisable = sys.unraisablehook
+        sys.unraisablehook = _quiet_interrupted(unraisable)
         try:
             yield self
             self.check()
@@ -146,6 +162,7 @@ class SweepSignals:
         finally:
             for s in owned:
                 signal.signal(s, previous[s])
+            sys.unraisablehook = unraisable
             self._owned = outer
 
     @contextmanager
