@@ -14,6 +14,7 @@ from ehspcs_sym import files
 from ehspcs_sym.codegen import output
 from ehspcs_sym.errors import OutputError
 from tests.test_textbook import RLC
+from tests.test_odd_values import TANK as ODD_TANK
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -229,23 +230,8 @@ def test_a_large_casadi_c_is_said_once_to_be_for_casadi_users_only(tmp_path, cap
     assert "for CasADi users only" in err and "the library is every other .c file" in err
 
 
-TANK = """\
-format = "ehspcs-bondgraph/1"
-name = "NAME"
-bonds = ["Q -> tank", "tank -> C1", "tank -> orifice"]
-[parameters]
-C = { value = 2e-3, unit = "m^3/Pa" }
-k = 40.0
-[inputs]
-Q_in = {}
-[elements]
-Q = { kind = "Sf", input = "Q_in" }
-tank = { kind = "0" }
-C1 = { kind = "C", value = "C", state = "V" }
-orifice = { kind = "R", value = "k" }
-[outputs]
-p = "e(C1)"
-"""
+TANK = ODD_TANK.replace('name = "tank"', 'name = "NAME"')
+"""tests/test_odd_values.py's tank, its name a placeholder."""
 
 
 @pytest.mark.parametrize("swap", ["exchange", "inplace"])

@@ -112,6 +112,8 @@ def test_an_unstable_linearisation_says_its_dc_gain_and_response_are_formal(tmp_
     assert run.returncode == 0, run.stderr
     assert ("the linearisation is unstable (mode 1: eigenvalue 44.4174 1/s grows)" in run.stderr) == grows
     assert ("DC gain and frequency response are formal" in run.stderr) == grows
+    if grows:
+        return
     (tmp_path / "lossless.toml").write_text(LOSSLESS)
     run = subprocess.run([sys.executable, "-m", "ehspcs_sym.cli", "analyse", str(tmp_path / "lossless.toml"), "--json"],
                          capture_output=True, text=True, timeout=120)
